@@ -1,0 +1,135 @@
+//! Inverse kinematics (Step 1 of the paper): from the platform's x, x', x''
+//! to each limb's q = [theta, phi, d] and its first and second derivatives.
+//!
+//! Limb i: u_i = A_i e_z = [c(phi) s(theta), s(phi) s(theta), c(theta)],
+//! B_i = a_i + d_i u_i = r_P + A_P b_i. With e_theta = du/dtheta and
+//! e_phi = [-s(phi), c(phi), 0] (so du/dphi = s(theta) e_phi):
+//!   B' = d' u + d (theta' e_theta + s(theta) phi' e_phi), and
+//!   u.B''       = d'' - d (theta'^2 + s^2(theta) phi'^2)
+//!   e_theta.B'' = 2 d' theta' + d (theta'' - s(theta) c(theta) phi'^2)
+//!   e_phi.B''   = 2 d' s(theta) phi' + d (2 c(theta) theta' phi' + s(theta) phi'')
+
+use nalgebra::Vector3;
+
+use crate::platform::{Platform, LIMBS};
+use crate::rotation::{rate_matrix, rate_matrix_dot, rpy_matrix};
+use crate::status::{InputField, SolveError, MIN_LIMB_LENGTH, MIN_LIMB_TILT, MIN_PITCH_MARGIN};
+use crate::trajectory::Sample;
+use crate::workspace::{LimbWorkspace, PlatformMotion, Workspace};
+
+/// Rejects a sample with any NaN or infinite number, naming the first.
+pub fn check_finite(s: &Sample) -> Result<(), SolveError> {
+    if !s.t.is_finite() {
+        return Err(SolveError::NonFiniteInput { field: InputField::T });
+    }
+    for k in 0..6 {
+        if !s.x[k].is_finite() {
+            return Err(SolveError::NonFiniteInput { field: InputField::X(k as u8) });
+        }
+        if !s.xd[k].is_finite() {
+            return Err(SolveError::NonFiniteInput { field: InputField::Xd(k as u8) });
+        }
+        if !s.xdd[k].is_finite() {
+            return Err(SolveError::NonFiniteInput { field: InputField::Xdd(k as u8) });
+        }
+    }
+    Ok(())
+}
+
+/// The platform's rotation, angular velocity and acceleration from the RPY
+/// angles and their rates.
+pub fn platform_motion(s: &Sample) -> Result<PlatformMotion, SolveError> {
+    let phi = Vector3::new(s.x[3], s.x[4], s.x[5]);
+    let dphi = Vector3::new(s.xd[3], s.xd[4], s.xd[5]);
+    let ddphi = Vector3::new(s.xdd[3], s.xdd[4], s.xdd[5]);
+    // |pitch - (+-90 deg)| < margin  <=>  |cos(pitch)| < sin(margin).
+    if phi.y.cos().abs() < MIN_PITCH_MARGIN.sin() {
+        return Err(SolveError::PitchSingular { pitch: phi.y });
+    }
+    let rate = rate_matrix(&phi);
+    let rate_dot = rate_matrix_dot(&phi, &dphi);
+    Ok(PlatformMotion {
+        rotation: rpy_matrix(&phi),
+        rate_matrix: rate,
+        rate_matrix_dot: rate_dot,
+        omega: rate * dphi,
+        alpha: rate * ddphi + rate_dot * dphi,
+    })
+}
+
+/// Limb `i`'s kinematics from the motion of its platform joint B_i:
+/// position `b`, velocity `bd`, acceleration `bdd` (world frame).
+fn limb_kinematics(
+    model: &Platform,
+    i: usize,
+    b: &Vector3<f64>,
+    bd: &Vector3<f64>,
+    bdd: &Vector3<f64>,
+    limb: &mut LimbWorkspace,
+) -> Result<(), SolveError> {
+    let n = (i + 1) as u8;
+    let l = b - model.base_joint(i);
+    let d = l.norm();
+    if d <= MIN_LIMB_LENGTH {
+        return Err(SolveError::LimbTooShort { limb: n, length: d });
+    }
+    if let Some(st) = model.stroke() {
+        if d < st.min || d > st.max {
+            return Err(SolveError::OutOfStroke { limb: n, length: d, min: st.min, max: st.max });
+        }
+    }
+    let u = l / d;
+    let st = u.x.hypot(u.y);
+    let ct = u.z;
+    if st < MIN_LIMB_TILT.sin() {
+        return Err(SolveError::LimbVertical { limb: n, tilt: st.atan2(ct.abs()) });
+    }
+    let (cp, sp) = (u.x / st, u.y / st);
+    let e_theta = Vector3::new(cp * ct, sp * ct, -st);
+    let e_phi = Vector3::new(-sp, cp, 0.0);
+
+    let d_dot = u.dot(bd);
+    let theta_dot = e_theta.dot(bd) / d;
+    let phi_dot = e_phi.dot(bd) / (d * st);
+
+    let d_ddot = u.dot(bdd) + d * (theta_dot * theta_dot + st * st * phi_dot * phi_dot);
+    let theta_ddot = (e_theta.dot(bdd) - 2.0 * d_dot * theta_dot) / d + st * ct * phi_dot * phi_dot;
+    let phi_ddot = (e_phi.dot(bdd) - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) / (d * st);
+
+    limb.b_dot = *bd;
+    limb.b_ddot = *bdd;
+    limb.u = u;
+    limb.e_theta = e_theta;
+    limb.e_phi = e_phi;
+    limb.sin_theta = st;
+    limb.cos_theta = ct;
+    limb.q = Vector3::new(st.atan2(ct), u.y.atan2(u.x), d);
+    limb.q_dot = Vector3::new(theta_dot, phi_dot, d_dot);
+    limb.q_ddot = Vector3::new(theta_ddot, phi_ddot, d_ddot);
+    Ok(())
+}
+
+/// Step 1: fills `ws.motion` and the kinematic part of every `ws.limbs[i]`
+/// for sample `s`. Checks the input (finite, pitch, every limb's length,
+/// stroke and tilt) and reports the first failure.
+pub fn inverse_kinematics(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
+    check_finite(s)?;
+    let motion = platform_motion(s)?;
+    ws.motion = motion;
+    let p = Vector3::new(s.x[0], s.x[1], s.x[2]);
+    let v = Vector3::new(s.xd[0], s.xd[1], s.xd[2]);
+    let a = Vector3::new(s.xdd[0], s.xdd[1], s.xdd[2]);
+    let omega = motion.rotation * motion.omega; // world frame
+    let alpha = motion.rotation * motion.alpha;
+    for i in 0..LIMBS {
+        let r = motion.rotation * model.platform_joint(i);
+        let w_r = omega.cross(&r);
+        let b = p + r;
+        let bd = v + w_r;
+        let bdd = a + alpha.cross(&r) + omega.cross(&w_r);
+        let limb = &mut ws.limbs[i];
+        limb.r = r;
+        limb_kinematics(model, i, &b, &bd, &bdd, limb)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,248 @@
+//! Reading a [`Platform`] from the TOML format of `../shared/reference/README.md`
+//! (format version 1), and the built-in presets. Every error names the file,
+//! the line and the key.
+
+use std::ops::Range;
+use std::path::Path;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::platform::{InvalidPlatform, Platform, PlatformSpec};
+
+/// The presets embedded in the binary: (name, TOML text).
+pub const PRESETS: &[(&str, &str)] = &[("tsai2000", include_str!("presets/tsai2000.toml"))];
+
+/// The only file format version this build reads.
+pub const FORMAT_VERSION: i64 = 1;
+
+/// Why a platform could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum PlatformError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        /// The path given.
+        path: String,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The text is not TOML, or a key is missing, unknown or of the wrong type.
+    #[error("{origin}:{line}:{column}: {message}")]
+    Syntax {
+        /// File path (or preset name).
+        origin: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What the TOML reader said.
+        message: String,
+    },
+    /// The file parsed, but its values do not make a valid platform.
+    #[error("{origin}:{line}: {source}")]
+    Invalid {
+        /// File path (or preset name).
+        origin: String,
+        /// 1-based line of the offending key.
+        line: usize,
+        /// What is wrong, naming the key.
+        source: InvalidPlatform,
+    },
+    /// `format` is present but not a version this build reads.
+    #[error("{origin}:{line}: `format` = {found} is not supported (this build reads format {FORMAT_VERSION})")]
+    UnsupportedFormat {
+        /// File path.
+        origin: String,
+        /// 1-based line.
+        line: usize,
+        /// The version found.
+        found: i64,
+    },
+    /// Neither a preset name nor a `.toml` file.
+    #[error("`{name}` is neither a built-in platform ({known}) nor a readable .toml file")]
+    UnknownPreset {
+        /// What was asked for.
+        name: String,
+        /// The known preset names, comma separated.
+        known: String,
+    },
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFile {
+    format: Option<Spanned<i64>>,
+    name: Spanned<String>,
+    gravity: Spanned<f64>,
+    platform: RawPlatform,
+    limb: RawLimb,
+    joints: RawJoints,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlatform {
+    mass: Spanned<f64>,
+    inertia: Spanned<[Spanned<[f64; 3]>; 3]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLimb {
+    cylinder_mass: Spanned<f64>,
+    cylinder_com: Spanned<f64>,
+    cylinder_inertia: Spanned<[f64; 3]>,
+    piston_mass: Spanned<f64>,
+    piston_com: Spanned<f64>,
+    piston_inertia: Spanned<[f64; 3]>,
+    stroke: Option<Spanned<[f64; 2]>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawJoints {
+    base: Spanned<Vec<Spanned<[f64; 3]>>>,
+    platform: Spanned<Vec<Spanned<[f64; 3]>>>,
+}
+
+/// 1-based line and column of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rfind('\n').map_or(before.len(), |p| before.len() - p - 1) + 1;
+    (line, column)
+}
+
+/// The first index in a key such as `joints.base[2][1]`.
+fn first_index(key: &str) -> Option<usize> {
+    let open = key.find('[')?;
+    let close = key[open..].find(']')? + open;
+    key[open + 1..close].parse().ok()
+}
+
+impl RawFile {
+    /// Where in the file the value of `key` (a TOML path) starts.
+    fn span_of(&self, key: &str) -> Range<usize> {
+        let base = key.split('[').next().unwrap_or(key);
+        let idx = first_index(key);
+        let indexed = |v: &Spanned<Vec<Spanned<[f64; 3]>>>| match idx.and_then(|i| v.get_ref().get(i)) {
+            Some(e) => e.span(),
+            None => v.span(),
+        };
+        match base {
+            "gravity" => self.gravity.span(),
+            "platform.mass" => self.platform.mass.span(),
+            "platform.inertia" => match idx.and_then(|i| self.platform.inertia.get_ref().get(i)) {
+                Some(row) => row.span(),
+                None => self.platform.inertia.span(),
+            },
+            "limb.cylinder_mass" => self.limb.cylinder_mass.span(),
+            "limb.cylinder_com" => self.limb.cylinder_com.span(),
+            "limb.cylinder_inertia" => self.limb.cylinder_inertia.span(),
+            "limb.piston_mass" => self.limb.piston_mass.span(),
+            "limb.piston_com" => self.limb.piston_com.span(),
+            "limb.piston_inertia" => self.limb.piston_inertia.span(),
+            "limb.stroke" => self.limb.stroke.as_ref().map_or(0..0, |s| s.span()),
+            "joints.base" => indexed(&self.joints.base),
+            "joints.platform" => indexed(&self.joints.platform),
+            _ => self.name.span(),
+        }
+    }
+
+    fn spec(&self) -> PlatformSpec {
+        let l = &self.limb;
+        PlatformSpec {
+            name: self.name.get_ref().clone(),
+            gravity: *self.gravity.get_ref(),
+            platform_mass: *self.platform.mass.get_ref(),
+            platform_inertia: self.platform.inertia.get_ref().each_ref().map(|r| *r.get_ref()),
+            cylinder_mass: *l.cylinder_mass.get_ref(),
+            cylinder_com: *l.cylinder_com.get_ref(),
+            cylinder_inertia: *l.cylinder_inertia.get_ref(),
+            piston_mass: *l.piston_mass.get_ref(),
+            piston_com: *l.piston_com.get_ref(),
+            piston_inertia: *l.piston_inertia.get_ref(),
+            stroke: l.stroke.as_ref().map(|s| *s.get_ref()),
+            base: self.joints.base.get_ref().iter().map(|j| *j.get_ref()).collect(),
+            platform: self.joints.platform.get_ref().iter().map(|j| *j.get_ref()).collect(),
+        }
+    }
+}
+
+/// Parses and validates a platform from TOML text. `origin` names the source
+/// (a path) in error messages.
+pub fn parse_platform(text: &str, origin: &str) -> Result<Platform, PlatformError> {
+    let raw: RawFile = toml::from_str(text).map_err(|e| {
+        let (line, column) = line_col(text, e.span().map_or(0, |s| s.start));
+        PlatformError::Syntax {
+            origin: origin.to_string(),
+            line,
+            column,
+            message: e.message().trim().to_string(),
+        }
+    })?;
+    if let Some(f) = &raw.format {
+        if *f.get_ref() != FORMAT_VERSION {
+            return Err(PlatformError::UnsupportedFormat {
+                origin: origin.to_string(),
+                line: line_col(text, f.span().start).0,
+                found: *f.get_ref(),
+            });
+        }
+    }
+    Platform::new(&raw.spec()).map_err(|source| PlatformError::Invalid {
+        origin: origin.to_string(),
+        line: line_col(text, raw.span_of(source.key()).start).0,
+        source,
+    })
+}
+
+/// Reads and validates a platform file.
+pub fn load_platform_file(path: &Path) -> Result<Platform, PlatformError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| PlatformError::Read { path: origin.clone(), source })?;
+    parse_platform(&text, &origin)
+}
+
+/// A built-in platform by name.
+pub fn preset(name: &str) -> Option<Platform> {
+    let (_, text) = PRESETS.iter().find(|(n, _)| *n == name)?;
+    // The presets are checked by the tests; a broken one is a build defect.
+    parse_platform(text, name).ok()
+}
+
+/// Resolves a `--platform` argument: a preset name, or a path to a TOML file.
+pub fn load_platform(arg: &str) -> Result<Platform, PlatformError> {
+    if let Some(p) = preset(arg) {
+        return Ok(p);
+    }
+    let path = Path::new(arg);
+    if path.exists() || arg.ends_with(".toml") {
+        return load_platform_file(path);
+    }
+    Err(PlatformError::UnknownPreset {
+        name: arg.to_string(),
+        known: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_and_column_are_one_based() {
+        assert_eq!(line_col("a\nbc\nd", 0), (1, 1));
+        assert_eq!(line_col("a\nbc\nd", 3), (2, 2));
+        assert_eq!(line_col("a\nbc\nd", 5), (3, 1));
+    }
+
+    #[test]
+    fn every_preset_parses() {
+        for (name, text) in PRESETS {
+            parse_platform(text, name).unwrap();
+            assert!(preset(name).is_some());
+        }
+    }
+}

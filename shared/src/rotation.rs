@@ -1,0 +1,111 @@
+//! Roll-pitch-yaw orientation of the moving platform: A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x),
+//! its angular-velocity map (ERRATA.md's corrected (2.29)) and the time derivative
+//! of that map (the corrected (2.30)). Angles in rad, rates in rad/s.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x): platform frame to world frame.
+#[inline]
+pub fn rpy_matrix(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let (sx, cx) = phi.x.sin_cos();
+    let (sy, cy) = phi.y.sin_cos();
+    let (sz, cz) = phi.z.sin_cos();
+    Matrix3::new(
+        cz * cy,
+        -sz * cx + cz * sy * sx,
+        sz * sx + cz * sy * cx,
+        sz * cy,
+        cz * cx + sz * sy * sx,
+        -cz * sx + sz * sy * cx,
+        -sy,
+        cy * sx,
+        cy * cx,
+    )
+}
+
+/// Q(phi) with omega^(P) = Q(phi) phi': the platform-frame angular velocity
+/// from the RPY angle rates. det Q = cos(phi_y): singular at pitch +-90 deg.
+#[inline]
+pub fn rate_matrix(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let (sx, cx) = phi.x.sin_cos();
+    let (sy, cy) = phi.y.sin_cos();
+    Matrix3::new(1.0, 0.0, -sy, 0.0, cx, sx * cy, 0.0, -sx, cx * cy)
+}
+
+/// dQ/dt for the angles `phi` moving at rates `dphi`; alpha^(P) = Q phi'' + Q' phi'.
+#[inline]
+pub fn rate_matrix_dot(phi: &Vector3<f64>, dphi: &Vector3<f64>) -> Matrix3<f64> {
+    let (sx, cx) = phi.x.sin_cos();
+    let (sy, cy) = phi.y.sin_cos();
+    let (dx, dy) = (dphi.x, dphi.y);
+    Matrix3::new(
+        0.0,
+        0.0,
+        -cy * dy,
+        0.0,
+        -sx * dx,
+        cx * cy * dx - sx * sy * dy,
+        0.0,
+        -cx * dx,
+        -sx * cy * dx - cx * sy * dy,
+    )
+}
+
+/// The partial derivatives dA_P/dphi_x, dA_P/dphi_y, dA_P/dphi_z, from the
+/// factors Rz Ry Rx directly (not through Q): the dense formulation's J_s uses
+/// them, so it does not share the substructure route's angular-velocity map.
+pub fn rpy_matrix_partials(phi: &Vector3<f64>) -> [Matrix3<f64>; 3] {
+    let (sx, cx) = phi.x.sin_cos();
+    let (sy, cy) = phi.y.sin_cos();
+    let (sz, cz) = phi.z.sin_cos();
+    let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, cx, -sx, 0.0, sx, cx);
+    let ry = Matrix3::new(cy, 0.0, sy, 0.0, 1.0, 0.0, -sy, 0.0, cy);
+    let rz = Matrix3::new(cz, -sz, 0.0, sz, cz, 0.0, 0.0, 0.0, 1.0);
+    let drx = Matrix3::new(0.0, 0.0, 0.0, 0.0, -sx, -cx, 0.0, cx, -sx);
+    let dry = Matrix3::new(-sy, 0.0, cy, 0.0, 0.0, 0.0, -cy, 0.0, -sy);
+    let drz = Matrix3::new(-sz, -cz, 0.0, cz, -sz, 0.0, 0.0, 0.0, 0.0);
+    [rz * ry * drx, rz * dry * rx, drz * ry * rx]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn skew_part(m: &Matrix3<f64>) -> Vector3<f64> {
+        Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]) * 0.5
+    }
+
+    #[test]
+    fn rpy_matrix_is_the_product_of_the_factors() {
+        let phi = Vector3::new(0.3, -0.7, 1.9);
+        let r = nalgebra::Rotation3::from_euler_angles(phi.x, phi.y, phi.z);
+        assert!((rpy_matrix(&phi) - r.matrix()).abs().max() < 1e-15);
+    }
+
+    #[test]
+    fn rate_matrix_matches_a_transpose_a_dot() {
+        // omega~^(P) = A^T dA/dt, with dA/dt = sum_k dA/dphi_k phi_k'.
+        let phi = Vector3::new(0.4, -0.9, 2.2);
+        let dphi = Vector3::new(-1.3, 0.8, 2.5);
+        let parts = rpy_matrix_partials(&phi);
+        let adot = parts[0] * dphi.x + parts[1] * dphi.y + parts[2] * dphi.z;
+        let w = skew_part(&(rpy_matrix(&phi).transpose() * adot));
+        assert!((w - rate_matrix(&phi) * dphi).abs().max() < 1e-14);
+    }
+
+    #[test]
+    fn partials_and_rate_derivative_match_finite_differences() {
+        let phi = Vector3::new(0.4, -0.9, 2.2);
+        let dphi = Vector3::new(-1.3, 0.8, 2.5);
+        let h = 1e-6;
+        let parts = rpy_matrix_partials(&phi);
+        for (k, part) in parts.iter().enumerate() {
+            let mut e = Vector3::zeros();
+            e[k] = h;
+            let fd = (rpy_matrix(&(phi + e)) - rpy_matrix(&(phi - e))) / (2.0 * h);
+            assert!((fd - part).abs().max() < 1e-9);
+        }
+        let fd = (rate_matrix(&(phi + dphi * h)) - rate_matrix(&(phi - dphi * h))) / (2.0 * h);
+        assert!((fd - rate_matrix_dot(&phi, &dphi)).abs().max() < 1e-9);
+    }
+}

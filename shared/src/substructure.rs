@@ -1,0 +1,113 @@
+//! Inverse dynamics by substructures (the fast path).
+//!
+//! Limb i, q = [theta, phi, d], Lagrange's equations (2.26):
+//!   M q'' + C q' + g = f^np = [-d e_theta.F_i, -d s(theta) e_phi.F_i, tau_i - u_i.F_i]
+//! where F_i is the force of limb i on the platform (the limb feels -F_i).
+//! 1. The theta and phi equations give the two components of F_i across the limb.
+//! 2. The platform's Newton-Euler equations
+//!      m_P a_P = sum F_i - m_P g e_z,
+//!      A_P (I_P alpha^(P) + omega^(P) x I_P omega^(P)) = sum r_i x F_i
+//!    with F_i = F_t,i + f_i u_i are six linear equations in the axial f_i.
+//! 3. Each limb's d equation gives tau_i = (M q'' + C q' + g)_d + f_i.
+
+use nalgebra::{Matrix6, Vector3};
+
+use crate::kinematics::inverse_kinematics;
+use crate::platform::Platform;
+use crate::status::{SolveError, MAX_CONDITION};
+use crate::trajectory::Sample;
+use crate::workspace::{LimbWorkspace, Solution, Workspace};
+
+/// 1-norm of a 6x6 matrix: the largest column sum of absolute values.
+#[inline]
+pub(crate) fn norm1<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> f64 {
+    m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max)
+}
+
+/// The limb's M^(i) diagonal, C^(i) q', g^(i) and their sum with M q''
+/// ((2.16), (2.19), (2.21)), and from the theta and phi rows the transverse
+/// part of F_i.
+pub fn limb_dynamics(model: &Platform, limb: &mut LimbWorkspace) {
+    let p = model.limb();
+    let (m1, e1, m2, e2) = (p.cylinder_mass, p.cylinder_com, p.piston_mass, p.piston_com);
+    let (ix, iy, iz) = (
+        p.cylinder_inertia.x + p.piston_inertia.x,
+        p.cylinder_inertia.y + p.piston_inertia.y,
+        p.cylinder_inertia.z + p.piston_inertia.z,
+    );
+    let g = model.gravity();
+    let (st, ct) = (limb.sin_theta, limb.cos_theta);
+    let d = limb.q.z;
+    let (td, pd, dd) = (limb.q_dot.x, limb.q_dot.y, limb.q_dot.z);
+    let de = d - e2;
+    let first = m1 * e1 * e1 + m2 * de * de;
+    let kx = ix + first;
+    let ky = iy + first;
+    let kxz = kx - iz;
+    let s2 = st * st;
+    limb.mass = Vector3::new(ky, kx * s2 + iz * ct * ct, m2);
+    limb.coriolis = Vector3::new(
+        2.0 * m2 * de * dd * td - kxz * st * ct * pd * pd,
+        (2.0 * m2 * de * dd * s2 + 2.0 * kxz * st * ct * td) * pd,
+        -m2 * de * (td * td + s2 * pd * pd),
+    );
+    limb.gravity = Vector3::new(-(m1 * e1 + m2 * de) * g * st, 0.0, m2 * g * ct);
+    limb.generalized = limb.mass.component_mul(&limb.q_ddot) + limb.coriolis + limb.gravity;
+    let f_theta = -limb.generalized.x / d;
+    let f_phi = -limb.generalized.y / (d * st);
+    limb.f_transverse = limb.e_theta * f_theta + limb.e_phi * f_phi;
+}
+
+/// Solves the inverse dynamics of sample `s` by substructures, writing every
+/// intermediate and the [`crate::workspace::Solution`] into `ws`.
+/// Allocation-free.
+pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
+    inverse_kinematics(model, ws, s)?;
+    let m = model.mass();
+    let inv_radius = 1.0 / ws.radius;
+    let a = Vector3::new(s.xdd[0], s.xdd[1], s.xdd[2]);
+    let mut force = m * (a + Vector3::new(0.0, 0.0, model.gravity()));
+    let inertia = model.inertia();
+    let (w, al) = (ws.motion.omega, ws.motion.alpha);
+    let mut moment = ws.motion.rotation * (inertia * al + w.cross(&(inertia * w)));
+    for (i, limb) in ws.limbs.iter_mut().enumerate() {
+        limb_dynamics(model, limb);
+        force -= limb.f_transverse;
+        moment -= limb.r.cross(&limb.f_transverse);
+        let arm = limb.r.cross(&limb.u) * inv_radius;
+        ws.system.fixed_view_mut::<3, 1>(0, i).copy_from(&limb.u);
+        ws.system.fixed_view_mut::<3, 1>(3, i).copy_from(&arm);
+    }
+    ws.rhs.fixed_rows_mut::<3>(0).copy_from(&force);
+    ws.rhs.fixed_rows_mut::<3>(3).copy_from(&(moment * inv_radius));
+
+    let lu = ws.system.lu();
+    let inverse: Matrix6<f64> = match lu.try_inverse() {
+        Some(inv) => inv,
+        None => return Err(SolveError::SingularPose { condition: f64::INFINITY }),
+    };
+    let condition = norm1(&ws.system) * norm1(&inverse);
+    if !(condition <= MAX_CONDITION) {
+        return Err(SolveError::SingularPose { condition });
+    }
+    let axial = match lu.solve(&ws.rhs) {
+        Some(x) => x,
+        None => return Err(SolveError::SingularPose { condition: f64::INFINITY }),
+    };
+
+    let mut sol = Solution { condition, ..Solution::default() };
+    for (i, limb) in ws.limbs.iter_mut().enumerate() {
+        limb.f_axial = axial[i];
+        let f = limb.f_transverse + limb.u * axial[i];
+        sol.lambda[3 * i..3 * i + 3].copy_from_slice(f.as_slice());
+        sol.tau[i] = limb.generalized.z + axial[i];
+        sol.d[i] = limb.q.z;
+        sol.d_dot[i] = limb.q_dot.z;
+    }
+    if sol.tau.iter().chain(sol.lambda.iter()).all(|v| v.is_finite()) {
+        ws.solution = sol;
+        Ok(())
+    } else {
+        Err(SolveError::NonFiniteResult)
+    }
+}

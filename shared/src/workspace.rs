@@ -1,0 +1,129 @@
+//! The preallocated workspace (Pinocchio's "Data"): everything a solve
+//! writes, built once from a [`Platform`] and reused for every sample. Nothing
+//! here allocates after [`Workspace::new`].
+
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+use crate::platform::{Platform, LIMBS};
+
+/// The answer for one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Solution {
+    /// Actuator forces tau_1..tau_6 (N, positive extends the limb).
+    pub tau: [f64; LIMBS],
+    /// lambda = [X_B1, Y_B1, Z_B1, ..., Z_B6]: the force of limb i ON the
+    /// platform at B_i (N, world frame).
+    pub lambda: [f64; 3 * LIMBS],
+    /// Limb lengths d_i (m).
+    pub d: [f64; LIMBS],
+    /// Limb extension rates d_i' (m/s).
+    pub d_dot: [f64; LIMBS],
+    /// 1-norm condition number of the platform system that was solved
+    /// (see [`crate::status::MAX_CONDITION`]).
+    pub condition: f64,
+}
+
+impl Default for Solution {
+    fn default() -> Self {
+        Self { tau: [0.0; LIMBS], lambda: [0.0; 3 * LIMBS], d: [0.0; LIMBS], d_dot: [0.0; LIMBS], condition: f64::NAN }
+    }
+}
+
+impl Solution {
+    /// The constraint force F_i of limb `i` (0-based) on the platform (N, world frame).
+    pub fn force(&self, i: usize) -> Vector3<f64> {
+        Vector3::new(self.lambda[3 * i], self.lambda[3 * i + 1], self.lambda[3 * i + 2])
+    }
+}
+
+/// The motion of the moving platform at the sample (from Step 1).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlatformMotion {
+    /// A_P: platform frame to world frame.
+    pub rotation: Matrix3<f64>,
+    /// Q(phi): omega^(P) = Q phi'.
+    pub rate_matrix: Matrix3<f64>,
+    /// dQ/dt.
+    pub rate_matrix_dot: Matrix3<f64>,
+    /// Angular velocity omega^(P), platform frame (rad/s).
+    pub omega: Vector3<f64>,
+    /// Angular acceleration alpha^(P), platform frame (rad/s^2).
+    pub alpha: Vector3<f64>,
+}
+
+/// Limb i's kinematics (Step 1) and substructure terms. World frame unless noted.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LimbWorkspace {
+    /// r_i = A_P b_i: platform joint relative to P (m).
+    pub r: Vector3<f64>,
+    /// Velocity of B_i (m/s).
+    pub b_dot: Vector3<f64>,
+    /// Acceleration of B_i (m/s^2).
+    pub b_ddot: Vector3<f64>,
+    /// Limb axis u_i = A_i e_z (the limb frame's z axis), from A_i to B_i.
+    pub u: Vector3<f64>,
+    /// The limb frame's x axis, e_theta = du/dtheta.
+    pub e_theta: Vector3<f64>,
+    /// The limb frame's y axis, e_phi = du/dphi / sin(theta).
+    pub e_phi: Vector3<f64>,
+    /// sin(theta_i), > 0.
+    pub sin_theta: f64,
+    /// cos(theta_i).
+    pub cos_theta: f64,
+    /// q^(i) = [theta_i (rad), phi_i (rad, in (-pi, pi]), d_i (m)].
+    pub q: Vector3<f64>,
+    /// q^(i)'.
+    pub q_dot: Vector3<f64>,
+    /// q^(i)''.
+    pub q_ddot: Vector3<f64>,
+    /// The diagonal of M^(i) (2.16): [kg m^2, kg m^2, kg].
+    pub mass: Vector3<f64>,
+    /// C^(i) q' (2.18)-(2.19): [N m, N m, N].
+    pub coriolis: Vector3<f64>,
+    /// g^(i) (2.21): [N m, N m, N].
+    pub gravity: Vector3<f64>,
+    /// M q'' + C q' + g: the left side of (2.26) [N m, N m, N].
+    pub generalized: Vector3<f64>,
+    /// The part of F_i across the limb (N): from the theta and phi equations.
+    pub f_transverse: Vector3<f64>,
+    /// The axial component u_i . F_i (N): from the platform's 6x6 system.
+    pub f_axial: f64,
+}
+
+/// Everything a solve writes: six limb workspaces, the platform's 6x6 system
+/// and the solution.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    /// The platform's motion.
+    pub motion: PlatformMotion,
+    /// Per-limb substructure workspaces.
+    pub limbs: [LimbWorkspace; LIMBS],
+    /// The platform's Newton-Euler system H f = rhs in the six axial forces:
+    /// column i is [u_i; (r_i x u_i) / radius].
+    pub system: Matrix6<f64>,
+    /// Its right-hand side [N; N].
+    pub rhs: Vector6<f64>,
+    /// The solution of the last successful solve.
+    pub solution: Solution,
+    pub(crate) radius: f64,
+}
+
+impl Workspace {
+    /// A workspace for `model`. The only allocation-free-after-this promise
+    /// sgp makes: every solve writes into it and allocates nothing.
+    pub fn new(model: &Platform) -> Self {
+        Self {
+            motion: PlatformMotion::default(),
+            limbs: [LimbWorkspace::default(); LIMBS],
+            system: Matrix6::zeros(),
+            rhs: Vector6::zeros(),
+            solution: Solution::default(),
+            radius: if model.radius() > 0.0 { model.radius() } else { 1.0 },
+        }
+    }
+
+    /// The answer of the last successful solve.
+    pub fn solution(&self) -> &Solution {
+        &self.solution
+    }
+}

@@ -1,0 +1,61 @@
+//! Helpers shared by the integration tests: the reference data copied into
+//! `tests/data/` (from `../shared/reference/`, see `tests/data/README.md`).
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use sgp_shared::platform_file::load_platform_file;
+use sgp_shared::trajectory::load_trajectory;
+use sgp_shared::{Platform, Sample};
+
+/// The reference cases: (name, platform file).
+pub const CASES: [(&str, &str); 9] = [
+    ("case1", "tsai2000"),
+    ("case2", "tsai2000"),
+    ("case3", "tsai2000"),
+    ("case4", "tsai2000"),
+    ("case5", "tsai2000"),
+    ("case6", "tsai2000"),
+    ("case7", "tsai2000"),
+    ("p1", "desk6"),
+    ("static", "tsai2000"),
+];
+
+pub fn data_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/data")
+}
+
+pub fn platform(name: &str) -> Platform {
+    load_platform_file(&data_dir().join(format!("{name}.toml"))).unwrap()
+}
+
+pub fn trajectory(case: &str) -> Vec<Sample> {
+    load_trajectory(&data_dir().join(format!("{case}.csv"))).unwrap()
+}
+
+/// A numeric CSV with a header: (header, rows).
+pub fn table(file: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut rdr = csv::Reader::from_path(data_dir().join(file)).unwrap();
+    let header = rdr.headers().unwrap().iter().map(str::to_string).collect();
+    let rows = rdr
+        .records()
+        .map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+/// Per column: max |a - b| / max |b| (max |b| floored at `floor`). Returns the
+/// worst column's (name, relative error).
+pub fn worst_column(header: &[String], got: &[Vec<f64>], want: &[Vec<f64>], floor: f64) -> (String, f64) {
+    assert_eq!(got.len(), want.len());
+    let mut worst = (String::new(), 0.0f64);
+    for c in 0..header.len() {
+        let scale = want.iter().map(|r| r[c].abs()).fold(floor, f64::max);
+        let err = got.iter().zip(want).map(|(g, w)| (g[c] - w[c]).abs()).fold(0.0, f64::max);
+        let rel = err / scale;
+        if rel > worst.1 || worst.0.is_empty() {
+            worst = (header[c].clone(), rel);
+        }
+    }
+    worst
+}
