@@ -59,3 +59,38 @@ pub fn worst_column(header: &[String], got: &[Vec<f64>], want: &[Vec<f64>], floo
     }
     worst
 }
+
+/// Weights of the 8th-order central difference for the first derivative at
+/// offsets -4h..4h.
+pub const FD8: [f64; 9] = [
+    1.0 / 280.0,
+    -4.0 / 105.0,
+    1.0 / 5.0,
+    -4.0 / 5.0,
+    0.0,
+    4.0 / 5.0,
+    -1.0 / 5.0,
+    4.0 / 105.0,
+    -1.0 / 280.0,
+];
+
+/// d/dt f at t by the 8th-order central difference with step h.
+pub fn derivative(f: impl Fn(f64) -> f64, t: f64, h: f64) -> f64 {
+    FD8.iter().enumerate().map(|(k, w)| w * f(t + (k as f64 - 4.0) * h)).sum::<f64>() / h
+}
+
+/// The home pose (the middle of the motions tested) of a reference platform.
+pub fn home(plat: &str) -> [f64; 6] {
+    match plat {
+        "tsai2000" => [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0],
+        _ => [0.0, 0.0, 0.2, 0.0, 0.0, 0.0],
+    }
+}
+
+/// Half-widths of the box of poses tested around `home`: 3 positions (m), 3 angles (rad).
+pub fn reach(plat: &str) -> [f64; 6] {
+    match plat {
+        "tsai2000" => [0.25, 0.25, 0.25, 0.3, 0.3, 0.4],
+        _ => [0.02, 0.02, 0.02, 0.12, 0.12, 0.2],
+    }
+}
