@@ -6,7 +6,7 @@
 use std::io::{self, Write};
 
 use crate::platform::LIMBS;
-use crate::status::{SolveError, Status};
+use crate::status::Status;
 use crate::workspace::Solution;
 
 /// The output header fields, in order.
@@ -28,7 +28,7 @@ pub fn write_solution_header<W: Write>(w: &mut W) -> io::Result<()> {
 }
 
 /// Writes one row: the sample time and either the solution or the failure.
-pub fn write_solution_row<W: Write>(w: &mut W, t: f64, result: Result<&Solution, &SolveError>) -> io::Result<()> {
+pub fn write_solution_row<W: Write>(w: &mut W, t: f64, result: Result<&Solution, Status>) -> io::Result<()> {
     write!(w, "{t:?}")?;
     match result {
         Ok(sol) => {
@@ -37,11 +37,11 @@ pub fn write_solution_row<W: Write>(w: &mut W, t: f64, result: Result<&Solution,
             }
             writeln!(w, ",{}", Status::Ok.name())
         }
-        Err(e) => {
+        Err(status) => {
             for _ in 0..4 * LIMBS {
                 w.write_all(b",")?;
             }
-            writeln!(w, ",{}", e.status().name())
+            writeln!(w, ",{}", status.name())
         }
     }
 }
@@ -63,7 +63,7 @@ mod tests {
     #[test]
     fn failed_rows_have_empty_numbers() {
         let mut buf = Vec::new();
-        write_solution_row(&mut buf, 0.5, Err(&SolveError::NonFiniteResult)).unwrap();
+        write_solution_row(&mut buf, 0.5, Err(Status::NonFiniteResult)).unwrap();
         let line = String::from_utf8(buf).unwrap();
         assert_eq!(line.trim_end().split(',').count(), 26);
         assert!(line.starts_with("0.5,,"));

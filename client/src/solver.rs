@@ -1,0 +1,72 @@
+//! What `sgp solve` runs each sample through: the local solvers, or (see
+//! [`crate::client`]) the daemon. One trait, so that the output path is the
+//! same whichever answers.
+
+use sgp_shared::dense::{self, DenseWorkspace};
+use sgp_shared::{substructure, Platform, Sample, Solution, SolveError, Solver, Status, Workspace};
+
+/// Why one sample has no solution.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Failure {
+    /// The local solver refused it, with the detail.
+    #[error("{0}")]
+    Local(SolveError),
+    /// The daemon answered with this status.
+    #[error("{0}")]
+    Remote(Status),
+}
+
+impl Failure {
+    /// The status code of this failure.
+    pub fn status(&self) -> Status {
+        match self {
+            Failure::Local(e) => e.status(),
+            Failure::Remote(s) => *s,
+        }
+    }
+}
+
+/// Anything that turns a sample into a solution.
+pub trait SampleSolver {
+    /// Solves one sample. `Err(Failure)` is a per-sample status; a fatal
+    /// problem (the daemon vanished) is reported through `Err(Fatal)` of
+    /// [`SampleSolver::try_solve`].
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal>;
+}
+
+/// A problem that ends the whole run (not one sample's status).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Fatal(pub String);
+
+/// The solvers of `sgp-shared`, in this process.
+#[derive(Debug)]
+pub struct LocalSolver {
+    model: Platform,
+    solver: Solver,
+    ws: Workspace,
+    dense: Option<Box<DenseWorkspace>>,
+}
+
+impl LocalSolver {
+    /// A solver for `model` by route `solver`, with its workspace built.
+    pub fn new(model: Platform, solver: Solver) -> Self {
+        let ws = Workspace::new(&model);
+        let dense = (solver == Solver::Dense).then(|| Box::new(DenseWorkspace::new(&model)));
+        Self { model, solver, ws, dense }
+    }
+
+    /// Solves one sample.
+    pub fn solve(&mut self, s: &Sample) -> Result<Solution, SolveError> {
+        match (self.solver, self.dense.as_deref_mut()) {
+            (Solver::Dense, Some(dws)) => dense::solve(&self.model, dws, s).map(|()| *dws.solution()),
+            _ => substructure::solve(&self.model, &mut self.ws, s).map(|()| *self.ws.solution()),
+        }
+    }
+}
+
+impl SampleSolver for LocalSolver {
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
+        Ok(self.solve(s).map_err(Failure::Local))
+    }
+}
