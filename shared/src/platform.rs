@@ -120,9 +120,9 @@ pub enum InvalidPlatform {
         value: f64,
     },
     /// Two joints of one list coincide.
-    #[error("`{key}`: joints {first} and {second} coincide (closer than {MIN_JOINT_SEPARATION} m)")]
+    #[error("`{key}`: joints {first} and {second} (1-based) coincide (closer than {MIN_JOINT_SEPARATION:e} m)")]
     CoincidentJoints {
-        /// `joints.base` or `joints.platform`.
+        /// The second joint of the pair, e.g. `joints.platform[1]` (0-based index).
         key: String,
         /// 1-based index of the first joint.
         first: usize,
@@ -253,7 +253,7 @@ fn check_joints(key: &str, joints: &[[f64; 3]]) -> Result<[Vector3<f64>; LIMBS],
         for j in i + 1..LIMBS {
             if (out[i] - out[j]).norm() < MIN_JOINT_SEPARATION {
                 return Err(InvalidPlatform::CoincidentJoints {
-                    key: key.to_string(),
+                    key: format!("{key}[{j}]"),
                     first: i + 1,
                     second: j + 1,
                 });
