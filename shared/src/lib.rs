@@ -9,6 +9,8 @@
 //! - [`trajectory`]: samples, the paper's seven cases, trajectory CSV.
 //! - [`output`]: the solve output CSV.
 //! - [`status`]: why a sample has no answer.
+//! - [`wire`]: the zero-copy request and response of the daemon's protocol.
+//! - [`service`]: the iceoryx2 services and their settings.
 //!
 //! Algorithms are functions of (model, workspace, input) that write into the
 //! workspace and allocate nothing (Pinocchio's Model/Data split).
@@ -20,9 +22,11 @@ pub mod output;
 pub mod platform;
 pub mod platform_file;
 pub mod rotation;
+pub mod service;
 pub mod status;
 pub mod substructure;
 pub mod trajectory;
+pub mod wire;
 pub mod workspace;
 
 pub use platform::{Platform, PlatformSpec, LIMBS};

@@ -43,11 +43,14 @@ pub enum Status {
     PitchSingular = 6,
     /// The inputs were finite but so large that a result overflowed.
     NonFiniteResult = 7,
+    /// Wire protocol only: the request sets flag bits or reserved fields
+    /// this protocol version does not define. Nothing was solved.
+    BadRequest = 8,
 }
 
 impl Status {
     /// Every status, in code order.
-    pub const ALL: [Status; 8] = [
+    pub const ALL: [Status; 9] = [
         Status::Ok,
         Status::NonFiniteInput,
         Status::LimbTooShort,
@@ -56,6 +59,7 @@ impl Status {
         Status::SingularPose,
         Status::PitchSingular,
         Status::NonFiniteResult,
+        Status::BadRequest,
     ];
 
     /// The wire code.
@@ -79,6 +83,7 @@ impl Status {
             Status::SingularPose => "singular_pose",
             Status::PitchSingular => "pitch_singular",
             Status::NonFiniteResult => "non_finite_result",
+            Status::BadRequest => "bad_request",
         }
     }
 
