@@ -10,6 +10,7 @@
 //! - [`output`]: the solve output CSV.
 //! - [`status`]: why a sample has no answer.
 //! - [`wire`]: the zero-copy request and response of the daemon's protocol.
+//! - [`latency`]: latency histograms, percentile summaries, `.hgrm` files.
 //! - [`service`]: the iceoryx2 services and their settings.
 //!
 //! Algorithms are functions of (model, workspace, input) that write into the
@@ -18,6 +19,7 @@
 pub mod dense;
 pub mod energy;
 pub mod kinematics;
+pub mod latency;
 pub mod output;
 pub mod platform;
 pub mod platform_file;
