@@ -12,7 +12,9 @@ use sgp_shared::{Case, Platform, Sample, Solver};
 
 use crate::exit::{CliError, INFEASIBLE, OK};
 use crate::plot::{write_plot, PlotData};
-use crate::solver::{LocalSolver, SampleSolver};
+use crate::client::{Client, ClientOptions};
+use crate::solver::{LocalSolver, RemoteSolver, SampleSolver};
+use sgp_shared::service::WaitMode;
 use crate::summary::Summary;
 
 /// The inverse-dynamics route.
@@ -50,6 +52,16 @@ pub struct SolveArgs {
     /// Write a plot of tau_i and |F_i| against time (.svg or .png).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
+    /// Solve through a running sgpd instead of in this process (the output is
+    /// the same, bit for bit; the daemon must serve the same --platform).
+    #[arg(long)]
+    pub remote: bool,
+    /// The daemon's service name (with --remote).
+    #[arg(long, default_value = sgp_shared::wire::DEFAULT_SERVICE, requires = "remote")]
+    pub service: String,
+    /// How long to wait for each answer, in milliseconds (with --remote).
+    #[arg(long, default_value_t = 1000, requires = "remote")]
+    pub timeout_ms: u64,
 }
 
 /// Where the samples come from.
@@ -74,6 +86,8 @@ pub struct SolveConfig {
     pub out: Option<PathBuf>,
     /// Plot file.
     pub plot: Option<PathBuf>,
+    /// Solve through the daemon on this service, with this answer timeout.
+    pub remote: Option<(String, std::time::Duration)>,
 }
 
 impl SolveConfig {
@@ -109,6 +123,7 @@ impl SolveConfig {
             },
             out: (a.out != "-").then(|| PathBuf::from(&a.out)),
             plot: a.plot.clone(),
+            remote: a.remote.then(|| (a.service.clone(), std::time::Duration::from_millis(a.timeout_ms))),
         })
     }
 
@@ -169,8 +184,14 @@ pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u
     Ok(if summary.failed() > 0 { INFEASIBLE } else { OK })
 }
 
-/// `sgp solve` with the local solver.
+/// `sgp solve`: with the local solver, or through the daemon.
 pub fn run(config: &SolveConfig) -> Result<u8, CliError> {
-    let mut solver = LocalSolver::new(config.platform.clone(), config.solver);
-    run_with(config, &mut solver)
+    match &config.remote {
+        None => run_with(config, &mut LocalSolver::new(config.platform.clone(), config.solver)),
+        Some((service, timeout)) => {
+            let options = ClientOptions { wait: WaitMode::Spin, ..ClientOptions::default() };
+            let client = Client::connect(service, options).map_err(CliError::runtime)?;
+            run_with(config, &mut RemoteSolver::new(client, *timeout, Some(config.platform.clone())))
+        }
+    }
 }

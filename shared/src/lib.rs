@@ -8,6 +8,7 @@
 //! - [`energy`]: kinetic and potential energy, for the energy balance.
 //! - [`trajectory`]: samples, the paper's seven cases, trajectory CSV.
 //! - [`output`]: the solve output CSV.
+//! - [`alloc_count`]: a counting allocator for the no-allocation proofs.
 //! - [`status`]: why a sample has no answer.
 //! - [`wire`]: the zero-copy request and response of the daemon's protocol.
 //! - [`latency`]: latency histograms, percentile summaries, `.hgrm` files.
@@ -16,6 +17,7 @@
 //! Algorithms are functions of (model, workspace, input) that write into the
 //! workspace and allocate nothing (Pinocchio's Model/Data split).
 
+pub mod alloc_count;
 pub mod dense;
 pub mod energy;
 pub mod kinematics;

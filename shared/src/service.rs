@@ -162,3 +162,43 @@ pub fn open_events(node: &IpcNode, name: &str) -> Result<Events, ServiceError> {
         .open()
         .map_err(|source| ServiceError::OpenEvents { name: name.to_string(), source })
 }
+
+/// How a process waits for the other side (the daemon for requests, a
+/// client for its response).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum WaitMode {
+    /// Busy-poll: the lowest latency, a core at 100 %.
+    Spin,
+    /// Busy-poll for a while (`--spin-us`), then block on the event.
+    #[default]
+    Hybrid,
+    /// Block on the event at once (wake-ups cost tens of microseconds on a VM).
+    Event,
+}
+
+impl WaitMode {
+    /// All modes, in order.
+    pub const ALL: [WaitMode; 3] = [WaitMode::Spin, WaitMode::Hybrid, WaitMode::Event];
+
+    /// `spin`, `hybrid` or `event`.
+    pub fn name(self) -> &'static str {
+        match self {
+            WaitMode::Spin => "spin",
+            WaitMode::Hybrid => "hybrid",
+            WaitMode::Event => "event",
+        }
+    }
+}
+
+impl std::fmt::Display for WaitMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for WaitMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| format!("`{s}` is not one of spin, hybrid, event"))
+    }
+}

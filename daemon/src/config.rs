@@ -1,0 +1,122 @@
+//! `sgpd`'s command line and its validated configuration.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Parser;
+pub use sgp_shared::service::WaitMode;
+use sgp_shared::platform_file::{load_platform, PlatformError};
+use sgp_shared::wire::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE};
+use sgp_shared::Platform;
+
+/// sgpd: answers inverse-dynamics requests of Stewart-Gough platforms over
+/// iceoryx2 shared memory.
+#[derive(Debug, Clone, Parser)]
+#[command(name = "sgpd", version, about)]
+pub struct Args {
+    /// Built-in platform name (tsai2000) or a platform TOML file.
+    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
+    pub platform: String,
+    /// The iceoryx2 service name.
+    #[arg(long, default_value = DEFAULT_SERVICE)]
+    pub service: String,
+    /// Wait strategy: spin (busy-poll, a core at 100 %), hybrid (spin for
+    /// --spin-us after the last request, then block on the request-ready
+    /// event), event (block whenever idle).
+    #[arg(long, default_value = "hybrid", value_parser = ["spin", "hybrid", "event"])]
+    pub wait: String,
+    /// Hybrid mode: spin this long after the last request before blocking (us).
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(0..=10_000_000))]
+    pub spin_us: u64,
+    /// Pin the request thread to this CPU (best effort).
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Run the request thread SCHED_FIFO at this priority, 1..99 (best effort).
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub rt_priority: Option<i32>,
+    /// Lock all memory (mlockall; best effort).
+    #[arg(long)]
+    pub mlock: bool,
+    /// Most clients served at once; bounds the shared-memory footprint.
+    #[arg(long, default_value_t = DEFAULT_MAX_CLIENTS, value_parser = parse_max_clients)]
+    pub max_clients: usize,
+    /// Log the summary every SECS seconds (0: never).
+    #[arg(long, default_value_t = 0.0, value_name = "SECS")]
+    pub stats_every: f64,
+    /// Write the service-time histogram (.hgrm, microseconds) here at shutdown.
+    #[arg(long, value_name = "FILE")]
+    pub hgrm_out: Option<PathBuf>,
+}
+
+fn parse_max_clients(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=256).contains(&n) => Ok(n),
+        _ => Err(format!("`{s}` is not a number of clients in 1..=256")),
+    }
+}
+
+/// Why the arguments do not make a configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The platform could not be loaded.
+    #[error(transparent)]
+    Platform(#[from] PlatformError),
+    /// `--stats-every` is negative or not a number.
+    #[error("--stats-every must be >= 0 seconds, found {0}")]
+    StatsEvery(f64),
+    /// `--wait` is not a wait mode.
+    #[error("--wait: {0}")]
+    Wait(String),
+    /// The service name is empty.
+    #[error("--service must not be empty")]
+    Service,
+}
+
+/// A validated daemon configuration.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// The model served.
+    pub platform: Platform,
+    /// The iceoryx2 service name.
+    pub service: String,
+    /// Wait strategy.
+    pub wait: WaitMode,
+    /// Hybrid spin window.
+    pub spin: Duration,
+    /// CPU to pin the request thread to.
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority of the request thread.
+    pub rt_priority: Option<i32>,
+    /// mlockall.
+    pub mlock: bool,
+    /// Client bound.
+    pub max_clients: usize,
+    /// Periodic summary interval.
+    pub stats_every: Option<Duration>,
+    /// Histogram file.
+    pub hgrm_out: Option<PathBuf>,
+}
+
+impl Config {
+    /// Validates the arguments and loads the platform.
+    pub fn from_args(a: &Args) -> Result<Self, ConfigError> {
+        if !(a.stats_every >= 0.0 && a.stats_every.is_finite()) {
+            return Err(ConfigError::StatsEvery(a.stats_every));
+        }
+        if a.service.is_empty() {
+            return Err(ConfigError::Service);
+        }
+        Ok(Self {
+            platform: load_platform(&a.platform)?,
+            service: a.service.clone(),
+            wait: a.wait.parse().map_err(ConfigError::Wait)?,
+            spin: Duration::from_micros(a.spin_us),
+            cpu: a.cpu,
+            rt_priority: a.rt_priority,
+            mlock: a.mlock,
+            max_clients: a.max_clients,
+            stats_every: (a.stats_every > 0.0).then(|| Duration::from_secs_f64(a.stats_every)),
+            hgrm_out: a.hgrm_out.clone(),
+        })
+    }
+}

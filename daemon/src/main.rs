@@ -1,0 +1,41 @@
+//! `sgpd`: parses the arguments into a validated configuration and runs the daemon.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+use sgp_shared::alloc_count::CountingAllocator;
+use sgpd::{Args, Config};
+
+/// Counts heap allocations per thread, so the daemon's summary can show that
+/// its request loop makes none of its own.
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .init();
+    // iceoryx2 filters its own messages before `tracing` sees them.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Warn);
+    let config = match Config::from_args(&args) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("sgpd: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match sgpd::run(&config) {
+        Ok(summary) => {
+            eprint!("{summary}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("sgpd: error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,241 @@
+//! What the daemon counts, and the housekeeping thread that turns it into
+//! summaries without touching the request path.
+//!
+//! The request thread only bumps relaxed atomic counters and pushes each
+//! service time into a preallocated wait-free ring ([`rtrb`]). The
+//! housekeeping thread drains the ring into the HdrHistogram, logs the
+//! summary every `--stats-every`, and cleans up the resources of dead client
+//! processes (iceoryx2's cleanup allocates thousands of objects: never on the
+//! request thread).
+
+use std::fmt;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use hdrhistogram::Histogram;
+use sgp_shared::alloc_count::AllocCounts;
+use sgp_shared::latency::{new_histogram, record, Percentiles};
+use sgp_shared::Status;
+
+/// Number of status codes.
+pub const STATUSES: usize = Status::ALL.len();
+/// Service times the ring holds between two drains (10 ms apart).
+pub const RING_CAPACITY: usize = 1 << 16;
+/// How often the housekeeping thread drains the ring.
+pub const DRAIN_EVERY: Duration = Duration::from_millis(10);
+/// How often it cleans up after dead client processes.
+pub const CLEANUP_EVERY: Duration = Duration::from_secs(1);
+
+/// Counters shared between the request thread (writer) and the
+/// housekeeping thread (reader). Relaxed atomics: no locks.
+#[derive(Debug, Default)]
+pub struct Counters {
+    /// Requests answered, by status code.
+    pub by_status: [AtomicU64; STATUSES],
+    /// Service times that found the ring full (not in the histogram; counted).
+    pub dropped_times: AtomicU64,
+    /// Requests taken but not answered because iceoryx2 refused the response
+    /// loan or send (the client vanished mid-request).
+    pub unanswered: AtomicU64,
+    /// iceoryx2 receive errors (for instance a client connection that failed).
+    pub receive_errors: AtomicU64,
+    /// Wake-ups sent to clients that failed (the listener is gone).
+    pub notify_failures: AtomicU64,
+}
+
+impl Counters {
+    /// Requests answered.
+    pub fn answered(&self) -> u64 {
+        self.by_status.iter().map(|c| c.load(Ordering::Relaxed)).sum()
+    }
+
+    fn snapshot(&self) -> [u64; STATUSES] {
+        std::array::from_fn(|i| self.by_status[i].load(Ordering::Relaxed))
+    }
+}
+
+/// The request thread's side: counters and the ring's producer.
+#[derive(Debug)]
+pub struct Recorder {
+    counters: Arc<Counters>,
+    ring: rtrb::Producer<u64>,
+}
+
+impl Recorder {
+    /// Records one answered request. Wait-free, allocation-free.
+    #[inline]
+    pub fn answered(&mut self, status: u32, service_ns: u64) {
+        if let Some(c) = self.counters.by_status.get(status as usize) {
+            c.fetch_add(1, Ordering::Relaxed);
+        }
+        if self.ring.push(service_ns).is_err() {
+            self.counters.dropped_times.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// The shared counters.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+}
+
+/// The daemon's summary: counts, service-time percentiles, allocations.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// The service name.
+    pub service: String,
+    /// Requests answered, by status code.
+    pub by_status: [u64; STATUSES],
+    /// Service-time percentiles (ns).
+    pub service_time: Percentiles,
+    /// Service times not recorded (ring full).
+    pub dropped_times: u64,
+    /// Requests taken but not answered (client gone mid-request).
+    pub unanswered: u64,
+    /// iceoryx2 receive errors.
+    pub receive_errors: u64,
+    /// Failed wake-ups.
+    pub notify_failures: u64,
+    /// Heap allocations on the request thread during the request loop
+    /// (sgp's own apart from iceoryx2's); None while the loop runs.
+    pub allocations: Option<AllocCounts>,
+    /// Wall time the loop ran.
+    pub uptime: Duration,
+}
+
+impl Summary {
+    fn new(service: &str, counters: &Counters, hist: &Histogram<u64>, uptime: Duration) -> Self {
+        Self {
+            service: service.to_string(),
+            by_status: counters.snapshot(),
+            service_time: Percentiles::of(hist),
+            dropped_times: counters.dropped_times.load(Ordering::Relaxed),
+            unanswered: counters.unanswered.load(Ordering::Relaxed),
+            receive_errors: counters.receive_errors.load(Ordering::Relaxed),
+            notify_failures: counters.notify_failures.load(Ordering::Relaxed),
+            allocations: None,
+            uptime,
+        }
+    }
+
+    /// Requests answered.
+    pub fn requests(&self) -> u64 {
+        self.by_status.iter().sum()
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let total = self.requests();
+        let ok = self.by_status[0];
+        write!(f, "{}: {total} requests in {:.1} s ({ok} ok, {} failed", self.service, self.uptime.as_secs_f64(), total - ok)?;
+        for (code, n) in self.by_status.iter().enumerate().skip(1).filter(|(_, n)| **n > 0) {
+            let name = Status::from_code(code as u32).map_or("unknown", |s| s.name());
+            write!(f, "; {name} {n}")?;
+        }
+        writeln!(f, ")")?;
+        writeln!(f, "service time: {}", self.service_time)?;
+        if self.unanswered + self.receive_errors + self.notify_failures + self.dropped_times > 0 {
+            writeln!(
+                f,
+                "unanswered {} (client gone), receive errors {}, failed wake-ups {}, unrecorded times {}",
+                self.unanswered, self.receive_errors, self.notify_failures, self.dropped_times
+            )?;
+        }
+        if let Some(a) = self.allocations {
+            let per = |n: u64| if total > 0 { n as f64 / total as f64 } else { 0.0 };
+            writeln!(
+                f,
+                "heap allocations in the request loop: sgp {} ({:.2} per request), iceoryx2 {} ({:.2} per request)",
+                a.ours,
+                per(a.ours),
+                a.theirs,
+                per(a.theirs)
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// The housekeeping thread.
+#[derive(Debug)]
+pub struct Housekeeping {
+    stop: Arc<AtomicBool>,
+    handle: JoinHandle<Histogram<u64>>,
+}
+
+/// Creates the recorder for the request thread and starts the housekeeping
+/// thread. `avoid_cpu`: keep the thread off the request thread's CPU.
+pub fn start(
+    service: &str,
+    stats_every: Option<Duration>,
+    avoid_cpu: Option<usize>,
+) -> std::io::Result<(Recorder, Housekeeping)> {
+    let counters = Arc::new(Counters::default());
+    let (producer, mut consumer) = rtrb::RingBuffer::<u64>::new(RING_CAPACITY);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (c, s, name) = (counters.clone(), stop.clone(), service.to_string());
+    let handle = std::thread::Builder::new()
+        .name("sgpd-housekeeping".into())
+        .spawn(move || {
+            if let Some(cpu) = avoid_cpu {
+                if let Err(e) = crate::realtime::avoid_cpu(cpu) {
+                    tracing::warn!("housekeeping thread: could not set {}: {}", e.what, e.why);
+                }
+            }
+            let node = match sgp_shared::service::node(&format!("sgpd-housekeeping.{}", std::process::id())) {
+                Ok(n) => Some(n),
+                Err(e) => {
+                    tracing::warn!("housekeeping thread: no iceoryx2 node, dead clients are cleaned only by new clients: {e}");
+                    None
+                }
+            };
+            let mut hist = new_histogram();
+            let started = Instant::now();
+            let (mut last_stats, mut last_cleanup) = (Instant::now(), Instant::now());
+            loop {
+                let stopping = s.load(Ordering::SeqCst);
+                while let Ok(ns) = consumer.pop() {
+                    record(&mut hist, ns);
+                }
+                if stopping {
+                    return hist;
+                }
+                if let Some(every) = stats_every {
+                    if last_stats.elapsed() >= every {
+                        last_stats = Instant::now();
+                        let summary = Summary::new(&name, &c, &hist, started.elapsed());
+                        tracing::info!("{}", summary.to_string().trim_end().replace('\n', "; "));
+                    }
+                }
+                if let Some(node) = &node {
+                    if last_cleanup.elapsed() >= CLEANUP_EVERY {
+                        last_cleanup = Instant::now();
+                        let state = node.try_cleanup_dead_nodes();
+                        if state.cleanups > 0 || state.failed_cleanups > 0 {
+                            tracing::info!(
+                                "cleaned up after {} dead processes ({} could not be cleaned)",
+                                state.cleanups,
+                                state.failed_cleanups
+                            );
+                        }
+                    }
+                }
+                std::thread::sleep(DRAIN_EVERY);
+            }
+        })?;
+    Ok((Recorder { counters, ring: producer }, Housekeeping { stop, handle }))
+}
+
+impl Housekeeping {
+    /// Stops the thread; returns the service-time histogram and the summary
+    /// of the whole run.
+    pub fn finish(self, recorder: &Recorder, service: &str, uptime: Duration) -> (Histogram<u64>, Summary) {
+        self.stop.store(true, Ordering::SeqCst);
+        let hist = self.handle.join().unwrap_or_else(|_| new_histogram());
+        let summary = Summary::new(service, recorder.counters(), &hist, uptime);
+        (hist, summary)
+    }
+}
