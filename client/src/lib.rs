@@ -2,8 +2,10 @@
 //!
 //! - [`client`]: the Rust client of sgpd ([`client::Client`]).
 //! - [`solver`]: one trait for "turn a sample into a solution", local or remote.
+//! - [`spawn`]: starting sgpd as a child process.
 //! - [`summary`], [`plot`]: what `sgp solve` reports.
 //! - [`solve_cmd`]: `sgp solve`.
+//! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`exit`]: the command line's exit codes.
 
 pub mod client;
@@ -11,4 +13,6 @@ pub mod exit;
 pub mod plot;
 pub mod solve_cmd;
 pub mod solver;
+pub mod spawn;
 pub mod summary;
+pub mod wire_cmd;

@@ -272,38 +272,102 @@ pub fn handle(model: &crate::Platform, ws: &mut crate::Workspace, req: &Request)
     }
 }
 
+/// The element type of a wire field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scalar {
+    /// Unsigned 32-bit integer.
+    U32,
+    /// Unsigned 64-bit integer.
+    U64,
+    /// IEEE 754 binary64.
+    F64,
+}
+
+impl Scalar {
+    /// Size in bytes.
+    pub const fn size(self) -> usize {
+        match self {
+            Scalar::U32 => 4,
+            Scalar::U64 | Scalar::F64 => 8,
+        }
+    }
+    /// The Rust name (`u32`, `u64`, `f64`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Scalar::U32 => "u32",
+            Scalar::U64 => "u64",
+            Scalar::F64 => "f64",
+        }
+    }
+}
+
+/// One field of a wire struct: the single description from which the docs
+/// test, the layout test and the generated Python structs all read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Field {
+    /// Field name.
+    pub name: &'static str,
+    /// Byte offset.
+    pub offset: usize,
+    /// Element type.
+    pub scalar: Scalar,
+    /// Number of elements (1 for a scalar).
+    pub count: usize,
+}
+
+impl Field {
+    const fn new(name: &'static str, offset: usize, scalar: Scalar, count: usize) -> Self {
+        Self { name, offset, scalar, count }
+    }
+    /// Size in bytes.
+    pub const fn size(&self) -> usize {
+        self.scalar.size() * self.count
+    }
+}
+
+/// The layout of [`Request`], version 1 (held to the struct by the tests).
+pub const REQUEST_FIELDS: [Field; 8] = [
+    Field::new("seq", 0, Scalar::U64, 1),
+    Field::new("tag", 8, Scalar::U64, 1),
+    Field::new("t", 16, Scalar::F64, 1),
+    Field::new("x", 24, Scalar::F64, 6),
+    Field::new("xd", 72, Scalar::F64, 6),
+    Field::new("xdd", 120, Scalar::F64, 6),
+    Field::new("flags", 168, Scalar::U32, 1),
+    Field::new("reserved", 172, Scalar::U32, 1),
+];
+
+/// The layout of [`RequestHeader`], version 1.
+pub const REQUEST_HEADER_FIELDS: [Field; 1] = [Field::new("listener_id", 0, Scalar::U64, 2)];
+
+/// The layout of [`Response`], version 1.
+pub const RESPONSE_FIELDS: [Field; 13] = [
+    Field::new("seq", 0, Scalar::U64, 1),
+    Field::new("tag", 8, Scalar::U64, 1),
+    Field::new("status", 16, Scalar::U32, 1),
+    Field::new("detail_index", 20, Scalar::U32, 1),
+    Field::new("t", 24, Scalar::F64, 1),
+    Field::new("tau", 32, Scalar::F64, 6),
+    Field::new("lambda", 80, Scalar::F64, 18),
+    Field::new("d", 224, Scalar::F64, 6),
+    Field::new("d_dot", 272, Scalar::F64, 6),
+    Field::new("condition", 320, Scalar::F64, 1),
+    Field::new("detail_value", 328, Scalar::F64, 1),
+    Field::new("service_ns", 336, Scalar::U64, 1),
+    Field::new("reserved", 344, Scalar::U64, 1),
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use core::mem::{align_of, offset_of, size_of};
 
-    /// The layout of version 1, field by field: (name, offset, size). The same
-    /// table stands in docs/wire.md; changing it means a new WIRE_VERSION.
-    const REQUEST_V1: [(&str, usize, usize); 8] = [
-        ("seq", 0, 8),
-        ("tag", 8, 8),
-        ("t", 16, 8),
-        ("x", 24, 48),
-        ("xd", 72, 48),
-        ("xdd", 120, 48),
-        ("flags", 168, 4),
-        ("reserved", 172, 4),
-    ];
-    const RESPONSE_V1: [(&str, usize, usize); 13] = [
-        ("seq", 0, 8),
-        ("tag", 8, 8),
-        ("status", 16, 4),
-        ("detail_index", 20, 4),
-        ("t", 24, 8),
-        ("tau", 32, 48),
-        ("lambda", 80, 144),
-        ("d", 224, 48),
-        ("d_dot", 272, 48),
-        ("condition", 320, 8),
-        ("detail_value", 328, 8),
-        ("service_ns", 336, 8),
-        ("reserved", 344, 8),
-    ];
+    fn table(fields: &[Field]) -> Vec<(&'static str, usize, usize)> {
+        fields.iter().map(|f| (f.name, f.offset, f.size())).collect()
+    }
+    static REQUEST_V1: std::sync::LazyLock<Vec<(&str, usize, usize)>> = std::sync::LazyLock::new(|| table(&REQUEST_FIELDS));
+    static RESPONSE_V1: std::sync::LazyLock<Vec<(&str, usize, usize)>> =
+        std::sync::LazyLock::new(|| table(&RESPONSE_FIELDS));
 
     #[test]
     fn request_layout_is_version_1() {
@@ -363,7 +427,7 @@ mod tests {
 
     #[test]
     fn the_layout_tables_tile_the_structs() {
-        for (table, size) in [(&REQUEST_V1[..], 176), (&RESPONSE_V1[..], 352)] {
+        for (table, size) in [(&REQUEST_V1[..], 176), (&RESPONSE_V1[..], 352), (&table(&REQUEST_HEADER_FIELDS)[..], 16)] {
             let mut end = 0;
             for (name, off, len) in table {
                 assert_eq!(*off, end, "{name} does not follow the previous field");
