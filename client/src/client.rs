@@ -54,7 +54,12 @@ pub struct ClientOptions {
 
 impl Default for ClientOptions {
     fn default() -> Self {
-        Self { wait: WaitMode::Hybrid, spin: Duration::from_micros(50), connect_timeout: Duration::from_secs(2), tag: None }
+        Self {
+            wait: WaitMode::Hybrid,
+            spin: Duration::from_micros(50),
+            connect_timeout: Duration::from_secs(2),
+            tag: None,
+        }
     }
 }
 
@@ -70,7 +75,10 @@ pub enum ConnectError {
         waited: Duration,
     },
     /// The daemon speaks another wire layout or has other service settings.
-    #[error("the daemon on `{service}` is incompatible with this client (wire v{}): {reason:?}", sgp_shared::wire::WIRE_VERSION)]
+    #[error(
+        "the daemon on `{service}` is incompatible with this client (wire v{}): {reason:?}",
+        sgp_shared::wire::WIRE_VERSION
+    )]
     Incompatible {
         /// The service name.
         service: String,
@@ -258,11 +266,15 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
             ConnectError::Port { port: "client", service: service_name.to_string(), reason: format!("{e:?}") }
         }
     })?;
-    let port_err = |port: &'static str, e: String| ConnectError::Port { port, service: service_name.to_string(), reason: e };
-    let notifier = events[0].notifier_builder().create().map_err(|e| port_err("request-ready notifier", format!("{e:?}")))?;
+    let port_err =
+        |port: &'static str, e: String| ConnectError::Port { port, service: service_name.to_string(), reason: e };
+    let notifier =
+        events[0].notifier_builder().create().map_err(|e| port_err("request-ready notifier", format!("{e:?}")))?;
     let listener = match options.wait {
         WaitMode::Spin => None,
-        _ => Some(events[1].listener_builder().create().map_err(|e| port_err("response-ready listener", format!("{e:?}")))?),
+        _ => Some(
+            events[1].listener_builder().create().map_err(|e| port_err("response-ready listener", format!("{e:?}")))?,
+        ),
     };
     Ok(Connection { port, notifier, listener, rr, _events: events, node })
 }
@@ -346,9 +358,14 @@ impl Client {
     }
 
     /// Checks in-flight slot `slot` once; `read` sees the response in place.
-    fn try_take<R>(&mut self, slot: usize, read: &mut Option<impl FnOnce(&Response) -> R>) -> Result<Option<R>, ClientError> {
+    fn try_take<R>(
+        &mut self,
+        slot: usize,
+        read: &mut Option<impl FnOnce(&Response) -> R>,
+    ) -> Result<Option<R>, ClientError> {
         let Some(f) = &self.in_flight[slot] else { return Ok(None) };
-        let received = foreign(|| f.pending.receive()).map_err(|e| ClientError::Ipc { op: "receive", reason: format!("{e:?}") })?;
+        let received = foreign(|| f.pending.receive())
+            .map_err(|e| ClientError::Ipc { op: "receive", reason: format!("{e:?}") })?;
         let Some(resp) = received else { return Ok(None) };
         let r: &Response = resp.payload();
         let (seq, tag) = (f.seq, self.tag);
@@ -378,8 +395,17 @@ impl Client {
 
     /// Waits for the response to request `seq` (reading it in place with
     /// `read`), in the client's wait mode, up to `timeout` after it was sent.
-    pub fn wait_for<R>(&mut self, seq: u64, timeout: Duration, read: impl FnOnce(&Response) -> R) -> Result<R, ClientError> {
-        let slot = self.in_flight.iter().position(|f| f.as_ref().is_some_and(|f| f.seq == seq)).ok_or(ClientError::NothingInFlight)?;
+    pub fn wait_for<R>(
+        &mut self,
+        seq: u64,
+        timeout: Duration,
+        read: impl FnOnce(&Response) -> R,
+    ) -> Result<R, ClientError> {
+        let slot = self
+            .in_flight
+            .iter()
+            .position(|f| f.as_ref().is_some_and(|f| f.seq == seq))
+            .ok_or(ClientError::NothingInFlight)?;
         let sent = self.in_flight[slot].as_ref().map_or_else(Instant::now, |f| f.sent);
         let deadline = sent + timeout;
         let spin_until = match self.options.wait {
@@ -436,7 +462,9 @@ impl Client {
         let r = self.call(s, timeout)?;
         match r.status() {
             Some(Status::Ok) => Ok(r.solution()),
-            Some(status) => Err(ClientError::Status { status, detail_index: r.detail_index, detail_value: r.detail_value }),
+            Some(status) => {
+                Err(ClientError::Status { status, detail_index: r.detail_index, detail_value: r.detail_value })
+            }
             None => Err(ClientError::UnknownStatus(r.status)),
         }
     }

@@ -41,13 +41,16 @@ pub enum PlotError {
     },
 }
 
+/// One solved sample's curves: tau_i (N) and |F_i| (N).
+pub type Curves = ([f64; LIMBS], [f64; LIMBS]);
+
 /// The series of a run: per sample its time and, when solved, tau and |F_i|.
 #[derive(Debug, Clone, Default)]
 pub struct PlotData {
     /// Title above the plot.
     pub title: String,
     /// Per sample: t (s), and tau (N) and |F_i| (N) when it was solved.
-    pub points: Vec<(f64, Option<([f64; LIMBS], [f64; LIMBS])>)>,
+    pub points: Vec<(f64, Option<Curves>)>,
 }
 
 impl PlotData {
@@ -58,7 +61,7 @@ impl PlotData {
 }
 
 /// Contiguous runs of solved samples: failed samples break the lines.
-fn segments(data: &PlotData, pick: impl Fn(&([f64; LIMBS], [f64; LIMBS])) -> f64) -> Vec<Vec<(f64, f64)>> {
+fn segments(data: &PlotData, pick: impl Fn(&Curves) -> f64) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
     for (t, v) in &data.points {
         match v {
@@ -71,12 +74,12 @@ fn segments(data: &PlotData, pick: impl Fn(&([f64; LIMBS], [f64; LIMBS])) -> f64
     out
 }
 
-fn range(data: &PlotData, pick: impl Fn(&([f64; LIMBS], [f64; LIMBS])) -> [f64; LIMBS]) -> (f64, f64) {
+fn range(data: &PlotData, pick: impl Fn(&Curves) -> [f64; LIMBS]) -> (f64, f64) {
     let (lo, hi) = data
         .points
         .iter()
         .filter_map(|(_, v)| v.as_ref())
-        .flat_map(|v| pick(v))
+        .flat_map(pick)
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
     let pad = ((hi - lo) * 0.05).max(1e-9);
     (lo - pad, hi + pad)
@@ -95,7 +98,7 @@ where
     let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =
         [(&upper, "input force tau_i (N)", 0), (&lower, "constraint force |F_i| (N)", 1)];
     for (area, ylabel, which) in panels {
-        let pick = move |v: &([f64; LIMBS], [f64; LIMBS])| if which == 0 { v.0 } else { v.1 };
+        let pick = move |v: &Curves| if which == 0 { v.0 } else { v.1 };
         let (y0, y1) = range(data, pick);
         let mut chart = ChartBuilder::on(area)
             .margin(12)

@@ -10,12 +10,12 @@ use sgp_shared::platform_file::load_platform;
 use sgp_shared::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_shared::{Case, Platform, Sample, Solver};
 
+use crate::client::{Client, ClientOptions};
 use crate::exit::{CliError, INFEASIBLE, OK};
 use crate::plot::{write_plot, PlotData};
-use crate::client::{Client, ClientOptions};
 use crate::solver::{LocalSolver, RemoteSolver, SampleSolver};
-use sgp_shared::service::WaitMode;
 use crate::summary::Summary;
+use sgp_shared::service::WaitMode;
 
 /// The inverse-dynamics route.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -151,9 +151,9 @@ impl SolveConfig {
 pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u8, CliError> {
     let samples = config.samples();
     let out: Box<dyn Write> = match &config.out {
-        Some(path) => Box::new(
-            std::fs::File::create(path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?,
-        ),
+        Some(path) => {
+            Box::new(std::fs::File::create(path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?)
+        }
         None => Box::new(std::io::stdout().lock()),
     };
     let mut out = BufWriter::new(out);

@@ -100,7 +100,12 @@ impl SampleSolver for RemoteSolver {
         };
         if let (Ok(remote), Some(local)) = (&result, self.check.as_mut()) {
             if let Ok(mine) = local.solve(s) {
-                let same = mine.tau.iter().chain(&mine.lambda).zip(remote.tau.iter().chain(&remote.lambda)).all(|(a, b)| a.to_bits() == b.to_bits());
+                let same = mine
+                    .tau
+                    .iter()
+                    .chain(&mine.lambda)
+                    .zip(remote.tau.iter().chain(&remote.lambda))
+                    .all(|(a, b)| a.to_bits() == b.to_bits());
                 if !same {
                     return Err(Fatal(format!(
                         "the daemon on `{}` serves another platform than `{}` (its answer to the first sample differs)",

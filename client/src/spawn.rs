@@ -125,5 +125,6 @@ impl Drop for DaemonChild {
 pub fn server_present(service: &str) -> bool {
     use iceoryx2::prelude::PortFactory;
     let Ok(node) = sgp_shared::service::node(&format!("sgp-probe.{}", std::process::id())) else { return false };
-    sgp_shared::service::open_request_response(&node, service).is_ok_and(|rr| rr.dynamic_config().number_of_servers() > 0)
+    sgp_shared::service::open_request_response(&node, service)
+        .is_ok_and(|rr| rr.dynamic_config().number_of_servers() > 0)
 }

@@ -143,7 +143,8 @@ fn plots_are_written_as_svg_and_png() {
     let svg = tmp("case2.svg");
     let png = tmp("case2.png");
     for p in [&svg, &png] {
-        let out = sgp(&["solve", "--case", "2", "--out", tmp("c2.csv").to_str().unwrap(), "--plot", p.to_str().unwrap()]);
+        let out =
+            sgp(&["solve", "--case", "2", "--out", tmp("c2.csv").to_str().unwrap(), "--plot", p.to_str().unwrap()]);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     }
     let text = std::fs::read_to_string(&svg).unwrap();

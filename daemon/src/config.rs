@@ -4,8 +4,8 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Parser;
-pub use sgp_shared::service::WaitMode;
 use sgp_shared::platform_file::{load_platform, PlatformError};
+pub use sgp_shared::service::WaitMode;
 use sgp_shared::wire::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE};
 use sgp_shared::Platform;
 

@@ -4,7 +4,7 @@
 //! - [`server`]: the iceoryx2 ports and the request loop.
 //! - [`stats`]: counters, the housekeeping thread, the summary.
 //! - [`realtime`]: CPU affinity, SCHED_FIFO, mlockall (best effort).
-//! - [`signals`]: SIGINT/SIGTERM.
+//! - [`signals`]: SIGINT and SIGTERM.
 
 pub mod config;
 pub mod realtime;

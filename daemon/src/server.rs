@@ -119,13 +119,16 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
     }
     let name = &config.service;
     let rr = service::create_request_response(&node, name, config.max_clients)?;
-    let already = |rr: &RequestResponse| DaemonError::AlreadyRunning { service: name.clone(), holder: server_holder(rr) };
+    let already =
+        |rr: &RequestResponse| DaemonError::AlreadyRunning { service: name.clone(), holder: server_holder(rr) };
     if rr.dynamic_config().number_of_servers() > 0 {
         return Err(already(&rr));
     }
     let server = match rr.server_builder().create() {
         Ok(s) => s,
-        Err(iceoryx2::service::port_factory::server::ServerCreateError::ExceedsMaxSupportedServers) => return Err(already(&rr)),
+        Err(iceoryx2::service::port_factory::server::ServerCreateError::ExceedsMaxSupportedServers) => {
+            return Err(already(&rr))
+        }
         Err(e) => return Err(DaemonError::Port { port: "server", service: name.clone(), reason: format!("{e:?}") }),
     };
     let req_ready = service::create_events(&node, &service::request_ready_name(name), config.max_clients)?;

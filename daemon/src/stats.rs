@@ -130,7 +130,13 @@ impl fmt::Display for Summary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let total = self.requests();
         let ok = self.by_status[0];
-        write!(f, "{}: {total} requests in {:.1} s ({ok} ok, {} failed", self.service, self.uptime.as_secs_f64(), total - ok)?;
+        write!(
+            f,
+            "{}: {total} requests in {:.1} s ({ok} ok, {} failed",
+            self.service,
+            self.uptime.as_secs_f64(),
+            total - ok
+        )?;
         for (code, n) in self.by_status.iter().enumerate().skip(1).filter(|(_, n)| **n > 0) {
             let name = Status::from_code(code as u32).map_or("unknown", |s| s.name());
             write!(f, "; {name} {n}")?;
@@ -177,55 +183,55 @@ pub fn start(
     let (producer, mut consumer) = rtrb::RingBuffer::<u64>::new(RING_CAPACITY);
     let stop = Arc::new(AtomicBool::new(false));
     let (c, s, name) = (counters.clone(), stop.clone(), service.to_string());
-    let handle = std::thread::Builder::new()
-        .name("sgpd-housekeeping".into())
-        .spawn(move || {
-            if let Some(cpu) = avoid_cpu {
-                if let Err(e) = crate::realtime::avoid_cpu(cpu) {
-                    tracing::warn!("housekeeping thread: could not set {}: {}", e.what, e.why);
+    let handle = std::thread::Builder::new().name("sgpd-housekeeping".into()).spawn(move || {
+        if let Some(cpu) = avoid_cpu {
+            if let Err(e) = crate::realtime::avoid_cpu(cpu) {
+                tracing::warn!("housekeeping thread: could not set {}: {}", e.what, e.why);
+            }
+        }
+        let node = match sgp_shared::service::node(&format!("sgpd-housekeeping.{}", std::process::id())) {
+            Ok(n) => Some(n),
+            Err(e) => {
+                tracing::warn!(
+                    "housekeeping thread: no iceoryx2 node, dead clients are cleaned only by new clients: {e}"
+                );
+                None
+            }
+        };
+        let mut hist = new_histogram();
+        let started = Instant::now();
+        let (mut last_stats, mut last_cleanup) = (Instant::now(), Instant::now());
+        loop {
+            let stopping = s.load(Ordering::SeqCst);
+            while let Ok(ns) = consumer.pop() {
+                record(&mut hist, ns);
+            }
+            if stopping {
+                return hist;
+            }
+            if let Some(every) = stats_every {
+                if last_stats.elapsed() >= every {
+                    last_stats = Instant::now();
+                    let summary = Summary::new(&name, &c, &hist, started.elapsed());
+                    tracing::info!("{}", summary.to_string().trim_end().replace('\n', "; "));
                 }
             }
-            let node = match sgp_shared::service::node(&format!("sgpd-housekeeping.{}", std::process::id())) {
-                Ok(n) => Some(n),
-                Err(e) => {
-                    tracing::warn!("housekeeping thread: no iceoryx2 node, dead clients are cleaned only by new clients: {e}");
-                    None
-                }
-            };
-            let mut hist = new_histogram();
-            let started = Instant::now();
-            let (mut last_stats, mut last_cleanup) = (Instant::now(), Instant::now());
-            loop {
-                let stopping = s.load(Ordering::SeqCst);
-                while let Ok(ns) = consumer.pop() {
-                    record(&mut hist, ns);
-                }
-                if stopping {
-                    return hist;
-                }
-                if let Some(every) = stats_every {
-                    if last_stats.elapsed() >= every {
-                        last_stats = Instant::now();
-                        let summary = Summary::new(&name, &c, &hist, started.elapsed());
-                        tracing::info!("{}", summary.to_string().trim_end().replace('\n', "; "));
+            if let Some(node) = &node {
+                if last_cleanup.elapsed() >= CLEANUP_EVERY {
+                    last_cleanup = Instant::now();
+                    let state = node.try_cleanup_dead_nodes();
+                    if state.cleanups > 0 || state.failed_cleanups > 0 {
+                        tracing::info!(
+                            "cleaned up after {} dead processes ({} could not be cleaned)",
+                            state.cleanups,
+                            state.failed_cleanups
+                        );
                     }
                 }
-                if let Some(node) = &node {
-                    if last_cleanup.elapsed() >= CLEANUP_EVERY {
-                        last_cleanup = Instant::now();
-                        let state = node.try_cleanup_dead_nodes();
-                        if state.cleanups > 0 || state.failed_cleanups > 0 {
-                            tracing::info!(
-                                "cleaned up after {} dead processes ({} could not be cleaned)",
-                                state.cleanups,
-                                state.failed_cleanups
-                            );
-                        }
-                    }
-                }
-                std::thread::sleep(DRAIN_EVERY);
             }
-        })?;
+            std::thread::sleep(DRAIN_EVERY);
+        }
+    })?;
     Ok((Recorder { counters, ring: producer }, Housekeeping { stop, handle }))
 }
 

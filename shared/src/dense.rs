@@ -127,10 +127,10 @@ fn limb_mass_matrix(model: &Platform, st: f64, ct: f64, sp: f64, cp: f64, d: f64
 fn limb_coriolis(model: &Platform, st: f64, ct: f64, d: f64, qd: &Vector3<f64>) -> Vector3<f64> {
     let p = model.limb();
     let de = d - p.piston_com;
-    let k = p.cylinder_mass * p.cylinder_com.powi(2) + p.piston_mass * de * de + p.cylinder_inertia.x
-        + p.piston_inertia.x
-        - p.cylinder_inertia.z
-        - p.piston_inertia.z;
+    let k =
+        p.cylinder_mass * p.cylinder_com.powi(2) + p.piston_mass * de * de + p.cylinder_inertia.x + p.piston_inertia.x
+            - p.cylinder_inertia.z
+            - p.piston_inertia.z;
     let c11 = 2.0 * p.piston_mass * de * qd.z;
     let c12 = -st * ct * k * qd.y;
     let c22 = 2.0 * st * ct * k * qd.x + 2.0 * p.piston_mass * de * st * st * qd.z;
@@ -228,7 +228,8 @@ pub fn solve(model: &Platform, ws: &mut DenseWorkspace, s: &Sample) -> Result<()
         Some(inv) => norm1(&scaled) * norm1(&inv),
         None => f64::INFINITY,
     };
-    if !(condition <= MAX_CONDITION) {
+    // NaN (from an overflow) must fail too.
+    if condition.is_nan() || condition > MAX_CONDITION {
         return Err(SolveError::SingularPose { condition });
     }
     *ws.jz_inv = jz_inv;
@@ -240,7 +241,7 @@ pub fn solve(model: &Platform, ws: &mut DenseWorkspace, s: &Sample) -> Result<()
     r.fill(0.0);
     r.fixed_view_mut::<NA, NA>(0, 0).fill_with_identity();
     r.fixed_view_mut::<NR, NA>(NA, 0).copy_from(&(-x));
-    let w = &*mass * ws.s_ddot + ws.v + ws.g;
+    let w = *mass * ws.s_ddot + ws.v + ws.g;
     let tau = r.transpose() * w;
     let lambda = -(jz_inv.transpose() * w.fixed_rows::<NR>(NA));
 

@@ -271,11 +271,9 @@ fn check_inertia(key: &str, m: [[f64; 3]; 3]) -> Result<Matrix3<f64>, InvalidPla
             scale = scale.max(v.abs());
         }
     }
-    for r in 0..3 {
-        for c in r + 1..3 {
-            if (m[r][c] - m[c][r]).abs() > INERTIA_SYMMETRY_TOLERANCE * scale {
-                return Err(InvalidPlatform::InertiaNotSymmetric { key: key.to_string(), row: r, col: c });
-            }
+    for (r, c) in [(0, 1), (0, 2), (1, 2)] {
+        if (m[r][c] - m[c][r]).abs() > INERTIA_SYMMETRY_TOLERANCE * scale {
+            return Err(InvalidPlatform::InertiaNotSymmetric { key: key.to_string(), row: r, col: c });
         }
     }
     let inertia = Matrix3::from_fn(|r, c| 0.5 * (m[r][c] + m[c][r]));

@@ -175,12 +175,7 @@ impl RawFile {
 pub fn parse_platform(text: &str, origin: &str) -> Result<Platform, PlatformError> {
     let raw: RawFile = toml::from_str(text).map_err(|e| {
         let (line, column) = line_col(text, e.span().map_or(0, |s| s.start));
-        PlatformError::Syntax {
-            origin: origin.to_string(),
-            line,
-            column,
-            message: e.message().trim().to_string(),
-        }
+        PlatformError::Syntax { origin: origin.to_string(), line, column, message: e.message().trim().to_string() }
     })?;
     if let Some(f) = &raw.format {
         if *f.get_ref() != FORMAT_VERSION {

@@ -112,7 +112,11 @@ pub fn max_nodes(max_clients: usize) -> usize {
 
 /// The daemon's side: creates the request-response service (or opens one
 /// that clients still hold) with every limit.
-pub fn create_request_response(node: &IpcNode, name: &str, max_clients: usize) -> Result<RequestResponse, ServiceError> {
+pub fn create_request_response(
+    node: &IpcNode,
+    name: &str,
+    max_clients: usize,
+) -> Result<RequestResponse, ServiceError> {
     node.service_builder(&service_name(name)?)
         .request_response::<Request, Response>()
         .request_user_header::<RequestHeader>()

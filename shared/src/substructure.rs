@@ -4,10 +4,10 @@
 //!   M q'' + C q' + g = f^np = [-d e_theta.F_i, -d s(theta) e_phi.F_i, tau_i - u_i.F_i]
 //! where F_i is the force of limb i on the platform (the limb feels -F_i).
 //! 1. The theta and phi equations give the two components of F_i across the limb.
-//! 2. The platform's Newton-Euler equations
-//!      m_P a_P = sum F_i - m_P g e_z,
-//!      A_P (I_P alpha^(P) + omega^(P) x I_P omega^(P)) = sum r_i x F_i
-//!    with F_i = F_t,i + f_i u_i are six linear equations in the axial f_i.
+//! 2. The platform's Newton-Euler equations, with F_i = F_t,i + f_i u_i,
+//!    are six linear equations in the axial f_i:
+//!    m_P a_P = sum F_i - m_P g e_z and
+//!    A_P (I_P alpha^(P) + omega^(P) x I_P omega^(P)) = sum r_i x F_i.
 //! 3. Each limb's d equation gives tau_i = (M q'' + C q' + g)_d + f_i.
 
 use nalgebra::{Matrix6, Vector3};
@@ -87,7 +87,8 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
         None => return Err(SolveError::SingularPose { condition: f64::INFINITY }),
     };
     let condition = norm1(&ws.system) * norm1(&inverse);
-    if !(condition <= MAX_CONDITION) {
+    // NaN (from an overflow) must fail too.
+    if condition.is_nan() || condition > MAX_CONDITION {
         return Err(SolveError::SingularPose { condition });
     }
     let axial = match lu.solve(&ws.rhs) {

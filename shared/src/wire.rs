@@ -365,7 +365,8 @@ mod tests {
     fn table(fields: &[Field]) -> Vec<(&'static str, usize, usize)> {
         fields.iter().map(|f| (f.name, f.offset, f.size())).collect()
     }
-    static REQUEST_V1: std::sync::LazyLock<Vec<(&str, usize, usize)>> = std::sync::LazyLock::new(|| table(&REQUEST_FIELDS));
+    static REQUEST_V1: std::sync::LazyLock<Vec<(&str, usize, usize)>> =
+        std::sync::LazyLock::new(|| table(&REQUEST_FIELDS));
     static RESPONSE_V1: std::sync::LazyLock<Vec<(&str, usize, usize)>> =
         std::sync::LazyLock::new(|| table(&RESPONSE_FIELDS));
 
@@ -427,7 +428,8 @@ mod tests {
 
     #[test]
     fn the_layout_tables_tile_the_structs() {
-        for (table, size) in [(&REQUEST_V1[..], 176), (&RESPONSE_V1[..], 352), (&table(&REQUEST_HEADER_FIELDS)[..], 16)] {
+        for (table, size) in [(&REQUEST_V1[..], 176), (&RESPONSE_V1[..], 352), (&table(&REQUEST_HEADER_FIELDS)[..], 16)]
+        {
             let mut end = 0;
             for (name, off, len) in table {
                 assert_eq!(*off, end, "{name} does not follow the previous field");

@@ -24,7 +24,8 @@ fn line_of(text: &str, needle: &str) -> usize {
 }
 
 fn last_line_of(text: &str, needle: &str) -> usize {
-    text.lines().collect::<Vec<_>>().iter().rposition(|l| l.contains(needle)).unwrap_or_else(|| panic!("no {needle}")) + 1
+    text.lines().collect::<Vec<_>>().iter().rposition(|l| l.contains(needle)).unwrap_or_else(|| panic!("no {needle}"))
+        + 1
 }
 
 /// Replaces `from` by `to` in desk6.toml, expects an `Invalid` error naming
@@ -80,11 +81,19 @@ fn validation_failures_name_key_and_line() {
         InvalidPlatform::InertiaNotPositiveDefinite { .. }
     ));
     assert!(matches!(
-        invalid("cylinder_inertia = [0.0004, 0.0003, 2e-05]", "cylinder_inertia = [0.0004, -0.0003, 2e-05]", "limb.cylinder_inertia[1]"),
+        invalid(
+            "cylinder_inertia = [0.0004, 0.0003, 2e-05]",
+            "cylinder_inertia = [0.0004, -0.0003, 2e-05]",
+            "limb.cylinder_inertia[1]"
+        ),
         InvalidPlatform::NegativeMoment { .. }
     ));
     assert!(matches!(
-        invalid("piston_inertia = [0.0002, 0.00025, 1e-05]", "piston_inertia = [0.0002, 0.00025, inf]", "limb.piston_inertia[2]"),
+        invalid(
+            "piston_inertia = [0.0002, 0.00025, 1e-05]",
+            "piston_inertia = [0.0002, 0.00025, inf]",
+            "limb.piston_inertia[2]"
+        ),
         InvalidPlatform::NonFinite { .. }
     ));
     assert!(matches!(
@@ -109,7 +118,11 @@ fn validation_failures_name_key_and_line() {
         InvalidPlatform::CoincidentJoints { first: 1, second: 2, .. }
     ));
     assert!(matches!(
-        invalid("[0.14815325108927066, 0.023465169756034628, 0.0]", "[0.14815325108927066, nan, 0.0]", "joints.base[1][1]"),
+        invalid(
+            "[0.14815325108927066, 0.023465169756034628, 0.0]",
+            "[0.14815325108927066, nan, 0.0]",
+            "joints.base[1][1]"
+        ),
         InvalidPlatform::NonFinite { .. }
     ));
 }
@@ -123,7 +136,13 @@ fn joint_lists_must_hold_six() {
     );
     let (e, msg) = broken(&text);
     assert!(matches!(e, PlatformError::Invalid { source: InvalidPlatform::JointCount { found: 5, .. }, .. }), "{msg}");
-    assert!(msg.contains(&format!("broken.toml:{}: `joints.base` must list exactly 6 joints, found 5", line_of(&text, "base = ["))), "{msg}");
+    assert!(
+        msg.contains(&format!(
+            "broken.toml:{}: `joints.base` must list exactly 6 joints, found 5",
+            line_of(&text, "base = [")
+        )),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -146,7 +165,8 @@ fn syntax_errors_missing_and_unknown_keys_name_the_line() {
     let (_, msg) = broken(&text);
     assert!(msg.contains(&format!("broken.toml:{}:", line_of(&text, "three"))), "{msg}");
 
-    let text = desk6_text().replacen("cylinder_inertia = [0.0004, 0.0003, 2e-05]", "cylinder_inertia = [0.0004, 0.0003]", 1);
+    let text =
+        desk6_text().replacen("cylinder_inertia = [0.0004, 0.0003, 2e-05]", "cylinder_inertia = [0.0004, 0.0003]", 1);
     let (_, msg) = broken(&text);
     assert!(msg.contains(&format!("broken.toml:{}:", line_of(&text, "cylinder_inertia"))), "{msg}");
 

@@ -25,9 +25,8 @@ fn motion(plat: &'static str) -> impl Strategy<Value = HarmonicTrajectory> {
             omega: w,
         })
     };
-    (axis(0), axis(1), axis(2), axis(3), axis(4), axis(5)).prop_map(|(a, b, c, d, e, f)| HarmonicTrajectory {
-        axes: [a, b, c, d, e, f],
-    })
+    (axis(0), axis(1), axis(2), axis(3), axis(4), axis(5))
+        .prop_map(|(a, b, c, d, e, f)| HarmonicTrajectory { axes: [a, b, c, d, e, f] })
 }
 
 fn max_abs(v: &[f64]) -> f64 {

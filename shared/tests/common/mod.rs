@@ -37,10 +37,7 @@ pub fn trajectory(case: &str) -> Vec<Sample> {
 pub fn table(file: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut rdr = csv::Reader::from_path(data_dir().join(file)).unwrap();
     let header = rdr.headers().unwrap().iter().map(str::to_string).collect();
-    let rows = rdr
-        .records()
-        .map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect())
-        .collect();
+    let rows = rdr.records().map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect()).collect();
     (header, rows)
 }
 
@@ -62,17 +59,8 @@ pub fn worst_column(header: &[String], got: &[Vec<f64>], want: &[Vec<f64>], floo
 
 /// Weights of the 8th-order central difference for the first derivative at
 /// offsets -4h..4h.
-pub const FD8: [f64; 9] = [
-    1.0 / 280.0,
-    -4.0 / 105.0,
-    1.0 / 5.0,
-    -4.0 / 5.0,
-    0.0,
-    4.0 / 5.0,
-    -1.0 / 5.0,
-    4.0 / 105.0,
-    -1.0 / 280.0,
-];
+pub const FD8: [f64; 9] =
+    [1.0 / 280.0, -4.0 / 105.0, 1.0 / 5.0, -4.0 / 5.0, 0.0, 4.0 / 5.0, -1.0 / 5.0, 4.0 / 105.0, -1.0 / 280.0];
 
 /// d/dt f at t by the 8th-order central difference with step h.
 pub fn derivative(f: impl Fn(f64) -> f64, t: f64, h: f64) -> f64 {
