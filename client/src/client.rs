@@ -160,6 +160,12 @@ pub enum ClientError {
         /// The response's tag.
         got_tag: u64,
     },
+    /// A second response arrived for one request (strict mode only).
+    #[error("a second response arrived for request {seq}")]
+    Duplicate {
+        /// The request's seq.
+        seq: u64,
+    },
     /// iceoryx2 refused a loan, send or receive.
     #[error("iceoryx2 {op} failed: {reason}")]
     Ipc {
@@ -195,6 +201,7 @@ pub struct Client {
     header: RequestHeader,
     tag: u64,
     next_seq: u64,
+    strict: bool,
 }
 
 impl std::fmt::Debug for Client {
@@ -294,7 +301,15 @@ impl Client {
             header,
             tag,
             next_seq: 1,
+            strict: false,
         })
+    }
+
+    /// Strict mode (for test and soak tools): after each response, look once
+    /// more for a second one to the same request and report it as
+    /// [`ClientError::Duplicate`]. Costs one more receive per request.
+    pub fn set_strict(&mut self, strict: bool) {
+        self.strict = strict;
     }
 
     /// Drops everything in flight and connects again (to a restarted
@@ -369,7 +384,7 @@ impl Client {
         let Some(resp) = received else { return Ok(None) };
         let r: &Response = resp.payload();
         let (seq, tag) = (f.seq, self.tag);
-        let result = if r.seq != seq || r.tag != tag {
+        let mut result = if r.seq != seq || r.tag != tag {
             Err(ClientError::Mismatch { seq, tag, got_seq: r.seq, got_tag: r.tag })
         } else {
             match read.take() {
@@ -378,6 +393,9 @@ impl Client {
             }
         };
         foreign(|| drop(resp));
+        if self.strict && result.is_ok() && matches!(foreign(|| f.pending.receive()), Ok(Some(_))) {
+            result = Err(ClientError::Duplicate { seq });
+        }
         let f = self.in_flight[slot].take();
         foreign(|| drop(f));
         result

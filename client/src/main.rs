@@ -4,7 +4,9 @@
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use sgp_client::demo_cmd::{self, DemoArgs};
 use sgp_client::exit::finish;
+use sgp_client::load_cmd::{self, LoadArgs};
 use sgp_client::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_client::wire_cmd::{self, WireArgs};
 
@@ -18,8 +20,14 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Start sgpd (unless one runs), play the paper's seven trajectories
+    /// through it as a 1 kHz motion controller, print a table per case.
+    Demo(DemoArgs),
     /// Solve the inverse dynamics of a trajectory: tau_a and lambda per sample, as CSV.
     Solve(SolveArgs),
+    /// Stream samples to the daemon from this process and check every answer
+    /// (sequence, tag, values against the offline solve); prints key=value counts.
+    Load(LoadArgs),
     /// Print the wire protocol as JSON, or as the Python client's ctypes module.
     Wire(WireArgs),
 }
@@ -29,5 +37,7 @@ fn main() -> ExitCode {
     finish(match cli.command {
         Command::Solve(args) => SolveConfig::from_args(&args).and_then(|c| solve_cmd::run(&c)),
         Command::Wire(args) => wire_cmd::run(&args),
+        Command::Demo(args) => demo_cmd::run(&args),
+        Command::Load(args) => load_cmd::run(&args),
     })
 }

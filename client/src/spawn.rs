@@ -70,6 +70,7 @@ impl DaemonChild {
         let path = find_sgpd().ok_or(SpawnError::NotFound)?;
         let mut cmd = Command::new(&path);
         cmd.arg("--service").arg(service).args(args).stdin(Stdio::null()).stdout(Stdio::null());
+        stop_with_parent(&mut cmd);
         if quiet {
             cmd.stderr(Stdio::null());
         }
@@ -118,6 +119,21 @@ impl DaemonChild {
 impl Drop for DaemonChild {
     fn drop(&mut self) {
         self.stop();
+    }
+}
+
+/// Makes the child get SIGTERM when the thread that started it ends (so a
+/// killed `sgp demo` or test leaves no daemon behind).
+pub fn stop_with_parent(cmd: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
     }
 }
 

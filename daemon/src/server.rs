@@ -146,19 +146,31 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
     Ok(Ports { server, listener, notifier, _rr: rr, _events: [req_ready, resp_ready], _node: node })
 }
 
+/// A listener that could not be found is not looked up again for this long
+/// (each lookup walks every listener inside iceoryx2, which logs about the
+/// half-gone ones of killed clients).
+const UNREACHABLE_RETRY: Duration = Duration::from_millis(100);
+
 /// Listener id -> key cache for waking single clients. Preallocated; a
 /// client's first request costs one lookup (inside iceoryx2).
 struct Wakers {
     keys: Vec<(u128, ListenerKey)>,
+    unreachable: Vec<(u128, Instant)>,
 }
 
 impl Wakers {
     fn new(capacity: usize) -> Self {
-        Self { keys: Vec::with_capacity(capacity) }
+        Self { keys: Vec::with_capacity(capacity), unreachable: Vec::with_capacity(capacity) }
     }
 
     /// Wakes the listener `id`. Returns false when it cannot be reached.
     fn wake(&mut self, notifier: &Notifier<ipc::Service>, id: u128) -> bool {
+        if let Some(pos) = self.unreachable.iter().position(|(k, _)| *k == id) {
+            if self.unreachable[pos].1.elapsed() < UNREACHABLE_RETRY {
+                return false;
+            }
+            self.unreachable.swap_remove(pos);
+        }
         for _ in 0..2 {
             if let Some(pos) = self.keys.iter().position(|(k, _)| *k == id) {
                 let key = self.keys[pos].1;
@@ -184,6 +196,10 @@ impl Wakers {
                 })
             });
             if !found {
+                if self.unreachable.len() == self.unreachable.capacity() {
+                    self.unreachable.clear();
+                }
+                self.unreachable.push((id, Instant::now()));
                 return false;
             }
         }

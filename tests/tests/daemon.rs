@@ -1,0 +1,330 @@
+//! The daemon end to end, with the real `sgpd` and `sgp` binaries and real
+//! shared memory: bit-for-bit equality with the offline solve, fan-in of
+//! eight client processes, bad requests, killed clients, a killed daemon.
+
+use std::time::{Duration, Instant};
+
+use sgp_client::client::{Client, ClientError, ClientOptions};
+use sgp_shared::service::WaitMode;
+use sgp_shared::wire::flags;
+use sgp_shared::{Case, Sample, Status};
+use sgp_tests::{bin, count, data, exclusive, parse_kv, sgp, unique_service, watchdog, Daemon, Proc};
+
+fn stdout(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit() {
+    watchdog("e2e", 120);
+    let _serial = exclusive();
+    let service = unique_service("e2e");
+    let daemon = Daemon::start(&service, &["--wait", "spin"]);
+    let mut inputs: Vec<Vec<String>> = (1..=7).map(|c| vec!["--case".into(), c.to_string()]).collect();
+    inputs.push(vec!["--trajectory".into(), data("static.csv").display().to_string()]);
+    for args in inputs {
+        let mut offline = vec!["solve"];
+        offline.extend(args.iter().map(String::as_str));
+        let mut remote = offline.clone();
+        remote.extend(["--remote", "--service", &service]);
+        let (a, b) = (sgp(&offline), sgp(&remote));
+        assert!(a.status.success() && b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+        assert!(a.stdout.len() > 1000);
+        assert_eq!(stdout(&a), stdout(&b), "{args:?}: the daemon's output differs from the offline one");
+    }
+    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    assert!(summary.contains("heap allocations in the request loop: sgp 0 (0.00 per request)"), "{summary}");
+
+    // desk6 (asymmetric) with its own daemon.
+    let service = unique_service("e2e-desk6");
+    let desk = data("desk6.toml").display().to_string();
+    let daemon = Daemon::start(&service, &["--platform", &desk]);
+    let traj = data("p1.csv").display().to_string();
+    let a = sgp(&["solve", "--platform", &desk, "--trajectory", &traj]);
+    let b = sgp(&["solve", "--platform", &desk, "--trajectory", &traj, "--remote", "--service", &service]);
+    assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+    assert_eq!(stdout(&a), stdout(&b));
+    // The same trajectory claimed for the wrong platform is caught, not believed.
+    let c = sgp(&["solve", "--trajectory", &traj, "--remote", "--service", &service]);
+    assert_eq!(c.status.code(), Some(4));
+    assert!(String::from_utf8_lossy(&c.stderr).contains("serves another platform"));
+    daemon.stop();
+}
+
+#[test]
+fn fan_in_eight_client_processes_each_get_their_own_answers() {
+    watchdog("fan-in", 240);
+    let _serial = exclusive();
+    let service = unique_service("fan-in");
+    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let sgp_bin = bin("sgp");
+    let clients: Vec<(u64, Proc)> = (0..8u64)
+        .map(|k| {
+            let tag = 0x5000 + k;
+            let (tag_s, depth) = (tag.to_string(), (1 + k % 4).to_string());
+            let wait = ["spin", "hybrid", "event", "hybrid"][k as usize % 4];
+            let args = [
+                "load",
+                "--service",
+                &service,
+                "--requests",
+                "10000",
+                "--tag",
+                &tag_s,
+                "--in-flight",
+                &depth,
+                "--wait",
+                wait,
+                "--timeout-ms",
+                "5000",
+            ];
+            (tag, Proc::start(&sgp_bin, &args))
+        })
+        .collect();
+    let mut total = 0;
+    for (tag, p) in clients {
+        let out = p.finish(Duration::from_secs(200));
+        let kv = parse_kv(&stdout(&out));
+        assert!(out.status.success(), "client {tag:#x}: {}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(count(&kv, "sent"), 10_000, "client {tag:#x}");
+        assert_eq!(count(&kv, "answered"), 10_000, "client {tag:#x}: {kv:?}");
+        for key in ["lost", "duplicated", "misrouted", "wrong", "lost_in_outage"] {
+            assert_eq!(count(&kv, key), 0, "client {tag:#x}: {key}");
+        }
+        total += count(&kv, "answered");
+    }
+    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    assert!(summary.contains(&format!("{total} requests")), "{summary}");
+    assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
+}
+
+#[test]
+fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
+    watchdog("bad-requests", 60);
+    let _serial = exclusive();
+    let service = unique_service("bad");
+    let daemon = Daemon::start(&service, &["--wait", "spin"]);
+    let mut c = Client::connect(&service, ClientOptions { wait: WaitMode::Spin, ..Default::default() }).unwrap();
+    let t = Duration::from_secs(2);
+    let good = Case::new(4).unwrap().samples(9)[3];
+    let want = c.solve(&good, t).unwrap();
+    let mut cases: Vec<(Sample, Status)> = Vec::new();
+    let mut s = good;
+    s.xd[2] = f64::NAN;
+    cases.push((s, Status::NonFiniteInput));
+    let mut s = good;
+    s.x[2] = 0.4; // every limb horizontal
+    cases.push((s, Status::SingularPose));
+    let mut s = good;
+    s.x[4] = std::f64::consts::FRAC_PI_2;
+    cases.push((s, Status::PitchSingular));
+    let model = sgp_shared::Platform::preset("tsai2000").unwrap();
+    let p = model.base_joint(2) + nalgebra::Vector3::new(0.0, 0.0, 1.2) - model.platform_joint(2); // B_3 above A_3
+    cases.push((Sample::at_rest(0.0, [p[0], p[1], p[2], 0.0, 0.0, 0.0]), Status::LimbVertical));
+    let mut s = good;
+    s.xd[0] = 1e200;
+    cases.push((s, Status::NonFiniteResult));
+    for (bad, status) in cases {
+        let r = c.call(&bad, t).unwrap();
+        assert_eq!(r.status(), Some(status));
+        assert!(r.tau.iter().chain(&r.lambda).all(|v| *v == 0.0));
+        // The next good request is answered normally, bit for bit.
+        assert_eq!(c.solve(&good, t).unwrap(), want);
+    }
+    // Unknown flag bits: bad_request, nothing solved.
+    let r = c
+        .solve_in_place(
+            |req| {
+                req.set_sample(&good);
+                req.flags = 1 << 9;
+            },
+            t,
+            |r| *r,
+        )
+        .unwrap();
+    assert_eq!(r.status(), Some(Status::BadRequest));
+    assert_eq!(r.detail_index, 1 << 9);
+    // SKIP_LAMBDA: tau as usual, lambda zero.
+    let r = c
+        .solve_in_place(
+            |req| {
+                req.set_sample(&good);
+                req.flags = flags::SKIP_LAMBDA;
+            },
+            t,
+            |r| *r,
+        )
+        .unwrap();
+    assert_eq!(r.status(), Some(Status::Ok));
+    assert_eq!(r.tau, want.tau);
+    assert!(r.lambda.iter().all(|v| *v == 0.0));
+    assert_eq!(c.solve(&good, t).unwrap(), want);
+    drop(c);
+    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    assert!(summary.contains("non_finite_input 1") && summary.contains("bad_request 1"), "{summary}");
+}
+
+#[test]
+fn a_killed_client_does_not_disturb_the_others() {
+    watchdog("kill-client", 120);
+    let _serial = exclusive();
+    let service = unique_service("kill-client");
+    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let sgp_bin = bin("sgp");
+    // The observer: 1 kHz for 4 s, every answer checked, 2 s timeout.
+    let observer = Proc::start(
+        &sgp_bin,
+        &["load", "--service", &service, "--duration", "4", "--rate", "1000", "--timeout-ms", "2000", "--tag", "77"],
+    );
+    // Victims: closed loop with requests in flight, killed mid-stream.
+    for k in 0..5 {
+        let victim = Proc::start(
+            &sgp_bin,
+            &[
+                "load",
+                "--service",
+                &service,
+                "--requests",
+                "100000000",
+                "--in-flight",
+                "8",
+                "--tag",
+                &(900 + k).to_string(),
+            ],
+        );
+        std::thread::sleep(Duration::from_millis(300));
+        victim.signal(libc::SIGKILL);
+        let _ = victim.finish(Duration::from_secs(10));
+    }
+    let out = observer.finish(Duration::from_secs(60));
+    let kv = parse_kv(&stdout(&out));
+    if !out.status.success() {
+        let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+        panic!("observer failed: {kv:?}\ndaemon: {summary}");
+    }
+    assert!(count(&kv, "sent") >= 1000, "{kv:?}");
+    assert_eq!(count(&kv, "answered"), count(&kv, "sent"));
+    for key in ["lost", "duplicated", "misrouted", "wrong"] {
+        assert_eq!(count(&kv, key), 0, "{key}: {kv:?}");
+    }
+    // A new client still connects and is served.
+    let out = sgp(&["load", "--service", &service, "--requests", "1000"]);
+    assert!(out.status.success());
+    daemon.stop();
+}
+
+#[test]
+fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
+    watchdog("kill-daemon", 120);
+    let _serial = exclusive();
+    let service = unique_service("kill-daemon");
+    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let options =
+        ClientOptions { wait: WaitMode::Hybrid, connect_timeout: Duration::from_secs(10), ..Default::default() };
+    let mut c = Client::connect(&service, options).unwrap();
+    let samples = Case::new(6).unwrap().samples(201);
+    let timeout = Duration::from_millis(300);
+    let want: Vec<_> = {
+        let mut local = sgp_client::solver::LocalSolver::new(
+            sgp_shared::Platform::preset("tsai2000").unwrap(),
+            sgp_shared::Solver::Substructure,
+        );
+        samples.iter().map(|s| local.solve(s).unwrap()).collect()
+    };
+    for (s, w) in samples.iter().zip(&want).take(50) {
+        assert_eq!(&c.solve(s, timeout).unwrap(), w);
+    }
+    daemon.kill();
+    let started = Instant::now();
+    let err = c.solve(&samples[50], timeout).unwrap_err();
+    let took = started.elapsed();
+    assert!(matches!(err, ClientError::DaemonGone { .. }), "{err}");
+    assert!(took < timeout + Duration::from_millis(500), "DaemonGone after {took:?}");
+    // Still gone: reported at once, not after another timeout.
+    let started = Instant::now();
+    assert!(matches!(c.solve(&samples[51], timeout), Err(ClientError::DaemonGone { .. })));
+    assert!(started.elapsed() < timeout + Duration::from_millis(200));
+
+    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    c.reconnect().unwrap();
+    for (s, w) in samples.iter().zip(&want) {
+        assert_eq!(&c.solve(s, timeout).unwrap(), w);
+    }
+    drop(c);
+    daemon.stop();
+
+    // The load tool rides through a restart with --reconnect-within.
+    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let load = Proc::start(
+        &bin("sgp"),
+        &[
+            "load",
+            "--service",
+            &service,
+            "--duration",
+            "4",
+            "--rate",
+            "500",
+            "--timeout-ms",
+            "300",
+            "--reconnect-within",
+            "10",
+        ],
+    );
+    std::thread::sleep(Duration::from_millis(1000));
+    daemon.kill();
+    std::thread::sleep(Duration::from_millis(300));
+    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let out = load.finish(Duration::from_secs(60));
+    let kv = parse_kv(&stdout(&out));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(count(&kv, "daemon_gone") >= 1 && count(&kv, "reconnects") == count(&kv, "daemon_gone"), "{kv:?}");
+    assert_eq!(count(&kv, "wrong") + count(&kv, "misrouted") + count(&kv, "duplicated"), 0, "{kv:?}");
+    daemon.stop();
+}
+
+#[test]
+fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
+    watchdog("no-daemon", 30);
+    let service = unique_service("no-daemon");
+    let started = Instant::now();
+    let options = ClientOptions { connect_timeout: Duration::from_millis(300), ..Default::default() };
+    let err = Client::connect(&service, options).unwrap_err();
+    assert!(started.elapsed() < Duration::from_secs(2));
+    assert!(err.to_string().starts_with(&format!("no sgpd serves `{service}`")), "{err}");
+    let out = sgp(&["solve", "--case", "1", "--remote", "--service", &service]);
+    assert_eq!(out.status.code(), Some(4));
+}
+
+#[test]
+fn a_second_daemon_on_the_same_service_is_refused() {
+    watchdog("second-daemon", 30);
+    let _serial = exclusive();
+    let service = unique_service("second");
+    let first = Daemon::start(&service, &[]);
+    let out = std::process::Command::new(bin("sgpd")).args(["--service", &service]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(&format!("another sgpd already serves `{service}`")), "{stderr}");
+    // The first one is unharmed.
+    assert!(sgp(&["load", "--service", &service, "--requests", "100"]).status.success());
+    first.stop();
+}
+
+#[test]
+fn more_clients_than_max_clients_are_refused_clearly() {
+    watchdog("max-clients", 30);
+    let _serial = exclusive();
+    let service = unique_service("max-clients");
+    let daemon = Daemon::start(&service, &["--max-clients", "2"]);
+    let o = ClientOptions::default;
+    let mut a = Client::connect(&service, o()).unwrap();
+    let _b = Client::connect(&service, o()).unwrap();
+    let err = Client::connect(&service, o()).unwrap_err();
+    assert!(err.to_string().contains("maximum number of clients"), "{err}");
+    // The others are unaffected.
+    let s = Case::new(1).unwrap().samples(3)[1];
+    a.solve(&s, Duration::from_secs(1)).unwrap();
+    drop(a);
+    daemon.stop();
+}
