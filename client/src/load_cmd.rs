@@ -166,7 +166,7 @@ impl Run<'_> {
     fn pick(&mut self) -> usize {
         let k = self.next;
         self.next += 1;
-        if self.bad_every > 0 && (k + 1) % self.bad_every == 0 {
+        if self.bad_every > 0 && (k + 1).is_multiple_of(self.bad_every) {
             usize::MAX
         } else {
             (k % self.expected.len() as u64) as usize
