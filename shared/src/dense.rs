@@ -24,7 +24,6 @@ use crate::kinematics::inverse_kinematics;
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::rpy_matrix_partials;
 use crate::status::{SolveError, MAX_CONDITION};
-use crate::substructure::norm1;
 use crate::trajectory::Sample;
 use crate::workspace::{Solution, Workspace};
 
@@ -39,6 +38,11 @@ type MatS = SMatrix<f64, NS, NS>;
 type VecS = SVector<f64, NS>;
 type MatJs = SMatrix<f64, NR, NS>;
 type MatZ = SMatrix<f64, NR, NR>;
+
+/// 1-norm of a matrix: the largest column sum of absolute values.
+fn norm1<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> f64 {
+    m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max)
+}
 
 /// Index of d_i, theta_i, phi_i in s (i 0-based).
 const fn idx_d(i: usize) -> usize {
@@ -163,7 +167,7 @@ pub fn solve(model: &Platform, ws: &mut DenseWorkspace, s: &Sample) -> Result<()
     for (i, limb) in kin.limbs.iter().enumerate() {
         let (st, ct) = (limb.sin_theta, limb.cos_theta);
         let (cp, sp) = (limb.e_phi.y, -limb.e_phi.x);
-        let d = limb.q.z;
+        let d = limb.d;
         // Limb rows, coordinate order [theta, phi, d] mapped into s.
         let mi = limb_mass_matrix(model, st, ct, sp, cp, d);
         let ci = limb_coriolis(model, st, ct, d, &limb.q_dot);
@@ -213,7 +217,7 @@ pub fn solve(model: &Platform, ws: &mut DenseWorkspace, s: &Sample) -> Result<()
     let jz: MatZ = js.fixed_view::<NR, NR>(0, NA).into_owned();
     let mut scaled = jz;
     for (i, limb) in kin.limbs.iter().enumerate() {
-        let inv_d = 1.0 / limb.q.z;
+        let inv_d = 1.0 / limb.d;
         scaled.column_mut(idx_theta(i) - NA).scale_mut(inv_d);
         scaled.column_mut(idx_phi(i) - NA).scale_mut(inv_d);
     }
@@ -249,7 +253,7 @@ pub fn solve(model: &Platform, ws: &mut DenseWorkspace, s: &Sample) -> Result<()
     sol.tau.copy_from_slice(tau.as_slice());
     sol.lambda.copy_from_slice(lambda.as_slice());
     for (i, limb) in kin.limbs.iter().enumerate() {
-        sol.d[i] = limb.q.z;
+        sol.d[i] = limb.d;
         sol.d_dot[i] = limb.q_dot.z;
     }
     if sol.tau.iter().chain(sol.lambda.iter()).all(|v| v.is_finite()) {

@@ -12,8 +12,8 @@
 use nalgebra::Vector3;
 
 use crate::platform::{Platform, LIMBS};
-use crate::rotation::{rate_matrix, rate_matrix_dot, rpy_matrix};
-use crate::status::{InputField, SolveError, MIN_LIMB_LENGTH, MIN_LIMB_TILT, MIN_PITCH_MARGIN};
+use crate::rotation::RpyTrig;
+use crate::status::{InputField, SolveError, MIN_LIMB_LENGTH, SIN_MIN_LIMB_TILT, SIN_MIN_PITCH_MARGIN};
 use crate::trajectory::Sample;
 use crate::workspace::{LimbWorkspace, PlatformMotion, Workspace};
 
@@ -37,24 +37,24 @@ pub fn check_finite(s: &Sample) -> Result<(), SolveError> {
 }
 
 /// The platform's rotation, angular velocity and acceleration from the RPY
-/// angles and their rates.
-pub fn platform_motion(s: &Sample) -> Result<PlatformMotion, SolveError> {
+/// angles and their rates, written into `m`.
+pub fn platform_motion(s: &Sample, m: &mut PlatformMotion) -> Result<(), SolveError> {
     let phi = Vector3::new(s.x[3], s.x[4], s.x[5]);
     let dphi = Vector3::new(s.xd[3], s.xd[4], s.xd[5]);
     let ddphi = Vector3::new(s.xdd[3], s.xdd[4], s.xdd[5]);
+    let trig = RpyTrig::new(&phi);
     // |pitch - (+-90 deg)| < margin  <=>  |cos(pitch)| < sin(margin).
-    if phi.y.cos().abs() < MIN_PITCH_MARGIN.sin() {
+    if trig.cy.abs() < SIN_MIN_PITCH_MARGIN {
         return Err(SolveError::PitchSingular { pitch: phi.y });
     }
-    let rate = rate_matrix(&phi);
-    let rate_dot = rate_matrix_dot(&phi, &dphi);
-    Ok(PlatformMotion {
-        rotation: rpy_matrix(&phi),
-        rate_matrix: rate,
-        rate_matrix_dot: rate_dot,
-        omega: rate * dphi,
-        alpha: rate * ddphi + rate_dot * dphi,
-    })
+    let rate = trig.rate_matrix();
+    let rate_dot = trig.rate_matrix_dot(&dphi);
+    m.rotation = trig.matrix();
+    m.rate_matrix = rate;
+    m.rate_matrix_dot = rate_dot;
+    m.omega = rate * dphi;
+    m.alpha = rate * ddphi + rate_dot * dphi;
+    Ok(())
 }
 
 /// Limb `i`'s kinematics from the motion of its platform joint B_i:
@@ -78,23 +78,27 @@ fn limb_kinematics(
             return Err(SolveError::OutOfStroke { limb: n, length: d, min: st.min, max: st.max });
         }
     }
-    let u = l / d;
-    let st = u.x.hypot(u.y);
+    let inv_d = 1.0 / d;
+    let u = l * inv_d;
+    // |u| = 1, so no overflow guard (hypot) is needed.
+    let st = (u.x * u.x + u.y * u.y).sqrt();
     let ct = u.z;
-    if st < MIN_LIMB_TILT.sin() {
+    if st < SIN_MIN_LIMB_TILT {
         return Err(SolveError::LimbVertical { limb: n, tilt: st.atan2(ct.abs()) });
     }
-    let (cp, sp) = (u.x / st, u.y / st);
+    let inv_st = 1.0 / st;
+    let (cp, sp) = (u.x * inv_st, u.y * inv_st);
     let e_theta = Vector3::new(cp * ct, sp * ct, -st);
     let e_phi = Vector3::new(-sp, cp, 0.0);
+    let inv_dst = inv_d * inv_st;
 
     let d_dot = u.dot(bd);
-    let theta_dot = e_theta.dot(bd) / d;
-    let phi_dot = e_phi.dot(bd) / (d * st);
+    let theta_dot = e_theta.dot(bd) * inv_d;
+    let phi_dot = e_phi.dot(bd) * inv_dst;
 
     let d_ddot = u.dot(bdd) + d * (theta_dot * theta_dot + st * st * phi_dot * phi_dot);
-    let theta_ddot = (e_theta.dot(bdd) - 2.0 * d_dot * theta_dot) / d + st * ct * phi_dot * phi_dot;
-    let phi_ddot = (e_phi.dot(bdd) - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) / (d * st);
+    let theta_ddot = (e_theta.dot(bdd) - 2.0 * d_dot * theta_dot) * inv_d + st * ct * phi_dot * phi_dot;
+    let phi_ddot = (e_phi.dot(bdd) - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) * inv_dst;
 
     limb.b_dot = *bd;
     limb.b_ddot = *bdd;
@@ -103,7 +107,7 @@ fn limb_kinematics(
     limb.e_phi = e_phi;
     limb.sin_theta = st;
     limb.cos_theta = ct;
-    limb.q = Vector3::new(st.atan2(ct), u.y.atan2(u.x), d);
+    limb.d = d;
     limb.q_dot = Vector3::new(theta_dot, phi_dot, d_dot);
     limb.q_ddot = Vector3::new(theta_ddot, phi_ddot, d_ddot);
     Ok(())
@@ -114,8 +118,8 @@ fn limb_kinematics(
 /// stroke and tilt) and reports the first failure.
 pub fn inverse_kinematics(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
     check_finite(s)?;
-    let motion = platform_motion(s)?;
-    ws.motion = motion;
+    platform_motion(s, &mut ws.motion)?;
+    let motion = &ws.motion;
     let p = Vector3::new(s.x[0], s.x[1], s.x[2]);
     let v = Vector3::new(s.xd[0], s.xd[1], s.xd[2]);
     let a = Vector3::new(s.xdd[0], s.xdd[1], s.xdd[2]);

@@ -4,6 +4,7 @@
 //! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
 //! - [`kinematics`]: Step 1, inverse kinematics.
 //! - [`substructure`]: inverse dynamics by substructures (the fast path).
+//! - [`lu6`]: the 6x6 LU kernel of the substructure route.
 //! - [`dense`]: the paper's literal 24x24 route (cross-check and baseline).
 //! - [`energy`]: kinetic and potential energy, for the energy balance.
 //! - [`trajectory`]: samples, the paper's seven cases, trajectory CSV.
@@ -22,6 +23,7 @@ pub mod dense;
 pub mod energy;
 pub mod kinematics;
 pub mod latency;
+pub mod lu6;
 pub mod output;
 pub mod platform;
 pub mod platform_file;

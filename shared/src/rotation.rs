@@ -4,51 +4,93 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+/// The sines and cosines of the three RPY angles, computed once per sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RpyTrig {
+    /// sin, cos of phi_x.
+    pub sx: f64,
+    /// cos of phi_x.
+    pub cx: f64,
+    /// sin of phi_y.
+    pub sy: f64,
+    /// cos of phi_y.
+    pub cy: f64,
+    /// sin of phi_z.
+    pub sz: f64,
+    /// cos of phi_z.
+    pub cz: f64,
+}
+
+impl RpyTrig {
+    /// The sines and cosines of `phi`.
+    #[inline]
+    pub fn new(phi: &Vector3<f64>) -> Self {
+        let (sx, cx) = phi.x.sin_cos();
+        let (sy, cy) = phi.y.sin_cos();
+        let (sz, cz) = phi.z.sin_cos();
+        Self { sx, cx, sy, cy, sz, cz }
+    }
+
+    /// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x).
+    #[inline]
+    pub fn matrix(&self) -> Matrix3<f64> {
+        let RpyTrig { sx, cx, sy, cy, sz, cz } = *self;
+        Matrix3::new(
+            cz * cy,
+            -sz * cx + cz * sy * sx,
+            sz * sx + cz * sy * cx,
+            sz * cy,
+            cz * cx + sz * sy * sx,
+            -cz * sx + sz * sy * cx,
+            -sy,
+            cy * sx,
+            cy * cx,
+        )
+    }
+
+    /// Q(phi): omega^(P) = Q phi'.
+    #[inline]
+    pub fn rate_matrix(&self) -> Matrix3<f64> {
+        let RpyTrig { sx, cx, sy, cy, .. } = *self;
+        Matrix3::new(1.0, 0.0, -sy, 0.0, cx, sx * cy, 0.0, -sx, cx * cy)
+    }
+
+    /// dQ/dt at rates `dphi`.
+    #[inline]
+    pub fn rate_matrix_dot(&self, dphi: &Vector3<f64>) -> Matrix3<f64> {
+        let RpyTrig { sx, cx, sy, cy, .. } = *self;
+        let (dx, dy) = (dphi.x, dphi.y);
+        Matrix3::new(
+            0.0,
+            0.0,
+            -cy * dy,
+            0.0,
+            -sx * dx,
+            cx * cy * dx - sx * sy * dy,
+            0.0,
+            -cx * dx,
+            -sx * cy * dx - cx * sy * dy,
+        )
+    }
+}
+
 /// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x): platform frame to world frame.
 #[inline]
 pub fn rpy_matrix(phi: &Vector3<f64>) -> Matrix3<f64> {
-    let (sx, cx) = phi.x.sin_cos();
-    let (sy, cy) = phi.y.sin_cos();
-    let (sz, cz) = phi.z.sin_cos();
-    Matrix3::new(
-        cz * cy,
-        -sz * cx + cz * sy * sx,
-        sz * sx + cz * sy * cx,
-        sz * cy,
-        cz * cx + sz * sy * sx,
-        -cz * sx + sz * sy * cx,
-        -sy,
-        cy * sx,
-        cy * cx,
-    )
+    RpyTrig::new(phi).matrix()
 }
 
 /// Q(phi) with omega^(P) = Q(phi) phi': the platform-frame angular velocity
 /// from the RPY angle rates. det Q = cos(phi_y): singular at pitch +-90 deg.
 #[inline]
 pub fn rate_matrix(phi: &Vector3<f64>) -> Matrix3<f64> {
-    let (sx, cx) = phi.x.sin_cos();
-    let (sy, cy) = phi.y.sin_cos();
-    Matrix3::new(1.0, 0.0, -sy, 0.0, cx, sx * cy, 0.0, -sx, cx * cy)
+    RpyTrig::new(phi).rate_matrix()
 }
 
 /// dQ/dt for the angles `phi` moving at rates `dphi`; alpha^(P) = Q phi'' + Q' phi'.
 #[inline]
 pub fn rate_matrix_dot(phi: &Vector3<f64>, dphi: &Vector3<f64>) -> Matrix3<f64> {
-    let (sx, cx) = phi.x.sin_cos();
-    let (sy, cy) = phi.y.sin_cos();
-    let (dx, dy) = (dphi.x, dphi.y);
-    Matrix3::new(
-        0.0,
-        0.0,
-        -cy * dy,
-        0.0,
-        -sx * dx,
-        cx * cy * dx - sx * sy * dy,
-        0.0,
-        -cx * dx,
-        -sx * cy * dx - cx * sy * dy,
-    )
+    RpyTrig::new(phi).rate_matrix_dot(dphi)
 }
 
 /// The partial derivatives dA_P/dphi_x, dA_P/dphi_y, dA_P/dphi_z, from the

@@ -16,6 +16,12 @@ pub const MIN_LIMB_TILT: f64 = 1e-3;
 /// singular (det Q = cos(phi_y)). 1e-3 rad = 0.057 deg.
 pub const MIN_PITCH_MARGIN: f64 = 1e-3;
 
+/// sin([`MIN_LIMB_TILT`]), the threshold on sin(theta_i) (checked by a test).
+pub const SIN_MIN_LIMB_TILT: f64 = 9.999998333333417e-4;
+
+/// sin([`MIN_PITCH_MARGIN`]), the threshold on |cos(phi_y)| (checked by a test).
+pub const SIN_MIN_PITCH_MARGIN: f64 = 9.999998333333417e-4;
+
 /// Largest accepted 1-norm condition number of the platform's 6x6 system
 /// (moment rows divided by the platform radius, so that it does not depend on
 /// units). Past it, rounding alone could move the answers by more than 1e-10
@@ -204,6 +210,12 @@ impl std::fmt::Display for InputField {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn precomputed_sines_match_their_angles() {
+        assert_eq!(SIN_MIN_LIMB_TILT, MIN_LIMB_TILT.sin());
+        assert_eq!(SIN_MIN_PITCH_MARGIN, MIN_PITCH_MARGIN.sin());
+    }
 
     #[test]
     fn codes_are_dense_and_round_trip() {

@@ -10,19 +10,15 @@
 //!    A_P (I_P alpha^(P) + omega^(P) x I_P omega^(P)) = sum r_i x F_i.
 //! 3. Each limb's d equation gives tau_i = (M q'' + C q' + g)_d + f_i.
 
-use nalgebra::{Matrix6, Vector3};
+use nalgebra::Vector3;
+
+use crate::lu6;
 
 use crate::kinematics::inverse_kinematics;
 use crate::platform::Platform;
 use crate::status::{SolveError, MAX_CONDITION};
 use crate::trajectory::Sample;
 use crate::workspace::{LimbWorkspace, Solution, Workspace};
-
-/// 1-norm of a 6x6 matrix: the largest column sum of absolute values.
-#[inline]
-pub(crate) fn norm1<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> f64 {
-    m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max)
-}
 
 /// The limb's M^(i) diagonal, C^(i) q', g^(i) and their sum with M q''
 /// ((2.16), (2.19), (2.21)), and from the theta and phi rows the transverse
@@ -37,7 +33,7 @@ pub fn limb_dynamics(model: &Platform, limb: &mut LimbWorkspace) {
     );
     let g = model.gravity();
     let (st, ct) = (limb.sin_theta, limb.cos_theta);
-    let d = limb.q.z;
+    let d = limb.d;
     let (td, pd, dd) = (limb.q_dot.x, limb.q_dot.y, limb.q_dot.z);
     let de = d - e2;
     let first = m1 * e1 * e1 + m2 * de * de;
@@ -53,8 +49,9 @@ pub fn limb_dynamics(model: &Platform, limb: &mut LimbWorkspace) {
     );
     limb.gravity = Vector3::new(-(m1 * e1 + m2 * de) * g * st, 0.0, m2 * g * ct);
     limb.generalized = limb.mass.component_mul(&limb.q_ddot) + limb.coriolis + limb.gravity;
-    let f_theta = -limb.generalized.x / d;
-    let f_phi = -limb.generalized.y / (d * st);
+    let inv_d = 1.0 / d;
+    let f_theta = -limb.generalized.x * inv_d;
+    let f_phi = -limb.generalized.y * inv_d / st;
     limb.f_transverse = limb.e_theta * f_theta + limb.e_phi * f_phi;
 }
 
@@ -75,26 +72,27 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
         force -= limb.f_transverse;
         moment -= limb.r.cross(&limb.f_transverse);
         let arm = limb.r.cross(&limb.u) * inv_radius;
-        ws.system.fixed_view_mut::<3, 1>(0, i).copy_from(&limb.u);
-        ws.system.fixed_view_mut::<3, 1>(3, i).copy_from(&arm);
+        for k in 0..3 {
+            ws.system[k][i] = limb.u[k];
+            ws.system[3 + k][i] = arm[k];
+        }
     }
-    ws.rhs.fixed_rows_mut::<3>(0).copy_from(&force);
-    ws.rhs.fixed_rows_mut::<3>(3).copy_from(&(moment * inv_radius));
+    for k in 0..3 {
+        ws.rhs[k] = force[k];
+        ws.rhs[3 + k] = moment[k] * inv_radius;
+    }
 
-    let lu = ws.system.lu();
-    let inverse: Matrix6<f64> = match lu.try_inverse() {
-        Some(inv) => inv,
-        None => return Err(SolveError::SingularPose { condition: f64::INFINITY }),
-    };
-    let condition = norm1(&ws.system) * norm1(&inverse);
+    let system_norm = lu6::norm1(&ws.system);
+    if !ws.lu.factor_from(&ws.system) {
+        return Err(SolveError::SingularPose { condition: f64::INFINITY });
+    }
+    let lu = &ws.lu;
+    let condition = system_norm * lu.inverse_norm1();
     // NaN (from an overflow) must fail too.
     if condition.is_nan() || condition > MAX_CONDITION {
         return Err(SolveError::SingularPose { condition });
     }
-    let axial = match lu.solve(&ws.rhs) {
-        Some(x) => x,
-        None => return Err(SolveError::SingularPose { condition: f64::INFINITY }),
-    };
+    let axial = lu.solve(&ws.rhs);
 
     let mut sol = Solution { condition, ..Solution::default() };
     for (i, limb) in ws.limbs.iter_mut().enumerate() {
@@ -102,7 +100,7 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
         let f = limb.f_transverse + limb.u * axial[i];
         sol.lambda[3 * i..3 * i + 3].copy_from_slice(f.as_slice());
         sol.tau[i] = limb.generalized.z + axial[i];
-        sol.d[i] = limb.q.z;
+        sol.d[i] = limb.d;
         sol.d_dot[i] = limb.q_dot.z;
     }
     if sol.tau.iter().chain(sol.lambda.iter()).all(|v| v.is_finite()) {

@@ -2,7 +2,7 @@
 //! writes, built once from a [`Platform`] and reused for every sample. Nothing
 //! here allocates after [`Workspace::new`].
 
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix3, Vector3};
 
 use crate::platform::{Platform, LIMBS};
 
@@ -70,11 +70,13 @@ pub struct LimbWorkspace {
     pub sin_theta: f64,
     /// cos(theta_i).
     pub cos_theta: f64,
-    /// q^(i) = [theta_i (rad), phi_i (rad, in (-pi, pi]), d_i (m)].
-    pub q: Vector3<f64>,
-    /// q^(i)'.
+    /// Limb length d_i (m). The angles theta_i and phi_i are kept as their
+    /// sines and cosines (that is all the dynamics needs); [`LimbWorkspace::q`]
+    /// gives q^(i) = [theta_i, phi_i, d_i].
+    pub d: f64,
+    /// q^(i)' = [theta_i', phi_i', d_i'] (rad/s, rad/s, m/s).
     pub q_dot: Vector3<f64>,
-    /// q^(i)''.
+    /// q^(i)'' (rad/s^2, rad/s^2, m/s^2).
     pub q_ddot: Vector3<f64>,
     /// The diagonal of M^(i) (2.16): [kg m^2, kg m^2, kg].
     pub mass: Vector3<f64>,
@@ -90,6 +92,24 @@ pub struct LimbWorkspace {
     pub f_axial: f64,
 }
 
+impl LimbWorkspace {
+    /// theta_i (rad, in [0, pi]): the limb's angle from the vertical.
+    pub fn theta(&self) -> f64 {
+        self.sin_theta.atan2(self.cos_theta)
+    }
+
+    /// phi_i (rad, in (-pi, pi]): the limb's azimuth.
+    pub fn phi(&self) -> f64 {
+        // e_phi = [-sin(phi), cos(phi), 0].
+        (-self.e_phi.x).atan2(self.e_phi.y)
+    }
+
+    /// q^(i) = [theta_i (rad), phi_i (rad), d_i (m)].
+    pub fn q(&self) -> Vector3<f64> {
+        Vector3::new(self.theta(), self.phi(), self.d)
+    }
+}
+
 /// Everything a solve writes: six limb workspaces, the platform's 6x6 system
 /// and the solution.
 #[derive(Debug, Clone)]
@@ -98,11 +118,13 @@ pub struct Workspace {
     pub motion: PlatformMotion,
     /// Per-limb substructure workspaces.
     pub limbs: [LimbWorkspace; LIMBS],
-    /// The platform's Newton-Euler system H f = rhs in the six axial forces:
-    /// column i is [u_i; (r_i x u_i) / radius].
-    pub system: Matrix6<f64>,
+    /// The platform's Newton-Euler system H f = rhs in the six axial forces,
+    /// row-major: column i is [u_i; (r_i x u_i) / radius].
+    pub system: [[f64; 6]; 6],
     /// Its right-hand side [N; N].
-    pub rhs: Vector6<f64>,
+    pub rhs: [f64; 6],
+    /// The LU factorisation of `system`.
+    pub lu: crate::lu6::Lu6,
     /// The solution of the last successful solve.
     pub solution: Solution,
     pub(crate) radius: f64,
@@ -115,8 +137,9 @@ impl Workspace {
         Self {
             motion: PlatformMotion::default(),
             limbs: [LimbWorkspace::default(); LIMBS],
-            system: Matrix6::zeros(),
-            rhs: Vector6::zeros(),
+            system: [[0.0; 6]; 6],
+            rhs: [0.0; 6],
+            lu: crate::lu6::Lu6::default(),
             solution: Solution::default(),
             radius: if model.radius() > 0.0 { model.radius() } else { 1.0 },
         }

@@ -25,7 +25,7 @@ fn wrap(a: f64) -> f64 {
 fn kin_row(ws: &Workspace, order: usize) -> [f64; 18] {
     let mut r = [0.0; 18];
     for (i, l) in ws.limbs.iter().enumerate() {
-        let q = [l.q, l.q_dot, l.q_ddot][order];
+        let q = [l.q(), l.q_dot, l.q_ddot][order];
         r[i] = q.z;
         r[6 + i] = q.x;
         r[12 + i] = q.y;
@@ -73,12 +73,12 @@ fn check_against_finite_differences(plat: &str, traj: &HarmonicTrajectory, ts: &
         let at = ws.limbs;
         for i in 0..6 {
             for k in 0..3 {
-                let q0 = at[i].q[k];
+                let q0 = at[i].q()[k];
                 let coord = |tt: f64, order: usize| {
                     let mut w = Workspace::new(&model);
                     inverse_kinematics(&model, &mut w, &traj.sample(tt)).unwrap();
                     let l = &w.limbs[i];
-                    let v = [l.q, l.q_dot][order][k];
+                    let v = [l.q(), l.q_dot][order][k];
                     // phi is continuous near t: unwrap against its value at t.
                     if order == 0 && k == 1 {
                         q0 + wrap(v - q0)
