@@ -9,9 +9,9 @@ use sgp_shared::energy::{actuator_power, energy};
 use sgp_shared::trajectory::{Harmonic, HarmonicTrajectory};
 use sgp_shared::{substructure, Case, Platform, Sample, Workspace};
 
-/// Relative tolerance of the energy balance (the finite difference itself
-/// is good to about 1e-12 here).
-const ENERGY_TOLERANCE: f64 = 1e-9;
+/// Relative tolerance of the energy balance: the 8th-order finite
+/// difference of T + V is itself good to a few 1e-13 here.
+const ENERGY_TOLERANCE: f64 = 1e-11;
 
 /// max |sum tau_i d_i' - d(T+V)/dt| / max (sum |tau_i d_i'| + |dT/dt| + |dV/dt|)
 /// along `traj` at `n` times in [0, duration], for both solvers (the maxima
@@ -44,6 +44,7 @@ fn energy_balance_holds_along_every_case() {
     let model = platform("tsai2000");
     for case in Case::all() {
         let err = energy_balance(&model, &case.trajectory(), sgp_shared::trajectory::CASE_DURATION, 41);
+        println!("case {}: energy balance {err:.1e}", case.number());
         assert!(err <= ENERGY_TOLERANCE, "case {}: energy balance off by {err:e}", case.number());
     }
 }
@@ -63,6 +64,7 @@ fn energy_balance_holds_on_desk6_with_all_axes_moving() {
         ],
     };
     let err = energy_balance(&model, &traj, 2.0, 81);
+    println!("desk6 all axes: energy balance {err:.1e}");
     assert!(err <= ENERGY_TOLERANCE, "desk6: energy balance off by {err:e}");
 }
 

@@ -63,7 +63,7 @@ fn check_motion(model: &Platform, traj: &HarmonicTrajectory, t: f64) -> Result<(
     let power = actuator_power(&sol.tau, &sol.d_dot);
     let scale = sol.tau.iter().zip(&sol.d_dot).map(|(x, y)| (x * y).abs()).sum::<f64>() + dt.abs() + dv.abs();
     let err = (power - dt - dv).abs();
-    prop_assert!(err <= 1e-9 * scale + 1e-12, "energy balance: P={power} dT/dt={dt} dV/dt={dv}");
+    prop_assert!(err <= 1e-10 * scale + 1e-12, "energy balance: P={power} dT/dt={dt} dV/dt={dv}");
     Ok(())
 }
 
