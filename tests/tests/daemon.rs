@@ -328,3 +328,30 @@ fn more_clients_than_max_clients_are_refused_clearly() {
     drop(a);
     daemon.stop();
 }
+
+#[test]
+fn daemon_options_histogram_stats_and_bad_arguments() {
+    watchdog("daemon-options", 60);
+    let _serial = exclusive();
+    // Bad arguments: a clear message, exit 2, no service left behind.
+    let out = std::process::Command::new(bin("sgpd")).args(["--platform", "nope.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml: cannot read"));
+    let out = std::process::Command::new(bin("sgpd")).args(["--wait", "sleepy"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+
+    let service = unique_service("options");
+    let dir = std::env::temp_dir().join(format!("sgpd-options-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let hgrm = dir.join("service.hgrm");
+    let daemon = Daemon::start(&service, &["--stats-every", "0.2", "--hgrm-out", hgrm.to_str().unwrap(), "--wait", "event"]);
+    let out = sgp(&["load", "--service", &service, "--requests", "3000", "--wait", "event"]);
+    assert!(out.status.success());
+    std::thread::sleep(Duration::from_millis(300));
+    let stderr = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    assert!(stderr.contains("3000 requests"), "{stderr}");
+    assert!(stderr.matches("service time: p50").count() >= 2, "no periodic summary: {stderr}");
+    let parsed = sgp_shared::latency::read_hgrm(&std::fs::read_to_string(&hgrm).unwrap()).unwrap();
+    assert_eq!(parsed.total_count, 3000);
+    assert!(parsed.rows.last().unwrap().quantile == 1.0);
+}
