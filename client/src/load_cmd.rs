@@ -14,7 +14,7 @@ use sgp_shared::latency::{new_histogram, record, Percentiles};
 use sgp_shared::platform_file::load_platform;
 use sgp_shared::service::WaitMode;
 use sgp_shared::trajectory::load_trajectory;
-use sgp_shared::wire::{Response, DEFAULT_SERVICE, MAX_IN_FLIGHT};
+use sgp_shared::wire::{Request, Response, DEFAULT_SERVICE, MAX_IN_FLIGHT};
 use sgp_shared::{Case, Sample, Solution, Status};
 
 use crate::client::{Client, ClientError, ClientOptions};
@@ -67,6 +67,15 @@ pub struct LoadArgs {
     /// (0: stop at the first loss of the daemon).
     #[arg(long, default_value_t = 0.0)]
     pub reconnect_within: f64,
+    /// Fault injection: send, but never read a response (fills its in-flight
+    /// slots and keeps retrying), for --duration seconds.
+    #[arg(long, conflicts_with = "garbage")]
+    pub never_read: bool,
+    /// Fault injection: send requests of random bytes (every field, flags and
+    /// reserved included) and check only that each answer has a known status,
+    /// its own seq and tag, and finite numbers when ok.
+    #[arg(long)]
+    pub garbage: bool,
 }
 
 /// The counts of a load run.
@@ -267,6 +276,80 @@ impl Run<'_> {
     }
 }
 
+/// xorshift64*: a small, fast pseudo-random source for the fault injectors.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+}
+
+/// `--never-read`: fills the in-flight slots and never takes an answer.
+fn never_read(client: &mut Client, until: Instant) -> Result<u8, CliError> {
+    let s = Case::new(1).map(|c| c.samples(2)[0]).unwrap_or_default();
+    let mut sent = 0u64;
+    while Instant::now() < until {
+        match client.submit(&s) {
+            Ok(_) => sent += 1,
+            Err(ClientError::TooManyInFlight) => std::thread::sleep(Duration::from_millis(1)),
+            Err(e) => return Err(CliError::runtime(e)),
+        }
+    }
+    println!("sent={sent} answered=0 never_read=1");
+    Ok(OK)
+}
+
+/// `--garbage`: random bytes as requests, each answer checked for its invariants.
+fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duration) -> Result<u8, CliError> {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15 ^ std::process::id() as u64);
+    let mut report = LoadReport::default();
+    loop {
+        if until.map_or(report.sent >= n, |t| Instant::now() >= t) {
+            break;
+        }
+        let mut bits = [0u64; 21];
+        for b in &mut bits {
+            *b = rng.next();
+        }
+        let fill = |r: &mut Request| {
+            r.t = f64::from_bits(bits[0]);
+            for k in 0..6 {
+                r.x[k] = f64::from_bits(bits[1 + k]);
+                r.xd[k] = f64::from_bits(bits[7 + k]);
+                r.xdd[k] = f64::from_bits(bits[13 + k]);
+            }
+            // Mostly valid flags, sometimes not.
+            r.flags = if bits[19] % 4 == 0 { bits[19] as u32 } else { (bits[19] & 1) as u32 };
+        };
+        report.sent += 1;
+        let checked = client.solve_in_place(fill, timeout, |r| {
+            let known = Status::from_code(r.status).is_some();
+            let numbers = r.tau.iter().chain(&r.lambda).chain(&r.d).chain(&r.d_dot);
+            let sane = if r.status == 0 { numbers.clone().all(|v| v.is_finite()) } else { numbers.clone().all(|v| *v == 0.0) };
+            (r.status, known && sane)
+        });
+        match checked {
+            Ok((status, ok)) => {
+                report.answered += 1;
+                report.wrong += !ok as u64;
+                if let Some(c) = report.by_status.get_mut(status as usize) {
+                    *c += 1;
+                }
+            }
+            Err(ClientError::Timeout { .. }) => report.lost += 1,
+            Err(ClientError::Mismatch { .. }) => report.misrouted += 1,
+            Err(ClientError::Duplicate { .. }) => report.duplicated += 1,
+            Err(e) => return Err(CliError::runtime(e)),
+        }
+    }
+    println!("{}", report.line(&Percentiles::default(), Duration::ZERO));
+    Ok(if report.clean() { OK } else { INFEASIBLE })
+}
+
 /// `sgp load`.
 pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
     let wait: WaitMode = a.wait.parse().map_err(CliError::input)?;
@@ -289,6 +372,13 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
     let options = ClientOptions { wait, tag: a.tag, ..ClientOptions::default() };
     let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
     client.set_strict(true);
+    let until = a.duration.map(|d| Instant::now() + Duration::from_secs_f64(d.max(0.0)));
+    if a.never_read {
+        return never_read(&mut client, until.unwrap_or_else(|| Instant::now() + Duration::from_secs(10)));
+    }
+    if a.garbage {
+        return garbage(&mut client, a.requests, until, Duration::from_millis(a.timeout_ms));
+    }
     let mut run = Run {
         client,
         expected: &expected,

@@ -35,8 +35,11 @@ pub enum ServiceError {
     /// The service name is not a valid iceoryx2 service name.
     #[error("`{0}` is not a valid service name")]
     BadName(String),
-    /// iceoryx2 could not create this process's node.
-    #[error("cannot create the iceoryx2 node: {0:?}")]
+    /// iceoryx2 could not create this process's node (an `InternalError`
+    /// here is most often a permission problem: iceoryx2's files under
+    /// /tmp/iceoryx2 and /dev/shm belong to the user who created them and are
+    /// owner-only).
+    #[error("cannot create the iceoryx2 node: {0:?} (iceoryx2's files in /tmp/iceoryx2 and /dev/shm are owner-only: is the daemon run by another user?)")]
     Node(NodeCreationFailure),
     /// The daemon could not create or open the request-response service.
     #[error("cannot create service `{name}`: {source:?}")]

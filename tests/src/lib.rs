@@ -37,15 +37,38 @@ pub fn unique_service(test: &str) -> String {
     format!("sgp-test/{test}/{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed))
 }
 
-/// Aborts the whole test process after `secs` (with a message): a test
-/// that hangs must fail, not block CI. Children started with
-/// [`stop_with_parent`] go with it.
-pub fn watchdog(test: &'static str, secs: u64) {
+/// Aborts the whole test process when the test holding the returned guard
+/// runs longer than `secs` (with a message): a test that hangs must fail,
+/// not block CI. Children started with [`stop_with_parent`] go with it.
+/// Dropping the guard (at the end of the test) disarms it.
+#[must_use = "the watchdog is disarmed when this guard is dropped"]
+pub fn watchdog(test: &'static str, secs: u64) -> Watchdog {
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = done.clone();
     std::thread::spawn(move || {
-        std::thread::sleep(Duration::from_secs(secs));
+        let deadline = Instant::now() + Duration::from_secs(secs);
+        while Instant::now() < deadline {
+            if flag.load(Ordering::SeqCst) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
         eprintln!("WATCHDOG: {test} did not finish within {secs} s; aborting");
         std::process::exit(101);
     });
+    Watchdog { done }
+}
+
+/// Disarms its watchdog when dropped.
+#[derive(Debug)]
+pub struct Watchdog {
+    done: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Drop for Watchdog {
+    fn drop(&mut self) {
+        self.done.store(true, Ordering::SeqCst);
+    }
 }
 
 /// Serializes the heavy cross-process tests of one test binary: on a 2-core
@@ -61,6 +84,9 @@ pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
 pub struct Proc {
     /// The child.
     pub child: Child,
+    /// Its stderr, drained continuously by a thread (so that a chatty child
+    /// never blocks on a full pipe), when captured.
+    stderr: Option<std::thread::JoinHandle<Vec<u8>>>,
 }
 
 impl Proc {
@@ -78,7 +104,15 @@ impl Proc {
             cmd.stderr(Stdio::piped());
         }
         stop_with_parent(&mut cmd);
-        Self { child: cmd.spawn().unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display())) }
+        let mut child = cmd.spawn().unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display()));
+        let stderr = child.stderr.take().map(|mut pipe| {
+            std::thread::spawn(move || {
+                let mut buf = Vec::new();
+                let _ = std::io::Read::read_to_end(&mut pipe, &mut buf);
+                buf
+            })
+        });
+        Self { child, stderr }
     }
 
     /// Sends `signal`.
@@ -103,7 +137,11 @@ impl Proc {
             std::thread::sleep(Duration::from_millis(10));
         }
         let child = std::mem::replace(&mut self.child, Command::new("true").spawn().expect("spawn true"));
-        child.wait_with_output().expect("collect output")
+        let mut out = child.wait_with_output().expect("collect output");
+        if let Some(reader) = self.stderr.take() {
+            out.stderr = reader.join().unwrap_or_default();
+        }
+        out
     }
 }
 
@@ -168,4 +206,31 @@ pub fn parse_kv(text: &str) -> HashMap<String, String> {
 /// A `key=value` count as u64 (panics with the line when missing).
 pub fn count(kv: &HashMap<String, String>, key: &str) -> u64 {
     kv.get(key).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("no {key} in {kv:?}"))
+}
+
+/// The shared memory a process has mapped from /dev/shm: (segments, bytes).
+/// Per process, so that other processes on the machine do not disturb it.
+pub fn shm_footprint(pid: u32) -> (usize, u64) {
+    let maps = std::fs::read_to_string(format!("/proc/{pid}/maps")).unwrap_or_default();
+    let mut files = std::collections::BTreeSet::new();
+    let mut bytes = 0u64;
+    for line in maps.lines().filter(|l| l.contains("/dev/shm/")) {
+        let range = line.split_whitespace().next().unwrap_or("0-0");
+        let (a, b) = range.split_once('-').unwrap_or(("0", "0"));
+        let (a, b) = (u64::from_str_radix(a, 16).unwrap_or(0), u64::from_str_radix(b, 16).unwrap_or(0));
+        bytes += b.saturating_sub(a);
+        files.insert(line.split_whitespace().last().unwrap_or("").to_string());
+    }
+    (files.len(), bytes)
+}
+
+/// A process's resident set size (kB).
+pub fn rss_kb(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
 }

@@ -15,7 +15,7 @@ static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 #[test]
 fn round_trips_allocate_nothing_of_sgps_own() {
-    watchdog("client-alloc", 120);
+    let _watchdog = watchdog("client-alloc", 120);
     let service = unique_service("client-alloc");
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
     let samples = Case::new(3).unwrap().samples(201);

@@ -16,8 +16,8 @@ fn stdout(o: &std::process::Output) -> String {
 
 #[test]
 fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit() {
-    watchdog("e2e", 120);
     let _serial = exclusive();
+    let _watchdog = watchdog("e2e", 120);
     let service = unique_service("e2e");
     let daemon = Daemon::start(&service, &["--wait", "spin"]);
     let mut inputs: Vec<Vec<String>> = (1..=7).map(|c| vec!["--case".into(), c.to_string()]).collect();
@@ -53,8 +53,8 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
 
 #[test]
 fn fan_in_eight_client_processes_each_get_their_own_answers() {
-    watchdog("fan-in", 240);
     let _serial = exclusive();
+    let _watchdog = watchdog("fan-in", 240);
     let service = unique_service("fan-in");
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
@@ -100,8 +100,8 @@ fn fan_in_eight_client_processes_each_get_their_own_answers() {
 
 #[test]
 fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
-    watchdog("bad-requests", 60);
     let _serial = exclusive();
+    let _watchdog = watchdog("bad-requests", 60);
     let service = unique_service("bad");
     let daemon = Daemon::start(&service, &["--wait", "spin"]);
     let mut c = Client::connect(&service, ClientOptions { wait: WaitMode::Spin, ..Default::default() }).unwrap();
@@ -166,8 +166,8 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
 
 #[test]
 fn a_killed_client_does_not_disturb_the_others() {
-    watchdog("kill-client", 120);
     let _serial = exclusive();
+    let _watchdog = watchdog("kill-client", 120);
     let service = unique_service("kill-client");
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
@@ -215,8 +215,8 @@ fn a_killed_client_does_not_disturb_the_others() {
 
 #[test]
 fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
-    watchdog("kill-daemon", 120);
     let _serial = exclusive();
+    let _watchdog = watchdog("kill-daemon", 120);
     let service = unique_service("kill-daemon");
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
     let options =
@@ -285,7 +285,7 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
 
 #[test]
 fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
-    watchdog("no-daemon", 30);
+    let _watchdog = watchdog("no-daemon", 30);
     let service = unique_service("no-daemon");
     let started = Instant::now();
     let options = ClientOptions { connect_timeout: Duration::from_millis(300), ..Default::default() };
@@ -298,8 +298,8 @@ fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
 
 #[test]
 fn a_second_daemon_on_the_same_service_is_refused() {
-    watchdog("second-daemon", 30);
     let _serial = exclusive();
+    let _watchdog = watchdog("second-daemon", 30);
     let service = unique_service("second");
     let first = Daemon::start(&service, &[]);
     let out = std::process::Command::new(bin("sgpd")).args(["--service", &service]).output().unwrap();
@@ -313,8 +313,8 @@ fn a_second_daemon_on_the_same_service_is_refused() {
 
 #[test]
 fn more_clients_than_max_clients_are_refused_clearly() {
-    watchdog("max-clients", 30);
     let _serial = exclusive();
+    let _watchdog = watchdog("max-clients", 30);
     let service = unique_service("max-clients");
     let daemon = Daemon::start(&service, &["--max-clients", "2"]);
     let o = ClientOptions::default;
@@ -331,8 +331,8 @@ fn more_clients_than_max_clients_are_refused_clearly() {
 
 #[test]
 fn daemon_options_histogram_stats_and_bad_arguments() {
-    watchdog("daemon-options", 60);
     let _serial = exclusive();
+    let _watchdog = watchdog("daemon-options", 60);
     // Bad arguments: a clear message, exit 2, no service left behind.
     let out = std::process::Command::new(bin("sgpd")).args(["--platform", "nope.toml"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));

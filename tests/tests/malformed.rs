@@ -19,7 +19,7 @@ fn corpus() -> Vec<(PathBuf, String)> {
 
 #[test]
 fn every_broken_file_gets_its_clear_error_and_exit_2() {
-    watchdog("malformed", 120);
+    let _watchdog = watchdog("malformed", 120);
     let files = corpus();
     assert!(files.len() >= 25, "corpus too small: {}", files.len());
     for (path, want) in files {
@@ -48,7 +48,7 @@ fn every_broken_file_gets_its_clear_error_and_exit_2() {
 
 #[test]
 fn huge_files_fail_quickly_with_a_short_message() {
-    watchdog("huge", 120);
+    let _watchdog = watchdog("huge", 120);
     let dir = std::env::temp_dir().join(format!("sgp-huge-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     // A 20 MB field in the second line (20 M digits would parse, as inf, and
