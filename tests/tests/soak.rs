@@ -1,0 +1,33 @@
+//! The 5-second version of `scripts/soak.sh` (the full one is 8 clients x
+//! 1 kHz x 60 s): the script itself, on the binaries of this build.
+
+use std::process::Command;
+
+use sgp_tests::{bin, exclusive, watchdog};
+
+#[test]
+fn a_five_second_soak_loses_nothing() {
+    let _serial = exclusive();
+    let _watchdog = watchdog("soak", 120);
+    let bin_dir = bin("sgpd").parent().unwrap().to_path_buf();
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/soak.sh");
+    let out = Command::new("bash")
+        .arg(script)
+        .args(["--clients", "4", "--rate", "500", "--duration", "5"])
+        .env("SGP_BIN_DIR", &bin_dir)
+        .output()
+        .expect("run scripts/soak.sh");
+    let report = String::from_utf8_lossy(&out.stdout).into_owned();
+    println!("{report}");
+    assert!(out.status.success(), "{report}\n{}", String::from_utf8_lossy(&out.stderr));
+    let line = |key: &str| -> u64 {
+        let l = report.lines().find(|l| l.starts_with(key)).unwrap_or_else(|| panic!("no `{key}` in the report"));
+        l[key.len()..].trim().parse().unwrap()
+    };
+    assert_eq!(line("sent"), 4 * 500 * 5);
+    assert_eq!(line("answered"), line("sent"));
+    for key in ["lost", "duplicated", "mis-routed", "wrong"] {
+        assert_eq!(line(key), 0, "{key}");
+    }
+    assert!(report.contains("daemon RSS  start") && report.contains("daemon shm  start"));
+}
