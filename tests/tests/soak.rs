@@ -24,7 +24,8 @@ fn a_five_second_soak_loses_nothing() {
         let l = report.lines().find(|l| l.starts_with(key)).unwrap_or_else(|| panic!("no `{key}` in the report"));
         l[key.len()..].trim().parse().unwrap()
     };
-    assert_eq!(line("sent"), 4 * 500 * 5);
+    // Paced by absolute deadlines for 5 s: 2500 per client, give or take the last cycle.
+    assert!(line("sent") >= 4 * 2490 && line("sent") <= 4 * 2501, "sent {}", line("sent"));
     assert_eq!(line("answered"), line("sent"));
     for key in ["lost", "duplicated", "mis-routed", "wrong"] {
         assert_eq!(line(key), 0, "{key}");
