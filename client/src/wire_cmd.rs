@@ -82,6 +82,24 @@ pub fn json() -> String {
     s
 }
 
+/// The Python `struct` format of a layout: little-endian, no padding (the
+/// fields tile the struct, a Rust test holds them to it).
+fn struct_format(fields: &[Field]) -> String {
+    let mut s = String::from("<");
+    for f in fields {
+        let code = match f.scalar {
+            Scalar::U32 => 'I',
+            Scalar::U64 => 'Q',
+            Scalar::F64 => 'd',
+        };
+        if f.count > 1 {
+            let _ = write!(s, "{}", f.count);
+        }
+        s.push(code);
+    }
+    s
+}
+
 fn ctype(f: &Field) -> String {
     let base = match f.scalar {
         Scalar::U32 => "ctypes.c_uint32",
@@ -103,6 +121,7 @@ pub fn python() -> String {
     let _ = writeln!(s, "\"\"\"The sgp wire protocol v{} as ctypes structures and constants.\"\"\"", wire::WIRE_VERSION);
     let _ = writeln!(s);
     let _ = writeln!(s, "import ctypes");
+    let _ = writeln!(s, "import enum");
     let _ = writeln!(s);
     let _ = writeln!(s, "WIRE_VERSION = {}", wire::WIRE_VERSION);
     let _ = writeln!(s, "ICEORYX2_VERSION = \"0.10.0\"");
@@ -123,6 +142,19 @@ pub fn python() -> String {
         let _ = writeln!(s, "    {}: \"{}\",", st.code(), st.name());
     }
     let _ = writeln!(s, "}}");
+    let _ = writeln!(s);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "class Status(enum.IntEnum):");
+    let _ = writeln!(s, "    \"\"\"Status codes (docs/wire.md); `label` is the name in CSV output.\"\"\"");
+    let _ = writeln!(s);
+    for st in Status::ALL {
+        let _ = writeln!(s, "    {} = {}", st.name().to_ascii_uppercase(), st.code());
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "    @property");
+    let _ = writeln!(s, "    def label(self) -> str:");
+    let _ = writeln!(s, "        \"\"\"The status name of docs/wire.md and of the CSV output (`ok`, ...).\"\"\"");
+    let _ = writeln!(s, "        return STATUS_NAMES[self.value]");
     for (name, type_name, fields, size) in STRUCTS {
         let _ = writeln!(s);
         let _ = writeln!(s);
@@ -139,6 +171,8 @@ pub fn python() -> String {
         let layout: Vec<String> = fields.iter().map(|f| format!("(\"{}\", {}, {})", f.name, f.offset, f.size())).collect();
         let _ = writeln!(s, "    LAYOUT = [{}]", layout.join(", "));
         let _ = writeln!(s, "    SIZE = {size}");
+        let _ = writeln!(s, "    # The same layout as a `struct` module format (little-endian, no padding).");
+        let _ = writeln!(s, "    FORMAT = \"{}\"", struct_format(fields));
         let _ = writeln!(s);
         let _ = writeln!(s, "    @staticmethod");
         let _ = writeln!(s, "    def type_name() -> str:");
@@ -154,4 +188,29 @@ pub fn run(a: &WireArgs) -> Result<u8, CliError> {
         WireFormat::Python => print!("{}", python()),
     }
     Ok(OK)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn struct_formats_follow_the_fields() {
+        assert_eq!(struct_format(&REQUEST_FIELDS), "<QQd6d6d6dII");
+        assert_eq!(struct_format(&REQUEST_HEADER_FIELDS), "<2Q");
+        assert_eq!(struct_format(&RESPONSE_FIELDS), "<QQIId6d18d6d6dddQQ");
+    }
+
+    #[test]
+    fn the_python_module_has_every_status_and_struct() {
+        let py = python();
+        for st in Status::ALL {
+            assert!(py.contains(&format!("    {} = {}\n", st.name().to_ascii_uppercase(), st.code())), "{st}");
+        }
+        for (name, type_name, _, size) in STRUCTS {
+            assert!(py.contains(&format!("class {name}(ctypes.Structure):")));
+            assert!(py.contains(&format!("        return \"{type_name}\"")));
+            assert!(py.contains(&format!("    SIZE = {size}\n")));
+        }
+    }
 }

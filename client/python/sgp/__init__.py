@@ -1,0 +1,61 @@
+"""sgp: the Python client of ``sgpd``, real-time inverse dynamics of
+Stewart-Gough platforms over iceoryx2 shared memory.
+
+>>> import sgp
+>>> with sgp.Client("sgp/inverse-dynamics", wait="spin") as c:   # doctest: +SKIP
+...     s = c.solve(0.0, [-1.5, 0, 1, 0, 0, 0], [0.6, 0.6, 0.6, 0, 0, 0], [0] * 6)
+...     s.status, s.tau
+
+See ``docs/python.md``.
+"""
+
+from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT, WIRE_VERSION, Status
+from .batch import BatchSummary, solve_csv, solve_samples
+from .client import Client, RawResponse, Solution, WaitMode
+from .errors import (
+    ConnectFailed,
+    DaemonGone,
+    IncompatibleDaemon,
+    IpcError,
+    NoDaemon,
+    NothingInFlight,
+    RequestTimeout,
+    ResponseMismatch,
+    SgpError,
+    TooManyClients,
+    TooManyInFlight,
+    TrajectoryError,
+    UnknownStatus,
+    VersionMismatch,
+)
+from .trajectory import Case, Sample
+
+__all__ = [
+    "DEFAULT_SERVICE",
+    "MAX_IN_FLIGHT",
+    "WIRE_VERSION",
+    "BatchSummary",
+    "Case",
+    "Client",
+    "ConnectFailed",
+    "DaemonGone",
+    "IncompatibleDaemon",
+    "IpcError",
+    "NoDaemon",
+    "NothingInFlight",
+    "RawResponse",
+    "RequestTimeout",
+    "ResponseMismatch",
+    "Sample",
+    "SgpError",
+    "Solution",
+    "Status",
+    "TooManyClients",
+    "TooManyInFlight",
+    "TrajectoryError",
+    "UnknownStatus",
+    "VersionMismatch",
+    "WaitMode",
+    "solve_csv",
+    "solve_samples",
+]

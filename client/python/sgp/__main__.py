@@ -1,0 +1,113 @@
+"""``python -m sgp``: the Python client's command line.
+
+``python -m sgp solve --trajectory FILE.csv [--service S] [--out FILE|-]``
+solves a trajectory through a running ``sgpd`` and writes the same CSV as
+``sgp solve`` (byte for byte, when the daemon serves the same platform).
+``--case N`` plays one of the paper's seven trajectories instead.
+
+Exit codes as ``sgp``: 0 all samples solved, 1 some infeasible (written with
+their status), 2 bad usage or input, 4 the daemon could not be reached, went
+away or did not answer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import itertools
+import sys
+from typing import IO, Iterator, Sequence
+
+from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT
+from .batch import DEFAULT_DEPTH, solve_samples
+from .client import Client, WaitMode
+from .csvio import read_trajectory
+from .errors import SgpError, TrajectoryError
+from .trajectory import CASE_SAMPLES, Case, Sample
+
+OK, INFEASIBLE, BAD_INPUT, RUNTIME = 0, 1, 2, 4
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m sgp", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("solve", help="solve a trajectory through sgpd, write the sgp solve CSV")
+    src = s.add_mutually_exclusive_group(required=True)
+    src.add_argument("--trajectory", metavar="FILE.csv", help="a trajectory CSV in the reference format")
+    src.add_argument("--case", type=int, choices=range(1, 8), metavar="1..7",
+                     help="one of the paper's seven trajectories (Table 1)")
+    s.add_argument("--samples", type=int, metavar="N",
+                   help=f"samples over the case's period (default {CASE_SAMPLES}), "
+                        "or the first N rows of the file (default: all)")
+    s.add_argument("--service", default=DEFAULT_SERVICE, help="the daemon's service name")
+    s.add_argument("--out", default="-", metavar="FILE.csv|-", help="output CSV file, or - for stdout")
+    s.add_argument("--wait", default=WaitMode.SPIN.value, choices=[m.value for m in WaitMode],
+                   help="how to wait for each answer (default: spin)")
+    s.add_argument("--timeout-ms", type=float, default=1000.0, help="how long to wait for each answer")
+    s.add_argument("--depth", type=int, default=DEFAULT_DEPTH, choices=range(1, MAX_IN_FLIGHT + 1),
+                   metavar=f"1..{MAX_IN_FLIGHT}", help="requests kept in flight")
+    return p
+
+
+@contextlib.contextmanager
+def _output(path: str) -> Iterator[IO[str]]:
+    if path == "-":
+        yield sys.stdout
+        sys.stdout.flush()
+    else:
+        with open(path, "w", newline="", encoding="utf-8") as f:
+            yield f
+
+
+def _solve(a: argparse.Namespace) -> int:
+    if a.samples is not None and a.samples < 1:
+        print("error: --samples must be >= 1", file=sys.stderr)
+        return BAD_INPUT
+    with contextlib.ExitStack() as stack:
+        samples: Iterator[Sample]
+        if a.case is not None:
+            case = Case(a.case)
+            title = f"case {case.number}, {case.title}"
+            samples = iter(case.samples(a.samples or CASE_SAMPLES))
+        else:
+            title = a.trajectory
+            try:
+                f = stack.enter_context(open(a.trajectory, newline="", encoding="utf-8"))
+            except OSError as e:
+                print(f"error: {a.trajectory}: cannot read: {e.strerror}", file=sys.stderr)
+                return BAD_INPUT
+            samples = read_trajectory(f, a.trajectory)
+            if a.samples is not None:
+                samples = itertools.islice(samples, a.samples)
+        client = stack.enter_context(Client(a.service, a.wait))
+        try:
+            out = stack.enter_context(_output(a.out))
+        except OSError as e:
+            print(f"error: {a.out}: {e.strerror}", file=sys.stderr)
+            return RUNTIME
+        summary = solve_samples(client, samples, out, timeout=a.timeout_ms / 1e3, depth=a.depth)
+    print(title, file=sys.stderr)
+    print(summary, file=sys.stderr)
+    return INFEASIBLE if summary.failed else OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line; returns the exit code."""
+    a = _parser().parse_args(argv)
+    try:
+        if a.command == "solve":
+            return _solve(a)
+    except TrajectoryError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return BAD_INPUT
+    except SgpError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return RUNTIME
+    except BrokenPipeError:
+        # The reader went away (`... | head`): stop quietly, as sgp does.
+        return OK
+    raise AssertionError(f"unknown command {a.command}")  # argparse allows only the above
+
+
+if __name__ == "__main__":
+    sys.exit(main())

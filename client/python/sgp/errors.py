@@ -1,0 +1,132 @@
+"""The exceptions of the sgp Python client.
+
+Every exception the client raises on purpose is an :class:`SgpError`. The
+iceoryx2 exception that caused one, if any, is chained as ``__cause__``.
+"""
+
+from __future__ import annotations
+
+
+class SgpError(Exception):
+    """Base class of every sgp client error."""
+
+
+class NoDaemon(SgpError):
+    """No ``sgpd`` serves the service (none appeared within the connect timeout)."""
+
+    def __init__(self, service: str, waited_s: float) -> None:
+        super().__init__(
+            f"no sgpd serves `{service}` (waited {waited_s:.1f} s); "
+            f"start one with `sgpd --service {service}`"
+        )
+        self.service = service
+        self.waited_s = waited_s
+
+
+class IncompatibleDaemon(SgpError):
+    """The daemon speaks another wire layout or has other service settings.
+
+    ``reason`` is iceoryx2's word for it, for instance
+    ``IncompatibleRequestOrResponseType`` (another type name, size or
+    alignment: another wire version).
+    """
+
+    def __init__(self, service: str, reason: str, message: str | None = None) -> None:
+        super().__init__(
+            message
+            or f"the daemon on `{service}` is incompatible with this client: {reason}"
+        )
+        self.service = service
+        self.reason = reason
+
+
+class VersionMismatch(IncompatibleDaemon):
+    """The daemon (or this environment) runs another iceoryx2 version.
+
+    iceoryx2 0.10.0 reports ``VersionMismatch``; the Python bindings 0.9.x
+    report ``ServiceInCorruptedState`` for the same situation.
+    """
+
+
+class TooManyClients(SgpError):
+    """The daemon already serves its maximum number of clients (``sgpd --max-clients``)."""
+
+    def __init__(self, service: str, reason: str) -> None:
+        super().__init__(
+            f"the daemon on `{service}` already serves its maximum number of clients "
+            f"(sgpd --max-clients): {reason}"
+        )
+        self.service = service
+        self.reason = reason
+
+
+class ConnectFailed(SgpError):
+    """A node, service or port could not be made for another reason."""
+
+
+class DaemonGone(SgpError):
+    """The daemon process is gone: dead, stopped, or no server on the service.
+
+    The same :class:`~sgp.Client` reaches a restarted daemon: call
+    :meth:`~sgp.Client.reconnect` (or just send again once it is back).
+    """
+
+    def __init__(self, service: str) -> None:
+        super().__init__(
+            f"the daemon serving `{service}` is gone; call reconnect() once it is back"
+        )
+        self.service = service
+
+
+class RequestTimeout(SgpError, TimeoutError):
+    """No answer within the timeout, and the daemon is alive (only slow)."""
+
+    def __init__(self, seq: int, timeout_s: float) -> None:
+        super().__init__(
+            f"no answer to request {seq} within {timeout_s * 1e3:.3f} ms (the daemon is alive)"
+        )
+        self.seq = seq
+        self.timeout_s = timeout_s
+
+
+class TooManyInFlight(SgpError):
+    """``MAX_IN_FLIGHT`` requests are already in flight: wait for one first."""
+
+
+class NothingInFlight(SgpError):
+    """``wait()`` was called with no request in flight (or an unknown ``seq``)."""
+
+
+class ResponseMismatch(SgpError):
+    """A response did not carry its request's ``seq`` and ``tag`` (never expected)."""
+
+    def __init__(self, seq: int, tag: int, got_seq: int, got_tag: int) -> None:
+        super().__init__(
+            f"response for seq {got_seq} tag {got_tag:#x} arrived for request "
+            f"seq {seq} tag {tag:#x}"
+        )
+        self.seq = seq
+        self.tag = tag
+        self.got_seq = got_seq
+        self.got_tag = got_tag
+
+
+class IpcError(SgpError):
+    """iceoryx2 refused a loan, send, receive or wait."""
+
+    def __init__(self, op: str, reason: str) -> None:
+        super().__init__(f"iceoryx2 {op} failed: {reason}")
+        self.op = op
+        self.reason = reason
+
+
+class UnknownStatus(SgpError):
+    """The daemon answered with a status code this client does not know."""
+
+    def __init__(self, code: int) -> None:
+        super().__init__(f"the daemon answered unknown status code {code}")
+        self.code = code
+
+
+class TrajectoryError(SgpError, ValueError):
+    """A trajectory CSV could not be read; the message names file, line and field."""
