@@ -44,30 +44,70 @@ SOLUTION_HEADER_LINE = ",".join(solution_header()) + "\n"
 _FAILED_NUMBERS = "," * (4 * LIMBS)
 
 
+# Only a double with at most this many fractional bits can lie exactly
+# halfway between two shortest decimal candidates (its exact expansion must
+# have at most 18 significant digits; 26 fractional bits already give 19).
+_TIE_MAX_DEN = 1 << 26
+
+
+def _shortest(v: float) -> tuple[int, int]:
+    """The shortest round-trip digits of ``|v| > 0`` as Rust chooses them:
+    ``(D, x)`` with ``|v| ~ D * 10**x``, D without trailing zeros.
+
+    Python's ``repr`` and Rust's ``{:?}`` both pick the shortest digits that
+    read back to ``v``, and among those the closest; on an exact tie Python
+    rounds half to even and Rust rounds up (in magnitude): 1000000000000000.25
+    is ``...0.2`` in Python and ``...0.3`` in Rust.
+    """
+    mantissa, _, exp = repr(abs(v)).partition("e")
+    int_part, _, frac = mantissa.partition(".")
+    d = int(int_part + frac)
+    x = (int(exp) if exp else 0) - len(frac)
+    while d % 10 == 0:
+        d //= 10
+        x += 1
+    num, den = abs(v).as_integer_ratio()
+    if den <= _TIE_MAX_DEN:
+        k = den.bit_length() - 1  # |v| = num / 2**k = num * 5**k * 10**-k exactly
+        m = min(-k, x)
+        exact = num * 5**k * 10 ** (-k - m)
+        unit = 10 ** (x - m)
+        if 2 * (exact - d * unit) == unit and float(f"{d + 1}e{x}") == abs(v):
+            d += 1
+            while d % 10 == 0:
+                d //= 10
+                x += 1
+    return d, x
+
+
 def format_f64(v: float) -> str:
     """``v`` as Rust's ``format!("{v:?}")`` writes an ``f64``.
 
-    Shortest digits that read back to the same bits (as Python's ``repr``),
-    but: exponent form exactly when ``0 < |v| < 1e-4`` or ``|v| >= 1e16``,
-    written ``1e-7``, ``1.5e16`` (no ``+``, no leading zeros); ``NaN``,
-    ``inf``, ``-inf``; integers keep ``.0`` (``7.0``), ``-0.0`` its sign.
+    Shortest digits that read back to the same bits (ties rounded up, see
+    :func:`_shortest`); exponent form exactly when ``0 < |v| < 1e-4`` or
+    ``|v| >= 1e16``, written ``1e-7``, ``1.5e16`` (no ``+``, no leading
+    zeros); else decimal with at least one fractional digit (``7.0``);
+    ``NaN``, ``inf``, ``-inf``, ``-0.0``.
     """
     if v != v:
         return "NaN"
     if v in (math.inf, -math.inf):
         return "inf" if v > 0 else "-inf"
+    sign = "-" if math.copysign(1.0, v) < 0 else ""
     a = abs(v)
-    r = repr(v)
-    if (a != 0.0 and a < 1e-4) or a >= 1e16:
-        # Python switches to exponent form by the same thresholds, so r has
-        # one; only the exponent's spelling differs (1e-05 -> 1e-5, 1e+16 -> 1e16).
-        mantissa, _, exponent = r.partition("e")
-        if not exponent:
-            raise AssertionError(f"repr({v!r}) has no exponent")  # pragma: no cover
-        return f"{mantissa}e{int(exponent)}"
-    if "e" in r:
-        raise AssertionError(f"repr({v!r}) has an exponent")  # pragma: no cover
-    return r
+    if a == 0.0:
+        return sign + "0.0"
+    d, x = _shortest(v)
+    digits = str(d)
+    point = len(digits) + x  # |v| = 0.digits * 10**point
+    if a < 1e-4 or a >= 1e16:
+        rest = "." + digits[1:] if len(digits) > 1 else ""
+        return f"{sign}{digits[0]}{rest}e{point - 1}"
+    if point <= 0:
+        return f"{sign}0.{'0' * -point}{digits}"
+    if point >= len(digits):
+        return f"{sign}{digits}{'0' * (point - len(digits))}.0"
+    return f"{sign}{digits[:point]}.{digits[point:]}"
 
 
 def write_solution_header(out: IO[str]) -> None:

@@ -55,6 +55,8 @@ def interesting_values() -> list[float]:
         vals.append(rng.uniform(-1, 1) * 10.0 ** rng.randint(-30, 30))
     for _ in range(2000):  # integers as floats
         vals.append(float(rng.randint(-(10**18), 10**18)))
+    for _ in range(3000):  # few fractional bits: where shortest-digit ties happen
+        vals.append(rng.randint(1, 2**53) / 2 ** rng.randint(0, 12) * 2 ** rng.randint(0, 20))
     vals += [-v for v in vals[:60]]
     return vals
 
@@ -81,13 +83,16 @@ def test_numbers_are_written_as_rust_writes_them(tmp_path: Path) -> None:
 
 
 def test_known_spellings() -> None:
-    cases = {
-        0.0: "0.0", -0.0: "-0.0", 7.0: "7.0", 1e-7: "1e-7", 1.5e16: "1.5e16",
-        123456789012345680.0: "1.2345678901234568e17", 1e16: "1e16", 0.0001: "0.0001",
-        0.00001: "1e-5", 5e-324: "5e-324", 1e300: "1e300", 9999999999999998.0: "9999999999999998.0",
-        math.nan: "NaN", math.inf: "inf", -math.inf: "-inf", -2.5e-10: "-2.5e-10",
-    }
-    for v, text in cases.items():
+    cases = [
+        (0.0, "0.0"), (-0.0, "-0.0"), (7.0, "7.0"), (1e-7, "1e-7"), (1.5e16, "1.5e16"),
+        (123456789012345680.0, "1.2345678901234568e17"), (1e16, "1e16"), (0.0001, "0.0001"),
+        (0.00001, "1e-5"), (5e-324, "5e-324"), (1e300, "1e300"), (9999999999999998.0, "9999999999999998.0"),
+        (math.nan, "NaN"), (math.inf, "inf"), (-math.inf, "-inf"), (-2.5e-10, "-2.5e-10"),
+        # exact ties between two shortest candidates: Rust rounds up, Python's repr to even
+        (1000000000000000.25, "1000000000000000.3"), (-2160305094953294.25, "-2160305094953294.3"),
+        (205422058643078.125, "205422058643078.13"),
+    ]
+    for v, text in cases:
         assert format_f64(v) == text, v
 
 
@@ -125,7 +130,7 @@ def rust_error(path: Path) -> str:
         HEADER + ",extra\n" + ",".join(["0"] * 19) + "\n",
         HEADER + "\n",
         HEADER + "\n" + ",".join(["0"] * 19) + "\n" + ",".join(["0"] * 18) + "\n",
-        HEADER + "\n\n" + ",".join(["0"] * 5 + ["abc"] + ["0"] * 13) + "\n",
+        HEADER + "\n" + ",".join(["0"] * 5 + ["abc"] + ["0"] * 13) + "\n",
         HEADER.replace("phi_y", " phi_y ") + "\n" + ",".join([" 0 "] * 19) + "\n" + ",".join(["0"] * 3 + ["x"] + ["0"] * 15) + "\n",
     ],
     ids=["empty", "short-header", "extra-column", "no-samples", "field-count", "not-a-number", "trimmed"],
@@ -138,6 +143,23 @@ def test_malformed_files_are_reported_as_rust_reports_them(tmp_path: Path, conte
         for _ in read_trajectory(f, str(path)):
             pass
     assert str(e.value) == want
+
+
+def test_error_lines_are_physical_lines(tmp_path: Path) -> None:
+    """Blank lines and CRLF line ends count as lines. (The Rust reader names
+    the line where it began to look for the record, one or more lines early
+    after a blank line or a CRLF: a known difference.)"""
+    bad = ",".join(["0"] * 5 + ["abc"] + ["0"] * 13)
+    zeros = ",".join(["0"] * 19)
+    for text, line in (
+        (HEADER + "\n\n\n" + bad + "\n", 4),
+        (HEADER + "\n" + zeros + "\n\n" + bad + "\n", 4),
+        (HEADER + "\r\n" + zeros + "\r\n" + bad + "\r\n", 3),
+    ):
+        path = tmp_path / "lines.csv"
+        path.write_bytes(text.encode())
+        with open(path, newline="") as f, pytest.raises(TrajectoryError, match=f"lines.csv:{line}: field `phi_y`"):
+            list(read_trajectory(f, str(path)))
 
 
 def test_reference_files_read_as_written() -> None:

@@ -77,11 +77,11 @@ def test_infeasible_samples_are_written_as_rust_writes_them(start_daemon, tmp_pa
         if k == 1:
             row[5] = math.nan  # non_finite_input
         if k == 2:
-            row[3] = 50.0  # z far away: out of stroke
+            row[3] = 0.4  # the platform joints in the base plane: a singular pose
         if k == 3:
             row[5] = math.pi / 2  # pitch at 90 deg
         if k == 4:
-            row[14] = 1e300  # acceleration so large that a result overflows
+            row[13:16] = [1e308] * 3  # accelerations so large that a result overflows
         rows.append(",".join(repr(v) for v in row))
     path = tmp_path / "bad_samples.csv"
     path.write_text(",".join(TRAJECTORY_HEADER) + "\n" + "\n".join(rows) + "\n")
@@ -92,8 +92,7 @@ def test_infeasible_samples_are_written_as_rust_writes_them(start_daemon, tmp_pa
     assert py.returncode == 1, py.stderr.decode()
     assert py.stdout == rust.stdout
     statuses = [line.rsplit(",", 1)[1] for line in py.stdout.decode().splitlines()[1:]]
-    assert statuses[0] == "ok" and statuses[1] == "non_finite_input" and statuses[2] == "out_of_stroke"
-    assert len(set(statuses)) >= 4, statuses
+    assert statuses == ["ok", "non_finite_input", "singular_pose", "pitch_singular", "non_finite_result"]
 
 
 def test_a_malformed_row_stops_the_batch_after_the_rows_before_it(start_daemon, tmp_path: Path) -> None:
@@ -111,8 +110,11 @@ def test_a_malformed_row_stops_the_batch_after_the_rows_before_it(start_daemon, 
     assert py.stdout.decode() == "".join(good_out[:11])  # header + the 10 rows before the bad one
 
 
-def test_solution_fields(start_daemon) -> None:
-    d = start_daemon("fields")
+def test_solution_fields(start_daemon, tmp_path: Path) -> None:
+    # tsai2000 with a stroke, so that a limb can be out of it
+    toml = (DATA / "tsai2000.toml").read_text().replace("[limb]\n", "[limb]\nstroke = [1.0, 3.0]\n", 1)
+    (tmp_path / "stroke.toml").write_text(toml)
+    d = start_daemon("fields", platform=str(tmp_path / "stroke.toml"))
     s = Case(6).sample(0.3)
     with sgp.Client(d.service, "spin") as c:
         full = c.solve(s.t, s.x, s.xd, s.xdd)
@@ -122,9 +124,9 @@ def test_solution_fields(start_daemon) -> None:
         assert all(1.0 < d_i < 3.0 for d_i in full.d) and math.isfinite(full.condition)
         lean = c.solve(s.t, s.x, s.xd, s.xdd, skip_lambda=True)
         assert lean.tau == full.tau and lean.lambda_ == (0.0,) * 18
-        bad = c.solve(s.t, [s.x[0], s.x[1], 50.0, 0, 0, 0], s.xd, s.xdd)
+        bad = c.solve(s.t, [s.x[0], s.x[1], 5.0, 0, 0, 0], s.xd, s.xdd)
         assert bad.status is sgp.Status.OUT_OF_STROKE and not bad.ok
-        assert 1 <= bad.detail_index <= 6 and bad.detail_value > 10
+        assert 1 <= bad.detail_index <= 6 and bad.detail_value > 3.0
         assert bad.tau == (0.0,) * 6
         with pytest.raises(ValueError):
             c.solve(0.0, [0.0] * 5, [0.0] * 6, [0.0] * 6)
