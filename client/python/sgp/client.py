@@ -467,6 +467,9 @@ class Client:
             )
             self._view(loan.user_header_ptr, RequestHeader.SIZE)[:] = self._header
             req = _ASSUME_INIT(loan)
+        except struct.error as e:
+            loan.delete()
+            raise TypeError(f"t, x, xd, xdd must be numbers: {e}") from e
         except BaseException:
             loan.delete()
             raise
