@@ -35,7 +35,11 @@ fn parse_args() -> Result<Args, String> {
             "--requests" => a.requests = value()?.parse().map_err(|e| format!("--requests: {e}"))?,
             "--warmup" => a.warmup = value()?.parse().map_err(|e| format!("--warmup: {e}"))?,
             "--wait" => a.wait = value()?.parse()?,
-            _ => return Err(format!("unknown argument `{flag}` (--service S --requests N --warmup N --wait spin|hybrid|event)")),
+            _ => {
+                return Err(format!(
+                    "unknown argument `{flag}` (--service S --requests N --warmup N --wait spin|hybrid|event)"
+                ))
+            }
         }
     }
     if a.requests == 0 {
@@ -61,8 +65,9 @@ fn run(a: &Args) -> Result<String, String> {
     for k in 0..a.warmup + a.requests {
         let s = &samples[k % samples.len()];
         let t0 = Instant::now();
-        let (status, service_ns) =
-            client.solve_in_place(|r| r.set_sample(s), timeout, |r| (r.status, r.service_ns)).map_err(|e| e.to_string())?;
+        let (status, service_ns) = client
+            .solve_in_place(|r| r.set_sample(s), timeout, |r| (r.status, r.service_ns))
+            .map_err(|e| e.to_string())?;
         let elapsed = t0.elapsed();
         if status != 0 {
             return Err(format!("sample {k} answered status {status}"));
