@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# The Python client's tests (pytest) against the real sgpd and sgp binaries.
+# Creates the virtual environment client/python/.venv when it is missing
+# (python3 -m venv; pip install -e client/python[test], which pulls
+# iceoryx2==0.10.0 and pytest from PyPI), then runs pytest.
+#
+# Build the binaries first:  cargo build --release
+# Usage: client/python/run-tests.sh [pytest args]
+#   PYTHON=python3.11   the interpreter for a new .venv (default python3)
+#   SGPD=..., SGP=...   other binaries than target/release/{sgpd,sgp}
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+repo="$(cd "$here/../.." && pwd)"
+venv="$here/.venv"
+
+for bin in sgpd sgp; do
+    var="$(echo "$bin" | tr a-z A-Z)"
+    path="${!var:-$repo/target/release/$bin}"
+    if [ ! -x "$path" ]; then
+        echo "run-tests.sh: $path not found; run \`cargo build --release\` first (or set \$$var)" >&2
+        exit 2
+    fi
+done
+
+if [ ! -x "$venv/bin/python" ]; then
+    echo "run-tests.sh: creating $venv" >&2
+    "${PYTHON:-python3}" -m venv "$venv"
+fi
+# Install (or repair) the package and the test tools; a no-op when present.
+if ! (cd / && "$venv/bin/python" -c "import sgp.client, iceoryx2, pytest") >/dev/null 2>&1; then
+    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -e "$here[test]"
+fi
+
+cd "$here"
+exec "$venv/bin/python" -m pytest "$@"
