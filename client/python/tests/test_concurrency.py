@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import sgp
@@ -12,45 +11,49 @@ from sgp.trajectory import Case
 
 from .conftest import SGP, _die_with_parent, sgp as run_sgp
 
-# The Rust client runs longer than the Python ones take to start and finish,
-# so that all three are served at once (checked below).
-SAMPLES = {"py-a": "3000", "py-b": "3000", "rust": "40000"}
+LOOPING_CLIENT = Path(__file__).with_name("looping_client.py")
 
 
 def test_two_python_clients_and_one_rust_client_at_once(start_daemon, tmp_path: Path) -> None:
+    """Two Python clients (spin and event mode) loop over their case; while
+    both are in their loop, the Rust client (`sgp solve --remote`) solves its
+    case; then the Python clients stop. Everyone's output is the offline
+    solve of its own case, bit for bit."""
     d = start_daemon("three", wait="hybrid")
-    runs = {
-        "py-a": [sys.executable, "-m", "sgp", "solve", "--case", "3", "--wait", "spin"],
-        "py-b": [sys.executable, "-m", "sgp", "solve", "--case", "5", "--wait", "event"],
-        "rust": [str(SGP), "solve", "--case", "7", "--remote"],
-    }
-    cases = {"py-a": "3", "py-b": "5", "rust": "7"}
-    procs = {}
-    outs = {}
-    for name, args in runs.items():
-        outs[name] = tmp_path / f"{name}.csv"
-        procs[name] = subprocess.Popen(
-            args + ["--samples", SAMPLES[name], "--service", d.service, "--out", str(outs[name])],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=_die_with_parent,
+    pys = {}
+    for name, wait, case in (("py-a", "spin", 3), ("py-b", "event", 5)):
+        out = tmp_path / f"{name}.csv"
+        proc = subprocess.Popen(
+            [sys.executable, str(LOOPING_CLIENT), d.service, wait, str(case), str(out)],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            preexec_fn=_die_with_parent,
         )
-    ended: dict[str, float] = {}
-    deadline = time.monotonic() + 100
-    while len(ended) < len(procs):
-        assert time.monotonic() < deadline, f"still running: {set(procs) - set(ended)}"
-        for name, p in procs.items():
-            if name not in ended and p.poll() is not None:
-                ended[name] = time.monotonic()
-        time.sleep(0.005)
-    results = {name: p.communicate() for name, p in procs.items()}
-    for name, p in procs.items():
-        assert p.returncode == 0, f"{name}: {results[name][1].decode()}"
-    for name, case in cases.items():
-        offline = run_sgp("solve", "--case", case, "--samples", SAMPLES[name])
-        assert offline.returncode == 0
-        assert outs[name].read_bytes() == offline.stdout, f"{name} got answers that are not its own"
-    # the Rust client was still being served when both Python clients finished
+        pys[name] = (proc, case, out)
+    for name, (proc, _, _) in pys.items():
+        assert proc.stdout is not None
+        line = proc.stdout.readline()
+        assert line == "running\n", f"{name}: {line!r} {proc.stderr.read() if proc.stderr else ''}"
+    # both Python clients are in their loop now
+    rust_out = tmp_path / "rust.csv"
+    rust = subprocess.run(
+        [str(SGP), "solve", "--case", "7", "--samples", "5000", "--remote", "--service", d.service,
+         "--out", str(rust_out)],
+        capture_output=True, timeout=100, preexec_fn=_die_with_parent,
+    )
+    for name, (proc, _, _) in pys.items():
+        assert proc.poll() is None, f"{name} stopped before the Rust client was done"
+    assert rust.returncode == 0, rust.stderr.decode()
+    for name, (proc, case, out) in pys.items():
+        stdout, stderr = proc.communicate(timeout=60)  # closes stdin: stop
+        assert proc.returncode == 0, f"{name}: {stderr}"
+        passes = int(stdout.split()[-1])
+        assert passes >= 2
+        offline = run_sgp("solve", "--case", str(case)).stdout.decode().splitlines(keepends=True)
+        want = offline[0] + "".join(offline[1:]) * passes
+        assert out.read_text() == want, f"{name} got answers that are not its own"
+    offline = run_sgp("solve", "--case", "7", "--samples", "5000")
+    assert rust_out.read_bytes() == offline.stdout, "the Rust client got answers that are not its own"
 
-    assert ended["rust"] > max(ended["py-a"], ended["py-b"]), f"the runs did not overlap: {ended}"
 
 def test_two_clients_in_one_process_interleaved(start_daemon) -> None:
     d = start_daemon("interleaved")

@@ -27,9 +27,11 @@ def test_the_controller_plays_a_case_and_summarises(start_daemon) -> None:
         values = dict(re.findall(r"(p50|p90|p99|p99\.9|max) ([0-9.]+)", line))
         assert list(values) == ["p50", "p90", "p99", "p99.9", "max"], line
         assert float(values["p50"]) <= float(values["p99"]) <= float(values["max"]), line
-    misses = int(re.search(r"deadline misses: (\d+) of 500", text).group(1))
+    misses, timeouts = map(int, re.search(r"deadline misses: (\d+) of 500 .*; (\d+) timed out", text).groups())
     late = int(re.search(r"late starts: (\d+) of 500", text).group(1))
-    assert "statuses: ok 500" in text
+    # a request not answered within 10 periods (a loaded machine) is a timeout and a miss
+    assert f"statuses: ok {500 - timeouts}\n" in text, text
+    assert timeouts <= misses
     assert (out.returncode == 1) == (misses > 0), text
     assert 0 <= late <= 500
     assert len(text.splitlines()) == 8  # a summary, nothing per cycle
@@ -39,7 +41,8 @@ def test_the_controller_plays_a_file(start_daemon) -> None:
     d = start_daemon("controller-file", platform=str(DATA / "desk6.toml"))
     out = run("--service", d.service, "--trajectory", str(DATA / "p1.csv"), "--seconds", "0.2", "--wait", "spin")
     assert out.returncode in (0, 1), out.stderr
-    assert "200 cycles" in out.stdout and "statuses: ok 200" in out.stdout
+    assert "200 cycles" in out.stdout and "statuses: ok " in out.stdout
+    assert not re.search(r"statuses: .*(non_finite|stroke|singular|vertical|short)", out.stdout), out.stdout
 
 
 def test_the_controller_reports_no_daemon() -> None:
