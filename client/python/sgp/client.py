@@ -77,7 +77,8 @@ def _field_index(cls: type[ctypes.Structure]) -> dict[str, slice]:
     """Where each field lies in the tuple ``struct.unpack`` of ``cls.FORMAT`` gives."""
     out: dict[str, slice] = {}
     k = 0
-    for name, ctype in cls._fields_:
+    for field in cls._fields_:
+        name, ctype = field[0], field[1]
         n = getattr(ctype, "_length_", 1)
         out[name] = slice(k, k + n)
         k += n
@@ -338,7 +339,7 @@ class Client:
             # A dead daemon's service lingers until someone cleans up.
             node.try_cleanup_dead_nodes()
             time.sleep(CONNECT_POLL_S)
-        events = []
+        events: list[Any] = []
         for name in (
             self.service + _wire.REQUEST_READY_SUFFIX,
             self.service + _wire.RESPONSE_READY_SUFFIX,
@@ -387,7 +388,9 @@ class Client:
             self._listener.delete()
         self._notifier.delete()
         self._port.delete()
-        self._port = None
+        self._port = self._notifier = self._listener = None
+        self._rr = self._node = None
+        self._events = []
 
     def reconnect(self) -> None:
         """Drops everything in flight and connects again (to a restarted
@@ -421,6 +424,8 @@ class Client:
         """Whether a live daemon holds the service's server port. Cleans up
         dead nodes first when there are any (not for the hot path: it lists
         nodes)."""
+        if self._port is None:
+            raise ConnectFailed("the client is closed")
         if self._rr.dynamic_config.number_of_servers == 0:
             return False
         if any(isinstance(s, iox.NodeState.Dead) for s in self._rr.nodes):
@@ -568,7 +573,12 @@ class Client:
         :class:`DaemonGone`, :class:`RequestTimeout`, :class:`UnknownStatus`
         or :class:`IpcError`."""
         seq = self.submit(t, x, xd, xdd, skip_lambda=skip_lambda)
-        return _solution(self.wait_response(seq, timeout))
+        try:
+            r = self.wait_response(seq, timeout)
+        except BaseException:
+            self.cancel([seq])  # e.g. KeyboardInterrupt while waiting: nobody waits for it any more
+            raise
+        return _solution(r)
 
     def solve_sample(self, s: Sample, timeout: float = 1.0) -> Solution:
         """:meth:`solve` for a :class:`~sgp.trajectory.Sample`."""

@@ -171,6 +171,10 @@ def test_in_flight_limits_and_misuse(start_daemon) -> None:
         with pytest.raises(TypeError):
             c.solve(0.0, ["a"] * 6, [0.0] * 6, [0.0] * 6)
         assert solve(c).ok  # the refused loan was released
+    with pytest.raises(sgp.ConnectFailed, match="closed"):
+        solve(c)
+    with pytest.raises(sgp.ConnectFailed, match="closed"):
+        c.daemon_alive()
     with pytest.raises(ValueError):
         sgp.Client(d.service, "sometimes")
 
