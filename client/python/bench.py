@@ -90,6 +90,7 @@ def main() -> int:
     p.add_argument("--service", help="use this running daemon instead of starting one")
     p.add_argument("--rust-bin", type=Path, default=REPO / "target" / "release" / "examples" / "rust_roundtrip")
     a = p.parse_args()
+    sgp.quiet_iceoryx2()
     if not a.rust_bin.is_file():
         print(f"error: {a.rust_bin} not found; build it with "
               "`cargo build --release -p sgp-client --example rust_roundtrip`", file=sys.stderr)

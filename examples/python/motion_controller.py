@@ -62,6 +62,7 @@ def main() -> int:
     p.add_argument("--late-us", type=float, default=50.0,
                    help="a cycle that starts more than this after its release is late (default 50)")
     a = p.parse_args()
+    sgp.quiet_iceoryx2()
     if not (a.rate > 0 and a.seconds > 0):
         p.error("--rate and --seconds must be > 0")
 

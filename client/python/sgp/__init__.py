@@ -11,7 +11,7 @@ See ``docs/python.md``.
 
 from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT, WIRE_VERSION, Status
 from .batch import BatchSummary, solve_csv, solve_samples
-from .client import Client, RawResponse, Solution, WaitMode
+from .client import Client, RawResponse, Solution, WaitMode, quiet_iceoryx2
 from .errors import (
     ConnectFailed,
     DaemonGone,
@@ -56,6 +56,7 @@ __all__ = [
     "UnknownStatus",
     "VersionMismatch",
     "WaitMode",
+    "quiet_iceoryx2",
     "solve_csv",
     "solve_samples",
 ]

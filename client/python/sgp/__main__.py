@@ -20,7 +20,7 @@ from typing import IO, Iterator, Sequence
 
 from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT
 from .batch import DEFAULT_DEPTH, solve_samples
-from .client import Client, WaitMode
+from .client import Client, WaitMode, quiet_iceoryx2
 from .csvio import read_trajectory
 from .errors import SgpError, TrajectoryError
 from .trajectory import CASE_SAMPLES, Case, Sample
@@ -94,6 +94,7 @@ def _solve(a: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit code."""
     a = _parser().parse_args(argv)
+    quiet_iceoryx2()
     try:
         if a.command == "solve":
             return _solve(a)

@@ -196,6 +196,18 @@ def check_iceoryx2_version() -> None:
         )
 
 
+def quiet_iceoryx2() -> None:
+    """Sets iceoryx2's log level (process-wide) from ``IOX2_LOG_LEVEL``, or
+    to Error when that is unset.
+
+    For applications (``python -m sgp``, the examples call it); the client
+    itself leaves iceoryx2's logging alone. iceoryx2's one warning in normal
+    use, "No config file was loaded, a config with default values will be
+    used.", is by design: every sgp process uses the built-in defaults.
+    """
+    iox.set_log_level_from_env_or(iox.LogLevel.Error)
+
+
 def make_node(name: str) -> Any:
     """This process's iceoryx2 node named ``name``: built-in default config
     (as every sgp process), iceoryx2's own signal handling off."""
