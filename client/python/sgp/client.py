@@ -154,17 +154,27 @@ class Solution(NamedTuple):
         return self.status is Status.OK
 
 
-def _solution(r: RawResponse) -> Solution:
-    status = _STATUS_BY_CODE.get(r.status_code)
+def _solution(u: tuple[Any, ...]) -> Solution:
+    """The :class:`Solution` of an unpacked ``sgp.Response.v1``."""
+    status = _STATUS_BY_CODE.get(u[_I_STATUS])
     if status is None:
-        raise UnknownStatus(r.status_code)
+        raise UnknownStatus(u[_I_STATUS])
     return Solution(
-        r.t, status, r.tau, r.lambda_, r.d, r.d_dot, r.condition,
-        r.detail_index, r.detail_value, r.service_ns, r.seq,
+        u[_I_T], status, u[_S_TAU], u[_S_LAMBDA], u[_S_D], u[_S_D_DOT], u[_I_CONDITION],
+        u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], u[_I_SERVICE_NS], u[_I_SEQ],
     )
 
 
-@dataclass
+def _raw(u: tuple[Any, ...]) -> RawResponse:
+    """The :class:`RawResponse` of an unpacked ``sgp.Response.v1``."""
+    return RawResponse(
+        u[_I_SEQ], u[_I_TAG], u[_I_STATUS], u[_I_DETAIL_INDEX], u[_I_T],
+        u[_S_TAU], u[_S_LAMBDA], u[_S_D], u[_S_D_DOT],
+        u[_I_CONDITION], u[_I_DETAIL_VALUE], u[_I_SERVICE_NS],
+    )
+
+
+@dataclass(slots=True)
 class _InFlight:
     seq: int
     sent_ns: int
@@ -512,6 +522,10 @@ class Client:
         """Waits for the response to request ``seq`` (default: the oldest in
         flight), up to ``timeout`` seconds after it was sent, in the client's
         wait mode. Returns a copy of the whole response, any status."""
+        return _raw(self._receive(seq, timeout))
+
+    def _receive(self, seq: int | None, timeout: float) -> tuple[Any, ...]:
+        """The response to ``seq``, unpacked (a copy), seq and tag checked."""
         if seq is None:
             if not self._in_flight:
                 raise NothingInFlight("no request in flight")
@@ -547,11 +561,7 @@ class Client:
                 self._drop(f)
                 if u[_I_SEQ] != f.seq or u[_I_TAG] != self.tag:
                     raise ResponseMismatch(f.seq, self.tag, u[_I_SEQ], u[_I_TAG])
-                return RawResponse(
-                    u[_I_SEQ], u[_I_TAG], u[_I_STATUS], u[_I_DETAIL_INDEX], u[_I_T],
-                    u[_S_TAU], u[_S_LAMBDA], u[_S_D], u[_S_D_DOT],
-                    u[_I_CONDITION], u[_I_DETAIL_VALUE], u[_I_SERVICE_NS],
-                )
+                return u
             now = clock()
             if now >= deadline:
                 raise self._timed_out(f, timeout)
@@ -566,7 +576,7 @@ class Client:
 
     def wait(self, seq: int | None = None, timeout: float = 1.0) -> Solution:
         """Like :meth:`wait_response`, as a :class:`Solution`."""
-        return _solution(self.wait_response(seq, timeout))
+        return _solution(self._receive(seq, timeout))
 
     def solve(
         self,
@@ -586,11 +596,11 @@ class Client:
         or :class:`IpcError`."""
         seq = self.submit(t, x, xd, xdd, skip_lambda=skip_lambda)
         try:
-            r = self.wait_response(seq, timeout)
+            u = self._receive(seq, timeout)
         except BaseException:
             self.cancel([seq])  # e.g. KeyboardInterrupt while waiting: nobody waits for it any more
             raise
-        return _solution(r)
+        return _solution(u)
 
     def solve_sample(self, s: Sample, timeout: float = 1.0) -> Solution:
         """:meth:`solve` for a :class:`~sgp.trajectory.Sample`."""

@@ -12,6 +12,7 @@ import pytest
 from sgp import _wire
 from sgp._wire import Request, RequestHeader, Response, Status
 from sgp.client import _open_error, check_iceoryx2_version
+from sgp import errors as sgp_errors
 from sgp.errors import IncompatibleDaemon, TooManyClients, VersionMismatch
 
 from .conftest import sgp
@@ -116,3 +117,15 @@ def test_another_installed_iceoryx2_is_refused(monkeypatch: pytest.MonkeyPatch) 
     monkeypatch.setattr(importlib.metadata, "version", lambda name: "0.9.1")
     with pytest.raises(VersionMismatch, match=r"iceoryx2 0\.9\.1.*pip install iceoryx2==0\.10\.0"):
         check_iceoryx2_version()
+
+
+def test_unknown_status_codes_are_refused() -> None:
+    from sgp.client import _raw, _solution
+
+    fmt = struct.Struct(Response.FORMAT)
+    values: list[float | int] = [7, 9, 99, 0, 0.5] + [0.0] * 36 + [1.0, float("nan"), 1234, 0]
+    u = fmt.unpack(fmt.pack(*values))
+    raw = _raw(u)
+    assert (raw.seq, raw.tag, raw.status_code, raw.t, raw.service_ns) == (7, 9, 99, 0.5, 1234)
+    with pytest.raises(sgp_errors.UnknownStatus, match="unknown status code 99"):
+        _solution(u)
