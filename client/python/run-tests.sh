@@ -22,13 +22,24 @@ for bin in sgpd sgp; do
     fi
 done
 
+python="${PYTHON:-python3}"
 if [ ! -x "$venv/bin/python" ]; then
     echo "run-tests.sh: creating $venv" >&2
-    "${PYTHON:-python3}" -m venv "$venv"
+    if ! "$python" -m venv "$venv"; then
+        # Debian without python3-venv has no ensurepip: a venv without pip,
+        # filled by this interpreter's own pip.
+        echo "run-tests.sh: retrying without pip in the venv (or: apt install python3-venv)" >&2
+        rm -rf "$venv"
+        "$python" -m venv --without-pip "$venv"
+    fi
+fi
+pip=("$venv/bin/python" -m pip)
+if ! "${pip[@]}" --version >/dev/null 2>&1; then
+    pip=("$python" -m pip --python "$venv/bin/python")
 fi
 # Install (or repair) the package and the test tools; a no-op when present.
 if ! (cd / && "$venv/bin/python" -c "import sgp.client, iceoryx2, pytest") >/dev/null 2>&1; then
-    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -e "$here[test]"
+    "${pip[@]}" install --quiet --disable-pip-version-check -e "$here[test]"
 fi
 
 cd "$here"
