@@ -57,19 +57,22 @@ def python_roundtrip(service: str, wait: str, requests: int, warmup: int) -> dic
     return out
 
 
-def rust_roundtrip(binary: Path, service: str, wait: str, requests: int, warmup: int) -> dict[str, float]:
-    """Runs the Rust example; returns its JSON line."""
+def rust_roundtrip(binary: Path, service: str, wait: str, requests: int, warmup: int,
+                   cpu: int | None) -> dict[str, float]:
+    """Runs the Rust example (on ``cpu`` if given); returns its JSON line."""
     out = subprocess.run(
         [str(binary), "--service", service, "--wait", wait, "--requests", str(requests), "--warmup", str(warmup)],
         capture_output=True, text=True, timeout=600,
+        preexec_fn=None if cpu is None else lambda: os.sched_setaffinity(0, {cpu}),
     )
     if out.returncode != 0:
         raise RuntimeError(f"rust_roundtrip failed: {out.stderr.strip()}")
     return json.loads(out.stdout)
 
 
-def start_daemon(sgpd: Path, service: str, wait: str) -> subprocess.Popen[bytes]:
-    proc = subprocess.Popen([str(sgpd), "--service", service, "--wait", wait],
+def start_daemon(sgpd: Path, service: str, wait: str, cpu: int | None) -> subprocess.Popen[bytes]:
+    pin = [] if cpu is None else ["--cpu", str(cpu)]
+    proc = subprocess.Popen([str(sgpd), "--service", service, "--wait", wait, *pin],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     assert proc.stderr is not None
     line = proc.stderr.readline().decode()
@@ -88,6 +91,7 @@ def main() -> int:
     p.add_argument("--rounds", type=int, default=1, help="alternate Python and Rust this many times per mode")
     p.add_argument("--daemon-wait", default="hybrid", choices=["spin", "hybrid", "event"])
     p.add_argument("--service", help="use this running daemon instead of starting one")
+    p.add_argument("--pin", action="store_true", help="daemon on CPU 0, both clients on CPU 1")
     p.add_argument("--rust-bin", type=Path, default=REPO / "target" / "release" / "examples" / "rust_roundtrip")
     a = p.parse_args()
     sgp.quiet_iceoryx2()
@@ -100,13 +104,16 @@ def main() -> int:
     if service is None:
         service = f"sgp-bench/{os.getpid()}"
         sgpd = Path(os.environ.get("SGPD", REPO / "target" / "release" / "sgpd"))
-        daemon = start_daemon(sgpd, service, a.daemon_wait)
+        daemon = start_daemon(sgpd, service, a.daemon_wait, 0 if a.pin else None)
+    client_cpu = 1 if a.pin else None
+    if client_cpu is not None:
+        os.sched_setaffinity(0, {client_cpu})
     try:
         rows = []
         for mode in a.modes.split(","):
             for r in range(a.rounds):
                 py = python_roundtrip(service, mode, a.requests, a.warmup)
-                rs = rust_roundtrip(a.rust_bin, service, mode, a.requests, a.warmup)
+                rs = rust_roundtrip(a.rust_bin, service, mode, a.requests, a.warmup, client_cpu)
                 rows.append((mode, r, py, rs))
     finally:
         if daemon is not None:
@@ -115,7 +122,8 @@ def main() -> int:
 
     load = os.getloadavg()
     print(f"# {a.requests} requests per run after {a.warmup} warm-up, closed loop, daemon --wait "
-          f"{a.daemon_wait if daemon else '(running)'}; Python {platform.python_version()}, "
+          f"{a.daemon_wait if daemon else '(running)'}{', pinned' if a.pin else ''}; "
+          f"Python {platform.python_version()}, "
           f"{os.cpu_count()} CPUs, load {load[0]:.2f} {load[1]:.2f}")
     print("| client wait | client | " + " | ".join(COLUMNS) + " | daemon p50 | requests/s |")
     print("|---|---|" + "---|" * len(COLUMNS) + "---|---|")

@@ -447,7 +447,7 @@ class Client:
         dead nodes first when there are any (not for the hot path: it lists
         nodes)."""
         if self._port is None:
-            raise ConnectFailed("the client is closed")
+            raise ConnectFailed("the client is closed (or its last reconnect failed): call reconnect()")
         if self._rr.dynamic_config.number_of_servers == 0:
             return False
         if any(isinstance(s, iox.NodeState.Dead) for s in self._rr.nodes):
@@ -481,7 +481,7 @@ class Client:
         if len(self._in_flight) >= _wire.MAX_IN_FLIGHT:
             raise TooManyInFlight(f"{_wire.MAX_IN_FLIGHT} requests are already in flight: wait first")
         if self._port is None:
-            raise ConnectFailed("the client is closed")
+            raise ConnectFailed("the client is closed (or its last reconnect failed): call reconnect()")
         seq = self._next_seq
         try:
             loan = self._loan()
