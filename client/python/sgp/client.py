@@ -154,15 +154,19 @@ class Solution(NamedTuple):
         return self.status is Status.OK
 
 
+_tuple_new = tuple.__new__
+
+
 def _solution(u: tuple[Any, ...]) -> Solution:
     """The :class:`Solution` of an unpacked ``sgp.Response.v1``."""
     status = _STATUS_BY_CODE.get(u[_I_STATUS])
     if status is None:
         raise UnknownStatus(u[_I_STATUS])
-    return Solution(
+    # tuple.__new__ is what Solution(...) ends in, without its Python frame.
+    return _tuple_new(Solution, (
         u[_I_T], status, u[_S_TAU], u[_S_LAMBDA], u[_S_D], u[_S_D_DOT], u[_I_CONDITION],
         u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], u[_I_SERVICE_NS], u[_I_SEQ],
-    )
+    ))
 
 
 def _raw(u: tuple[Any, ...]) -> RawResponse:
@@ -457,42 +461,37 @@ class Client:
     # -- hot path -------------------------------------------------------
 
     def _view(self, addr: int, size: int) -> memoryview:
-        v = self._views.get(addr)
-        if v is None:
-            if len(self._views) > 4096:
-                self._views.clear()
-            v = memoryview((ctypes.c_ubyte * size).from_address(addr)).cast("B")
-            self._views[addr] = v
+        """A memoryview of ``size`` bytes of shared memory at ``addr`` (cached:
+        the chunks of a port are pooled, so few addresses recur)."""
+        if len(self._views) > 4096:
+            self._views.clear()
+        v = memoryview((ctypes.c_ubyte * size).from_address(addr)).cast("B")
+        self._views[addr] = v
         return v
 
-    def submit(
-        self,
-        t: float,
-        x: Sequence[float],
-        xd: Sequence[float],
-        xdd: Sequence[float],
-        *,
-        skip_lambda: bool = False,
-    ) -> int:
-        """Sends one sample; returns its sequence number. ``skip_lambda``
-        asks the daemon to leave lambda at zero."""
+    def _send(
+        self, t: float, x: Sequence[float], xd: Sequence[float], xdd: Sequence[float], flags: int
+    ) -> tuple[int, Any, int]:
+        """Writes one request in place and sends it; notifies the daemon.
+        Returns (seq, pending response, send time in ns)."""
         if len(x) != 6 or len(xd) != 6 or len(xdd) != 6:
             raise ValueError(f"x, xd, xdd need 6 numbers each, got {len(x)}, {len(xd)}, {len(xdd)}")
-        if len(self._in_flight) >= _wire.MAX_IN_FLIGHT:
-            raise TooManyInFlight(f"{_wire.MAX_IN_FLIGHT} requests are already in flight: wait first")
         if self._port is None:
             raise ConnectFailed("the client is closed (or its last reconnect failed): call reconnect()")
         seq = self._next_seq
+        views = self._views
         try:
             loan = self._loan()
         except iox.LoanError as e:
             raise IpcError("loan", str(e)) from e
         try:
+            addr = loan.payload_ptr
             _REQ.pack_into(
-                self._view(loan.payload_ptr, Request.SIZE), 0, seq, self.tag, t, *x, *xd, *xdd,
-                _wire.FLAG_SKIP_LAMBDA if skip_lambda else 0, 0,
+                views.get(addr) or self._view(addr, Request.SIZE), 0,
+                seq, self.tag, t, *x, *xd, *xdd, flags, 0,
             )
-            self._view(loan.user_header_ptr, RequestHeader.SIZE)[:] = self._header
+            addr = loan.user_header_ptr
+            (views.get(addr) or self._view(addr, RequestHeader.SIZE))[:] = self._header
             req = _ASSUME_INIT(loan)
         except struct.error as e:
             loan.delete()
@@ -504,9 +503,10 @@ class Client:
             pending = req.send()
         except iox.RequestSendError as e:
             if "ExceedsMaxActiveRequests" in str(e):
-                raise TooManyInFlight(str(e)) from e
+                raise TooManyInFlight(f"{_wire.MAX_IN_FLIGHT} requests are already in flight: wait first") from e
             raise IpcError("send", str(e)) from e
-        self._next_seq += 1
+        sent = time.perf_counter_ns()
+        self._next_seq = seq + 1
         if pending.number_of_server_connections == 0:
             pending.delete()
             raise DaemonGone(self.service)
@@ -515,68 +515,91 @@ class Client:
         except iox.NotifierNotifyError as e:
             pending.delete()
             raise IpcError("notify", str(e)) from e
-        self._in_flight.append(_InFlight(seq, time.perf_counter_ns(), pending))
-        return seq
+        return seq, pending, sent
 
-    def wait_response(self, seq: int | None = None, timeout: float = 1.0) -> RawResponse:
-        """Waits for the response to request ``seq`` (default: the oldest in
-        flight), up to ``timeout`` seconds after it was sent, in the client's
-        wait mode. Returns a copy of the whole response, any status."""
-        return _raw(self._receive(seq, timeout))
-
-    def _receive(self, seq: int | None, timeout: float) -> tuple[Any, ...]:
-        """The response to ``seq``, unpacked (a copy), seq and tag checked."""
-        if seq is None:
-            if not self._in_flight:
-                raise NothingInFlight("no request in flight")
-            f = self._in_flight[0]
-        else:
-            for f in self._in_flight:
-                if f.seq == seq:
-                    break
-            else:
-                raise NothingInFlight(f"request {seq} is not in flight")
-        pending = f.pending
-        deadline = f.sent_ns + int(timeout * 1e9)
+    def _await(self, seq: int, pending: Any, sent: int, timeout: float) -> tuple[Any, ...]:
+        """Waits for the response on ``pending`` in the client's wait mode, up
+        to ``timeout`` s after ``sent``; returns it unpacked (a copy), seq and
+        tag checked. Releases ``pending`` whatever happens."""
+        deadline = sent + int(timeout * 1e9)
         mode = self.wait_mode
         if mode is WaitMode.SPIN:
             spin_until = deadline
         elif mode is WaitMode.HYBRID:
-            spin_until = f.sent_ns + self._spin_ns
+            spin_until = sent + self._spin_ns
         else:
-            spin_until = f.sent_ns
+            spin_until = sent
         listener = self._listener
         clock = time.perf_counter_ns
-        while True:
-            try:
-                resp = pending.receive()
-            except iox.ReceiveError as e:
-                self._drop(f)
-                raise IpcError("receive", str(e)) from e
-            if resp is not None:
+        receive = pending.receive
+        try:
+            while True:
                 try:
-                    u = _RESP.unpack_from(self._view(resp.payload_ptr, Response.SIZE))
-                finally:
-                    resp.delete()  # after the copy: the memory is recycled at once
-                self._drop(f)
-                if u[_I_SEQ] != f.seq or u[_I_TAG] != self.tag:
-                    raise ResponseMismatch(f.seq, self.tag, u[_I_SEQ], u[_I_TAG])
-                return u
-            now = clock()
-            if now >= deadline:
-                raise self._timed_out(f, timeout)
-            if listener is not None and now >= spin_until:
-                wait_ns = min(max(deadline - now, MIN_WAIT_NS), WAIT_SLICE_NS)
-                try:
-                    # A wake-up can be stale (an earlier answer): poll again either way.
-                    listener.timed_wait(iox.Duration.from_nanos(wait_ns))
-                except iox.ListenerWaitError as e:
-                    self._drop(f)
-                    raise IpcError("wait", str(e)) from e
+                    resp = receive()
+                except iox.ReceiveError as e:
+                    raise IpcError("receive", str(e)) from e
+                if resp is not None:
+                    try:
+                        addr = resp.payload_ptr
+                        u = _RESP.unpack_from(self._views.get(addr) or self._view(addr, Response.SIZE))
+                    finally:
+                        resp.delete()  # after the copy: the memory is recycled at once
+                    if u[_I_SEQ] != seq or u[_I_TAG] != self.tag:
+                        raise ResponseMismatch(seq, self.tag, u[_I_SEQ], u[_I_TAG])
+                    return u
+                now = clock()
+                if now >= deadline:
+                    raise self._timed_out(seq, pending, timeout)
+                if listener is not None and now >= spin_until:
+                    wait_ns = min(max(deadline - now, MIN_WAIT_NS), WAIT_SLICE_NS)
+                    try:
+                        # A wake-up can be stale (an earlier answer): poll again either way.
+                        listener.timed_wait(iox.Duration.from_nanos(wait_ns))
+                    except iox.ListenerWaitError as e:
+                        raise IpcError("wait", str(e)) from e
+        finally:
+            pending.delete()
+
+    def submit(
+        self,
+        t: float,
+        x: Sequence[float],
+        xd: Sequence[float],
+        xdd: Sequence[float],
+        *,
+        skip_lambda: bool = False,
+    ) -> int:
+        """Sends one sample without waiting; returns its sequence number, for
+        :meth:`wait`. ``skip_lambda`` asks the daemon to leave lambda at zero."""
+        if len(self._in_flight) >= _wire.MAX_IN_FLIGHT:
+            raise TooManyInFlight(f"{_wire.MAX_IN_FLIGHT} requests are already in flight: wait first")
+        seq, pending, sent = self._send(t, x, xd, xdd, _wire.FLAG_SKIP_LAMBDA if skip_lambda else 0)
+        self._in_flight.append(_InFlight(seq, sent, pending))
+        return seq
+
+    def _take(self, seq: int | None) -> _InFlight:
+        """Removes request ``seq`` (default: the oldest) from the in-flight list."""
+        if not self._in_flight:
+            raise NothingInFlight("no request in flight")
+        if seq is None:
+            return self._in_flight.pop(0)
+        for k, f in enumerate(self._in_flight):
+            if f.seq == seq:
+                return self._in_flight.pop(k)
+        raise NothingInFlight(f"request {seq} is not in flight")
+
+    def wait_response(self, seq: int | None = None, timeout: float = 1.0) -> RawResponse:
+        """Waits for the answer to submitted request ``seq`` (default: the
+        oldest in flight), up to ``timeout`` seconds after it was sent, in the
+        client's wait mode. Returns a copy of the whole response, any status.
+        A wait that raises (a timeout, an interrupt) drops its request."""
+        f = self._take(seq)
+        return _raw(self._await(f.seq, f.pending, f.sent_ns, timeout))
 
     def wait(self, seq: int | None = None, timeout: float = 1.0) -> Solution:
         """Like :meth:`wait_response`, as a :class:`Solution`."""
-        return _solution(self._receive(seq, timeout))
+        f = self._take(seq)
+        return _solution(self._await(f.seq, f.pending, f.sent_ns, timeout))
 
     def solve(
         self,
@@ -594,13 +617,8 @@ class Client:
         Returns the :class:`Solution` whatever its status. Raises
         :class:`DaemonGone`, :class:`RequestTimeout`, :class:`UnknownStatus`
         or :class:`IpcError`."""
-        seq = self.submit(t, x, xd, xdd, skip_lambda=skip_lambda)
-        try:
-            u = self._receive(seq, timeout)
-        except BaseException:
-            self.cancel([seq])  # e.g. KeyboardInterrupt while waiting: nobody waits for it any more
-            raise
-        return _solution(u)
+        seq, pending, sent = self._send(t, x, xd, xdd, _wire.FLAG_SKIP_LAMBDA if skip_lambda else 0)
+        return _solution(self._await(seq, pending, sent, timeout))
 
     def solve_sample(self, s: Sample, timeout: float = 1.0) -> Solution:
         """:meth:`solve` for a :class:`~sgp.trajectory.Sample`."""
@@ -612,14 +630,12 @@ class Client:
         self._in_flight.remove(f)
         f.pending.delete()
 
-    def _timed_out(self, f: _InFlight, timeout: float) -> Exception:
-        """After a timeout: is the daemon gone, or just slow? Drops the request."""
-        connections = f.pending.number_of_server_connections
-        self._drop(f)
-        if connections == 0 or not self.daemon_alive():
+    def _timed_out(self, seq: int, pending: Any, timeout: float) -> Exception:
+        """After a timeout: is the daemon gone, or just slow?"""
+        if pending.number_of_server_connections == 0 or not self.daemon_alive():
             self._node.try_cleanup_dead_nodes()
             return DaemonGone(self.service)
-        return RequestTimeout(f.seq, timeout)
+        return RequestTimeout(seq, timeout)
 
     def __repr__(self) -> str:
         return (
