@@ -42,7 +42,7 @@ def unique_service(label: str) -> str:
     return f"sgp-pytest/{os.getpid()}/{next(_services)}/{label}"
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     # PR_SET_PDEATHSIG = 1: the child gets SIGKILL when this process dies,
     # so that a test run killed by its watchdog leaves no daemon behind.
     ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
@@ -67,7 +67,7 @@ class Daemon:
         """Starts it and waits until it reports ready."""
         self.killed = False
         with open(self.log, "ab") as log:
-            self.proc = subprocess.Popen(self._args, stdout=log, stderr=log, preexec_fn=_die_with_parent)
+            self.proc = subprocess.Popen(self._args, stdout=log, stderr=log, preexec_fn=die_with_parent)
         deadline = time.monotonic() + ready_timeout
         needle = f"sgpd: ready on `{self.service}` (pid {self.proc.pid})".encode()
         while time.monotonic() < deadline:
@@ -128,12 +128,12 @@ def start_daemon(tmp_path: Path) -> Iterator:
     assert not failed, "\n".join(failed)
 
 
-def sgp(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[bytes]:
+def run_sgp(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[bytes]:
     """Runs the real ``sgp`` binary."""
-    return subprocess.run([str(SGP), *args], capture_output=True, timeout=timeout, preexec_fn=_die_with_parent)
+    return subprocess.run([str(SGP), *args], capture_output=True, timeout=timeout, preexec_fn=die_with_parent)
 
 
 def python_sgp(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[bytes]:
     """Runs ``python -m sgp`` in this environment."""
     return subprocess.run([sys.executable, "-m", "sgp", *args], capture_output=True, timeout=timeout,
-                          preexec_fn=_die_with_parent)
+                          preexec_fn=die_with_parent)

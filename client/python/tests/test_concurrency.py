@@ -9,7 +9,7 @@ from pathlib import Path
 import sgp
 from sgp.trajectory import Case
 
-from .conftest import SGP, _die_with_parent, sgp as run_sgp
+from .conftest import SGP, die_with_parent, run_sgp
 
 LOOPING_CLIENT = Path(__file__).with_name("looping_client.py")
 
@@ -26,7 +26,7 @@ def test_two_python_clients_and_one_rust_client_at_once(start_daemon, tmp_path: 
         proc = subprocess.Popen(
             [sys.executable, str(LOOPING_CLIENT), d.service, wait, str(case), str(out)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            preexec_fn=_die_with_parent,
+            preexec_fn=die_with_parent,
         )
         pys[name] = (proc, case, out)
     for name, (proc, _, _) in pys.items():
@@ -38,7 +38,7 @@ def test_two_python_clients_and_one_rust_client_at_once(start_daemon, tmp_path: 
     rust = subprocess.run(
         [str(SGP), "solve", "--case", "7", "--samples", "5000", "--remote", "--service", d.service,
          "--out", str(rust_out)],
-        capture_output=True, timeout=100, preexec_fn=_die_with_parent,
+        capture_output=True, timeout=100, preexec_fn=die_with_parent,
     )
     for name, (proc, _, _) in pys.items():
         assert proc.poll() is None, f"{name} stopped before the Rust client was done"

@@ -23,7 +23,7 @@ from sgp.csvio import (
 from sgp.errors import TrajectoryError
 from sgp.trajectory import Case
 
-from .conftest import DATA, sgp
+from .conftest import DATA, run_sgp
 
 HEADER = ",".join(TRAJECTORY_HEADER)
 
@@ -66,7 +66,7 @@ def rust_t_column(tmp_path: Path, ts: list[float]) -> list[str]:
     path = tmp_path / "times.csv"
     row_tail = "," + ",".join(["0"] * 18)
     path.write_text(HEADER + "\n" + "".join(f"{t!r}{row_tail}\n" for t in ts))
-    out = sgp("solve", "--trajectory", str(path))
+    out = run_sgp("solve", "--trajectory", str(path))
     assert out.returncode in (0, 1), out.stderr.decode()
     lines = out.stdout.decode().splitlines()
     assert lines[0] == ",".join(solution_header())
@@ -104,7 +104,7 @@ def test_known_spellings() -> None:
 def test_numbers_are_read_as_rust_reads_them(tmp_path: Path, text: str) -> None:
     path = tmp_path / "one.csv"
     path.write_text(HEADER + "\n" + ",".join(["0"] * 5 + [text] + ["0"] * 13) + "\n", encoding="utf-8")
-    rust = sgp("solve", "--trajectory", str(path))
+    rust = run_sgp("solve", "--trajectory", str(path))
     rust_refuses = rust.returncode == 2
     assert rust.returncode in (0, 1, 2), rust.stderr.decode()
     assert (parse_f64(text) is None) == rust_refuses, (text, rust.stderr.decode())
@@ -115,7 +115,7 @@ def test_numbers_are_read_as_rust_reads_them(tmp_path: Path, text: str) -> None:
 
 
 def rust_error(path: Path) -> str:
-    out = sgp("solve", "--trajectory", str(path))
+    out = run_sgp("solve", "--trajectory", str(path))
     assert out.returncode == 2, out.stderr.decode()
     msg = out.stderr.decode().strip()
     assert msg.startswith("error: ")
@@ -189,8 +189,8 @@ def test_case_samples_are_rust_case_samples(tmp_path: Path) -> None:
         buf = io.StringIO()
         write_trajectory(buf, Case(n).samples(201))
         path.write_text(buf.getvalue())
-        from_file = sgp("solve", "--trajectory", str(path))
-        built_in = sgp("solve", "--case", str(n))
+        from_file = run_sgp("solve", "--trajectory", str(path))
+        built_in = run_sgp("solve", "--case", str(n))
         assert from_file.returncode == built_in.returncode == 0, from_file.stderr.decode()
         assert from_file.stdout == built_in.stdout, f"case {n}"
 

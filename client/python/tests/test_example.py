@@ -6,14 +6,14 @@ import re
 import subprocess
 import sys
 
-from .conftest import DATA, REPO, _die_with_parent
+from .conftest import DATA, REPO, die_with_parent
 
 EXAMPLE = REPO / "examples" / "python" / "motion_controller.py"
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, str(EXAMPLE), *args], capture_output=True, text=True, timeout=60,
-                          preexec_fn=_die_with_parent)
+                          preexec_fn=die_with_parent)
 
 
 def test_the_controller_plays_a_case_and_summarises(start_daemon) -> None:

@@ -14,7 +14,7 @@ from sgp.batch import solve_csv, solve_samples
 from sgp.csvio import TRAJECTORY_HEADER
 from sgp.trajectory import Case
 
-from .conftest import DATA, python_sgp, sgp as run_sgp
+from .conftest import DATA, python_sgp, run_sgp
 
 # (name, platform file or None for the built-in tsai2000, trajectory file)
 FILES = [(f"case{n}", None, f"case{n}.csv") for n in range(1, 8)] + [

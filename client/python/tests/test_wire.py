@@ -15,14 +15,14 @@ from sgp.client import _open_error, check_iceoryx2_version
 from sgp import errors as sgp_errors
 from sgp.errors import IncompatibleDaemon, TooManyClients, VersionMismatch
 
-from .conftest import sgp
+from .conftest import run_sgp
 
 STRUCTS = [Request, RequestHeader, Response]
 
 
 @pytest.fixture(scope="module")
 def rust_wire() -> dict:
-    out = sgp("wire", "--format", "json")
+    out = run_sgp("wire", "--format", "json")
     assert out.returncode == 0, out.stderr.decode()
     return json.loads(out.stdout)
 
