@@ -8,7 +8,10 @@
 //!
 //! Sends the 201 samples of case 3 in a loop, one request at a time, and
 //! prints one line of JSON: the round-trip percentiles in microseconds
-//! (nearest rank, the same definition as the Python side).
+//! (nearest rank, the same definition as the Python side). With
+//! `--period-us P` the requests are paced like the Python example
+//! controller: released every P us, sleeping until 300 us before each
+//! release and spinning the rest.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -23,10 +26,17 @@ struct Args {
     requests: usize,
     warmup: usize,
     wait: WaitMode,
+    period: Option<Duration>,
 }
 
 fn parse_args() -> Result<Args, String> {
-    let mut a = Args { service: DEFAULT_SERVICE.to_string(), requests: 50_000, warmup: 5_000, wait: WaitMode::Spin };
+    let mut a = Args {
+        service: DEFAULT_SERVICE.to_string(),
+        requests: 50_000,
+        warmup: 5_000,
+        wait: WaitMode::Spin,
+        period: None,
+    };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
         let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
@@ -35,9 +45,13 @@ fn parse_args() -> Result<Args, String> {
             "--requests" => a.requests = value()?.parse().map_err(|e| format!("--requests: {e}"))?,
             "--warmup" => a.warmup = value()?.parse().map_err(|e| format!("--warmup: {e}"))?,
             "--wait" => a.wait = value()?.parse()?,
+            "--period-us" => {
+                let us: u64 = value()?.parse().map_err(|e| format!("--period-us: {e}"))?;
+                a.period = (us > 0).then(|| Duration::from_micros(us));
+            }
             _ => {
                 return Err(format!(
-                    "unknown argument `{flag}` (--service S --requests N --warmup N --wait spin|hybrid|event)"
+                    "unknown argument `{flag}` (--service S --requests N --warmup N --wait spin|hybrid|event --period-us P)"
                 ))
             }
         }
@@ -62,8 +76,19 @@ fn run(a: &Args) -> Result<String, String> {
     let mut rtt = Vec::with_capacity(a.requests);
     let mut service = Vec::with_capacity(a.requests);
     let started = Instant::now();
+    const SPIN_LEAD: Duration = Duration::from_micros(300);
     for k in 0..a.warmup + a.requests {
         let s = &samples[k % samples.len()];
+        if let Some(period) = a.period {
+            let release = started + period * k as u32;
+            let now = Instant::now();
+            if release > now + SPIN_LEAD {
+                std::thread::sleep(release - now - SPIN_LEAD);
+            }
+            while Instant::now() < release {
+                std::hint::spin_loop();
+            }
+        }
         let t0 = Instant::now();
         let (status, service_ns) = client
             .solve_in_place(|r| r.set_sample(s), timeout, |r| (r.status, r.service_ns))

@@ -31,17 +31,30 @@ REPO = Path(__file__).resolve().parents[2]
 COLUMNS = ("p50", "p90", "p99", "p99.9", "max")
 
 
-def python_roundtrip(service: str, wait: str, requests: int, warmup: int) -> dict[str, float]:
-    """The Python client's round trip, as the Rust example measures it."""
+SPIN_LEAD_NS = 300_000
+
+
+def python_roundtrip(service: str, wait: str, requests: int, warmup: int, period_us: int) -> dict[str, float]:
+    """The Python client's round trip, as the Rust example measures it
+    (closed loop, or paced every ``period_us`` like the example controller)."""
     samples = Case(3).samples(201)
     rtt = [0] * requests
     service_ns = [0] * requests
     clock = time.perf_counter_ns
+    period_ns = period_us * 1000
     with sgp.Client(service, wait) as c:
         solve = c.solve
         started = time.perf_counter()
+        start_ns = clock()
         for k in range(warmup + requests):
             s = samples[k % 201]
+            if period_ns:
+                release = start_ns + k * period_ns
+                now = clock()
+                if release - now > SPIN_LEAD_NS:
+                    time.sleep((release - now - SPIN_LEAD_NS) / 1e9)
+                while clock() < release:
+                    pass
             t0 = clock()
             sol = solve(s.t, s.x, s.xd, s.xdd, 1.0)
             t1 = clock()
@@ -57,11 +70,12 @@ def python_roundtrip(service: str, wait: str, requests: int, warmup: int) -> dic
     return out
 
 
-def rust_roundtrip(binary: Path, service: str, wait: str, requests: int, warmup: int,
+def rust_roundtrip(binary: Path, service: str, wait: str, requests: int, warmup: int, period_us: int,
                    cpu: int | None) -> dict[str, float]:
     """Runs the Rust example (on ``cpu`` if given); returns its JSON line."""
     out = subprocess.run(
-        [str(binary), "--service", service, "--wait", wait, "--requests", str(requests), "--warmup", str(warmup)],
+        [str(binary), "--service", service, "--wait", wait, "--requests", str(requests), "--warmup", str(warmup),
+         "--period-us", str(period_us)],
         capture_output=True, text=True, timeout=600,
         preexec_fn=None if cpu is None else lambda: os.sched_setaffinity(0, {cpu}),
     )
@@ -92,6 +106,8 @@ def main() -> int:
     p.add_argument("--daemon-wait", default="hybrid", choices=["spin", "hybrid", "event"])
     p.add_argument("--service", help="use this running daemon instead of starting one")
     p.add_argument("--pin", action="store_true", help="daemon on CPU 0, both clients on CPU 1")
+    p.add_argument("--period-us", type=int, default=0,
+                   help="pace the requests, one every PERIOD us like the example controller (0: closed loop)")
     p.add_argument("--rust-bin", type=Path, default=REPO / "target" / "release" / "examples" / "rust_roundtrip")
     a = p.parse_args()
     sgp.quiet_iceoryx2()
@@ -112,8 +128,8 @@ def main() -> int:
         rows = []
         for mode in a.modes.split(","):
             for r in range(a.rounds):
-                py = python_roundtrip(service, mode, a.requests, a.warmup)
-                rs = rust_roundtrip(a.rust_bin, service, mode, a.requests, a.warmup, client_cpu)
+                py = python_roundtrip(service, mode, a.requests, a.warmup, a.period_us)
+                rs = rust_roundtrip(a.rust_bin, service, mode, a.requests, a.warmup, a.period_us, client_cpu)
                 rows.append((mode, r, py, rs))
     finally:
         if daemon is not None:
@@ -121,7 +137,8 @@ def main() -> int:
             daemon.wait(timeout=10)
 
     load = os.getloadavg()
-    print(f"# {a.requests} requests per run after {a.warmup} warm-up, closed loop, daemon --wait "
+    pacing = f"one every {a.period_us} us" if a.period_us else "closed loop"
+    print(f"# {a.requests} requests per run after {a.warmup} warm-up, {pacing}, daemon --wait "
           f"{a.daemon_wait if daemon else '(running)'}{', pinned' if a.pin else ''}; "
           f"Python {platform.python_version()}, "
           f"{os.cpu_count()} CPUs, load {load[0]:.2f} {load[1]:.2f}")
