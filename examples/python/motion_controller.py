@@ -12,7 +12,7 @@ Nothing is printed per cycle; at the end, a summary: round-trip percentiles,
 deadline misses (the answer not back within the period after the release),
 cycles that started late, the statuses, the daemon's own service time.
 
-    sgpd --wait hybrid &
+    sgpd --wait spin &
     python examples/python/motion_controller.py --case 3 --seconds 10
 
 Exit code 0, or 1 when a deadline was missed or a sample was infeasible,
@@ -55,8 +55,10 @@ def main() -> int:
     p.add_argument("--service", default=sgp.DEFAULT_SERVICE)
     p.add_argument("--rate", type=float, default=1000.0, help="control rate (Hz, default 1000)")
     p.add_argument("--seconds", type=float, default=5.0, help="how long to run (default 5)")
-    p.add_argument("--wait", default="hybrid", choices=[m.value for m in sgp.WaitMode],
-                   help="how to wait for each answer (default hybrid)")
+    p.add_argument("--wait", default="spin", choices=[m.value for m in sgp.WaitMode],
+                   help="how to wait for each answer (default spin: the loop sleeps between cycles anyway)")
+    p.add_argument("--spin-us", type=float, default=50.0,
+                   help="hybrid wait: spin this long before blocking (default 50)")
     p.add_argument("--spin-lead-us", type=float, default=300.0,
                    help="stop sleeping this long before each release and spin (default 300)")
     p.add_argument("--late-us", type=float, default=50.0,
@@ -73,7 +75,7 @@ def main() -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     try:
-        client = sgp.Client(a.service, a.wait)
+        client = sgp.Client(a.service, a.wait, spin_us=a.spin_us)
     except sgp.SgpError as e:
         print(f"error: {e}", file=sys.stderr)
         return 4
