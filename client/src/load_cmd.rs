@@ -329,7 +329,8 @@ fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duratio
         let checked = client.solve_in_place(fill, timeout, |r| {
             let known = Status::from_code(r.status).is_some();
             let numbers = r.tau.iter().chain(&r.lambda).chain(&r.d).chain(&r.d_dot);
-            let sane = if r.status == 0 { numbers.clone().all(|v| v.is_finite()) } else { numbers.clone().all(|v| *v == 0.0) };
+            let sane =
+                if r.status == 0 { numbers.clone().all(|v| v.is_finite()) } else { numbers.clone().all(|v| *v == 0.0) };
             (r.status, known && sane)
         });
         match checked {

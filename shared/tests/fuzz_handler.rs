@@ -49,7 +49,13 @@ fn any_class() -> impl Strategy<Value = f64> {
     ]
 }
 
-fn check(model: &Platform, ws: &mut Workspace, req: &Request, good: &Request, want: &Response) -> Result<(), TestCaseError> {
+fn check(
+    model: &Platform,
+    ws: &mut Workspace,
+    req: &Request,
+    good: &Request,
+    want: &Response,
+) -> Result<(), TestCaseError> {
     let r = handle(model, ws, req);
     let status = Status::from_code(r.status);
     prop_assert!(status.is_some(), "unknown status code {}", r.status);

@@ -344,7 +344,8 @@ fn daemon_options_histogram_stats_and_bad_arguments() {
     let dir = std::env::temp_dir().join(format!("sgpd-options-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let hgrm = dir.join("service.hgrm");
-    let daemon = Daemon::start(&service, &["--stats-every", "0.2", "--hgrm-out", hgrm.to_str().unwrap(), "--wait", "event"]);
+    let daemon =
+        Daemon::start(&service, &["--stats-every", "0.2", "--hgrm-out", hgrm.to_str().unwrap(), "--wait", "event"]);
     let out = sgp(&["load", "--service", &service, "--requests", "3000", "--wait", "event"]);
     assert!(out.status.success());
     std::thread::sleep(Duration::from_millis(300));

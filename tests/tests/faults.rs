@@ -39,7 +39,17 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
     for k in 0..50 {
         let victim = Proc::start(
             &sgp_bin,
-            &["load", "--service", &service, "--requests", "1000000000", "--in-flight", "8", "--tag", &(100 + k).to_string()],
+            &[
+                "load",
+                "--service",
+                &service,
+                "--requests",
+                "1000000000",
+                "--in-flight",
+                "8",
+                "--tag",
+                &(100 + k).to_string(),
+            ],
         );
         std::thread::sleep(Duration::from_millis(150 + 10 * (k % 5)));
         victim.signal(libc::SIGKILL);
@@ -75,8 +85,21 @@ fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is
             Proc::start(
                 &sgp_bin,
                 &[
-                    "load", "--service", &service, "--duration", "6", "--rate", "500", "--timeout-ms", "300", "--wait", wait,
-                    "--reconnect-within", "20", "--tag", &(40 + k).to_string(),
+                    "load",
+                    "--service",
+                    &service,
+                    "--duration",
+                    "6",
+                    "--rate",
+                    "500",
+                    "--timeout-ms",
+                    "300",
+                    "--wait",
+                    wait,
+                    "--reconnect-within",
+                    "20",
+                    "--tag",
+                    &(40 + k).to_string(),
                 ],
             )
         })
@@ -107,7 +130,12 @@ fn clients_that_never_read_do_not_block_the_others() {
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
     let hogs: Vec<Proc> = (0..3)
-        .map(|k| Proc::start(&sgp_bin, &["load", "--service", &service, "--never-read", "--duration", "5", "--tag", &(70 + k).to_string()]))
+        .map(|k| {
+            Proc::start(
+                &sgp_bin,
+                &["load", "--service", &service, "--never-read", "--duration", "5", "--tag", &(70 + k).to_string()],
+            )
+        })
         .collect();
     std::thread::sleep(Duration::from_millis(300));
     let observer = sgp(&["load", "--service", &service, "--duration", "3", "--rate", "1000", "--timeout-ms", "1000"]);
@@ -128,7 +156,12 @@ fn garbage_from_one_client_never_touches_anothers_answers() {
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
     let vandals: Vec<Proc> = (0..2)
-        .map(|k| Proc::start(&sgp_bin, &["load", "--service", &service, "--garbage", "--duration", "4", "--tag", &(90 + k).to_string()]))
+        .map(|k| {
+            Proc::start(
+                &sgp_bin,
+                &["load", "--service", &service, "--garbage", "--duration", "4", "--tag", &(90 + k).to_string()],
+            )
+        })
         .collect();
     let observer = sgp(&["load", "--service", &service, "--duration", "3", "--rate", "1000", "--timeout-ms", "1000"]);
     assert_clean(&observer, "observer");
@@ -197,7 +230,12 @@ fn another_user_can_neither_read_nor_write_the_service() {
         .args(["load", "--service", &service, "--requests", "10", "--timeout-ms", "200"])
         .output()
         .expect("setpriv (util-linux) is needed for this test");
-    assert_eq!(out.status.code(), Some(4), "another user reached the service: {}", String::from_utf8_lossy(&out.stdout));
+    assert_eq!(
+        out.status.code(),
+        Some(4),
+        "another user reached the service: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("owner-only"), "{stderr}");
     // Every shared-memory segment of the daemon is owner-only.

@@ -62,8 +62,14 @@ fn huge_files_fail_quickly_with_a_short_message() {
     let many = "  [0.1, 0.2, 0.0],\n".repeat(200_000);
     std::fs::write(&toml, desk.replacen("base = [\n", &format!("base = [\n{many}"), 1)).unwrap();
     for (args, want) in [
-        (vec!["solve", "--trajectory", csv.to_str().unwrap()], ":2: field `t` = `xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx` is not a number"),
-        (vec!["solve", "--platform", toml.to_str().unwrap(), "--case", "1"], "`joints.base` must list exactly 6 joints, found 200006"),
+        (
+            vec!["solve", "--trajectory", csv.to_str().unwrap()],
+            ":2: field `t` = `xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx` is not a number",
+        ),
+        (
+            vec!["solve", "--platform", toml.to_str().unwrap(), "--case", "1"],
+            "`joints.base` must list exactly 6 joints, found 200006",
+        ),
     ] {
         let started = Instant::now();
         let out = sgp(&args);
