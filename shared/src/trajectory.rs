@@ -224,7 +224,7 @@ pub enum TrajectoryError {
         /// The text found.
         text: String,
     },
-    /// The CSV structure is broken (bad quoting, invalid UTF-8).
+    /// The text is not a CSV of numbers (invalid UTF-8).
     #[error("{path}:{line}: malformed CSV: {message}")]
     Malformed {
         /// File path.
@@ -243,55 +243,72 @@ pub enum TrajectoryError {
 }
 
 /// Reads a trajectory in the reference CSV format from any reader. `origin`
-/// names it in errors. Non-finite numbers (`nan`, `inf`) are read as such:
-/// the solver gives those samples a status rather than the reader refusing
-/// the file.
+/// names it in errors, which give the physical line (1-based; blank lines
+/// and CRLF endings count as they stand in the file). Non-finite numbers
+/// (`nan`, `inf`) are read as such: the solver gives those samples a status
+/// rather than the reader refusing the file. Fields are plain numbers (the
+/// reference format has no quoting).
 pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<Sample>, TrajectoryError> {
+    use std::io::BufRead;
     let path = || origin.to_string();
-    let mut rdr = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(reader);
-    let mut record = csv::StringRecord::new();
-    let malformed = |e: csv::Error| match e.kind() {
-        csv::ErrorKind::Io(_) => TrajectoryError::Read { path: path(), source: std::io::Error::other(e.to_string()) },
-        _ => TrajectoryError::Malformed {
-            path: path(),
-            line: e.position().map_or(0, |p| p.line()),
-            message: e.to_string(),
-        },
+    let mut lines = std::io::BufReader::new(reader).lines();
+    let mut next_line = |n: u64| -> Result<Option<String>, TrajectoryError> {
+        match lines.next() {
+            None => Ok(None),
+            Some(Ok(mut l)) => {
+                if l.ends_with('\r') {
+                    l.pop();
+                }
+                Ok(Some(l))
+            }
+            Some(Err(e)) if e.kind() == std::io::ErrorKind::InvalidData => {
+                Err(TrajectoryError::Malformed { path: path(), line: n, message: "invalid UTF-8".into() })
+            }
+            Some(Err(source)) => Err(TrajectoryError::Read { path: path(), source }),
+        }
     };
-    if !rdr.read_record(&mut record).map_err(malformed)? {
+    let Some(header) = next_line(1)? else {
         return Err(TrajectoryError::Empty { path: path() });
-    }
+    };
+    let fields: Vec<&str> = header.split(',').map(str::trim).collect();
     for (i, expected) in TRAJECTORY_HEADER.iter().enumerate() {
-        let found = record.get(i).unwrap_or("");
+        let found = fields.get(i).copied().unwrap_or("");
         if found != *expected {
             return Err(TrajectoryError::Header { path: path(), column: i + 1, found: found.to_string(), expected });
         }
     }
-    if record.len() > TRAJECTORY_HEADER.len() {
+    if fields.len() > TRAJECTORY_HEADER.len() {
         return Err(TrajectoryError::Header {
             path: path(),
             column: TRAJECTORY_HEADER.len() + 1,
-            found: record[TRAJECTORY_HEADER.len()].to_string(),
+            found: fields[TRAJECTORY_HEADER.len()].to_string(),
             expected: "(end of line)",
         });
     }
     let mut samples = Vec::new();
     let mut row = [0.0; 19];
-    while rdr.read_record(&mut record).map_err(malformed)? {
-        let line = record.position().map_or(0, |p| p.line());
-        if record.len() == 1 && record[0].is_empty() {
-            continue; // blank line
+    let mut line = 1u64;
+    while let Some(text) = next_line(line + 1)? {
+        line += 1;
+        if text.trim().is_empty() {
+            continue;
         }
-        if record.len() != 19 {
-            return Err(TrajectoryError::FieldCount { path: path(), line, found: record.len() });
-        }
-        for (k, text) in record.iter().enumerate() {
-            row[k] = text.parse::<f64>().map_err(|_| TrajectoryError::NotANumber {
+        let mut count = 0;
+        for (k, field) in text.split(',').enumerate() {
+            count += 1;
+            if k >= 19 {
+                continue;
+            }
+            let field = field.trim();
+            row[k] = field.parse::<f64>().map_err(|_| TrajectoryError::NotANumber {
                 path: path(),
                 line,
                 field: TRAJECTORY_HEADER[k],
-                text: text.chars().take(40).collect(),
+                text: field.chars().take(40).collect(),
             })?;
+        }
+        if count != 19 {
+            return Err(TrajectoryError::FieldCount { path: path(), line, found: count });
         }
         samples.push(Sample::from_row(&row));
     }
@@ -345,6 +362,18 @@ mod tests {
         write_trajectory(&mut buf, &samples).unwrap();
         let back = read_trajectory(&buf[..], "mem").unwrap();
         assert_eq!(back, samples);
+    }
+
+    #[test]
+    fn errors_name_the_physical_line_with_blank_lines_and_crlf() {
+        let good = ["0"; 19].join(",");
+        let mut bad = vec!["0"; 19];
+        bad[2] = "y?";
+        for eol in ["\n", "\r\n"] {
+            let text = [TRAJECTORY_HEADER.join(","), good.clone(), String::new(), good.clone(), bad.join(",")].join(eol) + eol;
+            let e = read_trajectory(text.as_bytes(), "f.csv").unwrap_err();
+            assert!(matches!(e, TrajectoryError::NotANumber { line: 5, field: "y", .. }), "{eol:?}: {e}");
+        }
     }
 
     #[test]
