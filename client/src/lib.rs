@@ -1,5 +1,6 @@
 //! `sgp-client`: the client side of sgp.
 //!
+//! - [`bench`]: `sgp bench`, latency profiling against sgpd and raw iceoryx2.
 //! - [`client`]: the Rust client of sgpd ([`client::Client`]).
 //! - [`solver`]: one trait for "turn a sample into a solution", local or remote.
 //! - [`spawn`]: starting sgpd as a child process.
@@ -8,6 +9,7 @@
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`exit`]: the command line's exit codes.
 
+pub mod bench;
 pub mod client;
 pub mod exit;
 pub mod plot;

@@ -67,12 +67,20 @@ impl DaemonChild {
     /// connect (up to `ready_within`). Its stderr goes to ours when `quiet`
     /// is false.
     pub fn spawn(service: &str, args: &[String], quiet: bool, ready_within: Duration) -> Result<Self, SpawnError> {
+        Self::spawn_with_stderr(service, args, if quiet { Stdio::null() } else { Stdio::inherit() }, ready_within)
+    }
+
+    /// As [`DaemonChild::spawn`], with the daemon's stderr (its log and its
+    /// summary at shutdown) going to `stderr`, for instance a file.
+    pub fn spawn_with_stderr(
+        service: &str,
+        args: &[String],
+        stderr: Stdio,
+        ready_within: Duration,
+    ) -> Result<Self, SpawnError> {
         let path = find_sgpd().ok_or(SpawnError::NotFound)?;
         let mut cmd = Command::new(&path);
-        cmd.arg("--service").arg(service).args(args).stdin(Stdio::null()).stdout(Stdio::null());
-        if quiet {
-            cmd.stderr(Stdio::null());
-        }
+        cmd.arg("--service").arg(service).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(stderr);
         let child = cmd.spawn().map_err(|source| SpawnError::Start { path: path.display().to_string(), source })?;
         let mut me = Self { child: Some(child), service: service.to_string() };
         let started = Instant::now();

@@ -147,18 +147,22 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
 }
 
 /// Listener id -> key cache for waking single clients. Preallocated; a
-/// client's first request costs one lookup (inside iceoryx2).
-struct Wakers {
+/// client's first request costs one lookup (inside iceoryx2). Public for
+/// the raw iceoryx2 echo server of `sgp bench --raw`, which wakes its
+/// clients the same way.
+#[derive(Debug)]
+pub struct Wakers {
     keys: Vec<(u128, ListenerKey)>,
 }
 
 impl Wakers {
-    fn new(capacity: usize) -> Self {
+    /// A cache for `capacity` listeners.
+    pub fn new(capacity: usize) -> Self {
         Self { keys: Vec::with_capacity(capacity) }
     }
 
     /// Wakes the listener `id`. Returns false when it cannot be reached.
-    fn wake(&mut self, notifier: &Notifier<ipc::Service>, id: u128) -> bool {
+    pub fn wake(&mut self, notifier: &Notifier<ipc::Service>, id: u128) -> bool {
         for _ in 0..2 {
             if let Some(pos) = self.keys.iter().position(|(k, _)| *k == id) {
                 let key = self.keys[pos].1;

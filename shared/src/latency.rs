@@ -232,6 +232,42 @@ pub fn read_hgrm(text: &str) -> Result<Hgrm, HgrmError> {
     Ok(out)
 }
 
+/// Writes the histogram's recorded buckets, losslessly, as
+/// `counts N` followed by N lines `VALUE COUNT` (values in ns): the form in
+/// which one process hands its histogram to another to be merged.
+pub fn write_counts<W: Write>(w: &mut W, h: &Histogram<u64>) -> io::Result<()> {
+    writeln!(w, "counts {}", h.iter_recorded().count())?;
+    for v in h.iter_recorded() {
+        writeln!(w, "{} {}", v.value_iterated_to(), v.count_at_value())?;
+    }
+    Ok(())
+}
+
+/// Reads what [`write_counts`] wrote, from the line `counts N` on; `lines`
+/// yields (1-based line number, text). Returns a histogram of sgp's shape.
+pub fn read_counts<'a>(lines: &mut impl Iterator<Item = (usize, &'a str)>) -> Result<Histogram<u64>, HgrmError> {
+    let err = |line: usize, problem: String| HgrmError { line, problem };
+    let (n, first) = lines.next().ok_or_else(|| err(0, "expected `counts N`, found the end".into()))?;
+    let rows: usize = first
+        .strip_prefix("counts ")
+        .and_then(|k| k.trim().parse().ok())
+        .ok_or_else(|| err(n, format!("expected `counts N`, found `{first}`")))?;
+    let mut h = new_histogram();
+    let mut last = n;
+    for _ in 0..rows {
+        let (n, line) = lines.next().ok_or_else(|| err(last + 1, format!("expected {rows} rows, found the end")))?;
+        last = n;
+        let mut f = line.split_whitespace().map(str::parse::<u64>);
+        match (f.next(), f.next(), f.next()) {
+            (Some(Ok(value)), Some(Ok(count)), None) if value > 0 => {
+                h.record_n(value.min(HIGHEST_NS), count).map_err(|e| err(n, format!("{e:?}")))?
+            }
+            _ => return Err(err(n, format!("expected `VALUE COUNT` (two whole numbers, value > 0), found `{line}`"))),
+        }
+    }
+    Ok(h)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -290,5 +326,36 @@ mod tests {
     fn broken_hgrm_names_the_line() {
         let e = read_hgrm("       Value     Percentile TotalCount 1/(1-Percentile)\n\n1.0 abc 3\n").unwrap_err();
         assert_eq!(e.line, 3);
+    }
+
+    #[test]
+    fn counts_round_trip_losslessly() {
+        let mut h = new_histogram();
+        for v in [1u64, 999, 1_000, 1_234_567, 3_000, 40_000, HIGHEST_NS] {
+            for k in 0..(v % 7 + 1) {
+                record(&mut h, v + k);
+            }
+        }
+        let mut buf = Vec::new();
+        write_counts(&mut buf, &h).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let back = read_counts(&mut text.lines().enumerate().map(|(i, l)| (i + 1, l))).unwrap();
+        assert_eq!(back.len(), h.len());
+        assert_eq!((back.min(), back.max()), (h.min(), h.max()));
+        assert_eq!(Percentiles::of(&back), Percentiles::of(&h));
+        assert!(back
+            .iter_recorded()
+            .zip(h.iter_recorded())
+            .all(|(a, b)| a.value_iterated_to() == b.value_iterated_to() && a.count_at_value() == b.count_at_value()));
+    }
+
+    #[test]
+    fn broken_counts_name_the_line() {
+        let read = |t: &str| read_counts(&mut t.lines().enumerate().map(|(i, l)| (i + 1, l)));
+        assert_eq!(read("counts 2\n5 1\n").unwrap_err().line, 3);
+        assert_eq!(read("counts 1\n5 x\n").unwrap_err().line, 2);
+        assert_eq!(read("counts 1\n0 3\n").unwrap_err().line, 2);
+        assert_eq!(read("count 1\n").unwrap_err().line, 1);
+        assert_eq!(read("counts 0\n").unwrap().len(), 0);
     }
 }

@@ -1,0 +1,330 @@
+//! `sgp bench`: latency profiling of sgpd, and of a bare iceoryx2 echo
+//! server beside it (`--raw`), with HdrHistogram reports, budgets and plots.
+//!
+//! - [`args`]: the command line and the validated configuration.
+//! - [`budget`]: `--budget` and durations.
+//! - [`pacing`]: the absolute-deadline periodic loop.
+//! - [`harness`]: the measuring loop and its recorders.
+//! - [`series`]: latency over time.
+//! - [`session`]: one client: connections, recorders, loop.
+//! - [`worker`]: several clients, one process each.
+//! - [`result`]: a client's measurements as text (worker -> parent).
+//! - [`report`]: tables, ratio, accounting, `.hgrm` files.
+//! - [`plot`]: the SVG.
+//! - [`echo`]: the raw iceoryx2 echo server.
+//! - [`progress`]: the progress line.
+//!
+//! The run: start the servers (sgpd with `--spawn-daemon`, the echo server
+//! with `--raw`), connect the clients, then per block and target run every
+//! client at once. With both targets, blocks alternate daemon, raw,
+//! daemon, ... so that both see the same machine noise, and while one
+//! server's block runs the other server process (when this process started
+//! it) is stopped (SIGSTOP): in spin mode both would otherwise busy-poll on
+//! the one server CPU.
+
+pub mod args;
+pub mod budget;
+pub mod echo;
+pub mod harness;
+pub mod pacing;
+pub mod plot;
+pub mod progress;
+pub mod report;
+pub mod result;
+pub mod series;
+pub mod session;
+pub mod worker;
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicU64;
+use std::sync::Arc;
+use std::time::Duration;
+
+use sgp_shared::service::WaitMode;
+use sgp_shared::wire::{Request, RequestHeader, Response, DEFAULT_MAX_CLIENTS};
+
+pub use args::{BenchArgs, BenchConfig};
+use budget::{broken_message, format_duration};
+use echo::{signal, EchoChild};
+use harness::{Amount, LoopConfig, Target};
+use pacing::Pacing;
+use report::{Context, Outcome};
+use result::ClientResult;
+use session::{Session, SessionSpec};
+
+use crate::exit::{CliError, BUDGET_EXCEEDED, OK, RUNTIME};
+use crate::spawn::{server_present, DaemonChild};
+
+/// The servers of a run, and which of them this process started.
+#[derive(Debug)]
+struct Servers {
+    // Field order is drop order: resume and stop the echo server first.
+    echo: Option<EchoChild>,
+    daemon: Option<DaemonChild>,
+    daemon_log: Option<(PathBuf, bool)>,
+}
+
+impl Servers {
+    /// Lets `t`'s server run and stops the other one, when both are ours.
+    fn activate(&self, t: Target) {
+        let (Some(d), Some(e)) =
+            (self.daemon.as_ref().and_then(DaemonChild::pid), self.echo.as_ref().and_then(EchoChild::pid))
+        else {
+            return;
+        };
+        let (run, pause) = if t == Target::Daemon { (d, e) } else { (e, d) };
+        signal(pause, libc::SIGSTOP);
+        signal(run, libc::SIGCONT);
+    }
+
+    fn resume_all(&self) {
+        for pid in self
+            .daemon
+            .as_ref()
+            .and_then(DaemonChild::pid)
+            .into_iter()
+            .chain(self.echo.as_ref().and_then(EchoChild::pid))
+        {
+            signal(pid, libc::SIGCONT);
+        }
+    }
+
+    /// Stops both; returns the spawned daemon's log (its summary).
+    fn stop(mut self) -> Option<String> {
+        self.resume_all();
+        drop(self.echo.take());
+        self.daemon.take().map(|mut d| d.stop());
+        let (path, keep) = self.daemon_log.take()?;
+        let text = std::fs::read_to_string(&path).ok();
+        if !keep {
+            let _ = std::fs::remove_file(&path);
+        }
+        text
+    }
+}
+
+impl Drop for Servers {
+    fn drop(&mut self) {
+        self.resume_all();
+        if let Some((path, false)) = &self.daemon_log {
+            // After an error: the children stop when their fields drop.
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
+
+/// The daemon's own allocation line from its summary.
+fn daemon_allocations(log: &str) -> Option<String> {
+    let line = log.lines().find(|l| l.contains("heap allocations in the request loop"))?;
+    let requests = log.lines().find_map(|l| {
+        let (_, rest) = l.split_once(": ")?;
+        rest.split_once(" requests in ").map(|(n, _)| n.to_string())
+    });
+    Some(format!(
+        "sgpd's own count over its whole run, warm-up included{}: {}",
+        requests.map(|n| format!(", {n} requests")).unwrap_or_default(),
+        line.trim().trim_start_matches("heap allocations in the request loop: ")
+    ))
+}
+
+fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers, CliError> {
+    let wants_daemon = cfg.targets.contains(&Target::Daemon);
+    let server_cpu = cfg.cpus.as_ref().map(|c| c.server);
+    let max_clients = cfg.clients.max(DEFAULT_MAX_CLIENTS);
+    let mut servers = Servers { echo: None, daemon: None, daemon_log: None };
+    if wants_daemon && cfg.spawn_daemon {
+        let mut args =
+            vec!["--wait".to_string(), cfg.wait.name().into(), "--spin-us".into(), cfg.spin.as_micros().to_string()];
+        args.extend(["--max-clients".into(), max_clients.to_string()]);
+        if let Some(c) = server_cpu {
+            args.extend(["--cpu".into(), c.to_string()]);
+        }
+        let (path, keep) = match &cfg.hgrm_out {
+            Some(dir) => {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", dir.display())))?;
+                (dir.join("sgpd.log"), true)
+            }
+            None => (std::env::temp_dir().join(format!("sgp-bench-{}-sgpd.log", std::process::id())), false),
+        };
+        let log = std::fs::File::create(&path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?;
+        match DaemonChild::spawn_with_stderr(&cfg.service, &args, log.into(), Duration::from_secs(10)) {
+            Ok(d) => servers.daemon = Some(d),
+            Err(e) => {
+                let text = std::fs::read_to_string(&path).unwrap_or_default();
+                if !keep {
+                    let _ = std::fs::remove_file(&path);
+                }
+                return Err(CliError::runtime(format!("cannot start sgpd: {e}\n{}", text.trim_end())));
+            }
+        }
+        servers.daemon_log = Some((path, keep));
+    } else if wants_daemon && !server_present(&cfg.service) {
+        return Err(CliError::runtime(format!(
+            "no sgpd serves `{}`: start one (`sgpd --service {}`) or pass --spawn-daemon",
+            cfg.service, cfg.service
+        )));
+    }
+    if let Some(raw) = raw_service {
+        servers.echo =
+            Some(EchoChild::spawn(raw, cfg.wait, cfg.spin, server_cpu, max_clients).map_err(CliError::runtime)?);
+        if wants_daemon && servers.daemon.is_none() && cfg.wait == WaitMode::Spin {
+            eprintln!(
+                "warning: the daemon on `{}` was not started by this run, so it keeps spinning during the raw blocks and competes with the echo server for a CPU; use --spawn-daemon",
+                cfg.service
+            );
+        }
+    }
+    Ok(servers)
+}
+
+fn specs(cfg: &BenchConfig, raw_service: Option<&str>, origin_ns: u64) -> Vec<SessionSpec> {
+    let services: Vec<(Target, String)> = cfg
+        .targets
+        .iter()
+        .map(|&t| {
+            (t, if t == Target::Daemon { cfg.service.clone() } else { raw_service.unwrap_or_default().to_string() })
+        })
+        .collect();
+    (0..cfg.clients)
+        .map(|i| SessionSpec {
+            client: i + 1,
+            services: services.clone(),
+            wait: cfg.wait,
+            spin: cfg.spin,
+            case: cfg.case,
+            config: LoopConfig {
+                pacing: cfg.pacing,
+                deadline: cfg.deadline,
+                timeout: cfg.timeout,
+                warmup: cfg.warmup,
+                // Paced clients spread over the period, as independent controllers would be.
+                phase: cfg.pacing.period().map_or(Duration::ZERO, |p| p * i as u32 / cfg.clients as u32),
+            },
+            cpu: cfg.cpus.as_ref().map(|c| c.client(i)),
+            origin_ns,
+        })
+        .collect()
+}
+
+/// Runs every block: per block, each target in turn.
+fn run_blocks(
+    cfg: &BenchConfig,
+    servers: &Servers,
+    mut run: impl FnMut(Target, Amount) -> Result<(), CliError>,
+) -> Result<(), CliError> {
+    for b in 0..cfg.blocks {
+        for &t in &cfg.targets {
+            servers.activate(t);
+            run(t, cfg.block_amount(b))?;
+        }
+    }
+    servers.resume_all();
+    Ok(())
+}
+
+fn title(cfg: &BenchConfig, raw_service: Option<&str>) -> String {
+    let mut s = String::from("sgp bench:");
+    if cfg.targets.contains(&Target::Daemon) {
+        s += &format!(" daemon `{}`{}", cfg.service, if cfg.spawn_daemon { " (spawned)" } else { "" });
+    }
+    if let Some(r) = raw_service {
+        s += &format!("{} raw iceoryx2 echo `{r}`", if cfg.targets.len() > 1 { "," } else { "" });
+    }
+    let pacing = match cfg.pacing {
+        Pacing::ClosedLoop => "closed loop".to_string(),
+        Pacing::Rate { hz, .. } => format!("{hz} Hz"),
+    };
+    let amount = match cfg.amount {
+        Amount::Requests(k) => format!("{k} requests"),
+        Amount::Time(d) => format_duration(d),
+    };
+    let spin =
+        if cfg.wait == WaitMode::Hybrid { format!(" (spin {} us)", cfg.spin.as_micros()) } else { String::new() };
+    s += &format!(
+        "\n{} client{}, {pacing}, wait {}{spin}, {amount} per client and target in {} block{} (+{} warm-up requests each), case {}",
+        cfg.clients,
+        if cfg.clients > 1 { "s" } else { "" },
+        cfg.wait,
+        cfg.blocks,
+        if cfg.blocks > 1 { "s" } else { "" },
+        cfg.warmup,
+        cfg.case.number()
+    );
+    if let Some(c) = &cfg.cpus {
+        let clients: Vec<String> = (0..cfg.clients).map(|i| c.client(i).to_string()).collect();
+        s += &format!("\ncpus: servers on {}, clients on {}", c.server, clients.join(","));
+    }
+    s += &format!(
+        "\npayload: request {} B + header {} B, response {} B",
+        size_of::<Request>(),
+        size_of::<RequestHeader>(),
+        size_of::<Response>()
+    );
+    s
+}
+
+/// `sgp bench`.
+pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
+    let origin_ns = series::monotonic_ns();
+    let raw_service = cfg.targets.contains(&Target::Raw).then(|| args::unique_service("bench-raw"));
+    let servers = start_servers(cfg, raw_service.as_deref())?;
+    let specs = specs(cfg, raw_service.as_deref(), origin_ns);
+    let done: Vec<Arc<AtomicU64>> = specs.iter().map(|_| Arc::new(AtomicU64::new(0))).collect();
+    let total = match cfg.amount {
+        Amount::Requests(k) => progress::Total::Requests(k * (cfg.clients * cfg.targets.len()) as u64),
+        Amount::Time(d) => progress::Total::Time(d * cfg.targets.len() as u32),
+    };
+    let results: Vec<ClientResult> = if cfg.clients == 1 {
+        let mut session = Session::connect(&specs[0], done[0].clone()).map_err(CliError::runtime)?;
+        let progress = progress::Progress::start(done.clone(), total);
+        run_blocks(cfg, &servers, |t, a| session.run(t, a).map_err(CliError::runtime))?;
+        progress.finish();
+        vec![session.result()]
+    } else {
+        let report = std::io::IsTerminal::is_terminal(&std::io::stderr());
+        let mut workers = worker::Workers::start(&specs, &done, report)?;
+        let progress = progress::Progress::start(done.clone(), total);
+        run_blocks(cfg, &servers, |t, a| workers.run(t, a))?;
+        progress.finish();
+        workers.finish()?
+    };
+    let daemon_log = servers.stop();
+    let outcome = Outcome::new(results, &cfg.targets);
+    let ctx = Context {
+        title: title(cfg, raw_service.as_deref()),
+        pacing: cfg.pacing,
+        uncorrected: cfg.uncorrected,
+        deadline: cfg.deadline,
+        daemon_allocations: daemon_log.as_deref().and_then(daemon_allocations),
+    };
+    print!("{}", report::render(&ctx, &outcome));
+    if let Some(dir) = &cfg.hgrm_out {
+        let files = report::write_hgrms(dir, &outcome, cfg.pacing != Pacing::ClosedLoop).map_err(CliError::runtime)?;
+        println!("hgrm files: {} in {}", files.len(), dir.display());
+    }
+    if let Some(path) = &cfg.plot {
+        plot::write_plot(path, ctx.title.lines().next().unwrap_or("sgp bench"), &outcome).map_err(CliError::runtime)?;
+        println!("plot: {}", path.display());
+    }
+    let lost: u64 = outcome.merged.iter().map(|(_, m)| m.counts.lost).sum();
+    let misrouted: u64 = outcome.merged.iter().map(|(_, m)| m.counts.misrouted).sum();
+    let mut code = OK;
+    if let Some(budget) = &cfg.budget {
+        let judged = if cfg.targets.contains(&Target::Daemon) { Target::Daemon } else { Target::Raw };
+        let verdicts = outcome.get(judged).map(|m| budget.check(&m.rtt)).unwrap_or_default();
+        let shown: Vec<String> = verdicts.iter().map(ToString::to_string).collect();
+        println!("budget ({} round trip): {}", judged.name(), shown.join(", "));
+        if let Some(msg) = broken_message(&verdicts) {
+            eprintln!("error: {msg}");
+            code = BUDGET_EXCEEDED;
+        }
+    }
+    if lost + misrouted > 0 {
+        return Err(CliError {
+            code: RUNTIME,
+            message: format!("{lost} responses lost and {misrouted} mis-routed: the run is not valid"),
+        });
+    }
+    Ok(code)
+}
