@@ -65,7 +65,7 @@ pub struct BenchArgs {
     /// Write .hgrm percentile distributions (microseconds) into DIR.
     #[arg(long, value_name = "DIR")]
     pub hgrm_out: Option<PathBuf>,
-    /// Write an SVG with the percentile distribution and latency over time.
+    /// Write an SVG (or PNG) with the percentile distribution and latency over time.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
     /// Also measure a bare iceoryx2 echo server (same payloads, same wait
@@ -224,8 +224,11 @@ impl BenchConfig {
             None => pacing.period().or_else(|| budget.as_ref().and_then(Budget::max)),
         };
         if let Some(p) = &a.plot {
-            if p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() != Some("svg") {
-                return Err(input(format!("{}: the plot file must end in .svg", p.display())));
+            if !matches!(
+                p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(),
+                Some("svg" | "png")
+            ) {
+                return Err(input(format!("{}: the plot file must end in .svg (or .png)", p.display())));
             }
         }
         if a.uncorrected && pacing == Pacing::ClosedLoop {
@@ -332,7 +335,7 @@ mod tests {
             &["--requests", "5", "--raw"],
             &["--budget", "p99=20"],
             &["--deadline", "soon"],
-            &["--plot", "x.png"],
+            &["--plot", "x.pdf"],
             &["--uncorrected"],
             &["--cpu", "x"],
             &["--wait", "sleep"],

@@ -113,17 +113,16 @@ impl Drop for Servers {
     }
 }
 
-/// The daemon's own allocation line from its summary.
-fn daemon_allocations(log: &str) -> Option<String> {
-    let line = log.lines().find(|l| l.contains("heap allocations in the request loop"))?;
-    let requests = log.lines().find_map(|l| {
-        let (_, rest) = l.split_once(": ")?;
-        rest.split_once(" requests in ").map(|(n, _)| n.to_string())
-    });
+/// The allocation line of the summary sgpd serving `service` printed at shutdown.
+fn daemon_allocations(log: &str, service: &str) -> Option<String> {
+    const KEY: &str = "heap allocations in the request loop: ";
+    let counts = log.lines().find_map(|l| l.trim().strip_prefix(KEY))?;
+    let head = format!("{service}: ");
+    let requests =
+        log.lines().find_map(|l| l.strip_prefix(&head)?.split_once(" requests in ").map(|(n, _)| n.to_string()));
     Some(format!(
-        "sgpd's own count over its whole run, warm-up included{}: {}",
-        requests.map(|n| format!(", {n} requests")).unwrap_or_default(),
-        line.trim().trim_start_matches("heap allocations in the request loop: ")
+        "sgpd's own count over its whole run, warm-ups included{}: {counts}",
+        requests.map(|n| format!(", {n} requests")).unwrap_or_default()
     ))
 }
 
@@ -264,6 +263,16 @@ fn title(cfg: &BenchConfig, raw_service: Option<&str>) -> String {
     s
 }
 
+/// Writes to stdout; a reader that went away (`| head`) ends the run quietly.
+fn emit(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes()).and_then(|()| out.flush()).map_err(|e| match e.kind() {
+        std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
+        _ => CliError::runtime(format!("writing the report: {e}")),
+    })
+}
+
 /// `sgp bench`.
 pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
     let origin_ns = series::monotonic_ns();
@@ -296,16 +305,16 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         pacing: cfg.pacing,
         uncorrected: cfg.uncorrected,
         deadline: cfg.deadline,
-        daemon_allocations: daemon_log.as_deref().and_then(daemon_allocations),
+        daemon_allocations: daemon_log.as_deref().and_then(|l| daemon_allocations(l, &cfg.service)),
     };
-    print!("{}", report::render(&ctx, &outcome));
+    emit(&report::render(&ctx, &outcome))?;
     if let Some(dir) = &cfg.hgrm_out {
         let files = report::write_hgrms(dir, &outcome, cfg.pacing != Pacing::ClosedLoop).map_err(CliError::runtime)?;
-        println!("hgrm files: {} in {}", files.len(), dir.display());
+        emit(&format!("hgrm files: {} in {}\n", files.len(), dir.display()))?;
     }
     if let Some(path) = &cfg.plot {
         plot::write_plot(path, ctx.title.lines().next().unwrap_or("sgp bench"), &outcome).map_err(CliError::runtime)?;
-        println!("plot: {}", path.display());
+        emit(&format!("plot: {}\n", path.display()))?;
     }
     let lost: u64 = outcome.merged.iter().map(|(_, m)| m.counts.lost).sum();
     let misrouted: u64 = outcome.merged.iter().map(|(_, m)| m.counts.misrouted).sum();
@@ -314,7 +323,7 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         let judged = if cfg.targets.contains(&Target::Daemon) { Target::Daemon } else { Target::Raw };
         let verdicts = outcome.get(judged).map(|m| budget.check(&m.rtt)).unwrap_or_default();
         let shown: Vec<String> = verdicts.iter().map(ToString::to_string).collect();
-        println!("budget ({} round trip): {}", judged.name(), shown.join(", "));
+        emit(&format!("budget ({} round trip): {}\n", judged.name(), shown.join(", ")))?;
         if let Some(msg) = broken_message(&verdicts) {
             eprintln!("error: {msg}");
             code = BUDGET_EXCEEDED;
@@ -327,4 +336,22 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         });
     }
     Ok(code)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_daemon_summary_is_found_in_its_log() {
+        let log = "INFO sgpd 0.1.0 serving `s/x`: platform tsai2000, max 16 clients x 8 requests in flight\n\
+                   s/x: 12000 requests in 3.8 s (12000 ok, 0 failed)\n\
+                   service time: p50 4.84 us\n\
+                   heap allocations in the request loop: sgp 0 (0.00 per request), iceoryx2 24143 (2.01 per request)\n";
+        assert_eq!(
+            daemon_allocations(log, "s/x").unwrap(),
+            "sgpd's own count over its whole run, warm-ups included, 12000 requests: sgp 0 (0.00 per request), iceoryx2 24143 (2.01 per request)"
+        );
+        assert_eq!(daemon_allocations("nothing here", "s/x"), None);
+    }
 }

@@ -1,4 +1,4 @@
-//! `sgp bench --plot FILE.svg`: two panels. Above, the percentile
+//! `sgp bench --plot FILE.svg` (or `.png`): two panels. Above, the percentile
 //! distribution (latency against percentile on HdrHistogram's log
 //! "1/(1-p)" axis, so that p99, p99.9, p99.99 are evenly spaced); below,
 //! latency over time (the largest and the mean per interval).
@@ -31,6 +31,12 @@ fn percentile_label(x: f64) -> String {
     let p = 100.0 * (1.0 - 1.0 / x);
     let s = format!("{p:.4}");
     format!("{}%", s.trim_end_matches('0').trim_end_matches('.'))
+}
+
+/// A latency axis label (us): no trailing zeros.
+fn us_label(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// Contiguous runs of non-empty intervals: (t in s, value in us).
@@ -130,6 +136,7 @@ where
         .x_desc("percentile (axis: 1/(1-p))")
         .y_desc("latency (us)")
         .x_label_formatter(&|x| percentile_label(*x))
+        .y_label_formatter(&|y| us_label(*y))
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 15))
         .draw()
@@ -146,8 +153,11 @@ where
 
     // Latency over time.
     let mut lines: Vec<Curve> = Vec::new();
+    let shift = o.merged.iter().map(|(_, m)| m.series.shift).max().unwrap_or(0);
     for (t, m) in &o.merged {
-        let s = &m.series;
+        let mut s = m.series.clone();
+        s.coarsen_to(shift);
+        let s = &s;
         let name = format!("{} max per {:.1} ms", t.name(), s.interval_ns() as f64 / 1e6);
         lines.push(curve(name, color(*t, 0), 2, over_time(s, |b| b.max_ns as f64)));
         let mean = over_time(s, |b| b.sum_ns as f64 / b.count as f64);
@@ -168,6 +178,7 @@ where
         .configure_mesh()
         .x_desc("time since the start (s)")
         .y_desc("latency (us)")
+        .y_label_formatter(&|y| us_label(*y))
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 15))
         .draw()
@@ -184,14 +195,20 @@ where
     root.present().map_err(e)
 }
 
-/// Writes the plot (SVG, 1100 x 1000 pixels).
+/// Writes the plot, 1100 x 1000 pixels: SVG, or PNG when `path` ends in `.png`.
 pub fn write_plot(path: &Path, title: &str, o: &Outcome) -> Result<(), String> {
     register_font();
     if o.merged.iter().all(|(_, m)| m.rtt.is_empty()) {
         return Err(format!("{}: nothing to plot (no request was answered)", path.display()));
     }
-    draw(SVGBackend::new(path, (1100, 1000)).into_drawing_area(), title, o)
-        .map_err(|m| format!("{}: cannot draw the plot: {m}", path.display()))
+    let size = (1100, 1000);
+    let png = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let result = if png {
+        draw(BitMapBackend::new(path, size).into_drawing_area(), title, o)
+    } else {
+        draw(SVGBackend::new(path, size).into_drawing_area(), title, o)
+    };
+    result.map_err(|m| format!("{}: cannot draw the plot: {m}", path.display()))
 }
 
 #[cfg(test)]
@@ -206,6 +223,12 @@ mod tests {
         assert_eq!(percentile_label(10.0), "90%");
         assert_eq!(percentile_label(1000.0), "99.9%");
         assert_eq!(percentile_label(100_000.0), "99.999%");
+    }
+
+    #[test]
+    fn latency_labels() {
+        assert_eq!(us_label(100000.0), "100000");
+        assert_eq!(us_label(2.5), "2.5");
     }
 
     #[test]

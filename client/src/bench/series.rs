@@ -75,6 +75,13 @@ impl Series {
         self.shift += 1;
     }
 
+    /// Coarsens to interval 2^`shift` (no-op when already as coarse).
+    pub fn coarsen_to(&mut self, shift: u32) {
+        while self.shift < shift {
+            self.coarsen();
+        }
+    }
+
     /// Records one latency at monotonic time `t_ns`. Allocation-free.
     #[inline]
     pub fn record(&mut self, t_ns: u64, latency_ns: u64) {
@@ -98,12 +105,8 @@ impl Series {
     pub fn merge(&mut self, other: &Series) {
         debug_assert_eq!(self.origin_ns, other.origin_ns);
         let mut other = other.clone();
-        while self.shift < other.shift {
-            self.coarsen();
-        }
-        while other.shift < self.shift {
-            other.coarsen();
-        }
+        self.coarsen_to(other.shift);
+        other.coarsen_to(self.shift);
         if self.buckets.len() < other.buckets.len() {
             self.buckets.resize(other.buckets.len(), Bucket::default());
         }

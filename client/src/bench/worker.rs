@@ -306,6 +306,9 @@ impl Workers {
         let mut got: Vec<Option<Msg>> = (0..self.children.len()).map(|_| None).collect();
         while got.iter().any(Option::is_none) {
             let (i, msg) = self.rx.recv().map_err(|_| CliError::runtime("every bench client is gone"))?;
+            if matches!(msg, Msg::Exited) && got[i].is_some() {
+                continue; // it exited after its answer (after `finish`)
+            }
             if want(&msg) {
                 got[i] = Some(msg);
                 continue;
