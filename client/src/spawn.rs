@@ -54,7 +54,7 @@ pub fn find_sgpd() -> Option<PathBuf> {
 }
 
 /// A daemon this process started; stopped (SIGINT, then SIGKILL after 5 s)
-/// when dropped.
+/// when dropped, and sent SIGTERM by the kernel if this process dies first.
 #[derive(Debug)]
 pub struct DaemonChild {
     child: Option<Child>,
@@ -81,6 +81,17 @@ impl DaemonChild {
         let path = find_sgpd().ok_or(SpawnError::NotFound)?;
         let mut cmd = Command::new(&path);
         cmd.arg("--service").arg(service).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(stderr);
+        // If this process dies without stopping it (SIGKILL, a watchdog),
+        // the kernel sends the daemon SIGTERM, and it shuts down cleanly.
+        // (The signal follows the thread that spawned it: keep a
+        // DaemonChild on the thread that made it.)
+        // SAFETY: prctl is async-signal-safe and touches no memory of ours.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut cmd, || {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
         let child = cmd.spawn().map_err(|source| SpawnError::Start { path: path.display().to_string(), source })?;
         let mut me = Self { child: Some(child), service: service.to_string() };
         let started = Instant::now();
