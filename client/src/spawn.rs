@@ -67,28 +67,33 @@ impl DaemonChild {
     /// connect (up to `ready_within`). Its stderr goes to ours when `quiet`
     /// is false.
     pub fn spawn(service: &str, args: &[String], quiet: bool, ready_within: Duration) -> Result<Self, SpawnError> {
-        Self::spawn_with_stderr(service, args, if quiet { Stdio::null() } else { Stdio::inherit() }, ready_within)
+        let stderr = if quiet { Stdio::null() } else { Stdio::inherit() };
+        Self::spawn_with_stderr(service, args, stderr, libc::SIGTERM, ready_within)
     }
 
     /// As [`DaemonChild::spawn`], with the daemon's stderr (its log and its
-    /// summary at shutdown) going to `stderr`, for instance a file.
+    /// summary at shutdown) going to `stderr`, for instance a file, and
+    /// `parent_death` the signal the kernel sends it if this process dies
+    /// first (SIGTERM: it shuts down cleanly; SIGKILL for a daemon that may
+    /// be stopped with SIGSTOP, which reacts to nothing else).
     pub fn spawn_with_stderr(
         service: &str,
         args: &[String],
         stderr: Stdio,
+        parent_death: libc::c_int,
         ready_within: Duration,
     ) -> Result<Self, SpawnError> {
         let path = find_sgpd().ok_or(SpawnError::NotFound)?;
         let mut cmd = Command::new(&path);
         cmd.arg("--service").arg(service).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(stderr);
         // If this process dies without stopping it (SIGKILL, a watchdog),
-        // the kernel sends the daemon SIGTERM, and it shuts down cleanly.
-        // (The signal follows the thread that spawned it: keep a
-        // DaemonChild on the thread that made it.)
+        // the kernel sends the daemon `parent_death`. (The signal follows
+        // the thread that spawned it: keep a DaemonChild on the thread that
+        // made it.)
         // SAFETY: prctl is async-signal-safe and touches no memory of ours.
         unsafe {
-            std::os::unix::process::CommandExt::pre_exec(&mut cmd, || {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            std::os::unix::process::CommandExt::pre_exec(&mut cmd, move || {
+                libc::prctl(libc::PR_SET_PDEATHSIG, parent_death);
                 Ok(())
             });
         }

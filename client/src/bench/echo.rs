@@ -58,18 +58,19 @@ const ZERO: Response = Response {
     reserved: 0,
 };
 
-/// Asks the kernel to end this process (SIGTERM) when its parent dies, so
-/// that a killed `sgp bench` leaves no spinning server behind.
-pub fn end_with_parent() {
+/// Asks the kernel to send this process `sig` when its parent dies, so that
+/// a killed `sgp bench` leaves no spinning server or client behind.
+pub fn end_with_parent(sig: libc::c_int) {
     // SAFETY: prctl with PR_SET_PDEATHSIG and a signal number has no memory effects.
     unsafe {
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+        libc::prctl(libc::PR_SET_PDEATHSIG, sig);
     }
 }
 
 /// `sgp echo-server`: serves until SIGINT or SIGTERM.
 pub fn run(args: &EchoArgs) -> Result<u8, CliError> {
-    end_with_parent();
+    // SIGKILL: the bench may have it stopped (SIGSTOP), and a stopped process reacts to nothing else.
+    end_with_parent(libc::SIGKILL);
     let wait: WaitMode = args.wait.parse().map_err(CliError::input)?;
     let spin = Duration::from_micros(args.spin_us);
     signals::install().map_err(|e| CliError::runtime(format!("cannot install the signal handlers: {e}")))?;

@@ -36,7 +36,7 @@ pub mod session;
 pub mod worker;
 
 use std::path::PathBuf;
-use std::sync::atomic::AtomicU64;
+use std::sync::atomic::{AtomicI32, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -64,14 +64,52 @@ struct Servers {
     daemon_log: Option<(PathBuf, bool)>,
 }
 
+/// The pids of the servers that may be stopped (SIGSTOP), for the signal handler.
+static PAUSABLE: [AtomicI32; 2] = [AtomicI32::new(0), AtomicI32::new(0)];
+
+extern "C" fn resume_and_die(sig: libc::c_int) {
+    for p in &PAUSABLE {
+        let pid = p.load(Ordering::SeqCst);
+        if pid > 0 {
+            // SAFETY: kill is async-signal-safe; the pid is a child of ours.
+            unsafe { libc::kill(pid, libc::SIGCONT) };
+        }
+    }
+    // SA_RESETHAND restored the default action: die of the same signal once
+    // this handler returns (the children then get SIGTERM from the kernel).
+    // SAFETY: raise is async-signal-safe.
+    unsafe { libc::raise(sig) };
+}
+
+/// A stopped server would stay stopped if this process died of a signal
+/// (its parent-death SIGTERM stays pending): on SIGINT, SIGTERM and SIGHUP,
+/// resume them first.
+fn resume_servers_on_signals(pids: [u32; 2]) {
+    for (slot, pid) in PAUSABLE.iter().zip(pids) {
+        slot.store(pid as i32, Ordering::SeqCst);
+    }
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        // SAFETY: the handler only calls async-signal-safe functions; the
+        // sigaction struct is fully initialised.
+        unsafe {
+            let mut sa: libc::sigaction = std::mem::zeroed();
+            sa.sa_sigaction = resume_and_die as *const () as libc::sighandler_t;
+            sa.sa_flags = libc::SA_RESETHAND;
+            libc::sigemptyset(&mut sa.sa_mask);
+            libc::sigaction(sig, &sa, std::ptr::null_mut());
+        }
+    }
+}
+
 impl Servers {
+    /// Both pids, when this process started both servers (then it pauses them in turn).
+    fn pausable(&self) -> Option<[u32; 2]> {
+        Some([self.daemon.as_ref()?.pid()?, self.echo.as_ref()?.pid()?])
+    }
+
     /// Lets `t`'s server run and stops the other one, when both are ours.
     fn activate(&self, t: Target) {
-        let (Some(d), Some(e)) =
-            (self.daemon.as_ref().and_then(DaemonChild::pid), self.echo.as_ref().and_then(EchoChild::pid))
-        else {
-            return;
-        };
+        let Some([d, e]) = self.pausable() else { return };
         let (run, pause) = if t == Target::Daemon { (d, e) } else { (e, d) };
         signal(pause, libc::SIGSTOP);
         signal(run, libc::SIGCONT);
@@ -147,7 +185,14 @@ fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers
             None => (std::env::temp_dir().join(format!("sgp-bench-{}-sgpd.log", std::process::id())), false),
         };
         let log = std::fs::File::create(&path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?;
-        match DaemonChild::spawn_with_stderr(&cfg.service, &args, log.into(), Duration::from_secs(10)) {
+        match DaemonChild::spawn_with_stderr(
+            &cfg.service,
+            &args,
+            log.into(),
+            // It may be stopped (SIGSTOP) when this process dies: only SIGKILL reaches it then.
+            libc::SIGKILL,
+            Duration::from_secs(10),
+        ) {
             Ok(d) => servers.daemon = Some(d),
             Err(e) => {
                 let text = std::fs::read_to_string(&path).unwrap_or_default();
@@ -278,6 +323,9 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
     let origin_ns = series::monotonic_ns();
     let raw_service = cfg.targets.contains(&Target::Raw).then(|| args::unique_service("bench-raw"));
     let servers = start_servers(cfg, raw_service.as_deref())?;
+    if let Some(pids) = servers.pausable() {
+        resume_servers_on_signals(pids);
+    }
     let specs = specs(cfg, raw_service.as_deref(), origin_ns);
     let done: Vec<Arc<AtomicU64>> = specs.iter().map(|_| Arc::new(AtomicU64::new(0))).collect();
     let total = match cfg.amount {

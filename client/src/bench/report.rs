@@ -48,8 +48,13 @@ impl Outcome {
 
 /// `ratio daemon/raw: p50 1.08 p90 1.10 ... max 0.95`.
 pub fn ratio_line(daemon: &Histogram<u64>, raw: &Histogram<u64>) -> String {
-    let (d, r) = (Percentiles::of(daemon), Percentiles::of(raw));
-    let mut s = String::from("ratio daemon/raw:");
+    ratio("ratio daemon/raw:", daemon, raw)
+}
+
+/// `LABEL p50 a/b p90 a/b ... max a/b` (`-` where b is 0).
+pub fn ratio(label: &str, a: &Histogram<u64>, b: &Histogram<u64>) -> String {
+    let (d, r) = (Percentiles::of(a), Percentiles::of(b));
+    let mut s = String::from(label);
     for name in LEVELS.iter().map(|(n, _)| *n).chain(["max"]) {
         let (a, b) = (d.get(name).unwrap_or(0.0), r.get(name).unwrap_or(0.0));
         if b > 0.0 {
@@ -122,6 +127,8 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
     let _ = writeln!(s);
     if let (Some(d), Some(r)) = (o.get(Target::Daemon), o.get(Target::Raw)) {
         let _ = writeln!(s, "{}", ratio_line(&d.rtt, &r.rtt));
+        // What the daemon adds besides its solve: its IPC part against the bare round trip.
+        let _ = writeln!(s, "{}", ratio("ratio daemon IPC (round trip - service time)/raw:", &d.ipc, &r.rtt));
     }
     let mut throughput = Vec::new();
     for (t, _) in &o.merged {
@@ -299,6 +306,7 @@ mod tests {
             "raw round trip, uncorrected",
             "daemon service time",
             "ratio daemon/raw: p50 2.00",
+            "ratio daemon IPC (round trip - service time)/raw: p50 ",
             "throughput: daemon 2000 requests/s (client 1 1000, client 2 1000); raw 2000",
             "deadline misses (answer later than 1 ms after due): daemon 0 of 2000 (0.000 %), late starts 0 (> 100 us after due)",
             "responses (daemon): 2000 sent, 2000 ok, 0 failed status, 0 lost",

@@ -137,7 +137,7 @@ fn say(line: &str) {
 
 /// `sgp bench-worker`: connects, then obeys the parent's lines on stdin.
 pub fn run(args: &WorkerArgs) -> Result<u8, CliError> {
-    end_with_parent();
+    end_with_parent(libc::SIGTERM);
     let fail = |message: String| {
         say(&format!("error {}", message.replace('\n', " ")));
         Err(CliError { code: RUNTIME, message })
