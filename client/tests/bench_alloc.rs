@@ -40,6 +40,7 @@ fn daemon(name: &str, wait: WaitMode, log: &std::path::Path) -> DaemonChild {
         &service,
         &["--wait".into(), wait.name().into()],
         Stdio::from(file),
+        libc::SIGTERM,
         Duration::from_secs(10),
     )
     .expect("start sgpd")
