@@ -1,12 +1,15 @@
 //! The daemon proper: its iceoryx2 ports and the request loop.
 //!
-//! The loop takes every request that is waiting, from every client, into a
+//! The loop works in rounds. A round answers the first waiting request at
+//! once (so that a lone request never waits behind another poll), then takes
+//! every other request that is waiting, from every client, into a
 //! preallocated batch before answering any (a client's connection counts as
 //! busy once it has `MAX_IN_FLIGHT` requests borrowed, so iceoryx2's receive,
 //! which always scans connections in the same order, moves on to the next
 //! client: no client can starve another). Then it answers the batch in
-//! order: solve in the one preallocated workspace, write the response in
-//! place in shared memory, send, wake the client if it asked to be woken.
+//! order. Each answer: solve in the one preallocated workspace, write the
+//! response in place in shared memory, send, wake the client if it asked to
+//! be woken.
 //! Nothing in the loop allocates, locks or logs on sgp's side; the calls into
 //! iceoryx2 are wrapped in [`foreign`] so that their own allocations are
 //! counted apart.
@@ -204,49 +207,66 @@ struct Loop<'a> {
     recorder: Recorder,
 }
 
+type ServerPort = Server<ipc::Service, Request, RequestHeader, Response, ()>;
+
 impl Loop<'_> {
-    /// Takes every waiting request into the batch. Returns how many.
-    fn collect(&mut self, server: &Server<ipc::Service, Request, RequestHeader, Response, ()>) -> usize {
-        while self.batch.len() < self.batch.capacity() {
-            match foreign(|| server.receive()) {
-                Ok(Some(active)) => self.batch.push(active),
-                Ok(None) | Err(ReceiveError::ExceedsMaxBorrows) => break,
-                Err(ReceiveError::ConnectionFailure(_)) => {
-                    self.recorder.counters().receive_errors.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    break;
-                }
+    /// One waiting request, if there is one.
+    fn receive(&mut self, server: &ServerPort) -> Option<Active> {
+        match foreign(|| server.receive()) {
+            Ok(Some(active)) => Some(active),
+            Ok(None) | Err(ReceiveError::ExceedsMaxBorrows) => None,
+            Err(ReceiveError::ConnectionFailure(_)) => {
+                self.recorder.counters().receive_errors.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                None
             }
         }
-        self.batch.len()
     }
 
-    /// Answers and releases the batch.
-    fn answer(&mut self, notifier: &Notifier<ipc::Service>) {
-        use std::sync::atomic::Ordering::Relaxed;
-        for active in self.batch.drain(..) {
-            let start = Instant::now();
-            let req: &Request = active.payload();
-            let listener = active.user_header().listener();
-            let mut response = wire::handle(self.model, &mut self.ws, req);
-            let Ok(mut loan) = foreign(|| active.loan_uninit()) else {
-                self.recorder.counters().unanswered.fetch_add(1, Relaxed);
-                foreign(|| drop(active));
-                continue;
-            };
-            response.service_ns = start.elapsed().as_nanos() as u64;
-            loan.payload_mut().write(response);
-            // SAFETY: the whole payload was written on the line above.
-            let loan = unsafe { loan.assume_init() };
-            if foreign(|| loan.send()).is_err() {
-                self.recorder.counters().unanswered.fetch_add(1, Relaxed);
-            } else {
-                self.recorder.answered(response.status, response.service_ns);
-                if listener != 0 && !self.wakers.wake(notifier, listener) {
-                    self.recorder.counters().notify_failures.fetch_add(1, Relaxed);
-                }
+    /// One round (see the module's documentation). Returns how many requests it answered.
+    fn serve(&mut self, server: &ServerPort, notifier: &Notifier<ipc::Service>) -> usize {
+        let Some(first) = self.receive(server) else { return 0 };
+        self.answer(first, notifier);
+        while self.batch.len() < self.batch.capacity() {
+            match self.receive(server) {
+                Some(active) => self.batch.push(active),
+                None => break,
             }
-            foreign(|| drop(active));
         }
+        let n = self.batch.len();
+        // Taken out and put back: the preallocated buffer is kept, nothing allocates.
+        let mut batch = std::mem::take(&mut self.batch);
+        for active in batch.drain(..) {
+            self.answer(active, notifier);
+        }
+        self.batch = batch;
+        n + 1
+    }
+
+    /// Answers and releases one request.
+    fn answer(&mut self, active: Active, notifier: &Notifier<ipc::Service>) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let start = Instant::now();
+        let req: &Request = active.payload();
+        let listener = active.user_header().listener();
+        let mut response = wire::handle(self.model, &mut self.ws, req);
+        let Ok(mut loan) = foreign(|| active.loan_uninit()) else {
+            self.recorder.counters().unanswered.fetch_add(1, Relaxed);
+            foreign(|| drop(active));
+            return;
+        };
+        response.service_ns = start.elapsed().as_nanos() as u64;
+        loan.payload_mut().write(response);
+        // SAFETY: the whole payload was written on the line above.
+        let loan = unsafe { loan.assume_init() };
+        if foreign(|| loan.send()).is_err() {
+            self.recorder.counters().unanswered.fetch_add(1, Relaxed);
+        } else {
+            self.recorder.answered(response.status, response.service_ns);
+            if listener != 0 && !self.wakers.wake(notifier, listener) {
+                self.recorder.counters().notify_failures.fetch_add(1, Relaxed);
+            }
+        }
+        foreign(|| drop(active));
     }
 }
 
@@ -304,8 +324,7 @@ pub fn run(config: &Config) -> Result<Summary, DaemonError> {
     let mut last_request = Instant::now();
     let before = counts();
     while !signals::stop_requested() {
-        if lp.collect(&ports.server) > 0 {
-            lp.answer(&ports.notifier);
+        if lp.serve(&ports.server, &ports.notifier) > 0 {
             last_request = Instant::now();
             continue;
         }
