@@ -40,8 +40,12 @@ impl Progress {
         let handle = std::thread::spawn(move || {
             let started = Instant::now();
             let mut next = started + Duration::from_secs(1);
-            while !s.load(Relaxed) {
-                std::thread::sleep(Duration::from_millis(50));
+            loop {
+                // One wake-up a second (the clients may share this CPU); `finish` unparks at once.
+                std::thread::park_timeout(next.saturating_duration_since(Instant::now()));
+                if s.load(Relaxed) {
+                    break;
+                }
                 if Instant::now() < next {
                     continue;
                 }
@@ -69,6 +73,7 @@ impl Drop for Progress {
     fn drop(&mut self) {
         self.stop.store(true, Relaxed);
         if let Some(h) = self.handle.take() {
+            h.thread().unpark();
             let _ = h.join();
         }
     }
