@@ -86,17 +86,7 @@ impl DaemonChild {
         let path = find_sgpd().ok_or(SpawnError::NotFound)?;
         let mut cmd = Command::new(&path);
         cmd.arg("--service").arg(service).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(stderr);
-        // If this process dies without stopping it (SIGKILL, a watchdog),
-        // the kernel sends the daemon `parent_death`. (The signal follows
-        // the thread that spawned it: keep a DaemonChild on the thread that
-        // made it.)
-        // SAFETY: prctl is async-signal-safe and touches no memory of ours.
-        unsafe {
-            std::os::unix::process::CommandExt::pre_exec(&mut cmd, move || {
-                libc::prctl(libc::PR_SET_PDEATHSIG, parent_death);
-                Ok(())
-            });
-        }
+        stop_with_parent_by(&mut cmd, parent_death);
         let child = cmd.spawn().map_err(|source| SpawnError::Start { path: path.display().to_string(), source })?;
         let mut me = Self { child: Some(child), service: service.to_string() };
         let started = Instant::now();
@@ -142,6 +132,27 @@ impl DaemonChild {
 impl Drop for DaemonChild {
     fn drop(&mut self) {
         self.stop();
+    }
+}
+
+/// Makes the child get SIGTERM when the thread that started it ends (so a
+/// killed `sgp demo` or test leaves no daemon behind).
+pub fn stop_with_parent(cmd: &mut Command) {
+    stop_with_parent_by(cmd, libc::SIGTERM);
+}
+
+/// Makes the child get `sig` when the thread that started it ends (SIGKILL
+/// for a child that may be stopped with SIGSTOP: it reacts to nothing else).
+pub fn stop_with_parent_by(cmd: &mut Command, sig: libc::c_int) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, sig) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
     }
 }
 
