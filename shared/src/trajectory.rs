@@ -370,7 +370,8 @@ mod tests {
         let mut bad = vec!["0"; 19];
         bad[2] = "y?";
         for eol in ["\n", "\r\n"] {
-            let text = [TRAJECTORY_HEADER.join(","), good.clone(), String::new(), good.clone(), bad.join(",")].join(eol) + eol;
+            let text =
+                [TRAJECTORY_HEADER.join(","), good.clone(), String::new(), good.clone(), bad.join(",")].join(eol) + eol;
             let e = read_trajectory(text.as_bytes(), "f.csv").unwrap_err();
             assert!(matches!(e, TrajectoryError::NotANumber { line: 5, field: "y", .. }), "{eol:?}: {e}");
         }
