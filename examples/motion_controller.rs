@@ -16,8 +16,9 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use sgp_client::bench::pacing::{Pacing, Schedule};
+use sgp_client::bench::pacing::Pacing;
 use sgp_client::client::{Client, ClientError, ClientOptions};
+use sgp_client::pacing::Pacer;
 use sgp_examples::{ensure_daemon, RunSummary};
 use sgp_shared::latency::record;
 use sgp_shared::service::WaitMode;
@@ -91,11 +92,11 @@ fn run(args: Args) -> Result<(), String> {
     let cycles = (args.duration * args.rate).round().max(1.0) as u64;
     let mut summary = RunSummary::new(&args.name);
     let mut tau_range = [(f64::INFINITY, f64::NEG_INFINITY); 6];
-    let schedule = Schedule::new(Instant::now() + Duration::from_millis(10), period);
+    let mut pacer = Pacer::starting_at(Instant::now() + Duration::from_millis(10), period);
     let started = Instant::now();
     for k in 0..cycles {
         // Sleep to 200 us before the due time, then spin to it.
-        let (due, late) = schedule.wait(k);
+        let (due, late) = pacer.wait_next();
         summary.late_starts += late as u64;
         let s = &samples[(k % samples.len() as u64) as usize];
         // The sample is written straight into its shared-memory slot and the

@@ -20,8 +20,9 @@ use sgp_shared::Sample;
 
 use crate::client::{Client, ClientError};
 
-use super::pacing::{Pacing, Schedule};
+use super::pacing::Pacing;
 use super::series::{monotonic_ns, Series};
+use crate::pacing::Pacer;
 
 /// Which server a request goes to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -277,26 +278,26 @@ impl Harness {
         let deadline_ns = c.deadline.map_or(u64::MAX, |d| d.as_nanos() as u64);
         let (clock_instant, clock_ns) = self.clock;
         let start = Instant::now();
-        let schedule = c.pacing.period().map(|p| Schedule::new(start + p + c.phase, p));
+        let mut schedule = c.pacing.period().map(|p| Pacer::starting_at(start + p + c.phase, p));
+        let first = schedule.as_ref().map_or(start, Pacer::next_due);
         let end = match amount {
-            Amount::Time(d) => Some(schedule.map_or(start, |s| s.due(0)) + d),
+            Amount::Time(d) => Some(first + d),
             Amount::Requests(_) => None,
         };
         let limit = match amount {
             Amount::Requests(n) => n,
             Amount::Time(_) => u64::MAX,
         };
-        let first = schedule.map_or(start, |s| s.due(0));
         let before = counts();
         let mut last = first;
         let mut k = 0u64;
         while k < limit {
-            let (due, late) = match &schedule {
+            let (due, late) = match &mut schedule {
                 Some(s) => {
-                    if end.is_some_and(|e| s.due(k) >= e) {
+                    if end.is_some_and(|e| s.next_due() >= e) {
                         break;
                     }
-                    s.wait(k)
+                    s.wait_next()
                 }
                 None => {
                     if end.is_some_and(|e| last >= e) {

@@ -3,7 +3,7 @@
 //!
 //! - [`args`]: the command line and the validated configuration.
 //! - [`budget`]: `--budget` and durations.
-//! - [`pacing`]: the absolute-deadline periodic loop.
+//! - [`pacing`]: closed loop or a rate (on [`crate::pacing::Pacer`]).
 //! - [`harness`]: the measuring loop and its recorders.
 //! - [`series`]: latency over time.
 //! - [`session`]: one client: connections, recorders, loop.

@@ -1,18 +1,7 @@
-//! The absolute-deadline periodic loop of a motion controller: cycle k is
-//! due at start + k * period. The loop sleeps until shortly before that
-//! instant (the OS's wake-up latency on a VM is 70-150 us), then spins to
-//! it. Deadlines are absolute: a late cycle does not shift the ones after it.
+//! How a bench client paces its requests: a closed loop, or a rate on the
+//! absolute-deadline periodic loop of [`crate::pacing::Pacer`].
 
-use std::time::{Duration, Instant};
-
-/// How long before a deadline the loop stops sleeping and starts spinning.
-pub const SPIN_BEFORE: Duration = Duration::from_micros(200);
-
-/// A cycle counts as started late when it begins more than this after its
-/// intended time: a tenth of the period, at least 10 us.
-pub fn late_threshold(period: Duration) -> Duration {
-    (period / 10).max(Duration::from_micros(10))
-}
+use std::time::Duration;
 
 /// How requests are paced.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,45 +35,6 @@ impl Pacing {
     }
 }
 
-/// The periodic clock of one paced run.
-#[derive(Debug, Clone, Copy)]
-pub struct Schedule {
-    start: Instant,
-    period_ns: u64,
-    late_after: Duration,
-}
-
-impl Schedule {
-    /// Cycle 0 is due at `start`.
-    pub fn new(start: Instant, period: Duration) -> Self {
-        Self { start, period_ns: period.as_nanos().max(1) as u64, late_after: late_threshold(period) }
-    }
-
-    /// When cycle `k` is due.
-    #[inline]
-    pub fn due(&self, k: u64) -> Instant {
-        self.start + Duration::from_nanos(self.period_ns.saturating_mul(k))
-    }
-
-    /// Waits for cycle `k`'s due time (sleep, then spin). Returns the due
-    /// time and whether the loop got there late (see [`late_threshold`]).
-    #[inline]
-    pub fn wait(&self, k: u64) -> (Instant, bool) {
-        let due = self.due(k);
-        let now = Instant::now();
-        if now >= due {
-            return (due, now - due > self.late_after);
-        }
-        if due - now > SPIN_BEFORE {
-            std::thread::sleep(due - now - SPIN_BEFORE);
-        }
-        while Instant::now() < due {
-            std::hint::spin_loop();
-        }
-        (due, false)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,30 +47,5 @@ mod tests {
         assert!(Pacing::rate(2e6).is_err());
         assert_eq!(Pacing::rate(1000.0).unwrap().period(), Some(Duration::from_millis(1)));
         assert_eq!(Pacing::ClosedLoop.period(), None);
-    }
-
-    #[test]
-    fn the_schedule_is_absolute_and_reports_late_cycles() {
-        let start = Instant::now() + Duration::from_millis(2);
-        let s = Schedule::new(start, Duration::from_millis(1));
-        assert_eq!(s.due(5) - s.due(2), Duration::from_millis(3));
-        let (due, late) = s.wait(0);
-        assert_eq!(due, start);
-        assert!(!late);
-        assert!(Instant::now() >= start);
-        // Fall 5 ms behind: cycle 1 is long overdue, and reported late.
-        std::thread::sleep(Duration::from_millis(5));
-        let (due, late) = s.wait(1);
-        assert_eq!(due, start + Duration::from_millis(1));
-        assert!(late);
-        // The schedule does not slip: cycle 10 is still due at start + 10 ms.
-        let (due, _) = s.wait(10);
-        assert_eq!(due, start + Duration::from_millis(10));
-    }
-
-    #[test]
-    fn late_threshold_is_a_tenth_of_the_period_at_least_10_us() {
-        assert_eq!(late_threshold(Duration::from_millis(1)), Duration::from_micros(100));
-        assert_eq!(late_threshold(Duration::from_micros(50)), Duration::from_micros(10));
     }
 }

@@ -10,8 +10,9 @@ use sgp_shared::latency::{write_hgrm, Percentiles, LEVELS};
 
 use super::budget::format_duration;
 use super::harness::{Recorder, Target};
-use super::pacing::{late_threshold, Pacing};
+use super::pacing::Pacing;
 use super::result::ClientResult;
+use crate::pacing::late_threshold;
 
 /// Every client's results and their merge, per target.
 #[derive(Debug, Clone)]
