@@ -1,7 +1,8 @@
 //! Starting `sgpd` as a child process (for `sgp demo` and
-//! `sgp bench --spawn-daemon`) and stopping it again.
+//! `sgp bench --spawn-daemon`; also the bench's raw echo server) and
+//! stopping it again.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -20,14 +21,18 @@ pub enum SpawnError {
         source: std::io::Error,
     },
     /// It exited before it was ready.
-    #[error("sgpd exited during start-up ({status}); its messages are above")]
+    #[error("{program} exited during start-up ({status})")]
     Exited {
+        /// The server program.
+        program: String,
         /// Its exit status.
         status: std::process::ExitStatus,
     },
     /// It did not become ready in time.
-    #[error("sgpd did not become ready on `{service}` within {:.1} s", waited.as_secs_f64())]
+    #[error("{program} did not become ready on `{service}` within {:.1} s", waited.as_secs_f64())]
     NotReady {
+        /// The server program.
+        program: String,
         /// The service name.
         service: String,
         /// How long it was given.
@@ -53,8 +58,9 @@ pub fn find_sgpd() -> Option<PathBuf> {
         .and_then(|paths| std::env::split_paths(&paths).map(|d| d.join("sgpd")).find(|p| p.is_file()))
 }
 
-/// A daemon this process started; stopped (SIGINT, then SIGKILL after 5 s)
-/// when dropped, and sent SIGTERM by the kernel if this process dies first.
+/// A daemon (or another server, such as the bench's echo server) this
+/// process started; stopped (SIGINT, then SIGKILL after 5 s) when dropped,
+/// and sent a signal by the kernel if this process dies first.
 #[derive(Debug)]
 pub struct DaemonChild {
     child: Option<Child>,
@@ -84,22 +90,39 @@ impl DaemonChild {
         ready_within: Duration,
     ) -> Result<Self, SpawnError> {
         let path = find_sgpd().ok_or(SpawnError::NotFound)?;
-        let mut cmd = Command::new(&path);
-        cmd.arg("--service").arg(service).args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(stderr);
+        let args: Vec<String> =
+            ["--service".to_string(), service.to_string()].into_iter().chain(args.iter().cloned()).collect();
+        Self::spawn_program(&path, &args, service, stderr, parent_death, ready_within)
+    }
+
+    /// Starts `program ARGS...`, a server for `service`, and waits until a
+    /// client can connect (up to `ready_within`); otherwise as
+    /// [`DaemonChild::spawn_with_stderr`].
+    pub fn spawn_program(
+        program: &Path,
+        args: &[String],
+        service: &str,
+        stderr: Stdio,
+        parent_death: libc::c_int,
+        ready_within: Duration,
+    ) -> Result<Self, SpawnError> {
+        let mut cmd = Command::new(program);
+        cmd.args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(stderr);
         stop_with_parent_by(&mut cmd, parent_death);
-        let child = cmd.spawn().map_err(|source| SpawnError::Start { path: path.display().to_string(), source })?;
+        let name = program.display().to_string();
+        let child = cmd.spawn().map_err(|source| SpawnError::Start { path: name.clone(), source })?;
         let mut me = Self { child: Some(child), service: service.to_string() };
         let started = Instant::now();
         loop {
             if let Some(status) = me.child.as_mut().and_then(|c| c.try_wait().ok().flatten()) {
                 me.child = None;
-                return Err(SpawnError::Exited { status });
+                return Err(SpawnError::Exited { program: name, status });
             }
             if server_present(service) {
                 return Ok(me);
             }
             if started.elapsed() > ready_within {
-                return Err(SpawnError::NotReady { service: service.to_string(), waited: ready_within });
+                return Err(SpawnError::NotReady { program: name, service: service.to_string(), waited: ready_within });
             }
             std::thread::sleep(Duration::from_millis(20));
         }

@@ -7,7 +7,7 @@
 //! no clock, no counters. The daemon's round trip over this one's is the
 //! daemon's overhead.
 
-use std::process::{Child, Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use clap::Args;
@@ -19,7 +19,7 @@ use sgpd::server::{Wakers, WAIT_SLICE};
 use sgpd::{realtime, signals};
 
 use crate::exit::{CliError, OK};
-use crate::spawn::server_present;
+use crate::spawn::DaemonChild;
 
 /// Arguments of `sgp echo-server` (started by `sgp bench --raw`).
 #[derive(Debug, Clone, Args)]
@@ -58,19 +58,8 @@ const ZERO: Response = Response {
     reserved: 0,
 };
 
-/// Asks the kernel to send this process `sig` when its parent dies, so that
-/// a killed `sgp bench` leaves no spinning server or client behind.
-pub fn end_with_parent(sig: libc::c_int) {
-    // SAFETY: prctl with PR_SET_PDEATHSIG and a signal number has no memory effects.
-    unsafe {
-        libc::prctl(libc::PR_SET_PDEATHSIG, sig);
-    }
-}
-
 /// `sgp echo-server`: serves until SIGINT or SIGTERM.
 pub fn run(args: &EchoArgs) -> Result<u8, CliError> {
-    // SIGKILL: the bench may have it stopped (SIGSTOP), and a stopped process reacts to nothing else.
-    end_with_parent(libc::SIGKILL);
     let wait: WaitMode = args.wait.parse().map_err(CliError::input)?;
     let spin = Duration::from_micros(args.spin_us);
     signals::install().map_err(|e| CliError::runtime(format!("cannot install the signal handlers: {e}")))?;
@@ -129,73 +118,25 @@ pub fn run(args: &EchoArgs) -> Result<u8, CliError> {
     Ok(OK)
 }
 
-/// An echo server this process started: `sgp echo-server` (this very
-/// executable). Stopped (SIGCONT, SIGINT, SIGKILL after 5 s) when dropped.
-#[derive(Debug)]
-pub struct EchoChild {
-    child: Option<Child>,
-    /// Its service name.
-    pub service: String,
-}
-
-impl EchoChild {
-    /// Starts it on `service` and waits until a client can connect.
-    pub fn spawn(
-        service: &str,
-        wait: WaitMode,
-        spin: Duration,
-        cpu: Option<usize>,
-        max_clients: usize,
-    ) -> Result<Self, String> {
-        let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
-        let mut cmd = Command::new(&exe);
-        cmd.args(["echo-server", "--service", service, "--wait", wait.name()])
-            .args(["--spin-us", &spin.as_micros().to_string(), "--max-clients", &max_clients.to_string()])
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null());
-        if let Some(c) = cpu {
-            cmd.args(["--cpu", &c.to_string()]);
-        }
-        let child = cmd.spawn().map_err(|e| format!("cannot start {} echo-server: {e}", exe.display()))?;
-        let mut me = Self { child: Some(child), service: service.to_string() };
-        let started = Instant::now();
-        loop {
-            if let Some(status) = me.child.as_mut().and_then(|c| c.try_wait().ok().flatten()) {
-                me.child = None;
-                return Err(format!("the raw echo server exited during start-up ({status})"));
-            }
-            if server_present(service) {
-                return Ok(me);
-            }
-            if started.elapsed() > Duration::from_secs(10) {
-                return Err(format!("the raw echo server did not become ready on `{service}` within 10 s"));
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
+/// Starts `sgp echo-server` (this very executable) on `service` and waits
+/// until a client can connect. The kernel kills it (SIGKILL: it may be
+/// stopped with SIGSTOP, and then reacts to nothing else) if this process
+/// dies first.
+pub fn spawn(
+    service: &str,
+    wait: WaitMode,
+    spin: Duration,
+    cpu: Option<usize>,
+    max_clients: usize,
+) -> Result<DaemonChild, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
+    let mut args: Vec<String> = ["echo-server", "--service", service, "--wait", wait.name()].map(String::from).into();
+    args.extend(["--spin-us".into(), spin.as_micros().to_string(), "--max-clients".into(), max_clients.to_string()]);
+    if let Some(c) = cpu {
+        args.extend(["--cpu".into(), c.to_string()]);
     }
-
-    /// Its process id.
-    pub fn pid(&self) -> Option<u32> {
-        self.child.as_ref().map(Child::id)
-    }
-}
-
-impl Drop for EchoChild {
-    fn drop(&mut self) {
-        let Some(mut child) = self.child.take() else { return };
-        signal(child.id(), libc::SIGCONT);
-        signal(child.id(), libc::SIGINT);
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while Instant::now() < deadline {
-            if let Ok(Some(_)) = child.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let _ = child.kill();
-        let _ = child.wait();
-    }
+    DaemonChild::spawn_program(&exe, &args, service, Stdio::null(), libc::SIGKILL, Duration::from_secs(10))
+        .map_err(|e| format!("the raw echo server: {e}"))
 }
 
 /// Sends `sig` to our child `pid`.

@@ -45,7 +45,7 @@ use sgp_shared::wire::{Request, RequestHeader, Response, DEFAULT_MAX_CLIENTS};
 
 pub use args::{BenchArgs, BenchConfig};
 use budget::{broken_message, format_duration};
-use echo::{signal, EchoChild};
+use echo::signal;
 use harness::{Amount, LoopConfig, Target};
 use pacing::Pacing;
 use report::{Context, Outcome};
@@ -59,7 +59,7 @@ use crate::spawn::{server_present, DaemonChild};
 #[derive(Debug)]
 struct Servers {
     // Field order is drop order: resume and stop the echo server first.
-    echo: Option<EchoChild>,
+    echo: Option<DaemonChild>,
     daemon: Option<DaemonChild>,
     daemon_log: Option<(PathBuf, bool)>,
 }
@@ -121,7 +121,7 @@ impl Servers {
             .as_ref()
             .and_then(DaemonChild::pid)
             .into_iter()
-            .chain(self.echo.as_ref().and_then(EchoChild::pid))
+            .chain(self.echo.as_ref().and_then(DaemonChild::pid))
         {
             signal(pid, libc::SIGCONT);
         }
@@ -210,8 +210,7 @@ fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers
         )));
     }
     if let Some(raw) = raw_service {
-        servers.echo =
-            Some(EchoChild::spawn(raw, cfg.wait, cfg.spin, server_cpu, max_clients).map_err(CliError::runtime)?);
+        servers.echo = Some(echo::spawn(raw, cfg.wait, cfg.spin, server_cpu, max_clients).map_err(CliError::runtime)?);
         if wants_daemon && servers.daemon.is_none() && cfg.wait == WaitMode::Spin {
             eprintln!(
                 "warning: the daemon on `{}` was not started by this run, so it keeps spinning during the raw blocks and competes with the echo server for a CPU; use --spawn-daemon",

@@ -18,12 +18,12 @@ use std::time::Duration;
 use clap::Args;
 use sgp_shared::Case;
 
-use super::echo::end_with_parent;
 use super::harness::{Amount, LoopConfig, Target};
 use super::pacing::Pacing;
 use super::result::{ClientResult, BEGIN, END};
 use super::session::{Session, SessionSpec};
 use crate::exit::{CliError, OK, RUNTIME};
+use crate::spawn::stop_with_parent;
 
 /// Arguments of `sgp bench-worker` (started by `sgp bench --clients N`).
 #[derive(Debug, Clone, Args)]
@@ -137,7 +137,6 @@ fn say(line: &str) {
 
 /// `sgp bench-worker`: connects, then obeys the parent's lines on stdin.
 pub fn run(args: &WorkerArgs) -> Result<u8, CliError> {
-    end_with_parent(libc::SIGTERM);
     let fail = |message: String| {
         say(&format!("error {}", message.replace('\n', " ")));
         Err(CliError { code: RUNTIME, message })
@@ -283,10 +282,11 @@ impl Workers {
         let (tx, rx) = channel();
         let mut children = Vec::with_capacity(specs.len());
         for (i, spec) in specs.iter().enumerate() {
-            let mut child = Command::new(&exe)
-                .args(WorkerArgs::command_line(spec, report_progress))
-                .stdin(Stdio::piped())
-                .stdout(Stdio::piped())
+            let mut cmd = Command::new(&exe);
+            cmd.args(WorkerArgs::command_line(spec, report_progress)).stdin(Stdio::piped()).stdout(Stdio::piped());
+            // A killed parent leaves no client behind (it would see its stdin close only after its block).
+            stop_with_parent(&mut cmd);
+            let mut child = cmd
                 .spawn()
                 .map_err(|e| CliError::runtime(format!("cannot start bench client {}: {e}", spec.client)))?;
             let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
