@@ -235,15 +235,10 @@ pub struct Harness {
 }
 
 impl Harness {
-    /// A loop sending `samples` in turn (at least one).
+    /// A loop sending `samples` in turn (an empty list sends the platform at rest at the origin).
     pub fn new(config: LoopConfig, samples: Vec<Sample>, done: std::sync::Arc<AtomicU64>) -> Self {
         let samples = if samples.is_empty() { vec![Sample::default()] } else { samples };
         Self { config, samples, cursor: 0, clock: (Instant::now(), monotonic_ns()), done }
-    }
-
-    /// The settings.
-    pub fn config(&self) -> &LoopConfig {
-        &self.config
     }
 
     #[inline]
