@@ -1,7 +1,8 @@
 //! Starting `sgpd` as a child process (for `sgp demo` and
-//! `sgp bench --spawn-daemon`) and stopping it again.
+//! `sgp bench --spawn-daemon`; also the bench's raw echo server) and
+//! stopping it again.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -20,14 +21,18 @@ pub enum SpawnError {
         source: std::io::Error,
     },
     /// It exited before it was ready.
-    #[error("sgpd exited during start-up ({status}); its messages are above")]
+    #[error("{program} exited during start-up ({status})")]
     Exited {
+        /// The server program.
+        program: String,
         /// Its exit status.
         status: std::process::ExitStatus,
     },
     /// It did not become ready in time.
-    #[error("sgpd did not become ready on `{service}` within {:.1} s", waited.as_secs_f64())]
+    #[error("{program} did not become ready on `{service}` within {:.1} s", waited.as_secs_f64())]
     NotReady {
+        /// The server program.
+        program: String,
         /// The service name.
         service: String,
         /// How long it was given.
@@ -53,8 +58,9 @@ pub fn find_sgpd() -> Option<PathBuf> {
         .and_then(|paths| std::env::split_paths(&paths).map(|d| d.join("sgpd")).find(|p| p.is_file()))
 }
 
-/// A daemon this process started; stopped (SIGINT, then SIGKILL after 5 s)
-/// when dropped.
+/// A daemon (or another server, such as the bench's echo server) this
+/// process started; stopped (SIGINT, then SIGKILL after 5 s) when dropped,
+/// and sent a signal by the kernel if this process dies first.
 #[derive(Debug)]
 pub struct DaemonChild {
     child: Option<Child>,
@@ -67,26 +73,56 @@ impl DaemonChild {
     /// connect (up to `ready_within`). Its stderr goes to ours when `quiet`
     /// is false.
     pub fn spawn(service: &str, args: &[String], quiet: bool, ready_within: Duration) -> Result<Self, SpawnError> {
+        let stderr = if quiet { Stdio::null() } else { Stdio::inherit() };
+        Self::spawn_with_stderr(service, args, stderr, libc::SIGTERM, ready_within)
+    }
+
+    /// As [`DaemonChild::spawn`], with the daemon's stderr (its log and its
+    /// summary at shutdown) going to `stderr`, for instance a file, and
+    /// `parent_death` the signal the kernel sends it if this process dies
+    /// first (SIGTERM: it shuts down cleanly; SIGKILL for a daemon that may
+    /// be stopped with SIGSTOP, which reacts to nothing else).
+    pub fn spawn_with_stderr(
+        service: &str,
+        args: &[String],
+        stderr: Stdio,
+        parent_death: libc::c_int,
+        ready_within: Duration,
+    ) -> Result<Self, SpawnError> {
         let path = find_sgpd().ok_or(SpawnError::NotFound)?;
-        let mut cmd = Command::new(&path);
-        cmd.arg("--service").arg(service).args(args).stdin(Stdio::null()).stdout(Stdio::null());
-        stop_with_parent(&mut cmd);
-        if quiet {
-            cmd.stderr(Stdio::null());
-        }
-        let child = cmd.spawn().map_err(|source| SpawnError::Start { path: path.display().to_string(), source })?;
+        let args: Vec<String> =
+            ["--service".to_string(), service.to_string()].into_iter().chain(args.iter().cloned()).collect();
+        Self::spawn_program(&path, &args, service, stderr, parent_death, ready_within)
+    }
+
+    /// Starts `program ARGS...`, a server for `service`, and waits until a
+    /// client can connect (up to `ready_within`); otherwise as
+    /// [`DaemonChild::spawn_with_stderr`].
+    pub fn spawn_program(
+        program: &Path,
+        args: &[String],
+        service: &str,
+        stderr: Stdio,
+        parent_death: libc::c_int,
+        ready_within: Duration,
+    ) -> Result<Self, SpawnError> {
+        let mut cmd = Command::new(program);
+        cmd.args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(stderr);
+        stop_with_parent_by(&mut cmd, parent_death);
+        let name = program.display().to_string();
+        let child = cmd.spawn().map_err(|source| SpawnError::Start { path: name.clone(), source })?;
         let mut me = Self { child: Some(child), service: service.to_string() };
         let started = Instant::now();
         loop {
             if let Some(status) = me.child.as_mut().and_then(|c| c.try_wait().ok().flatten()) {
                 me.child = None;
-                return Err(SpawnError::Exited { status });
+                return Err(SpawnError::Exited { program: name, status });
             }
             if server_present(service) {
                 return Ok(me);
             }
             if started.elapsed() > ready_within {
-                return Err(SpawnError::NotReady { service: service.to_string(), waited: ready_within });
+                return Err(SpawnError::NotReady { program: name, service: service.to_string(), waited: ready_within });
             }
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -125,11 +161,17 @@ impl Drop for DaemonChild {
 /// Makes the child get SIGTERM when the thread that started it ends (so a
 /// killed `sgp demo` or test leaves no daemon behind).
 pub fn stop_with_parent(cmd: &mut Command) {
+    stop_with_parent_by(cmd, libc::SIGTERM);
+}
+
+/// Makes the child get `sig` when the thread that started it ends (SIGKILL
+/// for a child that may be stopped with SIGSTOP: it reacts to nothing else).
+pub fn stop_with_parent_by(cmd: &mut Command, sig: libc::c_int) {
     use std::os::unix::process::CommandExt;
     // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
     unsafe {
-        cmd.pre_exec(|| {
-            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, sig) != 0 {
                 return Err(std::io::Error::last_os_error());
             }
             Ok(())
