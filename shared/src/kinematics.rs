@@ -92,13 +92,15 @@ fn limb_kinematics(
     let e_phi = Vector3::new(-sp, cp, 0.0);
     let inv_dst = inv_d * inv_st;
 
+    // e_phi has no z component.
+    let e_phi_dot = |v: &Vector3<f64>| cp * v.y - sp * v.x;
     let d_dot = u.dot(bd);
     let theta_dot = e_theta.dot(bd) * inv_d;
-    let phi_dot = e_phi.dot(bd) * inv_dst;
+    let phi_dot = e_phi_dot(bd) * inv_dst;
 
     let d_ddot = u.dot(bdd) + d * (theta_dot * theta_dot + st * st * phi_dot * phi_dot);
     let theta_ddot = (e_theta.dot(bdd) - 2.0 * d_dot * theta_dot) * inv_d + st * ct * phi_dot * phi_dot;
-    let phi_ddot = (e_phi.dot(bdd) - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) * inv_dst;
+    let phi_ddot = (e_phi_dot(bdd) - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) * inv_dst;
 
     limb.b_dot = *bd;
     limb.b_ddot = *bdd;
@@ -108,6 +110,8 @@ fn limb_kinematics(
     limb.sin_theta = st;
     limb.cos_theta = ct;
     limb.d = d;
+    limb.inv_d = inv_d;
+    limb.inv_d_sin_theta = inv_dst;
     limb.q_dot = Vector3::new(theta_dot, phi_dot, d_dot);
     limb.q_ddot = Vector3::new(theta_ddot, phi_ddot, d_ddot);
     Ok(())

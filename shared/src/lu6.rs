@@ -93,15 +93,40 @@ impl Lu6 {
     }
 
     /// ||A^-1||_1, exactly: the largest column sum of |A^-1|, from the six
-    /// solves A x = e_j.
+    /// solves A x = e_j (the forward substitution of e_j starts at the row
+    /// that the permutation gives it: the ones above are zero).
     pub fn inverse_norm1(&self) -> f64 {
         let mut worst: f64 = 0.0;
-        for j in 0..N {
-            let mut e = [0.0; N];
-            e[j] = 1.0;
-            let col = self.solve(&e);
-            worst = worst.max(col.iter().map(|v| v.abs()).sum());
+        // Column perm[start] of A^-1: P e_j has its one at row `start`.
+        // Written out per start row so that every loop bound is a constant.
+        macro_rules! column {
+            ($start:literal) => {
+                let start = $start;
+                let mut x = [0.0; N];
+                x[start] = 1.0;
+                for i in start + 1..N {
+                    let mut v = 0.0;
+                    for j in start..i {
+                        v -= self.lu[i][j] * x[j];
+                    }
+                    x[i] = v;
+                }
+                for i in (0..N).rev() {
+                    let mut v = x[i];
+                    for j in i + 1..N {
+                        v -= self.lu[i][j] * x[j];
+                    }
+                    x[i] = v * self.inv_diag[i];
+                }
+                worst = worst.max(x.iter().map(|v| v.abs()).sum());
+            };
         }
+        column!(0);
+        column!(1);
+        column!(2);
+        column!(3);
+        column!(4);
+        column!(5);
         worst
     }
 }

@@ -200,6 +200,43 @@ pub struct Platform {
     /// max_i |b_i| (m): the length that makes the platform's moment rows
     /// comparable to its force rows in the condition estimate.
     radius: f64,
+    /// Constants of the limb equations, derived once.
+    pub(crate) limb_terms: LimbTerms,
+}
+
+/// The constant parts of the limb equations (2.16)-(2.21), derived once from
+/// [`LimbParams`] and gravity so that the solver does not recompute them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LimbTerms {
+    /// Ix1 + Ix2 + m1 e1^2 (kg m^2).
+    pub kx0: f64,
+    /// Iy1 + Iy2 + m1 e1^2 (kg m^2).
+    pub ky0: f64,
+    /// Iz1 + Iz2 (kg m^2).
+    pub iz: f64,
+    /// m2 (kg).
+    pub m2: f64,
+    /// e2 (m).
+    pub e2: f64,
+    /// m1 e1 g (N m).
+    pub m1e1g: f64,
+    /// m2 g (N).
+    pub m2g: f64,
+}
+
+impl LimbTerms {
+    fn new(l: &LimbParams, g: f64) -> Self {
+        let m1e1e1 = l.cylinder_mass * l.cylinder_com * l.cylinder_com;
+        Self {
+            kx0: l.cylinder_inertia.x + l.piston_inertia.x + m1e1e1,
+            ky0: l.cylinder_inertia.y + l.piston_inertia.y + m1e1e1,
+            iz: l.cylinder_inertia.z + l.piston_inertia.z,
+            m2: l.piston_mass,
+            e2: l.piston_com,
+            m1e1g: l.cylinder_mass * l.cylinder_com * g,
+            m2g: l.piston_mass * g,
+        }
+    }
 }
 
 fn check_finite(key: impl FnOnce() -> String, v: f64) -> Result<f64, InvalidPlatform> {
@@ -314,7 +351,8 @@ impl Platform {
         let base = check_joints("joints.base", &spec.base)?;
         let joints = check_joints("joints.platform", &spec.platform)?;
         let radius = joints.iter().map(|b| b.norm()).fold(0.0, f64::max);
-        Ok(Self { name: spec.name.clone(), gravity, mass, inertia, limb, stroke, base, joints, radius })
+        let limb_terms = LimbTerms::new(&limb, gravity);
+        Ok(Self { name: spec.name.clone(), gravity, mass, inertia, limb, stroke, base, joints, radius, limb_terms })
     }
 
     /// A built-in platform by name (`tsai2000`), embedded in the binary.

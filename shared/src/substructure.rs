@@ -24,34 +24,28 @@ use crate::workspace::{LimbWorkspace, Solution, Workspace};
 /// ((2.16), (2.19), (2.21)), and from the theta and phi rows the transverse
 /// part of F_i.
 pub fn limb_dynamics(model: &Platform, limb: &mut LimbWorkspace) {
-    let p = model.limb();
-    let (m1, e1, m2, e2) = (p.cylinder_mass, p.cylinder_com, p.piston_mass, p.piston_com);
-    let (ix, iy, iz) = (
-        p.cylinder_inertia.x + p.piston_inertia.x,
-        p.cylinder_inertia.y + p.piston_inertia.y,
-        p.cylinder_inertia.z + p.piston_inertia.z,
-    );
-    let g = model.gravity();
+    let c = &model.limb_terms;
     let (st, ct) = (limb.sin_theta, limb.cos_theta);
-    let d = limb.d;
     let (td, pd, dd) = (limb.q_dot.x, limb.q_dot.y, limb.q_dot.z);
-    let de = d - e2;
-    let first = m1 * e1 * e1 + m2 * de * de;
-    let kx = ix + first;
-    let ky = iy + first;
-    let kxz = kx - iz;
+    let de = limb.d - c.e2;
+    let m2de = c.m2 * de;
+    let m2de2 = m2de * de;
+    let kx = c.kx0 + m2de2;
+    let ky = c.ky0 + m2de2;
+    let kxz = kx - c.iz;
     let s2 = st * st;
-    limb.mass = Vector3::new(ky, kx * s2 + iz * ct * ct, m2);
+    let stct = st * ct;
+    limb.mass = Vector3::new(ky, kx * s2 + c.iz * ct * ct, c.m2);
     limb.coriolis = Vector3::new(
-        2.0 * m2 * de * dd * td - kxz * st * ct * pd * pd,
-        (2.0 * m2 * de * dd * s2 + 2.0 * kxz * st * ct * td) * pd,
-        -m2 * de * (td * td + s2 * pd * pd),
+        2.0 * m2de * dd * td - kxz * stct * pd * pd,
+        (2.0 * m2de * dd * s2 + 2.0 * kxz * stct * td) * pd,
+        -m2de * (td * td + s2 * pd * pd),
     );
-    limb.gravity = Vector3::new(-(m1 * e1 + m2 * de) * g * st, 0.0, m2 * g * ct);
+    // -(m1 e1 + m2 (d - e2)) g s(theta), 0, m2 g c(theta) (2.21).
+    limb.gravity = Vector3::new(-(c.m1e1g + m2de * model.gravity()) * st, 0.0, c.m2g * ct);
     limb.generalized = limb.mass.component_mul(&limb.q_ddot) + limb.coriolis + limb.gravity;
-    let inv_d = 1.0 / d;
-    let f_theta = -limb.generalized.x * inv_d;
-    let f_phi = -limb.generalized.y * inv_d / st;
+    let f_theta = -limb.generalized.x * limb.inv_d;
+    let f_phi = -limb.generalized.y * limb.inv_d_sin_theta;
     limb.f_transverse = limb.e_theta * f_theta + limb.e_phi * f_phi;
 }
 

@@ -74,6 +74,10 @@ pub struct LimbWorkspace {
     /// sines and cosines (that is all the dynamics needs); [`LimbWorkspace::q`]
     /// gives q^(i) = [theta_i, phi_i, d_i].
     pub d: f64,
+    /// 1 / d_i (1/m).
+    pub inv_d: f64,
+    /// 1 / (d_i sin(theta_i)) (1/m).
+    pub inv_d_sin_theta: f64,
     /// q^(i)' = [theta_i', phi_i', d_i'] (rad/s, rad/s, m/s).
     pub q_dot: Vector3<f64>,
     /// q^(i)'' (rad/s^2, rad/s^2, m/s^2).
