@@ -68,6 +68,9 @@ done
 failed_clients=0
 for p in "${pids[@]}"; do wait "$p" || failed_clients=$((failed_clients + 1)); done
 
+# The end figures are taken after the daemon's housekeeping (every second)
+# has cleaned up after the clients that left.
+sleep 2.5
 rss_end=$(rss_kb "$daemon_pid"); read -r shm_files_end shm_bytes_end < <(shm "$daemon_pid")
 kill -INT "$daemon_pid"; wait "$daemon_pid" || true; daemon_pid=""
 
@@ -96,7 +99,7 @@ print(f"  worst      {max(us(r, 'p50_ns') for r in rows):9.1f} {max(us(r, 'p99_n
       f"{max(us(r, 'p999_ns') for r in rows):9.1f} {max(us(r, 'max_ns') for r in rows):9.1f}")
 PY
 echo "daemon RSS  start ${rss_start} kB, end ${rss_end} kB"
-echo "daemon shm  start ${shm_files_start} segments ${shm_bytes_start} B, end ${shm_files_end} segments ${shm_bytes_end} B"
+echo "daemon shm  start ${shm_files_start} segments ${shm_bytes_start} B, end ${shm_files_end} segments ${shm_bytes_end} B (mapped by the daemon; end: 2.5 s after the clients left)"
 echo "daemon summary:"; sed 's/^/  /' "$work/daemon.log" | grep -v ' INFO ' || true
 bad=$(cat "$work"/client*.kv | tr ' ' '\n' | awk -F= '$1 ~ /^(lost|duplicated|misrouted|wrong)$/ {s += $2} END {print s + 0}')
 if [ "$failed_clients" -ne 0 ] || [ "$bad" -ne 0 ]; then
