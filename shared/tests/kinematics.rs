@@ -5,9 +5,9 @@ mod common;
 
 use std::f64::consts::PI;
 
-use common::{derivative, platform, table, trajectory, CASES};
+use common::{derivative, desk6_all_axes, platform, table, trajectory, CASES};
 use sgp_shared::kinematics::inverse_kinematics;
-use sgp_shared::trajectory::{Harmonic, HarmonicTrajectory};
+use sgp_shared::trajectory::HarmonicTrajectory;
 use sgp_shared::{Case, Workspace};
 
 /// Wraps an angle difference into (-pi, pi].
@@ -106,16 +106,6 @@ fn limb_rates_match_finite_differences_on_the_cases() {
 #[test]
 fn limb_rates_match_finite_differences_with_all_axes_moving() {
     // desk6, all six axes moving at different frequencies: exercises rotations.
-    let h = |offset, a_sin, a_cos, omega| Harmonic { offset, a_sin, a_cos, ramp: 0.0, omega };
-    let traj = HarmonicTrajectory {
-        axes: [
-            h(0.003, 0.01, 0.004, 2.1),
-            h(-0.002, 0.008, -0.006, 2.9),
-            h(0.2, 0.012, 0.005, 3.7),
-            h(0.02, 0.1, 0.03, 2.3),
-            h(-0.01, 0.09, -0.04, 3.1),
-            h(0.05, 0.15, 0.05, 1.7),
-        ],
-    };
+    let traj = desk6_all_axes();
     check_against_finite_differences("desk6", &traj, &[0.0, 0.21, 0.8, 1.33, 1.97]);
 }

@@ -3,10 +3,10 @@
 
 mod common;
 
-use common::{derivative, home, platform, table, trajectory};
+use common::{derivative, desk6_all_axes, home, platform, table, trajectory};
 use sgp_shared::dense::{self, DenseWorkspace};
 use sgp_shared::energy::{actuator_power, energy};
-use sgp_shared::trajectory::{Harmonic, HarmonicTrajectory};
+use sgp_shared::trajectory::HarmonicTrajectory;
 use sgp_shared::{substructure, Case, Platform, Sample, Workspace};
 
 /// Relative tolerance of the energy balance: the 8th-order finite
@@ -52,17 +52,7 @@ fn energy_balance_holds_along_every_case() {
 #[test]
 fn energy_balance_holds_on_desk6_with_all_axes_moving() {
     let model = platform("desk6");
-    let h = |offset, a_sin, a_cos, omega| Harmonic { offset, a_sin, a_cos, ramp: 0.0, omega };
-    let traj = HarmonicTrajectory {
-        axes: [
-            h(0.003, 0.01, 0.004, 2.1),
-            h(-0.002, 0.008, -0.006, 2.9),
-            h(0.2, 0.012, 0.005, 3.7),
-            h(0.02, 0.1, 0.03, 2.3),
-            h(-0.01, 0.09, -0.04, 3.1),
-            h(0.05, 0.15, 0.05, 1.7),
-        ],
-    };
+    let traj = desk6_all_axes();
     let err = energy_balance(&model, &traj, 2.0, 81);
     println!("desk6 all axes: energy balance {err:.1e}");
     assert!(err <= ENERGY_TOLERANCE, "desk6: energy balance off by {err:e}");

@@ -82,3 +82,20 @@ pub fn reach(plat: &str) -> [f64; 6] {
         _ => [0.02, 0.02, 0.02, 0.12, 0.12, 0.2],
     }
 }
+
+/// desk6 with all six axes moving at different frequencies (exercises the
+/// rotations that the paper's cases leave out).
+pub fn desk6_all_axes() -> sgp_shared::trajectory::HarmonicTrajectory {
+    use sgp_shared::trajectory::{Harmonic, HarmonicTrajectory};
+    let h = |offset, a_sin, a_cos, omega| Harmonic { offset, a_sin, a_cos, ramp: 0.0, omega };
+    HarmonicTrajectory {
+        axes: [
+            h(0.003, 0.01, 0.004, 2.1),
+            h(-0.002, 0.008, -0.006, 2.9),
+            h(0.2, 0.012, 0.005, 3.7),
+            h(0.02, 0.1, 0.03, 2.3),
+            h(-0.01, 0.09, -0.04, 3.1),
+            h(0.05, 0.15, 0.05, 1.7),
+        ],
+    }
+}
