@@ -27,6 +27,8 @@ pub const RING_CAPACITY: usize = 1 << 16;
 pub const DRAIN_EVERY: Duration = Duration::from_millis(10);
 /// How often it cleans up after dead client processes.
 pub const CLEANUP_EVERY: Duration = Duration::from_secs(1);
+/// How soon it cleans up again after the request thread saw a receive error.
+pub const URGENT_CLEANUP_EVERY: Duration = Duration::from_millis(20);
 
 /// Counters shared between the request thread (writer) and the
 /// housekeeping thread (reader). Relaxed atomics: no locks.
@@ -201,6 +203,12 @@ pub fn start(
         let mut hist = new_histogram();
         let started = Instant::now();
         let (mut last_stats, mut last_cleanup) = (Instant::now(), Instant::now());
+        // A receive error means iceoryx2 could not connect to some client
+        // (most often one that died while connecting): every receive fails
+        // until its resources are cleaned, so clean at once, not in a second.
+        let mut errors_seen = 0;
+        // Nodes that cannot be cleaned stay; report a change, not every second.
+        let mut last_failed = 0;
         loop {
             let stopping = s.load(Ordering::SeqCst);
             while let Ok(ns) = consumer.pop() {
@@ -217,10 +225,16 @@ pub fn start(
                 }
             }
             if let Some(node) = &node {
-                if last_cleanup.elapsed() >= CLEANUP_EVERY {
+                let errors = c.receive_errors.load(Ordering::Relaxed);
+                let urgent = errors != errors_seen && last_cleanup.elapsed() >= URGENT_CLEANUP_EVERY;
+                if urgent {
+                    errors_seen = errors;
+                }
+                if urgent || last_cleanup.elapsed() >= CLEANUP_EVERY {
                     last_cleanup = Instant::now();
                     let state = node.try_cleanup_dead_nodes();
-                    if state.cleanups > 0 || state.failed_cleanups > 0 {
+                    if state.cleanups > 0 || state.failed_cleanups != last_failed {
+                        last_failed = state.failed_cleanups;
                         tracing::info!(
                             "cleaned up after {} dead processes ({} could not be cleaned)",
                             state.cleanups,
