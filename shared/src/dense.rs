@@ -164,7 +164,7 @@ pub fn solve(model: &Platform, ws: &mut DenseWorkspace, s: &Sample) -> Result<()
     let phi = Vector3::new(s.x[3], s.x[4], s.x[5]);
     let partials = rpy_matrix_partials(&phi);
     let p = model.limb();
-    for (i, limb) in kin.limbs.iter().enumerate() {
+    for (i, limb) in (0..LIMBS).map(|i| (i, kin.limb(i))) {
         let (st, ct) = (limb.sin_theta, limb.cos_theta);
         let (cp, sp) = (limb.e_phi.y, -limb.e_phi.x);
         let d = limb.d;
@@ -216,7 +216,7 @@ pub fn solve(model: &Platform, ws: &mut DenseWorkspace, s: &Sample) -> Result<()
     // J_z (18x18), its condition, its inverse.
     let jz: MatZ = js.fixed_view::<NR, NR>(0, NA).into_owned();
     let mut scaled = jz;
-    for (i, limb) in kin.limbs.iter().enumerate() {
+    for (i, limb) in (0..LIMBS).map(|i| (i, kin.limb(i))) {
         let inv_d = 1.0 / limb.d;
         scaled.column_mut(idx_theta(i) - NA).scale_mut(inv_d);
         scaled.column_mut(idx_phi(i) - NA).scale_mut(inv_d);
@@ -252,7 +252,7 @@ pub fn solve(model: &Platform, ws: &mut DenseWorkspace, s: &Sample) -> Result<()
     let mut sol = Solution { condition, ..Solution::default() };
     sol.tau.copy_from_slice(tau.as_slice());
     sol.lambda.copy_from_slice(lambda.as_slice());
-    for (i, limb) in kin.limbs.iter().enumerate() {
+    for (i, limb) in (0..LIMBS).map(|i| (i, kin.limb(i))) {
         sol.d[i] = limb.d;
         sol.d_dot[i] = limb.q_dot.z;
     }

@@ -15,7 +15,7 @@ use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
 use crate::status::{InputField, SolveError, MIN_LIMB_LENGTH, SIN_MIN_LIMB_TILT, SIN_MIN_PITCH_MARGIN};
 use crate::trajectory::Sample;
-use crate::workspace::{LimbWorkspace, PlatformMotion, Workspace};
+use crate::workspace::{Limbs, PlatformMotion, Workspace};
 
 /// Rejects a sample with any NaN or infinite number, naming the first.
 pub fn check_finite(s: &Sample) -> Result<(), SolveError> {
@@ -57,87 +57,109 @@ pub fn platform_motion(s: &Sample, m: &mut PlatformMotion) -> Result<(), SolveEr
     Ok(())
 }
 
-/// Limb `i`'s kinematics from the motion of its platform joint B_i:
-/// position `b`, velocity `bd`, acceleration `bdd` (world frame).
-fn limb_kinematics(
-    model: &Platform,
-    i: usize,
-    b: &Vector3<f64>,
-    bd: &Vector3<f64>,
-    bdd: &Vector3<f64>,
-    limb: &mut LimbWorkspace,
-) -> Result<(), SolveError> {
-    let n = (i + 1) as u8;
-    let l = b - model.base_joint(i);
-    let d = l.norm();
-    if d <= MIN_LIMB_LENGTH {
-        return Err(SolveError::LimbTooShort { limb: n, length: d });
+/// Every limb's kinematics from the platform's motion, all six lanes at once
+/// and without a branch (so that it vectorizes): a limb of zero length or
+/// standing vertical gives non-finite numbers here, which [`check_limbs`]
+/// then refuses.
+pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, out: &mut Limbs) {
+    let rot = &motion.rotation;
+    let omega = rot * motion.omega; // world frame
+    let alpha = rot * motion.alpha;
+    let (jp, base) = (&model.joint_lanes, &model.base_lanes);
+    let (px, py, pz) = (s.x[0], s.x[1], s.x[2]);
+    let (vx, vy, vz) = (s.xd[0], s.xd[1], s.xd[2]);
+    let (ax, ay, az) = (s.xdd[0], s.xdd[1], s.xdd[2]);
+    let (wx, wy, wz) = (omega.x, omega.y, omega.z);
+    let (lx, ly, lz) = (alpha.x, alpha.y, alpha.z);
+    let m = |r: usize, c: usize| rot[(r, c)];
+    let (m00, m01, m02, m10, m11, m12, m20, m21, m22) =
+        (m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2));
+    for i in 0..LIMBS {
+        // r = A_P b_i; B = p + r; B' = v + w x r; B'' = a + alpha x r + w x (w x r).
+        let (bx, by, bz) = (jp.x[i], jp.y[i], jp.z[i]);
+        let rx = m00 * bx + m01 * by + m02 * bz;
+        let ry = m10 * bx + m11 * by + m12 * bz;
+        let rz = m20 * bx + m21 * by + m22 * bz;
+        let (wrx, wry, wrz) = (wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx);
+        let bdx = vx + wrx;
+        let bdy = vy + wry;
+        let bdz = vz + wrz;
+        let bddx = ax + (ly * rz - lz * ry) + (wy * wrz - wz * wry);
+        let bddy = ay + (lz * rx - lx * rz) + (wz * wrx - wx * wrz);
+        let bddz = az + (lx * ry - ly * rx) + (wx * wry - wy * wrx);
+        // The limb vector A_i -> B_i, its length and direction.
+        let ex = px + rx - base.x[i];
+        let ey = py + ry - base.y[i];
+        let ez = pz + rz - base.z[i];
+        // d = |e| and h = |e_xy| = d sin(theta) side by side (one square
+        // root and one division deep, not two of each in a row).
+        let h2 = ex * ex + ey * ey;
+        let d = (h2 + ez * ez).sqrt();
+        let h = h2.sqrt();
+        let inv_d = 1.0 / d;
+        let inv_dst = 1.0 / h;
+        let (ux, uy, uz) = (ex * inv_d, ey * inv_d, ez * inv_d);
+        let st = h * inv_d;
+        let ct = uz;
+        let (cp, sp) = (ex * inv_dst, ey * inv_dst);
+        let (etx, ety, etz) = (cp * ct, sp * ct, -st);
+
+        // e_phi = [-sp, cp, 0].
+        let d_dot = ux * bdx + uy * bdy + uz * bdz;
+        let theta_dot = (etx * bdx + ety * bdy + etz * bdz) * inv_d;
+        let phi_dot = (cp * bdy - sp * bdx) * inv_dst;
+
+        let u_bdd = ux * bddx + uy * bddy + uz * bddz;
+        let et_bdd = etx * bddx + ety * bddy + etz * bddz;
+        let ep_bdd = cp * bddy - sp * bddx;
+        let d_ddot = u_bdd + d * (theta_dot * theta_dot + st * st * phi_dot * phi_dot);
+        let theta_ddot = (et_bdd - 2.0 * d_dot * theta_dot) * inv_d + st * ct * phi_dot * phi_dot;
+        let phi_ddot = (ep_bdd - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) * inv_dst;
+
+        (out.r.x[i], out.r.y[i], out.r.z[i]) = (rx, ry, rz);
+        (out.b_dot.x[i], out.b_dot.y[i], out.b_dot.z[i]) = (bdx, bdy, bdz);
+        (out.b_ddot.x[i], out.b_ddot.y[i], out.b_ddot.z[i]) = (bddx, bddy, bddz);
+        (out.u.x[i], out.u.y[i], out.u.z[i]) = (ux, uy, uz);
+        (out.e_theta.x[i], out.e_theta.y[i], out.e_theta.z[i]) = (etx, ety, etz);
+        (out.e_phi.x[i], out.e_phi.y[i], out.e_phi.z[i]) = (-sp, cp, 0.0);
+        out.sin_theta[i] = st;
+        out.cos_theta[i] = ct;
+        out.d[i] = d;
+        out.inv_d[i] = inv_d;
+        out.inv_d_sin_theta[i] = inv_dst;
+        (out.q_dot.x[i], out.q_dot.y[i], out.q_dot.z[i]) = (theta_dot, phi_dot, d_dot);
+        (out.q_ddot.x[i], out.q_ddot.y[i], out.q_ddot.z[i]) = (theta_ddot, phi_ddot, d_ddot);
     }
-    if let Some(st) = model.stroke() {
-        if d < st.min || d > st.max {
-            return Err(SolveError::OutOfStroke { limb: n, length: d, min: st.min, max: st.max });
+}
+
+/// Checks every limb in order (length, stroke, tilt) and reports the first
+/// failure.
+pub fn check_limbs(model: &Platform, limbs: &Limbs) -> Result<(), SolveError> {
+    for i in 0..LIMBS {
+        let n = (i + 1) as u8;
+        let d = limbs.d[i];
+        if d <= MIN_LIMB_LENGTH {
+            return Err(SolveError::LimbTooShort { limb: n, length: d });
+        }
+        if let Some(st) = model.stroke() {
+            if d < st.min || d > st.max {
+                return Err(SolveError::OutOfStroke { limb: n, length: d, min: st.min, max: st.max });
+            }
+        }
+        let st = limbs.sin_theta[i];
+        if st < SIN_MIN_LIMB_TILT {
+            return Err(SolveError::LimbVertical { limb: n, tilt: st.atan2(limbs.cos_theta[i].abs()) });
         }
     }
-    let inv_d = 1.0 / d;
-    let u = l * inv_d;
-    // |u| = 1, so no overflow guard (hypot) is needed.
-    let st = (u.x * u.x + u.y * u.y).sqrt();
-    let ct = u.z;
-    if st < SIN_MIN_LIMB_TILT {
-        return Err(SolveError::LimbVertical { limb: n, tilt: st.atan2(ct.abs()) });
-    }
-    let inv_st = 1.0 / st;
-    let (cp, sp) = (u.x * inv_st, u.y * inv_st);
-    let e_theta = Vector3::new(cp * ct, sp * ct, -st);
-    let e_phi = Vector3::new(-sp, cp, 0.0);
-    let inv_dst = inv_d * inv_st;
-
-    // e_phi has no z component.
-    let e_phi_dot = |v: &Vector3<f64>| cp * v.y - sp * v.x;
-    let d_dot = u.dot(bd);
-    let theta_dot = e_theta.dot(bd) * inv_d;
-    let phi_dot = e_phi_dot(bd) * inv_dst;
-
-    let d_ddot = u.dot(bdd) + d * (theta_dot * theta_dot + st * st * phi_dot * phi_dot);
-    let theta_ddot = (e_theta.dot(bdd) - 2.0 * d_dot * theta_dot) * inv_d + st * ct * phi_dot * phi_dot;
-    let phi_ddot = (e_phi_dot(bdd) - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) * inv_dst;
-
-    limb.b_dot = *bd;
-    limb.b_ddot = *bdd;
-    limb.u = u;
-    limb.e_theta = e_theta;
-    limb.e_phi = e_phi;
-    limb.sin_theta = st;
-    limb.cos_theta = ct;
-    limb.d = d;
-    limb.inv_d = inv_d;
-    limb.inv_d_sin_theta = inv_dst;
-    limb.q_dot = Vector3::new(theta_dot, phi_dot, d_dot);
-    limb.q_ddot = Vector3::new(theta_ddot, phi_ddot, d_ddot);
     Ok(())
 }
 
-/// Step 1: fills `ws.motion` and the kinematic part of every `ws.limbs[i]`
-/// for sample `s`. Checks the input (finite, pitch, every limb's length,
-/// stroke and tilt) and reports the first failure.
+/// Step 1: fills `ws.motion` and the kinematic part of every limb of
+/// `ws.limbs` for sample `s`. Checks the input (finite, pitch, every limb's
+/// length, stroke and tilt) and reports the first failure.
 pub fn inverse_kinematics(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
     check_finite(s)?;
     platform_motion(s, &mut ws.motion)?;
-    let motion = &ws.motion;
-    let p = Vector3::new(s.x[0], s.x[1], s.x[2]);
-    let v = Vector3::new(s.xd[0], s.xd[1], s.xd[2]);
-    let a = Vector3::new(s.xdd[0], s.xdd[1], s.xdd[2]);
-    let omega = motion.rotation * motion.omega; // world frame
-    let alpha = motion.rotation * motion.alpha;
-    for i in 0..LIMBS {
-        let r = motion.rotation * model.platform_joint(i);
-        let w_r = omega.cross(&r);
-        let b = p + r;
-        let bd = v + w_r;
-        let bdd = a + alpha.cross(&r) + omega.cross(&w_r);
-        let limb = &mut ws.limbs[i];
-        limb.r = r;
-        limb_kinematics(model, i, &b, &bd, &bdd, limb)?;
-    }
-    Ok(())
+    limb_kinematics(model, &ws.motion, s, &mut ws.limbs);
+    check_limbs(model, &ws.limbs)
 }

@@ -3,8 +3,9 @@
 //! - [`platform`], [`platform_file`]: the constant, validated [`Platform`] model and its TOML format.
 //! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
 //! - [`kinematics`]: Step 1, inverse kinematics.
+//! - [`lanes`]: per-limb numbers stored by lane, for the SIMD-friendly solver loops.
 //! - [`substructure`]: inverse dynamics by substructures (the fast path).
-//! - [`lu6`]: the 6x6 LU kernel of the substructure route.
+//! - [`inverse6`]: the 6x6 Gauss-Jordan inverse of the substructure route.
 //! - [`dense`]: the paper's literal 24x24 route (cross-check and baseline).
 //! - [`energy`]: kinetic and potential energy, for the energy balance.
 //! - [`trajectory`]: samples, the paper's seven cases, trajectory CSV.
@@ -21,9 +22,10 @@
 pub mod alloc_count;
 pub mod dense;
 pub mod energy;
+pub mod inverse6;
 pub mod kinematics;
+pub mod lanes;
 pub mod latency;
-pub mod lu6;
 pub mod output;
 pub mod platform;
 pub mod platform_file;

@@ -10,6 +10,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::lanes::Vec3Lanes;
+
 /// Number of limbs (and of actuators) of a Stewart-Gough platform.
 pub const LIMBS: usize = 6;
 
@@ -202,6 +204,10 @@ pub struct Platform {
     radius: f64,
     /// Constants of the limb equations, derived once.
     pub(crate) limb_terms: LimbTerms,
+    /// `base` by lane, for the solver.
+    pub(crate) base_lanes: Vec3Lanes,
+    /// `joints` by lane, for the solver.
+    pub(crate) joint_lanes: Vec3Lanes,
 }
 
 /// The constant parts of the limb equations (2.16)-(2.21), derived once from
@@ -352,7 +358,22 @@ impl Platform {
         let joints = check_joints("joints.platform", &spec.platform)?;
         let radius = joints.iter().map(|b| b.norm()).fold(0.0, f64::max);
         let limb_terms = LimbTerms::new(&limb, gravity);
-        Ok(Self { name: spec.name.clone(), gravity, mass, inertia, limb, stroke, base, joints, radius, limb_terms })
+        let base_lanes = Vec3Lanes::from_fn(|i| base[i]);
+        let joint_lanes = Vec3Lanes::from_fn(|i| joints[i]);
+        Ok(Self {
+            name: spec.name.clone(),
+            gravity,
+            mass,
+            inertia,
+            limb,
+            stroke,
+            base,
+            joints,
+            radius,
+            limb_terms,
+            base_lanes,
+            joint_lanes,
+        })
     }
 
     /// A built-in platform by name (`tsai2000`), embedded in the binary.

@@ -10,43 +10,57 @@
 //!    A_P (I_P alpha^(P) + omega^(P) x I_P omega^(P)) = sum r_i x F_i.
 //! 3. Each limb's d equation gives tau_i = (M q'' + C q' + g)_d + f_i.
 
-use nalgebra::Vector3;
-
-use crate::lu6;
+use crate::inverse6;
+use crate::lanes;
 
 use crate::kinematics::inverse_kinematics;
-use crate::platform::Platform;
+use crate::platform::{Platform, LIMBS};
 use crate::status::{SolveError, MAX_CONDITION};
 use crate::trajectory::Sample;
-use crate::workspace::{LimbWorkspace, Solution, Workspace};
+use crate::workspace::{Limbs, Solution, Workspace};
 
-/// The limb's M^(i) diagonal, C^(i) q', g^(i) and their sum with M q''
+/// Every limb's M^(i) diagonal, C^(i) q', g^(i) and their sum with M q''
 /// ((2.16), (2.19), (2.21)), and from the theta and phi rows the transverse
-/// part of F_i.
-pub fn limb_dynamics(model: &Platform, limb: &mut LimbWorkspace) {
+/// part of F_i: all six lanes at once, without a branch.
+pub fn limb_dynamics(model: &Platform, limbs: &mut Limbs) {
     let c = &model.limb_terms;
-    let (st, ct) = (limb.sin_theta, limb.cos_theta);
-    let (td, pd, dd) = (limb.q_dot.x, limb.q_dot.y, limb.q_dot.z);
-    let de = limb.d - c.e2;
-    let m2de = c.m2 * de;
-    let m2de2 = m2de * de;
-    let kx = c.kx0 + m2de2;
-    let ky = c.ky0 + m2de2;
-    let kxz = kx - c.iz;
-    let s2 = st * st;
-    let stct = st * ct;
-    limb.mass = Vector3::new(ky, kx * s2 + c.iz * ct * ct, c.m2);
-    limb.coriolis = Vector3::new(
-        2.0 * m2de * dd * td - kxz * stct * pd * pd,
-        (2.0 * m2de * dd * s2 + 2.0 * kxz * stct * td) * pd,
-        -m2de * (td * td + s2 * pd * pd),
-    );
-    // -(m1 e1 + m2 (d - e2)) g s(theta), 0, m2 g c(theta) (2.21).
-    limb.gravity = Vector3::new(-(c.m1e1g + m2de * model.gravity()) * st, 0.0, c.m2g * ct);
-    limb.generalized = limb.mass.component_mul(&limb.q_ddot) + limb.coriolis + limb.gravity;
-    let f_theta = -limb.generalized.x * limb.inv_d;
-    let f_phi = -limb.generalized.y * limb.inv_d_sin_theta;
-    limb.f_transverse = limb.e_theta * f_theta + limb.e_phi * f_phi;
+    let g = model.gravity();
+    let l = limbs;
+    for i in 0..LIMBS {
+        let (st, ct) = (l.sin_theta[i], l.cos_theta[i]);
+        let (td, pd, dd) = (l.q_dot.x[i], l.q_dot.y[i], l.q_dot.z[i]);
+        let de = l.d[i] - c.e2;
+        let m2de = c.m2 * de;
+        let m2de2 = m2de * de;
+        let kx = c.kx0 + m2de2;
+        let ky = c.ky0 + m2de2;
+        let kxz = kx - c.iz;
+        let s2 = st * st;
+        let stct = st * ct;
+        let mass = (ky, kx * s2 + c.iz * ct * ct, c.m2);
+        let coriolis = (
+            2.0 * m2de * dd * td - kxz * stct * pd * pd,
+            (2.0 * m2de * dd * s2 + 2.0 * kxz * stct * td) * pd,
+            -m2de * (td * td + s2 * pd * pd),
+        );
+        // -(m1 e1 + m2 (d - e2)) g s(theta), 0, m2 g c(theta) (2.21).
+        let gravity = (-(c.m1e1g + m2de * g) * st, 0.0, c.m2g * ct);
+        let gen = (
+            mass.0 * l.q_ddot.x[i] + coriolis.0 + gravity.0,
+            mass.1 * l.q_ddot.y[i] + coriolis.1 + gravity.1,
+            mass.2 * l.q_ddot.z[i] + coriolis.2 + gravity.2,
+        );
+        let f_theta = -gen.0 * l.inv_d[i];
+        let f_phi = -gen.1 * l.inv_d_sin_theta[i];
+        (l.mass.x[i], l.mass.y[i], l.mass.z[i]) = mass;
+        (l.coriolis.x[i], l.coriolis.y[i], l.coriolis.z[i]) = coriolis;
+        (l.gravity.x[i], l.gravity.y[i], l.gravity.z[i]) = gravity;
+        (l.generalized.x[i], l.generalized.y[i], l.generalized.z[i]) = gen;
+        // e_phi has no z component.
+        l.f_transverse.x[i] = l.e_theta.x[i] * f_theta + l.e_phi.x[i] * f_phi;
+        l.f_transverse.y[i] = l.e_theta.y[i] * f_theta + l.e_phi.y[i] * f_phi;
+        l.f_transverse.z[i] = l.e_theta.z[i] * f_theta;
+    }
 }
 
 /// Solves the inverse dynamics of sample `s` by substructures, writing every
@@ -54,51 +68,64 @@ pub fn limb_dynamics(model: &Platform, limb: &mut LimbWorkspace) {
 /// Allocation-free.
 pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
     inverse_kinematics(model, ws, s)?;
+    limb_dynamics(model, &mut ws.limbs);
     let m = model.mass();
     let inv_radius = 1.0 / ws.radius;
-    let a = Vector3::new(s.xdd[0], s.xdd[1], s.xdd[2]);
-    let mut force = m * (a + Vector3::new(0.0, 0.0, model.gravity()));
     let inertia = model.inertia();
     let (w, al) = (ws.motion.omega, ws.motion.alpha);
-    let mut moment = ws.motion.rotation * (inertia * al + w.cross(&(inertia * w)));
-    for (i, limb) in ws.limbs.iter_mut().enumerate() {
-        limb_dynamics(model, limb);
-        force -= limb.f_transverse;
-        moment -= limb.r.cross(&limb.f_transverse);
-        let arm = limb.r.cross(&limb.u) * inv_radius;
-        for k in 0..3 {
-            ws.system[k][i] = limb.u[k];
-            ws.system[3 + k][i] = arm[k];
-        }
+    let moment = ws.motion.rotation * (inertia * al + w.cross(&(inertia * w)));
+    let l = &ws.limbs;
+    // Column i of the system: [u_i; (r_i x u_i) / radius]; the right-hand
+    // side: what the transverse forces leave of m_P (a + g e_z) and of the
+    // platform's moment equation.
+    let (r, u, ft) = (&l.r, &l.u, &l.f_transverse);
+    let mut arm = [[0.0; LIMBS]; 3];
+    let mut torque = [[0.0; LIMBS]; 3];
+    for i in 0..LIMBS {
+        arm[0][i] = (r.y[i] * u.z[i] - r.z[i] * u.y[i]) * inv_radius;
+        arm[1][i] = (r.z[i] * u.x[i] - r.x[i] * u.z[i]) * inv_radius;
+        arm[2][i] = (r.x[i] * u.y[i] - r.y[i] * u.x[i]) * inv_radius;
+        torque[0][i] = r.y[i] * ft.z[i] - r.z[i] * ft.y[i];
+        torque[1][i] = r.z[i] * ft.x[i] - r.x[i] * ft.z[i];
+        torque[2][i] = r.x[i] * ft.y[i] - r.y[i] * ft.x[i];
     }
-    for k in 0..3 {
-        ws.rhs[k] = force[k];
-        ws.rhs[3 + k] = moment[k] * inv_radius;
-    }
+    ws.system = [u.x, u.y, u.z, arm[0], arm[1], arm[2]];
+    let g = model.gravity();
+    ws.rhs = [
+        m * s.xdd[0] - lanes::sum(&ft.x),
+        m * s.xdd[1] - lanes::sum(&ft.y),
+        m * (s.xdd[2] + g) - lanes::sum(&ft.z),
+        (moment.x - lanes::sum(&torque[0])) * inv_radius,
+        (moment.y - lanes::sum(&torque[1])) * inv_radius,
+        (moment.z - lanes::sum(&torque[2])) * inv_radius,
+    ];
 
-    let system_norm = lu6::norm1(&ws.system);
-    if !ws.lu.factor_from(&ws.system) {
+    if !inverse6::invert(&ws.system, &mut ws.inverse) {
         return Err(SolveError::SingularPose { condition: f64::INFINITY });
     }
-    let lu = &ws.lu;
-    let condition = system_norm * lu.inverse_norm1();
+    let condition = inverse6::norm1(&ws.system) * inverse6::norm1(&ws.inverse);
     // NaN (from an overflow) must fail too.
     if condition.is_nan() || condition > MAX_CONDITION {
         return Err(SolveError::SingularPose { condition });
     }
-    let axial = lu.solve(&ws.rhs);
+    let axial = inverse6::mul_vec(&ws.inverse, &ws.rhs);
 
-    let mut sol = Solution { condition, ..Solution::default() };
-    for (i, limb) in ws.limbs.iter_mut().enumerate() {
-        limb.f_axial = axial[i];
-        let f = limb.f_transverse + limb.u * axial[i];
-        sol.lambda[3 * i..3 * i + 3].copy_from_slice(f.as_slice());
-        sol.tau[i] = limb.generalized.z + axial[i];
-        sol.d[i] = limb.d;
-        sol.d_dot[i] = limb.q_dot.z;
+    let l = &mut ws.limbs;
+    l.f_axial = axial;
+    let mut tau = [0.0; LIMBS];
+    let mut lambda = [0.0; 3 * LIMBS];
+    let mut finite = true;
+    for i in 0..LIMBS {
+        let f = axial[i];
+        let fx = l.f_transverse.x[i] + l.u.x[i] * f;
+        let fy = l.f_transverse.y[i] + l.u.y[i] * f;
+        let fz = l.f_transverse.z[i] + l.u.z[i] * f;
+        tau[i] = l.generalized.z[i] + f;
+        finite &= fx.is_finite() & fy.is_finite() & fz.is_finite() & tau[i].is_finite();
+        (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (fx, fy, fz);
     }
-    if sol.tau.iter().chain(sol.lambda.iter()).all(|v| v.is_finite()) {
-        ws.solution = sol;
+    if finite {
+        ws.solution = Solution { tau, lambda, d: l.d, d_dot: l.q_dot.z, condition };
         Ok(())
     } else {
         Err(SolveError::NonFiniteResult)

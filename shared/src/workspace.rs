@@ -4,6 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::lanes::{Lanes, Vec3Lanes};
 use crate::platform::{Platform, LIMBS};
 
 /// The answer for one sample.
@@ -51,9 +52,11 @@ pub struct PlatformMotion {
     pub alpha: Vector3<f64>,
 }
 
-/// Limb i's kinematics (Step 1) and substructure terms. World frame unless noted.
+/// Limb i's kinematics (Step 1) and substructure terms, as one struct: a
+/// copy taken out of the workspace's lanes by [`Workspace::limb`]. World
+/// frame unless noted.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LimbWorkspace {
+pub struct LimbState {
     /// r_i = A_P b_i: platform joint relative to P (m).
     pub r: Vector3<f64>,
     /// Velocity of B_i (m/s).
@@ -71,7 +74,7 @@ pub struct LimbWorkspace {
     /// cos(theta_i).
     pub cos_theta: f64,
     /// Limb length d_i (m). The angles theta_i and phi_i are kept as their
-    /// sines and cosines (that is all the dynamics needs); [`LimbWorkspace::q`]
+    /// sines and cosines (that is all the dynamics needs); [`LimbState::q`]
     /// gives q^(i) = [theta_i, phi_i, d_i].
     pub d: f64,
     /// 1 / d_i (1/m).
@@ -96,7 +99,7 @@ pub struct LimbWorkspace {
     pub f_axial: f64,
 }
 
-impl LimbWorkspace {
+impl LimbState {
     /// theta_i (rad, in [0, pi]): the limb's angle from the vertical.
     pub fn theta(&self) -> f64 {
         self.sin_theta.atan2(self.cos_theta)
@@ -114,21 +117,93 @@ impl LimbWorkspace {
     }
 }
 
+/// The six limbs' substructure workspaces, stored by lane (see
+/// [`crate::lanes`]): the same quantities as [`LimbState`], with the same
+/// meaning and units, limb i at index i of every array.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Limbs {
+    /// r_i = A_P b_i (m).
+    pub r: Vec3Lanes,
+    /// Velocity of B_i (m/s).
+    pub b_dot: Vec3Lanes,
+    /// Acceleration of B_i (m/s^2).
+    pub b_ddot: Vec3Lanes,
+    /// Limb axis u_i.
+    pub u: Vec3Lanes,
+    /// e_theta_i.
+    pub e_theta: Vec3Lanes,
+    /// e_phi_i (its z component is 0).
+    pub e_phi: Vec3Lanes,
+    /// sin(theta_i).
+    pub sin_theta: Lanes,
+    /// cos(theta_i).
+    pub cos_theta: Lanes,
+    /// d_i (m).
+    pub d: Lanes,
+    /// 1 / d_i (1/m).
+    pub inv_d: Lanes,
+    /// 1 / (d_i sin(theta_i)) (1/m).
+    pub inv_d_sin_theta: Lanes,
+    /// q^(i)' = [theta_i', phi_i', d_i'] as (x, y, z).
+    pub q_dot: Vec3Lanes,
+    /// q^(i)''.
+    pub q_ddot: Vec3Lanes,
+    /// The diagonal of M^(i).
+    pub mass: Vec3Lanes,
+    /// C^(i) q'.
+    pub coriolis: Vec3Lanes,
+    /// g^(i).
+    pub gravity: Vec3Lanes,
+    /// M q'' + C q' + g.
+    pub generalized: Vec3Lanes,
+    /// The part of F_i across the limb (N).
+    pub f_transverse: Vec3Lanes,
+    /// u_i . F_i (N).
+    pub f_axial: Lanes,
+}
+
+impl Limbs {
+    /// Limb `i` (0-based) as one struct.
+    pub fn get(&self, i: usize) -> LimbState {
+        LimbState {
+            r: self.r.at(i),
+            b_dot: self.b_dot.at(i),
+            b_ddot: self.b_ddot.at(i),
+            u: self.u.at(i),
+            e_theta: self.e_theta.at(i),
+            e_phi: self.e_phi.at(i),
+            sin_theta: self.sin_theta[i],
+            cos_theta: self.cos_theta[i],
+            d: self.d[i],
+            inv_d: self.inv_d[i],
+            inv_d_sin_theta: self.inv_d_sin_theta[i],
+            q_dot: self.q_dot.at(i),
+            q_ddot: self.q_ddot.at(i),
+            mass: self.mass.at(i),
+            coriolis: self.coriolis.at(i),
+            gravity: self.gravity.at(i),
+            generalized: self.generalized.at(i),
+            f_transverse: self.f_transverse.at(i),
+            f_axial: self.f_axial[i],
+        }
+    }
+}
+
 /// Everything a solve writes: six limb workspaces, the platform's 6x6 system
 /// and the solution.
 #[derive(Debug, Clone)]
 pub struct Workspace {
     /// The platform's motion.
     pub motion: PlatformMotion,
-    /// Per-limb substructure workspaces.
-    pub limbs: [LimbWorkspace; LIMBS],
+    /// Per-limb substructure workspaces, by lane; [`Workspace::limb`] gives one.
+    pub limbs: Limbs,
     /// The platform's Newton-Euler system H f = rhs in the six axial forces,
     /// row-major: column i is [u_i; (r_i x u_i) / radius].
     pub system: [[f64; 6]; 6],
     /// Its right-hand side [N; N].
     pub rhs: [f64; 6],
-    /// The LU factorisation of `system`.
-    pub lu: crate::lu6::Lu6,
+    /// The inverse of `system` (of the last solve that got this far).
+    pub inverse: crate::inverse6::Mat6,
     /// The solution of the last successful solve.
     pub solution: Solution,
     pub(crate) radius: f64,
@@ -140,10 +215,10 @@ impl Workspace {
     pub fn new(model: &Platform) -> Self {
         Self {
             motion: PlatformMotion::default(),
-            limbs: [LimbWorkspace::default(); LIMBS],
+            limbs: Limbs::default(),
             system: [[0.0; 6]; 6],
             rhs: [0.0; 6],
-            lu: crate::lu6::Lu6::default(),
+            inverse: [[0.0; 6]; 6],
             solution: Solution::default(),
             radius: if model.radius() > 0.0 { model.radius() } else { 1.0 },
         }
@@ -152,5 +227,11 @@ impl Workspace {
     /// The answer of the last successful solve.
     pub fn solution(&self) -> &Solution {
         &self.solution
+    }
+
+    /// Limb `i` (0-based) of the last solve (or of the last inverse
+    /// kinematics alone: then only its kinematic part is current).
+    pub fn limb(&self, i: usize) -> LimbState {
+        self.limbs.get(i)
     }
 }

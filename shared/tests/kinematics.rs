@@ -24,7 +24,7 @@ fn wrap(a: f64) -> f64 {
 /// [d1..d6, theta1..theta6, phi1..phi6].
 fn kin_row(ws: &Workspace, order: usize) -> [f64; 18] {
     let mut r = [0.0; 18];
-    for (i, l) in ws.limbs.iter().enumerate() {
+    for (i, l) in (0..6).map(|i| (i, ws.limb(i))) {
         let q = [l.q(), l.q_dot, l.q_ddot][order];
         r[i] = q.z;
         r[6 + i] = q.x;
@@ -70,14 +70,14 @@ fn check_against_finite_differences(plat: &str, traj: &HarmonicTrajectory, ts: &
     let h = 1e-3;
     for &t in ts {
         inverse_kinematics(&model, &mut ws, &traj.sample(t)).unwrap();
-        let at = ws.limbs;
+        let at: Vec<_> = (0..6).map(|i| ws.limb(i)).collect();
         for i in 0..6 {
             for k in 0..3 {
                 let q0 = at[i].q()[k];
                 let coord = |tt: f64, order: usize| {
                     let mut w = Workspace::new(&model);
                     inverse_kinematics(&model, &mut w, &traj.sample(tt)).unwrap();
-                    let l = &w.limbs[i];
+                    let l = w.limb(i);
                     let v = [l.q(), l.q_dot][order][k];
                     // phi is continuous near t: unwrap against its value at t.
                     if order == 0 && k == 1 {
