@@ -1,8 +1,9 @@
-//! The inverse of a 6x6 matrix by Gauss-Jordan elimination with partial
-//! pivoting, and the 1-norm: the kernel of the substructure route, which
-//! needs the platform system's inverse for its condition number anyway and
-//! then solves by one matrix-vector product. Plain fixed-size arrays, every
-//! row operation over all six columns at once (it vectorizes), no allocation.
+//! The inverse of a 6x6 matrix by Gauss-Jordan elimination in place, with
+//! partial pivoting, and the 1-norm: the kernel of the substructure route,
+//! which needs the platform system's inverse for its condition number anyway
+//! and then solves by one matrix-vector product. Plain fixed-size arrays,
+//! every row operation over all six columns at once (it vectorizes), no
+//! allocation.
 
 /// Dimension.
 pub const N: usize = 6;
@@ -10,64 +11,99 @@ pub const N: usize = 6;
 /// A 6x6 matrix, row-major.
 pub type Mat6 = [[f64; N]; N];
 
-/// Writes A^-1 into `inv`. False when a pivot is exactly zero or not finite
-/// (the matrix is singular to working precision, or holds NaN or an
-/// infinity); `inv` then holds nothing useful.
-// The last step's write-back of its pivot row into `a` is never read.
-#[allow(unused_assignments)]
-pub fn invert(a: &Mat6, inv: &mut Mat6) -> bool {
-    // [a | b] starts as [A | I]; row operations take it to [I | A^-1].
-    let mut a = *a;
-    let b = inv;
-    *b = [[0.0; N]; N];
-    for (i, row) in b.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    // One elimination step per column, written out so that every loop has
-    // constant bounds (the compiler unrolls them all).
-    macro_rules! step {
-        ($k:literal) => {
-            let k = $k;
-            let mut p = k;
-            let mut max = a[k][k].abs();
-            for i in k + 1..N {
-                let v = a[i][k].abs();
-                if v > max {
-                    max = v;
-                    p = i;
-                }
-            }
-            if !(max > 0.0 && max.is_finite()) {
-                return false;
-            }
-            a.swap(p, k);
-            b.swap(p, k);
-            let s = 1.0 / a[k][k];
-            let (mut ak, mut bk) = (a[k], b[k]);
-            for c in 0..N {
-                ak[c] *= s;
-                bk[c] *= s;
-            }
-            for i in 0..N {
-                if i != k {
-                    let m = a[i][k];
-                    for c in 0..N {
-                        a[i][c] -= m * ak[c];
-                        b[i][c] -= m * bk[c];
+/// The inverse of A, kept as X = (P A)^-1 with P the row permutation of
+/// the pivoting: A^-1 = X P, so A^-1 has the columns of X in another order.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Inverse6 {
+    x: Mat6,
+    /// (P A)[i] = A[perm[i]].
+    perm: [usize; N],
+}
+
+impl Inverse6 {
+    /// Inverts `a` into `self`. False when a pivot is exactly zero or not
+    /// finite (the matrix is singular to working precision, or holds NaN or
+    /// an infinity); `self` then holds nothing useful.
+    pub fn compute(&mut self, a: &Mat6) -> bool {
+        let x = &mut self.x;
+        *x = *a;
+        self.perm = [0, 1, 2, 3, 4, 5];
+        // One step per column, written out so that every loop has constant
+        // bounds (the compiler unrolls them all). Step k turns column k of
+        // the pivot row's matrix into column k of the inverse, in place.
+        macro_rules! step {
+            ($k:literal) => {
+                let k = $k;
+                let mut p = k;
+                let mut max = x[k][k].abs();
+                for i in k + 1..N {
+                    let v = x[i][k].abs();
+                    if v > max {
+                        max = v;
+                        p = i;
                     }
                 }
-            }
-            a[k] = ak;
-            b[k] = bk;
-        };
+                if !(max > 0.0 && max.is_finite()) {
+                    return false;
+                }
+                x.swap(p, k);
+                self.perm.swap(p, k);
+                let s = 1.0 / x[k][k];
+                // Row k / pivot, with s where the pivot was.
+                x[k][k] = 1.0;
+                let mut pk = x[k];
+                for v in pk.iter_mut() {
+                    *v *= s;
+                }
+                x[k] = pk;
+                // Every other row loses its column-k multiple of row k; its
+                // column k becomes -m s.
+                for i in 0..N {
+                    if i != k {
+                        let m = x[i][k];
+                        x[i][k] = 0.0;
+                        for c in 0..N {
+                            x[i][c] -= m * pk[c];
+                        }
+                    }
+                }
+            };
+        }
+        step!(0);
+        step!(1);
+        step!(2);
+        step!(3);
+        step!(4);
+        step!(5);
+        true
     }
-    step!(0);
-    step!(1);
-    step!(2);
-    step!(3);
-    step!(4);
-    step!(5);
-    true
+
+    /// ||A^-1||_1 (the columns of X are those of A^-1 in another order).
+    pub fn norm1(&self) -> f64 {
+        norm1(&self.x)
+    }
+
+    /// A^-1 b = X (P b).
+    #[inline]
+    pub fn solve(&self, b: &[f64; N]) -> [f64; N] {
+        let pb: [f64; N] = std::array::from_fn(|i| b[self.perm[i]]);
+        let mut y = [0.0; N];
+        for (yi, row) in y.iter_mut().zip(&self.x) {
+            *yi = row.iter().zip(&pb).map(|(a, x)| a * x).sum();
+        }
+        y
+    }
+
+    /// A^-1 itself, in its own column order.
+    pub fn matrix(&self) -> Mat6 {
+        let mut inv = [[0.0; N]; N];
+        for (r, row) in self.x.iter().enumerate() {
+            for (i, &v) in row.iter().enumerate() {
+                inv[r][self.perm[i]] = v;
+            }
+        }
+        inv
+    }
 }
 
 /// ||A||_1: the largest column sum of |A| (row-major `a`). The maximum
@@ -81,16 +117,6 @@ pub fn norm1(a: &Mat6) -> f64 {
         }
     }
     sums.iter().fold(0.0, |worst: f64, &s| worst.max(s))
-}
-
-/// A x.
-#[inline]
-pub fn mul_vec(a: &Mat6, x: &[f64; N]) -> [f64; N] {
-    let mut y = [0.0; N];
-    for (yi, row) in y.iter_mut().zip(a) {
-        *yi = row.iter().zip(x).map(|(a, x)| a * x).sum();
-    }
-    y
 }
 
 #[cfg(test)]
@@ -109,8 +135,8 @@ mod tests {
     }
 
     fn inverse(a: &Mat6) -> Option<Mat6> {
-        let mut inv = [[0.0; N]; N];
-        invert(a, &mut inv).then_some(inv)
+        let mut inv = Inverse6::default();
+        inv.compute(a).then(|| inv.matrix())
     }
 
     #[test]
@@ -125,7 +151,9 @@ mod tests {
             }
         }
         let b = [1.0, -2.0, 3.5, 0.25, -7.0, 2.0];
-        let x = mul_vec(&got, &b);
+        let mut inv = Inverse6::default();
+        assert!(inv.compute(&a));
+        let x = inv.solve(&b);
         let want_x = m.lu().solve(&nalgebra::Vector6::from(b)).unwrap();
         for i in 0..N {
             assert!((x[i] - want_x[i]).abs() <= 1e-12 * want_x.amax(), "{x:?} vs {want_x:?}");
@@ -153,9 +181,10 @@ mod tests {
         let m = Matrix6::from_fn(|i, j| a[i][j]);
         let want = m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
         assert_eq!(norm1(&a), want);
-        let inv = inverse(&a).unwrap();
+        let mut inv = Inverse6::default();
+        assert!(inv.compute(&a));
         let want_inv = m.try_inverse().unwrap().column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
-        assert!((norm1(&inv) - want_inv).abs() <= 1e-12 * want_inv);
+        assert!((inv.norm1() - want_inv).abs() <= 1e-12 * want_inv);
     }
 
     #[test]

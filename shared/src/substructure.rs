@@ -100,15 +100,15 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
         (moment.z - lanes::sum(&torque[2])) * inv_radius,
     ];
 
-    if !inverse6::invert(&ws.system, &mut ws.inverse) {
+    if !ws.inverse.compute(&ws.system) {
         return Err(SolveError::SingularPose { condition: f64::INFINITY });
     }
-    let condition = inverse6::norm1(&ws.system) * inverse6::norm1(&ws.inverse);
+    let condition = inverse6::norm1(&ws.system) * ws.inverse.norm1();
     // NaN (from an overflow) must fail too.
     if condition.is_nan() || condition > MAX_CONDITION {
         return Err(SolveError::SingularPose { condition });
     }
-    let axial = inverse6::mul_vec(&ws.inverse, &ws.rhs);
+    let axial = ws.inverse.solve(&ws.rhs);
 
     let l = &mut ws.limbs;
     l.f_axial = axial;

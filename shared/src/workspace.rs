@@ -203,7 +203,7 @@ pub struct Workspace {
     /// Its right-hand side [N; N].
     pub rhs: [f64; 6],
     /// The inverse of `system` (of the last solve that got this far).
-    pub inverse: crate::inverse6::Mat6,
+    pub inverse: crate::inverse6::Inverse6,
     /// The solution of the last successful solve.
     pub solution: Solution,
     pub(crate) radius: f64,
@@ -218,7 +218,7 @@ impl Workspace {
             limbs: Limbs::default(),
             system: [[0.0; 6]; 6],
             rhs: [0.0; 6],
-            inverse: [[0.0; 6]; 6],
+            inverse: crate::inverse6::Inverse6::default(),
             solution: Solution::default(),
             radius: if model.radius() > 0.0 { model.radius() } else { 1.0 },
         }
