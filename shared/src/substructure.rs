@@ -10,7 +10,6 @@
 //!    A_P (I_P alpha^(P) + omega^(P) x I_P omega^(P)) = sum r_i x F_i.
 //! 3. Each limb's d equation gives tau_i = (M q'' + C q' + g)_d + f_i.
 
-use crate::inverse6;
 use crate::lanes;
 
 use crate::kinematics::inverse_kinematics;
@@ -81,6 +80,8 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
     let (r, u, ft) = (&l.r, &l.u, &l.f_transverse);
     let mut arm = [[0.0; LIMBS]; 3];
     let mut torque = [[0.0; LIMBS]; 3];
+    // The column sums of |system|, for its 1-norm.
+    let mut column_sum = [0.0; LIMBS];
     for i in 0..LIMBS {
         arm[0][i] = (r.y[i] * u.z[i] - r.z[i] * u.y[i]) * inv_radius;
         arm[1][i] = (r.z[i] * u.x[i] - r.x[i] * u.z[i]) * inv_radius;
@@ -88,6 +89,8 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
         torque[0][i] = r.y[i] * ft.z[i] - r.z[i] * ft.y[i];
         torque[1][i] = r.z[i] * ft.x[i] - r.x[i] * ft.z[i];
         torque[2][i] = r.x[i] * ft.y[i] - r.y[i] * ft.x[i];
+        column_sum[i] =
+            u.x[i].abs() + u.y[i].abs() + u.z[i].abs() + arm[0][i].abs() + arm[1][i].abs() + arm[2][i].abs();
     }
     ws.system = [u.x, u.y, u.z, arm[0], arm[1], arm[2]];
     let g = model.gravity();
@@ -103,7 +106,8 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
     if !ws.inverse.compute(&ws.system) {
         return Err(SolveError::SingularPose { condition: f64::INFINITY });
     }
-    let condition = inverse6::norm1(&ws.system) * ws.inverse.norm1();
+    let system_norm = column_sum.iter().fold(0.0, |worst: f64, &s| worst.max(s));
+    let condition = system_norm * ws.inverse.norm1();
     // NaN (from an overflow) must fail too.
     if condition.is_nan() || condition > MAX_CONDITION {
         return Err(SolveError::SingularPose { condition });
