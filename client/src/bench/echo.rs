@@ -41,23 +41,6 @@ pub struct EchoArgs {
     pub max_clients: usize,
 }
 
-/// The response the echo server sends: the request's seq, tag, t, and zeros.
-const ZERO: Response = Response {
-    seq: 0,
-    tag: 0,
-    status: 0,
-    detail_index: 0,
-    t: 0.0,
-    tau: [0.0; 6],
-    lambda: [0.0; 18],
-    d: [0.0; 6],
-    d_dot: [0.0; 6],
-    condition: 0.0,
-    detail_value: 0.0,
-    service_ns: 0,
-    reserved: 0,
-};
-
 /// `sgp echo-server`: serves until SIGINT or SIGTERM.
 pub fn run(args: &EchoArgs) -> Result<u8, CliError> {
     let wait: WaitMode = args.wait.parse().map_err(CliError::input)?;
@@ -90,7 +73,8 @@ pub fn run(args: &EchoArgs) -> Result<u8, CliError> {
             {
                 let req = active.payload();
                 let id = active.user_header().listener();
-                let response = Response { seq: req.seq, tag: req.tag, t: req.t, ..ZERO };
+                // The request's seq, tag and t; the rest as `Response::default()`.
+                let response = Response { seq: req.seq, tag: req.tag, t: req.t, ..Response::default() };
                 if let Ok(mut loan) = foreign(|| active.loan_uninit()) {
                     loan.payload_mut().write(response);
                     // SAFETY: the whole payload was written on the line above.
