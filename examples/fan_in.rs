@@ -14,13 +14,13 @@ use std::process::{Command, Stdio};
 
 use clap::Parser;
 use sgp_examples::{ensure_daemon, RunSummary};
-use sgp_shared::service::WaitMode;
+use sgp_ipc::wait::WaitPolicy;
 
 /// N motion controllers at once on one daemon, then a merged report.
 #[derive(Debug, Parser)]
 struct Args {
     /// The daemon's service (a daemon is started when none serves it).
-    #[arg(long, default_value = sgp_shared::wire::DEFAULT_SERVICE)]
+    #[arg(long, default_value = sgp_ipc::wire::DEFAULT_SERVICE)]
     service: String,
     /// Number of controller processes.
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=16))]
@@ -32,8 +32,8 @@ struct Args {
     #[arg(long, default_value_t = 5.0)]
     duration: f64,
     /// How every controller waits for its answers.
-    #[arg(long, default_value = "hybrid", value_parser = ["spin", "hybrid", "event"])]
-    wait: String,
+    #[command(flatten)]
+    wait: WaitPolicy,
 }
 
 /// The motion_controller binary next to this one, built when missing.
@@ -70,7 +70,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: Args) -> Result<(), String> {
-    let wait: WaitMode = args.wait.parse()?;
+    let wait = args.wait;
     if args.rates.is_empty() || args.rates.iter().any(|r| !(r.is_finite() && *r > 0.0 && *r <= 1e6)) {
         return Err("--rates: every rate must be in (0, 1000000] Hz".into());
     }
@@ -85,7 +85,8 @@ fn run(args: Args) -> Result<(), String> {
         let summary = dir.join(format!("controller{}.txt", i + 1));
         let child = Command::new(&binary)
             .args(["--service", &args.service, "--case", &case, "--rate", &rate.to_string()])
-            .args(["--duration", &args.duration.to_string(), "--wait", wait.name()])
+            .args(["--duration", &args.duration.to_string()])
+            .args(wait.to_args())
             .args(["--name", &format!("controller {}", i + 1), "--summary-out"])
             .arg(&summary)
             .stdout(Stdio::piped())

@@ -8,19 +8,18 @@ use std::time::Duration;
 
 use hdrhistogram::Histogram;
 use sgp_client::spawn::{server_present, DaemonChild};
-use sgp_shared::latency::{new_histogram, read_counts, write_counts, Percentiles};
-use sgp_shared::service::WaitMode;
+use sgp_ipc::latency::{new_histogram, read_counts, write_counts, Percentiles};
+use sgp_ipc::wait::WaitPolicy;
 
 /// Returns None when a daemon serves `service`; otherwise starts one (and
 /// says so on stderr), stopped when the returned value is dropped.
-pub fn ensure_daemon(service: &str, wait: WaitMode) -> Result<Option<DaemonChild>, String> {
+pub fn ensure_daemon(service: &str, wait: WaitPolicy) -> Result<Option<DaemonChild>, String> {
     if server_present(service) {
         return Ok(None);
     }
-    eprintln!("no sgpd serves `{service}`: starting one (sgpd --service {service} --wait {wait}) for this run");
-    DaemonChild::spawn(service, &["--wait".into(), wait.name().into()], true, Duration::from_secs(10))
-        .map(Some)
-        .map_err(|e| e.to_string())
+    let args = wait.to_args();
+    eprintln!("no sgpd serves `{service}`: starting one (sgpd --service {service} {}) for this run", args.join(" "));
+    DaemonChild::spawn(service, &args, true, Duration::from_secs(10)).map(Some).map_err(|e| e.to_string())
 }
 
 /// What one controller run counted.
@@ -145,7 +144,7 @@ mod tests {
         a.cycles = 3;
         a.late_starts = 1;
         for v in [1_000u64, 2_000, 300_000] {
-            sgp_shared::latency::record(&mut a.rtt, v);
+            sgp_ipc::latency::record(&mut a.rtt, v);
         }
         let path = std::env::temp_dir().join(format!("sgp-example-summary-{}.txt", std::process::id()));
         a.save(&path).unwrap();

@@ -16,20 +16,20 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use sgp_client::bench::pacing::Pacing;
 use sgp_client::client::{Client, ClientError, ClientOptions};
 use sgp_client::pacing::Pacer;
+use sgp_client::pacing::Pacing;
+use sgp_core::trajectory::load_trajectory;
+use sgp_core::{Case, Sample};
 use sgp_examples::{ensure_daemon, RunSummary};
-use sgp_shared::latency::record;
-use sgp_shared::service::WaitMode;
-use sgp_shared::trajectory::load_trajectory;
-use sgp_shared::{Case, Sample};
+use sgp_ipc::latency::record;
+use sgp_ipc::wait::WaitPolicy;
 
 /// Streams a trajectory to sgpd at a fixed rate, like a motion controller.
 #[derive(Debug, Parser)]
 struct Args {
     /// The daemon's service (a daemon is started when none serves it).
-    #[arg(long, default_value = sgp_shared::wire::DEFAULT_SERVICE)]
+    #[arg(long, default_value = sgp_ipc::wire::DEFAULT_SERVICE)]
     service: String,
     /// One of the paper's seven trajectories.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=7))]
@@ -44,8 +44,8 @@ struct Args {
     #[arg(long, default_value_t = 5.0)]
     duration: f64,
     /// How to wait for each answer.
-    #[arg(long, default_value = "hybrid", value_parser = ["spin", "hybrid", "event"])]
-    wait: String,
+    #[command(flatten)]
+    wait: WaitPolicy,
     /// An answer later than this after its due time is a deadline miss (us) [default: one period].
     #[arg(long)]
     budget_us: Option<u64>,
@@ -68,7 +68,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: Args) -> Result<(), String> {
-    let wait: WaitMode = args.wait.parse()?;
+    let wait = args.wait;
     let period = Pacing::rate(args.rate)?.period().ok_or("a rate has a period")?;
     if !(args.duration > 0.0 && args.duration < 1e6) {
         return Err(format!("--duration {}: must be a positive number of seconds", args.duration));
@@ -80,7 +80,7 @@ fn run(args: Args) -> Result<(), String> {
         None => {
             let case = Case::new(args.case).ok_or("no such case")?;
             let traj = case.trajectory();
-            let n = (sgp_shared::trajectory::CASE_DURATION / period.as_secs_f64()).round().max(1.0) as usize;
+            let n = (sgp_core::trajectory::CASE_DURATION / period.as_secs_f64()).round().max(1.0) as usize;
             let samples = (0..n).map(|k| traj.sample(k as f64 * period.as_secs_f64())).collect();
             (format!("case {} ({})", case.number(), case.title()), samples)
         }

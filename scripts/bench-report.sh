@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Runs the criterion benchmarks of the compute (per sample, the paper's seven
-# cases) and prints the medians and the dense/substructure ratio, both
-# measured in the same run.
+# cases: sgp-core's solvers and sgp-ipc's request handler) and prints the
+# medians and the dense/substructure ratio, both measured in the same run.
 # Usage: scripts/bench-report.sh [--no-run]   (--no-run: report the last run)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" != "--no-run" ]; then
-  cargo bench -p sgp-shared --bench solvers >&2
+  cargo bench -p sgp-core --bench solvers >&2
+  cargo bench -p sgp-ipc --bench handler >&2
 fi
 python3 - <<'PY'
 import json, pathlib, statistics

@@ -4,30 +4,31 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::Parser;
-use sgp_shared::platform_file::{load_platform, PlatformError};
-pub use sgp_shared::service::WaitMode;
-use sgp_shared::wire::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE};
-use sgp_shared::Platform;
+use sgp_core::platform_file::{load_platform, PlatformError};
+use sgp_core::Platform;
+use sgp_ipc::service::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE};
+pub use sgp_ipc::wait::{WaitMode, WaitPolicy};
 
-/// sgpd: answers inverse-dynamics requests of Stewart-Gough platforms over
-/// iceoryx2 shared memory.
+/// Answers inverse-dynamics requests of Stewart-Gough platforms over
+/// iceoryx2 shared memory: the six actuator forces and the 18 joint
+/// constraint forces of each sample, for many client processes at once.
 #[derive(Debug, Clone, Parser)]
-#[command(name = "sgpd", version, about)]
+#[command(name = "sgpd", version, about, after_help = sgp_ipc::exit::TABLE)]
 pub struct Args {
     /// Built-in platform name (tsai2000) or a platform TOML file.
-    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
+    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml", conflicts_with = "echo")]
     pub platform: String,
+    /// Answer every request with its seq, tag and t and zeros, without
+    /// solving: the same server loop as the physics, the raw baseline of
+    /// `sgp bench --raw`.
+    #[arg(long)]
+    pub echo: bool,
     /// The iceoryx2 service name.
     #[arg(long, default_value = DEFAULT_SERVICE)]
     pub service: String,
-    /// Wait strategy: spin (busy-poll, a core at 100 %), hybrid (spin for
-    /// --spin-us after the last request, then block on the request-ready
-    /// event), event (block whenever idle).
-    #[arg(long, default_value = "hybrid", value_parser = ["spin", "hybrid", "event"])]
-    pub wait: String,
-    /// Hybrid mode: spin this long after the last request before blocking (us).
-    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(0..=10_000_000))]
-    pub spin_us: u64,
+    /// How the request loop waits.
+    #[command(flatten)]
+    pub wait: WaitPolicy,
     /// Pin the request thread to this CPU (best effort).
     #[arg(long)]
     pub cpu: Option<usize>,
@@ -64,25 +65,29 @@ pub enum ConfigError {
     /// `--stats-every` is negative or not a number.
     #[error("--stats-every must be >= 0 seconds, found {0}")]
     StatsEvery(f64),
-    /// `--wait` is not a wait mode.
-    #[error("--wait: {0}")]
-    Wait(String),
     /// The service name is empty.
     #[error("--service must not be empty")]
     Service,
 }
 
+/// What the daemon answers with.
+#[derive(Debug, Clone)]
+pub enum Serve {
+    /// The inverse dynamics of this model.
+    Physics(Box<Platform>),
+    /// Zeros (`--echo`).
+    Echo,
+}
+
 /// A validated daemon configuration.
 #[derive(Debug, Clone)]
 pub struct Config {
-    /// The model served.
-    pub platform: Platform,
+    /// What it answers with.
+    pub serve: Serve,
     /// The iceoryx2 service name.
     pub service: String,
-    /// Wait strategy.
-    pub wait: WaitMode,
-    /// Hybrid spin window.
-    pub spin: Duration,
+    /// How the request loop waits.
+    pub wait: WaitPolicy,
     /// CPU to pin the request thread to.
     pub cpu: Option<usize>,
     /// SCHED_FIFO priority of the request thread.
@@ -107,10 +112,9 @@ impl Config {
             return Err(ConfigError::Service);
         }
         Ok(Self {
-            platform: load_platform(&a.platform)?,
+            serve: if a.echo { Serve::Echo } else { Serve::Physics(Box::new(load_platform(&a.platform)?)) },
             service: a.service.clone(),
-            wait: a.wait.parse().map_err(ConfigError::Wait)?,
-            spin: Duration::from_micros(a.spin_us),
+            wait: a.wait,
             cpu: a.cpu,
             rt_priority: a.rt_priority,
             mlock: a.mlock,

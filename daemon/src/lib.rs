@@ -1,16 +1,15 @@
 //! `sgpd`: the shared-memory inverse-dynamics daemon.
 //!
 //! - [`config`]: the command line and its validated configuration.
-//! - [`server`]: the iceoryx2 ports and the request loop.
+//! - [`server`]: the iceoryx2 ports and the one request loop (physics or echo).
 //! - [`stats`]: counters, the housekeeping thread, the summary.
-//! - [`realtime`]: CPU affinity, SCHED_FIFO, mlockall (best effort).
-//! - [`signals`]: SIGINT and SIGTERM.
+//!
+//! The real-time settings, the signal flag, the wait policy and the
+//! wake-ups are `sgp-ipc`'s, shared with the clients.
 
 pub mod config;
-pub mod realtime;
 pub mod server;
-pub mod signals;
 pub mod stats;
 
-pub use config::{Args, Config, WaitMode};
+pub use config::{Args, Config, Serve};
 pub use server::{run, DaemonError};

@@ -3,7 +3,7 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use sgp_shared::alloc_count::CountingAllocator;
+use sgp_core::alloc_count::CountingAllocator;
 use sgpd::{Args, Config};
 
 /// Counts heap allocations per thread, so the daemon's summary can show that
@@ -32,7 +32,7 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             eprintln!("sgpd: error: {e}");
-            return ExitCode::from(2);
+            return ExitCode::from(sgp_ipc::exit::BAD_INPUT);
         }
     };
     match sgpd::run(&config) {
@@ -42,7 +42,7 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("sgpd: error: {e}");
-            ExitCode::from(1)
+            ExitCode::from(sgp_ipc::exit::RUNTIME)
         }
     }
 }

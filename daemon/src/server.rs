@@ -1,4 +1,6 @@
-//! The daemon proper: its iceoryx2 ports and the request loop.
+//! The one server loop of sgp: its iceoryx2 ports and the request loop,
+//! generic over what it does with a request ([`Handler`]): sgpd's physics,
+//! or the echo of `sgpd --echo`, the raw baseline of `sgp bench --raw`.
 //!
 //! The loop works in rounds. A round answers the first waiting request at
 //! once (so that a lone request never waits behind another poll), then takes
@@ -7,34 +9,34 @@
 //! busy once it has `MAX_IN_FLIGHT` requests borrowed, so iceoryx2's receive,
 //! which always scans connections in the same order, moves on to the next
 //! client: no client can starve another). Then it answers the batch in
-//! order. Each answer: solve in the one preallocated workspace, write the
+//! order. Each answer: the handler's response (sgpd: solve in the one
+//! preallocated workspace), write the
 //! response in place in shared memory, send, wake the client if it asked to
 //! be woken.
 //! Nothing in the loop allocates, locks or logs on sgp's side; the calls into
 //! iceoryx2 are wrapped in [`foreign`] so that their own allocations are
 //! counted apart.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::{ListenerKey, Notifier};
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::ReceiveError;
 use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory};
-use sgp_shared::alloc_count::{counts, foreign};
-use sgp_shared::service::{self, IpcNode, RequestResponse, ServiceError};
-use sgp_shared::wire::{self, Request, RequestHeader, Response, MAX_IN_FLIGHT};
-use sgp_shared::{Platform, Workspace};
+use sgp_core::alloc_count::{counts, foreign};
+use sgp_ipc::handler::{Echo, Handler, Physics};
+use sgp_ipc::service::{self, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
+use sgp_ipc::wait::WAIT_SLICE;
+use sgp_ipc::wakers::Wakers;
+use sgp_ipc::wire::{Request, RequestHeader, Response};
+use sgp_ipc::{realtime, signals};
 
-use crate::config::{Config, WaitMode};
+use crate::config::{Config, Serve};
 use crate::stats::{self, Recorder, Summary};
-use crate::{realtime, signals};
 
 type Active = ActiveRequest<ipc::Service, Request, RequestHeader, Response, ()>;
-
-/// How long a blocking wait lasts at most before the loop looks at the stop flag.
-pub const WAIT_SLICE: Duration = Duration::from_millis(50);
 
 /// Why the daemon could not start or stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -149,75 +151,9 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
     Ok(Ports { server, listener, notifier, _rr: rr, _events: [req_ready, resp_ready], _node: node })
 }
 
-/// A listener that could not be found is not looked up again for this long
-/// (each lookup walks every listener inside iceoryx2, which logs about the
-/// half-gone ones of killed clients).
-const UNREACHABLE_RETRY: Duration = Duration::from_millis(100);
-
-/// Listener id -> key cache for waking single clients. Preallocated; a
-/// client's first request costs one lookup (inside iceoryx2). Public for
-/// the raw iceoryx2 echo server of `sgp bench --raw`, which wakes its
-/// clients the same way.
-#[derive(Debug)]
-pub struct Wakers {
-    keys: Vec<(u128, ListenerKey)>,
-    unreachable: Vec<(u128, Instant)>,
-}
-
-impl Wakers {
-    /// A cache for `capacity` listeners.
-    pub fn new(capacity: usize) -> Self {
-        Self { keys: Vec::with_capacity(capacity), unreachable: Vec::with_capacity(capacity) }
-    }
-
-    /// Wakes the listener `id`. Returns false when it cannot be reached.
-    pub fn wake(&mut self, notifier: &Notifier<ipc::Service>, id: u128) -> bool {
-        if let Some(pos) = self.unreachable.iter().position(|(k, _)| *k == id) {
-            if self.unreachable[pos].1.elapsed() < UNREACHABLE_RETRY {
-                return false;
-            }
-            self.unreachable.swap_remove(pos);
-        }
-        for _ in 0..2 {
-            if let Some(pos) = self.keys.iter().position(|(k, _)| *k == id) {
-                let key = self.keys[pos].1;
-                if foreign(|| notifier.notify_single_listener(&key)).is_ok() {
-                    return true;
-                }
-                self.keys.swap_remove(pos); // that listener is gone
-            }
-            if self.keys.len() == self.keys.capacity() {
-                self.keys.clear(); // stale entries of clients that left; rebuilt lazily
-            }
-            let keys = &mut self.keys;
-            let mut found = false;
-            foreign(|| {
-                notifier.for_each_listener(|m, details| {
-                    if details.listener_id.value() == id {
-                        keys.push((id, m.listener_key()));
-                        found = true;
-                        CallbackProgression::Stop
-                    } else {
-                        CallbackProgression::Continue
-                    }
-                })
-            });
-            if !found {
-                if self.unreachable.len() == self.unreachable.capacity() {
-                    self.unreachable.clear();
-                }
-                self.unreachable.push((id, Instant::now()));
-                return false;
-            }
-        }
-        false
-    }
-}
-
-/// The request loop's state: the model, the one workspace, the batch.
-struct Loop<'a> {
-    model: &'a Platform,
-    ws: Workspace,
+/// The request loop's state: the handler, the batch, the wake-ups, the counters.
+struct Loop<H> {
+    handler: H,
     batch: Vec<Active>,
     wakers: Wakers,
     recorder: Recorder,
@@ -225,7 +161,7 @@ struct Loop<'a> {
 
 type ServerPort = Server<ipc::Service, Request, RequestHeader, Response, ()>;
 
-impl Loop<'_> {
+impl<H: Handler> Loop<H> {
     /// One waiting request, if there is one.
     fn receive(&mut self, server: &ServerPort) -> Option<Active> {
         match foreign(|| server.receive()) {
@@ -264,7 +200,7 @@ impl Loop<'_> {
         let start = Instant::now();
         let req: &Request = active.payload();
         let listener = active.user_header().listener();
-        let mut response = wire::handle(self.model, &mut self.ws, req);
+        let mut response = self.handler.handle(req);
         let Ok(mut loan) = foreign(|| active.loan_uninit()) else {
             self.recorder.counters().unanswered.fetch_add(1, Relaxed);
             foreign(|| drop(active));
@@ -309,28 +245,34 @@ fn apply_realtime(config: &Config) {
 
 /// Runs the daemon until SIGINT or SIGTERM; returns its summary.
 pub fn run(config: &Config) -> Result<Summary, DaemonError> {
+    match &config.serve {
+        Serve::Physics(model) => serve(config, Physics::new((**model).clone())),
+        Serve::Echo => serve(config, Echo),
+    }
+}
+
+/// The one loop, with `handler`.
+fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError> {
     signals::install().map_err(DaemonError::Signals)?;
     let ports = open_ports(config)?;
     let (recorder, housekeeping) =
         stats::start(&config.service, config.stats_every, config.cpu).map_err(DaemonError::Thread)?;
-    let model = &config.platform;
     let mut lp = Loop {
-        model,
-        ws: Workspace::new(model),
+        handler,
         batch: Vec::with_capacity(config.max_clients * MAX_IN_FLIGHT),
         wakers: Wakers::new(2 * config.max_clients),
         recorder,
     };
     apply_realtime(config);
+    let what = match &config.serve {
+        Serve::Physics(m) => format!("platform {} (m_P = {} kg, g = {} m/s^2)", m.name(), m.mass(), m.gravity()),
+        Serve::Echo => "echo (zeros: the raw baseline of sgp bench --raw)".to_string(),
+    };
     tracing::info!(
-        "sgpd {} serving `{}`: platform {} (m_P = {} kg, g = {} m/s^2), wait {:?}{}, max {} clients x {} requests in flight",
+        "sgpd {} serving `{}`: {what}, wait {}, max {} clients x {} requests in flight",
         env!("CARGO_PKG_VERSION"),
         config.service,
-        model.name(),
-        model.mass(),
-        model.gravity(),
         config.wait,
-        if config.wait == WaitMode::Hybrid { format!(" (spin {} us)", config.spin.as_micros()) } else { String::new() },
         config.max_clients,
         MAX_IN_FLIGHT,
     );
@@ -344,12 +286,7 @@ pub fn run(config: &Config) -> Result<Summary, DaemonError> {
             last_request = Instant::now();
             continue;
         }
-        let block = match config.wait {
-            WaitMode::Spin => false,
-            WaitMode::Hybrid => last_request.elapsed() >= config.spin,
-            WaitMode::Event => true,
-        };
-        if block {
+        if config.wait.blocks_after(last_request.elapsed()) {
             // A stale notification only makes the wait return early: the
             // loop polls again either way.
             let _ = foreign(|| ports.listener.timed_wait(|_| {}, WAIT_SLICE));
@@ -365,7 +302,7 @@ pub fn run(config: &Config) -> Result<Summary, DaemonError> {
     if let Some(path) = &config.hgrm_out {
         let write = || -> std::io::Result<()> {
             let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-            sgp_shared::latency::write_hgrm(&mut f, &hist, 1000.0)?;
+            sgp_ipc::latency::write_hgrm(&mut f, &hist, 1000.0)?;
             std::io::Write::flush(&mut f)
         };
         write().map_err(|source| DaemonError::Histogram { path: path.display().to_string(), source })?;

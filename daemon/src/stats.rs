@@ -15,9 +15,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use hdrhistogram::Histogram;
-use sgp_shared::alloc_count::AllocCounts;
-use sgp_shared::latency::{new_histogram, record, Percentiles};
-use sgp_shared::Status;
+use sgp_core::alloc_count::AllocCounts;
+use sgp_core::Status;
+use sgp_ipc::latency::{new_histogram, record, Percentiles};
 
 /// Number of status codes.
 pub const STATUSES: usize = Status::ALL.len();
@@ -187,11 +187,11 @@ pub fn start(
     let (c, s, name) = (counters.clone(), stop.clone(), service.to_string());
     let handle = std::thread::Builder::new().name("sgpd-housekeeping".into()).spawn(move || {
         if let Some(cpu) = avoid_cpu {
-            if let Err(e) = crate::realtime::avoid_cpu(cpu) {
+            if let Err(e) = sgp_ipc::realtime::avoid_cpu(cpu) {
                 tracing::warn!("housekeeping thread: could not set {}: {}", e.what, e.why);
             }
         }
-        let node = match sgp_shared::service::node(&format!("sgpd-housekeeping.{}", std::process::id())) {
+        let node = match sgp_ipc::service::node(&format!("sgpd-housekeeping.{}", std::process::id())) {
             Ok(n) => Some(n),
             Err(e) => {
                 tracing::warn!(

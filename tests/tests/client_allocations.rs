@@ -5,9 +5,9 @@
 use std::time::Duration;
 
 use sgp_client::client::{Client, ClientOptions};
-use sgp_shared::alloc_count::{counts, CountingAllocator};
-use sgp_shared::service::WaitMode;
-use sgp_shared::Case;
+use sgp_core::alloc_count::{counts, CountingAllocator};
+use sgp_core::Case;
+use sgp_ipc::wait::WaitMode;
 use sgp_tests::{unique_service, watchdog, Daemon};
 
 #[global_allocator]
@@ -20,7 +20,7 @@ fn round_trips_allocate_nothing_of_sgps_own() {
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
     let samples = Case::new(3).unwrap().samples(201);
     for wait in WaitMode::ALL {
-        let mut c = Client::connect(&service, ClientOptions { wait, ..Default::default() }).unwrap();
+        let mut c = Client::connect(&service, ClientOptions { wait: wait.into(), ..Default::default() }).unwrap();
         let timeout = Duration::from_secs(2);
         let mut check = 0.0;
         // Warm up: the first requests set up connections inside iceoryx2.

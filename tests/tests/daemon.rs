@@ -5,9 +5,9 @@
 use std::time::{Duration, Instant};
 
 use sgp_client::client::{Client, ClientError, ClientOptions};
-use sgp_shared::service::WaitMode;
-use sgp_shared::wire::flags;
-use sgp_shared::{Case, Sample, Status};
+use sgp_core::{Case, Sample, Status};
+use sgp_ipc::wait::WaitMode;
+use sgp_ipc::wire::flags;
 use sgp_tests::{bin, count, data, exclusive, parse_kv, sgp, unique_service, watchdog, Daemon, Proc};
 
 fn stdout(o: &std::process::Output) -> String {
@@ -104,7 +104,7 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
     let _watchdog = watchdog("bad-requests", 60);
     let service = unique_service("bad");
     let daemon = Daemon::start(&service, &["--wait", "spin"]);
-    let mut c = Client::connect(&service, ClientOptions { wait: WaitMode::Spin, ..Default::default() }).unwrap();
+    let mut c = Client::connect(&service, ClientOptions { wait: WaitMode::Spin.into(), ..Default::default() }).unwrap();
     let t = Duration::from_secs(2);
     let good = Case::new(4).unwrap().samples(9)[3];
     let want = c.solve(&good, t).unwrap();
@@ -118,7 +118,7 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
     let mut s = good;
     s.x[4] = std::f64::consts::FRAC_PI_2;
     cases.push((s, Status::PitchSingular));
-    let model = sgp_shared::Platform::preset("tsai2000").unwrap();
+    let model = sgp_core::Platform::preset("tsai2000").unwrap();
     let p = model.base_joint(2) + nalgebra::Vector3::new(0.0, 0.0, 1.2) - model.platform_joint(2); // B_3 above A_3
     cases.push((Sample::at_rest(0.0, [p[0], p[1], p[2], 0.0, 0.0, 0.0]), Status::LimbVertical));
     let mut s = good;
@@ -220,14 +220,14 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     let service = unique_service("kill-daemon");
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
     let options =
-        ClientOptions { wait: WaitMode::Hybrid, connect_timeout: Duration::from_secs(10), ..Default::default() };
+        ClientOptions { wait: WaitMode::Hybrid.into(), connect_timeout: Duration::from_secs(10), ..Default::default() };
     let mut c = Client::connect(&service, options).unwrap();
     let samples = Case::new(6).unwrap().samples(201);
     let timeout = Duration::from_millis(300);
     let want: Vec<_> = {
         let mut local = sgp_client::solver::LocalSolver::new(
-            sgp_shared::Platform::preset("tsai2000").unwrap(),
-            sgp_shared::Solver::Substructure,
+            sgp_core::Platform::preset("tsai2000").unwrap(),
+            sgp_core::Solver::Substructure,
         );
         samples.iter().map(|s| local.solve(s).unwrap()).collect()
     };
@@ -303,7 +303,7 @@ fn a_second_daemon_on_the_same_service_is_refused() {
     let service = unique_service("second");
     let first = Daemon::start(&service, &[]);
     let out = std::process::Command::new(bin("sgpd")).args(["--service", &service]).output().unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(i32::from(sgp_ipc::exit::RUNTIME)));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains(&format!("another sgpd already serves `{service}`")), "{stderr}");
     // The first one is unharmed.
@@ -352,7 +352,7 @@ fn daemon_options_histogram_stats_and_bad_arguments() {
     let stderr = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
     assert!(stderr.contains("3000 requests"), "{stderr}");
     assert!(stderr.matches("service time: p50").count() >= 2, "no periodic summary: {stderr}");
-    let parsed = sgp_shared::latency::read_hgrm(&std::fs::read_to_string(&hgrm).unwrap()).unwrap();
+    let parsed = sgp_ipc::latency::read_hgrm(&std::fs::read_to_string(&hgrm).unwrap()).unwrap();
     assert_eq!(parsed.total_count, 3000);
     assert!(parsed.rows.last().unwrap().quantile == 1.0);
 }

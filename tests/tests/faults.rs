@@ -6,7 +6,7 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
-use sgp_shared::wire::{RequestHeader, Response};
+use sgp_ipc::wire::{RequestHeader, Response};
 use sgp_tests::{bin, count, exclusive, parse_kv, sgp, shm_footprint, unique_service, watchdog, Daemon, Proc};
 
 fn kv(out: &std::process::Output) -> std::collections::HashMap<String, String> {
@@ -195,7 +195,7 @@ fn a_client_built_for_another_layout_is_refused_at_connect() {
     let _watchdog = watchdog("layout", 30);
     let service = unique_service("layout");
     let daemon = Daemon::start(&service, &[]);
-    let node = sgp_shared::service::node("sgp-test-layout").unwrap();
+    let node = sgp_ipc::service::node("sgp-test-layout").unwrap();
     let name = ServiceName::new(&service).unwrap();
     let renamed = node
         .service_builder(&name)
@@ -210,7 +210,7 @@ fn a_client_built_for_another_layout_is_refused_at_connect() {
         .open();
     assert!(format!("{:?}", resized.err()).contains("IncompatibleRequestOrResponseType"));
     // Without the header type, or creating with other settings: refused too.
-    let headerless = node.service_builder(&name).request_response::<sgp_shared::wire::Request, Response>().open();
+    let headerless = node.service_builder(&name).request_response::<sgp_ipc::wire::Request, Response>().open();
     assert!(headerless.is_err());
     // The daemon keeps serving correct clients.
     assert!(sgp(&["load", "--service", &service, "--requests", "500"]).status.success());

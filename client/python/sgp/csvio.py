@@ -3,9 +3,9 @@
 - Input: the reference trajectory format, header
   ``t,x,y,z,phi_x,phi_y,phi_z,vx,vy,vz,dphi_x,dphi_y,dphi_z,ax,ay,az,ddphi_x,ddphi_y,ddphi_z``,
   read row by row (:func:`read_trajectory` is a generator), with the same
-  rules and error messages as the Rust reader (``shared/src/trajectory.rs``).
+  rules and error messages as the Rust reader (``shared/core/src/trajectory.rs``).
 - Output: ``t,tau1..tau6,fx1,fy1,fz1,...,fz6,status``, byte for byte what
-  ``sgp solve`` writes (``shared/src/output.rs``): numbers as Rust's ``{:?}``
+  ``sgp solve`` writes (``shared/core/src/output.rs``): numbers as Rust's ``{:?}``
   prints an ``f64`` (:func:`format_f64`), a failed sample with empty number
   fields and its status name.
 """

@@ -1,6 +1,6 @@
 """Trajectory samples and the paper's seven built-in trajectories (Table 1).
 
-The formulas are those of ``shared/src/trajectory.rs`` (``Case::trajectory``),
+The formulas are those of ``shared/core/src/trajectory.rs`` (``Case::trajectory``),
 evaluated in the same order of floating-point operations, so that a case
 sampled here is the same, bit for bit, as ``sgp solve --case N`` samples it
 (a test compares the two through the daemon).

@@ -1,0 +1,350 @@
+//! The measuring loop of one bench client: requests through
+//! [`Client::solve_in_place`] (written and read in shared memory), timed
+//! around the whole call, recorded into preallocated histograms. Nothing in
+//! the loop allocates on sgp's side; the loop counts that itself (with the
+//! counting allocator of `sgp` installed).
+//!
+//! Closed loop: a request goes when the previous answer is back; latency =
+//! answer - send. Paced: request k is due at start + k / rate; latency =
+//! answer - due time (coordinated omission corrected, as wrk2 does: a stall
+//! delays the requests behind it, and they are charged for it), and the
+//! uncorrected answer - actual send is kept beside it.
+
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+use std::time::{Duration, Instant};
+
+use hdrhistogram::Histogram;
+use sgp_core::alloc_count::counts;
+use sgp_core::Sample;
+use sgp_ipc::latency::{new_histogram, record};
+
+use sgp_client::client::{Client, ClientError};
+
+use super::series::{monotonic_ns, Series};
+use sgp_client::pacing::Pacer;
+use sgp_client::pacing::Pacing;
+
+/// Which server a request goes to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Target {
+    /// sgpd.
+    Daemon,
+    /// The bare iceoryx2 echo server.
+    Raw,
+}
+
+impl Target {
+    /// Both, in report order.
+    pub const ALL: [Target; 2] = [Target::Daemon, Target::Raw];
+
+    /// `daemon` or `raw`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Target::Daemon => "daemon",
+            Target::Raw => "raw",
+        }
+    }
+
+    /// The target called `name`.
+    pub fn from_name(name: &str) -> Option<Target> {
+        Self::ALL.into_iter().find(|t| t.name() == name)
+    }
+}
+
+/// How much one block runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Amount {
+    /// This many measured requests.
+    Requests(u64),
+    /// For this long.
+    Time(Duration),
+}
+
+/// What one client counted for one target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counts {
+    /// Measured requests sent.
+    pub sent: u64,
+    /// Answered with status ok.
+    pub ok: u64,
+    /// Answered with another status.
+    pub failed: u64,
+    /// Not answered within the timeout.
+    pub lost: u64,
+    /// Answered with another request's seq or another client's tag.
+    pub misrouted: u64,
+    /// Answers later than the deadline (period, or `--deadline`).
+    pub late_responses: u64,
+    /// Paced: cycles that started late (more than a tenth of the period after their due time).
+    pub late_starts: u64,
+    /// Paced: the largest start lag (actual send - due time, ns).
+    pub max_start_lag_ns: u64,
+    /// Time spent in measured blocks (ns).
+    pub busy_ns: u64,
+    /// Heap allocations of sgp's own in the measured loop.
+    pub allocs_ours: u64,
+    /// Heap allocations inside iceoryx2 in the measured loop.
+    pub allocs_theirs: u64,
+}
+
+impl Counts {
+    /// Field names and values, in a fixed order (the text form of results).
+    pub fn fields(&self) -> [(&'static str, u64); 11] {
+        [
+            ("sent", self.sent),
+            ("ok", self.ok),
+            ("failed", self.failed),
+            ("lost", self.lost),
+            ("misrouted", self.misrouted),
+            ("late_responses", self.late_responses),
+            ("late_starts", self.late_starts),
+            ("max_start_lag_ns", self.max_start_lag_ns),
+            ("busy_ns", self.busy_ns),
+            ("allocs_ours", self.allocs_ours),
+            ("allocs_theirs", self.allocs_theirs),
+        ]
+    }
+
+    /// Sets the field `name`; false when there is none.
+    pub fn set(&mut self, name: &str, v: u64) -> bool {
+        let slot = match name {
+            "sent" => &mut self.sent,
+            "ok" => &mut self.ok,
+            "failed" => &mut self.failed,
+            "lost" => &mut self.lost,
+            "misrouted" => &mut self.misrouted,
+            "late_responses" => &mut self.late_responses,
+            "late_starts" => &mut self.late_starts,
+            "max_start_lag_ns" => &mut self.max_start_lag_ns,
+            "busy_ns" => &mut self.busy_ns,
+            "allocs_ours" => &mut self.allocs_ours,
+            "allocs_theirs" => &mut self.allocs_theirs,
+            _ => return false,
+        };
+        *slot = v;
+        true
+    }
+
+    /// Adds another client's counts (the max lag is the larger).
+    pub fn add(&mut self, o: &Counts) {
+        self.sent += o.sent;
+        self.ok += o.ok;
+        self.failed += o.failed;
+        self.lost += o.lost;
+        self.misrouted += o.misrouted;
+        self.late_responses += o.late_responses;
+        self.late_starts += o.late_starts;
+        self.max_start_lag_ns = self.max_start_lag_ns.max(o.max_start_lag_ns);
+        self.busy_ns += o.busy_ns;
+        self.allocs_ours += o.allocs_ours;
+        self.allocs_theirs += o.allocs_theirs;
+    }
+
+    /// Answered requests per second of measured time.
+    pub fn rate(&self) -> f64 {
+        if self.busy_ns == 0 {
+            0.0
+        } else {
+            (self.ok + self.failed) as f64 / (self.busy_ns as f64 * 1e-9)
+        }
+    }
+}
+
+/// Everything one client measured against one target. All memory is
+/// allocated by [`Recorder::new`].
+#[derive(Debug, Clone)]
+pub struct Recorder {
+    /// Round trip as the client sees it (ns): from the due time when paced.
+    pub rtt: Histogram<u64>,
+    /// Round trip from the actual send (ns); the same as `rtt` in closed loop.
+    pub rtt_uncorrected: Histogram<u64>,
+    /// The daemon's service time, carried in each response (ns).
+    pub service: Histogram<u64>,
+    /// Round trip from the actual send minus the service time (ns).
+    pub ipc: Histogram<u64>,
+    /// `rtt` over time.
+    pub series: Series,
+    /// The counts.
+    pub counts: Counts,
+}
+
+impl Recorder {
+    /// An empty recorder; its time series starts at `origin_ns` (monotonic).
+    pub fn new(origin_ns: u64) -> Self {
+        Self {
+            rtt: new_histogram(),
+            rtt_uncorrected: new_histogram(),
+            service: new_histogram(),
+            ipc: new_histogram(),
+            series: Series::new(origin_ns),
+            counts: Counts::default(),
+        }
+    }
+
+    /// Adds another client's recorder (merging, off the hot path).
+    pub fn add(&mut self, o: &Recorder) {
+        for (a, b) in [
+            (&mut self.rtt, &o.rtt),
+            (&mut self.rtt_uncorrected, &o.rtt_uncorrected),
+            (&mut self.service, &o.service),
+            (&mut self.ipc, &o.ipc),
+        ] {
+            // Same bounds on both sides: adding cannot fail.
+            let _ = a.add(b);
+        }
+        self.series.merge(&o.series);
+        self.counts.add(&o.counts);
+    }
+}
+
+/// The settings of the loop.
+#[derive(Debug, Clone, Copy)]
+pub struct LoopConfig {
+    /// Closed loop or a rate.
+    pub pacing: Pacing,
+    /// An answer later than this (after its due time) is a deadline miss.
+    pub deadline: Option<Duration>,
+    /// Give up on one answer after this long (counted as lost).
+    pub timeout: Duration,
+    /// Unmeasured closed-loop requests at the start of every block.
+    pub warmup: u64,
+    /// Paced: this client's schedule starts this much later (spreads clients over the period).
+    pub phase: Duration,
+}
+
+/// A request that could not be carried out at all (the run stops).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{target}: {error}")]
+pub struct Fatal {
+    /// `daemon` or `raw`.
+    pub target: &'static str,
+    /// Why.
+    pub error: ClientError,
+}
+
+/// The measuring loop's state: the samples it sends and the clock mapping.
+#[derive(Debug)]
+pub struct Harness {
+    config: LoopConfig,
+    samples: Vec<Sample>,
+    cursor: usize,
+    /// `Instant` and monotonic ns of one moment (Instant is CLOCK_MONOTONIC, opaque).
+    clock: (Instant, u64),
+    /// Requests completed, for the progress display.
+    done: std::sync::Arc<AtomicU64>,
+}
+
+impl Harness {
+    /// A loop sending `samples` in turn (an empty list sends the platform at rest at the origin).
+    pub fn new(config: LoopConfig, samples: Vec<Sample>, done: std::sync::Arc<AtomicU64>) -> Self {
+        let samples = if samples.is_empty() { vec![Sample::default()] } else { samples };
+        Self { config, samples, cursor: 0, clock: (Instant::now(), monotonic_ns()), done }
+    }
+
+    #[inline]
+    fn next_sample(&mut self) -> Sample {
+        let i = self.cursor;
+        self.cursor = if i + 1 == self.samples.len() { 0 } else { i + 1 };
+        self.samples[i]
+    }
+
+    /// One unmeasured request.
+    fn warm(&mut self, client: &mut Client, target: Target) -> Result<(), Fatal> {
+        let s = self.next_sample();
+        match client.solve_in_place(|r| r.set_sample(&s), self.config.timeout, |_| ()) {
+            Ok(()) | Err(ClientError::Timeout { .. } | ClientError::Mismatch { .. }) => Ok(()),
+            Err(error) => Err(Fatal { target: target.name(), error }),
+        }
+    }
+
+    /// Runs one block against `client`, recording into `rec`.
+    pub fn run_block(
+        &mut self,
+        client: &mut Client,
+        target: Target,
+        rec: &mut Recorder,
+        amount: Amount,
+    ) -> Result<(), Fatal> {
+        for _ in 0..self.config.warmup {
+            self.warm(client, target)?;
+        }
+        let c = self.config;
+        let timeout = c.timeout;
+        let deadline_ns = c.deadline.map_or(u64::MAX, |d| d.as_nanos() as u64);
+        let (clock_instant, clock_ns) = self.clock;
+        let start = Instant::now();
+        let mut schedule = c.pacing.period().map(|p| Pacer::starting_at(start + p + c.phase, p));
+        let first = schedule.as_ref().map_or(start, Pacer::next_due);
+        let end = match amount {
+            Amount::Time(d) => Some(first + d),
+            Amount::Requests(_) => None,
+        };
+        let limit = match amount {
+            Amount::Requests(n) => n,
+            Amount::Time(_) => u64::MAX,
+        };
+        let before = counts();
+        let mut last = first;
+        let mut k = 0u64;
+        while k < limit {
+            let (due, late) = match &mut schedule {
+                Some(s) => {
+                    if end.is_some_and(|e| s.next_due() >= e) {
+                        break;
+                    }
+                    s.wait_next()
+                }
+                None => {
+                    if end.is_some_and(|e| last >= e) {
+                        break;
+                    }
+                    (Instant::now(), false)
+                }
+            };
+            let sent = if schedule.is_some() { Instant::now() } else { due };
+            let s = self.next_sample();
+            let result = client.solve_in_place(|r| r.set_sample(&s), timeout, |r| (r.status, r.service_ns));
+            let answered = Instant::now();
+            last = answered;
+            k += 1;
+            let n = &mut rec.counts;
+            n.sent += 1;
+            if schedule.is_some() {
+                let lag = sent.saturating_duration_since(due).as_nanos() as u64;
+                n.max_start_lag_ns = n.max_start_lag_ns.max(lag);
+                n.late_starts += late as u64;
+            }
+            match result {
+                Ok((status, service_ns)) => {
+                    let rtt = answered.saturating_duration_since(due).as_nanos() as u64;
+                    let actual = answered.saturating_duration_since(sent).as_nanos() as u64;
+                    if status == 0 {
+                        n.ok += 1;
+                    } else {
+                        n.failed += 1;
+                    }
+                    n.late_responses += (rtt > deadline_ns) as u64;
+                    record(&mut rec.rtt, rtt);
+                    record(&mut rec.rtt_uncorrected, actual);
+                    record(&mut rec.service, service_ns);
+                    record(&mut rec.ipc, actual.saturating_sub(service_ns));
+                    let t = clock_ns + answered.saturating_duration_since(clock_instant).as_nanos() as u64;
+                    rec.series.record(t, rtt);
+                }
+                Err(ClientError::Timeout { .. }) => {
+                    n.lost += 1;
+                    n.late_responses += 1;
+                }
+                Err(ClientError::Mismatch { .. }) => n.misrouted += 1,
+                Err(error) => return Err(Fatal { target: target.name(), error }),
+            }
+            self.done.store(self.done.load(Relaxed) + 1, Relaxed);
+        }
+        let allocs = counts() - before;
+        let n = &mut rec.counts;
+        n.busy_ns += last.saturating_duration_since(first).as_nanos() as u64;
+        n.allocs_ours += allocs.ours;
+        n.allocs_theirs += allocs.theirs;
+        Ok(())
+    }
+}

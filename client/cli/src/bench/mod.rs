@@ -1,0 +1,420 @@
+//! `sgp bench`: latency profiling of sgpd, and of a bare iceoryx2 echo
+//! server beside it (`--raw`), with HdrHistogram reports, budgets and plots.
+//!
+//! - [`args`]: the command line and the validated configuration.
+//! - [`budget`]: `--budget` and durations.
+//! - [`harness`]: the measuring loop and its recorders.
+//! - [`series`]: latency over time.
+//! - [`session`]: one client: connections, recorders, loop.
+//! - [`worker`]: several clients, one process each.
+//! - [`result`]: a client's measurements as text (worker -> parent).
+//! - [`report`]: tables, ratio, accounting, `.hgrm` files.
+//! - [`plot`]: the SVG.
+//! - [`progress`]: the progress line.
+//!
+//! The run: start the servers (sgpd with `--spawn-daemon`, `sgpd --echo`
+//! with `--raw`: the same server loop answering zeros), connect the clients, then per block and target run every
+//! client at once. With both targets, blocks alternate daemon, raw,
+//! daemon, ... so that both see the same machine noise, and while one
+//! server's block runs the other server process (when this process started
+//! it) is stopped (SIGSTOP): in spin mode both would otherwise busy-poll on
+//! the one server CPU.
+
+pub mod args;
+pub mod budget;
+pub mod harness;
+pub mod plot;
+pub mod progress;
+pub mod report;
+pub mod result;
+pub mod series;
+pub mod session;
+pub mod worker;
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicI32, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use sgp_ipc::exit::{BUDGET_EXCEEDED, OK, WRONG_ANSWERS};
+use sgp_ipc::service::DEFAULT_MAX_CLIENTS;
+use sgp_ipc::wait::{WaitMode, WaitPolicy};
+use sgp_ipc::wire::{Request, RequestHeader, Response};
+
+pub use args::{BenchArgs, BenchConfig};
+use budget::{broken_message, format_duration};
+use harness::{Amount, LoopConfig, Target};
+use report::{Context, Outcome};
+use result::ClientResult;
+use session::{Session, SessionSpec};
+use sgp_client::pacing::Pacing;
+
+use crate::exit::CliError;
+use sgp_client::spawn::{server_present, DaemonChild};
+
+/// Sends `sig` to our child `pid`.
+fn signal(pid: u32, sig: libc::c_int) {
+    // SAFETY: signalling a child process of ours by its pid.
+    unsafe {
+        libc::kill(pid as libc::pid_t, sig);
+    }
+}
+
+/// Starts `sgpd --echo` on `service` (the raw baseline: the daemon's own
+/// loop answering zeros) and waits until a client can connect. The kernel
+/// kills it (SIGKILL: it may be stopped with SIGSTOP, and then reacts to
+/// nothing else) if this process dies first.
+fn spawn_echo(service: &str, wait: WaitPolicy, cpu: Option<usize>, max_clients: usize) -> Result<DaemonChild, String> {
+    let mut args: Vec<String> = vec!["--echo".into()];
+    args.extend(wait.to_args());
+    args.extend(["--max-clients".into(), max_clients.to_string()]);
+    if let Some(c) = cpu {
+        args.extend(["--cpu".into(), c.to_string()]);
+    }
+    DaemonChild::spawn_with_stderr(service, &args, std::process::Stdio::null(), libc::SIGKILL, Duration::from_secs(10))
+        .map_err(|e| format!("the echo server (sgpd --echo): {e}"))
+}
+
+/// The servers of a run, and which of them this process started.
+#[derive(Debug)]
+struct Servers {
+    // Field order is drop order: resume and stop the echo server first.
+    echo: Option<DaemonChild>,
+    daemon: Option<DaemonChild>,
+    daemon_log: Option<(PathBuf, bool)>,
+}
+
+/// The pids of the servers that may be stopped (SIGSTOP), for the signal handler.
+static PAUSABLE: [AtomicI32; 2] = [AtomicI32::new(0), AtomicI32::new(0)];
+
+extern "C" fn resume_and_die(sig: libc::c_int) {
+    for p in &PAUSABLE {
+        let pid = p.load(Ordering::SeqCst);
+        if pid > 0 {
+            // SAFETY: kill is async-signal-safe; the pid is a child of ours.
+            unsafe { libc::kill(pid, libc::SIGCONT) };
+        }
+    }
+    // SA_RESETHAND restored the default action: die of the same signal once
+    // this handler returns (the children then get SIGTERM from the kernel).
+    // SAFETY: raise is async-signal-safe.
+    unsafe { libc::raise(sig) };
+}
+
+/// A stopped server would stay stopped if this process died of a signal
+/// (its parent-death SIGTERM stays pending): on SIGINT, SIGTERM and SIGHUP,
+/// resume them first.
+fn resume_servers_on_signals(pids: [u32; 2]) {
+    for (slot, pid) in PAUSABLE.iter().zip(pids) {
+        slot.store(pid as i32, Ordering::SeqCst);
+    }
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        // SAFETY: the handler only calls async-signal-safe functions; the
+        // sigaction struct is fully initialised.
+        unsafe {
+            let mut sa: libc::sigaction = std::mem::zeroed();
+            sa.sa_sigaction = resume_and_die as *const () as libc::sighandler_t;
+            sa.sa_flags = libc::SA_RESETHAND;
+            libc::sigemptyset(&mut sa.sa_mask);
+            libc::sigaction(sig, &sa, std::ptr::null_mut());
+        }
+    }
+}
+
+impl Servers {
+    /// Both pids, when this process started both servers (then it pauses them in turn).
+    fn pausable(&self) -> Option<[u32; 2]> {
+        Some([self.daemon.as_ref()?.pid()?, self.echo.as_ref()?.pid()?])
+    }
+
+    /// Lets `t`'s server run and stops the other one, when both are ours.
+    fn activate(&self, t: Target) {
+        let Some([d, e]) = self.pausable() else { return };
+        let (run, pause) = if t == Target::Daemon { (d, e) } else { (e, d) };
+        signal(pause, libc::SIGSTOP);
+        signal(run, libc::SIGCONT);
+    }
+
+    fn resume_all(&self) {
+        for pid in self
+            .daemon
+            .as_ref()
+            .and_then(DaemonChild::pid)
+            .into_iter()
+            .chain(self.echo.as_ref().and_then(DaemonChild::pid))
+        {
+            signal(pid, libc::SIGCONT);
+        }
+    }
+
+    /// Stops both; returns the spawned daemon's log (its summary).
+    fn stop(mut self) -> Option<String> {
+        self.resume_all();
+        drop(self.echo.take());
+        self.daemon.take().map(|mut d| d.stop());
+        let (path, keep) = self.daemon_log.take()?;
+        let text = std::fs::read_to_string(&path).ok();
+        if !keep {
+            let _ = std::fs::remove_file(&path);
+        }
+        text
+    }
+}
+
+impl Drop for Servers {
+    fn drop(&mut self) {
+        self.resume_all();
+        if let Some((path, false)) = &self.daemon_log {
+            // After an error: the children stop when their fields drop.
+            let _ = std::fs::remove_file(path);
+        }
+    }
+}
+
+/// The allocation line of the summary sgpd serving `service` printed at shutdown.
+fn daemon_allocations(log: &str, service: &str) -> Option<String> {
+    const KEY: &str = "heap allocations in the request loop: ";
+    let counts = log.lines().find_map(|l| l.trim().strip_prefix(KEY))?;
+    let head = format!("{service}: ");
+    let requests =
+        log.lines().find_map(|l| l.strip_prefix(&head)?.split_once(" requests in ").map(|(n, _)| n.to_string()));
+    Some(format!(
+        "sgpd's own count over its whole run, warm-ups included{}: {counts}",
+        requests.map(|n| format!(", {n} requests")).unwrap_or_default()
+    ))
+}
+
+fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers, CliError> {
+    let wants_daemon = cfg.targets.contains(&Target::Daemon);
+    let server_cpu = cfg.cpus.as_ref().map(|c| c.server);
+    let max_clients = cfg.clients.max(DEFAULT_MAX_CLIENTS);
+    let mut servers = Servers { echo: None, daemon: None, daemon_log: None };
+    if wants_daemon && cfg.spawn_daemon {
+        let mut args: Vec<String> = cfg.wait.to_args().into();
+        args.extend(["--max-clients".into(), max_clients.to_string()]);
+        if let Some(c) = server_cpu {
+            args.extend(["--cpu".into(), c.to_string()]);
+        }
+        let (path, keep) = match &cfg.hgrm_out {
+            Some(dir) => {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", dir.display())))?;
+                (dir.join("sgpd.log"), true)
+            }
+            None => (std::env::temp_dir().join(format!("sgp-bench-{}-sgpd.log", std::process::id())), false),
+        };
+        let log = std::fs::File::create(&path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?;
+        match DaemonChild::spawn_with_stderr(
+            &cfg.service,
+            &args,
+            log.into(),
+            // It may be stopped (SIGSTOP) when this process dies: only SIGKILL reaches it then.
+            libc::SIGKILL,
+            Duration::from_secs(10),
+        ) {
+            Ok(d) => servers.daemon = Some(d),
+            Err(e) => {
+                let text = std::fs::read_to_string(&path).unwrap_or_default();
+                if !keep {
+                    let _ = std::fs::remove_file(&path);
+                }
+                return Err(CliError::runtime(format!("cannot start sgpd: {e}\n{}", text.trim_end())));
+            }
+        }
+        servers.daemon_log = Some((path, keep));
+    } else if wants_daemon && !server_present(&cfg.service) {
+        return Err(CliError::runtime(format!(
+            "no sgpd serves `{}`: start one (`sgpd --service {}`) or pass --spawn-daemon",
+            cfg.service, cfg.service
+        )));
+    }
+    if let Some(raw) = raw_service {
+        servers.echo = Some(spawn_echo(raw, cfg.wait, server_cpu, max_clients).map_err(CliError::runtime)?);
+        if wants_daemon && servers.daemon.is_none() && cfg.wait.mode == WaitMode::Spin {
+            eprintln!(
+                "warning: the daemon on `{}` was not started by this run, so it keeps spinning during the raw blocks and competes with the echo server for a CPU; use --spawn-daemon",
+                cfg.service
+            );
+        }
+    }
+    Ok(servers)
+}
+
+fn specs(cfg: &BenchConfig, raw_service: Option<&str>, origin_ns: u64) -> Vec<SessionSpec> {
+    let services: Vec<(Target, String)> = cfg
+        .targets
+        .iter()
+        .map(|&t| {
+            (t, if t == Target::Daemon { cfg.service.clone() } else { raw_service.unwrap_or_default().to_string() })
+        })
+        .collect();
+    (0..cfg.clients)
+        .map(|i| SessionSpec {
+            client: i + 1,
+            services: services.clone(),
+            wait: cfg.wait,
+            case: cfg.case,
+            config: LoopConfig {
+                pacing: cfg.pacing,
+                deadline: cfg.deadline,
+                timeout: cfg.timeout,
+                warmup: cfg.warmup,
+                // Paced clients spread over the period, as independent controllers would be.
+                phase: cfg.pacing.period().map_or(Duration::ZERO, |p| p * i as u32 / cfg.clients as u32),
+            },
+            cpu: cfg.cpus.as_ref().map(|c| c.client(i)),
+            origin_ns,
+        })
+        .collect()
+}
+
+/// Runs every block: per block, each target in turn.
+fn run_blocks(
+    cfg: &BenchConfig,
+    servers: &Servers,
+    mut run: impl FnMut(Target, Amount) -> Result<(), CliError>,
+) -> Result<(), CliError> {
+    for b in 0..cfg.blocks {
+        for &t in &cfg.targets {
+            servers.activate(t);
+            run(t, cfg.block_amount(b))?;
+        }
+    }
+    servers.resume_all();
+    Ok(())
+}
+
+fn title(cfg: &BenchConfig, raw_service: Option<&str>) -> String {
+    let mut s = String::from("sgp bench:");
+    if cfg.targets.contains(&Target::Daemon) {
+        s += &format!(" daemon `{}`{}", cfg.service, if cfg.spawn_daemon { " (spawned)" } else { "" });
+    }
+    if let Some(r) = raw_service {
+        s += &format!("{} raw (sgpd --echo) `{r}`", if cfg.targets.len() > 1 { "," } else { "" });
+    }
+    let pacing = match cfg.pacing {
+        Pacing::ClosedLoop => "closed loop".to_string(),
+        Pacing::Rate { hz, .. } => format!("{hz} Hz"),
+    };
+    let amount = match cfg.amount {
+        Amount::Requests(k) => format!("{k} requests"),
+        Amount::Time(d) => format_duration(d),
+    };
+    s += &format!(
+        "\n{} client{}, {pacing}, wait {}, {amount} per client and target in {} block{} (+{} warm-up requests each), case {}",
+        cfg.clients,
+        if cfg.clients > 1 { "s" } else { "" },
+        cfg.wait,
+        cfg.blocks,
+        if cfg.blocks > 1 { "s" } else { "" },
+        cfg.warmup,
+        cfg.case.number()
+    );
+    if let Some(c) = &cfg.cpus {
+        let clients: Vec<String> = (0..cfg.clients).map(|i| c.client(i).to_string()).collect();
+        s += &format!("\ncpus: servers on {}, clients on {}", c.server, clients.join(","));
+    }
+    s += &format!(
+        "\npayload: request {} B + header {} B, response {} B",
+        size_of::<Request>(),
+        size_of::<RequestHeader>(),
+        size_of::<Response>()
+    );
+    s
+}
+
+/// Writes to stdout; a reader that went away (`| head`) ends the run quietly.
+fn emit(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes()).and_then(|()| out.flush()).map_err(|e| match e.kind() {
+        std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
+        _ => CliError::runtime(format!("writing the report: {e}")),
+    })
+}
+
+/// `sgp bench`.
+pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
+    let origin_ns = series::monotonic_ns();
+    let raw_service = cfg.targets.contains(&Target::Raw).then(|| args::unique_service("bench-raw"));
+    let servers = start_servers(cfg, raw_service.as_deref())?;
+    if let Some(pids) = servers.pausable() {
+        resume_servers_on_signals(pids);
+    }
+    let specs = specs(cfg, raw_service.as_deref(), origin_ns);
+    let done: Vec<Arc<AtomicU64>> = specs.iter().map(|_| Arc::new(AtomicU64::new(0))).collect();
+    let total = match cfg.amount {
+        Amount::Requests(k) => progress::Total::Requests(k * (cfg.clients * cfg.targets.len()) as u64),
+        Amount::Time(d) => progress::Total::Time(d * cfg.targets.len() as u32),
+    };
+    let results: Vec<ClientResult> = if cfg.clients == 1 {
+        let mut session = Session::connect(&specs[0], done[0].clone()).map_err(CliError::runtime)?;
+        let progress = progress::Progress::start(done.clone(), total);
+        run_blocks(cfg, &servers, |t, a| session.run(t, a).map_err(CliError::runtime))?;
+        progress.finish();
+        vec![session.result()]
+    } else {
+        let report = std::io::IsTerminal::is_terminal(&std::io::stderr());
+        let mut workers = worker::Workers::start(&specs, &done, report)?;
+        let progress = progress::Progress::start(done.clone(), total);
+        run_blocks(cfg, &servers, |t, a| workers.run(t, a))?;
+        progress.finish();
+        workers.finish()?
+    };
+    let daemon_log = servers.stop();
+    let outcome = Outcome::new(results, &cfg.targets);
+    let ctx = Context {
+        title: title(cfg, raw_service.as_deref()),
+        pacing: cfg.pacing,
+        uncorrected: cfg.uncorrected,
+        deadline: cfg.deadline,
+        daemon_allocations: daemon_log.as_deref().and_then(|l| daemon_allocations(l, &cfg.service)),
+    };
+    emit(&report::render(&ctx, &outcome))?;
+    if let Some(dir) = &cfg.hgrm_out {
+        let files = report::write_hgrms(dir, &outcome, cfg.pacing != Pacing::ClosedLoop).map_err(CliError::runtime)?;
+        emit(&format!("hgrm files: {} in {}\n", files.len(), dir.display()))?;
+    }
+    if let Some(path) = &cfg.plot {
+        plot::write_plot(path, ctx.title.lines().next().unwrap_or("sgp bench"), &outcome).map_err(CliError::runtime)?;
+        emit(&format!("plot: {}\n", path.display()))?;
+    }
+    let lost: u64 = outcome.merged.iter().map(|(_, m)| m.counts.lost).sum();
+    let misrouted: u64 = outcome.merged.iter().map(|(_, m)| m.counts.misrouted).sum();
+    let mut code = OK;
+    if let Some(budget) = &cfg.budget {
+        let judged = if cfg.targets.contains(&Target::Daemon) { Target::Daemon } else { Target::Raw };
+        let verdicts = outcome.get(judged).map(|m| budget.check(&m.rtt)).unwrap_or_default();
+        let shown: Vec<String> = verdicts.iter().map(ToString::to_string).collect();
+        emit(&format!("budget ({} round trip): {}\n", judged.name(), shown.join(", ")))?;
+        if let Some(msg) = broken_message(&verdicts) {
+            eprintln!("error: {msg}");
+            code = BUDGET_EXCEEDED;
+        }
+    }
+    if lost + misrouted > 0 {
+        return Err(CliError {
+            code: WRONG_ANSWERS,
+            message: format!("{lost} responses lost and {misrouted} mis-routed: the run is not valid"),
+        });
+    }
+    Ok(code)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_daemon_summary_is_found_in_its_log() {
+        let log = "INFO sgpd 0.1.0 serving `s/x`: platform tsai2000, max 16 clients x 8 requests in flight\n\
+                   s/x: 12000 requests in 3.8 s (12000 ok, 0 failed)\n\
+                   service time: p50 4.84 us\n\
+                   heap allocations in the request loop: sgp 0 (0.00 per request), iceoryx2 24143 (2.01 per request)\n";
+        assert_eq!(
+            daemon_allocations(log, "s/x").unwrap(),
+            "sgpd's own count over its whole run, warm-ups included, 12000 requests: sgp 0 (0.00 per request), iceoryx2 24143 (2.01 per request)"
+        );
+        assert_eq!(daemon_allocations("nothing here", "s/x"), None);
+    }
+}

@@ -1,0 +1,163 @@
+//! What one bench client hands back: per target its histograms, counts and
+//! time series, in a line-oriented text form (lossless for the histograms),
+//! written by a `sgp bench-worker` process on its stdout and merged by the
+//! parent.
+
+use std::io::Write;
+
+use sgp_ipc::latency::{read_counts, write_counts};
+
+use super::harness::{Recorder, Target};
+use super::series::Series;
+
+/// First line of a result.
+pub const BEGIN: &str = "sgp-bench-result v1";
+/// Last line of a result.
+pub const END: &str = "end";
+
+fn take<'a>(lines: &mut impl Iterator<Item = (usize, &'a str)>, what: &str) -> Result<(usize, &'a str), String> {
+    lines.next().ok_or_else(|| format!("result ends early: expected {what}"))
+}
+
+/// One client's measurements, per target.
+#[derive(Debug, Clone)]
+pub struct ClientResult {
+    /// 1-based client number.
+    pub client: usize,
+    /// The targets it measured.
+    pub targets: Vec<(Target, Recorder)>,
+}
+
+impl ClientResult {
+    /// Its recorder for `t`.
+    pub fn get(&self, t: Target) -> Option<&Recorder> {
+        self.targets.iter().find(|(x, _)| *x == t).map(|(_, r)| r)
+    }
+
+    /// Writes the text form.
+    pub fn write<W: Write>(&self, w: &mut W) -> std::io::Result<()> {
+        writeln!(w, "{BEGIN} client {} targets {}", self.client, self.targets.len())?;
+        for (t, r) in &self.targets {
+            writeln!(w, "target {}", t.name())?;
+            let fields: Vec<String> = r.counts.fields().iter().map(|(k, v)| format!("{k}={v}")).collect();
+            writeln!(w, "counts-of {}", fields.join(" "))?;
+            for (name, h) in
+                [("rtt", &r.rtt), ("rtt_uncorrected", &r.rtt_uncorrected), ("service", &r.service), ("ipc", &r.ipc)]
+            {
+                writeln!(w, "histogram {name}")?;
+                write_counts(w, h)?;
+            }
+            r.series.write(w)?;
+        }
+        writeln!(w, "{END}")
+    }
+
+    /// Reads the text form (from its first line on).
+    pub fn read(text: &str) -> Result<ClientResult, String> {
+        let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
+        let (n, head) = take(&mut lines, "the header")?;
+        let f: Vec<&str> = head.strip_prefix(BEGIN).unwrap_or("").split_whitespace().collect();
+        let (client, count) = match f[..] {
+            ["client", c, "targets", t] => (c.parse::<usize>(), t.parse::<usize>()),
+            _ => return Err(format!("line {n}: expected `{BEGIN} client N targets M`, found `{head}`")),
+        };
+        let (Ok(client), Ok(count)) = (client, count) else { return Err(format!("line {n}: bad header `{head}`")) };
+        let mut targets = Vec::with_capacity(count);
+        for _ in 0..count {
+            let (n, line) = take(&mut lines, "`target NAME`")?;
+            let t = line
+                .strip_prefix("target ")
+                .and_then(Target::from_name)
+                .ok_or_else(|| format!("line {n}: expected `target daemon|raw`, found `{line}`"))?;
+            let mut rec = Recorder::new(0);
+            let (n, line) = take(&mut lines, "`counts-of ...`")?;
+            let kv = line.strip_prefix("counts-of ").ok_or_else(|| format!("line {n}: expected `counts-of`"))?;
+            for pair in kv.split_whitespace() {
+                let ok = pair
+                    .split_once('=')
+                    .and_then(|(k, v)| Some((k, v.parse::<u64>().ok()?)))
+                    .is_some_and(|(k, v)| rec.counts.set(k, v));
+                if !ok {
+                    return Err(format!("line {n}: bad count `{pair}`"));
+                }
+            }
+            for name in ["rtt", "rtt_uncorrected", "service", "ipc"] {
+                let (n, line) = take(&mut lines, "`histogram NAME`")?;
+                if line != format!("histogram {name}") {
+                    return Err(format!("line {n}: expected `histogram {name}`, found `{line}`"));
+                }
+                let h = read_counts(&mut lines).map_err(|e| e.to_string())?;
+                match name {
+                    "rtt" => rec.rtt = h,
+                    "rtt_uncorrected" => rec.rtt_uncorrected = h,
+                    "service" => rec.service = h,
+                    _ => rec.ipc = h,
+                }
+            }
+            rec.series = Series::read(&mut lines)?;
+            targets.push((t, rec));
+        }
+        match lines.next() {
+            Some((_, END)) => Ok(ClientResult { client, targets }),
+            Some((n, l)) => Err(format!("line {n}: expected `{END}`, found `{l}`")),
+            None => Err(format!("result ends early: expected `{END}`")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sgp_ipc::latency::{record, Percentiles};
+
+    fn sample_result() -> ClientResult {
+        let mut rec = Recorder::new(5_000);
+        for v in [1_500u64, 2_000, 2_000, 9_000, 1_000_000] {
+            record(&mut rec.rtt, v);
+            record(&mut rec.rtt_uncorrected, v - 100);
+            record(&mut rec.service, 700);
+            record(&mut rec.ipc, v - 800);
+            rec.series.record(5_000 + v * 1000, v);
+        }
+        rec.counts.sent = 5;
+        rec.counts.ok = 4;
+        rec.counts.failed = 1;
+        rec.counts.late_responses = 1;
+        rec.counts.busy_ns = 123_456;
+        rec.counts.allocs_theirs = 5;
+        ClientResult { client: 3, targets: vec![(Target::Daemon, rec.clone()), (Target::Raw, rec)] }
+    }
+
+    #[test]
+    fn results_round_trip() {
+        let r = sample_result();
+        let mut buf = Vec::new();
+        r.write(&mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let back = ClientResult::read(&text).unwrap();
+        assert_eq!(back.client, 3);
+        assert_eq!(back.targets.len(), 2);
+        for t in Target::ALL {
+            let (a, b) = (r.get(t).unwrap(), back.get(t).unwrap());
+            assert_eq!(a.counts, b.counts);
+            for (x, y) in
+                [(&a.rtt, &b.rtt), (&a.rtt_uncorrected, &b.rtt_uncorrected), (&a.service, &b.service), (&a.ipc, &b.ipc)]
+            {
+                assert_eq!(Percentiles::of(x), Percentiles::of(y));
+            }
+            assert_eq!(a.series, b.series);
+        }
+    }
+
+    #[test]
+    fn broken_results_are_refused_with_the_line() {
+        let mut buf = Vec::new();
+        sample_result().write(&mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        assert!(ClientResult::read(&text.replace("target raw", "target other")).unwrap_err().contains("line"));
+        assert!(ClientResult::read(&text.replace("ok=4", "ok=four")).unwrap_err().contains("bad count"));
+        let cut: String = text.lines().take(8).map(|l| format!("{l}\n")).collect();
+        assert!(ClientResult::read(&cut).is_err());
+        assert!(ClientResult::read("nonsense").is_err());
+    }
+}

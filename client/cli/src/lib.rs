@@ -1,0 +1,18 @@
+//! `sgp-cli`: the `sgp` command line.
+//!
+//! - [`bench`]: `sgp bench`, latency profiling against sgpd and its echo mode.
+//! - [`summary`], [`plot`]: what `sgp solve` reports.
+//! - [`demo_cmd`]: `sgp demo`, the main job in one command.
+//! - [`solve_cmd`]: `sgp solve`.
+//! - [`load_cmd`]: `sgp load`, a checking load generator (one client process).
+//! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
+//! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
+
+pub mod bench;
+pub mod demo_cmd;
+pub mod exit;
+pub mod load_cmd;
+pub mod plot;
+pub mod solve_cmd;
+pub mod summary;
+pub mod wire_cmd;

@@ -1,0 +1,58 @@
+//! `sgp`: the sgp command line. Parses the arguments into a validated
+//! configuration and calls the command's `run`.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use sgp_cli::bench::{self, worker::WorkerArgs, BenchArgs, BenchConfig};
+use sgp_cli::demo_cmd::{self, DemoArgs};
+use sgp_cli::exit::finish;
+use sgp_cli::load_cmd::{self, LoadArgs};
+use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
+use sgp_cli::wire_cmd::{self, WireArgs};
+use sgp_core::alloc_count::CountingAllocator;
+
+/// Counts heap allocations per thread, so that `sgp bench` can show that its
+/// request loop makes none of its own.
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+/// Inverse dynamics of Stewart-Gough platforms: solve trajectories offline
+/// or through sgpd, play them as a motion controller, measure the latency.
+#[derive(Debug, Parser)]
+#[command(name = "sgp", version, about, after_help = sgp_ipc::exit::TABLE)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Start sgpd (unless one runs), play the paper's seven trajectories
+    /// through it as a 1 kHz motion controller, print a table per case.
+    Demo(DemoArgs),
+    /// Solve the inverse dynamics of a trajectory: tau_a and lambda per sample, as CSV.
+    Solve(SolveArgs),
+    /// Stream samples to the daemon from this process and check every answer
+    /// (sequence, tag, values against the offline solve); prints key=value counts.
+    Load(LoadArgs),
+    /// Print the wire protocol as JSON, or as the Python client's ctypes module.
+    Wire(WireArgs),
+    /// Measure the daemon's latency (HdrHistogram percentiles, budgets, plots), against raw iceoryx2 with --raw.
+    Bench(BenchArgs),
+    /// One client process of `sgp bench --clients N` (internal).
+    #[command(hide = true)]
+    BenchWorker(WorkerArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    finish(match cli.command {
+        Command::Solve(args) => SolveConfig::from_args(&args).and_then(|c| solve_cmd::run(&c)),
+        Command::Wire(args) => wire_cmd::run(&args),
+        Command::Demo(args) => demo_cmd::run(&args),
+        Command::Load(args) => load_cmd::run(&args),
+        Command::Bench(args) => BenchConfig::from_args(&args).and_then(|c| bench::run(&c)),
+        Command::BenchWorker(args) => bench::worker::run(&args),
+    })
+}

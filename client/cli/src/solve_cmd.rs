@@ -1,0 +1,200 @@
+//! `sgp solve`: the inverse dynamics of a trajectory, offline (or through
+//! the daemon with `--remote`), to CSV, with a summary and an optional plot.
+
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use sgp_core::output::{write_solution_header, write_solution_row};
+use sgp_core::platform_file::load_platform;
+use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
+use sgp_core::{Case, Platform, Sample, Solver};
+
+use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::plot::{write_plot, PlotData};
+use crate::summary::Summary;
+use sgp_client::client::{Client, ClientOptions};
+use sgp_client::solver::{LocalSolver, RemoteSolver, SampleSolver};
+use sgp_ipc::wait::{WaitMode, WaitPolicy};
+
+/// The inverse-dynamics route.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SolverArg {
+    /// Per-limb elimination and one 6x6 solve (fast path).
+    Substructure,
+    /// The paper's 24x24 route, equation (3.16) (cross-check).
+    Dense,
+}
+
+/// Arguments of `sgp solve`.
+#[derive(Debug, Clone, Args)]
+#[command(group = clap::ArgGroup::new("source").required(true).args(["case", "trajectory"]))]
+pub struct SolveArgs {
+    /// Built-in platform name (tsai2000) or a platform TOML file.
+    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
+    pub platform: String,
+    /// One of the paper's seven trajectories (Table 1).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=7))]
+    pub case: Option<u8>,
+    /// A trajectory CSV in the reference format.
+    #[arg(long, value_name = "FILE.csv")]
+    pub trajectory: Option<PathBuf>,
+    /// Number of samples: evenly spaced over the case's period (default 201),
+    /// or the first N rows of the trajectory file (default: all).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    pub samples: Option<u64>,
+    /// The solver.
+    #[arg(long, value_enum, default_value_t = SolverArg::Substructure)]
+    pub solver: SolverArg,
+    /// Output CSV file, or - for stdout.
+    #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
+    pub out: String,
+    /// Write a plot of tau_i and |F_i| against time (.svg or .png).
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub plot: Option<PathBuf>,
+    /// Solve through a running sgpd instead of in this process (the output is
+    /// the same, bit for bit; the daemon must serve the same --platform).
+    #[arg(long)]
+    pub remote: bool,
+    /// The daemon's service name (with --remote).
+    #[arg(long, default_value = sgp_ipc::wire::DEFAULT_SERVICE, requires = "remote")]
+    pub service: String,
+    /// How long to wait for each answer, in milliseconds (with --remote).
+    #[arg(long, default_value_t = 1000, requires = "remote")]
+    pub timeout_ms: u64,
+}
+
+/// Where the samples come from.
+#[derive(Debug, Clone)]
+pub enum Source {
+    /// A built-in case, sampled `n` times.
+    Case(Case, usize),
+    /// Samples read from a file (already truncated to `--samples`).
+    File(PathBuf, Vec<Sample>),
+}
+
+/// A validated `sgp solve` configuration.
+#[derive(Debug, Clone)]
+pub struct SolveConfig {
+    /// The model.
+    pub platform: Platform,
+    /// The trajectory.
+    pub source: Source,
+    /// The route (ignored when remote).
+    pub solver: Solver,
+    /// Output file, None for stdout.
+    pub out: Option<PathBuf>,
+    /// Plot file.
+    pub plot: Option<PathBuf>,
+    /// Solve through the daemon on this service, with this answer timeout.
+    pub remote: Option<(String, std::time::Duration)>,
+}
+
+impl SolveConfig {
+    /// Validates the arguments: loads the platform and the trajectory.
+    pub fn from_args(a: &SolveArgs) -> Result<Self, CliError> {
+        let platform = load_platform(&a.platform).map_err(CliError::input)?;
+        let source = match (a.case, &a.trajectory) {
+            (Some(n), None) => {
+                let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
+                Source::Case(case, a.samples.map_or(CASE_SAMPLES, |n| n as usize))
+            }
+            (None, Some(path)) => {
+                let mut samples = load_trajectory(path).map_err(CliError::input)?;
+                if let Some(n) = a.samples {
+                    samples.truncate(n as usize);
+                }
+                Source::File(path.clone(), samples)
+            }
+            _ => return Err(CliError::input("give exactly one of --case and --trajectory")),
+        };
+        if let Some(p) = &a.plot {
+            let ext = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+            if !matches!(ext.as_deref(), Some("svg" | "png")) {
+                return Err(CliError::input(format!("{}: the plot file must end in .svg or .png", p.display())));
+            }
+        }
+        Ok(Self {
+            platform,
+            source,
+            solver: match a.solver {
+                SolverArg::Substructure => Solver::Substructure,
+                SolverArg::Dense => Solver::Dense,
+            },
+            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
+            plot: a.plot.clone(),
+            remote: a.remote.then(|| (a.service.clone(), std::time::Duration::from_millis(a.timeout_ms))),
+        })
+    }
+
+    /// The samples to solve.
+    pub fn samples(&self) -> Vec<Sample> {
+        match &self.source {
+            Source::Case(case, n) => case.samples(*n),
+            Source::File(_, samples) => samples.clone(),
+        }
+    }
+
+    /// A title for the plot and the summary.
+    pub fn title(&self) -> String {
+        match &self.source {
+            Source::Case(case, _) => {
+                format!("{}: case {}, {}", self.platform.name(), case.number(), case.title())
+            }
+            Source::File(path, _) => format!("{}: {}", self.platform.name(), path.display()),
+        }
+    }
+}
+
+/// Runs every sample through `solver`, writes the CSV, the summary and the plot.
+/// Returns the exit code: 0, or 1 when some samples are infeasible.
+pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u8, CliError> {
+    let samples = config.samples();
+    let out: Box<dyn Write> = match &config.out {
+        Some(path) => {
+            Box::new(std::fs::File::create(path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?)
+        }
+        None => Box::new(std::io::stdout().lock()),
+    };
+    let mut out = BufWriter::new(out);
+    let io = |e: std::io::Error| match e.kind() {
+        // The reader went away (`sgp solve ... | head`): stop quietly.
+        std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
+        _ => CliError::runtime(format!("writing the output: {e}")),
+    };
+    write_solution_header(&mut out).map_err(io)?;
+    let mut summary = Summary::default();
+    let mut plot = config.plot.as_ref().map(|_| PlotData { title: config.title(), points: Vec::new() });
+    for s in &samples {
+        let result = solver.try_solve(s).map_err(CliError::runtime)?;
+        write_solution_row(&mut out, s.t, result.as_ref().map_err(|f| f.status())).map_err(io)?;
+        summary.add(s.t, &result);
+        if let Some(p) = plot.as_mut() {
+            p.add(s.t, result.as_ref().ok());
+        }
+    }
+    out.flush().map_err(io)?;
+    drop(out);
+    eprintln!("{}", config.title());
+    eprint!("{summary}");
+    if let (Some(path), Some(data)) = (&config.plot, &plot) {
+        write_plot(path, data).map_err(CliError::runtime)?;
+        eprintln!("plot written to {}", path.display());
+    }
+    Ok(if summary.failed() > 0 { INFEASIBLE } else { OK })
+}
+
+/// `sgp solve`: with the local solver, or through the daemon.
+pub fn run(config: &SolveConfig) -> Result<u8, CliError> {
+    match &config.remote {
+        None => run_with(config, &mut LocalSolver::new(config.platform.clone(), config.solver)),
+        Some((service, timeout)) => {
+            let options = ClientOptions {
+                wait: WaitPolicy { mode: WaitMode::Spin, ..WaitPolicy::default() },
+                ..ClientOptions::default()
+            };
+            let client = Client::connect(service, options).map_err(CliError::runtime)?;
+            run_with(config, &mut RemoteSolver::new(client, *timeout, Some(config.platform.clone())))
+        }
+    }
+}

@@ -1,0 +1,69 @@
+//! The run summary `sgp solve` prints on stderr: samples, failures by kind,
+//! and the peak |tau_i| of each limb with the time it occurs.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use sgp_core::{Solution, Status, LIMBS};
+
+use sgp_client::solver::Failure;
+
+/// Accumulates a run's outcome, sample by sample.
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    /// Samples seen.
+    pub samples: usize,
+    /// Failed samples by status.
+    pub failures: BTreeMap<Status, usize>,
+    /// The first failure's description and its time (s).
+    pub first_failure: Option<(f64, String)>,
+    /// Per limb: (peak |tau_i| (N), signed tau_i there (N), time (s)).
+    pub peaks: [Option<(f64, f64, f64)>; LIMBS],
+}
+
+impl Summary {
+    /// Records one sample's outcome.
+    pub fn add(&mut self, t: f64, result: &Result<Solution, Failure>) {
+        self.samples += 1;
+        match result {
+            Ok(sol) => {
+                for (i, &tau) in sol.tau.iter().enumerate() {
+                    if self.peaks[i].is_none_or(|(p, _, _)| tau.abs() > p) {
+                        self.peaks[i] = Some((tau.abs(), tau, t));
+                    }
+                }
+            }
+            Err(f) => {
+                *self.failures.entry(f.status()).or_default() += 1;
+                if self.first_failure.is_none() {
+                    self.first_failure = Some((t, f.to_string()));
+                }
+            }
+        }
+    }
+
+    /// Number of failed samples.
+    pub fn failed(&self) -> usize {
+        self.failures.values().sum()
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "samples: {} ({} ok, {} failed)", self.samples, self.samples - self.failed(), self.failed())?;
+        for (status, n) in &self.failures {
+            writeln!(f, "  {status}: {n}")?;
+        }
+        if let Some((t, what)) = &self.first_failure {
+            writeln!(f, "  first failure at t = {t} s: {what}")?;
+        }
+        writeln!(f, "peak |tau_i| (N):")?;
+        for (i, p) in self.peaks.iter().enumerate() {
+            match p {
+                Some((_, tau, t)) => writeln!(f, "  limb {}: {tau:10.4} N at t = {t:.6} s", i + 1)?,
+                None => writeln!(f, "  limb {}: (no solved sample)", i + 1)?,
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,215 @@
+//! `sgp bench` end to end with the real binaries (sgp, sgpd, the echo
+//! server and worker processes): counts, files and exit codes, not speed.
+//! Every run uses its own service name, in its own process group, under a
+//! watchdog that kills the whole group after 60 s.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use sgp_ipc::latency::read_hgrm;
+
+const WATCHDOG: Duration = Duration::from_secs(60);
+
+fn require_sgpd() {
+    let sgpd = Path::new(env!("CARGO_BIN_EXE_sgp")).with_file_name("sgpd");
+    assert!(
+        sgpd.is_file() || std::env::var_os("SGPD").is_some(),
+        "{} is missing: build the workspace's binaries first (`cargo build --workspace --bins`, as scripts/test.sh does)",
+        sgpd.display()
+    );
+}
+
+fn service(name: &str) -> String {
+    format!("sgp-test/bench-cli/{}/{name}", std::process::id())
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sgp-bench-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `sgp ARGS` in a process group of its own; kills the group after the watchdog's time.
+fn sgp(args: &[&str]) -> Output {
+    require_sgpd();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sgp"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .expect("start sgp");
+    let pid = child.id() as libc::pid_t;
+    let started = Instant::now();
+    let (out, err) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
+    let read = |mut r: Box<dyn std::io::Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+            v
+        })
+    };
+    let (out, err) = (read(Box::new(out)), read(Box::new(err)));
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > WATCHDOG {
+            // SAFETY: killing the process group we created.
+            unsafe { libc::killpg(pid, libc::SIGKILL) };
+            panic!("sgp {args:?} did not finish within {WATCHDOG:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    Output { status, stdout: out.join().unwrap(), stderr: err.join().unwrap() }
+}
+
+fn text(o: &Output) -> (String, String) {
+    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+#[test]
+fn spawned_daemon_run_counts_and_files() {
+    let d = dir("files");
+    let plot = d.join("plot.svg");
+    let hgrm = d.join("hgrm");
+    let out = sgp(&[
+        "bench",
+        "--spawn-daemon",
+        "--service",
+        &service("files"),
+        "--requests",
+        "2000",
+        "--warmup",
+        "100",
+        "--hgrm-out",
+        hgrm.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    for want in [
+        "1 client, closed loop",
+        "responses (daemon): 2000 sent, 2000 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
+        "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)",
+        "daemon (sgpd's own count over its whole run, warm-ups included, 2100 requests: sgp 0 (0.00 per request)",
+        "hgrm files: 3 in",
+    ] {
+        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
+    }
+    let row = stdout.lines().find(|l| l.starts_with("daemon round trip")).expect("a round-trip row");
+    assert!(row.trim_end().ends_with(" 2000"), "{row}");
+    for name in ["daemon-rtt.hgrm", "daemon-service.hgrm", "daemon-ipc.hgrm"] {
+        let h = read_hgrm(&std::fs::read_to_string(hgrm.join(name)).unwrap()).unwrap();
+        assert_eq!(h.total_count, 2000, "{name}");
+        assert_eq!(h.rows.last().unwrap().quantile, 1.0, "{name}");
+    }
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.starts_with("<svg"));
+    for label in ["percentile distribution", "latency over time", "daemon round trip", "99.9%"] {
+        assert!(svg.contains(label), "svg lacks {label}");
+    }
+    assert!(std::fs::read_to_string(hgrm.join("sgpd.log")).unwrap().contains("2100 requests"));
+}
+
+#[test]
+fn several_paced_clients_against_daemon_and_raw() {
+    let d = dir("raw");
+    let out = sgp(&[
+        "bench",
+        "--spawn-daemon",
+        "--service",
+        &service("raw"),
+        "--raw",
+        "--clients",
+        "2",
+        "--rate",
+        "2000",
+        "--requests",
+        "400",
+        "--blocks",
+        "4",
+        "--warmup",
+        "50",
+        "--uncorrected",
+        "--hgrm-out",
+        d.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    for want in [
+        "2 clients, 2000 Hz",
+        "in 4 blocks",
+        "latency from the intended send time",
+        "daemon round trip, merged",
+        "raw round trip, uncorrected",
+        "  client 2",
+        "ratio daemon/raw: p50 ",
+        "responses (daemon): 800 sent, 800 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
+        "responses (raw): 800 sent, 800 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
+        "deadline misses (answer later than 500 us after due): daemon ",
+        "throughput: daemon ",
+    ] {
+        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
+    }
+    let ratio = stdout.lines().find(|l| l.starts_with("ratio daemon/raw:")).unwrap();
+    let numbers: Vec<f64> = ratio.split_whitespace().filter_map(|w| w.parse().ok()).collect();
+    assert_eq!(numbers.len(), 7, "{ratio}");
+    assert!(numbers.iter().all(|r| *r > 0.0 && r.is_finite()), "{ratio}");
+    for name in ["daemon-rtt-client1.hgrm", "daemon-rtt-client2.hgrm", "raw-rtt.hgrm", "raw-rtt-uncorrected.hgrm"] {
+        let h = read_hgrm(&std::fs::read_to_string(d.join(name)).unwrap()).unwrap();
+        let want = if name.contains("client") { 400 } else { 800 };
+        assert_eq!(h.total_count, want, "{name}");
+    }
+}
+
+#[test]
+fn budgets_exit_3_when_exceeded_and_0_when_held() {
+    let common = ["bench", "--spawn-daemon", "--requests", "300", "--warmup", "20"];
+    let s = service("budget-broken");
+    let out = sgp(&[&common[..], &["--service", &s, "--budget", "p50=1ns,max=100s"]].concat());
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(3), "{stdout}\n{stderr}");
+    assert!(stderr.contains("latency budget exceeded: p50 = "), "{stderr}");
+    assert!(stderr.contains("> 1 ns"), "{stderr}");
+    assert!(!stderr.contains("max ="), "only the broken entry is named: {stderr}");
+    assert!(stdout.contains("budget (daemon round trip): p50 = "), "{stdout}");
+
+    let s = service("budget-held");
+    let out = sgp(&[&common[..], &["--service", &s, "--budget", "p99=100s,max=100s"]].concat());
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(stdout.contains("p99 = ") && stdout.contains("<= 100 s"), "{stdout}");
+}
+
+#[test]
+fn bad_input_exits_2_and_a_missing_daemon_4() {
+    for args in [
+        &["bench", "--budget", "p99=20"][..],
+        &["bench", "--rate", "0"],
+        &["bench", "--cpu", "a,b"],
+        &["bench", "--plot", "x.pdf"],
+        &["bench", "--requests", "3", "--raw"],
+    ] {
+        let out = sgp(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out).1);
+    }
+    let out = sgp(&["bench", "--service", &service("nobody"), "--requests", "10"]);
+    let (_, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    assert!(stderr.contains("no sgpd serves"), "{stderr}");
+}
+
+#[test]
+fn raw_only_needs_no_daemon() {
+    let out = sgp(&["bench", "--raw-only", "--requests", "500", "--warmup", "10", "--wait", "spin"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(stdout.contains("responses (raw): 500 sent, 500 ok"), "{stdout}");
+    assert!(!stdout.contains("responses (daemon)"), "{stdout}");
+}

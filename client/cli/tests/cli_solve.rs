@@ -1,0 +1,158 @@
+//! `sgp solve` end to end, with the real binary: output against the
+//! reference, exit codes, error messages, plots.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn data(file: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
+}
+
+fn sgp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
+}
+
+fn parse(csv: &[u8]) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = String::from_utf8(csv.to_vec()).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+    (header, lines.map(|l| l.split(',').map(str::to_string).collect()).collect())
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sgp-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Compares an `sgp solve` output with a reference `*_out.csv`: same
+/// columns plus `status`, every row ok, <= 1e-9 relative per column.
+fn check_against_reference(out: &[u8], reference: &str) {
+    let (header, rows) = parse(out);
+    let (ref_header, ref_rows) = parse(&std::fs::read(data(reference)).unwrap());
+    assert_eq!(header[..header.len() - 1], ref_header[..]);
+    assert_eq!(header.last().unwrap(), "status");
+    assert_eq!(rows.len(), ref_rows.len());
+    for c in 0..ref_header.len() {
+        let scale = ref_rows.iter().map(|r| r[c].parse::<f64>().unwrap().abs()).fold(1e-300, f64::max);
+        for (got, want) in rows.iter().zip(&ref_rows) {
+            assert_eq!(got.last().unwrap(), "ok");
+            let (g, w) = (got[c].parse::<f64>().unwrap(), want[c].parse::<f64>().unwrap());
+            assert!((g - w).abs() <= 1e-9 * scale, "{reference} column {}: {g} vs {w}", ref_header[c]);
+        }
+    }
+}
+
+#[test]
+fn built_in_cases_match_the_reference() {
+    for case in 1..=7 {
+        for solver in ["substructure", "dense"] {
+            let out = sgp(&["solve", "--case", &case.to_string(), "--solver", solver]);
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            check_against_reference(&out.stdout, &format!("case{case}_out.csv"));
+        }
+    }
+}
+
+#[test]
+fn trajectory_files_on_a_platform_file_match_the_reference() {
+    let out = sgp(&[
+        "solve",
+        "--platform",
+        data("desk6.toml").to_str().unwrap(),
+        "--trajectory",
+        data("p1.csv").to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    check_against_reference(&out.stdout, "p1_out.csv");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("samples: 401 (401 ok, 0 failed)"), "{stderr}");
+    assert!(stderr.contains("limb 6:"), "{stderr}");
+}
+
+#[test]
+fn samples_and_out_file() {
+    let path = tmp("c3.csv");
+    let out = sgp(&["solve", "--case", "3", "--samples", "11", "--out", path.to_str().unwrap()]);
+    assert!(out.status.success());
+    assert!(out.stdout.is_empty());
+    let (_, rows) = parse(&std::fs::read(&path).unwrap());
+    assert_eq!(rows.len(), 11);
+    let last_t: f64 = rows[10][0].parse().unwrap();
+    assert!((last_t - 2.0 * std::f64::consts::PI / 3.0).abs() < 1e-15);
+}
+
+#[test]
+fn infeasible_samples_are_written_with_their_status_and_exit_1() {
+    let mut text = std::fs::read_to_string(data("static.csv")).unwrap();
+    // A sample with NaN, and one with every limb horizontal (singular).
+    text += "5.0,nan,0,1,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n";
+    text += "6.0,-1.5,0,0.4,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n";
+    let path = tmp("bad-samples.csv");
+    std::fs::write(&path, text).unwrap();
+    let out = sgp(&["solve", "--trajectory", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let (_, rows) = parse(&out.stdout);
+    assert_eq!(rows.len(), 7);
+    assert_eq!(rows[5].last().unwrap(), "non_finite_input");
+    assert_eq!(rows[6].last().unwrap(), "singular_pose");
+    assert!(rows[5][1..25].iter().all(String::is_empty));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("non_finite_input: 1") && stderr.contains("singular_pose: 1"), "{stderr}");
+}
+
+#[test]
+fn malformed_csv_names_file_line_and_field_and_exits_2() {
+    let mut text = std::fs::read_to_string(data("case1.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut fields: Vec<&str> = lines[3].split(',').collect();
+    fields[4] = "zero"; // the `phi_x` column
+    lines[3] = fields.join(",");
+    text = lines.join("\n");
+    let path = tmp("malformed.csv");
+    std::fs::write(&path, text).unwrap();
+    let out = sgp(&["solve", "--trajectory", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let want = format!("{}:4: field `phi_x` = `zero` is not a number", path.display());
+    assert!(stderr.contains(&want), "{stderr}");
+}
+
+#[test]
+fn malformed_toml_names_file_line_and_key_and_exits_2() {
+    let text = std::fs::read_to_string(data("desk6.toml")).unwrap().replace("mass = 3.0", "mass = -3.0");
+    let path = tmp("bad.toml");
+    std::fs::write(&path, &text).unwrap();
+    let out = sgp(&["solve", "--platform", path.to_str().unwrap(), "--case", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+    let line = text.lines().position(|l| l.starts_with("mass = -3.0")).unwrap() + 1;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(&format!("{}:{line}: `platform.mass` must be > 0 kg", path.display())), "{stderr}");
+}
+
+#[test]
+fn unknown_platform_and_bad_usage_exit_2() {
+    assert_eq!(sgp(&["solve", "--platform", "nope", "--case", "1"]).status.code(), Some(2));
+    assert_eq!(sgp(&["solve", "--case", "8"]).status.code(), Some(2));
+    assert_eq!(sgp(&["solve"]).status.code(), Some(2));
+    assert_eq!(sgp(&["solve", "--case", "1", "--plot", "x.pdf"]).status.code(), Some(2));
+}
+
+#[test]
+fn plots_are_written_as_svg_and_png() {
+    let svg = tmp("case2.svg");
+    let png = tmp("case2.png");
+    for p in [&svg, &png] {
+        let out =
+            sgp(&["solve", "--case", "2", "--out", tmp("c2.csv").to_str().unwrap(), "--plot", p.to_str().unwrap()]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg"));
+    for label in ["time t (s)", "input force tau_i (N)", "constraint force |F_i| (N)", "tau6"] {
+        assert!(text.contains(label), "svg lacks {label}");
+    }
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    assert!(bytes.len() > 20_000, "png too small to hold the curves: {}", bytes.len());
+}

@@ -1,0 +1,505 @@
+//! The Rust client of `sgpd`: connect to the daemon's service, send
+//! trajectory samples, get tau_a and lambda back.
+//!
+//! - [`Client::solve`]: one sample, blocking, with a timeout.
+//! - [`Client::submit`] / [`Client::poll`] / [`Client::wait`]: several
+//!   requests in flight (up to [`MAX_IN_FLIGHT`]).
+//! - [`Client::solve_in_place`]: the hot-path form: the request is written
+//!   straight into its shared-memory slot and the response read where it
+//!   lies; no copy, no allocation of sgp's own.
+//!
+//! A daemon that dies is not announced by iceoryx2: the pending response
+//! just stays empty. On a timeout the client looks at the daemon's node and,
+//! if it is dead, cleans up after it and reports [`ClientError::DaemonGone`];
+//! after the cleanup every send sees no server at once. [`Client::reconnect`]
+//! waits for a daemon to be back.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::NodeState;
+use iceoryx2::pending_response::PendingResponse;
+use iceoryx2::port::client::{Client as ClientPort, RequestSendError};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory};
+use iceoryx2::service::builder::event::EventOpenError;
+use iceoryx2::service::builder::request_response::RequestResponseOpenError;
+use iceoryx2::service::port_factory::client::ClientCreateError;
+use sgp_core::alloc_count::foreign;
+use sgp_core::{Sample, Solution, Status};
+use sgp_ipc::service::{self, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
+use sgp_ipc::wait::{WaitPolicy, MIN_WAIT, WAIT_SLICE};
+use sgp_ipc::wire::{Request, RequestHeader, Response};
+
+type Pending = PendingResponse<ipc::Service, Request, RequestHeader, Response, ()>;
+
+/// How often `connect` looks for the daemon while it waits for one.
+const CONNECT_POLL: Duration = Duration::from_millis(10);
+
+/// How a client connects and waits.
+#[derive(Debug, Clone)]
+pub struct ClientOptions {
+    /// How to wait for responses (spin never sleeps; hybrid spins for its
+    /// window after sending, then blocks).
+    pub wait: WaitPolicy,
+    /// `connect` and `reconnect` wait this long for a daemon to appear.
+    pub connect_timeout: Duration,
+    /// The tag every request carries (echoed in the response). Default: the
+    /// process id in the upper 32 bits, a per-process counter below.
+    pub tag: Option<u64>,
+}
+
+impl Default for ClientOptions {
+    fn default() -> Self {
+        Self { wait: WaitPolicy::default(), connect_timeout: Duration::from_secs(2), tag: None }
+    }
+}
+
+/// Why [`Client::connect`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ConnectError {
+    /// No daemon serves the service (none appeared within the connect timeout).
+    #[error("no sgpd serves `{service}` (waited {:.1} s); start one with `sgpd --service {service}`", waited.as_secs_f64())]
+    NoDaemon {
+        /// The service name.
+        service: String,
+        /// How long the client waited.
+        waited: Duration,
+    },
+    /// The daemon speaks another wire layout or has other service settings.
+    #[error(
+        "the daemon on `{service}` is incompatible with this client (wire v{}): {reason:?}",
+        sgp_ipc::wire::WIRE_VERSION
+    )]
+    Incompatible {
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason (for instance `IncompatibleRequestOrResponseType`).
+        reason: RequestResponseOpenError,
+    },
+    /// The daemon runs another iceoryx2 version.
+    #[error("the daemon on `{service}` uses another iceoryx2 version (this client: 0.10.0)")]
+    VersionMismatch {
+        /// The service name.
+        service: String,
+    },
+    /// The daemon already serves `--max-clients` clients.
+    #[error("the daemon on `{service}` already serves its maximum number of clients (sgpd --max-clients)")]
+    TooManyClients {
+        /// The service name.
+        service: String,
+    },
+    /// A node, service or port could not be made for another reason.
+    #[error(transparent)]
+    Service(#[from] ServiceError),
+    /// A port could not be created for another reason.
+    #[error("cannot create the {port} port on `{service}`: {reason}")]
+    Port {
+        /// Which port.
+        port: &'static str,
+        /// The service name.
+        service: String,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+}
+
+/// Why a request got no answer (or, for [`Client::solve`], no solution).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClientError {
+    /// No answer within the timeout, and the daemon is alive.
+    #[error("no answer to request {seq} within {:.3} ms (the daemon is alive)", after.as_secs_f64() * 1e3)]
+    Timeout {
+        /// The request's sequence number.
+        seq: u64,
+        /// The timeout.
+        after: Duration,
+    },
+    /// The daemon process is gone (dead, or no server on the service).
+    #[error("the daemon serving `{service}` is gone; call reconnect() once it is back")]
+    DaemonGone {
+        /// The service name.
+        service: String,
+    },
+    /// The daemon answered with a failure status ([`Client::solve`] only).
+    #[error("the daemon answered `{status}` (detail {detail_index}, {detail_value})")]
+    Status {
+        /// The status.
+        status: Status,
+        /// The response's `detail_index`.
+        detail_index: u32,
+        /// The response's `detail_value`.
+        detail_value: f64,
+    },
+    /// The daemon answered with a status code this build does not know.
+    #[error("the daemon answered unknown status code {0}")]
+    UnknownStatus(u32),
+    /// [`MAX_IN_FLIGHT`] requests are already in flight.
+    #[error("{MAX_IN_FLIGHT} requests are already in flight: poll or wait first")]
+    TooManyInFlight,
+    /// No request is in flight (wait() with nothing submitted).
+    #[error("no request in flight")]
+    NothingInFlight,
+    /// A response did not match its request (never expected; reported, not used).
+    #[error("response for seq {got_seq} tag {got_tag:#x} arrived for request seq {seq} tag {tag:#x}")]
+    Mismatch {
+        /// The request's seq.
+        seq: u64,
+        /// The request's tag.
+        tag: u64,
+        /// The response's seq.
+        got_seq: u64,
+        /// The response's tag.
+        got_tag: u64,
+    },
+    /// A second response arrived for one request (strict mode only).
+    #[error("a second response arrived for request {seq}")]
+    Duplicate {
+        /// The request's seq.
+        seq: u64,
+    },
+    /// iceoryx2 refused a loan, send or receive.
+    #[error("iceoryx2 {op} failed: {reason}")]
+    Ipc {
+        /// The operation.
+        op: &'static str,
+        /// iceoryx2's reason.
+        reason: String,
+    },
+}
+
+struct InFlight {
+    seq: u64,
+    sent: Instant,
+    pending: Pending,
+}
+
+/// The ports of one connection. Field order is drop order.
+struct Connection {
+    port: ClientPort<ipc::Service, Request, RequestHeader, Response, ()>,
+    notifier: Notifier<ipc::Service>,
+    listener: Option<Listener<ipc::Service>>,
+    rr: RequestResponse,
+    _events: Vec<service::Events>,
+    node: IpcNode,
+}
+
+/// A connection to `sgpd`. Not `Send` (iceoryx2's ports are per thread).
+pub struct Client {
+    in_flight: [Option<InFlight>; MAX_IN_FLIGHT],
+    conn: Connection,
+    service: String,
+    options: ClientOptions,
+    header: RequestHeader,
+    tag: u64,
+    next_seq: u64,
+    strict: bool,
+}
+
+impl std::fmt::Debug for Client {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Client")
+            .field("service", &self.service)
+            .field("tag", &self.tag)
+            .field("next_seq", &self.next_seq)
+            .field("in_flight", &self.in_flight().len())
+            .finish()
+    }
+}
+
+fn default_tag() -> u64 {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static COUNTER: AtomicU32 = AtomicU32::new(0);
+    ((std::process::id() as u64) << 32) | COUNTER.fetch_add(1, Ordering::Relaxed) as u64
+}
+
+fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, ConnectError> {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static NODES: AtomicU32 = AtomicU32::new(0);
+    let node = service::node(&format!("sgp-client.{}.{}", std::process::id(), NODES.fetch_add(1, Ordering::Relaxed)))?;
+    let started = Instant::now();
+    let no_daemon = || ConnectError::NoDaemon { service: service_name.to_string(), waited: started.elapsed() };
+    let expired = || started.elapsed() >= options.connect_timeout;
+    // The request-response service, with a daemon on it.
+    let rr = loop {
+        match service::open_request_response(&node, service_name) {
+            Ok(rr) if rr.dynamic_config().number_of_servers() > 0 => break rr,
+            Ok(_) | Err(ServiceError::Open { source: RequestResponseOpenError::DoesNotExist, .. }) => {
+                if expired() {
+                    return Err(no_daemon());
+                }
+                // A dead daemon's service lingers until someone cleans up.
+                node.try_cleanup_dead_nodes();
+                std::thread::sleep(CONNECT_POLL);
+            }
+            Err(ServiceError::Open { source: RequestResponseOpenError::VersionMismatch, .. }) => {
+                return Err(ConnectError::VersionMismatch { service: service_name.to_string() })
+            }
+            Err(ServiceError::Open { source, .. }) => {
+                return Err(ConnectError::Incompatible { service: service_name.to_string(), reason: source })
+            }
+            Err(e) => return Err(e.into()),
+        }
+    };
+    // The event services (the daemon creates them just after the server port).
+    let mut events = Vec::with_capacity(2);
+    for name in [service::request_ready_name(service_name), service::response_ready_name(service_name)] {
+        loop {
+            match service::open_events(&node, &name) {
+                Ok(ev) => {
+                    events.push(ev);
+                    break;
+                }
+                Err(ServiceError::OpenEvents { source: EventOpenError::DoesNotExist, .. }) if !expired() => {
+                    std::thread::sleep(CONNECT_POLL)
+                }
+                Err(ServiceError::OpenEvents { source: EventOpenError::DoesNotExist, .. }) => return Err(no_daemon()),
+                Err(e) => return Err(e.into()),
+            }
+        }
+    }
+    let port = rr.client_builder().create().map_err(|e| match e {
+        ClientCreateError::ExceedsMaxSupportedClients => {
+            ConnectError::TooManyClients { service: service_name.to_string() }
+        }
+        e => ConnectError::Port { port: "client", service: service_name.to_string(), reason: format!("{e:?}") },
+    })?;
+    let port_err =
+        |port: &'static str, e: String| ConnectError::Port { port, service: service_name.to_string(), reason: e };
+    let notifier =
+        events[0].notifier_builder().create().map_err(|e| port_err("request-ready notifier", format!("{e:?}")))?;
+    let listener = match options.wait.needs_listener() {
+        false => None,
+        true => Some(
+            events[1].listener_builder().create().map_err(|e| port_err("response-ready listener", format!("{e:?}")))?,
+        ),
+    };
+    Ok(Connection { port, notifier, listener, rr, _events: events, node })
+}
+
+impl Client {
+    /// Connects to the daemon serving `service`, waiting up to
+    /// `options.connect_timeout` for one to appear.
+    pub fn connect(service: &str, options: ClientOptions) -> Result<Self, ConnectError> {
+        let conn = open(service, &options)?;
+        let header = RequestHeader::for_listener(conn.listener.as_ref().map_or(0, |l| l.id().value()));
+        let tag = options.tag.unwrap_or_else(default_tag);
+        Ok(Self {
+            in_flight: std::array::from_fn(|_| None),
+            conn,
+            service: service.to_string(),
+            options,
+            header,
+            tag,
+            next_seq: 1,
+            strict: false,
+        })
+    }
+
+    /// Strict mode (for test and soak tools): after each response, look once
+    /// more for a second one to the same request and report it as
+    /// [`ClientError::Duplicate`]. Costs one more receive per request.
+    pub fn set_strict(&mut self, strict: bool) {
+        self.strict = strict;
+    }
+
+    /// Drops everything in flight and connects again (to a restarted
+    /// daemon), waiting up to the connect timeout. Sequence numbers go on.
+    pub fn reconnect(&mut self) -> Result<(), ConnectError> {
+        self.in_flight = std::array::from_fn(|_| None);
+        let conn = open(&self.service, &self.options)?;
+        self.header = RequestHeader::for_listener(conn.listener.as_ref().map_or(0, |l| l.id().value()));
+        self.conn = conn;
+        Ok(())
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// The tag every request of this client carries.
+    pub fn tag(&self) -> u64 {
+        self.tag
+    }
+
+    /// The sequence numbers in flight.
+    pub fn in_flight(&self) -> Vec<u64> {
+        self.in_flight.iter().flatten().map(|f| f.seq).collect()
+    }
+
+    /// Sends one request, filled in place by `fill` (which may set `flags`;
+    /// seq and tag are the client's). Returns its sequence number.
+    /// Allocation-free on sgp's side.
+    pub fn submit_in_place(&mut self, fill: impl FnOnce(&mut Request)) -> Result<u64, ClientError> {
+        let slot = self.in_flight.iter().position(Option::is_none).ok_or(ClientError::TooManyInFlight)?;
+        let seq = self.next_seq;
+        let ipc = |op: &'static str, reason: String| ClientError::Ipc { op, reason };
+        let mut loan = foreign(|| self.conn.port.loan_uninit()).map_err(|e| ipc("loan", format!("{e:?}")))?;
+        *loan.user_header_mut() = self.header;
+        let req = loan.payload_mut().write(Request { seq, tag: self.tag, ..Request::default() });
+        fill(req);
+        req.seq = seq;
+        req.tag = self.tag;
+        req.reserved = 0;
+        // SAFETY: the payload was fully written above.
+        let loan = unsafe { loan.assume_init() };
+        let pending = match foreign(|| loan.send()) {
+            Ok(p) => p,
+            Err(RequestSendError::ExceedsMaxActiveRequests) => return Err(ClientError::TooManyInFlight),
+            Err(e) => return Err(ipc("send", format!("{e:?}"))),
+        };
+        self.next_seq += 1;
+        if pending.number_of_server_connections() == 0 {
+            return Err(ClientError::DaemonGone { service: self.service.clone() });
+        }
+        let _ = foreign(|| self.conn.notifier.notify());
+        self.in_flight[slot] = Some(InFlight { seq, sent: Instant::now(), pending });
+        Ok(seq)
+    }
+
+    /// Sends one sample. Returns its sequence number.
+    pub fn submit(&mut self, s: &Sample) -> Result<u64, ClientError> {
+        self.submit_in_place(|r| r.set_sample(s))
+    }
+
+    /// Checks in-flight slot `slot` once; `read` sees the response in place.
+    fn try_take<R>(
+        &mut self,
+        slot: usize,
+        read: &mut Option<impl FnOnce(&Response) -> R>,
+    ) -> Result<Option<R>, ClientError> {
+        let Some(f) = &self.in_flight[slot] else { return Ok(None) };
+        let received = foreign(|| f.pending.receive())
+            .map_err(|e| ClientError::Ipc { op: "receive", reason: format!("{e:?}") })?;
+        let Some(resp) = received else { return Ok(None) };
+        let r: &Response = resp.payload();
+        let (seq, tag) = (f.seq, self.tag);
+        let mut result = if r.seq != seq || r.tag != tag {
+            Err(ClientError::Mismatch { seq, tag, got_seq: r.seq, got_tag: r.tag })
+        } else {
+            match read.take() {
+                Some(read) => Ok(Some(read(r))),
+                None => Ok(None),
+            }
+        };
+        foreign(|| drop(resp));
+        if self.strict && result.is_ok() && matches!(foreign(|| f.pending.receive()), Ok(Some(_))) {
+            result = Err(ClientError::Duplicate { seq });
+        }
+        let f = self.in_flight[slot].take();
+        foreign(|| drop(f));
+        result
+    }
+
+    /// Returns the response of any finished request (a copy), or None.
+    pub fn poll(&mut self) -> Result<Option<Response>, ClientError> {
+        for slot in 0..MAX_IN_FLIGHT {
+            if let Some(r) = self.try_take(slot, &mut Some(|r: &Response| *r))? {
+                return Ok(Some(r));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Waits for the response to request `seq` (reading it in place with
+    /// `read`), in the client's wait mode, up to `timeout` after it was sent.
+    pub fn wait_for<R>(
+        &mut self,
+        seq: u64,
+        timeout: Duration,
+        read: impl FnOnce(&Response) -> R,
+    ) -> Result<R, ClientError> {
+        let slot = self
+            .in_flight
+            .iter()
+            .position(|f| f.as_ref().is_some_and(|f| f.seq == seq))
+            .ok_or(ClientError::NothingInFlight)?;
+        let sent = self.in_flight[slot].as_ref().map_or_else(Instant::now, |f| f.sent);
+        let deadline = sent + timeout;
+        let mut read = Some(read);
+        loop {
+            if let Some(r) = self.try_take(slot, &mut read)? {
+                return Ok(r);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Err(self.timed_out(slot, timeout));
+            }
+            match (&self.conn.listener, self.options.wait.blocks_after(now - sent)) {
+                (Some(listener), true) => {
+                    let wait = (deadline - now).clamp(MIN_WAIT, WAIT_SLICE);
+                    let _ = foreign(|| listener.timed_wait(|_| {}, wait));
+                }
+                _ => std::hint::spin_loop(),
+            }
+        }
+    }
+
+    /// Waits for the oldest request in flight; returns a copy of its response.
+    pub fn wait(&mut self, timeout: Duration) -> Result<Response, ClientError> {
+        let seq = self.in_flight.iter().flatten().map(|f| f.seq).min().ok_or(ClientError::NothingInFlight)?;
+        self.wait_for(seq, timeout, |r| *r)
+    }
+
+    /// The hot-path form: `fill` writes the request in its shared-memory
+    /// slot, `read` reads the response where it lies. No copy, no allocation
+    /// of sgp's own.
+    pub fn solve_in_place<R>(
+        &mut self,
+        fill: impl FnOnce(&mut Request),
+        timeout: Duration,
+        read: impl FnOnce(&Response) -> R,
+    ) -> Result<R, ClientError> {
+        let seq = self.submit_in_place(fill)?;
+        self.wait_for(seq, timeout, read)
+    }
+
+    /// Solves one sample and returns a copy of the whole response (any status).
+    pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<Response, ClientError> {
+        self.solve_in_place(|r| r.set_sample(s), timeout, |r| *r)
+    }
+
+    /// Solves one sample: the solution, or the daemon's failure status as
+    /// [`ClientError::Status`].
+    pub fn solve(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, ClientError> {
+        let r = self.call(s, timeout)?;
+        match r.status() {
+            Some(Status::Ok) => Ok(r.solution()),
+            Some(status) => {
+                Err(ClientError::Status { status, detail_index: r.detail_index, detail_value: r.detail_value })
+            }
+            None => Err(ClientError::UnknownStatus(r.status)),
+        }
+    }
+
+    /// After a timeout: is the daemon dead (or absent), or just slow?
+    /// Drops the request either way. Not on the hot path: it lists nodes.
+    fn timed_out(&mut self, slot: usize, timeout: Duration) -> ClientError {
+        let f = self.in_flight[slot].take();
+        let seq = f.as_ref().map_or(0, |f| f.seq);
+        let connections = f.as_ref().map_or(0, |f| f.pending.number_of_server_connections());
+        drop(f);
+        if connections == 0 || !self.daemon_alive() {
+            self.conn.node.try_cleanup_dead_nodes();
+            return ClientError::DaemonGone { service: self.service.clone() };
+        }
+        ClientError::Timeout { seq, after: timeout }
+    }
+
+    /// Whether a live daemon process holds the service's server port
+    /// (lists iceoryx2 nodes: not for the hot path).
+    pub fn daemon_alive(&self) -> bool {
+        let mut ids = Vec::new();
+        self.conn.rr.dynamic_config().list_servers(|d| {
+            ids.push(d.node_id);
+            CallbackProgression::Continue
+        });
+        ids.iter().any(|id| {
+            matches!(
+                iceoryx2::node::Node::<ipc::Service>::state_of(&service::config(), *id),
+                Ok(Some(NodeState::Alive(_)))
+            )
+        })
+    }
+}

@@ -1,0 +1,121 @@
+//! What `sgp solve` runs each sample through: the local solvers, or (see
+//! [`crate::client`]) the daemon. One trait, so that the output path is the
+//! same whichever answers.
+
+use sgp_core::dense::{self, DenseWorkspace};
+use sgp_core::{substructure, Platform, Sample, Solution, SolveError, Solver, Status, Workspace};
+
+/// Why one sample has no solution.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Failure {
+    /// The local solver refused it, with the detail.
+    #[error("{0}")]
+    Local(SolveError),
+    /// The daemon answered with this status.
+    #[error("{0}")]
+    Remote(Status),
+}
+
+impl Failure {
+    /// The status code of this failure.
+    pub fn status(&self) -> Status {
+        match self {
+            Failure::Local(e) => e.status(),
+            Failure::Remote(s) => *s,
+        }
+    }
+}
+
+/// Anything that turns a sample into a solution.
+pub trait SampleSolver {
+    /// Solves one sample. `Err(Failure)` is a per-sample status; a fatal
+    /// problem (the daemon vanished) is reported through `Err(Fatal)` of
+    /// [`SampleSolver::try_solve`].
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal>;
+}
+
+/// A problem that ends the whole run (not one sample's status).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Fatal(pub String);
+
+/// The solvers of `sgp-core`, in this process.
+#[derive(Debug)]
+pub struct LocalSolver {
+    pub(crate) model: Platform,
+    solver: Solver,
+    ws: Workspace,
+    dense: Option<Box<DenseWorkspace>>,
+}
+
+impl LocalSolver {
+    /// A solver for `model` by route `solver`, with its workspace built.
+    pub fn new(model: Platform, solver: Solver) -> Self {
+        let ws = Workspace::new(&model);
+        let dense = (solver == Solver::Dense).then(|| Box::new(DenseWorkspace::new(&model)));
+        Self { model, solver, ws, dense }
+    }
+
+    /// Solves one sample.
+    pub fn solve(&mut self, s: &Sample) -> Result<Solution, SolveError> {
+        match (self.solver, self.dense.as_deref_mut()) {
+            (Solver::Dense, Some(dws)) => dense::solve(&self.model, dws, s).map(|()| *dws.solution()),
+            _ => substructure::solve(&self.model, &mut self.ws, s).map(|()| *self.ws.solution()),
+        }
+    }
+}
+
+impl SampleSolver for LocalSolver {
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
+        Ok(self.solve(s).map_err(Failure::Local))
+    }
+}
+
+/// The daemon, through [`crate::client::Client`]: the same output as the
+/// local solver, bit for bit, when it serves the same platform. The first
+/// solved sample is also solved locally and compared, so that a daemon
+/// serving another platform than `--platform` is caught, not believed.
+#[derive(Debug)]
+pub struct RemoteSolver {
+    client: crate::client::Client,
+    timeout: std::time::Duration,
+    check: Option<LocalSolver>,
+}
+
+impl RemoteSolver {
+    /// A remote solver on `client`; `check`: the platform the caller
+    /// believes the daemon serves.
+    pub fn new(client: crate::client::Client, timeout: std::time::Duration, check: Option<Platform>) -> Self {
+        Self { client, timeout, check: check.map(|p| LocalSolver::new(p, Solver::Substructure)) }
+    }
+}
+
+impl SampleSolver for RemoteSolver {
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
+        let r = self.client.call(s, self.timeout).map_err(|e| Fatal(e.to_string()))?;
+        let result = match r.status() {
+            Some(Status::Ok) => Ok(r.solution()),
+            Some(status) => Err(Failure::Remote(status)),
+            None => return Err(Fatal(format!("the daemon answered unknown status code {}", r.status))),
+        };
+        if let (Ok(remote), Some(local)) = (&result, self.check.as_mut()) {
+            if let Ok(mine) = local.solve(s) {
+                let same = mine
+                    .tau
+                    .iter()
+                    .chain(&mine.lambda)
+                    .zip(remote.tau.iter().chain(&remote.lambda))
+                    .all(|(a, b)| a.to_bits() == b.to_bits());
+                if !same {
+                    return Err(Fatal(format!(
+                        "the daemon on `{}` serves another platform than `{}` (its answer to the first sample differs)",
+                        self.client.service(),
+                        local.model.name()
+                    )));
+                }
+                self.check = None;
+            }
+        }
+        Ok(result)
+    }
+}

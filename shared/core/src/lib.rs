@@ -1,0 +1,48 @@
+//! `sgp-core`: the model and the mathematics of sgp, without any IPC
+//! (the wire protocol and the services are in `sgp-ipc`).
+//!
+//! - [`platform`], [`platform_file`]: the constant, validated [`Platform`] model and its TOML format.
+//! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
+//! - [`kinematics`]: Step 1, inverse kinematics.
+//! - [`lanes`]: per-limb numbers stored by lane, for the SIMD-friendly solver loops.
+//! - [`substructure`]: inverse dynamics by substructures (the fast path).
+//! - [`inverse6`]: the 6x6 Gauss-Jordan inverse of the substructure route.
+//! - [`dense`]: the paper's literal 24x24 route (cross-check and baseline).
+//! - [`energy`]: kinetic and potential energy, for the energy balance.
+//! - [`trajectory`]: samples, the paper's seven cases, trajectory CSV.
+//! - [`output`]: the solve output CSV.
+//! - [`alloc_count`]: a counting allocator for the no-allocation proofs.
+//! - [`status`]: why a sample has no answer.
+//!
+//! Algorithms are functions of (model, workspace, input) that write into the
+//! workspace and allocate nothing (Pinocchio's Model/Data split).
+
+pub mod alloc_count;
+pub mod dense;
+pub mod energy;
+pub mod inverse6;
+pub mod kinematics;
+pub mod lanes;
+pub mod output;
+pub mod platform;
+pub mod platform_file;
+pub mod rotation;
+pub mod status;
+pub mod substructure;
+pub mod trajectory;
+pub mod workspace;
+
+pub use platform::{Platform, PlatformSpec, LIMBS};
+pub use status::{SolveError, Status};
+pub use trajectory::{Case, Sample};
+pub use workspace::{Solution, Workspace};
+
+/// Which inverse-dynamics route to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// Per-limb elimination and one 6x6 solve (fast path).
+    #[default]
+    Substructure,
+    /// The paper's 24x24 route, equation (3.16).
+    Dense,
+}

@@ -1,0 +1,72 @@
+//! Solving allocates nothing: a counting global allocator over thousands of
+//! solves, both routes, good and bad samples, after the workspaces are built.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use common::{home, platform, trajectory};
+use sgp_core::dense::{self, DenseWorkspace};
+use sgp_core::{substructure, Sample, Workspace};
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Counts this thread's allocations (the test harness's other threads do not
+/// disturb the count).
+struct Counting;
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+#[test]
+fn solving_allocates_nothing() {
+    for (case, plat) in [("case2", "tsai2000"), ("p1", "desk6")] {
+        let model = platform(plat);
+        let mut samples = trajectory(case);
+        // Bad samples too: their error path must not allocate either.
+        let mut nan = Sample::at_rest(0.0, home(plat));
+        nan.x[1] = f64::NAN;
+        let mut singular = Sample::at_rest(0.0, home(plat));
+        singular.x[4] = std::f64::consts::FRAC_PI_2;
+        samples.extend([nan, singular]);
+        let mut ws = Workspace::new(&model);
+        let mut dws = DenseWorkspace::new(&model);
+        let before = allocations();
+        let mut solved = 0u32;
+        for _ in 0..10 {
+            for s in &samples {
+                solved += substructure::solve(&model, &mut ws, s).is_ok() as u32;
+                solved += dense::solve(&model, &mut dws, s).is_ok() as u32;
+            }
+        }
+        let after = allocations();
+        assert!(solved as usize >= 10 * 2 * (samples.len() - 2));
+        assert_eq!(after - before, 0, "{case}: {} allocations in {} solves", after - before, 20 * samples.len());
+    }
+    // The counter does count: building a workspace allocates (the dense one boxes).
+    let before = allocations();
+    let model = platform("tsai2000");
+    let _dws = DenseWorkspace::new(&model);
+    assert!(allocations() > before);
+}

@@ -1,0 +1,101 @@
+//! Helpers shared by the integration tests: the reference data copied into
+//! `tests/data/` (from `../shared/reference/`, see `tests/data/README.md`).
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use sgp_core::platform_file::load_platform_file;
+use sgp_core::trajectory::load_trajectory;
+use sgp_core::{Platform, Sample};
+
+/// The reference cases: (name, platform file).
+pub const CASES: [(&str, &str); 9] = [
+    ("case1", "tsai2000"),
+    ("case2", "tsai2000"),
+    ("case3", "tsai2000"),
+    ("case4", "tsai2000"),
+    ("case5", "tsai2000"),
+    ("case6", "tsai2000"),
+    ("case7", "tsai2000"),
+    ("p1", "desk6"),
+    ("static", "tsai2000"),
+];
+
+pub fn data_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data")
+}
+
+pub fn platform(name: &str) -> Platform {
+    load_platform_file(&data_dir().join(format!("{name}.toml"))).unwrap()
+}
+
+pub fn trajectory(case: &str) -> Vec<Sample> {
+    load_trajectory(&data_dir().join(format!("{case}.csv"))).unwrap()
+}
+
+/// A numeric CSV with a header: (header, rows).
+pub fn table(file: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut rdr = csv::Reader::from_path(data_dir().join(file)).unwrap();
+    let header = rdr.headers().unwrap().iter().map(str::to_string).collect();
+    let rows = rdr.records().map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect()).collect();
+    (header, rows)
+}
+
+/// Per column: max |a - b| / max |b| (max |b| floored at `floor`). Returns the
+/// worst column's (name, relative error).
+pub fn worst_column(header: &[String], got: &[Vec<f64>], want: &[Vec<f64>], floor: f64) -> (String, f64) {
+    assert_eq!(got.len(), want.len());
+    let mut worst = (String::new(), 0.0f64);
+    for c in 0..header.len() {
+        let scale = want.iter().map(|r| r[c].abs()).fold(floor, f64::max);
+        let err = got.iter().zip(want).map(|(g, w)| (g[c] - w[c]).abs()).fold(0.0, f64::max);
+        let rel = err / scale;
+        if rel > worst.1 || worst.0.is_empty() {
+            worst = (header[c].clone(), rel);
+        }
+    }
+    worst
+}
+
+/// Weights of the 8th-order central difference for the first derivative at
+/// offsets -4h..4h.
+pub const FD8: [f64; 9] =
+    [1.0 / 280.0, -4.0 / 105.0, 1.0 / 5.0, -4.0 / 5.0, 0.0, 4.0 / 5.0, -1.0 / 5.0, 4.0 / 105.0, -1.0 / 280.0];
+
+/// d/dt f at t by the 8th-order central difference with step h.
+pub fn derivative(f: impl Fn(f64) -> f64, t: f64, h: f64) -> f64 {
+    FD8.iter().enumerate().map(|(k, w)| w * f(t + (k as f64 - 4.0) * h)).sum::<f64>() / h
+}
+
+/// The home pose (the middle of the motions tested) of a reference platform.
+pub fn home(plat: &str) -> [f64; 6] {
+    match plat {
+        "tsai2000" => [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0],
+        _ => [0.0, 0.0, 0.2, 0.0, 0.0, 0.0],
+    }
+}
+
+/// Half-widths of the box of poses tested around `home`: 3 positions (m), 3 angles (rad).
+pub fn reach(plat: &str) -> [f64; 6] {
+    match plat {
+        "tsai2000" => [0.25, 0.25, 0.25, 0.3, 0.3, 0.4],
+        _ => [0.02, 0.02, 0.02, 0.12, 0.12, 0.2],
+    }
+}
+
+/// desk6 with all six axes moving at different frequencies (exercises the
+/// rotations that the paper's cases leave out).
+pub fn desk6_all_axes() -> sgp_core::trajectory::HarmonicTrajectory {
+    use sgp_core::trajectory::{Harmonic, HarmonicTrajectory};
+    let h = |offset, a_sin, a_cos, omega| Harmonic { offset, a_sin, a_cos, ramp: 0.0, omega };
+    HarmonicTrajectory {
+        axes: [
+            h(0.003, 0.01, 0.004, 2.1),
+            h(-0.002, 0.008, -0.006, 2.9),
+            h(0.2, 0.012, 0.005, 3.7),
+            h(0.02, 0.1, 0.03, 2.3),
+            h(-0.01, 0.09, -0.04, 3.1),
+            h(0.05, 0.15, 0.05, 1.7),
+        ],
+    }
+}

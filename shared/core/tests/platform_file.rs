@@ -1,0 +1,186 @@
+//! Loading platforms: the presets, the reference files, and every validation
+//! failure with the key and line it names.
+
+mod common;
+
+use common::data_dir;
+use sgp_core::platform::InvalidPlatform;
+use sgp_core::platform_file::{load_platform, parse_platform, PlatformError};
+use sgp_core::Platform;
+
+fn desk6_text() -> String {
+    std::fs::read_to_string(data_dir().join("desk6.toml")).unwrap()
+}
+
+/// Parses `text` (a broken desk6.toml) and returns the error and its message.
+fn broken(text: &str) -> (PlatformError, String) {
+    let e = parse_platform(text, "broken.toml").expect_err("accepted a broken file");
+    let msg = e.to_string();
+    (e, msg)
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).unwrap_or_else(|| panic!("no {needle}")) + 1
+}
+
+fn last_line_of(text: &str, needle: &str) -> usize {
+    text.lines().collect::<Vec<_>>().iter().rposition(|l| l.contains(needle)).unwrap_or_else(|| panic!("no {needle}"))
+        + 1
+}
+
+/// Replaces `from` by `to` in desk6.toml, expects an `Invalid` error naming
+/// `key` at the line where `to` now stands (its last occurrence).
+fn invalid(from: &str, to: &str, key: &str) -> InvalidPlatform {
+    let text = desk6_text().replacen(from, to, 1);
+    assert_ne!(text, desk6_text(), "{from} not found");
+    let (e, msg) = broken(&text);
+    match e {
+        PlatformError::Invalid { line, source, .. } => {
+            assert_eq!(source.key(), key, "{msg}");
+            let last = to.lines().last().unwrap();
+            assert_eq!(line, last_line_of(&text, last), "{msg}");
+            assert!(msg.starts_with(&format!("broken.toml:{line}: `{key}`")), "{msg}");
+            source
+        }
+        other => panic!("expected Invalid, got {other}"),
+    }
+}
+
+#[test]
+fn the_preset_is_the_reference_file() {
+    let preset = Platform::preset("tsai2000").unwrap();
+    let file = load_platform(data_dir().join("tsai2000.toml").to_str().unwrap()).unwrap();
+    assert_eq!(preset, file);
+    assert_eq!(preset.base_joint(5).y, 0.15, "a_6 is corrected to [0, 0.15, 0]");
+    let desk = load_platform(data_dir().join("desk6.toml").to_str().unwrap()).unwrap();
+    assert_eq!(desk.name(), "desk6");
+    assert_eq!(desk.gravity(), 9.81);
+}
+
+#[test]
+fn spec_round_trips() {
+    let desk = load_platform(data_dir().join("desk6.toml").to_str().unwrap()).unwrap();
+    assert_eq!(Platform::new(&desk.spec()).unwrap(), desk);
+}
+
+#[test]
+fn validation_failures_name_key_and_line() {
+    assert!(matches!(invalid("mass = 3.0", "mass = 0.0", "platform.mass"), InvalidPlatform::NonPositiveMass { .. }));
+    assert!(matches!(
+        invalid("cylinder_mass = 0.3", "cylinder_mass = -0.3", "limb.cylinder_mass"),
+        InvalidPlatform::NonPositiveMass { .. }
+    ));
+    assert!(matches!(invalid("gravity = 9.81", "gravity = nan", "gravity"), InvalidPlatform::NonFinite { .. }));
+    assert!(matches!(invalid("gravity = 9.81", "gravity = -9.81", "gravity"), InvalidPlatform::NegativeGravity { .. }));
+    assert!(matches!(
+        invalid("[0.001, 0.014, -0.0007]", "[0.002, 0.014, -0.0007]", "platform.inertia"),
+        InvalidPlatform::InertiaNotSymmetric { row: 0, col: 1, .. }
+    ));
+    assert!(matches!(
+        invalid("[[0.012, 0.001, 0.0005]", "[[-0.012, 0.001, 0.0005]", "platform.inertia"),
+        InvalidPlatform::InertiaNotPositiveDefinite { .. }
+    ));
+    assert!(matches!(
+        invalid(
+            "cylinder_inertia = [0.0004, 0.0003, 2e-05]",
+            "cylinder_inertia = [0.0004, -0.0003, 2e-05]",
+            "limb.cylinder_inertia[1]"
+        ),
+        InvalidPlatform::NegativeMoment { .. }
+    ));
+    assert!(matches!(
+        invalid(
+            "piston_inertia = [0.0002, 0.00025, 1e-05]",
+            "piston_inertia = [0.0002, 0.00025, inf]",
+            "limb.piston_inertia[2]"
+        ),
+        InvalidPlatform::NonFinite { .. }
+    ));
+    assert!(matches!(
+        invalid("cylinder_com = 0.06", "cylinder_com = -0.06", "limb.cylinder_com"),
+        InvalidPlatform::NegativeOffset { .. }
+    ));
+    assert!(matches!(
+        invalid("piston_com = 0.05", "piston_com = -0.05", "limb.piston_com"),
+        InvalidPlatform::NegativeOffset { .. }
+    ));
+    assert!(matches!(
+        invalid("piston_com = 0.05", "piston_com = 0.05\nstroke = [0.3, 0.2]", "limb.stroke"),
+        InvalidPlatform::BadStroke { .. }
+    ));
+    // Joint 2 of the platform list moved onto joint 1.
+    assert!(matches!(
+        invalid(
+            "[0.07219983600624985, 0.06713537016191705, -0.03]",
+            "[0.07219983600624985, -0.07913537016191706, -0.03]",
+            "joints.platform[1]"
+        ),
+        InvalidPlatform::CoincidentJoints { first: 1, second: 2, .. }
+    ));
+    assert!(matches!(
+        invalid(
+            "[0.14815325108927066, 0.023465169756034628, 0.0]",
+            "[0.14815325108927066, nan, 0.0]",
+            "joints.base[1][1]"
+        ),
+        InvalidPlatform::NonFinite { .. }
+    ));
+}
+
+#[test]
+fn joint_lists_must_hold_six() {
+    let text = desk6_text().replacen("  [-0.05375519243179511, -0.14003706397458024, 0.0]\n", "", 1).replacen(
+        "  [-0.09439805865747568, -0.11657189421854558, 0.0],\n",
+        "  [-0.09439805865747568, -0.11657189421854558, 0.0]\n",
+        1,
+    );
+    let (e, msg) = broken(&text);
+    assert!(matches!(e, PlatformError::Invalid { source: InvalidPlatform::JointCount { found: 5, .. }, .. }), "{msg}");
+    assert!(
+        msg.contains(&format!(
+            "broken.toml:{}: `joints.base` must list exactly 6 joints, found 5",
+            line_of(&text, "base = [")
+        )),
+        "{msg}"
+    );
+}
+
+#[test]
+fn syntax_errors_missing_and_unknown_keys_name_the_line() {
+    let text = desk6_text().replacen("mass = 3.0", "mass = ", 1);
+    let (e, msg) = broken(&text);
+    assert!(matches!(e, PlatformError::Syntax { line, .. } if line == line_of(&text, "mass = ")), "{msg}");
+
+    let text = desk6_text().replacen("piston_mass = 0.15\n", "", 1);
+    let (e, msg) = broken(&text);
+    assert!(matches!(e, PlatformError::Syntax { .. }), "{msg}");
+    assert!(msg.contains("piston_mass"), "{msg}");
+
+    let text = desk6_text().replacen("piston_mass = 0.15", "piston_mass = 0.15\npiston_colour = 3", 1);
+    let (_, msg) = broken(&text);
+    assert!(msg.contains(&format!("broken.toml:{}:", line_of(&text, "piston_colour"))), "{msg}");
+    assert!(msg.contains("piston_colour"), "{msg}");
+
+    let text = desk6_text().replacen("mass = 3.0", "mass = \"three\"", 1);
+    let (_, msg) = broken(&text);
+    assert!(msg.contains(&format!("broken.toml:{}:", line_of(&text, "three"))), "{msg}");
+
+    let text =
+        desk6_text().replacen("cylinder_inertia = [0.0004, 0.0003, 2e-05]", "cylinder_inertia = [0.0004, 0.0003]", 1);
+    let (_, msg) = broken(&text);
+    assert!(msg.contains(&format!("broken.toml:{}:", line_of(&text, "cylinder_inertia"))), "{msg}");
+
+    let (e, msg) = broken("format = 2\n");
+    assert!(matches!(e, PlatformError::Syntax { .. } | PlatformError::UnsupportedFormat { .. }), "{msg}");
+    let text = format!("format = 2\n{}", desk6_text());
+    let (e, msg) = broken(&text);
+    assert!(matches!(e, PlatformError::UnsupportedFormat { line: 1, found: 2, .. }), "{msg}");
+}
+
+#[test]
+fn unknown_presets_and_missing_files() {
+    let e = load_platform("tsai2001").unwrap_err();
+    assert!(e.to_string().contains("tsai2000"), "{e}");
+    let e = load_platform("/nonexistent/p.toml").unwrap_err();
+    assert!(matches!(e, PlatformError::Read { .. }), "{e}");
+}

@@ -1,0 +1,115 @@
+//! Property tests over random poses and motions inside the workspace of both
+//! reference platforms (the two solvers agree, the energy balance holds), and
+//! over random garbage input (a status, never a panic).
+
+mod common;
+
+use common::{derivative, home, platform, reach};
+use proptest::prelude::*;
+use sgp_core::dense::{self, DenseWorkspace};
+use sgp_core::energy::{actuator_power, energy};
+use sgp_core::trajectory::{Harmonic, HarmonicTrajectory};
+use sgp_core::{substructure, Platform, Sample, Solution, Workspace};
+
+/// A random motion around the home pose of `plat`: every axis an offset
+/// within 0.7 of the reach plus a harmonic of up to 0.3 of the reach at
+/// 0.5..6 rad/s.
+fn motion(plat: &'static str) -> impl Strategy<Value = HarmonicTrajectory> {
+    let (h, r) = (home(plat), reach(plat));
+    let axis = move |k: usize| {
+        (-0.7..0.7f64, -0.3..0.3f64, -0.3..0.3f64, 0.5..6.0f64).prop_map(move |(o, s, c, w)| Harmonic {
+            offset: h[k] + o * r[k],
+            a_sin: s * r[k],
+            a_cos: c * r[k],
+            ramp: 0.0,
+            omega: w,
+        })
+    };
+    (axis(0), axis(1), axis(2), axis(3), axis(4), axis(5))
+        .prop_map(|(a, b, c, d, e, f)| HarmonicTrajectory { axes: [a, b, c, d, e, f] })
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+}
+
+fn agree(a: &Solution, b: &Solution) -> Result<(), TestCaseError> {
+    let tau = max_diff(&a.tau, &b.tau) / max_abs(&b.tau);
+    let lambda = max_diff(&a.lambda, &b.lambda) / max_abs(&b.lambda);
+    prop_assert!(tau <= 1e-10, "tau differs by {tau:e} relative");
+    prop_assert!(lambda <= 1e-10, "lambda differs by {lambda:e} relative");
+    Ok(())
+}
+
+fn check_motion(model: &Platform, traj: &HarmonicTrajectory, t: f64) -> Result<(), TestCaseError> {
+    let s = traj.sample(t);
+    let mut ws = Workspace::new(model);
+    let mut dws = DenseWorkspace::new(model);
+    let a = substructure::solve(model, &mut ws, &s);
+    let b = dense::solve(model, &mut dws, &s);
+    // Random motions may touch a singularity; both routes must then say so.
+    prop_assume!(a.is_ok());
+    prop_assert!(b.is_ok(), "dense failed where substructure solved: {b:?}");
+    agree(ws.solution(), dws.solution())?;
+
+    let sol = ws.solution();
+    let h = 1e-3;
+    let dt = derivative(|tt| energy(model, &traj.sample(tt)).kinetic, t, h);
+    let dv = derivative(|tt| energy(model, &traj.sample(tt)).potential, t, h);
+    let power = actuator_power(&sol.tau, &sol.d_dot);
+    let scale = sol.tau.iter().zip(&sol.d_dot).map(|(x, y)| (x * y).abs()).sum::<f64>() + dt.abs() + dv.abs();
+    let err = (power - dt - dv).abs();
+    prop_assert!(err <= 1e-10 * scale + 1e-12, "energy balance: P={power} dT/dt={dt} dV/dt={dv}");
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn tsai2000_solvers_agree_and_energy_balances(traj in motion("tsai2000"), t in 0.0..3.0f64) {
+        check_motion(&platform("tsai2000"), &traj, t)?;
+    }
+
+    #[test]
+    fn desk6_solvers_agree_and_energy_balances(traj in motion("desk6"), t in 0.0..3.0f64) {
+        check_motion(&platform("desk6"), &traj, t)?;
+    }
+
+    #[test]
+    fn garbage_gets_a_status_never_a_panic(row in proptest::array::uniform19(proptest::num::f64::ANY)) {
+        for model in [platform("tsai2000"), platform("desk6")] {
+            let s = Sample::from_row(&row);
+            let mut ws = Workspace::new(&model);
+            let mut dws = DenseWorkspace::new(&model);
+            if substructure::solve(&model, &mut ws, &s).is_ok() {
+                let sol = ws.solution();
+                prop_assert!(sol.tau.iter().chain(&sol.lambda).all(|v| v.is_finite()));
+            }
+            if dense::solve(&model, &mut dws, &s).is_ok() {
+                let sol = dws.solution();
+                prop_assert!(sol.tau.iter().chain(&sol.lambda).all(|v| v.is_finite()));
+            }
+        }
+    }
+
+    #[test]
+    fn near_garbage_gets_a_status_never_a_panic(
+        x in proptest::array::uniform6(-5.0..5.0f64),
+        xd in proptest::array::uniform6(-1e3..1e3f64),
+        xdd in proptest::array::uniform6(-1e6..1e6f64),
+    ) {
+        let model = platform("tsai2000");
+        let s = Sample { t: 0.0, x, xd, xdd };
+        let mut ws = Workspace::new(&model);
+        if substructure::solve(&model, &mut ws, &s).is_ok() {
+            let sol = ws.solution();
+            prop_assert!(sol.tau.iter().chain(&sol.lambda).all(|v| v.is_finite()));
+            prop_assert!(sol.condition <= sgp_core::status::MAX_CONDITION);
+        }
+    }
+}

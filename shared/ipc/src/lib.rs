@@ -1,0 +1,22 @@
+//! `sgp-ipc`: what the processes of sgp (the daemon, the clients, the
+//! command line) share, on top of the physics of `sgp-core`.
+//!
+//! - [`wire`]: the zero-copy request and response structs and their layout tables.
+//! - [`handler`]: the daemon's request handler (check, solve, answer), without the IPC.
+//! - [`service`]: the iceoryx2 services, their settings and limits.
+//! - [`wait`]: the one wait policy of the daemon and of the clients.
+//! - [`wakers`]: the listener-id wake-up cache of a server.
+//! - [`realtime`]: CPU affinity, SCHED_FIFO, mlockall (best effort).
+//! - [`signals`]: SIGINT and SIGTERM as a flag.
+//! - [`latency`]: latency histograms, percentile summaries, `.hgrm` files.
+//! - [`exit`]: the exit codes of `sgp` and `sgpd`, one table.
+
+pub mod exit;
+pub mod handler;
+pub mod latency;
+pub mod realtime;
+pub mod service;
+pub mod signals;
+pub mod wait;
+pub mod wakers;
+pub mod wire;
