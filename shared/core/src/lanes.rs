@@ -62,3 +62,29 @@ mod tests {
         assert_eq!(v.sum(), Vector3::new(15.0, 150.0, -15.0));
     }
 }
+
+/// One lane's value of a by-lane array: `f64` of [`Lanes`], `Vector3` of
+/// [`Vec3Lanes`]. Lets one field list declare both the by-lane workspace
+/// and its one-limb view (see `crate::workspace`).
+pub trait Lane {
+    /// The value of one lane.
+    type One;
+    /// Lane `i` (0-based).
+    fn lane(&self, i: usize) -> Self::One;
+}
+
+impl Lane for Lanes {
+    type One = f64;
+    #[inline]
+    fn lane(&self, i: usize) -> f64 {
+        self[i]
+    }
+}
+
+impl Lane for Vec3Lanes {
+    type One = Vector3<f64>;
+    #[inline]
+    fn lane(&self, i: usize) -> Vector3<f64> {
+        self.at(i)
+    }
+}

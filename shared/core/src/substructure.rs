@@ -69,7 +69,8 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
     inverse_kinematics(model, ws, s)?;
     limb_dynamics(model, &mut ws.limbs);
     let m = model.mass();
-    let inv_radius = 1.0 / ws.radius;
+    // The platform radius is > 0: a validated model has no coincident joints.
+    let inv_radius = 1.0 / model.radius();
     let inertia = model.inertia();
     let (w, al) = (ws.motion.omega, ws.motion.alpha);
     let moment = ws.motion.rotation * (inertia * al + w.cross(&(inertia * w)));

@@ -4,7 +4,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::lanes::{Lanes, Vec3Lanes};
+use crate::inverse6::{Inverse6, Mat6};
+use crate::lanes::{Lane, Lanes, Vec3Lanes};
 use crate::platform::{Platform, LIMBS};
 
 /// The answer for one sample.
@@ -52,51 +53,78 @@ pub struct PlatformMotion {
     pub alpha: Vector3<f64>,
 }
 
-/// Limb i's kinematics (Step 1) and substructure terms, as one struct: a
-/// copy taken out of the workspace's lanes by [`Workspace::limb`]. World
-/// frame unless noted.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LimbState {
+/// Declares the six limbs' workspace [`Limbs`], stored by lane (see
+/// [`crate::lanes`]: limb i at index i of every array), and its one-limb
+/// view [`LimbState`] with the same fields as plain values, from one field
+/// list: a field added here is in both, with the same documentation.
+macro_rules! limb_fields {
+    ($($(#[$doc:meta])* $name:ident: $lanes:ty,)*) => {
+        /// The six limbs' kinematics (Step 1) and substructure terms, stored
+        /// by lane; [`Workspace::limb`] takes one limb out as a [`LimbState`].
+        /// World frame unless noted.
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        pub struct Limbs {
+            $($(#[$doc])* pub $name: $lanes,)*
+        }
+
+        /// Limb i's kinematics (Step 1) and substructure terms, as one
+        /// struct: a copy taken out of the workspace's lanes by
+        /// [`Workspace::limb`]. World frame unless noted.
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        pub struct LimbState {
+            $($(#[$doc])* pub $name: <$lanes as Lane>::One,)*
+        }
+
+        impl Limbs {
+            /// Limb `i` (0-based) as one struct.
+            pub fn get(&self, i: usize) -> LimbState {
+                LimbState { $($name: self.$name.lane(i),)* }
+            }
+        }
+    };
+}
+
+limb_fields! {
     /// r_i = A_P b_i: platform joint relative to P (m).
-    pub r: Vector3<f64>,
+    r: Vec3Lanes,
     /// Velocity of B_i (m/s).
-    pub b_dot: Vector3<f64>,
+    b_dot: Vec3Lanes,
     /// Acceleration of B_i (m/s^2).
-    pub b_ddot: Vector3<f64>,
+    b_ddot: Vec3Lanes,
     /// Limb axis u_i = A_i e_z (the limb frame's z axis), from A_i to B_i.
-    pub u: Vector3<f64>,
+    u: Vec3Lanes,
     /// The limb frame's x axis, e_theta = du/dtheta.
-    pub e_theta: Vector3<f64>,
-    /// The limb frame's y axis, e_phi = du/dphi / sin(theta).
-    pub e_phi: Vector3<f64>,
+    e_theta: Vec3Lanes,
+    /// The limb frame's y axis, e_phi = du/dphi / sin(theta) (its z component is 0).
+    e_phi: Vec3Lanes,
     /// sin(theta_i), > 0.
-    pub sin_theta: f64,
+    sin_theta: Lanes,
     /// cos(theta_i).
-    pub cos_theta: f64,
+    cos_theta: Lanes,
     /// Limb length d_i (m). The angles theta_i and phi_i are kept as their
     /// sines and cosines (that is all the dynamics needs); [`LimbState::q`]
     /// gives q^(i) = [theta_i, phi_i, d_i].
-    pub d: f64,
+    d: Lanes,
     /// 1 / d_i (1/m).
-    pub inv_d: f64,
+    inv_d: Lanes,
     /// 1 / (d_i sin(theta_i)) (1/m).
-    pub inv_d_sin_theta: f64,
-    /// q^(i)' = [theta_i', phi_i', d_i'] (rad/s, rad/s, m/s).
-    pub q_dot: Vector3<f64>,
+    inv_d_sin_theta: Lanes,
+    /// q^(i)' = [theta_i', phi_i', d_i'] (rad/s, rad/s, m/s), as (x, y, z).
+    q_dot: Vec3Lanes,
     /// q^(i)'' (rad/s^2, rad/s^2, m/s^2).
-    pub q_ddot: Vector3<f64>,
+    q_ddot: Vec3Lanes,
     /// The diagonal of M^(i) (2.16): [kg m^2, kg m^2, kg].
-    pub mass: Vector3<f64>,
+    mass: Vec3Lanes,
     /// C^(i) q' (2.18)-(2.19): [N m, N m, N].
-    pub coriolis: Vector3<f64>,
+    coriolis: Vec3Lanes,
     /// g^(i) (2.21): [N m, N m, N].
-    pub gravity: Vector3<f64>,
+    gravity: Vec3Lanes,
     /// M q'' + C q' + g: the left side of (2.26) [N m, N m, N].
-    pub generalized: Vector3<f64>,
+    generalized: Vec3Lanes,
     /// The part of F_i across the limb (N): from the theta and phi equations.
-    pub f_transverse: Vector3<f64>,
+    f_transverse: Vec3Lanes,
     /// The axial component u_i . F_i (N): from the platform's 6x6 system.
-    pub f_axial: f64,
+    f_axial: Lanes,
 }
 
 impl LimbState {
@@ -117,78 +145,6 @@ impl LimbState {
     }
 }
 
-/// The six limbs' substructure workspaces, stored by lane (see
-/// [`crate::lanes`]): the same quantities as [`LimbState`], with the same
-/// meaning and units, limb i at index i of every array.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Limbs {
-    /// r_i = A_P b_i (m).
-    pub r: Vec3Lanes,
-    /// Velocity of B_i (m/s).
-    pub b_dot: Vec3Lanes,
-    /// Acceleration of B_i (m/s^2).
-    pub b_ddot: Vec3Lanes,
-    /// Limb axis u_i.
-    pub u: Vec3Lanes,
-    /// e_theta_i.
-    pub e_theta: Vec3Lanes,
-    /// e_phi_i (its z component is 0).
-    pub e_phi: Vec3Lanes,
-    /// sin(theta_i).
-    pub sin_theta: Lanes,
-    /// cos(theta_i).
-    pub cos_theta: Lanes,
-    /// d_i (m).
-    pub d: Lanes,
-    /// 1 / d_i (1/m).
-    pub inv_d: Lanes,
-    /// 1 / (d_i sin(theta_i)) (1/m).
-    pub inv_d_sin_theta: Lanes,
-    /// q^(i)' = [theta_i', phi_i', d_i'] as (x, y, z).
-    pub q_dot: Vec3Lanes,
-    /// q^(i)''.
-    pub q_ddot: Vec3Lanes,
-    /// The diagonal of M^(i).
-    pub mass: Vec3Lanes,
-    /// C^(i) q'.
-    pub coriolis: Vec3Lanes,
-    /// g^(i).
-    pub gravity: Vec3Lanes,
-    /// M q'' + C q' + g.
-    pub generalized: Vec3Lanes,
-    /// The part of F_i across the limb (N).
-    pub f_transverse: Vec3Lanes,
-    /// u_i . F_i (N).
-    pub f_axial: Lanes,
-}
-
-impl Limbs {
-    /// Limb `i` (0-based) as one struct.
-    pub fn get(&self, i: usize) -> LimbState {
-        LimbState {
-            r: self.r.at(i),
-            b_dot: self.b_dot.at(i),
-            b_ddot: self.b_ddot.at(i),
-            u: self.u.at(i),
-            e_theta: self.e_theta.at(i),
-            e_phi: self.e_phi.at(i),
-            sin_theta: self.sin_theta[i],
-            cos_theta: self.cos_theta[i],
-            d: self.d[i],
-            inv_d: self.inv_d[i],
-            inv_d_sin_theta: self.inv_d_sin_theta[i],
-            q_dot: self.q_dot.at(i),
-            q_ddot: self.q_ddot.at(i),
-            mass: self.mass.at(i),
-            coriolis: self.coriolis.at(i),
-            gravity: self.gravity.at(i),
-            generalized: self.generalized.at(i),
-            f_transverse: self.f_transverse.at(i),
-            f_axial: self.f_axial[i],
-        }
-    }
-}
-
 /// Everything a solve writes: six limb workspaces, the platform's 6x6 system
 /// and the solution.
 #[derive(Debug, Clone)]
@@ -198,29 +154,29 @@ pub struct Workspace {
     /// Per-limb substructure workspaces, by lane; [`Workspace::limb`] gives one.
     pub limbs: Limbs,
     /// The platform's Newton-Euler system H f = rhs in the six axial forces,
-    /// row-major: column i is [u_i; (r_i x u_i) / radius].
-    pub system: [[f64; 6]; 6],
-    /// Its right-hand side [N; N].
-    pub rhs: [f64; 6],
+    /// row-major: column i is [u_i; (r_i x u_i) / r], r the platform radius
+    /// ([`Platform::radius`]), so that every entry is dimensionless.
+    pub system: Mat6,
+    /// Its right-hand side [N; N] (the moment rows divided by r).
+    pub rhs: [f64; LIMBS],
     /// The inverse of `system` (of the last solve that got this far).
-    pub inverse: crate::inverse6::Inverse6,
+    pub inverse: Inverse6,
     /// The solution of the last successful solve.
     pub solution: Solution,
-    pub(crate) radius: f64,
 }
 
 impl Workspace {
-    /// A workspace for `model`. The only allocation-free-after-this promise
+    /// A workspace for `model` (its shape is fixed by [`LIMBS`]; the model is
+    /// taken so that a workspace is always made for one). The only allocation-free-after-this promise
     /// sgp makes: every solve writes into it and allocates nothing.
-    pub fn new(model: &Platform) -> Self {
+    pub fn new(_model: &Platform) -> Self {
         Self {
             motion: PlatformMotion::default(),
             limbs: Limbs::default(),
-            system: [[0.0; 6]; 6],
-            rhs: [0.0; 6],
-            inverse: crate::inverse6::Inverse6::default(),
+            system: [[0.0; LIMBS]; LIMBS],
+            rhs: [0.0; LIMBS],
+            inverse: Inverse6::default(),
             solution: Solution::default(),
-            radius: if model.radius() > 0.0 { model.radius() } else { 1.0 },
         }
     }
 
