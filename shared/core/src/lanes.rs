@@ -51,18 +51,6 @@ pub fn sum(x: &Lanes) -> f64 {
     x.iter().sum()
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn vectors_go_in_and_come_out_by_limb() {
-        let v = Vec3Lanes::from_fn(|i| Vector3::new(i as f64, 10.0 * i as f64, -(i as f64)));
-        assert_eq!(v.at(4), Vector3::new(4.0, 40.0, -4.0));
-        assert_eq!(v.sum(), Vector3::new(15.0, 150.0, -15.0));
-    }
-}
-
 /// One lane's value of a by-lane array: `f64` of [`Lanes`], `Vector3` of
 /// [`Vec3Lanes`]. Lets one field list declare both the by-lane workspace
 /// and its one-limb view (see `crate::workspace`).
@@ -86,5 +74,17 @@ impl Lane for Vec3Lanes {
     #[inline]
     fn lane(&self, i: usize) -> Vector3<f64> {
         self.at(i)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vectors_go_in_and_come_out_by_limb() {
+        let v = Vec3Lanes::from_fn(|i| Vector3::new(i as f64, 10.0 * i as f64, -(i as f64)));
+        assert_eq!(v.at(4), Vector3::new(4.0, 40.0, -4.0));
+        assert_eq!(v.sum(), Vector3::new(15.0, 150.0, -15.0));
     }
 }
