@@ -1,0 +1,73 @@
+//! `sgpd --echo` (the raw baseline of `sgp bench --raw`) is the daemon's own
+//! loop with the echo handler: it takes the same wire types (a client of
+//! the daemon connects to it unchanged), answers every request of every
+//! kind, in every wait mode, with the request's seq, tag and t and zeros,
+//! and its summary counts like the daemon's.
+
+use std::time::Duration;
+
+use sgp_client::client::{Client, ClientOptions};
+use sgp_core::{Case, Status};
+use sgp_ipc::wait::WaitMode;
+use sgp_ipc::wire::{flags, Response};
+use sgp_tests::{exclusive, unique_service, watchdog, Daemon};
+
+fn answers(service: &str, wait: WaitMode, requests: &[(sgp_core::Sample, u32)]) -> Vec<(u64, Response)> {
+    let options = ClientOptions { wait: wait.into(), ..Default::default() };
+    let mut c = Client::connect(service, options).unwrap();
+    requests
+        .iter()
+        .map(|(s, f)| {
+            let seq = c
+                .submit_in_place(|r| {
+                    r.set_sample(s);
+                    r.flags = *f;
+                })
+                .unwrap();
+            (seq, c.wait_for(seq, Duration::from_secs(5), |r| *r).unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn the_echo_mode_answers_like_the_daemon_with_zeros() {
+    let _serial = exclusive();
+    let _watchdog = watchdog("echo", 60);
+    let mut requests: Vec<(sgp_core::Sample, u32)> =
+        Case::new(2).unwrap().samples(20).into_iter().map(|s| (s, 0)).collect();
+    let mut bad = requests[3].0;
+    bad.x[0] = f64::NAN;
+    requests.push((bad, 0)); // the daemon: non_finite_input; the echo: zeros
+    requests.push((requests[4].0, flags::SKIP_LAMBDA));
+    requests.push((requests[5].0, 1 << 9)); // the daemon: bad_request
+    for wait in WaitMode::ALL {
+        let (physics, echo) = (unique_service("echo-physics"), unique_service("echo"));
+        let daemon = Daemon::start(&physics, &["--wait", wait.name()]);
+        let raw = Daemon::start(&echo, &["--echo", "--wait", wait.name()]);
+        let from_daemon = answers(&physics, wait, &requests);
+        let from_echo = answers(&echo, wait, &requests);
+        assert_eq!(from_daemon.len(), from_echo.len());
+        let mut solved = 0;
+        for (((seq_d, d), (seq_e, e)), (s, _)) in from_daemon.iter().zip(&from_echo).zip(&requests) {
+            // The same routing: each answer belongs to its request.
+            assert_eq!((d.seq, e.seq), (*seq_d, *seq_e), "{wait}");
+            assert_eq!(d.t.to_bits(), s.t.to_bits(), "{wait}");
+            assert_eq!(e.t.to_bits(), s.t.to_bits(), "{wait}");
+            assert_ne!(e.tag, 0);
+            // The echo's answer is Response::default() but for seq, tag, t
+            // and its own service time.
+            let want = Response { seq: e.seq, tag: e.tag, t: e.t, service_ns: e.service_ns, ..Response::default() };
+            assert_eq!(format!("{e:?}"), format!("{want:?}"), "{wait}: the echo answers zeros");
+            assert_eq!(e.status(), Some(Status::Ok));
+            solved += usize::from(d.status() == Some(Status::Ok) && d.tau.iter().any(|v| *v != 0.0));
+        }
+        // The daemon really solved (so the comparison is not of two echoes).
+        assert_eq!(solved, requests.len() - 2, "{wait}");
+        assert_eq!(from_daemon[20].1.status(), Some(Status::NonFiniteInput));
+        assert_eq!(from_daemon[22].1.status(), Some(Status::BadRequest));
+        let summary = String::from_utf8_lossy(&raw.stop().stderr).into_owned();
+        assert!(summary.contains(&format!("{echo}: {} requests", requests.len())), "{summary}");
+        assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
+        daemon.stop();
+    }
+}
