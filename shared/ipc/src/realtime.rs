@@ -20,37 +20,13 @@ fn reason(e: io::Error, permission: &str) -> String {
     }
 }
 
-/// Pins the calling thread to `cpu`.
-pub fn pin_to_cpu(cpu: usize) -> Result<(), NotSet> {
-    let what = format!("CPU affinity {cpu}");
-    if cpu >= libc::CPU_SETSIZE as usize {
-        return Err(NotSet { what, why: "no such CPU".into() });
-    }
-    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it.
+/// Restricts the calling thread to the CPUs `cpus` (each < CPU_SETSIZE).
+fn set_affinity(what: String, cpus: impl Iterator<Item = usize>) -> Result<(), NotSet> {
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it
+    // (every index is below CPU_SETSIZE, checked by the callers).
     let rc = unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_SET(cpu, &mut set);
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
-    };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(NotSet { what, why: reason(io::Error::last_os_error(), "CAP_SYS_NICE") })
-    }
-}
-
-/// Pins the calling thread to every CPU but `cpu` (for helper threads, so
-/// that they never compete with a spinning request thread).
-pub fn avoid_cpu(cpu: usize) -> Result<(), NotSet> {
-    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let what = format!("CPU affinity (all but {cpu})");
-    if n < 2 {
-        return Err(NotSet { what, why: "only one CPU".into() });
-    }
-    // SAFETY: as in `pin_to_cpu`.
-    let rc = unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for c in (0..n).filter(|&c| c != cpu) {
+        for c in cpus {
             libc::CPU_SET(c, &mut set);
         }
         libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
@@ -60,6 +36,26 @@ pub fn avoid_cpu(cpu: usize) -> Result<(), NotSet> {
     } else {
         Err(NotSet { what, why: reason(io::Error::last_os_error(), "CAP_SYS_NICE") })
     }
+}
+
+/// Pins the calling thread to `cpu`.
+pub fn pin_to_cpu(cpu: usize) -> Result<(), NotSet> {
+    let what = format!("CPU affinity {cpu}");
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return Err(NotSet { what, why: "no such CPU".into() });
+    }
+    set_affinity(what, std::iter::once(cpu))
+}
+
+/// Pins the calling thread to every CPU but `cpu` (for helper threads, so
+/// that they never compete with a spinning request thread).
+pub fn avoid_cpu(cpu: usize) -> Result<(), NotSet> {
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get()).min(libc::CPU_SETSIZE as usize);
+    let what = format!("CPU affinity (all but {cpu})");
+    if n < 2 {
+        return Err(NotSet { what, why: "only one CPU".into() });
+    }
+    set_affinity(what, (0..n).filter(|&c| c != cpu))
 }
 
 /// Makes the calling thread SCHED_FIFO at `priority`.
