@@ -11,6 +11,7 @@
 //! - [`energy`]: kinetic and potential energy, for the energy balance.
 //! - [`trajectory`]: samples, the paper's seven cases, trajectory CSV.
 //! - [`output`]: the solve output CSV.
+//! - [`csv_columns`]: numeric CSV tables read by column name (one line reader for every CSV input).
 //! - [`alloc_count`]: a counting allocator for the no-allocation proofs.
 //! - [`status`]: why a sample has no answer.
 //!
@@ -18,6 +19,7 @@
 //! workspace and allocate nothing (Pinocchio's Model/Data split).
 
 pub mod alloc_count;
+pub mod csv_columns;
 pub mod dense;
 pub mod energy;
 pub mod inverse6;

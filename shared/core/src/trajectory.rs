@@ -249,25 +249,17 @@ pub enum TrajectoryError {
 /// rather than the reader refusing the file. Fields are plain numbers (the
 /// reference format has no quoting).
 pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<Sample>, TrajectoryError> {
-    use std::io::BufRead;
+    use crate::csv_columns::{CsvLines, LineError};
     let path = || origin.to_string();
-    let mut lines = std::io::BufReader::new(reader).lines();
-    let mut next_line = |n: u64| -> Result<Option<String>, TrajectoryError> {
-        match lines.next() {
-            None => Ok(None),
-            Some(Ok(mut l)) => {
-                if l.ends_with('\r') {
-                    l.pop();
-                }
-                Ok(Some(l))
-            }
-            Some(Err(e)) if e.kind() == std::io::ErrorKind::InvalidData => {
-                Err(TrajectoryError::Malformed { path: path(), line: n, message: "invalid UTF-8".into() })
-            }
-            Some(Err(source)) => Err(TrajectoryError::Read { path: path(), source }),
+    let mut lines = CsvLines::new(reader);
+    let mut next_line = || match lines.next_line() {
+        Ok(l) => Ok(l),
+        Err(LineError::InvalidUtf8(line)) => {
+            Err(TrajectoryError::Malformed { path: path(), line, message: "invalid UTF-8".into() })
         }
+        Err(LineError::Io(source)) => Err(TrajectoryError::Read { path: path(), source }),
     };
-    let Some(header) = next_line(1)? else {
+    let Some((_, header)) = next_line()? else {
         return Err(TrajectoryError::Empty { path: path() });
     };
     let fields: Vec<&str> = header.split(',').map(str::trim).collect();
@@ -287,9 +279,7 @@ pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<
     }
     let mut samples = Vec::new();
     let mut row = [0.0; 19];
-    let mut line = 1u64;
-    while let Some(text) = next_line(line + 1)? {
-        line += 1;
+    while let Some((line, text)) = next_line()? {
         if text.trim().is_empty() {
             continue;
         }
