@@ -1,13 +1,25 @@
 //! `--plot`: the six actuator forces against time (the paper's Table 1
-//! figures) and, below, the constraint force magnitudes |F_i|. SVG needs
-//! nothing installed; PNG text uses the DejaVu Sans font embedded in the
-//! binary (`assets/`, Bitstream Vera licence).
+//! figures) and, below, the magnitudes |lambda_i| of the constraint forces
+//! lambda_i = [X_Bi, Y_Bi, Z_Bi], the force of limb i on the platform at B_i
+//! (the README's lambda). SVG needs nothing installed; PNG text uses the
+//! DejaVu Sans font embedded in the binary (`assets/`, Bitstream Vera
+//! licence).
+//!
+//! Both plots (this one and `sgp bench --plot`) share the helpers here: the
+//! SVG is drawn at [`SVG_SCALE`] times its displayed size and shown at that
+//! size through its `viewBox` (plotters' SVG backend writes whole numbers:
+//! at 1x smooth curves turn into stair steps of one pixel, at 10x the steps
+//! are a tenth of a pixel); the series colours are the Okabe-Ito palette
+//! without its yellow ([`PALETTE`]); legends are drawn beside the plot
+//! area ([`draw_legend`]), where they hide no data.
 
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::chart::MeshStyle;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use sgp_core::{Solution, LIMBS};
 
 static FONT: &[u8] = include_bytes!("assets/DejaVuSans.ttf");
@@ -41,15 +53,15 @@ pub enum PlotError {
     },
 }
 
-/// One solved sample's curves: tau_i (N) and |F_i| (N).
+/// One solved sample's curves: tau_i (N) and |lambda_i| (N).
 pub type Curves = ([f64; LIMBS], [f64; LIMBS]);
 
-/// The series of a run: per sample its time and, when solved, tau and |F_i|.
+/// The series of a run: per sample its time and, when solved, tau and |lambda_i|.
 #[derive(Debug, Clone, Default)]
 pub struct PlotData {
     /// Title above the plot.
     pub title: String,
-    /// Per sample: t (s), and tau (N) and |F_i| (N) when it was solved.
+    /// Per sample: t (s), and tau (N) and |lambda_i| (N) when it was solved.
     pub points: Vec<(f64, Option<Curves>)>,
 }
 
@@ -85,7 +97,109 @@ fn range(data: &PlotData, pick: impl Fn(&Curves) -> [f64; LIMBS]) -> (f64, f64) 
     (lo - pad, hi + pad)
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, data: &PlotData) -> Result<(), String>
+/// The SVG is drawn at this multiple of its displayed size (a `viewBox` of
+/// that size, `width` and `height` of the displayed one): plotters rounds
+/// coordinates to whole units, here a tenth of a displayed pixel.
+pub const SVG_SCALE: u32 = 10;
+
+/// Series colours: Okabe & Ito's colour-blind-safe palette without its
+/// yellow (too faint on white), darkest first. Blue, vermillion, bluish
+/// green, reddish purple, black, orange, sky blue.
+pub const PALETTE: [RGBColor; 7] = [
+    RGBColor(0x00, 0x72, 0xB2),
+    RGBColor(0xD5, 0x5E, 0x00),
+    RGBColor(0x00, 0x9E, 0x73),
+    RGBColor(0xCC, 0x79, 0xA7),
+    RGBColor(0x00, 0x00, 0x00),
+    RGBColor(0xE6, 0x9F, 0x00),
+    RGBColor(0x56, 0xB4, 0xE9),
+];
+
+/// One legend row: a line of the series' colour and width, and its name.
+#[derive(Debug, Clone)]
+pub struct LegendEntry {
+    /// The text.
+    pub name: String,
+    /// The line's colour.
+    pub color: RGBColor,
+    /// The line's width in displayed pixels.
+    pub width: f64,
+}
+
+/// A line width of `px` displayed pixels at scale `s`, at least one unit.
+pub fn width(px: f64, s: u32) -> u32 {
+    ((px * s as f64).round() as u32).max(1)
+}
+
+/// Draws `entries` as a column at the top left of `area` (beside a chart,
+/// never over it); `s` is the drawing scale (1, or [`SVG_SCALE`]).
+pub fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    top: u32,
+    entries: &[LegendEntry],
+    s: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (x0, row) = (6 * s as i32, 20 * s as i32);
+    let font = ("sans-serif", 13 * s).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    for (k, e) in entries.iter().enumerate() {
+        let y = (top * s) as i32 + row / 2 + k as i32 * row;
+        area.draw(&PathElement::new(vec![(x0, y), (x0 + 24 * s as i32, y)], e.color.stroke_width(width(e.width, s))))?;
+        area.draw(&Text::new(e.name.clone(), (x0 + 30 * s as i32, y), font.clone()))?;
+    }
+    Ok(())
+}
+
+/// The mesh of a chart at scale `s`: grid, axes and ticks as wide (in
+/// displayed pixels) as plotters draws them at 1x, fonts of these sizes.
+pub fn mesh_style<'m, 'a, 'b, X: Ranged, Y: Ranged, DB: DrawingBackend>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+    s: u32,
+    label: u32,
+    desc: u32,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB> {
+    mesh.bold_line_style(BLACK.mix(0.2).stroke_width(s))
+        .light_line_style(BLACK.mix(0.1).stroke_width(s))
+        .axis_style(BLACK.stroke_width(s))
+        .set_all_tick_mark_size(5 * s)
+        .label_style(("sans-serif", label * s))
+        .axis_desc_style(("sans-serif", desc * s))
+}
+
+/// `root.titled(..)` at scale `s`: plotters pads the title by 5 drawing
+/// units, here 5 displayed pixels.
+pub fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    font: u32,
+    s: u32,
+) -> Result<DrawingArea<DB, Shift>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let pad = 5 * (s as i32 - 1);
+    Ok(root.margin(pad, 0, 0, 0).titled(title, ("sans-serif", font * s))?.margin(pad, 0, 0, 0))
+}
+
+/// Writes an SVG of `size` displayed pixels, drawn by `draw` at
+/// [`SVG_SCALE`] times that size (which `draw` receives as its scale).
+pub fn write_svg(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>, u32) -> Result<(), String>,
+) -> Result<(), String> {
+    let (w, h) = (size.0 * SVG_SCALE, size.1 * SVG_SCALE);
+    let mut buf = String::new();
+    draw(SVGBackend::with_string(&mut buf, (w, h)).into_drawing_area(), SVG_SCALE)?;
+    // plotters writes `<svg width="W" height="H" viewBox="0 0 W H" ...>`:
+    // keep the viewBox, display at the intended size.
+    let drawn = format!("<svg width=\"{w}\" height=\"{h}\" ");
+    if !buf.starts_with(&drawn) {
+        return Err(format!("unexpected SVG header from plotters: {:?}", buf.lines().next()));
+    }
+    let svg = format!("<svg width=\"{}\" height=\"{}\" {}", size.0, size.1, &buf[drawn.len()..]);
+    std::fs::write(path, svg).map_err(|e| e.to_string())
+}
+
+const LEGEND_WIDTH: u32 = 120;
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, data: &PlotData, s: u32) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
@@ -93,47 +207,35 @@ where
     root.fill(&WHITE).map_err(e)?;
     let (t0, t1) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (t, _)| (a.min(*t), b.max(*t)));
     let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
-    let root = root.titled(&data.title, ("sans-serif", 22)).map_err(e)?;
+    let root = titled(&root, &data.title, 22, s).map_err(e)?;
     let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
     let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =
-        [(&upper, "input force tau_i (N)", 0), (&lower, "constraint force |F_i| (N)", 1)];
+        [(&upper, "input force tau_i (N)", 0), (&lower, "|lambda_i| = |F_i on the platform| (N)", 1)];
     for (area, ylabel, which) in panels {
+        let (area, legend) = area.split_horizontally(area.dim_in_pixel().0 - LEGEND_WIDTH * s);
         let pick = move |v: &Curves| if which == 0 { v.0 } else { v.1 };
         let (y0, y1) = range(data, pick);
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .x_label_area_size(42)
-            .y_label_area_size(64)
+        let mut chart = ChartBuilder::on(&area)
+            .margin(12 * s)
+            .x_label_area_size(42 * s)
+            .y_label_area_size(64 * s)
             .build_cartesian_2d(t0..t1, y0..y1)
             .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("time t (s)")
-            .y_desc(ylabel)
-            .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 16))
-            .draw()
-            .map_err(e)?;
+        mesh_style(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
+        let mut entries = Vec::new();
         for i in 0..LIMBS {
-            let color = Palette99::pick(i).to_rgba();
-            let name = if which == 0 { format!("tau{}", i + 1) } else { format!("|F{}|", i + 1) };
-            for (k, seg) in segments(data, move |v| pick(v)[i]).into_iter().enumerate() {
-                let series = chart.draw_series(LineSeries::new(seg, color.stroke_width(2))).map_err(e)?;
-                if k == 0 {
-                    series
-                        .label(name.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-                }
+            let color = PALETTE[i];
+            // Limbs often pair up (symmetric motions): each line is
+            // narrower than the one before, so coincident curves show as
+            // nested bands instead of the last one hiding the others.
+            let w = 4.0 - 0.5 * i as f64;
+            let name = if which == 0 { format!("tau{}", i + 1) } else { format!("|lambda{}|", i + 1) };
+            for seg in segments(data, move |v| pick(v)[i]) {
+                chart.draw_series(LineSeries::new(seg, color.stroke_width(width(w, s)))).map_err(e)?;
             }
+            entries.push(LegendEntry { name, color, width: w });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(e)?;
+        draw_legend(&legend, 12, &entries, s).map_err(e)?;
     }
     root.present().map_err(e)
 }
@@ -148,8 +250,8 @@ pub fn write_plot(path: &Path, data: &PlotData) -> Result<(), PlotError> {
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let size = (1100, 900);
     let result = match ext.as_deref() {
-        Some("svg") => draw(SVGBackend::new(path, size).into_drawing_area(), data),
-        Some("png") => draw(BitMapBackend::new(path, size).into_drawing_area(), data),
+        Some("svg") => write_svg(path, size, |root, s| draw(root, data, s)),
+        Some("png") => draw(BitMapBackend::new(path, size).into_drawing_area(), data, 1),
         _ => return Err(PlotError::Format(name)),
     };
     result.map_err(|message| PlotError::Draw { path: name, message })

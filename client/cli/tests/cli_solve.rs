@@ -149,7 +149,7 @@ fn plots_are_written_as_svg_and_png() {
     }
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg"));
-    for label in ["time t (s)", "input force tau_i (N)", "constraint force |F_i| (N)", "tau6"] {
+    for label in ["time t (s)", "input force tau_i (N)", "|lambda_i| = |F_i on the platform| (N)", "tau6"] {
         assert!(text.contains(label), "svg lacks {label}");
     }
     let bytes = std::fs::read(&png).unwrap();
