@@ -376,7 +376,7 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         emit(&format!("hgrm files: {} in {}\n", files.len(), dir.display()))?;
     }
     if let Some(path) = &cfg.plot {
-        plot::write_plot(path, ctx.title.lines().next().unwrap_or("sgp bench"), &outcome).map_err(CliError::runtime)?;
+        plot::write_plot(path, &plot::title(cfg), &outcome).map_err(CliError::runtime)?;
         emit(&format!("plot: {}\n", path.display()))?;
     }
     let lost: u64 = outcome.merged.iter().map(|(_, m)| m.counts.lost).sum();

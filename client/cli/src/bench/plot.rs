@@ -1,7 +1,8 @@
 //! `sgp bench --plot FILE.svg` (or `.png`): two panels. Above, the percentile
 //! distribution (latency against percentile on HdrHistogram's log
 //! "1/(1-p)" axis, so that p99, p99.9, p99.99 are evenly spaced); below,
-//! latency over time (the largest and the mean per interval).
+//! latency over time (the largest and the mean per interval). Legends
+//! beside the panels; the title says what was measured ([`title`]).
 
 use std::path::Path;
 
@@ -9,10 +10,14 @@ use hdrhistogram::Histogram;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::harness::Target;
+use sgp_client::pacing::Pacing;
+
+use super::args::BenchConfig;
+use super::budget::format_duration;
+use super::harness::{Amount, Target};
 use super::report::Outcome;
 use super::series::Series;
-use crate::plot::register_font;
+use crate::plot::{draw_legend, mesh_style, register_font, titled, width, write_svg, LegendEntry, PALETTE};
 
 /// One curve of the percentile panel: (1/(1-p), latency in us).
 fn distribution(h: &Histogram<u64>) -> Vec<(f64, f64)> {
@@ -56,67 +61,110 @@ fn over_time(s: &Series, pick: impl Fn(&super::series::Bucket) -> f64) -> Vec<Ve
     out
 }
 
-/// A named line: its colour, width and points (several segments for gaps).
+/// A named line: its colour, width (displayed pixels) and points (several
+/// segments for gaps).
 struct Curve {
     name: String,
     color: RGBColor,
-    width: u32,
+    width: f64,
     segments: Vec<Vec<(f64, f64)>>,
+    /// Shown in the legend (the per-client curves share one entry).
+    legend: bool,
 }
 
-fn curve(name: String, color: RGBColor, width: u32, segments: Vec<Vec<(f64, f64)>>) -> Curve {
-    Curve { name, color, width, segments }
+fn curve(name: String, color: RGBColor, width: f64, segments: Vec<Vec<(f64, f64)>>) -> Curve {
+    Curve { name, color, width, segments, legend: true }
 }
 
+/// Okabe-Ito: the daemon warm (vermillion, orange), raw iceoryx2 cool
+/// (blue, sky blue), the daemon's service time bluish green.
 fn color(t: Target, k: usize) -> RGBColor {
     match (t, k) {
-        (Target::Daemon, 0) => RGBColor(200, 30, 30),
-        (Target::Daemon, _) => RGBColor(240, 140, 120),
-        (Target::Raw, 0) => RGBColor(30, 70, 200),
-        (Target::Raw, _) => RGBColor(120, 160, 240),
+        (Target::Daemon, 0) => PALETTE[1],
+        (Target::Daemon, _) => PALETTE[5],
+        (Target::Raw, 0) => PALETTE[0],
+        (Target::Raw, _) => PALETTE[6],
     }
 }
 
-/// Draws each curve's segments, the first with the legend entry.
+const SERVICE_COLOR: RGBColor = PALETTE[2];
+
+/// Draws each curve's segments at scale `s`; returns the legend entries.
 fn draw_curves<'a, DB: DrawingBackend + 'a, CT: CoordTranslate<From = (f64, f64)>>(
     chart: &mut ChartContext<'a, DB, CT>,
     curves: Vec<Curve>,
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    s: u32,
+) -> Result<Vec<LegendEntry>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut entries = Vec::new();
     for c in curves {
-        let style = c.color.stroke_width(c.width);
-        for (k, seg) in c.segments.into_iter().enumerate() {
-            let series = chart.draw_series(LineSeries::new(seg, style))?;
-            if k == 0 {
-                series.label(c.name.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-            }
+        let style = c.color.stroke_width(width(c.width, s));
+        for seg in c.segments {
+            chart.draw_series(LineSeries::new(seg, style))?;
+        }
+        if c.legend {
+            entries.push(LegendEntry { name: c.name, color: c.color, width: c.width });
         }
     }
-    Ok(())
+    Ok(entries)
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, o: &Outcome) -> Result<(), String>
+/// The plot's title: what was measured (targets, clients, pacing, wait
+/// mode, amount, case), without the service names (generated ones say
+/// nothing to the reader).
+pub fn title(cfg: &BenchConfig) -> String {
+    let targets: Vec<&str> = cfg
+        .targets
+        .iter()
+        .map(|t| match t {
+            Target::Daemon if cfg.spawn_daemon => "sgpd (spawned)",
+            Target::Daemon => "sgpd",
+            Target::Raw => "raw iceoryx2 (sgpd --echo)",
+        })
+        .collect();
+    let pacing = match cfg.pacing {
+        Pacing::ClosedLoop => "closed loop".to_string(),
+        Pacing::Rate { hz, .. } => format!("{hz} Hz per client"),
+    };
+    let amount = match cfg.amount {
+        Amount::Requests(k) => format!("{k} requests"),
+        Amount::Time(d) => format_duration(d),
+    };
+    format!(
+        "sgp bench: {}, {} client{}, {pacing}, wait {}, {amount} per client and target, case {}",
+        targets.join(" vs "),
+        cfg.clients,
+        if cfg.clients > 1 { "s" } else { "" },
+        cfg.wait,
+        cfg.case.number()
+    )
+}
+
+const LEGEND_WIDTH: u32 = 250;
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, o: &Outcome, s: u32) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
-    let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
+    let root = titled(&root, title, 18, s).map_err(e)?;
     let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 * 11 / 20);
+    let (upper, upper_legend) = upper.split_horizontally(upper.dim_in_pixel().0 - LEGEND_WIDTH * s);
+    let (lower, lower_legend) = lower.split_horizontally(lower.dim_in_pixel().0 - LEGEND_WIDTH * s);
 
     // Percentile distribution.
     let mut curves: Vec<Curve> = Vec::new();
     for (t, m) in &o.merged {
         let merged = if o.clients.len() > 1 { ", merged" } else { "" };
-        curves.push(curve(format!("{} round trip{merged}", t.name()), color(*t, 0), 3, vec![distribution(&m.rtt)]));
+        curves.push(curve(format!("{} round trip{merged}", t.name()), color(*t, 0), 3.0, vec![distribution(&m.rtt)]));
         if *t == Target::Daemon {
-            curves.push(curve("daemon service time".into(), RGBColor(40, 150, 60), 2, vec![distribution(&m.service)]));
+            curves.push(curve("daemon service time".into(), SERVICE_COLOR, 2.0, vec![distribution(&m.service)]));
         }
         if o.clients.len() > 1 {
-            for c in &o.clients {
-                if let Some(r) = c.get(*t) {
-                    let name = format!("{} client {}", t.name(), c.client);
-                    curves.push(curve(name, color(*t, 1), 1, vec![distribution(&r.rtt)]));
-                }
+            let n = o.clients.iter().filter(|c| c.get(*t).is_some()).count();
+            for (k, c) in o.clients.iter().filter_map(|c| c.get(*t)).enumerate() {
+                let name = format!("{} round trip, each client ({n})", t.name());
+                curves.push(Curve { legend: k == 0, ..curve(name, color(*t, 1), 1.0, vec![distribution(&c.rtt)]) });
             }
         }
     }
@@ -125,31 +173,21 @@ where
     let (y_lo, y_hi) = pts().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
     let (y_lo, y_hi) = if y_lo.is_finite() { (y_lo / 1.5, y_hi * 1.5) } else { (0.1, 10.0) };
     let mut chart = ChartBuilder::on(&upper)
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .caption("percentile distribution", ("sans-serif", 16))
+        .margin(12 * s)
+        .x_label_area_size(40 * s)
+        .y_label_area_size(60 * s)
+        .caption("percentile distribution", ("sans-serif", 16 * s))
         .build_cartesian_2d((1.0..x_max).log_scale(), (y_lo..y_hi.max(y_lo * 2.0)).log_scale())
         .map_err(e)?;
-    chart
-        .configure_mesh()
+    mesh_style(&mut chart.configure_mesh(), s, 13, 15)
         .x_desc("percentile (axis: 1/(1-p))")
         .y_desc("latency (us)")
         .x_label_formatter(&|x| percentile_label(*x))
         .y_label_formatter(&|y| us_label(*y))
-        .label_style(("sans-serif", 13))
-        .axis_desc_style(("sans-serif", 15))
         .draw()
         .map_err(e)?;
-    draw_curves(&mut chart, curves).map_err(e)?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(e)?;
+    let entries = draw_curves(&mut chart, curves, s).map_err(e)?;
+    draw_legend(&upper_legend, 40, &entries, s).map_err(e)?;
 
     // Latency over time.
     let mut lines: Vec<Curve> = Vec::new();
@@ -159,39 +197,29 @@ where
         s.coarsen_to(shift);
         let s = &s;
         let name = format!("{} max per {:.1} ms", t.name(), s.interval_ns() as f64 / 1e6);
-        lines.push(curve(name, color(*t, 0), 2, over_time(s, |b| b.max_ns as f64)));
+        lines.push(curve(name, color(*t, 0), 2.0, over_time(s, |b| b.max_ns as f64)));
         let mean = over_time(s, |b| b.sum_ns as f64 / b.count as f64);
-        lines.push(curve(format!("{} mean", t.name()), color(*t, 1), 1, mean));
+        lines.push(curve(format!("{} mean", t.name()), color(*t, 1), 1.0, mean));
     }
     let pts = || lines.iter().flat_map(|l| l.segments.iter().flatten());
     let t_max = pts().map(|p| p.0).fold(0.0, f64::max).max(1e-3) * 1.02;
     let (y_lo, y_hi) = pts().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
     let (y_lo, y_hi) = if y_lo.is_finite() { (y_lo / 1.5, y_hi * 1.5) } else { (0.1, 10.0) };
     let mut chart = ChartBuilder::on(&lower)
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .caption("latency over time", ("sans-serif", 16))
+        .margin(12 * s)
+        .x_label_area_size(40 * s)
+        .y_label_area_size(60 * s)
+        .caption("latency over time", ("sans-serif", 16 * s))
         .build_cartesian_2d(0.0..t_max, (y_lo..y_hi.max(y_lo * 2.0)).log_scale())
         .map_err(e)?;
-    chart
-        .configure_mesh()
+    mesh_style(&mut chart.configure_mesh(), s, 13, 15)
         .x_desc("time since the start (s)")
         .y_desc("latency (us)")
         .y_label_formatter(&|y| us_label(*y))
-        .label_style(("sans-serif", 13))
-        .axis_desc_style(("sans-serif", 15))
         .draw()
         .map_err(e)?;
-    draw_curves(&mut chart, lines).map_err(e)?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(e)?;
+    let entries = draw_curves(&mut chart, lines, s).map_err(e)?;
+    draw_legend(&lower_legend, 40, &entries, s).map_err(e)?;
     root.present().map_err(e)
 }
 
@@ -204,9 +232,9 @@ pub fn write_plot(path: &Path, title: &str, o: &Outcome) -> Result<(), String> {
     let size = (1100, 1000);
     let png = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
     let result = if png {
-        draw(BitMapBackend::new(path, size).into_drawing_area(), title, o)
+        draw(BitMapBackend::new(path, size).into_drawing_area(), title, o, 1)
     } else {
-        draw(SVGBackend::new(path, size).into_drawing_area(), title, o)
+        write_svg(path, size, |root, s| draw(root, title, o, s))
     };
     result.map_err(|m| format!("{}: cannot draw the plot: {m}", path.display()))
 }
