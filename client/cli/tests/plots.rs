@@ -1,0 +1,268 @@
+//! The SVG plots read as a person would: `sgp solve --plot` and `sgp bench
+//! --plot` parsed back. No faint (yellow-ish) series colour, curves drawn at
+//! sub-pixel precision (not rounded to whole displayed pixels), the README's
+//! lambda in the constraint-force panel, and a bench title that says what
+//! was measured without the (generated) service names.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const WATCHDOG: Duration = Duration::from_secs(60);
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sgp-plots-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `sgp ARGS` in a process group of its own; kills the group after the watchdog's time.
+fn sgp(args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sgp"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .expect("start sgp");
+    let pid = child.id() as libc::pid_t;
+    let started = Instant::now();
+    let (out, err) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
+    let read = |mut r: Box<dyn std::io::Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+            v
+        })
+    };
+    let (out, err) = (read(Box::new(out)), read(Box::new(err)));
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > WATCHDOG {
+            // SAFETY: killing the process group we created.
+            unsafe { libc::killpg(pid, libc::SIGKILL) };
+            panic!("sgp {args:?} did not finish within {WATCHDOG:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let out = Output { status, stdout: out.join().unwrap(), stderr: err.join().unwrap() };
+    assert!(
+        out.status.success(),
+        "sgp {args:?}: {:?}\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// The elements `<tag .../>` of an SVG, each as its attributes.
+fn elements(svg: &str, tag: &str) -> Vec<Vec<(String, String)>> {
+    let open = format!("<{tag} ");
+    let mut out = Vec::new();
+    let mut rest = svg;
+    while let Some(at) = rest.find(&open) {
+        let body = &rest[at + open.len()..];
+        let end = body.find('>').expect("unterminated tag");
+        out.push(attributes(&body[..end]));
+        rest = &body[end..];
+    }
+    out
+}
+
+/// `key="value"` pairs (plotters writes no other form).
+fn attributes(mut s: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    while let Some(eq) = s.find("=\"") {
+        let key = s[..eq].trim().to_string();
+        let value_and_rest = &s[eq + 2..];
+        let close = value_and_rest.find('"').expect("unterminated attribute");
+        out.push((key, value_and_rest[..close].to_string()));
+        s = &value_and_rest[close + 1..];
+    }
+    out
+}
+
+fn attr<'a>(e: &'a [(String, String)], key: &str) -> Option<&'a str> {
+    e.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+}
+
+/// Displayed pixels per SVG unit: `width` over the `viewBox` width.
+fn scale(svg: &str) -> f64 {
+    let root = &elements(svg, "svg")[0];
+    let width: f64 = attr(root, "width").unwrap().parse().unwrap();
+    let view: Vec<f64> = attr(root, "viewBox").unwrap().split(' ').map(|v| v.parse().unwrap()).collect();
+    width / view[2]
+}
+
+fn rgb(hex: &str) -> Option<(f64, f64, f64)> {
+    let hex = hex.strip_prefix('#')?;
+    let c = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).ok().map(|v| f64::from(v) / 255.0);
+    Some((c(0)?, c(2)?, c(4)?))
+}
+
+/// WCAG contrast ratio of a colour against white.
+fn contrast_on_white((r, g, b): (f64, f64, f64)) -> f64 {
+    let lin = |c: f64| if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) };
+    let l = 0.2126 * lin(r) + 0.7152 * lin(g) + 0.0722 * lin(b);
+    1.05 / (l + 0.05)
+}
+
+/// Hue in degrees and saturation (HSV) of a colour.
+fn hue_saturation((r, g, b): (f64, f64, f64)) -> (f64, f64) {
+    let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+    let d = max - min;
+    if d == 0.0 {
+        return (0.0, 0.0);
+    }
+    let h = if max == r {
+        60.0 * ((g - b) / d).rem_euclid(6.0)
+    } else if max == g {
+        60.0 * ((b - r) / d + 2.0)
+    } else {
+        60.0 * ((r - g) / d + 4.0)
+    };
+    (h, d / max)
+}
+
+/// Every polyline's stroke is readable on white and not yellow.
+fn assert_no_faint_series(svg: &str, what: &str) {
+    let lines = elements(svg, "polyline");
+    assert!(!lines.is_empty(), "{what}: no polyline");
+    for e in &lines {
+        let stroke = attr(e, "stroke").unwrap();
+        let c = rgb(stroke).unwrap_or_else(|| panic!("{what}: stroke {stroke}"));
+        let (h, s) = hue_saturation(c);
+        assert!(!(45.0..=75.0).contains(&h) || s < 0.3, "{what}: yellow-ish series {stroke}");
+        assert!(contrast_on_white(c) >= 2.0, "{what}: {stroke} is too faint on white ({:.2}:1)", contrast_on_white(c));
+    }
+}
+
+/// The polylines' points in displayed pixels.
+fn curves(svg: &str) -> Vec<Vec<(f64, f64)>> {
+    let k = scale(svg);
+    elements(svg, "polyline")
+        .iter()
+        .map(|e| {
+            attr(e, "points")
+                .unwrap()
+                .split_whitespace()
+                .map(|p| {
+                    let (x, y) = p.split_once(',').unwrap();
+                    (x.parse::<f64>().unwrap() * k, y.parse::<f64>().unwrap() * k)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Every curve of `min_points` or more has most of its displayed y
+/// coordinates between whole pixels (at whole pixels, smooth curves turn
+/// into stair steps).
+fn assert_sub_pixel(svg: &str, what: &str, min_points: usize) {
+    let long: Vec<Vec<(f64, f64)>> = curves(svg).into_iter().filter(|c| c.len() >= min_points).collect();
+    assert!(!long.is_empty(), "{what}: no curve of {min_points} points or more");
+    for c in &long {
+        let fractional = c.iter().filter(|(_, y)| y.fract().abs() > 1e-9).count();
+        assert!(
+            fractional * 2 > c.len(),
+            "{what}: {fractional} of {} y coordinates between whole pixels: {:?}",
+            c.len(),
+            &c[..5]
+        );
+    }
+}
+
+fn texts(svg: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = svg;
+    while let Some(at) = rest.find("<text ") {
+        let body = &rest[at..];
+        let start = body.find('>').unwrap() + 1;
+        let end = body.find("</text>").unwrap();
+        out.push(body[start..end].trim().to_string());
+        rest = &body[end..];
+    }
+    out
+}
+
+#[test]
+fn solve_plot_is_smooth_readable_and_says_lambda() {
+    let d = dir("solve");
+    let svg = d.join("case2.svg");
+    sgp(&["solve", "--case", "2", "--out", d.join("c2.csv").to_str().unwrap(), "--plot", svg.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert_no_faint_series(&text, "solve");
+    assert_sub_pixel(&text, "solve", 100);
+    let texts = texts(&text);
+    assert!(texts.iter().any(|t| t.contains("lambda_i") && t.contains("on the platform")), "{texts:?}");
+    for i in 1..=6 {
+        assert!(texts.iter().any(|t| *t == format!("|lambda{i}|")), "legend lacks |lambda{i}|: {texts:?}");
+    }
+    assert!(!texts.iter().any(|t| t.contains("F_i|") && !t.contains("lambda")), "{texts:?}");
+    // Displayed at its nominal size.
+    assert_eq!(scale(&text) * 11000.0, 1100.0);
+}
+
+fn require_sgpd() {
+    let sgpd = Path::new(env!("CARGO_BIN_EXE_sgp")).with_file_name("sgpd");
+    assert!(
+        sgpd.is_file() || std::env::var_os("SGPD").is_some(),
+        "{} is missing: build the workspace's binaries first (`cargo build --workspace --bins`)",
+        sgpd.display()
+    );
+}
+
+#[test]
+fn bench_plot_title_names_the_measurement_not_the_services() {
+    require_sgpd();
+    let d = dir("bench");
+    let svg = d.join("bench.svg");
+    let service = format!("sgp-test/plots/{}/bench", std::process::id());
+    #[rustfmt::skip]
+    let out = sgp(&[
+        "bench", "--spawn-daemon", "--service", &service, "--raw", "--blocks", "2",
+        "--requests", "400", "--warmup", "50", "--wait", "spin", "--plot", svg.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    // The generated name of the raw server, as the text report shows it.
+    let raw = stdout.split('`').find(|s| s.starts_with("sgp/bench-raw")).expect("the raw service in the report");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(!text.contains(&service) && !text.contains(raw), "service names in the plot");
+    let texts = texts(&text);
+    let title = &texts[0];
+    for want in ["sgpd (spawned) vs raw iceoryx2", "1 client,", "closed loop", "wait spin", "400 requests"] {
+        assert!(title.contains(want), "title lacks `{want}`: {title}");
+    }
+    assert_no_faint_series(&text, "bench");
+    assert_sub_pixel(&text, "bench", 10);
+}
+
+#[test]
+fn bench_legends_lie_outside_the_plot_areas() {
+    require_sgpd();
+    let d = dir("legend");
+    let svg = d.join("bench.svg");
+    let service = format!("sgp-test/plots/{}/legend", std::process::id());
+    #[rustfmt::skip]
+    sgp(&[
+        "bench", "--spawn-daemon", "--service", &service, "--requests", "300", "--warmup", "50",
+        "--plot", svg.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    let k = scale(&text);
+    // The plot areas end where their x axes end; every legend text starts right of them.
+    let right_edge = curves(&text).iter().flatten().map(|p| p.0).fold(0.0, f64::max);
+    let legend: Vec<f64> = elements(&text, "text")
+        .iter()
+        .filter(|e| attr(e, "text-anchor") == Some("start"))
+        .map(|e| attr(e, "x").unwrap().parse::<f64>().unwrap() * k)
+        .collect();
+    assert!(legend.len() >= 4, "{legend:?}");
+    assert!(legend.iter().all(|x| *x > right_edge), "legend at {legend:?}, data up to x = {right_edge}");
+}
