@@ -148,7 +148,7 @@ pub fn python() -> String {
     let _ = writeln!(s);
     let _ = writeln!(s);
     let _ = writeln!(s, "class Status(enum.IntEnum):");
-    let _ = writeln!(s, "    \"\"\"Status codes (docs/wire.md); `label` is the name in CSV output.\"\"\"");
+    let _ = writeln!(s, "    \"\"\"Status codes (docs/wire.md); `label` and `str()` give the name (`ok`, ...).\"\"\"");
     let _ = writeln!(s);
     for st in Status::ALL {
         let _ = writeln!(s, "    {} = {}", st.name().to_ascii_uppercase(), st.code());
@@ -158,6 +158,19 @@ pub fn python() -> String {
     let _ = writeln!(s, "    def label(self) -> str:");
     let _ = writeln!(s, "        \"\"\"The status name of docs/wire.md and of the CSV output (`ok`, ...).\"\"\"");
     let _ = writeln!(s, "        return STATUS_NAMES[self.value]");
+    let _ = writeln!(s);
+    let _ = writeln!(s, "    def __str__(self) -> str:");
+    let _ = writeln!(
+        s,
+        "        \"\"\"Prints as its name (`ok`, ...), as the Rust side does; compares equal to its code.\"\"\""
+    );
+    let _ = writeln!(s, "        return STATUS_NAMES[self.value]");
+    let _ = writeln!(s);
+    let _ = writeln!(s, "    def __format__(self, spec: str) -> str:");
+    let _ = writeln!(s, "        \"\"\"f-strings show the name too; integer specs (`d`, `x`, ...) the code.\"\"\"");
+    let _ = writeln!(s, "        if spec and spec[-1] in \"bcdnoxX\":");
+    let _ = writeln!(s, "            return format(int(self), spec)");
+    let _ = writeln!(s, "        return format(str(self), spec)");
     for (name, type_name, fields, size) in STRUCTS {
         let _ = writeln!(s);
         let _ = writeln!(s);

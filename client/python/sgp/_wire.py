@@ -33,7 +33,7 @@ STATUS_NAMES = {
 
 
 class Status(enum.IntEnum):
-    """Status codes (docs/wire.md); `label` is the name in CSV output."""
+    """Status codes (docs/wire.md); `label` and `str()` give the name (`ok`, ...)."""
 
     OK = 0
     NON_FINITE_INPUT = 1
@@ -49,6 +49,16 @@ class Status(enum.IntEnum):
     def label(self) -> str:
         """The status name of docs/wire.md and of the CSV output (`ok`, ...)."""
         return STATUS_NAMES[self.value]
+
+    def __str__(self) -> str:
+        """Prints as its name (`ok`, ...), as the Rust side does; compares equal to its code."""
+        return STATUS_NAMES[self.value]
+
+    def __format__(self, spec: str) -> str:
+        """f-strings show the name too; integer specs (`d`, `x`, ...) the code."""
+        if spec and spec[-1] in "bcdnoxX":
+            return format(int(self), spec)
+        return format(str(self), spec)
 
 
 class Request(ctypes.Structure):

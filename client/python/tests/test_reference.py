@@ -119,6 +119,7 @@ def test_solution_fields(start_daemon, tmp_path: Path) -> None:
     with sgp.Client(d.service, "spin") as c:
         full = c.solve(s.t, s.x, s.xd, s.xdd)
         assert full.ok and full.status is sgp.Status.OK
+        assert str(full.status) == "ok" and full.status == 0
         assert full.t == s.t and full.seq >= 1 and full.service_ns > 0
         assert len(full.tau) == 6 and len(full.lambda_) == 18 and len(full.d) == len(full.d_dot) == 6
         assert all(1.0 < d_i < 3.0 for d_i in full.d) and math.isfinite(full.condition)
@@ -126,6 +127,7 @@ def test_solution_fields(start_daemon, tmp_path: Path) -> None:
         assert lean.tau == full.tau and lean.lambda_ == (0.0,) * 18
         bad = c.solve(s.t, [s.x[0], s.x[1], 5.0, 0, 0, 0], s.xd, s.xdd)
         assert bad.status is sgp.Status.OUT_OF_STROKE and not bad.ok
+        assert f"{bad.status}" == "out_of_stroke" and bad.status == 3
         assert 1 <= bad.detail_index <= 6 and bad.detail_value > 3.0
         assert bad.tau == (0.0,) * 6
         with pytest.raises(ValueError):

@@ -98,6 +98,16 @@ def test_status_enum_is_the_status_table() -> None:
     assert Status.OK.label == "ok" and Status(8).label == "bad_request"
 
 
+def test_statuses_print_as_their_names_and_compare_as_their_codes() -> None:
+    for s in Status:
+        assert str(s) == f"{s}" == s.label == _wire.STATUS_NAMES[s.value]
+        assert s == s.value and int(s) == s.value and Status(s.value) is s
+    assert f"{Status.OUT_OF_STROKE:>15}|" == "  out_of_stroke|"
+    assert f"{Status.OUT_OF_STROKE:d}" == "3" and f"{Status.BAD_REQUEST:02x}" == "08"
+    assert repr(Status.OK) == "<Status.OK: 0>"
+    assert {Status.OK: 1}[0] == 1  # hashes as its code
+
+
 def test_open_errors_are_named() -> None:
     e = _open_error("svc", Exception("IncompatibleRequestOrResponseType"))
     assert isinstance(e, IncompatibleDaemon) and not isinstance(e, VersionMismatch)
