@@ -15,8 +15,19 @@ cycles that started late, the statuses, the daemon's own service time.
     sgpd --wait spin &
     python examples/python/motion_controller.py --case 3 --seconds 10
 
-Exit code 0, or 1 when a deadline was missed or a sample was infeasible,
-2 bad usage, 4 when the daemon could not be reached or went away.
+Exit codes (the project's table, shared/ipc/src/exit.rs; the reason goes to
+stderr whenever the code is not 0):
+
+    0  every answer solved and back within its deadline
+    1  some samples infeasible (a status other than ok)
+    2  bad usage or input (options, trajectory file)
+    3  deadline misses: the latency budget, one period after each release,
+       was exceeded (answers later than 10 periods count, as timed out)
+    4  could not run: no daemon on the service, or the daemon went away
+    5  an answer mis-routed or wrong (another request's seq/tag, or another
+       sample's time): the run is not valid
+
+When several apply, the first of 5, 3, 1 is the exit code (all are printed).
 """
 
 from __future__ import annotations
@@ -31,6 +42,10 @@ import sgp
 from sgp.csvio import read_trajectory
 from sgp.latency import format_summary_us
 from sgp.trajectory import CASE_DURATION, Case, Sample
+
+
+# Exit codes: shared/ipc/src/exit.rs (3 is "a latency budget exceeded").
+OK, INFEASIBLE, BAD_INPUT, DEADLINE_MISSED, RUNTIME, WRONG_ANSWERS = 0, 1, 2, 3, 4, 5
 
 
 def build_trajectory(a: argparse.Namespace, rate: float) -> list[Sample]:
@@ -73,19 +88,19 @@ def main() -> int:
         samples = build_trajectory(a, a.rate)
     except (OSError, sgp.TrajectoryError) as e:
         print(f"error: {e}", file=sys.stderr)
-        return 2
+        return BAD_INPUT
     try:
         client = sgp.Client(a.service, a.wait, spin_us=a.spin_us)
     except sgp.SgpError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 4
+        return RUNTIME
 
     n = len(samples)
     rtt_ns = [0] * n
     service_ns = [0] * n
     lateness_ns = [0] * n
     statuses: Counter[sgp.Status] = Counter()
-    misses = late = timeouts = 0
+    misses = late = timeouts = wrong = 0
     peak_tau = 0.0
     lead_ns = int(a.spin_lead_us * 1e3)
     late_ns = int(a.late_us * 1e3)
@@ -119,13 +134,19 @@ def main() -> int:
             service_ns[k] = sol.service_ns
             if t1 - release > period_ns:
                 misses += 1
+            if sol.t != s.t:
+                wrong += 1  # the answer to another sample
+                continue
             statuses[sol.status] += 1
             if sol.ok:
                 # Here a real controller sends sol.tau to the drives as feed-forward.
                 peak_tau = max(peak_tau, max(abs(v) for v in sol.tau))
+    except sgp.ResponseMismatch as e:
+        print(f"error: {e}: the run is not valid (exit {WRONG_ANSWERS})", file=sys.stderr)
+        return WRONG_ANSWERS
     except sgp.SgpError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 4
+        return RUNTIME
     finally:
         gc.enable()
         client.close()
@@ -142,7 +163,28 @@ def main() -> int:
     print(f"late starts: {late} of {n} (started more than {a.late_us:g} us after the release)")
     print("statuses: " + ", ".join(f"{st.label} {c}" for st, c in sorted(statuses.items())))
     print(f"peak |tau|: {peak_tau:.1f} N")
-    return 1 if misses or sum(c for st, c in statuses.items() if st is not sgp.Status.OK) else 0
+    infeasible = sum(c for st, c in statuses.items() if st is not sgp.Status.OK)
+    return verdict(n, wrong, misses, timeouts, period_ns, infeasible)
+
+
+def verdict(n: int, wrong: int, misses: int, timeouts: int, period_ns: int, infeasible: int) -> int:
+    """The exit code; each reason for a non-zero one printed to stderr."""
+    codes = []
+    if wrong:
+        print(f"motion_controller: {wrong} of {n} answers carried another sample's time "
+              f"(wrong answers: the run is not valid)", file=sys.stderr)
+        codes.append(WRONG_ANSWERS)
+    if misses:
+        print(f"motion_controller: {misses} deadline misses in {n} cycles (budget: the answer back within "
+              f"one period, {period_ns / 1e3:g} us, of the release; {timeouts} timed out after 10 periods)",
+              file=sys.stderr)
+        codes.append(DEADLINE_MISSED)
+    if infeasible:
+        print(f"motion_controller: {infeasible} of {n} samples infeasible (see the statuses)", file=sys.stderr)
+        codes.append(INFEASIBLE)
+    if codes:
+        print(f"motion_controller: exit {codes[0]}", file=sys.stderr)
+    return codes[0] if codes else OK
 
 
 if __name__ == "__main__":
