@@ -13,6 +13,7 @@
 //! - [`output`]: the solve output CSV.
 //! - [`alloc_count`]: a counting allocator for the no-allocation proofs.
 //! - [`status`]: why a sample has no answer.
+//! - `glam_interop` (cargo feature `glam`): poses as `glam::DVec3` + `glam::DQuat` and back.
 //!
 //! Algorithms are functions of (model, workspace, input) that write into the
 //! workspace and allocate nothing (Pinocchio's Model/Data split).
@@ -20,6 +21,8 @@
 pub mod alloc_count;
 pub mod dense;
 pub mod energy;
+#[cfg(feature = "glam")]
+pub mod glam_interop;
 pub mod inverse6;
 pub mod kinematics;
 pub mod lanes;
