@@ -14,6 +14,7 @@
 //! - [`csv_columns`]: numeric CSV tables read by column name (one line reader for every CSV input).
 //! - [`alloc_count`]: a counting allocator for the no-allocation proofs.
 //! - [`status`]: why a sample has no answer.
+//! - `glam_interop` (cargo feature `glam`): poses as `glam::DVec3` + `glam::DQuat` and back.
 //!
 //! Algorithms are functions of (model, workspace, input) that write into the
 //! workspace and allocate nothing (Pinocchio's Model/Data split).
@@ -22,6 +23,8 @@ pub mod alloc_count;
 pub mod csv_columns;
 pub mod dense;
 pub mod energy;
+#[cfg(feature = "glam")]
+pub mod glam_interop;
 pub mod inverse6;
 pub mod kinematics;
 pub mod lanes;
