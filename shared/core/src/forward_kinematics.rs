@@ -1,0 +1,494 @@
+//! Forward kinematics: from the six limb lengths d (m) to the platform's
+//! pose x = [x_P, y_P, z_P (m), phi_x, phi_y, phi_z (rad)], and from the
+//! rates d', d'' to x', x''.
+//!
+//! Newton-Raphson on the inverse kinematics d_i(x) = |p + A_P b_i - a_i|.
+//! Its Jacobian, row i (d(d_i)/dx): with r_i = A_P b_i, u_i the limb axis,
+//!   d_i' = u_i . B_i' = u_i . (p' + omega x r_i) = u_i . p' + (r_i x u_i) . omega,
+//! and omega (world) = A_P Q(phi) phi', so
+//!   J_i = [u_i^T, (r_i x u_i)^T A_P Q] = [u_i^T, (Q^T (b_i x A_P^T u_i))^T].
+//! The rates: J x' = d'; differentiating once more, d'' = J x'' + J' x', and
+//! J' x' is the inverse kinematics' d_i'' at (x, x', x'' = 0), so
+//!   x'' = J^-1 (d'' - d''|_{x''=0}).
+//!
+//! The Jacobian is solved in a dimensionless form, J~ = J S with
+//! S = diag(1, 1, 1, 1/r, 1/r, 1/r), r the platform radius
+//! ([`Platform::radius`]): its 1-norm condition is checked against
+//! [`MAX_CONDITION`], as the inverse solve checks its platform system.
+//!
+//! The start: the previous solution (warm start, the real-time case), an
+//! explicit pose, or [`default_guess`] (the platform level and centred above
+//! the base at the height that matches the lengths, or the home pose given by
+//! [`FkWorkspace::set_home`]).
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::inverse6::{Inverse6, Mat6};
+use crate::kinematics::{check_limbs, limb_kinematics, platform_motion};
+use crate::platform::{Platform, LIMBS};
+use crate::rotation::RpyTrig;
+use crate::status::{SolveError, MAX_CONDITION, MIN_LIMB_LENGTH, SIN_MIN_PITCH_MARGIN};
+use crate::trajectory::Sample;
+use crate::workspace::Workspace;
+
+/// Newton stops when every |d_i(x) - d_i| is at most this (m).
+pub const FK_TOLERANCE: f64 = 1e-12;
+
+/// Newton gives up after this many steps (a warm start needs 2-4, a cold
+/// start from [`default_guess`] on the reference cases at most about 8).
+pub const FK_MAX_ITERATIONS: u32 = 50;
+
+/// A step that does not reduce the sum of squared length errors is halved,
+/// at most this many times per step (a damped Newton step).
+pub const FK_MAX_HALVINGS: u32 = 20;
+
+/// The largest Newton step (before halving), in the scaled coordinates:
+/// max(|dp_k| / r, |dphi_k|) <= this, r the platform radius (a longer
+/// step is shortened along its direction): keeps a start far from the
+/// answer, or lengths of no pose, from sending the angles round the circle.
+pub const FK_MAX_STEP: f64 = 0.5;
+
+/// The final Newton correction (the polish after convergence) is applied
+/// without rebuilding the Jacobian when it is at most this, in the scaled
+/// coordinates of [`FK_MAX_STEP`] (the Jacobian then moves by ~1e-14
+/// relative, below what the rates can see).
+pub const FK_POLISH_SKIP: f64 = 1e-14;
+
+/// The limb lengths and their rates to be turned into a pose.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LimbInput {
+    /// Limb lengths d_i (m).
+    pub d: [f64; LIMBS],
+    /// Their rates d_i' (m/s).
+    pub d_dot: [f64; LIMBS],
+    /// Their second derivatives d_i'' (m/s^2).
+    pub d_ddot: [f64; LIMBS],
+}
+
+impl LimbInput {
+    /// Lengths only, at rest (x' and x'' come out zero).
+    pub fn lengths(d: [f64; LIMBS]) -> Self {
+        Self { d, ..Default::default() }
+    }
+}
+
+/// Where Newton starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Guess {
+    /// The last solution of this workspace (the real-time case); the
+    /// [`Guess::Default`] when there is none yet.
+    Previous,
+    /// This pose [x, y, z (m), phi_x, phi_y, phi_z (rad)].
+    Pose([f64; 6]),
+    /// [`default_guess`] (or the workspace's home pose, if set).
+    Default,
+}
+
+/// The answer of one forward-kinematics call.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FkSolution {
+    /// The pose (m, rad).
+    pub x: [f64; 6],
+    /// Its rate (m/s, rad/s: RPY angle rates).
+    pub xd: [f64; 6],
+    /// Its second derivative (m/s^2, rad/s^2).
+    pub xdd: [f64; 6],
+    /// Newton steps taken.
+    pub iterations: u32,
+    /// max_i |d_i(x) - d_i| at the answer (m).
+    pub residual: f64,
+    /// 1-norm condition of the scaled Jacobian J~ at the answer.
+    pub condition: f64,
+}
+
+/// Names one input number of a forward-kinematics call.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FkField {
+    /// d[k] (0-based limb).
+    D(u8),
+    /// d'[k].
+    DDot(u8),
+    /// d''[k].
+    DDdot(u8),
+    /// guess[k] of an explicit [`Guess::Pose`].
+    Guess(u8),
+}
+
+impl std::fmt::Display for FkField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FkField::D(k) => write!(f, "d[{k}]"),
+            FkField::DDot(k) => write!(f, "d_dot[{k}]"),
+            FkField::DDdot(k) => write!(f, "d_ddot[{k}]"),
+            FkField::Guess(k) => write!(f, "guess[{k}]"),
+        }
+    }
+}
+
+/// Why forward kinematics has no answer. `Copy`, allocation-free.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum FkError {
+    /// An input number is NaN or infinite.
+    #[error("input {field} is not finite")]
+    NonFiniteInput {
+        /// Which one.
+        field: FkField,
+    },
+    /// A length is (close to) zero or negative: d_i <= [`MIN_LIMB_LENGTH`].
+    #[error("limb {limb} has length {length} m (<= {MIN_LIMB_LENGTH} m)")]
+    LimbTooShort {
+        /// 1-based limb number.
+        limb: u8,
+        /// The length given (m).
+        length: f64,
+    },
+    /// A length is outside the platform's stroke.
+    #[error("limb {limb} has length {length} m, outside the stroke [{min}, {max}] m")]
+    OutOfStroke {
+        /// 1-based limb number.
+        limb: u8,
+        /// The length given (m).
+        length: f64,
+        /// d_min (m).
+        min: f64,
+        /// d_max (m).
+        max: f64,
+    },
+    /// Newton did not reach [`FK_TOLERANCE`] within [`FK_MAX_ITERATIONS`]
+    /// (the lengths may belong to no pose at all).
+    #[error("no convergence after {iterations} steps: length residual {residual:e} m")]
+    NotConverged {
+        /// Steps taken.
+        iterations: u32,
+        /// max_i |d_i(x) - d_i| at the last iterate (m; NaN if it overflowed).
+        residual: f64,
+    },
+    /// The Jacobian was singular or worse conditioned than [`MAX_CONDITION`]
+    /// at an iterate or at the answer (a singular pose of the mechanism).
+    #[error("singular Jacobian: condition number {condition:e} (> {MAX_CONDITION:e}) after {iterations} steps")]
+    SingularJacobian {
+        /// 1-norm condition of J~ (infinite when exactly singular).
+        condition: f64,
+        /// Steps taken when it was met.
+        iterations: u32,
+    },
+    /// The pose found (or an iterate on the way, for the pitch) has a status
+    /// of its own: pitch near +-90 deg, a limb vertical, ...
+    #[error("the pose {0}")]
+    Pose(SolveError),
+    /// Newton converged, but to another assembly mode than its start: the
+    /// platform's centre crossed the base plane (the mirror pose below the
+    /// base), or the platform's z axis turned over. The pose found is given.
+    #[error("converged to another assembly mode than the guess: {x:?}")]
+    AssemblyMode {
+        /// The pose found (m, rad).
+        x: [f64; 6],
+    },
+    /// The inputs were finite but so large that a result overflowed.
+    #[error("a result is not finite (inputs too large)")]
+    NonFiniteResult,
+}
+
+/// The forward-kinematics workspace: the Newton state and an inverse
+/// kinematics [`Workspace`], built once from the model. Nothing allocates
+/// after [`FkWorkspace::new`].
+#[derive(Debug, Clone)]
+pub struct FkWorkspace {
+    /// The inverse kinematics at the last evaluated pose (at the answer,
+    /// with x' and x'' = 0 after a successful call).
+    pub ik: Workspace,
+    /// The scaled Jacobian J~ = J S of the last iterate, row-major.
+    pub jacobian: Mat6,
+    /// Its inverse.
+    pub inverse: Inverse6,
+    /// The current iterate.
+    pub x: [f64; 6],
+    /// d - d(x) at the current iterate (m).
+    pub residual: [f64; 6],
+    /// The limb axes u_i at the current iterate (world frame).
+    u: [Vector3<f64>; LIMBS],
+    /// r_i = A_P b_i at the current iterate (m).
+    r: [Vector3<f64>; LIMBS],
+    /// The last successful solution (the warm start), if any.
+    previous: Option<[f64; 6]>,
+    /// A home pose that replaces [`default_guess`], if set.
+    home: Option<[f64; 6]>,
+    /// The answer of the last successful call.
+    pub solution: FkSolution,
+}
+
+impl FkWorkspace {
+    /// A workspace for `model`.
+    pub fn new(model: &Platform) -> Self {
+        Self {
+            ik: Workspace::new(model),
+            jacobian: [[0.0; 6]; 6],
+            inverse: Inverse6::default(),
+            x: [0.0; 6],
+            residual: [0.0; 6],
+            u: [Vector3::zeros(); LIMBS],
+            r: [Vector3::zeros(); LIMBS],
+            previous: None,
+            home: None,
+            solution: FkSolution::default(),
+        }
+    }
+
+    /// The home pose that [`Guess::Default`] starts from instead of
+    /// [`default_guess`] (the hook for a platform file's home pose); `None`
+    /// restores the derived default.
+    pub fn set_home(&mut self, home: Option<[f64; 6]>) {
+        self.home = home;
+    }
+
+    /// Forgets the warm start: the next [`Guess::Previous`] starts cold.
+    pub fn reset(&mut self) {
+        self.previous = None;
+    }
+
+    /// The warm start [`Guess::Previous`] would use, if any.
+    pub fn previous(&self) -> Option<[f64; 6]> {
+        self.previous
+    }
+
+    /// The answer of the last successful call.
+    pub fn solution(&self) -> &FkSolution {
+        &self.solution
+    }
+}
+
+/// The default start for lengths `d`: no rotation, the centroid of the
+/// platform joints above the centroid of the base joints, at the height z_P
+/// for which the mean square limb length equals that of `d` (a closed form:
+/// with c_i = b_iz - a_iz and h_i the horizontal joint distances,
+/// mean((z + c_i)^2) = mean(d_i^2) - mean(h_i^2)); z_P on the base plane
+/// when the lengths are too short for any level pose.
+pub fn default_guess(model: &Platform, d: &[f64; LIMBS]) -> [f64; 6] {
+    let n = LIMBS as f64;
+    let mut a_mean = Vector3::zeros();
+    let mut b_mean = Vector3::zeros();
+    for i in 0..LIMBS {
+        a_mean += model.base_joint(i);
+        b_mean += model.platform_joint(i);
+    }
+    a_mean /= n;
+    b_mean /= n;
+    let p_xy = a_mean - b_mean;
+    let (mut d2, mut h2, mut c1, mut c2) = (0.0, 0.0, 0.0, 0.0);
+    for i in 0..LIMBS {
+        let a = model.base_joint(i);
+        let b = model.platform_joint(i);
+        let (hx, hy) = (p_xy.x + b.x - a.x, p_xy.y + b.y - a.y);
+        let c = b.z - a.z;
+        d2 += d[i] * d[i];
+        h2 += hx * hx + hy * hy;
+        c1 += c;
+        c2 += c * c;
+    }
+    let (d2, h2, c1, c2) = (d2 / n, h2 / n, c1 / n, c2 / n);
+    // mean((z + c)^2) = z'^2 + var(c), z' = z + mean(c).
+    let z = -c1 + (d2 - h2 - (c2 - c1 * c1)).max(0.0).sqrt();
+    [p_xy.x, p_xy.y, z, 0.0, 0.0, 0.0]
+}
+
+/// Checks the input: finite, every length > [`MIN_LIMB_LENGTH`] and within
+/// the stroke.
+pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
+    for k in 0..LIMBS {
+        let f = |field| Err(FkError::NonFiniteInput { field });
+        if !input.d[k].is_finite() {
+            return f(FkField::D(k as u8));
+        }
+        if !input.d_dot[k].is_finite() {
+            return f(FkField::DDot(k as u8));
+        }
+        if !input.d_ddot[k].is_finite() {
+            return f(FkField::DDdot(k as u8));
+        }
+    }
+    for k in 0..LIMBS {
+        let (limb, length) = ((k + 1) as u8, input.d[k]);
+        if length <= MIN_LIMB_LENGTH {
+            return Err(FkError::LimbTooShort { limb, length });
+        }
+        if let Some(st) = model.stroke() {
+            if length < st.min || length > st.max {
+                return Err(FkError::OutOfStroke { limb, length, min: st.min, max: st.max });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Which side of the base the platform is on, and which way up: the
+/// assembly mode, as far as the flags of [`FkError::AssemblyMode`] go.
+/// (z_P above the mean base joint height, platform z axis pointing up.)
+pub fn assembly_mode(model: &Platform, x: &[f64; 6]) -> (bool, bool) {
+    let base_z = (0..LIMBS).map(|i| model.base_joint(i).z).sum::<f64>() / LIMBS as f64;
+    let t = RpyTrig::new(&Vector3::new(x[3], x[4], x[5]));
+    // A_P[2][2] = cos(phi_x) cos(phi_y): the platform z axis's vertical component.
+    (x[2] > base_z, t.cx * t.cy > 0.0)
+}
+
+/// Evaluates the lengths at `fws.x`: the residual d - d(x), the axes and the
+/// arms. Returns max |residual| and the sum of squares, or the pitch status.
+fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result<(f64, f64, RpyTrig), FkError> {
+    let x = &fws.x;
+    let trig = RpyTrig::new(&Vector3::new(x[3], x[4], x[5]));
+    if trig.cy.abs() < SIN_MIN_PITCH_MARGIN || trig.cy.is_nan() {
+        return Err(FkError::Pose(SolveError::PitchSingular { pitch: x[4] }));
+    }
+    let rot = trig.matrix();
+    let p = Vector3::new(x[0], x[1], x[2]);
+    let (mut max, mut sq) = (0.0f64, 0.0);
+    for i in 0..LIMBS {
+        let r = rot * model.platform_joint(i);
+        let e = p + r - model.base_joint(i);
+        let len = e.norm();
+        fws.r[i] = r;
+        fws.u[i] = e / len;
+        let res = d[i] - len;
+        fws.residual[i] = res;
+        // NaN-propagating maximum: a NaN residual must not pass as small.
+        max = if res.abs() > max || res.is_nan() { res.abs() } else { max };
+        sq += res * res;
+    }
+    Ok((max, sq, trig))
+}
+
+/// Builds J~ at the current iterate from the stored axes and arms and
+/// inverts it; its condition, or the singular status.
+fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations: u32) -> Result<f64, FkError> {
+    let rot = trig.matrix();
+    let q: Matrix3<f64> = trig.rate_matrix();
+    let inv_radius = 1.0 / model.radius();
+    let mut column_sum = [0.0; 6];
+    for i in 0..LIMBS {
+        let u = fws.u[i];
+        // (r x u)^T A_P Q = (Q^T A_P^T (r x u))^T.
+        let w = q.transpose() * (rot.transpose() * fws.r[i].cross(&u)) * inv_radius;
+        let row = [u.x, u.y, u.z, w.x, w.y, w.z];
+        for c in 0..6 {
+            column_sum[c] += row[c].abs();
+        }
+        fws.jacobian[i] = row;
+    }
+    let singular = |condition| FkError::SingularJacobian { condition, iterations };
+    if !fws.inverse.compute(&fws.jacobian) {
+        return Err(singular(f64::INFINITY));
+    }
+    let norm = column_sum.iter().fold(0.0, |m: f64, &s| m.max(s));
+    let condition = norm * fws.inverse.norm1();
+    if condition.is_nan() || condition > MAX_CONDITION {
+        return Err(singular(condition));
+    }
+    Ok(condition)
+}
+
+/// dx = S J~^-1 v.
+fn solve_scaled(model: &Platform, fws: &FkWorkspace, v: &[f64; 6]) -> [f64; 6] {
+    let mut y = fws.inverse.solve(v);
+    let inv_radius = 1.0 / model.radius();
+    for v in &mut y[3..] {
+        *v *= inv_radius;
+    }
+    y
+}
+
+/// Forward kinematics: the pose, rate and acceleration of the platform whose
+/// limbs have the lengths and rates of `input`, by Newton from `guess`.
+/// Writes [`FkWorkspace::solution`] (and the inverse kinematics at the
+/// answer, `fws.ik`); on success the answer becomes the next warm start.
+/// Allocation-free.
+pub fn forward_kinematics(
+    model: &Platform,
+    fws: &mut FkWorkspace,
+    input: &LimbInput,
+    guess: Guess,
+) -> Result<(), FkError> {
+    check_input(model, input)?;
+    let start = match guess {
+        Guess::Pose(x) => {
+            if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+                return Err(FkError::NonFiniteInput { field: FkField::Guess(k as u8) });
+            }
+            x
+        }
+        Guess::Previous if fws.previous.is_some() => fws.previous.unwrap_or_default(),
+        Guess::Previous | Guess::Default => match fws.home {
+            Some(h) => h,
+            None => default_guess(model, &input.d),
+        },
+    };
+    if start.iter().any(|v| !v.is_finite()) {
+        return Err(FkError::NonFiniteResult);
+    }
+    let d = &input.d;
+    fws.x = start;
+    let (mut max, mut sq, mut trig) = evaluate(model, fws, d)?;
+    let mut iterations = 0;
+    while max > FK_TOLERANCE || max.is_nan() {
+        if iterations == FK_MAX_ITERATIONS || !max.is_finite() {
+            return Err(FkError::NotConverged { iterations, residual: max });
+        }
+        jacobian(model, fws, &trig, iterations)?;
+        let step = solve_scaled(model, fws, &fws.residual);
+        let from = fws.x;
+        let inv_radius = 1.0 / model.radius();
+        let size = (0..6).fold(0.0f64, |m, k| m.max(step[k].abs() * if k < 3 { inv_radius } else { 1.0 }));
+        let mut scale = if size > FK_MAX_STEP { FK_MAX_STEP / size } else { 1.0 };
+        let mut halvings = 0;
+        loop {
+            for k in 0..6 {
+                fws.x[k] = from[k] + scale * step[k];
+            }
+            let (m, s, t) = evaluate(model, fws, d)?;
+            // Accept a decrease (or the smallest step tried; rounding alone
+            // may not decrease once converged).
+            if s <= sq || halvings == FK_MAX_HALVINGS || s.is_nan() {
+                (max, sq, trig) = (m, s, t);
+                break;
+            }
+            scale *= 0.5;
+            halvings += 1;
+        }
+        iterations += 1;
+    }
+    let mut condition = jacobian(model, fws, &trig, iterations)?;
+    // One more Newton correction with the Jacobian just built (the residual
+    // is <= FK_TOLERANCE, so the step is too): the pose to rounding rather
+    // than to cond(J) FK_TOLERANCE. If the step was not negligible, the
+    // Jacobian is rebuilt there, so that the rates see the pose's Jacobian.
+    let polish = solve_scaled(model, fws, &fws.residual);
+    let inv_radius = 1.0 / model.radius();
+    let size = (0..6).fold(0.0f64, |m, k| m.max(polish[k].abs() * if k < 3 { inv_radius } else { 1.0 }));
+    for k in 0..6 {
+        fws.x[k] += polish[k];
+    }
+    if size > FK_POLISH_SKIP {
+        (max, _, trig) = evaluate(model, fws, d)?;
+        condition = jacobian(model, fws, &trig, iterations)?;
+    }
+    let x = fws.x;
+    // The assembly mode of the start.
+    if assembly_mode(model, &x) != assembly_mode(model, &start) {
+        return Err(FkError::AssemblyMode { x });
+    }
+    // x' = S J~^-1 d'; x'' = S J~^-1 (d'' - J' x'), J' x' = d''(x, x', 0).
+    let xd = solve_scaled(model, fws, &input.d_dot);
+    let mut s = Sample { t: 0.0, x, xd, xdd: [0.0; 6] };
+    platform_motion(&s, &mut fws.ik.motion).map_err(FkError::Pose)?;
+    limb_kinematics(model, &fws.ik.motion, &s, &mut fws.ik.limbs);
+    check_limbs(model, &fws.ik.limbs).map_err(FkError::Pose)?;
+    let mut rhs = [0.0; 6];
+    for i in 0..LIMBS {
+        rhs[i] = input.d_ddot[i] - fws.ik.limbs.q_ddot.z[i];
+    }
+    s.xdd = solve_scaled(model, fws, &rhs);
+    if s.xd.iter().chain(&s.xdd).any(|v| !v.is_finite()) {
+        return Err(FkError::NonFiniteResult);
+    }
+    fws.solution = FkSolution { x, xd: s.xd, xdd: s.xdd, iterations, residual: max, condition };
+    fws.previous = Some(x);
+    Ok(())
+}

@@ -1,0 +1,464 @@
+//! Forward kinematics: the reference limb lengths (and rates) of every
+//! `*_kin.csv` give back the trajectory beside it, warm and cold; random poses
+//! round-trip through inverse then forward kinematics; the Jacobian matches
+//! finite differences of the inverse kinematics; every status has a trigger;
+//! garbage gets a status; nothing allocates.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use common::{data_dir, home, platform, reach, table};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, TestRunner};
+use sgp_core::forward_kinematics::{
+    default_guess, forward_kinematics, FkError, FkField, FkWorkspace, Guess, LimbInput, FK_TOLERANCE,
+};
+use sgp_core::kinematics::inverse_kinematics;
+use sgp_core::status::SolveError;
+use sgp_core::trajectory::load_trajectory;
+use sgp_core::{Platform, Sample, Workspace};
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Counts this thread's allocations.
+struct Counting;
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+/// Every reference case with its platform (p2 included).
+const ALL_CASES: [(&str, &str); 10] = [
+    ("case1", "tsai2000"),
+    ("case2", "tsai2000"),
+    ("case3", "tsai2000"),
+    ("case4", "tsai2000"),
+    ("case5", "tsai2000"),
+    ("case6", "tsai2000"),
+    ("case7", "tsai2000"),
+    ("static", "tsai2000"),
+    ("p1", "desk6"),
+    ("p2", "desk6"),
+];
+
+/// The limb inputs of a `*_kin.csv` (columns d1..d6, dot_d1.., ddot_d1..).
+fn limb_inputs(case: &str) -> Vec<LimbInput> {
+    let (header, rows) = table(&format!("{case}_kin.csv"));
+    let col = |name: String| header.iter().position(|h| *h == name).unwrap();
+    let (d, dd, ddd): (Vec<_>, Vec<_>, Vec<_>) = (
+        (1..=6).map(|i| col(format!("d{i}"))).collect(),
+        (1..=6).map(|i| col(format!("dot_d{i}"))).collect(),
+        (1..=6).map(|i| col(format!("ddot_d{i}"))).collect(),
+    );
+    rows.iter()
+        .map(|r| LimbInput {
+            d: std::array::from_fn(|i| r[d[i]]),
+            d_dot: std::array::from_fn(|i| r[dd[i]]),
+            d_ddot: std::array::from_fn(|i| r[ddd[i]]),
+        })
+        .collect()
+}
+
+/// Worst relative error over the six columns of a rate: per column
+/// max |got - want| / max |want|, the scale floored at 1e-3 of the largest
+/// column's (a column that stays zero is compared with the others' size).
+fn worst_relative(got: &[[f64; 6]], want: &[[f64; 6]]) -> f64 {
+    let col_max: Vec<f64> = (0..6).map(|k| want.iter().map(|w| w[k].abs()).fold(0.0, f64::max)).collect();
+    let all = col_max.iter().copied().fold(1e-300, f64::max);
+    (0..6)
+        .map(|k| {
+            let err = got.iter().zip(want).map(|(g, w)| (g[k] - w[k]).abs()).fold(0.0, f64::max);
+            err / col_max[k].max(1e-3 * all)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn reference_lengths_give_back_the_trajectory_warm_and_cold() {
+    for (case, plat) in ALL_CASES {
+        let model = platform(plat);
+        let samples = load_trajectory(&data_dir().join(format!("{case}.csv"))).unwrap();
+        let inputs = limb_inputs(case);
+        assert_eq!(samples.len(), inputs.len());
+        for warm in [true, false] {
+            let mut fws = FkWorkspace::new(&model);
+            let (mut xs, mut xds, mut xdds) = (vec![], vec![], vec![]);
+            let (mut pose_err, mut most_iterations) = (0.0f64, 0);
+            for (s, input) in samples.iter().zip(&inputs) {
+                let guess = if warm { Guess::Previous } else { Guess::Default };
+                forward_kinematics(&model, &mut fws, input, guess).unwrap_or_else(|e| panic!("{case} t={}: {e}", s.t));
+                let sol = fws.solution();
+                assert!(sol.residual <= FK_TOLERANCE);
+                most_iterations = most_iterations.max(sol.iterations);
+                for k in 0..6 {
+                    pose_err = pose_err.max((sol.x[k] - s.x[k]).abs());
+                }
+                xs.push(sol.x);
+                xds.push(sol.xd);
+                xdds.push(sol.xdd);
+            }
+            let want_xd: Vec<_> = samples.iter().map(|s| s.xd).collect();
+            let want_xdd: Vec<_> = samples.iter().map(|s| s.xdd).collect();
+            let (e1, e2) = (worst_relative(&xds, &want_xd), worst_relative(&xdds, &want_xdd));
+            println!(
+                "{case} {}: pose {pose_err:.1e} m|rad, x' {e1:.1e}, x'' {e2:.1e} relative, at most {most_iterations} steps",
+                if warm { "warm" } else { "cold" }
+            );
+            assert!(pose_err <= 1e-10, "{case}: pose error {pose_err:e}");
+            assert!(e1 <= 1e-9, "{case}: x' relative error {e1:e}");
+            assert!(e2 <= 1e-9, "{case}: x'' relative error {e2:e}");
+        }
+    }
+}
+
+/// The lengths of pose x, straight from the geometry (no inverse-kinematics
+/// checks, so that a pose the inverse kinematics refuses has lengths too).
+fn lengths(model: &Platform, x: &[f64; 6]) -> [f64; 6] {
+    let rot = sgp_core::rotation::rpy_matrix(&nalgebra::Vector3::new(x[3], x[4], x[5]));
+    let p = nalgebra::Vector3::new(x[0], x[1], x[2]);
+    std::array::from_fn(|i| (p + rot * model.platform_joint(i) - model.base_joint(i)).norm())
+}
+
+#[test]
+fn jacobian_matches_finite_differences_of_the_inverse_kinematics() {
+    for (plat, x) in
+        [("tsai2000", [-1.4, 0.1, 0.95, 0.2, -0.15, 0.3]), ("desk6", [0.01, -0.005, 0.21, 0.1, 0.08, -0.15])]
+    {
+        let model = platform(plat);
+        let mut fws = FkWorkspace::new(&model);
+        forward_kinematics(&model, &mut fws, &LimbInput::lengths(lengths(&model, &x)), Guess::Default).unwrap();
+        let h = 1e-6;
+        for k in 0..6 {
+            let (mut xp, mut xm) = (x, x);
+            xp[k] += h;
+            xm[k] -= h;
+            let (dp, dm) = (lengths(&model, &xp), lengths(&model, &xm));
+            // J~ = J S: the angle columns are scaled by the platform radius.
+            let scale = if k < 3 { 1.0 } else { 1.0 / model.radius() };
+            for i in 0..6 {
+                let fd = (dp[i] - dm[i]) / (2.0 * h) * scale;
+                let got = fws.jacobian[i][k];
+                assert!((got - fd).abs() <= 1e-8, "{plat}: J[{i}][{k}] = {got} vs {fd}");
+            }
+        }
+    }
+}
+
+/// A random pose in the box home +- reach, and random rates: x' up to
+/// 2 reach/s, x'' up to 10 reach/s^2.
+fn state(plat: &'static str) -> impl Strategy<Value = Sample> {
+    let (h, r) = (home(plat), reach(plat));
+    (
+        proptest::array::uniform6(-1.0..1.0f64),
+        proptest::array::uniform6(-2.0..2.0f64),
+        proptest::array::uniform6(-10.0..10.0f64),
+    )
+        .prop_map(move |(a, b, c)| Sample {
+            t: 0.0,
+            x: std::array::from_fn(|k| h[k] + a[k] * r[k]),
+            xd: std::array::from_fn(|k| b[k] * r[k]),
+            xdd: std::array::from_fn(|k| c[k] * r[k]),
+        })
+}
+
+#[test]
+fn random_poses_round_trip_through_inverse_then_forward_kinematics() {
+    for plat in ["tsai2000", "desk6"] {
+        let model = platform(plat);
+        // The runner takes a `Fn`: the workspaces and counts in cells.
+        let ws = std::cell::RefCell::new(Workspace::new(&model));
+        let fws = std::cell::RefCell::new(FkWorkspace::new(&model));
+        let (cases, reachable, other) = (Cell::new(0u32), Cell::new(0u32), Cell::new(0u32));
+        let other_near = Cell::new(0u32);
+        let worst_condition = Cell::new(0.0f64);
+        let mut runner = TestRunner::new(Config { cases: 2000, ..Config::default() });
+        runner
+            .run(&state(plat), |s| {
+                cases.set(cases.get() + 1);
+                let mut ws = ws.borrow_mut();
+                let mut fws = fws.borrow_mut();
+                if inverse_kinematics(&model, &mut ws, &s).is_err() {
+                    return Ok(());
+                }
+                reachable.set(reachable.get() + 1);
+                let l = &ws.limbs;
+                let input = LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z };
+                // From a guess 1 % of the reach off: the pose itself. From the
+                // default (cold): the pose, or another pose of the same lengths
+                // (counted: there may be several assembly modes above the base).
+                let near = std::array::from_fn(|k| s.x[k] + 0.01 * reach(plat)[k]);
+                for guess in [Guess::Pose(near), Guess::Default] {
+                    forward_kinematics(&model, &mut fws, &input, guess)
+                        .map_err(|e| TestCaseError::fail(format!("{s:?} {guess:?}: {e}")))?;
+                    let sol = fws.solution();
+                    if (0..6).any(|k| (sol.x[k] - s.x[k]).abs() > 1e-10) {
+                        // Another pose with the same lengths: a genuine root;
+                        // from the near guess only next to a singular pose
+                        // (where two roots lie closer than the guess's offset).
+                        let got = lengths(&model, &sol.x);
+                        prop_assert!((0..6).all(|i| (got[i] - input.d[i]).abs() <= 2.0 * FK_TOLERANCE));
+                        if guess == Guess::Default {
+                            other.set(other.get() + 1);
+                        } else {
+                            prop_assert!(sol.condition > 1e3, "near guess: {:?} for {:?}", sol.x, s.x);
+                            other_near.set(other_near.get() + 1);
+                        }
+                        continue;
+                    }
+                    // Rates relative to the largest component (m and rad
+                    // compared as the platforms are about 0.1-1 m across);
+                    // x'' also to |x'|^2, its velocity-product part.
+                    let inf = |v: &[f64; 6]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                    let sx = inf(&s.xd).max(1e-3);
+                    let sxx = inf(&s.xdd).max(sx * sx);
+                    // The rates are known to ~eps cond^2 (x'' goes through J
+                    // twice): 1e-9 up to cond 100, looser near singular poses.
+                    let tol = 1e-9f64.max(1e-13 * sol.condition * sol.condition);
+                    worst_condition.set(worst_condition.get().max(sol.condition));
+                    for k in 0..6 {
+                        prop_assert!((sol.x[k] - s.x[k]).abs() <= 1e-10, "x[{k}]: {:?} vs {:?}", sol.x, s.x);
+                        prop_assert!((sol.xd[k] - s.xd[k]).abs() <= tol * sx, "xd[{k}]: {:?} vs {:?}", sol.xd, s.xd);
+                        prop_assert!((sol.xdd[k] - s.xdd[k]).abs() <= tol * sxx, "xdd[{k}]: {:?}", sol.xdd);
+                    }
+                }
+                Ok(())
+            })
+            .unwrap();
+        let (cases, reachable, other, other_near) = (cases.get(), reachable.get(), other.get(), other_near.get());
+        println!(
+            "{plat}: {reachable} of {cases} random poses reachable; another pose of the same lengths found by \
+             {other} cold starts and {other_near} near guesses; worst condition {:.0}",
+            worst_condition.get()
+        );
+        // Cold starts find the pose itself nearly always, near guesses all but always.
+        assert!(other * 20 <= reachable, "{plat}: {other} of {reachable} cold starts found another pose");
+        assert!(other_near * 200 <= reachable, "{plat}: {other_near} of {reachable} near guesses found another pose");
+        // The generator's poses are mostly reachable (the test tests something).
+        assert!(reachable * 10 >= cases * 9, "{plat}: only {reachable} of {cases} reachable");
+    }
+}
+
+/// Runs one call and returns its error, after checking that the workspace
+/// still works for a good sample afterwards.
+fn expect_err(model: &Platform, input: &LimbInput, guess: Guess) -> FkError {
+    let mut fws = FkWorkspace::new(model);
+    let e = forward_kinematics(model, &mut fws, input, guess).expect_err("accepted");
+    let x = if model.name() == "desk6" { home("desk6") } else { home("tsai2000") };
+    forward_kinematics(model, &mut fws, &LimbInput::lengths(lengths(model, &x)), Guess::Previous).unwrap();
+    e
+}
+
+#[test]
+fn every_status_has_a_trigger() {
+    let model = platform("tsai2000");
+    let good = LimbInput::lengths(lengths(&model, &home("tsai2000")));
+
+    let mut bad = good;
+    bad.d[2] = f64::NAN;
+    let e = expect_err(&model, &bad, Guess::Default);
+    assert_eq!(e, FkError::NonFiniteInput { field: FkField::D(2) });
+    assert_eq!(e.to_string(), "input d[2] is not finite");
+    let mut bad = good;
+    bad.d_dot[4] = f64::INFINITY;
+    assert_eq!(expect_err(&model, &bad, Guess::Default), FkError::NonFiniteInput { field: FkField::DDot(4) });
+    let mut bad = good;
+    bad.d_ddot[0] = f64::NEG_INFINITY;
+    assert_eq!(expect_err(&model, &bad, Guess::Default), FkError::NonFiniteInput { field: FkField::DDdot(0) });
+    let mut g = home("tsai2000");
+    g[5] = f64::NAN;
+    assert_eq!(expect_err(&model, &good, Guess::Pose(g)), FkError::NonFiniteInput { field: FkField::Guess(5) });
+
+    for length in [0.0, -0.0, -1.5, 1e-10] {
+        let mut bad = good;
+        bad.d[3] = length;
+        assert!(matches!(expect_err(&model, &bad, Guess::Default), FkError::LimbTooShort { limb: 4, .. }));
+    }
+
+    let mut spec = model.spec();
+    spec.stroke = Some([0.8, 2.0]);
+    let stroked = Platform::new(&spec).unwrap();
+    let mut bad = good;
+    bad.d[5] = 2.5;
+    assert!(matches!(expect_err(&stroked, &bad, Guess::Default), FkError::OutOfStroke { limb: 6, .. }));
+    bad.d[5] = 0.5;
+    assert!(matches!(expect_err(&stroked, &bad, Guess::Default), FkError::OutOfStroke { limb: 6, .. }));
+
+    // Lengths of no pose: limb 1 far too short for its neighbours.
+    let mut bad = good;
+    bad.d[0] = 0.2;
+    let e = expect_err(&model, &bad, Guess::Default);
+    assert!(matches!(e, FkError::NotConverged { iterations: 50, .. }), "{e}");
+
+    // Started with the platform joints in the base plane: every limb
+    // horizontal, the z column of J is zero.
+    let mut flat = home("tsai2000");
+    flat[2] = 0.4;
+    let e = expect_err(&model, &good, Guess::Pose(flat));
+    assert!(matches!(e, FkError::SingularJacobian { iterations: 0, .. }), "{e}");
+
+    // Started at pitch 90 deg.
+    let mut pitched = home("tsai2000");
+    pitched[4] = std::f64::consts::FRAC_PI_2;
+    let e = expect_err(&model, &good, Guess::Pose(pitched));
+    assert!(matches!(e, FkError::Pose(SolveError::PitchSingular { .. })), "{e}");
+
+    // A pose with limb 1 vertical (B_1 straight above A_1).
+    let (a, b) = (model.base_joint(0), model.platform_joint(0));
+    let vertical = [a.x - b.x, a.y - b.y, 1.0, 0.0, 0.0, 0.0];
+    let e = expect_err(&model, &LimbInput::lengths(lengths(&model, &vertical)), Guess::Default);
+    assert!(matches!(e, FkError::Pose(SolveError::LimbVertical { limb: 1, .. })), "{e}");
+
+    // Started with the platform joints just below the base plane (P above
+    // it): Newton finds the mirror pose, P below the base.
+    let mut low = home("tsai2000");
+    low[2] = 0.3;
+    let e = expect_err(&model, &good, Guess::Pose(low));
+    let FkError::AssemblyMode { x } = e else { panic!("{e}") };
+    assert!((x[2] - -0.2).abs() < 1e-9, "{x:?}");
+    // The mirror itself is a valid answer when asked for from below.
+    let mut fws = FkWorkspace::new(&model);
+    let mut below = home("tsai2000");
+    below[2] = -0.3;
+    forward_kinematics(&model, &mut fws, &good, Guess::Pose(below)).unwrap();
+    assert!((fws.solution().x[2] - -0.2).abs() < 1e-9);
+
+    let e = expect_err(&model, &LimbInput::lengths([1e300; 6]), Guess::Default);
+    assert_eq!(e, FkError::NonFiniteResult);
+}
+
+#[test]
+fn warm_start_follows_a_failure_from_the_last_good_answer() {
+    let model = platform("desk6");
+    let mut fws = FkWorkspace::new(&model);
+    let good = LimbInput::lengths(lengths(&model, &home("desk6")));
+    forward_kinematics(&model, &mut fws, &good, Guess::Previous).unwrap();
+    let before = fws.previous();
+    let mut bad = good;
+    bad.d[1] = f64::NAN;
+    assert!(forward_kinematics(&model, &mut fws, &bad, Guess::Previous).is_err());
+    assert_eq!(fws.previous(), before);
+    // The home hook replaces the derived default.
+    fws.reset();
+    fws.set_home(Some(home("desk6")));
+    forward_kinematics(&model, &mut fws, &good, Guess::Previous).unwrap();
+    assert_eq!(fws.solution().iterations, 0);
+    // The default guess is level and centred.
+    let g = default_guess(&model, &good.d);
+    assert_eq!(&g[3..], &[0.0; 3]);
+    assert!((g[2] - 0.2).abs() < 0.02, "{g:?}");
+}
+
+/// Every class of f64, for the garbage tests.
+const GARBAGE: [f64; 12] =
+    [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.0, -0.0, 5e-324, -5e-324, f64::MAX, f64::MIN, 1e-300, -1.0, 1e300];
+
+#[test]
+fn garbage_lengths_get_a_status_never_a_panic() {
+    for plat in ["tsai2000", "desk6"] {
+        let model = platform(plat);
+        let good = LimbInput::lengths(lengths(&model, &home(plat)));
+        let mut fws = FkWorkspace::new(&model);
+        for &v in &GARBAGE {
+            for k in 0..6 {
+                for which in 0..3 {
+                    let mut bad = good;
+                    [&mut bad.d, &mut bad.d_dot, &mut bad.d_ddot][which][k] = v;
+                    let r = forward_kinematics(&model, &mut fws, &bad, Guess::Default);
+                    if which == 0 || !v.is_finite() {
+                        assert!(r.is_err(), "{plat}: {v} at {which}/{k} accepted");
+                    }
+                    if r.is_ok() {
+                        let s = fws.solution();
+                        assert!(s.x.iter().chain(&s.xd).chain(&s.xdd).all(|v| v.is_finite()));
+                    }
+                }
+            }
+            let r = forward_kinematics(&model, &mut fws, &LimbInput::lengths([v; 6]), Guess::Default);
+            assert!(r.is_err() || fws.solution().x.iter().all(|v| v.is_finite()));
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+    #[test]
+    fn any_lengths_get_a_status_or_a_finite_answer(
+        d in proptest::array::uniform6(proptest::num::f64::ANY),
+        dd in proptest::array::uniform6(proptest::num::f64::ANY),
+        ddd in proptest::array::uniform6(proptest::num::f64::ANY),
+    ) {
+        for model in [platform("tsai2000"), platform("desk6")] {
+            let mut fws = FkWorkspace::new(&model);
+            let input = LimbInput { d, d_dot: dd, d_ddot: ddd };
+            if forward_kinematics(&model, &mut fws, &input, Guess::Default).is_ok() {
+                let s = fws.solution();
+                prop_assert!(s.x.iter().chain(&s.xd).chain(&s.xdd).all(|v| v.is_finite()));
+            }
+        }
+    }
+
+    #[test]
+    fn plausible_lengths_get_a_status_or_the_pose_of_those_lengths(
+        d in proptest::array::uniform6(0.5..2.5f64),
+    ) {
+        let model = platform("tsai2000");
+        let mut fws = FkWorkspace::new(&model);
+        if forward_kinematics(&model, &mut fws, &LimbInput::lengths(d), Guess::Default).is_ok() {
+            let got = lengths(&model, &fws.solution().x);
+            for i in 0..6 {
+                prop_assert!((got[i] - d[i]).abs() <= 2.0 * FK_TOLERANCE);
+            }
+        }
+    }
+}
+
+#[test]
+fn forward_kinematics_allocates_nothing() {
+    for (case, plat) in [("case2", "tsai2000"), ("p1", "desk6")] {
+        let model = platform(plat);
+        let mut inputs = limb_inputs(case);
+        let mut nan = inputs[0];
+        nan.d[3] = f64::NAN;
+        let mut unreachable = inputs[0];
+        unreachable.d[0] *= 0.1;
+        inputs.extend([nan, unreachable]);
+        let mut fws = FkWorkspace::new(&model);
+        let before = allocations();
+        let mut solved = 0;
+        for _ in 0..5 {
+            for input in &inputs {
+                solved += forward_kinematics(&model, &mut fws, input, Guess::Previous).is_ok() as usize;
+                solved += forward_kinematics(&model, &mut fws, input, Guess::Default).is_ok() as usize;
+            }
+        }
+        let after = allocations();
+        assert_eq!(solved, 5 * 2 * (inputs.len() - 2));
+        assert_eq!(after - before, 0, "{case}: {} allocations", after - before);
+    }
+    // The counter does count: building a workspace's model allocates (its name).
+    let before = allocations();
+    let model = platform("desk6");
+    assert!(allocations() > before && model.name() == "desk6");
+}
