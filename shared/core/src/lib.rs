@@ -4,6 +4,7 @@
 //! - [`platform`], [`platform_file`]: the constant, validated [`Platform`] model and its TOML format.
 //! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
 //! - [`kinematics`]: Step 1, inverse kinematics.
+//! - [`forward_dynamics`]: state and actuator forces to the acceleration and lambda.
 //! - [`forward_kinematics`]: limb lengths (and rates) to the pose (and rates), by Newton.
 //! - [`lanes`]: per-limb numbers stored by lane, for the SIMD-friendly solver loops.
 //! - [`substructure`]: inverse dynamics by substructures (the fast path).
@@ -21,6 +22,7 @@
 pub mod alloc_count;
 pub mod dense;
 pub mod energy;
+pub mod forward_dynamics;
 pub mod forward_kinematics;
 pub mod inverse6;
 pub mod kinematics;

@@ -1,0 +1,228 @@
+//! Forward dynamics: from the state (x, x') and the six actuator forces tau
+//! (N) to the platform's acceleration x'' and lambda, from the substructure
+//! pieces of the inverse solve ([`crate::substructure`]).
+//!
+//! The inverse dynamics is affine in x'': tau = A(x) x'' + b(x, x'). With
+//! x'' = 0 the inverse solve gives b (and the platform system H, its
+//! inverse and condition, and the limb terms). Each part then moves
+//! linearly with x'':
+//! - limb i's joint: dB_i'' = G_i x'', G_i = [I, -[r_i]x A_P Q] (3x6), as
+//!   B'' = a + alpha x r + ..., alpha (world) = A_P (Q phi'' + Q' phi');
+//! - its joint accelerations: d theta'' = e_theta . dB'' / d,
+//!   d phi'' = e_phi . dB'' / (d s(theta)), d d'' = u . dB'';
+//! - so its transverse force (from the theta and phi rows, M diagonal):
+//!   dF_t,i = -T_i G_i x'', T_i = M_theta/d^2 e_theta e_theta^T +
+//!   M_phi/(d s(theta))^2 e_phi e_phi^T, and its d row: d(gen_d) = m2 u^T G_i x'';
+//! - the platform's right-hand side: d rhs = R x'', R = [m_P I + sum T_i G_i ;
+//!   (A_P I_P Q (on phi'') + sum r_i x T_i G_i) / r] (moment rows over the
+//!   platform radius r, as in the inverse solve);
+//! - the axial forces: d f = H^-1 R x''; tau_i = gen_d,i + f_i.
+//!
+//! Hence A = D + H^-1 R with D's row i = m2 u_i^T G_i. It is solved in the
+//! scaled form A~ = A S, S = diag(1, 1, 1, 1/r, 1/r, 1/r) (every entry in kg),
+//! whose 1-norm condition is checked against [`MAX_CONDITION`]; then
+//! x'' = S A~^-1 (tau - b), and lambda follows from the same linear pieces:
+//! F_i = F_t,i(0) - T_i G_i x'' + u_i (tau_i - gen_d,i(0) - m2 u_i . G_i x'').
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::inverse6::{Inverse6, Mat6};
+use crate::platform::{Platform, LIMBS};
+use crate::status::{SolveError, MAX_CONDITION};
+use crate::substructure;
+use crate::trajectory::Sample;
+use crate::workspace::Workspace;
+
+/// The answer of one forward-dynamics call.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FdSolution {
+    /// The platform's acceleration x'' (m/s^2, rad/s^2: RPY second derivatives).
+    pub xdd: [f64; 6],
+    /// lambda = [X_B1, Y_B1, Z_B1, ..., Z_B6]: the force of limb i ON the
+    /// platform at B_i (N, world frame).
+    pub lambda: [f64; 3 * LIMBS],
+    /// The 1-norm condition of the platform system H (as the inverse solve).
+    pub condition: f64,
+    /// The 1-norm condition of the scaled A~.
+    pub mass_condition: f64,
+}
+
+/// Why forward dynamics has no answer. `Copy`, allocation-free.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum FdError {
+    /// An actuator force is NaN or infinite.
+    #[error("tau[{limb}] is not finite")]
+    NonFiniteTau {
+        /// 0-based limb.
+        limb: u8,
+    },
+    /// The state has a status of the inverse solve (non-finite x or x',
+    /// a limb too short, out of stroke or vertical, pitch at +-90 deg, a
+    /// singular pose by the same threshold on the same 6x6 system, an
+    /// overflow); the `xdd` fields of a non-finite-input status do not occur.
+    #[error("the state: {0}")]
+    State(SolveError),
+    /// A~ is singular or worse conditioned than [`MAX_CONDITION`].
+    #[error("the actuator-space mass matrix is singular: condition number {condition:e} (> {MAX_CONDITION:e})")]
+    SingularMass {
+        /// Its 1-norm condition (infinite when exactly singular).
+        condition: f64,
+    },
+    /// The inputs were finite but so large that a result overflowed.
+    #[error("a result is not finite (inputs too large)")]
+    NonFiniteResult,
+}
+
+/// The forward-dynamics workspace: the inverse solve's [`Workspace`] and the
+/// affine map tau = A x'' + b, built once from the model. Nothing allocates
+/// after [`FdWorkspace::new`].
+#[derive(Debug, Clone)]
+pub struct FdWorkspace {
+    /// The inverse solve at (x, x', x'' = 0) of the last call.
+    pub ws: Workspace,
+    /// A~ = A S (kg), row-major.
+    pub mass: Mat6,
+    /// Its inverse.
+    pub inverse: Inverse6,
+    /// b = tau at x'' = 0 (N).
+    pub bias: [f64; LIMBS],
+    /// T_i G_i per limb (kg: N per m/s^2, and per rad/s^2 times m).
+    tg: [[Vector3<f64>; 6]; LIMBS],
+    /// m2 u_i^T G_i per limb (kg, kg m).
+    dg: [[f64; 6]; LIMBS],
+    /// The answer of the last successful call.
+    pub solution: FdSolution,
+}
+
+impl FdWorkspace {
+    /// A workspace for `model`.
+    pub fn new(model: &Platform) -> Self {
+        Self {
+            ws: Workspace::new(model),
+            mass: [[0.0; 6]; 6],
+            inverse: Inverse6::default(),
+            bias: [0.0; LIMBS],
+            tg: [[Vector3::zeros(); 6]; LIMBS],
+            dg: [[0.0; 6]; LIMBS],
+            solution: FdSolution::default(),
+        }
+    }
+
+    /// The answer of the last successful call.
+    pub fn solution(&self) -> &FdSolution {
+        &self.solution
+    }
+
+    /// The affine map's matrix A = A~ S^-1 (N per m/s^2 and per rad/s^2) of
+    /// the last call that got past the inverse solve.
+    pub fn matrix(&self, model: &Platform) -> Mat6 {
+        let mut a = self.mass;
+        for row in &mut a {
+            for v in &mut row[3..] {
+                *v *= model.radius();
+            }
+        }
+        a
+    }
+}
+
+/// Forward dynamics of the state `state.x`, `state.xd` (its `t` and `xdd`
+/// are ignored) under the actuator forces `tau` (N): writes x'' and lambda
+/// into [`FdWorkspace::solution`]. Allocation-free.
+pub fn forward_dynamics(
+    model: &Platform,
+    fws: &mut FdWorkspace,
+    state: &Sample,
+    tau: &[f64; LIMBS],
+) -> Result<(), FdError> {
+    if let Some(k) = tau.iter().position(|v| !v.is_finite()) {
+        return Err(FdError::NonFiniteTau { limb: k as u8 });
+    }
+    let s0 = Sample { t: 0.0, x: state.x, xd: state.xd, xdd: [0.0; 6] };
+    substructure::solve(model, &mut fws.ws, &s0).map_err(FdError::State)?;
+    let ws = &fws.ws;
+    fws.bias = ws.solution.tau;
+    let condition = ws.solution.condition;
+    let radius = model.radius();
+    let inv_radius = 1.0 / radius;
+    let aq: Matrix3<f64> = ws.motion.rotation * ws.motion.rate_matrix;
+    let iq: Matrix3<f64> = ws.motion.rotation * model.inertia() * ws.motion.rate_matrix;
+    let m2 = model.limb().piston_mass;
+    let mp = model.mass();
+    // R, column by column (x'' components), rows [force; moment / r].
+    let mut r_cols = [[0.0; 6]; 6];
+    for k in 0..3 {
+        r_cols[k][k] = mp;
+        for j in 0..3 {
+            r_cols[3 + k][3 + j] = iq[(j, k)] * inv_radius;
+        }
+    }
+    let l = &ws.limbs;
+    for i in 0..LIMBS {
+        let (r, u) = (l.r.at(i), l.u.at(i));
+        let (et, ep) = (l.e_theta.at(i), l.e_phi.at(i));
+        let ct = l.mass.x[i] * l.inv_d[i] * l.inv_d[i];
+        let cp = l.mass.y[i] * l.inv_d_sin_theta[i] * l.inv_d_sin_theta[i];
+        for k in 0..6 {
+            // Column k of G_i: e_k, or (A_P Q e_k) x r.
+            let g = if k < 3 {
+                let mut e = Vector3::zeros();
+                e[k] = 1.0;
+                e
+            } else {
+                aq.column(k - 3).cross(&r)
+            };
+            let tg = et * (ct * et.dot(&g)) + ep * (cp * ep.dot(&g));
+            let moment = r.cross(&tg) * inv_radius;
+            fws.tg[i][k] = tg;
+            fws.dg[i][k] = m2 * u.dot(&g);
+            for j in 0..3 {
+                r_cols[k][j] += tg[j];
+                r_cols[k][3 + j] += moment[j];
+            }
+        }
+    }
+    // A = D + H^-1 R, scaled: A~ = A S.
+    let mut column_sum = [0.0; 6];
+    for k in 0..6 {
+        let hr = ws.inverse.solve(&r_cols[k]);
+        let scale = if k < 3 { 1.0 } else { inv_radius };
+        for i in 0..LIMBS {
+            let v = (fws.dg[i][k] + hr[i]) * scale;
+            fws.mass[i][k] = v;
+            column_sum[k] += v.abs();
+        }
+    }
+    if !fws.inverse.compute(&fws.mass) {
+        return Err(FdError::SingularMass { condition: f64::INFINITY });
+    }
+    let mass_condition = column_sum.iter().fold(0.0, |m: f64, &s| m.max(s)) * fws.inverse.norm1();
+    if mass_condition.is_nan() || mass_condition > MAX_CONDITION {
+        return Err(FdError::SingularMass { condition: mass_condition });
+    }
+    let rhs: [f64; 6] = std::array::from_fn(|i| tau[i] - fws.bias[i]);
+    let mut xdd = fws.inverse.solve(&rhs);
+    for v in &mut xdd[3..] {
+        *v *= inv_radius;
+    }
+    // lambda at x''.
+    let l = &fws.ws.limbs;
+    let mut lambda = [0.0; 3 * LIMBS];
+    let mut finite = xdd.iter().all(|v| v.is_finite());
+    for i in 0..LIMBS {
+        let mut ft = l.f_transverse.at(i);
+        let mut gen_d = l.generalized.z[i];
+        for k in 0..6 {
+            ft -= fws.tg[i][k] * xdd[k];
+            gen_d += fws.dg[i][k] * xdd[k];
+        }
+        let f = ft + l.u.at(i) * (tau[i] - gen_d);
+        finite &= f.x.is_finite() & f.y.is_finite() & f.z.is_finite();
+        (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (f.x, f.y, f.z);
+    }
+    if !finite {
+        return Err(FdError::NonFiniteResult);
+    }
+    fws.solution = FdSolution { xdd, lambda, condition, mass_condition };
+    Ok(())
+}
