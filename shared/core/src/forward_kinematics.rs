@@ -213,6 +213,9 @@ pub struct FkWorkspace {
     previous: Option<[f64; 6]>,
     /// A home pose that replaces [`default_guess`], if set.
     home: Option<[f64; 6]>,
+    /// `inverse` holds J~^-1 at `previous` (the last call succeeded): a
+    /// warm start's first Newton step uses it instead of inverting again.
+    inverse_at_previous: bool,
     /// The answer of the last successful call.
     pub solution: FkSolution,
 }
@@ -230,6 +233,7 @@ impl FkWorkspace {
             r: [Vector3::zeros(); LIMBS],
             previous: None,
             home: None,
+            inverse_at_previous: false,
             solution: FkSolution::default(),
         }
     }
@@ -406,6 +410,9 @@ pub fn forward_kinematics(
     input: &LimbInput,
     guess: Guess,
 ) -> Result<(), FkError> {
+    // A warm start's first step reuses the answer's Jacobian inverse.
+    let reuse = guess == Guess::Previous && fws.previous.is_some() && fws.inverse_at_previous;
+    fws.inverse_at_previous = false;
     check_input(model, input)?;
     let start = match guess {
         Guess::Pose(x) => {
@@ -431,7 +438,9 @@ pub fn forward_kinematics(
         if iterations == FK_MAX_ITERATIONS || !max.is_finite() {
             return Err(FkError::NotConverged { iterations, residual: max });
         }
-        jacobian(model, fws, &trig, iterations)?;
+        if !(reuse && iterations == 0) {
+            jacobian(model, fws, &trig, iterations)?;
+        }
         let step = solve_scaled(model, fws, &fws.residual);
         let from = fws.x;
         let inv_radius = 1.0 / model.radius();
@@ -490,5 +499,6 @@ pub fn forward_kinematics(
     }
     fws.solution = FkSolution { x, xd: s.xd, xdd: s.xdd, iterations, residual: max, condition };
     fws.previous = Some(x);
+    fws.inverse_at_previous = true;
     Ok(())
 }
