@@ -4,6 +4,8 @@
 //! - [`platform`], [`platform_file`]: the constant, validated [`Platform`] model and its TOML format.
 //! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
 //! - [`kinematics`]: Step 1, inverse kinematics.
+//! - [`forward_dynamics`]: state and actuator forces to the acceleration and lambda.
+//! - [`forward_kinematics`]: limb lengths (and rates) to the pose (and rates), by Newton.
 //! - [`lanes`]: per-limb numbers stored by lane, for the SIMD-friendly solver loops.
 //! - [`substructure`]: inverse dynamics by substructures (the fast path).
 //! - [`inverse6`]: the 6x6 Gauss-Jordan inverse of the substructure route.
@@ -23,6 +25,8 @@ pub mod alloc_count;
 pub mod csv_columns;
 pub mod dense;
 pub mod energy;
+pub mod forward_dynamics;
+pub mod forward_kinematics;
 #[cfg(feature = "glam")]
 pub mod glam_interop;
 pub mod inverse6;
