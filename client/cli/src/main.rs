@@ -30,18 +30,23 @@ struct Cli {
 enum Command {
     /// Start sgpd (unless one runs), play the paper's seven trajectories
     /// through it as a 1 kHz motion controller, print a table per case.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
     Demo(DemoArgs),
     /// Solve the inverse dynamics of a trajectory: tau_a and lambda per sample, as CSV.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
     Solve(SolveArgs),
     /// Stream samples to the daemon from this process and check every answer
     /// (sequence, tag, values against the offline solve); prints key=value counts.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
     Load(LoadArgs),
     /// Print the wire protocol as JSON, or as the Python client's ctypes module.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
     Wire(WireArgs),
     /// Measure the daemon's latency (HdrHistogram percentiles, budgets, plots), against raw iceoryx2 with --raw.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
     Bench(BenchArgs),
     /// One client process of `sgp bench --clients N` (internal).
-    #[command(hide = true)]
+    #[command(hide = true, after_help = sgp_ipc::exit::TABLE)]
     BenchWorker(WorkerArgs),
 }
 

@@ -59,7 +59,8 @@ pub struct SolveArgs {
     /// The daemon's service name (with --remote).
     #[arg(long, default_value = sgp_ipc::wire::DEFAULT_SERVICE, requires = "remote")]
     pub service: String,
-    /// How long to wait for each answer, in milliseconds (with --remote).
+    /// How long to wait for the daemon to be found, and then for each
+    /// answer, in milliseconds (with --remote).
     #[arg(long, default_value_t = 1000, requires = "remote")]
     pub timeout_ms: u64,
 }
@@ -86,8 +87,37 @@ pub struct SolveConfig {
     pub out: Option<PathBuf>,
     /// Plot file.
     pub plot: Option<PathBuf>,
-    /// Solve through the daemon on this service, with this answer timeout.
+    /// Solve through the daemon on this service, with this timeout (to
+    /// connect, and for each answer).
     pub remote: Option<(String, std::time::Duration)>,
+}
+
+/// Checks, before any solving, that the directory of the output file `path`
+/// exists and takes a new file (an output problem: exit 4, naming the path).
+fn check_writable_dir(path: &std::path::Path) -> Result<(), CliError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(CliError::runtime(format!(
+            "{}: cannot write the plot there: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        )));
+    }
+    let probe = dir.join(format!(".sgp-write-check-{}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(CliError::runtime(format!(
+            "{}: cannot write the plot there: the directory {} does not take new files ({e})",
+            path.display(),
+            dir.display()
+        ))),
+    }
 }
 
 impl SolveConfig {
@@ -113,6 +143,7 @@ impl SolveConfig {
             if !matches!(ext.as_deref(), Some("svg" | "png")) {
                 return Err(CliError::input(format!("{}: the plot file must end in .svg or .png", p.display())));
             }
+            check_writable_dir(p)?;
         }
         Ok(Self {
             platform,
@@ -191,6 +222,7 @@ pub fn run(config: &SolveConfig) -> Result<u8, CliError> {
         Some((service, timeout)) => {
             let options = ClientOptions {
                 wait: WaitPolicy { mode: WaitMode::Spin, ..WaitPolicy::default() },
+                connect_timeout: *timeout,
                 ..ClientOptions::default()
             };
             let client = Client::connect(service, options).map_err(CliError::runtime)?;

@@ -156,3 +156,47 @@ fn plots_are_written_as_svg_and_png() {
     assert_eq!(&bytes[1..4], b"PNG");
     assert!(bytes.len() > 20_000, "png too small to hold the curves: {}", bytes.len());
 }
+
+#[test]
+fn a_missing_input_file_exits_2_and_a_missing_output_directory_4() {
+    let out = sgp(&["solve", "--trajectory", "nope-no-such-file.csv"]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope-no-such-file.csv"));
+    let out = sgp(&["solve", "--platform", "nope-no-such-file.toml", "--case", "1"]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = sgp(&["solve", "--case", "1", "--out", "/nonexistent-sgp-dir/x.csv"]);
+    assert_eq!(out.status.code(), Some(4), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent-sgp-dir/x.csv"));
+}
+
+#[test]
+fn a_plot_in_a_missing_directory_fails_before_solving_with_exit_4() {
+    let csv = tmp("plot-dir.csv");
+    let _ = std::fs::remove_file(&csv);
+    let out = sgp(&["solve", "--case", "1", "--out", csv.to_str().unwrap(), "--plot", "/nonexistent-sgp-dir/x.png"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    assert!(!csv.exists(), "the CSV was written before the plot's directory was checked");
+    assert!(stderr.contains("/nonexistent-sgp-dir/x.png") && stderr.contains("does not exist"), "{stderr}");
+    assert!(!stderr.contains("Os {") && !stderr.contains("limb 1"), "{stderr}");
+}
+
+#[test]
+fn the_timeout_covers_the_connect_to_a_missing_daemon() {
+    let service = format!("sgp-cli-test/no-daemon-{}", std::process::id());
+    let started = std::time::Instant::now();
+    let out = sgp(&["solve", "--case", "1", "--remote", "--service", &service, "--timeout-ms", "100"]);
+    let took = started.elapsed();
+    assert_eq!(out.status.code(), Some(4), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(took < std::time::Duration::from_millis(1500), "took {took:?} to give up");
+}
+
+#[test]
+fn every_help_shows_the_exit_code_table() {
+    for cmd in ["solve", "demo", "load", "wire", "bench"] {
+        let out = sgp(&[cmd, "--help"]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success() && text.contains("Exit codes (sgp and sgpd):"), "sgp {cmd} --help:\n{text}");
+        assert!(text.contains("5  an answer lost"), "sgp {cmd} --help lacks code 5");
+    }
+}

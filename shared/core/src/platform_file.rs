@@ -28,7 +28,7 @@ pub enum PlatformError {
         source: std::io::Error,
     },
     /// The text is not TOML, or a key is missing, unknown or of the wrong type.
-    #[error("{origin}:{line}:{column}: {message}")]
+    #[error("{origin}:{line}:{column}: {}{message}", key.as_ref().map(|k| format!("`{k}`: ")).unwrap_or_default())]
     Syntax {
         /// File path (or preset name).
         origin: String,
@@ -38,6 +38,9 @@ pub enum PlatformError {
         column: usize,
         /// What the TOML reader said.
         message: String,
+        /// The key whose value is wrong (`gravity`, `limb.piston_mass`), when
+        /// the message does not name it already.
+        key: Option<String>,
     },
     /// The file parsed, but its values do not make a valid platform.
     #[error("{origin}:{line}: {source}")]
@@ -114,6 +117,31 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// The dotted key (`limb.piston_mass`) whose value holds byte `offset`: the
+/// nearest `key = ...` line at or above it (a value may span lines), under
+/// the nearest `[table]` header. None at a header line or before any key.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let before = &text[..offset.min(text.len())];
+    let this_line_end = text[before.len()..].find('\n').map_or(text.len(), |n| before.len() + n);
+    let mut key = None;
+    for line in text[..this_line_end].lines().rev() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        let is_key = |t: &str| !t.is_empty() && t.chars().all(|c| c.is_ascii_alphanumeric() || "_-. ".contains(c));
+        if let Some(table) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')).filter(|t| is_key(t)) {
+            return key.map(|k| format!("{}.{k}", table.trim()));
+        }
+        if key.is_none() {
+            if let Some((k, _)) = line.split_once('=') {
+                let k = k.trim();
+                if is_key(k) {
+                    key = Some(k.to_string());
+                }
+            }
+        }
+    }
+    key
+}
+
 /// The first index in a key such as `joints.base[2][1]`.
 fn first_index(key: &str) -> Option<usize> {
     let open = key.find('[')?;
@@ -175,7 +203,11 @@ impl RawFile {
 pub fn parse_platform(text: &str, origin: &str) -> Result<Platform, PlatformError> {
     let raw: RawFile = toml::from_str(text).map_err(|e| {
         let (line, column) = line_col(text, e.span().map_or(0, |s| s.start));
-        PlatformError::Syntax { origin: origin.to_string(), line, column, message: e.message().trim().to_string() }
+        let offset = e.span().map_or(0, |s| s.start);
+        let message = e.message().trim().to_string();
+        let key =
+            key_at(text, offset).filter(|k| !message.contains(&format!("`{}`", k.rsplit('.').next().unwrap_or(k))));
+        PlatformError::Syntax { origin: origin.to_string(), line, column, message, key }
     })?;
     if let Some(f) = &raw.format {
         if *f.get_ref() != FORMAT_VERSION {
@@ -225,6 +257,18 @@ pub fn load_platform(arg: &str) -> Result<Platform, PlatformError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_value_of_the_wrong_type_names_its_key() {
+        let text = PRESETS[0].1.replacen("gravity = 9.8\n", "gravity = \"9.8\"\n", 1);
+        assert_ne!(text, PRESETS[0].1, "the preset has no `gravity = 9.8` line");
+        let e = parse_platform(&text, "p.toml").unwrap_err();
+        assert!(matches!(&e, PlatformError::Syntax { key: Some(k), .. } if k == "gravity"), "{e}");
+        assert!(e.to_string().contains("`gravity`: invalid type"), "{e}");
+        assert_eq!(key_at("[limb]\npiston_mass = \"x\"\n", 20).as_deref(), Some("limb.piston_mass"));
+        assert_eq!(key_at("[joints]\nbase = [\n  [1, 2],\n]\n", 22).as_deref(), Some("joints.base"));
+        assert_eq!(key_at("[limb]\n", 0), None);
+    }
 
     #[test]
     fn line_and_column_are_one_based() {
