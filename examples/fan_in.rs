@@ -34,6 +34,9 @@ struct Args {
     /// How every controller waits for its answers.
     #[command(flatten)]
     wait: WaitPolicy,
+    /// Print only the merged summary, as one JSON object (name, counts, round trip).
+    #[arg(long)]
+    json: bool,
 }
 
 /// The motion_controller binary next to this one, built when missing.
@@ -59,17 +62,12 @@ fn controller_binary() -> Result<PathBuf, String> {
     Ok(path)
 }
 
+/// Exit code 0; 5 when an answer was lost or mis-routed; 1 on another error.
 fn main() -> std::process::ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    sgp_examples::exit_code(run(Args::parse()))
 }
 
-fn run(args: Args) -> Result<(), String> {
+fn run(args: Args) -> Result<RunSummary, String> {
     let wait = args.wait;
     if args.rates.is_empty() || args.rates.iter().any(|r| !(r.is_finite() && *r > 0.0 && *r <= 1e6)) {
         return Err("--rates: every rate must be in (0, 1000000] Hz".into());
@@ -98,22 +96,33 @@ fn run(args: Args) -> Result<(), String> {
     let mut failures = Vec::new();
     for (i, (child, summary)) in children.into_iter().enumerate() {
         let out = child.wait_with_output().map_err(|e| format!("controller {}: {e}", i + 1))?;
-        print!("{}", String::from_utf8_lossy(&out.stdout));
+        if !args.json {
+            print!("{}", String::from_utf8_lossy(&out.stdout));
+        }
         if !out.status.success() {
             failures.push(format!("controller {} failed ({})", i + 1, out.status));
-            continue;
+            // A controller that found lost or mis-routed answers still wrote its summary.
+            if out.status.code() != Some(sgp_client::counts::InvalidRun::EXIT_CODE as i32) {
+                continue;
+            }
         }
         merged.add(&RunSummary::load(&summary)?);
     }
     let _ = std::fs::remove_dir_all(&dir);
-    println!();
-    println!("{merged}");
+    if args.json {
+        println!("{}", merged.to_json());
+    } else {
+        println!();
+        println!("{merged}");
+    }
+    if merged.counts.verdict().is_err() {
+        return Ok(merged);
+    }
     if !failures.is_empty() {
         return Err(failures.join("; "));
     }
-    if merged.lost + merged.misrouted > 0 {
-        return Err(format!("{} answers lost and {} mis-routed", merged.lost, merged.misrouted));
+    if !args.json {
+        println!("every answer reached its own controller: 0 lost, 0 mis-routed");
     }
-    println!("every answer reached its own controller: 0 lost, 0 mis-routed");
-    Ok(())
+    Ok(merged)
 }

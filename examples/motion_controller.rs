@@ -55,19 +55,17 @@ struct Args {
     /// Also write the summary (with the whole histogram) here, for fan_in.
     #[arg(long, value_name = "FILE")]
     summary_out: Option<PathBuf>,
+    /// Print the summary as one JSON object (name, counts, round trip) instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
+/// Exit code 0; 5 when an answer was lost or mis-routed; 1 on another error.
 fn main() -> std::process::ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    sgp_examples::exit_code(run(Args::parse()))
 }
 
-fn run(args: Args) -> Result<(), String> {
+fn run(args: Args) -> Result<RunSummary, String> {
     let wait = args.wait;
     let period = Pacing::rate(args.rate)?.period().ok_or("a rate has a period")?;
     if !(args.duration > 0.0 && args.duration < 1e6) {
@@ -97,48 +95,48 @@ fn run(args: Args) -> Result<(), String> {
     for k in 0..cycles {
         // Sleep to 200 us before the due time, then spin to it.
         let (due, late) = pacer.wait_next();
-        summary.late_starts += late as u64;
+        summary.counts.late_starts += late as u64;
         let s = &samples[(k % samples.len() as u64) as usize];
         // The sample is written straight into its shared-memory slot and the
         // answer read where it lies: no copy, no allocation.
         let answer = client.solve_in_place(|r| r.set_sample(s), Duration::from_secs(1), |r| (r.status, r.tau));
         let rtt = due.elapsed();
-        summary.cycles += 1;
+        summary.counts.sent += 1;
         match answer {
             Ok((status, tau)) => {
                 record(&mut summary.rtt, rtt.as_nanos() as u64);
-                summary.late_responses += (rtt > budget) as u64;
-                if status != 0 {
-                    summary.failed += 1;
-                } else {
+                summary.counts.answer(status);
+                summary.counts.late_responses += (rtt > budget) as u64;
+                if status == 0 {
                     for (r, t) in tau_range.iter_mut().zip(tau) {
                         *r = (r.0.min(t), r.1.max(t));
                     }
                 }
             }
             Err(ClientError::Timeout { .. }) => {
-                summary.lost += 1;
-                summary.late_responses += 1;
+                summary.counts.lost += 1;
+                summary.counts.late_responses += 1;
             }
-            Err(ClientError::Mismatch { .. }) => summary.misrouted += 1,
+            Err(ClientError::Mismatch { .. }) => summary.counts.misrouted += 1,
             Err(e) => return Err(format!("cycle {k}: {e}")),
         }
     }
     let elapsed = started.elapsed().as_secs_f64();
-    println!(
-        "{}: {what} at {} Hz, wait {wait}, budget {} us, {cycles} cycles in {elapsed:.2} s",
-        args.name,
-        args.rate,
-        budget.as_micros()
-    );
-    println!("{summary}");
-    let ranges: Vec<String> = tau_range.iter().map(|(lo, hi)| format!("[{lo:.1}, {hi:.1}]")).collect();
-    println!("  tau_1..6 ranges (N): {}", ranges.join(" "));
+    if args.json {
+        println!("{}", summary.to_json());
+    } else {
+        println!(
+            "{}: {what} at {} Hz, wait {wait}, budget {} us, {cycles} cycles in {elapsed:.2} s",
+            args.name,
+            args.rate,
+            budget.as_micros()
+        );
+        println!("{summary}");
+        let ranges: Vec<String> = tau_range.iter().map(|(lo, hi)| format!("[{lo:.1}, {hi:.1}]")).collect();
+        println!("  tau_1..6 ranges (N): {}", ranges.join(" "));
+    }
     if let Some(path) = &args.summary_out {
         summary.save(path).map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    if summary.lost + summary.misrouted > 0 {
-        return Err(format!("{} answers lost and {} mis-routed", summary.lost, summary.misrouted));
-    }
-    Ok(())
+    Ok(summary)
 }

@@ -6,7 +6,8 @@
 # Usage: scripts/soak.sh [--clients N] [--rate HZ] [--duration S] [--wait spin|hybrid|event]
 # Defaults: 8 clients x 1 kHz x 60 s, hybrid. Binaries: target/release (built
 # here) unless SGP_BIN_DIR names a directory holding sgp and sgpd.
-# Exit code: 0 when nothing was lost, duplicated, mis-routed or wrong.
+# Exit code: 0 when nothing was lost, duplicated, mis-routed or wrong; 5
+# (sgp's WRONG_ANSWERS) when something was; 4 when a client failed otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -17,7 +18,7 @@ while [ $# -gt 0 ]; do
     --rate) rate=$2; shift 2 ;;
     --duration) duration=$2; shift 2 ;;
     --wait) wait=$2; shift 2 ;;
-    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
     *) echo "soak.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -102,8 +103,12 @@ echo "daemon RSS  start ${rss_start} kB, end ${rss_end} kB"
 echo "daemon shm  start ${shm_files_start} segments ${shm_bytes_start} B, end ${shm_files_end} segments ${shm_bytes_end} B (mapped by the daemon; end: 2.5 s after the clients left)"
 echo "daemon summary:"; sed 's/^/  /' "$work/daemon.log" | grep -v ' INFO ' || true
 bad=$(cat "$work"/client*.kv | tr ' ' '\n' | awk -F= '$1 ~ /^(lost|duplicated|misrouted|wrong)$/ {s += $2} END {print s + 0}')
-if [ "$failed_clients" -ne 0 ] || [ "$bad" -ne 0 ]; then
+if [ "$bad" -ne 0 ]; then
   echo "soak: FAILED ($failed_clients clients failed, $bad bad answers)" >&2
-  exit 1
+  exit 5
+fi
+if [ "$failed_clients" -ne 0 ]; then
+  echo "soak: FAILED ($failed_clients clients failed)" >&2
+  exit 4
 fi
 echo "soak: ok" >&2

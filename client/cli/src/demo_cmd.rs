@@ -5,6 +5,7 @@
 //! answer against the offline solve, and prints a table per case and the
 //! round-trip percentiles. Stops the daemon it started.
 
+use std::fmt::Write as _;
 use std::time::Duration;
 
 use clap::Args;
@@ -16,7 +17,8 @@ use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
 
 use crate::exit::{CliError, INFEASIBLE, OK};
-use sgp_client::client::{Client, ClientOptions};
+use sgp_client::client::{Client, ClientError, ClientOptions};
+use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
 use sgp_client::solver::LocalSolver;
 use sgp_client::spawn::{server_present, DaemonChild};
@@ -39,6 +41,10 @@ pub struct DemoArgs {
     /// Play only these cases (default: 1..7).
     #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u8).range(1..=7))]
     pub cases: Vec<u8>,
+    /// Print only the counts of the whole run, as one JSON object, on stdout
+    /// (the tables go to stderr).
+    #[arg(long)]
+    pub json: bool,
 }
 
 struct CaseResult {
@@ -90,6 +96,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
     let mut all_rt = new_histogram();
     let mut all_service = new_histogram();
     let mut results = Vec::new();
+    let mut counts = RunCounts::default();
     for case in cases {
         let traj = case.trajectory();
         let samples: Vec<Sample> = (0..n).map(|k| traj.sample(k as f64 / a.rate)).collect();
@@ -109,11 +116,29 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
         for (s, want) in samples.iter().zip(&expected) {
             let (intended, late) = pacer.wait_next();
             res.late += late as u64;
-            let r = client.call(s, timeout).map_err(CliError::runtime)?;
+            counts.late_starts += late as u64;
+            counts.sent += 1;
+            let r = match client.call(s, timeout) {
+                Ok(r) => r,
+                Err(ClientError::Timeout { .. }) => {
+                    counts.lost += 1;
+                    counts.late_responses += 1;
+                    res.failed += 1;
+                    continue;
+                }
+                Err(ClientError::Mismatch { .. }) => {
+                    counts.misrouted += 1;
+                    res.failed += 1;
+                    continue;
+                }
+                Err(e) => return Err(CliError::runtime(e)),
+            };
+            counts.answer(r.status);
             let elapsed = intended.elapsed();
             record(&mut rt, elapsed.as_nanos() as u64);
             record(&mut all_service, r.service_ns);
             res.missed += (elapsed > period) as u64;
+            counts.late_responses += (elapsed > period) as u64;
             match (r.status(), want) {
                 (Some(Status::Ok), Ok(sol)) => {
                     let same = sol
@@ -123,6 +148,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
                         .zip(r.tau.iter().chain(&r.lambda))
                         .all(|(x, y)| x.to_bits() == y.to_bits());
                     res.mismatched += !same as usize;
+                    counts.wrong += !same as u64;
                     for (i, &tau) in r.tau.iter().enumerate() {
                         if tau.abs() > res.peaks[i].0.abs() {
                             res.peaks[i] = (tau, s.t);
@@ -133,6 +159,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
                 _ => {
                     res.failed += 1;
                     res.mismatched += 1;
+                    counts.wrong += 1;
                 }
             }
         }
@@ -143,15 +170,21 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
     drop(client);
     let daemon_status = daemon.as_mut().and_then(DaemonChild::stop);
 
-    println!("sgp demo: platform {}, {} Hz motion controller through sgpd on `{}`", platform.name(), a.rate, a.service);
-    println!();
-    println!(
-        "case  trajectory                            samples  failed  offline  late  over budget   peak tau_1..tau_6 (N)"
+    let mut out = String::new();
+    // Writing to a String cannot fail.
+    macro_rules! w {
+        ($($t:tt)*) => {
+            let _ = writeln!(out, $($t)*);
+        };
+    }
+    w!("sgp demo: platform {}, {} Hz motion controller through sgpd on `{}`", platform.name(), a.rate, a.service);
+    w!();
+    w!("case  trajectory                            samples  failed  offline  late  over budget   peak tau_1..tau_6 (N)"
     );
-    let mut bad = false;
+    let mut infeasible = false;
     for r in &results {
         let peaks: Vec<String> = r.peaks.iter().map(|(tau, _)| format!("{tau:7.3}")).collect();
-        println!(
+        w!(
             "{:>4}  {:<36} {:>8} {:>7} {:>8} {:>5} {:>12}   {}",
             r.case.number(),
             r.case.title(),
@@ -162,21 +195,33 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
             r.missed,
             peaks.join(" ")
         );
-        bad |= r.failed > 0 || r.mismatched > 0;
+        infeasible |= r.failed > 0;
     }
-    println!();
-    println!("round trip per case (us, from the cycle's deadline):");
-    println!("case {}", Percentiles::header());
+    w!();
+    w!("round trip per case (us, from the cycle's deadline):");
+    w!("case {}", Percentiles::header());
     for r in &results {
-        println!("{:>4} {}", r.case.number(), r.round_trip.row());
+        w!("{:>4} {}", r.case.number(), r.round_trip.row());
     }
-    println!(" all {}", Percentiles::of(&all_rt).row());
-    println!("daemon service time (us): {}", Percentiles::of(&all_service));
-    println!();
-    println!("\"offline\": every answer equals the offline solve of the same sample bit for bit (`same`).");
-    println!("\"late\": cycles that started late; \"over budget\": answers not back within one period.");
+    w!(" all {}", Percentiles::of(&all_rt).row());
+    w!("daemon service time (us): {}", Percentiles::of(&all_service));
+    w!();
+    w!("\"offline\": every answer equals the offline solve of the same sample bit for bit (`same`).");
+    w!("\"late\": cycles that started late; \"over budget\": answers not back within one period.");
     if let Some(status) = daemon_status {
-        println!("the daemon this demo started was stopped ({status})");
+        w!("the daemon this demo started was stopped ({status})");
     }
-    Ok(if bad { INFEASIBLE } else { OK })
+    w!("counts: {counts}");
+    if a.json {
+        eprint!("{out}");
+        let json = serde_json::to_string(&counts).map_err(|e| CliError::runtime(format!("the JSON counts: {e}")))?;
+        println!("{json}");
+    } else {
+        print!("{out}");
+    }
+    if let Err(e) = counts.verdict() {
+        eprintln!("error: {e}");
+        return Ok(InvalidRun::EXIT_CODE);
+    }
+    Ok(if infeasible { INFEASIBLE } else { OK })
 }

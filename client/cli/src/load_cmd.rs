@@ -17,8 +17,9 @@ use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
 use sgp_ipc::wire::{Request, Response, DEFAULT_SERVICE, MAX_IN_FLIGHT};
 
-use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::exit::{CliError, OK};
 use sgp_client::client::{Client, ClientError, ClientOptions};
+use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
 use sgp_client::solver::LocalSolver;
 
@@ -76,66 +77,53 @@ pub struct LoadArgs {
     /// its own seq and tag, and finite numbers when ok.
     #[arg(long)]
     pub garbage: bool,
+    /// Print the report as one JSON object instead of the key=value line.
+    #[arg(long)]
+    pub json: bool,
 }
 
-/// The counts of a load run.
-#[derive(Debug, Clone, Default)]
+/// What `sgp load` prints: the counts, the round trip and the run time.
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct LoadReport {
-    /// Requests sent.
-    pub sent: u64,
-    /// Answers received (matched to their own request).
-    pub answered: u64,
-    /// Requests with no answer while the daemon was alive (timeouts).
-    pub lost: u64,
-    /// Second answers to one request.
-    pub duplicated: u64,
-    /// Answers that belonged to another request or client.
-    pub misrouted: u64,
-    /// Answers whose values differ from the offline solve.
-    pub wrong: u64,
-    /// Requests in flight when the daemon went away.
-    pub lost_in_outage: u64,
-    /// Times the daemon went away.
-    pub daemon_gone: u64,
-    /// Successful reconnects.
-    pub reconnects: u64,
-    /// Answers by status code.
-    pub by_status: [u64; Status::ALL.len()],
+    /// The counts.
+    #[serde(flatten)]
+    pub counts: RunCounts,
+    /// Round trip, from each request's intended send time (ns).
+    pub round_trip: Percentiles,
+    /// Wall time of the run (s).
+    pub elapsed_s: f64,
 }
 
 impl LoadReport {
-    /// The `key=value` line.
-    pub fn line(&self, rt: &Percentiles, elapsed: Duration) -> String {
-        let mut s = format!(
-            "sent={} answered={} lost={} duplicated={} misrouted={} wrong={} lost_in_outage={} daemon_gone={} reconnects={}",
-            self.sent,
-            self.answered,
-            self.lost,
-            self.duplicated,
-            self.misrouted,
-            self.wrong,
-            self.lost_in_outage,
-            self.daemon_gone,
-            self.reconnects
-        );
-        for st in Status::ALL {
-            s += &format!(" status_{}={}", st.name(), self.by_status[st.code() as usize]);
-        }
-        s += &format!(
-            " p50_ns={} p90_ns={} p99_ns={} p999_ns={} max_ns={} elapsed_s={:.3}",
-            rt.p50,
-            rt.p90,
-            rt.p99,
-            rt.p999,
-            rt.max,
-            elapsed.as_secs_f64()
-        );
-        s
+    /// The `key=value` line: the counts, then `p50_ns` .. `max_ns` and `elapsed_s`.
+    pub fn line(&self) -> String {
+        let rt = &self.round_trip;
+        format!(
+            "{} p50_ns={} p90_ns={} p99_ns={} p999_ns={} max_ns={} elapsed_s={:.3}",
+            self.counts, rt.p50, rt.p90, rt.p99, rt.p999, rt.max, self.elapsed_s
+        )
     }
 
-    /// Whether everything sent was answered correctly (outages aside).
-    pub fn clean(&self) -> bool {
-        self.lost == 0 && self.duplicated == 0 && self.misrouted == 0 && self.wrong == 0
+    /// Prints it on stdout, as the line or as JSON.
+    pub fn print(&self, json: bool) -> Result<(), CliError> {
+        let text = if json {
+            serde_json::to_string(self).map_err(|e| CliError::runtime(format!("the JSON report: {e}")))?
+        } else {
+            self.line()
+        };
+        println!("{text}");
+        Ok(())
+    }
+
+    /// The exit code of the counts: 0, or 5 when the run is not valid.
+    pub fn exit_code(&self) -> u8 {
+        match self.counts.verdict() {
+            Ok(()) => OK,
+            Err(e) => {
+                eprintln!("error: {e}");
+                InvalidRun::EXIT_CODE
+            }
+        }
     }
 }
 
@@ -163,7 +151,7 @@ struct Run<'a> {
     bad_every: u64,
     timeout: Duration,
     reconnect_within: Duration,
-    report: LoadReport,
+    report: RunCounts,
     hist: Histogram<u64>,
     next: u64,
     /// (seq, which expected answer (usize::MAX: the bad one), intended send time)
@@ -222,10 +210,7 @@ impl Run<'_> {
         match self.client.wait_for(seq, self.timeout, |r| (r.status, same(r, &want))) {
             Ok((status, ok)) => {
                 record(&mut self.hist, intended.elapsed().as_nanos() as u64);
-                self.report.answered += 1;
-                if let Some(c) = self.report.by_status.get_mut(status as usize) {
-                    *c += 1;
-                }
+                self.report.answer(status);
                 if !ok {
                     self.report.wrong += 1;
                 }
@@ -304,9 +289,9 @@ fn never_read(client: &mut Client, until: Instant) -> Result<u8, CliError> {
 }
 
 /// `--garbage`: random bytes as requests, each answer checked for its invariants.
-fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duration) -> Result<u8, CliError> {
+fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duration, json: bool) -> Result<u8, CliError> {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15 ^ std::process::id() as u64);
-    let mut report = LoadReport::default();
+    let mut report = RunCounts::default();
     loop {
         if until.map_or(report.sent >= n, |t| Instant::now() >= t) {
             break;
@@ -335,11 +320,8 @@ fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duratio
         });
         match checked {
             Ok((status, ok)) => {
-                report.answered += 1;
+                report.answer(status);
                 report.wrong += !ok as u64;
-                if let Some(c) = report.by_status.get_mut(status as usize) {
-                    *c += 1;
-                }
             }
             Err(ClientError::Timeout { .. }) => report.lost += 1,
             Err(ClientError::Mismatch { .. }) => report.misrouted += 1,
@@ -347,8 +329,9 @@ fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duratio
             Err(e) => return Err(CliError::runtime(e)),
         }
     }
-    println!("{}", report.line(&Percentiles::default(), Duration::ZERO));
-    Ok(if report.clean() { OK } else { INFEASIBLE })
+    let report = LoadReport { counts: report, round_trip: Percentiles::default(), elapsed_s: 0.0 };
+    report.print(json)?;
+    Ok(report.exit_code())
 }
 
 /// `sgp load`.
@@ -378,7 +361,7 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         return never_read(&mut client, until.unwrap_or_else(|| Instant::now() + Duration::from_secs(10)));
     }
     if a.garbage {
-        return garbage(&mut client, a.requests, until, Duration::from_millis(a.timeout_ms));
+        return garbage(&mut client, a.requests, until, Duration::from_millis(a.timeout_ms), a.json);
     }
     let mut run = Run {
         client,
@@ -387,7 +370,7 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         bad_every: a.bad_every,
         timeout: Duration::from_millis(a.timeout_ms),
         reconnect_within: Duration::from_secs_f64(a.reconnect_within.max(0.0)),
-        report: LoadReport::default(),
+        report: RunCounts::default(),
         hist: new_histogram(),
         next: 0,
         in_flight: [(0, 0, Instant::now()); MAX_IN_FLIGHT],
@@ -432,7 +415,9 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
     }
     let elapsed = started.elapsed();
     let rt = Percentiles::of(&run.hist);
-    println!("{}", run.report.line(&rt, elapsed));
+    run.report.late_starts = late_cycles;
+    let report = LoadReport { counts: run.report, round_trip: rt, elapsed_s: elapsed.as_secs_f64() };
+    report.print(a.json)?;
     eprintln!(
         "sgp load on `{}` (tag {:#x}): {} sent, {} answered, {} lost, {} duplicated, {} mis-routed, {} wrong; round trip {rt}{}",
         a.service,
@@ -448,5 +433,5 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
     if run.report.daemon_gone > run.report.reconnects {
         return Err(CliError::runtime(format!("the daemon serving `{}` went away", a.service)));
     }
-    Ok(if run.report.clean() { OK } else { INFEASIBLE })
+    Ok(report.exit_code())
 }

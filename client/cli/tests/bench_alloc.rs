@@ -87,7 +87,7 @@ fn check(wait: WaitMode) {
         let outer = counts() - before;
         let c = rec.counts;
         eprintln!("{wait}, {pacing:?}: loop counted sgp {} / iceoryx2 {}", c.allocs_ours, c.allocs_theirs);
-        assert_eq!((c.sent, c.ok, c.lost, c.misrouted), (n, n, 0, 0));
+        assert_eq!((c.run.sent, c.run.ok(), c.run.lost, c.run.misrouted), (n, n, 0, 0));
         assert_eq!(rec.rtt.len(), n);
         assert_eq!(c.allocs_ours, 0, "the bench loop allocated {} times ({pacing:?})", c.allocs_ours);
         assert!(c.allocs_theirs >= n, "iceoryx2 allocates per request in 0.10; counted {}", c.allocs_theirs);

@@ -213,3 +213,55 @@ fn raw_only_needs_no_daemon() {
     assert!(stdout.contains("responses (raw): 500 sent, 500 ok"), "{stdout}");
     assert!(!stdout.contains("responses (daemon)"), "{stdout}");
 }
+
+/// `sgpd --echo` on its own service, stopped when dropped.
+fn echo_server(name: &str) -> (String, sgp_client::spawn::DaemonChild) {
+    require_sgpd();
+    let s = service(name);
+    let d = sgp_client::spawn::DaemonChild::spawn(&s, &["--echo".to_string()], true, Duration::from_secs(10))
+        .expect("start sgpd --echo");
+    (s, d)
+}
+
+#[test]
+fn load_and_demo_against_zeros_are_not_valid_runs_exit_5_with_their_counts() {
+    // The echo server answers zeros: every answer differs from the offline solve.
+    let (s, _echo) = echo_server("wrong-answers");
+    let out = sgp(&["load", "--service", &s, "--requests", "40"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    assert!(stdout.contains("sent=40 answered=40 lost=0 duplicated=0 misrouted=0 wrong=40 "), "{stdout}");
+    assert!(stderr.contains("40 wrong answers: the run is not valid"), "{stderr}");
+
+    let out = sgp(&["load", "--service", &s, "--requests", "40", "--json"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert_eq!(
+        (j["sent"].as_u64(), j["wrong"].as_u64(), j["by_status"]["ok"].as_u64()),
+        (Some(40), Some(40), Some(40))
+    );
+    assert!(j["round_trip"]["p50"].as_u64().is_some() && j["elapsed_s"].as_f64().is_some(), "{j}");
+    let counts: sgp_client::counts::RunCounts = serde_json::from_value(
+        serde_json::json!({"sent": j["sent"], "wrong": j["wrong"], "by_status": j["by_status"]}),
+    )
+    .unwrap();
+    assert!(counts.verdict().is_err());
+
+    let out = sgp(&["demo", "--service", &s, "--cases", "1", "--rate", "100", "--json"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert!(j["sent"].as_u64().unwrap() > 100 && j["wrong"] == j["sent"], "{j}");
+    assert!(stderr.contains("DIFFERS") && stderr.contains("counts: sent="), "{stderr}");
+}
+
+#[test]
+fn bench_json_prints_the_counts_on_stdout_and_the_report_on_stderr() {
+    let out = sgp(&["bench", "--raw-only", "--requests", "300", "--warmup", "10", "--wait", "spin", "--json"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert_eq!((j["sent"].as_u64(), j["answered"].as_u64(), j["lost"].as_u64()), (Some(300), Some(300), Some(0)));
+    assert!(stderr.contains("responses (raw): 300 sent, 300 ok"), "{stderr}");
+}

@@ -3,12 +3,14 @@
 //! - [`client`]: the client of sgpd ([`client::Client`]).
 //! - [`solver`]: one trait for "turn a sample into a solution", local or remote.
 //! - [`spawn`]: starting sgpd as a child process.
+//! - [`counts`]: [`counts::RunCounts`], what every client run counts, and whether it is valid.
 //! - [`pacing`]: the absolute-deadline periodic loop of a motion controller.
 //!
 //! It links neither the daemon nor the command line (no plotting, no font):
 //! `cargo tree -p sgp-client -e normal` shows what it brings.
 
 pub mod client;
+pub mod counts;
 pub mod pacing;
 pub mod solver;
 pub mod spawn;

@@ -56,7 +56,7 @@ pub fn foreign<R>(f: impl FnOnce() -> R) -> R {
 }
 
 /// This thread's allocation counts so far.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct AllocCounts {
     /// Allocations made by sgp's own code.
     pub ours: u64,

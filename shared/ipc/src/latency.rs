@@ -31,7 +31,7 @@ pub fn record(h: &mut Histogram<u64>, ns: u64) {
 }
 
 /// The percentiles every sgp report shows (ns).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Percentiles {
     /// Number of values.
     pub count: u64,

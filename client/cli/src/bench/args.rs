@@ -65,6 +65,10 @@ pub struct BenchArgs {
     /// Write an SVG (or PNG) with the percentile distribution and latency over time.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
+    /// Print the counts of the run (both targets added) as one JSON object
+    /// on stdout; the report goes to stderr.
+    #[arg(long)]
+    pub json: bool,
     /// Also measure `sgpd --echo` (the daemon's own loop answering zeros:
     /// same payloads, same wait strategy), alternating in blocks, and print
     /// the ratio daemon/raw.
@@ -164,6 +168,8 @@ pub struct BenchConfig {
     pub hgrm_out: Option<PathBuf>,
     /// SVG plot.
     pub plot: Option<PathBuf>,
+    /// The counts as JSON on stdout, the report on stderr.
+    pub json: bool,
     /// The targets measured, in block order.
     pub targets: Vec<Target>,
     /// Show uncorrected figures beside the corrected ones.
@@ -249,6 +255,7 @@ impl BenchConfig {
             deadline,
             hgrm_out: a.hgrm_out.clone(),
             plot: a.plot.clone(),
+            json: a.json,
             targets,
             uncorrected: a.uncorrected,
             blocks,

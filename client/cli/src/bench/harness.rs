@@ -19,6 +19,7 @@ use sgp_core::Sample;
 use sgp_ipc::latency::{new_histogram, record};
 
 use sgp_client::client::{Client, ClientError};
+use sgp_client::counts::RunCounts;
 
 use super::series::{monotonic_ns, Series};
 use sgp_client::pacing::Pacer;
@@ -60,23 +61,14 @@ pub enum Amount {
     Time(Duration),
 }
 
-/// What one client counted for one target.
+/// What one client counted for one target: the [`RunCounts`] every run
+/// of sgp counts, and what only the bench measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Counts {
-    /// Measured requests sent.
-    pub sent: u64,
-    /// Answered with status ok.
-    pub ok: u64,
-    /// Answered with another status.
-    pub failed: u64,
-    /// Not answered within the timeout.
-    pub lost: u64,
-    /// Answered with another request's seq or another client's tag.
-    pub misrouted: u64,
-    /// Answers later than the deadline (period, or `--deadline`).
-    pub late_responses: u64,
-    /// Paced: cycles that started late (more than a tenth of the period after their due time).
-    pub late_starts: u64,
+    /// Sent, answered by status, lost, mis-routed, late answers (later than
+    /// the period, or `--deadline`), late starts (paced: more than a tenth
+    /// of the period after their due time).
+    pub run: RunCounts,
     /// Paced: the largest start lag (actual send - due time, ns).
     pub max_start_lag_ns: u64,
     /// Time spent in measured blocks (ns).
@@ -88,16 +80,10 @@ pub struct Counts {
 }
 
 impl Counts {
-    /// Field names and values, in a fixed order (the text form of results).
-    pub fn fields(&self) -> [(&'static str, u64); 11] {
+    /// The bench's own fields and values, in a fixed order (after the run's
+    /// counts in the text form of results).
+    pub fn extra_fields(&self) -> [(&'static str, u64); 4] {
         [
-            ("sent", self.sent),
-            ("ok", self.ok),
-            ("failed", self.failed),
-            ("lost", self.lost),
-            ("misrouted", self.misrouted),
-            ("late_responses", self.late_responses),
-            ("late_starts", self.late_starts),
             ("max_start_lag_ns", self.max_start_lag_ns),
             ("busy_ns", self.busy_ns),
             ("allocs_ours", self.allocs_ours),
@@ -105,16 +91,9 @@ impl Counts {
         ]
     }
 
-    /// Sets the field `name`; false when there is none.
-    pub fn set(&mut self, name: &str, v: u64) -> bool {
+    /// Sets the bench's own field `name`; false when there is none.
+    pub fn set_extra(&mut self, name: &str, v: u64) -> bool {
         let slot = match name {
-            "sent" => &mut self.sent,
-            "ok" => &mut self.ok,
-            "failed" => &mut self.failed,
-            "lost" => &mut self.lost,
-            "misrouted" => &mut self.misrouted,
-            "late_responses" => &mut self.late_responses,
-            "late_starts" => &mut self.late_starts,
             "max_start_lag_ns" => &mut self.max_start_lag_ns,
             "busy_ns" => &mut self.busy_ns,
             "allocs_ours" => &mut self.allocs_ours,
@@ -127,13 +106,7 @@ impl Counts {
 
     /// Adds another client's counts (the max lag is the larger).
     pub fn add(&mut self, o: &Counts) {
-        self.sent += o.sent;
-        self.ok += o.ok;
-        self.failed += o.failed;
-        self.lost += o.lost;
-        self.misrouted += o.misrouted;
-        self.late_responses += o.late_responses;
-        self.late_starts += o.late_starts;
+        self.run.add(&o.run);
         self.max_start_lag_ns = self.max_start_lag_ns.max(o.max_start_lag_ns);
         self.busy_ns += o.busy_ns;
         self.allocs_ours += o.allocs_ours;
@@ -145,7 +118,7 @@ impl Counts {
         if self.busy_ns == 0 {
             0.0
         } else {
-            (self.ok + self.failed) as f64 / (self.busy_ns as f64 * 1e-9)
+            self.run.answered as f64 / (self.busy_ns as f64 * 1e-9)
         }
     }
 }
@@ -308,22 +281,18 @@ impl Harness {
             last = answered;
             k += 1;
             let n = &mut rec.counts;
-            n.sent += 1;
+            n.run.sent += 1;
             if schedule.is_some() {
                 let lag = sent.saturating_duration_since(due).as_nanos() as u64;
                 n.max_start_lag_ns = n.max_start_lag_ns.max(lag);
-                n.late_starts += late as u64;
+                n.run.late_starts += late as u64;
             }
             match result {
                 Ok((status, service_ns)) => {
                     let rtt = answered.saturating_duration_since(due).as_nanos() as u64;
                     let actual = answered.saturating_duration_since(sent).as_nanos() as u64;
-                    if status == 0 {
-                        n.ok += 1;
-                    } else {
-                        n.failed += 1;
-                    }
-                    n.late_responses += (rtt > deadline_ns) as u64;
+                    n.run.answer(status);
+                    n.run.late_responses += (rtt > deadline_ns) as u64;
                     record(&mut rec.rtt, rtt);
                     record(&mut rec.rtt_uncorrected, actual);
                     record(&mut rec.service, service_ns);
@@ -332,10 +301,10 @@ impl Harness {
                     rec.series.record(t, rtt);
                 }
                 Err(ClientError::Timeout { .. }) => {
-                    n.lost += 1;
-                    n.late_responses += 1;
+                    n.run.lost += 1;
+                    n.run.late_responses += 1;
                 }
-                Err(ClientError::Mismatch { .. }) => n.misrouted += 1,
+                Err(ClientError::Mismatch { .. }) => n.run.misrouted += 1,
                 Err(error) => return Err(Fatal { target: target.name(), error }),
             }
             self.done.store(self.done.load(Relaxed) + 1, Relaxed);

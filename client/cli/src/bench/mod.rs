@@ -36,7 +36,8 @@ use std::sync::atomic::{AtomicI32, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use sgp_ipc::exit::{BUDGET_EXCEEDED, OK, WRONG_ANSWERS};
+use sgp_client::counts::{InvalidRun, RunCounts};
+use sgp_ipc::exit::{BUDGET_EXCEEDED, OK};
 use sgp_ipc::service::DEFAULT_MAX_CLIENTS;
 use sgp_ipc::wait::{WaitMode, WaitPolicy};
 use sgp_ipc::wire::{Request, RequestHeader, Response};
@@ -323,9 +324,14 @@ fn title(cfg: &BenchConfig, raw_service: Option<&str>) -> String {
     s
 }
 
-/// Writes to stdout; a reader that went away (`| head`) ends the run quietly.
-fn emit(text: &str) -> Result<(), CliError> {
+/// Writes the report to stdout (to stderr with `--json`, whose JSON is
+/// stdout's); a reader that went away (`| head`) ends the run quietly.
+fn emit(cfg: &BenchConfig, text: &str) -> Result<(), CliError> {
     use std::io::Write;
+    if cfg.json {
+        eprint!("{text}");
+        return Ok(());
+    }
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes()).and_then(|()| out.flush()).map_err(|e| match e.kind() {
         std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
@@ -370,33 +376,38 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         deadline: cfg.deadline,
         daemon_allocations: daemon_log.as_deref().and_then(|l| daemon_allocations(l, &cfg.service)),
     };
-    emit(&report::render(&ctx, &outcome))?;
+    emit(cfg, &report::render(&ctx, &outcome))?;
     if let Some(dir) = &cfg.hgrm_out {
         let files = report::write_hgrms(dir, &outcome, cfg.pacing != Pacing::ClosedLoop).map_err(CliError::runtime)?;
-        emit(&format!("hgrm files: {} in {}\n", files.len(), dir.display()))?;
+        emit(cfg, &format!("hgrm files: {} in {}\n", files.len(), dir.display()))?;
     }
     if let Some(path) = &cfg.plot {
         plot::write_plot(path, ctx.title.lines().next().unwrap_or("sgp bench"), &outcome).map_err(CliError::runtime)?;
-        emit(&format!("plot: {}\n", path.display()))?;
+        emit(cfg, &format!("plot: {}\n", path.display()))?;
     }
-    let lost: u64 = outcome.merged.iter().map(|(_, m)| m.counts.lost).sum();
-    let misrouted: u64 = outcome.merged.iter().map(|(_, m)| m.counts.misrouted).sum();
+    let mut all = RunCounts::default();
+    for (_, m) in &outcome.merged {
+        all.add(&m.counts.run);
+    }
+    if cfg.json {
+        let json = serde_json::to_string(&all).map_err(|e| CliError::runtime(format!("the JSON counts: {e}")))?;
+        println!("{json}");
+    } else {
+        emit(cfg, &format!("counts: {all}\n"))?;
+    }
     let mut code = OK;
     if let Some(budget) = &cfg.budget {
         let judged = if cfg.targets.contains(&Target::Daemon) { Target::Daemon } else { Target::Raw };
         let verdicts = outcome.get(judged).map(|m| budget.check(&m.rtt)).unwrap_or_default();
         let shown: Vec<String> = verdicts.iter().map(ToString::to_string).collect();
-        emit(&format!("budget ({} round trip): {}\n", judged.name(), shown.join(", ")))?;
+        emit(cfg, &format!("budget ({} round trip): {}\n", judged.name(), shown.join(", ")))?;
         if let Some(msg) = broken_message(&verdicts) {
             eprintln!("error: {msg}");
             code = BUDGET_EXCEEDED;
         }
     }
-    if lost + misrouted > 0 {
-        return Err(CliError {
-            code: WRONG_ANSWERS,
-            message: format!("{lost} responses lost and {misrouted} mis-routed: the run is not valid"),
-        });
+    if let Err(e) = all.verdict() {
+        return Err(CliError { code: InvalidRun::EXIT_CODE, message: e.to_string() });
     }
     Ok(code)
 }

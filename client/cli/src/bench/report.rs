@@ -147,14 +147,14 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
         .merged
         .iter()
         .map(|(t, m)| {
-            let c = &m.counts;
-            let pct = if c.sent > 0 { 100.0 * c.late_responses as f64 / c.sent as f64 } else { 0.0 };
-            let mut x = format!("{} {} of {} ({pct:.3} %)", t.name(), c.late_responses, c.sent);
+            let (c, r) = (&m.counts, &m.counts.run);
+            let pct = if r.sent > 0 { 100.0 * r.late_responses as f64 / r.sent as f64 } else { 0.0 };
+            let mut x = format!("{} {} of {} ({pct:.3} %)", t.name(), r.late_responses, r.sent);
             if let Some(p) = ctx.pacing.period() {
                 let _ = write!(
                     x,
                     ", late starts {} (> {} after due), largest start lag {}",
-                    c.late_starts,
+                    r.late_starts,
                     format_duration(late_threshold(p)),
                     format_duration(std::time::Duration::from_nanos(c.max_start_lag_ns))
                 );
@@ -176,21 +176,21 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
         }
     }
     for (t, m) in &o.merged {
-        let c = &m.counts;
+        let c = &m.counts.run;
         let _ = writeln!(
             s,
             "responses ({}): {} sent, {} ok, {} failed status, {} lost (no answer within the timeout), {} mis-routed",
             t.name(),
             c.sent,
-            c.ok,
-            c.failed,
+            c.ok(),
+            c.failed(),
             c.lost,
             c.misrouted
         );
     }
     for (t, m) in &o.merged {
         let c = &m.counts;
-        let per = |n: u64| if c.sent > 0 { n as f64 / c.sent as f64 } else { 0.0 };
+        let per = |n: u64| if c.run.sent > 0 { n as f64 / c.run.sent as f64 } else { 0.0 };
         let _ = writeln!(
             s,
             "client heap allocations per request ({}, measured loop): sgp {} ({:.3}), iceoryx2 {} ({:.3})",
@@ -259,8 +259,10 @@ mod tests {
                 record(&mut r.service, 100);
                 record(&mut r.ipc, ns.saturating_sub(100));
             }
-            r.counts.sent = 1000;
-            r.counts.ok = 1000;
+            r.counts.run.sent = 1000;
+            for _ in 0..1000 {
+                r.counts.run.answer(0);
+            }
             r.counts.busy_ns = 1_000_000_000;
             targets.push((t, r));
         }
@@ -273,7 +275,7 @@ mod tests {
         assert_eq!(o.clients[0].client, 1);
         let d = o.get(Target::Daemon).unwrap();
         assert_eq!(d.rtt.len(), 2000);
-        assert_eq!(d.counts.sent, 2000);
+        assert_eq!(d.counts.run.sent, 2000);
         let p = Percentiles::of(&d.rtt);
         assert!((p.p50 as f64 - 10_010.0).abs() <= 10.0, "{}", p.p50); // the 1000th of 20, 30, ..., 20010 ns
         assert!((p.max as f64 - 20_010.0).abs() <= 20.0, "{}", p.max);

@@ -7,6 +7,8 @@ use std::io::Write;
 
 use sgp_ipc::latency::{read_counts, write_counts};
 
+use sgp_client::counts::RunCounts;
+
 use super::harness::{Recorder, Target};
 use super::series::Series;
 
@@ -39,8 +41,8 @@ impl ClientResult {
         writeln!(w, "{BEGIN} client {} targets {}", self.client, self.targets.len())?;
         for (t, r) in &self.targets {
             writeln!(w, "target {}", t.name())?;
-            let fields: Vec<String> = r.counts.fields().iter().map(|(k, v)| format!("{k}={v}")).collect();
-            writeln!(w, "counts-of {}", fields.join(" "))?;
+            let extra: Vec<String> = r.counts.extra_fields().iter().map(|(k, v)| format!("{k}={v}")).collect();
+            writeln!(w, "counts-of {} {}", r.counts.run, extra.join(" "))?;
             for (name, h) in
                 [("rtt", &r.rtt), ("rtt_uncorrected", &r.rtt_uncorrected), ("service", &r.service), ("ipc", &r.ipc)]
             {
@@ -72,13 +74,12 @@ impl ClientResult {
             let mut rec = Recorder::new(0);
             let (n, line) = take(&mut lines, "`counts-of ...`")?;
             let kv = line.strip_prefix("counts-of ").ok_or_else(|| format!("line {n}: expected `counts-of`"))?;
-            for pair in kv.split_whitespace() {
-                let ok = pair
-                    .split_once('=')
-                    .and_then(|(k, v)| Some((k, v.parse::<u64>().ok()?)))
-                    .is_some_and(|(k, v)| rec.counts.set(k, v));
+            let (run, rest) = RunCounts::parse_kv(kv).map_err(|e| format!("line {n}: bad count {e}"))?;
+            rec.counts.run = run;
+            for (k, v) in rest {
+                let ok = k == "failed" || v.parse::<u64>().is_ok_and(|v| rec.counts.set_extra(&k, v));
                 if !ok {
-                    return Err(format!("line {n}: bad count `{pair}`"));
+                    return Err(format!("line {n}: bad count `{k}={v}`"));
                 }
             }
             for name in ["rtt", "rtt_uncorrected", "service", "ipc"] {
@@ -119,10 +120,11 @@ mod tests {
             record(&mut rec.ipc, v - 800);
             rec.series.record(5_000 + v * 1000, v);
         }
-        rec.counts.sent = 5;
-        rec.counts.ok = 4;
-        rec.counts.failed = 1;
-        rec.counts.late_responses = 1;
+        rec.counts.run.sent = 5;
+        for status in [0, 0, 0, 0, 3] {
+            rec.counts.run.answer(status);
+        }
+        rec.counts.run.late_responses = 1;
         rec.counts.busy_ns = 123_456;
         rec.counts.allocs_theirs = 5;
         ClientResult { client: 3, targets: vec![(Target::Daemon, rec.clone()), (Target::Raw, rec)] }
@@ -155,7 +157,7 @@ mod tests {
         sample_result().write(&mut buf).unwrap();
         let text = String::from_utf8(buf).unwrap();
         assert!(ClientResult::read(&text.replace("target raw", "target other")).unwrap_err().contains("line"));
-        assert!(ClientResult::read(&text.replace("ok=4", "ok=four")).unwrap_err().contains("bad count"));
+        assert!(ClientResult::read(&text.replace("status_ok=4", "status_ok=four")).unwrap_err().contains("bad count"));
         let cut: String = text.lines().take(8).map(|l| format!("{l}\n")).collect();
         assert!(ClientResult::read(&cut).is_err());
         assert!(ClientResult::read("nonsense").is_err());
