@@ -47,6 +47,11 @@ pub struct Args {
     /// Write the service-time histogram (.hgrm, microseconds) here at shutdown.
     #[arg(long, value_name = "FILE")]
     pub hgrm_out: Option<PathBuf>,
+    /// Write the final summary as JSON here at shutdown: requests by status,
+    /// service-time percentiles (ns), unanswered, receive errors, failed
+    /// wake-ups, heap allocations (sgp, iceoryx2), uptime (s), requests.
+    #[arg(long, value_name = "FILE")]
+    pub stats_json: Option<PathBuf>,
 }
 
 fn parse_max_clients(s: &str) -> Result<usize, String> {
@@ -100,6 +105,8 @@ pub struct Config {
     pub stats_every: Option<Duration>,
     /// Histogram file.
     pub hgrm_out: Option<PathBuf>,
+    /// JSON summary file.
+    pub stats_json: Option<PathBuf>,
 }
 
 impl Config {
@@ -121,6 +128,7 @@ impl Config {
             max_clients: a.max_clients,
             stats_every: (a.stats_every > 0.0).then(|| Duration::from_secs_f64(a.stats_every)),
             hgrm_out: a.hgrm_out.clone(),
+            stats_json: a.stats_json.clone(),
         })
     }
 }

@@ -76,6 +76,14 @@ pub enum DaemonError {
         /// Why.
         source: std::io::Error,
     },
+    /// The JSON summary (`--stats-json`) could not be written.
+    #[error("{path}: cannot write the JSON summary: {source}")]
+    StatsJson {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
 }
 
 /// The name of the node serving `rr`, if another process holds the server port.
@@ -306,6 +314,10 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
             std::io::Write::flush(&mut f)
         };
         write().map_err(|source| DaemonError::Histogram { path: path.display().to_string(), source })?;
+    }
+    if let Some(path) = &config.stats_json {
+        std::fs::write(path, summary.to_json() + "\n")
+            .map_err(|source| DaemonError::StatsJson { path: path.display().to_string(), source })?;
     }
     Ok(summary)
 }

@@ -84,11 +84,15 @@ impl Recorder {
 }
 
 /// The daemon's summary: counts, service-time percentiles, allocations.
-#[derive(Debug, Clone)]
+/// Its JSON form (`sgpd --stats-json`) has these fields, `by_status` as an
+/// object from status name to count, `uptime` as `uptime_s` (seconds), and
+/// `requests` (answered, all statuses).
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct Summary {
     /// The service name.
     pub service: String,
     /// Requests answered, by status code.
+    #[serde(serialize_with = "status_names")]
     pub by_status: [u64; STATUSES],
     /// Service-time percentiles (ns).
     pub service_time: Percentiles,
@@ -104,7 +108,21 @@ pub struct Summary {
     /// (sgp's own apart from iceoryx2's); None while the loop runs.
     pub allocations: Option<AllocCounts>,
     /// Wall time the loop ran.
+    #[serde(rename = "uptime_s", serialize_with = "seconds")]
     pub uptime: Duration,
+}
+
+fn status_names<S: serde::Serializer>(v: &[u64; STATUSES], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(Some(STATUSES))?;
+    for st in Status::ALL {
+        m.serialize_entry(st.name(), &v[st.code() as usize])?;
+    }
+    m.end()
+}
+
+fn seconds<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(d.as_secs_f64())
 }
 
 impl Summary {
@@ -126,6 +144,15 @@ impl Summary {
     pub fn requests(&self) -> u64 {
         self.by_status.iter().sum()
     }
+
+    /// The JSON form (one object; `requests` added), for `--stats-json`.
+    pub fn to_json(&self) -> String {
+        let mut v = serde_json::to_value(self).unwrap_or_default();
+        if let Some(m) = v.as_object_mut() {
+            m.insert("requests".into(), self.requests().into());
+        }
+        v.to_string()
+    }
 }
 
 impl fmt::Display for Summary {
@@ -144,7 +171,10 @@ impl fmt::Display for Summary {
             write!(f, "; {name} {n}")?;
         }
         writeln!(f, ")")?;
-        writeln!(f, "service time: {}", self.service_time)?;
+        match total {
+            0 => writeln!(f, "service time: no requests")?,
+            _ => writeln!(f, "service time: {}", self.service_time)?,
+        }
         if self.unanswered + self.receive_errors + self.notify_failures + self.dropped_times > 0 {
             writeln!(
                 f,
@@ -257,5 +287,47 @@ impl Housekeeping {
         let hist = self.handle.join().unwrap_or_else(|_| new_histogram());
         let summary = Summary::new(service, recorder.counters(), &hist, uptime);
         (hist, summary)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn summary(requests: u64) -> Summary {
+        let counters = Counters::default();
+        counters.by_status[0].store(requests, Ordering::Relaxed);
+        counters.by_status[1].store(requests / 10, Ordering::Relaxed);
+        counters.receive_errors.store(2, Ordering::Relaxed);
+        let mut hist = new_histogram();
+        for k in 0..requests {
+            record(&mut hist, 1000 + k);
+        }
+        let mut s = Summary::new("s/x", &counters, &hist, Duration::from_millis(1500));
+        s.allocations = Some(AllocCounts { ours: 0, theirs: 24 });
+        s
+    }
+
+    #[test]
+    fn the_json_summary_has_every_figure() {
+        let s = summary(100);
+        let j: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
+        assert_eq!(j["service"], "s/x");
+        assert_eq!((j["requests"].as_u64(), j["by_status"]["ok"].as_u64()), (Some(110), Some(100)));
+        assert_eq!(j["by_status"]["non_finite_input"].as_u64(), Some(10));
+        assert_eq!(j["service_time"]["count"].as_u64(), Some(100));
+        assert!(j["service_time"]["p50"].as_u64().is_some_and(|p| (1000..1100).contains(&p)), "{j}");
+        assert_eq!((j["receive_errors"].as_u64(), j["unanswered"].as_u64()), (Some(2), Some(0)));
+        assert_eq!(j["notify_failures"].as_u64(), Some(0));
+        assert_eq!((j["allocations"]["ours"].as_u64(), j["allocations"]["theirs"].as_u64()), (Some(0), Some(24)));
+        assert_eq!(j["uptime_s"].as_f64(), Some(1.5));
+    }
+
+    #[test]
+    fn no_request_at_all_says_so() {
+        let text = summary(0).to_string();
+        assert!(text.contains("service time: no requests"), "{text}");
+        assert!(!text.contains("n = 0"), "{text}");
+        assert!(summary(5).to_string().contains("service time: p50"));
     }
 }

@@ -97,7 +97,7 @@ fn spawned_daemon_run_counts_and_files() {
         "1 client, closed loop",
         "responses (daemon): 2000 sent, 2000 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
         "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)",
-        "daemon (sgpd's own count over its whole run, warm-ups included, 2100 requests: sgp 0 (0.00 per request)",
+        "daemon (sgpd: its own count over its whole run, warm-ups included, 2100 requests: sgp 0 (0.00 per request)",
         "hgrm files: 3 in",
     ] {
         assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
@@ -115,6 +115,12 @@ fn spawned_daemon_run_counts_and_files() {
         assert!(svg.contains(label), "svg lacks {label}");
     }
     assert!(std::fs::read_to_string(hgrm.join("sgpd.log")).unwrap().contains("2100 requests"));
+    // The daemon's JSON summary (sgpd --stats-json), which the report's allocation line comes from.
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(hgrm.join("sgpd-stats.json")).unwrap()).unwrap();
+    assert_eq!((stats["requests"].as_u64(), stats["by_status"]["ok"].as_u64()), (Some(2100), Some(2100)), "{stats}");
+    assert_eq!(stats["allocations"]["ours"].as_u64(), Some(0), "{stats}");
+    assert!(stats["service_time"]["p50"].as_u64().is_some() && stats["uptime_s"].as_f64().is_some(), "{stats}");
 }
 
 #[test]
@@ -212,6 +218,10 @@ fn raw_only_needs_no_daemon() {
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
     assert!(stdout.contains("responses (raw): 500 sent, 500 ok"), "{stdout}");
     assert!(!stdout.contains("responses (daemon)"), "{stdout}");
+    assert!(
+        stdout.contains("raw (sgpd --echo: its own count over its whole run, warm-ups included, 510 requests"),
+        "{stdout}"
+    );
 }
 
 /// `sgpd --echo` on its own service, stopped when dropped.

@@ -65,8 +65,14 @@ fn signal(pid: u32, sig: libc::c_int) {
 /// loop answering zeros) and waits until a client can connect. The kernel
 /// kills it (SIGKILL: it may be stopped with SIGSTOP, and then reacts to
 /// nothing else) if this process dies first.
-fn spawn_echo(service: &str, wait: WaitPolicy, cpu: Option<usize>, max_clients: usize) -> Result<DaemonChild, String> {
-    let mut args: Vec<String> = vec!["--echo".into()];
+fn spawn_echo(
+    service: &str,
+    wait: WaitPolicy,
+    cpu: Option<usize>,
+    max_clients: usize,
+    stats: &std::path::Path,
+) -> Result<DaemonChild, String> {
+    let mut args: Vec<String> = vec!["--echo".into(), "--stats-json".into(), stats.display().to_string()];
     args.extend(wait.to_args());
     args.extend(["--max-clients".into(), max_clients.to_string()]);
     if let Some(c) = cpu {
@@ -83,6 +89,9 @@ struct Servers {
     echo: Option<DaemonChild>,
     daemon: Option<DaemonChild>,
     daemon_log: Option<(PathBuf, bool)>,
+    /// The `--stats-json` file of each server this process started, and
+    /// whether to keep it (in `--hgrm-out`).
+    stats: Vec<(Target, PathBuf, bool)>,
 }
 
 /// The pids of the servers that may be stopped (SIGSTOP), for the signal handler.
@@ -148,17 +157,25 @@ impl Servers {
         }
     }
 
-    /// Stops both; returns the spawned daemon's log (its summary).
-    fn stop(mut self) -> Option<String> {
+    /// Stops both; returns the JSON summary (`sgpd --stats-json`) of each
+    /// server this process started.
+    fn stop(mut self) -> Vec<(Target, String)> {
         self.resume_all();
         drop(self.echo.take());
         self.daemon.take().map(|mut d| d.stop());
-        let (path, keep) = self.daemon_log.take()?;
-        let text = std::fs::read_to_string(&path).ok();
-        if !keep {
-            let _ = std::fs::remove_file(&path);
+        if let Some((path, false)) = self.daemon_log.take() {
+            let _ = std::fs::remove_file(path);
         }
-        text
+        let mut out = Vec::new();
+        for (t, path, keep) in std::mem::take(&mut self.stats) {
+            if let Ok(text) = std::fs::read_to_string(&path) {
+                out.push((t, text));
+            }
+            if !keep {
+                let _ = std::fs::remove_file(&path);
+            }
+        }
+        out
     }
 }
 
@@ -169,39 +186,68 @@ impl Drop for Servers {
             // After an error: the children stop when their fields drop.
             let _ = std::fs::remove_file(path);
         }
+        for (_, path, keep) in &self.stats {
+            if !keep {
+                let _ = std::fs::remove_file(path);
+            }
+        }
     }
 }
 
-/// The allocation line of the summary sgpd serving `service` printed at shutdown.
-fn daemon_allocations(log: &str, service: &str) -> Option<String> {
-    const KEY: &str = "heap allocations in the request loop: ";
-    let counts = log.lines().find_map(|l| l.trim().strip_prefix(KEY))?;
-    let head = format!("{service}: ");
-    let requests =
-        log.lines().find_map(|l| l.strip_prefix(&head)?.split_once(" requests in ").map(|(n, _)| n.to_string()));
+/// What `sgp bench` reads of a server's `--stats-json` file.
+#[derive(Debug, serde::Deserialize)]
+struct ServerStats {
+    requests: u64,
+    allocations: Option<sgp_core::alloc_count::AllocCounts>,
+}
+
+/// The allocation line of a server's JSON summary (`sgpd --stats-json`).
+fn server_allocations(json: &str) -> Option<String> {
+    let s: ServerStats = serde_json::from_str(json).ok()?;
+    let a = s.allocations?;
+    let per = |n: u64| if s.requests > 0 { n as f64 / s.requests as f64 } else { 0.0 };
     Some(format!(
-        "sgpd's own count over its whole run, warm-ups included{}: {counts}",
-        requests.map(|n| format!(", {n} requests")).unwrap_or_default()
+        "its own count over its whole run, warm-ups included, {} requests: sgp {} ({:.2} per request), iceoryx2 {} ({:.2} per request)",
+        s.requests,
+        a.ours,
+        per(a.ours),
+        a.theirs,
+        per(a.theirs)
     ))
+}
+
+/// Where a spawned server writes its JSON summary: in `--hgrm-out` (kept), or a temporary file.
+fn stats_path(cfg: &BenchConfig, t: Target) -> (PathBuf, bool) {
+    let name = match t {
+        Target::Daemon => "sgpd-stats.json",
+        Target::Raw => "echo-stats.json",
+    };
+    match &cfg.hgrm_out {
+        Some(dir) => (dir.join(name), true),
+        None => (std::env::temp_dir().join(format!("sgp-bench-{}-{name}", std::process::id())), false),
+    }
 }
 
 fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers, CliError> {
     let wants_daemon = cfg.targets.contains(&Target::Daemon);
     let server_cpu = cfg.cpus.as_ref().map(|c| c.server);
     let max_clients = cfg.clients.max(DEFAULT_MAX_CLIENTS);
-    let mut servers = Servers { echo: None, daemon: None, daemon_log: None };
+    let mut servers = Servers { echo: None, daemon: None, daemon_log: None, stats: Vec::new() };
+    if let Some(dir) = &cfg.hgrm_out {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", dir.display())))?;
+    }
     if wants_daemon && cfg.spawn_daemon {
+        let (stats, keep_stats) = stats_path(cfg, Target::Daemon);
         let mut args: Vec<String> = cfg.wait.to_args().into();
+        args.extend(["--stats-json".into(), stats.display().to_string()]);
+        servers.stats.push((Target::Daemon, stats, keep_stats));
         args.extend(["--max-clients".into(), max_clients.to_string()]);
         if let Some(c) = server_cpu {
             args.extend(["--cpu".into(), c.to_string()]);
         }
         let (path, keep) = match &cfg.hgrm_out {
-            Some(dir) => {
-                std::fs::create_dir_all(dir)
-                    .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", dir.display())))?;
-                (dir.join("sgpd.log"), true)
-            }
+            Some(dir) => (dir.join("sgpd.log"), true),
             None => (std::env::temp_dir().join(format!("sgp-bench-{}-sgpd.log", std::process::id())), false),
         };
         let log = std::fs::File::create(&path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?;
@@ -230,7 +276,9 @@ fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers
         )));
     }
     if let Some(raw) = raw_service {
-        servers.echo = Some(spawn_echo(raw, cfg.wait, server_cpu, max_clients).map_err(CliError::runtime)?);
+        let (stats, keep_stats) = stats_path(cfg, Target::Raw);
+        servers.echo = Some(spawn_echo(raw, cfg.wait, server_cpu, max_clients, &stats).map_err(CliError::runtime)?);
+        servers.stats.push((Target::Raw, stats, keep_stats));
         if wants_daemon && servers.daemon.is_none() && cfg.wait.mode == WaitMode::Spin {
             eprintln!(
                 "warning: the daemon on `{}` was not started by this run, so it keeps spinning during the raw blocks and competes with the echo server for a CPU; use --spawn-daemon",
@@ -367,14 +415,14 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         progress.finish();
         workers.finish()?
     };
-    let daemon_log = servers.stop();
+    let server_stats = servers.stop();
     let outcome = Outcome::new(results, &cfg.targets);
     let ctx = Context {
         title: title(cfg, raw_service.as_deref()),
         pacing: cfg.pacing,
         uncorrected: cfg.uncorrected,
         deadline: cfg.deadline,
-        daemon_allocations: daemon_log.as_deref().and_then(|l| daemon_allocations(l, &cfg.service)),
+        server_allocations: server_stats.iter().filter_map(|(t, json)| Some((*t, server_allocations(json)?))).collect(),
     };
     emit(cfg, &report::render(&ctx, &outcome))?;
     if let Some(dir) = &cfg.hgrm_out {
@@ -417,15 +465,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_daemon_summary_is_found_in_its_log() {
-        let log = "INFO sgpd 0.1.0 serving `s/x`: platform tsai2000, max 16 clients x 8 requests in flight\n\
-                   s/x: 12000 requests in 3.8 s (12000 ok, 0 failed)\n\
-                   service time: p50 4.84 us\n\
-                   heap allocations in the request loop: sgp 0 (0.00 per request), iceoryx2 24143 (2.01 per request)\n";
+    fn the_allocations_are_read_from_the_json_summary() {
+        let json = r#"{"service":"s/x","by_status":{"ok":12000},"allocations":{"ours":0,"theirs":24143},"uptime_s":3.8,"requests":12000}"#;
         assert_eq!(
-            daemon_allocations(log, "s/x").unwrap(),
-            "sgpd's own count over its whole run, warm-ups included, 12000 requests: sgp 0 (0.00 per request), iceoryx2 24143 (2.01 per request)"
+            server_allocations(json).unwrap(),
+            "its own count over its whole run, warm-ups included, 12000 requests: sgp 0 (0.00 per request), iceoryx2 24143 (2.01 per request)"
         );
-        assert_eq!(daemon_allocations("nothing here", "s/x"), None);
+        assert_eq!(server_allocations(r#"{"requests":0,"allocations":null}"#), None);
+        assert_eq!(server_allocations("service time: p50 4.84 us"), None);
     }
 }

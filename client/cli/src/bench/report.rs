@@ -84,8 +84,9 @@ pub struct Context {
     pub uncorrected: bool,
     /// The deadline of the misses.
     pub deadline: Option<std::time::Duration>,
-    /// The spawned daemon's own allocation summary line, if it printed one.
-    pub daemon_allocations: Option<String>,
+    /// The allocation line of each server this run started (from its
+    /// `--stats-json` summary).
+    pub server_allocations: Vec<(Target, String)>,
 }
 
 /// The text report.
@@ -201,8 +202,12 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
             per(c.allocs_theirs)
         );
     }
-    if let Some(line) = &ctx.daemon_allocations {
-        let _ = writeln!(s, "daemon ({line})");
+    for (t, line) in &ctx.server_allocations {
+        let who = match t {
+            Target::Daemon => "sgpd",
+            Target::Raw => "sgpd --echo",
+        };
+        let _ = writeln!(s, "{} ({who}: {line})", t.name());
     }
     s
 }
@@ -300,7 +305,7 @@ mod tests {
             pacing: Pacing::rate(1000.0).unwrap(),
             uncorrected: true,
             deadline: Some(std::time::Duration::from_millis(1)),
-            daemon_allocations: Some("sgpd: sgp 0".into()),
+            server_allocations: vec![(Target::Daemon, "sgp 0".into())],
         };
         let text = render(&ctx, &o);
         for want in [
