@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use sgp_client::client::{Client, ClientError, ClientOptions};
+use sgp_client::client::{Client, ClientOptions, SolveError};
 use sgp_core::{Case, Sample, Status};
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::flags;
@@ -238,11 +238,11 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     let started = Instant::now();
     let err = c.solve(&samples[50], timeout).unwrap_err();
     let took = started.elapsed();
-    assert!(matches!(err, ClientError::DaemonGone { .. }), "{err}");
+    assert!(matches!(&err, SolveError::Call(c) if c.is_daemon_gone()), "{err}");
     assert!(took < timeout + Duration::from_millis(500), "DaemonGone after {took:?}");
     // Still gone: reported at once, not after another timeout.
     let started = Instant::now();
-    assert!(matches!(c.solve(&samples[51], timeout), Err(ClientError::DaemonGone { .. })));
+    assert!(matches!(c.solve(&samples[51], timeout), Err(SolveError::Call(c)) if c.is_daemon_gone()));
     assert!(started.elapsed() < timeout + Duration::from_millis(200));
 
     let daemon = Daemon::start(&service, &["--wait", "hybrid"]);

@@ -17,7 +17,7 @@ use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
 
 use crate::exit::{CliError, INFEASIBLE, OK};
-use sgp_client::client::{Client, ClientError, ClientOptions};
+use sgp_client::client::{CallError, Client, ClientOptions, WaitError};
 use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
 use sgp_client::solver::LocalSolver;
@@ -120,13 +120,13 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
             counts.sent += 1;
             let r = match client.call(s, timeout) {
                 Ok(r) => r,
-                Err(ClientError::Timeout { .. }) => {
+                Err(CallError::Wait(WaitError::Timeout { .. })) => {
                     counts.lost += 1;
                     counts.late_responses += 1;
                     res.failed += 1;
                     continue;
                 }
-                Err(ClientError::Mismatch { .. }) => {
+                Err(CallError::Wait(WaitError::Mismatch { .. })) => {
                     counts.misrouted += 1;
                     res.failed += 1;
                     continue;

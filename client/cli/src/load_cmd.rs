@@ -18,7 +18,7 @@ use sgp_ipc::wait::WaitPolicy;
 use sgp_ipc::wire::{Request, Response, DEFAULT_SERVICE, MAX_IN_FLIGHT};
 
 use crate::exit::{CliError, OK};
-use sgp_client::client::{Client, ClientError, ClientOptions};
+use sgp_client::client::{CallError, Client, ClientOptions, SubmitError, WaitError};
 use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
 use sgp_client::solver::LocalSolver;
@@ -189,7 +189,7 @@ impl Run<'_> {
                 self.n_in_flight += 1;
                 Ok(true)
             }
-            Err(ClientError::DaemonGone { .. }) => {
+            Err(SubmitError::DaemonGone { .. }) => {
                 self.report.sent += 1;
                 self.report.lost_in_outage += 1;
                 self.outage()
@@ -216,20 +216,20 @@ impl Run<'_> {
                 }
                 Ok(true)
             }
-            Err(ClientError::Timeout { .. }) => {
+            Err(WaitError::Timeout { .. }) => {
                 self.report.lost += 1;
                 Ok(true)
             }
-            Err(ClientError::Mismatch { .. }) => {
+            Err(WaitError::Mismatch { .. }) => {
                 self.report.misrouted += 1;
                 Ok(true)
             }
-            Err(ClientError::Duplicate { .. }) => {
+            Err(WaitError::Duplicate { .. }) => {
                 self.report.answered += 1;
                 self.report.duplicated += 1;
                 Ok(true)
             }
-            Err(ClientError::DaemonGone { .. }) => {
+            Err(WaitError::DaemonGone { .. }) => {
                 self.report.lost_in_outage += 1 + self.n_in_flight as u64;
                 self.n_in_flight = 0;
                 self.outage()
@@ -280,7 +280,7 @@ fn never_read(client: &mut Client, until: Instant) -> Result<u8, CliError> {
     while Instant::now() < until {
         match client.submit(&s) {
             Ok(_) => sent += 1,
-            Err(ClientError::TooManyInFlight) => std::thread::sleep(Duration::from_millis(1)),
+            Err(SubmitError::TooManyInFlight) => std::thread::sleep(Duration::from_millis(1)),
             Err(e) => return Err(CliError::runtime(e)),
         }
     }
@@ -323,9 +323,9 @@ fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duratio
                 report.answer(status);
                 report.wrong += !ok as u64;
             }
-            Err(ClientError::Timeout { .. }) => report.lost += 1,
-            Err(ClientError::Mismatch { .. }) => report.misrouted += 1,
-            Err(ClientError::Duplicate { .. }) => report.duplicated += 1,
+            Err(CallError::Wait(WaitError::Timeout { .. })) => report.lost += 1,
+            Err(CallError::Wait(WaitError::Mismatch { .. })) => report.misrouted += 1,
+            Err(CallError::Wait(WaitError::Duplicate { .. })) => report.duplicated += 1,
             Err(e) => return Err(CliError::runtime(e)),
         }
     }

@@ -275,3 +275,27 @@ fn bench_json_prints_the_counts_on_stdout_and_the_report_on_stderr() {
     assert_eq!((j["sent"].as_u64(), j["answered"].as_u64(), j["lost"].as_u64()), (Some(300), Some(300), Some(0)));
     assert!(stderr.contains("responses (raw): 300 sent, 300 ok"), "{stderr}");
 }
+
+#[test]
+fn client_errors_are_typed_per_operation() {
+    use sgp_client::client::{CallError, Client, ClientOptions, SolveError, SubmitError, WaitError};
+    let (s, mut echo) = echo_server("typed-errors");
+    let mut c = Client::connect(&s, ClientOptions::default()).unwrap();
+    assert_eq!(c.wait(Duration::from_millis(10)).unwrap_err(), WaitError::NothingInFlight);
+    let sample = sgp_core::Sample::default();
+    for _ in 0..sgp_ipc::wire::MAX_IN_FLIGHT {
+        c.submit(&sample).unwrap();
+    }
+    assert_eq!(c.submit(&sample).unwrap_err(), SubmitError::TooManyInFlight);
+    while c.wait(Duration::from_secs(1)).is_ok() {}
+    // The echo server answers ok with zeros.
+    assert!(c.solve(&sample, Duration::from_secs(1)).is_ok());
+    echo.stop();
+    let e = c.call(&sample, Duration::from_millis(200)).unwrap_err();
+    assert!(e.is_daemon_gone(), "{e:?}");
+    assert!(matches!(
+        e,
+        CallError::Submit(SubmitError::DaemonGone { .. }) | CallError::Wait(WaitError::DaemonGone { .. })
+    ));
+    assert!(matches!(c.solve(&sample, Duration::from_millis(200)), Err(SolveError::Call(e)) if e.is_daemon_gone()));
+}

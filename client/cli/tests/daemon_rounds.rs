@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use sgp_client::client::{Client, ClientError, ClientOptions};
+use sgp_client::client::{CallError, Client, ClientOptions, WaitError};
 use sgp_client::spawn::{find_sgpd, DaemonChild};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
@@ -60,7 +60,7 @@ fn a_pipelining_client_does_not_starve_a_closed_loop_one() {
         match c.solve_in_place(|r| r.set_sample(s), Duration::from_secs(2), |r| r.status) {
             Ok(0) => {}
             Ok(status) => panic!("request {i}: status {status}"),
-            Err(e @ ClientError::Timeout { .. }) => panic!("starved at request {i}: {e}"),
+            Err(e @ CallError::Wait(WaitError::Timeout { .. })) => panic!("starved at request {i}: {e}"),
             Err(e) => panic!("request {i}: {e}"),
         }
         worst = worst.max(t.elapsed());

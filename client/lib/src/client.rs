@@ -10,7 +10,7 @@
 //!
 //! A daemon that dies is not announced by iceoryx2: the pending response
 //! just stays empty. On a timeout the client looks at the daemon's node and,
-//! if it is dead, cleans up after it and reports [`ClientError::DaemonGone`];
+//! if it is dead, cleans up after it and reports [`WaitError::DaemonGone`];
 //! after the cleanup every send sees no server at once. [`Client::reconnect`]
 //! waits for a daemon to be back.
 
@@ -21,6 +21,7 @@ use iceoryx2::pending_response::PendingResponse;
 use iceoryx2::port::client::{Client as ClientPort, RequestSendError};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::{LoanError, ReceiveError};
 use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory};
 use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
@@ -104,9 +105,31 @@ pub enum ConnectError {
     },
 }
 
-/// Why a request got no answer (or, for [`Client::solve`], no solution).
+/// Why [`Client::submit`] or [`Client::submit_in_place`] sent nothing.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ClientError {
+pub enum SubmitError {
+    /// [`MAX_IN_FLIGHT`] requests are already in flight.
+    #[error("{MAX_IN_FLIGHT} requests are already in flight: poll or wait first")]
+    TooManyInFlight,
+    /// The daemon process is gone: the request reached no server.
+    #[error("the daemon serving `{service}` is gone; call reconnect() once it is back")]
+    DaemonGone {
+        /// The service name.
+        service: String,
+    },
+    /// iceoryx2 lent no shared-memory slot for the request.
+    #[error("iceoryx2 could not lend a request slot: {0:?}")]
+    Loan(LoanError),
+    /// iceoryx2 refused to send the request.
+    #[error("iceoryx2 could not send the request: {0:?}")]
+    Send(RequestSendError),
+}
+
+/// Why [`Client::wait`], [`Client::wait_for`] or [`Client::poll`] got no
+/// answer (the request is no longer in flight afterwards, except for
+/// [`WaitError::NothingInFlight`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WaitError {
     /// No answer within the timeout, and the daemon is alive.
     #[error("no answer to request {seq} within {:.3} ms (the daemon is alive)", after.as_secs_f64() * 1e3)]
     Timeout {
@@ -121,23 +144,7 @@ pub enum ClientError {
         /// The service name.
         service: String,
     },
-    /// The daemon answered with a failure status ([`Client::solve`] only).
-    #[error("the daemon answered `{status}` (detail {detail_index}, {detail_value})")]
-    Status {
-        /// The status.
-        status: Status,
-        /// The response's `detail_index`.
-        detail_index: u32,
-        /// The response's `detail_value`.
-        detail_value: f64,
-    },
-    /// The daemon answered with a status code this build does not know.
-    #[error("the daemon answered unknown status code {0}")]
-    UnknownStatus(u32),
-    /// [`MAX_IN_FLIGHT`] requests are already in flight.
-    #[error("{MAX_IN_FLIGHT} requests are already in flight: poll or wait first")]
-    TooManyInFlight,
-    /// No request is in flight (wait() with nothing submitted).
+    /// No such request in flight (wait() with nothing submitted).
     #[error("no request in flight")]
     NothingInFlight,
     /// A response did not match its request (never expected; reported, not used).
@@ -158,14 +165,52 @@ pub enum ClientError {
         /// The request's seq.
         seq: u64,
     },
-    /// iceoryx2 refused a loan, send or receive.
-    #[error("iceoryx2 {op} failed: {reason}")]
-    Ipc {
-        /// The operation.
-        op: &'static str,
-        /// iceoryx2's reason.
-        reason: String,
+    /// iceoryx2 failed to receive a response.
+    #[error("iceoryx2 could not receive the response: {0:?}")]
+    Receive(ReceiveError),
+}
+
+/// Why [`Client::call`] or [`Client::solve_in_place`] (a submit, then a
+/// wait) got no answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CallError {
+    /// The request was not sent.
+    #[error(transparent)]
+    Submit(#[from] SubmitError),
+    /// The request was sent but got no (usable) answer.
+    #[error(transparent)]
+    Wait(#[from] WaitError),
+}
+
+impl CallError {
+    /// Whether the daemon is gone (before or after the send).
+    pub fn is_daemon_gone(&self) -> bool {
+        matches!(
+            self,
+            CallError::Submit(SubmitError::DaemonGone { .. }) | CallError::Wait(WaitError::DaemonGone { .. })
+        )
+    }
+}
+
+/// Why [`Client::solve`] returned no solution.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// No answer (see [`CallError`]).
+    #[error(transparent)]
+    Call(#[from] CallError),
+    /// The daemon answered with a failure status.
+    #[error("the daemon answered `{status}` (detail {detail_index}, {detail_value})")]
+    Status {
+        /// The status.
+        status: Status,
+        /// The response's `detail_index`.
+        detail_index: u32,
+        /// The response's `detail_value`.
+        detail_value: f64,
     },
+    /// The daemon answered with a status code this build does not know.
+    #[error("the daemon answered unknown status code {0}")]
+    UnknownStatus(u32),
 }
 
 struct InFlight {
@@ -298,7 +343,7 @@ impl Client {
 
     /// Strict mode (for test and soak tools): after each response, look once
     /// more for a second one to the same request and report it as
-    /// [`ClientError::Duplicate`]. Costs one more receive per request.
+    /// [`WaitError::Duplicate`]. Costs one more receive per request.
     pub fn set_strict(&mut self, strict: bool) {
         self.strict = strict;
     }
@@ -331,11 +376,10 @@ impl Client {
     /// Sends one request, filled in place by `fill` (which may set `flags`;
     /// seq and tag are the client's). Returns its sequence number.
     /// Allocation-free on sgp's side.
-    pub fn submit_in_place(&mut self, fill: impl FnOnce(&mut Request)) -> Result<u64, ClientError> {
-        let slot = self.in_flight.iter().position(Option::is_none).ok_or(ClientError::TooManyInFlight)?;
+    pub fn submit_in_place(&mut self, fill: impl FnOnce(&mut Request)) -> Result<u64, SubmitError> {
+        let slot = self.in_flight.iter().position(Option::is_none).ok_or(SubmitError::TooManyInFlight)?;
         let seq = self.next_seq;
-        let ipc = |op: &'static str, reason: String| ClientError::Ipc { op, reason };
-        let mut loan = foreign(|| self.conn.port.loan_uninit()).map_err(|e| ipc("loan", format!("{e:?}")))?;
+        let mut loan = foreign(|| self.conn.port.loan_uninit()).map_err(SubmitError::Loan)?;
         *loan.user_header_mut() = self.header;
         let req = loan.payload_mut().write(Request { seq, tag: self.tag, ..Request::default() });
         fill(req);
@@ -346,12 +390,12 @@ impl Client {
         let loan = unsafe { loan.assume_init() };
         let pending = match foreign(|| loan.send()) {
             Ok(p) => p,
-            Err(RequestSendError::ExceedsMaxActiveRequests) => return Err(ClientError::TooManyInFlight),
-            Err(e) => return Err(ipc("send", format!("{e:?}"))),
+            Err(RequestSendError::ExceedsMaxActiveRequests) => return Err(SubmitError::TooManyInFlight),
+            Err(e) => return Err(SubmitError::Send(e)),
         };
         self.next_seq += 1;
         if pending.number_of_server_connections() == 0 {
-            return Err(ClientError::DaemonGone { service: self.service.clone() });
+            return Err(SubmitError::DaemonGone { service: self.service.clone() });
         }
         let _ = foreign(|| self.conn.notifier.notify());
         self.in_flight[slot] = Some(InFlight { seq, sent: Instant::now(), pending });
@@ -359,7 +403,7 @@ impl Client {
     }
 
     /// Sends one sample. Returns its sequence number.
-    pub fn submit(&mut self, s: &Sample) -> Result<u64, ClientError> {
+    pub fn submit(&mut self, s: &Sample) -> Result<u64, SubmitError> {
         self.submit_in_place(|r| r.set_sample(s))
     }
 
@@ -368,15 +412,14 @@ impl Client {
         &mut self,
         slot: usize,
         read: &mut Option<impl FnOnce(&Response) -> R>,
-    ) -> Result<Option<R>, ClientError> {
+    ) -> Result<Option<R>, WaitError> {
         let Some(f) = &self.in_flight[slot] else { return Ok(None) };
-        let received = foreign(|| f.pending.receive())
-            .map_err(|e| ClientError::Ipc { op: "receive", reason: format!("{e:?}") })?;
+        let received = foreign(|| f.pending.receive()).map_err(WaitError::Receive)?;
         let Some(resp) = received else { return Ok(None) };
         let r: &Response = resp.payload();
         let (seq, tag) = (f.seq, self.tag);
         let mut result = if r.seq != seq || r.tag != tag {
-            Err(ClientError::Mismatch { seq, tag, got_seq: r.seq, got_tag: r.tag })
+            Err(WaitError::Mismatch { seq, tag, got_seq: r.seq, got_tag: r.tag })
         } else {
             match read.take() {
                 Some(read) => Ok(Some(read(r))),
@@ -385,7 +428,7 @@ impl Client {
         };
         foreign(|| drop(resp));
         if self.strict && result.is_ok() && matches!(foreign(|| f.pending.receive()), Ok(Some(_))) {
-            result = Err(ClientError::Duplicate { seq });
+            result = Err(WaitError::Duplicate { seq });
         }
         let f = self.in_flight[slot].take();
         foreign(|| drop(f));
@@ -393,7 +436,7 @@ impl Client {
     }
 
     /// Returns the response of any finished request (a copy), or None.
-    pub fn poll(&mut self) -> Result<Option<Response>, ClientError> {
+    pub fn poll(&mut self) -> Result<Option<Response>, WaitError> {
         for slot in 0..MAX_IN_FLIGHT {
             if let Some(r) = self.try_take(slot, &mut Some(|r: &Response| *r))? {
                 return Ok(Some(r));
@@ -409,12 +452,12 @@ impl Client {
         seq: u64,
         timeout: Duration,
         read: impl FnOnce(&Response) -> R,
-    ) -> Result<R, ClientError> {
+    ) -> Result<R, WaitError> {
         let slot = self
             .in_flight
             .iter()
             .position(|f| f.as_ref().is_some_and(|f| f.seq == seq))
-            .ok_or(ClientError::NothingInFlight)?;
+            .ok_or(WaitError::NothingInFlight)?;
         let sent = self.in_flight[slot].as_ref().map_or_else(Instant::now, |f| f.sent);
         let deadline = sent + timeout;
         let mut read = Some(read);
@@ -437,8 +480,8 @@ impl Client {
     }
 
     /// Waits for the oldest request in flight; returns a copy of its response.
-    pub fn wait(&mut self, timeout: Duration) -> Result<Response, ClientError> {
-        let seq = self.in_flight.iter().flatten().map(|f| f.seq).min().ok_or(ClientError::NothingInFlight)?;
+    pub fn wait(&mut self, timeout: Duration) -> Result<Response, WaitError> {
+        let seq = self.in_flight.iter().flatten().map(|f| f.seq).min().ok_or(WaitError::NothingInFlight)?;
         self.wait_for(seq, timeout, |r| *r)
     }
 
@@ -450,41 +493,41 @@ impl Client {
         fill: impl FnOnce(&mut Request),
         timeout: Duration,
         read: impl FnOnce(&Response) -> R,
-    ) -> Result<R, ClientError> {
+    ) -> Result<R, CallError> {
         let seq = self.submit_in_place(fill)?;
-        self.wait_for(seq, timeout, read)
+        Ok(self.wait_for(seq, timeout, read)?)
     }
 
     /// Solves one sample and returns a copy of the whole response (any status).
-    pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<Response, ClientError> {
+    pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<Response, CallError> {
         self.solve_in_place(|r| r.set_sample(s), timeout, |r| *r)
     }
 
     /// Solves one sample: the solution, or the daemon's failure status as
-    /// [`ClientError::Status`].
-    pub fn solve(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, ClientError> {
+    /// [`SolveError::Status`].
+    pub fn solve(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, SolveError> {
         let r = self.call(s, timeout)?;
         match r.status() {
             Some(Status::Ok) => Ok(r.solution()),
             Some(status) => {
-                Err(ClientError::Status { status, detail_index: r.detail_index, detail_value: r.detail_value })
+                Err(SolveError::Status { status, detail_index: r.detail_index, detail_value: r.detail_value })
             }
-            None => Err(ClientError::UnknownStatus(r.status)),
+            None => Err(SolveError::UnknownStatus(r.status)),
         }
     }
 
     /// After a timeout: is the daemon dead (or absent), or just slow?
     /// Drops the request either way. Not on the hot path: it lists nodes.
-    fn timed_out(&mut self, slot: usize, timeout: Duration) -> ClientError {
+    fn timed_out(&mut self, slot: usize, timeout: Duration) -> WaitError {
         let f = self.in_flight[slot].take();
         let seq = f.as_ref().map_or(0, |f| f.seq);
         let connections = f.as_ref().map_or(0, |f| f.pending.number_of_server_connections());
         drop(f);
         if connections == 0 || !self.daemon_alive() {
             self.conn.node.try_cleanup_dead_nodes();
-            return ClientError::DaemonGone { service: self.service.clone() };
+            return WaitError::DaemonGone { service: self.service.clone() };
         }
-        ClientError::Timeout { seq, after: timeout }
+        WaitError::Timeout { seq, after: timeout }
     }
 
     /// Whether a live daemon process holds the service's server port

@@ -18,7 +18,7 @@ use sgp_core::alloc_count::counts;
 use sgp_core::Sample;
 use sgp_ipc::latency::{new_histogram, record};
 
-use sgp_client::client::{Client, ClientError};
+use sgp_client::client::{CallError, Client, WaitError};
 use sgp_client::counts::RunCounts;
 
 use super::series::{monotonic_ns, Series};
@@ -192,7 +192,7 @@ pub struct Fatal {
     /// `daemon` or `raw`.
     pub target: &'static str,
     /// Why.
-    pub error: ClientError,
+    pub error: CallError,
 }
 
 /// The measuring loop's state: the samples it sends and the clock mapping.
@@ -225,7 +225,7 @@ impl Harness {
     fn warm(&mut self, client: &mut Client, target: Target) -> Result<(), Fatal> {
         let s = self.next_sample();
         match client.solve_in_place(|r| r.set_sample(&s), self.config.timeout, |_| ()) {
-            Ok(()) | Err(ClientError::Timeout { .. } | ClientError::Mismatch { .. }) => Ok(()),
+            Ok(()) | Err(CallError::Wait(WaitError::Timeout { .. } | WaitError::Mismatch { .. })) => Ok(()),
             Err(error) => Err(Fatal { target: target.name(), error }),
         }
     }
@@ -300,11 +300,11 @@ impl Harness {
                     let t = clock_ns + answered.saturating_duration_since(clock_instant).as_nanos() as u64;
                     rec.series.record(t, rtt);
                 }
-                Err(ClientError::Timeout { .. }) => {
+                Err(CallError::Wait(WaitError::Timeout { .. })) => {
                     n.run.lost += 1;
                     n.run.late_responses += 1;
                 }
-                Err(ClientError::Mismatch { .. }) => n.run.misrouted += 1,
+                Err(CallError::Wait(WaitError::Mismatch { .. })) => n.run.misrouted += 1,
                 Err(error) => return Err(Fatal { target: target.name(), error }),
             }
             self.done.store(self.done.load(Relaxed) + 1, Relaxed);
