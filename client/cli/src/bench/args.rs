@@ -10,6 +10,7 @@ use sgp_ipc::wait::WaitPolicy;
 use sgp_ipc::wire::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE};
 
 use super::budget::{parse_duration, Budget};
+use super::error::{ArgsError, CpuPlanError, DurationError};
 use super::harness::{Amount, Target};
 use crate::exit::CliError;
 use sgp_client::pacing::Pacing;
@@ -103,10 +104,10 @@ pub struct CpuPlan {
 
 impl CpuPlan {
     /// Parses `0,1` or `0,1-3`.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, CpuPlanError> {
         let mut cpus = Vec::new();
         for part in text.split(',').map(str::trim) {
-            let bad = || format!("--cpu `{text}`: `{part}` is not a CPU number or range (for instance 0,1 or 0,1-3)");
+            let bad = || CpuPlanError { text: text.to_string(), part: part.to_string() };
             let (lo, hi) = match part.split_once('-') {
                 Some((a, b)) => {
                     (a.trim().parse::<usize>().map_err(|_| bad())?, b.trim().parse::<usize>().map_err(|_| bad())?)
@@ -133,10 +134,10 @@ impl CpuPlan {
 }
 
 /// A duration option: with a unit, or a bare number of seconds.
-fn seconds_or_duration(text: &str) -> Result<Duration, String> {
+fn seconds_or_duration(text: &str) -> Result<Duration, DurationError> {
     match text.trim().parse::<f64>() {
         Ok(s) if s.is_finite() && s > 0.0 && s < 1e6 => Ok(Duration::from_secs_f64(s)),
-        Ok(_) => Err(format!("`{text}` must be a positive number of seconds")),
+        Ok(_) => Err(DurationError::NotPositive(text.to_string())),
         Err(_) => parse_duration(text),
     }
 }
@@ -198,7 +199,9 @@ impl BenchConfig {
         };
         let amount = match (&a.duration, a.requests) {
             (_, Some(k)) => Amount::Requests(k),
-            (Some(d), None) => Amount::Time(seconds_or_duration(d).map_err(|e| input(format!("--duration: {e}")))?),
+            (Some(d), None) => Amount::Time(
+                seconds_or_duration(d).map_err(|source| ArgsError::Duration { option: "--duration", source })?,
+            ),
             (None, None) => Amount::Time(Duration::from_secs(5)),
         };
         let targets = if a.raw_only {
@@ -220,9 +223,9 @@ impl BenchConfig {
             None if a.spawn_daemon => unique_service("bench"),
             None => DEFAULT_SERVICE.to_string(),
         };
-        let budget = a.budget.as_deref().map(str::parse::<Budget>).transpose().map_err(input)?;
+        let budget = a.budget.as_deref().map(str::parse::<Budget>).transpose().map_err(ArgsError::from)?;
         let deadline = match &a.deadline {
-            Some(d) => Some(parse_duration(d).map_err(|e| input(format!("--deadline: {e}")))?),
+            Some(d) => Some(parse_duration(d).map_err(|source| ArgsError::Duration { option: "--deadline", source })?),
             None => pacing.period().or_else(|| budget.as_ref().and_then(Budget::max)),
         };
         if let Some(p) = &a.plot {
@@ -250,7 +253,7 @@ impl BenchConfig {
             amount,
             case: Case::new(a.case).ok_or_else(|| input(format!("no case {} (1..7)", a.case)))?,
             wait: a.wait,
-            cpus: a.cpu.as_deref().map(CpuPlan::parse).transpose().map_err(input)?,
+            cpus: a.cpu.as_deref().map(CpuPlan::parse).transpose().map_err(ArgsError::from)?,
             budget,
             deadline,
             hgrm_out: a.hgrm_out.clone(),

@@ -7,8 +7,10 @@ use std::time::Duration;
 
 use hdrhistogram::Histogram;
 
+use super::error::{BudgetError, DurationError};
+
 /// Parses a duration with a unit: `ns`, `us` (or `µs`), `ms`, `s`.
-pub fn parse_duration(text: &str) -> Result<Duration, String> {
+pub fn parse_duration(text: &str) -> Result<Duration, DurationError> {
     let t = text.trim();
     let split = t.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(t.len());
     let (number, unit) = t.split_at(split);
@@ -17,14 +19,13 @@ pub fn parse_duration(text: &str) -> Result<Duration, String> {
         "us" | "µs" => 1e-6,
         "ms" => 1e-3,
         "s" => 1.0,
-        "" => return Err(format!("`{text}` has no unit (write for instance 20us, 1.5ms or 2s)")),
-        other => return Err(format!("`{other}` in `{text}` is not a unit (ns, us, ms, s)")),
+        "" => return Err(DurationError::NoUnit(text.to_string())),
+        other => return Err(DurationError::BadUnit { unit: other.to_string(), text: text.to_string() }),
     };
-    let value: f64 =
-        number.parse().map_err(|_| format!("`{text}` is not a duration (for instance 20us, 1.5ms, 2s)"))?;
+    let value: f64 = number.parse().map_err(|_| DurationError::NotANumber(text.to_string()))?;
     let secs = value * scale;
     if !(secs.is_finite() && secs < 1e6) {
-        return Err(format!("`{text}` is out of range"));
+        return Err(DurationError::OutOfRange(text.to_string()));
     }
     Ok(Duration::from_secs_f64(secs))
 }
@@ -91,34 +92,29 @@ pub struct Budget {
 }
 
 impl std::str::FromStr for Budget {
-    type Err = String;
+    type Err = BudgetError;
 
-    fn from_str(spec: &str) -> Result<Self, String> {
+    fn from_str(spec: &str) -> Result<Self, BudgetError> {
         let mut entries: Vec<Entry> = Vec::new();
         for part in spec.split(',').map(str::trim) {
             if part.is_empty() {
-                return Err(format!("--budget `{spec}`: empty entry (write for instance p99=20us,max=1ms)"));
+                return Err(BudgetError::EmptyEntry(spec.to_string()));
             }
-            let (name, value) = part
-                .split_once('=')
-                .ok_or_else(|| format!("--budget: `{part}` is not LEVEL=DURATION (for instance p99=20us)"))?;
+            let (name, value) = part.split_once('=').ok_or_else(|| BudgetError::NotAnEntry(part.to_string()))?;
             let name = name.trim();
             let level = match name {
                 "max" => Level::Max,
                 "mean" => Level::Mean,
                 _ => match name.strip_prefix('p').map(str::parse::<f64>) {
                     Some(Ok(p)) if p > 0.0 && p <= 100.0 => Level::Percentile(p),
-                    _ => {
-                        return Err(format!(
-                            "--budget: `{name}` is not a level (p50, p99, p99.99, ..., any pX with 0 < X <= 100, max, mean)"
-                        ))
-                    }
+                    _ => return Err(BudgetError::BadLevel(name.to_string())),
                 },
             };
             if entries.iter().any(|e| e.level == level) {
-                return Err(format!("--budget: `{name}` is given twice"));
+                return Err(BudgetError::Twice(name.to_string()));
             }
-            let limit = parse_duration(value).map_err(|e| format!("--budget: {name}: {e}"))?;
+            let limit =
+                parse_duration(value).map_err(|source| BudgetError::Limit { level: name.to_string(), source })?;
             entries.push(Entry { name: name.to_string(), level, limit });
         }
         Ok(Self { entries })

@@ -22,6 +22,7 @@
 
 pub mod args;
 pub mod budget;
+pub mod error;
 pub mod harness;
 pub mod plot;
 pub mod progress;
@@ -44,6 +45,7 @@ use sgp_ipc::wire::{Request, RequestHeader, Response};
 
 pub use args::{BenchArgs, BenchConfig};
 use budget::{broken_message, format_duration};
+use error::RunError;
 use harness::{Amount, LoopConfig, Target};
 use report::{Context, Outcome};
 use result::ClientResult;
@@ -71,7 +73,7 @@ fn spawn_echo(
     cpu: Option<usize>,
     max_clients: usize,
     stats: &std::path::Path,
-) -> Result<DaemonChild, String> {
+) -> Result<DaemonChild, RunError> {
     let mut args: Vec<String> = vec!["--echo".into(), "--stats-json".into(), stats.display().to_string()];
     args.extend(wait.to_args());
     args.extend(["--max-clients".into(), max_clients.to_string()]);
@@ -79,7 +81,7 @@ fn spawn_echo(
         args.extend(["--cpu".into(), c.to_string()]);
     }
     DaemonChild::spawn_with_stderr(service, &args, std::process::Stdio::null(), libc::SIGKILL, Duration::from_secs(10))
-        .map_err(|e| format!("the echo server (sgpd --echo): {e}"))
+        .map_err(RunError::Echo)
 }
 
 /// The servers of a run, and which of them this process started.
@@ -277,7 +279,7 @@ fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers
     }
     if let Some(raw) = raw_service {
         let (stats, keep_stats) = stats_path(cfg, Target::Raw);
-        servers.echo = Some(spawn_echo(raw, cfg.wait, server_cpu, max_clients, &stats).map_err(CliError::runtime)?);
+        servers.echo = Some(spawn_echo(raw, cfg.wait, server_cpu, max_clients, &stats)?);
         servers.stats.push((Target::Raw, stats, keep_stats));
         if wants_daemon && servers.daemon.is_none() && cfg.wait.mode == WaitMode::Spin {
             eprintln!(
@@ -402,9 +404,9 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         Amount::Time(d) => progress::Total::Time(d * cfg.targets.len() as u32),
     };
     let results: Vec<ClientResult> = if cfg.clients == 1 {
-        let mut session = Session::connect(&specs[0], done[0].clone()).map_err(CliError::runtime)?;
+        let mut session = Session::connect(&specs[0], done[0].clone())?;
         let progress = progress::Progress::start(done.clone(), total);
-        run_blocks(cfg, &servers, |t, a| session.run(t, a).map_err(CliError::runtime))?;
+        run_blocks(cfg, &servers, |t, a| Ok(session.run(t, a)?))?;
         progress.finish();
         vec![session.result()]
     } else {
@@ -426,7 +428,7 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
     };
     emit(cfg, &report::render(&ctx, &outcome))?;
     if let Some(dir) = &cfg.hgrm_out {
-        let files = report::write_hgrms(dir, &outcome, cfg.pacing != Pacing::ClosedLoop).map_err(CliError::runtime)?;
+        let files = report::write_hgrms(dir, &outcome, cfg.pacing != Pacing::ClosedLoop)?;
         emit(cfg, &format!("hgrm files: {} in {}\n", files.len(), dir.display()))?;
     }
     if let Some(path) = &cfg.plot {

@@ -2,6 +2,7 @@
 //! the daemon/raw ratio, throughput, deadline misses, response accounting,
 //! allocations, and the `.hgrm` files.
 
+use super::error::RunError;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -216,14 +217,14 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
 /// Per target T: `T-rtt.hgrm` (merged round trip), `T-rtt-client<i>.hgrm`
 /// (several clients), `T-rtt-uncorrected.hgrm` (paced), `T-service.hgrm`
 /// (daemon), `T-ipc.hgrm`.
-pub fn write_hgrms(dir: &Path, o: &Outcome, paced: bool) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+pub fn write_hgrms(dir: &Path, o: &Outcome, paced: bool) -> Result<Vec<PathBuf>, RunError> {
+    std::fs::create_dir_all(dir).map_err(|source| RunError::Hgrm { path: dir.to_path_buf(), source })?;
     let mut written = Vec::new();
-    let mut put = |name: String, h: &Histogram<u64>| -> Result<(), String> {
+    let mut put = |name: String, h: &Histogram<u64>| -> Result<(), RunError> {
         let path = dir.join(name);
         let mut buf = Vec::new();
-        write_hgrm(&mut buf, h, 1000.0).map_err(|e| e.to_string())?;
-        std::fs::write(&path, buf).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        let written_ok = write_hgrm(&mut buf, h, 1000.0).and_then(|()| std::fs::write(&path, buf));
+        written_ok.map_err(|source| RunError::Hgrm { path: path.clone(), source })?;
         written.push(path);
         Ok(())
     };

@@ -9,6 +9,7 @@ use sgp_ipc::latency::{read_counts, write_counts};
 
 use sgp_client::counts::RunCounts;
 
+use super::error::ReadError;
 use super::harness::{Recorder, Target};
 use super::series::Series;
 
@@ -17,8 +18,15 @@ pub const BEGIN: &str = "sgp-bench-result v1";
 /// Last line of a result.
 pub const END: &str = "end";
 
-fn take<'a>(lines: &mut impl Iterator<Item = (usize, &'a str)>, what: &str) -> Result<(usize, &'a str), String> {
-    lines.next().ok_or_else(|| format!("result ends early: expected {what}"))
+fn take<'a>(
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+    what: &'static str,
+) -> Result<(usize, &'a str), ReadError> {
+    lines.next().ok_or(ReadError::EndsEarly(what))
+}
+
+fn unexpected(line: usize, expected: impl Into<String>, found: &str) -> ReadError {
+    ReadError::Unexpected { line, expected: expected.into(), found: found.to_string() }
 }
 
 /// One client's measurements, per target.
@@ -55,39 +63,42 @@ impl ClientResult {
     }
 
     /// Reads the text form (from its first line on).
-    pub fn read(text: &str) -> Result<ClientResult, String> {
+    pub fn read(text: &str) -> Result<ClientResult, ReadError> {
         let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
         let (n, head) = take(&mut lines, "the header")?;
         let f: Vec<&str> = head.strip_prefix(BEGIN).unwrap_or("").split_whitespace().collect();
         let (client, count) = match f[..] {
             ["client", c, "targets", t] => (c.parse::<usize>(), t.parse::<usize>()),
-            _ => return Err(format!("line {n}: expected `{BEGIN} client N targets M`, found `{head}`")),
+            _ => return Err(unexpected(n, format!("`{BEGIN} client N targets M`"), head)),
         };
-        let (Ok(client), Ok(count)) = (client, count) else { return Err(format!("line {n}: bad header `{head}`")) };
+        let (Ok(client), Ok(count)) = (client, count) else {
+            return Err(unexpected(n, format!("`{BEGIN} client N targets M`"), head));
+        };
         let mut targets = Vec::with_capacity(count);
         for _ in 0..count {
             let (n, line) = take(&mut lines, "`target NAME`")?;
             let t = line
                 .strip_prefix("target ")
                 .and_then(Target::from_name)
-                .ok_or_else(|| format!("line {n}: expected `target daemon|raw`, found `{line}`"))?;
+                .ok_or_else(|| unexpected(n, "`target daemon|raw`", line))?;
             let mut rec = Recorder::new(0);
             let (n, line) = take(&mut lines, "`counts-of ...`")?;
-            let kv = line.strip_prefix("counts-of ").ok_or_else(|| format!("line {n}: expected `counts-of`"))?;
-            let (run, rest) = RunCounts::parse_kv(kv).map_err(|e| format!("line {n}: bad count {e}"))?;
+            let kv = line.strip_prefix("counts-of ").ok_or_else(|| unexpected(n, "`counts-of ...`", line))?;
+            let (run, rest) =
+                RunCounts::parse_kv(kv).map_err(|e| ReadError::BadCount { line: n, field: e.to_string() })?;
             rec.counts.run = run;
             for (k, v) in rest {
                 let ok = k == "failed" || v.parse::<u64>().is_ok_and(|v| rec.counts.set_extra(&k, v));
                 if !ok {
-                    return Err(format!("line {n}: bad count `{k}={v}`"));
+                    return Err(ReadError::BadCount { line: n, field: format!("{k}={v}") });
                 }
             }
             for name in ["rtt", "rtt_uncorrected", "service", "ipc"] {
                 let (n, line) = take(&mut lines, "`histogram NAME`")?;
                 if line != format!("histogram {name}") {
-                    return Err(format!("line {n}: expected `histogram {name}`, found `{line}`"));
+                    return Err(unexpected(n, format!("`histogram {name}`"), line));
                 }
-                let h = read_counts(&mut lines).map_err(|e| e.to_string())?;
+                let h = read_counts(&mut lines)?;
                 match name {
                     "rtt" => rec.rtt = h,
                     "rtt_uncorrected" => rec.rtt_uncorrected = h,
@@ -100,8 +111,8 @@ impl ClientResult {
         }
         match lines.next() {
             Some((_, END)) => Ok(ClientResult { client, targets }),
-            Some((n, l)) => Err(format!("line {n}: expected `{END}`, found `{l}`")),
-            None => Err(format!("result ends early: expected `{END}`")),
+            Some((n, l)) => Err(unexpected(n, format!("`{END}`"), l)),
+            None => Err(ReadError::EndsEarly("`end`")),
         }
     }
 }
@@ -156,8 +167,10 @@ mod tests {
         let mut buf = Vec::new();
         sample_result().write(&mut buf).unwrap();
         let text = String::from_utf8(buf).unwrap();
-        assert!(ClientResult::read(&text.replace("target raw", "target other")).unwrap_err().contains("line"));
-        assert!(ClientResult::read(&text.replace("status_ok=4", "status_ok=four")).unwrap_err().contains("bad count"));
+        let e = ClientResult::read(&text.replace("target raw", "target other")).unwrap_err();
+        assert!(matches!(&e, ReadError::Unexpected { found, .. } if found == "target other"), "{e}");
+        let e = ClientResult::read(&text.replace("status_ok=4", "status_ok=four")).unwrap_err();
+        assert!(matches!(&e, ReadError::BadCount { field, .. } if field.contains("status_ok=four")), "{e}");
         let cut: String = text.lines().take(8).map(|l| format!("{l}\n")).collect();
         assert!(ClientResult::read(&cut).is_err());
         assert!(ClientResult::read("nonsense").is_err());

@@ -7,6 +7,8 @@
 //! Times are CLOCK_MONOTONIC nanoseconds, which every process of a run
 //! shares, measured from an origin the parent chooses.
 
+use super::error::ReadError;
+
 /// Intervals kept.
 pub const CAPACITY: usize = 4096;
 /// The first interval is 2^20 ns (about 1.05 ms).
@@ -132,26 +134,36 @@ impl Series {
     }
 
     /// Reads what [`Series::write`] wrote; `lines` yields (line number, text).
-    pub fn read<'a>(lines: &mut impl Iterator<Item = (usize, &'a str)>) -> Result<Series, String> {
-        let (n, head) = lines.next().ok_or("expected `series ...`, found the end")?;
+    pub fn read<'a>(lines: &mut impl Iterator<Item = (usize, &'a str)>) -> Result<Series, ReadError> {
+        let (n, head) = lines.next().ok_or(ReadError::EndsEarly("`series ...`"))?;
         let f: Vec<u64> = head
             .strip_prefix("series ")
             .map(|r| r.split_whitespace().filter_map(|x| x.parse().ok()).collect())
             .unwrap_or_default();
-        let [origin_ns, shift, used] = f[..] else { return Err(format!("line {n}: expected `series ORIGIN SHIFT N`")) };
+        let [origin_ns, shift, used] = f[..] else {
+            return Err(ReadError::Unexpected {
+                line: n,
+                expected: "`series ORIGIN SHIFT N`".into(),
+                found: head.to_string(),
+            });
+        };
         if !(FIRST_SHIFT as u64..64).contains(&shift) {
-            return Err(format!("line {n}: interval shift {shift} out of range"));
+            return Err(ReadError::OutOfRange { line: n, what: format!("interval shift {shift}") });
         }
         let mut s = Series { origin_ns, shift: shift as u32, buckets: Vec::with_capacity(CAPACITY) };
         for _ in 0..used {
-            let (n, line) = lines.next().ok_or("series: rows missing at the end")?;
+            let (n, line) = lines.next().ok_or(ReadError::EndsEarly("the rows of `series`"))?;
             let f: Vec<u64> = line.split_whitespace().filter_map(|x| x.parse().ok()).collect();
             let [i, count, sum_ns, max_ns] = f[..] else {
-                return Err(format!("line {n}: expected `INDEX COUNT SUM MAX`, found `{line}`"));
+                return Err(ReadError::Unexpected {
+                    line: n,
+                    expected: "`INDEX COUNT SUM MAX`".into(),
+                    found: line.to_string(),
+                });
             };
             let i = i as usize;
             if i >= CAPACITY {
-                return Err(format!("line {n}: interval {i} beyond {CAPACITY}"));
+                return Err(ReadError::OutOfRange { line: n, what: format!("interval {i} (of {CAPACITY})") });
             }
             if s.buckets.len() <= i {
                 s.buckets.resize(i + 1, Bucket::default());

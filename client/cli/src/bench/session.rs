@@ -2,6 +2,7 @@
 //! its measuring loop. Runs in the `sgp bench` process itself for one
 //! client, or in a `sgp bench-worker` process each for several.
 
+use super::error::SessionError;
 use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 use std::time::Duration;
@@ -13,7 +14,7 @@ use sgp_ipc::wait::WaitPolicy;
 
 use sgp_client::client::{Client, ClientOptions};
 
-use super::harness::{Amount, Fatal, Harness, LoopConfig, Recorder, Target};
+use super::harness::{Amount, Harness, LoopConfig, Recorder, Target};
 use super::result::ClientResult;
 use sgp_client::pacing::Pacing;
 
@@ -55,7 +56,7 @@ pub struct Session {
 impl Session {
     /// Pins the thread (best effort, reported), connects to every target.
     /// `done` counts completed requests for the progress display.
-    pub fn connect(spec: &SessionSpec, done: Arc<AtomicU64>) -> Result<Self, String> {
+    pub fn connect(spec: &SessionSpec, done: Arc<AtomicU64>) -> Result<Self, SessionError> {
         if let Some(cpu) = spec.cpu {
             if let Err(e) = realtime::pin_to_cpu(cpu) {
                 eprintln!("bench client {}: could not set {}: {}", spec.client, e.what, e.why);
@@ -65,7 +66,8 @@ impl Session {
             ClientOptions { wait: spec.wait, connect_timeout: Duration::from_secs(5), ..ClientOptions::default() };
         let mut ports = Vec::with_capacity(spec.services.len());
         for (target, service) in &spec.services {
-            let client = Client::connect(service, options.clone()).map_err(|e| format!("{}: {e}", target.name()))?;
+            let client = Client::connect(service, options.clone())
+                .map_err(|source| SessionError::Connect { target: *target, source })?;
             ports.push((*target, client, Recorder::new(spec.origin_ns)));
         }
         let harness = Harness::new(spec.config, samples(spec.case, spec.config.pacing), done);
@@ -73,13 +75,13 @@ impl Session {
     }
 
     /// Runs one block against `target`.
-    pub fn run(&mut self, target: Target, amount: Amount) -> Result<(), String> {
+    pub fn run(&mut self, target: Target, amount: Amount) -> Result<(), SessionError> {
         let (_, client, rec) = self
             .ports
             .iter_mut()
             .find(|(t, _, _)| *t == target)
-            .ok_or_else(|| format!("client {} does not measure the {} target", self.client, target.name()))?;
-        self.harness.run_block(client, target, rec, amount).map_err(|e: Fatal| e.to_string())
+            .ok_or(SessionError::NotMeasured { client: self.client, target })?;
+        Ok(self.harness.run_block(client, target, rec, amount)?)
     }
 
     /// What it measured.

@@ -8,6 +8,7 @@
 //! [`ClientResult`], `error MESSAGE`. So the parent starts every block on
 //! every client at once, and switches targets between blocks.
 
+use super::error::ArgsError;
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
@@ -96,23 +97,22 @@ impl WorkerArgs {
     }
 
     /// The spec these arguments describe.
-    pub fn spec(&self) -> Result<SessionSpec, String> {
+    pub fn spec(&self) -> Result<SessionSpec, ArgsError> {
         let mut services = Vec::new();
         for t in &self.targets {
-            let (name, service) =
-                t.split_once('=').ok_or_else(|| format!("--target `{t}`: expected TARGET=SERVICE"))?;
-            let target = Target::from_name(name).ok_or_else(|| format!("--target `{t}`: no target `{name}`"))?;
+            let (name, service) = t.split_once('=').ok_or_else(|| ArgsError::Target(t.clone()))?;
+            let target = Target::from_name(name).ok_or_else(|| ArgsError::Target(t.clone()))?;
             services.push((target, service.to_string()));
         }
         let pacing = match self.rate {
-            Some(hz) => Pacing::rate(hz)?,
+            Some(hz) => Pacing::rate(hz).map_err(ArgsError::Rate)?,
             None => Pacing::ClosedLoop,
         };
         Ok(SessionSpec {
             client: self.client,
             services,
             wait: self.wait,
-            case: Case::new(self.case).ok_or_else(|| format!("no case {}", self.case))?,
+            case: Case::new(self.case).ok_or(ArgsError::Case(self.case))?,
             config: LoopConfig {
                 pacing,
                 deadline: self.deadline_ns.map(Duration::from_nanos),
@@ -140,12 +140,12 @@ pub fn run(args: &WorkerArgs) -> Result<u8, CliError> {
     };
     let spec = match args.spec() {
         Ok(s) => s,
-        Err(e) => return fail(e),
+        Err(e) => return fail(e.to_string()),
     };
     let done = Arc::new(AtomicU64::new(0));
     let mut session = match Session::connect(&spec, done.clone()) {
         Ok(s) => s,
-        Err(e) => return fail(e),
+        Err(e) => return fail(e.to_string()),
     };
     let stop = Arc::new(AtomicBool::new(false));
     let reporter = args.progress.then(|| {
@@ -184,7 +184,7 @@ pub fn run(args: &WorkerArgs) -> Result<u8, CliError> {
                     _ => break Err(format!("bad command `{}`", line.trim())),
                 };
                 if let Err(e) = session.run(t, amount) {
-                    break Err(e);
+                    break Err(e.to_string());
                 }
                 say("done");
             }
