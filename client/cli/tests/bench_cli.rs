@@ -97,7 +97,7 @@ fn spawned_daemon_run_counts_and_files() {
         "1 client, closed loop",
         "responses (daemon): 2000 sent, 2000 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
         "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)",
-        "daemon (sgpd's own count over its whole run, warm-ups included, 2100 requests: sgp 0 (0.00 per request)",
+        "daemon (sgpd: its own count over its whole run, warm-ups included, 2100 requests: sgp 0 (0.00 per request)",
         "hgrm files: 3 in",
     ] {
         assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
@@ -115,6 +115,12 @@ fn spawned_daemon_run_counts_and_files() {
         assert!(svg.contains(label), "svg lacks {label}");
     }
     assert!(std::fs::read_to_string(hgrm.join("sgpd.log")).unwrap().contains("2100 requests"));
+    // The daemon's JSON summary (sgpd --stats-json), which the report's allocation line comes from.
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(hgrm.join("sgpd-stats.json")).unwrap()).unwrap();
+    assert_eq!((stats["requests"].as_u64(), stats["by_status"]["ok"].as_u64()), (Some(2100), Some(2100)), "{stats}");
+    assert_eq!(stats["allocations"]["ours"].as_u64(), Some(0), "{stats}");
+    assert!(stats["service_time"]["p50"].as_u64().is_some() && stats["uptime_s"].as_f64().is_some(), "{stats}");
 }
 
 #[test]
@@ -212,4 +218,84 @@ fn raw_only_needs_no_daemon() {
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
     assert!(stdout.contains("responses (raw): 500 sent, 500 ok"), "{stdout}");
     assert!(!stdout.contains("responses (daemon)"), "{stdout}");
+    assert!(
+        stdout.contains("raw (sgpd --echo: its own count over its whole run, warm-ups included, 510 requests"),
+        "{stdout}"
+    );
+}
+
+/// `sgpd --echo` on its own service, stopped when dropped.
+fn echo_server(name: &str) -> (String, sgp_client::spawn::DaemonChild) {
+    require_sgpd();
+    let s = service(name);
+    let d = sgp_client::spawn::DaemonChild::spawn(&s, &["--echo".to_string()], true, Duration::from_secs(10))
+        .expect("start sgpd --echo");
+    (s, d)
+}
+
+#[test]
+fn load_and_demo_against_zeros_are_not_valid_runs_exit_5_with_their_counts() {
+    // The echo server answers zeros: every answer differs from the offline solve.
+    let (s, _echo) = echo_server("wrong-answers");
+    let out = sgp(&["load", "--service", &s, "--requests", "40"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    assert!(stdout.contains("sent=40 answered=40 lost=0 duplicated=0 misrouted=0 wrong=40 "), "{stdout}");
+    assert!(stderr.contains("40 wrong answers: the run is not valid"), "{stderr}");
+
+    let out = sgp(&["load", "--service", &s, "--requests", "40", "--json"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert_eq!(
+        (j["sent"].as_u64(), j["wrong"].as_u64(), j["by_status"]["ok"].as_u64()),
+        (Some(40), Some(40), Some(40))
+    );
+    assert!(j["round_trip"]["p50"].as_u64().is_some() && j["elapsed_s"].as_f64().is_some(), "{j}");
+    let counts: sgp_client::counts::RunCounts = serde_json::from_value(
+        serde_json::json!({"sent": j["sent"], "wrong": j["wrong"], "by_status": j["by_status"]}),
+    )
+    .unwrap();
+    assert!(counts.verdict().is_err());
+
+    let out = sgp(&["demo", "--service", &s, "--cases", "1", "--rate", "100", "--json"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert!(j["sent"].as_u64().unwrap() > 100 && j["wrong"] == j["sent"], "{j}");
+    assert!(stderr.contains("DIFFERS") && stderr.contains("counts: sent="), "{stderr}");
+}
+
+#[test]
+fn bench_json_prints_the_counts_on_stdout_and_the_report_on_stderr() {
+    let out = sgp(&["bench", "--raw-only", "--requests", "300", "--warmup", "10", "--wait", "spin", "--json"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
+    assert_eq!((j["sent"].as_u64(), j["answered"].as_u64(), j["lost"].as_u64()), (Some(300), Some(300), Some(0)));
+    assert!(stderr.contains("responses (raw): 300 sent, 300 ok"), "{stderr}");
+}
+
+#[test]
+fn client_errors_are_typed_per_operation() {
+    use sgp_client::client::{CallError, Client, ClientOptions, SolveError, SubmitError, WaitError};
+    let (s, mut echo) = echo_server("typed-errors");
+    let mut c = Client::connect(&s, ClientOptions::default()).unwrap();
+    assert_eq!(c.wait(Duration::from_millis(10)).unwrap_err(), WaitError::NothingInFlight);
+    let sample = sgp_core::Sample::default();
+    for _ in 0..sgp_ipc::wire::MAX_IN_FLIGHT {
+        c.submit(&sample).unwrap();
+    }
+    assert_eq!(c.submit(&sample).unwrap_err(), SubmitError::TooManyInFlight);
+    while c.wait(Duration::from_secs(1)).is_ok() {}
+    // The echo server answers ok with zeros.
+    assert!(c.solve(&sample, Duration::from_secs(1)).is_ok());
+    echo.stop();
+    let e = c.call(&sample, Duration::from_millis(200)).unwrap_err();
+    assert!(e.is_daemon_gone(), "{e:?}");
+    assert!(matches!(
+        e,
+        CallError::Submit(SubmitError::DaemonGone { .. }) | CallError::Wait(WaitError::DaemonGone { .. })
+    ));
+    assert!(matches!(c.solve(&sample, Duration::from_millis(200)), Err(SolveError::Call(e)) if e.is_daemon_gone()));
 }

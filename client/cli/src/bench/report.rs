@@ -2,6 +2,7 @@
 //! the daemon/raw ratio, throughput, deadline misses, response accounting,
 //! allocations, and the `.hgrm` files.
 
+use super::error::RunError;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -84,8 +85,9 @@ pub struct Context {
     pub uncorrected: bool,
     /// The deadline of the misses.
     pub deadline: Option<std::time::Duration>,
-    /// The spawned daemon's own allocation summary line, if it printed one.
-    pub daemon_allocations: Option<String>,
+    /// The allocation line of each server this run started (from its
+    /// `--stats-json` summary).
+    pub server_allocations: Vec<(Target, String)>,
 }
 
 /// The text report.
@@ -147,14 +149,14 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
         .merged
         .iter()
         .map(|(t, m)| {
-            let c = &m.counts;
-            let pct = if c.sent > 0 { 100.0 * c.late_responses as f64 / c.sent as f64 } else { 0.0 };
-            let mut x = format!("{} {} of {} ({pct:.3} %)", t.name(), c.late_responses, c.sent);
+            let (c, r) = (&m.counts, &m.counts.run);
+            let pct = if r.sent > 0 { 100.0 * r.late_responses as f64 / r.sent as f64 } else { 0.0 };
+            let mut x = format!("{} {} of {} ({pct:.3} %)", t.name(), r.late_responses, r.sent);
             if let Some(p) = ctx.pacing.period() {
                 let _ = write!(
                     x,
                     ", late starts {} (> {} after due), largest start lag {}",
-                    c.late_starts,
+                    r.late_starts,
                     format_duration(late_threshold(p)),
                     format_duration(std::time::Duration::from_nanos(c.max_start_lag_ns))
                 );
@@ -176,21 +178,21 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
         }
     }
     for (t, m) in &o.merged {
-        let c = &m.counts;
+        let c = &m.counts.run;
         let _ = writeln!(
             s,
             "responses ({}): {} sent, {} ok, {} failed status, {} lost (no answer within the timeout), {} mis-routed",
             t.name(),
             c.sent,
-            c.ok,
-            c.failed,
+            c.ok(),
+            c.failed(),
             c.lost,
             c.misrouted
         );
     }
     for (t, m) in &o.merged {
         let c = &m.counts;
-        let per = |n: u64| if c.sent > 0 { n as f64 / c.sent as f64 } else { 0.0 };
+        let per = |n: u64| if c.run.sent > 0 { n as f64 / c.run.sent as f64 } else { 0.0 };
         let _ = writeln!(
             s,
             "client heap allocations per request ({}, measured loop): sgp {} ({:.3}), iceoryx2 {} ({:.3})",
@@ -201,8 +203,12 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
             per(c.allocs_theirs)
         );
     }
-    if let Some(line) = &ctx.daemon_allocations {
-        let _ = writeln!(s, "daemon ({line})");
+    for (t, line) in &ctx.server_allocations {
+        let who = match t {
+            Target::Daemon => "sgpd",
+            Target::Raw => "sgpd --echo",
+        };
+        let _ = writeln!(s, "{} ({who}: {line})", t.name());
     }
     s
 }
@@ -211,14 +217,14 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
 /// Per target T: `T-rtt.hgrm` (merged round trip), `T-rtt-client<i>.hgrm`
 /// (several clients), `T-rtt-uncorrected.hgrm` (paced), `T-service.hgrm`
 /// (daemon), `T-ipc.hgrm`.
-pub fn write_hgrms(dir: &Path, o: &Outcome, paced: bool) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+pub fn write_hgrms(dir: &Path, o: &Outcome, paced: bool) -> Result<Vec<PathBuf>, RunError> {
+    std::fs::create_dir_all(dir).map_err(|source| RunError::Hgrm { path: dir.to_path_buf(), source })?;
     let mut written = Vec::new();
-    let mut put = |name: String, h: &Histogram<u64>| -> Result<(), String> {
+    let mut put = |name: String, h: &Histogram<u64>| -> Result<(), RunError> {
         let path = dir.join(name);
         let mut buf = Vec::new();
-        write_hgrm(&mut buf, h, 1000.0).map_err(|e| e.to_string())?;
-        std::fs::write(&path, buf).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        let written_ok = write_hgrm(&mut buf, h, 1000.0).and_then(|()| std::fs::write(&path, buf));
+        written_ok.map_err(|source| RunError::Hgrm { path: path.clone(), source })?;
         written.push(path);
         Ok(())
     };
@@ -259,8 +265,10 @@ mod tests {
                 record(&mut r.service, 100);
                 record(&mut r.ipc, ns.saturating_sub(100));
             }
-            r.counts.sent = 1000;
-            r.counts.ok = 1000;
+            r.counts.run.sent = 1000;
+            for _ in 0..1000 {
+                r.counts.run.answer(0);
+            }
             r.counts.busy_ns = 1_000_000_000;
             targets.push((t, r));
         }
@@ -273,7 +281,7 @@ mod tests {
         assert_eq!(o.clients[0].client, 1);
         let d = o.get(Target::Daemon).unwrap();
         assert_eq!(d.rtt.len(), 2000);
-        assert_eq!(d.counts.sent, 2000);
+        assert_eq!(d.counts.run.sent, 2000);
         let p = Percentiles::of(&d.rtt);
         assert!((p.p50 as f64 - 10_010.0).abs() <= 10.0, "{}", p.p50); // the 1000th of 20, 30, ..., 20010 ns
         assert!((p.max as f64 - 20_010.0).abs() <= 20.0, "{}", p.max);
@@ -298,7 +306,7 @@ mod tests {
             pacing: Pacing::rate(1000.0).unwrap(),
             uncorrected: true,
             deadline: Some(std::time::Duration::from_millis(1)),
-            daemon_allocations: Some("sgpd: sgp 0".into()),
+            server_allocations: vec![(Target::Daemon, "sgp 0".into())],
         };
         let text = render(&ctx, &o);
         for want in [
