@@ -1,22 +1,34 @@
-//! The harness of the cross-process tests: the real `sgpd` and `sgp`
-//! binaries (from the same cargo target directory as the test), a unique
-//! service name per test (tests run in parallel), and a watchdog so that no
-//! test can hang CI.
+//! The one harness of the cross-process tests (this crate's and the
+//! `sgp-cli` tests that start a daemon): the real `sgpd` and `sgp` binaries
+//! (from the same cargo target directory as the test), a [`Scope`] per test
+//! (a unique service name in an iceoryx2 root of its own, so that tests
+//! running in parallel, other test runs and a developer's own daemon never
+//! see each other's services, nodes or dead processes), readiness by the
+//! lines the children print (never by a sleep), and a [`watchdog`] so that
+//! no test can hang CI.
 
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::{Arc, Condvar, Mutex, Once};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-pub use sgp_client::spawn::{server_present, stop_with_parent};
+pub use sgp_client::spawn::stop_with_parent;
+pub use sgp_ipc::service::ROOT_ENV;
+
+/// How long a daemon may take to print its `ready on` line.
+pub const READY_WITHIN: Duration = Duration::from_secs(20);
 
 /// The reference data directory (`tests/data`).
 pub fn data(file: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data").join(file)
 }
 
-/// A binary of the workspace (`sgpd`, `sgp`) from the test's target directory.
+/// A binary of the workspace (`sgpd`, `sgp`, this crate's `sgp-inflight`)
+/// from the test's target directory.
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     for dir in exe.ancestors().skip(1).take(3) {
@@ -31,19 +43,14 @@ pub fn bin(name: &str) -> PathBuf {
     );
 }
 
-/// A service name no other test (or run) uses.
-pub fn unique_service(test: &str) -> String {
-    static N: AtomicU32 = AtomicU32::new(0);
-    format!("sgp-test/{test}/{}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed))
-}
-
 /// Aborts the whole test process when the test holding the returned guard
 /// runs longer than `secs` (with a message): a test that hangs must fail,
-/// not block CI. Children started with [`stop_with_parent`] go with it.
-/// Dropping the guard (at the end of the test) disarms it.
+/// not block CI. Children started by a [`Scope`] get SIGTERM from the kernel
+/// when the process ends (their parent-death signal). Dropping the guard (at
+/// the end of the test) disarms it.
 #[must_use = "the watchdog is disarmed when this guard is dropped"]
 pub fn watchdog(test: &'static str, secs: u64) -> Watchdog {
-    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let done = Arc::new(AtomicBool::new(false));
     let flag = done.clone();
     std::thread::spawn(move || {
         let deadline = Instant::now() + Duration::from_secs(secs);
@@ -62,7 +69,7 @@ pub fn watchdog(test: &'static str, secs: u64) -> Watchdog {
 /// Disarms its watchdog when dropped.
 #[derive(Debug)]
 pub struct Watchdog {
-    done: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    done: Arc<AtomicBool>,
 }
 
 impl Drop for Watchdog {
@@ -75,8 +82,250 @@ impl Drop for Watchdog {
 /// machine, eight spinning clients of one test would starve the timing of
 /// another. Hold the guard for the whole test.
 pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
-    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    static LOCK: Mutex<()> = Mutex::new(());
     LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Where the test roots live: `<tmp>/sgp-iox2/<pid>-<n>/`.
+fn roots_dir() -> PathBuf {
+    std::env::temp_dir().join("sgp-iox2")
+}
+
+/// Cleans what dead processes left in iceoryx2 root `root` (their nodes,
+/// ports and shared memory, the way iceoryx2 itself does it). Returns how
+/// many nodes in it are still alive.
+pub fn clean_root(root: &Path) -> usize {
+    use iceoryx2::node::{Node, NodeState};
+    use iceoryx2::prelude::{ipc, CallbackProgression};
+    let config = sgp_ipc::service::config_in(&root.display().to_string());
+    let mut alive = 0;
+    let _ = Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Alive(_) => alive += 1,
+            NodeState::Dead(view) => {
+                let _ = view.try_remove_stale_resources();
+            }
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => alive += 1,
+        }
+        CallbackProgression::Continue
+    });
+    alive
+}
+
+/// The nodes (processes) in iceoryx2 root `root`: (alive, dead). A dead
+/// node stays until some process of the root cleans up after it.
+pub fn node_states(root: &Path) -> (usize, usize) {
+    use iceoryx2::node::{Node, NodeState};
+    use iceoryx2::prelude::{ipc, CallbackProgression};
+    let config = sgp_ipc::service::config_in(&root.display().to_string());
+    let (mut alive, mut dead) = (0, 0);
+    let _ = Node::<ipc::Service>::list(&config, |state| {
+        match state {
+            NodeState::Dead(_) => dead += 1,
+            _ => alive += 1,
+        }
+        CallbackProgression::Continue
+    });
+    (alive, dead)
+}
+
+/// Removes the roots of test processes that are gone (a test killed by its
+/// watchdog leaves its root behind), once per process.
+fn sweep_stale_roots() {
+    static SWEEP: Once = Once::new();
+    SWEEP.call_once(|| {
+        let Ok(entries) = std::fs::read_dir(roots_dir()) else { return };
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let Some(pid) = name.split('-').next().and_then(|p| p.parse::<u32>().ok()) else { continue };
+            if pid != std::process::id()
+                && !Path::new(&format!("/proc/{pid}")).exists()
+                && clean_root(&entry.path()) == 0
+            {
+                let _ = std::fs::remove_dir_all(entry.path());
+            }
+        }
+    });
+}
+
+/// A test's world: a service name no other test (or run) uses, in an
+/// iceoryx2 root ([`ROOT_ENV`]) that the children it starts are given.
+///
+/// [`Scope::new`] gives the test a root of its own (for tests whose
+/// processes are all children); it is cleaned and removed when the scope is
+/// dropped (declare the scope first, so that its processes end before it).
+/// [`Scope::in_process`] is for tests that also connect from the test
+/// process itself (`Client::connect`, an iceoryx2 node): `sgp_ipc`'s
+/// `config()` reads the variable from the process environment, which every
+/// thread shares, so these tests share one root per test process (set once,
+/// before the first of them connects), still apart from every other test
+/// binary, run and user of the default root.
+#[derive(Debug)]
+pub struct Scope {
+    /// The service name.
+    pub service: String,
+    root: PathBuf,
+    own: bool,
+}
+
+static SCOPES: AtomicU32 = AtomicU32::new(0);
+
+fn short(test: &str) -> String {
+    test.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).take(24).collect()
+}
+
+impl Scope {
+    /// A scope with a root of its own.
+    pub fn new(test: &str) -> Self {
+        sweep_stale_roots();
+        let n = SCOPES.fetch_add(1, Ordering::Relaxed);
+        let root = roots_dir().join(format!("{}-{n}-{}", std::process::id(), short(test)));
+        std::fs::create_dir_all(&root).unwrap_or_else(|e| panic!("cannot create {}: {e}", root.display()));
+        Self { service: service_name(test, n), root, own: true }
+    }
+
+    /// A scope in the test process's own root, which this sets (once) in the
+    /// process environment, so that in-process clients and the children
+    /// both use it.
+    pub fn in_process(test: &str) -> Self {
+        static ROOT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+        let root = ROOT.get_or_init(|| {
+            sweep_stale_roots();
+            let root = roots_dir().join(format!("{}-process", std::process::id()));
+            std::fs::create_dir_all(&root).unwrap_or_else(|e| panic!("cannot create {}: {e}", root.display()));
+            // The only write to the environment, before any node of this
+            // process is made in it (every in-process use goes through here).
+            std::env::set_var(ROOT_ENV, &root);
+            root
+        });
+        let n = SCOPES.fetch_add(1, Ordering::Relaxed);
+        Self { service: service_name(test, n), root: root.clone(), own: false }
+    }
+
+    /// The iceoryx2 root (the value of [`ROOT_ENV`] in the children).
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// `program` with this scope's root in its environment, stdin closed,
+    /// SIGTERM when the test's thread ends.
+    pub fn command(&self, program: &Path) -> Command {
+        let mut cmd = Command::new(program);
+        cmd.env(ROOT_ENV, &self.root).stdin(Stdio::null());
+        stop_with_parent(&mut cmd);
+        cmd
+    }
+
+    /// Starts `program args...`: stdout piped (and drained), stderr inherited.
+    pub fn start(&self, program: &Path, args: &[&str]) -> Proc {
+        self.spawn(program, args, false)
+    }
+
+    /// Starts `program args...`: stdout piped, stderr piped too when
+    /// `capture_stderr`; both drained continuously by threads, so that a
+    /// chatty child never blocks on a full pipe and its lines can be waited for.
+    pub fn spawn(&self, program: &Path, args: &[&str], capture_stderr: bool) -> Proc {
+        let mut cmd = self.command(program);
+        cmd.args(args).stdout(Stdio::piped());
+        if capture_stderr {
+            cmd.stderr(Stdio::piped());
+        }
+        Proc::from_command(cmd, program)
+    }
+
+    /// Starts `sgpd --service SERVICE ARGS...` and waits for its `ready on` line.
+    pub fn daemon(&self, args: &[&str]) -> Daemon {
+        Daemon::start(self, args)
+    }
+
+    /// Runs `sgp args...` to completion.
+    pub fn sgp(&self, args: &[&str]) -> Output {
+        self.command(&bin("sgp")).args(args).output().expect("run sgp")
+    }
+
+    /// Runs `sgp load --service SERVICE args...` to completion.
+    pub fn load(&self, args: &[&str]) -> Output {
+        let mut all = vec!["load", "--service", &self.service];
+        all.extend_from_slice(args);
+        self.sgp(&all)
+    }
+}
+
+fn service_name(test: &str, n: u32) -> String {
+    format!("sgp-test/{}/{}-{n}", short(test), std::process::id())
+}
+
+impl Drop for Scope {
+    fn drop(&mut self) {
+        if self.own && clean_root(&self.root) == 0 {
+            let _ = std::fs::remove_dir_all(&self.root);
+        }
+    }
+}
+
+/// What a stream's reader has collected, and whether the stream ended.
+type Collected = Arc<(Mutex<(Vec<u8>, bool)>, Condvar)>;
+
+/// A child's output stream, collected by a thread; waitable line by line.
+#[derive(Debug)]
+struct Stream {
+    state: Collected,
+    reader: Option<JoinHandle<()>>,
+}
+
+impl Stream {
+    fn new(pipe: impl Read + Send + 'static) -> Self {
+        let state: Collected = Arc::new((Mutex::new((Vec::new(), false)), Condvar::new()));
+        let shared = state.clone();
+        let reader = std::thread::spawn(move || {
+            let mut pipe = BufReader::new(pipe);
+            loop {
+                let mut line = Vec::new();
+                let n = pipe.read_until(b'\n', &mut line).unwrap_or(0);
+                let (lock, cv) = &*shared;
+                let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
+                s.0.extend_from_slice(&line);
+                if n == 0 {
+                    s.1 = true;
+                }
+                cv.notify_all();
+                if n == 0 {
+                    return;
+                }
+            }
+        });
+        Self { state, reader: Some(reader) }
+    }
+
+    fn text(&self) -> String {
+        String::from_utf8_lossy(&self.state.0.lock().unwrap_or_else(|p| p.into_inner()).0).into_owned()
+    }
+
+    /// The first complete line containing `needle`, waiting up to `within`;
+    /// Err(everything so far) if the stream ended or the time ran out first.
+    fn wait_line(&self, needle: &str, within: Duration) -> Result<String, String> {
+        let deadline = Instant::now() + within;
+        let (lock, cv) = &*self.state;
+        let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
+        loop {
+            let text = String::from_utf8_lossy(&s.0);
+            if let Some(line) = text.split_inclusive('\n').find(|l| l.ends_with('\n') && l.contains(needle)) {
+                return Ok(line.trim_end().to_string());
+            }
+            let now = Instant::now();
+            if s.1 || now >= deadline {
+                return Err(text.into_owned());
+            }
+            s = cv.wait_timeout(s, deadline - now).unwrap_or_else(|p| p.into_inner()).0;
+        }
+    }
+
+    fn finish(mut self) -> Vec<u8> {
+        if let Some(r) = self.reader.take() {
+            let _ = r.join();
+        }
+        std::mem::take(&mut self.state.0.lock().unwrap_or_else(|p| p.into_inner()).0)
+    }
 }
 
 /// A child process, killed (SIGKILL) when dropped unless it already ended.
@@ -84,35 +333,21 @@ pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
 pub struct Proc {
     /// The child.
     pub child: Child,
-    /// Its stderr, drained continuously by a thread (so that a chatty child
-    /// never blocks on a full pipe), when captured.
-    stderr: Option<std::thread::JoinHandle<Vec<u8>>>,
+    stdout: Option<Stream>,
+    stderr: Option<Stream>,
 }
 
 impl Proc {
-    /// Starts `path args...`; stdout piped, stderr inherited.
-    pub fn start(path: &PathBuf, args: &[&str]) -> Self {
-        Self::spawn(path, args, false)
+    fn from_command(mut cmd: Command, program: &Path) -> Self {
+        let mut child = cmd.spawn().unwrap_or_else(|e| panic!("cannot start {}: {e}", program.display()));
+        let stdout = child.stdout.take().map(Stream::new);
+        let stderr = child.stderr.take().map(Stream::new);
+        Self { child, stdout, stderr }
     }
 
-    /// Starts `path args...`; stdout piped, stderr piped when `capture_stderr`
-    /// (only for processes that write little to it: the pipe is read at the end).
-    pub fn spawn(path: &PathBuf, args: &[&str], capture_stderr: bool) -> Self {
-        let mut cmd = Command::new(path);
-        cmd.args(args).stdin(Stdio::null()).stdout(Stdio::piped());
-        if capture_stderr {
-            cmd.stderr(Stdio::piped());
-        }
-        stop_with_parent(&mut cmd);
-        let mut child = cmd.spawn().unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display()));
-        let stderr = child.stderr.take().map(|mut pipe| {
-            std::thread::spawn(move || {
-                let mut buf = Vec::new();
-                let _ = std::io::Read::read_to_end(&mut pipe, &mut buf);
-                buf
-            })
-        });
-        Self { child, stderr }
+    /// Its process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
     }
 
     /// Sends `signal`.
@@ -123,25 +358,55 @@ impl Proc {
         }
     }
 
-    /// Waits for it to end (up to `within`) and returns its output.
+    /// Waits up to `within` for a line on its stdout containing `needle` and
+    /// returns it; panics (with what it printed) when the child closes its
+    /// stdout or the time runs out first.
+    pub fn wait_stdout(&mut self, needle: &str, within: Duration) -> String {
+        let stream = self.stdout.as_ref().expect("stdout is piped");
+        let got = stream.wait_line(needle, within);
+        got.unwrap_or_else(|text| self.no_line("stdout", needle, within, &text))
+    }
+
+    /// As [`Proc::wait_stdout`], on stderr (started with `capture_stderr`).
+    pub fn wait_stderr(&mut self, needle: &str, within: Duration) -> String {
+        let stream = self.stderr.as_ref().expect("stderr is captured");
+        let got = stream.wait_line(needle, within);
+        got.unwrap_or_else(|text| self.no_line("stderr", needle, within, &text))
+    }
+
+    fn no_line(&mut self, which: &str, needle: &str, within: Duration, text: &str) -> ! {
+        let status = self.child.try_wait().ok().flatten();
+        let other = if which == "stdout" { &self.stderr } else { &self.stdout };
+        let other = other.as_ref().map(Stream::text).unwrap_or_default();
+        panic!(
+            "process {} ({}) printed no line with `{needle}` on {which} within {within:?}; it printed:\n{text}\n(other stream:\n{other})",
+            self.child.id(),
+            status.map_or("still running".to_string(), |s| s.to_string()),
+        )
+    }
+
+    /// What it printed on stderr so far (started with `capture_stderr`).
+    pub fn stderr_so_far(&self) -> String {
+        self.stderr.as_ref().map(Stream::text).unwrap_or_default()
+    }
+
+    /// Waits for it to end (up to `within`, then SIGKILL and panic) and
+    /// returns its output.
     pub fn finish(mut self, within: Duration) -> Output {
         let started = Instant::now();
-        loop {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                break;
+        let status = loop {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                break status;
             }
             if started.elapsed() > within {
                 let _ = self.child.kill();
                 panic!("process {} did not end within {within:?}", self.child.id());
             }
             std::thread::sleep(Duration::from_millis(10));
-        }
-        let child = std::mem::replace(&mut self.child, Command::new("true").spawn().expect("spawn true"));
-        let mut out = child.wait_with_output().expect("collect output");
-        if let Some(reader) = self.stderr.take() {
-            out.stderr = reader.join().unwrap_or_default();
-        }
-        out
+        };
+        let stdout = self.stdout.take().map(Stream::finish).unwrap_or_default();
+        let stderr = self.stderr.take().map(Stream::finish).unwrap_or_default();
+        Output { status, stdout, stderr }
     }
 }
 
@@ -154,7 +419,7 @@ impl Drop for Proc {
     }
 }
 
-/// A real `sgpd` on its own service.
+/// A real `sgpd` on its scope's service.
 #[derive(Debug)]
 pub struct Daemon {
     /// The process.
@@ -164,20 +429,22 @@ pub struct Daemon {
 }
 
 impl Daemon {
-    /// Starts `sgpd --service SERVICE ARGS...` and waits until it serves.
-    pub fn start(service: &str, args: &[&str]) -> Self {
-        let mut all = vec!["--service", service];
+    /// Starts `sgpd --service SERVICE ARGS...` in `scope` and waits (up to
+    /// [`READY_WITHIN`]) for the line it prints once its ports exist,
+    /// `sgpd: ready on `SERVICE` (pid N)`, on its stderr; the stderr pipe is
+    /// drained on after that (the summary at the end is in [`Daemon::stop`]'s output).
+    pub fn start(scope: &Scope, args: &[&str]) -> Self {
+        let mut all = vec!["--service", &scope.service];
         all.extend_from_slice(args);
-        let mut proc = Proc::spawn(&bin("sgpd"), &all, true);
-        let started = Instant::now();
-        while !server_present(service) {
-            if let Ok(Some(status)) = proc.child.try_wait() {
-                panic!("sgpd exited at start-up: {status}");
-            }
-            assert!(started.elapsed() < Duration::from_secs(20), "sgpd did not start serving {service}");
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        Self { proc, service: service.to_string() }
+        let mut proc = scope.spawn(&bin("sgpd"), &all, true);
+        let ready = format!("sgpd: ready on `{}` (pid {})", scope.service, proc.pid());
+        proc.wait_stderr(&ready, READY_WITHIN);
+        Self { proc, service: scope.service.clone() }
+    }
+
+    /// Its process id.
+    pub fn pid(&self) -> u32 {
+        self.proc.pid()
     }
 
     /// Stops it with SIGINT and returns its output (stderr holds the summary).
@@ -186,16 +453,17 @@ impl Daemon {
         self.proc.finish(Duration::from_secs(10))
     }
 
-    /// Kills it with SIGKILL.
+    /// Kills it with SIGKILL and waits until it is gone.
     pub fn kill(self) {
         self.proc.signal(libc::SIGKILL);
         let _ = self.proc.finish(Duration::from_secs(10));
     }
 }
 
-/// Runs `sgp args...` to completion.
+/// Runs `sgp args...` to completion, for the offline commands (no service:
+/// `sgp solve` without `--remote`); use [`Scope::sgp`] for anything else.
 pub fn sgp(args: &[&str]) -> Output {
-    Command::new(bin("sgp")).args(args).output().expect("run sgp")
+    Command::new(bin("sgp")).args(args).stdin(Stdio::null()).output().expect("run sgp")
 }
 
 /// Parses the `key=value` line `sgp load` prints.
@@ -206,6 +474,42 @@ pub fn parse_kv(text: &str) -> HashMap<String, String> {
 /// A `key=value` count as u64 (panics with the line when missing).
 pub fn count(kv: &HashMap<String, String>, key: &str) -> u64 {
     kv.get(key).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("no {key} in {kv:?}"))
+}
+
+/// Polls `probe` until `done` holds for its value or `within` has passed;
+/// returns the last value and whether `done` held. For conditions no child
+/// announces (a daemon's shared memory after a cleanup).
+pub fn poll_until<T>(within: Duration, mut probe: impl FnMut() -> T, done: impl Fn(&T) -> bool) -> (T, bool) {
+    let deadline = Instant::now() + within;
+    loop {
+        let v = probe();
+        if done(&v) {
+            return (v, true);
+        }
+        if Instant::now() >= deadline {
+            return (v, false);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The files in /dev/shm a process has mapped (iceoryx2's segments).
+pub fn shm_files(pid: u32) -> std::collections::BTreeSet<String> {
+    let maps = std::fs::read_to_string(format!("/proc/{pid}/maps")).unwrap_or_default();
+    maps.lines()
+        .filter_map(|l| l.split_whitespace().nth(5))
+        .filter(|p| p.starts_with("/dev/shm/"))
+        .map(String::from)
+        .collect()
+}
+
+/// Whether the daemon `daemon` maps every shared-memory segment `client`
+/// maps: the daemon has taken the client's connection in completely (the
+/// client's request segment, both connections, its wake-up listener), which
+/// it does once it has served the client.
+pub fn daemon_maps_all_of(daemon: u32, client: u32) -> bool {
+    let theirs = shm_files(client);
+    !theirs.is_empty() && theirs.is_subset(&shm_files(daemon))
 }
 
 /// The shared memory a process has mapped from /dev/shm: (segments, bytes).

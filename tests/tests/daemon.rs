@@ -2,13 +2,17 @@
 //! shared memory: bit-for-bit equality with the offline solve, fan-in of
 //! eight client processes, bad requests, killed clients, a killed daemon.
 
+use std::os::unix::process::ExitStatusExt;
 use std::time::{Duration, Instant};
 
 use sgp_client::client::{Client, ClientError, ClientOptions};
 use sgp_core::{Case, Sample, Status};
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::flags;
-use sgp_tests::{bin, count, data, exclusive, parse_kv, sgp, unique_service, watchdog, Daemon, Proc};
+use sgp_ipc::wire::MAX_IN_FLIGHT;
+use sgp_tests::{
+    bin, count, daemon_maps_all_of, data, exclusive, node_states, parse_kv, poll_until, watchdog, Proc, Scope,
+};
 
 fn stdout(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
@@ -18,8 +22,9 @@ fn stdout(o: &std::process::Output) -> String {
 fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit() {
     let _serial = exclusive();
     let _watchdog = watchdog("e2e", 120);
-    let service = unique_service("e2e");
-    let daemon = Daemon::start(&service, &["--wait", "spin"]);
+    let scope = Scope::new("e2e");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--wait", "spin"]);
     let mut inputs: Vec<Vec<String>> = (1..=7).map(|c| vec!["--case".into(), c.to_string()]).collect();
     inputs.push(vec!["--trajectory".into(), data("static.csv").display().to_string()]);
     for args in inputs {
@@ -27,7 +32,7 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
         offline.extend(args.iter().map(String::as_str));
         let mut remote = offline.clone();
         remote.extend(["--remote", "--service", &service]);
-        let (a, b) = (sgp(&offline), sgp(&remote));
+        let (a, b) = (scope.sgp(&offline), scope.sgp(&remote));
         assert!(a.status.success() && b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
         assert!(a.stdout.len() > 1000);
         assert_eq!(stdout(&a), stdout(&b), "{args:?}: the daemon's output differs from the offline one");
@@ -36,16 +41,17 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
     assert!(summary.contains("heap allocations in the request loop: sgp 0 (0.00 per request)"), "{summary}");
 
     // desk6 (asymmetric) with its own daemon.
-    let service = unique_service("e2e-desk6");
+    let scope = Scope::new("e2e-desk6");
+    let service = scope.service.clone();
     let desk = data("desk6.toml").display().to_string();
-    let daemon = Daemon::start(&service, &["--platform", &desk]);
+    let daemon = scope.daemon(&["--platform", &desk]);
     let traj = data("p1.csv").display().to_string();
-    let a = sgp(&["solve", "--platform", &desk, "--trajectory", &traj]);
-    let b = sgp(&["solve", "--platform", &desk, "--trajectory", &traj, "--remote", "--service", &service]);
+    let a = scope.sgp(&["solve", "--platform", &desk, "--trajectory", &traj]);
+    let b = scope.sgp(&["solve", "--platform", &desk, "--trajectory", &traj, "--remote", "--service", &service]);
     assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
     assert_eq!(stdout(&a), stdout(&b));
     // The same trajectory claimed for the wrong platform is caught, not believed.
-    let c = sgp(&["solve", "--trajectory", &traj, "--remote", "--service", &service]);
+    let c = scope.sgp(&["solve", "--trajectory", &traj, "--remote", "--service", &service]);
     assert_eq!(c.status.code(), Some(4));
     assert!(String::from_utf8_lossy(&c.stderr).contains("serves another platform"));
     daemon.stop();
@@ -55,8 +61,9 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
 fn fan_in_eight_client_processes_each_get_their_own_answers() {
     let _serial = exclusive();
     let _watchdog = watchdog("fan-in", 240);
-    let service = unique_service("fan-in");
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let scope = Scope::new("fan-in");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
     let clients: Vec<(u64, Proc)> = (0..8u64)
         .map(|k| {
@@ -78,7 +85,7 @@ fn fan_in_eight_client_processes_each_get_their_own_answers() {
                 "--timeout-ms",
                 "5000",
             ];
-            (tag, Proc::start(&sgp_bin, &args))
+            (tag, scope.start(&sgp_bin, &args))
         })
         .collect();
     let mut total = 0;
@@ -102,8 +109,9 @@ fn fan_in_eight_client_processes_each_get_their_own_answers() {
 fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
     let _serial = exclusive();
     let _watchdog = watchdog("bad-requests", 60);
-    let service = unique_service("bad");
-    let daemon = Daemon::start(&service, &["--wait", "spin"]);
+    let scope = Scope::in_process("bad");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--wait", "spin"]);
     let mut c = Client::connect(&service, ClientOptions { wait: WaitMode::Spin.into(), ..Default::default() }).unwrap();
     let t = Duration::from_secs(2);
     let good = Case::new(4).unwrap().samples(9)[3];
@@ -168,33 +176,26 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
 fn a_killed_client_does_not_disturb_the_others() {
     let _serial = exclusive();
     let _watchdog = watchdog("kill-client", 120);
-    let service = unique_service("kill-client");
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let scope = Scope::new("kill-client");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
     // The observer: 1 kHz for 4 s, every answer checked, 2 s timeout.
-    let observer = Proc::start(
+    let observer = scope.start(
         &sgp_bin,
         &["load", "--service", &service, "--duration", "4", "--rate", "1000", "--timeout-ms", "2000", "--tag", "77"],
     );
-    // Victims: closed loop with requests in flight, killed mid-stream.
+    // Victims with their pipelines full (the first keeps it moving, the
+    // second holds it unread, ...), killed once they say so.
+    let inflight = bin("sgp-inflight");
     for k in 0..5 {
-        let victim = Proc::start(
-            &sgp_bin,
-            &[
-                "load",
-                "--service",
-                &service,
-                "--requests",
-                "100000000",
-                "--in-flight",
-                "8",
-                "--tag",
-                &(900 + k).to_string(),
-            ],
-        );
-        std::thread::sleep(Duration::from_millis(300));
+        let args: &[&str] = if k % 2 == 0 { &[&service] } else { &[&service, "hold"] };
+        let mut victim = scope.start(&inflight, args);
+        let line = victim.wait_stdout("in-flight ", Duration::from_secs(30));
+        assert!(line.starts_with(&format!("in-flight {MAX_IN_FLIGHT} ")), "victim {k}: {line}");
         victim.signal(libc::SIGKILL);
-        let _ = victim.finish(Duration::from_secs(10));
+        let out = victim.finish(Duration::from_secs(10));
+        assert_eq!(out.status.signal(), Some(libc::SIGKILL), "victim {k} ended before it was killed: {:?}", out.status);
     }
     let out = observer.finish(Duration::from_secs(60));
     let kv = parse_kv(&stdout(&out));
@@ -208,7 +209,7 @@ fn a_killed_client_does_not_disturb_the_others() {
         assert_eq!(count(&kv, key), 0, "{key}: {kv:?}");
     }
     // A new client still connects and is served.
-    let out = sgp(&["load", "--service", &service, "--requests", "1000"]);
+    let out = scope.load(&["--requests", "1000"]);
     assert!(out.status.success());
     daemon.stop();
 }
@@ -217,8 +218,9 @@ fn a_killed_client_does_not_disturb_the_others() {
 fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     let _serial = exclusive();
     let _watchdog = watchdog("kill-daemon", 120);
-    let service = unique_service("kill-daemon");
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let scope = Scope::in_process("kill-daemon");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     let options =
         ClientOptions { wait: WaitMode::Hybrid.into(), connect_timeout: Duration::from_secs(10), ..Default::default() };
     let mut c = Client::connect(&service, options).unwrap();
@@ -245,7 +247,7 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     assert!(matches!(c.solve(&samples[51], timeout), Err(ClientError::DaemonGone { .. })));
     assert!(started.elapsed() < timeout + Duration::from_millis(200));
 
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     c.reconnect().unwrap();
     for (s, w) in samples.iter().zip(&want) {
         assert_eq!(&c.solve(s, timeout).unwrap(), w);
@@ -253,14 +255,16 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     drop(c);
     daemon.stop();
 
-    // The load tool rides through a restart with --reconnect-within.
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
-    let load = Proc::start(
+    // The load tool rides through a restart with --reconnect-within (its
+    // own root: only its processes and the daemon's are in it).
+    let scope = Scope::new("kill-daemon-load");
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
+    let load = scope.start(
         &bin("sgp"),
         &[
             "load",
             "--service",
-            &service,
+            &scope.service,
             "--duration",
             "4",
             "--rate",
@@ -271,10 +275,15 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
             "10",
         ],
     );
-    std::thread::sleep(Duration::from_millis(1000));
+    // Served (the daemon maps all of it), then the daemon dies.
+    let (_, served) = poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), load.pid()), |ok| *ok);
+    assert!(served, "the load client was never served");
     daemon.kill();
-    std::thread::sleep(Duration::from_millis(300));
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    // It found the daemon gone: looking for one again, it cleaned up after
+    // the dead one's nodes, before the new daemon starts.
+    let (states, gone) = poll_until(Duration::from_secs(20), || node_states(scope.root()), |&(_, dead)| dead == 0);
+    assert!(gone, "the load client never looked for a new daemon: {states:?} (alive, dead)");
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     let out = load.finish(Duration::from_secs(60));
     let kv = parse_kv(&stdout(&out));
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -286,13 +295,14 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
 #[test]
 fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
     let _watchdog = watchdog("no-daemon", 30);
-    let service = unique_service("no-daemon");
+    let scope = Scope::in_process("no-daemon");
+    let service = scope.service.clone();
     let started = Instant::now();
     let options = ClientOptions { connect_timeout: Duration::from_millis(300), ..Default::default() };
     let err = Client::connect(&service, options).unwrap_err();
     assert!(started.elapsed() < Duration::from_secs(2));
     assert!(err.to_string().starts_with(&format!("no sgpd serves `{service}`")), "{err}");
-    let out = sgp(&["solve", "--case", "1", "--remote", "--service", &service]);
+    let out = scope.sgp(&["solve", "--case", "1", "--remote", "--service", &service]);
     assert_eq!(out.status.code(), Some(4));
 }
 
@@ -300,14 +310,15 @@ fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
 fn a_second_daemon_on_the_same_service_is_refused() {
     let _serial = exclusive();
     let _watchdog = watchdog("second-daemon", 30);
-    let service = unique_service("second");
-    let first = Daemon::start(&service, &[]);
-    let out = std::process::Command::new(bin("sgpd")).args(["--service", &service]).output().unwrap();
+    let scope = Scope::new("second");
+    let service = scope.service.clone();
+    let first = scope.daemon(&[]);
+    let out = scope.command(&bin("sgpd")).args(["--service", &service]).output().unwrap();
     assert_eq!(out.status.code(), Some(i32::from(sgp_ipc::exit::RUNTIME)));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains(&format!("another sgpd already serves `{service}`")), "{stderr}");
     // The first one is unharmed.
-    assert!(sgp(&["load", "--service", &service, "--requests", "100"]).status.success());
+    assert!(scope.load(&["--requests", "100"]).status.success());
     first.stop();
 }
 
@@ -315,8 +326,9 @@ fn a_second_daemon_on_the_same_service_is_refused() {
 fn more_clients_than_max_clients_are_refused_clearly() {
     let _serial = exclusive();
     let _watchdog = watchdog("max-clients", 30);
-    let service = unique_service("max-clients");
-    let daemon = Daemon::start(&service, &["--max-clients", "2"]);
+    let scope = Scope::in_process("max-clients");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--max-clients", "2"]);
     let o = ClientOptions::default;
     let mut a = Client::connect(&service, o()).unwrap();
     let _b = Client::connect(&service, o()).unwrap();
@@ -334,21 +346,21 @@ fn daemon_options_histogram_stats_and_bad_arguments() {
     let _serial = exclusive();
     let _watchdog = watchdog("daemon-options", 60);
     // Bad arguments: a clear message, exit 2, no service left behind.
-    let out = std::process::Command::new(bin("sgpd")).args(["--platform", "nope.toml"]).output().unwrap();
+    let scope = Scope::new("options");
+    let out = scope.command(&bin("sgpd")).args(["--platform", "nope.toml"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml: cannot read"));
-    let out = std::process::Command::new(bin("sgpd")).args(["--wait", "sleepy"]).output().unwrap();
+    let out = scope.command(&bin("sgpd")).args(["--wait", "sleepy"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 
-    let service = unique_service("options");
     let dir = std::env::temp_dir().join(format!("sgpd-options-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let hgrm = dir.join("service.hgrm");
-    let daemon =
-        Daemon::start(&service, &["--stats-every", "0.2", "--hgrm-out", hgrm.to_str().unwrap(), "--wait", "event"]);
-    let out = sgp(&["load", "--service", &service, "--requests", "3000", "--wait", "event"]);
+    let mut daemon = scope.daemon(&["--stats-every", "0.2", "--hgrm-out", hgrm.to_str().unwrap(), "--wait", "event"]);
+    let out = scope.load(&["--requests", "3000", "--wait", "event"]);
     assert!(out.status.success());
-    std::thread::sleep(Duration::from_millis(300));
+    // A periodic summary after the load, besides the final one.
+    daemon.proc.wait_stderr("3000 requests", Duration::from_secs(10));
     let stderr = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
     assert!(stderr.contains("3000 requests"), "{stderr}");
     assert!(stderr.matches("service time: p50").count() >= 2, "no periodic summary: {stderr}");

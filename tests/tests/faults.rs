@@ -6,8 +6,11 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
+use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{RequestHeader, Response};
-use sgp_tests::{bin, count, exclusive, parse_kv, sgp, shm_footprint, unique_service, watchdog, Daemon, Proc};
+use sgp_tests::{
+    bin, count, daemon_maps_all_of, exclusive, node_states, parse_kv, poll_until, shm_files, watchdog, Proc, Scope,
+};
 
 fn kv(out: &std::process::Output) -> std::collections::HashMap<String, String> {
     parse_kv(&String::from_utf8_lossy(&out.stdout))
@@ -24,49 +27,73 @@ fn assert_clean(out: &std::process::Output, who: &str) {
 
 #[test]
 fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
+    use std::os::unix::process::ExitStatusExt;
     let _serial = exclusive();
-    let _watchdog = watchdog("kill-50", 180);
-    let service = unique_service("kill-50");
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
-    let pid = daemon.proc.child.id();
-    let sgp_bin = bin("sgp");
-    let observer = Proc::start(
-        &sgp_bin,
-        &["load", "--service", &service, "--duration", "16", "--rate", "500", "--timeout-ms", "2000", "--tag", "1"],
+    let _watchdog = watchdog("kill-50", 240);
+    let scope = Scope::new("kill-50");
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
+    let pid = daemon.pid();
+    let alone = shm_files(pid);
+    let observer = scope.start(
+        &bin("sgp"),
+        &[
+            "load",
+            "--service",
+            &scope.service,
+            "--duration",
+            "15",
+            "--rate",
+            "500",
+            "--timeout-ms",
+            "2000",
+            "--tag",
+            "1",
+        ],
     );
-    std::thread::sleep(Duration::from_millis(500));
-    let baseline = shm_footprint(pid);
-    for k in 0..50 {
-        let victim = Proc::start(
-            &sgp_bin,
-            &[
-                "load",
-                "--service",
-                &service,
-                "--requests",
-                "1000000000",
-                "--in-flight",
-                "8",
-                "--tag",
-                &(100 + k).to_string(),
-            ],
-        );
-        std::thread::sleep(Duration::from_millis(150 + 10 * (k % 5)));
-        victim.signal(libc::SIGKILL);
-        let _ = victim.finish(Duration::from_secs(10));
-    }
-    let peak = shm_footprint(pid);
-    // The housekeeping thread cleans up after dead clients every second.
+    // The baseline: the daemon with the observer, once it maps all of the observer.
+    let (_, connected) = poll_until(Duration::from_secs(20), || daemon_maps_all_of(pid, observer.pid()), |ok| *ok);
+    assert!(connected, "the daemon never mapped the observer's segments: {:?}", shm_files(pid));
+    let baseline = shm_files(pid);
+    assert!(baseline.len() > alone.len(), "the observer added nothing: {alone:?} -> {baseline:?}");
+    let inflight = bin("sgp-inflight");
+    let mut peak = baseline.len();
     let started = Instant::now();
-    let mut after = shm_footprint(pid);
-    while after > baseline && started.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(200));
-        after = shm_footprint(pid);
+    for k in 0..50 {
+        // Even victims keep their pipeline full, odd ones hold it unread.
+        let args: &[&str] = if k % 2 == 0 { &[&scope.service] } else { &[&scope.service, "hold"] };
+        let mut victim = scope.start(&inflight, args);
+        let line = victim.wait_stdout("in-flight ", Duration::from_secs(30));
+        assert_eq!(line.split_whitespace().nth(1), Some(MAX_IN_FLIGHT.to_string().as_str()), "victim {k}: {line}");
+        // Its requests reached the daemon: the daemon maps all of its segments.
+        let (_, mapped) = poll_until(Duration::from_secs(10), || daemon_maps_all_of(pid, victim.pid()), |ok| *ok);
+        assert!(mapped, "victim {k}: the daemon does not map its segments");
+        let with = shm_files(pid);
+        assert!(with.len() > baseline.len(), "victim {k}: {with:?}");
+        peak = peak.max(with.len());
+        victim.signal(libc::SIGKILL);
+        let out = victim.finish(Duration::from_secs(10));
+        assert_eq!(out.status.signal(), Some(libc::SIGKILL), "victim {k} ended before it was killed: {:?}", out.status);
     }
-    println!("daemon shared memory: baseline {baseline:?}, after 50 kills {peak:?}, after cleanup {after:?}");
-    assert!(after.0 <= baseline.0 && after.1 <= baseline.1, "leak: {baseline:?} -> {after:?}");
+    let kills = started.elapsed();
+    // The housekeeping thread cleans up after dead clients every second; the
+    // observer's traffic makes the daemon's ports drop what they held of them.
+    let (after, clean) = poll_until(Duration::from_secs(20), || shm_files(pid), |f| *f == baseline);
+    println!(
+        "daemon shared memory: alone {} segments, with the observer {} (baseline), peak {peak}, after cleanup {} (50 kills in {kills:?})",
+        alone.len(),
+        baseline.len(),
+        after.len()
+    );
+    let mut observer = observer;
+    let observer_running = observer.child.try_wait().ok().flatten().is_none();
+    assert!(peak > baseline.len(), "the victims never raised the daemon's shared memory: {peak}");
+    assert!(
+        observer_running,
+        "the observer ended before the cleanup was checked (50 kills took {kills:?}): the baseline is not comparable"
+    );
+    assert!(clean, "leak: {baseline:?} -> {after:?}");
     assert_clean(&observer.finish(Duration::from_secs(60)), "observer");
-    let out = sgp(&["load", "--service", &service, "--requests", "2000", "--in-flight", "4"]);
+    let out = scope.load(&["--requests", "2000", "--in-flight", "4"]);
     assert_clean(&out, "a new client");
     let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
     assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
@@ -76,13 +103,14 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
 fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is_right() {
     let _serial = exclusive();
     let _watchdog = watchdog("kill-daemon-load", 120);
-    let service = unique_service("kill-daemon-load");
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let scope = Scope::new("kill-daemon-load");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
     let clients: Vec<Proc> = (0..3)
         .map(|k| {
             let wait = ["spin", "hybrid", "event"][k];
-            Proc::start(
+            scope.start(
                 &sgp_bin,
                 &[
                     "load",
@@ -104,10 +132,17 @@ fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is
             )
         })
         .collect();
-    std::thread::sleep(Duration::from_millis(1500));
+    // Under load: the daemon serves all three (it maps all of each).
+    for c in &clients {
+        let (_, ok) = poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), c.pid()), |ok| *ok);
+        assert!(ok, "client {} was never served", c.pid());
+    }
     daemon.kill();
-    std::thread::sleep(Duration::from_millis(500));
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    // The clients found it gone: looking for a daemon again, they cleaned up
+    // after the dead one (its two nodes) before the new one starts.
+    let (states, gone) = poll_until(Duration::from_secs(20), || node_states(scope.root()), |&(_, dead)| dead == 0);
+    assert!(gone, "nobody cleaned up after the killed daemon: {states:?} (alive, dead)");
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     for (k, c) in clients.into_iter().enumerate() {
         let out = c.finish(Duration::from_secs(60));
         let kv = kv(&out);
@@ -126,21 +161,26 @@ fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is
 fn clients_that_never_read_do_not_block_the_others() {
     let _serial = exclusive();
     let _watchdog = watchdog("never-read", 60);
-    let service = unique_service("never-read");
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let scope = Scope::new("never-read");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
     let hogs: Vec<Proc> = (0..3)
         .map(|k| {
-            Proc::start(
+            scope.start(
                 &sgp_bin,
                 &["load", "--service", &service, "--never-read", "--duration", "5", "--tag", &(70 + k).to_string()],
             )
         })
         .collect();
-    std::thread::sleep(Duration::from_millis(300));
-    let observer = sgp(&["load", "--service", &service, "--duration", "3", "--rate", "1000", "--timeout-ms", "1000"]);
+    // The hogs are in: the daemon maps all of each.
+    for h in &hogs {
+        let (_, ok) = poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), h.pid()), |ok| *ok);
+        assert!(ok, "hog {} never reached the daemon", h.pid());
+    }
+    let observer = scope.load(&["--duration", "3", "--rate", "1000", "--timeout-ms", "1000"]);
     assert_clean(&observer, "observer");
-    let closed = sgp(&["load", "--service", &service, "--requests", "20000", "--in-flight", "8"]);
+    let closed = scope.load(&["--requests", "20000", "--in-flight", "8"]);
     assert_clean(&closed, "closed-loop client");
     for h in hogs {
         assert!(h.finish(Duration::from_secs(30)).status.success());
@@ -152,18 +192,19 @@ fn clients_that_never_read_do_not_block_the_others() {
 fn garbage_from_one_client_never_touches_anothers_answers() {
     let _serial = exclusive();
     let _watchdog = watchdog("garbage", 60);
-    let service = unique_service("garbage");
-    let daemon = Daemon::start(&service, &["--wait", "hybrid"]);
+    let scope = Scope::new("garbage");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
     let vandals: Vec<Proc> = (0..2)
         .map(|k| {
-            Proc::start(
+            scope.start(
                 &sgp_bin,
                 &["load", "--service", &service, "--garbage", "--duration", "4", "--tag", &(90 + k).to_string()],
             )
         })
         .collect();
-    let observer = sgp(&["load", "--service", &service, "--duration", "3", "--rate", "1000", "--timeout-ms", "1000"]);
+    let observer = scope.load(&["--duration", "3", "--rate", "1000", "--timeout-ms", "1000"]);
     assert_clean(&observer, "observer");
     for v in vandals {
         let out = v.finish(Duration::from_secs(30));
@@ -193,8 +234,10 @@ struct ResizedRequest {
 #[test]
 fn a_client_built_for_another_layout_is_refused_at_connect() {
     let _watchdog = watchdog("layout", 30);
-    let service = unique_service("layout");
-    let daemon = Daemon::start(&service, &[]);
+    // The test process opens the service itself: the process's root.
+    let scope = Scope::in_process("layout");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&[]);
     let node = sgp_ipc::service::node("sgp-test-layout").unwrap();
     let name = ServiceName::new(&service).unwrap();
     let renamed = node
@@ -213,18 +256,25 @@ fn a_client_built_for_another_layout_is_refused_at_connect() {
     let headerless = node.service_builder(&name).request_response::<sgp_ipc::wire::Request, Response>().open();
     assert!(headerless.is_err());
     // The daemon keeps serving correct clients.
-    assert!(sgp(&["load", "--service", &service, "--requests", "500"]).status.success());
+    assert!(scope.load(&["--requests", "500"]).status.success());
     daemon.stop();
 }
 
 #[test]
 fn another_user_can_neither_read_nor_write_the_service() {
     let _watchdog = watchdog("other-user", 60);
-    // This workplace runs tests as root; the check switches to `nobody`.
-    assert_eq!(unsafe { libc::geteuid() }, 0, "this test needs root to switch to another user (setpriv)");
-    let service = unique_service("other-user");
-    let daemon = Daemon::start(&service, &[]);
-    let out = std::process::Command::new("setpriv")
+    // The check switches to `nobody`, which only root can do.
+    // SAFETY: geteuid has no preconditions.
+    let euid = unsafe { libc::geteuid() };
+    if euid != 0 {
+        println!("skipped: needs root to switch users (setpriv --reuid=65534); running as uid {euid}");
+        return;
+    }
+    let scope = Scope::new("other-user");
+    let service = scope.service.clone();
+    let daemon = scope.daemon(&[]);
+    let out = scope
+        .command(std::path::Path::new("setpriv"))
         .args(["--reuid=65534", "--regid=65534", "--clear-groups"])
         .arg(bin("sgp"))
         .args(["load", "--service", &service, "--requests", "10", "--timeout-ms", "200"])
@@ -252,6 +302,6 @@ fn another_user_can_neither_read_nor_write_the_service() {
     }
     assert!(checked >= 2, "no shared memory found in the daemon's maps");
     // The daemon is unharmed.
-    assert!(sgp(&["load", "--service", &service, "--requests", "500"]).status.success());
+    assert!(scope.load(&["--requests", "500"]).status.success());
     daemon.stop();
 }

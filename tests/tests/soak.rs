@@ -3,18 +3,21 @@
 
 use std::process::Command;
 
-use sgp_tests::{bin, exclusive, watchdog};
+use sgp_tests::{bin, exclusive, watchdog, Scope, ROOT_ENV};
 
 #[test]
 fn a_five_second_soak_loses_nothing() {
     let _serial = exclusive();
     let _watchdog = watchdog("soak", 120);
+    // The script's daemon and clients inherit the root.
+    let scope = Scope::new("soak");
     let bin_dir = bin("sgpd").parent().unwrap().to_path_buf();
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/soak.sh");
     let out = Command::new("bash")
         .arg(script)
         .args(["--clients", "4", "--rate", "500", "--duration", "5"])
         .env("SGP_BIN_DIR", &bin_dir)
+        .env(ROOT_ENV, scope.root())
         .output()
         .expect("run scripts/soak.sh");
     let report = String::from_utf8_lossy(&out.stdout).into_owned();

@@ -1,10 +1,11 @@
 //! The client's hot path allocates nothing of sgp's own per request, against
-//! a real sgpd: `Client::solve_in_place` alone, and the whole measuring loop
-//! of `sgp bench` (closed loop and paced), in spin and hybrid mode.
-//! iceoryx2's own allocations are counted apart and reported. The daemon's
-//! summary is held to the same rule. A watchdog aborts after 60 s.
+//! a real sgpd, in every wait mode: `Client::solve_in_place` and the copying
+//! `Client::call`, and (spin and hybrid) the whole measuring loop of
+//! `sgp bench`, closed loop and paced. iceoryx2's own allocations are
+//! counted apart, reported and bounded. The daemon's summary is held to the
+//! same rule. The one counting-allocator test of the workspace's clients;
+//! the harness is `sgp-tests` (watchdog, a root of the process's own).
 
-use std::process::Stdio;
 use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 use std::time::Duration;
@@ -13,92 +14,73 @@ use sgp_cli::bench::harness::{Amount, Harness, LoopConfig, Recorder, Target};
 use sgp_cli::bench::session::samples;
 use sgp_client::client::{Client, ClientOptions};
 use sgp_client::pacing::Pacing;
-use sgp_client::spawn::{find_sgpd, DaemonChild};
 use sgp_core::alloc_count::{counts, CountingAllocator};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
+use sgp_tests::{watchdog, Scope};
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
 
-fn watchdog() {
-    std::thread::spawn(|| {
-        std::thread::sleep(Duration::from_secs(60));
-        eprintln!("watchdog: the allocation test did not finish within 60 s");
-        std::process::abort(); // the daemon gets SIGTERM from the kernel (parent death signal)
-    });
-}
-
-fn daemon(name: &str, wait: WaitMode, log: &std::path::Path) -> DaemonChild {
-    assert!(
-        find_sgpd().is_some(),
-        "sgpd is not built: build the workspace's binaries first (`cargo build --workspace --bins`, as scripts/test.sh does)"
-    );
-    let service = format!("sgp-test/bench-alloc/{}/{name}", std::process::id());
-    let file = std::fs::File::create(log).unwrap();
-    DaemonChild::spawn_with_stderr(
-        &service,
-        &["--wait".into(), wait.name().into()],
-        Stdio::from(file),
-        libc::SIGTERM,
-        Duration::from_secs(10),
-    )
-    .expect("start sgpd")
-}
-
-fn check(wait: WaitMode) {
-    watchdog();
-    let log = std::env::temp_dir().join(format!("sgp-bench-alloc-{}-{}.log", std::process::id(), wait.name()));
-    let mut d = daemon(wait.name(), wait, &log);
+fn check(wait: WaitMode, name: &'static str) {
+    let _serial = sgp_tests::exclusive();
+    let _watchdog = watchdog(name, 120);
+    // The test process connects itself: the process's root.
+    let scope = Scope::in_process(name);
+    let daemon = scope.daemon(&["--wait", wait.name()]);
     let options = ClientOptions { wait: wait.into(), ..ClientOptions::default() };
-    let mut client = Client::connect(&d.service, options).expect("connect");
+    let mut client = Client::connect(&scope.service, options).expect("connect");
     let traj = samples(Case::new(3).unwrap(), Pacing::ClosedLoop);
-    let timeout = Duration::from_secs(1);
+    let timeout = Duration::from_secs(2);
 
-    // solve_in_place alone, after a warm-up.
+    // Warm up: the first requests set up connections inside iceoryx2.
     for s in traj.iter().take(200) {
         client.solve_in_place(|r| r.set_sample(s), timeout, |_| ()).unwrap();
     }
-    let n = 2000u64;
+    // solve_in_place, and the copying form (a Response copy on the stack).
+    let n: u64 = if wait == WaitMode::Event { 1000 } else { 2000 };
     let before = counts();
-    let mut ok = 0u64;
+    let (mut ok, mut check) = (0u64, 0.0);
     for s in traj.iter().cycle().take(n as usize) {
         ok += client.solve_in_place(|r| r.set_sample(s), timeout, |r| (r.status == 0) as u64).unwrap();
+        let r = client.call(s, timeout).unwrap();
+        check += r.tau[5] + r.lambda[17];
     }
     let a = counts() - before;
     assert_eq!(ok, n);
+    assert!(check.is_finite());
+    let per = a.theirs as f64 / (2 * n) as f64;
     eprintln!(
-        "{wait}: solve_in_place: sgp {} allocations, iceoryx2 {} ({:.2} per request)",
-        a.ours,
-        a.theirs,
-        a.theirs as f64 / n as f64
+        "{wait}: solve_in_place + call: sgp {} allocations, iceoryx2 {} ({per:.2} per round trip)",
+        a.ours, a.theirs
     );
-    assert_eq!(a.ours, 0, "sgp allocated {} times in {n} requests", a.ours);
+    assert_eq!(a.ours, 0, "{wait}: sgp allocated {} times in {} round trips", a.ours, 2 * n);
     assert!(a.theirs > 0, "iceoryx2's allocations were not counted (is the counting allocator installed?)");
+    assert!(per < 10.0, "{wait}: iceoryx2 allocated {per} per round trip (expected about 1-3)");
 
     // The bench's measuring loop: closed loop, then paced at 20 kHz.
-    let done = Arc::new(AtomicU64::new(0));
-    for pacing in [Pacing::ClosedLoop, Pacing::rate(20_000.0).unwrap()] {
-        let config = LoopConfig { pacing, deadline: None, timeout, warmup: 100, phase: Duration::ZERO };
-        let mut harness = Harness::new(config, traj.clone(), done.clone());
-        let mut rec = Recorder::new(0);
-        let before = counts();
-        harness.run_block(&mut client, Target::Daemon, &mut rec, Amount::Requests(n)).unwrap();
-        let outer = counts() - before;
-        let c = rec.counts;
-        eprintln!("{wait}, {pacing:?}: loop counted sgp {} / iceoryx2 {}", c.allocs_ours, c.allocs_theirs);
-        assert_eq!((c.sent, c.ok, c.lost, c.misrouted), (n, n, 0, 0));
-        assert_eq!(rec.rtt.len(), n);
-        assert_eq!(c.allocs_ours, 0, "the bench loop allocated {} times ({pacing:?})", c.allocs_ours);
-        assert!(c.allocs_theirs >= n, "iceoryx2 allocates per request in 0.10; counted {}", c.allocs_theirs);
-        // What the loop counted is what happened around it (warm-up included outside).
-        assert!(outer.ours == 0 && outer.theirs >= c.allocs_theirs, "{outer:?} vs {c:?}");
+    if wait != WaitMode::Event {
+        let done = Arc::new(AtomicU64::new(0));
+        for pacing in [Pacing::ClosedLoop, Pacing::rate(20_000.0).unwrap()] {
+            let config = LoopConfig { pacing, deadline: None, timeout, warmup: 100, phase: Duration::ZERO };
+            let mut harness = Harness::new(config, traj.clone(), done.clone());
+            let mut rec = Recorder::new(0);
+            let before = counts();
+            harness.run_block(&mut client, Target::Daemon, &mut rec, Amount::Requests(n)).unwrap();
+            let outer = counts() - before;
+            let c = rec.counts;
+            eprintln!("{wait}, {pacing:?}: loop counted sgp {} / iceoryx2 {}", c.allocs_ours, c.allocs_theirs);
+            assert_eq!((c.sent, c.ok, c.lost, c.misrouted), (n, n, 0, 0));
+            assert_eq!(rec.rtt.len(), n);
+            assert_eq!(c.allocs_ours, 0, "the bench loop allocated {} times ({pacing:?})", c.allocs_ours);
+            assert!(c.allocs_theirs >= n, "iceoryx2 allocates per request in 0.10; counted {}", c.allocs_theirs);
+            // What the loop counted is what happened around it (warm-up included outside).
+            assert!(outer.ours == 0 && outer.theirs >= c.allocs_theirs, "{outer:?} vs {c:?}");
+        }
     }
 
     drop(client);
-    d.stop();
-    let summary = std::fs::read_to_string(&log).unwrap();
-    let _ = std::fs::remove_file(&log);
+    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
     let line = summary
         .lines()
         .find(|l| l.starts_with("heap allocations in the request loop:"))
@@ -108,10 +90,15 @@ fn check(wait: WaitMode) {
 
 #[test]
 fn no_allocation_of_sgp_per_request_spin() {
-    check(WaitMode::Spin);
+    check(WaitMode::Spin, "alloc-spin");
 }
 
 #[test]
 fn no_allocation_of_sgp_per_request_hybrid() {
-    check(WaitMode::Hybrid);
+    check(WaitMode::Hybrid, "alloc-hybrid");
+}
+
+#[test]
+fn no_allocation_of_sgp_per_request_event() {
+    check(WaitMode::Event, "alloc-event");
 }

@@ -1,73 +1,107 @@
 //! The daemon's rounds are fair: a client that keeps every request slot
 //! full (pipelining) does not starve a closed-loop client, and every answer
-//! reaches its own client. Against a real sgpd, with a watchdog.
+//! reaches its own client. Against a real sgpd, with the harness's watchdog.
+//!
+//! Fairness is measured, not only timed out on: for each closed-loop
+//! request, how many answers the pipelining client received while it was
+//! waiting. A round takes every waiting request of every client, so a
+//! waiting closed-loop request is answered within about one round, during
+//! which the other client gets at most `MAX_IN_FLIGHT` (+1) answers; a
+//! daemon that served one client until it had nothing waiting would let the
+//! pipelining client, which refills at once, be answered over and over
+//! first.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use sgp_client::client::{Client, ClientError, ClientOptions};
-use sgp_client::spawn::{find_sgpd, DaemonChild};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
+use sgp_tests::{watchdog, Scope};
 
 #[test]
 fn a_pipelining_client_does_not_starve_a_closed_loop_one() {
-    std::thread::spawn(|| {
-        std::thread::sleep(Duration::from_secs(60));
-        eprintln!("watchdog: the fairness test did not finish within 60 s");
-        std::process::abort(); // the daemon gets SIGTERM from the kernel
-    });
-    assert!(
-        find_sgpd().is_some(),
-        "sgpd is not built: run `cargo build --workspace --bins` first (scripts/test.sh does)"
-    );
-    let service = format!("sgp-test/daemon-rounds/{}", std::process::id());
-    let _daemon =
-        DaemonChild::spawn(&service, &["--wait".into(), "spin".into()], true, Duration::from_secs(10)).expect("sgpd");
+    let _watchdog = watchdog("daemon-rounds", 120);
+    // Both clients live in this process: the process's root.
+    let scope = Scope::in_process("daemon-rounds");
+    let daemon = scope.daemon(&["--wait", "spin"]);
     let options = ClientOptions { wait: WaitMode::Spin.into(), ..ClientOptions::default() };
     let samples = Case::new(5).unwrap().samples(64);
     let stop = Arc::new(AtomicBool::new(false));
+    let flooded = Arc::new(AtomicU64::new(0));
+    let (started_tx, started_rx) = std::sync::mpsc::channel();
 
-    let flood = {
-        let (service, options, samples, stop) = (service.clone(), options.clone(), samples.clone(), stop.clone());
-        std::thread::spawn(move || {
-            let mut c = Client::connect(&service, options).expect("connect the flooding client");
-            let (mut answered, mut k) = (0u64, 0usize);
-            while !stop.load(Ordering::Relaxed) {
-                // Keep every slot full, take whatever is done.
-                while c.in_flight().len() < MAX_IN_FLIGHT {
-                    c.submit(&samples[k % samples.len()]).expect("submit");
-                    k += 1;
+    const FLOODS: usize = 1;
+    let floods: Vec<_> = (0..FLOODS)
+        .map(|_| {
+            let started_tx = started_tx.clone();
+            let (service, options, samples) = (scope.service.clone(), options.clone(), samples.clone());
+            let (stop, flooded) = (stop.clone(), flooded.clone());
+            std::thread::spawn(move || {
+                let mut c = Client::connect(&service, options).expect("connect the flooding client");
+                let (mut k, mut mine) = (0usize, 0usize);
+                while !stop.load(Ordering::Relaxed) {
+                    // Keep every slot full, take whatever is done.
+                    while c.in_flight().len() < MAX_IN_FLIGHT {
+                        c.submit(&samples[k % samples.len()]).expect("submit");
+                        k += 1;
+                    }
+                    while let Some(r) = c.poll().expect("poll") {
+                        assert_eq!(r.tag, c.tag(), "an answer for another client");
+                        flooded.fetch_add(1, Ordering::Relaxed);
+                        mine += 1;
+                        if mine == MAX_IN_FLIGHT {
+                            let _ = started_tx.send(());
+                        }
+                    }
                 }
-                while let Some(r) = c.poll().expect("poll") {
-                    assert_eq!(r.tag, c.tag(), "an answer for another client");
-                    answered += 1;
-                }
-            }
-            answered
+            })
         })
-    };
-    // Let the flood start.
-    std::thread::sleep(Duration::from_millis(200));
-    let mut c = Client::connect(&service, options).expect("connect the closed-loop client");
+        .collect();
+    // The flood is on: it has had a full pipeline answered.
+    for _ in 0..FLOODS {
+        started_rx.recv_timeout(Duration::from_secs(20)).expect("a flooding client was never served");
+    }
+    let mut c = Client::connect(&scope.service, options).expect("connect the closed-loop client");
     let n = 3000;
+    // For each closed-loop request: the flooding client's answers during its wait.
+    let mut during = Vec::with_capacity(n);
     let started = Instant::now();
     let mut worst = Duration::ZERO;
     for (i, s) in samples.iter().cycle().take(n).enumerate() {
-        let t = Instant::now();
+        let (t, before) = (Instant::now(), flooded.load(Ordering::Relaxed));
         match c.solve_in_place(|r| r.set_sample(s), Duration::from_secs(2), |r| r.status) {
             Ok(0) => {}
             Ok(status) => panic!("request {i}: status {status}"),
             Err(e @ ClientError::Timeout { .. }) => panic!("starved at request {i}: {e}"),
             Err(e) => panic!("request {i}: {e}"),
         }
+        during.push(flooded.load(Ordering::Relaxed) - before);
         worst = worst.max(t.elapsed());
     }
     let elapsed = started.elapsed();
+    let flood_total = flooded.load(Ordering::Relaxed);
     stop.store(true, Ordering::Relaxed);
-    let flooded = flood.join().expect("the flooding client failed");
-    eprintln!("closed loop: {n} answers in {elapsed:?}, worst {worst:?}; the flooding client got {flooded} answers");
-    assert!(flooded > n as u64 / 10, "the flooding client was barely served: {flooded}");
+    for flood in floods {
+        flood.join().expect("a flooding client failed");
+    }
+    daemon.stop();
+    during.sort_unstable();
+    let q = |p: f64| during[((during.len() - 1) as f64 * p) as usize];
+    let (median, p90, max) = (q(0.5), q(0.9), during[during.len() - 1]);
+    eprintln!(
+        "closed loop: {n} answers in {elapsed:?}, worst wait {worst:?}; the flooding client got {flood_total} answers, \
+         per closed-loop wait: median {median}, p90 {p90}, max {max}"
+    );
+    assert!(flood_total > n as u64 / 10, "the flooding client was barely served: {flood_total}");
+    // Interleaved: while one closed-loop request waits, the flood gets about
+    // one round's worth (its own pipeline, answered before or with it). The
+    // bounds leave room for a thread of this process losing the CPU for a
+    // while on a loaded machine (then the other one's count runs on), which
+    // moves the tail, not the bulk.
+    let round = (FLOODS * MAX_IN_FLIGHT) as u64 + 1;
+    assert!(median <= round, "the closed-loop client waited through {median} flood answers (median) per request");
+    assert!(p90 <= 3 * round, "the closed-loop client waited through {p90} flood answers (p90) per request");
 }

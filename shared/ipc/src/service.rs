@@ -91,11 +91,50 @@ pub enum ServiceError {
     },
 }
 
+/// The environment variable that gives sgp's processes their own iceoryx2
+/// root (see [`config`]).
+pub const ROOT_ENV: &str = "SGP_IOX2_ROOT";
+
 /// The iceoryx2 configuration of every sgp process: iceoryx2's built-in
 /// defaults (root `/tmp/iceoryx2/`, shared-memory prefix `iox2_`), not read
 /// from a config file, so that every process agrees.
+///
+/// With `SGP_IOX2_ROOT` ([`ROOT_ENV`]) set to an absolute directory, for
+/// instance `/tmp/sgp-iox2/test-42`, the processes live in a world of their
+/// own: iceoryx2's `global.root_path` (its service and node files) is that
+/// directory, and its `global.prefix` (the names of its files in /dev/shm,
+/// which are not under the root) is `iox2_` followed by a hash of it
+/// (`iox2_1a2b3c4d_`). Processes with the same value share services; a
+/// process with another value, or without the variable, sees none of them,
+/// even under the same service name. The cross-process tests give each test
+/// its own root this way. Unset or empty: the defaults above (the Python
+/// client always uses those). A value that is not an absolute path iceoryx2
+/// accepts panics, naming the variable: quietly falling back to the shared
+/// default would defeat the point of setting it.
 pub fn config() -> Config {
-    Config::default()
+    match std::env::var_os(ROOT_ENV).filter(|v| !v.is_empty()) {
+        None => Config::default(),
+        Some(root) => config_in(root.to_str().unwrap_or_else(|| panic!("{ROOT_ENV}={root:?} is not UTF-8"))),
+    }
+}
+
+/// The configuration [`config`] makes when `SGP_IOX2_ROOT` is `root` (for a
+/// process that looks into another root than its own, such as a test
+/// harness cleaning up after a test).
+pub fn config_in(root: &str) -> Config {
+    use iceoryx2::prelude::{FileName, Path, SemanticString};
+    let mut config = Config::default();
+    let dir = if root.ends_with('/') { root.to_string() } else { format!("{root}/") };
+    let path = Path::new(dir.as_bytes())
+        .ok()
+        .filter(|_| dir.starts_with('/'))
+        .unwrap_or_else(|| panic!("{ROOT_ENV}={root:?} is not an absolute directory path iceoryx2 accepts"));
+    config.global.set_root_path(&path);
+    // FNV-1a of the directory: a short, stable shared-memory prefix per root.
+    let hash = dir.bytes().fold(0x811c_9dc5u32, |h, b| (h ^ u32::from(b)).wrapping_mul(0x0100_0193));
+    config.global.prefix =
+        FileName::new(format!("iox2_{hash:08x}_").as_bytes()).expect("iox2_, 8 hex digits, _: a valid file name");
+    config
 }
 
 /// This process's node, named `name`, with iceoryx2's own signal handling
@@ -184,4 +223,43 @@ pub fn open_events(node: &IpcNode, name: &str) -> Result<Events, ServiceError> {
         .event()
         .open()
         .map_err(|source| ServiceError::OpenEvents { name: name.to_string(), source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_root_sets_the_root_path_and_a_prefix_of_its_own() {
+        let a = config_in("/tmp/sgp-iox2/a");
+        assert_eq!(a.global.root_path().to_string(), "/tmp/sgp-iox2/a/");
+        assert_eq!(a, config_in("/tmp/sgp-iox2/a/"), "a trailing slash is the same root");
+        let b = config_in("/tmp/sgp-iox2/b");
+        let (pa, pb, default) = (a.global.prefix.to_string(), b.global.prefix.to_string(), Config::default());
+        assert!(pa.starts_with("iox2_") && pa.len() == "iox2_".len() + 9, "{pa}");
+        assert_ne!(pa, pb, "two roots share their shared-memory names");
+        assert_ne!(pa, default.global.prefix.to_string());
+        // Everything else is iceoryx2's default.
+        let mut back = a.clone();
+        back.global.set_root_path(default.global.root_path());
+        back.global.prefix = default.global.prefix;
+        assert_eq!(back, default);
+    }
+
+    #[test]
+    fn without_the_variable_the_defaults_are_unchanged() {
+        if std::env::var_os(ROOT_ENV).is_some_and(|v| !v.is_empty()) {
+            println!("skipped: {ROOT_ENV} is set in this environment");
+            return;
+        }
+        assert_eq!(config(), Config::default());
+        assert_eq!(config().global.root_path().to_string(), "/tmp/iceoryx2/");
+        assert_eq!(config().global.prefix.to_string(), "iox2_");
+    }
+
+    #[test]
+    #[should_panic(expected = "SGP_IOX2_ROOT=\"relative/dir\" is not an absolute directory path")]
+    fn a_relative_root_is_refused() {
+        let _ = config_in("relative/dir");
+    }
 }
