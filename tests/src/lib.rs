@@ -503,13 +503,18 @@ pub fn shm_files(pid: u32) -> std::collections::BTreeSet<String> {
         .collect()
 }
 
-/// Whether the daemon `daemon` maps every shared-memory segment `client`
-/// maps: the daemon has taken the client's connection in completely (the
-/// client's request segment, both connections, its wake-up listener), which
-/// it does once it has served the client.
-pub fn daemon_maps_all_of(daemon: u32, client: u32) -> bool {
+/// Whether the daemon `daemon` has taken client `client`'s connection in
+/// completely, which it does once it has served the client: the client has
+/// its own segments (not among `before`, what the daemon mapped before the
+/// client came: a request segment `*.data` and two `*.connection`s), and the
+/// daemon maps every segment the client maps (those, and the client's
+/// wake-up listener if it has one).
+pub fn daemon_maps_all_of(daemon: u32, client: u32, before: &std::collections::BTreeSet<String>) -> bool {
     let theirs = shm_files(client);
-    !theirs.is_empty() && theirs.is_subset(&shm_files(daemon))
+    let own: Vec<&String> = theirs.difference(before).collect();
+    let data = own.iter().filter(|f| f.ends_with(".data")).count();
+    let connections = own.iter().filter(|f| f.ends_with(".connection")).count();
+    data >= 1 && connections >= 2 && theirs.is_subset(&shm_files(daemon))
 }
 
 /// The shared memory a process has mapped from /dev/shm: (segments, bytes).

@@ -11,7 +11,8 @@ use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::flags;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_tests::{
-    bin, count, daemon_maps_all_of, data, exclusive, node_states, parse_kv, poll_until, watchdog, Proc, Scope,
+    bin, count, daemon_maps_all_of, data, exclusive, node_states, parse_kv, poll_until, shm_files, watchdog, Proc,
+    Scope,
 };
 
 fn stdout(o: &std::process::Output) -> String {
@@ -259,6 +260,7 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     // own root: only its processes and the daemon's are in it).
     let scope = Scope::new("kill-daemon-load");
     let daemon = scope.daemon(&["--wait", "hybrid"]);
+    let before = shm_files(daemon.pid());
     let load = scope.start(
         &bin("sgp"),
         &[
@@ -276,7 +278,8 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
         ],
     );
     // Served (the daemon maps all of it), then the daemon dies.
-    let (_, served) = poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), load.pid()), |ok| *ok);
+    let (_, served) =
+        poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), load.pid(), &before), |ok| *ok);
     assert!(served, "the load client was never served");
     daemon.kill();
     // It found the daemon gone: looking for one again, it cleaned up after
@@ -367,4 +370,27 @@ fn daemon_options_histogram_stats_and_bad_arguments() {
     let parsed = sgp_ipc::latency::read_hgrm(&std::fs::read_to_string(&hgrm).unwrap()).unwrap();
     assert_eq!(parsed.total_count, 3000);
     assert!(parsed.rows.last().unwrap().quantile == 1.0);
+}
+
+#[test]
+fn daemons_on_one_service_name_in_two_roots_do_not_see_each_other() {
+    let _watchdog = watchdog("two-roots", 60);
+    let a = Scope::new("two-roots-a");
+    let mut b = Scope::new("two-roots-b");
+    b.service = a.service.clone();
+    // In one root the second daemon would be refused (see above).
+    let (da, db) = (a.daemon(&[]), b.daemon(&[]));
+    let (oa, ob) = (a.load(&["--requests", "300"]), b.load(&["--requests", "200", "--tag", "2"]));
+    assert!(oa.status.success() && ob.status.success(), "{}", String::from_utf8_lossy(&ob.stderr));
+    // The default root (no variable) has no daemon on that name.
+    let none = std::process::Command::new(bin("sgp"))
+        .env_remove(sgp_tests::ROOT_ENV)
+        .args(["load", "--service", &a.service, "--requests", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(none.status.code(), Some(4), "{}", String::from_utf8_lossy(&none.stdout));
+    let (sa, sb) = (da.stop(), db.stop());
+    let (sa, sb) = (String::from_utf8_lossy(&sa.stderr), String::from_utf8_lossy(&sb.stderr));
+    assert!(sa.contains(&format!("{}: 300 requests", a.service)), "{sa}");
+    assert!(sb.contains(&format!("{}: 200 requests", b.service)), "{sb}");
 }

@@ -41,7 +41,7 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
             "--service",
             &scope.service,
             "--duration",
-            "15",
+            "20",
             "--rate",
             "500",
             "--timeout-ms",
@@ -50,8 +50,14 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
             "1",
         ],
     );
-    // The baseline: the daemon with the observer, once it maps all of the observer.
-    let (_, connected) = poll_until(Duration::from_secs(20), || daemon_maps_all_of(pid, observer.pid()), |ok| *ok);
+    // The baseline: the daemon with the observer, once it maps all of the
+    // observer, its wake-up listener (`*.event_mgmt`, which the daemon maps
+    // when it first wakes the observer) included.
+    let listener_too = || {
+        let own = shm_files(observer.pid());
+        own.difference(&alone).any(|f| f.ends_with(".event_mgmt")) && daemon_maps_all_of(pid, observer.pid(), &alone)
+    };
+    let (_, connected) = poll_until(Duration::from_secs(20), listener_too, |ok| *ok);
     assert!(connected, "the daemon never mapped the observer's segments: {:?}", shm_files(pid));
     let baseline = shm_files(pid);
     assert!(baseline.len() > alone.len(), "the observer added nothing: {alone:?} -> {baseline:?}");
@@ -65,7 +71,8 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
         let line = victim.wait_stdout("in-flight ", Duration::from_secs(30));
         assert_eq!(line.split_whitespace().nth(1), Some(MAX_IN_FLIGHT.to_string().as_str()), "victim {k}: {line}");
         // Its requests reached the daemon: the daemon maps all of its segments.
-        let (_, mapped) = poll_until(Duration::from_secs(10), || daemon_maps_all_of(pid, victim.pid()), |ok| *ok);
+        let (_, mapped) =
+            poll_until(Duration::from_secs(10), || daemon_maps_all_of(pid, victim.pid(), &baseline), |ok| *ok);
         assert!(mapped, "victim {k}: the daemon does not map its segments");
         let with = shm_files(pid);
         assert!(with.len() > baseline.len(), "victim {k}: {with:?}");
@@ -77,7 +84,7 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
     let kills = started.elapsed();
     // The housekeeping thread cleans up after dead clients every second; the
     // observer's traffic makes the daemon's ports drop what they held of them.
-    let (after, clean) = poll_until(Duration::from_secs(20), || shm_files(pid), |f| *f == baseline);
+    let (after, clean) = poll_until(Duration::from_secs(8), || shm_files(pid), |f| *f == baseline);
     println!(
         "daemon shared memory: alone {} segments, with the observer {} (baseline), peak {peak}, after cleanup {} (50 kills in {kills:?})",
         alone.len(),
@@ -106,6 +113,7 @@ fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is
     let scope = Scope::new("kill-daemon-load");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
+    let before = shm_files(daemon.pid());
     let sgp_bin = bin("sgp");
     let clients: Vec<Proc> = (0..3)
         .map(|k| {
@@ -134,7 +142,8 @@ fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is
         .collect();
     // Under load: the daemon serves all three (it maps all of each).
     for c in &clients {
-        let (_, ok) = poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), c.pid()), |ok| *ok);
+        let (_, ok) =
+            poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), c.pid(), &before), |ok| *ok);
         assert!(ok, "client {} was never served", c.pid());
     }
     daemon.kill();
@@ -164,6 +173,7 @@ fn clients_that_never_read_do_not_block_the_others() {
     let scope = Scope::new("never-read");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
+    let before = shm_files(daemon.pid());
     let sgp_bin = bin("sgp");
     let hogs: Vec<Proc> = (0..3)
         .map(|k| {
@@ -175,7 +185,8 @@ fn clients_that_never_read_do_not_block_the_others() {
         .collect();
     // The hogs are in: the daemon maps all of each.
     for h in &hogs {
-        let (_, ok) = poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), h.pid()), |ok| *ok);
+        let (_, ok) =
+            poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), h.pid(), &before), |ok| *ok);
         assert!(ok, "hog {} never reached the daemon", h.pid());
     }
     let observer = scope.load(&["--duration", "3", "--rate", "1000", "--timeout-ms", "1000"]);
