@@ -10,7 +10,7 @@ use sgp_client::client::{Client, ClientOptions};
 use sgp_core::{Case, Status};
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::{flags, Response};
-use sgp_tests::{exclusive, unique_service, watchdog, Daemon};
+use sgp_tests::{exclusive, watchdog, Scope};
 
 fn answers(service: &str, wait: WaitMode, requests: &[(sgp_core::Sample, u32)]) -> Vec<(u64, Response)> {
     let options = ClientOptions { wait: wait.into(), ..Default::default() };
@@ -41,9 +41,10 @@ fn the_echo_mode_answers_like_the_daemon_with_zeros() {
     requests.push((requests[4].0, flags::SKIP_LAMBDA));
     requests.push((requests[5].0, 1 << 9)); // the daemon: bad_request
     for wait in WaitMode::ALL {
-        let (physics, echo) = (unique_service("echo-physics"), unique_service("echo"));
-        let daemon = Daemon::start(&physics, &["--wait", wait.name()]);
-        let raw = Daemon::start(&echo, &["--echo", "--wait", wait.name()]);
+        let (physics_scope, echo_scope) = (Scope::in_process("echo-physics"), Scope::in_process("echo"));
+        let (physics, echo) = (physics_scope.service.clone(), echo_scope.service.clone());
+        let daemon = physics_scope.daemon(&["--wait", wait.name()]);
+        let raw = echo_scope.daemon(&["--echo", "--wait", wait.name()]);
         let from_daemon = answers(&physics, wait, &requests);
         let from_echo = answers(&echo, wait, &requests);
         assert_eq!(from_daemon.len(), from_echo.len());
