@@ -1,5 +1,5 @@
 //! Both solvers against the independent reference (Pinocchio) on every
-//! reference case: max |error| / max |reference| <= 1e-9 per column of tau and
+//! reference case: max |error| / max |reference| <= 5e-14 per column of tau and
 //! lambda; and the substructure and dense routes against each other.
 
 mod common;
@@ -8,8 +8,8 @@ use common::{platform, table, trajectory, worst_column, CASES};
 use sgp_core::dense::{self, DenseWorkspace};
 use sgp_core::{substructure, Solution, Workspace};
 
-const REFERENCE_TOLERANCE: f64 = 1e-9;
-const CROSS_TOLERANCE: f64 = 1e-10;
+const REFERENCE_TOLERANCE: f64 = 5e-14;
+const CROSS_TOLERANCE: f64 = 5e-14;
 
 fn row(t: f64, s: &Solution) -> Vec<f64> {
     let mut r = vec![t];

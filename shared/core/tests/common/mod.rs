@@ -4,12 +4,14 @@
 
 use std::path::PathBuf;
 
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
 use sgp_core::platform_file::load_platform_file;
 use sgp_core::trajectory::load_trajectory;
 use sgp_core::{Platform, Sample};
 
 /// The reference cases: (name, platform file).
-pub const CASES: [(&str, &str); 9] = [
+pub const CASES: [(&str, &str); 10] = [
     ("case1", "tsai2000"),
     ("case2", "tsai2000"),
     ("case3", "tsai2000"),
@@ -18,6 +20,7 @@ pub const CASES: [(&str, &str); 9] = [
     ("case6", "tsai2000"),
     ("case7", "tsai2000"),
     ("p1", "desk6"),
+    ("p2", "desk6"),
     ("static", "tsai2000"),
 ];
 
@@ -98,4 +101,21 @@ pub fn desk6_all_axes() -> sgp_core::trajectory::HarmonicTrajectory {
             h(0.05, 0.15, 0.05, 1.7),
         ],
     }
+}
+
+/// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x) from the pose's RPY angles, built with
+/// nalgebra's axis rotations (not with the crate's own `rotation` module).
+pub fn rotation(x: &[f64; 6]) -> Matrix3<f64> {
+    let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), x[3]);
+    let ry = Rotation3::from_axis_angle(&Vector3::y_axis(), x[4]);
+    let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), x[5]);
+    (rz * ry * rx).into_inner()
+}
+
+/// The limb vectors A_i -> B_i = p + A_P b_i - a_i at pose `x`, from the
+/// model's joints alone (no solver code).
+pub fn limb_vectors(model: &Platform, x: &[f64; 6]) -> [Vector3<f64>; 6] {
+    let rot = rotation(x);
+    let p = Vector3::new(x[0], x[1], x[2]);
+    std::array::from_fn(|i| p + rot * model.platform_joint(i) - model.base_joint(i))
 }
