@@ -17,20 +17,20 @@ use crate::status::{InputField, SolveError, MIN_LIMB_LENGTH, SIN_MIN_LIMB_TILT, 
 use crate::trajectory::Sample;
 use crate::workspace::{Limbs, PlatformMotion, Workspace};
 
-/// Rejects a sample with any NaN or infinite number, naming the first.
+/// Rejects a sample with any NaN or infinite number, naming the first in
+/// CSV column order (t, x, x', x''), as `docs/wire.md` defines `detail_index`.
 pub fn check_finite(s: &Sample) -> Result<(), SolveError> {
     if !s.t.is_finite() {
         return Err(SolveError::NonFiniteInput { field: InputField::T });
     }
-    for k in 0..6 {
-        if !s.x[k].is_finite() {
-            return Err(SolveError::NonFiniteInput { field: InputField::X(k as u8) });
-        }
-        if !s.xd[k].is_finite() {
-            return Err(SolveError::NonFiniteInput { field: InputField::Xd(k as u8) });
-        }
-        if !s.xdd[k].is_finite() {
-            return Err(SolveError::NonFiniteInput { field: InputField::Xdd(k as u8) });
+    let groups = [&s.x, &s.xd, &s.xdd];
+    for (g, values) in groups.into_iter().enumerate() {
+        for (k, v) in values.iter().enumerate() {
+            if !v.is_finite() {
+                let k = k as u8;
+                let field = [InputField::X(k), InputField::Xd(k), InputField::Xdd(k)][g];
+                return Err(SolveError::NonFiniteInput { field });
+            }
         }
     }
     Ok(())
