@@ -4,6 +4,8 @@
 //! Invariants: no panic; a known status on every response; finite outputs
 //! when the status is ok and zeros otherwise; seq, tag and t echoed; and the
 //! workspace still gives the exact answer to a good request afterwards.
+//! `arbitrary_bytes` counts how many requests reach the solver and how many
+//! solve, and fails below a floor (80 % and 30 %; about 90 % and 45 % seen).
 //!
 //! Runs 5000 cases per property in CI; longer on demand:
 //! `PROPTEST_CASES=1000000 cargo test --release -p sgp-ipc --test fuzz_handler`.
@@ -85,26 +87,121 @@ fn good_request(plat: &str) -> Request {
     Request::new(1, 2, &s, 0)
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+/// One case of `arbitrary_bytes`: 176 random bytes; 9 in 10 get valid
+/// flags (0 or SKIP_LAMBDA) and reserved = 0, so that the request reaches the
+/// solver; in half of those the sample is a plausible motion around the
+/// platform's home pose with 0..3 of its bytes then overwritten at random
+/// (so that some requests solve and some are near misses).
+/// A plausible x, x', x'' (in units of the reach) and byte overwrites (offset, byte).
+type Plausible = ([f64; 6], [f64; 6], [f64; 6], Vec<(usize, u8)>);
 
-    #[test]
-    fn arbitrary_bytes(bytes in proptest::array::uniform32(any::<u8>()).prop_flat_map(|head| {
-        (Just(head), proptest::collection::vec(any::<u8>(), 144))
-    })) {
-        let mut all = [0u8; 176];
-        all[..32].copy_from_slice(&bytes.0);
-        all[32..].copy_from_slice(&bytes.1);
-        let req = from_bytes(&all);
-        for plat in ["tsai2000", "desk6"] {
-            let model = platform(plat);
-            let mut ws = Workspace::new(&model);
-            let good = good_request(plat);
-            let want = handle(&model, &mut ws, &good);
-            prop_assert_eq!(want.status, 0);
-            check(&model, &mut ws, &req, &good, &want)?;
+#[derive(Debug, Clone)]
+struct BytesCase {
+    desk6: bool,
+    bytes: Vec<u8>,
+    valid_header: bool,
+    skip_lambda: bool,
+    plausible: Option<Plausible>,
+}
+
+fn bytes_case() -> impl Strategy<Value = BytesCase> {
+    let plausible = (
+        proptest::array::uniform6(-1.0..1.0f64),
+        proptest::array::uniform6(-1.0..1.0f64),
+        proptest::array::uniform6(-1.0..1.0f64),
+        proptest::collection::vec((16usize..168, any::<u8>()), 0..4),
+    );
+    (
+        any::<bool>(),
+        proptest::collection::vec(any::<u8>(), 176),
+        proptest::bool::weighted(0.9),
+        any::<bool>(),
+        proptest::option::of(plausible),
+    )
+        .prop_map(|(desk6, bytes, valid_header, skip_lambda, plausible)| BytesCase {
+            desk6,
+            bytes,
+            valid_header,
+            skip_lambda,
+            plausible,
+        })
+}
+
+impl BytesCase {
+    fn platform(&self) -> &'static str {
+        if self.desk6 {
+            "desk6"
+        } else {
+            "tsai2000"
         }
     }
+
+    fn request(&self) -> Request {
+        let mut all = [0u8; 176];
+        all.copy_from_slice(&self.bytes);
+        if let Some((x, xd, xdd, flips)) = &self.plausible {
+            let (h, r) = (home(self.platform()), reach(self.platform()));
+            let mut req = from_bytes(&all);
+            req.x = std::array::from_fn(|k| h[k] + x[k] * r[k]);
+            req.xd = std::array::from_fn(|k| xd[k] * r[k] * 5.0);
+            req.xdd = std::array::from_fn(|k| xdd[k] * r[k] * 50.0);
+            req.t = x[0] + 1.0;
+            // SAFETY: Request is repr(C), 176 bytes of plain numbers.
+            all = unsafe { std::mem::transmute::<Request, [u8; 176]>(req) };
+            for &(at, byte) in flips {
+                all[at] = byte;
+            }
+        }
+        let mut req = from_bytes(&all);
+        if self.valid_header {
+            req.flags = if self.skip_lambda { sgp_ipc::wire::flags::SKIP_LAMBDA } else { 0 };
+            req.reserved = 0;
+        }
+        req
+    }
+}
+
+/// Arbitrary requests; counts how many reach the solver (status not
+/// bad_request) and how many solve, and asserts floors on both: a fuzz run
+/// that never reaches the solver tests nothing.
+#[test]
+fn arbitrary_bytes() {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let (total, reached, solved) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
+    let mut runner =
+        proptest::test_runner::TestRunner::new(ProptestConfig { cases: cases(), ..ProptestConfig::default() });
+    runner
+        .run(&bytes_case(), |case| {
+            let req = case.request();
+            let model = platform(case.platform());
+            let mut ws = Workspace::new(&model);
+            let good = good_request(case.platform());
+            let want = handle(&model, &mut ws, &good);
+            prop_assert_eq!(want.status, 0);
+            let r = handle(&model, &mut ws, &req);
+            total.fetch_add(1, Relaxed);
+            if r.status != Status::BadRequest.code() {
+                reached.fetch_add(1, Relaxed);
+            }
+            if r.status == Status::Ok.code() {
+                solved.fetch_add(1, Relaxed);
+            }
+            check(&model, &mut ws, &req, &good, &want)
+        })
+        .unwrap();
+    let (n, reached, solved) = (total.into_inner(), reached.into_inner(), solved.into_inner());
+    let share = |k: usize| k as f64 / n as f64;
+    println!(
+        "arbitrary_bytes: {n} cases, {:.1} % reached the solver, {:.1} % solved",
+        100.0 * share(reached),
+        100.0 * share(solved)
+    );
+    assert!(share(reached) >= 0.8, "only {reached} of {n} requests reached the solver");
+    assert!(share(solved) >= 0.3, "only {solved} of {n} requests solved");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
 
     #[test]
     fn every_f64_class_in_every_field(
