@@ -8,8 +8,9 @@ use common::{derivative, home, platform, reach};
 use proptest::prelude::*;
 use sgp_core::dense::{self, DenseWorkspace};
 use sgp_core::energy::{actuator_power, energy};
+use sgp_core::status::InputField;
 use sgp_core::trajectory::{Harmonic, HarmonicTrajectory};
-use sgp_core::{substructure, Platform, Sample, Solution, Workspace};
+use sgp_core::{substructure, Platform, Sample, Solution, SolveError, Status, Workspace};
 
 /// A random motion around the home pose of `plat`: every axis an offset
 /// within 0.7 of the reach plus a harmonic of up to 0.3 of the reach at
@@ -81,23 +82,6 @@ proptest! {
     }
 
     #[test]
-    fn garbage_gets_a_status_never_a_panic(row in proptest::array::uniform19(proptest::num::f64::ANY)) {
-        for model in [platform("tsai2000"), platform("desk6")] {
-            let s = Sample::from_row(&row);
-            let mut ws = Workspace::new(&model);
-            let mut dws = DenseWorkspace::new(&model);
-            if substructure::solve(&model, &mut ws, &s).is_ok() {
-                let sol = ws.solution();
-                prop_assert!(sol.tau.iter().chain(&sol.lambda).all(|v| v.is_finite()));
-            }
-            if dense::solve(&model, &mut dws, &s).is_ok() {
-                let sol = dws.solution();
-                prop_assert!(sol.tau.iter().chain(&sol.lambda).all(|v| v.is_finite()));
-            }
-        }
-    }
-
-    #[test]
     fn near_garbage_gets_a_status_never_a_panic(
         x in proptest::array::uniform6(-5.0..5.0f64),
         xd in proptest::array::uniform6(-1e3..1e3f64),
@@ -112,4 +96,127 @@ proptest! {
             prop_assert!(sol.condition <= sgp_core::status::MAX_CONDITION);
         }
     }
+}
+
+/// Special values injected into the garbage rows: every class of f64 that
+/// is not a plain number in range.
+const SPECIALS: [f64; 12] = [
+    f64::NAN,
+    -f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    0.0,
+    -0.0,
+    5e-324,
+    f64::MIN_POSITIVE,
+    f64::MAX,
+    f64::MIN,
+    1e300,
+    -1e300,
+];
+
+/// One garbage row for `plat`: every number in a physically meaningful range
+/// (t in 0..10 s, x within 1.5 reach of home, x' up to 10 reach/s, x'' up to
+/// 100 reach/s^2), then each one replaced by a special value with
+/// probability 1/10.
+fn garbage_row(plat: &'static str) -> impl Strategy<Value = [f64; 19]> {
+    let (h, r) = (home(plat), reach(plat));
+    let field = |lo: f64, hi: f64| prop_oneof![9 => lo..hi, 1 => proptest::sample::select(&SPECIALS[..])];
+    (
+        field(0.0, 10.0),
+        proptest::array::uniform6(field(-1.5, 1.5)),
+        proptest::array::uniform6(field(-10.0, 10.0)),
+        proptest::array::uniform6(field(-100.0, 100.0)),
+    )
+        .prop_map(move |(t, x, xd, xdd)| {
+            let mut row = [0.0; 19];
+            row[0] = t;
+            // A special value stays as it is; a number in range is scaled to
+            // the platform.
+            let scale = |v: f64, k: usize, base: f64| {
+                if SPECIALS.iter().any(|s| s.to_bits() == v.to_bits()) {
+                    v
+                } else {
+                    base + v * r[k]
+                }
+            };
+            for k in 0..6 {
+                row[1 + k] = scale(x[k], k, h[k]);
+                row[7 + k] = scale(xd[k], k, 0.0);
+                row[13 + k] = scale(xdd[k], k, 0.0);
+            }
+            row
+        })
+}
+
+/// The input field of CSV column `c` (0 = t, 1..6 = x, 7..12 = x', 13..18 = x'').
+fn column_field(c: usize) -> InputField {
+    match c {
+        0 => InputField::T,
+        1..=6 => InputField::X((c - 1) as u8),
+        7..=12 => InputField::Xd((c - 7) as u8),
+        _ => InputField::Xdd((c - 13) as u8),
+    }
+}
+
+/// Garbage rows through both solvers: a status, never a panic; a row with
+/// a non-finite number gets `non_finite_input` naming its first one (CSV
+/// column order); finite rows reach the solver, and a good share of them
+/// solve (with finite answers and condition <= MAX_CONDITION). The shares
+/// are counted and held to floors.
+#[test]
+fn garbage_gets_a_status_never_a_panic() {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let (total, reached, solved) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
+    let rows = any::<bool>().prop_flat_map(|desk| {
+        let plat = if desk { "desk6" } else { "tsai2000" };
+        (Just(plat), garbage_row(plat))
+    });
+    let mut runner =
+        proptest::test_runner::TestRunner::new(ProptestConfig { cases: 4096, ..ProptestConfig::default() });
+    runner
+        .run(&rows, |(plat, row)| {
+            let model = platform(plat);
+            let s = Sample::from_row(&row);
+            let first_bad = row.iter().position(|v| !v.is_finite());
+            let mut ws = Workspace::new(&model);
+            let mut dws = DenseWorkspace::new(&model);
+            let results = [
+                (substructure::solve(&model, &mut ws, &s).map(|()| *ws.solution()), "substructure"),
+                (dense::solve(&model, &mut dws, &s).map(|()| *dws.solution()), "dense"),
+            ];
+            total.fetch_add(1, Relaxed);
+            if first_bad.is_none() {
+                reached.fetch_add(1, Relaxed);
+            }
+            if results[0].0.is_ok() {
+                solved.fetch_add(1, Relaxed);
+            }
+            for (result, route) in results {
+                match (first_bad, result) {
+                    (Some(c), r) => {
+                        let want = SolveError::NonFiniteInput { field: column_field(c) };
+                        prop_assert_eq!(r.err(), Some(want), "{}: column {} is {}", route, c, row[c]);
+                    }
+                    (None, Ok(sol)) => {
+                        prop_assert!(sol.tau.iter().chain(&sol.lambda).all(|v| v.is_finite()), "{}", route);
+                        prop_assert!(sol.condition <= sgp_core::status::MAX_CONDITION, "{}", route);
+                    }
+                    (None, Err(e)) => {
+                        prop_assert_ne!(e.status(), Status::NonFiniteInput, "{}: {} on a finite row", route, e);
+                    }
+                }
+            }
+            Ok(())
+        })
+        .unwrap();
+    let (n, reached, solved) = (total.into_inner(), reached.into_inner(), solved.into_inner());
+    let share = |k: usize| k as f64 / n as f64;
+    println!(
+        "garbage: {n} rows, {:.1} % finite (reached the solver), {:.1} % solved",
+        100.0 * share(reached),
+        100.0 * share(solved)
+    );
+    assert!(share(reached) >= 0.4, "only {reached} of {n} rows reached the solver");
+    assert!(share(solved) >= 0.25, "only {solved} of {n} rows solved");
 }
