@@ -35,7 +35,10 @@ fn solve_all(case: &str, plat: &str) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
 
 #[test]
 fn both_solvers_match_the_reference_on_every_case() {
+    // Every case is solved and reported before any assertion, so that a
+    // failure shows which cases see the mistake.
     let mut report = Vec::new();
+    let mut failures = Vec::new();
     for (case, plat) in CASES {
         let (header, want) = table(&format!("{case}_out.csv"));
         let (sub, den) = solve_all(case, plat);
@@ -45,9 +48,16 @@ fn both_solvers_match_the_reference_on_every_case() {
         report.push(format!(
             "{case}: substructure {err_s:.2e} ({col_s}), dense {err_d:.2e} ({col_d}), cross {err_x:.2e} ({col_x})"
         ));
-        assert!(err_s <= REFERENCE_TOLERANCE, "{case}: substructure vs reference {err_s:e} in {col_s}");
-        assert!(err_d <= REFERENCE_TOLERANCE, "{case}: dense vs reference {err_d:e} in {col_d}");
-        assert!(err_x <= CROSS_TOLERANCE, "{case}: substructure vs dense {err_x:e} in {col_x}");
+        if err_s > REFERENCE_TOLERANCE {
+            failures.push(format!("{case}: substructure vs reference {err_s:e} in {col_s}"));
+        }
+        if err_d > REFERENCE_TOLERANCE {
+            failures.push(format!("{case}: dense vs reference {err_d:e} in {col_d}"));
+        }
+        if err_x > CROSS_TOLERANCE {
+            failures.push(format!("{case}: substructure vs dense {err_x:e} in {col_x}"));
+        }
     }
     println!("{}", report.join("\n"));
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
