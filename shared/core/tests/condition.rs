@@ -1,6 +1,6 @@
 //! The condition number the substructure route reports (and refuses poses
 //! by) against an independent computation, and the refusal threshold
-//! [`MAX_CONDITION`] pinned from both sides.
+//! `MAX_CONDITION` pinned from both sides at its documented 1e6.
 //!
 //! Independent: the 6x6 matrix whose column i is [u_i; (A_P b_i) x u_i / r]
 //! (r = max_i |b_i|, the platform radius), built from the pose with
@@ -12,7 +12,11 @@ mod common;
 use common::{home, limb_vectors, platform, reach, rotation, trajectory, CASES};
 use nalgebra::{Matrix6, Vector3};
 use proptest::prelude::*;
-use sgp_core::status::MAX_CONDITION;
+
+/// The refusal threshold as documented (docs/wire.md, README: "its
+/// condition number exceeds 1e6"), written out: the test must not move with
+/// `sgp_core::status::MAX_CONDITION`.
+const DOCUMENTED_MAX_CONDITION: f64 = 1e6;
 use sgp_core::{substructure, Platform, Sample, SolveError, Workspace};
 
 /// Rounding level of a condition number: two computations of ||H|| ||H^-1||
@@ -122,14 +126,14 @@ fn crossing(model: &Platform, path: impl Fn(f64) -> [f64; 6], level: f64) -> (f6
 
 #[test]
 fn the_threshold_sits_at_max_condition() {
-    // Just below (MAX / 1.001) the pose solves, just above (MAX * 1.001) it
+    // Just below (1e6 / 1.001) the pose solves, just above (1e6 * 1.001) it
     // is refused: moving MAX_CONDITION by more than 0.1 % either way, or
     // computing the condition another way, fails here.
     for plat in ["tsai2000", "desk6"] {
         let model = platform(plat);
         let mut ws = Workspace::new(&model);
         let path = |s| descent(plat, s);
-        for (level, want_ok) in [(MAX_CONDITION / 1.001, true), (MAX_CONDITION * 1.001, false)] {
+        for (level, want_ok) in [(DOCUMENTED_MAX_CONDITION / 1.001, true), (DOCUMENTED_MAX_CONDITION * 1.001, false)] {
             let (lo, hi) = crossing(&model, path, level);
             let at = if want_ok { lo } else { hi };
             let (got, want, ok) = reported(&model, &mut ws, &Sample::at_rest(0.0, path(at)));
@@ -137,7 +141,10 @@ fn the_threshold_sits_at_max_condition() {
                 "{plat}: at s = {at:.15}, independent condition {want:.6e}, reported {got:.6e} ({:.2} eps * condition), ok {ok}",
                 ulps(got, want)
             );
-            assert_eq!(ok, want_ok, "{plat}: condition {got:e} (independent {want:e}), MAX {MAX_CONDITION:e}");
+            assert_eq!(
+                ok, want_ok,
+                "{plat}: condition {got:e} (independent {want:e}), threshold {DOCUMENTED_MAX_CONDITION:e}"
+            );
             assert!(
                 ulps(got, want) <= CONDITION_ULPS,
                 "{plat}: condition {got} vs {want}: {:.1} eps * condition",

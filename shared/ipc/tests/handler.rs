@@ -147,6 +147,15 @@ fn failures() -> Vec<(String, Platform, Sample, Status, u32)> {
         Status::LimbVertical,
         3,
     ));
+    // ... and tilted by 0.9e-3 rad (inside the threshold): detail_value is that tilt.
+    let q = p + nalgebra::Vector3::new(1.2 * 0.9e-3, 0.0, 0.0);
+    v.push((
+        "limb 3 tilted".into(),
+        tsai.clone(),
+        Sample::at_rest(3.5, [q.x, q.y, q.z, 0.0, 0.0, 0.0]),
+        Status::LimbVertical,
+        3,
+    ));
     // singular_pose, exactly and nearly.
     for z in [0.4, 0.4 + 1e-7] {
         let mut x = home("tsai2000");
@@ -192,8 +201,20 @@ fn failures_carry_their_status_and_detail() {
             };
             assert_same(&handle(&model, &mut ws, &req), &want, &format!("{what} (flags {flag})"));
         }
-        if status == Status::PitchSingular {
-            assert_eq!(value, s.x[4], "{what}");
+        // The values themselves, independently where they have a closed form.
+        match status {
+            Status::PitchSingular => assert_eq!(value, s.x[4], "{what}"),
+            Status::LimbVertical => {
+                let l = common::limb_vectors(&model, &s.x)[2];
+                let tilt = l.xy().norm().atan2(l.z.abs());
+                assert!((value - tilt).abs() <= 1e-15, "{what}: tilt {value} vs {tilt}");
+            }
+            Status::LimbTooShort => assert!(value.abs() <= 1e-15, "{what}: {value}"),
+            Status::OutOfStroke => {
+                let d = common::limb_vectors(&model, &s.x)[0].norm();
+                assert!((value - d).abs() <= 1e-15 * d, "{what}: length {value} vs {d}");
+            }
+            _ => {}
         }
     }
 }
