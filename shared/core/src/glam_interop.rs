@@ -159,7 +159,9 @@ mod tests {
             // and q rotates vectors as A_P does
             let v = DVec3::new(0.3, -1.2, 0.7);
             let w = n * Vector3::new(v.x, v.y, v.z);
-            prop_assert!((rpy_to_quat(phi) * v - DVec3::new(w.x, w.y, w.z)).abs().max_element() < 1e-15);
+            // A quaternion rotation rounds a few times per component: 16 ulps of |v|.
+            let off = (rpy_to_quat(phi) * v - DVec3::new(w.x, w.y, w.z)).abs().max_element();
+            prop_assert!(off < 16.0 * f64::EPSILON * v.length(), "{phi:?}: {off:e}");
         }
 
         #[test]
