@@ -6,12 +6,12 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use common::{data_dir, home, platform, reach, table};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
+use sgp_core::alloc_count::{counts, CountingAllocator};
 use sgp_core::forward_kinematics::{
     default_guess, forward_kinematics, FkError, FkField, FkWorkspace, Guess, LimbInput, FK_TOLERANCE,
 };
@@ -20,32 +20,12 @@ use sgp_core::status::SolveError;
 use sgp_core::trajectory::load_trajectory;
 use sgp_core::{Platform, Sample, Workspace};
 
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-/// Counts this thread's allocations.
-struct Counting;
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
+/// sgp's counting allocator: `allocations()` counts this thread's.
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn allocations() -> u64 {
-    ALLOCATIONS.with(|c| c.get())
+    counts().ours
 }
 
 /// Every reference case with its platform (p2 included).
