@@ -568,3 +568,42 @@ pub fn rss_kb(pid: u32) -> u64 {
         .and_then(|v| v.parse().ok())
         .unwrap_or(0)
 }
+
+/// Runs `cmd` to completion in a process group of its own (stdin closed,
+/// stdout and stderr collected); kills the whole group and panics, naming
+/// `what`, when it runs longer than `limit` (a command-line test's own
+/// watchdog, for commands that start children of their own).
+pub fn output_within(mut cmd: Command, what: &str, limit: Duration) -> Output {
+    use std::os::unix::process::CommandExt;
+    let mut child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {what}: {e}"));
+    let pid = child.id() as libc::pid_t;
+    let started = Instant::now();
+    let read = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+            v
+        })
+    };
+    let out = child.stdout.take().map(|o| read(Box::new(o)));
+    let err = child.stderr.take().map(|e| read(Box::new(e)));
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait for the child") {
+            break status;
+        }
+        if started.elapsed() > limit {
+            // SAFETY: killing the process group this function created.
+            unsafe { libc::killpg(pid, libc::SIGKILL) };
+            panic!("{what} did not finish within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let join = |h: Option<JoinHandle<Vec<u8>>>| h.map(|h| h.join().unwrap_or_default()).unwrap_or_default();
+    Output { status, stdout: join(out), stderr: join(err) }
+}

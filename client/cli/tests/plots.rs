@@ -4,10 +4,9 @@
 //! lambda in the constraint-force panel, and a bench title that says what
 //! was measured without the (generated) service names.
 
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
+use std::time::Duration;
 
 const WATCHDOG: Duration = Duration::from_secs(60);
 
@@ -20,37 +19,9 @@ fn dir(name: &str) -> PathBuf {
 
 /// Runs `sgp ARGS` in a process group of its own; kills the group after the watchdog's time.
 fn sgp(args: &[&str]) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sgp"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .process_group(0)
-        .spawn()
-        .expect("start sgp");
-    let pid = child.id() as libc::pid_t;
-    let started = Instant::now();
-    let (out, err) = (child.stdout.take().unwrap(), child.stderr.take().unwrap());
-    let read = |mut r: Box<dyn std::io::Read + Send>| {
-        std::thread::spawn(move || {
-            let mut v = Vec::new();
-            let _ = r.read_to_end(&mut v);
-            v
-        })
-    };
-    let (out, err) = (read(Box::new(out)), read(Box::new(err)));
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        if started.elapsed() > WATCHDOG {
-            // SAFETY: killing the process group we created.
-            unsafe { libc::killpg(pid, libc::SIGKILL) };
-            panic!("sgp {args:?} did not finish within {WATCHDOG:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let out = Output { status, stdout: out.join().unwrap(), stderr: err.join().unwrap() };
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sgp"));
+    cmd.args(args);
+    let out = sgp_tests::output_within(cmd, &format!("sgp {args:?}"), WATCHDOG);
     assert!(
         out.status.success(),
         "sgp {args:?}: {:?}\n{}\n{}",
