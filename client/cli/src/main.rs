@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use sgp_cli::bench::{self, worker::WorkerArgs, BenchArgs, BenchConfig};
 use sgp_cli::demo_cmd::{self, DemoArgs};
 use sgp_cli::exit::finish;
+use sgp_cli::fk_cmd::{self, FkArgs, FkConfig};
 use sgp_cli::load_cmd::{self, LoadArgs};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
@@ -35,6 +36,9 @@ enum Command {
     /// Solve the inverse dynamics of a trajectory: tau_a and lambda per sample, as CSV.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Solve(SolveArgs),
+    /// Forward kinematics of limb lengths (and rates) from a CSV: the pose (and its rates) per row.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Fk(FkArgs),
     /// Stream samples to the daemon from this process and check every answer
     /// (sequence, tag, values against the offline solve); prints key=value counts.
     #[command(after_help = sgp_ipc::exit::TABLE)]
@@ -54,6 +58,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     finish(match cli.command {
         Command::Solve(args) => SolveConfig::from_args(&args).and_then(|c| solve_cmd::run(&c)),
+        Command::Fk(args) => FkConfig::from_args(&args).map_err(Into::into).and_then(|c| fk_cmd::run(&c)),
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),

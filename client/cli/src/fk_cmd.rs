@@ -1,0 +1,578 @@
+//! `sgp fk`: forward kinematics of a table of limb lengths (and, when the
+//! file has them, their rates): the platform's pose (and its rates) per
+//! row, as full-precision CSV, with a summary on stderr and an optional plot
+//! of the pose against time.
+//!
+//! Also the pieces `sgp forward` shares: the output file ([`open_output`],
+//! [`OutputError`]) and the check of a plot's directory
+//! ([`check_writable_dir`]).
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use sgp_core::csv_columns::{load_columns, ColumnError, ColumnSpec};
+use sgp_core::forward_kinematics::{forward_kinematics, FkError, FkWorkspace, Guess, LimbInput};
+use sgp_core::platform_file::{load_platform, PlatformError};
+use sgp_core::{Platform, Status};
+
+use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK, RUNTIME};
+use crate::plot::{draw_legend, mesh_style, register_font, titled, width, write_svg, LegendEntry, PlotError, PALETTE};
+
+/// Arguments of `sgp fk`.
+#[derive(Debug, Clone, Args)]
+pub struct FkArgs {
+    /// Built-in platform name (tsai2000) or a platform TOML file.
+    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
+    pub platform: String,
+    /// The limb lengths: a CSV with the columns t,d1..d6 and, optionally,
+    /// dot_d1..dot_d6 and ddot_d1..ddot_d6 (other columns are ignored: a
+    /// reference `*_kin.csv` is valid input).
+    #[arg(long, value_name = "FILE.csv")]
+    pub lengths: PathBuf,
+    /// The first row's start, x,y,z (m),phi_x,phi_y,phi_z (rad) (used until
+    /// a row is solved; then each row starts from the previous answer).
+    #[arg(long, value_name = "x,y,z,phi_x,phi_y,phi_z", allow_hyphen_values = true, conflicts_with = "cold")]
+    pub guess: Option<String>,
+    /// Solve every row from the default start (the platform level, centred
+    /// above the base) instead of the previous row's answer.
+    #[arg(long)]
+    pub cold: bool,
+    /// Output CSV file, or - for stdout.
+    #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
+    pub out: String,
+    /// Write a plot of the pose against time (.svg or .png).
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub plot: Option<PathBuf>,
+}
+
+/// The columns `sgp fk` reads: t and the lengths, then the optional groups
+/// of the rates and of their derivatives.
+pub const FK_COLUMNS: ColumnSpec = ColumnSpec {
+    required: &["t", "d1", "d2", "d3", "d4", "d5", "d6"],
+    optional: &[
+        &["dot_d1", "dot_d2", "dot_d3", "dot_d4", "dot_d5", "dot_d6"],
+        &["ddot_d1", "ddot_d2", "ddot_d3", "ddot_d4", "ddot_d5", "ddot_d6"],
+    ],
+};
+
+/// The names of the guess's six numbers, for its error messages.
+const POSE_NAMES: [&str; 6] = ["x", "y", "z", "phi_x", "phi_y", "phi_z"];
+
+/// Why `sgp fk` could not run at all (rows that have no answer are not
+/// errors: they are written with their status).
+#[derive(Debug, thiserror::Error)]
+pub enum FkCmdError {
+    /// `--platform` is no preset and no valid platform file (exit 2).
+    #[error(transparent)]
+    Platform(#[from] PlatformError),
+    /// The lengths file is missing or malformed (exit 2; file, line and column named).
+    #[error(transparent)]
+    Lengths(#[from] ColumnError),
+    /// The file has ddot_d1..ddot_d6 but not dot_d1..dot_d6 (exit 2):
+    /// accelerations need the rates.
+    #[error("{path}:1: the columns ddot_d1..ddot_d6 need dot_d1..dot_d6 as well")]
+    AccelerationsWithoutRates {
+        /// The lengths file.
+        path: String,
+    },
+    /// `--guess` is not six finite numbers (exit 2).
+    #[error("--guess `{text}`: {reason}")]
+    Guess {
+        /// The text given.
+        text: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The output or the plot (exit 2 or 4, see [`OutputError`]).
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+impl FkCmdError {
+    /// The exit code.
+    pub fn code(&self) -> u8 {
+        match self {
+            FkCmdError::Platform(_)
+            | FkCmdError::Lengths(_)
+            | FkCmdError::AccelerationsWithoutRates { .. }
+            | FkCmdError::Guess { .. } => BAD_INPUT,
+            FkCmdError::Output(e) => e.code(),
+        }
+    }
+}
+
+impl From<FkCmdError> for CliError {
+    fn from(e: FkCmdError) -> Self {
+        match e {
+            FkCmdError::Output(e) => e.into(),
+            e => CliError { code: e.code(), message: e.to_string() },
+        }
+    }
+}
+
+/// Why the output CSV or the plot of `sgp fk` or `sgp forward` could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The plot file ends neither in `.svg` nor in `.png` (exit 2).
+    #[error("{0}: the plot file must end in .svg or .png")]
+    PlotFormat(String),
+    /// The plot's directory does not exist or takes no new file (exit 4,
+    /// found before anything is solved).
+    #[error("{path}: cannot write the plot there: the directory {dir} {reason}")]
+    PlotDirectory {
+        /// The plot file.
+        path: String,
+        /// Its directory.
+        dir: String,
+        /// "does not exist", or why it takes no new file.
+        reason: String,
+    },
+    /// The output CSV cannot be created (exit 4).
+    #[error("{path}: {source}")]
+    Create {
+        /// The output file.
+        path: String,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// Writing the output failed (exit 4; a reader that went away, as in
+    /// `sgp fk ... | head`, ends the run quietly with exit 0).
+    #[error("writing the output: {0}")]
+    Write(std::io::Error),
+    /// The plot could not be drawn (exit 4).
+    #[error(transparent)]
+    Plot(PlotError),
+}
+
+impl OutputError {
+    /// The exit code.
+    pub fn code(&self) -> u8 {
+        match self {
+            OutputError::PlotFormat(_) => BAD_INPUT,
+            OutputError::Write(e) if e.kind() == std::io::ErrorKind::BrokenPipe => OK,
+            OutputError::PlotDirectory { .. }
+            | OutputError::Create { .. }
+            | OutputError::Write(_)
+            | OutputError::Plot(_) => RUNTIME,
+        }
+    }
+}
+
+impl From<OutputError> for CliError {
+    fn from(e: OutputError) -> Self {
+        match &e {
+            OutputError::Write(io) if io.kind() == std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
+            _ => CliError { code: e.code(), message: e.to_string() },
+        }
+    }
+}
+
+/// Checks a `--plot` path before any solving: its extension (.svg or .png)
+/// and that its directory exists and takes a new file.
+pub fn check_plot_path(path: &Path) -> Result<(), OutputError> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("svg" | "png")) {
+        return Err(OutputError::PlotFormat(path.display().to_string()));
+    }
+    check_writable_dir(path)
+}
+
+/// Checks that the directory of the file `path` exists and takes a new file.
+pub fn check_writable_dir(path: &Path) -> Result<(), OutputError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let fail = |reason: String| OutputError::PlotDirectory {
+        path: path.display().to_string(),
+        dir: dir.display().to_string(),
+        reason,
+    };
+    if !dir.is_dir() {
+        return Err(fail("does not exist".into()));
+    }
+    let probe = dir.join(format!(".sgp-write-check-{}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(fail(format!("does not take new files ({e})"))),
+    }
+}
+
+/// The output: the file `path` (created now), or stdout for None.
+pub fn open_output(path: Option<&Path>) -> Result<BufWriter<Box<dyn Write>>, OutputError> {
+    let out: Box<dyn Write> = match path {
+        Some(p) => Box::new(
+            std::fs::File::create(p).map_err(|source| OutputError::Create { path: p.display().to_string(), source })?,
+        ),
+        None => Box::new(std::io::stdout().lock()),
+    };
+    Ok(BufWriter::new(out))
+}
+
+/// Parses `--guess`: six finite numbers separated by commas.
+pub fn parse_guess(text: &str) -> Result<[f64; 6], FkCmdError> {
+    let fail = |reason: String| FkCmdError::Guess { text: text.to_string(), reason };
+    let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+    if fields.len() != 6 {
+        return Err(fail(format!("expected 6 numbers x,y,z,phi_x,phi_y,phi_z, found {}", fields.len())));
+    }
+    let mut x = [0.0; 6];
+    for (k, f) in fields.iter().enumerate() {
+        x[k] = match f.parse::<f64>() {
+            Ok(v) if v.is_finite() => v,
+            Ok(_) => return Err(fail(format!("{} = `{f}` is not finite", POSE_NAMES[k]))),
+            Err(_) => return Err(fail(format!("{} = `{f}` is not a number", POSE_NAMES[k]))),
+        };
+    }
+    Ok(x)
+}
+
+/// The name a failed row gets in the `status` column: the inverse solve's
+/// [`Status`] names where they apply (`non_finite_input`,
+/// `limb_too_short`, `out_of_stroke`, `pitch_singular`, `limb_vertical`,
+/// ..., `non_finite_result`), and three of forward kinematics' own:
+/// `not_converged` (Newton did not reach the lengths: they may belong to no
+/// pose), `singular_jacobian` (a singular pose of the mechanism on the way
+/// or at the answer), `assembly_mode` (converged to another assembly mode
+/// than its start).
+pub fn fk_status(e: &FkError) -> &'static str {
+    match e {
+        FkError::NonFiniteInput { .. } => Status::NonFiniteInput.name(),
+        FkError::LimbTooShort { .. } => Status::LimbTooShort.name(),
+        FkError::OutOfStroke { .. } => Status::OutOfStroke.name(),
+        FkError::NotConverged { .. } => "not_converged",
+        FkError::SingularJacobian { .. } => "singular_jacobian",
+        FkError::Pose(e) => e.status().name(),
+        FkError::AssemblyMode { .. } => "assembly_mode",
+        FkError::NonFiniteResult => Status::NonFiniteResult.name(),
+    }
+}
+
+/// How each row starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Start {
+    /// From the previous row's answer (the first row, and every row until
+    /// one is solved, from the default guess).
+    Warm,
+    /// From this pose until a row is solved, then warm.
+    Guess([f64; 6]),
+    /// Every row from the default guess.
+    Cold,
+}
+
+/// A validated `sgp fk` configuration.
+#[derive(Debug, Clone)]
+pub struct FkConfig {
+    /// The model.
+    pub platform: Platform,
+    /// The lengths file.
+    pub path: PathBuf,
+    /// Which rates the file gives: (d', d'').
+    pub rates: (bool, bool),
+    /// Per row: the 1-based line, t and the limb input.
+    pub rows: Vec<(u64, f64, LimbInput)>,
+    /// How rows start.
+    pub start: Start,
+    /// Output file, None for stdout.
+    pub out: Option<PathBuf>,
+    /// Plot file.
+    pub plot: Option<PathBuf>,
+}
+
+impl FkConfig {
+    /// Validates the arguments: loads the platform and the lengths, checks
+    /// the guess and the plot's path.
+    pub fn from_args(a: &FkArgs) -> Result<Self, FkCmdError> {
+        let platform = load_platform(&a.platform)?;
+        let start = match (&a.guess, a.cold) {
+            (Some(g), _) => Start::Guess(parse_guess(g)?),
+            (None, true) => Start::Cold,
+            (None, false) => Start::Warm,
+        };
+        let table = load_columns(&a.lengths, &FK_COLUMNS)?;
+        let rates = (table.groups[0], table.groups[1]);
+        if rates.1 && !rates.0 {
+            return Err(FkCmdError::AccelerationsWithoutRates { path: a.lengths.display().to_string() });
+        }
+        let rows = table
+            .rows
+            .iter()
+            .map(|(line, v)| {
+                let mut input = LimbInput::lengths(std::array::from_fn(|i| v[1 + i]));
+                if rates.0 {
+                    input.d_dot = std::array::from_fn(|i| v[7 + i]);
+                }
+                if rates.1 {
+                    input.d_ddot = std::array::from_fn(|i| v[13 + i]);
+                }
+                (*line, v[0], input)
+            })
+            .collect();
+        if let Some(p) = &a.plot {
+            check_plot_path(p)?;
+        }
+        Ok(Self {
+            platform,
+            path: a.lengths.clone(),
+            rates,
+            rows,
+            start,
+            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
+            plot: a.plot.clone(),
+        })
+    }
+
+    /// A title for the plot and the summary.
+    pub fn title(&self) -> String {
+        let start = match self.start {
+            Start::Warm => "warm start",
+            Start::Guess(_) => "warm start from --guess",
+            Start::Cold => "cold start",
+        };
+        format!("{}: {} ({start})", self.platform.name(), self.path.display())
+    }
+}
+
+/// The output header: t, the pose, the rates the input has, iterations, status.
+pub fn fk_header(rates: (bool, bool)) -> Vec<&'static str> {
+    let mut h = vec!["t", "x", "y", "z", "phi_x", "phi_y", "phi_z"];
+    if rates.0 {
+        h.extend(["vx", "vy", "vz", "dphi_x", "dphi_y", "dphi_z"]);
+    }
+    if rates.1 {
+        h.extend(["ax", "ay", "az", "ddphi_x", "ddphi_y", "ddphi_z"]);
+    }
+    h.extend(["iterations", "status"]);
+    h
+}
+
+/// Accumulates the outcome of `sgp fk`, row by row.
+#[derive(Debug, Clone, Default)]
+pub struct FkSummary {
+    /// Rows seen.
+    pub rows: usize,
+    /// Failed rows by status name.
+    pub failures: BTreeMap<&'static str, usize>,
+    /// The first failure: its line, t and description.
+    pub first_failure: Option<(u64, f64, String)>,
+    /// The largest length residual max_i |d_i(x) - d_i| of a solved row (m).
+    pub worst_residual: f64,
+    /// The most Newton steps a solved row took.
+    pub max_iterations: u32,
+    /// The Newton steps of every solved row, summed.
+    pub total_iterations: u64,
+    /// The largest condition of the scaled Jacobian at an answer.
+    pub worst_condition: f64,
+}
+
+impl FkSummary {
+    /// Number of failed rows.
+    pub fn failed(&self) -> usize {
+        self.failures.values().sum()
+    }
+}
+
+impl fmt::Display for FkSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let ok = self.rows - self.failed();
+        writeln!(f, "rows: {} ({ok} ok, {} failed)", self.rows, self.failed())?;
+        for (status, n) in &self.failures {
+            writeln!(f, "  {status}: {n}")?;
+        }
+        if let Some((line, t, what)) = &self.first_failure {
+            writeln!(f, "  first failure at line {line} (t = {t} s): {what}")?;
+        }
+        if ok > 0 {
+            writeln!(f, "worst length residual: {:.3e} m", self.worst_residual)?;
+            let mean = self.total_iterations as f64 / ok as f64;
+            writeln!(f, "Newton steps: at most {} (mean {mean:.2})", self.max_iterations)?;
+            writeln!(f, "worst Jacobian condition: {:.3e}", self.worst_condition)?;
+        }
+        Ok(())
+    }
+}
+
+/// `sgp fk`: solves every row, writes the CSV, the summary and the plot.
+/// Returns the exit code: 0, or 1 when some rows have no answer.
+pub fn run(config: &FkConfig) -> Result<u8, CliError> {
+    run_inner(config).map_err(CliError::from)
+}
+
+fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
+    let model = &config.platform;
+    let mut out = open_output(config.out.as_deref())?;
+    let w = OutputError::Write;
+    writeln!(out, "{}", fk_header(config.rates).join(",")).map_err(w)?;
+    let mut fws = FkWorkspace::new(model);
+    let mut summary = FkSummary::default();
+    let mut plot = PosePlot { title: config.title(), points: Vec::new() };
+    let numbers = 6 * (1 + config.rates.0 as usize + config.rates.1 as usize) + 1;
+    let mut solved_one = false;
+    for (line, t, input) in &config.rows {
+        let guess = match config.start {
+            Start::Cold => Guess::Default,
+            Start::Guess(x) if !solved_one => Guess::Pose(x),
+            _ => Guess::Previous,
+        };
+        summary.rows += 1;
+        let result = if t.is_finite() {
+            forward_kinematics(model, &mut fws, input, guess).map_err(|e| (fk_status(&e), e.to_string()))
+        } else {
+            Err((Status::NonFiniteInput.name(), format!("t = {t} is not finite")))
+        };
+        write!(out, "{t:?}").map_err(w)?;
+        match result {
+            Ok(()) => {
+                solved_one = true;
+                let sol = fws.solution();
+                let mut fields: Vec<&[f64; 6]> = vec![&sol.x];
+                if config.rates.0 {
+                    fields.push(&sol.xd);
+                }
+                if config.rates.1 {
+                    fields.push(&sol.xdd);
+                }
+                for v in fields.into_iter().flatten() {
+                    write!(out, ",{v:?}").map_err(w)?;
+                }
+                writeln!(out, ",{},{}", sol.iterations, Status::Ok.name()).map_err(w)?;
+                summary.worst_residual = summary.worst_residual.max(sol.residual);
+                summary.max_iterations = summary.max_iterations.max(sol.iterations);
+                summary.total_iterations += u64::from(sol.iterations);
+                summary.worst_condition = summary.worst_condition.max(sol.condition);
+                plot.points.push((*t, Some(sol.x)));
+            }
+            Err((status, what)) => {
+                for _ in 0..numbers {
+                    out.write_all(b",").map_err(w)?;
+                }
+                writeln!(out, ",{status}").map_err(w)?;
+                *summary.failures.entry(status).or_default() += 1;
+                if summary.first_failure.is_none() {
+                    summary.first_failure = Some((*line, *t, what));
+                }
+                plot.points.push((*t, None));
+            }
+        }
+    }
+    out.flush().map_err(w)?;
+    drop(out);
+    eprintln!("{}", config.title());
+    eprint!("{summary}");
+    if let Some(path) = &config.plot {
+        match write_pose_plot(path, &plot) {
+            Ok(()) => eprintln!("plot written to {}", path.display()),
+            // Every row failed: the rows say why, and the exit code is 1.
+            Err(PlotError::Empty) => eprintln!("no plot: no row was solved"),
+            Err(e) => return Err(OutputError::Plot(e).into()),
+        }
+    }
+    Ok(if summary.failed() > 0 { INFEASIBLE } else { OK })
+}
+
+/// The series of the pose plot: per row its time and, when solved, its pose.
+#[derive(Debug, Clone, Default)]
+pub struct PosePlot {
+    /// Title above the plot.
+    pub title: String,
+    /// Per row: t (s) and the pose (m, rad) when it was solved.
+    pub points: Vec<(f64, Option<[f64; 6]>)>,
+}
+
+/// Contiguous runs of solved rows of component `k`: failed rows break the lines.
+fn pose_segments(data: &PosePlot, k: usize) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut run = Vec::new();
+    for (t, x) in &data.points {
+        match x {
+            Some(x) if t.is_finite() => run.push((*t, x[k])),
+            _ if !run.is_empty() => out.push(std::mem::take(&mut run)),
+            _ => {}
+        }
+    }
+    if !run.is_empty() {
+        out.push(run);
+    }
+    out
+}
+
+/// The range of components `ks` over the solved rows, padded by 5 %.
+fn pose_range(data: &PosePlot, ks: std::ops::Range<usize>) -> (f64, f64) {
+    let (lo, hi) = data
+        .points
+        .iter()
+        .filter_map(|(_, x)| x.as_ref())
+        .flat_map(|x| x[ks.clone()].to_vec())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let pad = ((hi - lo) * 0.05).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+const LEGEND_WIDTH: u32 = 110;
+
+fn draw_pose<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, data: &PosePlot, s: u32) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (t0, t1) = data
+        .points
+        .iter()
+        .filter(|(t, _)| t.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (t, _)| (a.min(*t), b.max(*t)));
+    let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
+    let root = titled(&root, &data.title, 22, s).map_err(e)?;
+    let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
+    let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =
+        [(&upper, "position of P (m)", 0), (&lower, "roll-pitch-yaw angles (rad)", 3)];
+    for (area, ylabel, first) in panels {
+        let (area, legend) = area.split_horizontally(area.dim_in_pixel().0 - LEGEND_WIDTH * s);
+        let (y0, y1) = pose_range(data, first..first + 3);
+        let mut chart = ChartBuilder::on(&area)
+            .margin(12 * s)
+            .x_label_area_size(42 * s)
+            .y_label_area_size(64 * s)
+            .build_cartesian_2d(t0..t1, y0..y1)
+            .map_err(e)?;
+        mesh_style(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
+        let mut entries = Vec::new();
+        for j in 0..3 {
+            let k = first + j;
+            let color = PALETTE[j];
+            // Narrower line by line, so that coincident curves stay visible.
+            let w = 3.0 - 0.75 * j as f64;
+            for seg in pose_segments(data, k) {
+                chart.draw_series(LineSeries::new(seg, color.stroke_width(width(w, s)))).map_err(e)?;
+            }
+            entries.push(LegendEntry { name: POSE_NAMES[k].to_string(), color, width: w });
+        }
+        draw_legend(&legend, 12, &entries, s).map_err(e)?;
+    }
+    root.present().map_err(e)
+}
+
+/// Writes the pose plot to `path` (`.svg` or `.png`, 1100 x 800 pixels).
+pub fn write_pose_plot(path: &Path, data: &PosePlot) -> Result<(), PlotError> {
+    register_font();
+    let name = path.display().to_string();
+    if !data.points.iter().any(|(t, x)| x.is_some() && t.is_finite()) {
+        return Err(PlotError::Empty);
+    }
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let size = (1100, 800);
+    let result = match ext.as_deref() {
+        Some("svg") => write_svg(path, size, |root, s| draw_pose(root, data, s)),
+        Some("png") => draw_pose(BitMapBackend::new(path, size).into_drawing_area(), data, 1),
+        _ => return Err(PlotError::Format(name)),
+    };
+    result.map_err(|message| PlotError::Draw { path: name, message })
+}
