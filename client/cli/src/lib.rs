@@ -4,7 +4,7 @@
 //! - [`summary`], [`plot`]: what `sgp solve` reports.
 //! - [`demo_cmd`]: `sgp demo`, the main job in one command.
 //! - [`solve_cmd`]: `sgp solve`.
-//! - [`fk_cmd`]: `sgp fk`, forward kinematics of a table of limb lengths.
+//! - [`fk_cmd`], [`forward_cmd`]: `sgp fk` and `sgp forward`, forward kinematics and forward dynamics of a table.
 //! - [`load_cmd`]: `sgp load`, a checking load generator (one client process).
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
@@ -13,6 +13,7 @@ pub mod bench;
 pub mod demo_cmd;
 pub mod exit;
 pub mod fk_cmd;
+pub mod forward_cmd;
 pub mod load_cmd;
 pub mod plot;
 pub mod solve_cmd;

@@ -8,6 +8,7 @@ use sgp_cli::bench::{self, worker::WorkerArgs, BenchArgs, BenchConfig};
 use sgp_cli::demo_cmd::{self, DemoArgs};
 use sgp_cli::exit::finish;
 use sgp_cli::fk_cmd::{self, FkArgs, FkConfig};
+use sgp_cli::forward_cmd::{self, ForwardArgs, ForwardConfig};
 use sgp_cli::load_cmd::{self, LoadArgs};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
@@ -39,6 +40,9 @@ enum Command {
     /// Forward kinematics of limb lengths (and rates) from a CSV: the pose (and its rates) per row.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Fk(FkArgs),
+    /// Forward dynamics of states and actuator forces from a CSV: x'' and lambda per row.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Forward(ForwardArgs),
     /// Stream samples to the daemon from this process and check every answer
     /// (sequence, tag, values against the offline solve); prints key=value counts.
     #[command(after_help = sgp_ipc::exit::TABLE)]
@@ -59,6 +63,9 @@ fn main() -> ExitCode {
     finish(match cli.command {
         Command::Solve(args) => SolveConfig::from_args(&args).and_then(|c| solve_cmd::run(&c)),
         Command::Fk(args) => FkConfig::from_args(&args).map_err(Into::into).and_then(|c| fk_cmd::run(&c)),
+        Command::Forward(args) => {
+            ForwardConfig::from_args(&args).map_err(Into::into).and_then(|c| forward_cmd::run(&c))
+        }
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),

@@ -332,3 +332,132 @@ fn fk_plot_and_output_problems() {
     assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
     assert!(stderr(&out).contains("/nonexistent-sgp-dir/x.csv"), "{}", stderr(&out));
 }
+
+/// Compares a `sgp forward` output with a reference `fd/*_fd_out.csv`: the
+/// same columns plus `status`, every row ok, per column max |error| over
+/// max |reference| <= 1e-9. Returns the worst such ratio.
+fn check_forward_against_reference(out: &[u8], reference: &str) -> f64 {
+    let (header, rows) = parse(out);
+    let (ref_header, ref_rows) = parse(&std::fs::read(data(reference)).unwrap());
+    assert_eq!(header[..header.len() - 1], ref_header[..]);
+    assert_eq!(header.last().unwrap(), "status");
+    assert_eq!(rows.len(), ref_rows.len());
+    assert!(rows.iter().all(|r| r.last().unwrap() == "ok"));
+    let mut worst = 0.0f64;
+    for c in 0..ref_header.len() {
+        let scale = ref_rows.iter().map(|r| r[c].parse::<f64>().unwrap().abs()).fold(1e-300, f64::max);
+        let err = rows
+            .iter()
+            .zip(&ref_rows)
+            .map(|(g, w)| (g[c].parse::<f64>().unwrap() - w[c].parse::<f64>().unwrap()).abs())
+            .fold(0.0, f64::max);
+        assert!(err <= 1e-9 * scale, "{reference} column {}: error {err:e}, scale {scale:e}", ref_header[c]);
+        worst = worst.max(err / scale);
+    }
+    worst
+}
+
+#[test]
+fn forward_matches_the_reference() {
+    let desk6 = data("desk6.toml");
+    for (case, platform, rows) in [("case1", "tsai2000", 201), ("p1", arg(&desk6), 401)] {
+        let input = data(&format!("fd/{case}_fd.csv"));
+        let out = sgp(&["forward", "--platform", platform, "--input", arg(&input)]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(0), "{err}");
+        assert!(err.contains(&format!("rows: {rows} ({rows} ok, 0 failed)")), "{err}");
+        assert!(err.contains("worst condition: platform system"), "{err}");
+        let worst = check_forward_against_reference(&out.stdout, &format!("fd/{case}_fd_out.csv"));
+        println!("{case}: worst column error {worst:.1e} of the column's largest |value|");
+        let (header, rows) = parse(&out.stdout);
+        assert_full_precision(&rows, 0..header.len() - 1);
+    }
+}
+
+#[test]
+fn forward_output_to_a_file_and_problems_with_it() {
+    let input = data("fd/case1_fd.csv");
+    let path = tmp("fd-out.csv");
+    let out = sgp(&["forward", "--input", arg(&input), "--out", arg(&path)]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(out.stdout.is_empty());
+    check_forward_against_reference(&std::fs::read(&path).unwrap(), "fd/case1_fd_out.csv");
+    let out = sgp(&["forward", "--input", arg(&input), "--out", "/nonexistent-sgp-dir/x.csv"]);
+    assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
+    assert!(stderr(&out).contains("/nonexistent-sgp-dir/x.csv"), "{}", stderr(&out));
+    assert_eq!(sgp(&["forward", "--input", arg(&input), "--platform", "nope"]).status.code(), Some(2));
+    assert_eq!(sgp(&["forward"]).status.code(), Some(2));
+}
+
+/// The forward-dynamics input of case 1 with `edit` applied to its lines (header first).
+fn edited_fd(name: &str, edit: impl Fn(&mut Vec<Vec<String>>)) -> PathBuf {
+    let text = std::fs::read_to_string(data("fd/case1_fd.csv")).unwrap();
+    let mut lines: Vec<Vec<String>> = text.lines().map(|l| l.split(',').map(str::to_string).collect()).collect();
+    edit(&mut lines);
+    write_tmp(name, &(lines.iter().map(|l| l.join(",")).collect::<Vec<_>>().join("\n") + "\n"))
+}
+
+#[test]
+fn forward_malformed_input_names_file_line_and_field_and_exits_2() {
+    let missing = edited_fd("fd-no-tau3.csv", |l| drop_column(l, "tau3"));
+    let text = edited_fd("fd-text.csv", |l| set_field(l, 7, "dphi_y", "0.1rad"));
+    let short = edited_fd("fd-short.csv", |l| {
+        l[8].pop();
+    });
+    let cases = [
+        (missing.clone(), format!("{}:1: no column `tau3` (the header needs t,x,y,z,", missing.display())),
+        (text.clone(), format!("{}:7: field `dphi_y` = `0.1rad` is not a number", text.display())),
+        (short.clone(), format!("{}:9: expected 19 fields (as the header), found 18", short.display())),
+        (PathBuf::from("nope-no-such-fd.csv"), "nope-no-such-fd.csv: cannot read".to_string()),
+    ];
+    for (path, want) in cases {
+        let out = sgp(&["forward", "--input", arg(&path)]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{}: {err}", path.display());
+        assert!(err.contains(&want), "want {want:?}, got {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(out.stdout.is_empty());
+    }
+}
+
+#[test]
+fn forward_bad_rows_get_their_status_and_exit_1() {
+    // Line 3: a NaN force; line 6: a NaN pose; line 9: pitch 90 deg;
+    // line 12: the platform joints in the base plane (every limb
+    // horizontal: a singular pose).
+    let path = edited_fd("fd-bad-rows.csv", |l| {
+        set_field(l, 3, "tau2", "nan");
+        set_field(l, 6, "y", "NaN");
+        set_field(l, 9, "phi_y", &std::f64::consts::FRAC_PI_2.to_string());
+        set_field(l, 12, "z", "0.4");
+    });
+    let out = sgp(&["forward", "--input", arg(&path)]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let (header, rows) = parse(&out.stdout);
+    assert_eq!(rows.len(), 201);
+    let status = |line: usize| rows[line - 2].last().unwrap().as_str();
+    assert_eq!(
+        [status(3), status(6), status(9), status(12)],
+        ["non_finite_input", "non_finite_input", "pitch_singular", "singular_pose"],
+        "{err}"
+    );
+    for line in [3, 6, 9, 12] {
+        let r = &rows[line - 2];
+        assert_eq!(r.len(), header.len());
+        assert!(r[1..r.len() - 1].iter().all(String::is_empty), "line {line}: {r:?}");
+    }
+    assert!(err.contains("rows: 201 (197 ok, 4 failed)"), "{err}");
+    assert!(err.contains("first failure at line 3") && err.contains("tau[1] is not finite"), "{err}");
+    assert!(err.contains("non_finite_input: 2") && err.contains("pitch_singular: 1"), "{err}");
+    assert_full_precision(&rows, 0..header.len() - 1);
+}
+
+#[test]
+fn both_helps_show_the_exit_code_table() {
+    for cmd in ["fk", "forward"] {
+        let out = sgp(&[cmd, "--help"]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success() && text.contains("Exit codes (sgp and sgpd):"), "sgp {cmd} --help:\n{text}");
+    }
+}
