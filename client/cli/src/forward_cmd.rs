@@ -15,7 +15,7 @@ use sgp_core::platform_file::{load_platform, PlatformError};
 use sgp_core::{Platform, Sample, Status, LIMBS};
 
 use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK};
-use crate::fk_cmd::{open_output, OutputError};
+use crate::output::{open_output, OutputError};
 
 /// Arguments of `sgp forward`.
 #[derive(Debug, Clone, Args)]

@@ -7,6 +7,7 @@
 //! - [`fk_cmd`], [`forward_cmd`]: `sgp fk` and `sgp forward`, forward kinematics and forward dynamics of a table.
 //! - [`load_cmd`]: `sgp load`, a checking load generator (one client process).
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
+//! - [`output`]: the output CSV and the plot of a command, checked before solving.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
 
 pub mod bench;
@@ -15,6 +16,7 @@ pub mod exit;
 pub mod fk_cmd;
 pub mod forward_cmd;
 pub mod load_cmd;
+pub mod output;
 pub mod plot;
 pub mod solve_cmd;
 pub mod summary;

@@ -11,6 +11,7 @@ use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, Solver};
 
 use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::output::check_plot_path;
 use crate::plot::{write_plot, PlotData};
 use crate::summary::Summary;
 use sgp_client::client::{Client, ClientOptions};
@@ -92,34 +93,6 @@ pub struct SolveConfig {
     pub remote: Option<(String, std::time::Duration)>,
 }
 
-/// Checks, before any solving, that the directory of the output file `path`
-/// exists and takes a new file (an output problem: exit 4, naming the path).
-fn check_writable_dir(path: &std::path::Path) -> Result<(), CliError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => std::path::Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(CliError::runtime(format!(
-            "{}: cannot write the plot there: the directory {} does not exist",
-            path.display(),
-            dir.display()
-        )));
-    }
-    let probe = dir.join(format!(".sgp-write-check-{}", std::process::id()));
-    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
-        Ok(_) => {
-            let _ = std::fs::remove_file(&probe);
-            Ok(())
-        }
-        Err(e) => Err(CliError::runtime(format!(
-            "{}: cannot write the plot there: the directory {} does not take new files ({e})",
-            path.display(),
-            dir.display()
-        ))),
-    }
-}
-
 impl SolveConfig {
     /// Validates the arguments: loads the platform and the trajectory.
     pub fn from_args(a: &SolveArgs) -> Result<Self, CliError> {
@@ -139,11 +112,7 @@ impl SolveConfig {
             _ => return Err(CliError::input("give exactly one of --case and --trajectory")),
         };
         if let Some(p) = &a.plot {
-            let ext = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-            if !matches!(ext.as_deref(), Some("svg" | "png")) {
-                return Err(CliError::input(format!("{}: the plot file must end in .svg or .png", p.display())));
-            }
-            check_writable_dir(p)?;
+            check_plot_path(p)?;
         }
         Ok(Self {
             platform,

@@ -1,0 +1,112 @@
+//! Where a command's outputs go: the output CSV (a file or stdout) and the
+//! plot, checked before anything is solved, and the one error type of
+//! writing them, with its exit codes (input problems 2, output problems 4,
+//! a reader that went away ends the run quietly).
+
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use crate::exit::{CliError, BAD_INPUT, OK, RUNTIME};
+use crate::plot::PlotError;
+
+/// Why a command's output CSV or plot could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The plot file ends neither in `.svg` nor in `.png` (exit 2).
+    #[error("{0}: the plot file must end in .svg or .png")]
+    PlotFormat(String),
+    /// The plot's directory does not exist or takes no new file (exit 4,
+    /// found before anything is solved).
+    #[error("{path}: cannot write the plot there: the directory {dir} {reason}")]
+    PlotDirectory {
+        /// The plot file.
+        path: String,
+        /// Its directory.
+        dir: String,
+        /// "does not exist", or why it takes no new file.
+        reason: String,
+    },
+    /// The output CSV cannot be created (exit 4).
+    #[error("{path}: {source}")]
+    Create {
+        /// The output file.
+        path: String,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// Writing the output failed (exit 4; a reader that went away, as in
+    /// `sgp solve ... | head`, ends the run quietly with exit 0).
+    #[error("writing the output: {0}")]
+    Write(std::io::Error),
+    /// The plot could not be drawn (exit 4).
+    #[error(transparent)]
+    Plot(PlotError),
+}
+
+impl OutputError {
+    /// The exit code.
+    pub fn code(&self) -> u8 {
+        match self {
+            OutputError::PlotFormat(_) => BAD_INPUT,
+            OutputError::Write(e) if e.kind() == std::io::ErrorKind::BrokenPipe => OK,
+            OutputError::PlotDirectory { .. }
+            | OutputError::Create { .. }
+            | OutputError::Write(_)
+            | OutputError::Plot(_) => RUNTIME,
+        }
+    }
+}
+
+impl From<OutputError> for CliError {
+    fn from(e: OutputError) -> Self {
+        match &e {
+            OutputError::Write(io) if io.kind() == std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
+            _ => CliError { code: e.code(), message: e.to_string() },
+        }
+    }
+}
+
+/// Checks a `--plot` path before any solving: its extension (.svg or .png)
+/// and that its directory exists and takes a new file.
+pub fn check_plot_path(path: &Path) -> Result<(), OutputError> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("svg" | "png")) {
+        return Err(OutputError::PlotFormat(path.display().to_string()));
+    }
+    check_writable_dir(path)
+}
+
+/// Checks that the directory of the file `path` exists and takes a new file.
+pub fn check_writable_dir(path: &Path) -> Result<(), OutputError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let fail = |reason: String| OutputError::PlotDirectory {
+        path: path.display().to_string(),
+        dir: dir.display().to_string(),
+        reason,
+    };
+    if !dir.is_dir() {
+        return Err(fail("does not exist".into()));
+    }
+    let probe = dir.join(format!(".sgp-write-check-{}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(fail(format!("does not take new files ({e})"))),
+    }
+}
+
+/// The output: the file `path` (created now), or stdout for None.
+pub fn open_output(path: Option<&Path>) -> Result<BufWriter<Box<dyn Write>>, OutputError> {
+    let out: Box<dyn Write> = match path {
+        Some(p) => Box::new(
+            std::fs::File::create(p).map_err(|source| OutputError::Create { path: p.display().to_string(), source })?,
+        ),
+        None => Box::new(std::io::stdout().lock()),
+    };
+    Ok(BufWriter::new(out))
+}
