@@ -6,7 +6,6 @@
 //! Its output file and plot go through [`crate::output`], as those of
 //! `sgp solve` and `sgp forward` do.
 
-use std::collections::BTreeMap;
 use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -22,6 +21,7 @@ use sgp_core::{Platform, Status};
 use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
 use crate::plot::{draw_legend, mesh_style, register_font, titled, width, write_svg, LegendEntry, PlotError, PALETTE};
+use crate::summary::RowCounts;
 
 /// Arguments of `sgp fk`.
 #[derive(Debug, Clone, Args)]
@@ -255,12 +255,8 @@ pub fn fk_header(rates: (bool, bool)) -> Vec<&'static str> {
 /// Accumulates the outcome of `sgp fk`, row by row.
 #[derive(Debug, Clone, Default)]
 pub struct FkSummary {
-    /// Rows seen.
-    pub rows: usize,
-    /// Failed rows by status name.
-    pub failures: BTreeMap<&'static str, usize>,
-    /// The first failure: its line, t and description.
-    pub first_failure: Option<(u64, f64, String)>,
+    /// Rows, failures by status, the first failure.
+    pub rows: RowCounts,
     /// The largest length residual max_i |d_i(x) - d_i| of a solved row (m).
     pub worst_residual: f64,
     /// The most Newton steps a solved row took.
@@ -271,26 +267,12 @@ pub struct FkSummary {
     pub worst_condition: f64,
 }
 
-impl FkSummary {
-    /// Number of failed rows.
-    pub fn failed(&self) -> usize {
-        self.failures.values().sum()
-    }
-}
-
 impl fmt::Display for FkSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let ok = self.rows - self.failed();
-        writeln!(f, "rows: {} ({ok} ok, {} failed)", self.rows, self.failed())?;
-        for (status, n) in &self.failures {
-            writeln!(f, "  {status}: {n}")?;
-        }
-        if let Some((line, t, what)) = &self.first_failure {
-            writeln!(f, "  first failure at line {line} (t = {t} s): {what}")?;
-        }
-        if ok > 0 {
+        write!(f, "{}", self.rows)?;
+        if self.rows.ok() > 0 {
             writeln!(f, "worst length residual: {:.3e} m", self.worst_residual)?;
-            let mean = self.total_iterations as f64 / ok as f64;
+            let mean = self.total_iterations as f64 / self.rows.ok() as f64;
             writeln!(f, "Newton steps: at most {} (mean {mean:.2})", self.max_iterations)?;
             writeln!(f, "worst Jacobian condition: {:.3e}", self.worst_condition)?;
         }
@@ -320,7 +302,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
             Start::Guess(x) if !solved_one => Guess::Pose(x),
             _ => Guess::Previous,
         };
-        summary.rows += 1;
+        summary.rows.row();
         let result = if t.is_finite() {
             forward_kinematics(model, &mut fws, input, guess).map_err(|e| (fk_status(&e), e.to_string()))
         } else {
@@ -353,10 +335,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
                     out.write_all(b",").map_err(w)?;
                 }
                 writeln!(out, ",{status}").map_err(w)?;
-                *summary.failures.entry(status).or_default() += 1;
-                if summary.first_failure.is_none() {
-                    summary.first_failure = Some((*line, *t, what));
-                }
+                summary.rows.fail(*line, *t, status, || what);
                 plot.points.push((*t, None));
             }
         }
@@ -373,7 +352,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
             Err(e) => return Err(OutputError::Plot(e).into()),
         }
     }
-    Ok(if summary.failed() > 0 { INFEASIBLE } else { OK })
+    Ok(if summary.rows.failed() > 0 { INFEASIBLE } else { OK })
 }
 
 /// The series of the pose plot: per row its time and, when solved, its pose.

@@ -3,7 +3,6 @@
 //! and the constraint forces lambda per row, as full-precision CSV, with a
 //! summary on stderr.
 
-use std::collections::BTreeMap;
 use std::fmt;
 use std::io::Write;
 use std::path::PathBuf;
@@ -16,6 +15,7 @@ use sgp_core::{Platform, Sample, Status, LIMBS};
 
 use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK};
 use crate::output::{open_output, OutputError};
+use crate::summary::RowCounts;
 
 /// Arguments of `sgp forward`.
 #[derive(Debug, Clone, Args)]
@@ -145,36 +145,18 @@ pub fn forward_header() -> Vec<String> {
 /// Accumulates the outcome of `sgp forward`, row by row.
 #[derive(Debug, Clone, Default)]
 pub struct ForwardSummary {
-    /// Rows seen.
-    pub rows: usize,
-    /// Failed rows by status name.
-    pub failures: BTreeMap<&'static str, usize>,
-    /// The first failure: its line, t and description.
-    pub first_failure: Option<(u64, f64, String)>,
+    /// Rows, failures by status, the first failure.
+    pub rows: RowCounts,
     /// The largest condition of the platform system H of a solved row.
     pub worst_condition: f64,
     /// The largest condition of the scaled actuator-space mass matrix.
     pub worst_mass_condition: f64,
 }
 
-impl ForwardSummary {
-    /// Number of failed rows.
-    pub fn failed(&self) -> usize {
-        self.failures.values().sum()
-    }
-}
-
 impl fmt::Display for ForwardSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let ok = self.rows - self.failed();
-        writeln!(f, "rows: {} ({ok} ok, {} failed)", self.rows, self.failed())?;
-        for (status, n) in &self.failures {
-            writeln!(f, "  {status}: {n}")?;
-        }
-        if let Some((line, t, what)) = &self.first_failure {
-            writeln!(f, "  first failure at line {line} (t = {t} s): {what}")?;
-        }
-        if ok > 0 {
+        write!(f, "{}", self.rows)?;
+        if self.rows.ok() > 0 {
             writeln!(
                 f,
                 "worst condition: platform system {:.3e}, mass matrix {:.3e}",
@@ -199,7 +181,7 @@ fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
     let mut fws = FdWorkspace::new(model);
     let mut summary = ForwardSummary::default();
     for (line, s, tau) in &config.rows {
-        summary.rows += 1;
+        summary.rows.row();
         let result = if s.t.is_finite() {
             forward_dynamics(model, &mut fws, s, tau).map_err(|e| (fd_status(&e), e.to_string()))
         } else {
@@ -221,10 +203,7 @@ fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
                     out.write_all(b",").map_err(w)?;
                 }
                 writeln!(out, ",{status}").map_err(w)?;
-                *summary.failures.entry(status).or_default() += 1;
-                if summary.first_failure.is_none() {
-                    summary.first_failure = Some((*line, s.t, what));
-                }
+                summary.rows.fail(*line, s.t, status, || what);
             }
         }
     }
@@ -232,5 +211,5 @@ fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
     drop(out);
     eprintln!("{}", config.title());
     eprint!("{summary}");
-    Ok(if summary.failed() > 0 { INFEASIBLE } else { OK })
+    Ok(if summary.rows.failed() > 0 { INFEASIBLE } else { OK })
 }

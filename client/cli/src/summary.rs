@@ -67,3 +67,53 @@ impl fmt::Display for Summary {
         Ok(())
     }
 }
+
+/// The row accounting of the commands that read a table (`sgp fk`, `sgp
+/// forward`): rows, failed rows by status name, the first failure.
+#[derive(Debug, Clone, Default)]
+pub struct RowCounts {
+    /// Rows seen.
+    pub rows: usize,
+    /// Failed rows by status name.
+    pub failures: BTreeMap<&'static str, usize>,
+    /// The first failure: its line, t (s) and description.
+    pub first_failure: Option<(u64, f64, String)>,
+}
+
+impl RowCounts {
+    /// Counts one row more.
+    pub fn row(&mut self) {
+        self.rows += 1;
+    }
+
+    /// Records a failed row: its line, t (s), status name and description.
+    pub fn fail(&mut self, line: u64, t: f64, status: &'static str, what: impl FnOnce() -> String) {
+        *self.failures.entry(status).or_default() += 1;
+        if self.first_failure.is_none() {
+            self.first_failure = Some((line, t, what()));
+        }
+    }
+
+    /// Number of failed rows.
+    pub fn failed(&self) -> usize {
+        self.failures.values().sum()
+    }
+
+    /// Number of solved rows.
+    pub fn ok(&self) -> usize {
+        self.rows - self.failed()
+    }
+}
+
+impl fmt::Display for RowCounts {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "rows: {} ({} ok, {} failed)", self.rows, self.ok(), self.failed())?;
+        for (status, n) in &self.failures {
+            writeln!(f, "  {status}: {n}")?;
+        }
+        if let Some((line, t, what)) = &self.first_failure {
+            writeln!(f, "  first failure at line {line} (t = {t} s): {what}")?;
+        }
+        Ok(())
+    }
+}
