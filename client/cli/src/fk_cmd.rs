@@ -8,7 +8,7 @@
 
 use std::fmt;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
 use plotters::coord::Shift;
@@ -20,7 +20,7 @@ use sgp_core::{Platform, Status};
 
 use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style, register_font, titled, width, write_svg, LegendEntry, PlotError, PALETTE};
+use crate::plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
 use crate::summary::RowCounts;
 
 /// Arguments of `sgp fk`.
@@ -345,7 +345,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
     eprintln!("{}", config.title());
     eprint!("{summary}");
     if let Some(path) = &config.plot {
-        match write_pose_plot(path, &plot) {
+        match write_figure(path, &plot) {
             Ok(()) => eprintln!("plot written to {}", path.display()),
             // Every row failed: the rows say why, and the exit code is 1.
             Err(PlotError::Empty) => eprintln!("no plot: no row was solved"),
@@ -437,19 +437,17 @@ where
     root.present().map_err(e)
 }
 
-/// Writes the pose plot to `path` (`.svg` or `.png`, 1100 x 800 pixels).
-pub fn write_pose_plot(path: &Path, data: &PosePlot) -> Result<(), PlotError> {
-    register_font();
-    let name = path.display().to_string();
-    if !data.points.iter().any(|(t, x)| x.is_some() && t.is_finite()) {
-        return Err(PlotError::Empty);
+impl Figure for PosePlot {
+    fn size(&self) -> (u32, u32) {
+        (1100, 800)
     }
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    let size = (1100, 800);
-    let result = match ext.as_deref() {
-        Some("svg") => write_svg(path, size, |root, s| draw_pose(root, data, s)),
-        Some("png") => draw_pose(BitMapBackend::new(path, size).into_drawing_area(), data, 1),
-        _ => return Err(PlotError::Format(name)),
-    };
-    result.map_err(|message| PlotError::Draw { path: name, message })
+    fn has_data(&self) -> bool {
+        self.points.iter().any(|(t, x)| x.is_some() && t.is_finite())
+    }
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, s: u32) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_pose(root, self, s)
+    }
 }

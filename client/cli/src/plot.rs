@@ -40,8 +40,8 @@ pub enum PlotError {
     /// The file name ends neither in `.svg` nor in `.png`.
     #[error("{0}: the plot file must end in .svg or .png")]
     Format(String),
-    /// Nothing to draw.
-    #[error("no solved sample to plot")]
+    /// Nothing to draw (no sample or row solved, no request answered).
+    #[error("nothing to plot")]
     Empty,
     /// The drawing backend failed (for instance the file could not be written).
     #[error("{path}: cannot draw the plot: {message}")]
@@ -240,19 +240,53 @@ where
     root.present().map_err(e)
 }
 
-/// Writes the plot to `path` (`.svg` or `.png`, 1100 x 900 pixels).
-pub fn write_plot(path: &Path, data: &PlotData) -> Result<(), PlotError> {
+/// A picture of sgp's: drawn on any plotters backend at scale `s` (1 for
+/// PNG; [`SVG_SCALE`] for the sub-pixel SVG), written by [`write_figure`].
+pub trait Figure {
+    /// Its size in displayed pixels (width, height).
+    fn size(&self) -> (u32, u32);
+    /// Whether it has anything to draw.
+    fn has_data(&self) -> bool;
+    /// Draws it.
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, s: u32) -> Result<(), String>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Writes `figure` to `path`: SVG or PNG by the file's extension. The one
+/// writer of every plot (`sgp solve`, `sgp fk`, `sgp bench`).
+pub fn write_figure(path: &Path, figure: &impl Figure) -> Result<(), PlotError> {
     register_font();
     let name = path.display().to_string();
-    if !data.points.iter().any(|(_, v)| v.is_some()) {
+    if !figure.has_data() {
         return Err(PlotError::Empty);
     }
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    let size = (1100, 900);
+    let size = figure.size();
     let result = match ext.as_deref() {
-        Some("svg") => write_svg(path, size, |root, s| draw(root, data, s)),
-        Some("png") => draw(BitMapBackend::new(path, size).into_drawing_area(), data, 1),
+        Some("svg") => write_svg(path, size, |root, s| figure.draw(root, s)),
+        Some("png") => figure.draw(BitMapBackend::new(path, size).into_drawing_area(), 1),
         _ => return Err(PlotError::Format(name)),
     };
     result.map_err(|message| PlotError::Draw { path: name, message })
+}
+
+impl Figure for PlotData {
+    fn size(&self) -> (u32, u32) {
+        (1100, 900)
+    }
+    fn has_data(&self) -> bool {
+        self.points.iter().any(|(_, v)| v.is_some())
+    }
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, s: u32) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self, s)
+    }
+}
+
+/// Writes the plot of `sgp solve` to `path` (`.svg` or `.png`, 1100 x 900 pixels).
+pub fn write_plot(path: &Path, data: &PlotData) -> Result<(), PlotError> {
+    write_figure(path, data)
 }

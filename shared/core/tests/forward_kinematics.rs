@@ -28,20 +28,6 @@ fn allocations() -> u64 {
     counts().ours
 }
 
-/// Every reference case with its platform (p2 included).
-const ALL_CASES: [(&str, &str); 10] = [
-    ("case1", "tsai2000"),
-    ("case2", "tsai2000"),
-    ("case3", "tsai2000"),
-    ("case4", "tsai2000"),
-    ("case5", "tsai2000"),
-    ("case6", "tsai2000"),
-    ("case7", "tsai2000"),
-    ("static", "tsai2000"),
-    ("p1", "desk6"),
-    ("p2", "desk6"),
-];
-
 /// The limb inputs of a `*_kin.csv` (columns d1..d6, dot_d1.., ddot_d1..).
 fn limb_inputs(case: &str) -> Vec<LimbInput> {
     let (header, rows) = table(&format!("{case}_kin.csv"));
@@ -76,7 +62,7 @@ fn worst_relative(got: &[[f64; 6]], want: &[[f64; 6]]) -> f64 {
 
 #[test]
 fn reference_lengths_give_back_the_trajectory_warm_and_cold() {
-    for (case, plat) in ALL_CASES {
+    for (case, plat) in common::CASES {
         let model = platform(plat);
         let samples = load_trajectory(&data_dir().join(format!("{case}.csv"))).unwrap();
         let inputs = limb_inputs(case);

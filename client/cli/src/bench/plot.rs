@@ -17,7 +17,7 @@ use super::budget::format_duration;
 use super::harness::{Amount, Target};
 use super::report::Outcome;
 use super::series::Series;
-use crate::plot::{draw_legend, mesh_style, register_font, titled, width, write_svg, LegendEntry, PALETTE};
+use crate::plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
 
 /// One curve of the percentile panel: (1/(1-p), latency in us).
 fn distribution(h: &Histogram<u64>) -> Vec<(f64, f64)> {
@@ -223,20 +223,30 @@ where
     root.present().map_err(e)
 }
 
-/// Writes the plot, 1100 x 1000 pixels: SVG, or PNG when `path` ends in `.png`.
-pub fn write_plot(path: &Path, title: &str, o: &Outcome) -> Result<(), String> {
-    register_font();
-    if o.merged.iter().all(|(_, m)| m.rtt.is_empty()) {
-        return Err(format!("{}: nothing to plot (no request was answered)", path.display()));
+/// The figure of a bench run: its title and its outcome.
+struct BenchFigure<'a> {
+    title: &'a str,
+    outcome: &'a Outcome,
+}
+
+impl Figure for BenchFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1100, 1000)
     }
-    let size = (1100, 1000);
-    let png = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    let result = if png {
-        draw(BitMapBackend::new(path, size).into_drawing_area(), title, o, 1)
-    } else {
-        write_svg(path, size, |root, s| draw(root, title, o, s))
-    };
-    result.map_err(|m| format!("{}: cannot draw the plot: {m}", path.display()))
+    fn has_data(&self) -> bool {
+        self.outcome.merged.iter().any(|(_, m)| !m.rtt.is_empty())
+    }
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, s: u32) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.title, self.outcome, s)
+    }
+}
+
+/// Writes the plot, 1100 x 1000 pixels: SVG, or PNG when `path` ends in `.png`.
+pub fn write_plot(path: &Path, title: &str, o: &Outcome) -> Result<(), PlotError> {
+    write_figure(path, &BenchFigure { title, outcome: o })
 }
 
 #[cfg(test)]
