@@ -20,7 +20,9 @@ use sgp_core::{Platform, Status};
 
 use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
+use crate::plot::{
+    draw_legend, mesh_style, time_span, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE,
+};
 use crate::summary::RowCounts;
 
 /// Arguments of `sgp fk`.
@@ -401,12 +403,7 @@ where
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
-    let (t0, t1) = data
-        .points
-        .iter()
-        .filter(|(t, _)| t.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (t, _)| (a.min(*t), b.max(*t)));
-    let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
+    let (t0, t1) = time_span(data.points.iter().map(|(t, _)| *t));
     let root = titled(&root, &data.title, 22, s).map_err(e)?;
     let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
     let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =

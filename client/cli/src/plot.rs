@@ -199,14 +199,21 @@ pub fn write_svg(
 
 const LEGEND_WIDTH: u32 = 120;
 
+/// The time axis of a plot: the finite times' range (s), one second wide
+/// when it is a single instant.
+pub fn time_span(times: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (t0, t1) =
+        times.filter(|t| t.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+    (t0, if t1 > t0 { t1 } else { t0 + 1.0 })
+}
+
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, data: &PlotData, s: u32) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
-    let (t0, t1) = data.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (t, _)| (a.min(*t), b.max(*t)));
-    let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
+    let (t0, t1) = time_span(data.points.iter().map(|(t, _)| *t));
     let root = titled(&root, &data.title, 22, s).map_err(e)?;
     let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
     let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =
