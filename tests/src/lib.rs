@@ -607,3 +607,23 @@ pub fn output_within(mut cmd: Command, what: &str, limit: Duration) -> Output {
     let join = |h: Option<JoinHandle<Vec<u8>>>| h.map(|h| h.join().unwrap_or_default()).unwrap_or_default();
     Output { status, stdout: join(out), stderr: join(err) }
 }
+
+/// A fresh, empty scratch directory for test `name` of test binary `group`
+/// (under the system's temporary directory, per process).
+pub fn scratch_dir(group: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sgp-{group}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("cannot create {}: {e}", d.display()));
+    d
+}
+
+/// Panics with a clear message when `sgpd` is not beside the `sgp` binary
+/// `sgp` (and $SGPD is not set): the bench and plot tests start it.
+pub fn require_sgpd(sgp: &Path) {
+    let sgpd = sgp.with_file_name("sgpd");
+    assert!(
+        sgpd.is_file() || std::env::var_os("SGPD").is_some(),
+        "{} is missing: build the workspace's binaries first (`cargo build --workspace --bins`, as scripts/test.sh does)",
+        sgpd.display()
+    );
+}

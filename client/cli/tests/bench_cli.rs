@@ -12,12 +12,7 @@ use sgp_ipc::latency::read_hgrm;
 const WATCHDOG: Duration = Duration::from_secs(60);
 
 fn require_sgpd() {
-    let sgpd = Path::new(env!("CARGO_BIN_EXE_sgp")).with_file_name("sgpd");
-    assert!(
-        sgpd.is_file() || std::env::var_os("SGPD").is_some(),
-        "{} is missing: build the workspace's binaries first (`cargo build --workspace --bins`, as scripts/test.sh does)",
-        sgpd.display()
-    );
+    sgp_tests::require_sgpd(Path::new(env!("CARGO_BIN_EXE_sgp")));
 }
 
 fn service(name: &str) -> String {
@@ -25,10 +20,7 @@ fn service(name: &str) -> String {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sgp-bench-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    sgp_tests::scratch_dir("bench-cli", name)
 }
 
 /// Runs `sgp ARGS` in a process group of its own; kills the group after the watchdog's time.

@@ -11,10 +11,7 @@ use std::time::Duration;
 const WATCHDOG: Duration = Duration::from_secs(60);
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sgp-plots-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    sgp_tests::scratch_dir("plots", name)
 }
 
 /// Runs `sgp ARGS` in a process group of its own; kills the group after the watchdog's time.
@@ -181,12 +178,7 @@ fn solve_plot_is_smooth_readable_and_says_lambda() {
 }
 
 fn require_sgpd() {
-    let sgpd = Path::new(env!("CARGO_BIN_EXE_sgp")).with_file_name("sgpd");
-    assert!(
-        sgpd.is_file() || std::env::var_os("SGPD").is_some(),
-        "{} is missing: build the workspace's binaries first (`cargo build --workspace --bins`)",
-        sgpd.display()
-    );
+    sgp_tests::require_sgpd(Path::new(env!("CARGO_BIN_EXE_sgp")));
 }
 
 #[test]

@@ -211,12 +211,5 @@ fn garbage_gets_a_status_never_a_panic() {
         })
         .unwrap();
     let (n, reached, solved) = (total.into_inner(), reached.into_inner(), solved.into_inner());
-    let share = |k: usize| k as f64 / n as f64;
-    println!(
-        "garbage: {n} rows, {:.1} % finite (reached the solver), {:.1} % solved",
-        100.0 * share(reached),
-        100.0 * share(solved)
-    );
-    assert!(share(reached) >= 0.4, "only {reached} of {n} rows reached the solver");
-    assert!(share(solved) >= 0.25, "only {solved} of {n} rows solved");
+    common::assert_coverage("garbage rows", n, reached, solved, (0.4, 0.25));
 }

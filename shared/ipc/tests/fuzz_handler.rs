@@ -190,14 +190,7 @@ fn arbitrary_bytes() {
         })
         .unwrap();
     let (n, reached, solved) = (total.into_inner(), reached.into_inner(), solved.into_inner());
-    let share = |k: usize| k as f64 / n as f64;
-    println!(
-        "arbitrary_bytes: {n} cases, {:.1} % reached the solver, {:.1} % solved",
-        100.0 * share(reached),
-        100.0 * share(solved)
-    );
-    assert!(share(reached) >= 0.8, "only {reached} of {n} requests reached the solver");
-    assert!(share(solved) >= 0.3, "only {solved} of {n} requests solved");
+    common::assert_coverage("arbitrary_bytes", n, reached, solved, (0.8, 0.3));
 }
 
 proptest! {

@@ -119,3 +119,18 @@ pub fn limb_vectors(model: &Platform, x: &[f64; 6]) -> [Vector3<f64>; 6] {
     let p = Vector3::new(x[0], x[1], x[2]);
     std::array::from_fn(|i| p + rot * model.platform_joint(i) - model.base_joint(i))
 }
+
+/// Reports what share of a property test's `n` cases reached the solver
+/// and solved, and asserts the floors that make the test mean something (a
+/// generator whose cases almost never reach the code under test proves
+/// nothing).
+pub fn assert_coverage(what: &str, n: usize, reached: usize, solved: usize, floors: (f64, f64)) {
+    let share = |k: usize| k as f64 / n as f64;
+    println!(
+        "{what}: {n} cases, {:.1} % reached the solver, {:.1} % solved",
+        100.0 * share(reached),
+        100.0 * share(solved)
+    );
+    assert!(share(reached) >= floors.0, "{what}: only {reached} of {n} cases reached the solver");
+    assert!(share(solved) >= floors.1, "{what}: only {solved} of {n} cases solved");
+}
