@@ -67,7 +67,7 @@ fn main() -> std::process::ExitCode {
 
 fn run(args: Args) -> Result<RunSummary, String> {
     let wait = args.wait;
-    let period = Pacing::rate(args.rate)?.period().ok_or("a rate has a period")?;
+    let period = Pacing::rate(args.rate).map_err(|e| e.to_string())?.period().ok_or("a rate has a period")?;
     if !(args.duration > 0.0 && args.duration < 1e6) {
         return Err(format!("--duration {}: must be a positive number of seconds", args.duration));
     }

@@ -78,11 +78,19 @@ pub enum Pacing {
     },
 }
 
+/// Highest request rate a client can be paced at (Hz).
+pub const MAX_RATE_HZ: f64 = 1e6;
+
+/// A rate that cannot pace a loop: not a number in (0, [`MAX_RATE_HZ`]] Hz.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("--rate {0}: must be a rate in (0, 1000000] Hz")]
+pub struct RateError(pub f64);
+
 impl Pacing {
     /// Paced at `hz` requests per second (0 < hz <= 1 MHz).
-    pub fn rate(hz: f64) -> Result<Self, String> {
-        if !(hz.is_finite() && hz > 0.0 && hz <= 1e6) {
-            return Err(format!("--rate {hz}: must be a rate in (0, 1000000] Hz"));
+    pub fn rate(hz: f64) -> Result<Self, RateError> {
+        if !(hz.is_finite() && hz > 0.0 && hz <= MAX_RATE_HZ) {
+            return Err(RateError(hz));
         }
         Ok(Pacing::Rate { hz, period: Duration::from_secs_f64(1.0 / hz) })
     }

@@ -192,9 +192,9 @@ pub fn unique_service(kind: &str) -> String {
 impl BenchConfig {
     /// Validates the arguments.
     pub fn from_args(a: &BenchArgs) -> Result<Self, CliError> {
-        let input = CliError::input;
+        let input = |m: String| CliError::input(m);
         let pacing = match a.rate {
-            Some(hz) => Pacing::rate(hz).map_err(input)?,
+            Some(hz) => Pacing::rate(hz).map_err(CliError::input)?,
             None => Pacing::ClosedLoop,
         };
         let amount = match (&a.duration, a.requests) {

@@ -91,8 +91,8 @@ pub enum ArgsError {
     #[error("--target `{0}`: expected TARGET=SERVICE with TARGET daemon or raw")]
     Target(String),
     /// `--rate`.
-    #[error("{0}")]
-    Rate(String),
+    #[error(transparent)]
+    Rate(#[from] sgp_client::pacing::RateError),
     /// `--case` out of 1..7.
     #[error("no case {0} (1..7)")]
     Case(u8),
