@@ -5,6 +5,7 @@
 //! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
 //! - [`kinematics`]: Step 1, inverse kinematics.
 //! - [`forward_dynamics`]: state and actuator forces to the acceleration and lambda.
+//! - [`simulate`]: RK4 simulation under tables of forces or feed-forward (+ PD), with what-ifs.
 //! - [`forward_kinematics`]: limb lengths (and rates) to the pose (and rates), by Newton.
 //! - [`lanes`]: per-limb numbers stored by lane, for the SIMD-friendly solver loops.
 //! - [`substructure`]: inverse dynamics by substructures (the fast path).
@@ -36,6 +37,7 @@ pub mod output;
 pub mod platform;
 pub mod platform_file;
 pub mod rotation;
+pub mod simulate;
 pub mod status;
 pub mod substructure;
 pub mod trajectory;
