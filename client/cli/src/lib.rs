@@ -13,6 +13,7 @@ pub mod demo_cmd;
 pub mod exit;
 pub mod load_cmd;
 pub mod plot;
+pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod summary;
 pub mod wire_cmd;

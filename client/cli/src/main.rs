@@ -8,6 +8,7 @@ use sgp_cli::bench::{self, worker::WorkerArgs, BenchArgs, BenchConfig};
 use sgp_cli::demo_cmd::{self, DemoArgs};
 use sgp_cli::exit::finish;
 use sgp_cli::load_cmd::{self, LoadArgs};
+use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
 use sgp_core::alloc_count::CountingAllocator;
@@ -35,6 +36,9 @@ enum Command {
     /// Solve the inverse dynamics of a trajectory: tau_a and lambda per sample, as CSV.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Solve(SolveArgs),
+    /// Simulate the motion under actuator forces (a table, or feed-forward + PD) by RK4 on forward dynamics.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Simulate(SimulateArgs),
     /// Stream samples to the daemon from this process and check every answer
     /// (sequence, tag, values against the offline solve); prints key=value counts.
     #[command(after_help = sgp_ipc::exit::TABLE)]
@@ -54,6 +58,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     finish(match cli.command {
         Command::Solve(args) => SolveConfig::from_args(&args).and_then(|c| solve_cmd::run(&c)),
+        Command::Simulate(args) => SimulateConfig::from_args(&args).and_then(|c| simulate_cmd::run(&c)),
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),

@@ -1,0 +1,439 @@
+//! `sgp simulate`: the platform's motion under actuator forces (a table, or
+//! the feed-forward of a reference trajectory with an optional PD loop),
+//! by RK4 on forward dynamics ([`sgp_core::simulate`]), with a payload and
+//! a force limit as what-ifs. Output: the trajectory CSV (`t,x..ddphi_z`)
+//! plus `tau1..tau6` and `status`, full precision; a summary on stderr; an
+//! optional plot of the pose and its deviation from the reference.
+
+use std::io::{BufWriter, Write};
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+use clap::{ArgGroup, Args};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use sgp_core::platform_file::load_platform;
+use sgp_core::simulate::{
+    Force, Options, Pd, Reference, SampledTrajectory, SetupError, SimError, Simulator, State, StepRecord, TauTable,
+    DEFAULT_DT,
+};
+use sgp_core::trajectory::{load_trajectory, CASE_DURATION, POSE_NAMES, TRAJECTORY_HEADER};
+use sgp_core::{Case, Platform, LIMBS};
+
+use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::plot::{draw_legend, mesh_style, register_font, titled, width, write_svg, LegendEntry, PALETTE};
+
+/// Arguments of `sgp simulate`.
+#[derive(Debug, Clone, Args)]
+#[command(group = ArgGroup::new("reference").required(true).args(["case", "trajectory"]))]
+#[command(group = ArgGroup::new("forces").required(true).args(["tau", "feedforward"]))]
+pub struct SimulateArgs {
+    /// Built-in platform name (tsai2000) or a platform TOML file.
+    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
+    pub platform: String,
+    /// The reference: one of the paper's seven trajectories (exact at any time).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=7))]
+    pub case: Option<u8>,
+    /// The reference: a trajectory CSV (interpolated: cubic Hermite on x
+    /// with x' as slopes, x'' linear between samples).
+    #[arg(long, value_name = "FILE.csv")]
+    pub trajectory: Option<PathBuf>,
+    /// Actuator forces from a CSV with columns t,tau1..tau6 (N), held from
+    /// one row to the next (zero-order hold).
+    #[arg(long, value_name = "FILE.csv")]
+    pub tau: Option<PathBuf>,
+    /// Actuator forces: the inverse solution of the reference (on the
+    /// platform without the payload).
+    #[arg(long)]
+    pub feedforward: bool,
+    /// PD stiffness per limb (N/m) on d_ref - d (needs --feedforward).
+    #[arg(long, value_name = "N/m", allow_negative_numbers = true)]
+    pub kp: Option<f64>,
+    /// PD damping per limb (N s/m) on d_ref' - d' (needs --feedforward).
+    #[arg(long, value_name = "N s/m", allow_negative_numbers = true)]
+    pub kd: Option<f64>,
+    /// A payload (kg) at the platform's centre of mass, unknown to the feed-forward.
+    #[arg(long, value_name = "KG", allow_negative_numbers = true)]
+    pub payload_mass: Option<f64>,
+    /// Clamp every tau_i to [-N, N].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub tau_limit: Option<f64>,
+    /// The RK4 time step (s); default 0.001.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub dt: Option<f64>,
+    /// How long to simulate (s); default: the reference's span (a case: one period).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Output CSV file, or - for stdout.
+    #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
+    pub out: String,
+    /// Write a plot of the pose and of its deviation from the reference (.svg or .png).
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub plot: Option<PathBuf>,
+}
+
+/// A validated `sgp simulate` configuration.
+#[derive(Debug, Clone)]
+pub struct SimulateConfig {
+    /// The simulator (model, plant, force input, options).
+    pub simulator: Simulator,
+    /// The reference (initial state, deviation).
+    pub reference: Reference,
+    /// Steps to take.
+    pub steps: usize,
+    /// A title for the plot and the summary.
+    pub title: String,
+    /// Output file, None for stdout.
+    pub out: Option<PathBuf>,
+    /// Plot file.
+    pub plot: Option<PathBuf>,
+}
+
+/// Checks, before any work, that the directory of `path` takes a new file
+/// (an output problem: exit 4). The same check as `sgp solve`'s.
+fn check_writable_dir(path: &Path) -> Result<(), CliError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(CliError::runtime(format!(
+            "{}: cannot write the plot there: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        )));
+    }
+    let probe = dir.join(format!(".sgp-write-check-{}", std::process::id()));
+    match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(CliError::runtime(format!(
+            "{}: cannot write the plot there: the directory {} does not take new files ({e})",
+            path.display(),
+            dir.display()
+        ))),
+    }
+}
+
+impl SimulateConfig {
+    /// Validates the arguments: loads the platform, the reference and the
+    /// force table, checks every number, builds the simulator.
+    pub fn from_args(a: &SimulateArgs) -> Result<Self, CliError> {
+        let platform: Platform = load_platform(&a.platform).map_err(CliError::input)?;
+        let (reference, what) = match (a.case, &a.trajectory) {
+            (Some(n), None) => {
+                let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
+                (Reference::Case(case), format!("case {n}, {}", case.title()))
+            }
+            (None, Some(path)) => {
+                let samples = load_trajectory(path).map_err(CliError::input)?;
+                let origin = path.display().to_string();
+                (Reference::Sampled(SampledTrajectory::new(samples, &origin).map_err(CliError::input)?), origin)
+            }
+            _ => return Err(CliError::input("give exactly one of --case and --trajectory")),
+        };
+        if (a.kp.is_some() || a.kd.is_some()) && !a.feedforward {
+            return Err(CliError::input(
+                "--kp and --kd set a PD loop on top of the feed-forward: they need --feedforward (not --tau)",
+            ));
+        }
+        let number = |name: &str, v: f64, positive: bool| {
+            let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
+            if ok {
+                Ok(v)
+            } else {
+                let want = if positive { "> 0" } else { ">= 0" };
+                Err(CliError::input(format!("{name} must be a finite number {want}, found {v}")))
+            }
+        };
+        let dt = number("--dt (s)", a.dt.unwrap_or(DEFAULT_DT), true)?;
+        let t0 = reference.start();
+        let span = match reference.end() {
+            Some(end) => end - t0,
+            None => CASE_DURATION,
+        };
+        let duration = number("--duration (s)", a.duration.unwrap_or(span), true)?;
+        if let Some(end) = reference.end() {
+            if duration > span * (1.0 + 1e-12) {
+                return Err(CliError::input(format!(
+                    "--duration {duration} s runs past the end of the reference {what}: its samples span [{t0}, {end}] s"
+                )));
+            }
+        }
+        let steps = (duration / dt + 1e-9).floor();
+        if steps < 1.0 {
+            return Err(CliError::input(format!("--duration {duration} s is shorter than one step of --dt {dt} s")));
+        }
+        if steps > 1e8 {
+            return Err(CliError::input(format!("{steps} steps (--duration / --dt) is more than 1e8")));
+        }
+        let mut label = String::new();
+        let force = match &a.tau {
+            Some(path) => {
+                let table = TauTable::load(path).map_err(CliError::input)?;
+                if table.start() > t0 {
+                    return Err(CliError::input(format!(
+                        "{}: the forces start at t = {} s, after the simulation's start {t0} s (the reference's first sample)",
+                        path.display(),
+                        table.start()
+                    )));
+                }
+                label += &format!("forces from {}", path.display());
+                Force::Table(table)
+            }
+            None => {
+                let pd =
+                    (a.kp.is_some() || a.kd.is_some()).then(|| Pd { kp: a.kp.unwrap_or(0.0), kd: a.kd.unwrap_or(0.0) });
+                label += "feed-forward";
+                if let Some(pd) = pd {
+                    label += &format!(" + PD (kp = {} N/m, kd = {} N s/m)", pd.kp, pd.kd);
+                }
+                Force::FeedForward { reference: reference.clone(), pd }
+            }
+        };
+        if let Some(m) = a.payload_mass {
+            label += &format!(", payload {m} kg");
+        }
+        if let Some(l) = a.tau_limit {
+            label += &format!(", |tau| <= {l} N");
+        }
+        let options = Options { dt, payload: a.payload_mass.unwrap_or(0.0), tau_limit: a.tau_limit };
+        let title = format!("{}: {what}; {label}", platform.name());
+        let simulator = Simulator::new(platform, force, options).map_err(|e| {
+            CliError::input(match e {
+                SetupError::Dt(_) => format!("--dt: {e}"),
+                SetupError::TauLimit(_) => format!("--tau-limit: {e}"),
+                SetupError::Gain { name, .. } => format!("--{name}: {e}"),
+                SetupError::Payload(_) => format!("--payload-mass: {e}"),
+            })
+        })?;
+        if let Some(p) = &a.plot {
+            let ext = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+            if !matches!(ext.as_deref(), Some("svg" | "png")) {
+                return Err(CliError::input(format!("{}: the plot file must end in .svg or .png", p.display())));
+            }
+            check_writable_dir(p)?;
+        }
+        Ok(Self {
+            simulator,
+            reference,
+            steps: steps as usize,
+            title,
+            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
+            plot: a.plot.clone(),
+        })
+    }
+}
+
+/// The output header: the trajectory columns, tau1..tau6, status.
+pub fn header() -> String {
+    let mut h: Vec<String> = TRAJECTORY_HEADER.iter().map(|s| s.to_string()).collect();
+    h.extend((1..=LIMBS).map(|i| format!("tau{i}")));
+    h.push("status".into());
+    h.join(",")
+}
+
+fn write_row<W: Write>(w: &mut W, r: &StepRecord) -> std::io::Result<()> {
+    for (k, v) in r.sample.to_row().iter().chain(r.tau.iter()).enumerate() {
+        if k > 0 {
+            w.write_all(b",")?;
+        }
+        write!(w, "{v:?}")?;
+    }
+    writeln!(w, ",ok")
+}
+
+/// The row of the state where the run stopped: t, and x, x' when the
+/// failure is about a state; empty numbers otherwise; the status.
+fn write_failure<W: Write>(w: &mut W, e: &SimError) -> std::io::Result<()> {
+    write!(w, "{:?}", e.t())?;
+    let state = match e {
+        SimError::Infeasible { state, .. } => Some(state),
+        _ => None,
+    };
+    for k in 0..12 {
+        match state {
+            Some(s) => write!(w, ",{:?}", if k < 6 { s.x[k] } else { s.xd[k - 6] })?,
+            None => w.write_all(b",")?,
+        }
+    }
+    for _ in 0..6 + LIMBS {
+        w.write_all(b",")?;
+    }
+    writeln!(w, ",{}", e.status())
+}
+
+/// The largest deviation of one kind: (value, time).
+#[derive(Debug, Clone, Copy, Default)]
+struct Peak(f64, f64);
+
+impl Peak {
+    fn add(&mut self, v: f64, t: f64) {
+        if v > self.0 {
+            *self = Peak(v, t);
+        }
+    }
+}
+
+/// What the plot draws: per record t, the pose and its deviation.
+#[derive(Debug, Clone, Default)]
+struct Series {
+    t: Vec<f64>,
+    x: Vec<[f64; 6]>,
+    deviation: Vec<[f64; 6]>,
+}
+
+/// `sgp simulate`. Returns 0, or 1 when the run stopped at an infeasible state.
+pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
+    let out: Box<dyn Write> = match &config.out {
+        Some(path) => {
+            Box::new(std::fs::File::create(path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?)
+        }
+        None => Box::new(std::io::stdout().lock()),
+    };
+    let mut out = BufWriter::new(out);
+    let io = |e: std::io::Error| match e.kind() {
+        std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
+        _ => CliError::runtime(format!("writing the output: {e}")),
+    };
+    writeln!(out, "{}", header()).map_err(io)?;
+    let mut sim = config.simulator.clone();
+    let reference = &config.reference;
+    let initial = State::of(&reference.first());
+    let limit = sim.options().tau_limit;
+    let (mut position, mut angle) = (Peak::default(), Peak::default());
+    let mut peaks = [Peak::default(); LIMBS];
+    let (mut records, mut clamped) = (0usize, 0usize);
+    let mut series = config.plot.as_ref().map(|_| Series::default());
+    let mut write_error = None;
+    let result = sim.run(initial, config.steps, |r| {
+        if let Err(e) = write_row(&mut out, r) {
+            write_error = Some(e);
+            return ControlFlow::Break(());
+        }
+        records += 1;
+        let t = r.sample.t;
+        let dev: [f64; 6] = match reference.sample(t) {
+            Some(want) => std::array::from_fn(|c| r.sample.x[c] - want.x[c]),
+            None => [f64::NAN; 6],
+        };
+        position.add(dev[..3].iter().fold(0.0, |m, v| m.max(v.abs())), t);
+        angle.add(dev[3..].iter().fold(0.0, |m, v| m.max(v.abs())), t);
+        for (i, v) in r.tau.iter().enumerate() {
+            peaks[i].add(v.abs(), t);
+            clamped += limit.is_some_and(|l| v.abs() == l) as usize;
+        }
+        if let Some(s) = series.as_mut() {
+            s.t.push(t);
+            s.x.push(r.sample.x);
+            s.deviation.push(dev);
+        }
+        ControlFlow::Continue(())
+    });
+    if let Some(e) = write_error {
+        return Err(io(e));
+    }
+    if let Err(e) = &result {
+        write_failure(&mut out, e).map_err(io)?;
+    }
+    out.flush().map_err(io)?;
+    drop(out);
+    let dt = sim.options().dt;
+    eprintln!("{}", config.title);
+    eprintln!(
+        "steps: {} of {} (dt = {dt} s, t = {} .. {} s)",
+        records.saturating_sub(1),
+        config.steps,
+        initial.t,
+        initial.t + records.saturating_sub(1) as f64 * dt
+    );
+    eprintln!(
+        "max deviation from the reference: position {:.3e} m (t = {:.6} s), orientation {:.3e} rad (t = {:.6} s)",
+        position.0, position.1, angle.0, angle.1
+    );
+    eprintln!("peak |tau_i| (N):");
+    for (i, p) in peaks.iter().enumerate() {
+        eprintln!("  limb {}: {:10.4} N at t = {:.6} s", i + 1, p.0, p.1);
+    }
+    if let Some(l) = limit {
+        eprintln!("forces at the limit {l} N: {clamped} of {}", records * LIMBS);
+    }
+    match &result {
+        Ok(_) => eprintln!("final status: ok"),
+        Err(e) => eprintln!("final status: {} ({e})", e.status()),
+    }
+    if let (Some(path), Some(s)) = (&config.plot, &series) {
+        write_plot(path, &config.title, s).map_err(CliError::runtime)?;
+        eprintln!("plot written to {}", path.display());
+    }
+    Ok(if result.is_ok() { OK } else { INFEASIBLE })
+}
+
+const LEGEND_WIDTH: u32 = 150;
+
+fn y_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if lo > hi {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(hi.abs().max(lo.abs()) * 1e-6).max(1e-15);
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, data: &Series, s: u32) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let t0 = data.t.first().copied().unwrap_or(0.0);
+    let t1 = data.t.last().copied().filter(|t| *t > t0).unwrap_or(t0 + 1.0);
+    let root = titled(&root, title, 20, s).map_err(e)?;
+    let panels = root.split_evenly((4, 1));
+    let specs: [(&str, bool, std::ops::Range<usize>); 4] = [
+        ("position (m)", false, 0..3),
+        ("orientation (rad)", false, 3..6),
+        ("position deviation from the reference (m)", true, 0..3),
+        ("orientation deviation from the reference (rad)", true, 3..6),
+    ];
+    for (area, (ylabel, deviation, coords)) in panels.iter().zip(specs) {
+        let (area, legend) = area.split_horizontally(area.dim_in_pixel().0 - LEGEND_WIDTH * s);
+        let rows = if deviation { &data.deviation } else { &data.x };
+        let (y0, y1) = y_range(rows.iter().flat_map(|r| coords.clone().map(move |c| r[c])));
+        let mut chart = ChartBuilder::on(&area)
+            .margin(10 * s)
+            .x_label_area_size(36 * s)
+            .y_label_area_size(80 * s)
+            .build_cartesian_2d(t0..t1, y0..y1)
+            .map_err(e)?;
+        mesh_style(&mut chart.configure_mesh(), s, 13, 14).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
+        let mut entries = Vec::new();
+        for (k, c) in coords.enumerate() {
+            let color = PALETTE[k];
+            let w = 3.0 - 0.75 * k as f64;
+            let points = data.t.iter().zip(rows).map(|(t, r)| (*t, r[c])).filter(|(_, v)| v.is_finite());
+            chart.draw_series(LineSeries::new(points, color.stroke_width(width(w, s)))).map_err(e)?;
+            let name = if deviation { format!("{} - ref", POSE_NAMES[c]) } else { POSE_NAMES[c].to_string() };
+            entries.push(LegendEntry { name, color, width: w });
+        }
+        draw_legend(&legend, 10, &entries, s).map_err(e)?;
+    }
+    root.present().map_err(e)
+}
+
+/// Writes the plot (`.svg` or `.png`, 1100 x 1200 pixels).
+fn write_plot(path: &Path, title: &str, series: &Series) -> Result<(), String> {
+    register_font();
+    let size = (1100, 1200);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let name = path.display().to_string();
+    let result = match ext.as_deref() {
+        Some("svg") => write_svg(path, size, |root, s| draw(root, title, series, s)),
+        Some("png") => draw(BitMapBackend::new(path, size).into_drawing_area(), title, series, 1),
+        _ => Err("the plot file must end in .svg or .png".into()),
+    };
+    result.map_err(|m| format!("{name}: cannot draw the plot: {m}"))
+}
