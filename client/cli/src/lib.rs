@@ -18,6 +18,7 @@ pub mod forward_cmd;
 pub mod load_cmd;
 pub mod output;
 pub mod plot;
+pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod summary;
 pub mod wire_cmd;

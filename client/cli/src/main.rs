@@ -10,6 +10,7 @@ use sgp_cli::exit::finish;
 use sgp_cli::fk_cmd::{self, FkArgs, FkConfig};
 use sgp_cli::forward_cmd::{self, ForwardArgs, ForwardConfig};
 use sgp_cli::load_cmd::{self, LoadArgs};
+use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
 use sgp_core::alloc_count::CountingAllocator;
@@ -43,6 +44,9 @@ enum Command {
     /// Forward dynamics of states and actuator forces from a CSV: x'' and lambda per row.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Forward(ForwardArgs),
+    /// Simulate the motion under actuator forces (a table, or feed-forward + PD) by RK4 on forward dynamics.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Simulate(SimulateArgs),
     /// Stream samples to the daemon from this process and check every answer
     /// (sequence, tag, values against the offline solve); prints key=value counts.
     #[command(after_help = sgp_ipc::exit::TABLE)]
@@ -66,6 +70,7 @@ fn main() -> ExitCode {
         Command::Forward(args) => {
             ForwardConfig::from_args(&args).map_err(Into::into).and_then(|c| forward_cmd::run(&c))
         }
+        Command::Simulate(args) => SimulateConfig::from_args(&args).and_then(|c| simulate_cmd::run(&c)),
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),
