@@ -5,7 +5,7 @@
 //! plus `tau1..tau6` and `status`, full precision; a summary on stderr; an
 //! optional plot of the pose and its deviation from the reference.
 
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
@@ -21,7 +21,7 @@ use sgp_core::trajectory::{load_trajectory, CASE_DURATION, POSE_NAMES, TRAJECTOR
 use sgp_core::{Case, Platform, LIMBS};
 
 use crate::exit::{CliError, INFEASIBLE, OK};
-use crate::output::check_plot_path;
+use crate::output::{check_plot_path, open_output, OutputError};
 use crate::plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
 
 /// Arguments of `sgp simulate`.
@@ -256,17 +256,9 @@ struct Series {
 
 /// `sgp simulate`. Returns 0, or 1 when the run stopped at an infeasible state.
 pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
-    let out: Box<dyn Write> = match &config.out {
-        Some(path) => {
-            Box::new(std::fs::File::create(path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?)
-        }
-        None => Box::new(std::io::stdout().lock()),
-    };
-    let mut out = BufWriter::new(out);
-    let io = |e: std::io::Error| match e.kind() {
-        std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
-        _ => CliError::runtime(format!("writing the output: {e}")),
-    };
+    let mut out = open_output(config.out.as_deref())?;
+    // A reader that went away (`| head`) ends the run quietly (exit 0).
+    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
     writeln!(out, "{}", header()).map_err(io)?;
     let mut sim = config.simulator.clone();
     let reference = &config.reference;

@@ -1,7 +1,7 @@
 //! `sgp solve`: the inverse dynamics of a trajectory, offline (or through
 //! the daemon with `--remote`), to CSV, with a summary and an optional plot.
 
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
@@ -11,7 +11,7 @@ use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, Solver};
 
 use crate::exit::{CliError, INFEASIBLE, OK};
-use crate::output::check_plot_path;
+use crate::output::{check_plot_path, open_output, OutputError};
 use crate::plot::{write_plot, PlotData};
 use crate::summary::Summary;
 use sgp_client::client::{Client, ClientOptions};
@@ -150,18 +150,9 @@ impl SolveConfig {
 /// Returns the exit code: 0, or 1 when some samples are infeasible.
 pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u8, CliError> {
     let samples = config.samples();
-    let out: Box<dyn Write> = match &config.out {
-        Some(path) => {
-            Box::new(std::fs::File::create(path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?)
-        }
-        None => Box::new(std::io::stdout().lock()),
-    };
-    let mut out = BufWriter::new(out);
-    let io = |e: std::io::Error| match e.kind() {
-        // The reader went away (`sgp solve ... | head`): stop quietly.
-        std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
-        _ => CliError::runtime(format!("writing the output: {e}")),
-    };
+    let mut out = open_output(config.out.as_deref())?;
+    // A reader that went away (`| head`) ends the run quietly (exit 0).
+    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
     write_solution_header(&mut out).map_err(io)?;
     let mut summary = Summary::default();
     let mut plot = config.plot.as_ref().map(|_| PlotData { title: config.title(), points: Vec::new() });
