@@ -583,7 +583,6 @@ pub fn output_within(mut cmd: Command, what: &str, limit: Duration) -> Output {
         .spawn()
         .unwrap_or_else(|e| panic!("cannot start {what}: {e}"));
     let pid = child.id() as libc::pid_t;
-    let started = Instant::now();
     let read = |mut r: Box<dyn Read + Send>| {
         std::thread::spawn(move || {
             let mut v = Vec::new();
@@ -593,16 +592,18 @@ pub fn output_within(mut cmd: Command, what: &str, limit: Duration) -> Output {
     };
     let out = child.stdout.take().map(|o| read(Box::new(o)));
     let err = child.stderr.take().map(|e| read(Box::new(e)));
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("wait for the child") {
-            break status;
-        }
-        if started.elapsed() > limit {
+    // The exit is reported by a thread that waits on the child: no polling.
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait());
+    });
+    let status = match rx.recv_timeout(limit) {
+        Ok(status) => status.expect("wait for the child"),
+        Err(_) => {
             // SAFETY: killing the process group this function created.
             unsafe { libc::killpg(pid, libc::SIGKILL) };
             panic!("{what} did not finish within {limit:?}");
         }
-        std::thread::sleep(Duration::from_millis(20));
     };
     let join = |h: Option<JoinHandle<Vec<u8>>>| h.map(|h| h.join().unwrap_or_default()).unwrap_or_default();
     Output { status, stdout: join(out), stderr: join(err) }
