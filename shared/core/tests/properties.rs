@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{derivative, home, platform, reach};
+use common::{derivative, garbage_row, home, platform, reach};
 use proptest::prelude::*;
 use sgp_core::dense::{self, DenseWorkspace};
 use sgp_core::energy::{actuator_power, energy};
@@ -96,57 +96,6 @@ proptest! {
             prop_assert!(sol.condition <= sgp_core::status::MAX_CONDITION);
         }
     }
-}
-
-/// Special values injected into the garbage rows: every class of f64 that
-/// is not a plain number in range.
-const SPECIALS: [f64; 12] = [
-    f64::NAN,
-    -f64::NAN,
-    f64::INFINITY,
-    f64::NEG_INFINITY,
-    0.0,
-    -0.0,
-    5e-324,
-    f64::MIN_POSITIVE,
-    f64::MAX,
-    f64::MIN,
-    1e300,
-    -1e300,
-];
-
-/// One garbage row for `plat`: every number in a physically meaningful range
-/// (t in 0..10 s, x within 1.5 reach of home, x' up to 10 reach/s, x'' up to
-/// 100 reach/s^2), then each one replaced by a special value with
-/// probability 1/10.
-fn garbage_row(plat: &'static str) -> impl Strategy<Value = [f64; 19]> {
-    let (h, r) = (home(plat), reach(plat));
-    let field = |lo: f64, hi: f64| prop_oneof![9 => lo..hi, 1 => proptest::sample::select(&SPECIALS[..])];
-    (
-        field(0.0, 10.0),
-        proptest::array::uniform6(field(-1.5, 1.5)),
-        proptest::array::uniform6(field(-10.0, 10.0)),
-        proptest::array::uniform6(field(-100.0, 100.0)),
-    )
-        .prop_map(move |(t, x, xd, xdd)| {
-            let mut row = [0.0; 19];
-            row[0] = t;
-            // A special value stays as it is; a number in range is scaled to
-            // the platform.
-            let scale = |v: f64, k: usize, base: f64| {
-                if SPECIALS.iter().any(|s| s.to_bits() == v.to_bits()) {
-                    v
-                } else {
-                    base + v * r[k]
-                }
-            };
-            for k in 0..6 {
-                row[1 + k] = scale(x[k], k, h[k]);
-                row[7 + k] = scale(xd[k], k, 0.0);
-                row[13 + k] = scale(xdd[k], k, 0.0);
-            }
-            row
-        })
 }
 
 /// The input field of CSV column `c` (0 = t, 1..6 = x, 7..12 = x', 13..18 = x'').

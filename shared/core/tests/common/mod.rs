@@ -4,6 +4,8 @@
 
 use std::path::PathBuf;
 
+use proptest::prelude::*;
+
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use sgp_core::platform_file::load_platform_file;
@@ -133,4 +135,65 @@ pub fn assert_coverage(what: &str, n: usize, reached: usize, solved: usize, floo
     );
     assert!(share(reached) >= floors.0, "{what}: only {reached} of {n} cases reached the solver");
     assert!(share(solved) >= floors.1, "{what}: only {solved} of {n} cases solved");
+}
+
+/// Special values injected into the garbage rows: every class of f64 that
+/// is not a plain number in range.
+pub const SPECIALS: [f64; 12] = [
+    f64::NAN,
+    -f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    0.0,
+    -0.0,
+    5e-324,
+    f64::MIN_POSITIVE,
+    f64::MAX,
+    f64::MIN,
+    1e300,
+    -1e300,
+];
+
+/// One garbage row for `plat`: every number in a physically meaningful range
+/// (t in 0..10 s, x within 1.5 reach of home, x' up to 10 reach/s, x'' up to
+/// 100 reach/s^2), then each one replaced by a special value with
+/// probability 1/10.
+pub fn garbage_row(plat: &'static str) -> impl Strategy<Value = [f64; 19]> {
+    let (h, r) = (home(plat), reach(plat));
+    let field = mostly_finite;
+    (
+        field(0.0, 10.0),
+        proptest::array::uniform6(field(-1.5, 1.5)),
+        proptest::array::uniform6(field(-10.0, 10.0)),
+        proptest::array::uniform6(field(-100.0, 100.0)),
+    )
+        .prop_map(move |(t, x, xd, xdd)| {
+            let mut row = [0.0; 19];
+            row[0] = t;
+            // A special value stays as it is; a number in range is scaled to
+            // the platform.
+            let scale = |v: f64, k: usize, base: f64| {
+                if is_special(v) {
+                    v
+                } else {
+                    base + v * r[k]
+                }
+            };
+            for k in 0..6 {
+                row[1 + k] = scale(x[k], k, h[k]);
+                row[7 + k] = scale(xd[k], k, 0.0);
+                row[13 + k] = scale(xdd[k], k, 0.0);
+            }
+            row
+        })
+}
+
+/// A number in lo..hi, or (with probability 1/10) one of [`SPECIALS`].
+pub fn mostly_finite(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
+    prop_oneof![9 => lo..hi, 1 => proptest::sample::select(&SPECIALS[..])]
+}
+
+/// Whether `v` is one of [`SPECIALS`] (bit for bit).
+pub fn is_special(v: f64) -> bool {
+    SPECIALS.iter().any(|s| s.to_bits() == v.to_bits())
 }
