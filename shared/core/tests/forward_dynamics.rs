@@ -319,40 +319,20 @@ fn forward_dynamics_allocates_nothing() {
 /// counted and held to floors.
 #[test]
 fn garbage_gets_a_status_never_a_panic() {
-    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
-    let (total, reached, solved) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
-    let cases = any::<bool>().prop_flat_map(|desk| {
-        let plat = if desk { "desk6" } else { "tsai2000" };
+    let cases = common::either_platform().prop_flat_map(|plat| {
         (Just(plat), common::garbage_row(plat), proptest::array::uniform6(common::mostly_finite(-200.0, 200.0)))
     });
-    let mut runner =
-        proptest::test_runner::TestRunner::new(ProptestConfig { cases: 4096, ..ProptestConfig::default() });
-    runner
-        .run(&cases, |(plat, row, tau)| {
-            let model = platform(plat);
-            let mut fws = FdWorkspace::new(&model);
-            let s = Sample { xdd: [0.0; 6], ..Sample::from_row(&row) };
-            total.fetch_add(1, Relaxed);
-            let finite = s.x.iter().chain(&s.xd).chain(&tau).all(|v| v.is_finite());
-            let result = forward_dynamics(&model, &mut fws, &s, &tau);
-            if finite {
-                reached.fetch_add(1, Relaxed);
-            } else {
-                prop_assert!(result.is_err(), "{plat}: non-finite input solved");
-            }
-            if result.is_ok() {
-                solved.fetch_add(1, Relaxed);
-                let sol = fws.solution();
-                prop_assert!(sol.xdd.iter().chain(&sol.lambda).all(|v| v.is_finite()));
-            }
-            Ok(())
-        })
-        .unwrap();
-    common::assert_coverage(
-        "forward-dynamics garbage",
-        total.into_inner(),
-        reached.into_inner(),
-        solved.into_inner(),
-        (0.4, 0.25),
-    );
+    common::run_counted("forward-dynamics garbage", 4096, cases, (0.4, 0.25), |(plat, row, tau)| {
+        let model = platform(plat);
+        let mut fws = FdWorkspace::new(&model);
+        let s = Sample { xdd: [0.0; 6], ..Sample::from_row(&row) };
+        let reached = s.x.iter().chain(&s.xd).chain(&tau).all(|v| v.is_finite());
+        let result = forward_dynamics(&model, &mut fws, &s, &tau);
+        prop_assert!(reached || result.is_err(), "{plat}: non-finite input solved");
+        if result.is_ok() {
+            let sol = fws.solution();
+            prop_assert!(sol.xdd.iter().chain(&sol.lambda).all(|v| v.is_finite()));
+        }
+        Ok(common::Reach { reached, solved: result.is_ok() })
+    });
 }

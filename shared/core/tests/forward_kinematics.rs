@@ -419,47 +419,28 @@ fn forward_kinematics_allocates_nothing() {
 /// counted and held to floors.
 #[test]
 fn garbage_lengths_get_a_status_or_a_finite_answer() {
-    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
-    let (total, reached, solved) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
     let field = || proptest::array::uniform6(common::mostly_finite(-1.0, 1.0));
-    let cases = (any::<bool>(), field(), field(), field());
-    let mut runner = TestRunner::new(Config { cases: 4096, ..Config::default() });
-    runner
-        .run(&cases, |(desk, d, dd, ddd)| {
-            let plat = if desk { "desk6" } else { "tsai2000" };
-            let model = platform(plat);
-            let home_d = lengths(&model, &home(plat));
-            // Lengths within +-20 % of home's, rates up to 1 m/s, 10 m/s^2.
-            let scaled = |v: [f64; 6], k: f64, base: &[f64; 6]| {
-                std::array::from_fn(|i| if common::is_special(v[i]) { v[i] } else { base[i] + k * v[i] * home_d[i] })
-            };
-            let input = LimbInput {
-                d: scaled(d, 0.2, &home_d),
-                d_dot: scaled(dd, 1.0, &[0.0; 6]),
-                d_ddot: scaled(ddd, 10.0, &[0.0; 6]),
-            };
-            let finite = input.d.iter().chain(&input.d_dot).chain(&input.d_ddot).all(|v| v.is_finite());
-            let mut fws = FkWorkspace::new(&model);
-            let result = forward_kinematics(&model, &mut fws, &input, Guess::Default);
-            total.fetch_add(1, Relaxed);
-            if finite {
-                reached.fetch_add(1, Relaxed);
-            } else {
-                prop_assert!(result.is_err(), "{plat}: non-finite input solved");
-            }
-            if result.is_ok() {
-                solved.fetch_add(1, Relaxed);
-                let s = fws.solution();
-                prop_assert!(s.x.iter().chain(&s.xd).chain(&s.xdd).all(|v| v.is_finite()));
-            }
-            Ok(())
-        })
-        .unwrap();
-    common::assert_coverage(
-        "forward-kinematics garbage",
-        total.into_inner(),
-        reached.into_inner(),
-        solved.into_inner(),
-        (0.4, 0.1),
-    );
+    let cases = (common::either_platform(), field(), field(), field());
+    common::run_counted("forward-kinematics garbage", 4096, cases, (0.4, 0.1), |(plat, d, dd, ddd)| {
+        let model = platform(plat);
+        let home_d = lengths(&model, &home(plat));
+        // Lengths within +-20 % of home's, rates up to 1 m/s, 10 m/s^2.
+        let scaled = |v: [f64; 6], k: f64, base: &[f64; 6]| {
+            std::array::from_fn(|i| if common::is_special(v[i]) { v[i] } else { base[i] + k * v[i] * home_d[i] })
+        };
+        let input = LimbInput {
+            d: scaled(d, 0.2, &home_d),
+            d_dot: scaled(dd, 1.0, &[0.0; 6]),
+            d_ddot: scaled(ddd, 10.0, &[0.0; 6]),
+        };
+        let reached = input.d.iter().chain(&input.d_dot).chain(&input.d_ddot).all(|v| v.is_finite());
+        let mut fws = FkWorkspace::new(&model);
+        let result = forward_kinematics(&model, &mut fws, &input, Guess::Default);
+        prop_assert!(reached || result.is_err(), "{plat}: non-finite input solved");
+        if result.is_ok() {
+            let s = fws.solution();
+            prop_assert!(s.x.iter().chain(&s.xd).chain(&s.xdd).all(|v| v.is_finite()));
+        }
+        Ok(common::Reach { reached, solved: result.is_ok() })
+    });
 }

@@ -115,50 +115,33 @@ fn column_field(c: usize) -> InputField {
 /// are counted and held to floors.
 #[test]
 fn garbage_gets_a_status_never_a_panic() {
-    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
-    let (total, reached, solved) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
-    let rows = any::<bool>().prop_flat_map(|desk| {
-        let plat = if desk { "desk6" } else { "tsai2000" };
-        (Just(plat), garbage_row(plat))
-    });
-    let mut runner =
-        proptest::test_runner::TestRunner::new(ProptestConfig { cases: 4096, ..ProptestConfig::default() });
-    runner
-        .run(&rows, |(plat, row)| {
-            let model = platform(plat);
-            let s = Sample::from_row(&row);
-            let first_bad = row.iter().position(|v| !v.is_finite());
-            let mut ws = Workspace::new(&model);
-            let mut dws = DenseWorkspace::new(&model);
-            let results = [
-                (substructure::solve(&model, &mut ws, &s).map(|()| *ws.solution()), "substructure"),
-                (dense::solve(&model, &mut dws, &s).map(|()| *dws.solution()), "dense"),
-            ];
-            total.fetch_add(1, Relaxed);
-            if first_bad.is_none() {
-                reached.fetch_add(1, Relaxed);
-            }
-            if results[0].0.is_ok() {
-                solved.fetch_add(1, Relaxed);
-            }
-            for (result, route) in results {
-                match (first_bad, result) {
-                    (Some(c), r) => {
-                        let want = SolveError::NonFiniteInput { field: column_field(c) };
-                        prop_assert_eq!(r.err(), Some(want), "{}: column {} is {}", route, c, row[c]);
-                    }
-                    (None, Ok(sol)) => {
-                        prop_assert!(sol.tau.iter().chain(&sol.lambda).all(|v| v.is_finite()), "{}", route);
-                        prop_assert!(sol.condition <= sgp_core::status::MAX_CONDITION, "{}", route);
-                    }
-                    (None, Err(e)) => {
-                        prop_assert_ne!(e.status(), Status::NonFiniteInput, "{}: {} on a finite row", route, e);
-                    }
+    let rows = common::either_platform().prop_flat_map(|plat| (Just(plat), garbage_row(plat)));
+    common::run_counted("garbage rows", 4096, rows, (0.4, 0.25), |(plat, row)| {
+        let model = platform(plat);
+        let s = Sample::from_row(&row);
+        let first_bad = row.iter().position(|v| !v.is_finite());
+        let mut ws = Workspace::new(&model);
+        let mut dws = DenseWorkspace::new(&model);
+        let results = [
+            (substructure::solve(&model, &mut ws, &s).map(|()| *ws.solution()), "substructure"),
+            (dense::solve(&model, &mut dws, &s).map(|()| *dws.solution()), "dense"),
+        ];
+        let solved = results[0].0.is_ok();
+        for (result, route) in results {
+            match (first_bad, result) {
+                (Some(c), r) => {
+                    let want = SolveError::NonFiniteInput { field: column_field(c) };
+                    prop_assert_eq!(r.err(), Some(want), "{}: column {} is {}", route, c, row[c]);
+                }
+                (None, Ok(sol)) => {
+                    prop_assert!(sol.tau.iter().chain(&sol.lambda).all(|v| v.is_finite()), "{}", route);
+                    prop_assert!(sol.condition <= sgp_core::status::MAX_CONDITION, "{}", route);
+                }
+                (None, Err(e)) => {
+                    prop_assert_ne!(e.status(), Status::NonFiniteInput, "{}: {} on a finite row", route, e);
                 }
             }
-            Ok(())
-        })
-        .unwrap();
-    let (n, reached, solved) = (total.into_inner(), reached.into_inner(), solved.into_inner());
-    common::assert_coverage("garbage rows", n, reached, solved, (0.4, 0.25));
+        }
+        Ok(common::Reach { reached: first_bad.is_none(), solved })
+    });
 }

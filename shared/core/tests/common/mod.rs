@@ -197,3 +197,43 @@ pub fn mostly_finite(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
 pub fn is_special(v: f64) -> bool {
     SPECIALS.iter().any(|s| s.to_bits() == v.to_bits())
 }
+
+/// What one case of a counted property did.
+#[derive(Debug, Clone, Copy)]
+pub struct Reach {
+    /// Its input reached the solver (passed the input checks).
+    pub reached: bool,
+    /// It solved.
+    pub solved: bool,
+}
+
+/// Either reference platform, by name.
+pub fn either_platform() -> impl Strategy<Value = &'static str> {
+    any::<bool>().prop_map(|desk| if desk { "desk6" } else { "tsai2000" })
+}
+
+/// Runs `check` on `cases` values of `strategy` (a property test that fails
+/// on the first failing case, as proptest's do), counts how many reached the
+/// solver and solved, and holds those shares to `floors` with
+/// [`assert_coverage`].
+pub fn run_counted<S: Strategy>(
+    what: &str,
+    cases: u32,
+    strategy: S,
+    floors: (f64, f64),
+    check: impl Fn(S::Value) -> Result<Reach, proptest::test_runner::TestCaseError>,
+) {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let (total, reached, solved) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig { cases, ..ProptestConfig::default() });
+    runner
+        .run(&strategy, |v| {
+            let r = check(v)?;
+            total.fetch_add(1, Relaxed);
+            reached.fetch_add(usize::from(r.reached), Relaxed);
+            solved.fetch_add(usize::from(r.solved), Relaxed);
+            Ok(())
+        })
+        .unwrap();
+    assert_coverage(what, total.into_inner(), reached.into_inner(), solved.into_inner(), floors);
+}
