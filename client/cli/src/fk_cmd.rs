@@ -146,8 +146,6 @@ pub fn parse_guess(text: &str) -> Result<[f64; 6], FkCmdError> {
 pub fn fk_status(e: &FkError) -> &'static str {
     match e {
         FkError::NonFiniteInput { .. } => Status::NonFiniteInput.name(),
-        FkError::LimbTooShort { .. } => Status::LimbTooShort.name(),
-        FkError::OutOfStroke { .. } => Status::OutOfStroke.name(),
         FkError::NotConverged { .. } => "not_converged",
         FkError::SingularJacobian { .. } => "singular_jacobian",
         FkError::Pose(e) => e.status().name(),

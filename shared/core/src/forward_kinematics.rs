@@ -24,10 +24,10 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::inverse6::{Inverse6, Mat6};
-use crate::kinematics::{check_limbs, limb_kinematics, platform_motion};
+use crate::kinematics::{check_length, check_limbs, limb_kinematics, platform_motion};
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
-use crate::status::{SolveError, MAX_CONDITION, MIN_LIMB_LENGTH, SIN_MIN_PITCH_MARGIN};
+use crate::status::{SolveError, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
 use crate::trajectory::Sample;
 use crate::workspace::Workspace;
 
@@ -134,26 +134,6 @@ pub enum FkError {
         /// Which one.
         field: FkField,
     },
-    /// A length is (close to) zero or negative: d_i <= [`MIN_LIMB_LENGTH`].
-    #[error("limb {limb} has length {length} m (<= {MIN_LIMB_LENGTH} m)")]
-    LimbTooShort {
-        /// 1-based limb number.
-        limb: u8,
-        /// The length given (m).
-        length: f64,
-    },
-    /// A length is outside the platform's stroke.
-    #[error("limb {limb} has length {length} m, outside the stroke [{min}, {max}] m")]
-    OutOfStroke {
-        /// 1-based limb number.
-        limb: u8,
-        /// The length given (m).
-        length: f64,
-        /// d_min (m).
-        min: f64,
-        /// d_max (m).
-        max: f64,
-    },
     /// Newton did not reach [`FK_TOLERANCE`] within [`FK_MAX_ITERATIONS`]
     /// (the lengths may belong to no pose at all).
     #[error("no convergence after {iterations} steps: length residual {residual:e} m")]
@@ -172,9 +152,11 @@ pub enum FkError {
         /// Steps taken when it was met.
         iterations: u32,
     },
-    /// The pose found (or an iterate on the way, for the pitch) has a status
-    /// of its own: pitch near +-90 deg, a limb vertical, ...
-    #[error("the pose {0}")]
+    /// A status of the inverse kinematics: a length given is too short or
+    /// outside the stroke (`LimbTooShort`, `OutOfStroke`, found before any
+    /// iteration), or the pose found (or an iterate on the way, for the
+    /// pitch) has a status of its own (pitch near +-90 deg, a limb vertical).
+    #[error("{0}")]
     Pose(SolveError),
     /// Newton converged, but to another assembly mode than its start: the
     /// platform's centre crossed the base plane (the mirror pose below the
@@ -295,7 +277,7 @@ pub fn default_guess(model: &Platform, d: &[f64; LIMBS]) -> [f64; 6] {
     [p_xy.x, p_xy.y, z, 0.0, 0.0, 0.0]
 }
 
-/// Checks the input: finite, every length > [`MIN_LIMB_LENGTH`] and within
+/// Checks the input: finite, every length > [`crate::status::MIN_LIMB_LENGTH`] and within
 /// the stroke.
 pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
     for k in 0..LIMBS {
@@ -311,15 +293,7 @@ pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
         }
     }
     for k in 0..LIMBS {
-        let (limb, length) = ((k + 1) as u8, input.d[k]);
-        if length <= MIN_LIMB_LENGTH {
-            return Err(FkError::LimbTooShort { limb, length });
-        }
-        if let Some(st) = model.stroke() {
-            if length < st.min || length > st.max {
-                return Err(FkError::OutOfStroke { limb, length, min: st.min, max: st.max });
-            }
-        }
+        check_length(model, k, input.d[k]).map_err(FkError::Pose)?;
     }
     Ok(())
 }

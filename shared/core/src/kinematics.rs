@@ -137,18 +137,27 @@ pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, ou
 pub fn check_limbs(model: &Platform, limbs: &Limbs) -> Result<(), SolveError> {
     for i in 0..LIMBS {
         let n = (i + 1) as u8;
-        let d = limbs.d[i];
-        if d <= MIN_LIMB_LENGTH {
-            return Err(SolveError::LimbTooShort { limb: n, length: d });
-        }
-        if let Some(st) = model.stroke() {
-            if d < st.min || d > st.max {
-                return Err(SolveError::OutOfStroke { limb: n, length: d, min: st.min, max: st.max });
-            }
-        }
+        check_length(model, i, limbs.d[i])?;
         let st = limbs.sin_theta[i];
         if st < SIN_MIN_LIMB_TILT {
             return Err(SolveError::LimbVertical { limb: n, tilt: st.atan2(limbs.cos_theta[i].abs()) });
+        }
+    }
+    Ok(())
+}
+
+/// Checks the length `d` (m) of limb `i` (0-based): more than
+/// [`MIN_LIMB_LENGTH`] and within the platform's stroke. The one length check
+/// of the inverse and the forward kinematics.
+#[inline]
+pub fn check_length(model: &Platform, i: usize, d: f64) -> Result<(), SolveError> {
+    let limb = (i + 1) as u8;
+    if d <= MIN_LIMB_LENGTH {
+        return Err(SolveError::LimbTooShort { limb, length: d });
+    }
+    if let Some(st) = model.stroke() {
+        if d < st.min || d > st.max {
+            return Err(SolveError::OutOfStroke { limb, length: d, min: st.min, max: st.max });
         }
     }
     Ok(())

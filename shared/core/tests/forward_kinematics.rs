@@ -258,7 +258,10 @@ fn every_status_has_a_trigger() {
     for length in [0.0, -0.0, -1.5, 1e-10] {
         let mut bad = good;
         bad.d[3] = length;
-        assert!(matches!(expect_err(&model, &bad, Guess::Default), FkError::LimbTooShort { limb: 4, .. }));
+        assert!(matches!(
+            expect_err(&model, &bad, Guess::Default),
+            FkError::Pose(SolveError::LimbTooShort { limb: 4, .. })
+        ));
     }
 
     let mut spec = model.spec();
@@ -266,9 +269,15 @@ fn every_status_has_a_trigger() {
     let stroked = Platform::new(&spec).unwrap();
     let mut bad = good;
     bad.d[5] = 2.5;
-    assert!(matches!(expect_err(&stroked, &bad, Guess::Default), FkError::OutOfStroke { limb: 6, .. }));
+    assert!(matches!(
+        expect_err(&stroked, &bad, Guess::Default),
+        FkError::Pose(SolveError::OutOfStroke { limb: 6, .. })
+    ));
     bad.d[5] = 0.5;
-    assert!(matches!(expect_err(&stroked, &bad, Guess::Default), FkError::OutOfStroke { limb: 6, .. }));
+    assert!(matches!(
+        expect_err(&stroked, &bad, Guess::Default),
+        FkError::Pose(SolveError::OutOfStroke { limb: 6, .. })
+    ));
 
     // Lengths of no pose: limb 1 far too short for its neighbours.
     let mut bad = good;
