@@ -11,6 +11,15 @@
 //! J' x' is the inverse kinematics' d_i'' at (x, x', x'' = 0), so
 //!   x'' = J^-1 (d'' - d''|_{x''=0}).
 //!
+//! A Jacobian inverse is reused while it works (the chord method): a warm
+//! start's steps use the previous answer's inverse as long as each shrinks
+//! the largest length error at least [`FK_CHORD_RATIO`]-fold, and a step that
+//! does not is undone and retaken with the Jacobian built where it started
+//! (a full Newton step, damped by halving). After convergence, chord steps
+//! polish the pose to rounding, and the Jacobian of the answer is built
+//! once, for the rates, the condition and the next warm start. On the
+//! reference cases a warm start takes 4-5 chord steps and one Jacobian.
+//!
 //! The Jacobian is solved in a dimensionless form, J~ = J S with
 //! S = diag(1, 1, 1, 1/r, 1/r, 1/r), r the platform radius
 //! ([`Platform::radius`]): its 1-norm condition is checked against
@@ -47,6 +56,18 @@ pub const FK_MAX_HALVINGS: u32 = 20;
 /// step is shortened along its direction): keeps a start far from the
 /// answer, or lengths of no pose, from sending the angles round the circle.
 pub const FK_MAX_STEP: f64 = 0.5;
+
+/// A step with a Jacobian inverse built at an earlier iterate (or at the
+/// previous answer: a chord step) is kept when it shrinks the largest length
+/// error to at most this fraction; otherwise it is undone and the Jacobian is
+/// built where the step started (a full Newton step). Building and inverting
+/// the 6x6 costs about three chord steps, and one Jacobian carries a warm
+/// start at 1-10 ms sample spacing to the answer.
+pub const FK_CHORD_RATIO: f64 = 0.1;
+
+/// Chord steps taken after convergence, while they shrink the residual,
+/// before the Jacobian of the answer is built (see [`FK_POLISH_SKIP`]).
+pub const FK_POLISH_CHORDS: u32 = 3;
 
 /// The final Newton correction (the polish after convergence) is applied
 /// without rebuilding the Jacobian when it is at most this, in the scaled
@@ -93,7 +114,8 @@ pub struct FkSolution {
     pub xd: [f64; 6],
     /// Its second derivative (m/s^2, rad/s^2).
     pub xdd: [f64; 6],
-    /// Newton steps taken.
+    /// Newton steps taken (chord steps included; the polish after
+    /// convergence not).
     pub iterations: u32,
     /// max_i |d_i(x) - d_i| at the answer (m).
     pub residual: f64,
@@ -408,12 +430,18 @@ pub fn forward_kinematics(
     fws.x = start;
     let (mut max, mut sq, mut trig) = evaluate(model, fws, d)?;
     let mut iterations = 0;
+    // Whether `fws.inverse` holds the inverse of a Jacobian near the
+    // iterate (the previous answer's, or one built on the way): a step with
+    // it is a chord step, kept only while it contracts by FK_CHORD_RATIO.
+    let mut have_inverse = reuse;
     while max > FK_TOLERANCE || max.is_nan() {
         if iterations == FK_MAX_ITERATIONS || !max.is_finite() {
             return Err(FkError::NotConverged { iterations, residual: max });
         }
-        if !(reuse && iterations == 0) {
+        let chord = have_inverse;
+        if !chord {
             jacobian(model, fws, &trig, iterations)?;
+            have_inverse = true;
         }
         let step = solve_scaled(model, fws, &fws.residual);
         let from = fws.x;
@@ -425,23 +453,56 @@ pub fn forward_kinematics(
             for k in 0..6 {
                 fws.x[k] = from[k] + scale * step[k];
             }
-            let (m, s, t) = evaluate(model, fws, d)?;
+            let (m, s, t) = if chord {
+                // A chord step that contracts too little (or fails) is undone:
+                // the Jacobian is built at its start instead.
+                match evaluate(model, fws, d) {
+                    Ok((m, s, t)) if m <= FK_CHORD_RATIO * max => (m, s, t),
+                    _ => {
+                        fws.x = from;
+                        (max, sq, trig) = evaluate(model, fws, d)?;
+                        have_inverse = false;
+                        break;
+                    }
+                }
+            } else {
+                evaluate(model, fws, d)?
+            };
             // Accept a decrease (or the smallest step tried; rounding alone
             // may not decrease once converged).
-            if s <= sq || halvings == FK_MAX_HALVINGS || s.is_nan() {
+            if chord || s <= sq || halvings == FK_MAX_HALVINGS || s.is_nan() {
                 (max, sq, trig) = (m, s, t);
+                iterations += 1;
                 break;
             }
             scale *= 0.5;
             halvings += 1;
         }
-        iterations += 1;
+    }
+    // The residual is <= FK_TOLERANCE: chord steps (cheap) take the pose on
+    // to rounding while they shrink it, so that the Jacobian below is built
+    // where the rates need it.
+    let mut polished = 0;
+    while have_inverse && polished < FK_POLISH_CHORDS && max > 0.0 {
+        let (from, saved) = (fws.x, (fws.u, fws.r, fws.residual));
+        let step = solve_scaled(model, fws, &fws.residual);
+        for k in 0..6 {
+            fws.x[k] += step[k];
+        }
+        match evaluate(model, fws, d) {
+            Ok((m, _, t)) if m < max => (max, trig) = (m, t),
+            _ => {
+                (fws.x, (fws.u, fws.r, fws.residual)) = (from, saved);
+                break;
+            }
+        }
+        polished += 1;
     }
     let mut condition = jacobian(model, fws, &trig, iterations)?;
-    // One more Newton correction with the Jacobian just built (the residual
-    // is <= FK_TOLERANCE, so the step is too): the pose to rounding rather
-    // than to cond(J) FK_TOLERANCE. If the step was not negligible, the
-    // Jacobian is rebuilt there, so that the rates see the pose's Jacobian.
+    // One more Newton correction with the Jacobian just built: the pose to
+    // rounding rather than to cond(J) times the chord's last residual. If
+    // the step was not negligible, the Jacobian is rebuilt there, so that
+    // the rates see the pose's Jacobian.
     let polish = solve_scaled(model, fws, &fws.residual);
     let inv_radius = 1.0 / model.radius();
     let size = (0..6).fold(0.0f64, |m, k| m.max(polish[k].abs() * if k < 3 { inv_radius } else { 1.0 }));

@@ -167,13 +167,24 @@ fn check_round_trips(model: &Platform, s: &Sample, tau: &[f64; 6]) -> Result<(),
     let sol = *fws.solution();
     let back = inverse(model, &mut ws, s.x, s.xd, sol.xdd);
     let st = tau.iter().chain(&id.tau).fold(1.0, |m: f64, v| m.max(v.abs()));
+    // Beyond 1e-10 relative, the rounding of A x'' itself: A is built
+    // through the platform system's inverse, so its entries carry
+    // eps cond(H) relative error, and a large x'' (random forces at a pose
+    // near a singular one) multiplies it (a proptest state reached cond(H)
+    // 1.9e4, |A x''| terms of ~1e3 N and a tau error of 2.3e-9 N; see
+    // forward_dynamics.proptest-regressions).
+    let a = fws.matrix(model);
+    let terms =
+        a.iter().map(|row| row.iter().zip(&sol.xdd).map(|(a, x)| (a * x).abs()).sum::<f64>()).fold(0.0, f64::max);
+    let bound = 1e-10 * st + 16.0 * f64::EPSILON * id.condition * terms;
     for i in 0..6 {
-        prop_assert!((back[i] - tau[i]).abs() <= 1e-10 * st, "tau[{i}]: {back:?} vs {tau:?}");
+        prop_assert!((back[i] - tau[i]).abs() <= bound, "tau[{i}]: {back:?} vs {tau:?}");
     }
     let lambda = ws.solution().lambda;
     let sl = lambda.iter().fold(1.0, |m: f64, v| m.max(v.abs()));
+    let bound = 1e-10 * sl + 16.0 * f64::EPSILON * id.condition * terms;
     for j in 0..18 {
-        prop_assert!((sol.lambda[j] - lambda[j]).abs() <= 1e-10 * sl, "lambda[{j}]");
+        prop_assert!((sol.lambda[j] - lambda[j]).abs() <= bound, "lambda[{j}]");
     }
     Ok(())
 }
