@@ -67,7 +67,7 @@ pub const FK_CHORD_RATIO: f64 = 0.1;
 
 /// Chord steps taken after convergence, while they shrink the residual,
 /// before the Jacobian of the answer is built (see [`FK_POLISH_SKIP`]).
-pub const FK_POLISH_CHORDS: u32 = 3;
+pub const FK_POLISH_CHORDS: u32 = 1;
 
 /// The final Newton correction (the polish after convergence) is applied
 /// without rebuilding the Jacobian when it is at most this, in the scaled
