@@ -53,7 +53,8 @@ pub struct SimulateArgs {
     /// PD damping per limb (N s/m) on d_ref' - d' (needs --feedforward).
     #[arg(long, value_name = "N s/m", allow_negative_numbers = true)]
     pub kd: Option<f64>,
-    /// A payload (kg) at the platform's centre of mass, unknown to the feed-forward.
+    /// A payload (kg) at the platform's centre of mass, unknown to the
+    /// feed-forward [default: the platform file's `[payload] mass`, else 0].
     #[arg(long, value_name = "KG", allow_negative_numbers = true)]
     pub payload_mass: Option<f64>,
     /// Clamp every tau_i to [-N, N].
@@ -166,13 +167,14 @@ impl SimulateConfig {
                 Force::FeedForward { reference: reference.clone(), pd }
             }
         };
-        if let Some(m) = a.payload_mass {
-            label += &format!(", payload {m} kg");
+        let payload = a.payload_mass.unwrap_or(platform.payload_mass());
+        if payload != 0.0 || a.payload_mass.is_some() {
+            label += &format!(", payload {payload} kg");
         }
         if let Some(l) = a.tau_limit {
             label += &format!(", |tau| <= {l} N");
         }
-        let options = Options { dt, payload: a.payload_mass.unwrap_or(0.0), tau_limit: a.tau_limit };
+        let options = Options { dt, payload: Some(payload), tau_limit: a.tau_limit };
         let title = format!("{}: {what}; {label}", platform.name());
         let simulator = Simulator::new(platform, force, options).map_err(|e| {
             CliError::input(match e {

@@ -203,3 +203,46 @@ fn bad_inputs_exit_2_with_a_clear_message() {
     let out = sgp(&["simulate", "--case", "1"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn a_payload_table_in_the_platform_file_is_the_payload_mass_option() {
+    // desk6 with a [payload] table, against --payload-mass on plain desk6:
+    // the same plant, the same forces, byte for byte the same trajectory.
+    let text = std::fs::read_to_string(data("desk6.toml")).unwrap();
+    let with_table = tmp("desk6_payload.toml");
+    std::fs::write(&with_table, format!("{text}\n[payload]\nmass = 0.6\n")).unwrap();
+    let desk = data("desk6.toml");
+    let p1 = data("p1.csv");
+    let run = |platform: &str, extra: &[&str]| {
+        let args = [
+            &[
+                "simulate",
+                "--platform",
+                platform,
+                "--trajectory",
+                p1.to_str().unwrap(),
+                "--feedforward",
+                "--kp",
+                "2000",
+                "--kd",
+                "40",
+                "--duration",
+                "0.5",
+            ],
+            extra,
+        ]
+        .concat();
+        let out = sgp(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        out
+    };
+    let table = run(with_table.to_str().unwrap(), &[]);
+    let option = run(desk.to_str().unwrap(), &["--payload-mass", "0.6"]);
+    let none = run(desk.to_str().unwrap(), &[]);
+    assert_eq!(table.stdout, option.stdout);
+    assert_ne!(table.stdout, none.stdout, "the payload changes the motion");
+    assert!(stderr(&table).contains("payload 0.6 kg"), "{}", stderr(&table));
+    // The option overrides the table.
+    let zero = run(with_table.to_str().unwrap(), &["--payload-mass", "0"]);
+    assert_eq!(zero.stdout, none.stdout);
+}

@@ -1,19 +1,43 @@
-//! Runs the substructure solve over case 1 many times: a fixed workload for
+//! Runs one solver over case 1 many times: a fixed workload for
 //! `valgrind --tool=callgrind` or `perf` (instruction counts per function).
-//! `cargo run --release -p sgp-core --example profile_solve [N]`
+//! `cargo run --release -p sgp-core --example profile_solve [N] [inverse|fk|fd]`
+//! (default inverse): the inverse solve; forward kinematics warm-started from
+//! the previous sample, with the rates; forward dynamics of the reference's
+//! own forces.
+
+use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
+use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
 
 fn main() {
-    let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(100_000);
+    let mut args = std::env::args().skip(1);
+    let n: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(100_000);
+    let which = args.next().unwrap_or_else(|| "inverse".into());
     let model = sgp_core::Platform::preset("tsai2000").expect("preset");
     let samples = sgp_core::Case::new(1).expect("case 1").samples(201);
     let mut ws = sgp_core::Workspace::new(&model);
+    // The limb lengths and rates, and the forces, of every sample.
+    let mut inputs = Vec::new();
+    let mut taus = Vec::new();
+    for s in &samples {
+        sgp_core::substructure::solve(&model, &mut ws, s).expect("reference sample");
+        let l = &ws.limbs;
+        inputs.push(LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z });
+        taus.push(ws.solution().tau);
+    }
+    let mut fk = FkWorkspace::new(&model);
+    let mut fd = FdWorkspace::new(&model);
     let mut sum = 0.0;
     let t = std::time::Instant::now();
     for k in 0..n {
-        if sgp_core::substructure::solve(&model, &mut ws, &samples[k % samples.len()]).is_ok() {
-            sum += ws.solution().tau[0];
-        }
+        let i = k % samples.len();
+        sum += match which.as_str() {
+            "fk" => {
+                forward_kinematics(&model, &mut fk, &inputs[i], Guess::Previous).map_or(0.0, |_| fk.solution().x[0])
+            }
+            "fd" => forward_dynamics(&model, &mut fd, &samples[i], &taus[i]).map_or(0.0, |_| fd.solution().xdd[0]),
+            _ => sgp_core::substructure::solve(&model, &mut ws, &samples[i]).map_or(0.0, |_| ws.solution().tau[0]),
+        };
     }
     let per = t.elapsed().as_nanos() as f64 / n as f64;
-    println!("{n} solves, {per:.0} ns per solve (checksum {sum})");
+    println!("{n} {which} calls, {per:.0} ns per call (checksum {sum})");
 }

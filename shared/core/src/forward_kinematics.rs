@@ -27,13 +27,15 @@
 //!
 //! The start: the previous solution (warm start, the real-time case), an
 //! explicit pose, or [`default_guess`] (the platform level and centred above
-//! the base at the height that matches the lengths, or the home pose given by
+//! the base at the height that matches the lengths), or the platform's home
+//! pose when its file has a `[home]` table ([`Platform::home`],
 //! [`FkWorkspace::set_home`]).
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::inverse6::{Inverse6, Mat6};
-use crate::kinematics::{check_length, check_limbs, limb_kinematics, platform_motion};
+use crate::kinematics::{check_length, check_limbs, limb_kinematics, motion_from_trig};
+use crate::lanes::Vec3Lanes;
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
 use crate::status::{SolveError, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
@@ -210,9 +212,9 @@ pub struct FkWorkspace {
     /// d - d(x) at the current iterate (m).
     pub residual: [f64; 6],
     /// The limb axes u_i at the current iterate (world frame).
-    u: [Vector3<f64>; LIMBS],
+    u: Vec3Lanes,
     /// r_i = A_P b_i at the current iterate (m).
-    r: [Vector3<f64>; LIMBS],
+    r: Vec3Lanes,
     /// The last successful solution (the warm start), if any.
     previous: Option<[f64; 6]>,
     /// A home pose that replaces [`default_guess`], if set.
@@ -225,7 +227,8 @@ pub struct FkWorkspace {
 }
 
 impl FkWorkspace {
-    /// A workspace for `model`.
+    /// A workspace for `model`; its cold start is the model's home pose
+    /// ([`Platform::home`]) if it has one, else [`default_guess`].
     pub fn new(model: &Platform) -> Self {
         Self {
             ik: Workspace::new(model),
@@ -233,18 +236,18 @@ impl FkWorkspace {
             inverse: Inverse6::default(),
             x: [0.0; 6],
             residual: [0.0; 6],
-            u: [Vector3::zeros(); LIMBS],
-            r: [Vector3::zeros(); LIMBS],
+            u: Vec3Lanes::default(),
+            r: Vec3Lanes::default(),
             previous: None,
-            home: None,
+            home: model.home(),
             inverse_at_previous: false,
             solution: FkSolution::default(),
         }
     }
 
     /// The home pose that [`Guess::Default`] starts from instead of
-    /// [`default_guess`] (the hook for a platform file's home pose); `None`
-    /// restores the derived default.
+    /// [`default_guess`] (by default the platform file's `[home]`); `None`
+    /// makes it the derived default.
     pub fn set_home(&mut self, home: Option<[f64; 6]>) {
         self.home = home;
     }
@@ -324,14 +327,20 @@ pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
 /// assembly mode, as far as the flags of [`FkError::AssemblyMode`] go.
 /// (z_P above the mean base joint height, platform z axis pointing up.)
 pub fn assembly_mode(model: &Platform, x: &[f64; 6]) -> (bool, bool) {
-    let base_z = (0..LIMBS).map(|i| model.base_joint(i).z).sum::<f64>() / LIMBS as f64;
-    let t = RpyTrig::new(&Vector3::new(x[3], x[4], x[5]));
+    mode_of(model, x[2], &RpyTrig::new(&Vector3::new(x[3], x[4], x[5])))
+}
+
+/// [`assembly_mode`] of a pose with height `z` (m) and angles' trig `t`.
+fn mode_of(model: &Platform, z: f64, t: &RpyTrig) -> (bool, bool) {
+    let base_z = crate::lanes::sum(&model.base_lanes.z) / LIMBS as f64;
     // A_P[2][2] = cos(phi_x) cos(phi_y): the platform z axis's vertical component.
-    (x[2] > base_z, t.cx * t.cy > 0.0)
+    (z > base_z, t.cx * t.cy > 0.0)
 }
 
 /// Evaluates the lengths at `fws.x`: the residual d - d(x), the axes and the
-/// arms. Returns max |residual| and the sum of squares, or the pitch status.
+/// arms, all six limbs at once (by lane, so that it vectorizes). Returns
+/// max |residual|, the sum of squares and the angles' trig, or the pitch
+/// status.
 fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result<(f64, f64, RpyTrig), FkError> {
     let x = &fws.x;
     let trig = RpyTrig::new(&Vector3::new(x[3], x[4], x[5]));
@@ -339,16 +348,29 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
         return Err(FkError::Pose(SolveError::PitchSingular { pitch: x[4] }));
     }
     let rot = trig.matrix();
-    let p = Vector3::new(x[0], x[1], x[2]);
-    let (mut max, mut sq) = (0.0f64, 0.0);
+    let m = |r: usize, c: usize| rot[(r, c)];
+    let (m00, m01, m02, m10, m11, m12, m20, m21, m22) =
+        (m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2));
+    let (px, py, pz) = (x[0], x[1], x[2]);
+    let (jp, base) = (&model.joint_lanes, &model.base_lanes);
+    let (u, r) = (&mut fws.u, &mut fws.r);
     for i in 0..LIMBS {
-        let r = rot * model.platform_joint(i);
-        let e = p + r - model.base_joint(i);
-        let len = e.norm();
-        fws.r[i] = r;
-        fws.u[i] = e / len;
-        let res = d[i] - len;
-        fws.residual[i] = res;
+        // r = A_P b_i; e = p + r - a_i; u = e / |e|.
+        let (bx, by, bz) = (jp.x[i], jp.y[i], jp.z[i]);
+        let rx = m00 * bx + m01 * by + m02 * bz;
+        let ry = m10 * bx + m11 * by + m12 * bz;
+        let rz = m20 * bx + m21 * by + m22 * bz;
+        let ex = px + rx - base.x[i];
+        let ey = py + ry - base.y[i];
+        let ez = pz + rz - base.z[i];
+        let len = (ex * ex + ey * ey + ez * ez).sqrt();
+        let inv = 1.0 / len;
+        (r.x[i], r.y[i], r.z[i]) = (rx, ry, rz);
+        (u.x[i], u.y[i], u.z[i]) = (ex * inv, ey * inv, ez * inv);
+        fws.residual[i] = d[i] - len;
+    }
+    let (mut max, mut sq) = (0.0f64, 0.0);
+    for &res in &fws.residual {
         // NaN-propagating maximum: a NaN residual must not pass as small.
         max = if res.abs() > max || res.is_nan() { res.abs() } else { max };
         sq += res * res;
@@ -364,9 +386,9 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
     let inv_radius = 1.0 / model.radius();
     let mut column_sum = [0.0; 6];
     for i in 0..LIMBS {
-        let u = fws.u[i];
+        let u = fws.u.at(i);
         // (r x u)^T A_P Q = (Q^T A_P^T (r x u))^T.
-        let w = q.transpose() * (rot.transpose() * fws.r[i].cross(&u)) * inv_radius;
+        let w = q.transpose() * (rot.transpose() * fws.r.at(i).cross(&u)) * inv_radius;
         let row = [u.x, u.y, u.z, w.x, w.y, w.z];
         for c in 0..6 {
             column_sum[c] += row[c].abs();
@@ -429,6 +451,7 @@ pub fn forward_kinematics(
     let d = &input.d;
     fws.x = start;
     let (mut max, mut sq, mut trig) = evaluate(model, fws, d)?;
+    let start_mode = mode_of(model, start[2], &trig);
     let mut iterations = 0;
     // Whether `fws.inverse` holds the inverse of a Jacobian near the
     // iterate (the previous answer's, or one built on the way): a step with
@@ -515,13 +538,15 @@ pub fn forward_kinematics(
     }
     let x = fws.x;
     // The assembly mode of the start.
-    if assembly_mode(model, &x) != assembly_mode(model, &start) {
+    if mode_of(model, x[2], &trig) != start_mode {
         return Err(FkError::AssemblyMode { x });
     }
     // x' = S J~^-1 d'; x'' = S J~^-1 (d'' - J' x'), J' x' = d''(x, x', 0).
     let xd = solve_scaled(model, fws, &input.d_dot);
     let mut s = Sample { t: 0.0, x, xd, xdd: [0.0; 6] };
-    platform_motion(&s, &mut fws.ik.motion).map_err(FkError::Pose)?;
+    // The angles' trig of the last evaluation (before the polish step, at
+    // most FK_POLISH_SKIP away: below what the rates can see).
+    motion_from_trig(&trig, &s, &mut fws.ik.motion);
     limb_kinematics(model, &fws.ik.motion, &s, &mut fws.ik.limbs);
     check_limbs(model, &fws.ik.limbs).map_err(FkError::Pose)?;
     let mut rhs = [0.0; 6];

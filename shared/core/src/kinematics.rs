@@ -40,13 +40,21 @@ pub fn check_finite(s: &Sample) -> Result<(), SolveError> {
 /// angles and their rates, written into `m`.
 pub fn platform_motion(s: &Sample, m: &mut PlatformMotion) -> Result<(), SolveError> {
     let phi = Vector3::new(s.x[3], s.x[4], s.x[5]);
-    let dphi = Vector3::new(s.xd[3], s.xd[4], s.xd[5]);
-    let ddphi = Vector3::new(s.xdd[3], s.xdd[4], s.xdd[5]);
     let trig = RpyTrig::new(&phi);
     // |pitch - (+-90 deg)| < margin  <=>  |cos(pitch)| < sin(margin).
     if trig.cy.abs() < SIN_MIN_PITCH_MARGIN {
         return Err(SolveError::PitchSingular { pitch: phi.y });
     }
+    motion_from_trig(&trig, s, m);
+    Ok(())
+}
+
+/// [`platform_motion`] with the angles' sines and cosines already known
+/// (and the pitch already checked): forward kinematics has them from its
+/// last iterate.
+pub fn motion_from_trig(trig: &RpyTrig, s: &Sample, m: &mut PlatformMotion) {
+    let dphi = Vector3::new(s.xd[3], s.xd[4], s.xd[5]);
+    let ddphi = Vector3::new(s.xdd[3], s.xdd[4], s.xdd[5]);
     let rate = trig.rate_matrix();
     let rate_dot = trig.rate_matrix_dot(&dphi);
     m.rotation = trig.matrix();
@@ -54,7 +62,6 @@ pub fn platform_motion(s: &Sample, m: &mut PlatformMotion) -> Result<(), SolveEr
     m.rate_matrix_dot = rate_dot;
     m.omega = rate * dphi;
     m.alpha = rate * ddphi + rate_dot * dphi;
-    Ok(())
 }
 
 /// Every limb's kinematics from the platform's motion, all six lanes at once

@@ -10,7 +10,11 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::kinematics::inverse_kinematics;
 use crate::lanes::Vec3Lanes;
+use crate::status::SolveError;
+use crate::trajectory::Sample;
+use crate::workspace::Workspace;
 
 /// Number of limbs (and of actuators) of a Stewart-Gough platform.
 pub const LIMBS: usize = 6;
@@ -53,6 +57,14 @@ pub struct PlatformSpec {
     /// The platform joints b_i, platform frame, relative to the platform's centre of mass (m).
     /// Must hold exactly six.
     pub platform: Vec<[f64; 3]>,
+    /// Optional home pose [x, y, z (m), phi_x, phi_y, phi_z (rad)]: where
+    /// forward kinematics starts from cold instead of its derived default.
+    /// It must be a pose the inverse kinematics accepts.
+    pub home: Option<[f64; 6]>,
+    /// Optional payload (kg, >= 0) at the platform's centre of mass: the
+    /// what-if load that `sgp simulate`'s plant carries and its
+    /// feed-forward does not know. No other answer depends on it.
+    pub payload_mass: Option<f64>,
 }
 
 /// Why a [`PlatformSpec`] is not a valid model. Each names the offending key
@@ -131,6 +143,24 @@ pub enum InvalidPlatform {
         /// 1-based index of the second joint.
         second: usize,
     },
+    /// The payload mass is negative.
+    #[error("`{key}` must be >= 0 kg, found {value}")]
+    NegativePayload {
+        /// `payload.mass`.
+        key: String,
+        /// The value given (kg).
+        value: f64,
+    },
+    /// The home pose is not a pose of this platform: the inverse
+    /// kinematics gives it a status (a limb too short, out of stroke or
+    /// vertical, pitch at +-90 deg).
+    #[error("`{key}` is not a reachable pose: {reason}")]
+    UnreachableHome {
+        /// `home.pose`.
+        key: String,
+        /// The inverse kinematics' status at the home pose.
+        reason: SolveError,
+    },
     /// The stroke is not 0 < d_min < d_max.
     #[error("`{key}` must satisfy 0 < d_min < d_max, found [{min}, {max}]")]
     BadStroke {
@@ -156,6 +186,8 @@ impl InvalidPlatform {
             | Self::NegativeOffset { key, .. }
             | Self::NegativeGravity { key, .. }
             | Self::CoincidentJoints { key, .. }
+            | Self::NegativePayload { key, .. }
+            | Self::UnreachableHome { key, .. }
             | Self::BadStroke { key, .. } => key,
         }
     }
@@ -199,6 +231,10 @@ pub struct Platform {
     stroke: Option<Stroke>,
     base: [Vector3<f64>; LIMBS],
     joints: [Vector3<f64>; LIMBS],
+    /// The home pose (m, rad), if the spec gives one.
+    home: Option<[f64; 6]>,
+    /// The what-if payload (kg), 0 without one.
+    payload_mass: f64,
     /// max_i |b_i| (m): the length that makes the platform's moment rows
     /// comparable to its force rows in the condition estimate.
     radius: f64,
@@ -356,11 +392,26 @@ impl Platform {
         };
         let base = check_joints("joints.base", &spec.base)?;
         let joints = check_joints("joints.platform", &spec.platform)?;
+        let payload_mass = match spec.payload_mass {
+            None => 0.0,
+            Some(m) => {
+                check_finite(|| "payload.mass".into(), m)?;
+                if m < 0.0 {
+                    return Err(InvalidPlatform::NegativePayload { key: "payload.mass".into(), value: m });
+                }
+                m
+            }
+        };
+        if let Some(home) = &spec.home {
+            for (k, &v) in home.iter().enumerate() {
+                check_finite(|| format!("home.pose[{k}]"), v)?;
+            }
+        }
         let radius = joints.iter().map(|b| b.norm()).fold(0.0, f64::max);
         let limb_terms = LimbTerms::new(&limb, gravity);
         let base_lanes = Vec3Lanes::from_fn(|i| base[i]);
         let joint_lanes = Vec3Lanes::from_fn(|i| joints[i]);
-        Ok(Self {
+        let mut model = Self {
             name: spec.name.clone(),
             gravity,
             mass,
@@ -369,11 +420,20 @@ impl Platform {
             stroke,
             base,
             joints,
+            home: None,
+            payload_mass,
             radius,
             limb_terms,
             base_lanes,
             joint_lanes,
-        })
+        };
+        if let Some(x) = spec.home {
+            let at_home = Sample { t: 0.0, x, xd: [0.0; 6], xdd: [0.0; 6] };
+            inverse_kinematics(&model, &mut Workspace::new(&model), &at_home)
+                .map_err(|reason| InvalidPlatform::UnreachableHome { key: "home.pose".into(), reason })?;
+            model.home = Some(x);
+        }
+        Ok(model)
     }
 
     /// A built-in platform by name (`tsai2000`), embedded in the binary.
@@ -413,6 +473,16 @@ impl Platform {
     pub fn platform_joint(&self, i: usize) -> &Vector3<f64> {
         &self.joints[i]
     }
+    /// The home pose [x, y, z (m), phi_x, phi_y, phi_z (rad)] of the
+    /// platform file's `[home]`, if any: forward kinematics' cold start.
+    pub fn home(&self) -> Option<[f64; 6]> {
+        self.home
+    }
+    /// The what-if payload (kg) of the platform file's `[payload]`, 0
+    /// without one: carried by `sgp simulate`'s plant only.
+    pub fn payload_mass(&self) -> f64 {
+        self.payload_mass
+    }
     /// max_i |b_i| (m), used to scale moments in the condition estimate.
     pub fn radius(&self) -> f64 {
         self.radius
@@ -435,6 +505,8 @@ impl Platform {
             stroke: self.stroke.map(|s| [s.min, s.max]),
             base: self.base.iter().map(|v| (*v).into()).collect(),
             platform: self.joints.iter().map(|v| (*v).into()).collect(),
+            home: self.home,
+            payload_mass: (self.payload_mass > 0.0).then_some(self.payload_mass),
         }
     }
 }

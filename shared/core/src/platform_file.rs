@@ -1,6 +1,14 @@
 //! Reading a [`Platform`] from the TOML format of `../shared/reference/README.md`
 //! (format version 1), and the built-in presets. Every error names the file,
 //! the line and the key.
+//!
+//! Two optional tables beyond the reference format:
+//! - `[home] pose = [x, y, z, phi_x, phi_y, phi_z]` (m, rad): forward
+//!   kinematics' cold start instead of its derived default; it must be a
+//!   pose the inverse kinematics accepts.
+//! - `[payload] mass = KG` (>= 0): a point mass at the platform's centre of
+//!   mass that `sgp simulate`'s plant carries and its feed-forward does not
+//!   know (`--payload-mass` overrides it); no other answer depends on it.
 
 use std::ops::Range;
 use std::path::Path;
@@ -81,6 +89,20 @@ struct RawFile {
     platform: RawPlatform,
     limb: RawLimb,
     joints: RawJoints,
+    home: Option<RawHome>,
+    payload: Option<RawPayload>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawHome {
+    pose: Spanned<[f64; 6]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPayload {
+    mass: Spanned<f64>,
 }
 
 #[derive(Deserialize)]
@@ -174,6 +196,8 @@ impl RawFile {
             "limb.stroke" => self.limb.stroke.as_ref().map_or(0..0, |s| s.span()),
             "joints.base" => indexed(&self.joints.base),
             "joints.platform" => indexed(&self.joints.platform),
+            "home.pose" => self.home.as_ref().map_or(0..0, |h| h.pose.span()),
+            "payload.mass" => self.payload.as_ref().map_or(0..0, |p| p.mass.span()),
             _ => self.name.span(),
         }
     }
@@ -194,6 +218,8 @@ impl RawFile {
             stroke: l.stroke.as_ref().map(|s| *s.get_ref()),
             base: self.joints.base.get_ref().iter().map(|j| *j.get_ref()).collect(),
             platform: self.joints.platform.get_ref().iter().map(|j| *j.get_ref()).collect(),
+            home: self.home.as_ref().map(|h| *h.pose.get_ref()),
+            payload_mass: self.payload.as_ref().map(|p| *p.mass.get_ref()),
         }
     }
 }

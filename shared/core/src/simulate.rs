@@ -116,6 +116,8 @@ impl Platform {
         }
         let mut spec = self.spec();
         spec.platform_mass += mass;
+        // The plant carries it: it is no longer a what-if of the model.
+        spec.payload_mass = None;
         spec.name = format!("{} + {mass} kg payload", spec.name);
         // The spec came from a valid model and only its mass grew.
         Ok(Platform::new(&spec).unwrap_or_else(|_| self.clone()))
@@ -414,15 +416,17 @@ pub enum Force {
 pub struct Options {
     /// The time step h (s), > 0.
     pub dt: f64,
-    /// A payload the plant carries (kg, >= 0), unknown to the feed-forward.
-    pub payload: f64,
+    /// A payload the plant carries (kg, >= 0), unknown to the feed-forward;
+    /// `None`: the model's own what-if ([`Platform::payload_mass`], the
+    /// platform file's `[payload]`, 0 without one).
+    pub payload: Option<f64>,
     /// Saturation: every tau_i is clamped to [-limit, limit] (N, > 0).
     pub tau_limit: Option<f64>,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Self { dt: DEFAULT_DT, payload: 0.0, tau_limit: None }
+        Self { dt: DEFAULT_DT, payload: None, tau_limit: None }
     }
 }
 
@@ -544,7 +548,8 @@ fn add(a: &[f64; 6], h: f64, b: &[f64; 6]) -> [f64; 6] {
 }
 
 impl Simulator {
-    /// A simulator of `model` (carrying `options.payload`) under `force`.
+    /// A simulator of `model` (carrying `options.payload`, or the model's
+    /// own payload) under `force`.
     /// The feed-forward is the inverse solution on `model` itself (without
     /// the payload).
     pub fn new(model: Platform, force: Force, options: Options) -> Result<Self, SetupError> {
@@ -563,7 +568,7 @@ impl Simulator {
                 }
             }
         }
-        let plant = model.with_payload(options.payload)?;
+        let plant = model.with_payload(options.payload.unwrap_or(model.payload_mass()))?;
         Ok(Self {
             fd: FdWorkspace::new(&plant),
             reference_ws: Workspace::new(&model),

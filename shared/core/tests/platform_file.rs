@@ -184,3 +184,103 @@ fn unknown_presets_and_missing_files() {
     let e = load_platform("/nonexistent/p.toml").unwrap_err();
     assert!(matches!(e, PlatformError::Read { .. }), "{e}");
 }
+
+/// desk6.toml with `extra` appended (new tables go at the end).
+fn desk6_with(extra: &str) -> String {
+    format!("{}\n{extra}", desk6_text())
+}
+
+#[test]
+fn a_home_table_is_the_forward_kinematics_cold_start() {
+    use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
+    let home = [0.004, -0.002, 0.21, 0.03, -0.02, 0.05];
+    let text = desk6_with(&format!("[home]\npose = {home:?}\n"));
+    let model = parse_platform(&text, "home.toml").unwrap();
+    assert_eq!(model.home(), Some(home));
+    assert_eq!(Platform::new(&model.spec()).unwrap(), model, "the home round-trips through the spec");
+    // Lengths of the home pose: a cold start from the home needs no step.
+    let d: [f64; 6] = std::array::from_fn(|i| {
+        let mut ws = sgp_core::Workspace::new(&model);
+        let s = sgp_core::Sample { t: 0.0, x: home, xd: [0.0; 6], xdd: [0.0; 6] };
+        sgp_core::substructure::solve(&model, &mut ws, &s).unwrap();
+        ws.limbs.d[i]
+    });
+    let mut fk = FkWorkspace::new(&model);
+    forward_kinematics(&model, &mut fk, &LimbInput::lengths(d), Guess::Default).unwrap();
+    assert_eq!(fk.solution().iterations, 0, "started from the home pose");
+    // Without the table the derived default is used, which is not the home.
+    let plain = parse_platform(&desk6_text(), "desk6.toml").unwrap();
+    assert_eq!(plain.home(), None);
+    let mut fk = FkWorkspace::new(&plain);
+    forward_kinematics(&plain, &mut fk, &LimbInput::lengths(d), Guess::Default).unwrap();
+    assert!(fk.solution().iterations > 0);
+    for k in 0..6 {
+        assert!((fk.solution().x[k] - home[k]).abs() < 1e-12, "{:?}", fk.solution().x);
+    }
+}
+
+#[test]
+fn a_bad_home_names_its_line() {
+    // The pitch singularity (a status of the inverse kinematics) and a
+    // non-finite entry.
+    for (pose, want) in [
+        ("[0.0, 0.0, 0.2, 0.0, 1.5707963267948966, 0.0]", "home.pose"),
+        ("[0.0, 0.0, nan, 0.0, 0.0, 0.0]", "home.pose[2]"),
+    ] {
+        let text = desk6_with(&format!("[home]\npose = {pose}\n"));
+        let (e, msg) = broken(&text);
+        match &e {
+            PlatformError::Invalid { line, source, .. } => {
+                assert_eq!(source.key(), want, "{msg}");
+                assert_eq!(*line, last_line_of(&text, "pose ="), "{msg}");
+                if want == "home.pose" {
+                    assert!(matches!(source, InvalidPlatform::UnreachableHome { .. }), "{msg}");
+                    assert!(msg.contains("is not a reachable pose"), "{msg}");
+                }
+            }
+            other => panic!("expected Invalid, got {other}"),
+        }
+    }
+    // A stroke that the home leaves: out_of_stroke, named.
+    let text = desk6_text().replacen(
+        "piston_inertia = [0.0002, 0.00025, 1e-05]\n",
+        "piston_inertia = [0.0002, 0.00025, 1e-05]\nstroke = [0.15, 0.3]\n",
+        1,
+    );
+    let text = format!("{text}\n[home]\npose = [0.0, 0.0, 0.5, 0.0, 0.0, 0.0]\n");
+    let (_, msg) = broken(&text);
+    assert!(msg.contains("`home.pose` is not a reachable pose") && msg.contains("stroke"), "{msg}");
+    // Unknown keys and wrong lengths are syntax errors with a line.
+    let (e, msg) = broken(&desk6_with("[home]\npose = [0.0, 0.0, 0.2]\n"));
+    assert!(matches!(e, PlatformError::Syntax { .. }), "{msg}");
+    let (e, msg) = broken(&desk6_with("[home]\nposition = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]\n"));
+    assert!(matches!(e, PlatformError::Syntax { .. }) && msg.contains("position"), "{msg}");
+}
+
+#[test]
+fn a_payload_table_is_a_what_if_only() {
+    let text = desk6_with("[payload]\nmass = 0.6\n");
+    let model = parse_platform(&text, "payload.toml").unwrap();
+    assert_eq!(model.payload_mass(), 0.6);
+    let plain = parse_platform(&desk6_text(), "desk6.toml").unwrap();
+    assert_eq!(plain.payload_mass(), 0.0);
+    assert_eq!(model.mass(), plain.mass(), "the model's own mass is unchanged");
+    assert_eq!(Platform::new(&model.spec()).unwrap(), model);
+    // The plant that carries it has it in its mass, and no what-if left.
+    let plant = model.with_payload(model.payload_mass()).unwrap();
+    assert_eq!(plant.mass(), 3.6);
+    assert_eq!(plant.payload_mass(), 0.0);
+    // A negative payload is named with its line.
+    let text = desk6_with("[payload]\nmass = -0.5\n");
+    let (e, msg) = broken(&text);
+    match e {
+        PlatformError::Invalid { line, source: InvalidPlatform::NegativePayload { key, value }, .. } => {
+            assert_eq!(
+                (key.as_str(), value, line),
+                ("payload.mass", -0.5, last_line_of(&text, "mass = -0.5")),
+                "{msg}"
+            );
+        }
+        other => panic!("expected NegativePayload, got {other}"),
+    }
+}

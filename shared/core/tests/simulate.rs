@@ -196,7 +196,7 @@ fn joint_error(model: &Platform, recs: &[StepRecord], case: Case) -> f64 {
 /// The records of a feed-forward run of `case` with a payload, until the
 /// end or the first infeasible state.
 fn payload_run(case: Case, payload: f64, pd: Option<Pd>) -> (Vec<StepRecord>, Option<SimError>) {
-    let options = Options { payload, ..Options::default() };
+    let options = Options { payload: Some(payload), ..Options::default() };
     let mut sim = Simulator::new(tsai(), feed_forward(case, pd), options).unwrap();
     let steps = (CASE_DURATION / DEFAULT_DT) as usize;
     let mut recs = Vec::new();
@@ -325,7 +325,7 @@ fn stepping_allocates_nothing() {
         Force::FeedForward { reference: Reference::Sampled(sampled), pd: Some(Pd { kp: 1e3, kd: 10.0 }) },
     ];
     for force in forces {
-        let options = Options { payload: 0.3, tau_limit: Some(20.0), ..Options::default() };
+        let options = Options { payload: Some(0.3), tau_limit: Some(20.0), ..Options::default() };
         let mut sim = Simulator::new(tsai(), force, options).unwrap();
         let start = State::of(&case.trajectory().sample(0.0));
         let mut bad = start;
