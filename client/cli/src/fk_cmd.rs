@@ -144,14 +144,7 @@ pub fn parse_guess(text: &str) -> Result<[f64; 6], FkCmdError> {
 /// or at the answer), `assembly_mode` (converged to another assembly mode
 /// than its start).
 pub fn fk_status(e: &FkError) -> &'static str {
-    match e {
-        FkError::NonFiniteInput { .. } => Status::NonFiniteInput.name(),
-        FkError::NotConverged { .. } => "not_converged",
-        FkError::SingularJacobian { .. } => "singular_jacobian",
-        FkError::Pose(e) => e.status().name(),
-        FkError::AssemblyMode { .. } => "assembly_mode",
-        FkError::NonFiniteResult => Status::NonFiniteResult.name(),
-    }
+    e.status().name()
 }
 
 /// How each row starts.

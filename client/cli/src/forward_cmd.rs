@@ -82,12 +82,7 @@ impl From<ForwardCmdError> for CliError {
 /// ..., `non_finite_result`), and `singular_mass` when the actuator-space
 /// mass matrix is singular.
 pub fn fd_status(e: &FdError) -> &'static str {
-    match e {
-        FdError::NonFiniteTau { .. } => Status::NonFiniteInput.name(),
-        FdError::State(e) => e.status().name(),
-        FdError::SingularMass { .. } => "singular_mass",
-        FdError::NonFiniteResult => Status::NonFiniteResult.name(),
-    }
+    e.status().name()
 }
 
 /// A validated `sgp forward` configuration.

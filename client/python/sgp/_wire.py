@@ -29,6 +29,10 @@ STATUS_NAMES = {
     6: "pitch_singular",
     7: "non_finite_result",
     8: "bad_request",
+    9: "not_converged",
+    10: "singular_jacobian",
+    11: "assembly_mode",
+    12: "singular_mass",
 }
 
 
@@ -44,6 +48,10 @@ class Status(enum.IntEnum):
     PITCH_SINGULAR = 6
     NON_FINITE_RESULT = 7
     BAD_REQUEST = 8
+    NOT_CONVERGED = 9
+    SINGULAR_JACOBIAN = 10
+    ASSEMBLY_MODE = 11
+    SINGULAR_MASS = 12
 
     @property
     def label(self) -> str:

@@ -28,7 +28,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::inverse6::{Inverse6, Mat6};
 use crate::platform::{Platform, LIMBS};
-use crate::status::{SolveError, MAX_CONDITION};
+use crate::status::{SolveError, Status, MAX_CONDITION};
 use crate::substructure;
 use crate::trajectory::Sample;
 use crate::workspace::Workspace;
@@ -71,6 +71,19 @@ pub enum FdError {
     /// The inputs were finite but so large that a result overflowed.
     #[error("a result is not finite (inputs too large)")]
     NonFiniteResult,
+}
+
+impl FdError {
+    /// The status code of this failure (the inverse solve's for the state;
+    /// `non_finite_input` also for a non-finite tau).
+    pub fn status(&self) -> Status {
+        match self {
+            FdError::NonFiniteTau { .. } => Status::NonFiniteInput,
+            FdError::State(e) => e.status(),
+            FdError::SingularMass { .. } => Status::SingularMass,
+            FdError::NonFiniteResult => Status::NonFiniteResult,
+        }
+    }
 }
 
 /// The forward-dynamics workspace: the inverse solve's [`Workspace`] and the

@@ -38,7 +38,7 @@ use crate::kinematics::{check_length, check_limbs, limb_kinematics, motion_from_
 use crate::lanes::Vec3Lanes;
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
-use crate::status::{SolveError, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
+use crate::status::{SolveError, Status, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
 use crate::trajectory::Sample;
 use crate::workspace::Workspace;
 
@@ -76,6 +76,21 @@ pub const FK_POLISH_CHORDS: u32 = 1;
 /// coordinates of [`FK_MAX_STEP`] (the Jacobian then moves by ~1e-14
 /// relative, below what the rates can see).
 pub const FK_POLISH_SKIP: f64 = 1e-14;
+
+impl FkError {
+    /// The status code of this failure (the inverse solve's where they
+    /// apply).
+    pub fn status(&self) -> Status {
+        match self {
+            FkError::NonFiniteInput { .. } => Status::NonFiniteInput,
+            FkError::NotConverged { .. } => Status::NotConverged,
+            FkError::SingularJacobian { .. } => Status::SingularJacobian,
+            FkError::Pose(e) => e.status(),
+            FkError::AssemblyMode { .. } => Status::AssemblyMode,
+            FkError::NonFiniteResult => Status::NonFiniteResult,
+        }
+    }
+}
 
 /// The limb lengths and their rates to be turned into a pose.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -52,11 +52,22 @@ pub enum Status {
     /// Wire protocol only: the request sets flag bits or reserved fields
     /// this protocol version does not define. Nothing was solved.
     BadRequest = 8,
+    /// Forward kinematics: Newton did not reach the lengths (they may
+    /// belong to no pose).
+    NotConverged = 9,
+    /// Forward kinematics: the Jacobian was singular or too badly
+    /// conditioned on the way or at the answer.
+    SingularJacobian = 10,
+    /// Forward kinematics: converged to another assembly mode than its start.
+    AssemblyMode = 11,
+    /// Forward dynamics: the actuator-space mass matrix is singular or too
+    /// badly conditioned.
+    SingularMass = 12,
 }
 
 impl Status {
     /// Every status, in code order.
-    pub const ALL: [Status; 9] = [
+    pub const ALL: [Status; 13] = [
         Status::Ok,
         Status::NonFiniteInput,
         Status::LimbTooShort,
@@ -66,6 +77,10 @@ impl Status {
         Status::PitchSingular,
         Status::NonFiniteResult,
         Status::BadRequest,
+        Status::NotConverged,
+        Status::SingularJacobian,
+        Status::AssemblyMode,
+        Status::SingularMass,
     ];
 
     /// The wire code.
@@ -90,6 +105,10 @@ impl Status {
             Status::PitchSingular => "pitch_singular",
             Status::NonFiniteResult => "non_finite_result",
             Status::BadRequest => "bad_request",
+            Status::NotConverged => "not_converged",
+            Status::SingularJacobian => "singular_jacobian",
+            Status::AssemblyMode => "assembly_mode",
+            Status::SingularMass => "singular_mass",
         }
     }
 
