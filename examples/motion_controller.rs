@@ -24,6 +24,7 @@ use sgp_core::{Case, Sample};
 use sgp_examples::{ensure_daemon, RunSummary};
 use sgp_ipc::latency::record;
 use sgp_ipc::wait::WaitPolicy;
+use sgp_ipc::wire::SampleIn;
 
 /// Streams a trajectory to sgpd at a fixed rate, like a motion controller.
 #[derive(Debug, Parser)]
@@ -99,7 +100,12 @@ fn run(args: Args) -> Result<RunSummary, String> {
         let s = &samples[(k % samples.len() as u64) as usize];
         // The sample is written straight into its shared-memory slot and the
         // answer read where it lies: no copy, no allocation.
-        let answer = client.solve_in_place(|r| r.set_sample(s), Duration::from_secs(1), |r| (r.status, r.tau));
+        let answer = client.call_in_place(
+            1,
+            |_, r| r[0] = SampleIn::inverse(s),
+            Duration::from_secs(1),
+            |_, a| (a[0].status, a[0].a),
+        );
         let rtt = due.elapsed();
         summary.counts.sent += 1;
         match answer {

@@ -22,21 +22,20 @@ use std::time::Instant;
 use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::server::Server;
 use iceoryx2::port::ReceiveError;
 use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory};
 use sgp_core::alloc_count::{counts, foreign};
 use sgp_ipc::handler::{Echo, Handler, Physics};
-use sgp_ipc::service::{self, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
+use sgp_ipc::service::{self, IpcNode, RequestResponse, ServerPort, ServiceError, MAX_IN_FLIGHT};
 use sgp_ipc::wait::WAIT_SLICE;
 use sgp_ipc::wakers::Wakers;
-use sgp_ipc::wire::{Request, RequestHeader, Response};
+use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
 use sgp_ipc::{realtime, signals};
 
 use crate::config::{Config, Serve};
 use crate::stats::{self, Recorder, Summary};
 
-type Active = ActiveRequest<ipc::Service, Request, RequestHeader, Response, ()>;
+type Active = ActiveRequest<ipc::Service, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
 
 /// Why the daemon could not start or stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -111,7 +110,7 @@ fn server_holder(rr: &RequestResponse) -> Option<String> {
 /// The daemon's ports, built at start-up.
 struct Ports {
     // Field order is drop order: ports before the services and the node.
-    server: Server<ipc::Service, Request, RequestHeader, Response, ()>,
+    server: ServerPort,
     listener: Listener<ipc::Service>,
     notifier: Notifier<ipc::Service>,
     _rr: RequestResponse,
@@ -137,7 +136,7 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
     if rr.dynamic_config().number_of_servers() > 0 {
         return Err(already(&rr));
     }
-    let server = match rr.server_builder().create() {
+    let server = match service::server_port(&rr) {
         Ok(s) => s,
         Err(iceoryx2::service::port_factory::server::ServerCreateError::ExceedsMaxSupportedServers) => {
             return Err(already(&rr))
@@ -166,8 +165,6 @@ struct Loop<H> {
     wakers: Wakers,
     recorder: Recorder,
 }
-
-type ServerPort = Server<ipc::Service, Request, RequestHeader, Response, ()>;
 
 impl<H: Handler> Loop<H> {
     /// One waiting request, if there is one.
@@ -202,26 +199,30 @@ impl<H: Handler> Loop<H> {
         n + 1
     }
 
-    /// Answers and releases one request.
+    /// Answers and releases one request: the handler writes the response's
+    /// samples in place in shared memory.
     fn answer(&mut self, active: Active, notifier: &Notifier<ipc::Service>) {
         use std::sync::atomic::Ordering::Relaxed;
         let start = Instant::now();
-        let req: &Request = active.payload();
-        let listener = active.user_header().listener();
-        let mut response = self.handler.handle(req);
-        let Ok(mut loan) = foreign(|| active.loan_uninit()) else {
+        let header: RequestHeader = *active.user_header();
+        let samples: &[SampleIn] = active.payload();
+        let client = active.origin().value();
+        let Ok(mut loan) = foreign(|| active.loan_slice_uninit(samples.len())) else {
             self.recorder.counters().unanswered.fetch_add(1, Relaxed);
             foreign(|| drop(active));
             return;
         };
-        response.service_ns = start.elapsed().as_nanos() as u64;
-        loan.payload_mut().write(response);
-        // SAFETY: the whole payload was written on the line above.
+        let mut head: ResponseHeader = self.handler.handle(client, &header, samples, loan.payload_mut());
+        head.service_ns = start.elapsed().as_nanos() as u64;
+        *loan.user_header_mut() = head;
+        // SAFETY: the handler wrote every sample of the payload (its contract).
         let loan = unsafe { loan.assume_init() };
+        let statuses = loan.payload().iter().map(|o| o.status);
+        self.recorder.answered(statuses, head.service_ns);
         if foreign(|| loan.send()).is_err() {
             self.recorder.counters().unanswered.fetch_add(1, Relaxed);
         } else {
-            self.recorder.answered(response.status, response.service_ns);
+            let listener = header.listener();
             if listener != 0 && !self.wakers.wake(notifier, listener) {
                 self.recorder.counters().notify_failures.fetch_add(1, Relaxed);
             }
@@ -254,7 +255,7 @@ fn apply_realtime(config: &Config) {
 /// Runs the daemon until SIGINT or SIGTERM; returns its summary.
 pub fn run(config: &Config) -> Result<Summary, DaemonError> {
     match &config.serve {
-        Serve::Physics(model) => serve(config, Physics::new((**model).clone())),
+        Serve::Physics(model) => serve(config, Physics::new((**model).clone(), config.max_clients)),
         Serve::Echo => serve(config, Echo),
     }
 }

@@ -34,8 +34,10 @@ pub const URGENT_CLEANUP_EVERY: Duration = Duration::from_millis(20);
 /// housekeeping thread (reader). Relaxed atomics: no locks.
 #[derive(Debug, Default)]
 pub struct Counters {
-    /// Requests answered, by status code.
+    /// Samples answered, by status code.
     pub by_status: [AtomicU64; STATUSES],
+    /// Requests (windows of samples) answered.
+    pub requests: AtomicU64,
     /// Service times that found the ring full (not in the histogram; counted).
     pub dropped_times: AtomicU64,
     /// Requests taken but not answered because iceoryx2 refused the response
@@ -48,7 +50,7 @@ pub struct Counters {
 }
 
 impl Counters {
-    /// Requests answered.
+    /// Samples answered.
     pub fn answered(&self) -> u64 {
         self.by_status.iter().map(|c| c.load(Ordering::Relaxed)).sum()
     }
@@ -66,12 +68,16 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Records one answered request. Wait-free, allocation-free.
+    /// Records one answered request: its samples' statuses and its
+    /// service time (ns). Wait-free, allocation-free.
     #[inline]
-    pub fn answered(&mut self, status: u32, service_ns: u64) {
-        if let Some(c) = self.counters.by_status.get(status as usize) {
-            c.fetch_add(1, Ordering::Relaxed);
+    pub fn answered(&mut self, statuses: impl Iterator<Item = u32>, service_ns: u64) {
+        for status in statuses {
+            if let Some(c) = self.counters.by_status.get(status as usize) {
+                c.fetch_add(1, Ordering::Relaxed);
+            }
         }
+        self.counters.requests.fetch_add(1, Ordering::Relaxed);
         if self.ring.push(service_ns).is_err() {
             self.counters.dropped_times.fetch_add(1, Ordering::Relaxed);
         }
@@ -85,15 +91,17 @@ impl Recorder {
 
 /// The daemon's summary: counts, service-time percentiles, allocations.
 /// Its JSON form (`sgpd --stats-json`) has these fields, `by_status` as an
-/// object from status name to count, `uptime` as `uptime_s` (seconds), and
-/// `requests` (answered, all statuses).
+/// object from status name to count (of samples), `uptime` as `uptime_s`
+/// (seconds), and `samples` (answered, all statuses).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Summary {
     /// The service name.
     pub service: String,
-    /// Requests answered, by status code.
+    /// Samples answered, by status code.
     #[serde(serialize_with = "status_names")]
     pub by_status: [u64; STATUSES],
+    /// Requests answered (each a window of one or more samples).
+    pub requests: u64,
     /// Service-time percentiles (ns).
     pub service_time: Percentiles,
     /// Service times not recorded (ring full).
@@ -130,6 +138,7 @@ impl Summary {
         Self {
             service: service.to_string(),
             by_status: counters.snapshot(),
+            requests: counters.requests.load(Ordering::Relaxed),
             service_time: Percentiles::of(hist),
             dropped_times: counters.dropped_times.load(Ordering::Relaxed),
             unanswered: counters.unanswered.load(Ordering::Relaxed),
@@ -140,16 +149,16 @@ impl Summary {
         }
     }
 
-    /// Requests answered.
-    pub fn requests(&self) -> u64 {
+    /// Samples answered.
+    pub fn samples(&self) -> u64 {
         self.by_status.iter().sum()
     }
 
-    /// The JSON form (one object; `requests` added), for `--stats-json`.
+    /// The JSON form (one object; `samples` added), for `--stats-json`.
     pub fn to_json(&self) -> String {
         let mut v = serde_json::to_value(self).unwrap_or_default();
         if let Some(m) = v.as_object_mut() {
-            m.insert("requests".into(), self.requests().into());
+            m.insert("samples".into(), self.samples().into());
         }
         v.to_string()
     }
@@ -157,12 +166,13 @@ impl Summary {
 
 impl fmt::Display for Summary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let total = self.requests();
+        let total = self.samples();
         let ok = self.by_status[0];
         write!(
             f,
-            "{}: {total} requests in {:.1} s ({ok} ok, {} failed",
+            "{}: {} requests, {total} samples in {:.1} s ({ok} ok, {} failed",
             self.service,
+            self.requests,
             self.uptime.as_secs_f64(),
             total - ok
         )?;
@@ -171,7 +181,7 @@ impl fmt::Display for Summary {
             write!(f, "; {name} {n}")?;
         }
         writeln!(f, ")")?;
-        match total {
+        match self.requests {
             0 => writeln!(f, "service time: no requests")?,
             _ => writeln!(f, "service time: {}", self.service_time)?,
         }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use sgp_client::client::{Client, ClientOptions, SolveError};
 use sgp_core::{Case, Sample, Status};
 use sgp_ipc::wait::WaitMode;
-use sgp_ipc::wire::flags;
+use sgp_ipc::wire::{flags, SampleIn};
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_tests::{
     bin, count, daemon_maps_all_of, data, exclusive, node_states, parse_kv, poll_until, shm_files, watchdog, Proc,
@@ -134,38 +134,40 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
     s.xd[0] = 1e200;
     cases.push((s, Status::NonFiniteResult));
     for (bad, status) in cases {
-        let r = c.call(&bad, t).unwrap();
+        let (r, _) = c.call(&bad, t).unwrap();
         assert_eq!(r.status(), Some(status));
-        assert!(r.tau.iter().chain(&r.lambda).all(|v| *v == 0.0));
+        assert!(r.a.iter().chain(&r.lambda).all(|v| *v == 0.0));
         // The next good request is answered normally, bit for bit.
         assert_eq!(c.solve(&good, t).unwrap(), want);
     }
     // Unknown flag bits: bad_request, nothing solved.
     let r = c
-        .solve_in_place(
-            |req| {
-                req.set_sample(&good);
-                req.flags = 1 << 9;
+        .call_in_place(
+            1,
+            |h, req| {
+                req[0] = SampleIn::inverse(&good);
+                h.flags = 1 << 9;
             },
             t,
-            |r| *r,
+            |_, a| a[0],
         )
         .unwrap();
     assert_eq!(r.status(), Some(Status::BadRequest));
     assert_eq!(r.detail_index, 1 << 9);
     // SKIP_LAMBDA: tau as usual, lambda zero.
     let r = c
-        .solve_in_place(
-            |req| {
-                req.set_sample(&good);
-                req.flags = flags::SKIP_LAMBDA;
+        .call_in_place(
+            1,
+            |h, req| {
+                req[0] = SampleIn::inverse(&good);
+                h.flags = flags::SKIP_LAMBDA;
             },
             t,
-            |r| *r,
+            |_, a| a[0],
         )
         .unwrap();
     assert_eq!(r.status(), Some(Status::Ok));
-    assert_eq!(r.tau, want.tau);
+    assert_eq!(r.a, want.tau);
     assert!(r.lambda.iter().all(|v| *v == 0.0));
     assert_eq!(c.solve(&good, t).unwrap(), want);
     drop(c);

@@ -9,22 +9,26 @@ use std::time::Duration;
 use sgp_client::client::{Client, ClientOptions};
 use sgp_core::{Case, Status};
 use sgp_ipc::wait::WaitMode;
-use sgp_ipc::wire::{flags, Response};
+use sgp_ipc::wire::{flags, Kind, ResponseHeader, SampleIn, SampleOut};
 use sgp_tests::{exclusive, watchdog, Scope};
 
-fn answers(service: &str, wait: WaitMode, requests: &[(sgp_core::Sample, u32)]) -> Vec<(u64, Response)> {
+fn answers(
+    service: &str,
+    wait: WaitMode,
+    requests: &[(sgp_core::Sample, u32)],
+) -> Vec<(u64, (ResponseHeader, SampleOut))> {
     let options = ClientOptions { wait: wait.into(), ..Default::default() };
     let mut c = Client::connect(service, options).unwrap();
     requests
         .iter()
         .map(|(s, f)| {
             let seq = c
-                .submit_in_place(|r| {
-                    r.set_sample(s);
-                    r.flags = *f;
+                .submit_in_place(1, |h, r| {
+                    r[0] = SampleIn::inverse(s);
+                    h.flags = *f;
                 })
                 .unwrap();
-            (seq, c.wait_for(seq, Duration::from_secs(5), |r| *r).unwrap())
+            (seq, c.wait_for(seq, Duration::from_secs(5), |h, a| (*h, a[0])).unwrap())
         })
         .collect()
 }
@@ -49,25 +53,37 @@ fn the_echo_mode_answers_like_the_daemon_with_zeros() {
         let from_echo = answers(&echo, wait, &requests);
         assert_eq!(from_daemon.len(), from_echo.len());
         let mut solved = 0;
-        for (((seq_d, d), (seq_e, e)), (s, _)) in from_daemon.iter().zip(&from_echo).zip(&requests) {
+        for (((seq_d, (dh, d)), (seq_e, (eh, e))), (s, _)) in from_daemon.iter().zip(&from_echo).zip(&requests) {
             // The same routing: each answer belongs to its request.
-            assert_eq!((d.seq, e.seq), (*seq_d, *seq_e), "{wait}");
+            assert_eq!((dh.seq, eh.seq), (*seq_d, *seq_e), "{wait}");
             assert_eq!(d.t.to_bits(), s.t.to_bits(), "{wait}");
             assert_eq!(e.t.to_bits(), s.t.to_bits(), "{wait}");
-            assert_ne!(e.tag, 0);
-            // The echo's answer is Response::default() but for seq, tag, t
-            // and its own service time.
-            let want = Response { seq: e.seq, tag: e.tag, t: e.t, service_ns: e.service_ns, ..Response::default() };
+            assert_ne!(eh.tag, 0);
+            // The echo's answer is SampleOut::default() but for t, and its
+            // header the request's seq, tag and kind, one sample, its own
+            // service time.
+            let want = ResponseHeader {
+                seq: eh.seq,
+                tag: eh.tag,
+                kind: Kind::Inverse.code(),
+                count: 1,
+                service_ns: eh.service_ns,
+                ..ResponseHeader::default()
+            };
+            assert_eq!(*eh, want, "{wait}: the echo's header");
+            let want = SampleOut { t: e.t, ..SampleOut::default() };
             assert_eq!(format!("{e:?}"), format!("{want:?}"), "{wait}: the echo answers zeros");
             assert_eq!(e.status(), Some(Status::Ok));
-            solved += usize::from(d.status() == Some(Status::Ok) && d.tau.iter().any(|v| *v != 0.0));
+            solved += usize::from(d.status() == Some(Status::Ok) && d.a.iter().any(|v| *v != 0.0));
         }
         // The daemon really solved (so the comparison is not of two echoes).
         assert_eq!(solved, requests.len() - 2, "{wait}");
-        assert_eq!(from_daemon[20].1.status(), Some(Status::NonFiniteInput));
-        assert_eq!(from_daemon[22].1.status(), Some(Status::BadRequest));
+        assert_eq!(from_daemon[20].1 .1.status(), Some(Status::NonFiniteInput));
+        assert_eq!(from_daemon[22].1 .1.status(), Some(Status::BadRequest));
+        assert_eq!(from_daemon[22].1 .0.status, Status::BadRequest.code());
         let summary = String::from_utf8_lossy(&raw.stop().stderr).into_owned();
-        assert!(summary.contains(&format!("{echo}: {} requests", requests.len())), "{summary}");
+        let n = requests.len();
+        assert!(summary.contains(&format!("{echo}: {n} requests, {n} samples")), "{summary}");
         assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
         daemon.stop();
     }

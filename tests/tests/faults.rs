@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
-use sgp_ipc::wire::{RequestHeader, Response};
+use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
 use sgp_tests::{
     bin, count, daemon_maps_all_of, exclusive, node_states, parse_kv, poll_until, shm_files, watchdog, Proc, Scope,
 };
@@ -226,20 +226,44 @@ fn garbage_from_one_client_never_touches_anothers_answers() {
     assert!(summary.contains("non_finite_input"), "{summary}");
 }
 
-/// Same size and fields as sgp.Request.v1, another type name.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("sgp.Request.v2")]
-struct RenamedRequest {
-    raw: [u64; 22],
-}
-
-/// The v1 name with another size.
+/// The version-1 request, kept here as it was (176 bytes): a v1 client.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[type_name("sgp.Request.v1")]
-struct ResizedRequest {
-    raw: [u64; 23],
+struct RequestV1 {
+    raw: [u64; 22],
+}
+
+/// The version-1 request header (16 bytes).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("sgp.RequestHeader.v1")]
+struct RequestHeaderV1 {
+    listener_id: [u64; 2],
+}
+
+/// The version-1 response (352 bytes).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("sgp.Response.v1")]
+struct ResponseV1 {
+    raw: [u64; 44],
+}
+
+/// Same size and fields as sgp.SampleIn.v2, another type name.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("sgp.SampleIn.v3")]
+struct RenamedSample {
+    raw: [u64; 19],
+}
+
+/// The v2 name with another size.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("sgp.SampleIn.v2")]
+struct ResizedSample {
+    raw: [u64; 20],
 }
 
 #[test]
@@ -251,21 +275,43 @@ fn a_client_built_for_another_layout_is_refused_at_connect() {
     let daemon = scope.daemon(&[]);
     let node = sgp_ipc::service::node("sgp-test-layout").unwrap();
     let name = ServiceName::new(&service).unwrap();
+    // A version-1 client (its structs as they were) is refused, never misread.
+    let v1 = node
+        .service_builder(&name)
+        .request_response::<RequestV1, ResponseV1>()
+        .request_user_header::<RequestHeaderV1>()
+        .enable_fire_and_forget_requests(false)
+        .enable_safe_overflow_for_requests(true)
+        .enable_safe_overflow_for_responses(true)
+        .open();
+    assert!(format!("{:?}", v1.err()).contains("IncompatibleRequestOrResponseType"));
+    // The sgp client reports it in words.
+    let e = sgp_ipc::service::open_request_response(&node, &service).map(|_| ());
+    assert!(e.is_ok(), "a v2 client opens it: {e:?}");
     let renamed = node
         .service_builder(&name)
-        .request_response::<RenamedRequest, Response>()
+        .request_response::<[RenamedSample], [SampleOut]>()
         .request_user_header::<RequestHeader>()
+        .response_user_header::<ResponseHeader>()
         .open();
     assert!(format!("{:?}", renamed.err()).contains("IncompatibleRequestOrResponseType"));
     let resized = node
         .service_builder(&name)
-        .request_response::<ResizedRequest, Response>()
+        .request_response::<[ResizedSample], [SampleOut]>()
         .request_user_header::<RequestHeader>()
+        .response_user_header::<ResponseHeader>()
         .open();
     assert!(format!("{:?}", resized.err()).contains("IncompatibleRequestOrResponseType"));
-    // Without the header type, or creating with other settings: refused too.
-    let headerless = node.service_builder(&name).request_response::<sgp_ipc::wire::Request, Response>().open();
+    // Without the header types, or as a fixed-size payload: refused too.
+    let headerless = node.service_builder(&name).request_response::<[SampleIn], [SampleOut]>().open();
     assert!(headerless.is_err());
+    let fixed = node
+        .service_builder(&name)
+        .request_response::<SampleIn, SampleOut>()
+        .request_user_header::<RequestHeader>()
+        .response_user_header::<ResponseHeader>()
+        .open();
+    assert!(fixed.is_err());
     // The daemon keeps serving correct clients.
     assert!(scope.load(&["--requests", "500"]).status.success());
     daemon.stop();

@@ -118,7 +118,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
             res.late += late as u64;
             counts.late_starts += late as u64;
             counts.sent += 1;
-            let r = match client.call(s, timeout) {
+            let (r, service_ns) = match client.call(s, timeout) {
                 Ok(r) => r,
                 Err(CallError::Wait(WaitError::Timeout { .. })) => {
                     counts.lost += 1;
@@ -136,7 +136,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
             counts.answer(r.status);
             let elapsed = intended.elapsed();
             record(&mut rt, elapsed.as_nanos() as u64);
-            record(&mut all_service, r.service_ns);
+            record(&mut all_service, service_ns);
             res.missed += (elapsed > period) as u64;
             counts.late_responses += (elapsed > period) as u64;
             match (r.status(), want) {
@@ -145,11 +145,11 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
                         .tau
                         .iter()
                         .chain(&sol.lambda)
-                        .zip(r.tau.iter().chain(&r.lambda))
+                        .zip(r.a.iter().chain(&r.lambda))
                         .all(|(x, y)| x.to_bits() == y.to_bits());
                     res.mismatched += !same as usize;
                     counts.wrong += !same as u64;
-                    for (i, &tau) in r.tau.iter().enumerate() {
+                    for (i, &tau) in r.a.iter().enumerate() {
                         if tau.abs() > res.peaks[i].0.abs() {
                             res.peaks[i] = (tau, s.t);
                         }

@@ -15,7 +15,7 @@ use sgp_core::trajectory::load_trajectory;
 use sgp_core::{Case, Sample, Solution, Status};
 use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
-use sgp_ipc::wire::{Request, Response, DEFAULT_SERVICE, MAX_IN_FLIGHT};
+use sgp_ipc::wire::{Kind, SampleIn, SampleOut, DEFAULT_SERVICE, MAX_IN_FLIGHT};
 
 use crate::exit::{CliError, OK};
 use sgp_client::client::{CallError, Client, ClientOptions, SubmitError, WaitError};
@@ -133,11 +133,11 @@ struct Expected {
     answer: Result<Solution, Status>,
 }
 
-fn same(r: &Response, want: &Result<Solution, Status>) -> bool {
+fn same(r: &SampleOut, want: &Result<Solution, Status>) -> bool {
     match want {
         Ok(sol) => {
             r.status == 0
-                && sol.tau.iter().zip(&r.tau).all(|(a, b)| a.to_bits() == b.to_bits())
+                && sol.tau.iter().zip(&r.a).all(|(a, b)| a.to_bits() == b.to_bits())
                 && sol.lambda.iter().zip(&r.lambda).all(|(a, b)| a.to_bits() == b.to_bits())
         }
         Err(st) => r.status == st.code(),
@@ -182,7 +182,7 @@ impl Run<'_> {
     fn send(&mut self, intended: Instant) -> Result<bool, CliError> {
         let idx = self.pick();
         let sample = self.expected(idx).sample;
-        match self.client.submit(&sample) {
+        match self.client.submit(Kind::Inverse, 0, &[SampleIn::inverse(&sample)]) {
             Ok(seq) => {
                 self.report.sent += 1;
                 self.in_flight[self.n_in_flight] = (seq, idx, intended);
@@ -207,7 +207,7 @@ impl Run<'_> {
             usize::MAX => self.bad.answer,
             i => self.expected[i].answer,
         };
-        match self.client.wait_for(seq, self.timeout, |r| (r.status, same(r, &want))) {
+        match self.client.wait_for(seq, self.timeout, |_, r| (r[0].status, same(&r[0], &want))) {
             Ok((status, ok)) => {
                 record(&mut self.hist, intended.elapsed().as_nanos() as u64);
                 self.report.answer(status);
@@ -278,7 +278,7 @@ fn never_read(client: &mut Client, until: Instant) -> Result<u8, CliError> {
     let s = Case::new(1).map(|c| c.samples(2)[0]).unwrap_or_default();
     let mut sent = 0u64;
     while Instant::now() < until {
-        match client.submit(&s) {
+        match client.submit(Kind::Inverse, 0, &[SampleIn::inverse(&s)]) {
             Ok(_) => sent += 1,
             Err(SubmitError::TooManyInFlight) => std::thread::sleep(Duration::from_millis(1)),
             Err(e) => return Err(CliError::runtime(e)),
@@ -300,20 +300,22 @@ fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duratio
         for b in &mut bits {
             *b = rng.next();
         }
-        let fill = |r: &mut Request| {
+        let fill = |h: &mut sgp_ipc::wire::RequestHeader, r: &mut [SampleIn]| {
+            let r = &mut r[0];
             r.t = f64::from_bits(bits[0]);
             for k in 0..6 {
-                r.x[k] = f64::from_bits(bits[1 + k]);
-                r.xd[k] = f64::from_bits(bits[7 + k]);
-                r.xdd[k] = f64::from_bits(bits[13 + k]);
+                r.a[k] = f64::from_bits(bits[1 + k]);
+                r.b[k] = f64::from_bits(bits[7 + k]);
+                r.c[k] = f64::from_bits(bits[13 + k]);
             }
             // Mostly valid flags, sometimes not.
-            r.flags = if bits[19] % 4 == 0 { bits[19] as u32 } else { (bits[19] & 1) as u32 };
+            h.flags = if bits[19] % 4 == 0 { bits[19] as u32 } else { (bits[19] & 1) as u32 };
         };
         report.sent += 1;
-        let checked = client.solve_in_place(fill, timeout, |r| {
+        let checked = client.call_in_place(1, fill, timeout, |_, r| {
+            let r = &r[0];
             let known = Status::from_code(r.status).is_some();
-            let numbers = r.tau.iter().chain(&r.lambda).chain(&r.d).chain(&r.d_dot);
+            let numbers = r.a.iter().chain(&r.lambda).chain(&r.b).chain(&r.c);
             let sane =
                 if r.status == 0 { numbers.clone().all(|v| v.is_finite()) } else { numbers.clone().all(|v| *v == 0.0) };
             (r.status, known && sane)

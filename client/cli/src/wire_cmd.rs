@@ -8,10 +8,7 @@ use std::fmt::Write as _;
 use clap::{Args, ValueEnum};
 use sgp_core::Status;
 use sgp_ipc::service;
-use sgp_ipc::wire::{
-    self, Field, Scalar, REQUEST_FIELDS, REQUEST_HEADER_FIELDS, REQUEST_HEADER_TYPE_NAME, REQUEST_TYPE_NAME,
-    RESPONSE_FIELDS, RESPONSE_TYPE_NAME,
-};
+use sgp_ipc::wire::{self, Field, Kind, Scalar, STRUCTS};
 
 use crate::exit::{CliError, OK};
 
@@ -32,12 +29,6 @@ pub struct WireArgs {
     pub format: WireFormat,
 }
 
-const STRUCTS: [(&str, &str, &[Field], usize); 3] = [
-    ("Request", REQUEST_TYPE_NAME, &REQUEST_FIELDS, size_of::<wire::Request>()),
-    ("RequestHeader", REQUEST_HEADER_TYPE_NAME, &REQUEST_HEADER_FIELDS, size_of::<wire::RequestHeader>()),
-    ("Response", RESPONSE_TYPE_NAME, &RESPONSE_FIELDS, size_of::<wire::Response>()),
-];
-
 /// The JSON description.
 pub fn json() -> String {
     let mut s = String::new();
@@ -54,7 +45,17 @@ pub fn json() -> String {
         service::MAX_LOANED_REQUESTS,
         service::RESPONSE_BUFFER
     );
-    let _ = writeln!(s, "  \"flags\": {{\"SKIP_LAMBDA\": {}}},", wire::flags::SKIP_LAMBDA);
+    let _ = writeln!(s, "  \"window\": {},", wire::WINDOW);
+    let _ = writeln!(
+        s,
+        "  \"flags\": {{\"SKIP_LAMBDA\": {}, \"FK_GUESS\": {}, \"FK_COLD\": {}}},",
+        wire::flags::SKIP_LAMBDA,
+        wire::flags::FK_GUESS,
+        wire::flags::FK_COLD
+    );
+    let kinds: Vec<String> =
+        Kind::ALL.iter().map(|k| format!("{{\"code\": {}, \"name\": \"{}\"}}", k.code(), k.name())).collect();
+    let _ = writeln!(s, "  \"kinds\": [{}],", kinds.join(", "));
     let statuses: Vec<String> =
         Status::ALL.iter().map(|st| format!("{{\"code\": {}, \"name\": \"{}\"}}", st.code(), st.name())).collect();
     let _ = writeln!(s, "  \"statuses\": [{}],", statuses.join(", "));
@@ -132,7 +133,10 @@ pub fn python() -> String {
     let _ = writeln!(s, "REQUEST_READY_SUFFIX = \"{}\"", service::REQUEST_READY_SUFFIX);
     let _ = writeln!(s, "RESPONSE_READY_SUFFIX = \"{}\"", service::RESPONSE_READY_SUFFIX);
     let _ = writeln!(s, "MAX_IN_FLIGHT = {}", service::MAX_IN_FLIGHT);
+    let _ = writeln!(s, "WINDOW = {}", wire::WINDOW);
     let _ = writeln!(s, "FLAG_SKIP_LAMBDA = {}", wire::flags::SKIP_LAMBDA);
+    let _ = writeln!(s, "FLAG_FK_GUESS = {}", wire::flags::FK_GUESS);
+    let _ = writeln!(s, "FLAG_FK_COLD = {}", wire::flags::FK_COLD);
     let _ = writeln!(s);
     let _ = writeln!(s, "# Builder settings a client passes when it opens the service (never the limits).");
     let _ = writeln!(s, "ENABLE_FIRE_AND_FORGET_REQUESTS = False");
@@ -171,6 +175,14 @@ pub fn python() -> String {
     let _ = writeln!(s, "        if spec and spec[-1] in \"bcdnoxX\":");
     let _ = writeln!(s, "            return format(int(self), spec)");
     let _ = writeln!(s, "        return format(str(self), spec)");
+    let _ = writeln!(s);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "class Kind(enum.IntEnum):");
+    let _ = writeln!(s, "    \"\"\"Request kinds (docs/wire.md): the header's `kind`.\"\"\"");
+    let _ = writeln!(s);
+    for k in Kind::ALL {
+        let _ = writeln!(s, "    {} = {}", k.name().to_ascii_uppercase(), k.code());
+    }
     for (name, type_name, fields, size) in STRUCTS {
         let _ = writeln!(s);
         let _ = writeln!(s);
@@ -213,9 +225,11 @@ mod tests {
 
     #[test]
     fn struct_formats_follow_the_fields() {
-        assert_eq!(struct_format(&REQUEST_FIELDS), "<QQd6d6d6dII");
-        assert_eq!(struct_format(&REQUEST_HEADER_FIELDS), "<2Q");
-        assert_eq!(struct_format(&RESPONSE_FIELDS), "<QQIId6d18d6d6dddQQ");
+        use sgp_ipc::wire::{REQUEST_FIELDS, REQUEST_HEADER_FIELDS, RESPONSE_FIELDS, RESPONSE_HEADER_FIELDS};
+        assert_eq!(struct_format(&REQUEST_FIELDS), "<d6d6d6d");
+        assert_eq!(struct_format(&REQUEST_HEADER_FIELDS), "<2QQQII6d");
+        assert_eq!(struct_format(&RESPONSE_HEADER_FIELDS), "<QQIIIIQQ");
+        assert_eq!(struct_format(&RESPONSE_FIELDS), "<IId6d6d6d18ddddII");
     }
 
     #[test]
@@ -223,6 +237,9 @@ mod tests {
         let py = python();
         for st in Status::ALL {
             assert!(py.contains(&format!("    {} = {}\n", st.name().to_ascii_uppercase(), st.code())), "{st}");
+        }
+        for k in Kind::ALL {
+            assert!(py.contains(&format!("    {} = {}\n", k.name().to_ascii_uppercase(), k.code())), "{k:?}");
         }
         for (name, type_name, _, size) in STRUCTS {
             assert!(py.contains(&format!("class {name}(ctypes.Structure):")));

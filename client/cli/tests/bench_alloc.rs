@@ -17,6 +17,7 @@ use sgp_client::pacing::Pacing;
 use sgp_core::alloc_count::{counts, CountingAllocator};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
+use sgp_ipc::wire::SampleIn;
 use sgp_tests::{watchdog, Scope};
 
 #[global_allocator]
@@ -35,23 +36,25 @@ fn check(wait: WaitMode, name: &'static str) {
 
     // Warm up: the first requests set up connections inside iceoryx2.
     for s in traj.iter().take(200) {
-        client.solve_in_place(|r| r.set_sample(s), timeout, |_| ()).unwrap();
+        client.call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), timeout, |_, _| ()).unwrap();
     }
-    // solve_in_place, and the copying form (a Response copy on the stack).
+    // call_in_place, and the copying form (a SampleOut copy on the stack).
     let n: u64 = if wait == WaitMode::Event { 1000 } else { 2000 };
     let before = counts();
     let (mut ok, mut check) = (0u64, 0.0);
     for s in traj.iter().cycle().take(n as usize) {
-        ok += client.solve_in_place(|r| r.set_sample(s), timeout, |r| (r.status == 0) as u64).unwrap();
-        let r = client.call(s, timeout).unwrap();
-        check += r.tau[5] + r.lambda[17];
+        ok += client
+            .call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), timeout, |_, a| (a[0].status == 0) as u64)
+            .unwrap();
+        let (r, _) = client.call(s, timeout).unwrap();
+        check += r.a[5] + r.lambda[17];
     }
     let a = counts() - before;
     assert_eq!(ok, n);
     assert!(check.is_finite());
     let per = a.theirs as f64 / (2 * n) as f64;
     eprintln!(
-        "{wait}: solve_in_place + call: sgp {} allocations, iceoryx2 {} ({per:.2} per round trip)",
+        "{wait}: call_in_place + call: sgp {} allocations, iceoryx2 {} ({per:.2} per round trip)",
         a.ours, a.theirs
     );
     assert_eq!(a.ours, 0, "{wait}: sgp allocated {} times in {} round trips", a.ours, 2 * n);

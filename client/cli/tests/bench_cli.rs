@@ -246,10 +246,15 @@ fn client_errors_are_typed_per_operation() {
     let mut c = Client::connect(&s, ClientOptions::default()).unwrap();
     assert_eq!(c.wait(Duration::from_millis(10)).unwrap_err(), WaitError::NothingInFlight);
     let sample = sgp_core::Sample::default();
+    let one = [sgp_ipc::wire::SampleIn::inverse(&sample)];
+    let inverse = sgp_ipc::wire::Kind::Inverse;
+    assert_eq!(c.submit(inverse, 0, &[]).unwrap_err(), SubmitError::WindowSize(0));
+    let too_many = [one[0]; sgp_ipc::wire::WINDOW + 1];
+    assert_eq!(c.submit(inverse, 0, &too_many).unwrap_err(), SubmitError::WindowSize(sgp_ipc::wire::WINDOW + 1));
     for _ in 0..sgp_ipc::wire::MAX_IN_FLIGHT {
-        c.submit(&sample).unwrap();
+        c.submit(inverse, 0, &one).unwrap();
     }
-    assert_eq!(c.submit(&sample).unwrap_err(), SubmitError::TooManyInFlight);
+    assert_eq!(c.submit(inverse, 0, &one).unwrap_err(), SubmitError::TooManyInFlight);
     while c.wait(Duration::from_secs(1)).is_ok() {}
     // The echo server answers ok with zeros.
     assert!(c.solve(&sample, Duration::from_secs(1)).is_ok());

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use sgp_client::client::{CallError, Client, ClientOptions, WaitError};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
-use sgp_ipc::wire::MAX_IN_FLIGHT;
+use sgp_ipc::wire::{Kind, SampleIn, MAX_IN_FLIGHT};
 use sgp_tests::{watchdog, Scope};
 
 #[test]
@@ -45,11 +45,11 @@ fn a_pipelining_client_does_not_starve_a_closed_loop_one() {
                 while !stop.load(Ordering::Relaxed) {
                     // Keep every slot full, take whatever is done.
                     while c.in_flight().len() < MAX_IN_FLIGHT {
-                        c.submit(&samples[k % samples.len()]).expect("submit");
+                        c.submit(Kind::Inverse, 0, &[SampleIn::inverse(&samples[k % samples.len()])]).expect("submit");
                         k += 1;
                     }
                     while let Some(r) = c.poll().expect("poll") {
-                        assert_eq!(r.tag, c.tag(), "an answer for another client");
+                        assert_eq!(r.header.tag, c.tag(), "an answer for another client");
                         flooded.fetch_add(1, Ordering::Relaxed);
                         mine += 1;
                         if mine == MAX_IN_FLIGHT {
@@ -72,7 +72,7 @@ fn a_pipelining_client_does_not_starve_a_closed_loop_one() {
     let mut worst = Duration::ZERO;
     for (i, s) in samples.iter().cycle().take(n).enumerate() {
         let (t, before) = (Instant::now(), flooded.load(Ordering::Relaxed));
-        match c.solve_in_place(|r| r.set_sample(s), Duration::from_secs(2), |r| r.status) {
+        match c.call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), Duration::from_secs(2), |_, a| a[0].status) {
             Ok(0) => {}
             Ok(status) => panic!("request {i}: status {status}"),
             Err(e @ CallError::Wait(WaitError::Timeout { .. })) => panic!("starved at request {i}: {e}"),

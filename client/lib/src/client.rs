@@ -1,12 +1,15 @@
-//! The Rust client of `sgpd`: connect to the daemon's service, send
-//! trajectory samples, get tau_a and lambda back.
+//! The Rust client of `sgpd`: connect to the daemon's service, ask it
+//! inverse dynamics, forward dynamics or forward kinematics, one sample or
+//! a window of up to [`WINDOW`] samples per request.
 //!
-//! - [`Client::solve`]: one sample, blocking, with a timeout.
+//! - [`Client::inverse`], [`Client::forward`], [`Client::fk`]: one sample,
+//!   blocking, with a timeout; [`Client::call_window`]: a window.
 //! - [`Client::submit`] / [`Client::poll`] / [`Client::wait`]: several
 //!   requests in flight (up to [`MAX_IN_FLIGHT`]).
-//! - [`Client::solve_in_place`]: the hot-path form: the request is written
-//!   straight into its shared-memory slot and the response read where it
-//!   lies; no copy, no allocation of sgp's own.
+//! - [`Client::call_in_place`] (and `submit_in_place` / `wait_for`): the
+//!   hot-path form: the request is written straight into its shared-memory
+//!   slot and the response read where it lies; no copy, no allocation of
+//!   sgp's own.
 //!
 //! A daemon that dies is not announced by iceoryx2: the pending response
 //! just stays empty. On a timeout the client looks at the daemon's node and,
@@ -18,7 +21,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::node::NodeState;
 use iceoryx2::pending_response::PendingResponse;
-use iceoryx2::port::client::{Client as ClientPort, RequestSendError};
+use iceoryx2::port::client::RequestSendError;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::{LoanError, ReceiveError};
@@ -27,12 +30,14 @@ use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
 use iceoryx2::service::port_factory::client::ClientCreateError;
 use sgp_core::alloc_count::foreign;
+use sgp_core::forward_dynamics::FdSolution;
+use sgp_core::forward_kinematics::{FkSolution, LimbInput};
 use sgp_core::{Sample, Solution, Status};
-use sgp_ipc::service::{self, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
+use sgp_ipc::service::{self, ClientPort, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
 use sgp_ipc::wait::{WaitPolicy, MIN_WAIT, WAIT_SLICE};
-use sgp_ipc::wire::{Request, RequestHeader, Response};
+use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 
-type Pending = PendingResponse<ipc::Service, Request, RequestHeader, Response, ()>;
+type Pending = PendingResponse<ipc::Service, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
 
 /// How often `connect` looks for the daemon while it waits for one.
 const CONNECT_POLL: Duration = Duration::from_millis(10);
@@ -117,6 +122,9 @@ pub enum SubmitError {
         /// The service name.
         service: String,
     },
+    /// A request must carry 1 to [`WINDOW`] samples.
+    #[error("a request carries 1 to {WINDOW} samples, not {0}")]
+    WindowSize(usize),
     /// iceoryx2 lent no shared-memory slot for the request.
     #[error("iceoryx2 could not lend a request slot: {0:?}")]
     Loan(LoanError),
@@ -147,6 +155,17 @@ pub enum WaitError {
     /// No such request in flight (wait() with nothing submitted).
     #[error("no request in flight")]
     NothingInFlight,
+    /// A response carried another number of samples than its request
+    /// (never expected; reported, not used).
+    #[error("request {seq} sent {sent} samples and got {got} answers")]
+    Count {
+        /// The request's seq.
+        seq: u64,
+        /// Samples sent.
+        sent: usize,
+        /// Answers received.
+        got: usize,
+    },
     /// A response did not match its request (never expected; reported, not used).
     #[error("response for seq {got_seq} tag {got_tag:#x} arrived for request seq {seq} tag {tag:#x}")]
     Mismatch {
@@ -215,13 +234,71 @@ pub enum SolveError {
 
 struct InFlight {
     seq: u64,
+    /// Samples sent.
+    count: usize,
     sent: Instant,
     pending: Pending,
 }
 
+/// Where forward kinematics starts the first sample of a request.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FkStart {
+    /// This client's previous answer (the daemon keeps it; cold the first time).
+    Previous,
+    /// Cold: the platform's home pose, or the derived default.
+    Cold,
+    /// This pose [x, y, z (m), phi_x, phi_y, phi_z (rad)].
+    Guess([f64; 6]),
+}
+
+impl FkStart {
+    /// The header's flags and guess for this start.
+    fn apply(self, h: &mut RequestHeader) {
+        match self {
+            FkStart::Previous => {}
+            FkStart::Cold => h.flags |= flags::FK_COLD,
+            FkStart::Guess(x) => {
+                h.flags |= flags::FK_GUESS;
+                h.guess = x;
+            }
+        }
+    }
+}
+
+/// A copy of one response: its header and its answers.
+#[derive(Debug, Clone)]
+pub struct Answer {
+    /// The response header.
+    pub header: ResponseHeader,
+    len: usize,
+    samples: [SampleOut; WINDOW],
+}
+
+impl Answer {
+    fn of(header: &ResponseHeader, samples: &[SampleOut]) -> Self {
+        let mut out = Self { header: *header, len: samples.len().min(WINDOW), samples: [SampleOut::default(); WINDOW] };
+        out.samples[..out.len].copy_from_slice(&samples[..out.len]);
+        out
+    }
+
+    /// The answers, one per sample sent.
+    pub fn samples(&self) -> &[SampleOut] {
+        &self.samples[..self.len]
+    }
+}
+
+/// The solution of one answer, or its failure status.
+fn solution<T>(o: &SampleOut, get: impl FnOnce(&SampleOut) -> T) -> Result<T, SolveError> {
+    match o.status() {
+        Some(Status::Ok) => Ok(get(o)),
+        Some(status) => Err(SolveError::Status { status, detail_index: o.detail_index, detail_value: o.detail_value }),
+        None => Err(SolveError::UnknownStatus(o.status)),
+    }
+}
+
 /// The ports of one connection. Field order is drop order.
 struct Connection {
-    port: ClientPort<ipc::Service, Request, RequestHeader, Response, ()>,
+    port: ClientPort,
     notifier: Notifier<ipc::Service>,
     listener: Option<Listener<ipc::Service>>,
     rr: RequestResponse,
@@ -303,7 +380,7 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
             }
         }
     }
-    let port = rr.client_builder().create().map_err(|e| match e {
+    let port = service::client_port(&rr).map_err(|e| match e {
         ClientCreateError::ExceedsMaxSupportedClients => {
             ConnectError::TooManyClients { service: service_name.to_string() }
         }
@@ -373,19 +450,33 @@ impl Client {
         self.in_flight.iter().flatten().map(|f| f.seq).collect()
     }
 
-    /// Sends one request, filled in place by `fill` (which may set `flags`;
-    /// seq and tag are the client's). Returns its sequence number.
-    /// Allocation-free on sgp's side.
-    pub fn submit_in_place(&mut self, fill: impl FnOnce(&mut Request)) -> Result<u64, SubmitError> {
+    /// Sends one request of `n` samples (1 to [`WINDOW`]), filled in place
+    /// by `fill`: it gets the header (set `kind`, `flags`, `guess`; seq,
+    /// tag and the listener are the client's) and the samples (zeroed).
+    /// Returns its sequence number. Allocation-free on sgp's side.
+    pub fn submit_in_place(
+        &mut self,
+        n: usize,
+        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
+    ) -> Result<u64, SubmitError> {
+        if n == 0 || n > WINDOW {
+            return Err(SubmitError::WindowSize(n));
+        }
         let slot = self.in_flight.iter().position(Option::is_none).ok_or(SubmitError::TooManyInFlight)?;
         let seq = self.next_seq;
-        let mut loan = foreign(|| self.conn.port.loan_uninit()).map_err(SubmitError::Loan)?;
-        *loan.user_header_mut() = self.header;
-        let req = loan.payload_mut().write(Request { seq, tag: self.tag, ..Request::default() });
-        fill(req);
-        req.seq = seq;
-        req.tag = self.tag;
-        req.reserved = 0;
+        let mut loan = foreign(|| self.conn.port.loan_slice_uninit(n)).map_err(SubmitError::Loan)?;
+        let mut header = RequestHeader { kind: Kind::Inverse.code(), ..self.header };
+        let samples = loan.payload_mut();
+        for s in samples.iter_mut() {
+            s.write(SampleIn::default());
+        }
+        // SAFETY: every element was written just above.
+        let samples = unsafe { &mut *(samples as *mut [std::mem::MaybeUninit<SampleIn>] as *mut [SampleIn]) };
+        fill(&mut header, samples);
+        header.listener_id = self.header.listener_id;
+        header.seq = seq;
+        header.tag = self.tag;
+        *loan.user_header_mut() = header;
         // SAFETY: the payload was fully written above.
         let loan = unsafe { loan.assume_init() };
         let pending = match foreign(|| loan.send()) {
@@ -398,31 +489,39 @@ impl Client {
             return Err(SubmitError::DaemonGone { service: self.service.clone() });
         }
         let _ = foreign(|| self.conn.notifier.notify());
-        self.in_flight[slot] = Some(InFlight { seq, sent: Instant::now(), pending });
+        self.in_flight[slot] = Some(InFlight { seq, count: n, sent: Instant::now(), pending });
         Ok(seq)
     }
 
-    /// Sends one sample. Returns its sequence number.
-    pub fn submit(&mut self, s: &Sample) -> Result<u64, SubmitError> {
-        self.submit_in_place(|r| r.set_sample(s))
+    /// Sends one request: `samples` (1 to [`WINDOW`]) of `kind`, with
+    /// `flags`. Returns its sequence number.
+    pub fn submit(&mut self, kind: Kind, request_flags: u32, samples: &[SampleIn]) -> Result<u64, SubmitError> {
+        self.submit_in_place(samples.len(), |h, out| {
+            h.kind = kind.code();
+            h.flags = request_flags;
+            out.copy_from_slice(samples);
+        })
     }
 
     /// Checks in-flight slot `slot` once; `read` sees the response in place.
     fn try_take<R>(
         &mut self,
         slot: usize,
-        read: &mut Option<impl FnOnce(&Response) -> R>,
+        read: &mut Option<impl FnOnce(&ResponseHeader, &[SampleOut]) -> R>,
     ) -> Result<Option<R>, WaitError> {
         let Some(f) = &self.in_flight[slot] else { return Ok(None) };
         let received = foreign(|| f.pending.receive()).map_err(WaitError::Receive)?;
         let Some(resp) = received else { return Ok(None) };
-        let r: &Response = resp.payload();
+        let h: &ResponseHeader = resp.user_header();
+        let answers: &[SampleOut] = resp.payload();
         let (seq, tag) = (f.seq, self.tag);
-        let mut result = if r.seq != seq || r.tag != tag {
-            Err(WaitError::Mismatch { seq, tag, got_seq: r.seq, got_tag: r.tag })
+        let mut result = if h.seq != seq || h.tag != tag {
+            Err(WaitError::Mismatch { seq, tag, got_seq: h.seq, got_tag: h.tag })
+        } else if answers.len() != f.count || h.count as usize != f.count {
+            Err(WaitError::Count { seq, sent: f.count, got: answers.len() })
         } else {
             match read.take() {
-                Some(read) => Ok(Some(read(r))),
+                Some(read) => Ok(Some(read(h, answers))),
                 None => Ok(None),
             }
         };
@@ -435,10 +534,10 @@ impl Client {
         result
     }
 
-    /// Returns the response of any finished request (a copy), or None.
-    pub fn poll(&mut self) -> Result<Option<Response>, WaitError> {
+    /// Returns a copy of the response of any finished request, or None.
+    pub fn poll(&mut self) -> Result<Option<Answer>, WaitError> {
         for slot in 0..MAX_IN_FLIGHT {
-            if let Some(r) = self.try_take(slot, &mut Some(|r: &Response| *r))? {
+            if let Some(r) = self.try_take(slot, &mut Some(Answer::of))? {
                 return Ok(Some(r));
             }
         }
@@ -451,7 +550,7 @@ impl Client {
         &mut self,
         seq: u64,
         timeout: Duration,
-        read: impl FnOnce(&Response) -> R,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
     ) -> Result<R, WaitError> {
         let slot = self
             .in_flight
@@ -480,40 +579,102 @@ impl Client {
     }
 
     /// Waits for the oldest request in flight; returns a copy of its response.
-    pub fn wait(&mut self, timeout: Duration) -> Result<Response, WaitError> {
+    pub fn wait(&mut self, timeout: Duration) -> Result<Answer, WaitError> {
         let seq = self.in_flight.iter().flatten().map(|f| f.seq).min().ok_or(WaitError::NothingInFlight)?;
-        self.wait_for(seq, timeout, |r| *r)
+        self.wait_for(seq, timeout, Answer::of)
     }
 
-    /// The hot-path form: `fill` writes the request in its shared-memory
-    /// slot, `read` reads the response where it lies. No copy, no allocation
-    /// of sgp's own.
-    pub fn solve_in_place<R>(
+    /// The hot-path form: `fill` writes the request of `n` samples in its
+    /// shared-memory slot, `read` reads the response where it lies. No
+    /// copy, no allocation of sgp's own.
+    pub fn call_in_place<R>(
         &mut self,
-        fill: impl FnOnce(&mut Request),
+        n: usize,
+        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
         timeout: Duration,
-        read: impl FnOnce(&Response) -> R,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
     ) -> Result<R, CallError> {
-        let seq = self.submit_in_place(fill)?;
+        let seq = self.submit_in_place(n, fill)?;
         Ok(self.wait_for(seq, timeout, read)?)
     }
 
-    /// Solves one sample and returns a copy of the whole response (any status).
-    pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<Response, CallError> {
-        self.solve_in_place(|r| r.set_sample(s), timeout, |r| *r)
+    /// One request of `kind` for the window `samples`; the answers are
+    /// copied into `out` (as long as `samples`). Returns the response header.
+    pub fn call_window(
+        &mut self,
+        kind: Kind,
+        request_flags: u32,
+        samples: &[SampleIn],
+        timeout: Duration,
+        out: &mut [SampleOut],
+    ) -> Result<ResponseHeader, CallError> {
+        let seq = self.submit(kind, request_flags, samples)?;
+        Ok(self.wait_for(seq, timeout, |h, answers| {
+            for (o, a) in out.iter_mut().zip(answers) {
+                *o = *a;
+            }
+            *h
+        })?)
     }
 
-    /// Solves one sample: the solution, or the daemon's failure status as
-    /// [`SolveError::Status`].
+    /// One sample of `kind` (filled by `fill`): a copy of its answer, any status.
+    fn call_one(
+        &mut self,
+        timeout: Duration,
+        fill: impl FnOnce(&mut RequestHeader, &mut SampleIn),
+    ) -> Result<SampleOut, CallError> {
+        self.call_in_place(1, |h, s| fill(h, &mut s[0]), timeout, |_, a| a[0])
+    }
+
+    /// Inverse dynamics of one sample: a copy of the answer (any status)
+    /// and the daemon's service time (ns).
+    pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<(SampleOut, u64), CallError> {
+        self.call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), timeout, |h, a| (a[0], h.service_ns))
+    }
+
+    /// Inverse dynamics of one sample: the solution, or the daemon's failure
+    /// status as [`SolveError::Status`].
+    pub fn inverse(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, SolveError> {
+        solution(&self.call(s, timeout)?.0, SampleOut::solution)
+    }
+
+    /// [`Client::inverse`] under its version-1 name.
     pub fn solve(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, SolveError> {
-        let r = self.call(s, timeout)?;
-        match r.status() {
-            Some(Status::Ok) => Ok(r.solution()),
-            Some(status) => {
-                Err(SolveError::Status { status, detail_index: r.detail_index, detail_value: r.detail_value })
-            }
-            None => Err(SolveError::UnknownStatus(r.status)),
-        }
+        self.inverse(s, timeout)
+    }
+
+    /// Forward dynamics of the state (x, x' of `state`) under the forces
+    /// `tau` (N): x'' and lambda, or the failure status.
+    pub fn forward(&mut self, state: &Sample, tau: &[f64; 6], timeout: Duration) -> Result<FdSolution, SolveError> {
+        let o = self.call_one(timeout, |h, r| {
+            h.kind = Kind::Forward.code();
+            *r = SampleIn::forward(state, tau);
+        })?;
+        solution(&o, SampleOut::fd_solution)
+    }
+
+    /// Forward kinematics of the limb lengths (and rates) `input` at time
+    /// `t` (s), started as `start` says: the pose and its rates, or the
+    /// failure status.
+    pub fn fk(
+        &mut self,
+        t: f64,
+        input: &LimbInput,
+        start: FkStart,
+        timeout: Duration,
+    ) -> Result<FkSolution, SolveError> {
+        let o = self.call_one(timeout, |h, r| {
+            h.kind = Kind::Fk.code();
+            start.apply(h);
+            *r = SampleIn::fk(t, input);
+        })?;
+        solution(&o, SampleOut::fk_solution)
+    }
+
+    /// The header flags and guess of `start` (for [`Client::submit_in_place`]
+    /// and [`Client::call_in_place`] users asking forward kinematics).
+    pub fn apply_fk_start(start: FkStart, header: &mut RequestHeader) {
+        start.apply(header);
     }
 
     /// After a timeout: is the daemon dead (or absent), or just slow?

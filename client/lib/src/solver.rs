@@ -92,7 +92,7 @@ impl RemoteSolver {
 
 impl SampleSolver for RemoteSolver {
     fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
-        let r = self.client.call(s, self.timeout).map_err(|e| Fatal(e.to_string()))?;
+        let (r, _) = self.client.call(s, self.timeout).map_err(|e| Fatal(e.to_string()))?;
         let result = match r.status() {
             Some(Status::Ok) => Ok(r.solution()),
             Some(status) => Err(Failure::Remote(status)),

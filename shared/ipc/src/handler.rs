@@ -1,50 +1,78 @@
 //! What a server does with one request: the [`Handler`] the daemon's one
 //! server loop is generic over, and its two implementations.
 //!
-//! - [`Physics`]: sgpd's own: check the request, solve it by substructures in
-//!   the one preallocated workspace, build the response ([`handle`]).
+//! - [`Physics`]: sgpd's own: check the header, then answer each sample of
+//!   the window by its kind (inverse dynamics, forward dynamics, forward
+//!   kinematics) in preallocated workspaces ([`handle`]).
 //! - [`Echo`]: the baseline of `sgp bench --raw` (`sgpd --echo`): the
-//!   request's seq, tag and t, everything else as [`Response::default`]. The
-//!   same loop with this handler costs exactly the IPC, so the daemon's
-//!   round trip over the echo's is the solve.
+//!   header's seq, tag and kind, each sample's t, everything else as
+//!   [`SampleOut::default`]. The same loop with this handler costs exactly
+//!   the IPC, so the daemon's round trip over the echo's is the solve.
 //!
-//! Both are allocation-free.
+//! Forward kinematics is warm-started: each sample from the previous
+//! answer, and a window's first sample from this client's previous answer
+//! (unless the header asks for a guess or a cold start). So the daemon keeps
+//! one [`FkWorkspace`] per client, in a table of `max_clients` slots built
+//! at start-up; a client that has not asked for forward kinematics since
+//! `max_clients` others did loses its slot (most likely it has gone) and
+//! starts cold.
+//!
+//! Both handlers are allocation-free.
 
+use std::mem::MaybeUninit;
+
+use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
+use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
+use sgp_core::status::{InputField, SolveError};
 use sgp_core::{substructure, Platform, Workspace};
 
-use crate::wire::{is_well_formed, Request, Response};
+use crate::wire::{flags, header_problem, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut};
 
 /// Turns one request into its response (service time not yet stamped).
 pub trait Handler {
-    /// The response to `req`. Must not allocate, lock or log.
-    fn handle(&mut self, req: &Request) -> Response;
+    /// Answers request `header` + `samples` of client `client` (its
+    /// iceoryx2 id) into `out` (as long as `samples`; every element is
+    /// written). Must not allocate, lock or log.
+    fn handle(
+        &mut self,
+        client: u128,
+        header: &RequestHeader,
+        samples: &[SampleIn],
+        out: &mut [MaybeUninit<SampleOut>],
+    ) -> ResponseHeader;
 }
 
-/// Answers one request: checks it, solves it by substructures in `ws`, and
-/// builds the response (service time not yet stamped). The daemon's whole
-/// request handler without the IPC; allocation-free.
-pub fn handle(model: &Platform, ws: &mut Workspace, req: &Request) -> Response {
-    if !is_well_formed(req) {
-        return Response::bad_request(req);
-    }
-    match substructure::solve(model, ws, &req.sample()) {
-        Ok(()) => Response::answer(req, Ok(ws.solution())),
-        Err(e) => Response::answer(req, Err(&e)),
-    }
+/// The response header for `header` with `count` samples.
+fn response_header(header: &RequestHeader, count: usize) -> ResponseHeader {
+    ResponseHeader { seq: header.seq, tag: header.tag, kind: header.kind, count: count as u32, ..Default::default() }
 }
 
-/// sgpd's handler: the platform and its one workspace.
+/// One client's forward-kinematics state.
+#[derive(Debug)]
+struct FkSlot {
+    /// The client's id (0: free).
+    client: u128,
+    /// When it was last used (a counter of forward-kinematics requests).
+    used: u64,
+    fk: FkWorkspace,
+}
+
+/// sgpd's handler: the platform and its workspaces.
 #[derive(Debug)]
 pub struct Physics {
     model: Platform,
     ws: Workspace,
+    fd: FdWorkspace,
+    fk: Vec<FkSlot>,
+    fk_requests: u64,
 }
 
 impl Physics {
-    /// A handler for `model`, with its workspace built.
-    pub fn new(model: Platform) -> Self {
-        let ws = Workspace::new(&model);
-        Self { model, ws }
+    /// A handler for `model` with forward-kinematics slots for `max_clients`
+    /// clients, every workspace built.
+    pub fn new(model: Platform, max_clients: usize) -> Self {
+        let fk = (0..max_clients.max(1)).map(|_| FkSlot { client: 0, used: 0, fk: FkWorkspace::new(&model) }).collect();
+        Self { ws: Workspace::new(&model), fd: FdWorkspace::new(&model), fk, fk_requests: 0, model }
     }
 
     /// The model served.
@@ -53,44 +81,111 @@ impl Physics {
     }
 }
 
+/// The forward-kinematics workspace of `client` among `slots`: its own, or
+/// the least recently used one, reset. `counter` counts the requests that
+/// asked (the clock of "least recently"). Allocation-free.
+fn fk_slot<'a>(slots: &'a mut [FkSlot], counter: &mut u64, client: u128) -> &'a mut FkWorkspace {
+    *counter += 1;
+    let k = match slots.iter().position(|s| s.client == client) {
+        Some(k) => k,
+        None => {
+            let k = (0..slots.len()).min_by_key(|&k| slots[k].used).unwrap_or(0);
+            slots[k].client = client;
+            slots[k].fk.reset();
+            k
+        }
+    };
+    slots[k].used = *counter;
+    &mut slots[k].fk
+}
+
+/// A non-finite t: the one input check that is the same for every kind.
+fn bad_time(t: f64) -> Option<SolveError> {
+    (!t.is_finite()).then_some(SolveError::NonFiniteInput { field: InputField::T })
+}
+
 impl Handler for Physics {
-    #[inline]
-    fn handle(&mut self, req: &Request) -> Response {
-        handle(&self.model, &mut self.ws, req)
+    fn handle(
+        &mut self,
+        client: u128,
+        header: &RequestHeader,
+        samples: &[SampleIn],
+        out: &mut [MaybeUninit<SampleOut>],
+    ) -> ResponseHeader {
+        let mut resp = response_header(header, samples.len());
+        if let Some(unknown) = header_problem(header, samples.len()) {
+            resp.status = sgp_core::Status::BadRequest.code();
+            resp.detail_index = unknown;
+            for (s, o) in samples.iter().zip(out.iter_mut()) {
+                o.write(SampleOut::bad_request(s.t, unknown));
+            }
+            return resp;
+        }
+        let skip_lambda = header.flags & flags::SKIP_LAMBDA != 0;
+        let model = &self.model;
+        match Kind::from_code(header.kind) {
+            Some(Kind::Inverse) | None => {
+                for (s, o) in samples.iter().zip(out.iter_mut()) {
+                    let outcome = substructure::solve(model, &mut self.ws, &s.sample());
+                    o.write(SampleOut::inverse(s.t, outcome.as_ref().map(|_| self.ws.solution()), skip_lambda));
+                }
+            }
+            Some(Kind::Forward) => {
+                for (s, o) in samples.iter().zip(out.iter_mut()) {
+                    let (state, tau) = s.state_and_tau();
+                    let answer = match bad_time(s.t) {
+                        Some(e) => SampleOut::inverse(s.t, Err(&e), skip_lambda),
+                        None => {
+                            let outcome = forward_dynamics(model, &mut self.fd, &state, &tau);
+                            SampleOut::forward(s.t, outcome.as_ref().map(|_| self.fd.solution()), skip_lambda)
+                        }
+                    };
+                    o.write(answer);
+                }
+            }
+            Some(Kind::Fk) => {
+                let mut guess = if header.flags & flags::FK_GUESS != 0 {
+                    Guess::Pose(header.guess)
+                } else if header.flags & flags::FK_COLD != 0 {
+                    Guess::Default
+                } else {
+                    Guess::Previous
+                };
+                let fk = fk_slot(&mut self.fk, &mut self.fk_requests, client);
+                for (s, o) in samples.iter().zip(out.iter_mut()) {
+                    let answer = match bad_time(s.t) {
+                        Some(e) => SampleOut::inverse(s.t, Err(&e), true),
+                        None => {
+                            let outcome = forward_kinematics(model, fk, &s.limb_input(), guess);
+                            SampleOut::fk(s.t, outcome.as_ref().map(|_| fk.solution()))
+                        }
+                    };
+                    o.write(answer);
+                    guess = Guess::Previous;
+                }
+            }
+        }
+        resp
     }
 }
 
-/// The echo handler: seq, tag and t of the request, the rest zeros (and
-/// NaN where [`Response::default`] has NaN).
+/// The echo handler: the header's seq, tag and kind, each sample's t, the
+/// rest zeros (and NaN where [`SampleOut::default`] has NaN).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Echo;
 
 impl Handler for Echo {
     #[inline]
-    fn handle(&mut self, req: &Request) -> Response {
-        Response { seq: req.seq, tag: req.tag, t: req.t, ..Response::default() }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use sgp_core::{Case, Status};
-
-    #[test]
-    fn physics_answers_as_the_solver_and_echo_with_zeros() {
-        let model = Platform::preset("tsai2000").unwrap();
-        let s = Case::new(1).unwrap().samples(201)[50];
-        let req = Request::new(7, 9, &s, 0);
-        let got = Physics::new(model.clone()).handle(&req);
-        let mut ws = Workspace::new(&model);
-        substructure::solve(&model, &mut ws, &s).unwrap();
-        assert_eq!(got.status(), Some(Status::Ok));
-        assert_eq!(got.tau, ws.solution().tau);
-        assert_eq!(got.lambda, ws.solution().lambda);
-        let echo = Echo.handle(&req);
-        assert_eq!((echo.seq, echo.tag, echo.t, echo.status), (7, 9, s.t, 0));
-        assert_eq!(echo.tau, [0.0; 6]);
-        assert_eq!(echo.lambda, [0.0; 18]);
+    fn handle(
+        &mut self,
+        _client: u128,
+        header: &RequestHeader,
+        samples: &[SampleIn],
+        out: &mut [MaybeUninit<SampleOut>],
+    ) -> ResponseHeader {
+        for (s, o) in samples.iter().zip(out.iter_mut()) {
+            o.write(SampleOut { t: s.t, ..SampleOut::default() });
+        }
+        response_header(header, samples.len())
     }
 }

@@ -5,7 +5,8 @@
 //! cannot know the daemon's `--max-clients`).
 //!
 //! Three services per name N:
-//! - N: request-response, [`Request`] + [`RequestHeader`] -> [`Response`];
+//! - N: request-response, [`RequestHeader`] + a slice of up to [`WINDOW`]
+//!   [`SampleIn`] -> [`ResponseHeader`] + as many [`SampleOut`];
 //! - N + [`REQUEST_READY_SUFFIX`]: event, clients notify after sending;
 //! - N + [`RESPONSE_READY_SUFFIX`]: event, the daemon notifies the one client
 //!   whose listener id the request header carries.
@@ -16,7 +17,7 @@ use iceoryx2::prelude::{ipc, NodeName, ServiceName, SignalHandlingMode};
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::request_response::{RequestResponseOpenError, RequestResponseOpenOrCreateError};
 
-use crate::wire::{Request, RequestHeader, Response};
+use crate::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 
 /// The daemon's default service name.
 pub const DEFAULT_SERVICE: &str = "sgp/inverse-dynamics";
@@ -38,8 +39,19 @@ pub const DEFAULT_MAX_CLIENTS: usize = 16;
 pub const EXTRA_NODES: usize = 4;
 
 /// The request-response port factory of sgp.
-pub type RequestResponse =
-    iceoryx2::service::port_factory::request_response::PortFactory<ipc::Service, Request, RequestHeader, Response, ()>;
+pub type RequestResponse = iceoryx2::service::port_factory::request_response::PortFactory<
+    ipc::Service,
+    [SampleIn],
+    RequestHeader,
+    [SampleOut],
+    ResponseHeader,
+>;
+/// The daemon's server port.
+pub type ServerPort =
+    iceoryx2::port::server::Server<ipc::Service, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
+/// A client's port.
+pub type ClientPort =
+    iceoryx2::port::client::Client<ipc::Service, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
 /// An event port factory.
 pub type Events = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
 /// The node type (one per process).
@@ -176,8 +188,9 @@ pub fn create_request_response(
     max_clients: usize,
 ) -> Result<RequestResponse, ServiceError> {
     node.service_builder(&service_name(name)?)
-        .request_response::<Request, Response>()
+        .request_response::<[SampleIn], [SampleOut]>()
         .request_user_header::<RequestHeader>()
+        .response_user_header::<ResponseHeader>()
         .enable_fire_and_forget_requests(false)
         .enable_safe_overflow_for_requests(true)
         .enable_safe_overflow_for_responses(true)
@@ -196,13 +209,28 @@ pub fn create_request_response(
 /// and behaviour flags (the limits are the daemon's).
 pub fn open_request_response(node: &IpcNode, name: &str) -> Result<RequestResponse, ServiceError> {
     node.service_builder(&service_name(name)?)
-        .request_response::<Request, Response>()
+        .request_response::<[SampleIn], [SampleOut]>()
         .request_user_header::<RequestHeader>()
+        .response_user_header::<ResponseHeader>()
         .enable_fire_and_forget_requests(false)
         .enable_safe_overflow_for_requests(true)
         .enable_safe_overflow_for_responses(true)
         .open()
         .map_err(|source| ServiceError::Open { name: name.to_string(), source })
+}
+
+/// The daemon's server port on `rr`: responses of up to [`WINDOW`] samples.
+pub fn server_port(
+    rr: &RequestResponse,
+) -> Result<ServerPort, iceoryx2::service::port_factory::server::ServerCreateError> {
+    rr.server_builder().initial_max_slice_len(WINDOW).create()
+}
+
+/// A client's port on `rr`: requests of up to [`WINDOW`] samples.
+pub fn client_port(
+    rr: &RequestResponse,
+) -> Result<ClientPort, iceoryx2::service::port_factory::client::ClientCreateError> {
+    rr.client_builder().initial_max_slice_len(WINDOW).create()
 }
 
 /// The daemon's side of an event service: one listener or notifier for the

@@ -14,7 +14,7 @@ use std::time::Duration;
 
 use sgp_client::client::{Client, ClientOptions};
 use sgp_core::Case;
-use sgp_ipc::wire::MAX_IN_FLIGHT;
+use sgp_ipc::wire::{Kind, SampleIn, MAX_IN_FLIGHT};
 
 fn fail(what: &str) -> ! {
     eprintln!("sgp-inflight: {what}");
@@ -35,13 +35,14 @@ fn main() {
     let (mut k, mut answered) = (0usize, 0u64);
     let mut fill = |c: &mut Client| {
         while c.in_flight().len() < MAX_IN_FLIGHT {
-            c.submit(&samples[k % samples.len()]).unwrap_or_else(|e| fail(&format!("submit: {e}")));
+            c.submit(Kind::Inverse, 0, &[SampleIn::inverse(&samples[k % samples.len()])])
+                .unwrap_or_else(|e| fail(&format!("submit: {e}")));
             k += 1;
         }
     };
     fill(&mut c);
     let first = c.wait(timeout).unwrap_or_else(|e| fail(&format!("first answer: {e}")));
-    if first.tag != c.tag() {
+    if first.header.tag != c.tag() {
         fail("an answer for another client");
     }
     answered += 1;
@@ -55,7 +56,7 @@ fn main() {
     }
     loop {
         while let Some(r) = c.poll().unwrap_or_else(|e| fail(&format!("poll: {e}"))) {
-            if r.tag != c.tag() {
+            if r.header.tag != c.tag() {
                 fail("an answer for another client");
             }
         }

@@ -17,6 +17,7 @@ use hdrhistogram::Histogram;
 use sgp_core::alloc_count::counts;
 use sgp_core::Sample;
 use sgp_ipc::latency::{new_histogram, record};
+use sgp_ipc::wire::SampleIn;
 
 use sgp_client::client::{CallError, Client, WaitError};
 use sgp_client::counts::RunCounts;
@@ -224,7 +225,7 @@ impl Harness {
     /// One unmeasured request.
     fn warm(&mut self, client: &mut Client, target: Target) -> Result<(), Fatal> {
         let s = self.next_sample();
-        match client.solve_in_place(|r| r.set_sample(&s), self.config.timeout, |_| ()) {
+        match client.call_in_place(1, |_, r| r[0] = SampleIn::inverse(&s), self.config.timeout, |_, _| ()) {
             Ok(()) | Err(CallError::Wait(WaitError::Timeout { .. } | WaitError::Mismatch { .. })) => Ok(()),
             Err(error) => Err(Fatal { target: target.name(), error }),
         }
@@ -276,7 +277,12 @@ impl Harness {
             };
             let sent = if schedule.is_some() { Instant::now() } else { due };
             let s = self.next_sample();
-            let result = client.solve_in_place(|r| r.set_sample(&s), timeout, |r| (r.status, r.service_ns));
+            let result = client.call_in_place(
+                1,
+                |_, r| r[0] = SampleIn::inverse(&s),
+                timeout,
+                |h, a| (a[0].status, h.service_ns),
+            );
             let answered = Instant::now();
             last = answered;
             k += 1;

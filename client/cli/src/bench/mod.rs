@@ -41,7 +41,7 @@ use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_ipc::exit::{BUDGET_EXCEEDED, OK};
 use sgp_ipc::service::DEFAULT_MAX_CLIENTS;
 use sgp_ipc::wait::{WaitMode, WaitPolicy};
-use sgp_ipc::wire::{Request, RequestHeader, Response};
+use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
 
 pub use args::{BenchArgs, BenchConfig};
 use budget::{broken_message, format_duration};
@@ -366,10 +366,11 @@ fn title(cfg: &BenchConfig, raw_service: Option<&str>) -> String {
         s += &format!("\ncpus: servers on {}, clients on {}", c.server, clients.join(","));
     }
     s += &format!(
-        "\npayload: request {} B + header {} B, response {} B",
-        size_of::<Request>(),
+        "\npayload per sample: request {} B + header {} B, response {} B + header {} B",
+        size_of::<SampleIn>(),
         size_of::<RequestHeader>(),
-        size_of::<Response>()
+        size_of::<SampleOut>(),
+        size_of::<ResponseHeader>()
     );
     s
 }
