@@ -6,6 +6,7 @@
 //! - [`solve_cmd`]: `sgp solve`.
 //! - [`fk_cmd`], [`forward_cmd`]: `sgp fk` and `sgp forward`, forward kinematics and forward dynamics of a table.
 //! - [`load_cmd`]: `sgp load`, a checking load generator (one client process).
+//! - [`platform_cmd`]: `sgp platform`, a platform's name, content hash and summary.
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`output`]: the output CSV and the plot of a command, checked before solving.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
@@ -17,6 +18,7 @@ pub mod fk_cmd;
 pub mod forward_cmd;
 pub mod load_cmd;
 pub mod output;
+pub mod platform_cmd;
 pub mod plot;
 pub mod simulate_cmd;
 pub mod solve_cmd;

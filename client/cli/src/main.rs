@@ -10,6 +10,7 @@ use sgp_cli::exit::finish;
 use sgp_cli::fk_cmd::{self, FkArgs, FkConfig};
 use sgp_cli::forward_cmd::{self, ForwardArgs, ForwardConfig};
 use sgp_cli::load_cmd::{self, LoadArgs};
+use sgp_cli::platform_cmd::{self, PlatformArgs};
 use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
@@ -51,6 +52,9 @@ enum Command {
     /// (sequence, tag, values against the offline solve); prints key=value counts.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Load(LoadArgs),
+    /// Print a platform's name, content hash (its identity) and a short summary, or one JSON object.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Platform(PlatformArgs),
     /// Print the wire protocol as JSON, or as the Python client's ctypes module.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Wire(WireArgs),
@@ -71,6 +75,7 @@ fn main() -> ExitCode {
             ForwardConfig::from_args(&args).map_err(Into::into).and_then(|c| forward_cmd::run(&c))
         }
         Command::Simulate(args) => SimulateConfig::from_args(&args).and_then(|c| simulate_cmd::run(&c)),
+        Command::Platform(args) => platform_cmd::run(&args),
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),

@@ -28,10 +28,12 @@ from .errors import (
     UnknownStatus,
     VersionMismatch,
 )
+from .identity import HASH_SCHEME, platform_hash
 from .trajectory import Case, Sample
 
 __all__ = [
     "DEFAULT_SERVICE",
+    "HASH_SCHEME",
     "MAX_IN_FLIGHT",
     "WIRE_VERSION",
     "BatchSummary",
@@ -56,6 +58,7 @@ __all__ = [
     "UnknownStatus",
     "VersionMismatch",
     "WaitMode",
+    "platform_hash",
     "quiet_iceoryx2",
     "solve_csv",
     "solve_samples",

@@ -2,6 +2,7 @@
 //! (the wire protocol and the services are in `sgp-ipc`).
 //!
 //! - [`platform`], [`platform_file`]: the constant, validated [`Platform`] model and its TOML format.
+//! - [`identity`]: the platform's content hash ([`identity::content_hash`], scheme [`identity::HASH_SCHEME`]).
 //! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
 //! - [`kinematics`]: Step 1, inverse kinematics.
 //! - [`forward_dynamics`]: state and actuator forces to the acceleration and lambda.
@@ -30,6 +31,7 @@ pub mod forward_dynamics;
 pub mod forward_kinematics;
 #[cfg(feature = "glam")]
 pub mod glam_interop;
+pub mod identity;
 pub mod inverse6;
 pub mod kinematics;
 pub mod lanes;
@@ -43,6 +45,7 @@ pub mod substructure;
 pub mod trajectory;
 pub mod workspace;
 
+pub use identity::{PlatformHash, HASH_SCHEME};
 pub use platform::{Platform, PlatformSpec, LIMBS};
 pub use status::{SolveError, Status};
 pub use trajectory::{Case, Sample};

@@ -1,0 +1,121 @@
+"""The platform's identity: the content hash of a platform TOML file, the
+same as ``sgp platform`` prints and ``sgpd`` serves (``sgp_core::identity``,
+``docs/wire.md``, "Platform identity"), from the standard library only.
+
+>>> platform_hash("tests/data/tsai2000.toml")    # doctest: +SKIP
+'2a4bcaca...'
+
+The hash covers every number of the validated model that changes an answer,
+in the documented order, as IEEE 754 binary64 little-endian bytes, after the
+scheme's name; not the name, the ``format`` key or the ``[payload]``. A TOML
+integer counts as the float nearest to it, and the platform inertia as
+validated: entry [r][c] is ``0.5 * (m[r][c] + m[c][r])`` in binary64 (which
+Python floats are).
+
+This reads the file's numbers; it does not validate the platform (masses,
+inertia, reachable home...): a file that ``sgp`` refuses has no hash. It
+raises :class:`ValueError` when a number is missing, not a number, not
+finite, or when a list has the wrong length.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import struct
+from typing import Any, Union
+
+#: The name of the scheme, hashed first and shown with every hash.
+HASH_SCHEME = "sgp-platform-sha256-v1"
+
+__all__ = ["HASH_SCHEME", "canonical_bytes", "platform_hash"]
+
+_LIMBS = 6
+
+
+def _number(value: Any, key: str) -> float:
+    # bool is an int in Python, not a number in TOML.
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"`{key}` must be a number, found {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"`{key}` is not a finite number")
+    return x
+
+
+def _numbers(value: Any, n: int, key: str) -> list[float]:
+    if not isinstance(value, list) or len(value) != n:
+        raise ValueError(f"`{key}` must be a list of {n} numbers, found {value!r}")
+    return [_number(v, f"{key}[{k}]") for k, v in enumerate(value)]
+
+
+def _table(doc: dict, key: str) -> dict:
+    t = doc.get(key)
+    if not isinstance(t, dict):
+        raise ValueError(f"missing table `[{key}]`")
+    return t
+
+
+def _get(table: dict, name: str, key: str) -> Any:
+    if name not in table:
+        raise ValueError(f"missing key `{key}`")
+    return table[name]
+
+
+def canonical_bytes(doc: dict) -> bytes:
+    """The byte string hashed, from a parsed platform TOML document."""
+    f64 = struct.Struct("<d").pack
+    out = bytearray(HASH_SCHEME.encode("ascii") + b"\0")
+    out += f64(_number(_get(doc, "gravity", "gravity"), "gravity"))
+    plat = _table(doc, "platform")
+    out += f64(_number(_get(plat, "mass", "platform.mass"), "platform.mass"))
+    rows = _get(plat, "inertia", "platform.inertia")
+    if not isinstance(rows, list) or len(rows) != 3:
+        raise ValueError(f"`platform.inertia` must be 3 rows of 3 numbers, found {rows!r}")
+    m = [_numbers(row, 3, f"platform.inertia[{r}]") for r, row in enumerate(rows)]
+    for r in range(3):
+        for c in range(3):
+            out += f64(0.5 * (m[r][c] + m[c][r]))
+    limb = _table(doc, "limb")
+    for link in ("cylinder", "piston"):
+        for name in (f"{link}_mass", f"{link}_com"):
+            out += f64(_number(_get(limb, name, f"limb.{name}"), f"limb.{name}"))
+        name = f"{link}_inertia"
+        out += b"".join(f64(v) for v in _numbers(_get(limb, name, f"limb.{name}"), 3, f"limb.{name}"))
+    if "stroke" in limb:
+        out += b"\x01" + b"".join(f64(v) for v in _numbers(limb["stroke"], 2, "limb.stroke"))
+    else:
+        out += b"\x00"
+    joints = _table(doc, "joints")
+    for name in ("base", "platform"):
+        key = f"joints.{name}"
+        js = _get(joints, name, key)
+        if not isinstance(js, list) or len(js) != _LIMBS:
+            raise ValueError(f"`{key}` must list exactly {_LIMBS} joints, found {js!r}")
+        for i, j in enumerate(js):
+            out += b"".join(f64(v) for v in _numbers(j, 3, f"{key}[{i}]"))
+    if "home" in doc:
+        home = _table(doc, "home")
+        out += b"\x01" + b"".join(f64(v) for v in _numbers(_get(home, "pose", "home.pose"), 6, "home.pose"))
+    else:
+        out += b"\x00"
+    return bytes(out)
+
+
+def _load(path: Union[str, os.PathLike]) -> dict:
+    try:
+        import tomllib  # Python 3.11+
+    except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+        try:
+            import tomli as tomllib  # type: ignore[no-redef]
+        except ModuleNotFoundError:
+            raise RuntimeError("sgp.identity needs Python 3.11+ (tomllib) or the tomli package") from None
+    with open(path, "rb") as f:
+        return tomllib.load(f)
+
+
+def platform_hash(path: Union[str, os.PathLike]) -> str:
+    """The content hash (64 lowercase hex digits, scheme :data:`HASH_SCHEME`)
+    of the platform TOML file at ``path``."""
+    return hashlib.sha256(canonical_bytes(_load(path))).hexdigest()
