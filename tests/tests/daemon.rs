@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 use sgp_client::client::{Client, ClientOptions, SolveError};
 use sgp_core::{Case, Sample, Status};
 use sgp_ipc::wait::WaitMode;
-use sgp_ipc::wire::{flags, SampleIn};
 use sgp_ipc::wire::MAX_IN_FLIGHT;
+use sgp_ipc::wire::{flags, SampleIn};
 use sgp_tests::{
     bin, count, daemon_maps_all_of, data, exclusive, node_states, parse_kv, poll_until, shm_files, watchdog, Proc,
     Scope,

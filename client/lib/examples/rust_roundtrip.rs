@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use sgp_client::client::{Client, ClientOptions};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
-use sgp_ipc::wire::DEFAULT_SERVICE;
+use sgp_ipc::wire::{SampleIn, DEFAULT_SERVICE};
 
 struct Args {
     service: String,
@@ -91,7 +91,7 @@ fn run(a: &Args) -> Result<String, String> {
         }
         let t0 = Instant::now();
         let (status, service_ns) = client
-            .solve_in_place(|r| r.set_sample(s), timeout, |r| (r.status, r.service_ns))
+            .call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), timeout, |h, a| (a[0].status, h.service_ns))
             .map_err(|e| e.to_string())?;
         let elapsed = t0.elapsed();
         if status != 0 {

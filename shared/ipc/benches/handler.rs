@@ -9,25 +9,30 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use sgp_core::{Case, Platform, Workspace};
-use sgp_ipc::handler::handle;
-use sgp_ipc::wire::Request;
+use sgp_core::{Case, Platform};
+use sgp_ipc::handler::{handle_into, Physics};
+use sgp_ipc::wire::{RequestHeader, SampleIn, SampleOut};
 
 fn benches(c: &mut Criterion) {
     let model = Platform::preset("tsai2000").expect("built-in platform");
     let mut group = c.benchmark_group("per_sample");
     group.warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2)).sample_size(50);
     for case in Case::all() {
-        let requests: Vec<Request> =
-            case.samples(201).iter().enumerate().map(|(i, s)| Request::new(i as u64, 7, s, 0)).collect();
-        let mut ws = Workspace::new(&model);
+        let requests: Vec<SampleIn> = case.samples(201).iter().map(SampleIn::inverse).collect();
+        let mut physics = Physics::new(model.clone(), 1);
+        let header = RequestHeader::for_listener(0);
+        let mut out = [SampleOut::default()];
         let (n, mut k) = (requests.len(), 0usize);
         let mut next = move || {
             k = (k + 1) % n;
             k
         };
         group.bench_function(BenchmarkId::new("handler", case.number()), |b| {
-            b.iter(|| black_box(handle(&model, &mut ws, black_box(&requests[next()]))))
+            b.iter(|| {
+                let req = std::slice::from_ref(black_box(&requests[next()]));
+                black_box(handle_into(&mut physics, 1, &header, req, &mut out));
+                black_box(out[0].a[0])
+            })
         });
     }
     group.finish();

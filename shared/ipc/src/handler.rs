@@ -189,3 +189,21 @@ impl Handler for Echo {
         response_header(header, samples.len())
     }
 }
+
+/// [`Handler::handle`] into an initialized buffer (tests, benchmarks, and
+/// offline callers that want the daemon's exact answers): `out` must be at
+/// least as long as `samples`; its first `samples.len()` elements are
+/// overwritten. Allocation-free.
+pub fn handle_into<H: Handler>(
+    handler: &mut H,
+    client: u128,
+    header: &RequestHeader,
+    samples: &[SampleIn],
+    out: &mut [SampleOut],
+) -> ResponseHeader {
+    let out = &mut out[..samples.len()];
+    // SAFETY: MaybeUninit<T> has T's layout, and the handler only writes
+    // whole, valid SampleOut values into it, so `out` stays initialized.
+    let uninit = unsafe { &mut *(out as *mut [SampleOut] as *mut [MaybeUninit<SampleOut>]) };
+    handler.handle(client, header, samples, uninit)
+}

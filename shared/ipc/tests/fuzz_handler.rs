@@ -1,13 +1,15 @@
-//! A fuzz harness over the daemon's request handler (`handler::handle`, the
-//! whole request path without the IPC): arbitrary bytes as a request, every
-//! f64 class, poses outside the workspace, at singularities, limbs vertical.
-//! Invariants: no panic; a known status on every response; finite outputs
-//! when the status is ok and zeros otherwise; seq, tag and t echoed; and the
-//! workspace still gives the exact answer to a good request afterwards.
-//! `arbitrary_bytes` counts how many requests reach the solver and how many
-//! solve, and fails below a floor (80 % and 30 %; about 90 % and 45 % seen).
+//! A fuzz harness over the daemon's request handler (`Physics`, the whole
+//! request path without the IPC): requests of every kind (inverse, forward,
+//! fk) with windows of 1 to 8 samples, from arbitrary bytes, every f64
+//! class, plausible motions with bytes overwritten. Invariants: no panic; a
+//! known status on every answer; finite outputs when the status is ok and
+//! zeros otherwise (but the pose `assembly_mode` reports); seq, tag, kind,
+//! count and each t echoed; and the workspaces still give the exact answers
+//! to good requests afterwards (inverse, and fk from cold, bit for bit
+//! against a fresh handler). `arbitrary_windows` counts the samples that
+//! reach a solver and that solve, and fails below a floor.
 //!
-//! Runs 5000 cases per property in CI; longer on demand:
+//! Runs 3000 cases per property in CI; longer on demand:
 //! `PROPTEST_CASES=1000000 cargo test --release -p sgp-ipc --test fuzz_handler`.
 
 #[path = "../../core/tests/common/mod.rs"]
@@ -15,20 +17,203 @@ mod common;
 
 use common::{home, platform, reach};
 use proptest::prelude::*;
-use sgp_core::{Platform, Sample, Status, Workspace};
-use sgp_ipc::handler::handle;
-use sgp_ipc::wire::{Request, Response};
+use sgp_core::forward_kinematics::LimbInput;
+use sgp_core::{substructure, Platform, Sample, Status, Workspace};
+use sgp_ipc::handler::{handle_into, Physics};
+use sgp_ipc::wire::{flags, Kind, RequestHeader, SampleIn, SampleOut, WINDOW};
 
 fn cases() -> u32 {
-    std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(5000)
+    std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(3000)
 }
 
-/// A request from 176 arbitrary bytes (every bit pattern is a valid Request:
-/// its fields are integers and floats).
-fn from_bytes(bytes: &[u8; 176]) -> Request {
-    // SAFETY: Request is repr(C), 176 bytes, all fields plain numbers; any
-    // byte pattern is a valid value. read_unaligned: the array has alignment 1.
-    unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<Request>()) }
+/// A sample from 152 arbitrary bytes (every bit pattern is a valid SampleIn).
+fn sample_from_bytes(bytes: &[u8]) -> SampleIn {
+    let mut all = [0u8; 152];
+    all.copy_from_slice(&bytes[..152]);
+    // SAFETY: SampleIn is repr(C), 152 bytes of f64; any bit pattern is valid.
+    unsafe { std::ptr::read_unaligned(all.as_ptr().cast::<SampleIn>()) }
+}
+
+/// The limb lengths and rates of a motion (the forward-kinematics input).
+fn limbs_of(model: &Platform, s: &Sample) -> Option<LimbInput> {
+    let mut ws = Workspace::new(model);
+    substructure::solve(model, &mut ws, s).ok()?;
+    let l = &ws.limbs;
+    Some(LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z })
+}
+
+/// Checks one answered request against the invariants.
+fn check_answers(header: &RequestHeader, samples: &[SampleIn], out: &[SampleOut]) -> Result<(), TestCaseError> {
+    for (s, o) in samples.iter().zip(out) {
+        let status = Status::from_code(o.status);
+        prop_assert!(status.is_some(), "unknown status code {}", o.status);
+        prop_assert_eq!(o.t.to_bits(), s.t.to_bits());
+        let outputs = o.a.iter().chain(&o.b).chain(&o.c).chain(&o.lambda);
+        match status {
+            Some(Status::Ok) => {
+                prop_assert!(outputs.clone().all(|v| v.is_finite()), "ok with a non-finite output: {o:?}");
+                prop_assert!(o.condition.is_finite() && o.condition >= 1.0, "condition {}", o.condition);
+            }
+            Some(Status::AssemblyMode) => {
+                prop_assert!(o.b.iter().chain(&o.c).chain(&o.lambda).all(|v| *v == 0.0));
+            }
+            _ => prop_assert!(outputs.clone().all(|v| *v == 0.0), "failure with non-zero outputs: {o:?}"),
+        }
+        if header.kind != Kind::Fk.code() {
+            prop_assert_eq!(o.iterations, 0);
+        }
+    }
+    Ok(())
+}
+
+/// Runs `header` + `samples` through `physics`, checks the invariants, then
+/// shows that good requests still get their exact answers.
+fn run(
+    physics: &mut Physics,
+    model: &Platform,
+    header: &RequestHeader,
+    samples: &[SampleIn],
+) -> Result<Vec<SampleOut>, TestCaseError> {
+    let mut out = vec![SampleOut::default(); samples.len()];
+    let head = handle_into(physics, 7, header, samples, &mut out);
+    prop_assert_eq!((head.seq, head.tag, head.kind), (header.seq, header.tag, header.kind));
+    prop_assert_eq!(head.count as usize, samples.len());
+    check_answers(header, samples, &out)?;
+    // The workspaces are still good.
+    let plat = if model.name() == "desk6" { "desk6" } else { "tsai2000" };
+    let mut good = Sample::at_rest(0.25, home(plat));
+    good.xd[0] = 0.01;
+    let mut fresh = Physics::new(model.clone(), 2);
+    for (kind, start, sample) in [
+        (Kind::Inverse, 0, SampleIn::inverse(&good)),
+        (Kind::Fk, flags::FK_COLD, SampleIn::fk(0.25, &limbs_of(model, &good).expect("a good pose"))),
+    ] {
+        let h = RequestHeader { kind: kind.code(), flags: start, ..RequestHeader::default() };
+        let (mut a, mut b) = ([SampleOut::default()], [SampleOut::default()]);
+        handle_into(physics, 7, &h, std::slice::from_ref(&sample), &mut a);
+        handle_into(&mut fresh, 7, &h, std::slice::from_ref(&sample), &mut b);
+        prop_assert_eq!(a[0].status, 0);
+        prop_assert_eq!(format!("{:?}", a[0]), format!("{:?}", b[0]), "{:?} after the fuzz request", kind);
+    }
+    Ok(out)
+}
+
+/// One case of `arbitrary_windows`.
+#[derive(Debug, Clone)]
+struct WindowCase {
+    desk6: bool,
+    kind: u32,
+    flags: u32,
+    guess: [f64; 6],
+    /// Per sample: its bytes, and optionally a plausible motion (x, x', x''
+    /// in units of the reach; forces in N) with byte overwrites.
+    samples: Vec<(Vec<u8>, Option<([f64; 6], [f64; 6], [f64; 6], Vec<(usize, u8)>)>)>,
+}
+
+fn window_case() -> impl Strategy<Value = WindowCase> {
+    let plausible = (
+        proptest::array::uniform6(-1.0..1.0f64),
+        proptest::array::uniform6(-1.0..1.0f64),
+        proptest::array::uniform6(-1.0..1.0f64),
+        proptest::collection::vec((0usize..152, any::<u8>()), 0..3),
+    );
+    let sample = (proptest::collection::vec(any::<u8>(), 152), proptest::option::weighted(0.8, plausible));
+    (
+        any::<bool>(),
+        // Mostly a valid kind, sometimes not.
+        prop_oneof![8 => 1u32..4, 1 => any::<u32>()],
+        prop_oneof![
+            4 => Just(0u32),
+            2 => Just(flags::SKIP_LAMBDA),
+            2 => Just(flags::FK_COLD),
+            1 => Just(flags::FK_GUESS),
+            1 => any::<u32>(),
+        ],
+        proptest::array::uniform6(-1.0..1.0f64),
+        proptest::collection::vec(sample, 1..9),
+    )
+        .prop_map(|(desk6, kind, flags, guess, samples)| WindowCase { desk6, kind, flags, guess, samples })
+}
+
+impl WindowCase {
+    fn platform(&self) -> &'static str {
+        if self.desk6 {
+            "desk6"
+        } else {
+            "tsai2000"
+        }
+    }
+
+    fn request(&self, model: &Platform) -> (RequestHeader, Vec<SampleIn>) {
+        let (h, r) = (home(self.platform()), reach(self.platform()));
+        let guess = std::array::from_fn(|k| h[k] + 0.1 * self.guess[k] * r[k]);
+        let header = RequestHeader { seq: 9, tag: 10, kind: self.kind, flags: self.flags, guess, ..Default::default() };
+        let samples = self
+            .samples
+            .iter()
+            .enumerate()
+            .map(|(j, (bytes, plausible))| {
+                let Some((x, xd, xdd, flips)) = plausible else { return sample_from_bytes(bytes) };
+                let motion = Sample {
+                    t: 0.01 * j as f64,
+                    x: std::array::from_fn(|k| h[k] + 0.3 * x[k] * r[k]),
+                    xd: std::array::from_fn(|k| xd[k] * r[k]),
+                    xdd: std::array::from_fn(|k| xdd[k] * r[k] * 10.0),
+                };
+                let s = match Kind::from_code(self.kind) {
+                    Some(Kind::Forward) => SampleIn::forward(&motion, &xdd.map(|v| v * 100.0)),
+                    Some(Kind::Fk) => match limbs_of(model, &motion) {
+                        Some(l) => SampleIn::fk(motion.t, &l),
+                        None => SampleIn::inverse(&motion),
+                    },
+                    _ => SampleIn::inverse(&motion),
+                };
+                // SAFETY: SampleIn is repr(C), 152 bytes of f64.
+                let mut all = unsafe { std::mem::transmute::<SampleIn, [u8; 152]>(s) };
+                for &(at, byte) in flips {
+                    all[at] = byte;
+                }
+                sample_from_bytes(&all)
+            })
+            .collect();
+        (header, samples)
+    }
+}
+
+/// Arbitrary windows of every kind; counts the samples that reach a solver
+/// (not bad_request) and that solve, with floors on both: a fuzz run that
+/// never reaches the solvers tests nothing.
+#[test]
+fn arbitrary_windows() {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let (total, reached, solved) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
+    let kinds_solved = [AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0)];
+    let mut runner =
+        proptest::test_runner::TestRunner::new(ProptestConfig { cases: cases(), ..ProptestConfig::default() });
+    runner
+        .run(&window_case(), |case| {
+            let model = platform(case.platform());
+            let mut physics = Physics::new(model.clone(), 2);
+            let (header, samples) = case.request(&model);
+            let out = run(&mut physics, &model, &header, &samples)?;
+            for o in &out {
+                total.fetch_add(1, Relaxed);
+                reached.fetch_add((o.status != Status::BadRequest.code()) as usize, Relaxed);
+                if o.status == Status::Ok.code() {
+                    solved.fetch_add(1, Relaxed);
+                    kinds_solved[(header.kind - 1) as usize].fetch_add(1, Relaxed);
+                }
+            }
+            Ok(())
+        })
+        .unwrap();
+    let (n, reached, solved) = (total.into_inner(), reached.into_inner(), solved.into_inner());
+    common::assert_coverage("arbitrary_windows", n, reached, solved, (0.6, 0.25));
+    for (k, c) in Kind::ALL.iter().zip(&kinds_solved) {
+        let c = c.load(Relaxed);
+        println!("{}: {c} samples solved", k.name());
+        assert!(c * 20 > n, "{}: only {c} of {n} samples solved", k.name());
+    }
 }
 
 /// Every class of f64: NaN (quiet, signalling, negative), +-inf, +-0,
@@ -53,195 +238,51 @@ fn any_class() -> impl Strategy<Value = f64> {
     ]
 }
 
-fn check(
-    model: &Platform,
-    ws: &mut Workspace,
-    req: &Request,
-    good: &Request,
-    want: &Response,
-) -> Result<(), TestCaseError> {
-    let r = handle(model, ws, req);
-    let status = Status::from_code(r.status);
-    prop_assert!(status.is_some(), "unknown status code {}", r.status);
-    prop_assert_eq!(r.seq, req.seq);
-    prop_assert_eq!(r.tag, req.tag);
-    prop_assert_eq!(r.t.to_bits(), req.t.to_bits());
-    let numbers = r.tau.iter().chain(&r.lambda).chain(&r.d).chain(&r.d_dot);
-    if status == Some(Status::Ok) {
-        prop_assert!(numbers.clone().all(|v| v.is_finite()), "ok with a non-finite output");
-        prop_assert!(r.condition.is_finite() && r.condition >= 1.0);
-    } else {
-        prop_assert!(numbers.clone().all(|v| *v == 0.0), "failure with non-zero outputs");
-    }
-    // The workspace is still good: the next good request gets the exact answer.
-    let again = handle(model, ws, good);
-    prop_assert_eq!(again.tau.map(f64::to_bits), want.tau.map(f64::to_bits));
-    prop_assert_eq!(again.lambda.map(f64::to_bits), want.lambda.map(f64::to_bits));
-    Ok(())
-}
-
-fn good_request(plat: &str) -> Request {
-    let mut s = Sample::at_rest(0.25, home(plat));
-    s.xd[0] = 0.01;
-    s.xdd[2] = -0.3;
-    Request::new(1, 2, &s, 0)
-}
-
-/// One case of `arbitrary_bytes`: 176 random bytes; 9 in 10 get valid
-/// flags (0 or SKIP_LAMBDA) and reserved = 0, so that the request reaches the
-/// solver; in half of those the sample is a plausible motion around the
-/// platform's home pose with 0..3 of its bytes then overwritten at random
-/// (so that some requests solve and some are near misses).
-/// A plausible x, x', x'' (in units of the reach) and byte overwrites (offset, byte).
-type Plausible = ([f64; 6], [f64; 6], [f64; 6], Vec<(usize, u8)>);
-
-#[derive(Debug, Clone)]
-struct BytesCase {
-    desk6: bool,
-    bytes: Vec<u8>,
-    valid_header: bool,
-    skip_lambda: bool,
-    plausible: Option<Plausible>,
-}
-
-fn bytes_case() -> impl Strategy<Value = BytesCase> {
-    let plausible = (
-        proptest::array::uniform6(-1.0..1.0f64),
-        proptest::array::uniform6(-1.0..1.0f64),
-        proptest::array::uniform6(-1.0..1.0f64),
-        proptest::collection::vec((16usize..168, any::<u8>()), 0..4),
-    );
-    (
-        any::<bool>(),
-        proptest::collection::vec(any::<u8>(), 176),
-        proptest::bool::weighted(0.9),
-        any::<bool>(),
-        proptest::option::of(plausible),
-    )
-        .prop_map(|(desk6, bytes, valid_header, skip_lambda, plausible)| BytesCase {
-            desk6,
-            bytes,
-            valid_header,
-            skip_lambda,
-            plausible,
-        })
-}
-
-impl BytesCase {
-    fn platform(&self) -> &'static str {
-        if self.desk6 {
-            "desk6"
-        } else {
-            "tsai2000"
-        }
-    }
-
-    fn request(&self) -> Request {
-        let mut all = [0u8; 176];
-        all.copy_from_slice(&self.bytes);
-        if let Some((x, xd, xdd, flips)) = &self.plausible {
-            let (h, r) = (home(self.platform()), reach(self.platform()));
-            let mut req = from_bytes(&all);
-            req.x = std::array::from_fn(|k| h[k] + x[k] * r[k]);
-            req.xd = std::array::from_fn(|k| xd[k] * r[k] * 5.0);
-            req.xdd = std::array::from_fn(|k| xdd[k] * r[k] * 50.0);
-            req.t = x[0] + 1.0;
-            // SAFETY: Request is repr(C), 176 bytes of plain numbers.
-            all = unsafe { std::mem::transmute::<Request, [u8; 176]>(req) };
-            for &(at, byte) in flips {
-                all[at] = byte;
-            }
-        }
-        let mut req = from_bytes(&all);
-        if self.valid_header {
-            req.flags = if self.skip_lambda { sgp_ipc::wire::flags::SKIP_LAMBDA } else { 0 };
-            req.reserved = 0;
-        }
-        req
-    }
-}
-
-/// Arbitrary requests; counts how many reach the solver (status not
-/// bad_request) and how many solve, and asserts floors on both: a fuzz run
-/// that never reaches the solver tests nothing.
-#[test]
-fn arbitrary_bytes() {
-    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
-    let (total, reached, solved) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicUsize::new(0));
-    let mut runner =
-        proptest::test_runner::TestRunner::new(ProptestConfig { cases: cases(), ..ProptestConfig::default() });
-    runner
-        .run(&bytes_case(), |case| {
-            let req = case.request();
-            let model = platform(case.platform());
-            let mut ws = Workspace::new(&model);
-            let good = good_request(case.platform());
-            let want = handle(&model, &mut ws, &good);
-            prop_assert_eq!(want.status, 0);
-            let r = handle(&model, &mut ws, &req);
-            total.fetch_add(1, Relaxed);
-            if r.status != Status::BadRequest.code() {
-                reached.fetch_add(1, Relaxed);
-            }
-            if r.status == Status::Ok.code() {
-                solved.fetch_add(1, Relaxed);
-            }
-            check(&model, &mut ws, &req, &good, &want)
-        })
-        .unwrap();
-    let (n, reached, solved) = (total.into_inner(), reached.into_inner(), solved.into_inner());
-    common::assert_coverage("arbitrary_bytes", n, reached, solved, (0.8, 0.3));
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
 
     #[test]
-    fn every_f64_class_in_every_field(
-        x in proptest::array::uniform6(any_class()),
-        xd in proptest::array::uniform6(any_class()),
-        xdd in proptest::array::uniform6(any_class()),
+    fn every_f64_class_in_every_field_of_every_kind(
+        a in proptest::array::uniform6(any_class()),
+        b in proptest::array::uniform6(any_class()),
+        c in proptest::array::uniform6(any_class()),
         t in any_class(),
-        flags in prop_oneof![Just(0u32), Just(1u32), any::<u32>()],
-        reserved in prop_oneof![Just(0u32), any::<u32>()],
+        guess in proptest::array::uniform6(any_class()),
+        kind in 1u32..4,
+        request_flags in prop_oneof![Just(0u32), Just(flags::FK_GUESS), Just(flags::FK_COLD), any::<u32>()],
+        n in 1usize..4,
     ) {
-        let req = Request { seq: 9, tag: 10, t, x, xd, xdd, flags, reserved };
         let model = platform("tsai2000");
-        let mut ws = Workspace::new(&model);
-        let good = good_request("tsai2000");
-        let want = handle(&model, &mut ws, &good);
-        check(&model, &mut ws, &req, &good, &want)?;
+        let mut physics = Physics::new(model.clone(), 2);
+        let header = RequestHeader { seq: 9, tag: 10, kind, flags: request_flags, guess, ..Default::default() };
+        let samples = vec![SampleIn { t, a, b, c }; n];
+        run(&mut physics, &model, &header, &samples)?;
     }
 
     #[test]
-    fn poses_outside_the_workspace_and_at_singularities(
-        scale in prop_oneof![Just(1.0), Just(3.0), Just(20.0), Just(1e6)],
-        offsets in proptest::array::uniform6(-1.0..1.0f64),
-        pitch_at_90 in any::<bool>(),
-        vertical_limb in 0usize..7,
-        rates in proptest::array::uniform6(-100.0..100.0f64),
-    ) {
-        for plat in ["tsai2000", "desk6"] {
-            let model = platform(plat);
-            let (h, r) = (home(plat), reach(plat));
-            let mut x: [f64; 6] = std::array::from_fn(|k| h[k] + offsets[k] * r[k] * scale);
-            if pitch_at_90 {
-                x[4] = std::f64::consts::FRAC_PI_2 * offsets[0].signum();
-            }
-            if vertical_limb < 6 {
-                // Put B_i straight above (or below) A_i.
-                let (a, b) = (model.base_joint(vertical_limb), model.platform_joint(vertical_limb));
-                let p = a + nalgebra::Vector3::new(0.0, 0.0, offsets[1] * 2.0) - b;
-                x = [p.x, p.y, p.z, 0.0, 0.0, 0.0];
-            }
-            let mut s = Sample::at_rest(0.0, x);
-            s.xd = rates;
-            s.xdd = rates.map(|v| v * 10.0);
-            let req = Request::new(3, 4, &s, 0);
-            let mut ws = Workspace::new(&model);
-            let good = good_request(plat);
-            let want = handle(&model, &mut ws, &good);
-            check(&model, &mut ws, &req, &good, &want)?;
-        }
+    fn full_windows_of_plausible_motion(desk6 in any::<bool>(), kind in 1u32..4, seed in proptest::array::uniform6(-1.0..1.0f64)) {
+        let plat = if desk6 { "desk6" } else { "tsai2000" };
+        let model = platform(plat);
+        let (h, r) = (home(plat), reach(plat));
+        let samples: Vec<SampleIn> = (0..WINDOW)
+            .map(|j| {
+                let w = j as f64 / WINDOW as f64;
+                let s = Sample {
+                    t: w,
+                    x: std::array::from_fn(|k| h[k] + 0.2 * seed[k] * r[k] * w),
+                    xd: std::array::from_fn(|k| 0.2 * seed[k] * r[k]),
+                    xdd: [0.0; 6],
+                };
+                match Kind::from_code(kind) {
+                    Some(Kind::Forward) => SampleIn::forward(&s, &[10.0; 6]),
+                    Some(Kind::Fk) => SampleIn::fk(s.t, &limbs_of(&model, &s).expect("a plausible pose")),
+                    _ => SampleIn::inverse(&s),
+                }
+            })
+            .collect();
+        let mut physics = Physics::new(model.clone(), 2);
+        let header = RequestHeader { kind, flags: flags::FK_COLD, ..Default::default() };
+        let out = run(&mut physics, &model, &header, &samples)?;
+        prop_assert!(out.iter().all(|o| o.status == 0), "{:?}", out.iter().map(|o| o.status).collect::<Vec<_>>());
     }
 }

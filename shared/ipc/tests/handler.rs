@@ -9,25 +9,54 @@ mod common;
 
 use common::{home, platform, table, trajectory, worst_column, CASES};
 use sgp_core::{substructure, Platform, PlatformSpec, Sample, Solution, SolveError, Status, Workspace};
-use sgp_ipc::handler::handle;
-use sgp_ipc::wire::{flags, Request, Response};
+use sgp_ipc::handler::{handle_into, Physics};
+use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut};
+
+/// A one-sample request.
+struct Request {
+    header: RequestHeader,
+    sample: SampleIn,
+}
+
+impl Request {
+    fn new(seq: u64, tag: u64, s: &Sample, flags: u32) -> Self {
+        let header = RequestHeader { seq, tag, flags, kind: Kind::Inverse.code(), ..RequestHeader::default() };
+        Self { header, sample: SampleIn::inverse(s) }
+    }
+}
+
+/// Its answer: the response header and the sample's answer.
+type Response = (ResponseHeader, SampleOut);
+
+fn handle(physics: &mut Physics, req: &Request) -> Response {
+    let mut out = [SampleOut::default()];
+    let head = handle_into(physics, 1, &req.header, std::slice::from_ref(&req.sample), &mut out);
+    (head, out[0])
+}
 
 /// Every number of a response as (field name, bits), in wire order.
-fn fields(r: &Response) -> Vec<(String, u64)> {
+fn fields((h, r): &Response) -> Vec<(String, u64)> {
     let mut v = vec![
-        ("seq".to_string(), r.seq),
-        ("tag".to_string(), r.tag),
+        ("seq".to_string(), h.seq),
+        ("tag".to_string(), h.tag),
+        ("kind".to_string(), h.kind as u64),
+        ("header status".to_string(), h.status as u64),
+        ("header detail_index".to_string(), h.detail_index as u64),
+        ("count".to_string(), h.count as u64),
+        ("service_ns".to_string(), h.service_ns),
+        ("header reserved".to_string(), h.reserved),
         ("status".to_string(), r.status as u64),
         ("detail_index".to_string(), r.detail_index as u64),
         ("t".to_string(), r.t.to_bits()),
     ];
-    for (name, arr) in [("tau", &r.tau[..]), ("lambda", &r.lambda[..]), ("d", &r.d[..]), ("d_dot", &r.d_dot[..])] {
+    for (name, arr) in [("tau", &r.a[..]), ("d", &r.b[..]), ("d_dot", &r.c[..]), ("lambda", &r.lambda[..])] {
         v.extend(arr.iter().enumerate().map(|(k, x)| (format!("{name}[{k}]"), x.to_bits())));
     }
     v.push(("condition".to_string(), r.condition.to_bits()));
     v.push(("detail_value".to_string(), r.detail_value.to_bits()));
-    v.push(("service_ns".to_string(), r.service_ns));
-    v.push(("reserved".to_string(), r.reserved));
+    v.push(("extra".to_string(), r.extra.to_bits()));
+    v.push(("iterations".to_string(), r.iterations as u64));
+    v.push(("reserved".to_string(), r.reserved as u64));
     v
 }
 
@@ -45,31 +74,42 @@ fn assert_same(got: &Response, want: &Response, what: &str) {
     }
 }
 
+/// The header every answered one-sample inverse request gets.
+fn ok_header(req: &Request) -> ResponseHeader {
+    ResponseHeader {
+        seq: req.header.seq,
+        tag: req.header.tag,
+        kind: Kind::Inverse.code(),
+        count: 1,
+        ..Default::default()
+    }
+}
+
 /// The response an ok solve must give, written field by field from the
-/// solution (not through `Response::answer`).
+/// solution (not through `SampleOut::inverse`).
 fn expected_ok(req: &Request, sol: &Solution, skip_lambda: bool) -> Response {
-    Response {
-        seq: req.seq,
-        tag: req.tag,
+    let out = SampleOut {
         status: 0,
         detail_index: 0,
-        t: req.t,
-        tau: sol.tau,
+        t: req.sample.t,
+        a: sol.tau,
+        b: sol.d,
+        c: sol.d_dot,
         lambda: if skip_lambda { [0.0; 18] } else { sol.lambda },
-        d: sol.d,
-        d_dot: sol.d_dot,
         condition: sol.condition,
         detail_value: f64::NAN,
-        service_ns: 0,
+        extra: f64::NAN,
+        iterations: 0,
         reserved: 0,
-    }
+    };
+    (ok_header(req), out)
 }
 
 #[test]
 fn ok_responses_carry_the_solution_and_the_reference() {
     for (case, plat) in CASES {
         let model = platform(plat);
-        let mut ws = Workspace::new(&model);
+        let mut ws = Physics::new(model.clone(), 1);
         let mut solver_ws = Workspace::new(&model);
         let (header, want) = table(&format!("{case}_out.csv"));
         let mut got = Vec::new();
@@ -79,16 +119,17 @@ fn ok_responses_carry_the_solution_and_the_reference() {
             // seq and tag distinct per sample and from each other, high bits set.
             let (seq, tag) = (k as u64 | 1 << 63, !(k as u64));
             let req = Request::new(seq, tag, s, 0);
-            let r = handle(&model, &mut ws, &req);
+            let r = handle(&mut ws, &req);
             assert_same(&r, &expected_ok(&req, sol, false), &format!("{case} t={}", s.t));
             let skip = Request::new(seq, tag, s, flags::SKIP_LAMBDA);
-            let rs = handle(&model, &mut ws, &skip);
+            let rs = handle(&mut ws, &skip);
             assert_same(&rs, &expected_ok(&skip, sol, true), &format!("{case} t={} SKIP_LAMBDA", s.t));
             // ... the same response as without the flag, lambda zeroed.
-            assert_same(&rs, &Response { lambda: [0.0; 18], ..r }, &format!("{case} t={} SKIP_LAMBDA vs none", s.t));
-            let mut row = vec![r.t];
-            row.extend_from_slice(&r.tau);
-            row.extend_from_slice(&r.lambda);
+            let without = (r.0, SampleOut { lambda: [0.0; 18], ..r.1 });
+            assert_same(&rs, &without, &format!("{case} t={} SKIP_LAMBDA vs none", s.t));
+            let mut row = vec![r.1.t];
+            row.extend_from_slice(&r.1.a);
+            row.extend_from_slice(&r.1.lambda);
             got.push(row);
         }
         let (col, err) = worst_column(&header, &got, &want, 1e-300);
@@ -176,7 +217,7 @@ fn failures() -> Vec<(String, Platform, Sample, Status, u32)> {
 #[test]
 fn failures_carry_their_status_and_detail() {
     for (what, model, s, status, index) in failures() {
-        let mut ws = Workspace::new(&model);
+        let mut ws = Physics::new(model.clone(), 1);
         let e = substructure::solve(&model, &mut Workspace::new(&model), &s).expect_err(&what);
         assert_eq!(e.status(), status, "{what}: {e}");
         // detail_value: the number the status is about, NaN where none.
@@ -189,17 +230,15 @@ fn failures_carry_their_status_and_detail() {
         };
         for flag in [0, flags::SKIP_LAMBDA] {
             let req = Request::new(0xdead_beef_0000_0001, 0x0123_4567_89ab_cdef, &s, flag);
-            let want = Response {
-                seq: req.seq,
-                tag: req.tag,
+            let out = SampleOut {
                 status: status.code(),
                 detail_index: index,
-                t: req.t,
+                t: req.sample.t,
                 condition: if status == Status::SingularPose { value } else { f64::NAN },
                 detail_value: value,
-                ..Response::default()
+                ..SampleOut::default()
             };
-            assert_same(&handle(&model, &mut ws, &req), &want, &format!("{what} (flags {flag})"));
+            assert_same(&handle(&mut ws, &req), &(ok_header(&req), out), &format!("{what} (flags {flag})"));
         }
         // The values themselves, independently where they have a closed form.
         match status {
@@ -222,20 +261,100 @@ fn failures_carry_their_status_and_detail() {
 #[test]
 fn bad_requests_solve_nothing_and_name_the_unknown_bits() {
     let model = platform("tsai2000");
-    let mut ws = Workspace::new(&model);
+    let mut ws = Physics::new(model, 1);
     let s = Sample::at_rest(0.75, home("tsai2000"));
-    for (f, reserved, index) in
-        [(1 << 7, 0, 1 << 7), (flags::SKIP_LAMBDA | 1 << 31, 0, 1 << 31), (0, 1, 0), (flags::SKIP_LAMBDA, 5, 0)]
-    {
-        let req = Request { flags: f, reserved, ..Request::new(11, 12, &s, 0) };
-        let want = Response {
+    let both = flags::FK_GUESS | flags::FK_COLD;
+    for (f, kind, index) in [
+        (1 << 7, Kind::Inverse.code(), 1 << 7),
+        (flags::SKIP_LAMBDA | 1 << 31, Kind::Inverse.code(), 1 << 31),
+        (0, 0, 0),
+        (flags::SKIP_LAMBDA, 9, 0),
+        (both, Kind::Fk.code(), both),
+    ] {
+        let mut req = Request::new(11, 12, &s, f);
+        req.header.kind = kind;
+        let head = ResponseHeader {
             seq: 11,
             tag: 12,
+            kind,
             status: Status::BadRequest.code(),
             detail_index: index,
-            t: 0.75,
-            ..Response::default()
+            count: 1,
+            ..Default::default()
         };
-        assert_same(&handle(&model, &mut ws, &req), &want, &format!("flags {f:#x} reserved {reserved}"));
+        let out = SampleOut { status: Status::BadRequest.code(), detail_index: index, t: 0.75, ..SampleOut::default() };
+        assert_same(&handle(&mut ws, &req), &(head, out), &format!("flags {f:#x} kind {kind}"));
+    }
+}
+
+/// Forward kinematics and forward dynamics through the handler, in windows
+/// of every size, are the offline answers bit for bit: FK warm-started from
+/// the client's previous answer across windows (the first window cold),
+/// exactly as `sgp fk` runs a file; two clients keep their own warm starts.
+#[test]
+fn forward_kinds_in_windows_are_the_offline_answers() {
+    use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
+    use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
+    for (case, plat) in [("case1", "tsai2000"), ("p1", "desk6")] {
+        let model = platform(plat);
+        let samples = trajectory(case);
+        let mut ws = Workspace::new(&model);
+        let (mut inputs, mut taus) = (Vec::new(), Vec::new());
+        for s in &samples {
+            substructure::solve(&model, &mut ws, s).unwrap();
+            let l = &ws.limbs;
+            inputs.push(SampleIn::fk(s.t, &LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z }));
+            // Forces 5 % off the inverse solution: a real acceleration change.
+            taus.push(SampleIn::forward(s, &ws.solution().tau.map(|v| 1.05 * v)));
+        }
+        // Offline: one workspace, every sample in order.
+        let mut fk = FkWorkspace::new(&model);
+        let mut fd = FdWorkspace::new(&model);
+        let offline_fk: Vec<SampleOut> = inputs
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let guess = if k == 0 { Guess::Default } else { Guess::Previous };
+                let r = forward_kinematics(&model, &mut fk, &s.limb_input(), guess);
+                SampleOut::fk(s.t, r.as_ref().map(|_| fk.solution()))
+            })
+            .collect();
+        let offline_fd: Vec<SampleOut> = taus
+            .iter()
+            .map(|s| {
+                let (state, tau) = s.state_and_tau();
+                let r = forward_dynamics(&model, &mut fd, &state, &tau);
+                SampleOut::forward(s.t, r.as_ref().map(|_| fd.solution()), false)
+            })
+            .collect();
+        assert!(offline_fk.iter().all(|o| o.status == 0) && offline_fd.iter().all(|o| o.status == 0));
+        for window in [1, 3, 8, sgp_ipc::wire::WINDOW] {
+            let mut physics = Physics::new(model.clone(), 4);
+            let (mut got_fk, mut got_fd, mut other) = (Vec::new(), Vec::new(), Vec::new());
+            for (j, chunk) in inputs.chunks(window).enumerate() {
+                let start = if j == 0 { flags::FK_COLD } else { 0 };
+                let h = RequestHeader { kind: Kind::Fk.code(), flags: start, ..Default::default() };
+                let mut out = vec![SampleOut::default(); chunk.len()];
+                handle_into(&mut physics, 1, &h, chunk, &mut out);
+                got_fk.extend(out);
+                // A second client in between, on its own warm start.
+                let mut o = [SampleOut::default()];
+                handle_into(&mut physics, 2, &h, &inputs[inputs.len() - 1 - j..][..1], &mut o);
+                other.push(o[0]);
+            }
+            for chunk in taus.chunks(window) {
+                let h = RequestHeader { kind: Kind::Forward.code(), ..Default::default() };
+                let mut out = vec![SampleOut::default(); chunk.len()];
+                handle_into(&mut physics, 1, &h, chunk, &mut out);
+                got_fd.extend(out);
+            }
+            for (k, (g, w)) in got_fk.iter().zip(&offline_fk).enumerate() {
+                assert_eq!(format!("{g:?}"), format!("{w:?}"), "{case} fk window {window} sample {k}");
+            }
+            for (k, (g, w)) in got_fd.iter().zip(&offline_fd).enumerate() {
+                assert_eq!(format!("{g:?}"), format!("{w:?}"), "{case} forward window {window} sample {k}");
+            }
+            assert!(other.iter().all(|o| o.status == 0), "{case}: the second client");
+        }
     }
 }
