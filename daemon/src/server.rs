@@ -145,13 +145,15 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
     };
     let req_ready = service::create_events(&node, &service::request_ready_name(name), config.max_clients)?;
     let resp_ready = service::create_events(&node, &service::response_ready_name(name), config.max_clients)?;
-    let listener = req_ready.listener_builder().create().map_err(|e| DaemonError::Port {
-        port: "request-ready listener",
+    let notifier = resp_ready.notifier_builder().create().map_err(|e| DaemonError::Port {
+        port: "response-ready notifier",
         service: name.clone(),
         reason: format!("{e:?}"),
     })?;
-    let notifier = resp_ready.notifier_builder().create().map_err(|e| DaemonError::Port {
-        port: "response-ready notifier",
+    // Last: its existence is the readiness signal clients wait for
+    // (docs/wire.md, "Readiness").
+    let listener = req_ready.listener_builder().create().map_err(|e| DaemonError::Port {
+        port: "request-ready listener",
         service: name.clone(),
         reason: format!("{e:?}"),
     })?;

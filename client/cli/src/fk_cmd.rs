@@ -13,6 +13,7 @@ use std::path::PathBuf;
 use clap::Args;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use sgp_client::client::{FkStart, SolveError as ClientSolveError};
 use sgp_core::csv_columns::{load_columns, ColumnError, ColumnSpec};
 use sgp_core::forward_kinematics::{forward_kinematics, FkError, FkWorkspace, Guess, LimbInput};
 use sgp_core::platform_file::{load_platform, PlatformError};
@@ -50,6 +51,9 @@ pub struct FkArgs {
     /// Write a plot of the pose against time (.svg or .png).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
+    /// The daemon to ask instead (--remote).
+    #[command(flatten)]
+    pub remote: crate::remote::RemoteArgs,
 }
 
 /// The columns `sgp fk` reads: t and the lengths, then the optional groups
@@ -93,6 +97,9 @@ pub enum FkCmdError {
     /// The output or the plot (exit 2 or 4, see [`OutputError`]).
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// `--remote`: the daemon could not be reached or gave no answer (exit 4).
+    #[error("{0}")]
+    Remote(String),
 }
 
 impl FkCmdError {
@@ -104,6 +111,7 @@ impl FkCmdError {
             | FkCmdError::AccelerationsWithoutRates { .. }
             | FkCmdError::Guess { .. } => BAD_INPUT,
             FkCmdError::Output(e) => e.code(),
+            FkCmdError::Remote(_) => sgp_ipc::exit::RUNTIME,
         }
     }
 }
@@ -176,6 +184,8 @@ pub struct FkConfig {
     pub out: Option<PathBuf>,
     /// Plot file.
     pub plot: Option<PathBuf>,
+    /// Through the daemon instead of in this process.
+    pub remote: Option<crate::remote::Remote>,
 }
 
 impl FkConfig {
@@ -218,6 +228,7 @@ impl FkConfig {
             start,
             out: (a.out != "-").then(|| PathBuf::from(&a.out)),
             plot: a.plot.clone(),
+            remote: a.remote.remote(),
         })
     }
 
@@ -285,6 +296,10 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
     let w = OutputError::Write;
     writeln!(out, "{}", fk_header(config.rates).join(",")).map_err(w)?;
     let mut fws = FkWorkspace::new(model);
+    let mut client = match &config.remote {
+        Some(r) => Some((r.connect().map_err(|e| FkCmdError::Remote(e.to_string()))?, r.timeout)),
+        None => None,
+    };
     let mut summary = FkSummary::default();
     let mut plot = PosePlot { title: config.title(), points: Vec::new() };
     let numbers = 6 * (1 + config.rates.0 as usize + config.rates.1 as usize) + 1;
@@ -296,16 +311,32 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
             _ => Guess::Previous,
         };
         summary.rows.row();
-        let result = if t.is_finite() {
-            forward_kinematics(model, &mut fws, input, guess).map_err(|e| (fk_status(&e), e.to_string()))
-        } else {
-            Err((Status::NonFiniteInput.name(), format!("t = {t} is not finite")))
+        let result = match &mut client {
+            // The daemon keeps this client's warm start, and checks t too.
+            Some((c, timeout)) => {
+                let start = match guess {
+                    Guess::Default => FkStart::Cold,
+                    Guess::Pose(x) => FkStart::Guess(x),
+                    Guess::Previous => FkStart::Previous,
+                };
+                match c.fk(*t, input, start, *timeout) {
+                    Ok(sol) => Ok(sol),
+                    Err(ClientSolveError::Status { status, detail_index, detail_value }) => {
+                        Err((status.name(), format!("the daemon: {status} (detail {detail_index}, {detail_value})")))
+                    }
+                    Err(e) => return Err(FkCmdError::Remote(e.to_string())),
+                }
+            }
+            None if t.is_finite() => forward_kinematics(model, &mut fws, input, guess)
+                .map(|()| *fws.solution())
+                .map_err(|e| (fk_status(&e), e.to_string())),
+            None => Err((Status::NonFiniteInput.name(), format!("t = {t} is not finite"))),
         };
         write!(out, "{t:?}").map_err(w)?;
         match result {
-            Ok(()) => {
+            Ok(sol) => {
                 solved_one = true;
-                let sol = fws.solution();
+                let sol = &sol;
                 let mut fields: Vec<&[f64; 6]> = vec![&sol.x];
                 if config.rates.0 {
                     fields.push(&sol.xd);

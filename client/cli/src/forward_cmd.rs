@@ -8,6 +8,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
+use sgp_client::client::SolveError as ClientSolveError;
 use sgp_core::csv_columns::{load_columns, ColumnError, ColumnSpec};
 use sgp_core::forward_dynamics::{forward_dynamics, FdError, FdWorkspace};
 use sgp_core::platform_file::{load_platform, PlatformError};
@@ -31,6 +32,9 @@ pub struct ForwardArgs {
     /// Output CSV file, or - for stdout.
     #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
     pub out: String,
+    /// The daemon to ask instead (--remote).
+    #[command(flatten)]
+    pub remote: crate::remote::RemoteArgs,
 }
 
 /// The columns `sgp forward` reads, in this order: t, the pose, its rate, tau.
@@ -55,6 +59,9 @@ pub enum ForwardCmdError {
     /// The output could not be written (exit 4, see [`OutputError`]).
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// `--remote`: the daemon could not be reached or gave no answer (exit 4).
+    #[error("{0}")]
+    Remote(String),
 }
 
 impl ForwardCmdError {
@@ -63,6 +70,7 @@ impl ForwardCmdError {
         match self {
             ForwardCmdError::Platform(_) | ForwardCmdError::Input(_) => BAD_INPUT,
             ForwardCmdError::Output(e) => e.code(),
+            ForwardCmdError::Remote(_) => sgp_ipc::exit::RUNTIME,
         }
     }
 }
@@ -96,6 +104,8 @@ pub struct ForwardConfig {
     pub rows: Vec<(u64, Sample, [f64; LIMBS])>,
     /// Output file, None for stdout.
     pub out: Option<PathBuf>,
+    /// Through the daemon instead of in this process.
+    pub remote: Option<crate::remote::Remote>,
 }
 
 impl ForwardConfig {
@@ -116,7 +126,13 @@ impl ForwardConfig {
                 (*line, s, std::array::from_fn(|i| v[13 + i]))
             })
             .collect();
-        Ok(Self { platform, path: a.input.clone(), rows, out: (a.out != "-").then(|| PathBuf::from(&a.out)) })
+        Ok(Self {
+            platform,
+            path: a.input.clone(),
+            rows,
+            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
+            remote: a.remote.remote(),
+        })
     }
 
     /// A title for the summary.
@@ -174,18 +190,30 @@ fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
     let w = OutputError::Write;
     writeln!(out, "{}", forward_header().join(",")).map_err(w)?;
     let mut fws = FdWorkspace::new(model);
+    let mut client = match &config.remote {
+        Some(r) => Some((r.connect().map_err(|e| ForwardCmdError::Remote(e.to_string()))?, r.timeout)),
+        None => None,
+    };
     let mut summary = ForwardSummary::default();
     for (line, s, tau) in &config.rows {
         summary.rows.row();
-        let result = if s.t.is_finite() {
-            forward_dynamics(model, &mut fws, s, tau).map_err(|e| (fd_status(&e), e.to_string()))
-        } else {
-            Err((Status::NonFiniteInput.name(), format!("t = {} is not finite", s.t)))
+        let result = match &mut client {
+            // The daemon checks t too, as below.
+            Some((c, timeout)) => match c.forward(s, tau, *timeout) {
+                Ok(sol) => Ok(sol),
+                Err(ClientSolveError::Status { status, detail_index, detail_value }) => {
+                    Err((status.name(), format!("the daemon: {status} (detail {detail_index}, {detail_value})")))
+                }
+                Err(e) => return Err(ForwardCmdError::Remote(e.to_string())),
+            },
+            None if s.t.is_finite() => forward_dynamics(model, &mut fws, s, tau)
+                .map(|()| *fws.solution())
+                .map_err(|e| (fd_status(&e), e.to_string())),
+            None => Err((Status::NonFiniteInput.name(), format!("t = {} is not finite", s.t))),
         };
         write!(out, "{:?}", s.t).map_err(w)?;
         match result {
-            Ok(()) => {
-                let sol = fws.solution();
+            Ok(sol) => {
                 for v in sol.xdd.iter().chain(&sol.lambda) {
                     write!(out, ",{v:?}").map_err(w)?;
                 }

@@ -8,6 +8,7 @@
 //! - [`load_cmd`]: `sgp load`, a checking load generator (one client process).
 //! - [`platform_cmd`]: `sgp platform`, a platform's name, content hash and summary.
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
+//! - [`remote`]: `--remote`, asking a running sgpd instead.
 //! - [`output`]: the output CSV and the plot of a command, checked before solving.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
 
@@ -20,6 +21,7 @@ pub mod load_cmd;
 pub mod output;
 pub mod platform_cmd;
 pub mod plot;
+pub mod remote;
 pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod summary;

@@ -14,9 +14,7 @@ use crate::exit::{CliError, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
 use crate::plot::{write_plot, PlotData};
 use crate::summary::Summary;
-use sgp_client::client::{Client, ClientOptions};
 use sgp_client::solver::{LocalSolver, RemoteSolver, SampleSolver};
-use sgp_ipc::wait::{WaitMode, WaitPolicy};
 
 /// The inverse-dynamics route.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -53,17 +51,9 @@ pub struct SolveArgs {
     /// Write a plot of tau_i and |F_i| against time (.svg or .png).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
-    /// Solve through a running sgpd instead of in this process (the output is
-    /// the same, bit for bit; the daemon must serve the same --platform).
-    #[arg(long)]
-    pub remote: bool,
-    /// The daemon's service name (with --remote).
-    #[arg(long, default_value = sgp_ipc::wire::DEFAULT_SERVICE, requires = "remote")]
-    pub service: String,
-    /// How long to wait for the daemon to be found, and then for each
-    /// answer, in milliseconds (with --remote).
-    #[arg(long, default_value_t = 1000, requires = "remote")]
-    pub timeout_ms: u64,
+    /// The daemon to ask instead (--remote).
+    #[command(flatten)]
+    pub remote: crate::remote::RemoteArgs,
 }
 
 /// Where the samples come from.
@@ -90,7 +80,7 @@ pub struct SolveConfig {
     pub plot: Option<PathBuf>,
     /// Solve through the daemon on this service, with this timeout (to
     /// connect, and for each answer).
-    pub remote: Option<(String, std::time::Duration)>,
+    pub remote: Option<crate::remote::Remote>,
 }
 
 impl SolveConfig {
@@ -123,7 +113,7 @@ impl SolveConfig {
             },
             out: (a.out != "-").then(|| PathBuf::from(&a.out)),
             plot: a.plot.clone(),
-            remote: a.remote.then(|| (a.service.clone(), std::time::Duration::from_millis(a.timeout_ms))),
+            remote: a.remote.remote(),
         })
     }
 
@@ -179,14 +169,9 @@ pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u
 pub fn run(config: &SolveConfig) -> Result<u8, CliError> {
     match &config.remote {
         None => run_with(config, &mut LocalSolver::new(config.platform.clone(), config.solver)),
-        Some((service, timeout)) => {
-            let options = ClientOptions {
-                wait: WaitPolicy { mode: WaitMode::Spin, ..WaitPolicy::default() },
-                connect_timeout: *timeout,
-                ..ClientOptions::default()
-            };
-            let client = Client::connect(service, options).map_err(CliError::runtime)?;
-            run_with(config, &mut RemoteSolver::new(client, *timeout, Some(config.platform.clone())))
+        Some(remote) => {
+            let client = remote.connect().map_err(CliError::runtime)?;
+            run_with(config, &mut RemoteSolver::new(client, remote.timeout, Some(config.platform.clone())))
         }
     }
 }

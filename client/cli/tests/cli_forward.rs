@@ -461,3 +461,51 @@ fn both_helps_show_the_exit_code_table() {
         assert!(out.status.success() && text.contains("Exit codes (sgp and sgpd):"), "sgp {cmd} --help:\n{text}");
     }
 }
+
+/// `sgp fk --remote` and `sgp forward --remote` write the offline output
+/// byte for byte: forward kinematics warm-started row after row by the
+/// daemon (the first row cold, or from `--guess`, or every row cold), on
+/// both platforms, and a file with bad rows (their statuses the same).
+#[test]
+fn remote_fk_and_forward_are_the_offline_output_byte_for_byte() {
+    let _serial = sgp_tests::exclusive();
+    let _watchdog = sgp_tests::watchdog("remote-forward", 120);
+    // A file with bad rows: a NaN length, a non-finite t, lengths of no pose.
+    let kin = std::fs::read_to_string(data("case1_kin.csv")).unwrap();
+    let mut lines: Vec<String> = kin.lines().take(40).map(str::to_string).collect();
+
+    let mut cells: Vec<String> = lines[7].split(',').map(str::to_string).collect();
+    cells[0] = "inf".into();
+    lines[7] = cells.join(",");
+    let mut cells: Vec<String> = lines[9].split(',').map(str::to_string).collect();
+    let d1_col = kin.lines().next().unwrap().split(',').position(|c| c == "d1").unwrap();
+    cells[d1_col] = "9.0".into();
+    lines[9] = cells.join(",");
+    let bad = tmp("bad_kin.csv");
+    std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
+    for (plat, kin, fd) in [("tsai2000", "case1_kin.csv", "fd/case1_fd.csv"), ("desk6", "p1_kin.csv", "fd/p1_fd.csv")] {
+        let platform = if plat == "tsai2000" { plat.to_string() } else { data("desk6.toml").display().to_string() };
+        let scope = sgp_tests::Scope::new(&format!("remote-{plat}"));
+        let daemon = scope.daemon(&["--platform", &platform]);
+        let remote = ["--remote", "--service", scope.service.as_str()];
+        let (kin, fd) = (data(kin), data(fd));
+        let mut runs: Vec<Vec<&str>> = vec![
+            vec!["fk", "--platform", &platform, "--lengths", arg(&kin)],
+            vec!["fk", "--platform", &platform, "--lengths", arg(&kin), "--cold"],
+            vec!["forward", "--platform", &platform, "--input", arg(&fd)],
+        ];
+        if plat == "tsai2000" {
+            runs.push(vec!["fk", "--lengths", arg(&bad)]);
+            runs.push(vec!["fk", "--lengths", arg(&kin), "--guess", "-1.45,0.05,1.05,0,0,0"]);
+        }
+        for run in runs {
+            let offline = scope.sgp(&run);
+            let through = scope.sgp(&[&run[..], &remote[..]].concat());
+            assert_eq!(offline.status.code(), through.status.code(), "{run:?}: {}", stderr(&through));
+            assert!(matches!(offline.status.code(), Some(0 | 1)), "{run:?}: {}", stderr(&offline));
+            assert!(!offline.stdout.is_empty());
+            assert!(offline.stdout == through.stdout, "{run:?}: the remote output differs");
+        }
+        daemon.stop();
+    }
+}

@@ -380,6 +380,14 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
             }
         }
     }
+    // Ready: the daemon creates its request-ready listener last, after its
+    // server port and both event services (docs/wire.md, "Readiness").
+    while events[0].dynamic_config().number_of_listeners() == 0 {
+        if expired() {
+            return Err(no_daemon());
+        }
+        std::thread::sleep(CONNECT_POLL);
+    }
     let port = service::client_port(&rr).map_err(|e| match e {
         ClientCreateError::ExceedsMaxSupportedClients => {
             ConnectError::TooManyClients { service: service_name.to_string() }

@@ -27,6 +27,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::inverse6::{Inverse6, Mat6};
+use crate::kinematics::check_finite;
 use crate::platform::{Platform, LIMBS};
 use crate::status::{SolveError, Status, MAX_CONDITION};
 use crate::substructure;
@@ -148,10 +149,12 @@ pub fn forward_dynamics(
     state: &Sample,
     tau: &[f64; LIMBS],
 ) -> Result<(), FdError> {
+    let s0 = Sample { t: 0.0, x: state.x, xd: state.xd, xdd: [0.0; 6] };
+    // The first bad number in column order: x, x', then tau.
+    check_finite(&s0).map_err(FdError::State)?;
     if let Some(k) = tau.iter().position(|v| !v.is_finite()) {
         return Err(FdError::NonFiniteTau { limb: k as u8 });
     }
-    let s0 = Sample { t: 0.0, x: state.x, xd: state.xd, xdd: [0.0; 6] };
     substructure::solve(model, &mut fws.ws, &s0).map_err(FdError::State)?;
     let ws = &fws.ws;
     fws.bias = ws.solution.tau;

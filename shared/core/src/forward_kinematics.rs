@@ -317,19 +317,16 @@ pub fn default_guess(model: &Platform, d: &[f64; LIMBS]) -> [f64; 6] {
     [p_xy.x, p_xy.y, z, 0.0, 0.0, 0.0]
 }
 
-/// Checks the input: finite, every length > [`crate::status::MIN_LIMB_LENGTH`] and within
-/// the stroke.
+/// Checks the input: finite (the first bad number in column order: d, d',
+/// d''), every length > [`crate::status::MIN_LIMB_LENGTH`] and within the
+/// stroke (the lowest limb first).
 pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
-    for k in 0..LIMBS {
-        let f = |field| Err(FkError::NonFiniteInput { field });
-        if !input.d[k].is_finite() {
-            return f(FkField::D(k as u8));
-        }
-        if !input.d_dot[k].is_finite() {
-            return f(FkField::DDot(k as u8));
-        }
-        if !input.d_ddot[k].is_finite() {
-            return f(FkField::DDdot(k as u8));
+    // The first bad number in column order: every d, then d', then d''.
+    let groups: [(&[f64; LIMBS], fn(u8) -> FkField); 3] =
+        [(&input.d, FkField::D), (&input.d_dot, FkField::DDot), (&input.d_ddot, FkField::DDdot)];
+    for (values, field) in groups {
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(FkError::NonFiniteInput { field: field(k as u8) });
         }
     }
     for k in 0..LIMBS {

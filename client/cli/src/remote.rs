@@ -1,0 +1,53 @@
+//! `--remote`: the options of the commands that can ask a running sgpd
+//! instead of solving in this process (`sgp solve`, `sgp fk`, `sgp
+//! forward`), and the one way they connect.
+
+use std::time::Duration;
+
+use clap::Args;
+use sgp_client::client::{Client, ClientOptions, ConnectError};
+use sgp_ipc::wait::{WaitMode, WaitPolicy};
+
+/// The daemon to ask instead of solving in this process.
+#[derive(Debug, Clone, Args)]
+pub struct RemoteArgs {
+    /// Solve through a running sgpd instead of in this process (the output is
+    /// the same, bit for bit; the daemon must serve the same --platform).
+    #[arg(long)]
+    pub remote: bool,
+    /// The daemon's service name (with --remote).
+    #[arg(long, default_value = sgp_ipc::wire::DEFAULT_SERVICE, requires = "remote")]
+    pub service: String,
+    /// How long to wait for the daemon to be found, and then for each
+    /// answer, in milliseconds (with --remote).
+    #[arg(long, default_value_t = 1000, requires = "remote")]
+    pub timeout_ms: u64,
+}
+
+/// A validated remote: the service and the timeout.
+#[derive(Debug, Clone)]
+pub struct Remote {
+    /// The daemon's service name.
+    pub service: String,
+    /// The connect timeout, and then each answer's.
+    pub timeout: Duration,
+}
+
+impl RemoteArgs {
+    /// The remote, if `--remote` was given.
+    pub fn remote(&self) -> Option<Remote> {
+        self.remote.then(|| Remote { service: self.service.clone(), timeout: Duration::from_millis(self.timeout_ms) })
+    }
+}
+
+impl Remote {
+    /// Connects, spinning for answers (a command-line batch wants them at once).
+    pub fn connect(&self) -> Result<Client, ConnectError> {
+        let options = ClientOptions {
+            wait: WaitPolicy { mode: WaitMode::Spin, ..WaitPolicy::default() },
+            connect_timeout: self.timeout,
+            ..ClientOptions::default()
+        };
+        Client::connect(&self.service, options)
+    }
+}
