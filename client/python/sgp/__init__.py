@@ -1,5 +1,6 @@
-"""sgp: the Python client of ``sgpd``, real-time inverse dynamics of
-Stewart-Gough platforms over iceoryx2 shared memory.
+"""sgp: the Python client of ``sgpd``, real-time inverse dynamics, forward
+dynamics and forward kinematics of Stewart-Gough platforms over iceoryx2
+shared memory.
 
 >>> import sgp
 >>> with sgp.Client("sgp/inverse-dynamics", wait="spin") as c:   # doctest: +SKIP
@@ -9,9 +10,9 @@ Stewart-Gough platforms over iceoryx2 shared memory.
 See ``docs/python.md``.
 """
 
-from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT, WIRE_VERSION, Status
+from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT, WINDOW, WIRE_VERSION, Kind, Status
 from .batch import BatchSummary, solve_csv, solve_samples
-from .client import Client, RawResponse, Solution, WaitMode, quiet_iceoryx2
+from .client import Client, FkSolution, ForwardSolution, RawResponse, Solution, WaitMode, quiet_iceoryx2
 from .errors import (
     ConnectFailed,
     DaemonGone,
@@ -35,14 +36,18 @@ __all__ = [
     "DEFAULT_SERVICE",
     "HASH_SCHEME",
     "MAX_IN_FLIGHT",
+    "WINDOW",
     "WIRE_VERSION",
     "BatchSummary",
     "Case",
     "Client",
     "ConnectFailed",
     "DaemonGone",
+    "FkSolution",
+    "ForwardSolution",
     "IncompatibleDaemon",
     "IpcError",
+    "Kind",
     "NoDaemon",
     "NothingInFlight",
     "RawResponse",

@@ -1,15 +1,26 @@
-"""The Python client of ``sgpd``: send trajectory samples, get tau_a and lambda.
+"""The Python client of ``sgpd``: inverse dynamics, forward dynamics and
+forward kinematics of a Stewart-Gough platform, one sample or a window of up
+to ``WINDOW`` samples per request.
 
-- :meth:`Client.solve`: one sample, blocking, with a timeout.
-- :meth:`Client.submit` / :meth:`Client.wait`: several requests in flight
-  (up to ``MAX_IN_FLIGHT``), answers in any order of waiting.
+- :meth:`Client.solve`: inverse dynamics of one sample (tau_a, lambda),
+  blocking, with a timeout; :meth:`Client.forward`: forward dynamics (x'',
+  lambda); :meth:`Client.fk`: forward kinematics (the pose and its rates).
+- :meth:`Client.call_window`: one request of up to ``WINDOW`` samples of one
+  kind, one answer per sample.
+- :meth:`Client.submit` / :meth:`Client.wait` (and
+  :meth:`Client.submit_window` / :meth:`Client.wait_window`): several
+  requests in flight (up to ``MAX_IN_FLIGHT``), answers in any order of
+  waiting.
 
-The protocol is ``docs/wire.md``; the structs, their type names and the
-service settings come from :mod:`sgp._wire`, which is generated from the Rust
-definitions (``sgp wire --format python``). The hot path writes the request
-straight into its shared-memory slot with one ``struct.pack_into`` and reads
-the response with one ``struct.unpack_from`` (a copy, taken before the
-response sample is released: its memory is recycled at once).
+The protocol is ``docs/wire.md`` (version 2: one request-response service,
+a request being a ``RequestHeader`` user header and a slice of ``SampleIn``,
+its response a ``ResponseHeader`` and as many ``SampleOut``). The structs,
+their type names and the service settings come from :mod:`sgp._wire`, which
+is generated from the Rust definitions (``sgp wire --format python``). The
+hot path writes the request straight into its shared-memory slot with
+``struct.pack_into`` and reads the response with ``struct.unpack_from`` (a
+copy, taken before the response sample is released: its memory is recycled
+at once).
 
 A daemon that dies is not announced by iceoryx2: the pending response just
 stays empty. On a timeout the client looks at the nodes of the service,
@@ -23,6 +34,7 @@ import ctypes
 import enum
 import importlib.metadata
 import itertools
+import math
 import os
 import struct
 import time
@@ -32,7 +44,7 @@ from typing import Any, Iterable, NamedTuple, Sequence
 import iceoryx2 as iox
 
 from . import _wire
-from ._wire import Request, RequestHeader, Response, Status
+from ._wire import Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, Status
 from .errors import (
     ConnectFailed,
     DaemonGone,
@@ -55,11 +67,19 @@ WAIT_SLICE_NS = 20_000_000
 MIN_WAIT_NS = 1_000_000
 #: How often the client looks for the daemon while it waits for one (s).
 CONNECT_POLL_S = 0.010
+#: The most samples one request carries.
+WINDOW = _wire.WINDOW
 
-_REQ = struct.Struct(Request.FORMAT)
+_IN = struct.Struct(SampleIn.FORMAT)
 _HDR = struct.Struct(RequestHeader.FORMAT)
-_RESP = struct.Struct(Response.FORMAT)
+_OUT = struct.Struct(SampleOut.FORMAT)
+_RHDR = struct.Struct(ResponseHeader.FORMAT)
 _U64 = (1 << 64) - 1
+_ZEROS6 = (0.0,) * 6
+# The largest request and response payloads (a port's chunks hold WINDOW samples).
+_IN_BYTES = SampleIn.SIZE * WINDOW
+_OUT_BYTES = SampleOut.SIZE * WINDOW
+_OUT_SIZE = SampleOut.SIZE
 
 
 class WaitMode(str, enum.Enum):
@@ -86,22 +106,30 @@ def _field_index(cls: type[ctypes.Structure]) -> dict[str, slice]:
 
 
 # The native calls behind the public wrappers of the bindings, which only add
-# type asserts that do not apply to fixed-size payloads (~1 us each). Private
-# names, hence the pinned iceoryx2 version and the public fallback.
-_NATIVE_LOAN = hasattr(iox.Client, "__loan_uninit")
+# type asserts (~1 us each). Private names, hence the pinned iceoryx2 version
+# and the public fallback.
+_NATIVE_LOAN = hasattr(iox.Client, "__loan_slice_uninit")
 _ASSUME_INIT = getattr(iox.RequestMutUninit, "__assume_init", iox.RequestMutUninit.assume_init)
 
-_RI = _field_index(Response)
-_I_SEQ, _I_TAG, _I_STATUS = _RI["seq"].start, _RI["tag"].start, _RI["status"].start
-_I_DETAIL_INDEX, _I_T = _RI["detail_index"].start, _RI["t"].start
-_S_TAU, _S_LAMBDA, _S_D, _S_D_DOT = _RI["tau"], _RI["lambda"], _RI["d"], _RI["d_dot"]
-_I_CONDITION, _I_DETAIL_VALUE = _RI["condition"].start, _RI["detail_value"].start
-_I_SERVICE_NS = _RI["service_ns"].start
+_OI = _field_index(SampleOut)
+_I_STATUS, _I_DETAIL_INDEX, _I_T = _OI["status"].start, _OI["detail_index"].start, _OI["t"].start
+_S_A, _S_B, _S_C, _S_LAMBDA = _OI["a"], _OI["b"], _OI["c"], _OI["lambda"]
+_I_CONDITION, _I_DETAIL_VALUE = _OI["condition"].start, _OI["detail_value"].start
+_I_EXTRA, _I_ITERATIONS = _OI["extra"].start, _OI["iterations"].start
+_HI = _field_index(ResponseHeader)
+_H_SEQ, _H_TAG, _H_KIND = _HI["seq"].start, _HI["tag"].start, _HI["kind"].start
+_H_STATUS, _H_COUNT, _H_SERVICE_NS = _HI["status"].start, _HI["count"].start, _HI["service_ns"].start
 _STATUS_BY_CODE: dict[int, Status] = {s.value: s for s in Status}
+_KIND_BY_NAME: dict[str, Kind] = {k.name.lower(): k for k in Kind}
 
 
 class RawResponse(NamedTuple):
-    """A copy of one ``sgp.Response.v1``, whatever its status (see docs/wire.md)."""
+    """A copy of the answer to one sample, whatever its status, with its
+    response header's seq, tag and service time (see docs/wire.md).
+
+    For inverse dynamics ``tau``, ``d``, ``d_dot`` are the answer's ``a``,
+    ``b``, ``c``; for the other kinds they hold what ``a``, ``b``, ``c``
+    mean there (forward: x'', zeros, zeros; fk: x, x', x'')."""
 
     seq: int
     tag: int
@@ -115,10 +143,16 @@ class RawResponse(NamedTuple):
     condition: float
     detail_value: float
     service_ns: int
+    #: forward: the scaled mass matrix's condition; fk: the length residual (m); else NaN.
+    extra: float = math.nan
+    #: fk: Newton steps taken; else 0.
+    iterations: int = 0
+    #: The request kind code.
+    kind: int = 1
 
 
 class Solution(NamedTuple):
-    """The daemon's answer to one sample.
+    """The daemon's answer to one inverse-dynamics sample.
 
     When ``status`` is not :attr:`Status.OK`, ``tau``, ``lambda_``, ``d`` and
     ``d_dot`` are all zero, and ``detail_index`` / ``detail_value`` say what
@@ -143,6 +177,74 @@ class Solution(NamedTuple):
     detail_index: int
     #: The value the status is about (m or rad), else NaN.
     detail_value: float
+    #: The daemon's own service time for this request (ns; for a window, the whole window's).
+    service_ns: int
+    #: The request's sequence number.
+    seq: int
+
+    @property
+    def ok(self) -> bool:
+        """Whether the sample was solved."""
+        return self.status is Status.OK
+
+
+class ForwardSolution(NamedTuple):
+    """The daemon's answer to one forward-dynamics sample (x, x', tau -> x'').
+
+    When ``status`` is not :attr:`Status.OK`, ``xdd`` and ``lambda_`` are zero."""
+
+    #: The sample time (s), echoed.
+    t: float
+    #: The outcome.
+    status: Status
+    #: The pose's second derivative x'' (m/s^2, rad/s^2, roll-pitch-yaw).
+    xdd: tuple[float, ...]
+    #: Limb forces on the platform (N, world frame), as in :class:`Solution`.
+    lambda_: tuple[float, ...]
+    #: 1-norm condition number of the platform's 6x6 system.
+    condition: float
+    #: 1-norm condition number of the scaled actuator-space mass matrix.
+    mass_condition: float
+    #: What the status is about (docs/wire.md), else 0.
+    detail_index: int
+    #: The value the status is about, else NaN.
+    detail_value: float
+    #: The daemon's own service time for this request (ns).
+    service_ns: int
+    #: The request's sequence number.
+    seq: int
+
+    @property
+    def ok(self) -> bool:
+        """Whether the sample was solved."""
+        return self.status is Status.OK
+
+
+class FkSolution(NamedTuple):
+    """The daemon's answer to one forward-kinematics sample (d, d', d'' ->
+    x, x', x''). When ``status`` is not :attr:`Status.OK`, ``x``, ``xd`` and
+    ``xdd`` are zero (``assembly_mode``: ``x`` is the pose found)."""
+
+    #: The sample time (s), echoed.
+    t: float
+    #: The outcome.
+    status: Status
+    #: The pose (x, y, z in m; phi_x, phi_y, phi_z in rad).
+    x: tuple[float, ...]
+    #: Its first time derivative (zeros when d' was zero).
+    xd: tuple[float, ...]
+    #: Its second time derivative.
+    xdd: tuple[float, ...]
+    #: 1-norm condition number of the scaled Jacobian at the answer.
+    condition: float
+    #: The largest length residual max_i |d_i(x) - d_i| (m).
+    residual: float
+    #: Newton steps taken.
+    iterations: int
+    #: What the status is about (docs/wire.md), else 0.
+    detail_index: int
+    #: The value the status is about, else NaN.
+    detail_value: float
     #: The daemon's own service time for this request (ns).
     service_ns: int
     #: The request's sequence number.
@@ -157,25 +259,81 @@ class Solution(NamedTuple):
 _tuple_new = tuple.__new__
 
 
-def _solution(u: tuple[Any, ...]) -> Solution:
-    """The :class:`Solution` of an unpacked ``sgp.Response.v1``."""
+def _status(code: int) -> Status:
+    status = _STATUS_BY_CODE.get(code)
+    if status is None:
+        raise UnknownStatus(code)
+    return status
+
+
+def _solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> Solution:
+    """The :class:`Solution` of an unpacked ``sgp.SampleOut.v2`` (inverse)."""
     status = _STATUS_BY_CODE.get(u[_I_STATUS])
     if status is None:
         raise UnknownStatus(u[_I_STATUS])
     # tuple.__new__ is what Solution(...) ends in, without its Python frame.
     return _tuple_new(Solution, (
-        u[_I_T], status, u[_S_TAU], u[_S_LAMBDA], u[_S_D], u[_S_D_DOT], u[_I_CONDITION],
-        u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], u[_I_SERVICE_NS], u[_I_SEQ],
+        u[_I_T], status, u[_S_A], u[_S_LAMBDA], u[_S_B], u[_S_C], u[_I_CONDITION],
+        u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], service_ns, seq,
     ))
 
 
-def _raw(u: tuple[Any, ...]) -> RawResponse:
-    """The :class:`RawResponse` of an unpacked ``sgp.Response.v1``."""
+def _forward_solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> ForwardSolution:
+    """The :class:`ForwardSolution` of an unpacked ``sgp.SampleOut.v2``."""
+    return _tuple_new(ForwardSolution, (
+        u[_I_T], _status(u[_I_STATUS]), u[_S_A], u[_S_LAMBDA], u[_I_CONDITION], u[_I_EXTRA],
+        u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], service_ns, seq,
+    ))
+
+
+def _fk_solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> FkSolution:
+    """The :class:`FkSolution` of an unpacked ``sgp.SampleOut.v2``."""
+    return _tuple_new(FkSolution, (
+        u[_I_T], _status(u[_I_STATUS]), u[_S_A], u[_S_B], u[_S_C], u[_I_CONDITION], u[_I_EXTRA],
+        u[_I_ITERATIONS], u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], service_ns, seq,
+    ))
+
+
+#: The result type of each kind's answers.
+_RESULT = {Kind.INVERSE: _solution, Kind.FORWARD: _forward_solution, Kind.FK: _fk_solution}
+
+
+def _raw(u: tuple[Any, ...], h: tuple[Any, ...]) -> RawResponse:
+    """The :class:`RawResponse` of an unpacked ``sgp.SampleOut.v2`` and its
+    unpacked ``sgp.ResponseHeader.v2``."""
     return RawResponse(
-        u[_I_SEQ], u[_I_TAG], u[_I_STATUS], u[_I_DETAIL_INDEX], u[_I_T],
-        u[_S_TAU], u[_S_LAMBDA], u[_S_D], u[_S_D_DOT],
-        u[_I_CONDITION], u[_I_DETAIL_VALUE], u[_I_SERVICE_NS],
+        h[_H_SEQ], h[_H_TAG], u[_I_STATUS], u[_I_DETAIL_INDEX], u[_I_T],
+        u[_S_A], u[_S_LAMBDA], u[_S_B], u[_S_C],
+        u[_I_CONDITION], u[_I_DETAIL_VALUE], h[_H_SERVICE_NS],
+        u[_I_EXTRA], u[_I_ITERATIONS], h[_H_KIND],
     )
+
+
+def _kind(kind: Kind | int | str) -> Kind:
+    """``kind`` as a :class:`Kind` (a Kind, its code or its name)."""
+    if isinstance(kind, str):
+        try:
+            return _KIND_BY_NAME[kind.lower()]
+        except KeyError:
+            raise ValueError(f"unknown kind {kind!r}: inverse, forward or fk") from None
+    return Kind(kind)
+
+
+def _fk_start(start: Any) -> tuple[int, Sequence[float]]:
+    """The header flags and guess of an fk ``start``: ``'previous'``,
+    ``'cold'`` or a pose of 6 numbers."""
+    if isinstance(start, str):
+        if start == "previous":
+            return 0, _ZEROS6
+        if start == "cold":
+            return _wire.FLAG_FK_COLD, _ZEROS6
+        raise ValueError(f"start must be 'previous', 'cold' or a pose of 6 numbers, got {start!r}")
+    if start is None:
+        return 0, _ZEROS6
+    guess = tuple(start)
+    if len(guess) != 6:
+        raise ValueError(f"a start pose needs 6 numbers x, y, z, phi_x, phi_y, phi_z, got {len(guess)}")
+    return _wire.FLAG_FK_GUESS, guess
 
 
 @dataclass(slots=True)
@@ -183,6 +341,8 @@ class _InFlight:
     seq: int
     sent_ns: int
     pending: Any  # iox.PendingResponse
+    kind: Kind
+    count: int
 
 
 _tags = itertools.count()
@@ -258,8 +418,8 @@ def _open_error(service: str, e: Exception) -> Exception:
             service,
             reason,
             f"the daemon on `{service}` is incompatible with this client "
-            f"(wire v{_wire.WIRE_VERSION}, types {Request.type_name()}, "
-            f"{RequestHeader.type_name()}, {Response.type_name()}): {reason}",
+            f"(wire v{_wire.WIRE_VERSION}, types [{SampleIn.type_name()}] + {RequestHeader.type_name()} -> "
+            f"[{SampleOut.type_name()}] + {ResponseHeader.type_name()}): {reason}",
         )
     if reason in _TOO_MANY:
         return TooManyClients(service, reason)
@@ -269,12 +429,18 @@ def _open_error(service: str, e: Exception) -> Exception:
 def open_request_response(
     node: Any,
     service: str,
-    request: type[ctypes.Structure] = Request,
+    request: type[ctypes.Structure] = SampleIn,
     header: type[ctypes.Structure] = RequestHeader,
-    response: type[ctypes.Structure] = Response,
+    response: type[ctypes.Structure] = SampleOut,
+    response_header: type[ctypes.Structure] = ResponseHeader,
+    *,
+    slices: bool = True,
 ) -> Any:
     """Opens (never creates) the request-response service ``service`` with the
-    wire types and the behaviour flags of ``docs/wire.md``, no limits.
+    wire types and the behaviour flags of ``docs/wire.md``, no limits: the
+    payloads are slices of ``request`` and ``response`` (``slices=False``:
+    one of each, as version 1 had), the user headers ``header`` and
+    ``response_header``.
 
     Raises iceoryx2's ``RequestResponseOpenError`` unchanged when the service
     does not exist (the caller retries), and the matching :class:`SgpError`
@@ -285,10 +451,12 @@ def open_request_response(
         name = iox.ServiceName.new(service)
     except iox.SemanticStringError as e:
         raise ConnectFailed(f"`{service}` is not a valid service name: {e}") from e
+    req_type, resp_type = (iox.Slice[request], iox.Slice[response]) if slices else (request, response)
     builder = (
         node.service_builder(name)
-        .request_response(request, response)
+        .request_response(req_type, resp_type)
         .request_header(header)
+        .response_header(response_header)
         .enable_fire_and_forget_requests(_wire.ENABLE_FIRE_AND_FORGET_REQUESTS)
         .enable_safe_overflow_for_requests(_wire.ENABLE_SAFE_OVERFLOW_FOR_REQUESTS)
         .enable_safe_overflow_for_responses(_wire.ENABLE_SAFE_OVERFLOW_FOR_RESPONSES)
@@ -381,7 +549,7 @@ class Client:
                         raise no_daemon() from e
                     time.sleep(CONNECT_POLL_S)
         try:
-            port = rr.client_builder().create()
+            port = rr.client_builder().initial_max_slice_len(WINDOW).create()
         except iox.ClientCreateError as e:
             if "ExceedsMaxSupportedClients" in str(e):
                 raise TooManyClients(self.service, str(e)) from e
@@ -399,10 +567,10 @@ class Client:
                     f"cannot create the response-ready listener on `{self.service}`: {e}"
                 ) from e
         listener_id = listener.id.value if listener is not None else 0
-        self._header = _HDR.pack(listener_id & _U64, listener_id >> 64)
+        self._listener_lo, self._listener_hi = listener_id & _U64, listener_id >> 64
         self._node, self._rr, self._events = node, rr, events
         self._port, self._notifier, self._listener = port, notifier, listener
-        self._loan = getattr(port, "__loan_uninit") if _NATIVE_LOAN else port.loan_uninit
+        self._loan = getattr(port, "__loan_slice_uninit") if _NATIVE_LOAN else port.loan_slice_uninit
 
     def _close_ports(self) -> None:
         for f in self._in_flight:
@@ -462,40 +630,37 @@ class Client:
 
     def _view(self, addr: int, size: int) -> memoryview:
         """A memoryview of ``size`` bytes of shared memory at ``addr`` (cached:
-        the chunks of a port are pooled, so few addresses recur)."""
+        the chunks of a port are pooled, so few addresses recur; a chunk
+        holds a whole window, whatever the number of samples used)."""
         if len(self._views) > 4096:
             self._views.clear()
         v = memoryview((ctypes.c_ubyte * size).from_address(addr)).cast("B")
         self._views[addr] = v
         return v
 
-    def _send(
-        self, t: float, x: Sequence[float], xd: Sequence[float], xdd: Sequence[float], flags: int
-    ) -> tuple[int, Any, int]:
-        """Writes one request in place and sends it; notifies the daemon.
-        Returns (seq, pending response, send time in ns)."""
-        if len(x) != 6 or len(xd) != 6 or len(xdd) != 6:
-            raise ValueError(f"x, xd, xdd need 6 numbers each, got {len(x)}, {len(xd)}, {len(xdd)}")
+    def _loan_request(self, n: int) -> Any:
         if self._port is None:
             raise ConnectFailed("the client is closed (or its last reconnect failed): call reconnect()")
-        seq = self._next_seq
-        views = self._views
+        if not 1 <= n <= WINDOW:
+            raise ValueError(f"a request carries 1 to {WINDOW} samples, not {n}")
         try:
-            loan = self._loan()
+            return self._loan(n)
         except iox.LoanError as e:
             raise IpcError("loan", str(e)) from e
+
+    def _send_loan(self, loan: Any, seq: int, kind: int, flags: int, guess: Sequence[float]) -> tuple[Any, int]:
+        """Writes the header of loan ``loan`` (its samples written), sends it,
+        notifies the daemon. Returns (pending response, send time in ns)."""
         try:
-            addr = loan.payload_ptr
-            _REQ.pack_into(
-                views.get(addr) or self._view(addr, Request.SIZE), 0,
-                seq, self.tag, t, *x, *xd, *xdd, flags, 0,
-            )
             addr = loan.user_header_ptr
-            (views.get(addr) or self._view(addr, RequestHeader.SIZE))[:] = self._header
+            _HDR.pack_into(
+                self._views.get(addr) or self._view(addr, RequestHeader.SIZE), 0,
+                self._listener_lo, self._listener_hi, seq, self.tag, kind, flags, *guess,
+            )
             req = _ASSUME_INIT(loan)
         except struct.error as e:
             loan.delete()
-            raise TypeError(f"t, x, xd, xdd must be numbers: {e}") from e
+            raise TypeError(f"the fk start pose must be numbers: {e}") from e
         except BaseException:
             loan.delete()
             raise
@@ -515,12 +680,73 @@ class Client:
         except iox.NotifierNotifyError as e:
             pending.delete()
             raise IpcError("notify", str(e)) from e
+        return pending, sent
+
+    def _send(
+        self,
+        t: float,
+        a: Sequence[float],
+        b: Sequence[float],
+        c: Sequence[float],
+        kind: int = Kind.INVERSE,
+        flags: int = 0,
+        guess: Sequence[float] = _ZEROS6,
+    ) -> tuple[int, Any, int]:
+        """Writes a one-sample request in place and sends it; notifies the
+        daemon. Returns (seq, pending response, send time in ns)."""
+        if len(a) != 6 or len(b) != 6 or len(c) != 6:
+            raise ValueError(f"the sample's three vectors need 6 numbers each, got {len(a)}, {len(b)}, {len(c)}")
+        loan = self._loan_request(1)
+        try:
+            addr = loan.payload_ptr
+            _IN.pack_into(self._views.get(addr) or self._view(addr, _IN_BYTES), 0, t, *a, *b, *c)
+        except struct.error as e:
+            loan.delete()
+            raise TypeError(f"the sample's t and vectors must be numbers: {e}") from e
+        except BaseException:
+            loan.delete()
+            raise
+        seq = self._next_seq
+        pending, sent = self._send_loan(loan, seq, kind, flags, guess)
         return seq, pending, sent
 
-    def _await(self, seq: int, pending: Any, sent: int, timeout: float) -> tuple[Any, ...]:
+    def _send_window(
+        self, kind: Kind, samples: Sequence[Sequence[Any]], flags: int, guess: Sequence[float]
+    ) -> tuple[int, Any, int, int]:
+        """Writes a request of ``samples`` (each t, a, b, c; b or c None: zeros)
+        in place and sends it. Returns (seq, pending, send time, count)."""
+        n = len(samples)
+        loan = self._loan_request(n)
+        try:
+            addr = loan.payload_ptr
+            view = self._views.get(addr) or self._view(addr, _IN_BYTES)
+            pack = _IN.pack_into
+            size = SampleIn.SIZE
+            for k, s in enumerate(samples):
+                if len(s) != 4:
+                    raise ValueError(f"sample {k}: expected (t, a, b, c), got {len(s)} items")
+                t, a, b, c = s
+                b = _ZEROS6 if b is None else b
+                c = _ZEROS6 if c is None else c
+                if len(a) != 6 or len(b) != 6 or len(c) != 6:
+                    raise ValueError(f"sample {k}: the three vectors need 6 numbers each, "
+                                     f"got {len(a)}, {len(b)}, {len(c)}")
+                pack(view, k * size, t, *a, *b, *c)
+        except struct.error as e:
+            loan.delete()
+            raise TypeError(f"the samples' t and vectors must be numbers: {e}") from e
+        except BaseException:
+            loan.delete()
+            raise
+        seq = self._next_seq
+        pending, sent = self._send_loan(loan, seq, kind, flags, guess)
+        return seq, pending, sent, n
+
+    def _receive(self, seq: int, count: int, pending: Any, sent: int, timeout: float) -> tuple[Any, list[tuple[Any, ...]]]:
         """Waits for the response on ``pending`` in the client's wait mode, up
-        to ``timeout`` s after ``sent``; returns it unpacked (a copy), seq and
-        tag checked. Releases ``pending`` whatever happens."""
+        to ``timeout`` s after ``sent``; returns its header and its ``count``
+        answers unpacked (copies), seq, tag and count checked. Releases
+        ``pending`` whatever happens."""
         deadline = sent + int(timeout * 1e9)
         mode = self.wait_mode
         if mode is WaitMode.SPIN:
@@ -532,6 +758,7 @@ class Client:
         listener = self._listener
         clock = time.perf_counter_ns
         receive = pending.receive
+        views = self._views
         try:
             while True:
                 try:
@@ -540,13 +767,26 @@ class Client:
                     raise IpcError("receive", str(e)) from e
                 if resp is not None:
                     try:
+                        addr = resp.user_header_ptr
+                        h = _RHDR.unpack_from(views.get(addr) or self._view(addr, ResponseHeader.SIZE))
+                        # The bindings' slice length is in bytes (their payload is untyped).
+                        n = getattr(resp, "__slice_len") // _OUT_SIZE
                         addr = resp.payload_ptr
-                        u = _RESP.unpack_from(self._views.get(addr) or self._view(addr, Response.SIZE))
+                        view = views.get(addr) or self._view(addr, _OUT_BYTES)
+                        if n == 1:
+                            answers = [_OUT.unpack_from(view)]
+                        else:
+                            size = SampleOut.SIZE
+                            unpack = _OUT.unpack_from
+                            answers = [unpack(view, k * size) for k in range(min(n, WINDOW))]
                     finally:
                         resp.delete()  # after the copy: the memory is recycled at once
-                    if u[_I_SEQ] != seq or u[_I_TAG] != self.tag:
-                        raise ResponseMismatch(seq, self.tag, u[_I_SEQ], u[_I_TAG])
-                    return u
+                    if h[_H_SEQ] != seq or h[_H_TAG] != self.tag:
+                        raise ResponseMismatch(seq, self.tag, h[_H_SEQ], h[_H_TAG])
+                    if n != count or h[_H_COUNT] != count:
+                        raise IpcError("receive", f"request {seq} sent {count} samples and got {n} answers "
+                                                  f"(header count {h[_H_COUNT]})")
+                    return h, answers
                 now = clock()
                 if now >= deadline:
                     raise self._timed_out(seq, pending, timeout)
@@ -560,6 +800,18 @@ class Client:
         finally:
             pending.delete()
 
+    def _await(self, seq: int, pending: Any, sent: int, timeout: float) -> tuple[tuple[Any, ...], int]:
+        """A one-sample request's answer, unpacked, and the service time (ns)."""
+        h, answers = self._receive(seq, 1, pending, sent, timeout)
+        return answers[0], h[_H_SERVICE_NS]
+
+    def _push(self, seq: int, pending: Any, sent: int, kind: Kind, count: int) -> None:
+        self._in_flight.append(_InFlight(seq, sent, pending, kind, count))
+
+    def _check_room(self) -> None:
+        if len(self._in_flight) >= _wire.MAX_IN_FLIGHT:
+            raise TooManyInFlight(f"{_wire.MAX_IN_FLIGHT} requests are already in flight: wait first")
+
     def submit(
         self,
         t: float,
@@ -569,13 +821,38 @@ class Client:
         *,
         skip_lambda: bool = False,
     ) -> int:
-        """Sends one sample without waiting; returns its sequence number, for
-        :meth:`wait`. ``skip_lambda`` asks the daemon to leave lambda at zero."""
-        if len(self._in_flight) >= _wire.MAX_IN_FLIGHT:
-            raise TooManyInFlight(f"{_wire.MAX_IN_FLIGHT} requests are already in flight: wait first")
-        seq, pending, sent = self._send(t, x, xd, xdd, _wire.FLAG_SKIP_LAMBDA if skip_lambda else 0)
-        self._in_flight.append(_InFlight(seq, sent, pending))
+        """Sends one inverse-dynamics sample without waiting; returns its
+        sequence number, for :meth:`wait`. ``skip_lambda`` asks the daemon to
+        leave lambda at zero."""
+        self._check_room()
+        seq, pending, sent = self._send(t, x, xd, xdd, Kind.INVERSE, _wire.FLAG_SKIP_LAMBDA if skip_lambda else 0)
+        self._push(seq, pending, sent, Kind.INVERSE, 1)
         return seq
+
+    def submit_window(
+        self,
+        kind: Kind | int | str,
+        samples: Sequence[Sequence[Any]],
+        *,
+        skip_lambda: bool = False,
+        start: Any = "previous",
+    ) -> int:
+        """Sends one request of ``samples`` (1 to ``WINDOW``) of ``kind``
+        without waiting; returns its sequence number, for :meth:`wait_window`.
+        See :meth:`call_window` for the arguments."""
+        self._check_room()
+        kind, flags, guess = self._window_header(kind, skip_lambda, start)
+        seq, pending, sent, n = self._send_window(kind, samples, flags, guess)
+        self._push(seq, pending, sent, kind, n)
+        return seq
+
+    @staticmethod
+    def _window_header(kind: Any, skip_lambda: bool, start: Any) -> tuple[Kind, int, Sequence[float]]:
+        kind = _kind(kind)
+        flags, guess = _fk_start(start) if kind is Kind.FK else (0, _ZEROS6)
+        if skip_lambda:
+            flags |= _wire.FLAG_SKIP_LAMBDA
+        return kind, flags, guess
 
     def _take(self, seq: int | None) -> _InFlight:
         """Removes request ``seq`` (default: the oldest) from the in-flight list."""
@@ -591,15 +868,34 @@ class Client:
     def wait_response(self, seq: int | None = None, timeout: float = 1.0) -> RawResponse:
         """Waits for the answer to submitted request ``seq`` (default: the
         oldest in flight), up to ``timeout`` seconds after it was sent, in the
-        client's wait mode. Returns a copy of the whole response, any status.
+        client's wait mode. Returns a copy of its (first) answer, any status.
         A wait that raises (a timeout, an interrupt) drops its request."""
         f = self._take(seq)
-        return _raw(self._await(f.seq, f.pending, f.sent_ns, timeout))
+        h, answers = self._receive(f.seq, f.count, f.pending, f.sent_ns, timeout)
+        return _raw(answers[0], h)
 
-    def wait(self, seq: int | None = None, timeout: float = 1.0) -> Solution:
-        """Like :meth:`wait_response`, as a :class:`Solution`."""
+    def wait(self, seq: int | None = None, timeout: float = 1.0) -> Any:
+        """Like :meth:`wait_response`, as a :class:`Solution` (for a
+        :meth:`submit` request; :class:`ForwardSolution` or
+        :class:`FkSolution` for a one-sample request of those kinds, the list
+        of :meth:`wait_window` for a window of several)."""
         f = self._take(seq)
-        return _solution(self._await(f.seq, f.pending, f.sent_ns, timeout))
+        if f.count != 1 or f.kind is not Kind.INVERSE:
+            h, answers = self._receive(f.seq, f.count, f.pending, f.sent_ns, timeout)
+            make = _RESULT[f.kind]
+            results = [make(u, h[_H_SERVICE_NS], f.seq) for u in answers]
+            return results[0] if f.count == 1 else results
+        u, service_ns = self._await(f.seq, f.pending, f.sent_ns, timeout)
+        return _solution(u, service_ns, f.seq)
+
+    def wait_window(self, seq: int | None = None, timeout: float = 1.0) -> list[Any]:
+        """Waits for the answers to request ``seq`` (default: the oldest in
+        flight): one result per sample, as :meth:`call_window` returns them."""
+        f = self._take(seq)
+        h, answers = self._receive(f.seq, f.count, f.pending, f.sent_ns, timeout)
+        make = _RESULT[f.kind]
+        service_ns = h[_H_SERVICE_NS]
+        return [make(u, service_ns, f.seq) for u in answers]
 
     def solve(
         self,
@@ -611,18 +907,90 @@ class Client:
         *,
         skip_lambda: bool = False,
     ) -> Solution:
-        """Solves one sample: x = pose (x, y, z in m; phi_x, phi_y, phi_z in
-        rad), xd and xdd its time derivatives; waits up to ``timeout`` s.
+        """Inverse dynamics of one sample: x = pose (x, y, z in m; phi_x,
+        phi_y, phi_z in rad), xd and xdd its time derivatives; waits up to
+        ``timeout`` s.
 
         Returns the :class:`Solution` whatever its status. Raises
         :class:`DaemonGone`, :class:`RequestTimeout`, :class:`UnknownStatus`
         or :class:`IpcError`."""
-        seq, pending, sent = self._send(t, x, xd, xdd, _wire.FLAG_SKIP_LAMBDA if skip_lambda else 0)
-        return _solution(self._await(seq, pending, sent, timeout))
+        seq, pending, sent = self._send(t, x, xd, xdd, Kind.INVERSE, _wire.FLAG_SKIP_LAMBDA if skip_lambda else 0)
+        u, service_ns = self._await(seq, pending, sent, timeout)
+        return _solution(u, service_ns, seq)
+
+    #: :meth:`solve` under the name of the Rust client's call.
+    inverse = solve
 
     def solve_sample(self, s: Sample, timeout: float = 1.0) -> Solution:
         """:meth:`solve` for a :class:`~sgp.trajectory.Sample`."""
         return self.solve(s.t, s.x, s.xd, s.xdd, timeout)
+
+    def forward(
+        self,
+        state: Sample | Sequence[Any],
+        tau: Sequence[float],
+        timeout: float = 1.0,
+        *,
+        skip_lambda: bool = False,
+    ) -> ForwardSolution:
+        """Forward dynamics: the platform's acceleration x'' (and lambda)
+        under the actuator forces ``tau`` (N) in the state ``state`` (a
+        :class:`~sgp.trajectory.Sample` or (t, x, xd[, xdd]); its xdd is not
+        sent). Returns the :class:`ForwardSolution` whatever its status."""
+        t, x, xd = state[0], state[1], state[2]
+        seq, pending, sent = self._send(t, x, xd, tau, Kind.FORWARD, _wire.FLAG_SKIP_LAMBDA if skip_lambda else 0)
+        u, service_ns = self._await(seq, pending, sent, timeout)
+        return _forward_solution(u, service_ns, seq)
+
+    def fk(
+        self,
+        t: float,
+        d: Sequence[float],
+        d_dot: Sequence[float] | None = None,
+        d_ddot: Sequence[float] | None = None,
+        start: Any = "previous",
+        timeout: float = 1.0,
+    ) -> FkSolution:
+        """Forward kinematics: the pose (and its rates) of the limb lengths
+        ``d`` (m) and their rates ``d_dot``, ``d_ddot`` (None: zeros) at time
+        ``t``. ``start``: ``'previous'`` (this client's previous fk answer,
+        kept by the daemon; cold the first time), ``'cold'`` (the platform's
+        home pose, or the derived default) or a pose (x, y, z, phi_x, phi_y,
+        phi_z). Returns the :class:`FkSolution` whatever its status."""
+        flags, guess = _fk_start(start)
+        seq, pending, sent = self._send(
+            t, d, _ZEROS6 if d_dot is None else d_dot, _ZEROS6 if d_ddot is None else d_ddot,
+            Kind.FK, flags, guess,
+        )
+        u, service_ns = self._await(seq, pending, sent, timeout)
+        return _fk_solution(u, service_ns, seq)
+
+    def call_window(
+        self,
+        kind: Kind | int | str,
+        samples: Sequence[Sequence[Any]],
+        timeout: float = 1.0,
+        *,
+        skip_lambda: bool = False,
+        start: Any = "previous",
+    ) -> list[Any]:
+        """One request of ``samples`` (1 to ``WINDOW``) of ``kind``
+        (:class:`~sgp._wire.Kind`, its code, or ``'inverse'``, ``'forward'``,
+        ``'fk'``), answered in one response: one result per sample, in order
+        (:class:`Solution`, :class:`ForwardSolution` or :class:`FkSolution`,
+        any status).
+
+        Each sample is (t, a, b, c): inverse (t, x, xd, xdd) (a
+        :class:`~sgp.trajectory.Sample` is one), forward (t, x, xd, tau), fk
+        (t, d, d_dot, d_ddot) (b or c None: zeros). ``start`` (fk): where the
+        window's first sample starts, as in :meth:`fk`; each later sample
+        starts from the one before. ``service_ns`` is the whole window's."""
+        kind, flags, guess = self._window_header(kind, skip_lambda, start)
+        seq, pending, sent, n = self._send_window(kind, samples, flags, guess)
+        h, answers = self._receive(seq, n, pending, sent, timeout)
+        make = _RESULT[kind]
+        service_ns = h[_H_SERVICE_NS]
+        return [make(u, service_ns, seq) for u in answers]
 
     # -- failure path ---------------------------------------------------
 

@@ -11,7 +11,7 @@ import time
 import pytest
 
 import sgp
-from sgp._wire import Request, RequestHeader, Response
+from sgp._wire import RequestHeader, ResponseHeader, SampleIn, SampleOut
 from sgp.client import make_node, open_request_response
 from sgp.trajectory import Case
 
@@ -33,45 +33,64 @@ def test_no_daemon_is_reported_after_the_connect_timeout() -> None:
 
 
 class WrongName(ctypes.Structure):
-    _fields_ = Request._fields_
+    _fields_ = SampleIn._fields_
 
     @staticmethod
     def type_name() -> str:
-        return "sgp.Request.v2"
+        return "sgp.SampleIn.v1"
 
 
 class WrongSize(ctypes.Structure):
-    _fields_ = Request._fields_ + [("extra", ctypes.c_uint64)]
+    _fields_ = SampleIn._fields_ + [("extra", ctypes.c_uint64)]
 
     @staticmethod
     def type_name() -> str:
-        return "sgp.Request.v1"
+        return "sgp.SampleIn.v2"
 
 
 class NoTypeName(ctypes.Structure):
-    _fields_ = Request._fields_
+    _fields_ = SampleIn._fields_
+
+
+class WrongHeader(ctypes.Structure):
+    _fields_ = RequestHeader._fields_ + [("extra", ctypes.c_uint64)]
+
+    @staticmethod
+    def type_name() -> str:
+        return "sgp.RequestHeader.v2"
 
 
 class ReorderedResponse(ctypes.Structure):
     """Same size, another field order, another version in the name."""
 
-    _fields_ = list(reversed(Response._fields_))
+    _fields_ = list(reversed(SampleOut._fields_))
 
     @staticmethod
     def type_name() -> str:
-        return "sgp.Response.v2"
+        return "sgp.SampleOut.v3"
+
+
+class OldResponseHeader(ctypes.Structure):
+    """Version 1 had no response header; this one has another name."""
+
+    _fields_ = ResponseHeader._fields_
+
+    @staticmethod
+    def type_name() -> str:
+        return "sgp.ResponseHeader.v1"
 
 
 @pytest.mark.parametrize(
     "types",
     [
-        (WrongName, RequestHeader, Response),
-        (WrongSize, RequestHeader, Response),
-        (NoTypeName, RequestHeader, Response),
-        (Request, WrongSize, Response),
-        (Request, RequestHeader, ReorderedResponse),
+        (WrongName, RequestHeader, SampleOut, ResponseHeader),
+        (WrongSize, RequestHeader, SampleOut, ResponseHeader),
+        (NoTypeName, RequestHeader, SampleOut, ResponseHeader),
+        (SampleIn, WrongHeader, SampleOut, ResponseHeader),
+        (SampleIn, RequestHeader, ReorderedResponse, ResponseHeader),
+        (SampleIn, RequestHeader, SampleOut, OldResponseHeader),
     ],
-    ids=["request-name", "request-size", "no-type-name", "header", "response"],
+    ids=["request-name", "request-size", "no-type-name", "header", "response", "response-header"],
 )
 def test_a_struct_with_another_name_or_size_is_refused(start_daemon, types) -> None:
     d = start_daemon("types")
@@ -81,6 +100,17 @@ def test_a_struct_with_another_name_or_size_is_refused(start_daemon, types) -> N
     assert not isinstance(e.value, sgp.VersionMismatch)
     open_request_response(node, d.service)  # the right ones are accepted
     with sgp.Client(d.service, "spin") as c:  # and the daemon still serves
+        assert solve(c).ok
+
+
+def test_fixed_size_payloads_are_refused(start_daemon) -> None:
+    """A client that sends one SampleIn, not a slice of them, is not served."""
+    d = start_daemon("fixed")
+    node = make_node(f"sgp-pytest-fixed.{os.getpid()}")
+    with pytest.raises(sgp.IncompatibleDaemon) as e:
+        open_request_response(node, d.service, slices=False)
+    assert not isinstance(e.value, sgp.VersionMismatch)
+    with sgp.Client(d.service, "spin") as c:
         assert solve(c).ok
 
 

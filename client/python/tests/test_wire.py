@@ -10,14 +10,14 @@ import struct
 import pytest
 
 from sgp import _wire
-from sgp._wire import Request, RequestHeader, Response, Status
+from sgp._wire import Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, Status
 from sgp.client import _open_error, check_iceoryx2_version
 from sgp import errors as sgp_errors
 from sgp.errors import IncompatibleDaemon, TooManyClients, VersionMismatch
 
 from .conftest import run_sgp
 
-STRUCTS = [Request, RequestHeader, Response]
+STRUCTS = [SampleIn, RequestHeader, SampleOut, ResponseHeader]
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +74,10 @@ def test_the_python_module_matches_the_rust_binary(rust_wire: dict) -> None:
     assert settings["enable_safe_overflow_for_responses"] is _wire.ENABLE_SAFE_OVERFLOW_FOR_RESPONSES
     assert settings["max_active_requests_per_client"] == _wire.MAX_IN_FLIGHT
     assert rust_wire["flags"]["SKIP_LAMBDA"] == _wire.FLAG_SKIP_LAMBDA
+    assert rust_wire["flags"]["FK_GUESS"] == _wire.FLAG_FK_GUESS
+    assert rust_wire["flags"]["FK_COLD"] == _wire.FLAG_FK_COLD
+    assert rust_wire["window"] == _wire.WINDOW
+    assert {k["code"]: k["name"] for k in rust_wire["kinds"]} == {k.value: k.name.lower() for k in Kind}
     assert {s["code"]: s["name"] for s in rust_wire["statuses"]} == _wire.STATUS_NAMES
     ctypes_of = {"u32": ctypes.c_uint32, "u64": ctypes.c_uint64, "f64": ctypes.c_double}
     by_name = {cls.__name__: cls for cls in STRUCTS}
@@ -111,7 +115,8 @@ def test_statuses_print_as_their_names_and_compare_as_their_codes() -> None:
 def test_open_errors_are_named() -> None:
     e = _open_error("svc", Exception("IncompatibleRequestOrResponseType"))
     assert isinstance(e, IncompatibleDaemon) and not isinstance(e, VersionMismatch)
-    assert "IncompatibleRequestOrResponseType" in str(e) and "sgp.Request.v1" in str(e)
+    assert "IncompatibleRequestOrResponseType" in str(e) and "sgp.SampleIn.v2" in str(e)
+    assert "sgp.ResponseHeader.v2" in str(e)
     for reason in ("VersionMismatch", "ServiceInCorruptedState"):
         e = _open_error("svc", Exception(reason))
         assert isinstance(e, VersionMismatch), reason
@@ -130,12 +135,32 @@ def test_another_installed_iceoryx2_is_refused(monkeypatch: pytest.MonkeyPatch) 
 
 
 def test_unknown_status_codes_are_refused() -> None:
-    from sgp.client import _raw, _solution
+    from sgp.client import _fk_solution, _forward_solution, _raw, _solution
 
-    fmt = struct.Struct(Response.FORMAT)
-    values: list[float | int] = [7, 9, 99, 0, 0.5] + [0.0] * 36 + [1.0, float("nan"), 1234, 0]
+    fmt = struct.Struct(SampleOut.FORMAT)
+    values: list[float | int] = [99, 0, 0.5] + [0.0] * 36 + [1.0, float("nan"), 2.0, 3, 0]
     u = fmt.unpack(fmt.pack(*values))
-    raw = _raw(u)
+    hdr = struct.Struct(ResponseHeader.FORMAT)
+    h = hdr.unpack(hdr.pack(7, 9, 1, 0, 0, 1, 1234, 0))
+    raw = _raw(u, h)
     assert (raw.seq, raw.tag, raw.status_code, raw.t, raw.service_ns) == (7, 9, 99, 0.5, 1234)
-    with pytest.raises(sgp_errors.UnknownStatus, match="unknown status code 99"):
-        _solution(u)
+    assert (raw.extra, raw.iterations, raw.kind) == (2.0, 3, 1)
+    for make in (_solution, _forward_solution, _fk_solution):
+        with pytest.raises(sgp_errors.UnknownStatus, match="unknown status code 99"):
+            make(u)
+
+
+def test_answers_map_to_their_kind() -> None:
+    from sgp.client import _fk_solution, _forward_solution, _solution
+
+    fmt = struct.Struct(SampleOut.FORMAT)
+    a, b, c, lam = [1.0 + i for i in range(6)], [10.0 + i for i in range(6)], [20.0 + i for i in range(6)], \
+        [100.0 + i for i in range(18)]
+    u = fmt.unpack(fmt.pack(0, 0, 0.25, *a, *b, *c, *lam, 5.0, float("nan"), 6.0, 7, 0))
+    s = _solution(u, 11, 3)
+    assert (s.tau, s.d, s.d_dot, s.lambda_) == (tuple(a), tuple(b), tuple(c), tuple(lam))
+    assert (s.t, s.condition, s.service_ns, s.seq, s.ok) == (0.25, 5.0, 11, 3, True)
+    f = _forward_solution(u, 11, 3)
+    assert (f.xdd, f.lambda_, f.condition, f.mass_condition) == (tuple(a), tuple(lam), 5.0, 6.0)
+    k = _fk_solution(u, 11, 3)
+    assert (k.x, k.xd, k.xdd, k.condition, k.residual, k.iterations) == (tuple(a), tuple(b), tuple(c), 5.0, 6.0, 7)
