@@ -1,0 +1,256 @@
+"""Forward dynamics, forward kinematics and windows (wire v2) through the
+real daemon, compared bit for bit (the repr of every float) with the offline
+``sgp forward`` / ``sgp fk`` output and with single-sample answers."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from typing import Any, Sequence
+
+import pytest
+
+import sgp
+from sgp.trajectory import Case
+
+from .conftest import DATA, run_sgp
+
+WINDOW = sgp.WINDOW
+
+# (name, platform file or None for the built-in tsai2000, input file)
+FD_FILES = [("case1", None, "fd/case1_fd.csv"), ("p1", "desk6.toml", "fd/p1_fd.csv")]
+FK_FILES = [("case1", None, "case1_kin.csv"), ("p1", "desk6.toml", "p1_kin.csv")]
+
+POSE = ["x", "y", "z", "phi_x", "phi_y", "phi_z"]
+RATE = ["vx", "vy", "vz", "dphi_x", "dphi_y", "dphi_z"]
+ACC = ["ax", "ay", "az", "ddphi_x", "ddphi_y", "ddphi_z"]
+LAMBDA = [f"{c}{i}" for i in range(1, 7) for c in ("fx", "fy", "fz")]
+
+
+def read_csv(text: str) -> list[dict[str, str]]:
+    return list(csv.DictReader(io.StringIO(text)))
+
+
+def floats(row: dict[str, str], names: Sequence[str]) -> list[float]:
+    return [float(row[n]) for n in names]
+
+
+def reprs(values: Sequence[float]) -> list[str]:
+    """Bit-for-bit comparison: repr round-trips every double (and tells -0.0 from 0.0)."""
+    return [repr(float(v)) for v in values]
+
+
+def offline(*args: str) -> list[dict[str, str]]:
+    out = run_sgp(*args)
+    assert out.returncode == 0, out.stderr.decode()
+    return read_csv(out.stdout.decode())
+
+
+def platform_args(platform: str | None) -> tuple[str | None, list[str]]:
+    plat = str(DATA / platform) if platform else None
+    return plat, (["--platform", plat] if plat else [])
+
+
+def chunks(items: Sequence[Any], n: int) -> list[Sequence[Any]]:
+    return [items[k:k + n] for k in range(0, len(items), n)]
+
+
+# -- forward dynamics ---------------------------------------------------------
+
+
+def fd_inputs(path: str) -> list[tuple[float, list[float], list[float], list[float]]]:
+    rows = read_csv((DATA / path).read_text())
+    return [(float(r["t"]), floats(r, POSE), floats(r, RATE), floats(r, [f"tau{i}" for i in range(1, 7)]))
+            for r in rows]
+
+
+def check_fd(got: sgp.ForwardSolution, want: dict[str, str], where: str) -> None:
+    assert str(got.status) == want["status"], where
+    assert repr(got.t) == repr(float(want["t"])), where
+    if got.ok:
+        assert reprs(got.xdd) == reprs(floats(want, ACC)), where
+        assert reprs(got.lambda_) == reprs(floats(want, LAMBDA)), where
+        assert math.isfinite(got.condition) and math.isfinite(got.mass_condition), where
+
+
+@pytest.mark.parametrize("name,platform,path", FD_FILES, ids=[f[0] for f in FD_FILES])
+def test_forward_dynamics_matches_the_offline_forward(start_daemon, name: str, platform: str | None,
+                                                      path: str) -> None:
+    plat, args = platform_args(platform)
+    want = offline("forward", "--input", str(DATA / path), *args)
+    inputs = fd_inputs(path)
+    assert len(want) == len(inputs) > 0
+    d = start_daemon(f"fd-{name}", platform=plat)
+    with sgp.Client(d.service, "spin") as c:
+        for k, (t, x, xd, tau) in enumerate(inputs):
+            got = c.forward((t, x, xd), tau)
+            check_fd(got, want[k], f"{name} row {k + 1}")
+        # the same rows in windows of WINDOW (and a last, shorter one)
+        k = 0
+        for window in chunks(inputs, WINDOW):
+            answers = c.call_window("forward", window)
+            assert len(answers) == len(window)
+            for got in answers:
+                assert isinstance(got, sgp.ForwardSolution)
+                check_fd(got, want[k], f"{name} row {k + 1}, windowed")
+                k += 1
+        # skip_lambda: the same x'', lambda zero
+        t, x, xd, tau = inputs[0]
+        lean = c.forward(sgp.Sample(t, x, xd, [0.0] * 6), tau, skip_lambda=True)
+        assert reprs(lean.xdd) == reprs(floats(want[0], ACC)) and lean.lambda_ == (0.0,) * 18
+
+
+def test_forward_dynamics_failures_are_statuses(start_daemon) -> None:
+    d = start_daemon("fd-bad")
+    t, x, xd, tau = fd_inputs("fd/case1_fd.csv")[0]
+    with sgp.Client(d.service, "spin") as c:
+        bad = c.forward((t, x, xd), [tau[0], math.nan, *tau[2:]])
+        assert bad.status is sgp.Status.NON_FINITE_INPUT and not bad.ok
+        assert bad.xdd == (0.0,) * 6 and 13 <= bad.detail_index <= 18  # a column of tau
+        assert c.forward((t, x, xd), tau).ok
+
+
+# -- forward kinematics -------------------------------------------------------
+
+
+def fk_inputs(path: str) -> list[tuple[float, list[float], list[float], list[float]]]:
+    rows = read_csv((DATA / path).read_text())
+    return [(float(r["t"]), floats(r, [f"d{i}" for i in range(1, 7)]),
+             floats(r, [f"dot_d{i}" for i in range(1, 7)]), floats(r, [f"ddot_d{i}" for i in range(1, 7)]))
+            for r in rows]
+
+
+def check_fk(got: sgp.FkSolution, want: dict[str, str], where: str) -> None:
+    assert str(got.status) == want["status"], where
+    assert repr(got.t) == repr(float(want["t"])), where
+    if got.ok:
+        assert reprs(got.x) == reprs(floats(want, POSE)), where
+        assert reprs(got.xd) == reprs(floats(want, RATE)), where
+        assert reprs(got.xdd) == reprs(floats(want, ACC)), where
+        assert got.iterations == int(want["iterations"]), where
+        assert got.residual < 1e-9, where
+
+
+@pytest.mark.parametrize("name,platform,path", FK_FILES, ids=[f[0] for f in FK_FILES])
+def test_forward_kinematics_matches_the_offline_fk(start_daemon, name: str, platform: str | None,
+                                                   path: str) -> None:
+    plat, args = platform_args(platform)
+    warm = offline("fk", "--lengths", str(DATA / path), *args)
+    inputs = fk_inputs(path)
+    assert len(warm) == len(inputs) > 0
+    d = start_daemon(f"fk-{name}", platform=plat)
+    # warm: each row from the previous answer (the daemon keeps it per client)
+    with sgp.Client(d.service, "spin") as c:
+        for k, (t, dd, d_dot, d_ddot) in enumerate(inputs):
+            check_fk(c.fk(t, dd, d_dot, d_ddot), warm[k], f"{name} row {k + 1}")
+    # warm, in windows: a new client starts cold, then each window from the last answer
+    with sgp.Client(d.service, "hybrid") as c:
+        k = 0
+        for window in chunks(inputs, WINDOW):
+            for got in c.call_window("fk", window):
+                assert isinstance(got, sgp.FkSolution)
+                check_fk(got, warm[k], f"{name} row {k + 1}, windowed")
+                k += 1
+        assert k == len(inputs)
+    # cold: every row from the default start
+    cold = offline("fk", "--lengths", str(DATA / path), "--cold", *args)
+    with sgp.Client(d.service, "spin") as c:
+        for k, (t, dd, d_dot, d_ddot) in enumerate(inputs):
+            check_fk(c.fk(t, dd, d_dot, d_ddot, start="cold"), cold[k], f"{name} row {k + 1}, cold")
+    # a guess for the first row, then warm; windows of 7 this time
+    guess = floats(warm[0], POSE)
+    guessed = offline("fk", "--lengths", str(DATA / path), "--guess", ",".join(repr(v) for v in guess), *args)
+    with sgp.Client(d.service, "spin") as c:
+        c.fk(*inputs[-1])  # a previous answer the guess must override
+        k = 0
+        for n, window in enumerate(chunks(inputs, 7)):
+            for got in c.call_window("fk", window, start=tuple(guess) if n == 0 else "previous"):
+                check_fk(got, guessed[k], f"{name} row {k + 1}, guessed")
+                k += 1
+
+
+def test_forward_kinematics_lengths_only_and_bad_starts(start_daemon) -> None:
+    inputs = fk_inputs("case1_kin.csv")[:5]
+    d = start_daemon("fk-lengths")
+    with sgp.Client(d.service, "spin") as c:
+        t, dd, _, _ = inputs[0]
+        only = c.fk(t, dd)  # rates None: zeros, so the pose's rates are zero
+        assert only.ok and only.xd == (0.0,) * 6 and only.xdd == (0.0,) * 6
+        full = c.fk(*inputs[0], start="cold")
+        assert full.x == c.fk(t, dd, start="cold").x
+        with pytest.raises(ValueError):
+            c.fk(t, dd, start="sometimes")
+        with pytest.raises(ValueError):
+            c.fk(t, dd, start=(0.0,) * 5)
+        bad = c.fk(t, dd, start=(0.0, 0.0, math.nan, 0.0, 0.0, 0.0))
+        assert bad.status is sgp.Status.NON_FINITE_INPUT and 19 <= bad.detail_index <= 24  # the guess
+        assert c.fk(t, dd, start="cold").ok
+
+
+# -- windows ------------------------------------------------------------------
+
+
+def same_answer(a: Any, b: Any) -> bool:
+    """Equal but for seq and service time (repr: NaN and -0.0 compare too)."""
+    strip = lambda s: repr(s._replace(seq=0, service_ns=0))  # noqa: E731
+    return strip(a) == strip(b)
+
+
+@pytest.mark.parametrize("wait", ["spin", "event"])
+def test_a_window_is_answered_in_one_request_as_single_samples_are(start_daemon, wait: str) -> None:
+    d = start_daemon("window")
+    samples = Case(2).samples(3 * WINDOW + 5)
+    with sgp.Client(d.service, wait) as c:
+        single = [c.solve(s.t, s.x, s.xd, s.xdd) for s in samples]
+        assert all(s.ok for s in single)
+        for n in (1, 2, 7, WINDOW):
+            seq_before = c._next_seq
+            answers = c.call_window("inverse", samples[:n])
+            assert c._next_seq == seq_before + 1, "one request per window"
+            assert len(answers) == n
+            assert len({a.seq for a in answers}) == 1 and answers[0].service_ns > 0
+            for k, a in enumerate(answers):
+                assert isinstance(a, sgp.Solution)
+                assert same_answer(a, single[k]), f"window of {n}, sample {k}"
+        # every sample, in windows, pipelined: MAX_IN_FLIGHT windows at once
+        seqs = [c.submit_window(sgp.Kind.INVERSE, w) for w in chunks(samples, WINDOW)]
+        assert c.in_flight == seqs
+        got = [a for seq in seqs for a in c.wait_window(seq)]
+        assert len(got) == len(samples)
+        assert all(same_answer(a, b) for a, b in zip(got, single))
+        # skip_lambda in a window
+        lean = c.call_window(1, samples[:3], skip_lambda=True)
+        assert [a.tau for a in lean] == [s.tau for s in single[:3]]
+        assert all(a.lambda_ == (0.0,) * 18 for a in lean)
+        # a one-sample window through submit_window and wait
+        seq = c.submit_window("inverse", samples[:1])
+        assert same_answer(c.wait(seq), single[0])
+        raw_seq = c.submit_window("fk", [(0.0, [1.2] * 6, None, None)], start="cold")
+        raw = c.wait_response(raw_seq)
+        assert raw.kind == sgp.Kind.FK and raw.seq == raw_seq
+        # misuse
+        with pytest.raises(ValueError):
+            c.call_window("inverse", [])
+        with pytest.raises(ValueError):
+            c.call_window("inverse", samples[:WINDOW + 1])
+        with pytest.raises(ValueError):
+            c.call_window("sideways", samples[:1])
+        with pytest.raises(ValueError):
+            c.call_window("inverse", [(0.0, [0.0] * 6, [0.0] * 6)])
+        with pytest.raises(TypeError):
+            c.call_window("inverse", [(0.0, ["a"] * 6, [0.0] * 6, [0.0] * 6)])
+        assert same_answer(c.call_window("inverse", samples[:1])[0], single[0])  # loans were released
+
+
+def test_a_window_with_a_failing_sample_answers_the_others(start_daemon) -> None:
+    d = start_daemon("window-bad")
+    samples = list(Case(1).samples(5))
+    bad = samples[2]
+    samples[2] = sgp.Sample(bad.t, [bad.x[0], bad.x[1], bad.x[2], bad.x[3], bad.x[4], math.nan], bad.xd, bad.xdd)
+    with sgp.Client(d.service, "spin") as c:
+        answers = c.call_window("inverse", samples)
+        assert [str(a.status) for a in answers] == ["ok", "ok", "non_finite_input", "ok", "ok"]
+        for k in (0, 1, 3, 4):
+            s = samples[k]
+            assert same_answer(answers[k], c.solve(s.t, s.x, s.xd, s.xdd))
