@@ -1,9 +1,11 @@
 //! Runs one solver over case 1 many times: a fixed workload for
 //! `valgrind --tool=callgrind` or `perf` (instruction counts per function).
-//! `cargo run --release -p sgp-core --example profile_solve [N] [inverse|fk|fd]`
+//! `cargo run --release -p sgp-core --example profile_solve [N] [inverse|fk|fd|window [W [portable|avx2|avx512]]]`
 //! (default inverse): the inverse solve; forward kinematics warm-started from
 //! the previous sample, with the rates; forward dynamics of the reference's
-//! own forces.
+//! own forces; the inverse solve by windows of W samples (default 32,
+//! `sgp_core::window`, its widest build unless named: N samples in all,
+//! the time per sample).
 
 use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
 use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
@@ -23,6 +25,25 @@ fn main() {
         let l = &ws.limbs;
         inputs.push(LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z });
         taus.push(ws.solution().tau);
+    }
+    if which == "window" {
+        let w: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(32);
+        let all: Vec<sgp_core::Sample> = samples.iter().chain(&samples[..w]).copied().collect();
+        let mut wws = sgp_core::window::WindowWorkspace::new(&model);
+        if let Some(name) = args.next() {
+            let simd = sgp_core::window::Simd::ALL.into_iter().find(|s| s.name() == name).expect("a build name");
+            assert!(wws.set_simd(simd), "this CPU has no {name}");
+        }
+        let mut sum = 0.0;
+        let t = std::time::Instant::now();
+        for k in 0..n / w {
+            let start = (k * w) % samples.len();
+            sgp_core::window::solve_window(&model, &mut wws, &all[start..start + w]).expect("window length");
+            sum += wws.outcomes().iter().map(|o| o.as_ref().map_or(0.0, |s| s.tau[0])).sum::<f64>();
+        }
+        let per = t.elapsed().as_nanos() as f64 / (n / w * w) as f64;
+        println!("{n} samples by windows of {w} ({}), {per:.0} ns per sample (checksum {sum})", wws.simd().name());
+        return;
     }
     let mut fk = FkWorkspace::new(&model);
     let mut fd = FdWorkspace::new(&model);

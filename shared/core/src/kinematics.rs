@@ -143,12 +143,21 @@ pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, ou
 /// failure.
 pub fn check_limbs(model: &Platform, limbs: &Limbs) -> Result<(), SolveError> {
     for i in 0..LIMBS {
-        let n = (i + 1) as u8;
-        check_length(model, i, limbs.d[i])?;
-        let st = limbs.sin_theta[i];
-        if st < SIN_MIN_LIMB_TILT {
-            return Err(SolveError::LimbVertical { limb: n, tilt: st.atan2(limbs.cos_theta[i].abs()) });
-        }
+        check_limb(model, i, limbs.d[i], limbs.sin_theta[i], limbs.cos_theta[i])?;
+    }
+    Ok(())
+}
+
+/// Checks limb `i` (0-based) of length `d` (m) and tilt sin(theta) `st`,
+/// cos(theta) `ct`: its length and stroke ([`check_length`]), then its tilt
+/// (more than [`crate::status::MIN_LIMB_TILT`] from the vertical). The one
+/// per-limb check of [`check_limbs`] and of the window solver
+/// (`crate::window`), so that both report the same first failure.
+#[inline]
+pub fn check_limb(model: &Platform, i: usize, d: f64, st: f64, ct: f64) -> Result<(), SolveError> {
+    check_length(model, i, d)?;
+    if st < SIN_MIN_LIMB_TILT {
+        return Err(SolveError::LimbVertical { limb: (i + 1) as u8, tilt: st.atan2(ct.abs()) });
     }
     Ok(())
 }

@@ -10,6 +10,7 @@
 //! - [`lanes`]: per-limb numbers stored by lane, for the SIMD-friendly solver loops.
 //! - [`substructure`]: inverse dynamics by substructures (the fast path).
 //! - [`inverse6`]: the 6x6 Gauss-Jordan inverse of the substructure route.
+//! - [`window`]: a window of up to [`window::WINDOW_MAX`] samples solved at once, laid out by sample lane (bit for bit the substructure solve).
 //! - [`dense`]: the paper's literal 24x24 route (cross-check and baseline).
 //! - [`energy`]: kinetic and potential energy, for the energy balance.
 //! - [`trajectory`]: samples, the paper's seven cases, trajectory CSV.
@@ -41,6 +42,7 @@ pub mod simulate;
 pub mod status;
 pub mod substructure;
 pub mod trajectory;
+pub mod window;
 pub mod workspace;
 
 pub use platform::{Platform, PlatformSpec, LIMBS};

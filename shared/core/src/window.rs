@@ -1,0 +1,957 @@
+//! The window solver: the inverse dynamics of up to [`WINDOW_MAX`] samples
+//! at once (a planner's window of future samples), each sample's answer bit
+//! for bit the one [`crate::substructure::solve`] gives it.
+//!
+//! # Layout: by sample lane
+//!
+//! The single solve vectorizes across the six limbs (`crate::lanes`), but
+//! its platform part is one sample's chain of dependent steps: the sums over
+//! the limbs, the 6x6 Gauss-Jordan elimination with its pivot searches and
+//! row swaps, the 1-norms, the checks. Across samples nothing depends on
+//! anything, so the window is cut into chunks of [`LANES`] consecutive
+//! samples and every quantity of a chunk is stored by sample lane (structure
+//! of arrays: one `[f64; LANES]` per quantity, sample j of the chunk at index
+//! j). Every step is then a loop over the lanes with no branch, which the
+//! compiler runs on SIMD registers, one instruction for two (SSE2) or four
+//! (AVX) samples, and the elimination of one sample overlaps that of the
+//! others instead of waiting on itself. The per-limb arithmetic loops over
+//! the limbs outside and the lanes inside; the 6x6 system is `x[row][col]`
+//! with a lane array in each entry.
+//!
+//! The pivoting is per lane: each lane finds its own pivot row (the first
+//! strictly larger |value|, as [`crate::inverse6::Inverse6::compute`] does)
+//! and swaps it in by per-lane selects, and the right-hand side is swapped
+//! along (the same permutation P b that `Inverse6::solve` gathers).
+//!
+//! # Bit for bit
+//!
+//! Each lane does the floating-point operations of the single solve in the
+//! same order (Rust does not contract a * b + c into a fused multiply-add, so
+//! the lane-wise code gives the same bits), and the checks run in the same
+//! order with the same thresholds, so each sample gets the same `Solution` or
+//! the same `SolveError` with the same detail. Three steps stay scalar per
+//! sample, calling the single solve's own code: the input check
+//! ([`check_finite`]), the roll-pitch-yaw trigonometry and the platform's
+//! motion and moment ([`platform_motion`]: `sin`/`cos` are library calls, the
+//! 3x3 products are nalgebra's), and the limb checks once a lane is known to
+//! fail ([`check_limb`], for the status detail). A lane with a status still
+//! computes (on whatever its numbers are) but its results are thrown away:
+//! lanes never mix, so it does not disturb the other samples.
+//!
+//! The last chunk of a window whose length is not a multiple of [`LANES`]
+//! fills its empty lanes with copies of its first sample and writes nothing
+//! for them.
+//!
+//! Like the rest of the crate: a constant [`Platform`], a [`WindowWorkspace`]
+//! built once from it, and [`solve_window`] writing into it without
+//! allocating.
+
+use nalgebra::Vector3;
+
+use crate::kinematics::{check_finite, check_limb};
+use crate::platform::{Platform, LIMBS};
+use crate::rotation::RpyTrig;
+use crate::status::{SolveError, MAX_CONDITION, MIN_LIMB_LENGTH, SIN_MIN_LIMB_TILT, SIN_MIN_PITCH_MARGIN};
+use crate::trajectory::Sample;
+use crate::workspace::Solution;
+
+use pack::{Mask, F};
+
+/// The largest window a [`WindowWorkspace`] holds (samples).
+pub const WINDOW_MAX: usize = 64;
+
+/// Samples per chunk: the lane count of every by-lane array.
+pub const LANES: usize = 8;
+
+/// What one sample of a window got: its solution or why it has none.
+pub type Outcome = Result<Solution, SolveError>;
+
+/// A window longer than [`WINDOW_MAX`]: nothing was solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("a window of {len} samples is longer than the {max} a window workspace holds")]
+pub struct WindowTooLong {
+    /// The samples asked for.
+    pub len: usize,
+    /// [`WINDOW_MAX`].
+    pub max: usize,
+}
+
+/// Which build of the lane loops runs. Every build does the same
+/// operations in the same order and gives the same bits; they differ in how
+/// many lanes one instruction takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Simd {
+    /// The portable build (SSE2 on x86_64: two lanes per instruction).
+    Portable,
+    /// x86_64 with AVX2, detected at run time: four lanes per instruction.
+    Avx2,
+    /// x86_64 with AVX-512F, detected at run time: eight lanes per instruction.
+    Avx512,
+}
+
+impl Simd {
+    /// Every build, the portable one first.
+    pub const ALL: [Simd; 3] = [Simd::Portable, Simd::Avx2, Simd::Avx512];
+
+    /// Whether this CPU runs this build.
+    pub fn available(self) -> bool {
+        match self {
+            Simd::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The widest build this CPU runs.
+    pub fn best() -> Simd {
+        Simd::ALL.into_iter().rev().find(|s| s.available()).unwrap_or(Simd::Portable)
+    }
+
+    /// Its name in reports: `portable`, `avx2`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Simd::Portable => "portable",
+            Simd::Avx2 => "avx2",
+            Simd::Avx512 => "avx512",
+        }
+    }
+}
+
+/// Everything [`solve_window`] writes: one outcome per sample of the last
+/// window, and the chunk being solved. Built once (its only allocations);
+/// every window reuses it.
+#[derive(Debug, Clone)]
+pub struct WindowWorkspace {
+    /// Sample j's outcome at index j; the first `len` are the last window's.
+    outcomes: Box<[Outcome]>,
+    /// Samples in the last window.
+    len: usize,
+    /// The chunk being solved, by lane (reused chunk after chunk).
+    chunk: Box<ChunkLanes>,
+    /// The build that runs; always one that [`Simd::available`] accepts.
+    simd: Simd,
+}
+
+impl WindowWorkspace {
+    /// A workspace for windows of up to [`WINDOW_MAX`] samples on `model`,
+    /// running the widest build this CPU has ([`Simd::best`]).
+    pub fn new(_model: &Platform) -> Self {
+        let none = Err(SolveError::NonFiniteResult);
+        Self {
+            outcomes: vec![none; WINDOW_MAX].into_boxed_slice(),
+            len: 0,
+            chunk: Box::new(ChunkLanes::new()),
+            simd: Simd::best(),
+        }
+    }
+
+    /// The build that runs.
+    pub fn simd(&self) -> Simd {
+        self.simd
+    }
+
+    /// Runs `simd` from now on; false (and no change) when this CPU does not
+    /// have it.
+    #[must_use]
+    pub fn set_simd(&mut self, simd: Simd) -> bool {
+        let ok = simd.available();
+        if ok {
+            self.simd = simd;
+        }
+        ok
+    }
+
+    /// Samples in the last window.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the last window was empty (or none was solved yet).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Sample `j`'s outcome in the last window: exactly what
+    /// [`crate::substructure::solve`] gives that sample (its
+    /// `ws.solution()` on `Ok`). Panics when `j >= self.len()`.
+    pub fn outcome(&self, j: usize) -> Result<&Solution, &SolveError> {
+        self.outcomes()[j].as_ref()
+    }
+
+    /// Every outcome of the last window, in sample order.
+    pub fn outcomes(&self) -> &[Outcome] {
+        &self.outcomes[..self.len]
+    }
+}
+
+/// Solves the inverse dynamics of every sample of `samples` (at most
+/// [`WINDOW_MAX`]) into `wws`: sample j's outcome is
+/// [`WindowWorkspace::outcome`]`(j)`, bit for bit what
+/// [`crate::substructure::solve`] gives it. Returns how many solved.
+/// Allocation-free.
+pub fn solve_window(model: &Platform, wws: &mut WindowWorkspace, samples: &[Sample]) -> Result<usize, WindowTooLong> {
+    let n = samples.len();
+    if n > WINDOW_MAX {
+        return Err(WindowTooLong { len: n, max: WINDOW_MAX });
+    }
+    wws.len = n;
+    let (chunk, out) = (&mut *wws.chunk, &mut wws.outcomes[..n]);
+    let solved = match wws.simd {
+        // SAFETY: `wws.simd` is only ever a build this CPU runs
+        // (`Simd::available`, checked by `new` and `set_simd`).
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { x86::solve_chunks_avx512(model, chunk, samples, out) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { x86::solve_chunks_avx2(model, chunk, samples, out) },
+        _ => solve_chunks(model, chunk, samples, out),
+    };
+    Ok(solved)
+}
+
+/// The builds of [`solve_chunks`] for wider registers than the portable
+/// one: the same source, compiled with more target features (not FMA: the
+/// operations stay the same).
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::*;
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn solve_chunks_avx2(
+        model: &Platform,
+        c: &mut ChunkLanes,
+        samples: &[Sample],
+        out: &mut [Outcome],
+    ) -> usize {
+        solve_chunks(model, c, samples, out)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn solve_chunks_avx512(
+        model: &Platform,
+        c: &mut ChunkLanes,
+        samples: &[Sample],
+        out: &mut [Outcome],
+    ) -> usize {
+        solve_chunks(model, c, samples, out)
+    }
+}
+
+/// Every chunk of `samples` into `out`; how many solved.
+#[inline(always)]
+fn solve_chunks(model: &Platform, c: &mut ChunkLanes, samples: &[Sample], out: &mut [Outcome]) -> usize {
+    let mut solved = 0;
+    for (chunk, out) in samples.chunks(LANES).zip(out.chunks_mut(LANES)) {
+        solved += solve_chunk(model, c, chunk, out);
+    }
+    solved
+}
+
+/// Row and column count of the platform system.
+const N: usize = LIMBS;
+
+/// Everything a chunk computes, by lane.
+#[derive(Debug, Clone)]
+struct ChunkLanes {
+    /// Each lane's first failure so far.
+    status: [Option<SolveError>; LANES],
+    /// The platform's motion.
+    platform: PlatformLanes,
+    /// The six limbs.
+    limbs: [LimbLanes; LIMBS],
+    /// The platform system (row-major; column i is [u_i; (r_i x u_i) /
+    /// radius], dimensionless), inverted in place into X = (P A)^-1
+    /// (`Inverse6`'s).
+    x: [[F; N]; N],
+    /// The system's right-hand side [N; N] (the moment rows divided by the
+    /// radius), then P b.
+    rhs: [F; N],
+    /// The lanes where a pivot was zero or not finite.
+    singular: Mask,
+}
+
+impl ChunkLanes {
+    fn new() -> Self {
+        let limb = LimbLanes {
+            u: [F::ZERO; 3],
+            column_sum: F::ZERO,
+            ft: [F::ZERO; 3],
+            torque: [F::ZERO; 3],
+            gen_z: F::ZERO,
+            d: F::ZERO,
+            d_dot: F::ZERO,
+            sin_theta: F::ZERO,
+            cos_theta: F::ZERO,
+        };
+        Self {
+            status: [None; LANES],
+            platform: PlatformLanes {
+                p: [F::ZERO; 3],
+                v: [F::ZERO; 3],
+                a: [F::ZERO; 3],
+                rot: [F::ZERO; 9],
+                omega: [F::ZERO; 3],
+                alpha: [F::ZERO; 3],
+                moment: [F::ZERO; 3],
+            },
+            limbs: [limb; LIMBS],
+            x: [[F::ZERO; N]; N],
+            rhs: [F::ZERO; N],
+            singular: Mask::NONE,
+        }
+    }
+}
+
+/// Solves `samples` (1..=[`LANES`] of them) into `out`, one lane each, in
+/// `c`; returns how many solved.
+#[inline(always)]
+fn solve_chunk(model: &Platform, c: &mut ChunkLanes, samples: &[Sample], out: &mut [Outcome]) -> usize {
+    debug_assert!((1..=LANES).contains(&samples.len()) && out.len() == samples.len());
+    platform_lanes(model, c, samples);
+    for i in 0..LIMBS {
+        limb_lanes(model, c, i);
+    }
+    check_limb_lanes(model, c, samples.len());
+    right_hand_side(model, c);
+    invert(c);
+    finish(c, out)
+}
+
+/// The platform's motion of every lane, by lane.
+#[derive(Debug, Clone, Copy)]
+struct PlatformLanes {
+    /// x_P, x_P', x_P'' (m, m/s, m/s^2).
+    p: [F; 3],
+    v: [F; 3],
+    a: [F; 3],
+    /// A_P, row-major.
+    rot: [F; 9],
+    /// omega and alpha in the world frame (rad/s, rad/s^2).
+    omega: [F; 3],
+    alpha: [F; 3],
+    /// The platform's moment (N m).
+    moment: [F; 3],
+}
+
+/// The platform's motion by lane (`kinematics::platform_motion`, the
+/// world-frame rates of `kinematics::limb_kinematics` and the moment of
+/// `substructure::solve`, with nalgebra's order of operations: a 3x3 times
+/// a 3-vector sums its three products left to right), and into `c.status`
+/// the input and pitch checks. Scalar per sample: the sines and cosines
+/// (`RpyTrig::new`) and the detail of a non-finite input
+/// ([`check_finite`]). Empty lanes copy the first sample.
+#[inline(always)]
+fn platform_lanes(model: &Platform, c: &mut ChunkLanes, samples: &[Sample]) {
+    let n = samples.len();
+    let (mut t, mut x, mut xd, mut xdd) = (F::ZERO, [F::ZERO; 6], [F::ZERO; 6], [F::ZERO; 6]);
+    for j in 0..LANES {
+        let s = &samples[if j < n { j } else { 0 }];
+        t.0[j] = s.t;
+        for k in 0..6 {
+            (x[k].0[j], xd[k].0[j], xdd[k].0[j]) = (s.x[k], s.xd[k], s.xdd[k]);
+        }
+    }
+    let mut finite = t.is_finite();
+    for k in 0..6 {
+        finite = finite & x[k].is_finite() & xd[k].is_finite() & xdd[k].is_finite();
+    }
+    let mut trig = [F::ZERO; 6];
+    for j in 0..LANES {
+        let tr = RpyTrig::new(&Vector3::new(x[3].0[j], x[4].0[j], x[5].0[j]));
+        (trig[0].0[j], trig[1].0[j], trig[2].0[j]) = (tr.sx, tr.cx, tr.sy);
+        (trig[3].0[j], trig[4].0[j], trig[5].0[j]) = (tr.cy, tr.sz, tr.cz);
+    }
+    let [sx, cx, sy, cy, sz, cz] = trig;
+    // |pitch - (+-90 deg)| < margin  <=>  |cos(pitch)| < sin(margin).
+    let pitch_singular = cy.abs().lt(SIN_MIN_PITCH_MARGIN);
+    for j in 0..n {
+        c.status[j] = if !finite.lane(j) {
+            check_finite(&samples[j]).err()
+        } else if pitch_singular.lane(j) {
+            Some(SolveError::PitchSingular { pitch: x[4].0[j] })
+        } else {
+            None
+        };
+    }
+
+    // `RpyTrig::matrix`, `rate_matrix`, `rate_matrix_dot`, row-major.
+    let rot = [
+        cz * cy,
+        -sz * cx + cz * sy * sx,
+        sz * sx + cz * sy * cx,
+        sz * cy,
+        cz * cx + sz * sy * sx,
+        -cz * sx + sz * sy * cx,
+        -sy,
+        cy * sx,
+        cy * cx,
+    ];
+    let (one, zero) = (F::splat(1.0), F::ZERO);
+    let rate = [one, zero, -sy, zero, cx, sx * cy, zero, -sx, cx * cy];
+    let dphi = [xd[3], xd[4], xd[5]];
+    let ddphi = [xdd[3], xdd[4], xdd[5]];
+    let (dx, dy) = (dphi[0], dphi[1]);
+    let rate_dot = [
+        zero,
+        zero,
+        -cy * dy,
+        zero,
+        -sx * dx,
+        cx * cy * dx - sx * sy * dy,
+        zero,
+        -cx * dx,
+        -sx * cy * dx - cx * sy * dy,
+    ];
+    // `motion_from_trig`: omega^(P), alpha^(P) (rad/s, rad/s^2).
+    let omega = mat_vec(&rate, &dphi);
+    let alpha = add3(mat_vec(&rate, &ddphi), mat_vec(&rate_dot, &dphi));
+    // `substructure::solve`: A_P (I_P alpha + omega x I_P omega) (N m).
+    let i = model.inertia();
+    let inertia = [i[(0, 0)], i[(0, 1)], i[(0, 2)], i[(1, 0)], i[(1, 1)], i[(1, 2)], i[(2, 0)], i[(2, 1)], i[(2, 2)]];
+    let i_omega = const_mat_vec(&inertia, &omega);
+    let i_alpha = const_mat_vec(&inertia, &alpha);
+    let [wx, wy, wz] = omega;
+    let [iwx, iwy, iwz] = i_omega;
+    let gyro = [wy * iwz - wz * iwy, wz * iwx - wx * iwz, wx * iwy - wy * iwx];
+    let pl = &mut c.platform;
+    pl.moment = mat_vec(&rot, &add3(i_alpha, gyro));
+    // `limb_kinematics`: omega and alpha in the world frame.
+    pl.omega = mat_vec(&rot, &omega);
+    pl.alpha = mat_vec(&rot, &alpha);
+    pl.p = [x[0], x[1], x[2]];
+    pl.v = [xd[0], xd[1], xd[2]];
+    pl.a = [xdd[0], xdd[1], xdd[2]];
+    pl.rot = rot;
+}
+
+/// M v, M row-major by lane: each row's three products summed left to
+/// right (nalgebra's `gemv` for a 3x3).
+#[inline(always)]
+fn mat_vec(m: &[F; 9], v: &[F; 3]) -> [F; 3] {
+    let row = |r: usize| m[3 * r] * v[0] + m[3 * r + 1] * v[1] + m[3 * r + 2] * v[2];
+    [row(0), row(1), row(2)]
+}
+
+/// [`mat_vec`] for a constant matrix.
+#[inline(always)]
+fn const_mat_vec(m: &[f64; 9], v: &[F; 3]) -> [F; 3] {
+    let row = |r: usize| m[3 * r] * v[0] + m[3 * r + 1] * v[1] + m[3 * r + 2] * v[2];
+    [row(0), row(1), row(2)]
+}
+
+/// a + b, component by component.
+#[inline(always)]
+fn add3(a: [F; 3], b: [F; 3]) -> [F; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// What limb i leaves for the platform system, by lane.
+#[derive(Debug, Clone, Copy)]
+struct LimbLanes {
+    /// The limb's axis u_i.
+    u: [F; 3],
+    /// The |sum| of column i of the platform system.
+    column_sum: F,
+    /// The transverse part of F_i (N).
+    ft: [F; 3],
+    /// r_i x F_t,i (N m).
+    torque: [F; 3],
+    /// (M q'' + C q' + g)_d (N).
+    gen_z: F,
+    /// d_i (m), d_i' (m/s), sin(theta_i), cos(theta_i).
+    d: F,
+    d_dot: F,
+    sin_theta: F,
+    cos_theta: F,
+}
+
+/// By lane, limb `i`: kinematics (`kinematics::limb_kinematics`), dynamics
+/// (`substructure::limb_dynamics`), column i of the system and the
+/// right-hand side's terms (`substructure::solve`), the same operations in
+/// the same order.
+#[inline(always)]
+fn limb_lanes(model: &Platform, ch: &mut ChunkLanes, i: usize) {
+    let pl = &ch.platform;
+    let [px, py, pz] = pl.p;
+    let [vx, vy, vz] = pl.v;
+    let [ax, ay, az] = pl.a;
+    let [wx, wy, wz] = pl.omega;
+    let [lx, ly, lz] = pl.alpha;
+    let [m00, m01, m02, m10, m11, m12, m20, m21, m22] = pl.rot;
+    let c = &model.limb_terms;
+    let g = model.gravity();
+    let inv_radius = 1.0 / model.radius();
+    let (jp, base) = (&model.joint_lanes, &model.base_lanes);
+
+    // r = A_P b_i; B = p + r; B' = v + w x r; B'' = a + alpha x r + w x (w x r).
+    let (bx, by, bz) = (jp.x[i], jp.y[i], jp.z[i]);
+    let rx = m00 * bx + m01 * by + m02 * bz;
+    let ry = m10 * bx + m11 * by + m12 * bz;
+    let rz = m20 * bx + m21 * by + m22 * bz;
+    let (wrx, wry, wrz) = (wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx);
+    let bdx = vx + wrx;
+    let bdy = vy + wry;
+    let bdz = vz + wrz;
+    let bddx = ax + (ly * rz - lz * ry) + (wy * wrz - wz * wry);
+    let bddy = ay + (lz * rx - lx * rz) + (wz * wrx - wx * wrz);
+    let bddz = az + (lx * ry - ly * rx) + (wx * wry - wy * wrx);
+    let ex = px + rx - base.x[i];
+    let ey = py + ry - base.y[i];
+    let ez = pz + rz - base.z[i];
+    let h2 = ex * ex + ey * ey;
+    let d = (h2 + ez * ez).sqrt();
+    let h = h2.sqrt();
+    let inv_d = 1.0 / d;
+    let inv_dst = 1.0 / h;
+    let (ux, uy, uz) = (ex * inv_d, ey * inv_d, ez * inv_d);
+    let st = h * inv_d;
+    let ct = uz;
+    let (cp, sp) = (ex * inv_dst, ey * inv_dst);
+    let (etx, ety, etz) = (cp * ct, sp * ct, -st);
+    // e_phi = [-sp, cp, 0].
+    let (epx, epy) = (-sp, cp);
+    let d_dot = ux * bdx + uy * bdy + uz * bdz;
+    let theta_dot = (etx * bdx + ety * bdy + etz * bdz) * inv_d;
+    let phi_dot = (cp * bdy - sp * bdx) * inv_dst;
+    let u_bdd = ux * bddx + uy * bddy + uz * bddz;
+    let et_bdd = etx * bddx + ety * bddy + etz * bddz;
+    let ep_bdd = cp * bddy - sp * bddx;
+    let d_ddot = u_bdd + d * (theta_dot * theta_dot + st * st * phi_dot * phi_dot);
+    let theta_ddot = (et_bdd - 2.0 * d_dot * theta_dot) * inv_d + st * ct * phi_dot * phi_dot;
+    let phi_ddot = (ep_bdd - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) * inv_dst;
+
+    // The limb's generalized forces and the transverse part of F_i.
+    let (td, pd, dd) = (theta_dot, phi_dot, d_dot);
+    let de = d - c.e2;
+    let m2de = c.m2 * de;
+    let m2de2 = m2de * de;
+    let kx = c.kx0 + m2de2;
+    let ky = c.ky0 + m2de2;
+    let kxz = kx - c.iz;
+    let s2 = st * st;
+    let stct = st * ct;
+    let mass = (ky, kx * s2 + c.iz * ct * ct, c.m2);
+    let coriolis = (
+        2.0 * m2de * dd * td - kxz * stct * pd * pd,
+        (2.0 * m2de * dd * s2 + 2.0 * kxz * stct * td) * pd,
+        -m2de * (td * td + s2 * pd * pd),
+    );
+    let gravity = (-(c.m1e1g + m2de * g) * st, 0.0, c.m2g * ct);
+    let gen = (
+        mass.0 * theta_ddot + coriolis.0 + gravity.0,
+        mass.1 * phi_ddot + coriolis.1 + gravity.1,
+        mass.2 * d_ddot + coriolis.2 + gravity.2,
+    );
+    let f_theta = -gen.0 * inv_d;
+    let f_phi = -gen.1 * inv_dst;
+    let ftx = etx * f_theta + epx * f_phi;
+    let fty = ety * f_theta + epy * f_phi;
+    let ftz = etz * f_theta;
+
+    // Column i of the system, its |sum|, and the moment of the transverse force.
+    let arm0 = (ry * uz - rz * uy) * inv_radius;
+    let arm1 = (rz * ux - rx * uz) * inv_radius;
+    let arm2 = (rx * uy - ry * ux) * inv_radius;
+    (ch.x[0][i], ch.x[1][i], ch.x[2][i], ch.x[3][i], ch.x[4][i], ch.x[5][i]) = (ux, uy, uz, arm0, arm1, arm2);
+    ch.limbs[i] = LimbLanes {
+        u: [ux, uy, uz],
+        column_sum: ux.abs() + uy.abs() + uz.abs() + arm0.abs() + arm1.abs() + arm2.abs(),
+        ft: [ftx, fty, ftz],
+        torque: [ry * ftz - rz * fty, rz * ftx - rx * ftz, rx * fty - ry * ftx],
+        gen_z: gen.2,
+        d,
+        d_dot,
+        sin_theta: st,
+        cos_theta: ct,
+    };
+}
+
+/// The limb checks (`kinematics::check_limbs`) of the first `n` lanes that
+/// have no status yet: a mask of the lanes where some limb fails, then the
+/// scalar check for that lane's first failure.
+#[inline(always)]
+fn check_limb_lanes(model: &Platform, c: &mut ChunkLanes, n: usize) {
+    let (limbs, status) = (&c.limbs, &mut c.status);
+    let stroke = model.stroke();
+    let mut bad = Mask::NONE;
+    for l in limbs {
+        bad = bad | l.d.le(MIN_LIMB_LENGTH) | l.sin_theta.lt(SIN_MIN_LIMB_TILT);
+        if let Some(s) = stroke {
+            bad = bad | l.d.lt(s.min) | l.d.gt(s.max);
+        }
+    }
+    if bad.any() {
+        for j in 0..n {
+            if status[j].is_none() && bad.lane(j) {
+                status[j] = (0..LIMBS).find_map(|i| {
+                    let l = &limbs[i];
+                    check_limb(model, i, l.d.0[j], l.sin_theta.0[j], l.cos_theta.0[j]).err()
+                });
+            }
+        }
+    }
+}
+
+/// The right-hand side of the platform system [N; N] (the moment rows
+/// divided by the radius), as `substructure::solve` sums it (in limb order,
+/// from -0.0 as `Iterator::sum` does).
+#[inline(always)]
+fn right_hand_side(model: &Platform, c: &mut ChunkLanes) {
+    let (pl, limbs) = (&c.platform, &c.limbs);
+    let (m, g) = (model.mass(), model.gravity());
+    let inv_radius = 1.0 / model.radius();
+    let sum = |f: fn(&LimbLanes) -> F| {
+        let mut acc = F::splat(-0.0);
+        for l in limbs {
+            acc = acc + f(l);
+        }
+        acc
+    };
+    let [ax, ay, az] = pl.a;
+    let [mx, my, mz] = pl.moment;
+    c.rhs = [
+        m * ax - sum(|l| l.ft[0]),
+        m * ay - sum(|l| l.ft[1]),
+        m * (az + g) - sum(|l| l.ft[2]),
+        (mx - sum(|l| l.torque[0])) * inv_radius,
+        (my - sum(|l| l.torque[1])) * inv_radius,
+        (mz - sum(|l| l.torque[2])) * inv_radius,
+    ];
+}
+
+/// Gauss-Jordan in place with partial pivoting, every lane its own pivots
+/// (`Inverse6::compute`, step by step); `c.rhs` takes the same row swaps and
+/// becomes `Inverse6::solve`'s P b.
+#[inline(always)]
+fn invert(c: &mut ChunkLanes) {
+    c.singular = Mask::NONE;
+    eliminate::<0>(c);
+    eliminate::<1>(c);
+    eliminate::<2>(c);
+    eliminate::<3>(c);
+    eliminate::<4>(c);
+    eliminate::<5>(c);
+}
+
+/// Step `K` of [`invert`]: turns column K of the pivot row's matrix into
+/// column K of the inverse, in place, lane by lane.
+#[inline(always)]
+fn eliminate<const K: usize>(c: &mut ChunkLanes) {
+    let (x, rhs) = (&mut c.x, &mut c.rhs);
+    // The pivot row: the first strictly larger |value| below row K.
+    let mut p = F::splat(K as f64);
+    let mut max = x[K][K].abs();
+    for i in K + 1..N {
+        let v = x[i][K].abs();
+        let larger = v.gt_lanes(max);
+        max = larger.select(v, max);
+        p = larger.select(F::splat(i as f64), p);
+    }
+    c.singular = c.singular | !(max.gt(0.0) & max.is_finite());
+    // Swap rows p and K, lane by lane (at most one i is p); a row no lane
+    // takes is left alone.
+    for i in K + 1..N {
+        let here = p.eq(i as f64);
+        if here.any() {
+            for col in 0..N {
+                let (a, b) = (x[K][col], x[i][col]);
+                x[K][col] = here.select(b, a);
+                x[i][col] = here.select(a, b);
+            }
+            let (a, b) = (rhs[K], rhs[i]);
+            rhs[K] = here.select(b, a);
+            rhs[i] = here.select(a, b);
+        }
+    }
+    let s = 1.0 / x[K][K];
+    // Row K / pivot, with s where the pivot was.
+    x[K][K] = F::splat(1.0);
+    let mut pk = x[K];
+    for v in pk.iter_mut() {
+        *v = *v * s;
+    }
+    x[K] = pk;
+    // Every other row loses its column-K multiple of row K; its column K
+    // becomes -m s.
+    for i in 0..N {
+        if i != K {
+            let mi = x[i][K];
+            x[i][K] = F::ZERO;
+            for col in 0..N {
+                x[i][col] = x[i][col] - mi * pk[col];
+            }
+        }
+    }
+}
+
+/// The condition number, the axial forces X (P b), tau and lambda, and each
+/// lane's outcome into `out` (its first failure in the single solve's
+/// order); returns how many solved.
+#[inline(always)]
+fn finish(c: &ChunkLanes, out: &mut [Outcome]) -> usize {
+    let (limbs, x, pb) = (&c.limbs, &c.x, &c.rhs);
+    // ||system||_1 ||X||_1 (`substructure::solve`, `inverse6::norm1`).
+    let system_norm = limbs.iter().fold(F::ZERO, |worst, l| worst.max(l.column_sum));
+    let mut sums = [F::ZERO; N];
+    for row in x {
+        for col in 0..N {
+            sums[col] = sums[col] + row[col].abs();
+        }
+    }
+    let mut inverse_norm = F::ZERO;
+    for s in sums {
+        inverse_norm = inverse_norm.max(s);
+    }
+    let condition = system_norm * inverse_norm;
+    let ill = condition.is_nan() | condition.gt(MAX_CONDITION);
+
+    // X (P b), summed from -0.0 (`Inverse6::solve`).
+    let mut axial = [F::splat(-0.0); N];
+    for r in 0..N {
+        for col in 0..N {
+            axial[r] = axial[r] + x[r][col] * pb[col];
+        }
+    }
+    let mut tau = [F::ZERO; LIMBS];
+    let mut lambda = [F::ZERO; 3 * LIMBS];
+    for i in 0..LIMBS {
+        let l = &limbs[i];
+        tau[i] = l.gen_z + axial[i];
+        for k in 0..3 {
+            lambda[3 * i + k] = l.ft[k] + l.u[k] * axial[i];
+        }
+    }
+    let mut finite = Mask::ALL;
+    for i in 0..LIMBS {
+        let fin = lambda[3 * i].is_finite() & lambda[3 * i + 1].is_finite() & lambda[3 * i + 2].is_finite();
+        finite = finite & fin & tau[i].is_finite();
+    }
+
+    let mut solved = 0;
+    for (j, o) in out.iter_mut().enumerate() {
+        *o = if let Some(e) = c.status[j] {
+            Err(e)
+        } else if c.singular.lane(j) {
+            Err(SolveError::SingularPose { condition: f64::INFINITY })
+        } else if ill.lane(j) {
+            Err(SolveError::SingularPose { condition: condition.0[j] })
+        } else if !finite.lane(j) {
+            Err(SolveError::NonFiniteResult)
+        } else {
+            solved += 1;
+            let mut sol = Solution { condition: condition.0[j], ..Solution::default() };
+            for i in 0..LIMBS {
+                (sol.tau[i], sol.d[i], sol.d_dot[i]) = (tau[i].0[j], limbs[i].d.0[j], limbs[i].d_dot.0[j]);
+            }
+            for k in 0..3 * LIMBS {
+                sol.lambda[k] = lambda[k].0[j];
+            }
+            Ok(sol)
+        };
+    }
+    solved
+}
+
+/// The by-lane number [`F`] (one `f64` per sample lane of a chunk) and its
+/// [`Mask`], with the operators the solver uses: each one lane by lane,
+/// exactly the scalar operation in every lane. A mask lane is all ones or
+/// all zeros (as SIMD compares give them), so that a select is three
+/// bitwise operations.
+mod pack {
+    use super::LANES;
+    use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+    /// One `f64` per lane.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub(super) struct F(pub(super) [f64; LANES]);
+
+    /// One all-ones (true) or all-zeros (false) `u64` per lane.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub(super) struct Mask([u64; LANES]);
+
+    #[inline(always)]
+    fn map(a: F, f: impl Fn(f64) -> f64) -> F {
+        let mut r = a.0;
+        for v in r.iter_mut() {
+            *v = f(*v);
+        }
+        F(r)
+    }
+
+    #[inline(always)]
+    fn zip(a: F, b: F, f: impl Fn(f64, f64) -> f64) -> F {
+        let mut r = a.0;
+        for j in 0..LANES {
+            r[j] = f(r[j], b.0[j]);
+        }
+        F(r)
+    }
+
+    #[inline(always)]
+    fn test(a: F, b: F, f: impl Fn(f64, f64) -> bool) -> Mask {
+        let mut r = [0; LANES];
+        for j in 0..LANES {
+            r[j] = if f(a.0[j], b.0[j]) { u64::MAX } else { 0 };
+        }
+        Mask(r)
+    }
+
+    impl F {
+        /// Every lane zero.
+        pub(super) const ZERO: F = F([0.0; LANES]);
+
+        /// `v` in every lane.
+        #[inline(always)]
+        pub(super) fn splat(v: f64) -> F {
+            F([v; LANES])
+        }
+
+        #[inline(always)]
+        pub(super) fn abs(self) -> F {
+            map(self, f64::abs)
+        }
+
+        #[inline(always)]
+        pub(super) fn sqrt(self) -> F {
+            map(self, f64::sqrt)
+        }
+
+        /// `f64::max` lane by lane (NaN loses).
+        #[inline(always)]
+        pub(super) fn max(self, o: F) -> F {
+            zip(self, o, f64::max)
+        }
+
+        #[inline(always)]
+        pub(super) fn lt(self, v: f64) -> Mask {
+            test(self, F::splat(v), |a, b| a < b)
+        }
+
+        #[inline(always)]
+        pub(super) fn le(self, v: f64) -> Mask {
+            test(self, F::splat(v), |a, b| a <= b)
+        }
+
+        #[inline(always)]
+        pub(super) fn gt(self, v: f64) -> Mask {
+            test(self, F::splat(v), |a, b| a > b)
+        }
+
+        #[inline(always)]
+        pub(super) fn eq(self, v: f64) -> Mask {
+            test(self, F::splat(v), |a, b| a == b)
+        }
+
+        /// self > o, lane by lane.
+        #[inline(always)]
+        pub(super) fn gt_lanes(self, o: F) -> Mask {
+            test(self, o, |a, b| a > b)
+        }
+
+        /// `f64::is_finite`: |v| < infinity (false for NaN).
+        #[inline(always)]
+        pub(super) fn is_finite(self) -> Mask {
+            self.abs().lt(f64::INFINITY)
+        }
+
+        /// `f64::is_nan`: v != v.
+        #[inline(always)]
+        pub(super) fn is_nan(self) -> Mask {
+            test(self, self, |a, b| a != b)
+        }
+    }
+
+    impl Mask {
+        /// No lane.
+        pub(super) const NONE: Mask = Mask([0; LANES]);
+        /// Every lane.
+        pub(super) const ALL: Mask = Mask([u64::MAX; LANES]);
+
+        /// `a` where set, `b` elsewhere.
+        #[inline(always)]
+        pub(super) fn select(self, a: F, b: F) -> F {
+            let mut r = b.0;
+            for j in 0..LANES {
+                let m = self.0[j];
+                r[j] = f64::from_bits((a.0[j].to_bits() & m) | (b.0[j].to_bits() & !m));
+            }
+            F(r)
+        }
+
+        /// Whether lane `j` is set.
+        #[inline(always)]
+        pub(super) fn lane(self, j: usize) -> bool {
+            self.0[j] != 0
+        }
+
+        /// Whether any lane is set.
+        #[inline(always)]
+        pub(super) fn any(self) -> bool {
+            self.0.iter().fold(0, |a, &m| a | m) != 0
+        }
+    }
+
+    macro_rules! binary {
+        ($($tr:ident $f:ident $op:tt),*) => {$(
+            impl $tr for F {
+                type Output = F;
+                #[inline(always)]
+                fn $f(self, o: F) -> F {
+                    zip(self, o, |a, b| a $op b)
+                }
+            }
+            impl $tr<f64> for F {
+                type Output = F;
+                #[inline(always)]
+                fn $f(self, o: f64) -> F {
+                    map(self, |a| a $op o)
+                }
+            }
+            impl $tr<F> for f64 {
+                type Output = F;
+                #[inline(always)]
+                fn $f(self, o: F) -> F {
+                    map(o, |b| self $op b)
+                }
+            }
+        )*};
+    }
+    binary!(Add add +, Sub sub -, Mul mul *, Div div /);
+
+    impl Neg for F {
+        type Output = F;
+        #[inline(always)]
+        fn neg(self) -> F {
+            map(self, |a| -a)
+        }
+    }
+
+    macro_rules! logic {
+        ($($tr:ident $f:ident $op:tt),*) => {$(
+            impl $tr for Mask {
+                type Output = Mask;
+                #[inline(always)]
+                fn $f(self, o: Mask) -> Mask {
+                    let mut r = self.0;
+                    for j in 0..LANES {
+                        r[j] $op o.0[j];
+                    }
+                    Mask(r)
+                }
+            }
+        )*};
+    }
+    logic!(BitAnd bitand &=, BitOr bitor |=);
+
+    impl Not for Mask {
+        type Output = Mask;
+        #[inline(always)]
+        fn not(self) -> Mask {
+            Mask(self.0.map(|m| !m))
+        }
+    }
+}
