@@ -94,6 +94,14 @@ impl Inverse6 {
         y
     }
 
+    /// X = (P A)^-1 and the permutation `perm` ((P A)[i] = A[perm[i]]), as
+    /// they are stored: the window solver's tests compare its lane-wise
+    /// elimination with them bit for bit.
+    #[cfg(test)]
+    pub(crate) fn parts(&self) -> (&Mat6, &[usize; N]) {
+        (&self.x, &self.perm)
+    }
+
     /// A^-1 itself, in its own column order.
     pub fn matrix(&self) -> Mat6 {
         let mut inv = [[0.0; N]; N];

@@ -955,3 +955,114 @@ mod pack {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::inverse6::{Inverse6, Mat6};
+
+    /// A small deterministic generator (xorshift64*).
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        }
+
+        /// An integer in -k..=k, as f64.
+        fn small(&mut self, k: u64) -> f64 {
+            (self.next() % (2 * k + 1)) as f64 - k as f64
+        }
+    }
+
+    /// Matrices whose pivot columns hold equal |values| (small integers,
+    /// signed copies of one row, permutations), exactly singular ones, ones
+    /// with NaN or an infinity, and plain random ones.
+    fn matrices() -> Vec<Mat6> {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut all = Vec::new();
+        for case in 0..4000 {
+            let mut a = [[0.0; N]; N];
+            for row in a.iter_mut() {
+                for v in row.iter_mut() {
+                    *v = match case % 4 {
+                        0 => rng.small(1),
+                        1 => rng.small(2),
+                        2 => rng.small(1) * 0.5 + rng.small(1) * 0.25,
+                        _ => (rng.next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5,
+                    };
+                }
+            }
+            match case % 13 {
+                // Rows equal up to sign: every pivot search sees ties.
+                3 => {
+                    for r in 1..N {
+                        let sign = if rng.next() % 2 == 0 { 1.0 } else { -1.0 };
+                        for c in 0..N {
+                            a[r][c] = sign * a[0][c] + if r == c { 1.0 } else { 0.0 };
+                        }
+                    }
+                }
+                5 => a[4] = a[1],
+                7 => a[(rng.next() % 6) as usize][(rng.next() % 6) as usize] = f64::NAN,
+                11 => a[(rng.next() % 6) as usize][(rng.next() % 6) as usize] = f64::NEG_INFINITY,
+                _ => {}
+            }
+            all.push(a);
+        }
+        // A permutation with +-2: every diagonal entry zero.
+        let mut p = [[0.0; N]; N];
+        for i in 0..N {
+            p[i][(i + 1) % N] = if i % 2 == 0 { 2.0 } else { -2.0 };
+        }
+        all.push(p);
+        all
+    }
+
+    /// The lane-wise elimination against `Inverse6` on [`LANES`] matrices at
+    /// once (a different one in each lane): the same singular verdict and,
+    /// where it inverts, the same X = (P A)^-1 and P b bit for bit, so the
+    /// same pivots, ties included.
+    #[test]
+    fn lane_elimination_pivots_like_inverse6() {
+        let all = matrices();
+        let mut c = ChunkLanes::new();
+        let (mut inverted, mut singular, mut ties) = (0, 0, 0);
+        for group in all.chunks(LANES) {
+            for j in 0..LANES {
+                let a = &group[j % group.len()];
+                for r in 0..N {
+                    for col in 0..N {
+                        c.x[r][col].0[j] = a[r][col];
+                    }
+                    c.rhs[r].0[j] = (r + 1) as f64 * 10.0 + j as f64;
+                }
+            }
+            invert(&mut c);
+            for (j, a) in group.iter().enumerate() {
+                ties += usize::from((0..N).any(|col| (0..N).any(|r| (r + 1..N).any(|s| a[r][col].abs() == a[s][col].abs()))));
+                let mut inv = Inverse6::default();
+                let ok = inv.compute(a);
+                assert_eq!(!ok, c.singular.lane(j), "singular verdict of {a:?}");
+                if !ok {
+                    singular += 1;
+                    continue;
+                }
+                inverted += 1;
+                let (x, perm) = inv.parts();
+                for r in 0..N {
+                    for col in 0..N {
+                        assert_eq!(x[r][col].to_bits(), c.x[r][col].0[j].to_bits(), "X[{r}][{col}] of {a:?}");
+                    }
+                    let b = (perm[r] + 1) as f64 * 10.0 + j as f64;
+                    assert_eq!(b.to_bits(), c.rhs[r].0[j].to_bits(), "(P b)[{r}] of {a:?}");
+                }
+            }
+        }
+        println!("{inverted} inverted, {singular} singular, {ties} with equal |values| in a column");
+        assert!(inverted > 2000 && singular > 300 && ties > 2000);
+    }
+}
