@@ -52,8 +52,9 @@ use crate::kinematics::{check_finite, check_limb};
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
 use crate::status::{SolveError, MAX_CONDITION, MIN_LIMB_LENGTH, SIN_MIN_LIMB_TILT, SIN_MIN_PITCH_MARGIN};
+use crate::substructure;
 use crate::trajectory::Sample;
-use crate::workspace::Solution;
+use crate::workspace::{Solution, Workspace};
 
 use pack::{Mask, F};
 
@@ -62,6 +63,11 @@ pub const WINDOW_MAX: usize = 64;
 
 /// Samples per chunk: the lane count of every by-lane array.
 pub const LANES: usize = 8;
+
+/// A last chunk of at most this many samples is solved one sample at a
+/// time by [`crate::substructure::solve`] itself: a chunk costs about as
+/// much as five single solves however few of its lanes hold a sample.
+pub const SCALAR_TAIL: usize = 4;
 
 /// What one sample of a window got: its solution or why it has none.
 pub type Outcome = Result<Solution, SolveError>;
@@ -106,9 +112,17 @@ impl Simd {
         }
     }
 
-    /// The widest build this CPU runs.
-    pub fn best() -> Simd {
-        Simd::ALL.into_iter().rev().find(|s| s.available()).unwrap_or(Simd::Portable)
+    /// The build a new [`WindowWorkspace`] runs: AVX2 where this CPU has
+    /// it, else the portable one. AVX-512 (eight lanes, one register per
+    /// by-lane number) measured no faster than AVX2 here, and on some CPUs
+    /// it lowers the clock of the core; [`WindowWorkspace::set_simd`] picks
+    /// it.
+    pub fn detect() -> Simd {
+        if Simd::Avx2.available() {
+            Simd::Avx2
+        } else {
+            Simd::Portable
+        }
     }
 
     /// Its name in reports: `portable`, `avx2`, `avx512`.
@@ -134,18 +148,21 @@ pub struct WindowWorkspace {
     chunk: Box<ChunkLanes>,
     /// The build that runs; always one that [`Simd::available`] accepts.
     simd: Simd,
+    /// The single solve's workspace, for a short last chunk.
+    ws: Workspace,
 }
 
 impl WindowWorkspace {
     /// A workspace for windows of up to [`WINDOW_MAX`] samples on `model`,
-    /// running the widest build this CPU has ([`Simd::best`]).
-    pub fn new(_model: &Platform) -> Self {
+    /// running the build [`Simd::detect`] picks.
+    pub fn new(model: &Platform) -> Self {
         let none = Err(SolveError::NonFiniteResult);
         Self {
             outcomes: vec![none; WINDOW_MAX].into_boxed_slice(),
             len: 0,
             chunk: Box::new(ChunkLanes::new()),
-            simd: Simd::best(),
+            simd: Simd::detect(),
+            ws: Workspace::new(model),
         }
     }
 
@@ -199,17 +216,26 @@ pub fn solve_window(model: &Platform, wws: &mut WindowWorkspace, samples: &[Samp
         return Err(WindowTooLong { len: n, max: WINDOW_MAX });
     }
     wws.len = n;
-    let (chunk, out) = (&mut *wws.chunk, &mut wws.outcomes[..n]);
-    let solved = match wws.simd {
+    // Full chunks, and a last one of more than SCALAR_TAIL samples, by lane;
+    // the rest one by one.
+    let by_lane = if n % LANES > SCALAR_TAIL { n } else { n - n % LANES };
+    let (lanes, tail) = samples.split_at(by_lane);
+    let (out, tail_out) = wws.outcomes[..n].split_at_mut(by_lane);
+    let chunk = &mut *wws.chunk;
+    let mut solved = match wws.simd {
         // SAFETY: `wws.simd` is only ever a build this CPU runs
         // (`Simd::available`, checked by `new` and `set_simd`).
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { x86::solve_chunks_avx512(model, chunk, samples, out) },
+        Simd::Avx512 => unsafe { x86::solve_chunks_avx512(model, chunk, lanes, out) },
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => unsafe { x86::solve_chunks_avx2(model, chunk, samples, out) },
-        _ => solve_chunks(model, chunk, samples, out),
+        Simd::Avx2 => unsafe { x86::solve_chunks_avx2(model, chunk, lanes, out) },
+        _ => solve_chunks(model, chunk, lanes, out),
     };
+    for (s, o) in tail.iter().zip(tail_out) {
+        *o = substructure::solve(model, &mut wws.ws, s).map(|()| *wws.ws.solution());
+        solved += usize::from(o.is_ok());
+    }
     Ok(solved)
 }
 
@@ -852,10 +878,13 @@ mod pack {
             test(self, o, |a, b| a > b)
         }
 
-        /// `f64::is_finite`: |v| < infinity (false for NaN).
+        /// `f64::is_finite`, as v - v == 0 (NaN for an infinity or a NaN):
+        /// one subtraction and one compare per register, where the
+        /// compiler turns |v| < infinity into integer tests lane by lane.
         #[inline(always)]
+        #[allow(clippy::eq_op)]
         pub(super) fn is_finite(self) -> Mask {
-            self.abs().lt(f64::INFINITY)
+            (self - self).eq(0.0)
         }
 
         /// `f64::is_nan`: v != v.
@@ -876,8 +905,7 @@ mod pack {
         pub(super) fn select(self, a: F, b: F) -> F {
             let mut r = b.0;
             for j in 0..LANES {
-                let m = self.0[j];
-                r[j] = f64::from_bits((a.0[j].to_bits() & m) | (b.0[j].to_bits() & !m));
+                r[j] = if self.0[j] != 0 { a.0[j] } else { b.0[j] };
             }
             F(r)
         }
@@ -1000,7 +1028,7 @@ mod tests {
                 // Rows equal up to sign: every pivot search sees ties.
                 3 => {
                     for r in 1..N {
-                        let sign = if rng.next() % 2 == 0 { 1.0 } else { -1.0 };
+                        let sign = if rng.next().is_multiple_of(2) { 1.0 } else { -1.0 };
                         for c in 0..N {
                             a[r][c] = sign * a[0][c] + if r == c { 1.0 } else { 0.0 };
                         }
@@ -1043,7 +1071,9 @@ mod tests {
             }
             invert(&mut c);
             for (j, a) in group.iter().enumerate() {
-                ties += usize::from((0..N).any(|col| (0..N).any(|r| (r + 1..N).any(|s| a[r][col].abs() == a[s][col].abs()))));
+                ties += usize::from(
+                    (0..N).any(|col| (0..N).any(|r| (r + 1..N).any(|s| a[r][col].abs() == a[s][col].abs()))),
+                );
                 let mut inv = Inverse6::default();
                 let ok = inv.compute(a);
                 assert_eq!(!ok, c.singular.lane(j), "singular verdict of {a:?}");

@@ -111,9 +111,10 @@ fn check_build(
 #[test]
 fn builds_are_detected() {
     let all = builds();
-    println!("builds on this CPU: {:?}; the workspace picks {:?}", all, Simd::best());
+    println!("builds on this CPU: {:?}; a workspace runs {:?}", all, Simd::detect());
     assert_eq!(all[0], Simd::Portable);
-    assert_eq!(WindowWorkspace::new(&platform("tsai2000")).simd(), *all.last().unwrap());
+    let want = if Simd::Avx2.available() { Simd::Avx2 } else { Simd::Portable };
+    assert_eq!(WindowWorkspace::new(&platform("tsai2000")).simd(), want);
     let mut wws = WindowWorkspace::new(&platform("tsai2000"));
     for s in Simd::ALL {
         assert_eq!(wws.set_simd(s), s.available());
