@@ -2,45 +2,71 @@
 //! at once (a planner's window of future samples), each sample's answer bit
 //! for bit the one [`crate::substructure::solve`] gives it.
 //!
+//! ```
+//! use sgp_core::window::{solve_window, WindowWorkspace};
+//! use sgp_core::{Case, Platform};
+//!
+//! let model = Platform::preset("tsai2000").unwrap();
+//! let mut wws = WindowWorkspace::new(&model);
+//! let samples = Case::new(1).unwrap().samples(201);
+//! let solved = solve_window(&model, &mut wws, &samples[..32]).unwrap();
+//! assert_eq!(solved, 32);
+//! let tau = wws.outcome(5).unwrap().tau; // sample 5's actuator forces (N)
+//! # assert!(tau[0].is_finite());
+//! ```
+//!
 //! # Layout: by sample lane
 //!
 //! The single solve vectorizes across the six limbs (`crate::lanes`), but
 //! its platform part is one sample's chain of dependent steps: the sums over
 //! the limbs, the 6x6 Gauss-Jordan elimination with its pivot searches and
-//! row swaps, the 1-norms, the checks. Across samples nothing depends on
-//! anything, so the window is cut into chunks of [`LANES`] consecutive
-//! samples and every quantity of a chunk is stored by sample lane (structure
-//! of arrays: one `[f64; LANES]` per quantity, sample j of the chunk at index
-//! j). Every step is then a loop over the lanes with no branch, which the
-//! compiler runs on SIMD registers, one instruction for two (SSE2) or four
-//! (AVX) samples, and the elimination of one sample overlaps that of the
-//! others instead of waiting on itself. The per-limb arithmetic loops over
-//! the limbs outside and the lanes inside; the 6x6 system is `x[row][col]`
-//! with a lane array in each entry.
+//! row swaps, the 1-norms, the checks; it waits on itself. The samples of a
+//! window depend on nothing of each other, so the window is cut into chunks
+//! of [`LANES`] = 8 consecutive samples and every quantity of a chunk is
+//! stored by sample lane (structure of arrays: one `[f64; 8]` per quantity,
+//! sample j of the chunk at index j; see `ChunkLanes`). Every step is then
+//! a loop over the eight lanes with no branch, which the compiler runs on
+//! SIMD registers, and the steps of eight samples overlap instead of waiting
+//! on each other. The platform's motion is computed by lane, then the six
+//! limbs (the limb loop outside, the lanes inside), then the 6x6 system,
+//! `x[row][col]` with a lane array in each entry, and its inverse in place.
 //!
 //! The pivoting is per lane: each lane finds its own pivot row (the first
 //! strictly larger |value|, as [`crate::inverse6::Inverse6::compute`] does)
-//! and swaps it in by per-lane selects, and the right-hand side is swapped
-//! along (the same permutation P b that `Inverse6::solve` gathers).
+//! and swaps it in by per-lane selects (a row that no lane takes is left
+//! alone); the right-hand side takes the same swaps, which gives the P b
+//! that `Inverse6::solve` gathers.
+//!
+//! The lane loops are compiled three times ([`Simd`]): portable (SSE2 on
+//! x86_64, two lanes per instruction), AVX2 (four) and AVX-512 (eight),
+//! chosen at run time; a [`WindowWorkspace`] runs AVX2 where the CPU has
+//! it. Why it pays: with AVX2 a sample takes about 1,570 instructions
+//! against 3,600 for the single solve (callgrind, case 1, windows of 32);
+//! the portable build takes about as many as the single solve (both are
+//! two lanes wide) and gains only from the overlap. A last chunk of at most
+//! [`SCALAR_TAIL`] samples is solved by the single solve instead: a chunk
+//! costs the same however few of its lanes hold a sample. The last chunk of
+//! more fills its empty lanes with copies of its first sample and writes
+//! nothing for them.
 //!
 //! # Bit for bit
 //!
 //! Each lane does the floating-point operations of the single solve in the
-//! same order (Rust does not contract a * b + c into a fused multiply-add, so
-//! the lane-wise code gives the same bits), and the checks run in the same
-//! order with the same thresholds, so each sample gets the same `Solution` or
-//! the same `SolveError` with the same detail. Three steps stay scalar per
-//! sample, calling the single solve's own code: the input check
-//! ([`check_finite`]), the roll-pitch-yaw trigonometry and the platform's
-//! motion and moment ([`platform_motion`]: `sin`/`cos` are library calls, the
-//! 3x3 products are nalgebra's), and the limb checks once a lane is known to
-//! fail ([`check_limb`], for the status detail). A lane with a status still
-//! computes (on whatever its numbers are) but its results are thrown away:
-//! lanes never mix, so it does not disturb the other samples.
-//!
-//! The last chunk of a window whose length is not a multiple of [`LANES`]
-//! fills its empty lanes with copies of its first sample and writes nothing
-//! for them.
+//! same order (the comments name the function each step mirrors; a 3x3
+//! matrix times a vector is summed as nalgebra's `gemv` sums it, left to
+//! right), and Rust does not contract a * b + c into a fused multiply-add,
+//! in any build (none enables FMA), so each lane gives the bits the scalar
+//! code gives. The checks run in the same order with the same thresholds,
+//! so each sample gets the same `Solution` or the same `SolveError` with
+//! the same detail. Scalar per sample, by the single solve's own code: the
+//! sines and cosines of the three angles (`RpyTrig::new`, library calls),
+//! and, for a lane known to fail, the detail of its status ([`check_finite`]
+//! for the first non-finite input, [`check_limb`] for the first failing
+//! limb). A lane with a status still computes (on whatever its numbers
+//! are) and its results are thrown away: lanes never mix, so it disturbs no
+//! other sample. `tests/window.rs` and this module's tests hold every build
+//! to that, sample by sample (a NaN detail, e.g. the condition number of an
+//! overflowed system, is equal to any NaN: its payload is not a promise).
 //!
 //! Like the rest of the crate: a constant [`Platform`], a [`WindowWorkspace`]
 //! built once from it, and [`solve_window`] writing into it without
