@@ -249,6 +249,7 @@ pub fn solve_window(model: &Platform, wws: &mut WindowWorkspace, samples: &[Samp
     let (out, tail_out) = wws.outcomes[..n].split_at_mut(by_lane);
     let chunk = &mut *wws.chunk;
     let mut solved = match wws.simd {
+        _ if lanes.is_empty() => 0,
         // SAFETY: `wws.simd` is only ever a build this CPU runs
         // (`Simd::available`, checked by `new` and `set_simd`).
         #[cfg(target_arch = "x86_64")]
@@ -259,8 +260,19 @@ pub fn solve_window(model: &Platform, wws: &mut WindowWorkspace, samples: &[Samp
         _ => solve_chunks(model, chunk, lanes, out),
     };
     for (s, o) in tail.iter().zip(tail_out) {
-        *o = substructure::solve(model, &mut wws.ws, s).map(|()| *wws.ws.solution());
-        solved += usize::from(o.is_ok());
+        match substructure::solve(model, &mut wws.ws, s) {
+            Ok(()) => {
+                // Field by field: small copies stay inline (a whole
+                // `Solution` is a `memcpy` call, which waits for the
+                // solve's stores to land).
+                let (sol, src) = (solution_slot(o), wws.ws.solution());
+                (sol.tau, sol.d, sol.d_dot, sol.condition) = (src.tau, src.d, src.d_dot, src.condition);
+                sol.lambda[..9].copy_from_slice(&src.lambda[..9]);
+                sol.lambda[9..].copy_from_slice(&src.lambda[9..]);
+                solved += 1;
+            }
+            Err(e) => *o = Err(e),
+        }
     }
     Ok(solved)
 }
@@ -290,6 +302,19 @@ mod x86 {
         out: &mut [Outcome],
     ) -> usize {
         solve_chunks(model, c, samples, out)
+    }
+}
+
+/// The solution in `o`, to be overwritten field by field in place (`o`
+/// becomes `Ok` first if it held an error): no copy of a whole `Solution`.
+#[inline(always)]
+fn solution_slot(o: &mut Outcome) -> &mut Solution {
+    if o.is_err() {
+        *o = Ok(Solution::default());
+    }
+    match o {
+        Ok(sol) => sol,
+        Err(_) => unreachable!("made Ok above"),
     }
 }
 
@@ -785,25 +810,30 @@ fn finish(c: &ChunkLanes, out: &mut [Outcome]) -> usize {
 
     let mut solved = 0;
     for (j, o) in out.iter_mut().enumerate() {
-        *o = if let Some(e) = c.status[j] {
-            Err(e)
+        let failure = if let Some(e) = c.status[j] {
+            Some(e)
         } else if c.singular.lane(j) {
-            Err(SolveError::SingularPose { condition: f64::INFINITY })
+            Some(SolveError::SingularPose { condition: f64::INFINITY })
         } else if ill.lane(j) {
-            Err(SolveError::SingularPose { condition: condition.0[j] })
+            Some(SolveError::SingularPose { condition: condition.0[j] })
         } else if !finite.lane(j) {
-            Err(SolveError::NonFiniteResult)
+            Some(SolveError::NonFiniteResult)
         } else {
-            solved += 1;
-            let mut sol = Solution { condition: condition.0[j], ..Solution::default() };
-            for i in 0..LIMBS {
-                (sol.tau[i], sol.d[i], sol.d_dot[i]) = (tau[i].0[j], limbs[i].d.0[j], limbs[i].d_dot.0[j]);
-            }
-            for k in 0..3 * LIMBS {
-                sol.lambda[k] = lambda[k].0[j];
-            }
-            Ok(sol)
+            None
         };
+        if let Some(e) = failure {
+            *o = Err(e);
+            continue;
+        }
+        solved += 1;
+        let sol = solution_slot(o);
+        sol.condition = condition.0[j];
+        for i in 0..LIMBS {
+            (sol.tau[i], sol.d[i], sol.d_dot[i]) = (tau[i].0[j], limbs[i].d.0[j], limbs[i].d_dot.0[j]);
+        }
+        for k in 0..3 * LIMBS {
+            sol.lambda[k] = lambda[k].0[j];
+        }
     }
     solved
 }
