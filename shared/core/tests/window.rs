@@ -216,27 +216,32 @@ fn bad_samples_get_their_own_status_and_leave_the_others_alone() {
     let setups =
         [(&tsai, "tsai2000", "case1", false), (&desk, "desk6", "p1", false), (&desk_stroked, "desk6", "p1", true)];
     for (model, plat, case, stroked) in setups {
-        let good: Vec<Sample> = trajectory(case).into_iter().take(2 * LANES + 1).collect();
         let bad = bad_samples(model, plat, stroked);
         let mut wws = WindowWorkspace::new(model);
         let mut seen = std::collections::BTreeSet::new();
-        for (b, status) in &bad {
-            // The bad sample at every lane of the first two chunks and last.
-            for at in 0..=good.len() {
-                let mut window = good.clone();
-                window.insert(at, *b);
-                let singles = check_window(model, &mut wws, &window).unwrap_or_else(|e| panic!("{plat}: {e}"));
-                for (j, o) in singles.iter().enumerate() {
-                    if j == at {
-                        let e = o.as_ref().expect_err("a bad sample solved");
-                        assert_eq!(e.status(), *status, "{plat}: {e}");
-                        seen.insert(e.status());
-                    } else {
-                        assert!(o.is_ok(), "{plat}: good sample {j} failed: {o:?}");
+        // Windows of 2 LANES + 2 (two full chunks, then a last one of 2 that
+        // the single solve takes) and 2 LANES + 6 (a last chunk by lane with
+        // two empty lanes), the bad sample at every place in them.
+        for extra in [1, 5] {
+            let good: Vec<Sample> = trajectory(case).into_iter().take(2 * LANES + extra).collect();
+            for (b, status) in &bad {
+                for at in 0..=good.len() {
+                    let mut window = good.clone();
+                    window.insert(at, *b);
+                    let singles = check_window(model, &mut wws, &window).unwrap_or_else(|e| panic!("{plat}: {e}"));
+                    for (j, o) in singles.iter().enumerate() {
+                        if j == at {
+                            let e = o.as_ref().expect_err("a bad sample solved");
+                            assert_eq!(e.status(), *status, "{plat}: {e}");
+                            seen.insert(e.status());
+                        } else {
+                            assert!(o.is_ok(), "{plat}: good sample {j} failed: {o:?}");
+                        }
                     }
                 }
             }
         }
+        let good = trajectory(case);
         // A window of nothing but bad samples, then of bad and good mixed.
         let all_bad: Vec<Sample> = bad.iter().map(|(s, _)| *s).collect();
         for window in all_bad.chunks(7) {
