@@ -24,9 +24,10 @@ use std::mem::MaybeUninit;
 use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
 use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
 use sgp_core::status::{InputField, SolveError};
-use sgp_core::{substructure, Platform, Workspace};
+use sgp_core::window::{solve_window, WindowWorkspace, SCALAR_TAIL};
+use sgp_core::{substructure, Platform, Sample, Workspace};
 
-use crate::wire::{flags, header_problem, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut};
+use crate::wire::{flags, header_problem, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 
 /// Turns one request into its response (service time not yet stamped).
 pub trait Handler {
@@ -62,6 +63,7 @@ struct FkSlot {
 pub struct Physics {
     model: Platform,
     ws: Workspace,
+    window: WindowWorkspace,
     fd: FdWorkspace,
     fk: Vec<FkSlot>,
     fk_requests: u64,
@@ -72,7 +74,14 @@ impl Physics {
     /// clients, every workspace built.
     pub fn new(model: Platform, max_clients: usize) -> Self {
         let fk = (0..max_clients.max(1)).map(|_| FkSlot { client: 0, used: 0, fk: FkWorkspace::new(&model) }).collect();
-        Self { ws: Workspace::new(&model), fd: FdWorkspace::new(&model), fk, fk_requests: 0, model }
+        Self {
+            ws: Workspace::new(&model),
+            window: WindowWorkspace::new(&model),
+            fd: FdWorkspace::new(&model),
+            fk,
+            fk_requests: 0,
+            model,
+        }
     }
 
     /// The model served.
@@ -124,6 +133,17 @@ impl Handler for Physics {
         let skip_lambda = header.flags & flags::SKIP_LAMBDA != 0;
         let model = &self.model;
         match Kind::from_code(header.kind) {
+            Some(Kind::Inverse) | None if samples.len() > SCALAR_TAIL => {
+                // A window: solved by sample lane (bit for bit the single solve).
+                let mut batch = [Sample::default(); WINDOW];
+                for (b, s) in batch.iter_mut().zip(samples) {
+                    *b = s.sample();
+                }
+                let _ = solve_window(model, &mut self.window, &batch[..samples.len()]);
+                for (j, (s, o)) in samples.iter().zip(out.iter_mut()).enumerate() {
+                    o.write(SampleOut::inverse(s.t, self.window.outcome(j), skip_lambda));
+                }
+            }
             Some(Kind::Inverse) | None => {
                 for (s, o) in samples.iter().zip(out.iter_mut()) {
                     let outcome = substructure::solve(model, &mut self.ws, &s.sample());

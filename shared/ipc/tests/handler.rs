@@ -358,3 +358,42 @@ fn forward_kinds_in_windows_are_the_offline_answers() {
         }
     }
 }
+
+/// Inverse dynamics in windows (solved by sample lane past a few samples)
+/// is the single solve bit for bit, every status included.
+#[test]
+fn inverse_windows_are_the_single_answers() {
+    for (case, plat) in CASES {
+        let model = platform(plat);
+        let mut samples: Vec<SampleIn> = trajectory(case).iter().map(SampleIn::inverse).collect();
+        // Bad samples among the good: NaN, a pitch of 90 deg, far away.
+        for (k, s) in samples.iter_mut().enumerate().filter(|(k, _)| k % 13 == 5) {
+            match k % 3 {
+                0 => s.a[1] = f64::NAN,
+                1 => s.a[4] = std::f64::consts::FRAC_PI_2,
+                _ => s.a[2] = 1e6,
+            }
+        }
+        let mut single = Physics::new(model.clone(), 1);
+        let h = RequestHeader { kind: Kind::Inverse.code(), ..Default::default() };
+        let want: Vec<SampleOut> = samples
+            .iter()
+            .map(|s| {
+                let mut o = [SampleOut::default()];
+                handle_into(&mut single, 1, &h, std::slice::from_ref(s), &mut o);
+                o[0]
+            })
+            .collect();
+        assert!(want.iter().filter(|o| o.status != 0).count() >= 3, "{case}: the bad samples");
+        for window in [2, 5, 8, 13, sgp_ipc::wire::WINDOW] {
+            let mut physics = Physics::new(model.clone(), 1);
+            for (j, chunk) in samples.chunks(window).enumerate() {
+                let mut out = vec![SampleOut::default(); chunk.len()];
+                handle_into(&mut physics, 1, &h, chunk, &mut out);
+                for (k, (g, w)) in out.iter().zip(&want[j * window..]).enumerate() {
+                    assert_eq!(format!("{g:?}"), format!("{w:?}"), "{case} window {window} sample {}", j * window + k);
+                }
+            }
+        }
+    }
+}
