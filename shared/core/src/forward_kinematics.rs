@@ -322,8 +322,8 @@ pub fn default_guess(model: &Platform, d: &[f64; LIMBS]) -> [f64; 6] {
 /// stroke (the lowest limb first).
 pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
     // The first bad number in column order: every d, then d', then d''.
-    let groups: [(&[f64; LIMBS], fn(u8) -> FkField); 3] =
-        [(&input.d, FkField::D), (&input.d_dot, FkField::DDot), (&input.d_ddot, FkField::DDdot)];
+    type Group<'a> = (&'a [f64; LIMBS], fn(u8) -> FkField);
+    let groups: [Group; 3] = [(&input.d, FkField::D), (&input.d_dot, FkField::DDot), (&input.d_ddot, FkField::DDdot)];
     for (values, field) in groups {
         if let Some(k) = values.iter().position(|v| !v.is_finite()) {
             return Err(FkError::NonFiniteInput { field: field(k as u8) });

@@ -98,6 +98,10 @@ fn run(
     Ok(out)
 }
 
+/// A plausible motion (x, x', x'' in units of the reach; forces in N) and
+/// byte overwrites (offset, byte).
+type Plausible = ([f64; 6], [f64; 6], [f64; 6], Vec<(usize, u8)>);
+
 /// One case of `arbitrary_windows`.
 #[derive(Debug, Clone)]
 struct WindowCase {
@@ -105,9 +109,8 @@ struct WindowCase {
     kind: u32,
     flags: u32,
     guess: [f64; 6],
-    /// Per sample: its bytes, and optionally a plausible motion (x, x', x''
-    /// in units of the reach; forces in N) with byte overwrites.
-    samples: Vec<(Vec<u8>, Option<([f64; 6], [f64; 6], [f64; 6], Vec<(usize, u8)>)>)>,
+    /// Per sample: its bytes, and optionally a plausible motion.
+    samples: Vec<(Vec<u8>, Option<Plausible>)>,
 }
 
 fn window_case() -> impl Strategy<Value = WindowCase> {
