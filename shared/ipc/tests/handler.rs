@@ -363,6 +363,7 @@ fn forward_kinds_in_windows_are_the_offline_answers() {
 /// is the single solve bit for bit, every status included.
 #[test]
 fn inverse_windows_are_the_single_answers() {
+    let mut bad_total = 0;
     for (case, plat) in CASES {
         let model = platform(plat);
         let mut samples: Vec<SampleIn> = trajectory(case).iter().map(SampleIn::inverse).collect();
@@ -384,7 +385,9 @@ fn inverse_windows_are_the_single_answers() {
                 o[0]
             })
             .collect();
-        assert!(want.iter().filter(|o| o.status != 0).count() >= 3, "{case}: the bad samples");
+        let bad = (0..samples.len()).filter(|k| k % 13 == 5).count();
+        assert!(want.iter().filter(|o| o.status != 0).count() >= bad, "{case}: the bad samples");
+        bad_total += bad;
         for window in [2, 5, 8, 13, sgp_ipc::wire::WINDOW] {
             let mut physics = Physics::new(model.clone(), 1);
             for (j, chunk) in samples.chunks(window).enumerate() {
@@ -396,4 +399,5 @@ fn inverse_windows_are_the_single_answers() {
             }
         }
     }
+    assert!(bad_total > 50, "{bad_total} bad samples in all");
 }
