@@ -308,6 +308,8 @@ mod tests {
         let counters = Counters::default();
         counters.by_status[0].store(requests, Ordering::Relaxed);
         counters.by_status[1].store(requests / 10, Ordering::Relaxed);
+        // Windows of 11 samples on average.
+        counters.requests.store(requests / 10, Ordering::Relaxed);
         counters.receive_errors.store(2, Ordering::Relaxed);
         let mut hist = new_histogram();
         for k in 0..requests {
@@ -323,7 +325,8 @@ mod tests {
         let s = summary(100);
         let j: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
         assert_eq!(j["service"], "s/x");
-        assert_eq!((j["requests"].as_u64(), j["by_status"]["ok"].as_u64()), (Some(110), Some(100)));
+        assert_eq!((j["samples"].as_u64(), j["by_status"]["ok"].as_u64()), (Some(110), Some(100)));
+        assert_eq!(j["requests"].as_u64(), Some(10));
         assert_eq!(j["by_status"]["non_finite_input"].as_u64(), Some(10));
         assert_eq!(j["service_time"]["count"].as_u64(), Some(100));
         assert!(j["service_time"]["p50"].as_u64().is_some_and(|p| (1000..1100).contains(&p)), "{j}");
@@ -338,6 +341,8 @@ mod tests {
         let text = summary(0).to_string();
         assert!(text.contains("service time: no requests"), "{text}");
         assert!(!text.contains("n = 0"), "{text}");
-        assert!(summary(5).to_string().contains("service time: p50"));
+        let text = summary(50).to_string();
+        assert!(text.contains("service time: p50"), "{text}");
+        assert!(text.contains("s/x: 5 requests, 55 samples in 1.5 s"), "{text}");
     }
 }
