@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use clap::Args;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use sgp_client::client::{FkStart, SolveError as ClientSolveError};
+use sgp_client::client::FkStart;
 use sgp_core::csv_columns::{load_columns, ColumnError, ColumnSpec};
 use sgp_core::forward_kinematics::{forward_kinematics, FkError, FkWorkspace, Guess, LimbInput};
 use sgp_core::platform_file::{load_platform, PlatformError};
@@ -319,13 +319,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
                     Guess::Pose(x) => FkStart::Guess(x),
                     Guess::Previous => FkStart::Previous,
                 };
-                match c.fk(*t, input, start, *timeout) {
-                    Ok(sol) => Ok(sol),
-                    Err(ClientSolveError::Status { status, detail_index, detail_value }) => {
-                        Err((status.name(), format!("the daemon: {status} (detail {detail_index}, {detail_value})")))
-                    }
-                    Err(e) => return Err(FkCmdError::Remote(e.to_string())),
-                }
+                crate::remote::row_outcome(c.fk(*t, input, start, *timeout)).map_err(FkCmdError::Remote)?
             }
             None if t.is_finite() => forward_kinematics(model, &mut fws, input, guess)
                 .map(|()| *fws.solution())

@@ -8,7 +8,6 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
-use sgp_client::client::SolveError as ClientSolveError;
 use sgp_core::csv_columns::{load_columns, ColumnError, ColumnSpec};
 use sgp_core::forward_dynamics::{forward_dynamics, FdError, FdWorkspace};
 use sgp_core::platform_file::{load_platform, PlatformError};
@@ -199,13 +198,9 @@ fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
         summary.rows.row();
         let result = match &mut client {
             // The daemon checks t too, as below.
-            Some((c, timeout)) => match c.forward(s, tau, *timeout) {
-                Ok(sol) => Ok(sol),
-                Err(ClientSolveError::Status { status, detail_index, detail_value }) => {
-                    Err((status.name(), format!("the daemon: {status} (detail {detail_index}, {detail_value})")))
-                }
-                Err(e) => return Err(ForwardCmdError::Remote(e.to_string())),
-            },
+            Some((c, timeout)) => {
+                crate::remote::row_outcome(c.forward(s, tau, *timeout)).map_err(ForwardCmdError::Remote)?
+            }
             None if s.t.is_finite() => forward_dynamics(model, &mut fws, s, tau)
                 .map(|()| *fws.solution())
                 .map_err(|e| (fd_status(&e), e.to_string())),

@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use clap::Args;
-use sgp_client::client::{Client, ClientOptions, ConnectError};
+use sgp_client::client::{Client, ClientOptions, ConnectError, SolveError};
 use sgp_ipc::wait::{WaitMode, WaitPolicy};
 
 /// The daemon to ask instead of solving in this process.
@@ -49,5 +49,18 @@ impl Remote {
             ..ClientOptions::default()
         };
         Client::connect(&self.service, options)
+    }
+}
+
+/// A daemon's answer to one row: the solution, or the row's failure (its
+/// status name and a description, written as the offline run writes a
+/// failed row); `Err` when there is no answer at all (the run stops).
+pub fn row_outcome<T>(answer: Result<T, SolveError>) -> Result<Result<T, (&'static str, String)>, String> {
+    match answer {
+        Ok(sol) => Ok(Ok(sol)),
+        Err(SolveError::Status { status, detail_index, detail_value }) => {
+            Ok(Err((status.name(), format!("the daemon: {status} (detail {detail_index}, {detail_value})"))))
+        }
+        Err(e) => Err(e.to_string()),
     }
 }
