@@ -157,6 +157,7 @@ fn random_poses_round_trip_through_inverse_then_forward_kinematics() {
         let fws = std::cell::RefCell::new(FkWorkspace::new(&model));
         let (cases, reachable, other) = (Cell::new(0u32), Cell::new(0u32), Cell::new(0u32));
         let other_near = Cell::new(0u32);
+        let (singular, singular_on_way) = (Cell::new(0u32), Cell::new(0u32));
         let worst_condition = Cell::new(0.0f64);
         let mut runner = TestRunner::new(Config { cases: 2000, ..Config::default() });
         runner
@@ -170,13 +171,33 @@ fn random_poses_round_trip_through_inverse_then_forward_kinematics() {
                 reachable.set(reachable.get() + 1);
                 let l = &ws.limbs;
                 let input = LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z };
+                // The pose's own condition, from the pose itself as the guess
+                // (no step taken): a singular pose is rightly refused.
+                let condition = match forward_kinematics(&model, &mut fws, &input, Guess::Pose(s.x)) {
+                    Ok(()) => fws.solution().condition,
+                    Err(FkError::SingularJacobian { iterations: 0, .. }) => {
+                        singular.set(singular.get() + 1);
+                        return Ok(());
+                    }
+                    Err(e) => return Err(TestCaseError::fail(format!("{s:?} from itself: {e}"))),
+                };
                 // From a guess 1 % of the reach off: the pose itself. From the
                 // default (cold): the pose, or another pose of the same lengths
                 // (counted: there may be several assembly modes above the base).
                 let near = std::array::from_fn(|k| s.x[k] + 0.01 * reach(plat)[k]);
                 for guess in [Guess::Pose(near), Guess::Default] {
-                    forward_kinematics(&model, &mut fws, &input, guess)
-                        .map_err(|e| TestCaseError::fail(format!("{s:?} {guess:?}: {e}")))?;
+                    match forward_kinematics(&model, &mut fws, &input, guess) {
+                        Ok(()) => {}
+                        // Next to a singular pose an iterate on the way may
+                        // be past the threshold: refused, and counted.
+                        Err(FkError::SingularJacobian { .. }) if condition > 1e4 => {
+                            singular_on_way.set(singular_on_way.get() + 1);
+                            continue;
+                        }
+                        Err(e) => {
+                            return Err(TestCaseError::fail(format!("{s:?} {guess:?} (condition {condition:.0}): {e}")))
+                        }
+                    }
                     let sol = fws.solution();
                     if (0..6).any(|k| (sol.x[k] - s.x[k]).abs() > 1e-10) {
                         // Another pose with the same lengths: a genuine root;
@@ -212,16 +233,48 @@ fn random_poses_round_trip_through_inverse_then_forward_kinematics() {
             })
             .unwrap();
         let (cases, reachable, other, other_near) = (cases.get(), reachable.get(), other.get(), other_near.get());
+        let (singular, singular_on_way) = (singular.get(), singular_on_way.get());
         println!(
-            "{plat}: {reachable} of {cases} random poses reachable; another pose of the same lengths found by \
-             {other} cold starts and {other_near} near guesses; worst condition {:.0}",
+            "{plat}: {reachable} of {cases} random poses reachable, {singular} of them singular; another pose of \
+             the same lengths found by {other} cold starts and {other_near} near guesses; {singular_on_way} \
+             starts met a singular iterate; worst condition {:.0}",
             worst_condition.get()
         );
+        // Singular poses, and starts that meet one on the way, are rare.
+        assert!(singular * 100 <= reachable, "{plat}: {singular} of {reachable} poses singular");
+        assert!(singular_on_way * 100 <= reachable, "{plat}: {singular_on_way} starts met a singular iterate");
         // Cold starts find the pose itself nearly always, near guesses all but always.
         assert!(other * 20 <= reachable, "{plat}: {other} of {reachable} cold starts found another pose");
         assert!(other_near * 200 <= reachable, "{plat}: {other_near} of {reachable} near guesses found another pose");
         // The generator's poses are mostly reachable (the test tests something).
         assert!(reachable * 10 >= cases * 9, "{plat}: only {reachable} of {cases} reachable");
+    }
+}
+
+/// A random pose that CI met (tsai2000, condition 1.5e6 > MAX_CONDITION):
+/// refused as singular from itself, from a guess 1 % of the reach off and
+/// from the default, and the workspace still works afterwards.
+#[test]
+fn a_singular_pose_is_refused_from_every_start() {
+    let model = platform("tsai2000");
+    let x = [
+        -1.6627441217462002,
+        0.08729540005810596,
+        0.7928705886073801,
+        0.23061961297167743,
+        0.28241781889388706,
+        0.12658836913609547,
+    ];
+    let input = LimbInput::lengths(lengths(&model, &x));
+    let near = std::array::from_fn(|k| x[k] + 0.01 * reach("tsai2000")[k]);
+    for guess in [Guess::Pose(x), Guess::Pose(near), Guess::Default] {
+        match expect_err(&model, &input, guess) {
+            FkError::SingularJacobian { condition, iterations } => {
+                assert!(condition > 1e6, "{guess:?}: condition {condition}");
+                assert_eq!(iterations == 0, guess == Guess::Pose(x), "{guess:?}: {iterations} steps");
+            }
+            e => panic!("{guess:?}: {e}"),
+        }
     }
 }
 
