@@ -32,7 +32,7 @@ use sgp_core::workspace::Solution;
 /// The layout version, part of every type name.
 pub const WIRE_VERSION: u32 = 2;
 /// The most samples one request may carry (the services' slice length).
-pub const WINDOW: usize = 32;
+pub const WINDOW: usize = 64;
 /// iceoryx2 type name of [`SampleIn`], the request's slice element.
 pub const REQUEST_TYPE_NAME: &str = "sgp.SampleIn.v2";
 /// iceoryx2 type name of [`RequestHeader`].
