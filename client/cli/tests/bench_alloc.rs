@@ -1,7 +1,8 @@
 //! The client's hot path allocates nothing of sgp's own per request, against
 //! a real sgpd, in every wait mode: `Client::solve_in_place` and the copying
 //! `Client::call`, and (spin and hybrid) the whole measuring loop of
-//! `sgp bench`, closed loop and paced. iceoryx2's own allocations are
+//! `sgp bench`, closed loop and paced, for every request kind and in
+//! windows. iceoryx2's own allocations are
 //! counted apart, reported and bounded. The daemon's summary is held to the
 //! same rule. The one counting-allocator test of the workspace's clients;
 //! the harness is `sgp-tests` (watchdog, a root of the process's own).
@@ -11,13 +12,13 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use sgp_cli::bench::harness::{Amount, Harness, LoopConfig, Recorder, Target};
-use sgp_cli::bench::session::samples;
+use sgp_cli::bench::session::{requests, samples};
 use sgp_client::client::{Client, ClientOptions};
 use sgp_client::pacing::Pacing;
 use sgp_core::alloc_count::{counts, CountingAllocator};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
-use sgp_ipc::wire::SampleIn;
+use sgp_ipc::wire::{Kind, SampleIn};
 use sgp_tests::{watchdog, Scope};
 
 #[global_allocator]
@@ -61,19 +62,32 @@ fn check(wait: WaitMode, name: &'static str) {
     assert!(a.theirs > 0, "iceoryx2's allocations were not counted (is the counting allocator installed?)");
     assert!(per < 10.0, "{wait}: iceoryx2 allocated {per} per round trip (expected about 1-3)");
 
-    // The bench's measuring loop: closed loop, then paced at 20 kHz.
+    // The bench's measuring loop: closed loop for every kind (windows of 1,
+    // 8 and 64), then paced at 20 kHz.
     if wait != WaitMode::Event {
         let done = Arc::new(AtomicU64::new(0));
-        for pacing in [Pacing::ClosedLoop, Pacing::rate(20_000.0).unwrap()] {
-            let config = LoopConfig { pacing, deadline: None, timeout, warmup: 100, phase: Duration::ZERO };
-            let mut harness = Harness::new(config, traj.clone(), done.clone());
+        let model = sgp_core::platform_file::load_platform("tsai2000").unwrap();
+        let rate = Pacing::rate(20_000.0).unwrap();
+        for (pacing, kind, window) in [
+            (Pacing::ClosedLoop, Kind::Inverse, 1),
+            (Pacing::ClosedLoop, Kind::Fk, 8),
+            (Pacing::ClosedLoop, Kind::Forward, 64),
+            (rate, Kind::Inverse, 1),
+        ] {
+            let config =
+                LoopConfig { pacing, deadline: None, timeout, warmup: 100, phase: Duration::ZERO, kind, window };
+            let mut harness = Harness::new(config, requests(&model, kind, &traj), done.clone());
             let mut rec = Recorder::new(0);
             let before = counts();
             harness.run_block(&mut client, Target::Daemon, &mut rec, Amount::Requests(n)).unwrap();
             let outer = counts() - before;
             let c = rec.counts;
-            eprintln!("{wait}, {pacing:?}: loop counted sgp {} / iceoryx2 {}", c.allocs_ours, c.allocs_theirs);
-            assert_eq!((c.run.sent, c.run.ok(), c.run.lost, c.run.misrouted), (n, n, 0, 0));
+            eprintln!(
+                "{wait}, {pacing:?}, {kind:?} x {window}: loop counted sgp {} / iceoryx2 {}",
+                c.allocs_ours, c.allocs_theirs
+            );
+            let samples = n * window as u64;
+            assert_eq!((c.requests, c.run.sent, c.run.ok(), c.run.lost, c.run.misrouted), (n, samples, samples, 0, 0));
             assert_eq!(rec.rtt.len(), n);
             assert_eq!(c.allocs_ours, 0, "the bench loop allocated {} times ({pacing:?})", c.allocs_ours);
             assert!(c.allocs_theirs >= n, "iceoryx2 allocates per request in 0.10; counted {}", c.allocs_theirs);

@@ -58,7 +58,7 @@ fn spawned_daemon_run_counts_and_files() {
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
     for want in [
         "1 client, closed loop",
-        "responses (daemon): 2000 sent, 2000 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
+        "responses (daemon): 2000 samples sent in 2000 requests, 2000 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
         "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)",
         "daemon (sgpd: its own count over its whole run, warm-ups included, 2100 requests: sgp 0 (0.00 per request)",
         "hgrm files: 3 in",
@@ -84,6 +84,65 @@ fn spawned_daemon_run_counts_and_files() {
     assert_eq!((stats["requests"].as_u64(), stats["by_status"]["ok"].as_u64()), (Some(2100), Some(2100)), "{stats}");
     assert_eq!(stats["allocations"]["ours"].as_u64(), Some(0), "{stats}");
     assert!(stats["service_time"]["p50"].as_u64().is_some() && stats["uptime_s"].as_f64().is_some(), "{stats}");
+}
+
+/// The number before ` samples/s` on the `throughput:` line.
+fn samples_per_second(stdout: &str, target: &str) -> f64 {
+    let line = stdout.lines().find(|l| l.starts_with("throughput: ")).expect("a throughput line");
+    let at = line.find(&format!(" samples/s ({target}: ")).unwrap_or_else(|| panic!("no {target} in {line}"));
+    let start = line[..at].rfind(' ').unwrap() + 1;
+    line[start..at].parse().unwrap_or_else(|_| panic!("{line}"))
+}
+
+/// Every kind, in windows: every sample answered ok (the forward and fk
+/// inputs come from the inverse solve of the same trajectory, so a failure
+/// status would be a wrong answer), the counts in samples and requests, the
+/// daemon's own count of both, and the offline baseline beside the
+/// throughput. Two clients for fk: the worker processes get the kind and
+/// window too, and each keeps its own warm start.
+#[test]
+fn every_kind_in_windows() {
+    for (kind, window, clients) in [("inverse", 8, 1), ("forward", 64, 1), ("fk", 7, 2)] {
+        let d = dir(&format!("kind-{kind}"));
+        let out = sgp(&[
+            "bench",
+            "--spawn-daemon",
+            "--service",
+            &service(&format!("kind-{kind}")),
+            "--kind",
+            kind,
+            "--window",
+            &window.to_string(),
+            "--clients",
+            &clients.to_string(),
+            "--requests",
+            "300",
+            "--warmup",
+            "10",
+            "--hgrm-out",
+            d.to_str().unwrap(),
+        ]);
+        let (stdout, stderr) = text(&out);
+        assert_eq!(out.status.code(), Some(0), "{kind}: {stdout}\n{stderr}");
+        let (requests, samples) = (300 * clients, 300 * clients * window);
+        for want in [
+            format!("{kind} requests of {window} samples (platform tsai2000)"),
+            format!("responses (daemon): {samples} samples sent in {requests} requests, {samples} ok, 0 failed status, 0 lost"),
+            format!("the same windows of {window}"),
+            "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)".to_string(),
+        ] {
+            assert!(stdout.contains(&want), "{kind}: stdout lacks `{want}`:\n{stdout}");
+        }
+        assert!(samples_per_second(&stdout, "daemon") > 0.0);
+        let stats: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("sgpd-stats.json")).unwrap()).unwrap();
+        let all = requests + 10 * clients;
+        assert_eq!(
+            (stats["requests"].as_u64(), stats["samples"].as_u64(), stats["by_status"]["ok"].as_u64()),
+            (Some(all as u64), Some((all * window) as u64), Some((all * window) as u64)),
+            "{kind}: {stats}"
+        );
+    }
 }
 
 #[test]
@@ -119,10 +178,12 @@ fn several_paced_clients_against_daemon_and_raw() {
         "raw round trip, uncorrected",
         "  client 2",
         "ratio daemon/raw: p50 ",
-        "responses (daemon): 800 sent, 800 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
-        "responses (raw): 800 sent, 800 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
+        "responses (daemon): 800 samples sent in 800 requests, 800 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
+        "responses (raw): 800 samples sent in 800 requests, 800 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
         "deadline misses (answer later than 500 us after due): daemon ",
-        "throughput: daemon ",
+        "throughput: ",
+        " samples/s (daemon: ",
+        "offline: ",
     ] {
         assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
     }
@@ -179,7 +240,7 @@ fn raw_only_needs_no_daemon() {
     let out = sgp(&["bench", "--raw-only", "--requests", "500", "--warmup", "10", "--wait", "spin"]);
     let (stdout, stderr) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
-    assert!(stdout.contains("responses (raw): 500 sent, 500 ok"), "{stdout}");
+    assert!(stdout.contains("responses (raw): 500 samples sent in 500 requests, 500 ok"), "{stdout}");
     assert!(!stdout.contains("responses (daemon)"), "{stdout}");
     assert!(
         stdout.contains("raw (sgpd --echo: its own count over its whole run, warm-ups included, 510 requests"),
@@ -236,7 +297,7 @@ fn bench_json_prints_the_counts_on_stdout_and_the_report_on_stderr() {
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
     let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
     assert_eq!((j["sent"].as_u64(), j["answered"].as_u64(), j["lost"].as_u64()), (Some(300), Some(300), Some(0)));
-    assert!(stderr.contains("responses (raw): 300 sent, 300 ok"), "{stderr}");
+    assert!(stderr.contains("responses (raw): 300 samples sent in 300 requests, 300 ok"), "{stderr}");
 }
 
 #[test]

@@ -44,9 +44,11 @@ pub const RESPONSE_HEADER_TYPE_NAME: &str = "sgp.ResponseHeader.v2";
 
 pub use crate::service::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE, MAX_IN_FLIGHT};
 
-/// What a request asks (the header's `kind`).
+/// What a request asks (the header's `kind`); with the `clap` feature also
+/// a command-line value (`--kind inverse|forward|fk`).
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Kind {
     /// Inverse dynamics: (x, x', x'') -> tau, lambda.
     Inverse = 1,

@@ -7,7 +7,7 @@ use std::time::Duration;
 use clap::Args;
 use sgp_core::Case;
 use sgp_ipc::wait::WaitPolicy;
-use sgp_ipc::wire::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE};
+use sgp_ipc::wire::{Kind, DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE, WINDOW};
 
 use super::budget::{parse_duration, Budget};
 use super::error::{ArgsError, CpuPlanError, DurationError};
@@ -44,6 +44,19 @@ pub struct BenchArgs {
     /// The trajectory the requests carry: one of the paper's cases (1..7).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=7))]
     pub case: u8,
+    /// What the requests ask: inverse dynamics (the trajectory's samples),
+    /// forward dynamics (their states and the inverse solve's forces) or
+    /// forward kinematics (their limb lengths and rates).
+    #[arg(long, value_enum, default_value_t = Kind::Inverse)]
+    pub kind: Kind,
+    /// Samples per request (1 to the protocol's window, 64): consecutive
+    /// samples of the trajectory, answered in one response.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=WINDOW as i64))]
+    pub window: u16,
+    /// The platform the requests are made for, and that a spawned daemon
+    /// serves: a built-in name or a platform TOML file.
+    #[arg(long, default_value = "tsai2000")]
+    pub platform: String,
     /// How the client, a spawned daemon and the echo server wait.
     #[command(flatten)]
     pub wait: WaitPolicy,
@@ -157,6 +170,12 @@ pub struct BenchConfig {
     pub amount: Amount,
     /// The trajectory.
     pub case: Case,
+    /// What the requests ask.
+    pub kind: Kind,
+    /// Samples per request.
+    pub window: usize,
+    /// The platform (its name or TOML file; loaded and checked).
+    pub platform: String,
     /// Wait strategy.
     pub wait: WaitPolicy,
     /// CPUs.
@@ -239,6 +258,9 @@ impl BenchConfig {
         if a.uncorrected && pacing == Pacing::ClosedLoop {
             return Err(input("--uncorrected needs --rate: a closed loop has nothing to correct".to_string()));
         }
+        if let Err(e) = sgp_core::platform_file::load_platform(&a.platform) {
+            return Err(input(format!("--platform: {e}")));
+        }
         let clients = a.clients as usize;
         if clients > DEFAULT_MAX_CLIENTS && !a.spawn_daemon && !a.raw_only {
             eprintln!(
@@ -252,6 +274,9 @@ impl BenchConfig {
             pacing,
             amount,
             case: Case::new(a.case).ok_or_else(|| input(format!("no case {} (1..7)", a.case)))?,
+            kind: a.kind,
+            window: a.window as usize,
+            platform: a.platform.clone(),
             wait: a.wait,
             cpus: a.cpu.as_deref().map(CpuPlan::parse).transpose().map_err(ArgsError::from)?,
             budget,
@@ -315,6 +340,10 @@ mod tests {
         assert_eq!(c.service, DEFAULT_SERVICE);
         assert_eq!(c.targets, vec![Target::Daemon]);
         assert_eq!((c.blocks, c.deadline), (1, None));
+        assert_eq!((c.kind, c.window, c.platform.as_str()), (Kind::Inverse, 1, "tsai2000"));
+        let c = config(&["--kind", "fk", "--window", "64"]).unwrap();
+        assert_eq!((c.kind, c.window), (Kind::Fk, 64));
+        assert_eq!(config(&["--kind", "forward"]).unwrap().kind, Kind::Forward);
         let c = config(&["--spawn-daemon", "--raw", "--rate", "1000", "--requests", "25"]).unwrap();
         assert!(c.service.starts_with("sgp/bench.") && c.service != DEFAULT_SERVICE);
         assert_eq!(c.targets, vec![Target::Daemon, Target::Raw]);
@@ -347,6 +376,10 @@ mod tests {
             &["--clients", "0"],
             &["--service", ""],
             &["--case", "8"],
+            &["--kind", "dynamics"],
+            &["--window", "0"],
+            &["--window", "65"],
+            &["--platform", "nonesuch"],
         ] {
             let e = config(bad).err().unwrap_or_else(|| panic!("{bad:?} accepted"));
             assert_eq!(e.code, crate::exit::BAD_INPUT, "{bad:?}");

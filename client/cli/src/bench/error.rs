@@ -157,6 +157,9 @@ pub enum SessionError {
     /// A request could not be carried out at all.
     #[error(transparent)]
     Fatal(#[from] Fatal),
+    /// The platform of the requests could not be loaded (`--platform`).
+    #[error(transparent)]
+    Platform(sgp_core::platform_file::PlatformError),
 }
 
 /// Why a run of `sgp bench` could not be carried out (after its arguments were checked).

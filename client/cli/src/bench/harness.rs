@@ -1,5 +1,5 @@
-//! The measuring loop of one bench client: requests through
-//! [`Client::solve_in_place`] (written and read in shared memory), timed
+//! The measuring loop of one bench client: requests of one kind and window
+//! through [`Client::call_in_place`] (written and read in shared memory), timed
 //! around the whole call, recorded into preallocated histograms. Nothing in
 //! the loop allocates on sgp's side; the loop counts that itself (with the
 //! counting allocator of `sgp` installed).
@@ -15,9 +15,8 @@ use std::time::{Duration, Instant};
 
 use hdrhistogram::Histogram;
 use sgp_core::alloc_count::counts;
-use sgp_core::Sample;
 use sgp_ipc::latency::{new_histogram, record};
-use sgp_ipc::wire::SampleIn;
+use sgp_ipc::wire::{Kind, RequestHeader, SampleIn};
 
 use sgp_client::client::{CallError, Client, WaitError};
 use sgp_client::counts::RunCounts;
@@ -66,10 +65,14 @@ pub enum Amount {
 /// of sgp counts, and what only the bench measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Counts {
-    /// Sent, answered by status, lost, mis-routed, late answers (later than
-    /// the period, or `--deadline`), late starts (paced: more than a tenth
-    /// of the period after their due time).
+    /// Samples sent, answered by status, lost, mis-routed (a request's every
+    /// sample; an answer of another kind than asked is mis-routed too); late
+    /// answers (later than the period, or `--deadline`) and late starts
+    /// (paced: more than a tenth of the period after their due time) count
+    /// requests.
     pub run: RunCounts,
+    /// Requests (windows) sent.
+    pub requests: u64,
     /// Paced: the largest start lag (actual send - due time, ns).
     pub max_start_lag_ns: u64,
     /// Time spent in measured blocks (ns).
@@ -83,8 +86,9 @@ pub struct Counts {
 impl Counts {
     /// The bench's own fields and values, in a fixed order (after the run's
     /// counts in the text form of results).
-    pub fn extra_fields(&self) -> [(&'static str, u64); 4] {
+    pub fn extra_fields(&self) -> [(&'static str, u64); 5] {
         [
+            ("requests", self.requests),
             ("max_start_lag_ns", self.max_start_lag_ns),
             ("busy_ns", self.busy_ns),
             ("allocs_ours", self.allocs_ours),
@@ -95,6 +99,7 @@ impl Counts {
     /// Sets the bench's own field `name`; false when there is none.
     pub fn set_extra(&mut self, name: &str, v: u64) -> bool {
         let slot = match name {
+            "requests" => &mut self.requests,
             "max_start_lag_ns" => &mut self.max_start_lag_ns,
             "busy_ns" => &mut self.busy_ns,
             "allocs_ours" => &mut self.allocs_ours,
@@ -108,18 +113,28 @@ impl Counts {
     /// Adds another client's counts (the max lag is the larger).
     pub fn add(&mut self, o: &Counts) {
         self.run.add(&o.run);
+        self.requests += o.requests;
         self.max_start_lag_ns = self.max_start_lag_ns.max(o.max_start_lag_ns);
         self.busy_ns += o.busy_ns;
         self.allocs_ours += o.allocs_ours;
         self.allocs_theirs += o.allocs_theirs;
     }
 
-    /// Answered requests per second of measured time.
+    /// Answered samples per second of measured time.
     pub fn rate(&self) -> f64 {
+        self.per_second(self.run.answered)
+    }
+
+    /// Requests (windows) sent per second of measured time.
+    pub fn request_rate(&self) -> f64 {
+        self.per_second(self.requests)
+    }
+
+    fn per_second(&self, n: u64) -> f64 {
         if self.busy_ns == 0 {
             0.0
         } else {
-            self.run.answered as f64 / (self.busy_ns as f64 * 1e-9)
+            n as f64 / (self.busy_ns as f64 * 1e-9)
         }
     }
 }
@@ -184,6 +199,10 @@ pub struct LoopConfig {
     pub warmup: u64,
     /// Paced: this client's schedule starts this much later (spreads clients over the period).
     pub phase: Duration,
+    /// What the requests ask.
+    pub kind: Kind,
+    /// Samples per request (1 to `WINDOW`).
+    pub window: usize,
 }
 
 /// A request that could not be carried out at all (the run stops).
@@ -196,11 +215,11 @@ pub struct Fatal {
     pub error: CallError,
 }
 
-/// The measuring loop's state: the samples it sends and the clock mapping.
+/// The measuring loop's state: the request samples it sends and the clock mapping.
 #[derive(Debug)]
 pub struct Harness {
     config: LoopConfig,
-    samples: Vec<Sample>,
+    inputs: Vec<SampleIn>,
     cursor: usize,
     /// `Instant` and monotonic ns of one moment (Instant is CLOCK_MONOTONIC, opaque).
     clock: (Instant, u64),
@@ -209,23 +228,28 @@ pub struct Harness {
 }
 
 impl Harness {
-    /// A loop sending `samples` in turn (an empty list sends the platform at rest at the origin).
-    pub fn new(config: LoopConfig, samples: Vec<Sample>, done: std::sync::Arc<AtomicU64>) -> Self {
-        let samples = if samples.is_empty() { vec![Sample::default()] } else { samples };
-        Self { config, samples, cursor: 0, clock: (Instant::now(), monotonic_ns()), done }
+    /// A loop sending `inputs` in turn, `config.window` at a time (an empty
+    /// list sends zeros: the platform at rest at the origin for inverse).
+    pub fn new(config: LoopConfig, inputs: Vec<SampleIn>, done: std::sync::Arc<AtomicU64>) -> Self {
+        let inputs = if inputs.is_empty() { vec![SampleIn::default()] } else { inputs };
+        Self { config, inputs, cursor: 0, clock: (Instant::now(), monotonic_ns()), done }
     }
 
+    /// Writes the next request: its kind, and the next samples in turn.
     #[inline]
-    fn next_sample(&mut self) -> Sample {
-        let i = self.cursor;
-        self.cursor = if i + 1 == self.samples.len() { 0 } else { i + 1 };
-        self.samples[i]
+    fn fill(inputs: &[SampleIn], cursor: &mut usize, kind: Kind, h: &mut RequestHeader, out: &mut [SampleIn]) {
+        h.kind = kind.code();
+        for o in out {
+            *o = inputs[*cursor];
+            *cursor = if *cursor + 1 == inputs.len() { 0 } else { *cursor + 1 };
+        }
     }
 
     /// One unmeasured request.
     fn warm(&mut self, client: &mut Client, target: Target) -> Result<(), Fatal> {
-        let s = self.next_sample();
-        match client.call_in_place(1, |_, r| r[0] = SampleIn::inverse(&s), self.config.timeout, |_, _| ()) {
+        let LoopConfig { kind, window, timeout, .. } = self.config;
+        let (inputs, cursor) = (&self.inputs, &mut self.cursor);
+        match client.call_in_place(window, |h, r| Self::fill(inputs, cursor, kind, h, r), timeout, |_, _| ()) {
             Ok(()) | Err(CallError::Wait(WaitError::Timeout { .. } | WaitError::Mismatch { .. })) => Ok(()),
             Err(error) => Err(Fatal { target: target.name(), error }),
         }
@@ -276,28 +300,40 @@ impl Harness {
                 }
             };
             let sent = if schedule.is_some() { Instant::now() } else { due };
-            let s = self.next_sample();
+            let (inputs, cursor, run) = (&self.inputs, &mut self.cursor, &mut rec.counts.run);
             let result = client.call_in_place(
-                1,
-                |_, r| r[0] = SampleIn::inverse(&s),
+                c.window,
+                |h, r| Self::fill(inputs, cursor, c.kind, h, r),
                 timeout,
-                |h, a| (a[0].status, h.service_ns),
+                |h, a| {
+                    // An answer of another kind than asked is not this request's.
+                    if h.kind != c.kind.code() {
+                        run.answered += a.len() as u64;
+                        run.misrouted += a.len() as u64;
+                    } else {
+                        for s in a {
+                            run.answer(s.status);
+                        }
+                    }
+                    h.service_ns
+                },
             );
             let answered = Instant::now();
             last = answered;
             k += 1;
+            let w = c.window as u64;
             let n = &mut rec.counts;
-            n.run.sent += 1;
+            n.requests += 1;
+            n.run.sent += w;
             if schedule.is_some() {
                 let lag = sent.saturating_duration_since(due).as_nanos() as u64;
                 n.max_start_lag_ns = n.max_start_lag_ns.max(lag);
                 n.run.late_starts += late as u64;
             }
             match result {
-                Ok((status, service_ns)) => {
+                Ok(service_ns) => {
                     let rtt = answered.saturating_duration_since(due).as_nanos() as u64;
                     let actual = answered.saturating_duration_since(sent).as_nanos() as u64;
-                    n.run.answer(status);
                     n.run.late_responses += (rtt > deadline_ns) as u64;
                     record(&mut rec.rtt, rtt);
                     record(&mut rec.rtt_uncorrected, actual);
@@ -307,10 +343,10 @@ impl Harness {
                     rec.series.record(t, rtt);
                 }
                 Err(CallError::Wait(WaitError::Timeout { .. })) => {
-                    n.run.lost += 1;
+                    n.run.lost += w;
                     n.run.late_responses += 1;
                 }
-                Err(CallError::Wait(WaitError::Mismatch { .. })) => n.run.misrouted += 1,
+                Err(CallError::Wait(WaitError::Mismatch { .. })) => n.run.misrouted += w,
                 Err(error) => return Err(Fatal { target: target.name(), error }),
             }
             self.done.store(self.done.load(Relaxed) + 1, Relaxed);

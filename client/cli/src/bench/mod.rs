@@ -4,6 +4,7 @@
 //! - [`args`]: the command line and the validated configuration.
 //! - [`budget`]: `--budget` and durations.
 //! - [`harness`]: the measuring loop and its recorders.
+//! - [`offline`]: the daemon's handler on the same windows, in this process.
 //! - [`series`]: latency over time.
 //! - [`session`]: one client: connections, recorders, loop.
 //! - [`worker`]: several clients, one process each.
@@ -24,6 +25,7 @@ pub mod args;
 pub mod budget;
 pub mod error;
 pub mod harness;
+pub mod offline;
 pub mod plot;
 pub mod progress;
 pub mod report;
@@ -242,6 +244,7 @@ fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers
     if wants_daemon && cfg.spawn_daemon {
         let (stats, keep_stats) = stats_path(cfg, Target::Daemon);
         let mut args: Vec<String> = cfg.wait.to_args().into();
+        args.extend(["--platform".into(), cfg.platform.clone()]);
         args.extend(["--stats-json".into(), stats.display().to_string()]);
         servers.stats.push((Target::Daemon, stats, keep_stats));
         args.extend(["--max-clients".into(), max_clients.to_string()]);
@@ -305,6 +308,7 @@ fn specs(cfg: &BenchConfig, raw_service: Option<&str>, origin_ns: u64) -> Vec<Se
             services: services.clone(),
             wait: cfg.wait,
             case: cfg.case,
+            platform: cfg.platform.clone(),
             config: LoopConfig {
                 pacing: cfg.pacing,
                 deadline: cfg.deadline,
@@ -312,6 +316,8 @@ fn specs(cfg: &BenchConfig, raw_service: Option<&str>, origin_ns: u64) -> Vec<Se
                 warmup: cfg.warmup,
                 // Paced clients spread over the period, as independent controllers would be.
                 phase: cfg.pacing.period().map_or(Duration::ZERO, |p| p * i as u32 / cfg.clients as u32),
+                kind: cfg.kind,
+                window: cfg.window,
             },
             cpu: cfg.cpus.as_ref().map(|c| c.client(i)),
             origin_ns,
@@ -352,7 +358,11 @@ fn title(cfg: &BenchConfig, raw_service: Option<&str>) -> String {
         Amount::Time(d) => format_duration(d),
     };
     s += &format!(
-        "\n{} client{}, {pacing}, wait {}, {amount} per client and target in {} block{} (+{} warm-up requests each), case {}",
+        "\n{} requests of {} sample{} (platform {}); {} client{}, {pacing}, wait {}, {amount} per client and target in {} block{} (+{} warm-up requests each), case {}",
+        cfg.kind.name(),
+        cfg.window,
+        if cfg.window > 1 { "s" } else { "" },
+        cfg.platform,
         cfg.clients,
         if cfg.clients > 1 { "s" } else { "" },
         cfg.wait,
@@ -390,6 +400,23 @@ fn emit(cfg: &BenchConfig, text: &str) -> Result<(), CliError> {
     })
 }
 
+/// The offline line: the daemon's handler on the same windows in this
+/// process, its samples/s and the daemon's (all clients) against it.
+fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, CliError> {
+    let model = sgp_core::platform_file::load_platform(&cfg.platform)
+        .map_err(|e| CliError::runtime(format!("--platform: {e}")))?;
+    let inputs = session::requests(&model, cfg.kind, &session::samples(cfg.case, cfg.pacing));
+    let offline = offline::samples_per_second(&model, cfg.kind, cfg.window, &inputs);
+    let daemon: f64 = outcome.clients.iter().filter_map(|c| c.get(Target::Daemon)).map(|r| r.counts.rate()).sum();
+    Ok(format!(
+        "offline: {offline:.0} samples/s (the daemon's handler in this process, the same windows of {}, median of {} blocks of {} ms); daemon/offline {:.2}",
+        cfg.window,
+        offline::BLOCKS,
+        offline::BLOCK.as_millis(),
+        daemon / offline
+    ))
+}
+
 /// `sgp bench`.
 pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
     let origin_ns = series::monotonic_ns();
@@ -420,12 +447,14 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
     };
     let server_stats = servers.stop();
     let outcome = Outcome::new(results, &cfg.targets);
+    let offline = cfg.targets.contains(&Target::Daemon).then(|| offline_line(cfg, &outcome)).transpose()?;
     let ctx = Context {
         title: title(cfg, raw_service.as_deref()),
         pacing: cfg.pacing,
         uncorrected: cfg.uncorrected,
         deadline: cfg.deadline,
         server_allocations: server_stats.iter().filter_map(|(t, json)| Some((*t, server_allocations(json)?))).collect(),
+        offline,
     };
     emit(cfg, &report::render(&ctx, &outcome))?;
     if let Some(dir) = &cfg.hgrm_out {

@@ -88,6 +88,9 @@ pub struct Context {
     /// The allocation line of each server this run started (from its
     /// `--stats-json` summary).
     pub server_allocations: Vec<(Target, String)>,
+    /// The offline line: the daemon's handler on the same windows in this
+    /// process, when measured.
+    pub offline: Option<String>,
 }
 
 /// The text report.
@@ -133,6 +136,7 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
         // What the daemon adds besides its solve: its IPC part against the bare round trip.
         let _ = writeln!(s, "{}", ratio("ratio daemon IPC (round trip - service time)/raw:", &d.ipc, &r.rtt));
     }
+    // Samples/s first, so that `throughput: N samples/s` reads the first target's.
     let mut throughput = Vec::new();
     for (t, _) in &o.merged {
         let per: Vec<String> = o
@@ -140,18 +144,23 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
             .iter()
             .filter_map(|c| c.get(*t).map(|r| format!("client {} {:.0}", c.client, r.counts.rate())))
             .collect();
-        let total: f64 = o.clients.iter().filter_map(|c| c.get(*t)).map(|r| r.counts.rate()).sum();
-        let detail = if multi { format!(" ({})", per.join(", ")) } else { String::new() };
-        throughput.push(format!("{} {total:.0} requests/s{detail}", t.name()));
+        let mine = || o.clients.iter().filter_map(|c| c.get(*t));
+        let total: f64 = mine().map(|r| r.counts.rate()).sum();
+        let requests: f64 = mine().map(|r| r.counts.request_rate()).sum();
+        let detail = if multi { format!("; {}", per.join(", ")) } else { String::new() };
+        throughput.push(format!("{total:.0} samples/s ({}: {requests:.0} requests/s{detail})", t.name()));
     }
     let _ = writeln!(s, "throughput: {}", throughput.join("; "));
+    if let Some(line) = &ctx.offline {
+        let _ = writeln!(s, "{line}");
+    }
     let misses: Vec<String> = o
         .merged
         .iter()
         .map(|(t, m)| {
             let (c, r) = (&m.counts, &m.counts.run);
-            let pct = if r.sent > 0 { 100.0 * r.late_responses as f64 / r.sent as f64 } else { 0.0 };
-            let mut x = format!("{} {} of {} ({pct:.3} %)", t.name(), r.late_responses, r.sent);
+            let pct = if c.requests > 0 { 100.0 * r.late_responses as f64 / c.requests as f64 } else { 0.0 };
+            let mut x = format!("{} {} of {} ({pct:.3} %)", t.name(), r.late_responses, c.requests);
             if let Some(p) = ctx.pacing.period() {
                 let _ = write!(
                     x,
@@ -181,9 +190,10 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
         let c = &m.counts.run;
         let _ = writeln!(
             s,
-            "responses ({}): {} sent, {} ok, {} failed status, {} lost (no answer within the timeout), {} mis-routed",
+            "responses ({}): {} samples sent in {} requests, {} ok, {} failed status, {} lost (no answer within the timeout), {} mis-routed",
             t.name(),
             c.sent,
+            m.counts.requests,
             c.ok(),
             c.failed(),
             c.lost,
@@ -192,7 +202,7 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
     }
     for (t, m) in &o.merged {
         let c = &m.counts;
-        let per = |n: u64| if c.run.sent > 0 { n as f64 / c.run.sent as f64 } else { 0.0 };
+        let per = |n: u64| if c.requests > 0 { n as f64 / c.requests as f64 } else { 0.0 };
         let _ = writeln!(
             s,
             "client heap allocations per request ({}, measured loop): sgp {} ({:.3}), iceoryx2 {} ({:.3})",
@@ -265,8 +275,10 @@ mod tests {
                 record(&mut r.service, 100);
                 record(&mut r.ipc, ns.saturating_sub(100));
             }
-            r.counts.run.sent = 1000;
-            for _ in 0..1000 {
+            // 1000 requests of 4 samples.
+            r.counts.requests = 1000;
+            r.counts.run.sent = 4000;
+            for _ in 0..4000 {
                 r.counts.run.answer(0);
             }
             r.counts.busy_ns = 1_000_000_000;
@@ -281,7 +293,7 @@ mod tests {
         assert_eq!(o.clients[0].client, 1);
         let d = o.get(Target::Daemon).unwrap();
         assert_eq!(d.rtt.len(), 2000);
-        assert_eq!(d.counts.run.sent, 2000);
+        assert_eq!((d.counts.run.sent, d.counts.requests), (8000, 2000));
         let p = Percentiles::of(&d.rtt);
         assert!((p.p50 as f64 - 10_010.0).abs() <= 10.0, "{}", p.p50); // the 1000th of 20, 30, ..., 20010 ns
         assert!((p.max as f64 - 20_010.0).abs() <= 20.0, "{}", p.max);
@@ -307,6 +319,7 @@ mod tests {
             uncorrected: true,
             deadline: Some(std::time::Duration::from_millis(1)),
             server_allocations: vec![(Target::Daemon, "sgp 0".into())],
+            offline: Some("offline: 9 samples/s".into()),
         };
         let text = render(&ctx, &o);
         for want in [
@@ -316,9 +329,10 @@ mod tests {
             "daemon service time",
             "ratio daemon/raw: p50 2.00",
             "ratio daemon IPC (round trip - service time)/raw: p50 ",
-            "throughput: daemon 2000 requests/s (client 1 1000, client 2 1000); raw 2000",
+            "throughput: 8000 samples/s (daemon: 2000 requests/s; client 1 4000, client 2 4000); 8000 samples/s (raw: ",
+            "\noffline: 9 samples/s\n",
             "deadline misses (answer later than 1 ms after due): daemon 0 of 2000 (0.000 %), late starts 0 (> 100 us after due)",
-            "responses (daemon): 2000 sent, 2000 ok, 0 failed status, 0 lost",
+            "responses (daemon): 8000 samples sent in 2000 requests, 8000 ok, 0 failed status, 0 lost",
             "client heap allocations per request (daemon, measured loop): sgp 0 (0.000), iceoryx2 0 (0.000)",
             "daemon (sgpd: sgp 0)",
         ] {

@@ -19,6 +19,7 @@ use std::time::Duration;
 use clap::Args;
 use sgp_core::Case;
 use sgp_ipc::wait::WaitPolicy;
+use sgp_ipc::wire::Kind;
 
 use super::harness::{Amount, LoopConfig, Target};
 use super::result::{ClientResult, BEGIN, END};
@@ -42,6 +43,15 @@ pub struct WorkerArgs {
     /// Trajectory case.
     #[arg(long)]
     pub case: u8,
+    /// What the requests ask.
+    #[arg(long, value_enum)]
+    pub kind: Kind,
+    /// Samples per request.
+    #[arg(long)]
+    pub window: usize,
+    /// The platform of the requests.
+    #[arg(long)]
+    pub platform: String,
     /// Rate (absent: closed loop).
     #[arg(long)]
     pub rate: Option<f64>,
@@ -78,6 +88,8 @@ impl WorkerArgs {
         }
         a.extend(spec.wait.to_args());
         a.extend(["--case".into(), spec.case.number().to_string()]);
+        a.extend(["--kind".into(), c.kind.name().into(), "--window".into(), c.window.to_string()]);
+        a.extend(["--platform".into(), spec.platform.clone()]);
         if let Pacing::Rate { hz, .. } = c.pacing {
             a.extend(["--rate".into(), hz.to_string()]);
         }
@@ -113,12 +125,15 @@ impl WorkerArgs {
             services,
             wait: self.wait,
             case: Case::new(self.case).ok_or(ArgsError::Case(self.case))?,
+            platform: self.platform.clone(),
             config: LoopConfig {
                 pacing,
                 deadline: self.deadline_ns.map(Duration::from_nanos),
                 timeout: Duration::from_nanos(self.timeout_ns),
                 warmup: self.warmup,
                 phase: Duration::from_nanos(self.phase_ns),
+                kind: self.kind,
+                window: self.window,
             },
             cpu: self.cpu,
             origin_ns: self.origin_ns,
