@@ -11,8 +11,11 @@
 //! client: no client can starve another). Then it answers the batch in
 //! order. Each answer: the handler's response (sgpd: solve in the one
 //! preallocated workspace), write the
-//! response in place in shared memory, send, wake the client if it asked to
-//! be woken.
+//! response in place in shared memory, send, wake the client if it is
+//! blocked on its listener (its flag in the state page, [`sgp_ipc::state`]).
+//! While the loop polls, the state page says so, and clients skip their
+//! request-ready notify; before it blocks, it says so first and polls once
+//! more.
 //! Nothing in the loop allocates, locks or logs on sgp's side; the calls into
 //! iceoryx2 are wrapped in [`foreign`] so that their own allocations are
 //! counted apart.
@@ -27,6 +30,7 @@ use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory};
 use sgp_core::alloc_count::{counts, foreign};
 use sgp_ipc::handler::{Echo, Handler, Physics};
 use sgp_ipc::service::{self, IpcNode, RequestResponse, ServerPort, ServiceError, MAX_IN_FLIGHT};
+use sgp_ipc::state::{Idle, Idler, StateMap};
 use sgp_ipc::wait::WAIT_SLICE;
 use sgp_ipc::wakers::Wakers;
 use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
@@ -75,6 +79,14 @@ pub enum DaemonError {
         /// Why.
         source: std::io::Error,
     },
+    /// The state page (`/dev/shm/sgp_*.state`) could not be created.
+    #[error("cannot create the state page of `{service}`: {source}")]
+    StatePage {
+        /// The service name.
+        service: String,
+        /// Why.
+        source: std::io::Error,
+    },
     /// The JSON summary (`--stats-json`) could not be written.
     #[error("{path}: cannot write the JSON summary: {source}")]
     StatsJson {
@@ -109,7 +121,9 @@ fn server_holder(rr: &RequestResponse) -> Option<String> {
 
 /// The daemon's ports, built at start-up.
 struct Ports {
-    // Field order is drop order: ports before the services and the node.
+    // Field order is drop order: the state page first (clients then notify
+    // again), ports before the services and the node.
+    state: StateMap,
     server: ServerPort,
     listener: Listener<ipc::Service>,
     notifier: Notifier<ipc::Service>,
@@ -150,6 +164,7 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
         service: name.clone(),
         reason: format!("{e:?}"),
     })?;
+    let state = StateMap::create(name).map_err(|source| DaemonError::StatePage { service: name.clone(), source })?;
     // Last: its existence is the readiness signal clients wait for
     // (docs/wire.md, "Readiness").
     let listener = req_ready.listener_builder().create().map_err(|e| DaemonError::Port {
@@ -157,7 +172,7 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
         service: name.clone(),
         reason: format!("{e:?}"),
     })?;
-    Ok(Ports { server, listener, notifier, _rr: rr, _events: [req_ready, resp_ready], _node: node })
+    Ok(Ports { state, server, listener, notifier, _rr: rr, _events: [req_ready, resp_ready], _node: node })
 }
 
 /// The request loop's state: the handler, the batch, the wake-ups, the counters.
@@ -182,11 +197,11 @@ impl<H: Handler> Loop<H> {
     }
 
     /// One round (see the module's documentation). Returns how many requests it answered.
-    fn serve(&mut self, server: &ServerPort, notifier: &Notifier<ipc::Service>) -> usize {
-        let Some(first) = self.receive(server) else { return 0 };
-        self.answer(first, notifier);
+    fn serve(&mut self, ports: &Ports) -> usize {
+        let Some(first) = self.receive(&ports.server) else { return 0 };
+        self.answer(first, ports);
         while self.batch.len() < self.batch.capacity() {
-            match self.receive(server) {
+            match self.receive(&ports.server) {
                 Some(active) => self.batch.push(active),
                 None => break,
             }
@@ -195,7 +210,7 @@ impl<H: Handler> Loop<H> {
         // Taken out and put back: the preallocated buffer is kept, nothing allocates.
         let mut batch = std::mem::take(&mut self.batch);
         for active in batch.drain(..) {
-            self.answer(active, notifier);
+            self.answer(active, ports);
         }
         self.batch = batch;
         n + 1
@@ -203,7 +218,7 @@ impl<H: Handler> Loop<H> {
 
     /// Answers and releases one request: the handler writes the response's
     /// samples in place in shared memory.
-    fn answer(&mut self, active: Active, notifier: &Notifier<ipc::Service>) {
+    fn answer(&mut self, active: Active, ports: &Ports) {
         use std::sync::atomic::Ordering::Relaxed;
         let start = Instant::now();
         let header: RequestHeader = *active.user_header();
@@ -225,8 +240,12 @@ impl<H: Handler> Loop<H> {
             self.recorder.counters().unanswered.fetch_add(1, Relaxed);
         } else {
             let listener = header.listener();
-            if listener != 0 && !self.wakers.wake(notifier, listener) {
-                self.recorder.counters().notify_failures.fetch_add(1, Relaxed);
+            if listener != 0 && ports.state.wants_wake(listener) {
+                if self.wakers.wake(&ports.notifier, listener) {
+                    self.recorder.counters().notifies.fetch_add(1, Relaxed);
+                } else {
+                    self.recorder.counters().notify_failures.fetch_add(1, Relaxed);
+                }
             }
         }
         foreign(|| drop(active));
@@ -291,18 +310,24 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
 
     let started = Instant::now();
     let mut last_request = Instant::now();
+    let mut idler = Idler::new();
     let before = counts();
     while !signals::stop_requested() {
-        if lp.serve(&ports.server, &ports.notifier) > 0 {
+        if lp.serve(&ports) > 0 {
             last_request = Instant::now();
             continue;
         }
-        if config.wait.blocks_after(last_request.elapsed()) {
-            // A stale notification only makes the wait return early: the
-            // loop polls again either way.
-            let _ = foreign(|| ports.listener.timed_wait(|_| {}, WAIT_SLICE));
-        } else {
-            std::hint::spin_loop();
+        match idler.step(&ports.state, config.wait.blocks_after(last_request.elapsed())) {
+            Idle::Spin => std::hint::spin_loop(),
+            // The page says it blocks now: poll once more first (a client
+            // that sent just before saw it polling and did not notify).
+            Idle::Recheck => {}
+            Idle::Block => {
+                // A stale notification only makes the wait return early:
+                // the loop polls again either way.
+                let _ = foreign(|| ports.listener.timed_wait(|_| {}, WAIT_SLICE));
+                lp.recorder.counters().blocking_waits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
         }
     }
     let allocations = counts() - before;

@@ -47,6 +47,12 @@ pub struct Counters {
     pub receive_errors: AtomicU64,
     /// Wake-ups sent to clients that failed (the listener is gone).
     pub notify_failures: AtomicU64,
+    /// Wake-ups sent to clients (blocked on their listener, or without a
+    /// slot in the state page).
+    pub notifies: AtomicU64,
+    /// Times the request loop blocked on its listener (a wait of at most
+    /// `WAIT_SLICE`).
+    pub blocking_waits: AtomicU64,
 }
 
 impl Counters {
@@ -112,6 +118,10 @@ pub struct Summary {
     pub receive_errors: u64,
     /// Failed wake-ups.
     pub notify_failures: u64,
+    /// Wake-ups sent to clients.
+    pub notifies: u64,
+    /// Times the request loop blocked.
+    pub blocking_waits: u64,
     /// Heap allocations on the request thread during the request loop
     /// (sgp's own apart from iceoryx2's); None while the loop runs.
     pub allocations: Option<AllocCounts>,
@@ -144,6 +154,8 @@ impl Summary {
             unanswered: counters.unanswered.load(Ordering::Relaxed),
             receive_errors: counters.receive_errors.load(Ordering::Relaxed),
             notify_failures: counters.notify_failures.load(Ordering::Relaxed),
+            notifies: counters.notifies.load(Ordering::Relaxed),
+            blocking_waits: counters.blocking_waits.load(Ordering::Relaxed),
             allocations: None,
             uptime,
         }
@@ -332,6 +344,7 @@ mod tests {
         assert!(j["service_time"]["p50"].as_u64().is_some_and(|p| (1000..1100).contains(&p)), "{j}");
         assert_eq!((j["receive_errors"].as_u64(), j["unanswered"].as_u64()), (Some(2), Some(0)));
         assert_eq!(j["notify_failures"].as_u64(), Some(0));
+        assert_eq!((j["notifies"].as_u64(), j["blocking_waits"].as_u64()), (Some(0), Some(0)));
         assert_eq!((j["allocations"]["ours"].as_u64(), j["allocations"]["theirs"].as_u64()), (Some(0), Some(24)));
         assert_eq!(j["uptime_s"].as_f64(), Some(1.5));
     }

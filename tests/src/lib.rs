@@ -285,6 +285,10 @@ impl Drop for Scope {
         if self.own.is_some() {
             clean_root(&self.root);
         }
+        // The state page a killed daemon of this scope left behind.
+        if let Some(root) = self.root.to_str() {
+            sgp_ipc::state::unlink_in(&sgp_ipc::service::config_in(root), &self.service);
+        }
     }
 }
 
@@ -532,14 +536,16 @@ pub fn shm_files(pid: u32) -> std::collections::BTreeSet<String> {
 /// completely, which it does once it has served the client: the client has
 /// its own segments (not among `before`, what the daemon mapped before the
 /// client came: a request segment `*.data` and two `*.connection`s), and the
-/// daemon maps every segment the client maps (those, and the client's
-/// wake-up listener if it has one).
+/// daemon maps every segment the client maps. Except the client's wake-up
+/// listener (`*.event_mgmt`): the daemon maps that only once it has woken
+/// the client, which it does only when the client blocks (the state page).
 pub fn daemon_maps_all_of(daemon: u32, client: u32, before: &std::collections::BTreeSet<String>) -> bool {
     let theirs = shm_files(client);
     let own: Vec<&String> = theirs.difference(before).collect();
     let data = own.iter().filter(|f| f.ends_with(".data")).count();
     let connections = own.iter().filter(|f| f.ends_with(".connection")).count();
-    data >= 1 && connections >= 2 && theirs.is_subset(&shm_files(daemon))
+    let daemons = shm_files(daemon);
+    data >= 1 && connections >= 2 && own.iter().all(|f| f.ends_with(".event_mgmt") || daemons.contains(*f))
 }
 
 /// The shared memory a process has mapped from /dev/shm: (segments, bytes).

@@ -34,6 +34,7 @@ use sgp_core::forward_dynamics::FdSolution;
 use sgp_core::forward_kinematics::{FkSolution, LimbInput};
 use sgp_core::{Sample, Solution, Status};
 use sgp_ipc::service::{self, ClientPort, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
+use sgp_ipc::state::ClientState;
 use sgp_ipc::wait::{WaitPolicy, MIN_WAIT, WAIT_SLICE};
 use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 
@@ -298,6 +299,8 @@ fn solution<T>(o: &SampleOut, get: impl FnOnce(&SampleOut) -> T) -> Result<T, So
 
 /// The ports of one connection. Field order is drop order.
 struct Connection {
+    /// The state page (None: the daemon has none; then notify every time).
+    state: Option<ClientState>,
     port: ClientPort,
     notifier: Notifier<ipc::Service>,
     listener: Option<Listener<ipc::Service>>,
@@ -316,6 +319,8 @@ pub struct Client {
     tag: u64,
     next_seq: u64,
     strict: bool,
+    /// Request-ready notifies sent (the rest were skipped: the daemon polled).
+    notifies: u64,
 }
 
 impl std::fmt::Debug for Client {
@@ -404,7 +409,9 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
             events[1].listener_builder().create().map_err(|e| port_err("response-ready listener", format!("{e:?}")))?,
         ),
     };
-    Ok(Connection { port, notifier, listener, rr, _events: events, node })
+    // The state page: created by the daemon before its readiness signal.
+    let state = ClientState::open(service_name, listener.as_ref().map(|l| l.id().value())).ok();
+    Ok(Connection { state, port, notifier, listener, rr, _events: events, node })
 }
 
 impl Client {
@@ -423,6 +430,7 @@ impl Client {
             tag,
             next_seq: 1,
             strict: false,
+            notifies: 0,
         })
     }
 
@@ -451,6 +459,22 @@ impl Client {
     /// The tag every request of this client carries.
     pub fn tag(&self) -> u64 {
         self.tag
+    }
+
+    /// Request-ready notifies this client has sent: one per request unless
+    /// the daemon was polling when it sent (the state page said so).
+    pub fn notifies(&self) -> u64 {
+        self.notifies
+    }
+
+    /// Whether this client found the daemon's state page (and, when it
+    /// blocks on a listener, a slot in it): without it, every request is
+    /// notified and every response wakes it.
+    pub fn has_state_page(&self) -> (bool, bool) {
+        match &self.conn.state {
+            Some(s) => (true, s.slot().is_some()),
+            None => (false, false),
+        }
     }
 
     /// The sequence numbers in flight.
@@ -496,7 +520,11 @@ impl Client {
         if pending.number_of_server_connections() == 0 {
             return Err(SubmitError::DaemonGone { service: self.service.clone() });
         }
-        let _ = foreign(|| self.conn.notifier.notify());
+        // No wake-up that nobody waits for: a polling daemon finds the request.
+        if !self.conn.state.as_ref().is_some_and(ClientState::server_spinning) {
+            let _ = foreign(|| self.conn.notifier.notify());
+            self.notifies += 1;
+        }
         self.in_flight[slot] = Some(InFlight { seq, count: n, sent: Instant::now(), pending });
         Ok(seq)
     }
@@ -565,6 +593,25 @@ impl Client {
             .iter()
             .position(|f| f.as_ref().is_some_and(|f| f.seq == seq))
             .ok_or(WaitError::NothingInFlight)?;
+        let mut blocked = false;
+        let result = self.wait_in_slot(slot, timeout, read, &mut blocked);
+        if blocked {
+            if let Some(state) = &self.conn.state {
+                state.set_blocked(false);
+            }
+        }
+        result
+    }
+
+    /// [`Client::wait_for`]'s loop; `blocked` is set once this client's
+    /// blocked flag is up (the caller lowers it).
+    fn wait_in_slot<R>(
+        &mut self,
+        slot: usize,
+        timeout: Duration,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
+        blocked: &mut bool,
+    ) -> Result<R, WaitError> {
         let sent = self.in_flight[slot].as_ref().map_or_else(Instant::now, |f| f.sent);
         let deadline = sent + timeout;
         let mut read = Some(read);
@@ -578,6 +625,14 @@ impl Client {
             }
             match (&self.conn.listener, self.options.wait.blocks_after(now - sent)) {
                 (Some(listener), true) => {
+                    // Raise the flag (the daemon then notifies), look once
+                    // more, then block (docs/wire.md, "The state page").
+                    if !*blocked {
+                        *blocked = true;
+                        if self.conn.state.as_ref().is_some_and(|s| s.set_blocked(true)) {
+                            continue;
+                        }
+                    }
                     let wait = (deadline - now).clamp(MIN_WAIT, WAIT_SLICE);
                     let _ = foreign(|| listener.timed_wait(|_| {}, wait));
                 }

@@ -6,6 +6,7 @@
 //! - [`service`]: the iceoryx2 services, their settings and limits.
 //! - [`wait`]: the one wait policy of the daemon and of the clients.
 //! - [`wakers`]: the listener-id wake-up cache of a server.
+//! - [`state`]: the state page: the daemon's spinning flag and the clients' blocked flags.
 //! - [`realtime`]: CPU affinity, SCHED_FIFO, mlockall (best effort).
 //! - [`signals`]: SIGINT and SIGTERM as a flag.
 //! - [`latency`]: latency histograms, percentile summaries, `.hgrm` files.
@@ -17,6 +18,7 @@ pub mod latency;
 pub mod realtime;
 pub mod service;
 pub mod signals;
+pub mod state;
 pub mod wait;
 pub mod wakers;
 pub mod wire;
