@@ -6,6 +6,7 @@ use std::time::Duration;
 use clap::Parser;
 use sgp_core::platform_file::{load_platform, PlatformError};
 use sgp_core::Platform;
+use sgp_ipc::attributes::{PlatformId, Serves};
 use sgp_ipc::service::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE};
 pub use sgp_ipc::wait::{WaitMode, WaitPolicy};
 
@@ -82,6 +83,20 @@ pub enum Serve {
     Physics(Box<Platform>),
     /// Zeros (`--echo`).
     Echo,
+}
+
+impl Serve {
+    /// What the service's attributes say the daemon serves: the platform's
+    /// name and content hash, or echo. `--echo` claims no platform on
+    /// purpose: it answers zeros, and a client that requires a platform
+    /// must be refused by it, not handed zeros (docs/wire.md, "Service
+    /// attributes").
+    pub fn identity(&self) -> Serves {
+        match self {
+            Serve::Physics(model) => Serves::Physics(PlatformId::of(model)),
+            Serve::Echo => Serves::Echo,
+        }
+    }
 }
 
 /// A validated daemon configuration.

@@ -130,7 +130,7 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
         );
     }
     let name = &config.service;
-    let rr = service::create_request_response(&node, name, config.max_clients)?;
+    let rr = service::create_request_response(&node, name, config.max_clients, &config.serve.identity())?;
     let already =
         |rr: &RequestResponse| DaemonError::AlreadyRunning { service: name.clone(), holder: server_holder(rr) };
     if rr.dynamic_config().number_of_servers() > 0 {

@@ -51,10 +51,13 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
     let b = scope.sgp(&["solve", "--platform", &desk, "--trajectory", &traj, "--remote", "--service", &service]);
     assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
     assert_eq!(stdout(&a), stdout(&b));
-    // The same trajectory claimed for the wrong platform is caught, not believed.
+    // The same trajectory claimed for the wrong platform is refused at
+    // connect (the daemon's platform hash), not believed.
     let c = scope.sgp(&["solve", "--trajectory", &traj, "--remote", "--service", &service]);
     assert_eq!(c.status.code(), Some(4));
-    assert!(String::from_utf8_lossy(&c.stderr).contains("serves another platform"));
+    let stderr = String::from_utf8_lossy(&c.stderr);
+    assert!(stderr.contains("serves desk6 (fd5b9b67bd4c), not tsai2000 (2a4bcacadc49)"), "{stderr}");
+    assert!(c.stdout.is_empty(), "nothing is written before the refusal");
     daemon.stop();
 }
 

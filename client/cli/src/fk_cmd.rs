@@ -220,6 +220,7 @@ impl FkConfig {
         if let Some(p) = &a.plot {
             check_plot_path(p)?;
         }
+        let remote = a.remote.remote(&platform);
         Ok(Self {
             platform,
             path: a.lengths.clone(),
@@ -228,7 +229,7 @@ impl FkConfig {
             start,
             out: (a.out != "-").then(|| PathBuf::from(&a.out)),
             plot: a.plot.clone(),
-            remote: a.remote.remote(),
+            remote,
         })
     }
 
@@ -292,14 +293,16 @@ pub fn run(config: &FkConfig) -> Result<u8, CliError> {
 
 fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
     let model = &config.platform;
-    let mut out = open_output(config.out.as_deref())?;
-    let w = OutputError::Write;
-    writeln!(out, "{}", fk_header(config.rates).join(",")).map_err(w)?;
-    let mut fws = FkWorkspace::new(model);
+    // Connect first: a daemon that is absent or serves another platform
+    // leaves no output behind.
     let mut client = match &config.remote {
         Some(r) => Some((r.connect().map_err(|e| FkCmdError::Remote(e.to_string()))?, r.timeout)),
         None => None,
     };
+    let mut out = open_output(config.out.as_deref())?;
+    let w = OutputError::Write;
+    writeln!(out, "{}", fk_header(config.rates).join(",")).map_err(w)?;
+    let mut fws = FkWorkspace::new(model);
     let mut summary = FkSummary::default();
     let mut plot = PosePlot { title: config.title(), points: Vec::new() };
     let numbers = 6 * (1 + config.rates.0 as usize + config.rates.1 as usize) + 1;

@@ -125,12 +125,13 @@ impl ForwardConfig {
                 (*line, s, std::array::from_fn(|i| v[13 + i]))
             })
             .collect();
+        let remote = a.remote.remote(&platform);
         Ok(Self {
             platform,
             path: a.input.clone(),
             rows,
             out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            remote: a.remote.remote(),
+            remote,
         })
     }
 
@@ -185,14 +186,16 @@ pub fn run(config: &ForwardConfig) -> Result<u8, CliError> {
 
 fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
     let model = &config.platform;
-    let mut out = open_output(config.out.as_deref())?;
-    let w = OutputError::Write;
-    writeln!(out, "{}", forward_header().join(",")).map_err(w)?;
-    let mut fws = FdWorkspace::new(model);
+    // Connect first: a daemon that is absent or serves another platform
+    // leaves no output behind.
     let mut client = match &config.remote {
         Some(r) => Some((r.connect().map_err(|e| ForwardCmdError::Remote(e.to_string()))?, r.timeout)),
         None => None,
     };
+    let mut out = open_output(config.out.as_deref())?;
+    let w = OutputError::Write;
+    writeln!(out, "{}", forward_header().join(",")).map_err(w)?;
+    let mut fws = FdWorkspace::new(model);
     let mut summary = ForwardSummary::default();
     for (line, s, tau) in &config.rows {
         summary.rows.row();

@@ -104,6 +104,7 @@ impl SolveConfig {
         if let Some(p) = &a.plot {
             check_plot_path(p)?;
         }
+        let remote = a.remote.remote(&platform);
         Ok(Self {
             platform,
             source,
@@ -113,7 +114,7 @@ impl SolveConfig {
             },
             out: (a.out != "-").then(|| PathBuf::from(&a.out)),
             plot: a.plot.clone(),
-            remote: a.remote.remote(),
+            remote,
         })
     }
 
@@ -171,7 +172,7 @@ pub fn run(config: &SolveConfig) -> Result<u8, CliError> {
         None => run_with(config, &mut LocalSolver::new(config.platform.clone(), config.solver)),
         Some(remote) => {
             let client = remote.connect().map_err(CliError::runtime)?;
-            run_with(config, &mut RemoteSolver::new(client, remote.timeout, Some(config.platform.clone())))
+            run_with(config, &mut RemoteSolver::new(client, remote.timeout))
         }
     }
 }

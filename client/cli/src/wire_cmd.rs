@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 
 use clap::{Args, ValueEnum};
 use sgp_core::Status;
-use sgp_ipc::service;
+use sgp_ipc::{attributes, service};
 use sgp_ipc::wire::{self, Field, Kind, Scalar, STRUCTS};
 
 use crate::exit::{CliError, OK};
@@ -44,6 +44,17 @@ pub fn json() -> String {
         service::MAX_IN_FLIGHT,
         service::MAX_LOANED_REQUESTS,
         service::RESPONSE_BUFFER
+    );
+    let _ = writeln!(
+        s,
+        "  \"attributes\": {{\"wire_version\": \"{}\", \"serves\": \"{}\", \"platform_scheme\": \"{}\", \"platform_hash\": \"{}\", \"platform_name\": \"{}\", \"serves_physics\": \"{}\", \"serves_echo\": \"{}\"}},",
+        attributes::KEY_WIRE_VERSION,
+        attributes::KEY_SERVES,
+        attributes::KEY_PLATFORM_SCHEME,
+        attributes::KEY_PLATFORM_HASH,
+        attributes::KEY_PLATFORM_NAME,
+        attributes::SERVES_PHYSICS,
+        attributes::SERVES_ECHO
     );
     let _ = writeln!(s, "  \"window\": {},", wire::WINDOW);
     let _ = writeln!(
@@ -142,6 +153,15 @@ pub fn python() -> String {
     let _ = writeln!(s, "ENABLE_FIRE_AND_FORGET_REQUESTS = False");
     let _ = writeln!(s, "ENABLE_SAFE_OVERFLOW_FOR_REQUESTS = True");
     let _ = writeln!(s, "ENABLE_SAFE_OVERFLOW_FOR_RESPONSES = True");
+    let _ = writeln!(s);
+    let _ = writeln!(s, "# The request-response service's attributes: what the daemon serves (docs/wire.md).");
+    let _ = writeln!(s, "ATTR_WIRE_VERSION = \"{}\"", attributes::KEY_WIRE_VERSION);
+    let _ = writeln!(s, "ATTR_SERVES = \"{}\"", attributes::KEY_SERVES);
+    let _ = writeln!(s, "ATTR_PLATFORM_SCHEME = \"{}\"", attributes::KEY_PLATFORM_SCHEME);
+    let _ = writeln!(s, "ATTR_PLATFORM_HASH = \"{}\"", attributes::KEY_PLATFORM_HASH);
+    let _ = writeln!(s, "ATTR_PLATFORM_NAME = \"{}\"", attributes::KEY_PLATFORM_NAME);
+    let _ = writeln!(s, "SERVES_PHYSICS = \"{}\"", attributes::SERVES_PHYSICS);
+    let _ = writeln!(s, "SERVES_ECHO = \"{}\"", attributes::SERVES_ECHO);
     let _ = writeln!(s);
     let _ = writeln!(s, "# Status codes: code -> name.");
     let _ = writeln!(s, "STATUS_NAMES = {{");

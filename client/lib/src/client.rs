@@ -16,6 +16,12 @@
 //! if it is dead, cleans up after it and reports [`WaitError::DaemonGone`];
 //! after the cleanup every send sees no server at once. [`Client::reconnect`]
 //! waits for a daemon to be back.
+//!
+//! The daemon's service says which platform it serves (its iceoryx2
+//! attributes, [`sgp_ipc::attributes`]): [`Client::platform`] after
+//! connecting, and [`ClientOptions::require_platform`] to refuse any other
+//! at connect ([`ConnectError::PlatformMismatch`],
+//! [`ConnectError::PlatformUnknown`]).
 
 use std::time::{Duration, Instant};
 
@@ -33,6 +39,7 @@ use sgp_core::alloc_count::foreign;
 use sgp_core::forward_dynamics::FdSolution;
 use sgp_core::forward_kinematics::{FkSolution, LimbInput};
 use sgp_core::{Sample, Solution, Status};
+pub use sgp_ipc::attributes::{PlatformId, Serves, Unidentified};
 use sgp_ipc::service::{self, ClientPort, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
 use sgp_ipc::wait::{WaitPolicy, MIN_WAIT, WAIT_SLICE};
 use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
@@ -53,11 +60,19 @@ pub struct ClientOptions {
     /// The tag every request carries (echoed in the response). Default: the
     /// process id in the upper 32 bits, a per-process counter below.
     pub tag: Option<u64>,
+    /// Connect only to a daemon that serves this platform (compared by
+    /// content hash; the name is for messages): another platform is
+    /// [`ConnectError::PlatformMismatch`], a daemon that names none (`sgpd
+    /// --echo`, another build) [`ConnectError::PlatformUnknown`], at
+    /// `connect` and at every `reconnect`. `PlatformId::of(&model)`, or
+    /// `hash.into()` for a bare [`sgp_core::identity::PlatformHash`].
+    /// Default: any daemon.
+    pub require_platform: Option<PlatformId>,
 }
 
 impl Default for ClientOptions {
     fn default() -> Self {
-        Self { wait: WaitPolicy::default(), connect_timeout: Duration::from_secs(2), tag: None }
+        Self { wait: WaitPolicy::default(), connect_timeout: Duration::from_secs(2), tag: None, require_platform: None }
     }
 }
 
@@ -98,6 +113,29 @@ pub enum ConnectError {
     /// A node, service or port could not be made for another reason.
     #[error(transparent)]
     Service(#[from] ServiceError),
+    /// [`ClientOptions::require_platform`]: the daemon serves another
+    /// platform (another content hash).
+    #[error("the daemon on `{service}` serves {served}, not {required}, which this client requires")]
+    PlatformMismatch {
+        /// The service name.
+        service: String,
+        /// The platform the daemon serves (its name and hash).
+        served: PlatformId,
+        /// The platform required.
+        required: PlatformId,
+    },
+    /// [`ClientOptions::require_platform`]: the daemon does not say that it
+    /// serves a platform (`sgpd --echo`, or an sgpd of another build,
+    /// without the attributes).
+    #[error("the daemon on `{service}` serves no platform this client can check ({reason}), and this client requires {required}")]
+    PlatformUnknown {
+        /// The service name.
+        service: String,
+        /// What the daemon's service says instead.
+        reason: String,
+        /// The platform required.
+        required: PlatformId,
+    },
     /// A port could not be created for another reason.
     #[error("cannot create the {port} port on `{service}`: {reason}")]
     Port {
@@ -304,6 +342,8 @@ struct Connection {
     rr: RequestResponse,
     _events: Vec<service::Events>,
     node: IpcNode,
+    /// What the service's attributes say the daemon serves.
+    served: Result<Serves, Unidentified>,
 }
 
 /// A connection to `sgpd`. Not `Send` (iceoryx2's ports are per thread).
@@ -363,6 +403,25 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
             Err(e) => return Err(e.into()),
         }
     };
+    // What it serves (its attributes, set when the daemon created it), and
+    // whether that is what this client requires.
+    let served = sgp_ipc::attributes::served(rr.attributes());
+    if let Some(required) = &options.require_platform {
+        let service = service_name.to_string();
+        match &served {
+            Ok(Serves::Physics(p)) if p.hash == required.hash => {}
+            Ok(Serves::Physics(p)) => {
+                return Err(ConnectError::PlatformMismatch { service, served: p.clone(), required: required.clone() })
+            }
+            Ok(Serves::Echo) => {
+                let reason = format!("it is {}", Serves::Echo);
+                return Err(ConnectError::PlatformUnknown { service, reason, required: required.clone() });
+            }
+            Err(why) => {
+                return Err(ConnectError::PlatformUnknown { service, reason: why.to_string(), required: required.clone() })
+            }
+        }
+    }
     // The event services (the daemon creates them just after the server port).
     let mut events = Vec::with_capacity(2);
     for name in [service::request_ready_name(service_name), service::response_ready_name(service_name)] {
@@ -404,7 +463,7 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
             events[1].listener_builder().create().map_err(|e| port_err("response-ready listener", format!("{e:?}")))?,
         ),
     };
-    Ok(Connection { port, notifier, listener, rr, _events: events, node })
+    Ok(Connection { port, notifier, listener, rr, _events: events, node, served })
 }
 
 impl Client {
@@ -446,6 +505,19 @@ impl Client {
     /// The service name.
     pub fn service(&self) -> &str {
         &self.service
+    }
+
+    /// The platform the daemon serves (its name and content hash), as its
+    /// service says; None for `sgpd --echo` and for a daemon whose service
+    /// says nothing this build reads (see [`Client::serves`]).
+    pub fn platform(&self) -> Option<&PlatformId> {
+        self.conn.served.as_ref().ok().and_then(Serves::platform)
+    }
+
+    /// What the daemon's service says it serves: a platform, echo, or why
+    /// it says nothing usable (an sgpd of another build).
+    pub fn serves(&self) -> Result<&Serves, &Unidentified> {
+        self.conn.served.as_ref()
     }
 
     /// The tag every request of this client carries.

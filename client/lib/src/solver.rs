@@ -42,7 +42,7 @@ pub struct Fatal(pub String);
 /// The solvers of `sgp-core`, in this process.
 #[derive(Debug)]
 pub struct LocalSolver {
-    pub(crate) model: Platform,
+    model: Platform,
     solver: Solver,
     ws: Workspace,
     dense: Option<Box<DenseWorkspace>>,
@@ -72,50 +72,31 @@ impl SampleSolver for LocalSolver {
 }
 
 /// The daemon, through [`crate::client::Client`]: the same output as the
-/// local solver, bit for bit, when it serves the same platform. The first
-/// solved sample is also solved locally and compared, so that a daemon
-/// serving another platform than `--platform` is caught, not believed.
+/// local solver, bit for bit, when it serves the same platform. Which
+/// platform it serves is the connection's business: connect with
+/// [`crate::client::ClientOptions::require_platform`] (as `sgp solve
+/// --remote` does with its `--platform`), and a daemon serving another one
+/// is refused before any answer is believed.
 #[derive(Debug)]
 pub struct RemoteSolver {
     client: crate::client::Client,
     timeout: std::time::Duration,
-    check: Option<LocalSolver>,
 }
 
 impl RemoteSolver {
-    /// A remote solver on `client`; `check`: the platform the caller
-    /// believes the daemon serves.
-    pub fn new(client: crate::client::Client, timeout: std::time::Duration, check: Option<Platform>) -> Self {
-        Self { client, timeout, check: check.map(|p| LocalSolver::new(p, Solver::Substructure)) }
+    /// A remote solver on `client`, waiting up to `timeout` for each answer.
+    pub fn new(client: crate::client::Client, timeout: std::time::Duration) -> Self {
+        Self { client, timeout }
     }
 }
 
 impl SampleSolver for RemoteSolver {
     fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
         let (r, _) = self.client.call(s, self.timeout).map_err(|e| Fatal(e.to_string()))?;
-        let result = match r.status() {
-            Some(Status::Ok) => Ok(r.solution()),
-            Some(status) => Err(Failure::Remote(status)),
-            None => return Err(Fatal(format!("the daemon answered unknown status code {}", r.status))),
-        };
-        if let (Ok(remote), Some(local)) = (&result, self.check.as_mut()) {
-            if let Ok(mine) = local.solve(s) {
-                let same = mine
-                    .tau
-                    .iter()
-                    .chain(&mine.lambda)
-                    .zip(remote.tau.iter().chain(&remote.lambda))
-                    .all(|(a, b)| a.to_bits() == b.to_bits());
-                if !same {
-                    return Err(Fatal(format!(
-                        "the daemon on `{}` serves another platform than `{}` (its answer to the first sample differs)",
-                        self.client.service(),
-                        local.model.name()
-                    )));
-                }
-                self.check = None;
-            }
+        match r.status() {
+            Some(Status::Ok) => Ok(Ok(r.solution())),
+            Some(status) => Ok(Err(Failure::Remote(status))),
+            None => Err(Fatal(format!("the daemon answered unknown status code {}", r.status))),
         }
-        Ok(result)
     }
 }

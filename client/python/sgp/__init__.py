@@ -20,6 +20,8 @@ from .errors import (
     IpcError,
     NoDaemon,
     NothingInFlight,
+    PlatformMismatch,
+    PlatformUnknown,
     RequestTimeout,
     ResponseMismatch,
     SgpError,
@@ -29,7 +31,7 @@ from .errors import (
     UnknownStatus,
     VersionMismatch,
 )
-from .identity import HASH_SCHEME, platform_hash
+from .identity import HASH_SCHEME, PlatformId, platform_hash, platform_id
 from .trajectory import Case, Sample
 
 __all__ = [
@@ -50,6 +52,9 @@ __all__ = [
     "Kind",
     "NoDaemon",
     "NothingInFlight",
+    "PlatformId",
+    "PlatformMismatch",
+    "PlatformUnknown",
     "RawResponse",
     "RequestTimeout",
     "ResponseMismatch",
@@ -64,6 +69,7 @@ __all__ = [
     "VersionMismatch",
     "WaitMode",
     "platform_hash",
+    "platform_id",
     "quiet_iceoryx2",
     "solve_csv",
     "solve_samples",

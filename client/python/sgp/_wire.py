@@ -21,6 +21,15 @@ ENABLE_FIRE_AND_FORGET_REQUESTS = False
 ENABLE_SAFE_OVERFLOW_FOR_REQUESTS = True
 ENABLE_SAFE_OVERFLOW_FOR_RESPONSES = True
 
+# The request-response service's attributes: what the daemon serves (docs/wire.md).
+ATTR_WIRE_VERSION = "sgp.wire.version"
+ATTR_SERVES = "sgp.serves"
+ATTR_PLATFORM_SCHEME = "sgp.platform.scheme"
+ATTR_PLATFORM_HASH = "sgp.platform.sha256"
+ATTR_PLATFORM_NAME = "sgp.platform.name"
+SERVES_PHYSICS = "physics"
+SERVES_ECHO = "echo"
+
 # Status codes: code -> name.
 STATUS_NAMES = {
     0: "ok",

@@ -52,6 +52,8 @@ from .errors import (
     IpcError,
     NoDaemon,
     NothingInFlight,
+    PlatformMismatch,
+    PlatformUnknown,
     RequestTimeout,
     ResponseMismatch,
     TooManyClients,
@@ -59,6 +61,7 @@ from .errors import (
     UnknownStatus,
     VersionMismatch,
 )
+from .identity import HASH_SCHEME, PlatformId
 from .trajectory import Sample
 
 #: Longest single blocking wait; the client re-checks its deadline after each.
@@ -469,6 +472,43 @@ def open_request_response(
         raise _open_error(service, e) from e
 
 
+def _attribute(attributes: Any, key: str) -> str | None:
+    """The first value of ``key`` in an iceoryx2 ``AttributeSet``, or None."""
+    values = attributes.key_values(iox.AttributeKey.new(key))
+    return values[0].to_string() if values else None
+
+
+def served_platform(rr: Any) -> tuple[str | None, PlatformId | None, str]:
+    """What the request-response service ``rr`` says its daemon serves (its
+    attributes, docs/wire.md "Services"): (the ``sgp.serves`` value, the
+    platform or None, why there is none). The Rust twin is
+    ``sgp_ipc::attributes::served``."""
+    attributes = rr.attributes
+    serves = _attribute(attributes, _wire.ATTR_SERVES)
+    if serves is None:
+        return None, None, (
+            f"its service has no `{_wire.ATTR_SERVES}` attribute: an sgpd of another build, "
+            "without the platform attributes"
+        )
+    if serves == _wire.SERVES_ECHO:
+        return serves, None, "it is echo (sgpd --echo: zeros, no platform)"
+    if serves != _wire.SERVES_PHYSICS:
+        return serves, None, f"its service says `{_wire.ATTR_SERVES}` = `{serves}`, unknown to this client"
+    scheme = _attribute(attributes, _wire.ATTR_PLATFORM_SCHEME)
+    if scheme != HASH_SCHEME:
+        return serves, None, (
+            f"its service has no `{_wire.ATTR_PLATFORM_SCHEME}` attribute" if scheme is None
+            else f"its platform hash is of scheme `{scheme}`, this client knows `{HASH_SCHEME}` only"
+        )
+    digest = _attribute(attributes, _wire.ATTR_PLATFORM_HASH)
+    try:
+        platform = PlatformId.of(digest or "")
+    except ValueError:
+        return serves, None, f"its `{_wire.ATTR_PLATFORM_HASH}` attribute {digest!r} is not 64 hex digits"
+    name = _attribute(attributes, _wire.ATTR_PLATFORM_NAME) or ""
+    return serves, PlatformId(name, platform.hash), ""
+
+
 class Client:
     """A connection to ``sgpd`` on ``service``.
 
@@ -476,10 +516,18 @@ class Client:
     how long to spin before blocking. ``connect_timeout``: how long to wait
     for a daemon to appear (s). ``tag``: the tag every request carries
     (default: the process id in the upper 32 bits, a counter below).
+    ``require_platform``: connect only to a daemon serving this platform, a
+    content hash (64 hex digits, ``sgp.platform_hash(path)``) or a
+    :class:`~sgp.PlatformId` (``sgp.platform_id(path)``, whose name the
+    messages show), compared by hash at every (re)connect: another platform
+    raises :class:`PlatformMismatch`, a daemon that names none (``sgpd
+    --echo``, another build) :class:`PlatformUnknown`. :attr:`platform` is
+    what the daemon serves.
 
     Not thread-safe: use one client per thread. Raises :class:`NoDaemon`,
     :class:`IncompatibleDaemon` (:class:`VersionMismatch`),
-    :class:`TooManyClients` or :class:`ConnectFailed`.
+    :class:`TooManyClients`, :class:`PlatformMismatch` (:class:`PlatformUnknown`)
+    or :class:`ConnectFailed`.
     """
 
     def __init__(
@@ -490,8 +538,12 @@ class Client:
         spin_us: float = 50.0,
         connect_timeout: float = 2.0,
         tag: int | None = None,
+        require_platform: PlatformId | str | None = None,
     ) -> None:
         check_iceoryx2_version()
+        self.require_platform = None if require_platform is None else PlatformId.of(require_platform)
+        self._serves: str | None = None
+        self._platform: PlatformId | None = None
         self.service = service
         self.wait_mode = WaitMode(wait)
         if not spin_us >= 0:
@@ -533,6 +585,16 @@ class Client:
             # A dead daemon's service lingers until someone cleans up.
             node.try_cleanup_dead_nodes()
             time.sleep(CONNECT_POLL_S)
+        # What it serves (the attributes the daemon created it with), and
+        # whether that is what this client requires.
+        serves, platform, why = served_platform(rr)
+        required = self.require_platform
+        if required is not None:
+            if platform is None:
+                raise PlatformUnknown(self.service, why, required)
+            if platform.hash != required.hash:
+                raise PlatformMismatch(self.service, platform, required)
+        self._serves, self._platform = serves, platform
         events: list[Any] = []
         for name in (
             self.service + _wire.REQUEST_READY_SUFFIX,
@@ -600,6 +662,19 @@ class Client:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    @property
+    def platform(self) -> PlatformId | None:
+        """The platform the daemon serves (name and content hash), as its
+        service says; None for ``sgpd --echo`` and for a daemon of another
+        build (see :attr:`serves`)."""
+        return self._platform
+
+    @property
+    def serves(self) -> str | None:
+        """What the daemon's service says it answers with: ``"physics"``,
+        ``"echo"`` (``sgpd --echo``), or None (an sgpd of another build)."""
+        return self._serves
 
     @property
     def in_flight(self) -> list[int]:

@@ -60,6 +60,40 @@ class TooManyClients(SgpError):
         self.reason = reason
 
 
+class PlatformMismatch(SgpError):
+    """The daemon serves another platform than ``Client(require_platform=...)``
+    requires (another content hash). ``served`` and ``required`` are
+    :class:`~sgp.identity.PlatformId`; the message names both (name and
+    first 12 hex digits of the hash)."""
+
+    def __init__(self, service: str, served: object, required: object, message: str | None = None) -> None:
+        super().__init__(
+            message
+            or f"the daemon on `{service}` serves {served}, not {required}, which this client requires"
+        )
+        self.service = service
+        self.served = served
+        self.required = required
+
+
+class PlatformUnknown(PlatformMismatch):
+    """``require_platform`` was given, but the daemon does not say that it
+    serves a platform: ``sgpd --echo``, or an sgpd of another build without
+    the service attributes. ``served`` is None, ``reason`` what the
+    service says instead. A :class:`PlatformMismatch`, so that one
+    ``except`` catches every refusal of a required platform."""
+
+    def __init__(self, service: str, reason: str, required: object) -> None:
+        super().__init__(
+            service,
+            None,
+            required,
+            f"the daemon on `{service}` serves no platform this client can check ({reason}), "
+            f"and this client requires {required}",
+        )
+        self.reason = reason
+
+
 class ConnectFailed(SgpError):
     """A node, service or port could not be made for another reason."""
 

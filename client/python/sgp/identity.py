@@ -24,12 +24,15 @@ import hashlib
 import math
 import os
 import struct
-from typing import Any, Union
+from typing import Any, NamedTuple, Union
 
 #: The name of the scheme, hashed first and shown with every hash.
 HASH_SCHEME = "sgp-platform-sha256-v1"
 
-__all__ = ["HASH_SCHEME", "canonical_bytes", "platform_hash"]
+__all__ = ["HASH_SCHEME", "PlatformId", "canonical_bytes", "platform_hash", "platform_id"]
+
+#: Hex digits of a hash shown in messages (:attr:`PlatformId.short_hash`).
+SHORT_HASH_DIGITS = 12
 
 _LIMBS = 6
 
@@ -119,3 +122,47 @@ def platform_hash(path: Union[str, os.PathLike]) -> str:
     """The content hash (64 lowercase hex digits, scheme :data:`HASH_SCHEME`)
     of the platform TOML file at ``path``."""
     return hashlib.sha256(canonical_bytes(_load(path))).hexdigest()
+
+
+class PlatformId(NamedTuple):
+    """A platform as the client names it: its content hash (what is
+    compared) and its name (for messages only; empty when unknown).
+    Prints as ``desk6 (fd5b9b67bd4c)``, or ``platform fd5b9b67bd4c``
+    without a name, as the Rust client does."""
+
+    #: The platform's name (not hashed).
+    name: str
+    #: Its content hash, 64 lowercase hex digits (scheme :data:`HASH_SCHEME`).
+    hash: str
+
+    @property
+    def short_hash(self) -> str:
+        """The first 12 hex digits of the hash."""
+        return self.hash[:SHORT_HASH_DIGITS]
+
+    def __str__(self) -> str:
+        return f"{self.name} ({self.short_hash})" if self.name else f"platform {self.short_hash}"
+
+    @classmethod
+    def of(cls, platform: "PlatformId | str") -> "PlatformId":
+        """``platform`` as a :class:`PlatformId`: one already, or a hash
+        (64 hex digits, either case; no name)."""
+        if isinstance(platform, PlatformId):
+            return platform
+        if isinstance(platform, str):
+            h = platform.strip().lower()
+            if len(h) == 64 and all(c in "0123456789abcdef" for c in h):
+                return cls("", h)
+            raise ValueError(
+                f"{platform!r} is not a platform hash (64 hex digits); "
+                "for a TOML file use sgp.platform_id(path)"
+            )
+        raise TypeError(f"a platform is a hash (str) or a PlatformId, not {type(platform).__name__}")
+
+
+def platform_id(path: Union[str, os.PathLike]) -> PlatformId:
+    """The :class:`PlatformId` (its ``name`` key and its content hash) of the
+    platform TOML file at ``path``."""
+    doc = _load(path)
+    name = doc.get("name", "")
+    return PlatformId(name if isinstance(name, str) else "", hashlib.sha256(canonical_bytes(doc)).hexdigest())

@@ -4,6 +4,7 @@
 //! - [`wire`]: the zero-copy request and response structs and their layout tables.
 //! - [`handler`]: the daemon's request handler (check, solve, answer), without the IPC.
 //! - [`service`]: the iceoryx2 services, their settings and limits.
+//! - [`attributes`]: what the daemon's service says it serves (platform hash, name, wire version).
 //! - [`wait`]: the one wait policy of the daemon and of the clients.
 //! - [`wakers`]: the listener-id wake-up cache of a server.
 //! - [`realtime`]: CPU affinity, SCHED_FIFO, mlockall (best effort).
@@ -11,6 +12,7 @@
 //! - [`latency`]: latency histograms, percentile summaries, `.hgrm` files.
 //! - [`exit`]: the exit codes of `sgp` and `sgpd`, one table.
 
+pub mod attributes;
 pub mod exit;
 pub mod handler;
 pub mod latency;

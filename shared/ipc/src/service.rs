@@ -17,6 +17,7 @@ use iceoryx2::prelude::{ipc, NodeName, ServiceName, SignalHandlingMode};
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::request_response::{RequestResponseOpenError, RequestResponseOpenOrCreateError};
 
+use crate::attributes::{self, Serves};
 use crate::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 
 /// The daemon's default service name.
@@ -76,6 +77,27 @@ pub enum ServiceError {
         name: String,
         /// iceoryx2's reason.
         source: RequestResponseOpenOrCreateError,
+    },
+    /// The daemon found the request-response service already there (held
+    /// by clients of an earlier daemon, or served by a live one) with other
+    /// attributes than its own: it serves another platform, echo instead of
+    /// physics, or is of another build (see [`crate::attributes`]).
+    #[error(
+        "{}",
+        match live {
+            true => format!("another sgpd already serves `{name}`, as {theirs}; this one would serve {ours}: stop it first or pick another --service"),
+            false => format!("service `{name}` is still held by clients of an earlier sgpd that served {theirs}; this one serves {ours}, and a service's platform cannot change while it exists: stop those clients or pick another --service"),
+        }
+    )]
+    OtherIdentity {
+        /// Service name.
+        name: String,
+        /// What this daemon serves.
+        ours: Serves,
+        /// What the existing service says (or why it says nothing usable).
+        theirs: String,
+        /// Whether a live daemon serves it.
+        live: bool,
     },
     /// A client could not open the request-response service.
     #[error("cannot open service `{name}`: {source:?}")]
@@ -181,11 +203,14 @@ pub fn max_nodes(max_clients: usize) -> usize {
 }
 
 /// The daemon's side: creates the request-response service (or opens one
-/// that clients still hold) with every limit.
+/// that clients still hold) with every limit, and with the attributes that
+/// say what it `serves` ([`crate::attributes`]; a service that is already
+/// there must carry the same, else [`ServiceError::OtherIdentity`]).
 pub fn create_request_response(
     node: &IpcNode,
     name: &str,
     max_clients: usize,
+    serves: &Serves,
 ) -> Result<RequestResponse, ServiceError> {
     node.service_builder(&service_name(name)?)
         .request_response::<[SampleIn], [SampleOut]>()
@@ -201,8 +226,30 @@ pub fn create_request_response(
         .max_loaned_requests(MAX_LOANED_REQUESTS)
         .max_response_buffer_size(RESPONSE_BUFFER)
         .max_borrowed_responses_per_pending_response(RESPONSE_BUFFER)
-        .open_or_create()
-        .map_err(|source| ServiceError::Create { name: name.to_string(), source })
+        .open_or_create_with_attributes(&attributes::verifier(serves))
+        .map_err(|source| match source {
+            RequestResponseOpenOrCreateError::RequestResponseOpenError(RequestResponseOpenError::IncompatibleAttributes) => {
+                other_identity(node, name, serves)
+            }
+            source => ServiceError::Create { name: name.to_string(), source },
+        })
+}
+
+/// The error of a daemon that found `name` with other attributes: what the
+/// service says, and whether a live daemon serves it.
+fn other_identity(node: &IpcNode, name: &str, serves: &Serves) -> ServiceError {
+    let (theirs, live) = match open_request_response(node, name) {
+        Ok(rr) => {
+            use iceoryx2::prelude::PortFactory;
+            let theirs = match attributes::served(rr.attributes()) {
+                Ok(s) => s.to_string(),
+                Err(why) => format!("nothing this build reads ({why})"),
+            };
+            (theirs, rr.dynamic_config().number_of_servers() > 0)
+        }
+        Err(e) => (format!("something this daemon cannot read ({e})"), false),
+    };
+    ServiceError::OtherIdentity { name: name.to_string(), ours: serves.clone(), theirs, live }
 }
 
 /// A client's side: opens the request-response service with the same types
