@@ -73,7 +73,7 @@ fn a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it() {
         let msg = err.to_string();
         match err {
             ConnectError::PlatformMismatch { service, served: s, required: r } => {
-                assert_eq!((service, s, r), (scope.service.clone(), served.clone(), required.clone()));
+                assert_eq!((service, *s, *r), (scope.service.clone(), served.clone(), required.clone()));
             }
             other => panic!("expected PlatformMismatch, got {other:?}"),
         }

@@ -126,13 +126,7 @@ impl ForwardConfig {
             })
             .collect();
         let remote = a.remote.remote(&platform);
-        Ok(Self {
-            platform,
-            path: a.input.clone(),
-            rows,
-            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            remote,
-        })
+        Ok(Self { platform, path: a.input.clone(), rows, out: (a.out != "-").then(|| PathBuf::from(&a.out)), remote })
     }
 
     /// A title for the summary.

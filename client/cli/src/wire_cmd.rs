@@ -7,8 +7,8 @@ use std::fmt::Write as _;
 
 use clap::{Args, ValueEnum};
 use sgp_core::Status;
-use sgp_ipc::{attributes, service};
 use sgp_ipc::wire::{self, Field, Kind, Scalar, STRUCTS};
+use sgp_ipc::{attributes, service};
 
 use crate::exit::{CliError, OK};
 

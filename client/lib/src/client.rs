@@ -119,10 +119,11 @@ pub enum ConnectError {
     PlatformMismatch {
         /// The service name.
         service: String,
-        /// The platform the daemon serves (its name and hash).
-        served: PlatformId,
+        /// The platform the daemon serves (its name and hash; boxed, as
+        /// is `required`, to keep the error small).
+        served: Box<PlatformId>,
         /// The platform required.
-        required: PlatformId,
+        required: Box<PlatformId>,
     },
     /// [`ClientOptions::require_platform`]: the daemon does not say that it
     /// serves a platform (`sgpd --echo`, or an sgpd of another build,
@@ -134,7 +135,7 @@ pub enum ConnectError {
         /// What the daemon's service says instead.
         reason: String,
         /// The platform required.
-        required: PlatformId,
+        required: Box<PlatformId>,
     },
     /// A port could not be created for another reason.
     #[error("cannot create the {port} port on `{service}`: {reason}")]
@@ -411,14 +412,22 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
         match &served {
             Ok(Serves::Physics(p)) if p.hash == required.hash => {}
             Ok(Serves::Physics(p)) => {
-                return Err(ConnectError::PlatformMismatch { service, served: p.clone(), required: required.clone() })
+                return Err(ConnectError::PlatformMismatch {
+                    service,
+                    served: Box::new(p.clone()),
+                    required: Box::new(required.clone()),
+                })
             }
             Ok(Serves::Echo) => {
                 let reason = format!("it is {}", Serves::Echo);
-                return Err(ConnectError::PlatformUnknown { service, reason, required: required.clone() });
+                return Err(ConnectError::PlatformUnknown { service, reason, required: Box::new(required.clone()) });
             }
             Err(why) => {
-                return Err(ConnectError::PlatformUnknown { service, reason: why.to_string(), required: required.clone() })
+                return Err(ConnectError::PlatformUnknown {
+                    service,
+                    reason: why.to_string(),
+                    required: Box::new(required.clone()),
+                })
             }
         }
     }

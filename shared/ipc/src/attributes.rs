@@ -141,8 +141,7 @@ pub struct Unidentified(pub String);
 /// [`MAX_VALUE_LEN`] bytes; None for an empty name (iceoryx2 stores no empty
 /// values).
 pub fn attribute_name(name: &str) -> Option<String> {
-    let s: String =
-        name.chars().map(|c| if (' '..='~').contains(&c) { c } else { '?' }).take(MAX_VALUE_LEN).collect();
+    let s: String = name.chars().map(|c| if (' '..='~').contains(&c) { c } else { '?' }).take(MAX_VALUE_LEN).collect();
     (!s.is_empty()).then_some(s)
 }
 
@@ -195,7 +194,9 @@ pub fn served(attributes: &AttributeSet) -> Result<Serves, Unidentified> {
     match serves.as_str() {
         SERVES_ECHO => return Ok(Serves::Echo),
         SERVES_PHYSICS => {}
-        other => return Err(Unidentified(format!("its service says `{KEY_SERVES}` = `{other}`, unknown to this build"))),
+        other => {
+            return Err(Unidentified(format!("its service says `{KEY_SERVES}` = `{other}`, unknown to this build")))
+        }
     }
     match get(KEY_PLATFORM_SCHEME) {
         Some(s) if s == HASH_SCHEME => {}

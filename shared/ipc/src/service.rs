@@ -228,9 +228,9 @@ pub fn create_request_response(
         .max_borrowed_responses_per_pending_response(RESPONSE_BUFFER)
         .open_or_create_with_attributes(&attributes::verifier(serves))
         .map_err(|source| match source {
-            RequestResponseOpenOrCreateError::RequestResponseOpenError(RequestResponseOpenError::IncompatibleAttributes) => {
-                other_identity(node, name, serves)
-            }
+            RequestResponseOpenOrCreateError::RequestResponseOpenError(
+                RequestResponseOpenError::IncompatibleAttributes,
+            ) => other_identity(node, name, serves),
             source => ServiceError::Create { name: name.to_string(), source },
         })
 }
