@@ -2,8 +2,7 @@
 //! service attributes): two real daemons serving tsai2000 and desk6, clients
 //! that require one or the other, `sgpd --echo`, a service of another build
 //! without the attributes, a daemon that would take over a service held for
-//! another platform, and `sgp solve|fk|forward --remote --platform`, `sgp
-//! demo`.
+//! another platform, and `sgp solve|fk|forward --remote --platform`.
 
 use std::time::{Duration, Instant};
 
@@ -112,10 +111,6 @@ fn a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it() {
     assert_eq!(fd.status.code(), Some(4), "{}", stderr(&fd));
     assert!(stderr(&fd).contains(&format!("serves {TSAI}, not {DESK}")), "{}", stderr(&fd));
     assert!(fd.stdout.is_empty());
-    // sgp demo on a daemon it finds running: the same refusal.
-    let demo = b.sgp(&["demo", "--service", &b.service, "--cases", "1", "--rate", "100"]);
-    assert_eq!(demo.status.code(), Some(4), "{}", stderr(&demo));
-    assert!(stderr(&demo).contains(&format!("serves {DESK}, not {TSAI}")), "{}", stderr(&demo));
 
     tsai_daemon.stop();
     desk_daemon.stop();

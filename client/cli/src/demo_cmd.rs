@@ -78,10 +78,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
         eprintln!("started sgpd (pid {}) on `{}` with platform {}", d.pid().unwrap_or(0), a.service, platform.name());
         daemon = Some(d);
     }
-    // A daemon found running must serve this platform (refused at connect,
-    // naming both, rather than counted as wrong answers).
-    let require_platform = Some(sgp_client::client::PlatformId::of(&platform));
-    let options = ClientOptions { wait, require_platform, ..ClientOptions::default() };
+    let options = ClientOptions { wait, ..ClientOptions::default() };
     let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
     let mut local = LocalSolver::new(platform.clone(), sgp_core::Solver::Substructure);
 

@@ -419,7 +419,7 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
                 })
             }
             Ok(Serves::Echo) => {
-                let reason = format!("it is {}", Serves::Echo);
+                let reason = "it is `sgpd --echo`, which answers zeros".to_string();
                 return Err(ConnectError::PlatformUnknown { service, reason, required: Box::new(required.clone()) });
             }
             Err(why) => {

@@ -491,7 +491,7 @@ def served_platform(rr: Any) -> tuple[str | None, PlatformId | None, str]:
             "without the platform attributes"
         )
     if serves == _wire.SERVES_ECHO:
-        return serves, None, "it is echo (sgpd --echo: zeros, no platform)"
+        return serves, None, "it is `sgpd --echo`, which answers zeros"
     if serves != _wire.SERVES_PHYSICS:
         return serves, None, f"its service says `{_wire.ATTR_SERVES}` = `{serves}`, unknown to this client"
     scheme = _attribute(attributes, _wire.ATTR_PLATFORM_SCHEME)
