@@ -328,3 +328,36 @@ fn client_errors_are_typed_per_operation() {
     ));
     assert!(matches!(c.solve(&sample, Duration::from_millis(200)), Err(SolveError::Call(e)) if e.is_daemon_gone()));
 }
+
+/// A running daemon must serve the bench's `--platform` (its forward and fk
+/// inputs are made for it): another platform is refused at connect, naming
+/// both, exit 4; the right one is measured.
+#[test]
+fn a_running_daemon_of_another_platform_is_refused() {
+    require_sgpd();
+    let _watchdog = sgp_tests::watchdog("bench-platform", 60);
+    let scope = sgp_tests::Scope::new("bench-platform");
+    let desk6 = sgp_tests::data("desk6.toml").display().to_string();
+    let daemon = scope.daemon(&["--platform", &desk6]);
+    let out = scope.sgp(&["bench", "--service", &scope.service, "--kind", "fk", "--requests", "50", "--warmup", "5"]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(4), "{stdout}\n{stderr}");
+    assert!(stderr.contains("serves desk6 (") && stderr.contains("not tsai2000 ("), "{stderr}");
+    let out = scope.sgp(&[
+        "bench",
+        "--service",
+        &scope.service,
+        "--platform",
+        &desk6,
+        "--kind",
+        "fk",
+        "--requests",
+        "50",
+        "--warmup",
+        "5",
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(stdout.contains("responses (daemon): 50 samples sent in 50 requests, 50 ok"), "{stdout}");
+    daemon.stop();
+}

@@ -53,8 +53,9 @@ pub struct BenchArgs {
     /// samples of the trajectory, answered in one response.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=WINDOW as i64))]
     pub window: u16,
-    /// The platform the requests are made for, and that a spawned daemon
-    /// serves: a built-in name or a platform TOML file.
+    /// The platform the requests are made for: a spawned daemon serves it,
+    /// a running one must (checked at connect). A built-in name or a
+    /// platform TOML file.
     #[arg(long, default_value = "tsai2000")]
     pub platform: String,
     /// How the client, a spawned daemon and the echo server wait.

@@ -16,7 +16,7 @@ use sgp_ipc::realtime;
 use sgp_ipc::wait::WaitPolicy;
 use sgp_ipc::wire::{Kind, SampleIn};
 
-use sgp_client::client::{Client, ClientOptions};
+use sgp_client::client::{Client, ClientOptions, PlatformId};
 
 use super::harness::{Amount, Harness, LoopConfig, Recorder, Target};
 use super::result::ClientResult;
@@ -90,15 +90,18 @@ impl Session {
                 eprintln!("bench client {}: could not set {}: {}", spec.client, e.what, e.why);
             }
         }
+        let model = load_platform(&spec.platform).map_err(SessionError::Platform)?;
         let options =
             ClientOptions { wait: spec.wait, connect_timeout: Duration::from_secs(5), ..ClientOptions::default() };
         let mut ports = Vec::with_capacity(spec.services.len());
         for (target, service) in &spec.services {
-            let client = Client::connect(service, options.clone())
+            // The daemon must serve the platform the requests are made for
+            // (the echo server serves none).
+            let require_platform = (*target == Target::Daemon).then(|| PlatformId::of(&model));
+            let client = Client::connect(service, ClientOptions { require_platform, ..options.clone() })
                 .map_err(|source| SessionError::Connect { target: *target, source })?;
             ports.push((*target, client, Recorder::new(spec.origin_ns)));
         }
-        let model = load_platform(&spec.platform).map_err(SessionError::Platform)?;
         let inputs = requests(&model, spec.config.kind, &samples(spec.case, spec.config.pacing));
         let harness = Harness::new(spec.config, inputs, done);
         Ok(Self { client: spec.client, harness, ports })
