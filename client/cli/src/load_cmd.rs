@@ -1,27 +1,76 @@
 //! `sgp load`: one client process that streams samples to the daemon and
 //! checks every answer: its sequence number and tag (the library refuses a
 //! response that is not its own), no second answer to one request (strict
-//! mode), and its values against the offline solve of the same sample, bit
-//! for bit. It counts what was sent, answered, lost, duplicated, mis-routed
-//! and wrong, and prints one `key=value` line on stdout for scripts (the
-//! fan-in tests and `scripts/soak.sh` read it) and a summary on stderr.
+//! mode), and each sample's answer against the offline solve of the same
+//! sample, bit for bit (every field of `SampleOut`). It counts what was
+//! sent, answered, lost, duplicated, mis-routed and wrong, sample by sample,
+//! and prints one `key=value` line on stdout for scripts (the fan-in tests
+//! and `scripts/soak.sh` read it) and a summary on stderr.
+//!
+//! `--kind` says what is asked, `--window` how many samples one request
+//! carries:
+//! - `inverse`: the trajectory's samples (x, x', x''). A window of more
+//!   than a few samples is solved by the daemon by sample lane; the answers
+//!   are checked against the single solve.
+//! - `forward`: each sample's state (x, x') under the forces of its inverse
+//!   solve ([`request_inputs`]); the answer is x'' and lambda.
+//! - `fk`: each sample's limb lengths, rates and accelerations (its inverse
+//!   kinematics); the answer is the pose and its rates. The daemon
+//!   warm-starts every sample from this client's previous answer, across
+//!   windows, so the expected answers are the same chain of
+//!   `forward_kinematics` calls run here, in the order the samples are sent
+//!   (one client's requests reach the daemon in that order): the first
+//!   request (and the first after a reconnect) says `FK_COLD`, every other
+//!   one starts from the previous answer, and a bad sample is in the chain
+//!   as in the daemon's (it keeps the previous good answer as the start).
+//!   This assumes the daemon keeps this client's warm start, which it does
+//!   while at most `--max-clients` clients ask for forward kinematics.
 
 use std::time::{Duration, Instant};
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use hdrhistogram::Histogram;
+use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
+use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
+use sgp_core::kinematics::inverse_kinematics;
 use sgp_core::platform_file::load_platform;
+use sgp_core::status::{InputField, SolveError};
 use sgp_core::trajectory::load_trajectory;
-use sgp_core::{Case, Sample, Solution, Status};
+use sgp_core::{substructure, Case, Platform, Sample, Status, Workspace};
 use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
-use sgp_ipc::wire::{Kind, SampleIn, SampleOut, DEFAULT_SERVICE, MAX_IN_FLIGHT};
+use sgp_ipc::wire::{
+    flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, DEFAULT_SERVICE, MAX_IN_FLIGHT, WINDOW,
+};
 
 use crate::exit::{CliError, OK};
 use sgp_client::client::{CallError, Client, ClientOptions, SubmitError, WaitError};
 use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
 use sgp_client::solver::LocalSolver;
+
+/// What `sgp load` asks (`--kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum)]
+pub enum LoadKind {
+    /// Inverse dynamics of the trajectory's samples.
+    #[default]
+    Inverse,
+    /// Forward dynamics: each sample's state under its inverse-dynamics forces.
+    Forward,
+    /// Forward kinematics of each sample's limb lengths (and rates), warm-started.
+    Fk,
+}
+
+impl LoadKind {
+    /// The wire kind.
+    pub fn kind(self) -> Kind {
+        match self {
+            LoadKind::Inverse => Kind::Inverse,
+            LoadKind::Forward => Kind::Forward,
+            LoadKind::Fk => Kind::Fk,
+        }
+    }
+}
 
 /// Arguments of `sgp load`.
 #[derive(Debug, Clone, Args)]
@@ -38,7 +87,17 @@ pub struct LoadArgs {
     /// Play this trajectory CSV instead.
     #[arg(long)]
     pub trajectory: Option<std::path::PathBuf>,
-    /// Requests to send (the samples repeat).
+    /// What to ask: inverse dynamics, forward dynamics (each sample's state
+    /// under the forces of its inverse solve) or forward kinematics (each
+    /// sample's limb lengths and rates; warm-started from the previous
+    /// answer, as the daemon does per client).
+    #[arg(long, value_enum, default_value_t = LoadKind::Inverse)]
+    pub kind: LoadKind,
+    /// Samples per request, 1..64 [default: 1; with --garbage, the largest
+    /// of the random lengths, default 64].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=WINDOW as u64))]
+    pub window: Option<u64>,
+    /// Requests to send, of --window samples each (the samples repeat).
     #[arg(long, default_value_t = 10_000)]
     pub requests: u64,
     /// Or: send for this long (s); overrides --requests.
@@ -60,8 +119,9 @@ pub struct LoadArgs {
     /// The tag of every request (default: derived from the process id).
     #[arg(long)]
     pub tag: Option<u64>,
-    /// Make every N-th request a bad one (NaN in the pose), expecting
-    /// `non_finite_input` back (0: none).
+    /// Make every N-th sample a bad one (NaN in its first number: x_P, or
+    /// d_1 for fk), expecting `non_finite_input` for that sample and the
+    /// normal answers for its window neighbours (0: none).
     #[arg(long, default_value_t = 0)]
     pub bad_every: u64,
     /// When the daemon goes away, reconnect for up to this long (s) and go on
@@ -72,9 +132,11 @@ pub struct LoadArgs {
     /// slots and keeps retrying), for --duration seconds.
     #[arg(long, conflicts_with = "garbage")]
     pub never_read: bool,
-    /// Fault injection: send requests of random bytes (every field, flags and
-    /// reserved included) and check only that each answer has a known status,
-    /// its own seq and tag, and finite numbers when ok.
+    /// Fault injection: send requests of random bytes (every number, kind
+    /// code, flags, guess and window length at random; --kind is ignored)
+    /// and check only that each answer has its own seq and tag, a known
+    /// status (`bad_request` exactly when the header is unreadable), the
+    /// sample's t, and finite numbers when ok, zeros when not.
     #[arg(long)]
     pub garbage: bool,
     /// Print the report as one JSON object instead of the key=value line.
@@ -82,25 +144,32 @@ pub struct LoadArgs {
     pub json: bool,
 }
 
-/// What `sgp load` prints: the counts, the round trip and the run time.
+/// What `sgp load` prints: the counts, the requests, the round trip and the run time.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LoadReport {
-    /// The counts.
+    /// The counts (of samples: a request of W samples counts W).
     #[serde(flatten)]
     pub counts: RunCounts,
-    /// Round trip, from each request's intended send time (ns).
+    /// Requests sent.
+    pub requests: u64,
+    /// What was asked: `inverse`, `forward`, `fk`, or `garbage`.
+    pub kind: &'static str,
+    /// Samples per request (with --garbage: the largest random length).
+    pub window: usize,
+    /// Round trip of each request, from its intended send time (ns).
     pub round_trip: Percentiles,
     /// Wall time of the run (s).
     pub elapsed_s: f64,
 }
 
 impl LoadReport {
-    /// The `key=value` line: the counts, then `p50_ns` .. `max_ns` and `elapsed_s`.
+    /// The `key=value` line: the counts, `requests`, `kind`, `window`, then
+    /// `p50_ns` .. `max_ns` and `elapsed_s`.
     pub fn line(&self) -> String {
         let rt = &self.round_trip;
         format!(
-            "{} p50_ns={} p90_ns={} p99_ns={} p999_ns={} max_ns={} elapsed_s={:.3}",
-            self.counts, rt.p50, rt.p90, rt.p99, rt.p999, rt.max, self.elapsed_s
+            "{} requests={} kind={} window={} p50_ns={} p90_ns={} p99_ns={} p999_ns={} max_ns={} elapsed_s={:.3}",
+            self.counts, self.requests, self.kind, self.window, rt.p50, rt.p90, rt.p99, rt.p999, rt.max, self.elapsed_s
         )
     }
 
@@ -127,111 +196,294 @@ impl LoadReport {
     }
 }
 
-/// One sample to play, with its expected answer.
-struct Expected {
-    sample: Sample,
-    answer: Result<Solution, Status>,
+/// The request sample of `kind` for each trajectory sample: the sample
+/// itself (inverse); its state and the forces of its inverse solve
+/// (forward; zero forces where it has none); its limb lengths, rates and
+/// accelerations from the inverse kinematics (fk; zero lengths where it has
+/// none, which the daemon refuses as `limb_too_short`).
+pub fn request_inputs(kind: Kind, model: &Platform, samples: &[Sample]) -> Vec<SampleIn> {
+    let mut ws = Workspace::new(model);
+    samples
+        .iter()
+        .map(|s| match kind {
+            Kind::Inverse => SampleIn::inverse(s),
+            Kind::Forward => {
+                let tau = match substructure::solve(model, &mut ws, s) {
+                    Ok(()) => ws.solution().tau,
+                    Err(_) => [0.0; 6],
+                };
+                SampleIn::forward(s, &tau)
+            }
+            Kind::Fk => {
+                let input = match inverse_kinematics(model, &mut ws, s) {
+                    Ok(()) => LimbInput { d: ws.limbs.d, d_dot: ws.limbs.q_dot.z, d_ddot: ws.limbs.q_ddot.z },
+                    Err(_) => LimbInput::default(),
+                };
+                SampleIn::fk(s.t, &input)
+            }
+        })
+        .collect()
 }
 
-fn same(r: &SampleOut, want: &Result<Solution, Status>) -> bool {
-    match want {
-        Ok(sol) => {
-            r.status == 0
-                && sol.tau.iter().zip(&r.a).all(|(a, b)| a.to_bits() == b.to_bits())
-                && sol.lambda.iter().zip(&r.lambda).all(|(a, b)| a.to_bits() == b.to_bits())
+/// Whether two answers are the same, bit for bit, in every field.
+pub fn same_bits(got: &SampleOut, want: &SampleOut) -> bool {
+    let bits = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits());
+    got.status == want.status
+        && got.detail_index == want.detail_index
+        && got.iterations == want.iterations
+        && got.reserved == want.reserved
+        && bits(
+            &[got.t, got.condition, got.detail_value, got.extra],
+            &[want.t, want.condition, want.detail_value, want.extra],
+        )
+        && bits(&got.a, &want.a)
+        && bits(&got.b, &want.b)
+        && bits(&got.c, &want.c)
+        && bits(&got.lambda, &want.lambda)
+}
+
+/// The offline answers: what the daemon must answer, solved in this process
+/// through `sgp-core` as the daemon's handler does (the same checks first).
+struct Oracle {
+    kind: Kind,
+    model: Platform,
+    /// The request sample of each trajectory sample.
+    inputs: Vec<SampleIn>,
+    /// Inverse and forward: the answer to each of `inputs` (they do not
+    /// depend on the order); fk: empty (a chain, solved as it is sent).
+    table: Vec<SampleOut>,
+    local: LocalSolver,
+    fd: FdWorkspace,
+    fk: FkWorkspace,
+    /// Forward kinematics: the next request starts cold (`FK_COLD`).
+    cold: bool,
+}
+
+/// A non-finite t: the daemon's one input check that is the same for every kind.
+const BAD_TIME: SolveError = SolveError::NonFiniteInput { field: InputField::T };
+
+impl Oracle {
+    fn new(kind: Kind, model: Platform, samples: &[Sample]) -> Self {
+        let inputs = request_inputs(kind, &model, samples);
+        let mut me = Self {
+            kind,
+            inputs: Vec::new(),
+            table: Vec::new(),
+            local: LocalSolver::new(model.clone(), sgp_core::Solver::Substructure),
+            fd: FdWorkspace::new(&model),
+            fk: FkWorkspace::new(&model),
+            model,
+            cold: true,
+        };
+        if kind != Kind::Fk {
+            me.table = inputs.iter().map(|s| me.solve(s)).collect();
         }
-        Err(st) => r.status == st.code(),
+        me.inputs = inputs;
+        me
+    }
+
+    /// The request sample number `k` of the stream (bad: NaN in its first number).
+    fn input(&self, k: u64, bad: bool) -> SampleIn {
+        let mut s = self.inputs[(k % self.inputs.len() as u64) as usize];
+        if bad {
+            s.a[0] = f64::NAN;
+        }
+        s
+    }
+
+    /// The answer to sample `s`, number `k` of the stream: from the table,
+    /// or (fk, a bad sample) solved now, in stream order.
+    fn answer(&mut self, k: u64, s: &SampleIn, bad: bool) -> SampleOut {
+        if self.kind == Kind::Fk || bad {
+            self.solve(s)
+        } else {
+            self.table[(k % self.table.len() as u64) as usize]
+        }
+    }
+
+    /// The flags of the next request; fk: `FK_COLD` for the first one.
+    fn request_flags(&self) -> u32 {
+        if self.kind == Kind::Fk && self.cold {
+            flags::FK_COLD
+        } else {
+            0
+        }
+    }
+
+    /// A new daemon (or connection): forward kinematics starts cold again.
+    fn restart(&mut self) {
+        self.fk = FkWorkspace::new(&self.model);
+        self.cold = true;
+    }
+
+    /// Solves one sample as the daemon's handler does.
+    fn solve(&mut self, s: &SampleIn) -> SampleOut {
+        match self.kind {
+            Kind::Inverse => SampleOut::inverse(s.t, self.local.solve(&s.sample()).as_ref(), false),
+            Kind::Forward if !s.t.is_finite() => SampleOut::inverse(s.t, Err(&BAD_TIME), false),
+            Kind::Forward => {
+                let (state, tau) = s.state_and_tau();
+                let r = forward_dynamics(&self.model, &mut self.fd, &state, &tau);
+                SampleOut::forward(s.t, r.as_ref().map(|_| self.fd.solution()), false)
+            }
+            Kind::Fk => {
+                // The request's start applies to its first sample, whatever it is.
+                let guess = if std::mem::take(&mut self.cold) { Guess::Default } else { Guess::Previous };
+                if !s.t.is_finite() {
+                    return SampleOut::inverse(s.t, Err(&BAD_TIME), true);
+                }
+                let r = forward_kinematics(&self.model, &mut self.fk, &s.limb_input(), guess);
+                SampleOut::fk(s.t, r.as_ref().map(|_| self.fk.solution()))
+            }
+        }
     }
 }
 
-struct Run<'a> {
+/// One request in flight.
+#[derive(Debug, Clone, Copy)]
+struct Flight {
+    seq: u64,
+    /// Its samples.
+    n: usize,
+    /// The stream number of its first sample.
+    first: u64,
+    /// Its intended send time.
+    intended: Instant,
+}
+
+/// The first wrong answer, described for the summary.
+fn describe(seq: u64, first: u64, j: usize, got: &SampleOut, want: &SampleOut) -> String {
+    format!(
+        "request {seq}, sample {j} of its window (stream sample {}):\n  got  {got:?}\n  want {want:?}",
+        first + j as u64
+    )
+}
+
+/// Checks one response against the expected answers; counts per sample.
+fn check(
+    h: &ResponseHeader,
+    got: &[SampleOut],
+    want: &[SampleOut],
+    kind: Kind,
+    report: &mut RunCounts,
+    first_wrong: &mut Option<String>,
+    first: u64,
+) {
+    let header_ok = h.kind == kind.code() && h.status == 0;
+    for (j, (g, w)) in got.iter().zip(want).enumerate() {
+        report.answer(g.status);
+        if !(header_ok && same_bits(g, w)) {
+            report.wrong += 1;
+            if first_wrong.is_none() {
+                let head = if header_ok { String::new() } else { format!(" (response header {h:?})") };
+                *first_wrong = Some(format!("{}{head}", describe(h.seq, first, j, g, w)));
+            }
+        }
+    }
+}
+
+struct Run {
     client: Client,
-    expected: &'a [Expected],
-    bad: Expected,
+    oracle: Oracle,
+    window: usize,
     bad_every: u64,
     timeout: Duration,
     reconnect_within: Duration,
     report: RunCounts,
+    requests: u64,
     hist: Histogram<u64>,
+    /// The stream number of the next sample.
     next: u64,
-    /// (seq, which expected answer (usize::MAX: the bad one), intended send time)
-    in_flight: [(u64, usize, Instant); MAX_IN_FLIGHT],
+    /// The requests in flight, oldest first: a ring of `MAX_IN_FLIGHT`.
+    ring: [Option<Flight>; MAX_IN_FLIGHT],
+    head: usize,
     n_in_flight: usize,
+    /// The expected answers of ring position p: `want[p * WINDOW..][..n]`.
+    want: Vec<SampleOut>,
+    first_wrong: Option<String>,
 }
 
-impl Run<'_> {
-    fn pick(&mut self) -> usize {
-        let k = self.next;
-        self.next += 1;
-        if self.bad_every > 0 && (k + 1).is_multiple_of(self.bad_every) {
-            usize::MAX
-        } else {
-            (k % self.expected.len() as u64) as usize
-        }
-    }
-
-    fn expected(&self, idx: usize) -> &Expected {
-        if idx == usize::MAX {
-            &self.bad
-        } else {
-            &self.expected[idx]
-        }
+impl Run {
+    fn is_bad(&self, k: u64) -> bool {
+        self.bad_every > 0 && (k + 1).is_multiple_of(self.bad_every)
     }
 
     /// Sends one request; false when the daemon went away and could not be reached again.
     fn send(&mut self, intended: Instant) -> Result<bool, CliError> {
-        let idx = self.pick();
-        let sample = self.expected(idx).sample;
-        match self.client.submit(Kind::Inverse, 0, &[SampleIn::inverse(&sample)]) {
+        let pos = (self.head + self.n_in_flight) % MAX_IN_FLIGHT;
+        let n = self.window;
+        let first = self.next;
+        let request_flags = self.oracle.request_flags();
+        let mut samples = [SampleIn::default(); WINDOW];
+        for (j, s) in samples[..n].iter_mut().enumerate() {
+            let k = first + j as u64;
+            *s = self.oracle.input(k, self.is_bad(k));
+        }
+        self.next += n as u64;
+        self.requests += 1;
+        self.report.sent += n as u64;
+        match self.client.submit(self.oracle.kind, request_flags, &samples[..n]) {
             Ok(seq) => {
-                self.report.sent += 1;
-                self.in_flight[self.n_in_flight] = (seq, idx, intended);
+                // The offline answers, while the daemon works (in send
+                // order: the order of the daemon's warm start).
+                for (j, s) in samples[..n].iter().enumerate() {
+                    let k = first + j as u64;
+                    self.want[pos * WINDOW + j] = self.oracle.answer(k, s, self.is_bad(k));
+                }
+                self.ring[pos] = Some(Flight { seq, n, first, intended });
                 self.n_in_flight += 1;
                 Ok(true)
             }
             Err(SubmitError::DaemonGone { .. }) => {
-                self.report.sent += 1;
-                self.report.lost_in_outage += 1;
+                self.report.lost_in_outage += n as u64;
                 self.outage()
             }
             Err(e) => Err(CliError::runtime(e)),
         }
     }
 
-    /// Waits for the oldest request in flight and checks its answer.
+    /// The samples of the requests in flight.
+    fn samples_in_flight(&self) -> u64 {
+        (0..self.n_in_flight).filter_map(|i| self.ring[(self.head + i) % MAX_IN_FLIGHT]).map(|f| f.n as u64).sum()
+    }
+
+    /// Waits for the oldest request in flight and checks its answers.
     fn receive(&mut self) -> Result<bool, CliError> {
-        let (seq, idx, intended) = self.in_flight[0];
-        self.in_flight.copy_within(1..self.n_in_flight, 0);
+        let pos = self.head;
+        let Some(f) = self.ring[pos].take() else { return Ok(true) };
+        self.head = (self.head + 1) % MAX_IN_FLIGHT;
         self.n_in_flight -= 1;
-        let want = match idx {
-            usize::MAX => self.bad.answer,
-            i => self.expected[i].answer,
-        };
-        match self.client.wait_for(seq, self.timeout, |_, r| (r[0].status, same(&r[0], &want))) {
-            Ok((status, ok)) => {
-                record(&mut self.hist, intended.elapsed().as_nanos() as u64);
-                self.report.answer(status);
-                if !ok {
-                    self.report.wrong += 1;
-                }
+        let n = f.n as u64;
+        let want = &self.want[pos * WINDOW..][..f.n];
+        let (kind, report, first_wrong) = (self.oracle.kind, &mut self.report, &mut self.first_wrong);
+        match self
+            .client
+            .wait_for(f.seq, self.timeout, |h, got| check(h, got, want, kind, report, first_wrong, f.first))
+        {
+            Ok(()) => {
+                record(&mut self.hist, f.intended.elapsed().as_nanos() as u64);
                 Ok(true)
             }
             Err(WaitError::Timeout { .. }) => {
-                self.report.lost += 1;
+                self.report.lost += n;
                 Ok(true)
             }
             Err(WaitError::Mismatch { .. }) => {
-                self.report.misrouted += 1;
+                self.report.misrouted += n;
                 Ok(true)
             }
             Err(WaitError::Duplicate { .. }) => {
-                self.report.answered += 1;
-                self.report.duplicated += 1;
+                self.report.answered += n;
+                self.report.duplicated += n;
+                Ok(true)
+            }
+            // Another number of answers than samples: none of them is usable.
+            Err(WaitError::Count { .. }) => {
+                self.report.wrong += n;
                 Ok(true)
             }
             Err(WaitError::DaemonGone { .. }) => {
-                self.report.lost_in_outage += 1 + self.n_in_flight as u64;
-                self.n_in_flight = 0;
+                self.report.lost_in_outage += n + self.samples_in_flight();
                 self.outage()
             }
             Err(e) => Err(CliError::runtime(e)),
@@ -241,6 +493,7 @@ impl Run<'_> {
     /// The daemon went away: reconnect if allowed. Returns whether to go on.
     fn outage(&mut self) -> Result<bool, CliError> {
         self.report.daemon_gone += 1;
+        self.ring = [None; MAX_IN_FLIGHT];
         self.n_in_flight = 0;
         if self.reconnect_within.is_zero() {
             return Ok(false);
@@ -250,6 +503,7 @@ impl Run<'_> {
             match self.client.reconnect() {
                 Ok(()) => {
                     self.report.reconnects += 1;
+                    self.oracle.restart();
                     return Ok(true);
                 }
                 Err(e) if started.elapsed() >= self.reconnect_within => {
@@ -274,64 +528,127 @@ impl Rng {
 }
 
 /// `--never-read`: fills the in-flight slots and never takes an answer.
-fn never_read(client: &mut Client, until: Instant) -> Result<u8, CliError> {
-    let s = Case::new(1).map(|c| c.samples(2)[0]).unwrap_or_default();
-    let mut sent = 0u64;
+fn never_read(client: &mut Client, oracle: &Oracle, window: usize, until: Instant) -> Result<u8, CliError> {
+    let samples: Vec<SampleIn> = (0..window as u64).map(|k| oracle.input(k, false)).collect();
+    let (mut requests, mut sent) = (0u64, 0u64);
     while Instant::now() < until {
-        match client.submit(Kind::Inverse, 0, &[SampleIn::inverse(&s)]) {
-            Ok(_) => sent += 1,
+        match client.submit(oracle.kind, oracle.request_flags(), &samples) {
+            Ok(_) => {
+                requests += 1;
+                sent += window as u64;
+            }
             Err(SubmitError::TooManyInFlight) => std::thread::sleep(Duration::from_millis(1)),
             Err(e) => return Err(CliError::runtime(e)),
         }
     }
-    println!("sent={sent} answered=0 never_read=1");
+    println!("sent={sent} answered=0 requests={requests} never_read=1");
     Ok(OK)
 }
 
+/// Whether a garbage answer keeps the invariants every answer keeps: a
+/// known status, `bad_request` exactly when the header is unreadable, the
+/// sample's t, finite numbers when ok (lambda zero for fk), zeros when not
+/// (but the pose found of `assembly_mode`).
+fn sane(sent: &SampleIn, r: &SampleOut, header: &RequestHeader, unreadable: bool) -> bool {
+    let Some(status) = Status::from_code(r.status) else { return false };
+    if r.t.to_bits() != sent.t.to_bits() || unreadable != (status == Status::BadRequest) {
+        return false;
+    }
+    let all = |v: &[f64], p: fn(&f64) -> bool| v.iter().all(p);
+    let zero = |v: &f64| *v == 0.0;
+    match status {
+        Status::Ok => {
+            let fk = header.kind == Kind::Fk.code();
+            all(&r.a, |v| v.is_finite())
+                && all(&r.b, |v| v.is_finite())
+                && all(&r.c, |v| v.is_finite())
+                && if fk { all(&r.lambda, zero) } else { all(&r.lambda, |v| v.is_finite()) }
+        }
+        Status::AssemblyMode => all(&r.b, zero) && all(&r.c, zero) && all(&r.lambda, zero),
+        _ => all(&r.a, zero) && all(&r.b, zero) && all(&r.c, zero) && all(&r.lambda, zero),
+    }
+}
+
 /// `--garbage`: random bytes as requests, each answer checked for its invariants.
-fn garbage(client: &mut Client, n: u64, until: Option<Instant>, timeout: Duration, json: bool) -> Result<u8, CliError> {
+fn garbage(
+    client: &mut Client,
+    n: u64,
+    until: Option<Instant>,
+    timeout: Duration,
+    max_window: usize,
+    json: bool,
+) -> Result<u8, CliError> {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15 ^ std::process::id() as u64);
     let mut report = RunCounts::default();
+    let mut requests = 0u64;
+    let started = Instant::now();
+    let mut samples = [SampleIn::default(); WINDOW];
     loop {
-        if until.map_or(report.sent >= n, |t| Instant::now() >= t) {
+        if until.map_or(requests >= n, |t| Instant::now() >= t) {
             break;
         }
-        let mut bits = [0u64; 21];
-        for b in &mut bits {
-            *b = rng.next();
-        }
-        let fill = |h: &mut sgp_ipc::wire::RequestHeader, r: &mut [SampleIn]| {
-            let r = &mut r[0];
-            r.t = f64::from_bits(bits[0]);
+        let len = 1 + (rng.next() % max_window as u64) as usize;
+        for s in &mut samples[..len] {
+            s.t = f64::from_bits(rng.next());
             for k in 0..6 {
-                r.a[k] = f64::from_bits(bits[1 + k]);
-                r.b[k] = f64::from_bits(bits[7 + k]);
-                r.c[k] = f64::from_bits(bits[13 + k]);
+                s.a[k] = f64::from_bits(rng.next());
+                s.b[k] = f64::from_bits(rng.next());
+                s.c[k] = f64::from_bits(rng.next());
             }
-            // Mostly valid flags, sometimes not.
-            h.flags = if bits[19] % 4 == 0 { bits[19] as u32 } else { (bits[19] & 1) as u32 };
+        }
+        let (kind_bits, flag_bits) = (rng.next(), rng.next());
+        let mut header = RequestHeader {
+            // Mostly a known kind, sometimes any code.
+            kind: if kind_bits % 8 == 0 { (kind_bits >> 32) as u32 } else { 1 + ((kind_bits >> 8) % 3) as u32 },
+            // Mostly known flags (both forward-kinematics starts included), sometimes any bits.
+            flags: if flag_bits % 4 == 0 { (flag_bits >> 32) as u32 } else { (flag_bits >> 8) as u32 & flags::KNOWN },
+            ..RequestHeader::default()
         };
-        report.sent += 1;
-        let checked = client.call_in_place(1, fill, timeout, |_, r| {
-            let r = &r[0];
-            let known = Status::from_code(r.status).is_some();
-            let numbers = r.a.iter().chain(&r.lambda).chain(&r.b).chain(&r.c);
-            let sane =
-                if r.status == 0 { numbers.clone().all(|v| v.is_finite()) } else { numbers.clone().all(|v| *v == 0.0) };
-            (r.status, known && sane)
-        });
-        match checked {
-            Ok((status, ok)) => {
-                report.answer(status);
-                report.wrong += !ok as u64;
+        for g in &mut header.guess {
+            *g = f64::from_bits(rng.next());
+        }
+        let both = flags::FK_GUESS | flags::FK_COLD;
+        let unreadable =
+            Kind::from_code(header.kind).is_none() || header.flags & !flags::KNOWN != 0 || header.flags & both == both;
+        let sent = &samples[..len];
+        let fill = |h: &mut RequestHeader, r: &mut [SampleIn]| {
+            h.kind = header.kind;
+            h.flags = header.flags;
+            h.guess = header.guess;
+            r.copy_from_slice(sent);
+        };
+        report.sent += len as u64;
+        requests += 1;
+        let checked = client.call_in_place(len, fill, timeout, |h, answers| {
+            let head_ok = (h.status == Status::BadRequest.code()) == unreadable && h.kind == header.kind;
+            let mut bad = 0u64;
+            for (s, r) in sent.iter().zip(answers) {
+                report.answer(r.status);
+                bad += !(head_ok && sane(s, r, &header, unreadable)) as u64;
             }
-            Err(CallError::Wait(WaitError::Timeout { .. })) => report.lost += 1,
-            Err(CallError::Wait(WaitError::Mismatch { .. })) => report.misrouted += 1,
-            Err(CallError::Wait(WaitError::Duplicate { .. })) => report.duplicated += 1,
+            bad
+        });
+        let len = len as u64;
+        match checked {
+            Ok(bad) => report.wrong += bad,
+            Err(CallError::Wait(WaitError::Timeout { .. })) => report.lost += len,
+            Err(CallError::Wait(WaitError::Mismatch { .. })) => report.misrouted += len,
+            Err(CallError::Wait(WaitError::Duplicate { .. })) => {
+                report.answered += len;
+                report.duplicated += len;
+            }
+            Err(CallError::Wait(WaitError::Count { .. })) => report.wrong += len,
             Err(e) => return Err(CliError::runtime(e)),
         }
     }
-    let report = LoadReport { counts: report, round_trip: Percentiles::default(), elapsed_s: 0.0 };
+    let report = LoadReport {
+        counts: report,
+        requests,
+        kind: "garbage",
+        window: max_window,
+        round_trip: Percentiles::default(),
+        elapsed_s: started.elapsed().as_secs_f64(),
+    };
     report.print(json)?;
     Ok(report.exit_code())
 }
@@ -345,44 +662,56 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         (None, Some(n)) => Case::new(n).map(|c| c.samples(201)).unwrap_or_default(),
         (None, None) => Case::all().flat_map(|c| c.samples(201)).collect(),
     };
+    if samples.is_empty() {
+        return Err(CliError::input("the trajectory has no samples"));
+    }
     if !(a.rate >= 0.0 && a.rate.is_finite()) {
         return Err(CliError::input(format!("--rate must be >= 0, found {}", a.rate)));
     }
-    let mut local = LocalSolver::new(platform, sgp_core::Solver::Substructure);
-    let expected: Vec<Expected> =
-        samples.iter().map(|s| Expected { sample: *s, answer: local.solve(s).map_err(|e| e.status()) }).collect();
-    let mut bad_sample = samples[0];
-    bad_sample.x[0] = f64::NAN;
-    let bad = Expected { sample: bad_sample, answer: Err(Status::NonFiniteInput) };
-
     let options = ClientOptions { wait, tag: a.tag, ..ClientOptions::default() };
+    let until = a.duration.map(|d| Instant::now() + Duration::from_secs_f64(d.max(0.0)));
+    if a.garbage {
+        let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
+        client.set_strict(true);
+        let max_window = a.window.map_or(WINDOW, |w| w as usize);
+        return garbage(&mut client, a.requests, until, Duration::from_millis(a.timeout_ms), max_window, a.json);
+    }
+    let window = a.window.map_or(1, |w| w as usize);
+    let kind = a.kind.kind();
+    let oracle = Oracle::new(kind, platform, &samples);
+
     let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
     client.set_strict(true);
-    let until = a.duration.map(|d| Instant::now() + Duration::from_secs_f64(d.max(0.0)));
     if a.never_read {
-        return never_read(&mut client, until.unwrap_or_else(|| Instant::now() + Duration::from_secs(10)));
-    }
-    if a.garbage {
-        return garbage(&mut client, a.requests, until, Duration::from_millis(a.timeout_ms), a.json);
+        return never_read(
+            &mut client,
+            &oracle,
+            window,
+            until.unwrap_or_else(|| Instant::now() + Duration::from_secs(10)),
+        );
     }
     let mut run = Run {
         client,
-        expected: &expected,
-        bad,
+        oracle,
+        window,
         bad_every: a.bad_every,
         timeout: Duration::from_millis(a.timeout_ms),
         reconnect_within: Duration::from_secs_f64(a.reconnect_within.max(0.0)),
         report: RunCounts::default(),
+        requests: 0,
         hist: new_histogram(),
         next: 0,
-        in_flight: [(0, 0, Instant::now()); MAX_IN_FLIGHT],
+        ring: [None; MAX_IN_FLIGHT],
+        head: 0,
         n_in_flight: 0,
+        want: vec![SampleOut::default(); MAX_IN_FLIGHT * WINDOW],
+        first_wrong: None,
     };
     let started = Instant::now();
     let stop_at = a.duration.map(|d| started + Duration::from_secs_f64(d.max(0.0)));
-    let more = |run: &Run<'_>| match stop_at {
+    let more = |run: &Run| match stop_at {
         Some(t) => Instant::now() < t,
-        None => run.report.sent < a.requests,
+        None => run.requests < a.requests,
     };
     let mut late_cycles = 0u64;
     if a.rate > 0.0 {
@@ -418,20 +747,34 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
     let elapsed = started.elapsed();
     let rt = Percentiles::of(&run.hist);
     run.report.late_starts = late_cycles;
-    let report = LoadReport { counts: run.report, round_trip: rt, elapsed_s: elapsed.as_secs_f64() };
+    let report = LoadReport {
+        counts: run.report,
+        requests: run.requests,
+        kind: kind.name(),
+        window,
+        round_trip: rt,
+        elapsed_s: elapsed.as_secs_f64(),
+    };
     report.print(a.json)?;
+    let c = &run.report;
     eprintln!(
-        "sgp load on `{}` (tag {:#x}): {} sent, {} answered, {} lost, {} duplicated, {} mis-routed, {} wrong; round trip {rt}{}",
+        "sgp load on `{}` (tag {:#x}): {} requests of {window} {} sample{}: {} samples sent, {} answered, {} lost, {} duplicated, {} mis-routed, {} wrong; round trip {rt}{}",
         a.service,
         run.client.tag(),
-        run.report.sent,
-        run.report.answered,
-        run.report.lost,
-        run.report.duplicated,
-        run.report.misrouted,
-        run.report.wrong,
+        run.requests,
+        kind.name(),
+        if window == 1 { "" } else { "s" },
+        c.sent,
+        c.answered,
+        c.lost,
+        c.duplicated,
+        c.misrouted,
+        c.wrong,
         if a.rate > 0.0 { format!("; {late_cycles} cycles started late") } else { String::new() }
     );
+    if let Some(w) = &run.first_wrong {
+        eprintln!("first wrong answer: {w}");
+    }
     if run.report.daemon_gone > run.report.reconnects {
         return Err(CliError::runtime(format!("the daemon serving `{}` went away", a.service)));
     }
