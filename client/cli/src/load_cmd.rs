@@ -18,13 +18,21 @@
 //!   kinematics); the answer is the pose and its rates. The daemon
 //!   warm-starts every sample from this client's previous answer, across
 //!   windows, so the expected answers are the same chain of
-//!   `forward_kinematics` calls run here, in the order the samples are sent
-//!   (one client's requests reach the daemon in that order): the first
-//!   request (and the first after a reconnect) says `FK_COLD`, every other
-//!   one starts from the previous answer, and a bad sample is in the chain
-//!   as in the daemon's (it keeps the previous good answer as the start).
-//!   This assumes the daemon keeps this client's warm start, which it does
-//!   while at most `--max-clients` clients ask for forward kinematics.
+//!   `forward_kinematics` calls run here, request by request in the order
+//!   they were sent (one client's requests reach the daemon, and come back,
+//!   in that order; the chain goes through a lost request too). The first
+//!   request says `FK_COLD`, every other one starts from the previous
+//!   answer, and a bad sample is in the chain as in the daemon's (the
+//!   daemon keeps the previous good answer as the start, but the failed call
+//!   drops the reuse of its Jacobian inverse, which changes the last bits of
+//!   the next answer: so the bad sample is solved here too, in its place).
+//!   After a reconnect, and after any request that did not come back right
+//!   (lost: the daemon may have been restarted behind the same port; wrong:
+//!   one incident is not counted again in every answer after it), the next
+//!   request says `FK_COLD` again. A daemon that loses this client's warm
+//!   start without either (restarted between two requests, none lost; more
+//!   than `--max-clients` clients asking forward kinematics) answers cold
+//!   where warm is expected: reported as wrong answers.
 
 use std::time::{Duration, Instant};
 
@@ -242,6 +250,37 @@ pub fn same_bits(got: &SampleOut, want: &SampleOut) -> bool {
         && bits(&got.lambda, &want.lambda)
 }
 
+/// Where a forward-kinematics chain came from, when an incident has left
+/// the daemon's warm start for this client in doubt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Origin {
+    /// The chain of every request sent and answered (no doubt).
+    Sent,
+    /// The lost requests were never solved: iceoryx2 hands a server no
+    /// request whose client has stopped waiting for it, so a request the
+    /// daemon had not taken when it timed out is skipped.
+    Skipped,
+    /// The lost requests were solved (taken just before their client gave up).
+    Solved,
+    /// The daemon has no warm start for this client: a daemon restarted
+    /// behind the same port.
+    Fresh,
+}
+
+/// One forward-kinematics chain: the daemon's workspace for this client, as
+/// far as this client can know it, and the answers of the request in hand.
+struct Chain {
+    origin: Origin,
+    fk: FkWorkspace,
+    answers: Vec<SampleOut>,
+}
+
+impl Chain {
+    fn new(origin: Origin, fk: FkWorkspace) -> Self {
+        Self { origin, fk, answers: vec![SampleOut::default(); WINDOW] }
+    }
+}
+
 /// The offline answers: what the daemon must answer, solved in this process
 /// through `sgp-core` as the daemon's handler does (the same checks first).
 struct Oracle {
@@ -249,31 +288,82 @@ struct Oracle {
     model: Platform,
     /// The request sample of each trajectory sample.
     inputs: Vec<SampleIn>,
+    /// Every N-th sample of the stream is bad (0: none).
+    bad_every: u64,
     /// Inverse and forward: the answer to each of `inputs` (they do not
-    /// depend on the order); fk: empty (a chain, solved as it is sent).
+    /// depend on the order).
     table: Vec<SampleOut>,
     local: LocalSolver,
     fd: FdWorkspace,
-    fk: FkWorkspace,
-    /// Forward kinematics: the next request starts cold (`FK_COLD`).
+    /// Inverse and forward: the answers of the request in hand.
+    want: Vec<SampleOut>,
+    /// Forward kinematics: the chain; after an incident, until an answer
+    /// tells them apart, one per [`Origin`] the daemon's state may have.
+    chains: Vec<Chain>,
+    /// Forward kinematics: the next request sent starts cold (`FK_COLD`).
     cold: bool,
+    /// Forward kinematics: incidents whose answers told the chains apart,
+    /// by the origin that matched (a cold start solved at once does not).
+    resolved: [u64; 4],
 }
 
 /// A non-finite t: the daemon's one input check that is the same for every kind.
 const BAD_TIME: SolveError = SolveError::NonFiniteInput { field: InputField::T };
 
+/// Sample number `k` of the stream: the trajectory's, repeated; every
+/// `bad_every`-th bad (NaN in its first number).
+fn stream_input(inputs: &[SampleIn], bad_every: u64, k: u64) -> SampleIn {
+    let mut s = inputs[(k % inputs.len() as u64) as usize];
+    if bad_every > 0 && (k + 1).is_multiple_of(bad_every) {
+        s.a[0] = f64::NAN;
+    }
+    s
+}
+
+/// Forward kinematics of the samples of request `f` in workspace `fk`, as
+/// the daemon's handler does: the first from the request's start, each
+/// other from the previous answer; a non-finite t is refused before and
+/// leaves the workspace as it is.
+fn fk_answers(
+    model: &Platform,
+    inputs: &[SampleIn],
+    bad_every: u64,
+    fk: &mut FkWorkspace,
+    f: &Flight,
+    out: &mut [SampleOut],
+) {
+    for (j, o) in out[..f.n].iter_mut().enumerate() {
+        let s = stream_input(inputs, bad_every, f.first + j as u64);
+        let guess = if f.cold && j == 0 { Guess::Default } else { Guess::Previous };
+        *o = if s.t.is_finite() {
+            let r = forward_kinematics(model, fk, &s.limb_input(), guess);
+            SampleOut::fk(s.t, r.as_ref().map(|_| fk.solution()))
+        } else {
+            SampleOut::inverse(s.t, Err(&BAD_TIME), true)
+        };
+    }
+}
+
+/// Whether a response is the expected one, every answer bit for bit.
+fn all_same(h: &ResponseHeader, kind: Kind, got: &[SampleOut], want: &[SampleOut]) -> bool {
+    h.kind == kind.code() && h.status == 0 && got.iter().zip(want).all(|(g, w)| same_bits(g, w))
+}
+
 impl Oracle {
-    fn new(kind: Kind, model: Platform, samples: &[Sample]) -> Self {
+    fn new(kind: Kind, model: Platform, samples: &[Sample], bad_every: u64) -> Self {
         let inputs = request_inputs(kind, &model, samples);
         let mut me = Self {
             kind,
             inputs: Vec::new(),
+            bad_every,
             table: Vec::new(),
             local: LocalSolver::new(model.clone(), sgp_core::Solver::Substructure),
             fd: FdWorkspace::new(&model),
-            fk: FkWorkspace::new(&model),
+            want: vec![SampleOut::default(); WINDOW],
+            chains: vec![Chain::new(Origin::Sent, FkWorkspace::new(&model))],
             model,
             cold: true,
+            resolved: [0; 4],
         };
         if kind != Kind::Fk {
             me.table = inputs.iter().map(|s| me.solve(s)).collect();
@@ -282,60 +372,98 @@ impl Oracle {
         me
     }
 
-    /// The request sample number `k` of the stream (bad: NaN in its first number).
-    fn input(&self, k: u64, bad: bool) -> SampleIn {
-        let mut s = self.inputs[(k % self.inputs.len() as u64) as usize];
-        if bad {
-            s.a[0] = f64::NAN;
-        }
-        s
+    /// Sample number `k` of the stream.
+    fn input(&self, k: u64) -> SampleIn {
+        stream_input(&self.inputs, self.bad_every, k)
     }
 
-    /// The answer to sample `s`, number `k` of the stream: from the table,
-    /// or (fk, a bad sample) solved now, in stream order.
-    fn answer(&mut self, k: u64, s: &SampleIn, bad: bool) -> SampleOut {
-        if self.kind == Kind::Fk || bad {
-            self.solve(s)
-        } else {
-            self.table[(k % self.table.len() as u64) as usize]
-        }
-    }
-
-    /// The flags of the next request; fk: `FK_COLD` for the first one.
-    fn request_flags(&self) -> u32 {
-        if self.kind == Kind::Fk && self.cold {
-            flags::FK_COLD
-        } else {
-            0
-        }
-    }
-
-    /// A new daemon (or connection): forward kinematics starts cold again.
-    fn restart(&mut self) {
-        self.fk = FkWorkspace::new(&self.model);
-        self.cold = true;
-    }
-
-    /// Solves one sample as the daemon's handler does.
+    /// Inverse and forward: solves one sample as the daemon's handler does.
     fn solve(&mut self, s: &SampleIn) -> SampleOut {
         match self.kind {
-            Kind::Inverse => SampleOut::inverse(s.t, self.local.solve(&s.sample()).as_ref(), false),
             Kind::Forward if !s.t.is_finite() => SampleOut::inverse(s.t, Err(&BAD_TIME), false),
             Kind::Forward => {
                 let (state, tau) = s.state_and_tau();
                 let r = forward_dynamics(&self.model, &mut self.fd, &state, &tau);
                 SampleOut::forward(s.t, r.as_ref().map(|_| self.fd.solution()), false)
             }
-            Kind::Fk => {
-                // The request's start applies to its first sample, whatever it is.
-                let guess = if std::mem::take(&mut self.cold) { Guess::Default } else { Guess::Previous };
-                if !s.t.is_finite() {
-                    return SampleOut::inverse(s.t, Err(&BAD_TIME), true);
-                }
-                let r = forward_kinematics(&self.model, &mut self.fk, &s.limb_input(), guess);
-                SampleOut::fk(s.t, r.as_ref().map(|_| self.fk.solution()))
+            _ => SampleOut::inverse(s.t, self.local.solve(&s.sample()).as_ref(), false),
+        }
+    }
+
+    /// Whether the next request sent says `FK_COLD` (fk: the first one, and
+    /// the next one after an incident).
+    fn take_start(&mut self) -> bool {
+        self.kind == Kind::Fk && std::mem::take(&mut self.cold)
+    }
+
+    /// Reconnected: a new port, so no warm start at the daemon.
+    fn reconnected(&mut self) {
+        self.chains = vec![Chain::new(Origin::Sent, FkWorkspace::new(&self.model))];
+        self.cold = true;
+    }
+
+    /// Request `f` got no (usable) answer. Forward kinematics: the daemon
+    /// may have solved it or not, or may be another daemon: a chain for
+    /// each, until an answer tells them apart; the next request starts cold.
+    fn lost(&mut self, f: &Flight) {
+        if self.kind != Kind::Fk {
+            return;
+        }
+        self.cold = true;
+        if let [only] = &mut self.chains[..] {
+            if only.origin == Origin::Sent {
+                let solved = Chain::new(Origin::Solved, only.fk.clone());
+                only.origin = Origin::Skipped;
+                self.chains.push(solved);
+                self.chains.push(Chain::new(Origin::Fresh, FkWorkspace::new(&self.model)));
             }
         }
+        let (model, inputs, bad_every) = (&self.model, &self.inputs, self.bad_every);
+        for c in self.chains.iter_mut().filter(|c| c.origin == Origin::Solved) {
+            fk_answers(model, inputs, bad_every, &mut c.fk, f, &mut c.answers);
+        }
+    }
+
+    /// The expected answers to request `f`, given its response (header `h`,
+    /// answers `got`), and whether they are all right. Forward kinematics
+    /// after an incident: the chains that give this response go on (one,
+    /// once an answer is solved); when none does, the first is counted
+    /// against, and the next request starts cold.
+    fn expected(&mut self, f: &Flight, h: &ResponseHeader, got: &[SampleOut]) -> (&[SampleOut], bool) {
+        let (kind, n) = (self.kind, f.n);
+        if kind != Kind::Fk {
+            for j in 0..n {
+                let k = f.first + j as u64;
+                let s = self.input(k);
+                // The bad samples are solved now (the table holds the good ones).
+                self.want[j] =
+                    if s.a[0].is_nan() { self.solve(&s) } else { self.table[(k % self.table.len() as u64) as usize] };
+            }
+            let right = all_same(h, kind, got, &self.want[..n]);
+            return (&self.want[..n], right);
+        }
+        let (model, inputs, bad_every) = (&self.model, &self.inputs, self.bad_every);
+        for c in &mut self.chains {
+            fk_answers(model, inputs, bad_every, &mut c.fk, f, &mut c.answers);
+        }
+        let matching = self.chains.iter().filter(|c| all_same(h, kind, got, &c.answers[..n])).count();
+        let right = matching > 0;
+        if right {
+            self.chains.retain(|c| all_same(h, kind, got, &c.answers[..n]));
+        }
+        let solved = got.iter().any(|g| g.status == Status::Ok.code());
+        if !right || solved {
+            self.chains.truncate(1);
+            let c = &mut self.chains[0];
+            if matching == 1 && c.origin != Origin::Sent {
+                self.resolved[c.origin as usize] += 1;
+            }
+            c.origin = Origin::Sent;
+        }
+        if !right || self.chains.len() > 1 {
+            self.cold = true;
+        }
+        (&self.chains[0].answers[..n], right)
     }
 }
 
@@ -347,46 +475,16 @@ struct Flight {
     n: usize,
     /// The stream number of its first sample.
     first: u64,
+    /// Forward kinematics: it said `FK_COLD`.
+    cold: bool,
     /// Its intended send time.
     intended: Instant,
-}
-
-/// The first wrong answer, described for the summary.
-fn describe(seq: u64, first: u64, j: usize, got: &SampleOut, want: &SampleOut) -> String {
-    format!(
-        "request {seq}, sample {j} of its window (stream sample {}):\n  got  {got:?}\n  want {want:?}",
-        first + j as u64
-    )
-}
-
-/// Checks one response against the expected answers; counts per sample.
-fn check(
-    h: &ResponseHeader,
-    got: &[SampleOut],
-    want: &[SampleOut],
-    kind: Kind,
-    report: &mut RunCounts,
-    first_wrong: &mut Option<String>,
-    first: u64,
-) {
-    let header_ok = h.kind == kind.code() && h.status == 0;
-    for (j, (g, w)) in got.iter().zip(want).enumerate() {
-        report.answer(g.status);
-        if !(header_ok && same_bits(g, w)) {
-            report.wrong += 1;
-            if first_wrong.is_none() {
-                let head = if header_ok { String::new() } else { format!(" (response header {h:?})") };
-                *first_wrong = Some(format!("{}{head}", describe(h.seq, first, j, g, w)));
-            }
-        }
-    }
 }
 
 struct Run {
     client: Client,
     oracle: Oracle,
     window: usize,
-    bad_every: u64,
     timeout: Duration,
     reconnect_within: Duration,
     report: RunCounts,
@@ -398,39 +496,30 @@ struct Run {
     ring: [Option<Flight>; MAX_IN_FLIGHT],
     head: usize,
     n_in_flight: usize,
-    /// The expected answers of ring position p: `want[p * WINDOW..][..n]`.
-    want: Vec<SampleOut>,
+    /// The response being checked: its header and a copy of its answers.
+    got_header: ResponseHeader,
+    got: Vec<SampleOut>,
     first_wrong: Option<String>,
 }
 
 impl Run {
-    fn is_bad(&self, k: u64) -> bool {
-        self.bad_every > 0 && (k + 1).is_multiple_of(self.bad_every)
-    }
-
     /// Sends one request; false when the daemon went away and could not be reached again.
     fn send(&mut self, intended: Instant) -> Result<bool, CliError> {
-        let pos = (self.head + self.n_in_flight) % MAX_IN_FLIGHT;
         let n = self.window;
         let first = self.next;
-        let request_flags = self.oracle.request_flags();
+        let cold = self.oracle.take_start();
         let mut samples = [SampleIn::default(); WINDOW];
         for (j, s) in samples[..n].iter_mut().enumerate() {
-            let k = first + j as u64;
-            *s = self.oracle.input(k, self.is_bad(k));
+            *s = self.oracle.input(first + j as u64);
         }
         self.next += n as u64;
         self.requests += 1;
         self.report.sent += n as u64;
+        let request_flags = if cold { flags::FK_COLD } else { 0 };
         match self.client.submit(self.oracle.kind, request_flags, &samples[..n]) {
             Ok(seq) => {
-                // The offline answers, while the daemon works (in send
-                // order: the order of the daemon's warm start).
-                for (j, s) in samples[..n].iter().enumerate() {
-                    let k = first + j as u64;
-                    self.want[pos * WINDOW + j] = self.oracle.answer(k, s, self.is_bad(k));
-                }
-                self.ring[pos] = Some(Flight { seq, n, first, intended });
+                let pos = (self.head + self.n_in_flight) % MAX_IN_FLIGHT;
+                self.ring[pos] = Some(Flight { seq, n, first, cold, intended });
                 self.n_in_flight += 1;
                 Ok(true)
             }
@@ -447,46 +536,61 @@ impl Run {
         (0..self.n_in_flight).filter_map(|i| self.ring[(self.head + i) % MAX_IN_FLIGHT]).map(|f| f.n as u64).sum()
     }
 
-    /// Waits for the oldest request in flight and checks its answers.
+    /// Waits for the oldest request in flight and checks its answers (the
+    /// expected ones solved now: in the order the daemon solved them).
     fn receive(&mut self) -> Result<bool, CliError> {
-        let pos = self.head;
-        let Some(f) = self.ring[pos].take() else { return Ok(true) };
+        let Some(f) = self.ring[self.head].take() else { return Ok(true) };
         self.head = (self.head + 1) % MAX_IN_FLIGHT;
         self.n_in_flight -= 1;
         let n = f.n as u64;
-        let want = &self.want[pos * WINDOW..][..f.n];
-        let (kind, report, first_wrong) = (self.oracle.kind, &mut self.report, &mut self.first_wrong);
-        match self
-            .client
-            .wait_for(f.seq, self.timeout, |h, got| check(h, got, want, kind, report, first_wrong, f.first))
-        {
+        let (head, got) = (&mut self.got_header, &mut self.got);
+        let outcome = self.client.wait_for(f.seq, self.timeout, |h, answers| {
+            *head = *h;
+            got[..answers.len()].copy_from_slice(answers);
+        });
+        match outcome {
             Ok(()) => {
                 record(&mut self.hist, f.intended.elapsed().as_nanos() as u64);
-                Ok(true)
+                self.check(&f);
+                return Ok(true);
             }
-            Err(WaitError::Timeout { .. }) => {
-                self.report.lost += n;
-                Ok(true)
-            }
-            Err(WaitError::Mismatch { .. }) => {
-                self.report.misrouted += n;
-                Ok(true)
-            }
+            Err(WaitError::Timeout { .. }) => self.report.lost += n,
+            Err(WaitError::Mismatch { .. }) => self.report.misrouted += n,
             Err(WaitError::Duplicate { .. }) => {
                 self.report.answered += n;
                 self.report.duplicated += n;
-                Ok(true)
             }
             // Another number of answers than samples: none of them is usable.
-            Err(WaitError::Count { .. }) => {
-                self.report.wrong += n;
-                Ok(true)
-            }
+            Err(WaitError::Count { .. }) => self.report.wrong += n,
             Err(WaitError::DaemonGone { .. }) => {
                 self.report.lost_in_outage += n + self.samples_in_flight();
-                self.outage()
+                return self.outage();
             }
-            Err(e) => Err(CliError::runtime(e)),
+            Err(e) => return Err(CliError::runtime(e)),
+        }
+        self.oracle.lost(&f);
+        Ok(true)
+    }
+
+    /// Checks the response to `f` (in `got`), counting each sample.
+    fn check(&mut self, f: &Flight) {
+        let h = self.got_header;
+        let got = &self.got[..f.n];
+        let header_ok = h.kind == self.oracle.kind.code() && h.status == 0;
+        let (want, _) = self.oracle.expected(f, &h, got);
+        for (j, (g, w)) in got.iter().zip(want).enumerate() {
+            self.report.answer(g.status);
+            if !(header_ok && same_bits(g, w)) {
+                self.report.wrong += 1;
+                if self.first_wrong.is_none() {
+                    let header = if header_ok { String::new() } else { format!(" (response header {h:?})") };
+                    self.first_wrong = Some(format!(
+                        "request {}, sample {j} of its window (stream sample {}){header}:\n  got  {g:?}\n  want {w:?}",
+                        h.seq,
+                        f.first + j as u64
+                    ));
+                }
+            }
         }
     }
 
@@ -503,7 +607,7 @@ impl Run {
             match self.client.reconnect() {
                 Ok(()) => {
                     self.report.reconnects += 1;
-                    self.oracle.restart();
+                    self.oracle.reconnected();
                     return Ok(true);
                 }
                 Err(e) if started.elapsed() >= self.reconnect_within => {
@@ -529,10 +633,11 @@ impl Rng {
 
 /// `--never-read`: fills the in-flight slots and never takes an answer.
 fn never_read(client: &mut Client, oracle: &Oracle, window: usize, until: Instant) -> Result<u8, CliError> {
-    let samples: Vec<SampleIn> = (0..window as u64).map(|k| oracle.input(k, false)).collect();
+    let samples: Vec<SampleIn> = (0..window as u64).map(|k| oracle.input(k)).collect();
+    let request_flags = if oracle.kind == Kind::Fk { flags::FK_COLD } else { 0 };
     let (mut requests, mut sent) = (0u64, 0u64);
     while Instant::now() < until {
-        match client.submit(oracle.kind, oracle.request_flags(), &samples) {
+        match client.submit(oracle.kind, request_flags, &samples) {
             Ok(_) => {
                 requests += 1;
                 sent += window as u64;
@@ -678,7 +783,7 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
     }
     let window = a.window.map_or(1, |w| w as usize);
     let kind = a.kind.kind();
-    let oracle = Oracle::new(kind, platform, &samples);
+    let oracle = Oracle::new(kind, platform, &samples, a.bad_every);
 
     let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
     client.set_strict(true);
@@ -694,7 +799,6 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         client,
         oracle,
         window,
-        bad_every: a.bad_every,
         timeout: Duration::from_millis(a.timeout_ms),
         reconnect_within: Duration::from_secs_f64(a.reconnect_within.max(0.0)),
         report: RunCounts::default(),
@@ -704,7 +808,8 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         ring: [None; MAX_IN_FLIGHT],
         head: 0,
         n_in_flight: 0,
-        want: vec![SampleOut::default(); MAX_IN_FLIGHT * WINDOW],
+        got_header: ResponseHeader::default(),
+        got: vec![SampleOut::default(); WINDOW],
         first_wrong: None,
     };
     let started = Instant::now();
@@ -772,6 +877,13 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         c.wrong,
         if a.rate > 0.0 { format!("; {late_cycles} cycles started late") } else { String::new() }
     );
+    let [_, skipped, solved, fresh] = run.oracle.resolved;
+    if skipped + solved + fresh > 0 {
+        eprintln!(
+            "after lost answers, the daemon's warm start was told apart {} times: without the lost requests (never solved) {skipped}, with them {solved}, none (a daemon restarted behind the same port) {fresh}",
+            skipped + solved + fresh
+        );
+    }
     if let Some(w) = &run.first_wrong {
         eprintln!("first wrong answer: {w}");
     }
@@ -779,4 +891,140 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         return Err(CliError::runtime(format!("the daemon serving `{}` went away", a.service)));
     }
     Ok(report.exit_code())
+}
+
+#[cfg(test)]
+mod tests {
+    //! The oracle against the daemon's own handler, in this process, through
+    //! the incidents that leave the daemon's forward-kinematics warm start in
+    //! doubt (what a real daemon does there is in `tests/cli_load_kinds.rs`).
+
+    use super::*;
+    use sgp_ipc::handler::{handle_into, Physics};
+
+    /// A client's requests: the oracle, the flights sent, the daemon.
+    struct Sim {
+        oracle: Oracle,
+        daemon: Physics,
+        next: u64,
+        seq: u64,
+    }
+
+    const W: usize = 2;
+
+    impl Sim {
+        /// Windows of 2, every third sample bad: request r starts with a bad
+        /// sample when r % 3 == 1.
+        fn new() -> Self {
+            let model = load_platform("tsai2000").unwrap();
+            let samples = Case::new(1).unwrap().samples(201);
+            Self {
+                oracle: Oracle::new(Kind::Fk, model.clone(), &samples, 3),
+                daemon: Physics::new(model, 4),
+                next: 0,
+                seq: 0,
+            }
+        }
+
+        fn send(&mut self) -> Flight {
+            let cold = self.oracle.take_start();
+            let f = Flight { seq: self.seq, n: W, first: self.next, cold, intended: Instant::now() };
+            (self.seq, self.next) = (self.seq + 1, self.next + W as u64);
+            f
+        }
+
+        /// The daemon solves `f` (as sgpd's handler does).
+        fn solve(&mut self, f: &Flight) -> (ResponseHeader, Vec<SampleOut>) {
+            let samples: Vec<SampleIn> = (0..f.n as u64).map(|j| self.oracle.input(f.first + j)).collect();
+            let h = RequestHeader {
+                seq: f.seq,
+                kind: Kind::Fk.code(),
+                flags: if f.cold { flags::FK_COLD } else { 0 },
+                ..RequestHeader::default()
+            };
+            let mut out = vec![SampleOut::default(); f.n];
+            let head = handle_into(&mut self.daemon, 7, &h, &samples, &mut out);
+            (head, out)
+        }
+
+        /// The daemon solves `f` and the oracle checks the answers.
+        fn answered(&mut self, f: &Flight) -> bool {
+            let (h, got) = self.solve(f);
+            self.oracle.expected(f, &h, &got).1
+        }
+
+        /// Sends requests up to request number `r` (excluded), each answered.
+        fn run_to(&mut self, r: u64) {
+            while self.seq < r {
+                let f = self.send();
+                assert!(self.answered(&f), "request {}", f.seq);
+            }
+        }
+    }
+
+    #[test]
+    fn the_chain_is_the_daemons_request_after_request() {
+        let mut sim = Sim::new();
+        sim.run_to(40);
+        assert_eq!(sim.oracle.chains.len(), 1);
+    }
+
+    /// Request 9 is lost with 10 and 11 in flight (sent warm): the daemon
+    /// skipped it or solved it; 10 tells which, and 12 starts cold.
+    #[test]
+    fn a_lost_request_the_daemon_skipped_or_solved_is_told_apart() {
+        for solved in [false, true] {
+            let mut sim = Sim::new();
+            sim.run_to(9);
+            let (lost, a, b) = (sim.send(), sim.send(), sim.send());
+            if solved {
+                sim.solve(&lost);
+            }
+            sim.oracle.lost(&lost);
+            let c = sim.send();
+            assert!(c.cold, "after a loss the next request starts cold");
+            for f in [a, b, c] {
+                assert!(sim.answered(&f), "solved {solved}: request {}", f.seq);
+            }
+            let origin = if solved { Origin::Solved } else { Origin::Skipped };
+            assert_eq!(sim.oracle.resolved[origin as usize], 1, "solved {solved}: {:?}", sim.oracle.resolved);
+            assert_eq!(sim.oracle.chains.len(), 1);
+            sim.run_to(30);
+        }
+    }
+
+    /// The daemon restarted behind the same port: every request in flight
+    /// is lost; the next ones start cold, the first of them (13) with a bad
+    /// sample, so that its second sample starts from nothing at the new
+    /// daemon.
+    #[test]
+    fn a_restarted_daemon_is_told_apart_when_a_cold_start_begins_with_a_bad_sample() {
+        let mut sim = Sim::new();
+        sim.run_to(12);
+        let lost = sim.send();
+        sim.oracle.lost(&lost);
+        sim.daemon = Physics::new(load_platform("tsai2000").unwrap(), 4);
+        let f = sim.send();
+        assert!(f.cold && sim.oracle.input(f.first).a[0].is_nan(), "request {} starts cold with a bad sample", f.seq);
+        assert!(sim.answered(&f));
+        assert_eq!(sim.oracle.resolved, [0, 0, 0, 1]);
+        sim.run_to(30);
+    }
+
+    /// Without an incident there is no doubt: a daemon that lost this
+    /// client's warm start (restarted, none of its requests lost) gives
+    /// wrong answers, and the next request starts cold.
+    #[test]
+    fn a_warm_start_lost_without_an_incident_is_wrong() {
+        let mut sim = Sim::new();
+        sim.run_to(10);
+        sim.daemon = Physics::new(load_platform("tsai2000").unwrap(), 4);
+        let f = sim.send();
+        assert!(!f.cold);
+        assert!(!sim.answered(&f));
+        let g = sim.send();
+        assert!(g.cold);
+        assert!(sim.answered(&g));
+        sim.run_to(20);
+    }
 }

@@ -180,3 +180,69 @@ fn the_window_and_the_kind_are_checked_and_reported() {
     assert_eq!(kv.get("kind").map(String::as_str), Some("inverse"));
     daemon.stop();
 }
+
+/// `sgp load --kind fk` through incidents, with the daemon's warm start in
+/// doubt: a daemon killed and started again at once (the load's port
+/// reaches the new one: its requests in flight are lost, and the new daemon
+/// has no warm start for it), and a daemon paused longer than the timeout
+/// (the same daemon, which solves the lost requests later: its warm start
+/// goes through them). Windows of 2 with every third sample bad: some
+/// requests that start cold after the incident begin with a bad sample, so
+/// that their second sample starts from whatever warm start the daemon
+/// still has. Nothing may be counted wrong, mis-routed or duplicated.
+#[test]
+fn fk_load_stays_right_through_a_restarted_and_a_paused_daemon() {
+    use sgp_tests::{bin, daemon_maps_all_of, poll_until, shm_files};
+    use std::time::Duration;
+    let _serial = exclusive();
+    let _watchdog = watchdog("load-fk-incidents", 300);
+    for incident in ["restart", "pause"] {
+        let scope = Scope::new(&format!("load-fk-{incident}"));
+        let daemon = scope.daemon(&["--wait", "hybrid"]);
+        let before = shm_files(daemon.pid());
+        let timeout_ms = if incident == "restart" { "2000" } else { "300" };
+        let args = [
+            "load",
+            "--service",
+            &scope.service,
+            "--kind",
+            "fk",
+            "--window",
+            "2",
+            "--bad-every",
+            "3",
+            "--in-flight",
+            "8",
+            "--duration",
+            "5",
+            "--timeout-ms",
+            timeout_ms,
+            "--reconnect-within",
+            "20",
+        ];
+        let load = scope.start(&bin("sgp"), &args);
+        let (_, served) =
+            poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), load.pid(), &before), |ok| *ok);
+        assert!(served, "{incident}: the load client was never served");
+        let daemon = if incident == "restart" {
+            daemon.kill();
+            scope.daemon(&["--wait", "hybrid"])
+        } else {
+            daemon.proc.signal(libc::SIGSTOP);
+            // The fault itself: paused for three timeouts.
+            std::thread::sleep(Duration::from_millis(900));
+            daemon.proc.signal(libc::SIGCONT);
+            daemon
+        };
+        let out = load.finish(Duration::from_secs(120));
+        let kv = kv(&out);
+        assert!(matches!(out.status.code(), Some(0 | 5)), "{incident}: {kv:?}\n{}", stderr(&out));
+        assert!(count(&kv, "lost") + count(&kv, "daemon_gone") > 0, "{incident}: no incident seen, {kv:?}");
+        assert_eq!(count(&kv, "reconnects"), count(&kv, "daemon_gone"), "{incident}: {kv:?}");
+        for key in ["wrong", "misrouted", "duplicated"] {
+            assert_eq!(count(&kv, key), 0, "{incident}: {key} in {kv:?}\n{}", stderr(&out));
+        }
+        assert!(count(&kv, "status_ok") > 1000, "{incident}: {kv:?}");
+        daemon.stop();
+    }
+}
