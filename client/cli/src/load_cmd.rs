@@ -250,35 +250,30 @@ pub fn same_bits(got: &SampleOut, want: &SampleOut) -> bool {
         && bits(&got.lambda, &want.lambda)
 }
 
-/// Where a forward-kinematics chain came from, when an incident has left
-/// the daemon's warm start for this client in doubt.
+/// How an answer after an incident told what the daemon had done, when the
+/// incident left its warm start for this client in doubt.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Origin {
-    /// The chain of every request sent and answered (no doubt).
-    Sent,
     /// The lost requests were never solved: iceoryx2 hands a server no
     /// request whose client has stopped waiting for it, so a request the
-    /// daemon had not taken when it timed out is skipped.
+    /// daemon had not taken when its client gave up is skipped.
     Skipped,
-    /// The lost requests were solved (taken just before their client gave up).
+    /// The first of them were solved (taken by the daemon before their
+    /// client gave up, for instance in the batch it had in hand when it
+    /// stalled), the others skipped.
     Solved,
-    /// The daemon has no warm start for this client: a daemon restarted
+    /// The daemon had no warm start for this client: a daemon restarted
     /// behind the same port.
     Fresh,
 }
 
-/// One forward-kinematics chain: the daemon's workspace for this client, as
-/// far as this client can know it, and the answers of the request in hand.
-struct Chain {
-    origin: Origin,
-    fk: FkWorkspace,
-    answers: Vec<SampleOut>,
-}
-
-impl Chain {
-    fn new(origin: Origin, fk: FkWorkspace) -> Self {
-        Self { origin, fk, answers: vec![SampleOut::default(); WINDOW] }
-    }
+/// Forward kinematics after an incident: the daemon's workspace for this
+/// client is one of several, until an answer tells them apart.
+struct Doubt {
+    /// The chain before the first request lost.
+    base: FkWorkspace,
+    /// The requests since, in send order, and whether each was answered.
+    since: Vec<(Flight, bool)>,
 }
 
 /// The offline answers: what the daemon must answer, solved in this process
@@ -295,16 +290,19 @@ struct Oracle {
     table: Vec<SampleOut>,
     local: LocalSolver,
     fd: FdWorkspace,
-    /// Inverse and forward: the answers of the request in hand.
+    /// The expected answers of the request in hand, and a scratch buffer.
     want: Vec<SampleOut>,
-    /// Forward kinematics: the chain; after an incident, until an answer
-    /// tells them apart, one per [`Origin`] the daemon's state may have.
-    chains: Vec<Chain>,
+    scratch: Vec<SampleOut>,
+    /// Forward kinematics: the daemon's workspace for this client (the
+    /// chain of every request sent and answered).
+    chain: FkWorkspace,
+    /// Forward kinematics: after an incident, the possibilities.
+    doubt: Option<Doubt>,
     /// Forward kinematics: the next request sent starts cold (`FK_COLD`).
     cold: bool,
-    /// Forward kinematics: incidents whose answers told the chains apart,
-    /// by the origin that matched (a cold start solved at once does not).
-    resolved: [u64; 4],
+    /// Forward kinematics: incidents whose answers told the possibilities
+    /// apart, by [`Origin`] (a cold start solved at once does not).
+    resolved: [u64; 3],
 }
 
 /// A non-finite t: the daemon's one input check that is the same for every kind.
@@ -360,10 +358,12 @@ impl Oracle {
             local: LocalSolver::new(model.clone(), sgp_core::Solver::Substructure),
             fd: FdWorkspace::new(&model),
             want: vec![SampleOut::default(); WINDOW],
-            chains: vec![Chain::new(Origin::Sent, FkWorkspace::new(&model))],
+            scratch: vec![SampleOut::default(); WINDOW],
+            chain: FkWorkspace::new(&model),
+            doubt: None,
             model,
             cold: true,
-            resolved: [0; 4],
+            resolved: [0; 3],
         };
         if kind != Kind::Fk {
             me.table = inputs.iter().map(|s| me.solve(s)).collect();
@@ -398,37 +398,29 @@ impl Oracle {
 
     /// Reconnected: a new port, so no warm start at the daemon.
     fn reconnected(&mut self) {
-        self.chains = vec![Chain::new(Origin::Sent, FkWorkspace::new(&self.model))];
+        self.chain = FkWorkspace::new(&self.model);
+        self.doubt = None;
         self.cold = true;
     }
 
     /// Request `f` got no (usable) answer. Forward kinematics: the daemon
-    /// may have solved it or not, or may be another daemon: a chain for
-    /// each, until an answer tells them apart; the next request starts cold.
+    /// may have solved it or not, or may be another daemon; the next request
+    /// starts cold.
     fn lost(&mut self, f: &Flight) {
         if self.kind != Kind::Fk {
             return;
         }
         self.cold = true;
-        if let [only] = &mut self.chains[..] {
-            if only.origin == Origin::Sent {
-                let solved = Chain::new(Origin::Solved, only.fk.clone());
-                only.origin = Origin::Skipped;
-                self.chains.push(solved);
-                self.chains.push(Chain::new(Origin::Fresh, FkWorkspace::new(&self.model)));
-            }
-        }
-        let (model, inputs, bad_every) = (&self.model, &self.inputs, self.bad_every);
-        for c in self.chains.iter_mut().filter(|c| c.origin == Origin::Solved) {
-            fk_answers(model, inputs, bad_every, &mut c.fk, f, &mut c.answers);
-        }
+        let chain = &self.chain;
+        self.doubt.get_or_insert_with(|| Doubt { base: chain.clone(), since: Vec::new() }).since.push((*f, false));
     }
 
     /// The expected answers to request `f`, given its response (header `h`,
-    /// answers `got`), and whether they are all right. Forward kinematics
-    /// after an incident: the chains that give this response go on (one,
-    /// once an answer is solved); when none does, the first is counted
-    /// against, and the next request starts cold.
+    /// answers `got`), and whether they are all right. Forward kinematics:
+    /// the chain's; after an incident, those of the first possibility that
+    /// gives this response (all of them kept while more than one does and
+    /// no sample was solved); when none does, the first's, and the next
+    /// request starts cold.
     fn expected(&mut self, f: &Flight, h: &ResponseHeader, got: &[SampleOut]) -> (&[SampleOut], bool) {
         let (kind, n) = (self.kind, f.n);
         if kind != Kind::Fk {
@@ -443,27 +435,67 @@ impl Oracle {
             return (&self.want[..n], right);
         }
         let (model, inputs, bad_every) = (&self.model, &self.inputs, self.bad_every);
-        for c in &mut self.chains {
-            fk_answers(model, inputs, bad_every, &mut c.fk, f, &mut c.answers);
-        }
-        let matching = self.chains.iter().filter(|c| all_same(h, kind, got, &c.answers[..n])).count();
-        let right = matching > 0;
-        if right {
-            self.chains.retain(|c| all_same(h, kind, got, &c.answers[..n]));
-        }
-        let solved = got.iter().any(|g| g.status == Status::Ok.code());
-        if !right || solved {
-            self.chains.truncate(1);
-            let c = &mut self.chains[0];
-            if matching == 1 && c.origin != Origin::Sent {
-                self.resolved[c.origin as usize] += 1;
+        let Some(doubt) = &mut self.doubt else {
+            fk_answers(model, inputs, bad_every, &mut self.chain, f, &mut self.want);
+            let right = all_same(h, kind, got, &self.want[..n]);
+            self.cold |= !right;
+            return (&self.want[..n], right);
+        };
+        doubt.since.push((*f, true));
+        // The possibilities, each as the workspace it leaves and its answers
+        // to `f` (the last of `since`): none of the lost requests solved;
+        // the first k of them; a fresh daemon (only those answered).
+        let replay = |mut fk: FkWorkspace, from: usize, out: &mut [SampleOut]| {
+            for (g, _) in doubt.since[from..].iter().filter(|(_, answered)| *answered) {
+                fk_answers(model, inputs, bad_every, &mut fk, g, out);
             }
-            c.origin = Origin::Sent;
+            fk
+        };
+        let mut first: Option<(Origin, FkWorkspace)> = None;
+        let mut matching = 0;
+        let mut fallback = None;
+        let mut consider = |origin: Origin, fk: FkWorkspace, out: &mut Vec<SampleOut>, want: &mut Vec<SampleOut>| {
+            let same = all_same(h, kind, got, &out[..n]);
+            matching += same as usize;
+            if same && first.is_none() {
+                std::mem::swap(out, want);
+                first = Some((origin, fk));
+            } else if fallback.is_none() && first.is_none() {
+                // The first possibility's answers, counted against when none matches.
+                want[..n].copy_from_slice(&out[..n]);
+                fallback = Some(fk);
+            }
+        };
+        let (want, scratch) = (&mut self.want, &mut self.scratch);
+        consider(Origin::Skipped, replay(doubt.base.clone(), 0, scratch), scratch, want);
+        let mut solved = doubt.base.clone();
+        for t in 0..doubt.since.len() - 1 {
+            let (g, answered) = doubt.since[t];
+            fk_answers(model, inputs, bad_every, &mut solved, &g, scratch);
+            if !answered {
+                consider(Origin::Solved, replay(solved.clone(), t + 1, scratch), scratch, want);
+            }
         }
-        if !right || self.chains.len() > 1 {
-            self.cold = true;
+        consider(Origin::Fresh, replay(FkWorkspace::new(model), 0, scratch), scratch, want);
+        let any_solved = got.iter().any(|g| g.status == Status::Ok.code());
+        let right = first.is_some();
+        match first {
+            Some((origin, fk)) if matching == 1 || any_solved => {
+                if matching == 1 {
+                    self.resolved[origin as usize] += 1;
+                }
+                self.chain = fk;
+                self.doubt = None;
+            }
+            // Still in doubt: the next request starts cold again.
+            Some(_) => self.cold = true,
+            None => {
+                self.chain = fallback.unwrap_or_else(|| FkWorkspace::new(model));
+                self.doubt = None;
+                self.cold = true;
+            }
         }
-        (&self.chains[0].answers[..n], right)
+        (&self.want[..n], right)
     }
 }
 
@@ -877,10 +909,10 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         c.wrong,
         if a.rate > 0.0 { format!("; {late_cycles} cycles started late") } else { String::new() }
     );
-    let [_, skipped, solved, fresh] = run.oracle.resolved;
+    let [skipped, solved, fresh] = run.oracle.resolved;
     if skipped + solved + fresh > 0 {
         eprintln!(
-            "after lost answers, the daemon's warm start was told apart {} times: without the lost requests (never solved) {skipped}, with them {solved}, none (a daemon restarted behind the same port) {fresh}",
+            "after lost answers, the daemon's warm start was told apart {} times: the lost requests never solved {skipped}, the first of them solved {solved}, none (a daemon restarted behind the same port) {fresh}",
             skipped + solved + fresh
         );
     }
@@ -966,7 +998,7 @@ mod tests {
     fn the_chain_is_the_daemons_request_after_request() {
         let mut sim = Sim::new();
         sim.run_to(40);
-        assert_eq!(sim.oracle.chains.len(), 1);
+        assert!(sim.oracle.doubt.is_none());
     }
 
     /// Request 9 is lost with 10 and 11 in flight (sent warm): the daemon
@@ -988,9 +1020,27 @@ mod tests {
             }
             let origin = if solved { Origin::Solved } else { Origin::Skipped };
             assert_eq!(sim.oracle.resolved[origin as usize], 1, "solved {solved}: {:?}", sim.oracle.resolved);
-            assert_eq!(sim.oracle.chains.len(), 1);
+            assert!(sim.oracle.doubt.is_none());
             sim.run_to(30);
         }
+    }
+
+    /// A daemon that stalled with the first of three lost requests in its
+    /// batch: it solved that one (late) and skipped the two others; the
+    /// request after them, sent warm, starts from the first one's answer.
+    #[test]
+    fn lost_requests_of_which_the_first_were_solved_are_told_apart() {
+        let mut sim = Sim::new();
+        sim.run_to(9);
+        let lost: Vec<Flight> = (0..3).map(|_| sim.send()).collect();
+        let after = sim.send();
+        sim.solve(&lost[0]);
+        for f in &lost {
+            sim.oracle.lost(f);
+        }
+        assert!(sim.answered(&after), "request {}", after.seq);
+        assert_eq!(sim.oracle.resolved, [0, 1, 0]);
+        sim.run_to(30);
     }
 
     /// The daemon restarted behind the same port: every request in flight
@@ -1007,7 +1057,7 @@ mod tests {
         let f = sim.send();
         assert!(f.cold && sim.oracle.input(f.first).a[0].is_nan(), "request {} starts cold with a bad sample", f.seq);
         assert!(sim.answered(&f));
-        assert_eq!(sim.oracle.resolved, [0, 0, 0, 1]);
+        assert_eq!(sim.oracle.resolved, [0, 0, 1]);
         sim.run_to(30);
     }
 
