@@ -19,20 +19,27 @@
 //!   warm-starts every sample from this client's previous answer, across
 //!   windows, so the expected answers are the same chain of
 //!   `forward_kinematics` calls run here, request by request in the order
-//!   they were sent (one client's requests reach the daemon, and come back,
-//!   in that order; the chain goes through a lost request too). The first
-//!   request says `FK_COLD`, every other one starts from the previous
-//!   answer, and a bad sample is in the chain as in the daemon's (the
-//!   daemon keeps the previous good answer as the start, but the failed call
-//!   drops the reuse of its Jacobian inverse, which changes the last bits of
-//!   the next answer: so the bad sample is solved here too, in its place).
-//!   After a reconnect, and after any request that did not come back right
-//!   (lost: the daemon may have been restarted behind the same port; wrong:
-//!   one incident is not counted again in every answer after it), the next
-//!   request says `FK_COLD` again. A daemon that loses this client's warm
-//!   start without either (restarted between two requests, none lost; more
-//!   than `--max-clients` clients asking forward kinematics) answers cold
-//!   where warm is expected: reported as wrong answers.
+//!   they were sent, as each answer comes back (one client's requests
+//!   reach the daemon, and come back, in that order). The first request
+//!   says `FK_COLD`, every other one starts from the previous answer, and a
+//!   bad sample is in the chain as in the daemon's (the daemon keeps the
+//!   previous good answer as the start, but the failed call drops the reuse
+//!   of its Jacobian inverse, which changes the last bits of the next
+//!   answer: so the bad sample is solved here too, in its place).
+//!
+//!   A lost request leaves the daemon's warm start in doubt: iceoryx2 hands
+//!   a server no request whose client has stopped waiting for it, so the
+//!   daemon skipped it, unless it had taken it already (a stalled daemon's
+//!   batch: then it solved it, late); or the daemon was restarted behind
+//!   the same port and has no warm start for this client at all. So after a
+//!   loss the next request says `FK_COLD`, and until an answer tells them
+//!   apart the chain is each of these possibilities (none of the lost
+//!   requests solved, the first k of them, a fresh daemon); an answer that
+//!   none gives is wrong. After a wrong answer, and after a reconnect, the
+//!   next request says `FK_COLD` too. A daemon that loses this client's warm
+//!   start without any loss (restarted between two requests; more than
+//!   `--max-clients` clients asking forward kinematics) answers cold where
+//!   warm is expected: reported as wrong answers.
 
 use std::time::{Duration, Instant};
 
