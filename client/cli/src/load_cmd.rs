@@ -1001,6 +1001,32 @@ mod tests {
         }
     }
 
+    /// The inputs are the trajectory's own: forward dynamics under the
+    /// inverse solve's forces gives back x'', forward kinematics of the
+    /// limbs gives back x, x', x'' (to rounding).
+    #[test]
+    fn the_inputs_of_forward_and_fk_give_the_trajectory_back() {
+        let model = load_platform("tsai2000").unwrap();
+        let samples = Case::new(3).unwrap().samples(201);
+        let close =
+            |a: &[f64; 6], b: &[f64; 6], tol: f64| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol * (1.0 + y.abs()));
+        let oracle = Oracle::new(Kind::Forward, model.clone(), &samples, 0);
+        for (k, s) in samples.iter().enumerate() {
+            let o = oracle.table[k];
+            assert!(o.status == 0 && close(&o.a, &s.xdd, 1e-9), "forward, sample {k}: {:?} vs {:?}", o.a, s.xdd);
+        }
+        let inputs = request_inputs(Kind::Fk, &model, &samples);
+        let mut fk = FkWorkspace::new(&model);
+        let mut out = [SampleOut::default()];
+        for (k, s) in samples.iter().enumerate() {
+            let f = Flight { seq: 0, n: 1, first: k as u64, cold: k == 0, intended: Instant::now() };
+            fk_answers(&model, &inputs, 0, &mut fk, &f, &mut out);
+            let o = &out[0];
+            assert!(o.status == 0 && close(&o.a, &s.x, 1e-12), "fk x, sample {k}");
+            assert!(close(&o.b, &s.xd, 1e-9) && close(&o.c, &s.xdd, 1e-9), "fk rates, sample {k}: {o:?} vs {s:?}");
+        }
+    }
+
     #[test]
     fn the_chain_is_the_daemons_request_after_request() {
         let mut sim = Sim::new();
