@@ -3,22 +3,25 @@
 # response checked (sequence, tag, values against the offline solve of the
 # same sample, bit for bit), then one report.
 #
-# Usage: scripts/soak.sh [--clients N] [--rate HZ] [--duration S] [--wait spin|hybrid|event]
-# Defaults: 8 clients x 1 kHz x 60 s, hybrid. Binaries: target/release (built
+# Usage: scripts/soak.sh [--clients N] [--rate HZ] [--duration S] [--wait spin|hybrid|event] [--mixed]
+# Defaults: 8 clients x 1 kHz x 60 s, hybrid, inverse dynamics one sample
+# per request. --mixed: client k asks kind k of (inverse, forward, fk) in
+# windows of (1, 8, 32, 64, 4, 16, 2, 48)[k] samples (rate: requests/s). Binaries: target/release (built
 # here) unless SGP_BIN_DIR names a directory holding sgp and sgpd.
 # Exit code: 0 when nothing was lost, duplicated, mis-routed or wrong; 5
 # (sgp's WRONG_ANSWERS) when something was; 4 when a client failed otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-clients=8 rate=1000 duration=60 wait=hybrid
+clients=8 rate=1000 duration=60 wait=hybrid mixed=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --clients) clients=$2; shift 2 ;;
     --rate) rate=$2; shift 2 ;;
     --duration) duration=$2; shift 2 ;;
     --wait) wait=$2; shift 2 ;;
-    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
+    --mixed) mixed=1; shift ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "soak.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -59,11 +62,17 @@ for _ in $(seq 1 200); do
 done
 rss_start=$(rss_kb "$daemon_pid"); read -r shm_files_start shm_bytes_start < <(shm "$daemon_pid")
 
-echo "soak: $clients clients x $rate Hz x $duration s against sgpd on $service (wait $wait)" >&2
+kinds=(inverse forward fk)
+windows=(1 8 32 64 4 16 2 48)
+echo "soak: $clients clients x $rate Hz x $duration s against sgpd on $service (wait $wait$([ $mixed = 1 ] && echo ', mixed kinds and windows'))" >&2
 pids=()
 for k in $(seq 1 "$clients"); do
+  what=()
+  if [ "$mixed" = 1 ]; then
+    what=(--kind "${kinds[$(((k - 1) % 3))]}" --window "${windows[$(((k - 1) % 8))]}")
+  fi
   "$sgp" load --service "$service" --rate "$rate" --duration "$duration" --timeout-ms 1000 \
-    --wait "$wait" --tag "$k" > "$work/client$k.kv" 2> "$work/client$k.err" &
+    --wait "$wait" --tag "$k" "${what[@]}" > "$work/client$k.kv" 2> "$work/client$k.err" &
   pids+=($!)
 done
 failed_clients=0
@@ -85,7 +94,8 @@ for k in range(1, n + 1):
     rows.append(kv)
 def total(key): return sum(int(r.get(key, 0)) for r in rows)
 statuses = sorted({k[7:] for r in rows for k in r if k.startswith("status_")})
-print(f"sent        {total('sent')}")
+print(f"requests    {total('requests')}")
+print(f"sent        {total('sent')} samples")
 print(f"answered    {total('answered')}")
 print(f"lost        {total('lost')}")
 print(f"duplicated  {total('duplicated')}")
@@ -95,8 +105,9 @@ print("by status   " + ", ".join(f"{s} {total('status_' + s)}" for s in statuses
 us = lambda r, k: int(r.get(k, 0)) / 1000
 print("round trip (us, from the cycle's deadline), per client: p50 / p99 / p99.9 / max")
 for k, r in enumerate(rows, 1):
-    print(f"  client {k:2}  {us(r, 'p50_ns'):9.1f} {us(r, 'p99_ns'):9.1f} {us(r, 'p999_ns'):9.1f} {us(r, 'max_ns'):9.1f}")
-print(f"  worst      {max(us(r, 'p50_ns') for r in rows):9.1f} {max(us(r, 'p99_ns') for r in rows):9.1f} "
+    what = f"{r.get('kind', 'inverse'):>7} x {r.get('window', '1'):>2}"
+    print(f"  client {k:2} {what} {us(r, 'p50_ns'):9.1f} {us(r, 'p99_ns'):9.1f} {us(r, 'p999_ns'):9.1f} {us(r, 'max_ns'):9.1f}")
+print(f"  worst                  {max(us(r, 'p50_ns') for r in rows):9.1f} {max(us(r, 'p99_ns') for r in rows):9.1f} "
       f"{max(us(r, 'p999_ns') for r in rows):9.1f} {max(us(r, 'max_ns') for r in rows):9.1f}")
 PY
 echo "daemon RSS  start ${rss_start} kB, end ${rss_end} kB"

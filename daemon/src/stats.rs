@@ -205,7 +205,7 @@ impl fmt::Display for Summary {
             )?;
         }
         if let Some(a) = self.allocations {
-            let per = |n: u64| if total > 0 { n as f64 / total as f64 } else { 0.0 };
+            let per = |n: u64| if self.requests > 0 { n as f64 / self.requests as f64 } else { 0.0 };
             writeln!(
                 f,
                 "heap allocations in the request loop: sgp {} ({:.2} per request), iceoryx2 {} ({:.2} per request)",

@@ -13,7 +13,7 @@
 //!   than a few samples is solved by the daemon by sample lane; the answers
 //!   are checked against the single solve.
 //! - `forward`: each sample's state (x, x') under the forces of its inverse
-//!   solve ([`request_inputs`]); the answer is x'' and lambda.
+//!   solve ([`sgp_client::requests::request_inputs`]); the answer is x'' and lambda.
 //! - `fk`: each sample's limb lengths, rates and accelerations (its inverse
 //!   kinematics); the answer is the pose and its rates. The daemon
 //!   warm-starts every sample from this client's previous answer, across
@@ -43,15 +43,14 @@
 
 use std::time::{Duration, Instant};
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use hdrhistogram::Histogram;
 use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
-use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
-use sgp_core::kinematics::inverse_kinematics;
+use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
 use sgp_core::platform_file::load_platform;
 use sgp_core::status::{InputField, SolveError};
 use sgp_core::trajectory::load_trajectory;
-use sgp_core::{substructure, Case, Platform, Sample, Status, Workspace};
+use sgp_core::{Case, Platform, Sample, Status};
 use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
 use sgp_ipc::wire::{
@@ -62,30 +61,8 @@ use crate::exit::{CliError, OK};
 use sgp_client::client::{CallError, Client, ClientOptions, SubmitError, WaitError};
 use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
+use sgp_client::requests::request_inputs;
 use sgp_client::solver::LocalSolver;
-
-/// What `sgp load` asks (`--kind`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum)]
-pub enum LoadKind {
-    /// Inverse dynamics of the trajectory's samples.
-    #[default]
-    Inverse,
-    /// Forward dynamics: each sample's state under its inverse-dynamics forces.
-    Forward,
-    /// Forward kinematics of each sample's limb lengths (and rates), warm-started.
-    Fk,
-}
-
-impl LoadKind {
-    /// The wire kind.
-    pub fn kind(self) -> Kind {
-        match self {
-            LoadKind::Inverse => Kind::Inverse,
-            LoadKind::Forward => Kind::Forward,
-            LoadKind::Fk => Kind::Fk,
-        }
-    }
-}
 
 /// Arguments of `sgp load`.
 #[derive(Debug, Clone, Args)]
@@ -106,8 +83,8 @@ pub struct LoadArgs {
     /// under the forces of its inverse solve) or forward kinematics (each
     /// sample's limb lengths and rates; warm-started from the previous
     /// answer, as the daemon does per client).
-    #[arg(long, value_enum, default_value_t = LoadKind::Inverse)]
-    pub kind: LoadKind,
+    #[arg(long, value_enum, default_value_t = Kind::Inverse)]
+    pub kind: Kind,
     /// Samples per request, 1..64 [default: 1; with --garbage, the largest
     /// of the random lengths, default 64].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=WINDOW as u64))]
@@ -209,35 +186,6 @@ impl LoadReport {
             }
         }
     }
-}
-
-/// The request sample of `kind` for each trajectory sample: the sample
-/// itself (inverse); its state and the forces of its inverse solve
-/// (forward; zero forces where it has none); its limb lengths, rates and
-/// accelerations from the inverse kinematics (fk; zero lengths where it has
-/// none, which the daemon refuses as `limb_too_short`).
-pub fn request_inputs(kind: Kind, model: &Platform, samples: &[Sample]) -> Vec<SampleIn> {
-    let mut ws = Workspace::new(model);
-    samples
-        .iter()
-        .map(|s| match kind {
-            Kind::Inverse => SampleIn::inverse(s),
-            Kind::Forward => {
-                let tau = match substructure::solve(model, &mut ws, s) {
-                    Ok(()) => ws.solution().tau,
-                    Err(_) => [0.0; 6],
-                };
-                SampleIn::forward(s, &tau)
-            }
-            Kind::Fk => {
-                let input = match inverse_kinematics(model, &mut ws, s) {
-                    Ok(()) => LimbInput { d: ws.limbs.d, d_dot: ws.limbs.q_dot.z, d_ddot: ws.limbs.q_ddot.z },
-                    Err(_) => LimbInput::default(),
-                };
-                SampleIn::fk(s.t, &input)
-            }
-        })
-        .collect()
 }
 
 /// Whether two answers are the same, bit for bit, in every field.
@@ -821,7 +769,7 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         return garbage(&mut client, a.requests, until, Duration::from_millis(a.timeout_ms), max_window, a.json);
     }
     let window = a.window.map_or(1, |w| w as usize);
-    let kind = a.kind.kind();
+    let kind = a.kind;
     let oracle = Oracle::new(kind, platform, &samples, a.bad_every);
 
     let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;

@@ -12,9 +12,10 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use sgp_cli::bench::harness::{Amount, Harness, LoopConfig, Recorder, Target};
-use sgp_cli::bench::session::{requests, samples};
+use sgp_cli::bench::session::samples;
 use sgp_client::client::{Client, ClientOptions};
 use sgp_client::pacing::Pacing;
+use sgp_client::requests::request_inputs;
 use sgp_core::alloc_count::{counts, CountingAllocator};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
@@ -76,7 +77,7 @@ fn check(wait: WaitMode, name: &'static str) {
         ] {
             let config =
                 LoopConfig { pacing, deadline: None, timeout, warmup: 100, phase: Duration::ZERO, kind, window };
-            let mut harness = Harness::new(config, requests(&model, kind, &traj), done.clone());
+            let mut harness = Harness::new(config, request_inputs(kind, &model, &traj), done.clone());
             let mut rec = Recorder::new(0);
             let before = counts();
             harness.run_block(&mut client, Target::Daemon, &mut rec, Amount::Requests(n)).unwrap();

@@ -5,6 +5,7 @@
 //! - [`spawn`]: starting sgpd as a child process.
 //! - [`counts`]: [`counts::RunCounts`], what every client run counts, and whether it is valid.
 //! - [`pacing`]: the absolute-deadline periodic loop of a motion controller.
+//! - [`requests`]: the request samples of each kind for a trajectory.
 //!
 //! It links neither the daemon nor the command line (no plotting, no font):
 //! `cargo tree -p sgp-client -e normal` shows what it brings.
@@ -12,5 +13,6 @@
 pub mod client;
 pub mod counts;
 pub mod pacing;
+pub mod requests;
 pub mod solver;
 pub mod spawn;

@@ -405,7 +405,7 @@ fn emit(cfg: &BenchConfig, text: &str) -> Result<(), CliError> {
 fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, CliError> {
     let model = sgp_core::platform_file::load_platform(&cfg.platform)
         .map_err(|e| CliError::runtime(format!("--platform: {e}")))?;
-    let inputs = session::requests(&model, cfg.kind, &session::samples(cfg.case, cfg.pacing));
+    let inputs = sgp_client::requests::request_inputs(cfg.kind, &model, &session::samples(cfg.case, cfg.pacing));
     let offline = offline::samples_per_second(&model, cfg.kind, cfg.window, &inputs);
     let daemon: f64 = outcome.clients.iter().filter_map(|c| c.get(Target::Daemon)).map(|r| r.counts.rate()).sum();
     Ok(format!(

@@ -7,16 +7,14 @@ use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 use std::time::Duration;
 
-use sgp_core::forward_kinematics::LimbInput;
-use sgp_core::kinematics::inverse_kinematics;
 use sgp_core::platform_file::load_platform;
 use sgp_core::trajectory::CASE_DURATION;
-use sgp_core::{substructure, Case, Platform, Sample, Workspace};
+use sgp_core::{Case, Sample};
 use sgp_ipc::realtime;
 use sgp_ipc::wait::WaitPolicy;
-use sgp_ipc::wire::{Kind, SampleIn};
 
 use sgp_client::client::{Client, ClientOptions, PlatformId};
+use sgp_client::requests::request_inputs;
 
 use super::harness::{Amount, Harness, LoopConfig, Recorder, Target};
 use super::result::ClientResult;
@@ -52,27 +50,6 @@ pub fn samples(case: Case, pacing: Pacing) -> Vec<Sample> {
     (0..n).map(|k| traj.sample(k as f64 * dt)).collect()
 }
 
-/// The request samples of `kind` for one period of `case` on `model`: the
-/// trajectory's samples (inverse), their states with the inverse solve's
-/// tau (forward), their limb lengths and rates (fk). A sample the model
-/// refuses has no forward or fk input and is left out of those.
-pub fn requests(model: &Platform, kind: Kind, samples: &[Sample]) -> Vec<SampleIn> {
-    let mut ws = Workspace::new(model);
-    samples
-        .iter()
-        .filter_map(|s| match kind {
-            Kind::Inverse => Some(SampleIn::inverse(s)),
-            Kind::Forward => {
-                substructure::solve(model, &mut ws, s).ok().map(|()| SampleIn::forward(s, &ws.solution().tau))
-            }
-            Kind::Fk => inverse_kinematics(model, &mut ws, s).ok().map(|()| {
-                let l = &ws.limbs;
-                SampleIn::fk(s.t, &LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z })
-            }),
-        })
-        .collect()
-}
-
 /// A connected bench client.
 #[derive(Debug)]
 pub struct Session {
@@ -102,7 +79,7 @@ impl Session {
                 .map_err(|source| SessionError::Connect { target: *target, source })?;
             ports.push((*target, client, Recorder::new(spec.origin_ns)));
         }
-        let inputs = requests(&model, spec.config.kind, &samples(spec.case, spec.config.pacing));
+        let inputs = request_inputs(spec.config.kind, &model, &samples(spec.case, spec.config.pacing));
         let harness = Harness::new(spec.config, inputs, done);
         Ok(Self { client: spec.client, harness, ports })
     }
