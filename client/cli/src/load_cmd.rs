@@ -124,11 +124,14 @@ pub struct LoadArgs {
     /// slots and keeps retrying), for --duration seconds.
     #[arg(long, conflicts_with = "garbage")]
     pub never_read: bool,
-    /// Fault injection: send requests of random bytes (every number, kind
-    /// code, flags, guess and window length at random; --kind is ignored)
-    /// and check only that each answer has its own seq and tag, a known
-    /// status (`bad_request` exactly when the header is unreadable), the
-    /// sample's t, and finite numbers when ok, zeros when not.
+    /// Fault injection: send garbage requests (kind code, flags, guess and
+    /// window length at random, mostly valid; each sample random bytes one
+    /// time in four, else a trajectory sample's input of the kind with
+    /// random relative noise and now and then a special value, so that the
+    /// solvers run; --kind is ignored) and check only that each answer has
+    /// its own seq and tag, a known status (`bad_request` exactly when the
+    /// header is unreadable), the sample's t, and finite numbers when ok,
+    /// zeros when not.
     #[arg(long)]
     pub garbage: bool,
     /// Print the report as one JSON object instead of the key=value line.
@@ -661,9 +664,52 @@ fn sane(sent: &SampleIn, r: &SampleOut, header: &RequestHeader, unreadable: bool
     }
 }
 
-/// `--garbage`: random bytes as requests, each answer checked for its invariants.
+/// Special values a garbage sample may carry in one field.
+const SPECIAL: [f64; 8] = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.0, -0.0, 1e300, -1e-300, f64::MAX];
+
+/// One garbage sample: random bytes (one time in four), else `base` (a
+/// real input of the request's kind) with relative noise of a random
+/// scale (2^-52 .. 2^4) on every number, and one time in eight one number
+/// replaced by a [`SPECIAL`] value.
+fn garbage_sample(rng: &mut Rng, base: &SampleIn) -> SampleIn {
+    let mut s = *base;
+    if rng.next().is_multiple_of(4) {
+        s.t = f64::from_bits(rng.next());
+        for k in 0..6 {
+            s.a[k] = f64::from_bits(rng.next());
+            s.b[k] = f64::from_bits(rng.next());
+            s.c[k] = f64::from_bits(rng.next());
+        }
+        return s;
+    }
+    let scale = (-((rng.next() % 57) as i32) + 4) as f64;
+    let noise = |v: &mut f64, rng: &mut Rng| {
+        let u = (rng.next() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+        *v *= 1.0 + u * scale.exp2();
+    };
+    for k in 0..6 {
+        noise(&mut s.a[k], rng);
+        noise(&mut s.b[k], rng);
+        noise(&mut s.c[k], rng);
+    }
+    if rng.next().is_multiple_of(8) {
+        let v = SPECIAL[(rng.next() % SPECIAL.len() as u64) as usize];
+        let field = (rng.next() % 19) as usize;
+        match field {
+            0 => s.t = v,
+            1..=6 => s.a[field - 1] = v,
+            7..=12 => s.b[field - 7] = v,
+            _ => s.c[field - 13] = v,
+        }
+    }
+    s
+}
+
+/// `--garbage`: garbage requests ([`garbage_sample`] on `pool`, the real
+/// inputs of each kind), each answer checked for its invariants.
 fn garbage(
     client: &mut Client,
+    pool: &[Vec<SampleIn>; 3],
     n: u64,
     until: Option<Instant>,
     timeout: Duration,
@@ -680,20 +726,30 @@ fn garbage(
             break;
         }
         let len = 1 + (rng.next() % max_window as u64) as usize;
-        for s in &mut samples[..len] {
-            s.t = f64::from_bits(rng.next());
-            for k in 0..6 {
-                s.a[k] = f64::from_bits(rng.next());
-                s.b[k] = f64::from_bits(rng.next());
-                s.c[k] = f64::from_bits(rng.next());
-            }
-        }
         let (kind_bits, flag_bits) = (rng.next(), rng.next());
+        let known = (kind_bits >> 8) % 3;
+        let inputs = &pool[known as usize];
+        let from = (rng.next() % inputs.len() as u64) as usize;
+        for (j, s) in samples[..len].iter_mut().enumerate() {
+            *s = garbage_sample(&mut rng, &inputs[(from + j) % inputs.len()]);
+        }
         let mut header = RequestHeader {
             // Mostly a known kind, sometimes any code.
-            kind: if kind_bits % 8 == 0 { (kind_bits >> 32) as u32 } else { 1 + ((kind_bits >> 8) % 3) as u32 },
-            // Mostly known flags (both forward-kinematics starts included), sometimes any bits.
-            flags: if flag_bits % 4 == 0 { (flag_bits >> 32) as u32 } else { (flag_bits >> 8) as u32 & flags::KNOWN },
+            kind: if kind_bits % 16 == 0 { (kind_bits >> 32) as u32 } else { 1 + known as u32 },
+            // Mostly valid flags; one time in 16 any bits, one in 16 both
+            // forward-kinematics starts (both refused as bad_request).
+            flags: match flag_bits % 16 {
+                0 => (flag_bits >> 32) as u32,
+                1 => flags::FK_GUESS | flags::FK_COLD,
+                _ => {
+                    let f = (flag_bits >> 8) as u32 & flags::KNOWN;
+                    if f & (flags::FK_GUESS | flags::FK_COLD) == flags::FK_GUESS | flags::FK_COLD {
+                        f & !flags::FK_COLD
+                    } else {
+                        f
+                    }
+                }
+            },
             ..RequestHeader::default()
         };
         for g in &mut header.guess {
@@ -766,7 +822,8 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
         client.set_strict(true);
         let max_window = a.window.map_or(WINDOW, |w| w as usize);
-        return garbage(&mut client, a.requests, until, Duration::from_millis(a.timeout_ms), max_window, a.json);
+        let pool = [Kind::Inverse, Kind::Forward, Kind::Fk].map(|k| request_inputs(k, &platform, &samples));
+        return garbage(&mut client, &pool, a.requests, until, Duration::from_millis(a.timeout_ms), max_window, a.json);
     }
     let window = a.window.map_or(1, |w| w as usize);
     let kind = a.kind;
