@@ -399,3 +399,45 @@ fn daemons_on_one_service_name_in_two_roots_do_not_see_each_other() {
     assert!(sa.contains(&format!("{}: 300 requests", a.service)), "{sa}");
     assert!(sb.contains(&format!("{}: 200 requests", b.service)), "{sb}");
 }
+
+/// `Client::fk` with `FkStart::Previous` after a timeout starts cold: the
+/// daemon's warm start is unknown then (the timed-out request may or may
+/// not have been solved). The answer after the timeout is the offline cold
+/// answer bit for bit; before it, the warm chain's.
+#[test]
+fn fk_after_a_timeout_starts_cold() {
+    use sgp_client::client::FkStart;
+    use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
+    let _serial = exclusive();
+    let _watchdog = watchdog("fk-timeout", 60);
+    let scope = Scope::in_process("fk-timeout");
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
+    let mut c = Client::connect(&scope.service, ClientOptions::default()).unwrap();
+    let model = sgp_core::Platform::preset("tsai2000").unwrap();
+    let samples = Case::new(3).unwrap().samples(12);
+    let inputs = sgp_client::requests::request_inputs(sgp_ipc::wire::Kind::Fk, &model, &samples);
+    let input = |k: usize| inputs[k].limb_input();
+    let t = Duration::from_secs(2);
+    // The warm chain, offline and through the daemon.
+    let mut fws = FkWorkspace::new(&model);
+    for k in 0..5 {
+        let guess = if k == 0 { Guess::Default } else { Guess::Previous };
+        forward_kinematics(&model, &mut fws, &input(k), guess).unwrap();
+        let start = if k == 0 { FkStart::Cold } else { FkStart::Previous };
+        assert_eq!(c.fk(samples[k].t, &input(k), start, t).unwrap(), *fws.solution(), "sample {k}");
+    }
+    // A request that times out: the daemon is stopped.
+    daemon.proc.signal(libc::SIGSTOP);
+    let e = c.fk(samples[5].t, &input(5), FkStart::Previous, Duration::from_millis(100)).unwrap_err();
+    daemon.proc.signal(libc::SIGCONT);
+    assert!(matches!(&e, SolveError::Call(_)), "{e}");
+    // The next one starts cold, and then the chain goes on warm from it.
+    let mut cold = FkWorkspace::new(&model);
+    for k in 6..9 {
+        let guess = if k == 6 { Guess::Default } else { Guess::Previous };
+        forward_kinematics(&model, &mut cold, &input(k), guess).unwrap();
+        assert_eq!(c.fk(samples[k].t, &input(k), FkStart::Previous, t).unwrap(), *cold.solution(), "sample {k}");
+    }
+    drop(c);
+    daemon.stop();
+}

@@ -283,7 +283,10 @@ struct InFlight {
 /// Where forward kinematics starts the first sample of a request.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FkStart {
-    /// This client's previous answer (the daemon keeps it; cold the first time).
+    /// This client's previous answer (the daemon keeps it; cold the first
+    /// time). After a timeout or a reconnect [`Client::fk`] sends the next
+    /// request cold instead: the daemon's state is unknown then
+    /// (`docs/wire.md`, "Kinds").
     Previous,
     /// Cold: the platform's home pose, or the derived default.
     Cold,
@@ -362,6 +365,9 @@ pub struct Client {
     strict: bool,
     /// Request-ready notifies sent (the rest were skipped: the daemon polled).
     notifies: u64,
+    /// A request timed out or the client reconnected since the last
+    /// forward-kinematics answer: the daemon's warm start is unknown.
+    fk_in_doubt: bool,
 }
 
 impl std::fmt::Debug for Client {
@@ -499,6 +505,7 @@ impl Client {
             next_seq: 1,
             strict: false,
             notifies: 0,
+            fk_in_doubt: false,
         })
     }
 
@@ -513,6 +520,7 @@ impl Client {
     /// daemon), waiting up to the connect timeout. Sequence numbers go on.
     pub fn reconnect(&mut self) -> Result<(), ConnectError> {
         self.in_flight = std::array::from_fn(|_| None);
+        self.fk_in_doubt = true;
         let conn = open(&self.service, &self.options)?;
         self.header = RequestHeader::for_listener(conn.listener.as_ref().map_or(0, |l| l.id().value()));
         self.conn = conn;
@@ -807,11 +815,16 @@ impl Client {
         start: FkStart,
         timeout: Duration,
     ) -> Result<FkSolution, SolveError> {
+        let start = match start {
+            FkStart::Previous if self.fk_in_doubt => FkStart::Cold,
+            other => other,
+        };
         let o = self.call_one(timeout, |h, r| {
             h.kind = Kind::Fk.code();
             start.apply(h);
             *r = SampleIn::fk(t, input);
         })?;
+        self.fk_in_doubt = false;
         solution(&o, SampleOut::fk_solution)
     }
 
@@ -824,6 +837,7 @@ impl Client {
     /// After a timeout: is the daemon dead (or absent), or just slow?
     /// Drops the request either way. Not on the hot path: it lists nodes.
     fn timed_out(&mut self, slot: usize, timeout: Duration) -> WaitError {
+        self.fk_in_doubt = true;
         let f = self.in_flight[slot].take();
         let seq = f.as_ref().map_or(0, |f| f.seq);
         let connections = f.as_ref().map_or(0, |f| f.pending.number_of_server_connections());
