@@ -28,12 +28,13 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::ReceiveError;
 use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory};
 use sgp_core::alloc_count::{counts, foreign};
+use sgp_core::Status;
 use sgp_ipc::handler::{Echo, Handler, Physics};
 use sgp_ipc::service::{self, IpcNode, RequestResponse, ServerPort, ServiceError, MAX_IN_FLIGHT};
 use sgp_ipc::state::{Idle, Idler, StateMap};
 use sgp_ipc::wait::WAIT_SLICE;
 use sgp_ipc::wakers::Wakers;
-use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
+use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 use sgp_ipc::{realtime, signals};
 
 use crate::config::{Config, Serve};
@@ -224,12 +225,26 @@ impl<H: Handler> Loop<H> {
         let header: RequestHeader = *active.user_header();
         let samples: &[SampleIn] = active.payload();
         let client = active.origin().value();
+        // A foreign client's port may send more than WINDOW samples, more
+        // than a response can hold: answered by its header alone,
+        // `bad_request` with no samples (docs/wire.md).
+        let samples = if samples.len() > WINDOW { &samples[..0] } else { samples };
         let Ok(mut loan) = foreign(|| active.loan_slice_uninit(samples.len())) else {
             self.recorder.counters().unanswered.fetch_add(1, Relaxed);
             foreign(|| drop(active));
             return;
         };
-        let mut head: ResponseHeader = self.handler.handle(client, &header, samples, loan.payload_mut());
+        let mut head: ResponseHeader = if samples.is_empty() {
+            ResponseHeader {
+                seq: header.seq,
+                tag: header.tag,
+                kind: header.kind,
+                status: Status::BadRequest.code(),
+                ..Default::default()
+            }
+        } else {
+            self.handler.handle(client, &header, samples, loan.payload_mut())
+        };
         head.service_ns = start.elapsed().as_nanos() as u64;
         *loan.user_header_mut() = head;
         // SAFETY: the handler wrote every sample of the payload (its contract).

@@ -362,3 +362,44 @@ fn another_user_can_neither_read_nor_write_the_service() {
     assert!(scope.load(&["--requests", "500"]).status.success());
     daemon.stop();
 }
+
+/// A foreign client whose port sends more than `WINDOW` samples (more than
+/// a response can hold) gets an answer all the same: its header alone,
+/// `bad_request`, no samples; the next request of the right size is
+/// answered as usual.
+#[test]
+fn a_window_larger_than_the_protocol_s_gets_bad_request_and_no_samples() {
+    use sgp_ipc::wire::{Kind, WINDOW};
+    let _serial = exclusive();
+    let _watchdog = watchdog("oversize", 30);
+    let scope = Scope::in_process("oversize");
+    let daemon = scope.daemon(&[]);
+    let node = sgp_ipc::service::node("sgp-test-oversize").unwrap();
+    let rr = sgp_ipc::service::open_request_response(&node, &scope.service).unwrap();
+    let port = rr.client_builder().initial_max_slice_len(2 * WINDOW).create().unwrap();
+    let sample = SampleIn::inverse(&sgp_core::Case::new(1).unwrap().samples(3)[1]);
+    let ask = |n: usize, seq: u64| -> (ResponseHeader, usize, u32) {
+        let mut loan = port.loan_slice_uninit(n).unwrap();
+        for s in loan.payload_mut() {
+            s.write(sample);
+        }
+        *loan.user_header_mut() = RequestHeader { seq, tag: 77, kind: Kind::Inverse.code(), ..Default::default() };
+        // SAFETY: every element was written above.
+        let pending = unsafe { loan.assume_init() }.send().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(5);
+        loop {
+            if let Some(r) = pending.receive().unwrap() {
+                let first = r.payload().first().map_or(u32::MAX, |o| o.status);
+                return (*r.user_header(), r.payload().len(), first);
+            }
+            assert!(Instant::now() < deadline, "no answer to {n} samples");
+            std::hint::spin_loop();
+        }
+    };
+    let (h, len, _) = ask(WINDOW + 1, 1);
+    assert_eq!((h.seq, h.tag, h.status, h.count, len), (1, 77, sgp_core::Status::BadRequest.code(), 0, 0));
+    let (h, len, first) = ask(WINDOW, 2);
+    assert_eq!((h.seq, h.status, h.count, len, first), (2, 0, WINDOW as u32, WINDOW, 0));
+    drop(port);
+    daemon.stop();
+}
