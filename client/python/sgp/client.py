@@ -562,6 +562,8 @@ class Client:
     # -- connection -----------------------------------------------------
 
     def _open(self) -> None:
+        # A new connection: the daemon's fk warm start for us is unknown.
+        self._fk_in_doubt = True
         self._close_ports()
         self._views.clear()
         node = make_node(f"sgp-py-client.{os.getpid()}.{next(_nodes)}")
@@ -1031,13 +1033,20 @@ class Client:
         ``t``. ``start``: ``'previous'`` (this client's previous fk answer,
         kept by the daemon; cold the first time), ``'cold'`` (the platform's
         home pose, or the derived default) or a pose (x, y, z, phi_x, phi_y,
-        phi_z). Returns the :class:`FkSolution` whatever its status."""
+        phi_z). Returns the :class:`FkSolution` whatever its status.
+
+        After a timeout or a reconnect, ``'previous'`` starts cold: the
+        daemon's warm start is unknown then (the timed-out request may or
+        may not have been solved)."""
+        if start == "previous" and self._fk_in_doubt:
+            start = "cold"
         flags, guess = _fk_start(start)
         seq, pending, sent = self._send(
             t, d, _ZEROS6 if d_dot is None else d_dot, _ZEROS6 if d_ddot is None else d_ddot,
             Kind.FK, flags, guess,
         )
         u, service_ns = self._await(seq, pending, sent, timeout)
+        self._fk_in_doubt = False
         return _fk_solution(u, service_ns, seq)
 
     def call_window(
@@ -1075,6 +1084,7 @@ class Client:
 
     def _timed_out(self, seq: int, pending: Any, timeout: float) -> Exception:
         """After a timeout: is the daemon gone, or just slow?"""
+        self._fk_in_doubt = True
         if pending.number_of_server_connections == 0 or not self.daemon_alive():
             self._node.try_cleanup_dead_nodes()
             return DaemonGone(self.service)

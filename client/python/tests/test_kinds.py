@@ -7,6 +7,10 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
+import signal
+import tempfile
+from pathlib import Path
 from typing import Any, Sequence
 
 import pytest
@@ -168,6 +172,31 @@ def test_forward_kinematics_matches_the_offline_fk(start_daemon, name: str, plat
             for got in c.call_window("fk", window, start=tuple(guess) if n == 0 else "previous"):
                 check_fk(got, guessed[k], f"{name} row {k + 1}, guessed")
                 k += 1
+
+
+def test_forward_kinematics_after_a_timeout_starts_cold(start_daemon) -> None:
+    """After a request timed out (the daemon stopped), ``'previous'`` starts
+    cold: the next answers are the cold chain's, not the warm one's."""
+    inputs = fk_inputs("case1_kin.csv")[:12]
+    warm = offline("fk", "--lengths", str(DATA / "case1_kin.csv"))
+    d = start_daemon("fk-timeout")
+    with sgp.Client(d.service, "spin") as c:
+        for k in range(5):
+            check_fk(c.fk(*inputs[k]), warm[k], f"row {k + 1}")
+        os.kill(d.proc.pid, signal.SIGSTOP)
+        try:
+            with pytest.raises(sgp.RequestTimeout):
+                c.fk(*inputs[5], timeout=0.1)
+        finally:
+            os.kill(d.proc.pid, signal.SIGCONT)
+        # The chain from row 7 on, started cold at row 7 (offline: rows 7.. of the file, the first cold).
+        rows = inputs[6:9]
+        path = Path(tempfile.mkdtemp()) / "rows.csv"
+        header = (DATA / "case1_kin.csv").read_text().splitlines()
+        path.write_text("\n".join([header[0], *header[7:10]]) + "\n")
+        cold_chain = offline("fk", "--lengths", str(path))
+        for k, row in enumerate(rows):
+            check_fk(c.fk(*row), cold_chain[k], f"row {k + 7} after the timeout")
 
 
 def test_forward_kinematics_lengths_only_and_bad_starts(start_daemon) -> None:
