@@ -197,6 +197,11 @@ impl fmt::Display for Summary {
             0 => writeln!(f, "service time: no requests")?,
             _ => writeln!(f, "service time: {}", self.service_time)?,
         }
+        writeln!(
+            f,
+            "wake-ups: {} sent to blocked clients, {} blocking waits of the loop",
+            self.notifies, self.blocking_waits
+        )?;
         if self.unanswered + self.receive_errors + self.notify_failures + self.dropped_times > 0 {
             writeln!(
                 f,
