@@ -19,6 +19,8 @@ use std::time::{Duration, Instant};
 pub use sgp_client::spawn::stop_with_parent;
 pub use sgp_ipc::service::ROOT_ENV;
 
+pub mod daemon_kills;
+
 /// How long a daemon may take to print its `ready on` line.
 pub const READY_WITHIN: Duration = Duration::from_secs(20);
 
@@ -292,8 +294,18 @@ impl Drop for Scope {
     }
 }
 
-/// What a stream's reader has collected, and whether the stream ended.
-type Collected = Arc<(Mutex<(Vec<u8>, bool)>, Condvar)>;
+/// What a stream's reader has collected: the bytes, whether the stream
+/// ended, and when each line arrived (its end offset and the instant the
+/// reader got it).
+#[derive(Debug, Default)]
+struct Inner {
+    bytes: Vec<u8>,
+    ended: bool,
+    arrivals: Vec<(usize, Instant)>,
+}
+
+/// What a stream's reader has collected, shared with its waiters.
+type Collected = Arc<(Mutex<Inner>, Condvar)>;
 
 /// A child's output stream, collected by a thread; waitable line by line.
 #[derive(Debug)]
@@ -304,18 +316,21 @@ struct Stream {
 
 impl Stream {
     fn new(pipe: impl Read + Send + 'static) -> Self {
-        let state: Collected = Arc::new((Mutex::new((Vec::new(), false)), Condvar::new()));
+        let state: Collected = Arc::new((Mutex::new(Inner::default()), Condvar::new()));
         let shared = state.clone();
         let reader = std::thread::spawn(move || {
             let mut pipe = BufReader::new(pipe);
             loop {
                 let mut line = Vec::new();
                 let n = pipe.read_until(b'\n', &mut line).unwrap_or(0);
+                let at = Instant::now();
                 let (lock, cv) = &*shared;
                 let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
-                s.0.extend_from_slice(&line);
+                s.bytes.extend_from_slice(&line);
+                let end = s.bytes.len();
+                s.arrivals.push((end, at));
                 if n == 0 {
-                    s.1 = true;
+                    s.ended = true;
                 }
                 cv.notify_all();
                 if n == 0 {
@@ -327,23 +342,31 @@ impl Stream {
     }
 
     fn text(&self) -> String {
-        String::from_utf8_lossy(&self.state.0.lock().unwrap_or_else(|p| p.into_inner()).0).into_owned()
+        String::from_utf8_lossy(&self.state.0.lock().unwrap_or_else(|p| p.into_inner()).bytes).into_owned()
     }
 
-    /// The first complete line containing `needle`, waiting up to `within`;
-    /// Err(everything so far) if the stream ended or the time ran out first.
-    fn wait_line(&self, needle: &str, within: Duration) -> Result<String, String> {
+    /// The first complete line containing `needle` and the instant the
+    /// reader got it, waiting up to `within`; Err(everything so far) if the
+    /// stream ended or the time ran out first.
+    fn wait_line(&self, needle: &str, within: Duration) -> Result<(String, Instant), String> {
         let deadline = Instant::now() + within;
         let (lock, cv) = &*self.state;
         let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
         loop {
-            let text = String::from_utf8_lossy(&s.0);
-            if let Some(line) = text.split_inclusive('\n').find(|l| l.ends_with('\n') && l.contains(needle)) {
-                return Ok(line.trim_end().to_string());
+            let mut end = 0;
+            for line in s.bytes.split_inclusive(|b| *b == b'\n') {
+                end += line.len();
+                let text = String::from_utf8_lossy(line);
+                if line.ends_with(b"\n") && text.contains(needle) {
+                    // The reader records every line it appends (the first
+                    // arrival at or after its end is that line's).
+                    let at = s.arrivals.iter().find(|(e, _)| *e >= end).map_or_else(Instant::now, |(_, t)| *t);
+                    return Ok((text.trim_end().to_string(), at));
+                }
             }
             let now = Instant::now();
-            if s.1 || now >= deadline {
-                return Err(text.into_owned());
+            if s.ended || now >= deadline {
+                return Err(String::from_utf8_lossy(&s.bytes).into_owned());
             }
             s = cv.wait_timeout(s, deadline - now).unwrap_or_else(|p| p.into_inner()).0;
         }
@@ -353,7 +376,7 @@ impl Stream {
         if let Some(r) = self.reader.take() {
             let _ = r.join();
         }
-        std::mem::take(&mut self.state.0.lock().unwrap_or_else(|p| p.into_inner()).0)
+        std::mem::take(&mut self.state.0.lock().unwrap_or_else(|p| p.into_inner()).bytes)
     }
 }
 
@@ -393,11 +416,18 @@ impl Proc {
     pub fn wait_stdout(&mut self, needle: &str, within: Duration) -> String {
         let stream = self.stdout.as_ref().expect("stdout is piped");
         let got = stream.wait_line(needle, within);
-        got.unwrap_or_else(|text| self.no_line("stdout", needle, within, &text))
+        got.unwrap_or_else(|text| self.no_line("stdout", needle, within, &text)).0
     }
 
     /// As [`Proc::wait_stdout`], on stderr (started with `capture_stderr`).
     pub fn wait_stderr(&mut self, needle: &str, within: Duration) -> String {
+        self.wait_stderr_at(needle, within).0
+    }
+
+    /// As [`Proc::wait_stderr`], with the instant the line was read from
+    /// the pipe (by the thread that drains it, as soon as the child wrote
+    /// it: earlier than this call may return on a loaded machine).
+    pub fn wait_stderr_at(&mut self, needle: &str, within: Duration) -> (String, Instant) {
         let stream = self.stderr.as_ref().expect("stderr is captured");
         let got = stream.wait_line(needle, within);
         got.unwrap_or_else(|text| self.no_line("stderr", needle, within, &text))
@@ -455,6 +485,8 @@ pub struct Daemon {
     pub proc: Proc,
     /// Its service.
     pub service: String,
+    /// When its `ready on` line was read from its stderr pipe.
+    pub ready_at: Instant,
 }
 
 impl Daemon {
@@ -467,8 +499,8 @@ impl Daemon {
         all.extend_from_slice(args);
         let mut proc = scope.spawn(&bin("sgpd"), &all, true);
         let ready = format!("sgpd: ready on `{}` (pid {})", scope.service, proc.pid());
-        proc.wait_stderr(&ready, READY_WITHIN);
-        Self { proc, service: scope.service.clone() }
+        let (_, ready_at) = proc.wait_stderr_at(&ready, READY_WITHIN);
+        Self { proc, service: scope.service.clone(), ready_at }
     }
 
     /// Its process id.

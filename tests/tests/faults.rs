@@ -9,7 +9,8 @@ use iceoryx2::prelude::*;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
 use sgp_tests::{
-    bin, count, daemon_maps_all_of, exclusive, node_states, parse_kv, poll_until, shm_files, watchdog, Proc, Scope,
+    bin, count, daemon_kills, daemon_maps_all_of, exclusive, node_states, parse_kv, poll_until, shm_files,
+    shm_footprint, watchdog, Proc, Scope,
 };
 
 fn kv(out: &std::process::Output) -> std::collections::HashMap<String, String> {
@@ -25,15 +26,39 @@ fn assert_clean(out: &std::process::Output, who: &str) {
     }
 }
 
+/// How many client kills in a row: `SGP_CLIENT_KILLS` (default 50;
+/// `scripts/client-kill-report.sh` runs 100).
+fn client_kills() -> usize {
+    match std::env::var("SGP_CLIENT_KILLS") {
+        Ok(v) => v.parse().ok().filter(|&n| n > 0).unwrap_or_else(|| panic!("SGP_CLIENT_KILLS={v} is not a count")),
+        Err(_) => 50,
+    }
+}
+
+/// `segments (bytes B)` of a [`shm_footprint`].
+fn footprint_text((segments, bytes): (usize, u64)) -> String {
+    format!("{segments} segments ({bytes} B)")
+}
+
 #[test]
-fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
+fn clients_killed_with_requests_in_flight_again_and_again_leave_no_trace() {
     use std::os::unix::process::ExitStatusExt;
+    let kills = client_kills();
     let _serial = exclusive();
-    let _watchdog = watchdog("kill-50", 240);
-    let scope = Scope::new("kill-50");
+    let _watchdog = watchdog("client-kills", 120 + 3 * kills as u64);
+    let scope = Scope::new("client-kills");
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let pid = daemon.pid();
     let alone = shm_files(pid);
+    let alone_footprint = shm_footprint(pid);
+    // The observer runs through all the kills and the cleanup after them
+    // (checked below): 20 s for 50 kills, longer for more. It blocks for
+    // every answer (event mode), so the daemon maps its wake-up listener
+    // from the first answer on: the baseline below is complete at once (a
+    // hybrid observer is woken, and its listener mapped, only the first
+    // time an answer takes longer than its spin window: on a loaded
+    // machine that can be after the baseline was taken).
+    let observer_s = (20 + kills.saturating_sub(50) / 5).to_string();
     let observer = scope.start(
         &bin("sgp"),
         &[
@@ -41,11 +66,13 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
             "--service",
             &scope.service,
             "--duration",
-            "20",
+            &observer_s,
             "--rate",
             "500",
             "--timeout-ms",
             "2000",
+            "--wait",
+            "event",
             "--tag",
             "1",
         ],
@@ -55,16 +82,22 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
     // when it first wakes the observer) included.
     let listener_too = || {
         let own = shm_files(observer.pid());
-        own.difference(&alone).any(|f| f.ends_with(".event_mgmt")) && daemon_maps_all_of(pid, observer.pid(), &alone)
+        let daemons = shm_files(pid);
+        let added: Vec<&String> = own.difference(&alone).collect();
+        added.iter().any(|f| f.ends_with(".event_mgmt"))
+            && added.iter().all(|f| daemons.contains(*f))
+            && daemon_maps_all_of(pid, observer.pid(), &alone)
     };
     let (_, connected) = poll_until(Duration::from_secs(20), listener_too, |ok| *ok);
     assert!(connected, "the daemon never mapped the observer's segments: {:?}", shm_files(pid));
     let baseline = shm_files(pid);
+    let baseline_footprint = shm_footprint(pid);
     assert!(baseline.len() > alone.len(), "the observer added nothing: {alone:?} -> {baseline:?}");
+    assert_eq!(baseline_footprint.0, baseline.len(), "{baseline:?}");
     let inflight = bin("sgp-inflight");
-    let mut peak = baseline.len();
+    let mut peak = baseline_footprint;
     let started = Instant::now();
-    for k in 0..50 {
+    for k in 0..kills {
         // Even victims keep their pipeline full, odd ones hold it unread.
         let args: &[&str] = if k % 2 == 0 { &[&scope.service] } else { &[&scope.service, "hold"] };
         let mut victim = scope.start(&inflight, args);
@@ -74,36 +107,100 @@ fn clients_killed_with_requests_in_flight_fifty_times_leave_no_trace() {
         let (_, mapped) =
             poll_until(Duration::from_secs(10), || daemon_maps_all_of(pid, victim.pid(), &baseline), |ok| *ok);
         assert!(mapped, "victim {k}: the daemon does not map its segments");
-        let with = shm_files(pid);
-        assert!(with.len() > baseline.len(), "victim {k}: {with:?}");
-        peak = peak.max(with.len());
+        let with = shm_footprint(pid);
+        assert!(with.0 > baseline.len() && with.1 > baseline_footprint.1, "victim {k}: {with:?} {baseline:?}");
+        peak = peak.max(with);
         victim.signal(libc::SIGKILL);
         let out = victim.finish(Duration::from_secs(10));
         assert_eq!(out.status.signal(), Some(libc::SIGKILL), "victim {k} ended before it was killed: {:?}", out.status);
     }
-    let kills = started.elapsed();
+    let killed_in = started.elapsed();
     // The housekeeping thread cleans up after dead clients every second; the
     // observer's traffic makes the daemon's ports drop what they held of them.
-    let (after, clean) = poll_until(Duration::from_secs(8), || shm_files(pid), |f| *f == baseline);
+    let cleanup = Instant::now();
+    let probe = || (shm_files(pid), shm_footprint(pid));
+    let (after, clean) =
+        poll_until(Duration::from_secs(8), probe, |(f, fp)| *f == baseline && *fp == baseline_footprint);
+    let cleaned_in = cleanup.elapsed();
     println!(
-        "daemon shared memory: alone {} segments, with the observer {} (baseline), peak {peak}, after cleanup {} (50 kills in {kills:?})",
-        alone.len(),
-        baseline.len(),
-        after.len()
+        "client kills: {kills} in a row ({MAX_IN_FLIGHT} requests in flight each, half of them unread) in {:.1} s, an observer at 500 Hz (event wait)",
+        killed_in.as_secs_f64()
+    );
+    println!(
+        "daemon shared memory: peak {}\ndaemon shared memory: alone {}, with the observer (baseline) {}, after cleanup {} ({:.2} s after the last kill)",
+        footprint_text(peak),
+        footprint_text(alone_footprint),
+        footprint_text(baseline_footprint),
+        footprint_text(after.1),
+        cleaned_in.as_secs_f64()
     );
     let mut observer = observer;
     let observer_running = observer.child.try_wait().ok().flatten().is_none();
-    assert!(peak > baseline.len(), "the victims never raised the daemon's shared memory: {peak}");
+    assert!(peak.0 > baseline.len(), "the victims never raised the daemon's shared memory: {peak:?}");
     assert!(
         observer_running,
-        "the observer ended before the cleanup was checked (50 kills took {kills:?}): the baseline is not comparable"
+        "the observer ended before the cleanup was checked ({kills} kills took {killed_in:?}): the baseline is not comparable"
     );
-    assert!(clean, "leak: {baseline:?} -> {after:?}");
-    assert_clean(&observer.finish(Duration::from_secs(60)), "observer");
+    let observer_files = shm_files(observer.pid());
+    assert!(
+        clean,
+        "leak: {baseline_footprint:?} -> {:?}; more: {:?}, fewer: {:?}; the observer maps {observer_files:?}",
+        after.1,
+        after.0.difference(&baseline).collect::<Vec<_>>(),
+        baseline.difference(&after.0).collect::<Vec<_>>()
+    );
+    let out = observer.finish(Duration::from_secs(120));
+    let seen = kv(&out);
+    println!(
+        "observer: sent={} answered={} lost={} wrong={} duplicated={} misrouted={}; round trip from the intended send p50 {:.1} us, p99 {:.1} us, max {:.1} us",
+        count(&seen, "sent"),
+        count(&seen, "answered"),
+        count(&seen, "lost"),
+        count(&seen, "wrong"),
+        count(&seen, "duplicated"),
+        count(&seen, "misrouted"),
+        count(&seen, "p50_ns") as f64 / 1e3,
+        count(&seen, "p99_ns") as f64 / 1e3,
+        count(&seen, "max_ns") as f64 / 1e3,
+    );
+    assert_clean(&out, "observer");
     let out = scope.load(&["--requests", "2000", "--in-flight", "4"]);
     assert_clean(&out, "a new client");
     let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
     assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
+}
+
+#[test]
+fn a_daemon_killed_three_times_under_load_is_reported_after_its_timeout_and_answers_right_again() {
+    let _serial = exclusive();
+    let _watchdog = watchdog("daemon-kills", 180);
+    // The clients are threads of this process: the process's root.
+    let scope = Scope::in_process("daemon-kills");
+    let config = daemon_kills::Config { kills: 3, ..daemon_kills::Config::default() };
+    let report = daemon_kills::run(&scope, &config, |line| println!("{line}")).unwrap_or_else(|e| panic!("{e}"));
+    let summary = report.summary();
+    println!("{summary}");
+    let t = report.totals();
+    assert_eq!(report.records.len(), 3 * config.waits.len(), "{summary}");
+    // The goals are 10 ms and 100 ms (scripts/daemon-kill-report.sh
+    // measures them); the margins hold on a loaded 2-core machine.
+    let (late, slow) = (50.0, 1000.0);
+    for r in &report.records {
+        let who = format!("kill {}, client {} ({})", r.kill, r.client, r.wait);
+        assert!(r.at_send || r.over_deadline_ms >= 0.0, "{who}: reported before its timeout: {r:?}");
+        assert!(r.over_deadline_ms <= late, "{who}: reported {:.1} ms after send + T\n{summary}", r.over_deadline_ms);
+        assert!(
+            r.back_after_ready_ms <= slow,
+            "{who}: answered {:.1} ms after ready\n{summary}",
+            r.back_after_ready_ms
+        );
+    }
+    assert_eq!(t.wrong, 0, "{summary}");
+    assert!(t.answered_after_restart >= 3 * config.settle * config.waits.len() as u64, "{summary}");
+    assert_eq!(t.daemon_gone, 3 * config.waits.len() as u64, "{summary}");
+    assert_eq!(t.reconnects, t.daemon_gone, "{summary}");
+    assert_eq!((t.timeouts, t.error_count), (0, 0), "{summary}");
+    assert!(report.daemon_summary.contains("sgp 0 (0.00 per request)"), "{}", report.daemon_summary);
 }
 
 #[test]
