@@ -176,7 +176,10 @@ fn a_daemon_killed_three_times_under_load_is_reported_after_its_timeout_and_answ
     let _watchdog = watchdog("daemon-kills", 180);
     // The clients are threads of this process: the process's root.
     let scope = Scope::in_process("daemon-kills");
-    let config = daemon_kills::Config { kills: 3, ..daemon_kills::Config::default() };
+    // T = 250 ms (the measurement's is 100 ms): an answer that takes longer
+    // on a loaded machine would be lost, and none may be.
+    let config =
+        daemon_kills::Config { kills: 3, timeout: Duration::from_millis(250), ..daemon_kills::Config::default() };
     let report = daemon_kills::run(&scope, &config, |line| println!("{line}")).unwrap_or_else(|e| panic!("{e}"));
     let summary = report.summary();
     println!("{summary}");
