@@ -50,6 +50,18 @@ type Pending = PendingResponse<ipc::Service, [SampleIn], RequestHeader, [SampleO
 /// How often `connect` looks for the daemon while it waits for one.
 const CONNECT_POLL: Duration = Duration::from_millis(10);
 
+/// How late iceoryx2 0.10's `Listener::timed_wait` may end after its
+/// timeout: its Linux event is a socket, whose receive timeout the kernel
+/// rounds up to whole timer ticks (4-7 ms late on the development VM,
+/// whatever the timeout). A waiting client blocks only until this long
+/// before its deadline, and sleeps the rest in [`DEADLINE_STEP`]s, so that
+/// it reports a timeout (and a daemon gone) on time, not up to 7 ms after.
+const LISTENER_LATE: Duration = Duration::from_millis(10);
+
+/// The sleeps of the last [`LISTENER_LATE`] before a deadline (a late
+/// answer that arrives in them is found within a step).
+const DEADLINE_STEP: Duration = Duration::from_micros(200);
+
 /// How a client connects and waits.
 #[derive(Debug, Clone)]
 pub struct ClientOptions {
@@ -722,8 +734,15 @@ impl Client {
                             continue;
                         }
                     }
-                    let wait = (deadline - now).clamp(MIN_WAIT, WAIT_SLICE);
-                    let _ = foreign(|| listener.timed_wait(|_| {}, wait));
+                    let left = deadline - now;
+                    if left > LISTENER_LATE + MIN_WAIT {
+                        let wait = (left - LISTENER_LATE).min(WAIT_SLICE);
+                        let _ = foreign(|| listener.timed_wait(|_| {}, wait));
+                    } else {
+                        // The last stretch before the deadline, in short
+                        // sleeps (a wake-up meanwhile is found at the next).
+                        std::thread::sleep(left.min(DEADLINE_STEP));
+                    }
                 }
                 _ => std::hint::spin_loop(),
             }
