@@ -72,6 +72,7 @@ print(f"checkers: {tot(c, 'requests')} requests, {tot(c, 'sent')} samples, {tot(
       f"{tot(c, 'misrouted')} mis-routed, {tot(c, 'duplicated')} duplicated; p99 per checker (us): "
       + ", ".join(f"{r.get('kind', '?')} {int(r.get('p99_ns', 0)) / 1000:.0f}" for r in c))
 s = json.loads((work / "stats.json").read_text())
+print("daemon: requests by kind: " + ", ".join(f"{k} {v}" for k, v in s['by_kind'].items()))
 print(f"daemon: {s['requests']} requests, {s['samples']} samples; by status: "
       + ", ".join(f"{k} {v}" for k, v in s['by_status'].items() if v)
       + f"; sgp allocations {s['allocations']['ours']}")

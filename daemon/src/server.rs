@@ -250,7 +250,7 @@ impl<H: Handler> Loop<H> {
         // SAFETY: the handler wrote every sample of the payload (its contract).
         let loan = unsafe { loan.assume_init() };
         let statuses = loan.payload().iter().map(|o| o.status);
-        self.recorder.answered(statuses, head.service_ns);
+        self.recorder.answered(header.kind, statuses, head.service_ns);
         if foreign(|| loan.send()).is_err() {
             self.recorder.counters().unanswered.fetch_add(1, Relaxed);
         } else {

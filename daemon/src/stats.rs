@@ -18,11 +18,15 @@ use hdrhistogram::Histogram;
 use sgp_core::alloc_count::AllocCounts;
 use sgp_core::Status;
 use sgp_ipc::latency::{new_histogram, record, Percentiles};
+use sgp_ipc::wire::Kind;
 
 /// Number of status codes.
 pub const STATUSES: usize = Status::ALL.len();
 /// Service times the ring holds between two drains (10 ms apart).
 pub const RING_CAPACITY: usize = 1 << 16;
+/// Request kinds counted apart: every [`Kind`], then "unknown" (a code that
+/// is none, answered `bad_request`).
+pub const KINDS: usize = Kind::ALL.len() + 1;
 /// How often the housekeeping thread drains the ring.
 pub const DRAIN_EVERY: Duration = Duration::from_millis(10);
 /// How often it cleans up after dead client processes.
@@ -38,6 +42,8 @@ pub struct Counters {
     pub by_status: [AtomicU64; STATUSES],
     /// Requests (windows of samples) answered.
     pub requests: AtomicU64,
+    /// Requests answered, by kind ([`KINDS`]: code order, unknown last).
+    pub by_kind: [AtomicU64; KINDS],
     /// Service times that found the ring full (not in the histogram; counted).
     pub dropped_times: AtomicU64,
     /// Requests taken but not answered because iceoryx2 refused the response
@@ -74,10 +80,12 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Records one answered request: its samples' statuses and its
-    /// service time (ns). Wait-free, allocation-free.
+    /// Records one answered request: its kind code, its samples' statuses
+    /// and its service time (ns). Wait-free, allocation-free.
     #[inline]
-    pub fn answered(&mut self, statuses: impl Iterator<Item = u32>, service_ns: u64) {
+    pub fn answered(&mut self, kind: u32, statuses: impl Iterator<Item = u32>, service_ns: u64) {
+        let k = Kind::from_code(kind).map_or(KINDS - 1, |k| k.code() as usize - 1);
+        self.counters.by_kind[k].fetch_add(1, Ordering::Relaxed);
         for status in statuses {
             if let Some(c) = self.counters.by_status.get(status as usize) {
                 c.fetch_add(1, Ordering::Relaxed);
@@ -97,7 +105,9 @@ impl Recorder {
 
 /// The daemon's summary: counts, service-time percentiles, allocations.
 /// Its JSON form (`sgpd --stats-json`) has these fields, `by_status` as an
-/// object from status name to count (of samples), `uptime` as `uptime_s`
+/// object from status name to count (of samples), `by_kind` as an object
+/// from kind name (`inverse`, `forward`, `fk`, `unknown`) to count (of
+/// requests), `uptime` as `uptime_s`
 /// (seconds), and `samples` (answered, all statuses).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Summary {
@@ -108,6 +118,9 @@ pub struct Summary {
     pub by_status: [u64; STATUSES],
     /// Requests answered (each a window of one or more samples).
     pub requests: u64,
+    /// Requests answered, by kind (code order, unknown last).
+    #[serde(serialize_with = "kind_names")]
+    pub by_kind: [u64; KINDS],
     /// Service-time percentiles (ns).
     pub service_time: Percentiles,
     /// Service times not recorded (ring full).
@@ -139,6 +152,15 @@ fn status_names<S: serde::Serializer>(v: &[u64; STATUSES], s: S) -> Result<S::Ok
     m.end()
 }
 
+fn kind_names<S: serde::Serializer>(v: &[u64; KINDS], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(Some(KINDS))?;
+    for (i, n) in v.iter().enumerate() {
+        m.serialize_entry(Kind::ALL.get(i).map_or("unknown", |k| k.name()), n)?;
+    }
+    m.end()
+}
+
 fn seconds<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_f64(d.as_secs_f64())
 }
@@ -149,6 +171,7 @@ impl Summary {
             service: service.to_string(),
             by_status: counters.snapshot(),
             requests: counters.requests.load(Ordering::Relaxed),
+            by_kind: std::array::from_fn(|i| counters.by_kind[i].load(Ordering::Relaxed)),
             service_time: Percentiles::of(hist),
             dropped_times: counters.dropped_times.load(Ordering::Relaxed),
             unanswered: counters.unanswered.load(Ordering::Relaxed),
@@ -193,6 +216,11 @@ impl fmt::Display for Summary {
             write!(f, "; {name} {n}")?;
         }
         writeln!(f, ")")?;
+        write!(f, "requests by kind:")?;
+        for (i, n) in self.by_kind.iter().enumerate() {
+            write!(f, "{} {} {n}", if i == 0 { "" } else { "," }, Kind::ALL.get(i).map_or("unknown", |k| k.name()))?;
+        }
+        writeln!(f)?;
         match self.requests {
             0 => writeln!(f, "service time: no requests")?,
             _ => writeln!(f, "service time: {}", self.service_time)?,

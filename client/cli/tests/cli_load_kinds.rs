@@ -73,6 +73,10 @@ fn every_kind_in_windows_of_1_7_64_is_the_offline_answer_bit_for_bit() {
     }
     let summary = stderr(&daemon.stop());
     assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
+    // The daemon counts them by kind, as sent.
+    let each: u64 = WINDOWS.iter().map(|w| requests_for(*w)).sum();
+    let by_kind = format!("requests by kind: inverse {each}, forward {each}, fk {each}, unknown 0");
+    assert!(summary.contains(&by_kind), "no `{by_kind}` in {summary}");
 }
 
 #[test]
@@ -130,7 +134,17 @@ fn garbage_of_every_kind_and_length_is_answered_with_the_invariants() {
     let one = self::kv(&out);
     assert!(out.status.success(), "{one:?}\n{}", stderr(&out));
     assert_eq!((count(&one, "sent"), count(&one, "answered")), (200, 200), "{one:?}");
-    daemon.stop();
+    // The daemon saw every kind, unknown codes (1 in 16) among them.
+    let summary = stderr(&daemon.stop());
+    let line =
+        summary.lines().find_map(|l| l.strip_prefix("requests by kind: ")).unwrap_or_else(|| panic!("{summary}"));
+    let by_kind: Vec<(&str, u64)> = line
+        .split(", ")
+        .map(|f| f.split_once(' ').map(|(k, n)| (k, n.parse().unwrap_or(0))).unwrap_or_else(|| panic!("{line}")))
+        .collect();
+    assert_eq!(by_kind.iter().map(|(k, _)| *k).collect::<Vec<_>>(), ["inverse", "forward", "fk", "unknown"], "{line}");
+    assert_eq!(by_kind.iter().map(|(_, n)| n).sum::<u64>(), 600, "{line}");
+    assert!(by_kind.iter().all(|(_, n)| *n > 0), "{line}");
 }
 
 /// The check is a real one: a daemon serving another platform (desk6) gives
