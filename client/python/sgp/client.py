@@ -385,13 +385,46 @@ def quiet_iceoryx2() -> None:
     iox.set_log_level_from_env_or(iox.LogLevel.Error)
 
 
+#: The environment variable that gives sgp's processes their own iceoryx2
+#: root, as in the Rust processes (``sgp_ipc::service::ROOT_ENV``).
+ROOT_ENV = "SGP_IOX2_ROOT"
+
+
+def iceoryx2_config() -> Any:
+    """The iceoryx2 configuration of every sgp process, the same as the Rust
+    ``sgp_ipc::service::config``: iceoryx2's built-in defaults (root
+    ``/tmp/iceoryx2/``, shared-memory prefix ``iox2_``), or, with
+    ``SGP_IOX2_ROOT`` set to an absolute directory, that directory as the
+    root and ``iox2_`` followed by the FNV-1a hash of it (8 hex digits) and
+    ``_`` as the prefix, so that a Python client reaches a daemon started
+    with the same value and no other. A value that is not an absolute path
+    raises :class:`ConnectFailed` naming the variable."""
+    config = iox.config.default()
+    root = os.environ.get(ROOT_ENV, "")
+    if not root:
+        return config
+    directory = root if root.endswith("/") else root + "/"
+    if not directory.startswith("/"):
+        raise ConnectFailed(f"{ROOT_ENV}={root!r} is not an absolute directory path iceoryx2 accepts")
+    h = 0x811C9DC5
+    for b in directory.encode():
+        h = ((h ^ b) * 0x01000193) & 0xFFFFFFFF
+    try:
+        config.global_cfg.root_path = iox.Path.new(directory)
+        config.global_cfg.prefix = iox.FileName.new(f"iox2_{h:08x}_")
+    except iox.SemanticStringError as e:
+        raise ConnectFailed(f"{ROOT_ENV}={root!r} is not an absolute directory path iceoryx2 accepts: {e}") from e
+    return config
+
+
 def make_node(name: str) -> Any:
-    """This process's iceoryx2 node named ``name``: built-in default config
-    (as every sgp process), iceoryx2's own signal handling off."""
+    """This process's iceoryx2 node named ``name``, in the configuration of
+    every sgp process (:func:`iceoryx2_config`), iceoryx2's own signal
+    handling off."""
     try:
         return (
             iox.NodeBuilder.new()
-            .config(iox.config.default())
+            .config(iceoryx2_config())
             .name(iox.NodeName.new(name))
             .signal_handling_mode(iox.SignalHandlingMode.Disabled)
             .create(iox.ServiceType.Ipc)

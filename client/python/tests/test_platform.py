@@ -5,14 +5,17 @@ that require one or the other, ``sgpd --echo``, and ``python -m sgp solve
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 import time
+from pathlib import Path
 
 import pytest
 
 import sgp
 from sgp.trajectory import Case
 
-from .conftest import DATA, python_sgp
+from .conftest import DATA, python_sgp, run_sgp
 
 TSAI_HASH = "2a4bcacadc4927a48836732d9568dc3ec1d0d6ded4f49487d0023b5e10d0a27d"
 DESK_HASH = "fd5b9b67bd4cc3d94014b1a059c01b945ad8231be8b1f578fdf25bd88da9dcd6"
@@ -79,3 +82,31 @@ def test_the_echo_server_claims_no_platform(start_daemon) -> None:
         sgp.Client(echo.service, "spin", require_platform=TSAI_HASH)
     assert isinstance(e.value, sgp.PlatformMismatch) and e.value.served is None
     assert "sgpd --echo" in str(e.value) and "this client requires platform 2a4bcacadc49" in str(e.value)
+
+
+def test_sgp_iox2_root_gives_a_world_of_its_own(start_daemon, tmp_path, monkeypatch, request) -> None:
+    """``SGP_IOX2_ROOT`` as in the Rust processes: a daemon started with it
+    is reached by a client with the same value, and by no other, under the
+    same service name (its files are under that root, its shared memory
+    under a prefix of its own)."""
+    # Short: iceoryx2's events are Unix sockets under the root, whose paths
+    # may have 108 bytes at most (pytest's tmp_path is too long for that).
+    root = Path(tempfile.mkdtemp(prefix="sgp-py-iox2-", dir="/tmp"))
+    request.addfinalizer(lambda: shutil.rmtree(root, ignore_errors=True))
+    monkeypatch.setenv("SGP_IOX2_ROOT", str(root))
+    d = start_daemon("root", wait="spin")
+    with sgp.Client(d.service, "spin") as c:
+        assert c.solve(SAMPLE.t, SAMPLE.x, SAMPLE.xd, SAMPLE.xdd, timeout=2.0).ok
+    assert any(root.iterdir()), "the daemon's iceoryx2 files are not under the root"
+    # The Rust command line agrees (the same root, the same prefix).
+    out = run_sgp("solve", "--remote", "--service", d.service, "--case", "1")
+    assert out.returncode == 0, out.stderr.decode()
+    monkeypatch.setenv("SGP_IOX2_ROOT", str(tmp_path / "another"))
+    with pytest.raises(sgp.NoDaemon):
+        sgp.Client(d.service, "spin", connect_timeout=0.2)
+    monkeypatch.delenv("SGP_IOX2_ROOT")
+    with pytest.raises(sgp.NoDaemon):
+        sgp.Client(d.service, "spin", connect_timeout=0.2)
+    monkeypatch.setenv("SGP_IOX2_ROOT", "relative/dir")
+    with pytest.raises(sgp.ConnectFailed, match="SGP_IOX2_ROOT='relative/dir' is not an absolute"):
+        sgp.Client(d.service, "spin", connect_timeout=0.2)

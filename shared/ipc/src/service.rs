@@ -141,8 +141,8 @@ pub const ROOT_ENV: &str = "SGP_IOX2_ROOT";
 /// (`iox2_1a2b3c4d_`). Processes with the same value share services; a
 /// process with another value, or without the variable, sees none of them,
 /// even under the same service name. The cross-process tests give each test
-/// its own root this way. Unset or empty: the defaults above (the Python
-/// client always uses those). A value that is not an absolute path iceoryx2
+/// its own root this way (the Python client reads the same variable:
+/// `sgp.client.iceoryx2_config`). Unset or empty: the defaults above. A value that is not an absolute path iceoryx2
 /// accepts panics, naming the variable: quietly falling back to the shared
 /// default would defeat the point of setting it.
 pub fn config() -> Config {
