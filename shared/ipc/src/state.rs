@@ -406,10 +406,13 @@ mod tests {
     /// The request handshake under contention, in one process: a "daemon"
     /// thread polls a one-slot queue through [`Idler`] and blocks (on a
     /// notified flag, for at most 2 ms) after a few empty polls; a "client"
-    /// thread puts a request in and notifies unless the page says the
-    /// daemon polls. A request found in the queue after a block that no
-    /// notify ended is a lost wake-up. Hundreds of thousands of hand-overs,
-    /// each side at full speed.
+    /// thread puts a numbered request in and notifies unless the page says
+    /// the daemon polls (then it records the number as skipped). A lost
+    /// wake-up is a block that timed out with a request in the queue whose
+    /// notify the client skipped: no one would ever wake the daemon for it.
+    /// (A request whose notify is merely late, its client preempted between
+    /// the send and the notify on a loaded machine, is not one.) Hundreds
+    /// of thousands of hand-overs, each side at full speed.
     #[test]
     fn no_wake_up_is_lost_at_the_hand_over() {
         use std::sync::atomic::AtomicBool;
@@ -418,16 +421,19 @@ mod tests {
         let s = service("handshake");
         let daemon = Arc::new(StateMap::create(&s).unwrap());
         let client = StateMap::open(&s).unwrap();
-        let queue = Arc::new(AtomicBool::new(false));
+        // The queue holds the number of the request in it (0: empty).
+        let queue = Arc::new(AtomicU64::new(0));
+        let skipped_notify = Arc::new(AtomicU64::new(0));
         let notified = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
         let server = {
             let (daemon, queue, notified, stop) = (daemon.clone(), queue.clone(), notified.clone(), stop.clone());
+            let skipped_notify = skipped_notify.clone();
             std::thread::spawn(move || {
                 let mut idler = Idler::new();
                 let (mut idle, mut lost, mut blocks, mut skipped_checks) = (0u32, 0u64, 0u64, 0u64);
                 while !stop.load(Ordering::SeqCst) {
-                    if queue.swap(false, Ordering::SeqCst) {
+                    if queue.swap(0, Ordering::SeqCst) != 0 {
                         idle = 0;
                         continue;
                     }
@@ -438,10 +444,17 @@ mod tests {
                         Idle::Block => {
                             blocks += 1;
                             let until = Instant::now() + Duration::from_millis(2);
-                            while !notified.swap(false, Ordering::SeqCst) && Instant::now() < until {
+                            let woken = loop {
+                                if notified.swap(false, Ordering::SeqCst) {
+                                    break true;
+                                }
+                                if Instant::now() >= until {
+                                    break false;
+                                }
                                 std::hint::spin_loop();
-                            }
-                            if Instant::now() >= until && queue.load(Ordering::SeqCst) {
+                            };
+                            let waiting = queue.load(Ordering::SeqCst);
+                            if !woken && waiting != 0 && skipped_notify.load(Ordering::SeqCst) == waiting {
                                 lost += 1;
                             }
                         }
@@ -454,13 +467,14 @@ mod tests {
         let until = Instant::now() + Duration::from_millis(600);
         while Instant::now() < until {
             // One request at a time: wait until the previous one was taken.
-            while queue.load(Ordering::SeqCst) {
+            while queue.load(Ordering::SeqCst) != 0 {
                 std::hint::spin_loop();
             }
-            queue.store(true, Ordering::SeqCst);
             sent += 1;
+            queue.store(sent, Ordering::SeqCst);
             if client.server_spinning() {
                 skipped += 1;
+                skipped_notify.store(sent, Ordering::SeqCst);
             } else {
                 notified.store(true, Ordering::SeqCst);
             }
