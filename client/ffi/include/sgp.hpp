@@ -1,0 +1,346 @@
+// sgp.hpp: a header-only C++17 wrapper of libsgp's C API (sgp.h).
+//
+// - RAII handles: sgp::Model, sgp::Workspace, sgp::Client (move-only; the
+//   destructor frees).
+// - Results as sgp::Expected<T> (a small std::expected-like type), not
+//   exceptions: a timeout or a daemon gone is an ordinary outcome of a
+//   control cycle, to be handled in the cycle, without unwinding on a
+//   real-time thread, and the wrapper works with -fno-exceptions. A
+//   failure carries the result code and the library's message
+//   (sgp_last_error); success never allocates. value() on a failure
+//   throws sgp::BadExpectedAccess (std::abort() without exceptions).
+// - Samples: the C structs (sgp::SampleIn, sgp::SampleOut), windows as
+//   std::array<SampleIn, N>, vectors as std::array<double, 6> (sgp::Vec6).
+//
+// Threading is the C API's: a Model may be shared by threads; a Workspace
+// is used by one thread at a time; a Client belongs to the thread that
+// connected it. See docs/c-api.md.
+#ifndef SGP_HPP
+#define SGP_HPP
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#if defined(__cpp_exceptions)
+#include <stdexcept>
+#endif
+
+#include "sgp.h"
+
+namespace sgp {
+
+/// The most samples one request carries.
+inline constexpr std::size_t window = SGP_WINDOW;
+/// A 6-vector: a pose [x, y, z (m), phi_x, phi_y, phi_z (rad)], its rates, forces (N), lengths (m).
+using Vec6 = std::array<double, 6>;
+/// One sample of a request (see sgp.h for its fields by kind).
+using SampleIn = sgp_sample_in;
+/// The answer to one sample.
+using SampleOut = sgp_sample_out;
+/// The header of an answer.
+using ResponseHeader = sgp_response_header;
+/// What a request asks: kind, flags, forward-kinematics guess.
+using Request = sgp_request;
+/// The options of Client::connect.
+using ClientOptions = sgp_client_options;
+
+/// A failure: the result code and the library's message.
+class Error {
+ public:
+  Error() = default;
+  /// The failure of the call that just returned `code` on this thread (reads sgp_last_error).
+  static Error last(sgp_result code) {
+    Error e;
+    e.code_ = code;
+    std::size_t n = sgp_last_error(nullptr, 0);
+    if (n > 0) {
+      e.message_.resize(n + 1);
+      sgp_last_error(e.message_.data(), n + 1);
+      e.message_.resize(n);
+    }
+    return e;
+  }
+  sgp_result code() const { return code_; }
+  /// The message (the result code's text when the library said nothing more).
+  std::string message() const { return message_.empty() ? std::string(sgp_result_str(code_)) : message_; }
+
+ private:
+  sgp_result code_ = SGP_OK;
+  std::string message_;
+};
+
+#if defined(__cpp_exceptions)
+/// Thrown by Expected::value() on a failure.
+class BadExpectedAccess : public std::runtime_error {
+ public:
+  explicit BadExpectedAccess(const Error& e) : std::runtime_error(e.message()), error_(e) {}
+  const Error& error() const { return error_; }
+
+ private:
+  Error error_;
+};
+#endif
+
+namespace detail {
+[[noreturn]] inline void bad_access(const Error& e) {
+#if defined(__cpp_exceptions)
+  throw BadExpectedAccess(e);
+#else
+  (void)e;
+  std::abort();
+#endif
+}
+}  // namespace detail
+
+/// A value or the Error of why there is none.
+template <class T>
+class [[nodiscard]] Expected {
+ public:
+  Expected(T value) : value_(std::move(value)) {}
+  Expected(Error error) : error_(std::move(error)) {}
+  bool has_value() const { return value_.has_value(); }
+  explicit operator bool() const { return has_value(); }
+  T& value() & {
+    if (!value_) detail::bad_access(error_);
+    return *value_;
+  }
+  T&& value() && {
+    if (!value_) detail::bad_access(error_);
+    return std::move(*value_);
+  }
+  T& operator*() { return *value_; }
+  T* operator->() { return &*value_; }
+  const Error& error() const { return error_; }
+  sgp_result code() const { return has_value() ? SGP_OK : error_.code(); }
+
+ private:
+  std::optional<T> value_;
+  Error error_;
+};
+
+/// Success, or the Error of the failure.
+template <>
+class [[nodiscard]] Expected<void> {
+ public:
+  Expected() = default;
+  Expected(Error error) : error_(std::move(error)) {}
+  bool has_value() const { return error_.code() == SGP_OK; }
+  explicit operator bool() const { return has_value(); }
+  void value() const {
+    if (!has_value()) detail::bad_access(error_);
+  }
+  const Error& error() const { return error_; }
+  sgp_result code() const { return error_.code(); }
+
+ private:
+  Error error_;
+};
+
+namespace detail {
+inline Expected<void> check(sgp_result r) {
+  if (r == SGP_OK) return {};
+  return Error::last(r);
+}
+}  // namespace detail
+
+/// The name of a sample status ("ok", "limb_too_short", ...).
+inline const char* status_str(std::uint32_t status) { return sgp_status_str(status); }
+
+/// A request of `kind` with `flags` (SGP_FLAG_*).
+inline Request request(sgp_kind kind, std::uint32_t flags = 0) {
+  Request r{};
+  r.kind = static_cast<std::uint32_t>(kind);
+  r.flags = flags;
+  return r;
+}
+
+/// A forward-kinematics request whose first sample starts from `guess`.
+inline Request fk_from(const Vec6& guess, std::uint32_t flags = 0) {
+  Request r = request(SGP_KIND_FK, flags | SGP_FLAG_FK_GUESS);
+  for (std::size_t k = 0; k < 6; ++k) r.guess[k] = guess[k];
+  return r;
+}
+
+/// A sample at time t of three 6-vectors (their meaning by kind: x, x', x''; x, x', tau; d, d', d'').
+inline SampleIn sample(double t, const Vec6& a, const Vec6& b, const Vec6& c) {
+  SampleIn s{};
+  s.t = t;
+  for (std::size_t k = 0; k < 6; ++k) {
+    s.a[k] = a[k];
+    s.b[k] = b[k];
+    s.c[k] = c[k];
+  }
+  return s;
+}
+
+/// An answer's `a` (tau for inverse dynamics, x'' forward, x fk), `b`, `c` as Vec6.
+inline Vec6 vec6(const double (&v)[6]) { return {v[0], v[1], v[2], v[3], v[4], v[5]}; }
+
+/// A validated platform model. Shareable between threads.
+class Model {
+ public:
+  /// A built-in platform ("tsai2000").
+  static Expected<Model> preset(const std::string& name) { return make(sgp_model_preset, name.c_str()); }
+  /// A platform TOML file.
+  static Expected<Model> from_file(const std::string& path) { return make(sgp_model_from_file, path.c_str()); }
+  /// A built-in name or a TOML file path (as `--platform`).
+  static Expected<Model> load(const std::string& arg) { return make(sgp_model_load, arg.c_str()); }
+  /// Platform TOML text; `origin` names it in messages.
+  static Expected<Model> from_toml(const std::string& toml, const std::string& origin = "<string>") {
+    sgp_model* m = nullptr;
+    sgp_result r = sgp_model_from_toml(toml.c_str(), origin.c_str(), &m);
+    if (r != SGP_OK) return Error::last(r);
+    return Model(m);
+  }
+
+  /// Its name.
+  std::string name() const {
+    std::size_t n = 0;
+    (void)sgp_model_name(get(), nullptr, 0, &n);
+    std::string s(n + 1, '\0');
+    (void)sgp_model_name(get(), s.data(), s.size(), nullptr);
+    s.resize(n);
+    return s;
+  }
+  /// Its content hash.
+  std::array<std::uint8_t, SGP_HASH_LEN> hash() const {
+    std::array<std::uint8_t, SGP_HASH_LEN> h{};
+    (void)sgp_model_hash(get(), h.data());
+    return h;
+  }
+  const sgp_model* get() const { return p_.get(); }
+
+ private:
+  struct Free {
+    void operator()(sgp_model* m) const { sgp_model_free(m); }
+  };
+  explicit Model(sgp_model* m) : p_(m) {}
+  template <class F>
+  static Expected<Model> make(F f, const char* arg) {
+    sgp_model* m = nullptr;
+    sgp_result r = f(arg, &m);
+    if (r != SGP_OK) return Error::last(r);
+    return Model(m);
+  }
+  std::unique_ptr<sgp_model, Free> p_;
+};
+
+/// The in-process solver for one platform (the daemon's own handler). One thread at a time.
+class Workspace {
+ public:
+  static Expected<Workspace> make(const Model& model) {
+    sgp_workspace* w = nullptr;
+    sgp_result r = sgp_workspace_new(model.get(), &w);
+    if (r != SGP_OK) return Error::last(r);
+    return Workspace(w);
+  }
+
+  /// `n` samples at `in` answered into `out` (room for `out_len`). Allocation-free.
+  Expected<void> solve(const Request& req, const SampleIn* in, std::size_t n, SampleOut* out, std::size_t out_len,
+                       ResponseHeader* header = nullptr) {
+    return detail::check(sgp_workspace_solve(p_.get(), &req, in, n, out, out_len, header));
+  }
+  /// A window of N samples (1 <= N <= SGP_WINDOW).
+  template <std::size_t N>
+  Expected<void> solve(const Request& req, const std::array<SampleIn, N>& in, std::array<SampleOut, N>& out,
+                       ResponseHeader* header = nullptr) {
+    static_assert(N >= 1 && N <= SGP_WINDOW, "a request carries 1 to SGP_WINDOW samples");
+    return solve(req, in.data(), N, out.data(), N, header);
+  }
+  /// One sample.
+  Expected<SampleOut> solve(const Request& req, const SampleIn& in) {
+    SampleOut out;
+    sgp_result r = sgp_workspace_solve(p_.get(), &req, &in, 1, &out, 1, nullptr);
+    if (r != SGP_OK) return Error::last(r);
+    return out;
+  }
+  sgp_workspace* get() { return p_.get(); }
+
+ private:
+  struct Free {
+    void operator()(sgp_workspace* w) const { sgp_workspace_free(w); }
+  };
+  explicit Workspace(sgp_workspace* w) : p_(w) {}
+  std::unique_ptr<sgp_workspace, Free> p_;
+};
+
+/// The defaults of Client::connect (hybrid wait, 2 s connect timeout, any platform).
+inline ClientOptions default_options() {
+  ClientOptions o{};
+  (void)sgp_client_options_default(&o);
+  return o;
+}
+
+/// Options that require the daemon to serve `model`.
+inline ClientOptions require(const Model& model, ClientOptions o = default_options()) {
+  o.require_platform = true;
+  (void)sgp_model_hash(model.get(), o.platform_hash);
+  return o;
+}
+
+/// A connection to sgpd. Belongs to the thread that connected it; destroy it there.
+class Client {
+ public:
+  /// Connects to the daemon on `service` ("" : the default service).
+  static Expected<Client> connect(const std::string& service, const ClientOptions& options = default_options()) {
+    sgp_client* c = nullptr;
+    sgp_result r = sgp_client_connect(service.empty() ? nullptr : service.c_str(), &options, &c);
+    if (r != SGP_OK) return Error::last(r);
+    return Client(c);
+  }
+
+  /// One request, waiting up to `timeout_ns` for its answers. Allocation-free when it succeeds.
+  Expected<void> call(const Request& req, const SampleIn* in, std::size_t n, std::uint64_t timeout_ns, SampleOut* out,
+                      std::size_t out_len, ResponseHeader* header = nullptr) {
+    return detail::check(sgp_client_call(p_.get(), &req, in, n, timeout_ns, out, out_len, header));
+  }
+  /// A window of N samples.
+  template <std::size_t N>
+  Expected<void> call(const Request& req, const std::array<SampleIn, N>& in, std::uint64_t timeout_ns,
+                      std::array<SampleOut, N>& out, ResponseHeader* header = nullptr) {
+    static_assert(N >= 1 && N <= SGP_WINDOW, "a request carries 1 to SGP_WINDOW samples");
+    return call(req, in.data(), N, timeout_ns, out.data(), N, header);
+  }
+  /// One sample.
+  Expected<SampleOut> call(const Request& req, const SampleIn& in, std::uint64_t timeout_ns) {
+    SampleOut out;
+    sgp_result r = sgp_client_call(p_.get(), &req, &in, 1, timeout_ns, &out, 1, nullptr);
+    if (r != SGP_OK) return Error::last(r);
+    return out;
+  }
+  /// Sends without waiting; the value is the request's sequence number.
+  Expected<std::uint64_t> submit(const Request& req, const SampleIn* in, std::size_t n) {
+    std::uint64_t seq = 0;
+    sgp_result r = sgp_client_submit(p_.get(), &req, in, n, &seq);
+    if (r != SGP_OK) return Error::last(r);
+    return seq;
+  }
+  /// Waits for request `seq` (up to `timeout_ns` after it was sent).
+  Expected<void> wait(std::uint64_t seq, std::uint64_t timeout_ns, SampleOut* out, std::size_t out_len,
+                      ResponseHeader* header = nullptr) {
+    return detail::check(sgp_client_wait(p_.get(), seq, timeout_ns, out, out_len, header));
+  }
+  /// The answers of any request answered; SGP_NOT_READY when none is.
+  Expected<void> poll(SampleOut* out, std::size_t out_len, ResponseHeader& header) {
+    return detail::check(sgp_client_poll(p_.get(), out, out_len, &header));
+  }
+  /// Connects again (to a restarted daemon).
+  Expected<void> reconnect() { return detail::check(sgp_client_reconnect(p_.get())); }
+  sgp_client* get() { return p_.get(); }
+
+ private:
+  struct Free {
+    void operator()(sgp_client* c) const { (void)sgp_client_free(c); }
+  };
+  explicit Client(sgp_client* c) : p_(c) {}
+  std::unique_ptr<sgp_client, Free> p_;
+};
+
+}  // namespace sgp
+
+#endif  // SGP_HPP

@@ -1,0 +1,77 @@
+//! `libsgp`: the C ABI of sgp, for C and C++ controllers (`docs/c-api.md`).
+//!
+//! Two ways in, through one library:
+//! 1. In-process: [`model`] (`sgp_model`, a validated platform) and
+//!    [`workspace`] (`sgp_workspace`, the daemon's own request handler in
+//!    the caller's thread): inverse dynamics, forward dynamics and forward
+//!    kinematics, no IPC, no allocation after set-up.
+//! 2. Through `sgpd`: [`client`] (`sgp_client`, over the Rust client
+//!    `sgp_client::client::Client`): call with a timeout, or submit and
+//!    poll/wait, every request kind, windows of up to `SGP_WINDOW` samples,
+//!    the platform-hash check at connect.
+//!
+//! In the style of rustls-ffi: opaque handles made and freed by the
+//! library; every fallible function returns an [`error::sgp_result`] code
+//! (`sgp_result_str` names it, `sgp_last_error` says more); outputs go
+//! through caller-provided structs; the sample and answer structs
+//! ([`types`]) are the wire structs field for field. Every entry point runs
+//! its body under `catch_unwind`: no panic crosses the boundary.
+//!
+//! The header `include/sgp.h` is generated from this crate by cbindgen
+//! (`tests/header.rs` fails when the committed one is stale;
+//! `SGP_BLESS=1 cargo test -p sgp-ffi --test header` rewrites it).
+
+pub mod case;
+pub mod client;
+pub mod error;
+pub mod model;
+pub mod types;
+pub mod workspace;
+
+use std::ffi::c_char;
+
+use sgp_core::Status;
+
+pub use client::{sgp_client, sgp_client_options};
+pub use error::sgp_result;
+pub use model::sgp_model;
+pub use types::*;
+pub use workspace::sgp_workspace;
+
+/// The library's version (the sgp workspace's), NUL-terminated, static.
+#[no_mangle]
+pub extern "C" fn sgp_version() -> *const c_char {
+    concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast()
+}
+
+/// The library's ABI version: `SGP_ABI_VERSION` of the header it was built
+/// with. A program that finds another value than its own header's was
+/// linked against an incompatible library.
+#[no_mangle]
+pub extern "C" fn sgp_abi_version() -> u32 {
+    SGP_ABI_VERSION
+}
+
+/// The name of sample status `status` (`ok`, `non_finite_input`,
+/// `limb_too_short`, ...: the names of `sgp solve`'s CSV and of
+/// docs/wire.md), NUL-terminated, static; "unknown" for a code that is none.
+#[no_mangle]
+pub extern "C" fn sgp_status_str(status: u32) -> *const c_char {
+    let name = match Status::from_code(status) {
+        Some(Status::Ok) => "ok\0",
+        Some(Status::NonFiniteInput) => "non_finite_input\0",
+        Some(Status::LimbTooShort) => "limb_too_short\0",
+        Some(Status::OutOfStroke) => "out_of_stroke\0",
+        Some(Status::LimbVertical) => "limb_vertical\0",
+        Some(Status::SingularPose) => "singular_pose\0",
+        Some(Status::PitchSingular) => "pitch_singular\0",
+        Some(Status::NonFiniteResult) => "non_finite_result\0",
+        Some(Status::BadRequest) => "bad_request\0",
+        Some(Status::NotConverged) => "not_converged\0",
+        Some(Status::SingularJacobian) => "singular_jacobian\0",
+        Some(Status::AssemblyMode) => "assembly_mode\0",
+        Some(Status::SingularMass) => "singular_mass\0",
+        None => "unknown\0",
+    };
+    name.as_ptr().cast()
+}

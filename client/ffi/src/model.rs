@@ -1,0 +1,198 @@
+//! `sgp_model`: a validated platform (`sgp_core::Platform`), from a TOML
+//! file, a TOML string, or a built-in preset. Immutable once made: one
+//! model may be shared by any number of threads (it is `Sync`).
+
+use std::ffi::c_char;
+
+use sgp_core::platform_file::{load_platform, load_platform_file, parse_platform, preset, PlatformError, PRESETS};
+use sgp_core::Platform;
+
+use crate::error::{borrow, c_str, copy_out, fail, guard, guard_void, put, sgp_result, slice_mut, Failure};
+use crate::types::SGP_HASH_LEN;
+
+/// A validated platform model. Opaque; made by `sgp_model_from_file`,
+/// `sgp_model_from_toml`, `sgp_model_preset` or `sgp_model_load`, freed by
+/// `sgp_model_free`. Thread-safe: it never changes, any number of threads
+/// may use one model at once (to make workspaces, to compare hashes).
+#[allow(non_camel_case_types)]
+#[derive(Debug)]
+pub struct sgp_model {
+    pub(crate) platform: Platform,
+}
+
+/// The result code of a platform error, its message in the last error.
+pub(crate) fn platform_failure(e: &PlatformError) -> Failure {
+    let code = match e {
+        PlatformError::Read { .. } => sgp_result::SGP_PLATFORM_READ,
+        PlatformError::Syntax { .. } => sgp_result::SGP_PLATFORM_SYNTAX,
+        PlatformError::Invalid { .. } => sgp_result::SGP_PLATFORM_INVALID,
+        PlatformError::UnsupportedFormat { .. } => sgp_result::SGP_PLATFORM_FORMAT,
+        PlatformError::UnknownPreset { .. } => sgp_result::SGP_UNKNOWN_PLATFORM,
+    };
+    fail(code, format_args!("{e}"))
+}
+
+/// Hands a loaded platform to the caller as a new model.
+///
+/// # Safety
+/// `out` must be valid for writes of a pointer (checked for NULL first).
+unsafe fn give(loaded: Result<Platform, PlatformError>, out: *mut *mut sgp_model) -> Result<(), Failure> {
+    let platform = loaded.map_err(|e| platform_failure(&e))?;
+    let model = Box::into_raw(Box::new(sgp_model { platform }));
+    // SAFETY: `out` was checked non-NULL by the caller of `give` and is writable.
+    unsafe { put(out, model, "out") }
+}
+
+/// Clears `*out` (when `out` is not NULL) so that a failed constructor leaves NULL.
+///
+/// # Safety
+/// `out` must be NULL or valid for writes of a pointer.
+pub(crate) unsafe fn reset_out<T>(out: *mut *mut T) -> Result<(), Failure> {
+    // SAFETY: forwarded from the caller's contract.
+    unsafe { put(out, std::ptr::null_mut(), "out") }
+}
+
+/// Reads and validates the platform TOML file at `path`; `*out` is the
+/// new model (NULL on failure). A bad file gives `SGP_PLATFORM_READ`,
+/// `SGP_PLATFORM_SYNTAX`, `SGP_PLATFORM_INVALID` or `SGP_PLATFORM_FORMAT`,
+/// and `sgp_last_error` names the file, the line and the key.
+///
+/// # Safety
+/// `path`: NULL or a NUL-terminated string; `out`: NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn sgp_model_from_file(path: *const c_char, out: *mut *mut sgp_model) -> sgp_result {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        unsafe { reset_out(out)? };
+        // SAFETY: the caller's contract.
+        let path = unsafe { c_str(path, "path")? };
+        // SAFETY: `out` is non-NULL and writable (checked above).
+        unsafe { give(load_platform_file(std::path::Path::new(path)), out) }
+    })
+}
+
+/// Parses and validates a platform from TOML text `toml`; `origin` (may be
+/// NULL: "<string>") names it in messages. `*out` is the new model (NULL
+/// on failure); errors as `sgp_model_from_file`.
+///
+/// # Safety
+/// `toml` and `origin`: NULL or NUL-terminated strings; `out`: NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn sgp_model_from_toml(
+    toml: *const c_char,
+    origin: *const c_char,
+    out: *mut *mut sgp_model,
+) -> sgp_result {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        unsafe { reset_out(out)? };
+        // SAFETY: the caller's contract.
+        let text = unsafe { c_str(toml, "toml")? };
+        let origin = match origin.is_null() {
+            true => "<string>",
+            // SAFETY: the caller's contract.
+            false => unsafe { c_str(origin, "origin")? },
+        };
+        // SAFETY: `out` is non-NULL and writable (checked above).
+        unsafe { give(parse_platform(text, origin), out) }
+    })
+}
+
+/// The built-in platform `name` (`tsai2000`, the paper's); `*out` is the
+/// new model, NULL and `SGP_UNKNOWN_PLATFORM` for another name.
+///
+/// # Safety
+/// `name`: NULL or a NUL-terminated string; `out`: NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn sgp_model_preset(name: *const c_char, out: *mut *mut sgp_model) -> sgp_result {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        unsafe { reset_out(out)? };
+        // SAFETY: the caller's contract.
+        let name = unsafe { c_str(name, "name")? };
+        let loaded = preset(name).ok_or_else(|| PlatformError::UnknownPreset {
+            name: name.to_string(),
+            known: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+        });
+        // SAFETY: `out` is non-NULL and writable (checked above).
+        unsafe { give(loaded, out) }
+    })
+}
+
+/// A platform as the command line's `--platform` takes it: a built-in name,
+/// or a path to a TOML file. `*out` is the new model (NULL on failure).
+///
+/// # Safety
+/// `arg`: NULL or a NUL-terminated string; `out`: NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn sgp_model_load(arg: *const c_char, out: *mut *mut sgp_model) -> sgp_result {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        unsafe { reset_out(out)? };
+        // SAFETY: the caller's contract.
+        let arg = unsafe { c_str(arg, "arg")? };
+        // SAFETY: `out` is non-NULL and writable (checked above).
+        unsafe { give(load_platform(arg), out) }
+    })
+}
+
+/// Frees a model (NULL: nothing). Workspaces made from it stay valid (each
+/// holds its own copy).
+///
+/// # Safety
+/// `model` must be NULL or a model from this library, not freed before, and
+/// not in use by another thread.
+#[no_mangle]
+pub unsafe extern "C" fn sgp_model_free(model: *mut sgp_model) {
+    if model.is_null() {
+        return;
+    }
+    // SAFETY: made by Box::into_raw in this library, freed once (the caller's contract).
+    guard_void(|| drop(unsafe { Box::from_raw(model) }));
+}
+
+/// The model's name, copied into `buf` (NUL-terminated, cut to `len - 1`
+/// bytes; `buf` may be NULL when `len` is 0); `*name_len` (may be NULL)
+/// gets its full length.
+///
+/// # Safety
+/// `model`: NULL or a live model; `buf`: NULL or `len` writable bytes;
+/// `name_len`: NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn sgp_model_name(
+    model: *const sgp_model,
+    buf: *mut c_char,
+    len: usize,
+    name_len: *mut usize,
+) -> sgp_result {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        let model = unsafe { borrow(model, "model")? };
+        // SAFETY: the caller's contract.
+        let n = unsafe { copy_out(model.platform.name(), buf, len) };
+        if !name_len.is_null() {
+            // SAFETY: non-NULL and writable (the caller's contract).
+            unsafe { put(name_len, n, "name_len")? };
+        }
+        Ok(())
+    })
+}
+
+/// The model's content hash (SHA-256 of its canonical form, the one the
+/// daemon announces): `SGP_HASH_LEN` bytes into `hash`. Give it to
+/// `sgp_client_options.platform_hash` to connect only to a daemon that
+/// serves this platform.
+///
+/// # Safety
+/// `model`: NULL or a live model; `hash`: NULL or `SGP_HASH_LEN` writable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn sgp_model_hash(model: *const sgp_model, hash: *mut u8) -> sgp_result {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        let model = unsafe { borrow(model, "model")? };
+        // SAFETY: the caller's contract: SGP_HASH_LEN writable bytes.
+        let out = unsafe { slice_mut(hash, SGP_HASH_LEN, "hash")? };
+        out.copy_from_slice(model.platform.content_hash().as_bytes());
+        Ok(())
+    })
+}

@@ -1,0 +1,283 @@
+//! The plain C types of the API: the samples and answers (the wire structs
+//! of `sgp_ipc::wire`, field for field: the same names, units, offsets and
+//! sizes, held at compile time below), the request's own fields, the
+//! constants, and the conversions to and from the wire types.
+
+use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
+
+/// The ABI version of this header and library: bumped whenever a type's
+/// layout or a function's signature changes. A program can compare
+/// `sgp_abi_version()` (the library's) with this (its header's).
+pub const SGP_ABI_VERSION: u32 = 1;
+
+/// The most samples one request carries (the wire's `WINDOW`).
+pub const SGP_WINDOW: usize = 64;
+/// The most requests one client has in flight at once.
+pub const SGP_MAX_IN_FLIGHT: usize = 8;
+/// The bytes of a platform content hash (SHA-256).
+pub const SGP_HASH_LEN: usize = 32;
+
+/// Request flag: do not fill `lambda` (written as zeros).
+pub const SGP_FLAG_SKIP_LAMBDA: u32 = 1;
+/// Request flag (forward kinematics): start the first sample from the
+/// request's `guess` instead of the previous answer.
+pub const SGP_FLAG_FK_GUESS: u32 = 2;
+/// Request flag (forward kinematics): start the first sample cold (the
+/// platform's home pose, or the derived default).
+pub const SGP_FLAG_FK_COLD: u32 = 4;
+
+const _: () = {
+    assert!(SGP_WINDOW == sgp_ipc::wire::WINDOW);
+    assert!(SGP_MAX_IN_FLIGHT == sgp_ipc::service::MAX_IN_FLIGHT);
+    assert!(SGP_FLAG_SKIP_LAMBDA == sgp_ipc::wire::flags::SKIP_LAMBDA);
+    assert!(SGP_FLAG_FK_GUESS == sgp_ipc::wire::flags::FK_GUESS);
+    assert!(SGP_FLAG_FK_COLD == sgp_ipc::wire::flags::FK_COLD);
+};
+
+/// What a request asks (`sgp_request.kind`), the wire's kind codes.
+#[allow(non_camel_case_types)]
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum sgp_kind {
+    /// Inverse dynamics: (x, x', x'') -> tau, lambda.
+    SGP_KIND_INVERSE = 1,
+    /// Forward dynamics: (x, x', tau) -> x'', lambda.
+    SGP_KIND_FORWARD = 2,
+    /// Forward kinematics: (d, d', d'') -> x, x', x''.
+    SGP_KIND_FK = 3,
+}
+
+/// Why one sample has no answer (`sgp_sample_out.status`), the wire's
+/// status codes; `sgp_status_str` names them.
+#[allow(non_camel_case_types)]
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum sgp_status {
+    /// Solved.
+    SGP_STATUS_OK = 0,
+    /// An input number is NaN or infinite (`detail_index`: its column).
+    SGP_STATUS_NON_FINITE_INPUT = 1,
+    /// A limb length is (close to) zero.
+    SGP_STATUS_LIMB_TOO_SHORT = 2,
+    /// A limb length lies outside the platform's stroke.
+    SGP_STATUS_OUT_OF_STROKE = 3,
+    /// A limb is (nearly) vertical.
+    SGP_STATUS_LIMB_VERTICAL = 4,
+    /// The platform's 6x6 system is singular or too badly conditioned.
+    SGP_STATUS_SINGULAR_POSE = 5,
+    /// Pitch at +-90 deg.
+    SGP_STATUS_PITCH_SINGULAR = 6,
+    /// A result overflowed.
+    SGP_STATUS_NON_FINITE_RESULT = 7,
+    /// The request could not be read (unknown kind or flags).
+    SGP_STATUS_BAD_REQUEST = 8,
+    /// Forward kinematics: Newton did not converge.
+    SGP_STATUS_NOT_CONVERGED = 9,
+    /// Forward kinematics: singular Jacobian.
+    SGP_STATUS_SINGULAR_JACOBIAN = 10,
+    /// Forward kinematics: converged to another assembly mode.
+    SGP_STATUS_ASSEMBLY_MODE = 11,
+    /// Forward dynamics: singular mass matrix.
+    SGP_STATUS_SINGULAR_MASS = 12,
+}
+
+/// How a client waits for its answers (`sgp_client_options.wait`).
+#[allow(non_camel_case_types)]
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum sgp_wait_mode {
+    /// Busy-poll: the lowest latency, a core at 100 %.
+    SGP_WAIT_SPIN = 0,
+    /// Busy-poll for `spin_us`, then block on the daemon's wake-up.
+    SGP_WAIT_HYBRID = 1,
+    /// Block at once.
+    SGP_WAIT_EVENT = 2,
+}
+
+/// One sample of a request: t and three 6-vectors whose meaning depends on
+/// the kind (the wire's `SampleIn`, 152 bytes):
+///
+/// | kind | `a` | `b` | `c` |
+/// |---|---|---|---|
+/// | inverse | x (m, rad) | x' | x'' |
+/// | forward | x | x' | tau (N) |
+/// | fk | d (m) | d' (m/s) | d'' (m/s^2) |
+///
+/// x = [x, y, z (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)].
+#[allow(non_camel_case_types)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct sgp_sample_in {
+    /// Sample time (s), echoed.
+    pub t: f64,
+    /// x (inverse, forward) or d (fk).
+    pub a: [f64; 6],
+    /// x' (inverse, forward) or d' (fk).
+    pub b: [f64; 6],
+    /// x'' (inverse), tau (forward) or d'' (fk).
+    pub c: [f64; 6],
+}
+
+/// The answer to one sample (the wire's `SampleOut`, 336 bytes):
+///
+/// | kind | `a` | `b` | `c` | `lambda` | `condition` | `extra` | `iterations` |
+/// |---|---|---|---|---|---|---|---|
+/// | inverse | tau (N) | d (m) | d' (m/s) | yes | platform system | NaN | 0 |
+/// | forward | x'' | zeros | zeros | yes | platform system | A~'s condition | 0 |
+/// | fk | x | x' | x'' | zeros | Jacobian J~ | length residual (m) | Newton steps |
+#[allow(non_camel_case_types)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct sgp_sample_out {
+    /// `sgp_status` code: 0 ok; otherwise `a`, `b`, `c`, `lambda` are 0.
+    pub status: u32,
+    /// Which item the status is about (docs/wire.md).
+    pub detail_index: u32,
+    /// The sample's time (s).
+    pub t: f64,
+    /// tau (inverse), x'' (forward) or x (fk).
+    pub a: [f64; 6],
+    /// d (inverse), zeros (forward) or x' (fk).
+    pub b: [f64; 6],
+    /// d' (inverse), zeros (forward) or x'' (fk).
+    pub c: [f64; 6],
+    /// lambda = [X_B1, Y_B1, Z_B1, ..., Z_B6]: force of limb i on the
+    /// platform (N, world frame); zeros for fk and with `SGP_FLAG_SKIP_LAMBDA`.
+    pub lambda: [f64; 18],
+    /// 1-norm condition number (of the platform system, or of J~ for fk); NaN when not computed.
+    pub condition: f64,
+    /// The value the status is about (docs/wire.md); else NaN.
+    pub detail_value: f64,
+    /// forward: the condition of the scaled mass matrix; fk: the largest
+    /// length residual (m); else NaN.
+    pub extra: f64,
+    /// fk: Newton steps taken; else 0.
+    pub iterations: u32,
+    /// 0.
+    pub reserved: u32,
+}
+
+/// What a request asks: the caller's fields of the wire's `RequestHeader`
+/// (the same names; its sequence number, tag and wake-up id are the client's).
+#[allow(non_camel_case_types)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct sgp_request {
+    /// `sgp_kind` code.
+    pub kind: u32,
+    /// `SGP_FLAG_*` bits.
+    pub flags: u32,
+    /// With `SGP_FLAG_FK_GUESS`: the first sample's start [x, y, z (m),
+    /// phi_x, phi_y, phi_z (rad)]; else ignored.
+    pub guess: [f64; 6],
+}
+
+/// The header of an answer (the wire's `ResponseHeader`, 48 bytes).
+#[allow(non_camel_case_types)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct sgp_response_header {
+    /// The request's sequence number (0 in-process).
+    pub seq: u64,
+    /// The request's tag (the client's; 0 in-process).
+    pub tag: u64,
+    /// The request's kind.
+    pub kind: u32,
+    /// 0, or `SGP_STATUS_BAD_REQUEST`.
+    pub status: u32,
+    /// For a bad request: the unknown flag bits, else 0.
+    pub detail_index: u32,
+    /// Samples answered.
+    pub count: u32,
+    /// The daemon's service time for the whole window (ns; 0 in-process).
+    pub service_ns: u64,
+    /// 0.
+    pub reserved: u64,
+}
+
+/// Holds two structs to the same layout, field by field, at compile time,
+/// and records the field names (held to the wire's tables by a test).
+macro_rules! same_layout {
+    ($names:ident: $ours:ty = $wire:ty { $($field:ident),* $(,)? }) => {
+        const _: () = {
+            assert!(std::mem::size_of::<$ours>() == std::mem::size_of::<$wire>());
+            assert!(std::mem::align_of::<$ours>() == std::mem::align_of::<$wire>());
+            $(assert!(std::mem::offset_of!($ours, $field) == std::mem::offset_of!($wire, $field));)*
+        };
+        /// The fields of the struct, in order (held to the wire's table).
+        pub const $names: &[&str] = &[$(stringify!($field)),*];
+    };
+}
+
+same_layout!(SAMPLE_IN_FIELDS: sgp_sample_in = SampleIn { t, a, b, c });
+same_layout!(SAMPLE_OUT_FIELDS: sgp_sample_out = SampleOut {
+    status, detail_index, t, a, b, c, lambda, condition, detail_value, extra, iterations, reserved
+});
+same_layout!(RESPONSE_HEADER_FIELDS: sgp_response_header = ResponseHeader {
+    seq, tag, kind, status, detail_index, count, service_ns, reserved
+});
+
+/// The fields of [`sgp_request`]: those of the wire's `RequestHeader` that
+/// the caller sets (the same names and types).
+pub const REQUEST_FIELDS: &[&str] = &["kind", "flags", "guess"];
+
+impl From<&sgp_sample_in> for SampleIn {
+    fn from(s: &sgp_sample_in) -> Self {
+        SampleIn { t: s.t, a: s.a, b: s.b, c: s.c }
+    }
+}
+
+impl From<&SampleIn> for sgp_sample_in {
+    fn from(s: &SampleIn) -> Self {
+        sgp_sample_in { t: s.t, a: s.a, b: s.b, c: s.c }
+    }
+}
+
+impl From<&SampleOut> for sgp_sample_out {
+    fn from(o: &SampleOut) -> Self {
+        sgp_sample_out {
+            status: o.status,
+            detail_index: o.detail_index,
+            t: o.t,
+            a: o.a,
+            b: o.b,
+            c: o.c,
+            lambda: o.lambda,
+            condition: o.condition,
+            detail_value: o.detail_value,
+            extra: o.extra,
+            iterations: o.iterations,
+            reserved: o.reserved,
+        }
+    }
+}
+
+impl Default for sgp_sample_out {
+    fn default() -> Self {
+        (&SampleOut::default()).into()
+    }
+}
+
+impl From<&ResponseHeader> for sgp_response_header {
+    fn from(h: &ResponseHeader) -> Self {
+        sgp_response_header {
+            seq: h.seq,
+            tag: h.tag,
+            kind: h.kind,
+            status: h.status,
+            detail_index: h.detail_index,
+            count: h.count,
+            service_ns: h.service_ns,
+            reserved: h.reserved,
+        }
+    }
+}
+
+impl sgp_request {
+    /// Writes its fields into a wire header.
+    pub(crate) fn apply(&self, h: &mut RequestHeader) {
+        h.kind = self.kind;
+        h.flags = self.flags;
+        h.guess = self.guess;
+    }
+}
