@@ -245,6 +245,8 @@ int main(int argc, char **argv) {
   const int64_t period_ns = (int64_t)(period * 1e9);
   const int64_t late_after = period_ns / 10 > 10000 ? period_ns / 10 : 10000;
   const uint64_t timeout_ns = (uint64_t)a.timeout_ms * 1000000ULL;
+  printf("running: %ld cycles at %.0f Hz\n", a.cycles, a.rate);
+  fflush(stdout);
   const int64_t start = now_ns() + 10000000LL;
   for (long k = 0; k < a.cycles; ++k) {
     const int64_t due = start + k * period_ns;

@@ -188,6 +188,8 @@ int run(const Args& a) {
   const auto period_ns = static_cast<std::int64_t>(period * 1e9);
   const std::int64_t late_after = std::max<std::int64_t>(period_ns / 10, 10000);
   const std::uint64_t timeout_ns = static_cast<std::uint64_t>(a.timeout_ms) * 1000000ULL;
+  std::printf("running: %ld cycles at %.0f Hz\n", a.cycles, a.rate);
+  std::fflush(stdout);
   const std::int64_t start = now_ns() + 10000000LL;
   for (long k = 0; k < a.cycles; ++k) {
     const std::int64_t due = start + k * period_ns;

@@ -1,0 +1,362 @@
+//! The C API in-process, through its entry points: the layout of its
+//! structs against the wire's tables, the result and status codes, NULL
+//! pointers and bad lengths as result codes, panics caught at every entry
+//! point, malformed platforms naming the key, NaN samples with their
+//! status, and the in-process answers bit for bit the daemon handler's.
+
+mod common;
+
+use std::ffi::CStr;
+use std::ptr;
+
+use common::{assert_same, c, c_samples, case_inputs, last_error, offline, request, Model, Ws};
+use sgp::case::sgp_case_requests;
+use sgp::client::{sgp_client_call, sgp_client_connect, sgp_client_free, sgp_client_options_default};
+use sgp::error::{sgp_debug_inject_panic, sgp_last_error, sgp_result_str};
+use sgp::model::{sgp_model_from_file, sgp_model_from_toml, sgp_model_hash, sgp_model_load, sgp_model_name};
+use sgp::workspace::{sgp_workspace_new, sgp_workspace_solve};
+use sgp::*;
+use sgp_core::platform_file::PRESETS;
+use sgp_core::Status;
+use sgp_ipc::wire::{flags, Kind, STRUCTS};
+
+fn text(p: *const std::ffi::c_char) -> String {
+    // SAFETY: the library returns static NUL-terminated strings.
+    unsafe { CStr::from_ptr(p) }.to_str().unwrap().to_string()
+}
+
+#[test]
+fn the_c_structs_are_the_wire_structs_field_for_field() {
+    // Offsets and sizes are held at compile time (src/types.rs); here the
+    // field lists are held to the wire's tables, so a field added to the
+    // wire and not here fails.
+    let ours = [
+        ("RequestHeader", REQUEST_FIELDS),
+        ("SampleIn", SAMPLE_IN_FIELDS),
+        ("ResponseHeader", RESPONSE_HEADER_FIELDS),
+        ("SampleOut", SAMPLE_OUT_FIELDS),
+    ];
+    for ((name, _, fields, size), (our_name, our_fields)) in STRUCTS.iter().zip(ours) {
+        assert_eq!(*name, our_name);
+        let wire: Vec<&str> = fields.iter().map(|f| f.name).collect();
+        if *name == "RequestHeader" {
+            // The caller's part of the header: the rest is the client's.
+            assert_eq!(our_fields, ["kind", "flags", "guess"]);
+            assert!(our_fields.iter().all(|f| wire.contains(f)), "{wire:?}");
+            assert_eq!(std::mem::size_of::<sgp_request>(), 56);
+        } else {
+            assert_eq!(our_fields, wire.as_slice(), "{name}");
+        }
+        let c_size = match *name {
+            "SampleIn" => std::mem::size_of::<sgp_sample_in>(),
+            "SampleOut" => std::mem::size_of::<sgp_sample_out>(),
+            "ResponseHeader" => std::mem::size_of::<sgp_response_header>(),
+            _ => *size,
+        };
+        assert_eq!(c_size, *size, "{name}");
+    }
+}
+
+#[test]
+fn codes_statuses_and_kinds_are_the_wire_ones() {
+    for s in Status::ALL {
+        assert_eq!(text(sgp_status_str(s.code())), s.name());
+    }
+    assert_eq!(text(sgp_status_str(99)), "unknown");
+    let statuses = [
+        sgp_status::SGP_STATUS_OK,
+        sgp_status::SGP_STATUS_NON_FINITE_INPUT,
+        sgp_status::SGP_STATUS_LIMB_TOO_SHORT,
+        sgp_status::SGP_STATUS_OUT_OF_STROKE,
+        sgp_status::SGP_STATUS_LIMB_VERTICAL,
+        sgp_status::SGP_STATUS_SINGULAR_POSE,
+        sgp_status::SGP_STATUS_PITCH_SINGULAR,
+        sgp_status::SGP_STATUS_NON_FINITE_RESULT,
+        sgp_status::SGP_STATUS_BAD_REQUEST,
+        sgp_status::SGP_STATUS_NOT_CONVERGED,
+        sgp_status::SGP_STATUS_SINGULAR_JACOBIAN,
+        sgp_status::SGP_STATUS_ASSEMBLY_MODE,
+        sgp_status::SGP_STATUS_SINGULAR_MASS,
+    ];
+    assert_eq!(statuses.len(), Status::ALL.len());
+    for (c, s) in statuses.iter().zip(Status::ALL) {
+        assert_eq!(*c as u32, s.code(), "{s}");
+        assert!(format!("{c:?}").ends_with(&s.name().to_uppercase()), "{c:?} is not {s}");
+    }
+    let kinds = [sgp_kind::SGP_KIND_INVERSE, sgp_kind::SGP_KIND_FORWARD, sgp_kind::SGP_KIND_FK];
+    for (c, k) in kinds.iter().zip(Kind::ALL) {
+        assert_eq!(*c as u32, k.code());
+    }
+    // Every result code has its own text; unknown codes have one too.
+    let mut seen = std::collections::HashSet::new();
+    for (k, r) in sgp_result::ALL.iter().enumerate() {
+        assert_eq!(*r as usize, k, "{r:?} is not in value order");
+        assert!(seen.insert(text(sgp_result_str(*r as u32))), "{r:?} shares its text");
+    }
+    assert_eq!(text(sgp_result_str(1000)), "unknown result code");
+    assert_eq!(text(sgp_version()), env!("CARGO_PKG_VERSION"));
+    assert_eq!(sgp_abi_version(), SGP_ABI_VERSION);
+}
+
+#[test]
+fn null_pointers_and_bad_lengths_are_result_codes() {
+    let model = Model::tsai();
+    let ws = Ws::new(&model);
+    let s = [sgp_sample_in::default(); SGP_WINDOW + 1];
+    let mut out = [sgp_sample_out::default(); SGP_WINDOW + 1];
+    let req = request(Kind::Inverse, 0);
+    let null = sgp_result::SGP_NULL_ARGUMENT;
+    // SAFETY (every call below): the pointers are NULL or valid, lengths are in bounds.
+    unsafe {
+        let solve = |ws, req, s: *const sgp_sample_in, n, o: *mut sgp_sample_out, len| {
+            sgp_workspace_solve(ws, req, s, n, o, len, ptr::null_mut())
+        };
+        assert_eq!(solve(ptr::null_mut(), &req, s.as_ptr(), 1, out.as_mut_ptr(), 1), null);
+        assert!(last_error().contains("`ws` is NULL"), "{}", last_error());
+        assert_eq!(solve(ws.0, ptr::null(), s.as_ptr(), 1, out.as_mut_ptr(), 1), null);
+        assert!(last_error().contains("`request`"), "{}", last_error());
+        assert_eq!(solve(ws.0, &req, ptr::null(), 1, out.as_mut_ptr(), 1), null);
+        assert_eq!(solve(ws.0, &req, s.as_ptr(), 1, ptr::null_mut(), 1), null);
+        assert!(last_error().contains("`out`"), "{}", last_error());
+        let bad = sgp_result::SGP_BAD_LENGTH;
+        assert_eq!(solve(ws.0, &req, s.as_ptr(), 0, out.as_mut_ptr(), 1), bad);
+        assert!(last_error().contains("1 to 64 samples, not 0"), "{}", last_error());
+        assert_eq!(solve(ws.0, &req, s.as_ptr(), SGP_WINDOW + 1, out.as_mut_ptr(), SGP_WINDOW + 1), bad);
+        assert_eq!(solve(ws.0, &req, s.as_ptr(), 4, out.as_mut_ptr(), 3), bad);
+        assert!(last_error().contains("holds 3 answers"), "{}", last_error());
+        assert_eq!(solve(ws.0, &req, s.as_ptr(), SGP_WINDOW, out.as_mut_ptr(), SGP_WINDOW), sgp_result::SGP_OK);
+        assert_eq!(last_error(), "", "a successful call clears the last error");
+        let arg = sgp_result::SGP_BAD_ARGUMENT;
+        assert_eq!(solve(ws.0, &request(Kind::Inverse, 1 << 9), s.as_ptr(), 1, out.as_mut_ptr(), 1), arg);
+        let both = request(Kind::Fk, flags::FK_COLD | flags::FK_GUESS);
+        assert_eq!(solve(ws.0, &both, s.as_ptr(), 1, out.as_mut_ptr(), 1), arg);
+        let unknown = sgp_request { kind: 9, ..req };
+        assert_eq!(solve(ws.0, &unknown, s.as_ptr(), 1, out.as_mut_ptr(), 1), arg);
+        assert!(last_error().contains("unknown request kind 9"), "{}", last_error());
+
+        let mut m = ptr::null_mut();
+        assert_eq!(sgp_model_load(ptr::null(), &mut m), null);
+        assert!(m.is_null());
+        assert_eq!(sgp_model_load(c("tsai2000").as_ptr(), ptr::null_mut()), null);
+        assert_eq!(sgp_model_from_toml(ptr::null(), ptr::null(), &mut m), null);
+        assert_eq!(sgp_model_from_file(ptr::null(), &mut m), null);
+        assert_eq!(sgp_model_hash(model.0, ptr::null_mut()), null);
+        assert_eq!(sgp_model_hash(ptr::null(), [0u8; 32].as_mut_ptr()), null);
+        assert_eq!(sgp_model_name(ptr::null(), ptr::null_mut(), 0, ptr::null_mut()), null);
+        let mut w = ptr::null_mut();
+        assert_eq!(sgp_workspace_new(ptr::null(), &mut w), null);
+        assert_eq!(sgp_case_requests(ptr::null(), 1, 1, 0.001, s.as_ptr().cast_mut(), 1), null);
+        assert_eq!(sgp_case_requests(model.0, 8, 1, 0.001, s.as_ptr().cast_mut(), 1), arg);
+        assert_eq!(sgp_case_requests(model.0, 1, 4, 0.001, s.as_ptr().cast_mut(), 1), arg);
+        let mut cl = ptr::null_mut();
+        assert_eq!(sgp_client_connect(ptr::null(), ptr::null(), ptr::null_mut()), null);
+        assert_eq!(
+            sgp_client_call(ptr::null_mut(), &req, s.as_ptr(), 1, 1000, out.as_mut_ptr(), 1, ptr::null_mut()),
+            null
+        );
+        assert_eq!(sgp_client_options_default(ptr::null_mut()), null);
+        let mut o = std::mem::zeroed::<sgp_client_options>();
+        assert_eq!(sgp_client_options_default(&mut o), sgp_result::SGP_OK);
+        o.wait = 7;
+        assert_eq!(sgp_client_connect(c("x").as_ptr(), &o, &mut cl), arg);
+        assert!(cl.is_null());
+        // Freeing NULL is nothing.
+        assert_eq!(sgp_client_free(ptr::null_mut()), sgp_result::SGP_OK);
+        sgp_model_free(ptr::null_mut());
+        sgp_workspace_free(ptr::null_mut());
+    }
+}
+
+#[test]
+fn a_panic_at_any_entry_point_is_a_result_code() {
+    let model = Model::tsai();
+    let ws = Ws::new(&model);
+    let s = [sgp_sample_in::default(); 1];
+    let mut out = [sgp_sample_out::default(); 1];
+    let req = request(Kind::Inverse, 0);
+    let panics = || {
+        let e = last_error();
+        assert!(e.starts_with("panic inside libsgp: sgp_debug_inject_panic"), "{e}");
+    };
+    sgp_debug_inject_panic(true);
+    let mut m = ptr::null_mut();
+    let mut w = ptr::null_mut();
+    let mut cl = ptr::null_mut();
+    let mut o = sgp_client_options {
+        wait: 0,
+        spin_us: 0,
+        connect_timeout_ns: 0,
+        tag: 0,
+        require_platform: false,
+        platform_hash: [0; 32],
+    };
+    let mut seq = 0;
+    let mut h = sgp_response_header::default();
+    let p = sgp_result::SGP_PANIC;
+    let name = c("tsai2000");
+    // SAFETY (every call below): valid pointers and lengths.
+    let codes = unsafe {
+        [
+            sgp_model_preset(name.as_ptr(), &mut m),
+            sgp_model_load(name.as_ptr(), &mut m),
+            sgp_model_from_file(name.as_ptr(), &mut m),
+            sgp_model_from_toml(name.as_ptr(), ptr::null(), &mut m),
+            sgp_model_name(model.0, ptr::null_mut(), 0, ptr::null_mut()),
+            sgp_model_hash(model.0, [0u8; 32].as_mut_ptr()),
+            sgp_workspace_new(model.0, &mut w),
+            sgp_workspace_solve(ws.0, &req, s.as_ptr(), 1, out.as_mut_ptr(), 1, ptr::null_mut()),
+            sgp_case_requests(model.0, 1, 1, 0.001, out.as_mut_ptr().cast(), 1),
+            sgp_client_options_default(&mut o),
+            sgp_client_connect(name.as_ptr(), ptr::null(), &mut cl),
+            sgp::client::sgp_client_call(ptr::null_mut(), &req, s.as_ptr(), 1, 1, out.as_mut_ptr(), 1, &mut h),
+            sgp::client::sgp_client_submit(ptr::null_mut(), &req, s.as_ptr(), 1, &mut seq),
+            sgp::client::sgp_client_wait(ptr::null_mut(), 1, 1, out.as_mut_ptr(), 1, &mut h),
+            sgp::client::sgp_client_poll(ptr::null_mut(), out.as_mut_ptr(), 1, &mut h),
+            sgp::client::sgp_client_reconnect(ptr::null_mut()),
+            sgp::client::sgp_client_platform_hash(ptr::null_mut(), [0u8; 32].as_mut_ptr()),
+            sgp_client_free(ptr::dangling_mut::<sgp_client>()),
+        ]
+    };
+    for (k, code) in codes.iter().enumerate() {
+        assert_eq!(*code, p, "entry point {k} did not catch the panic");
+    }
+    panics();
+    sgp_debug_inject_panic(false);
+    assert!(m.is_null() && w.is_null() && cl.is_null());
+    // The workspace still works after a panic caught before its body.
+    assert_eq!(ws.solve_into(&req, &s, &mut out), sgp_result::SGP_OK, "{}", last_error());
+}
+
+#[test]
+fn a_bad_platform_names_the_file_the_line_and_the_key() {
+    let good = PRESETS[0].1;
+    let mut m = ptr::null_mut();
+    let cases = [
+        (good.replacen("gravity = 9.8\n", "gravity = \"9.8\"\n", 1), sgp_result::SGP_PLATFORM_SYNTAX, "`gravity`"),
+        (good.replacen("piston_mass = ", "piston_mass = -", 1), sgp_result::SGP_PLATFORM_INVALID, "limb.piston_mass"),
+        (format!("{good}\nspeed = 3\n"), sgp_result::SGP_PLATFORM_SYNTAX, "speed"),
+        ("format = 7\n".to_string() + good, sgp_result::SGP_PLATFORM_FORMAT, "format"),
+    ];
+    for (text, code, key) in &cases {
+        assert_ne!(text, good);
+        let t = c(text);
+        // SAFETY: valid strings and out-pointer.
+        let r = unsafe { sgp_model_from_toml(t.as_ptr(), c("bad.toml").as_ptr(), &mut m) };
+        let e = last_error();
+        assert_eq!(r, *code, "{e}");
+        assert!(m.is_null());
+        assert!(e.starts_with("bad.toml:") && e.contains(key), "{e} does not name {key}");
+    }
+    // A file: its path, and for a bad one the line and key; a missing one.
+    let dir = std::env::temp_dir().join(format!("sgp-ffi-api-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, &cases[1].0).unwrap();
+    let p = c(path.to_str().unwrap());
+    // SAFETY: valid strings and out-pointer.
+    assert_eq!(unsafe { sgp_model_from_file(p.as_ptr(), &mut m) }, sgp_result::SGP_PLATFORM_INVALID);
+    let e = last_error();
+    assert!(e.contains("bad.toml:") && e.contains("limb.piston_mass"), "{e}");
+    let missing = c(dir.join("none.toml").to_str().unwrap());
+    // SAFETY: as above.
+    assert_eq!(unsafe { sgp_model_from_file(missing.as_ptr(), &mut m) }, sgp_result::SGP_PLATFORM_READ);
+    assert!(last_error().contains("none.toml: cannot read"), "{}", last_error());
+    // SAFETY: as above.
+    assert_eq!(unsafe { sgp_model_load(c("tsai3000").as_ptr(), &mut m) }, sgp_result::SGP_UNKNOWN_PLATFORM);
+    assert!(last_error().contains("tsai3000"), "{}", last_error());
+    let _ = std::fs::remove_dir_all(&dir);
+    // A long message is cut, NUL-terminated, and its full length returned.
+    let mut small = [1 as std::ffi::c_char; 8];
+    // SAFETY: 8 writable bytes.
+    let n = unsafe { sgp_last_error(small.as_mut_ptr(), small.len()) };
+    assert!(n > 8);
+    assert_eq!(small[7], 0);
+    // SAFETY: NUL-terminated above.
+    assert_eq!(unsafe { CStr::from_ptr(small.as_ptr()) }.to_bytes().len(), 7);
+}
+
+#[test]
+fn the_model_names_itself_and_hashes_as_the_daemon() {
+    let model = Model::tsai();
+    let mut name = [0 as std::ffi::c_char; 64];
+    let mut n = 0;
+    // SAFETY: valid pointers and lengths.
+    assert_eq!(unsafe { sgp_model_name(model.0, name.as_mut_ptr(), name.len(), &mut n) }, sgp_result::SGP_OK);
+    let core = sgp_core::platform_file::preset("tsai2000").unwrap();
+    // SAFETY: NUL-terminated by the call.
+    assert_eq!(unsafe { CStr::from_ptr(name.as_ptr()) }.to_str().unwrap(), core.name());
+    assert_eq!(n, core.name().len());
+    let mut hash = [0u8; 32];
+    // SAFETY: 32 writable bytes.
+    assert_eq!(unsafe { sgp_model_hash(model.0, hash.as_mut_ptr()) }, sgp_result::SGP_OK);
+    assert_eq!(&hash, core.content_hash().as_bytes());
+}
+
+#[test]
+fn in_process_answers_are_the_daemon_handlers_bit_for_bit() {
+    let model = Model::tsai();
+    for kind in Kind::ALL {
+        for window in [1, 3, 8, 64] {
+            for case in [1, 4, 7] {
+                let ws = Ws::new(&model);
+                let inputs = case_inputs(case, kind, 0.004, 192);
+                // The samples of sgp_case_requests are the Rust API's.
+                let mut from_c = vec![sgp_sample_in::default(); inputs.len()];
+                // SAFETY: a live model, `from_c.len()` writable samples.
+                let r = unsafe {
+                    sgp_case_requests(model.0, case as u32, kind.code(), 0.004, from_c.as_mut_ptr(), from_c.len())
+                };
+                assert_eq!(r, sgp_result::SGP_OK, "{}", last_error());
+                assert_eq!(from_c, c_samples(&inputs));
+                let want = offline(kind, 0, &inputs, window);
+                let mut got = Vec::new();
+                for chunk in from_c.chunks(window) {
+                    got.extend(ws.solve(&request(kind, 0), chunk));
+                }
+                assert_same(&got, &want, &format!("{kind:?} case {case} window {window}"));
+                assert!(got.iter().all(|o| o.status == 0), "{kind:?} case {case}");
+            }
+        }
+    }
+}
+
+#[test]
+fn forward_kinematics_starts_from_the_previous_answer_a_guess_or_cold() {
+    let model = Model::tsai();
+    let ws = Ws::new(&model);
+    let inputs = c_samples(&case_inputs(3, Kind::Fk, 0.01, 3));
+    let warm = ws.solve(&request(Kind::Fk, 0), &inputs[..1]);
+    // The previous answer: the same lengths again converge at once.
+    let again = ws.solve(&request(Kind::Fk, 0), &inputs[..1]);
+    let cold = ws.solve(&request(Kind::Fk, flags::FK_COLD), &inputs[..1]);
+    assert!(again[0].iterations < cold[0].iterations, "{} vs {}", again[0].iterations, cold[0].iterations);
+    assert_eq!(cold[0].iterations, warm[0].iterations, "the first answer started cold");
+    let mut guess = request(Kind::Fk, flags::FK_GUESS);
+    guess.guess = again[0].a;
+    let guessed = ws.solve(&guess, &inputs[..1]);
+    assert_eq!(guessed[0].status, 0);
+    assert!(guessed[0].iterations < cold[0].iterations, "{} vs {}", guessed[0].iterations, cold[0].iterations);
+    // A NaN guess is the guess's status, named by its column.
+    guess.guess[2] = f64::NAN;
+    let bad = ws.solve(&guess, &inputs[..1]);
+    assert_eq!(bad[0].status, Status::NonFiniteInput.code());
+    assert_eq!(bad[0].detail_index, sgp_ipc::wire::column::GUESS + 2);
+}
+
+#[test]
+fn nan_samples_get_their_status_in_every_kind() {
+    let model = Model::tsai();
+    let ws = Ws::new(&model);
+    for kind in Kind::ALL {
+        let mut inputs = c_samples(&case_inputs(1, kind, 0.01, 4));
+        inputs[1].b[3] = f64::NAN;
+        inputs[2].t = f64::INFINITY;
+        let out = ws.solve(&request(kind, 0), &inputs);
+        let statuses: Vec<u32> = out.iter().map(|o| o.status).collect();
+        let nan = Status::NonFiniteInput.code();
+        assert_eq!(statuses, [0, nan, nan, 0], "{kind:?}");
+        assert_eq!(out[1].detail_index, sgp_ipc::wire::column::B + 3, "{kind:?}");
+        assert_eq!(out[2].detail_index, sgp_ipc::wire::column::T, "{kind:?}");
+        assert!(out[1].a.iter().all(|v| *v == 0.0));
+    }
+}

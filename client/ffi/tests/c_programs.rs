@@ -1,0 +1,245 @@
+//! The C and C++ programs, compiled with the system's gcc and g++ against
+//! the library cargo built for this test (target/<profile>/libsgp.a and
+//! libsgp.so): the C motion controller (static) and the C++ one (through
+//! sgp.hpp, shared) play reference cases against a real sgpd and
+//! in-process, and every answer they print is the Rust offline answer bit
+//! for bit; the in-process path and the malformed-input program run under
+//! valgrind without a leak or an invalid access; a SIGKILLed daemon is
+//! reported by the C program within its timeout.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use common::{assert_same, case_inputs, offline};
+use sgp::sgp_sample_out;
+use sgp_ipc::wire::Kind;
+use sgp_tests::{exclusive, output_within, scratch_dir, watchdog, Scope};
+
+/// The repository root.
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// target/<profile>: where cargo put the library this test links.
+fn lib_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    let dir = exe.parent().and_then(Path::parent).expect("target/<profile>/deps/..").to_path_buf();
+    for lib in ["libsgp.a", "libsgp.so"] {
+        assert!(
+            dir.join(lib).is_file(),
+            "{} is missing: build the C library first (`cargo build -p sgp-ffi`; scripts/test.sh does)",
+            dir.join(lib).display()
+        );
+    }
+    dir
+}
+
+/// What the Rust standard library needs when libsgp.a is linked statically
+/// (`rustc --print native-static-libs`).
+pub const NATIVE_LIBS: [&str; 6] = ["-lgcc_s", "-lutil", "-lrt", "-lpthread", "-lm", "-ldl"];
+
+fn run_compiler(mut cmd: Command, what: &str) {
+    let out = cmd.output().unwrap_or_else(|e| panic!("cannot run the compiler for {what}: {e} (is gcc installed?)"));
+    assert!(
+        out.status.success(),
+        "{what} does not compile ({}):\n{}{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The compiled programs (once per test process).
+struct Programs {
+    c: PathBuf,
+    cpp: PathBuf,
+    malformed: PathBuf,
+}
+
+fn programs() -> &'static Programs {
+    static P: OnceLock<Programs> = OnceLock::new();
+    P.get_or_init(|| {
+        let lib = lib_dir();
+        let dir = scratch_dir("ffi-c", "bin");
+        let include = repo().join("client/ffi/include");
+        let c_program = |source: &str, out: &str| {
+            let exe = dir.join(out);
+            let mut cmd = Command::new("cc");
+            cmd.args(["-std=c11", "-O2", "-g", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
+            cmd.arg(repo().join(source)).arg(lib.join("libsgp.a")).args(NATIVE_LIBS).arg("-o").arg(&exe);
+            run_compiler(cmd, source);
+            exe
+        };
+        let c = c_program("examples/c/motion_controller.c", "motion_controller_c");
+        let malformed = c_program("client/ffi/tests/c/malformed.c", "malformed");
+        let cpp = dir.join("motion_controller_cpp");
+        let mut cmd = Command::new("c++");
+        cmd.args(["-std=c++17", "-O2", "-g", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
+        cmd.arg(repo().join("examples/cpp/motion_controller.cpp")).arg("-L").arg(&lib).arg("-lsgp");
+        cmd.arg(format!("-Wl,-rpath,{}", lib.display())).arg("-o").arg(&cpp);
+        run_compiler(cmd, "examples/cpp/motion_controller.cpp");
+        Programs { c, cpp, malformed }
+    })
+}
+
+fn kind_name(kind: Kind) -> &'static str {
+    kind.name()
+}
+
+/// The answers a program dumped (`--dump`), and the dt and window it used.
+fn read_dump(path: &Path) -> (Vec<sgp_sample_out>, f64, usize) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("a header line").split_whitespace().collect();
+    let field = |name: &str| head[head.iter().position(|w| *w == name).expect(name) + 1];
+    let window: usize = field("window").parse().unwrap();
+    let dt = f64::from_bits(u64::from_str_radix(field("dt"), 16).unwrap());
+    let mut answers = Vec::new();
+    for line in lines {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(w.len(), 5 + 1 + 18 + 18 + 3, "{line}");
+        let int = |k: usize| w[k].parse::<u32>().unwrap();
+        let f: Vec<f64> = w[5..].iter().map(|h| f64::from_bits(u64::from_str_radix(h, 16).unwrap())).collect();
+        let six = |k: usize| <[f64; 6]>::try_from(&f[k..k + 6]).unwrap();
+        answers.push(sgp_sample_out {
+            status: int(2),
+            detail_index: int(3),
+            iterations: int(4),
+            t: f[0],
+            a: six(1),
+            b: six(7),
+            c: six(13),
+            lambda: <[f64; 18]>::try_from(&f[19..37]).unwrap(),
+            condition: f[37],
+            detail_value: f[38],
+            extra: f[39],
+            reserved: 0,
+        });
+    }
+    (answers, dt, window)
+}
+
+/// Runs `program args` in `scope` (its iceoryx2 root), to completion.
+fn run(scope: &Scope, program: &Path, args: &[&str], limit: Duration) -> Output {
+    let mut cmd = scope.command(program);
+    cmd.args(args);
+    output_within(cmd, &program.display().to_string(), limit)
+}
+
+/// Checks a run: exit 0, and every dumped answer the offline one.
+fn check_run(out: &Output, dump: &Path, case: u8, kind: Kind, what: &str) {
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{what}: {}\n{text}", out.status);
+    assert!(text.contains("late cycles") && text.contains("round trip (us): p50"), "{what}: {text}");
+    assert!(text.contains("lost 0, wrong 0"), "{what}: {text}");
+    let (got, dt, window) = read_dump(dump);
+    let want = offline(kind, 0, &case_inputs(case, kind, dt, got.len()), window);
+    assert_same(&got, &want, what);
+    assert!(got.iter().all(|o| o.status == 0), "{what}: a sample not ok");
+}
+
+#[test]
+fn the_c_and_cpp_controllers_answer_as_the_rust_offline_solve() {
+    let p = programs();
+    let _serial = exclusive();
+    let _watchdog = watchdog("ffi-c-daemon", 240);
+    let scope = Scope::new("ffi-c-daemon");
+    let _daemon = scope.daemon(&[]);
+    let dir = scratch_dir("ffi-c", "dumps");
+    for (program, name, case, kind, window) in [
+        (&p.c, "C", 1u8, Kind::Inverse, "1"),
+        (&p.c, "C", 3, Kind::Forward, "8"),
+        (&p.c, "C", 4, Kind::Fk, "1"),
+        (&p.c, "C", 7, Kind::Inverse, "64"),
+        (&p.cpp, "C++", 1, Kind::Inverse, "1"),
+        (&p.cpp, "C++", 6, Kind::Fk, "1"),
+    ] {
+        for local in [false, true] {
+            let what = format!("{name} case {case} {kind:?} x {window}{}", if local { " --local" } else { "" });
+            let dump = dir.join(format!("{name}-{case}-{}-{window}-{local}.txt", kind.name()));
+            let case_arg = case.to_string();
+            let mut args = vec!["--service", &scope.service, "--case", &case_arg, "--kind", kind_name(kind)];
+            args.extend(["--cycles", "300", "--rate", "1000", "--dump", dump.to_str().unwrap()]);
+            if name == "C" {
+                args.extend(["--window", window]);
+            }
+            if local {
+                args.push("--local");
+            }
+            let out = run(&scope, program, &args, Duration::from_secs(60));
+            check_run(&out, &dump, case, kind, &what);
+        }
+    }
+}
+
+#[test]
+fn the_in_process_path_runs_clean_under_valgrind() {
+    let p = programs();
+    let _serial = exclusive();
+    let _watchdog = watchdog("ffi-valgrind", 600);
+    let valgrind = Path::new("/usr/bin/valgrind");
+    let valgrind = if valgrind.is_file() { valgrind.to_path_buf() } else { PathBuf::from("valgrind") };
+    let version = Command::new(&valgrind).arg("--version").output();
+    assert!(
+        version.as_ref().is_ok_and(|o| o.status.success()),
+        "valgrind is missing ({version:?}): install it (`apt-get install valgrind`; .ci/run does)"
+    );
+    let scope = Scope::new("ffi-valgrind");
+    let dir = scratch_dir("ffi-c", "valgrind");
+    let dump = dir.join("local.txt");
+    let dump_arg = dump.to_str().unwrap();
+    let flags = ["--leak-check=full", "--error-exitcode=1", "--errors-for-leak-kinds=definite,indirect"];
+    let runs: [(&Path, Vec<&str>); 2] = [
+        (&p.c, vec!["--local", "--case", "3", "--kind", "fk", "--window", "4", "--cycles", "40", "--dump", dump_arg]),
+        (&p.malformed, vec![]),
+    ];
+    for (program, args) in runs {
+        let mut cmd = scope.command(&valgrind);
+        cmd.args(flags).arg(program).args(&args);
+        let started = Instant::now();
+        let out = output_within(cmd, "valgrind", Duration::from_secs(300));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("Memcheck"), "valgrind did not run: {err}");
+        assert!(out.status.success(), "valgrind {} {args:?}: {}\n{err}", program.display(), out.status);
+        assert!(err.contains("ERROR SUMMARY: 0 errors"), "{err}");
+        eprintln!("valgrind {}: clean in {:.1} s", program.display(), started.elapsed().as_secs_f64());
+    }
+    let out = std::fs::read_to_string(&dump).unwrap();
+    assert!(out.lines().count() > 40, "the dump has the answers");
+    let (got, dt, window) = read_dump(&dump);
+    let want = offline(Kind::Fk, 0, &case_inputs(3, Kind::Fk, dt, got.len()), window);
+    assert_same(&got, &want, "under valgrind");
+}
+
+#[test]
+fn malformed_input_from_c_gets_result_codes_and_messages() {
+    let p = programs();
+    let scope = Scope::new("ffi-malformed");
+    let out = run(&scope, &p.malformed, &[], Duration::from_secs(30));
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success() && text.contains("malformed: ok"), "{}\n{text}", out.status);
+}
+
+#[test]
+fn the_c_controller_reports_a_killed_daemon_within_its_timeout() {
+    let p = programs();
+    let _serial = exclusive();
+    let _watchdog = watchdog("ffi-c-kill", 120);
+    let scope = Scope::new("ffi-c-kill");
+    let daemon = scope.daemon(&[]);
+    let args = ["--service", &scope.service, "--cycles", "600000", "--timeout-ms", "250"];
+    let mut child = scope.spawn(&p.c, &args, true);
+    child.wait_stdout("running:", Duration::from_secs(20));
+    daemon.kill();
+    let killed = Instant::now();
+    let out = child.finish(Duration::from_secs(10));
+    let after = killed.elapsed();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("the daemon is gone"), "{err}");
+    assert!(after < Duration::from_millis(250 + 500), "reported {after:?} after the kill (timeout 250 ms)");
+}
