@@ -243,3 +243,33 @@ fn the_c_controller_reports_a_killed_daemon_within_its_timeout() {
     assert!(err.contains("the daemon is gone"), "{err}");
     assert!(after < Duration::from_millis(250 + 500), "reported {after:?} after the kill (timeout 250 ms)");
 }
+
+#[test]
+fn install_c_and_pkg_config_compile_the_readme_example() {
+    let lib = lib_dir();
+    let dir = scratch_dir("ffi-c", "install");
+    let prefix = dir.join("prefix");
+    let script = repo().join("scripts/install-c.sh");
+    let out = Command::new("bash").arg(&script).arg("--from").arg(&lib).arg(&prefix).output().expect("bash");
+    assert!(out.status.success(), "install-c.sh: {}", String::from_utf8_lossy(&out.stderr));
+    for f in ["lib/libsgp.so", "lib/libsgp.a", "include/sgp.h", "include/sgp.hpp", "lib/pkgconfig/sgp.pc"] {
+        assert!(prefix.join(f).is_file(), "{f} not installed");
+    }
+    // The README's two commands, with this prefix.
+    let hello = repo().join("examples/c/hello.c");
+    let exe = dir.join("hello");
+    let compile = format!("cc {} $(pkg-config --cflags --libs sgp) -o {} && {}", hello.display(), exe.display(), exe.display());
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(&compile)
+        .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig"))
+        .output()
+        .expect("sh");
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{compile}: {text}");
+    assert!(text.starts_with("ok, ok: tau_1 = "), "{text}");
+    // The README shows this very file.
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let source = std::fs::read_to_string(&hello).unwrap();
+    assert!(readme.contains(&format!("```c\n{source}```")), "README.md's C example is not examples/c/hello.c");
+}
