@@ -25,6 +25,7 @@
 #include <time.h>
 
 #include "sgp.h"
+#include "timing.h"
 
 #define EXIT_WRONG_ANSWERS 5
 /* Sleep to this long before a due time, then spin (the OS wakes late). */
@@ -44,12 +45,6 @@ typedef struct {
   int local;
 } args_t;
 
-static int64_t now_ns(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
-
 static struct timespec to_timespec(int64_t ns) {
   struct timespec ts = {(time_t)(ns / 1000000000LL), (long)(ns % 1000000000LL)};
   return ts;
@@ -62,25 +57,6 @@ static void wait_until(int64_t due) {
   }
   while (now_ns() < due) {
   }
-}
-
-static int cmp_u64(const void *a, const void *b) {
-  uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
-  return (x > y) - (x < y);
-}
-
-/* Nearest-rank percentile of sorted values. */
-static uint64_t percentile(const uint64_t *sorted, size_t n, double p) {
-  size_t rank = (size_t)(p / 100.0 * (double)n + 0.999999999);
-  if (rank < 1) rank = 1;
-  if (rank > n) rank = n;
-  return sorted[rank - 1];
-}
-
-static void fail_sgp(const char *what, sgp_result r) {
-  char msg[SGP_LAST_ERROR_CAPACITY + 1];
-  sgp_last_error(msg, sizeof msg);
-  fprintf(stderr, "error: %s: %s (%s)\n", what, sgp_result_str(r), msg);
 }
 
 static uint64_t bits(double v) {

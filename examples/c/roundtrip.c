@@ -17,33 +17,9 @@
 #include <time.h>
 
 #include "sgp.h"
+#include "timing.h"
 
 #define CASE_SAMPLES 201
-
-static int64_t now_ns(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
-
-static int cmp_u64(const void *a, const void *b) {
-  uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
-  return (x > y) - (x < y);
-}
-
-static uint64_t percentile(const uint64_t *sorted, size_t n, double p) {
-  size_t rank = (size_t)(p / 100.0 * (double)n + 0.999999999);
-  if (rank < 1) rank = 1;
-  if (rank > n) rank = n;
-  return sorted[rank - 1];
-}
-
-static int fail(const char *what, sgp_result r) {
-  char msg[SGP_LAST_ERROR_CAPACITY + 1];
-  sgp_last_error(msg, sizeof msg);
-  fprintf(stderr, "error: %s: %s (%s)\n", what, sgp_result_str(r), msg);
-  return 1;
-}
 
 int main(int argc, char **argv) {
   const char *service = "sgp/inverse-dynamics", *wait_name = "spin";
@@ -78,19 +54,19 @@ int main(int argc, char **argv) {
   }
   sgp_model *model = NULL;
   sgp_result r = sgp_model_preset("tsai2000", &model);
-  if (r != SGP_OK) return fail("platform", r);
+  if (r != SGP_OK) return fail_sgp("platform", r);
   /* Case 3, 201 samples over its period, as the Rust side (Case::samples(201)). */
   sgp_sample_in samples[CASE_SAMPLES];
   const double step = (2.0 * 3.14159265358979323846 / 3.0) / (CASE_SAMPLES - 1);
   if ((r = sgp_case_requests(model, 3, SGP_KIND_INVERSE, step, samples, CASE_SAMPLES)) != SGP_OK) {
-    return fail("case", r);
+    return fail_sgp("case", r);
   }
   sgp_request req = {SGP_KIND_INVERSE, 0, {0}};
   sgp_sample_out out;
 
   if (local) {
     sgp_workspace *ws = NULL;
-    if ((r = sgp_workspace_new(model, &ws)) != SGP_OK) return fail("workspace", r);
+    if ((r = sgp_workspace_new(model, &ws)) != SGP_OK) return fail_sgp("workspace", r);
     uint64_t *per_call = calloc((size_t)blocks, sizeof *per_call);
     if (per_call == NULL) return 1;
     double check = 0.0;
@@ -99,7 +75,7 @@ int main(int argc, char **argv) {
       const int64_t t0 = now_ns();
       for (long i = 0; i < block; ++i) {
         r = sgp_workspace_solve(ws, &req, &samples[k], 1, &out, 1, NULL);
-        if (r != SGP_OK || out.status != 0) return fail("solve", r);
+        if (r != SGP_OK || out.status != 0) return fail_sgp("solve", r);
         check += out.a[5];
         k = (k + 1) % CASE_SAMPLES;
       }
@@ -130,7 +106,7 @@ int main(int argc, char **argv) {
     return 1;
   }
   sgp_client *client = NULL;
-  if ((r = sgp_client_connect(service, &options, &client)) != SGP_OK) return fail("connect", r);
+  if ((r = sgp_client_connect(service, &options, &client)) != SGP_OK) return fail_sgp("connect", r);
   uint64_t *rtt = calloc((size_t)requests, sizeof *rtt);
   uint64_t *service_ns = calloc((size_t)requests, sizeof *service_ns);
   if (rtt == NULL || service_ns == NULL) return 1;
@@ -141,7 +117,7 @@ int main(int argc, char **argv) {
     const int64_t t0 = now_ns();
     r = sgp_client_call(client, &req, s, 1, 1000000000ULL, &out, 1, &h);
     const int64_t t1 = now_ns();
-    if (r != SGP_OK) return fail("call", r);
+    if (r != SGP_OK) return fail_sgp("call", r);
     if (out.status != 0) {
       fprintf(stderr, "error: sample %ld answered status %s\n", k, sgp_status_str(out.status));
       return 1;

@@ -19,6 +19,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -159,8 +160,8 @@ int run(const Args& a) {
   if (!ws) return fail("workspace", ws.error());
   const double period = 1.0 / a.rate;
   const double dt = period / static_cast<double>(kWindow);
-  std::vector<std::array<sgp::SampleIn, kWindow>> requests(static_cast<std::size_t>(a.cycles));
-  sgp_result r = sgp_case_requests(model->get(), a.case_number, a.kind, dt, requests[0].data(), requests.size() * kWindow);
+  std::vector<sgp::SampleIn> requests(static_cast<std::size_t>(a.cycles) * kWindow);
+  sgp_result r = sgp_case_requests(model->get(), a.case_number, a.kind, dt, requests.data(), requests.size());
   if (r != SGP_OK) return fail("case", sgp::Error::last(r));
   std::FILE* dump = nullptr;
   if (!a.dump.empty()) {
@@ -196,7 +197,8 @@ int run(const Args& a) {
     if (now_ns() <= due) wait_until(due);
     const std::int64_t t0 = now_ns();
     late += (t0 - due) > late_after;
-    const auto& window = requests[static_cast<std::size_t>(k)];
+    std::array<sgp::SampleIn, kWindow> window;
+    std::copy_n(requests.begin() + k * static_cast<long>(kWindow), kWindow, window.begin());
     const sgp::Request req = sgp::request(a.kind, restart_fk && a.kind == SGP_KIND_FK ? SGP_FLAG_FK_COLD : 0);
     sgp::Expected<void> done = a.local ? ws->solve(req, window, answers) : client->call(req, window, timeout_ns, answers);
     rtt[static_cast<std::size_t>(k)] = static_cast<std::uint64_t>(now_ns() - t0);

@@ -32,11 +32,12 @@ use std::ffi::c_char;
 
 use sgp_core::Status;
 
-pub use client::{sgp_client, sgp_client_options};
-pub use error::sgp_result;
-pub use model::sgp_model;
+pub use case::sgp_case_requests;
+pub use client::*;
+pub use error::{sgp_debug_inject_panic, sgp_last_error, sgp_result, sgp_result_str, SGP_LAST_ERROR_CAPACITY};
+pub use model::*;
 pub use types::*;
-pub use workspace::sgp_workspace;
+pub use workspace::*;
 
 /// The library's version (the sgp workspace's), NUL-terminated, static.
 #[no_mangle]

@@ -9,7 +9,6 @@ mod common;
 use std::ptr;
 
 use common::{c, c_samples, case_inputs, last_error, request, Model, Ws};
-use sgp::client::*;
 use sgp::*;
 use sgp_core::alloc_count::{counts, CountingAllocator};
 use sgp_ipc::wire::Kind;

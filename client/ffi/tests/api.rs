@@ -10,11 +10,6 @@ use std::ffi::CStr;
 use std::ptr;
 
 use common::{assert_same, c, c_samples, case_inputs, last_error, offline, request, Model, Ws};
-use sgp::case::sgp_case_requests;
-use sgp::client::{sgp_client_call, sgp_client_connect, sgp_client_free, sgp_client_options_default};
-use sgp::error::{sgp_debug_inject_panic, sgp_last_error, sgp_result_str};
-use sgp::model::{sgp_model_from_file, sgp_model_from_toml, sgp_model_hash, sgp_model_load, sgp_model_name};
-use sgp::workspace::{sgp_workspace_new, sgp_workspace_solve};
 use sgp::*;
 use sgp_core::platform_file::PRESETS;
 use sgp_core::Status;
@@ -108,7 +103,12 @@ fn null_pointers_and_bad_lengths_are_result_codes() {
     let null = sgp_result::SGP_NULL_ARGUMENT;
     // SAFETY (every call below): the pointers are NULL or valid, lengths are in bounds.
     unsafe {
-        let solve = |ws, req, s: *const sgp_sample_in, n, o: *mut sgp_sample_out, len| {
+        let solve = |ws: *mut sgp_workspace,
+                     req: *const sgp_request,
+                     s: *const sgp_sample_in,
+                     n: usize,
+                     o: *mut sgp_sample_out,
+                     len: usize| {
             sgp_workspace_solve(ws, req, s, n, o, len, ptr::null_mut())
         };
         assert_eq!(solve(ptr::null_mut(), &req, s.as_ptr(), 1, out.as_mut_ptr(), 1), null);
@@ -145,9 +145,11 @@ fn null_pointers_and_bad_lengths_are_result_codes() {
         assert_eq!(sgp_model_name(ptr::null(), ptr::null_mut(), 0, ptr::null_mut()), null);
         let mut w = ptr::null_mut();
         assert_eq!(sgp_workspace_new(ptr::null(), &mut w), null);
-        assert_eq!(sgp_case_requests(ptr::null(), 1, 1, 0.001, s.as_ptr().cast_mut(), 1), null);
-        assert_eq!(sgp_case_requests(model.0, 8, 1, 0.001, s.as_ptr().cast_mut(), 1), arg);
-        assert_eq!(sgp_case_requests(model.0, 1, 4, 0.001, s.as_ptr().cast_mut(), 1), arg);
+        let mut buf = [sgp_sample_in::default(); 1];
+        assert_eq!(sgp_case_requests(ptr::null(), 1, 1, 0.001, buf.as_mut_ptr(), 1), null);
+        assert_eq!(sgp_case_requests(model.0, 1, 1, 0.001, ptr::null_mut(), 1), null);
+        assert_eq!(sgp_case_requests(model.0, 8, 1, 0.001, buf.as_mut_ptr(), 1), arg);
+        assert_eq!(sgp_case_requests(model.0, 1, 4, 0.001, buf.as_mut_ptr(), 1), arg);
         let mut cl = ptr::null_mut();
         assert_eq!(sgp_client_connect(ptr::null(), ptr::null(), ptr::null_mut()), null);
         assert_eq!(
@@ -205,15 +207,15 @@ fn a_panic_at_any_entry_point_is_a_result_code() {
             sgp_model_hash(model.0, [0u8; 32].as_mut_ptr()),
             sgp_workspace_new(model.0, &mut w),
             sgp_workspace_solve(ws.0, &req, s.as_ptr(), 1, out.as_mut_ptr(), 1, ptr::null_mut()),
-            sgp_case_requests(model.0, 1, 1, 0.001, out.as_mut_ptr().cast(), 1),
+            sgp_case_requests(model.0, 1, 1, 0.001, [sgp_sample_in::default(); 1].as_mut_ptr(), 1),
             sgp_client_options_default(&mut o),
             sgp_client_connect(name.as_ptr(), ptr::null(), &mut cl),
-            sgp::client::sgp_client_call(ptr::null_mut(), &req, s.as_ptr(), 1, 1, out.as_mut_ptr(), 1, &mut h),
-            sgp::client::sgp_client_submit(ptr::null_mut(), &req, s.as_ptr(), 1, &mut seq),
-            sgp::client::sgp_client_wait(ptr::null_mut(), 1, 1, out.as_mut_ptr(), 1, &mut h),
-            sgp::client::sgp_client_poll(ptr::null_mut(), out.as_mut_ptr(), 1, &mut h),
-            sgp::client::sgp_client_reconnect(ptr::null_mut()),
-            sgp::client::sgp_client_platform_hash(ptr::null_mut(), [0u8; 32].as_mut_ptr()),
+            sgp_client_call(ptr::null_mut(), &req, s.as_ptr(), 1, 1, out.as_mut_ptr(), 1, &mut h),
+            sgp_client_submit(ptr::null_mut(), &req, s.as_ptr(), 1, &mut seq),
+            sgp_client_wait(ptr::null_mut(), 1, 1, out.as_mut_ptr(), 1, &mut h),
+            sgp_client_poll(ptr::null_mut(), out.as_mut_ptr(), 1, &mut h),
+            sgp_client_reconnect(ptr::null_mut()),
+            sgp_client_platform_hash(ptr::null_mut(), [0u8; 32].as_mut_ptr()),
             sgp_client_free(ptr::dangling_mut::<sgp_client>()),
         ]
     };

@@ -24,18 +24,34 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// target/<profile>: where cargo put the library this test links.
-fn lib_dir() -> PathBuf {
+/// The libraries cargo built for this test: (libsgp.a, libsgp.so), the
+/// newest of target/<profile>/ (a `cargo build`) and target/<profile>/deps/
+/// (where `cargo test` leaves them when it builds them only as this test's
+/// dependency).
+fn libs() -> (PathBuf, PathBuf) {
     let exe = std::env::current_exe().expect("test executable");
-    let dir = exe.parent().and_then(Path::parent).expect("target/<profile>/deps/..").to_path_buf();
-    for lib in ["libsgp.a", "libsgp.so"] {
-        assert!(
-            dir.join(lib).is_file(),
-            "{} is missing: build the C library first (`cargo build -p sgp-ffi`; scripts/test.sh does)",
-            dir.join(lib).display()
-        );
-    }
-    dir
+    let deps = exe.parent().expect("target/<profile>/deps").to_path_buf();
+    let profile = deps.parent().expect("target/<profile>").to_path_buf();
+    let newest = |ext: &str| {
+        let mut found: Vec<PathBuf> = vec![profile.join(format!("libsgp.{ext}"))];
+        if let Ok(entries) = std::fs::read_dir(&deps) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if (name == format!("libsgp.{ext}") || name.starts_with("libsgp-")) && name.ends_with(&format!(".{ext}")) {
+                    found.push(e.path());
+                }
+            }
+        }
+        let modified = |p: &PathBuf| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+        found.into_iter().filter(|p| p.is_file()).max_by_key(modified).unwrap_or_else(|| {
+            panic!(
+                "no libsgp.{ext} in {} or {}: build the C library first (`cargo build -p sgp-ffi`; scripts/test.sh does)",
+                profile.display(),
+                deps.display()
+            )
+        })
+    };
+    (newest("a"), newest("so"))
 }
 
 /// What the Rust standard library needs when libsgp.a is linked statically
@@ -63,14 +79,14 @@ struct Programs {
 fn programs() -> &'static Programs {
     static P: OnceLock<Programs> = OnceLock::new();
     P.get_or_init(|| {
-        let lib = lib_dir();
+        let (static_lib, shared_lib) = libs();
         let dir = scratch_dir("ffi-c", "bin");
         let include = repo().join("client/ffi/include");
         let c_program = |source: &str, out: &str| {
             let exe = dir.join(out);
             let mut cmd = Command::new("cc");
             cmd.args(["-std=c11", "-O2", "-g", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
-            cmd.arg(repo().join(source)).arg(lib.join("libsgp.a")).args(NATIVE_LIBS).arg("-o").arg(&exe);
+            cmd.arg(repo().join(source)).arg(&static_lib).args(NATIVE_LIBS).arg("-o").arg(&exe);
             run_compiler(cmd, source);
             exe
         };
@@ -79,15 +95,11 @@ fn programs() -> &'static Programs {
         let cpp = dir.join("motion_controller_cpp");
         let mut cmd = Command::new("c++");
         cmd.args(["-std=c++17", "-O2", "-g", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
-        cmd.arg(repo().join("examples/cpp/motion_controller.cpp")).arg("-L").arg(&lib).arg("-lsgp");
-        cmd.arg(format!("-Wl,-rpath,{}", lib.display())).arg("-o").arg(&cpp);
+        // The shared library by its path (it has no soname: the program records the path).
+        cmd.arg(repo().join("examples/cpp/motion_controller.cpp")).arg(&shared_lib).arg("-o").arg(&cpp);
         run_compiler(cmd, "examples/cpp/motion_controller.cpp");
         Programs { c, cpp, malformed }
     })
-}
-
-fn kind_name(kind: Kind) -> &'static str {
-    kind.name()
 }
 
 /// The answers a program dumped (`--dump`), and the dt and window it used.
@@ -162,7 +174,7 @@ fn the_c_and_cpp_controllers_answer_as_the_rust_offline_solve() {
             let what = format!("{name} case {case} {kind:?} x {window}{}", if local { " --local" } else { "" });
             let dump = dir.join(format!("{name}-{case}-{}-{window}-{local}.txt", kind.name()));
             let case_arg = case.to_string();
-            let mut args = vec!["--service", &scope.service, "--case", &case_arg, "--kind", kind_name(kind)];
+            let mut args = vec!["--service", &scope.service, "--case", &case_arg, "--kind", kind.name()];
             args.extend(["--cycles", "300", "--rate", "1000", "--dump", dump.to_str().unwrap()]);
             if name == "C" {
                 args.extend(["--window", window]);
@@ -246,11 +258,16 @@ fn the_c_controller_reports_a_killed_daemon_within_its_timeout() {
 
 #[test]
 fn install_c_and_pkg_config_compile_the_readme_example() {
-    let lib = lib_dir();
+    let (static_lib, shared_lib) = libs();
     let dir = scratch_dir("ffi-c", "install");
+    // install-c.sh --from takes a directory holding libsgp.a and libsgp.so.
+    let built = dir.join("built");
+    std::fs::create_dir_all(&built).unwrap();
+    std::fs::copy(&static_lib, built.join("libsgp.a")).unwrap();
+    std::fs::copy(&shared_lib, built.join("libsgp.so")).unwrap();
     let prefix = dir.join("prefix");
     let script = repo().join("scripts/install-c.sh");
-    let out = Command::new("bash").arg(&script).arg("--from").arg(&lib).arg(&prefix).output().expect("bash");
+    let out = Command::new("bash").arg(&script).arg("--from").arg(&built).arg(&prefix).output().expect("bash");
     assert!(out.status.success(), "install-c.sh: {}", String::from_utf8_lossy(&out.stderr));
     for f in ["lib/libsgp.so", "lib/libsgp.a", "include/sgp.h", "include/sgp.hpp", "lib/pkgconfig/sgp.pc"] {
         assert!(prefix.join(f).is_file(), "{f} not installed");

@@ -11,7 +11,6 @@ use std::ptr;
 use std::time::{Duration, Instant};
 
 use common::{assert_same, c, c_samples, case_inputs, last_error, offline, request, Model};
-use sgp::client::*;
 use sgp::*;
 use sgp_ipc::wire::Kind;
 use sgp_tests::{exclusive, watchdog, Scope};
@@ -93,7 +92,7 @@ fn options(model: Option<&Model>) -> sgp_client_options {
     if let Some(m) = model {
         o.require_platform = true;
         // SAFETY: a live model, 32 writable bytes.
-        assert_eq!(unsafe { sgp::model::sgp_model_hash(m.0, o.platform_hash.as_mut_ptr()) }, sgp_result::SGP_OK);
+        assert_eq!(unsafe { sgp_model_hash(m.0, o.platform_hash.as_mut_ptr()) }, sgp_result::SGP_OK);
     }
     o
 }
