@@ -14,7 +14,8 @@ use sgp_ipc::wire::{flags, Kind, ResponseHeader, SampleOut, DEFAULT_SERVICE};
 use crate::error::{borrow, borrow_mut, c_str, fail, guard, put, sgp_result, slice_mut, Failure, Outcome};
 use crate::model::reset_out;
 use crate::types::{
-    sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, sgp_wait_mode, SGP_HASH_LEN, SGP_MAX_IN_FLIGHT,
+    sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, sgp_wait_mode, AsWire, SGP_HASH_LEN,
+    SGP_MAX_IN_FLIGHT,
 };
 use crate::workspace::{answers, Request};
 
@@ -144,11 +145,11 @@ fn wait_failure(e: &WaitError) -> Failure {
     fail(code, format_args!("{e}"))
 }
 
-/// Copies answers out of shared memory: the header (when asked) and every answer.
+/// Copies answers out of shared memory into the caller's buffer (checked
+/// to be long enough before the wait); returns the header.
 fn copy_answers(h: &ResponseHeader, answers: &[SampleOut], out: &mut [sgp_sample_out]) -> sgp_response_header {
-    for (o, a) in out.iter_mut().zip(answers) {
-        *o = a.into();
-    }
+    let n = answers.len().min(out.len());
+    AsWire::wire_mut(&mut out[..n]).copy_from_slice(&answers[..n]);
     h.into()
 }
 
@@ -201,9 +202,7 @@ impl sgp_client {
             .submit_in_place(samples.len(), |h, dst| {
                 req.request.apply(h);
                 h.flags = request_flags;
-                for (d, s) in dst.iter_mut().zip(samples) {
-                    *d = s.into();
-                }
+                dst.copy_from_slice(AsWire::wire(samples));
             })
             .map_err(|e| submit_failure(&e))?;
         if let Some(slot) = self.in_flight.iter_mut().min_by_key(|(s, _)| *s) {
@@ -328,6 +327,7 @@ pub unsafe extern "C" fn sgp_client_free(client: *mut sgp_client) -> sgp_result 
 /// NULL or `n` readable elements; `out`: NULL or `out_len` writable
 /// elements; `header`: NULL or writable.
 #[no_mangle]
+#[allow(clippy::too_many_arguments)] // the C signature: one request, its answers, a timeout
 pub unsafe extern "C" fn sgp_client_call(
     client: *mut sgp_client,
     request: *const sgp_request,

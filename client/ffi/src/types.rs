@@ -195,8 +195,22 @@ pub struct sgp_response_header {
     pub reserved: u64,
 }
 
-/// Holds two structs to the same layout, field by field, at compile time,
-/// and records the field names (held to the wire's tables by a test).
+/// Slices of a C struct seen as slices of its wire struct: no copy.
+pub(crate) trait AsWire: Sized {
+    /// The wire struct of the same layout.
+    type Wire;
+    /// `s` as wire structs.
+    fn wire(s: &[Self]) -> &[Self::Wire];
+    /// `s` as wire structs, writable.
+    fn wire_mut(s: &mut [Self]) -> &mut [Self::Wire];
+}
+
+/// Holds a C struct to its wire struct's layout, field by field, at
+/// compile time (size, alignment, every offset), records the field names
+/// (held to the wire's tables by a test), and converts between the two
+/// without copying field by field: both are `repr(C)` with the same fields
+/// of the same types (`u32`, `u64`, `f64` and arrays of them, for which
+/// every bit pattern is valid), so one's bytes are the other's.
 macro_rules! same_layout {
     ($names:ident: $ours:ty = $wire:ty { $($field:ident),* $(,)? }) => {
         const _: () = {
@@ -206,6 +220,33 @@ macro_rules! same_layout {
         };
         /// The fields of the struct, in order (held to the wire's table).
         pub const $names: &[&str] = &[$(stringify!($field)),*];
+
+        impl AsWire for $ours {
+            type Wire = $wire;
+            fn wire(s: &[Self]) -> &[$wire] {
+                // SAFETY: the same layout (asserted above) and the same
+                // validity; the length and lifetime are those of `s`.
+                unsafe { std::slice::from_raw_parts(s.as_ptr().cast::<$wire>(), s.len()) }
+            }
+            fn wire_mut(s: &mut [Self]) -> &mut [$wire] {
+                // SAFETY: as in `wire`; the borrow of `s` is exclusive.
+                unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr().cast::<$wire>(), s.len()) }
+            }
+        }
+
+        impl From<&$wire> for $ours {
+            fn from(w: &$wire) -> Self {
+                // SAFETY: the same size and layout (asserted above), every bit pattern valid.
+                unsafe { std::mem::transmute_copy::<$wire, $ours>(w) }
+            }
+        }
+
+        impl From<&$ours> for $wire {
+            fn from(o: &$ours) -> Self {
+                // SAFETY: the same size and layout (asserted above), every bit pattern valid.
+                unsafe { std::mem::transmute_copy::<$ours, $wire>(o) }
+            }
+        }
     };
 }
 
@@ -221,55 +262,9 @@ same_layout!(RESPONSE_HEADER_FIELDS: sgp_response_header = ResponseHeader {
 /// the caller sets (the same names and types).
 pub const REQUEST_FIELDS: &[&str] = &["kind", "flags", "guess"];
 
-impl From<&sgp_sample_in> for SampleIn {
-    fn from(s: &sgp_sample_in) -> Self {
-        SampleIn { t: s.t, a: s.a, b: s.b, c: s.c }
-    }
-}
-
-impl From<&SampleIn> for sgp_sample_in {
-    fn from(s: &SampleIn) -> Self {
-        sgp_sample_in { t: s.t, a: s.a, b: s.b, c: s.c }
-    }
-}
-
-impl From<&SampleOut> for sgp_sample_out {
-    fn from(o: &SampleOut) -> Self {
-        sgp_sample_out {
-            status: o.status,
-            detail_index: o.detail_index,
-            t: o.t,
-            a: o.a,
-            b: o.b,
-            c: o.c,
-            lambda: o.lambda,
-            condition: o.condition,
-            detail_value: o.detail_value,
-            extra: o.extra,
-            iterations: o.iterations,
-            reserved: o.reserved,
-        }
-    }
-}
-
 impl Default for sgp_sample_out {
     fn default() -> Self {
         (&SampleOut::default()).into()
-    }
-}
-
-impl From<&ResponseHeader> for sgp_response_header {
-    fn from(h: &ResponseHeader) -> Self {
-        sgp_response_header {
-            seq: h.seq,
-            tag: h.tag,
-            kind: h.kind,
-            status: h.status,
-            detail_index: h.detail_index,
-            count: h.count,
-            service_ns: h.service_ns,
-            reserved: h.reserved,
-        }
     }
 }
 

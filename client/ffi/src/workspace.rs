@@ -3,15 +3,16 @@
 //! buffers: a request answered here is answered by the code `sgpd` runs,
 //! bit for bit the daemon's answer to the same request (windows by sample
 //! lane, forward kinematics warm-started from this workspace's previous
-//! answer). Everything is allocated by `sgp_workspace_new`; a solve
-//! allocates nothing.
+//! answer). The caller's samples and answers are the wire structs (the
+//! same layout), read and written where they lie. Everything is allocated
+//! by `sgp_workspace_new`; a solve allocates nothing.
 
 use sgp_ipc::handler::{handle_into, Physics};
-use sgp_ipc::wire::{header_problem, Kind, RequestHeader, SampleIn, SampleOut};
+use sgp_ipc::wire::{header_problem, Kind, RequestHeader};
 
 use crate::error::{borrow, borrow_mut, fail, guard, guard_void, put, sgp_result, slice, slice_mut, Failure, Outcome};
 use crate::model::{reset_out, sgp_model};
-use crate::types::{sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, SGP_WINDOW};
+use crate::types::{sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, AsWire, SGP_WINDOW};
 
 /// The client id the handler sees for a workspace (its one
 /// forward-kinematics slot).
@@ -26,8 +27,6 @@ const LOCAL_CLIENT: u128 = 1;
 #[derive(Debug)]
 pub struct sgp_workspace {
     physics: Physics,
-    requests: Vec<SampleIn>,
-    answers: Vec<SampleOut>,
 }
 
 /// Checks a request of `n` samples: the same rules as the daemon's (1 to
@@ -112,11 +111,7 @@ pub unsafe extern "C" fn sgp_workspace_new(model: *const sgp_model, out: *mut *m
         unsafe { reset_out(out)? };
         // SAFETY: the caller's contract.
         let model = unsafe { borrow(model, "model")? };
-        let ws = sgp_workspace {
-            physics: Physics::new(model.platform.clone(), 1),
-            requests: vec![SampleIn::default(); SGP_WINDOW],
-            answers: vec![SampleOut::default(); SGP_WINDOW],
-        };
+        let ws = sgp_workspace { physics: Physics::new(model.platform.clone(), 1) };
         // SAFETY: `out` is non-NULL and writable (checked above).
         unsafe { put(out, Box::into_raw(Box::new(ws)), "out") }
     })
@@ -169,13 +164,9 @@ pub unsafe extern "C" fn sgp_workspace_solve(
         let out = unsafe { answers(out, out_len, n, &"the request")? };
         let mut wire = RequestHeader::default();
         req.request.apply(&mut wire);
-        for (r, s) in ws.requests.iter_mut().zip(req.samples) {
-            *r = s.into();
-        }
-        let resp = handle_into(&mut ws.physics, LOCAL_CLIENT, &wire, &ws.requests[..n], &mut ws.answers);
-        for (o, a) in out.iter_mut().zip(&ws.answers[..n]) {
-            *o = a.into();
-        }
+        // The caller's structs are the wire's: answered where they lie.
+        let samples = AsWire::wire(req.samples);
+        let resp = handle_into(&mut ws.physics, LOCAL_CLIENT, &wire, samples, AsWire::wire_mut(out));
         if !header.is_null() {
             // SAFETY: non-NULL and writable (the caller's contract).
             unsafe { put(header, (&resp).into(), "header")? };

@@ -16,6 +16,7 @@ use sgp_ipc::wire::Kind;
 use sgp_tests::{exclusive, watchdog, Scope};
 
 /// A connected client, freed on drop.
+#[derive(Debug)]
 struct Client(*mut sgp_client);
 
 impl Client {
