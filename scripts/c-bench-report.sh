@@ -10,10 +10,10 @@
 # 2. In-process: sgp_workspace_solve from C (roundtrip.c --local) against
 #    the same handler called from Rust (client/ffi/examples/local_bench.rs),
 #    one sample per call, timed in blocks of 1000 calls, on CPU 1, in turn.
-# Usage: scripts/c-bench-report.sh   (REQUESTS=50000 ROUNDS=3 BLOCKS=2000)
+# Usage: scripts/c-bench-report.sh   (REQUESTS=100000 ROUNDS=3 BLOCKS=2000)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-requests=${REQUESTS:-50000}
+requests=${REQUESTS:-100000}
 rounds=${ROUNDS:-3}
 blocks=${BLOCKS:-2000}
 

@@ -1,6 +1,6 @@
 //! The paper's seven reference trajectories as requests of each kind, for
 //! examples, tests and benchmarks in C: what `sgp load` and `sgp bench`
-//! send (`sgp_client::requests::request_inputs`). Set-up only: it allocates.
+//! send (`::sgp_client::requests::request_inputs`). Set-up only: it allocates.
 
 use sgp_core::{Case, Sample};
 use sgp_ipc::wire::Kind;
@@ -42,7 +42,7 @@ pub unsafe extern "C" fn sgp_case_requests(
         }
         let traj = case.trajectory();
         let samples: Vec<Sample> = (0..n).map(|k| traj.sample(k as f64 * dt)).collect();
-        let inputs = sgp_client::requests::request_inputs(kind, &model.platform, &samples);
+        let inputs = ::sgp_client::requests::request_inputs(kind, &model.platform, &samples);
         AsWire::wire_mut(out).copy_from_slice(&inputs);
         Ok(())
     })

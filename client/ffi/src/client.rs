@@ -5,7 +5,7 @@
 use std::ffi::c_char;
 use std::time::Duration;
 
-use sgp_client::client::{Client, ClientOptions, ConnectError, SubmitError, WaitError};
+use ::sgp_client::client::{Client, ClientOptions, ConnectError, SubmitError, WaitError};
 use sgp_core::identity::PlatformHash;
 use sgp_ipc::attributes::PlatformId;
 use sgp_ipc::wait::{WaitMode, WaitPolicy, MAX_SPIN_US};

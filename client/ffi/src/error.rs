@@ -82,7 +82,11 @@ pub enum sgp_result {
 
 impl sgp_result {
     /// Every code, in value order.
-    pub const ALL: [sgp_result; 24] = [
+    pub fn all() -> &'static [sgp_result] {
+        &Self::ALL
+    }
+
+    const ALL: [sgp_result; 24] = [
         Self::SGP_OK,
         Self::SGP_NULL_ARGUMENT,
         Self::SGP_BAD_LENGTH,
@@ -144,7 +148,7 @@ impl sgp_result {
 /// ("unknown result code" for a value that is none). Never NULL.
 #[no_mangle]
 pub extern "C" fn sgp_result_str(result: u32) -> *const c_char {
-    let text = sgp_result::ALL.get(result as usize).map_or("unknown result code\0", |r| r.text());
+    let text = sgp_result::all().get(result as usize).map_or("unknown result code\0", |r| r.text());
     text.as_ptr().cast()
 }
 

@@ -1,6 +1,5 @@
 //! `sgp_workspace`: the in-process path. A workspace is the daemon's own
-//! request handler (`sgp_ipc::handler::Physics`) for one platform, with its
-//! buffers: a request answered here is answered by the code `sgpd` runs,
+//! request handler (`sgp_ipc::handler::Physics`) for one platform: a request answered here is answered by the code `sgpd` runs,
 //! bit for bit the daemon's answer to the same request (windows by sample
 //! lane, forward kinematics warm-started from this workspace's previous
 //! answer). The caller's samples and answers are the wire structs (the
@@ -144,7 +143,8 @@ pub unsafe extern "C" fn sgp_workspace_free(ws: *mut sgp_workspace) {
 /// # Safety
 /// `ws`: NULL or a live workspace used by no other thread; `request`: NULL
 /// or valid; `samples`: NULL or `n` readable elements; `out`: NULL or
-/// `out_len` writable elements; `header`: NULL or writable.
+/// `out_len` writable elements, not overlapping `samples`; `header`: NULL
+/// or writable.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_workspace_solve(
     ws: *mut sgp_workspace,

@@ -84,7 +84,7 @@ fn codes_statuses_and_kinds_are_the_wire_ones() {
     }
     // Every result code has its own text; unknown codes have one too.
     let mut seen = std::collections::HashSet::new();
-    for (k, r) in sgp_result::ALL.iter().enumerate() {
+    for (k, r) in sgp_result::all().iter().enumerate() {
         assert_eq!(*r as usize, k, "{r:?} is not in value order");
         assert!(seen.insert(text(sgp_result_str(*r as u32))), "{r:?} shares its text");
     }
