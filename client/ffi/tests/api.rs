@@ -326,21 +326,23 @@ fn in_process_answers_are_the_daemon_handlers_bit_for_bit() {
 fn forward_kinematics_starts_from_the_previous_answer_a_guess_or_cold() {
     let model = Model::tsai();
     let ws = Ws::new(&model);
-    let inputs = c_samples(&case_inputs(3, Kind::Fk, 0.01, 3));
-    let warm = ws.solve(&request(Kind::Fk, 0), &inputs[..1]);
+    // Away from the home pose (a cold start takes Newton steps).
+    let inputs = c_samples(&case_inputs(3, Kind::Fk, 0.3, 3));
+    let one = &inputs[2..3];
+    let warm = ws.solve(&request(Kind::Fk, 0), one);
     // The previous answer: the same lengths again converge at once.
-    let again = ws.solve(&request(Kind::Fk, 0), &inputs[..1]);
-    let cold = ws.solve(&request(Kind::Fk, flags::FK_COLD), &inputs[..1]);
+    let again = ws.solve(&request(Kind::Fk, 0), one);
+    let cold = ws.solve(&request(Kind::Fk, flags::FK_COLD), one);
     assert!(again[0].iterations < cold[0].iterations, "{} vs {}", again[0].iterations, cold[0].iterations);
     assert_eq!(cold[0].iterations, warm[0].iterations, "the first answer started cold");
     let mut guess = request(Kind::Fk, flags::FK_GUESS);
     guess.guess = again[0].a;
-    let guessed = ws.solve(&guess, &inputs[..1]);
+    let guessed = ws.solve(&guess, one);
     assert_eq!(guessed[0].status, 0);
     assert!(guessed[0].iterations < cold[0].iterations, "{} vs {}", guessed[0].iterations, cold[0].iterations);
     // A NaN guess is the guess's status, named by its column.
     guess.guess[2] = f64::NAN;
-    let bad = ws.solve(&guess, &inputs[..1]);
+    let bad = ws.solve(&guess, one);
     assert_eq!(bad[0].status, Status::NonFiniteInput.code());
     assert_eq!(bad[0].detail_index, sgp_ipc::wire::column::GUESS + 2);
 }
