@@ -438,8 +438,8 @@ sgp_result sgp_client_wait(struct sgp_client *client,
                            struct sgp_response_header *header);
 
 // Takes the answers of any request in flight that has been answered,
-// without waiting: `SGP_OK` with the answers in `out` (room for `out_len`
-// >= the samples of every request in flight) and the header in `*header`
+// without waiting: `SGP_OK` with the answers in `out` (room for at least
+// the samples of every request in flight) and the header in `*header`
 // (whose `seq` says which request), or `SGP_NOT_READY`.
 //
 // # Safety

@@ -411,8 +411,8 @@ pub unsafe extern "C" fn sgp_client_wait(
 }
 
 /// Takes the answers of any request in flight that has been answered,
-/// without waiting: `SGP_OK` with the answers in `out` (room for `out_len`
-/// >= the samples of every request in flight) and the header in `*header`
+/// without waiting: `SGP_OK` with the answers in `out` (room for at least
+/// the samples of every request in flight) and the header in `*header`
 /// (whose `seq` says which request), or `SGP_NOT_READY`.
 ///
 /// # Safety

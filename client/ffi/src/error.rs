@@ -118,7 +118,9 @@ impl sgp_result {
         match self {
             Self::SGP_OK => "ok\0",
             Self::SGP_NULL_ARGUMENT => "a pointer argument is NULL\0",
-            Self::SGP_BAD_LENGTH => "a count is out of range (window of 1..SGP_WINDOW samples, output buffer too short)\0",
+            Self::SGP_BAD_LENGTH => {
+                "a count is out of range (window of 1..SGP_WINDOW samples, output buffer too short)\0"
+            }
             Self::SGP_BAD_ARGUMENT => "an argument has a value the call does not take\0",
             Self::SGP_PANIC => "a panic inside libsgp (a bug), caught at the boundary\0",
             Self::SGP_PLATFORM_READ => "the platform file could not be read\0",

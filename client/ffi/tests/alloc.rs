@@ -72,7 +72,16 @@ fn a_daemon_call_allocates_nothing_of_sgp() {
                 for chunk in chunks {
                     // SAFETY: a live client on this thread, valid slices.
                     unsafe {
-                        let r = sgp_client_call(cl, &req, chunk.as_ptr(), window, timeout, out.as_mut_ptr(), window, &mut h);
+                        let r = sgp_client_call(
+                            cl,
+                            &req,
+                            chunk.as_ptr(),
+                            window,
+                            timeout,
+                            out.as_mut_ptr(),
+                            window,
+                            &mut h,
+                        );
                         ok += (r == sgp_result::SGP_OK) as usize;
                         let mut seq = 0;
                         let r = sgp_client_submit(cl, &req, chunk.as_ptr(), window, &mut seq);

@@ -108,9 +108,7 @@ fn null_pointers_and_bad_lengths_are_result_codes() {
                      s: *const sgp_sample_in,
                      n: usize,
                      o: *mut sgp_sample_out,
-                     len: usize| {
-            sgp_workspace_solve(ws, req, s, n, o, len, ptr::null_mut())
-        };
+                     len: usize| { sgp_workspace_solve(ws, req, s, n, o, len, ptr::null_mut()) };
         assert_eq!(solve(ptr::null_mut(), &req, s.as_ptr(), 1, out.as_mut_ptr(), 1), null);
         assert!(last_error().contains("`ws` is NULL"), "{}", last_error());
         assert_eq!(solve(ws.0, ptr::null(), s.as_ptr(), 1, out.as_mut_ptr(), 1), null);

@@ -37,7 +37,9 @@ fn libs() -> (PathBuf, PathBuf) {
         if let Ok(entries) = std::fs::read_dir(&deps) {
             for e in entries.flatten() {
                 let name = e.file_name().to_string_lossy().into_owned();
-                if (name == format!("libsgp.{ext}") || name.starts_with("libsgp-")) && name.ends_with(&format!(".{ext}")) {
+                if (name == format!("libsgp.{ext}") || name.starts_with("libsgp-"))
+                    && name.ends_with(&format!(".{ext}"))
+                {
                     found.push(e.path());
                 }
             }
@@ -275,7 +277,8 @@ fn install_c_and_pkg_config_compile_the_readme_example() {
     // The README's two commands, with this prefix.
     let hello = repo().join("examples/c/hello.c");
     let exe = dir.join("hello");
-    let compile = format!("cc {} $(pkg-config --cflags --libs sgp) -o {} && {}", hello.display(), exe.display(), exe.display());
+    let compile =
+        format!("cc {} $(pkg-config --cflags --libs sgp) -o {} && {}", hello.display(), exe.display(), exe.display());
     let out = Command::new("sh")
         .arg("-c")
         .arg(&compile)

@@ -33,7 +33,12 @@ impl Client {
         }
     }
 
-    fn call(&self, req: &sgp_request, samples: &[sgp_sample_in], timeout: Duration) -> Result<Vec<sgp_sample_out>, sgp_result> {
+    fn call(
+        &self,
+        req: &sgp_request,
+        samples: &[sgp_sample_in],
+        timeout: Duration,
+    ) -> Result<Vec<sgp_sample_out>, sgp_result> {
         let mut out = vec![sgp_sample_out::default(); samples.len()];
         let mut h = sgp_response_header::default();
         // SAFETY: a live client on this thread, valid slices.
@@ -117,14 +122,19 @@ fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
             let want = offline(kind, 0, &inputs, window);
             let mut got = Vec::new();
             for chunk in samples.chunks(window) {
-                got.extend(client.call(&request(kind, 0), chunk, TIMEOUT).unwrap_or_else(|r| panic!("{r:?}: {}", last_error())));
+                got.extend(
+                    client
+                        .call(&request(kind, 0), chunk, TIMEOUT)
+                        .unwrap_or_else(|r| panic!("{r:?}: {}", last_error())),
+                );
             }
             assert_same(&got, &want, &format!("{kind:?} x {window}, call"));
             // Pipelined: submit up to 8, then wait in order, or poll.
             let client = Client::connect(&scope.service, &o).expect("connect");
             let mut got = vec![sgp_sample_out::default(); samples.len()];
             for (group, outs) in samples.chunks(window * 4).zip(got.chunks_mut(window * 4)) {
-                let seqs: Vec<u64> = group.chunks(window).map(|w| client.submit(&request(kind, 0), w).unwrap()).collect();
+                let seqs: Vec<u64> =
+                    group.chunks(window).map(|w| client.submit(&request(kind, 0), w).unwrap()).collect();
                 for (seq, out) in seqs.iter().zip(outs.chunks_mut(window)) {
                     assert_eq!(client.wait(*seq, out), sgp_result::SGP_OK, "{}", last_error());
                 }
@@ -136,7 +146,8 @@ fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
     let client = Client::connect(&scope.service, &o).expect("connect");
     let samples = c_samples(&case_inputs(5, Kind::Inverse, 0.01, 8));
     let want = offline(Kind::Inverse, 0, &case_inputs(5, Kind::Inverse, 0.01, 8), 1);
-    let seqs: Vec<u64> = samples.iter().map(|s| client.submit(&request(Kind::Inverse, 0), std::slice::from_ref(s)).unwrap()).collect();
+    let seqs: Vec<u64> =
+        samples.iter().map(|s| client.submit(&request(Kind::Inverse, 0), std::slice::from_ref(s)).unwrap()).collect();
     assert_eq!(client.submit(&request(Kind::Inverse, 0), &samples[..1]), Err(sgp_result::SGP_TOO_MANY_IN_FLIGHT));
     let mut answered = vec![None; samples.len()];
     let deadline = Instant::now() + TIMEOUT;
@@ -258,7 +269,16 @@ fn a_client_is_refused_on_another_thread() {
         let mut out = [sgp_sample_out::default()];
         // SAFETY: a live client; the library must refuse it on this thread.
         let call = unsafe {
-            sgp_client_call(sent.0, &request(Kind::Inverse, 0), samples.as_ptr(), 1, 1000, out.as_mut_ptr(), 1, ptr::null_mut())
+            sgp_client_call(
+                sent.0,
+                &request(Kind::Inverse, 0),
+                samples.as_ptr(),
+                1,
+                1000,
+                out.as_mut_ptr(),
+                1,
+                ptr::null_mut(),
+            )
         };
         let e = last_error();
         // SAFETY: as above: refused, not freed.

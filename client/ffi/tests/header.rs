@@ -20,7 +20,11 @@ fn the_committed_header_is_the_generated_one() {
     let committed = std::fs::read(&path).unwrap_or_default();
     if committed != fresh {
         let (old, new) = (String::from_utf8_lossy(&committed), String::from_utf8_lossy(&fresh));
-        let first = old.lines().zip(new.lines()).position(|(a, b)| a != b).unwrap_or(old.lines().count().min(new.lines().count()));
+        let first = old
+            .lines()
+            .zip(new.lines())
+            .position(|(a, b)| a != b)
+            .unwrap_or(old.lines().count().min(new.lines().count()));
         panic!(
             "{} is not what cbindgen generates from client/ffi/src (first difference at line {}: committed {:?}, generated {:?}); \
              regenerate it with `SGP_BLESS=1 cargo test -p sgp-ffi --test header` and commit it",

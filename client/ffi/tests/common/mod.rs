@@ -8,8 +8,8 @@ use std::ffi::{c_char, CString};
 use std::ptr;
 
 use sgp::{
-    sgp_last_error, sgp_model, sgp_model_free, sgp_model_preset, sgp_request, sgp_result, sgp_sample_in, sgp_sample_out,
-    sgp_workspace, sgp_workspace_free, sgp_workspace_new, sgp_workspace_solve,
+    sgp_last_error, sgp_model, sgp_model_free, sgp_model_preset, sgp_request, sgp_result, sgp_sample_in,
+    sgp_sample_out, sgp_workspace, sgp_workspace_free, sgp_workspace_new, sgp_workspace_solve,
 };
 use sgp_core::Case;
 use sgp_ipc::handler::{handle_into, Physics};
