@@ -206,7 +206,7 @@ fn the_in_process_path_runs_clean_under_valgrind() {
     let dir = scratch_dir("ffi-c", "valgrind");
     let dump = dir.join("local.txt");
     let dump_arg = dump.to_str().unwrap();
-    let flags = ["--leak-check=full", "--error-exitcode=1", "--errors-for-leak-kinds=definite,indirect"];
+    let flags = ["--leak-check=full", "--error-exitcode=1"];
     let runs: [(&Path, Vec<&str>); 2] = [
         (&p.c, vec!["--local", "--case", "3", "--kind", "fk", "--window", "4", "--cycles", "40", "--dump", dump_arg]),
         (&p.malformed, vec![]),
