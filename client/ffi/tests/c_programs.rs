@@ -283,6 +283,8 @@ fn install_c_and_pkg_config_compile_the_readme_example() {
         .arg("-c")
         .arg(&compile)
         .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig"))
+        // cargo points the loader at target/<profile>/deps: the installed library must be found by itself.
+        .env_remove("LD_LIBRARY_PATH")
         .output()
         .expect("sh");
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
