@@ -295,3 +295,14 @@ fn install_c_and_pkg_config_compile_the_readme_example() {
     let source = std::fs::read_to_string(&hello).unwrap();
     assert!(readme.contains(&format!("```c\n{source}```")), "README.md's C example is not examples/c/hello.c");
 }
+
+#[test]
+fn sgp_hpp_compiles_without_exceptions() {
+    // docs/c-api.md: the wrapper reports through sgp::Expected, so a
+    // -fno-exceptions code base can use it (value() then aborts).
+    let include = repo().join("client/ffi/include");
+    let mut cmd = Command::new("c++");
+    cmd.args(["-std=c++17", "-fno-exceptions", "-fsyntax-only", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
+    cmd.arg(repo().join("examples/cpp/motion_controller.cpp"));
+    run_compiler(cmd, "examples/cpp/motion_controller.cpp with -fno-exceptions");
+}
