@@ -9,7 +9,7 @@ use ::sgp_client::client::{Client, ClientOptions, ConnectError, SubmitError, Wai
 use sgp_core::identity::PlatformHash;
 use sgp_ipc::attributes::PlatformId;
 use sgp_ipc::wait::{WaitMode, WaitPolicy, MAX_SPIN_US};
-use sgp_ipc::wire::{flags, Kind, ResponseHeader, SampleOut, DEFAULT_SERVICE};
+use sgp_ipc::wire::{ResponseHeader, SampleOut, DEFAULT_SERVICE};
 
 use crate::error::{borrow, borrow_mut, c_str, fail, guard, put, sgp_result, slice_mut, Failure, Outcome};
 use crate::model::reset_out;
@@ -52,11 +52,6 @@ pub struct sgp_client_options {
 pub struct sgp_client {
     client: Client,
     thread: libc::pthread_t,
-    /// A request timed out, or the client reconnected, since the last
-    /// forward-kinematics answer: the daemon's warm start is unknown, and
-    /// the next forward-kinematics request that would start from it starts
-    /// cold instead (as `Client::fk` does).
-    fk_in_doubt: bool,
     /// (seq, samples) of the requests in flight (seq 0: free), to check an
     /// output buffer before an answer is taken.
     in_flight: [(u64, usize); SGP_MAX_IN_FLIGHT],
@@ -183,25 +178,16 @@ impl sgp_client {
         Ok(c)
     }
 
-    /// The flags to send: a forward-kinematics request that would start
-    /// from the daemon's warm start starts cold while that is in doubt.
-    fn flags_for(&self, req: &sgp_request) -> u32 {
-        let starts = flags::FK_GUESS | flags::FK_COLD;
-        match req.kind == Kind::Fk.code() && self.fk_in_doubt && req.flags & starts == 0 {
-            true => req.flags | flags::FK_COLD,
-            false => req.flags,
-        }
-    }
-
     /// Sends a request; returns its sequence number.
     fn submit(&mut self, req: &Request<'_>) -> Result<u64, Failure> {
-        let request_flags = self.flags_for(req.request);
+        // A forward-kinematics request that would start from the daemon's
+        // warm start starts cold while that is in doubt: the Rust client's
+        // rule (`Client::submit_in_place`).
         let samples = req.samples;
         let seq = self
             .client
             .submit_in_place(samples.len(), |h, dst| {
                 req.request.apply(h);
-                h.flags = request_flags;
                 dst.copy_from_slice(AsWire::wire(samples));
             })
             .map_err(|e| submit_failure(&e))?;
@@ -215,16 +201,6 @@ impl sgp_client {
     fn done(&mut self, seq: u64) {
         for slot in self.in_flight.iter_mut().filter(|(s, _)| *s == seq) {
             *slot = (0, 0);
-        }
-    }
-
-    /// Notes what an answer or a failure says about the daemon's warm start.
-    fn note<T>(&mut self, kind: u32, result: &Result<T, WaitError>) {
-        match result {
-            Ok(_) if kind == Kind::Fk.code() => self.fk_in_doubt = false,
-            Ok(_) => {}
-            Err(WaitError::NothingInFlight) => {}
-            Err(_) => self.fk_in_doubt = true,
         }
     }
 
@@ -247,8 +223,6 @@ impl sgp_client {
         if !matches!(result, Err(WaitError::NothingInFlight)) {
             self.done(seq);
         }
-        let kind = result.as_ref().map_or(0, |h| h.kind);
-        self.note(kind, &result);
         result.map_err(|e| wait_failure(&e))
     }
 }
@@ -286,7 +260,6 @@ pub unsafe extern "C" fn sgp_client_connect(
             client,
             // SAFETY: no preconditions.
             thread: unsafe { libc::pthread_self() },
-            fk_in_doubt: false,
             in_flight: [(0, 0); SGP_MAX_IN_FLIGHT],
         };
         // SAFETY: `out` is non-NULL and writable (checked above).
@@ -439,7 +412,6 @@ pub unsafe extern "C" fn sgp_client_poll(
             Ok(Some(answer)) => Ok(answer),
             Err(e) => Err(e),
         };
-        c.note(answer.as_ref().map_or(0, |a| a.header.kind), &answer);
         let answer = answer.map_err(|e| wait_failure(&e))?;
         c.done(answer.header.seq);
         *header = copy_answers(&answer.header, answer.samples(), out);
@@ -459,7 +431,6 @@ pub unsafe extern "C" fn sgp_client_reconnect(client: *mut sgp_client) -> sgp_re
         // SAFETY: the caller's contract.
         let c = unsafe { sgp_client::on_this_thread(client)? };
         c.in_flight = [(0, 0); SGP_MAX_IN_FLIGHT];
-        c.fk_in_doubt = true;
         c.client.reconnect().map_err(|e| connect_failure(&e))
     })
 }

@@ -296,9 +296,10 @@ struct InFlight {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FkStart {
     /// This client's previous answer (the daemon keeps it; cold the first
-    /// time). After a timeout or a reconnect [`Client::fk`] sends the next
-    /// request cold instead: the daemon's state is unknown then
-    /// (`docs/wire.md`, "Kinds").
+    /// time). After a timeout, a failed answer or a reconnect, the client
+    /// sends such requests cold instead until a forward-kinematics answer
+    /// arrives ([`Client::submit_in_place`]): the daemon's state is unknown
+    /// then (`docs/wire.md`, "Kinds").
     Previous,
     /// Cold: the platform's home pose, or the derived default.
     Cold,
@@ -377,8 +378,10 @@ pub struct Client {
     strict: bool,
     /// Request-ready notifies sent (the rest were skipped: the daemon polled).
     notifies: u64,
-    /// A request timed out or the client reconnected since the last
-    /// forward-kinematics answer: the daemon's warm start is unknown.
+    /// A request timed out or failed, or the client reconnected, since the
+    /// last forward-kinematics answer: the daemon's warm start is unknown,
+    /// and forward-kinematics requests without a start of their own are
+    /// sent cold ([`Client::submit_in_place`]).
     fk_in_doubt: bool,
 }
 
@@ -606,6 +609,13 @@ impl Client {
         // SAFETY: every element was written just above.
         let samples = unsafe { &mut *(samples as *mut [std::mem::MaybeUninit<SampleIn>] as *mut [SampleIn]) };
         fill(&mut header, samples);
+        // A forward-kinematics request that would start from the daemon's
+        // warm start starts cold while that is in doubt (docs/wire.md,
+        // "Kinds"): the one place this rule lives, for every caller.
+        let starts = flags::FK_GUESS | flags::FK_COLD;
+        if self.fk_in_doubt && header.kind == Kind::Fk.code() && header.flags & starts == 0 {
+            header.flags |= flags::FK_COLD;
+        }
         header.listener_id = self.header.listener_id;
         header.seq = seq;
         header.tag = self.tag;
@@ -651,7 +661,7 @@ impl Client {
         let Some(resp) = received else { return Ok(None) };
         let h: &ResponseHeader = resp.user_header();
         let answers: &[SampleOut] = resp.payload();
-        let (seq, tag) = (f.seq, self.tag);
+        let (seq, tag, kind) = (f.seq, self.tag, h.kind);
         let mut result = if h.seq != seq || h.tag != tag {
             Err(WaitError::Mismatch { seq, tag, got_seq: h.seq, got_tag: h.tag })
         } else if answers.len() != f.count || h.count as usize != f.count {
@@ -668,6 +678,12 @@ impl Client {
         }
         let f = self.in_flight[slot].take();
         foreign(|| drop(f));
+        // What the answer says about the daemon's warm start for this client.
+        match &result {
+            Ok(Some(_)) if kind == Kind::Fk.code() => self.fk_in_doubt = false,
+            Ok(_) => {}
+            Err(_) => self.fk_in_doubt = true,
+        }
         result
     }
 
@@ -834,16 +850,13 @@ impl Client {
         start: FkStart,
         timeout: Duration,
     ) -> Result<FkSolution, SolveError> {
-        let start = match start {
-            FkStart::Previous if self.fk_in_doubt => FkStart::Cold,
-            other => other,
-        };
+        // `Previous` starts cold after a timeout or a reconnect
+        // ([`Client::submit_in_place`]).
         let o = self.call_one(timeout, |h, r| {
             h.kind = Kind::Fk.code();
             start.apply(h);
             *r = SampleIn::fk(t, input);
         })?;
-        self.fk_in_doubt = false;
         solution(&o, SampleOut::fk_solution)
     }
 
