@@ -17,27 +17,11 @@ GARBAGE=${GARBAGE:-3}
 DURATION=${DURATION:-120}
 MAX_WINDOW=${MAX_WINDOW:-16}
 WAIT=${WAIT:-hybrid}
-if [ -z "${SGP_BIN_DIR:-}" ]; then
-    cargo build --release --workspace --bins >&2
-    SGP_BIN_DIR=target/release
-fi
-sgp="$SGP_BIN_DIR/sgp"
-sgpd="$SGP_BIN_DIR/sgpd"
-work=$(mktemp -d "${TMPDIR:-/tmp}/sgp-fuzz.XXXXXX")
-service="sgp-fuzz/$$"
-daemon_pid=""
-cleanup() {
-    if [ -n "$daemon_pid" ] && kill -0 "$daemon_pid" 2>/dev/null; then kill -INT "$daemon_pid"; wait "$daemon_pid" || true; fi
-    rm -rf "$work"
-}
-trap cleanup EXIT
+. "$(dirname "$0")/sgpd.sh"
+sgp_binaries
+sgpd_work sgp-fuzz
 
-"$sgpd" --service "$service" --wait "$WAIT" --max-clients $((GARBAGE + 5)) --stats-json "$work/stats.json" 2> "$work/daemon.log" &
-daemon_pid=$!
-for _ in $(seq 1 200); do
-    if "$sgp" load --service "$service" --requests 1 > /dev/null 2>&1; then break; fi
-    sleep 0.05
-done
+sgpd_start --wait "$WAIT" --max-clients $((GARBAGE + 5)) --stats-json "$work/stats.json"
 echo "fuzz: $GARBAGE garbage clients (windows 1..$MAX_WINDOW) and 3 checkers (1 kHz) for $DURATION s against sgpd ($WAIT)" >&2
 pids=()
 for k in $(seq 1 "$GARBAGE"); do
@@ -53,7 +37,7 @@ for c in $checkers; do
 done
 failed=0
 for p in "${pids[@]}"; do wait "$p" || failed=$((failed + 1)); done
-kill -INT "$daemon_pid"; wait "$daemon_pid" || true; daemon_pid=""
+sgpd_stop
 for f in "$work"/garbage*.kv "$work"/check-*.kv; do
     echo "$(basename "$f" .kv): $(tr ' ' '\n' < "$f" | grep -Ev '=0$' | tr '\n' ' ')"
 done

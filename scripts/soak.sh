@@ -26,20 +26,9 @@ while [ $# -gt 0 ]; do
   esac
 done
 
-if [ -z "${SGP_BIN_DIR:-}" ]; then
-  cargo build --release --workspace --bins >&2
-  SGP_BIN_DIR=target/release
-fi
-sgp="$SGP_BIN_DIR/sgp"
-sgpd="$SGP_BIN_DIR/sgpd"
-work=$(mktemp -d "${TMPDIR:-/tmp}/sgp-soak.XXXXXX")
-service="sgp-soak/$$"
-daemon_pid=""
-cleanup() {
-  if [ -n "$daemon_pid" ] && kill -0 "$daemon_pid" 2>/dev/null; then kill -INT "$daemon_pid"; wait "$daemon_pid" || true; fi
-  rm -rf "$work"
-}
-trap cleanup EXIT
+. "$(dirname "$0")/sgpd.sh"
+sgp_binaries
+sgpd_work sgp-soak
 
 rss_kb() { awk '/^VmRSS:/ {print $2}' "/proc/$1/status"; }
 # Shared memory mapped by the daemon: "segments bytes".
@@ -54,12 +43,7 @@ shm() {
   echo "${#seen[@]} $bytes"
 }
 
-"$sgpd" --service "$service" --wait "$wait" --max-clients $((clients + 2)) 2> "$work/daemon.log" &
-daemon_pid=$!
-for _ in $(seq 1 200); do
-  if "$sgp" load --service "$service" --requests 1 > /dev/null 2>&1; then break; fi
-  sleep 0.05
-done
+sgpd_start --wait "$wait" --max-clients $((clients + 2))
 rss_start=$(rss_kb "$daemon_pid"); read -r shm_files_start shm_bytes_start < <(shm "$daemon_pid")
 
 kinds=(inverse forward fk)
@@ -82,7 +66,7 @@ for p in "${pids[@]}"; do wait "$p" || failed_clients=$((failed_clients + 1)); d
 # has cleaned up after the clients that left.
 sleep 2.5
 rss_end=$(rss_kb "$daemon_pid"); read -r shm_files_end shm_bytes_end < <(shm "$daemon_pid")
-kill -INT "$daemon_pid"; wait "$daemon_pid" || true; daemon_pid=""
+sgpd_stop
 
 python3 - "$work" "$clients" <<'PY'
 import sys, pathlib
