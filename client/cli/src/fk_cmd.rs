@@ -296,7 +296,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
     // Connect first: a daemon that is absent or serves another platform
     // leaves no output behind.
     let mut client = match &config.remote {
-        Some(r) => Some((r.connect().map_err(|e| FkCmdError::Remote(e.to_string()))?, r.timeout)),
+        Some(r) => Some((r.connect().map_err(FkCmdError::Remote)?, r.timeout)),
         None => None,
     };
     let mut out = open_output(config.out.as_deref())?;
@@ -322,7 +322,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
                     Guess::Pose(x) => FkStart::Guess(x),
                     Guess::Previous => FkStart::Previous,
                 };
-                crate::remote::row_outcome(c.fk(*t, input, start, *timeout)).map_err(FkCmdError::Remote)?
+                c.fk(*t, input, start, *timeout).map_err(FkCmdError::Remote)?
             }
             None if t.is_finite() => forward_kinematics(model, &mut fws, input, guess)
                 .map(|()| *fws.solution())

@@ -183,7 +183,7 @@ fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
     // Connect first: a daemon that is absent or serves another platform
     // leaves no output behind.
     let mut client = match &config.remote {
-        Some(r) => Some((r.connect().map_err(|e| ForwardCmdError::Remote(e.to_string()))?, r.timeout)),
+        Some(r) => Some((r.connect().map_err(ForwardCmdError::Remote)?, r.timeout)),
         None => None,
     };
     let mut out = open_output(config.out.as_deref())?;
@@ -195,9 +195,7 @@ fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
         summary.rows.row();
         let result = match &mut client {
             // The daemon checks t too, as below.
-            Some((c, timeout)) => {
-                crate::remote::row_outcome(c.forward(s, tau, *timeout)).map_err(ForwardCmdError::Remote)?
-            }
+            Some((c, timeout)) => c.forward(s, tau, *timeout).map_err(ForwardCmdError::Remote)?,
             None if s.t.is_finite() => forward_dynamics(model, &mut fws, s, tau)
                 .map(|()| *fws.solution())
                 .map_err(|e| (fd_status(&e), e.to_string())),

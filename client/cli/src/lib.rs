@@ -8,11 +8,14 @@
 //! - [`load_cmd`]: `sgp load`, a checking load generator (one client process).
 //! - [`platform_cmd`]: `sgp platform`, a platform's name, content hash and summary.
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
-//! - [`remote`]: `--remote`, asking a running sgpd instead.
+//! - [`remote`]: `--remote`, asking a running sgpd instead (here, or through a bridge with `--zenoh`).
+//! - `bridge` (feature `zenoh`, on by default): `sgp bridge zenoh`, the daemon's services over Zenoh.
 //! - [`output`]: the output CSV and the plot of a command, checked before solving.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
 
 pub mod bench;
+#[cfg(feature = "zenoh")]
+pub mod bridge;
 pub mod demo_cmd;
 pub mod exit;
 pub mod fk_cmd;

@@ -5,6 +5,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use sgp_cli::bench::{self, worker::WorkerArgs, BenchArgs, BenchConfig};
+#[cfg(feature = "zenoh")]
+use sgp_cli::bridge::{self, BridgeArgs, BridgeConfig, Transport};
 use sgp_cli::demo_cmd::{self, DemoArgs};
 use sgp_cli::exit::finish;
 use sgp_cli::fk_cmd::{self, FkArgs, FkConfig};
@@ -61,6 +63,9 @@ enum Command {
     /// Measure the daemon's latency (HdrHistogram percentiles, budgets, plots), against raw iceoryx2 with --raw.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Bench(BenchArgs),
+    /// Serve the local sgpd to other hosts: `sgp bridge zenoh --service NAME --listen ENDPOINT`.
+    #[cfg(feature = "zenoh")]
+    Bridge(BridgeArgs),
     /// One client process of `sgp bench --clients N` (internal).
     #[command(hide = true, after_help = sgp_ipc::exit::TABLE)]
     BenchWorker(WorkerArgs),
@@ -81,5 +86,9 @@ fn main() -> ExitCode {
         Command::Load(args) => load_cmd::run(&args),
         Command::Bench(args) => BenchConfig::from_args(&args).and_then(|c| bench::run(&c)),
         Command::BenchWorker(args) => bench::worker::run(&args),
+        #[cfg(feature = "zenoh")]
+        Command::Bridge(BridgeArgs { transport: Transport::Zenoh(args) }) => {
+            BridgeConfig::from_args(&args).and_then(|c| bridge::run(&c))
+        }
     })
 }

@@ -8,9 +8,13 @@
 use std::time::Duration;
 
 use clap::Args;
-use sgp_client::client::{Client, ClientOptions, ConnectError, PlatformId, SolveError};
-use sgp_core::Platform;
+use sgp_client::client::{Client, ClientOptions, FkStart, PlatformId, SolveError};
+use sgp_client::solver::{Failure, Fatal, SampleSolver};
+use sgp_core::forward_dynamics::FdSolution;
+use sgp_core::forward_kinematics::{FkSolution, LimbInput};
+use sgp_core::{Platform, Sample, Solution, Status};
 use sgp_ipc::wait::{WaitMode, WaitPolicy};
+use sgp_ipc::wire::SampleOut;
 
 /// The daemon to ask instead of solving in this process.
 #[derive(Debug, Clone, Args)]
@@ -27,6 +31,26 @@ pub struct RemoteArgs {
     /// answer, in milliseconds (with --remote).
     #[arg(long, default_value_t = 1000, requires = "remote")]
     pub timeout_ms: u64,
+    /// With --remote: ask the daemon on another host, through its `sgp bridge
+    /// zenoh` at this Zenoh endpoint (for instance tcp/127.0.0.1:7447).
+    #[cfg(feature = "zenoh")]
+    #[arg(long, value_name = "ENDPOINT", requires = "remote")]
+    pub zenoh: Option<String>,
+    /// With --zenoh: a Zenoh configuration file (JSON5) for what the endpoint
+    /// does not say (TLS, ...); scouting stays off.
+    #[cfg(feature = "zenoh")]
+    #[arg(long, value_name = "FILE", requires = "zenoh")]
+    pub zenoh_config: Option<std::path::PathBuf>,
+}
+
+/// How the daemon is reached.
+#[derive(Debug, Clone)]
+pub enum Route {
+    /// On this host, over iceoryx2.
+    Local,
+    /// Through a bridge, over Zenoh.
+    #[cfg(feature = "zenoh")]
+    Zenoh(sgp_client::remote::config::Endpoints),
 }
 
 /// A validated remote: the service, the timeout and the platform required.
@@ -38,45 +62,155 @@ pub struct Remote {
     pub timeout: Duration,
     /// The platform the daemon must serve (the command's `--platform`).
     pub platform: PlatformId,
+    /// How it is reached.
+    pub route: Route,
 }
 
 impl RemoteArgs {
     /// The remote, if `--remote` was given, requiring a daemon that serves
     /// `platform`.
     pub fn remote(&self, platform: &Platform) -> Option<Remote> {
+        #[cfg(feature = "zenoh")]
+        let route = match &self.zenoh {
+            Some(e) => Route::Zenoh(sgp_client::remote::config::Endpoints {
+                connect: vec![e.clone()],
+                file: self.zenoh_config.clone(),
+                ..Default::default()
+            }),
+            None => Route::Local,
+        };
+        #[cfg(not(feature = "zenoh"))]
+        let route = Route::Local;
         self.remote.then(|| Remote {
             service: self.service.clone(),
             timeout: Duration::from_millis(self.timeout_ms),
             platform: PlatformId::of(platform),
+            route,
         })
     }
 }
 
-impl Remote {
-    /// Connects, spinning for answers (a command-line batch wants them at
-    /// once), to a daemon serving [`Remote::platform`]: another platform is
-    /// [`ConnectError::PlatformMismatch`], a daemon that names none
-    /// [`ConnectError::PlatformUnknown`] (both name the two platforms).
-    pub fn connect(&self) -> Result<Client, ConnectError> {
-        let options = ClientOptions {
-            wait: WaitPolicy { mode: WaitMode::Spin, ..WaitPolicy::default() },
-            connect_timeout: self.timeout,
-            require_platform: Some(self.platform.clone()),
-            ..ClientOptions::default()
-        };
-        Client::connect(&self.service, options)
-    }
+/// A connection to the daemon, here or through a bridge: the same calls,
+/// each answer as a row's outcome (see [`row_outcome`]).
+#[derive(Debug)]
+pub enum Connection {
+    /// Over iceoryx2.
+    Local(Client),
+    /// Over Zenoh.
+    #[cfg(feature = "zenoh")]
+    Zenoh(sgp_client::remote::RemoteClient),
 }
 
-/// A daemon's answer to one row: the solution, or the row's failure (its
-/// status name and a description, written as the offline run writes a
-/// failed row); `Err` when there is no answer at all (the run stops).
-pub fn row_outcome<T>(answer: Result<T, SolveError>) -> Result<Result<T, (&'static str, String)>, String> {
+/// One row's outcome: the solution, or the row's failure (its status name
+/// and a description, written as the offline run writes a failed row);
+/// `Err` when there is no answer at all (the run stops).
+pub type RowOutcome<T> = Result<Result<T, (&'static str, String)>, String>;
+
+fn status_row<T>(status: Status, detail_index: u32, detail_value: f64) -> RowOutcome<T> {
+    Ok(Err((status.name(), format!("the daemon: {status} (detail {detail_index}, {detail_value})"))))
+}
+
+/// A local daemon's answer to one row.
+pub fn row_outcome<T>(answer: Result<T, SolveError>) -> RowOutcome<T> {
     match answer {
         Ok(sol) => Ok(Ok(sol)),
         Err(SolveError::Status { status, detail_index, detail_value }) => {
-            Ok(Err((status.name(), format!("the daemon: {status} (detail {detail_index}, {detail_value})"))))
+            status_row(status, detail_index, detail_value)
         }
         Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A remote daemon's answer to one row.
+#[cfg(feature = "zenoh")]
+fn zenoh_row_outcome<T>(answer: Result<T, sgp_client::remote::RemoteSolveError>) -> RowOutcome<T> {
+    use sgp_client::remote::RemoteSolveError;
+    match answer {
+        Ok(sol) => Ok(Ok(sol)),
+        Err(RemoteSolveError::Status { status, detail_index, detail_value }) => {
+            status_row(status, detail_index, detail_value)
+        }
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+impl Connection {
+    /// Inverse dynamics of one sample: the answer (any status).
+    pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<SampleOut, String> {
+        match self {
+            Connection::Local(c) => c.call(s, timeout).map(|(o, _)| o).map_err(|e| e.to_string()),
+            #[cfg(feature = "zenoh")]
+            Connection::Zenoh(c) => c.call(s, timeout).map(|(o, _)| o).map_err(|e| e.to_string()),
+        }
+    }
+
+    /// Forward dynamics of one row.
+    pub fn forward(&mut self, s: &Sample, tau: &[f64; 6], timeout: Duration) -> RowOutcome<FdSolution> {
+        match self {
+            Connection::Local(c) => row_outcome(c.forward(s, tau, timeout)),
+            #[cfg(feature = "zenoh")]
+            Connection::Zenoh(c) => zenoh_row_outcome(c.forward(s, tau, timeout)),
+        }
+    }
+
+    /// Forward kinematics of one row.
+    pub fn fk(&mut self, t: f64, input: &LimbInput, start: FkStart, timeout: Duration) -> RowOutcome<FkSolution> {
+        match self {
+            Connection::Local(c) => row_outcome(c.fk(t, input, start, timeout)),
+            #[cfg(feature = "zenoh")]
+            Connection::Zenoh(c) => zenoh_row_outcome(c.fk(t, input, start, timeout)),
+        }
+    }
+}
+
+/// `sgp solve --remote`: the daemon as the sample solver, waiting up to
+/// the remote's timeout for each answer.
+#[derive(Debug)]
+pub struct RemoteSolver {
+    /// The connection.
+    pub connection: Connection,
+    /// Each answer's timeout.
+    pub timeout: Duration,
+}
+
+impl SampleSolver for RemoteSolver {
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
+        let r = self.connection.call(s, self.timeout).map_err(Fatal)?;
+        match r.status() {
+            Some(Status::Ok) => Ok(Ok(r.solution())),
+            Some(status) => Ok(Err(Failure::Remote(status))),
+            None => Err(Fatal(format!("the daemon answered unknown status code {}", r.status))),
+        }
+    }
+}
+
+impl Remote {
+    /// Connects to a daemon serving [`Remote::platform`] (spinning for
+    /// answers when local: a command-line batch wants them at once): another
+    /// platform is refused at connect, and the error names both.
+    pub fn connect(&self) -> Result<Connection, String> {
+        match &self.route {
+            Route::Local => {
+                let options = ClientOptions {
+                    wait: WaitPolicy { mode: WaitMode::Spin, ..WaitPolicy::default() },
+                    connect_timeout: self.timeout,
+                    require_platform: Some(self.platform.clone()),
+                    ..ClientOptions::default()
+                };
+                Client::connect(&self.service, options).map(Connection::Local).map_err(|e| e.to_string())
+            }
+            #[cfg(feature = "zenoh")]
+            Route::Zenoh(endpoints) => {
+                let options = sgp_client::remote::RemoteOptions {
+                    endpoints: endpoints.clone(),
+                    connect_timeout: self.timeout,
+                    tag: None,
+                    require_platform: Some(self.platform.clone()),
+                };
+                sgp_client::remote::RemoteClient::connect(&self.service, options)
+                    .map(Connection::Zenoh)
+                    .map_err(|e| e.to_string())
+            }
+        }
     }
 }

@@ -13,8 +13,9 @@ use sgp_core::{Case, Platform, Sample, Solver};
 use crate::exit::{CliError, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
 use crate::plot::{write_plot, PlotData};
+use crate::remote::RemoteSolver;
 use crate::summary::Summary;
-use sgp_client::solver::{LocalSolver, RemoteSolver, SampleSolver};
+use sgp_client::solver::{LocalSolver, SampleSolver};
 
 /// The inverse-dynamics route.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -171,8 +172,8 @@ pub fn run(config: &SolveConfig) -> Result<u8, CliError> {
     match &config.remote {
         None => run_with(config, &mut LocalSolver::new(config.platform.clone(), config.solver)),
         Some(remote) => {
-            let client = remote.connect().map_err(CliError::runtime)?;
-            run_with(config, &mut RemoteSolver::new(client, remote.timeout))
+            let connection = remote.connect().map_err(CliError::runtime)?;
+            run_with(config, &mut RemoteSolver { connection, timeout: remote.timeout })
         }
     }
 }

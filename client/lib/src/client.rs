@@ -331,7 +331,8 @@ pub struct Answer {
 }
 
 impl Answer {
-    fn of(header: &ResponseHeader, samples: &[SampleOut]) -> Self {
+    /// A copy of `header` and `samples` (at most [`WINDOW`]).
+    pub fn of(header: &ResponseHeader, samples: &[SampleOut]) -> Self {
         let mut out = Self { header: *header, len: samples.len().min(WINDOW), samples: [SampleOut::default(); WINDOW] };
         out.samples[..out.len].copy_from_slice(&samples[..out.len]);
         out
@@ -586,6 +587,11 @@ impl Client {
         self.in_flight.iter().flatten().map(|f| f.seq).collect()
     }
 
+    /// The sequence numbers in flight, with when each was sent.
+    pub fn in_flight_since(&self) -> Vec<(u64, Instant)> {
+        self.in_flight.iter().flatten().map(|f| (f.seq, f.sent)).collect()
+    }
+
     /// Sends one request of `n` samples (1 to [`WINDOW`]), filled in place
     /// by `fill`: it gets the header (set `kind`, `flags`, `guess`; seq,
     /// tag and the listener are the client's) and the samples (zeroed).
@@ -689,8 +695,18 @@ impl Client {
 
     /// Returns a copy of the response of any finished request, or None.
     pub fn poll(&mut self) -> Result<Option<Answer>, WaitError> {
+        self.poll_with(Answer::of)
+    }
+
+    /// Reads the response of any finished request in place with `read`
+    /// (it sees the header, whose `seq` says which), or returns None.
+    pub fn poll_with<R>(
+        &mut self,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
+    ) -> Result<Option<R>, WaitError> {
+        let mut read = Some(read);
         for slot in 0..MAX_IN_FLIGHT {
-            if let Some(r) = self.try_take(slot, &mut Some(Answer::of))? {
+            if let Some(r) = self.try_take(slot, &mut read)? {
                 return Ok(Some(r));
             }
         }

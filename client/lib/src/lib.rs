@@ -6,6 +6,7 @@
 //! - [`counts`]: [`counts::RunCounts`], what every client run counts, and whether it is valid.
 //! - [`pacing`]: the absolute-deadline periodic loop of a motion controller.
 //! - [`requests`]: the request samples of each kind for a trajectory.
+//! - `remote` (feature `zenoh`): the remote client, through `sgp bridge zenoh`.
 //!
 //! It links neither the daemon nor the command line (no plotting, no font):
 //! `cargo tree -p sgp-client -e normal` shows what it brings.
@@ -13,6 +14,8 @@
 pub mod client;
 pub mod counts;
 pub mod pacing;
+#[cfg(feature = "zenoh")]
+pub mod remote;
 pub mod requests;
 pub mod solver;
 pub mod spawn;

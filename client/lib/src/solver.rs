@@ -1,6 +1,6 @@
-//! What `sgp solve` runs each sample through: the local solvers, or (see
-//! [`crate::client`]) the daemon. One trait, so that the output path is the
-//! same whichever answers.
+//! What `sgp solve` runs each sample through: the local solvers, or the
+//! daemon (`sgp solve --remote`, here or through a bridge). One trait, so
+//! that the output path is the same whichever answers.
 
 use sgp_core::dense::{self, DenseWorkspace};
 use sgp_core::{substructure, Platform, Sample, Solution, SolveError, Solver, Status, Workspace};
@@ -68,35 +68,5 @@ impl LocalSolver {
 impl SampleSolver for LocalSolver {
     fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
         Ok(self.solve(s).map_err(Failure::Local))
-    }
-}
-
-/// The daemon, through [`crate::client::Client`]: the same output as the
-/// local solver, bit for bit, when it serves the same platform. Which
-/// platform it serves is the connection's business: connect with
-/// [`crate::client::ClientOptions::require_platform`] (as `sgp solve
-/// --remote` does with its `--platform`), and a daemon serving another one
-/// is refused before any answer is believed.
-#[derive(Debug)]
-pub struct RemoteSolver {
-    client: crate::client::Client,
-    timeout: std::time::Duration,
-}
-
-impl RemoteSolver {
-    /// A remote solver on `client`, waiting up to `timeout` for each answer.
-    pub fn new(client: crate::client::Client, timeout: std::time::Duration) -> Self {
-        Self { client, timeout }
-    }
-}
-
-impl SampleSolver for RemoteSolver {
-    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
-        let (r, _) = self.client.call(s, self.timeout).map_err(|e| Fatal(e.to_string()))?;
-        match r.status() {
-            Some(Status::Ok) => Ok(Ok(r.solution())),
-            Some(status) => Ok(Err(Failure::Remote(status))),
-            None => Err(Fatal(format!("the daemon answered unknown status code {}", r.status))),
-        }
     }
 }

@@ -185,7 +185,13 @@ pub fn value_of(attributes: &AttributeSet, key: &str) -> Option<String> {
 
 /// What a service with `attributes` serves.
 pub fn served(attributes: &AttributeSet) -> Result<Serves, Unidentified> {
-    let get = |key| value_of(attributes, key);
+    served_by(|key| value_of(attributes, key))
+}
+
+/// What a daemon serves, by the values `get` gives for the keys of the
+/// table above: its service's attributes ([`served`]), or the same pairs
+/// as the Zenoh bridge relays them (`docs/remote.md`).
+pub fn served_by(get: impl Fn(&str) -> Option<String>) -> Result<Serves, Unidentified> {
     let serves = get(KEY_SERVES).ok_or_else(|| {
         Unidentified(format!(
             "its service has no `{KEY_SERVES}` attribute: an sgpd of another build, without the platform attributes"

@@ -2,6 +2,7 @@
 //! command line) share, on top of the physics of `sgp-core`.
 //!
 //! - [`wire`]: the zero-copy request and response structs and their layout tables.
+//! - [`wire_bytes`]: the wire structs as bytes, for transports that carry bytes (the Zenoh bridge).
 //! - [`handler`]: the daemon's request handler (check, solve, answer), without the IPC.
 //! - [`service`]: the iceoryx2 services, their settings and limits.
 //! - [`attributes`]: what the daemon's service says it serves (platform hash, name, wire version).
@@ -24,3 +25,4 @@ pub mod state;
 pub mod wait;
 pub mod wakers;
 pub mod wire;
+pub mod wire_bytes;

@@ -1,0 +1,666 @@
+//! [`RemoteClient`]: the daemon's calls over Zenoh, through `sgp bridge
+//! zenoh` on another host (or this one). The same calls as the local
+//! [`crate::client::Client`] (inverse, forward, fk, windows, several
+//! requests in flight), the same answers bit for bit, and errors of the
+//! same kinds: a timeout, no bridge, no daemon behind the bridge.
+
+use std::time::{Duration, Instant};
+
+use sgp_core::forward_dynamics::FdSolution;
+use sgp_core::forward_kinematics::{FkSolution, LimbInput};
+use sgp_core::{Sample, Solution, Status};
+use sgp_ipc::attributes::{PlatformId, Serves};
+use sgp_ipc::service::MAX_IN_FLIGHT;
+use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
+use sgp_ipc::wire_bytes::{FrameError, RequestFrame, ResponseFrame};
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::query::{Querier, Reply};
+use zenoh::Wait;
+
+use super::config::{self, ConfigError, Endpoints};
+use super::protocol::{self, BridgeError, BridgeErrorCode, DescriptionError};
+use crate::client::{Answer, FkStart};
+
+/// How long Zenoh itself keeps a query open (the client's own deadline,
+/// the `timeout` of each call, is usually far shorter; this only bounds
+/// how long an abandoned query's state lives in the session).
+const ZENOH_QUERY_TIMEOUT: Duration = Duration::from_secs(30);
+/// How often `connect` asks for the platform while it waits for a bridge
+/// with a daemon behind it.
+const CONNECT_POLL: Duration = Duration::from_millis(20);
+
+/// How a remote client connects.
+#[derive(Debug, Clone)]
+pub struct RemoteOptions {
+    /// The bridge's endpoints (`connect`) and an optional Zenoh
+    /// configuration file; `listen` is ignored (a remote client listens on nothing).
+    pub endpoints: Endpoints,
+    /// `connect` waits this long for a bridge with a daemon behind it.
+    pub connect_timeout: Duration,
+    /// The tag every request carries (echoed in the response). Default: the
+    /// process id in the upper 32 bits, a per-process counter below.
+    pub tag: Option<u64>,
+    /// Connect only to a daemon that serves this platform, as
+    /// [`crate::client::ClientOptions::require_platform`].
+    pub require_platform: Option<PlatformId>,
+}
+
+impl RemoteOptions {
+    /// Options for the bridge at `endpoint` (for instance `tcp/127.0.0.1:7447`).
+    pub fn new(endpoint: &str) -> Self {
+        Self {
+            endpoints: Endpoints { connect: vec![endpoint.to_string()], ..Endpoints::default() },
+            connect_timeout: Duration::from_secs(2),
+            tag: None,
+            require_platform: None,
+        }
+    }
+}
+
+/// Why [`RemoteClient::connect`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RemoteConnectError {
+    /// The service name cannot be a key expression.
+    #[error(transparent)]
+    Service(#[from] protocol::BadServiceName),
+    /// The Zenoh configuration cannot be made (a bad endpoint or file).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// No bridge answered: Zenoh could not connect to the endpoints, or no
+    /// bridge serves the service there, within the connect timeout.
+    #[error("no sgp bridge serves `{service}` at {endpoints} (waited {:.1} s): {reason}", waited.as_secs_f64())]
+    NoBridge {
+        /// The service name.
+        service: String,
+        /// The endpoints tried.
+        endpoints: String,
+        /// How long the client waited.
+        waited: Duration,
+        /// What Zenoh or the wait said.
+        reason: String,
+    },
+    /// The bridge answered, but has no daemon behind it.
+    #[error("the bridge at {endpoints} has no daemon serving `{service}`: {message}")]
+    NoDaemon {
+        /// The service name.
+        service: String,
+        /// The endpoints.
+        endpoints: String,
+        /// The bridge's message.
+        message: String,
+    },
+    /// The bridge's description cannot be used (another wire version, or
+    /// no platform this client can read).
+    #[error("the bridge serving `{service}`: {reason}")]
+    Incompatible {
+        /// The service name.
+        service: String,
+        /// Why.
+        reason: DescriptionError,
+    },
+    /// The daemon behind the bridge serves another platform.
+    #[error("the daemon behind the bridge on `{service}` serves {served}, not {required}, which this client requires")]
+    PlatformMismatch {
+        /// The service name.
+        service: String,
+        /// The platform served.
+        served: Box<PlatformId>,
+        /// The platform required.
+        required: Box<PlatformId>,
+    },
+    /// The daemon behind the bridge names no platform (`sgpd --echo`).
+    #[error("the daemon behind the bridge on `{service}` serves no platform this client can check ({reason}), and this client requires {required}")]
+    PlatformUnknown {
+        /// The service name.
+        service: String,
+        /// What it serves instead.
+        reason: String,
+        /// The platform required.
+        required: Box<PlatformId>,
+    },
+    /// Zenoh failed for another reason (declaring the queriers).
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+/// Why a request was not sent.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RemoteSubmitError {
+    /// [`MAX_IN_FLIGHT`] requests are already in flight.
+    #[error("{MAX_IN_FLIGHT} requests are already in flight: poll or wait first")]
+    TooManyInFlight,
+    /// A request must carry 1 to [`WINDOW`] samples.
+    #[error("a request carries 1 to {WINDOW} samples, not {0}")]
+    WindowSize(usize),
+    /// A request's kind is not one of [`Kind`].
+    #[error("unknown request kind code {0}")]
+    Kind(u32),
+    /// Zenoh refused to send the query.
+    #[error("zenoh could not send the query: {0}")]
+    Zenoh(String),
+}
+
+/// Why a request got no (usable) answer. The request is no longer in
+/// flight afterwards, except for [`RemoteWaitError::NothingInFlight`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RemoteWaitError {
+    /// No answer within the timeout, and a bridge still serves the key.
+    #[error("no answer to request {seq} within {:.3} ms (a bridge serves the service)", after.as_secs_f64() * 1e3)]
+    Timeout {
+        /// The request's sequence number.
+        seq: u64,
+        /// The timeout.
+        after: Duration,
+    },
+    /// No bridge serves the service any more (gone, or unreachable).
+    #[error("no sgp bridge serves `{service}` any more (request {seq} unanswered)")]
+    BridgeGone {
+        /// The service name.
+        service: String,
+        /// The request's sequence number.
+        seq: u64,
+    },
+    /// The bridge says its daemon is gone (it reconnects by itself once one
+    /// is back: ask again later).
+    #[error("the bridge has no daemon serving `{service}`: {message}")]
+    DaemonGone {
+        /// The service name.
+        service: String,
+        /// The bridge's message.
+        message: String,
+    },
+    /// The bridge refused the request ([`BridgeErrorCode::Malformed`] or
+    /// [`BridgeErrorCode::Busy`]).
+    #[error("the bridge refused request {seq}: {error}")]
+    Refused {
+        /// The request's sequence number.
+        seq: u64,
+        /// The bridge's error.
+        error: BridgeError,
+    },
+    /// An error reply that is not the bridge's (from Zenoh, or another program).
+    #[error("request {seq} got an error reply: {message}")]
+    ErrorReply {
+        /// The request's sequence number.
+        seq: u64,
+        /// The reply's payload as text.
+        message: String,
+    },
+    /// A reply that is not a response message.
+    #[error("request {seq} got a reply that is not a response: {reason}")]
+    BadReply {
+        /// The request's sequence number.
+        seq: u64,
+        /// Why.
+        reason: FrameError,
+    },
+    /// A response for another request, or with another number of answers.
+    #[error("request {seq} (tag {tag:#x}, {sent} samples) got the response of seq {got_seq} (tag {got_tag:#x}, {got} answers)")]
+    Mismatch {
+        /// The request's seq.
+        seq: u64,
+        /// The request's tag.
+        tag: u64,
+        /// Samples sent.
+        sent: usize,
+        /// The response's seq.
+        got_seq: u64,
+        /// The response's tag.
+        got_tag: u64,
+        /// Answers received.
+        got: usize,
+    },
+    /// No such request in flight.
+    #[error("no request in flight")]
+    NothingInFlight,
+}
+
+/// Why a call (a submit, then a wait) got no answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RemoteCallError {
+    /// The request was not sent.
+    #[error(transparent)]
+    Submit(#[from] RemoteSubmitError),
+    /// The request was sent but got no (usable) answer.
+    #[error(transparent)]
+    Wait(#[from] RemoteWaitError),
+}
+
+/// Why [`RemoteClient::inverse`], `forward` or `fk` returned no solution.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RemoteSolveError {
+    /// No answer.
+    #[error(transparent)]
+    Call(#[from] RemoteCallError),
+    /// The daemon answered with a failure status.
+    #[error("the daemon answered `{status}` (detail {detail_index}, {detail_value})")]
+    Status {
+        /// The status.
+        status: Status,
+        /// The answer's `detail_index`.
+        detail_index: u32,
+        /// The answer's `detail_value`.
+        detail_value: f64,
+    },
+    /// A status code this build does not know.
+    #[error("the daemon answered unknown status code {0}")]
+    UnknownStatus(u32),
+}
+
+struct InFlight {
+    seq: u64,
+    count: usize,
+    kind: Kind,
+    sent: Instant,
+    replies: FifoChannelHandler<Reply>,
+}
+
+/// A connection to a daemon through the Zenoh bridge. Unlike the local
+/// client it is `Send` (Zenoh's session is).
+pub struct RemoteClient {
+    in_flight: [Option<InFlight>; MAX_IN_FLIGHT],
+    queriers: Vec<Querier<'static>>,
+    session: zenoh::Session,
+    service: String,
+    endpoints: String,
+    served: Serves,
+    id: [u8; protocol::CLIENT_ID_LEN],
+    tag: u64,
+    next_seq: u64,
+    /// As the local client's: the daemon's warm start for this client is
+    /// unknown after a timeout or a failed answer, so forward-kinematics
+    /// requests without a start of their own go cold until an fk answer.
+    fk_in_doubt: bool,
+}
+
+impl std::fmt::Debug for RemoteClient {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RemoteClient")
+            .field("service", &self.service)
+            .field("endpoints", &self.endpoints)
+            .field("tag", &self.tag)
+            .field("next_seq", &self.next_seq)
+            .finish()
+    }
+}
+
+fn default_tag() -> u64 {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static COUNTER: AtomicU32 = AtomicU32::new(0);
+    ((std::process::id() as u64) << 32) | COUNTER.fetch_add(1, Ordering::Relaxed) as u64
+}
+
+/// The client's id: its Zenoh session's id and a per-process counter, so
+/// that two remote clients never share one (even in one process).
+fn client_id(session: &zenoh::Session) -> [u8; protocol::CLIENT_ID_LEN] {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNTER: AtomicU64 = AtomicU64::new(1);
+    let zid = session.zid().to_le_bytes();
+    let mut id = [0u8; protocol::CLIENT_ID_LEN];
+    id[..zid.len().min(16)].copy_from_slice(&zid[..zid.len().min(16)]);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed).to_le_bytes();
+    for (k, b) in n.iter().enumerate() {
+        id[8 + k] ^= b;
+    }
+    id
+}
+
+/// The payload of a reply as text (for messages).
+fn text_of(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).chars().take(300).collect()
+}
+
+impl RemoteClient {
+    /// Connects to the bridge serving `service` at `options.endpoints`,
+    /// waiting up to the connect timeout for it and for a daemon behind it,
+    /// and checks the platform it serves.
+    pub fn connect(service: &str, options: RemoteOptions) -> Result<Self, RemoteConnectError> {
+        protocol::check_service(service)?;
+        let started = Instant::now();
+        let endpoints = config::describe(&options.endpoints.connect);
+        let no_bridge = |reason: String| RemoteConnectError::NoBridge {
+            service: service.to_string(),
+            endpoints: endpoints.clone(),
+            waited: started.elapsed(),
+            reason,
+        };
+        let cfg = config::client(&options.endpoints, options.connect_timeout)?;
+        let session = zenoh::open(cfg).wait().map_err(|e| no_bridge(e.to_string()))?;
+        // The platform: ask until a bridge with a daemon answers.
+        let platform_key = protocol::platform_key(service);
+        let served = loop {
+            let left = options.connect_timeout.saturating_sub(started.elapsed());
+            let replies = session
+                .get(&platform_key)
+                .timeout(left.max(CONNECT_POLL))
+                .wait()
+                .map_err(|e| RemoteConnectError::Zenoh(e.to_string()))?;
+            let mut last = None;
+            while let Ok(reply) = replies.recv() {
+                last = Some(match reply.result() {
+                    Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
+                    Err(e) => Err(e.payload().to_bytes().into_owned()),
+                });
+                break;
+            }
+            match last {
+                Some(Ok(description)) => {
+                    break protocol::parse_description(&description)
+                        .map_err(|reason| RemoteConnectError::Incompatible { service: service.to_string(), reason })?
+                }
+                Some(Err(payload)) => match BridgeError::parse(&payload) {
+                    Some(e) if e.code == BridgeErrorCode::DaemonUnavailable => {
+                        if started.elapsed() >= options.connect_timeout {
+                            return Err(RemoteConnectError::NoDaemon {
+                                service: service.to_string(),
+                                endpoints: endpoints.clone(),
+                                message: e.message,
+                            });
+                        }
+                    }
+                    _ if started.elapsed() >= options.connect_timeout => {
+                        return Err(no_bridge(format!("the platform query got `{}`", text_of(&payload))))
+                    }
+                    _ => {}
+                },
+                None if started.elapsed() >= options.connect_timeout => {
+                    return Err(no_bridge(format!("nothing answers `{platform_key}`")))
+                }
+                None => {}
+            }
+            std::thread::sleep(CONNECT_POLL);
+        };
+        if let Some(required) = &options.require_platform {
+            let service = service.to_string();
+            match &served {
+                Serves::Physics(p) if p.hash == required.hash => {}
+                Serves::Physics(p) => {
+                    return Err(RemoteConnectError::PlatformMismatch {
+                        service,
+                        served: Box::new(p.clone()),
+                        required: Box::new(required.clone()),
+                    })
+                }
+                Serves::Echo => {
+                    return Err(RemoteConnectError::PlatformUnknown {
+                        service,
+                        reason: "it is `sgpd --echo`, which answers zeros".into(),
+                        required: Box::new(required.clone()),
+                    })
+                }
+            }
+        }
+        let mut queriers = Vec::with_capacity(Kind::ALL.len());
+        for kind in Kind::ALL {
+            let q = session
+                .declare_querier(protocol::kind_key(service, kind))
+                .timeout(ZENOH_QUERY_TIMEOUT)
+                .wait()
+                .map_err(|e| RemoteConnectError::Zenoh(e.to_string()))?;
+            queriers.push(q);
+        }
+        let id = client_id(&session);
+        Ok(Self {
+            in_flight: std::array::from_fn(|_| None),
+            queriers,
+            session,
+            service: service.to_string(),
+            endpoints,
+            served,
+            id,
+            tag: options.tag.unwrap_or_else(default_tag),
+            next_seq: 1,
+            fk_in_doubt: false,
+        })
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// The platform the daemon behind the bridge serves (None for `sgpd --echo`).
+    pub fn platform(&self) -> Option<&PlatformId> {
+        self.served.platform()
+    }
+
+    /// What the daemon behind the bridge serves.
+    pub fn serves(&self) -> &Serves {
+        &self.served
+    }
+
+    /// The tag every request of this client carries.
+    pub fn tag(&self) -> u64 {
+        self.tag
+    }
+
+    /// The sequence numbers in flight.
+    pub fn in_flight(&self) -> Vec<u64> {
+        self.in_flight.iter().flatten().map(|f| f.seq).collect()
+    }
+
+    /// Sends one request of `n` samples (1 to [`WINDOW`]), filled by `fill`
+    /// as [`crate::client::Client::submit_in_place`]'s (the header's kind,
+    /// flags and guess; seq and tag are the client's). Returns its seq.
+    pub fn submit_in_place(
+        &mut self,
+        n: usize,
+        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
+    ) -> Result<u64, RemoteSubmitError> {
+        if n == 0 || n > WINDOW {
+            return Err(RemoteSubmitError::WindowSize(n));
+        }
+        let slot = self.in_flight.iter().position(Option::is_none).ok_or(RemoteSubmitError::TooManyInFlight)?;
+        let mut frame = RequestFrame::new(RequestHeader::for_listener(0), &[SampleIn::default(); WINDOW][..n]);
+        let (header, samples) = frame.parts_mut();
+        fill(header, samples);
+        let kind = Kind::from_code(frame.header.kind).ok_or(RemoteSubmitError::Kind(frame.header.kind))?;
+        // The local client's rule, for the same reason (docs/wire.md, "Kinds").
+        let starts = flags::FK_GUESS | flags::FK_COLD;
+        if self.fk_in_doubt && kind == Kind::Fk && frame.header.flags & starts == 0 {
+            frame.header.flags |= flags::FK_COLD;
+        }
+        let seq = self.next_seq;
+        frame.header.listener_id = [0, 0];
+        frame.header.seq = seq;
+        frame.header.tag = self.tag;
+        let replies = self.queriers[kind.code() as usize - 1]
+            .get()
+            .payload(frame.encode())
+            .attachment(self.id.to_vec())
+            .wait()
+            .map_err(|e| RemoteSubmitError::Zenoh(e.to_string()))?;
+        self.next_seq += 1;
+        self.in_flight[slot] = Some(InFlight { seq, count: n, kind, sent: Instant::now(), replies });
+        Ok(seq)
+    }
+
+    /// Sends `samples` (1 to [`WINDOW`]) of `kind` with `flags`; returns the seq.
+    pub fn submit(&mut self, kind: Kind, request_flags: u32, samples: &[SampleIn]) -> Result<u64, RemoteSubmitError> {
+        self.submit_in_place(samples.len(), |h, out| {
+            h.kind = kind.code();
+            h.flags = request_flags;
+            out.copy_from_slice(samples);
+        })
+    }
+
+    /// What reply `reply` to in-flight request `f` says.
+    fn answer_of<R>(
+        &self,
+        f: &InFlight,
+        reply: Reply,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
+    ) -> Result<R, RemoteWaitError> {
+        let seq = f.seq;
+        match reply.result() {
+            Ok(sample) => {
+                let bytes = sample.payload().to_bytes();
+                let frame =
+                    ResponseFrame::decode(&bytes).map_err(|reason| RemoteWaitError::BadReply { seq, reason })?;
+                let h = &frame.header;
+                let answers = frame.samples();
+                if h.seq != seq || h.tag != self.tag || answers.len() != f.count || h.count as usize != f.count {
+                    return Err(RemoteWaitError::Mismatch {
+                        seq,
+                        tag: self.tag,
+                        sent: f.count,
+                        got_seq: h.seq,
+                        got_tag: h.tag,
+                        got: answers.len(),
+                    });
+                }
+                Ok(read(h, answers))
+            }
+            Err(e) => {
+                let payload = e.payload().to_bytes();
+                Err(match BridgeError::parse(&payload) {
+                    Some(b) if b.code == BridgeErrorCode::DaemonUnavailable => {
+                        RemoteWaitError::DaemonGone { service: self.service.clone(), message: b.message }
+                    }
+                    Some(error) => RemoteWaitError::Refused { seq, error },
+                    None => RemoteWaitError::ErrorReply { seq, message: text_of(&payload) },
+                })
+            }
+        }
+    }
+
+    /// Whether a bridge's queryable matches `kind`'s key now.
+    fn bridge_present(&self, kind: Kind) -> bool {
+        self.queriers[kind.code() as usize - 1].matching_status().wait().is_ok_and(|m| m.matching())
+    }
+
+    /// Waits for the response to request `seq`, up to `timeout` after it
+    /// was sent, and reads it with `read`.
+    pub fn wait_for<R>(
+        &mut self,
+        seq: u64,
+        timeout: Duration,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
+    ) -> Result<R, RemoteWaitError> {
+        let slot = self
+            .in_flight
+            .iter()
+            .position(|f| f.as_ref().is_some_and(|f| f.seq == seq))
+            .ok_or(RemoteWaitError::NothingInFlight)?;
+        let Some(f) = self.in_flight[slot].take() else { return Err(RemoteWaitError::NothingInFlight) };
+        let deadline = f.sent + timeout;
+        let result = match f.replies.recv_deadline(deadline) {
+            Ok(Some(reply)) => self.answer_of(&f, reply, read),
+            // No reply within the timeout, or the query ended without one
+            // (no queryable took it): which, the bridge's presence tells.
+            Ok(None) | Err(_) => match self.bridge_present(f.kind) {
+                true => Err(RemoteWaitError::Timeout { seq, after: timeout }),
+                false => Err(RemoteWaitError::BridgeGone { service: self.service.clone(), seq }),
+            },
+        };
+        // What the answer says about the daemon's warm start for this client.
+        match &result {
+            Ok(_) if f.kind == Kind::Fk => self.fk_in_doubt = false,
+            Ok(_) => {}
+            Err(_) => self.fk_in_doubt = true,
+        }
+        result
+    }
+
+    /// Waits for the oldest request in flight; returns a copy of its response.
+    pub fn wait(&mut self, timeout: Duration) -> Result<Answer, RemoteWaitError> {
+        let seq = self.in_flight.iter().flatten().map(|f| f.seq).min().ok_or(RemoteWaitError::NothingInFlight)?;
+        self.wait_for(seq, timeout, Answer::of)
+    }
+
+    /// A request, then its response read in place by `read`.
+    pub fn call_in_place<R>(
+        &mut self,
+        n: usize,
+        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
+        timeout: Duration,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
+    ) -> Result<R, RemoteCallError> {
+        let seq = self.submit_in_place(n, fill)?;
+        Ok(self.wait_for(seq, timeout, read)?)
+    }
+
+    /// One request of `kind` for the window `samples`; the answers are
+    /// copied into `out`. Returns the response header.
+    pub fn call_window(
+        &mut self,
+        kind: Kind,
+        request_flags: u32,
+        samples: &[SampleIn],
+        timeout: Duration,
+        out: &mut [SampleOut],
+    ) -> Result<ResponseHeader, RemoteCallError> {
+        let seq = self.submit(kind, request_flags, samples)?;
+        Ok(self.wait_for(seq, timeout, |h, answers| {
+            for (o, a) in out.iter_mut().zip(answers) {
+                *o = *a;
+            }
+            *h
+        })?)
+    }
+
+    fn call_one(
+        &mut self,
+        timeout: Duration,
+        fill: impl FnOnce(&mut RequestHeader, &mut SampleIn),
+    ) -> Result<SampleOut, RemoteCallError> {
+        self.call_in_place(1, |h, s| fill(h, &mut s[0]), timeout, |_, a| a[0])
+    }
+
+    /// Inverse dynamics of one sample: a copy of the answer (any status) and
+    /// the daemon's service time (ns).
+    pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<(SampleOut, u64), RemoteCallError> {
+        self.call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), timeout, |h, a| (a[0], h.service_ns))
+    }
+
+    /// Inverse dynamics of one sample: the solution, or the failure status.
+    pub fn inverse(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, RemoteSolveError> {
+        solution(&self.call(s, timeout)?.0, SampleOut::solution)
+    }
+
+    /// Forward dynamics of the state `state` under the forces `tau` (N).
+    pub fn forward(
+        &mut self,
+        state: &Sample,
+        tau: &[f64; 6],
+        timeout: Duration,
+    ) -> Result<FdSolution, RemoteSolveError> {
+        let o = self.call_one(timeout, |h, r| {
+            h.kind = Kind::Forward.code();
+            *r = SampleIn::forward(state, tau);
+        })?;
+        solution(&o, SampleOut::fd_solution)
+    }
+
+    /// Forward kinematics of the limb lengths (and rates) `input` at time
+    /// `t` (s), started as `start` says.
+    pub fn fk(
+        &mut self,
+        t: f64,
+        input: &LimbInput,
+        start: FkStart,
+        timeout: Duration,
+    ) -> Result<FkSolution, RemoteSolveError> {
+        let o = self.call_one(timeout, |h, r| {
+            h.kind = Kind::Fk.code();
+            crate::client::Client::apply_fk_start(start, h);
+            *r = SampleIn::fk(t, input);
+        })?;
+        solution(&o, SampleOut::fk_solution)
+    }
+
+    /// The Zenoh session (for instance to close it early).
+    pub fn session(&self) -> &zenoh::Session {
+        &self.session
+    }
+}
+
+fn solution<T>(o: &SampleOut, get: impl FnOnce(&SampleOut) -> T) -> Result<T, RemoteSolveError> {
+    match o.status() {
+        Some(Status::Ok) => Ok(get(o)),
+        Some(status) => {
+            Err(RemoteSolveError::Status { status, detail_index: o.detail_index, detail_value: o.detail_value })
+        }
+        None => Err(RemoteSolveError::UnknownStatus(o.status)),
+    }
+}

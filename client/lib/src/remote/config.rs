@@ -1,0 +1,177 @@
+//! The Zenoh configurations of the bridge and of its remote clients: named
+//! endpoints, never discovery. Whatever else a configuration says (a file
+//! given with `--zenoh-config`, for TLS or access control), multicast
+//! scouting and gossip are turned off here: Zenoh's default would send UDP
+//! multicast to 224.0.0.224:7446 and gossip to every peer it meets
+//! (`docs/remote.md`, "Configuration").
+
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::time::Duration;
+
+use zenoh::config::{Config, EndPoint};
+
+/// The bridge's default listening endpoint: loopback only.
+pub const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
+
+/// Where a session listens and what it connects to.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Endpoints {
+    /// Endpoints to listen on (the bridge; a remote client listens on none).
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
+    /// A Zenoh configuration file (JSON5) to start from, for what these
+    /// options do not set (TLS, access control, ...).
+    pub file: Option<PathBuf>,
+}
+
+/// Why a configuration cannot be made.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ConfigError {
+    /// The configuration file cannot be read or is not a Zenoh configuration.
+    #[error("zenoh configuration {path}: {reason}")]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// Zenoh's reason.
+        reason: String,
+    },
+    /// An endpoint is not one (for instance `tcp/127.0.0.1:7447`).
+    #[error("`{endpoint}` is not a Zenoh endpoint (for instance {DEFAULT_LISTEN}): {reason}")]
+    Endpoint {
+        /// The endpoint given.
+        endpoint: String,
+        /// Zenoh's reason.
+        reason: String,
+    },
+    /// A remote client was given nothing to connect to.
+    #[error("no endpoint to connect to (for instance --zenoh {DEFAULT_LISTEN})")]
+    NoEndpoint,
+    /// Zenoh refused a setting.
+    #[error("zenoh refused `{key}` = {value}: {reason}")]
+    Key {
+        /// The configuration key.
+        key: String,
+        /// The value.
+        value: String,
+        /// Zenoh's reason.
+        reason: String,
+    },
+}
+
+fn set(config: &mut Config, key: &str, value: String) -> Result<(), ConfigError> {
+    config.insert_json5(key, &value).map_err(|e| ConfigError::Key {
+        key: key.to_string(),
+        value,
+        reason: e.to_string(),
+    })
+}
+
+fn endpoint_list(endpoints: &[String]) -> Result<String, ConfigError> {
+    for e in endpoints {
+        EndPoint::from_str(e).map_err(|r| ConfigError::Endpoint { endpoint: e.clone(), reason: r.to_string() })?;
+    }
+    Ok(serde_json::to_string(endpoints).unwrap_or_default())
+}
+
+fn base(file: Option<&Path>) -> Result<Config, ConfigError> {
+    match file {
+        None => Ok(Config::default()),
+        Some(path) => {
+            Config::from_file(path).map_err(|e| ConfigError::File { path: path.to_path_buf(), reason: e.to_string() })
+        }
+    }
+}
+
+/// No discovery: multicast scouting and gossip off.
+fn no_scouting(config: &mut Config) -> Result<(), ConfigError> {
+    set(config, "scouting/multicast/enabled", "false".into())?;
+    set(config, "scouting/gossip/enabled", "false".into())
+}
+
+/// The bridge's configuration: a peer listening on `endpoints.listen`
+/// ([`DEFAULT_LISTEN`] when neither these nor the file name any) and
+/// connecting to `endpoints.connect` (for instance a Zenoh router).
+pub fn bridge(endpoints: &Endpoints) -> Result<Config, ConfigError> {
+    let mut config = base(endpoints.file.as_deref())?;
+    set(&mut config, "mode", "\"peer\"".into())?;
+    let file_listens = endpoints.file.is_some() && config.get_json("listen/endpoints").is_ok_and(|v| v != "[]");
+    match (endpoints.listen.is_empty(), file_listens) {
+        (false, _) => set(&mut config, "listen/endpoints", endpoint_list(&endpoints.listen)?)?,
+        (true, true) => {}
+        (true, false) => set(&mut config, "listen/endpoints", endpoint_list(&[DEFAULT_LISTEN.to_string()])?)?,
+    }
+    if !endpoints.connect.is_empty() {
+        set(&mut config, "connect/endpoints", endpoint_list(&endpoints.connect)?)?;
+    }
+    no_scouting(&mut config)?;
+    Ok(config)
+}
+
+/// A remote client's configuration: a Zenoh client that listens on
+/// nothing, connects to `endpoints.connect` (or the file's), and waits up
+/// to `connect_timeout` for the first connection (retrying every 50 ms,
+/// then less often, up to 1 s apart, after a connection is lost).
+pub fn client(endpoints: &Endpoints, connect_timeout: Duration) -> Result<Config, ConfigError> {
+    let mut config = base(endpoints.file.as_deref())?;
+    set(&mut config, "mode", "\"client\"".into())?;
+    set(&mut config, "listen/endpoints", "[]".into())?;
+    if !endpoints.connect.is_empty() {
+        set(&mut config, "connect/endpoints", endpoint_list(&endpoints.connect)?)?;
+    }
+    if config.get_json("connect/endpoints").map_or(true, |v| v == "[]" || v == "{}") {
+        return Err(ConfigError::NoEndpoint);
+    }
+    set(&mut config, "connect/timeout_ms", connect_timeout.as_millis().max(1).to_string())?;
+    set(&mut config, "connect/exit_on_failure", "true".into())?;
+    set(
+        &mut config,
+        "connect/retry",
+        r#"{"period_init_ms": 50, "period_max_ms": 1000, "period_increase_factor": 2}"#.into(),
+    )?;
+    no_scouting(&mut config)?;
+    Ok(config)
+}
+
+/// The endpoints of `endpoints` as a person reads them (for messages).
+pub fn describe(endpoints: &[String]) -> String {
+    match endpoints {
+        [] => "the configuration file's endpoints".to_string(),
+        e => e.join(", "),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_configuration_has_scouting_off_and_named_endpoints() {
+        let e = Endpoints { listen: vec!["tcp/127.0.0.1:17447".into()], ..Default::default() };
+        let b = bridge(&e).unwrap();
+        assert_eq!(b.get_json("scouting/multicast/enabled").unwrap(), "false");
+        assert_eq!(b.get_json("scouting/gossip/enabled").unwrap(), "false");
+        assert_eq!(b.get_json("listen/endpoints").unwrap(), r#"["tcp/127.0.0.1:17447"]"#);
+        let d = bridge(&Endpoints::default()).unwrap();
+        assert_eq!(d.get_json("listen/endpoints").unwrap(), format!(r#"["{DEFAULT_LISTEN}"]"#));
+        let c = client(
+            &Endpoints { connect: vec![DEFAULT_LISTEN.into()], ..Default::default() },
+            Duration::from_millis(700),
+        )
+        .unwrap();
+        assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
+        assert_eq!(c.get_json("scouting/gossip/enabled").unwrap(), "false");
+        assert_eq!(c.get_json("listen/endpoints").unwrap(), "[]");
+        assert_eq!(c.get_json("connect/timeout_ms").unwrap(), "700");
+    }
+
+    #[test]
+    fn bad_endpoints_and_files_are_named() {
+        let e = Endpoints { listen: vec!["nonsense".into()], ..Default::default() };
+        assert!(matches!(bridge(&e), Err(ConfigError::Endpoint { endpoint, .. }) if endpoint == "nonsense"));
+        assert_eq!(client(&Endpoints::default(), Duration::from_secs(1)).unwrap_err(), ConfigError::NoEndpoint);
+        let f = Endpoints { file: Some("/nonexistent/zenoh.json5".into()), ..Default::default() };
+        assert!(matches!(bridge(&f), Err(ConfigError::File { .. })));
+    }
+}
