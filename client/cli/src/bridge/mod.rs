@@ -52,7 +52,8 @@ pub struct ZenohBridgeArgs {
     #[arg(long, default_value = DEFAULT_SERVICE)]
     pub service: String,
     /// Zenoh endpoint to listen on (repeatable) [default: tcp/127.0.0.1:7447,
-    /// loopback only; see docs/remote.md to open it to a network].
+    /// loopback only; see docs/remote.md to open it to a network]. Port 0
+    /// (`tcp/127.0.0.1:0`) takes a free port, which the ready line names.
     #[arg(long = "listen", value_name = "ENDPOINT")]
     pub listen: Vec<String>,
     /// Zenoh endpoint to connect to, for instance a Zenoh router (repeatable).
@@ -134,14 +135,30 @@ impl BridgeConfig {
     }
 }
 
+/// `tcp/HOST:0` as `tcp/HOST:PORT` with a port the kernel has free now
+/// (the ready line then names it); any other endpoint as it is.
+fn free_port(endpoint: &str) -> Result<String, CliError> {
+    let Some(host) = endpoint.strip_prefix("tcp/").and_then(|r| r.strip_suffix(":0")) else {
+        return Ok(endpoint.to_string());
+    };
+    let port = std::net::TcpListener::bind((host.trim_start_matches('[').trim_end_matches(']'), 0))
+        .and_then(|l| l.local_addr())
+        .map_err(|e| CliError::runtime(format!("cannot find a free port for {endpoint}: {e}")))?
+        .port();
+    Ok(format!("tcp/{host}:{port}"))
+}
+
 /// Queries waiting for the relay at most (then `busy`).
 const CHANNEL_DEPTH: usize = 1024;
 
 /// Runs the bridge until SIGINT or SIGTERM.
 pub fn run(config: &BridgeConfig) -> Result<u8, CliError> {
     sgp_ipc::signals::install().map_err(CliError::runtime)?;
-    let zconfig = config::bridge(&config.endpoints).map_err(CliError::input)?;
+    let mut endpoints = config.endpoints.clone();
+    endpoints.listen = endpoints.listen.iter().map(|e| free_port(e)).collect::<Result<_, _>>()?;
+    let zconfig = config::bridge(&endpoints).map_err(CliError::input)?;
     let listen = zconfig.get_json("listen/endpoints").unwrap_or_default();
+    let listen = serde_json::from_str::<Vec<String>>(&listen).map(|v| v.join(", ")).unwrap_or(listen);
     let session = zenoh::open(zconfig).wait().map_err(|e| CliError::runtime(format!("zenoh: {e}")))?;
     let (tx, rx) = std::sync::mpsc::sync_channel::<Incoming>(CHANNEL_DEPTH);
     let mut queryables = Vec::new();

@@ -33,18 +33,22 @@ pub const CLIENT_ID_LEN: usize = 16;
 
 /// Why a name cannot be a service name on the network.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("`{name}` cannot name a service over Zenoh: use 1 to 64 of A-Z a-z 0-9 _ . -")]
+#[error("`{name}` cannot name a service over Zenoh: use 1 to 200 of A-Z a-z 0-9 _ . - and `/` between non-empty parts")]
 pub struct BadServiceName {
     /// The name given.
     pub name: String,
 }
 
-/// Checks that `service` can be one chunk of a key expression (no `/`,
-/// no wildcard or special characters).
+/// Checks that `service` can be the middle chunks of a key expression: no
+/// wildcard or special characters (`*`, `$`, `?`, `#`), no empty chunk.
+/// Every key has exactly one chunk after the service's, so no two
+/// services' keys can meet.
 pub fn check_service(service: &str) -> Result<(), BadServiceName> {
     let ok = !service.is_empty()
-        && service.len() <= 64
-        && service.bytes().all(|c| c.is_ascii_alphanumeric() || b"_.-".contains(&c));
+        && service.len() <= 200
+        && service
+            .split('/')
+            .all(|chunk| !chunk.is_empty() && chunk.bytes().all(|c| c.is_ascii_alphanumeric() || b"_.-".contains(&c)));
     ok.then_some(()).ok_or_else(|| BadServiceName { name: service.to_string() })
 }
 
@@ -175,10 +179,11 @@ mod tests {
         assert_eq!(kind_key("sgp", Kind::Inverse), "sgp/sgp/inverse");
         assert_eq!(kind_key("lab-2", Kind::Fk), "sgp/lab-2/fk");
         assert_eq!(platform_key("lab-2"), "sgp/lab-2/platform");
-        for bad in ["", "a/b", "a*", "x$y", "q?", "#", &"x".repeat(65)] {
+        for bad in ["", "/a", "a/", "a//b", "a*", "x$y", "q?", "#", "a b", &"x".repeat(201)] {
             assert!(check_service(bad).is_err(), "{bad}");
         }
         assert!(check_service("sgp.test_1-a").is_ok());
+        assert!(check_service("sgp-test/zenoh/123-0").is_ok());
     }
 
     #[test]

@@ -1,0 +1,451 @@
+//! The Zenoh bridge with the real binaries, on loopback only: every test
+//! starts its own sgpd and `sgp bridge zenoh --listen tcp/127.0.0.1:0` (the
+//! kernel picks the port; the bridge's ready line says which), on its own
+//! service name.
+
+use std::time::{Duration, Instant};
+
+use sgp_client::client::FkStart;
+use sgp_client::remote::protocol::{self, BridgeError, BridgeErrorCode};
+use sgp_client::remote::{RemoteCallError, RemoteClient, RemoteConnectError, RemoteOptions, RemoteWaitError};
+use sgp_core::Platform;
+use sgp_ipc::attributes::PlatformId;
+use sgp_ipc::handler::{handle_into, Physics};
+use sgp_ipc::wire::{flags, Kind, RequestHeader, SampleIn, SampleOut, MAX_IN_FLIGHT, WINDOW};
+use sgp_ipc::wire_bytes::{bytes_of, RequestFrame};
+use sgp_tests::{bin, data, poll_until, sgp, watchdog, Daemon, Proc, Scope};
+use zenoh::Wait;
+
+/// A bridge on `scope`'s service, listening on a port of the kernel's choice.
+struct Bridge {
+    proc: Proc,
+    endpoint: String,
+}
+
+fn bridge(scope: &Scope, extra: &[&str]) -> Bridge {
+    let mut args = vec!["bridge", "zenoh", "--service", &scope.service, "--listen", "tcp/127.0.0.1:0"];
+    args.extend_from_slice(extra);
+    let mut proc = scope.spawn(&bin("sgp"), &args, true);
+    let line = proc.wait_stderr(&format!("sgp bridge: ready on `{}`", scope.service), Duration::from_secs(20));
+    let at = line.find("tcp/127.0.0.1:").unwrap_or_else(|| panic!("no endpoint in `{line}`"));
+    let endpoint: String =
+        line[at..].chars().take_while(|c| !matches!(c, ',' | ' ')).collect::<String>().trim_end_matches(',').into();
+    Bridge { proc, endpoint }
+}
+
+fn remote(scope: &Scope, endpoint: &str, require: Option<&Platform>) -> Result<RemoteClient, RemoteConnectError> {
+    let mut o = RemoteOptions::new(endpoint);
+    o.connect_timeout = Duration::from_secs(5);
+    o.require_platform = require.map(PlatformId::of);
+    RemoteClient::connect(&scope.service, o)
+}
+
+fn text(out: &std::process::Output) -> String {
+    format!(
+        "status {}\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+#[test]
+fn remote_commands_give_the_offline_output_byte_for_byte_for_every_kind() {
+    let _w = watchdog("zenoh-commands", 120);
+    let scope = Scope::new("zenoh-commands");
+    let _daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &[]);
+    let case1_kin = data("case1_kin.csv");
+    let case1_fd = data("fd/case1_fd.csv");
+    let runs: [(&str, Vec<String>); 4] = [
+        ("solve", vec!["solve".into(), "--case".into(), "1".into()]),
+        ("solve p1", vec!["solve".into(), "--trajectory".into(), data("case2.csv").display().to_string()]),
+        ("fk", vec!["fk".into(), "--lengths".into(), case1_kin.display().to_string()]),
+        ("forward", vec!["forward".into(), "--input".into(), case1_fd.display().to_string()]),
+    ];
+    for (what, args) in runs {
+        let mut offline: Vec<&str> = args.iter().map(String::as_str).collect();
+        offline.extend(["--out", "-"]);
+        let local = sgp(&offline);
+        assert!(local.status.success(), "{what} offline: {}", text(&local));
+        let mut over = offline.clone();
+        over.extend(["--remote", "--service", &scope.service, "--zenoh", &b.endpoint]);
+        let remote = scope.sgp(&over);
+        assert!(remote.status.success(), "{what} over zenoh: {}", text(&remote));
+        assert!(!local.stdout.is_empty());
+        assert!(local.stdout == remote.stdout, "{what}: the remote output differs from the offline one");
+    }
+}
+
+/// Request samples of every kind for the case-1 trajectory, with some bad ones.
+fn inputs(model: &Platform, kind: Kind) -> Vec<SampleIn> {
+    let traj = sgp_core::trajectory::load_trajectory(&data("case1.csv")).expect("case1.csv");
+    let mut v = sgp_client::requests::request_inputs(kind, model, &traj);
+    v[17].a[2] = f64::NAN;
+    v
+}
+
+#[test]
+fn four_remote_clients_pipelining_windows_get_every_answer_bit_for_bit() {
+    let _w = watchdog("zenoh-four", 180);
+    let scope = Scope::new("zenoh-four");
+    let _daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &[]);
+    let model = Platform::preset("tsai2000").unwrap();
+    let per_kind: Vec<(Kind, Vec<SampleIn>)> = Kind::ALL.iter().map(|&k| (k, inputs(&model, k))).collect();
+    std::thread::scope(|s| {
+        for c in 0..4usize {
+            let (endpoint, model, per_kind, scope) = (&b.endpoint, &model, &per_kind, &scope);
+            s.spawn(move || {
+                let mut client = remote(scope, endpoint, Some(model)).expect("connect");
+                // The oracle: the daemon's own handler, one per client (the
+                // forward-kinematics warm start is per client).
+                let mut oracle = Physics::new(model.clone(), 1);
+                let mut expected: std::collections::VecDeque<(u64, Vec<SampleOut>)> = Default::default();
+                let (mut sent, mut answered) = (0u64, 0u64);
+                let mut out = [SampleOut::default(); WINDOW];
+                for round in 0..12usize {
+                    let (kind, samples) = &per_kind[(c + round) % 3];
+                    let mut at = (round * 7) % 50;
+                    // Up to MAX_IN_FLIGHT windows of 1..=WINDOW samples in flight.
+                    for w in 0..MAX_IN_FLIGHT {
+                        let n = [1, 8, 32, WINDOW, 3, 17, 64, 2][(w + c) % 8].min(samples.len() - at);
+                        let window = &samples[at..at + n];
+                        at = (at + n) % (samples.len() - WINDOW);
+                        let seq = client.submit(*kind, 0, window).expect("submit");
+                        let h = RequestHeader { kind: kind.code(), seq, tag: client.tag(), ..Default::default() };
+                        let rh = handle_into(&mut oracle, 1, &h, window, &mut out);
+                        assert_eq!(rh.count as usize, n);
+                        expected.push_back((seq, out[..n].to_vec()));
+                        sent += 1;
+                    }
+                    while let Some((seq, want)) = expected.pop_front() {
+                        let got = client
+                            .wait_for(seq, Duration::from_secs(5), |h, a| {
+                                assert_eq!((h.seq, h.tag), (seq, client_tag_of(h)), "routed to its request");
+                                a.to_vec()
+                            })
+                            .unwrap_or_else(|e| panic!("client {c}: request {seq}: {e}"));
+                        assert!(bytes_of(&got) == bytes_of(&want), "client {c}: request {seq}: answers differ");
+                        answered += 1;
+                    }
+                }
+                assert_eq!((sent, answered), (96, 96), "client {c}: 0 lost");
+            });
+        }
+    });
+}
+
+/// The response's tag (checked against the client's by the client itself).
+fn client_tag_of(h: &sgp_ipc::wire::ResponseHeader) -> u64 {
+    h.tag
+}
+
+#[test]
+fn forward_kinematics_keeps_each_remote_clients_warm_start() {
+    let _w = watchdog("zenoh-fk", 120);
+    let scope = Scope::new("zenoh-fk");
+    let _daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &[]);
+    let model = Platform::preset("tsai2000").unwrap();
+    let traj = sgp_core::trajectory::load_trajectory(&data("case1.csv")).unwrap();
+    let fk_in = sgp_client::requests::request_inputs(Kind::Fk, &model, &traj);
+    // Two clients, interleaved, each warm-started along its own half: each
+    // answer is what one client alone gets offline.
+    let mut a = remote(&scope, &b.endpoint, None).unwrap();
+    let mut z = remote(&scope, &b.endpoint, None).unwrap();
+    let mut oa = Physics::new(model.clone(), 1);
+    let mut oz = Physics::new(model.clone(), 1);
+    let mut out = [SampleOut::default()];
+    for k in 0..60 {
+        for (c, o, s) in [(&mut a, &mut oa, fk_in[k]), (&mut z, &mut oz, fk_in[100 + k])] {
+            let got = c
+                .call_in_place(
+                    1,
+                    |h, r| {
+                        h.kind = Kind::Fk.code();
+                        r[0] = s;
+                    },
+                    Duration::from_secs(5),
+                    |_, a| a[0],
+                )
+                .unwrap();
+            let h = RequestHeader { kind: Kind::Fk.code(), ..Default::default() };
+            handle_into(o, 1, &h, &[s], &mut out);
+            assert!(bytes_of(&[got]) == bytes_of(&out), "sample {k}: the remote fk answer is not the warm-started one");
+        }
+    }
+    let sol = a.fk(fk_in[60].t, &fk_in[60].limb_input(), FkStart::Cold, Duration::from_secs(5)).unwrap();
+    assert!(sol.iterations > 0);
+}
+
+#[test]
+fn malformed_queries_get_an_error_reply_and_the_bridge_serves_on() {
+    let _w = watchdog("zenoh-malformed", 120);
+    let scope = Scope::new("zenoh-malformed");
+    let _daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &[]);
+    let cfg = sgp_client::remote::config::client(
+        &sgp_client::remote::config::Endpoints { connect: vec![b.endpoint.clone()], ..Default::default() },
+        Duration::from_secs(5),
+    )
+    .unwrap();
+    let session = zenoh::open(cfg).wait().unwrap();
+    let good =
+        RequestFrame::new(RequestHeader { kind: Kind::Inverse.code(), ..Default::default() }, &[SampleIn::default()])
+            .encode();
+    let forward_on_inverse =
+        RequestFrame::new(RequestHeader { kind: Kind::Forward.code(), ..Default::default() }, &[SampleIn::default()])
+            .encode();
+    let garbage: Vec<u8> = (0..1000u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect();
+    let cases: [(&str, Option<Vec<u8>>); 6] = [
+        ("no payload", None),
+        ("10 bytes", Some(vec![7; 10])),
+        ("a header alone", Some(good[..88].to_vec())),
+        ("a partial sample", Some(good[..good.len() - 1].to_vec())),
+        ("garbage", Some(garbage)),
+        ("another kind's header", Some(forward_on_inverse)),
+    ];
+    let key = protocol::kind_key(&scope.service, Kind::Inverse);
+    for (what, payload) in cases {
+        let mut get = session.get(&key).timeout(Duration::from_secs(5));
+        if let Some(p) = payload {
+            get = get.payload(p);
+        }
+        let replies = get.wait().unwrap();
+        let reply = replies.recv().unwrap_or_else(|_| panic!("{what}: no reply at all"));
+        let err = match reply.result() {
+            Ok(_) => panic!("{what}: answered as a request"),
+            Err(e) => {
+                BridgeError::parse(&e.payload().to_bytes()).unwrap_or_else(|| panic!("{what}: not the bridge's error"))
+            }
+        };
+        assert_eq!(err.code, BridgeErrorCode::Malformed, "{what}: {err}");
+    }
+    // A request with bad numbers is a request: per-sample statuses, not an error.
+    let mut c = remote(&scope, &b.endpoint, None).unwrap();
+    let s = SampleIn { t: f64::NAN, ..Default::default() };
+    let o = c.call_in_place(1, |_, r| r[0] = s, Duration::from_secs(5), |_, a| a[0]).unwrap();
+    assert_eq!(o.status(), Some(sgp_core::Status::NonFiniteInput));
+    let mut bad_flags = [SampleOut::default()];
+    let h =
+        c.call_window(Kind::Inverse, 1 << 30, &[SampleIn::default()], Duration::from_secs(5), &mut bad_flags).unwrap();
+    assert_eq!(h.status, sgp_core::Status::BadRequest.code());
+    // And the bridge serves on.
+    let out = scope.sgp(&[
+        "solve",
+        "--case",
+        "3",
+        "--out",
+        "-",
+        "--remote",
+        "--service",
+        &scope.service,
+        "--zenoh",
+        &b.endpoint,
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(out.stdout == sgp(&["solve", "--case", "3", "--out", "-"]).stdout);
+}
+
+/// The inodes of the UDP sockets of this network namespace.
+fn udp_inodes() -> std::collections::BTreeSet<String> {
+    let mut set = std::collections::BTreeSet::new();
+    for file in ["/proc/net/udp", "/proc/net/udp6"] {
+        for line in std::fs::read_to_string(file).unwrap_or_default().lines().skip(1) {
+            if let Some(inode) = line.split_whitespace().nth(9) {
+                set.insert(inode.to_string());
+            }
+        }
+    }
+    set
+}
+
+/// The socket inodes process `pid` holds.
+fn socket_inodes(pid: u32) -> Vec<String> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(format!("/proc/{pid}/fd")).unwrap().flatten() {
+        if let Ok(target) = std::fs::read_link(e.path()) {
+            let t = target.display().to_string();
+            if let Some(inode) = t.strip_prefix("socket:[").and_then(|r| r.strip_suffix(']')) {
+                v.push(inode.to_string());
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn the_bridge_and_its_clients_open_no_udp_socket() {
+    let _w = watchdog("zenoh-udp", 120);
+    let scope = Scope::new("zenoh-udp");
+    let _daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &[]);
+    // A client process in the middle of its run, and the bridge serving it.
+    let mut c = remote(&scope, &b.endpoint, None).unwrap();
+    let _ = c.call(&sgp_core::Sample::default(), Duration::from_secs(5)).unwrap();
+    let udp = udp_inodes();
+    let bridge_sockets = socket_inodes(b.proc.pid());
+    assert!(!bridge_sockets.is_empty(), "the bridge holds its TCP sockets");
+    let mine = socket_inodes(std::process::id());
+    for (who, sockets) in [("bridge", &bridge_sockets), ("remote client", &mine)] {
+        let open: Vec<_> = sockets.iter().filter(|i| udp.contains(*i)).collect();
+        assert!(open.is_empty(), "the {who} holds UDP sockets {open:?}");
+    }
+    // The check can fail: a UDP socket of ours is seen.
+    let probe = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    assert!(socket_inodes(std::process::id()).iter().any(|i| udp_inodes().contains(i)));
+    drop(probe);
+}
+
+#[test]
+fn connect_errors_name_what_is_missing() {
+    let _w = watchdog("zenoh-connect", 120);
+    let scope = Scope::new("zenoh-connect");
+    // No bridge: nothing listens on the port.
+    let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let mut o = RemoteOptions::new(&format!("tcp/127.0.0.1:{free}"));
+    o.connect_timeout = Duration::from_millis(300);
+    let e = RemoteClient::connect(&scope.service, o).unwrap_err();
+    assert!(matches!(e, RemoteConnectError::NoBridge { .. }), "{e}");
+    // A bridge without a daemon.
+    let b = bridge(&scope, &[]);
+    let mut o = RemoteOptions::new(&b.endpoint);
+    o.connect_timeout = Duration::from_millis(300);
+    let e = RemoteClient::connect(&scope.service, o).unwrap_err();
+    assert!(matches!(e, RemoteConnectError::NoDaemon { .. }), "{e}");
+    // A bridge on another service at that endpoint: no bridge for ours.
+    let mut o = RemoteOptions::new(&b.endpoint);
+    o.connect_timeout = Duration::from_millis(300);
+    let e = RemoteClient::connect("another-service", o).unwrap_err();
+    assert!(matches!(e, RemoteConnectError::NoBridge { .. }), "{e}");
+    // A daemon of another platform: refused, naming both.
+    let desk6 = data("desk6.toml");
+    let _daemon = scope.daemon(&["--platform", desk6.to_str().unwrap()]);
+    let tsai = Platform::preset("tsai2000").unwrap();
+    let e = remote(&scope, &b.endpoint, Some(&tsai)).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, RemoteConnectError::PlatformMismatch { .. }), "{msg}");
+    assert!(msg.contains("desk6") && msg.contains("tsai2000"), "{msg}");
+    let out = scope.sgp(&[
+        "solve",
+        "--case",
+        "1",
+        "--out",
+        "-",
+        "--remote",
+        "--service",
+        &scope.service,
+        "--zenoh",
+        &b.endpoint,
+    ]);
+    assert_eq!(out.status.code(), Some(4), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("desk6"), "{}", text(&out));
+    let c = remote(&scope, &b.endpoint, None).unwrap();
+    assert_eq!(c.platform().map(|p| p.name.as_str()), Some("desk6"));
+}
+
+fn is_daemon_gone(e: &RemoteCallError) -> bool {
+    matches!(e, RemoteCallError::Wait(RemoteWaitError::DaemonGone { .. }))
+}
+
+#[test]
+fn a_daemon_killed_behind_a_live_bridge_is_reported_then_served_again() {
+    let _w = watchdog("zenoh-daemon-kill", 120);
+    let scope = Scope::new("zenoh-daemon-kill");
+    let daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &["--daemon-timeout-ms", "100"]);
+    let mut c = remote(&scope, &b.endpoint, None).unwrap();
+    let s = sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() };
+    let before = c.call(&s, Duration::from_secs(5)).unwrap().0;
+    daemon.kill();
+    // The documented reply: daemon unavailable (within the daemon timeout).
+    let started = Instant::now();
+    let e = c.call(&s, Duration::from_secs(5)).unwrap_err();
+    assert!(is_daemon_gone(&e), "{e}");
+    assert!(started.elapsed() < Duration::from_secs(2), "reported after {:?}", started.elapsed());
+    let again = c.call(&s, Duration::from_secs(5)).unwrap_err();
+    assert!(is_daemon_gone(&again), "{again}");
+    // A new daemon, the same bridge: served again, the same answer.
+    let _daemon = Daemon::start(&scope, &[]);
+    let (r, ok) = poll_until(Duration::from_secs(10), || c.call(&s, Duration::from_secs(5)), Result::is_ok);
+    assert!(ok, "not served again: {:?}", r.err());
+    assert!(bytes_of(&[r.unwrap().0]) == bytes_of(&[before]));
+    let summary = {
+        b.proc.signal(libc::SIGINT);
+        b.proc.finish(Duration::from_secs(10))
+    };
+    let err = String::from_utf8_lossy(&summary.stderr).into_owned();
+    assert!(err.contains("reconnects 1"), "{err}");
+}
+
+#[test]
+fn a_killed_bridge_is_reported_within_the_clients_timeout() {
+    let _w = watchdog("zenoh-bridge-kill", 120);
+    let scope = Scope::new("zenoh-bridge-kill");
+    let _daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &[]);
+    let mut c = remote(&scope, &b.endpoint, None).unwrap();
+    let s = sgp_core::Sample::default();
+    c.call(&s, Duration::from_secs(5)).unwrap();
+    b.proc.signal(libc::SIGKILL);
+    let _ = b.proc.finish(Duration::from_secs(10));
+    let timeout = Duration::from_millis(500);
+    let started = Instant::now();
+    let e = c.call(&s, timeout).unwrap_err();
+    let took = started.elapsed();
+    assert!(matches!(e, RemoteCallError::Wait(RemoteWaitError::BridgeGone { .. })), "{e}");
+    assert!(took <= timeout + Duration::from_millis(250), "reported after {took:?}");
+}
+
+#[test]
+fn a_remote_client_vanishing_mid_query_harms_nobody() {
+    let _w = watchdog("zenoh-vanish", 120);
+    let scope = Scope::new("zenoh-vanish");
+    let _daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &[]);
+    let model = Platform::preset("tsai2000").unwrap();
+    let samples = inputs(&model, Kind::Inverse);
+    for _ in 0..5 {
+        let mut gone = remote(&scope, &b.endpoint, None).unwrap();
+        for k in 0..MAX_IN_FLIGHT {
+            gone.submit(Kind::Inverse, flags::SKIP_LAMBDA, &samples[k..k + WINDOW]).unwrap();
+        }
+        drop(gone);
+    }
+    let out = scope.sgp(&[
+        "solve",
+        "--case",
+        "2",
+        "--out",
+        "-",
+        "--remote",
+        "--service",
+        &scope.service,
+        "--zenoh",
+        &b.endpoint,
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(out.stdout == sgp(&["solve", "--case", "2", "--out", "-"]).stdout);
+}
+
+#[test]
+fn the_local_path_links_no_zenoh() {
+    for package in ["sgp-client", "sgpd", "sgp-ffi", "sgp-ipc", "sgp-core"] {
+        let out = std::process::Command::new(env!("CARGO"))
+            .args(["tree", "--offline", "-e", "normal", "-p", package])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("cargo tree");
+        let tree = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "cargo tree -p {package}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(tree.lines().count() > 1, "{package}: {tree}");
+        assert!(!tree.contains("zenoh"), "{package} depends on zenoh:\n{tree}");
+    }
+    let out = std::process::Command::new(env!("CARGO"))
+        .args(["tree", "--offline", "-e", "normal", "-p", "sgp-client", "--features", "zenoh"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo tree");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("zenoh v1.10.2"), "the check can see zenoh");
+}
