@@ -14,10 +14,13 @@ from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT, WINDOW, WIRE_VERSION, Kind, S
 from .batch import BatchSummary, solve_csv, solve_samples
 from .client import Client, FkSolution, ForwardSolution, RawResponse, Solution, WaitMode, quiet_iceoryx2
 from .errors import (
+    BridgeGone,
+    BridgeRefused,
     ConnectFailed,
     DaemonGone,
     IncompatibleDaemon,
     IpcError,
+    NoBridge,
     NoDaemon,
     NothingInFlight,
     PlatformMismatch,
@@ -41,6 +44,8 @@ __all__ = [
     "WINDOW",
     "WIRE_VERSION",
     "BatchSummary",
+    "BridgeGone",
+    "BridgeRefused",
     "Case",
     "Client",
     "ConnectFailed",
@@ -50,6 +55,7 @@ __all__ = [
     "IncompatibleDaemon",
     "IpcError",
     "Kind",
+    "NoBridge",
     "NoDaemon",
     "NothingInFlight",
     "PlatformId",

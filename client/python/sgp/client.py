@@ -517,7 +517,14 @@ def served_platform(rr: Any) -> tuple[str | None, PlatformId | None, str]:
     platform or None, why there is none). The Rust twin is
     ``sgp_ipc::attributes::served``."""
     attributes = rr.attributes
-    serves = _attribute(attributes, _wire.ATTR_SERVES)
+    return served_platform_by(lambda key: _attribute(attributes, key))
+
+
+def served_platform_by(get: Any) -> tuple[str | None, PlatformId | None, str]:
+    """:func:`served_platform` by the values ``get(key)`` gives for the
+    attribute keys: a service's attributes, or the same pairs as the Zenoh
+    bridge relays them (:mod:`sgp.remote`). Rust: ``attributes::served_by``."""
+    serves = get(_wire.ATTR_SERVES)
     if serves is None:
         return None, None, (
             f"its service has no `{_wire.ATTR_SERVES}` attribute: an sgpd of another build, "
@@ -527,18 +534,18 @@ def served_platform(rr: Any) -> tuple[str | None, PlatformId | None, str]:
         return serves, None, "it is `sgpd --echo`, which answers zeros"
     if serves != _wire.SERVES_PHYSICS:
         return serves, None, f"its service says `{_wire.ATTR_SERVES}` = `{serves}`, unknown to this client"
-    scheme = _attribute(attributes, _wire.ATTR_PLATFORM_SCHEME)
+    scheme = get(_wire.ATTR_PLATFORM_SCHEME)
     if scheme != HASH_SCHEME:
         return serves, None, (
             f"its service has no `{_wire.ATTR_PLATFORM_SCHEME}` attribute" if scheme is None
             else f"its platform hash is of scheme `{scheme}`, this client knows `{HASH_SCHEME}` only"
         )
-    digest = _attribute(attributes, _wire.ATTR_PLATFORM_HASH)
+    digest = get(_wire.ATTR_PLATFORM_HASH)
     try:
         platform = PlatformId.of(digest or "")
     except ValueError:
         return serves, None, f"its `{_wire.ATTR_PLATFORM_HASH}` attribute {digest!r} is not 64 hex digits"
-    name = _attribute(attributes, _wire.ATTR_PLATFORM_NAME) or ""
+    name = get(_wire.ATTR_PLATFORM_NAME) or ""
     return serves, PlatformId(name, platform.hash), ""
 
 
@@ -956,9 +963,10 @@ class Client:
         self._push(seq, pending, sent, kind, n)
         return seq
 
-    @staticmethod
-    def _window_header(kind: Any, skip_lambda: bool, start: Any) -> tuple[Kind, int, Sequence[float]]:
+    def _window_header(self, kind: Any, skip_lambda: bool, start: Any) -> tuple[Kind, int, Sequence[float]]:
         kind = _kind(kind)
+        if kind is Kind.FK and start == "previous" and self._fk_in_doubt:
+            start = "cold"  # as in fk(): the daemon's warm start is unknown
         flags, guess = _fk_start(start) if kind is Kind.FK else (0, _ZEROS6)
         if skip_lambda:
             flags |= _wire.FLAG_SKIP_LAMBDA
@@ -1003,6 +1011,8 @@ class Client:
         flight): one result per sample, as :meth:`call_window` returns them."""
         f = self._take(seq)
         h, answers = self._receive(f.seq, f.count, f.pending, f.sent_ns, timeout)
+        if f.kind is Kind.FK:
+            self._fk_in_doubt = False
         make = _RESULT[f.kind]
         service_ns = h[_H_SERVICE_NS]
         return [make(u, service_ns, f.seq) for u in answers]
@@ -1105,6 +1115,8 @@ class Client:
         kind, flags, guess = self._window_header(kind, skip_lambda, start)
         seq, pending, sent, n = self._send_window(kind, samples, flags, guess)
         h, answers = self._receive(seq, n, pending, sent, timeout)
+        if kind is Kind.FK:
+            self._fk_in_doubt = False
         make = _RESULT[kind]
         service_ns = h[_H_SERVICE_NS]
         return [make(u, service_ns, seq) for u in answers]

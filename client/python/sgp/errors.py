@@ -105,11 +105,43 @@ class DaemonGone(SgpError):
     :meth:`~sgp.Client.reconnect` (or just send again once it is back).
     """
 
-    def __init__(self, service: str) -> None:
+    def __init__(self, service: str, message: str | None = None) -> None:
         super().__init__(
-            f"the daemon serving `{service}` is gone; call reconnect() once it is back"
+            message or f"the daemon serving `{service}` is gone; call reconnect() once it is back"
         )
         self.service = service
+
+
+class NoBridge(SgpError):
+    """No ``sgp bridge zenoh`` serves the service at the endpoint (Zenoh could
+    not connect, or nothing answers the service's keys) within the connect
+    timeout (:class:`~sgp.remote.RemoteClient`)."""
+
+    def __init__(self, service: str, endpoint: str, reason: str) -> None:
+        super().__init__(f"no sgp bridge serves `{service}` at {endpoint}: {reason}")
+        self.service = service
+        self.endpoint = endpoint
+        self.reason = reason
+
+
+class BridgeGone(SgpError):
+    """A request got no reply and no bridge serves the service any more."""
+
+    def __init__(self, service: str, seq: int) -> None:
+        super().__init__(f"no sgp bridge serves `{service}` any more (request {seq} unanswered)")
+        self.service = service
+        self.seq = seq
+
+
+class BridgeRefused(SgpError):
+    """The bridge refused a request: ``code`` ``malformed`` (not a request
+    message) or ``busy`` (too many queries), with its message."""
+
+    def __init__(self, seq: int, code: str, message: str) -> None:
+        super().__init__(f"the bridge refused request {seq}: {code}: {message}")
+        self.seq = seq
+        self.code = code
+        self.message = message
 
 
 class RequestTimeout(SgpError, TimeoutError):

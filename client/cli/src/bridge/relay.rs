@@ -282,6 +282,12 @@ impl Relay {
         let kind = match target {
             Target::Platform => {
                 self.counts.platform += 1;
+                // A remote client connecting is told the truth: is the
+                // daemon alive now (a look at its node, not on the request path)?
+                if self.down.is_none() && !self.conns.first().is_some_and(|c| c.client.daemon_alive()) {
+                    self.fail_all(format!("the daemon serving `{}` is gone", self.service));
+                    self.try_up();
+                }
                 match (&self.down, &self.identity) {
                     (None, Some(serves)) => {
                         let _ = query.reply(query.key_expr().clone(), protocol::describe(serves)).wait();
