@@ -84,6 +84,11 @@ fn main() -> ExitCode {
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),
+        #[cfg(feature = "zenoh")]
+        Command::Bench(args) if args.zenoh.is_some() => {
+            let endpoint = args.zenoh.clone().unwrap_or_default();
+            bench::zenoh::ZenohBench::from_args(&args, &endpoint).and_then(|c| bench::zenoh::run(&c))
+        }
         Command::Bench(args) => BenchConfig::from_args(&args).and_then(|c| bench::run(&c)),
         Command::BenchWorker(args) => bench::worker::run(&args),
         #[cfg(feature = "zenoh")]

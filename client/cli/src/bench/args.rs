@@ -102,6 +102,18 @@ pub struct BenchArgs {
     /// Unmeasured closed-loop requests at the start of every block.
     #[arg(long, default_value_t = 1000)]
     pub warmup: u64,
+    /// Measure the round trip through `sgp bridge zenoh` at this endpoint
+    /// (for instance tcp/127.0.0.1:7447), beside the local iceoryx2 round
+    /// trip and a raw Zenoh echo started for the run, for windows 1 and 32
+    /// (and --window); rounds by --blocks, requests per target and window
+    /// by --requests.
+    #[cfg(feature = "zenoh")]
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh: Option<String>,
+    /// With --zenoh: start the bridge at that endpoint for the run.
+    #[cfg(feature = "zenoh")]
+    #[arg(long, requires = "zenoh")]
+    pub spawn_bridge: bool,
     /// Give up on one answer after this many milliseconds (counted as lost).
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
     pub timeout_ms: u64,

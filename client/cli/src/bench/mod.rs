@@ -12,6 +12,7 @@
 //! - [`report`]: tables, ratio, accounting, `.hgrm` files.
 //! - [`plot`]: the SVG.
 //! - [`progress`]: the progress line.
+//! - `zenoh` (feature `zenoh`): `sgp bench --zenoh`, the bridge against the local round trip and a raw Zenoh echo.
 //!
 //! The run: start the servers (sgpd with `--spawn-daemon`, `sgpd --echo`
 //! with `--raw`: the same server loop answering zeros), connect the clients, then per block and target run every
@@ -33,6 +34,8 @@ pub mod result;
 pub mod series;
 pub mod session;
 pub mod worker;
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicI32, AtomicU64, Ordering};
