@@ -93,6 +93,8 @@ impl RemoteArgs {
 /// A connection to the daemon, here or through a bridge: the same calls,
 /// each answer as a row's outcome (see [`row_outcome`]).
 #[derive(Debug)]
+// Connected once per command: the local client's size (its in-flight table) costs nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Connection {
     /// Over iceoryx2.
     Local(Client),

@@ -135,7 +135,7 @@ impl<H: WireStruct, S: WireStruct> Frame<H, S> {
             return Err(FrameError::Short { len, header: H::SIZE });
         }
         let rest = len - H::SIZE;
-        if rest % S::SIZE != 0 {
+        if !rest.is_multiple_of(S::SIZE) {
             return Err(FrameError::Partial { len, header: H::SIZE, rest, sample: S::SIZE });
         }
         let n = rest / S::SIZE;

@@ -369,7 +369,7 @@ fn report(cfg: &ZenohBench, hists: &[Vec<Histogram<u64>>]) {
     let mut json = serde_json::Map::new();
     // The table on stdout, or on stderr when stdout is for the JSON.
     let line = |s: String| if cfg.json { eprintln!("{s}") } else { println!("{s}") };
-    line(format!("window  target            count     p50 us    p90 us    p99 us  p99.9 us    max us"));
+    line("window  target            count     p50 us    p90 us    p99 us  p99.9 us    max us".to_string());
     for (wi, &w) in cfg.windows.iter().enumerate() {
         let p: Vec<Percentiles> = hists[wi].iter().map(Percentiles::of).collect();
         let mut per = serde_json::Map::new();

@@ -335,29 +335,28 @@ impl RemoteClient {
                 .timeout(left.max(CONNECT_POLL))
                 .wait()
                 .map_err(|e| RemoteConnectError::Zenoh(e.to_string()))?;
-            let mut last = None;
-            while let Ok(reply) = replies.recv() {
-                last = Some(match reply.result() {
-                    Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
-                    Err(e) => Err(e.payload().to_bytes().into_owned()),
-                });
-                break;
-            }
+            // The first reply (one bridge answers; Zenoh closes the query after it).
+            let last = replies.recv().ok().map(|reply| match reply.result() {
+                Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
+                Err(e) => Err(e.payload().to_bytes().into_owned()),
+            });
             match last {
                 Some(Ok(description)) => {
                     break protocol::parse_description(&description)
                         .map_err(|reason| RemoteConnectError::Incompatible { service: service.to_string(), reason })?
                 }
                 Some(Err(payload)) => match BridgeError::parse(&payload) {
-                    Some(e) if e.code == BridgeErrorCode::DaemonUnavailable => {
-                        if started.elapsed() >= options.connect_timeout {
-                            return Err(RemoteConnectError::NoDaemon {
-                                service: service.to_string(),
-                                endpoints: endpoints.clone(),
-                                message: e.message,
-                            });
-                        }
+                    Some(e)
+                        if e.code == BridgeErrorCode::DaemonUnavailable
+                            && started.elapsed() >= options.connect_timeout =>
+                    {
+                        return Err(RemoteConnectError::NoDaemon {
+                            service: service.to_string(),
+                            endpoints: endpoints.clone(),
+                            message: e.message,
+                        });
                     }
+                    Some(e) if e.code == BridgeErrorCode::DaemonUnavailable => {}
                     _ if started.elapsed() >= options.connect_timeout => {
                         return Err(no_bridge(format!("the platform query got `{}`", text_of(&payload))))
                     }

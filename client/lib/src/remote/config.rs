@@ -167,6 +167,32 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_example_files_load_and_scouting_stays_off() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/zenoh");
+        for (file, listen) in [("bridge-network.json5", "tcp/0.0.0.0:7447"), ("bridge-tls.json5", "tls/0.0.0.0:7447")] {
+            let e = Endpoints { file: Some(dir.join(file)), ..Default::default() };
+            let c = bridge(&e).unwrap_or_else(|err| panic!("{file}: {err}"));
+            assert_eq!(c.get_json("listen/endpoints").unwrap(), format!(r#"["{listen}"]"#), "{file}");
+            assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false", "{file}");
+            assert_eq!(c.get_json("scouting/gossip/enabled").unwrap(), "false", "{file}");
+        }
+        let e = Endpoints {
+            connect: vec!["tls/192.0.2.10:7447".into()],
+            file: Some(dir.join("client-tls.json5")),
+            ..Default::default()
+        };
+        let c = client(&e, Duration::from_secs(1)).unwrap();
+        assert_eq!(c.get_json("transport/link/tls/enable_mtls").unwrap(), "true");
+        // A file that turns scouting on is overruled.
+        let on = std::env::temp_dir().join(format!("sgp-scouting-on-{}.json5", std::process::id()));
+        std::fs::write(&on, "{ scouting: { multicast: { enabled: true }, gossip: { enabled: true } } }").unwrap();
+        let c = bridge(&Endpoints { file: Some(on.clone()), ..Default::default() }).unwrap();
+        let _ = std::fs::remove_file(&on);
+        assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
+        assert_eq!(c.get_json("scouting/gossip/enabled").unwrap(), "false");
+    }
+
+    #[test]
     fn bad_endpoints_and_files_are_named() {
         let e = Endpoints { listen: vec!["nonsense".into()], ..Default::default() };
         assert!(matches!(bridge(&e), Err(ConfigError::Endpoint { endpoint, .. }) if endpoint == "nonsense"));
