@@ -5,6 +5,7 @@
 
 use std::time::{Duration, Instant};
 
+use sgp_client::calls::Calls;
 use sgp_client::client::FkStart;
 use sgp_client::remote::protocol::{self, BridgeError, BridgeErrorCode};
 use sgp_client::remote::{RemoteCallError, RemoteClient, RemoteConnectError, RemoteOptions, RemoteWaitError};

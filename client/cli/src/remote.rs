@@ -8,6 +8,7 @@
 use std::time::Duration;
 
 use clap::Args;
+use sgp_client::calls::Calls;
 use sgp_client::client::{Client, ClientOptions, FkStart, PlatformId, SolveError};
 use sgp_client::solver::{Failure, Fatal, SampleSolver};
 use sgp_core::forward_dynamics::FdSolution;
@@ -112,24 +113,11 @@ fn status_row<T>(status: Status, detail_index: u32, detail_value: f64) -> RowOut
     Ok(Err((status.name(), format!("the daemon: {status} (detail {detail_index}, {detail_value})"))))
 }
 
-/// A local daemon's answer to one row.
-pub fn row_outcome<T>(answer: Result<T, SolveError>) -> RowOutcome<T> {
+/// A daemon's answer to one row (through either client).
+pub fn row_outcome<T, E: std::fmt::Display>(answer: Result<T, SolveError<E>>) -> RowOutcome<T> {
     match answer {
         Ok(sol) => Ok(Ok(sol)),
         Err(SolveError::Status { status, detail_index, detail_value }) => {
-            status_row(status, detail_index, detail_value)
-        }
-        Err(e) => Err(e.to_string()),
-    }
-}
-
-/// A remote daemon's answer to one row.
-#[cfg(feature = "zenoh")]
-fn zenoh_row_outcome<T>(answer: Result<T, sgp_client::remote::RemoteSolveError>) -> RowOutcome<T> {
-    use sgp_client::remote::RemoteSolveError;
-    match answer {
-        Ok(sol) => Ok(Ok(sol)),
-        Err(RemoteSolveError::Status { status, detail_index, detail_value }) => {
             status_row(status, detail_index, detail_value)
         }
         Err(e) => Err(e.to_string()),
@@ -151,7 +139,7 @@ impl Connection {
         match self {
             Connection::Local(c) => row_outcome(c.forward(s, tau, timeout)),
             #[cfg(feature = "zenoh")]
-            Connection::Zenoh(c) => zenoh_row_outcome(c.forward(s, tau, timeout)),
+            Connection::Zenoh(c) => row_outcome(c.forward(s, tau, timeout)),
         }
     }
 
@@ -160,7 +148,7 @@ impl Connection {
         match self {
             Connection::Local(c) => row_outcome(c.fk(t, input, start, timeout)),
             #[cfg(feature = "zenoh")]
-            Connection::Zenoh(c) => zenoh_row_outcome(c.fk(t, input, start, timeout)),
+            Connection::Zenoh(c) => row_outcome(c.fk(t, input, start, timeout)),
         }
     }
 }

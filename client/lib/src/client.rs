@@ -25,6 +25,7 @@
 
 use std::time::{Duration, Instant};
 
+use crate::calls::Calls;
 use iceoryx2::node::NodeState;
 use iceoryx2::pending_response::PendingResponse;
 use iceoryx2::port::client::RequestSendError;
@@ -38,7 +39,7 @@ use iceoryx2::service::port_factory::client::ClientCreateError;
 use sgp_core::alloc_count::foreign;
 use sgp_core::forward_dynamics::FdSolution;
 use sgp_core::forward_kinematics::{FkSolution, LimbInput};
-use sgp_core::{Sample, Solution, Status};
+use sgp_core::{Sample, Solution};
 pub use sgp_ipc::attributes::{PlatformId, Serves, Unidentified};
 use sgp_ipc::service::{self, ClientPort, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
 use sgp_ipc::state::ClientState;
@@ -263,26 +264,7 @@ impl CallError {
     }
 }
 
-/// Why [`Client::solve`] returned no solution.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SolveError {
-    /// No answer (see [`CallError`]).
-    #[error(transparent)]
-    Call(#[from] CallError),
-    /// The daemon answered with a failure status.
-    #[error("the daemon answered `{status}` (detail {detail_index}, {detail_value})")]
-    Status {
-        /// The status.
-        status: Status,
-        /// The response's `detail_index`.
-        detail_index: u32,
-        /// The response's `detail_value`.
-        detail_value: f64,
-    },
-    /// The daemon answered with a status code this build does not know.
-    #[error("the daemon answered unknown status code {0}")]
-    UnknownStatus(u32),
-}
+pub use crate::calls::SolveError;
 
 struct InFlight {
     seq: u64,
@@ -309,7 +291,7 @@ pub enum FkStart {
 
 impl FkStart {
     /// The header's flags and guess for this start.
-    fn apply(self, h: &mut RequestHeader) {
+    pub(crate) fn apply(self, h: &mut RequestHeader) {
         match self {
             FkStart::Previous => {}
             FkStart::Cold => h.flags |= flags::FK_COLD,
@@ -341,15 +323,6 @@ impl Answer {
     /// The answers, one per sample sent.
     pub fn samples(&self) -> &[SampleOut] {
         &self.samples[..self.len]
-    }
-}
-
-/// The solution of one answer, or its failure status.
-fn solution<T>(o: &SampleOut, get: impl FnOnce(&SampleOut) -> T) -> Result<T, SolveError> {
-    match o.status() {
-        Some(Status::Ok) => Ok(get(o)),
-        Some(status) => Err(SolveError::Status { status, detail_index: o.detail_index, detail_value: o.detail_value }),
-        None => Err(SolveError::UnknownStatus(o.status)),
     }
 }
 
@@ -801,8 +774,8 @@ impl Client {
         Ok(self.wait_for(seq, timeout, read)?)
     }
 
-    /// One request of `kind` for the window `samples`; the answers are
-    /// copied into `out` (as long as `samples`). Returns the response header.
+    /// [`Calls::call_window`]: one request of `kind` for the window
+    /// `samples`, the answers copied into `out`.
     pub fn call_window(
         &mut self,
         kind: Kind,
@@ -811,54 +784,31 @@ impl Client {
         timeout: Duration,
         out: &mut [SampleOut],
     ) -> Result<ResponseHeader, CallError> {
-        let seq = self.submit(kind, request_flags, samples)?;
-        Ok(self.wait_for(seq, timeout, |h, answers| {
-            for (o, a) in out.iter_mut().zip(answers) {
-                *o = *a;
-            }
-            *h
-        })?)
+        Calls::call_window(self, kind, request_flags, samples, timeout, out)
     }
 
-    /// One sample of `kind` (filled by `fill`): a copy of its answer, any status.
-    fn call_one(
-        &mut self,
-        timeout: Duration,
-        fill: impl FnOnce(&mut RequestHeader, &mut SampleIn),
-    ) -> Result<SampleOut, CallError> {
-        self.call_in_place(1, |h, s| fill(h, &mut s[0]), timeout, |_, a| a[0])
-    }
-
-    /// Inverse dynamics of one sample: a copy of the answer (any status)
-    /// and the daemon's service time (ns).
+    /// [`Calls::call`]: inverse dynamics of one sample, the answer and the
+    /// daemon's service time (ns).
     pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<(SampleOut, u64), CallError> {
-        self.call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), timeout, |h, a| (a[0], h.service_ns))
+        Calls::call(self, s, timeout)
     }
 
-    /// Inverse dynamics of one sample: the solution, or the daemon's failure
-    /// status as [`SolveError::Status`].
+    /// [`Calls::inverse`]: inverse dynamics of one sample, or the failure status.
     pub fn inverse(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, SolveError> {
-        solution(&self.call(s, timeout)?.0, SampleOut::solution)
+        Calls::inverse(self, s, timeout)
     }
 
     /// [`Client::inverse`] under its version-1 name.
     pub fn solve(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, SolveError> {
-        self.inverse(s, timeout)
+        Calls::inverse(self, s, timeout)
     }
 
-    /// Forward dynamics of the state (x, x' of `state`) under the forces
-    /// `tau` (N): x'' and lambda, or the failure status.
+    /// [`Calls::forward`]: forward dynamics of `state` under `tau` (N).
     pub fn forward(&mut self, state: &Sample, tau: &[f64; 6], timeout: Duration) -> Result<FdSolution, SolveError> {
-        let o = self.call_one(timeout, |h, r| {
-            h.kind = Kind::Forward.code();
-            *r = SampleIn::forward(state, tau);
-        })?;
-        solution(&o, SampleOut::fd_solution)
+        Calls::forward(self, state, tau, timeout)
     }
 
-    /// Forward kinematics of the limb lengths (and rates) `input` at time
-    /// `t` (s), started as `start` says: the pose and its rates, or the
-    /// failure status.
+    /// [`Calls::fk`]: forward kinematics of `input` at `t` (s), from `start`.
     pub fn fk(
         &mut self,
         t: f64,
@@ -866,14 +816,7 @@ impl Client {
         start: FkStart,
         timeout: Duration,
     ) -> Result<FkSolution, SolveError> {
-        // `Previous` starts cold after a timeout or a reconnect
-        // ([`Client::submit_in_place`]).
-        let o = self.call_one(timeout, |h, r| {
-            h.kind = Kind::Fk.code();
-            start.apply(h);
-            *r = SampleIn::fk(t, input);
-        })?;
-        solution(&o, SampleOut::fk_solution)
+        Calls::fk(self, t, input, start, timeout)
     }
 
     /// The header flags and guess of `start` (for [`Client::submit_in_place`]
@@ -911,5 +854,19 @@ impl Client {
                 Ok(Some(NodeState::Alive(_)))
             )
         })
+    }
+}
+
+impl Calls for Client {
+    type Error = CallError;
+
+    fn call_in_place<R>(
+        &mut self,
+        n: usize,
+        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
+        timeout: Duration,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
+    ) -> Result<R, CallError> {
+        Client::call_in_place(self, n, fill, timeout, read)
     }
 }

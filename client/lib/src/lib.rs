@@ -1,6 +1,7 @@
 //! `sgp-client`: the Rust client library of sgpd.
 //!
 //! - [`client`]: the client of sgpd ([`client::Client`]).
+//! - [`calls`]: the calls of every client (local or remote), written once on one primitive.
 //! - [`solver`]: one trait for "turn a sample into a solution", local or remote.
 //! - [`spawn`]: starting sgpd as a child process.
 //! - [`counts`]: [`counts::RunCounts`], what every client run counts, and whether it is valid.
@@ -11,6 +12,7 @@
 //! It links neither the daemon nor the command line (no plotting, no font):
 //! `cargo tree -p sgp-client -e normal` shows what it brings.
 
+pub mod calls;
 pub mod client;
 pub mod counts;
 pub mod pacing;

@@ -14,6 +14,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use hdrhistogram::Histogram;
+use sgp_client::calls::Calls;
 use sgp_client::client::{Client, ClientOptions};
 use sgp_client::remote::config::{self, Endpoints};
 use sgp_client::remote::protocol;

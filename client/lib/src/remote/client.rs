@@ -1,14 +1,11 @@
 //! [`RemoteClient`]: the daemon's calls over Zenoh, through `sgp bridge
 //! zenoh` on another host (or this one). The same calls as the local
-//! [`crate::client::Client`] (inverse, forward, fk, windows, several
-//! requests in flight), the same answers bit for bit, and errors of the
+//! [`crate::client::Client`] ([`Calls`]: inverse, forward, fk, windows;
+//! several requests in flight), the same answers bit for bit, and errors of the
 //! same kinds: a timeout, no bridge, no daemon behind the bridge.
 
 use std::time::{Duration, Instant};
 
-use sgp_core::forward_dynamics::FdSolution;
-use sgp_core::forward_kinematics::{FkSolution, LimbInput};
-use sgp_core::{Sample, Solution, Status};
 use sgp_ipc::attributes::{PlatformId, Serves};
 use sgp_ipc::service::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
@@ -19,7 +16,8 @@ use zenoh::Wait;
 
 use super::config::{self, ConfigError, Endpoints};
 use super::protocol::{self, BridgeError, BridgeErrorCode, DescriptionError};
-use crate::client::{Answer, FkStart};
+use crate::calls::{Calls, SolveError};
+use crate::client::Answer;
 
 /// How long Zenoh itself keeps a query open (the client's own deadline,
 /// the `timeout` of each call, is usually far shorter; this only bounds
@@ -226,26 +224,8 @@ pub enum RemoteCallError {
     Wait(#[from] RemoteWaitError),
 }
 
-/// Why [`RemoteClient::inverse`], `forward` or `fk` returned no solution.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RemoteSolveError {
-    /// No answer.
-    #[error(transparent)]
-    Call(#[from] RemoteCallError),
-    /// The daemon answered with a failure status.
-    #[error("the daemon answered `{status}` (detail {detail_index}, {detail_value})")]
-    Status {
-        /// The status.
-        status: Status,
-        /// The answer's `detail_index`.
-        detail_index: u32,
-        /// The answer's `detail_value`.
-        detail_value: f64,
-    },
-    /// A status code this build does not know.
-    #[error("the daemon answered unknown status code {0}")]
-    UnknownStatus(u32),
-}
+/// Why [`Calls::inverse`], `forward` or `fk` of a [`RemoteClient`] returned no solution.
+pub type RemoteSolveError = SolveError<RemoteCallError>;
 
 struct InFlight {
     seq: u64,
@@ -579,87 +559,22 @@ impl RemoteClient {
         Ok(self.wait_for(seq, timeout, read)?)
     }
 
-    /// One request of `kind` for the window `samples`; the answers are
-    /// copied into `out`. Returns the response header.
-    pub fn call_window(
-        &mut self,
-        kind: Kind,
-        request_flags: u32,
-        samples: &[SampleIn],
-        timeout: Duration,
-        out: &mut [SampleOut],
-    ) -> Result<ResponseHeader, RemoteCallError> {
-        let seq = self.submit(kind, request_flags, samples)?;
-        Ok(self.wait_for(seq, timeout, |h, answers| {
-            for (o, a) in out.iter_mut().zip(answers) {
-                *o = *a;
-            }
-            *h
-        })?)
-    }
-
-    fn call_one(
-        &mut self,
-        timeout: Duration,
-        fill: impl FnOnce(&mut RequestHeader, &mut SampleIn),
-    ) -> Result<SampleOut, RemoteCallError> {
-        self.call_in_place(1, |h, s| fill(h, &mut s[0]), timeout, |_, a| a[0])
-    }
-
-    /// Inverse dynamics of one sample: a copy of the answer (any status) and
-    /// the daemon's service time (ns).
-    pub fn call(&mut self, s: &Sample, timeout: Duration) -> Result<(SampleOut, u64), RemoteCallError> {
-        self.call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), timeout, |h, a| (a[0], h.service_ns))
-    }
-
-    /// Inverse dynamics of one sample: the solution, or the failure status.
-    pub fn inverse(&mut self, s: &Sample, timeout: Duration) -> Result<Solution, RemoteSolveError> {
-        solution(&self.call(s, timeout)?.0, SampleOut::solution)
-    }
-
-    /// Forward dynamics of the state `state` under the forces `tau` (N).
-    pub fn forward(
-        &mut self,
-        state: &Sample,
-        tau: &[f64; 6],
-        timeout: Duration,
-    ) -> Result<FdSolution, RemoteSolveError> {
-        let o = self.call_one(timeout, |h, r| {
-            h.kind = Kind::Forward.code();
-            *r = SampleIn::forward(state, tau);
-        })?;
-        solution(&o, SampleOut::fd_solution)
-    }
-
-    /// Forward kinematics of the limb lengths (and rates) `input` at time
-    /// `t` (s), started as `start` says.
-    pub fn fk(
-        &mut self,
-        t: f64,
-        input: &LimbInput,
-        start: FkStart,
-        timeout: Duration,
-    ) -> Result<FkSolution, RemoteSolveError> {
-        let o = self.call_one(timeout, |h, r| {
-            h.kind = Kind::Fk.code();
-            crate::client::Client::apply_fk_start(start, h);
-            *r = SampleIn::fk(t, input);
-        })?;
-        solution(&o, SampleOut::fk_solution)
-    }
-
     /// The Zenoh session (for instance to close it early).
     pub fn session(&self) -> &zenoh::Session {
         &self.session
     }
 }
 
-fn solution<T>(o: &SampleOut, get: impl FnOnce(&SampleOut) -> T) -> Result<T, RemoteSolveError> {
-    match o.status() {
-        Some(Status::Ok) => Ok(get(o)),
-        Some(status) => {
-            Err(RemoteSolveError::Status { status, detail_index: o.detail_index, detail_value: o.detail_value })
-        }
-        None => Err(RemoteSolveError::UnknownStatus(o.status)),
+impl Calls for RemoteClient {
+    type Error = RemoteCallError;
+
+    fn call_in_place<R>(
+        &mut self,
+        n: usize,
+        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
+        timeout: Duration,
+        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
+    ) -> Result<R, RemoteCallError> {
+        RemoteClient::call_in_place(self, n, fill, timeout, read)
     }
 }
