@@ -26,8 +26,13 @@
 //! | 7 | 144 | `joints.base`: the 6 joints in file order, x, y, z each (18 `f64`) |
 //! | 8 | 144 | `joints.platform`: the same (18 `f64`) |
 //! | 9 | 1 or 49 | `home.pose`: `0x00`; or `0x01`, then x, y, z, phi_x, phi_y, phi_z (6 `f64`) |
+//! | 10 | 0, or 54 to 102 | `[limits]`, **only when the file has one** (nothing at all without): `0x01`, then as validated: force `0x00`, or `0x01` and min, max (`force_max = F` is `[-F, F]`); speed_max, universal_joint_max, spherical_joint_max each `0x00`, or `0x01` and the value; universal_axis, spherical_axis (3 `f64` each, always: the default [0, 0, 1] when absent, else v / sqrt(v0^2 + v1^2 + v2^2), computed in that order); limb_distance_min `0x00`, or `0x01` and the value |
 //!
-//! 481 bytes without a stroke and a home, 545 with both. A TOML integer is
+//! 481 bytes without a stroke and a home, 545 with both (and no limits).
+//! Row 10 is absent without `[limits]`, so that every platform file
+//! without one keeps the hash it had before limits existed; the limits are
+//! hashed when present because they change the daemon's answers (their
+//! warning flags). A TOML integer is
 //! the `f64` nearest to it (`mass = 3` hashes as `mass = 3.0`). The home is
 //! hashed because it is where forward kinematics starts cold, which can
 //! change the assembly mode it finds.
@@ -135,6 +140,23 @@ fn feed(model: &Platform, sink: &mut impl FnMut(&[u8])) {
             sink(&[1]);
             nums(&pose, sink);
         }
+    }
+    if let Some(l) = model.limits() {
+        sink(&[1]);
+        let opt = |v: Option<&[f64]>, sink: &mut dyn FnMut(&[u8])| match v {
+            None => sink(&[0]),
+            Some(v) => {
+                sink(&[1]);
+                nums(v, sink);
+            }
+        };
+        opt(l.force.as_ref().map(|f| &f[..]), sink);
+        for v in [l.speed, l.universal_joint, l.spherical_joint] {
+            opt(v.as_ref().map(std::slice::from_ref), sink);
+        }
+        nums(&l.universal_axis, sink);
+        nums(&l.spherical_axis, sink);
+        opt(l.limb_distance.as_ref().map(std::slice::from_ref), sink);
     }
 }
 

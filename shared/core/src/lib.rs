@@ -8,6 +8,7 @@
 //! - [`forward_dynamics`]: state and actuator forces to the acceleration and lambda.
 //! - [`simulate`]: RK4 simulation under tables of forces or feed-forward (+ PD), with what-ifs.
 //! - [`forward_kinematics`]: limb lengths (and rates) to the pose (and rates), by Newton.
+//! - [`limits`]: the optional design limits (force, speed, joint bends, limb distance) and the checks of a solved sample against them.
 //! - [`lanes`]: per-limb numbers stored by lane, for the SIMD-friendly solver loops.
 //! - [`substructure`]: inverse dynamics by substructures (the fast path).
 //! - [`inverse6`]: the 6x6 Gauss-Jordan inverse of the substructure route.
@@ -36,6 +37,7 @@ pub mod identity;
 pub mod inverse6;
 pub mod kinematics;
 pub mod lanes;
+pub mod limits;
 pub mod output;
 pub mod platform;
 pub mod platform_file;

@@ -12,6 +12,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::kinematics::inverse_kinematics;
 use crate::lanes::Vec3Lanes;
+use crate::limits::{Limits, LimitsSpec};
 use crate::status::SolveError;
 use crate::trajectory::Sample;
 use crate::workspace::Workspace;
@@ -65,6 +66,9 @@ pub struct PlatformSpec {
     /// what-if load that `sgp simulate`'s plant carries and its
     /// feed-forward does not know. No other answer depends on it.
     pub payload_mass: Option<f64>,
+    /// Optional design limits (the file's `[limits]`, see [`crate::limits`]):
+    /// they add warnings to solved samples, never change an answer.
+    pub limits: Option<LimitsSpec>,
 }
 
 /// Why a [`PlatformSpec`] is not a valid model. Each names the offending key
@@ -171,6 +175,16 @@ pub enum InvalidPlatform {
         /// d_max given (m).
         max: f64,
     },
+    /// A `[limits]` value is out of its range (see [`crate::limits::LimitsSpec`]).
+    #[error("`{key}` must be {rule}, found {found}")]
+    BadLimit {
+        /// e.g. `limits.speed_max`.
+        key: String,
+        /// The value given, as text.
+        found: String,
+        /// What it must be.
+        rule: &'static str,
+    },
 }
 
 impl InvalidPlatform {
@@ -188,7 +202,8 @@ impl InvalidPlatform {
             | Self::CoincidentJoints { key, .. }
             | Self::NegativePayload { key, .. }
             | Self::UnreachableHome { key, .. }
-            | Self::BadStroke { key, .. } => key,
+            | Self::BadStroke { key, .. }
+            | Self::BadLimit { key, .. } => key,
         }
     }
 }
@@ -235,6 +250,8 @@ pub struct Platform {
     home: Option<[f64; 6]>,
     /// The what-if payload (kg), 0 without one.
     payload_mass: f64,
+    /// The design limits, if the spec gives them.
+    limits: Option<Limits>,
     /// max_i |b_i| (m): the length that makes the platform's moment rows
     /// comparable to its force rows in the condition estimate.
     radius: f64,
@@ -407,6 +424,7 @@ impl Platform {
                 check_finite(|| format!("home.pose[{k}]"), v)?;
             }
         }
+        let limits = spec.limits.as_ref().map(Limits::new).transpose()?;
         let radius = joints.iter().map(|b| b.norm()).fold(0.0, f64::max);
         let limb_terms = LimbTerms::new(&limb, gravity);
         let base_lanes = Vec3Lanes::from_fn(|i| base[i]);
@@ -422,6 +440,7 @@ impl Platform {
             joints,
             home: None,
             payload_mass,
+            limits,
             radius,
             limb_terms,
             base_lanes,
@@ -483,6 +502,11 @@ impl Platform {
     pub fn payload_mass(&self) -> f64 {
         self.payload_mass
     }
+    /// The design limits of the platform file's `[limits]`, if any
+    /// (see [`crate::limits`]).
+    pub fn limits(&self) -> Option<&Limits> {
+        self.limits.as_ref()
+    }
     /// max_i |b_i| (m), used to scale moments in the condition estimate.
     pub fn radius(&self) -> f64 {
         self.radius
@@ -507,6 +531,7 @@ impl Platform {
             platform: self.joints.iter().map(|v| (*v).into()).collect(),
             home: self.home,
             payload_mass: (self.payload_mass > 0.0).then_some(self.payload_mass),
+            limits: self.limits.map(|l| l.spec()),
         }
     }
 }

@@ -9,6 +9,11 @@
 //! - `[payload] mass = KG` (>= 0): a point mass at the platform's centre of
 //!   mass that `sgp simulate`'s plant carries and its feed-forward does not
 //!   know (`--payload-mass` overrides it); no other answer depends on it.
+//! - `[limits]`: design limits that add warnings to solved samples
+//!   ([`crate::limits`]): `force_max = N` or `force = [min, max]` (N),
+//!   `speed_max` (m/s), `universal_joint_max`, `spherical_joint_max` (rad),
+//!   `universal_axis` (world frame), `spherical_axis` (platform frame; both
+//!   default [0, 0, 1]), `limb_distance_min` (m). Every key is optional.
 
 use std::ops::Range;
 use std::path::Path;
@@ -16,6 +21,7 @@ use std::path::Path;
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::limits::LimitsSpec;
 use crate::platform::{InvalidPlatform, Platform, PlatformSpec};
 
 /// The presets embedded in the binary: (name, TOML text).
@@ -91,6 +97,57 @@ struct RawFile {
     joints: RawJoints,
     home: Option<RawHome>,
     payload: Option<RawPayload>,
+    limits: Option<RawLimits>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLimits {
+    force_max: Option<Spanned<f64>>,
+    force: Option<Spanned<[f64; 2]>>,
+    speed_max: Option<Spanned<f64>>,
+    universal_joint_max: Option<Spanned<f64>>,
+    spherical_joint_max: Option<Spanned<f64>>,
+    universal_axis: Option<Spanned<[f64; 3]>>,
+    spherical_axis: Option<Spanned<[f64; 3]>>,
+    limb_distance_min: Option<Spanned<f64>>,
+}
+
+impl RawLimits {
+    /// Where the value of `limits.<name>` starts (0..0 when absent).
+    fn span_of(&self, name: &str) -> Range<usize> {
+        fn at<T>(v: &Option<Spanned<T>>) -> Range<usize> {
+            v.as_ref().map_or(0..0, |s| s.span())
+        }
+        match name {
+            "force_max" => at(&self.force_max),
+            // `force`, or (both given) the later of `force` and `force_max`.
+            "force" => [at(&self.force), at(&self.force_max)].into_iter().max_by_key(|r| r.start).unwrap_or(0..0),
+            "speed_max" => at(&self.speed_max),
+            "universal_joint_max" => at(&self.universal_joint_max),
+            "spherical_joint_max" => at(&self.spherical_joint_max),
+            "universal_axis" => at(&self.universal_axis),
+            "spherical_axis" => at(&self.spherical_axis),
+            "limb_distance_min" => at(&self.limb_distance_min),
+            _ => 0..0,
+        }
+    }
+
+    fn spec(&self) -> LimitsSpec {
+        fn get<T: Copy>(v: &Option<Spanned<T>>) -> Option<T> {
+            v.as_ref().map(|s| *s.get_ref())
+        }
+        LimitsSpec {
+            force_max: get(&self.force_max),
+            force: get(&self.force),
+            speed_max: get(&self.speed_max),
+            universal_joint_max: get(&self.universal_joint_max),
+            spherical_joint_max: get(&self.spherical_joint_max),
+            universal_axis: get(&self.universal_axis),
+            spherical_axis: get(&self.spherical_axis),
+            limb_distance_min: get(&self.limb_distance_min),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -198,6 +255,9 @@ impl RawFile {
             "joints.platform" => indexed(&self.joints.platform),
             "home.pose" => self.home.as_ref().map_or(0..0, |h| h.pose.span()),
             "payload.mass" => self.payload.as_ref().map_or(0..0, |p| p.mass.span()),
+            _ if base.starts_with("limits.") => {
+                self.limits.as_ref().map_or(0..0, |l| l.span_of(&base["limits.".len()..]))
+            }
             _ => self.name.span(),
         }
     }
@@ -220,6 +280,7 @@ impl RawFile {
             platform: self.joints.platform.get_ref().iter().map(|j| *j.get_ref()).collect(),
             home: self.home.as_ref().map(|h| *h.pose.get_ref()),
             payload_mass: self.payload.as_ref().map(|p| *p.mass.get_ref()),
+            limits: self.limits.as_ref().map(RawLimits::spec),
         }
     }
 }
