@@ -441,3 +441,29 @@ fn fk_after_a_timeout_starts_cold() {
     drop(c);
     daemon.stop();
 }
+
+/// A platform with `[limits]` through the daemon: `sgp solve --remote`
+/// writes the offline output byte for byte, limit columns included (the
+/// daemon's `warnings`, `detail_index` and `detail_value`), and the daemon's
+/// request loop still allocates nothing.
+#[test]
+fn limit_warnings_through_the_daemon_equal_the_offline_ones() {
+    let _serial = exclusive();
+    let _watchdog = watchdog("e2e-limits", 120);
+    let scope = Scope::new("e2e-limits");
+    let service = scope.service.clone();
+    let plat = data("tsai2000_limits.toml").display().to_string();
+    let daemon = scope.daemon(&["--platform", &plat]);
+    for case in ["1", "6"] {
+        let a = scope.sgp(&["solve", "--platform", &plat, "--case", case]);
+        let b = scope.sgp(&["solve", "--platform", &plat, "--case", case, "--remote", "--service", &service]);
+        assert!(a.status.success() && b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
+        assert!(stdout(&a).lines().next().unwrap().ends_with(",status,limit,limit_limb,limit_value"));
+        assert_eq!(stdout(&a), stdout(&b), "case {case}: the daemon's limits differ from the offline ones");
+        if case == "6" {
+            assert!(stdout(&a).contains(",ok,force_limit,5,"), "case 6 breaks the force limit on limb 5");
+        }
+    }
+    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    assert!(summary.contains("heap allocations in the request loop: sgp 0 (0.00 per request)"), "{summary}");
+}

@@ -197,7 +197,7 @@ pub fn same_bits(got: &SampleOut, want: &SampleOut) -> bool {
     got.status == want.status
         && got.detail_index == want.detail_index
         && got.iterations == want.iterations
-        && got.reserved == want.reserved
+        && got.warnings == want.warnings
         && bits(
             &[got.t, got.condition, got.detail_value, got.extra],
             &[want.t, want.condition, want.detail_value, want.extra],

@@ -37,6 +37,16 @@ enum Command {
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Demo(DemoArgs),
     /// Solve the inverse dynamics of a trajectory: tau_a and lambda per sample, as CSV.
+    ///
+    /// Columns: t, tau1..tau6, fx1,fy1,fz1..fz6, status (`ok` or why the
+    /// sample has no answer). When the platform file has `[limits]`, three
+    /// more: `limit` (the limits the solved sample breaks, joined by `+`:
+    /// force_limit, speed_limit, universal_joint_limit, spherical_joint_limit,
+    /// limb_collision; empty within them), `limit_limb` (the first breach's
+    /// limb; for limb_collision the first of the pair i, i+1) and
+    /// `limit_value` (its value: N, m/s, rad or m). A broken limit is a
+    /// warning: the status stays `ok`, the forces are valid, the exit code
+    /// is unchanged. Without `[limits]` the output is as it always was.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Solve(SolveArgs),
     /// Forward kinematics of limb lengths (and rates) from a CSV: the pose (and its rates) per row.

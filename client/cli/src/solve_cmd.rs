@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use sgp_core::output::{write_solution_header, write_solution_row};
+use sgp_core::output::{write_solution_header_limits, write_solution_row_limits};
 use sgp_core::platform_file::load_platform;
 use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, Solver};
@@ -144,12 +144,20 @@ pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u
     let mut out = open_output(config.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
     let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
-    write_solution_header(&mut out).map_err(io)?;
-    let mut summary = Summary::default();
+    let limited = config.platform.limits().is_some();
+    write_solution_header_limits(&mut out, limited).map_err(io)?;
+    let mut summary = Summary { limited, ..Summary::default() };
     let mut plot = config.plot.as_ref().map(|_| PlotData { title: config.title(), points: Vec::new() });
     for s in &samples {
         let result = solver.try_solve(s).map_err(CliError::runtime)?;
-        write_solution_row(&mut out, s.t, result.as_ref().map_err(|f| f.status())).map_err(io)?;
+        let status = result.as_ref().map_err(|f| f.status());
+        if limited {
+            let check = solver.last_limits();
+            write_solution_row_limits(&mut out, s.t, status, &check).map_err(io)?;
+            summary.add_limits(s.t, &check);
+        } else {
+            sgp_core::output::write_solution_row(&mut out, s.t, status).map_err(io)?;
+        }
         summary.add(s.t, &result);
         if let Some(p) = plot.as_mut() {
             p.add(s.t, result.as_ref().ok());

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::fmt;
 
+use sgp_core::limits::{LimitCheck, LimitKind};
 use sgp_core::{Solution, Status, LIMBS};
 
 use sgp_client::solver::Failure;
@@ -19,6 +20,11 @@ pub struct Summary {
     pub first_failure: Option<(f64, String)>,
     /// Per limb: (peak |tau_i| (N), signed tau_i there (N), time (s)).
     pub peaks: [Option<(f64, f64, f64)>; LIMBS],
+    /// The platform has `[limits]`: the summary lists the limits broken.
+    pub limited: bool,
+    /// Samples that break each limit, and the first breach of each
+    /// (t (s), limb, value).
+    pub limits: BTreeMap<LimitKind, (usize, f64, u8, f64)>,
 }
 
 impl Summary {
@@ -42,6 +48,14 @@ impl Summary {
         }
     }
 
+    /// Records the design limits one solved sample at `t` (s) breaks.
+    pub fn add_limits(&mut self, t: f64, check: &LimitCheck) {
+        for kind in LimitKind::in_flags(check.flags) {
+            let first = check.first.filter(|b| b.kind == kind).map_or((0, f64::NAN), |b| (b.limb, b.value));
+            self.limits.entry(kind).or_insert((0, t, first.0, first.1)).0 += 1;
+        }
+    }
+
     /// Number of failed samples.
     pub fn failed(&self) -> usize {
         self.failures.values().sum()
@@ -56,6 +70,14 @@ impl fmt::Display for Summary {
         }
         if let Some((t, what)) = &self.first_failure {
             writeln!(f, "  first failure at t = {t} s: {what}")?;
+        }
+        if self.limited {
+            let broken: usize = self.limits.values().map(|v| v.0).sum();
+            writeln!(f, "limits: {}", if broken == 0 { "none broken" } else { "broken (samples, first)" })?;
+            for (kind, (n, t, limb, value)) in &self.limits {
+                let at = if *limb > 0 { format!(", limb {limb}: {value} {}", kind.unit()) } else { String::new() };
+                writeln!(f, "  {}: {n} (first at t = {t} s{at})", kind.name())?;
+            }
         }
         writeln!(f, "peak |tau_i| (N):")?;
         for (i, p) in self.peaks.iter().enumerate() {

@@ -6,6 +6,7 @@
 use std::fmt::Write as _;
 
 use clap::{Args, ValueEnum};
+use sgp_core::limits::LimitKind;
 use sgp_core::Status;
 use sgp_ipc::wire::{self, Field, Kind, Scalar, STRUCTS};
 use sgp_ipc::{attributes, service};
@@ -70,6 +71,9 @@ pub fn json() -> String {
     let statuses: Vec<String> =
         Status::ALL.iter().map(|st| format!("{{\"code\": {}, \"name\": \"{}\"}}", st.code(), st.name())).collect();
     let _ = writeln!(s, "  \"statuses\": [{}],", statuses.join(", "));
+    let warnings: Vec<String> =
+        LimitKind::ALL.iter().map(|k| format!("{{\"bit\": {}, \"name\": \"{}\"}}", k.bit(), k.name())).collect();
+    let _ = writeln!(s, "  \"warnings\": [{}],", warnings.join(", "));
     let _ = writeln!(s, "  \"structs\": [");
     for (k, (name, type_name, fields, size)) in STRUCTS.iter().enumerate() {
         let fs: Vec<String> = fields
@@ -162,6 +166,13 @@ pub fn python() -> String {
     let _ = writeln!(s, "ATTR_PLATFORM_NAME = \"{}\"", attributes::KEY_PLATFORM_NAME);
     let _ = writeln!(s, "SERVES_PHYSICS = \"{}\"", attributes::SERVES_PHYSICS);
     let _ = writeln!(s, "SERVES_ECHO = \"{}\"", attributes::SERVES_ECHO);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "# SampleOut.warnings bits (design limits broken by an ok inverse answer): bit -> name.");
+    let _ = writeln!(s, "WARNING_NAMES = {{");
+    for k in LimitKind::ALL {
+        let _ = writeln!(s, "    {}: \"{}\",", k.bit(), k.name());
+    }
+    let _ = writeln!(s, "}}");
     let _ = writeln!(s);
     let _ = writeln!(s, "# Status codes: code -> name.");
     let _ = writeln!(s, "STATUS_NAMES = {{");

@@ -40,6 +40,21 @@
 // platform's home pose, or the derived default).
 #define SGP_FLAG_FK_COLD 4
 
+// `sgp_sample_out.warnings` bit: tau_i outside the force limit.
+#define SGP_WARNING_FORCE_LIMIT 1
+
+// `sgp_sample_out.warnings` bit: abs(d_i') above the speed limit.
+#define SGP_WARNING_SPEED_LIMIT 2
+
+// `sgp_sample_out.warnings` bit: a universal joint bent past its limit.
+#define SGP_WARNING_UNIVERSAL_JOINT_LIMIT 4
+
+// `sgp_sample_out.warnings` bit: a spherical joint bent past its limit.
+#define SGP_WARNING_SPHERICAL_JOINT_LIMIT 8
+
+// `sgp_sample_out.warnings` bit: neighbouring limbs closer than the limit.
+#define SGP_WARNING_LIMB_COLLISION 16
+
 // What a call of the C API did: `SGP_OK` (0), or why it failed. The
 // message of a failure, when there is more to say (the file, line and key
 // of a bad platform TOML; the service of a daemon gone), is in
@@ -305,8 +320,11 @@ typedef struct sgp_sample_out {
   double extra;
   // fk: Newton steps taken; else 0.
   uint32_t iterations;
-  // 0.
-  uint32_t reserved;
+  // Inverse dynamics, solved: the design limits broken, as
+  // `SGP_WARNING_*` bits (docs/wire.md "Warnings"; always 0 on a platform
+  // without `[limits]`); then `detail_index` is the first breach's limb and
+  // `detail_value` its value. Else 0.
+  uint32_t warnings;
 } sgp_sample_out;
 
 // The header of an answer (the wire's `ResponseHeader`, 48 bytes).

@@ -26,7 +26,23 @@ pub const SGP_FLAG_FK_GUESS: u32 = 2;
 /// platform's home pose, or the derived default).
 pub const SGP_FLAG_FK_COLD: u32 = 4;
 
+/// `sgp_sample_out.warnings` bit: tau_i outside the force limit.
+pub const SGP_WARNING_FORCE_LIMIT: u32 = 1;
+/// `sgp_sample_out.warnings` bit: abs(d_i') above the speed limit.
+pub const SGP_WARNING_SPEED_LIMIT: u32 = 2;
+/// `sgp_sample_out.warnings` bit: a universal joint bent past its limit.
+pub const SGP_WARNING_UNIVERSAL_JOINT_LIMIT: u32 = 4;
+/// `sgp_sample_out.warnings` bit: a spherical joint bent past its limit.
+pub const SGP_WARNING_SPHERICAL_JOINT_LIMIT: u32 = 8;
+/// `sgp_sample_out.warnings` bit: neighbouring limbs closer than the limit.
+pub const SGP_WARNING_LIMB_COLLISION: u32 = 16;
+
 const _: () = {
+    assert!(SGP_WARNING_FORCE_LIMIT == sgp_core::limits::LimitKind::Force as u32);
+    assert!(SGP_WARNING_SPEED_LIMIT == sgp_core::limits::LimitKind::Speed as u32);
+    assert!(SGP_WARNING_UNIVERSAL_JOINT_LIMIT == sgp_core::limits::LimitKind::UniversalJoint as u32);
+    assert!(SGP_WARNING_SPHERICAL_JOINT_LIMIT == sgp_core::limits::LimitKind::SphericalJoint as u32);
+    assert!(SGP_WARNING_LIMB_COLLISION == sgp_core::limits::LimitKind::Collision as u32);
     assert!(SGP_WINDOW == sgp_ipc::wire::WINDOW);
     assert!(SGP_MAX_IN_FLIGHT == sgp_ipc::service::MAX_IN_FLIGHT);
     assert!(SGP_FLAG_SKIP_LAMBDA == sgp_ipc::wire::flags::SKIP_LAMBDA);
@@ -153,8 +169,11 @@ pub struct sgp_sample_out {
     pub extra: f64,
     /// fk: Newton steps taken; else 0.
     pub iterations: u32,
-    /// 0.
-    pub reserved: u32,
+    /// Inverse dynamics, solved: the design limits broken, as
+    /// `SGP_WARNING_*` bits (docs/wire.md "Warnings"; always 0 on a platform
+    /// without `[limits]`); then `detail_index` is the first breach's limb and
+    /// `detail_value` its value. Else 0.
+    pub warnings: u32,
 }
 
 /// What a request asks: the caller's fields of the wire's `RequestHeader`
@@ -252,7 +271,7 @@ macro_rules! same_layout {
 
 same_layout!(SAMPLE_IN_FIELDS: sgp_sample_in = SampleIn { t, a, b, c });
 same_layout!(SAMPLE_OUT_FIELDS: sgp_sample_out = SampleOut {
-    status, detail_index, t, a, b, c, lambda, condition, detail_value, extra, iterations, reserved
+    status, detail_index, t, a, b, c, lambda, condition, detail_value, extra, iterations, warnings
 });
 same_layout!(RESPONSE_HEADER_FIELDS: sgp_response_header = ResponseHeader {
     seq, tag, kind, status, detail_index, count, service_ns, reserved

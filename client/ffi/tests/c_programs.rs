@@ -131,7 +131,7 @@ fn read_dump(path: &Path) -> (Vec<sgp_sample_out>, f64, usize) {
             condition: f[37],
             detail_value: f[38],
             extra: f[39],
-            reserved: 0,
+            warnings: 0,
         });
     }
     (answers, dt, window)

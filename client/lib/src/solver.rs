@@ -3,6 +3,7 @@
 //! same whichever answers.
 
 use sgp_core::dense::{self, DenseWorkspace};
+use sgp_core::limits::{self, LimitCheck};
 use sgp_core::{substructure, Platform, Sample, Solution, SolveError, Solver, Status, Workspace};
 
 /// Why one sample has no solution.
@@ -32,6 +33,13 @@ pub trait SampleSolver {
     /// problem (the daemon vanished) is reported through `Err(Fatal)` of
     /// [`SampleSolver::try_solve`].
     fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal>;
+
+    /// The design limits (`[limits]`) that the last sample solved by
+    /// [`SampleSolver::try_solve`] breaks: clear when it broke none, failed,
+    /// or the platform has no limits.
+    fn last_limits(&self) -> LimitCheck {
+        LimitCheck::default()
+    }
 }
 
 /// A problem that ends the whole run (not one sample's status).
@@ -46,6 +54,7 @@ pub struct LocalSolver {
     solver: Solver,
     ws: Workspace,
     dense: Option<Box<DenseWorkspace>>,
+    limits: LimitCheck,
 }
 
 impl LocalSolver {
@@ -53,7 +62,7 @@ impl LocalSolver {
     pub fn new(model: Platform, solver: Solver) -> Self {
         let ws = Workspace::new(&model);
         let dense = (solver == Solver::Dense).then(|| Box::new(DenseWorkspace::new(&model)));
-        Self { model, solver, ws, dense }
+        Self { model, solver, ws, dense, limits: LimitCheck::default() }
     }
 
     /// Solves one sample.
@@ -67,7 +76,16 @@ impl LocalSolver {
 
 impl SampleSolver for LocalSolver {
     fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
-        Ok(self.solve(s).map_err(Failure::Local))
+        let result = self.solve(s).map_err(Failure::Local);
+        self.limits = match &result {
+            Ok(sol) => limits::check(&self.model, &s.x, sol),
+            Err(_) => LimitCheck::default(),
+        };
+        Ok(result)
+    }
+
+    fn last_limits(&self) -> LimitCheck {
+        self.limits
     }
 }
 
@@ -81,22 +99,28 @@ impl SampleSolver for LocalSolver {
 pub struct RemoteSolver {
     client: crate::client::Client,
     timeout: std::time::Duration,
+    limits: LimitCheck,
 }
 
 impl RemoteSolver {
     /// A remote solver on `client`, waiting up to `timeout` for each answer.
     pub fn new(client: crate::client::Client, timeout: std::time::Duration) -> Self {
-        Self { client, timeout }
+        Self { client, timeout, limits: LimitCheck::default() }
     }
 }
 
 impl SampleSolver for RemoteSolver {
     fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
         let (r, _) = self.client.call(s, self.timeout).map_err(|e| Fatal(e.to_string()))?;
+        self.limits = r.limit_check();
         match r.status() {
             Some(Status::Ok) => Ok(Ok(r.solution())),
             Some(status) => Ok(Err(Failure::Remote(status))),
             None => Err(Fatal(format!("the daemon answered unknown status code {}", r.status))),
         }
+    }
+
+    fn last_limits(&self) -> LimitCheck {
+        self.limits
     }
 }

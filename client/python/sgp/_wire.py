@@ -30,6 +30,15 @@ ATTR_PLATFORM_NAME = "sgp.platform.name"
 SERVES_PHYSICS = "physics"
 SERVES_ECHO = "echo"
 
+# SampleOut.warnings bits (design limits broken by an ok inverse answer): bit -> name.
+WARNING_NAMES = {
+    1: "force_limit",
+    2: "speed_limit",
+    4: "universal_joint_limit",
+    8: "spherical_joint_limit",
+    16: "limb_collision",
+}
+
 # Status codes: code -> name.
 STATUS_NAMES = {
     0: "ok",
@@ -173,11 +182,11 @@ class SampleOut(ctypes.Structure):
         ("detail_value", ctypes.c_double),
         ("extra", ctypes.c_double),
         ("iterations", ctypes.c_uint32),
-        ("reserved", ctypes.c_uint32),
+        ("warnings", ctypes.c_uint32),
     ]
 
     # (name, offset, size) of every field, for the layout test.
-    LAYOUT = [("status", 0, 4), ("detail_index", 4, 4), ("t", 8, 8), ("a", 16, 48), ("b", 64, 48), ("c", 112, 48), ("lambda", 160, 144), ("condition", 304, 8), ("detail_value", 312, 8), ("extra", 320, 8), ("iterations", 328, 4), ("reserved", 332, 4)]
+    LAYOUT = [("status", 0, 4), ("detail_index", 4, 4), ("t", 8, 8), ("a", 16, 48), ("b", 64, 48), ("c", 112, 48), ("lambda", 160, 144), ("condition", 304, 8), ("detail_value", 312, 8), ("extra", 320, 8), ("iterations", 328, 4), ("warnings", 332, 4)]
     SIZE = 336
     # The same layout as a `struct` module format (little-endian, no padding).
     FORMAT = "<IId6d6d6d18ddddII"

@@ -103,6 +103,30 @@ def canonical_bytes(doc: dict) -> bytes:
         out += b"\x01" + b"".join(f64(v) for v in _numbers(_get(home, "pose", "home.pose"), 6, "home.pose"))
     else:
         out += b"\x00"
+    if "limits" in doc:
+        out += _limits_bytes(_table(doc, "limits"))
+    return bytes(out)
+
+
+def _limits_bytes(lim: dict) -> bytes:
+    """Row 10, present only with a ``[limits]`` table (docs/wire.md)."""
+    f64 = struct.Struct("<d").pack
+    out = bytearray(b"\x01")
+    if "force_max" in lim:
+        f = _number(lim["force_max"], "limits.force_max")
+        out += b"\x01" + f64(-f) + f64(f)
+    elif "force" in lim:
+        out += b"\x01" + b"".join(f64(v) for v in _numbers(lim["force"], 2, "limits.force"))
+    else:
+        out += b"\x00"
+    for name in ("speed_max", "universal_joint_max", "spherical_joint_max"):
+        out += b"\x01" + f64(_number(lim[name], f"limits.{name}")) if name in lim else b"\x00"
+    for name in ("universal_axis", "spherical_axis"):
+        v = _numbers(lim[name], 3, f"limits.{name}") if name in lim else [0.0, 0.0, 1.0]
+        n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        out += b"".join(f64(x / n) for x in v)
+    name = "limb_distance_min"
+    out += b"\x01" + f64(_number(lim[name], f"limits.{name}")) if name in lim else b"\x00"
     return bytes(out)
 
 

@@ -62,6 +62,9 @@ VARIANTS = {
     "desk6_stroke_home": lambda: with_stroke(desk6()) + HOME,
     "desk6_respelled": lambda: respelled(desk6()),
     "desk6_nearly_symmetric": lambda: nearly_symmetric(desk6()),
+    "tsai2000_limits": lambda: (DATA / "tsai2000_limits.toml").read_text(),
+    "desk6_limits": lambda: (DATA / "desk6_limits.toml").read_text(),
+    "desk6_force_max": lambda: desk6() + "\n[limits]\nforce_max = 25\nspherical_axis = [0.1, 0.2, 3]\n",
     "tsai2000_integers": lambda: (DATA / "tsai2000.toml").read_text().replace("gravity = 9.8", "gravity = 10", 1)
     .replace("cylinder_com = 0.5", "cylinder_com = 1", 1),
 }
@@ -101,7 +104,7 @@ def test_what_changes_an_answer_changes_the_hash_and_nothing_else(files: dict[st
     h = {name: sgp.platform_hash(p) for name, p in files.items()}
     assert h["desk6_respelled"] == h["desk6"]
     distinct = ["desk6", "desk6_stroke", "desk6_home", "desk6_stroke_home", "desk6_nearly_symmetric",
-                "tsai2000", "tsai2000_integers"]
+                "tsai2000", "tsai2000_integers", "tsai2000_limits", "desk6_limits", "desk6_force_max"]
     assert len({h[n] for n in distinct}) == len(distinct), h
 
 
@@ -116,6 +119,9 @@ def test_the_byte_string_has_the_documented_length(files: dict[str, Path]) -> No
     assert length("desk6_stroke") == 481 + 16
     assert length("desk6_home") == 481 + 48
     assert length("desk6_stroke_home") == 545
+    # [limits] is appended only when present: 1 + (1 + 16) + 3 * (1 + 8) + 48 + (1 + 8).
+    assert length("desk6_limits") == 481 + 16 + 102
+    assert length("desk6_force_max") == 481 + 1 + 17 + 3 + 48 + 1
 
 
 @pytest.mark.parametrize("edit,message", [

@@ -5,6 +5,7 @@
 
 use std::io::{self, Write};
 
+use crate::limits::{LimitCheck, LimitKind};
 use crate::platform::LIMBS;
 use crate::status::Status;
 use crate::workspace::Solution;
@@ -27,21 +28,67 @@ pub fn write_solution_header<W: Write>(w: &mut W) -> io::Result<()> {
     writeln!(w, "{}", solution_header().join(","))
 }
 
+/// The columns that follow `status` when the platform has `[limits]`:
+/// `limit` (the names of the limits the sample breaks, joined by `+`, in
+/// [`LimitKind::ALL`] order; empty when none or failed), `limit_limb` (the
+/// first breach's limb, 1-based; for `limb_collision` the first of the pair
+/// i, i + 1) and `limit_value` (its value in the limit's unit: N, m/s, rad
+/// or m).
+pub const LIMIT_COLUMNS: [&str; 3] = ["limit", "limit_limb", "limit_value"];
+
+/// Writes the header line, with [`LIMIT_COLUMNS`] when `limits`.
+pub fn write_solution_header_limits<W: Write>(w: &mut W, limits: bool) -> io::Result<()> {
+    let mut h = solution_header();
+    if limits {
+        h.extend(LIMIT_COLUMNS.map(String::from));
+    }
+    writeln!(w, "{}", h.join(","))
+}
+
 /// Writes one row: the sample time and either the solution or the failure.
 pub fn write_solution_row<W: Write>(w: &mut W, t: f64, result: Result<&Solution, Status>) -> io::Result<()> {
+    write_solution_fields(w, t, result)?;
+    writeln!(w)
+}
+
+/// Writes one row with the [`LIMIT_COLUMNS`] of `check` (empty fields for
+/// a failed sample or a clear check).
+pub fn write_solution_row_limits<W: Write>(
+    w: &mut W,
+    t: f64,
+    result: Result<&Solution, Status>,
+    check: &LimitCheck,
+) -> io::Result<()> {
+    write_solution_fields(w, t, result)?;
+    match (result, check.first) {
+        (Ok(_), Some(first)) => {
+            w.write_all(b",")?;
+            for (k, kind) in LimitKind::in_flags(check.flags).enumerate() {
+                if k > 0 {
+                    w.write_all(b"+")?;
+                }
+                w.write_all(kind.name().as_bytes())?;
+            }
+            writeln!(w, ",{},{:?}", first.limb, first.value)
+        }
+        _ => writeln!(w, ",,,"),
+    }
+}
+
+fn write_solution_fields<W: Write>(w: &mut W, t: f64, result: Result<&Solution, Status>) -> io::Result<()> {
     write!(w, "{t:?}")?;
     match result {
         Ok(sol) => {
             for v in sol.tau.iter().chain(sol.lambda.iter()) {
                 write!(w, ",{v:?}")?;
             }
-            writeln!(w, ",{}", Status::Ok.name())
+            write!(w, ",{}", Status::Ok.name())
         }
         Err(status) => {
             for _ in 0..4 * LIMBS {
                 w.write_all(b",")?;
             }
-            writeln!(w, ",{}", status.name())
+            write!(w, ",{}", status.name())
         }
     }
 }

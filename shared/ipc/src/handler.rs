@@ -25,7 +25,7 @@ use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
 use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
 use sgp_core::status::{InputField, SolveError};
 use sgp_core::window::{solve_window, WindowWorkspace, SCALAR_TAIL};
-use sgp_core::{substructure, Platform, Sample, Workspace};
+use sgp_core::{limits, substructure, Platform, Sample, Solution, Workspace};
 
 use crate::wire::{flags, header_problem, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 
@@ -113,6 +113,22 @@ fn bad_time(t: f64) -> Option<SolveError> {
     (!t.is_finite()).then_some(SolveError::NonFiniteInput { field: InputField::T })
 }
 
+/// The answer to inverse-dynamics sample `s`, with the design limits it
+/// breaks when solved (`warnings`; nothing on a platform without
+/// `[limits]`). Allocation-free.
+fn inverse_answer(
+    model: &Platform,
+    s: &SampleIn,
+    outcome: Result<&Solution, &SolveError>,
+    skip_lambda: bool,
+) -> SampleOut {
+    let answer = SampleOut::inverse(s.t, outcome, skip_lambda);
+    match outcome {
+        Ok(sol) if model.limits().is_some() => answer.with_limits(&limits::check(model, &s.a, sol)),
+        _ => answer,
+    }
+}
+
 impl Handler for Physics {
     fn handle(
         &mut self,
@@ -141,13 +157,13 @@ impl Handler for Physics {
                 }
                 let _ = solve_window(model, &mut self.window, &batch[..samples.len()]);
                 for (j, (s, o)) in samples.iter().zip(out.iter_mut()).enumerate() {
-                    o.write(SampleOut::inverse(s.t, self.window.outcome(j), skip_lambda));
+                    o.write(inverse_answer(model, s, self.window.outcome(j), skip_lambda));
                 }
             }
             Some(Kind::Inverse) | None => {
                 for (s, o) in samples.iter().zip(out.iter_mut()) {
                     let outcome = substructure::solve(model, &mut self.ws, &s.sample());
-                    o.write(SampleOut::inverse(s.t, outcome.as_ref().map(|_| self.ws.solution()), skip_lambda));
+                    o.write(inverse_answer(model, s, outcome.as_ref().map(|_| self.ws.solution()), skip_lambda));
                 }
             }
             Some(Kind::Forward) => {

@@ -25,6 +25,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use sgp_core::forward_dynamics::{FdError, FdSolution};
 use sgp_core::forward_kinematics::{FkError, FkField, FkSolution, LimbInput};
+use sgp_core::limits::{Breach, LimitCheck, LimitKind};
 use sgp_core::status::{InputField, SolveError, Status};
 use sgp_core::trajectory::Sample;
 use sgp_core::workspace::Solution;
@@ -217,8 +218,11 @@ pub struct SampleOut {
     pub extra: f64,
     /// fk: Newton steps taken; else 0.
     pub iterations: u32,
-    /// Must be 0.
-    pub reserved: u32,
+    /// Inverse dynamics, solved: the design limits the sample breaks, as
+    /// [`LimitKind`] bits (0 when within them, and always 0 on a platform
+    /// without `[limits]`); then `detail_index` is the first breach's limb
+    /// and `detail_value` its value. Else 0.
+    pub warnings: u32,
 }
 
 impl Default for SampleOut {
@@ -235,7 +239,7 @@ impl Default for SampleOut {
             detail_value: f64::NAN,
             extra: f64::NAN,
             iterations: 0,
-            reserved: 0,
+            warnings: 0,
         }
     }
 }
@@ -400,6 +404,28 @@ impl SampleOut {
         }
     }
 
+    /// This answer with the design limits `check` marked: the
+    /// [`LimitKind`] bits in `warnings`, the first breach's limb in
+    /// `detail_index` and its value in `detail_value`. A clear check
+    /// changes nothing. Allocation-free.
+    pub fn with_limits(mut self, check: &LimitCheck) -> Self {
+        if let Some(first) = check.first {
+            self.warnings = check.flags;
+            self.detail_index = first.limb as u32;
+            self.detail_value = first.value;
+        }
+        self
+    }
+
+    /// The design limits this answer reports broken (see
+    /// [`SampleOut::with_limits`]): clear without warnings.
+    pub fn limit_check(&self) -> LimitCheck {
+        let first = LimitKind::in_flags(self.warnings)
+            .next()
+            .map(|kind| Breach { kind, limb: self.detail_index as u8, value: self.detail_value });
+        LimitCheck { flags: self.warnings, first }
+    }
+
     /// The answer to a sample of a request this version cannot read.
     pub fn bad_request(t: f64, unknown_flags: u32) -> Self {
         Self { t, status: Status::BadRequest.code(), detail_index: unknown_flags, ..Self::default() }
@@ -547,7 +573,7 @@ pub const RESPONSE_FIELDS: [Field; 12] = [
     Field::new("detail_value", 312, Scalar::F64, 1),
     Field::new("extra", 320, Scalar::F64, 1),
     Field::new("iterations", 328, Scalar::U32, 1),
-    Field::new("reserved", 332, Scalar::U32, 1),
+    Field::new("warnings", 332, Scalar::U32, 1),
 ];
 
 /// Every wire struct: (Rust and Python name, iceoryx2 type name, fields,
@@ -598,7 +624,7 @@ mod tests {
                 offset_of!(SampleOut, detail_value),
                 offset_of!(SampleOut, extra),
                 offset_of!(SampleOut, iterations),
-                offset_of!(SampleOut, reserved),
+                offset_of!(SampleOut, warnings),
             ],
         ];
         let sizes = [

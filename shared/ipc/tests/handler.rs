@@ -56,7 +56,7 @@ fn fields((h, r): &Response) -> Vec<(String, u64)> {
     v.push(("detail_value".to_string(), r.detail_value.to_bits()));
     v.push(("extra".to_string(), r.extra.to_bits()));
     v.push(("iterations".to_string(), r.iterations as u64));
-    v.push(("reserved".to_string(), r.reserved as u64));
+    v.push(("warnings".to_string(), r.warnings as u64));
     v
 }
 
@@ -100,7 +100,7 @@ fn expected_ok(req: &Request, sol: &Solution, skip_lambda: bool) -> Response {
         detail_value: f64::NAN,
         extra: f64::NAN,
         iterations: 0,
-        reserved: 0,
+        warnings: 0,
     };
     (ok_header(req), out)
 }
@@ -400,4 +400,58 @@ fn inverse_windows_are_the_single_answers() {
         }
     }
     assert!(bad_total > 50, "{bad_total} bad samples in all");
+}
+
+/// The tsai2000 / desk6 test platforms with a stroke and `[limits]`, and
+/// the same with every limit tight enough to be broken on the cases.
+fn limited_platforms() -> Vec<(&'static str, Platform)> {
+    let tight = "[limits]\nforce = [-12.0, 14.0]\nspeed_max = 0.9\nuniversal_joint_max = 1.2\n\
+                 spherical_joint_max = 1.25\nlimb_distance_min = 0.31\n";
+    let text = std::fs::read_to_string(common::data_dir().join("tsai2000.toml")).unwrap();
+    let tsai_tight = sgp_core::platform_file::parse_platform(&format!("{text}\n{tight}"), "tight.toml").unwrap();
+    vec![("case1", tsai_tight), ("case6", platform("tsai2000_limits")), ("p2", platform("desk6_limits"))]
+}
+
+/// A broken limit is a warning beside an `ok` answer: the numbers are the
+/// platform-without-limits answer bit for bit, `warnings` holds every kind
+/// broken, `detail_index` and `detail_value` the first breach; in single
+/// requests and in windows alike.
+#[test]
+fn limits_are_warnings_beside_ok_answers() {
+    let h = RequestHeader { kind: Kind::Inverse.code(), ..Default::default() };
+    let mut kinds = 0u32;
+    for (case, model) in limited_platforms() {
+        let mut spec: PlatformSpec = model.spec();
+        spec.limits = None;
+        let plain = Platform::new(&spec).unwrap();
+        let samples: Vec<SampleIn> = trajectory(case).iter().map(SampleIn::inverse).collect();
+        let mut ws = Workspace::new(&model);
+        for window in [1, sgp_ipc::wire::WINDOW] {
+            let (mut limited, mut unlimited) = (Physics::new(model.clone(), 1), Physics::new(plain.clone(), 1));
+            for chunk in samples.chunks(window) {
+                let (mut got, mut base) = (vec![SampleOut::default(); chunk.len()], vec![SampleOut::default(); chunk.len()]);
+                handle_into(&mut limited, 1, &h, chunk, &mut got);
+                handle_into(&mut unlimited, 1, &h, chunk, &mut base);
+                for ((g, b), s) in got.iter().zip(&base).zip(chunk) {
+                    assert_eq!(b.warnings, 0);
+                    let check = match substructure::solve(&model, &mut ws, &s.sample()) {
+                        Ok(()) => sgp_core::limits::check(&model, &s.a, ws.solution()),
+                        Err(_) => Default::default(),
+                    };
+                    assert_eq!(g.warnings, check.flags, "{case} t = {}", s.t);
+                    kinds |= g.warnings;
+                    let mut expected = *b;
+                    if let Some(first) = check.first {
+                        expected.warnings = check.flags;
+                        expected.detail_index = first.limb as u32;
+                        expected.detail_value = first.value;
+                        assert_eq!(g.limit_check(), check);
+                    }
+                    assert_eq!(format!("{g:?}"), format!("{expected:?}"), "{case} window {window} t = {}", s.t);
+                }
+            }
+        }
+    }
+    let all = sgp_core::limits::LimitKind::ALL.iter().fold(0, |a, k| a | k.bit());
+    assert_eq!(kinds, all, "every kind of limit is broken somewhere: {kinds:#b}");
 }

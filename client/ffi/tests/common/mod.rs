@@ -129,7 +129,7 @@ pub fn offline(kind: Kind, flags: u32, inputs: &[SampleIn], window: usize) -> Ve
 
 /// Every number of an answer as bits (NaN payloads included).
 pub fn bits(o: &sgp_sample_out) -> Vec<u64> {
-    let mut v = vec![o.status as u64, o.detail_index as u64, o.iterations as u64, o.reserved as u64, o.t.to_bits()];
+    let mut v = vec![o.status as u64, o.detail_index as u64, o.iterations as u64, o.warnings as u64, o.t.to_bits()];
     for x in o.a.iter().chain(&o.b).chain(&o.c).chain(&o.lambda) {
         v.push(x.to_bits());
     }
