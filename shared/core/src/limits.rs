@@ -168,7 +168,8 @@ impl Limits {
         }
     }
 
-    /// The force limit that applies to a tau (N): `[min, max]`, if any.
+    /// `tau` (N) clamped to the force limit [min, max], unchanged without one
+    /// (the actuator's saturation, `sgp simulate`).
     pub fn saturate(&self, tau: f64) -> f64 {
         match self.force {
             Some([lo, hi]) => tau.clamp(lo, hi),

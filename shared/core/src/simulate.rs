@@ -18,6 +18,10 @@
 //! centre of mass ([`Platform::with_payload`]), that the plant carries but
 //! the feed-forward does not know about; and a symmetric saturation of every
 //! tau_i at +-`tau_limit` (N), applied after the PD loop, at every stage.
+//! An actuator cannot push past its force limit: when the platform file's
+//! `[limits]` has one (`force_max` or `force = [min, max]`), every tau_i is
+//! also clamped to it (after `tau_limit`), at every stage; without one
+//! nothing changes.
 //!
 //! Step size: [`DEFAULT_DT`] = 1 ms. Open loop, the platform under fixed
 //! forces is unstable (the largest eigenvalue of d x''/d x at fixed tau is
@@ -639,6 +643,11 @@ impl Simulator {
         if let Some(limit) = options.tau_limit {
             for v in &mut tau {
                 *v = v.clamp(-limit, limit);
+            }
+        }
+        if let Some(limits) = plant.limits() {
+            for v in &mut tau {
+                *v = limits.saturate(*v);
             }
         }
         Ok(tau)

@@ -47,3 +47,25 @@ fn solving_allocates_nothing() {
     let _dws = DenseWorkspace::new(&model);
     assert!(allocations() > before);
 }
+
+#[test]
+fn checking_limits_allocates_nothing() {
+    for (case, plat) in [("case6", "tsai2000_limits"), ("p2", "desk6_limits")] {
+        let model = platform(plat);
+        let samples = trajectory(case);
+        let mut ws = Workspace::new(&model);
+        let before = allocations();
+        let mut broken = 0u32;
+        for s in &samples {
+            if substructure::solve(&model, &mut ws, s).is_ok() {
+                let check = sgp_core::limits::check(&model, &s.x, ws.solution());
+                broken += !check.is_clear() as u32;
+                std::hint::black_box(sgp_core::limits::measure(&model, model.limits(), &s.x));
+            }
+        }
+        assert_eq!(allocations() - before, 0, "{case}: limits::check allocated");
+        if case == "case6" {
+            assert!(broken > 0, "the checks run past their early returns");
+        }
+    }
+}

@@ -274,6 +274,25 @@ fn saturation_clamps_every_force() {
 }
 
 #[test]
+fn the_platform_force_limit_saturates_the_actuators() {
+    let case = Case::new(4).unwrap();
+    let start = State::of(&case.trajectory().sample(0.0));
+    let pd = Some(Pd { kp: 1e4, kd: 100.0 });
+    let mut free = Simulator::new(tsai(), feed_forward(case, pd), Options::default()).unwrap();
+    let peak = records(&mut free, start, 500).iter().flat_map(|r| r.tau).fold(f64::NEG_INFINITY, f64::max);
+    let hi = (0.9 * peak).round();
+    let text = sgp_core::platform_file::PRESETS[0].1;
+    let table = format!("{text}\n[limits]\nforce = [-15.0, {hi:?}]\n");
+    let limited = sgp_core::platform_file::parse_platform(&table, "l").unwrap();
+    let mut sim = Simulator::new(limited, feed_forward(case, pd), Options::default()).unwrap();
+    let recs = records(&mut sim, start, 500);
+    let all = recs.iter().flat_map(|r| r.tau);
+    assert!(all.clone().all(|v| (-15.0..=hi).contains(&v)), "a force beyond the limit");
+    assert!(all.clone().filter(|&v| v == hi).count() > 0, "the limit {hi} N is reached (peak {peak} N)");
+    assert!(max_deviation(&recs, case) > 1e-6, "saturation changes the motion");
+}
+
+#[test]
 fn a_falling_platform_stops_at_its_first_infeasible_state() {
     let table = TauTable::from_rows(&[(0.0, [0.0; 6])]).unwrap();
     let mut sim = Simulator::new(tsai(), Force::Table(table), Options::default()).unwrap();
