@@ -9,6 +9,7 @@
 //! - [`platform_cmd`]: `sgp platform`, a platform's name, content hash and summary.
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`remote`]: `--remote`, asking a running sgpd instead.
+//! - [`workspace_cmd`], [`heatmap`]: `sgp workspace`, the reachable-workspace maps and their heat maps.
 //! - [`output`]: the output CSV and the plot of a command, checked before solving.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
 
@@ -17,6 +18,7 @@ pub mod demo_cmd;
 pub mod exit;
 pub mod fk_cmd;
 pub mod forward_cmd;
+pub mod heatmap;
 pub mod load_cmd;
 pub mod output;
 pub mod platform_cmd;
@@ -26,3 +28,4 @@ pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod summary;
 pub mod wire_cmd;
+pub mod workspace_cmd;

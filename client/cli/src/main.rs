@@ -14,6 +14,7 @@ use sgp_cli::platform_cmd::{self, PlatformArgs};
 use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
+use sgp_cli::workspace_cmd::{self, WorkspaceArgs};
 use sgp_core::alloc_count::CountingAllocator;
 
 /// Counts heap allocations per thread, so that `sgp bench` can show that its
@@ -68,6 +69,9 @@ enum Command {
     /// Print the wire protocol as JSON, or as the Python client's ctypes module.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Wire(WireArgs),
+    /// Map the reachable workspace at rest: x-y grids at z slices and orientations, roll-pitch at a position; CSV and SVG heat maps.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Workspace(WorkspaceArgs),
     /// Measure the daemon's latency (HdrHistogram percentiles, budgets, plots), against raw iceoryx2 with --raw.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Bench(BenchArgs),
@@ -87,6 +91,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => SimulateConfig::from_args(&args).and_then(|c| simulate_cmd::run(&c)),
         Command::Platform(args) => platform_cmd::run(&args),
         Command::Wire(args) => wire_cmd::run(&args),
+        Command::Workspace(args) => workspace_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),
         Command::Bench(args) => BenchConfig::from_args(&args).and_then(|c| bench::run(&c)),

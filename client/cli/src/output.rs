@@ -41,6 +41,14 @@ pub enum OutputError {
     /// The plot could not be drawn (exit 4).
     #[error(transparent)]
     Plot(PlotError),
+    /// An output directory (`--out DIR`) cannot be created (exit 4).
+    #[error("{path}: cannot create the output directory: {source}")]
+    Directory {
+        /// The directory.
+        path: String,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
 }
 
 impl OutputError {
@@ -52,7 +60,8 @@ impl OutputError {
             OutputError::PlotDirectory { .. }
             | OutputError::Create { .. }
             | OutputError::Write(_)
-            | OutputError::Plot(_) => RUNTIME,
+            | OutputError::Plot(_)
+            | OutputError::Directory { .. } => RUNTIME,
         }
     }
 }
@@ -98,6 +107,14 @@ pub fn check_writable_dir(path: &Path) -> Result<(), OutputError> {
         }
         Err(e) => Err(fail(format!("does not take new files ({e})"))),
     }
+}
+
+/// Creates the output directory `dir` (and its parents) if missing, and
+/// checks that it takes new files.
+pub fn create_out_dir(dir: &Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir)
+        .map_err(|source| OutputError::Directory { path: dir.display().to_string(), source })?;
+    check_writable_dir(&dir.join("probe"))
 }
 
 /// The output: the file `path` (created now), or stdout for None.

@@ -3,6 +3,7 @@
 //!
 //! - [`platform`], [`platform_file`]: the constant, validated [`Platform`] model and its TOML format.
 //! - [`identity`]: the platform's content hash ([`identity::content_hash`], scheme [`identity::HASH_SCHEME`]).
+//! - [`reach`]: the reachable-workspace map: poses classified at rest (reachable, out of stroke, near-singular, joint limit, collision, force limit), on many threads.
 //! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
 //! - [`kinematics`]: Step 1, inverse kinematics.
 //! - [`forward_dynamics`]: state and actuator forces to the acceleration and lambda.
@@ -41,6 +42,7 @@ pub mod limits;
 pub mod output;
 pub mod platform;
 pub mod platform_file;
+pub mod reach;
 pub mod rotation;
 pub mod simulate;
 pub mod status;

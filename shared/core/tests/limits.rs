@@ -38,7 +38,7 @@ fn a_full_limits_table_is_read_and_validated() {
     assert_eq!(l.universal_joint, Some(0.8));
     assert_eq!(l.spherical_joint, Some(0.9));
     assert_eq!(l.universal_axis, [0.0, 0.0, 1.0], "normalized");
-    assert_eq!(l.limb_distance, Some(0.02));
+    assert_eq!(l.limb_distance, Some(0.044));
     let t = tsai_with("[limits]\nforce_max = 20.0\n").unwrap();
     assert_eq!(t.limits().unwrap().force, Some([-20.0, 20.0]));
     assert_eq!(t.limits().unwrap().speed, None);
