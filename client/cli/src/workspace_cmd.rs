@@ -45,7 +45,7 @@ pub struct WorkspaceArgs {
     pub grid: String,
     /// The z slices of the position maps (m). Default: the home pose's z,
     /// else the reference trajectory's first z.
-    #[arg(long, value_name = "Z", num_args = 1.., value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(long, value_name = "Z", num_args = 1.., value_delimiter = ',')]
     pub z: Vec<f64>,
     /// A platform orientation roll,pitch,yaw (rad) of the position maps;
     /// repeat for a set of them. Default 0,0,0.

@@ -1,0 +1,143 @@
+//! `sgp workspace` end to end, with the real binary: the files it writes,
+//! the same map on one thread and on several, and (proptest) random grid
+//! points of both reference platforms (with a stroke and `[limits]`)
+//! against `sgp solve` on that single pose at rest: a reachable point solves
+//! `ok` within every limit, any other does not, for the reason its class
+//! names.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use proptest::prelude::*;
+
+fn data(file: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
+}
+
+fn sgp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sgp-cli-workspace-{}", std::process::id())).join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The two platforms and their maps' z slices (m).
+const PLATFORMS: [(&str, &str); 2] = [("tsai2000_limits.toml", "1.0,1.25"), ("desk6_limits.toml", "0.18,0.22")];
+
+/// Runs `sgp workspace` on platform `k` into `dir` with `threads`; returns
+/// the rows of position.csv and orientation.csv (header dropped).
+fn map(k: usize, dir: &Path, threads: &str) -> Vec<String> {
+    let (plat, zs) = PLATFORMS[k];
+    let at = if k == 0 { "-1.5,0,1.1" } else { "0,0,0.2" };
+    let plat = data(plat);
+    let out = sgp(&[
+        "workspace",
+        "--platform",
+        plat.to_str().unwrap(),
+        "--grid",
+        "23,19",
+        "--z",
+        zs,
+        "--orientation",
+        "0,0,0",
+        "--orientation",
+        "0.15,-0.1,0.3",
+        "--at",
+        at,
+        "--max-condition",
+        "1e6",
+        "--threads",
+        threads,
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut rows = Vec::new();
+    for f in ["position.csv", "orientation.csv"] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("x,y,z,phi_x,phi_y,phi_z,class,condition"));
+        rows.extend(lines.map(str::to_string));
+    }
+    rows
+}
+
+/// Both platforms' maps, made once.
+fn maps() -> &'static [Vec<String>; 2] {
+    static MAPS: OnceLock<[Vec<String>; 2]> = OnceLock::new();
+    MAPS.get_or_init(|| [map(0, &tmp("map0"), "2"), map(1, &tmp("map1"), "2")])
+}
+
+#[test]
+fn the_maps_are_written_and_do_not_depend_on_the_threads() {
+    for k in 0..2 {
+        let dir = tmp(&format!("one{k}"));
+        let one = map(k, &dir, "1");
+        assert_eq!(one, maps()[k], "platform {k}: 1 thread and 2 threads differ");
+        assert_eq!(one.len(), 23 * 19 * 2 * 2 + 23 * 19);
+        for f in ["xy_o1_z1.svg", "xy_o1_z2.svg", "xy_o2_z1.svg", "xy_o2_z2.svg", "rp.svg"] {
+            let svg = std::fs::read_to_string(dir.join(f)).unwrap();
+            assert!(svg.starts_with("<svg width=\"900\" height=\"680\"") && svg.contains("<rect"), "{f}");
+        }
+        let reachable = one.iter().filter(|r| r.contains(",reachable,")).count();
+        assert!(reachable > 20 && reachable < one.len() - 20, "platform {k}: {reachable} reachable");
+    }
+}
+
+#[test]
+fn bad_arguments_are_refused_with_exit_2() {
+    let out = tmp("bad");
+    for (args, msg) in [
+        (vec!["--grid", "0,5"], "--grid"),
+        (vec!["--x", "1,0", "--z", "1"], "--x `1,0`: MIN must be below MAX"),
+        (vec!["--orientation", "0,0", "--z", "1"], "--orientation `0,0`: expected 3 numbers"),
+        (vec![], "give --z"),
+    ] {
+        let mut all = vec!["workspace", "--out", out.to_str().unwrap()];
+        all.extend(args);
+        let o = sgp(&all);
+        assert_eq!(o.status.code(), Some(2), "{all:?}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(msg), "{all:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+/// `sgp solve` of pose `x` at rest on platform `k`: (status, limit).
+fn solve_one(k: usize, x: &[&str], name: &str) -> (String, String) {
+    let dir = tmp("solve");
+    let file = dir.join(format!("{name}.csv"));
+    let header = "t,x,y,z,phi_x,phi_y,phi_z,vx,vy,vz,dphi_x,dphi_y,dphi_z,ax,ay,az,ddphi_x,ddphi_y,ddphi_z";
+    std::fs::write(&file, format!("{header}\n0.0,{},{}\n", x.join(","), ["0.0"; 12].join(","))).unwrap();
+    let plat = data(PLATFORMS[k].0);
+    let out = sgp(&["solve", "--platform", plat.to_str().unwrap(), "--trajectory", file.to_str().unwrap()]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let row: Vec<&str> = text.lines().nth(1).expect("one row").split(',').collect();
+    (row[25].to_string(), row[26].to_string())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn a_grid_point_solves_as_its_class_says(k in 0usize..2, reachable in any::<bool>(), pick in any::<prop::sample::Index>()) {
+        let rows: Vec<&String> = maps()[k].iter().filter(|r| r.contains(",reachable,") == reachable).collect();
+        let row = pick.get(&rows);
+        let fields: Vec<&str> = row.split(',').collect();
+        let class = fields[6];
+        let (status, limit) = solve_one(k, &fields[..6], &format!("p{k}"));
+        let joint = limit.contains("joint_limit");
+        let expected = match class {
+            "reachable" => status == "ok" && limit.is_empty(),
+            "out_of_stroke" => status == "out_of_stroke",
+            "near_singular" => status == "singular_pose",
+            "joint_limit" => status == "ok" && joint,
+            "collision" => status == "ok" && !joint && limit.contains("limb_collision"),
+            "force_limit" => status == "ok" && !joint && !limit.contains("limb_collision") && limit.contains("force_limit"),
+            "infeasible" => !["ok", "out_of_stroke", "singular_pose"].contains(&status.as_str()),
+            other => panic!("unknown class {other}"),
+        };
+        prop_assert!(expected, "platform {}: {} is `{}`, sgp solve says {} `{}`", k, row, class, status, limit);
+    }
+}
