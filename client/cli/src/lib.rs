@@ -10,6 +10,7 @@
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`remote`]: `--remote`, asking a running sgpd instead.
 //! - [`workspace_cmd`], [`heatmap`]: `sgp workspace`, the reachable-workspace maps and their heat maps.
+//! - [`report_cmd`], [`report`], [`report_plot`]: `sgp report`, the sizing report (figures, verdicts, page).
 //! - [`output`]: the output CSV and the plot of a command, checked before solving.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
 
@@ -24,6 +25,9 @@ pub mod output;
 pub mod platform_cmd;
 pub mod plot;
 pub mod remote;
+pub mod report;
+pub mod report_cmd;
+pub mod report_plot;
 pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod summary;

@@ -12,6 +12,7 @@ use sgp_cli::forward_cmd::{self, ForwardArgs, ForwardConfig};
 use sgp_cli::load_cmd::{self, LoadArgs};
 use sgp_cli::platform_cmd::{self, PlatformArgs};
 use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
+use sgp_cli::report_cmd::{self, ReportArgs};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
 use sgp_cli::workspace_cmd::{self, WorkspaceArgs};
@@ -69,6 +70,9 @@ enum Command {
     /// Print the wire protocol as JSON, or as the Python client's ctypes module.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Wire(WireArgs),
+    /// Size actuators and joints over motions: peak and RMS force, speed, power, stroke, joint bends, limb distances, verdicts per limit (HTML, Markdown, CSV).
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Report(ReportArgs),
     /// Map the reachable workspace at rest: x-y grids at z slices and orientations, roll-pitch at a position; CSV and SVG heat maps.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Workspace(WorkspaceArgs),
@@ -92,6 +96,7 @@ fn main() -> ExitCode {
         Command::Platform(args) => platform_cmd::run(&args),
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Workspace(args) => workspace_cmd::run(&args),
+        Command::Report(args) => report_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),
         Command::Bench(args) => BenchConfig::from_args(&args).and_then(|c| bench::run(&c)),

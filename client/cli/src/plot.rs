@@ -184,6 +184,15 @@ pub fn write_svg(
     size: (u32, u32),
     draw: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>, u32) -> Result<(), String>,
 ) -> Result<(), String> {
+    let svg = svg_string(size, draw)?;
+    std::fs::write(path, svg).map_err(|e| e.to_string())
+}
+
+/// The SVG text of [`write_svg`] (for pages that inline their figures).
+pub fn svg_string(
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>, u32) -> Result<(), String>,
+) -> Result<String, String> {
     let (w, h) = (size.0 * SVG_SCALE, size.1 * SVG_SCALE);
     let mut buf = String::new();
     draw(SVGBackend::with_string(&mut buf, (w, h)).into_drawing_area(), SVG_SCALE)?;
@@ -193,8 +202,17 @@ pub fn write_svg(
     if !buf.starts_with(&drawn) {
         return Err(format!("unexpected SVG header from plotters: {:?}", buf.lines().next()));
     }
-    let svg = format!("<svg width=\"{}\" height=\"{}\" {}", size.0, size.1, &buf[drawn.len()..]);
-    std::fs::write(path, svg).map_err(|e| e.to_string())
+    Ok(format!("<svg width=\"{}\" height=\"{}\" {}", size.0, size.1, &buf[drawn.len()..]))
+}
+
+/// The SVG text of `figure` (see [`write_figure`]).
+pub fn figure_svg(figure: &impl Figure) -> Result<String, PlotError> {
+    register_font();
+    if !figure.has_data() {
+        return Err(PlotError::Empty);
+    }
+    svg_string(figure.size(), |root, s| figure.draw(root, s))
+        .map_err(|message| PlotError::Draw { path: "(inline SVG)".into(), message })
 }
 
 const LEGEND_WIDTH: u32 = 120;

@@ -1,0 +1,247 @@
+//! The figures of `sgp report` (an actuator and joint sizing report),
+//! computed from the solver's outputs sample by sample, never re-derived:
+//! tau_i, d_i, d_i' and the condition number come from the solution of
+//! `substructure::solve`, the joint bends and limb distances from
+//! `sgp_core::limits::measure` at the sample's pose (the numbers the limit
+//! checks use).
+//!
+//! Per limb: the peak |tau_i| (N) and when, the RMS of tau_i (N), the peak
+//! |d_i'| (m/s) and when, the peak |tau_i d_i'| (W, mechanical power) and
+//! when, its RMS (W), the stroke used (min and max d_i, m), the peak
+//! universal- and spherical-joint bends (rad) and the smallest distance to
+//! the next limb's axis (m, limbs i and i + 1). Per run: the worst
+//! condition number and when. RMS values are over the solved samples (the
+//! time average when they are evenly spaced, as the cases and the
+//! reference files are).
+//!
+//! [`verdicts`] compares the figures with the platform's stroke and
+//! `[limits]`: the value, the limit, and how much of it is used.
+
+use sgp_core::limits::{measure, Limits};
+use sgp_core::{Platform, Sample, Solution, LIMBS};
+
+/// A peak: the value and the time (s) it occurs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Peak {
+    /// The value.
+    pub value: f64,
+    /// When (s).
+    pub t: f64,
+}
+
+impl Peak {
+    const LOW: Peak = Peak { value: f64::NEG_INFINITY, t: f64::NAN };
+    const HIGH: Peak = Peak { value: f64::INFINITY, t: f64::NAN };
+
+    fn max(&mut self, value: f64, t: f64) {
+        if value > self.value {
+            *self = Peak { value, t };
+        }
+    }
+
+    fn min(&mut self, value: f64, t: f64) {
+        if value < self.value {
+            *self = Peak { value, t };
+        }
+    }
+}
+
+/// One limb's figures over a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimbFigures {
+    /// Peak |tau_i| (N).
+    pub peak_force: Peak,
+    /// Smallest and largest signed tau_i (N).
+    pub force_range: (f64, f64),
+    /// Sum of tau_i^2 (N^2), for the RMS.
+    force_sq: f64,
+    /// Peak |d_i'| (m/s).
+    pub peak_speed: Peak,
+    /// Peak |tau_i d_i'| (W).
+    pub peak_power: Peak,
+    /// Sum of (tau_i d_i')^2 (W^2), for the RMS.
+    power_sq: f64,
+    /// Shortest length d_i (m).
+    pub d_min: Peak,
+    /// Longest length d_i (m).
+    pub d_max: Peak,
+    /// Peak universal-joint bend (rad).
+    pub universal_bend: Peak,
+    /// Peak spherical-joint bend (rad).
+    pub spherical_bend: Peak,
+    /// Smallest distance between the axes of this limb and the next (m).
+    pub neighbour_distance: Peak,
+}
+
+impl Default for LimbFigures {
+    fn default() -> Self {
+        Self {
+            peak_force: Peak::LOW,
+            force_range: (f64::INFINITY, f64::NEG_INFINITY),
+            force_sq: 0.0,
+            peak_speed: Peak::LOW,
+            peak_power: Peak::LOW,
+            power_sq: 0.0,
+            d_min: Peak::HIGH,
+            d_max: Peak::LOW,
+            universal_bend: Peak::LOW,
+            spherical_bend: Peak::LOW,
+            neighbour_distance: Peak::HIGH,
+        }
+    }
+}
+
+/// One solved sample's curves for the plots: tau_i (N), d_i' (m/s), tau_i d_i' (W).
+pub type SampleCurves = ([f64; LIMBS], [f64; LIMBS], [f64; LIMBS]);
+
+/// The figures of one run (one trajectory), accumulated sample by sample.
+#[derive(Debug, Clone)]
+pub struct RunFigures {
+    /// What was run (for instance `case 1, linear motion`).
+    pub title: String,
+    /// Samples seen.
+    pub samples: usize,
+    /// Samples solved.
+    pub solved: usize,
+    /// Per limb.
+    pub limbs: [LimbFigures; LIMBS],
+    /// Worst (largest) condition number of the 6x6 system.
+    pub worst_condition: Peak,
+    /// Per sample: t (s) and, when solved, its curves.
+    pub curves: Vec<(f64, Option<SampleCurves>)>,
+}
+
+impl RunFigures {
+    /// An empty run named `title`.
+    pub fn new(title: String) -> Self {
+        Self {
+            title,
+            samples: 0,
+            solved: 0,
+            limbs: [LimbFigures::default(); LIMBS],
+            worst_condition: Peak::LOW,
+            curves: Vec::new(),
+        }
+    }
+
+    /// Adds one sample and its solve outcome (None when it failed).
+    pub fn add(&mut self, model: &Platform, s: &Sample, sol: Option<&Solution>) {
+        self.samples += 1;
+        let Some(sol) = sol else {
+            self.curves.push((s.t, None));
+            return;
+        };
+        self.solved += 1;
+        let t = s.t;
+        let m = measure(model, model.limits(), &s.x);
+        let mut power = [0.0; LIMBS];
+        for (i, f) in self.limbs.iter_mut().enumerate() {
+            let (tau, v) = (sol.tau[i], sol.d_dot[i]);
+            power[i] = tau * v;
+            f.peak_force.max(tau.abs(), t);
+            f.force_range = (f.force_range.0.min(tau), f.force_range.1.max(tau));
+            f.force_sq += tau * tau;
+            f.peak_speed.max(v.abs(), t);
+            f.peak_power.max(power[i].abs(), t);
+            f.power_sq += power[i] * power[i];
+            f.d_min.min(sol.d[i], t);
+            f.d_max.max(sol.d[i], t);
+            f.universal_bend.max(m.universal_bend[i], t);
+            f.spherical_bend.max(m.spherical_bend[i], t);
+            f.neighbour_distance.min(m.neighbour_distance[i], t);
+        }
+        self.worst_condition.max(sol.condition, t);
+        self.curves.push((t, Some((sol.tau, sol.d_dot, power))));
+    }
+
+    /// RMS of tau_i (N) over the solved samples.
+    pub fn rms_force(&self, i: usize) -> f64 {
+        (self.limbs[i].force_sq / self.solved.max(1) as f64).sqrt()
+    }
+
+    /// RMS of tau_i d_i' (W) over the solved samples.
+    pub fn rms_power(&self, i: usize) -> f64 {
+        (self.limbs[i].power_sq / self.solved.max(1) as f64).sqrt()
+    }
+}
+
+/// One line of the verdict table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    /// What is limited (`force`, `speed`, `stroke`, ...).
+    pub what: &'static str,
+    /// The worst value, with its unit and limb (`15.3 N, limb 4`).
+    pub value: String,
+    /// The limit (`20 N`).
+    pub limit: String,
+    /// How much of the limit is used (%); for a minimum (stroke, collision)
+    /// the limit over the value.
+    pub used: f64,
+    /// Within the limit.
+    pub ok: bool,
+}
+
+/// The limb (0-based) and value of the largest `pick` over the runs' limbs.
+fn worst(runs: &[RunFigures], pick: impl Fn(&LimbFigures) -> f64, largest: bool) -> Option<(usize, f64)> {
+    let mut best: Option<(usize, f64)> = None;
+    for r in runs.iter().filter(|r| r.solved > 0) {
+        for (i, f) in r.limbs.iter().enumerate() {
+            let v = pick(f);
+            if best.is_none_or(|(_, b)| if largest { v > b } else { v < b }) {
+                best = Some((i, v));
+            }
+        }
+    }
+    best
+}
+
+/// The verdict per limit of `model` (its stroke and `[limits]`) over `runs`.
+pub fn verdicts(model: &Platform, runs: &[RunFigures]) -> Vec<Verdict> {
+    let mut out = Vec::new();
+    let v = |what, value: String, limit: String, used: f64| Verdict { what, value, limit, used, ok: used <= 100.0 };
+    let lim: Option<&Limits> = model.limits();
+    if let Some([lo, hi]) = lim.and_then(|l| l.force) {
+        // The larger share of either bound used.
+        let hi_used = worst(runs, |f| f.force_range.1, true);
+        let lo_used = worst(runs, |f| f.force_range.0, false);
+        if let (Some((ih, h)), Some((il, l))) = (hi_used, lo_used) {
+            let share = |x: f64, bound: f64| if bound != 0.0 && x * bound > 0.0 { 100.0 * x / bound } else { 0.0 };
+            let (i, x, bound, used) = if share(h, hi) >= share(l, lo) { (ih, h, hi, share(h, hi)) } else { (il, l, lo, share(l, lo)) };
+            out.push(v("force", format!("{x:.1} N, limb {}", i + 1), format!("{bound} N"), used));
+        }
+    }
+    if let (Some(max), Some((i, x))) = (lim.and_then(|l| l.speed), worst(runs, |f| f.peak_speed.value, true)) {
+        out.push(v("speed", format!("{x:.3} m/s, limb {}", i + 1), format!("{max} m/s"), 100.0 * x / max));
+    }
+    if let Some(st) = model.stroke() {
+        if let (Some((i, lo)), Some((j, hi))) =
+            (worst(runs, |f| f.d_min.value, false), worst(runs, |f| f.d_max.value, true))
+        {
+            // The share of the stroke the motion spans, and whether it stays inside.
+            let used = 100.0 * (hi - lo) / (st.max - st.min);
+            let inside = lo >= st.min && hi <= st.max;
+            out.push(Verdict {
+                what: "stroke",
+                value: format!("{lo:.3} m (limb {}) .. {hi:.3} m (limb {})", i + 1, j + 1),
+                limit: format!("{} .. {} m", st.min, st.max),
+                used,
+                ok: inside,
+            });
+        }
+    }
+    let joints = [
+        ("universal joint", lim.and_then(|l| l.universal_joint), worst(runs, |f| f.universal_bend.value, true)),
+        ("spherical joint", lim.and_then(|l| l.spherical_joint), worst(runs, |f| f.spherical_bend.value, true)),
+    ];
+    for (what, max, w) in joints {
+        if let (Some(max), Some((i, x))) = (max, w) {
+            let deg = x.to_degrees();
+            out.push(v(what, format!("{x:.3} rad ({deg:.1} deg), limb {}", i + 1), format!("{max} rad"), 100.0 * x / max));
+        }
+    }
+    if let (Some(min), Some((i, x))) = (lim.and_then(|l| l.limb_distance), worst(runs, |f| f.neighbour_distance.value, false)) {
+        let pair = format!("limbs {} and {}", i + 1, (i + 1) % LIMBS + 1);
+        out.push(v("limb distance", format!("{x:.4} m, {pair}"), format!(">= {min} m"), 100.0 * min / x));
+    }
+    out
+}
