@@ -42,7 +42,7 @@ pub struct ReportArgs {
     pub all_cases: bool,
     /// A payload (kg) at the platform's centre of mass, carried along every
     /// motion (the forces are those that move it).
-    #[arg(long, value_name = "KG")]
+    #[arg(long, value_name = "KG", allow_hyphen_values = true)]
     pub payload_mass: Option<f64>,
     /// Output directory (created if missing).
     #[arg(long, value_name = "DIR")]

@@ -1,0 +1,131 @@
+//! `sgp report` end to end, with the real binary: its figures against
+//! `sgp solve` (the peak forces of its summary on the paper's case 1; the
+//! peak |tau| and the RMS of tau recomputed by hand from its CSV), the joint
+//! bends of a hand-computed pose, the verdicts' text, a self-contained page,
+//! and bad arguments.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn data(file: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
+}
+
+fn sgp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sgp-cli-report-{}", std::process::id())).join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs `sgp report ARGS --out DIR`; returns figures.csv as (header, rows).
+fn report(dir: &std::path::Path, args: &[&str]) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut all = vec!["report"];
+    all.extend(args);
+    all.extend(["--out", dir.to_str().unwrap()]);
+    let out = sgp(&all);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(dir.join("figures.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    // The run name is quoted and holds a comma: split it off first.
+    let rows = lines
+        .map(|l| {
+            let end = l[1..].find('"').unwrap() + 2;
+            let mut r = vec![l[..end].to_string()];
+            r.extend(l[end + 1..].split(',').map(str::to_string));
+            r
+        })
+        .collect();
+    (header, rows)
+}
+
+fn col(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+#[test]
+fn the_peak_forces_of_case_1_are_those_of_sgp_solve() {
+    let (header, rows) = report(&tmp("case1"), &["--case", "1"]);
+    assert_eq!(rows.len(), 6);
+    let solve = sgp(&["solve", "--case", "1"]);
+    assert!(solve.status.success());
+    let summary = String::from_utf8_lossy(&solve.stderr);
+    let (peak, at) = (col(&header, "peak_abs_tau"), col(&header, "t_peak_abs_tau"));
+    for (i, r) in rows.iter().enumerate() {
+        let (p, t): (f64, f64) = (r[peak].parse().unwrap(), r[at].parse().unwrap());
+        // The summary prints the signed tau to 4 decimals and t to 6.
+        let line = summary.lines().find(|l| l.trim_start().starts_with(&format!("limb {}:", i + 1))).unwrap();
+        assert!(line.contains(&format!("{p:10.4} N at t = {t:.6} s")), "limb {}: {p} at {t} vs `{line}`", i + 1);
+    }
+    // Recomputed by hand from sgp solve's CSV: the peak abs(tau) and the RMS
+    // of tau, in the same order of operations, equal bit for bit.
+    let csv = String::from_utf8(solve.stdout).unwrap();
+    let taus: Vec<Vec<f64>> =
+        csv.lines().skip(1).map(|l| l.split(',').skip(1).take(6).map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(taus.len(), 201);
+    let rms = col(&header, "rms_tau");
+    for (i, r) in rows.iter().enumerate() {
+        let by_hand_peak = taus.iter().map(|t| t[i].abs()).fold(f64::NEG_INFINITY, f64::max);
+        let by_hand_rms = (taus.iter().map(|t| t[i] * t[i]).fold(0.0, |a, b| a + b) / taus.len() as f64).sqrt();
+        assert_eq!(r[peak].parse::<f64>().unwrap(), by_hand_peak, "limb {} peak", i + 1);
+        assert_eq!(r[rms].parse::<f64>().unwrap(), by_hand_rms, "limb {} RMS", i + 1);
+    }
+}
+
+#[test]
+fn the_joint_bends_of_a_hand_computed_pose() {
+    // tsai2000 at p = (-1.5, 0, 1), pitch q = 0.2 rad (A_P = Ry(q)), at rest:
+    // limb 1 from a_1 = (-2.12, 1.374, 0) to B_1 = p + Ry(q) (0.17, 0.595, -0.4).
+    let q: f64 = 0.2;
+    let (s, c) = q.sin_cos();
+    let e = [-1.5 + 0.17 * c - 0.4 * s + 2.12, 0.595 - 1.374, 1.0 - 0.17 * s - 0.4 * c];
+    let n = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+    let universal = (e[2] / n).acos();
+    let spherical = ((e[0] * s + e[2] * c) / n).acos();
+    let dir = tmp("pose");
+    let file = dir.join("pose.csv");
+    let header = "t,x,y,z,phi_x,phi_y,phi_z,vx,vy,vz,dphi_x,dphi_y,dphi_z,ax,ay,az,ddphi_x,ddphi_y,ddphi_z";
+    std::fs::write(&file, format!("{header}\n0.0,-1.5,0.0,1.0,0.0,{q:?},0.0{}\n", ",0.0".repeat(12))).unwrap();
+    let (h, rows) = report(&dir, &["--trajectory", file.to_str().unwrap()]);
+    let got = |name: &str| rows[0][col(&h, name)].parse::<f64>().unwrap();
+    assert!((got("peak_universal_bend") - universal).abs() < 1e-15, "{} vs {universal}", got("peak_universal_bend"));
+    assert!((got("peak_spherical_bend") - spherical).abs() < 1e-15, "{} vs {spherical}", got("peak_spherical_bend"));
+}
+
+#[test]
+fn the_verdicts_name_value_limit_and_share() {
+    let dir = tmp("verdicts");
+    let plat = data("tsai2000_limits.toml");
+    report(&dir, &["--platform", plat.to_str().unwrap(), "--case", "1"]);
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    // Case 1's largest force is limb 4's 15.2515 N, of 20 N.
+    assert!(md.contains("| force | 15.3 N, limb 4 | 20 N | 76 % | ok |"), "{md}");
+    assert!(md.contains("| speed | 1.032 m/s, limb 4 | 1.5 m/s | 69 % | ok |"), "{md}");
+    assert!(md.contains("| stroke | "), "{md}");
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    for fetch in ["<script", " src=", "<link", "url(", "@import"] {
+        assert!(!html.contains(fetch), "the page is not self-contained: `{fetch}`");
+    }
+    assert_eq!(html.matches("<svg ").count(), 1, "one plot per run");
+    // A payload needs more force.
+    let heavy = tmp("heavy");
+    report(&heavy, &["--platform", plat.to_str().unwrap(), "--case", "1", "--payload-mass", "1.0"]);
+    let md = std::fs::read_to_string(heavy.join("report.md")).unwrap();
+    assert!(md.contains("| force | ") && !md.contains("| force | 15.3 N"), "{md}");
+}
+
+#[test]
+fn bad_arguments_are_refused_with_exit_2() {
+    let out = tmp("bad");
+    let o = sgp(&["report", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = sgp(&["report", "--case", "1", "--payload-mass", "-1", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--payload-mass"));
+    let o = sgp(&["report", "--trajectory", "/nonexistent.csv", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+}
