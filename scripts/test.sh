@@ -7,6 +7,16 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# `sgp report`'s browser test loads its page in headless Chromium (Debian's
+# `chromium`): install it when missing. The test fails, naming the package,
+# when there is still none (SGP_CHROMIUM may name another binary).
+if [ -z "${SGP_CHROMIUM:-}" ] && ! command -v chromium >/dev/null; then
+    if command -v apt-get >/dev/null; then
+        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; } ||
+            echo "scripts/test.sh: could not install chromium; the report's browser test will fail" >&2
+    fi
+fi
+
 # The cross-process tests start the real sgpd and sgp binaries: build them first.
 cargo build --workspace --bins
 cargo test --workspace "$@"

@@ -200,3 +200,78 @@ fn every_help_shows_the_exit_code_table() {
         assert!(text.contains("5  an answer lost"), "sgp {cmd} --help lacks code 5");
     }
 }
+
+/// tsai2000.toml with `table` appended, written to a temporary file.
+fn tsai_with(name: &str, table: &str) -> PathBuf {
+    let text = std::fs::read_to_string(data("tsai2000.toml")).unwrap();
+    let path = tmp(name);
+    std::fs::write(&path, format!("{text}\n{table}")).unwrap();
+    path
+}
+
+/// Every new status: a platform whose `[limits]` case 1 breaks gets the
+/// limit's name, limb and value in the three extra columns beside an `ok`
+/// row whose numbers are the plain platform's, byte for byte; the exit code
+/// stays 0; without a broken limit the columns are empty.
+#[test]
+fn each_limit_is_a_warning_beside_an_ok_row() {
+    let plain = sgp(&["solve", "--case", "1"]);
+    assert!(plain.status.success());
+    let plain = String::from_utf8(plain.stdout).unwrap();
+    let cases = [
+        ("force", "force = [-12.0, 14.0]", "force_limit", 3, 14.0, true),
+        ("speed", "speed_max = 0.9", "speed_limit", 3, 0.9, true),
+        ("ujoint", "universal_joint_max = 1.2", "universal_joint_limit", 0, 1.2, true),
+        ("sjoint", "spherical_joint_max = 1.2", "spherical_joint_limit", 0, 1.2, true),
+        ("collision", "limb_distance_min = 0.31", "limb_collision", 1, 0.31, false),
+        ("loose", "force_max = 100.0\nlimb_distance_min = 0.01", "", 0, 0.0, false),
+    ];
+    for (name, table, kind, _, bound, above) in cases {
+        let plat = tsai_with(&format!("{name}.toml"), &format!("[limits]\n{table}\n"));
+        let out = sgp(&["solve", "--case", "1", "--platform", plat.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(0), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8(out.stdout).unwrap();
+        let mut flagged = 0;
+        for (got, want) in text.lines().zip(plain.lines()) {
+            let (head, tail) = got.split_at(want.len());
+            assert_eq!(head, want, "{name}: the numbers differ from the platform without limits");
+            let extra: Vec<&str> = tail.strip_prefix(',').unwrap_or(tail).split(',').collect();
+            if want.starts_with("t,") {
+                assert_eq!(extra, ["limit", "limit_limb", "limit_value"]);
+                continue;
+            }
+            assert_eq!(extra.len(), 3, "{name}: {got}");
+            if extra[0].is_empty() {
+                assert_eq!(extra, ["", "", ""]);
+                continue;
+            }
+            flagged += 1;
+            assert_eq!(extra[0], kind, "{name}: {got}");
+            let limb: usize = extra[1].parse().unwrap();
+            let value: f64 = extra[2].parse().unwrap();
+            assert!((1..=6).contains(&limb));
+            // The value is past the bound, on the side the limit names.
+            assert!(if above { value.abs() > bound } else { value < bound }, "{name}: {value} vs {bound}");
+            if name == "force" {
+                let tau: f64 = want.split(',').nth(limb).unwrap().parse().unwrap();
+                assert_eq!(tau, value, "the force limit's value is the row's tau");
+            }
+        }
+        assert_eq!(flagged > 0, !kind.is_empty(), "{name}: {flagged} rows flagged");
+        if name == "collision" {
+            assert_eq!(flagged, 201, "limbs 1 and 2 are 0.3 m apart all along");
+        }
+        let summary = String::from_utf8_lossy(&out.stderr);
+        let expect = if kind.is_empty() { "limits: none broken".to_string() } else { format!("  {kind}: {flagged} (first at") };
+        assert!(summary.contains(&expect), "{name}: {summary}");
+    }
+}
+
+/// A platform without `[limits]`: no extra column, no limits line in the summary.
+#[test]
+fn without_limits_the_output_has_no_limit_columns() {
+    let out = sgp(&["solve", "--case", "6", "--platform", data("desk6.toml").to_str().unwrap()]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.lines().next().unwrap().ends_with(",fz6,status"));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("limits"));
+}
