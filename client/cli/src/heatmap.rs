@@ -1,7 +1,8 @@
 //! The maps of `sgp workspace`: a grid of classified poses drawn as a heat
 //! map (plotters, through [`crate::plot::write_figure`]): the reachable
-//! cells coloured by the condition number of their 6x6 system (log scale, in
-//! [`BANDS`] bands of a viridis ramp), every other class in its own colour,
+//! cells coloured by the condition number of their 6x6 system ([`BANDS`]
+//! bands of equal steps in log10, on a viridis ramp), every other class in
+//! its own colour,
 //! a legend beside the plot, and optionally a path (the reference
 //! trajectory) drawn over it.
 //!
@@ -41,6 +42,15 @@ fn class_color(r: Reach) -> RGBColor {
         Reach::ForceLimit => RGBColor(0xD5, 0x5E, 0x00),
         Reach::Infeasible => RGBColor(0xF2, 0xF2, 0xF2),
     }
+}
+
+/// `x` (> 0) to 3 significant digits.
+fn significant(x: f64) -> String {
+    if !(x.is_finite() && x > 0.0) {
+        return "-".into();
+    }
+    let digits = (2 - x.log10().floor() as i32).max(0) as usize;
+    format!("{x:.digits$}")
 }
 
 /// One map: cells on the grid `xs` x `ys` (row-major, `ys` outer), axis
@@ -160,13 +170,14 @@ impl HeatMap {
             area.draw(&Rectangle::new([(x0, y - 7 * si), (x0 + 22 * si, y + 7 * si)], c.filled()))?;
             area.draw(&Rectangle::new([(x0, y - 7 * si), (x0 + 22 * si, y + 7 * si)], BLACK.mix(0.4).stroke_width(s)))
         };
-        area.draw(&Text::new("reachable: log10 condition", (x0, y), font.clone()))?;
+        area.draw(&Text::new("reachable: condition number", (x0, y), font.clone()))?;
         y += row;
         for (k, c) in VIRIDIS.iter().enumerate().rev() {
             let a = lo + (hi - lo) * k as f64 / BANDS as f64;
             let b = lo + (hi - lo) * (k + 1) as f64 / BANDS as f64;
             swatch(area, y, *c)?;
-            area.draw(&Text::new(format!("{a:.2} .. {b:.2}"), (x0 + 30 * si, y), font.clone()))?;
+            let label = format!("{} .. {}", significant(10f64.powf(a)), significant(10f64.powf(b)));
+            area.draw(&Text::new(label, (x0 + 30 * si, y), font.clone()))?;
             y += row;
         }
         y += row / 2;

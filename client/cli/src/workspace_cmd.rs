@@ -172,7 +172,10 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
             let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
             Some((format!("case {n}"), case.samples(CASE_SAMPLES)))
         }
-        (None, Some(p)) => Some((p.display().to_string(), load_trajectory(p).map_err(CliError::input)?)),
+        (None, Some(p)) => {
+            let name = p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned());
+            Some((name, load_trajectory(p).map_err(CliError::input)?))
+        }
         (None, None) => None,
     };
     let zs = if !a.z.is_empty() {
