@@ -143,7 +143,8 @@ impl HeatMap {
                 // row and run (drawn after it, over it): no hairline seams
                 // where two edges round to neighbouring units.
                 let (xa, xb) = (Self::edges(&self.xs, start).0, Self::edges(&self.xs, i).1);
-                let (xb, yb) = ((xb + (xb - xa) / (i - start + 1) as f64 / 3.0).min(x1), (yb + (yb - ya) / 3.0).min(y1));
+                let (xb, yb) =
+                    ((xb + (xb - xa) / (i - start + 1) as f64 / 3.0).min(x1), (yb + (yb - ya) / 3.0).min(y1));
                 rects.push(Rectangle::new([(xa, ya), (xb, yb)], color.filled()));
                 i += 1;
             }

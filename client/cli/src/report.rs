@@ -206,7 +206,8 @@ pub fn verdicts(model: &Platform, runs: &[RunFigures]) -> Vec<Verdict> {
         let lo_used = worst(runs, |f| f.force_range.0, false);
         if let (Some((ih, h)), Some((il, l))) = (hi_used, lo_used) {
             let share = |x: f64, bound: f64| if bound != 0.0 && x * bound > 0.0 { 100.0 * x / bound } else { 0.0 };
-            let (i, x, bound, used) = if share(h, hi) >= share(l, lo) { (ih, h, hi, share(h, hi)) } else { (il, l, lo, share(l, lo)) };
+            let (i, x, bound, used) =
+                if share(h, hi) >= share(l, lo) { (ih, h, hi, share(h, hi)) } else { (il, l, lo, share(l, lo)) };
             out.push(v("force", format!("{x:.1} N, limb {}", i + 1), format!("{bound} N"), used));
         }
     }
@@ -236,10 +237,17 @@ pub fn verdicts(model: &Platform, runs: &[RunFigures]) -> Vec<Verdict> {
     for (what, max, w) in joints {
         if let (Some(max), Some((i, x))) = (max, w) {
             let deg = x.to_degrees();
-            out.push(v(what, format!("{x:.3} rad ({deg:.1} deg), limb {}", i + 1), format!("{max} rad"), 100.0 * x / max));
+            out.push(v(
+                what,
+                format!("{x:.3} rad ({deg:.1} deg), limb {}", i + 1),
+                format!("{max} rad"),
+                100.0 * x / max,
+            ));
         }
     }
-    if let (Some(min), Some((i, x))) = (lim.and_then(|l| l.limb_distance), worst(runs, |f| f.neighbour_distance.value, false)) {
+    if let (Some(min), Some((i, x))) =
+        (lim.and_then(|l| l.limb_distance), worst(runs, |f| f.neighbour_distance.value, false))
+    {
         let pair = format!("limbs {} and {}", i + 1, (i + 1) % LIMBS + 1);
         out.push(v("limb distance", format!("{x:.4} m, {pair}"), format!(">= {min} m"), 100.0 * min / x));
     }

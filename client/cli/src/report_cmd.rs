@@ -231,7 +231,8 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
     let hash = model.content_hash();
     let vheader = ["limit", "worst value", "limit", "used", "verdict"];
 
-    let mut md = format!("# {title}\n\nPlatform `{}`, content hash `{hash}` ({}).\n\n", model.name(), sgp_core::HASH_SCHEME);
+    let mut md =
+        format!("# {title}\n\nPlatform `{}`, content hash `{hash}` ({}).\n\n", model.name(), sgp_core::HASH_SCHEME);
     let mut html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
          <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{}</title>\n\
@@ -251,7 +252,8 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
         md.push('\n');
         html.push_str(&html_table(&vheader, &rows, true));
     }
-    let note = "Peaks over the solved samples; RMS over the solved samples; bends measured from the joints' neutral axes; \
+    let note =
+        "Peaks over the solved samples; RMS over the solved samples; bends measured from the joints' neutral axes; \
                 distance: between the axes of limb i and limb i + 1 (6 and 1).";
     let _ = writeln!(md, "{note}\n");
     let _ = writeln!(html, "<p class=\"note\">{}</p>", escape(note));
@@ -271,7 +273,8 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
         let _ = writeln!(html, "<h2 id=\"run{}\">{}</h2>\n<p>{}</p>", k + 1, escape(&r.title), escape(&head));
         html.push_str(&html_table(&header, &rows, false));
         if r.solved > 0 {
-            let svg = figure_svg(&ReportPlot { run: r, force, speed }).map_err(|e| CliError::from(OutputError::Plot(e)))?;
+            let svg =
+                figure_svg(&ReportPlot { run: r, force, speed }).map_err(|e| CliError::from(OutputError::Plot(e)))?;
             let _ = writeln!(html, "<figure>\n{svg}\n</figure>");
         }
     }

@@ -77,7 +77,11 @@ impl ReportPlot<'_> {
                 .y_label_area_size(64 * s)
                 .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
                 .map_err(e)?;
-            mesh_style(&mut chart.configure_mesh(), s, 13, 14).x_desc("time t (s)").y_desc(labels[k]).draw().map_err(e)?;
+            mesh_style(&mut chart.configure_mesh(), s, 13, 14)
+                .x_desc("time t (s)")
+                .y_desc(labels[k])
+                .draw()
+                .map_err(e)?;
             let mut entries = Vec::new();
             for i in 0..LIMBS {
                 let w = 3.0 - 0.35 * i as f64;

@@ -227,13 +227,7 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
         for (k, &z) in zs.iter().enumerate() {
             let start = (j * zs.len() + k) * per_map;
             let map = HeatMap {
-                title: format!(
-                    "{}: z = {z} m, roll, pitch, yaw = {}, {}, {} rad",
-                    model.name(),
-                    o[0],
-                    o[1],
-                    o[2]
-                ),
+                title: format!("{}: z = {z} m, roll, pitch, yaw = {}, {}, {} rad", model.name(), o[0], o[1], o[2]),
                 x_label: "x (m)".into(),
                 y_label: "y (m)".into(),
                 xs: xs.clone(),

@@ -262,7 +262,8 @@ fn each_limit_is_a_warning_beside_an_ok_row() {
             assert_eq!(flagged, 201, "limbs 1 and 2 are 0.3 m apart all along");
         }
         let summary = String::from_utf8_lossy(&out.stderr);
-        let expect = if kind.is_empty() { "limits: none broken".to_string() } else { format!("  {kind}: {flagged} (first at") };
+        let expect =
+            if kind.is_empty() { "limits: none broken".to_string() } else { format!("  {kind}: {flagged} (first at") };
         assert!(summary.contains(&expect), "{name}: {summary}");
     }
 }

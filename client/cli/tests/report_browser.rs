@@ -80,7 +80,17 @@ fn the_report_page_renders_in_a_real_browser() {
     let dir = std::env::temp_dir().join(format!("sgp-report-browser-{}", std::process::id()));
     let plat = data("tsai2000_limits.toml");
     let out = Command::new(env!("CARGO_BIN_EXE_sgp"))
-        .args(["report", "--platform", plat.to_str().unwrap(), "--case", "1", "--case", "6", "--out", dir.to_str().unwrap()])
+        .args([
+            "report",
+            "--platform",
+            plat.to_str().unwrap(),
+            "--case",
+            "1",
+            "--case",
+            "6",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -108,7 +108,11 @@ fn axis(key: &str, v: Option<[f64; 3]>) -> Result<[f64; 3], InvalidPlatform> {
     }
     let u = unit(v);
     if !u.iter().all(|x| x.is_finite()) || v == [0.0; 3] {
-        return Err(InvalidPlatform::BadLimit { key: key.into(), found: format!("{v:?}"), rule: "a vector of length > 0" });
+        return Err(InvalidPlatform::BadLimit {
+            key: key.into(),
+            found: format!("{v:?}"),
+            rule: "a vector of length > 0",
+        });
     }
     Ok(u)
 }
@@ -198,8 +202,13 @@ pub enum LimitKind {
 
 impl LimitKind {
     /// Every kind, in check order (the order in which [`LimitCheck::first`] is chosen).
-    pub const ALL: [LimitKind; 5] =
-        [LimitKind::Force, LimitKind::Speed, LimitKind::UniversalJoint, LimitKind::SphericalJoint, LimitKind::Collision];
+    pub const ALL: [LimitKind; 5] = [
+        LimitKind::Force,
+        LimitKind::Speed,
+        LimitKind::UniversalJoint,
+        LimitKind::SphericalJoint,
+        LimitKind::Collision,
+    ];
 
     /// Its wire bit.
     pub fn bit(self) -> u32 {

@@ -128,19 +128,34 @@ pub fn classify(model: &Platform, ws: &mut Workspace, x: &[f64; 6], max_conditio
     }
 }
 
-/// [`classify`] of every pose, on `threads` threads (at least 1; each
-/// takes a contiguous share of the poses and its own workspace). The
-/// answer is the same whatever the number of threads.
+/// Poses per block of [`classify_all`]: small enough that threads finish
+/// together (the cost of a pose varies: a pose out of stroke stops in the
+/// kinematics), large enough that taking a block costs nothing.
+pub const BLOCK: usize = 256;
+
+/// [`classify`] of every pose, on `threads` threads (at least 1), each
+/// with its own workspace, taking blocks of [`BLOCK`] poses from a shared
+/// counter until none is left. The answer is the same whatever the number
+/// of threads.
 pub fn classify_all(model: &Platform, poses: &[[f64; 6]], max_condition: f64, threads: usize) -> Vec<Cell> {
     let mut out = vec![Cell { reach: Reach::Infeasible, condition: f64::NAN }; poses.len()];
-    let threads = threads.max(1).min(poses.len().max(1));
-    let chunk = poses.len().div_ceil(threads).max(1);
+    let blocks: Vec<(&[[f64; 6]], &mut [Cell])> = poses.chunks(BLOCK).zip(out.chunks_mut(BLOCK)).collect();
+    let threads = threads.max(1).min(blocks.len().max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let blocks: Vec<std::sync::Mutex<(&[[f64; 6]], &mut [Cell])>> = blocks.into_iter().map(std::sync::Mutex::new).collect();
     std::thread::scope(|scope| {
-        for (ins, outs) in poses.chunks(chunk).zip(out.chunks_mut(chunk)) {
-            scope.spawn(move || {
+        for _ in 0..threads {
+            scope.spawn(|| {
                 let mut ws = Workspace::new(model);
-                for (x, o) in ins.iter().zip(outs.iter_mut()) {
-                    *o = classify(model, &mut ws, x, max_condition);
+                loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(block) = blocks.get(k) else { break };
+                    // Each block is taken exactly once: the lock is never contended.
+                    let mut guard = block.lock().unwrap_or_else(|e| e.into_inner());
+                    let (ins, outs) = &mut *guard;
+                    for (x, o) in ins.iter().zip(outs.iter_mut()) {
+                        *o = classify(model, &mut ws, x, max_condition);
+                    }
                 }
             });
         }

@@ -62,10 +62,9 @@ fn a_bad_limit_names_its_key_and_line() {
         ("limb_distance_min = -0.1", "limits.limb_distance_min"),
     ];
     for (line, key) in cases {
-        let e = tsai_with(&format!("[limits]\nforce_max = 20.0\n{line}\n").replace(
-            "force_max = 20.0\nforce_max",
-            "force_max",
-        ));
+        let e = tsai_with(
+            &format!("[limits]\nforce_max = 20.0\n{line}\n").replace("force_max = 20.0\nforce_max", "force_max"),
+        );
         let e = e.expect_err(line);
         let msg = e.to_string();
         let (k, at) = key_and_line(e);
@@ -80,10 +79,7 @@ fn a_bad_limit_names_its_key_and_line() {
     assert_eq!(key_and_line(e), ("limits.force".to_string(), base_lines + 3), "{msg}");
     // An unknown key is a syntax error that names it, at its line.
     let e = tsai_with("[limits]\ntorque_max = 3.0\n").unwrap_err();
-    assert!(
-        matches!(&e, PlatformError::Syntax { line, .. } if *line == base_lines + 2),
-        "{e}"
-    );
+    assert!(matches!(&e, PlatformError::Syntax { line, .. } if *line == base_lines + 2), "{e}");
     assert!(e.to_string().contains("unknown field `torque_max`"), "{e}");
 }
 
@@ -106,6 +102,15 @@ fn the_hash_is_unchanged_without_limits_and_extended_with_them() {
     row.push(0);
     assert_eq!(&b[481..], &row[..]);
     assert_ne!(content_hash(&plain), content_hash(&limited));
+    // Pinned (and equal to client/python/sgp/identity.py's, its test compares them).
+    assert_eq!(
+        content_hash(&platform("tsai2000_limits")).to_string(),
+        "3aee4690a912eeac47bd6df9841ad70ba599268ab22556a3cc889d08bc0bf4b2"
+    );
+    assert_eq!(
+        content_hash(&platform("desk6_limits")).to_string(),
+        "3132459b2a9a2aa31f62d44a38efbb1e40e1b7665eb5b4890ff9dc9fc9974f26"
+    );
     // Every limit value changes the hash.
     let variants = [
         "force_max = 21.0",
@@ -178,7 +183,11 @@ fn the_universal_joint_bend_is_the_limb_tilt_theta_with_the_default_axis() {
         let c = limits::check(&model, &s.x, ws.solution());
         for i in 0..6 {
             let theta = ws.limb(i).theta();
-            assert!((m.universal_bend[i] - theta).abs() <= 4.0 * f64::EPSILON * theta, "{} vs {theta}", m.universal_bend[i]);
+            assert!(
+                (m.universal_bend[i] - theta).abs() <= 4.0 * f64::EPSILON * theta,
+                "{} vs {theta}",
+                m.universal_bend[i]
+            );
         }
         let over = (0..6).find(|&i| m.universal_bend[i] > 1.2);
         assert_eq!(c.first.map(|b| b.limb as usize - 1), over);

@@ -81,12 +81,17 @@ fn every_class_occurs_and_the_threaded_map_is_the_one_thread_map() {
     // Limbs 1 and 2 of tsai2000 are 0.3 m apart at the base: a collision
     // limit above that shows everywhere the joint limits leave free.
     let text = std::fs::read_to_string(common::data_dir().join("tsai2000.toml")).unwrap();
-    let close = sgp_core::platform_file::parse_platform(&format!("{text}\n[limits]\nlimb_distance_min = 0.31\n"), "c")
-        .unwrap();
-    let models = [("tsai2000_limits", platform("tsai2000_limits")), ("desk6_limits", platform("desk6_limits")), ("tsai2000_limits", close)];
+    let close =
+        sgp_core::platform_file::parse_platform(&format!("{text}\n[limits]\nlimb_distance_min = 0.31\n"), "c").unwrap();
+    let models = [
+        ("tsai2000_limits", platform("tsai2000_limits")),
+        ("desk6_limits", platform("desk6_limits")),
+        ("tsai2000_limits", close),
+    ];
     for (name, model) in models {
         let (c, h) = pose_box(name);
-        let (xs, ys, rolls) = (axis(c[0] - h[0], c[0] + h[0], 41), axis(c[1] - h[1], c[1] + h[1], 37), axis(-0.6, 0.6, 5));
+        let (xs, ys, rolls) =
+            (axis(c[0] - h[0], c[0] + h[0], 41), axis(c[1] - h[1], c[1] + h[1], 37), axis(-0.6, 0.6, 5));
         let mut poses = Vec::new();
         for &r in &rolls {
             for &z in &[c[2] - 0.5 * h[2], c[2], c[2] + h[2]] {

@@ -420,9 +420,11 @@ impl SampleOut {
     /// The design limits this answer reports broken (see
     /// [`SampleOut::with_limits`]): clear without warnings.
     pub fn limit_check(&self) -> LimitCheck {
-        let first = LimitKind::in_flags(self.warnings)
-            .next()
-            .map(|kind| Breach { kind, limb: self.detail_index as u8, value: self.detail_value });
+        let first = LimitKind::in_flags(self.warnings).next().map(|kind| Breach {
+            kind,
+            limb: self.detail_index as u8,
+            value: self.detail_value,
+        });
         LimitCheck { flags: self.warnings, first }
     }
 

@@ -429,7 +429,8 @@ fn limits_are_warnings_beside_ok_answers() {
         for window in [1, sgp_ipc::wire::WINDOW] {
             let (mut limited, mut unlimited) = (Physics::new(model.clone(), 1), Physics::new(plain.clone(), 1));
             for chunk in samples.chunks(window) {
-                let (mut got, mut base) = (vec![SampleOut::default(); chunk.len()], vec![SampleOut::default(); chunk.len()]);
+                let (mut got, mut base) =
+                    (vec![SampleOut::default(); chunk.len()], vec![SampleOut::default(); chunk.len()]);
                 handle_into(&mut limited, 1, &h, chunk, &mut got);
                 handle_into(&mut unlimited, 1, &h, chunk, &mut base);
                 for ((g, b), s) in got.iter().zip(&base).zip(chunk) {
