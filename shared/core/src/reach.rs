@@ -19,6 +19,9 @@
 //!
 //! Speed limits say nothing of a pose at rest and are not part of the map.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
 use crate::limits::{self, LimitKind};
 use crate::platform::Platform;
 use crate::status::{SolveError, MAX_CONDITION};
@@ -133,22 +136,24 @@ pub fn classify(model: &Platform, ws: &mut Workspace, x: &[f64; 6], max_conditio
 /// kinematics), large enough that taking a block costs nothing.
 pub const BLOCK: usize = 256;
 
+/// A block of poses and the cells they classify into.
+type Block<'a> = (&'a [[f64; 6]], &'a mut [Cell]);
+
 /// [`classify`] of every pose, on `threads` threads (at least 1), each
 /// with its own workspace, taking blocks of [`BLOCK`] poses from a shared
 /// counter until none is left. The answer is the same whatever the number
 /// of threads.
 pub fn classify_all(model: &Platform, poses: &[[f64; 6]], max_condition: f64, threads: usize) -> Vec<Cell> {
     let mut out = vec![Cell { reach: Reach::Infeasible, condition: f64::NAN }; poses.len()];
-    let blocks: Vec<(&[[f64; 6]], &mut [Cell])> = poses.chunks(BLOCK).zip(out.chunks_mut(BLOCK)).collect();
+    let blocks: Vec<Mutex<Block<'_>>> = poses.chunks(BLOCK).zip(out.chunks_mut(BLOCK)).map(Mutex::new).collect();
     let threads = threads.max(1).min(blocks.len().max(1));
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let blocks: Vec<std::sync::Mutex<(&[[f64; 6]], &mut [Cell])>> = blocks.into_iter().map(std::sync::Mutex::new).collect();
+    let next = AtomicUsize::new(0);
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {
                 let mut ws = Workspace::new(model);
                 loop {
-                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(block) = blocks.get(k) else { break };
                     // Each block is taken exactly once: the lock is never contended.
                     let mut guard = block.lock().unwrap_or_else(|e| e.into_inner());
