@@ -57,7 +57,8 @@ pub struct SimulateArgs {
     /// feed-forward [default: the platform file's `[payload] mass`, else 0].
     #[arg(long, value_name = "KG", allow_negative_numbers = true)]
     pub payload_mass: Option<f64>,
-    /// Clamp every tau_i to [-N, N].
+    /// Clamp every tau_i to [-N, N] (the platform file's `[limits]` force
+    /// limit, if any, clamps them too: the actuators cannot push past it).
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub tau_limit: Option<f64>,
     /// The RK4 time step (s); default 0.001.
@@ -266,6 +267,8 @@ pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
     let reference = &config.reference;
     let initial = State::of(&reference.first());
     let limit = sim.options().tau_limit;
+    let saturation = sim.plant().limits().and_then(|l| l.force);
+    let mut saturated = 0usize;
     let (mut position, mut angle) = (Peak::default(), Peak::default());
     let mut peaks = [Peak::default(); LIMBS];
     let (mut records, mut clamped) = (0usize, 0usize);
@@ -287,6 +290,7 @@ pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
         for (i, v) in r.tau.iter().enumerate() {
             peaks[i].add(v.abs(), t);
             clamped += limit.is_some_and(|l| v.abs() == l) as usize;
+            saturated += saturation.is_some_and(|[lo, hi]| *v == lo || *v == hi) as usize;
         }
         if let Some(s) = series.as_mut() {
             s.t.push(t);
@@ -322,6 +326,9 @@ pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
     }
     if let Some(l) = limit {
         eprintln!("forces at the limit {l} N: {clamped} of {}", records * LIMBS);
+    }
+    if let Some([lo, hi]) = saturation {
+        eprintln!("forces saturated at the platform's force limit [{lo}, {hi}] N: {saturated} of {}", records * LIMBS);
     }
     match &result {
         Ok(_) => eprintln!("final status: ok"),

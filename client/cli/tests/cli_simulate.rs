@@ -246,3 +246,32 @@ fn a_payload_table_in_the_platform_file_is_the_payload_mass_option() {
     let zero = run(with_table.to_str().unwrap(), &["--payload-mass", "0"]);
     assert_eq!(zero.stdout, none.stdout);
 }
+
+/// A platform with a force limit: every simulated tau_i stays within it
+/// (the actuators saturate), the summary counts the saturated forces; the
+/// same run without `[limits]` goes past it.
+#[test]
+fn the_platform_force_limit_saturates_the_simulated_forces() {
+    let text = std::fs::read_to_string(data("tsai2000.toml")).unwrap();
+    let plat = tmp("force_limited.toml");
+    std::fs::write(&plat, format!("{text}\n[limits]\nforce = [-15.0, 20.0]\n")).unwrap();
+    let run = |p: &str| {
+        let out = sgp(&["simulate", "--platform", p, "--case", "4", "--feedforward", "--kp", "1e4", "--kd", "100"]);
+        let (header, rows) = parse(&String::from_utf8(out.stdout.clone()).unwrap());
+        let first = header.iter().position(|h| h == "tau1").unwrap();
+        let solved = rows.iter().filter(|r| !r[first].is_empty());
+        let taus: Vec<f64> = solved.flat_map(|r| r[first..first + 6].iter().map(|v| num(v))).collect();
+        (taus, stderr(&out))
+    };
+    let (limited, summary) = run(plat.to_str().unwrap());
+    assert!(limited.iter().all(|t| (-15.0..=20.0).contains(t)), "a force past the limit");
+    let at = limited.iter().filter(|&&t| t == 20.0 || t == -15.0).count();
+    assert!(at > 0, "{summary}");
+    assert!(
+        summary.contains(&format!("forces saturated at the platform's force limit [-15, 20] N: {at} of")),
+        "{summary}"
+    );
+    let (free, summary) = run(data("tsai2000.toml").to_str().unwrap());
+    assert!(free.iter().any(|&t| t > 20.0));
+    assert!(!summary.contains("saturated"), "{summary}");
+}
