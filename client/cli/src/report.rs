@@ -18,7 +18,7 @@
 //! `[limits]`: the value, the limit, and how much of it is used.
 
 use sgp_core::limits::{measure, Limits};
-use sgp_core::{Platform, Sample, Solution, LIMBS};
+use sgp_core::{Platform, Sample, Solution, Status, LIMBS};
 
 /// A peak: the value and the time (s) it occurs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,6 +103,8 @@ pub struct RunFigures {
     pub samples: usize,
     /// Samples solved.
     pub solved: usize,
+    /// Failed samples by status (`out_of_stroke` fails the stroke verdict).
+    pub failures: std::collections::BTreeMap<Status, usize>,
     /// Per limb.
     pub limbs: [LimbFigures; LIMBS],
     /// Worst (largest) condition number of the 6x6 system.
@@ -118,18 +120,24 @@ impl RunFigures {
             title,
             samples: 0,
             solved: 0,
+            failures: Default::default(),
             limbs: [LimbFigures::default(); LIMBS],
             worst_condition: Peak::LOW,
             curves: Vec::new(),
         }
     }
 
-    /// Adds one sample and its solve outcome (None when it failed).
-    pub fn add(&mut self, model: &Platform, s: &Sample, sol: Option<&Solution>) {
+    /// Adds one sample and its solve outcome (the solution, or the status
+    /// of its failure).
+    pub fn add(&mut self, model: &Platform, s: &Sample, outcome: Result<&Solution, Status>) {
         self.samples += 1;
-        let Some(sol) = sol else {
-            self.curves.push((s.t, None));
-            return;
+        let sol = match outcome {
+            Ok(sol) => sol,
+            Err(status) => {
+                *self.failures.entry(status).or_default() += 1;
+                self.curves.push((s.t, None));
+                return;
+            }
         };
         self.solved += 1;
         let t = s.t;
@@ -218,12 +226,15 @@ pub fn verdicts(model: &Platform, runs: &[RunFigures]) -> Vec<Verdict> {
         if let (Some((i, lo)), Some((j, hi))) =
             (worst(runs, |f| f.d_min.value, false), worst(runs, |f| f.d_max.value, true))
         {
-            // The share of the stroke the motion spans, and whether it stays inside.
+            // The share of the stroke the solved samples span, and whether
+            // every sample stays inside (a sample out of stroke has no solution).
             let used = 100.0 * (hi - lo) / (st.max - st.min);
-            let inside = lo >= st.min && hi <= st.max;
+            let outside: usize = runs.iter().filter_map(|r| r.failures.get(&Status::OutOfStroke)).sum();
+            let inside = lo >= st.min && hi <= st.max && outside == 0;
+            let beyond = if outside > 0 { format!("; {outside} samples out of stroke") } else { String::new() };
             out.push(Verdict {
                 what: "stroke",
-                value: format!("{lo:.3} m (limb {}) .. {hi:.3} m (limb {})", i + 1, j + 1),
+                value: format!("{lo:.3} m (limb {}) .. {hi:.3} m (limb {}){beyond}", i + 1, j + 1),
                 limit: format!("{} .. {} m", st.min, st.max),
                 used,
                 ok: inside,

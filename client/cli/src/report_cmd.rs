@@ -69,8 +69,8 @@ pub fn run_figures(model: &Platform, title: String, samples: &[Sample]) -> RunFi
     let mut ws = Workspace::new(model);
     let mut run = RunFigures::new(title);
     for s in samples {
-        let ok = substructure::solve(model, &mut ws, s).is_ok();
-        run.add(model, s, ok.then(|| ws.solution()));
+        let outcome = substructure::solve(model, &mut ws, s).map_err(|e| e.status());
+        run.add(model, s, outcome.map(|()| ws.solution()));
     }
     run
 }
@@ -259,8 +259,10 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
     let _ = writeln!(html, "<p class=\"note\">{}</p>", escape(note));
     for (k, r) in runs.iter().enumerate() {
         let (header, rows) = limb_table(r);
+        let failed: Vec<String> = r.failures.iter().map(|(s, n)| format!("{n} {s}")).collect();
+        let failed = if failed.is_empty() { String::new() } else { format!(" (failed: {})", failed.join(", ")) };
         let head = format!(
-            "{}: {} samples, {} solved, worst condition number {} at t = {} s",
+            "{}: {} samples, {} solved{failed}, worst condition number {} at t = {} s",
             r.title,
             r.samples,
             r.solved,

@@ -111,6 +111,13 @@ fn the_verdicts_name_value_limit_and_share() {
         assert!(!html.contains(fetch), "the page is not self-contained: `{fetch}`");
     }
     assert_eq!(html.matches("<svg ").count(), 1, "one plot per run");
+    // Samples out of stroke fail the stroke verdict (case 7 leaves it).
+    let dir7 = tmp("case7");
+    report(&dir7, &["--platform", plat.to_str().unwrap(), "--case", "7"]);
+    let md = std::fs::read_to_string(dir7.join("report.md")).unwrap();
+    let line = md.lines().find(|l| l.starts_with("| stroke |")).unwrap();
+    assert!(line.contains("; 146 samples out of stroke |") && line.ends_with("| EXCEEDED |"), "{line}");
+    assert!(md.contains("201 samples, 55 solved (failed: 146 out_of_stroke)"), "{md}");
     // A payload needs more force.
     let heavy = tmp("heavy");
     report(&heavy, &["--platform", plat.to_str().unwrap(), "--case", "1", "--payload-mass", "1.0"]);

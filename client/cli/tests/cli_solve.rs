@@ -219,14 +219,14 @@ fn each_limit_is_a_warning_beside_an_ok_row() {
     assert!(plain.status.success());
     let plain = String::from_utf8(plain.stdout).unwrap();
     let cases = [
-        ("force", "force = [-12.0, 14.0]", "force_limit", 3, 14.0, true),
-        ("speed", "speed_max = 0.9", "speed_limit", 3, 0.9, true),
-        ("ujoint", "universal_joint_max = 1.2", "universal_joint_limit", 0, 1.2, true),
-        ("sjoint", "spherical_joint_max = 1.2", "spherical_joint_limit", 0, 1.2, true),
-        ("collision", "limb_distance_min = 0.31", "limb_collision", 1, 0.31, false),
-        ("loose", "force_max = 100.0\nlimb_distance_min = 0.01", "", 0, 0.0, false),
+        ("force", "force = [-12.0, 14.0]", "force_limit", 14.0, true),
+        ("speed", "speed_max = 0.9", "speed_limit", 0.9, true),
+        ("ujoint", "universal_joint_max = 1.2", "universal_joint_limit", 1.2, true),
+        ("sjoint", "spherical_joint_max = 1.2", "spherical_joint_limit", 1.2, true),
+        ("collision", "limb_distance_min = 0.31", "limb_collision", 0.31, false),
+        ("loose", "force_max = 100.0\nlimb_distance_min = 0.01", "", 0.0, false),
     ];
-    for (name, table, kind, _, bound, above) in cases {
+    for (name, table, kind, bound, above) in cases {
         let plat = tsai_with(&format!("{name}.toml"), &format!("[limits]\n{table}\n"));
         let out = sgp(&["solve", "--case", "1", "--platform", plat.to_str().unwrap()]);
         assert_eq!(out.status.code(), Some(0), "{name}: {}", String::from_utf8_lossy(&out.stderr));
