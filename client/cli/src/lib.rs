@@ -10,6 +10,8 @@
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`remote`]: `--remote`, asking a running sgpd instead (here, or through a bridge with `--zenoh`).
 //! - `bridge` (feature `zenoh`, on by default): `sgp bridge zenoh`, the daemon's services over Zenoh.
+//! - [`workspace_cmd`], [`heatmap`]: `sgp workspace`, the reachable-workspace maps and their heat maps.
+//! - [`report_cmd`], [`report`], [`report_plot`]: `sgp report`, the sizing report (figures, verdicts, page).
 //! - [`output`]: the output CSV and the plot of a command, checked before solving.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
 
@@ -20,12 +22,17 @@ pub mod demo_cmd;
 pub mod exit;
 pub mod fk_cmd;
 pub mod forward_cmd;
+pub mod heatmap;
 pub mod load_cmd;
 pub mod output;
 pub mod platform_cmd;
 pub mod plot;
 pub mod remote;
+pub mod report;
+pub mod report_cmd;
+pub mod report_plot;
 pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod summary;
 pub mod wire_cmd;
+pub mod workspace_cmd;

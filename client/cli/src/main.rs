@@ -13,9 +13,11 @@ use sgp_cli::fk_cmd::{self, FkArgs, FkConfig};
 use sgp_cli::forward_cmd::{self, ForwardArgs, ForwardConfig};
 use sgp_cli::load_cmd::{self, LoadArgs};
 use sgp_cli::platform_cmd::{self, PlatformArgs};
+use sgp_cli::report_cmd::{self, ReportArgs};
 use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
+use sgp_cli::workspace_cmd::{self, WorkspaceArgs};
 use sgp_core::alloc_count::CountingAllocator;
 
 /// Counts heap allocations per thread, so that `sgp bench` can show that its
@@ -39,6 +41,16 @@ enum Command {
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Demo(DemoArgs),
     /// Solve the inverse dynamics of a trajectory: tau_a and lambda per sample, as CSV.
+    ///
+    /// Columns: t, tau1..tau6, fx1,fy1,fz1..fz6, status (`ok` or why the
+    /// sample has no answer). When the platform file has `[limits]`, three
+    /// more: `limit` (the limits the solved sample breaks, joined by `+`:
+    /// force_limit, speed_limit, universal_joint_limit, spherical_joint_limit,
+    /// limb_collision; empty within them), `limit_limb` (the first breach's
+    /// limb; for limb_collision the first of the pair i, i+1) and
+    /// `limit_value` (its value: N, m/s, rad or m). A broken limit is a
+    /// warning: the status stays `ok`, the forces are valid, the exit code
+    /// is unchanged. Without `[limits]` the output is as it always was.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Solve(SolveArgs),
     /// Forward kinematics of limb lengths (and rates) from a CSV: the pose (and its rates) per row.
@@ -60,6 +72,12 @@ enum Command {
     /// Print the wire protocol as JSON, or as the Python client's ctypes module.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Wire(WireArgs),
+    /// Size actuators and joints over motions: peak and RMS force, speed, power, stroke, joint bends, limb distances, verdicts per limit (HTML, Markdown, CSV).
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Report(ReportArgs),
+    /// Map the reachable workspace at rest: x-y grids at z slices and orientations, roll-pitch at a position; CSV and SVG heat maps.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Workspace(WorkspaceArgs),
     /// Measure the daemon's latency (HdrHistogram percentiles, budgets, plots), against raw iceoryx2 with --raw.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Bench(BenchArgs),
@@ -82,6 +100,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => SimulateConfig::from_args(&args).and_then(|c| simulate_cmd::run(&c)),
         Command::Platform(args) => platform_cmd::run(&args),
         Command::Wire(args) => wire_cmd::run(&args),
+        Command::Workspace(args) => workspace_cmd::run(&args),
+        Command::Report(args) => report_cmd::run(&args),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),
         #[cfg(feature = "zenoh")]

@@ -12,6 +12,7 @@ use sgp_client::calls::Calls;
 use sgp_client::client::{Client, ClientOptions, FkStart, PlatformId, SolveError};
 use sgp_client::solver::{Failure, Fatal, SampleSolver};
 use sgp_core::forward_dynamics::FdSolution;
+use sgp_core::limits::LimitCheck;
 use sgp_core::forward_kinematics::{FkSolution, LimbInput};
 use sgp_core::{Platform, Sample, Solution, Status};
 use sgp_ipc::wait::{WaitMode, WaitPolicy};
@@ -161,11 +162,25 @@ pub struct RemoteSolver {
     pub connection: Connection,
     /// Each answer's timeout.
     pub timeout: Duration,
+    /// The limits the last answer broke (its warnings).
+    pub limits: LimitCheck,
+}
+
+impl RemoteSolver {
+    /// A remote solver on `connection`, waiting up to `timeout` for each answer.
+    pub fn new(connection: Connection, timeout: Duration) -> Self {
+        Self { connection, timeout, limits: LimitCheck::default() }
+    }
 }
 
 impl SampleSolver for RemoteSolver {
+    fn last_limits(&self) -> LimitCheck {
+        self.limits
+    }
+
     fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
         let r = self.connection.call(s, self.timeout).map_err(Fatal)?;
+        self.limits = r.limit_check();
         match r.status() {
             Some(Status::Ok) => Ok(Ok(r.solution())),
             Some(status) => Ok(Err(Failure::Remote(status))),
