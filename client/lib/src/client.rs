@@ -370,7 +370,9 @@ impl std::fmt::Debug for Client {
     }
 }
 
-fn default_tag() -> u64 {
+/// A new tag: the process id in the upper 32 bits, a per-process counter
+/// below (every client of this process, local or remote, gets its own).
+pub(crate) fn default_tag() -> u64 {
     use std::sync::atomic::{AtomicU32, Ordering};
     static COUNTER: AtomicU32 = AtomicU32::new(0);
     ((std::process::id() as u64) << 32) | COUNTER.fetch_add(1, Ordering::Relaxed) as u64

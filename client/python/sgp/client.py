@@ -352,6 +352,20 @@ _tags = itertools.count()
 _nodes = itertools.count()
 
 
+def take_in_flight(in_flight: list[Any], seq: int | None) -> Any:
+    """Removes request ``seq`` (default: the oldest) from ``in_flight`` (a
+    list of records with a ``seq``, oldest first) and returns it; the local
+    and the remote client keep theirs so."""
+    if not in_flight:
+        raise NothingInFlight("no request in flight")
+    if seq is None:
+        return in_flight.pop(0)
+    for k, f in enumerate(in_flight):
+        if f.seq == seq:
+            return in_flight.pop(k)
+    raise NothingInFlight(f"request {seq} is not in flight")
+
+
 def _default_tag() -> int:
     return ((os.getpid() & 0xFFFF_FFFF) << 32) | (next(_tags) & 0xFFFF_FFFF)
 
@@ -974,14 +988,7 @@ class Client:
 
     def _take(self, seq: int | None) -> _InFlight:
         """Removes request ``seq`` (default: the oldest) from the in-flight list."""
-        if not self._in_flight:
-            raise NothingInFlight("no request in flight")
-        if seq is None:
-            return self._in_flight.pop(0)
-        for k, f in enumerate(self._in_flight):
-            if f.seq == seq:
-                return self._in_flight.pop(k)
-        raise NothingInFlight(f"request {seq} is not in flight")
+        return take_in_flight(self._in_flight, seq)
 
     def wait_response(self, seq: int | None = None, timeout: float = 1.0) -> RawResponse:
         """Waits for the answer to submitted request ``seq`` (default: the

@@ -51,6 +51,7 @@ from .client import (
     _forward_solution,
     _fk_solution,
     served_platform_by,
+    take_in_flight,
 )
 from .errors import (
     BridgeGone,
@@ -59,7 +60,6 @@ from .errors import (
     IncompatibleDaemon,
     NoBridge,
     NoDaemon,
-    NothingInFlight,
     PlatformMismatch,
     PlatformUnknown,
     RequestTimeout,
@@ -274,14 +274,7 @@ class RemoteClient:
         return f
 
     def _take(self, seq: int | None) -> _InFlight:
-        if not self._in_flight:
-            raise NothingInFlight("no request in flight")
-        if seq is None:
-            return self._in_flight.pop(0)
-        for k, f in enumerate(self._in_flight):
-            if f.seq == seq:
-                return self._in_flight.pop(k)
-        raise NothingInFlight(f"request {seq} is not in flight")
+        return take_in_flight(self._in_flight, seq)  # type: ignore[no-any-return]
 
     def _receive(self, f: _InFlight, timeout: float) -> tuple[tuple[Any, ...], list[tuple[Any, ...]]]:
         try:

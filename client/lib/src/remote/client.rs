@@ -17,7 +17,7 @@ use zenoh::Wait;
 use super::config::{self, ConfigError, Endpoints};
 use super::protocol::{self, BridgeError, BridgeErrorCode, DescriptionError};
 use crate::calls::{Calls, SolveError};
-use crate::client::Answer;
+use crate::client::{default_tag, Answer};
 
 /// How long Zenoh itself keeps a query open (the client's own deadline,
 /// the `timeout` of each call, is usually far shorter; this only bounds
@@ -262,12 +262,6 @@ impl std::fmt::Debug for RemoteClient {
             .field("next_seq", &self.next_seq)
             .finish()
     }
-}
-
-fn default_tag() -> u64 {
-    use std::sync::atomic::{AtomicU32, Ordering};
-    static COUNTER: AtomicU32 = AtomicU32::new(0);
-    ((std::process::id() as u64) << 32) | COUNTER.fetch_add(1, Ordering::Relaxed) as u64
 }
 
 /// The client's id: its Zenoh session's id and a per-process counter, so
