@@ -86,12 +86,39 @@ fn inputs(model: &Platform, kind: Kind) -> Vec<SampleIn> {
     v
 }
 
+/// The bridge's summary numbers: (answered, answered while the receiving thread waited).
+fn answered_counts(summary: &str) -> (u64, u64) {
+    let num = |after: &str| -> u64 {
+        let at = summary.find(after).unwrap_or_else(|| panic!("no `{after}` in `{summary}`")) + after.len();
+        summary[at..].split(|c: char| !c.is_ascii_digit()).next().and_then(|n| n.parse().ok()).unwrap_or(u64::MAX)
+    };
+    (num("answered "), num("requests ("))
+}
+
 #[test]
 fn four_remote_clients_pipelining_windows_get_every_answer_bit_for_bit() {
+    // Answered by the receiving thread (the default), and every answer by
+    // the relay thread (`--inline-us 0`).
+    for (inline, path) in [(None, "receiving thread"), (Some("0"), "relay thread")] {
+        let extra: Vec<&str> = inline.map(|us| vec!["--inline-us", us]).unwrap_or_default();
+        let summary = four_remote_clients(&extra);
+        let (answered, by_receiver) = answered_counts(&summary);
+        assert_eq!(answered, 4 * 96, "{path}: {summary}");
+        match inline {
+            // Most answers come within 200 us (all but a loaded machine's).
+            None => assert!(by_receiver > 0, "{path}: none by the receiving thread: {summary}"),
+            Some(_) => assert_eq!(by_receiver, 0, "{path}: {summary}"),
+        }
+    }
+}
+
+/// 4 remote clients x 12 rounds x 8 pipelined windows through a bridge
+/// with `extra` options; returns the bridge's summary line.
+fn four_remote_clients(extra: &[&str]) -> String {
     let _w = watchdog("zenoh-four", 180);
     let scope = Scope::new("zenoh-four");
     let _daemon = scope.daemon(&[]);
-    let b = bridge(&scope, &[]);
+    let mut b = bridge(&scope, extra);
     let model = Platform::preset("tsai2000").unwrap();
     let per_kind: Vec<(Kind, Vec<SampleIn>)> = Kind::ALL.iter().map(|&k| (k, inputs(&model, k))).collect();
     std::thread::scope(|s| {
@@ -135,6 +162,10 @@ fn four_remote_clients_pipelining_windows_get_every_answer_bit_for_bit() {
             });
         }
     });
+    b.proc.signal(libc::SIGINT);
+    let out = b.proc.finish(Duration::from_secs(10));
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    err.lines().find(|l| l.starts_with("sgp bridge: answered")).unwrap_or_else(|| panic!("no summary: {err}")).into()
 }
 
 /// The response's tag (checked against the client's by the client itself).

@@ -114,6 +114,12 @@ pub struct BenchArgs {
     #[cfg(feature = "zenoh")]
     #[arg(long, requires = "zenoh")]
     pub spawn_bridge: bool,
+    /// With --zenoh --spawn-daemon: the spawned daemon's wait (spin, hybrid,
+    /// event) when it is not --wait's, for instance a spinning daemon behind
+    /// a hybrid bridge [default: --wait].
+    #[cfg(feature = "zenoh")]
+    #[arg(long, requires = "zenoh", value_name = "spin|hybrid|event")]
+    pub daemon_wait: Option<sgp_ipc::wait::WaitMode>,
     /// Give up on one answer after this many milliseconds (counted as lost).
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
     pub timeout_ms: u64,

@@ -5,9 +5,18 @@
 //! payload sent back from Zenoh's callback), so that the bridge's own cost
 //! shows as a ratio (goal: p50 <= 1.2x the raw echo's).
 //!
-//! Rounds alternate the three targets (local, bridge, echo, local, ...),
-//! each round a block of closed-loop requests per window size, so that all
-//! three see the same machine noise.
+//! Two more targets show where the bridge's time goes, in the same run:
+//! - `local after idle`: the local round trip after [`IDLE_GAP`] without a
+//!   request, about as long as a remote round trip, so that a hybrid
+//!   daemon has gone to sleep as it has between remote requests: the
+//!   daemon's wake-up, which every bridged request pays on top of the echo;
+//! - with `--spawn-bridge`, `bridge, relay only`: a second bridge with
+//!   `--inline-us 0`, whose receiving thread hands every query to its relay
+//!   thread (the bridge before it answered on the receiving thread).
+//!
+//! Rounds alternate the targets (local, local after idle, bridge, ...,
+//! echo, local, ...), each round a block of closed-loop requests per window
+//! size, so that all of them see the same machine noise.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -37,6 +46,10 @@ pub const DEFAULT_WINDOWS: [usize; 2] = [1, 32];
 pub const DEFAULT_ROUNDS: u32 = 5;
 /// Requests per target and window when `--requests` is not given.
 pub const DEFAULT_REQUESTS: u64 = 5000;
+/// The pause before each `local after idle` request: longer than a hybrid
+/// daemon's default spin window (50 us), and about a loopback Zenoh round
+/// trip here (the raw echo's p50, 150 - 230 us).
+pub const IDLE_GAP: Duration = Duration::from_micros(200);
 
 /// A validated `sgp bench --zenoh` run.
 #[derive(Debug, Clone)]
@@ -69,6 +82,8 @@ pub struct ZenohBench {
     pub json: bool,
     /// The wait policy of the local client, a spawned daemon and bridge.
     pub wait: WaitPolicy,
+    /// A spawned daemon's wait mode, when not `wait`'s (`--daemon-wait`).
+    pub daemon_wait: WaitMode,
 }
 
 impl ZenohBench {
@@ -86,6 +101,9 @@ impl ZenohBench {
         }
         if a.duration.is_some() {
             return Err(CliError::input("--zenoh takes --requests (per target and window), not --duration"));
+        }
+        if a.daemon_wait.is_some() && !a.spawn_daemon {
+            return Err(CliError::input("--daemon-wait is the wait of a daemon started here: add --spawn-daemon"));
         }
         let service = match (&a.service, a.spawn_daemon) {
             (Some(s), _) => s.clone(),
@@ -119,6 +137,7 @@ impl ZenohBench {
             timeout: Duration::from_millis(a.timeout_ms),
             json: a.json,
             wait: a.wait,
+            daemon_wait: a.daemon_wait.unwrap_or(a.wait.mode),
         })
     }
 }
@@ -186,32 +205,46 @@ impl Drop for BridgeChild {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Target {
     Local,
+    LocalIdle,
     Bridge,
+    Relay,
     Echo,
 }
 
 impl Target {
-    const ALL: [Target; 3] = [Target::Local, Target::Bridge, Target::Echo];
+    /// The targets of a run (the relay-only bridge only when the bridges are started here).
+    fn of_run(spawn_bridge: bool) -> Vec<Target> {
+        let all = [Target::Local, Target::LocalIdle, Target::Bridge, Target::Relay, Target::Echo];
+        all.into_iter().filter(|t| spawn_bridge || *t != Target::Relay).collect()
+    }
     fn name(self) -> &'static str {
         match self {
             Target::Local => "local iceoryx2",
+            Target::LocalIdle => "local after idle",
             Target::Bridge => "bridge (zenoh)",
+            Target::Relay => "bridge, relay only",
             Target::Echo => "raw zenoh echo",
         }
     }
     fn key(self) -> &'static str {
         match self {
             Target::Local => "local",
+            Target::LocalIdle => "local_after_idle",
             Target::Bridge => "bridge",
+            Target::Relay => "bridge_relay_only",
             Target::Echo => "echo",
         }
     }
 }
 
-/// The three connections of a run.
+/// The connections of a run.
 struct Targets {
     local: Client,
     bridge: RemoteClient,
+    /// The relay-only bridge's client (with `--spawn-bridge`).
+    relay: Option<RemoteClient>,
+    /// When the last answer came (the idle gap counts from there).
+    last: Instant,
     echo_session: zenoh::Session,
     echo: zenoh::query::Querier<'static>,
     samples: Vec<SampleIn>,
@@ -222,6 +255,15 @@ struct Targets {
 }
 
 impl Targets {
+    /// Before a `local after idle` request: spins (so that this client is
+    /// awake, as a bridge's receiving thread is) until [`IDLE_GAP`] has
+    /// passed since the last answer.
+    fn idle_gap(&self) {
+        while self.last.elapsed() < IDLE_GAP {
+            std::hint::spin_loop();
+        }
+    }
+
     /// One request of `w` samples to `target`; Err on no (good) answer.
     fn one(&mut self, target: Target, w: usize) -> Result<(), String> {
         let n = self.samples.len();
@@ -229,7 +271,7 @@ impl Targets {
         self.at += w;
         let window = &self.samples[start..start + w];
         match target {
-            Target::Local => {
+            Target::Local | Target::LocalIdle => {
                 self.local
                     .call_window(self.kind, 0, window, self.timeout, &mut self.out)
                     .map_err(|e| format!("local: {e}"))?;
@@ -238,6 +280,12 @@ impl Targets {
                 self.bridge
                     .call_window(self.kind, 0, window, self.timeout, &mut self.out)
                     .map_err(|e| format!("bridge: {e}"))?;
+            }
+            Target::Relay => {
+                let relay = self.relay.as_mut().ok_or("no relay-only bridge in this run")?;
+                relay
+                    .call_window(self.kind, 0, window, self.timeout, &mut self.out)
+                    .map_err(|e| format!("bridge, relay only: {e}"))?;
             }
             Target::Echo => {
                 let h = RequestHeader { kind: self.kind.code(), ..Default::default() };
@@ -264,7 +312,7 @@ impl Targets {
 pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
     let model = load_platform(&cfg.platform).map_err(CliError::input)?;
     let _daemon = if cfg.spawn_daemon {
-        let mut args: Vec<String> = cfg.wait.to_args().into();
+        let mut args: Vec<String> = WaitPolicy::new(cfg.daemon_wait, cfg.wait.spin).to_args().into();
         args.extend(["--platform".into(), cfg.platform.clone()]);
         Some(
             DaemonChild::spawn(&cfg.service, &args, true, Duration::from_secs(10))
@@ -278,6 +326,14 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
     let _bridge = if cfg.spawn_bridge {
         let mut a = bridge_args.clone();
         a.extend(["--listen".into(), cfg.endpoint.clone()]);
+        Some(BridgeChild::start(&a)?)
+    } else {
+        None
+    };
+    // The relay-only bridge, at a port of its own.
+    let relay_child = if cfg.spawn_bridge {
+        let mut a = bridge_args.clone();
+        a.extend(["--inline-us".into(), "0".into(), "--listen".into(), "tcp/127.0.0.1:0".into()]);
         Some(BridgeChild::start(&a)?)
     } else {
         None
@@ -301,6 +357,14 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
     let mut options = RemoteOptions::new(&cfg.endpoint);
     options.connect_timeout = Duration::from_secs(5);
     options.require_platform = Some(required);
+    let relay = match &relay_child {
+        Some(child) => {
+            let mut o = options.clone();
+            o.endpoints.connect = vec![child.endpoint.clone()];
+            Some(RemoteClient::connect(&cfg.service, o).map_err(CliError::runtime)?)
+        }
+        None => None,
+    };
     let bridge = RemoteClient::connect(&cfg.service, options).map_err(CliError::runtime)?;
     let echo_endpoints = Endpoints { connect: vec![echo_child.endpoint.clone()], ..Default::default() };
     let echo_config = config::client(&echo_endpoints, Duration::from_secs(5)).map_err(CliError::input)?;
@@ -320,6 +384,8 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
     let mut t = Targets {
         local,
         bridge,
+        relay,
+        last: Instant::now(),
         echo_session,
         echo,
         samples,
@@ -328,14 +394,15 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
         at: 0,
         out: [SampleOut::default(); WINDOW],
     };
+    let targets = Target::of_run(cfg.spawn_bridge);
     let mut hists: Vec<Vec<Histogram<u64>>> =
-        cfg.windows.iter().map(|_| Target::ALL.iter().map(|_| new_histogram()).collect()).collect();
+        cfg.windows.iter().map(|_| targets.iter().map(|_| new_histogram()).collect()).collect();
     eprintln!(
         "sgp bench --zenoh: `{}` through the bridge at {}, the raw echo at {}; {} x {} requests per target and window ({} rounds), windows {:?}",
         cfg.service, cfg.endpoint, echo_child.endpoint, cfg.kind.name(), cfg.requests, cfg.rounds, cfg.windows
     );
     for &w in &cfg.windows {
-        for target in Target::ALL {
+        for &target in &targets {
             for _ in 0..cfg.warmup {
                 t.one(target, w).map_err(CliError::runtime)?;
             }
@@ -345,11 +412,15 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
     let started = Instant::now();
     for round in 0..cfg.rounds {
         for (wi, &w) in cfg.windows.iter().enumerate() {
-            for (ti, target) in Target::ALL.into_iter().enumerate() {
+            for (ti, &target) in targets.iter().enumerate() {
                 for _ in 0..per_round {
+                    if target == Target::LocalIdle {
+                        t.idle_gap();
+                    }
                     let t0 = Instant::now();
                     t.one(target, w).map_err(CliError::runtime)?;
-                    record(&mut hists[wi][ti], t0.elapsed().as_nanos() as u64);
+                    t.last = Instant::now();
+                    record(&mut hists[wi][ti], (t.last - t0).as_nanos() as u64);
                 }
             }
         }
@@ -358,7 +429,7 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
     eprintln!();
     drop(t.echo);
     let _ = t.echo_session.close().wait();
-    report(cfg, &hists);
+    report(cfg, &targets, &hists);
     Ok(OK)
 }
 
@@ -366,18 +437,19 @@ fn us(ns: u64) -> f64 {
     ns as f64 / 1e3
 }
 
-fn report(cfg: &ZenohBench, hists: &[Vec<Histogram<u64>>]) {
+fn report(cfg: &ZenohBench, targets: &[Target], hists: &[Vec<Histogram<u64>>]) {
     let mut json = serde_json::Map::new();
     // The table on stdout, or on stderr when stdout is for the JSON.
     let line = |s: String| if cfg.json { eprintln!("{s}") } else { println!("{s}") };
-    line("window  target            count     p50 us    p90 us    p99 us  p99.9 us    max us".to_string());
+    line("window  target              count     p50 us    p90 us    p99 us  p99.9 us    max us".to_string());
     for (wi, &w) in cfg.windows.iter().enumerate() {
         let p: Vec<Percentiles> = hists[wi].iter().map(Percentiles::of).collect();
+        let of = |t: Target| targets.iter().position(|&x| x == t).map(|i| &p[i]);
         let mut per = serde_json::Map::new();
-        for (ti, target) in Target::ALL.into_iter().enumerate() {
+        for (ti, target) in targets.iter().enumerate() {
             let q = &p[ti];
             line(format!(
-                "{w:<6}  {:<16} {:>6} {:>10.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
+                "{w:<6}  {:<18} {:>6} {:>10.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
                 target.name(),
                 q.count,
                 us(q.p50),
@@ -389,16 +461,35 @@ fn report(cfg: &ZenohBench, hists: &[Vec<Histogram<u64>>]) {
             per.insert(target.key().into(), serde_json::to_value(q).unwrap_or_default());
         }
         let ratio = |a: u64, b: u64| if b == 0 { f64::NAN } else { a as f64 / b as f64 };
-        let (b, e, l) = (&p[1], &p[2], &p[0]);
+        let (Some(b), Some(e), Some(l), Some(idle)) =
+            (of(Target::Bridge), of(Target::Echo), of(Target::Local), of(Target::LocalIdle))
+        else {
+            continue;
+        };
         let p50 = ratio(b.p50, e.p50);
         line(format!(
-            "        bridge / raw echo: p50 {p50:.3} (goal <= 1.2: {}), p99 {:.3}; bridge - local at p50: {:.1} us",
+            "        bridge / raw echo: p50 {p50:.3} (goal <= 1.2: {}), p99 {:.3}; bridge - echo at p50: {:.1} us",
             if p50 <= 1.2 { "met" } else { "NOT met" },
             ratio(b.p99, e.p99),
-            us(b.p50) - us(l.p50)
+            us(b.p50) - us(e.p50)
+        ));
+        line(format!(
+            "        the daemon's wake-up (local after idle - local, p50): {:.1} us = {:.3} of the raw echo's p50",
+            us(idle.p50) - us(l.p50),
+            (us(idle.p50) - us(l.p50)) / us(e.p50)
         ));
         per.insert("ratio_p50_bridge_over_echo".into(), serde_json::json!(p50));
         per.insert("ratio_p99_bridge_over_echo".into(), serde_json::json!(ratio(b.p99, e.p99)));
+        per.insert("daemon_wake_p50_us".into(), serde_json::json!(us(idle.p50) - us(l.p50)));
+        if let Some(r) = of(Target::Relay) {
+            line(format!(
+                "        relay only (--inline-us 0) / raw echo: p50 {:.3}, p99 {:.3}",
+                ratio(r.p50, e.p50),
+                ratio(r.p99, e.p99)
+            ));
+            per.insert("ratio_p50_relay_only_over_echo".into(), serde_json::json!(ratio(r.p50, e.p50)));
+            per.insert("ratio_p99_relay_only_over_echo".into(), serde_json::json!(ratio(r.p99, e.p99)));
+        }
         json.insert(format!("w{w}"), serde_json::Value::Object(per));
     }
     if cfg.json {

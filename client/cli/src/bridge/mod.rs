@@ -4,14 +4,14 @@
 //! runtime) and a Zenoh peer that declares one queryable per request kind,
 //! `sgp/<service>/inverse|forward|fk`, and `sgp/<service>/platform`.
 //!
-//! - [`relay`]: the loop that takes the queries and relays them to the
-//!   daemon, one connection per remote client, reconnecting when the
-//!   daemon comes back.
+//! - [`relay`]: takes the queries and relays them to the daemon, one
+//!   connection per remote client, reconnecting when the daemon comes back.
 //!
-//! Zenoh's callbacks only hand each query to the relay's thread (a bounded
-//! channel; a full channel answers `busy` at once); the relay waits for
-//! queries by the one wait policy (`--wait`, `--spin-us`), and for the
-//! daemon's answers by polling its connections while requests are in flight.
+//! Zenoh's callback sends each query's request to the daemon itself and
+//! replies the answer if it comes within `--inline-us`; the relay thread
+//! replies the answers that come later (it waits for such hand-overs by the
+//! one wait policy, `--wait`, `--spin-us`, and polls the daemon's
+//! connections while requests are in flight).
 
 pub mod relay;
 
@@ -20,13 +20,13 @@ use std::time::Duration;
 
 use clap::{Args, Subcommand};
 use sgp_client::remote::config::{self, Endpoints};
-use sgp_client::remote::protocol::{self, BridgeError, BridgeErrorCode};
+use sgp_client::remote::protocol;
 use sgp_ipc::wait::WaitPolicy;
 use sgp_ipc::wire::{Kind, DEFAULT_SERVICE};
 use zenoh::Wait;
 
 use crate::exit::{CliError, OK};
-use relay::{Incoming, Relay, Target};
+use relay::{Incoming, Shared, Target};
 
 /// `sgp bridge`: the daemon's services over a network transport.
 #[derive(Debug, Args)]
@@ -75,6 +75,12 @@ pub struct ZenohBridgeArgs {
     /// without a query (s).
     #[arg(long, default_value_t = 30)]
     pub idle_s: u64,
+    /// How long Zenoh's receiving thread looks for the daemon's answer to a
+    /// query it has just sent, to reply itself (us; it yields the CPU
+    /// between looks); a later answer is replied by the relay thread.
+    /// 0: every answer by the relay thread.
+    #[arg(long, default_value_t = 200)]
+    pub inline_us: u64,
     /// Answer every request query with its own payload, with no daemon: the
     /// raw Zenoh get/reply baseline of `sgp bench --zenoh` (internal).
     #[arg(long, hide = true)]
@@ -97,6 +103,8 @@ pub struct BridgeConfig {
     pub max_remote_clients: usize,
     /// Idle time after which a remote client's connection is closed.
     pub idle: Duration,
+    /// How long a callback waits for its query's answer (`--inline-us`).
+    pub inline: Duration,
     /// Echo mode (no daemon).
     pub raw_echo: bool,
     /// The relay's wait policy.
@@ -129,6 +137,7 @@ impl BridgeConfig {
             daemon_timeout: Duration::from_millis(a.daemon_timeout_ms),
             max_remote_clients: a.max_remote_clients,
             idle: Duration::from_secs(a.idle_s),
+            inline: Duration::from_micros(a.inline_us),
             raw_echo: a.raw_echo,
             wait: a.wait,
         })
@@ -148,9 +157,6 @@ fn free_port(endpoint: &str) -> Result<String, CliError> {
     Ok(format!("tcp/{host}:{port}"))
 }
 
-/// Queries waiting for the relay at most (then `busy`).
-const CHANNEL_DEPTH: usize = 1024;
-
 /// Runs the bridge until SIGINT or SIGTERM.
 pub fn run(config: &BridgeConfig) -> Result<u8, CliError> {
     sgp_ipc::signals::install().map_err(CliError::runtime)?;
@@ -160,7 +166,8 @@ pub fn run(config: &BridgeConfig) -> Result<u8, CliError> {
     let listen = zconfig.get_json("listen/endpoints").unwrap_or_default();
     let listen = serde_json::from_str::<Vec<String>>(&listen).map(|v| v.join(", ")).unwrap_or(listen);
     let session = zenoh::open(zconfig).wait().map_err(|e| CliError::runtime(format!("zenoh: {e}")))?;
-    let (tx, rx) = std::sync::mpsc::sync_channel::<Incoming>(CHANNEL_DEPTH);
+    let (shared, woken) = Shared::new(config);
+    let shared = std::sync::Arc::new(shared);
     let mut queryables = Vec::new();
     let targets = Kind::ALL.into_iter().map(Target::Kind).chain([Target::Platform]);
     for target in targets {
@@ -168,7 +175,7 @@ pub fn run(config: &BridgeConfig) -> Result<u8, CliError> {
             Target::Kind(k) => protocol::kind_key(&config.service, k),
             Target::Platform => protocol::platform_key(&config.service),
         };
-        let tx = tx.clone();
+        let shared = shared.clone();
         let raw_echo = config.raw_echo;
         let q = session
             .declare_queryable(&key)
@@ -178,21 +185,12 @@ pub fn run(config: &BridgeConfig) -> Result<u8, CliError> {
                     let _ = query.reply(query.key_expr().clone(), payload).wait();
                     return;
                 }
-                if let Err(e) = tx.try_send(Incoming { target, query }) {
-                    let query = match e {
-                        std::sync::mpsc::TrySendError::Full(i) | std::sync::mpsc::TrySendError::Disconnected(i) => {
-                            i.query
-                        }
-                    };
-                    let busy = BridgeError::new(BridgeErrorCode::Busy, "the bridge has too many queries waiting");
-                    let _ = query.reply_err(busy.to_json()).wait();
-                }
+                shared.serve(Incoming { target, query });
             })
             .wait()
             .map_err(|e| CliError::runtime(format!("zenoh: cannot declare the queryable `{key}`: {e}")))?;
         queryables.push(q);
     }
-    drop(tx);
     eprintln!(
         "sgp bridge: ready on `{}` (pid {}): zenoh listening on {listen}, keys sgp/{}/{{inverse,forward,fk,platform}}{}",
         config.service,
@@ -205,12 +203,13 @@ pub fn run(config: &BridgeConfig) -> Result<u8, CliError> {
             std::thread::sleep(Duration::from_millis(20));
         }
     } else {
-        let mut relay = Relay::new(config);
-        relay.run(&rx);
-        eprintln!("sgp bridge: {}", relay.summary());
+        relay::run(&shared, &woken, config.wait);
     }
     for q in queryables {
         let _ = q.undeclare().wait();
+    }
+    if !config.raw_echo {
+        eprintln!("sgp bridge: {}", shared.summary());
     }
     let _ = session.close().wait();
     Ok(OK)

@@ -1,6 +1,13 @@
-//! The bridge's relay: queries in, requests to the daemon, replies out, on
-//! one thread (iceoryx2's ports are per thread).
+//! The bridge's relay: queries in, requests to the daemon, replies out.
 //!
+//! - Zenoh's receiving thread does the work itself ([`Shared::serve`]): it
+//!   sends the query's request to the daemon and waits up to `--inline-us`
+//!   for the answer, replying from the same thread (no hand-over to another
+//!   thread, which on this VM costs a wake-up of a sleeping thread per
+//!   query). An answer that takes longer, and every answer of the requests
+//!   pipelined behind it, is replied by the relay thread ([`run`]), which
+//!   the callback wakes. Whichever thread holds the relay's lock drives
+//!   every connection's completions, so several requests stay in flight.
 //! - One connection ([`Client`]) to the daemon per remote client, by the
 //!   client id of the query's attachment (queries without one share one
 //!   connection): the daemon keeps each connection's forward-kinematics
@@ -19,7 +26,8 @@
 //!   connection numbers its requests itself.
 
 use std::collections::VecDeque;
-use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
+use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
 use sgp_client::client::{Client, ClientOptions, ConnectError, SubmitError, WaitError};
@@ -48,7 +56,7 @@ pub enum Target {
     Platform,
 }
 
-/// A query, handed from Zenoh's callback to the relay.
+/// A query, as Zenoh's callback gives it to the relay.
 #[derive(Debug)]
 pub struct Incoming {
     /// Its key's meaning.
@@ -59,14 +67,19 @@ pub struct Incoming {
 
 type ClientId = Option<[u8; protocol::CLIENT_ID_LEN]>;
 
+/// The relay's number for a query it took (unique in the bridge's life).
+type Ticket = u64;
+
 #[derive(Debug)]
 struct Job {
+    ticket: Ticket,
     query: Query,
     frame: RequestFrame,
 }
 
 #[derive(Debug)]
 struct Pending {
+    ticket: Ticket,
     /// The connection's seq.
     seq: u64,
     /// The remote client's seq and tag.
@@ -94,6 +107,8 @@ impl Conn {
 #[derive(Debug, Default, Clone, Copy)]
 struct Counts {
     answered: u64,
+    /// Of `answered`: by the callback that took the query, within `--inline-us`.
+    inline: u64,
     daemon_unavailable: u64,
     malformed: u64,
     busy: u64,
@@ -108,7 +123,6 @@ pub struct Relay {
     timeout: Duration,
     max_conns: usize,
     idle: Duration,
-    wait: WaitPolicy,
     /// What the first daemon served: required of every later one.
     identity: Option<Serves>,
     /// The connections while a daemon is up (empty, with `down` set, while not).
@@ -118,6 +132,7 @@ pub struct Relay {
     next_attempt: Instant,
     counts: Counts,
     out: Vec<u8>,
+    next_ticket: Ticket,
 }
 
 fn reply_error(query: Query, code: BridgeErrorCode, message: &str) {
@@ -148,60 +163,41 @@ impl Relay {
             timeout: config.daemon_timeout,
             max_conns: config.max_remote_clients,
             idle: config.idle,
-            wait: config.wait,
             identity: None,
             conns: Vec::new(),
             down: Some("not connected yet".into()),
             next_attempt: Instant::now(),
             counts: Counts::default(),
             out: Vec::with_capacity(48 + 64 * 336),
+            next_ticket: 0,
         }
     }
 
-    /// Relays until SIGINT or SIGTERM (or until Zenoh's side is gone).
-    pub fn run(&mut self, rx: &Receiver<Incoming>) {
-        let mut last_activity = Instant::now();
-        let mut last_housekeeping = Instant::now();
-        while !sgp_ipc::signals::stop_requested() {
-            let busy = self.conns.iter().any(|c| !c.pending.is_empty());
-            let incoming = if busy || !self.wait.blocks_after(last_activity.elapsed()) {
-                rx.try_recv().ok()
-            } else {
-                match rx.recv_timeout(WAIT_SLICE) {
-                    Ok(i) => Some(i),
-                    Err(RecvTimeoutError::Timeout) => None,
-                    Err(RecvTimeoutError::Disconnected) => break,
-                }
-            };
-            if let Some(i) = incoming {
-                last_activity = Instant::now();
-                self.take(i);
-            }
-            if busy && self.poll() {
-                last_activity = Instant::now();
-            }
-            if last_housekeeping.elapsed() >= WAIT_SLICE {
-                last_housekeeping = Instant::now();
-                self.housekeeping();
-            }
-            if busy && self.wait.mode == WaitMode::Spin {
-                std::hint::spin_loop();
-            }
-        }
+    /// Whether a request waits for the daemon's answer.
+    fn busy(&self) -> bool {
+        self.conns.iter().any(|c| !c.pending.is_empty())
+    }
+
+    /// Whether the query of `ticket` (from remote client `id`) is not answered yet.
+    fn waits_for(&self, id: ClientId, ticket: Ticket) -> bool {
+        self.conns.iter().find(|c| c.id == id).is_some_and(|c| {
+            c.pending.iter().any(|p| p.ticket == ticket) || c.queue.iter().any(|j| j.ticket == ticket)
+        })
     }
 
     /// The counts, as one line.
     pub fn summary(&self) -> String {
         let c = self.counts;
         format!(
-            "answered {} requests; replied daemon_unavailable {}, malformed {}, busy {}; platform queries {}; reconnects {}",
-            c.answered, c.daemon_unavailable, c.malformed, c.busy, c.platform, c.reconnects
+            "answered {} requests ({} while the receiving thread waited, --inline-us); replied daemon_unavailable {}, malformed {}, busy {}; platform queries {}; reconnects {}",
+            c.answered, c.inline, c.daemon_unavailable, c.malformed, c.busy, c.platform, c.reconnects
         )
     }
 
     /// One connection to the daemon (the first also learns what it serves).
     fn open(&mut self) -> Result<Client, String> {
         let options = ClientOptions {
+            // The relay looks for answers itself (it never waits in the client).
             wait: WaitPolicy::from(WaitMode::Spin),
             connect_timeout: Duration::ZERO,
             require_platform: self.identity.as_ref().and_then(Serves::platform).cloned(),
@@ -276,7 +272,10 @@ impl Relay {
         self.next_attempt = Instant::now();
     }
 
-    fn take(&mut self, incoming: Incoming) {
+    /// Takes a query: answers it at once (the platform, an error) or queues
+    /// its request and sends what the connection has room for. Returns the
+    /// remote client and ticket of a queued request.
+    fn take(&mut self, incoming: Incoming) -> Option<(ClientId, Ticket)> {
         let Incoming { target, query } = incoming;
         self.try_up();
         let kind = match target {
@@ -296,18 +295,20 @@ impl Relay {
                         reply_error(query, BridgeErrorCode::DaemonUnavailable, down.as_deref().unwrap_or("no daemon"))
                     }
                 }
-                return;
+                return None;
             }
             Target::Kind(k) => k,
         };
         let frame = match query.payload().map(|p| RequestFrame::decode(&p.to_bytes())) {
             None => {
                 self.counts.malformed += 1;
-                return reply_error(query, BridgeErrorCode::Malformed, "the query has no payload (a request message)");
+                reply_error(query, BridgeErrorCode::Malformed, "the query has no payload (a request message)");
+                return None;
             }
             Some(Err(e)) => {
                 self.counts.malformed += 1;
-                return reply_error(query, BridgeErrorCode::Malformed, &format!("not a request message: {e}"));
+                reply_error(query, BridgeErrorCode::Malformed, &format!("not a request message: {e}"));
+                return None;
             }
             Some(Ok(f)) => f,
         };
@@ -319,32 +320,40 @@ impl Relay {
                 kind.name(),
                 kind.code()
             );
-            return reply_error(query, BridgeErrorCode::Malformed, &msg);
+            reply_error(query, BridgeErrorCode::Malformed, &msg);
+            return None;
         }
         if let Some(why) = &self.down {
             self.counts.daemon_unavailable += 1;
             let why = why.clone();
-            return reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
+            reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
+            return None;
         }
         let id = attachment_id(&query);
         let Some(k) = self.conn_for(id) else {
             if let Some(why) = self.down.clone() {
                 self.counts.daemon_unavailable += 1;
-                return reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
+                reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
+                return None;
             }
             self.counts.busy += 1;
             let msg = format!("{} remote clients are busy (--max-remote-clients)", self.max_conns);
-            return reply_error(query, BridgeErrorCode::Busy, &msg);
+            reply_error(query, BridgeErrorCode::Busy, &msg);
+            return None;
         };
         let conn = &mut self.conns[k];
         conn.last_used = Instant::now();
         if conn.queue.len() >= QUEUE_DEPTH {
             self.counts.busy += 1;
             let msg = format!("this client has {MAX_IN_FLIGHT} requests in flight and {QUEUE_DEPTH} queued");
-            return reply_error(query, BridgeErrorCode::Busy, &msg);
+            reply_error(query, BridgeErrorCode::Busy, &msg);
+            return None;
         }
-        conn.queue.push_back(Job { query, frame });
+        let ticket = self.next_ticket;
+        self.next_ticket += 1;
+        conn.queue.push_back(Job { ticket, query, frame });
         self.pump(k);
+        Some((id, ticket))
     }
 
     /// The connection of remote client `id` (made when it has none yet).
@@ -390,7 +399,7 @@ impl Relay {
             match sent {
                 Ok(seq) => {
                     let remote = (job.frame.header.seq, job.frame.header.tag);
-                    conn.pending.push(Pending { seq, remote, query: job.query });
+                    conn.pending.push(Pending { ticket: job.ticket, seq, remote, query: job.query });
                 }
                 Err(SubmitError::DaemonGone { .. }) => {
                     conn.queue.push_front(job);
@@ -405,9 +414,10 @@ impl Relay {
         }
     }
 
-    /// Replies to every answered request, and gives up on late ones.
-    /// Returns whether anything was answered.
-    fn poll(&mut self) -> bool {
+    /// Replies to every answered request, and gives up on late ones;
+    /// `mine` is the ticket of the calling callback's own query (counted
+    /// apart when answered here). Returns whether anything was answered.
+    fn poll(&mut self, mine: Option<Ticket>) -> bool {
         let mut progress = false;
         let mut gone = None;
         for k in 0..self.conns.len() {
@@ -419,6 +429,7 @@ impl Relay {
                         let p = conn.pending.swap_remove(at);
                         let _ = p.query.reply(p.query.key_expr().clone(), self.out.as_slice()).wait();
                         self.counts.answered += 1;
+                        self.counts.inline += u64::from(mine == Some(p.ticket));
                         progress = true;
                     }
                     // An answer to a request no query waits for (none expected).
@@ -496,5 +507,114 @@ impl Relay {
         }
         let idle = self.idle;
         self.conns.retain(|c| !(c.idle() && c.id.is_some() && c.last_used.elapsed() >= idle));
+    }
+}
+
+/// The relay behind its lock.
+#[derive(Debug)]
+struct Owned(Relay);
+
+// SAFETY: a `Relay` is not `Send` only because of the iceoryx2 ports in its
+// connections (`ipc::Service` ports count their shared parts with `Rc`).
+// Every one of those `Rc`s lives inside one `sgp_client::Client`, which owns
+// its node, service and ports and gives none of them out, and every
+// `Client` lives inside the `Relay`. The `Relay` is only ever reached
+// through the `Mutex` of [`Shared`], so one thread at a time touches those
+// counts, and the mutex orders their updates between threads. Nothing in
+// them is tied to the thread that made it (no thread-local state).
+unsafe impl Send for Owned {}
+
+/// The relay, shared by Zenoh's callbacks and the relay thread.
+#[derive(Debug)]
+pub struct Shared {
+    relay: Mutex<Owned>,
+    /// How long a callback waits for its own answer before it leaves the
+    /// query to the relay thread.
+    inline: Duration,
+    /// Wakes the relay thread: a callback left a request in flight.
+    wake: SyncSender<()>,
+}
+
+impl Shared {
+    /// The relay of `config`, and the receiver the relay thread ([`run`]) waits on.
+    pub fn new(config: &BridgeConfig) -> (Self, Receiver<()>) {
+        let (wake, woken) = std::sync::mpsc::sync_channel(1);
+        let shared = Self { relay: Mutex::new(Owned(Relay::new(config))), inline: config.inline, wake };
+        (shared, woken)
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Owned> {
+        // A panic while holding the lock leaves the relay usable: its
+        // state is consistent between any two of its calls.
+        self.relay.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Zenoh's callback: takes the query, and looks for its answer until
+    /// `--inline-us` have passed, replying it, and every other answer that
+    /// has arrived, itself; then leaves what is still in flight to the relay
+    /// thread. It never blocks holding the relay (a block on the daemon's
+    /// notify would stall every other remote client's callback): between
+    /// two looks it yields the CPU, which a woken daemon may be waiting for.
+    pub fn serve(&self, incoming: Incoming) {
+        let deadline = Instant::now() + self.inline;
+        let mut relay = self.lock();
+        let Some((id, ticket)) = relay.0.take(incoming) else { return };
+        while Instant::now() < deadline {
+            relay.0.poll(Some(ticket));
+            if !relay.0.waits_for(id, ticket) {
+                return;
+            }
+            // Let the daemon (woken onto this CPU, perhaps), another
+            // callback or the relay thread in between two looks.
+            drop(relay);
+            std::thread::yield_now();
+            relay = self.lock();
+        }
+        drop(relay);
+        // Full: the relay thread has a wake-up coming already.
+        let _ = self.wake.try_send(());
+    }
+
+    /// The counts, as one line.
+    pub fn summary(&self) -> String {
+        self.lock().0.summary()
+    }
+}
+
+/// The relay thread, until SIGINT or SIGTERM (or until Zenoh's side is
+/// gone): answers what the callbacks left in flight, reconnects to a daemon
+/// that went away, closes idle connections. Between hand-overs it waits by
+/// `wait` (`--wait`, `--spin-us`).
+pub fn run(shared: &Shared, woken: &Receiver<()>, wait: WaitPolicy) {
+    let mut last_activity = Instant::now();
+    let mut last_housekeeping = Instant::now();
+    while !sgp_ipc::signals::stop_requested() {
+        let busy = {
+            let mut relay = shared.lock();
+            if relay.0.busy() && relay.0.poll(None) {
+                last_activity = Instant::now();
+            }
+            if last_housekeeping.elapsed() >= WAIT_SLICE {
+                last_housekeeping = Instant::now();
+                relay.0.housekeeping();
+            }
+            relay.0.busy()
+        };
+        if busy {
+            std::hint::spin_loop();
+            continue;
+        }
+        if wait.blocks_after(last_activity.elapsed()) {
+            match woken.recv_timeout(WAIT_SLICE) {
+                Ok(()) => last_activity = Instant::now(),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+        } else {
+            if woken.try_recv().is_ok() {
+                last_activity = Instant::now();
+            }
+            std::hint::spin_loop();
+        }
     }
 }
