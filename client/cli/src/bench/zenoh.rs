@@ -8,8 +8,9 @@
 //! Two more targets show where the bridge's time goes, in the same run:
 //! - `local after idle`: the local round trip after [`IDLE_GAP`] without a
 //!   request, about as long as a remote round trip, so that a hybrid
-//!   daemon has gone to sleep as it has between remote requests: the
-//!   daemon's wake-up, which every bridged request pays on top of the echo;
+//!   daemon has gone to sleep as it has between remote requests: what
+//!   every bridged request pays the daemon on top of the echo (its
+//!   wake-up included);
 //! - with `--spawn-bridge`, `bridge, relay only`: a second bridge with
 //!   `--inline-us 0`, whose receiving thread hands every query to its relay
 //!   thread (the bridge before it answered on the receiving thread).
@@ -474,13 +475,15 @@ fn report(cfg: &ZenohBench, targets: &[Target], hists: &[Vec<Histogram<u64>>]) {
             us(b.p50) - us(e.p50)
         ));
         line(format!(
-            "        the daemon's wake-up (local after idle - local, p50): {:.1} us = {:.3} of the raw echo's p50",
-            us(idle.p50) - us(l.p50),
-            (us(idle.p50) - us(l.p50)) / us(e.p50)
+            "        the daemon's round trip after {} us idle (what a bridged request pays it), p50: {:.1} us = {:.3} of the raw echo's (local when busy: {:.1} us)",
+            IDLE_GAP.as_micros(),
+            us(idle.p50),
+            ratio(idle.p50, e.p50),
+            us(l.p50)
         ));
         per.insert("ratio_p50_bridge_over_echo".into(), serde_json::json!(p50));
         per.insert("ratio_p99_bridge_over_echo".into(), serde_json::json!(ratio(b.p99, e.p99)));
-        per.insert("daemon_wake_p50_us".into(), serde_json::json!(us(idle.p50) - us(l.p50)));
+        per.insert("ratio_p50_local_after_idle_over_echo".into(), serde_json::json!(ratio(idle.p50, e.p50)));
         if let Some(r) = of(Target::Relay) {
             line(format!(
                 "        relay only (--inline-us 0) / raw echo: p50 {:.3}, p99 {:.3}",
