@@ -118,7 +118,7 @@ fn four_remote_clients(extra: &[&str]) -> String {
     let _w = watchdog("zenoh-four", 180);
     let scope = Scope::new("zenoh-four");
     let _daemon = scope.daemon(&[]);
-    let mut b = bridge(&scope, extra);
+    let b = bridge(&scope, extra);
     let model = Platform::preset("tsai2000").unwrap();
     let per_kind: Vec<(Kind, Vec<SampleIn>)> = Kind::ALL.iter().map(|&k| (k, inputs(&model, k))).collect();
     std::thread::scope(|s| {

@@ -180,9 +180,10 @@ impl Relay {
 
     /// Whether the query of `ticket` (from remote client `id`) is not answered yet.
     fn waits_for(&self, id: ClientId, ticket: Ticket) -> bool {
-        self.conns.iter().find(|c| c.id == id).is_some_and(|c| {
-            c.pending.iter().any(|p| p.ticket == ticket) || c.queue.iter().any(|j| j.ticket == ticket)
-        })
+        self.conns
+            .iter()
+            .find(|c| c.id == id)
+            .is_some_and(|c| c.pending.iter().any(|p| p.ticket == ticket) || c.queue.iter().any(|j| j.ticket == ticket))
     }
 
     /// The counts, as one line.
