@@ -85,7 +85,8 @@ pub struct ZenohBridgeArgs {
     /// raw Zenoh get/reply baseline of `sgp bench --zenoh` (internal).
     #[arg(long, hide = true)]
     pub raw_echo: bool,
-    /// How the relay waits for queries.
+    /// How the relay thread waits for the queries the receiving thread
+    /// leaves it (answers later than --inline-us).
     #[command(flatten)]
     pub wait: WaitPolicy,
 }
@@ -107,7 +108,7 @@ pub struct BridgeConfig {
     pub inline: Duration,
     /// Echo mode (no daemon).
     pub raw_echo: bool,
-    /// The relay's wait policy.
+    /// The relay thread's wait policy.
     pub wait: WaitPolicy,
 }
 
