@@ -9,7 +9,10 @@
 #   BEFORE_DIR, AFTER_DIR: directories holding an `sgp` and an `sgpd`
 #   (AFTER_DIR default: target/release, built unless SKIP_BUILD=1).
 # Environment: RUNS (default 6), REQUESTS (per target and run; default
-#   100000), WAITS (default "hybrid event"), CPUS (default 0,1).
+#   100000), WAITS (default "hybrid event"), CPUS (default 0,1), BLOCKS
+#   (blocks per target, daemon and raw alternating; default 100: short
+#   blocks, about 25 ms each in hybrid mode, so that a burst of the host's
+#   noise falls on both targets rather than on one target's block).
 # Writes target/wakeup-report/report.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +23,7 @@ RUNS=${RUNS:-6}
 REQUESTS=${REQUESTS:-100000}
 WAITS=${WAITS:-hybrid event}
 CPUS=${CPUS:-0,1}
+BLOCKS=${BLOCKS:-100}
 OUT=target/wakeup-report
 
 if [ "$AFTER" = target/release ] && [ "${SKIP_BUILD:-0}" != 1 ]; then
@@ -34,7 +38,7 @@ report="$OUT/report.md"
 {
     echo "# Wake-ups: daemon/raw round-trip ratios, before ($BEFORE) and after ($AFTER)"
     echo
-    echo "\`sgp bench --spawn-daemon --closed-loop --raw --wait W --cpu $CPUS --requests $REQUESTS\`, $(date -u +%Y-%m-%dT%H:%MZ)"
+    echo "\`sgp bench --spawn-daemon --closed-loop --raw --wait W --cpu $CPUS --requests $REQUESTS --blocks $BLOCKS\`, $(date -u +%Y-%m-%dT%H:%MZ)"
     echo
     echo "| wait | run | build | daemon p50 (us) | daemon p99 | raw p50 | raw p99 | ratio p50 | ratio p99 |"
     echo "|---|---|---|---|---|---|---|---|---|"
@@ -50,7 +54,7 @@ for run in $(seq 1 "$RUNS"); do
             echo "== run $run, $wait, $build" >&2
             # sgp starts the sgpd beside it (no $SGPD).
             text=$(env -u SGPD "$dir/sgp" bench --spawn-daemon --closed-loop --raw --wait "$wait" \
-                --cpu "$CPUS" --requests "$n" 2>/dev/null)
+                --cpu "$CPUS" --requests "$n" --blocks "$BLOCKS" 2>/dev/null)
             echo "$text" > "$OUT/$wait-$run-$build.txt"
             d=$(echo "$text" | grep '^daemon round trip' | sed 's/^daemon round trip//' | awk '{print $1, $3}')
             r=$(echo "$text" | grep '^raw round trip' | sed 's/^raw round trip//' | awk '{print $1, $3}')
