@@ -41,6 +41,16 @@ fn remote(scope: &Scope, endpoint: &str, require: Option<&Platform>) -> Result<R
     RemoteClient::connect(&scope.service, o)
 }
 
+/// `sgp solve --case CASE` through bridge `b` gives the offline output byte for byte.
+fn assert_served_byte_for_byte(scope: &Scope, b: &Bridge, case: &str) {
+    let solve = ["solve", "--case", case, "--out", "-"];
+    let mut over = solve.to_vec();
+    over.extend(["--remote", "--service", &scope.service, "--zenoh", &b.endpoint]);
+    let out = scope.sgp(&over);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(out.stdout == sgp(&solve).stdout, "case {case}: the remote output differs from the offline one");
+}
+
 fn text(out: &std::process::Output) -> String {
     format!(
         "status {}\nstdout:\n{}\nstderr:\n{}",
@@ -264,20 +274,7 @@ fn malformed_queries_get_an_error_reply_and_the_bridge_serves_on() {
         c.call_window(Kind::Inverse, 1 << 30, &[SampleIn::default()], Duration::from_secs(5), &mut bad_flags).unwrap();
     assert_eq!(h.status, sgp_core::Status::BadRequest.code());
     // And the bridge serves on.
-    let out = scope.sgp(&[
-        "solve",
-        "--case",
-        "3",
-        "--out",
-        "-",
-        "--remote",
-        "--service",
-        &scope.service,
-        "--zenoh",
-        &b.endpoint,
-    ]);
-    assert!(out.status.success(), "{}", text(&out));
-    assert!(out.stdout == sgp(&["solve", "--case", "3", "--out", "-"]).stdout);
+    assert_served_byte_for_byte(&scope, &b, "3");
 }
 
 /// The inodes of the UDP sockets of this network namespace.
@@ -445,20 +442,7 @@ fn a_remote_client_vanishing_mid_query_harms_nobody() {
         }
         drop(gone);
     }
-    let out = scope.sgp(&[
-        "solve",
-        "--case",
-        "2",
-        "--out",
-        "-",
-        "--remote",
-        "--service",
-        &scope.service,
-        "--zenoh",
-        &b.endpoint,
-    ]);
-    assert!(out.status.success(), "{}", text(&out));
-    assert!(out.stdout == sgp(&["solve", "--case", "2", "--out", "-"]).stdout);
+    assert_served_byte_for_byte(&scope, &b, "2");
 }
 
 #[test]
