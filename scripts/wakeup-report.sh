@@ -13,7 +13,9 @@
 #   (blocks per target, daemon and raw alternating; default 100: short
 #   blocks, about 25 ms each in hybrid mode, so that a burst of the host's
 #   noise falls on both targets rather than on one target's block).
-# Writes target/wakeup-report/report.md.
+# Writes target/wakeup-report/report.md: per run the two round trips, their
+# ratios and the daemon's own service time (p50, p99; a run whose daemon
+# process is slow as a whole shows there), and each run's whole output.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -40,8 +42,8 @@ report="$OUT/report.md"
     echo
     echo "\`sgp bench --spawn-daemon --closed-loop --raw --wait W --cpu $CPUS --requests $REQUESTS --blocks $BLOCKS\`, $(date -u +%Y-%m-%dT%H:%MZ)"
     echo
-    echo "| wait | run | build | daemon p50 (us) | daemon p99 | raw p50 | raw p99 | ratio p50 | ratio p99 |"
-    echo "|---|---|---|---|---|---|---|---|---|"
+    echo "| wait | run | build | daemon p50 (us) | daemon p99 | raw p50 | raw p99 | ratio p50 | ratio p99 | service p50 | service p99 |"
+    echo "|---|---|---|---|---|---|---|---|---|---|---|"
 } > "$report"
 for run in $(seq 1 "$RUNS"); do
     for wait in $WAITS; do
@@ -58,11 +60,15 @@ for run in $(seq 1 "$RUNS"); do
             echo "$text" > "$OUT/$wait-$run-$build.txt"
             d=$(echo "$text" | grep '^daemon round trip' | sed 's/^daemon round trip//' | awk '{print $1, $3}')
             r=$(echo "$text" | grep '^raw round trip' | sed 's/^raw round trip//' | awk '{print $1, $3}')
+            # The daemon's own time per request (its solve and response
+            # loan): a run whose daemon process is slow as a whole shows here.
+            s=$(echo "$text" | grep '^daemon service time' | sed 's/^daemon service time (in response)//' | awk '{print $1, $3}')
             q=$(echo "$text" | sed -n 's/^ratio daemon\/raw: p50 \([0-9.]*\) p90 [0-9.]* p99 \([0-9.]*\).*/\1 \2/p')
             read -r dp50 dp99 <<<"$d"
             read -r rp50 rp99 <<<"$r"
             read -r q50 q99 <<<"$q"
-            echo "| $wait | $run | $build | $dp50 | $dp99 | $rp50 | $rp99 | $q50 | $q99 |" >> "$report"
+            read -r s50 s99 <<<"$s"
+            echo "| $wait | $run | $build | $dp50 | $dp99 | $rp50 | $rp99 | $q50 | $q99 | $s50 | $s99 |" >> "$report"
         done
     done
 done
