@@ -462,36 +462,37 @@ fn report(cfg: &ZenohBench, targets: &[Target], hists: &[Vec<Histogram<u64>>]) {
             per.insert(target.key().into(), serde_json::to_value(q).unwrap_or_default());
         }
         let ratio = |a: u64, b: u64| if b == 0 { f64::NAN } else { a as f64 / b as f64 };
-        let (Some(b), Some(e), Some(l), Some(idle)) =
+        // Every run has these four targets; the ratios need all of them,
+        // and the targets' own percentiles above are kept either way.
+        if let (Some(b), Some(e), Some(l), Some(idle)) =
             (of(Target::Bridge), of(Target::Echo), of(Target::Local), of(Target::LocalIdle))
-        else {
-            continue;
-        };
-        let p50 = ratio(b.p50, e.p50);
-        line(format!(
-            "        bridge / raw echo: p50 {p50:.3} (goal <= 1.2: {}), p99 {:.3}; bridge - echo at p50: {:.1} us",
-            if p50 <= 1.2 { "met" } else { "NOT met" },
-            ratio(b.p99, e.p99),
-            us(b.p50) - us(e.p50)
-        ));
-        line(format!(
-            "        the daemon's round trip after {} us idle (what a bridged request pays it), p50: {:.1} us = {:.3} of the raw echo's (local when busy: {:.1} us)",
-            IDLE_GAP.as_micros(),
-            us(idle.p50),
-            ratio(idle.p50, e.p50),
-            us(l.p50)
-        ));
-        per.insert("ratio_p50_bridge_over_echo".into(), serde_json::json!(p50));
-        per.insert("ratio_p99_bridge_over_echo".into(), serde_json::json!(ratio(b.p99, e.p99)));
-        per.insert("ratio_p50_local_after_idle_over_echo".into(), serde_json::json!(ratio(idle.p50, e.p50)));
-        if let Some(r) = of(Target::Relay) {
+        {
+            let p50 = ratio(b.p50, e.p50);
             line(format!(
-                "        relay only (--inline-us 0) / raw echo: p50 {:.3}, p99 {:.3}",
-                ratio(r.p50, e.p50),
-                ratio(r.p99, e.p99)
+                "        bridge / raw echo: p50 {p50:.3} (goal <= 1.2: {}), p99 {:.3}; bridge - echo at p50: {:.1} us",
+                if p50 <= 1.2 { "met" } else { "NOT met" },
+                ratio(b.p99, e.p99),
+                us(b.p50) - us(e.p50)
             ));
-            per.insert("ratio_p50_relay_only_over_echo".into(), serde_json::json!(ratio(r.p50, e.p50)));
-            per.insert("ratio_p99_relay_only_over_echo".into(), serde_json::json!(ratio(r.p99, e.p99)));
+            line(format!(
+                "        the daemon's round trip after {} us idle (what a bridged request pays it), p50: {:.1} us = {:.3} of the raw echo's (local when busy: {:.1} us)",
+                IDLE_GAP.as_micros(),
+                us(idle.p50),
+                ratio(idle.p50, e.p50),
+                us(l.p50)
+            ));
+            per.insert("ratio_p50_bridge_over_echo".into(), serde_json::json!(p50));
+            per.insert("ratio_p99_bridge_over_echo".into(), serde_json::json!(ratio(b.p99, e.p99)));
+            per.insert("ratio_p50_local_after_idle_over_echo".into(), serde_json::json!(ratio(idle.p50, e.p50)));
+            if let Some(r) = of(Target::Relay) {
+                line(format!(
+                    "        relay only (--inline-us 0) / raw echo: p50 {:.3}, p99 {:.3}",
+                    ratio(r.p50, e.p50),
+                    ratio(r.p99, e.p99)
+                ));
+                per.insert("ratio_p50_relay_only_over_echo".into(), serde_json::json!(ratio(r.p50, e.p50)));
+                per.insert("ratio_p99_relay_only_over_echo".into(), serde_json::json!(ratio(r.p99, e.p99)));
+            }
         }
         json.insert(format!("w{w}"), serde_json::Value::Object(per));
     }
