@@ -65,12 +65,23 @@ fn a_pipelining_client_does_not_starve_a_closed_loop_one() {
         started_rx.recv_timeout(Duration::from_secs(20)).expect("a flooding client was never served");
     }
     let mut c = Client::connect(&scope.service, options).expect("connect the closed-loop client");
-    let n = 3000;
+    // At least `n` closed-loop requests, and on until the flood has had
+    // `flood_min` answers of its own while the closed loop ran: three
+    // spinning threads (the daemon, the flood, this one) share two cores
+    // here, and the scheduler may keep the flood off the CPU for tens of
+    // milliseconds, longer than `n` closed-loop requests take. A daemon that
+    // starved the flood fails at the deadline, a slow scheduler does not.
+    let (n, flood_min) = (3000usize, 300u64);
+    let deadline = Duration::from_secs(30);
     // For each closed-loop request: the flooding client's answers during its wait.
-    let mut during = Vec::with_capacity(n);
+    let mut during = Vec::with_capacity(4 * n);
     let started = Instant::now();
+    let flood_at_start = flooded.load(Ordering::Relaxed);
     let mut worst = Duration::ZERO;
-    for (i, s) in samples.iter().cycle().take(n).enumerate() {
+    for (i, s) in samples.iter().cycle().enumerate() {
+        if i >= n && (flooded.load(Ordering::Relaxed) - flood_at_start >= flood_min || started.elapsed() > deadline) {
+            break;
+        }
         let (t, before) = (Instant::now(), flooded.load(Ordering::Relaxed));
         match c.call_in_place(1, |_, r| r[0] = SampleIn::inverse(s), Duration::from_secs(2), |_, a| a[0].status) {
             Ok(0) => {}
@@ -82,7 +93,8 @@ fn a_pipelining_client_does_not_starve_a_closed_loop_one() {
         worst = worst.max(t.elapsed());
     }
     let elapsed = started.elapsed();
-    let flood_total = flooded.load(Ordering::Relaxed);
+    let flood_total = flooded.load(Ordering::Relaxed) - flood_at_start;
+    let answered = during.len();
     stop.store(true, Ordering::Relaxed);
     for flood in floods {
         flood.join().expect("a flooding client failed");
@@ -92,10 +104,13 @@ fn a_pipelining_client_does_not_starve_a_closed_loop_one() {
     let q = |p: f64| during[((during.len() - 1) as f64 * p) as usize];
     let (median, p90, max) = (q(0.5), q(0.9), during[during.len() - 1]);
     eprintln!(
-        "closed loop: {n} answers in {elapsed:?}, worst wait {worst:?}; the flooding client got {flood_total} answers, \
+        "closed loop: {answered} answers in {elapsed:?}, worst wait {worst:?}; the flooding client got {flood_total} answers meanwhile, \
          per closed-loop wait: median {median}, p90 {p90}, max {max}"
     );
-    assert!(flood_total > n as u64 / 10, "the flooding client was barely served: {flood_total}");
+    assert!(
+        flood_total >= flood_min,
+        "the flooding client was barely served: {flood_total} answers in {elapsed:?} beside {answered} closed-loop ones"
+    );
     // Interleaved: while one closed-loop request waits, the flood gets about
     // one round's worth (its own pipeline, answered before or with it). The
     // bounds leave room for a thread of this process losing the CPU for a
