@@ -172,9 +172,7 @@ fn four_remote_clients(extra: &[&str]) -> String {
             });
         }
     });
-    b.proc.signal(libc::SIGINT);
-    let out = b.proc.finish(Duration::from_secs(10));
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let err = summary_of(b);
     err.lines().find(|l| l.starts_with("sgp bridge: answered")).unwrap_or_else(|| panic!("no summary: {err}")).into()
 }
 
@@ -400,11 +398,7 @@ fn a_daemon_killed_behind_a_live_bridge_is_reported_then_served_again() {
     let (r, ok) = poll_until(Duration::from_secs(10), || c.call(&s, Duration::from_secs(5)), Result::is_ok);
     assert!(ok, "not served again: {:?}", r.err());
     assert!(bytes_of(&[r.unwrap().0]) == bytes_of(&[before]));
-    let summary = {
-        b.proc.signal(libc::SIGINT);
-        b.proc.finish(Duration::from_secs(10))
-    };
-    let err = String::from_utf8_lossy(&summary.stderr).into_owned();
+    let err = summary_of(b);
     assert!(err.contains("reconnects 1"), "{err}");
 }
 
@@ -464,4 +458,90 @@ fn the_local_path_links_no_zenoh() {
         .output()
         .expect("cargo tree");
     assert!(String::from_utf8_lossy(&out.stdout).contains("zenoh v1.10.2"), "the check can see zenoh");
+}
+
+/// With `daemon` stopped, `a` sends `s` (its request stays in flight) and,
+/// behind it on `a`'s Zenoh session, a query of `s` as another remote
+/// client (id 7...7), which the bridge takes after `a`'s (one link, one
+/// receiving thread); then the daemon goes on, and `a` gets its answer,
+/// `want` bit for bit. Returns the other client's error reply.
+fn refused_while_in_flight(
+    daemon: &Daemon,
+    a: &mut RemoteClient,
+    s: &sgp_core::Sample,
+    want: SampleOut,
+) -> BridgeError {
+    daemon.proc.signal(libc::SIGSTOP);
+    let seq = a.submit(Kind::Inverse, 0, &[SampleIn::inverse(s)]).unwrap();
+    let key = protocol::kind_key(a.service(), Kind::Inverse);
+    let frame =
+        RequestFrame::new(RequestHeader { kind: Kind::Inverse.code(), ..Default::default() }, &[SampleIn::inverse(s)]);
+    let replies = a
+        .session()
+        .get(&key)
+        .payload(frame.encode())
+        .attachment(vec![7; protocol::CLIENT_ID_LEN])
+        .timeout(Duration::from_secs(10))
+        .wait()
+        .unwrap();
+    let reply = replies.recv().expect("no reply at all");
+    let error = match reply.result() {
+        Ok(_) => panic!("answered, not refused"),
+        Err(e) => BridgeError::parse(&e.payload().to_bytes()).expect("not the bridge's error"),
+    };
+    daemon.proc.signal(libc::SIGCONT);
+    let answer = a.wait(Duration::from_secs(10)).unwrap();
+    assert_eq!(answer.header.seq, seq);
+    assert!(bytes_of(answer.samples()) == bytes_of(&[want]), "{:?}", answer.header);
+    error
+}
+
+/// What the bridge writes to stderr, its summary last, when stopped by SIGINT.
+fn summary_of(b: Bridge) -> String {
+    b.proc.signal(libc::SIGINT);
+    String::from_utf8_lossy(&b.proc.finish(Duration::from_secs(10)).stderr).into_owned()
+}
+
+#[test]
+fn a_full_bridge_answers_busy_and_an_idle_connection_makes_room() {
+    let _w = watchdog("zenoh-full", 120);
+    let scope = Scope::new("zenoh-full");
+    let daemon = scope.daemon(&[]);
+    // One daemon connection at most; the stopped daemon below is not taken for a dead one.
+    let b = bridge(&scope, &["--max-remote-clients", "1", "--daemon-timeout-ms", "60000"]);
+    let s = sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() };
+    let t = Duration::from_secs(10);
+    let mut a = remote(&scope, &b.endpoint, None).unwrap();
+    let mut c = remote(&scope, &b.endpoint, None).unwrap();
+    let want = a.call(&s, t).unwrap().0;
+    // `a`'s connection is idle: `c`'s first query closes it to make room, and back.
+    assert!(bytes_of(&[c.call(&s, t).unwrap().0]) == bytes_of(&[want]));
+    assert!(bytes_of(&[a.call(&s, t).unwrap().0]) == bytes_of(&[want]));
+    // `a` has a request in flight: no room for another.
+    let error = refused_while_in_flight(&daemon, &mut a, &s, want);
+    assert_eq!(error.code, BridgeErrorCode::Busy, "{error}");
+    assert!(error.message.contains("1 remote clients are busy (--max-remote-clients)"), "{error}");
+    assert!(bytes_of(&[c.call(&s, t).unwrap().0]) == bytes_of(&[want]));
+    let err = summary_of(b);
+    assert!(err.contains("answered 5 requests") && err.contains("busy 1;"), "{err}");
+}
+
+#[test]
+fn a_remote_client_beyond_the_daemons_max_clients_is_told_busy_and_harms_nobody() {
+    let _w = watchdog("zenoh-daemon-full", 120);
+    let scope = Scope::new("zenoh-daemon-full");
+    // Two places: the bridge's first connection and `a`'s.
+    let daemon = scope.daemon(&["--max-clients", "2"]);
+    let b = bridge(&scope, &["--daemon-timeout-ms", "60000"]);
+    let s = sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() };
+    let t = Duration::from_secs(10);
+    let mut a = remote(&scope, &b.endpoint, None).unwrap();
+    let want = a.call(&s, t).unwrap().0;
+    let error = refused_while_in_flight(&daemon, &mut a, &s, want);
+    assert_eq!(error.code, BridgeErrorCode::Busy, "{error}");
+    assert!(error.message.contains("sgpd --max-clients"), "{error}");
+    assert!(bytes_of(&[a.call(&s, t).unwrap().0]) == bytes_of(&[want]));
+    let err = summary_of(b);
+    assert!(err.contains("answered 3 requests") && err.contains("replied daemon_unavailable 0,"), "{err}");
+    assert!(err.contains("busy 1;") && err.contains("reconnects 0"), "{err}");
 }

@@ -13,7 +13,9 @@
 //!   connection): the daemon keeps each connection's forward-kinematics
 //!   warm start, so each remote client keeps its own. At most
 //!   `--max-remote-clients`; an idle one makes room, and is closed after
-//!   `--idle-s` anyway.
+//!   `--idle-s` anyway. A connection is opened, and closed, outside the
+//!   relay's lock (an iceoryx2 node and its ports take milliseconds, which
+//!   would stall every other remote client's answers).
 //! - Up to [`MAX_IN_FLIGHT`] requests in flight per connection, the rest
 //!   queued (at most [`QUEUE_DEPTH`], then `busy`).
 //! - The daemon gone (a send reaches no server, or an answer is late and
@@ -69,6 +71,44 @@ type ClientId = Option<[u8; protocol::CLIENT_ID_LEN]>;
 
 /// The relay's number for a query it took (unique in the bridge's life).
 type Ticket = u64;
+
+/// A request of a remote client that has no connection yet: [`Shared::serve`]
+/// drops `closed`, opens a connection outside the lock, and [`Relay::adopt`]
+/// queues the request on it.
+#[derive(Debug)]
+struct Newcomer {
+    id: ClientId,
+    query: Query,
+    frame: RequestFrame,
+    /// The idle connection closed to make room for this one (dropped
+    /// before the new one is opened: the daemon counts both against its
+    /// `--max-clients`).
+    closed: Option<Box<Client>>,
+}
+
+/// A place for a new connection ([`Relay::make_room`]).
+enum Room {
+    /// Fewer connections than `--max-remote-clients`.
+    Free,
+    /// An idle connection was taken out for it (the caller drops it
+    /// outside the lock; boxed, a `Client` is large).
+    Made(Box<Client>),
+    /// Every connection has requests in flight.
+    Full,
+}
+
+/// What [`Relay::take`] did with a query.
+#[derive(Debug)]
+enum Taken {
+    /// Replied at once (the platform, an error): nothing waits.
+    Replied,
+    /// Queued on its remote client's connection.
+    Queued(ClientId, Ticket),
+    /// Its remote client needs a connection first; its place among
+    /// `--max-remote-clients` is taken (boxed: a query and a window's
+    /// samples; made once per remote client).
+    Connect(Box<Newcomer>),
+}
 
 #[derive(Debug)]
 struct Job {
@@ -127,6 +167,9 @@ pub struct Relay {
     identity: Option<Serves>,
     /// The connections while a daemon is up (empty, with `down` set, while not).
     conns: Vec<Conn>,
+    /// Connections being opened outside the lock (places taken among
+    /// `--max-remote-clients`, not yet in `conns`).
+    connecting: usize,
     /// Why there is no daemon (None: connected).
     down: Option<String>,
     next_attempt: Instant,
@@ -165,6 +208,7 @@ impl Relay {
             idle: config.idle,
             identity: None,
             conns: Vec::new(),
+            connecting: 0,
             down: Some("not connected yet".into()),
             next_attempt: Instant::now(),
             counts: Counts::default(),
@@ -195,8 +239,8 @@ impl Relay {
         )
     }
 
-    /// One connection to the daemon (the first also learns what it serves).
-    fn open(&mut self) -> Result<Client, String> {
+    /// The service and the options of a new connection to the daemon.
+    fn connect_options(&self) -> (String, ClientOptions) {
         let options = ClientOptions {
             // The relay looks for answers itself (it never waits in the client).
             wait: WaitPolicy::from(WaitMode::Spin),
@@ -204,7 +248,20 @@ impl Relay {
             require_platform: self.identity.as_ref().and_then(Serves::platform).cloned(),
             ..ClientOptions::default()
         };
-        match Client::connect(&self.service, options) {
+        (self.service.clone(), options)
+    }
+
+    /// One connection to the daemon, opened while holding the relay (only
+    /// while there is no daemon: nobody's answers wait then).
+    fn open(&mut self) -> Result<Client, String> {
+        let (service, options) = self.connect_options();
+        self.check(Client::connect(&service, options))
+    }
+
+    /// A connection made by [`Self::connect_options`], checked against what
+    /// the first daemon served (the first one also learns it).
+    fn check(&mut self, opened: Result<Client, ConnectError>) -> Result<Client, String> {
+        match opened {
             Ok(c) => {
                 let serves: Result<Serves, &Unidentified> = c.serves().cloned();
                 match (&self.identity, serves) {
@@ -273,10 +330,10 @@ impl Relay {
         self.next_attempt = Instant::now();
     }
 
-    /// Takes a query: answers it at once (the platform, an error) or queues
-    /// its request and sends what the connection has room for. Returns the
-    /// remote client and ticket of a queued request.
-    fn take(&mut self, incoming: Incoming) -> Option<(ClientId, Ticket)> {
+    /// Takes a query: answers it at once (the platform, an error), queues
+    /// its request and sends what the connection has room for, or asks for
+    /// a connection for a remote client that has none.
+    fn take(&mut self, incoming: Incoming) -> Taken {
         let Incoming { target, query } = incoming;
         self.try_up();
         let kind = match target {
@@ -296,7 +353,7 @@ impl Relay {
                         reply_error(query, BridgeErrorCode::DaemonUnavailable, down.as_deref().unwrap_or("no daemon"))
                     }
                 }
-                return None;
+                return Taken::Replied;
             }
             Target::Kind(k) => k,
         };
@@ -304,12 +361,12 @@ impl Relay {
             None => {
                 self.counts.malformed += 1;
                 reply_error(query, BridgeErrorCode::Malformed, "the query has no payload (a request message)");
-                return None;
+                return Taken::Replied;
             }
             Some(Err(e)) => {
                 self.counts.malformed += 1;
                 reply_error(query, BridgeErrorCode::Malformed, &format!("not a request message: {e}"));
-                return None;
+                return Taken::Replied;
             }
             Some(Ok(f)) => f,
         };
@@ -322,67 +379,118 @@ impl Relay {
                 kind.code()
             );
             reply_error(query, BridgeErrorCode::Malformed, &msg);
-            return None;
+            return Taken::Replied;
         }
         if let Some(why) = &self.down {
             self.counts.daemon_unavailable += 1;
             let why = why.clone();
             reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
-            return None;
+            return Taken::Replied;
         }
         let id = attachment_id(&query);
-        let Some(k) = self.conn_for(id) else {
-            if let Some(why) = self.down.clone() {
-                self.counts.daemon_unavailable += 1;
-                reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
-                return None;
-            }
-            self.counts.busy += 1;
-            let msg = format!("{} remote clients are busy (--max-remote-clients)", self.max_conns);
-            reply_error(query, BridgeErrorCode::Busy, &msg);
-            return None;
-        };
+        match self.conns.iter().position(|c| c.id == id) {
+            Some(k) => self.enqueue(k, query, frame),
+            None => match self.make_room() {
+                Room::Free => self.connect(Newcomer { id, query, frame, closed: None }),
+                Room::Made(closed) => self.connect(Newcomer { id, query, frame, closed: Some(closed) }),
+                Room::Full => {
+                    self.reply_full(query);
+                    Taken::Replied
+                }
+            },
+        }
+    }
+
+    /// Takes a place for `newcomer`'s connection, which [`Shared::serve`] opens.
+    fn connect(&mut self, newcomer: Newcomer) -> Taken {
+        self.connecting += 1;
+        Taken::Connect(Box::new(newcomer))
+    }
+
+    /// A place for a new connection among `--max-remote-clients`: a free
+    /// one, or the least recently used idle connection's, taken out.
+    fn make_room(&mut self) -> Room {
+        if self.conns.len() + self.connecting < self.max_conns {
+            return Room::Free;
+        }
+        let lru = (0..self.conns.len()).filter(|&k| self.conns[k].idle()).min_by_key(|&k| self.conns[k].last_used);
+        match lru {
+            Some(k) => Room::Made(Box::new(self.conns.swap_remove(k).client)),
+            None => Room::Full,
+        }
+    }
+
+    fn reply_full(&mut self, query: Query) {
+        self.counts.busy += 1;
+        let msg = format!("{} remote clients are busy (--max-remote-clients)", self.max_conns);
+        reply_error(query, BridgeErrorCode::Busy, &msg);
+    }
+
+    /// Queues a request on connection `k` and sends what it has room for.
+    fn enqueue(&mut self, k: usize, query: Query, frame: RequestFrame) -> Taken {
         let conn = &mut self.conns[k];
         conn.last_used = Instant::now();
         if conn.queue.len() >= QUEUE_DEPTH {
             self.counts.busy += 1;
             let msg = format!("this client has {MAX_IN_FLIGHT} requests in flight and {QUEUE_DEPTH} queued");
             reply_error(query, BridgeErrorCode::Busy, &msg);
-            return None;
+            return Taken::Replied;
         }
         let ticket = self.next_ticket;
         self.next_ticket += 1;
         conn.queue.push_back(Job { ticket, query, frame });
+        let id = conn.id;
         self.pump(k);
-        Some((id, ticket))
+        Taken::Queued(id, ticket)
     }
 
-    /// The connection of remote client `id` (made when it has none yet).
-    fn conn_for(&mut self, id: ClientId) -> Option<usize> {
+    /// The connection [`Shared::serve`] opened for `newcomer`, outside the
+    /// lock: queues its request on it, or on the connection another query
+    /// of the same remote client opened meanwhile. Returns what became of
+    /// the query, and a connection the caller drops once it has let go of
+    /// the lock (the one not needed, or an idle one closed to make room).
+    fn adopt(&mut self, newcomer: Box<Newcomer>, opened: Result<Client, ConnectError>) -> (Taken, Option<Box<Client>>) {
+        let Newcomer { id, query, frame, closed } = *newcomer;
+        debug_assert!(closed.is_none(), "dropped before connecting");
+        self.connecting -= 1;
+        if let Some(why) = self.down.clone() {
+            self.counts.daemon_unavailable += 1;
+            reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
+            return (Taken::Replied, opened.ok().map(Box::new));
+        }
         if let Some(k) = self.conns.iter().position(|c| c.id == id) {
-            return Some(k);
+            return (self.enqueue(k, query, frame), opened.ok().map(Box::new));
         }
-        if self.conns.len() >= self.max_conns {
-            // The least recently used idle connection makes room.
-            let k = (0..self.conns.len()).filter(|&k| self.conns[k].idle()).min_by_key(|&k| self.conns[k].last_used)?;
-            self.conns.swap_remove(k);
+        if let Err(ConnectError::TooManyClients { .. }) = opened {
+            // Local clients hold the daemon's other places: this remote
+            // client waits, the others are served on.
+            self.counts.busy += 1;
+            let msg = "the daemon serves its maximum number of clients (sgpd --max-clients)";
+            reply_error(query, BridgeErrorCode::Busy, msg);
+            return (Taken::Replied, None);
         }
-        match self.open() {
-            Ok(client) => {
-                self.conns.push(Conn {
-                    id,
-                    client,
-                    last_used: Instant::now(),
-                    pending: Vec::new(),
-                    queue: VecDeque::new(),
-                });
-                Some(self.conns.len() - 1)
-            }
+        let client = match self.check(opened) {
+            Ok(client) => client,
             Err(why) => {
-                self.fail_all(why);
-                None
+                self.fail_all(why.clone());
+                self.counts.daemon_unavailable += 1;
+                reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
+                return (Taken::Replied, None);
             }
-        }
+        };
+        // The place taken in `take` is still there, except after a
+        // reconnection meanwhile (its first connection took one).
+        let closed = match self.make_room() {
+            Room::Free => None,
+            Room::Made(closed) => Some(closed),
+            Room::Full => {
+                self.reply_full(query);
+                return (Taken::Replied, Some(Box::new(client)));
+            }
+        };
+        self.conns.push(Conn { id, client, last_used: Instant::now(), pending: Vec::new(), queue: VecDeque::new() });
+        let k = self.conns.len() - 1;
+        (self.enqueue(k, query, frame), closed)
     }
 
     /// Sends connection `k`'s queued requests while it has room in flight.
@@ -500,14 +608,15 @@ impl Relay {
         progress
     }
 
-    /// Reconnects when down, closes idle connections.
-    fn housekeeping(&mut self) {
+    /// Reconnects when down; takes out the connections idle for
+    /// `--idle-s`, which the caller drops once it has let go of the lock.
+    fn housekeeping(&mut self) -> Vec<Conn> {
         if self.down.is_some() {
             self.try_up();
-            return;
+            return Vec::new();
         }
         let idle = self.idle;
-        self.conns.retain(|c| !(c.idle() && c.id.is_some() && c.last_used.elapsed() >= idle));
+        self.conns.extract_if(.., |c| c.idle() && c.id.is_some() && c.last_used.elapsed() >= idle).collect()
     }
 }
 
@@ -521,8 +630,12 @@ struct Owned(Relay);
 // its node, service and ports and gives none of them out, and every
 // `Client` lives inside the `Relay`. The `Relay` is only ever reached
 // through the `Mutex` of [`Shared`], so one thread at a time touches those
-// counts, and the mutex orders their updates between threads. Nothing in
-// them is tied to the thread that made it (no thread-local state).
+// counts, and the mutex orders their updates between threads. A `Client`
+// is outside the relay only before it enters it (opened by the thread
+// that then puts it in under the lock) and after it leaves it (taken out
+// under the lock, then dropped by that thread alone): either way one
+// thread has it, and shares none of its counts with any other `Client`.
+// Nothing in them is tied to the thread that made it (no thread-local state).
 unsafe impl Send for Owned {}
 
 /// The relay, shared by Zenoh's callbacks and the relay thread.
@@ -556,10 +669,32 @@ impl Shared {
     /// thread. It never blocks holding the relay (a block on the daemon's
     /// notify would stall every other remote client's callback): between
     /// two looks it yields the CPU, which a woken daemon may be waiting for.
+    /// A remote client's first query opens its daemon connection outside
+    /// the lock, so that the other remote clients' answers keep flowing.
     pub fn serve(&self, incoming: Incoming) {
-        let deadline = Instant::now() + self.inline;
         let mut relay = self.lock();
-        let Some((id, ticket)) = relay.0.take(incoming) else { return };
+        let (id, ticket) = match relay.0.take(incoming) {
+            Taken::Replied => return,
+            Taken::Queued(id, ticket) => (id, ticket),
+            Taken::Connect(mut newcomer) => {
+                let (service, options) = relay.0.connect_options();
+                drop(relay);
+                drop(newcomer.closed.take());
+                let opened = Client::connect(&service, options);
+                relay = self.lock();
+                let (taken, spare) = relay.0.adopt(newcomer, opened);
+                if spare.is_some() {
+                    drop(relay);
+                    drop(spare);
+                    relay = self.lock();
+                }
+                match taken {
+                    Taken::Queued(id, ticket) => (id, ticket),
+                    Taken::Replied | Taken::Connect(_) => return,
+                }
+            }
+        };
+        let deadline = Instant::now() + self.inline;
         while Instant::now() < deadline {
             relay.0.poll(Some(ticket));
             if !relay.0.waits_for(id, ticket) {
@@ -595,11 +730,16 @@ pub fn run(shared: &Shared, woken: &Receiver<()>, wait: WaitPolicy) {
             if relay.0.busy() && relay.0.poll(None) {
                 last_activity = Instant::now();
             }
-            if last_housekeeping.elapsed() >= WAIT_SLICE {
+            let closed = if last_housekeeping.elapsed() >= WAIT_SLICE {
                 last_housekeeping = Instant::now();
-                relay.0.housekeeping();
-            }
-            relay.0.busy()
+                relay.0.housekeeping()
+            } else {
+                Vec::new()
+            };
+            let busy = relay.0.busy();
+            drop(relay);
+            drop(closed);
+            busy
         };
         if busy {
             std::hint::spin_loop();
