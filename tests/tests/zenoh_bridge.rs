@@ -545,3 +545,64 @@ fn a_remote_client_beyond_the_daemons_max_clients_is_told_busy_and_harms_nobody(
     assert!(err.contains("answered 3 requests") && err.contains("replied daemon_unavailable 0,"), "{err}");
     assert!(err.contains("busy 1;") && err.contains("reconnects 0"), "{err}");
 }
+
+#[test]
+fn remote_clients_joining_at_once_share_the_bridges_places_and_all_are_served() {
+    let _w = watchdog("zenoh-joins", 180);
+    let scope = Scope::new("zenoh-joins");
+    // As many as the bridge's places (its first connection, made before
+    // any remote client's, is idle and makes room for one): a bridge that
+    // opened a connection before closing the one it makes room with, or
+    // more than its places, would be refused by the daemon, and its
+    // clients told so.
+    let _daemon = scope.daemon(&["--max-clients", "2"]);
+    let b = bridge(&scope, &["--max-remote-clients", "2"]);
+    let model = Platform::preset("tsai2000").unwrap();
+    let samples = inputs(&model, Kind::Inverse);
+    const CLIENTS: usize = 6;
+    const CALLS: usize = 40;
+    let busy: u64 = std::thread::scope(|threads| {
+        let workers: Vec<_> = (0..CLIENTS)
+            .map(|c| {
+                let (endpoint, model, samples, scope) = (&b.endpoint, &model, &samples, &scope);
+                threads.spawn(move || {
+                    let mut client = remote(scope, endpoint, Some(model)).expect("connect");
+                    let mut oracle = Physics::new(model.clone(), 1);
+                    let (mut want, mut got) = ([SampleOut::default()], [SampleOut::default()]);
+                    let deadline = Instant::now() + Duration::from_secs(60);
+                    let (mut answered, mut busy) = (0usize, 0u64);
+                    while answered < CALLS {
+                        let s = &samples[(c * CALLS + answered) % samples.len()..][..1];
+                        match client.call_window(Kind::Inverse, 0, s, Duration::from_secs(10), &mut got) {
+                            Ok(_) => {
+                                let h = RequestHeader { kind: Kind::Inverse.code(), ..Default::default() };
+                                handle_into(&mut oracle, 1, &h, s, &mut want);
+                                assert!(bytes_of(&got) == bytes_of(&want), "client {c}: call {answered} differs");
+                                answered += 1;
+                            }
+                            Err(RemoteCallError::Wait(RemoteWaitError::Refused { error, .. }))
+                                if error.code == BridgeErrorCode::Busy =>
+                            {
+                                assert!(error.message.contains("(--max-remote-clients)"), "client {c}: {error}");
+                                busy += 1;
+                                assert!(Instant::now() < deadline, "client {c}: {answered} answered, {busy} refused");
+                                std::thread::yield_now();
+                            }
+                            Err(e) => panic!("client {c}: call {answered}: {e}"),
+                        }
+                    }
+                    busy
+                })
+            })
+            .collect();
+        workers.into_iter().map(|w| w.join().expect("a remote client failed")).sum()
+    });
+    let err = summary_of(b);
+    let line =
+        err.lines().find(|l| l.starts_with("sgp bridge: answered")).unwrap_or_else(|| panic!("no summary: {err}"));
+    eprintln!("{CLIENTS} clients x {CALLS} calls through 2 places: {busy} refused busy; {line}");
+    assert!(err.contains(&format!("answered {} requests", CLIENTS * CALLS)), "{err}");
+    assert!(err.contains(&format!("busy {busy};")) && err.contains("daemon_unavailable 0,"), "{err}");
+    // The places were contended for, not taken in turn.
+    assert!(busy > 0, "no client was ever refused: {err}");
+}
