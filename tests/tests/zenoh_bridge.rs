@@ -606,3 +606,24 @@ fn remote_clients_joining_at_once_share_the_bridges_places_and_all_are_served() 
     // The places were contended for, not taken in turn.
     assert!(busy > 0, "no client was ever refused: {err}");
 }
+
+#[test]
+fn a_bridge_whose_connections_all_closed_idle_looks_through_a_new_one() {
+    let _w = watchdog("zenoh-all-idle", 120);
+    let scope = Scope::new("zenoh-all-idle");
+    let _daemon = scope.daemon(&[]);
+    // `a`'s connection takes the bridge's first one's place, then closes idle.
+    let mut b = bridge(&scope, &["--max-remote-clients", "1", "--idle-s", "1"]);
+    let s = sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() };
+    let t = Duration::from_secs(10);
+    let mut a = remote(&scope, &b.endpoint, None).unwrap();
+    let want = a.call(&s, t).unwrap().0;
+    b.proc.wait_stderr("sgp bridge: closed 1 remote clients' connections, idle for --idle-s", Duration::from_secs(20));
+    // No connection left: a new client's platform query is still answered
+    // from a live daemon, which was never gone.
+    let mut c = remote(&scope, &b.endpoint, None).unwrap();
+    assert!(bytes_of(&[c.call(&s, t).unwrap().0]) == bytes_of(&[want]));
+    let err = summary_of(b);
+    assert!(!err.contains("is gone") && err.contains("reconnects 0"), "{err}");
+    assert!(err.contains("answered 2 requests") && err.contains("replied daemon_unavailable 0,"), "{err}");
+}

@@ -138,6 +138,10 @@ struct Conn {
 }
 
 impl Conn {
+    fn new(id: ClientId, client: Client) -> Self {
+        Self { id, client, last_used: Instant::now(), pending: Vec::new(), queue: VecDeque::new() }
+    }
+
     fn idle(&self) -> bool {
         self.pending.is_empty() && self.queue.is_empty()
     }
@@ -301,13 +305,7 @@ impl Relay {
                     eprintln!("sgp bridge: connected to the daemon on `{}` again", self.service);
                 }
                 self.down = None;
-                self.conns.push(Conn {
-                    id: None,
-                    client,
-                    last_used: Instant::now(),
-                    pending: Vec::new(),
-                    queue: VecDeque::new(),
-                });
+                self.conns.push(Conn::new(None, client));
             }
             Err(why) => self.down = Some(why),
         }
@@ -341,9 +339,22 @@ impl Relay {
                 self.counts.platform += 1;
                 // A remote client connecting is told the truth: is the
                 // daemon alive now (a look at its node, not on the request path)?
-                if self.down.is_none() && !self.conns.first().is_some_and(|c| c.client.daemon_alive()) {
-                    self.fail_all(format!("the daemon serving `{}` is gone", self.service));
-                    self.try_up();
+                if self.down.is_none() {
+                    if self.conns.is_empty() && self.connecting < self.max_conns {
+                        // Every connection was closed (idle, or to make
+                        // room): a new one looks. (With places being
+                        // opened, those connects will tell.)
+                        match self.open() {
+                            Ok(client) => self.conns.push(Conn::new(None, client)),
+                            Err(why) => {
+                                self.fail_all(why);
+                                self.try_up();
+                            }
+                        }
+                    } else if self.conns.first().is_some_and(|c| !c.client.daemon_alive()) {
+                        self.fail_all(format!("the daemon serving `{}` is gone", self.service));
+                        self.try_up();
+                    }
                 }
                 match (&self.down, &self.identity) {
                     (None, Some(serves)) => {
@@ -488,7 +499,7 @@ impl Relay {
                 return (Taken::Replied, Some(Box::new(client)));
             }
         };
-        self.conns.push(Conn { id, client, last_used: Instant::now(), pending: Vec::new(), queue: VecDeque::new() });
+        self.conns.push(Conn::new(id, client));
         let k = self.conns.len() - 1;
         (self.enqueue(k, query, frame), closed)
     }
@@ -738,6 +749,9 @@ pub fn run(shared: &Shared, woken: &Receiver<()>, wait: WaitPolicy) {
             };
             let busy = relay.0.busy();
             drop(relay);
+            if !closed.is_empty() {
+                eprintln!("sgp bridge: closed {} remote clients' connections, idle for --idle-s", closed.len());
+            }
             drop(closed);
             busy
         };
