@@ -412,7 +412,19 @@ fn a_killed_bridge_is_reported_within_the_clients_timeout() {
     let s = sgp_core::Sample::default();
     c.call(&s, Duration::from_secs(5)).unwrap();
     b.proc.signal(libc::SIGKILL);
+    let killed = Instant::now();
     let _ = b.proc.finish(Duration::from_secs(10));
+    // The client can tell only once its Zenoh session has dropped the dead
+    // peer's queryables (when it sees the link close: about 1 - 10 ms here,
+    // but in 3 of some 100 runs on a loaded 2-core machine more than
+    // 500 ms); before that a call's timeout says a bridge still serves.
+    let q = c.session().declare_querier(protocol::kind_key(&scope.service, Kind::Inverse)).wait().unwrap();
+    // (15 s: longer than Zenoh's 10 s lease, after which a peer whose link
+    // close went unseen is dropped anyway.)
+    let gone = |m: &zenoh::Result<zenoh::matching::MatchingStatus>| m.as_ref().is_ok_and(|m| !m.matching());
+    let (_, dropped) = poll_until(Duration::from_secs(15), || q.matching_status().wait(), gone);
+    eprintln!("the client's session dropped the killed bridge's queryables {:?} after the kill", killed.elapsed());
+    assert!(dropped, "the client's session still sees the killed bridge");
     let timeout = Duration::from_millis(500);
     let started = Instant::now();
     let e = c.call(&s, timeout).unwrap_err();
