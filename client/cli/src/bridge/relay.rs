@@ -13,9 +13,11 @@
 //!   connection): the daemon keeps each connection's forward-kinematics
 //!   warm start, so each remote client keeps its own. At most
 //!   `--max-remote-clients`; an idle one makes room, and is closed after
-//!   `--idle-s` anyway. A connection is opened, and closed, outside the
-//!   relay's lock (an iceoryx2 node and its ports take milliseconds, which
-//!   would stall every other remote client's answers).
+//!   `--idle-s` anyway. A remote client's connection is opened, and
+//!   closed, outside the relay's lock (an iceoryx2 node and its ports take
+//!   milliseconds, which would stall every other remote client's answers);
+//!   only while no connection is up (none yet, the daemon gone, all closed)
+//!   does the relay open one holding it.
 //! - Up to [`MAX_IN_FLIGHT`] requests in flight per connection, the rest
 //!   queued (at most [`QUEUE_DEPTH`], then `busy`).
 //! - The daemon gone (a send reaches no server, or an answer is late and
