@@ -51,6 +51,11 @@ fn assert_served_byte_for_byte(scope: &Scope, b: &Bridge, case: &str) {
     assert!(out.stdout == sgp(&solve).stdout, "case {case}: the remote output differs from the offline one");
 }
 
+/// The platform at rest 0.6 m above the base (a reachable pose).
+fn at_rest() -> sgp_core::Sample {
+    sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() }
+}
+
 fn text(out: &std::process::Output) -> String {
     format!(
         "status {}\nstdout:\n{}\nstderr:\n{}",
@@ -383,7 +388,7 @@ fn a_daemon_killed_behind_a_live_bridge_is_reported_then_served_again() {
     let daemon = scope.daemon(&[]);
     let b = bridge(&scope, &["--daemon-timeout-ms", "100"]);
     let mut c = remote(&scope, &b.endpoint, None).unwrap();
-    let s = sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() };
+    let s = at_rest();
     let before = c.call(&s, Duration::from_secs(5)).unwrap().0;
     daemon.kill();
     // The documented reply: daemon unavailable (within the daemon timeout).
@@ -521,7 +526,7 @@ fn a_full_bridge_answers_busy_and_an_idle_connection_makes_room() {
     let daemon = scope.daemon(&[]);
     // One daemon connection at most; the stopped daemon below is not taken for a dead one.
     let b = bridge(&scope, &["--max-remote-clients", "1", "--daemon-timeout-ms", "60000"]);
-    let s = sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() };
+    let s = at_rest();
     let t = Duration::from_secs(10);
     let mut a = remote(&scope, &b.endpoint, None).unwrap();
     let mut c = remote(&scope, &b.endpoint, None).unwrap();
@@ -545,7 +550,7 @@ fn a_remote_client_beyond_the_daemons_max_clients_is_told_busy_and_harms_nobody(
     // Two places: the bridge's first connection and `a`'s.
     let daemon = scope.daemon(&["--max-clients", "2"]);
     let b = bridge(&scope, &["--daemon-timeout-ms", "60000"]);
-    let s = sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() };
+    let s = at_rest();
     let t = Duration::from_secs(10);
     let mut a = remote(&scope, &b.endpoint, None).unwrap();
     let want = a.call(&s, t).unwrap().0;
@@ -626,7 +631,7 @@ fn a_bridge_whose_connections_all_closed_idle_looks_through_a_new_one() {
     let _daemon = scope.daemon(&[]);
     // `a`'s connection takes the bridge's first one's place, then closes idle.
     let mut b = bridge(&scope, &["--max-remote-clients", "1", "--idle-s", "1"]);
-    let s = sgp_core::Sample { x: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0], ..Default::default() };
+    let s = at_rest();
     let t = Duration::from_secs(10);
     let mut a = remote(&scope, &b.endpoint, None).unwrap();
     let want = a.call(&s, t).unwrap().0;

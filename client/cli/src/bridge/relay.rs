@@ -339,25 +339,7 @@ impl Relay {
         let kind = match target {
             Target::Platform => {
                 self.counts.platform += 1;
-                // A remote client connecting is told the truth: is the
-                // daemon alive now (a look at its node, not on the request path)?
-                if self.down.is_none() {
-                    if self.conns.is_empty() && self.connecting < self.max_conns {
-                        // Every connection was closed (idle, or to make
-                        // room): a new one looks. (With places being
-                        // opened, those connects will tell.)
-                        match self.open() {
-                            Ok(client) => self.conns.push(Conn::new(None, client)),
-                            Err(why) => {
-                                self.fail_all(why);
-                                self.try_up();
-                            }
-                        }
-                    } else if self.conns.first().is_some_and(|c| !c.client.daemon_alive()) {
-                        self.fail_all(format!("the daemon serving `{}` is gone", self.service));
-                        self.try_up();
-                    }
-                }
+                self.look_at_daemon();
                 match (&self.down, &self.identity) {
                     (None, Some(serves)) => {
                         let _ = query.reply(query.key_expr().clone(), protocol::describe(serves)).wait();
@@ -402,7 +384,10 @@ impl Relay {
         }
         let id = attachment_id(&query);
         match self.conns.iter().position(|c| c.id == id) {
-            Some(k) => self.enqueue(k, query, frame),
+            Some(k) => match self.enqueue(k, query, frame) {
+                Some((id, ticket)) => Taken::Queued(id, ticket),
+                None => Taken::Replied,
+            },
             None => match self.make_room() {
                 Room::Free => self.connect(Newcomer { id, query, frame, closed: None }),
                 Room::Made(closed) => self.connect(Newcomer { id, query, frame, closed: Some(closed) }),
@@ -412,6 +397,31 @@ impl Relay {
                 }
             },
         }
+    }
+
+    /// A remote client connecting is told the truth: is the daemon alive
+    /// now (a look at its node, not on the request path)?
+    fn look_at_daemon(&mut self) {
+        if self.down.is_some() {
+            return;
+        }
+        let gone = if self.conns.is_empty() && self.connecting < self.max_conns {
+            // Every connection was closed (idle, or to make room): a new
+            // one looks. (With places being opened, those connects will tell.)
+            match self.open() {
+                Ok(client) => {
+                    self.conns.push(Conn::new(None, client));
+                    return;
+                }
+                Err(why) => why,
+            }
+        } else if self.conns.first().is_some_and(|c| !c.client.daemon_alive()) {
+            format!("the daemon serving `{}` is gone", self.service)
+        } else {
+            return;
+        };
+        self.fail_all(gone);
+        self.try_up();
     }
 
     /// Takes a place for `newcomer`'s connection, which [`Shared::serve`] opens.
@@ -439,37 +449,43 @@ impl Relay {
         reply_error(query, BridgeErrorCode::Busy, &msg);
     }
 
-    /// Queues a request on connection `k` and sends what it has room for.
-    fn enqueue(&mut self, k: usize, query: Query, frame: RequestFrame) -> Taken {
+    /// Queues a request on connection `k` and sends what it has room for;
+    /// returns its remote client and ticket (None: replied `busy`).
+    fn enqueue(&mut self, k: usize, query: Query, frame: RequestFrame) -> Option<(ClientId, Ticket)> {
         let conn = &mut self.conns[k];
         conn.last_used = Instant::now();
         if conn.queue.len() >= QUEUE_DEPTH {
             self.counts.busy += 1;
             let msg = format!("this client has {MAX_IN_FLIGHT} requests in flight and {QUEUE_DEPTH} queued");
             reply_error(query, BridgeErrorCode::Busy, &msg);
-            return Taken::Replied;
+            return None;
         }
         let ticket = self.next_ticket;
         self.next_ticket += 1;
         conn.queue.push_back(Job { ticket, query, frame });
         let id = conn.id;
         self.pump(k);
-        Taken::Queued(id, ticket)
+        Some((id, ticket))
     }
 
     /// The connection [`Shared::serve`] opened for `newcomer`, outside the
     /// lock: queues its request on it, or on the connection another query
-    /// of the same remote client opened meanwhile. Returns what became of
-    /// the query, and a connection the caller drops once it has let go of
-    /// the lock (the one not needed, or an idle one closed to make room).
-    fn adopt(&mut self, newcomer: Box<Newcomer>, opened: Result<Client, ConnectError>) -> (Taken, Option<Box<Client>>) {
+    /// of the same remote client opened meanwhile. Returns its remote client
+    /// and ticket as [`Self::enqueue`] (None: replied), and a connection the
+    /// caller drops once it has let go of the lock (the one not needed, or
+    /// an idle one closed to make room).
+    fn adopt(
+        &mut self,
+        newcomer: Box<Newcomer>,
+        opened: Result<Client, ConnectError>,
+    ) -> (Option<(ClientId, Ticket)>, Option<Box<Client>>) {
         let Newcomer { id, query, frame, closed } = *newcomer;
         debug_assert!(closed.is_none(), "dropped before connecting");
         self.connecting -= 1;
         if let Some(why) = self.down.clone() {
             self.counts.daemon_unavailable += 1;
             reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
-            return (Taken::Replied, opened.ok().map(Box::new));
+            return (None, opened.ok().map(Box::new));
         }
         if let Some(k) = self.conns.iter().position(|c| c.id == id) {
             return (self.enqueue(k, query, frame), opened.ok().map(Box::new));
@@ -480,7 +496,7 @@ impl Relay {
             self.counts.busy += 1;
             let msg = "the daemon serves its maximum number of clients (sgpd --max-clients)";
             reply_error(query, BridgeErrorCode::Busy, msg);
-            return (Taken::Replied, None);
+            return (None, None);
         }
         let client = match self.check(opened) {
             Ok(client) => client,
@@ -488,7 +504,7 @@ impl Relay {
                 self.fail_all(why.clone());
                 self.counts.daemon_unavailable += 1;
                 reply_error(query, BridgeErrorCode::DaemonUnavailable, &why);
-                return (Taken::Replied, None);
+                return (None, None);
             }
         };
         // The place taken in `take` is still there, except after a
@@ -498,7 +514,7 @@ impl Relay {
             Room::Made(closed) => Some(closed),
             Room::Full => {
                 self.reply_full(query);
-                return (Taken::Replied, Some(Box::new(client)));
+                return (None, Some(Box::new(client)));
             }
         };
         self.conns.push(Conn::new(id, client));
@@ -695,16 +711,14 @@ impl Shared {
                 drop(newcomer.closed.take());
                 let opened = Client::connect(&service, options);
                 relay = self.lock();
-                let (taken, spare) = relay.0.adopt(newcomer, opened);
+                let (queued, spare) = relay.0.adopt(newcomer, opened);
                 if spare.is_some() {
                     drop(relay);
                     drop(spare);
                     relay = self.lock();
                 }
-                match taken {
-                    Taken::Queued(id, ticket) => (id, ticket),
-                    Taken::Replied | Taken::Connect(_) => return,
-                }
+                let Some(queued) = queued else { return };
+                queued
             }
         };
         let deadline = Instant::now() + self.inline;
