@@ -31,6 +31,7 @@ pub mod remote;
 pub mod report;
 pub mod report_cmd;
 pub mod report_plot;
+pub mod retime_cmd;
 pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod summary;

@@ -14,6 +14,7 @@ use sgp_cli::forward_cmd::{self, ForwardArgs, ForwardConfig};
 use sgp_cli::load_cmd::{self, LoadArgs};
 use sgp_cli::platform_cmd::{self, PlatformArgs};
 use sgp_cli::report_cmd::{self, ReportArgs};
+use sgp_cli::retime_cmd::{self, RetimeArgs, RetimeConfig};
 use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
@@ -59,6 +60,16 @@ enum Command {
     /// Forward dynamics of states and actuator forces from a CSV: x'' and lambda per row.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Forward(ForwardArgs),
+    /// The time-optimal motion along a path under the actuators' force and
+    /// speed limits (TOPP-RA on the full inverse dynamics), or with
+    /// --check how far a given timing is from them.
+    ///
+    /// Output: the trajectory columns at a fixed rate (so `sgp solve
+    /// --trajectory` and `sgp simulate` take it as it is) and `binding`, the
+    /// constraint that binds the row (force_limb3_max, force_limb2_min,
+    /// speed_limb1, or none at a switch).
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Retime(RetimeArgs),
     /// Simulate the motion under actuator forces (a table, or feed-forward + PD) by RK4 on forward dynamics.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Simulate(SimulateArgs),
@@ -98,6 +109,7 @@ fn main() -> ExitCode {
             ForwardConfig::from_args(&args).map_err(Into::into).and_then(|c| forward_cmd::run(&c))
         }
         Command::Simulate(args) => SimulateConfig::from_args(&args).and_then(|c| simulate_cmd::run(&c)),
+        Command::Retime(args) => RetimeConfig::from_args(&args).and_then(|c| retime_cmd::run(&c)),
         Command::Platform(args) => platform_cmd::run(&args),
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Workspace(args) => workspace_cmd::run(&args),

@@ -16,6 +16,8 @@
 //! - [`window`]: a window of up to [`window::WINDOW_MAX`] samples solved at once, laid out by sample lane (bit for bit the substructure solve).
 //! - [`dense`]: the paper's literal 24x24 route (cross-check and baseline).
 //! - [`energy`]: kinetic and potential energy, for the energy balance.
+//! - [`path`]: geometric paths x(s) (a case, a trajectory's rows, a spline through waypoints).
+//! - [`retime`]: the time-optimal timing of a path under force and speed limits (TOPP-RA).
 //! - [`trajectory`]: samples, the paper's seven cases, trajectory CSV.
 //! - [`output`]: the solve output CSV.
 //! - [`csv_columns`]: numeric CSV tables read by column name (one line reader for every CSV input).
@@ -40,9 +42,11 @@ pub mod kinematics;
 pub mod lanes;
 pub mod limits;
 pub mod output;
+pub mod path;
 pub mod platform;
 pub mod platform_file;
 pub mod reach;
+pub mod retime;
 pub mod rotation;
 pub mod simulate;
 pub mod status;

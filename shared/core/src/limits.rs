@@ -391,6 +391,17 @@ fn check_pose(model: &Platform, limits: &Limits, x: &[f64; 6], out: &mut LimitCh
     }
 }
 
+/// The geometric limits (joint bends, limb distance) that pose `x` (m,
+/// rad) breaks on `model`: the limits that no timing changes (none when the
+/// model has no `[limits]`). Allocation-free.
+pub fn check_geometry(model: &Platform, x: &[f64; 6]) -> LimitCheck {
+    let mut out = LimitCheck::default();
+    if let Some(limits) = model.limits() {
+        check_pose(model, limits, x, &mut out);
+    }
+    out
+}
+
 /// The limits that the solved sample at pose `x` (m, rad) with solution
 /// `sol` breaks on `model` (none when the model has no `[limits]`).
 /// Allocation-free.

@@ -203,12 +203,14 @@ pub enum TrajectoryError {
         expected: &'static str,
     },
     /// A row has the wrong number of fields.
-    #[error("{path}:{line}: expected 19 fields, found {found}")]
+    #[error("{path}:{line}: expected {expected} fields, found {found}")]
     FieldCount {
         /// File path.
         path: String,
         /// 1-based line.
         line: u64,
+        /// Fields in the header (19, or more with extra columns after them).
+        expected: usize,
         /// How many it has.
         found: usize,
     },
@@ -242,7 +244,8 @@ pub enum TrajectoryError {
     },
 }
 
-/// Reads a trajectory in the reference CSV format from any reader. `origin`
+/// Reads a trajectory in the reference CSV format from any reader (the 19
+/// columns first; columns after them are allowed and not read). `origin`
 /// names it in errors, which give the physical line (1-based; blank lines
 /// and CRLF endings count as they stand in the file). Non-finite numbers
 /// (`nan`, `inf`) are read as such: the solver gives those samples a status
@@ -269,14 +272,9 @@ pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<
             return Err(TrajectoryError::Header { path: path(), column: i + 1, found: found.to_string(), expected });
         }
     }
-    if fields.len() > TRAJECTORY_HEADER.len() {
-        return Err(TrajectoryError::Header {
-            path: path(),
-            column: TRAJECTORY_HEADER.len() + 1,
-            found: fields[TRAJECTORY_HEADER.len()].to_string(),
-            expected: "(end of line)",
-        });
-    }
+    // Columns after the 19 (a retimed trajectory's `binding`, say) are
+    // carried by every row and not read.
+    let width = fields.len();
     let mut samples = Vec::new();
     let mut row = [0.0; 19];
     while let Some((line, text)) = next_line()? {
@@ -297,8 +295,8 @@ pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<
                 text: field.chars().take(40).collect(),
             })?;
         }
-        if count != 19 {
-            return Err(TrajectoryError::FieldCount { path: path(), line, found: count });
+        if count != width {
+            return Err(TrajectoryError::FieldCount { path: path(), line, expected: width, found: count });
         }
         samples.push(Sample::from_row(&row));
     }
