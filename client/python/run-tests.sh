@@ -2,7 +2,8 @@
 # The Python client's tests (pytest) against the real sgpd and sgp binaries.
 # Creates the virtual environment client/python/.venv when it is missing
 # (python3 -m venv; pip install -e client/python[test,zenoh], which pulls
-# iceoryx2==0.10.0, eclipse-zenoh==1.10.2 and pytest from PyPI), then runs pytest.
+# iceoryx2==0.10.0, eclipse-zenoh==1.10.2, pytest and toppra==0.6.10 from
+# PyPI), then runs pytest.
 #
 # Build the binaries first:  cargo build --release
 # Usage: client/python/run-tests.sh [pytest args]
@@ -38,7 +39,7 @@ if ! "${pip[@]}" --version >/dev/null 2>&1; then
     pip=("$python" -m pip --python "$venv/bin/python")
 fi
 # Install (or repair) the package and the test tools; a no-op when present.
-if ! (cd / && "$venv/bin/python" -c "import sgp.client, sgp.remote, iceoryx2, pytest, zenoh") >/dev/null 2>&1; then
+if ! (cd / && "$venv/bin/python" -c "import sgp.client, sgp.remote, iceoryx2, pytest, zenoh, toppra") >/dev/null 2>&1; then
     "${pip[@]}" install --quiet --disable-pip-version-check -e "$here[test,zenoh]"
 fi
 

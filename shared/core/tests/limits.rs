@@ -288,3 +288,59 @@ proptest! {
         prop_assert!(brute - exact <= step, "{exact} vs {brute}");
     }
 }
+
+/// A value equal to its limit is within it (a retimed motion sits exactly
+/// on its limits): for `force_max`, `force = [min, max]`, `speed_max`, the
+/// joint bends and the limb distance, a limit set to the sample's own value
+/// is clear, and the next representable value inward breaks it.
+#[test]
+fn a_value_exactly_on_its_limit_is_within_it_and_one_ulp_past_is_not() {
+    let (s, sol) = solved(&Platform::preset("tsai2000").unwrap(), "case1")[37];
+    let m = limits::measure(&platform("tsai2000"), None, &s.x);
+    let (tau_hi, tau_lo) =
+        (sol.tau.iter().fold(f64::MIN, |a, &b| a.max(b)), sol.tau.iter().fold(f64::MAX, |a, &b| a.min(b)));
+    let tau_abs = sol.tau.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+    let speed = sol.d_dot.iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+    let ubend = m.universal_bend.iter().fold(0.0f64, |a, &b| a.max(b));
+    let sbend = m.spherical_bend.iter().fold(0.0f64, |a, &b| a.max(b));
+    let gap = m.neighbour_distance.iter().fold(f64::MAX, |a, &b| a.min(b));
+    let inward = |v: f64| f64::from_bits(v.to_bits() - 1); // next value towards 0 (v > 0)
+    let outward = |v: f64| f64::from_bits(v.to_bits() + 1);
+    let cases: Vec<(String, LimitKind, String)> = vec![
+        (format!("force_max = {tau_abs:?}"), LimitKind::Force, format!("force_max = {:?}", inward(tau_abs))),
+        (
+            format!("force = [{tau_lo:?}, {tau_hi:?}]"),
+            LimitKind::Force,
+            format!("force = [{tau_lo:?}, {:?}]", if tau_hi > 0.0 { inward(tau_hi) } else { outward(tau_hi) }),
+        ),
+        (
+            format!("force = [{tau_lo:?}, {tau_hi:?}]"),
+            LimitKind::Force,
+            format!("force = [{:?}, {tau_hi:?}]", if tau_lo > 0.0 { outward(tau_lo) } else { inward(tau_lo) }),
+        ),
+        (format!("speed_max = {speed:?}"), LimitKind::Speed, format!("speed_max = {:?}", inward(speed))),
+        (
+            format!("universal_joint_max = {ubend:?}"),
+            LimitKind::UniversalJoint,
+            format!("universal_joint_max = {:?}", inward(ubend)),
+        ),
+        (
+            format!("spherical_joint_max = {sbend:?}"),
+            LimitKind::SphericalJoint,
+            format!("spherical_joint_max = {:?}", inward(sbend)),
+        ),
+        (
+            format!("limb_distance_min = {gap:?}"),
+            LimitKind::Collision,
+            format!("limb_distance_min = {:?}", outward(gap)),
+        ),
+    ];
+    for (on, kind, past) in cases {
+        let model = tsai_with(&format!("[limits]\n{on}\n")).unwrap();
+        let c = limits::check(&model, &s.x, &sol);
+        assert!(c.is_clear(), "`{on}`: a value equal to the limit must be within it, got {c:?}");
+        let model = tsai_with(&format!("[limits]\n{past}\n")).unwrap();
+        let c = limits::check(&model, &s.x, &sol);
+        assert_eq!(c.flags, kind.bit(), "`{past}`: one ulp past must break {kind:?}");
+    }
+}

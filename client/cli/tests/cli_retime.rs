@@ -1,0 +1,237 @@
+//! `sgp retime` end to end, with the real binary: the retimed output, solved
+//! again by `sgp solve` on a platform file with the same limits (and the
+//! payload in its mass), within every limit; `--check`; infeasible paths and
+//! malformed waypoints.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn data(file: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
+}
+
+fn sgp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sgp-retime-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn text(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A platform file: `base` with `[limits]` appended and its platform mass
+/// `mass` replaced by `heavier` (the payload carried in the mass, for
+/// `sgp solve`, which has no payload option).
+fn platform_file(name: &str, base: &str, limits: &str, mass: &str, heavier: &str) -> PathBuf {
+    let mut t = std::fs::read_to_string(data(base)).unwrap();
+    assert!(t.contains(mass), "{base} has no `{mass}`");
+    t = t.replacen(mass, heavier, 1);
+    if !limits.is_empty() {
+        t = format!("{t}\n{limits}\n");
+    }
+    let p = tmp(name);
+    std::fs::write(&p, t).unwrap();
+    p
+}
+
+/// Runs `sgp solve` on the retimed file with `check` (a platform file
+/// with limits): every sample ok, no limit broken, every |tau_i| <= force x (1 + 1e-6).
+fn assert_solved_within(retimed: &PathBuf, check: &PathBuf, force: f64) -> usize {
+    let out = sgp(&["solve", "--platform", check.to_str().unwrap(), "--trajectory", retimed.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out));
+    let csv = String::from_utf8(out.stdout).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (status, limit) = (col("status"), col("limit"));
+    let mut rows = 0;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f[status], "ok", "{line}");
+        assert_eq!(f[limit], "", "a limit broken: {line}");
+        for i in 1..=6 {
+            let tau: f64 = f[col(&format!("tau{i}"))].parse().unwrap();
+            assert!(tau.abs() <= force * (1.0 + 1e-6), "tau{i} = {tau}");
+        }
+        rows += 1;
+    }
+    rows
+}
+
+#[test]
+fn retimed_paths_solve_within_the_limits_on_both_platforms_with_and_without_payload() {
+    let tsai_limits = "[limits]\nforce_max = 40.0\nspeed_max = 1.0";
+    let desk_limits = ""; // desk6_limits.toml has its own: force = [-30, 40], speed_max = 0.6
+    for (name, base, limits, mass, payload, heavier, force, sources) in [
+        (
+            "tsai",
+            "tsai2000.toml",
+            tsai_limits,
+            "mass = 1.5",
+            "0",
+            "mass = 1.5",
+            40.0,
+            vec!["--case=1", "--case=4", "--trajectory=case7.csv"],
+        ),
+        (
+            "tsai_heavy",
+            "tsai2000.toml",
+            tsai_limits,
+            "mass = 1.5",
+            "0.8",
+            "mass = 2.3",
+            40.0,
+            vec!["--case=2", "--case=6"],
+        ),
+        (
+            "desk",
+            "desk6_limits.toml",
+            desk_limits,
+            "mass = 3.0",
+            "0",
+            "mass = 3.0",
+            40.0,
+            vec!["--trajectory=p1.csv", "--trajectory=p2.csv"],
+        ),
+        (
+            "desk_heavy",
+            "desk6_limits.toml",
+            desk_limits,
+            "mass = 3.0",
+            "1.5",
+            "mass = 4.5",
+            40.0,
+            vec!["--trajectory=p1.csv"],
+        ),
+    ] {
+        let plain = platform_file(&format!("{name}_plain.toml"), base, limits, mass, mass);
+        let check = platform_file(&format!("{name}_check.toml"), base, limits, mass, heavier);
+        for source in sources {
+            let source = match source.strip_prefix("--trajectory=") {
+                Some(file) => format!("--trajectory={}", data(file).display()),
+                None => source.to_string(),
+            };
+            let out_file = tmp(&format!("{name}_{}.csv", source.len()));
+            let out = sgp(&[
+                "retime",
+                "--platform",
+                plain.to_str().unwrap(),
+                &source,
+                "--payload-mass",
+                payload,
+                "--out",
+                out_file.to_str().unwrap(),
+            ]);
+            assert!(out.status.success(), "{name} {source}: {}", text(&out));
+            let summary = text(&out);
+            assert!(summary.contains("duration: "), "{summary}");
+            let rows = assert_solved_within(&out_file, &check, force);
+            assert!(rows > 100, "{name} {source}: {rows} rows");
+            // The header is a trajectory's plus `binding`.
+            let head = std::fs::read_to_string(&out_file).unwrap();
+            assert!(head.lines().next().unwrap().ends_with(",ddphi_z,binding"));
+            assert!(head.contains("force_limb") || head.contains("speed_limb"), "no binding constraint named");
+        }
+    }
+}
+
+#[test]
+fn waypoints_are_retimed_and_malformed_ones_name_their_line() {
+    let good = tmp("moves.csv");
+    std::fs::write(
+        &good,
+        "t,x,y,z,phi_x,phi_y,phi_z\n0,-1.5,0,1,0,0,0\n1,-1.3,0.1,1.05,0.02,0,0.05\n2.5,-1.6,-0.1,0.95,0,0.03,0\n",
+    )
+    .unwrap();
+    let out_file = tmp("moves_out.csv");
+    let plot = tmp("moves.svg");
+    let out = sgp(&[
+        "retime",
+        "--waypoints",
+        good.to_str().unwrap(),
+        "--force-max",
+        "40",
+        "--speed-max",
+        "0.5",
+        "--out",
+        out_file.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    let check = platform_file(
+        "w_check.toml",
+        "tsai2000.toml",
+        "[limits]\nforce_max = 40.0\nspeed_max = 0.5",
+        "mass = 1.5",
+        "mass = 1.5",
+    );
+    assert_solved_within(&out_file, &check, 40.0);
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("maximum-velocity curve"));
+    for (name, body, want) in [
+        ("one.csv", "t,x,y,z,phi_x,phi_y,phi_z\n0,-1.5,0,1,0,0,0\n", "at least two rows"),
+        (
+            "back.csv",
+            "t,x,y,z,phi_x,phi_y,phi_z\n0,-1.5,0,1,0,0,0\n\n1,-1.4,0,1,0,0,0\n0.5,-1.3,0,1,0,0,0\n",
+            ":5: row 3: t = 0.5 does not increase",
+        ),
+        (
+            "nan.csv",
+            "t,x,y,z,phi_x,phi_y,phi_z\n0,-1.5,0,1,0,0,0\n1,-1.4,nan,1,0,0,0\n",
+            ":3: row 2: `y` is not a finite number",
+        ),
+        (
+            "text.csv",
+            "t,x,y,z,phi_x,phi_y,phi_z\n0,-1.5,0,1,0,0,0\n1,-1.4,abc,1,0,0,0\n",
+            ":3: field `y` = `abc` is not a number",
+        ),
+    ] {
+        let f = tmp(name);
+        std::fs::write(&f, body).unwrap();
+        let out = sgp(&["retime", "--waypoints", f.to_str().unwrap(), "--force-max", "40"]);
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", text(&out));
+        assert!(text(&out).contains(want), "{name}: {}", text(&out));
+        assert!(out.stdout.is_empty());
+    }
+}
+
+#[test]
+fn an_infeasible_path_exits_1_and_writes_no_rows() {
+    let out_file = tmp("infeasible.csv");
+    // Case 6 needs 25.5 N at rest on tsai2000.
+    let out = sgp(&["retime", "--case", "6", "--force-max", "20", "--out", out_file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(text(&out).contains("infeasible: grid point"), "{}", text(&out));
+    assert!(!out_file.exists(), "nothing that looks feasible is written");
+    // Through a singular pose (tsai2000 at z = 0.4 m, the spline's midpoint:
+    // grid point 500 of 1001; near it the forces grow past any limit).
+    let line = tmp("singular.csv");
+    std::fs::write(&line, "t,x,y,z,phi_x,phi_y,phi_z\n0,0,0,0.3,0,0,0\n1,0,0,0.5,0,0,0\n").unwrap();
+    let out = sgp(&["retime", "--waypoints", line.to_str().unwrap(), "--force-max", "1e9", "--grid", "1001"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(text(&out).contains("grid point 500 (s = 0.5)") && text(&out).contains("singular_pose"), "{}", text(&out));
+    assert!(out.stdout.is_empty());
+    // No limit at all.
+    let out = sgp(&["retime", "--case", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out).contains("no limit to retime against"), "{}", text(&out));
+}
+
+#[test]
+fn check_reports_the_time_scale_and_the_first_breach() {
+    let out = sgp(&["retime", "--case", "4", "--force-max", "22", "--check"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let report = String::from_utf8(out.stdout).unwrap();
+    assert!(report.contains("time_scale_max: 0.83"), "{report}");
+    assert!(report.contains("first_breach: sample ") && report.contains("force_limb"), "{report}");
+    let out = sgp(&["retime", "--case", "4", "--force-max", "30", "--check"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    let report = String::from_utf8(out.stdout).unwrap();
+    assert!(report.contains("executable: 100.00 %") && report.contains("first_breach: none"), "{report}");
+}
