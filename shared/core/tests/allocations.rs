@@ -69,3 +69,22 @@ fn checking_limits_allocates_nothing() {
         }
     }
 }
+
+#[test]
+fn retiming_allocates_nothing_per_grid_point() {
+    use sgp_core::path::Path;
+    use sgp_core::retime::{coefficients, parameterize, RetimeLimits, RetimeWorkspace};
+    let model = platform("tsai2000");
+    let path = Path::from_case(sgp_core::Case::new(1).unwrap());
+    let limits = RetimeLimits { force: Some([-40.0, 40.0]), speed: Some(1.0) };
+    let mut rws = RetimeWorkspace::new(&model, 1000).unwrap();
+    coefficients(&model, &mut rws, &path).unwrap();
+    parameterize(&mut rws, &limits).unwrap();
+    let before = allocations();
+    for _ in 0..3 {
+        coefficients(&model, &mut rws, &path).unwrap();
+        parameterize(&mut rws, &limits).unwrap();
+    }
+    assert_eq!(allocations() - before, 0, "coefficients + parameterize allocated");
+    assert!(rws.duration() > 0.0);
+}
