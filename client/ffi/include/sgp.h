@@ -15,6 +15,12 @@
 // at a character boundary.
 #define SGP_LAST_ERROR_CAPACITY 1024
 
+// `sgp retime`'s grid size without `--grid` (points).
+#define SGP_RETIME_GRID 1000
+
+// `sgp retime`'s output sampling period without `--dt` (s).
+#define SGP_RETIME_DT 1e-3
+
 // The ABI version of this header and library: bumped whenever a type's
 // layout or a function's signature changes. A program can compare
 // `sgp_abi_version()` (the library's) with this (its header's).
@@ -122,6 +128,35 @@ enum sgp_result
   SGP_IPC_ERROR = 22,
   // A client was used (or freed) on another thread than the one that connected it.
   SGP_WRONG_THREAD = 23,
+  // `sgp_retime_run`, `sgp_retime_samples`: the output buffer holds fewer
+  // samples than the timing has; `*count` is the number needed (the
+  // timing is kept in the handle: `sgp_retime_samples` copies it out
+  // without computing it again).
+  SGP_BUFFER_TOO_SMALL = 24,
+  // Retime: neither a force nor a speed limit (the fastest timing would be instantaneous).
+  SGP_RETIME_NO_LIMITS = 25,
+  // Retime: a force range that is not finite min < max, or a speed limit not finite > 0.
+  SGP_RETIME_BAD_LIMIT = 26,
+  // Retime: a grid of fewer than 2 points.
+  SGP_RETIME_GRID_TOO_SMALL = 27,
+  // Retime: an output sampling period that is not finite > 0.
+  SGP_RETIME_BAD_PERIOD = 28,
+  // A path's rows: fewer than two, a t that does not increase, or a
+  // number not finite (the message and `*row` name the 1-based row).
+  SGP_PATH_INVALID = 29,
+  // Retime: the path passes a pose no timing can serve (the solver's
+  // status and the grid point in the report's `failure`).
+  SGP_RETIME_POSE = 30,
+  // Retime: the path breaks a geometric limit (joint bend, limb
+  // distance: the limit's kind, the limb and the grid point in the
+  // report's `failure`).
+  SGP_RETIME_GEOMETRY = 31,
+  // Retime: no timing keeps the forces and speeds within the limits
+  // (from the grid point in the report's `failure`).
+  SGP_RETIME_INFEASIBLE = 32,
+  // Retime: the sampled motion still exceeded a limit after the last
+  // round of tightening (the excess in the report's `failure`).
+  SGP_RETIME_NOT_VERIFIED = 33,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -215,6 +250,30 @@ typedef uint32_t sgp_wait_mode;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// What bounds a timing (`sgp_retimed_sample.binding`,
+// `sgp_timing_check.breach_binding`).
+enum sgp_binding
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // No constraint within 1e-3 of its bound (a switch between two, or a cap).
+  SGP_BINDING_NONE = 0,
+  // A limb at its force maximum.
+  SGP_BINDING_FORCE_MAX = 1,
+  // A limb at its force minimum.
+  SGP_BINDING_FORCE_MIN = 2,
+  // A limb at its speed limit.
+  SGP_BINDING_SPEED = 3,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum sgp_binding sgp_binding;
+#else
+typedef uint32_t sgp_binding;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 // A connection to the daemon. Opaque; made by `sgp_client_connect`, freed
 // by `sgp_client_free`. It belongs to the thread that connected it
 // (iceoryx2's ports are per thread): any call on another thread returns
@@ -226,6 +285,18 @@ typedef struct sgp_client sgp_client;
 // `sgp_model_free`. Thread-safe: it never changes, any number of threads
 // may use one model at once (to make workspaces, to compare hashes).
 typedef struct sgp_model sgp_model;
+
+// A geometric path x(s) (docs/retime.md "Where the path comes from").
+// Opaque; made by `sgp_path_from_case`, `sgp_path_from_samples` or
+// `sgp_path_from_waypoints`, freed by `sgp_path_free`. Immutable:
+// shareable between threads.
+typedef struct sgp_path sgp_path;
+
+// A retime workspace: the model, the grid's preallocated arrays, and the
+// last run's samples. Opaque; made by `sgp_retime_new`, freed by
+// `sgp_retime_free`. One thread at a time (it may move between threads
+// between calls).
+typedef struct sgp_retime sgp_retime;
 
 // A solver for one platform and its preallocated state (the forward
 // kinematics' warm start among it). Opaque; made by `sgp_workspace_new`,
@@ -346,6 +417,146 @@ typedef struct sgp_response_header {
   // 0.
   uint64_t reserved;
 } sgp_response_header;
+
+// One instant of a motion: t, the pose, its rates and accelerations
+// (`sgp_core::Sample`, and the columns of a trajectory CSV file).
+typedef struct sgp_motion_sample {
+  // Time (s).
+  double t;
+  // Pose [x, y, z (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)].
+  double x[6];
+  // Its time derivative (m/s, rad/s; the angles' rates, not the angular velocity).
+  double xd[6];
+  // Its second time derivative (m/s^2, rad/s^2).
+  double xdd[6];
+} sgp_motion_sample;
+
+// A pose to pass at a time, without rates (`sgp_path_from_waypoints`).
+typedef struct sgp_waypoint {
+  // Time (s): the path parameter, strictly increasing.
+  double t;
+  // Pose [x, y, z (m), phi_x, phi_y, phi_z (rad)].
+  double x[6];
+} sgp_waypoint;
+
+// The limits a timing must respect. A limit counts only with its flag
+// set (then its numbers are checked: a NaN is `SGP_RETIME_BAD_LIMIT`, never
+// "no limit"); at least one must be set.
+typedef struct sgp_retime_limits {
+  // With `use_force`: every tau_i >= this (N).
+  double force_min;
+  // With `use_force`: every tau_i <= this (N).
+  double force_max;
+  // With `use_speed`: every abs(d_i') <= this (m/s).
+  double speed_max;
+  // Whether the force range [force_min, force_max] applies.
+  bool use_force;
+  // Whether the speed limit applies.
+  bool use_speed;
+} sgp_retime_limits;
+
+// One output sample of `sgp_retime_run`: the motion at t (from 0, every
+// dt), its forces and limb rates as the check solved them, and what bounds
+// its grid interval.
+typedef struct sgp_retimed_sample {
+  // Time (s): k * dt.
+  double t;
+  // Pose [x, y, z (m), phi_x, phi_y, phi_z (rad)].
+  double x[6];
+  // Its rates (m/s, rad/s).
+  double xd[6];
+  // Its accelerations (m/s^2, rad/s^2).
+  double xdd[6];
+  // The actuator forces tau_i (N).
+  double tau[6];
+  // The limb rates d_i' (m/s).
+  double d_dot[6];
+  // The grid interval it lies in (0-based).
+  uint64_t interval;
+  // `sgp_binding` code of that interval's binding constraint.
+  uint32_t binding;
+  // Its limb (1-based; 0 with `SGP_BINDING_NONE`).
+  uint32_t binding_limb;
+} sgp_retimed_sample;
+
+// Where and why a retime failed (`sgp_retime_report.failure`); zeros and
+// NaN after a success.
+typedef struct sgp_retime_failure {
+  // `SGP_RETIME_POSE`, `_GEOMETRY`, `_INFEASIBLE`: the 0-based grid point
+  // (for a pose the check found, the output sample); else 0.
+  uint64_t index;
+  // Its path parameter (for a sample the check found: its t); else NaN.
+  double s;
+  // `SGP_RETIME_POSE`: the solver's value (a limb's length (m) or tilt
+  // (rad), the condition number, the pitch (rad)); `_GEOMETRY`: the
+  // value that breaks the limit (rad, m); `_NOT_VERIFIED`: the largest
+  // excess as a share of the limit; `_BAD_LIMIT`, `_BAD_PERIOD`: the
+  // value refused (the force limit's min); else NaN.
+  double value;
+  // `SGP_RETIME_POSE`: the solver's `sgp_status` code; else 0.
+  uint32_t status;
+  // `SGP_RETIME_GEOMETRY`: the limit's `SGP_WARNING_*` bit; else 0.
+  uint32_t limit;
+  // The 1-based limb (geometry: for a collision, the first of the pair;
+  // pose: the limb the solver names, 0 for a whole-platform status); else 0.
+  uint32_t limb;
+  // `SGP_PATH_INVALID`: the 1-based row; else 0.
+  uint32_t row;
+} sgp_retime_failure;
+
+// What `sgp_retime_run` found: the timing's figures after a success (or
+// `SGP_BUFFER_TOO_SMALL`), where it failed after a failure.
+typedef struct sgp_retime_report {
+  // The timing's duration (s); NaN after a failure.
+  double duration;
+  // The path parameter's range (the input's duration, s).
+  double input_duration;
+  // The largest margin taken off the limits at a grid point (a share of
+  // the limit; 0 when the first timing held).
+  double margin;
+  // The largest abs(tau_i) of the output samples (N).
+  double peak_force;
+  // The largest abs(d_i') of the output samples (m/s).
+  double peak_speed;
+  // Per limb, the share of the output samples at its force limit (within 1e-3).
+  double force_share[6];
+  // Per limb, the share of the output samples at its speed limit (within 1e-3).
+  double speed_share[6];
+  // Rounds of the check-and-tighten loop (1: the first timing held).
+  uint32_t rounds;
+  // Grid points with a margin.
+  uint32_t margin_points;
+  // Where and why it failed.
+  struct sgp_retime_failure failure;
+} sgp_retime_report;
+
+// What `sgp_retime_check` finds of a given timing (`sgp retime --check`).
+typedef struct sgp_timing_check {
+  // The largest uniform time scale k (t -> t / k: k > 1 is faster) at
+  // which every sample stays within the limits; NaN when none does (a
+  // sample breaks one even infinitely slowly).
+  double k_max;
+  // The share of the path (of its t range) executable at the given
+  // timing: up to the first sample that breaks a limit (1 when none does).
+  double executable;
+  // The first sample that breaks a limit (with `breached`): its t (s).
+  double breach_t;
+  // The value that breaks the limit (N or m/s); NaN for a pose the solver refuses.
+  double breach_value;
+  // Samples within every limit at the given timing.
+  uint64_t within;
+  // The first sample that breaks a limit (0-based, with `breached`).
+  uint64_t breach_index;
+  // The `sgp_binding` code of the limit it breaks (`SGP_BINDING_NONE`
+  // when the solver refuses the pose).
+  uint32_t breach_binding;
+  // Its limb (1-based; for a pose refused, the limb the solver names or 0).
+  uint32_t breach_limb;
+  // The solver's `sgp_status` code when it refuses the pose; else 0.
+  uint32_t breach_status;
+  // Whether a sample breaks a limit (then the `breach_*` fields say which).
+  bool breached;
+} sgp_timing_check;
 
 #ifdef __cplusplus
 extern "C" {
@@ -559,6 +770,141 @@ sgp_result sgp_model_name(const struct sgp_model *model, char *buf, size_t len, 
 // # Safety
 // `model`: NULL or a live model; `hash`: NULL or `SGP_HASH_LEN` writable bytes.
 sgp_result sgp_model_hash(const struct sgp_model *model, uint8_t *hash);
+
+// The path of reference case `case_number` (1 to 7, the paper's Table 1)
+// over one period, s = its time (s): exact, by the harmonic formulas.
+// `*out` is the new path (NULL on failure; `SGP_BAD_ARGUMENT` for another
+// number).
+//
+// # Safety
+// `out`: NULL or writable.
+sgp_result sgp_path_from_case(uint32_t case_number, struct sgp_path **out);
+
+// The path of a trajectory's `n` samples: s = their t (strictly
+// increasing), x_s = their xd and x_ss = their xdd at every sample, the
+// quintic Hermite polynomial between them. `*out` is the new path (NULL
+// on failure). Fewer than two samples, a t that does not increase or a
+// number not finite is `SGP_PATH_INVALID`: the message names the row and
+// the column, and `*row` (may be NULL) gets the 1-based row (0 when there
+// are too few). Allocates (set-up).
+//
+// # Safety
+// `samples`: NULL or `n` readable elements; `out`: NULL or writable;
+// `row`: NULL or writable.
+sgp_result sgp_path_from_samples(const struct sgp_motion_sample *samples,
+                                 size_t n,
+                                 struct sgp_path **out,
+                                 size_t *row);
+
+// The clamped cubic spline through `n` waypoints (zero rates at both
+// ends; s = their t, strictly increasing). `*out` is the new path (NULL
+// on failure); errors as `sgp_path_from_samples`. Allocates (set-up).
+//
+// # Safety
+// `points`: NULL or `n` readable elements; `out`: NULL or writable;
+// `row`: NULL or writable.
+sgp_result sgp_path_from_waypoints(const struct sgp_waypoint *points,
+                                   size_t n,
+                                   struct sgp_path **out,
+                                   size_t *row);
+
+// The path parameter's range [`*start`, `*end`] (s for every source).
+//
+// # Safety
+// `path`: NULL or a live path; `start`, `end`: NULL or writable.
+sgp_result sgp_path_range(const struct sgp_path *path, double *start, double *end);
+
+// Frees a path (NULL: nothing).
+//
+// # Safety
+// `path` must be NULL or a path from this library, not freed before, and
+// not in use by another thread.
+void sgp_path_free(struct sgp_path *path);
+
+// Makes a retime workspace for grids of `grid` points (`SGP_RETIME_GRID`,
+// 1000, is `sgp retime`'s default; at least 2) on `model` (which may be
+// freed afterwards: the workspace keeps its own copy). `*out` is the new
+// workspace (NULL on failure; `SGP_RETIME_GRID_TOO_SMALL` below 2 points).
+// Allocates the grid's arrays: O(grid).
+//
+// # Safety
+// `model`: NULL or a live model; `out`: NULL or writable.
+sgp_result sgp_retime_new(const struct sgp_model *model, size_t grid, struct sgp_retime **out);
+
+// Frees a retime workspace (NULL: nothing).
+//
+// # Safety
+// `rt` must be NULL or a retime workspace from this library, not freed
+// before, and not in use by another thread.
+void sgp_retime_free(struct sgp_retime *rt);
+
+// The model's own limits (its `[limits]` table's force range and speed
+// limit; neither flag set without one) into `*limits`.
+//
+// # Safety
+// `model`: NULL or a live model; `limits`: NULL or writable.
+sgp_result sgp_retime_limits_of(const struct sgp_model *model, struct sgp_retime_limits *limits);
+
+// The time-optimal motion along `path` under `limits`, sampled every `dt`
+// seconds from t = 0 to the first multiple of `dt` at or after the end
+// (samples past the end are the end at rest): exactly
+// `sgp_core::retime::retime` on the workspace's grid (docs/retime.md).
+// Every sample is solved and checked within the limits.
+//
+// The samples go into `out` (room for `capacity`; NULL allowed when 0),
+// their number into `*count`. When they do not fit, the result is
+// `SGP_BUFFER_TOO_SMALL`, `*count` is the number needed, `*report` is
+// filled, and the timing is kept in the workspace: `sgp_retime_samples`
+// copies it out without computing it again. A failure is one of the
+// `SGP_RETIME_*` codes (`*count` 0), `report->failure` says where, and
+// the message says why. `report` may be NULL.
+//
+// Allocation: the workspace's sample vector grows to the largest number
+// of samples a run has had (the caller's buffer receives a copy); nothing
+// else.
+//
+// # Safety
+// `rt`: NULL or a live workspace used by no other thread; `path`: NULL or
+// a live path; `limits`: NULL or valid; `out`: NULL or `capacity`
+// writable elements; `count`: NULL or writable; `report`: NULL or writable.
+sgp_result sgp_retime_run(struct sgp_retime *rt,
+                          const struct sgp_path *path,
+                          const struct sgp_retime_limits *limits,
+                          double dt,
+                          struct sgp_retimed_sample *out,
+                          size_t capacity,
+                          size_t *count,
+                          struct sgp_retime_report *report);
+
+// Copies the samples of the workspace's last successful `sgp_retime_run`
+// (none after a failure, or before any run) into `out` (room for
+// `capacity`; NULL allowed when 0), their number into `*count`;
+// `SGP_BUFFER_TOO_SMALL` when they do not fit (`*count` the number
+// needed). Allocation-free.
+//
+// # Safety
+// `rt`: NULL or a live workspace used by no other thread; `out`: NULL or
+// `capacity` writable elements; `count`: NULL or writable.
+sgp_result sgp_retime_samples(const struct sgp_retime *rt,
+                              struct sgp_retimed_sample *out,
+                              size_t capacity,
+                              size_t *count);
+
+// Checks the timing of `n` samples (a trajectory, t increasing) against
+// `limits` on the workspace's model: the largest uniform time scale at
+// which every sample stays within them, and the share executable as it is
+// (`sgp_core::retime::check_timing`). Result into `*check`. Errors:
+// `SGP_RETIME_NO_LIMITS`, `SGP_RETIME_BAD_LIMIT`. Allocation: the
+// workspace's copy of the samples grows to the largest `n` checked.
+//
+// # Safety
+// `rt`: NULL or a live workspace used by no other thread; `samples`: NULL
+// or `n` readable elements; `limits`: NULL or valid; `check`: NULL or writable.
+sgp_result sgp_retime_check(struct sgp_retime *rt,
+                            const struct sgp_motion_sample *samples,
+                            size_t n,
+                            const struct sgp_retime_limits *limits,
+                            struct sgp_timing_check *check);
 
 // Makes a workspace for `model` (which may be freed afterwards: the
 // workspace keeps its own copy). `*out` is the new workspace (NULL on failure).

@@ -78,6 +78,35 @@ pub enum sgp_result {
     SGP_IPC_ERROR = 22,
     /// A client was used (or freed) on another thread than the one that connected it.
     SGP_WRONG_THREAD = 23,
+    /// `sgp_retime_run`, `sgp_retime_samples`: the output buffer holds fewer
+    /// samples than the timing has; `*count` is the number needed (the
+    /// timing is kept in the handle: `sgp_retime_samples` copies it out
+    /// without computing it again).
+    SGP_BUFFER_TOO_SMALL = 24,
+    /// Retime: neither a force nor a speed limit (the fastest timing would be instantaneous).
+    SGP_RETIME_NO_LIMITS = 25,
+    /// Retime: a force range that is not finite min < max, or a speed limit not finite > 0.
+    SGP_RETIME_BAD_LIMIT = 26,
+    /// Retime: a grid of fewer than 2 points.
+    SGP_RETIME_GRID_TOO_SMALL = 27,
+    /// Retime: an output sampling period that is not finite > 0.
+    SGP_RETIME_BAD_PERIOD = 28,
+    /// A path's rows: fewer than two, a t that does not increase, or a
+    /// number not finite (the message and `*row` name the 1-based row).
+    SGP_PATH_INVALID = 29,
+    /// Retime: the path passes a pose no timing can serve (the solver's
+    /// status and the grid point in the report's `failure`).
+    SGP_RETIME_POSE = 30,
+    /// Retime: the path breaks a geometric limit (joint bend, limb
+    /// distance: the limit's kind, the limb and the grid point in the
+    /// report's `failure`).
+    SGP_RETIME_GEOMETRY = 31,
+    /// Retime: no timing keeps the forces and speeds within the limits
+    /// (from the grid point in the report's `failure`).
+    SGP_RETIME_INFEASIBLE = 32,
+    /// Retime: the sampled motion still exceeded a limit after the last
+    /// round of tightening (the excess in the report's `failure`).
+    SGP_RETIME_NOT_VERIFIED = 33,
 }
 
 impl sgp_result {
@@ -86,7 +115,7 @@ impl sgp_result {
         &Self::ALL
     }
 
-    const ALL: [sgp_result; 24] = [
+    const ALL: [sgp_result; 34] = [
         Self::SGP_OK,
         Self::SGP_NULL_ARGUMENT,
         Self::SGP_BAD_LENGTH,
@@ -111,6 +140,16 @@ impl sgp_result {
         Self::SGP_PROTOCOL_ERROR,
         Self::SGP_IPC_ERROR,
         Self::SGP_WRONG_THREAD,
+        Self::SGP_BUFFER_TOO_SMALL,
+        Self::SGP_RETIME_NO_LIMITS,
+        Self::SGP_RETIME_BAD_LIMIT,
+        Self::SGP_RETIME_GRID_TOO_SMALL,
+        Self::SGP_RETIME_BAD_PERIOD,
+        Self::SGP_PATH_INVALID,
+        Self::SGP_RETIME_POSE,
+        Self::SGP_RETIME_GEOMETRY,
+        Self::SGP_RETIME_INFEASIBLE,
+        Self::SGP_RETIME_NOT_VERIFIED,
     ];
 
     /// The text of [`sgp_result_str`], NUL-terminated.
@@ -142,6 +181,18 @@ impl sgp_result {
             Self::SGP_PROTOCOL_ERROR => "an answer did not match its request\0",
             Self::SGP_IPC_ERROR => "iceoryx2 failed\0",
             Self::SGP_WRONG_THREAD => "the client belongs to another thread\0",
+            Self::SGP_BUFFER_TOO_SMALL => "the output buffer is too small (the count needed is returned)\0",
+            Self::SGP_RETIME_NO_LIMITS => "no limit to retime against (give a force limit, a speed limit or both)\0",
+            Self::SGP_RETIME_BAD_LIMIT => "a retime limit is not valid (force: finite min < max; speed: finite > 0)\0",
+            Self::SGP_RETIME_GRID_TOO_SMALL => "the retime grid needs at least 2 points\0",
+            Self::SGP_RETIME_BAD_PERIOD => "the sampling period is not a finite number > 0\0",
+            Self::SGP_PATH_INVALID => {
+                "the path's rows are not valid (too few, t not increasing, a number not finite)\0"
+            }
+            Self::SGP_RETIME_POSE => "the path passes a pose that no timing can serve\0",
+            Self::SGP_RETIME_GEOMETRY => "the path breaks a geometric limit that no timing changes\0",
+            Self::SGP_RETIME_INFEASIBLE => "no timing keeps the forces and speeds within the limits\0",
+            Self::SGP_RETIME_NOT_VERIFIED => "the sampled motion still exceeds a limit after the last round\0",
         }
     }
 }

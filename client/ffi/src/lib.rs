@@ -9,6 +9,9 @@
 //!    `sgp_client::client::Client`): call with a timeout, or submit and
 //!    poll/wait, every request kind, windows of up to `SGP_WINDOW` samples,
 //!    the platform-hash check at connect.
+//! 3. Motion generation: [`path`] (`sgp_path`) and [`retime`]
+//!    (`sgp_retime`): the time-optimal motion along a path under force and
+//!    speed limits (`sgp_core::retime`).
 //!
 //! In the style of rustls-ffi: opaque handles made and freed by the
 //! library; every fallible function returns an [`error::sgp_result`] code
@@ -25,6 +28,8 @@ pub mod case;
 pub mod client;
 pub mod error;
 pub mod model;
+pub mod path;
+pub mod retime;
 pub mod types;
 pub mod workspace;
 
@@ -36,6 +41,8 @@ pub use case::sgp_case_requests;
 pub use client::*;
 pub use error::{sgp_debug_inject_panic, sgp_last_error, sgp_result, sgp_result_str, SGP_LAST_ERROR_CAPACITY};
 pub use model::*;
+pub use path::*;
+pub use retime::*;
 pub use types::*;
 pub use workspace::*;
 

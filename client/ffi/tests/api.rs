@@ -192,6 +192,9 @@ fn a_panic_at_any_entry_point_is_a_result_code() {
     };
     let mut seq = 0;
     let mut h = sgp_response_header::default();
+    let (mut path, mut rt, mut count) = (ptr::null_mut(), ptr::null_mut(), 0);
+    let mut limits = sgp_retime_limits::default();
+    let mut check = std::mem::MaybeUninit::<sgp_timing_check>::uninit();
     let p = sgp_result::SGP_PANIC;
     let name = c("tsai2000");
     // SAFETY (every call below): valid pointers and lengths.
@@ -215,6 +218,24 @@ fn a_panic_at_any_entry_point_is_a_result_code() {
             sgp_client_reconnect(ptr::null_mut()),
             sgp_client_platform_hash(ptr::null_mut(), [0u8; 32].as_mut_ptr()),
             sgp_client_free(ptr::dangling_mut::<sgp_client>()),
+            sgp_path_from_case(1, &mut path),
+            sgp_path_from_samples([sgp_motion_sample::default(); 2].as_ptr(), 2, &mut path, ptr::null_mut()),
+            sgp_path_from_waypoints([sgp_waypoint::default(); 2].as_ptr(), 2, &mut path, ptr::null_mut()),
+            sgp_path_range(ptr::null(), &mut 0.0, &mut 0.0),
+            sgp_retime_new(model.0, 10, &mut rt),
+            sgp_retime_limits_of(model.0, &mut limits),
+            sgp_retime_run(
+                ptr::null_mut(),
+                ptr::null(),
+                &limits,
+                1e-3,
+                ptr::null_mut(),
+                0,
+                &mut count,
+                ptr::null_mut(),
+            ),
+            sgp_retime_samples(ptr::null(), ptr::null_mut(), 0, &mut count),
+            sgp_retime_check(ptr::null_mut(), ptr::null(), 0, &limits, check.as_mut_ptr()),
         ]
     };
     for (k, code) in codes.iter().enumerate() {
@@ -222,7 +243,7 @@ fn a_panic_at_any_entry_point_is_a_result_code() {
     }
     panics();
     sgp_debug_inject_panic(false);
-    assert!(m.is_null() && w.is_null() && cl.is_null());
+    assert!(m.is_null() && w.is_null() && cl.is_null() && path.is_null() && rt.is_null());
     // The workspace still works after a panic caught before its body.
     assert_eq!(ws.solve_into(&req, &s, &mut out), sgp_result::SGP_OK, "{}", last_error());
 }
