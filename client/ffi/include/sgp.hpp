@@ -11,10 +11,13 @@
 //   throws sgp::BadExpectedAccess (std::abort() without exceptions).
 // - Samples: the C structs (sgp::SampleIn, sgp::SampleOut), windows as
 //   std::array<SampleIn, N>, vectors as std::array<double, 6> (sgp::Vec6).
+// - Motion generation: sgp::Path and sgp::Retime (the time-optimal motion
+//   along a path under force and speed limits), the timing as a
+//   std::vector<sgp::RetimedSample> (set-up code, not a control cycle).
 //
-// Threading is the C API's: a Model may be shared by threads; a Workspace
-// is used by one thread at a time; a Client belongs to the thread that
-// connected it. See docs/c-api.md.
+// Threading is the C API's: a Model (and a Path) may be shared by threads;
+// a Workspace (and a Retime) is used by one thread at a time; a Client
+// belongs to the thread that connected it. See docs/c-api.md.
 #ifndef SGP_HPP
 #define SGP_HPP
 
@@ -26,6 +29,7 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 #if defined(__cpp_exceptions)
 #include <stdexcept>
 #endif
@@ -339,6 +343,148 @@ class Client {
   };
   explicit Client(sgp_client* c) : p_(c) {}
   std::unique_ptr<sgp_client, Free> p_;
+};
+
+/// One instant of a motion: t, x, x', x'' (a trajectory's row).
+using MotionSample = sgp_motion_sample;
+/// A pose to pass at a time t.
+using Waypoint = sgp_waypoint;
+/// One sample of a timing: the motion, its forces and limb rates, what binds it.
+using RetimedSample = sgp_retimed_sample;
+/// The force range and speed limit of a timing (each with its flag).
+using RetimeLimits = sgp_retime_limits;
+/// What Retime::run found (or, after a failure, where it failed: `failure`).
+using RetimeReport = sgp_retime_report;
+/// What Retime::check found of a given timing.
+using TimingCheck = sgp_timing_check;
+
+/// `limits` with the force range [min, max] (N).
+inline RetimeLimits force_limit(double min, double max, RetimeLimits limits = {}) {
+  limits.use_force = true;
+  limits.force_min = min;
+  limits.force_max = max;
+  return limits;
+}
+/// `limits` with the speed limit abs(d_i') <= `max` (m/s).
+inline RetimeLimits speed_limit(double max, RetimeLimits limits = {}) {
+  limits.use_speed = true;
+  limits.speed_max = max;
+  return limits;
+}
+/// The model's own `[limits]` (neither flag set without one).
+inline RetimeLimits limits_of(const Model& model) {
+  RetimeLimits l{};
+  (void)sgp_retime_limits_of(model.get(), &l);
+  return l;
+}
+
+namespace detail {
+/// The rows of `v`; never NULL (the C API refuses NULL whatever the count: an empty vector is then
+/// the call's own error, too few rows).
+template <class T>
+const T* rows(const std::vector<T>& v) {
+  static const T none{};
+  return v.empty() ? &none : v.data();
+}
+}  // namespace detail
+
+/// A geometric path x(s): a reference case, a trajectory's samples or waypoints. Shareable between threads.
+class Path {
+ public:
+  /// Reference case `number` (1 to 7) over one period.
+  static Expected<Path> from_case(std::uint32_t number) {
+    sgp_path* p = nullptr;
+    sgp_result r = sgp_path_from_case(number, &p);
+    if (r != SGP_OK) return Error::last(r);
+    return Path(p);
+  }
+  /// A trajectory's samples (t strictly increasing; quintic Hermite between them).
+  /// On SGP_PATH_INVALID, `*row` (when given) is the 1-based row the message names.
+  static Expected<Path> from_samples(const std::vector<MotionSample>& samples, std::size_t* row = nullptr) {
+    sgp_path* p = nullptr;
+    sgp_result r = sgp_path_from_samples(detail::rows(samples), samples.size(), &p, row);
+    if (r != SGP_OK) return Error::last(r);
+    return Path(p);
+  }
+  /// The clamped cubic spline through waypoints (zero rates at both ends).
+  static Expected<Path> from_waypoints(const std::vector<Waypoint>& points, std::size_t* row = nullptr) {
+    sgp_path* p = nullptr;
+    sgp_result r = sgp_path_from_waypoints(detail::rows(points), points.size(), &p, row);
+    if (r != SGP_OK) return Error::last(r);
+    return Path(p);
+  }
+  /// The path parameter's range [start, end] (s).
+  std::pair<double, double> range() const {
+    std::pair<double, double> r{0.0, 0.0};
+    (void)sgp_path_range(get(), &r.first, &r.second);
+    return r;
+  }
+  const sgp_path* get() const { return p_.get(); }
+
+ private:
+  struct Free {
+    void operator()(sgp_path* p) const { sgp_path_free(p); }
+  };
+  explicit Path(sgp_path* p) : p_(p) {}
+  std::unique_ptr<sgp_path, Free> p_;
+};
+
+/// The time-optimal motion along a path under force and speed limits, on a grid of a fixed size
+/// (docs/retime.md). One thread at a time.
+class Retime {
+ public:
+  /// A workspace for grids of `grid` points (at least 2) on `model`.
+  static Expected<Retime> make(const Model& model, std::size_t grid = SGP_RETIME_GRID) {
+    sgp_retime* p = nullptr;
+    sgp_result r = sgp_retime_new(model.get(), grid, &p);
+    if (r != SGP_OK) return Error::last(r);
+    return Retime(p);
+  }
+
+  /// The timing of `path` under `limits`, sampled every `dt` s, into `out` (resized to the samples; it
+  /// grows only when they do not fit its capacity). `report` (when given) gets the figures, or where it
+  /// failed.
+  Expected<void> run(const Path& path, const RetimeLimits& limits, double dt, std::vector<RetimedSample>& out,
+                     RetimeReport* report = nullptr) {
+    out.resize(out.capacity());
+    std::size_t count = 0;
+    sgp_result r = sgp_retime_run(p_.get(), path.get(), &limits, dt, out.data(), out.size(), &count, report);
+    if (r == SGP_BUFFER_TOO_SMALL) {
+      // The timing is kept in the workspace: copied out, not computed again.
+      out.resize(count);
+      r = sgp_retime_samples(p_.get(), out.data(), out.size(), &count);
+    }
+    if (r != SGP_OK) {
+      out.clear();
+      return Error::last(r);
+    }
+    out.resize(count);
+    return {};
+  }
+  /// The timing as a new vector (value() throws sgp::BadExpectedAccess on a failure).
+  Expected<std::vector<RetimedSample>> run(const Path& path, const RetimeLimits& limits, double dt = SGP_RETIME_DT,
+                                           RetimeReport* report = nullptr) {
+    std::vector<RetimedSample> out;
+    Expected<void> r = run(path, limits, dt, out, report);
+    if (!r) return r.error();
+    return out;
+  }
+
+  /// How far the timing of `samples` is from `limits`: the largest uniform time scale, the share executable.
+  Expected<TimingCheck> check(const std::vector<MotionSample>& samples, const RetimeLimits& limits) {
+    TimingCheck c{};
+    sgp_result r = sgp_retime_check(p_.get(), detail::rows(samples), samples.size(), &limits, &c);
+    if (r != SGP_OK) return Error::last(r);
+    return c;
+  }
+  sgp_retime* get() { return p_.get(); }
+
+ private:
+  struct Free {
+    void operator()(sgp_retime* p) const { sgp_retime_free(p); }
+  };
+  explicit Retime(sgp_retime* p) : p_(p) {}
+  std::unique_ptr<sgp_retime, Free> p_;
 };
 
 }  // namespace sgp

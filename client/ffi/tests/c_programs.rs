@@ -5,7 +5,9 @@
 //! in-process, and every answer they print is the Rust offline answer bit
 //! for bit; the in-process path and the malformed-input program run under
 //! valgrind without a leak or an invalid access; a SIGKILLed daemon is
-//! reported by the C program within its timeout.
+//! reported by the C program within its timeout; the C++ retime program
+//! (tests/c/retime.cpp, through sgp.hpp) gives sgp_core::retime's timing
+//! bit for bit and its failures their codes, also under valgrind.
 
 mod common;
 
@@ -76,6 +78,7 @@ struct Programs {
     c: PathBuf,
     cpp: PathBuf,
     malformed: PathBuf,
+    retime: PathBuf,
 }
 
 fn programs() -> &'static Programs {
@@ -94,13 +97,18 @@ fn programs() -> &'static Programs {
         };
         let c = c_program("examples/c/motion_controller.c", "motion_controller_c");
         let malformed = c_program("client/ffi/tests/c/malformed.c", "malformed");
-        let cpp = dir.join("motion_controller_cpp");
-        let mut cmd = Command::new("c++");
-        cmd.args(["-std=c++17", "-O2", "-g", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
-        // The shared library by its path (it has no soname: the program records the path).
-        cmd.arg(repo().join("examples/cpp/motion_controller.cpp")).arg(&shared_lib).arg("-o").arg(&cpp);
-        run_compiler(cmd, "examples/cpp/motion_controller.cpp");
-        Programs { c, cpp, malformed }
+        let cpp_program = |source: &str, out: &str| {
+            let exe = dir.join(out);
+            let mut cmd = Command::new("c++");
+            cmd.args(["-std=c++17", "-O2", "-g", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
+            // The shared library by its path (it has no soname: the program records the path).
+            cmd.arg(repo().join(source)).arg(&shared_lib).arg("-o").arg(&exe);
+            run_compiler(cmd, source);
+            exe
+        };
+        let cpp = cpp_program("examples/cpp/motion_controller.cpp", "motion_controller_cpp");
+        let retime = cpp_program("client/ffi/tests/c/retime.cpp", "retime_cpp");
+        Programs { c, cpp, malformed, retime }
     })
 }
 
@@ -207,9 +215,13 @@ fn the_in_process_path_runs_clean_under_valgrind() {
     let dump = dir.join("local.txt");
     let dump_arg = dump.to_str().unwrap();
     let flags = ["--leak-check=full", "--error-exitcode=1"];
-    let runs: [(&Path, Vec<&str>); 2] = [
+    let retime_dump = dir.join("retime.txt");
+    let retime_arg = retime_dump.to_str().unwrap();
+    let runs: [(&Path, Vec<&str>); 3] = [
         (&p.c, vec!["--local", "--case", "3", "--kind", "fk", "--window", "4", "--cycles", "40", "--dump", dump_arg]),
         (&p.malformed, vec![]),
+        // A small grid and a coarse output: the C++ wrapper's paths, not the solver's speed, are what is checked.
+        (&p.retime, vec!["--case", "1", "--grid", "200", "--dt", "0.01", "--dump", retime_arg]),
     ];
     for (program, args) in runs {
         let mut cmd = scope.command(&valgrind);
@@ -227,6 +239,76 @@ fn the_in_process_path_runs_clean_under_valgrind() {
     let (got, dt, window) = read_dump(&dump);
     let want = offline(Kind::Fk, 0, &case_inputs(3, Kind::Fk, dt, got.len()), window);
     assert_same(&got, &want, "under valgrind");
+    check_retime_dump(&retime_dump, 1, [40.0, 1.0], 200, 0.01, "retime under valgrind");
+}
+
+/// One sample of a `retime.cpp --dump`: its 31 doubles' bits, and interval, binding, limb.
+type RetimeRow = (Vec<u64>, [u64; 3]);
+
+/// The samples a `retime.cpp --dump` wrote, and the duration's bits.
+fn read_retime_dump(path: &Path) -> (u64, Vec<RetimeRow>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().expect("a header line").split_whitespace().collect();
+    assert_eq!((head[0], head[2]), ("duration", "count"), "{head:?}");
+    let duration = u64::from_str_radix(head[1], 16).unwrap();
+    let rows: Vec<_> = lines
+        .map(|line| {
+            let w: Vec<&str> = line.split_whitespace().collect();
+            assert_eq!(w.len(), 31 + 3, "{line}");
+            let f = w[..31].iter().map(|h| u64::from_str_radix(h, 16).unwrap()).collect();
+            (f, [0, 1, 2].map(|k| w[31 + k].parse::<u64>().unwrap()))
+        })
+        .collect();
+    assert_eq!(rows.len(), head[3].parse::<usize>().unwrap());
+    (duration, rows)
+}
+
+/// Holds a `retime.cpp --dump` to sgp_core::retime of case `case` on
+/// tsai2000 under +-force N and speed m/s: the duration and every sample bit for bit.
+fn check_retime_dump(path: &Path, case: u8, [force, speed]: [f64; 2], grid: usize, dt: f64, what: &str) {
+    use sgp_core::retime::{retime, Binding, RetimeLimits, RetimeWorkspace};
+    let model = sgp_core::Platform::preset("tsai2000").unwrap();
+    let mut rws = RetimeWorkspace::new(&model, grid).unwrap();
+    let mut want = Vec::new();
+    let limits = RetimeLimits { force: Some([-force, force]), speed: Some(speed) };
+    let core_path = sgp_core::path::Path::from_case(sgp_core::Case::new(case).unwrap());
+    let report = retime(&model, &mut rws, &core_path, &limits, dt, &mut want).unwrap();
+    let (duration, got) = read_retime_dump(path);
+    assert_eq!(duration, report.duration.to_bits(), "{what}: duration {} s", report.duration);
+    assert_eq!(got.len(), want.len(), "{what}: samples");
+    for (k, ((f, tail), w)) in got.iter().zip(&want).enumerate() {
+        let s = &w.sample;
+        let mut numbers = vec![s.t];
+        for v in [&s.x, &s.xd, &s.xdd, &w.tau, &w.d_dot] {
+            numbers.extend_from_slice(v);
+        }
+        let bits: Vec<u64> = numbers.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(f, &bits, "{what}: sample {k}");
+        let (binding, limb) = match w.binding {
+            Binding::None => (0, 0),
+            Binding::ForceMax(j) => (1, u64::from(j) + 1),
+            Binding::ForceMin(j) => (2, u64::from(j) + 1),
+            Binding::Speed(j) => (3, u64::from(j) + 1),
+        };
+        assert_eq!(*tail, [w.interval as u64, binding, limb], "{what}: sample {k}");
+    }
+}
+
+#[test]
+fn the_cpp_retime_program_gives_the_cores_timing_bit_for_bit() {
+    let p = programs();
+    let scope = Scope::new("ffi-retime");
+    let dump = scratch_dir("ffi-c", "retime").join("case1.txt");
+    let args = ["--case", "1", "--force-max", "40", "--speed-max", "1", "--dump", dump.to_str().unwrap()];
+    let out = run(&scope, &p.retime, &args, Duration::from_secs(60));
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success() && text.contains("retime: ok"), "{}\n{text}", out.status);
+    assert!(text.contains("case 1: duration "), "{text}");
+    assert!(text.contains("singular: grid point ") && text.contains("singular_pose"), "{text}");
+    assert!(text.contains("back in time: row 3: t = 0.5 does not increase"), "{text}");
+    eprintln!("{}", text.lines().next().unwrap_or_default());
+    check_retime_dump(&dump, 1, [40.0, 1.0], sgp::SGP_RETIME_GRID, sgp::SGP_RETIME_DT, "C++ retime");
 }
 
 #[test]
@@ -305,4 +387,8 @@ fn sgp_hpp_compiles_without_exceptions() {
     cmd.args(["-std=c++17", "-fno-exceptions", "-fsyntax-only", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
     cmd.arg(repo().join("examples/cpp/motion_controller.cpp"));
     run_compiler(cmd, "examples/cpp/motion_controller.cpp with -fno-exceptions");
+    let mut cmd = Command::new("c++");
+    cmd.args(["-std=c++17", "-fno-exceptions", "-fsyntax-only", "-Wall", "-Wextra", "-Werror", "-I"]).arg(&include);
+    cmd.arg(repo().join("client/ffi/tests/c/retime.cpp"));
+    run_compiler(cmd, "client/ffi/tests/c/retime.cpp with -fno-exceptions");
 }
