@@ -2,7 +2,10 @@
 //! project's counting allocator: the in-process solve of every kind in
 //! windows, and the daemon calls (call, submit + wait, submit + poll) of
 //! every kind against a real sgpd, where iceoryx2's own allocations are
-//! counted apart (`sgp_core::alloc_count::foreign`) and only sgp's must be 0.
+//! counted apart (`sgp_core::alloc_count::foreign`) and only sgp's must be 0;
+//! and a retime run (`sgp_retime_run`, `sgp_retime_samples`, `sgp_retime_check`)
+//! allocates nothing once the workspace's sample vector has its size
+//! (docs/c-api.md "Retime": its only growth), nor does a failed run.
 
 mod common;
 
@@ -42,6 +45,48 @@ fn an_in_process_solve_allocates_nothing() {
     let before = counts();
     drop(Ws::new(&model));
     assert!((counts() - before).ours > 0, "the counting allocator is not installed");
+}
+
+#[test]
+fn a_retime_run_allocates_nothing_once_its_samples_fit() {
+    let model = Model::tsai();
+    let (mut rt, mut path) = (ptr::null_mut(), ptr::null_mut());
+    let limits =
+        sgp_retime_limits { force_min: -40.0, force_max: 40.0, speed_max: 1.0, use_force: true, use_speed: true };
+    let weak = sgp_retime_limits { force_min: -5.0, force_max: 5.0, ..limits };
+    let mut out = vec![sgp_retimed_sample::default(); 2000];
+    let checked: Vec<sgp_motion_sample> =
+        sgp_core::Case::new(4).unwrap().samples(201).iter().map(sgp_motion_sample::from).collect();
+    let mut check = std::mem::MaybeUninit::<sgp_timing_check>::uninit();
+    let (mut count, mut report) = (0, std::mem::MaybeUninit::<sgp_retime_report>::uninit());
+    // SAFETY (every call below): live handles, valid pointers, buffers of the capacities given.
+    unsafe {
+        assert_eq!(sgp_retime_new(model.0, 500, &mut rt), sgp_result::SGP_OK, "{}", last_error());
+        assert_eq!(sgp_path_from_case(1, &mut path), sgp_result::SGP_OK);
+        let run = |limits: &sgp_retime_limits, out: &mut [sgp_retimed_sample], count: &mut usize, report| {
+            sgp_retime_run(rt, path, limits, 1e-3, out.as_mut_ptr(), out.len(), count, report)
+        };
+        // The first run grows the workspace's vector, and the check's copy.
+        assert_eq!(run(&limits, &mut out, &mut count, report.as_mut_ptr()), sgp_result::SGP_OK, "{}", last_error());
+        assert_eq!(
+            sgp_retime_check(rt, checked.as_ptr(), checked.len(), &limits, check.as_mut_ptr()),
+            sgp_result::SGP_OK
+        );
+        let before = counts();
+        assert_eq!(run(&limits, &mut out, &mut count, report.as_mut_ptr()), sgp_result::SGP_OK);
+        assert_eq!(run(&limits, &mut out[..10], &mut count, report.as_mut_ptr()), sgp_result::SGP_BUFFER_TOO_SMALL);
+        assert_eq!(sgp_retime_samples(rt, out.as_mut_ptr(), out.len(), &mut count), sgp_result::SGP_OK);
+        assert_eq!(
+            sgp_retime_check(rt, checked.as_ptr(), checked.len(), &limits, check.as_mut_ptr()),
+            sgp_result::SGP_OK
+        );
+        assert_eq!(run(&weak, &mut out, &mut count, report.as_mut_ptr()), sgp_result::SGP_RETIME_INFEASIBLE);
+        let a = counts() - before;
+        assert_eq!((a.ours, a.theirs), (0, 0), "a retime run allocated");
+        assert!(count == 0 && last_error().contains("no timing keeps"), "{}", last_error());
+        sgp_path_free(path);
+        sgp_retime_free(rt);
+    }
 }
 
 #[test]
