@@ -298,6 +298,8 @@ fn check_retime_dump(path: &Path, case: u8, [force, speed]: [f64; 2], grid: usiz
 #[test]
 fn the_cpp_retime_program_gives_the_cores_timing_bit_for_bit() {
     let p = programs();
+    // Its second of CPU would slow the timed checks of the other programs (malformed.c's connect timeout).
+    let _serial = exclusive();
     let scope = Scope::new("ffi-retime");
     let dump = scratch_dir("ffi-c", "retime").join("case1.txt");
     let args = ["--case", "1", "--force-max", "40", "--speed-max", "1", "--dump", dump.to_str().unwrap()];
