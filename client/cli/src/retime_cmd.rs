@@ -244,6 +244,7 @@ pub fn run(config: &RetimeConfig) -> Result<u8, CliError> {
             eprintln!("no timing written");
             return Ok(INFEASIBLE);
         }
+        Err(e @ RetimeError::NotVerified { .. }) => return Err(CliError::input(format!("{e} (--grid)"))),
         Err(e) => return Err(CliError::runtime(e)),
     };
     let mut out = open_output(config.out.as_deref())?;

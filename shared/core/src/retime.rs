@@ -54,6 +54,9 @@ pub const X_CAP: f64 = 1e12;
 pub const ACTIVE: f64 = 1e-3;
 /// Rounds of the check-and-tighten loop of [`retime`] before it gives up.
 pub const MAX_ROUNDS: usize = 8;
+/// The most [`retime`]'s check takes off a limit at a grid point (a share
+/// of the limit): beyond it the grid is too coarse for the path.
+pub const MAX_MARGIN: f64 = 0.1;
 
 /// Grid points per window: three samples each (c, a + c, b + c).
 const POINTS_PER_WINDOW: usize = WINDOW_MAX / 3;
@@ -182,8 +185,11 @@ pub enum RetimeError {
         why: &'static str,
     },
     /// The check of the sampled motion found a limit still exceeded after
-    /// [`MAX_ROUNDS`] rounds of tightening.
-    #[error("the sampled motion still exceeds a limit by {excess:e} of it after {MAX_ROUNDS} rounds")]
+    /// [`MAX_ROUNDS`] rounds of tightening, or the tightening would take
+    /// more than [`MAX_MARGIN`] off a limit, or made the grid's problem
+    /// infeasible: the grid is too coarse for the path (between two grid
+    /// points the forces or speeds bend away from the straight line).
+    #[error("the sampled motion exceeds a limit by {excess:e} of it between grid points, and tightening the limits there does not help: the grid is too coarse for this path (give more grid points)")]
     NotVerified {
         /// The largest excess, as a share of the limit.
         excess: f64,
@@ -686,7 +692,8 @@ pub fn retime(
     for round in 1..=MAX_ROUNDS {
         if let Err(e) = topp_ra(rws) {
             out.clear();
-            return Err(e);
+            // After the first round only the margins can have made it infeasible.
+            return Err(if round == 1 { e } else { RetimeError::NotVerified { excess } });
         }
         let duration = rws.duration();
         let rows = (duration / dt).ceil() as usize + 1;
@@ -711,6 +718,9 @@ pub fn retime(
             }
         };
         excess = check.excess;
+        if rws.margin.iter().any(|m| *m > MAX_MARGIN) {
+            break;
+        }
         if check.excess <= 0.0 {
             let count = out.len() as f64;
             return Ok(RetimeReport {

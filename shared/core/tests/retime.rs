@@ -321,3 +321,18 @@ fn limits_and_grids_are_validated() {
         RetimeError::BadPeriod(0.0)
     );
 }
+
+#[test]
+fn a_grid_too_coarse_for_the_path_is_said_so_not_called_infeasible() {
+    let model = Platform::preset("tsai2000").unwrap();
+    let path = Path::from_case(Case::new(1).unwrap());
+    for grid in [4, 10, 50] {
+        let mut rws = RetimeWorkspace::new(&model, grid).unwrap();
+        coefficients(&model, &mut rws, &path).unwrap();
+        parameterize(&mut rws, &tsai_limits()).unwrap();
+        let mut out = Vec::new();
+        let e = retime(&model, &mut rws, &path, &tsai_limits(), 1e-3, &mut out).unwrap_err();
+        assert!(matches!(e, RetimeError::NotVerified { excess } if excess > 0.0), "grid {grid}: {e}");
+        assert!(out.is_empty());
+    }
+}
