@@ -41,7 +41,7 @@ fn platform_file(name: &str, base: &str, limits: &str, mass: &str, heavier: &str
 
 /// Runs `sgp solve` on the retimed file with `check` (a platform file
 /// with limits): every sample ok, no limit broken, every |tau_i| <= force x (1 + 1e-6).
-fn assert_solved_within(retimed: &PathBuf, check: &PathBuf, force: f64) -> usize {
+fn assert_solved_within(retimed: &std::path::Path, check: &std::path::Path, force: f64) -> usize {
     let out = sgp(&["solve", "--platform", check.to_str().unwrap(), "--trajectory", retimed.to_str().unwrap()]);
     assert!(out.status.success(), "{}", text(&out));
     let csv = String::from_utf8(out.stdout).unwrap();
