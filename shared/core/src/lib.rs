@@ -9,6 +9,7 @@
 //! - [`forward_dynamics`]: state and actuator forces to the acceleration and lambda.
 //! - [`simulate`]: RK4 simulation under tables of forces or feed-forward (+ PD), with what-ifs.
 //! - [`forward_kinematics`]: limb lengths (and rates) to the pose (and rates), by Newton.
+//! - [`cueing`]: motion cueing, vehicle motion to platform motion (classical washout, and the force-aware `sgp` algorithm); [`maneuver`]: vehicle motion, its CSV and the built-in maneuvers.
 //! - [`limits`]: the optional design limits (force, speed, joint bends, limb distance) and the checks of a solved sample against them.
 //! - [`lanes`]: per-limb numbers stored by lane, for the SIMD-friendly solver loops.
 //! - [`substructure`]: inverse dynamics by substructures (the fast path).
@@ -28,6 +29,7 @@
 
 pub mod alloc_count;
 pub mod csv_columns;
+pub mod cueing;
 pub mod dense;
 pub mod energy;
 pub mod forward_dynamics;
@@ -39,6 +41,7 @@ pub mod inverse6;
 pub mod kinematics;
 pub mod lanes;
 pub mod limits;
+pub mod maneuver;
 pub mod output;
 pub mod platform;
 pub mod platform_file;

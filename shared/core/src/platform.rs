@@ -10,6 +10,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::cueing::{Cueing, CueingSpec};
 use crate::kinematics::inverse_kinematics;
 use crate::lanes::Vec3Lanes;
 use crate::limits::{Limits, LimitsSpec};
@@ -69,6 +70,9 @@ pub struct PlatformSpec {
     /// Optional design limits (the file's `[limits]`, see [`crate::limits`]):
     /// they add warnings to solved samples, never change an answer.
     pub limits: Option<LimitsSpec>,
+    /// Optional motion-cueing parameters (the file's `[cueing]`, see
+    /// [`crate::cueing`]): only `sgp cue` and the `cue` request use them.
+    pub cueing: Option<CueingSpec>,
 }
 
 /// Why a [`PlatformSpec`] is not a valid model. Each names the offending key
@@ -185,6 +189,24 @@ pub enum InvalidPlatform {
         /// What it must be.
         rule: &'static str,
     },
+    /// A `[cueing]` value is out of its range (see [`crate::cueing::CueingSpec`]).
+    #[error("`{key}` must be {rule}, found {found}")]
+    BadCueing {
+        /// e.g. `cueing.tilt_max`.
+        key: String,
+        /// The value given, as text.
+        found: String,
+        /// What it must be.
+        rule: &'static str,
+    },
+    /// The cueing's neutral pose is not a pose of this platform.
+    #[error("`{key}` is not a reachable pose: {reason}")]
+    UnreachableNeutral {
+        /// `cueing.neutral`.
+        key: String,
+        /// The inverse kinematics' status at the neutral pose.
+        reason: SolveError,
+    },
 }
 
 impl InvalidPlatform {
@@ -203,7 +225,9 @@ impl InvalidPlatform {
             | Self::NegativePayload { key, .. }
             | Self::UnreachableHome { key, .. }
             | Self::BadStroke { key, .. }
-            | Self::BadLimit { key, .. } => key,
+            | Self::BadLimit { key, .. }
+            | Self::BadCueing { key, .. }
+            | Self::UnreachableNeutral { key, .. } => key,
         }
     }
 }
@@ -252,6 +276,10 @@ pub struct Platform {
     payload_mass: f64,
     /// The design limits, if the spec gives them.
     limits: Option<Limits>,
+    /// The cueing parameters (every default without `[cueing]`).
+    cueing: Cueing,
+    /// The `[cueing]` table as given, for [`Platform::spec`].
+    cueing_spec: Option<CueingSpec>,
     /// max_i |b_i| (m): the length that makes the platform's moment rows
     /// comparable to its force rows in the condition estimate.
     radius: f64,
@@ -425,6 +453,7 @@ impl Platform {
             }
         }
         let limits = spec.limits.as_ref().map(Limits::new).transpose()?;
+        let cueing = Cueing::new(spec.cueing.as_ref(), spec.home)?;
         let radius = joints.iter().map(|b| b.norm()).fold(0.0, f64::max);
         let limb_terms = LimbTerms::new(&limb, gravity);
         let base_lanes = Vec3Lanes::from_fn(|i| base[i]);
@@ -441,6 +470,8 @@ impl Platform {
             home: None,
             payload_mass,
             limits,
+            cueing,
+            cueing_spec: spec.cueing.clone(),
             radius,
             limb_terms,
             base_lanes,
@@ -451,6 +482,11 @@ impl Platform {
             inverse_kinematics(&model, &mut Workspace::new(&model), &at_home)
                 .map_err(|reason| InvalidPlatform::UnreachableHome { key: "home.pose".into(), reason })?;
             model.home = Some(x);
+        }
+        if let Some(x) = spec.cueing.as_ref().and_then(|c| c.neutral) {
+            let at_neutral = Sample::at_rest(0.0, x);
+            inverse_kinematics(&model, &mut Workspace::new(&model), &at_neutral)
+                .map_err(|reason| InvalidPlatform::UnreachableNeutral { key: "cueing.neutral".into(), reason })?;
         }
         Ok(model)
     }
@@ -507,6 +543,11 @@ impl Platform {
     pub fn limits(&self) -> Option<&Limits> {
         self.limits.as_ref()
     }
+    /// The motion-cueing parameters of the platform file's `[cueing]`
+    /// (every default without one; see [`crate::cueing`]).
+    pub fn cueing(&self) -> &Cueing {
+        &self.cueing
+    }
     /// max_i |b_i| (m), used to scale moments in the condition estimate.
     pub fn radius(&self) -> f64 {
         self.radius
@@ -532,6 +573,7 @@ impl Platform {
             home: self.home,
             payload_mass: (self.payload_mass > 0.0).then_some(self.payload_mass),
             limits: self.limits.map(|l| l.spec()),
+            cueing: self.cueing_spec.clone(),
         }
     }
 }

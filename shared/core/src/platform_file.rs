@@ -14,6 +14,9 @@
 //!   `speed_max` (m/s), `universal_joint_max`, `spherical_joint_max` (rad),
 //!   `universal_axis` (world frame), `spherical_axis` (platform frame; both
 //!   default [0, 0, 1]), `limb_distance_min` (m). Every key is optional.
+//! - `[cueing]`: motion-cueing parameters ([`crate::cueing::CueingSpec`],
+//!   `docs/cueing.md` lists every key with its default and unit). Every key
+//!   is optional; a bad value is named with its line.
 
 use std::ops::Range;
 use std::path::Path;
@@ -21,6 +24,7 @@ use std::path::Path;
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::cueing::CueingSpec;
 use crate::limits::LimitsSpec;
 use crate::platform::{InvalidPlatform, Platform, PlatformSpec};
 
@@ -98,6 +102,54 @@ struct RawFile {
     home: Option<RawHome>,
     payload: Option<RawPayload>,
     limits: Option<RawLimits>,
+    cueing: Option<RawCueing>,
+}
+
+/// Declares `RawCueing` (the `[cueing]` table with every value's span) from
+/// one list of (key, type): its fields, the span of a key, and the
+/// [`CueingSpec`] it gives.
+macro_rules! raw_cueing {
+    ($($key:ident: $ty:ty),* $(,)?) => {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct RawCueing {
+            $($key: Option<Spanned<$ty>>,)*
+        }
+
+        impl RawCueing {
+            /// Where the value of `cueing.<name>` starts (0..0 when absent).
+            fn span_of(&self, name: &str) -> Range<usize> {
+                match name {
+                    $(stringify!($key) => self.$key.as_ref().map_or(0..0, |s| s.span()),)*
+                    _ => 0..0,
+                }
+            }
+
+            fn spec(&self) -> CueingSpec {
+                CueingSpec { $($key: self.$key.as_ref().map(|s| s.get_ref().clone()),)* }
+            }
+        }
+    };
+}
+
+raw_cueing! {
+    algorithm: String,
+    neutral: [f64; 6],
+    head: [f64; 3],
+    gain: f64,
+    translation_omega: f64,
+    translation_zeta: f64,
+    translation_break: f64,
+    tilt_omega: f64,
+    tilt_zeta: f64,
+    tilt_rate_max: f64,
+    tilt_max: f64,
+    rotation_omega: f64,
+    rotation_zeta: f64,
+    horizon: f64,
+    horizon_points: i64,
+    margin: f64,
+    governor_rounds: i64,
 }
 
 #[derive(Deserialize)]
@@ -258,6 +310,9 @@ impl RawFile {
             _ if base.starts_with("limits.") => {
                 self.limits.as_ref().map_or(0..0, |l| l.span_of(&base["limits.".len()..]))
             }
+            _ if base.starts_with("cueing.") => {
+                self.cueing.as_ref().map_or(0..0, |c| c.span_of(&base["cueing.".len()..]))
+            }
             _ => self.name.span(),
         }
     }
@@ -281,6 +336,7 @@ impl RawFile {
             home: self.home.as_ref().map(|h| *h.pose.get_ref()),
             payload_mass: self.payload.as_ref().map(|p| *p.mass.get_ref()),
             limits: self.limits.as_ref().map(RawLimits::spec),
+            cueing: self.cueing.as_ref().map(RawCueing::spec),
         }
     }
 }

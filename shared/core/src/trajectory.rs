@@ -202,13 +202,16 @@ pub enum TrajectoryError {
         /// What it should have.
         expected: &'static str,
     },
-    /// A row has the wrong number of fields.
-    #[error("{path}:{line}: expected 19 fields, found {found}")]
+    /// A row has another number of fields than the header (19, or more
+    /// with extra columns).
+    #[error("{path}:{line}: expected {expected} fields, found {found}")]
     FieldCount {
         /// File path.
         path: String,
         /// 1-based line.
         line: u64,
+        /// Fields in the header.
+        expected: usize,
         /// How many it has.
         found: usize,
     },
@@ -242,7 +245,8 @@ pub enum TrajectoryError {
     },
 }
 
-/// Reads a trajectory in the reference CSV format from any reader. `origin`
+/// Reads a trajectory in the reference CSV format from any reader (the 19
+/// columns first; more columns after them are ignored). `origin`
 /// names it in errors, which give the physical line (1-based; blank lines
 /// and CRLF endings count as they stand in the file). Non-finite numbers
 /// (`nan`, `inf`) are read as such: the solver gives those samples a status
@@ -269,14 +273,9 @@ pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<
             return Err(TrajectoryError::Header { path: path(), column: i + 1, found: found.to_string(), expected });
         }
     }
-    if fields.len() > TRAJECTORY_HEADER.len() {
-        return Err(TrajectoryError::Header {
-            path: path(),
-            column: TRAJECTORY_HEADER.len() + 1,
-            found: fields[TRAJECTORY_HEADER.len()].to_string(),
-            expected: "(end of line)",
-        });
-    }
+    // Columns after the 19 (the extras of `sgp cue`'s output: f_d, tau, d,
+    // status) are ignored, every row must have as many fields as the header.
+    let width = fields.len();
     let mut samples = Vec::new();
     let mut row = [0.0; 19];
     while let Some((line, text)) = next_line()? {
@@ -297,8 +296,8 @@ pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<
                 text: field.chars().take(40).collect(),
             })?;
         }
-        if count != 19 {
-            return Err(TrajectoryError::FieldCount { path: path(), line, found: count });
+        if count != width {
+            return Err(TrajectoryError::FieldCount { path: path(), line, expected: width, found: count });
         }
         samples.push(Sample::from_row(&row));
     }
@@ -365,6 +364,20 @@ mod tests {
             let e = read_trajectory(text.as_bytes(), "f.csv").unwrap_err();
             assert!(matches!(e, TrajectoryError::NotANumber { line: 5, field: "y", .. }), "{eol:?}: {e}");
         }
+    }
+
+    #[test]
+    fn columns_after_the_nineteen_are_ignored() {
+        let samples = Case::new(2).unwrap().samples(3);
+        let mut buf = Vec::new();
+        write_trajectory(&mut buf, &samples).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let wider: String =
+            text.lines().enumerate().map(|(i, l)| format!("{l},{}\n", if i == 0 { "status" } else { "ok" })).collect();
+        assert_eq!(read_trajectory(wider.as_bytes(), "mem").unwrap(), samples);
+        let short = wider.replacen(",ok\n", "\n", 1);
+        let e = read_trajectory(short.as_bytes(), "f.csv").unwrap_err();
+        assert!(matches!(e, TrajectoryError::FieldCount { line: 2, expected: 20, found: 19, .. }), "{e}");
     }
 
     #[test]

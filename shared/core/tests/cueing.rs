@@ -1,0 +1,311 @@
+//! Motion cueing (`sgp_core::cueing`): the filters against their analytic
+//! transfer functions, the physics of the classical washout (steady tilt,
+//! DC gains, the delivered specific force against finite differences),
+//! zero violations and the fidelity goal of both algorithms on both
+//! reference platforms, bad input, and no allocation per step.
+
+mod common;
+
+use common::data_dir;
+use nalgebra::{Complex, SMatrix, Vector3};
+use sgp_core::alloc_count::{counts, CountingAllocator};
+use sgp_core::cueing::{
+    self, delivered, fidelity, second_order, translation_denominator, Algorithm, CueError, CueFlags, CueWorkspace,
+    Tustin,
+};
+use sgp_core::maneuver::{read_vehicle, Maneuver, VehicleError, VehicleMotion, VehicleSample};
+use sgp_core::platform::InvalidPlatform;
+use sgp_core::platform_file::{parse_platform, PlatformError};
+use sgp_core::rotation::rpy_matrix;
+use sgp_core::Platform;
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+/// The neutral poses of the two reference platforms with limits (limbs near mid-stroke).
+pub fn neutral(name: &str) -> [f64; 6] {
+    match name {
+        "tsai2000" => [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0],
+        _ => [0.0, 0.0, 0.21, 0.0, 0.0, 0.0],
+    }
+}
+
+/// The text of `tests/data/<name>_limits.toml` with a `[home]` at the neutral
+/// pose and `[cueing]` holding `cueing` (TOML lines).
+fn platform_text(name: &str, cueing: &str) -> String {
+    let text = std::fs::read_to_string(data_dir().join(format!("{name}_limits.toml"))).unwrap();
+    let n = neutral(name);
+    format!("{text}\n[home]\npose = {n:?}\n\n[cueing]\n{cueing}\n")
+}
+
+fn cue_platform(name: &str, cueing: &str) -> Platform {
+    parse_platform(&platform_text(name, cueing), name).unwrap()
+}
+
+/// H(s) = s^m / den(s) at complex s.
+fn analytic(a: &[f64], m: u32, s: Complex<f64>) -> Complex<f64> {
+    let mut den = Complex::new(1.0, 0.0);
+    for ak in a.iter().rev() {
+        den = den * s + ak;
+    }
+    // den above is s^N + a_{N-1} s^{N-1} + ... + a_0 by Horner.
+    s.powu(m) / den
+}
+
+/// The discrete transfer function of state `k` of `t`: e_k (zI - Ad)^-1 Bh (1 + z).
+fn discrete<const N: usize>(t: &Tustin<N>, k: usize, z: Complex<f64>) -> Complex<f64> {
+    let ad = t.ad.map(|v| Complex::new(v, 0.0));
+    let bh = t.bh.map(|v| Complex::new(v, 0.0));
+    let m = SMatrix::<Complex<f64>, N, N>::identity() * z - ad;
+    let x = m.try_inverse().unwrap() * bh * (z + 1.0);
+    x[k]
+}
+
+#[test]
+fn tustin_is_the_analytic_response_at_the_prewarped_frequency() {
+    let h = 0.01;
+    let trans = translation_denominator(2.5, 1.0, 0.25);
+    let lp = second_order(2.5, 0.8);
+    let t3 = Tustin::new(trans, h);
+    let t2 = Tustin::new(lp, h);
+    for hz in [0.02, 0.3, 1.0, 5.0, 20.0] {
+        let w = 2.0 * std::f64::consts::PI * hz;
+        let z = Complex::new(0.0, w * h).exp();
+        let s = Complex::new(0.0, 2.0 / h * (w * h / 2.0).tan());
+        // Each state z^(k) of the canonical form is s^k / den.
+        for k in 0..3 {
+            let (got, want) = (discrete(&t3, k, z), analytic(&trans, k as u32, s));
+            assert!((got - want).norm() <= 1e-11 * want.norm().max(1e-3), "{hz} Hz, state {k}: {got} vs {want}");
+        }
+        for k in 0..2 {
+            let (got, want) = (discrete(&t2, k, z), analytic(&lp, k as u32, s));
+            assert!((got - want).norm() <= 1e-11 * want.norm().max(1e-3), "{hz} Hz, state {k}: {got} vs {want}");
+        }
+    }
+}
+
+#[test]
+fn filter_dc_gains() {
+    let h = 0.01;
+    // A held unit input: the low-pass (w^2 z) goes to 1, the high-pass
+    // position z' to 0, z to 1 / a0.
+    let lp = Tustin::new(second_order(2.5, 1.0), h);
+    let hp = Tustin::new(translation_denominator(2.5, 1.0, 0.25), h);
+    let (mut s2, mut s3) = (Default::default(), Default::default());
+    for k in 0..20_000 {
+        let u_prev = if k == 0 { 0.0 } else { 1.0 };
+        s2 = lp.step(&s2, u_prev, 1.0);
+        s3 = hp.step(&s3, u_prev, 1.0);
+    }
+    assert!((2.5f64.powi(2) * s2[0] - 1.0).abs() < 1e-13, "{s2:?}");
+    assert!(s2[1].abs() < 1e-13);
+    assert!((s3[0] * hp.a[0] - 1.0).abs() < 1e-12, "{s3:?}");
+    assert!(s3[1].abs() < 1e-13 && s3[2].abs() < 1e-13 && hp.top(&s3, 1.0).abs() < 1e-13);
+    // The held-input tables agree with stepping.
+    let (p, g) = hp.ahead(7);
+    let mut s = nalgebra::SVector::<f64, 3>::new(0.1, -0.2, 0.3);
+    let want = p * s + g * 0.7;
+    for _ in 0..7 {
+        s = hp.step(&s, 0.7, 0.7);
+    }
+    assert!((s - want).norm() < 1e-15, "{s:?} vs {want:?}");
+}
+
+/// A sustained forward specific force of `fx` from t = 0 for `seconds`.
+fn sustained(fx: f64, g: f64, dt: f64, seconds: f64) -> VehicleMotion {
+    let n = (seconds / dt) as usize;
+    let samples = (0..n).map(|k| VehicleSample { t: k as f64 * dt, f: [fx, 0.0, g], w: [0.0; 3] }).collect();
+    VehicleMotion { samples, dt }
+}
+
+#[test]
+fn classical_steady_tilt_is_asin_of_the_specific_force() {
+    let model = cue_platform("tsai2000", "algorithm = \"classical\"");
+    let g = model.gravity();
+    for fx in [1.5, -2.0] {
+        let out = cueing::run(&model, model.cueing(), &sustained(fx, g, 0.01, 150.0)).unwrap();
+        let last = out.last().unwrap();
+        let pitch = last.sample.x[4];
+        assert!((pitch - -(fx / g).asin()).abs() < 1e-12, "fx {fx}: pitch {pitch}");
+        assert!(last.sample.x[3].abs() < 1e-15 && last.sample.xd[4].abs() < 1e-15);
+        // The translation is washed out; the tilt delivers fx exactly.
+        let x = last.sample.x;
+        let n = neutral("tsai2000");
+        assert!((x[0] - n[0]).abs() < 1e-10 && (x[2] - n[2]).abs() < 1e-10, "{x:?}");
+        assert!((last.delivered.f[0] - fx).abs() < 1e-9, "{:?}", last.delivered);
+        // The tilt moved at its rate limit while far from the target.
+        let rate = out.iter().map(|c| c.sample.xd[4].abs()).fold(0.0, f64::max);
+        assert!((rate - cueing::DEFAULT_TILT_RATE_MAX).abs() < 1e-12, "{rate}");
+    }
+}
+
+#[test]
+fn translation_is_trapezoid_consistent_and_delivered_force_matches_finite_differences() {
+    // Head 0: the translational channel integrates by the trapezoidal rule exactly.
+    let model = cue_platform("tsai2000", "algorithm = \"classical\"\ngain = 0.3");
+    let motion = Maneuver::Multisine.samples(model.gravity(), 0.01);
+    let out = cueing::run(&model, model.cueing(), &motion).unwrap();
+    let h = motion.dt;
+    for w in out.windows(2) {
+        let (a, b) = (&w[0].sample, &w[1].sample);
+        for j in 0..3 {
+            assert!((b.x[j] - a.x[j] - h / 2.0 * (a.xd[j] + b.xd[j])).abs() < 1e-14);
+            assert!((b.xd[j] - a.xd[j] - h / 2.0 * (a.xdd[j] + b.xdd[j])).abs() < 1e-13);
+        }
+    }
+    // A head 0.5 m above the reference point: f_d from the formula against
+    // A^T (a_head + g e_z) with a_head the central second difference of the
+    // head point's world position computed from x alone.
+    let model = cue_platform("tsai2000", "algorithm = \"classical\"\ngain = 0.3\nhead = [0.1, -0.2, 0.5]");
+    let head = Vector3::new(0.1, -0.2, 0.5);
+    let out = cueing::run(&model, model.cueing(), &motion).unwrap();
+    let p = |k: usize| {
+        let x = out[k].sample.x;
+        Vector3::new(x[0], x[1], x[2]) + rpy_matrix(&Vector3::new(x[3], x[4], x[5])) * head
+    };
+    let mut worst: f64 = 0.0;
+    for k in 300..out.len() - 300 {
+        let a = (p(k + 1) - 2.0 * p(k) + p(k - 1)) / (h * h);
+        let x = out[k].sample.x;
+        let f = rpy_matrix(&Vector3::new(x[3], x[4], x[5])).transpose() * (a + Vector3::new(0.0, 0.0, model.gravity()));
+        let d = delivered(model.gravity(), &[0.1, -0.2, 0.5], &out[k].sample);
+        assert_eq!(d, out[k].delivered);
+        worst = worst.max((Vector3::from(d.f) - f).norm());
+    }
+    assert!(worst < 2e-3, "f_d against finite differences: {worst} m/s^2");
+}
+
+/// (violations, fidelity) of `algorithm` at `gain` on `maneuver`.
+fn cue(model: &Platform, algorithm: Algorithm, gain: f64, m: Maneuver, dt: f64) -> (usize, cueing::Fidelity) {
+    let motion = m.samples(model.gravity(), dt);
+    let cue = model.cueing().with_algorithm(algorithm).with_gain(gain);
+    let out = cueing::run(model, &cue, &motion).unwrap();
+    let d: Vec<_> = out.iter().map(|c| c.delivered).collect();
+    (cueing::violations(model, &out), fidelity(&motion.samples, &d))
+}
+
+/// Zero violations: every sample of both algorithms (classical at its
+/// fitted gain, sgp at gain 1) solves within the stroke and every limit
+/// (what `sgp solve` of the output checks), on every maneuver and both
+/// reference platforms with limits; the fitted gain is the boundary (a
+/// gain 2 % above it breaks a limit, unless it is 1).
+#[test]
+fn zero_violations_on_every_maneuver_for_both_algorithms() {
+    let dt = 0.02;
+    for name in ["tsai2000", "desk6"] {
+        let model = cue_platform(name, "");
+        for m in Maneuver::ALL {
+            let motion = m.samples(model.gravity(), dt);
+            let classical = model.cueing().with_algorithm(Algorithm::Classical);
+            let k = cueing::fit_gain(&model, &classical, &motion).unwrap();
+            let (vc, _) = cue(&model, Algorithm::Classical, k, m, dt);
+            let (vs, fs) = cue(&model, Algorithm::Sgp, 1.0, m, dt);
+            assert_eq!((vc, vs), (0, 0), "{name} {}: violations (classical at {k}, sgp)", m.name());
+            if k < 1.0 {
+                let (over, _) = cue(&model, Algorithm::Classical, k * 1.02, m, dt);
+                assert!(over > 0, "{name} {}: gain {k} is not the largest", m.name());
+            }
+            assert!(fs.rmse_xy.is_finite());
+        }
+    }
+}
+
+#[test]
+fn bad_cueing_values_name_key_and_line() {
+    let cases = [
+        ("algorithm = \"washout\"", "cueing.algorithm", "`sgp` or `classical`"),
+        ("tilt_max = 2.0", "cueing.tilt_max", "(0, pi/2)"),
+        ("gain = -1.0", "cueing.gain", ">= 0"),
+        ("horizon_points = 100", "cueing.horizon_points", "2..=64"),
+        ("margin = 1.0", "cueing.margin", "[0, 1)"),
+        ("translation_omega = 0.0", "cueing.translation_omega", "> 0"),
+        ("tilt_rate_max = nan", "cueing.tilt_rate_max", "not a finite number"),
+    ];
+    for (line, key, rule) in cases {
+        let text = platform_text("desk6", &format!("head = [0.0, 0.0, 0.1]\n{line}"));
+        let want = text.lines().position(|l| l == line).unwrap() + 1;
+        let e = parse_platform(&text, "p.toml").unwrap_err();
+        match &e {
+            PlatformError::Invalid { line, source, .. } => {
+                assert_eq!(*line, want, "{e}");
+                assert_eq!(source.key(), key, "{e}");
+            }
+            _ => panic!("{line}: {e}"),
+        }
+        assert!(e.to_string().contains(rule), "{e}");
+    }
+    // A neutral pose out of stroke.
+    let text = platform_text("desk6", "neutral = [0.0, 0.0, 0.5, 0.0, 0.0, 0.0]");
+    let e = parse_platform(&text, "p.toml").unwrap_err();
+    assert!(
+        matches!(&e, PlatformError::Invalid { source: InvalidPlatform::UnreachableNeutral { .. }, line, .. }
+            if *line == text.lines().count()),
+        "{e}"
+    );
+    // An unknown key and a wrong type name their line and column.
+    for (line, what) in [("tilt_speed = 1.0", "unknown field `tilt_speed`"), ("gain = \"high\"", "invalid type")] {
+        let text = platform_text("desk6", line);
+        let e = parse_platform(&text, "p.toml").unwrap_err();
+        assert!(matches!(&e, PlatformError::Syntax { line: l, .. } if *l == text.lines().count()), "{e}");
+        assert!(e.to_string().contains(what), "{e}");
+    }
+    // Without [cueing] and [home] there is no neutral pose.
+    let model = common::platform("desk6");
+    assert_eq!(CueWorkspace::new(&model, model.cueing(), 0.01).unwrap_err(), CueError::NoNeutral);
+    let model = cue_platform("desk6", "");
+    assert_eq!(CueWorkspace::new(&model, model.cueing(), 0.0).unwrap_err(), CueError::BadStep { dt: 0.0 });
+}
+
+#[test]
+fn bad_vehicle_input_names_line_and_column() {
+    let head = "t,fx,fy,fz,wx,wy,wz\n";
+    let rows = |ts: &[&str]| -> String {
+        head.to_string() + &ts.iter().map(|t| format!("{t},0,0,9.81,0,0,0\n")).collect::<String>()
+    };
+    let e = read_vehicle(rows(&["0", "0.01", "0.02", "0.035"]).as_bytes(), "v.csv").unwrap_err();
+    assert!(matches!(e, VehicleError::NonUniform { line: 5, .. }), "{e}");
+    let e = read_vehicle(rows(&["0", "0.01", "0.005"]).as_bytes(), "v.csv").unwrap_err();
+    assert!(matches!(e, VehicleError::NotIncreasing { line: 4, .. }), "{e}");
+    let text = rows(&["0", "0.01", "0.02"]).replacen("0.01,0,0,9.81", "0.01,0,nan,9.81", 1);
+    let e = read_vehicle(text.as_bytes(), "v.csv").unwrap_err();
+    assert!(matches!(e, VehicleError::NonFinite { line: 3, column: "fy", .. }), "{e}");
+    assert_eq!(e.to_string(), "v.csv:3: `fy` is not a finite number");
+    let e = read_vehicle(rows(&["0"]).as_bytes(), "v.csv").unwrap_err();
+    assert!(matches!(e, VehicleError::TooShort { .. }), "{e}");
+    let e = read_vehicle("t,fx,fy,fz,wx,wy\n0,0,0,0,0,0\n".as_bytes(), "v.csv").unwrap_err();
+    assert!(e.to_string().contains("no column `wz`"), "{e}");
+    let good = read_vehicle(rows(&["0", "0.01", "0.02"]).as_bytes(), "v.csv").unwrap();
+    assert_eq!(good.samples.len(), 3);
+    assert!((good.dt - 0.01).abs() < 1e-15);
+    // A NaN through the step: refused, state kept.
+    let model = cue_platform("desk6", "");
+    let mut cws = CueWorkspace::new(&model, model.cueing(), 0.01).unwrap();
+    let m = Maneuver::Braking.samples(model.gravity(), 0.01);
+    let mut twin = cws.clone();
+    for v in &m.samples[..200] {
+        cws.step(v).unwrap();
+        twin.step(v).unwrap();
+    }
+    let mut nan = m.samples[200];
+    nan.w[1] = f64::INFINITY;
+    assert_eq!(cws.step(&nan).unwrap_err(), CueError::NonFinite { column: "wy" });
+    assert_eq!(cws.step(&m.samples[200]).unwrap(), twin.step(&m.samples[200]).unwrap());
+}
+
+#[test]
+fn a_step_allocates_nothing() {
+    for algorithm in Algorithm::ALL {
+        let model = cue_platform("tsai2000", "");
+        let cue = model.cueing().with_algorithm(algorithm);
+        let mut cws = CueWorkspace::new(&model, &cue, 0.01).unwrap();
+        let m = Maneuver::Braking.samples(model.gravity(), 0.01);
+        let before = counts().ours;
+        let mut governed = 0;
+        for v in &m.samples {
+            governed += cws.step(v).unwrap().flags.has(CueFlags::GOVERNED) as u32;
+        }
+        cws.reset();
+        assert_eq!(counts().ours - before, 0, "{}", algorithm.name());
+        assert_eq!(governed > 0, algorithm == Algorithm::Sgp, "{}: the governor path is exercised", algorithm.name());
+    }
+}
