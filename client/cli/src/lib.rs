@@ -2,6 +2,7 @@
 //!
 //! - [`bench`]: `sgp bench`, latency profiling against sgpd and its echo mode.
 //! - [`summary`], [`plot`]: what `sgp solve` reports.
+//! - [`cue_cmd`]: `sgp cue`, motion cueing of a vehicle's motion (classical washout and the force-aware sgp algorithm).
 //! - [`demo_cmd`]: `sgp demo`, the main job in one command.
 //! - [`solve_cmd`]: `sgp solve`.
 //! - [`fk_cmd`], [`forward_cmd`]: `sgp fk` and `sgp forward`, forward kinematics and forward dynamics of a table.
@@ -18,6 +19,7 @@
 pub mod bench;
 #[cfg(feature = "zenoh")]
 pub mod bridge;
+pub mod cue_cmd;
 pub mod demo_cmd;
 pub mod exit;
 pub mod fk_cmd;

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use sgp_cli::bench::{self, worker::WorkerArgs, BenchArgs, BenchConfig};
 #[cfg(feature = "zenoh")]
 use sgp_cli::bridge::{self, BridgeArgs, BridgeConfig, Transport};
+use sgp_cli::cue_cmd::{self, CueArgs, CueConfig};
 use sgp_cli::demo_cmd::{self, DemoArgs};
 use sgp_cli::exit::finish;
 use sgp_cli::fk_cmd::{self, FkArgs, FkConfig};
@@ -53,6 +54,10 @@ enum Command {
     /// is unchanged. Without `[limits]` the output is as it always was.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Solve(SolveArgs),
+    /// Motion cueing: a vehicle's specific force and angular velocity (CSV or
+    /// a built-in maneuver) to platform motion within the stroke and limits.
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Cue(CueArgs),
     /// Forward kinematics of limb lengths (and rates) from a CSV: the pose (and its rates) per row.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Fk(FkArgs),
@@ -93,6 +98,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     finish(match cli.command {
         Command::Solve(args) => SolveConfig::from_args(&args).and_then(|c| solve_cmd::run(&c)),
+        Command::Cue(args) => CueConfig::from_args(&args).and_then(|c| cue_cmd::run(&c)),
         Command::Fk(args) => FkConfig::from_args(&args).map_err(Into::into).and_then(|c| fk_cmd::run(&c)),
         Command::Forward(args) => {
             ForwardConfig::from_args(&args).map_err(Into::into).and_then(|c| forward_cmd::run(&c))

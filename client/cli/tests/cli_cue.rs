@@ -1,0 +1,171 @@
+//! `sgp cue` end to end with the real binary: its output is a trajectory
+//! file that `sgp solve` reads as it is and finds within every limit (both
+//! algorithms, the classical at its fitted gain), its extra columns agree
+//! with the solve, the plot and the metrics are written, and bad input gets
+//! exit 2 with file, line and column.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn data(file: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
+}
+
+fn sgp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sgp-cli-cue-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn write_tmp(name: &str, text: &str) -> PathBuf {
+    let path = tmp(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// desk6 with its test limits, a `[home]` at the cueing tests' neutral pose and `cueing` lines.
+fn desk6(cueing: &str) -> PathBuf {
+    let text = std::fs::read_to_string(data("desk6_limits.toml")).unwrap();
+    let text = format!("{text}\n[home]\npose = [0.0, 0.0, 0.21, 0.0, 0.0, 0.0]\n\n[cueing]\n{cueing}\n");
+    write_tmp(&format!("desk6-{:x}.toml", text.len()), &text)
+}
+
+/// A CSV as its header and rows of fields.
+fn parse(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
+    (header, lines.map(|l| l.split(',').map(str::to_string).collect()).collect())
+}
+
+fn col<'a>(t: &'a (Vec<String>, Vec<Vec<String>>), name: &str) -> impl Iterator<Item = &'a str> + 'a {
+    let j = t.0.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    t.1.iter().map(move |r| r[j].as_str())
+}
+
+#[test]
+fn the_output_is_a_trajectory_that_solve_finds_within_every_limit() {
+    let platform = desk6("");
+    let p = platform.to_str().unwrap();
+    for alg in ["sgp", "classical"] {
+        let out = tmp(&format!("braking-{alg}.csv"));
+        let metrics = tmp(&format!("braking-{alg}.json"));
+        let plot = tmp(&format!("braking-{alg}.svg"));
+        let mut args = vec!["cue", "--platform", p, "--maneuver", "braking", "--rate", "50", "--algorithm", alg];
+        if alg == "classical" {
+            args.push("--fit-gain");
+        }
+        for a in
+            ["--out", out.to_str().unwrap(), "--metrics", metrics.to_str().unwrap(), "--plot", plot.to_str().unwrap()]
+        {
+            args.push(a);
+        }
+        let run = sgp(&args);
+        let err = stderr(&run);
+        assert_eq!(run.status.code(), Some(0), "{err}");
+        assert!(err.contains("violations: none"), "{err}");
+        assert!(err.contains("fidelity: specific-force RMSE"), "{err}");
+        let table = parse(&out);
+        assert_eq!(table.1.len(), 501);
+        assert!(col(&table, "status").all(|s| s == "ok"));
+        assert!(col(&table, "limit").all(str::is_empty));
+        // `sgp solve` reads it as it is: every sample ok and no limit broken,
+        // and its tau equals the output's tau column.
+        let solved = tmp(&format!("braking-{alg}-solve.csv"));
+        let run =
+            sgp(&["solve", "--platform", p, "--trajectory", out.to_str().unwrap(), "--out", solved.to_str().unwrap()]);
+        assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+        assert!(stderr(&run).contains("limits: none broken"), "{}", stderr(&run));
+        let s = parse(&solved);
+        assert!(col(&s, "status").all(|v| v == "ok"));
+        assert!(col(&s, "limit").all(str::is_empty));
+        for i in 1..=6 {
+            let name = format!("tau{i}");
+            assert!(col(&s, &name).eq(col(&table, &name)), "{name}");
+        }
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
+        assert_eq!(json["violations"], 0);
+        assert_eq!(json["algorithm"], alg);
+        assert!(json["rmse_xy"].as_f64().unwrap() > 0.0);
+        if alg == "classical" {
+            let gain = json["gain"].as_f64().unwrap();
+            assert!(gain > 0.0 && gain < 1.0, "{gain}");
+        }
+        assert!(std::fs::read_to_string(&plot).unwrap().starts_with("<svg"));
+    }
+}
+
+#[test]
+fn bad_input_names_file_line_and_column_and_exits_2() {
+    let platform = desk6("");
+    let p = platform.to_str().unwrap();
+    let head = "t,fx,fy,fz,wx,wy,wz\n";
+    let uneven =
+        write_tmp("uneven.csv", &format!("{head}0,0,0,9.81,0,0,0\n0.01,0,0,9.81,0,0,0\n0.03,0,0,9.81,0,0,0\n"));
+    let nan = write_tmp("nan.csv", &format!("{head}0,0,0,9.81,0,0,0\n0.01,0,0,9.81,0,inf,0\n"));
+    let back = write_tmp("back.csv", &format!("{head}0,0,0,9.81,0,0,0\n0.01,0,0,9.81,0,0,0\n0.0,0,0,9.81,0,0,0\n"));
+    let bad_key = desk6("gain = 0.5\ntilt_max = 3.0");
+    let toml_line = std::fs::read_to_string(&bad_key).unwrap().lines().position(|l| l == "tilt_max = 3.0").unwrap() + 1;
+    let cases: Vec<(Vec<String>, String)> = vec![
+        (vec!["--input".into(), uneven.display().to_string()], format!("{}:4: the time step", uneven.display())),
+        (
+            vec!["--input".into(), nan.display().to_string()],
+            format!("{}:3: `wy` is not a finite number", nan.display()),
+        ),
+        (vec!["--input".into(), back.display().to_string()], format!("{}:4: t = 0 does not increase", back.display())),
+        (vec!["--maneuver".into(), "drift".into()], "no maneuver `drift` (the maneuvers: braking, slalom".into()),
+    ];
+    for (extra, want) in cases {
+        let mut args = vec!["cue".to_string(), "--platform".into(), p.into()];
+        args.extend(extra);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = sgp(&args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(&want), "want {want:?}, got {err}");
+        assert!(out.stdout.is_empty());
+    }
+    let out = sgp(&["cue", "--platform", bad_key.to_str().unwrap(), "--maneuver", "braking"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!(":{toml_line}: `cueing.tilt_max` must be an angle in (0, pi/2) rad, found 3")),
+        "{err}"
+    );
+    // No neutral pose: the plain reference platform has no [home].
+    let out = sgp(&["cue", "--platform", data("desk6.toml").to_str().unwrap(), "--maneuver", "braking"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("no neutral pose"), "{}", stderr(&out));
+    // More than any gain can deliver: the neutral pose itself breaks the limb distance.
+    let tight = std::fs::read_to_string(data("desk6_limits.toml"))
+        .unwrap()
+        .replace("limb_distance_min = 0.044", "limb_distance_min = 0.0455");
+    let tight = write_tmp("desk6-tight.toml", &format!("{tight}\n[home]\npose = [0.0, 0.0, 0.21, 0.0, 0.0, 0.0]\n"));
+    let out = sgp(&[
+        "cue",
+        "--platform",
+        tight.to_str().unwrap(),
+        "--maneuver",
+        "braking",
+        "--algorithm",
+        "classical",
+        "--fit-gain",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("no gain down to 0.001 keeps this motion within the stroke and limits"),
+        "{}",
+        stderr(&out)
+    );
+    let out = sgp(&["cue", "--platform", tight.to_str().unwrap(), "--maneuver", "braking"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("the neutral pose at rest is not admissible"), "{}", stderr(&out));
+}
