@@ -103,6 +103,44 @@ fn the_output_is_a_trajectory_that_solve_finds_within_every_limit() {
     }
 }
 
+/// The classical washout at gain 1 drives desk6 out of its stroke: those
+/// samples carry the solve's status and no forces, the run exits 1, and
+/// `sgp solve` of the output flags the same samples.
+#[test]
+fn samples_out_of_stroke_carry_their_status() {
+    let platform = desk6("");
+    let p = platform.to_str().unwrap();
+    let out = tmp("braking-gain1.csv");
+    let run = sgp(&[
+        "cue",
+        "--platform",
+        p,
+        "--maneuver",
+        "braking",
+        "--rate",
+        "50",
+        "--algorithm",
+        "classical",
+        "--gain",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(1), "{}", stderr(&run));
+    assert!(stderr(&run).contains("out_of_stroke: "), "{}", stderr(&run));
+    let table = parse(&out);
+    let bad: Vec<usize> = col(&table, "status").enumerate().filter(|(_, s)| *s != "ok").map(|(k, _)| k).collect();
+    assert!(!bad.is_empty());
+    assert!(bad.iter().all(|&k| table.1[k][table.0.iter().position(|h| h == "tau1").unwrap()].is_empty()));
+    assert!(col(&table, "status").all(|s| s == "ok" || s == "out_of_stroke"));
+    let solved = tmp("braking-gain1-solve.csv");
+    let run =
+        sgp(&["solve", "--platform", p, "--trajectory", out.to_str().unwrap(), "--out", solved.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(1));
+    let s = parse(&solved);
+    assert!(col(&s, "status").eq(col(&table, "status")));
+}
+
 #[test]
 fn bad_input_names_file_line_and_column_and_exits_2() {
     let platform = desk6("");
