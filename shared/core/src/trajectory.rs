@@ -366,6 +366,20 @@ mod tests {
     }
 
     #[test]
+    fn columns_after_the_nineteen_are_ignored() {
+        let samples = Case::new(2).unwrap().samples(3);
+        let mut buf = Vec::new();
+        write_trajectory(&mut buf, &samples).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let wider: String =
+            text.lines().enumerate().map(|(i, l)| format!("{l},{}\n", if i == 0 { "status" } else { "ok" })).collect();
+        assert_eq!(read_trajectory(wider.as_bytes(), "mem").unwrap(), samples);
+        let short = wider.replacen(",ok\n", "\n", 1);
+        let e = read_trajectory(short.as_bytes(), "f.csv").unwrap_err();
+        assert!(matches!(e, TrajectoryError::FieldCount { line: 2, expected: 20, found: 19, .. }), "{e}");
+    }
+
+    #[test]
     fn csv_errors_name_line_and_field() {
         let mut text = TRAJECTORY_HEADER.join(",") + "\n";
         text += &["0"; 19].join(",");
