@@ -167,20 +167,17 @@ def read_trajectory(f: IO[str], origin: str) -> Iterator[Sample]:
                     f"{origin}:1: column {i + 1} is `{found}`, expected `{expected}` "
                     f"(header must be `{','.join(TRAJECTORY_HEADER)}`)"
                 )
-        if len(header) > len(TRAJECTORY_HEADER):
-            raise TrajectoryError(
-                f"{origin}:1: column {len(TRAJECTORY_HEADER) + 1} is "
-                f"`{header[len(TRAJECTORY_HEADER)]}`, expected `(end of line)` "
-                f"(header must be `{','.join(TRAJECTORY_HEADER)}`)"
-            )
+        # Columns after the 19 (`sgp retime`'s `binding`, `sgp cue`'s extras)
+        # are carried by every row and not read, as by the Rust reader.
+        width = len(header)
         any_sample = False
         for record in reader:
             line = reader.line_num
             fields = [r.strip() for r in record]
             if not fields or fields == [""]:
                 continue  # blank line
-            if len(fields) != len(TRAJECTORY_HEADER):
-                raise TrajectoryError(f"{origin}:{line}: expected 19 fields, found {len(fields)}")
+            if len(fields) != width:
+                raise TrajectoryError(f"{origin}:{line}: expected {width} fields, found {len(fields)}")
             row: list[float] = []
             for name, text in zip(TRAJECTORY_HEADER, fields):
                 v = parse_f64(text)

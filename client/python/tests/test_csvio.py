@@ -145,6 +145,15 @@ def test_malformed_files_are_reported_as_rust_reports_them(tmp_path: Path, conte
     assert str(e.value) == want
 
 
+def test_columns_after_the_19_are_carried_and_not_read(tmp_path: Path) -> None:
+    """A retimed trajectory (`sgp retime`'s `binding` column) reads as the 19."""
+    path = tmp_path / "retimed.csv"
+    path.write_text(HEADER + ",binding\n" + ",".join(["0.5"] * 19) + ",force_limb3_max\n")
+    with open(path, newline="") as f:
+        (s,) = list(read_trajectory(f, str(path)))
+    assert s.t == 0.5 and s.xdd == (0.5,) * 6
+
+
 def test_error_lines_are_physical_lines(tmp_path: Path) -> None:
     """Blank lines and CRLF line ends count as lines. (The Rust reader names
     the line where it began to look for the record, one or more lines early
