@@ -1,8 +1,14 @@
-"""sgp: the Python client of ``sgpd``, real-time inverse dynamics, forward
-dynamics and forward kinematics of Stewart-Gough platforms over iceoryx2
-shared memory.
+"""sgp: inverse dynamics, forward dynamics, forward kinematics and
+simulation of Stewart-Gough platforms, in this process on numpy arrays (the
+native module ``sgp._sgp``) and through ``sgpd`` over iceoryx2 shared memory
+(the client).
 
->>> import sgp
+>>> import numpy as np, sgp
+>>> model = sgp.Platform.preset("tsai2000")
+>>> x = np.tile([-1.5, 0.0, 1.0, 0.0, 0.0, 0.0], (1000, 1))
+>>> tau, lam, status = sgp.inverse(model, x, np.zeros_like(x), np.zeros_like(x))
+>>> int(status.max()), tau.shape, lam.shape
+(0, (1000, 6), (1000, 18))
 >>> with sgp.Client("sgp/inverse-dynamics", wait="spin") as c:   # doctest: +SKIP
 ...     s = c.solve(0.0, [-1.5, 0, 1, 0, 0, 0], [0.6, 0.6, 0.6, 0, 0, 0], [0] * 6)
 ...     s.status, s.tau
@@ -10,6 +16,8 @@ shared memory.
 See ``docs/python.md``.
 """
 
+from . import limits, workspace
+from ._sgp import SIMD, STATUS_NAMES, Platform, fk, forward, inverse, simulate
 from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT, WINDOW, WIRE_VERSION, Kind, Status
 from .batch import BatchSummary, solve_csv, solve_samples
 from .client import Client, FkSolution, ForwardSolution, RawResponse, Solution, WaitMode, quiet_iceoryx2
@@ -23,7 +31,12 @@ from .errors import (
     NoBridge,
     NoDaemon,
     NothingInFlight,
+    PlatformError,
+    PlatformFormatError,
+    PlatformInvalid,
     PlatformMismatch,
+    PlatformReadError,
+    PlatformSyntaxError,
     PlatformUnknown,
     RequestTimeout,
     ResponseMismatch,
@@ -31,6 +44,7 @@ from .errors import (
     TooManyClients,
     TooManyInFlight,
     TrajectoryError,
+    UnknownPlatform,
     UnknownStatus,
     VersionMismatch,
 )
@@ -41,6 +55,8 @@ __all__ = [
     "DEFAULT_SERVICE",
     "HASH_SCHEME",
     "MAX_IN_FLIGHT",
+    "SIMD",
+    "STATUS_NAMES",
     "WINDOW",
     "WIRE_VERSION",
     "BatchSummary",
@@ -58,8 +74,14 @@ __all__ = [
     "NoBridge",
     "NoDaemon",
     "NothingInFlight",
+    "Platform",
+    "PlatformError",
+    "PlatformFormatError",
     "PlatformId",
+    "PlatformInvalid",
     "PlatformMismatch",
+    "PlatformReadError",
+    "PlatformSyntaxError",
     "PlatformUnknown",
     "RawResponse",
     "RequestTimeout",
@@ -71,12 +93,19 @@ __all__ = [
     "TooManyClients",
     "TooManyInFlight",
     "TrajectoryError",
+    "UnknownPlatform",
     "UnknownStatus",
     "VersionMismatch",
     "WaitMode",
+    "fk",
+    "forward",
+    "inverse",
+    "limits",
     "platform_hash",
     "platform_id",
     "quiet_iceoryx2",
+    "simulate",
     "solve_csv",
     "solve_samples",
+    "workspace",
 ]

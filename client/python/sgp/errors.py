@@ -196,3 +196,57 @@ class UnknownStatus(SgpError):
 
 class TrajectoryError(SgpError, ValueError):
     """A trajectory CSV could not be read; the message names file, line and field."""
+
+
+class PlatformError(SgpError, ValueError):
+    """A platform could not be loaded (:class:`sgp.Platform`): the message
+    names the file (or preset), the line and the key. ``origin`` is the file
+    path or preset name, ``line`` the 1-based line and ``key`` the TOML key
+    (``limb.piston_mass``), each None where it does not apply."""
+
+    def __init__(self, message: str, origin: str | None = None, line: int | None = None,
+                 key: str | None = None) -> None:
+        super().__init__(message)
+        self.origin = origin
+        self.line = line
+        self.key = key
+
+
+class PlatformReadError(PlatformError):
+    """The platform file could not be read (missing, unreadable); ``origin``
+    is its path."""
+
+
+class PlatformSyntaxError(PlatformError):
+    """The platform file is not TOML, or a key is missing, unknown or of the
+    wrong type; ``column`` is the 1-based column."""
+
+    def __init__(self, message: str, origin: str | None = None, line: int | None = None,
+                 key: str | None = None, column: int | None = None) -> None:
+        super().__init__(message, origin, line, key)
+        self.column = column
+
+
+class PlatformInvalid(PlatformError):
+    """The platform file parsed, but a value makes no valid platform (a
+    negative mass, an asymmetric inertia, an unreachable home pose...)."""
+
+
+class PlatformFormatError(PlatformError):
+    """The file's ``format`` is a version this build does not read
+    (``found``)."""
+
+    def __init__(self, message: str, origin: str | None = None, line: int | None = None,
+                 key: str | None = None, found: int | None = None) -> None:
+        super().__init__(message, origin, line, key)
+        self.found = found
+
+
+class UnknownPlatform(PlatformError):
+    """Neither a built-in platform nor a readable ``.toml`` file: ``name``
+    is what was asked for, ``known`` the built-in names."""
+
+    def __init__(self, message: str, name: str = "", known: list[str] | None = None) -> None:
+        super().__init__(message)
+        self.name = name
+        self.known = list(known or [])

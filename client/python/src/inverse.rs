@@ -1,0 +1,202 @@
+//! `sgp.inverse` and `sgp.limits.check`: inverse dynamics of a batch on
+//! the window solver (`sgp_core::window::solve_window`, 64 samples at a
+//! time, AVX2 where the CPU has it; bit for bit the single solve), and the
+//! design limits each solved sample breaks (`sgp_core::limits::check`,
+//! the daemon's `warnings`).
+
+use ndarray::{ArrayView1, ArrayView2, ArrayViewMut1, ArrayViewMut2};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use sgp_core::limits;
+use sgp_core::window::{solve_window, WindowWorkspace, WINDOW_MAX};
+use sgp_core::Sample;
+
+use crate::arrays::{checked, out_arrays, output, put, put1, put_nan, read, row6, run, write, Codes, Floats2};
+use crate::model::PyPlatform;
+
+/// One part of a batch: t (optional), x, x', x'' in; tau, lambda
+/// (optional: `limits.check` has none), status, warnings (optional) out.
+type Rows<'a> = (
+    Option<ArrayView1<'a, f64>>,
+    ArrayView2<'a, f64>,
+    ArrayView2<'a, f64>,
+    ArrayView2<'a, f64>,
+    Option<ArrayViewMut2<'a, f64>>,
+    Option<ArrayViewMut2<'a, f64>>,
+    ArrayViewMut1<'a, u32>,
+    Option<ArrayViewMut1<'a, u32>>,
+);
+
+/// The kernel: windows of up to [`WINDOW_MAX`] samples gathered from the
+/// strided inputs, solved, scattered into the outputs. Allocation-free
+/// once the pool holds a workspace.
+fn solve_rows(model: &PyPlatform, (t, x, xd, xdd, mut tau, mut lam, mut status, mut warnings): Rows<'_>) {
+    let p = &model.model;
+    let check = p.limits().is_some() && warnings.is_some();
+    let n = x.nrows();
+    model.pools.window.with(
+        || WindowWorkspace::new(p),
+        |wws| {
+            let mut batch = [Sample::default(); WINDOW_MAX];
+            for start in (0..n).step_by(WINDOW_MAX) {
+                let m = (n - start).min(WINDOW_MAX);
+                for (j, s) in batch[..m].iter_mut().enumerate() {
+                    let i = start + j;
+                    *s = Sample {
+                        t: t.as_ref().map_or(0.0, |t| t[i]),
+                        x: row6(&x, i),
+                        xd: row6(&xd, i),
+                        xdd: row6(&xdd, i),
+                    };
+                }
+                // m <= WINDOW_MAX: never too long.
+                let _ = solve_window(p, wws, &batch[..m]);
+                for (j, s) in batch[..m].iter().enumerate() {
+                    let i = start + j;
+                    match wws.outcome(j) {
+                        Ok(sol) => {
+                            if let Some(tau) = &mut tau {
+                                put(tau, i, &sol.tau);
+                            }
+                            if let Some(lam) = &mut lam {
+                                put(lam, i, &sol.lambda);
+                            }
+                            status[i] = 0;
+                            put1(&mut warnings, i, if check { limits::check(p, &s.x, sol).flags } else { 0 });
+                        }
+                        Err(e) => {
+                            if let Some(tau) = &mut tau {
+                                put_nan(tau, i);
+                            }
+                            if let Some(lam) = &mut lam {
+                                put_nan(lam, i);
+                            }
+                            status[i] = e.status().code();
+                            put1(&mut warnings, i, 0);
+                        }
+                    }
+                }
+            }
+        },
+    );
+}
+
+/// The checked inputs of a batch: x, x', x'' (N, 6) and t (N,) or None.
+struct Inputs<'py> {
+    n: usize,
+    t: Option<Bound<'py, PyArray1<f64>>>,
+    x: [Bound<'py, PyArray2<f64>>; 3],
+}
+
+impl<'py> Inputs<'py> {
+    fn new(
+        x: &Bound<'py, PyAny>,
+        xd: &Bound<'py, PyAny>,
+        xdd: &Bound<'py, PyAny>,
+        t: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Self> {
+        let x0 = checked::<f64, _>(x, "x", &[None, Some(6)])?;
+        let n = x0.shape()[0];
+        let xd = checked(xd, "xd", &[Some(n), Some(6)])?;
+        let xdd = checked(xdd, "xdd", &[Some(n), Some(6)])?;
+        let t = t.filter(|t| !t.is_none()).map(|t| checked(t, "t", &[Some(n)])).transpose()?;
+        Ok(Self { n, t, x: [x0, xd, xdd] })
+    }
+}
+
+/// Inverse dynamics of N samples: the actuator forces tau (N, 6) in N and
+/// lambda (N, 18) in N (the force of limb i on the platform at B_i, world
+/// frame), and the status (N,) uint32 (`sgp.STATUS_NAMES[code]`; 0 ok).
+/// A sample without an answer has NaN in tau and lambda and its status.
+/// x, xd, xdd: (N, 6) float64, any order and strides, read in place; t:
+/// (N,) or None (zeros; only checked to be finite). `out=(tau, lam,
+/// status)`: arrays to fill in place (float64 (N, 6), (N, 18), uint32
+/// (N,)) and return; `warnings`: a uint32 (N,) array that gets each
+/// sample's broken design limits (`sgp.limits.BITS`). The GIL is released
+/// while it solves, on `threads` threads.
+#[pyfunction]
+#[pyo3(signature = (model, x, xd, xdd, *, t = None, out = None, warnings = None, threads = 1))]
+#[allow(clippy::too_many_arguments)]
+pub fn inverse<'py>(
+    py: Python<'py>,
+    model: &Bound<'py, PyPlatform>,
+    x: &Bound<'py, PyAny>,
+    xd: &Bound<'py, PyAny>,
+    xdd: &Bound<'py, PyAny>,
+    t: Option<&Bound<'py, PyAny>>,
+    out: Option<&Bound<'py, PyAny>>,
+    warnings: Option<&Bound<'py, PyAny>>,
+    threads: usize,
+) -> PyResult<(Floats2<'py>, Floats2<'py>, Codes<'py>)> {
+    let k = crate::arrays::threads(threads)?;
+    let ins = Inputs::new(x, xd, xdd, t)?;
+    let n = ins.n;
+    let outs = out_arrays(out, &["tau", "lam", "status"])?;
+    let tau = output::<f64, _>(py, outs[0].as_ref(), "tau", &[n, 6])?;
+    let lam = output::<f64, _>(py, outs[1].as_ref(), "lam", &[n, 18])?;
+    let status = output::<u32, _>(py, outs[2].as_ref(), "status", &[n])?;
+    let warnings =
+        warnings.filter(|w| !w.is_none()).map(|w| checked::<u32, _>(w, "warnings", &[Some(n)])).transpose()?;
+    solve(py, model.get(), &ins, Some((&tau, &lam)), &status, warnings.as_ref(), k)?;
+    Ok((tau, lam, status))
+}
+
+/// The design limits (`[limits]`) that each of N samples breaks when
+/// solved: warnings (N,) uint32 of `sgp.limits.BITS` (0: none broken, or
+/// the platform has no limits), and the inverse solve's status (N,)
+/// uint32 (a sample without an answer has no warnings). The same check as
+/// the daemon's `warnings`. Arguments as `sgp.inverse`; `out=(warnings,
+/// status)`.
+#[pyfunction]
+#[pyo3(signature = (model, x, xd, xdd, *, t = None, out = None, threads = 1))]
+#[allow(clippy::too_many_arguments)]
+pub fn check_limits<'py>(
+    py: Python<'py>,
+    model: &Bound<'py, PyPlatform>,
+    x: &Bound<'py, PyAny>,
+    xd: &Bound<'py, PyAny>,
+    xdd: &Bound<'py, PyAny>,
+    t: Option<&Bound<'py, PyAny>>,
+    out: Option<&Bound<'py, PyAny>>,
+    threads: usize,
+) -> PyResult<(Codes<'py>, Codes<'py>)> {
+    let k = crate::arrays::threads(threads)?;
+    let ins = Inputs::new(x, xd, xdd, t)?;
+    let outs = out_arrays(out, &["warnings", "status"])?;
+    let warnings = output::<u32, _>(py, outs[0].as_ref(), "warnings", &[ins.n])?;
+    let status = output::<u32, _>(py, outs[1].as_ref(), "status", &[ins.n])?;
+    solve(py, model.get(), &ins, None, &status, Some(&warnings), k)?;
+    Ok((warnings, status))
+}
+
+/// Borrows everything (inputs first, so that an output overlapping one is
+/// refused), releases the GIL and runs the kernel on `k` threads.
+fn solve(
+    py: Python<'_>,
+    model: &PyPlatform,
+    ins: &Inputs<'_>,
+    forces: Option<(&Floats2<'_>, &Floats2<'_>)>,
+    status: &Codes<'_>,
+    warnings: Option<&Codes<'_>>,
+    k: usize,
+) -> PyResult<()> {
+    let t: Option<PyReadonlyArray1<'_, f64>> = ins.t.as_ref().map(|t| read(t, "t")).transpose()?;
+    let [x, xd, xdd] = [read(&ins.x[0], "x")?, read(&ins.x[1], "xd")?, read(&ins.x[2], "xdd")?];
+    let mut tau = forces.map(|(tau, _)| write(tau, "tau")).transpose()?;
+    let mut lam = forces.map(|(_, lam)| write(lam, "lam")).transpose()?;
+    let mut status = write(status, "status")?;
+    let mut warnings = warnings.map(|w| write(w, "warnings")).transpose()?;
+    let rows: Rows<'_> = (
+        t.as_ref().map(|t| t.as_array()),
+        x.as_array(),
+        xd.as_array(),
+        xdd.as_array(),
+        tau.as_mut().map(|a| a.as_array_mut()),
+        lam.as_mut().map(|a| a.as_array_mut()),
+        status.as_array_mut(),
+        warnings.as_mut().map(|a| a.as_array_mut()),
+    );
+    let n = ins.n;
+    py.detach(|| run(n, k, rows, |r| solve_rows(model, r)));
+    Ok(())
+}

@@ -1,0 +1,55 @@
+//! `sgp._sgp`: the solver of `sgp-core` inside Python, on numpy arrays
+//! (`docs/python.md`, "In-process solver").
+//!
+//! - [`model`]: `Platform` (a validated `sgp_core::Platform`, its hash and
+//!   limits, and the pools of workspaces every batch reuses).
+//! - [`errors`]: the one conversion of this crate's errors into the
+//!   exceptions of `sgp/errors.py` (`ValueError` / `TypeError` for bad
+//!   arguments).
+//! - [`arrays`]: checking and borrowing the caller's arrays (`out=`
+//!   included), and splitting a batch over `threads=K`.
+//! - the batch calls, each a check of its arguments and a kernel that runs
+//!   with the GIL released: [`inverse`] (`inverse` and `check_limits`, the
+//!   window solver, 64 samples at a time), [`forward`], [`fk`], [`reach`]
+//!   (`classify`, `axis`), [`simulate`].
+//!
+//! Every call checks its arguments first (dtype, shape, writability,
+//! overlap of an output with another array) and then cannot fail: a sample
+//! without an answer gets a status, never an exception.
+
+pub mod arrays;
+pub mod errors;
+pub mod fk;
+pub mod forward;
+pub mod inverse;
+pub mod model;
+pub mod reach;
+pub mod simulate;
+
+use pyo3::prelude::*;
+
+/// The module `sgp._sgp`.
+#[pymodule]
+fn _sgp(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    use sgp_core::limits::LimitKind;
+    use sgp_core::reach::Reach;
+    use sgp_core::Status;
+
+    m.add_class::<model::PyPlatform>()?;
+    m.add_function(wrap_pyfunction!(inverse::inverse, m)?)?;
+    m.add_function(wrap_pyfunction!(inverse::check_limits, m)?)?;
+    m.add_function(wrap_pyfunction!(forward::forward, m)?)?;
+    m.add_function(wrap_pyfunction!(fk::fk, m)?)?;
+    m.add_function(wrap_pyfunction!(reach::classify, m)?)?;
+    m.add_function(wrap_pyfunction!(reach::axis, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add("STATUS_NAMES", Status::ALL.map(Status::name))?;
+    m.add("LIMIT_BITS", LimitKind::ALL.map(|k| (k.name(), k.bit())))?;
+    m.add("REACH_NAMES", Reach::ALL.map(Reach::name))?;
+    m.add("WINDOW", sgp_core::window::WINDOW_MAX)?;
+    m.add("SIMD", sgp_core::window::Simd::detect().name())?;
+    m.add("HASH_SCHEME", sgp_core::HASH_SCHEME)?;
+    m.add("PRESETS", sgp_core::platform_file::PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>())?;
+    m.add("VERSION", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,172 @@
+//! `sgp.Platform`: a validated platform model (`sgp_core::Platform`),
+//! immutable, shared by every thread, and the workspaces its batches
+//! reuse (made on first use, kept in pools, so that a call allocates no
+//! workspace after the first).
+
+use std::sync::Mutex;
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sgp_core::forward_dynamics::FdWorkspace;
+use sgp_core::forward_kinematics::FkWorkspace;
+use sgp_core::platform_file::{load_platform, load_platform_file, parse_platform, preset, PlatformError, PRESETS};
+use sgp_core::window::WindowWorkspace;
+use sgp_core::{Platform, Workspace};
+
+use crate::errors::Error;
+
+/// Workspaces of one kind, taken by a batch (or by one thread of it) and
+/// given back after: as many as were ever used at once.
+#[derive(Debug)]
+pub struct Pool<T>(Mutex<Vec<T>>);
+
+impl<T> Default for Pool<T> {
+    fn default() -> Self {
+        Self(Mutex::new(Vec::new()))
+    }
+}
+
+impl<T> Pool<T> {
+    /// Runs `f` on a workspace of the pool (a new one from `make` when
+    /// every one is in use) and gives it back.
+    pub fn with<R>(&self, make: impl FnOnce() -> T, f: impl FnOnce(&mut T) -> R) -> R {
+        // A poisoned lock only means that a thread panicked while it held
+        // it, which the two lines below never do: the list is intact.
+        let taken = self.0.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        let mut ws = taken.unwrap_or_else(make);
+        let r = f(&mut ws);
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).push(ws);
+        r
+    }
+}
+
+/// The workspaces of every kind of batch.
+#[derive(Debug, Default)]
+pub struct Pools {
+    /// `inverse`, `limits.check`: the window solver.
+    pub window: Pool<WindowWorkspace>,
+    /// `workspace.classify`: single solves.
+    pub single: Pool<Workspace>,
+    /// `forward`.
+    pub fd: Pool<FdWorkspace>,
+    /// `fk`.
+    pub fk: Pool<FkWorkspace>,
+}
+
+/// A validated Stewart-Gough platform: from a preset (`Platform.preset`),
+/// a TOML file (`Platform.from_toml`) or TOML text (`Platform.parse`).
+/// Immutable; any number of threads may use one at once.
+#[pyclass(name = "Platform", module = "sgp._sgp", frozen)]
+#[derive(Debug)]
+pub struct PyPlatform {
+    /// The model.
+    pub model: Platform,
+    /// Its content hash, 64 hex digits.
+    hash: String,
+    /// The workspaces of its batches.
+    pub pools: Pools,
+}
+
+impl PyPlatform {
+    fn new(loaded: Result<Platform, PlatformError>) -> PyResult<Self> {
+        let model = loaded.map_err(Error::Platform)?;
+        Ok(Self { hash: model.content_hash().to_string(), model, pools: Pools::default() })
+    }
+}
+
+#[pymethods]
+impl PyPlatform {
+    /// The built-in platform `name` (`tsai2000`, the paper's); another name
+    /// raises `sgp.UnknownPlatform`.
+    #[staticmethod]
+    fn preset(name: &str) -> PyResult<Self> {
+        Self::new(preset(name).ok_or_else(|| PlatformError::UnknownPreset {
+            name: name.to_string(),
+            known: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+        }))
+    }
+
+    /// Reads and validates the platform TOML file at `path` (str or
+    /// os.PathLike); a bad file raises the `sgp.PlatformError` of its kind,
+    /// naming the file, the line and the key.
+    #[staticmethod]
+    fn from_toml(path: std::path::PathBuf) -> PyResult<Self> {
+        Self::new(load_platform_file(&path))
+    }
+
+    /// Parses and validates TOML text; `origin` names it in messages.
+    #[staticmethod]
+    #[pyo3(signature = (text, origin = "<string>"))]
+    fn parse(text: &str, origin: &str) -> PyResult<Self> {
+        Self::new(parse_platform(text, origin))
+    }
+
+    /// As the command line's `--platform`: a preset name or a TOML file.
+    #[staticmethod]
+    fn load(arg: &str) -> PyResult<Self> {
+        Self::new(load_platform(arg))
+    }
+
+    /// The platform's name.
+    #[getter]
+    fn name(&self) -> &str {
+        self.model.name()
+    }
+
+    /// The content hash (64 hex digits): what `sgp platform` prints, what
+    /// `sgpd` serves, and what `sgp.Client(require_platform=...)` takes.
+    #[getter]
+    fn hash(&self) -> &str {
+        &self.hash
+    }
+
+    /// The limb stroke (d_min, d_max) in m, or None.
+    #[getter]
+    fn stroke(&self) -> Option<(f64, f64)> {
+        self.model.stroke().map(|s| (s.min, s.max))
+    }
+
+    /// The home pose (x, y, z (m), phi_x, phi_y, phi_z (rad)), or None.
+    #[getter]
+    fn home(&self) -> Option<[f64; 6]> {
+        self.model.home()
+    }
+
+    /// The what-if payload of `simulate` (kg; 0 without `[payload]`).
+    #[getter]
+    fn payload_mass(&self) -> f64 {
+        self.model.payload_mass()
+    }
+
+    /// The validated design limits (`[limits]`) as a dict, or None:
+    /// `force` (min, max) N, `speed` m/s, `universal_joint` and
+    /// `spherical_joint` rad, `limb_distance` m (each None when not
+    /// limited), `universal_axis` (world frame) and `spherical_axis`
+    /// (platform frame), unit vectors.
+    #[getter]
+    fn limits<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(l) = self.model.limits() else { return Ok(None) };
+        let d = PyDict::new(py);
+        d.set_item("force", l.force)?;
+        d.set_item("speed", l.speed)?;
+        d.set_item("universal_joint", l.universal_joint)?;
+        d.set_item("spherical_joint", l.spherical_joint)?;
+        d.set_item("limb_distance", l.limb_distance)?;
+        d.set_item("universal_axis", l.universal_axis)?;
+        d.set_item("spherical_axis", l.spherical_axis)?;
+        Ok(Some(d))
+    }
+
+    /// Equal platforms have equal hashes (the name aside).
+    fn __eq__(&self, other: &Self) -> bool {
+        self.hash == other.hash
+    }
+
+    fn __hash__(&self) -> u64 {
+        u64::from_str_radix(&self.hash[..16], 16).unwrap_or(0)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Platform({:?}, hash={})", self.model.name(), &self.hash[..12])
+    }
+}
