@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
-# The Python client's tests (pytest) against the real sgpd and sgp binaries.
-# Creates the virtual environment client/python/.venv when it is missing
-# (python3 -m venv; pip install -e client/python[test,zenoh], which pulls
-# iceoryx2==0.10.0, eclipse-zenoh==1.10.2 and pytest from PyPI), then runs pytest.
+# The Python package's tests (pytest): the client against the real sgpd and
+# sgp binaries, the native module sgp._sgp against the reference data and
+# the sgp binary. Creates the virtual environment client/python/.venv when it
+# is missing (python3 -m venv; maturin from PyPI, then pip install -e
+# client/python[test,zenoh], which builds sgp._sgp and pulls iceoryx2==0.10.0,
+# numpy, eclipse-zenoh==1.10.2, pytest and hypothesis from PyPI); then builds
+# sgp._sgp again if its Rust sources changed (maturin develop --release
+# --skip-install: cargo, release profile, the workspace's target/ or
+# $CARGO_TARGET_DIR) and runs pytest.
 #
 # Build the binaries first:  cargo build --release
 # Usage: client/python/run-tests.sh [pytest args]
@@ -37,10 +42,22 @@ pip=("$venv/bin/python" -m pip)
 if ! "${pip[@]}" --version >/dev/null 2>&1; then
     pip=("$python" -m pip --python "$venv/bin/python")
 fi
-# Install (or repair) the package and the test tools; a no-op when present.
-if ! (cd / && "$venv/bin/python" -c "import sgp.client, sgp.remote, iceoryx2, pytest, zenoh") >/dev/null 2>&1; then
-    "${pip[@]}" install --quiet --disable-pip-version-check -e "$here[test,zenoh]"
+# The native module is built by maturin, with the workspace's build cache.
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target}"
+maturin_version="maturin>=1.9.4,<2"
+if [ ! -x "$venv/bin/maturin" ]; then
+    "${pip[@]}" install --quiet --disable-pip-version-check "$maturin_version"
 fi
+# Install (or repair) the package and the test tools; a no-op when present.
+# Without build isolation: the maturin above builds it, found on PATH.
+if ! (cd / && "$venv/bin/python" -c "import sgp._sgp, sgp.client, sgp.remote, iceoryx2, numpy, pytest, hypothesis, zenoh") >/dev/null 2>&1; then
+    PATH="$venv/bin:$PATH" "${pip[@]}" install --quiet --disable-pip-version-check --no-build-isolation -e "$here[test,zenoh]"
+fi
+# sgp._sgp as the sources are now (cargo's no-op when they did not change).
+started=$(date +%s)
+VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" "$venv/bin/maturin" develop --quiet --release --skip-install \
+    --manifest-path "$here/Cargo.toml" >&2
+echo "run-tests.sh: sgp._sgp built ($(( $(date +%s) - started )) s)" >&2
 
 cd "$here"
 exec "$venv/bin/python" -m pytest "$@"

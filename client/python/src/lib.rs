@@ -27,6 +27,7 @@ pub mod reach;
 pub mod simulate;
 
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 /// The module `sgp._sgp`.
 #[pymodule]
@@ -43,13 +44,14 @@ fn _sgp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reach::classify, m)?)?;
     m.add_function(wrap_pyfunction!(reach::axis, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
-    m.add("STATUS_NAMES", Status::ALL.map(Status::name))?;
-    m.add("LIMIT_BITS", LimitKind::ALL.map(|k| (k.name(), k.bit())))?;
-    m.add("REACH_NAMES", Reach::ALL.map(Reach::name))?;
+    let py = m.py();
+    m.add("STATUS_NAMES", PyTuple::new(py, Status::ALL.map(Status::name))?)?;
+    m.add("LIMIT_BITS", PyTuple::new(py, LimitKind::ALL.map(|k| (k.name(), k.bit())))?)?;
+    m.add("REACH_NAMES", PyTuple::new(py, Reach::ALL.map(Reach::name))?)?;
     m.add("WINDOW", sgp_core::window::WINDOW_MAX)?;
     m.add("SIMD", sgp_core::window::Simd::detect().name())?;
     m.add("HASH_SCHEME", sgp_core::HASH_SCHEME)?;
-    m.add("PRESETS", sgp_core::platform_file::PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>())?;
+    m.add("PRESETS", PyTuple::new(py, sgp_core::platform_file::PRESETS.iter().map(|(n, _)| *n))?)?;
     m.add("VERSION", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -5,7 +5,7 @@
 use ndarray::{ArrayView2, ArrayViewMut1};
 use numpy::{PyUntypedArrayMethods, ToPyArray};
 use pyo3::prelude::*;
-use sgp_core::reach::{self, Reach, DEFAULT_MAX_CONDITION};
+use sgp_core::reach::{self, Reach};
 use sgp_core::Workspace;
 
 use crate::arrays::{checked, out_arrays, output, read, row6, run, write, Codes, Floats};
@@ -41,7 +41,9 @@ fn classify_rows(model: &PyPlatform, max_condition: f64, (x, mut reach, mut cond
 /// stack the poses (`sgp.workspace.grid`) and reshape the answers. `out=(reach,
 /// condition)`. The GIL is released, on `threads` threads.
 #[pyfunction]
-#[pyo3(signature = (model, x, *, max_condition = DEFAULT_MAX_CONDITION, out = None, threads = 1))]
+// max_condition: sgp_core::reach::DEFAULT_MAX_CONDITION (a literal, so that
+// Python's signature shows it; the test below holds the two equal).
+#[pyo3(signature = (model, x, *, max_condition = 1000.0, out = None, threads = 1))]
 pub fn classify<'py>(
     py: Python<'py>,
     model: &Bound<'py, PyPlatform>,
@@ -74,4 +76,13 @@ pub fn classify<'py>(
 #[pyfunction]
 pub fn axis<'py>(py: Python<'py>, lo: f64, hi: f64, n: usize) -> Floats<'py, ndarray::Ix1> {
     reach::axis(lo, hi, n).to_pyarray(py)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_signatures_defaults_are_the_cores() {
+        assert_eq!(sgp_core::reach::DEFAULT_MAX_CONDITION, 1000.0);
+        assert_eq!(sgp_core::simulate::DEFAULT_DT, 0.001);
+    }
 }

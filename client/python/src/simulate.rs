@@ -72,9 +72,10 @@ fn table(tau: &Bound<'_, PyAny>) -> PyResult<TauTable> {
 /// the run, the others NaN; `status` is 0, or the status code of the
 /// state at which it stopped. `out=(t, x, xd, xdd, tau)`. The GIL is
 /// released while it runs.
+// dt: sgp_core::simulate::DEFAULT_DT, as a literal (see reach.rs's test).
 #[pyfunction]
 #[pyo3(signature = (model, *, case = None, reference = None, tau = None, kp = None, kd = None, payload = None,
-    tau_limit = None, dt = sgp_core::simulate::DEFAULT_DT, steps = None, out = None))]
+    tau_limit = None, dt = 0.001, steps = None, out = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,

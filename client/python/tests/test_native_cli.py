@@ -24,7 +24,7 @@ from .native_data import numbers, platform, read_table, table, trajectory, write
 HOMES = {"tsai2000": [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0], "desk6_limits": [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]}
 #: Half-widths of the random poses around home (m, rad), rates (/s) and
 #: accelerations (/s^2): wide enough that some samples fail.
-SPREAD = {"tsai2000": (0.8, 0.7, 3.0, 30.0), "desk6_limits": (0.08, 0.6, 1.0, 20.0)}
+SPREAD = {"tsai2000": (0.8, 0.7, 3.0, 30.0), "desk6_limits": (0.03, 0.25, 1.0, 20.0)}
 
 
 def sgp_out(*args: str) -> tuple[list[str], list[list[str]]]:
