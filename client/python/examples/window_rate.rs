@@ -3,9 +3,10 @@
 //! repeated), in windows of 64, each answer's tau, lambda and status
 //! stored into preallocated arrays (what `sgp.inverse(..., out=...)` does),
 //! on 1 and more threads (one window workspace each, contiguous parts).
-//! Prints one JSON line per thread count: the best of `--repeat` runs.
+//! Prints one JSON line per thread count: the best of `--repeat` runs of
+//! `--calls` batches each (one thread: on the calling thread, no spawn).
 //!
-//! Usage: window_rate [--platform P] --trajectory FILE.csv [--n N] [--threads 1,2] [--repeat R]
+//! Usage: window_rate [--platform P] --trajectory FILE.csv [--n N] [--threads 1,2] [--repeat R] [--calls C]
 
 use std::time::Instant;
 
@@ -21,10 +22,9 @@ struct Out<'a> {
     status: &'a mut [u32],
 }
 
-fn solve_part(model: &Platform, samples: &[Sample], out: Out<'_>) {
-    let mut wws = WindowWorkspace::new(model);
+fn solve_part(model: &Platform, wws: &mut WindowWorkspace, samples: &[Sample], out: Out<'_>) {
     for (k, chunk) in samples.chunks(WINDOW_MAX).enumerate() {
-        let _ = solve_window(model, &mut wws, chunk);
+        let _ = solve_window(model, wws, chunk);
         for j in 0..chunk.len() {
             let i = k * WINDOW_MAX + j;
             match wws.outcome(j) {
@@ -45,8 +45,8 @@ fn solve_part(model: &Platform, samples: &[Sample], out: Out<'_>) {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let (mut platform, mut trajectory, mut n, mut threads, mut repeat) =
-        ("tsai2000".to_string(), None, 1_000_000usize, vec![1usize, 2], 3usize);
+    let (mut platform, mut trajectory, mut n, mut threads, mut repeat, mut calls) =
+        ("tsai2000".to_string(), None, 1_000_000usize, vec![1usize, 2], 3usize, 1usize);
     while let Some(a) = args.next() {
         let mut value = || args.next().unwrap_or_else(|| panic!("{a} needs a value"));
         match a.as_str() {
@@ -55,6 +55,7 @@ fn main() {
             "--n" => n = value().parse().expect("--n: a number"),
             "--threads" => threads = value().split(',').map(|k| k.parse().expect("--threads: numbers")).collect(),
             "--repeat" => repeat = value().parse().expect("--repeat: a number"),
+            "--calls" => calls = value().parse().expect("--calls: a number"),
             _ => panic!("unknown argument {a}"),
         }
     }
@@ -63,28 +64,39 @@ fn main() {
     let base = load_trajectory(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
     let samples: Vec<Sample> = base.iter().cycle().take(n).copied().collect();
     let (mut tau, mut lam, mut status) = (vec![[0.0; 6]; n], vec![[0.0; 18]; n], vec![0u32; n]);
+    // One workspace for the calling thread, made once (sgp.inverse takes
+    // one from its pool); a part on another thread makes its own.
+    let mut wws = WindowWorkspace::new(&model);
     for &k in &threads {
         let mut best = f64::INFINITY;
         for _ in 0..repeat {
             let started = Instant::now();
-            // Parts of whole windows, as sgp.inverse splits them.
-            let size = n.div_ceil(k).next_multiple_of(WINDOW_MAX);
-            std::thread::scope(|s| {
-                let parts = samples
-                    .chunks(size)
-                    .zip(tau.chunks_mut(size))
-                    .zip(lam.chunks_mut(size))
-                    .zip(status.chunks_mut(size));
-                for (((part, tau), lam), status) in parts {
-                    let model = &model;
-                    s.spawn(move || solve_part(model, part, Out { tau, lam, status }));
+            for _ in 0..calls {
+                if k == 1 {
+                    solve_part(&model, &mut wws, &samples, Out { tau: &mut tau, lam: &mut lam, status: &mut status });
+                    continue;
                 }
-            });
-            best = best.min(started.elapsed().as_secs_f64());
+                // Parts of whole windows, as sgp.inverse splits them.
+                let size = n.div_ceil(k).next_multiple_of(WINDOW_MAX);
+                std::thread::scope(|s| {
+                    let parts = samples
+                        .chunks(size)
+                        .zip(tau.chunks_mut(size))
+                        .zip(lam.chunks_mut(size))
+                        .zip(status.chunks_mut(size));
+                    for (((part, tau), lam), status) in parts {
+                        let model = &model;
+                        s.spawn(move || {
+                            solve_part(model, &mut WindowWorkspace::new(model), part, Out { tau, lam, status })
+                        });
+                    }
+                });
+            }
+            best = best.min(started.elapsed().as_secs_f64() / calls as f64);
         }
         let failed = status.iter().filter(|&&s| s != 0).count();
         println!(
-            "{{\"solver\": \"rust-window\", \"n\": {n}, \"threads\": {k}, \"seconds\": {best:.6}, \"samples_per_s\": {:.1}, \"failed\": {failed}}}",
+            "{{\"solver\": \"rust-window\", \"n\": {n}, \"threads\": {k}, \"seconds\": {best:.9}, \"samples_per_s\": {:.1}, \"failed\": {failed}}}",
             n as f64 / best
         );
     }

@@ -5,7 +5,7 @@
 //! Fortran order, slices with any strides: nothing is copied as a whole),
 //! and a batch split into row ranges for `threads=K`.
 
-use ndarray::{ArrayView, ArrayViewMut, ArrayViewMut1, ArrayViewMut2, Axis, Dimension};
+use ndarray::{ArrayView, ArrayView2, ArrayViewMut, ArrayViewMut1, ArrayViewMut2, Axis, Dimension};
 use numpy::{
     BorrowError, Element, PyArray, PyArrayDescrMethods, PyArrayMethods, PyReadonlyArray, PyReadwriteArray,
     PyUntypedArray, PyUntypedArrayMethods,
@@ -49,18 +49,22 @@ pub fn checked<'py, T: Element, D: Dimension>(
 ) -> Result<Bound<'py, PyArray<T, D>>, Error> {
     let py = obj.py();
     let want = T::get_dtype(py);
-    let what = format!(
-        "a numpy array of {} with shape {}",
-        want.str().map_or("?".into(), |s| s.to_string()),
-        shape_text(shape)
-    );
+    // The messages are made only on the error paths: str() of a numpy
+    // dtype runs Python code (numpy's _dtype.py), some 30k instructions.
+    let what = || {
+        let dtype = want.str().map_or("?".into(), |s| s.to_string());
+        format!("a numpy array of {dtype} with shape {}", shape_text(shape))
+    };
     let Ok(arr) = obj.cast::<PyUntypedArray>() else {
         let ty = obj.get_type().name().map_or("?".into(), |s| s.to_string());
-        return Err(Error::ty(format!("`{name}` must be {what}, not {ty} (numpy.asarray(..., dtype=...) makes one)")));
+        return Err(Error::ty(format!(
+            "`{name}` must be {}, not {ty} (numpy.asarray(..., dtype=...) makes one)",
+            what()
+        )));
     };
     if !arr.dtype().is_equiv_to(&want) {
         let got = arr.dtype().str().map_or("?".into(), |s| s.to_string());
-        return Err(Error::ty(format!("`{name}` must be {what}, not an array of {got} (.astype() converts it)")));
+        return Err(Error::ty(format!("`{name}` must be {}, not an array of {got} (.astype() converts it)", what())));
     }
     let ok =
         arr.ndim() == shape.len() && arr.shape().iter().zip(shape).all(|(got, want)| want.is_none_or(|w| *got == w));
@@ -72,7 +76,7 @@ pub fn checked<'py, T: Element, D: Dimension>(
         return Err(Error::value(format!("`{name}` is not aligned for its dtype (copy it: numpy.array(...))")));
     }
     // The dtype and the number of dimensions were checked just above.
-    arr.cast::<PyArray<T, D>>().cloned().map_err(|_| Error::ty(format!("`{name}` must be {what}")))
+    arr.cast::<PyArray<T, D>>().cloned().map_err(|_| Error::ty(format!("`{name}` must be {}", what())))
 }
 
 /// A read-only borrow of `a`.
@@ -149,24 +153,88 @@ pub fn threads(k: usize) -> Result<usize, Error> {
     }
 }
 
-/// Row i of an (N, 6) view.
-#[inline]
-pub fn row6(a: &ArrayView<'_, f64, ndarray::Ix2>, i: usize) -> [f64; 6] {
-    std::array::from_fn(|k| a[[i, k]])
+/// An (N, 6) input as the kernels read it: a C-ordered array as one slice
+/// (a row is one bounds check and six loads), any other layout through
+/// its strides.
+#[derive(Debug)]
+pub enum In<'a> {
+    /// Standard layout: row i at `6 i .. 6 i + 6`.
+    Flat(&'a [f64]),
+    /// Any strides.
+    Strided(ArrayView2<'a, f64>),
 }
 
-/// Writes `v` into row i of an (N, len) view.
-#[inline]
-pub fn put(a: &mut ArrayViewMut2<'_, f64>, i: usize, v: &[f64]) {
-    for (k, x) in v.iter().enumerate() {
-        a[[i, k]] = *x;
+impl<'a> In<'a> {
+    /// The fast form of `v` where its layout has one.
+    pub fn new(v: ArrayView2<'a, f64>) -> Self {
+        match v.to_slice() {
+            Some(s) if v.ncols() == 6 => In::Flat(s),
+            _ => In::Strided(v),
+        }
+    }
+
+    /// Row i.
+    #[inline]
+    pub fn row(&self, i: usize) -> [f64; 6] {
+        match self {
+            In::Flat(s) => {
+                let mut r = [0.0; 6];
+                r.copy_from_slice(&s[6 * i..6 * i + 6]);
+                r
+            }
+            In::Strided(v) => std::array::from_fn(|k| v[[i, k]]),
+        }
     }
 }
 
-/// Fills row i of an (N, k) view with NaN (a sample without an answer).
-#[inline]
-pub fn put_nan(a: &mut ArrayViewMut2<'_, f64>, i: usize) {
-    a.row_mut(i).fill(f64::NAN);
+/// An (N, k) output as the kernels write it: C-ordered as one slice, any
+/// other layout through its strides.
+#[derive(Debug)]
+pub enum Out<'a> {
+    /// Standard layout, k columns.
+    Flat(&'a mut [f64], usize),
+    /// Any strides.
+    Strided(ArrayViewMut2<'a, f64>),
+}
+
+impl<'a> Out<'a> {
+    /// The fast form of `v` where its layout has one.
+    pub fn new(v: ArrayViewMut2<'a, f64>) -> Self {
+        let k = v.ncols();
+        if v.is_standard_layout() {
+            if let Some(s) = v.into_slice() {
+                return Out::Flat(s, k);
+            }
+            unreachable!("a standard-layout view is one slice")
+        }
+        Out::Strided(v)
+    }
+
+    /// Writes `v` (the row's k = N numbers) into row i; N fixed, so that
+    /// the copy is N moves, not a call of memcpy.
+    #[inline]
+    pub fn put<const N: usize>(&mut self, i: usize, v: &[f64; N]) {
+        match self {
+            Out::Flat(s, k) => {
+                let row: &mut [f64; N] = (&mut s[*k * i..*k * i + N]).try_into().expect("a row of N numbers");
+                *row = *v;
+            }
+            Out::Strided(a) => {
+                for (k, x) in v.iter().enumerate() {
+                    a[[i, k]] = *x;
+                }
+            }
+        }
+    }
+
+    /// Fills row i with NaN (a sample without an answer).
+    #[inline]
+    pub fn nan(&mut self, i: usize) {
+        match self {
+            Out::Flat(s, k) => s[*k * i..*k * (i + 1)].fill(f64::NAN),
+            Out::Strided(a) => a.row_mut(i).fill(f64::NAN),
+        }
+    }
 }
 
 /// Writes `v` at index i of an optional (N,) view.
@@ -259,16 +327,47 @@ mod tests {
             let a = Array2::from_shape_fn((n, 2), |(i, k)| (2 * i + k) as f64);
             let mut b = Array2::<f64>::zeros((n, 2));
             let parts = std::sync::atomic::AtomicUsize::new(0);
-            run(n, threads, (a.view(), b.view_mut()), |(a, mut b)| {
+            run(n, threads, (a.view(), b.view_mut()), |(a, b)| {
                 parts.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let mut b = Out::new(b);
                 for i in 0..a.nrows() {
-                    put(&mut b, i, &[a[[i, 0]] + 1.0, a[[i, 1]] + 1.0]);
+                    b.put(i, &[a[[i, 0]] + 1.0, a[[i, 1]] + 1.0]);
                 }
             });
             assert_eq!(b, a.mapv(|v| v + 1.0), "n {n} threads {threads}");
             let used = parts.into_inner();
             assert!(used <= threads.max(1) && used <= n.div_ceil(MIN_ROWS_PER_THREAD).max(1), "{n} {threads}: {used}");
         }
+    }
+
+    #[test]
+    fn every_layout_reads_and_writes_the_same_rows() {
+        let a = Array2::from_shape_fn((5, 6), |(i, k)| (10 * i + k) as f64);
+        let f = a.t().as_standard_layout().t().to_owned();
+        let wide =
+            Array2::from_shape_fn((10, 12), |(i, k)| if i % 2 == 0 && k % 2 == 0 { a[[i / 2, k / 2]] } else { -1.0 });
+        let strided = wide.slice(ndarray::s![..;2, ..;2]);
+        assert!(matches!(In::new(a.view()), In::Flat(_)));
+        assert!(matches!(In::new(strided), In::Strided(_)));
+        for v in [a.view(), f.view(), strided] {
+            let r = In::new(v);
+            for i in 0..5 {
+                assert_eq!(r.row(i), std::array::from_fn(|k| (10 * i + k) as f64));
+            }
+        }
+        let mut c = Array2::<f64>::zeros((5, 6));
+        let mut w = Array2::<f64>::zeros((10, 12));
+        for out in [Out::new(c.view_mut()), Out::new(w.slice_mut(ndarray::s![..;2, ..;2]))] {
+            let mut out = out;
+            for i in 0..5 {
+                out.put(i, &In::new(a.view()).row(i));
+            }
+            out.nan(4);
+        }
+        assert_eq!(c.slice(ndarray::s![..4, ..]), a.slice(ndarray::s![..4, ..]));
+        assert!(c.row(4).iter().all(|v| v.is_nan()));
+        assert_eq!(w.slice(ndarray::s![..8;2, ..;2]), a.slice(ndarray::s![..4, ..]));
+        assert!(w.slice(ndarray::s![1..;2, ..]).iter().all(|&v| v == 0.0));
     }
 
     #[test]

@@ -8,7 +8,7 @@ use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use sgp_core::forward_kinematics::{forward_kinematics, FkError, FkWorkspace, Guess, LimbInput};
 
-use crate::arrays::{checked, out_arrays, output, put, put_nan, read, row6, run, write, Codes, Floats2};
+use crate::arrays::{checked, out_arrays, output, read, run, write, Codes, Floats2, In, Out};
 use crate::errors::Error;
 use crate::model::PyPlatform;
 
@@ -28,33 +28,36 @@ type Rows<'a> = (
 /// The kernel: `first` is the first row's start; `warm`: every later row
 /// starts from the last answer, else from `first` again.
 fn solve_rows(model: &PyPlatform, first: Guess, warm: bool, rows: Rows<'_>) {
-    let (d, d_dot, d_ddot, mut x, mut xd, mut xdd, mut iterations, mut status) = rows;
+    let (d, d_dot, d_ddot, x, xd, xdd, mut iterations, mut status) = rows;
     let p = &model.model;
+    let n = status.len();
+    let (d, d_dot, d_ddot) = (In::new(d), d_dot.map(In::new), d_ddot.map(In::new));
+    let (mut x, mut xd, mut xdd) = (Out::new(x), Out::new(xd), Out::new(xdd));
     let zero = [0.0; 6];
     model.pools.fk.with(
         || FkWorkspace::new(p),
         |fws| {
             fws.reset();
             let mut guess = first;
-            for i in 0..d.nrows() {
+            for i in 0..n {
                 let input = LimbInput {
-                    d: row6(&d, i),
-                    d_dot: d_dot.as_ref().map_or(zero, |a| row6(a, i)),
-                    d_ddot: d_ddot.as_ref().map_or(zero, |a| row6(a, i)),
+                    d: d.row(i),
+                    d_dot: d_dot.as_ref().map_or(zero, |a| a.row(i)),
+                    d_ddot: d_ddot.as_ref().map_or(zero, |a| a.row(i)),
                 };
                 match forward_kinematics(p, fws, &input, guess) {
                     Ok(()) => {
                         let sol = fws.solution();
-                        put(&mut x, i, &sol.x);
-                        put(&mut xd, i, &sol.xd);
-                        put(&mut xdd, i, &sol.xdd);
+                        x.put(i, &sol.x);
+                        xd.put(i, &sol.xd);
+                        xdd.put(i, &sol.xdd);
                         iterations[i] = sol.iterations;
                         status[i] = 0;
                     }
                     Err(e) => {
-                        put_nan(&mut x, i);
-                        put_nan(&mut xd, i);
-                        put_nan(&mut xdd, i);
+                        x.nan(i);
+                        xd.nan(i);
+                        xdd.nan(i);
                         iterations[i] = match e {
                             FkError::NotConverged { iterations, .. } | FkError::SingularJacobian { iterations, .. } => {
                                 iterations

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
 use sgp_core::Sample;
 
-use crate::arrays::{checked, out_arrays, output, put, put_nan, read, row6, run, write, Codes, Floats2};
+use crate::arrays::{checked, out_arrays, output, read, run, write, Codes, Floats2, In, Out};
 use crate::model::PyPlatform;
 
 /// One part of a batch: x, x', tau in; x'', lambda, status out.
@@ -20,23 +20,26 @@ type Rows<'a> = (
     ArrayViewMut1<'a, u32>,
 );
 
-fn solve_rows(model: &PyPlatform, (x, xd, tau, mut xdd, mut lam, mut status): Rows<'_>) {
+fn solve_rows(model: &PyPlatform, (x, xd, tau, xdd, lam, mut status): Rows<'_>) {
     let p = &model.model;
+    let n = status.len();
+    let (x, xd, tau) = (In::new(x), In::new(xd), In::new(tau));
+    let (mut xdd, mut lam) = (Out::new(xdd), Out::new(lam));
     model.pools.fd.with(
         || FdWorkspace::new(p),
         |fws| {
-            for i in 0..x.nrows() {
-                let s = Sample { t: 0.0, x: row6(&x, i), xd: row6(&xd, i), xdd: [0.0; 6] };
-                match forward_dynamics(p, fws, &s, &row6(&tau, i)) {
+            for i in 0..n {
+                let s = Sample { t: 0.0, x: x.row(i), xd: xd.row(i), xdd: [0.0; 6] };
+                match forward_dynamics(p, fws, &s, &tau.row(i)) {
                     Ok(()) => {
                         let sol = fws.solution();
-                        put(&mut xdd, i, &sol.xdd);
-                        put(&mut lam, i, &sol.lambda);
+                        xdd.put(i, &sol.xdd);
+                        lam.put(i, &sol.lambda);
                         status[i] = 0;
                     }
                     Err(e) => {
-                        put_nan(&mut xdd, i);
-                        put_nan(&mut lam, i);
+                        xdd.nan(i);
+                        lam.nan(i);
                         status[i] = e.status().code();
                     }
                 }

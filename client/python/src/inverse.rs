@@ -11,7 +11,7 @@ use sgp_core::limits;
 use sgp_core::window::{solve_window, WindowWorkspace, WINDOW_MAX};
 use sgp_core::Sample;
 
-use crate::arrays::{checked, out_arrays, output, put, put1, put_nan, read, row6, run, write, Codes, Floats2};
+use crate::arrays::{checked, out_arrays, output, put1, read, run, write, Codes, Floats2, In, Out};
 use crate::model::PyPlatform;
 
 /// One part of a batch: t (optional), x, x', x'' in; tau, lambda
@@ -27,27 +27,40 @@ type Rows<'a> = (
     Option<ArrayViewMut1<'a, u32>>,
 );
 
+/// The window solver's workspace and the window being gathered, kept
+/// together in the platform's pool (a new window of 64 samples zeroed per
+/// call would cost more than a one-sample solve).
+#[derive(Debug)]
+pub struct Window {
+    wws: WindowWorkspace,
+    batch: [Sample; WINDOW_MAX],
+}
+
+impl Window {
+    /// A window for `model`.
+    pub fn new(model: &sgp_core::Platform) -> Box<Self> {
+        Box::new(Self { wws: WindowWorkspace::new(model), batch: [Sample::default(); WINDOW_MAX] })
+    }
+}
+
 /// The kernel: windows of up to [`WINDOW_MAX`] samples gathered from the
 /// strided inputs, solved, scattered into the outputs. Allocation-free
 /// once the pool holds a workspace.
-fn solve_rows(model: &PyPlatform, (t, x, xd, xdd, mut tau, mut lam, mut status, mut warnings): Rows<'_>) {
+fn solve_rows(model: &PyPlatform, (t, x, xd, xdd, tau, lam, mut status, mut warnings): Rows<'_>) {
     let p = &model.model;
     let check = p.limits().is_some() && warnings.is_some();
-    let n = x.nrows();
+    let n = status.len();
+    let (x, xd, xdd) = (In::new(x), In::new(xd), In::new(xdd));
+    let (mut tau, mut lam) = (tau.map(Out::new), lam.map(Out::new));
     model.pools.window.with(
-        || WindowWorkspace::new(p),
-        |wws| {
-            let mut batch = [Sample::default(); WINDOW_MAX];
+        || Window::new(p),
+        |w| {
+            let Window { wws, batch } = &mut **w;
             for start in (0..n).step_by(WINDOW_MAX) {
                 let m = (n - start).min(WINDOW_MAX);
                 for (j, s) in batch[..m].iter_mut().enumerate() {
                     let i = start + j;
-                    *s = Sample {
-                        t: t.as_ref().map_or(0.0, |t| t[i]),
-                        x: row6(&x, i),
-                        xd: row6(&xd, i),
-                        xdd: row6(&xdd, i),
-                    };
+                    *s = Sample { t: t.as_ref().map_or(0.0, |t| t[i]), x: x.row(i), xd: xd.row(i), xdd: xdd.row(i) };
                 }
                 // m <= WINDOW_MAX: never too long.
                 let _ = solve_window(p, wws, &batch[..m]);
@@ -56,20 +69,20 @@ fn solve_rows(model: &PyPlatform, (t, x, xd, xdd, mut tau, mut lam, mut status, 
                     match wws.outcome(j) {
                         Ok(sol) => {
                             if let Some(tau) = &mut tau {
-                                put(tau, i, &sol.tau);
+                                tau.put(i, &sol.tau);
                             }
                             if let Some(lam) = &mut lam {
-                                put(lam, i, &sol.lambda);
+                                lam.put(i, &sol.lambda);
                             }
                             status[i] = 0;
                             put1(&mut warnings, i, if check { limits::check(p, &s.x, sol).flags } else { 0 });
                         }
                         Err(e) => {
                             if let Some(tau) = &mut tau {
-                                put_nan(tau, i);
+                                tau.nan(i);
                             }
                             if let Some(lam) = &mut lam {
-                                put_nan(lam, i);
+                                lam.nan(i);
                             }
                             status[i] = e.status().code();
                             put1(&mut warnings, i, 0);

@@ -10,7 +10,6 @@ use pyo3::types::PyDict;
 use sgp_core::forward_dynamics::FdWorkspace;
 use sgp_core::forward_kinematics::FkWorkspace;
 use sgp_core::platform_file::{load_platform, load_platform_file, parse_platform, preset, PlatformError, PRESETS};
-use sgp_core::window::WindowWorkspace;
 use sgp_core::{Platform, Workspace};
 
 use crate::errors::Error;
@@ -44,7 +43,7 @@ impl<T> Pool<T> {
 #[derive(Debug, Default)]
 pub struct Pools {
     /// `inverse`, `limits.check`: the window solver.
-    pub window: Pool<WindowWorkspace>,
+    pub window: Pool<Box<crate::inverse::Window>>,
     /// `workspace.classify`: single solves.
     pub single: Pool<Workspace>,
     /// `forward`.

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use sgp_core::reach::{self, Reach};
 use sgp_core::Workspace;
 
-use crate::arrays::{checked, out_arrays, output, read, row6, run, write, Codes, Floats};
+use crate::arrays::{checked, out_arrays, output, read, run, write, Codes, Floats, In};
 use crate::errors::Error;
 use crate::model::PyPlatform;
 
@@ -21,11 +21,12 @@ fn code(r: Reach) -> u32 {
 
 fn classify_rows(model: &PyPlatform, max_condition: f64, (x, mut reach, mut condition): Rows<'_>) {
     let p = &model.model;
+    let x = In::new(x);
     model.pools.single.with(
         || Workspace::new(p),
         |ws| {
-            for i in 0..x.nrows() {
-                let cell = reach::classify(p, ws, &row6(&x, i), max_condition);
+            for i in 0..reach.len() {
+                let cell = reach::classify(p, ws, &x.row(i), max_condition);
                 reach[i] = code(cell.reach);
                 condition[i] = cell.condition;
             }

@@ -10,7 +10,7 @@ use sgp_core::simulate::{Force, Options, Pd, Reference, SampledTrajectory, Setup
 use sgp_core::trajectory::CASE_DURATION;
 use sgp_core::{Case, Sample};
 
-use crate::arrays::{checked, out_arrays, output, put, put_nan, read, row6, write, Floats, Floats2};
+use crate::arrays::{checked, out_arrays, output, read, write, Floats, Floats2, In, Out};
 use crate::errors::Error;
 use crate::model::PyPlatform;
 
@@ -39,9 +39,10 @@ fn reference(case: Option<u8>, samples: Option<&Bound<'_, PyAny>>) -> PyResult<R
                 checked(&xdd, "reference xdd", &shape)?,
             ];
             let (t, x, xd, xdd) = (read(&t, "t")?, read(&x, "x")?, read(&xd, "xd")?, read(&xdd, "xdd")?);
-            let (t, x, xd, xdd) = (t.as_array(), x.as_array(), xd.as_array(), xdd.as_array());
+            let t = t.as_array();
+            let (x, xd, xdd) = (In::new(x.as_array()), In::new(xd.as_array()), In::new(xdd.as_array()));
             let samples: Vec<Sample> =
-                (0..m).map(|i| Sample { t: t[i], x: row6(&x, i), xd: row6(&xd, i), xdd: row6(&xdd, i) }).collect();
+                (0..m).map(|i| Sample { t: t[i], x: x.row(i), xd: xd.row(i), xdd: xdd.row(i) }).collect();
             let s = SampledTrajectory::new(samples, "reference").map_err(|e| Error::value(e.to_string()))?;
             Ok(Reference::Sampled(s))
         }
@@ -56,8 +57,8 @@ fn table(tau: &Bound<'_, PyAny>) -> PyResult<TauTable> {
     let t = checked::<f64, ndarray::Ix1>(&t, "tau t", &[None])?;
     let f = checked::<f64, ndarray::Ix2>(&f, "tau", &[Some(t.shape()[0]), Some(6)])?;
     let (t, f) = (read(&t, "t")?, read(&f, "tau")?);
-    let (t, f) = (t.as_array(), f.as_array());
-    let rows: Vec<(f64, [f64; 6])> = (0..t.len()).map(|i| (t[i], row6(&f, i))).collect();
+    let (t, f) = (t.as_array(), In::new(f.as_array()));
+    let rows: Vec<(f64, [f64; 6])> = (0..t.len()).map(|i| (t[i], f.row(i))).collect();
     Ok(TauTable::from_rows(&rows).map_err(|e| Error::value(format!("`tau`: {e}")))?)
 }
 
@@ -149,23 +150,24 @@ pub fn simulate<'py>(
         let mut wt = write(&t, "t")?;
         let (mut wx, mut wxd, mut wxdd, mut wf) =
             (write(&x, "x")?, write(&xd, "xd")?, write(&xdd, "xdd")?, write(&f, "tau")?);
-        let (mut vt, mut vx, mut vxd, mut vxdd, mut vf) =
-            (wt.as_array_mut(), wx.as_array_mut(), wxd.as_array_mut(), wxdd.as_array_mut(), wf.as_array_mut());
+        let mut vt = wt.as_array_mut();
+        let [mut vx, mut vxd, mut vxdd, mut vf] =
+            [wx.as_array_mut(), wxd.as_array_mut(), wxdd.as_array_mut(), wf.as_array_mut()].map(Out::new);
         py.detach(|| {
             let mut k = 0;
             let end = sim.run(State::of(&reference.first()), steps, |r| {
                 vt[k] = r.sample.t;
-                put(&mut vx, k, &r.sample.x);
-                put(&mut vxd, k, &r.sample.xd);
-                put(&mut vxdd, k, &r.sample.xdd);
-                put(&mut vf, k, &r.tau);
+                vx.put(k, &r.sample.x);
+                vxd.put(k, &r.sample.xd);
+                vxdd.put(k, &r.sample.xdd);
+                vf.put(k, &r.tau);
                 k += 1;
                 ControlFlow::Continue(())
             });
             for i in k..rows {
                 vt[i] = f64::NAN;
                 for a in [&mut vx, &mut vxd, &mut vxdd, &mut vf] {
-                    put_nan(a, i);
+                    a.nan(i);
                 }
             }
             (k, end.map_or_else(|e| e.status().code(), |_| 0))
