@@ -17,7 +17,7 @@ See ``docs/python.md``.
 """
 
 from . import limits, workspace
-from ._sgp import SIMD, STATUS_NAMES, Platform, fk, forward, inverse, simulate
+from ._sgp import SIMD, STATUS_NAMES, Platform, fk, forward, inverse, retime, simulate
 from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT, WINDOW, WIRE_VERSION, Kind, Status
 from .batch import BatchSummary, solve_csv, solve_samples
 from .client import Client, FkSolution, ForwardSolution, RawResponse, Solution, WaitMode, quiet_iceoryx2
@@ -39,6 +39,8 @@ from .errors import (
     PlatformSyntaxError,
     PlatformUnknown,
     RequestTimeout,
+    RetimeError,
+    RetimeInfeasible,
     ResponseMismatch,
     SgpError,
     TooManyClients,
@@ -84,6 +86,8 @@ __all__ = [
     "PlatformSyntaxError",
     "PlatformUnknown",
     "RawResponse",
+    "RetimeError",
+    "RetimeInfeasible",
     "RequestTimeout",
     "ResponseMismatch",
     "Sample",
@@ -104,6 +108,7 @@ __all__ = [
     "platform_hash",
     "platform_id",
     "quiet_iceoryx2",
+    "retime",
     "simulate",
     "solve_csv",
     "solve_samples",

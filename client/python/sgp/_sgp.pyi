@@ -67,3 +67,8 @@ def simulate(
     payload: Optional[float] = None, tau_limit: Optional[float] = None, dt: float = 0.001,
     steps: Optional[int] = None, out: Optional[tuple[F64, F64, F64, F64, F64]] = None,
 ) -> tuple[F64, F64, F64, F64, F64, int, int]: ...
+def retime(
+    model: Platform, *, case: Optional[int] = None, path: Optional[tuple[F64, F64, F64, F64]] = None,
+    waypoints: Optional[tuple[F64, F64]] = None, force_max: Optional[float] = None,
+    speed_max: Optional[float] = None, payload: Optional[float] = None, grid: int = 1000, dt: float = 0.001,
+) -> tuple[F64, F64, F64, F64, F64, F64, list[str], dict[str, object]]: ...

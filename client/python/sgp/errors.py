@@ -250,3 +250,21 @@ class UnknownPlatform(PlatformError):
         super().__init__(message)
         self.name = name
         self.known = list(known or [])
+
+
+class RetimeError(SgpError, ValueError):
+    """A path could not be retimed (:func:`sgp.retime`): no limit to retime
+    against, a bad limit, grid or period, a path that is not one (rows not
+    increasing, not finite), or a timing that could not be verified."""
+
+    def __init__(self, message: str, index: int | None = None, s: float | None = None) -> None:
+        super().__init__(message)
+        self.index = index
+        self.s = s
+
+
+class RetimeInfeasible(RetimeError):
+    """The path has no timing within the limits: it passes a pose no timing
+    can serve, breaks a geometric limit, or needs forces beyond the limit at
+    any speed; ``index`` is the 0-based grid point, ``s`` its path
+    parameter."""

@@ -9,12 +9,16 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sgp_core::platform_file::PlatformError;
+use sgp_core::retime::RetimeError;
 
 /// Why a call was refused before it solved anything.
 #[derive(Debug)]
 pub enum Error {
     /// The platform could not be loaded (`sgp.errors.PlatformError` and kin).
     Platform(PlatformError),
+    /// A path that could not be retimed (`sgp.errors.RetimeError`, or
+    /// `RetimeInfeasible` when no timing exists).
+    Retime(RetimeError),
     /// An argument of the wrong type or dtype (`TypeError`).
     Type(String),
     /// An argument of the wrong shape or value (`ValueError`).
@@ -39,6 +43,7 @@ impl From<Error> for PyErr {
             Error::Type(m) => PyTypeError::new_err(m),
             Error::Value(m) => PyValueError::new_err(m),
             Error::Platform(p) => Python::attach(|py| platform_error(py, &p).unwrap_or_else(|e| e)),
+            Error::Retime(r) => Python::attach(|py| retime_error(py, &r).unwrap_or_else(|e| e)),
         }
     }
 }
@@ -78,6 +83,26 @@ fn platform_error(py: Python<'_>, e: &PlatformError) -> PyResult<PyErr> {
             kw.set_item("known", known.split(", ").collect::<Vec<_>>())?;
             "UnknownPlatform"
         }
+    };
+    let class = py.import("sgp.errors")?.getattr(class)?;
+    Ok(PyErr::from_value(class.call((e.to_string(),), Some(&kw))?))
+}
+
+/// The `sgp.errors` exception for a retiming that failed: `RetimeInfeasible`
+/// where the path has no timing (a pose no timing can pass, a geometric
+/// limit, forces no timing keeps within the limits; `index` and `s` name
+/// the grid point), `RetimeError` for anything else.
+fn retime_error(py: Python<'_>, e: &RetimeError) -> PyResult<PyErr> {
+    let kw = PyDict::new(py);
+    let class = match e {
+        RetimeError::Pose { index, s, .. }
+        | RetimeError::Geometry { index, s, .. }
+        | RetimeError::Infeasible { index, s, .. } => {
+            kw.set_item("index", index)?;
+            kw.set_item("s", s)?;
+            "RetimeInfeasible"
+        }
+        _ => "RetimeError",
     };
     let class = py.import("sgp.errors")?.getattr(class)?;
     Ok(PyErr::from_value(class.call((e.to_string(),), Some(&kw))?))

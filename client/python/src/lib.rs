@@ -11,7 +11,7 @@
 //! - the batch calls, each a check of its arguments and a kernel that runs
 //!   with the GIL released: [`inverse`] (`inverse` and `check_limits`, the
 //!   window solver, 64 samples at a time), [`forward`], [`fk`], [`reach`]
-//!   (`classify`, `axis`), [`simulate`].
+//!   (`classify`, `axis`), [`simulate`], [`retime`].
 //!
 //! Every call checks its arguments first (dtype, shape, writability,
 //! overlap of an output with another array) and then cannot fail: a sample
@@ -24,6 +24,7 @@ pub mod forward;
 pub mod inverse;
 pub mod model;
 pub mod reach;
+pub mod retime;
 pub mod simulate;
 
 use pyo3::prelude::*;
@@ -44,6 +45,7 @@ fn _sgp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reach::classify, m)?)?;
     m.add_function(wrap_pyfunction!(reach::axis, m)?)?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(retime::retime, m)?)?;
     let py = m.py();
     m.add("STATUS_NAMES", PyTuple::new(py, Status::ALL.map(Status::name))?)?;
     m.add("LIMIT_BITS", PyTuple::new(py, LimitKind::ALL.map(|k| (k.name(), k.bit())))?)?;
