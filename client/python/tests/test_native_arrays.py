@@ -206,30 +206,29 @@ def test_the_model_knows_its_hash_and_limits() -> None:
 
 
 def test_the_gil_is_released_while_a_batch_solves(model: sgp.Platform) -> None:
-    """A Python thread counts while the main thread solves one long batch:
-    with the GIL held it could not count at all."""
+    """A Python thread notes the time again and again while the main thread
+    solves one long batch: with the GIL held it could note none inside the
+    batch (it would run only before and after)."""
     x, xd, xdd = poses(400_000)
-    ticks = 0
+    stamps: list[float] = []
     running = threading.Event()
     done = threading.Event()
 
-    def count() -> None:
-        nonlocal ticks
+    def note() -> None:
         running.set()
         while not done.is_set():
-            ticks += 1
+            stamps.append(time.perf_counter())
+            time.sleep(0.0005)
 
-    th = threading.Thread(target=count)
+    th = threading.Thread(target=note)
     th.start()
     running.wait()
-    before = ticks
     started = time.perf_counter()
     sgp.inverse(model, x, xd, xdd)
-    took = time.perf_counter() - started
-    during = ticks - before
+    ended = time.perf_counter()
     done.set()
     th.join()
-    # With the GIL held for `took` seconds the other thread gets at most a
-    # switch interval (5 ms) of it; released, it counts through the batch.
-    assert took > 20 * 0.005, f"the batch took only {took:.3f} s: too short to tell"
-    assert during > 1000, f"{during} counts in {took:.3f} s"
+    # The middle of the batch, away from the switch interval (5 ms) at either end.
+    inside = [s for s in stamps if started + 0.02 < s < ended - 0.02]
+    assert ended - started > 0.1, f"the batch took only {ended - started:.3f} s: too short to tell"
+    assert len(inside) >= 10, f"{len(inside)} notes in the middle {ended - started - 0.04:.3f} s of the batch"
