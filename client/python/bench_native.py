@@ -37,12 +37,19 @@ def load(path: str) -> np.ndarray:
 
 
 def best_of(f, repeat: int) -> float:
-    times = []
+    return best_of_both(f, repeat)[0]
+
+
+def best_of_both(f, repeat: int) -> tuple[float, float]:
+    """The best wall time and the best CPU time of this thread (s): the
+    CPU time is what a one-thread call cost, whatever else the host runs."""
+    wall, cpu = [], []
     for _ in range(repeat):
-        started = time.perf_counter()
+        started, c0 = time.perf_counter(), time.thread_time()
         f()
-        times.append(time.perf_counter() - started)
-    return min(times)
+        wall.append(time.perf_counter() - started)
+        cpu.append(time.thread_time() - c0)
+    return min(wall), min(cpu)
 
 
 def rust(exe: str, trajectory: str, n: int, threads: str, repeat: int, calls: int = 1) -> list[dict]:
@@ -110,11 +117,15 @@ def main() -> int:
                      np.ascontiguousarray(data[:, 7:13]), np.ascontiguousarray(data[:, 13:19]))
     out = (np.empty((a.n, 6)), np.empty((a.n, 18)), np.empty(a.n, np.uint32))
     figures: dict[str, list[float]] = {k: [] for k in
-                                       ("rust1", "rust2", "py1", "py2", "py1_alloc", "py2_alloc")}
+                                       ("rust1", "rust2", "py1", "py2", "py1_alloc", "py2_alloc", "rust1_cpu",
+                                        "py1_cpu")}
     for _ in range(a.rounds):
-        r = {d["threads"]: d["seconds"] for d in rust(a.rust, a.trajectory, a.n, "1,2", a.repeat)}
-        figures["rust1"].append(r[1])
-        figures["rust2"].append(r[2])
+        runs = {d["threads"]: d for d in rust(a.rust, a.trajectory, a.n, "1,2", a.repeat)}
+        figures["rust1"].append(runs[1]["seconds"])
+        figures["rust2"].append(runs[2]["seconds"])
+        figures["rust1_cpu"].append(runs[1]["thread_cpu_seconds"])
+        wall, cpu = best_of_both(lambda: sgp.inverse(model, x, xd, xdd, t=t, out=out), a.repeat)
+        figures["py1_cpu"].append(cpu)
         for k in (1, 2):
             figures[f"py{k}"].append(best_of(lambda: sgp.inverse(model, x, xd, xdd, t=t, out=out, threads=k),
                                              a.repeat))
@@ -148,6 +159,8 @@ def main() -> int:
     print(f"sgp.inverse out= / Rust, 1 thread: {result['rust1'] / result['py1']:.1%} of Rust's samples/s "
           f"(goal >= 90 %); 2 threads: {result['rust2'] / result['py2']:.1%}; "
           f"sgp.inverse 2 threads / Rust 1 thread: {result['rust1'] / result['py2']:.2f}x (goal >= 1.8x)")
+    print(f"one thread, CPU time of the solving thread: Rust {result['rust1_cpu']:.4f} s, sgp.inverse out= "
+          f"{result['py1_cpu']:.4f} s: {result['rust1_cpu'] / result['py1_cpu']:.1%} of Rust's samples per CPU second")
     print(f"N = 1: sgp.inverse {result['per_call_s'] * 1e6:.2f} us per call with out= "
           f"({result['per_call_alloc_s'] * 1e6:.2f} us with new arrays); the Rust window solver "
           f"{result['rust_one_s'] * 1e6:.2f} us for one sample: {(result['per_call_s'] - result['rust_one_s']) * 1e6:.2f} "

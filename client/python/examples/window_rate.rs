@@ -10,6 +10,15 @@
 
 use std::time::Instant;
 
+/// This thread's CPU time (s): what the solve cost, whatever else the
+/// host runs (the wall time of one thread counts the waits for a core too).
+fn thread_cpu() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid clock id and a valid pointer to a timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 use sgp_core::platform_file::load_platform;
 use sgp_core::trajectory::load_trajectory;
 use sgp_core::window::{solve_window, WindowWorkspace, WINDOW_MAX};
@@ -68,9 +77,9 @@ fn main() {
     // one from its pool); a part on another thread makes its own.
     let mut wws = WindowWorkspace::new(&model);
     for &k in &threads {
-        let mut best = f64::INFINITY;
+        let (mut best, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
         for _ in 0..repeat {
-            let started = Instant::now();
+            let (started, cpu) = (Instant::now(), thread_cpu());
             for _ in 0..calls {
                 if k == 1 {
                     solve_part(&model, &mut wws, &samples, Out { tau: &mut tau, lam: &mut lam, status: &mut status });
@@ -93,10 +102,11 @@ fn main() {
                 });
             }
             best = best.min(started.elapsed().as_secs_f64() / calls as f64);
+            best_cpu = best_cpu.min((thread_cpu() - cpu) / calls as f64);
         }
         let failed = status.iter().filter(|&&s| s != 0).count();
         println!(
-            "{{\"solver\": \"rust-window\", \"n\": {n}, \"threads\": {k}, \"seconds\": {best:.9}, \"samples_per_s\": {:.1}, \"failed\": {failed}}}",
+            "{{\"solver\": \"rust-window\", \"n\": {n}, \"threads\": {k}, \"seconds\": {best:.9}, \"samples_per_s\": {:.1}, \"thread_cpu_seconds\": {best_cpu:.9}, \"failed\": {failed}}}",
             n as f64 / best
         );
     }
