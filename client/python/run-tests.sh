@@ -12,6 +12,7 @@
 #
 # Build the binaries first:  cargo build --release
 # Usage: client/python/run-tests.sh [pytest args]
+#        client/python/run-tests.sh --setup-only   (the venv and sgp._sgp, no tests)
 #   PYTHON=python3.11   the interpreter for a new .venv (default python3)
 #   SGPD=..., SGP=...   other binaries than target/release/{sgpd,sgp}
 set -euo pipefail
@@ -19,7 +20,13 @@ here="$(cd "$(dirname "$0")" && pwd)"
 repo="$(cd "$here/../.." && pwd)"
 venv="$here/.venv"
 
+setup_only=false
+if [ "${1:-}" = "--setup-only" ]; then
+    setup_only=true
+    shift
+fi
 for bin in sgpd sgp; do
+    $setup_only && break
     var="$(echo "$bin" | tr a-z A-Z)"
     path="${!var:-$repo/target/release/$bin}"
     if [ ! -x "$path" ]; then
@@ -60,5 +67,6 @@ VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" "$venv/bin/maturin" develop --quiet -
     --manifest-path "$here/Cargo.toml" >&2
 echo "run-tests.sh: sgp._sgp built ($(( $(date +%s) - started )) s)" >&2
 
+$setup_only && exit 0
 cd "$here"
 exec "$venv/bin/python" -m pytest "$@"
