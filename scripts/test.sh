@@ -17,6 +17,16 @@ if [ -z "${SGP_CHROMIUM:-}" ] && ! command -v chromium >/dev/null; then
     fi
 fi
 
+# The live statistics' tests (tests/tests/live_stats.rs) drive `sgp top` in
+# tmux and scrape `sgpd --metrics` with a real Prometheus (Debian's
+# `prometheus`, which brings `promtool`): install them when missing.
+if ! command -v tmux >/dev/null || ! command -v prometheus >/dev/null || ! command -v promtool >/dev/null; then
+    if command -v apt-get >/dev/null; then
+        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends tmux prometheus; } ||
+            echo "scripts/test.sh: could not install tmux and prometheus; the live statistics' tests will fail" >&2
+    fi
+fi
+
 # The cross-process tests start the real sgpd and sgp binaries: build them first.
 cargo build --workspace --bins
 cargo test --workspace "$@"

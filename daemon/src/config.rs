@@ -48,6 +48,15 @@ pub struct Args {
     /// Write the service-time histogram (.hgrm, microseconds) here at shutdown.
     #[arg(long, value_name = "FILE")]
     pub hgrm_out: Option<PathBuf>,
+    /// Publish the live statistics (service `N/stats`, and `--metrics`)
+    /// every SECS seconds; at least 0.01.
+    #[arg(long, default_value_t = 1.0, value_name = "SECS")]
+    pub stats_period: f64,
+    /// Serve the live statistics as Prometheus metrics over HTTP on this
+    /// address (HOST:PORT, or a port on 127.0.0.1; 127.0.0.1:9464 without a
+    /// value). Off by default.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::metrics::DEFAULT_ADDR, value_parser = crate::metrics::parse_addr)]
+    pub metrics: Option<std::net::SocketAddr>,
     /// Write the final summary as JSON here at shutdown: requests by status,
     /// service-time percentiles (ns), unanswered, receive errors, failed
     /// wake-ups, heap allocations (sgp, iceoryx2), uptime (s), requests.
@@ -71,6 +80,9 @@ pub enum ConfigError {
     /// `--stats-every` is negative or not a number.
     #[error("--stats-every must be >= 0 seconds, found {0}")]
     StatsEvery(f64),
+    /// `--stats-period` is under 10 ms or not a number.
+    #[error("--stats-period must be at least 0.01 seconds, found {0}")]
+    StatsPeriod(f64),
     /// The service name is empty.
     #[error("--service must not be empty")]
     Service,
@@ -122,6 +134,10 @@ pub struct Config {
     pub hgrm_out: Option<PathBuf>,
     /// JSON summary file.
     pub stats_json: Option<PathBuf>,
+    /// The live statistics' period.
+    pub stats_period: Duration,
+    /// The metrics endpoint's address, if on.
+    pub metrics: Option<std::net::SocketAddr>,
 }
 
 impl Config {
@@ -129,6 +145,9 @@ impl Config {
     pub fn from_args(a: &Args) -> Result<Self, ConfigError> {
         if !(a.stats_every >= 0.0 && a.stats_every.is_finite()) {
             return Err(ConfigError::StatsEvery(a.stats_every));
+        }
+        if !(a.stats_period.is_finite() && a.stats_period >= sgp_ipc::stats_wire::MIN_PERIOD.as_secs_f64()) {
+            return Err(ConfigError::StatsPeriod(a.stats_period));
         }
         if a.service.is_empty() {
             return Err(ConfigError::Service);
@@ -144,6 +163,8 @@ impl Config {
             stats_every: (a.stats_every > 0.0).then(|| Duration::from_secs_f64(a.stats_every)),
             hgrm_out: a.hgrm_out.clone(),
             stats_json: a.stats_json.clone(),
+            stats_period: Duration::from_secs_f64(a.stats_period),
+            metrics: a.metrics,
         })
     }
 }

@@ -38,6 +38,8 @@ use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 use sgp_ipc::{realtime, signals};
 
 use crate::config::{Config, Serve};
+use crate::live::{LiveSettings, SharedSnapshot};
+use crate::metrics;
 use crate::stats::{self, Recorder, Summary};
 
 type Active = ActiveRequest<ipc::Service, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
@@ -85,6 +87,15 @@ pub enum DaemonError {
     StatePage {
         /// The service name.
         service: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The metrics endpoint's address could not be bound (in use, not
+    /// this host's, or a privileged port).
+    #[error("--metrics {addr}: cannot listen: {source}")]
+    Metrics {
+        /// The address.
+        addr: std::net::SocketAddr,
         /// Why.
         source: std::io::Error,
     },
@@ -249,8 +260,8 @@ impl<H: Handler> Loop<H> {
         *loan.user_header_mut() = head;
         // SAFETY: the handler wrote every sample of the payload (its contract).
         let loan = unsafe { loan.assume_init() };
-        let statuses = loan.payload().iter().map(|o| o.status);
-        self.recorder.answered(header.kind, statuses, head.service_ns);
+        let outs = loan.payload().iter().map(|o| (o.status, o.warnings));
+        self.recorder.answered(client, header.kind, header.listener() != 0, outs, head.service_ns);
         if foreign(|| loan.send()).is_err() {
             self.recorder.counters().unanswered.fetch_add(1, Relaxed);
         } else {
@@ -300,8 +311,31 @@ pub fn run(config: &Config) -> Result<Summary, DaemonError> {
 fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError> {
     signals::install().map_err(DaemonError::Signals)?;
     let ports = open_ports(config)?;
-    let (recorder, housekeeping) =
-        stats::start(&config.service, config.stats_every, config.cpu).map_err(DaemonError::Thread)?;
+    let shared = config.metrics.map(|_| SharedSnapshot::default());
+    let metrics = match config.metrics {
+        Some(addr) => {
+            let info = metrics::Info { service: config.service.clone(), serves: config.serve.identity() };
+            let m = metrics::start(addr, shared.clone().unwrap_or_default(), info)
+                .map_err(|source| DaemonError::Metrics { addr, source })?;
+            tracing::info!("metrics on http://{}/metrics", m.addr());
+            Some(m)
+        }
+        None => None,
+    };
+    let (recorder, housekeeping) = stats::start(stats::HousekeepingSettings {
+        service: config.service.clone(),
+        stats_every: config.stats_every,
+        avoid_cpu: config.cpu,
+        live: LiveSettings {
+            period: config.stats_period,
+            max_clients: config.max_clients,
+            serves: config.serve.identity(),
+            wait: config.wait,
+            cpu: config.cpu,
+            shared,
+        },
+    })
+    .map_err(DaemonError::Thread)?;
     let mut lp = Loop {
         handler,
         batch: Vec::with_capacity(config.max_clients * MAX_IN_FLIGHT),
@@ -327,6 +361,7 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
     let mut last_request = Instant::now();
     let mut idler = Idler::new();
     let before = counts();
+    lp.recorder.loop_starts();
     while !signals::stop_requested() {
         if lp.serve(&ports) > 0 {
             last_request = Instant::now();
@@ -349,6 +384,9 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
     let uptime = started.elapsed();
     drop(ports);
     let (hist, mut summary) = housekeeping.finish(&lp.recorder, &config.service, uptime);
+    if let Some(m) = metrics {
+        m.finish();
+    }
     summary.allocations = Some(allocations);
     if let Some(path) = &config.hgrm_out {
         let write = || -> std::io::Result<()> {

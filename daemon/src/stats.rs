@@ -1,11 +1,14 @@
 //! What the daemon counts, and the housekeeping thread that turns it into
-//! summaries without touching the request path.
+//! summaries and live statistics without touching the request path.
 //!
-//! The request thread only bumps relaxed atomic counters and pushes each
-//! service time into a preallocated wait-free ring ([`rtrb`]). The
-//! housekeeping thread drains the ring into the HdrHistogram, logs the
-//! summary every `--stats-every`, and cleans up the resources of dead client
-//! processes (iceoryx2's cleanup allocates thousands of objects: never on the
+//! The request thread only bumps relaxed atomic counters and pushes one
+//! [`Record`] per answered request (its client, kind, statuses, service
+//! time) into a preallocated wait-free ring ([`rtrb`]). The housekeeping
+//! thread drains the ring into the HdrHistogram and the per-client table
+//! ([`crate::live`]), publishes the live statistics every `--stats-period`
+//! (`N/stats`, and the snapshot `--metrics` serves), logs the summary every
+//! `--stats-every`, and cleans up the resources of dead client processes
+//! (iceoryx2's cleanup allocates thousands of objects: never on the
 //! request thread).
 
 use std::fmt;
@@ -15,15 +18,19 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use hdrhistogram::Histogram;
-use sgp_core::alloc_count::AllocCounts;
+use sgp_core::alloc_count::{counts, AllocCounts};
+use sgp_core::limits::LimitKind;
 use sgp_core::Status;
 use sgp_ipc::latency::{new_histogram, record, Percentiles};
+use sgp_ipc::stats_wire::{kind_slot, KIND_SLOTS, LIMIT_SLOTS};
 use sgp_ipc::wire::Kind;
+
+use crate::live::{Live, LiveSettings};
 
 /// Number of status codes.
 pub const STATUSES: usize = Status::ALL.len();
-/// Service times the ring holds between two drains (10 ms apart).
-pub const RING_CAPACITY: usize = 1 << 16;
+/// Records the ring holds between two drains (10 ms apart).
+pub const RING_CAPACITY: usize = 1 << 15;
 /// Request kinds counted apart: every [`Kind`], then "unknown" (a code that
 /// is none, answered `bad_request`).
 pub const KINDS: usize = Kind::ALL.len() + 1;
@@ -35,7 +42,9 @@ pub const CLEANUP_EVERY: Duration = Duration::from_secs(1);
 pub const URGENT_CLEANUP_EVERY: Duration = Duration::from_millis(20);
 
 /// Counters shared between the request thread (writer) and the
-/// housekeeping thread (reader). Relaxed atomics: no locks.
+/// housekeeping thread (reader). Relaxed atomics: no locks. These are
+/// exact; the ring's records (per client, service times) may be dropped
+/// when it is full (counted).
 #[derive(Debug, Default)]
 pub struct Counters {
     /// Samples answered, by status code.
@@ -44,7 +53,12 @@ pub struct Counters {
     pub requests: AtomicU64,
     /// Requests answered, by kind ([`KINDS`]: code order, unknown last).
     pub by_kind: [AtomicU64; KINDS],
-    /// Service times that found the ring full (not in the histogram; counted).
+    /// Samples answered, by kind slot ([`kind_slot`]).
+    pub samples_by_kind: [AtomicU64; KIND_SLOTS],
+    /// Samples answered with a design limit broken, by the limit's bit position.
+    pub by_limit: [AtomicU64; LIMIT_SLOTS],
+    /// Records that found the ring full (in the counts, not in the
+    /// histogram nor the client table).
     pub dropped_times: AtomicU64,
     /// Requests taken but not answered because iceoryx2 refused the response
     /// loan or send (the client vanished mid-request).
@@ -72,27 +86,79 @@ impl Counters {
     }
 }
 
+/// One answered request, as the request thread hands it to housekeeping.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Record {
+    /// The client port's iceoryx2 id.
+    pub client: u128,
+    /// Service time (ns).
+    pub service_ns: u64,
+    /// The request thread's heap allocations since the loop started.
+    pub allocations: AllocCounts,
+    /// The request's kind code (as sent).
+    pub kind: u32,
+    /// Samples answered.
+    pub samples: u32,
+    /// Samples with a design limit broken.
+    pub warnings: u32,
+    /// The request asked for a wake-up (the client blocks on a listener).
+    pub blocks: bool,
+    /// Samples per status code (a window holds at most 64).
+    pub statuses: [u8; STATUSES],
+}
+
 /// The request thread's side: counters and the ring's producer.
 #[derive(Debug)]
 pub struct Recorder {
     counters: Arc<Counters>,
-    ring: rtrb::Producer<u64>,
+    ring: rtrb::Producer<Record>,
+    alloc_base: AllocCounts,
 }
 
 impl Recorder {
-    /// Records one answered request: its kind code, its samples' statuses
-    /// and its service time (ns). Wait-free, allocation-free.
+    /// Marks the start of the request loop: the records' allocation counts
+    /// are this thread's from now on. Call on the request thread.
+    pub fn loop_starts(&mut self) {
+        self.alloc_base = counts();
+    }
+
+    /// Records one answered request of `client`: its kind code, whether it
+    /// asked for a wake-up, its samples' (status, warnings) and its service
+    /// time (ns). Wait-free, allocation-free.
     #[inline]
-    pub fn answered(&mut self, kind: u32, statuses: impl Iterator<Item = u32>, service_ns: u64) {
+    pub fn answered(
+        &mut self,
+        client: u128,
+        kind: u32,
+        blocks: bool,
+        outs: impl Iterator<Item = (u32, u32)>,
+        service_ns: u64,
+    ) {
         let k = Kind::from_code(kind).map_or(KINDS - 1, |k| k.code() as usize - 1);
         self.counters.by_kind[k].fetch_add(1, Ordering::Relaxed);
-        for status in statuses {
+        let mut rec = Record { client, service_ns, kind, blocks, ..Record::default() };
+        for (status, warnings) in outs {
+            rec.samples += 1;
             if let Some(c) = self.counters.by_status.get(status as usize) {
                 c.fetch_add(1, Ordering::Relaxed);
+                rec.statuses[status as usize] = rec.statuses[status as usize].saturating_add(1);
+            }
+            if warnings != 0 {
+                rec.warnings += 1;
+                for l in LimitKind::ALL {
+                    if warnings & l.bit() != 0 {
+                        let slot = l.bit().trailing_zeros() as usize;
+                        if let Some(c) = self.counters.by_limit.get(slot) {
+                            c.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                }
             }
         }
+        self.counters.samples_by_kind[kind_slot(kind)].fetch_add(u64::from(rec.samples), Ordering::Relaxed);
         self.counters.requests.fetch_add(1, Ordering::Relaxed);
-        if self.ring.push(service_ns).is_err() {
+        rec.allocations = counts() - self.alloc_base;
+        if self.ring.push(rec).is_err() {
             self.counters.dropped_times.fetch_add(1, Ordering::Relaxed);
         }
     }
@@ -259,18 +325,28 @@ pub struct Housekeeping {
     handle: JoinHandle<Histogram<u64>>,
 }
 
+/// What the housekeeping thread is told at start.
+#[derive(Debug, Clone)]
+pub struct HousekeepingSettings {
+    /// The service name.
+    pub service: String,
+    /// Log the summary this often.
+    pub stats_every: Option<Duration>,
+    /// Keep the thread off this CPU (the request thread's).
+    pub avoid_cpu: Option<usize>,
+    /// The live statistics' settings.
+    pub live: LiveSettings,
+}
+
 /// Creates the recorder for the request thread and starts the housekeeping
-/// thread. `avoid_cpu`: keep the thread off the request thread's CPU.
-pub fn start(
-    service: &str,
-    stats_every: Option<Duration>,
-    avoid_cpu: Option<usize>,
-) -> std::io::Result<(Recorder, Housekeeping)> {
+/// thread.
+pub fn start(settings: HousekeepingSettings) -> std::io::Result<(Recorder, Housekeeping)> {
     let counters = Arc::new(Counters::default());
-    let (producer, mut consumer) = rtrb::RingBuffer::<u64>::new(RING_CAPACITY);
+    let (producer, mut consumer) = rtrb::RingBuffer::<Record>::new(RING_CAPACITY);
     let stop = Arc::new(AtomicBool::new(false));
-    let (c, s, name) = (counters.clone(), stop.clone(), service.to_string());
+    let (c, s) = (counters.clone(), stop.clone());
     let handle = std::thread::Builder::new().name("sgpd-housekeeping".into()).spawn(move || {
+        let HousekeepingSettings { service: name, stats_every, avoid_cpu, live } = settings;
         if let Some(cpu) = avoid_cpu {
             if let Err(e) = sgp_ipc::realtime::avoid_cpu(cpu) {
                 tracing::warn!("housekeeping thread: could not set {}: {}", e.what, e.why);
@@ -280,11 +356,12 @@ pub fn start(
             Ok(n) => Some(n),
             Err(e) => {
                 tracing::warn!(
-                    "housekeeping thread: no iceoryx2 node, dead clients are cleaned only by new clients: {e}"
+                    "housekeeping thread: no iceoryx2 node, dead clients are cleaned only by new clients and no live statistics are published: {e}"
                 );
                 None
             }
         };
+        let mut live = Live::new(node.as_ref(), &name, live);
         let mut hist = new_histogram();
         let started = Instant::now();
         let (mut last_stats, mut last_cleanup) = (Instant::now(), Instant::now());
@@ -296,12 +373,15 @@ pub fn start(
         let mut last_failed = 0;
         loop {
             let stopping = s.load(Ordering::SeqCst);
-            while let Ok(ns) = consumer.pop() {
-                record(&mut hist, ns);
+            let now = Instant::now();
+            while let Ok(rec) = consumer.pop() {
+                record(&mut hist, rec.service_ns);
+                live.record(&rec, now);
             }
             if stopping {
                 return hist;
             }
+            live.tick(&c, &hist, started);
             if let Some(every) = stats_every {
                 if last_stats.elapsed() >= every {
                     last_stats = Instant::now();
@@ -331,7 +411,7 @@ pub fn start(
             std::thread::sleep(DRAIN_EVERY);
         }
     })?;
-    Ok((Recorder { counters, ring: producer }, Housekeeping { stop, handle }))
+    Ok((Recorder { counters, ring: producer, alloc_base: counts() }, Housekeeping { stop, handle }))
 }
 
 impl Housekeeping {

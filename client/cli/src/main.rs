@@ -16,6 +16,7 @@ use sgp_cli::platform_cmd::{self, PlatformArgs};
 use sgp_cli::report_cmd::{self, ReportArgs};
 use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
+use sgp_cli::top::{self, TopArgs, TopConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
 use sgp_cli::workspace_cmd::{self, WorkspaceArgs};
 use sgp_core::alloc_count::CountingAllocator;
@@ -81,6 +82,9 @@ enum Command {
     /// Measure the daemon's latency (HdrHistogram percentiles, budgets, plots), against raw iceoryx2 with --raw.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Bench(BenchArgs),
+    /// Watch running daemons live: requests, statuses, service times, clients (--once, --json for scripts).
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Top(TopArgs),
     /// Serve the local sgpd to other hosts: `sgp bridge zenoh --service NAME --listen ENDPOINT`.
     #[cfg(feature = "zenoh")]
     Bridge(BridgeArgs),
@@ -111,6 +115,7 @@ fn main() -> ExitCode {
         }
         Command::Bench(args) => BenchConfig::from_args(&args).and_then(|c| bench::run(&c)),
         Command::BenchWorker(args) => bench::worker::run(&args),
+        Command::Top(args) => TopConfig::from_args(&args).and_then(|c| top::run(&c)),
         #[cfg(feature = "zenoh")]
         Command::Bridge(BridgeArgs { transport: Transport::Zenoh(args) }) => {
             BridgeConfig::from_args(&args).and_then(|c| bridge::run(&c))

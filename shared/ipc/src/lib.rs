@@ -9,6 +9,7 @@
 //! - [`wait`]: the one wait policy of the daemon and of the clients.
 //! - [`wakers`]: the listener-id wake-up cache of a server.
 //! - [`state`]: the state page: the daemon's spinning flag and the clients' blocked flags.
+//! - [`stats_wire`]: the daemon's live statistics service `N/stats` and its layout.
 //! - [`realtime`]: CPU affinity, SCHED_FIFO, mlockall (best effort).
 //! - [`signals`]: SIGINT and SIGTERM as a flag.
 //! - [`latency`]: latency histograms, percentile summaries, `.hgrm` files.
@@ -22,6 +23,7 @@ pub mod realtime;
 pub mod service;
 pub mod signals;
 pub mod state;
+pub mod stats_wire;
 pub mod wait;
 pub mod wakers;
 pub mod wire;
