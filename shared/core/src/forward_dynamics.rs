@@ -24,10 +24,11 @@
 //! x'' = S A~^-1 (tau - b), and lambda follows from the same linear pieces:
 //! F_i = F_t,i(0) - T_i G_i x'' + u_i (tau_i - gen_d,i(0) - m2 u_i . G_i x'').
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 
 use crate::inverse6::{Inverse6, Mat6};
 use crate::kinematics::check_finite;
+use crate::lanes::Simd;
 use crate::platform::{Platform, LIMBS};
 use crate::status::{SolveError, Status, MAX_CONDITION};
 use crate::substructure;
@@ -100,9 +101,10 @@ pub struct FdWorkspace {
     pub inverse: Inverse6,
     /// b = tau at x'' = 0 (N).
     pub bias: [f64; LIMBS],
-    /// T_i G_i per limb (kg: N per m/s^2, and per rad/s^2 times m).
-    tg: [[Vector3<f64>; 6]; LIMBS],
-    /// m2 u_i^T G_i per limb (kg, kg m).
+    /// T_i G_i per limb, `tg[i][j][k]`: component j (world frame) of
+    /// column k (kg: N per m/s^2, and per rad/s^2 times m).
+    tg: [[[f64; 6]; 3]; LIMBS],
+    /// m2 u_i^T G_i per limb, `dg[i][k]` (kg, kg m).
     dg: [[f64; 6]; LIMBS],
     /// The answer of the last successful call.
     pub solution: FdSolution,
@@ -116,7 +118,7 @@ impl FdWorkspace {
             mass: [[0.0; 6]; 6],
             inverse: Inverse6::default(),
             bias: [0.0; LIMBS],
-            tg: [[Vector3::zeros(); 6]; LIMBS],
+            tg: [[[0.0; 6]; 3]; LIMBS],
             dg: [[0.0; 6]; LIMBS],
             solution: FdSolution::default(),
         }
@@ -142,8 +144,36 @@ impl FdWorkspace {
 
 /// Forward dynamics of the state `state.x`, `state.xd` (its `t` and `xdd`
 /// are ignored) under the actuator forces `tau` (N): writes x'' and lambda
-/// into [`FdWorkspace::solution`]. Allocation-free.
+/// into [`FdWorkspace::solution`]. Allocation-free. Runs the AVX2 build where
+/// the CPU has it, else the portable one; both give the same bits
+/// ([`Simd`]).
+#[inline]
 pub fn forward_dynamics(
+    model: &Platform,
+    fws: &mut FdWorkspace,
+    state: &Sample,
+    tau: &[f64; LIMBS],
+) -> Result<(), FdError> {
+    forward_dynamics_with(Simd::Avx2, model, fws, state, tau)
+}
+
+crate::lanes::single_builds! {
+    /// [`forward_dynamics`] by the build `simd` runs for the single solves
+    /// ([`Simd::single_avx2`]): the benchmarks and the tests compare the builds.
+    pub fn forward_dynamics_with, forward_dynamics_avx2 => forward_dynamics_lanes(
+        model: &Platform,
+        fws: &mut FdWorkspace,
+        state: &Sample,
+        tau: &[f64; LIMBS],
+    ) -> Result<(), FdError>
+}
+
+/// The body of [`forward_dynamics`], inlined into each build. The six
+/// columns of G_i (the x'' components k) are its lanes: every per-limb
+/// quantity below is a `[f64; 6]` over k, so that each limb's part and the
+/// sums over the limbs (in limb order) run on SIMD registers.
+#[inline(always)]
+fn forward_dynamics_lanes(
     model: &Platform,
     fws: &mut FdWorkspace,
     state: &Sample,
@@ -155,7 +185,7 @@ pub fn forward_dynamics(
     if let Some(k) = tau.iter().position(|v| !v.is_finite()) {
         return Err(FdError::NonFiniteTau { limb: k as u8 });
     }
-    substructure::solve(model, &mut fws.ws, &s0).map_err(FdError::State)?;
+    substructure::solve_lanes(model, &mut fws.ws, &s0).map_err(FdError::State)?;
     let ws = &fws.ws;
     fws.bias = ws.solution.tau;
     let condition = ws.solution.condition;
@@ -165,13 +195,20 @@ pub fn forward_dynamics(
     let iq: Matrix3<f64> = ws.motion.rotation * model.inertia() * ws.motion.rate_matrix;
     let m2 = model.limb().piston_mass;
     let mp = model.mass();
-    // R, column by column (x'' components), rows [force; moment / r].
-    let mut r_cols = [[0.0; 6]; 6];
+    // R by rows (rows [force; moment / r], lanes the columns k), started
+    // from m_P I and A_P I_P Q / r; every limb adds its T_i G_i and
+    // r_i x T_i G_i / r in limb order.
+    let mut rows = [[0.0; 6]; 6];
     for k in 0..3 {
-        r_cols[k][k] = mp;
+        rows[k][k] = mp;
         for j in 0..3 {
-            r_cols[3 + k][3 + j] = iq[(j, k)] * inv_radius;
+            rows[3 + j][3 + k] = iq[(j, k)] * inv_radius;
         }
+    }
+    // Column k of G_i: e_k, or (A_P Q e_k) x r_i; its constant part.
+    let mut g = [[0.0; 6]; 3];
+    for k in 0..3 {
+        g[k][k] = 1.0;
     }
     let l = &ws.limbs;
     for i in 0..LIMBS {
@@ -179,35 +216,48 @@ pub fn forward_dynamics(
         let (et, ep) = (l.e_theta.at(i), l.e_phi.at(i));
         let ct = l.mass.x[i] * l.inv_d[i] * l.inv_d[i];
         let cp = l.mass.y[i] * l.inv_d_sin_theta[i] * l.inv_d_sin_theta[i];
+        for k in 3..6 {
+            // nalgebra's cross product, component by component.
+            let a = aq.column(k - 3);
+            g[0][k] = a[1] * r.z - a[2] * r.y;
+            g[1][k] = a[2] * r.x - a[0] * r.z;
+            g[2][k] = a[0] * r.y - a[1] * r.x;
+        }
+        let mut tg = [[0.0; 6]; 3];
+        let mut moment = [[0.0; 6]; 3];
+        let dg = &mut fws.dg[i];
         for k in 0..6 {
-            // Column k of G_i: e_k, or (A_P Q e_k) x r.
-            let g = if k < 3 {
-                let mut e = Vector3::zeros();
-                e[k] = 1.0;
-                e
-            } else {
-                aq.column(k - 3).cross(&r)
-            };
-            let tg = et * (ct * et.dot(&g)) + ep * (cp * ep.dot(&g));
-            let moment = r.cross(&tg) * inv_radius;
-            fws.tg[i][k] = tg;
-            fws.dg[i][k] = m2 * u.dot(&g);
-            for j in 0..3 {
-                r_cols[k][j] += tg[j];
-                r_cols[k][3 + j] += moment[j];
+            // nalgebra's dot products (left to right) and sums, lane by lane.
+            let (gx, gy, gz) = (g[0][k], g[1][k], g[2][k]);
+            let a = ct * (et.x * gx + et.y * gy + et.z * gz);
+            let b = cp * (ep.x * gx + ep.y * gy + ep.z * gz);
+            let (tx, ty, tz) = (et.x * a + ep.x * b, et.y * a + ep.y * b, et.z * a + ep.z * b);
+            (tg[0][k], tg[1][k], tg[2][k]) = (tx, ty, tz);
+            moment[0][k] = (r.y * tz - r.z * ty) * inv_radius;
+            moment[1][k] = (r.z * tx - r.x * tz) * inv_radius;
+            moment[2][k] = (r.x * ty - r.y * tx) * inv_radius;
+            dg[k] = m2 * (u.x * gx + u.y * gy + u.z * gz);
+        }
+        for j in 0..3 {
+            for k in 0..6 {
+                rows[j][k] += tg[j][k];
+                rows[3 + j][k] += moment[j][k];
             }
         }
+        fws.tg[i] = tg;
     }
-    // A = D + H^-1 R, scaled: A~ = A S.
+    // A = D + H^-1 R, scaled: A~ = A S. H^-1 R = X (P R), lane by lane the
+    // sums of `Inverse6::solve` (from -0.0, in column order).
+    let hr = ws.inverse.solve_rows(&rows);
+    let scale = [1.0, 1.0, 1.0, inv_radius, inv_radius, inv_radius];
     let mut column_sum = [0.0; 6];
-    for k in 0..6 {
-        let hr = ws.inverse.solve(&r_cols[k]);
-        let scale = if k < 3 { 1.0 } else { inv_radius };
-        for i in 0..LIMBS {
-            let v = (fws.dg[i][k] + hr[i]) * scale;
-            fws.mass[i][k] = v;
-            column_sum[k] += v.abs();
+    for i in 0..LIMBS {
+        let mut row = [0.0; 6];
+        for k in 0..6 {
+            row[k] = (fws.dg[i][k] + hr[i][k]) * scale[k];
+            column_sum[k] += row[k].abs();
         }
+        fws.mass[i] = row;
     }
     if !fws.inverse.compute(&fws.mass) {
         return Err(FdError::SingularMass { condition: f64::INFINITY });
@@ -226,15 +276,19 @@ pub fn forward_dynamics(
     let mut lambda = [0.0; 3 * LIMBS];
     let mut finite = xdd.iter().all(|v| v.is_finite());
     for i in 0..LIMBS {
-        let mut ft = l.f_transverse.at(i);
+        let tg = &fws.tg[i];
+        let (mut fx, mut fy, mut fz) = (l.f_transverse.x[i], l.f_transverse.y[i], l.f_transverse.z[i]);
         let mut gen_d = l.generalized.z[i];
         for k in 0..6 {
-            ft -= fws.tg[i][k] * xdd[k];
+            fx -= tg[0][k] * xdd[k];
+            fy -= tg[1][k] * xdd[k];
+            fz -= tg[2][k] * xdd[k];
             gen_d += fws.dg[i][k] * xdd[k];
         }
-        let f = ft + l.u.at(i) * (tau[i] - gen_d);
-        finite &= f.x.is_finite() & f.y.is_finite() & f.z.is_finite();
-        (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (f.x, f.y, f.z);
+        let f = tau[i] - gen_d;
+        let (fx, fy, fz) = (fx + l.u.x[i] * f, fy + l.u.y[i] * f, fz + l.u.z[i] * f);
+        finite &= fx.is_finite() & fy.is_finite() & fz.is_finite();
+        (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (fx, fy, fz);
     }
     if !finite {
         return Err(FdError::NonFiniteResult);

@@ -35,7 +35,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::inverse6::{Inverse6, Mat6};
 use crate::kinematics::{check_length, check_limbs, limb_kinematics, motion_from_trig};
-use crate::lanes::Vec3Lanes;
+use crate::lanes::{Simd, Vec3Lanes};
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
 use crate::status::{SolveError, Status, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
@@ -237,6 +237,15 @@ pub struct FkWorkspace {
     /// `inverse` holds J~^-1 at `previous` (the last call succeeded): a
     /// warm start's first Newton step uses it instead of inverting again.
     inverse_at_previous: bool,
+    /// The answer before `previous`, when `previous` came from a warm start
+    /// that followed it (two answers of one chain): the predictor's other
+    /// point.
+    before_previous: Option<[f64; 6]>,
+    /// The lengths `previous` and `before_previous` answered (m).
+    previous_d: [f64; LIMBS],
+    before_previous_d: [f64; LIMBS],
+    /// The assembly mode of `previous` ([`assembly_mode`]).
+    previous_mode: (bool, bool),
     /// The answer of the last successful call.
     pub solution: FkSolution,
 }
@@ -256,6 +265,10 @@ impl FkWorkspace {
             previous: None,
             home: model.home(),
             inverse_at_previous: false,
+            before_previous: None,
+            previous_d: [0.0; LIMBS],
+            before_previous_d: [0.0; LIMBS],
+            previous_mode: (true, true),
             solution: FkSolution::default(),
         }
     }
@@ -270,6 +283,7 @@ impl FkWorkspace {
     /// Forgets the warm start: the next [`Guess::Previous`] starts cold.
     pub fn reset(&mut self) {
         self.previous = None;
+        self.before_previous = None;
     }
 
     /// The warm start [`Guess::Previous`] would use, if any.
@@ -320,6 +334,7 @@ pub fn default_guess(model: &Platform, d: &[f64; LIMBS]) -> [f64; 6] {
 /// Checks the input: finite (the first bad number in column order: d, d',
 /// d''), every length > [`crate::status::MIN_LIMB_LENGTH`] and within the
 /// stroke (the lowest limb first).
+#[inline(always)]
 pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
     // The first bad number in column order: every d, then d', then d''.
     type Group<'a> = (&'a [f64; LIMBS], fn(u8) -> FkField);
@@ -343,6 +358,7 @@ pub fn assembly_mode(model: &Platform, x: &[f64; 6]) -> (bool, bool) {
 }
 
 /// [`assembly_mode`] of a pose with height `z` (m) and angles' trig `t`.
+#[inline(always)]
 fn mode_of(model: &Platform, z: f64, t: &RpyTrig) -> (bool, bool) {
     let base_z = crate::lanes::sum(&model.base_lanes.z) / LIMBS as f64;
     // A_P[2][2] = cos(phi_x) cos(phi_y): the platform z axis's vertical component.
@@ -353,6 +369,7 @@ fn mode_of(model: &Platform, z: f64, t: &RpyTrig) -> (bool, bool) {
 /// arms, all six limbs at once (by lane, so that it vectorizes). Returns
 /// max |residual|, the sum of squares and the angles' trig, or the pitch
 /// status.
+#[inline(always)]
 fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result<(f64, f64, RpyTrig), FkError> {
     let x = &fws.x;
     let trig = RpyTrig::new(&Vector3::new(x[3], x[4], x[5]));
@@ -392,6 +409,7 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
 
 /// Builds J~ at the current iterate from the stored axes and arms and
 /// inverts it; its condition, or the singular status.
+#[inline(always)]
 fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations: u32) -> Result<f64, FkError> {
     let rot = trig.matrix();
     let q: Matrix3<f64> = trig.rate_matrix();
@@ -420,6 +438,7 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
 }
 
 /// dx = S J~^-1 v.
+#[inline(always)]
 fn solve_scaled(model: &Platform, fws: &FkWorkspace, v: &[f64; 6]) -> [f64; 6] {
     let mut y = fws.inverse.solve(v);
     let inv_radius = 1.0 / model.radius();
@@ -433,16 +452,44 @@ fn solve_scaled(model: &Platform, fws: &FkWorkspace, v: &[f64; 6]) -> [f64; 6] {
 /// limbs have the lengths and rates of `input`, by Newton from `guess`.
 /// Writes [`FkWorkspace::solution`] (and the inverse kinematics at the
 /// answer, `fws.ik`); on success the answer becomes the next warm start.
-/// Allocation-free.
+/// Allocation-free. Runs the AVX2 build where the CPU has it, else the
+/// portable one; both give the same bits ([`Simd`]).
+#[inline]
 pub fn forward_kinematics(
     model: &Platform,
     fws: &mut FkWorkspace,
     input: &LimbInput,
     guess: Guess,
 ) -> Result<(), FkError> {
+    forward_kinematics_with(Simd::Avx2, model, fws, input, guess)
+}
+
+crate::lanes::single_builds! {
+    /// [`forward_kinematics`] by the build `simd` runs for the single solves
+    /// ([`Simd::single_avx2`]): the benchmarks and the tests compare the builds.
+    pub fn forward_kinematics_with, forward_kinematics_avx2 => forward_kinematics_lanes(
+        model: &Platform,
+        fws: &mut FkWorkspace,
+        input: &LimbInput,
+        guess: Guess,
+    ) -> Result<(), FkError>
+}
+
+/// The body of [`forward_kinematics`], inlined into each build.
+#[inline(always)]
+fn forward_kinematics_lanes(
+    model: &Platform,
+    fws: &mut FkWorkspace,
+    input: &LimbInput,
+    guess: Guess,
+) -> Result<(), FkError> {
     // A warm start's first step reuses the answer's Jacobian inverse.
-    let reuse = guess == Guess::Previous && fws.previous.is_some() && fws.inverse_at_previous;
+    let warm = guess == Guess::Previous && fws.previous.is_some();
+    let reuse = warm && fws.inverse_at_previous;
     fws.inverse_at_previous = false;
+    // The predictor's points, taken before anything can fail: a failed call
+    // ends the chain.
+    let chain = if warm { fws.before_previous.take() } else { None };
     check_input(model, input)?;
     let start = match guess {
         Guess::Pose(x) => {
@@ -461,9 +508,42 @@ pub fn forward_kinematics(
         return Err(FkError::NonFiniteResult);
     }
     let d = &input.d;
-    fws.x = start;
-    let (mut max, mut sq, mut trig) = evaluate(model, fws, d)?;
-    let start_mode = mode_of(model, start[2], &trig);
+    // A warm start that follows another, on lengths that move along a
+    // smooth path (the new lengths within FK_CHORD_RATIO of the step
+    // d_n - d_(n-1) from the line through the last two), starts from the
+    // line through the last two answers, 2 x_n - x_(n-1): at even sample
+    // spacing its error is of the second order in the spacing, the previous
+    // answer's of the first. It is kept when its largest length error is
+    // below FK_CHORD_RATIO times the previous answer's, max_i |d_i -
+    // d_i(previous)|; else the start is the previous answer. (Lengths that
+    // jump, e.g. poses one after another, never take the line: it could
+    // lead to another assembly mode.) The mode to keep is the previous
+    // answer's.
+    let mut predicted = None;
+    if let (Some(x0), Some(x1)) = (chain, fws.previous.filter(|_| warm)) {
+        let (d1, d0) = (&fws.previous_d, &fws.before_previous_d);
+        let (mut jump, mut off_line) = (0.0f64, 0.0f64);
+        for i in 0..LIMBS {
+            jump = jump.max((d[i] - d1[i]).abs());
+            off_line = off_line.max((d[i] - (d1[i] + (d1[i] - d0[i]))).abs());
+        }
+        if off_line <= FK_CHORD_RATIO * jump {
+            fws.x = std::array::from_fn(|k| x1[k] + (x1[k] - x0[k]));
+            if let Ok((m, s, t)) = evaluate(model, fws, d) {
+                if m < FK_CHORD_RATIO * jump {
+                    predicted = Some((m, s, t));
+                }
+            }
+        }
+    }
+    let (mut max, mut sq, mut trig, start_mode) = match predicted {
+        Some((m, s, t)) => (m, s, t, fws.previous_mode),
+        None => {
+            fws.x = start;
+            let (m, s, t) = evaluate(model, fws, d)?;
+            (m, s, t, mode_of(model, start[2], &t))
+        }
+    };
     let mut iterations = 0;
     // Whether `fws.inverse` holds the inverse of a Jacobian near the
     // iterate (the previous answer's, or one built on the way): a step with
@@ -550,7 +630,8 @@ pub fn forward_kinematics(
     }
     let x = fws.x;
     // The assembly mode of the start.
-    if mode_of(model, x[2], &trig) != start_mode {
+    let mode = mode_of(model, x[2], &trig);
+    if mode != start_mode {
         return Err(FkError::AssemblyMode { x });
     }
     // x' = S J~^-1 d'; x'' = S J~^-1 (d'' - J' x'), J' x' = d''(x, x', 0).
@@ -570,7 +651,11 @@ pub fn forward_kinematics(
         return Err(FkError::NonFiniteResult);
     }
     fws.solution = FkSolution { x, xd: s.xd, xdd: s.xdd, iterations, residual: max, condition };
+    fws.before_previous = if warm { fws.previous } else { None };
     fws.previous = Some(x);
+    fws.before_previous_d = fws.previous_d;
+    fws.previous_d = *d;
+    fws.previous_mode = mode;
     fws.inverse_at_previous = true;
     Ok(())
 }

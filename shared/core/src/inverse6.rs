@@ -24,16 +24,69 @@ impl Inverse6 {
     /// Inverts `a` into `self`. False when a pivot is exactly zero or not
     /// finite (the matrix is singular to working precision, or holds NaN or
     /// an infinity); `self` then holds nothing useful.
+    ///
+    /// One function, not inlined into its callers (forward kinematics and
+    /// forward dynamics), in the portable build also where they run their
+    /// AVX2 build (`crate::lanes::Simd`): inlined into those, the compiler
+    /// took the 36 entries apart into scalars and rebuilt the rows by
+    /// shuffles, with an encoding (`vmovq` between registers xmm8-15) that
+    /// valgrind 3.19, Debian 12's, which `scripts/instructions-report.sh`
+    /// runs, does not decode. The inverse solve inlines its body
+    /// ([`Inverse6::compute_lanes`]) into each of its builds.
+    #[inline(never)]
     pub fn compute(&mut self, a: &Mat6) -> bool {
+        self.compute_lanes(a)
+    }
+
+    /// The body of [`Inverse6::compute`], inlined where it is called (the
+    /// inverse solve's builds, `crate::substructure`, inline it: it is on
+    /// every request).
+    #[inline(always)]
+    pub(crate) fn compute_lanes(&mut self, a: &Mat6) -> bool {
         let x = &mut self.x;
-        *x = *a;
         self.perm = [0, 1, 2, 3, 4, 5];
-        // One step per column, written out so that every loop has constant
-        // bounds (the compiler unrolls them all). Step k turns column k of
-        // the pivot row's matrix into column k of the inverse, in place.
+        // Every |pivot|: a zero, NaN or infinite one refuses the matrix at
+        // the end (the steps run on, on whatever numbers they have; one test
+        // of all six, not one per step).
+        let mut pivots = [0.0; N];
+        // Step 0 reads `a` and writes `x` (no copy of `a` first): its row
+        // swap is a choice of which row of `a` each row of `x` comes from.
+        {
+            let mut p = 0;
+            let mut max = a[0][0].abs();
+            for i in 1..N {
+                let v = a[i][0].abs();
+                if v > max {
+                    max = v;
+                    p = i;
+                }
+            }
+            pivots[0] = max;
+            self.perm.swap(p, 0);
+            let s = 1.0 / a[p][0];
+            let mut pk = a[p];
+            pk[0] = 1.0;
+            for v in pk.iter_mut() {
+                *v *= s;
+            }
+            x[0] = pk;
+            for i in 1..N {
+                x[i] = if i == p { a[0] } else { a[i] };
+                let m = x[i][0];
+                x[i][0] = 0.0;
+                for c in 0..N {
+                    x[i][c] -= m * pk[c];
+                }
+            }
+        }
+        // Then one step per column, written out so that every loop has
+        // constant bounds (the compiler unrolls them all). Step k turns
+        // column k of the pivot row's matrix into column k of the inverse,
+        // in place (step 0 above is the same, from `a` into `x`).
         macro_rules! step {
             ($k:literal) => {
                 let k = $k;
+                // The pivot row: the first strictly larger |value| below row k.
                 let mut p = k;
                 let mut max = x[k][k].abs();
                 for i in k + 1..N {
@@ -43,21 +96,19 @@ impl Inverse6 {
                         p = i;
                     }
                 }
-                if !(max > 0.0 && max.is_finite()) {
-                    return false;
-                }
+                pivots[k] = max;
                 x.swap(p, k);
                 self.perm.swap(p, k);
                 let s = 1.0 / x[k][k];
                 // Row k / pivot, with s where the pivot was.
-                x[k][k] = 1.0;
                 let mut pk = x[k];
+                pk[k] = 1.0;
                 for v in pk.iter_mut() {
                     *v *= s;
                 }
                 x[k] = pk;
                 // Every other row loses its column-k multiple of row k; its
-                // column k becomes -m s.
+                // column k becomes 0 - m s.
                 for i in 0..N {
                     if i != k {
                         let m = x[i][k];
@@ -69,27 +120,48 @@ impl Inverse6 {
                 }
             };
         }
-        step!(0);
         step!(1);
         step!(2);
         step!(3);
         step!(4);
         step!(5);
-        true
+        let mut ok = true;
+        for m in pivots {
+            ok &= (m > 0.0) & (m < f64::INFINITY);
+        }
+        ok
     }
 
     /// ||A^-1||_1 (the columns of X are those of A^-1 in another order).
+    #[inline(always)]
     pub fn norm1(&self) -> f64 {
         norm1(&self.x)
     }
 
     /// A^-1 b = X (P b).
-    #[inline]
+    #[inline(always)]
     pub fn solve(&self, b: &[f64; N]) -> [f64; N] {
         let pb: [f64; N] = std::array::from_fn(|i| b[self.perm[i]]);
         let mut y = [0.0; N];
         for (yi, row) in y.iter_mut().zip(&self.x) {
             *yi = row.iter().zip(&pb).map(|(a, x)| a * x).sum();
+        }
+        y
+    }
+
+    /// A^-1 B for a 6x6 B given by rows, `b[row][column]`: column by column
+    /// the bits of [`Inverse6::solve`] (X (P B), each sum from -0.0 in
+    /// column order), all six columns at once (a row of B is a vector).
+    #[inline(always)]
+    pub fn solve_rows(&self, b: &Mat6) -> Mat6 {
+        let mut y = [[-0.0; N]; N];
+        for (yr, xr) in y.iter_mut().zip(&self.x) {
+            for (c, &xc) in xr.iter().enumerate() {
+                let pb = &b[self.perm[c]];
+                for k in 0..N {
+                    yr[k] += xc * pb[k];
+                }
+            }
         }
         y
     }
@@ -117,6 +189,7 @@ impl Inverse6 {
 /// ||A||_1: the largest column sum of |A| (row-major `a`). The maximum
 /// passes over a column whose sum is NaN: callers check what they compute
 /// with the matrix.
+#[inline(always)]
 pub fn norm1(a: &Mat6) -> f64 {
     let mut sums = [0.0; N];
     for row in a {

@@ -19,7 +19,24 @@ use crate::workspace::{Limbs, PlatformMotion, Workspace};
 
 /// Rejects a sample with any NaN or infinite number, naming the first in
 /// CSV column order (t, x, x', x''), as `docs/wire.md` defines `detail_index`.
+#[inline(always)]
 pub fn check_finite(s: &Sample) -> Result<(), SolveError> {
+    // v - v is 0 for a finite v and NaN for a NaN or an infinity: one sum
+    // of them (branch-free, it vectorizes) clears the usual sample, and only
+    // a bad one looks for its first bad number.
+    #[allow(clippy::eq_op)]
+    let zero: [f64; 6] = std::array::from_fn(|k| (s.x[k] - s.x[k]) + (s.xd[k] - s.xd[k]) + (s.xdd[k] - s.xdd[k]));
+    #[allow(clippy::eq_op)]
+    if crate::lanes::sum(&zero) + (s.t - s.t) == 0.0 {
+        return Ok(());
+    }
+    first_non_finite(s)
+}
+
+/// The first NaN or infinite number of `s`, in CSV column order.
+#[cold]
+#[inline(never)]
+fn first_non_finite(s: &Sample) -> Result<(), SolveError> {
     if !s.t.is_finite() {
         return Err(SolveError::NonFiniteInput { field: InputField::T });
     }
@@ -38,6 +55,7 @@ pub fn check_finite(s: &Sample) -> Result<(), SolveError> {
 
 /// The platform's rotation, angular velocity and acceleration from the RPY
 /// angles and their rates, written into `m`.
+#[inline(always)]
 pub fn platform_motion(s: &Sample, m: &mut PlatformMotion) -> Result<(), SolveError> {
     let phi = Vector3::new(s.x[3], s.x[4], s.x[5]);
     let trig = RpyTrig::new(&phi);
@@ -52,6 +70,7 @@ pub fn platform_motion(s: &Sample, m: &mut PlatformMotion) -> Result<(), SolveEr
 /// [`platform_motion`] with the angles' sines and cosines already known
 /// (and the pitch already checked): forward kinematics has them from its
 /// last iterate.
+#[inline(always)]
 pub fn motion_from_trig(trig: &RpyTrig, s: &Sample, m: &mut PlatformMotion) {
     let dphi = Vector3::new(s.xd[3], s.xd[4], s.xd[5]);
     let ddphi = Vector3::new(s.xdd[3], s.xdd[4], s.xdd[5]);
@@ -68,6 +87,7 @@ pub fn motion_from_trig(trig: &RpyTrig, s: &Sample, m: &mut PlatformMotion) {
 /// and without a branch (so that it vectorizes): a limb of zero length or
 /// standing vertical gives non-finite numbers here, which [`check_limbs`]
 /// then refuses.
+#[inline(always)]
 pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, out: &mut Limbs) {
     let rot = &motion.rotation;
     let omega = rot * motion.omega; // world frame
@@ -141,7 +161,29 @@ pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, ou
 
 /// Checks every limb in order (length, stroke, tilt) and reports the first
 /// failure.
+#[inline(always)]
 pub fn check_limbs(model: &Platform, limbs: &Limbs) -> Result<(), SolveError> {
+    // Every limb at once, branch-free (the comparisons of `check_limb`: a
+    // NaN passes them all there too), and only a failing pose looks for its
+    // first failure.
+    let (lo, hi) = model.stroke().map_or((f64::NEG_INFINITY, f64::INFINITY), |s| (s.min, s.max));
+    let mut bad = 0u64;
+    for i in 0..LIMBS {
+        let d = limbs.d[i];
+        let fails = (d <= MIN_LIMB_LENGTH) | (d < lo) | (d > hi) | (limbs.sin_theta[i] < SIN_MIN_LIMB_TILT);
+        bad |= u64::from(fails);
+    }
+    if bad != 0 {
+        first_failing_limb(model, limbs)
+    } else {
+        Ok(())
+    }
+}
+
+/// The first limb's failure of [`check_limbs`], in limb order.
+#[cold]
+#[inline(never)]
+fn first_failing_limb(model: &Platform, limbs: &Limbs) -> Result<(), SolveError> {
     for i in 0..LIMBS {
         check_limb(model, i, limbs.d[i], limbs.sin_theta[i], limbs.cos_theta[i])?;
     }
@@ -182,6 +224,7 @@ pub fn check_length(model: &Platform, i: usize, d: f64) -> Result<(), SolveError
 /// Step 1: fills `ws.motion` and the kinematic part of every limb of
 /// `ws.limbs` for sample `s`. Checks the input (finite, pitch, every limb's
 /// length, stroke and tilt) and reports the first failure.
+#[inline(always)]
 pub fn inverse_kinematics(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
     check_finite(s)?;
     platform_motion(s, &mut ws.motion)?;

@@ -7,6 +7,100 @@ use nalgebra::Vector3;
 
 use crate::platform::LIMBS;
 
+/// Which build of the lane loops runs: the window solver's
+/// (`crate::window`) and the single solves' (`crate::substructure::solve`,
+/// `crate::forward_kinematics`, `crate::forward_dynamics`). Every build does
+/// the same operations in the same order and gives the same bits (none
+/// enables FMA, and Rust never contracts a * b + c on its own); they differ
+/// in how many lanes one instruction takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Simd {
+    /// The portable build (SSE2 on x86_64: two lanes per instruction).
+    Portable,
+    /// x86_64 with AVX2, detected at run time: four lanes per instruction.
+    Avx2,
+    /// x86_64 with AVX-512F, detected at run time: eight lanes per instruction.
+    Avx512,
+}
+
+impl Simd {
+    /// Every build, the portable one first.
+    pub const ALL: [Simd; 3] = [Simd::Portable, Simd::Avx2, Simd::Avx512];
+
+    /// Whether this CPU runs this build (std caches the answer: a load and
+    /// a bit test).
+    #[inline]
+    pub fn available(self) -> bool {
+        match self {
+            Simd::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The build a new `WindowWorkspace` runs: AVX2 where this CPU has
+    /// it, else the portable one. AVX-512 (eight lanes, one register per
+    /// by-lane number) measured no faster than AVX2 here, and on some CPUs
+    /// it lowers the clock of the core; `WindowWorkspace::set_simd` picks
+    /// it.
+    pub fn detect() -> Simd {
+        if Simd::Avx2.available() {
+            Simd::Avx2
+        } else {
+            Simd::Portable
+        }
+    }
+
+    /// Whether the single solves run their AVX2 build for `self`: for
+    /// [`Simd::Avx2`] and [`Simd::Avx512`] where this CPU has AVX2 (six
+    /// limbs fill one 256-bit register and half of another; an eight-lane
+    /// register would leave two lanes idle), else their portable build.
+    #[inline]
+    pub fn single_avx2(self) -> bool {
+        self != Simd::Portable && Simd::Avx2.available()
+    }
+
+    /// Its name in reports: `portable`, `avx2`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Simd::Portable => "portable",
+            Simd::Avx2 => "avx2",
+            Simd::Avx512 => "avx512",
+        }
+    }
+}
+
+/// Declares `$with(simd, args..) -> R`, which runs `$body(args..)` in the
+/// build `simd` gives the single solves ([`Simd::single_avx2`]), and the
+/// AVX2 build `$avx2` of `$body` (the same source with wider registers; not
+/// FMA: the operations stay the same). `$body` is `#[inline(always)]`, so
+/// that each build gets its own copy.
+macro_rules! single_builds {
+    ($(#[$doc:meta])* $vis:vis fn $with:ident, $avx2:ident => $body:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty) => {
+        $(#[$doc])*
+        $vis fn $with(simd: $crate::lanes::Simd, $($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            if simd.single_avx2() {
+                // SAFETY: `single_avx2` is true only where this CPU has AVX2.
+                return unsafe { $avx2($($arg),*) };
+            }
+            let _ = simd;
+            $body($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx2($($arg: $ty),*) -> $ret {
+            $body($($arg),*)
+        }
+    };
+}
+pub(crate) use single_builds;
+
 /// One number per limb.
 pub type Lanes = [f64; LIMBS];
 

@@ -23,7 +23,7 @@ pub struct RpyTrig {
 
 impl RpyTrig {
     /// The sines and cosines of `phi`.
-    #[inline]
+    #[inline(always)]
     pub fn new(phi: &Vector3<f64>) -> Self {
         let (sx, cx) = phi.x.sin_cos();
         let (sy, cy) = phi.y.sin_cos();
@@ -32,7 +32,7 @@ impl RpyTrig {
     }
 
     /// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x).
-    #[inline]
+    #[inline(always)]
     pub fn matrix(&self) -> Matrix3<f64> {
         let RpyTrig { sx, cx, sy, cy, sz, cz } = *self;
         Matrix3::new(
@@ -49,14 +49,14 @@ impl RpyTrig {
     }
 
     /// Q(phi): omega^(P) = Q phi'.
-    #[inline]
+    #[inline(always)]
     pub fn rate_matrix(&self) -> Matrix3<f64> {
         let RpyTrig { sx, cx, sy, cy, .. } = *self;
         Matrix3::new(1.0, 0.0, -sy, 0.0, cx, sx * cy, 0.0, -sx, cx * cy)
     }
 
     /// dQ/dt at rates `dphi`.
-    #[inline]
+    #[inline(always)]
     pub fn rate_matrix_dot(&self, dphi: &Vector3<f64>) -> Matrix3<f64> {
         let RpyTrig { sx, cx, sy, cy, .. } = *self;
         let (dx, dy) = (dphi.x, dphi.y);

@@ -10,17 +10,18 @@
 //!    A_P (I_P alpha^(P) + omega^(P) x I_P omega^(P)) = sum r_i x F_i.
 //! 3. Each limb's d equation gives tau_i = (M q'' + C q' + g)_d + f_i.
 
-use crate::lanes;
+use crate::lanes::{self, Simd};
 
 use crate::kinematics::inverse_kinematics;
 use crate::platform::{Platform, LIMBS};
 use crate::status::{SolveError, MAX_CONDITION};
 use crate::trajectory::Sample;
-use crate::workspace::{Limbs, Solution, Workspace};
+use crate::workspace::{Limbs, Workspace};
 
 /// Every limb's M^(i) diagonal, C^(i) q', g^(i) and their sum with M q''
 /// ((2.16), (2.19), (2.21)), and from the theta and phi rows the transverse
 /// part of F_i: all six lanes at once, without a branch.
+#[inline(always)]
 pub fn limb_dynamics(model: &Platform, limbs: &mut Limbs) {
     let c = &model.limb_terms;
     let g = model.gravity();
@@ -64,8 +65,25 @@ pub fn limb_dynamics(model: &Platform, limbs: &mut Limbs) {
 
 /// Solves the inverse dynamics of sample `s` by substructures, writing every
 /// intermediate and the [`crate::workspace::Solution`] into `ws`.
-/// Allocation-free.
+/// Allocation-free. Runs the AVX2 build where the CPU has it (checked at
+/// every call: a load and a bit test), else the portable one; both give the
+/// same bits ([`Simd`]).
+#[inline]
 pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
+    solve_with(Simd::Avx2, model, ws, s)
+}
+
+lanes::single_builds! {
+    /// [`solve`] by the build `simd` runs for the single solves
+    /// ([`Simd::single_avx2`]: AVX2 where asked for and the CPU has it, else
+    /// portable): the benchmarks and the tests compare the builds.
+    pub fn solve_with, solve_avx2 => solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError>
+}
+
+/// The body of [`solve`], inlined into each build (and into the builds of
+/// `crate::forward_dynamics`).
+#[inline(always)]
+pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
     inverse_kinematics(model, ws, s)?;
     limb_dynamics(model, &mut ws.limbs);
     let m = model.mass();
@@ -104,7 +122,7 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
         (moment.z - lanes::sum(&torque[2])) * inv_radius,
     ];
 
-    if !ws.inverse.compute(&ws.system) {
+    if !ws.inverse.compute_lanes(&ws.system) {
         return Err(SolveError::SingularPose { condition: f64::INFINITY });
     }
     let system_norm = column_sum.iter().fold(0.0, |worst: f64, &s| worst.max(s));
@@ -130,7 +148,11 @@ pub fn solve(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), Sol
         (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (fx, fy, fz);
     }
     if finite {
-        ws.solution = Solution { tau, lambda, d: l.d, d_dot: l.q_dot.z, condition };
+        // Field by field: a whole `Solution` is a `memcpy` call.
+        let sol = &mut ws.solution;
+        (sol.tau, sol.d, sol.d_dot, sol.condition) = (tau, l.d, l.q_dot.z, condition);
+        sol.lambda[..9].copy_from_slice(&lambda[..9]);
+        sol.lambda[9..].copy_from_slice(&lambda[9..]);
         Ok(())
     } else {
         Err(SolveError::NonFiniteResult)

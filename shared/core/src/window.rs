@@ -82,6 +82,7 @@ use crate::substructure;
 use crate::trajectory::Sample;
 use crate::workspace::{Solution, Workspace};
 
+pub use crate::lanes::Simd;
 use pack::{Mask, F};
 
 /// The largest window a [`WindowWorkspace`] holds (samples).
@@ -106,59 +107,6 @@ pub struct WindowTooLong {
     pub len: usize,
     /// [`WINDOW_MAX`].
     pub max: usize,
-}
-
-/// Which build of the lane loops runs. Every build does the same
-/// operations in the same order and gives the same bits; they differ in how
-/// many lanes one instruction takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Simd {
-    /// The portable build (SSE2 on x86_64: two lanes per instruction).
-    Portable,
-    /// x86_64 with AVX2, detected at run time: four lanes per instruction.
-    Avx2,
-    /// x86_64 with AVX-512F, detected at run time: eight lanes per instruction.
-    Avx512,
-}
-
-impl Simd {
-    /// Every build, the portable one first.
-    pub const ALL: [Simd; 3] = [Simd::Portable, Simd::Avx2, Simd::Avx512];
-
-    /// Whether this CPU runs this build.
-    pub fn available(self) -> bool {
-        match self {
-            Simd::Portable => true,
-            #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
-            #[cfg(target_arch = "x86_64")]
-            Simd::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
-    }
-
-    /// The build a new [`WindowWorkspace`] runs: AVX2 where this CPU has
-    /// it, else the portable one. AVX-512 (eight lanes, one register per
-    /// by-lane number) measured no faster than AVX2 here, and on some CPUs
-    /// it lowers the clock of the core; [`WindowWorkspace::set_simd`] picks
-    /// it.
-    pub fn detect() -> Simd {
-        if Simd::Avx2.available() {
-            Simd::Avx2
-        } else {
-            Simd::Portable
-        }
-    }
-
-    /// Its name in reports: `portable`, `avx2`, `avx512`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Simd::Portable => "portable",
-            Simd::Avx2 => "avx2",
-            Simd::Avx512 => "avx512",
-        }
-    }
 }
 
 /// Everything [`solve_window`] writes: one outcome per sample of the last

@@ -145,3 +145,50 @@ fn garbage_gets_a_status_never_a_panic() {
         Ok(common::Reach { reached: first_bad.is_none(), solved })
     });
 }
+
+/// Forward kinematics (warm chains, with the predictor) and forward dynamics
+/// give the same bits in every build the CPU runs (portable, AVX2), on
+/// every reference trajectory and on random motions of both platforms.
+#[test]
+fn forward_builds_agree_bit_for_bit() {
+    use sgp_core::forward_dynamics::{forward_dynamics_with, FdWorkspace};
+    use sgp_core::forward_kinematics::{forward_kinematics_with, FkWorkspace, Guess, LimbInput};
+    use sgp_core::lanes::Simd;
+    let builds: Vec<Simd> = Simd::ALL.into_iter().filter(|s| s.available()).collect();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut compared = (0usize, 0usize);
+    for (case, plat) in common::CASES {
+        let model = platform(plat);
+        let samples = common::trajectory(case);
+        let mut ws = Workspace::new(&model);
+        let mut answers: Vec<Vec<(Vec<u64>, Vec<u64>)>> = Vec::new();
+        for &simd in &builds {
+            let mut fk = FkWorkspace::new(&model);
+            let mut fd = FdWorkspace::new(&model);
+            let mut out = Vec::new();
+            for s in &samples {
+                substructure::solve(&model, &mut ws, s).unwrap();
+                let l = &ws.limbs;
+                let input = LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z };
+                let tau = ws.solution().tau;
+                forward_kinematics_with(simd, &model, &mut fk, &input, Guess::Previous).unwrap();
+                forward_dynamics_with(simd, &model, &mut fd, s, &tau).unwrap();
+                let (k, d) = (fk.solution(), fd.solution());
+                let fk_bits = bits(&[&k.x[..], &k.xd, &k.xdd, &[k.residual, k.condition]].concat());
+                let fd_bits = bits(&[&d.xdd[..], &d.lambda, &[d.condition, d.mass_condition]].concat());
+                out.push((fk_bits, fd_bits));
+            }
+            answers.push(out);
+        }
+        for (b, other) in answers.iter().enumerate().skip(1) {
+            for (k, (x, y)) in answers[0].iter().zip(other).enumerate() {
+                assert_eq!(x.0, y.0, "{case} sample {k}: fk, {} against portable", builds[b].name());
+                assert_eq!(x.1, y.1, "{case} sample {k}: fd, {} against portable", builds[b].name());
+                compared.0 += 1;
+            }
+        }
+        compared.1 += samples.len();
+    }
+    println!("builds {builds:?}: {} sample pairs compared over {} samples", compared.0, compared.1);
+    assert!(builds.len() < 2 || compared.0 >= compared.1);
+}

@@ -364,3 +364,89 @@ fn solving_windows_allocates_nothing() {
     let _wws = WindowWorkspace::new(&tsai);
     assert!(counts().ours > before);
 }
+
+/// A bad sample of `bad_samples` moved at random: its position and rates
+/// shifted by up to `wobble` of the reach (small enough that it keeps its
+/// status; the status is checked against the window and the builds, not
+/// assumed).
+fn wobbled(plat: &'static str, s: &Sample, offsets: &[f64; 18], wobble: f64) -> Sample {
+    let r = reach(plat);
+    let mut s = *s;
+    for k in 0..6 {
+        let (dx, dv, da) = (offsets[k], offsets[6 + k], offsets[12 + k]);
+        // Leave special values (NaN, infinities, 1e200) as they are.
+        if s.x[k].is_finite() && s.x[k].abs() < 1e3 {
+            s.x[k] += wobble * dx * r[k];
+        }
+        if s.xd[k].is_finite() && s.xd[k].abs() < 1e3 {
+            s.xd[k] += dv * r[k];
+        }
+        if s.xdd[k].is_finite() && s.xdd[k].abs() < 1e3 {
+            s.xdd[k] += 10.0 * da * r[k];
+        }
+    }
+    s
+}
+
+/// The single solve's builds (portable and, where the CPU has it, AVX2:
+/// `substructure::solve_with`), the dispatching `substructure::solve` and
+/// the window solver in every build give every sample the same outcome bit
+/// for bit, on random poses of both platforms (desk6 with and without a
+/// stroke, tsai2000), and the poses reach every status of the inverse solve.
+#[test]
+fn single_builds_and_window_agree_bit_for_bit_for_every_status() {
+    let desk = platform("desk6");
+    let setups =
+        [(platform("tsai2000"), "tsai2000", false), (with_stroke(&desk, "p1"), "desk6", true), (desk, "desk6", false)];
+    let bad: Vec<Vec<(Sample, Status)>> = setups.iter().map(|(m, p, st)| bad_samples(m, p, *st)).collect();
+    let seen = std::cell::RefCell::new(std::collections::BTreeMap::new());
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig { cases: 256, ..ProptestConfig::default() });
+    // Per case: a platform, a random clean window, and bad samples moved at
+    // random (a tiny wobble, and one of 1e-3 of the reach) put into it.
+    let case = (0..3usize).prop_flat_map(|which| {
+        let plat = if which == 0 { "tsai2000" } else { "desk6" };
+        (
+            Just(which),
+            proptest::collection::vec(clean_row(plat), 1..=24),
+            proptest::collection::vec(
+                (any::<prop::sample::Index>(), proptest::array::uniform18(-1.0..1.0f64), any::<bool>()),
+                1..=8,
+            ),
+        )
+    });
+    runner
+        .run(&case, |(which, rows, picks)| {
+            let (model, plat, _) = &setups[which];
+            let mut window: Vec<Sample> = rows.iter().map(Sample::from_row).collect();
+            for (pick, offsets, tiny) in &picks {
+                let (b, _) = pick.get(&bad[which]);
+                let at = pick.index(window.len() + 1);
+                window.insert(at, wobbled(plat, b, offsets, if *tiny { 1e-9 } else { 1e-3 }));
+            }
+            window.truncate(WINDOW_MAX);
+            let mut wws = WindowWorkspace::new(model);
+            let singles = check_window(model, &mut wws, &window).map_err(TestCaseError::fail)?;
+            let mut ws = Workspace::new(model);
+            for (j, (s, single)) in window.iter().zip(&singles).enumerate() {
+                for simd in builds() {
+                    let got = substructure::solve_with(simd, model, &mut ws, s).map(|()| *ws.solution());
+                    let ok = match (single, &got) {
+                        (Ok(a), Ok(b)) => same_solution(a, b),
+                        (Err(a), Err(b)) => same_error(a, b),
+                        _ => false,
+                    };
+                    prop_assert!(ok, "{plat}, sample {j}, {}: {got:?} against solve's {single:?}", simd.name());
+                }
+                let status = single.as_ref().err().map_or(Status::Ok, SolveError::status);
+                *seen.borrow_mut().entry(status).or_insert(0usize) += 1;
+            }
+            Ok(())
+        })
+        .unwrap();
+    let seen = seen.into_inner();
+    println!("statuses seen (samples): {seen:?}");
+    // Every status of the inverse solve: those before the wire's BadRequest.
+    for &status in Status::ALL.iter().take_while(|&&s| s != Status::BadRequest) {
+        assert!(seen.get(&status).copied().unwrap_or(0) >= 3, "{status:?} seen {:?} times", seen.get(&status));
+    }
+}

@@ -1,0 +1,103 @@
+#!/usr/bin/env bash
+# Instructions per call of the one-sample paths, before and after, in one run:
+# callgrind (valgrind --tool=callgrind) on sgp-core's `profile_solve` example
+# (case 1, tsai2000, the release build the daemon ships, run-time SIMD
+# dispatch as on this CPU) for the inverse solve, forward kinematics warm
+# (each sample started from the previous answer) and forward dynamics, and
+# the window solver's instructions per sample (windows of 32). Each figure is
+# the difference of two runs (N and 2N calls) divided by N, so that start-up
+# (reading the presets, making the trajectory) cancels out.
+#
+# "before" is a build of BASE (default: the merge base of HEAD and main), made
+# in a git worktree at target/instructions-base/src with its own target
+# directory next to it (kept between runs); "after" is the working tree.
+#
+# Usage: scripts/instructions-report.sh [--no-before] [--goals]
+#   BASE=<commit>  N=<calls>  (defaults: merge-base HEAD main, 2000)
+#   --no-before: only the working tree; --goals: compare with issue 26's goals.
+# Needs valgrind (apt-get install -y valgrind).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+N=${N:-2000}
+before=1
+goals=0
+for a in "$@"; do
+  case "$a" in
+    --no-before) before=0 ;;
+    --goals) goals=1 ;;
+    *) echo "usage: $0 [--no-before] [--goals]" >&2; exit 2 ;;
+  esac
+done
+command -v valgrind >/dev/null || { echo "valgrind not found (apt-get install -y valgrind)" >&2; exit 4; }
+
+# Instructions of `BIN N MODE ARGS...` (callgrind's total).
+instructions() {
+  local bin=$1 n=$2; shift 2
+  valgrind --tool=callgrind --callgrind-out-file=/dev/null "$bin" "$n" "$@" 2>&1 \
+    | sed -n 's/.*Collected : //p'
+}
+
+# Per call: (I(2N) - I(N)) / N.
+per_call() {
+  local bin=$1 mode=$2; shift 2
+  local a b
+  a=$(instructions "$bin" "$N" "$mode" "$@")
+  b=$(instructions "$bin" $((2 * N)) "$mode" "$@")
+  echo $(((b - a) / N))
+}
+
+# The example built at the tree $1 with target directory $2; prints its path.
+build() {
+  (cd "$1" && CARGO_TARGET_DIR=$2 cargo build --release -q -p sgp-core --example profile_solve >&2)
+  echo "$2/release/examples/profile_solve"
+}
+
+row() {
+  local bin=$1
+  # The window figure: N rounded to windows of 32.
+  local w=$(( (N / 32) * 32 ))
+  local inv fk fd win
+  inv=$(per_call "$bin" inverse)
+  fk=$(per_call "$bin" fk)
+  fd=$(per_call "$bin" fd)
+  a=$(instructions "$bin" "$w" window 32)
+  b=$(instructions "$bin" $((2 * w)) window 32)
+  win=$(((b - a) / w))
+  echo "$inv $fk $fd $win"
+}
+
+after_bin=$(build "$root" "${CARGO_TARGET_DIR:-$root/target}")
+after=$(row "$after_bin")
+
+if [ "$before" = 1 ]; then
+  BASE=${BASE:-$(git merge-base HEAD main)}
+  base_dir="$root/target/instructions-base"
+  mkdir -p "$base_dir"
+  if [ -d "$base_dir/src" ]; then
+    git -C "$base_dir/src" checkout -q --detach "$BASE"
+  else
+    git worktree add -q --detach "$base_dir/src" "$BASE"
+  fi
+  # Seed its target directory once with this tree's release build: the
+  # dependencies are the same crates and need no rebuild.
+  if [ ! -d "$base_dir/target/release" ] && [ -d "${CARGO_TARGET_DIR:-$root/target}/release" ]; then
+    mkdir -p "$base_dir/target"
+    cp -a "${CARGO_TARGET_DIR:-$root/target}/release" "$base_dir/target/release"
+  fi
+  before_bin=$(build "$base_dir/src" "$base_dir/target")
+  before_row=$(row "$before_bin")
+fi
+
+echo "instructions per call (callgrind, profile_solve, case 1, tsai2000, release build; N = $N and $((2 * N)))"
+echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'); $(date -u '+%Y-%m-%d %H:%M UTC')"
+printf '%-28s %10s %10s' "" "inverse" "fk warm" ; printf ' %10s %14s\n' "fd" "window/sample"
+if [ "$before" = 1 ]; then
+  read -r i k d w <<<"$before_row"
+  printf '%-28s %10s %10s %10s %14s\n' "before ($(git rev-parse --short "$BASE"))" "$i" "$k" "$d" "$w"
+fi
+read -r i k d w <<<"$after"
+printf '%-28s %10s %10s %10s %14s\n' "after ($(git rev-parse --short HEAD)$(git diff --quiet HEAD -- shared || echo +))" "$i" "$k" "$d" "$w"
+if [ "$goals" = 1 ]; then
+  printf '%-28s %10s %10s %10s %14s\n' "goal (issue 26)" "<= 2500" "<= 5000" "<= 6000" "-"
+fi
