@@ -1,14 +1,18 @@
 //! Runs one solver over case 1 many times: a fixed workload for
 //! `valgrind --tool=callgrind` or `perf` (instruction counts per function).
-//! `cargo run --release -p sgp-core --example profile_solve [N] [inverse|fk|fd|window [W [portable|avx2|avx512]]]`
+//! `cargo run --release -p sgp-core --example profile_solve [N] [inverse|fk|fd [portable|avx2]]`
+//! `... profile_solve [N] window [W [portable|avx2|avx512]]`
 //! (default inverse): the inverse solve; forward kinematics warm-started from
 //! the previous sample, with the rates; forward dynamics of the reference's
-//! own forces; the inverse solve by windows of W samples (default 32,
-//! `sgp_core::window`, its widest build unless named: N samples in all,
-//! the time per sample).
+//! own forces (each in the build the CPU runs, as the daemon does, unless a
+//! build is named: `sgp_core::lanes::Simd`); the inverse solve by windows of
+//! W samples (default 32, `sgp_core::window`, AVX2 where the CPU has it
+//! unless named: N samples in all, the time per sample).
 
-use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
-use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
+use sgp_core::forward_dynamics::{forward_dynamics_with, FdWorkspace};
+use sgp_core::forward_kinematics::{forward_kinematics_with, FkWorkspace, Guess, LimbInput};
+use sgp_core::lanes::Simd;
+use sgp_core::substructure::solve_with;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -31,7 +35,7 @@ fn main() {
         let all: Vec<sgp_core::Sample> = samples.iter().chain(&samples[..w]).copied().collect();
         let mut wws = sgp_core::window::WindowWorkspace::new(&model);
         if let Some(name) = args.next() {
-            let simd = sgp_core::window::Simd::ALL.into_iter().find(|s| s.name() == name).expect("a build name");
+            let simd = Simd::ALL.into_iter().find(|s| s.name() == name).expect("a build name");
             assert!(wws.set_simd(simd), "this CPU has no {name}");
         }
         let mut sum = 0.0;
@@ -45,6 +49,16 @@ fn main() {
         println!("{n} samples by windows of {w} ({}), {per:.0} ns per sample (checksum {sum})", wws.simd().name());
         return;
     }
+    // The single solves' build: the dispatching functions run AVX2 where
+    // the CPU has it, as `Simd::Avx2` asks.
+    let simd = match args.next() {
+        Some(name) => {
+            let simd = Simd::ALL.into_iter().find(|s| s.name() == name).expect("a build name");
+            assert!(simd.available(), "this CPU has no {name}");
+            simd
+        }
+        None => Simd::Avx2,
+    };
     let mut fk = FkWorkspace::new(&model);
     let mut fd = FdWorkspace::new(&model);
     let mut sum = 0.0;
@@ -52,13 +66,14 @@ fn main() {
     for k in 0..n {
         let i = k % samples.len();
         sum += match which.as_str() {
-            "fk" => {
-                forward_kinematics(&model, &mut fk, &inputs[i], Guess::Previous).map_or(0.0, |_| fk.solution().x[0])
-            }
-            "fd" => forward_dynamics(&model, &mut fd, &samples[i], &taus[i]).map_or(0.0, |_| fd.solution().xdd[0]),
-            _ => sgp_core::substructure::solve(&model, &mut ws, &samples[i]).map_or(0.0, |_| ws.solution().tau[0]),
+            "fk" => forward_kinematics_with(simd, &model, &mut fk, &inputs[i], Guess::Previous)
+                .map_or(0.0, |_| fk.solution().x[0]),
+            "fd" => forward_dynamics_with(simd, &model, &mut fd, &samples[i], &taus[i])
+                .map_or(0.0, |_| fd.solution().xdd[0]),
+            _ => solve_with(simd, &model, &mut ws, &samples[i]).map_or(0.0, |_| ws.solution().tau[0]),
         };
     }
     let per = t.elapsed().as_nanos() as f64 / n as f64;
-    println!("{n} {which} calls, {per:.0} ns per call (checksum {sum})");
+    let build = if simd.single_avx2() { "avx2" } else { "portable" };
+    println!("{n} {which} calls ({build} build), {per:.0} ns per call (checksum {sum})");
 }

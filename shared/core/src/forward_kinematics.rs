@@ -17,8 +17,12 @@
 //! does not is undone and retaken with the Jacobian built where it started
 //! (a full Newton step, damped by halving). After convergence, chord steps
 //! polish the pose to rounding, and the Jacobian of the answer is built
-//! once, for the rates, the condition and the next warm start. On the
-//! reference cases a warm start takes 4-5 chord steps and one Jacobian.
+//! once, for the rates, the condition and the next warm start. A warm start
+//! that follows another on lengths moving along a smooth path starts from
+//! the line through the last two answers (see [`forward_kinematics`]): on
+//! case 1 that took a warm call from about 8,500 to 6,500 instructions
+//! (callgrind, `scripts/instructions-report.sh`), with one Jacobian per
+//! call as before.
 //!
 //! The Jacobian is solved in a dimensionless form, J~ = J S with
 //! S = diag(1, 1, 1, 1/r, 1/r, 1/r), r the platform radius

@@ -40,10 +40,12 @@
 //! The lane loops are compiled three times ([`Simd`]): portable (SSE2 on
 //! x86_64, two lanes per instruction), AVX2 (four) and AVX-512 (eight),
 //! chosen at run time; a [`WindowWorkspace`] runs AVX2 where the CPU has
-//! it. Why it pays: with AVX2 a sample takes about 1,570 instructions
-//! against 3,600 for the single solve (callgrind, case 1, windows of 32);
-//! the portable build takes about as many as the single solve (both are
-//! two lanes wide) and gains only from the overlap. A last chunk of at most
+//! it. Why it pays: with AVX2 a sample takes about 1,380 instructions
+//! against 2,600 for the single solve (callgrind, case 1, windows of 32;
+//! the single solve runs its own AVX2 build, four of its six limb lanes per
+//! instruction, but its 6x6 elimination is one sample's chain of dependent
+//! steps); the portable build takes about as many as the portable single
+//! solve (both are two lanes wide) and gains only from the overlap. A last chunk of at most
 //! [`SCALAR_TAIL`] samples is solved by the single solve instead: a chunk
 //! costs the same however few of its lanes hold a sample. The last chunk of
 //! more fills its empty lanes with copies of its first sample and writes
