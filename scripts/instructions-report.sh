@@ -31,20 +31,28 @@ for a in "$@"; do
 done
 command -v valgrind >/dev/null || { echo "valgrind not found (apt-get install -y valgrind)" >&2; exit 4; }
 
-# Instructions of `BIN N MODE ARGS...` (callgrind's total).
+# Instructions of `BIN N MODE ARGS...` (callgrind's total), or "x" when the
+# run did not finish (valgrind stops a program at an instruction it cannot
+# decode: 3.19 does not know every AVX encoding).
 instructions() {
   local bin=$1 n=$2; shift 2
-  valgrind --tool=callgrind --callgrind-out-file=/dev/null "$bin" "$n" "$@" 2>&1 \
-    | sed -n 's/.*Collected : //p'
+  local out
+  out=$(valgrind --tool=callgrind --callgrind-out-file=/dev/null "$bin" "$n" "$@" 2>&1) || true
+  if grep -q "Unrecognised instruction\|Process terminating" <<<"$out"; then
+    echo "valgrind could not run '$*': $(grep -m1 'unhandled instruction bytes' <<<"$out")" >&2
+    echo x
+  else
+    sed -n 's/.*Collected : //p' <<<"$out"
+  fi
 }
 
-# Per call: (I(2N) - I(N)) / N.
+# Per call: (I(2N) - I(N)) / N ("n/a" when a run did not finish).
 per_call() {
   local bin=$1 mode=$2; shift 2
   local a b
   a=$(instructions "$bin" "$N" "$mode" "$@")
   b=$(instructions "$bin" $((2 * N)) "$mode" "$@")
-  echo $(((b - a) / N))
+  if [ "$a" = x ] || [ "$b" = x ]; then echo n/a; else echo $(((b - a) / N)); fi
 }
 
 # The example built at the tree $1 with target directory $2; prints its path.
@@ -63,7 +71,7 @@ row() {
   fd=$(per_call "$bin" fd)
   a=$(instructions "$bin" "$w" window 32)
   b=$(instructions "$bin" $((2 * w)) window 32)
-  win=$(((b - a) / w))
+  if [ "$a" = x ] || [ "$b" = x ]; then win=n/a; else win=$(((b - a) / w)); fi
   echo "$inv $fk $fd $win"
 }
 
