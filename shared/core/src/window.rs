@@ -40,10 +40,12 @@
 //! The lane loops are compiled three times ([`Simd`]): portable (SSE2 on
 //! x86_64, two lanes per instruction), AVX2 (four) and AVX-512 (eight),
 //! chosen at run time; a [`WindowWorkspace`] runs AVX2 where the CPU has
-//! it. Why it pays: with AVX2 a sample takes about 1,570 instructions
-//! against 3,600 for the single solve (callgrind, case 1, windows of 32);
-//! the portable build takes about as many as the single solve (both are
-//! two lanes wide) and gains only from the overlap. A last chunk of at most
+//! it. Why it pays: with AVX2 a sample takes about 1,380 instructions
+//! against 2,600 for the single solve (callgrind, case 1, windows of 32;
+//! the single solve runs its own AVX2 build, four of its six limb lanes per
+//! instruction, but its 6x6 elimination is one sample's chain of dependent
+//! steps); the portable build takes about as many as the portable single
+//! solve (both are two lanes wide) and gains only from the overlap. A last chunk of at most
 //! [`SCALAR_TAIL`] samples is solved by the single solve instead: a chunk
 //! costs the same however few of its lanes hold a sample. The last chunk of
 //! more fills its empty lanes with copies of its first sample and writes
@@ -82,6 +84,7 @@ use crate::substructure;
 use crate::trajectory::Sample;
 use crate::workspace::{Solution, Workspace};
 
+pub use crate::lanes::Simd;
 use pack::{Mask, F};
 
 /// The largest window a [`WindowWorkspace`] holds (samples).
@@ -106,59 +109,6 @@ pub struct WindowTooLong {
     pub len: usize,
     /// [`WINDOW_MAX`].
     pub max: usize,
-}
-
-/// Which build of the lane loops runs. Every build does the same
-/// operations in the same order and gives the same bits; they differ in how
-/// many lanes one instruction takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Simd {
-    /// The portable build (SSE2 on x86_64: two lanes per instruction).
-    Portable,
-    /// x86_64 with AVX2, detected at run time: four lanes per instruction.
-    Avx2,
-    /// x86_64 with AVX-512F, detected at run time: eight lanes per instruction.
-    Avx512,
-}
-
-impl Simd {
-    /// Every build, the portable one first.
-    pub const ALL: [Simd; 3] = [Simd::Portable, Simd::Avx2, Simd::Avx512];
-
-    /// Whether this CPU runs this build.
-    pub fn available(self) -> bool {
-        match self {
-            Simd::Portable => true,
-            #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
-            #[cfg(target_arch = "x86_64")]
-            Simd::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        }
-    }
-
-    /// The build a new [`WindowWorkspace`] runs: AVX2 where this CPU has
-    /// it, else the portable one. AVX-512 (eight lanes, one register per
-    /// by-lane number) measured no faster than AVX2 here, and on some CPUs
-    /// it lowers the clock of the core; [`WindowWorkspace::set_simd`] picks
-    /// it.
-    pub fn detect() -> Simd {
-        if Simd::Avx2.available() {
-            Simd::Avx2
-        } else {
-            Simd::Portable
-        }
-    }
-
-    /// Its name in reports: `portable`, `avx2`, `avx512`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Simd::Portable => "portable",
-            Simd::Avx2 => "avx2",
-            Simd::Avx512 => "avx512",
-        }
-    }
 }
 
 /// Everything [`solve_window`] writes: one outcome per sample of the last
