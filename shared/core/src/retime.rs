@@ -460,9 +460,104 @@ fn interval_halves(rws: &RetimeWorkspace, i: usize, next: Option<(f64, f64)>, ou
     n
 }
 
-/// The projection onto x of {(u, x): every half, x in [lo, hi]}, by
-/// Fourier-Motzkin elimination of u; None when it is empty.
+/// The projection onto x of {(u, x): every half, x in [lo, hi]}; None
+/// when it is empty. For each x the halves admit u in [L(x), U(x)], L the
+/// largest of the lower bounds on u and U the smallest upper bound, so
+/// g(x) = U(x) - L(x) is concave and piecewise linear and the projection
+/// is {g >= 0}: each end is found by Newton steps on g from the end of
+/// [lo, hi] inwards (the active pair's line is a majorant of g, so a step
+/// never passes the root), typically two or three steps of O(m), each
+/// step's root computed as Fourier-Motzkin's elimination computes that
+/// pair's bound ([`project_exact`], O(m^2), is the fallback after
+/// [`NEWTON_STEPS`]).
 fn project(halves: &[Half], mut lo: f64, mut hi: f64) -> Option<(f64, f64)> {
+    for h in halves.iter().filter(|h| h.p == 0.0) {
+        if h.q > 0.0 {
+            hi = hi.min(h.r / h.q);
+        } else if h.q < 0.0 {
+            lo = lo.max(h.r / h.q);
+        } else if h.r < -1e-12 * h.r.abs() {
+            return None;
+        }
+    }
+    let tol = 1e-12 * (1.0 + lo.abs().max(hi.abs()));
+    if lo > hi + tol {
+        return None;
+    }
+    let top = match edge(halves, hi, lo, -1.0) {
+        Edge::At(x) => x,
+        Edge::Empty => return None,
+        Edge::Undecided => return project_exact(halves, lo, hi),
+    };
+    let bottom = match edge(halves, lo, top, 1.0) {
+        Edge::At(x) => x,
+        Edge::Empty => return None,
+        Edge::Undecided => return project_exact(halves, lo, hi),
+    };
+    Some((bottom, top.max(bottom)))
+}
+
+/// Newton steps on g before [`project`] falls back to the exact elimination.
+const NEWTON_STEPS: usize = 32;
+
+/// Where [`edge`] ended.
+enum Edge {
+    /// The first feasible x.
+    At(f64),
+    /// No feasible x between the start and the stop.
+    Empty,
+    /// Not found within [`NEWTON_STEPS`].
+    Undecided,
+}
+
+/// From x = `start` towards `stop` (`dir` -1: leftwards, +1: rightwards),
+/// the first x at which some u satisfies every half with p != 0.
+fn edge(halves: &[Half], start: f64, stop: f64, dir: f64) -> Edge {
+    let mut x = start;
+    for step in 0..NEWTON_STEPS {
+        let (mut up, mut down) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut ku, mut kd) = (0, 0);
+        for (k, h) in halves.iter().enumerate() {
+            if h.p > 0.0 {
+                let b = (h.r - h.q * x) / h.p;
+                if b < up {
+                    (up, ku) = (b, k);
+                }
+            } else if h.p < 0.0 {
+                let b = (h.r - h.q * x) / h.p;
+                if b > down {
+                    (down, kd) = (b, k);
+                }
+            }
+        }
+        let g = up - down;
+        // No bound on one side (g = +inf), or within rounding of g = 0.
+        if !(g < -1e-12 * up.abs().max(down.abs()).max(1.0)) {
+            return Edge::At(x);
+        }
+        if step > 0 && x == stop {
+            return Edge::Empty;
+        }
+        // d/dx of the active pair's (r_u - q_u x)/p_u - (r_d - q_d x)/p_d.
+        let (hu, hd) = (&halves[ku], &halves[kd]);
+        let slope = hd.q / hd.p - hu.q / hu.p;
+        if !(slope * dir > 0.0) {
+            return Edge::Empty;
+        }
+        // The pair's root, computed from its coefficients as the elimination
+        // computes its bound (not as x - g / slope: x may be 1e12 and the
+        // root 10).
+        let next = (hd.r * hu.p - hu.r * hd.p) / (hd.q * hu.p - hu.q * hd.p);
+        x = if (next - stop) * dir >= 0.0 { stop } else { next };
+    }
+    Edge::Undecided
+}
+
+/// The projection onto x of {(u, x): every half, x in [lo, hi]}, by
+/// Fourier-Motzkin elimination of u (every pair of an upper and a lower
+/// bound on u): exact, O(m^2); the check of [`project`] in the tests, and
+/// its fallback.
+fn project_exact(halves: &[Half], mut lo: f64, mut hi: f64) -> Option<(f64, f64)> {
     let mut tighten = |alpha: f64, beta: f64, scale: f64| -> bool {
         if alpha > 0.0 {
             hi = hi.min(beta / alpha);
@@ -911,4 +1006,49 @@ pub fn check_timing(
         result.k_max = Some(k2_hi.sqrt());
     }
     Ok(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (no dependency for one test).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    #[test]
+    fn the_newton_projection_is_the_exact_elimination() {
+        let mut state = 7u64;
+        let (mut nonempty, mut empty) = (0, 0);
+        for _ in 0..20_000 {
+            let m = 2 + ((lcg(&mut state) + 1.0) * 12.0) as usize;
+            let halves: Vec<Half> = (0..m)
+                .map(|_| {
+                    let zero = lcg(&mut state) > 0.8;
+                    Half {
+                        p: if zero { 0.0 } else { lcg(&mut state) * 10f64.powf(lcg(&mut state) * 3.0) },
+                        q: lcg(&mut state),
+                        r: lcg(&mut state) + 0.3,
+                        binding: Binding::None,
+                    }
+                })
+                .collect();
+            // Often the cap itself, as where no speed limit bounds s'^2.
+            let hi = if lcg(&mut state) > 0.0 { X_CAP } else { (lcg(&mut state) + 1.0) * 5.0 };
+            let (a, b) = (project(&halves, 0.0, hi), project_exact(&halves, 0.0, hi));
+            match (a, b) {
+                (Some((l1, h1)), Some((l2, h2))) => {
+                    nonempty += 1;
+                    let tol = 1e-9 * (1.0 + h2.abs());
+                    assert!((l1 - l2).abs() <= tol && (h1 - h2).abs() <= tol, "{halves:?}: {a:?} vs {b:?}");
+                }
+                (None, None) => empty += 1,
+                // A set that is a point within rounding may be called empty by one of them.
+                (Some((l, h)), None) | (None, Some((l, h))) => assert!(h - l <= 1e-9, "{halves:?}: {a:?} vs {b:?}"),
+            }
+        }
+        assert!(nonempty > 2_000 && empty > 2_000, "{nonempty} {empty}");
+    }
 }
