@@ -532,7 +532,9 @@ fn edge(halves: &[Half], start: f64, stop: f64, dir: f64) -> Edge {
         }
         let g = up - down;
         // No bound on one side (g = +inf), or within rounding of g = 0.
-        if !(g < -1e-12 * up.abs().max(down.abs()).max(1.0)) {
+        // (NaN is taken as feasible: the elimination decides then.)
+        let infeasible = g < -1e-12 * up.abs().max(down.abs()).max(1.0);
+        if !infeasible {
             return Edge::At(x);
         }
         if step > 0 && x == stop {
@@ -541,7 +543,8 @@ fn edge(halves: &[Half], start: f64, stop: f64, dir: f64) -> Edge {
         // d/dx of the active pair's (r_u - q_u x)/p_u - (r_d - q_d x)/p_d.
         let (hu, hd) = (&halves[ku], &halves[kd]);
         let slope = hd.q / hd.p - hu.q / hu.p;
-        if !(slope * dir > 0.0) {
+        let inwards = slope * dir > 0.0;
+        if !inwards {
             return Edge::Empty;
         }
         // The pair's root, computed from its coefficients as the elimination
