@@ -532,7 +532,10 @@ fn edge(halves: &[Half], start: f64, stop: f64, dir: f64) -> Edge {
         }
         let g = up - down;
         // No bound on one side (g = +inf), or within rounding of g = 0.
-        // (NaN is taken as feasible: the elimination decides then.)
+        if g.is_nan() {
+            // Infinite bounds on both sides: the elimination decides.
+            return Edge::Undecided;
+        }
         let infeasible = g < -1e-12 * up.abs().max(down.abs()).max(1.0);
         if !infeasible {
             return Edge::At(x);
