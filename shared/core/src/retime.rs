@@ -56,7 +56,7 @@ pub const ACTIVE: f64 = 1e-3;
 pub const MAX_ROUNDS: usize = 8;
 /// The most [`retime`]'s check takes off a limit at a grid point (a share
 /// of the limit): beyond it the grid is too coarse for the path.
-pub const MAX_MARGIN: f64 = 0.1;
+pub const MAX_MARGIN: f64 = 0.5;
 
 /// Grid points per window: three samples each (c, a + c, b + c).
 const POINTS_PER_WINDOW: usize = WINDOW_MAX / 3;
