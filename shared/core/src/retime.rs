@@ -20,8 +20,11 @@
 //!    a backward pass gives the controllable sets K_i (the s'^2 from which
 //!    the end can be reached at rest), a forward pass from rest takes the
 //!    largest u_i that stays controllable ([`parameterize`]). Each set is
-//!    the projection onto x of a polygon in (u, x), computed exactly by
-//!    Fourier-Motzkin elimination of u (two variables: no LP solver).
+//!    the projection onto x of a polygon in (u, x), a linear program in
+//!    two variables: solved by Newton steps on the concave g(x) = U(x) -
+//!    L(x) (the range of admissible u), each step's root computed as
+//!    Fourier-Motzkin elimination of u computes it, with the exact
+//!    elimination as the fallback (no LP solver).
 //! 3. The timing on the grid gives s(t) piecewise quadratic; the motion is
 //!    sampled at a fixed rate, and every sample is solved again and checked
 //!    against the limits ([`retime`]): between grid points the constraints
