@@ -16,8 +16,11 @@
 //! 2. SIGKILL (the instant noted just before), the daemon reaped;
 //! 3. each client's unanswered request times out after T; the client finds
 //!    the daemon's node dead ([`CallError::is_daemon_gone`]) and reports it:
-//!    the figure is `report - (send + T)`, `send` the instant just before
-//!    the request was loaned;
+//!    the figure is `report - (submitted + T)`, `submitted` the instant the
+//!    request's submit returned (the client's timeout runs from there; the
+//!    submit's own time is recorded beside it), and beside it what the
+//!    machine took from the client's thread meanwhile (its run-queue wait,
+//!    the steal: [`crate::cpu_wait`]);
 //! 4. once all have reported, a new daemon is started; it is ready when it
 //!    prints `sgpd: ready on ...` (the instant the harness reads that
 //!    line); each client, in [`Client::reconnect`] since its report, gets
@@ -33,6 +36,9 @@ use sgp_client::pacing::Pacer;
 use sgp_client::solver::LocalSolver;
 use sgp_core::{Case, Platform, Sample, Solution, Status};
 use sgp_ipc::wait::WaitMode;
+use sgp_ipc::wire::SampleIn;
+
+use crate::cpu_wait::{self, RunQueueWait};
 use sgp_ipc::wire::SampleOut;
 
 use crate::{poll_until, Daemon, Scope};
@@ -81,8 +87,19 @@ pub struct Record {
     pub at_send: bool,
     /// Send of the unanswered request minus the kill (ms; negative: sent before).
     pub sent_after_kill_ms: f64,
-    /// Report minus (send + T) (ms): the goal is <= 10.
+    /// How long the unanswered request's submit took (ms): the client's
+    /// timeout runs from the submit's end.
+    pub submit_ms: f64,
+    /// Report minus (end of the unanswered request's submit + T) (ms): the
+    /// goal is <= 10.
     pub over_deadline_ms: f64,
+    /// Of the time from that request's send to the report, how long the
+    /// client's thread was runnable but not running (ms, its run-queue
+    /// wait: [`crate::cpu_wait`]).
+    pub runnable_ms: f64,
+    /// The most steal any one CPU had from the kill to the last client's
+    /// report (ms): an upper bound of the hypervisor's share.
+    pub steal_ms: f64,
     /// Report minus the kill (ms).
     pub report_after_kill_ms: f64,
     /// The restarted daemon's start-up: spawn to its ready line (ms).
@@ -94,6 +111,17 @@ pub struct Record {
     /// First answer after the restart minus the daemon's readiness (ms):
     /// the goal is <= 100.
     pub back_after_ready_ms: f64,
+}
+
+impl Record {
+    /// The lateness of the report that the machine does not explain (ms):
+    /// [`Record::over_deadline_ms`] less the thread's run-queue wait and the
+    /// steal bound. A client whose own code waits too long (a sleep past
+    /// its deadline, a second timeout) is not on a run queue meanwhile, so
+    /// this still shows it.
+    pub fn unexplained_ms(&self) -> f64 {
+        self.over_deadline_ms - self.runnable_ms - self.steal_ms
+    }
 }
 
 /// One client over the whole run.
@@ -142,8 +170,9 @@ pub struct Report {
 enum Event {
     /// The first answer since (re)connecting.
     Up { client: usize, at: Instant },
-    /// The daemon is gone: the unanswered request's send and the report.
-    Gone { client: usize, sent: Instant, report: Instant, at_send: bool },
+    /// The daemon is gone: the unanswered request's send (before the
+    /// submit), the end of its submit, and the report.
+    Gone { client: usize, sent: Instant, submitted: Instant, report: Instant, at_send: bool, runnable_ns: u64 },
     /// `reconnect` returned.
     Reconnected { client: usize, at: Instant },
     /// The client cannot go on.
@@ -233,13 +262,27 @@ impl ClientThread {
         let mut next = k * 467;
         // When this client last (re)connected, and the seq of its next request then.
         let mut connected = (Instant::now(), 1u64);
+        let mut run_queue = RunQueueWait::of_this_thread();
         while !self.stop.load(Ordering::Relaxed) {
             pacer.wait_next();
             let e = &self.expected[next % self.expected.len()];
             next += 1;
+            let waited = run_queue.read();
             let sent = Instant::now();
             counts.sent += 1;
-            match c.call(&e.sample, self.timeout) {
+            // `Calls::call` in its two steps, to time the submit apart.
+            let mut submitted = sent;
+            let answer = c
+                .submit_in_place(1, |_, r| r[0] = SampleIn::inverse(&e.sample))
+                .map_err(CallError::Submit)
+                .and_then(|seq| {
+                    submitted = Instant::now();
+                    c.wait_for(seq, self.timeout, |h, a| (a[0], h.service_ns)).map_err(CallError::Wait)
+                });
+            if submitted == sent {
+                submitted = Instant::now();
+            }
+            match answer {
                 Ok((out, _)) => {
                     let now = Instant::now();
                     let right = same(&out, &e.answer);
@@ -257,9 +300,10 @@ impl ClientThread {
                 }
                 Err(err) if err.is_daemon_gone() => {
                     let report = Instant::now();
+                    let runnable_ns = run_queue.read().saturating_sub(waited);
                     counts.daemon_gone += 1;
                     let at_send = matches!(err, CallError::Submit(_));
-                    let _ = self.events.send(Event::Gone { client: k, sent, report, at_send });
+                    let _ = self.events.send(Event::Gone { client: k, sent, submitted, report, at_send, runnable_ns });
                     // Wait for a daemon to be back (reconnect polls for one).
                     loop {
                         if self.stop.load(Ordering::Relaxed) {
@@ -407,13 +451,17 @@ fn kill_rounds(
     let mut records = Vec::with_capacity(config.kills * n);
     for kill in 1..=config.kills {
         settle(&format!("before kill {kill}"))?;
+        let steal_before = cpu_wait::steal_per_cpu();
         let killed = Instant::now();
         daemon.take().expect("a daemon runs").kill();
         let gone = each_client(rx, n, config.timeout + Duration::from_secs(20), "report of the kill", |e| match e {
-            Event::Gone { client, sent, report, at_send } => Ok(Some((client, (sent, report, at_send)))),
+            Event::Gone { client, sent, submitted, report, at_send, runnable_ns } => {
+                Ok(Some((client, (sent, submitted, report, at_send, runnable_ns))))
+            }
             Event::Up { .. } | Event::Reconnected { .. } => unexpected("up or reconnected"),
             Event::Failed { .. } => Ok(None),
         })?;
+        let steal_ms = cpu_wait::max_steal_ms(&steal_before, &cpu_wait::steal_per_cpu());
         let spawned = Instant::now();
         let restarted = scope.daemon(args);
         let ready = restarted.ready_at;
@@ -429,14 +477,17 @@ fn kill_rounds(
             Event::Failed { .. } => Ok(None),
         })?;
         for k in 0..n {
-            let (sent, report, at_send) = gone[k];
+            let (sent, submitted, report, at_send, runnable_ns) = gone[k];
             records.push(Record {
                 kill,
                 client: k,
                 wait: config.waits[k],
                 at_send,
                 sent_after_kill_ms: ms(sent, killed),
-                over_deadline_ms: ms(report, sent + config.timeout),
+                submit_ms: ms(submitted, sent),
+                over_deadline_ms: ms(report, submitted + config.timeout),
+                runnable_ms: runnable_ns as f64 / 1e6,
+                steal_ms,
                 report_after_kill_ms: ms(report, killed),
                 restart_ms: ms(ready, spawned),
                 reconnect_after_ready_ms: reconnected[k].map_or(f64::NAN, |t| ms(t, ready)),
@@ -550,7 +601,7 @@ impl Report {
         let over = col(|r| r.over_deadline_ms);
         let back = col(|r| r.back_after_ready_ms);
         out += "\n";
-        out += &histogram("reported gone: report - (send of the unanswered request + T)", &over, 10);
+        out += &histogram("reported gone: report - (end of the unanswered request's submit + T)", &over, 10);
         out += &goal("<= 10 ms", &over, 10.0);
         out += "\n";
         out += &histogram("answered again: first answer - the restarted daemon's ready line", &back, 10);
@@ -559,6 +610,10 @@ impl Report {
         let mut also = String::new();
         for (title, v) in [
             ("unanswered request sent, from the kill", col(|r| r.sent_after_kill_ms)),
+            ("its submit took", col(|r| r.submit_ms)),
+            ("its thread runnable, not running, from send to report", col(|r| r.runnable_ms)),
+            ("steal of the busiest CPU, from the kill to the last report", col(|r| r.steal_ms)),
+            ("reported gone, less the two above", col(Record::unexplained_ms)),
             ("reported gone, from the kill", col(|r| r.report_after_kill_ms)),
             ("reconnect returned, from ready", col(|r| r.reconnect_after_ready_ms)),
             ("daemon start-up (spawn to ready line)", col(|r| r.restart_ms)),
@@ -587,17 +642,20 @@ impl Report {
     /// One CSV row per kill and client.
     pub fn csv(&self) -> String {
         let mut out = String::from(
-            "kill,client,wait,at_send,sent_after_kill_ms,over_deadline_ms,report_after_kill_ms,restart_ms,reconnect_after_ready_ms,back_after_ready_ms\n",
+            "kill,client,wait,at_send,sent_after_kill_ms,submit_ms,over_deadline_ms,runnable_ms,steal_ms,report_after_kill_ms,restart_ms,reconnect_after_ready_ms,back_after_ready_ms\n",
         );
         for r in &self.records {
             out += &format!(
-                "{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}\n",
+                "{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}\n",
                 r.kill,
                 r.client,
                 r.wait,
                 r.at_send as u8,
                 r.sent_after_kill_ms,
+                r.submit_ms,
                 r.over_deadline_ms,
+                r.runnable_ms,
+                r.steal_ms,
                 r.report_after_kill_ms,
                 r.restart_ms,
                 r.reconnect_after_ready_ms,

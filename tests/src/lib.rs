@@ -19,6 +19,7 @@ use std::time::{Duration, Instant};
 pub use sgp_client::spawn::stop_with_parent;
 pub use sgp_ipc::service::ROOT_ENV;
 
+pub mod cpu_wait;
 pub mod daemon_kills;
 
 /// How long a daemon may take to print its `ready on` line.

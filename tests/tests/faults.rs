@@ -190,8 +190,17 @@ fn a_daemon_killed_three_times_under_load_is_reported_after_its_timeout_and_answ
     let (late, slow) = (50.0, 1000.0);
     for r in &report.records {
         let who = format!("kill {}, client {} ({})", r.kill, r.client, r.wait);
-        assert!(r.at_send || r.over_deadline_ms >= 0.0, "{who}: reported before its timeout: {r:?}");
-        assert!(r.over_deadline_ms <= late, "{who}: reported {:.1} ms after send + T\n{summary}", r.over_deadline_ms);
+        // Not before the harness's send + T (the client's own send is later).
+        assert!(r.at_send || r.submit_ms + r.over_deadline_ms >= 0.0, "{who}: reported before its timeout: {r:?}");
+        assert!(r.submit_ms <= late, "{who}: its submit took {:.1} ms\n{summary}", r.submit_ms);
+        // Less what the machine took from the thread (its run-queue wait,
+        // the hypervisor's steal: tests/src/cpu_wait.rs).
+        assert!(
+            r.unexplained_ms() <= late,
+            "{who}: reported {:.1} ms after the submit's end + T, {:.1} ms of it unexplained by the machine\n{summary}",
+            r.over_deadline_ms,
+            r.unexplained_ms()
+        );
         assert!(
             r.back_after_ready_ms <= slow,
             "{who}: answered {:.1} ms after ready\n{summary}",

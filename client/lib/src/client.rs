@@ -13,9 +13,11 @@
 //!
 //! A daemon that dies is not announced by iceoryx2: the pending response
 //! just stays empty. On a timeout the client looks at the daemon's node and,
-//! if it is dead, cleans up after it and reports [`WaitError::DaemonGone`];
-//! after the cleanup every send sees no server at once. [`Client::reconnect`]
-//! waits for a daemon to be back.
+//! if it is dead, reports [`WaitError::DaemonGone`] at once; the next send
+//! first cleans up after the dead daemon (a cleanup takes 3-40 ms on a
+//! loaded machine: not part of the report), and from then on every send
+//! sees no server at once. [`Client::reconnect`] waits for a daemon to be
+//! back (its new node cleans up too).
 //!
 //! The daemon's service says which platform it serves (its iceoryx2
 //! attributes, [`sgp_ipc::attributes`]): [`Client::platform`] after
@@ -357,6 +359,9 @@ pub struct Client {
     /// and forward-kinematics requests without a start of their own are
     /// sent cold ([`Client::submit_in_place`]).
     fk_in_doubt: bool,
+    /// A timeout found the daemon dead: the next send first cleans up after
+    /// it ([`Client::timed_out`]).
+    cleanup_due: bool,
 }
 
 impl std::fmt::Debug for Client {
@@ -497,6 +502,7 @@ impl Client {
             strict: false,
             notifies: 0,
             fk_in_doubt: false,
+            cleanup_due: false,
         })
     }
 
@@ -512,6 +518,8 @@ impl Client {
     pub fn reconnect(&mut self) -> Result<(), ConnectError> {
         self.in_flight = std::array::from_fn(|_| None);
         self.fk_in_doubt = true;
+        // The new node cleans up after dead ones as it is created.
+        self.cleanup_due = false;
         let conn = open(&self.service, &self.options)?;
         self.header = RequestHeader::for_listener(conn.listener.as_ref().map_or(0, |l| l.id().value()));
         self.conn = conn;
@@ -580,6 +588,12 @@ impl Client {
             return Err(SubmitError::WindowSize(n));
         }
         let slot = self.in_flight.iter().position(Option::is_none).ok_or(SubmitError::TooManyInFlight)?;
+        if self.cleanup_due {
+            // After a dead daemon (not on the hot path): its ports are
+            // removed, so this send sees no server.
+            self.cleanup_due = false;
+            self.conn.node.try_cleanup_dead_nodes();
+        }
         let seq = self.next_seq;
         let mut loan = foreign(|| self.conn.port.loan_slice_uninit(n)).map_err(SubmitError::Loan)?;
         let mut header = RequestHeader { kind: Kind::Inverse.code(), ..self.header };
@@ -829,6 +843,8 @@ impl Client {
 
     /// After a timeout: is the daemon dead (or absent), or just slow?
     /// Drops the request either way. Not on the hot path: it lists nodes.
+    /// A dead daemon is reported at once; the cleanup after it is left to
+    /// the next send (or the reconnect), so that it does not delay the report.
     fn timed_out(&mut self, slot: usize, timeout: Duration) -> WaitError {
         self.fk_in_doubt = true;
         let f = self.in_flight[slot].take();
@@ -836,7 +852,7 @@ impl Client {
         let connections = f.as_ref().map_or(0, |f| f.pending.number_of_server_connections());
         drop(f);
         if connections == 0 || !self.daemon_alive() {
-            self.conn.node.try_cleanup_dead_nodes();
+            self.cleanup_due = true;
             return WaitError::DaemonGone { service: self.service.clone() };
         }
         WaitError::Timeout { seq, after: timeout }
