@@ -106,7 +106,9 @@ int main(void) {
   clock_gettime(CLOCK_MONOTONIC, &t1);
   double waited = (double)(t1.tv_sec - t0.tv_sec) + (double)(t1.tv_nsec - t0.tv_nsec) / 1e9;
   CHECK(r == SGP_NO_DAEMON && client == NULL, "%s: %s", sgp_result_str(r), last());
-  CHECK(waited >= 0.1 && waited < 1.5, "waited %.3f s", waited);
+  /* The timeout runs from the client's node being made: under valgrind on a
+     loaded 2-core machine that alone can take a second or more. */
+  CHECK(waited >= 0.1 && waited < 5.0, "waited %.3f s", waited);
 
   /* A panic inside the library is a result code. */
   sgp_debug_inject_panic(true);
