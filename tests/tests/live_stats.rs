@@ -339,6 +339,27 @@ fn top_draws_sorts_and_quits_in_a_terminal() {
     tmux(&socket, &["send-keys", "-t", "top", "h"]);
     let (s, hist) = poll_until(Duration::from_secs(5), screen, |s| s.contains("service time, last period"));
     assert!(hist, "no histogram on h: {s}");
+    // Idle is live; a daemon that stops publishing (SIGSTOP: it neither
+    // answers nor publishes) is shown stopped after three periods (0.3 s),
+    // and live again once it goes on.
+    let daemon_line = |s: &str| s.lines().find(|l| l.contains(&scope.service)).unwrap_or_default().to_string();
+    assert!(daemon_line(&s).contains(" live "), "an idle daemon is not shown live: {s}");
+    let signal = |sig| {
+        // SAFETY: kill(2) on our own child's pid.
+        assert_eq!(unsafe { libc::kill(daemon.pid() as libc::pid_t, sig) }, 0, "kill({sig})");
+    };
+    signal(libc::SIGSTOP);
+    let stopped_at = std::time::Instant::now();
+    let (s, stopped) = poll_until(Duration::from_secs(10), screen, |s| daemon_line(s).contains(" stopped "));
+    let took = stopped_at.elapsed();
+    signal(libc::SIGCONT);
+    assert!(stopped, "a SIGSTOPped daemon is not shown stopped: {s}");
+    assert!(
+        took >= Duration::from_millis(200),
+        "shown stopped {took:?} after the stop: before three periods since its last sample"
+    );
+    let (s, live) = poll_until(Duration::from_secs(10), screen, |s| daemon_line(s).contains(" live "));
+    assert!(live, "a continued daemon is not shown live again: {s}");
     tmux(&socket, &["send-keys", "-t", "top", "q"]);
     let (s, quit) = poll_until(Duration::from_secs(5), screen, |s| s.contains("top-exit=0") && s.contains("end"));
     tmux(&socket, &["kill-server"]);
