@@ -18,6 +18,7 @@ use sgp_core::alloc_count::AllocCounts;
 use sgp_ipc::attributes::Serves;
 use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::service::{self, IpcNode, RequestResponse};
+use sgp_ipc::state::{rt_bucket_mid, StateMap, RT_BUCKETS, STATE_SLOTS};
 use sgp_ipc::stats_wire::{
     self, halves, kind_slot, ClientStats, DaemonStats, Latency, Snapshot, StatsPublisher, StatsService, BUCKETS,
     BUCKET_BOUNDS_NS, NO_CPU,
@@ -45,6 +46,137 @@ pub struct LiveSettings {
     pub cpu: Option<usize>,
     /// Where the metrics endpoint reads the latest snapshot, if it runs.
     pub shared: Option<SharedSnapshot>,
+}
+
+/// What the housekeeping last read of one state-page slot's round trips.
+#[derive(Debug, Clone, Copy)]
+struct SeenRoundTrips {
+    epoch: u64,
+    count: u64,
+    sum_ns: u64,
+    buckets: [u64; RT_BUCKETS],
+}
+
+impl SeenRoundTrips {
+    const NONE: Self = Self { epoch: 0, count: 0, sum_ns: 0, buckets: [0; RT_BUCKETS] };
+}
+
+/// The clients' round trips, from the state page's slots
+/// ([`sgp_ipc::state::RoundTrips`]): differences of their counters per
+/// period.
+#[derive(Debug)]
+struct RoundTripsRead {
+    /// The daemon's page, mapped again on this thread (None until it opens).
+    page: Option<StateMap>,
+    service: String,
+    seen: Vec<SeenRoundTrips>,
+    period: Histogram<u64>,
+    total: Histogram<u64>,
+    count_period: u64,
+    count_total: u64,
+    sum_period: u64,
+    sum_total: u64,
+    max_period: u64,
+    max_total: u64,
+}
+
+impl RoundTripsRead {
+    fn new(service: &str) -> Self {
+        Self {
+            page: None,
+            service: service.to_string(),
+            seen: vec![SeenRoundTrips::NONE; STATE_SLOTS],
+            period: new_histogram(),
+            total: new_histogram(),
+            count_period: 0,
+            count_total: 0,
+            sum_period: 0,
+            sum_total: 0,
+            max_period: 0,
+            max_total: 0,
+        }
+    }
+
+    /// Takes in what every slot's client recorded since the last read.
+    fn read(&mut self) {
+        use std::sync::atomic::Ordering::{Acquire, Relaxed};
+        if self.page.is_none() {
+            self.page = StateMap::open(&self.service).ok();
+        }
+        let Some(page) = &self.page else { return };
+        for (k, seen) in self.seen.iter_mut().enumerate() {
+            let rt = page.round_trips(k);
+            let epoch = rt.epoch.load(Acquire);
+            if epoch != seen.epoch {
+                // A new client in the slot (its counters start from 0), or
+                // a claim under way (epoch 0).
+                *seen = SeenRoundTrips { epoch, ..SeenRoundTrips::NONE };
+            }
+            let count = rt.count.load(Relaxed);
+            if epoch == 0 {
+                continue;
+            }
+            if count == seen.count {
+                // Nothing new; a gone client's counts are all read.
+                if page.retire_round_trips(k, epoch) {
+                    *seen = SeenRoundTrips::NONE;
+                }
+                continue;
+            }
+            let max = rt.max_ns.swap(0, Relaxed);
+            let sum = rt.sum_ns.load(Relaxed);
+            let mut buckets = [0u64; RT_BUCKETS];
+            for (b, n) in buckets.iter_mut().enumerate() {
+                *n = rt.buckets[b].load(Relaxed);
+            }
+            if rt.epoch.load(Acquire) != epoch {
+                // Claimed meanwhile: these counters may be half cleared.
+                *seen = SeenRoundTrips::NONE;
+                continue;
+            }
+            for (b, (s, now)) in seen.buckets.iter_mut().zip(buckets).enumerate() {
+                let d = now.saturating_sub(*s);
+                if d > 0 {
+                    let v = rt_bucket_mid(b);
+                    let _ = self.period.record_n(v.clamp(self.period.low(), self.period.high()), d);
+                    let _ = self.total.record_n(v.clamp(self.total.low(), self.total.high()), d);
+                }
+                *s = now;
+            }
+            let (dc, ds) = (count.saturating_sub(seen.count), sum.saturating_sub(seen.sum_ns));
+            (seen.count, seen.sum_ns) = (count, sum);
+            self.count_period += dc;
+            self.count_total += dc;
+            self.sum_period += ds;
+            self.sum_total += ds;
+            self.max_period = self.max_period.max(max);
+            self.max_total = self.max_total.max(max);
+        }
+    }
+
+    /// Percentiles from the buckets; count, sum and max exact.
+    fn latency(h: &Histogram<u64>, count: u64, sum: u64, max: u64) -> Latency {
+        if count == 0 {
+            return Latency::default();
+        }
+        let l = latency(h, sum);
+        // The bucket middles may pass the exact max: none is above it.
+        let cap = |v: u64| v.min(max);
+        Latency { count, p50: cap(l.p50), p90: cap(l.p90), p99: cap(l.p99), p999: cap(l.p999), max, sum }
+    }
+
+    fn period(&self) -> Latency {
+        Self::latency(&self.period, self.count_period, self.sum_period, self.max_period)
+    }
+
+    fn total(&self) -> Latency {
+        Self::latency(&self.total, self.count_total, self.sum_total, self.max_total)
+    }
+
+    fn next_period(&mut self) {
+        self.period.reset();
+        (self.count_period, self.sum_period, self.max_period) = (0, 0, 0);
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -75,6 +207,7 @@ pub struct Live {
     untracked: u64,
     seq: u64,
     last_publish: Instant,
+    round_trips: RoundTripsRead,
 }
 
 /// Whether process `pid` is alive.
@@ -150,6 +283,7 @@ impl Live {
             untracked: 0,
             seq: 0,
             last_publish: Instant::now(),
+            round_trips: RoundTripsRead::new(service_name),
         }
     }
 
@@ -210,6 +344,7 @@ impl Live {
         }
         self.last_publish = Instant::now();
         self.refresh_clients();
+        self.round_trips.read();
         let now = Instant::now();
         self.rows.clear();
         for e in &mut self.table {
@@ -236,6 +371,7 @@ impl Live {
         self.period_hist.reset();
         self.buckets_period = [0; BUCKETS];
         self.sum_period = 0;
+        self.round_trips.next_period();
     }
 
     /// Lists the service's client ports: adds the new ones, marks the ones
@@ -309,6 +445,8 @@ impl Live {
                 WaitMode::Event => 2,
             },
             cpu: self.settings.cpu.map_or(NO_CPU, |c| c as u32),
+            round_trip_period: self.round_trips.period(),
+            round_trip_total: self.round_trips.total(),
             ..DaemonStats::default()
         };
         // The kinds of this build: code order, unknown last (stats::KINDS).
@@ -409,5 +547,43 @@ mod tests {
         assert_eq!(snap.daemon.buckets_total[bucket_of(500)], 2);
         assert_eq!(snap.clients.iter().map(|r| r.service_max_period_ns).max(), Some(0));
         assert_eq!(snap.daemon.seq, 2);
+    }
+
+    #[test]
+    fn round_trips_are_read_from_the_state_page_exactly() {
+        use sgp_ipc::state::{rt_bucket, rt_bucket_mid, ClientState};
+        let service = format!("sgp-test/live-rt/{}", std::process::id());
+        let daemon_page = StateMap::create(&service).unwrap();
+        let mut live = Live::new(None, &service, settings(4));
+        let (counters, total) = (Counters::default(), new_histogram());
+        let snap = |live: &Live| live.settings.shared.as_ref().unwrap().lock().unwrap().clone().unwrap();
+        let client = ClientState::open(&service, None).unwrap();
+        for ns in [1_000, 2_000, 3_000, 40_000] {
+            client.record_round_trip(ns);
+        }
+        live.tick(&counters, &total, Instant::now());
+        let d = snap(&live).daemon;
+        let p = d.round_trip_period;
+        assert_eq!((p.count, p.sum, p.max), (4, 46_000, 40_000));
+        // The median of 4 is the second value, read at its bucket's middle
+        // (to HdrHistogram's own precision, 0.1 %).
+        let near = |v: u64, want: u64| (v as f64 - want as f64).abs() <= 1e-3 * want as f64;
+        assert!(near(p.p50, rt_bucket_mid(rt_bucket(2_000))), "{p:?}");
+        assert!(near(p.p999, rt_bucket_mid(rt_bucket(40_000))) && p.p999 <= p.max, "{p:?}");
+        client.record_round_trip(500);
+        live.tick(&counters, &total, Instant::now());
+        let d = snap(&live).daemon;
+        assert_eq!((d.round_trip_period.count, d.round_trip_period.sum, d.round_trip_period.max), (1, 500, 500));
+        assert_eq!((d.round_trip_total.count, d.round_trip_total.sum, d.round_trip_total.max), (5, 46_500, 40_000));
+        // Gone after one more: its last count is read, then the slot retired.
+        let k = client.slot().unwrap();
+        client.record_round_trip(700);
+        drop(client);
+        live.tick(&counters, &total, Instant::now());
+        assert_eq!(snap(&live).daemon.round_trip_total.count, 6);
+        live.tick(&counters, &total, Instant::now());
+        let d = snap(&live).daemon;
+        assert_eq!((d.round_trip_period.count, d.round_trip_total.count), (0, 6));
+        assert_eq!(daemon_page.round_trips(k).epoch.load(std::sync::atomic::Ordering::SeqCst), 0, "retired");
     }
 }

@@ -312,6 +312,25 @@ pub fn render(snap: &Snapshot, info: &Info) -> String {
         "Service-time percentiles over the last statistics period (and its maximum); 0 without requests.",
     );
     quantiles(&mut o, "sgpd_service_time_last_period_seconds", &d.service_period);
+    family(
+        &mut o,
+        "sgpd_round_trip_seconds",
+        "summary",
+        "Round trip of a request, the client's send to its receive, since start (clients of the state page: Rust, C, C++).",
+    );
+    let rt = &d.round_trip_total;
+    for (q, v) in [("0.5", rt.p50), ("0.9", rt.p90), ("0.99", rt.p99), ("0.999", rt.p999)] {
+        let _ = writeln!(o, "sgpd_round_trip_seconds{{quantile=\"{q}\"}} {}", seconds(v));
+    }
+    let _ = writeln!(o, "sgpd_round_trip_seconds_sum {}", seconds(rt.sum));
+    let _ = writeln!(o, "sgpd_round_trip_seconds_count {}", rt.count);
+    family(
+        &mut o,
+        "sgpd_round_trip_last_period_seconds",
+        "gauge",
+        "Round-trip percentiles over the last statistics period (and its maximum); 0 without requests.",
+    );
+    quantiles(&mut o, "sgpd_round_trip_last_period_seconds", &d.round_trip_period);
     family(&mut o, "sgpd_clients", "gauge", "Client rows (gone ones included until dropped).");
     let _ = writeln!(o, "sgpd_clients {}", snap.clients.len());
     family(&mut o, "sgpd_max_clients", "gauge", "--max-clients.");
@@ -365,6 +384,8 @@ mod tests {
         d.buckets_total[0] = 2;
         d.buckets_total[3] = 3;
         d.service_total.sum = 4_000;
+        d.round_trip_total =
+            Latency { count: 3, p50: 2_000, p90: 3_000, p99: 3_000, p999: 3_000, max: 3_000, sum: 6_000 };
         let row = stats_wire::ClientStats { requests: 5, samples: 7, pid: 42, ..Default::default() };
         let text =
             render(&Snapshot { daemon: d, clients: vec![row] }, &Info { service: "a\"b".into(), serves: Serves::Echo });
@@ -373,6 +394,8 @@ mod tests {
         assert!(text.contains("sgpd_service_time_seconds_bucket{le=\"+Inf\"} 5\n"), "{text}");
         assert!(text.contains("sgpd_service_time_seconds_count 5\n"));
         assert!(text.contains("service=\"a\\\"b\""));
+        assert!(text.contains("sgpd_round_trip_seconds{quantile=\"0.5\"} 0.000002\n"), "{text}");
+        assert!(text.contains("sgpd_round_trip_seconds_count 3\n"), "{text}");
         assert!(text.contains("sgpd_client_samples_total{client=\"00000000000000000000000000000000\",pid=\"42\"} 7\n"));
         assert!(text.contains(
             "sgpd_client_last_request_age_seconds{client=\"00000000000000000000000000000000\",pid=\"42\"} NaN\n"

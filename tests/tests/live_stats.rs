@@ -158,6 +158,53 @@ fn the_published_statistics_count_every_request_and_client_exactly() {
     assert!(d.service_total.p50 > 0 && d.service_total.p50 <= d.service_total.p99, "{d:?}");
     assert_eq!(d.allocations_sgp, 0, "sgp's own allocations on the request thread");
     assert_eq!(d.period_ns, 50_000_000);
+    // Every client here is a Rust client of the state page: each round trip
+    // is counted (a client records it just after the daemon has counted the
+    // answer: by the next period). A round trip holds its service time, so
+    // its distribution lies above the service times' (the percentiles to
+    // the round trips' 6.25 % buckets).
+    let rt = stats.until("all round trips counted", |s| s.daemon.round_trip_total.count == e.requests).daemon;
+    let (r, sv) = (&rt.round_trip_total, &rt.service_total);
+    assert!(r.p50 <= r.p90 && r.p90 <= r.p99 && r.p99 <= r.p999 && r.p999 <= r.max, "{r:?}");
+    assert!(r.p50 as f64 >= 0.9375 * sv.p50 as f64, "round trip p50 {r:?} below the service time's {sv:?}");
+    assert!(r.sum > sv.sum, "round trips {r:?}, service {sv:?}");
+    assert!(r.max as f64 >= 0.99 * sv.max as f64, "round trips {r:?}, service {sv:?}");
+    // Exact bounds: windows of 64 forward-kinematics samples started cold,
+    // back to back from a spinning client (the daemon still polls when the
+    // next comes): the service time is most of a round trip. The round
+    // trips' sum is at least the service times' (each holds its own) and
+    // at most what this client measured around its calls.
+    let spin = ClientOptions { wait: WaitMode::Spin.into(), ..Default::default() };
+    let (mut fk, mut outer_ns) = (Client::connect(&scope.service, spin).unwrap(), 0u64);
+    let model = sgp_core::Platform::preset("tsai2000").unwrap();
+    let mut ws = sgp_core::Workspace::new(&model);
+    let window: Vec<SampleIn> = Case::new(1)
+        .unwrap()
+        .samples(64)
+        .iter()
+        .map(|x| {
+            sgp_core::substructure::solve(&model, &mut ws, x).unwrap();
+            let l = &ws.limbs;
+            SampleIn::fk(x.t, &sgp_core::forward_kinematics::LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z })
+        })
+        .collect();
+    let mut out = vec![SampleOut::default(); window.len()];
+    let fk_requests = 40;
+    for _ in 0..fk_requests {
+        let t0 = Instant::now();
+        fk.call_window(Kind::Fk, sgp_ipc::wire::flags::FK_COLD, &window, TIMEOUT, &mut out).unwrap();
+        outer_ns += t0.elapsed().as_nanos() as u64;
+    }
+    let after = stats
+        .until("the cold fk round trips counted", |s| s.daemon.round_trip_total.count == e.requests + fk_requests)
+        .daemon;
+    let rt_sum = after.round_trip_total.sum - rt.round_trip_total.sum;
+    let service_sum = after.service_total.sum - rt.service_total.sum;
+    assert!(
+        service_sum <= rt_sum && rt_sum <= outer_ns,
+        "service {service_sum} ns <= round trips {rt_sum} ns <= measured around the calls {outer_ns} ns"
+    );
+    drop(fk);
     let rows = ours(&s);
     for (requests, samples, nan, blocks) in e.rows {
         let r = rows.get(&requests).unwrap_or_else(|| panic!("no row with {requests} requests: {rows:#?}"));
@@ -178,7 +225,7 @@ fn the_published_statistics_count_every_request_and_client_exactly() {
     assert!(s.daemon.seq > s2.daemon.seq);
     // An idle daemon keeps publishing, with an empty last period.
     let idle = stats.next();
-    assert_eq!((idle.daemon.service_period.count, idle.daemon.requests), (0, e.requests));
+    assert_eq!((idle.daemon.service_period.count, idle.daemon.requests), (0, e.requests + fk_requests));
     daemon.stop();
 }
 

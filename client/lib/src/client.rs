@@ -654,6 +654,10 @@ impl Client {
         let Some(f) = &self.in_flight[slot] else { return Ok(None) };
         let received = foreign(|| f.pending.receive()).map_err(WaitError::Receive)?;
         let Some(resp) = received else { return Ok(None) };
+        // The round trip, send to receive, for the daemon's live statistics.
+        if let Some(state) = &self.conn.state {
+            state.record_round_trip(f.sent.elapsed().as_nanos() as u64);
+        }
         let h: &ResponseHeader = resp.user_header();
         let answers: &[SampleOut] = resp.payload();
         let (seq, tag, kind) = (f.seq, self.tag, h.kind);

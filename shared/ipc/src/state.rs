@@ -9,6 +9,11 @@
 //!   listener: the daemon notifies a client after answering only when its
 //!   flag is up (or when it has no slot: a client that does not use the
 //!   page, such as the Python client, is always woken).
+//! - per slot, the client's round trips (send to receive) as a histogram of
+//!   counters ([`RoundTrips`]), which the daemon's housekeeping thread
+//!   reads every statistics period: the round-trip percentiles of the live
+//!   statistics, without a field on the wire or a word on the request path
+//!   (the client adds to its own counters, the daemon only reads).
 //!
 //! Both flags follow the same handshake (Dekker's): the side that is about
 //! to sleep stores its flag, then a `SeqCst` fence, then looks for work once
@@ -30,8 +35,9 @@ use std::io;
 use std::ptr::NonNull;
 use std::sync::atomic::{fence, AtomicU32, AtomicU64, Ordering};
 
-/// Marks an initialized page of this layout ("sgpstat1").
-pub const STATE_MAGIC: u64 = u64::from_le_bytes(*b"sgpstat1");
+/// Marks an initialized page of this layout ("sgpstat2": with the round
+/// trips; a client of the first layout finds no page and notifies always).
+pub const STATE_MAGIC: u64 = u64::from_le_bytes(*b"sgpstat2");
 /// Client slots in the page (more clients than this are always notified).
 pub const STATE_SLOTS: usize = 128;
 
@@ -48,7 +54,87 @@ pub struct ClientSlot {
     listener: [AtomicU64; 2],
 }
 
-/// The page's layout.
+/// Sub-buckets per octave of the round-trip histogram (its buckets are
+/// 1/8 of an octave wide: a percentile read at a bucket's middle is within
+/// 6.25 % of the value).
+pub const RT_SUB: usize = 8;
+/// Buckets of the round-trip histogram: [0, 64) ns, then 8 per octave
+/// from 64 ns up (the last also holds everything above 2^37 ns).
+pub const RT_BUCKETS: usize = 256;
+
+/// The round-trip bucket of `ns` (nanoseconds).
+#[inline]
+pub fn rt_bucket(ns: u64) -> usize {
+    if ns < 64 {
+        return 0;
+    }
+    // The octave [2^(6+o), 2^(7+o)) and the three bits after the leading one.
+    let octave = (63 - ns.leading_zeros() - 6) as usize;
+    let sub = ((ns >> (octave + 3)) & 7) as usize;
+    (1 + octave * RT_SUB + sub).min(RT_BUCKETS - 1)
+}
+
+/// The smallest value (ns) of round-trip bucket `b` (b < [`RT_BUCKETS`]).
+pub fn rt_bucket_low(b: usize) -> u64 {
+    if b == 0 {
+        return 0;
+    }
+    let (octave, sub) = ((b - 1) / RT_SUB, (b - 1) % RT_SUB);
+    ((RT_SUB + sub) as u64) << (octave + 3)
+}
+
+/// The middle (ns) of round-trip bucket `b`: what a count in it stands for.
+pub fn rt_bucket_mid(b: usize) -> u64 {
+    if b == 0 {
+        return 32;
+    }
+    let low = rt_bucket_low(b);
+    low + (1u64 << ((b - 1) / RT_SUB + 3)) / 2
+}
+
+/// One client's round trips, written by the client only (relaxed atomic
+/// adds), read by the daemon's housekeeping: totals since the slot was
+/// claimed. They stay after the client gives the slot back (the daemon
+/// reads the last of them), until the next client clears them.
+#[repr(C)]
+#[derive(Debug)]
+pub struct RoundTrips {
+    /// Which claim of the slot the counters belong to: (pid << 32) | the
+    /// claiming process's claim number; 0 while a new claim clears them.
+    /// The daemon reads it before and after the counters and keeps the
+    /// read only when both are the same and not 0.
+    pub epoch: AtomicU64,
+    /// Round trips recorded.
+    pub count: AtomicU64,
+    /// Their sum (ns).
+    pub sum_ns: AtomicU64,
+    /// The largest since the daemon last took it (the daemon swaps in 0).
+    pub max_ns: AtomicU64,
+    /// Counts per bucket ([`rt_bucket`]).
+    pub buckets: [AtomicU64; RT_BUCKETS],
+}
+
+impl RoundTrips {
+    /// Zeroes the counters under a new `epoch` (the claim's).
+    fn start(&self, epoch: u64) {
+        self.epoch.store(0, Ordering::SeqCst);
+        self.clear();
+        self.epoch.store(epoch, Ordering::SeqCst);
+    }
+
+    fn clear(&self) {
+        self.count.store(0, Ordering::Relaxed);
+        self.sum_ns.store(0, Ordering::Relaxed);
+        self.max_ns.store(0, Ordering::Relaxed);
+        for b in &self.buckets {
+            b.store(0, Ordering::Relaxed);
+        }
+    }
+}
+
+/// The page's layout. The slots come first and stay small: the daemon's
+/// request thread scans them after each answer ([`StateMap::wants_wake`]);
+/// the round trips, read once a period, lie after them.
 #[repr(C)]
 #[derive(Debug)]
 pub struct StatePage {
@@ -58,6 +144,7 @@ pub struct StatePage {
     /// The daemon's process id.
     server_pid: AtomicU32,
     slots: [ClientSlot; STATE_SLOTS],
+    round_trips: [RoundTrips; STATE_SLOTS],
 }
 
 /// The segment's name for `service` in this process's iceoryx2 root.
@@ -192,14 +279,26 @@ impl StateMap {
 
     /// A client: takes a slot for its response-ready listener `listener`
     /// (a free one, or one whose process is gone). None when all are taken.
+    ///
+    /// A slot whose round trips the daemon has read to the end (epoch 0:
+    /// [`StateMap::retire_round_trips`]) goes first, so that a new claim
+    /// does not clear counts the daemon has not read yet.
     pub fn claim(&self, listener: u128) -> Option<usize> {
         let pid = std::process::id();
-        for (i, s) in self.page().slots.iter().enumerate() {
+        let p = self.page();
+        let order = (0..STATE_SLOTS)
+            .filter(|&i| p.round_trips[i].epoch.load(Ordering::Acquire) == 0)
+            .chain((0..STATE_SLOTS).filter(|&i| p.round_trips[i].epoch.load(Ordering::Acquire) != 0));
+        for i in order {
+            let s = &p.slots[i];
             let owner = s.owner_pid.load(Ordering::Acquire);
             if (owner == 0 || !alive(owner))
                 && s.owner_pid.compare_exchange(owner, pid, Ordering::AcqRel, Ordering::Acquire).is_ok()
             {
                 s.blocked.store(0, Ordering::SeqCst);
+                static CLAIMS: AtomicU32 = AtomicU32::new(0);
+                let epoch = u64::from(pid) << 32 | u64::from(CLAIMS.fetch_add(1, Ordering::Relaxed).wrapping_add(1));
+                self.page().round_trips[i].start(epoch);
                 s.listener[0].store(listener as u64, Ordering::SeqCst);
                 s.listener[1].store((listener >> 64) as u64, Ordering::SeqCst);
                 return Some(i);
@@ -226,6 +325,35 @@ impl StateMap {
             s.blocked.store(blocked as u32, Ordering::SeqCst);
             fence(Ordering::SeqCst);
         }
+    }
+
+    /// A client: one round trip of `ns` (nanoseconds) in slot `slot`'s
+    /// histogram. Relaxed adds to memory only this client writes; no fence.
+    #[inline]
+    pub fn record_round_trip(&self, slot: usize, ns: u64) {
+        if let Some(r) = self.page().round_trips.get(slot) {
+            r.count.fetch_add(1, Ordering::Relaxed);
+            r.sum_ns.fetch_add(ns, Ordering::Relaxed);
+            r.max_ns.fetch_max(ns, Ordering::Relaxed);
+            r.buckets[rt_bucket(ns)].fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// The daemon's housekeeping: slot `slot`'s round trips (read
+    /// [`RoundTrips::epoch`] before and after the counters).
+    pub fn round_trips(&self, slot: usize) -> &RoundTrips {
+        &self.page().round_trips[slot]
+    }
+
+    /// The daemon's housekeeping, after reading slot `slot`'s round trips of
+    /// `epoch`: when the slot's client is gone (the slot free, or its
+    /// process dead) they are final: marks them read (epoch 0) unless a
+    /// new claim came meanwhile. Returns whether it did.
+    pub fn retire_round_trips(&self, slot: usize, epoch: u64) -> bool {
+        let p = self.page();
+        let owner = p.slots[slot].owner_pid.load(Ordering::Acquire);
+        (owner == 0 || !alive(owner))
+            && p.round_trips[slot].epoch.compare_exchange(epoch, 0, Ordering::AcqRel, Ordering::Acquire).is_ok()
     }
 
     /// The daemon, after sending a response to the client whose listener is
@@ -316,12 +444,21 @@ pub struct ClientState {
 }
 
 impl ClientState {
-    /// Maps the page of `service`; takes a slot for `listener` when the
-    /// client blocks on one (a spinning client is never notified anyway).
+    /// Maps the page of `service`; takes a slot, with `listener` when the
+    /// client blocks on one (a spinning client, listener 0, is never
+    /// notified: its slot holds its round trips only).
     pub fn open(service: &str, listener: Option<u128>) -> io::Result<Self> {
         let map = StateMap::open(service)?;
-        let slot = listener.and_then(|l| map.claim(l));
+        let slot = map.claim(listener.unwrap_or(0));
         Ok(Self { map, slot })
+    }
+
+    /// After a response: its round trip (ns) into this client's slot.
+    #[inline]
+    pub fn record_round_trip(&self, ns: u64) {
+        if let Some(k) = self.slot {
+            self.map.record_round_trip(k, ns);
+        }
     }
 
     /// After sending: whether the daemon polls right now (no notify needed).
@@ -367,8 +504,9 @@ mod tests {
     }
 
     #[test]
-    fn the_page_fits_and_names_differ_by_service() {
-        assert!(std::mem::size_of::<StatePage>() <= 4096);
+    fn the_slots_fit_in_a_page_and_names_differ_by_service() {
+        // What the request thread scans: the header and the slots.
+        assert!(std::mem::offset_of!(StatePage, round_trips) <= 4096);
         assert_ne!(segment_name("a"), segment_name("b"));
         assert!(segment_name("sgp/inverse-dynamics").starts_with("/sgp_"));
     }
@@ -397,6 +535,8 @@ mod tests {
         assert_ne!(other, slot);
         client.release(slot);
         assert!(daemon.wants_wake(listener));
+        // (Once the daemon has read its round trips to the end.)
+        assert!(daemon.retire_round_trips(slot, client.round_trips(slot).epoch.load(Ordering::SeqCst)));
         assert_eq!(client.claim(9), Some(slot));
         drop(daemon);
         assert!(!client.server_spinning(), "a stopped daemon does not spin");
@@ -426,8 +566,10 @@ mod tests {
         let skipped_notify = Arc::new(AtomicU64::new(0));
         let notified = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
+        let blocks_seen = Arc::new(AtomicU64::new(0));
         let server = {
             let (daemon, queue, notified, stop) = (daemon.clone(), queue.clone(), notified.clone(), stop.clone());
+            let blocks_seen = blocks_seen.clone();
             let skipped_notify = skipped_notify.clone();
             std::thread::spawn(move || {
                 let mut idler = Idler::new();
@@ -443,6 +585,7 @@ mod tests {
                         Idle::Recheck => skipped_checks += 1,
                         Idle::Block => {
                             blocks += 1;
+                            blocks_seen.store(blocks, Ordering::Relaxed);
                             let until = Instant::now() + Duration::from_millis(2);
                             let woken = loop {
                                 if notified.swap(false, Ordering::SeqCst) {
@@ -464,8 +607,16 @@ mod tests {
             })
         };
         let (mut sent, mut skipped) = (0u64, 0u64);
-        let until = Instant::now() + Duration::from_millis(600);
-        while Instant::now() < until {
+        // At least 600 ms, and on until both sides of the hand-over have
+        // been reached often (a loaded machine may starve a thread for a
+        // while), 30 s at most.
+        let started = Instant::now();
+        let reached = |sent: u64, skipped: u64| {
+            skipped > 100 && sent - skipped > 100 && blocks_seen.load(Ordering::Relaxed) > 100
+        };
+        while started.elapsed() < Duration::from_millis(600)
+            || (!reached(sent, skipped) && started.elapsed() < Duration::from_secs(30))
+        {
             // One request at a time: wait until the previous one was taken.
             while queue.load(Ordering::SeqCst) != 0 {
                 std::hint::spin_loop();
@@ -505,5 +656,53 @@ mod tests {
         p.slots[1].owner_pid.store(std::process::id(), Ordering::SeqCst);
         assert_eq!(daemon.claim(11), Some(0));
         assert_eq!(daemon.claim(12), Some(2), "a live process's slot is kept");
+    }
+
+    #[test]
+    fn round_trips_fall_in_eighth_octave_buckets() {
+        assert_eq!((rt_bucket(0), rt_bucket(63), rt_bucket(64), rt_bucket(71), rt_bucket(72)), (0, 0, 1, 1, 2));
+        assert_eq!(rt_bucket(127), 8);
+        assert_eq!(rt_bucket(128), 9);
+        assert_eq!(rt_bucket(u64::MAX), RT_BUCKETS - 1);
+        // Every value lies in [low, next low) of its bucket, and the middle
+        // within 6.25 % of it.
+        let mut v = 1u64;
+        while v < 1 << 36 {
+            let b = rt_bucket(v);
+            assert!(rt_bucket_low(b) <= v && v < rt_bucket_low(b + 1), "{v} in bucket {b}");
+            if v >= 64 {
+                assert!((rt_bucket_mid(b) as f64 - v as f64).abs() <= 0.0625 * v as f64, "{v}");
+            }
+            v = v + v / 7 + 1;
+        }
+        // docs/wire.md, "The state page".
+        assert_eq!(std::mem::offset_of!(StatePage, round_trips), 3088);
+        assert_eq!(std::mem::size_of::<RoundTrips>(), 2080);
+        let s = service("rt");
+        let daemon = StateMap::create(&s).unwrap();
+        let client = ClientState::open(&s, None).unwrap();
+        let k = client.slot().expect("a spinning client has a slot for its round trips");
+        assert!(daemon.wants_wake(0x55), "a slot of listener 0 is no one's");
+        for ns in [1_000, 2_000, 3_000] {
+            client.record_round_trip(ns);
+        }
+        let r = daemon.round_trips(k);
+        let epoch = r.epoch.load(Ordering::SeqCst);
+        assert_eq!(epoch >> 32, u64::from(std::process::id()));
+        assert_eq!((r.count.load(Ordering::Relaxed), r.sum_ns.load(Ordering::Relaxed)), (3, 6_000));
+        assert_eq!(r.max_ns.swap(0, Ordering::Relaxed), 3_000);
+        assert_eq!(r.buckets[rt_bucket(2_000)].load(Ordering::Relaxed), 1);
+        assert!(!daemon.retire_round_trips(k, epoch), "its client is still there");
+        drop(client);
+        assert_eq!(r.count.load(Ordering::Relaxed), 3, "kept after the release, for the daemon's last read");
+        // Unread counts are not cleared by the next claim: it goes elsewhere.
+        let other = ClientState::open(&s, None).unwrap();
+        assert_ne!(other.slot(), Some(k));
+        assert_eq!(r.count.load(Ordering::Relaxed), 3);
+        assert!(daemon.retire_round_trips(k, epoch), "read to the end, its client gone");
+        let again = ClientState::open(&s, None).unwrap();
+        assert_eq!(again.slot(), Some(k), "a retired slot is claimed first");
+        assert_ne!(r.epoch.load(Ordering::SeqCst), 0, "a new claim, a new epoch");
+        assert_eq!(r.count.load(Ordering::Relaxed), 0, "cleared by the new claim");
     }
 }

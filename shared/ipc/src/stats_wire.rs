@@ -26,9 +26,9 @@ use sgp_core::Status;
 /// Suffix of the statistics service of service `N`.
 pub const STATS_SUFFIX: &str = "/stats";
 /// Layout version of the statistics types (in their type names).
-pub const STATS_VERSION: u32 = 1;
+pub const STATS_VERSION: u32 = 2;
 /// iceoryx2 type name of [`DaemonStats`] (the sample's user header).
-pub const DAEMON_STATS_TYPE_NAME: &str = "sgp.DaemonStats.v1";
+pub const DAEMON_STATS_TYPE_NAME: &str = "sgp.DaemonStats.v2";
 /// iceoryx2 type name of [`ClientStats`] (the sample's slice element).
 pub const CLIENT_STATS_TYPE_NAME: &str = "sgp.ClientStats.v1";
 /// Slots of the by-kind arrays: index `code - 1` for kind codes 1..=7, the
@@ -124,10 +124,10 @@ pub struct Latency {
     pub sum: u64,
 }
 
-/// The daemon's figures: the sample's user header. 1096 bytes, alignment 8.
+/// The daemon's figures: the sample's user header. 1208 bytes, alignment 8.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("sgp.DaemonStats.v1")]
+#[type_name("sgp.DaemonStats.v2")]
 pub struct DaemonStats {
     /// Sample number, from 1.
     pub seq: u64,
@@ -190,6 +190,14 @@ pub struct DaemonStats {
     pub wait_mode: u32,
     /// The CPU the request thread is pinned to, or [`NO_CPU`].
     pub cpu: u32,
+    /// Round trips (a client's send to its receive of the answer) over the
+    /// last period, as the clients of the state page record them
+    /// ([`crate::state::RoundTrips`]: the Rust, C and C++ clients; not the
+    /// Python client). Percentiles within 6.25 % (eighth-octave buckets);
+    /// count, sum and max exact.
+    pub round_trip_period: Latency,
+    /// Round trips since start (of the clients seen while connected).
+    pub round_trip_total: Latency,
 }
 
 /// One client: an element of the sample's slice. 400 bytes, alignment 8.
@@ -257,6 +265,8 @@ impl Default for DaemonStats {
             max_clients: 0,
             wait_mode: 0,
             cpu: NO_CPU,
+            round_trip_period: Latency::default(),
+            round_trip_total: Latency::default(),
         }
     }
 }
@@ -401,7 +411,7 @@ pub const LATENCY_FIELDS: [StatsField; 7] = [
 ];
 
 /// The layout of [`DaemonStats`].
-pub const DAEMON_STATS_FIELDS: [StatsField; 29] = [
+pub const DAEMON_STATS_FIELDS: [StatsField; 31] = [
     f("seq", 0, "u64", 1),
     f("pid", 8, "u64", 1),
     f("period_ns", 16, "u64", 1),
@@ -431,6 +441,8 @@ pub const DAEMON_STATS_FIELDS: [StatsField; 29] = [
     f("max_clients", 1084, "u32", 1),
     f("wait_mode", 1088, "u32", 1),
     f("cpu", 1092, "u32", 1),
+    f("round_trip_period", 1096, "Latency", 1),
+    f("round_trip_total", 1152, "Latency", 1),
 ];
 
 /// The layout of [`ClientStats`].
@@ -452,7 +464,7 @@ pub const CLIENT_STATS_FIELDS: [StatsField; 12] = [
 /// Every statistics struct: (name, iceoryx2 type name, fields, size).
 pub const STATS_STRUCTS: [(&str, &str, &[StatsField], usize); 3] = [
     ("Latency", "sgp.Latency.v1", &LATENCY_FIELDS, 56),
-    ("DaemonStats", DAEMON_STATS_TYPE_NAME, &DAEMON_STATS_FIELDS, 1096),
+    ("DaemonStats", DAEMON_STATS_TYPE_NAME, &DAEMON_STATS_FIELDS, 1208),
     ("ClientStats", CLIENT_STATS_TYPE_NAME, &CLIENT_STATS_FIELDS, 408),
 ];
 

@@ -218,6 +218,8 @@ pub fn json_of(views: &[DaemonView]) -> Value {
                     "warnings_by_limit": named(&d.warnings_by_limit, limit_slot_name),
                     "service_time_period": latency_json(&d.service_period),
                     "service_time_total": latency_json(&d.service_total),
+                    "round_trip_period": latency_json(&d.round_trip_period),
+                    "round_trip_total": latency_json(&d.round_trip_total),
                     "histogram_period": {"bounds_ns": stats_wire::BUCKET_BOUNDS_NS.to_vec(), "counts": d.buckets_period.to_vec()},
                     "notifies": d.notifies,
                     "notify_failures": d.notify_failures,

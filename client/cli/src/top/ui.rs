@@ -49,6 +49,12 @@ pub fn daemon_lines(v: &DaemonView) -> [String; 2] {
     };
     let cpu = if d.cpu == NO_CPU { String::new() } else { format!(" on cpu {}", d.cpu) };
     let p = &d.service_period;
+    let rt = &d.round_trip_period;
+    let round_trip = if rt.count == 0 {
+        String::new()
+    } else {
+        format!("  round trip p50 {} p99 {} max {}", duration(rt.p50), duration(rt.p99), duration(rt.max))
+    };
     [
         format!(
             "{}  {}  {state}  pid {}  wait {wait}{cpu}  cpu {:.1}%  up {}  clients {}/{}  allocs sgp {} iceoryx2 {}",
@@ -63,7 +69,7 @@ pub fn daemon_lines(v: &DaemonView) -> [String; 2] {
             d.allocations_iceoryx2,
         ),
         format!(
-            "  {rps:.0} req/s  {sps:.0} samples/s  service p50 {} p99 {} max {}  requests {}  samples {}  failed {}  warnings {}  wake-ups {}  blocking waits {}",
+            "  {rps:.0} req/s  {sps:.0} samples/s  service p50 {} p99 {} max {}{round_trip}  requests {}  samples {}  failed {}  warnings {}  wake-ups {}  blocking waits {}",
             duration(p.p50),
             duration(p.p99),
             duration(p.max),
