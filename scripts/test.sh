@@ -27,6 +27,15 @@ if ! command -v tmux >/dev/null || ! command -v prometheus >/dev/null || ! comma
     fi
 fi
 
+# The network-hop tests (tests/tests/bridge_netns.rs) make network
+# namespaces and veth links with iproute2's `ip` (as root): install it when missing.
+if ! command -v ip >/dev/null; then
+    if command -v apt-get >/dev/null; then
+        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends iproute2; } ||
+            echo "scripts/test.sh: could not install iproute2; the network namespace tests will fail" >&2
+    fi
+fi
+
 # The cross-process tests start the real sgpd and sgp binaries: build them first.
 cargo build --workspace --bins
 cargo test --workspace "$@"

@@ -20,6 +20,9 @@ pub use sgp_client::spawn::stop_with_parent;
 pub use sgp_ipc::service::ROOT_ENV;
 
 pub mod daemon_kills;
+pub mod delay_proxy;
+pub mod link_cuts;
+pub mod netns;
 
 /// How long a daemon may take to print its `ready on` line.
 pub const READY_WITHIN: Duration = Duration::from_secs(20);
@@ -349,6 +352,11 @@ impl Stream {
     /// reader got it, waiting up to `within`; Err(everything so far) if the
     /// stream ended or the time ran out first.
     fn wait_line(&self, needle: &str, within: Duration) -> Result<(String, Instant), String> {
+        self.wait_matching(|text| text.contains(needle), within)
+    }
+
+    /// As [`Stream::wait_line`], for the first complete line that `wanted` accepts.
+    fn wait_matching(&self, wanted: impl Fn(&str) -> bool, within: Duration) -> Result<(String, Instant), String> {
         let deadline = Instant::now() + within;
         let (lock, cv) = &*self.state;
         let mut s = lock.lock().unwrap_or_else(|p| p.into_inner());
@@ -357,7 +365,7 @@ impl Stream {
             for line in s.bytes.split_inclusive(|b| *b == b'\n') {
                 end += line.len();
                 let text = String::from_utf8_lossy(line);
-                if line.ends_with(b"\n") && text.contains(needle) {
+                if line.ends_with(b"\n") && wanted(&text) {
                     // The reader records every line it appends (the first
                     // arrival at or after its end is that line's).
                     let at = s.arrivals.iter().find(|(e, _)| *e >= end).map_or_else(Instant::now, |(_, t)| *t);
@@ -417,6 +425,14 @@ impl Proc {
         let stream = self.stdout.as_ref().expect("stdout is piped");
         let got = stream.wait_line(needle, within);
         got.unwrap_or_else(|text| self.no_line("stdout", needle, within, &text)).0
+    }
+
+    /// As [`Proc::wait_stdout`], for the first line on its stdout that
+    /// `wanted` accepts (`what` names it in the panic message).
+    pub fn wait_stdout_matching(&mut self, what: &str, wanted: impl Fn(&str) -> bool, within: Duration) -> String {
+        let stream = self.stdout.as_ref().expect("stdout is piped");
+        let got = stream.wait_matching(wanted, within);
+        got.unwrap_or_else(|text| self.no_line("stdout", what, within, &text)).0
     }
 
     /// As [`Proc::wait_stdout`], on stderr (started with `capture_stderr`).
@@ -495,9 +511,15 @@ impl Daemon {
     /// `sgpd: ready on `SERVICE` (pid N)`, on its stderr; the stderr pipe is
     /// drained on after that (the summary at the end is in [`Daemon::stop`]'s output).
     pub fn start(scope: &Scope, args: &[&str]) -> Self {
+        Self::start_by(scope, args, |program, all| scope.spawn(program, all, true))
+    }
+
+    /// As [`Daemon::start`], started by `spawn(program, args)` (which must
+    /// capture its stderr), for instance in a network namespace ([`netns::Lab::spawn`]).
+    pub fn start_by(scope: &Scope, args: &[&str], spawn: impl FnOnce(&Path, &[&str]) -> Proc) -> Self {
         let mut all = vec!["--service", &scope.service];
         all.extend_from_slice(args);
-        let mut proc = scope.spawn(&bin("sgpd"), &all, true);
+        let mut proc = spawn(&bin("sgpd"), &all);
         let ready = format!("sgpd: ready on `{}` (pid {})", scope.service, proc.pid());
         let (_, ready_at) = proc.wait_stderr_at(&ready, READY_WITHIN);
         Self { proc, service: scope.service.clone(), ready_at }
