@@ -1,7 +1,7 @@
 //! The Zenoh bridge across a network hop with its link cut again and again
 //! (`sgp_tests::link_cuts`), run by `scripts/bridge-netns-report.sh`:
 //!
-//! `bridge_netns [--cuts N] [--seed S] [--out DIR]`
+//! `bridge_netns [--cuts N] [--cut-ms MS] [--seed S] [--out DIR]`
 //!
 //! Prints the figures; with `--out`, writes `summary.txt`, `calls.csv` (one
 //! row per call) and `cuts.csv` (one row per cut) there. Exit code: 0 when
@@ -22,9 +22,12 @@ fn main() {
         let mut value = || args.next().unwrap_or_else(|| bad(&format!("{a} needs a value")));
         match a.as_str() {
             "--cuts" => config.cuts = value().parse().unwrap_or_else(|_| bad("--cuts: a number")),
+            "--cut-ms" => {
+                config.cut = Duration::from_millis(value().parse().unwrap_or_else(|_| bad("--cut-ms: a number")))
+            }
             "--seed" => config.seed = value().parse().unwrap_or_else(|_| bad("--seed: a number")),
             "--out" => out = Some(value().into()),
-            _ => bad(&format!("unknown argument {a} (--cuts N, --seed S, --out DIR)")),
+            _ => bad(&format!("unknown argument {a} (--cuts N, --cut-ms MS, --seed S, --out DIR)")),
         }
     }
     let run = link_cuts::run(&config);

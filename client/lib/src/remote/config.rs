@@ -90,6 +90,28 @@ fn no_scouting(config: &mut Config) -> Result<(), ConfigError> {
     set(config, "scouting/gossip/enabled", "false".into())
 }
 
+/// Keep-alives per lease on an idle link: with Zenoh's lease of 10 s, one
+/// every 250 ms (Zenoh's default is 4: one every 2.5 s). Zenoh sends them
+/// only when nothing else went out, so a busy link pays nothing. Why: a
+/// link outage shorter than the lease (the link down for 2 s) leaves the
+/// session up, and TCP resends what it holds only on its own timer (every
+/// 500 ms at best while the link is down, backing off when the path only
+/// drops); a fresh write after the link's return goes out at once and
+/// brings the connection back, so how soon after the return a remote
+/// client is served again is bounded by this interval, not by TCP's timer.
+/// Measured with 20 cuts of 2 s (docs/remote.md, "Across hosts").
+const KEEP_ALIVES_PER_LEASE: &str = "40";
+/// Zenoh's own default, which a configuration file may have left as it is.
+const ZENOH_KEEP_ALIVES_PER_LEASE: &str = "4";
+
+/// [`KEEP_ALIVES_PER_LEASE`], unless a configuration file set another number.
+fn keep_alive(config: &mut Config) -> Result<(), ConfigError> {
+    match config.get_json("transport/link/tx/keep_alive") {
+        Ok(n) if n != ZENOH_KEEP_ALIVES_PER_LEASE => Ok(()),
+        _ => set(config, "transport/link/tx/keep_alive", KEEP_ALIVES_PER_LEASE.into()),
+    }
+}
+
 /// The bridge's configuration: a peer listening on `endpoints.listen`
 /// ([`DEFAULT_LISTEN`] when neither these nor the file name any) and
 /// connecting to `endpoints.connect` (for instance a Zenoh router).
@@ -105,6 +127,7 @@ pub fn bridge(endpoints: &Endpoints) -> Result<Config, ConfigError> {
     if !endpoints.connect.is_empty() {
         set(&mut config, "connect/endpoints", endpoint_list(&endpoints.connect)?)?;
     }
+    keep_alive(&mut config)?;
     no_scouting(&mut config)?;
     Ok(config)
 }
@@ -130,6 +153,7 @@ pub fn client(endpoints: &Endpoints, connect_timeout: Duration) -> Result<Config
         "connect/retry",
         r#"{"period_init_ms": 50, "period_max_ms": 1000, "period_increase_factor": 2}"#.into(),
     )?;
+    keep_alive(&mut config)?;
     no_scouting(&mut config)?;
     Ok(config)
 }
@@ -164,6 +188,10 @@ mod tests {
         assert_eq!(c.get_json("scouting/gossip/enabled").unwrap(), "false");
         assert_eq!(c.get_json("listen/endpoints").unwrap(), "[]");
         assert_eq!(c.get_json("connect/timeout_ms").unwrap(), "700");
+        for config in [&b, &d, &c] {
+            assert_eq!(config.get_json("transport/link/tx/keep_alive").unwrap(), KEEP_ALIVES_PER_LEASE);
+            assert_eq!(config.get_json("transport/link/tx/lease").unwrap(), "10000", "Zenoh's lease");
+        }
     }
 
     #[test]
