@@ -209,6 +209,8 @@ pub struct Run {
     pub proxy: String,
     /// The client's stderr.
     pub client: String,
+    /// The UDP sockets open on the hosts once all had started (none: nothing scouts).
+    pub udp: Vec<String>,
 }
 
 /// The hosts' addresses and the links' ends.
@@ -270,6 +272,11 @@ pub fn run(config: &Config) -> Run {
         true,
     );
     client.wait_stdout("sgp-remote-calls: connected", STEP);
+    // Nothing scouts: no UDP socket on any host, once all are up.
+    let udp = ["client", "proxy", "bridge"]
+        .iter()
+        .flat_map(|h| lab.udp_sockets(h).into_iter().map(move |l| format!("{h}: {l}")))
+        .collect();
     let settle_ns = config.settle.as_nanos() as u64;
     let mut since = monotonic_ns();
     let mut cuts = Vec::with_capacity(config.cuts);
@@ -319,6 +326,7 @@ pub fn run(config: &Config) -> Run {
         bridge: text(&bridge.stderr),
         proxy: text(&proxy.stderr),
         client: text(&out.stderr),
+        udp,
     }
 }
 
@@ -359,6 +367,8 @@ pub struct Figures {
     pub connections: usize,
     /// Stalls the proxy held bytes back in.
     pub stalls: u64,
+    /// The UDP sockets seen ([`Run::udp`]).
+    pub udp: Vec<String>,
 }
 
 fn ns(d: u64) -> Duration {
@@ -382,7 +392,7 @@ impl Figures {
     pub fn of(run: &Run) -> Self {
         let model = Platform::preset("tsai2000").expect("the default platform");
         let mut oracle = Physics::new(model, 1);
-        let mut f = Figures { calls: run.calls.len(), ..Default::default() };
+        let mut f = Figures { calls: run.calls.len(), udp: run.udp.clone(), ..Default::default() };
         let mut seen = std::collections::HashSet::new();
         let mut seqs = std::collections::HashSet::new();
         let mut times = Vec::new();
@@ -485,6 +495,9 @@ impl Figures {
                 ms(self.fastest),
                 ms(2 * config.delay)
             ));
+        }
+        if !self.udp.is_empty() {
+            p.push(format!("UDP sockets open (scouting?): {:?}", self.udp));
         }
         if self.stalls == 0 && config.stall_max > Duration::ZERO {
             p.push("the proxy stalled nothing".to_string());

@@ -184,6 +184,14 @@ impl Lab {
         ip(&["-n", self.ns(host), "link", "set", interface, if up { "up" } else { "down" }]);
     }
 
+    /// The UDP sockets open on `host` (the rows of its /proc/net/udp and
+    /// udp6, read in the namespace): Zenoh scouting would show here.
+    pub fn udp_sockets(&self, host: &str) -> Vec<String> {
+        let out = ip(&["netns", "exec", self.ns(host), "cat", "/proc/net/udp", "/proc/net/udp6"]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        text.lines().filter(|l| !l.trim_start().starts_with("sl")).map(|l| l.trim().to_string()).collect()
+    }
+
     /// Starts `program args...` on `host` (`ip netns exec`, which runs the
     /// program itself: the child's pid is the program's), as
     /// [`Scope::spawn`] does (the scope's iceoryx2 root, stdout piped,
