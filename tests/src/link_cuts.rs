@@ -239,6 +239,15 @@ pub fn run(config: &Config) -> Run {
     let lab = Lab::new(&["client", "proxy", "bridge"]);
     lab.link(CLIENT, PROXY_IN);
     lab.link(PROXY_OUT, BRIDGE);
+    // What a deployment over a lossy link should set on every host that
+    // ends a TCP connection of the path (here the proxy ends the client's):
+    // retransmissions of a thin stream at a fixed RTO instead of backing
+    // off, so that the first one after a cut's end comes within an RTO
+    // (Linux, tcp(7)). With the default backoff the answer can wait for
+    // the fourth retransmission, 3.7 s after the cut began (docs/remote.md).
+    for host in ["client", "proxy", "bridge"] {
+        lab.sysctl(host, "net.ipv4.tcp_thin_linear_timeouts", "1");
+    }
     let scope = Scope::new("netns-cuts");
     let daemon = Daemon::start_by(&scope, &[], |program, args| lab.spawn(&scope, "bridge", program, args, true));
     let listen = format!("tcp/{}:0", host_of(BRIDGE));

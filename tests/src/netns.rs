@@ -179,6 +179,12 @@ impl Lab {
         }
     }
 
+    /// Sets the kernel parameter `key` to `value` in `host`'s namespace
+    /// (`sysctl -w`; the `net.*` ones are per namespace).
+    pub fn sysctl(&self, host: &str, key: &str, value: &str) {
+        ip(&["netns", "exec", self.ns(host), "sysctl", "-q", "-w", &format!("{key}={value}")]);
+    }
+
     /// Sets `interface` of `host` up or down (`ip link set ... up|down`).
     pub fn set_link(&self, host: &str, interface: &str, up: bool) {
         ip(&["-n", self.ns(host), "link", "set", interface, if up { "up" } else { "down" }]);
