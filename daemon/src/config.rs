@@ -39,6 +39,11 @@ pub struct Args {
     /// Lock all memory (mlockall; best effort).
     #[arg(long)]
     pub mlock: bool,
+    /// The rate (Hz) of the `cue` kind: its time step is 1 / HZ, and each
+    /// client's samples must come that far apart in t (docs/wire.md,
+    /// "Motion cueing"). 1 to 100000.
+    #[arg(long, default_value_t = sgp_ipc::handler::DEFAULT_CUE_RATE, value_name = "HZ")]
+    pub cue_rate: f64,
     /// Most clients served at once; bounds the shared-memory footprint.
     #[arg(long, default_value_t = DEFAULT_MAX_CLIENTS, value_parser = parse_max_clients)]
     pub max_clients: usize,
@@ -86,6 +91,9 @@ pub enum ConfigError {
     /// The service name is empty.
     #[error("--service must not be empty")]
     Service,
+    /// `--cue-rate` is not in 1..=100000 Hz.
+    #[error("--cue-rate must be in [1, 100000] Hz, found {0}")]
+    CueRate(f64),
 }
 
 /// What the daemon answers with.
@@ -128,6 +136,8 @@ pub struct Config {
     pub mlock: bool,
     /// Client bound.
     pub max_clients: usize,
+    /// The `cue` kind's rate (Hz): time step 1 / cue_rate.
+    pub cue_rate: f64,
     /// Periodic summary interval.
     pub stats_every: Option<Duration>,
     /// Histogram file.
@@ -152,6 +162,9 @@ impl Config {
         if a.service.is_empty() {
             return Err(ConfigError::Service);
         }
+        if !(a.cue_rate.is_finite() && (1.0..=100_000.0).contains(&a.cue_rate)) {
+            return Err(ConfigError::CueRate(a.cue_rate));
+        }
         Ok(Self {
             serve: if a.echo { Serve::Echo } else { Serve::Physics(Box::new(load_platform(&a.platform)?)) },
             service: a.service.clone(),
@@ -160,6 +173,7 @@ impl Config {
             rt_priority: a.rt_priority,
             mlock: a.mlock,
             max_clients: a.max_clients,
+            cue_rate: a.cue_rate,
             stats_every: (a.stats_every > 0.0).then(|| Duration::from_secs_f64(a.stats_every)),
             hgrm_out: a.hgrm_out.clone(),
             stats_json: a.stats_json.clone(),

@@ -302,7 +302,18 @@ fn apply_realtime(config: &Config) {
 /// Runs the daemon until SIGINT or SIGTERM; returns its summary.
 pub fn run(config: &Config) -> Result<Summary, DaemonError> {
     match &config.serve {
-        Serve::Physics(model) => serve(config, Physics::new((**model).clone(), config.max_clients)),
+        Serve::Physics(model) => {
+            let physics = Physics::with_cue_rate((**model).clone(), config.max_clients, config.cue_rate);
+            match physics.cue_dt() {
+                Ok(dt) => tracing::info!(
+                    "cue requests at {} Hz (dt = {dt} s), {} cueing",
+                    config.cue_rate,
+                    model.cueing().algorithm.name()
+                ),
+                Err(e) => tracing::info!("cue requests answered with a status: {e}"),
+            }
+            serve(config, physics)
+        }
         Serve::Echo => serve(config, Echo),
     }
 }

@@ -6,9 +6,10 @@
 use std::fmt::Write as _;
 
 use clap::{Args, ValueEnum};
+use sgp_core::cueing::CueFlags;
 use sgp_core::limits::LimitKind;
 use sgp_core::Status;
-use sgp_ipc::wire::{self, Field, Kind, Scalar, STRUCTS};
+use sgp_ipc::wire::{self, cue_slot, Field, Kind, Scalar, CUE_FLAG_BITS, STRUCTS};
 use sgp_ipc::{attributes, service};
 
 use crate::exit::{CliError, OK};
@@ -60,11 +61,23 @@ pub fn json() -> String {
     let _ = writeln!(s, "  \"window\": {},", wire::WINDOW);
     let _ = writeln!(
         s,
-        "  \"flags\": {{\"SKIP_LAMBDA\": {}, \"FK_GUESS\": {}, \"FK_COLD\": {}}},",
+        "  \"flags\": {{\"SKIP_LAMBDA\": {}, \"FK_GUESS\": {}, \"FK_COLD\": {}, \"CUE_RESET\": {}}},",
         wire::flags::SKIP_LAMBDA,
         wire::flags::FK_GUESS,
-        wire::flags::FK_COLD
+        wire::flags::FK_COLD,
+        wire::flags::CUE_RESET
     );
+    let _ = writeln!(
+        s,
+        "  \"cue_lambda_slots\": {{\"tau\": {}, \"d\": {}, \"f_d\": {}, \"omega_d\": {}}},",
+        cue_slot::TAU,
+        cue_slot::D,
+        cue_slot::F_D,
+        cue_slot::OMEGA_D
+    );
+    let cue_flags: Vec<String> =
+        CUE_FLAG_BITS.iter().map(|&b| format!("{{\"bit\": {b}, \"name\": \"{}\"}}", CueFlags(b).name())).collect();
+    let _ = writeln!(s, "  \"cue_flags\": [{}],", cue_flags.join(", "));
     let kinds: Vec<String> =
         Kind::ALL.iter().map(|k| format!("{{\"code\": {}, \"name\": \"{}\"}}", k.code(), k.name())).collect();
     let _ = writeln!(s, "  \"kinds\": [{}],", kinds.join(", "));
@@ -152,6 +165,19 @@ pub fn python() -> String {
     let _ = writeln!(s, "FLAG_SKIP_LAMBDA = {}", wire::flags::SKIP_LAMBDA);
     let _ = writeln!(s, "FLAG_FK_GUESS = {}", wire::flags::FK_GUESS);
     let _ = writeln!(s, "FLAG_FK_COLD = {}", wire::flags::FK_COLD);
+    let _ = writeln!(s, "FLAG_CUE_RESET = {}", wire::flags::CUE_RESET);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "# Kind cue: where SampleOut.lambda keeps tau (6), d (6), f_d (3), omega_d (3).");
+    let _ = writeln!(s, "CUE_TAU = {}", cue_slot::TAU);
+    let _ = writeln!(s, "CUE_D = {}", cue_slot::D);
+    let _ = writeln!(s, "CUE_F_D = {}", cue_slot::F_D);
+    let _ = writeln!(s, "CUE_OMEGA_D = {}", cue_slot::OMEGA_D);
+    let _ = writeln!(s, "# Kind cue: SampleOut.iterations bits (what the cueing did): bit -> name.");
+    let _ = writeln!(s, "CUE_FLAG_NAMES = {{");
+    for b in CUE_FLAG_BITS {
+        let _ = writeln!(s, "    {b}: \"{}\",", CueFlags(b).name());
+    }
+    let _ = writeln!(s, "}}");
     let _ = writeln!(s);
     let _ = writeln!(s, "# Builder settings a client passes when it opens the service (never the limits).");
     let _ = writeln!(s, "ENABLE_FIRE_AND_FORGET_REQUESTS = False");
@@ -272,6 +298,11 @@ mod tests {
         for k in Kind::ALL {
             assert!(py.contains(&format!("    {} = {}\n", k.name().to_ascii_uppercase(), k.code())), "{k:?}");
         }
+        assert!(
+            py.contains("FLAG_CUE_RESET = 8\n")
+                && py.contains("CUE_F_D = 12\n")
+                && py.contains("    2: \"governed\",\n")
+        );
         for (name, type_name, _, size) in STRUCTS {
             assert!(py.contains(&format!("class {name}(ctypes.Structure):")));
             assert!(py.contains(&format!("        return \"{type_name}\"")));

@@ -9,8 +9,9 @@ use std::time::Duration;
 
 use sgp_core::forward_dynamics::FdSolution;
 use sgp_core::forward_kinematics::{FkSolution, LimbInput};
+use sgp_core::maneuver::VehicleSample;
 use sgp_core::{Sample, Solution, Status};
-use sgp_ipc::wire::{Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut};
+use sgp_ipc::wire::{flags, CueAnswer, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut};
 
 use crate::client::{CallError, FkStart};
 
@@ -43,6 +44,14 @@ fn solution<T, E>(o: &SampleOut, get: impl FnOnce(&SampleOut) -> T) -> Result<T,
         Some(status) => Err(SolveError::Status { status, detail_index: o.detail_index, detail_value: o.detail_value }),
         None => Err(SolveError::UnknownStatus(o.status)),
     }
+}
+
+/// The cue answer of `o`, or the status that says why it was not cued.
+fn cued<E>(o: &SampleOut) -> Result<CueAnswer, SolveError<E>> {
+    o.cue_answer().ok_or(match o.status() {
+        Some(status) => SolveError::Status { status, detail_index: o.detail_index, detail_value: o.detail_value },
+        None => SolveError::UnknownStatus(o.status),
+    })
 }
 
 /// A client of the daemon: one primitive, and the calls made of it.
@@ -134,5 +143,25 @@ pub trait Calls {
         };
         let o = self.call_in_place(1, fill, timeout, |_, a| a[0])?;
         solution(&o, SampleOut::fk_solution)
+    }
+
+    /// Motion cueing of one vehicle sample through this client's cueing
+    /// state in the daemon (`reset`: back to the neutral pose at rest
+    /// first): the next platform sample, what it delivers, its forces and
+    /// lengths, its solve status and limits (as `sgp cue` writes them).
+    /// [`SolveError::Status`] when the sample was not cued (a non-finite
+    /// number, a time step other than the daemon's, a platform without a
+    /// neutral pose): the daemon kept the state. After a timeout the state
+    /// is unknown (the request may have been cued late): reset.
+    fn cue(&mut self, v: &VehicleSample, reset: bool, timeout: Duration) -> Result<CueAnswer, SolveError<Self::Error>> {
+        let fill = |h: &mut RequestHeader, r: &mut [SampleIn]| {
+            h.kind = Kind::Cue.code();
+            if reset {
+                h.flags |= flags::CUE_RESET;
+            }
+            r[0] = SampleIn::cue(v);
+        };
+        let o = self.call_in_place(1, fill, timeout, |_, a| a[0])?;
+        cued(&o)
     }
 }

@@ -821,6 +821,17 @@ impl Client {
         Calls::fk(self, t, input, start, timeout)
     }
 
+    /// [`Calls::cue`]: motion cueing of one vehicle sample (`reset`: this
+    /// client's cueing state back to the neutral pose at rest first).
+    pub fn cue(
+        &mut self,
+        v: &sgp_core::maneuver::VehicleSample,
+        reset: bool,
+        timeout: Duration,
+    ) -> Result<sgp_ipc::wire::CueAnswer, SolveError> {
+        Calls::cue(self, v, reset, timeout)
+    }
+
     /// The header flags and guess of `start` (for [`Client::submit_in_place`]
     /// and [`Client::call_in_place`] users asking forward kinematics).
     pub fn apply_fk_start(start: FkStart, header: &mut RequestHeader) {

@@ -2,8 +2,10 @@
 //! `sgp bench` send (and what a test rig would), made from the trajectory
 //! by the offline physics.
 
+use sgp_core::cueing::delivered;
 use sgp_core::forward_kinematics::LimbInput;
 use sgp_core::kinematics::inverse_kinematics;
+use sgp_core::maneuver::VehicleSample;
 use sgp_core::{substructure, Platform, Sample, Workspace};
 use sgp_ipc::wire::{Kind, SampleIn};
 
@@ -11,7 +13,11 @@ use sgp_ipc::wire::{Kind, SampleIn};
 /// itself (inverse); its state and the forces of its inverse solve
 /// (forward; zero forces where it has none); its limb lengths, rates and
 /// accelerations from the inverse kinematics (fk; zero lengths where it has
-/// none, which the daemon refuses as `limb_too_short`).
+/// none, which the daemon refuses as `limb_too_short`); the vehicle motion
+/// that the sample itself delivers at the platform's reference point
+/// (cue: f and w = `cueing::delivered` of the sample, platform frame, so
+/// the vehicle is the platform; the daemon's `--cue-rate` must match the
+/// samples' time step).
 pub fn request_inputs(kind: Kind, model: &Platform, samples: &[Sample]) -> Vec<SampleIn> {
     let mut ws = Workspace::new(model);
     samples
@@ -31,6 +37,10 @@ pub fn request_inputs(kind: Kind, model: &Platform, samples: &[Sample]) -> Vec<S
                     Err(_) => LimbInput::default(),
                 };
                 SampleIn::fk(s.t, &input)
+            }
+            Kind::Cue => {
+                let felt = delivered(model.gravity(), &[0.0; 3], s);
+                SampleIn::cue(&VehicleSample { t: s.t, f: felt.f, w: felt.omega })
             }
         })
         .collect()

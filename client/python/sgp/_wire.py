@@ -15,6 +15,19 @@ WINDOW = 64
 FLAG_SKIP_LAMBDA = 1
 FLAG_FK_GUESS = 2
 FLAG_FK_COLD = 4
+FLAG_CUE_RESET = 8
+
+# Kind cue: where SampleOut.lambda keeps tau (6), d (6), f_d (3), omega_d (3).
+CUE_TAU = 0
+CUE_D = 6
+CUE_F_D = 12
+CUE_OMEGA_D = 15
+# Kind cue: SampleOut.iterations bits (what the cueing did): bit -> name.
+CUE_FLAG_NAMES = {
+    1: "tilt_clipped",
+    2: "governed",
+    4: "held",
+}
 
 # Builder settings a client passes when it opens the service (never the limits).
 ENABLE_FIRE_AND_FORGET_REQUESTS = False
@@ -54,6 +67,9 @@ STATUS_NAMES = {
     10: "singular_jacobian",
     11: "assembly_mode",
     12: "singular_mass",
+    13: "no_neutral",
+    14: "neutral_inadmissible",
+    15: "bad_time_step",
 }
 
 
@@ -73,6 +89,9 @@ class Status(enum.IntEnum):
     SINGULAR_JACOBIAN = 10
     ASSEMBLY_MODE = 11
     SINGULAR_MASS = 12
+    NO_NEUTRAL = 13
+    NEUTRAL_INADMISSIBLE = 14
+    BAD_TIME_STEP = 15
 
     @property
     def label(self) -> str:
@@ -96,6 +115,7 @@ class Kind(enum.IntEnum):
     INVERSE = 1
     FORWARD = 2
     FK = 3
+    CUE = 4
 
 
 class RequestHeader(ctypes.Structure):

@@ -63,11 +63,20 @@ pub enum Status {
     /// Forward dynamics: the actuator-space mass matrix is singular or too
     /// badly conditioned.
     SingularMass = 12,
+    /// Motion cueing: the platform has no neutral pose (neither `[cueing]
+    /// neutral` nor `[home] pose`); nothing is cued.
+    NoNeutral = 13,
+    /// Motion cueing (sgp algorithm): the neutral pose at rest breaks the
+    /// stroke or a limit with the governor's margin; nothing is cued.
+    NeutralInadmissible = 14,
+    /// Motion cueing: the sample's t is not the previous sample's plus the
+    /// cueing time step (within its 1e-6 relative tolerance); not cued.
+    BadTimeStep = 15,
 }
 
 impl Status {
     /// Every status, in code order.
-    pub const ALL: [Status; 13] = [
+    pub const ALL: [Status; 16] = [
         Status::Ok,
         Status::NonFiniteInput,
         Status::LimbTooShort,
@@ -81,6 +90,9 @@ impl Status {
         Status::SingularJacobian,
         Status::AssemblyMode,
         Status::SingularMass,
+        Status::NoNeutral,
+        Status::NeutralInadmissible,
+        Status::BadTimeStep,
     ];
 
     /// The wire code.
@@ -109,6 +121,9 @@ impl Status {
             Status::SingularJacobian => "singular_jacobian",
             Status::AssemblyMode => "assembly_mode",
             Status::SingularMass => "singular_mass",
+            Status::NoNeutral => "no_neutral",
+            Status::NeutralInadmissible => "neutral_inadmissible",
+            Status::BadTimeStep => "bad_time_step",
         }
     }
 

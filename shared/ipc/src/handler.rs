@@ -9,20 +9,25 @@
 //!   [`SampleOut::default`]. The same loop with this handler costs exactly
 //!   the IPC, so the daemon's round trip over the echo's is the solve.
 //!
-//! Forward kinematics is warm-started: each sample from the previous
-//! answer, and a window's first sample from this client's previous answer
-//! (unless the header asks for a guess or a cold start). So the daemon keeps
-//! one [`FkWorkspace`] per client, in a table of `max_clients` slots built
-//! at start-up; a client that has not asked for forward kinematics since
+//! Two kinds keep state per client, in a table of `max_clients` slots
+//! built at start-up ([`ClientSlots`]): forward kinematics is warm-started
+//! (each sample from the previous answer, and a window's first sample from
+//! this client's previous answer, unless the header asks for a guess or a
+//! cold start), one [`FkWorkspace`] per client; motion cueing keeps its
+//! filters and governor per client, one [`CueWorkspace`] (built once at the
+//! daemon's cueing rate and cloned into every slot) and the previous
+//! sample's t. A client that has not asked for that kind since
 //! `max_clients` others did loses its slot (most likely it has gone) and
-//! starts cold.
+//! starts afresh (cold, or at the neutral pose at rest).
 //!
 //! Both handlers are allocation-free.
 
 use std::mem::MaybeUninit;
 
+use sgp_core::cueing::{CueError, CueWorkspace};
 use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
 use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
+use sgp_core::maneuver::{VehicleSample, UNIFORM_T_TOLERANCE, VEHICLE_COLUMNS};
 use sgp_core::status::{InputField, SolveError};
 use sgp_core::window::{solve_window, WindowWorkspace, SCALAR_TAIL};
 use sgp_core::{limits, substructure, Platform, Sample, Solution, Workspace};
@@ -48,14 +53,68 @@ fn response_header(header: &RequestHeader, count: usize) -> ResponseHeader {
     ResponseHeader { seq: header.seq, tag: header.tag, kind: header.kind, count: count as u32, ..Default::default() }
 }
 
-/// One client's forward-kinematics state.
+/// The default rate (Hz) of the `cue` kind's time step, 1 / dt: the
+/// daemon's `--cue-rate`.
+pub const DEFAULT_CUE_RATE: f64 = 1000.0;
+
+/// One client's state of a stateful kind.
 #[derive(Debug)]
-struct FkSlot {
+struct Slot<W> {
     /// The client's id (0: free).
     client: u128,
-    /// When it was last used (a counter of forward-kinematics requests).
+    /// When it was last used (a counter of the kind's requests).
     used: u64,
-    fk: FkWorkspace,
+    state: W,
+}
+
+/// Per-client states of one kind (forward kinematics' warm start, motion
+/// cueing's filters), one slot per client, every slot built at start-up.
+/// A client keeps its slot while it asks; one that has not asked since as
+/// many others as there are slots did loses it to the next newcomer, who
+/// gets it to reset. Allocation-free after [`ClientSlots::new`].
+#[derive(Debug)]
+struct ClientSlots<W> {
+    slots: Vec<Slot<W>>,
+    /// Requests of the kind so far (the clock of "least recently").
+    requests: u64,
+}
+
+impl<W> ClientSlots<W> {
+    /// `n` (at least 1) slots, each `make()`.
+    fn new(n: usize, mut make: impl FnMut() -> W) -> Self {
+        Self { slots: (0..n.max(1)).map(|_| Slot { client: 0, used: 0, state: make() }).collect(), requests: 0 }
+    }
+
+    /// The state of `client`: its own (false), or the least recently used
+    /// one, taken over (true: the caller resets it).
+    fn get(&mut self, client: u128) -> (&mut W, bool) {
+        self.requests += 1;
+        let (k, fresh) = match self.slots.iter().position(|s| s.client == client) {
+            Some(k) => (k, false),
+            None => {
+                let k = (0..self.slots.len()).min_by_key(|&k| self.slots[k].used).unwrap_or(0);
+                self.slots[k].client = client;
+                (k, true)
+            }
+        };
+        self.slots[k].used = self.requests;
+        (&mut self.slots[k].state, fresh)
+    }
+}
+
+/// One client's motion-cueing state: the stream's workspace and the
+/// previous cued sample's t (None after a reset: any t starts the stream).
+#[derive(Debug, Clone)]
+struct CueSlot {
+    cws: CueWorkspace,
+    last_t: Option<f64>,
+}
+
+impl CueSlot {
+    fn reset(&mut self) {
+        self.cws.reset();
+        self.last_t = None;
+    }
 }
 
 /// sgpd's handler: the platform and its workspaces.
@@ -65,21 +124,34 @@ pub struct Physics {
     ws: Workspace,
     window: WindowWorkspace,
     fd: FdWorkspace,
-    fk: Vec<FkSlot>,
-    fk_requests: u64,
+    fk: ClientSlots<FkWorkspace>,
+    /// The cueing slots, or why the platform cannot be cued (no neutral
+    /// pose, the neutral pose inadmissible): then every cue sample gets
+    /// that status.
+    cue: Result<ClientSlots<CueSlot>, CueError>,
 }
 
 impl Physics {
-    /// A handler for `model` with forward-kinematics slots for `max_clients`
-    /// clients, every workspace built.
+    /// A handler for `model` with forward-kinematics and cueing slots for
+    /// `max_clients` clients, every workspace built; cueing at
+    /// [`DEFAULT_CUE_RATE`].
     pub fn new(model: Platform, max_clients: usize) -> Self {
-        let fk = (0..max_clients.max(1)).map(|_| FkSlot { client: 0, used: 0, fk: FkWorkspace::new(&model) }).collect();
+        Self::with_cue_rate(model, max_clients, DEFAULT_CUE_RATE)
+    }
+
+    /// [`Physics::new`] with the `cue` kind's time step 1 / `cue_rate` (Hz).
+    pub fn with_cue_rate(model: Platform, max_clients: usize, cue_rate: f64) -> Self {
+        let fk = ClientSlots::new(max_clients, || FkWorkspace::new(&model));
+        let cue = CueWorkspace::new(&model, model.cueing(), 1.0 / cue_rate).map(|cws| {
+            let first = CueSlot { cws, last_t: None };
+            ClientSlots::new(max_clients, || first.clone())
+        });
         Self {
             ws: Workspace::new(&model),
             window: WindowWorkspace::new(&model),
             fd: FdWorkspace::new(&model),
             fk,
-            fk_requests: 0,
+            cue,
             model,
         }
     }
@@ -88,24 +160,46 @@ impl Physics {
     pub fn model(&self) -> &Platform {
         &self.model
     }
+
+    /// The `cue` kind's time step (s), or why the platform cannot be cued.
+    pub fn cue_dt(&self) -> Result<f64, &CueError> {
+        match &self.cue {
+            Ok(slots) => Ok(slots.slots[0].state.cws.dt()),
+            Err(e) => Err(e),
+        }
+    }
 }
 
-/// The forward-kinematics workspace of `client` among `slots`: its own, or
-/// the least recently used one, reset. `counter` counts the requests that
-/// asked (the clock of "least recently"). Allocation-free.
-fn fk_slot<'a>(slots: &'a mut [FkSlot], counter: &mut u64, client: u128) -> &'a mut FkWorkspace {
-    *counter += 1;
-    let k = match slots.iter().position(|s| s.client == client) {
-        Some(k) => k,
-        None => {
-            let k = (0..slots.len()).min_by_key(|&k| slots[k].used).unwrap_or(0);
-            slots[k].client = client;
-            slots[k].fk.reset();
-            k
+/// The answer to cue sample `s` of a client whose state is `slot`: the
+/// input checks (a non-finite number, then the time step), then one
+/// cueing step and the inverse solve of the platform sample it gives.
+/// Allocation-free.
+fn cue_answer(model: &Platform, ws: &mut Workspace, slot: &mut CueSlot, s: &SampleIn) -> SampleOut {
+    let v: VehicleSample = s.vehicle();
+    if let Some(k) = v.first_non_finite() {
+        return SampleOut::not_cued(s.t, &CueError::NonFinite { column: VEHICLE_COLUMNS[k] });
+    }
+    if let Some(prev) = slot.last_t {
+        let (step, dt) = (v.t - prev, slot.cws.dt());
+        // Not uniform (or not increasing): refused, the state and the
+        // previous t kept, as if the sample had not come (both t finite here).
+        if (step - dt).abs() > UNIFORM_T_TOLERANCE * dt {
+            return SampleOut::not_cued(s.t, &CueError::BadStep { dt: step });
         }
-    };
-    slots[k].used = *counter;
-    &mut slots[k].fk
+    }
+    match slot.cws.step(&v) {
+        Err(e) => SampleOut::not_cued(s.t, &e),
+        Ok(cued) => {
+            slot.last_t = Some(v.t);
+            let solved = substructure::solve(model, ws, &cued.sample);
+            let sol = solved.as_ref().map(|_| ws.solution());
+            let check = match sol {
+                Ok(sol) if model.limits().is_some() => Some(limits::check(model, &cued.sample.x, sol)),
+                _ => None,
+            };
+            SampleOut::cue(&cued, sol, check.as_ref())
+        }
+    }
 }
 
 /// A non-finite t: the one input check that is the same for every kind.
@@ -187,7 +281,10 @@ impl Handler for Physics {
                 } else {
                     Guess::Previous
                 };
-                let fk = fk_slot(&mut self.fk, &mut self.fk_requests, client);
+                let (fk, fresh) = self.fk.get(client);
+                if fresh {
+                    fk.reset();
+                }
                 for (s, o) in samples.iter().zip(out.iter_mut()) {
                     let answer = match bad_time(s.t) {
                         Some(e) => SampleOut::inverse(s.t, Err(&e), true),
@@ -200,6 +297,22 @@ impl Handler for Physics {
                     guess = Guess::Previous;
                 }
             }
+            Some(Kind::Cue) => match &mut self.cue {
+                Err(e) => {
+                    for (s, o) in samples.iter().zip(out.iter_mut()) {
+                        o.write(SampleOut::not_cued(s.t, e));
+                    }
+                }
+                Ok(slots) => {
+                    let (slot, fresh) = slots.get(client);
+                    if fresh || header.flags & flags::CUE_RESET != 0 {
+                        slot.reset();
+                    }
+                    for (s, o) in samples.iter().zip(out.iter_mut()) {
+                        o.write(cue_answer(model, &mut self.ws, slot, s));
+                    }
+                }
+            },
         }
         resp
     }

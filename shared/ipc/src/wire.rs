@@ -23,9 +23,11 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+use sgp_core::cueing::{CueError, CueFlags, CueSample, Delivered};
 use sgp_core::forward_dynamics::{FdError, FdSolution};
 use sgp_core::forward_kinematics::{FkError, FkField, FkSolution, LimbInput};
 use sgp_core::limits::{Breach, LimitCheck, LimitKind};
+use sgp_core::maneuver::{VehicleSample, VEHICLE_COLUMNS};
 use sgp_core::status::{InputField, SolveError, Status};
 use sgp_core::trajectory::Sample;
 use sgp_core::workspace::Solution;
@@ -57,11 +59,14 @@ pub enum Kind {
     Forward = 2,
     /// Forward kinematics: (d, d', d'') -> x, x', x''.
     Fk = 3,
+    /// Motion cueing: one vehicle sample (t, f, w) -> the next platform
+    /// sample (x, x', x''), its tau, d and what it delivers, per client state.
+    Cue = 4,
 }
 
 impl Kind {
     /// Every kind, in code order.
-    pub const ALL: [Kind; 3] = [Kind::Inverse, Kind::Forward, Kind::Fk];
+    pub const ALL: [Kind; 4] = [Kind::Inverse, Kind::Forward, Kind::Fk, Kind::Cue];
 
     /// The wire code.
     pub fn code(self) -> u32 {
@@ -73,12 +78,13 @@ impl Kind {
         Self::ALL.into_iter().find(|k| k.code() == code)
     }
 
-    /// Its name (`inverse`, `forward`, `fk`).
+    /// Its name (`inverse`, `forward`, `fk`, `cue`).
     pub fn name(self) -> &'static str {
         match self {
             Kind::Inverse => "inverse",
             Kind::Forward => "forward",
             Kind::Fk => "fk",
+            Kind::Cue => "cue",
         }
     }
 }
@@ -95,8 +101,12 @@ pub mod flags {
     /// platform's home pose, or the derived default) instead of this
     /// client's previous answer.
     pub const FK_COLD: u32 = 1 << 2;
+    /// Motion cueing: reset this client's cueing state (the neutral pose at
+    /// rest, the vehicle taken as at rest before) before the window's first
+    /// sample; that sample's t starts the time steps afresh.
+    pub const CUE_RESET: u32 = 1 << 3;
     /// Every flag this version defines; any other bit set gives `bad_request`.
-    pub const KNOWN: u32 = SKIP_LAMBDA | FK_GUESS | FK_COLD;
+    pub const KNOWN: u32 = SKIP_LAMBDA | FK_GUESS | FK_COLD | CUE_RESET;
 }
 
 /// The request's user header: what is asked, and how the daemon wakes the
@@ -275,6 +285,57 @@ impl SampleIn {
     pub fn limb_input(&self) -> LimbInput {
         LimbInput { d: self.a, d_dot: self.b, d_ddot: self.c }
     }
+
+    /// A motion-cueing sample: t, then `a` = [fx, fy, fz, wx, wy, wz]
+    /// (m/s^2, rad/s, vehicle frame); `b`, `c` zeros (ignored).
+    pub fn cue(v: &VehicleSample) -> Self {
+        Self { t: v.t, a: [v.f[0], v.f[1], v.f[2], v.w[0], v.w[1], v.w[2]], ..Self::default() }
+    }
+
+    /// The vehicle sample it carries (`a` = [fx, fy, fz, wx, wy, wz]).
+    pub fn vehicle(&self) -> VehicleSample {
+        VehicleSample { t: self.t, f: [self.a[0], self.a[1], self.a[2]], w: [self.a[3], self.a[4], self.a[5]] }
+    }
+}
+
+/// Where a `cue` answer keeps its numbers in `SampleOut::lambda` (which the
+/// cue kind does not fill with limb forces): the index of the first of each.
+pub mod cue_slot {
+    /// tau_1..tau_6 (N), the cued sample's actuator forces.
+    pub const TAU: usize = 0;
+    /// d_1..d_6 (m), its limb lengths.
+    pub const D: usize = 6;
+    /// f_d: the specific force delivered at the head (m/s^2, platform frame), 3 numbers.
+    pub const F_D: usize = 12;
+    /// omega_d: the platform's angular velocity (rad/s, platform frame), 3 numbers.
+    pub const OMEGA_D: usize = 15;
+}
+
+/// The bits of a `cue` answer's `iterations`: the [`CueFlags`] bits, in order.
+pub const CUE_FLAG_BITS: [u32; 3] = [CueFlags::TILT_CLIPPED, CueFlags::GOVERNED, CueFlags::HELD];
+
+/// A `cue` answer read back: what `sgp cue` writes for the same sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CueAnswer {
+    /// The next platform sample: t, x (m, rad), x', x''.
+    pub sample: Sample,
+    /// What it delivers at the head.
+    pub delivered: Delivered,
+    /// What the cueing did ([`CueFlags`] bits).
+    pub flags: CueFlags,
+    /// The governor's kappa in [0, 1] (1: no cut; always 1 for classical).
+    pub kappa: f64,
+    /// The inverse solve of the sample: `Ok`, or its failure (then `tau`
+    /// and `d` are zeros).
+    pub status: Status,
+    /// The actuator forces (N).
+    pub tau: [f64; 6],
+    /// The limb lengths (m).
+    pub d: [f64; 6],
+    /// The condition number of the platform's system (NaN when not computed).
+    pub condition: f64,
+    /// The design limits the sample breaks.
+    pub limits: LimitCheck,
 }
 
 /// `detail_index` of an input number: its column in [`SampleIn`]'s order
@@ -426,6 +487,74 @@ impl SampleOut {
             value: self.detail_value,
         });
         LimitCheck { flags: self.warnings, first }
+    }
+
+    /// The answer to a cued sample: `cued` the cueing step's result, `solved`
+    /// the inverse solve of its platform sample, `check` the design limits
+    /// it breaks (when solved on a platform with `[limits]`). The sample
+    /// and what it delivers are given even when the solve failed.
+    pub fn cue(cued: &CueSample, solved: Result<&Solution, &SolveError>, check: Option<&LimitCheck>) -> Self {
+        let s = &cued.sample;
+        let mut out = match solved {
+            Ok(sol) => {
+                let mut o = Self { condition: sol.condition, ..Self::default() };
+                o.lambda[cue_slot::TAU..cue_slot::TAU + 6].copy_from_slice(&sol.tau);
+                o.lambda[cue_slot::D..cue_slot::D + 6].copy_from_slice(&sol.d);
+                match check {
+                    Some(c) => o.with_limits(c),
+                    None => o,
+                }
+            }
+            Err(e) => Self::failed(s.t, e.status(), solve_detail(e), e.condition()),
+        };
+        out.t = s.t;
+        out.a = s.x;
+        out.b = s.xd;
+        out.c = s.xdd;
+        out.lambda[cue_slot::F_D..cue_slot::F_D + 3].copy_from_slice(&cued.delivered.f);
+        out.lambda[cue_slot::OMEGA_D..cue_slot::OMEGA_D + 3].copy_from_slice(&cued.delivered.omega);
+        out.extra = cued.kappa;
+        out.iterations = cued.flags.0;
+        out
+    }
+
+    /// The answer to a cue sample that was not cued (the client's state
+    /// kept): `kappa` (`extra`) NaN, everything else as a failure.
+    pub fn not_cued(t: f64, e: &CueError) -> Self {
+        let (status, detail) = match e {
+            CueError::NonFinite { column } => (
+                Status::NonFiniteInput,
+                (VEHICLE_COLUMNS.iter().position(|c| c == column).unwrap_or(0) as u32, f64::NAN),
+            ),
+            CueError::NoNeutral => (Status::NoNeutral, (0, f64::NAN)),
+            CueError::NeutralInadmissible { margin, .. } => (Status::NeutralInadmissible, (0, *margin)),
+            CueError::BadStep { dt } => (Status::BadTimeStep, (0, *dt)),
+            // Offline only (`--fit-gain`), never from a step.
+            CueError::NoFeasibleGain { gain, .. } => (Status::BadRequest, (0, *gain)),
+        };
+        Self::failed(t, status, detail, f64::NAN)
+    }
+
+    /// The cue answer it carries, or None when the sample was not cued
+    /// (`extra`, kappa, is NaN: the status says why; the state was kept).
+    pub fn cue_answer(&self) -> Option<CueAnswer> {
+        if self.extra.is_nan() {
+            return None;
+        }
+        let l = &self.lambda;
+        let pick = |k: usize| -> [f64; 6] { std::array::from_fn(|j| l[k + j]) };
+        let three = |k: usize| -> [f64; 3] { std::array::from_fn(|j| l[k + j]) };
+        Some(CueAnswer {
+            sample: Sample { t: self.t, x: self.a, xd: self.b, xdd: self.c },
+            delivered: Delivered { f: three(cue_slot::F_D), omega: three(cue_slot::OMEGA_D) },
+            flags: CueFlags(self.iterations),
+            kappa: self.extra,
+            status: Status::from_code(self.status).unwrap_or(Status::NonFiniteResult),
+            tau: pick(cue_slot::TAU),
+            d: pick(cue_slot::D),
+            condition: self.condition,
+            limits: self.limit_check(),
+        })
     }
 
     /// The answer to a sample of a request this version cannot read.
@@ -691,7 +820,7 @@ mod tests {
         assert_eq!(header_problem(&ok, 0), Some(0));
         assert_eq!(header_problem(&ok, WINDOW + 1), Some(0));
         assert_eq!(header_problem(&RequestHeader { kind: 0, ..ok }, 1), Some(0));
-        assert_eq!(header_problem(&RequestHeader { kind: 4, ..ok }, 1), Some(0));
+        assert_eq!(header_problem(&RequestHeader { kind: 5, ..ok }, 1), Some(0));
         assert_eq!(header_problem(&RequestHeader { flags: 1 << 7 | flags::SKIP_LAMBDA, ..ok }, 1), Some(1 << 7));
         let both = flags::FK_GUESS | flags::FK_COLD;
         assert_eq!(header_problem(&RequestHeader { flags: both, ..ok }, 1), Some(both));
