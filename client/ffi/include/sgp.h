@@ -11,6 +11,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+// The cueing rate (Hz) of an in-process workspace and of `sgpd` without
+// `--cue-rate`: the vehicle samples' time step is 1 / this.
+#define SGP_CUE_RATE 1000
+
 // The longest message kept (bytes, without the NUL); longer ones are cut
 // at a character boundary.
 #define SGP_LAST_ERROR_CAPACITY 1024
@@ -45,6 +49,19 @@
 // Request flag (forward kinematics): start the first sample cold (the
 // platform's home pose, or the derived default).
 #define SGP_FLAG_FK_COLD 4
+
+// Request flag (cue): reset this client's (or workspace's) cueing state
+// (the neutral pose at rest) before the first sample.
+#define SGP_FLAG_CUE_RESET 8
+
+// `sgp_cue_answer.cue_flags` bit: the tilt coordination was capped at `tilt_max`.
+#define SGP_CUE_TILT_CLIPPED 1
+
+// `sgp_cue_answer.cue_flags` bit: the governor cut the input (kappa < 1).
+#define SGP_CUE_GOVERNED 2
+
+// `sgp_cue_answer.cue_flags` bit: no cut was admissible; the input was held (kappa = 0).
+#define SGP_CUE_HELD 4
 
 // `sgp_sample_out.warnings` bit: tau_i outside the force limit.
 #define SGP_WARNING_FORCE_LIMIT 1
@@ -178,6 +195,9 @@ enum sgp_kind
   SGP_KIND_FORWARD = 2,
   // Forward kinematics: (d, d', d'') -> x, x', x''.
   SGP_KIND_FK = 3,
+  // Motion cueing: a vehicle sample (t, f, w in `a`) -> the next
+  // platform sample (`sgp_cue_answer_of` reads the answer).
+  SGP_KIND_CUE = 4,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -220,6 +240,12 @@ enum sgp_status
   SGP_STATUS_ASSEMBLY_MODE = 11,
   // Forward dynamics: singular mass matrix.
   SGP_STATUS_SINGULAR_MASS = 12,
+  // Cue: the platform has no neutral pose; nothing is cued.
+  SGP_STATUS_NO_NEUTRAL = 13,
+  // Cue: the neutral pose at rest breaks a limit with the governor's margin.
+  SGP_STATUS_NEUTRAL_INADMISSIBLE = 14,
+  // Cue: t is not the previous cued t plus the cueing time step; not cued.
+  SGP_STATUS_BAD_TIME_STEP = 15,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -417,6 +443,59 @@ typedef struct sgp_response_header {
   // 0.
   uint64_t reserved;
 } sgp_response_header;
+
+// One vehicle sample for motion cueing (docs/cueing.md): vehicle frame
+// (x forward, y left, z up).
+typedef struct sgp_vehicle_sample {
+  // Time (s): each sample the cueing time step after the previous one.
+  double t;
+  // Specific force at the driver's head (m/s^2): [0, 0, +g] at rest.
+  double f[3];
+  // Angular velocity (rad/s).
+  double w[3];
+} sgp_vehicle_sample;
+
+// The answer to one cue sample, read out of its `sgp_sample_out`
+// (`sgp_cue_answer_of`; docs/wire.md "Motion cueing"): the columns `sgp
+// cue` writes.
+typedef struct sgp_cue_answer {
+  // `sgp_status`: for a cued sample 0 or its inverse solve's failure;
+  // else why it was not cued.
+  uint32_t status;
+  // 1: cued (the state advanced; the motion below is valid even when
+  // `status` is a solve failure); 0: refused, the state kept.
+  uint32_t cued;
+  // `SGP_CUE_*` bits: what the cueing did.
+  uint32_t cue_flags;
+  // `SGP_WARNING_*` bits: the design limits the sample breaks.
+  uint32_t warnings;
+  // What the status or the first warning is about (docs/wire.md).
+  uint32_t detail_index;
+  // 0.
+  uint32_t reserved;
+  // The value the status or the first warning is about; else NaN.
+  double detail_value;
+  // The platform sample: t (s), x (m, rad), x', x''.
+  double t;
+  // Pose.
+  double x[6];
+  // Its rates.
+  double xd[6];
+  // Its accelerations.
+  double xdd[6];
+  // Actuator forces (N); zeros when the solve failed.
+  double tau[6];
+  // Limb lengths (m); zeros when the solve failed.
+  double d[6];
+  // Specific force delivered at the head (m/s^2, platform frame).
+  double f_d[3];
+  // Angular velocity of the platform (rad/s, platform frame).
+  double omega_d[3];
+  // The governor's kappa in [0, 1] (1: no cut); NaN when not cued.
+  double kappa;
+  // Condition number of the platform's system; NaN when not computed.
+  double condition;
+} sgp_cue_answer;
 
 // One instant of a motion: t, the pose, its rates and accelerations
 // (`sgp_core::Sample`, and the columns of a trajectory CSV file).
@@ -694,6 +773,39 @@ sgp_result sgp_client_reconnect(struct sgp_client *client);
 // # Safety
 // `client`: NULL or a live client; `hash`: NULL or `SGP_HASH_LEN` writable bytes.
 sgp_result sgp_client_platform_hash(struct sgp_client *client, uint8_t *hash);
+
+// The request sample of kind cue for vehicle sample `*vehicle` into `*out`.
+//
+// # Safety
+// `vehicle`: NULL or valid; `out`: NULL or writable.
+sgp_result sgp_cue_sample(const struct sgp_vehicle_sample *vehicle, struct sgp_sample_in *out);
+
+// The cue answer carried by `*answer` (an answer to a `SGP_KIND_CUE`
+// sample) into `*out`: `cued` 0 when the sample was refused (then only
+// `status`, `detail_*` and `t` mean something).
+//
+// # Safety
+// `answer`: NULL or valid; `out`: NULL or writable.
+sgp_result sgp_cue_answer_of(const struct sgp_sample_out *answer, struct sgp_cue_answer *out);
+
+// Motion cueing of one vehicle sample through this client's cueing state
+// in the daemon, waiting up to `timeout_ns`: the next platform sample,
+// what it delivers, its forces, lengths and limits into `*out`. `reset`:
+// back to the neutral pose at rest first (send it with the first sample,
+// and after a timeout, when the daemon's state is unknown). A sample the
+// daemon refuses (a NaN, a time step other than its `--cue-rate`'s, a
+// platform without a neutral pose) is not an error: `out->cued` is 0 and
+// `out->status` says why; the daemon kept the state. Allocation-free on
+// sgp's side.
+//
+// # Safety
+// `client`: NULL or a live client; `vehicle`: NULL or valid; `out`: NULL
+// or writable.
+sgp_result sgp_client_cue(struct sgp_client *client,
+                          const struct sgp_vehicle_sample *vehicle,
+                          bool reset,
+                          uint64_t timeout_ns,
+                          struct sgp_cue_answer *out);
 
 // A short, static, NUL-terminated description of result code `result`
 // ("unknown result code" for a value that is none). Never NULL.

@@ -52,6 +52,10 @@ using ResponseHeader = sgp_response_header;
 using Request = sgp_request;
 /// The options of Client::connect.
 using ClientOptions = sgp_client_options;
+/// One vehicle sample for motion cueing: t (s), specific force f (m/s^2), angular velocity w (rad/s).
+using VehicleSample = sgp_vehicle_sample;
+/// The answer to one cue sample (`cued` 0: refused, the state kept; `status` says why).
+using CueAnswer = sgp_cue_answer;
 
 /// A failure: the result code and the library's message.
 class Error {
@@ -263,6 +267,17 @@ class Workspace {
     if (r != SGP_OK) return Error::last(r);
     return out;
   }
+  /// Motion cueing of one vehicle sample in this workspace's cueing state (at SGP_CUE_RATE Hz);
+  /// `reset`: back to the neutral pose at rest first. Allocation-free.
+  Expected<CueAnswer> cue(const VehicleSample& v, bool reset = false) {
+    SampleIn in;
+    (void)sgp_cue_sample(&v, &in);
+    auto out = solve(request(SGP_KIND_CUE, reset ? SGP_FLAG_CUE_RESET : 0), in);
+    if (!out) return out.error();
+    CueAnswer a;
+    (void)sgp_cue_answer_of(&*out, &a);
+    return a;
+  }
   sgp_workspace* get() { return p_.get(); }
 
  private:
@@ -316,6 +331,14 @@ class Client {
     sgp_result r = sgp_client_call(p_.get(), &req, &in, 1, timeout_ns, &out, 1, nullptr);
     if (r != SGP_OK) return Error::last(r);
     return out;
+  }
+  /// Motion cueing of one vehicle sample through this client's cueing state in the daemon;
+  /// `reset`: back to the neutral pose at rest first. Allocation-free when it succeeds.
+  Expected<CueAnswer> cue(const VehicleSample& v, bool reset, std::uint64_t timeout_ns) {
+    CueAnswer a;
+    sgp_result r = sgp_client_cue(p_.get(), &v, reset, timeout_ns, &a);
+    if (r != SGP_OK) return Error::last(r);
+    return a;
   }
   /// Sends without waiting; the value is the request's sequence number.
   Expected<std::uint64_t> submit(const Request& req, const SampleIn* in, std::size_t n) {

@@ -35,7 +35,10 @@ pub unsafe extern "C" fn sgp_case_requests(
             fail(sgp_result::SGP_BAD_ARGUMENT, format_args!("no reference case {case_number} (1 to 7)"))
         })?;
         let kind = Kind::from_code(kind).ok_or_else(|| {
-            fail(sgp_result::SGP_BAD_ARGUMENT, format_args!("unknown request kind {kind} (1 inverse, 2 forward, 3 fk)"))
+            fail(
+                sgp_result::SGP_BAD_ARGUMENT,
+                format_args!("unknown request kind {kind} (1 inverse, 2 forward, 3 fk, 4 cue)"),
+            )
         })?;
         if !(dt.is_finite() && dt >= 0.0) {
             return Err(fail(sgp_result::SGP_BAD_ARGUMENT, format_args!("dt = {dt}: not a time step")));

@@ -197,6 +197,23 @@ impl sgp_client {
         Ok(seq)
     }
 
+    /// One request of one sample, blocking: its answer into `out`.
+    ///
+    /// # Safety
+    /// `client`: NULL or a live client.
+    pub(crate) unsafe fn call_one(
+        client: *mut sgp_client,
+        req: &Request<'_>,
+        timeout: Duration,
+        out: &mut sgp_sample_out,
+    ) -> Result<sgp_response_header, Failure> {
+        // SAFETY: the caller's contract.
+        let c = unsafe { sgp_client::on_this_thread(client)? };
+        let seq = c.submit(req)?;
+        // SAFETY: `out` is one writable element.
+        unsafe { c.wait(seq, timeout, out, 1) }
+    }
+
     /// Forgets request `seq` (answered, or dropped by the client).
     fn done(&mut self, seq: u64) {
         for slot in self.in_flight.iter_mut().filter(|(s, _)| *s == seq) {

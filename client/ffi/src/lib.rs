@@ -9,7 +9,10 @@
 //!    `sgp_client::client::Client`): call with a timeout, or submit and
 //!    poll/wait, every request kind, windows of up to `SGP_WINDOW` samples,
 //!    the platform-hash check at connect.
-//! 3. Motion generation: [`path`] (`sgp_path`) and [`retime`]
+//! 3. Motion cueing through either: [`cue`] (`sgp_client_cue`, one
+//!    vehicle sample through the daemon; `sgp_cue_sample` and
+//!    `sgp_cue_answer_of` for windows and the in-process workspace).
+//! 4. Motion generation: [`path`] (`sgp_path`) and [`retime`]
 //!    (`sgp_retime`): the time-optimal motion along a path under force and
 //!    speed limits (`sgp_core::retime`).
 //!
@@ -26,6 +29,7 @@
 
 pub mod case;
 pub mod client;
+pub mod cue;
 pub mod error;
 pub mod model;
 pub mod path;
@@ -39,6 +43,7 @@ use sgp_core::Status;
 
 pub use case::sgp_case_requests;
 pub use client::*;
+pub use cue::*;
 pub use error::{sgp_debug_inject_panic, sgp_last_error, sgp_result, sgp_result_str, SGP_LAST_ERROR_CAPACITY};
 pub use model::*;
 pub use path::*;
@@ -79,6 +84,9 @@ pub extern "C" fn sgp_status_str(status: u32) -> *const c_char {
         Some(Status::SingularJacobian) => "singular_jacobian\0",
         Some(Status::AssemblyMode) => "assembly_mode\0",
         Some(Status::SingularMass) => "singular_mass\0",
+        Some(Status::NoNeutral) => "no_neutral\0",
+        Some(Status::NeutralInadmissible) => "neutral_inadmissible\0",
+        Some(Status::BadTimeStep) => "bad_time_step\0",
         None => "unknown\0",
     };
     name.as_ptr().cast()

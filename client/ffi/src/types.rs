@@ -26,6 +26,17 @@ pub const SGP_FLAG_FK_GUESS: u32 = 2;
 /// platform's home pose, or the derived default).
 pub const SGP_FLAG_FK_COLD: u32 = 4;
 
+/// Request flag (cue): reset this client's (or workspace's) cueing state
+/// (the neutral pose at rest) before the first sample.
+pub const SGP_FLAG_CUE_RESET: u32 = 8;
+
+/// `sgp_cue_answer.cue_flags` bit: the tilt coordination was capped at `tilt_max`.
+pub const SGP_CUE_TILT_CLIPPED: u32 = 1;
+/// `sgp_cue_answer.cue_flags` bit: the governor cut the input (kappa < 1).
+pub const SGP_CUE_GOVERNED: u32 = 2;
+/// `sgp_cue_answer.cue_flags` bit: no cut was admissible; the input was held (kappa = 0).
+pub const SGP_CUE_HELD: u32 = 4;
+
 /// `sgp_sample_out.warnings` bit: tau_i outside the force limit.
 pub const SGP_WARNING_FORCE_LIMIT: u32 = 1;
 /// `sgp_sample_out.warnings` bit: abs(d_i') above the speed limit.
@@ -48,6 +59,10 @@ const _: () = {
     assert!(SGP_FLAG_SKIP_LAMBDA == sgp_ipc::wire::flags::SKIP_LAMBDA);
     assert!(SGP_FLAG_FK_GUESS == sgp_ipc::wire::flags::FK_GUESS);
     assert!(SGP_FLAG_FK_COLD == sgp_ipc::wire::flags::FK_COLD);
+    assert!(SGP_FLAG_CUE_RESET == sgp_ipc::wire::flags::CUE_RESET);
+    assert!(SGP_CUE_TILT_CLIPPED == sgp_core::cueing::CueFlags::TILT_CLIPPED);
+    assert!(SGP_CUE_GOVERNED == sgp_core::cueing::CueFlags::GOVERNED);
+    assert!(SGP_CUE_HELD == sgp_core::cueing::CueFlags::HELD);
 };
 
 /// What a request asks (`sgp_request.kind`), the wire's kind codes.
@@ -61,6 +76,9 @@ pub enum sgp_kind {
     SGP_KIND_FORWARD = 2,
     /// Forward kinematics: (d, d', d'') -> x, x', x''.
     SGP_KIND_FK = 3,
+    /// Motion cueing: a vehicle sample (t, f, w in `a`) -> the next
+    /// platform sample (`sgp_cue_answer_of` reads the answer).
+    SGP_KIND_CUE = 4,
 }
 
 /// Why one sample has no answer (`sgp_sample_out.status`), the wire's
@@ -95,6 +113,12 @@ pub enum sgp_status {
     SGP_STATUS_ASSEMBLY_MODE = 11,
     /// Forward dynamics: singular mass matrix.
     SGP_STATUS_SINGULAR_MASS = 12,
+    /// Cue: the platform has no neutral pose; nothing is cued.
+    SGP_STATUS_NO_NEUTRAL = 13,
+    /// Cue: the neutral pose at rest breaks a limit with the governor's margin.
+    SGP_STATUS_NEUTRAL_INADMISSIBLE = 14,
+    /// Cue: t is not the previous cued t plus the cueing time step; not cued.
+    SGP_STATUS_BAD_TIME_STEP = 15,
 }
 
 /// How a client waits for its answers (`sgp_client_options.wait`).
@@ -174,6 +198,95 @@ pub struct sgp_sample_out {
     /// without `[limits]`); then `detail_index` is the first breach's limb and
     /// `detail_value` its value. Else 0.
     pub warnings: u32,
+}
+
+/// One vehicle sample for motion cueing (docs/cueing.md): vehicle frame
+/// (x forward, y left, z up).
+#[allow(non_camel_case_types)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct sgp_vehicle_sample {
+    /// Time (s): each sample the cueing time step after the previous one.
+    pub t: f64,
+    /// Specific force at the driver's head (m/s^2): [0, 0, +g] at rest.
+    pub f: [f64; 3],
+    /// Angular velocity (rad/s).
+    pub w: [f64; 3],
+}
+
+/// The answer to one cue sample, read out of its `sgp_sample_out`
+/// (`sgp_cue_answer_of`; docs/wire.md "Motion cueing"): the columns `sgp
+/// cue` writes.
+#[allow(non_camel_case_types)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct sgp_cue_answer {
+    /// `sgp_status`: for a cued sample 0 or its inverse solve's failure;
+    /// else why it was not cued.
+    pub status: u32,
+    /// 1: cued (the state advanced; the motion below is valid even when
+    /// `status` is a solve failure); 0: refused, the state kept.
+    pub cued: u32,
+    /// `SGP_CUE_*` bits: what the cueing did.
+    pub cue_flags: u32,
+    /// `SGP_WARNING_*` bits: the design limits the sample breaks.
+    pub warnings: u32,
+    /// What the status or the first warning is about (docs/wire.md).
+    pub detail_index: u32,
+    /// 0.
+    pub reserved: u32,
+    /// The value the status or the first warning is about; else NaN.
+    pub detail_value: f64,
+    /// The platform sample: t (s), x (m, rad), x', x''.
+    pub t: f64,
+    /// Pose.
+    pub x: [f64; 6],
+    /// Its rates.
+    pub xd: [f64; 6],
+    /// Its accelerations.
+    pub xdd: [f64; 6],
+    /// Actuator forces (N); zeros when the solve failed.
+    pub tau: [f64; 6],
+    /// Limb lengths (m); zeros when the solve failed.
+    pub d: [f64; 6],
+    /// Specific force delivered at the head (m/s^2, platform frame).
+    pub f_d: [f64; 3],
+    /// Angular velocity of the platform (rad/s, platform frame).
+    pub omega_d: [f64; 3],
+    /// The governor's kappa in [0, 1] (1: no cut); NaN when not cued.
+    pub kappa: f64,
+    /// Condition number of the platform's system; NaN when not computed.
+    pub condition: f64,
+}
+
+impl sgp_cue_answer {
+    /// The cue answer in the wire answer `o`.
+    pub(crate) fn of(o: &SampleOut) -> Self {
+        let mut a = Self {
+            status: o.status,
+            detail_index: o.detail_index,
+            detail_value: o.detail_value,
+            t: o.t,
+            kappa: o.extra,
+            condition: o.condition,
+            ..Self::default()
+        };
+        if let Some(c) = o.cue_answer() {
+            a.cued = 1;
+            a.cue_flags = c.flags.0;
+            a.warnings = c.limits.flags;
+            (a.x, a.xd, a.xdd) = (c.sample.x, c.sample.xd, c.sample.xdd);
+            (a.tau, a.d, a.f_d, a.omega_d) = (c.tau, c.d, c.delivered.f, c.delivered.omega);
+        }
+        a
+    }
+}
+
+impl sgp_vehicle_sample {
+    /// The wire sample of kind cue.
+    pub(crate) fn wire(&self) -> SampleIn {
+        SampleIn::cue(&sgp_core::maneuver::VehicleSample { t: self.t, f: self.f, w: self.w })
+    }
 }
 
 /// What a request asks: the caller's fields of the wire's `RequestHeader`

@@ -45,7 +45,7 @@ pub(crate) fn check_request(req: &sgp_request, n: usize) -> Outcome {
         None => Ok(()),
         Some(_) if Kind::from_code(req.kind).is_none() => Err(fail(
             sgp_result::SGP_BAD_ARGUMENT,
-            format_args!("unknown request kind {} (1 inverse, 2 forward, 3 fk)", req.kind),
+            format_args!("unknown request kind {} (1 inverse, 2 forward, 3 fk, 4 cue)", req.kind),
         )),
         Some(bits) => Err(fail(
             sgp_result::SGP_BAD_ARGUMENT,

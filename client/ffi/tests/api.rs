@@ -72,13 +72,17 @@ fn codes_statuses_and_kinds_are_the_wire_ones() {
         sgp_status::SGP_STATUS_SINGULAR_JACOBIAN,
         sgp_status::SGP_STATUS_ASSEMBLY_MODE,
         sgp_status::SGP_STATUS_SINGULAR_MASS,
+        sgp_status::SGP_STATUS_NO_NEUTRAL,
+        sgp_status::SGP_STATUS_NEUTRAL_INADMISSIBLE,
+        sgp_status::SGP_STATUS_BAD_TIME_STEP,
     ];
     assert_eq!(statuses.len(), Status::ALL.len());
     for (c, s) in statuses.iter().zip(Status::ALL) {
         assert_eq!(*c as u32, s.code(), "{s}");
         assert!(format!("{c:?}").ends_with(&s.name().to_uppercase()), "{c:?} is not {s}");
     }
-    let kinds = [sgp_kind::SGP_KIND_INVERSE, sgp_kind::SGP_KIND_FORWARD, sgp_kind::SGP_KIND_FK];
+    let kinds = [sgp_kind::SGP_KIND_INVERSE, sgp_kind::SGP_KIND_FORWARD, sgp_kind::SGP_KIND_FK, sgp_kind::SGP_KIND_CUE];
+    assert_eq!(kinds.len(), Kind::ALL.len());
     for (c, k) in kinds.iter().zip(Kind::ALL) {
         assert_eq!(*c as u32, k.code());
     }
@@ -147,7 +151,15 @@ fn null_pointers_and_bad_lengths_are_result_codes() {
         assert_eq!(sgp_case_requests(ptr::null(), 1, 1, 0.001, buf.as_mut_ptr(), 1), null);
         assert_eq!(sgp_case_requests(model.0, 1, 1, 0.001, ptr::null_mut(), 1), null);
         assert_eq!(sgp_case_requests(model.0, 8, 1, 0.001, buf.as_mut_ptr(), 1), arg);
-        assert_eq!(sgp_case_requests(model.0, 1, 4, 0.001, buf.as_mut_ptr(), 1), arg);
+        assert_eq!(sgp_case_requests(model.0, 1, 5, 0.001, buf.as_mut_ptr(), 1), arg);
+        let v = sgp_vehicle_sample::default();
+        let mut cue = sgp_cue_answer::default();
+        assert_eq!(sgp_cue_sample(ptr::null(), buf.as_mut_ptr()), null);
+        assert_eq!(sgp_cue_sample(&v, ptr::null_mut()), null);
+        assert_eq!(sgp_cue_answer_of(ptr::null(), &mut cue), null);
+        assert_eq!(sgp_cue_answer_of(out.as_ptr(), ptr::null_mut()), null);
+        assert_eq!(sgp_client_cue(ptr::null_mut(), &v, false, 1000, &mut cue), null);
+        assert_eq!(sgp_client_cue(ptr::null_mut(), ptr::null(), false, 1000, &mut cue), null);
         let mut cl = ptr::null_mut();
         assert_eq!(sgp_client_connect(ptr::null(), ptr::null(), ptr::null_mut()), null);
         assert_eq!(
@@ -316,7 +328,8 @@ fn the_model_names_itself_and_hashes_as_the_daemon() {
 #[test]
 fn in_process_answers_are_the_daemon_handlers_bit_for_bit() {
     let model = Model::tsai();
-    for kind in Kind::ALL {
+    // The cue kind needs a platform with a neutral pose: its own test below.
+    for kind in [Kind::Inverse, Kind::Forward, Kind::Fk] {
         for window in [1, 3, 8, 64] {
             for case in [1, 4, 7] {
                 let ws = Ws::new(&model);
@@ -370,7 +383,8 @@ fn forward_kinematics_starts_from_the_previous_answer_a_guess_or_cold() {
 fn nan_samples_get_their_status_in_every_kind() {
     let model = Model::tsai();
     let ws = Ws::new(&model);
-    for kind in Kind::ALL {
+    // The cue kind (which reads no `b`): `cue_in_process_...` below.
+    for kind in [Kind::Inverse, Kind::Forward, Kind::Fk] {
         let mut inputs = c_samples(&case_inputs(1, kind, 0.01, 4));
         inputs[1].b[3] = f64::NAN;
         inputs[2].t = f64::INFINITY;
@@ -382,4 +396,83 @@ fn nan_samples_get_their_status_in_every_kind() {
         assert_eq!(out[2].detail_index, sgp_ipc::wire::column::T, "{kind:?}");
         assert!(out[1].a.iter().all(|v| *v == 0.0));
     }
+}
+
+/// Motion cueing in-process (`sgp_workspace_solve` with `SGP_KIND_CUE`,
+/// `sgp_cue_sample`, `sgp_cue_answer_of`): the daemon's handler's answers
+/// bit for bit, in windows; a NaN refused with `cued` 0 and the state kept;
+/// the built-in tsai2000 (no neutral pose) answers `no_neutral`.
+#[test]
+fn cue_in_process_is_the_handlers_and_a_nan_keeps_the_state() {
+    let path = format!("{}/../../tests/data/tsai2000_cue.toml", env!("CARGO_MANIFEST_DIR"));
+    let mut m = ptr::null_mut();
+    // SAFETY: a valid string and out-pointer.
+    assert_eq!(unsafe { sgp_model_from_file(c(&path).as_ptr(), &mut m) }, sgp_result::SGP_OK, "{}", last_error());
+    let cue_model = Model(m);
+    let ws = Ws::new(&cue_model);
+    let g = 9.8;
+    let drive = sgp_core::maneuver::Maneuver::LaneChange.samples(g, 1.0 / SGP_CUE_RATE as f64).samples;
+    let inputs: Vec<sgp_ipc::wire::SampleIn> = drive[900..1200].iter().map(sgp_ipc::wire::SampleIn::cue).collect();
+    let mut from_c = vec![sgp_sample_in::default(); inputs.len()];
+    for (k, v) in drive[900..1200].iter().enumerate() {
+        let cv = sgp_vehicle_sample { t: v.t, f: v.f, w: v.w };
+        // SAFETY: valid pointers.
+        assert_eq!(unsafe { sgp_cue_sample(&cv, &mut from_c[k]) }, sgp_result::SGP_OK);
+    }
+    assert_eq!(from_c, c_samples(&inputs));
+    // sgp_core's cueing of the same stream, each platform sample solved.
+    let core = sgp_core::platform_file::load_platform(&path).unwrap();
+    let mut cws = sgp_core::cueing::CueWorkspace::new(&core, core.cueing(), 1.0 / SGP_CUE_RATE as f64).unwrap();
+    let mut sws = sgp_core::Workspace::new(&core);
+    let want: Vec<sgp_ipc::wire::SampleOut> = inputs
+        .iter()
+        .map(|s| {
+            let cued = cws.step(&s.vehicle()).unwrap();
+            let solved = sgp_core::substructure::solve(&core, &mut sws, &cued.sample);
+            let sol = solved.as_ref().map(|_| sws.solution());
+            let check = sol.ok().map(|x| sgp_core::limits::check(&core, &cued.sample.x, x));
+            sgp_ipc::wire::SampleOut::cue(&cued, sol, check.as_ref())
+        })
+        .collect();
+    let mut got = ws.solve(&request(Kind::Cue, flags::CUE_RESET), &from_c[..20]);
+    for chunk in from_c[20..].chunks(7) {
+        got.extend(ws.solve(&request(Kind::Cue, 0), chunk));
+    }
+    assert_same(&got, &want, "cue in-process, windows of 7");
+    let answer = |o: &sgp_sample_out| {
+        let mut a = sgp_cue_answer::default();
+        // SAFETY: valid pointers.
+        assert_eq!(unsafe { sgp_cue_answer_of(o, &mut a) }, sgp_result::SGP_OK);
+        a
+    };
+    let last = answer(got.last().unwrap());
+    assert_eq!((last.cued, last.status), (1, 0));
+    assert_eq!(
+        (last.x, last.tau, last.f_d),
+        (
+            got[299].a,
+            <[f64; 6]>::try_from(&got[299].lambda[..6]).unwrap(),
+            <[f64; 3]>::try_from(&got[299].lambda[12..15]).unwrap()
+        )
+    );
+    // A NaN: refused, the state kept (the same chain again with it in the middle).
+    let mut nan = from_c[150];
+    nan.a[4] = f64::NAN;
+    let stream = |samples: &[sgp_sample_in], reset: bool| -> Vec<sgp_sample_out> {
+        let mut out = Vec::new();
+        for (k, chunk) in samples.chunks(50).enumerate() {
+            out.extend(ws.solve(&request(Kind::Cue, if reset && k == 0 { flags::CUE_RESET } else { 0 }), chunk));
+        }
+        out
+    };
+    let head = stream(&from_c[..150], true);
+    let refused = answer(&ws.solve(&request(Kind::Cue, 0), &[nan])[0]);
+    assert_eq!((refused.cued, refused.status, refused.detail_index), (0, Status::NonFiniteInput.code(), 5));
+    assert!(refused.kappa.is_nan());
+    let tail = stream(&from_c[150..], false);
+    assert_same(&[head, tail].concat(), &want, "cue with a NaN in the middle");
+    // No neutral pose.
+    let plain = Ws::new(&Model::tsai());
+    let none = answer(&plain.solve(&request(Kind::Cue, 0), &from_c[..1])[0]);
+    assert_eq!((none.cued, none.status), (0, Status::NoNeutral.code()));
 }

@@ -7,7 +7,9 @@
 //! valgrind without a leak or an invalid access; a SIGKILLed daemon is
 //! reported by the C program within its timeout; the C++ retime program
 //! (tests/c/retime.cpp, through sgp.hpp) gives sgp_core::retime's timing
-//! bit for bit and its failures their codes, also under valgrind.
+//! bit for bit and its failures their codes, also under valgrind; the C++
+//! cue program (tests/c/cue.cpp) cues a lane change through the daemon and
+//! in-process as sgp_core's cueing does, bit for bit, also under valgrind.
 
 mod common;
 
@@ -79,6 +81,7 @@ struct Programs {
     cpp: PathBuf,
     malformed: PathBuf,
     retime: PathBuf,
+    cue: PathBuf,
 }
 
 fn programs() -> &'static Programs {
@@ -108,7 +111,8 @@ fn programs() -> &'static Programs {
         };
         let cpp = cpp_program("examples/cpp/motion_controller.cpp", "motion_controller_cpp");
         let retime = cpp_program("client/ffi/tests/c/retime.cpp", "retime_cpp");
-        Programs { c, cpp, malformed, retime }
+        let cue = cpp_program("client/ffi/tests/c/cue.cpp", "cue_cpp");
+        Programs { c, cpp, malformed, retime, cue }
     })
 }
 
@@ -217,7 +221,11 @@ fn the_in_process_path_runs_clean_under_valgrind() {
     let flags = ["--leak-check=full", "--error-exitcode=1"];
     let retime_dump = dir.join("retime.txt");
     let retime_arg = retime_dump.to_str().unwrap();
-    let runs: [(&Path, Vec<&str>); 3] = [
+    let cue_dump = dir.join("cue.txt");
+    let cue_arg = cue_dump.to_str().unwrap();
+    let cue_platform = cue_platform();
+    let runs: [(&Path, Vec<&str>); 4] = [
+        (&p.cue, vec!["--platform", &cue_platform, "--local", "--n", "60", "--dump", cue_arg]),
         (&p.c, vec!["--local", "--case", "3", "--kind", "fk", "--window", "4", "--cycles", "40", "--dump", dump_arg]),
         (&p.malformed, vec![]),
         // A small grid and a coarse output: the C++ wrapper's paths, not the solver's speed, are what is checked.
@@ -240,6 +248,85 @@ fn the_in_process_path_runs_clean_under_valgrind() {
     let want = offline(Kind::Fk, 0, &case_inputs(3, Kind::Fk, dt, got.len()), window);
     assert_same(&got, &want, "under valgrind");
     check_retime_dump(&retime_dump, 1, [40.0, 1.0], 200, 0.01, "retime under valgrind");
+    check_cue_dump(&cue_dump, 60, "cue under valgrind");
+}
+
+/// The cueing platform of the cue tests (tests/data/tsai2000_cue.toml).
+fn cue_platform() -> String {
+    repo().join("tests/data/tsai2000_cue.toml").display().to_string()
+}
+
+/// Holds a `cue.cpp --dump` of `n` samples to sgp_core's cueing of the
+/// same vehicle samples (one stream at `SGP_CUE_RATE`, each platform
+/// sample solved), bit for bit.
+fn check_cue_dump(path: &Path, n: usize, what: &str) {
+    use sgp_core::cueing::CueWorkspace;
+    use sgp_core::maneuver::VehicleSample;
+    use sgp_core::{limits, substructure, Workspace};
+    let model = sgp_core::platform_file::load_platform(&cue_platform()).unwrap();
+    let mut cws = CueWorkspace::new(&model, model.cueing(), 1.0 / sgp::SGP_CUE_RATE as f64).unwrap();
+    let mut ws = Workspace::new(&model);
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut governed = 0;
+    for (k, line) in text.lines().enumerate() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(w.len(), 7 + 39 + 3, "{what}: {line}");
+        let f: Vec<u64> = w[..46].iter().map(|h| u64::from_str_radix(h, 16).unwrap()).collect();
+        let x = |k: usize| f64::from_bits(f[k]);
+        let v = VehicleSample { t: x(0), f: [x(1), x(2), x(3)], w: [x(4), x(5), x(6)] };
+        let cued = cws.step(&v).unwrap();
+        let solved = substructure::solve(&model, &mut ws, &cued.sample);
+        let sol = solved.as_ref().map(|_| ws.solution());
+        let check = sol.ok().map(|s| limits::check(&model, &cued.sample.x, s));
+        let want = sgp_ipc::wire::SampleOut::cue(&cued, sol, check.as_ref()).cue_answer().unwrap();
+        let s = &want.sample;
+        let numbers: Vec<u64> = [s.t]
+            .iter()
+            .chain(&s.x)
+            .chain(&s.xd)
+            .chain(&s.xdd)
+            .chain(&want.tau)
+            .chain(&want.d)
+            .chain(&want.delivered.f)
+            .chain(&want.delivered.omega)
+            .chain([want.kappa, want.condition].iter())
+            .map(|v| v.to_bits())
+            .collect();
+        assert_eq!(&f[7..], &numbers[..], "{what}: sample {k}");
+        let ints: Vec<u32> = w[46..].iter().map(|i| i.parse().unwrap()).collect();
+        assert_eq!(ints, [want.status.code(), want.flags.0, want.limits.flags], "{what}: sample {k}");
+        governed += want.flags.has(sgp_core::cueing::CueFlags::GOVERNED) as usize;
+    }
+    assert_eq!(text.lines().count(), n, "{what}: every sample dumped");
+    eprintln!("{what}: {n} samples as sgp_core's cueing, {governed} governed");
+}
+
+/// The C++ cue program through the daemon and in-process: every cued
+/// sample sgp_core's cueing bit for bit, the NaN and the late sample
+/// refused with the state kept (the program checks their codes; the dump
+/// continuing the offline chain shows the state kept).
+#[test]
+fn the_cpp_cue_program_cues_as_sgp_core_bit_for_bit() {
+    let p = programs();
+    let _serial = exclusive();
+    let _watchdog = watchdog("ffi-cue", 240);
+    let scope = Scope::new("ffi-cue");
+    let platform = cue_platform();
+    let _daemon = scope.daemon(&["--platform", &platform]);
+    let dir = scratch_dir("ffi-c", "cue");
+    for local in [false, true] {
+        let dump = dir.join(format!("cue-{local}.txt"));
+        let mut args = vec!["--platform", &platform, "--n", "600", "--dump", dump.to_str().unwrap()];
+        if local {
+            args.push("--local");
+        } else {
+            args.extend(["--service", &scope.service]);
+        }
+        let out = run(&scope, &p.cue, &args, Duration::from_secs(120));
+        let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(out.status.success() && text.contains("600 samples cued"), "{}\n{text}", out.status);
+        check_cue_dump(&dump, 600, if local { "C++ cue in-process" } else { "C++ cue through the daemon" });
+    }
 }
 
 /// One sample of a `retime.cpp --dump`: its 31 doubles' bits, and interval, binding, limb.

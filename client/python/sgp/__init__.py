@@ -20,7 +20,7 @@ from . import limits, workspace
 from ._sgp import SIMD, STATUS_NAMES, Platform, fk, forward, inverse, retime, simulate
 from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT, WINDOW, WIRE_VERSION, Kind, Status
 from .batch import BatchSummary, solve_csv, solve_samples
-from .client import Client, FkSolution, ForwardSolution, RawResponse, Solution, WaitMode, quiet_iceoryx2
+from .client import Client, CueSolution, FkSolution, ForwardSolution, RawResponse, Solution, WaitMode, quiet_iceoryx2
 from .errors import (
     BridgeGone,
     BridgeRefused,
@@ -68,6 +68,7 @@ __all__ = [
     "Client",
     "ConnectFailed",
     "DaemonGone",
+    "CueSolution",
     "FkSolution",
     "ForwardSolution",
     "IncompatibleDaemon",

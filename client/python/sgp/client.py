@@ -118,7 +118,7 @@ _OI = _field_index(SampleOut)
 _I_STATUS, _I_DETAIL_INDEX, _I_T = _OI["status"].start, _OI["detail_index"].start, _OI["t"].start
 _S_A, _S_B, _S_C, _S_LAMBDA = _OI["a"], _OI["b"], _OI["c"], _OI["lambda"]
 _I_CONDITION, _I_DETAIL_VALUE = _OI["condition"].start, _OI["detail_value"].start
-_I_EXTRA, _I_ITERATIONS = _OI["extra"].start, _OI["iterations"].start
+_I_EXTRA, _I_ITERATIONS, _I_WARNINGS = _OI["extra"].start, _OI["iterations"].start, _OI["warnings"].start
 _HI = _field_index(ResponseHeader)
 _H_SEQ, _H_TAG, _H_KIND = _HI["seq"].start, _HI["tag"].start, _HI["kind"].start
 _H_STATUS, _H_COUNT, _H_SERVICE_NS = _HI["status"].start, _HI["count"].start, _HI["service_ns"].start
@@ -259,6 +259,61 @@ class FkSolution(NamedTuple):
         return self.status is Status.OK
 
 
+class CueSolution(NamedTuple):
+    """The daemon's answer to one motion-cueing sample (a vehicle sample ->
+    the next platform sample; docs/wire.md "Motion cueing"): the columns
+    ``sgp cue`` writes.
+
+    ``cued`` False: the sample was refused (``status`` says why:
+    ``non_finite_input``, ``bad_time_step``, ``no_neutral``, ...) and the
+    daemon kept this client's state; then everything but ``t``, ``status``
+    and the details is zero (``kappa`` NaN). ``cued`` True with a status
+    other than ``ok``: the platform sample's inverse solve failed (``tau``
+    and ``d`` zero), the motion is still given."""
+
+    #: The sample time (s), echoed.
+    t: float
+    #: The outcome: ok, the solve's failure, or why the sample was not cued.
+    status: Status
+    #: Whether the sample was cued (the state advanced).
+    cued: bool
+    #: The platform's pose (x, y, z in m; phi_x, phi_y, phi_z in rad).
+    x: tuple[float, ...]
+    #: Its first time derivative.
+    xd: tuple[float, ...]
+    #: Its second time derivative.
+    xdd: tuple[float, ...]
+    #: Actuator forces tau_1..tau_6 (N).
+    tau: tuple[float, ...]
+    #: Limb lengths d_1..d_6 (m).
+    d: tuple[float, ...]
+    #: Specific force delivered at the head (m/s^2, platform frame).
+    f_d: tuple[float, ...]
+    #: The platform's angular velocity (rad/s, platform frame).
+    omega_d: tuple[float, ...]
+    #: The governor's cut kappa in [0, 1] (1: none); NaN when not cued.
+    kappa: float
+    #: The cue flags: ``_wire.CUE_FLAG_NAMES`` bits (tilt_clipped, governed, held).
+    cue_flags: int
+    #: The design limits broken: ``_wire.WARNING_NAMES`` bits.
+    warnings: int
+    #: 1-norm condition number of the platform's 6x6 system (NaN if not reached).
+    condition: float
+    #: What the status (or the first warning) is about (docs/wire.md), else 0.
+    detail_index: int
+    #: The value the status (or the first warning) is about, else NaN.
+    detail_value: float
+    #: The daemon's own service time for this request (ns).
+    service_ns: int
+    #: The request's sequence number.
+    seq: int
+
+    @property
+    def ok(self) -> bool:
+        """Whether the sample was cued and its platform sample solved."""
+        return self.cued and self.status is Status.OK
+
+
 _tuple_new = tuple.__new__
 
 
@@ -297,8 +352,21 @@ def _fk_solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> FkSol
     ))
 
 
+def _cue_solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> CueSolution:
+    """The :class:`CueSolution` of an unpacked ``sgp.SampleOut.v2`` (cue)."""
+    lam = u[_S_LAMBDA]
+    kappa = u[_I_EXTRA]
+    return _tuple_new(CueSolution, (
+        u[_I_T], _status(u[_I_STATUS]), not math.isnan(kappa), u[_S_A], u[_S_B], u[_S_C],
+        lam[_wire.CUE_TAU:_wire.CUE_TAU + 6], lam[_wire.CUE_D:_wire.CUE_D + 6],
+        lam[_wire.CUE_F_D:_wire.CUE_F_D + 3], lam[_wire.CUE_OMEGA_D:_wire.CUE_OMEGA_D + 3],
+        kappa, u[_I_ITERATIONS], u[_I_WARNINGS], u[_I_CONDITION],
+        u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], service_ns, seq,
+    ))
+
+
 #: The result type of each kind's answers.
-_RESULT = {Kind.INVERSE: _solution, Kind.FORWARD: _forward_solution, Kind.FK: _fk_solution}
+_RESULT = {Kind.INVERSE: _solution, Kind.FORWARD: _forward_solution, Kind.FK: _fk_solution, Kind.CUE: _cue_solution}
 
 
 def _raw(u: tuple[Any, ...], h: tuple[Any, ...]) -> RawResponse:
@@ -318,7 +386,7 @@ def _kind(kind: Kind | int | str) -> Kind:
         try:
             return _KIND_BY_NAME[kind.lower()]
         except KeyError:
-            raise ValueError(f"unknown kind {kind!r}: inverse, forward or fk") from None
+            raise ValueError(f"unknown kind {kind!r}: inverse, forward, fk or cue") from None
     return Kind(kind)
 
 
@@ -977,13 +1045,17 @@ class Client:
         self._push(seq, pending, sent, kind, n)
         return seq
 
-    def _window_header(self, kind: Any, skip_lambda: bool, start: Any) -> tuple[Kind, int, Sequence[float]]:
+    def _window_header(
+        self, kind: Any, skip_lambda: bool, start: Any, reset: bool = False
+    ) -> tuple[Kind, int, Sequence[float]]:
         kind = _kind(kind)
         if kind is Kind.FK and start == "previous" and self._fk_in_doubt:
             start = "cold"  # as in fk(): the daemon's warm start is unknown
         flags, guess = _fk_start(start) if kind is Kind.FK else (0, _ZEROS6)
         if skip_lambda:
             flags |= _wire.FLAG_SKIP_LAMBDA
+        if reset:
+            flags |= _wire.FLAG_CUE_RESET
         return kind, flags, guess
 
     def _take(self, seq: int | None) -> _InFlight:
@@ -1107,6 +1179,7 @@ class Client:
         *,
         skip_lambda: bool = False,
         start: Any = "previous",
+        reset: bool = False,
     ) -> list[Any]:
         """One request of ``samples`` (1 to ``WINDOW``) of ``kind``
         (:class:`~sgp._wire.Kind`, its code, or ``'inverse'``, ``'forward'``,
@@ -1118,8 +1191,11 @@ class Client:
         :class:`~sgp.trajectory.Sample` is one), forward (t, x, xd, tau), fk
         (t, d, d_dot, d_ddot) (b or c None: zeros). ``start`` (fk): where the
         window's first sample starts, as in :meth:`fk`; each later sample
-        starts from the one before. ``service_ns`` is the whole window's."""
-        kind, flags, guess = self._window_header(kind, skip_lambda, start)
+        starts from the one before. ``service_ns`` is the whole window's.
+        Cue: each sample (t, (fx, fy, fz, wx, wy, wz), None, None), one
+        :class:`CueSolution` each; ``reset`` resets this client's cueing
+        state before the first."""
+        kind, flags, guess = self._window_header(kind, skip_lambda, start, reset)
         seq, pending, sent, n = self._send_window(kind, samples, flags, guess)
         h, answers = self._receive(seq, n, pending, sent, timeout)
         if kind is Kind.FK:
@@ -1127,6 +1203,29 @@ class Client:
         make = _RESULT[kind]
         service_ns = h[_H_SERVICE_NS]
         return [make(u, service_ns, seq) for u in answers]
+
+    def cue(
+        self,
+        t: float,
+        f: Sequence[float],
+        w: Sequence[float],
+        reset: bool = False,
+        timeout: float = 1.0,
+    ) -> CueSolution:
+        """Motion cueing of one vehicle sample through this client's cueing
+        state in the daemon (docs/wire.md "Motion cueing"): time ``t`` (s,
+        each sample the daemon's ``--cue-rate`` step after the previous),
+        the specific force ``f`` at the driver's head (m/s^2, vehicle frame,
+        (0, 0, g) at rest) and the angular velocity ``w`` (rad/s).
+        ``reset``: back to the neutral pose at rest first (with the first
+        sample, and after a timeout, when the daemon's state is unknown).
+        Returns the :class:`CueSolution` whatever its status."""
+        if len(f) != 3 or len(w) != 3:
+            raise ValueError(f"f and w need 3 numbers each, got {len(f)}, {len(w)}")
+        flags = _wire.FLAG_CUE_RESET if reset else 0
+        seq, pending, sent = self._send(t, (*f, *w), _ZEROS6, _ZEROS6, Kind.CUE, flags)
+        u, service_ns = self._await(seq, pending, sent, timeout)
+        return _cue_solution(u, service_ns, seq)
 
     # -- failure path ---------------------------------------------------
 
