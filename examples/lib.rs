@@ -1,4 +1,4 @@
-//! What the two examples share: starting a daemon when none runs, the
+//! What the examples share: starting a daemon when none runs, the
 //! summary a motion controller hands to `fan_in` (counts and a lossless
 //! histogram, in a small text file), and the exit code of a run.
 
@@ -15,10 +15,17 @@ use sgp_ipc::wait::WaitPolicy;
 /// Returns None when a daemon serves `service`; otherwise starts one (and
 /// says so on stderr), stopped when the returned value is dropped.
 pub fn ensure_daemon(service: &str, wait: WaitPolicy) -> Result<Option<DaemonChild>, String> {
+    ensure_daemon_with(service, wait, &[])
+}
+
+/// [`ensure_daemon`], a daemon it starts also given `extra` arguments
+/// (`--platform`, `--cue-rate`).
+pub fn ensure_daemon_with(service: &str, wait: WaitPolicy, extra: &[&str]) -> Result<Option<DaemonChild>, String> {
     if server_present(service) {
         return Ok(None);
     }
-    let args = wait.to_args();
+    let mut args = wait.to_args().to_vec();
+    args.extend(extra.iter().map(|a| a.to_string()));
     eprintln!("no sgpd serves `{service}`: starting one (sgpd --service {service} {}) for this run", args.join(" "));
     DaemonChild::spawn(service, &args, true, Duration::from_secs(10)).map(Some).map_err(|e| e.to_string())
 }
