@@ -217,6 +217,44 @@ fn budgets_exit_3_when_exceeded_and_0_when_held() {
     assert!(stdout.contains("p99 = ") && stdout.contains("<= 100 s"), "{stdout}");
 }
 
+/// `--kind cue`: windows of 64 vehicle samples (the delivered motion of
+/// case 1) through a spawned daemon at the requests' rate, wrapping around
+/// the inputs (the wrapping request resets the stream: no `bad_time_step`),
+/// every sample ok, nothing allocated by sgp; then the cueing step's cost
+/// of both algorithms offline.
+#[test]
+fn the_cue_kind_runs_through_the_daemon_and_reports_both_algorithms() {
+    let platform = format!("{}/../../tests/data/tsai2000_cue.toml", env!("CARGO_MANIFEST_DIR"));
+    let out = sgp(&[
+        "bench",
+        "--spawn-daemon",
+        "--service",
+        &service("kind-cue"),
+        "--kind",
+        "cue",
+        "--platform",
+        &platform,
+        "--window",
+        "64",
+        "--requests",
+        "40",
+        "--warmup",
+        "2",
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    for want in [
+        "cue requests of 64 samples",
+        "responses (daemon): 2560 samples sent in 40 requests, 2560 ok, 0 failed status, 0 lost",
+        "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)",
+        "sgp 0 (0.00 per request)",
+        "cue step, sgp (offline, one sample per call, ",
+        "cue step, classical (offline, one sample per call, ",
+    ] {
+        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
+    }
+}
+
 #[test]
 fn bad_input_exits_2_and_a_missing_daemon_4() {
     for args in [
@@ -225,6 +263,8 @@ fn bad_input_exits_2_and_a_missing_daemon_4() {
         &["bench", "--cpu", "a,b"],
         &["bench", "--plot", "x.pdf"],
         &["bench", "--requests", "3", "--raw"],
+        // The built-in tsai2000 has no neutral pose: nothing to cue.
+        &["bench", "--kind", "cue"],
     ] {
         let out = sgp(args);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out).1);

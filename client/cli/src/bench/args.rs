@@ -45,8 +45,11 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=7))]
     pub case: u8,
     /// What the requests ask: inverse dynamics (the trajectory's samples),
-    /// forward dynamics (their states and the inverse solve's forces) or
-    /// forward kinematics (their limb lengths and rates).
+    /// forward dynamics (their states and the inverse solve's forces),
+    /// forward kinematics (their limb lengths and rates) or motion cueing
+    /// (the specific force and angular velocity the trajectory delivers, as
+    /// vehicle samples; needs a --platform with a neutral pose; the report
+    /// adds the cueing step's cost, sgp and classical, in this process).
     #[arg(long, value_enum, default_value_t = Kind::Inverse)]
     pub kind: Kind,
     /// Samples per request (1 to the protocol's window, 64): consecutive
@@ -277,8 +280,10 @@ impl BenchConfig {
         if a.uncorrected && pacing == Pacing::ClosedLoop {
             return Err(input("--uncorrected needs --rate: a closed loop has nothing to correct".to_string()));
         }
-        if let Err(e) = sgp_core::platform_file::load_platform(&a.platform) {
-            return Err(input(format!("--platform: {e}")));
+        let model =
+            sgp_core::platform_file::load_platform(&a.platform).map_err(|e| input(format!("--platform: {e}")))?;
+        if a.kind == Kind::Cue && model.cueing().neutral.is_none() {
+            return Err(input(format!("--kind cue: {}: {}", a.platform, sgp_core::cueing::CueError::NoNeutral)));
         }
         let clients = a.clients as usize;
         if clients > DEFAULT_MAX_CLIENTS && !a.spawn_daemon && !a.raw_only {

@@ -236,9 +236,20 @@ impl Harness {
     }
 
     /// Writes the next request: its kind, and the next samples in turn.
+    /// Cue: a window never wraps (the stream's t must go on by one step),
+    /// and the request that starts the inputs again resets the client's
+    /// cueing state (`CUE_RESET`).
     #[inline]
     fn fill(inputs: &[SampleIn], cursor: &mut usize, kind: Kind, h: &mut RequestHeader, out: &mut [SampleIn]) {
         h.kind = kind.code();
+        if kind == Kind::Cue {
+            if *cursor + out.len() > inputs.len() {
+                *cursor = 0;
+            }
+            if *cursor == 0 {
+                h.flags |= sgp_ipc::wire::flags::CUE_RESET;
+            }
+        }
         for o in out {
             *o = inputs[*cursor];
             *cursor = if *cursor + 1 == inputs.len() { 0 } else { *cursor + 1 };

@@ -248,6 +248,11 @@ fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers
         let (stats, keep_stats) = stats_path(cfg, Target::Daemon);
         let mut args: Vec<String> = cfg.wait.to_args().into();
         args.extend(["--platform".into(), cfg.platform.clone()]);
+        if cfg.kind == sgp_ipc::wire::Kind::Cue {
+            // The requests' time step: the pacing's period, else 1 ms (session::samples).
+            let dt = cfg.pacing.period().unwrap_or(Duration::from_millis(1)).as_secs_f64();
+            args.extend(["--cue-rate".into(), (1.0 / dt).to_string()]);
+        }
         args.extend(["--stats-json".into(), stats.display().to_string()]);
         servers.stats.push((Target::Daemon, stats, keep_stats));
         args.extend(["--max-clients".into(), max_clients.to_string()]);
@@ -411,13 +416,28 @@ fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, CliError
     let inputs = sgp_client::requests::request_inputs(cfg.kind, &model, &session::samples(cfg.case, cfg.pacing));
     let offline = offline::samples_per_second(&model, cfg.kind, cfg.window, &inputs);
     let daemon: f64 = outcome.clients.iter().filter_map(|c| c.get(Target::Daemon)).map(|r| r.counts.rate()).sum();
-    Ok(format!(
+    let mut line = format!(
         "offline: {offline:.0} samples/s (the daemon's handler in this process, the same windows of {}, median of {} blocks of {} ms); daemon/offline {:.2}",
         cfg.window,
         offline::BLOCKS,
         offline::BLOCK.as_millis(),
         daemon / offline
-    ))
+    );
+    if cfg.kind == sgp_ipc::wire::Kind::Cue {
+        let dt = cfg.pacing.period().unwrap_or(Duration::from_millis(1)).as_secs_f64();
+        for (name, cost) in offline::cue_step_costs(&model, &inputs, dt) {
+            let us = |ns: u64| ns as f64 / 1000.0;
+            line.push_str(&format!(
+                "\ncue step, {name} (offline, one sample per call, {} steps): p50 {:.2} us  p99 {:.2} us  p99.9 {:.2} us  max {:.2} us",
+                cost.count,
+                us(cost.p50),
+                us(cost.p99),
+                us(cost.p999),
+                us(cost.max)
+            ));
+        }
+    }
+    Ok(line)
 }
 
 /// `sgp bench`.

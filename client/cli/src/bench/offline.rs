@@ -4,9 +4,11 @@
 
 use std::time::{Duration, Instant};
 
+use sgp_core::cueing::Algorithm;
 use sgp_core::Platform;
 use sgp_ipc::handler::{handle_into, Physics};
-use sgp_ipc::wire::{Kind, RequestHeader, SampleIn, SampleOut, WINDOW};
+use sgp_ipc::latency::{new_histogram, record, Percentiles};
+use sgp_ipc::wire::{flags, Kind, RequestHeader, SampleIn, SampleOut, WINDOW};
 
 /// Blocks measured; the median block's rate is reported.
 pub const BLOCKS: usize = 5;
@@ -41,4 +43,44 @@ pub fn samples_per_second(model: &Platform, kind: Kind, window: usize, inputs: &
     }
     rates.sort_by(f64::total_cmp);
     rates[BLOCKS / 2]
+}
+
+/// The longest a cue step measurement runs per algorithm.
+pub const CUE_TIME: Duration = Duration::from_secs(2);
+
+/// The cost of one cueing step (ns) with each algorithm, the served one
+/// first (the platform's `[cueing] algorithm`, then the other): the
+/// daemon's handler in this process at time step `dt` (s), one sample of
+/// `inputs` per call in order (one stream from a reset), each call timed
+/// alone, for the whole stream or [`CUE_TIME`]. The algorithm's own cost
+/// plus the inverse solve of its answer.
+pub fn cue_step_costs(model: &Platform, inputs: &[SampleIn], dt: f64) -> Vec<(&'static str, Percentiles)> {
+    let served = model.cueing().algorithm;
+    let other = Algorithm::ALL.into_iter().find(|a| *a != served).unwrap_or(served);
+    [served, other]
+        .into_iter()
+        .filter_map(|alg| {
+            let mut spec = model.spec();
+            let mut cue = spec.cueing.clone().unwrap_or_default();
+            cue.algorithm = Some(alg.name().to_string());
+            spec.cueing = Some(cue);
+            let model = Platform::new(&spec).ok()?;
+            let mut physics = Physics::with_cue_rate(model, 1, 1.0 / dt);
+            let mut hist = new_histogram();
+            let mut out = [SampleOut::default()];
+            let start = Instant::now();
+            for (k, s) in inputs.iter().enumerate() {
+                let flags = if k == 0 { flags::CUE_RESET } else { 0 };
+                let header = RequestHeader { kind: Kind::Cue.code(), flags, ..RequestHeader::default() };
+                let t0 = Instant::now();
+                handle_into(&mut physics, 1, &header, std::slice::from_ref(s), &mut out);
+                record(&mut hist, t0.elapsed().as_nanos() as u64);
+                std::hint::black_box(&out);
+                if start.elapsed() > CUE_TIME {
+                    break;
+                }
+            }
+            Some((alg.name(), Percentiles::of(&hist)))
+        })
+        .collect()
 }
