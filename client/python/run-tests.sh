@@ -4,8 +4,8 @@
 # the sgp binary. Creates the virtual environment client/python/.venv when it
 # is missing (python3 -m venv; maturin from PyPI, then pip install -e
 # client/python[test,zenoh], which builds sgp._sgp and pulls iceoryx2==0.10.0,
-# numpy, eclipse-zenoh==1.10.2, pytest, hypothesis and toppra==0.6.10 from
-# PyPI); then builds
+# numpy, eclipse-zenoh==1.10.2, pytest, hypothesis, toppra==0.6.10, dask[distributed]==2026.11.0 and
+# pyarrow==26.0.1 from PyPI); then builds
 # sgp._sgp again if its Rust sources changed (maturin develop --release
 # --skip-install: cargo, release profile, the workspace's target/ or
 # $CARGO_TARGET_DIR) and runs pytest.
@@ -58,7 +58,7 @@ if [ ! -x "$venv/bin/maturin" ]; then
 fi
 # Install (or repair) the package and the test tools; a no-op when present.
 # Without build isolation: the maturin above builds it, found on PATH.
-if ! (cd / && "$venv/bin/python" -c "import sgp._sgp, sgp.client, sgp.remote, iceoryx2, numpy, pytest, hypothesis, zenoh, toppra") >/dev/null 2>&1; then
+if ! (cd / && "$venv/bin/python" -c "import sgp._sgp, sgp.client, sgp.remote, iceoryx2, numpy, pytest, hypothesis, zenoh, toppra, dask.distributed, pyarrow") >/dev/null 2>&1; then
     PATH="$venv/bin:$PATH" "${pip[@]}" install --quiet --disable-pip-version-check --no-build-isolation -e "$here[test,zenoh]"
 fi
 # sgp._sgp as the sources are now (cargo's no-op when they did not change).

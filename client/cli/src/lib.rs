@@ -13,6 +13,7 @@
 //! - `bridge` (feature `zenoh`, on by default): `sgp bridge zenoh`, the daemon's services over Zenoh.
 //! - [`workspace_cmd`], [`heatmap`]: `sgp workspace`, the reachable-workspace maps and their heat maps.
 //! - [`report_cmd`], [`report`], [`report_plot`]: `sgp report`, the sizing report (figures, verdicts, page).
+//! - [`sweep_cmd`]: `sgp sweep`, design sweeps: checks its arguments and hands over to `python3 -m sgp.sweep` (Dask).
 //! - [`top`]: `sgp top`, the live view of running daemons (and `--once`, `--json`).
 //! - [`output`]: the output CSV and the plot of a command, checked before solving.
 //! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
@@ -38,6 +39,7 @@ pub mod retime_cmd;
 pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod summary;
+pub mod sweep_cmd;
 pub mod top;
 pub mod wire_cmd;
 pub mod workspace_cmd;

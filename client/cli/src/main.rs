@@ -18,6 +18,7 @@ use sgp_cli::report_cmd::{self, ReportArgs};
 use sgp_cli::retime_cmd::{self, RetimeArgs, RetimeConfig};
 use sgp_cli::simulate_cmd::{self, SimulateArgs, SimulateConfig};
 use sgp_cli::solve_cmd::{self, SolveArgs, SolveConfig};
+use sgp_cli::sweep_cmd::{self, SweepArgs, SweepConfig};
 use sgp_cli::top::{self, TopArgs, TopConfig};
 use sgp_cli::wire_cmd::{self, WireArgs};
 use sgp_cli::workspace_cmd::{self, WorkspaceArgs};
@@ -95,6 +96,11 @@ enum Command {
     /// Map the reachable workspace at rest: x-y grids at z slices and orientations, roll-pitch at a position; CSV and SVG heat maps.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Workspace(WorkspaceArgs),
+    /// Sweep a design space (geometry, stroke, masses, payload) over motions and limits on Dask:
+    /// per design peak force and speed, stroke, conditioning, workspace share, limits; Pareto page,
+    /// CSV, Parquet (runs `python3 -m sgp.sweep`; docs/sweep.md).
+    #[command(after_help = sgp_ipc::exit::TABLE)]
+    Sweep(SweepArgs),
     /// Measure the daemon's latency (HdrHistogram percentiles, budgets, plots), against raw iceoryx2 with --raw.
     #[command(after_help = sgp_ipc::exit::TABLE)]
     Bench(BenchArgs),
@@ -124,6 +130,7 @@ fn main() -> ExitCode {
         Command::Wire(args) => wire_cmd::run(&args),
         Command::Workspace(args) => workspace_cmd::run(&args),
         Command::Report(args) => report_cmd::run(&args),
+        Command::Sweep(args) => SweepConfig::from_args(&args).and_then(|c| sweep_cmd::run(&c)),
         Command::Demo(args) => demo_cmd::run(&args),
         Command::Load(args) => load_cmd::run(&args),
         #[cfg(feature = "zenoh")]

@@ -40,10 +40,13 @@ class Platform:
     def payload_mass(self) -> float: ...
     @property
     def limits(self) -> Optional[dict[str, object]]: ...
+    @property
+    def spec(self) -> dict[str, object]: ...
 
 def inverse(
     model: Platform, x: F64, xd: F64, xdd: F64, *, t: Optional[F64] = None,
-    out: Optional[tuple[F64, F64, U32]] = None, warnings: Optional[U32] = None, threads: int = 1,
+    out: Optional[tuple[F64, F64, U32]] = None, warnings: Optional[U32] = None,
+    limbs: Optional[tuple[F64, F64, F64]] = None, threads: int = 1,
 ) -> tuple[F64, F64, U32]: ...
 def check_limits(
     model: Platform, x: F64, xd: F64, xdd: F64, *, t: Optional[F64] = None,

@@ -106,7 +106,17 @@ pub fn out_arrays<'py>(
     out: Option<&Bound<'py, PyAny>>,
     names: &[&str],
 ) -> Result<Vec<Option<Bound<'py, PyAny>>>, Error> {
-    let want = || format!("`out` must be a tuple of {} arrays ({})", names.len(), names.join(", "));
+    named_arrays(out, "out", names)
+}
+
+/// The arrays of argument `arg` (a tuple or list of `names.len()` arrays,
+/// in that order), or None.
+pub fn named_arrays<'py>(
+    out: Option<&Bound<'py, PyAny>>,
+    arg: &str,
+    names: &[&str],
+) -> Result<Vec<Option<Bound<'py, PyAny>>>, Error> {
+    let want = || format!("`{arg}` must be a tuple of {} arrays ({})", names.len(), names.join(", "));
     match out {
         None => Ok(vec![None; names.len()]),
         Some(o) if o.is_none() => Ok(vec![None; names.len()]),
@@ -292,6 +302,7 @@ tuple_rows!(A a a0 a1, B b b0 b1);
 tuple_rows!(A a a0 a1, B b b0 b1, C c c0 c1);
 tuple_rows!(A a a0 a1, B b b0 b1, C c c0 c1, D d d0 d1, E e e0 e1, F f f0 f1);
 tuple_rows!(A a a0 a1, B b b0 b1, C c c0 c1, D d d0 d1, E e e0 e1, F f f0 f1, G g g0 g1, H h h0 h1);
+tuple_rows!(A a a0 a1, B b b0 b1, C c c0 c1, D d d0 d1, E e e0 e1, F f f0 f1, G g g0 g1, H h h0 h1, I i i0 i1);
 
 /// Runs `kernel` on the `n` rows of `data`, split into up to `threads`
 /// parts of whole windows ([`WINDOW_MAX`] rows) and at least

@@ -2,7 +2,10 @@
 //! the window solver (`sgp_core::window::solve_window`, 64 samples at a
 //! time, AVX2 where the CPU has it; bit for bit the single solve), and the
 //! design limits each solved sample breaks (`sgp_core::limits::check`,
-//! the daemon's `warnings`).
+//! the daemon's `warnings`). `inverse(limbs=(d, d_dot, condition))` also
+//! fills each sample's limb lengths, their rates and the condition number
+//! of the system solved (`sgp_core::Solution`'s `d`, `d_dot`, `condition`:
+//! what a design sweep needs beside the forces, `sgp.sweep`).
 
 use ndarray::{ArrayView1, ArrayView2, ArrayViewMut1, ArrayViewMut2};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
@@ -11,11 +14,18 @@ use sgp_core::limits;
 use sgp_core::window::{solve_window, WindowWorkspace, WINDOW_MAX};
 use sgp_core::Sample;
 
-use crate::arrays::{checked, out_arrays, output, put1, read, run, write, Codes, Floats2, In, Out};
+use crate::arrays::{
+    checked, named_arrays, out_arrays, output, put1, read, run, write, Codes, Floats, Floats2, In, Out,
+};
 use crate::model::PyPlatform;
 
+/// The optional per-sample limb outputs: d (N, 6) m, d' (N, 6) m/s and the
+/// condition number (N,).
+type LimbRows<'a> = (ArrayViewMut2<'a, f64>, ArrayViewMut2<'a, f64>, ArrayViewMut1<'a, f64>);
+
 /// One part of a batch: t (optional), x, x', x'' in; tau, lambda
-/// (optional: `limits.check` has none), status, warnings (optional) out.
+/// (optional: `limits.check` has none), status, warnings (optional), the
+/// limb outputs (optional) out.
 type Rows<'a> = (
     Option<ArrayView1<'a, f64>>,
     ArrayView2<'a, f64>,
@@ -25,6 +35,7 @@ type Rows<'a> = (
     Option<ArrayViewMut2<'a, f64>>,
     ArrayViewMut1<'a, u32>,
     Option<ArrayViewMut1<'a, u32>>,
+    Option<LimbRows<'a>>,
 );
 
 /// The window solver's workspace and the window being gathered, kept
@@ -46,12 +57,13 @@ impl Window {
 /// The kernel: windows of up to [`WINDOW_MAX`] samples gathered from the
 /// strided inputs, solved, scattered into the outputs. Allocation-free
 /// once the pool holds a workspace.
-fn solve_rows(model: &PyPlatform, (t, x, xd, xdd, tau, lam, mut status, mut warnings): Rows<'_>) {
+fn solve_rows(model: &PyPlatform, (t, x, xd, xdd, tau, lam, mut status, mut warnings, limbs): Rows<'_>) {
     let p = &model.model;
     let check = p.limits().is_some() && warnings.is_some();
     let n = status.len();
     let (x, xd, xdd) = (In::new(x), In::new(xd), In::new(xdd));
     let (mut tau, mut lam) = (tau.map(Out::new), lam.map(Out::new));
+    let mut limbs = limbs.map(|(d, d_dot, condition)| (Out::new(d), Out::new(d_dot), condition));
     model.pools.window.with(
         || Window::new(p),
         |w| {
@@ -74,6 +86,11 @@ fn solve_rows(model: &PyPlatform, (t, x, xd, xdd, tau, lam, mut status, mut warn
                             if let Some(lam) = &mut lam {
                                 lam.put(i, &sol.lambda);
                             }
+                            if let Some((d, d_dot, condition)) = &mut limbs {
+                                d.put(i, &sol.d);
+                                d_dot.put(i, &sol.d_dot);
+                                condition[i] = sol.condition;
+                            }
                             status[i] = 0;
                             put1(&mut warnings, i, if check { limits::check(p, &s.x, sol).flags } else { 0 });
                         }
@@ -83,6 +100,11 @@ fn solve_rows(model: &PyPlatform, (t, x, xd, xdd, tau, lam, mut status, mut warn
                             }
                             if let Some(lam) = &mut lam {
                                 lam.nan(i);
+                            }
+                            if let Some((d, d_dot, condition)) = &mut limbs {
+                                d.nan(i);
+                                d_dot.nan(i);
+                                condition[i] = f64::NAN;
                             }
                             status[i] = e.status().code();
                             put1(&mut warnings, i, 0);
@@ -125,10 +147,13 @@ impl<'py> Inputs<'py> {
 /// (N,) or None (zeros; only checked to be finite). `out=(tau, lam,
 /// status)`: arrays to fill in place (float64 (N, 6), (N, 18), uint32
 /// (N,)) and return; `warnings`: a uint32 (N,) array that gets each
-/// sample's broken design limits (`sgp.limits.BITS`). The GIL is released
-/// while it solves, on `threads` threads.
+/// sample's broken design limits (`sgp.limits.BITS`); `limbs=(d, d_dot,
+/// condition)`: float64 arrays (N, 6), (N, 6), (N,) that get each sample's
+/// limb lengths d_i (m), their rates d_i' (m/s) and the 1-norm condition
+/// number of the platform system solved (NaN where the sample failed).
+/// The GIL is released while it solves, on `threads` threads.
 #[pyfunction]
-#[pyo3(signature = (model, x, xd, xdd, *, t = None, out = None, warnings = None, threads = 1))]
+#[pyo3(signature = (model, x, xd, xdd, *, t = None, out = None, warnings = None, limbs = None, threads = 1))]
 #[allow(clippy::too_many_arguments)]
 pub fn inverse<'py>(
     py: Python<'py>,
@@ -139,6 +164,7 @@ pub fn inverse<'py>(
     t: Option<&Bound<'py, PyAny>>,
     out: Option<&Bound<'py, PyAny>>,
     warnings: Option<&Bound<'py, PyAny>>,
+    limbs: Option<&Bound<'py, PyAny>>,
     threads: usize,
 ) -> PyResult<(Floats2<'py>, Floats2<'py>, Codes<'py>)> {
     let k = crate::arrays::threads(threads)?;
@@ -150,7 +176,23 @@ pub fn inverse<'py>(
     let status = output::<u32, _>(py, outs[2].as_ref(), "status", &[n])?;
     let warnings =
         warnings.filter(|w| !w.is_none()).map(|w| checked::<u32, _>(w, "warnings", &[Some(n)])).transpose()?;
-    solve(py, model.get(), &ins, Some((&tau, &lam)), &status, warnings.as_ref(), k)?;
+    let limbs = match limbs.filter(|l| !l.is_none()) {
+        None => None,
+        Some(l) => {
+            let given = named_arrays(Some(l), "limbs", &["d", "d_dot", "condition"])?;
+            let [Some(d), Some(d_dot), Some(condition)] = &given[..] else {
+                return Err(
+                    crate::errors::Error::value("`limbs` must be a tuple of 3 arrays (d, d_dot, condition)").into()
+                );
+            };
+            Some((
+                checked::<f64, _>(d, "d", &[Some(n), Some(6)])?,
+                checked::<f64, _>(d_dot, "d_dot", &[Some(n), Some(6)])?,
+                checked::<f64, _>(condition, "condition", &[Some(n)])?,
+            ))
+        }
+    };
+    solve(py, model.get(), &ins, Some((&tau, &lam)), &status, warnings.as_ref(), limbs.as_ref(), k)?;
     Ok((tau, lam, status))
 }
 
@@ -178,12 +220,16 @@ pub fn check_limits<'py>(
     let outs = out_arrays(out, &["warnings", "status"])?;
     let warnings = output::<u32, _>(py, outs[0].as_ref(), "warnings", &[ins.n])?;
     let status = output::<u32, _>(py, outs[1].as_ref(), "status", &[ins.n])?;
-    solve(py, model.get(), &ins, None, &status, Some(&warnings), k)?;
+    solve(py, model.get(), &ins, None, &status, Some(&warnings), None, k)?;
     Ok((warnings, status))
 }
 
+/// The limb output arrays of `inverse(limbs=...)`: d, d', condition.
+type LimbArrays<'py> = (Floats2<'py>, Floats2<'py>, Floats<'py, ndarray::Ix1>);
+
 /// Borrows everything (inputs first, so that an output overlapping one is
 /// refused), releases the GIL and runs the kernel on `k` threads.
+#[allow(clippy::too_many_arguments)]
 fn solve(
     py: Python<'_>,
     model: &PyPlatform,
@@ -191,6 +237,7 @@ fn solve(
     forces: Option<(&Floats2<'_>, &Floats2<'_>)>,
     status: &Codes<'_>,
     warnings: Option<&Codes<'_>>,
+    limbs: Option<&LimbArrays<'_>>,
     k: usize,
 ) -> PyResult<()> {
     let t: Option<PyReadonlyArray1<'_, f64>> = ins.t.as_ref().map(|t| read(t, "t")).transpose()?;
@@ -199,6 +246,11 @@ fn solve(
     let mut lam = forces.map(|(_, lam)| write(lam, "lam")).transpose()?;
     let mut status = write(status, "status")?;
     let mut warnings = warnings.map(|w| write(w, "warnings")).transpose()?;
+    let mut limbs = limbs
+        .map(|(d, d_dot, c)| {
+            Ok::<_, crate::errors::Error>((write(d, "d")?, write(d_dot, "d_dot")?, write(c, "condition")?))
+        })
+        .transpose()?;
     let rows: Rows<'_> = (
         t.as_ref().map(|t| t.as_array()),
         x.as_array(),
@@ -208,6 +260,7 @@ fn solve(
         lam.as_mut().map(|a| a.as_array_mut()),
         status.as_array_mut(),
         warnings.as_mut().map(|a| a.as_array_mut()),
+        limbs.as_mut().map(|(d, d_dot, c)| (d.as_array_mut(), d_dot.as_array_mut(), c.as_array_mut())),
     );
     let n = ins.n;
     py.detach(|| run(n, k, rows, |r| solve_rows(model, r)));

@@ -156,6 +156,73 @@ impl PyPlatform {
         Ok(Some(d))
     }
 
+    /// The model's parameters as the tables of its TOML file (a dict:
+    /// `name`, `gravity`, `platform` {`mass`, `inertia`}, `limb`
+    /// {`cylinder_mass`, `cylinder_com`, `cylinder_inertia`, `piston_mass`,
+    /// `piston_com`, `piston_inertia`, and `stroke` when set}, `joints`
+    /// {`base`, `platform`}, and `home` {`pose`}, `payload` {`mass`},
+    /// `limits` {the keys given} when the file has them), every number as
+    /// the model holds it: TOML written from it (`sgp.sweep` does) parses
+    /// back into an equal model. `[cueing]` is not included.
+    #[getter]
+    fn spec<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.model.spec();
+        let d = PyDict::new(py);
+        d.set_item("name", &s.name)?;
+        d.set_item("gravity", s.gravity)?;
+        let platform = PyDict::new(py);
+        platform.set_item("mass", s.platform_mass)?;
+        platform.set_item("inertia", s.platform_inertia)?;
+        d.set_item("platform", platform)?;
+        let limb = PyDict::new(py);
+        limb.set_item("cylinder_mass", s.cylinder_mass)?;
+        limb.set_item("cylinder_com", s.cylinder_com)?;
+        limb.set_item("cylinder_inertia", s.cylinder_inertia)?;
+        limb.set_item("piston_mass", s.piston_mass)?;
+        limb.set_item("piston_com", s.piston_com)?;
+        limb.set_item("piston_inertia", s.piston_inertia)?;
+        if let Some(stroke) = s.stroke {
+            limb.set_item("stroke", stroke)?;
+        }
+        d.set_item("limb", limb)?;
+        let joints = PyDict::new(py);
+        joints.set_item("base", &s.base)?;
+        joints.set_item("platform", &s.platform)?;
+        d.set_item("joints", joints)?;
+        if let Some(pose) = s.home {
+            let home = PyDict::new(py);
+            home.set_item("pose", pose)?;
+            d.set_item("home", home)?;
+        }
+        if let Some(mass) = s.payload_mass {
+            let payload = PyDict::new(py);
+            payload.set_item("mass", mass)?;
+            d.set_item("payload", payload)?;
+        }
+        if let Some(l) = s.limits {
+            let limits = PyDict::new(py);
+            let keys: [(&str, Option<Vec<f64>>); 8] = [
+                ("force_max", l.force_max.map(|v| vec![v])),
+                ("force", l.force.map(|v| v.to_vec())),
+                ("speed_max", l.speed_max.map(|v| vec![v])),
+                ("universal_joint_max", l.universal_joint_max.map(|v| vec![v])),
+                ("spherical_joint_max", l.spherical_joint_max.map(|v| vec![v])),
+                ("universal_axis", l.universal_axis.map(|v| v.to_vec())),
+                ("spherical_axis", l.spherical_axis.map(|v| v.to_vec())),
+                ("limb_distance_min", l.limb_distance_min.map(|v| vec![v])),
+            ];
+            for (key, value) in keys {
+                match value.as_deref() {
+                    Some([one]) => limits.set_item(key, *one)?,
+                    Some(many) => limits.set_item(key, many)?,
+                    None => {}
+                }
+            }
+            d.set_item("limits", limits)?;
+        }
+        Ok(d)
+    }
+
     /// Equal platforms have equal hashes (the name aside).
     fn __eq__(&self, other: &Self) -> bool {
         self.hash == other.hash
