@@ -159,6 +159,18 @@ def test_each_design_against_the_command_line(small, serial: Path, tmp_path: Pat
         assert share == float(rows[i]["workspace_share"])
 
 
+def test_the_worst_condition_by_the_single_solver(small, serial: Path) -> None:
+    """The condition number depends on the pose alone: the workspace
+    classification's single solve of the motions' poses gives the window
+    solver's worst condition back, bit for bit."""
+    rows = read_csv(serial / "designs.csv")
+    layout = Layout.of(small)
+    for i in range(small.designs):
+        model = build(small, layout, i)[1]
+        worst = max(float(sgp.workspace.classify(model, np.array(m.x))[1].max()) for m in small.motions)
+        assert worst == float(rows[i]["worst_condition"]), i
+
+
 def read_csv_text(text: str) -> list[dict[str, str]]:
     return list(csv.DictReader(io.StringIO(text)))
 
