@@ -27,6 +27,17 @@ if ! command -v tmux >/dev/null || ! command -v prometheus >/dev/null || ! comma
     fi
 fi
 
+# The design sweep's cluster test (client/python/tests/test_sweep_netns.py)
+# makes network namespaces, veth pairs and a bridge with `ip` (Debian's
+# `iproute2`): install it when missing. Without root that test fails,
+# saying so, unless SGP_NO_NETNS=1 skips it explicitly.
+if ! command -v ip >/dev/null; then
+    if command -v apt-get >/dev/null; then
+        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends iproute2; } ||
+            echo "scripts/test.sh: could not install iproute2; the sweep's network-namespace test will fail" >&2
+    fi
+fi
+
 # The cross-process tests start the real sgpd and sgp binaries: build them first.
 cargo build --workspace --bins
 cargo test --workspace "$@"

@@ -150,3 +150,60 @@ pub fn run(c: &SweepConfig) -> Result<u8, CliError> {
         None => Err(CliError::runtime(format!("`{} -m sgp.sweep` was killed by a signal", c.python.display()))),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(config: &std::path::Path) -> SweepArgs {
+        SweepArgs {
+            config: config.to_path_buf(),
+            out: PathBuf::from("out"),
+            scheduler: None,
+            serial: false,
+            workers: None,
+            quiet: false,
+            python: Some(PathBuf::from("/opt/py/bin/python")),
+        }
+    }
+
+    #[test]
+    fn the_options_are_handed_over() {
+        let file = std::env::temp_dir().join(format!("sgp-sweep-args-{}.toml", std::process::id()));
+        std::fs::write(&file, "").unwrap();
+        let mut a = args(&file);
+        a.scheduler = Some("tcp://10.0.0.5:8786".into());
+        a.workers = Some(3);
+        a.quiet = true;
+        let c = SweepConfig::from_args(&a).unwrap();
+        assert_eq!(c.python, PathBuf::from("/opt/py/bin/python"));
+        let f = file.display().to_string();
+        let want = ["-m", "sgp.sweep", "--config", &f, "--out", "out", "--scheduler", "tcp://10.0.0.5:8786"];
+        assert_eq!(c.args[..8], want);
+        assert_eq!(c.args[8..], ["--workers", "3", "--quiet"]);
+        assert!(c.dask);
+        let mut s = args(&file);
+        s.serial = true;
+        let c = SweepConfig::from_args(&s).unwrap();
+        assert!(!c.dask && c.args.contains(&"--serial".to_string()));
+        std::fs::remove_file(&file).unwrap();
+    }
+
+    #[test]
+    fn bad_arguments_are_bad_input() {
+        let missing = args(std::path::Path::new("/nonexistent/sweep.toml"));
+        let e = SweepConfig::from_args(&missing).unwrap_err();
+        assert_eq!(e.code, BAD_INPUT);
+        assert!(e.message.contains("/nonexistent/sweep.toml: cannot read"), "{}", e.message);
+        let file = std::env::temp_dir().join(format!("sgp-sweep-bad-{}.toml", std::process::id()));
+        std::fs::write(&file, "").unwrap();
+        for s in ["localhost:8786", "tcp://:8786", "tcp://host", "tcp://host:0", "tcp://host:99999", "udp://h:1"] {
+            let mut a = args(&file);
+            a.scheduler = Some(s.into());
+            let e = SweepConfig::from_args(&a).unwrap_err();
+            assert_eq!(e.code, BAD_INPUT, "{s}");
+            assert!(e.message.contains("expected tcp://HOST:PORT"), "{s}: {}", e.message);
+        }
+        std::fs::remove_file(&file).unwrap();
+    }
+}
