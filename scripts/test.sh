@@ -27,8 +27,11 @@ if ! command -v tmux >/dev/null || ! command -v prometheus >/dev/null || ! comma
     fi
 fi
 
-# The network-hop tests (tests/tests/bridge_netns.rs) make network
-# namespaces and veth links with iproute2's `ip` (as root): install it when missing.
+# The network-hop tests (tests/tests/bridge_netns.rs, and the design
+# sweep's cluster test client/python/tests/test_sweep_netns.py) make
+# network namespaces, veth links and a bridge with iproute2's `ip` (as
+# root): install it when missing. Without root they fail, saying so,
+# unless SGP_NO_NETNS=1 leaves them out explicitly.
 if ! command -v ip >/dev/null; then
     if command -v apt-get >/dev/null; then
         { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends iproute2; } ||
