@@ -31,13 +31,14 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
+use crate::cue_envelope::{self, Envelope, HeadFrame};
+use crate::cue_mpc::{AxisBounds, AxisMpc, AxisWeights, Track};
 use crate::limits;
 use crate::maneuver::{VehicleMotion, VehicleSample, VEHICLE_COLUMNS};
 use crate::platform::{InvalidPlatform, Platform};
 use crate::rotation::RpyTrig;
 use crate::substructure;
 use crate::trajectory::Sample;
-use crate::window::{solve_window, WindowWorkspace, WINDOW_MAX};
 use crate::workspace::Workspace;
 
 /// Which cueing algorithm.
@@ -94,7 +95,9 @@ pub const DEFAULT_ROTATION_ZETA: f64 = 1.0;
 /// Default `horizon` (s) of the sgp algorithm's prediction.
 pub const DEFAULT_HORIZON: f64 = 4.0;
 /// Default `horizon_points`: predicted samples per candidate (the next sample included).
-pub const DEFAULT_HORIZON_POINTS: usize = 32;
+pub const DEFAULT_HORIZON_POINTS: usize = 8;
+/// The largest `horizon_points` (move blocks of the MPC).
+pub const MAX_BLOCKS: usize = 16;
 /// Default `margin`: the fraction of each limit the prediction keeps free.
 pub const DEFAULT_MARGIN: f64 = 0.05;
 /// Default `governor_rounds`: bisection rounds of kappa when kappa = 1 is not admissible.
@@ -243,8 +246,8 @@ impl Cueing {
             return Err(bad("tilt_max", tilt_max, "an angle in (0, pi/2) rad"));
         }
         let horizon_points = s.horizon_points.unwrap_or(DEFAULT_HORIZON_POINTS as i64);
-        if !(2..=WINDOW_MAX as i64).contains(&horizon_points) {
-            return Err(bad("horizon_points", horizon_points, "an integer in 2..=64"));
+        if !(2..=MAX_BLOCKS as i64).contains(&horizon_points) {
+            return Err(bad("horizon_points", horizon_points, "an integer in 2..=16"));
         }
         let margin = finite("margin", s.margin.unwrap_or(DEFAULT_MARGIN))?;
         if !(0.0..1.0).contains(&margin) {
@@ -402,8 +405,15 @@ impl CueFlags {
     /// No kappa was admissible: the input was held (kappa = 0) and the
     /// prediction says a limit may be reached.
     pub const HELD: u32 = 1 << 2;
-    const NAMES: [(u32, &'static str); 3] =
-        [(Self::TILT_CLIPPED, "tilt_clipped"), (Self::GOVERNED, "governed"), (Self::HELD, "held")];
+    /// The cued sample breaks the stroke or a limit of the model (the sgp
+    /// algorithm checks each; its envelope should make this never happen).
+    pub const BREACH: u32 = 1 << 3;
+    const NAMES: [(u32, &'static str); 4] = [
+        (Self::TILT_CLIPPED, "tilt_clipped"),
+        (Self::GOVERNED, "governed"),
+        (Self::HELD, "held"),
+        (Self::BREACH, "breach"),
+    ];
 
     /// `ok`, or the names of the set bits joined by `+`.
     pub fn name(self) -> String {
@@ -512,24 +522,6 @@ struct Bank {
     vt: [f64; 2],
 }
 
-/// One candidate of the governor.
-#[derive(Debug, Clone, Copy)]
-struct Candidate {
-    bank: Bank,
-    next: Sample,
-    clipped: bool,
-    ok: bool,
-}
-
-/// Held-input prediction tables of one horizon point.
-#[derive(Debug, Clone, Copy)]
-struct Ahead {
-    m: usize,
-    trans: (SMatrix<f64, 3, 3>, SVector<f64, 3>),
-    tilt: (SMatrix<f64, 2, 2>, SVector<f64, 2>),
-    rot: (SMatrix<f64, 2, 2>, SVector<f64, 2>),
-}
-
 /// The preallocated state of one cueing stream (Pinocchio's "Data"): the
 /// filters, the governed input, the prediction tables and a window workspace.
 #[derive(Debug, Clone)]
@@ -538,30 +530,24 @@ pub struct CueWorkspace {
     dt: f64,
     g: f64,
     neutral: [f64; 6],
-    head_neutral: Vector3<f64>,
     trans: Tustin<3>,
     tilt: Tustin<2>,
     rot: Tustin<2>,
     state: Bank,
-    ahead: Vec<Ahead>,
-    /// The model with the stroke and limits tightened by the margin (sgp only).
-    tight: Option<Platform>,
-    wws: WindowWorkspace,
-    window: Vec<Sample>,
+    frame: HeadFrame,
+    /// The sgp algorithm's MPC (none for the classical).
+    mpc: Option<Box<Mpc>>,
     steps: u64,
 }
 
-/// The horizon offsets (in steps): 0, then `points - 1` geometrically spaced
-/// up to horizon / dt, strictly increasing.
-fn offsets(points: usize, horizon: f64, dt: f64) -> Vec<usize> {
-    let last = (horizon / dt).round().max(1.0);
-    let mut out = vec![0usize];
-    for i in 1..points {
-        let m = last.powf(i as f64 / (points - 1) as f64).round() as usize;
-        let prev = *out.last().unwrap_or(&0);
-        out.push(m.max(prev + 1));
-    }
-    out
+/// The sgp algorithm's state: the envelope, one MPC per axis (x, y, z,
+/// yaw), the model and workspace that check each cued sample.
+#[derive(Debug, Clone)]
+struct Mpc {
+    envelope: Envelope,
+    axes: [AxisMpc; 4],
+    model: Platform,
+    ws: Workspace,
 }
 
 /// `model` with its stroke and limits tightened by the fraction `margin`:
@@ -593,6 +579,40 @@ fn tightened(model: &Platform, margin: f64) -> Platform {
     Platform::new(&spec).unwrap_or_else(|_| model.clone())
 }
 
+/// The cost weights of every axis's MPC (`docs/cueing.md` section 5).
+pub const MPC_WEIGHTS: AxisWeights = AxisWeights { position: 0.5, velocity: 0.5, accel: 1e-3, tilt_acc: 1e-2 };
+
+impl Mpc {
+    /// The envelope on the model tightened by the margin and the four axes' MPCs.
+    fn new(model: &Platform, cue: &Cueing, frame: &HeadFrame, dt: f64, g: f64) -> Result<Self, CueError> {
+        let tight = tightened(model, cue.margin);
+        let inadmissible = |reason: String| CueError::NeutralInadmissible { margin: cue.margin, reason };
+        admissible(&tight, &mut Workspace::new(&tight), &Sample::at_rest(0.0, frame.neutral)).map_err(inadmissible)?;
+        let e = cue_envelope::fit(&tight, frame, cue.tilt_max, cue.tilt_rate_max)
+            .ok_or_else(|| inadmissible("no motion envelope about it stays within the limits".into()))?;
+        let axis = |track, b| {
+            AxisMpc::new(track, b, &MPC_WEIGHTS, cue.horizon_points, cue.horizon, dt, g)
+                .map_err(|q| inadmissible(q.to_string()))
+        };
+        let horizontal = |j: usize, tilt: usize| AxisBounds {
+            p: e.pose[j],
+            v: e.rate[j],
+            a: e.accel[j],
+            tilt: e.pose[tilt],
+            tilt_rate: e.rate[tilt].min(cue.tilt_rate_max),
+            tilt_acc: e.accel[tilt],
+        };
+        let single = |j: usize| AxisBounds { p: e.pose[j], v: e.rate[j], a: e.accel[j], ..AxisBounds::default() };
+        let axes = [
+            axis(Track::Force { tilt: true }, horizontal(0, 4))?,
+            axis(Track::Force { tilt: true }, horizontal(1, 3))?,
+            axis(Track::Force { tilt: false }, single(2))?,
+            axis(Track::Rate, single(5))?,
+        ];
+        Ok(Self { envelope: e, axes, ws: Workspace::new(model), model: model.clone() })
+    }
+}
+
 /// Whether `s` solves on `model` within its stroke and every limit; the
 /// reason when not.
 fn admissible(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), String> {
@@ -615,44 +635,39 @@ impl CueWorkspace {
         let trans = Tustin::new(translation_denominator(tw, tz, tb), dt);
         let tilt = Tustin::new(second_order(cue.tilt[0], cue.tilt[1]), dt);
         let rot = Tustin::new(second_order(cue.rotation[0], cue.rotation[1]), dt);
-        let trig = RpyTrig::new(&Vector3::new(neutral[3], neutral[4], neutral[5]));
-        let head_neutral = Vector3::new(neutral[0], neutral[1], neutral[2]) + trig.matrix() * Vector3::from(cue.head);
-        let (ahead, tight) = match cue.algorithm {
-            Algorithm::Classical => (Vec::new(), None),
-            Algorithm::Sgp => {
-                let ahead = offsets(cue.horizon_points, cue.horizon, dt)
-                    .into_iter()
-                    .map(|m| Ahead { m, trans: trans.ahead(m), tilt: tilt.ahead(m), rot: rot.ahead(m) })
-                    .collect();
-                let tight = tightened(model, cue.margin);
-                admissible(&tight, &mut Workspace::new(&tight), &Sample::at_rest(0.0, neutral))
-                    .map_err(|reason| CueError::NeutralInadmissible { margin: cue.margin, reason })?;
-                (ahead, Some(tight))
-            }
+        let frame = HeadFrame::new(neutral, cue.head);
+        let g = model.gravity();
+        let mpc = match cue.algorithm {
+            Algorithm::Classical => None,
+            Algorithm::Sgp => Some(Box::new(Mpc::new(model, cue, &frame, dt, g)?)),
         };
-        let window = vec![Sample::default(); ahead.len()];
         Ok(Self {
             cue: *cue,
             dt,
-            g: model.gravity(),
+            g,
             neutral,
-            head_neutral,
             trans,
             tilt,
             rot,
             state: Bank::default(),
-            ahead,
-            tight,
-            wws: WindowWorkspace::new(model),
-            window,
+            frame,
+            mpc,
             steps: 0,
         })
+    }
+
+    /// The sgp algorithm's motion envelope (none for the classical).
+    pub fn envelope(&self) -> Option<&Envelope> {
+        self.mpc.as_ref().map(|m| &m.envelope)
     }
 
     /// Back to the neutral pose at rest, the vehicle taken as at rest before
     /// the next sample (every filter state zero).
     pub fn reset(&mut self) {
         self.state = Bank::default();
+        if let Some(m) = self.mpc.as_mut() {
+            m.axes.iter_mut().for_each(AxisMpc::reset);
+        }
         self.steps = 0;
     }
 
@@ -716,31 +731,6 @@ impl CueWorkspace {
         (b, clipped)
     }
 
-    /// The platform sample at time `t` of head translation p, p', p''
-    /// (world, from the neutral head point) and angles, rates,
-    /// accelerations (added to the neutral angles).
-    fn platform_sample(&self, t: f64, p: [[f64; 3]; 3], ang: [[f64; 3]; 3]) -> Sample {
-        let n = &self.neutral;
-        let phi = Vector3::new(n[3] + ang[0][0], n[4] + ang[0][1], n[5] + ang[0][2]);
-        let dphi = Vector3::from(ang[1]);
-        let ddphi = Vector3::from(ang[2]);
-        let trig = RpyTrig::new(&phi);
-        let rot = trig.matrix();
-        let q = trig.rate_matrix();
-        let omega = rot * (q * dphi);
-        let alpha = rot * (q * ddphi + trig.rate_matrix_dot(&dphi) * dphi);
-        let r = rot * Vector3::from(self.cue.head);
-        let x = self.head_neutral + Vector3::from(p[0]) - r;
-        let xd = Vector3::from(p[1]) - omega.cross(&r);
-        let xdd = Vector3::from(p[2]) - alpha.cross(&r) - omega.cross(&omega.cross(&r));
-        Sample {
-            t,
-            x: [x.x, x.y, x.z, phi.x, phi.y, phi.z],
-            xd: [xd.x, xd.y, xd.z, dphi.x, dphi.y, dphi.z],
-            xdd: [xdd.x, xdd.y, xdd.z, ddphi.x, ddphi.y, ddphi.z],
-        }
-    }
-
     /// The platform sample of bank `b` (the next sample) at time `t`.
     fn next_sample(&self, t: f64, b: &Bank) -> Sample {
         let st = &self.state;
@@ -760,95 +750,40 @@ impl CueWorkspace {
             ang[1][j] += b.tilt_rate[j];
             ang[2][j] += (b.tilt_rate[j] - st.tilt_rate[j]) / self.dt;
         }
-        self.platform_sample(t, p, ang)
+        self.frame.sample(t, p, ang)
     }
 
-    /// Fills `self.window` with the held-input prediction of bank `b` from
-    /// `next` (the next sample, horizon point 0).
-    fn predict(&mut self, next: &Sample, b: &Bank) {
-        self.window[0] = *next;
-        let w2 = self.cue.tilt[0] * self.cue.tilt[0];
-        let (mut angle, mut m_prev) = (b.tilt_angle, 0usize);
-        for i in 1..self.ahead.len() {
-            let a = self.ahead[i];
-            let mut p = [[0.0; 3]; 3];
-            let mut ang = [[0.0; 3]; 3];
-            for j in 0..3 {
-                let s = a.trans.0 * b.trans[j] + a.trans.1 * b.v[j];
-                p[0][j] = s[1];
-                p[1][j] = s[2];
-                p[2][j] = self.trans.top(&s, b.v[j]);
-                let r = a.rot.0 * b.rot[j] + a.rot.1 * b.v[3 + j];
-                let rate = self.rot.top(&r, b.v[3 + j]);
-                ang[0][j] = r[1];
-                ang[1][j] = rate;
-                ang[2][j] = -self.rot.a[0] * r[1] - self.rot.a[1] * rate;
-            }
-            let f_lp: [f64; 2] = std::array::from_fn(|j| w2 * (a.tilt.0 * b.tilt[j] + a.tilt.1 * b.vt[j])[0]);
-            let (target, _) = self.tilt_target(f_lp);
-            let span = (a.m - m_prev) as f64 * self.dt;
-            for j in 0..2 {
-                let step = (target[j] - angle[j]).clamp(-self.cue.tilt_rate_max * span, self.cue.tilt_rate_max * span);
-                angle[j] += step;
-                ang[0][j] += angle[j];
-                ang[1][j] += step / span;
-            }
-            m_prev = a.m;
-            self.window[i] = self.platform_sample(next.t + a.m as f64 * self.dt, p, ang);
-        }
-    }
-
-    /// Whether the held-input prediction in `self.window` is admissible on
-    /// the tightened model.
-    fn window_admissible(&mut self) -> bool {
-        let Some(tight) = &self.tight else { return true };
-        if solve_window(tight, &mut self.wws, &self.window).is_err() {
-            return false;
-        }
-        self.wws
-            .outcomes()
-            .iter()
-            .zip(&self.window)
-            .all(|(o, s)| o.as_ref().is_ok_and(|sol| limits::check(tight, &s.x, sol).is_clear()))
-    }
-
-    /// The bank and next sample for kappa, and whether its prediction is admissible.
-    /// The bank and next sample for the inputs v = v_prev + kappa (u - v_prev)
-    /// (every channel, the tilt's too), and whether its prediction is admissible.
-    fn candidate(&mut self, u: &[f64; 6], ut: &[f64; 2], kappa: f64, t: f64) -> Candidate {
-        let (v0, vt0) = (self.state.v, self.state.vt);
-        let v: [f64; 6] = std::array::from_fn(|j| v0[j] + kappa * (u[j] - v0[j]));
-        let vt: [f64; 2] = std::array::from_fn(|j| vt0[j] + kappa * (ut[j] - vt0[j]));
-        let (bank, clipped) = self.advance(&v, &vt);
-        let next = self.next_sample(t, &bank);
-        self.predict(&next, &bank);
-        let ok = self.window_admissible();
-        Candidate { bank, next, clipped, ok }
-    }
-
-    /// The sgp algorithm's step: kappa = 1 if its prediction is admissible;
-    /// else the largest admissible kappa in [0, 1) by bisection; if not even
-    /// kappa = 0 (every input held) is admissible, kappa = 0, flagged `held`.
-    fn govern(&mut self, u: &[f64; 6], ut: &[f64; 2], t: f64) -> (Bank, Sample, bool, u32, f64) {
-        let full = self.candidate(u, ut, 1.0, t);
-        if full.ok {
-            return (full.bank, full.next, full.clipped, 0, 1.0);
-        }
-        let hold = self.candidate(u, ut, 0.0, t);
-        if !hold.ok {
-            return (hold.bank, hold.next, hold.clipped, CueFlags::HELD, 0.0);
-        }
-        let (mut lo, mut hi, mut best) = (0.0, 1.0, hold);
-        for _ in 0..self.cue.governor_rounds {
-            let mid = 0.5 * (lo + hi);
-            let c = self.candidate(u, ut, mid, t);
-            if c.ok {
-                (lo, best) = (mid, c);
-            } else {
-                hi = mid;
+    /// The sgp algorithm's step: each axis's MPC plans from its state for
+    /// the vehicle's value held, the sample is the state now with the first
+    /// block's input, and the axes advance one step.
+    fn predictive(&mut self, u: &[f64; 6], t: f64) -> (Sample, u32) {
+        let Some(m) = self.mpc.as_mut() else { return (Sample::at_rest(t, self.neutral), 0) };
+        // References: fx, fy, fz - g (gain applied), the yaw rate.
+        let refs = [u[0], u[1], u[2], u[5]];
+        let mut flags = 0;
+        for (ax, r) in m.axes.iter_mut().zip(refs) {
+            if !ax.plan(r) {
+                flags |= CueFlags::HELD;
             }
         }
-        (best.bank, best.next, best.clipped, CueFlags::GOVERNED, lo)
+        let [x, y, z, yaw] = &m.axes;
+        let p = [
+            [x.state[0], y.state[0], z.state[0]],
+            [x.state[1], y.state[1], z.state[1]],
+            [x.input[0], y.input[0], z.input[0]],
+        ];
+        // The y axis's tilt is the roll, the x axis's the pitch (negative: nose up reads as forward).
+        let ang = [
+            [y.state[2], -x.state[2], yaw.state[0]],
+            [y.state[3], -x.state[3], yaw.state[1]],
+            [y.input[1], -x.input[1], yaw.input[0]],
+        ];
+        let sample = self.frame.sample(t, p, ang);
+        if !admissible(&m.model, &mut m.ws, &sample).is_ok() {
+            flags |= CueFlags::BREACH;
+        }
+        m.axes.iter_mut().for_each(AxisMpc::advance);
+        (sample, flags)
     }
 
     /// Cues one vehicle sample: the next platform sample. A NaN or infinite
@@ -865,7 +800,10 @@ impl CueWorkspace {
                 let s = self.next_sample(t, &b);
                 (b, s, clipped, 0, 1.0)
             }
-            Algorithm::Sgp => self.govern(&u, &ut, t),
+            Algorithm::Sgp => {
+                let (s, flags) = self.predictive(&u, t);
+                (self.state, s, false, flags, 1.0)
+            }
         };
         self.state = bank;
         self.steps += 1;
@@ -995,15 +933,6 @@ pub fn fidelity(vehicle: &[VehicleSample], delivered: &[Delivered]) -> Fidelity 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn offsets_start_at_zero_and_increase() {
-        let o = offsets(32, 4.0, 0.01);
-        assert_eq!(o.len(), 32);
-        assert_eq!(o[0], 0);
-        assert_eq!(*o.last().unwrap(), 400);
-        assert!(o.windows(2).all(|w| w[1] > w[0]), "{o:?}");
-    }
 
     #[test]
     fn flags_name_every_bit() {

@@ -31,6 +31,9 @@
 
 pub mod alloc_count;
 pub mod csv_columns;
+pub mod cue_envelope;
+pub mod cue_mpc;
+pub mod cue_qp;
 pub mod cueing;
 pub mod dense;
 pub mod energy;

@@ -1,0 +1,263 @@
+//! The sgp cueing algorithm's model-predictive controller of one axis
+//! (`docs/cueing.md` section 5): a condensed quadratic program over a
+//! move-blocked horizon, solved exactly by [`crate::cue_qp::DualQp`].
+//!
+//! An axis is a double integrator of the head point's translation p
+//! (m; p' = v, v' = a) and, on the horizontal axes, a second one of the tilt
+//! theta (rad; theta' = omega, omega' = alpha) that delivers g theta of
+//! specific force (small angles: a pitch of -theta reads as forward
+//! acceleration). The inputs a, alpha are held over each of `blocks` blocks,
+//! the first one sample long (the input applied now), the others growing
+//! geometrically to the horizon. The cost, over the blocks, weighted by
+//! their lengths tau_k:
+//!
+//!     sum_k tau_k [ (y_k - r)^2 + w_p p_k^2 + w_v v_k^2 + rho_a a_k^2 + rho_alpha alpha_k^2 ]
+//!
+//! with y_k the tracked output at the block's middle (force axes:
+//! a_k + g theta; the yaw axis: its rate v) and r the vehicle's value held
+//! over the horizon (no preview); the p, v terms are the washout that brings
+//! the platform back to neutral. Constraints: |p|, |v|, |theta|, |omega| at
+//! every block's end and |a|, |alpha| within the axis's [`AxisBounds`] (the
+//! verified envelope of `cue_envelope`). The first block's end is the next
+//! sample, so every executed sample is within the bounds exactly.
+//!
+//! The Hessian and the constraint matrix depend on the horizon only and are
+//! factored once; a step forms the linear term and the bounds from the
+//! state and the reference (affine maps built once) and solves.
+
+use crate::cue_qp::{DualQp, QpError};
+
+/// The fraction of each bound the QP keeps free (above the solver's tolerance).
+pub const BOUND_SHRINK: f64 = 1e-5;
+
+/// What an axis tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Track {
+    /// A specific force: a (+ g theta when the axis tilts).
+    Force {
+        /// Whether the axis has a tilt (x, y).
+        tilt: bool,
+    },
+    /// A rate: v (the yaw axis tracks the yaw rate).
+    Rate,
+}
+
+/// The bounds of one axis (all >= 0; 0 pins the quantity at zero).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AxisBounds {
+    /// |p| (m or rad).
+    pub p: f64,
+    /// |v| (m/s or rad/s).
+    pub v: f64,
+    /// |a| (m/s^2 or rad/s^2).
+    pub a: f64,
+    /// |theta| (rad).
+    pub tilt: f64,
+    /// |omega| (rad/s).
+    pub tilt_rate: f64,
+    /// |alpha| (rad/s^2).
+    pub tilt_acc: f64,
+}
+
+/// The cost weights (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisWeights {
+    /// w_p (1/s^4 on force axes).
+    pub position: f64,
+    /// w_v (1/s^2 on force axes).
+    pub velocity: f64,
+    /// rho_a.
+    pub accel: f64,
+    /// rho_alpha ((m/s^2)^2 per (rad/s^2)^2).
+    pub tilt_acc: f64,
+}
+
+/// The block lengths (s): the first `dt`, then geometric, summing to `horizon`
+/// (or `dt` each when the horizon is shorter than that).
+pub fn block_lengths(blocks: usize, horizon: f64, dt: f64) -> Vec<f64> {
+    let total = horizon.max(blocks as f64 * dt);
+    let sum = |q: f64| (0..blocks).map(|k| dt * q.powi(k as i32)).sum::<f64>();
+    let (mut lo, mut hi) = (1.0, 2.0);
+    while sum(hi) < total {
+        hi *= 2.0;
+    }
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if sum(mid) < total {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (0..blocks).map(|k| dt * hi.powi(k as i32)).collect()
+}
+
+/// The MPC of one axis: its QP, its affine maps, its state.
+#[derive(Debug, Clone)]
+pub struct AxisMpc {
+    nu: usize,
+    dt: f64,
+    bounds: AxisBounds,
+    qp: DualQp,
+    /// f = fz [s (4), r, a_prev] (n x 6, row-major).
+    fz: Vec<f64>,
+    /// h = h0 + hs s (m; m x 4).
+    h0: Vec<f64>,
+    hs: Vec<f64>,
+    f: Vec<f64>,
+    h: Vec<f64>,
+    /// [p, v, theta, omega] now.
+    pub state: [f64; 4],
+    /// [a, alpha] applied now (the last step's answer).
+    pub input: [f64; 2],
+}
+
+/// An affine function of [s (4), u (n), r, a_prev].
+type Affine = Vec<f64>;
+
+impl AxisMpc {
+    /// The MPC of an axis tracking `track` within `bounds` at step `dt` (s)
+    /// with `blocks` blocks over `horizon` (s); `g` (m/s^2) for the tilt.
+    pub fn new(
+        track: Track,
+        bounds: AxisBounds,
+        weights: &AxisWeights,
+        blocks: usize,
+        horizon: f64,
+        dt: f64,
+        g: f64,
+    ) -> Result<Self, QpError> {
+        let tilt = track == Track::Force { tilt: true };
+        let nu = if tilt { 2 } else { 1 };
+        let n = nu * blocks;
+        let len = 4 + n + 2;
+        let (ir, iprev) = (4 + n, 4 + n + 1);
+        let unit = |i: usize| -> Affine {
+            let mut v = vec![0.0; len];
+            v[i] = 1.0;
+            v
+        };
+        let comb = |a: &Affine, ca: f64, b: &Affine, cb: f64| -> Affine { a.iter().zip(b).map(|(x, y)| ca * x + cb * y).collect() };
+        let mut s: [Affine; 4] = std::array::from_fn(unit);
+        let zero = vec![0.0; len];
+        // Residual rows (least squares) and constraint rows (coefficient, bound).
+        let mut res: Vec<Affine> = Vec::new();
+        let mut rows: Vec<(Affine, f64)> = Vec::new();
+        for (k, &tau) in block_lengths(blocks, horizon, dt).iter().enumerate() {
+            let a = unit(4 + k * nu);
+            let alpha = if tilt { unit(4 + k * nu + 1) } else { zero.clone() };
+            let at = |s: &[Affine; 4], t: f64| -> [Affine; 4] {
+                let p = comb(&comb(&s[0], 1.0, &s[1], t), 1.0, &a, 0.5 * t * t);
+                let v = comb(&s[1], 1.0, &a, t);
+                let th = comb(&comb(&s[2], 1.0, &s[3], t), 1.0, &alpha, 0.5 * t * t);
+                let om = comb(&s[3], 1.0, &alpha, t);
+                [p, v, th, om]
+            };
+            let mid = at(&s, 0.5 * tau);
+            let end = at(&s, tau);
+            let y = match track {
+                Track::Force { tilt: true } => comb(&a, 1.0, &mid[2], g),
+                Track::Force { tilt: false } => a.clone(),
+                Track::Rate => mid[1].clone(),
+            };
+            let sq = tau.sqrt();
+            res.push(comb(&y, sq, &unit(ir), -sq));
+            res.push(end[0].iter().map(|c| c * (tau * weights.position).sqrt()).collect());
+            res.push(end[1].iter().map(|c| c * (tau * weights.velocity).sqrt()).collect());
+            res.push(a.iter().map(|c| c * (tau * weights.accel).sqrt()).collect());
+            if tilt {
+                res.push(alpha.iter().map(|c| c * (tau * weights.tilt_acc).sqrt()).collect());
+            }
+            // The QP's rows keep BOUND_SHRINK of each bound free: what the
+            // solver's tolerance may exceed them by stays within the bound.
+            let mut bound = |q: &Affine, b: f64| {
+                let b = b * (1.0 - BOUND_SHRINK);
+                rows.push((q.clone(), b));
+                rows.push((q.iter().map(|c| -c).collect(), b));
+            };
+            bound(&end[0], bounds.p);
+            bound(&end[1], bounds.v);
+            bound(&a, bounds.a);
+            if tilt {
+                bound(&end[2], bounds.tilt);
+                bound(&end[3], bounds.tilt_rate);
+                bound(&alpha, bounds.tilt_acc);
+            }
+            s = end;
+        }
+        let _ = iprev;
+        let m = rows.len();
+        let mut h = vec![0.0; n * n];
+        let mut fz = vec![0.0; n * 6];
+        let zidx = [0, 1, 2, 3, ir, iprev];
+        for r in &res {
+            for i in 0..n {
+                let ri = r[4 + i];
+                if ri == 0.0 {
+                    continue;
+                }
+                for j in 0..n {
+                    h[i * n + j] += ri * r[4 + j];
+                }
+                for (c, &zi) in zidx.iter().enumerate() {
+                    fz[i * 6 + c] += ri * r[zi];
+                }
+            }
+        }
+        let mut gm = vec![0.0; m * n];
+        let mut h0 = vec![0.0; m];
+        let mut hs = vec![0.0; m * 4];
+        for (r, (q, b)) in rows.iter().enumerate() {
+            gm[r * n..(r + 1) * n].copy_from_slice(&q[4..4 + n]);
+            h0[r] = *b;
+            for c in 0..4 {
+                hs[r * 4 + c] = -q[c];
+            }
+        }
+        let qp = DualQp::new(&h, n, &gm, m)?;
+        Ok(Self { nu, dt, bounds, qp, fz, h0, hs, f: vec![0.0; n], h: vec![0.0; m], state: [0.0; 4], input: [0.0; 2] })
+    }
+
+    /// Back to rest at zero.
+    pub fn reset(&mut self) {
+        self.state = [0.0; 4];
+        self.input = [0.0; 2];
+        self.qp.reset();
+    }
+
+    /// The bounds.
+    pub fn bounds(&self) -> &AxisBounds {
+        &self.bounds
+    }
+
+    /// The input to apply now for reference `r`, into `self.input`; false
+    /// when the QP had no answer and the axis brakes instead (every rate
+    /// toward zero as fast as the bounds allow).
+    pub fn plan(&mut self, r: f64) -> bool {
+        let z = [self.state[0], self.state[1], self.state[2], self.state[3], r, self.input[0]];
+        for (i, f) in self.f.iter_mut().enumerate() {
+            *f = (0..6).map(|c| self.fz[i * 6 + c] * z[c]).sum();
+        }
+        for (r, h) in self.h.iter_mut().enumerate() {
+            *h = self.h0[r] + (0..4).map(|c| self.hs[r * 4 + c] * self.state[c]).sum::<f64>();
+        }
+        match self.qp.solve(&self.f, &self.h) {
+            Ok(u) => {
+                self.input = [u[0], if self.nu == 2 { u[1] } else { 0.0 }];
+                true
+            }
+            Err(_) => {
+                let b = &self.bounds;
+                self.input = [(-self.state[1] / self.dt).clamp(-b.a, b.a), (-self.state[3] / self.dt).clamp(-b.tilt_acc, b.tilt_acc)];
+                false
+            }
+        }
+    }
+
+    /// The state one step later under the input held (exact for the double integrators).
+    pub fn advance(&mut self) {
+        let (t, [a, al]) = (self.dt, self.input);
+        let [p, v, th, om] = self.state;
+        self.state = [p + v * t + 0.5 * a * t * t, v + a * t, th + om * t + 0.5 * al * t * t, om + al * t];
+    }
+}

@@ -1,0 +1,319 @@
+//! A small dense strictly convex quadratic program with a fixed Hessian and
+//! fixed constraint matrix, solved exactly by the dual active-set method:
+//!
+//!     min_u  1/2 u^T H u + f^T u   subject to   G u <= h
+//!
+//! H (n x n, symmetric positive definite) and G (m x n) are given once
+//! ([`DualQp::new`] factors H and forms the dual Hessian M = G H^-1 G^T);
+//! each [`DualQp::solve`] takes a new f and h. The dual problem
+//!
+//!     min_{lambda >= 0}  1/2 lambda^T M lambda + d^T lambda,   d = h - G u0,   u0 = -H^-1 f
+//!
+//! is a non-negative least-squares problem (M = B^T B with B = L^-1 G^T, H = L L^T),
+//! solved by Lawson and Hanson's active-set algorithm (Solving Least Squares
+//! Problems, 1974, ch. 23; the same method as Goldfarb and Idnani's dual
+//! QP in its simplest form): finite, exact to rounding, and warm-started
+//! from the previous call's active set. The primal answer is
+//! u = u0 - H^-1 G^T lambda. This is the model-predictive cueing's solver
+//! (`cue_mpc`); it allocates only in `new`.
+
+/// Why a QP has no answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum QpError {
+    /// H is not symmetric positive definite (`new`).
+    #[error("the Hessian is not positive definite")]
+    NotPositiveDefinite,
+    /// The constraints admit no point (the dual is unbounded), or the active
+    /// set grew dependent: no answer within the iteration cap.
+    #[error("the constraints admit no point")]
+    Infeasible,
+}
+
+/// The dual's diagonal regularization, relative to its largest diagonal entry.
+pub const REGULARIZATION: f64 = 1e-12;
+
+/// How far the answer may exceed a row, relative to the largest |h|.
+pub const FEASIBILITY_TOL: f64 = 1e-7;
+
+/// The workspace of one QP shape (see the module doc).
+#[derive(Debug, Clone)]
+pub struct DualQp {
+    n: usize,
+    m: usize,
+    /// H^-1 (n x n, row-major).
+    hinv: Vec<f64>,
+    /// G (m x n, row-major).
+    g: Vec<f64>,
+    /// H^-1 G^T (n x m, row-major).
+    hinv_gt: Vec<f64>,
+    /// M = G H^-1 G^T (m x m, row-major).
+    mm: Vec<f64>,
+    /// The free (active) set of the dual, in the order added.
+    free: Vec<usize>,
+    /// The active set of the last answer (the next call's warm start).
+    warm: Vec<usize>,
+    lam: Vec<f64>,
+    d: Vec<f64>,
+    u0: Vec<f64>,
+    u: Vec<f64>,
+    z: Vec<f64>,
+    chol: Vec<f64>,
+    /// Rows found dependent on the free set in this solve (not tried again).
+    skip: Vec<bool>,
+    /// Largest |M_ii|, the scale of the tolerances.
+    scale: f64,
+}
+
+/// Cholesky factor of the k x k symmetric matrix in `a` (row-major, stride
+/// `stride`) into `l` (lower, stride k); false when not positive definite
+/// to `tol`.
+fn cholesky(a: impl Fn(usize, usize) -> f64, k: usize, l: &mut [f64], tol: f64) -> bool {
+    for i in 0..k {
+        for j in 0..=i {
+            let mut s = a(i, j);
+            for p in 0..j {
+                s -= l[i * k + p] * l[j * k + p];
+            }
+            if i == j {
+                if s <= tol {
+                    return false;
+                }
+                l[i * k + i] = s.sqrt();
+            } else {
+                l[i * k + j] = s / l[j * k + j];
+            }
+        }
+    }
+    true
+}
+
+/// Solves L L^T x = b in place (L from [`cholesky`], stride k).
+fn chol_solve(l: &[f64], k: usize, x: &mut [f64]) {
+    for i in 0..k {
+        let mut s = x[i];
+        for p in 0..i {
+            s -= l[i * k + p] * x[p];
+        }
+        x[i] = s / l[i * k + i];
+    }
+    for i in (0..k).rev() {
+        let mut s = x[i];
+        for p in i + 1..k {
+            s -= l[p * k + i] * x[p];
+        }
+        x[i] = s / l[i * k + i];
+    }
+}
+
+impl DualQp {
+    /// The QP of Hessian `h` (n x n, row-major) and constraint matrix `g`
+    /// (m x n, row-major).
+    pub fn new(h: &[f64], n: usize, g: &[f64], m: usize) -> Result<Self, QpError> {
+        assert!(h.len() == n * n && g.len() == m * n, "shapes");
+        let mut l = vec![0.0; n * n];
+        let hscale = (0..n).map(|i| h[i * n + i].abs()).fold(0.0, f64::max);
+        if !cholesky(|i, j| 0.5 * (h[i * n + j] + h[j * n + i]), n, &mut l, 1e-14 * hscale.max(f64::MIN_POSITIVE)) {
+            return Err(QpError::NotPositiveDefinite);
+        }
+        let mut hinv = vec![0.0; n * n];
+        let mut col = vec![0.0; n];
+        for j in 0..n {
+            col.fill(0.0);
+            col[j] = 1.0;
+            chol_solve(&l, n, &mut col);
+            for i in 0..n {
+                hinv[i * n + j] = col[i];
+            }
+        }
+        let mut hinv_gt = vec![0.0; n * m];
+        for i in 0..n {
+            for r in 0..m {
+                hinv_gt[i * m + r] = (0..n).map(|p| hinv[i * n + p] * g[r * n + p]).sum();
+            }
+        }
+        let mut mm = vec![0.0; m * m];
+        for r in 0..m {
+            for c in 0..m {
+                mm[r * m + c] = (0..n).map(|p| g[r * n + p] * hinv_gt[p * m + c]).sum();
+            }
+        }
+        let scale = (0..m).map(|i| mm[i * m + i]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+        // M is only semidefinite (m > n rows): a diagonal of REGULARIZATION
+        // times its scale makes every M_FF definite, so the entering row's
+        // multiplier is positive and the active set never cycles; it lets a
+        // row be exceeded by REGULARIZATION * scale * lambda at most.
+        for i in 0..m {
+            mm[i * m + i] += REGULARIZATION * scale;
+        }
+        Ok(Self {
+            n,
+            m,
+            hinv,
+            g: g.to_vec(),
+            hinv_gt,
+            mm,
+            free: Vec::with_capacity(m),
+            warm: Vec::with_capacity(m),
+            lam: vec![0.0; m],
+            d: vec![0.0; m],
+            u0: vec![0.0; n],
+            u: vec![0.0; n],
+            z: vec![0.0; m],
+            chol: vec![0.0; m * m],
+            skip: vec![false; m],
+            scale,
+        })
+    }
+
+    /// Variables.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Constraint rows.
+    pub fn m(&self) -> usize {
+        self.m
+    }
+
+    /// Forgets the warm start.
+    pub fn reset(&mut self) {
+        self.warm.clear();
+    }
+
+    /// The multipliers of the last answer (one per row, >= 0).
+    pub fn multipliers(&self) -> &[f64] {
+        &self.lam
+    }
+
+    /// Solves M_FF z_F = -d_F for the current free set into `self.z[..k]`;
+    /// false when M_FF is not positive definite (dependent rows).
+    fn free_solve(&mut self) -> bool {
+        let k = self.free.len();
+        let (m, free, mm) = (self.m, &self.free, &self.mm);
+        if !cholesky(|i, j| mm[free[i] * m + free[j]], k, &mut self.chol, 0.5 * REGULARIZATION * self.scale) {
+            return false;
+        }
+        for (i, &r) in self.free.iter().enumerate() {
+            self.z[i] = -self.d[r];
+        }
+        chol_solve(&self.chol, k, &mut self.z[..k]);
+        true
+    }
+
+    /// The minimizer for linear term `f` (n) and bounds `h` (m); allocation-free.
+    pub fn solve(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
+        let (n, m) = (self.n, self.m);
+        for i in 0..n {
+            self.u0[i] = -(0..n).map(|p| self.hinv[i * n + p] * f[p]).sum::<f64>();
+        }
+        for r in 0..m {
+            self.d[r] = h[r] - (0..n).map(|p| self.g[r * n + p] * self.u0[p]).sum::<f64>();
+        }
+        let dscale = self.d.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
+        let tol = 1e-10 * dscale;
+        self.skip.fill(false);
+        self.lam.fill(0.0);
+        self.free.clear();
+        // Warm start: the last active set, if its multipliers are all positive now.
+        if !self.warm.is_empty() {
+            self.free.extend_from_slice(&self.warm);
+            if self.free_solve() && self.z[..self.free.len()].iter().all(|&v| v > 0.0) {
+                for (i, &r) in self.free.iter().enumerate() {
+                    self.lam[r] = self.z[i];
+                }
+            } else {
+                self.free.clear();
+            }
+        }
+        let mut ok = false;
+        for _ in 0..3 * m + 10 {
+            // The dual gradient w = M lambda + d; the most negative outside F enters.
+            let mut best = (usize::MAX, -tol);
+            for r in 0..m {
+                if self.skip[r] || self.lam[r] > 0.0 || self.free.contains(&r) {
+                    continue;
+                }
+                let w = self.d[r] + self.free.iter().map(|&c| self.mm[r * m + c] * self.lam[c]).sum::<f64>();
+                if w < best.1 {
+                    best = (r, w);
+                }
+            }
+            if best.0 == usize::MAX {
+                ok = true;
+                break;
+            }
+            self.free.push(best.0);
+            // Inner loop: keep the multipliers non-negative.
+            let mut inner_ok = false;
+            for _ in 0..m + 1 {
+                if !self.free_solve() {
+                    // Dependent on the free set (rounding at a degenerate
+                    // vertex): drop it; the primal check below decides.
+                    if let Some(pos) = self.free.iter().position(|&r| r == best.0) {
+                        self.free.remove(pos);
+                        self.skip[best.0] = true;
+                        inner_ok = self.free_solve();
+                        if inner_ok {
+                            for (i, &r) in self.free.iter().enumerate() {
+                                self.lam[r] = self.z[i];
+                            }
+                        }
+                    }
+                    break;
+                }
+                let k = self.free.len();
+                if self.z[..k].iter().all(|&v| v > 0.0) {
+                    for (i, &r) in self.free.iter().enumerate() {
+                        self.lam[r] = self.z[i];
+                    }
+                    inner_ok = true;
+                    break;
+                }
+                let mut alpha = f64::INFINITY;
+                for (i, &r) in self.free.iter().enumerate() {
+                    if self.z[i] <= 0.0 {
+                        let l = self.lam[r];
+                        alpha = alpha.min(l / (l - self.z[i]));
+                    }
+                }
+                for (i, &r) in self.free.iter().enumerate() {
+                    self.lam[r] += alpha * (self.z[i] - self.lam[r]);
+                }
+                let lam = &mut self.lam;
+                self.free.retain(|&r| {
+                    if lam[r] <= 1e-15 * dscale {
+                        lam[r] = 0.0;
+                        false
+                    } else {
+                        true
+                    }
+                });
+
+            }
+            if !inner_ok {
+                break;
+            }
+        }
+        self.warm.clear();
+        if std::env::var("QPDBG").is_ok() { eprintln!("ok {ok} free {:?} skip {}", self.free, self.skip.iter().filter(|v| **v).count()); }
+        if !ok {
+            return Err(QpError::Infeasible);
+        }
+        self.warm.extend_from_slice(&self.free);
+        for i in 0..n {
+            self.u[i] = self.u0[i] - (0..m).map(|r| self.hinv_gt[i * m + r] * self.lam[r]).sum::<f64>();
+        }
+        // The primal answer must satisfy the rows (the dual's optimality says
+        // so, rounding and the regularization aside: to FEASIBILITY_TOL of
+        // the largest |h|).
+        let htol = FEASIBILITY_TOL * h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for r in 0..m {
+            let gu: f64 = (0..n).map(|p| self.g[r * n + p] * self.u[p]).sum();
+            if gu > h[r] + htol {
+                if std::env::var("QPDBG").is_ok() { eprintln!("row {r} {gu} > {}", h[r]); }
+                return Err(QpError::Infeasible);
+            }
+        }
+        Ok(&self.u)
+    }
+}
