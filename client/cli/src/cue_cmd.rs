@@ -25,8 +25,9 @@ use crate::plot::{draw_legend, mesh_style, time_span, titled, width, write_figur
 /// The cueing algorithm (`--algorithm`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum AlgorithmArg {
-    /// Force-aware: the washout filters driven by a reference governor that
-    /// keeps the predicted motion within the stroke and every limit.
+    /// Force-aware: a model-predictive controller of the delivered specific
+    /// force within an envelope of the platform verified against the stroke
+    /// and every limit.
     Sgp,
     /// The classical washout (Reid and Nahon 1985).
     Classical,
@@ -67,8 +68,9 @@ pub struct CueArgs {
     /// Output CSV file, or - for stdout: the trajectory columns
     /// (t,x..phi_z,vx..dphi_z,ax..ddphi_z, which `sgp solve` reads as they
     /// are), then fx,fy,fz,wz (the vehicle's), fx_d,fy_d,fz_d,wz_d (what the
-    /// platform delivers at the head), tau1..tau6 (N), d1..d6 (m), kappa (the
-    /// governor's cut, 1 = none), cue (ok, governed, held, tilt_clipped),
+    /// platform delivers at the head), tau1..tau6 (N), d1..d6 (m), kappa (1;
+    /// kept for the layout), cue (ok, governed: an axis's full horizon had
+    /// no plan, held: an axis braked, tilt_clipped, breach),
     /// status (the solve's) and limit (the limits broken, joined by +).
     #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
     pub out: String,
@@ -291,7 +293,7 @@ fn print_summary(config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) {
         if config.fit_gain { " (fitted)" } else { "" }
     );
     if cue.algorithm == Algorithm::Sgp {
-        eprintln!("governor: {} samples cut (governed), {} held", r.governed, r.held);
+        eprintln!("mpc: {} samples planned for the next sample only (governed), {} braked (held)", r.governed, r.held);
     }
     if r.tilt_clipped > 0 {
         eprintln!("tilt capped at tilt_max: {} samples", r.tilt_clipped);

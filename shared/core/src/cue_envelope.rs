@@ -98,17 +98,21 @@ pub struct Envelope {
     pub accel: [f64; 6],
 }
 
+/// The heave's share of the translation box (heave is not in the fidelity metric).
+const Z_SHARE: f64 = 0.1;
+/// The yaw's share of the tilt box.
+const YAW_SHARE: f64 = 0.2;
 /// The pose shapes tried: [translation, tilt] fractions of the stroke's
 /// half width (z: half of it) and `tilt_max` (yaw: half of it).
-const POSE_SHAPES: [[f64; 2]; 4] = [[1.0, 1.0], [0.4, 1.0], [0.15, 1.0], [0.4, 0.5]];
+const POSE_SHAPES: [[f64; 2]; 5] = [[1.0, 1.0], [0.4, 1.0], [0.15, 1.0], [0.05, 1.0], [0.4, 0.5]];
 /// The fractions of the largest geometric pose box tried (room left for forces).
 const POSE_FRACTIONS: [f64; 3] = [1.0, 0.7, 0.45];
 /// Translational and yaw rate shape per unit s_v (m/s; yaw rad/s per m/s).
-const RATE_SHAPE: [f64; 6] = [1.0, 1.0, 0.5, 0.0, 0.0, 1.0];
+const RATE_SHAPE: [f64; 6] = [1.0, 1.0, 0.2, 0.0, 0.0, 0.5];
 /// Largest s_v (m/s).
 const RATE_MAX: f64 = 0.5;
 /// Acceleration shape per unit s_a (m/s^2; angles rad/s^2 per m/s^2).
-const ACCEL_SHAPE: [f64; 6] = [1.0, 1.0, 0.5, 1.0, 1.0, 0.5];
+const ACCEL_SHAPE: [f64; 6] = [1.0, 1.0, 0.2, 0.3, 0.3, 0.2];
 /// Largest s_a (m/s^2).
 const ACCEL_MAX: f64 = 20.0;
 
@@ -125,7 +129,15 @@ fn grid3(k: usize, b: &[f64; 6]) -> [f64; 6] {
 
 /// The corner `k` < 64 of the box `b` (k = 64: its centre).
 fn corner(k: usize, b: &[f64; 6]) -> [f64; 6] {
-    std::array::from_fn(|j| if k == 64 { 0.0 } else if k >> j & 1 == 1 { b[j] } else { -b[j] })
+    std::array::from_fn(|j| {
+        if k == 64 {
+            0.0
+        } else if k >> j & 1 == 1 {
+            b[j]
+        } else {
+            -b[j]
+        }
+    })
 }
 
 /// Whether `s` solves on `model` with no limit broken.
@@ -153,7 +165,8 @@ pub fn fit(model: &Platform, frame: &HeadFrame, tilt_max: f64, tilt_rate_max: f6
     let half = model.stroke().map_or(0.5, |s| 0.5 * (s.max - s.min));
     let mut best: Option<(f64, Envelope)> = None;
     for [ft, fr] in POSE_SHAPES {
-        let shape = [ft * half, ft * half, 0.5 * ft * half, fr * tilt_max, fr * tilt_max, 0.5 * fr * tilt_max];
+        let shape =
+            [ft * half, ft * half, Z_SHARE * ft * half, fr * tilt_max, fr * tilt_max, YAW_SHARE * fr * tilt_max];
         let Some(s_p) = largest_pose_scale(model, &mut ws, frame, &shape) else { continue };
         for c in POSE_FRACTIONS {
             let pose = shape.map(|v| v * s_p * c);

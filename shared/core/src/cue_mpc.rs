@@ -70,6 +70,9 @@ pub struct AxisWeights {
     pub accel: f64,
     /// rho_alpha ((m/s^2)^2 per (rad/s^2)^2).
     pub tilt_acc: f64,
+    /// T_r (s): the reference predicted as r e^(-t / T_r) over the horizon
+    /// (infinite: held).
+    pub reference_time: f64,
 }
 
 /// The block lengths (s): the first `dt`, then geometric, summing to `horizon`
@@ -98,14 +101,15 @@ pub struct AxisMpc {
     nu: usize,
     dt: f64,
     bounds: AxisBounds,
-    qp: DualQp,
+    /// Every block's constraints.
+    full: Rows,
+    /// The relaxed QP: the inputs' bounds and the next sample's state only
+    /// (when the full one has no answer: move blocking does not keep the
+    /// last plan's tail feasible).
+    next: Rows,
     /// f = fz [s (4), r, a_prev] (n x 6, row-major).
     fz: Vec<f64>,
-    /// h = h0 + hs s (m; m x 4).
-    h0: Vec<f64>,
-    hs: Vec<f64>,
     f: Vec<f64>,
-    h: Vec<f64>,
     /// [p, v, theta, omega] now.
     pub state: [f64; 4],
     /// [a, alpha] applied now (the last step's answer).
@@ -114,6 +118,54 @@ pub struct AxisMpc {
 
 /// An affine function of [s (4), u (n), r, a_prev].
 type Affine = Vec<f64>;
+
+/// A QP's constraint rows G u <= h0 + hs s and its solver.
+#[derive(Debug, Clone)]
+struct Rows {
+    qp: DualQp,
+    h0: Vec<f64>,
+    /// m x 4, row-major.
+    hs: Vec<f64>,
+    h: Vec<f64>,
+}
+
+impl Rows {
+    /// The rows (coefficients over [s, u, ..], bound) with Hessian `hess` (n x n).
+    fn new(rows: &[(Affine, f64)], hess: &[f64], n: usize) -> Result<Self, QpError> {
+        let m = rows.len();
+        let mut gm = vec![0.0; m * n];
+        let mut h0 = vec![0.0; m];
+        let mut hs = vec![0.0; m * 4];
+        for (r, (q, b)) in rows.iter().enumerate() {
+            gm[r * n..(r + 1) * n].copy_from_slice(&q[4..4 + n]);
+            h0[r] = *b;
+            for c in 0..4 {
+                hs[r * 4 + c] = -q[c];
+            }
+        }
+        Ok(Self { qp: DualQp::new(hess, n, &gm, m)?, h0, hs, h: vec![0.0; m] })
+    }
+
+    /// The minimizer for linear term `f` at state `s`.
+    fn solve(&mut self, f: &[f64], s: &[f64; 4]) -> Result<&[f64], QpError> {
+        for (r, h) in self.h.iter_mut().enumerate() {
+            *h = self.h0[r] + (0..4).map(|c| self.hs[r * 4 + c] * s[c]).sum::<f64>();
+        }
+        self.qp.solve(f, &self.h)
+    }
+}
+
+/// How a step's input was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Plan {
+    /// The full QP: every block's constraints.
+    Full,
+    /// The relaxed QP: the next sample's constraints only.
+    Next,
+    /// Neither had an answer (rounding at the invariant set's edge): every
+    /// rate braked toward zero within the input bounds.
+    Brake,
+}
 
 impl AxisMpc {
     /// The MPC of an axis tracking `track` within `bounds` at step `dt` (s)
@@ -137,13 +189,19 @@ impl AxisMpc {
             v[i] = 1.0;
             v
         };
-        let comb = |a: &Affine, ca: f64, b: &Affine, cb: f64| -> Affine { a.iter().zip(b).map(|(x, y)| ca * x + cb * y).collect() };
+        let comb = |a: &Affine, ca: f64, b: &Affine, cb: f64| -> Affine {
+            a.iter().zip(b).map(|(x, y)| ca * x + cb * y).collect()
+        };
         let mut s: [Affine; 4] = std::array::from_fn(unit);
         let zero = vec![0.0; len];
         // Residual rows (least squares) and constraint rows (coefficient, bound).
         let mut res: Vec<Affine> = Vec::new();
         let mut rows: Vec<(Affine, f64)> = Vec::new();
+        let mut rows_next: Vec<(Affine, f64)> = Vec::new();
+        let mut t0 = 0.0;
         for (k, &tau) in block_lengths(blocks, horizon, dt).iter().enumerate() {
+            let decay = (-(t0 + 0.5 * tau) / weights.reference_time).exp();
+            t0 += tau;
             let a = unit(4 + k * nu);
             let alpha = if tilt { unit(4 + k * nu + 1) } else { zero.clone() };
             let at = |s: &[Affine; 4], t: f64| -> [Affine; 4] {
@@ -161,7 +219,7 @@ impl AxisMpc {
                 Track::Rate => mid[1].clone(),
             };
             let sq = tau.sqrt();
-            res.push(comb(&y, sq, &unit(ir), -sq));
+            res.push(comb(&y, sq, &unit(ir), -sq * decay));
             res.push(end[0].iter().map(|c| c * (tau * weights.position).sqrt()).collect());
             res.push(end[1].iter().map(|c| c * (tau * weights.velocity).sqrt()).collect());
             res.push(a.iter().map(|c| c * (tau * weights.accel).sqrt()).collect());
@@ -170,23 +228,40 @@ impl AxisMpc {
             }
             // The QP's rows keep BOUND_SHRINK of each bound free: what the
             // solver's tolerance may exceed them by stays within the bound.
-            let mut bound = |q: &Affine, b: f64| {
+            // `next`: whether the relaxed QP keeps the row too (the inputs
+            // and the next sample's state).
+            // Level 0, 1: the full and the relaxed QP keep the row; 2: the full only.
+            let mut bound = |q: &Affine, b: f64, level: u8| {
                 let b = b * (1.0 - BOUND_SHRINK);
-                rows.push((q.clone(), b));
-                rows.push((q.iter().map(|c| -c).collect(), b));
+                for sign in [1.0, -1.0] {
+                    let row: Affine = q.iter().map(|c| sign * c).collect();
+                    if level <= 1 {
+                        rows_next.push((row.clone(), b));
+                    }
+                    rows.push((row, b));
+                }
             };
-            bound(&end[0], bounds.p);
-            bound(&end[1], bounds.v);
-            bound(&a, bounds.a);
+            let state_level = if k == 0 { 1 } else { 2 };
+            bound(&end[0], bounds.p, state_level);
+            bound(&end[1], bounds.v, state_level);
+            // Braking room: |p + v v_max / a_max| <= p_max, so braking at
+            // a_max from there stays within |p| <= p_max (an invariant set:
+            // the relaxed QP always has the braking input).
+            if bounds.a > 0.0 {
+                bound(&comb(&end[0], 1.0, &end[1], bounds.v / bounds.a), bounds.p, state_level);
+            }
+            bound(&a, bounds.a, 0);
             if tilt {
-                bound(&end[2], bounds.tilt);
-                bound(&end[3], bounds.tilt_rate);
-                bound(&alpha, bounds.tilt_acc);
+                bound(&end[2], bounds.tilt, state_level);
+                bound(&end[3], bounds.tilt_rate, state_level);
+                if bounds.tilt_acc > 0.0 {
+                    let tb = bounds.tilt_rate / bounds.tilt_acc;
+                    bound(&comb(&end[2], 1.0, &end[3], tb), bounds.tilt, state_level);
+                }
+                bound(&alpha, bounds.tilt_acc, 0);
             }
             s = end;
         }
-        let _ = iprev;
-        let m = rows.len();
         let mut h = vec![0.0; n * n];
         let mut fz = vec![0.0; n * 6];
         let zidx = [0, 1, 2, 3, ir, iprev];
@@ -204,25 +279,23 @@ impl AxisMpc {
                 }
             }
         }
-        let mut gm = vec![0.0; m * n];
-        let mut h0 = vec![0.0; m];
-        let mut hs = vec![0.0; m * 4];
-        for (r, (q, b)) in rows.iter().enumerate() {
-            gm[r * n..(r + 1) * n].copy_from_slice(&q[4..4 + n]);
-            h0[r] = *b;
-            for c in 0..4 {
-                hs[r * 4 + c] = -q[c];
-            }
-        }
-        let qp = DualQp::new(&h, n, &gm, m)?;
-        Ok(Self { nu, dt, bounds, qp, fz, h0, hs, f: vec![0.0; n], h: vec![0.0; m], state: [0.0; 4], input: [0.0; 2] })
+        let full = Rows::new(&rows, &h, n)?;
+        let next = Rows::new(&rows_next, &h, n)?;
+        let f = vec![0.0; n];
+        Ok(Self { nu, dt, bounds, full, next, fz, f, state: [0.0; 4], input: [0.0; 2] })
     }
 
     /// Back to rest at zero.
     pub fn reset(&mut self) {
         self.state = [0.0; 4];
         self.input = [0.0; 2];
-        self.qp.reset();
+        self.full.qp.reset();
+        self.next.qp.reset();
+    }
+
+    /// Rows active in the full QP's last answer.
+    pub fn active(&self) -> usize {
+        self.full.qp.active()
     }
 
     /// The bounds.
@@ -230,28 +303,26 @@ impl AxisMpc {
         &self.bounds
     }
 
-    /// The input to apply now for reference `r`, into `self.input`; false
-    /// when the QP had no answer and the axis brakes instead (every rate
-    /// toward zero as fast as the bounds allow).
-    pub fn plan(&mut self, r: f64) -> bool {
+    /// The input to apply now for reference `r`, into `self.input`, and how
+    /// it was found: the full QP, else the relaxed one, else braking.
+    pub fn plan(&mut self, r: f64) -> Plan {
         let z = [self.state[0], self.state[1], self.state[2], self.state[3], r, self.input[0]];
         for (i, f) in self.f.iter_mut().enumerate() {
             *f = (0..6).map(|c| self.fz[i * 6 + c] * z[c]).sum();
         }
-        for (r, h) in self.h.iter_mut().enumerate() {
-            *h = self.h0[r] + (0..4).map(|c| self.hs[r * 4 + c] * self.state[c]).sum::<f64>();
+        let two = self.nu == 2;
+        if let Ok(u) = self.full.solve(&self.f, &self.state) {
+            self.input = [u[0], if two { u[1] } else { 0.0 }];
+            return Plan::Full;
         }
-        match self.qp.solve(&self.f, &self.h) {
-            Ok(u) => {
-                self.input = [u[0], if self.nu == 2 { u[1] } else { 0.0 }];
-                true
-            }
-            Err(_) => {
-                let b = &self.bounds;
-                self.input = [(-self.state[1] / self.dt).clamp(-b.a, b.a), (-self.state[3] / self.dt).clamp(-b.tilt_acc, b.tilt_acc)];
-                false
-            }
+        if let Ok(u) = self.next.solve(&self.f, &self.state) {
+            self.input = [u[0], if two { u[1] } else { 0.0 }];
+            return Plan::Next;
         }
+        let b = &self.bounds;
+        self.input =
+            [(-self.state[1] / self.dt).clamp(-b.a, b.a), (-self.state[3] / self.dt).clamp(-b.tilt_acc, b.tilt_acc)];
+        Plan::Brake
     }
 
     /// The state one step later under the input held (exact for the double integrators).

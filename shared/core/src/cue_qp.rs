@@ -32,6 +32,9 @@ pub enum QpError {
 /// The dual's diagonal regularization, relative to its largest diagonal entry.
 pub const REGULARIZATION: f64 = 1e-12;
 
+/// Refinement steps of the active multipliers (see `refine`).
+const REFINE_STEPS: usize = 4;
+
 /// How far the answer may exceed a row, relative to the largest |h|.
 pub const FEASIBILITY_TOL: f64 = 1e-7;
 
@@ -180,6 +183,11 @@ impl DualQp {
         self.warm.clear();
     }
 
+    /// Rows active (multiplier > 0) in the last answer.
+    pub fn active(&self) -> usize {
+        self.warm.len()
+    }
+
     /// The multipliers of the last answer (one per row, >= 0).
     pub fn multipliers(&self) -> &[f64] {
         &self.lam
@@ -198,6 +206,41 @@ impl DualQp {
         }
         chol_solve(&self.chol, k, &mut self.z[..k]);
         true
+    }
+
+    /// Iterative refinement of the free multipliers toward the solution of
+    /// the unregularized M_FF lambda_F = -d_F (proximal-point steps on the
+    /// regularized factor), kept only while they stay positive: removes
+    /// the regularization's bias from the active rows.
+    fn refine(&mut self) {
+        let k = self.free.len();
+        if k == 0 {
+            return;
+        }
+        let (m, eps) = (self.m, REGULARIZATION * self.scale);
+        {
+            let (free, mm) = (&self.free, &self.mm);
+            if !cholesky(|i, j| mm[free[i] * m + free[j]], k, &mut self.chol, 0.5 * eps) {
+                return;
+            }
+        }
+        for _ in 0..REFINE_STEPS {
+            for i in 0..k {
+                let ri = self.free[i];
+                let mut v = -self.d[ri] + eps * self.lam[ri];
+                for &rj in &self.free {
+                    v -= self.mm[ri * m + rj] * self.lam[rj];
+                }
+                self.z[i] = v;
+            }
+            chol_solve(&self.chol, k, &mut self.z[..k]);
+            if (0..k).any(|i| self.lam[self.free[i]] + self.z[i] <= 0.0) {
+                return;
+            }
+            for i in 0..k {
+                self.lam[self.free[i]] += self.z[i];
+            }
+        }
     }
 
     /// The minimizer for linear term `f` (n) and bounds `h` (m); allocation-free.
@@ -288,18 +331,17 @@ impl DualQp {
                         true
                     }
                 });
-
             }
             if !inner_ok {
                 break;
             }
         }
         self.warm.clear();
-        if std::env::var("QPDBG").is_ok() { eprintln!("ok {ok} free {:?} skip {}", self.free, self.skip.iter().filter(|v| **v).count()); }
         if !ok {
             return Err(QpError::Infeasible);
         }
         self.warm.extend_from_slice(&self.free);
+        self.refine();
         for i in 0..n {
             self.u[i] = self.u0[i] - (0..m).map(|r| self.hinv_gt[i * m + r] * self.lam[r]).sum::<f64>();
         }
@@ -310,7 +352,6 @@ impl DualQp {
         for r in 0..m {
             let gu: f64 = (0..n).map(|p| self.g[r * n + p] * self.u[p]).sum();
             if gu > h[r] + htol {
-                if std::env::var("QPDBG").is_ok() { eprintln!("row {r} {gu} > {}", h[r]); }
                 return Err(QpError::Infeasible);
             }
         }

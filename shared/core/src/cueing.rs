@@ -32,7 +32,7 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use crate::cue_envelope::{self, Envelope, HeadFrame};
-use crate::cue_mpc::{AxisBounds, AxisMpc, AxisWeights, Track};
+use crate::cue_mpc::{AxisBounds, AxisMpc, AxisWeights, Plan, Track};
 use crate::limits;
 use crate::maneuver::{VehicleMotion, VehicleSample, VEHICLE_COLUMNS};
 use crate::platform::{InvalidPlatform, Platform};
@@ -580,7 +580,8 @@ fn tightened(model: &Platform, margin: f64) -> Platform {
 }
 
 /// The cost weights of every axis's MPC (`docs/cueing.md` section 5).
-pub const MPC_WEIGHTS: AxisWeights = AxisWeights { position: 0.5, velocity: 0.5, accel: 1e-3, tilt_acc: 1e-2 };
+pub const MPC_WEIGHTS: AxisWeights =
+    AxisWeights { position: 0.5, velocity: 0.5, accel: 1e-3, tilt_acc: 1e-2, reference_time: 1.0 };
 
 impl Mpc {
     /// The envelope on the model tightened by the margin and the four axes' MPCs.
@@ -641,19 +642,13 @@ impl CueWorkspace {
             Algorithm::Classical => None,
             Algorithm::Sgp => Some(Box::new(Mpc::new(model, cue, &frame, dt, g)?)),
         };
-        Ok(Self {
-            cue: *cue,
-            dt,
-            g,
-            neutral,
-            trans,
-            tilt,
-            rot,
-            state: Bank::default(),
-            frame,
-            mpc,
-            steps: 0,
-        })
+        Ok(Self { cue: *cue, dt, g, neutral, trans, tilt, rot, state: Bank::default(), frame, mpc, steps: 0 })
+    }
+
+    /// Constraint rows active in the last step's MPC plans, over the axes
+    /// (0 for the classical algorithm).
+    pub fn active_constraints(&self) -> usize {
+        self.mpc.as_ref().map_or(0, |m| m.axes.iter().map(AxisMpc::active).sum())
     }
 
     /// The sgp algorithm's motion envelope (none for the classical).
@@ -762,9 +757,11 @@ impl CueWorkspace {
         let refs = [u[0], u[1], u[2], u[5]];
         let mut flags = 0;
         for (ax, r) in m.axes.iter_mut().zip(refs) {
-            if !ax.plan(r) {
-                flags |= CueFlags::HELD;
-            }
+            flags |= match ax.plan(r) {
+                Plan::Full => 0,
+                Plan::Next => CueFlags::GOVERNED,
+                Plan::Brake => CueFlags::HELD,
+            };
         }
         let [x, y, z, yaw] = &m.axes;
         let p = [
@@ -779,7 +776,10 @@ impl CueWorkspace {
             [y.input[1], -x.input[1], yaw.input[0]],
         ];
         let sample = self.frame.sample(t, p, ang);
-        if !admissible(&m.model, &mut m.ws, &sample).is_ok() {
+        // Solved and checked on the model itself (allocation-free, unlike `admissible`'s reason).
+        let clear = substructure::solve(&m.model, &mut m.ws, &sample).is_ok()
+            && limits::check(&m.model, &sample.x, m.ws.solution()).is_clear();
+        if !clear {
             flags |= CueFlags::BREACH;
         }
         m.axes.iter_mut().for_each(AxisMpc::advance);

@@ -189,11 +189,19 @@ fn cue(model: &Platform, algorithm: Algorithm, gain: f64, m: Maneuver, dt: f64) 
 /// (what `sgp solve` of the output checks), on every maneuver and both
 /// reference platforms with limits; the fitted gain is the boundary (a
 /// gain 2 % above it breaks a limit, unless it is 1).
+///
+/// And the fidelity goal as far as it is reached (`docs/cueing.md` section
+/// 10): the sgp algorithm's specific-force RMSE is below the fitted
+/// classical's in the mean over the maneuvers with an x, y signal, by
+/// MEAN_GAIN on each platform (measured: -4 % on tsai2000, -11 % on desk6 at
+/// 50 Hz), and by 25 % on desk6's sustained acceleration (measured -35 %).
 #[test]
 fn zero_violations_on_every_maneuver_for_both_algorithms() {
+    const MEAN_GAIN: f64 = 0.03;
     let dt = 0.02;
     for name in ["tsai2000", "desk6"] {
         let model = cue_platform(name, "");
+        let mut changes = Vec::new();
         for m in Maneuver::ALL {
             let motion = m.samples(model.gravity(), dt);
             let classical = model.cueing().with_algorithm(Algorithm::Classical);
@@ -206,6 +214,66 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
                 assert!(over > 0, "{name} {}: gain {k} is not the largest", m.name());
             }
             assert!(fs.rmse_xy.is_finite());
+            let (_, fc) = cue(&model, Algorithm::Classical, k, m, dt);
+            if fc.rmse_xy > 1e-9 {
+                changes.push(fs.rmse_xy / fc.rmse_xy - 1.0);
+            }
+            if name == "desk6" && m == Maneuver::Acceleration {
+                assert!(fs.rmse_xy < 0.75 * fc.rmse_xy, "{name} acceleration: sgp {fs:?} classical {fc:?}");
+            }
+        }
+        let mean = changes.iter().sum::<f64>() / changes.len() as f64;
+        assert!(mean < -MEAN_GAIN, "{name}: mean RMSE change sgp vs classical {:.1} %", 100.0 * mean);
+    }
+}
+
+/// The sgp algorithm's envelope is within the limits of the model itself
+/// (not only of the tightened one it was fitted on): random states inside
+/// it, and its corners, solve with no limit broken; every sgp sample is
+/// inside it.
+#[test]
+fn the_envelope_is_clear_and_the_motion_stays_inside() {
+    let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+    let mut uniform = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for name in ["tsai2000", "desk6"] {
+        let model = cue_platform(name, "");
+        let cws = CueWorkspace::new(&model, model.cueing(), 0.02).unwrap();
+        let e = *cws.envelope().unwrap();
+        let frame = sgp_core::cue_envelope::HeadFrame::new(neutral(name), model.cueing().head);
+        let mut ws = sgp_core::Workspace::new(&model);
+        for k in 0..3000 {
+            let pick = |b: &[f64; 6], u: &mut dyn FnMut() -> f64| -> [f64; 6] {
+                std::array::from_fn(
+                    |j| if k < 64 { b[j] * if k >> j & 1 == 1 { 1.0 } else { -1.0 } } else { b[j] * u() },
+                )
+            };
+            let (p, v, a) = (pick(&e.pose, &mut uniform), pick(&e.rate, &mut uniform), pick(&e.accel, &mut uniform));
+            let s = frame.sample6(&p, &v, &a);
+            sgp_core::substructure::solve(&model, &mut ws, &s).unwrap_or_else(|err| panic!("{name} {s:?}: {err}"));
+            let check = sgp_core::limits::check(&model, &s.x, ws.solution());
+            assert!(check.is_clear(), "{name}: {check:?} at {s:?}");
+        }
+        for m in [Maneuver::Braking, Maneuver::Slalom] {
+            let out = cueing::run(&model, model.cueing(), &m.samples(model.gravity(), 0.02)).unwrap();
+            for c in &out {
+                assert!(!c.flags.has(CueFlags::BREACH), "{name} {}: {c:?}", m.name());
+                let n = neutral(name);
+                for j in 3..6 {
+                    let ang = c.sample.x[j] - n[j];
+                    assert!(
+                        ang.abs() <= e.pose[j] * (1.0 + 1e-9),
+                        "{name} {}: angle {j} {ang} > {}",
+                        m.name(),
+                        e.pose[j]
+                    );
+                    assert!(c.sample.xd[j].abs() <= e.rate[j] * (1.0 + 1e-9), "{name} {}: rate {j}", m.name());
+                }
+            }
         }
     }
 }
@@ -216,7 +284,7 @@ fn bad_cueing_values_name_key_and_line() {
         ("algorithm = \"washout\"", "cueing.algorithm", "`sgp` or `classical`"),
         ("tilt_max = 2.0", "cueing.tilt_max", "(0, pi/2)"),
         ("gain = -1.0", "cueing.gain", ">= 0"),
-        ("horizon_points = 100", "cueing.horizon_points", "2..=64"),
+        ("horizon_points = 100", "cueing.horizon_points", "2..=16"),
         ("margin = 1.0", "cueing.margin", "[0, 1)"),
         ("translation_omega = 0.0", "cueing.translation_omega", "> 0"),
         ("tilt_rate_max = nan", "cueing.tilt_rate_max", "not a finite number"),
@@ -300,12 +368,13 @@ fn a_step_allocates_nothing() {
         let mut cws = CueWorkspace::new(&model, &cue, 0.01).unwrap();
         let m = Maneuver::Braking.samples(model.gravity(), 0.01);
         let before = counts().ours;
-        let mut governed = 0;
+        let mut active = 0;
         for v in &m.samples {
-            governed += cws.step(v).unwrap().flags.has(CueFlags::GOVERNED) as u32;
+            cws.step(v).unwrap();
+            active += cws.active_constraints();
         }
         cws.reset();
         assert_eq!(counts().ours - before, 0, "{}", algorithm.name());
-        assert_eq!(governed > 0, algorithm == Algorithm::Sgp, "{}: the governor path is exercised", algorithm.name());
+        assert_eq!(active > 0, algorithm == Algorithm::Sgp, "{}: the QP's active set is exercised", algorithm.name());
     }
 }

@@ -1,0 +1,144 @@
+//! The cueing MPC's QP solver (`sgp_core::cue_qp`) against an exact
+//! enumeration of active sets on small random problems: the same minimizer
+//! to rounding, the KKT conditions, and infeasible problems refused.
+
+use sgp_core::cue_qp::{DualQp, QpError};
+
+struct Rng(u64);
+
+impl Rng {
+    /// Uniform in [-1, 1).
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+/// Solves the dense system a x = b (Gaussian elimination with partial
+/// pivoting); None when singular.
+fn solve_dense(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let n = b.len();
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[p][c].abs() < 1e-12 {
+            return None;
+        }
+        a.swap(c, p);
+        b.swap(c, p);
+        for r in c + 1..n {
+            let k = a[r][c] / a[c][c];
+            for j in c..n {
+                a[r][j] -= k * a[c][j];
+            }
+            b[r] -= k * b[c];
+        }
+    }
+    let mut x = vec![0.0; n];
+    for r in (0..n).rev() {
+        x[r] = (b[r] - (r + 1..n).map(|j| a[r][j] * x[j]).sum::<f64>()) / a[r][r];
+    }
+    Some(x)
+}
+
+/// The minimizer by enumeration: every subset S of rows as equalities
+/// (the KKT system [H G_S^T; G_S 0]), kept when primal feasible with
+/// multipliers >= 0 (strictly convex: that point is the unique minimizer).
+fn brute_force(h: &[f64], n: usize, g: &[f64], m: usize, f: &[f64], b: &[f64]) -> Option<Vec<f64>> {
+    for mask in 0u32..1 << m {
+        let rows: Vec<usize> = (0..m).filter(|r| mask >> r & 1 == 1).collect();
+        if rows.len() > n {
+            continue;
+        }
+        let k = n + rows.len();
+        let mut a = vec![vec![0.0; k]; k];
+        let mut rhs = vec![0.0; k];
+        for i in 0..n {
+            for j in 0..n {
+                a[i][j] = h[i * n + j];
+            }
+            rhs[i] = -f[i];
+        }
+        for (s, &r) in rows.iter().enumerate() {
+            for j in 0..n {
+                a[n + s][j] = g[r * n + j];
+                a[j][n + s] = g[r * n + j];
+            }
+            rhs[n + s] = b[r];
+        }
+        let Some(x) = solve_dense(a, rhs) else { continue };
+        let u = &x[..n];
+        let feasible = (0..m).all(|r| (0..n).map(|j| g[r * n + j] * u[j]).sum::<f64>() <= b[r] + 1e-10);
+        if feasible && x[n..].iter().all(|&l| l >= -1e-10) {
+            return Some(u.to_vec());
+        }
+    }
+    None
+}
+
+fn random_problem(rng: &mut Rng, n: usize, m: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let a: Vec<f64> = (0..n * n).map(|_| rng.next()).collect();
+    let mut h = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            h[i * n + j] = (0..n).map(|p| a[i * n + p] * a[j * n + p]).sum::<f64>() + if i == j { 0.1 } else { 0.0 };
+        }
+    }
+    let g: Vec<f64> = (0..m * n).map(|_| rng.next()).collect();
+    let f: Vec<f64> = (0..n).map(|_| 3.0 * rng.next()).collect();
+    let b: Vec<f64> = (0..m).map(|_| 0.5 * rng.next()).collect();
+    (h, g, f, b)
+}
+
+#[test]
+fn matches_the_enumeration_of_active_sets() {
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let (mut solved, mut infeasible, mut active) = (0, 0, 0);
+    for trial in 0..400 {
+        let n = 2 + trial % 3;
+        let m = 3 + trial % 5;
+        let (h, g, f, b) = random_problem(&mut rng, n, m);
+        let mut qp = DualQp::new(&h, n, &g, m).unwrap();
+        let want = brute_force(&h, n, &g, m, &f, &b);
+        // Twice: cold, then warm-started from its own active set.
+        for _ in 0..2 {
+            match (qp.solve(&f, &b).map(|u| u.to_vec()), &want) {
+                (Ok(u), Some(w)) => {
+                    for j in 0..n {
+                        assert!((u[j] - w[j]).abs() < 1e-7 * (1.0 + w[j].abs()), "trial {trial}: {u:?} vs {w:?}");
+                    }
+                    // KKT: H u + f + G^T lambda = 0, lambda >= 0, complementarity.
+                    let lam = qp.multipliers();
+                    for i in 0..n {
+                        let r = (0..n).map(|j| h[i * n + j] * u[j]).sum::<f64>()
+                            + f[i]
+                            + (0..m).map(|r| g[r * n + i] * lam[r]).sum::<f64>();
+                        assert!(r.abs() < 1e-7, "trial {trial}: stationarity {r}");
+                    }
+                    for r in 0..m {
+                        let slack = b[r] - (0..n).map(|j| g[r * n + j] * u[j]).sum::<f64>();
+                        assert!(lam[r] >= 0.0 && (lam[r] * slack).abs() < 1e-7, "trial {trial}: row {r}");
+                    }
+                }
+                (Err(QpError::Infeasible), None) => {}
+                (got, want) => panic!("trial {trial}: {got:?} vs {want:?}"),
+            }
+        }
+        match want {
+            Some(_) => {
+                solved += 1;
+                active += (qp.active() > 0) as usize;
+            }
+            None => infeasible += 1,
+        }
+    }
+    // The draw covers both kinds and active constraints.
+    assert!(solved > 100 && infeasible > 10 && active > 100, "{solved} {infeasible} {active}");
+}
+
+#[test]
+fn a_hessian_that_is_not_positive_definite_is_refused() {
+    let h = [1.0, 0.0, 0.0, -1.0];
+    assert_eq!(DualQp::new(&h, 2, &[1.0, 0.0], 1).unwrap_err(), QpError::NotPositiveDefinite);
+}
