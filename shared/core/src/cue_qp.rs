@@ -32,6 +32,9 @@ pub enum QpError {
 /// The dual's diagonal regularization, relative to its largest diagonal entry.
 pub const REGULARIZATION: f64 = 1e-12;
 
+/// Outer rounds per variable before a problem counts as infeasible.
+const MAX_ROUNDS_PER_VARIABLE: usize = 3;
+
 /// Refinement steps of the active multipliers (see `refine`).
 const REFINE_STEPS: usize = 4;
 
@@ -63,6 +66,8 @@ pub struct DualQp {
     chol: Vec<f64>,
     /// Rows found dependent on the free set in this solve (not tried again).
     skip: Vec<bool>,
+    /// Whether a row is in the free set.
+    in_free: Vec<bool>,
     /// Largest |M_ii|, the scale of the tolerances.
     scale: f64,
 }
@@ -164,6 +169,7 @@ impl DualQp {
             z: vec![0.0; m],
             chol: vec![0.0; m * m],
             skip: vec![false; m],
+            in_free: vec![false; m],
             scale,
         })
     }
@@ -257,23 +263,27 @@ impl DualQp {
         self.skip.fill(false);
         self.lam.fill(0.0);
         self.free.clear();
+        self.in_free.fill(false);
         // Warm start: the last active set, if its multipliers are all positive now.
         if !self.warm.is_empty() {
             self.free.extend_from_slice(&self.warm);
             if self.free_solve() && self.z[..self.free.len()].iter().all(|&v| v > 0.0) {
                 for (i, &r) in self.free.iter().enumerate() {
                     self.lam[r] = self.z[i];
+                    self.in_free[r] = true;
                 }
             } else {
                 self.free.clear();
             }
         }
         let mut ok = false;
-        for _ in 0..3 * m + 10 {
+        // Lawson and Hanson's loop ends after about as many rounds as rows
+        // end active (at most n independent ones); more means no answer.
+        for _ in 0..MAX_ROUNDS_PER_VARIABLE * self.n + 10 {
             // The dual gradient w = M lambda + d; the most negative outside F enters.
             let mut best = (usize::MAX, -tol);
             for r in 0..m {
-                if self.skip[r] || self.lam[r] > 0.0 || self.free.contains(&r) {
+                if self.skip[r] || self.in_free[r] {
                     continue;
                 }
                 let w = self.d[r] + self.free.iter().map(|&c| self.mm[r * m + c] * self.lam[c]).sum::<f64>();
@@ -286,6 +296,7 @@ impl DualQp {
                 break;
             }
             self.free.push(best.0);
+            self.in_free[best.0] = true;
             // Inner loop: keep the multipliers non-negative.
             let mut inner_ok = false;
             for _ in 0..m + 1 {
@@ -294,6 +305,7 @@ impl DualQp {
                     // vertex): drop it; the primal check below decides.
                     if let Some(pos) = self.free.iter().position(|&r| r == best.0) {
                         self.free.remove(pos);
+                        self.in_free[best.0] = false;
                         self.skip[best.0] = true;
                         inner_ok = self.free_solve();
                         if inner_ok {
@@ -322,10 +334,11 @@ impl DualQp {
                 for (i, &r) in self.free.iter().enumerate() {
                     self.lam[r] += alpha * (self.z[i] - self.lam[r]);
                 }
-                let lam = &mut self.lam;
+                let (lam, in_free) = (&mut self.lam, &mut self.in_free);
                 self.free.retain(|&r| {
                     if lam[r] <= 1e-15 * dscale {
                         lam[r] = 0.0;
+                        in_free[r] = false;
                         false
                     } else {
                         true

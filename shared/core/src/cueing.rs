@@ -95,7 +95,7 @@ pub const DEFAULT_ROTATION_ZETA: f64 = 1.0;
 /// Default `horizon` (s) of the sgp algorithm's prediction.
 pub const DEFAULT_HORIZON: f64 = 4.0;
 /// Default `horizon_points`: predicted samples per candidate (the next sample included).
-pub const DEFAULT_HORIZON_POINTS: usize = 8;
+pub const DEFAULT_HORIZON_POINTS: usize = 6;
 /// The largest `horizon_points` (move blocks of the MPC).
 pub const MAX_BLOCKS: usize = 16;
 /// Default `margin`: the fraction of each limit the prediction keeps free.
