@@ -16,18 +16,17 @@
 //!   high-pass s^2 / (s^2 + 2 zeta w s + w^2), integrated to angles.
 //!
 //! [`Algorithm::Classical`] feeds the bank the vehicle's signal times the
-//! common gain and knows nothing of the actuators. [`Algorithm::Sgp`] feeds
-//! it a governed signal v_k = v_{k-1} + kappa (u_k - v_{k-1}), kappa in
-//! [0, 1] as large as keeps the predicted motion admissible: the motion
-//! that follows if v_k is then held, sampled at geometrically spaced points
-//! over a horizon of seconds, solved at once by the window solver
-//! ([`crate::window`]) against the stroke and every `[limits]` entry with a
-//! margin (a reference governor, Gilbert and Kolmanovsky 2002). kappa is
-//! found by bisection; kappa = 1 (no cut) costs one window.
+//! common gain and knows nothing of the actuators. [`Algorithm::Sgp`] is a
+//! model-predictive cueing: within a box of poses, rates and accelerations
+//! fitted once by the inverse dynamics to keep the stroke and every
+//! `[limits]` entry ([`crate::cue_envelope`]), one MPC per axis (x and y
+//! with their tilt, z, yaw; [`crate::cue_mpc`]) chooses the input that
+//! delivers the vehicle's specific force best over a move-blocked horizon,
+//! an exact QP ([`crate::cue_qp`]) per axis and step.
 //!
 //! Model/Data: a validated [`Cueing`] (the platform file's `[cueing]`), a
-//! [`CueWorkspace`] built once (filters, prediction tables, a window
-//! workspace) and [`CueWorkspace::step`] writing into it, allocation-free.
+//! [`CueWorkspace`] built once (filters; the envelope and the axes' QPs)
+//! and [`CueWorkspace::step`] writing into it, allocation-free.
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -44,8 +43,8 @@ use crate::workspace::Workspace;
 /// Which cueing algorithm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Algorithm {
-    /// Force-aware: the classical filter bank driven by a reference governor
-    /// that keeps the predicted motion within the stroke and the limits.
+    /// Force-aware: model-predictive cueing of the delivered specific force
+    /// within an envelope verified against the stroke and the limits.
     #[default]
     Sgp,
     /// The classical washout (Reid and Nahon 1985), gain times the vehicle's signal.
@@ -92,15 +91,15 @@ pub const DEFAULT_TILT_MAX: f64 = 20.0 * std::f64::consts::PI / 180.0;
 pub const DEFAULT_ROTATION_OMEGA: f64 = 1.0;
 /// Default `rotation_zeta`.
 pub const DEFAULT_ROTATION_ZETA: f64 = 1.0;
-/// Default `horizon` (s) of the sgp algorithm's prediction.
+/// Default `horizon` (s) of the sgp algorithm's MPC.
 pub const DEFAULT_HORIZON: f64 = 4.0;
-/// Default `horizon_points`: predicted samples per candidate (the next sample included).
+/// Default `horizon_points`: the MPC's move blocks (the first one sample long).
 pub const DEFAULT_HORIZON_POINTS: usize = 6;
 /// The largest `horizon_points` (move blocks of the MPC).
 pub const MAX_BLOCKS: usize = 16;
-/// Default `margin`: the fraction of each limit the prediction keeps free.
+/// Default `margin`: the fraction of each limit the envelope keeps free.
 pub const DEFAULT_MARGIN: f64 = 0.05;
-/// Default `governor_rounds`: bisection rounds of kappa when kappa = 1 is not admissible.
+/// Default `governor_rounds` (accepted and ignored: the governor of earlier versions).
 pub const DEFAULT_GOVERNOR_ROUNDS: u32 = 6;
 
 /// The `[cueing]` table as written: plain values, not yet checked
@@ -136,11 +135,11 @@ pub struct CueingSpec {
     pub rotation_zeta: Option<f64>,
     /// `horizon` (s, > 0): how far the sgp algorithm looks ahead.
     pub horizon: Option<f64>,
-    /// `horizon_points` (2..=64): predicted samples per candidate.
+    /// `horizon_points` (2..=16): the MPC's move blocks.
     pub horizon_points: Option<i64>,
-    /// `margin` (in [0, 1)): the fraction of each limit the prediction keeps free.
+    /// `margin` (in [0, 1)): the fraction of each limit the envelope keeps free.
     pub margin: Option<f64>,
-    /// `governor_rounds` (0..=30): bisection rounds of kappa.
+    /// `governor_rounds` (0..=30): accepted and ignored.
     pub governor_rounds: Option<i64>,
 }
 
@@ -167,11 +166,11 @@ pub struct Cueing {
     pub rotation: [f64; 2],
     /// Prediction horizon (s).
     pub horizon: f64,
-    /// Predicted samples per candidate.
+    /// The MPC's move blocks.
     pub horizon_points: usize,
     /// Margin fraction of each limit.
     pub margin: f64,
-    /// Bisection rounds.
+    /// Accepted and ignored (the governor of earlier versions).
     pub governor_rounds: u32,
 }
 
@@ -400,10 +399,11 @@ pub struct CueFlags(pub u32);
 impl CueFlags {
     /// The tilt coordination asked for more than `tilt_max` and was capped.
     pub const TILT_CLIPPED: u32 = 1 << 0;
-    /// The sgp algorithm cut the input (kappa < 1) to stay admissible.
+    /// The sgp algorithm: an axis's full-horizon QP had no answer; its input
+    /// keeps only the next sample within the envelope (the relaxed QP).
     pub const GOVERNED: u32 = 1 << 1;
-    /// No kappa was admissible: the input was held (kappa = 0) and the
-    /// prediction says a limit may be reached.
+    /// The sgp algorithm: neither QP of an axis had an answer; it braked
+    /// every rate toward zero.
     pub const HELD: u32 = 1 << 2;
     /// The cued sample breaks the stroke or a limit of the model (the sgp
     /// algorithm checks each; its envelope should make this never happen).
@@ -466,7 +466,7 @@ pub struct CueSample {
     pub delivered: Delivered,
     /// What happened.
     pub flags: CueFlags,
-    /// The governor's kappa (1 for the classical algorithm).
+    /// 1 (the governor of earlier versions; kept for the output's layout).
     pub kappa: f64,
 }
 
@@ -489,7 +489,8 @@ pub enum CueError {
         column: &'static str,
     },
     /// The neutral pose at rest breaks the stroke or a limit (with the sgp
-    /// algorithm's margin): no motion would be admissible.
+    /// algorithm's margin), or no envelope about it is clear: no motion
+    /// would be admissible.
     #[error("the neutral pose at rest is not admissible with a margin of {margin}: {reason}")]
     NeutralInadmissible {
         /// The margin fraction.
