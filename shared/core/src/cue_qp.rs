@@ -41,8 +41,11 @@ const REFINE_STEPS: usize = 4;
 /// How far the answer may exceed a row, relative to the largest |h|.
 pub const FEASIBILITY_TOL: f64 = 1e-7;
 
-/// The workspace of one QP shape (see the module doc).
-#[derive(Debug, Clone)]
+/// The workspace of one QP shape (see the module doc). A clone keeps the
+/// room of the active-set lists (a derived clone would not: `Vec::clone`
+/// allocates the length only), so that a cloned workspace, like the daemon's
+/// one per client, never allocates when its set grows.
+#[derive(Debug)]
 pub struct DualQp {
     n: usize,
     m: usize,
@@ -70,6 +73,35 @@ pub struct DualQp {
     in_free: Vec<bool>,
     /// Largest |M_ii|, the scale of the tolerances.
     scale: f64,
+}
+
+impl Clone for DualQp {
+    fn clone(&self) -> Self {
+        let with_room = |v: &Vec<usize>| {
+            let mut c = Vec::with_capacity(self.m.max(v.capacity()));
+            c.extend_from_slice(v);
+            c
+        };
+        Self {
+            n: self.n,
+            m: self.m,
+            hinv: self.hinv.clone(),
+            g: self.g.clone(),
+            hinv_gt: self.hinv_gt.clone(),
+            mm: self.mm.clone(),
+            free: with_room(&self.free),
+            warm: with_room(&self.warm),
+            lam: self.lam.clone(),
+            d: self.d.clone(),
+            u0: self.u0.clone(),
+            u: self.u.clone(),
+            z: self.z.clone(),
+            chol: self.chol.clone(),
+            skip: self.skip.clone(),
+            in_free: self.in_free.clone(),
+            scale: self.scale,
+        }
+    }
 }
 
 /// Cholesky factor of the k x k symmetric matrix in `a` (row-major, stride

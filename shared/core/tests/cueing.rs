@@ -365,16 +365,25 @@ fn a_step_allocates_nothing() {
     for algorithm in Algorithm::ALL {
         let model = cue_platform("tsai2000", "");
         let cue = model.cueing().with_algorithm(algorithm);
-        let mut cws = CueWorkspace::new(&model, &cue, 0.01).unwrap();
+        let built = CueWorkspace::new(&model, &cue, 0.01).unwrap();
         let m = Maneuver::Braking.samples(model.gravity(), 0.01);
-        let before = counts().ours;
-        let mut active = 0;
-        for v in &m.samples {
-            cws.step(v).unwrap();
-            active += cws.active_constraints();
+        // The workspace as built, and a clone of it (the daemon clones one
+        // per client): neither allocates once made.
+        for (which, mut cws) in [("clone", built.clone()), ("built", built)] {
+            let before = counts().ours;
+            let mut active = 0;
+            for v in &m.samples {
+                cws.step(v).unwrap();
+                active += cws.active_constraints();
+            }
+            cws.reset();
+            assert_eq!(counts().ours - before, 0, "{} ({which})", algorithm.name());
+            assert_eq!(
+                active > 0,
+                algorithm == Algorithm::Sgp,
+                "{}: the QP's active set is exercised",
+                algorithm.name()
+            );
         }
-        cws.reset();
-        assert_eq!(counts().ours - before, 0, "{}", algorithm.name());
-        assert_eq!(active > 0, algorithm == Algorithm::Sgp, "{}: the QP's active set is exercised", algorithm.name());
     }
 }
