@@ -115,11 +115,14 @@ fn preflight(c: &SweepConfig) -> Result<(), CliError> {
         .lines()
         .rev()
         .find_map(|l| l.split_once("No module named ").map(|(_, m)| m.trim_matches(['\'', '"']).to_string()));
-    let install = match missing.as_deref() {
-        Some(m) if m.starts_with("sgp") => {
-            format!("{py} -m pip install './client/python[sweep]' (from the repository root; it builds sgp._sgp)")
-        }
-        _ => format!("{py} -m pip install 'dask[distributed]==2026.11.0' pyarrow==26.0.1"),
+    // Dask and pyarrow alone, or the package with its dependencies (numpy, iceoryx2).
+    let dask_only = missing
+        .as_deref()
+        .is_some_and(|m| ["dask", "distributed", "pyarrow"].contains(&m.split('.').next().unwrap_or(m)));
+    let install = if dask_only {
+        format!("{py} -m pip install 'dask[distributed]==2026.11.0' pyarrow==26.0.1")
+    } else {
+        format!("{py} -m pip install './client/python[sweep]' (from the repository root; it builds sgp._sgp)")
     };
     let what = missing.map_or_else(
         || format!("cannot import {modules}: {}", stderr.lines().last().unwrap_or("")),

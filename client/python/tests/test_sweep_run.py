@@ -272,9 +272,9 @@ def test_the_page_renders_in_a_real_browser(serial: Path, tmp_path: Path) -> Non
     assert any("broken on purpose" in p for p in found), found
 
 
-def sgp_sweep(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[bytes]:
+def sgp_sweep(*args: str, env: dict[str, str] | None = None, cwd: Path | None = None) -> subprocess.CompletedProcess[bytes]:
     return subprocess.run([str(SGP), "sweep", *args], capture_output=True, timeout=120, preexec_fn=die_with_parent,
-                          env={**os.environ, **(env or {})})
+                          env={**os.environ, **(env or {})}, cwd=cwd)
 
 
 def test_the_command_line(small, serial: Path, tmp_path: Path) -> None:
@@ -301,14 +301,26 @@ def test_the_command_lines_errors(small, tmp_path: Path) -> None:
     assert out.returncode == 2 and "absent.toml: cannot read" in out.stderr.decode()
     out = sgp_sweep("--config", str(bad), "--out", "x", "--scheduler", "localhost:8786")
     assert out.returncode == 2 and "expected tcp://HOST:PORT" in out.stderr.decode()
-    # An interpreter without the package: exit 4 and the install command.
+    # An interpreter without the package (run elsewhere than client/python,
+    # whose sgp/ it would import): exit 4 and the install command.
     bare = tmp_path / "bare"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(bare)], check=True, timeout=60)
     out = sgp_sweep("--config", str(small.origin), "--out", str(tmp_path / "x"), "--python",
-                    str(bare / "bin" / "python"))
+                    str(bare / "bin" / "python"), cwd=tmp_path)
     assert out.returncode == 4
     assert "has no module `sgp`" in out.stderr.decode() and "pip install './client/python[sweep]'" in \
         out.stderr.decode()
+    # One with (a stand-in of) the package but not Dask: the Dask install command.
+    site = Path(subprocess.run([str(bare / "bin" / "python"), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                               capture_output=True, text=True, check=True, timeout=30, cwd=tmp_path).stdout.strip())
+    (site / "sgp" / "sweep").mkdir(parents=True)
+    for stub in ("__init__.py", "_sgp.py", "sweep/__init__.py"):
+        (site / "sgp" / stub).write_text("")
+    out = sgp_sweep("--config", str(small.origin), "--out", str(tmp_path / "x"), "--python",
+                    str(bare / "bin" / "python"), cwd=tmp_path)
+    assert out.returncode == 4
+    assert "has no module `distributed`" in out.stderr.decode(), out.stderr.decode()
+    assert "pip install 'dask[distributed]==2026.11.0' pyarrow==26.0.1" in out.stderr.decode()
     out = sgp_sweep("--config", str(small.origin), "--out", str(tmp_path / "x"), "--python", "/nonexistent/python")
     assert out.returncode == 4 and "cannot run the Python interpreter `/nonexistent/python`" in out.stderr.decode()
     # No scheduler there: exit 4, named.
