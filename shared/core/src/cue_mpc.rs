@@ -11,7 +11,9 @@
 //! geometrically to the horizon. The cost, over the blocks, weighted by
 //! their lengths tau_k:
 //!
-//!     sum_k tau_k [ (y_k - r)^2 + w_p p_k^2 + w_v v_k^2 + rho_a a_k^2 + rho_alpha alpha_k^2 ]
+//! ```text
+//! sum_k tau_k [ (y_k - r)^2 + w_p p_k^2 + w_v v_k^2 + rho_a a_k^2 + rho_alpha alpha_k^2 ]
+//! ```
 //!
 //! with y_k the tracked output at the block's middle (force axes:
 //! a_k + g theta; the yaw axis: its rate v) and r the vehicle's value held

@@ -1,13 +1,17 @@
 //! A small dense strictly convex quadratic program with a fixed Hessian and
 //! fixed constraint matrix, solved exactly by the dual active-set method:
 //!
-//!     min_u  1/2 u^T H u + f^T u   subject to   G u <= h
+//! ```text
+//! min_u  1/2 u^T H u + f^T u   subject to   G u <= h
+//! ```
 //!
 //! H (n x n, symmetric positive definite) and G (m x n) are given once
 //! ([`DualQp::new`] factors H and forms the dual Hessian M = G H^-1 G^T);
 //! each [`DualQp::solve`] takes a new f and h. The dual problem
 //!
-//!     min_{lambda >= 0}  1/2 lambda^T M lambda + d^T lambda,   d = h - G u0,   u0 = -H^-1 f
+//! ```text
+//! min_{lambda >= 0}  1/2 lambda^T M lambda + d^T lambda,   d = h - G u0,   u0 = -H^-1 f
+//! ```
 //!
 //! is a non-negative least-squares problem (M = B^T B with B = L^-1 G^T, H = L L^T),
 //! solved by Lawson and Hanson's active-set algorithm (Solving Least Squares
