@@ -103,6 +103,12 @@ def config(endpoint: str, connect_timeout: float, config_file: str | None = None
     cfg.insert_json5("connect/retry", '{"period_init_ms": 50, "period_max_ms": 1000, "period_increase_factor": 2}')
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("scouting/gossip/enabled", "false")
+    # A keep-alive every 250 ms on an idle link (40 per 10 s lease, as the
+    # Rust client and the bridge: client/lib/src/remote/config.rs), unless
+    # the file set its own: after a short link cut a fresh write brings the
+    # TCP connection back at once (docs/remote.md, "Across hosts").
+    if json.loads(cfg.get_json("transport/link/tx/keep_alive")) in (4, "4"):
+        cfg.insert_json5("transport/link/tx/keep_alive", "40")
     return cfg
 
 

@@ -156,3 +156,14 @@ def test_a_killed_daemon_then_a_killed_bridge_are_reported(start_daemon, start_b
         with pytest.raises(BridgeGone):
             c.solve_sample(s, timeout=0.5)
         assert time.monotonic() - started < 0.5 + 0.25
+
+
+def test_the_configuration_sends_a_keep_alive_every_250_ms_unless_a_file_says_otherwise(tmp_path: Path) -> None:
+    from sgp import remote
+
+    cfg = remote.config("tcp/127.0.0.1:7447", 1.0)
+    assert cfg.get_json("transport/link/tx/keep_alive") == "40"
+    assert cfg.get_json("scouting/multicast/enabled") == "false"
+    own = tmp_path / "zenoh.json5"
+    own.write_text("{ transport: { link: { tx: { keep_alive: 8 } } } }\n")
+    assert remote.config("tcp/127.0.0.1:7447", 1.0, str(own)).get_json("transport/link/tx/keep_alive") == "8"
