@@ -414,7 +414,8 @@ fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, CliError
     let model = sgp_core::platform_file::load_platform(&cfg.platform)
         .map_err(|e| CliError::runtime(format!("--platform: {e}")))?;
     let inputs = sgp_client::requests::request_inputs(cfg.kind, &model, &session::samples(cfg.case, cfg.pacing));
-    let offline = offline::samples_per_second(&model, cfg.kind, cfg.window, &inputs);
+    let dt = cfg.pacing.period().unwrap_or(Duration::from_millis(1)).as_secs_f64();
+    let offline = offline::samples_per_second(&model, cfg.kind, cfg.window, &inputs, dt);
     let daemon: f64 = outcome.clients.iter().filter_map(|c| c.get(Target::Daemon)).map(|r| r.counts.rate()).sum();
     let mut line = format!(
         "offline: {offline:.0} samples/s (the daemon's handler in this process, the same windows of {}, median of {} blocks of {} ms); daemon/offline {:.2}",
@@ -424,7 +425,6 @@ fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, CliError
         daemon / offline
     );
     if cfg.kind == sgp_ipc::wire::Kind::Cue {
-        let dt = cfg.pacing.period().unwrap_or(Duration::from_millis(1)).as_secs_f64();
         for (name, cost) in offline::cue_step_costs(&model, &inputs, dt) {
             let us = |ns: u64| ns as f64 / 1000.0;
             line.push_str(&format!(

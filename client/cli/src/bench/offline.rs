@@ -17,12 +17,12 @@ pub const BLOCK: Duration = Duration::from_millis(100);
 
 /// Samples per second of the daemon's handler on windows of `window` of
 /// `inputs` (taken in turn, as the bench client sends them): the median of
-/// [`BLOCKS`] blocks of [`BLOCK`].
-pub fn samples_per_second(model: &Platform, kind: Kind, window: usize, inputs: &[SampleIn]) -> f64 {
+/// [`BLOCKS`] blocks of [`BLOCK`]; the cue kind at time step `dt` (s).
+pub fn samples_per_second(model: &Platform, kind: Kind, window: usize, inputs: &[SampleIn], dt: f64) -> f64 {
     let fallback = [SampleIn::default()];
     let inputs = if inputs.is_empty() { &fallback[..] } else { inputs };
     let window = window.clamp(1, WINDOW);
-    let mut physics = Physics::new(model.clone(), 1);
+    let mut physics = Physics::with_cue_rate(model.clone(), 1, 1.0 / dt);
     let header = RequestHeader { kind: kind.code(), ..RequestHeader::default() };
     let mut request = [SampleIn::default(); WINDOW];
     let mut out = [SampleOut::default(); WINDOW];
@@ -31,6 +31,17 @@ pub fn samples_per_second(model: &Platform, kind: Kind, window: usize, inputs: &
     for rate in &mut rates {
         let (start, mut samples) = (Instant::now(), 0u64);
         while start.elapsed() < BLOCK {
+            // Cue: one stream, as the bench client sends it (a window never
+            // wraps; starting the inputs again resets the stream).
+            let mut header = header;
+            if kind == Kind::Cue {
+                if cursor + window > inputs.len() {
+                    cursor = 0;
+                }
+                if cursor == 0 {
+                    header.flags |= flags::CUE_RESET;
+                }
+            }
             for r in &mut request[..window] {
                 *r = inputs[cursor];
                 cursor = (cursor + 1) % inputs.len();
