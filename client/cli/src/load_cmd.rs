@@ -709,7 +709,7 @@ fn garbage_sample(rng: &mut Rng, base: &SampleIn) -> SampleIn {
 /// inputs of each kind), each answer checked for its invariants.
 fn garbage(
     client: &mut Client,
-    pool: &[Vec<SampleIn>; 3],
+    pool: &[Vec<SampleIn>; 4],
     n: u64,
     until: Option<Instant>,
     timeout: Duration,
@@ -727,7 +727,8 @@ fn garbage(
         }
         let len = 1 + (rng.next() % max_window as u64) as usize;
         let (kind_bits, flag_bits) = (rng.next(), rng.next());
-        let known = (kind_bits >> 8) % 3;
+        // Kind codes 1..=4 (inverse, forward, fk, cue) in pool order.
+        let known = (kind_bits >> 8) % pool.len() as u64;
         let inputs = &pool[known as usize];
         let from = (rng.next() % inputs.len() as u64) as usize;
         for (j, s) in samples[..len].iter_mut().enumerate() {
@@ -822,7 +823,13 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
         client.set_strict(true);
         let max_window = a.window.map_or(WINDOW, |w| w as usize);
-        let pool = [Kind::Inverse, Kind::Forward, Kind::Fk].map(|k| request_inputs(k, &platform, &samples));
+        // Every kind's real inputs: the trajectory's for the physics
+        // kinds, a braking maneuver's vehicle samples (1 kHz) for `cue`.
+        let [inverse, forward, fk] =
+            [Kind::Inverse, Kind::Forward, Kind::Fk].map(|k| request_inputs(k, &platform, &samples));
+        let vehicle = sgp_core::maneuver::Maneuver::Braking.samples(platform.gravity(), 1e-3);
+        let cue = vehicle.samples.iter().map(SampleIn::cue).collect();
+        let pool = [inverse, forward, fk, cue];
         return garbage(&mut client, &pool, a.requests, until, Duration::from_millis(a.timeout_ms), max_window, a.json);
     }
     let window = a.window.map_or(1, |w| w as usize);

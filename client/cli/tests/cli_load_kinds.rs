@@ -75,7 +75,7 @@ fn every_kind_in_windows_of_1_7_64_is_the_offline_answer_bit_for_bit() {
     assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
     // The daemon counts them by kind, as sent.
     let each: u64 = WINDOWS.iter().map(|w| requests_for(*w)).sum();
-    let by_kind = format!("requests by kind: inverse {each}, forward {each}, fk {each}, unknown 0");
+    let by_kind = format!("requests by kind: inverse {each}, forward {each}, fk {each}, cue 0, unknown 0");
     assert!(summary.contains(&by_kind), "no `{by_kind}` in {summary}");
 }
 
@@ -142,7 +142,11 @@ fn garbage_of_every_kind_and_length_is_answered_with_the_invariants() {
         .split(", ")
         .map(|f| f.split_once(' ').map(|(k, n)| (k, n.parse().unwrap_or(0))).unwrap_or_else(|| panic!("{line}")))
         .collect();
-    assert_eq!(by_kind.iter().map(|(k, _)| *k).collect::<Vec<_>>(), ["inverse", "forward", "fk", "unknown"], "{line}");
+    assert_eq!(
+        by_kind.iter().map(|(k, _)| *k).collect::<Vec<_>>(),
+        ["inverse", "forward", "fk", "cue", "unknown"],
+        "{line}"
+    );
     assert_eq!(by_kind.iter().map(|(_, n)| n).sum::<u64>(), 600, "{line}");
     assert!(by_kind.iter().all(|(_, n)| *n > 0), "{line}");
 }
