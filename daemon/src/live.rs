@@ -81,9 +81,9 @@ struct RoundTripsRead {
 }
 
 impl RoundTripsRead {
-    fn new(service: &str) -> Self {
+    fn new(service: &str, page: Option<StateMap>) -> Self {
         Self {
-            page: None,
+            page,
             service: service.to_string(),
             seen: vec![SeenRoundTrips::NONE; STATE_SLOTS],
             period: new_histogram(),
@@ -245,7 +245,14 @@ impl Live {
     /// Opens the statistics service on `node` (none: only the snapshot for
     /// the metrics endpoint is made). A failure is logged, not fatal: the
     /// daemon serves its clients without live statistics.
-    pub fn new(node: Option<&IpcNode>, service_name: &str, settings: LiveSettings) -> Self {
+    /// `state_page`: the daemon's state page, mapped for the round trips
+    /// (None: mapped at the first period).
+    pub fn new(
+        node: Option<&IpcNode>,
+        service_name: &str,
+        settings: LiveSettings,
+        state_page: Option<StateMap>,
+    ) -> Self {
         let mut stats = None;
         let mut publisher = None;
         let mut rr = None;
@@ -283,7 +290,7 @@ impl Live {
             untracked: 0,
             seq: 0,
             last_publish: Instant::now(),
-            round_trips: RoundTripsRead::new(service_name),
+            round_trips: RoundTripsRead::new(service_name, state_page),
         }
     }
 
@@ -519,7 +526,7 @@ mod tests {
 
     #[test]
     fn records_become_rows_and_the_table_stays_bounded() {
-        let mut live = Live::new(None, "unused", settings(2));
+        let mut live = Live::new(None, "unused", settings(2), None);
         let now = Instant::now();
         live.record(&rec(7, &[(0, 3), (2, 1)], 1_000), now);
         live.record(&rec(7, &[(0, 1)], 2_000), now);
@@ -554,7 +561,7 @@ mod tests {
         use sgp_ipc::state::{rt_bucket, rt_bucket_mid, ClientState};
         let service = format!("sgp-test/live-rt/{}", std::process::id());
         let daemon_page = StateMap::create(&service).unwrap();
-        let mut live = Live::new(None, &service, settings(4));
+        let mut live = Live::new(None, &service, settings(4), StateMap::open(&service).ok());
         let (counters, total) = (Counters::default(), new_histogram());
         let snap = |live: &Live| live.settings.shared.as_ref().unwrap().lock().unwrap().clone().unwrap();
         let client = ClientState::open(&service, None).unwrap();

@@ -345,6 +345,7 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
             cpu: config.cpu,
             shared,
         },
+        state_page: StateMap::open(&config.service).ok(),
     })
     .map_err(DaemonError::Thread)?;
     let mut lp = Loop {

@@ -25,6 +25,8 @@ use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::stats_wire::{kind_slot, KIND_SLOTS, LIMIT_SLOTS};
 use sgp_ipc::wire::Kind;
 
+use sgp_ipc::state::StateMap;
+
 use crate::live::{Live, LiveSettings};
 
 /// Number of status codes.
@@ -326,7 +328,7 @@ pub struct Housekeeping {
 }
 
 /// What the housekeeping thread is told at start.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct HousekeepingSettings {
     /// The service name.
     pub service: String,
@@ -336,6 +338,10 @@ pub struct HousekeepingSettings {
     pub avoid_cpu: Option<usize>,
     /// The live statistics' settings.
     pub live: LiveSettings,
+    /// The state page, mapped for the clients' round trips before the
+    /// daemon says it is ready (so that its shared memory does not grow
+    /// after), or None (then mapped at the first period).
+    pub state_page: Option<StateMap>,
 }
 
 /// Creates the recorder for the request thread and starts the housekeeping
@@ -346,7 +352,7 @@ pub fn start(settings: HousekeepingSettings) -> std::io::Result<(Recorder, House
     let stop = Arc::new(AtomicBool::new(false));
     let (c, s) = (counters.clone(), stop.clone());
     let handle = std::thread::Builder::new().name("sgpd-housekeeping".into()).spawn(move || {
-        let HousekeepingSettings { service: name, stats_every, avoid_cpu, live } = settings;
+        let HousekeepingSettings { service: name, stats_every, avoid_cpu, live, state_page } = settings;
         if let Some(cpu) = avoid_cpu {
             if let Err(e) = sgp_ipc::realtime::avoid_cpu(cpu) {
                 tracing::warn!("housekeeping thread: could not set {}: {}", e.what, e.why);
@@ -361,7 +367,7 @@ pub fn start(settings: HousekeepingSettings) -> std::io::Result<(Recorder, House
                 None
             }
         };
-        let mut live = Live::new(node.as_ref(), &name, live);
+        let mut live = Live::new(node.as_ref(), &name, live, state_page);
         let mut hist = new_histogram();
         let started = Instant::now();
         let (mut last_stats, mut last_cleanup) = (Instant::now(), Instant::now());
