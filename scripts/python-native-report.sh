@@ -11,7 +11,8 @@
 # Usage: scripts/python-native-report.sh [--n N] [--rounds R] [--repeat K] [--calls C]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -p sgp-python --example window_rate -p sgpd >&2
+cargo build --release -p sgpd --bins >&2
+cargo build --release -p sgp-python --example window_rate >&2
 client/python/run-tests.sh --setup-only
 echo "host: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'); load average $(cut -d' ' -f1-3 /proc/loadavg); $(date -u '+%Y-%m-%d %H:%M UTC')"
 exec client/python/.venv/bin/python client/python/bench_native.py --trajectory tests/data/case1.csv \

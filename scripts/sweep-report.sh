@@ -3,19 +3,24 @@
 # designs (default 10,000: base radius x platform radius x platform spacing
 # x payload, 10 values each) x the seven cases (201 samples each) + a 21 x 21
 # workspace grid per design, run in one process (--serial), on a LocalCluster
-# of one worker and of two; the time per design (compute, without the
-# cluster's start), the scaling from 1 to 2 workers, the three tables
-# checked equal byte for byte; then SAMPLE designs through a plain loop of
+# of one worker and of two, ROUNDS times alternating (this VM's speed drifts
+# by up to 40 % from minute to minute, so each is the best of its rounds);
+# the time per design (compute, without the cluster's start), the scaling
+# from 1 to 2 workers, every table checked equal byte for byte; and the
+# machine's own ceiling for it: the two halves of the designs evaluated in
+# two plain processes, one after the other and at once (no Dask: what two
+# CPUs give this workload here); then SAMPLE designs through a plain loop of
 # `sgp solve` processes (one per design and case, the motions only: the
 # workspace grid is not asked of them), extrapolated per design. The load
 # average before and after each run is printed: on a shared machine the
 # scaling is a lower bound and needs measuring again on an idle one.
-# Writes target/sweep-report/{summary.txt, serial/, w1/, w2/}.
-# Usage: scripts/sweep-report.sh [DESIGNS_PER_AXIS (10)] [SAMPLE (20)]
+# Writes target/sweep-report/{summary.txt, serial-R/, w1-R/, w2-R/}.
+# Usage: scripts/sweep-report.sh [DESIGNS_PER_AXIS (10)] [SAMPLE (20)] [ROUNDS (3)]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 per_axis="${1:-10}"
 sample="${2:-20}"
+rounds="${3:-3}"
 cargo build --release -p sgp-cli >&2
 client/python/run-tests.sh --setup-only
 py=client/python/.venv/bin/python
@@ -23,6 +28,7 @@ sgp=target/release/sgp
 out="${CARGO_TARGET_DIR:-target}/sweep-report"
 rm -rf "$out"
 mkdir -p "$out"
+: > "$out/ceiling.txt"
 cat > "$out/sweep.toml" <<EOF
 [base]
 platform = "tsai2000"
@@ -51,30 +57,59 @@ EOF
 load() { cut -d' ' -f1-3 /proc/loadavg; }
 {
     echo "host: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'); $(date -u '+%Y-%m-%d %H:%M UTC')"
-    for run in serial w1 w2; do
-        case $run in
-            serial) opts=(--serial) ;;
-            w1) opts=(--workers 1) ;;
-            w2) opts=(--workers 2) ;;
-        esac
-        before="$(load)"
-        "$sgp" sweep --config "$out/sweep.toml" --out "$out/$run" --quiet --python "$py" "${opts[@]}" 2>"$out/$run.log"
-        "$py" - "$out/$run/sweep.json" "$before" "$(load)" <<'EOF'
+    for round in $(seq "$rounds"); do
+        for run in serial w1 w2; do
+            case $run in
+                serial) opts=(--serial) ;;
+                w1) opts=(--workers 1) ;;
+                w2) opts=(--workers 2) ;;
+            esac
+            before="$(load)"
+            "$sgp" sweep --config "$out/sweep.toml" --out "$out/$run-$round" --quiet --python "$py" "${opts[@]}" \
+                2>"$out/$run-$round.log"
+            "$py" - "$out/$run-$round/sweep.json" "$before" "$(load)" "$round" <<'EOF'
 import json, sys
 i = json.load(open(sys.argv[1]))
 compute = i["seconds"] - i["setup_seconds"]
-print(f"{i['mode']:6} workers {i['workers']}: {i['designs']} designs in {i['seconds']:.2f} s "
+print(f"round {sys.argv[4]}: {i['mode']:6} workers {i['workers']}: {i['designs']} designs in {i['seconds']:.2f} s "
       f"(cluster start {i['setup_seconds']:.2f} s; compute {compute:.2f} s, {1e3 * compute / i['designs']:.3f} ms "
       f"per design); load average before {sys.argv[2]}, after {sys.argv[3]}")
 EOF
+            cmp "$out/serial-1/designs.csv" "$out/$run-$round/designs.csv"
+        done
+        "$py" - "$out/sweep.toml" "$round" <<'EOF' | tee -a "$out/ceiling.txt"
+import subprocess, sys, time
+half = ("import sys, sgp.sweep\nfrom sgp.sweep.evaluate import evaluate_chunk\n"
+        "cfg = sgp.sweep.load(sys.argv[1]); n = cfg.designs // 2; a = int(sys.argv[2]) * n\n"
+        "evaluate_chunk(cfg, a, a + n)")
+run = lambda k: subprocess.Popen([sys.executable, "-c", half, sys.argv[1], str(k)])
+began = time.perf_counter()
+for k in (0, 1):
+    assert run(k).wait() == 0
+apart = time.perf_counter() - began
+began = time.perf_counter()
+assert all(p.wait() == 0 for p in [run(0), run(1)])
+together = time.perf_counter() - began
+print(f"round {sys.argv[2]}: two plain processes, half the designs each: {apart:.2f} {together:.2f} "
+      f"(s one after the other, at once)")
+EOF
     done
-    cmp "$out/serial/designs.csv" "$out/w1/designs.csv" && cmp "$out/serial/designs.csv" "$out/w2/designs.csv" \
-        && echo "tables: serial, 1 worker, 2 workers equal byte for byte"
-    "$py" - "$out" <<'EOF'
+    echo "tables: serial, 1 worker, 2 workers, every round: equal byte for byte"
+    "$py" - "$out" "$rounds" <<'EOF'
 import json, sys
-w = {k: json.load(open(f"{sys.argv[1]}/{k}/sweep.json")) for k in ("w1", "w2")}
-c = {k: v["seconds"] - v["setup_seconds"] for k, v in w.items()}
-print(f"scaling 1 -> 2 workers: {c['w1'] / c['w2']:.2f}x (compute time; goal >= 1.7x)")
+out, rounds = sys.argv[1], int(sys.argv[2])
+best = {}
+for k in ("serial", "w1", "w2"):
+    runs = [json.load(open(f"{out}/{k}-{r}/sweep.json")) for r in range(1, rounds + 1)]
+    best[k] = min(v["seconds"] - v["setup_seconds"] for v in runs)
+    print(f"best of {rounds}: {k:6} compute {best[k]:.2f} s, {1e3 * best[k] / runs[0]['designs']:.3f} ms per design")
+ceiling = [(float(w[-9]), float(w[-8])) for w in (line.split() for line in open(f"{out}/ceiling.txt"))]
+apart, together = min(a for a, _ in ceiling), min(b for _, b in ceiling)
+scaling = best['w1'] / best['w2']
+print(f"scaling 1 -> 2 workers: {scaling:.2f}x (best compute times; goal >= 1.7x); "
+      f"2 workers against one process: {best['serial'] / best['w2']:.2f}x")
+print(f"this machine's ceiling (two plain processes, best of {rounds}, start-up included): {apart / together:.2f}x; "
+      f"Dask's scaling is {100 * scaling / (apart / together):.0f} % of it")
 EOF
     # The plain loop: `sgp solve` of every case, one process each, for
     # SAMPLE designs spread over the grid.

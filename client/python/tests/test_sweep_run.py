@@ -121,6 +121,42 @@ def test_the_table_holds_what_it_says(serial: Path) -> None:
     assert all((r["limits_ok"] == "true") == (r["limits_broken"] == "" and r["failed"] == "0") for r in rows)
 
 
+def test_a_design_whose_motion_fails_in_places(small: sgp.sweep.SweepConfig) -> None:
+    """Samples without an answer are counted, the first one named, and left
+    out of every figure (the figures of the solved rows, from a direct
+    ``sgp.inverse``); the outputs reused from the design before hold no
+    stale rows."""
+    import dataclasses
+
+    from sgp.sweep.evaluate import _prepare, evaluate
+
+    prep = _prepare(small)
+    model = build(small, Layout.of(small), 0)[1]
+    assert model is not None
+    whole = evaluate(small, prep, model)
+    assert whole["failed"] == 0
+    x = prep.x.copy()
+    x[5, 2] = math.nan  # non_finite_input
+    x[7, 4] = math.pi / 2  # pitch_singular
+    broken = dataclasses.replace(prep, x=x)
+    row = evaluate(small, broken, model)
+    n = len(x)
+    warnings, d, d_dot, cond = np.empty(n, np.uint32), np.empty((n, 6)), np.empty((n, 6)), np.empty(n)
+    tau, _, status = sgp.inverse(model, x, prep.xd, prep.xdd, t=prep.t, warnings=warnings, limbs=(d, d_dot, cond))
+    ok = status == 0
+    assert list(np.flatnonzero(~ok)) == [5, 7]
+    name, i = prep.motion_of[5]
+    assert row["failed"] == 2 and row["first_failure"] == f"{name}[{i}]: non_finite_input"
+    assert row["peak_tau"] == float(np.abs(tau[ok]).max())
+    assert row["peak_speed"] == float(np.abs(d_dot[ok]).max())
+    assert (row["d_min"], row["d_max"]) == (float(d[ok].min()), float(d[ok].max()))
+    assert row["worst_condition"] == float(cond[ok].max()) and not row["limits_ok"]
+    broken = int(np.bitwise_or.reduce(warnings[ok]))
+    assert row["limits_broken"] == "+".join(name for name, bit in sgp._sgp.LIMIT_BITS if broken & bit)
+    # The design after it, on the whole motion again: as before, bit for bit.
+    assert evaluate(small, prep, model) == whole
+
+
 def test_each_design_against_the_command_line(small, serial: Path, tmp_path: Path) -> None:
     """The sweep's figures of two designs from `sgp solve` (the substructure
     route, bit for bit; the dense 24x24 route to rounding) and `sgp

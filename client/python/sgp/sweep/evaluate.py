@@ -62,6 +62,19 @@ class _Prepared:
     poses: np.ndarray
     layout: Layout
     bits: list[tuple[str, int]]
+    #: The outputs of every design's batches, allocated once per process
+    #: and filled in place (``out=``): large arrays made per design would
+    #: each be an mmap and its page faults under a Dask worker, whose
+    #: ``MALLOC_TRIM_THRESHOLD_`` turns glibc's adaptive threshold off.
+    tau: np.ndarray
+    lam: np.ndarray
+    status: np.ndarray
+    warnings: np.ndarray
+    d: np.ndarray
+    d_dot: np.ndarray
+    cond: np.ndarray
+    reach: np.ndarray
+    reach_cond: np.ndarray
 
 
 _CACHE: dict[str, _Prepared] = {}
@@ -83,7 +96,11 @@ def _prepare(cfg: SweepConfig) -> _Prepared:
     poses[..., 1] = ys[np.newaxis, :, np.newaxis]
     poses[..., 2] = np.asarray(g.z)[:, np.newaxis, np.newaxis]
     poses[..., 3:] = np.asarray(g.orientation)
-    p = _Prepared(t, x, xd, xdd, motion_of, poses.reshape(-1, 6), Layout.of(cfg), list(LIMIT_BITS))
+    n, m = len(t), poses.size // 6
+    p = _Prepared(t, x, xd, xdd, motion_of, poses.reshape(-1, 6), Layout.of(cfg), list(LIMIT_BITS),
+                  tau=np.empty((n, 6)), lam=np.empty((n, 18)), status=np.empty(n, np.uint32),
+                  warnings=np.empty(n, np.uint32), d=np.empty((n, 6)), d_dot=np.empty((n, 6)), cond=np.empty(n),
+                  reach=np.empty(m, np.uint32), reach_cond=np.empty(m))
     _CACHE.clear()  # one job at a time per process
     _CACHE[key] = p
     return p
@@ -93,9 +110,8 @@ def evaluate(cfg: SweepConfig, prep: _Prepared, model: Platform) -> dict[str, An
     """The figures of one valid design (the keys of :data:`COLUMNS` from
     ``samples`` on)."""
     n = len(prep.t)
-    tau, lam = np.empty((n, 6)), np.empty((n, 18))
-    status, warnings = np.empty(n, np.uint32), np.empty(n, np.uint32)
-    d, d_dot, cond = np.empty((n, 6)), np.empty((n, 6)), np.empty(n)
+    tau, lam, status, warnings = prep.tau, prep.lam, prep.status, prep.warnings
+    d, d_dot, cond = prep.d, prep.d_dot, prep.cond
     inverse(model, prep.x, prep.xd, prep.xdd, t=prep.t, out=(tau, lam, status), warnings=warnings,
             limbs=(d, d_dot, cond))
     ok = status == 0
@@ -105,14 +121,18 @@ def evaluate(cfg: SweepConfig, prep: _Prepared, model: Platform) -> dict[str, An
         k = int(np.flatnonzero(~ok)[0])
         name, i = prep.motion_of[k]
         row["first_failure"] = f"{name}[{i}]: {STATUS_NAMES[status[k]]}"
-    if ok.any():
-        a = np.abs(tau[ok])
+    if failed == 0:  # the common case: no copies of the solved rows
+        tau_ok, d_ok, d_dot_ok, cond_ok, warnings_ok = tau, d, d_dot, cond, warnings
+    else:
+        tau_ok, d_ok, d_dot_ok, cond_ok, warnings_ok = tau[ok], d[ok], d_dot[ok], cond[ok], warnings[ok]
+    if failed < n:
+        a = np.abs(tau_ok)
         flat = int(np.argmax(a))
         row["peak_tau"] = float(a.flat[flat])
         row["peak_tau_limb"] = flat % 6 + 1
-        row["peak_speed"] = float(np.abs(d_dot[ok]).max())
-        row["d_min"], row["d_max"] = float(d[ok].min()), float(d[ok].max())
-        row["worst_condition"] = float(cond[ok].max())
+        row["peak_speed"] = float(np.abs(d_dot_ok).max())
+        row["d_min"], row["d_max"] = float(d_ok.min()), float(d_ok.max())
+        row["worst_condition"] = float(cond_ok.max())
     else:
         row.update(peak_tau=math.nan, peak_tau_limb=0, peak_speed=math.nan, d_min=math.nan, d_max=math.nan,
                    worst_condition=math.nan)
@@ -120,10 +140,11 @@ def evaluate(cfg: SweepConfig, prep: _Prepared, model: Platform) -> dict[str, An
         row["worst_condition"] = math.inf
     stroke = model.stroke
     row["stroke_used"] = ((row["d_max"] - row["d_min"]) / (stroke[1] - stroke[0])
-                          if stroke is not None and ok.any() else math.nan)
-    reach, _ = classify(model, prep.poses, max_condition=cfg.workspace.max_condition)
+                          if stroke is not None and failed < n else math.nan)
+    reach, _ = classify(model, prep.poses, max_condition=cfg.workspace.max_condition,
+                        out=(prep.reach, prep.reach_cond))
     row["workspace_share"] = int((reach == _REACHABLE).sum()) / len(reach)
-    broken = int(np.bitwise_or.reduce(warnings[ok])) if ok.any() else 0
+    broken = int(np.bitwise_or.reduce(warnings_ok)) if failed < n else 0
     row["limits_broken"] = "+".join(name for name, bit in prep.bits if broken & bit)
     row["limits_ok"] = failed == 0 and broken == 0
     return row
