@@ -4,7 +4,7 @@
 //! vehicle-motion CSV `t,fx,fy,fz,wx,wy,wz` (read by [`crate::csv_columns`],
 //! the one CSV reader) and the built-in maneuvers of `sgp cue --maneuver`.
 //!
-//! Frames and signs (README "Conventions", `docs/cueing.md`): the vehicle
+//! Frames and signs (`docs/platforms.md` "Conventions", `docs/cueing.md`): the vehicle
 //! frame has x forward, y left, z up. The specific force is f = a - g_vec,
 //! the acceleration of the head minus gravity (g_vec = -g e_z), so a vehicle
 //! at rest reads f = [0, 0, +g]; braking gives fx < 0, a left turn fy > 0.

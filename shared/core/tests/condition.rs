@@ -13,7 +13,7 @@ use common::{home, limb_vectors, platform, reach, rotation, trajectory, CASES};
 use nalgebra::{Matrix6, Vector3};
 use proptest::prelude::*;
 
-/// The refusal threshold as documented (docs/wire.md, README: "its
+/// The refusal threshold as documented (docs/wire.md, docs/platforms.md: "its
 /// condition number exceeds 1e6"), written out: the test must not move with
 /// `sgp_core::status::MAX_CONDITION`.
 const DOCUMENTED_MAX_CONDITION: f64 = 1e6;

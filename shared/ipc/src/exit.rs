@@ -1,6 +1,6 @@
 //! The exit codes of `sgp` and `sgpd`: one table for both programs, printed
-//! in their `--help` ([`TABLE`]) and in the README (a test holds the two
-//! together).
+//! in their `--help` ([`TABLE`]) and in `docs/commands.md`, "Exit codes" (a
+//! test holds the two together).
 //!
 //! The rule for files: anything wrong with what the user gave (a missing,
 //! unreadable or malformed input file, an unknown platform, a bad option)
@@ -55,11 +55,11 @@ mod tests {
     }
 
     #[test]
-    fn the_readme_lists_every_code() {
-        let readme = include_str!("../../../README.md");
+    fn the_command_line_page_lists_every_code() {
+        let page = include_str!("../../../docs/commands.md");
         for (c, m) in CODES {
             let row = format!("| {c} | {m} |");
-            assert!(readme.contains(&row), "README.md lacks the exit-code row `{row}`");
+            assert!(page.contains(&row), "docs/commands.md lacks the exit-code row `{row}`");
         }
     }
 }
