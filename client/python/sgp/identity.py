@@ -105,6 +105,39 @@ def canonical_bytes(doc: dict) -> bytes:
         out += b"\x00"
     if "limits" in doc:
         out += _limits_bytes(_table(doc, "limits"))
+    if "cueing" in doc:
+        home = _table(doc, "home").get("pose") if "home" in doc else None
+        out += _cueing_bytes(_table(doc, "cueing"), home)
+    return bytes(out)
+
+
+#: The ``[cueing]`` keys of row 11 after the head, in order, with their
+#: defaults (``sgp_core::cueing``'s ``DEFAULT_*``; docs/cueing.md).
+CUEING_DEFAULTS: tuple[tuple[str, float], ...] = (
+    ("gain", 1.0), ("translation_omega", 2.5), ("translation_zeta", 1.0), ("translation_break", 0.25),
+    ("tilt_omega", 2.5), ("tilt_zeta", 1.0), ("tilt_rate_max", 3.0 * math.pi / 180.0),
+    ("tilt_max", 20.0 * math.pi / 180.0), ("rotation_omega", 1.0), ("rotation_zeta", 1.0),
+    ("horizon", 4.0), ("horizon_points", 6.0), ("margin", 0.05),
+)
+
+
+def _cueing_bytes(cue: dict, home: Any) -> bytes:
+    """Row 11, present only with a ``[cueing]`` table (docs/wire.md)."""
+    f64 = struct.Struct("<d").pack
+    algorithm = cue.get("algorithm", "sgp")
+    if algorithm not in ("sgp", "classical"):
+        raise ValueError(f"`cueing.algorithm` must be `sgp` or `classical`, found {algorithm!r}")
+    out = bytearray(b"\x01" + (b"\x01" if algorithm == "classical" else b"\x00"))
+    if "neutral" in cue:
+        neutral = _numbers(cue["neutral"], 6, "cueing.neutral")
+    elif home is not None:
+        neutral = _numbers(home, 6, "home.pose")
+    else:
+        neutral = None
+    out += b"\x01" + b"".join(f64(v) for v in neutral) if neutral is not None else b"\x00"
+    out += b"".join(f64(v) for v in (_numbers(cue["head"], 3, "cueing.head") if "head" in cue else [0.0] * 3))
+    for name, default in CUEING_DEFAULTS:
+        out += f64(_number(cue[name], f"cueing.{name}") if name in cue else default)
     return bytes(out)
 
 

@@ -65,6 +65,11 @@ VARIANTS = {
     "tsai2000_limits": lambda: (DATA / "tsai2000_limits.toml").read_text(),
     "desk6_limits": lambda: (DATA / "desk6_limits.toml").read_text(),
     "desk6_force_max": lambda: desk6() + "\n[limits]\nforce_max = 25\nspherical_axis = [0.1, 0.2, 3]\n",
+    "tsai2000_cue": lambda: (DATA / "tsai2000_cue.toml").read_text(),
+    "desk6_cueing_empty": lambda: desk6() + "\n[cueing]\n",
+    "desk6_cueing_defaults": lambda: desk6() + "\n[cueing]\ngain = 1\nmargin = 0.05\nhead = [0, 0, 0]\ngovernor_rounds = 3\n",
+    "desk6_cueing_keys": lambda: desk6() + HOME + "\n[cueing]\nalgorithm = \"classical\"\ngain = 0.5\n"
+    "head = [0, 0, 0.3]\nhorizon_points = 8\ntilt_rate_max = 0.1\nneutral = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]\n",
     "tsai2000_integers": lambda: (DATA / "tsai2000.toml").read_text().replace("gravity = 9.8", "gravity = 10", 1)
     .replace("cylinder_com = 0.5", "cylinder_com = 1", 1),
 }
@@ -103,8 +108,10 @@ def test_the_reference_files_have_their_pinned_hashes() -> None:
 def test_what_changes_an_answer_changes_the_hash_and_nothing_else(files: dict[str, Path]) -> None:
     h = {name: sgp.platform_hash(p) for name, p in files.items()}
     assert h["desk6_respelled"] == h["desk6"]
+    assert h["desk6_cueing_defaults"] == h["desk6_cueing_empty"], "a default written out is the default"
     distinct = ["desk6", "desk6_stroke", "desk6_home", "desk6_stroke_home", "desk6_nearly_symmetric",
-                "tsai2000", "tsai2000_integers", "tsai2000_limits", "desk6_limits", "desk6_force_max"]
+                "tsai2000", "tsai2000_integers", "tsai2000_limits", "desk6_limits", "desk6_force_max",
+                "tsai2000_cue", "desk6_cueing_empty", "desk6_cueing_keys"]
     assert len({h[n] for n in distinct}) == len(distinct), h
 
 
@@ -122,6 +129,9 @@ def test_the_byte_string_has_the_documented_length(files: dict[str, Path]) -> No
     # [limits] is appended only when present: 1 + (1 + 16) + 3 * (1 + 8) + 48 + (1 + 8).
     assert length("desk6_limits") == 481 + 16 + 102
     assert length("desk6_force_max") == 481 + 1 + 17 + 3 + 48 + 1
+    # [cueing] likewise: 1 + 1 + (1 or 49) + 16 * 8.
+    assert length("desk6_cueing_empty") == 481 + 131
+    assert length("desk6_cueing_keys") == 481 + 48 + 179
 
 
 @pytest.mark.parametrize("edit,message", [

@@ -3,7 +3,8 @@
 //! the file's name, layout, comments or number spelling.
 //!
 //! The hash covers every number of the validated [`Platform`] that changes
-//! an answer (inverse dynamics, forward dynamics, forward kinematics) and
+//! an answer (inverse dynamics, forward dynamics, forward kinematics, the
+//! limits' warnings, motion cueing) and
 //! nothing else: not the name, not the `format` key, not the what-if payload
 //! ([`Platform::payload_mass`], which only `sgp simulate`'s plant carries).
 //! Numbers derived from others (the radius, the limb terms) are not hashed:
@@ -27,12 +28,13 @@
 //! | 8 | 144 | `joints.platform`: the same (18 `f64`) |
 //! | 9 | 1 or 49 | `home.pose`: `0x00`; or `0x01`, then x, y, z, phi_x, phi_y, phi_z (6 `f64`) |
 //! | 10 | 0, or 54 to 102 | `[limits]`, **only when the file has one** (nothing at all without): `0x01`, then as validated: force `0x00`, or `0x01` and min, max (`force_max = F` is `[-F, F]`); speed_max, universal_joint_max, spherical_joint_max each `0x00`, or `0x01` and the value; universal_axis, spherical_axis (3 `f64` each, always: the default [0, 0, 1] when absent, else v / sqrt(v0^2 + v1^2 + v2^2), computed in that order); limb_distance_min `0x00`, or `0x01` and the value |
+//! | 11 | 0, or 131 or 179 | `[cueing]`, **only when the file has one** (even an empty one; nothing at all without): `0x01`, then as validated, every absent key at its default: algorithm `0x00` (`sgp`) or `0x01` (`classical`); neutral `0x00`, or `0x01` and 6 `f64` (`cueing.neutral`, else `home.pose`); then 16 `f64`: head (3), gain, translation_omega, translation_zeta, translation_break, tilt_omega, tilt_zeta, tilt_rate_max, tilt_max, rotation_omega, rotation_zeta, horizon, horizon_points (the integer as an `f64`), margin. `governor_rounds` is accepted and ignored, and not hashed |
 //!
 //! 481 bytes without a stroke and a home, 545 with both (and no limits).
-//! Row 10 is absent without `[limits]`, so that every platform file
-//! without one keeps the hash it had before limits existed; the limits are
-//! hashed when present because they change the daemon's answers (their
-//! warning flags). A TOML integer is
+//! Rows 10 and 11 are absent without `[limits]` and `[cueing]`, so that
+//! every platform file without them keeps the hash it had before they
+//! existed; they are hashed when present because they change the daemon's
+//! answers (the limits' warning flags; the `cue` kind's motion). A TOML integer is
 //! the `f64` nearest to it (`mass = 3` hashes as `mass = 3.0`). The home is
 //! hashed because it is where forward kinematics starts cold, which can
 //! change the assembly mode it finds.
@@ -49,6 +51,7 @@ use std::str::FromStr;
 
 use sha2::{Digest, Sha256};
 
+use crate::cueing::Algorithm;
 use crate::platform::{Platform, LIMBS};
 
 /// The name of the hashing scheme, hashed first and shown with every hash.
@@ -157,6 +160,28 @@ fn feed(model: &Platform, sink: &mut impl FnMut(&[u8])) {
         nums(&l.universal_axis, sink);
         nums(&l.spherical_axis, sink);
         opt(l.limb_distance.as_ref().map(std::slice::from_ref), sink);
+    }
+    if model.has_cueing_table() {
+        let c = model.cueing();
+        let algorithm = match c.algorithm {
+            Algorithm::Sgp => 0,
+            Algorithm::Classical => 1,
+        };
+        sink(&[1, algorithm]);
+        match c.neutral {
+            None => sink(&[0]),
+            Some(n) => {
+                sink(&[1]);
+                nums(&n, sink);
+            }
+        }
+        nums(&c.head, sink);
+        nums(&[c.gain], sink);
+        nums(&c.translation, sink);
+        nums(&c.tilt, sink);
+        nums(&[c.tilt_rate_max, c.tilt_max], sink);
+        nums(&c.rotation, sink);
+        nums(&[c.horizon, c.horizon_points as f64, c.margin], sink);
     }
 }
 

@@ -548,6 +548,11 @@ impl Platform {
     pub fn cueing(&self) -> &Cueing {
         &self.cueing
     }
+    /// Whether the platform file has a `[cueing]` table (even an empty one):
+    /// only then is [`Platform::cueing`] part of the content hash.
+    pub fn has_cueing_table(&self) -> bool {
+        self.cueing_spec.is_some()
+    }
     /// max_i |b_i| (m), used to scale moments in the condition estimate.
     pub fn radius(&self) -> f64 {
         self.radius
