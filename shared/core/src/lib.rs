@@ -32,7 +32,10 @@
 pub mod alloc_count;
 pub mod csv_columns;
 pub mod cue_envelope;
+pub mod cue_fidelity;
+pub mod cue_filters;
 pub mod cue_mpc;
+pub mod cue_params;
 pub mod cue_qp;
 pub mod cueing;
 pub mod dense;
