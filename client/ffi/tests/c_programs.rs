@@ -430,7 +430,7 @@ fn the_c_controller_reports_a_killed_daemon_within_its_timeout() {
 }
 
 #[test]
-fn install_c_and_pkg_config_compile_the_readme_example() {
+fn install_c_and_pkg_config_compile_the_documented_example() {
     let (static_lib, shared_lib) = libs();
     let dir = scratch_dir("ffi-c", "install");
     // install-c.sh --from takes a directory holding libsgp.a and libsgp.so.
@@ -445,7 +445,7 @@ fn install_c_and_pkg_config_compile_the_readme_example() {
     for f in ["lib/libsgp.so", "lib/libsgp.a", "include/sgp.h", "include/sgp.hpp", "lib/pkgconfig/sgp.pc"] {
         assert!(prefix.join(f).is_file(), "{f} not installed");
     }
-    // The README's two commands, with this prefix.
+    // The documented commands (README, docs/c-api.md), with this prefix.
     let hello = repo().join("examples/c/hello.c");
     let exe = dir.join("hello");
     let compile =
@@ -461,10 +461,18 @@ fn install_c_and_pkg_config_compile_the_readme_example() {
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "{compile}: {text}");
     assert!(text.starts_with("ok, ok: tau_1 = "), "{text}");
-    // The README shows this very file.
-    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    // docs/c-api.md ("In five minutes") shows this very file, and the
+    // README's tour gives these commands.
+    let page = std::fs::read_to_string(repo().join("docs/c-api.md")).unwrap();
     let source = std::fs::read_to_string(&hello).unwrap();
-    assert!(readme.contains(&format!("```c\n{source}```")), "README.md's C example is not examples/c/hello.c");
+    assert!(page.contains(&format!("```c\n{source}```")), "docs/c-api.md's C example is not examples/c/hello.c");
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    for line in [
+        "scripts/install-c.sh \"$HOME/.local/sgp\"",
+        "cc examples/c/hello.c $(pkg-config --cflags --libs sgp) -o hello && ./hello",
+    ] {
+        assert!(readme.contains(line), "the README's C commands lack `{line}`");
+    }
 }
 
 #[test]

@@ -17,24 +17,15 @@
 #include <cstring>
 #include <string>
 
+#include "dump.hpp"
 #include "sgp.hpp"
 
 namespace {
 
-std::uint64_t bits(double v) {
-  std::uint64_t b = 0;
-  std::memcpy(&b, &v, sizeof b);
-  return b;
-}
+using dump::bits;
+using dump::put_hex;
 
-void put_hex(std::FILE* f, const double* v, std::size_t n) {
-  for (std::size_t k = 0; k < n; ++k) std::fprintf(f, " %016" PRIx64, bits(v[k]));
-}
-
-int fail(const char* what, const sgp::Error& e) {
-  std::fprintf(stderr, "cue: %s: %s (%s)\n", what, e.message().c_str(), sgp_result_str(e.code()));
-  return 1;
-}
+int fail(const char* what, const sgp::Error& e) { return dump::fail("cue", what, e); }
 
 /// The lane change of docs/cueing.md (fy = 3 sin(2 pi (t - 0.1) / 3 s) from 0.1 s, wz = fy / 20 m/s), gravity g.
 sgp::VehicleSample lane_change(std::size_t k, double g) {

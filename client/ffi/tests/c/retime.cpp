@@ -18,24 +18,15 @@
 #include <string>
 #include <vector>
 
+#include "dump.hpp"
 #include "sgp.hpp"
 
 namespace {
 
-std::uint64_t bits(double v) {
-  std::uint64_t b = 0;
-  std::memcpy(&b, &v, sizeof b);
-  return b;
-}
+using dump::bits;
+using dump::put_hex;
 
-void put_hex(std::FILE* f, const double* v, std::size_t n) {
-  for (std::size_t k = 0; k < n; ++k) std::fprintf(f, " %016" PRIx64, bits(v[k]));
-}
-
-int fail(const char* what, const sgp::Error& e) {
-  std::fprintf(stderr, "retime: %s: %s (%s)\n", what, e.message().c_str(), sgp_result_str(e.code()));
-  return 1;
-}
+int fail(const char* what, const sgp::Error& e) { return dump::fail("retime", what, e); }
 
 /// The failures a planner handles, each with its code and details.
 int failures(const sgp::Model& model, const sgp::RetimeLimits& limits) {
