@@ -321,7 +321,8 @@ pub fn run(config: &Config) -> Result<Summary, DaemonError> {
 /// The one loop, with `handler`.
 fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError> {
     signals::install().map_err(DaemonError::Signals)?;
-    let ports = open_ports(config)?;
+    // The metrics endpoint listens before the service appears: a client
+    // that sees the daemon ready (its service) can scrape at once.
     let shared = config.metrics.map(|_| SharedSnapshot::default());
     let metrics = match config.metrics {
         Some(addr) => {
@@ -333,6 +334,7 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
         }
         None => None,
     };
+    let ports = open_ports(config)?;
     let (recorder, housekeeping) = stats::start(stats::HousekeepingSettings {
         service: config.service.clone(),
         stats_every: config.stats_every,

@@ -198,6 +198,137 @@ fn several_paced_clients_against_daemon_and_raw() {
     }
 }
 
+/// The figures of the `scraped/unscraped round trip:` line: ratios p50,
+/// p99, scrapes, failed, bytes per scrape.
+fn scrape_figures(stdout: &str) -> (f64, f64, u64, u64, u64) {
+    let line = stdout.lines().find(|l| l.starts_with("scraped/unscraped round trip: ")).expect("a scrape line");
+    let after = |key: &str| {
+        let at = line.find(key).unwrap_or_else(|| panic!("no `{key}` in {line}")) + key.len();
+        line[at..].split([' ', ';', ',', '(']).find(|w| !w.is_empty()).unwrap().to_string()
+    };
+    let bytes = line[..line.find(" B per scrape").expect(line)].rsplit(' ').next().unwrap().parse().unwrap_or(0);
+    // `...blocks): N (F failed), ...`
+    let counts: Vec<&str> = line[line.find("blocks): ").expect(line) + 9..].split_whitespace().take(2).collect();
+    (
+        after("p50 ").parse().unwrap(),
+        after("p99 ").parse().unwrap(),
+        counts[0].parse().unwrap(),
+        counts[1].trim_start_matches('(').parse().unwrap(),
+        bytes,
+    )
+}
+
+/// `--scrape`: the scraped daemon is a third target with its own rows and
+/// files, the scraper ran during its blocks (at least one scrape each, none
+/// failed, a Prometheus body each time), and the daemon allocated nothing
+/// of its own with its endpoint scraped.
+#[test]
+fn the_daemon_scraped_and_unscraped_in_one_run() {
+    let d = dir("scrape");
+    let out = sgp(&[
+        "bench",
+        "--spawn-daemon",
+        "--service",
+        &service("scrape"),
+        "--scrape",
+        "50ms",
+        "--requests",
+        "2000",
+        "--blocks",
+        "2",
+        "--hgrm-out",
+        d.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    for want in [
+        "scraped (the same daemon, GET http://127.0.0.1:",
+        "/metrics every 50 ms)",
+        "in 2 blocks",
+        "responses (daemon): 2000 samples sent in 2000 requests, 2000 ok, 0 failed status",
+        "responses (scraped): 2000 samples sent in 2000 requests, 2000 ok, 0 failed status",
+        "client heap allocations per request (scraped, measured loop): sgp 0 (0.000)",
+        // 2 targets x (2000 + 2 blocks x 1000 warm-ups).
+        "daemon (sgpd: its own count over its whole run, warm-ups included, 8000 requests: sgp 0 (0.00 per request)",
+    ] {
+        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
+    }
+    for target in ["daemon", "scraped"] {
+        let row = stdout.lines().find(|l| l.starts_with(&format!("{target} round trip"))).expect("a row");
+        assert!(row.trim_end().ends_with(" 2000"), "{row}");
+        assert!(stdout.lines().any(|l| l.starts_with(&format!("{target} service time"))), "{stdout}");
+        let h = read_hgrm(&std::fs::read_to_string(d.join(format!("{target}-rtt.hgrm"))).unwrap()).unwrap();
+        assert_eq!(h.total_count, 2000, "{target}");
+    }
+    let (p50, p99, scrapes, failed, bytes) = scrape_figures(&stdout);
+    assert!(p50 > 0.0 && p50.is_finite() && p99 > 0.0 && p99.is_finite(), "{stdout}");
+    assert!(scrapes >= 2, "fewer scrapes than scraped blocks: {stdout}");
+    assert_eq!(failed, 0, "{stdout}");
+    // The body names at least every family of docs/metrics.md's table.
+    assert!(bytes > 2000, "{stdout}");
+}
+
+/// Several clients: each worker process measures the scraped target too.
+#[test]
+fn scraping_with_several_clients() {
+    let out = sgp(&[
+        "bench",
+        "--spawn-daemon",
+        "--service",
+        &service("scrape-clients"),
+        "--scrape",
+        "20ms",
+        "--clients",
+        "2",
+        "--requests",
+        "300",
+        "--blocks",
+        "3",
+        "--warmup",
+        "50",
+    ]);
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(stdout.contains("responses (scraped): 600 samples sent in 600 requests, 600 ok"), "{stdout}");
+    assert!(stdout.contains("scraped round trip, merged"), "{stdout}");
+    let (_, _, scrapes, failed, _) = scrape_figures(&stdout);
+    assert!(scrapes >= 3 && failed == 0, "{stdout}");
+}
+
+/// `--scrape` needs an endpoint: a spawned daemon's, or --metrics-addr
+/// (which needs --scrape); a spawned daemon that cannot bind it is a run
+/// error with sgpd's own message.
+#[test]
+fn scraping_needs_an_address_that_answers() {
+    let out = sgp(&["bench", "--scrape", "100ms", "--requests", "10"]);
+    let (_, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--scrape needs") && stderr.contains("--metrics-addr ADDR"), "{stderr}");
+    let out = sgp(&["bench", "--metrics-addr", "127.0.0.1:9", "--requests", "10"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out).1);
+    // A port already taken: sgpd cannot bind it, and the run says so.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let out = sgp(&[
+        "bench",
+        "--spawn-daemon",
+        "--service",
+        &service("scrape-taken"),
+        "--scrape",
+        "100ms",
+        "--metrics-addr",
+        &addr,
+        "--requests",
+        "10",
+    ]);
+    let (_, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    assert!(
+        stderr.contains("cannot start sgpd") && stderr.contains(&format!("--metrics {addr}: cannot listen")),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn budgets_exit_3_when_exceeded_and_0_when_held() {
     let common = ["bench", "--spawn-daemon", "--requests", "300", "--warmup", "20"];

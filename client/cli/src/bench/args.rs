@@ -92,6 +92,19 @@ pub struct BenchArgs {
     /// the ratio daemon/raw.
     #[arg(long)]
     pub raw: bool,
+    /// Also measure the daemon while its Prometheus endpoint is scraped
+    /// every PERIOD (for instance 100ms): a third target, `scraped`, in
+    /// blocks alternating with the unscraped daemon (and raw), through a
+    /// second connection of each client to the same daemon; a thread of
+    /// this process GETs /metrics during the scraped blocks only. With
+    /// --spawn-daemon sgpd serves its metrics on a free loopback port;
+    /// otherwise give the running daemon's with --metrics-addr.
+    #[arg(long, value_name = "PERIOD")]
+    pub scrape: Option<String>,
+    /// With --scrape: the daemon's metrics address (its `--metrics`),
+    /// HOST:PORT [default with --spawn-daemon: a free port on 127.0.0.1].
+    #[arg(long, value_name = "ADDR", requires = "scrape")]
+    pub metrics_addr: Option<std::net::SocketAddr>,
     /// Measure only the echo server (`sgpd --echo`).
     #[arg(long, conflicts_with = "raw")]
     pub raw_only: bool,
@@ -222,6 +235,17 @@ pub struct BenchConfig {
     pub warmup: u64,
     /// Answer timeout.
     pub timeout: Duration,
+    /// `--scrape`: the scraped target's scraping.
+    pub scrape: Option<ScrapeConfig>,
+}
+
+/// How the `scraped` target is scraped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ScrapeConfig {
+    /// Between two scrapes.
+    pub period: Duration,
+    /// The metrics endpoint; `None`: a spawned daemon's, on a free loopback port.
+    pub addr: Option<std::net::SocketAddr>,
 }
 
 /// A service name unique to this process and moment.
@@ -245,13 +269,32 @@ impl BenchConfig {
             ),
             (None, None) => Amount::Time(Duration::from_secs(5)),
         };
-        let targets = if a.raw_only {
-            vec![Target::Raw]
-        } else if a.raw {
-            vec![Target::Daemon, Target::Raw]
-        } else {
-            vec![Target::Daemon]
+        let scrape = match &a.scrape {
+            None => None,
+            Some(_) if a.raw_only => {
+                return Err(input("--scrape measures the daemon: it does not go with --raw-only".to_string()))
+            }
+            Some(p) => {
+                let period = parse_duration(p).map_err(|source| ArgsError::Duration { option: "--scrape", source })?;
+                if period.is_zero() {
+                    return Err(input(format!("--scrape {p}: the period must be more than 0")));
+                }
+                if a.metrics_addr.is_none() && !a.spawn_daemon {
+                    return Err(input(
+                        "--scrape needs the daemon's metrics address: --metrics-addr ADDR (the running sgpd's --metrics), or --spawn-daemon"
+                            .to_string(),
+                    ));
+                }
+                Some(ScrapeConfig { period, addr: a.metrics_addr })
+            }
         };
+        let mut targets = if a.raw_only { vec![Target::Raw] } else { vec![Target::Daemon] };
+        if scrape.is_some() {
+            targets.push(Target::Scraped);
+        }
+        if a.raw {
+            targets.push(Target::Raw);
+        }
         let blocks = a.blocks.unwrap_or(if targets.len() > 1 { 10 } else { 1 });
         if let Amount::Requests(k) = amount {
             if k < blocks as u64 {
@@ -313,6 +356,7 @@ impl BenchConfig {
             blocks,
             warmup: a.warmup,
             timeout: Duration::from_millis(a.timeout_ms),
+            scrape,
         })
     }
 
@@ -384,6 +428,21 @@ mod tests {
     }
 
     #[test]
+    fn scraping() {
+        let c = config(&["--scrape", "50ms", "--spawn-daemon", "--raw", "--requests", "40"]).unwrap();
+        assert_eq!(c.targets, vec![Target::Daemon, Target::Scraped, Target::Raw]);
+        assert_eq!(c.scrape, Some(ScrapeConfig { period: Duration::from_millis(50), addr: None }));
+        assert_eq!(c.blocks, 10);
+        let c = config(&["--scrape", "1s", "--metrics-addr", "127.0.0.1:9464"]).unwrap();
+        assert_eq!(c.targets, vec![Target::Daemon, Target::Scraped]);
+        assert_eq!(c.scrape.unwrap().addr, Some("127.0.0.1:9464".parse().unwrap()));
+        let e = config(&["--scrape", "100ms"]).unwrap_err();
+        assert!(e.message.contains("--scrape needs") && e.message.contains("--metrics-addr"), "{}", e.message);
+        let e = config(&["--scrape", "100", "--spawn-daemon"]).unwrap_err();
+        assert!(e.message.starts_with("--scrape: "), "{}", e.message);
+    }
+
+    #[test]
     fn bad_arguments_are_input_errors() {
         for bad in [
             &["--rate", "0"][..],
@@ -404,6 +463,12 @@ mod tests {
             &["--window", "0"],
             &["--window", "65"],
             &["--platform", "nonesuch"],
+            &["--scrape", "100ms"],
+            &["--scrape", "100ms", "--spawn-daemon", "--raw-only"],
+            &["--scrape", "0ms", "--spawn-daemon"],
+            &["--scrape", "100", "--spawn-daemon"],
+            &["--metrics-addr", "127.0.0.1:9464"],
+            &["--scrape", "100ms", "--metrics-addr", "localhost"],
         ] {
             let e = config(bad).err().unwrap_or_else(|| panic!("{bad:?} accepted"));
             assert_eq!(e.code, crate::exit::BAD_INPUT, "{bad:?}");

@@ -88,7 +88,7 @@ pub enum ArgsError {
     #[error(transparent)]
     Cpu(#[from] CpuPlanError),
     /// A worker's `--target` is not TARGET=SERVICE with a known target.
-    #[error("--target `{0}`: expected TARGET=SERVICE with TARGET daemon or raw")]
+    #[error("--target `{0}`: expected TARGET=SERVICE with TARGET daemon, scraped or raw")]
     Target(String),
     /// `--rate`.
     #[error(transparent)]

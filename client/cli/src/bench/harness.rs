@@ -30,20 +30,29 @@ use sgp_client::pacing::Pacing;
 pub enum Target {
     /// sgpd.
     Daemon,
+    /// sgpd while its metrics endpoint is scraped (`--scrape`): a second
+    /// connection to the same daemon.
+    Scraped,
     /// The bare iceoryx2 echo server.
     Raw,
 }
 
 impl Target {
-    /// Both, in report order.
-    pub const ALL: [Target; 2] = [Target::Daemon, Target::Raw];
+    /// Every target, in report (and block) order.
+    pub const ALL: [Target; 3] = [Target::Daemon, Target::Scraped, Target::Raw];
 
-    /// `daemon` or `raw`.
+    /// `daemon`, `scraped` or `raw`.
     pub fn name(self) -> &'static str {
         match self {
             Target::Daemon => "daemon",
+            Target::Scraped => "scraped",
             Target::Raw => "raw",
         }
+    }
+
+    /// Served by sgpd solving (not the echo server): the daemon, scraped or not.
+    pub fn is_daemon(self) -> bool {
+        self != Target::Raw
     }
 
     /// The target called `name`.

@@ -12,6 +12,7 @@
 //! - [`report`]: tables, ratio, accounting, `.hgrm` files.
 //! - [`plot`]: the SVG.
 //! - [`progress`]: the progress line.
+//! - [`scrape`]: `--scrape`, the scraper of the daemon's metrics endpoint.
 //! - `zenoh` (feature `zenoh`): `sgp bench --zenoh`, the bridge against the local round trip and a raw Zenoh echo.
 //!
 //! The run: start the servers (sgpd with `--spawn-daemon`, `sgpd --echo`
@@ -20,7 +21,11 @@
 //! daemon, ... so that both see the same machine noise, and while one
 //! server's block runs the other server process (when this process started
 //! it) is stopped (SIGSTOP): in spin mode both would otherwise busy-poll on
-//! the one server CPU.
+//! the one server CPU. With `--scrape`, a third target `scraped` (the same
+//! daemon, through a second connection of each client) runs between them,
+//! and a scraper thread of this process GETs the daemon's `/metrics` during
+//! its blocks only: one run measures the round trip with and without the
+//! endpoint scraped, on the same machine noise.
 
 pub mod args;
 pub mod budget;
@@ -31,6 +36,7 @@ pub mod plot;
 pub mod progress;
 pub mod report;
 pub mod result;
+pub mod scrape;
 pub mod series;
 pub mod session;
 pub mod worker;
@@ -54,6 +60,7 @@ use error::RunError;
 use harness::{Amount, LoopConfig, Target};
 use report::{Context, Outcome};
 use result::ClientResult;
+use scrape::Scraper;
 use session::{Session, SessionSpec};
 use sgp_client::pacing::Pacing;
 
@@ -147,7 +154,7 @@ impl Servers {
     /// Lets `t`'s server run and stops the other one, when both are ours.
     fn activate(&self, t: Target) {
         let Some([d, e]) = self.pausable() else { return };
-        let (run, pause) = if t == Target::Daemon { (d, e) } else { (e, d) };
+        let (run, pause) = if t.is_daemon() { (d, e) } else { (e, d) };
         signal(pause, libc::SIGSTOP);
         signal(run, libc::SIGCONT);
     }
@@ -226,7 +233,7 @@ fn server_allocations(json: &str) -> Option<String> {
 /// Where a spawned server writes its JSON summary: in `--hgrm-out` (kept), or a temporary file.
 fn stats_path(cfg: &BenchConfig, t: Target) -> (PathBuf, bool) {
     let name = match t {
-        Target::Daemon => "sgpd-stats.json",
+        Target::Daemon | Target::Scraped => "sgpd-stats.json",
         Target::Raw => "echo-stats.json",
     };
     match &cfg.hgrm_out {
@@ -235,7 +242,27 @@ fn stats_path(cfg: &BenchConfig, t: Target) -> (PathBuf, bool) {
     }
 }
 
-fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers, CliError> {
+/// A free port on loopback for a spawned daemon's `--metrics` (the kernel's
+/// pick; sgpd binds it a moment later, and says so clearly if it cannot).
+fn free_loopback_port() -> Result<std::net::SocketAddr, CliError> {
+    let l = std::net::TcpListener::bind("127.0.0.1:0")
+        .map_err(|e| CliError::runtime(format!("--scrape: no free port on 127.0.0.1: {e}")))?;
+    l.local_addr().map_err(|e| CliError::runtime(format!("--scrape: {e}")))
+}
+
+/// The metrics address the scraper reads: given, or (spawned daemon) a free loopback port.
+fn metrics_addr(cfg: &BenchConfig) -> Result<Option<std::net::SocketAddr>, CliError> {
+    match cfg.scrape {
+        None => Ok(None),
+        Some(s) => s.addr.map_or_else(free_loopback_port, Ok).map(Some),
+    }
+}
+
+fn start_servers(
+    cfg: &BenchConfig,
+    raw_service: Option<&str>,
+    metrics: Option<std::net::SocketAddr>,
+) -> Result<Servers, CliError> {
     let wants_daemon = cfg.targets.contains(&Target::Daemon);
     let server_cpu = cfg.cpus.as_ref().map(|c| c.server);
     let max_clients = cfg.clients.max(DEFAULT_MAX_CLIENTS);
@@ -258,6 +285,9 @@ fn start_servers(cfg: &BenchConfig, raw_service: Option<&str>) -> Result<Servers
         args.extend(["--max-clients".into(), max_clients.to_string()]);
         if let Some(c) = server_cpu {
             args.extend(["--cpu".into(), c.to_string()]);
+        }
+        if let Some(addr) = metrics {
+            args.extend(["--metrics".into(), addr.to_string()]);
         }
         let (path, keep) = match &cfg.hgrm_out {
             Some(dir) => (dir.join("sgpd.log"), true),
@@ -306,9 +336,7 @@ fn specs(cfg: &BenchConfig, raw_service: Option<&str>, origin_ns: u64) -> Vec<Se
     let services: Vec<(Target, String)> = cfg
         .targets
         .iter()
-        .map(|&t| {
-            (t, if t == Target::Daemon { cfg.service.clone() } else { raw_service.unwrap_or_default().to_string() })
-        })
+        .map(|&t| (t, if t.is_daemon() { cfg.service.clone() } else { raw_service.unwrap_or_default().to_string() }))
         .collect();
     (0..cfg.clients)
         .map(|i| SessionSpec {
@@ -333,26 +361,39 @@ fn specs(cfg: &BenchConfig, raw_service: Option<&str>, origin_ns: u64) -> Vec<Se
         .collect()
 }
 
-/// Runs every block: per block, each target in turn.
+/// Runs every block: per block, each target in turn; the scraper scrapes
+/// during the `scraped` blocks only.
 fn run_blocks(
     cfg: &BenchConfig,
     servers: &Servers,
+    scraper: Option<&Scraper>,
     mut run: impl FnMut(Target, Amount) -> Result<(), CliError>,
 ) -> Result<(), CliError> {
     for b in 0..cfg.blocks {
         for &t in &cfg.targets {
             servers.activate(t);
-            run(t, cfg.block_amount(b))?;
+            let scraped = scraper.filter(|_| t == Target::Scraped);
+            if let Some(s) = scraped {
+                s.resume();
+            }
+            let result = run(t, cfg.block_amount(b));
+            if let Some(s) = scraped {
+                s.pause();
+            }
+            result?;
         }
     }
     servers.resume_all();
     Ok(())
 }
 
-fn title(cfg: &BenchConfig, raw_service: Option<&str>) -> String {
+fn title(cfg: &BenchConfig, raw_service: Option<&str>, metrics: Option<std::net::SocketAddr>) -> String {
     let mut s = String::from("sgp bench:");
     if cfg.targets.contains(&Target::Daemon) {
         s += &format!(" daemon `{}`{}", cfg.service, if cfg.spawn_daemon { " (spawned)" } else { "" });
+    }
+    if let (Some(sc), Some(addr)) = (&cfg.scrape, metrics) {
+        s += &format!(", scraped (the same daemon, GET http://{addr}/metrics every {})", format_duration(sc.period));
     }
     if let Some(r) = raw_service {
         s += &format!("{} raw (sgpd --echo) `{r}`", if cfg.targets.len() > 1 { "," } else { "" });
@@ -444,10 +485,18 @@ fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, CliError
 pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
     let origin_ns = series::monotonic_ns();
     let raw_service = cfg.targets.contains(&Target::Raw).then(|| args::unique_service("bench-raw"));
-    let servers = start_servers(cfg, raw_service.as_deref())?;
+    let metrics = metrics_addr(cfg)?;
+    let servers = start_servers(cfg, raw_service.as_deref(), metrics)?;
     if let Some(pids) = servers.pausable() {
         resume_servers_on_signals(pids);
     }
+    let scraper =
+        match (cfg.scrape, metrics) {
+            (Some(s), Some(addr)) => Some(Scraper::start(addr, s.period).map_err(|e| {
+                CliError::runtime(format!("--scrape: the daemon's metrics endpoint does not answer: {e}"))
+            })?),
+            _ => None,
+        };
     let specs = specs(cfg, raw_service.as_deref(), origin_ns);
     let done: Vec<Arc<AtomicU64>> = specs.iter().map(|_| Arc::new(AtomicU64::new(0))).collect();
     let total = match cfg.amount {
@@ -457,27 +506,33 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
     let results: Vec<ClientResult> = if cfg.clients == 1 {
         let mut session = Session::connect(&specs[0], done[0].clone())?;
         let progress = progress::Progress::start(done.clone(), total);
-        run_blocks(cfg, &servers, |t, a| Ok(session.run(t, a)?))?;
+        run_blocks(cfg, &servers, scraper.as_ref(), |t, a| Ok(session.run(t, a)?))?;
         progress.finish();
         vec![session.result()]
     } else {
         let report = std::io::IsTerminal::is_terminal(&std::io::stderr());
         let mut workers = worker::Workers::start(&specs, &done, report)?;
         let progress = progress::Progress::start(done.clone(), total);
-        run_blocks(cfg, &servers, |t, a| workers.run(t, a))?;
+        run_blocks(cfg, &servers, scraper.as_ref(), |t, a| workers.run(t, a))?;
         progress.finish();
         workers.finish()?
     };
+    let scrapes = scraper.map(Scraper::finish);
     let server_stats = servers.stop();
     let outcome = Outcome::new(results, &cfg.targets);
+    let scrape_line = match (&scrapes, cfg.scrape, outcome.get(Target::Daemon), outcome.get(Target::Scraped)) {
+        (Some(st), Some(sc), Some(d), Some(s)) => Some(scrape::report_line(st, sc.period, &d.rtt, &s.rtt)),
+        _ => None,
+    };
     let offline = cfg.targets.contains(&Target::Daemon).then(|| offline_line(cfg, &outcome)).transpose()?;
     let ctx = Context {
-        title: title(cfg, raw_service.as_deref()),
+        title: title(cfg, raw_service.as_deref(), metrics),
         pacing: cfg.pacing,
         uncorrected: cfg.uncorrected,
         deadline: cfg.deadline,
         server_allocations: server_stats.iter().filter_map(|(t, json)| Some((*t, server_allocations(json)?))).collect(),
         offline,
+        scrape: scrape_line,
     };
     emit(cfg, &report::render(&ctx, &outcome))?;
     if let Some(dir) = &cfg.hgrm_out {

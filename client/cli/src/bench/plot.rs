@@ -77,11 +77,14 @@ fn curve(name: String, color: RGBColor, width: f64, segments: Vec<Vec<(f64, f64)
 }
 
 /// Okabe-Ito: the daemon warm (vermillion, orange), raw iceoryx2 cool
-/// (blue, sky blue), the daemon's service time bluish green.
+/// (blue, sky blue), the scraped daemon reddish purple (black), the
+/// daemon's service time bluish green.
 fn color(t: Target, k: usize) -> RGBColor {
     match (t, k) {
         (Target::Daemon, 0) => PALETTE[1],
         (Target::Daemon, _) => PALETTE[5],
+        (Target::Scraped, 0) => PALETTE[3],
+        (Target::Scraped, _) => PALETTE[4],
         (Target::Raw, 0) => PALETTE[0],
         (Target::Raw, _) => PALETTE[6],
     }
@@ -118,6 +121,7 @@ pub fn title(cfg: &BenchConfig) -> String {
         .map(|t| match t {
             Target::Daemon if cfg.spawn_daemon => "sgpd (spawned)",
             Target::Daemon => "sgpd",
+            Target::Scraped => "sgpd scraped",
             Target::Raw => "raw iceoryx2 (sgpd --echo)",
         })
         .collect();

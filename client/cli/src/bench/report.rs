@@ -91,6 +91,8 @@ pub struct Context {
     /// The offline line: the daemon's handler on the same windows in this
     /// process, when measured.
     pub offline: Option<String>,
+    /// `--scrape`: the scraped/unscraped ratios and what the scraper did.
+    pub scrape: Option<String>,
 }
 
 /// The text report.
@@ -125,8 +127,8 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
         if ctx.uncorrected {
             row(&mut s, &format!("{name} round trip, uncorrected"), &m.rtt_uncorrected);
         }
-        if *t == Target::Daemon {
-            row(&mut s, "daemon service time (in response)", &m.service);
+        if t.is_daemon() {
+            row(&mut s, &format!("{name} service time (in response)"), &m.service);
         }
         row(&mut s, &format!("{name} IPC (round trip - service)"), &m.ipc);
     }
@@ -135,6 +137,9 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
         let _ = writeln!(s, "{}", ratio_line(&d.rtt, &r.rtt));
         // What the daemon adds besides its solve: its IPC part against the bare round trip.
         let _ = writeln!(s, "{}", ratio("ratio daemon IPC (round trip - service time)/raw:", &d.ipc, &r.rtt));
+    }
+    if let Some(line) = &ctx.scrape {
+        let _ = writeln!(s, "{line}");
     }
     // Samples/s first, so that `throughput: N samples/s` reads the first target's.
     let mut throughput = Vec::new();
@@ -215,7 +220,7 @@ pub fn render(ctx: &Context, o: &Outcome) -> String {
     }
     for (t, line) in &ctx.server_allocations {
         let who = match t {
-            Target::Daemon => "sgpd",
+            Target::Daemon | Target::Scraped => "sgpd",
             Target::Raw => "sgpd --echo",
         };
         let _ = writeln!(s, "{} ({who}: {line})", t.name());
@@ -251,7 +256,7 @@ pub fn write_hgrms(dir: &Path, o: &Outcome, paced: bool) -> Result<Vec<PathBuf>,
         if paced {
             put(format!("{n}-rtt-uncorrected.hgrm"), &m.rtt_uncorrected)?;
         }
-        if *t == Target::Daemon {
+        if t.is_daemon() {
             put(format!("{n}-service.hgrm"), &m.service)?;
         }
         put(format!("{n}-ipc.hgrm"), &m.ipc)?;
@@ -320,6 +325,7 @@ mod tests {
             deadline: Some(std::time::Duration::from_millis(1)),
             server_allocations: vec![(Target::Daemon, "sgp 0".into())],
             offline: Some("offline: 9 samples/s".into()),
+            scrape: None,
         };
         let text = render(&ctx, &o);
         for want in [

@@ -80,7 +80,7 @@ impl ClientResult {
             let t = line
                 .strip_prefix("target ")
                 .and_then(Target::from_name)
-                .ok_or_else(|| unexpected(n, "`target daemon|raw`", line))?;
+                .ok_or_else(|| unexpected(n, "`target daemon|scraped|raw`", line))?;
             let mut rec = Recorder::new(0);
             let (n, line) = take(&mut lines, "`counts-of ...`")?;
             let kv = line.strip_prefix("counts-of ").ok_or_else(|| unexpected(n, "`counts-of ...`", line))?;
@@ -138,7 +138,10 @@ mod tests {
         rec.counts.run.late_responses = 1;
         rec.counts.busy_ns = 123_456;
         rec.counts.allocs_theirs = 5;
-        ClientResult { client: 3, targets: vec![(Target::Daemon, rec.clone()), (Target::Raw, rec)] }
+        ClientResult {
+            client: 3,
+            targets: vec![(Target::Daemon, rec.clone()), (Target::Scraped, rec.clone()), (Target::Raw, rec)],
+        }
     }
 
     #[test]
@@ -149,7 +152,7 @@ mod tests {
         let text = String::from_utf8(buf).unwrap();
         let back = ClientResult::read(&text).unwrap();
         assert_eq!(back.client, 3);
-        assert_eq!(back.targets.len(), 2);
+        assert_eq!(back.targets.len(), 3);
         for t in Target::ALL {
             let (a, b) = (r.get(t).unwrap(), back.get(t).unwrap());
             assert_eq!(a.counts, b.counts);

@@ -74,7 +74,7 @@ impl Session {
         for (target, service) in &spec.services {
             // The daemon must serve the platform the requests are made for
             // (the echo server serves none).
-            let require_platform = (*target == Target::Daemon).then(|| PlatformId::of(&model));
+            let require_platform = target.is_daemon().then(|| PlatformId::of(&model));
             let client = Client::connect(service, ClientOptions { require_platform, ..options.clone() })
                 .map_err(|source| SessionError::Connect { target: *target, source })?;
             ports.push((*target, client, Recorder::new(spec.origin_ns)));
