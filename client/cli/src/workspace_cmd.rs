@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
+use sgp_core::forward_kinematics::default_guess;
 use sgp_core::platform_file::load_platform;
 use sgp_core::reach::{axis, classify_all, Cell, Reach, DEFAULT_MAX_CONDITION};
 use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
@@ -43,8 +44,11 @@ pub struct WorkspaceArgs {
     /// Grid points along the two axes of every map (each 1..=2000).
     #[arg(long, value_name = "NX,NY", default_value = "101,101")]
     pub grid: String,
-    /// The z slices of the position maps (m). Default: the home pose's z,
-    /// else the reference trajectory's first z.
+    /// The z slices of the position maps (m). Default: the home pose's z;
+    /// else mid-stroke (the level pose whose mean square limb length is that
+    /// of mid-stroke); else the `--case`/`--trajectory` path's first z; else
+    /// the height of the paper's case 1 (1 m: the built-in tsai2000 has no
+    /// home pose and no stroke).
     #[arg(long, value_name = "Z", num_args = 1.., value_delimiter = ',')]
     pub z: Vec<f64>,
     /// A platform orientation roll,pitch,yaw (rad) of the position maps;
@@ -116,6 +120,14 @@ fn default_ranges(model: &Platform) -> ((f64, f64), (f64, f64)) {
     ((cx - 1.25 * r, cx + 1.25 * r), (cy - 1.25 * r, cy + 1.25 * r))
 }
 
+/// Mid-stroke: the z (m) of the level pose, above the base joints' centre,
+/// whose mean square limb length is that of mid-stroke (forward kinematics'
+/// closed-form default start), if the platform has a stroke.
+fn mid_stroke_z(model: &Platform) -> Option<f64> {
+    let s = model.stroke()?;
+    Some(default_guess(model, &[0.5 * (s.min + s.max); LIMBS])[2])
+}
+
 /// A map's poses: `second` outer, `first` inner, from `pose(first, second)`.
 fn poses(first: &[f64], second: &[f64], pose: impl Fn(f64, f64) -> [f64; 6]) -> Vec<[f64; 6]> {
     second.iter().flat_map(|&b| first.iter().map(move |&a| (a, b))).map(|(a, b)| pose(a, b)).collect()
@@ -182,10 +194,13 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
         a.z.clone()
     } else if let Some(h) = model.home() {
         vec![h[2]]
+    } else if let Some(z) = mid_stroke_z(&model) {
+        vec![z]
     } else if let Some((_, s)) = reference.as_ref().filter(|(_, s)| !s.is_empty()) {
         vec![s[0].x[2]]
     } else {
-        return Err(CliError::input("give --z (the platform has no home pose and no --case/--trajectory is given)"));
+        // Case 1's start, the height of the paper's cases 1-3 and 7 (1 m).
+        vec![Case::new(1).map_or(1.0, |c| c.samples(1)[0].x[2])]
     };
     if let Some(z) = zs.iter().find(|z| !z.is_finite()) {
         return Err(CliError::input(format!("--z {z} is not finite")));

@@ -95,7 +95,6 @@ fn bad_arguments_are_refused_with_exit_2() {
         (vec!["--grid", "0,5"], "--grid"),
         (vec!["--x", "1,0", "--z", "1"], "--x `1,0`: MIN must be below MAX"),
         (vec!["--orientation", "0,0", "--z", "1"], "--orientation `0,0`: expected 3 numbers"),
-        (vec![], "give --z"),
     ] {
         let mut all = vec!["workspace", "--out", out.to_str().unwrap()];
         all.extend(args);
@@ -103,6 +102,47 @@ fn bad_arguments_are_refused_with_exit_2() {
         assert_eq!(o.status.code(), Some(2), "{all:?}");
         assert!(String::from_utf8_lossy(&o.stderr).contains(msg), "{all:?}: {}", String::from_utf8_lossy(&o.stderr));
     }
+}
+
+/// The z column of a map's position.csv.
+fn zs_of(dir: &Path) -> Vec<f64> {
+    let text = std::fs::read_to_string(dir.join("position.csv")).unwrap();
+    text.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse().unwrap()).collect()
+}
+
+#[test]
+fn without_z_the_map_is_at_the_cases_height_or_mid_stroke() {
+    // The built-in platform (no home pose, no stroke): the paper's case 1 height.
+    let dir = tmp("default_z_builtin");
+    let o = sgp(&["workspace", "--grid", "3,2", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(zs_of(&dir), vec![1.0; 6]);
+    // A stroke [0.7, 1.7] m and no home: the level pose above the base
+    // joints' centre whose limbs' mean square length is 1.2^2 m^2.
+    let dir = tmp("default_z_stroke");
+    let plat = data("tsai2000_limits.toml");
+    let o = sgp(&["workspace", "--platform", plat.to_str().unwrap(), "--grid", "1,1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let z = zs_of(&dir)[0];
+    let model = sgp_core::platform_file::load_platform(plat.to_str().unwrap()).unwrap();
+    let mean = |f: &dyn Fn(usize) -> f64| (0..6).map(f).sum::<f64>() / 6.0;
+    let (ax, ay) = (mean(&|i| model.base_joint(i).x), mean(&|i| model.base_joint(i).y));
+    let (bx, by) = (mean(&|i| model.platform_joint(i).x), mean(&|i| model.platform_joint(i).y));
+    let ms = mean(&|i| {
+        let (a, b) = (model.base_joint(i), model.platform_joint(i));
+        (ax - bx + b.x - a.x).powi(2) + (ay - by + b.y - a.y).powi(2) + (z + b.z - a.z).powi(2)
+    });
+    assert!((ms - 1.2f64.powi(2)).abs() < 1e-12, "z = {z}: mean square length {ms}");
+    // A --trajectory path's start wins over the cases' height.
+    let dir = tmp("default_z_path");
+    let path = data("p1.csv");
+    let o =
+        sgp(&["workspace", "--trajectory", path.to_str().unwrap(), "--grid", "1,1", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let first = std::fs::read_to_string(&path).unwrap();
+    let z0: f64 = first.lines().nth(1).unwrap().split(',').nth(3).unwrap().parse().unwrap();
+    assert_ne!(z0, 1.0);
+    assert_eq!(zs_of(&dir), vec![z0]);
 }
 
 /// `sgp solve` of pose `x` at rest on platform `k`: (status, limit).
