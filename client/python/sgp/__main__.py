@@ -4,8 +4,9 @@
 solves a trajectory through a running ``sgpd`` and writes the same CSV as
 ``sgp solve`` (byte for byte, when the daemon serves the same platform).
 ``--case N`` plays one of the paper's seven trajectories instead.
-``--platform FILE.toml|HASH`` refuses a daemon that serves another platform
-(by content hash, at connect; exit 4, naming both).
+``--platform tsai2000|FILE.toml|HASH`` (a built-in name or a platform file,
+as ``sgp``'s ``--platform``, or a content hash) refuses a daemon that serves
+another platform (by content hash, at connect; exit 4, naming both).
 
 Exit codes as ``sgp``: 0 all samples solved, 1 some infeasible (written with
 their status), 2 bad usage or input, 4 the daemon could not be reached, went
@@ -24,8 +25,9 @@ from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT
 from .batch import DEFAULT_DEPTH, solve_samples
 from .client import Client, WaitMode, quiet_iceoryx2
 from .csvio import read_trajectory
-from .errors import SgpError, TrajectoryError
-from .identity import PlatformId, platform_id
+from ._sgp import Platform
+from .errors import PlatformError, SgpError, TrajectoryError
+from .identity import PlatformId
 from .trajectory import CASE_SAMPLES, Case, Sample
 
 OK, INFEASIBLE, BAD_INPUT, RUNTIME = 0, 1, 2, 4
@@ -43,9 +45,9 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"samples over the case's period (default {CASE_SAMPLES}), "
                         "or the first N rows of the file (default: all)")
     s.add_argument("--service", default=DEFAULT_SERVICE, help="the daemon's service name")
-    s.add_argument("--platform", metavar="FILE.toml|HASH",
-                   help="require the daemon to serve this platform: a platform TOML file or its "
-                        "content hash (64 hex digits); default: any daemon")
+    s.add_argument("--platform", metavar="tsai2000|FILE.toml|HASH",
+                   help="require the daemon to serve this platform: a built-in name (tsai2000), a "
+                        "platform TOML file, or a content hash (64 hex digits); default: any daemon")
     s.add_argument("--out", default="-", metavar="FILE.csv|-", help="output CSV file, or - for stdout")
     s.add_argument("--wait", default=WaitMode.SPIN.value, choices=[m.value for m in WaitMode],
                    help="how to wait for each answer (default: spin)")
@@ -66,13 +68,15 @@ def _output(path: str) -> Iterator[IO[str]]:
 
 
 def _required(arg: str | None) -> PlatformId | None:
-    """``--platform``: a content hash, else a platform TOML file."""
+    """``--platform``: a content hash, else what ``sgp --platform`` takes (a
+    built-in name or a platform TOML file, validated as sgp does)."""
     if arg is None:
         return None
     try:
         return PlatformId.of(arg)
     except ValueError:
-        return platform_id(arg)
+        model = Platform.load(arg)
+        return PlatformId(model.name, model.hash)
 
 
 def _solve(a: argparse.Namespace) -> int:
@@ -81,7 +85,7 @@ def _solve(a: argparse.Namespace) -> int:
         return BAD_INPUT
     try:
         required = _required(a.platform)
-    except (OSError, ValueError) as e:
+    except PlatformError as e:
         print(f"error: --platform {a.platform}: {e}", file=sys.stderr)
         return BAD_INPUT
     with contextlib.ExitStack() as stack:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import re
 import time
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -89,6 +90,15 @@ def kind_key(service: str, kind: Kind) -> str:
 def platform_key(service: str) -> str:
     """``sgp/<service>/platform``: the platform description."""
     return f"{KEY_ROOT}/{service}/platform"
+
+
+# The Rust source location Zenoh's errors end with (" at /root/.cargo/.../orchestrator.rs:388.").
+_SOURCE_LOCATION = re.compile(r"\s+at\s+\S+\.rs:\d+\.?\s*$")
+
+
+def zenoh_reason(e: BaseException) -> str:
+    """A Zenoh error's message without the Rust source location it ends with."""
+    return _SOURCE_LOCATION.sub("", str(e))
 
 
 def config(endpoint: str, connect_timeout: float, config_file: str | None = None) -> zenoh.Config:
@@ -164,7 +174,7 @@ class RemoteClient:
         try:
             self._session = zenoh.open(config(endpoint, connect_timeout, config_file))
         except zenoh.ZError as e:
-            raise NoBridge(service, endpoint, str(e)) from e
+            raise NoBridge(service, endpoint, zenoh_reason(e)) from e
         try:
             self._serves, self._platform = self._describe(started, connect_timeout)
             self._check_platform()

@@ -71,6 +71,14 @@ def test_a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it(star
     assert out.stdout == b""
     out = python_sgp("solve", "--case", "1", "--samples", "5", "--service", tsai.service, "--platform", TSAI_HASH)
     assert out.returncode == 0, out.stderr
+    # The built-in name, as sgp's --platform takes it; an unknown name exits 2.
+    out = python_sgp("solve", "--case", "1", "--samples", "5", "--service", tsai.service, "--platform", "tsai2000")
+    assert out.returncode == 0, out.stderr
+    out = python_sgp("solve", "--case", "1", "--service", tsai.service, "--platform", "desk6")
+    assert out.returncode == 2 and b"--platform desk6:" in out.stderr, out.stderr
+    assert b"tsai2000" in out.stderr, out.stderr
+    out = python_sgp("solve", "--case", "1", "--service", desk.service, "--platform", "tsai2000")
+    assert out.returncode == 4 and f"serves {DESK}, not {TSAI}".encode() in out.stderr, out.stderr
 
 
 def test_the_echo_server_claims_no_platform(start_daemon) -> None:

@@ -125,8 +125,10 @@ def test_platform_is_checked_at_connect_and_errors_name_what_is_missing(start_da
         assert c.platform.name == "desk6"
     with pytest.raises(NoBridge):
         RemoteClient("nobody-serves-this", b.endpoint, connect_timeout=0.3)
-    with pytest.raises(NoBridge):
+    with pytest.raises(NoBridge) as e:
         RemoteClient(d.service, "tcp/127.0.0.1:9", connect_timeout=0.3)
+    # The reason is Zenoh's, without the Rust source location it ends with.
+    assert "tcp/127.0.0.1:9" in e.value.reason and ".rs:" not in str(e.value), str(e.value)
     d.kill()
     with pytest.raises(NoDaemon):
         RemoteClient(d.service, b.endpoint, connect_timeout=0.3)
