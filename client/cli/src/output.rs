@@ -26,8 +26,9 @@ pub enum OutputError {
         /// "does not exist", or why it takes no new file.
         reason: String,
     },
-    /// The output CSV cannot be created (exit 4).
-    #[error("{path}: {source}")]
+    /// The output file (`--out`, or a file in `--out DIR`) cannot be
+    /// created (exit 4).
+    #[error("--out {path}: cannot create the output file: {source}")]
     Create {
         /// The output file.
         path: String,
@@ -117,12 +118,25 @@ pub fn create_out_dir(dir: &Path) -> Result<(), OutputError> {
     check_writable_dir(&dir.join("probe"))
 }
 
+/// Why the output file `path` could not be created, naming its directory
+/// when that is what is missing.
+pub fn create_error(path: &Path, e: std::io::Error) -> OutputError {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let source = if e.kind() == std::io::ErrorKind::NotFound && !dir.is_dir() {
+        std::io::Error::new(e.kind(), format!("the directory {} does not exist", dir.display()))
+    } else {
+        e
+    };
+    OutputError::Create { path: path.display().to_string(), source }
+}
+
 /// The output: the file `path` (created now), or stdout for None.
 pub fn open_output(path: Option<&Path>) -> Result<BufWriter<Box<dyn Write>>, OutputError> {
     let out: Box<dyn Write> = match path {
-        Some(p) => Box::new(
-            std::fs::File::create(p).map_err(|source| OutputError::Create { path: p.display().to_string(), source })?,
-        ),
+        Some(p) => Box::new(std::fs::File::create(p).map_err(|e| create_error(p, e))?),
         None => Box::new(std::io::stdout().lock()),
     };
     Ok(BufWriter::new(out))

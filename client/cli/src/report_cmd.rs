@@ -18,7 +18,7 @@ use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{substructure, Case, Platform, Sample, Workspace, LIMBS};
 
 use crate::exit::{CliError, OK};
-use crate::output::{create_out_dir, OutputError};
+use crate::output::{create_error, create_out_dir, OutputError};
 use crate::plot::figure_svg;
 use crate::report::{verdicts, RunFigures, Verdict};
 use crate::report_plot::ReportPlot;
@@ -283,8 +283,7 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
     html.push_str("</body>\n</html>\n");
     let write = |name: &str, text: &str| {
         let path = a.out.join(name);
-        std::fs::write(&path, text)
-            .map_err(|source| CliError::from(OutputError::Create { path: path.display().to_string(), source }))
+        std::fs::write(&path, text).map_err(|e| CliError::from(create_error(&path, e)))
     };
     write("report.html", &html)?;
     write("report.md", &md)?;

@@ -166,7 +166,11 @@ fn a_missing_input_file_exits_2_and_a_missing_output_directory_4() {
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
     let out = sgp(&["solve", "--case", "1", "--out", "/nonexistent-sgp-dir/x.csv"]);
     assert_eq!(out.status.code(), Some(4), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent-sgp-dir/x.csv"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--out /nonexistent-sgp-dir/x.csv: cannot create the output file: the directory /nonexistent-sgp-dir does not exist"),
+        "{stderr}"
+    );
 }
 
 #[test]
