@@ -9,7 +9,8 @@ use std::time::Duration;
 
 use clap::Args;
 use sgp_client::calls::Calls;
-use sgp_client::client::{Client, ClientOptions, FkStart, PlatformId, SolveError};
+use sgp_client::client::{Client, ClientOptions, ConnectError, FkStart, PlatformId, SolveError};
+use sgp_client::services::no_daemon_hint;
 use sgp_client::solver::{Failure, Fatal, SampleSolver};
 use sgp_core::forward_dynamics::FdSolution;
 use sgp_core::forward_kinematics::{FkSolution, LimbInput};
@@ -202,7 +203,10 @@ impl Remote {
                     require_platform: Some(self.platform.clone()),
                     ..ClientOptions::default()
                 };
-                Client::connect(&self.service, options).map(Connection::Local).map_err(|e| e.to_string())
+                Client::connect(&self.service, options).map(Connection::Local).map_err(|e| match e {
+                    ConnectError::NoDaemon { .. } => format!("{e}; {}", no_daemon_hint(&self.service)),
+                    e => e.to_string(),
+                })
             }
             #[cfg(feature = "zenoh")]
             Route::Zenoh(endpoints) => {

@@ -506,6 +506,13 @@ fn remote_fk_and_forward_are_the_offline_output_byte_for_byte() {
             assert!(!offline.stdout.is_empty());
             assert!(offline.stdout == through.stdout, "{run:?}: the remote output differs");
         }
+        // A typo in the service name: the running daemon is named.
+        let typo = format!("{}x", scope.service);
+        let out = scope.sgp(&["fk", "--lengths", arg(&kin), "--remote", "--service", &typo, "--timeout-ms", "100"]);
+        assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
+        let wanted = format!("no sgpd serves `{typo}`");
+        assert!(stderr(&out).contains(&wanted), "{}", stderr(&out));
+        assert!(stderr(&out).contains(&format!("did you mean `{}`?", scope.service)), "{}", stderr(&out));
         daemon.stop();
     }
 }

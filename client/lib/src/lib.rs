@@ -4,6 +4,7 @@
 //! - [`calls`]: the calls of every client (local or remote), written once on one primitive.
 //! - [`solver`]: one trait for "turn a sample into a solution", local or remote.
 //! - [`spawn`]: starting sgpd as a child process.
+//! - [`services`]: the sgpd services running, for "did you mean ...?".
 //! - [`counts`]: [`counts::RunCounts`], what every client run counts, and whether it is valid.
 //! - [`pacing`]: the absolute-deadline periodic loop of a motion controller.
 //! - [`requests`]: the request samples of each kind for a trajectory.
@@ -19,5 +20,6 @@ pub mod pacing;
 #[cfg(feature = "zenoh")]
 pub mod remote;
 pub mod requests;
+pub mod services;
 pub mod solver;
 pub mod spawn;

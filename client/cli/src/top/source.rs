@@ -7,12 +7,10 @@
 use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory};
-use iceoryx2::service::static_config::messaging_pattern::MessagingPattern;
-use iceoryx2::service::Service as _;
+use iceoryx2::prelude::PortFactory;
 use sgp_ipc::attributes;
 use sgp_ipc::service::{self, IpcNode};
-use sgp_ipc::stats_wire::{self, Snapshot, StatsService, StatsSubscriber, STATS_SUFFIX};
+use sgp_ipc::stats_wire::{self, Snapshot, StatsService, StatsSubscriber};
 
 /// How often the thread looks for samples (and for new daemons).
 pub const POLL: Duration = Duration::from_millis(50);
@@ -109,19 +107,7 @@ struct Watched {
 /// The request services of every statistics service in this process's
 /// iceoryx2 root.
 pub fn discover() -> Vec<String> {
-    let mut found = Vec::new();
-    let _ = ipc::Service::list(&service::config(), |details| {
-        let name = details.static_details.name().to_string();
-        if matches!(details.static_details.messaging_pattern(), MessagingPattern::PublishSubscribe(_)) {
-            if let Some(n) = name.strip_suffix(STATS_SUFFIX) {
-                found.push(n.to_string());
-            }
-        }
-        CallbackProgression::Continue
-    });
-    found.sort();
-    found.dedup();
-    found
+    sgp_client::services::running()
 }
 
 fn open(node: &IpcNode, name: &str) -> Result<Watched, String> {
