@@ -20,7 +20,7 @@ use sgp_core::{substructure, Platform, Workspace, LIMBS};
 
 use crate::exit::{CliError, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style, time_span, titled, width, write_figure, Figure, LegendEntry, PALETTE};
+use crate::plot::{draw_legend, mesh_style_f64, time_span, titled, width, write_figure, Figure, LegendEntry, PALETTE};
 
 /// The cueing algorithm (`--algorithm`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -389,7 +389,7 @@ impl Figure for CuePlot {
             .y_label_area_size(64 * s)
             .build_cartesian_2d(t0..t1, y0..y1)
             .map_err(e)?;
-        mesh_style(&mut chart.configure_mesh(), s, 14, 16)
+        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
             .x_desc("time t (s)")
             .y_desc("specific force (m/s^2)")
             .draw()
@@ -414,7 +414,7 @@ impl Figure for CuePlot {
             .y_label_area_size(64 * s)
             .build_cartesian_2d(t0..t1, y0..y1)
             .map_err(e)?;
-        mesh_style(&mut chart.configure_mesh(), s, 14, 16)
+        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
             .x_desc("time t (s)")
             .y_desc("limb length d_i (m)")
             .draw()

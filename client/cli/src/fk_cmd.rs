@@ -22,7 +22,7 @@ use sgp_core::{Platform, Status};
 use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
 use crate::plot::{
-    draw_legend, mesh_style, time_span, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE,
+    draw_legend, mesh_style_f64, time_span, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE,
 };
 use crate::summary::RowCounts;
 
@@ -436,7 +436,7 @@ where
             .y_label_area_size(64 * s)
             .build_cartesian_2d(t0..t1, y0..y1)
             .map_err(e)?;
-        mesh_style(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
+        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
         let mut entries = Vec::new();
         for j in 0..3 {
             let k = first + j;

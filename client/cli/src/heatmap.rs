@@ -3,7 +3,7 @@
 //! cells coloured by the condition number of their 6x6 system ([`BANDS`]
 //! bands of equal steps in log10, on a viridis ramp), every other class in
 //! its own colour,
-//! a legend beside the plot, and optionally a path (the reference
+//! a legend beside the plot (of the classes that occur), and optionally a path (the reference
 //! trajectory) drawn over it.
 //!
 //! Cells of one colour next to each other in a row are drawn as one
@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use sgp_core::reach::{Cell, Reach};
 
-use crate::plot::{mesh_style, titled, width, Figure};
+use crate::plot::{mesh_style_f64, titled, width, Figure};
 
 /// The colour bands of the reachable cells' condition numbers.
 pub const BANDS: usize = 8;
@@ -91,6 +91,12 @@ impl HeatMap {
         }
     }
 
+    /// The classes that occur on the map, in the legend's order: the
+    /// legend lists these only.
+    pub fn classes(&self) -> Vec<Reach> {
+        Reach::ALL.into_iter().filter(|r| self.cells.iter().any(|c| c.reach == *r)).collect()
+    }
+
     fn color(&self, c: &Cell, (lo, hi): (f64, f64)) -> RGBColor {
         if c.reach != Reach::Reachable {
             return class_color(c.reach);
@@ -122,7 +128,7 @@ impl HeatMap {
             .y_label_area_size(64 * s)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(e)?;
-        mesh_style(&mut chart.configure_mesh(), s, 14, 16)
+        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
             .disable_mesh()
             .x_desc(self.x_label.as_str())
             .y_desc(self.y_label.as_str())
@@ -171,18 +177,21 @@ impl HeatMap {
             area.draw(&Rectangle::new([(x0, y - 7 * si), (x0 + 22 * si, y + 7 * si)], c.filled()))?;
             area.draw(&Rectangle::new([(x0, y - 7 * si), (x0 + 22 * si, y + 7 * si)], BLACK.mix(0.4).stroke_width(s)))
         };
-        area.draw(&Text::new("reachable: condition number", (x0, y), font.clone()))?;
-        y += row;
-        for (k, c) in VIRIDIS.iter().enumerate().rev() {
-            let a = lo + (hi - lo) * k as f64 / BANDS as f64;
-            let b = lo + (hi - lo) * (k + 1) as f64 / BANDS as f64;
-            swatch(area, y, *c)?;
-            let label = format!("{} .. {}", significant(10f64.powf(a)), significant(10f64.powf(b)));
-            area.draw(&Text::new(label, (x0 + 30 * si, y), font.clone()))?;
+        let present = self.classes();
+        if present.contains(&Reach::Reachable) {
+            area.draw(&Text::new("reachable: condition number", (x0, y), font.clone()))?;
             y += row;
+            for (k, c) in VIRIDIS.iter().enumerate().rev() {
+                let a = lo + (hi - lo) * k as f64 / BANDS as f64;
+                let b = lo + (hi - lo) * (k + 1) as f64 / BANDS as f64;
+                swatch(area, y, *c)?;
+                let label = format!("{} .. {}", significant(10f64.powf(a)), significant(10f64.powf(b)));
+                area.draw(&Text::new(label, (x0 + 30 * si, y), font.clone()))?;
+                y += row;
+            }
+            y += row / 2;
         }
-        y += row / 2;
-        for r in Reach::ALL.into_iter().skip(1) {
+        for r in present.into_iter().filter(|r| *r != Reach::Reachable) {
             swatch(area, y, class_color(r))?;
             area.draw(&Text::new(r.name().replace('_', " "), (x0 + 30 * si, y), font.clone()))?;
             y += row;

@@ -165,6 +165,61 @@ pub fn mesh_style<'m, 'a, 'b, X: Ranged, Y: Ranged, DB: DrawingBackend>(
         .axis_desc_style(("sans-serif", desc * s))
 }
 
+/// [`mesh_style`] of a chart with linear f64 axes, whose tick labels are
+/// [`tick_label`]'s.
+pub fn mesh_style_f64<'m, 'a, 'b, X, Y, DB>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+    s: u32,
+    label: u32,
+    desc: u32,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+    DB: DrawingBackend,
+{
+    mesh_style(mesh, s, label, desc).x_label_formatter(&tick_label).y_label_formatter(&tick_label)
+}
+
+/// A tick label: plotters' own for a linear f64 axis, except that a tick
+/// that rounds to zero reads `0.0`, never `-0.0` (a key point such as
+/// -1e-17, from summing the steps of the axis).
+pub fn tick_label(v: &f64) -> String {
+    let text = <plotters::coord::types::RangedCoordf64 as plotters::coord::ranged1d::ValueFormatter<f64>>::format(v);
+    match text.strip_prefix('-') {
+        Some(rest) if rest.parse::<f64>() == Ok(0.0) => rest.to_string(),
+        _ => text,
+    }
+}
+
+/// A number for a title or a label: at most 6 significant digits, no
+/// trailing zeros, never `-0` (`0.20400000000000001` reads `0.204`,
+/// `1e-7` reads `1e-7`); `-` when not finite. Full precision belongs in
+/// the CSV files, not here.
+pub fn short(v: f64) -> String {
+    if !v.is_finite() {
+        return "-".into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    if !(-4..6).contains(&magnitude) {
+        let text = format!("{v:.5e}");
+        let (mantissa, exponent) = text.split_once('e').unwrap_or((&text, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        return format!("{mantissa}e{exponent}");
+    }
+    let decimals = (5 - magnitude).max(0) as usize;
+    let text = format!("{v:.decimals$}");
+    let text = if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.') } else { &text };
+    if text == "-0" {
+        "0".into()
+    } else {
+        text.to_string()
+    }
+}
+
 /// `root.titled(..)` at scale `s`: plotters pads the title by 5 drawing
 /// units, here 5 displayed pixels.
 pub fn titled<DB: DrawingBackend>(
@@ -246,7 +301,7 @@ where
             .y_label_area_size(64 * s)
             .build_cartesian_2d(t0..t1, y0..y1)
             .map_err(e)?;
-        mesh_style(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
+        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
         let mut entries = Vec::new();
         for i in 0..LIMBS {
             let color = PALETTE[i];
@@ -314,4 +369,39 @@ impl Figure for PlotData {
 /// Writes the plot of `sgp solve` to `path` (`.svg` or `.png`, 1100 x 900 pixels).
 pub fn write_plot(path: &Path, data: &PlotData) -> Result<(), PlotError> {
     write_figure(path, data)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_numbers_for_titles() {
+        for (v, want) in [
+            (0.20400000000000001, "0.204"),
+            (0.2 + 0.004, "0.204"),
+            (1.0, "1"),
+            (-1.5, "-1.5"),
+            (1e-7, "1e-7"),
+            (-0.0, "0"),
+            (-1e-12 * 0.0, "0"),
+            (123456.7, "123457"),
+            (1234567.0, "1.23457e6"),
+            (12345.67, "12345.7"),
+            (0.1 + 0.2, "0.3"),
+            (-0.000012345678, "-1.23457e-5"),
+            (0.00012345678, "0.000123457"),
+            (f64::NAN, "-"),
+        ] {
+            assert_eq!(short(v), want, "{v:?}");
+        }
+    }
+
+    #[test]
+    fn tick_labels_never_read_minus_zero() {
+        assert_eq!(tick_label(&-1e-17), "0.0");
+        assert_eq!(tick_label(&-0.0), "0.0");
+        assert_eq!(tick_label(&-0.5), "-0.5");
+        assert_eq!(tick_label(&0.25), "0.25");
+    }
 }

@@ -51,8 +51,10 @@ impl Peak {
 pub struct LimbFigures {
     /// Peak |tau_i| (N).
     pub peak_force: Peak,
-    /// Smallest and largest signed tau_i (N).
-    pub force_range: (f64, f64),
+    /// Smallest signed tau_i (N).
+    pub force_min: Peak,
+    /// Largest signed tau_i (N).
+    pub force_max: Peak,
     /// Sum of tau_i^2 (N^2), for the RMS.
     force_sq: f64,
     /// Peak |d_i'| (m/s).
@@ -77,7 +79,8 @@ impl Default for LimbFigures {
     fn default() -> Self {
         Self {
             peak_force: Peak::LOW,
-            force_range: (f64::INFINITY, f64::NEG_INFINITY),
+            force_min: Peak::HIGH,
+            force_max: Peak::LOW,
             force_sq: 0.0,
             peak_speed: Peak::LOW,
             peak_power: Peak::LOW,
@@ -147,7 +150,8 @@ impl RunFigures {
             let (tau, v) = (sol.tau[i], sol.d_dot[i]);
             power[i] = tau * v;
             f.peak_force.max(tau.abs(), t);
-            f.force_range = (f.force_range.0.min(tau), f.force_range.1.max(tau));
+            f.force_min.min(tau, t);
+            f.force_max.max(tau, t);
             f.force_sq += tau * tau;
             f.peak_speed.max(v.abs(), t);
             f.peak_power.max(power[i].abs(), t);
@@ -182,6 +186,9 @@ pub struct Verdict {
     pub value: String,
     /// The limit (`20 N`).
     pub limit: String,
+    /// Where the worst value occurs: the motion's title and the time
+    /// (`case 6, an ellipse, t = 1.4137 s`).
+    pub at: String,
     /// How much of the limit is used (%); for a minimum (stroke, collision)
     /// the limit over the value.
     pub used: f64,
@@ -189,14 +196,32 @@ pub struct Verdict {
     pub ok: bool,
 }
 
-/// The limb (0-based) and value of the largest `pick` over the runs' limbs.
-fn worst(runs: &[RunFigures], pick: impl Fn(&LimbFigures) -> f64, largest: bool) -> Option<(usize, f64)> {
-    let mut best: Option<(usize, f64)> = None;
-    for r in runs.iter().filter(|r| r.solved > 0) {
-        for (i, f) in r.limbs.iter().enumerate() {
-            let v = pick(f);
-            if best.is_none_or(|(_, b)| if largest { v > b } else { v < b }) {
-                best = Some((i, v));
+/// The largest (or smallest) `pick` over the runs' limbs: where it occurs.
+#[derive(Debug, Clone, Copy)]
+struct Worst<'a> {
+    /// The run.
+    run: &'a RunFigures,
+    /// The limb, 0-based.
+    limb: usize,
+    /// The value and when (s).
+    peak: Peak,
+}
+
+impl Worst<'_> {
+    /// The motion and the time: `case 1, linear motion, t = 0.5 s`.
+    fn at(&self) -> String {
+        format!("{}, t = {} s", self.run.title, crate::plot::short(self.peak.t))
+    }
+}
+
+/// The largest (`largest`) or smallest `pick` over the runs' limbs.
+fn worst(runs: &[RunFigures], pick: impl Fn(&LimbFigures) -> Peak, largest: bool) -> Option<Worst<'_>> {
+    let mut best: Option<Worst<'_>> = None;
+    for run in runs.iter().filter(|r| r.solved > 0) {
+        for (limb, f) in run.limbs.iter().enumerate() {
+            let peak = pick(f);
+            if best.is_none_or(|b| if largest { peak.value > b.peak.value } else { peak.value < b.peak.value }) {
+                best = Some(Worst { run, limb, peak });
             }
         }
     }
@@ -206,26 +231,33 @@ fn worst(runs: &[RunFigures], pick: impl Fn(&LimbFigures) -> f64, largest: bool)
 /// The verdict per limit of `model` (its stroke and `[limits]`) over `runs`.
 pub fn verdicts(model: &Platform, runs: &[RunFigures]) -> Vec<Verdict> {
     let mut out = Vec::new();
-    let v = |what, value: String, limit: String, used: f64| Verdict { what, value, limit, used, ok: used <= 100.0 };
+    let v = |what, value: String, limit: String, w: &Worst, used: f64| Verdict {
+        what,
+        value,
+        limit,
+        at: w.at(),
+        used,
+        ok: used <= 100.0,
+    };
     let lim: Option<&Limits> = model.limits();
     if let Some([lo, hi]) = lim.and_then(|l| l.force) {
         // The larger share of either bound used.
-        let hi_used = worst(runs, |f| f.force_range.1, true);
-        let lo_used = worst(runs, |f| f.force_range.0, false);
-        if let (Some((ih, h)), Some((il, l))) = (hi_used, lo_used) {
+        let hi_used = worst(runs, |f| f.force_max, true);
+        let lo_used = worst(runs, |f| f.force_min, false);
+        if let (Some(h), Some(l)) = (hi_used, lo_used) {
             let share = |x: f64, bound: f64| if bound != 0.0 && x * bound > 0.0 { 100.0 * x / bound } else { 0.0 };
-            let (i, x, bound, used) =
-                if share(h, hi) >= share(l, lo) { (ih, h, hi, share(h, hi)) } else { (il, l, lo, share(l, lo)) };
-            out.push(v("force", format!("{x:.1} N, limb {}", i + 1), format!("{bound} N"), used));
+            let (w, bound) = if share(h.peak.value, hi) >= share(l.peak.value, lo) { (h, hi) } else { (l, lo) };
+            let x = w.peak.value;
+            out.push(v("force", format!("{x:.1} N, limb {}", w.limb + 1), format!("{bound} N"), &w, share(x, bound)));
         }
     }
-    if let (Some(max), Some((i, x))) = (lim.and_then(|l| l.speed), worst(runs, |f| f.peak_speed.value, true)) {
-        out.push(v("speed", format!("{x:.3} m/s, limb {}", i + 1), format!("{max} m/s"), 100.0 * x / max));
+    if let (Some(max), Some(w)) = (lim.and_then(|l| l.speed), worst(runs, |f| f.peak_speed, true)) {
+        let x = w.peak.value;
+        out.push(v("speed", format!("{x:.3} m/s, limb {}", w.limb + 1), format!("{max} m/s"), &w, 100.0 * x / max));
     }
     if let Some(st) = model.stroke() {
-        if let (Some((i, lo)), Some((j, hi))) =
-            (worst(runs, |f| f.d_min.value, false), worst(runs, |f| f.d_max.value, true))
-        {
+        if let (Some(short), Some(long)) = (worst(runs, |f| f.d_min, false), worst(runs, |f| f.d_max, true)) {
+            let (i, lo, j, hi) = (short.limb, short.peak.value, long.limb, long.peak.value);
             // The share of the stroke the solved samples span, and whether
             // every sample stays inside (a sample out of stroke has no solution).
             let used = 100.0 * (hi - lo) / (st.max - st.min);
@@ -236,31 +268,27 @@ pub fn verdicts(model: &Platform, runs: &[RunFigures]) -> Vec<Verdict> {
                 what: "stroke",
                 value: format!("{lo:.3} m (limb {}) .. {hi:.3} m (limb {}){beyond}", i + 1, j + 1),
                 limit: format!("{} .. {} m", st.min, st.max),
+                at: format!("shortest: {}; longest: {}", short.at(), long.at()),
                 used,
                 ok: inside,
             });
         }
     }
     let joints = [
-        ("universal joint", lim.and_then(|l| l.universal_joint), worst(runs, |f| f.universal_bend.value, true)),
-        ("spherical joint", lim.and_then(|l| l.spherical_joint), worst(runs, |f| f.spherical_bend.value, true)),
+        ("universal joint", lim.and_then(|l| l.universal_joint), worst(runs, |f| f.universal_bend, true)),
+        ("spherical joint", lim.and_then(|l| l.spherical_joint), worst(runs, |f| f.spherical_bend, true)),
     ];
     for (what, max, w) in joints {
-        if let (Some(max), Some((i, x))) = (max, w) {
-            let deg = x.to_degrees();
-            out.push(v(
-                what,
-                format!("{x:.3} rad ({deg:.1} deg), limb {}", i + 1),
-                format!("{max} rad"),
-                100.0 * x / max,
-            ));
+        if let (Some(max), Some(w)) = (max, w) {
+            let (x, deg) = (w.peak.value, w.peak.value.to_degrees());
+            let value = format!("{x:.3} rad ({deg:.1} deg), limb {}", w.limb + 1);
+            out.push(v(what, value, format!("{max} rad"), &w, 100.0 * x / max));
         }
     }
-    if let (Some(min), Some((i, x))) =
-        (lim.and_then(|l| l.limb_distance), worst(runs, |f| f.neighbour_distance.value, false))
-    {
+    if let (Some(min), Some(w)) = (lim.and_then(|l| l.limb_distance), worst(runs, |f| f.neighbour_distance, false)) {
+        let (i, x) = (w.limb, w.peak.value);
         let pair = format!("limbs {} and {}", i + 1, (i + 1) % LIMBS + 1);
-        out.push(v("limb distance", format!("{x:.4} m, {pair}"), format!(">= {min} m"), 100.0 * min / x));
+        out.push(v("limb distance", format!("{x:.4} m, {pair}"), format!(">= {min} m"), &w, 100.0 * min / x));
     }
     out
 }

@@ -4,7 +4,9 @@
 //! accumulated by [`crate::report`], and three files written into `--out DIR`:
 //!
 //! - `report.html`: one self-contained page (inline CSS and SVG, no script,
-//!   nothing fetched): the verdict per limit, per run a table per limb and
+//!   nothing fetched): a table of contents linked to each section, the
+//!   verdict per limit (the worst value, and the motion and time where it
+//!   occurs), per run a table per limb and
 //!   the plot of force, speed and power against time with the limits;
 //! - `report.md`: the same tables in Markdown;
 //! - `figures.csv`: the figures per run and limb, full precision.
@@ -126,6 +128,7 @@ fn verdict_rows(v: &[Verdict]) -> Vec<Vec<String>> {
             vec![
                 v.what.to_string(),
                 v.value.clone(),
+                v.at.clone(),
                 v.limit.clone(),
                 format!("{:.0} %", v.used),
                 if v.ok { "ok".into() } else { "EXCEEDED".into() },
@@ -229,7 +232,7 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
     let (force, speed) = (limits.and_then(|l| l.force), limits.and_then(|l| l.speed));
     let title = format!("Sizing report: {}", model.name());
     let hash = model.content_hash();
-    let vheader = ["limit", "worst value", "limit", "used", "verdict"];
+    let vheader = ["limit", "worst value", "where (motion, time)", "limit", "used", "verdict"];
 
     let mut md =
         format!("# {title}\n\nPlatform `{}`, content hash `{hash}` ({}).\n\n", model.name(), sgp_core::HASH_SCHEME);
@@ -241,8 +244,17 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
         escape(&title),
         escape(model.name())
     );
-    md.push_str("## Verdicts\n\n");
-    html.push_str("<h2>Verdicts</h2>\n");
+    // The contents: the verdicts, then each run, linked to its heading.
+    md.push_str("Contents: [Verdicts](#verdicts)");
+    html.push_str("<nav id=\"contents\">\n<h2>Contents</h2>\n<ol>\n<li><a href=\"#verdicts\">Verdicts</a></li>\n");
+    for (k, r) in runs.iter().enumerate() {
+        let _ = write!(md, ", [{}](#run{})", r.title, k + 1);
+        let _ = writeln!(html, "<li><a href=\"#run{}\">{}</a></li>", k + 1, escape(&r.title));
+    }
+    md.push_str(".\n\n");
+    html.push_str("</ol>\n</nav>\n");
+    md.push_str("<a id=\"verdicts\"></a>\n\n## Verdicts\n\n");
+    html.push_str("<h2 id=\"verdicts\">Verdicts</h2>\n");
     if verdicts.is_empty() {
         md.push_str("The platform has no stroke and no `[limits]`: nothing to check.\n\n");
         html.push_str("<p>The platform has no stroke and no <code>[limits]</code>: nothing to check.</p>\n");
@@ -269,7 +281,7 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
             num(r.worst_condition.value, 2),
             num(r.worst_condition.t, 4)
         );
-        let _ = writeln!(md, "## {}\n\n{head}\n", r.title);
+        let _ = writeln!(md, "<a id=\"run{}\"></a>\n\n## {}\n\n{head}\n", k + 1, r.title);
         md.push_str(&markdown_table(&header, &rows));
         md.push('\n');
         let _ = writeln!(html, "<h2 id=\"run{}\">{}</h2>\n<p>{}</p>", k + 1, escape(&r.title), escape(&head));

@@ -7,7 +7,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use sgp_core::LIMBS;
 
-use crate::plot::{draw_legend, mesh_style, time_span, titled, width, Figure, LegendEntry, PALETTE};
+use crate::plot::{draw_legend, mesh_style_f64, time_span, titled, width, Figure, LegendEntry, PALETTE};
 use crate::report::RunFigures;
 
 const LEGEND_WIDTH: u32 = 120;
@@ -77,7 +77,7 @@ impl ReportPlot<'_> {
                 .y_label_area_size(64 * s)
                 .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
                 .map_err(e)?;
-            mesh_style(&mut chart.configure_mesh(), s, 13, 14)
+            mesh_style_f64(&mut chart.configure_mesh(), s, 13, 14)
                 .x_desc("time t (s)")
                 .y_desc(labels[k])
                 .draw()

@@ -24,7 +24,7 @@ use sgp_core::{Case, Platform, Sample, LIMBS};
 
 use crate::exit::{CliError, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PALETTE};
+use crate::plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PALETTE};
 
 /// The columns of a waypoints file (others are ignored).
 pub const WAYPOINT_COLUMNS: ColumnSpec =
@@ -365,7 +365,7 @@ where
         .y_label_area_size(64 * s)
         .build_cartesian_2d(s0..s1, 0.0..top)
         .map_err(e)?;
-    mesh_style(&mut chart.configure_mesh(), s, 14, 16)
+    mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
         .x_desc("path parameter s")
         .y_desc("path speed s' (1/s per unit of s)")
         .draw()
@@ -397,7 +397,11 @@ where
         .y_label_area_size(64 * s)
         .build_cartesian_2d(0.0..t1, (lo - pad)..(hi + pad))
         .map_err(e)?;
-    mesh_style(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc("tau_i (N)").draw().map_err(e)?;
+    mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
+        .x_desc("time t (s)")
+        .y_desc("tau_i (N)")
+        .draw()
+        .map_err(e)?;
     let mut entries = Vec::new();
     for i in 0..LIMBS {
         let color = PALETTE[i];

@@ -22,7 +22,7 @@ use sgp_core::{Case, Platform, LIMBS};
 
 use crate::exit::{CliError, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
+use crate::plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
 
 /// Arguments of `sgp simulate`.
 #[derive(Debug, Clone, Args)]
@@ -379,7 +379,7 @@ where
             .y_label_area_size(80 * s)
             .build_cartesian_2d(t0..t1, y0..y1)
             .map_err(e)?;
-        mesh_style(&mut chart.configure_mesh(), s, 13, 14).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
+        mesh_style_f64(&mut chart.configure_mesh(), s, 13, 14).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
         let mut entries = Vec::new();
         for (k, c) in coords.enumerate() {
             let color = PALETTE[k];

@@ -25,7 +25,7 @@ use sgp_core::{Case, Platform, Sample, LIMBS};
 use crate::exit::{CliError, OK};
 use crate::heatmap::HeatMap;
 use crate::output::{create_out_dir, open_output, OutputError};
-use crate::plot::write_figure;
+use crate::plot::{short, write_figure};
 
 /// Arguments of `sgp workspace`.
 #[derive(Debug, Clone, Args)]
@@ -242,7 +242,14 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
         for (k, &z) in zs.iter().enumerate() {
             let start = (j * zs.len() + k) * per_map;
             let map = HeatMap {
-                title: format!("{}: z = {z} m, roll, pitch, yaw = {}, {}, {} rad", model.name(), o[0], o[1], o[2]),
+                title: format!(
+                    "{}: z = {} m, roll, pitch, yaw = {}, {}, {} rad",
+                    model.name(),
+                    short(z),
+                    short(o[0]),
+                    short(o[1]),
+                    short(o[2])
+                ),
                 x_label: "x (m)".into(),
                 y_label: "y (m)".into(),
                 xs: xs.clone(),
@@ -262,7 +269,14 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
         eprintln!("  orientations at ({px}, {py}, {pz}) m, yaw {} rad: {}", a.yaw, tally(&o_cells));
         write_csv(&a.out.join("orientation.csv"), &o_poses, &o_cells)?;
         let map = HeatMap {
-            title: format!("{}: orientations at x, y, z = {px}, {py}, {pz} m, yaw {} rad", model.name(), a.yaw),
+            title: format!(
+                "{}: orientations at x, y, z = {}, {}, {} m, yaw {} rad",
+                model.name(),
+                short(px),
+                short(py),
+                short(pz),
+                short(a.yaw)
+            ),
             x_label: "roll phi_x (rad)".into(),
             y_label: "pitch phi_y (rad)".into(),
             xs: rs,

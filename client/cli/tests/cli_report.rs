@@ -100,17 +100,34 @@ fn the_joint_bends_of_a_hand_computed_pose() {
 fn the_verdicts_name_value_limit_and_share() {
     let dir = tmp("verdicts");
     let plat = data("tsai2000_limits.toml");
-    report(&dir, &["--platform", plat.to_str().unwrap(), "--case", "1"]);
+    let (header, rows) = report(&dir, &["--platform", plat.to_str().unwrap(), "--case", "1"]);
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    // Case 1's largest force is limb 4's 15.2515 N, of 20 N.
-    assert!(md.contains("| force | 15.3 N, limb 4 | 20 N | 76 % | ok |"), "{md}");
-    assert!(md.contains("| speed | 1.032 m/s, limb 4 | 1.5 m/s | 69 % | ok |"), "{md}");
+    // Case 1's largest force is limb 4's 15.2515 N, of 20 N, where its
+    // peak abs(tau) is (figures.csv, and the reference case1_out.csv).
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let limb4 = rows.iter().find(|r| r[col("limb")] == "4").unwrap();
+    let t_force: f64 = limb4[col("t_peak_abs_tau")].parse().unwrap();
+    let t_speed: f64 = limb4[col("t_peak_abs_speed")].parse().unwrap();
+    let reference = std::fs::read_to_string(data("case1_out.csv")).unwrap();
+    let tau4 = reference.lines().next().unwrap().split(',').position(|h| h == "tau4").unwrap();
+    let row = |l: &str| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect::<Vec<f64>>();
+    let peak = reference.lines().skip(1).map(row).max_by(|a, b| a[tau4].abs().total_cmp(&b[tau4].abs())).unwrap();
+    assert_eq!(peak[0], t_force, "the reference's peak abs(tau4) is elsewhere");
+    let at = |t: f64| format!("case 1, linear motion, t = {} s", sgp_cli::plot::short(t));
+    let force = format!("| force | 15.3 N, limb 4 | {} | 20 N | 76 % | ok |", at(t_force));
+    assert!(md.contains(&force), "{force}\n{md}");
+    let speed = format!("| speed | 1.032 m/s, limb 4 | {} | 1.5 m/s | 69 % | ok |", at(t_speed));
+    assert!(md.contains(&speed), "{speed}\n{md}");
     assert!(md.contains("| stroke | "), "{md}");
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     for fetch in ["<script", " src=", "<link", "url(", "@import"] {
         assert!(!html.contains(fetch), "the page is not self-contained: `{fetch}`");
     }
     assert_eq!(html.matches("<svg ").count(), 1, "one plot per run");
+    // The contents link the verdicts and each run to their headings.
+    assert!(html.contains("<nav id=\"contents\">") && html.contains("<a href=\"#verdicts\">Verdicts</a>"), "{html}");
+    assert!(html.contains("<a href=\"#run1\">case 1, linear motion</a>") && html.contains("<h2 id=\"run1\">"));
+    assert!(html.contains("<h2 id=\"verdicts\">") && md.contains("[case 1, linear motion](#run1)"));
     // Samples out of stroke fail the stroke verdict (case 7 leaves it).
     let dir7 = tmp("case7");
     report(&dir7, &["--platform", plat.to_str().unwrap(), "--case", "7"]);

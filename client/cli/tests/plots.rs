@@ -229,3 +229,49 @@ fn bench_legends_lie_outside_the_plot_areas() {
     assert!(legend.len() >= 4, "{legend:?}");
     assert!(legend.iter().all(|x| *x > right_edge), "legend at {legend:?}, data up to x = {right_edge}");
 }
+
+/// `sgp workspace`'s map read as a person would: the legend lists the
+/// classes that occur on the map and no other, the slice's title reads its
+/// z rounded for display (the CSV keeps it exact), and no tick reads `-0.0`.
+#[test]
+fn workspace_maps_list_the_classes_that_occur_and_read_short_numbers() {
+    let d = dir("workspace");
+    // A z one ulp off 1.2 (what 1.1 + 0.1 gives), x and y across 0, on a
+    // platform with a stroke (two classes occur).
+    let z = 1.1 + 0.1;
+    assert_ne!(z, 1.2);
+    let zs = format!("{z:?}");
+    let plat = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/tsai2000_limits.toml");
+    let (x, y) = ("--x=-2.5,0.5", "--y=-1.5,1.5");
+    let out = d.to_str().unwrap();
+    let at = "--at=-1.5,0,1.2";
+    sgp(&["workspace", "--platform", plat.to_str().unwrap(), "--z", &zs, x, y, at, "--grid", "15,15", "--out", out]);
+    let csv = std::fs::read_to_string(d.join("position.csv")).unwrap();
+    assert!(csv.lines().skip(1).all(|l| l.split(',').nth(2) == Some(zs.as_str())), "the CSV keeps z exact");
+    let classes: std::collections::BTreeSet<String> =
+        csv.lines().skip(1).map(|l| l.split(',').nth(6).unwrap().replace('_', " ")).collect();
+    let svg = std::fs::read_to_string(d.join("xy_o1_z1.svg")).unwrap();
+    let rp = texts(&std::fs::read_to_string(d.join("rp.svg")).unwrap());
+    let texts = texts(&svg);
+    assert!(
+        texts.iter().any(|t| t.starts_with("tsai2000-limits: z = 1.2 m, roll, pitch, yaw = 0, 0, 0 rad")),
+        "{texts:?}"
+    );
+    // The orientation map's roll and pitch ticks step by 0.2 rad from -0.6:
+    // their sum at 0 is -1e-16, which plotters prints as -0.0.
+    for t in texts.iter().chain(&rp) {
+        assert!(!(t.starts_with("-0") && t.parse::<f64>() == Ok(0.0)), "a tick reads {t}: {texts:?} {rp:?}");
+    }
+    assert!(rp.iter().filter(|t| *t == "0.0").count() == 2, "no tick at 0: the test shows nothing: {rp:?}");
+    let all = ["out of stroke", "near singular", "joint limit", "collision", "force limit", "infeasible"];
+    for name in all {
+        assert_eq!(
+            texts.iter().any(|t| t == name),
+            classes.contains(name),
+            "{name}: classes {classes:?}, legend {texts:?}"
+        );
+    }
+    assert!(all.iter().any(|n| !classes.contains(*n)), "every class occurs: the test shows nothing");
+    assert!(classes.len() >= 2, "{classes:?}");
+    assert_eq!(texts.iter().any(|t| t == "reachable: condition number"), classes.contains("reachable"));
+}

@@ -4,7 +4,8 @@
 //! library only), takes a screenshot at 1366 x 900, and the test checks that
 //! every SVG rendered with a non-zero size and draws something, that no
 //! console error, exception or failed load was logged, and that the page
-//! fits a laptop screen's width. A copy of the page broken on purpose (an
+//! fits a laptop screen's width, and that the contents link to every
+//! section and scroll there. A copy of the page broken on purpose (an
 //! empty SVG, a console error) must be caught by the same checks.
 //!
 //! Without Chromium this test fails (it does not skip): set `SGP_CHROMIUM`
@@ -100,6 +101,24 @@ fn the_report_page_renders_in_a_real_browser() {
     let found = problems(&report, 2);
     assert!(found.is_empty(), "the report page: {found:?}");
     assert_eq!(png_size(&shot), (1366, 900), "the screenshot");
+    // A long page has contents: a link to the verdicts and to each run,
+    // in page order, each to a heading that exists, and following one
+    // scrolls the page to its heading (the last ones as far as the page goes).
+    let links = report["links"].as_array().expect("links");
+    let texts: Vec<&str> = links.iter().map(|l| l["text"].as_str().unwrap()).collect();
+    assert_eq!(texts, ["Verdicts", "case 1, linear motion", "case 6, an ellipse"], "{links:?}");
+    let height = report["page_height"].as_f64().unwrap();
+    assert!(height > 2.0 * 900.0, "a page of {height} px needs no contents: the test shows nothing");
+    let mut last = 0.0;
+    for l in links {
+        assert!(l["target"].as_bool().unwrap(), "{l}: no such anchor");
+        let top = l["top"].as_f64().unwrap();
+        assert!(top > last, "{l}: out of page order");
+        last = top;
+        let scrolled = l["scrolled"].as_f64().unwrap();
+        let bottom = (height - 900.0).max(0.0);
+        assert!((scrolled - top.min(bottom)).abs() <= 1.0, "{l}: following it scrolls to {scrolled}");
+    }
     assert!(std::fs::metadata(&shot).unwrap().len() > 20_000, "a blank screenshot");
 
     // The same checks catch a broken page: an SVG with nothing drawn and a

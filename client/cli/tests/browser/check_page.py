@@ -2,7 +2,8 @@
 """Loads an HTML page in headless Chromium and reports, as one JSON object
 on stdout, what a reader would see: the size of every rendered <svg> (and how many
 shapes it draws), the page's width (wider than the window: it scrolls
-sideways), every
+sideways) and height, every in-page link (its target, and where following
+it scrolls the page), every
 console error, uncaught exception and browser log error (a resource that
 failed to load, for instance), and a screenshot.
 
@@ -122,6 +123,19 @@ MEASURE = """JSON.stringify([...document.querySelectorAll('svg')].map(function (
 }))"""
 
 
+# Every in-page link (href="#id"): its text, whether its target exists, the
+# target's distance from the top of the page (px), and where the page stands
+# after following it (window.scrollY, as a reader clicking it would see).
+LINKS = """JSON.stringify([...document.querySelectorAll('a[href^="#"]')].map(function (a) {
+  var t = document.getElementById(a.getAttribute('href').slice(1));
+  var top = t ? t.getBoundingClientRect().top + window.scrollY : null;
+  if (t) { a.click(); }
+  var scrolled = window.scrollY;
+  window.scrollTo(0, 0);
+  return {href: a.getAttribute('href'), text: a.textContent, target: !!t, top: top, scrolled: scrolled};
+}))"""
+
+
 def main() -> int:
     if len(sys.argv) not in (4, 6):
         print(__doc__, file=sys.stderr)
@@ -146,6 +160,8 @@ def main() -> int:
                                  session=session)["result"]["value"])
         page_width = b.send("Runtime.evaluate", {"expression": "document.documentElement.scrollWidth",
                                                  "returnByValue": True}, session=session)["result"]["value"]
+        page_height = b.send("Runtime.evaluate", {"expression": "document.documentElement.scrollHeight",
+                                                  "returnByValue": True}, session=session)["result"]["value"]
         png = b.send("Page.captureScreenshot", {"format": "png"}, session=session)["data"]
         shot.write_bytes(base64.b64decode(png))
         # Let late log entries arrive.
@@ -162,7 +178,10 @@ def main() -> int:
             elif method == "Log.entryAdded" and p.get("entry", {}).get("level") == "error":
                 entry = p["entry"]
                 errors.append(f"log ({entry.get('source')}): {entry.get('text')} {entry.get('url', '')}".strip())
-        print(json.dumps({"svgs": svgs, "errors": errors, "page_width": page_width, "screenshot": str(shot)}))
+        links = json.loads(b.send("Runtime.evaluate", {"expression": LINKS, "returnByValue": True},
+                                  session=session)["result"]["value"])
+        print(json.dumps({"svgs": svgs, "errors": errors, "page_width": page_width, "page_height": page_height,
+                          "links": links, "screenshot": str(shot)}))
         return 0
     except (RuntimeError, TimeoutError, KeyError) as e:
         print(f"driving Chromium failed: {e}", file=sys.stderr)
