@@ -17,6 +17,9 @@ use crate::remote::RemoteSolver;
 use crate::summary::Summary;
 use sgp_client::solver::{LocalSolver, SampleSolver};
 
+/// The most samples `--plot` draws (it keeps each in memory, about 110 bytes).
+pub const MAX_PLOT_SAMPLES: usize = 1_000_000;
+
 /// The inverse-dynamics route.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum SolverArg {
@@ -49,7 +52,9 @@ pub struct SolveArgs {
     /// Output CSV file, or - for stdout.
     #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
     pub out: String,
-    /// Write a plot of tau_i and |F_i| against time (.svg or .png).
+    /// Write a plot of tau_i and |F_i| against time (.svg or .png); of at
+    /// most 1,000,000 samples (the plot keeps every sample in memory; the
+    /// CSV is written row by row, in constant memory, whatever --samples).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
     /// The daemon to ask instead (--remote).
@@ -104,6 +109,16 @@ impl SolveConfig {
         };
         if let Some(p) = &a.plot {
             check_plot_path(p)?;
+            let n = match &source {
+                Source::Case(_, n) => *n,
+                Source::File(_, samples) => samples.len(),
+            };
+            if n > MAX_PLOT_SAMPLES {
+                return Err(CliError::input(format!(
+                    "--plot draws at most {MAX_PLOT_SAMPLES} samples, and this run has {n}: \
+                     give fewer --samples, or no --plot (the CSV alone needs no more memory for more samples)"
+                )));
+            }
         }
         let remote = a.remote.remote(&platform);
         Ok(Self {
@@ -119,11 +134,12 @@ impl SolveConfig {
         })
     }
 
-    /// The samples to solve.
-    pub fn samples(&self) -> Vec<Sample> {
+    /// The samples to solve, one at a time (a case's are computed as they
+    /// are taken: constant memory, whatever `--samples`).
+    pub fn samples(&self) -> Box<dyn Iterator<Item = Sample> + '_> {
         match &self.source {
-            Source::Case(case, n) => case.samples(*n),
-            Source::File(_, samples) => samples.clone(),
+            Source::Case(case, n) => Box::new(case.sample_iter(*n)),
+            Source::File(_, samples) => Box::new(samples.iter().copied()),
         }
     }
 
@@ -141,7 +157,6 @@ impl SolveConfig {
 /// Runs every sample through `solver`, writes the CSV, the summary and the plot.
 /// Returns the exit code: 0, or 1 when some samples are infeasible.
 pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u8, CliError> {
-    let samples = config.samples();
     let mut out = open_output(config.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
     let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
@@ -149,7 +164,8 @@ pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u
     write_solution_header_limits(&mut out, limited).map_err(io)?;
     let mut summary = Summary { limited, ..Summary::default() };
     let mut plot = config.plot.as_ref().map(|_| PlotData { title: config.title(), points: Vec::new() });
-    for s in &samples {
+    for s in config.samples() {
+        let s = &s;
         let result = solver.try_solve(s).map_err(CliError::runtime)?;
         let status = result.as_ref().map_err(|f| f.status());
         if limited {

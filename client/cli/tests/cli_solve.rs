@@ -280,3 +280,35 @@ fn without_limits_the_output_has_no_limit_columns() {
     assert!(text.lines().next().unwrap().ends_with(",fz6,status"));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("limits"));
 }
+
+/// The documented maximum `--samples 100000000` streams its rows: under a
+/// 2 GB address-space limit (the samples alone would need 15 GB) the first
+/// rows arrive, and the run ends quietly when the reader goes away.
+#[test]
+fn the_most_samples_stream_in_constant_memory() {
+    use std::io::{BufRead, BufReader};
+    let sgp = env!("CARGO_BIN_EXE_sgp");
+    let mut child = Command::new("sh")
+        .args(["-c", "ulimit -v 2000000 && exec \"$0\" solve --case 1 --samples 100000000", sgp])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let header = lines.next().expect("a header").unwrap();
+    assert!(header.starts_with("t,tau1,"), "{header}");
+    for k in 0..3 {
+        let row = lines.next().unwrap_or_else(|| panic!("row {k} missing")).unwrap();
+        assert!(row.ends_with(",ok"), "{row}");
+    }
+    drop(lines);
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    // A plot of that many samples is refused before anything is solved.
+    let o = Command::new(sgp)
+        .args(["solve", "--case", "1", "--samples", "100000000", "--plot", "/tmp/x.svg", "--out", "/dev/null"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--plot draws at most 1000000 samples"));
+}

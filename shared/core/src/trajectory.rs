@@ -166,9 +166,15 @@ impl Case {
 
     /// `n` samples evenly spaced over [0, 2 pi / omega], both ends included.
     pub fn samples(self, n: usize) -> Vec<Sample> {
+        self.sample_iter(n).collect()
+    }
+
+    /// [`Case::samples`] one at a time, computed as they are taken
+    /// (constant memory, whatever `n`).
+    pub fn sample_iter(self, n: usize) -> impl Iterator<Item = Sample> {
         let traj = self.trajectory();
         let step = if n > 1 { CASE_DURATION / (n - 1) as f64 } else { 0.0 };
-        (0..n).map(|k| traj.sample(k as f64 * step)).collect()
+        (0..n).map(move |k| traj.sample(k as f64 * step))
     }
 }
 
