@@ -166,7 +166,11 @@ fn a_missing_input_file_exits_2_and_a_missing_output_directory_4() {
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
     let out = sgp(&["solve", "--case", "1", "--out", "/nonexistent-sgp-dir/x.csv"]);
     assert_eq!(out.status.code(), Some(4), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent-sgp-dir/x.csv"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--out /nonexistent-sgp-dir/x.csv: cannot create the output file: the directory /nonexistent-sgp-dir does not exist"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -275,4 +279,36 @@ fn without_limits_the_output_has_no_limit_columns() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.lines().next().unwrap().ends_with(",fz6,status"));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("limits"));
+}
+
+/// The documented maximum `--samples 100000000` streams its rows: under a
+/// 2 GB address-space limit (the samples alone would need 15 GB) the first
+/// rows arrive, and the run ends quietly when the reader goes away.
+#[test]
+fn the_most_samples_stream_in_constant_memory() {
+    use std::io::{BufRead, BufReader};
+    let sgp = env!("CARGO_BIN_EXE_sgp");
+    let mut child = Command::new("sh")
+        .args(["-c", "ulimit -v 2000000 && exec \"$0\" solve --case 1 --samples 100000000", sgp])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let header = lines.next().expect("a header").unwrap();
+    assert!(header.starts_with("t,tau1,"), "{header}");
+    for k in 0..3 {
+        let row = lines.next().unwrap_or_else(|| panic!("row {k} missing")).unwrap();
+        assert!(row.ends_with(",ok"), "{row}");
+    }
+    drop(lines);
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    // A plot of that many samples is refused before anything is solved.
+    let o = Command::new(sgp)
+        .args(["solve", "--case", "1", "--samples", "100000000", "--plot", "/tmp/x.svg", "--out", "/dev/null"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--plot draws at most 1000000 samples"));
 }
