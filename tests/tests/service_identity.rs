@@ -170,6 +170,14 @@ fn a_daemon_without_the_attributes_is_refused_when_a_platform_is_required() {
     let msg = err.to_string();
     assert!(matches!(err, ConnectError::PlatformUnknown { .. }), "{err:?}");
     assert!(msg.contains("another build") && msg.contains(&format!("this client requires {DESK}")), "{msg}");
+    // A daemon that finds it (what a client that creates instead of opening
+    // leaves) says that no sgpd made it, and blames no earlier sgpd.
+    let out = scope.command(&bin("sgpd")).args(["--service", &scope.service]).output().unwrap();
+    let why = stderr(&out);
+    assert_eq!(out.status.code(), Some(4), "{why}");
+    assert!(why.contains("carries no sgp attributes, so no sgpd of this build created it"), "{why}");
+    assert!(why.contains("a client created it instead of opening it"), "{why}");
+    assert!(!why.contains("earlier sgpd"), "{why}");
 }
 
 /// The attributes cannot change while a service exists, and a service

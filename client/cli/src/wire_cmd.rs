@@ -31,6 +31,12 @@ pub struct WireArgs {
     pub format: WireFormat,
 }
 
+/// One flag of a bit set as JSON: `bit` its position (as in docs/wire.md's
+/// tables), `value` its mask (`1 << bit`, what a client tests with `&`).
+fn bit_entry(value: u32, name: &str) -> String {
+    format!("{{\"bit\": {}, \"value\": {value}, \"name\": \"{name}\"}}", value.trailing_zeros())
+}
+
 /// The JSON description.
 pub fn json() -> String {
     let mut s = String::new();
@@ -75,8 +81,7 @@ pub fn json() -> String {
         cue_slot::F_D,
         cue_slot::OMEGA_D
     );
-    let cue_flags: Vec<String> =
-        CUE_FLAG_BITS.iter().map(|&b| format!("{{\"bit\": {b}, \"name\": \"{}\"}}", CueFlags(b).name())).collect();
+    let cue_flags: Vec<String> = CUE_FLAG_BITS.iter().map(|&v| bit_entry(v, &CueFlags(v).name())).collect();
     let _ = writeln!(s, "  \"cue_flags\": [{}],", cue_flags.join(", "));
     let kinds: Vec<String> =
         Kind::ALL.iter().map(|k| format!("{{\"code\": {}, \"name\": \"{}\"}}", k.code(), k.name())).collect();
@@ -84,8 +89,7 @@ pub fn json() -> String {
     let statuses: Vec<String> =
         Status::ALL.iter().map(|st| format!("{{\"code\": {}, \"name\": \"{}\"}}", st.code(), st.name())).collect();
     let _ = writeln!(s, "  \"statuses\": [{}],", statuses.join(", "));
-    let warnings: Vec<String> =
-        LimitKind::ALL.iter().map(|k| format!("{{\"bit\": {}, \"name\": \"{}\"}}", k.bit(), k.name())).collect();
+    let warnings: Vec<String> = LimitKind::ALL.iter().map(|k| bit_entry(k.bit(), k.name())).collect();
     let _ = writeln!(s, "  \"warnings\": [{}],", warnings.join(", "));
     let _ = writeln!(s, "  \"structs\": [");
     for (k, (name, type_name, fields, size)) in STRUCTS.iter().enumerate() {
@@ -172,7 +176,7 @@ pub fn python() -> String {
     let _ = writeln!(s, "CUE_D = {}", cue_slot::D);
     let _ = writeln!(s, "CUE_F_D = {}", cue_slot::F_D);
     let _ = writeln!(s, "CUE_OMEGA_D = {}", cue_slot::OMEGA_D);
-    let _ = writeln!(s, "# Kind cue: SampleOut.iterations bits (what the cueing did): bit -> name.");
+    let _ = writeln!(s, "# Kind cue: SampleOut.iterations bits (what the cueing did): value (1 << bit) -> name.");
     let _ = writeln!(s, "CUE_FLAG_NAMES = {{");
     for b in CUE_FLAG_BITS {
         let _ = writeln!(s, "    {b}: \"{}\",", CueFlags(b).name());
@@ -193,7 +197,10 @@ pub fn python() -> String {
     let _ = writeln!(s, "SERVES_PHYSICS = \"{}\"", attributes::SERVES_PHYSICS);
     let _ = writeln!(s, "SERVES_ECHO = \"{}\"", attributes::SERVES_ECHO);
     let _ = writeln!(s);
-    let _ = writeln!(s, "# SampleOut.warnings bits (design limits broken by an ok inverse answer): bit -> name.");
+    let _ = writeln!(
+        s,
+        "# SampleOut.warnings bits (design limits broken by an ok inverse answer): value (1 << bit) -> name."
+    );
     let _ = writeln!(s, "WARNING_NAMES = {{");
     for k in LimitKind::ALL {
         let _ = writeln!(s, "    {}: \"{}\",", k.bit(), k.name());
@@ -287,6 +294,25 @@ mod tests {
         assert_eq!(struct_format(&REQUEST_HEADER_FIELDS), "<2QQQII6d");
         assert_eq!(struct_format(&RESPONSE_HEADER_FIELDS), "<QQIIIIQQ");
         assert_eq!(struct_format(&RESPONSE_FIELDS), "<IId6d6d6d18ddddII");
+    }
+
+    /// `bit` is a flag's position, as in docs/wire.md's tables ("| 4 | 16 |
+    /// `limb_collision` |"), `value` its mask.
+    #[test]
+    fn json_flags_give_the_bit_position_and_the_value() {
+        let doc: serde_json::Value = serde_json::from_str(&json()).expect("valid JSON");
+        let warnings = doc["warnings"].as_array().unwrap();
+        assert_eq!(warnings.len(), LimitKind::ALL.len());
+        for (w, k) in warnings.iter().zip(LimitKind::ALL) {
+            let (bit, value) = (w["bit"].as_u64().unwrap(), w["value"].as_u64().unwrap());
+            assert_eq!((value, w["name"].as_str().unwrap()), (u64::from(k.bit()), k.name()));
+            assert_eq!(1 << bit, value, "{}", k.name());
+        }
+        assert_eq!(warnings[4]["bit"], 4);
+        assert_eq!(warnings[4]["value"], 16);
+        let cue = doc["cue_flags"].as_array().unwrap();
+        assert_eq!(cue[1]["name"], "governed");
+        assert_eq!((cue[1]["bit"].as_u64(), cue[1]["value"].as_u64()), (Some(1), Some(2)));
     }
 
     #[test]

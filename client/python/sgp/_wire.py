@@ -22,7 +22,7 @@ CUE_TAU = 0
 CUE_D = 6
 CUE_F_D = 12
 CUE_OMEGA_D = 15
-# Kind cue: SampleOut.iterations bits (what the cueing did): bit -> name.
+# Kind cue: SampleOut.iterations bits (what the cueing did): value (1 << bit) -> name.
 CUE_FLAG_NAMES = {
     1: "tilt_clipped",
     2: "governed",
@@ -43,7 +43,7 @@ ATTR_PLATFORM_NAME = "sgp.platform.name"
 SERVES_PHYSICS = "physics"
 SERVES_ECHO = "echo"
 
-# SampleOut.warnings bits (design limits broken by an ok inverse answer): bit -> name.
+# SampleOut.warnings bits (design limits broken by an ok inverse answer): value (1 << bit) -> name.
 WARNING_NAMES = {
     1: "force_limit",
     2: "speed_limit",

@@ -99,6 +99,21 @@ pub enum ServiceError {
         /// Whether a live daemon serves it.
         live: bool,
     },
+    /// The daemon found the request-response service already there without
+    /// any sgp attributes (no `sgp.serves`): no sgpd of this build created
+    /// it. Most often a client created it instead of opening it (with the
+    /// daemon's settings, but without the attributes), else an sgpd of a
+    /// build before the attributes.
+    #[error(
+        "service `{name}` exists but carries no sgp attributes, so no sgpd of this build created it: most likely a client created it instead of opening it (a client must open, never create), or an sgpd of an older build did; {}: stop the processes that hold it or pick another --service",
+        match live { true => "a server port is open on it", false => "its processes still hold it" }
+    )]
+    ForeignService {
+        /// Service name.
+        name: String,
+        /// Whether a server port is open on it.
+        live: bool,
+    },
     /// A client could not open the request-response service.
     #[error("cannot open service `{name}`: {source:?}")]
     Open {
@@ -205,7 +220,8 @@ pub fn max_nodes(max_clients: usize) -> usize {
 /// The daemon's side: creates the request-response service (or opens one
 /// that clients still hold) with every limit, and with the attributes that
 /// say what it `serves` ([`crate::attributes`]; a service that is already
-/// there must carry the same, else [`ServiceError::OtherIdentity`]).
+/// there must carry the same, else [`ServiceError::OtherIdentity`], or
+/// [`ServiceError::ForeignService`] when it carries none).
 pub fn create_request_response(
     node: &IpcNode,
     name: &str,
@@ -241,11 +257,15 @@ fn other_identity(node: &IpcNode, name: &str, serves: &Serves) -> ServiceError {
     let (theirs, live) = match open_request_response(node, name) {
         Ok(rr) => {
             use iceoryx2::prelude::PortFactory;
+            let live = rr.dynamic_config().number_of_servers() > 0;
+            if attributes::value_of(rr.attributes(), attributes::KEY_SERVES).is_none() {
+                return ServiceError::ForeignService { name: name.to_string(), live };
+            }
             let theirs = match attributes::served(rr.attributes()) {
                 Ok(s) => s.to_string(),
                 Err(why) => format!("nothing this build reads ({why})"),
             };
-            (theirs, rr.dynamic_config().number_of_servers() > 0)
+            (theirs, live)
         }
         Err(e) => (format!("something this daemon cannot read ({e})"), false),
     };
