@@ -376,7 +376,7 @@ fn mode_of(model: &Platform, z: f64, t: &RpyTrig) -> (bool, bool) {
 #[inline(always)]
 fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result<(f64, f64, RpyTrig), FkError> {
     let x = &fws.x;
-    let trig = RpyTrig::new(&Vector3::new(x[3], x[4], x[5]));
+    let trig = RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5]));
     if trig.cy.abs() < SIN_MIN_PITCH_MARGIN || trig.cy.is_nan() {
         return Err(FkError::Pose(SolveError::PitchSingular { pitch: x[4] }));
     }

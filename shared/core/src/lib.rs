@@ -7,6 +7,7 @@
 //! - [`workspace`]: the preallocated [`Workspace`] every solve writes into.
 //! - [`kinematics`]: Step 1, inverse kinematics.
 //! - [`forward_dynamics`]: state and actuator forces to the acceleration and lambda.
+//! - [`sincos`]: the sines and cosines of the three RPY angles at once (fdlibm's method, by lane).
 //! - [`simulate`]: RK4 simulation under tables of forces or feed-forward (+ PD), with what-ifs.
 //! - [`forward_kinematics`]: limb lengths (and rates) to the pose (and rates), by Newton.
 //! - [`cueing`]: motion cueing, vehicle motion to platform motion (classical washout, and the force-aware `sgp` algorithm); [`maneuver`]: vehicle motion, its CSV and the built-in maneuvers.
@@ -55,6 +56,7 @@ pub mod reach;
 pub mod retime;
 pub mod rotation;
 pub mod simulate;
+pub mod sincos;
 pub mod status;
 pub mod substructure;
 pub mod trajectory;

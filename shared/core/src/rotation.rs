@@ -31,6 +31,15 @@ impl RpyTrig {
         Self { sx, cx, sy, cy, sz, cz }
     }
 
+    /// The sines and cosines of `phi` by [`crate::sincos::sin_cos3`] (all
+    /// three at once, within one unit in the last place of [`RpyTrig::new`]'s):
+    /// forward kinematics, which evaluates several iterates per call.
+    #[inline(always)]
+    pub fn new_lanes(phi: &Vector3<f64>) -> Self {
+        let ([sx, sy, sz], [cx, cy, cz]) = crate::sincos::sin_cos3([phi.x, phi.y, phi.z]);
+        Self { sx, cx, sy, cy, sz, cz }
+    }
+
     /// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x).
     #[inline(always)]
     pub fn matrix(&self) -> Matrix3<f64> {
