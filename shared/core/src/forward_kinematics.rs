@@ -245,9 +245,13 @@ pub struct FkWorkspace {
     /// that followed it (two answers of one chain): the predictor's other
     /// point.
     before_previous: Option<[f64; 6]>,
-    /// The lengths `previous` and `before_previous` answered (m).
+    /// The answer before `before_previous`, when all three are one chain:
+    /// the quadratic predictor's third point.
+    third: Option<[f64; 6]>,
+    /// The lengths `previous`, `before_previous` and `third` answered (m).
     previous_d: [f64; LIMBS],
     before_previous_d: [f64; LIMBS],
+    third_d: [f64; LIMBS],
     /// The assembly mode of `previous` ([`assembly_mode`]).
     previous_mode: (bool, bool),
     /// The answer of the last successful call.
@@ -270,8 +274,10 @@ impl FkWorkspace {
             home: model.home(),
             inverse_at_previous: false,
             before_previous: None,
+            third: None,
             previous_d: [0.0; LIMBS],
             before_previous_d: [0.0; LIMBS],
+            third_d: [0.0; LIMBS],
             previous_mode: (true, true),
             solution: FkSolution::default(),
         }
@@ -288,6 +294,7 @@ impl FkWorkspace {
     pub fn reset(&mut self) {
         self.previous = None;
         self.before_previous = None;
+        self.third = None;
     }
 
     /// The warm start [`Guess::Previous`] would use, if any.
@@ -494,6 +501,7 @@ fn forward_kinematics_lanes(
     // The predictor's points, taken before anything can fail: a failed call
     // ends the chain.
     let chain = if warm { fws.before_previous.take() } else { None };
+    let third = if warm { fws.third.take() } else { None };
     check_input(model, input)?;
     let start = match guess {
         Guess::Pose(x) => {
@@ -523,16 +531,33 @@ fn forward_kinematics_lanes(
     // jump, e.g. poses one after another, never take the line: it could
     // lead to another assembly mode.) The mode to keep is the previous
     // answer's.
+    //
+    // With a third answer of the same chain, the parabola through the last
+    // three, 3 x_n - 3 x_(n-1) + x_(n-2), is tried first, on the same test
+    // of the lengths (the new ones within FK_CHORD_RATIO of the step from
+    // the parabola through the last three lengths): its error is of the
+    // third order in the spacing, and on case 1 it saves about one chord
+    // step per call.
     let mut predicted = None;
     if let (Some(x0), Some(x1)) = (chain, fws.previous.filter(|_| warm)) {
-        let (d1, d0) = (&fws.previous_d, &fws.before_previous_d);
-        let (mut jump, mut off_line) = (0.0f64, 0.0f64);
+        let (d1, d0, dm) = (&fws.previous_d, &fws.before_previous_d, &fws.third_d);
+        let (mut jump, mut off_line, mut off_parabola) = (0.0f64, 0.0f64, 0.0f64);
         for i in 0..LIMBS {
             jump = jump.max((d[i] - d1[i]).abs());
-            off_line = off_line.max((d[i] - (d1[i] + (d1[i] - d0[i]))).abs());
+            let (s1, s0) = (d1[i] - d0[i], d0[i] - dm[i]);
+            off_line = off_line.max((d[i] - (d1[i] + s1)).abs());
+            off_parabola = off_parabola.max((d[i] - (d1[i] + s1 + (s1 - s0))).abs());
         }
-        if off_line <= FK_CHORD_RATIO * jump {
+        let parabola = third.filter(|_| off_parabola <= FK_CHORD_RATIO * jump);
+        if let Some(xm) = parabola {
+            fws.x = std::array::from_fn(|k| {
+                let (s1, s0) = (x1[k] - x0[k], x0[k] - xm[k]);
+                x1[k] + s1 + (s1 - s0)
+            });
+        } else if off_line <= FK_CHORD_RATIO * jump {
             fws.x = std::array::from_fn(|k| x1[k] + (x1[k] - x0[k]));
+        }
+        if parabola.is_some() || off_line <= FK_CHORD_RATIO * jump {
             if let Ok((m, s, t)) = evaluate(model, fws, d) {
                 if m < FK_CHORD_RATIO * jump {
                     predicted = Some((m, s, t));
@@ -655,8 +680,10 @@ fn forward_kinematics_lanes(
         return Err(FkError::NonFiniteResult);
     }
     fws.solution = FkSolution { x, xd: s.xd, xdd: s.xdd, iterations, residual: max, condition };
+    fws.third = if warm { chain } else { None };
     fws.before_previous = if warm { fws.previous } else { None };
     fws.previous = Some(x);
+    fws.third_d = fws.before_previous_d;
     fws.before_previous_d = fws.previous_d;
     fws.previous_d = *d;
     fws.previous_mode = mode;

@@ -506,3 +506,27 @@ fn garbage_lengths_get_a_status_or_a_finite_answer() {
         Ok(common::Reach { reached, solved: result.is_ok() })
     });
 }
+
+/// The warm start's predictor: along each reference case, warm-started call
+/// after call, the parabola through the last three answers (see
+/// `forward_kinematics`) takes fewer Newton and chord steps than the line
+/// through the last two did: STEPS_WITH_LINE were taken before the parabola
+/// came in, STEPS_WITH_PARABOLA with it (counted on these cases); the test
+/// holds the count to below their midpoint, so a predictor that is off
+/// (or not used) fails it.
+#[test]
+fn the_parabola_predictor_saves_steps_along_a_path() {
+    const STEPS_WITH_LINE: u32 = 8378;
+    const STEPS_WITH_PARABOLA: u32 = 7172;
+    let mut steps = 0;
+    for (case, plat) in common::CASES {
+        let model = platform(plat);
+        let mut fws = FkWorkspace::new(&model);
+        for input in limb_inputs(case) {
+            forward_kinematics(&model, &mut fws, &input, Guess::Previous).unwrap();
+            steps += fws.solution().iterations;
+        }
+    }
+    println!("{steps} steps (line: {STEPS_WITH_LINE}, parabola: {STEPS_WITH_PARABOLA})");
+    assert!(steps <= (STEPS_WITH_LINE + STEPS_WITH_PARABOLA) / 2, "{steps} steps");
+}
