@@ -5,8 +5,9 @@
  * due time, then a spin to it), asks the daemon (or, with --local, the
  * in-process solver) for every cycle's answers, and checks each answer
  * bit for bit against an in-process solve of the same request. Prints the
- * late cycles and the round-trip percentiles; exits 5 on any wrong or lost
- * answer, 1 on another error, 0 otherwise.
+ * late cycles and the round-trip percentiles. Exit codes as sgp's table
+ * (SGP_EXIT_* in sgp.h, `sgp help`): 0 done, 2 bad usage or platform, 4 no
+ * daemon or another runtime failure, 5 any wrong or lost answer.
  *
  *   cc -O2 motion_controller.c $(pkg-config --cflags --libs sgp) -o motion_controller
  *   ./motion_controller --service sgp/inverse-dynamics --case 1
@@ -14,7 +15,7 @@
  * Flags: --service NAME, --case N (1..7), --local, --kind inverse|forward|fk,
  * --window W (1..64), --rate HZ, --cycles N, --wait spin|hybrid|event,
  * --platform NAME|FILE.toml, --timeout-ms T, --dump FILE (every answer, its
- * numbers as the hex bits of the doubles, for the tests).
+ * numbers as the hex bits of the doubles, for the tests), --help.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -27,7 +28,14 @@
 #include "sgp.h"
 #include "timing.h"
 
-#define EXIT_WRONG_ANSWERS 5
+static const char USAGE[] =
+    "usage: motion_controller [--service NAME] [--case N] [--local] [--kind inverse|forward|fk] [--window W]\n"
+    "                         [--rate HZ] [--cycles N] [--wait spin|hybrid|event] [--platform NAME|FILE.toml]\n"
+    "                         [--timeout-ms T] [--dump FILE]\n"
+    "Plays reference case N (1..7, default 1) at --rate Hz (default 1000) for --cycles cycles (default 2000),\n"
+    "asking the sgpd on --service (default sgp/inverse-dynamics; --local: the in-process solver) for a window\n"
+    "of W samples (1..64, default 1) of the kind each cycle, and checks every answer against an in-process solve.\n"
+    "Exit codes: 0 done, 2 bad usage or platform, 4 no daemon or another runtime failure, 5 a wrong or lost answer.\n";
 /* Sleep to this long before a due time, then spin (the OS wakes late). */
 #define SPIN_BEFORE_NS 200000LL
 
@@ -89,6 +97,10 @@ static int parse_args(int argc, char **argv, args_t *a) {
                 1000, 0};
   for (int i = 1; i < argc; ++i) {
     const char *flag = argv[i];
+    if (strcmp(flag, "--help") == 0 || strcmp(flag, "-h") == 0) {
+      fputs(USAGE, stdout);
+      return 1;
+    }
     if (strcmp(flag, "--local") == 0) {
       a->local = 1;
       continue;
@@ -137,10 +149,7 @@ static int parse_args(int argc, char **argv, args_t *a) {
         return -1;
       }
     } else {
-      fprintf(stderr,
-              "error: unknown argument %s (--service NAME --case N --local --kind inverse|forward|fk --window W "
-              "--rate HZ --cycles N --wait spin|hybrid|event --platform NAME|FILE --timeout-ms T --dump FILE)\n",
-              flag);
+      fprintf(stderr, "error: unknown argument %s\n%s", flag, USAGE);
       return -1;
     }
   }
@@ -154,12 +163,13 @@ static int parse_args(int argc, char **argv, args_t *a) {
 
 int main(int argc, char **argv) {
   args_t a;
-  if (parse_args(argc, argv, &a) != 0) return 1;
+  const int parsed = parse_args(argc, argv, &a);
+  if (parsed != 0) return parsed > 0 ? SGP_EXIT_OK : SGP_EXIT_BAD_INPUT; /* --help, or bad usage */
   if (sgp_abi_version() != SGP_ABI_VERSION) {
     fprintf(stderr, "error: libsgp has ABI %u, this program's sgp.h %u\n", sgp_abi_version(), SGP_ABI_VERSION);
-    return 1;
+    return SGP_EXIT_RUNTIME;
   }
-  int code = 1;
+  int code = SGP_EXIT_RUNTIME;
   sgp_model *model = NULL;
   sgp_workspace *ws = NULL; /* the in-process solver: the --local path, and the check of every answer */
   sgp_client *client = NULL;
@@ -171,6 +181,7 @@ int main(int argc, char **argv) {
   /* Set-up: everything is allocated here; the loop allocates nothing. */
   if ((r = sgp_model_load(a.platform, &model)) != SGP_OK) {
     fail_sgp("platform", r);
+    code = SGP_EXIT_BAD_INPUT;
     goto out;
   }
   if ((r = sgp_workspace_new(model, &ws)) != SGP_OK) {
@@ -189,6 +200,7 @@ int main(int argc, char **argv) {
   const double dt = period / (double)a.window;
   if ((r = sgp_case_requests(model, a.case_number, a.kind, dt, requests, n)) != SGP_OK) {
     fail_sgp("case", r);
+    code = r == SGP_BAD_ARGUMENT ? SGP_EXIT_BAD_INPUT : SGP_EXIT_RUNTIME;
     goto out;
   }
   if (a.dump != NULL) {
@@ -266,17 +278,17 @@ int main(int argc, char **argv) {
 
   qsort(rtt, (size_t)a.cycles, sizeof *rtt, cmp_u64);
   const size_t m = (size_t)a.cycles;
-  printf("motion_controller (C): case %u, %s, kind %" PRIu32 ", window %zu, %.0f Hz, %ld cycles\n", a.case_number,
-         a.local ? "in-process" : a.service, a.kind, a.window, a.rate, a.cycles);
+  printf("motion_controller (C): case %u, %s, kind %s, window %zu, %.0f Hz, %ld cycles\n", a.case_number,
+         a.local ? "in-process" : a.service, sgp_kind_str(a.kind), a.window, a.rate, a.cycles);
   printf("  late cycles %ld, lost %ld, wrong %ld, samples not ok %ld\n", late, lost, wrong, not_ok);
   printf("  round trip (us): p50 %.2f p90 %.2f p99 %.2f p99.9 %.2f max %.2f\n", percentile(rtt, m, 50) / 1e3,
          percentile(rtt, m, 90) / 1e3, percentile(rtt, m, 99) / 1e3, percentile(rtt, m, 99.9) / 1e3,
          rtt[m - 1] / 1e3);
-  code = (wrong > 0 || lost > 0) ? EXIT_WRONG_ANSWERS : 0;
+  code = (wrong > 0 || lost > 0) ? SGP_EXIT_WRONG_ANSWERS : SGP_EXIT_OK;
   if (code != 0) fprintf(stderr, "error: %ld wrong and %ld lost answers\n", wrong, lost);
 
 out:
-  if (dump != NULL && fclose(dump) != 0) code = 1;
+  if (dump != NULL && fclose(dump) != 0) code = SGP_EXIT_RUNTIME;
   free(rtt);
   free(requests);
   sgp_client_free(client);

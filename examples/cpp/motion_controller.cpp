@@ -228,8 +228,8 @@ int run(const Args& a) {
   if (dump != nullptr && std::fclose(dump) != 0) return 1;
 
   std::sort(rtt.begin(), rtt.end());
-  std::printf("motion_controller (C++): case %u, %s, kind %u, window %zu, %.0f Hz, %ld cycles\n", a.case_number,
-              a.local ? "in-process" : a.service.c_str(), static_cast<unsigned>(a.kind), kWindow, a.rate, a.cycles);
+  std::printf("motion_controller (C++): case %u, %s, kind %s, window %zu, %.0f Hz, %ld cycles\n", a.case_number,
+              a.local ? "in-process" : a.service.c_str(), sgp_kind_str(a.kind), kWindow, a.rate, a.cycles);
   std::printf("  late cycles %ld, lost %ld, wrong %ld, samples not ok %ld\n", late, lost, wrong, not_ok);
   std::printf("  round trip (us): p50 %.2f p90 %.2f p99 %.2f p99.9 %.2f max %.2f\n", percentile(rtt, 50) / 1e3,
               percentile(rtt, 90) / 1e3, percentile(rtt, 99) / 1e3, percentile(rtt, 99.9) / 1e3, rtt.back() / 1e3);

@@ -11,6 +11,26 @@
 #include <stddef.h>
 #include <stdint.h>
 
+// Exit code of a program that did all it was asked (the table of `sgp`,
+// `sgpd` and the examples: `sgp_ipc::exit`, docs/cli.md).
+#define SGP_EXIT_OK 0
+
+// Exit code: some samples were infeasible (answered with a status other than ok).
+#define SGP_EXIT_INFEASIBLE 1
+
+// Exit code: bad usage or input (flags, files, platform).
+#define SGP_EXIT_BAD_INPUT 2
+
+// Exit code: a latency or time budget was exceeded.
+#define SGP_EXIT_BUDGET_EXCEEDED 3
+
+// Exit code: a runtime failure: no daemon, the daemon went away or did not
+// answer, an output that cannot be written.
+#define SGP_EXIT_RUNTIME 4
+
+// Exit code: an answer lost, duplicated, mis-routed or wrong.
+#define SGP_EXIT_WRONG_ANSWERS 5
+
 // The cueing rate (Hz) of an in-process workspace and of `sgpd` without
 // `--cue-rate`: the vehicle samples' time step is 1 / this.
 #define SGP_CUE_RATE 1000
@@ -648,6 +668,11 @@ const char *sgp_version(void);
 // with. A program that finds another value than its own header's was
 // linked against an incompatible library.
 uint32_t sgp_abi_version(void);
+
+// The name of request kind `kind` (`inverse`, `forward`, `fk`, `cue`: the
+// names of docs/wire.md and of `sgp load --kind`), NUL-terminated, static;
+// "unknown" for a code that is none.
+const char *sgp_kind_str(uint32_t kind);
 
 // The name of sample status `status` (`ok`, `non_finite_input`,
 // `limb_too_short`, ...: the names of `sgp solve`'s CSV and of

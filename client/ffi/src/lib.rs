@@ -40,6 +40,7 @@ pub mod workspace;
 use std::ffi::c_char;
 
 use sgp_core::Status;
+use sgp_ipc::wire::Kind;
 
 pub use case::sgp_case_requests;
 pub use client::*;
@@ -64,6 +65,36 @@ pub extern "C" fn sgp_version() -> *const c_char {
 pub extern "C" fn sgp_abi_version() -> u32 {
     SGP_ABI_VERSION
 }
+
+/// The name of request kind `kind` (`inverse`, `forward`, `fk`, `cue`: the
+/// names of docs/wire.md and of `sgp load --kind`), NUL-terminated, static;
+/// "unknown" for a code that is none.
+#[no_mangle]
+pub extern "C" fn sgp_kind_str(kind: u32) -> *const c_char {
+    let name = match Kind::from_code(kind) {
+        Some(Kind::Inverse) => "inverse\0",
+        Some(Kind::Forward) => "forward\0",
+        Some(Kind::Fk) => "fk\0",
+        Some(Kind::Cue) => "cue\0",
+        None => "unknown\0",
+    };
+    name.as_ptr().cast()
+}
+
+/// Exit code of a program that did all it was asked (the table of `sgp`,
+/// `sgpd` and the examples: `sgp_ipc::exit`, docs/cli.md).
+pub const SGP_EXIT_OK: u8 = 0;
+/// Exit code: some samples were infeasible (answered with a status other than ok).
+pub const SGP_EXIT_INFEASIBLE: u8 = 1;
+/// Exit code: bad usage or input (flags, files, platform).
+pub const SGP_EXIT_BAD_INPUT: u8 = 2;
+/// Exit code: a latency or time budget was exceeded.
+pub const SGP_EXIT_BUDGET_EXCEEDED: u8 = 3;
+/// Exit code: a runtime failure: no daemon, the daemon went away or did not
+/// answer, an output that cannot be written.
+pub const SGP_EXIT_RUNTIME: u8 = 4;
+/// Exit code: an answer lost, duplicated, mis-routed or wrong.
+pub const SGP_EXIT_WRONG_ANSWERS: u8 = 5;
 
 /// The name of sample status `status` (`ok`, `non_finite_input`,
 /// `limb_too_short`, ...: the names of `sgp solve`'s CSV and of

@@ -58,6 +58,25 @@ fn codes_statuses_and_kinds_are_the_wire_ones() {
         assert_eq!(text(sgp_status_str(s.code())), s.name());
     }
     assert_eq!(text(sgp_status_str(99)), "unknown");
+    for k in Kind::ALL {
+        assert_eq!(text(sgp_kind_str(k.code())), k.name());
+    }
+    assert_eq!(text(sgp_kind_str(0)), "unknown");
+    assert_eq!(text(sgp_kind_str(99)), "unknown");
+    // The header's exit codes are the table's.
+    let exits = [SGP_EXIT_OK, SGP_EXIT_INFEASIBLE, SGP_EXIT_BAD_INPUT, SGP_EXIT_BUDGET_EXCEEDED, SGP_EXIT_RUNTIME];
+    assert_eq!(
+        exits,
+        [
+            sgp_ipc::exit::OK,
+            sgp_ipc::exit::INFEASIBLE,
+            sgp_ipc::exit::BAD_INPUT,
+            sgp_ipc::exit::BUDGET_EXCEEDED,
+            sgp_ipc::exit::RUNTIME
+        ]
+    );
+    assert_eq!(SGP_EXIT_WRONG_ANSWERS, sgp_ipc::exit::WRONG_ANSWERS);
+    assert_eq!(sgp_ipc::exit::CODES.len(), 6, "a new exit code: add it to the header");
     let statuses = [
         sgp_status::SGP_STATUS_OK,
         sgp_status::SGP_STATUS_NON_FINITE_INPUT,

@@ -424,9 +424,31 @@ fn the_c_controller_reports_a_killed_daemon_within_its_timeout() {
     let out = child.finish(Duration::from_secs(10));
     let after = killed.elapsed();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(out.status.code(), Some(4), "{err}");
     assert!(err.contains("the daemon is gone"), "{err}");
     assert!(after < Duration::from_millis(250 + 500), "reported {after:?} after the kill (timeout 250 ms)");
+}
+
+#[test]
+fn the_c_controller_has_help_names_its_kind_and_exits_as_the_table_says() {
+    let p = programs();
+    let scope = Scope::new("ffi-c-exits");
+    let out = run(&scope, &p.c, &["--help"], Duration::from_secs(10));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.starts_with("usage: motion_controller") && text.contains("Exit codes:"), "{text}");
+    let out = run(&scope, &p.c, &["--bogus", "1"], Duration::from_secs(10));
+    assert_eq!(out.status.code(), Some(sgp::SGP_EXIT_BAD_INPUT as i32));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown argument --bogus"));
+    // No daemon on the service: 4, as sgp's table says.
+    let service = format!("{}-nobody", scope.service);
+    let out = run(&scope, &p.c, &["--service", &service, "--cycles", "1"], Duration::from_secs(20));
+    assert_eq!(out.status.code(), Some(sgp::SGP_EXIT_RUNTIME as i32), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(sgp::SGP_EXIT_RUNTIME, sgp_ipc::exit::RUNTIME);
+    // The kind by its name.
+    let out = run(&scope, &p.c, &["--local", "--kind", "fk", "--cycles", "3"], Duration::from_secs(20));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains(", kind fk, window 1,"), "{text}");
 }
 
 #[test]
