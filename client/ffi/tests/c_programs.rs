@@ -464,7 +464,8 @@ fn install_c_and_pkg_config_compile_the_readme_example() {
     let script = repo().join("scripts/install-c.sh");
     let out = Command::new("bash").arg(&script).arg("--from").arg(&built).arg(&prefix).output().expect("bash");
     assert!(out.status.success(), "install-c.sh: {}", String::from_utf8_lossy(&out.stderr));
-    for f in ["lib/libsgp.so", "lib/libsgp.a", "include/sgp.h", "include/sgp.hpp", "lib/pkgconfig/sgp.pc"] {
+    let files = ["lib/libsgp.so", "lib/libsgp.a", "include/sgp.h", "include/sgp.hpp", "lib/pkgconfig/sgp.pc"];
+    for f in files.iter().chain(&["lib/pkgconfig/sgp-static.pc"]) {
         assert!(prefix.join(f).is_file(), "{f} not installed");
     }
     // The README's two commands, with this prefix.
@@ -483,6 +484,35 @@ fn install_c_and_pkg_config_compile_the_readme_example() {
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "{compile}: {text}");
     assert!(text.starts_with("ok, ok: tau_1 = "), "{text}");
+    // sgp-static links libsgp.a: the program needs no libsgp.so (it runs
+    // with the installed one removed, and records none).
+    let exe_static = dir.join("hello_static");
+    let compile = format!(
+        "cc {} $(pkg-config --cflags --libs sgp-static) -o {} && readelf -d {}",
+        hello.display(),
+        exe_static.display(),
+        exe_static.display()
+    );
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(&compile)
+        .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig"))
+        .output()
+        .unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{compile}: {text}");
+    assert!(text.contains("(NEEDED)") && !text.contains("libsgp"), "{compile}: {text}");
+    std::fs::remove_file(prefix.join("lib/libsgp.so")).unwrap();
+    let out = Command::new(&exe_static).env_remove("LD_LIBRARY_PATH").output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("ok, ok: tau_1 = "), "{out:?}");
+    // A directory without the libraries (target/debug after `cargo test`):
+    // the message says which command builds them.
+    let empty = dir.join("debug");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = Command::new("bash").arg(&script).arg("--from").arg(&empty).arg(dir.join("p2")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("libsgp.a is missing: build it with `cargo build -p sgp-ffi --lib`"), "{err}");
     // The README shows this very file.
     let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
     let source = std::fs::read_to_string(&hello).unwrap();
