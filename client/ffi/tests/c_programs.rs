@@ -424,9 +424,31 @@ fn the_c_controller_reports_a_killed_daemon_within_its_timeout() {
     let out = child.finish(Duration::from_secs(10));
     let after = killed.elapsed();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(out.status.code(), Some(4), "{err}");
     assert!(err.contains("the daemon is gone"), "{err}");
     assert!(after < Duration::from_millis(250 + 500), "reported {after:?} after the kill (timeout 250 ms)");
+}
+
+#[test]
+fn the_c_controller_has_help_names_its_kind_and_exits_as_the_table_says() {
+    let p = programs();
+    let scope = Scope::new("ffi-c-exits");
+    let out = run(&scope, &p.c, &["--help"], Duration::from_secs(10));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.starts_with("usage: motion_controller") && text.contains("Exit codes:"), "{text}");
+    let out = run(&scope, &p.c, &["--bogus", "1"], Duration::from_secs(10));
+    assert_eq!(out.status.code(), Some(sgp::SGP_EXIT_BAD_INPUT as i32));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown argument --bogus"));
+    // No daemon on the service: 4, as sgp's table says.
+    let service = format!("{}-nobody", scope.service);
+    let out = run(&scope, &p.c, &["--service", &service, "--cycles", "1"], Duration::from_secs(20));
+    assert_eq!(out.status.code(), Some(sgp::SGP_EXIT_RUNTIME as i32), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(sgp::SGP_EXIT_RUNTIME, sgp_ipc::exit::RUNTIME);
+    // The kind by its name.
+    let out = run(&scope, &p.c, &["--local", "--kind", "fk", "--cycles", "3"], Duration::from_secs(20));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains(", kind fk, window 1,"), "{text}");
 }
 
 #[test]
@@ -442,7 +464,8 @@ fn install_c_and_pkg_config_compile_the_documented_example() {
     let script = repo().join("scripts/install-c.sh");
     let out = Command::new("bash").arg(&script).arg("--from").arg(&built).arg(&prefix).output().expect("bash");
     assert!(out.status.success(), "install-c.sh: {}", String::from_utf8_lossy(&out.stderr));
-    for f in ["lib/libsgp.so", "lib/libsgp.a", "include/sgp.h", "include/sgp.hpp", "lib/pkgconfig/sgp.pc"] {
+    let files = ["lib/libsgp.so", "lib/libsgp.a", "include/sgp.h", "include/sgp.hpp", "lib/pkgconfig/sgp.pc"];
+    for f in files.iter().chain(&["lib/pkgconfig/sgp-static.pc"]) {
         assert!(prefix.join(f).is_file(), "{f} not installed");
     }
     // The documented commands (README, docs/c-api.md), with this prefix.
@@ -461,6 +484,35 @@ fn install_c_and_pkg_config_compile_the_documented_example() {
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "{compile}: {text}");
     assert!(text.starts_with("ok, ok: tau_1 = "), "{text}");
+    // sgp-static links libsgp.a: the program needs no libsgp.so (it runs
+    // with the installed one removed, and records none).
+    let exe_static = dir.join("hello_static");
+    let compile = format!(
+        "cc {} $(pkg-config --cflags --libs sgp-static) -o {} && readelf -d {}",
+        hello.display(),
+        exe_static.display(),
+        exe_static.display()
+    );
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(&compile)
+        .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig"))
+        .output()
+        .unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{compile}: {text}");
+    assert!(text.contains("(NEEDED)") && !text.contains("libsgp"), "{compile}: {text}");
+    std::fs::remove_file(prefix.join("lib/libsgp.so")).unwrap();
+    let out = Command::new(&exe_static).env_remove("LD_LIBRARY_PATH").output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("ok, ok: tau_1 = "), "{out:?}");
+    // A directory without the libraries (target/debug after `cargo test`):
+    // the message says which command builds them.
+    let empty = dir.join("debug");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = Command::new("bash").arg(&script).arg("--from").arg(&empty).arg(dir.join("p2")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("libsgp.a is missing: build it with `cargo build -p sgp-ffi --lib`"), "{err}");
     // docs/c-api.md ("In five minutes") shows this very file, and the
     // README's tour gives these commands.
     let page = std::fs::read_to_string(repo().join("docs/c-api.md")).unwrap();
