@@ -9,9 +9,10 @@
 # Usage: scripts/scrape-report.sh
 # Environment: RUNS (default 5), REQUESTS (per target and run; default
 #   200000), PERIOD (default 100ms), WAITS (default "spin hybrid"), BLOCKS
-#   (per target; default 20), CPUS (--cpu; default none), SKIP_BUILD=1 (use
-#   target/release as it is). Measure on a quiet machine: the goal is both
-#   ratios within 1.03.
+#   (per target; default 20), CPUS (--cpu; default none), BIN (the
+#   directory of sgp and sgpd; default target/release, built unless
+#   SKIP_BUILD=1). Measure on a quiet machine: the goal is both ratios
+#   within 1.03.
 # Writes target/scrape-report/report.md and each run's whole output beside it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,9 +24,9 @@ WAITS=${WAITS:-spin hybrid}
 BLOCKS=${BLOCKS:-20}
 CPUS=${CPUS:-}
 OUT=target/scrape-report
-BIN=target/release
+BIN=${BIN:-target/release}
 
-if [ "${SKIP_BUILD:-0}" != 1 ]; then
+if [ "$BIN" = target/release ] && [ "${SKIP_BUILD:-0}" != 1 ]; then
     echo "== building (release)" >&2
     nice cargo build --release -p sgp-cli -p sgpd --bins >&2
 fi

@@ -6,7 +6,7 @@
 //! - [`demo_cmd`]: `sgp demo`, the main job in one command.
 //! - [`solve_cmd`]: `sgp solve`.
 //! - [`fk_cmd`], [`forward_cmd`]: `sgp fk` and `sgp forward`, forward kinematics and forward dynamics of a table.
-//! - [`load_cmd`]: `sgp load`, a checking load generator (one client process).
+//! - [`load`]: `sgp load`, a checking load generator (one client process).
 //! - [`platform_cmd`]: `sgp platform`, a platform's name, content hash and summary.
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`remote`]: `--remote`, asking a running sgpd instead (here, or through a bridge with `--zenoh`).
@@ -27,7 +27,7 @@ pub mod exit;
 pub mod fk_cmd;
 pub mod forward_cmd;
 pub mod heatmap;
-pub mod load_cmd;
+pub mod load;
 pub mod output;
 pub mod platform_cmd;
 pub mod plot;

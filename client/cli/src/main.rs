@@ -12,7 +12,7 @@ use sgp_cli::demo_cmd::{self, DemoArgs};
 use sgp_cli::exit::finish;
 use sgp_cli::fk_cmd::{self, FkArgs, FkConfig};
 use sgp_cli::forward_cmd::{self, ForwardArgs, ForwardConfig};
-use sgp_cli::load_cmd::{self, LoadArgs};
+use sgp_cli::load::{self, LoadArgs};
 use sgp_cli::platform_cmd::{self, PlatformArgs};
 use sgp_cli::report_cmd::{self, ReportArgs};
 use sgp_cli::retime_cmd::{self, RetimeArgs, RetimeConfig};
@@ -132,7 +132,7 @@ fn main() -> ExitCode {
         Command::Report(args) => report_cmd::run(&args),
         Command::Sweep(args) => SweepConfig::from_args(&args).and_then(|c| sweep_cmd::run(&c)),
         Command::Demo(args) => demo_cmd::run(&args),
-        Command::Load(args) => load_cmd::run(&args),
+        Command::Load(args) => load::run(&args),
         #[cfg(feature = "zenoh")]
         Command::Bench(args) if args.zenoh.is_some() => {
             let endpoint = args.zenoh.clone().unwrap_or_default();
