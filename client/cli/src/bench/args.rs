@@ -112,7 +112,7 @@ pub struct BenchArgs {
     /// for coordinated omission).
     #[arg(long)]
     pub uncorrected: bool,
-    /// Blocks per target [default: 10 with --raw, else 1].
+    /// Blocks per target [default: 10 with --raw or --scrape, else 1].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub blocks: Option<u32>,
     /// Unmeasured closed-loop requests at the start of every block.
