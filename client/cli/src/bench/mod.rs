@@ -314,8 +314,10 @@ fn start_servers(
         servers.daemon_log = Some((path, keep));
     } else if wants_daemon && !server_present(&cfg.service) {
         return Err(CliError::runtime(format!(
-            "no sgpd serves `{}`: start one (`sgpd --service {}`) or pass --spawn-daemon",
-            cfg.service, cfg.service
+            "no sgpd serves `{}`: start one (`sgpd --service {}`) or pass --spawn-daemon; {}",
+            cfg.service,
+            cfg.service,
+            sgp_client::services::no_daemon_hint(&cfg.service)
         )));
     }
     if let Some(raw) = raw_service {
