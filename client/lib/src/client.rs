@@ -38,17 +38,19 @@ use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory};
 use iceoryx2::service::builder::event::EventOpenError;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
 use iceoryx2::service::port_factory::client::ClientCreateError;
+use iceoryx2::service::Service;
 use sgp_core::alloc_count::foreign;
 use sgp_core::forward_dynamics::FdSolution;
 use sgp_core::forward_kinematics::{FkSolution, LimbInput};
 use sgp_core::{Sample, Solution};
+use sgp_ipc::attributes::Refusal;
 pub use sgp_ipc::attributes::{PlatformId, Serves, Unidentified};
 use sgp_ipc::service::{self, ClientPort, IpcNode, RequestResponse, ServiceError, MAX_IN_FLIGHT};
 use sgp_ipc::state::ClientState;
 use sgp_ipc::wait::{WaitPolicy, MIN_WAIT, WAIT_SLICE};
 use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 
-type Pending = PendingResponse<ipc::Service, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
+type Pending<S> = PendingResponse<S, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
 
 /// How often `connect` looks for the daemon while it waits for one.
 const CONNECT_POLL: Duration = Duration::from_millis(10);
@@ -268,12 +270,12 @@ impl CallError {
 
 pub use crate::calls::SolveError;
 
-struct InFlight {
+struct InFlight<S: Service> {
     seq: u64,
     /// Samples sent.
     count: usize,
     sent: Instant,
-    pending: Pending,
+    pending: Pending<S>,
 }
 
 /// Where forward kinematics starts the first sample of a request.
@@ -329,23 +331,26 @@ impl Answer {
 }
 
 /// The ports of one connection. Field order is drop order.
-struct Connection {
+struct Connection<S: Service> {
     /// The state page (None: the daemon has none; then notify every time).
     state: Option<ClientState>,
-    port: ClientPort,
-    notifier: Notifier<ipc::Service>,
-    listener: Option<Listener<ipc::Service>>,
-    rr: RequestResponse,
-    _events: Vec<service::Events>,
-    node: IpcNode,
+    port: ClientPort<S>,
+    notifier: Notifier<S>,
+    listener: Option<Listener<S>>,
+    rr: RequestResponse<S>,
+    _events: Vec<service::Events<S>>,
+    node: IpcNode<S>,
     /// What the service's attributes say the daemon serves.
     served: Result<Serves, Unidentified>,
 }
 
-/// A connection to `sgpd`. Not `Send` (iceoryx2's ports are per thread).
-pub struct Client {
-    in_flight: [Option<InFlight>; MAX_IN_FLIGHT],
-    conn: Connection,
+/// A connection to `sgpd`, generic over iceoryx2's service type `S`: with
+/// the default `ipc::Service` not `Send` (its ports are per thread); a
+/// `Client<ipc_threadsafe::Service>` ([`Client::connect_as`]) is `Send`,
+/// and reaches the same daemon (the same shared memory).
+pub struct Client<S: Service = ipc::Service> {
+    in_flight: [Option<InFlight<S>>; MAX_IN_FLIGHT],
+    conn: Connection<S>,
     service: String,
     options: ClientOptions,
     header: RequestHeader,
@@ -364,7 +369,7 @@ pub struct Client {
     cleanup_due: bool,
 }
 
-impl std::fmt::Debug for Client {
+impl<S: Service> std::fmt::Debug for Client<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Client")
             .field("service", &self.service)
@@ -383,10 +388,11 @@ pub(crate) fn default_tag() -> u64 {
     ((std::process::id() as u64) << 32) | COUNTER.fetch_add(1, Ordering::Relaxed) as u64
 }
 
-fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, ConnectError> {
+fn open<S: Service>(service_name: &str, options: &ClientOptions) -> Result<Connection<S>, ConnectError> {
     use std::sync::atomic::{AtomicU32, Ordering};
     static NODES: AtomicU32 = AtomicU32::new(0);
-    let node = service::node(&format!("sgp-client.{}.{}", std::process::id(), NODES.fetch_add(1, Ordering::Relaxed)))?;
+    let node =
+        service::node_of::<S>(&format!("sgp-client.{}.{}", std::process::id(), NODES.fetch_add(1, Ordering::Relaxed)))?;
     let started = Instant::now();
     let no_daemon = || ConnectError::NoDaemon { service: service_name.to_string(), waited: started.elapsed() };
     let expired = || started.elapsed() >= options.connect_timeout;
@@ -415,27 +421,12 @@ fn open(service_name: &str, options: &ClientOptions) -> Result<Connection, Conne
     // whether that is what this client requires.
     let served = sgp_ipc::attributes::served(rr.attributes());
     if let Some(required) = &options.require_platform {
-        let service = service_name.to_string();
-        match &served {
-            Ok(Serves::Physics(p)) if p.hash == required.hash => {}
-            Ok(Serves::Physics(p)) => {
-                return Err(ConnectError::PlatformMismatch {
-                    service,
-                    served: Box::new(p.clone()),
-                    required: Box::new(required.clone()),
-                })
-            }
-            Ok(Serves::Echo) => {
-                let reason = "it is `sgpd --echo`, which answers zeros".to_string();
-                return Err(ConnectError::PlatformUnknown { service, reason, required: Box::new(required.clone()) });
-            }
-            Err(why) => {
-                return Err(ConnectError::PlatformUnknown {
-                    service,
-                    reason: why.to_string(),
-                    required: Box::new(required.clone()),
-                })
-            }
+        if let Some(refusal) = sgp_ipc::attributes::refusal(served.as_ref(), required) {
+            let (service, required) = (service_name.to_string(), Box::new(required.clone()));
+            return Err(match refusal {
+                Refusal::Mismatch(p) => ConnectError::PlatformMismatch { service, served: Box::new(p), required },
+                Refusal::Unknown(reason) => ConnectError::PlatformUnknown { service, reason, required },
+            });
         }
     }
     // The event services (the daemon creates them just after the server port).
@@ -488,6 +479,20 @@ impl Client {
     /// Connects to the daemon serving `service`, waiting up to
     /// `options.connect_timeout` for one to appear.
     pub fn connect(service: &str, options: ClientOptions) -> Result<Self, ConnectError> {
+        Self::connect_as(service, options)
+    }
+
+    /// The header flags and guess of `start` (for [`Client::submit_in_place`]
+    /// and [`Client::call_in_place`] users asking forward kinematics).
+    pub fn apply_fk_start(start: FkStart, header: &mut RequestHeader) {
+        start.apply(header);
+    }
+}
+
+impl<S: Service> Client<S> {
+    /// [`Client::connect`] with iceoryx2 service type `S`
+    /// (`Client::<ipc_threadsafe::Service>::connect_as`: a client that is `Send`).
+    pub fn connect_as(service: &str, options: ClientOptions) -> Result<Self, ConnectError> {
         let conn = open(service, &options)?;
         let header = RequestHeader::for_listener(conn.listener.as_ref().map_or(0, |l| l.id().value()));
         let tag = options.tag.unwrap_or_else(default_tag);
@@ -850,12 +855,6 @@ impl Client {
         Calls::cue(self, v, reset, timeout)
     }
 
-    /// The header flags and guess of `start` (for [`Client::submit_in_place`]
-    /// and [`Client::call_in_place`] users asking forward kinematics).
-    pub fn apply_fk_start(start: FkStart, header: &mut RequestHeader) {
-        start.apply(header);
-    }
-
     /// After a timeout: is the daemon dead (or absent), or just slow?
     /// Drops the request either way. Not on the hot path: it lists nodes.
     /// A dead daemon is reported at once; the cleanup after it is left to
@@ -882,15 +881,12 @@ impl Client {
             CallbackProgression::Continue
         });
         ids.iter().any(|id| {
-            matches!(
-                iceoryx2::node::Node::<ipc::Service>::state_of(&service::config(), *id),
-                Ok(Some(NodeState::Alive(_)))
-            )
+            matches!(iceoryx2::node::Node::<S>::state_of(&service::config(), *id), Ok(Some(NodeState::Alive(_))))
         })
     }
 }
 
-impl Calls for Client {
+impl<S: Service> Calls for Client<S> {
     type Error = CallError;
 
     fn call_in_place<R>(

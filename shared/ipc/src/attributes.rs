@@ -130,6 +130,29 @@ impl fmt::Display for Serves {
     }
 }
 
+/// Why a client that requires a platform refuses a daemon ([`refusal`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Refusal {
+    /// The daemon serves this other platform.
+    Mismatch(PlatformId),
+    /// The daemon names no platform the client can check: why (`sgpd
+    /// --echo`, or attributes this build cannot read).
+    Unknown(String),
+}
+
+/// Whether a client that requires platform `required` refuses a daemon
+/// that serves `served` (as its attributes say, or as a bridge relays
+/// them): None when it serves that platform (compared by content hash).
+/// The one check of the local and the remote clients.
+pub fn refusal(served: Result<&Serves, &Unidentified>, required: &PlatformId) -> Option<Refusal> {
+    match served {
+        Ok(Serves::Physics(p)) if p.hash == required.hash => None,
+        Ok(Serves::Physics(p)) => Some(Refusal::Mismatch(p.clone())),
+        Ok(Serves::Echo) => Some(Refusal::Unknown("it is `sgpd --echo`, which answers zeros".to_string())),
+        Err(why) => Some(Refusal::Unknown(why.to_string())),
+    }
+}
+
 /// Why a service's attributes say nothing usable about what it serves: a
 /// daemon of another build (without them, or with another hash scheme).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -16,6 +16,7 @@ use iceoryx2::node::{Node, NodeBuilder, NodeCreationFailure};
 use iceoryx2::prelude::{ipc, NodeName, ServiceName, SignalHandlingMode};
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::request_response::{RequestResponseOpenError, RequestResponseOpenOrCreateError};
+use iceoryx2::service::Service;
 
 use crate::attributes::{self, Serves};
 use crate::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
@@ -39,24 +40,29 @@ pub const DEFAULT_MAX_CLIENTS: usize = 16;
 /// up to three observers (status tools).
 pub const EXTRA_NODES: usize = 4;
 
+// Every type below is generic over iceoryx2's service type `S`: `ipc::Service`
+// by default (ports for one thread), or `ipc_threadsafe::Service`, whose
+// ports are `Send` and `Sync` and whose shared memory is the same (the
+// Zenoh bridge's clients, which its callbacks and its relay thread share).
+
 /// The request-response port factory of sgp.
-pub type RequestResponse = iceoryx2::service::port_factory::request_response::PortFactory<
-    ipc::Service,
+pub type RequestResponse<S = ipc::Service> = iceoryx2::service::port_factory::request_response::PortFactory<
+    S,
     [SampleIn],
     RequestHeader,
     [SampleOut],
     ResponseHeader,
 >;
 /// The daemon's server port.
-pub type ServerPort =
-    iceoryx2::port::server::Server<ipc::Service, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
+pub type ServerPort<S = ipc::Service> =
+    iceoryx2::port::server::Server<S, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
 /// A client's port.
-pub type ClientPort =
-    iceoryx2::port::client::Client<ipc::Service, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
+pub type ClientPort<S = ipc::Service> =
+    iceoryx2::port::client::Client<S, [SampleIn], RequestHeader, [SampleOut], ResponseHeader>;
 /// An event port factory.
-pub type Events = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+pub type Events<S = ipc::Service> = iceoryx2::service::port_factory::event::PortFactory<S>;
 /// The node type (one per process).
-pub type IpcNode = Node<ipc::Service>;
+pub type IpcNode<S = ipc::Service> = Node<S>;
 
 /// Why a node or service could not be made. Each variant says which.
 #[derive(Debug, thiserror::Error)]
@@ -189,12 +195,18 @@ pub fn config_in(root: &str) -> Config {
 /// This process's node, named `name`, with iceoryx2's own signal handling
 /// off (sgp polls its own flag instead).
 pub fn node(name: &str) -> Result<IpcNode, ServiceError> {
+    node_of::<ipc::Service>(name)
+}
+
+/// [`node`] of service type `S` (`ipc_threadsafe::Service` for ports that
+/// move between threads).
+pub fn node_of<S: Service>(name: &str) -> Result<IpcNode<S>, ServiceError> {
     let node_name = NodeName::new(name).map_err(|_| ServiceError::BadName(name.to_string()))?;
     NodeBuilder::new()
         .config(&config())
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
+        .create::<S>()
         .map_err(ServiceError::Node)
 }
 
@@ -274,7 +286,7 @@ fn other_identity(node: &IpcNode, name: &str, serves: &Serves) -> ServiceError {
 
 /// A client's side: opens the request-response service with the same types
 /// and behaviour flags (the limits are the daemon's).
-pub fn open_request_response(node: &IpcNode, name: &str) -> Result<RequestResponse, ServiceError> {
+pub fn open_request_response<S: Service>(node: &IpcNode<S>, name: &str) -> Result<RequestResponse<S>, ServiceError> {
     node.service_builder(&service_name(name)?)
         .request_response::<[SampleIn], [SampleOut]>()
         .request_user_header::<RequestHeader>()
@@ -294,9 +306,9 @@ pub fn server_port(
 }
 
 /// A client's port on `rr`: requests of up to [`WINDOW`] samples.
-pub fn client_port(
-    rr: &RequestResponse,
-) -> Result<ClientPort, iceoryx2::service::port_factory::client::ClientCreateError> {
+pub fn client_port<S: Service>(
+    rr: &RequestResponse<S>,
+) -> Result<ClientPort<S>, iceoryx2::service::port_factory::client::ClientCreateError> {
     rr.client_builder().initial_max_slice_len(WINDOW).create()
 }
 
@@ -313,7 +325,7 @@ pub fn create_events(node: &IpcNode, name: &str, max_clients: usize) -> Result<E
 }
 
 /// A client's side of an event service.
-pub fn open_events(node: &IpcNode, name: &str) -> Result<Events, ServiceError> {
+pub fn open_events<S: Service>(node: &IpcNode<S>, name: &str) -> Result<Events<S>, ServiceError> {
     node.service_builder(&service_name(name)?)
         .event()
         .open()

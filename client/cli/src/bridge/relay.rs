@@ -34,7 +34,8 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
 use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
-use sgp_client::client::{Client, ClientOptions, ConnectError, SubmitError, WaitError};
+use iceoryx2::prelude::ipc_threadsafe;
+use sgp_client::client::{ClientOptions, ConnectError, SubmitError, WaitError};
 use sgp_client::remote::protocol::{self, BridgeError, BridgeErrorCode};
 use sgp_ipc::attributes::{Serves, Unidentified};
 use sgp_ipc::service::MAX_IN_FLIGHT;
@@ -45,6 +46,12 @@ use zenoh::query::Query;
 use zenoh::Wait;
 
 use super::BridgeConfig;
+
+/// The relay's connection to the daemon: iceoryx2's thread-safe service
+/// type, whose ports are `Send` (Zenoh's callbacks and the relay thread take
+/// turns at the relay, behind its mutex) and whose shared memory is the
+/// same as the daemon's `ipc::Service`.
+type Client = sgp_client::client::Client<ipc_threadsafe::Service>;
 
 /// Requests queued per remote client behind its [`MAX_IN_FLIGHT`].
 pub const QUEUE_DEPTH: usize = 64;
@@ -261,7 +268,7 @@ impl Relay {
     /// while there is no daemon: nobody's answers wait then).
     fn open(&mut self) -> Result<Client, String> {
         let (service, options) = self.connect_options();
-        self.check(Client::connect(&service, options))
+        self.check(Client::connect_as(&service, options))
     }
 
     /// A connection made by [`Self::connect_options`], checked against what
@@ -649,28 +656,10 @@ impl Relay {
     }
 }
 
-/// The relay behind its lock.
-#[derive(Debug)]
-struct Owned(Relay);
-
-// SAFETY: a `Relay` is not `Send` only because of the iceoryx2 ports in its
-// connections (`ipc::Service` ports count their shared parts with `Rc`).
-// Every one of those `Rc`s lives inside one `sgp_client::Client`, which owns
-// its node, service and ports and gives none of them out, and every
-// `Client` lives inside the `Relay`. The `Relay` is only ever reached
-// through the `Mutex` of [`Shared`], so one thread at a time touches those
-// counts, and the mutex orders their updates between threads. A `Client`
-// is outside the relay only before it enters it (opened by the thread
-// that then puts it in under the lock) and after it leaves it (taken out
-// under the lock, then dropped by that thread alone): either way one
-// thread has it, and shares none of its counts with any other `Client`.
-// Nothing in them is tied to the thread that made it (no thread-local state).
-unsafe impl Send for Owned {}
-
 /// The relay, shared by Zenoh's callbacks and the relay thread.
 #[derive(Debug)]
 pub struct Shared {
-    relay: Mutex<Owned>,
+    relay: Mutex<Relay>,
     /// How long a callback waits for its own answer before it leaves the
     /// query to the relay thread.
     inline: Duration,
@@ -682,11 +671,11 @@ impl Shared {
     /// The relay of `config`, and the receiver the relay thread ([`run`]) waits on.
     pub fn new(config: &BridgeConfig) -> (Self, Receiver<()>) {
         let (wake, woken) = std::sync::mpsc::sync_channel(1);
-        let shared = Self { relay: Mutex::new(Owned(Relay::new(config))), inline: config.inline, wake };
+        let shared = Self { relay: Mutex::new(Relay::new(config)), inline: config.inline, wake };
         (shared, woken)
     }
 
-    fn lock(&self) -> MutexGuard<'_, Owned> {
+    fn lock(&self) -> MutexGuard<'_, Relay> {
         // A panic while holding the lock leaves the relay usable: its
         // state is consistent between any two of its calls.
         self.relay.lock().unwrap_or_else(PoisonError::into_inner)
@@ -702,16 +691,16 @@ impl Shared {
     /// the lock, so that the other remote clients' answers keep flowing.
     pub fn serve(&self, incoming: Incoming) {
         let mut relay = self.lock();
-        let (id, ticket) = match relay.0.take(incoming) {
+        let (id, ticket) = match relay.take(incoming) {
             Taken::Replied => return,
             Taken::Queued(id, ticket) => (id, ticket),
             Taken::Connect(mut newcomer) => {
-                let (service, options) = relay.0.connect_options();
+                let (service, options) = relay.connect_options();
                 drop(relay);
                 drop(newcomer.closed.take());
-                let opened = Client::connect(&service, options);
+                let opened = Client::connect_as(&service, options);
                 relay = self.lock();
-                let (queued, spare) = relay.0.adopt(newcomer, opened);
+                let (queued, spare) = relay.adopt(newcomer, opened);
                 if spare.is_some() {
                     drop(relay);
                     drop(spare);
@@ -723,8 +712,8 @@ impl Shared {
         };
         let deadline = Instant::now() + self.inline;
         while Instant::now() < deadline {
-            relay.0.poll(Some(ticket));
-            if !relay.0.waits_for(id, ticket) {
+            relay.poll(Some(ticket));
+            if !relay.waits_for(id, ticket) {
                 return;
             }
             // Let the daemon (woken onto this CPU, perhaps), another
@@ -740,7 +729,7 @@ impl Shared {
 
     /// The counts, as one line.
     pub fn summary(&self) -> String {
-        self.lock().0.summary()
+        self.lock().summary()
     }
 }
 
@@ -754,16 +743,16 @@ pub fn run(shared: &Shared, woken: &Receiver<()>, wait: WaitPolicy) {
     while !sgp_ipc::signals::stop_requested() {
         let busy = {
             let mut relay = shared.lock();
-            if relay.0.busy() && relay.0.poll(None) {
+            if relay.busy() && relay.poll(None) {
                 last_activity = Instant::now();
             }
             let closed = if last_housekeeping.elapsed() >= WAIT_SLICE {
                 last_housekeeping = Instant::now();
-                relay.0.housekeeping()
+                relay.housekeeping()
             } else {
                 Vec::new()
             };
-            let busy = relay.0.busy();
+            let busy = relay.busy();
             drop(relay);
             if !closed.is_empty() {
                 eprintln!("sgp bridge: closed {} remote clients' connections, idle for --idle-s", closed.len());

@@ -6,7 +6,7 @@
 
 use std::time::{Duration, Instant};
 
-use sgp_ipc::attributes::{PlatformId, Serves};
+use sgp_ipc::attributes::{PlatformId, Refusal, Serves};
 use sgp_ipc::service::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 use sgp_ipc::wire_bytes::{FrameError, RequestFrame, ResponseFrame};
@@ -344,23 +344,14 @@ impl RemoteClient {
             std::thread::sleep(CONNECT_POLL);
         };
         if let Some(required) = &options.require_platform {
-            let service = service.to_string();
-            match &served {
-                Serves::Physics(p) if p.hash == required.hash => {}
-                Serves::Physics(p) => {
-                    return Err(RemoteConnectError::PlatformMismatch {
-                        service,
-                        served: Box::new(p.clone()),
-                        required: Box::new(required.clone()),
-                    })
-                }
-                Serves::Echo => {
-                    return Err(RemoteConnectError::PlatformUnknown {
-                        service,
-                        reason: "it is `sgpd --echo`, which answers zeros".into(),
-                        required: Box::new(required.clone()),
-                    })
-                }
+            if let Some(refusal) = sgp_ipc::attributes::refusal(Ok(&served), required) {
+                let (service, required) = (service.to_string(), Box::new(required.clone()));
+                return Err(match refusal {
+                    Refusal::Mismatch(p) => {
+                        RemoteConnectError::PlatformMismatch { service, served: Box::new(p), required }
+                    }
+                    Refusal::Unknown(reason) => RemoteConnectError::PlatformUnknown { service, reason, required },
+                });
             }
         }
         let mut queriers = Vec::with_capacity(Kind::ALL.len());
