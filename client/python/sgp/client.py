@@ -85,6 +85,24 @@ _OUT_BYTES = SampleOut.SIZE * WINDOW
 _OUT_SIZE = SampleOut.SIZE
 
 
+def _pack_samples(buf: Any, offset: int, samples: Sequence[Any]) -> None:
+    """Writes ``samples`` (each (t, a, b, c); b or c None: zeros) as
+    ``SampleIn`` structs into ``buf`` from byte ``offset`` on: the shared
+    memory of a loan (the local client) or a query's bytes (the remote one).
+    Raises ValueError naming the sample that is not (t, 6, 6, 6 numbers)."""
+    pack = _IN.pack_into
+    size = SampleIn.SIZE
+    for k, s in enumerate(samples):
+        if len(s) != 4:
+            raise ValueError(f"sample {k}: expected (t, a, b, c), got {len(s)} items")
+        t, a, b, c = s
+        b = _ZEROS6 if b is None else b
+        c = _ZEROS6 if c is None else c
+        if len(a) != 6 or len(b) != 6 or len(c) != 6:
+            raise ValueError(f"sample {k}: the three vectors need 6 numbers each, got {len(a)}, {len(b)}, {len(c)}")
+        pack(buf, offset + k * size, t, *a, *b, *c)
+
+
 class WaitMode(str, enum.Enum):
     """How the client waits for its response (the same modes as ``sgpd --wait``)."""
 
@@ -919,18 +937,7 @@ class Client:
         try:
             addr = loan.payload_ptr
             view = self._views.get(addr) or self._view(addr, _IN_BYTES)
-            pack = _IN.pack_into
-            size = SampleIn.SIZE
-            for k, s in enumerate(samples):
-                if len(s) != 4:
-                    raise ValueError(f"sample {k}: expected (t, a, b, c), got {len(s)} items")
-                t, a, b, c = s
-                b = _ZEROS6 if b is None else b
-                c = _ZEROS6 if c is None else c
-                if len(a) != 6 or len(b) != 6 or len(c) != 6:
-                    raise ValueError(f"sample {k}: the three vectors need 6 numbers each, "
-                                     f"got {len(a)}, {len(b)}, {len(c)}")
-                pack(view, k * size, t, *a, *b, *c)
+            _pack_samples(view, 0, samples)
         except struct.error as e:
             loan.delete()
             raise TypeError(f"the samples' t and vectors must be numbers: {e}") from e

@@ -38,7 +38,6 @@ from .client import (
     _H_SEQ,
     _H_SERVICE_NS,
     _H_TAG,
-    _IN,
     _OUT,
     _RESULT,
     _RHDR,
@@ -48,6 +47,7 @@ from .client import (
     _fk_start,
     _kind,
     _solution,
+    _pack_samples,
     _forward_solution,
     _fk_solution,
     served_platform_by,
@@ -259,15 +259,7 @@ class RemoteClient:
         seq = self._next_seq
         buf = bytearray(RequestHeader.SIZE + n * SampleIn.SIZE)
         _HDR.pack_into(buf, 0, 0, 0, seq, self.tag, kind, flags, *guess)
-        for k, s in enumerate(samples):
-            if len(s) != 4:
-                raise ValueError(f"sample {k}: expected (t, a, b, c), got {len(s)} items")
-            t, a, b, c = s
-            b = _ZEROS6 if b is None else b
-            c = _ZEROS6 if c is None else c
-            if len(a) != 6 or len(b) != 6 or len(c) != 6:
-                raise ValueError(f"sample {k}: the three vectors need 6 numbers each, got {len(a)}, {len(b)}, {len(c)}")
-            _IN.pack_into(buf, RequestHeader.SIZE + k * SampleIn.SIZE, t, *a, *b, *c)
+        _pack_samples(buf, RequestHeader.SIZE, samples)
         replies: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._queriers[kind].get(
             zenoh.handlers.Callback(replies.put, lambda: replies.put(_DONE)),
