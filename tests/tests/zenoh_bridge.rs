@@ -340,10 +340,13 @@ fn connect_errors_name_what_is_missing() {
     o.connect_timeout = Duration::from_millis(300);
     let e = RemoteClient::connect(&scope.service, o).unwrap_err();
     assert!(matches!(e, RemoteConnectError::NoBridge { .. }), "{e}");
-    // A bridge without a daemon.
+    // A bridge without a daemon: it answers at once that none is there; the
+    // timeout only bounds a bridge slow to answer on a loaded machine (at
+    // 300 ms the answer came too late in 2 of 6 runs at load 10, and the
+    // client rightly reported no bridge).
     let b = bridge(&scope, &[]);
     let mut o = RemoteOptions::new(&b.endpoint);
-    o.connect_timeout = Duration::from_millis(300);
+    o.connect_timeout = Duration::from_secs(5);
     let e = RemoteClient::connect(&scope.service, o).unwrap_err();
     assert!(matches!(e, RemoteConnectError::NoDaemon { .. }), "{e}");
     // A bridge on another service at that endpoint: no bridge for ours.
