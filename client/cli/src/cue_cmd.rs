@@ -306,9 +306,22 @@ fn print_summary(config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) {
             eprintln!("  {k}: {n}");
         }
     }
+    // A lag is NaN where the vehicle's f has no content at that frequency:
+    // say so instead of printing "NaN deg".
+    let lag = |deg: f64, hz: f64| {
+        if deg.is_nan() {
+            format!("no lag at {hz} Hz (no signal there)")
+        } else {
+            format!("{deg:.1} deg at {hz} Hz")
+        }
+    };
     eprintln!(
-        "fidelity: specific-force RMSE (x, y) {:.4} m/s^2, correlation {:.4}, yaw-rate RMSE {:.4} rad/s, lag {:.1} deg at {} Hz, {:.1} deg at {} Hz",
-        f.rmse_xy, f.correlation_xy, f.yaw_rate_rmse, f.lag_deg[0], LAG_FREQUENCIES[0], f.lag_deg[1], LAG_FREQUENCIES[1]
+        "fidelity: specific-force RMSE (x, y) {:.4} m/s^2, correlation {:.4}, yaw-rate RMSE {:.4} rad/s, lag {}, {}",
+        f.rmse_xy,
+        f.correlation_xy,
+        f.yaw_rate_rmse,
+        lag(f.lag_deg[0], LAG_FREQUENCIES[0]),
+        lag(f.lag_deg[1], LAG_FREQUENCIES[1])
     );
 }
 

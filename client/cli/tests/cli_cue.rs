@@ -207,3 +207,25 @@ fn bad_input_names_file_line_and_column_and_exits_2() {
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("the neutral pose at rest is not admissible"), "{}", stderr(&out));
 }
+
+#[test]
+fn a_lag_where_the_vehicle_has_no_signal_is_said_so_not_printed_as_nan() {
+    // Heave bumps: no x, y content at all, so neither lag exists.
+    let out = tmp("heave.csv");
+    let plat = data("tsai2000_cue.toml");
+    let run = sgp(&["cue", "--platform", plat.to_str().unwrap(), "--maneuver", "heave_bumps", "--rate", "50", "--out"]
+        .into_iter()
+        .chain([out.to_str().unwrap()])
+        .collect::<Vec<_>>());
+    let err = stderr(&run);
+    assert_eq!(run.status.code(), Some(0), "{err}");
+    assert!(err.contains("no lag at 0.5 Hz (no signal there), no lag at 1 Hz (no signal there)"), "{err}");
+    assert!(!err.contains("NaN deg"), "{err}");
+    // Braking has content at 0.5 Hz: a number in degrees.
+    let run = sgp(&["cue", "--platform", plat.to_str().unwrap(), "--maneuver", "braking", "--rate", "50", "--out"]
+        .into_iter()
+        .chain([out.to_str().unwrap()])
+        .collect::<Vec<_>>());
+    let err = stderr(&run);
+    assert!(err.contains(" deg at 0.5 Hz"), "{err}");
+}
