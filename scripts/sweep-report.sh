@@ -28,7 +28,7 @@ sgp=target/release/sgp
 out="${CARGO_TARGET_DIR:-target}/sweep-report"
 rm -rf "$out"
 mkdir -p "$out"
-: > "$out/ceiling.txt"
+: > "$out/ceiling.json"
 cat > "$out/sweep.toml" <<EOF
 [base]
 platform = "tsai2000"
@@ -77,8 +77,8 @@ print(f"round {sys.argv[4]}: {i['mode']:6} workers {i['workers']}: {i['designs']
 EOF
             cmp "$out/serial-1/designs.csv" "$out/$run-$round/designs.csv"
         done
-        "$py" - "$out/sweep.toml" "$round" <<'EOF' | tee -a "$out/ceiling.txt"
-import subprocess, sys, time
+        "$py" - "$out/sweep.toml" "$round" "$out/ceiling.json" <<'EOF'
+import json, subprocess, sys, time
 half = ("import sys, sgp.sweep\nfrom sgp.sweep.evaluate import evaluate_chunk\n"
         "cfg = sgp.sweep.load(sys.argv[1]); n = cfg.designs // 2; a = int(sys.argv[2]) * n\n"
         "evaluate_chunk(cfg, a, a + n)")
@@ -90,6 +90,8 @@ apart = time.perf_counter() - began
 began = time.perf_counter()
 assert all(p.wait() == 0 for p in [run(0), run(1)])
 together = time.perf_counter() - began
+with open(sys.argv[3], "a") as f:  # one JSON object per round
+    f.write(json.dumps({"apart": apart, "together": together}) + "\n")
 print(f"round {sys.argv[2]}: two plain processes, half the designs each: {apart:.2f} {together:.2f} "
       f"(s one after the other, at once)")
 EOF
@@ -103,8 +105,8 @@ for k in ("serial", "w1", "w2"):
     runs = [json.load(open(f"{out}/{k}-{r}/sweep.json")) for r in range(1, rounds + 1)]
     best[k] = min(v["seconds"] - v["setup_seconds"] for v in runs)
     print(f"best of {rounds}: {k:6} compute {best[k]:.2f} s, {1e3 * best[k] / runs[0]['designs']:.3f} ms per design")
-ceiling = [(float(w[-9]), float(w[-8])) for w in (line.split() for line in open(f"{out}/ceiling.txt"))]
-apart, together = min(a for a, _ in ceiling), min(b for _, b in ceiling)
+ceiling = [json.loads(line) for line in open(f"{out}/ceiling.json")]
+apart, together = min(c["apart"] for c in ceiling), min(c["together"] for c in ceiling)
 scaling = best['w1'] / best['w2']
 print(f"scaling 1 -> 2 workers: {scaling:.2f}x (best compute times; goal >= 1.7x); "
       f"2 workers against one process: {best['serial'] / best['w2']:.2f}x")
