@@ -376,11 +376,18 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
     let mut idler = Idler::new();
     let before = counts();
     lp.recorder.loop_starts();
+    // The last blocking wait ended by its slice, no wake-up received.
+    let mut expired = false;
     while !signals::stop_requested() {
         if lp.serve(&ports) > 0 {
+            if expired {
+                lp.recorder.counters().slice_expired_on_work.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+            expired = false;
             last_request = Instant::now();
             continue;
         }
+        expired = false;
         match idler.step(&ports.state, config.wait.blocks_after(last_request.elapsed())) {
             Idle::Spin => std::hint::spin_loop(),
             // The page says it blocks now: poll once more first (a client
@@ -389,7 +396,9 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
             Idle::Block => {
                 // A stale notification only makes the wait return early:
                 // the loop polls again either way.
-                let _ = foreign(|| ports.listener.timed_wait(|_| {}, WAIT_SLICE));
+                let mut woken = false;
+                let _ = foreign(|| ports.listener.timed_wait(|_| woken = true, WAIT_SLICE));
+                expired = !woken;
                 lp.recorder.counters().blocking_waits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
         }

@@ -75,6 +75,10 @@ pub struct Counters {
     /// Times the request loop blocked on its listener (a wait of at most
     /// `WAIT_SLICE`).
     pub blocking_waits: AtomicU64,
+    /// Polls that found requests right after a blocking wait that ended by
+    /// its time slice, no wake-up received: requests that waited for the
+    /// slice (a lost wake-up; or one sent in the instant the slice ended).
+    pub slice_expired_on_work: AtomicU64,
 }
 
 impl Counters {
@@ -203,6 +207,9 @@ pub struct Summary {
     pub notifies: u64,
     /// Times the request loop blocked.
     pub blocking_waits: u64,
+    /// Requests found right after a blocking wait that ended by its time
+    /// slice (see [`Counters::slice_expired_on_work`]).
+    pub slice_expired_on_work: u64,
     /// Heap allocations on the request thread during the request loop
     /// (sgp's own apart from iceoryx2's); None while the loop runs.
     pub allocations: Option<AllocCounts>,
@@ -247,6 +254,7 @@ impl Summary {
             notify_failures: counters.notify_failures.load(Ordering::Relaxed),
             notifies: counters.notifies.load(Ordering::Relaxed),
             blocking_waits: counters.blocking_waits.load(Ordering::Relaxed),
+            slice_expired_on_work: counters.slice_expired_on_work.load(Ordering::Relaxed),
             allocations: None,
             uptime,
         }
@@ -298,6 +306,14 @@ impl fmt::Display for Summary {
             "wake-ups: {} sent to blocked clients, {} blocking waits of the loop",
             self.notifies, self.blocking_waits
         )?;
+        if self.slice_expired_on_work > 0 {
+            writeln!(
+                f,
+                "{} times requests were found after a wait that ended by its {} ms slice, not woken",
+                self.slice_expired_on_work,
+                sgp_ipc::wait::WAIT_SLICE.as_millis()
+            )?;
+        }
         if self.unanswered + self.receive_errors + self.notify_failures + self.dropped_times > 0 {
             writeln!(
                 f,
@@ -442,6 +458,7 @@ mod tests {
         // Windows of 11 samples on average.
         counters.requests.store(requests / 10, Ordering::Relaxed);
         counters.receive_errors.store(2, Ordering::Relaxed);
+        counters.slice_expired_on_work.store(3, Ordering::Relaxed);
         let mut hist = new_histogram();
         for k in 0..requests {
             record(&mut hist, 1000 + k);
@@ -464,6 +481,7 @@ mod tests {
         assert_eq!((j["receive_errors"].as_u64(), j["unanswered"].as_u64()), (Some(2), Some(0)));
         assert_eq!(j["notify_failures"].as_u64(), Some(0));
         assert_eq!((j["notifies"].as_u64(), j["blocking_waits"].as_u64()), (Some(0), Some(0)));
+        assert_eq!(j["slice_expired_on_work"].as_u64(), Some(3));
         assert_eq!((j["allocations"]["ours"].as_u64(), j["allocations"]["theirs"].as_u64()), (Some(0), Some(24)));
         assert_eq!(j["uptime_s"].as_f64(), Some(1.5));
     }
@@ -476,5 +494,6 @@ mod tests {
         let text = summary(50).to_string();
         assert!(text.contains("service time: p50"), "{text}");
         assert!(text.contains("s/x: 5 requests, 55 samples in 1.5 s"), "{text}");
+        assert!(text.contains("3 times requests were found after a wait that ended by its 20 ms slice"), "{text}");
     }
 }

@@ -97,6 +97,10 @@ fn a_blocking_daemon_and_client_are_woken_every_time() {
 /// between requests: requests arrive as it stops spinning, many exactly
 /// at the hand-over. None may wait for a wait slice: the daemon looks once
 /// more after lowering its flag, the client notifies when it sees it low.
+/// The daemon counts the polls that found requests right after a wait
+/// that its slice ended, no wake-up received (`slice_expired_on_work`):
+/// a lost wake-up, told apart from a round trip that was slow because a
+/// process was descheduled on a busy machine (printed, not asserted).
 /// (The race itself is too narrow to hit often across processes: the
 /// handshake is tested at full speed in `sgp_ipc::state`'s unit tests.)
 #[test]
@@ -120,8 +124,12 @@ fn requests_at_the_daemons_hand_over_are_not_lost() {
     daemon.stop();
     let s = stats(&json);
     let blocked = s["blocking_waits"].as_u64().unwrap();
-    eprintln!("{sent} requests: {skipped} notifies skipped, the daemon blocked {blocked} times");
+    let lost = s["slice_expired_on_work"].as_u64().unwrap();
+    eprintln!(
+        "{sent} requests: {skipped} notifies skipped, the daemon blocked {blocked} times, \
+         {slow} round trips of {SLOW:?} or more, {lost} found after a whole wait slice"
+    );
     assert!(skipped > 0 && skipped < sent, "the test must reach both sides of the hand-over ({skipped} of {sent})");
     assert!(blocked > 100, "the daemon must block often ({blocked})");
-    assert_eq!(slow, 0, "{slow} requests waited for a wait slice");
+    assert_eq!(lost, 0, "{lost} times requests waited for a wait slice: {s}");
 }
