@@ -396,9 +396,10 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
             Idle::Block => {
                 // A stale notification only makes the wait return early:
                 // the loop polls again either way.
-                let mut woken = false;
+                // (iceoryx2's wait may also return early with no event.)
+                let (mut woken, start) = (false, Instant::now());
                 let _ = foreign(|| ports.listener.timed_wait(|_| woken = true, WAIT_SLICE));
-                expired = !woken;
+                expired = !woken && start.elapsed() >= WAIT_SLICE;
                 lp.recorder.counters().blocking_waits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
         }

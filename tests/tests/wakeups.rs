@@ -78,7 +78,8 @@ fn a_blocking_daemon_and_client_are_woken_every_time() {
         Client::connect(&scope.service, ClientOptions { wait: WaitMode::Event.into(), ..Default::default() }).unwrap();
     assert_eq!(c.has_state_page(), (true, true));
     let n = 300;
-    let (notifies, slowest, _) = run(&mut c, n, Duration::ZERO);
+    let (notifies, slowest, slow) = run(&mut c, n, Duration::ZERO);
+    let late = c.slice_expired_on_response();
     drop(c);
     daemon.stop();
     let s = stats(&json);
@@ -89,8 +90,12 @@ fn a_blocking_daemon_and_client_are_woken_every_time() {
     let woken = s["notifies"].as_u64().unwrap();
     assert!(woken > 0 && woken <= n as u64 + 20, "{woken} wake-ups for {n} requests: {s}");
     assert!(s["blocking_waits"].as_u64().unwrap() > 0, "{s}");
-    // A lost wake-up would cost a whole wait slice (20 ms) on each side.
-    assert!(slowest < SLOW, "slowest round trip {slowest:?}");
+    // A lost wake-up would cost a whole wait slice (20 ms) on either side;
+    // each side counts the work it found right after a slice ran out
+    // unwoken. (A slow round trip alone may be a descheduled process.)
+    eprintln!("slowest round trip {slowest:?}, {slow} of {SLOW:?} or more");
+    assert_eq!(late, 0, "{late} responses waited for the client's wait slice");
+    assert_eq!(s["slice_expired_on_work"].as_u64(), Some(0), "requests waited for the daemon's wait slice: {s}");
 }
 
 /// The daemon spins 100 us after each request and the client waits 0-290 us

@@ -359,6 +359,8 @@ pub struct Client<S: Service = ipc::Service> {
     strict: bool,
     /// Request-ready notifies sent (the rest were skipped: the daemon polled).
     notifies: u64,
+    /// Responses found right after a wait its slice ended, not woken.
+    slice_expired_on_response: u64,
     /// A request timed out or failed, or the client reconnected, since the
     /// last forward-kinematics answer: the daemon's warm start is unknown,
     /// and forward-kinematics requests without a start of their own are
@@ -506,6 +508,7 @@ impl<S: Service> Client<S> {
             next_seq: 1,
             strict: false,
             notifies: 0,
+            slice_expired_on_response: 0,
             fk_in_doubt: false,
             cleanup_due: false,
         })
@@ -558,6 +561,14 @@ impl<S: Service> Client<S> {
     /// the daemon was polling when it sent (the state page said so).
     pub fn notifies(&self) -> u64 {
         self.notifies
+    }
+
+    /// Responses this client found right after a blocking wait that ended
+    /// by its time slice with no wake-up received: responses that waited
+    /// for the slice (a lost wake-up; or one that came in the instant the
+    /// slice ended). 0 while the daemon's wake-ups all arrive.
+    pub fn slice_expired_on_response(&self) -> u64 {
+        self.slice_expired_on_response
     }
 
     /// Whether this client found the daemon's state page (and, when it
@@ -746,10 +757,14 @@ impl<S: Service> Client<S> {
         let sent = self.in_flight[slot].as_ref().map_or_else(Instant::now, |f| f.sent);
         let deadline = sent + timeout;
         let mut read = Some(read);
+        // The last blocking wait ended by its slice, no wake-up received.
+        let mut expired = false;
         loop {
             if let Some(r) = self.try_take(slot, &mut read)? {
+                self.slice_expired_on_response += u64::from(expired);
                 return Ok(r);
             }
+            expired = false;
             let now = Instant::now();
             if now >= deadline {
                 return Err(self.timed_out(slot, timeout));
@@ -767,7 +782,10 @@ impl<S: Service> Client<S> {
                     let left = deadline - now;
                     if left > LISTENER_LATE + MIN_WAIT {
                         let wait = (left - LISTENER_LATE).min(WAIT_SLICE);
-                        let _ = foreign(|| listener.timed_wait(|_| {}, wait));
+                        // (iceoryx2's wait may also return early, no event.)
+                        let (mut woken, start) = (false, Instant::now());
+                        let _ = foreign(|| listener.timed_wait(|_| woken = true, wait));
+                        expired = !woken && wait == WAIT_SLICE && start.elapsed() >= WAIT_SLICE;
                     } else {
                         // The last stretch before the deadline, in short
                         // sleeps (a wake-up meanwhile is found at the next).
