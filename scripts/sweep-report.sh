@@ -15,7 +15,7 @@
 # average before and after each run is printed: on a shared machine the
 # scaling is a lower bound and needs measuring again on an idle one.
 # Writes target/sweep-report/{summary.txt, serial-R/, w1-R/, w2-R/}.
-# Usage: scripts/sweep-report.sh [DESIGNS_PER_AXIS (10)] [SAMPLE (20)] [ROUNDS (3)]
+# Usage: [CHUNK=designs per task (250)] scripts/sweep-report.sh [DESIGNS_PER_AXIS (10)] [SAMPLE (20)] [ROUNDS (3)]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 per_axis="${1:-10}"
@@ -52,7 +52,7 @@ y = { from = -1.0, to = 1.0, count = 21 }
 z = [1.0]
 
 [run]
-chunk = 50
+chunk = ${CHUNK:-250}
 EOF
 load() { cut -d' ' -f1-3 /proc/loadavg; }
 {

@@ -83,6 +83,22 @@ def run_serial(cfg: SweepConfig, on_chunk: Callable[[ChunkResult], None]) -> Run
     return info
 
 
+#: The Dask settings of the local cluster a sweep makes: its background
+#: work cut to what a sweep without a dashboard uses. With the defaults an
+#: idle cluster of two workers used 0.51 s of CPU every 5 s (the worker's
+#: statistical profiler sampling every 10 ms, the event loops' 20 ms
+#: watchdog tick, the 0.5 s system monitor, the nannies' 0.1 s memory
+#: monitor): 5 % of this 2-core machine, taken from the workers; with
+#: these, 0.09 s (docs/sweep.md, "Speed"). A cluster of its own
+#: (``--scheduler``) keeps its own settings.
+QUIET_CLUSTER = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
 def run_dask(cfg: SweepConfig, on_chunk: Callable[[ChunkResult], None], scheduler: str | None = None,
              workers: int | None = None, client: object | None = None) -> RunInfo:
     """The chunks as tasks on a Dask cluster: ``client`` (a connected
@@ -90,6 +106,7 @@ def run_dask(cfg: SweepConfig, on_chunk: Callable[[ChunkResult], None], schedule
     (``tcp://HOST:PORT``), else a ``LocalCluster`` of ``workers`` processes
     (one thread each) made for this sweep and closed after it."""
     try:
+        import dask
         import distributed
     except ImportError as e:  # pragma: no cover - the error the command line turns into exit 4
         raise SweepRunError(
@@ -107,9 +124,10 @@ def run_dask(cfg: SweepConfig, on_chunk: Callable[[ChunkResult], None], schedule
                     raise SweepRunError(f"no Dask scheduler at {scheduler}: {e}") from e
             else:
                 n = workers or cfg.workers
-                own_cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                                       dashboard_address=None)
-                client = own_client = distributed.Client(own_cluster)
+                with dask.config.set(QUIET_CLUSTER):
+                    own_cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                           dashboard_address=None)
+                    client = own_client = distributed.Client(own_cluster)
         assert isinstance(client, distributed.Client)
         where = client.scheduler.address if client.scheduler is not None else str(scheduler)
         info = RunInfo("dask", where, len(client.scheduler_info().get("workers", {})))

@@ -75,6 +75,11 @@ class _Prepared:
     cond: np.ndarray
     reach: np.ndarray
     reach_cond: np.ndarray
+    #: |tau| and |d'| of a design's samples (the same reason: at 6 x 8
+    #: bytes a sample, a motion set of 1,407 samples is 67.5 KB, above that
+    #: threshold's 64 KB, so a temporary each would be a trim and a regrow
+    #: of the heap: 13 % of a design's time in one process with it set).
+    scratch: np.ndarray
 
 
 _CACHE: dict[str, _Prepared] = {}
@@ -100,7 +105,7 @@ def _prepare(cfg: SweepConfig) -> _Prepared:
     p = _Prepared(t, x, xd, xdd, motion_of, poses.reshape(-1, 6), Layout.of(cfg), list(LIMIT_BITS),
                   tau=np.empty((n, 6)), lam=np.empty((n, 18)), status=np.empty(n, np.uint32),
                   warnings=np.empty(n, np.uint32), d=np.empty((n, 6)), d_dot=np.empty((n, 6)), cond=np.empty(n),
-                  reach=np.empty(m, np.uint32), reach_cond=np.empty(m))
+                  reach=np.empty(m, np.uint32), reach_cond=np.empty(m), scratch=np.empty((n, 6)))
     _CACHE.clear()  # one job at a time per process
     _CACHE[key] = p
     return p
@@ -126,11 +131,12 @@ def evaluate(cfg: SweepConfig, prep: _Prepared, model: Platform) -> dict[str, An
     else:
         tau_ok, d_ok, d_dot_ok, cond_ok, warnings_ok = tau[ok], d[ok], d_dot[ok], cond[ok], warnings[ok]
     if failed < n:
-        a = np.abs(tau_ok)
+        scratch = prep.scratch[:len(tau_ok)]
+        a = np.abs(tau_ok, out=scratch)
         flat = int(np.argmax(a))
         row["peak_tau"] = float(a.flat[flat])
         row["peak_tau_limb"] = flat % 6 + 1
-        row["peak_speed"] = float(np.abs(d_dot_ok).max())
+        row["peak_speed"] = float(np.abs(d_dot_ok, out=scratch).max())
         row["d_min"], row["d_max"] = float(d_ok.min()), float(d_ok.max())
         row["worst_condition"] = float(cond_ok.max())
     else:
