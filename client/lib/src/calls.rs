@@ -13,7 +13,8 @@ use sgp_core::maneuver::VehicleSample;
 use sgp_core::{Sample, Solution, Status};
 use sgp_ipc::wire::{flags, CueAnswer, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut};
 
-use crate::client::{CallError, FkStart};
+use crate::client::CallError;
+use crate::in_flight::{copying, Fill, FkStart, Read};
 
 /// Why a call returned no solution: no answer (`E`, the client's
 /// [`Calls::Error`]), or an answer with a failure status.
@@ -65,9 +66,9 @@ pub trait Calls {
     fn call_in_place<R>(
         &mut self,
         n: usize,
-        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
+        fill: impl Fill,
         timeout: Duration,
-        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
+        read: impl Read<R>,
     ) -> Result<R, Self::Error>;
 
     /// One request of `kind` for the window `samples`; the answers are
@@ -80,21 +81,12 @@ pub trait Calls {
         timeout: Duration,
         out: &mut [SampleOut],
     ) -> Result<ResponseHeader, Self::Error> {
-        self.call_in_place(
-            samples.len(),
-            |h, s| {
-                h.kind = kind.code();
-                h.flags = request_flags;
-                s.copy_from_slice(samples);
-            },
-            timeout,
-            |h, answers| {
-                for (o, a) in out.iter_mut().zip(answers) {
-                    *o = *a;
-                }
-                *h
-            },
-        )
+        self.call_in_place(samples.len(), copying(kind, request_flags, samples), timeout, |h, answers| {
+            for (o, a) in out.iter_mut().zip(answers) {
+                *o = *a;
+            }
+            *h
+        })
     }
 
     /// Inverse dynamics of one sample: a copy of the answer (any status)

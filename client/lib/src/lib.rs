@@ -1,6 +1,7 @@
 //! `sgp-client`: the Rust client library of sgpd.
 //!
 //! - [`client`]: the client of sgpd ([`client::Client`]).
+//! - [`in_flight`]: what the local and remote clients do alike with a request (slots, seal, the calls made of submit and wait).
 //! - [`calls`]: the calls of every client (local or remote), written once on one primitive.
 //! - [`solver`]: one trait for "turn a sample into a solution", local or remote.
 //! - [`spawn`]: starting sgpd as a child process.
@@ -16,6 +17,7 @@
 pub mod calls;
 pub mod client;
 pub mod counts;
+pub mod in_flight;
 pub mod pacing;
 #[cfg(feature = "zenoh")]
 pub mod remote;

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use sgp_ipc::attributes::{PlatformId, Refusal, Serves};
 use sgp_ipc::service::MAX_IN_FLIGHT;
-use sgp_ipc::wire::{flags, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
+use sgp_ipc::wire::{Kind, RequestHeader, SampleIn, WINDOW};
 use sgp_ipc::wire_bytes::{FrameError, RequestFrame, ResponseFrame};
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::query::{Querier, Reply};
@@ -16,8 +16,8 @@ use zenoh::Wait;
 
 use super::config::{self, ConfigError, Endpoints};
 use super::protocol::{self, BridgeError, BridgeErrorCode, DescriptionError};
-use crate::calls::{Calls, SolveError};
-use crate::client::{default_tag, Answer};
+use crate::calls::SolveError;
+use crate::in_flight::{self, client_calls, Answer, Fill, Flight, NoRoom, Read, Slots};
 
 /// How long Zenoh itself keeps a query open (the client's own deadline,
 /// the `timeout` of each call, is usually far shorter; this only bounds
@@ -235,10 +235,25 @@ struct InFlight {
     replies: FifoChannelHandler<Reply>,
 }
 
+impl Flight for InFlight {
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+}
+
+impl From<NoRoom> for RemoteSubmitError {
+    fn from(e: NoRoom) -> Self {
+        match e {
+            NoRoom::WindowSize(n) => RemoteSubmitError::WindowSize(n),
+            NoRoom::Full => RemoteSubmitError::TooManyInFlight,
+        }
+    }
+}
+
 /// A connection to a daemon through the Zenoh bridge. Unlike the local
 /// client it is `Send` (Zenoh's session is).
 pub struct RemoteClient {
-    in_flight: [Option<InFlight>; MAX_IN_FLIGHT],
+    in_flight: Slots<InFlight>,
     queriers: Vec<Querier<'static>>,
     session: zenoh::Session,
     service: String,
@@ -365,14 +380,14 @@ impl RemoteClient {
         }
         let id = client_id(&session);
         Ok(Self {
-            in_flight: std::array::from_fn(|_| None),
+            in_flight: Slots::new(),
             queriers,
             session,
             service: service.to_string(),
             endpoints,
             served,
             id,
-            tag: options.tag.unwrap_or_else(default_tag),
+            tag: options.tag.unwrap_or_else(in_flight::default_tag),
             next_seq: 1,
             fk_in_doubt: false,
         })
@@ -398,36 +413,17 @@ impl RemoteClient {
         self.tag
     }
 
-    /// The sequence numbers in flight.
-    pub fn in_flight(&self) -> Vec<u64> {
-        self.in_flight.iter().flatten().map(|f| f.seq).collect()
-    }
-
     /// Sends one request of `n` samples (1 to [`WINDOW`]), filled by `fill`
     /// as [`crate::client::Client::submit_in_place`]'s (the header's kind,
     /// flags and guess; seq and tag are the client's). Returns its seq.
-    pub fn submit_in_place(
-        &mut self,
-        n: usize,
-        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
-    ) -> Result<u64, RemoteSubmitError> {
-        if n == 0 || n > WINDOW {
-            return Err(RemoteSubmitError::WindowSize(n));
-        }
-        let slot = self.in_flight.iter().position(Option::is_none).ok_or(RemoteSubmitError::TooManyInFlight)?;
+    pub fn submit_in_place(&mut self, n: usize, fill: impl Fill) -> Result<u64, RemoteSubmitError> {
+        let slot = self.in_flight.room(n)?;
         let mut frame = RequestFrame::new(RequestHeader::for_listener(0), &[SampleIn::default(); WINDOW][..n]);
         let (header, samples) = frame.parts_mut();
         fill(header, samples);
         let kind = Kind::from_code(frame.header.kind).ok_or(RemoteSubmitError::Kind(frame.header.kind))?;
-        // The local client's rule, for the same reason (docs/wire.md, "Kinds").
-        let starts = flags::FK_GUESS | flags::FK_COLD;
-        if self.fk_in_doubt && kind == Kind::Fk && frame.header.flags & starts == 0 {
-            frame.header.flags |= flags::FK_COLD;
-        }
         let seq = self.next_seq;
-        frame.header.listener_id = [0, 0];
-        frame.header.seq = seq;
-        frame.header.tag = self.tag;
+        in_flight::seal(&mut frame.header, self.fk_in_doubt, [0, 0], seq, self.tag);
         let replies = self.queriers[kind.code() as usize - 1]
             .get()
             .payload(frame.encode())
@@ -435,26 +431,12 @@ impl RemoteClient {
             .wait()
             .map_err(|e| RemoteSubmitError::Zenoh(e.to_string()))?;
         self.next_seq += 1;
-        self.in_flight[slot] = Some(InFlight { seq, count: n, kind, sent: Instant::now(), replies });
+        self.in_flight.0[slot] = Some(InFlight { seq, count: n, kind, sent: Instant::now(), replies });
         Ok(seq)
     }
 
-    /// Sends `samples` (1 to [`WINDOW`]) of `kind` with `flags`; returns the seq.
-    pub fn submit(&mut self, kind: Kind, request_flags: u32, samples: &[SampleIn]) -> Result<u64, RemoteSubmitError> {
-        self.submit_in_place(samples.len(), |h, out| {
-            h.kind = kind.code();
-            h.flags = request_flags;
-            out.copy_from_slice(samples);
-        })
-    }
-
     /// What reply `reply` to in-flight request `f` says.
-    fn answer_of<R>(
-        &self,
-        f: &InFlight,
-        reply: Reply,
-        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
-    ) -> Result<R, RemoteWaitError> {
+    fn answer_of<R>(&self, f: &InFlight, reply: Reply, read: impl Read<R>) -> Result<R, RemoteWaitError> {
         let seq = f.seq;
         match reply.result() {
             Ok(sample) => {
@@ -495,18 +477,9 @@ impl RemoteClient {
 
     /// Waits for the response to request `seq`, up to `timeout` after it
     /// was sent, and reads it with `read`.
-    pub fn wait_for<R>(
-        &mut self,
-        seq: u64,
-        timeout: Duration,
-        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
-    ) -> Result<R, RemoteWaitError> {
-        let slot = self
-            .in_flight
-            .iter()
-            .position(|f| f.as_ref().is_some_and(|f| f.seq == seq))
-            .ok_or(RemoteWaitError::NothingInFlight)?;
-        let Some(f) = self.in_flight[slot].take() else { return Err(RemoteWaitError::NothingInFlight) };
+    pub fn wait_for<R>(&mut self, seq: u64, timeout: Duration, read: impl Read<R>) -> Result<R, RemoteWaitError> {
+        let slot = self.in_flight.find(seq).ok_or(RemoteWaitError::NothingInFlight)?;
+        let Some(f) = self.in_flight.0[slot].take() else { return Err(RemoteWaitError::NothingInFlight) };
         let deadline = f.sent + timeout;
         let result = match f.replies.recv_deadline(deadline) {
             Ok(Some(reply)) => self.answer_of(&f, reply, read),
@@ -518,30 +491,9 @@ impl RemoteClient {
             },
         };
         // What the answer says about the daemon's warm start for this client.
-        match &result {
-            Ok(_) if f.kind == Kind::Fk => self.fk_in_doubt = false,
-            Ok(_) => {}
-            Err(_) => self.fk_in_doubt = true,
-        }
+        let fk_answered = result.is_ok() && f.kind == Kind::Fk;
+        self.fk_in_doubt = in_flight::fk_in_doubt_after(self.fk_in_doubt, result.is_err(), fk_answered);
         result
-    }
-
-    /// Waits for the oldest request in flight; returns a copy of its response.
-    pub fn wait(&mut self, timeout: Duration) -> Result<Answer, RemoteWaitError> {
-        let seq = self.in_flight.iter().flatten().map(|f| f.seq).min().ok_or(RemoteWaitError::NothingInFlight)?;
-        self.wait_for(seq, timeout, Answer::of)
-    }
-
-    /// A request, then its response read in place by `read`.
-    pub fn call_in_place<R>(
-        &mut self,
-        n: usize,
-        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
-        timeout: Duration,
-        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
-    ) -> Result<R, RemoteCallError> {
-        let seq = self.submit_in_place(n, fill)?;
-        Ok(self.wait_for(seq, timeout, read)?)
     }
 
     /// The Zenoh session (for instance to close it early).
@@ -550,16 +502,5 @@ impl RemoteClient {
     }
 }
 
-impl Calls for RemoteClient {
-    type Error = RemoteCallError;
-
-    fn call_in_place<R>(
-        &mut self,
-        n: usize,
-        fill: impl FnOnce(&mut RequestHeader, &mut [SampleIn]),
-        timeout: Duration,
-        read: impl FnOnce(&ResponseHeader, &[SampleOut]) -> R,
-    ) -> Result<R, RemoteCallError> {
-        RemoteClient::call_in_place(self, n, fill, timeout, read)
-    }
-}
+// `in_flight`, `submit`, `wait`, `call_in_place` and the `Calls` primitive.
+client_calls!(impl[] RemoteClient, RemoteSubmitError, RemoteWaitError, RemoteCallError);
