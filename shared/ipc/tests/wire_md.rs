@@ -1,6 +1,6 @@
 //! The facts `docs/wire.md` states in prose, computed from the code and
 //! checked against the values the page writes (the layout, kind, status and
-//! attribute tables are held to the code by the unit tests of `wire.rs`,
+//! attribute tables are held to the code by the unit tests of `wire/layout.rs`,
 //! `attributes.rs` and `stats_wire.rs`): the detail of a header that cannot
 //! be read, which flags each kind reads, the guess, failed samples' `extra`
 //! and `iterations`, the echo's answer, the state page's name and its
