@@ -32,36 +32,76 @@ from __future__ import annotations
 
 import ctypes
 import enum
-import importlib.metadata
 import itertools
-import math
 import os
 import struct
 import time
 from dataclasses import dataclass
-from typing import Any, Iterable, NamedTuple, Sequence
+from typing import Any, Iterable, Sequence
 
 import iceoryx2 as iox
 
 from . import _wire
-from ._wire import Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, Status
+from ._wire import Kind, RequestHeader, ResponseHeader, SampleOut
+from .answers import (  # noqa: F401 - re-exported: sgp.client's names before the split
+    _H_COUNT,
+    _H_SEQ,
+    _H_SERVICE_NS,
+    _H_TAG,
+    _RESULT,
+    CueSolution,
+    FkSolution,
+    ForwardSolution,
+    RawResponse,
+    Solution,
+    _cue_solution,
+    _fk_solution,
+    _forward_solution,
+    _raw,
+    _solution,
+)
 from .errors import (
     ConnectFailed,
     DaemonGone,
-    IncompatibleDaemon,
     IpcError,
     NoDaemon,
-    NothingInFlight,
     PlatformMismatch,
     PlatformUnknown,
     RequestTimeout,
     ResponseMismatch,
     TooManyClients,
     TooManyInFlight,
-    UnknownStatus,
-    VersionMismatch,
 )
-from .identity import HASH_SCHEME, PlatformId
+from .identity import PlatformId
+from .iox import (  # noqa: F401 - re-exported: sgp.client's names before the split
+    _RETRY,
+    ROOT_ENV,
+    _open_error,
+    check_iceoryx2_version,
+    iceoryx2_config,
+    make_node,
+    open_request_response,
+    quiet_iceoryx2,
+    served_platform,
+    served_platform_by,
+)
+from .requests import (  # noqa: F401 - re-exported: sgp.client's names before the split
+    _HDR,
+    _IN,
+    _IN_BYTES,
+    _OUT,
+    _OUT_BYTES,
+    _OUT_SIZE,
+    _RHDR,
+    _U64,
+    _ZEROS6,
+    WINDOW,
+    _default_tag,
+    _fk_start,
+    _kind,
+    _pack_samples,
+    take_in_flight,
+)
 from .trajectory import Sample
 
 #: Longest single blocking wait; the client re-checks its deadline after each.
@@ -70,37 +110,6 @@ WAIT_SLICE_NS = 20_000_000
 MIN_WAIT_NS = 1_000_000
 #: How often the client looks for the daemon while it waits for one (s).
 CONNECT_POLL_S = 0.010
-#: The most samples one request carries.
-WINDOW = _wire.WINDOW
-
-_IN = struct.Struct(SampleIn.FORMAT)
-_HDR = struct.Struct(RequestHeader.FORMAT)
-_OUT = struct.Struct(SampleOut.FORMAT)
-_RHDR = struct.Struct(ResponseHeader.FORMAT)
-_U64 = (1 << 64) - 1
-_ZEROS6 = (0.0,) * 6
-# The largest request and response payloads (a port's chunks hold WINDOW samples).
-_IN_BYTES = SampleIn.SIZE * WINDOW
-_OUT_BYTES = SampleOut.SIZE * WINDOW
-_OUT_SIZE = SampleOut.SIZE
-
-
-def _pack_samples(buf: Any, offset: int, samples: Sequence[Any]) -> None:
-    """Writes ``samples`` (each (t, a, b, c); b or c None: zeros) as
-    ``SampleIn`` structs into ``buf`` from byte ``offset`` on: the shared
-    memory of a loan (the local client) or a query's bytes (the remote one).
-    Raises ValueError naming the sample that is not (t, 6, 6, 6 numbers)."""
-    pack = _IN.pack_into
-    size = SampleIn.SIZE
-    for k, s in enumerate(samples):
-        if len(s) != 4:
-            raise ValueError(f"sample {k}: expected (t, a, b, c), got {len(s)} items")
-        t, a, b, c = s
-        b = _ZEROS6 if b is None else b
-        c = _ZEROS6 if c is None else c
-        if len(a) != 6 or len(b) != 6 or len(c) != 6:
-            raise ValueError(f"sample {k}: the three vectors need 6 numbers each, got {len(a)}, {len(b)}, {len(c)}")
-        pack(buf, offset + k * size, t, *a, *b, *c)
 
 
 class WaitMode(str, enum.Enum):
@@ -114,315 +123,23 @@ class WaitMode(str, enum.Enum):
     EVENT = "event"
 
 
-def _field_index(cls: type[ctypes.Structure]) -> dict[str, slice]:
-    """Where each field lies in the tuple ``struct.unpack`` of ``cls.FORMAT`` gives."""
-    out: dict[str, slice] = {}
-    k = 0
-    for field in cls._fields_:
-        name, ctype = field[0], field[1]
-        n = getattr(ctype, "_length_", 1)
-        out[name] = slice(k, k + n)
-        k += n
-    return out
-
-
 # The native calls behind the public wrappers of the bindings, which only add
 # type asserts (~1 us each). Private names, hence the pinned iceoryx2 version
 # and the public fallback.
 _NATIVE_LOAN = hasattr(iox.Client, "__loan_slice_uninit")
 _ASSUME_INIT = getattr(iox.RequestMutUninit, "__assume_init", iox.RequestMutUninit.assume_init)
 
-_OI = _field_index(SampleOut)
-_I_STATUS, _I_DETAIL_INDEX, _I_T = _OI["status"].start, _OI["detail_index"].start, _OI["t"].start
-_S_A, _S_B, _S_C, _S_LAMBDA = _OI["a"], _OI["b"], _OI["c"], _OI["lambda"]
-_I_CONDITION, _I_DETAIL_VALUE = _OI["condition"].start, _OI["detail_value"].start
-_I_EXTRA, _I_ITERATIONS, _I_WARNINGS = _OI["extra"].start, _OI["iterations"].start, _OI["warnings"].start
-_HI = _field_index(ResponseHeader)
-_H_SEQ, _H_TAG, _H_KIND = _HI["seq"].start, _HI["tag"].start, _HI["kind"].start
-_H_STATUS, _H_COUNT, _H_SERVICE_NS = _HI["status"].start, _HI["count"].start, _HI["service_ns"].start
-_STATUS_BY_CODE: dict[int, Status] = {s.value: s for s in Status}
-_KIND_BY_NAME: dict[str, Kind] = {k.name.lower(): k for k in Kind}
 
-
-class RawResponse(NamedTuple):
-    """A copy of the answer to one sample, whatever its status, with its
-    response header's seq, tag and service time (see docs/wire.md).
-
-    For inverse dynamics ``tau``, ``d``, ``d_dot`` are the answer's ``a``,
-    ``b``, ``c``; for the other kinds they hold what ``a``, ``b``, ``c``
-    mean there (forward: x'', zeros, zeros; fk: x, x', x'')."""
-
-    seq: int
-    tag: int
-    status_code: int
-    detail_index: int
-    t: float
-    tau: tuple[float, ...]
-    lambda_: tuple[float, ...]
-    d: tuple[float, ...]
-    d_dot: tuple[float, ...]
-    condition: float
-    detail_value: float
-    service_ns: int
-    #: forward: the scaled mass matrix's condition; fk: the length residual (m); else NaN.
-    extra: float = math.nan
-    #: fk: Newton steps taken; else 0.
-    iterations: int = 0
-    #: The request kind code.
-    kind: int = 1
-
-
-class Solution(NamedTuple):
-    """The daemon's answer to one inverse-dynamics sample.
-
-    When ``status`` is not :attr:`Status.OK`, ``tau``, ``lambda_``, ``d`` and
-    ``d_dot`` are all zero, and ``detail_index`` / ``detail_value`` say what
-    the status is about (docs/wire.md).
-    """
-
-    #: The sample time (s), echoed.
-    t: float
-    #: The outcome.
-    status: Status
-    #: Actuator forces tau_1..tau_6 (N, positive extends the limb).
-    tau: tuple[float, ...]
-    #: Limb forces on the platform, X_B1, Y_B1, Z_B1, ..., Z_B6 (N, world frame).
-    lambda_: tuple[float, ...]
-    #: Limb lengths d_i (m).
-    d: tuple[float, ...]
-    #: Limb extension rates d_i' (m/s).
-    d_dot: tuple[float, ...]
-    #: 1-norm condition number of the platform's 6x6 system (NaN if not reached).
-    condition: float
-    #: Limb 1..6 for limb statuses, input column for ``non_finite_input``, else 0.
-    detail_index: int
-    #: The value the status is about (m or rad), else NaN.
-    detail_value: float
-    #: The daemon's own service time for this request (ns; for a window, the whole window's).
-    service_ns: int
-    #: The request's sequence number.
-    seq: int
-
-    @property
-    def ok(self) -> bool:
-        """Whether the sample was solved."""
-        return self.status is Status.OK
-
-
-class ForwardSolution(NamedTuple):
-    """The daemon's answer to one forward-dynamics sample (x, x', tau -> x'').
-
-    When ``status`` is not :attr:`Status.OK`, ``xdd`` and ``lambda_`` are zero."""
-
-    #: The sample time (s), echoed.
-    t: float
-    #: The outcome.
-    status: Status
-    #: The pose's second derivative x'' (m/s^2, rad/s^2, roll-pitch-yaw).
-    xdd: tuple[float, ...]
-    #: Limb forces on the platform (N, world frame), as in :class:`Solution`.
-    lambda_: tuple[float, ...]
-    #: 1-norm condition number of the platform's 6x6 system.
-    condition: float
-    #: 1-norm condition number of the scaled actuator-space mass matrix.
-    mass_condition: float
-    #: What the status is about (docs/wire.md), else 0.
-    detail_index: int
-    #: The value the status is about, else NaN.
-    detail_value: float
-    #: The daemon's own service time for this request (ns).
-    service_ns: int
-    #: The request's sequence number.
-    seq: int
-
-    @property
-    def ok(self) -> bool:
-        """Whether the sample was solved."""
-        return self.status is Status.OK
-
-
-class FkSolution(NamedTuple):
-    """The daemon's answer to one forward-kinematics sample (d, d', d'' ->
-    x, x', x''). When ``status`` is not :attr:`Status.OK`, ``x``, ``xd`` and
-    ``xdd`` are zero (``assembly_mode``: ``x`` is the pose found)."""
-
-    #: The sample time (s), echoed.
-    t: float
-    #: The outcome.
-    status: Status
-    #: The pose (x, y, z in m; phi_x, phi_y, phi_z in rad).
-    x: tuple[float, ...]
-    #: Its first time derivative (zeros when d' was zero).
-    xd: tuple[float, ...]
-    #: Its second time derivative.
-    xdd: tuple[float, ...]
-    #: 1-norm condition number of the scaled Jacobian at the answer.
-    condition: float
-    #: The largest length residual max_i |d_i(x) - d_i| (m).
-    residual: float
-    #: Newton steps taken.
-    iterations: int
-    #: What the status is about (docs/wire.md), else 0.
-    detail_index: int
-    #: The value the status is about, else NaN.
-    detail_value: float
-    #: The daemon's own service time for this request (ns).
-    service_ns: int
-    #: The request's sequence number.
-    seq: int
-
-    @property
-    def ok(self) -> bool:
-        """Whether the sample was solved."""
-        return self.status is Status.OK
-
-
-class CueSolution(NamedTuple):
-    """The daemon's answer to one motion-cueing sample (a vehicle sample ->
-    the next platform sample; docs/wire.md "Motion cueing"): the columns
-    ``sgp cue`` writes.
-
-    ``cued`` False: the sample was refused (``status`` says why:
-    ``non_finite_input``, ``bad_time_step``, ``no_neutral``, ...) and the
-    daemon kept this client's state; then everything but ``t``, ``status``
-    and the details is zero (``kappa`` NaN). ``cued`` True with a status
-    other than ``ok``: the platform sample's inverse solve failed (``tau``
-    and ``d`` zero), the motion is still given."""
-
-    #: The sample time (s), echoed.
-    t: float
-    #: The outcome: ok, the solve's failure, or why the sample was not cued.
-    status: Status
-    #: Whether the sample was cued (the state advanced).
-    cued: bool
-    #: The platform's pose (x, y, z in m; phi_x, phi_y, phi_z in rad).
-    x: tuple[float, ...]
-    #: Its first time derivative.
-    xd: tuple[float, ...]
-    #: Its second time derivative.
-    xdd: tuple[float, ...]
-    #: Actuator forces tau_1..tau_6 (N).
-    tau: tuple[float, ...]
-    #: Limb lengths d_1..d_6 (m).
-    d: tuple[float, ...]
-    #: Specific force delivered at the head (m/s^2, platform frame).
-    f_d: tuple[float, ...]
-    #: The platform's angular velocity (rad/s, platform frame).
-    omega_d: tuple[float, ...]
-    #: The governor's cut kappa in [0, 1] (1: none); NaN when not cued.
-    kappa: float
-    #: The cue flags: ``_wire.CUE_FLAG_NAMES`` bits (tilt_clipped, governed, held).
-    cue_flags: int
-    #: The design limits broken: ``_wire.WARNING_NAMES`` bits.
-    warnings: int
-    #: 1-norm condition number of the platform's 6x6 system (NaN if not reached).
-    condition: float
-    #: What the status (or the first warning) is about (docs/wire.md), else 0.
-    detail_index: int
-    #: The value the status (or the first warning) is about, else NaN.
-    detail_value: float
-    #: The daemon's own service time for this request (ns).
-    service_ns: int
-    #: The request's sequence number.
-    seq: int
-
-    @property
-    def ok(self) -> bool:
-        """Whether the sample was cued and its platform sample solved."""
-        return self.cued and self.status is Status.OK
-
-
-_tuple_new = tuple.__new__
-
-
-def _status(code: int) -> Status:
-    status = _STATUS_BY_CODE.get(code)
-    if status is None:
-        raise UnknownStatus(code)
-    return status
-
-
-def _solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> Solution:
-    """The :class:`Solution` of an unpacked ``sgp.SampleOut.v2`` (inverse)."""
-    status = _STATUS_BY_CODE.get(u[_I_STATUS])
-    if status is None:
-        raise UnknownStatus(u[_I_STATUS])
-    # tuple.__new__ is what Solution(...) ends in, without its Python frame.
-    return _tuple_new(Solution, (
-        u[_I_T], status, u[_S_A], u[_S_LAMBDA], u[_S_B], u[_S_C], u[_I_CONDITION],
-        u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], service_ns, seq,
-    ))
-
-
-def _forward_solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> ForwardSolution:
-    """The :class:`ForwardSolution` of an unpacked ``sgp.SampleOut.v2``."""
-    return _tuple_new(ForwardSolution, (
-        u[_I_T], _status(u[_I_STATUS]), u[_S_A], u[_S_LAMBDA], u[_I_CONDITION], u[_I_EXTRA],
-        u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], service_ns, seq,
-    ))
-
-
-def _fk_solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> FkSolution:
-    """The :class:`FkSolution` of an unpacked ``sgp.SampleOut.v2``."""
-    return _tuple_new(FkSolution, (
-        u[_I_T], _status(u[_I_STATUS]), u[_S_A], u[_S_B], u[_S_C], u[_I_CONDITION], u[_I_EXTRA],
-        u[_I_ITERATIONS], u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], service_ns, seq,
-    ))
-
-
-def _cue_solution(u: tuple[Any, ...], service_ns: int = 0, seq: int = 0) -> CueSolution:
-    """The :class:`CueSolution` of an unpacked ``sgp.SampleOut.v2`` (cue)."""
-    lam = u[_S_LAMBDA]
-    kappa = u[_I_EXTRA]
-    return _tuple_new(CueSolution, (
-        u[_I_T], _status(u[_I_STATUS]), not math.isnan(kappa), u[_S_A], u[_S_B], u[_S_C],
-        lam[_wire.CUE_TAU:_wire.CUE_TAU + 6], lam[_wire.CUE_D:_wire.CUE_D + 6],
-        lam[_wire.CUE_F_D:_wire.CUE_F_D + 3], lam[_wire.CUE_OMEGA_D:_wire.CUE_OMEGA_D + 3],
-        kappa, u[_I_ITERATIONS], u[_I_WARNINGS], u[_I_CONDITION],
-        u[_I_DETAIL_INDEX], u[_I_DETAIL_VALUE], service_ns, seq,
-    ))
-
-
-#: The result type of each kind's answers.
-_RESULT = {Kind.INVERSE: _solution, Kind.FORWARD: _forward_solution, Kind.FK: _fk_solution, Kind.CUE: _cue_solution}
-
-
-def _raw(u: tuple[Any, ...], h: tuple[Any, ...]) -> RawResponse:
-    """The :class:`RawResponse` of an unpacked ``sgp.SampleOut.v2`` and its
-    unpacked ``sgp.ResponseHeader.v2``."""
-    return RawResponse(
-        h[_H_SEQ], h[_H_TAG], u[_I_STATUS], u[_I_DETAIL_INDEX], u[_I_T],
-        u[_S_A], u[_S_LAMBDA], u[_S_B], u[_S_C],
-        u[_I_CONDITION], u[_I_DETAIL_VALUE], h[_H_SERVICE_NS],
-        u[_I_EXTRA], u[_I_ITERATIONS], h[_H_KIND],
-    )
-
-
-def _kind(kind: Kind | int | str) -> Kind:
-    """``kind`` as a :class:`Kind` (a Kind, its code or its name)."""
-    if isinstance(kind, str):
-        try:
-            return _KIND_BY_NAME[kind.lower()]
-        except KeyError:
-            raise ValueError(f"unknown kind {kind!r}: inverse, forward, fk or cue") from None
-    return Kind(kind)
-
-
-def _fk_start(start: Any) -> tuple[int, Sequence[float]]:
-    """The header flags and guess of an fk ``start``: ``'previous'``,
-    ``'cold'`` or a pose of 6 numbers."""
-    if isinstance(start, str):
-        if start == "previous":
-            return 0, _ZEROS6
-        if start == "cold":
-            return _wire.FLAG_FK_COLD, _ZEROS6
-        raise ValueError(f"start must be 'previous', 'cold' or a pose of 6 numbers, got {start!r}")
-    if start is None:
-        return 0, _ZEROS6
-    guess = tuple(start)
-    if len(guess) != 6:
-        raise ValueError(f"a start pose needs 6 numbers x, y, z, phi_x, phi_y, phi_z, got {len(guess)}")
-    return _wire.FLAG_FK_GUESS, guess
+def _given_back(loan: Any, e: BaseException, what: str) -> BaseException:
+    """What to raise when writing a lent request failed with ``e``: the loan
+    is given back first; a ``struct.error`` becomes a TypeError saying that
+    ``what`` must be numbers (caused by it), anything else is ``e``."""
+    loan.delete()
+    if isinstance(e, struct.error):
+        err = TypeError(f"{what} must be numbers: {e}")
+        err.__cause__ = e
+        return err
+    return e
 
 
 @dataclass(slots=True)
@@ -434,219 +151,8 @@ class _InFlight:
     count: int
 
 
-_tags = itertools.count()
+
 _nodes = itertools.count()
-
-
-def take_in_flight(in_flight: list[Any], seq: int | None) -> Any:
-    """Removes request ``seq`` (default: the oldest) from ``in_flight`` (a
-    list of records with a ``seq``, oldest first) and returns it; the local
-    and the remote client keep theirs so."""
-    if not in_flight:
-        raise NothingInFlight("no request in flight")
-    if seq is None:
-        return in_flight.pop(0)
-    for k, f in enumerate(in_flight):
-        if f.seq == seq:
-            return in_flight.pop(k)
-    raise NothingInFlight(f"request {seq} is not in flight")
-
-
-def _default_tag() -> int:
-    return ((os.getpid() & 0xFFFF_FFFF) << 32) | (next(_tags) & 0xFFFF_FFFF)
-
-
-def check_iceoryx2_version() -> None:
-    """Raises :class:`VersionMismatch` unless the installed iceoryx2 is the
-    version the daemon is built with (``_wire.ICEORYX2_VERSION``)."""
-    try:
-        installed = importlib.metadata.version("iceoryx2")
-    except importlib.metadata.PackageNotFoundError as e:  # pragma: no cover - import would fail first
-        raise VersionMismatch("", "iceoryx2 not installed") from e
-    if installed != _wire.ICEORYX2_VERSION:
-        raise VersionMismatch(
-            "",
-            f"iceoryx2 {installed}",
-            f"this environment has iceoryx2 {installed}, but sgpd speaks iceoryx2 "
-            f"{_wire.ICEORYX2_VERSION} (services refuse other versions): "
-            f"pip install iceoryx2=={_wire.ICEORYX2_VERSION}",
-        )
-
-
-def quiet_iceoryx2() -> None:
-    """Sets iceoryx2's log level (process-wide) from ``IOX2_LOG_LEVEL``, or
-    to Error when that is unset.
-
-    For applications (``python -m sgp``, the examples call it); the client
-    itself leaves iceoryx2's logging alone. iceoryx2's one warning in normal
-    use, "No config file was loaded, a config with default values will be
-    used.", is by design: every sgp process uses the built-in defaults.
-    """
-    iox.set_log_level_from_env_or(iox.LogLevel.Error)
-
-
-#: The environment variable that gives sgp's processes their own iceoryx2
-#: root, as in the Rust processes (``sgp_ipc::service::ROOT_ENV``).
-ROOT_ENV = "SGP_IOX2_ROOT"
-
-
-def iceoryx2_config() -> Any:
-    """The iceoryx2 configuration of every sgp process, the same as the Rust
-    ``sgp_ipc::service::config``: iceoryx2's built-in defaults (root
-    ``/tmp/iceoryx2/``, shared-memory prefix ``iox2_``), or, with
-    ``SGP_IOX2_ROOT`` set to an absolute directory, that directory as the
-    root and ``iox2_`` followed by the FNV-1a hash of it (8 hex digits) and
-    ``_`` as the prefix, so that a Python client reaches a daemon started
-    with the same value and no other. A value that is not an absolute path
-    raises :class:`ConnectFailed` naming the variable."""
-    config = iox.config.default()
-    root = os.environ.get(ROOT_ENV, "")
-    if not root:
-        return config
-    directory = root if root.endswith("/") else root + "/"
-    if not directory.startswith("/"):
-        raise ConnectFailed(f"{ROOT_ENV}={root!r} is not an absolute directory path iceoryx2 accepts")
-    h = 0x811C9DC5
-    for b in directory.encode():
-        h = ((h ^ b) * 0x01000193) & 0xFFFFFFFF
-    try:
-        config.global_cfg.root_path = iox.Path.new(directory)
-        config.global_cfg.prefix = iox.FileName.new(f"iox2_{h:08x}_")
-    except iox.SemanticStringError as e:
-        raise ConnectFailed(f"{ROOT_ENV}={root!r} is not an absolute directory path iceoryx2 accepts: {e}") from e
-    return config
-
-
-def make_node(name: str) -> Any:
-    """This process's iceoryx2 node named ``name``, in the configuration of
-    every sgp process (:func:`iceoryx2_config`), iceoryx2's own signal
-    handling off."""
-    try:
-        return (
-            iox.NodeBuilder.new()
-            .config(iceoryx2_config())
-            .name(iox.NodeName.new(name))
-            .signal_handling_mode(iox.SignalHandlingMode.Disabled)
-            .create(iox.ServiceType.Ipc)
-        )
-    except (iox.NodeCreationFailure, iox.SemanticStringError) as e:
-        raise ConnectFailed(f"cannot create the iceoryx2 node `{name}`: {e}") from e
-
-
-# iceoryx2's RequestResponseOpenError variants, by what they mean to a client.
-_RETRY = {"DoesNotExist", "IsMarkedForDestruction"}
-_VERSION = {"VersionMismatch", "ServiceInCorruptedState"}
-_TOO_MANY = {"ExceedsMaxNumberOfNodes"}
-
-
-def _open_error(service: str, e: Exception) -> Exception:
-    reason = str(e)
-    if reason in _VERSION:
-        return VersionMismatch(
-            service,
-            reason,
-            f"the daemon on `{service}` uses another iceoryx2 version than this client "
-            f"({_wire.ICEORYX2_VERSION}), or its service is corrupted: iceoryx2 says {reason} "
-            f"(0.10.0 says VersionMismatch, the 0.9.x Python bindings ServiceInCorruptedState)",
-        )
-    if reason.startswith("Incompatible") or reason.startswith("DoesNotSupport"):
-        return IncompatibleDaemon(
-            service,
-            reason,
-            f"the daemon on `{service}` is incompatible with this client "
-            f"(wire v{_wire.WIRE_VERSION}, types [{SampleIn.type_name()}] + {RequestHeader.type_name()} -> "
-            f"[{SampleOut.type_name()}] + {ResponseHeader.type_name()}): {reason}",
-        )
-    if reason in _TOO_MANY:
-        return TooManyClients(service, reason)
-    return ConnectFailed(f"cannot open service `{service}`: {reason}")
-
-
-def open_request_response(
-    node: Any,
-    service: str,
-    request: type[ctypes.Structure] = SampleIn,
-    header: type[ctypes.Structure] = RequestHeader,
-    response: type[ctypes.Structure] = SampleOut,
-    response_header: type[ctypes.Structure] = ResponseHeader,
-    *,
-    slices: bool = True,
-) -> Any:
-    """Opens (never creates) the request-response service ``service`` with the
-    wire types and the behaviour flags of ``docs/wire.md``, no limits: the
-    payloads are slices of ``request`` and ``response`` (``slices=False``:
-    one of each, as version 1 had), the user headers ``header`` and
-    ``response_header``.
-
-    Raises iceoryx2's ``RequestResponseOpenError`` unchanged when the service
-    does not exist (the caller retries), and the matching :class:`SgpError`
-    for every other reason. The type parameters exist for the tests (a struct
-    with another name or size must be refused).
-    """
-    try:
-        name = iox.ServiceName.new(service)
-    except iox.SemanticStringError as e:
-        raise ConnectFailed(f"`{service}` is not a valid service name: {e}") from e
-    req_type, resp_type = (iox.Slice[request], iox.Slice[response]) if slices else (request, response)
-    builder = (
-        node.service_builder(name)
-        .request_response(req_type, resp_type)
-        .request_header(header)
-        .response_header(response_header)
-        .enable_fire_and_forget_requests(_wire.ENABLE_FIRE_AND_FORGET_REQUESTS)
-        .enable_safe_overflow_for_requests(_wire.ENABLE_SAFE_OVERFLOW_FOR_REQUESTS)
-        .enable_safe_overflow_for_responses(_wire.ENABLE_SAFE_OVERFLOW_FOR_RESPONSES)
-    )
-    try:
-        return builder.open()
-    except iox.RequestResponseOpenError as e:
-        if str(e) in _RETRY:
-            raise
-        raise _open_error(service, e) from e
-
-
-def _attribute(attributes: Any, key: str) -> str | None:
-    """The first value of ``key`` in an iceoryx2 ``AttributeSet``, or None."""
-    values = attributes.key_values(iox.AttributeKey.new(key))
-    return values[0].to_string() if values else None
-
-
-def served_platform(rr: Any) -> tuple[str | None, PlatformId | None, str]:
-    """What the request-response service ``rr`` says its daemon serves (its
-    attributes, docs/wire.md "Services"): (the ``sgp.serves`` value, the
-    platform or None, why there is none). The Rust twin is
-    ``sgp_ipc::attributes::served``."""
-    attributes = rr.attributes
-    return served_platform_by(lambda key: _attribute(attributes, key))
-
-
-def served_platform_by(get: Any) -> tuple[str | None, PlatformId | None, str]:
-    """:func:`served_platform` by the values ``get(key)`` gives for the
-    attribute keys: a service's attributes, or the same pairs as the Zenoh
-    bridge relays them (:mod:`sgp.remote`). Rust: ``attributes::served_by``."""
-    serves = get(_wire.ATTR_SERVES)
-    if serves is None:
-        return None, None, (
-            f"its service has no `{_wire.ATTR_SERVES}` attribute: an sgpd of another build, "
-            "without the platform attributes"
-        )
-    if serves == _wire.SERVES_ECHO:
-        return serves, None, "it is `sgpd --echo`, which answers zeros"
-    if serves != _wire.SERVES_PHYSICS:
-        return serves, None, f"its service says `{_wire.ATTR_SERVES}` = `{serves}`, unknown to this client"
-    scheme = get(_wire.ATTR_PLATFORM_SCHEME)
-    if scheme != HASH_SCHEME:
-        return serves, None, (
-            f"its service has no `{_wire.ATTR_PLATFORM_SCHEME}` attribute" if scheme is None
-            else f"its platform hash is of scheme `{scheme}`, this client knows `{HASH_SCHEME}` only"
-        )
-    digest = get(_wire.ATTR_PLATFORM_HASH)
-    try:
-        platform = PlatformId.of(digest or "")
-    except ValueError:
-        return serves, None, f"its `{_wire.ATTR_PLATFORM_HASH}` attribute {digest!r} is not 64 hex digits"
-    name = get(_wire.ATTR_PLATFORM_NAME) or ""
-    return serves, PlatformId(name, platform.hash), ""
 
 
 class Client:
@@ -875,12 +381,8 @@ class Client:
                 self._listener_lo, self._listener_hi, seq, self.tag, kind, flags, *guess,
             )
             req = _ASSUME_INIT(loan)
-        except struct.error as e:
-            loan.delete()
-            raise TypeError(f"the fk start pose must be numbers: {e}") from e
-        except BaseException:
-            loan.delete()
-            raise
+        except BaseException as e:
+            raise _given_back(loan, e, "the fk start pose")
         try:
             pending = req.send()
         except iox.RequestSendError as e:
@@ -913,19 +415,7 @@ class Client:
         daemon. Returns (seq, pending response, send time in ns)."""
         if len(a) != 6 or len(b) != 6 or len(c) != 6:
             raise ValueError(f"the sample's three vectors need 6 numbers each, got {len(a)}, {len(b)}, {len(c)}")
-        loan = self._loan_request(1)
-        try:
-            addr = loan.payload_ptr
-            _IN.pack_into(self._views.get(addr) or self._view(addr, _IN_BYTES), 0, t, *a, *b, *c)
-        except struct.error as e:
-            loan.delete()
-            raise TypeError(f"the sample's t and vectors must be numbers: {e}") from e
-        except BaseException:
-            loan.delete()
-            raise
-        seq = self._next_seq
-        pending, sent = self._send_loan(loan, seq, kind, flags, guess)
-        return seq, pending, sent
+        return self._send_filled(1, lambda view: _IN.pack_into(view, 0, t, *a, *b, *c), "sample's", kind, flags, guess)
 
     def _send_window(
         self, kind: Kind, samples: Sequence[Sequence[Any]], flags: int, guess: Sequence[float]
@@ -933,20 +423,25 @@ class Client:
         """Writes a request of ``samples`` (each t, a, b, c; b or c None: zeros)
         in place and sends it. Returns (seq, pending, send time, count)."""
         n = len(samples)
+        seq, pending, sent = self._send_filled(n, lambda view: _pack_samples(view, 0, samples), "samples'", kind, flags, guess)
+        return seq, pending, sent, n
+
+    def _send_filled(
+        self, n: int, write: Any, what: str, kind: Kind, flags: int, guess: Sequence[float]
+    ) -> tuple[int, Any, int]:
+        """Lends a request slot of ``n`` samples, ``write(view)`` fills its
+        shared memory, and sends it (the slot given back if ``write`` fails:
+        a TypeError naming ``what`` for numbers that are not). Returns (seq,
+        pending response, send time in ns)."""
         loan = self._loan_request(n)
         try:
             addr = loan.payload_ptr
-            view = self._views.get(addr) or self._view(addr, _IN_BYTES)
-            _pack_samples(view, 0, samples)
-        except struct.error as e:
-            loan.delete()
-            raise TypeError(f"the samples' t and vectors must be numbers: {e}") from e
-        except BaseException:
-            loan.delete()
-            raise
+            write(self._views.get(addr) or self._view(addr, _IN_BYTES))
+        except BaseException as e:
+            raise _given_back(loan, e, f"the {what} t and vectors")
         seq = self._next_seq
         pending, sent = self._send_loan(loan, seq, kind, flags, guess)
-        return seq, pending, sent, n
+        return seq, pending, sent
 
     def _receive(self, seq: int, count: int, pending: Any, sent: int, timeout: float) -> tuple[Any, list[tuple[Any, ...]]]:
         """Waits for the response on ``pending`` in the client's wait mode, up
@@ -1253,3 +748,5 @@ class Client:
             f"Client(service={self.service!r}, wait={self.wait_mode.value!r}, "
             f"tag={self.tag:#x}, in_flight={self.in_flight})"
         )
+
+

@@ -33,27 +33,9 @@ import zenoh
 
 from . import _wire
 from ._wire import Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut
-from .client import (
-    _HDR,
-    _H_COUNT,
-    _H_SEQ,
-    _H_SERVICE_NS,
-    _H_TAG,
-    _OUT,
-    _RESULT,
-    _RHDR,
-    _ZEROS6,
-    WINDOW,
-    _default_tag,
-    _fk_start,
-    _kind,
-    _solution,
-    _pack_samples,
-    _forward_solution,
-    _fk_solution,
-    served_platform_by,
-    take_in_flight,
-)
+from .answers import _H_COUNT, _H_SEQ, _H_SERVICE_NS, _H_TAG, _RESULT, _fk_solution, _forward_solution, _solution
+from .requests import _HDR, _OUT, _RHDR, _ZEROS6, WINDOW, _default_tag, _fk_start, _kind, _pack_samples, take_in_flight
+from .iox import served_platform_by
 from .errors import (
     BridgeGone,
     BridgeRefused,

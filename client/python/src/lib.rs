@@ -17,6 +17,19 @@
 //! overlap of an output with another array) and then cannot fail: a sample
 //! without an answer gets a status, never an exception.
 
+/// A dict of a struct's fields, each under its own name:
+/// `fields_dict!(py, report; duration, rounds)` is
+/// `{"duration": report.duration, "rounds": report.rounds}` (values cloned).
+/// Returns from the enclosing function on a Python error.
+macro_rules! fields_dict {
+    ($py:expr, $src:expr; $($field:ident),+ $(,)?) => {{
+        let src = &$src;
+        let d = pyo3::types::PyDict::new($py);
+        $(d.set_item(stringify!($field), src.$field.clone())?;)+
+        d
+    }};
+}
+
 pub mod arrays;
 pub mod errors;
 pub mod fk;

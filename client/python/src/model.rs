@@ -145,15 +145,9 @@ impl PyPlatform {
     #[getter]
     fn limits<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let Some(l) = self.model.limits() else { return Ok(None) };
-        let d = PyDict::new(py);
-        d.set_item("force", l.force)?;
-        d.set_item("speed", l.speed)?;
-        d.set_item("universal_joint", l.universal_joint)?;
-        d.set_item("spherical_joint", l.spherical_joint)?;
-        d.set_item("limb_distance", l.limb_distance)?;
-        d.set_item("universal_axis", l.universal_axis)?;
-        d.set_item("spherical_axis", l.spherical_axis)?;
-        Ok(Some(d))
+        Ok(Some(
+            fields_dict!(py, l; force, speed, universal_joint, spherical_joint, limb_distance, universal_axis, spherical_axis),
+        ))
     }
 
     /// The model's parameters as the tables of its TOML file (a dict:
@@ -174,13 +168,8 @@ impl PyPlatform {
         platform.set_item("mass", s.platform_mass)?;
         platform.set_item("inertia", s.platform_inertia)?;
         d.set_item("platform", platform)?;
-        let limb = PyDict::new(py);
-        limb.set_item("cylinder_mass", s.cylinder_mass)?;
-        limb.set_item("cylinder_com", s.cylinder_com)?;
-        limb.set_item("cylinder_inertia", s.cylinder_inertia)?;
-        limb.set_item("piston_mass", s.piston_mass)?;
-        limb.set_item("piston_com", s.piston_com)?;
-        limb.set_item("piston_inertia", s.piston_inertia)?;
+        let limb =
+            fields_dict!(py, s; cylinder_mass, cylinder_com, cylinder_inertia, piston_mass, piston_com, piston_inertia);
         if let Some(stroke) = s.stroke {
             limb.set_item("stroke", stroke)?;
         }

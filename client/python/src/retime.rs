@@ -138,15 +138,6 @@ pub fn retime<'py>(
     let (xd, xdd) = (table(&|r| r.sample.xd)?, table(&|r| r.sample.xdd)?);
     let (tau, d_dot) = (table(&|r| r.tau)?, table(&|r| r.d_dot)?);
     let binding = rows.iter().map(|r| r.binding.to_string()).collect();
-    let d = PyDict::new(py);
-    d.set_item("duration", report.duration)?;
-    d.set_item("input_duration", report.input_duration)?;
-    d.set_item("rounds", report.rounds)?;
-    d.set_item("margin", report.margin)?;
-    d.set_item("margin_points", report.margin_points)?;
-    d.set_item("force_share", report.force_share)?;
-    d.set_item("speed_share", report.speed_share)?;
-    d.set_item("peak_force", report.peak_force)?;
-    d.set_item("peak_speed", report.peak_speed)?;
+    let d = fields_dict!(py, report; duration, input_duration, rounds, margin, margin_points, force_share, speed_share, peak_force, peak_speed);
     Ok((t, x, xd, xdd, tau, d_dot, binding, d))
 }

@@ -60,6 +60,33 @@ def chunks(items: Sequence[Any], n: int) -> list[Sequence[Any]]:
     return [items[k:k + n] for k in range(0, len(items), n)]
 
 
+def against_offline(start_daemon, command: str, flag: str, name: str, platform: str | None, path: str,
+                    read_inputs: Any) -> tuple[list[dict[str, str]], list[Any], list[str], Any]:
+    """The rows ``sgp command flag path`` writes offline, the inputs read
+    from ``path`` (as many), the platform's CLI args, and a daemon serving
+    the same platform."""
+    plat, args = platform_args(platform)
+    want = offline(command, flag, str(DATA / path), *args)
+    inputs = read_inputs(path)
+    assert len(want) == len(inputs) > 0
+    return want, inputs, args, start_daemon(f"{command}-{name}", platform=plat)
+
+
+def check_windows(c: sgp.Client, kind: str, inputs: Sequence[Any], want: list[dict[str, str]], check: Any,
+                  cls: type, where: str) -> None:
+    """``inputs`` in windows of WINDOW (a last, shorter one), each answer of
+    type ``cls`` and as ``check`` says against its row of ``want``."""
+    k = 0
+    for window in chunks(inputs, WINDOW):
+        answers = c.call_window(kind, window)
+        assert len(answers) == len(window)
+        for got in answers:
+            assert isinstance(got, cls)
+            check(got, want[k], f"{where} row {k + 1}, windowed")
+            k += 1
+    assert k == len(inputs)
+
+
 # -- forward dynamics ---------------------------------------------------------
 
 
@@ -81,24 +108,12 @@ def check_fd(got: sgp.ForwardSolution, want: dict[str, str], where: str) -> None
 @pytest.mark.parametrize("name,platform,path", FD_FILES, ids=[f[0] for f in FD_FILES])
 def test_forward_dynamics_matches_the_offline_forward(start_daemon, name: str, platform: str | None,
                                                       path: str) -> None:
-    plat, args = platform_args(platform)
-    want = offline("forward", "--input", str(DATA / path), *args)
-    inputs = fd_inputs(path)
-    assert len(want) == len(inputs) > 0
-    d = start_daemon(f"fd-{name}", platform=plat)
+    want, inputs, _, d = against_offline(start_daemon, "forward", "--input", name, platform, path, fd_inputs)
     with sgp.Client(d.service, "spin") as c:
         for k, (t, x, xd, tau) in enumerate(inputs):
             got = c.forward((t, x, xd), tau)
             check_fd(got, want[k], f"{name} row {k + 1}")
-        # the same rows in windows of WINDOW (and a last, shorter one)
-        k = 0
-        for window in chunks(inputs, WINDOW):
-            answers = c.call_window("forward", window)
-            assert len(answers) == len(window)
-            for got in answers:
-                assert isinstance(got, sgp.ForwardSolution)
-                check_fd(got, want[k], f"{name} row {k + 1}, windowed")
-                k += 1
+        check_windows(c, "forward", inputs, want, check_fd, sgp.ForwardSolution, name)
         # skip_lambda: the same x'', lambda zero
         t, x, xd, tau = inputs[0]
         lean = c.forward(sgp.Sample(t, x, xd, [0.0] * 6), tau, skip_lambda=True)
@@ -139,24 +154,14 @@ def check_fk(got: sgp.FkSolution, want: dict[str, str], where: str) -> None:
 @pytest.mark.parametrize("name,platform,path", FK_FILES, ids=[f[0] for f in FK_FILES])
 def test_forward_kinematics_matches_the_offline_fk(start_daemon, name: str, platform: str | None,
                                                    path: str) -> None:
-    plat, args = platform_args(platform)
-    warm = offline("fk", "--lengths", str(DATA / path), *args)
-    inputs = fk_inputs(path)
-    assert len(warm) == len(inputs) > 0
-    d = start_daemon(f"fk-{name}", platform=plat)
+    warm, inputs, args, d = against_offline(start_daemon, "fk", "--lengths", name, platform, path, fk_inputs)
     # warm: each row from the previous answer (the daemon keeps it per client)
     with sgp.Client(d.service, "spin") as c:
         for k, (t, dd, d_dot, d_ddot) in enumerate(inputs):
             check_fk(c.fk(t, dd, d_dot, d_ddot), warm[k], f"{name} row {k + 1}")
     # warm, in windows: a new client starts cold, then each window from the last answer
     with sgp.Client(d.service, "hybrid") as c:
-        k = 0
-        for window in chunks(inputs, WINDOW):
-            for got in c.call_window("fk", window):
-                assert isinstance(got, sgp.FkSolution)
-                check_fk(got, warm[k], f"{name} row {k + 1}, windowed")
-                k += 1
-        assert k == len(inputs)
+        check_windows(c, "fk", inputs, warm, check_fk, sgp.FkSolution, name)
     # cold: every row from the default start
     cold = offline("fk", "--lengths", str(DATA / path), "--cold", *args)
     with sgp.Client(d.service, "spin") as c:
