@@ -25,7 +25,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use sgp_client::client::{CallError, Client, ClientOptions, WaitError};
+use sgp_client::client::{Client, ClientOptions};
 use sgp_client::pacing::{Pacer, Pacing};
 use sgp_core::cueing::CueFlags;
 use sgp_core::maneuver::{load_vehicle, Maneuver, VehicleSample, UNIFORM_T_TOLERANCE};
@@ -172,12 +172,9 @@ fn run(args: Args) -> Result<RunSummary, String> {
                     }
                 }
             }
-            Err(CallError::Wait(WaitError::Timeout { .. })) => {
-                summary.counts.lost += 1;
-                summary.counts.late_responses += 1;
-            }
-            Err(CallError::Wait(WaitError::Mismatch { .. })) => summary.counts.misrouted += 1,
-            Err(e) => return Err(format!("cycle {k}: {e}")),
+            // A timeout is lost (and late), a mis-routed answer counted; anything else ends the run.
+            Err(e) if !summary.counts.failure(&e) => return Err(format!("cycle {k}: {e}")),
+            Err(_) => {}
         }
     }
     let elapsed = started.elapsed().as_secs_f64();

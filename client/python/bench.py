@@ -25,6 +25,7 @@ from pathlib import Path
 
 import sgp
 from sgp.latency import summary_us
+from sgp.pacing import wait_until
 from sgp.trajectory import Case
 
 REPO = Path(__file__).resolve().parents[2]
@@ -49,12 +50,7 @@ def python_roundtrip(service: str, wait: str, requests: int, warmup: int, period
         for k in range(warmup + requests):
             s = samples[k % 201]
             if period_ns:
-                release = start_ns + k * period_ns
-                now = clock()
-                if release - now > SPIN_LEAD_NS:
-                    time.sleep((release - now - SPIN_LEAD_NS) / 1e9)
-                while clock() < release:
-                    pass
+                wait_until(start_ns + k * period_ns, SPIN_LEAD_NS, clock)
             t0 = clock()
             sol = solve(s.t, s.x, s.xd, s.xdd, 1.0)
             t1 = clock()

@@ -41,6 +41,7 @@ from collections import Counter
 import sgp
 from sgp.csvio import read_trajectory
 from sgp.latency import format_summary_us
+from sgp.pacing import wait_until
 from sgp.trajectory import CASE_DURATION, Case, Sample
 
 
@@ -113,11 +114,7 @@ def main() -> int:
     try:
         for k, s in enumerate(samples):
             release = start + k * period_ns
-            now = clock()
-            if release - now > lead_ns:
-                time.sleep((release - now - lead_ns) / 1e9)
-            while clock() < release:
-                pass
+            wait_until(release, lead_ns, clock)
             t0 = clock()
             lateness_ns[k] = t0 - release
             if t0 - release > late_ns:

@@ -140,23 +140,13 @@ fn the_echo_server_claims_no_platform_and_is_refused_when_one_is_required() {
 /// the same types, settings and readiness, no attributes.
 #[test]
 fn a_daemon_without_the_attributes_is_refused_when_a_platform_is_required() {
-    use iceoryx2::prelude::ServiceName;
     use sgp_ipc::service;
-    use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
     let _serial = exclusive();
     let _watchdog = watchdog("require-old-build", 60);
     let scope = Scope::in_process("ident-old");
     let node = service::node("old-build-sgpd").unwrap();
-    let rr = node
-        .service_builder(&ServiceName::new(&scope.service).unwrap())
-        .request_response::<[SampleIn], [SampleOut]>()
-        .request_user_header::<RequestHeader>()
-        .response_user_header::<ResponseHeader>()
-        .enable_fire_and_forget_requests(false)
-        .enable_safe_overflow_for_requests(true)
-        .enable_safe_overflow_for_responses(true)
-        .create()
-        .unwrap();
+    // The wire's types and flags, without the attributes of this build.
+    let rr = service::builder(&node, &scope.service).unwrap().create().unwrap();
     let _server = service::server_port(&rr).unwrap();
     let req = service::create_events(&node, &service::request_ready_name(&scope.service), 4).unwrap();
     let _resp = service::create_events(&node, &service::response_ready_name(&scope.service), 4).unwrap();

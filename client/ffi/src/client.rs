@@ -242,6 +242,25 @@ impl sgp_client {
         }
         result.map_err(|e| wait_failure(&e))
     }
+
+    /// [`sgp_client::wait`] with a timeout in ns, the response header then
+    /// written to `header` (may be NULL): what `sgp_client_call` and
+    /// `sgp_client_wait` end with.
+    ///
+    /// # Safety
+    /// `out` NULL or `out_len` writable elements; `header` NULL or writable.
+    unsafe fn wait_into(
+        &mut self,
+        seq: u64,
+        timeout_ns: u64,
+        (out, out_len): (*mut sgp_sample_out, usize),
+        header: *mut sgp_response_header,
+    ) -> Outcome {
+        // SAFETY: the caller's contract.
+        let h = unsafe { self.wait(seq, Duration::from_nanos(timeout_ns), out, out_len)? };
+        // SAFETY: the caller's contract.
+        unsafe { give_header(header, h) }
+    }
 }
 
 /// Connects to the daemon serving `service` (NULL: the default service,
@@ -338,9 +357,7 @@ pub unsafe extern "C" fn sgp_client_call(
         unsafe { answers(out, out_len, n, &"the request")? };
         let seq = c.submit(&req)?;
         // SAFETY: the caller's contract.
-        let h = unsafe { c.wait(seq, Duration::from_nanos(timeout_ns), out, out_len)? };
-        // SAFETY: the caller's contract.
-        unsafe { give_header(header, h) }
+        unsafe { c.wait_into(seq, timeout_ns, (out, out_len), header) }
     })
 }
 
@@ -394,9 +411,7 @@ pub unsafe extern "C" fn sgp_client_wait(
         // SAFETY: the caller's contract.
         let c = unsafe { sgp_client::on_this_thread(client)? };
         // SAFETY: the caller's contract.
-        let h = unsafe { c.wait(seq, Duration::from_nanos(timeout_ns), out, out_len)? };
-        // SAFETY: the caller's contract.
-        unsafe { give_header(header, h) }
+        unsafe { c.wait_into(seq, timeout_ns, (out, out_len), header) }
     })
 }
 

@@ -4,6 +4,7 @@
 //! [`RunCounts::parse_kv`]) and as JSON (serde). [`RunCounts::verdict`] is
 //! the one rule of whether a run is valid.
 
+use crate::client::{CallError, WaitError};
 use std::fmt;
 
 use serde::{Deserialize, Serialize};
@@ -79,6 +80,22 @@ impl RunCounts {
         if let Some(c) = self.by_status.get_mut(status as usize) {
             *c += 1;
         }
+    }
+
+    /// Records a call that got no usable answer, when it is one these
+    /// counts know: a timeout is lost (and late), an answer for another
+    /// request mis-routed. Returns false for any other error (the daemon
+    /// gone, a send that failed: the caller's to handle).
+    pub fn failure(&mut self, e: &CallError) -> bool {
+        match e {
+            CallError::Wait(WaitError::Timeout { .. }) => {
+                self.lost += 1;
+                self.late_responses += 1;
+            }
+            CallError::Wait(WaitError::Mismatch { .. }) => self.misrouted += 1,
+            _ => return false,
+        }
+        true
     }
 
     /// Answers with status ok.
@@ -236,6 +253,18 @@ mod tests {
             c.answer(s);
         }
         c
+    }
+
+    #[test]
+    fn a_failure_counts_as_lost_or_misrouted_or_is_the_callers() {
+        use std::time::Duration;
+        let mut c = RunCounts::default();
+        assert!(c.failure(&CallError::Wait(WaitError::Timeout { seq: 1, after: Duration::from_millis(1) })));
+        assert!(c.failure(&CallError::Wait(WaitError::Mismatch { seq: 2, tag: 3, got_seq: 4, got_tag: 5 })));
+        assert!(!c.failure(&CallError::Wait(WaitError::DaemonGone { service: "s".into() })));
+        assert!(!c.failure(&CallError::Submit(crate::client::SubmitError::TooManyInFlight)));
+        assert_eq!((c.lost, c.late_responses, c.misrouted), (1, 1, 1));
+        assert_eq!(c, RunCounts { lost: 1, late_responses: 1, misrouted: 1, ..RunCounts::default() });
     }
 
     #[test]

@@ -229,6 +229,25 @@ pub fn max_nodes(max_clients: usize) -> usize {
     max_clients + EXTRA_NODES
 }
 
+/// The request-response service `name`'s builder with what every side
+/// declares alike: the wire types ([`crate::wire`]) and the behaviour
+/// flags (no fire-and-forget, safe overflow both ways). iceoryx2 refuses
+/// an opener whose types or flags differ from the creator's.
+pub fn builder<S: Service>(node: &IpcNode<S>, name: &str) -> Result<RequestResponseBuilder<S>, ServiceError> {
+    Ok(node
+        .service_builder(&service_name(name)?)
+        .request_response::<[SampleIn], [SampleOut]>()
+        .request_user_header::<RequestHeader>()
+        .response_user_header::<ResponseHeader>()
+        .enable_fire_and_forget_requests(false)
+        .enable_safe_overflow_for_requests(true)
+        .enable_safe_overflow_for_responses(true))
+}
+
+/// [`builder`]'s type.
+pub type RequestResponseBuilder<S> =
+    iceoryx2::service::builder::request_response::Builder<[SampleIn], RequestHeader, [SampleOut], ResponseHeader, S>;
+
 /// The daemon's side: creates the request-response service (or opens one
 /// that clients still hold) with every limit, and with the attributes that
 /// say what it `serves` ([`crate::attributes`]; a service that is already
@@ -240,13 +259,7 @@ pub fn create_request_response(
     max_clients: usize,
     serves: &Serves,
 ) -> Result<RequestResponse, ServiceError> {
-    node.service_builder(&service_name(name)?)
-        .request_response::<[SampleIn], [SampleOut]>()
-        .request_user_header::<RequestHeader>()
-        .response_user_header::<ResponseHeader>()
-        .enable_fire_and_forget_requests(false)
-        .enable_safe_overflow_for_requests(true)
-        .enable_safe_overflow_for_responses(true)
+    builder(node, name)?
         .max_servers(1)
         .max_clients(max_clients)
         .max_nodes(max_nodes(max_clients))
@@ -287,15 +300,7 @@ fn other_identity(node: &IpcNode, name: &str, serves: &Serves) -> ServiceError {
 /// A client's side: opens the request-response service with the same types
 /// and behaviour flags (the limits are the daemon's).
 pub fn open_request_response<S: Service>(node: &IpcNode<S>, name: &str) -> Result<RequestResponse<S>, ServiceError> {
-    node.service_builder(&service_name(name)?)
-        .request_response::<[SampleIn], [SampleOut]>()
-        .request_user_header::<RequestHeader>()
-        .response_user_header::<ResponseHeader>()
-        .enable_fire_and_forget_requests(false)
-        .enable_safe_overflow_for_requests(true)
-        .enable_safe_overflow_for_responses(true)
-        .open()
-        .map_err(|source| ServiceError::Open { name: name.to_string(), source })
+    builder(node, name)?.open().map_err(|source| ServiceError::Open { name: name.to_string(), source })
 }
 
 /// The daemon's server port on `rr`: responses of up to [`WINDOW`] samples.
