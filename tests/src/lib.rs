@@ -537,6 +537,11 @@ impl Daemon {
         self.proc.finish(Duration::from_secs(10))
     }
 
+    /// [`Daemon::stop`], and its stderr (the exit summary) as text.
+    pub fn stop_summary(self) -> String {
+        stderr(&self.stop())
+    }
+
     /// Kills it with SIGKILL and waits until it is gone.
     pub fn kill(self) {
         self.proc.signal(libc::SIGKILL);
@@ -548,6 +553,16 @@ impl Daemon {
 /// `sgp solve` without `--remote`); use [`Scope::sgp`] for anything else.
 pub fn sgp(args: &[&str]) -> Output {
     Command::new(bin("sgp")).args(args).stdin(Stdio::null()).output().expect("run sgp")
+}
+
+/// A finished process's stdout as text.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A finished process's stderr as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// Parses the `key=value` line `sgp load` prints.

@@ -137,7 +137,7 @@ fn a_drive_through_the_daemon_is_sgp_cue_bit_for_bit() {
     }
     assert_eq!(rows, got.len());
     drop(c);
-    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let summary = daemon.stop_summary();
     assert!(summary.contains(ALLOC_FREE), "{summary}");
 }
 
@@ -209,7 +209,7 @@ fn reset_nan_time_steps_and_two_clients_keep_their_own_state() {
         same(&a.cue(&va[j], j == 0, T).unwrap(), &wa[j], &format!("client a after a reset, sample {j}"));
     }
     drop((a, b, bad));
-    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let summary = daemon.stop_summary();
     assert!(summary.contains(ALLOC_FREE), "{summary}");
 }
 

@@ -11,13 +11,9 @@ use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{flags, SampleIn};
 use sgp_tests::{
-    bin, count, daemon_maps_all_of, data, exclusive, node_states, parse_kv, poll_until, shm_files, watchdog, Proc,
-    Scope,
+    bin, count, daemon_maps_all_of, data, exclusive, node_states, parse_kv, poll_until, shm_files, stdout, watchdog,
+    Proc, Scope,
 };
-
-fn stdout(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
 
 #[test]
 fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit() {
@@ -38,7 +34,7 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
         assert!(a.stdout.len() > 1000);
         assert_eq!(stdout(&a), stdout(&b), "{args:?}: the daemon's output differs from the offline one");
     }
-    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let summary = daemon.stop_summary();
     assert!(summary.contains("heap allocations in the request loop: sgp 0 (0.00 per request)"), "{summary}");
 
     // desk6 (asymmetric) with its own daemon.
@@ -104,7 +100,7 @@ fn fan_in_eight_client_processes_each_get_their_own_answers() {
         }
         total += count(&kv, "answered");
     }
-    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let summary = daemon.stop_summary();
     assert!(summary.contains(&format!("{total} requests")), "{summary}");
     assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
 }
@@ -174,7 +170,7 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
     assert!(r.lambda.iter().all(|v| *v == 0.0));
     assert_eq!(c.solve(&good, t).unwrap(), want);
     drop(c);
-    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let summary = daemon.stop_summary();
     assert!(summary.contains("non_finite_input 1") && summary.contains("bad_request 1"), "{summary}");
 }
 
@@ -206,7 +202,7 @@ fn a_killed_client_does_not_disturb_the_others() {
     let out = observer.finish(Duration::from_secs(60));
     let kv = parse_kv(&stdout(&out));
     if !out.status.success() {
-        let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+        let summary = daemon.stop_summary();
         panic!("observer failed: {kv:?}\ndaemon: {summary}");
     }
     assert!(count(&kv, "sent") >= 1000, "{kv:?}");
@@ -369,7 +365,7 @@ fn daemon_options_histogram_stats_and_bad_arguments() {
     assert!(out.status.success());
     // A periodic summary after the load, besides the final one.
     daemon.proc.wait_stderr("3000 requests", Duration::from_secs(10));
-    let stderr = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let stderr = daemon.stop_summary();
     assert!(stderr.contains("3000 requests"), "{stderr}");
     assert!(stderr.matches("service time: p50").count() >= 2, "no periodic summary: {stderr}");
     let parsed = sgp_ipc::latency::read_hgrm(&std::fs::read_to_string(&hgrm).unwrap()).unwrap();
@@ -464,6 +460,6 @@ fn limit_warnings_through_the_daemon_equal_the_offline_ones() {
             assert!(stdout(&a).contains(",ok,force_limit,5,"), "case 6 breaks the force limit on limb 5");
         }
     }
-    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let summary = daemon.stop_summary();
     assert!(summary.contains("heap allocations in the request loop: sgp 0 (0.00 per request)"), "{summary}");
 }

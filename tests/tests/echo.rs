@@ -81,7 +81,7 @@ fn the_echo_mode_answers_like_the_daemon_with_zeros() {
         assert_eq!(from_daemon[20].1 .1.status(), Some(Status::NonFiniteInput));
         assert_eq!(from_daemon[22].1 .1.status(), Some(Status::BadRequest));
         assert_eq!(from_daemon[22].1 .0.status, Status::BadRequest.code());
-        let summary = String::from_utf8_lossy(&raw.stop().stderr).into_owned();
+        let summary = raw.stop_summary();
         let n = requests.len();
         assert!(summary.contains(&format!("{echo}: {n} requests, {n} samples")), "{summary}");
         assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");

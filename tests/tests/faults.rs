@@ -166,7 +166,7 @@ fn clients_killed_with_requests_in_flight_again_and_again_leave_no_trace() {
     assert_clean(&out, "observer");
     let out = scope.load(&["--requests", "2000", "--in-flight", "4"]);
     assert_clean(&out, "a new client");
-    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let summary = daemon.stop_summary();
     assert!(summary.contains("sgp 0 (0.00 per request)"), "{summary}");
 }
 
@@ -331,7 +331,7 @@ fn garbage_from_one_client_never_touches_anothers_answers() {
         assert_clean(&out, "garbage client");
         assert!(count(&kv(&out), "answered") > 100);
     }
-    let summary = String::from_utf8_lossy(&daemon.stop().stderr).into_owned();
+    let summary = daemon.stop_summary();
     assert!(summary.contains("non_finite_input"), "{summary}");
 }
 

@@ -15,7 +15,7 @@ use sgp_core::{Case, Status};
 use sgp_ipc::stats_wire::{self, Snapshot, StatsSubscriber};
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::{Kind, SampleIn, SampleOut};
-use sgp_tests::{bin, exclusive, poll_until, watchdog, Scope};
+use sgp_tests::{bin, exclusive, poll_until, stderr, watchdog, Scope};
 
 const TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -82,10 +82,6 @@ fn send(c: &mut Client, kind: Kind, requests: usize, window: usize, bad: usize) 
         assert_eq!(h.count as usize, window);
     }
     ((requests * window) as u64, nan)
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// The rows of this process's clients, by requests answered.

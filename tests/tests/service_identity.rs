@@ -10,7 +10,7 @@ use sgp_client::client::{Client, ClientOptions, ConnectError, PlatformId, Serves
 use sgp_core::platform_file::load_platform;
 use sgp_core::{Case, Platform};
 use sgp_ipc::wait::WaitMode;
-use sgp_tests::{bin, data, exclusive, watchdog, Scope};
+use sgp_tests::{bin, data, exclusive, stderr, watchdog, Scope};
 
 const TSAI: &str = "tsai2000 (2a4bcacadc49)";
 const DESK: &str = "desk6 (fd5b9b67bd4c)";
@@ -30,10 +30,6 @@ fn options(require: Option<PlatformId>) -> ClientOptions {
         require_platform: require,
         ..Default::default()
     }
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 #[test]
