@@ -255,18 +255,30 @@ pub fn render(snap: &Snapshot, info: &Info) -> String {
     let _ = writeln!(o, "sgpd_cpu_seconds_total {}", seconds(d.cpu_time_ns));
     family(&mut o, "sgpd_stats_period_seconds", "gauge", "How often the live statistics are refreshed.");
     let _ = writeln!(o, "sgpd_stats_period_seconds {}", seconds(d.period_ns));
-    family(&mut o, "sgpd_requests_total", "counter", "Requests (windows of samples) answered, by kind.");
-    let kinds = (0..stats_wire::KIND_SLOTS).filter_map(|i| kind_slot_name(i).map(|n| (n, d.requests_by_kind[i])));
-    labeled(&mut o, "sgpd_requests_total", "kind", kinds);
-    family(&mut o, "sgpd_kind_samples_total", "counter", "Samples answered, by request kind.");
-    let kinds = (0..stats_wire::KIND_SLOTS).filter_map(|i| kind_slot_name(i).map(|n| (n, d.samples_by_kind[i])));
-    labeled(&mut o, "sgpd_kind_samples_total", "kind", kinds);
-    family(&mut o, "sgpd_samples_total", "counter", "Samples answered, by status.");
-    let st = (0..stats_wire::STATUS_SLOTS).filter_map(|i| status_slot_name(i).map(|n| (n, d.samples_by_status[i])));
-    labeled(&mut o, "sgpd_samples_total", "status", st);
-    family(&mut o, "sgpd_limit_warnings_total", "counter", "Samples answered with a design limit broken, by limit.");
-    let lim = (0..stats_wire::LIMIT_SLOTS).filter_map(|i| limit_slot_name(i).map(|n| (n, d.warnings_by_limit[i])));
-    labeled(&mut o, "sgpd_limit_warnings_total", "limit", lim);
+    // The counters by slot: (name, help, label, the slots, each slot's label value).
+    type SlotName = fn(usize) -> Option<&'static str>;
+    let by_slot: [(&str, &str, &str, &[u64], SlotName); 4] = [
+        (
+            "sgpd_requests_total",
+            "Requests (windows of samples) answered, by kind.",
+            "kind",
+            &d.requests_by_kind,
+            kind_slot_name,
+        ),
+        ("sgpd_kind_samples_total", "Samples answered, by request kind.", "kind", &d.samples_by_kind, kind_slot_name),
+        ("sgpd_samples_total", "Samples answered, by status.", "status", &d.samples_by_status, status_slot_name),
+        (
+            "sgpd_limit_warnings_total",
+            "Samples answered with a design limit broken, by limit.",
+            "limit",
+            &d.warnings_by_limit,
+            limit_slot_name,
+        ),
+    ];
+    for (name, help, label, slots, slot_name) in by_slot {
+        family(&mut o, name, "counter", help);
+        labeled(&mut o, name, label, slots.iter().enumerate().filter_map(|(i, &n)| slot_name(i).map(|v| (v, n))));
+    }
     for (name, help, v) in [
         ("sgpd_unanswered_requests_total", "Requests taken but not answered (client gone mid-request).", d.unanswered),
         ("sgpd_receive_errors_total", "iceoryx2 receive errors.", d.receive_errors),
