@@ -8,7 +8,7 @@ use std::process::Output;
 use std::time::Duration;
 
 use sgp_core::maneuver::{write_vehicle, Maneuver};
-use sgp_tests::{data, exclusive, output_within, scratch_dir, watchdog, Scope};
+use sgp_tests::{data, output_within, scratch_dir, serial, Scope};
 
 /// The example's binary, which `cargo test` builds beside this test.
 fn publisher() -> PathBuf {
@@ -35,8 +35,7 @@ fn text(o: &Output) -> String {
 
 #[test]
 fn the_cue_publisher_replays_a_short_drive_at_1_khz() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("cue-publisher", 240);
+    let _serial = serial("cue-publisher", 240);
     let scope = Scope::new("cue-publisher");
     let platform = data("tsai2000_cue.toml").display().to_string();
     let daemon = scope.daemon(&["--platform", &platform, "--cue-rate", "1000"]);

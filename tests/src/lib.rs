@@ -92,6 +92,23 @@ pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
+/// What a heavy cross-process test holds for its whole run: [`exclusive`]'s
+/// lock, then (its time counted from when the lock is had) a
+/// [`watchdog`] of `secs`. Dropped at the end of the test: the watchdog is
+/// disarmed first, then the lock let go.
+#[must_use = "the lock and the watchdog end when this guard is dropped"]
+pub fn serial(test: &'static str, secs: u64) -> Serial {
+    let lock = exclusive();
+    Serial { _watchdog: watchdog(test, secs), _lock: lock }
+}
+
+/// [`serial`]'s guard (field order is drop order).
+#[derive(Debug)]
+pub struct Serial {
+    _watchdog: Watchdog,
+    _lock: std::sync::MutexGuard<'static, ()>,
+}
+
 /// Where the test roots live: `<tmp>/sgp-iox2/<pid>-<n>/`.
 fn roots_dir() -> PathBuf {
     std::env::temp_dir().join("sgp-iox2")

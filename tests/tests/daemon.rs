@@ -11,14 +11,13 @@ use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{flags, SampleIn};
 use sgp_tests::{
-    bin, count, daemon_maps_all_of, data, exclusive, node_states, parse_kv, poll_until, shm_files, stdout, watchdog,
-    Proc, Scope,
+    bin, count, daemon_maps_all_of, data, node_states, parse_kv, poll_until, serial, shm_files, stdout, watchdog, Proc,
+    Scope,
 };
 
 #[test]
 fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("e2e", 120);
+    let _serial = serial("e2e", 120);
     let scope = Scope::new("e2e");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "spin"]);
@@ -59,8 +58,7 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
 
 #[test]
 fn fan_in_eight_client_processes_each_get_their_own_answers() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("fan-in", 240);
+    let _serial = serial("fan-in", 240);
     let scope = Scope::new("fan-in");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
@@ -107,8 +105,7 @@ fn fan_in_eight_client_processes_each_get_their_own_answers() {
 
 #[test]
 fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("bad-requests", 60);
+    let _serial = serial("bad-requests", 60);
     let scope = Scope::in_process("bad");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "spin"]);
@@ -176,8 +173,7 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
 
 #[test]
 fn a_killed_client_does_not_disturb_the_others() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("kill-client", 120);
+    let _serial = serial("kill-client", 120);
     let scope = Scope::new("kill-client");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
@@ -218,8 +214,7 @@ fn a_killed_client_does_not_disturb_the_others() {
 
 #[test]
 fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("kill-daemon", 120);
+    let _serial = serial("kill-daemon", 120);
     let scope = Scope::in_process("kill-daemon");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
@@ -312,8 +307,7 @@ fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
 
 #[test]
 fn a_second_daemon_on_the_same_service_is_refused() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("second-daemon", 30);
+    let _serial = serial("second-daemon", 30);
     let scope = Scope::new("second");
     let service = scope.service.clone();
     let first = scope.daemon(&[]);
@@ -328,8 +322,7 @@ fn a_second_daemon_on_the_same_service_is_refused() {
 
 #[test]
 fn more_clients_than_max_clients_are_refused_clearly() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("max-clients", 30);
+    let _serial = serial("max-clients", 30);
     let scope = Scope::in_process("max-clients");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--max-clients", "2"]);
@@ -347,8 +340,7 @@ fn more_clients_than_max_clients_are_refused_clearly() {
 
 #[test]
 fn daemon_options_histogram_stats_and_bad_arguments() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("daemon-options", 60);
+    let _serial = serial("daemon-options", 60);
     // Bad arguments: a clear message, exit 2, no service left behind.
     let scope = Scope::new("options");
     let out = scope.command(&bin("sgpd")).args(["--platform", "nope.toml"]).output().unwrap();
@@ -404,8 +396,7 @@ fn daemons_on_one_service_name_in_two_roots_do_not_see_each_other() {
 fn fk_after_a_timeout_starts_cold() {
     use sgp_client::client::FkStart;
     use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
-    let _serial = exclusive();
-    let _watchdog = watchdog("fk-timeout", 60);
+    let _serial = serial("fk-timeout", 60);
     let scope = Scope::in_process("fk-timeout");
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let mut c = Client::connect(&scope.service, ClientOptions::default()).unwrap();
@@ -444,8 +435,7 @@ fn fk_after_a_timeout_starts_cold() {
 /// request loop still allocates nothing.
 #[test]
 fn limit_warnings_through_the_daemon_equal_the_offline_ones() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("e2e-limits", 120);
+    let _serial = serial("e2e-limits", 120);
     let scope = Scope::new("e2e-limits");
     let service = scope.service.clone();
     let plat = data("tsai2000_limits.toml").display().to_string();

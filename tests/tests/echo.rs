@@ -10,7 +10,7 @@ use sgp_client::client::{Client, ClientOptions};
 use sgp_core::{Case, Status};
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::{flags, Kind, ResponseHeader, SampleIn, SampleOut};
-use sgp_tests::{exclusive, watchdog, Scope};
+use sgp_tests::{serial, Scope};
 
 fn answers(
     service: &str,
@@ -35,8 +35,7 @@ fn answers(
 
 #[test]
 fn the_echo_mode_answers_like_the_daemon_with_zeros() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("echo", 60);
+    let _serial = serial("echo", 60);
     let mut requests: Vec<(sgp_core::Sample, u32)> =
         Case::new(2).unwrap().samples(20).into_iter().map(|s| (s, 0)).collect();
     let mut bad = requests[3].0;

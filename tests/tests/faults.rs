@@ -9,7 +9,7 @@ use iceoryx2::prelude::*;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
 use sgp_tests::{
-    bin, count, daemon_kills, daemon_maps_all_of, exclusive, node_states, parse_kv, poll_until, shm_files,
+    bin, count, daemon_kills, daemon_maps_all_of, exclusive, node_states, parse_kv, poll_until, serial, shm_files,
     shm_footprint, watchdog, Proc, Scope,
 };
 
@@ -172,8 +172,7 @@ fn clients_killed_with_requests_in_flight_again_and_again_leave_no_trace() {
 
 #[test]
 fn a_daemon_killed_three_times_under_load_is_reported_after_its_timeout_and_answers_right_again() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("daemon-kills", 180);
+    let _serial = serial("daemon-kills", 180);
     // The clients are threads of this process: the process's root.
     let scope = Scope::in_process("daemon-kills");
     // T = 250 ms (the measurement's is 100 ms): an answer that takes longer
@@ -217,8 +216,7 @@ fn a_daemon_killed_three_times_under_load_is_reported_after_its_timeout_and_answ
 
 #[test]
 fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is_right() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("kill-daemon-load", 120);
+    let _serial = serial("kill-daemon-load", 120);
     let scope = Scope::new("kill-daemon-load");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
@@ -277,8 +275,7 @@ fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is
 
 #[test]
 fn clients_that_never_read_do_not_block_the_others() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("never-read", 60);
+    let _serial = serial("never-read", 60);
     let scope = Scope::new("never-read");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
@@ -310,8 +307,7 @@ fn clients_that_never_read_do_not_block_the_others() {
 
 #[test]
 fn garbage_from_one_client_never_touches_anothers_answers() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("garbage", 60);
+    let _serial = serial("garbage", 60);
     let scope = Scope::new("garbage");
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
@@ -479,8 +475,7 @@ fn another_user_can_neither_read_nor_write_the_service() {
 #[test]
 fn a_window_larger_than_the_protocol_s_gets_bad_request_and_no_samples() {
     use sgp_ipc::wire::{Kind, WINDOW};
-    let _serial = exclusive();
-    let _watchdog = watchdog("oversize", 30);
+    let _serial = serial("oversize", 30);
     let scope = Scope::in_process("oversize");
     let daemon = scope.daemon(&[]);
     let node = sgp_ipc::service::node("sgp-test-oversize").unwrap();

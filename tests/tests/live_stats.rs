@@ -15,7 +15,7 @@ use sgp_core::{Case, Status};
 use sgp_ipc::stats_wire::{self, Snapshot, StatsSubscriber};
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::{Kind, SampleIn, SampleOut};
-use sgp_tests::{bin, exclusive, poll_until, stderr, watchdog, Scope};
+use sgp_tests::{bin, poll_until, serial, stderr, Scope};
 
 const TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -137,8 +137,7 @@ struct Expected {
 
 #[test]
 fn the_published_statistics_count_every_request_and_client_exactly() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("live-stats", 180);
+    let _serial = serial("live-stats", 180);
     let scope = Scope::in_process("live-stats");
     let stats = Stats::open_after(&scope);
     let (daemon, clients, e) = loaded(&scope, &[]);
@@ -246,8 +245,7 @@ impl std::ops::Deref for StatsLater {
 
 #[test]
 fn a_killed_client_is_shown_gone_within_two_periods_then_dropped() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("live-stats-gone", 120);
+    let _serial = serial("live-stats-gone", 120);
     let scope = Scope::in_process("live-stats-gone");
     let daemon = scope.daemon(&["--stats-period", "0.1", "--max-clients", "4"]);
     let stats = Stats::open(&scope.service);
@@ -281,8 +279,7 @@ fn top(scope: &Scope, args: &[&str]) -> std::process::Output {
 
 #[test]
 fn top_once_and_json_report_the_counts_the_clients_sent() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("top-once", 180);
+    let _serial = serial("top-once", 180);
     let scope = Scope::in_process("top-once");
     let stats = Stats::open_after(&scope);
     let (daemon, clients, e) = loaded(&scope, &[]);
@@ -354,8 +351,7 @@ fn tmux(socket: &str, args: &[&str]) -> String {
 
 #[test]
 fn top_draws_sorts_and_quits_in_a_terminal() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("top-tmux", 120);
+    let _serial = serial("top-tmux", 120);
     if std::process::Command::new("tmux").arg("-V").output().is_err() {
         panic!("tmux is not installed (scripts/test.sh installs it)");
     }
@@ -429,8 +425,7 @@ fn value(text: &str, series: &str) -> Option<f64> {
 
 #[test]
 fn metrics_serve_the_exact_counts_and_survive_bad_clients() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("metrics", 180);
+    let _serial = serial("metrics", 180);
     let scope = Scope::in_process("metrics");
     let port = free_port();
     let addr = format!("127.0.0.1:{port}");
@@ -538,8 +533,7 @@ fn prom_query(port: u16, query: &str) -> Option<f64> {
 
 #[test]
 fn a_real_prometheus_scrapes_the_counts_the_clients_sent() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("prometheus", 240);
+    let _serial = serial("prometheus", 240);
     let scope = Scope::in_process("prometheus");
     let (metrics_port, web_port) = (free_port(), free_port());
     let addr = format!("127.0.0.1:{metrics_port}");

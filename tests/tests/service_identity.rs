@@ -10,7 +10,7 @@ use sgp_client::client::{Client, ClientOptions, ConnectError, PlatformId, Serves
 use sgp_core::platform_file::load_platform;
 use sgp_core::{Case, Platform};
 use sgp_ipc::wait::WaitMode;
-use sgp_tests::{bin, data, exclusive, stderr, watchdog, Scope};
+use sgp_tests::{bin, data, serial, stderr, Scope};
 
 const TSAI: &str = "tsai2000 (2a4bcacadc49)";
 const DESK: &str = "desk6 (fd5b9b67bd4c)";
@@ -34,8 +34,7 @@ fn options(require: Option<PlatformId>) -> ClientOptions {
 
 #[test]
 fn a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("require-platform", 90);
+    let _serial = serial("require-platform", 90);
     let (a, b) = (Scope::in_process("ident-tsai"), Scope::in_process("ident-desk"));
     let desk_toml = data("desk6.toml").display().to_string();
     let tsai_daemon = a.daemon(&["--wait", "spin"]);
@@ -114,8 +113,7 @@ fn a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it() {
 
 #[test]
 fn the_echo_server_claims_no_platform_and_is_refused_when_one_is_required() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("require-echo", 60);
+    let _serial = serial("require-echo", 60);
     let scope = Scope::in_process("ident-echo");
     let echo = scope.daemon(&["--echo", "--wait", "spin"]);
     let c = Client::connect(&scope.service, options(None)).unwrap();
@@ -137,8 +135,7 @@ fn the_echo_server_claims_no_platform_and_is_refused_when_one_is_required() {
 #[test]
 fn a_daemon_without_the_attributes_is_refused_when_a_platform_is_required() {
     use sgp_ipc::service;
-    let _serial = exclusive();
-    let _watchdog = watchdog("require-old-build", 60);
+    let _serial = serial("require-old-build", 60);
     let scope = Scope::in_process("ident-old");
     let node = service::node("old-build-sgpd").unwrap();
     // The wire's types and flags, without the attributes of this build.
@@ -171,8 +168,7 @@ fn a_daemon_without_the_attributes_is_refused_when_a_platform_is_required() {
 /// platform must not take it over (its clients checked the first one).
 #[test]
 fn a_daemon_cannot_take_over_a_service_held_for_another_platform() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("take-over", 90);
+    let _serial = serial("take-over", 90);
     let scope = Scope::in_process("ident-takeover");
     let desk_toml = data("desk6.toml").display().to_string();
     let sgpd = |args: &[&str]| {

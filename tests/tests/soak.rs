@@ -5,12 +5,11 @@
 
 use std::process::Command;
 
-use sgp_tests::{bin, exclusive, watchdog, Scope, ROOT_ENV};
+use sgp_tests::{bin, serial, Scope, ROOT_ENV};
 
 #[test]
 fn a_five_second_soak_loses_nothing() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("soak", 120);
+    let _serial = serial("soak", 120);
     // The script's daemon and clients inherit the root.
     let scope = Scope::new("soak");
     let bin_dir = bin("sgpd").parent().unwrap().to_path_buf();

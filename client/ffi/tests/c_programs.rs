@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use common::{assert_same, case_inputs, offline};
 use sgp::sgp_sample_out;
 use sgp_ipc::wire::Kind;
-use sgp_tests::{exclusive, output_within, scratch_dir, watchdog, Scope};
+use sgp_tests::{exclusive, output_within, scratch_dir, serial, Scope};
 
 /// The repository root.
 fn repo() -> PathBuf {
@@ -171,8 +171,7 @@ fn check_run(out: &Output, dump: &Path, case: u8, kind: Kind, what: &str) {
 #[test]
 fn the_c_and_cpp_controllers_answer_as_the_rust_offline_solve() {
     let p = programs();
-    let _serial = exclusive();
-    let _watchdog = watchdog("ffi-c-daemon", 240);
+    let _serial = serial("ffi-c-daemon", 240);
     let scope = Scope::new("ffi-c-daemon");
     let _daemon = scope.daemon(&[]);
     let dir = scratch_dir("ffi-c", "dumps");
@@ -205,8 +204,7 @@ fn the_c_and_cpp_controllers_answer_as_the_rust_offline_solve() {
 #[test]
 fn the_in_process_path_runs_clean_under_valgrind() {
     let p = programs();
-    let _serial = exclusive();
-    let _watchdog = watchdog("ffi-valgrind", 600);
+    let _serial = serial("ffi-valgrind", 600);
     let valgrind = Path::new("/usr/bin/valgrind");
     let valgrind = if valgrind.is_file() { valgrind.to_path_buf() } else { PathBuf::from("valgrind") };
     let version = Command::new(&valgrind).arg("--version").output();
@@ -308,8 +306,7 @@ fn check_cue_dump(path: &Path, n: usize, what: &str) {
 #[test]
 fn the_cpp_cue_program_cues_as_sgp_core_bit_for_bit() {
     let p = programs();
-    let _serial = exclusive();
-    let _watchdog = watchdog("ffi-cue", 240);
+    let _serial = serial("ffi-cue", 240);
     let scope = Scope::new("ffi-cue");
     let platform = cue_platform();
     let _daemon = scope.daemon(&["--platform", &platform]);
@@ -412,8 +409,7 @@ fn malformed_input_from_c_gets_result_codes_and_messages() {
 #[test]
 fn the_c_controller_reports_a_killed_daemon_within_its_timeout() {
     let p = programs();
-    let _serial = exclusive();
-    let _watchdog = watchdog("ffi-c-kill", 120);
+    let _serial = serial("ffi-c-kill", 120);
     let scope = Scope::new("ffi-c-kill");
     let daemon = scope.daemon(&[]);
     let args = ["--service", &scope.service, "--cycles", "600000", "--timeout-ms", "250"];

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use common::{assert_same, c, c_samples, case_inputs, last_error, offline, request, Model};
 use sgp::*;
 use sgp_ipc::wire::Kind;
-use sgp_tests::{exclusive, watchdog, Scope};
+use sgp_tests::{serial, Scope};
 
 /// A connected client, freed on drop.
 #[derive(Debug)]
@@ -107,8 +107,7 @@ const TIMEOUT: Duration = Duration::from_secs(2);
 
 #[test]
 fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("ffi-daemon-answers", 120);
+    let _serial = serial("ffi-daemon-answers", 120);
     let scope = Scope::in_process("ffi-answers");
     let _daemon = scope.daemon(&[]);
     let model = Model::tsai();
@@ -185,8 +184,7 @@ fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
 
 #[test]
 fn the_platform_is_checked_at_connect() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("ffi-platform", 60);
+    let _serial = serial("ffi-platform", 60);
     let scope = Scope::in_process("ffi-platform");
     let _daemon = scope.daemon(&[]);
     let mut other = options(None);
@@ -208,8 +206,7 @@ fn the_platform_is_checked_at_connect() {
 
 #[test]
 fn no_daemon_a_stopped_one_and_a_killed_one_are_told_apart_within_the_timeout() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("ffi-dead", 90);
+    let _serial = serial("ffi-dead", 90);
     let scope = Scope::in_process("ffi-dead");
     let mut o = options(None);
     o.connect_timeout_ns = 200_000_000;
@@ -257,8 +254,7 @@ unsafe impl Send for Sent {}
 
 #[test]
 fn a_client_is_refused_on_another_thread() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("ffi-thread", 60);
+    let _serial = serial("ffi-thread", 60);
     let scope = Scope::in_process("ffi-thread");
     let _daemon = scope.daemon(&[]);
     let client = Client::connect(&scope.service, &options(None)).expect("connect");
