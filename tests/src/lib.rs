@@ -92,6 +92,23 @@ pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
+/// What a heavy cross-process test holds for its whole run: [`exclusive`]'s
+/// lock, then (its time counted from when the lock is had) a
+/// [`watchdog`] of `secs`. Dropped at the end of the test: the watchdog is
+/// disarmed first, then the lock let go.
+#[must_use = "the lock and the watchdog end when this guard is dropped"]
+pub fn serial(test: &'static str, secs: u64) -> Serial {
+    let lock = exclusive();
+    Serial { _watchdog: watchdog(test, secs), _lock: lock }
+}
+
+/// [`serial`]'s guard (field order is drop order).
+#[derive(Debug)]
+pub struct Serial {
+    _watchdog: Watchdog,
+    _lock: std::sync::MutexGuard<'static, ()>,
+}
+
 /// Where the test roots live: `<tmp>/sgp-iox2/<pid>-<n>/`.
 fn roots_dir() -> PathBuf {
     std::env::temp_dir().join("sgp-iox2")
@@ -537,6 +554,11 @@ impl Daemon {
         self.proc.finish(Duration::from_secs(10))
     }
 
+    /// [`Daemon::stop`], and its stderr (the exit summary) as text.
+    pub fn stop_summary(self) -> String {
+        stderr(&self.stop())
+    }
+
     /// Kills it with SIGKILL and waits until it is gone.
     pub fn kill(self) {
         self.proc.signal(libc::SIGKILL);
@@ -548,6 +570,16 @@ impl Daemon {
 /// `sgp solve` without `--remote`); use [`Scope::sgp`] for anything else.
 pub fn sgp(args: &[&str]) -> Output {
     Command::new(bin("sgp")).args(args).stdin(Stdio::null()).output().expect("run sgp")
+}
+
+/// A finished process's stdout as text.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A finished process's stderr as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// Parses the `key=value` line `sgp load` prints.

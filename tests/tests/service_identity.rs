@@ -10,7 +10,7 @@ use sgp_client::client::{Client, ClientOptions, ConnectError, PlatformId, Serves
 use sgp_core::platform_file::load_platform;
 use sgp_core::{Case, Platform};
 use sgp_ipc::wait::WaitMode;
-use sgp_tests::{bin, data, exclusive, watchdog, Scope};
+use sgp_tests::{bin, data, serial, stderr, Scope};
 
 const TSAI: &str = "tsai2000 (2a4bcacadc49)";
 const DESK: &str = "desk6 (fd5b9b67bd4c)";
@@ -32,14 +32,9 @@ fn options(require: Option<PlatformId>) -> ClientOptions {
     }
 }
 
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 #[test]
 fn a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("require-platform", 90);
+    let _serial = serial("require-platform", 90);
     let (a, b) = (Scope::in_process("ident-tsai"), Scope::in_process("ident-desk"));
     let desk_toml = data("desk6.toml").display().to_string();
     let tsai_daemon = a.daemon(&["--wait", "spin"]);
@@ -118,8 +113,7 @@ fn a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it() {
 
 #[test]
 fn the_echo_server_claims_no_platform_and_is_refused_when_one_is_required() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("require-echo", 60);
+    let _serial = serial("require-echo", 60);
     let scope = Scope::in_process("ident-echo");
     let echo = scope.daemon(&["--echo", "--wait", "spin"]);
     let c = Client::connect(&scope.service, options(None)).unwrap();
@@ -140,23 +134,12 @@ fn the_echo_server_claims_no_platform_and_is_refused_when_one_is_required() {
 /// the same types, settings and readiness, no attributes.
 #[test]
 fn a_daemon_without_the_attributes_is_refused_when_a_platform_is_required() {
-    use iceoryx2::prelude::ServiceName;
     use sgp_ipc::service;
-    use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
-    let _serial = exclusive();
-    let _watchdog = watchdog("require-old-build", 60);
+    let _serial = serial("require-old-build", 60);
     let scope = Scope::in_process("ident-old");
     let node = service::node("old-build-sgpd").unwrap();
-    let rr = node
-        .service_builder(&ServiceName::new(&scope.service).unwrap())
-        .request_response::<[SampleIn], [SampleOut]>()
-        .request_user_header::<RequestHeader>()
-        .response_user_header::<ResponseHeader>()
-        .enable_fire_and_forget_requests(false)
-        .enable_safe_overflow_for_requests(true)
-        .enable_safe_overflow_for_responses(true)
-        .create()
-        .unwrap();
+    // The wire's types and flags, without the attributes of this build.
+    let rr = service::builder(&node, &scope.service).unwrap().create().unwrap();
     let _server = service::server_port(&rr).unwrap();
     let req = service::create_events(&node, &service::request_ready_name(&scope.service), 4).unwrap();
     let _resp = service::create_events(&node, &service::response_ready_name(&scope.service), 4).unwrap();
@@ -185,8 +168,7 @@ fn a_daemon_without_the_attributes_is_refused_when_a_platform_is_required() {
 /// platform must not take it over (its clients checked the first one).
 #[test]
 fn a_daemon_cannot_take_over_a_service_held_for_another_platform() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("take-over", 90);
+    let _serial = serial("take-over", 90);
     let scope = Scope::in_process("ident-takeover");
     let desk_toml = data("desk6.toml").display().to_string();
     let sgpd = |args: &[&str]| {
