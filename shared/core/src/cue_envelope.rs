@@ -23,7 +23,7 @@
 
 use nalgebra::Vector3;
 
-use crate::limits;
+use crate::cue_backup::clear;
 use crate::platform::Platform;
 use crate::rotation::RpyTrig;
 use crate::substructure;
@@ -138,11 +138,6 @@ fn corner(k: usize, b: &[f64; 6]) -> [f64; 6] {
             -b[j]
         }
     })
-}
-
-/// Whether `s` solves on `model` with no limit broken.
-fn clear(model: &Platform, ws: &mut Workspace, s: &Sample) -> bool {
-    substructure::solve(model, ws, s).is_ok() && limits::check(model, &s.x, ws.solution()).is_clear()
 }
 
 /// How much a box delivers, to choose among shapes: the largest constant

@@ -109,7 +109,7 @@ pub struct AxisMpc {
     /// (when the full one has no answer: move blocking does not keep the
     /// last plan's tail feasible).
     next: Rows,
-    /// f = fz [s (4), r, a_prev] (n x 6, row-major).
+    /// f = fz [s (4), r, a_prev, r_slow] (n x 7, row-major).
     fz: Vec<f64>,
     f: Vec<f64>,
     /// [p, v, theta, omega] now.
@@ -118,7 +118,7 @@ pub struct AxisMpc {
     pub input: [f64; 2],
 }
 
-/// An affine function of [s (4), u (n), r, a_prev].
+/// An affine function of [s (4), u (n), r, a_prev, r_slow].
 type Affine = Vec<f64>;
 
 /// A QP's constraint rows G u <= h0 + hs s and its solver.
@@ -184,8 +184,8 @@ impl AxisMpc {
         let tilt = track == Track::Force { tilt: true };
         let nu = if tilt { 2 } else { 1 };
         let n = nu * blocks;
-        let len = 4 + n + 2;
-        let (ir, iprev) = (4 + n, 4 + n + 1);
+        let len = 4 + n + 3;
+        let (ir, iprev, islow) = (4 + n, 4 + n + 1, 4 + n + 2);
         let unit = |i: usize| -> Affine {
             let mut v = vec![0.0; len];
             v[i] = 1.0;
@@ -221,7 +221,9 @@ impl AxisMpc {
                 Track::Rate => mid[1].clone(),
             };
             let sq = tau.sqrt();
-            res.push(comb(&y, sq, &unit(ir), -sq * decay));
+            // y - (r_slow + (r - r_slow) e^(-t / T_r)).
+            let reference = comb(&unit(ir), decay, &unit(islow), 1.0 - decay);
+            res.push(comb(&y, sq, &reference, -sq));
             res.push(end[0].iter().map(|c| c * (tau * weights.position).sqrt()).collect());
             res.push(end[1].iter().map(|c| c * (tau * weights.velocity).sqrt()).collect());
             res.push(a.iter().map(|c| c * (tau * weights.accel).sqrt()).collect());
@@ -265,8 +267,8 @@ impl AxisMpc {
             s = end;
         }
         let mut h = vec![0.0; n * n];
-        let mut fz = vec![0.0; n * 6];
-        let zidx = [0, 1, 2, 3, ir, iprev];
+        let mut fz = vec![0.0; n * 7];
+        let zidx = [0, 1, 2, 3, ir, iprev, islow];
         for r in &res {
             for i in 0..n {
                 let ri = r[4 + i];
@@ -277,7 +279,7 @@ impl AxisMpc {
                     h[i * n + j] += ri * r[4 + j];
                 }
                 for (c, &zi) in zidx.iter().enumerate() {
-                    fz[i * 6 + c] += ri * r[zi];
+                    fz[i * 7 + c] += ri * r[zi];
                 }
             }
         }
@@ -305,12 +307,14 @@ impl AxisMpc {
         &self.bounds
     }
 
-    /// The input to apply now for reference `r`, into `self.input`, and how
-    /// it was found: the full QP, else the relaxed one, else braking.
-    pub fn plan(&mut self, r: f64) -> Plan {
-        let z = [self.state[0], self.state[1], self.state[2], self.state[3], r, self.input[0]];
+    /// The input to apply now for reference `r` now whose slow part is
+    /// `slow` (predicted as slow + (r - slow) e^(-t / T_r)), into
+    /// `self.input`, and how it was found: the full QP, else the relaxed
+    /// one, else braking.
+    pub fn plan(&mut self, r: f64, slow: f64) -> Plan {
+        let z = [self.state[0], self.state[1], self.state[2], self.state[3], r, self.input[0], slow];
         for (i, f) in self.f.iter_mut().enumerate() {
-            *f = (0..6).map(|c| self.fz[i * 6 + c] * z[c]).sum();
+            *f = (0..7).map(|c| self.fz[i * 7 + c] * z[c]).sum();
         }
         let two = self.nu == 2;
         if let Ok(u) = self.full.solve(&self.f, &self.state) {
@@ -321,16 +325,42 @@ impl AxisMpc {
             self.input = [u[0], if two { u[1] } else { 0.0 }];
             return Plan::Next;
         }
-        let b = &self.bounds;
-        self.input =
-            [(-self.state[1] / self.dt).clamp(-b.a, b.a), (-self.state[3] / self.dt).clamp(-b.tilt_acc, b.tilt_acc)];
+        self.input = brake_input(&self.state, &self.bounds, self.dt);
         Plan::Brake
     }
 
     /// The state one step later under the input held (exact for the double integrators).
     pub fn advance(&mut self) {
-        let (t, [a, al]) = (self.dt, self.input);
-        let [p, v, th, om] = self.state;
-        self.state = [p + v * t + 0.5 * a * t * t, v + a * t, th + om * t + 0.5 * al * t * t, om + al * t];
+        self.state = advance_state(&self.state, &self.input, self.dt);
     }
+}
+
+/// The braking input of an axis at `state` [p, v, theta, omega] within
+/// `bounds`: every rate toward zero, at most |a|, |alpha| of the bounds,
+/// reaching zero exactly in the step where it can (a = -v / dt).
+pub fn brake_input(state: &[f64; 4], bounds: &AxisBounds, dt: f64) -> [f64; 2] {
+    [(-state[1] / dt).clamp(-bounds.a, bounds.a), (-state[3] / dt).clamp(-bounds.tilt_acc, bounds.tilt_acc)]
+}
+
+/// The state [p, v, theta, omega] one step `dt` (s) later under `input`
+/// [a, alpha] held (exact for the double integrators).
+pub fn advance_state(state: &[f64; 4], input: &[f64; 2], dt: f64) -> [f64; 4] {
+    let [a, al] = *input;
+    let [p, v, th, om] = *state;
+    [p + v * dt + 0.5 * a * dt * dt, v + a * dt, th + om * dt + 0.5 * al * dt * dt, om + al * dt]
+}
+
+/// Whether `state` [p, v, theta, omega] is in the invariant set of
+/// `bounds`: |p|, |v|, |theta|, |omega| within them and the braking room
+/// |p + v v_max / a_max| <= p_max, |theta + omega omega_max / alpha_max| <=
+/// theta_max (from there braking at the bounds' accelerations stays inside;
+/// `docs/cueing.md` section 5). Bounds are compared with a relative 1e-9
+/// (rounding of the advance against the QP's prediction).
+pub fn in_invariant_set(state: &[f64; 4], bounds: &AxisBounds) -> bool {
+    let room = |p: f64, v: f64, pm: f64, vm: f64, am: f64| {
+        let tol = 1.0 + 1e-9;
+        p.abs() <= pm * tol && v.abs() <= vm * tol && (am <= 0.0 || (p + v * vm / am).abs() <= pm * tol)
+    };
+    room(state[0], state[1], bounds.p, bounds.v, bounds.a)
+        && room(state[2], state[3], bounds.tilt, bounds.tilt_rate, bounds.tilt_acc)
 }

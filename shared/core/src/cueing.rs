@@ -30,6 +30,7 @@
 
 use nalgebra::SVector;
 
+use crate::cue_backup::{axes_sample, clear, Backup, Inputs, States};
 use crate::cue_envelope::{self, Envelope, HeadFrame};
 use crate::cue_mpc::{AxisBounds, AxisMpc, AxisWeights, Plan, Track};
 use crate::limits;
@@ -164,15 +165,32 @@ pub struct CueWorkspace {
     steps: u64,
 }
 
-/// The sgp algorithm's state: the envelope, one MPC per axis (x, y, z,
-/// yaw), the model and workspace that check each cued sample.
+/// The sgp algorithm's state: the safe envelope and the reach, one MPC per
+/// axis (x, y, z, yaw) within each, the check of reach plans on the
+/// tightened model, the model and workspace that check each cued sample.
 #[derive(Debug, Clone)]
 struct Mpc {
     envelope: Envelope,
+    reach: Envelope,
+    /// Within the safe envelope; their states are the axes' states.
     axes: [AxisMpc; 4],
+    /// Within the reach (their states copied from `axes` before planning).
+    wide: [AxisMpc; 4],
+    backup: Backup,
+    /// The references' slow parts (first-order low-pass, `MPC_SLOW_TIME`).
+    slow: [f64; 4],
+    /// Its factor per step, 1 - e^(-dt / T_s).
+    slow_gain: f64,
+    tight: Platform,
+    tws: Workspace,
     model: Platform,
     ws: Workspace,
 }
+
+/// The reach: the factor of the safe envelope (pose, rate, acceleration)
+/// the first plan of every step may use, subject to the check of
+/// `cue_backup` (the tilt stays within `tilt_max` and `tilt_rate_max`).
+pub const REACH: f64 = 2.0;
 
 /// `model` with its stroke and limits tightened by the fraction `margin`:
 /// stroke and force ranges shrunk by margin * half their width at each end,
@@ -203,6 +221,10 @@ fn tightened(model: &Platform, margin: f64) -> Platform {
     Platform::new(&spec).unwrap_or_else(|_| model.clone())
 }
 
+/// T_s (s): the time constant of the references' slow part, predicted held
+/// over the horizon (the rest decays with T_r).
+pub const MPC_SLOW_TIME: f64 = 8.0;
+
 /// The cost weights of every axis's MPC (`docs/cueing.md` section 5).
 pub const MPC_WEIGHTS: AxisWeights =
     AxisWeights { position: 0.5, velocity: 0.5, accel: 1e-3, tilt_acc: 1e-2, reference_time: 1.0 };
@@ -219,22 +241,52 @@ impl Mpc {
             AxisMpc::new(track, b, &MPC_WEIGHTS, cue.horizon_points, cue.horizon, dt, g)
                 .map_err(|q| inadmissible(q.to_string()))
         };
-        let horizontal = |j: usize, tilt: usize| AxisBounds {
-            p: e.pose[j],
-            v: e.rate[j],
-            a: e.accel[j],
-            tilt: e.pose[tilt],
-            tilt_rate: e.rate[tilt].min(cue.tilt_rate_max),
-            tilt_acc: e.accel[tilt],
+        // The four axes' bounds of envelope `e` scaled by `k` (the tilt
+        // within tilt_max, its rate within tilt_rate_max).
+        let bounds = |e: &Envelope, k: f64| -> [AxisBounds; 4] {
+            let horizontal = |j: usize, tilt: usize| AxisBounds {
+                p: k * e.pose[j],
+                v: k * e.rate[j],
+                a: k * e.accel[j],
+                tilt: (k * e.pose[tilt]).min(cue.tilt_max),
+                tilt_rate: (k * e.rate[tilt]).min(cue.tilt_rate_max),
+                tilt_acc: k * e.accel[tilt],
+            };
+            let single = |j: usize| AxisBounds {
+                p: k * e.pose[j],
+                v: k * e.rate[j],
+                a: k * e.accel[j],
+                ..AxisBounds::default()
+            };
+            [horizontal(0, 4), horizontal(1, 3), single(2), single(5)]
         };
-        let single = |j: usize| AxisBounds { p: e.pose[j], v: e.rate[j], a: e.accel[j], ..AxisBounds::default() };
-        let axes = [
-            axis(Track::Force { tilt: true }, horizontal(0, 4))?,
-            axis(Track::Force { tilt: true }, horizontal(1, 3))?,
-            axis(Track::Force { tilt: false }, single(2))?,
-            axis(Track::Rate, single(5))?,
-        ];
-        Ok(Self { envelope: e, axes, ws: Workspace::new(model), model: model.clone() })
+        let tracks =
+            [Track::Force { tilt: true }, Track::Force { tilt: true }, Track::Force { tilt: false }, Track::Rate];
+        let safe = bounds(&e, 1.0);
+        let reach_bounds = bounds(&e, REACH);
+        let [ax, ay, az, ayaw] = std::array::from_fn(|i| axis(tracks[i], safe[i]));
+        let axes = [ax?, ay?, az?, ayaw?];
+        let [wx, wy, wz, wyaw] = std::array::from_fn(|i| axis(tracks[i], reach_bounds[i]));
+        let wide = [wx?, wy?, wz?, wyaw?];
+        let r = &reach_bounds;
+        let reach = Envelope {
+            pose: [r[0].p, r[1].p, r[2].p, r[1].tilt, r[0].tilt, r[3].p],
+            rate: [r[0].v, r[1].v, r[2].v, r[1].tilt_rate, r[0].tilt_rate, r[3].v],
+            accel: [r[0].a, r[1].a, r[2].a, r[1].tilt_acc, r[0].tilt_acc, r[3].a],
+        };
+        Ok(Self {
+            envelope: e,
+            reach,
+            axes,
+            wide,
+            backup: Backup::new(safe, reach_bounds, dt),
+            slow: [0.0; 4],
+            slow_gain: 1.0 - (-dt / MPC_SLOW_TIME).exp(),
+            tws: Workspace::new(&tight),
+            tight,
+            ws: Workspace::new(model),
+            model: model.clone(),
+        })
     }
 }
 
@@ -269,15 +321,27 @@ impl CueWorkspace {
         Ok(Self { cue: *cue, dt, g, neutral, trans, tilt, rot, state: Bank::default(), frame, mpc, steps: 0 })
     }
 
-    /// Constraint rows active in the last step's MPC plans, over the axes
-    /// (0 for the classical algorithm).
+    /// Constraint rows active in the last step's MPC plans (the reach's and
+    /// the safe box's), over the axes (0 for the classical algorithm).
     pub fn active_constraints(&self) -> usize {
-        self.mpc.as_ref().map_or(0, |m| m.axes.iter().map(AxisMpc::active).sum())
+        self.mpc.as_ref().map_or(0, |m| m.axes.iter().chain(&m.wide).map(AxisMpc::active).sum())
     }
 
-    /// The sgp algorithm's motion envelope (none for the classical).
+    /// The sgp algorithm's safe motion envelope (none for the classical).
     pub fn envelope(&self) -> Option<&Envelope> {
         self.mpc.as_ref().map(|m| &m.envelope)
+    }
+
+    /// The sgp algorithm's safe and reach bounds per axis and its brake law
+    /// (none for the classical).
+    pub fn backup(&self) -> Option<&Backup> {
+        self.mpc.as_ref().map(|m| &m.backup)
+    }
+
+    /// The sgp algorithm's reach: the bounds of its checked plans, which
+    /// every cued sample is within (none for the classical).
+    pub fn reach(&self) -> Option<&Envelope> {
+        self.mpc.as_ref().map(|m| &m.reach)
     }
 
     /// Back to the neutral pose at rest, the vehicle taken as at rest before
@@ -285,7 +349,8 @@ impl CueWorkspace {
     pub fn reset(&mut self) {
         self.state = Bank::default();
         if let Some(m) = self.mpc.as_mut() {
-            m.axes.iter_mut().for_each(AxisMpc::reset);
+            m.axes.iter_mut().chain(m.wide.iter_mut()).for_each(AxisMpc::reset);
+            m.slow = [0.0; 4];
         }
         self.steps = 0;
     }
@@ -372,38 +437,55 @@ impl CueWorkspace {
         self.frame.sample(t, p, ang)
     }
 
-    /// The sgp algorithm's step: each axis's MPC plans from its state for
-    /// the vehicle's value held, the sample is the state now with the first
-    /// block's input, and the axes advance one step.
+    /// The sgp algorithm's step (`docs/cueing.md` section 5): each axis's
+    /// MPC plans within the reach; the plan is taken when its sample and
+    /// its brake tail are clear (`cue_backup`), else the safe box's MPCs
+    /// plan (flag `governed`) when the state is in the safe invariant set,
+    /// else the brake law acts (flag `held`). The sample is the state now
+    /// with the input chosen; the axes advance one step.
     fn predictive(&mut self, u: &[f64; 6], t: f64) -> (Sample, u32) {
         let Some(m) = self.mpc.as_mut() else { return (Sample::at_rest(t, self.neutral), 0) };
         // References: fx, fy, fz - g (gain applied), the yaw rate.
         let refs = [u[0], u[1], u[2], u[5]];
+        for (s, r) in m.slow.iter_mut().zip(refs) {
+            *s += m.slow_gain * (r - *s);
+        }
+        let slow = m.slow;
+        let states: States = std::array::from_fn(|i| m.axes[i].state);
+        for (w, a) in m.wide.iter_mut().zip(&m.axes) {
+            w.state = a.state;
+            w.input = a.input;
+        }
         let mut flags = 0;
-        for (ax, r) in m.axes.iter_mut().zip(refs) {
-            flags |= match ax.plan(r) {
+        let mut inputs: Inputs = [[0.0; 2]; 4];
+        for (i, (w, u)) in m.wide.iter_mut().zip(inputs.iter_mut()).enumerate() {
+            flags |= match w.plan(refs[i], slow[i]) {
                 Plan::Full => 0,
                 Plan::Next => CueFlags::GOVERNED,
                 Plan::Brake => CueFlags::HELD,
             };
+            *u = w.input;
         }
-        let [x, y, z, yaw] = &m.axes;
-        let p = [
-            [x.state[0], y.state[0], z.state[0]],
-            [x.state[1], y.state[1], z.state[1]],
-            [x.input[0], y.input[0], z.input[0]],
-        ];
-        // The y axis's tilt is the roll, the x axis's the pitch (negative: nose up reads as forward).
-        let ang = [
-            [y.state[2], -x.state[2], yaw.state[0]],
-            [y.state[3], -x.state[3], yaw.state[1]],
-            [y.input[1], -x.input[1], yaw.input[0]],
-        ];
-        let sample = self.frame.sample(t, p, ang);
-        // Solved and checked on the model itself (allocation-free, unlike `admissible`'s reason).
-        let clear = substructure::solve(&m.model, &mut m.ws, &sample).is_ok()
-            && limits::check(&m.model, &sample.x, m.ws.solution()).is_clear();
-        if !clear {
+        if !m.backup.verified(&m.tight, &mut m.tws, &self.frame, &states, &inputs) {
+            if m.backup.in_safe(&states) {
+                flags = CueFlags::GOVERNED;
+                for (i, (ax, u)) in m.axes.iter_mut().zip(inputs.iter_mut()).enumerate() {
+                    if ax.plan(refs[i], slow[i]) == Plan::Brake {
+                        flags |= CueFlags::HELD;
+                    }
+                    *u = ax.input;
+                }
+            } else {
+                flags = CueFlags::HELD;
+                inputs = m.backup.brake(&states);
+            }
+        }
+        for (ax, u) in m.axes.iter_mut().zip(&inputs) {
+            ax.input = *u;
+        }
+        let sample = axes_sample(&self.frame, t, &states, &inputs);
+        // Solved and checked on the model itself.
+        if !clear(&m.model, &mut m.ws, &sample) {
             flags |= CueFlags::BREACH;
         }
         m.axes.iter_mut().for_each(AxisMpc::advance);

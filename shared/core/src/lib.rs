@@ -32,6 +32,7 @@
 
 pub mod alloc_count;
 pub mod csv_columns;
+pub mod cue_backup;
 pub mod cue_envelope;
 pub mod cue_fidelity;
 pub mod cue_filters;

@@ -193,11 +193,12 @@ fn cue(model: &Platform, algorithm: Algorithm, gain: f64, m: Maneuver, dt: f64) 
 /// And the fidelity goal as far as it is reached (`docs/cueing.md` section
 /// 10): the sgp algorithm's specific-force RMSE is below the fitted
 /// classical's in the mean over the maneuvers with an x, y signal, by
-/// MEAN_GAIN on each platform (measured: -4 % on tsai2000, -11 % on desk6 at
-/// 50 Hz), and by 25 % on desk6's sustained acceleration (measured -35 %).
+/// MEAN_GAIN on each platform (measured: -13.9 % on tsai2000, -11.8 % on
+/// desk6 at 50 Hz), below it on every maneuver on tsai2000 (measured: -3.2 %
+/// at worst), and by 40 % on desk6's sustained acceleration (measured -53 %).
 #[test]
 fn zero_violations_on_every_maneuver_for_both_algorithms() {
-    const MEAN_GAIN: f64 = 0.03;
+    const MEAN_GAIN: f64 = 0.10;
     let dt = 0.02;
     for name in ["tsai2000", "desk6"] {
         let model = cue_platform(name, "");
@@ -216,14 +217,39 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
             assert!(fs.rmse_xy.is_finite());
             let (_, fc) = cue(&model, Algorithm::Classical, k, m, dt);
             if fc.rmse_xy > 1e-9 {
-                changes.push(fs.rmse_xy / fc.rmse_xy - 1.0);
+                let change = fs.rmse_xy / fc.rmse_xy - 1.0;
+                changes.push(change);
+                if name == "tsai2000" {
+                    assert!(change < 0.0, "{name} {}: sgp {fs:?} above classical {fc:?}", m.name());
+                }
+                eprintln!(
+                    "{name} {}: RMSE classical {:.3} (gain {k:.3}) sgp {:.3} ({:+.1} %), corr {:.3} / {:.3}",
+                    m.name(),
+                    fc.rmse_xy,
+                    fs.rmse_xy,
+                    100.0 * (fs.rmse_xy / fc.rmse_xy - 1.0),
+                    fc.correlation_xy,
+                    fs.correlation_xy
+                );
             }
             if name == "desk6" && m == Maneuver::Acceleration {
-                assert!(fs.rmse_xy < 0.75 * fc.rmse_xy, "{name} acceleration: sgp {fs:?} classical {fc:?}");
+                assert!(fs.rmse_xy < 0.6 * fc.rmse_xy, "{name} acceleration: sgp {fs:?} classical {fc:?}");
             }
         }
         let mean = changes.iter().sum::<f64>() / changes.len() as f64;
+        eprintln!("{name}: mean RMSE change {:+.1} %", 100.0 * mean);
         assert!(mean < -MEAN_GAIN, "{name}: mean RMSE change sgp vs classical {:.1} %", 100.0 * mean);
+    }
+}
+
+/// Uniform numbers in [-1, 1) (xorshift64 from `seed`).
+fn xorshift_uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut rng = seed;
+    move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     }
 }
 
@@ -233,17 +259,12 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
 /// inside it.
 #[test]
 fn the_envelope_is_clear_and_the_motion_stays_inside() {
-    let mut rng = 0x9e37_79b9_7f4a_7c15u64;
-    let mut uniform = || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut uniform = xorshift_uniform(0x9e37_79b9_7f4a_7c15u64);
     for name in ["tsai2000", "desk6"] {
         let model = cue_platform(name, "");
         let cws = CueWorkspace::new(&model, model.cueing(), 0.02).unwrap();
         let e = *cws.envelope().unwrap();
+        let reach = *cws.reach().unwrap();
         let frame = sgp_core::cue_envelope::HeadFrame::new(neutral(name), model.cueing().head);
         let mut ws = sgp_core::Workspace::new(&model);
         for k in 0..3000 {
@@ -266,15 +287,63 @@ fn the_envelope_is_clear_and_the_motion_stays_inside() {
                 for j in 3..6 {
                     let ang = c.sample.x[j] - n[j];
                     assert!(
-                        ang.abs() <= e.pose[j] * (1.0 + 1e-9),
+                        ang.abs() <= reach.pose[j] * (1.0 + 1e-9),
                         "{name} {}: angle {j} {ang} > {}",
                         m.name(),
-                        e.pose[j]
+                        reach.pose[j]
                     );
-                    assert!(c.sample.xd[j].abs() <= e.rate[j] * (1.0 + 1e-9), "{name} {}: rate {j}", m.name());
+                    assert!(c.sample.xd[j].abs() <= reach.rate[j] * (1.0 + 1e-9), "{name} {}: rate {j}", m.name());
                 }
             }
         }
+    }
+}
+
+/// The brake law of the sgp algorithm's fallback (`cue_backup`): from
+/// random states in the safe envelope's invariant set (and its corners),
+/// braking every rate to rest stays in the set, and every sample on the way
+/// solves on the model itself with no limit broken (what makes a refused
+/// plan's fallback, and every tail that reaches the set, safe).
+#[test]
+fn braking_from_the_safe_set_stays_in_it_and_clear() {
+    let mut uniform = xorshift_uniform(0x2545_f491_4f6c_dd1du64);
+    for name in ["tsai2000", "desk6"] {
+        let model = cue_platform(name, "");
+        let dt = 0.01;
+        let cws = CueWorkspace::new(&model, model.cueing(), dt).unwrap();
+        let backup = cws.backup().unwrap();
+        let frame = sgp_core::cue_envelope::HeadFrame::new(neutral(name), model.cueing().head);
+        let mut ws = sgp_core::Workspace::new(&model);
+        let (mut tried, mut steps) = (0, 0);
+        while tried < 300 {
+            // A state: p, v uniform in the box, kept when in the set (v at
+            // its bound toward the edge in a third of them).
+            let s: [[f64; 4]; 4] = std::array::from_fn(|i| {
+                let b = &backup.safe[i];
+                let edge = tried % 3 == 0;
+                let v = if edge { b.v } else { b.v * uniform() };
+                let om = if edge { b.tilt_rate } else { b.tilt_rate * uniform() };
+                [b.p * uniform(), v, b.tilt * uniform(), om]
+            });
+            if !backup.in_safe(&s) {
+                continue;
+            }
+            tried += 1;
+            let mut st = s;
+            for _ in 0..2000 {
+                assert!(backup.in_safe(&st), "{name}: left the safe set at {st:?} from {s:?}");
+                let u = backup.brake(&st);
+                let sample = sgp_core::cue_backup::axes_sample(&frame, 0.0, &st, &u);
+                assert!(sgp_core::cue_backup::clear(&model, &mut ws, &sample), "{name}: {sample:?} from {s:?}");
+                st = backup.advance(&st, &u);
+                steps += 1;
+                if st.iter().all(|a| a[1] == 0.0 && a[3] == 0.0) {
+                    break;
+                }
+            }
+            assert!(st.iter().all(|a| a[1].abs() < 1e-12 && a[3].abs() < 1e-12), "{name}: not at rest: {st:?}");
+        }
+        assert!(steps > 300, "{name}: {steps} braking steps");
     }
 }
 
