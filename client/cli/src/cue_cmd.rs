@@ -69,8 +69,9 @@ pub struct CueArgs {
     /// (t,x..phi_z,vx..dphi_z,ax..ddphi_z, which `sgp solve` reads as they
     /// are), then fx,fy,fz,wz (the vehicle's), fx_d,fy_d,fz_d,wz_d (what the
     /// platform delivers at the head), tau1..tau6 (N), d1..d6 (m), kappa (1;
-    /// kept for the layout), cue (ok, governed: an axis's full horizon had
-    /// no plan, held: an axis braked, tilt_clipped, breach),
+    /// kept for the layout), cue (ok, governed: the plan within the reach
+    /// failed its check and the safe box planned, or a QP was relaxed,
+    /// held: braked, tilt_clipped, breach),
     /// status (the solve's) and limit (the limits broken, joined by +).
     #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
     pub out: String,
@@ -293,7 +294,10 @@ fn print_summary(config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) {
         if config.fit_gain { " (fitted)" } else { "" }
     );
     if cue.algorithm == Algorithm::Sgp {
-        eprintln!("mpc: {} samples planned for the next sample only (governed), {} braked (held)", r.governed, r.held);
+        eprintln!(
+            "mpc: {} samples planned within the safe box or for the next sample only (governed), {} braked (held)",
+            r.governed, r.held
+        );
     }
     if r.tilt_clipped > 0 {
         eprintln!("tilt capped at tilt_max: {} samples", r.tilt_clipped);
