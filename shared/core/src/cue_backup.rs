@@ -16,10 +16,13 @@
 //! cued state has a checked way back, and no sample is emitted that was
 //! not checked or inside the safe box.
 //!
-//! The tail is solved every [`Backup::stride`] samples (every sample at
-//! 100 Hz and slower; at 1 kHz every tenth, the tightened model's margin
-//! covering the samples between), at most [`MAX_TAIL_SOLVES`] solves: a
-//! longer tail refuses the plan.
+//! The tail is solved every [`Backup::stride`] samples, [`TAIL_SPACING`]
+//! apart (every sample at 50 Hz and slower, every other at 100 Hz, every
+//! twentieth at 1 kHz: the tightened model's margin covers the samples
+//! between, as it covers the points between the envelope's grid; at 10 ms
+//! the sgp step's median at 1 kHz was 28 us on tsai2000, at 20 ms 22 us),
+//! at most [`MAX_TAIL_SOLVES`] solves: a longer tail refuses the plan. The
+//! plan's own sample, the one emitted, is always solved.
 
 use crate::cue_envelope::HeadFrame;
 use crate::cue_mpc::{advance_state, brake_input, in_invariant_set, AxisBounds};
@@ -38,7 +41,7 @@ pub type Inputs = [[f64; 2]; 4];
 pub const MAX_TAIL_SOLVES: usize = 48;
 /// The spacing of the tail's solves (s): every sample when the step is at
 /// least this long.
-pub const TAIL_SPACING: f64 = 0.01;
+pub const TAIL_SPACING: f64 = 0.02;
 
 /// The platform sample at time `t` of the axes' states and inputs: the x
 /// axis's tilt is the pitch (negative: nose up reads as forward), the y
