@@ -181,6 +181,10 @@ struct Mpc {
     slow: [f64; 4],
     /// Its factor per step, 1 - e^(-dt / T_s).
     slow_gain: f64,
+    /// The state is the safe box's MPC's next state (or rest): in its
+    /// invariant set up to the QP's tolerance, which [`Backup::in_safe`]'s
+    /// test of the numbers may miss by rounding where a bound is small.
+    safe_state: bool,
     tight: Platform,
     tws: Workspace,
     model: Platform,
@@ -281,6 +285,7 @@ impl Mpc {
             wide,
             backup: Backup::new(safe, reach_bounds, dt),
             slow: [0.0; 4],
+            safe_state: true,
             slow_gain: 1.0 - (-dt / MPC_SLOW_TIME).exp(),
             tws: Workspace::new(&tight),
             tight,
@@ -351,6 +356,7 @@ impl CueWorkspace {
         if let Some(m) = self.mpc.as_mut() {
             m.axes.iter_mut().chain(m.wide.iter_mut()).for_each(AxisMpc::reset);
             m.slow = [0.0; 4];
+            m.safe_state = true;
         }
         self.steps = 0;
     }
@@ -466,8 +472,13 @@ impl CueWorkspace {
             };
             *u = w.input;
         }
-        if !m.backup.verified(&m.tight, &mut m.tws, &self.frame, &states, &inputs) {
-            if m.backup.in_safe(&states) {
+        let checked = m.backup.verified(&m.tight, &mut m.tws, &self.frame, &states, &inputs);
+        // The safe box plans when the plan is refused and the state is in
+        // its invariant set: by the numbers, or as its own last answer.
+        let safe_state = !checked && (m.safe_state || m.backup.in_safe(&states));
+        m.safe_state = safe_state;
+        if !checked {
+            if safe_state {
                 flags = CueFlags::GOVERNED;
                 for (i, (ax, u)) in m.axes.iter_mut().zip(inputs.iter_mut()).enumerate() {
                     if ax.plan(refs[i], slow[i]) == Plan::Brake {

@@ -242,6 +242,22 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
     }
 }
 
+/// At 1 kHz (the daemon's rate: the brake tail solved every 20th sample)
+/// the sgp algorithm breaks nothing on desk6's multisine, where states the
+/// safe box's MPC reaches lie outside its invariant set by the QP's
+/// tolerance (its translation bound is 1.7 mm): they are planned by the
+/// safe box again, not braked at the reach's accelerations unchecked (which
+/// broke the force limit twice).
+#[test]
+fn sgp_at_1_khz_breaks_nothing_on_desk6_multisine() {
+    let model = cue_platform("desk6", "");
+    let motion = Maneuver::Multisine.samples(model.gravity(), 0.001);
+    let out = cueing::run(&model, model.cueing(), &motion).unwrap();
+    assert_eq!(cueing::violations(&model, &out), 0);
+    assert!(out.iter().all(|c| !c.flags.has(CueFlags::BREACH)));
+    assert!(out.iter().filter(|c| c.flags.has(CueFlags::GOVERNED)).count() > 100, "the safe box plans");
+}
+
 /// Uniform numbers in [-1, 1) (xorshift64 from `seed`).
 fn xorshift_uniform(seed: u64) -> impl FnMut() -> f64 {
     let mut rng = seed;
