@@ -3,8 +3,9 @@
 //! tsai2000 and desk6 with their test limits (`tests/data/*_limits.toml`,
 //! a `[home]` at the cueing tests' neutral pose), both algorithms. Each
 //! step is timed alone (`Instant` around the call), so the tail shows:
-//! the sgp algorithm's steps whose full QP has no answer also solve the
-//! relaxed one. The workspace (the envelope fit) is built outside the timing.
+//! the sgp algorithm's steps whose plan within the reach has a long brake
+//! tail to check, or is refused (the safe box's QPs solved too). The
+//! workspace (the envelope fit) is built outside the timing.
 //!
 //! `cargo bench -p sgp-core --bench cueing`
 

@@ -22,7 +22,10 @@
 //! `[limits]` entry ([`crate::cue_envelope`]), one MPC per axis (x and y
 //! with their tilt, z, yaw; [`crate::cue_mpc`]) chooses the input that
 //! delivers the vehicle's specific force best over a move-blocked horizon,
-//! an exact QP ([`crate::cue_qp`]) per axis and step.
+//! an exact QP ([`crate::cue_qp`]) per axis and step. The MPCs plan first
+//! within a reach twice that box ([`REACH`]), a plan taken only when the
+//! inverse dynamics clear its sample and its brake tail
+//! ([`crate::cue_backup`]); else the box's own MPCs plan, or the brake law.
 //!
 //! Model/Data: a validated [`Cueing`] (the platform file's `[cueing]`), a
 //! [`CueWorkspace`] built once (filters; the envelope and the axes' QPs)
