@@ -461,7 +461,7 @@ fn a_remote_client_vanishing_mid_query_harms_nobody() {
 
 #[test]
 fn the_local_path_links_no_zenoh() {
-    for package in ["sgp-client", "sgpd", "sgp-ffi", "sgp-ipc", "sgp-core"] {
+    for package in ["sgp-client", "sgpd", "sgp-ffi", "sgp-ipc", "sgp-core", "sgp-plot", "sgp-bench"] {
         let out = std::process::Command::new(env!("CARGO"))
             .args(["tree", "--offline", "-e", "normal", "-p", package])
             .current_dir(env!("CARGO_MANIFEST_DIR"))

@@ -18,9 +18,9 @@ use sgp_core::platform_file::load_platform;
 use sgp_core::trajectory::TRAJECTORY_HEADER;
 use sgp_core::{substructure, Platform, Workspace, LIMBS};
 
-use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::exit::{Failure, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style_f64, time_span, titled, width, write_figure, Figure, LegendEntry, PALETTE};
+use sgp_plot::{draw_legend, mesh_style_f64, time_span, titled, width, write_figure, Figure, LegendEntry, PALETTE};
 
 /// The cueing algorithm (`--algorithm`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -115,8 +115,8 @@ pub struct CueConfig {
 
 impl CueConfig {
     /// Validates the arguments: loads the platform and the motion.
-    pub fn from_args(a: &CueArgs) -> Result<Self, CliError> {
-        let platform = load_platform(&a.platform).map_err(CliError::input)?;
+    pub fn from_args(a: &CueArgs) -> Result<Self, Failure> {
+        let platform = load_platform(&a.platform).map_err(Failure::input)?;
         let mut cue = *platform.cueing();
         if let Some(alg) = a.algorithm {
             cue.algorithm = match alg {
@@ -126,25 +126,25 @@ impl CueConfig {
         }
         if let Some(g) = a.gain {
             if !(g.is_finite() && g >= 0.0) {
-                return Err(CliError::input(format!("--gain {g} must be a finite number >= 0")));
+                return Err(Failure::input(format!("--gain {g} must be a finite number >= 0")));
             }
             cue.gain = g;
         }
         if cue.neutral.is_none() {
-            return Err(CliError::input(format!("{}: {}", a.platform, cueing::CueError::NoNeutral)));
+            return Err(Failure::input(format!("{}: {}", a.platform, cueing::CueError::NoNeutral)));
         }
         let (source, motion) = match (&a.input, &a.maneuver) {
-            (Some(path), None) => (CueSource::File(path.clone()), load_vehicle(path).map_err(CliError::input)?),
+            (Some(path), None) => (CueSource::File(path.clone()), load_vehicle(path).map_err(Failure::input)?),
             (None, Some(name)) => {
                 let m = Maneuver::from_name(name).ok_or_else(|| {
-                    CliError::input(format!("no maneuver `{name}` (the maneuvers: {})", Maneuver::names()))
+                    Failure::input(format!("no maneuver `{name}` (the maneuvers: {})", Maneuver::names()))
                 })?;
                 if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 100_000.0) {
-                    return Err(CliError::input(format!("--rate {} must be in (0, 100000] Hz", a.rate)));
+                    return Err(Failure::input(format!("--rate {} must be in (0, 100000] Hz", a.rate)));
                 }
                 (CueSource::Maneuver(m), m.samples(platform.gravity(), 1.0 / a.rate))
             }
-            _ => return Err(CliError::input("give exactly one of --input and --maneuver")),
+            _ => return Err(Failure::input("give exactly one of --input and --maneuver")),
         };
         if let Some(p) = &a.plot {
             check_plot_path(p)?;
@@ -216,18 +216,18 @@ fn json_number(v: f64) -> serde_json::Value {
 }
 
 /// `sgp cue`.
-pub fn run(config: &CueConfig) -> Result<u8, CliError> {
+pub fn run(config: &CueConfig) -> Result<u8, Failure> {
     let model = &config.platform;
     let mut cue = config.cueing;
     if config.fit_gain {
         cue.gain = cueing::fit_gain(model, &cue, &config.motion).map_err(|e| match e {
-            cueing::CueError::NoFeasibleGain { .. } => CliError { code: INFEASIBLE, message: e.to_string() },
-            e => CliError::input(e),
+            cueing::CueError::NoFeasibleGain { .. } => Failure { code: INFEASIBLE, message: e.to_string() },
+            e => Failure::input(e),
         })?;
     }
-    let out_samples = cueing::run(model, &cue, &config.motion).map_err(CliError::input)?;
+    let out_samples = cueing::run(model, &cue, &config.motion).map_err(Failure::input)?;
     let mut out = open_output(config.out.as_deref())?;
-    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
+    let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     let mut header: Vec<String> = TRAJECTORY_HEADER.map(String::from).to_vec();
     header.extend(extra_header());
     writeln!(out, "{}", header.join(",")).map_err(io)?;
@@ -277,7 +277,7 @@ pub fn run(config: &CueConfig) -> Result<u8, CliError> {
         write_metrics(path, config, &cue, &report, &fid)?;
     }
     if let Some(path) = &config.plot {
-        write_figure(path, &plot).map_err(CliError::runtime)?;
+        write_figure(path, &plot).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }
     Ok(if report.failed.is_empty() { OK } else { INFEASIBLE })
@@ -325,7 +325,7 @@ fn print_summary(config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) {
     );
 }
 
-fn write_metrics(path: &Path, config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) -> Result<(), CliError> {
+fn write_metrics(path: &Path, config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) -> Result<(), Failure> {
     let source = match &config.source {
         CueSource::File(p) => p.display().to_string(),
         CueSource::Maneuver(m) => m.name().to_string(),
@@ -351,7 +351,7 @@ fn write_metrics(path: &Path, config: &CueConfig, cue: &Cueing, r: &Report, f: &
         "lag_deg_1_hz": json_number(f.lag_deg[1]),
     });
     std::fs::write(path, format!("{json:#}\n"))
-        .map_err(|e| CliError::runtime(format!("{}: cannot write: {e}", path.display())))
+        .map_err(|e| Failure::runtime(format!("{}: cannot write: {e}", path.display())))
 }
 
 /// The plot of `sgp cue`: fx, fy of the vehicle against the platform's

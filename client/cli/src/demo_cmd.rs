@@ -16,7 +16,7 @@ use sgp_core::{Case, Sample, Status, LIMBS};
 use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
 
-use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::exit::{Failure, INFEASIBLE, OK};
 use sgp_client::client::{CallError, Client, ClientOptions, WaitError};
 use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
@@ -59,12 +59,12 @@ struct CaseResult {
 }
 
 /// `sgp demo`.
-pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
+pub fn run(a: &DemoArgs) -> Result<u8, Failure> {
     let wait = a.wait;
     if !(a.rate > 0.0 && a.rate <= 100_000.0) {
-        return Err(CliError::input(format!("--rate must be in (0, 100000] Hz, found {}", a.rate)));
+        return Err(Failure::input(format!("--rate must be in (0, 100000] Hz, found {}", a.rate)));
     }
-    let platform = load_platform(&a.platform).map_err(CliError::input)?;
+    let platform = load_platform(&a.platform).map_err(Failure::input)?;
     let cases: Vec<Case> =
         if a.cases.is_empty() { Case::all().collect() } else { a.cases.iter().filter_map(|&n| Case::new(n)).collect() };
 
@@ -74,12 +74,12 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
     } else {
         let mut args = vec!["--platform".to_string(), a.platform.clone()];
         args.extend(wait.to_args());
-        let d = DaemonChild::spawn(&a.service, &args, true, Duration::from_secs(10)).map_err(CliError::runtime)?;
+        let d = DaemonChild::spawn(&a.service, &args, true, Duration::from_secs(10)).map_err(Failure::runtime)?;
         eprintln!("started sgpd (pid {}) on `{}` with platform {}", d.pid().unwrap_or(0), a.service, platform.name());
         daemon = Some(d);
     }
     let options = ClientOptions { wait, ..ClientOptions::default() };
-    let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
+    let mut client = Client::connect(&a.service, options).map_err(Failure::runtime)?;
     let mut local = LocalSolver::new(platform.clone(), sgp_core::Solver::Substructure);
 
     let period = Duration::from_secs_f64(1.0 / a.rate);
@@ -131,7 +131,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
                     res.failed += 1;
                     continue;
                 }
-                Err(e) => return Err(CliError::runtime(e)),
+                Err(e) => return Err(Failure::runtime(e)),
             };
             counts.answer(r.status);
             let elapsed = intended.elapsed();
@@ -214,7 +214,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, CliError> {
     w!("counts: {counts}");
     if a.json {
         eprint!("{out}");
-        let json = serde_json::to_string(&counts).map_err(|e| CliError::runtime(format!("the JSON counts: {e}")))?;
+        let json = serde_json::to_string(&counts).map_err(|e| Failure::runtime(format!("the JSON counts: {e}")))?;
         println!("{json}");
     } else {
         print!("{out}");

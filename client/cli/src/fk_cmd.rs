@@ -19,12 +19,12 @@ use sgp_core::forward_kinematics::{forward_kinematics, FkError, FkWorkspace, Gue
 use sgp_core::platform_file::{load_platform, PlatformError};
 use sgp_core::{Platform, Status};
 
-use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK};
+use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{
+use crate::summary::RowCounts;
+use sgp_plot::{
     draw_legend, mesh_style_f64, time_span, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE,
 };
-use crate::summary::RowCounts;
 
 /// Arguments of `sgp fk`.
 #[derive(Debug, Clone, Args)]
@@ -116,11 +116,11 @@ impl FkCmdError {
     }
 }
 
-impl From<FkCmdError> for CliError {
+impl From<FkCmdError> for Failure {
     fn from(e: FkCmdError) -> Self {
         match e {
             FkCmdError::Output(e) => e.into(),
-            e => CliError { code: e.code(), message: e.to_string() },
+            e => Failure { code: e.code(), message: e.to_string() },
         }
     }
 }
@@ -287,8 +287,8 @@ impl fmt::Display for FkSummary {
 
 /// `sgp fk`: solves every row, writes the CSV, the summary and the plot.
 /// Returns the exit code: 0, or 1 when some rows have no answer.
-pub fn run(config: &FkConfig) -> Result<u8, CliError> {
-    run_inner(config).map_err(CliError::from)
+pub fn run(config: &FkConfig) -> Result<u8, Failure> {
+    run_inner(config).map_err(Failure::from)
 }
 
 fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {

@@ -13,7 +13,7 @@ use sgp_core::forward_dynamics::{forward_dynamics, FdError, FdWorkspace};
 use sgp_core::platform_file::{load_platform, PlatformError};
 use sgp_core::{Platform, Sample, Status, LIMBS};
 
-use crate::exit::{CliError, BAD_INPUT, INFEASIBLE, OK};
+use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
 use crate::output::{open_output, OutputError};
 use crate::summary::RowCounts;
 
@@ -74,11 +74,11 @@ impl ForwardCmdError {
     }
 }
 
-impl From<ForwardCmdError> for CliError {
+impl From<ForwardCmdError> for Failure {
     fn from(e: ForwardCmdError) -> Self {
         match e {
             ForwardCmdError::Output(e) => e.into(),
-            e => CliError { code: e.code(), message: e.to_string() },
+            e => Failure { code: e.code(), message: e.to_string() },
         }
     }
 }
@@ -174,8 +174,8 @@ impl fmt::Display for ForwardSummary {
 
 /// `sgp forward`: solves every row, writes the CSV and the summary.
 /// Returns the exit code: 0, or 1 when some rows have no answer.
-pub fn run(config: &ForwardConfig) -> Result<u8, CliError> {
-    run_inner(config).map_err(CliError::from)
+pub fn run(config: &ForwardConfig) -> Result<u8, Failure> {
+    run_inner(config).map_err(Failure::from)
 }
 
 fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {

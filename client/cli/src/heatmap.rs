@@ -1,5 +1,5 @@
 //! The maps of `sgp workspace`: a grid of classified poses drawn as a heat
-//! map (plotters, through [`crate::plot::write_figure`]): the reachable
+//! map (plotters, through [`sgp_plot::write_figure`]): the reachable
 //! cells coloured by the condition number of their 6x6 system ([`BANDS`]
 //! bands of equal steps in log10, on a viridis ramp), every other class in
 //! its own colour,
@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use sgp_core::reach::{Cell, Reach};
 
-use crate::plot::{mesh_style_f64, titled, width, Figure};
+use sgp_plot::{mesh_style_f64, titled, width, Figure};
 
 /// The colour bands of the reachable cells' condition numbers.
 pub const BANDS: usize = 8;

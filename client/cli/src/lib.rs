@@ -1,7 +1,8 @@
 //! `sgp-cli`: the `sgp` command line.
 //!
-//! - [`bench`]: `sgp bench`, latency profiling against sgpd and its echo mode.
-//! - [`summary`], [`plot`]: what `sgp solve` reports.
+//! - `sgp bench` is the crate `sgp-bench` (the profiler: harness, workers,
+//!   reports, plots); `main` calls it. Every plot draws with `sgp-plot`.
+//! - [`summary`], [`solve_plot`]: what `sgp solve` reports.
 //! - [`cue_cmd`]: `sgp cue`, motion cueing of a vehicle's motion (classical washout and the force-aware sgp algorithm).
 //! - [`demo_cmd`]: `sgp demo`, the main job in one command.
 //! - [`solve_cmd`]: `sgp solve`.
@@ -16,9 +17,8 @@
 //! - [`sweep_cmd`]: `sgp sweep`, design sweeps: checks its arguments and hands over to `python3 -m sgp.sweep` (Dask).
 //! - [`top`]: `sgp top`, the live view of running daemons (and `--once`, `--json`).
 //! - [`output`]: the output CSV and the plot of a command, checked before solving.
-//! - [`exit`]: the command line's errors, on the exit codes of `sgp_ipc::exit`.
+//! - [`exit`]: how `sgp` ends: `sgp_ipc::exit::Failure` (shared with the profiler) to an exit code.
 
-pub mod bench;
 #[cfg(feature = "zenoh")]
 pub mod bridge;
 pub mod cue_cmd;
@@ -30,7 +30,6 @@ pub mod heatmap;
 pub mod load;
 pub mod output;
 pub mod platform_cmd;
-pub mod plot;
 pub mod remote;
 pub mod report;
 pub mod report_cmd;
@@ -38,6 +37,7 @@ pub mod report_plot;
 pub mod retime_cmd;
 pub mod simulate_cmd;
 pub mod solve_cmd;
+pub mod solve_plot;
 pub mod summary;
 pub mod sweep_cmd;
 pub mod top;

@@ -4,7 +4,7 @@
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use sgp_cli::bench::{self, worker::WorkerArgs, BenchArgs, BenchConfig};
+use sgp_bench::{self as bench, worker::WorkerArgs, BenchArgs, BenchConfig};
 #[cfg(feature = "zenoh")]
 use sgp_cli::bridge::{self, BridgeArgs, BridgeConfig, Transport};
 use sgp_cli::cue_cmd::{self, CueArgs, CueConfig};

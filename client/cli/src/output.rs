@@ -6,8 +6,8 @@
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-use crate::exit::{CliError, BAD_INPUT, OK, RUNTIME};
-use crate::plot::PlotError;
+use crate::exit::{Failure, BAD_INPUT, OK, RUNTIME};
+use sgp_plot::PlotError;
 
 /// Why a command's output CSV or plot could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -67,11 +67,11 @@ impl OutputError {
     }
 }
 
-impl From<OutputError> for CliError {
+impl From<OutputError> for Failure {
     fn from(e: OutputError) -> Self {
         match &e {
-            OutputError::Write(io) if io.kind() == std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
-            _ => CliError { code: e.code(), message: e.to_string() },
+            OutputError::Write(io) if io.kind() == std::io::ErrorKind::BrokenPipe => Failure::quiet(OK),
+            _ => Failure { code: e.code(), message: e.to_string() },
         }
     }
 }

@@ -10,7 +10,7 @@ use sgp_core::identity::HASH_SCHEME;
 use sgp_core::platform_file::load_platform;
 use sgp_core::Platform;
 
-use crate::exit::{CliError, OK};
+use crate::exit::{Failure, OK};
 use crate::output::OutputError;
 
 /// Arguments of `sgp platform`.
@@ -97,17 +97,17 @@ impl PlatformReport {
 
 /// `sgp platform`: loads the platform (exit 2 if it is no preset and no
 /// valid file) and prints its report on stdout.
-pub fn run(a: &PlatformArgs) -> Result<u8, CliError> {
-    let model = load_platform(&a.platform).map_err(CliError::input)?;
+pub fn run(a: &PlatformArgs) -> Result<u8, Failure> {
+    let model = load_platform(&a.platform).map_err(Failure::input)?;
     let report = PlatformReport::new(&model);
     let text = if a.json {
-        let mut j = serde_json::to_string(&report).map_err(|e| CliError::runtime(format!("the JSON report: {e}")))?;
+        let mut j = serde_json::to_string(&report).map_err(|e| Failure::runtime(format!("the JSON report: {e}")))?;
         j.push('\n');
         j
     } else {
         report.text()
     };
     let mut out = std::io::stdout().lock();
-    out.write_all(text.as_bytes()).and_then(|()| out.flush()).map_err(|e| CliError::from(OutputError::Write(e)))?;
+    out.write_all(text.as_bytes()).and_then(|()| out.flush()).map_err(|e| Failure::from(OutputError::Write(e)))?;
     Ok(OK)
 }

@@ -210,7 +210,7 @@ struct Worst<'a> {
 impl Worst<'_> {
     /// The motion and the time: `case 1, linear motion, t = 0.5 s`.
     fn at(&self) -> String {
-        format!("{}, t = {} s", self.run.title, crate::plot::short(self.peak.t))
+        format!("{}, t = {} s", self.run.title, sgp_plot::short(self.peak.t))
     }
 }
 

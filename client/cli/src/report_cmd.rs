@@ -19,11 +19,11 @@ use sgp_core::platform_file::load_platform;
 use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{substructure, Case, Platform, Sample, Workspace, LIMBS};
 
-use crate::exit::{CliError, OK};
+use crate::exit::{Failure, OK};
 use crate::output::{create_error, create_out_dir, OutputError};
-use crate::plot::figure_svg;
 use crate::report::{verdicts, RunFigures, Verdict};
 use crate::report_plot::ReportPlot;
+use sgp_plot::figure_svg;
 
 /// Arguments of `sgp report`.
 #[derive(Debug, Clone, Args)]
@@ -52,16 +52,16 @@ pub struct ReportArgs {
 }
 
 /// The motions of a report: (title, samples).
-fn motions(a: &ReportArgs) -> Result<Vec<(String, Vec<Sample>)>, CliError> {
+fn motions(a: &ReportArgs) -> Result<Vec<(String, Vec<Sample>)>, Failure> {
     let mut cases: Vec<u8> = if a.all_cases { (1..=7).collect() } else { Vec::new() };
     cases.extend(a.case.iter().filter(|c| !a.all_cases || !(1..=7).contains(*c)));
     let mut out = Vec::new();
     for n in cases {
-        let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
+        let case = Case::new(n).ok_or_else(|| Failure::input(format!("no case {n} (1..7)")))?;
         out.push((format!("case {n}, {}", case.title()), case.samples(CASE_SAMPLES)));
     }
     for p in &a.trajectory {
-        out.push((p.display().to_string(), load_trajectory(p).map_err(CliError::input)?));
+        out.push((p.display().to_string(), load_trajectory(p).map_err(Failure::input)?));
     }
     Ok(out)
 }
@@ -219,10 +219,10 @@ fn figures_csv(runs: &[RunFigures]) -> String {
 }
 
 /// Runs `sgp report`.
-pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
-    let mut model = load_platform(&a.platform).map_err(CliError::input)?;
+pub fn run(a: &ReportArgs) -> Result<u8, Failure> {
+    let mut model = load_platform(&a.platform).map_err(Failure::input)?;
     if let Some(kg) = a.payload_mass {
-        model = model.with_payload(kg).map_err(|e| CliError::input(format!("--payload-mass: {e}")))?;
+        model = model.with_payload(kg).map_err(|e| Failure::input(format!("--payload-mass: {e}")))?;
     }
     let motions = motions(a)?;
     create_out_dir(&a.out)?;
@@ -288,14 +288,14 @@ pub fn run(a: &ReportArgs) -> Result<u8, CliError> {
         html.push_str(&html_table(&header, &rows, false));
         if r.solved > 0 {
             let svg =
-                figure_svg(&ReportPlot { run: r, force, speed }).map_err(|e| CliError::from(OutputError::Plot(e)))?;
+                figure_svg(&ReportPlot { run: r, force, speed }).map_err(|e| Failure::from(OutputError::Plot(e)))?;
             let _ = writeln!(html, "<figure>\n{svg}\n</figure>");
         }
     }
     html.push_str("</body>\n</html>\n");
     let write = |name: &str, text: &str| {
         let path = a.out.join(name);
-        std::fs::write(&path, text).map_err(|e| CliError::from(create_error(&path, e)))
+        std::fs::write(&path, text).map_err(|e| Failure::from(create_error(&path, e)))
     };
     write("report.html", &html)?;
     write("report.md", &md)?;

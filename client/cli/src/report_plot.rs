@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use sgp_core::LIMBS;
 
-use crate::plot::{draw_legend, mesh_style_f64, time_span, titled, width, Figure, LegendEntry, PALETTE};
 use crate::report::RunFigures;
+use sgp_plot::{draw_legend, mesh_style_f64, time_span, titled, width, Figure, LegendEntry, PALETTE};
 
 const LEGEND_WIDTH: u32 = 120;
 /// The colour of the limit lines.

@@ -22,9 +22,9 @@ use sgp_core::retime::{
 use sgp_core::trajectory::{load_trajectory, TRAJECTORY_HEADER};
 use sgp_core::{Case, Platform, Sample, LIMBS};
 
-use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::exit::{Failure, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PALETTE};
+use sgp_plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PALETTE};
 
 /// The columns of a waypoints file (others are ignored).
 pub const WAYPOINT_COLUMNS: ColumnSpec =
@@ -112,24 +112,24 @@ pub struct RetimeConfig {
 
 impl RetimeConfig {
     /// Validates the arguments: loads the platform and the path, checks the limits.
-    pub fn from_args(a: &RetimeArgs) -> Result<Self, CliError> {
-        let platform = load_platform(&a.platform).map_err(CliError::input)?;
+    pub fn from_args(a: &RetimeArgs) -> Result<Self, Failure> {
+        let platform = load_platform(&a.platform).map_err(Failure::input)?;
         let grid = a.grid as usize;
         let payload = a.payload_mass.unwrap_or(platform.payload_mass());
-        let model = platform.with_payload(payload).map_err(|e| CliError::input(format!("--payload-mass: {e}")))?;
+        let model = platform.with_payload(payload).map_err(|e| Failure::input(format!("--payload-mass: {e}")))?;
         let (path, timing, what) = match (a.case, &a.trajectory, &a.waypoints) {
             (Some(n), None, None) => {
-                let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
+                let case = Case::new(n).ok_or_else(|| Failure::input(format!("no case {n} (1..7)")))?;
                 (Path::from_case(case), case.samples(grid), format!("case {n}, {}", case.title()))
             }
             (None, Some(file), None) => {
-                let samples = load_trajectory(file).map_err(CliError::input)?;
+                let samples = load_trajectory(file).map_err(Failure::input)?;
                 let path = Path::from_samples(&samples)
-                    .map_err(|e| CliError::input(format!("{}: {e} (data row numbers)", file.display())))?;
+                    .map_err(|e| Failure::input(format!("{}: {e} (data row numbers)", file.display())))?;
                 (path, samples, file.display().to_string())
             }
             (None, None, Some(file)) => {
-                let table = load_columns(file, &WAYPOINT_COLUMNS).map_err(CliError::input)?;
+                let table = load_columns(file, &WAYPOINT_COLUMNS).map_err(Failure::input)?;
                 let points: Vec<(f64, [f64; 6])> =
                     table.rows.iter().map(|(_, v)| (v[0], std::array::from_fn(|k| v[k + 1]))).collect();
                 let path = Path::from_waypoints(&points).map_err(|e| {
@@ -137,10 +137,10 @@ impl RetimeConfig {
                     match &e {
                         sgp_core::path::PathError::NotIncreasing { row, .. }
                         | sgp_core::path::PathError::NonFinite { row, .. } => {
-                            CliError::input(format!("{}:{}: {e}", file.display(), line(*row)))
+                            Failure::input(format!("{}:{}: {e}", file.display(), line(*row)))
                         }
                         sgp_core::path::PathError::TooShort { .. } => {
-                            CliError::input(format!("{}: {e}", file.display()))
+                            Failure::input(format!("{}: {e}", file.display()))
                         }
                     }
                 })?;
@@ -148,29 +148,29 @@ impl RetimeConfig {
                 let timing = grid_timing(&path, grid);
                 (path, timing, format!("waypoints {}", file.display()))
             }
-            _ => return Err(CliError::input("give exactly one of --case, --trajectory and --waypoints")),
+            _ => return Err(Failure::input("give exactly one of --case, --trajectory and --waypoints")),
         };
         let mut limits = RetimeLimits::of(&model);
         if let Some(f) = a.force_max {
             if !(f.is_finite() && f > 0.0) {
-                return Err(CliError::input(format!("--force-max must be a finite number > 0 N, found {f}")));
+                return Err(Failure::input(format!("--force-max must be a finite number > 0 N, found {f}")));
             }
             limits.force = Some([-f, f]);
         }
         if let Some(v) = a.speed_max {
             if !(v.is_finite() && v > 0.0) {
-                return Err(CliError::input(format!("--speed-max must be a finite number > 0 m/s, found {v}")));
+                return Err(Failure::input(format!("--speed-max must be a finite number > 0 m/s, found {v}")));
             }
             limits.speed = Some(v);
         }
         limits.validate().map_err(|e| match e {
-            RetimeError::NoLimits => CliError::input(
+            RetimeError::NoLimits => Failure::input(
                 "no limit to retime against: give --force-max, --speed-max, or a platform file with [limits] force or speed_max",
             ),
-            other => CliError::input(other),
+            other => Failure::input(other),
         })?;
         if !(a.dt.is_finite() && a.dt > 0.0) {
-            return Err(CliError::input(format!("--dt must be a finite number > 0 s, found {}", a.dt)));
+            return Err(Failure::input(format!("--dt must be a finite number > 0 s, found {}", a.dt)));
         }
         if let Some(p) = &a.plot {
             check_plot_path(p)?;
@@ -227,8 +227,8 @@ fn write_row<W: Write>(w: &mut W, r: &RetimedSample) -> std::io::Result<()> {
 
 /// `sgp retime`: exit 0, or 1 when the path has no timing within the
 /// limits (or, with `--check`, when the given timing breaks one).
-pub fn run(config: &RetimeConfig) -> Result<u8, CliError> {
-    let mut rws = RetimeWorkspace::new(&config.model, config.grid).map_err(CliError::input)?;
+pub fn run(config: &RetimeConfig) -> Result<u8, Failure> {
+    let mut rws = RetimeWorkspace::new(&config.model, config.grid).map_err(Failure::input)?;
     if config.check {
         return run_check(config, &mut rws);
     }
@@ -244,12 +244,12 @@ pub fn run(config: &RetimeConfig) -> Result<u8, CliError> {
             eprintln!("no timing written");
             return Ok(INFEASIBLE);
         }
-        Err(e @ RetimeError::NotVerified { .. }) => return Err(CliError::input(format!("{e} (--grid)"))),
-        Err(e) => return Err(CliError::runtime(e)),
+        Err(e @ RetimeError::NotVerified { .. }) => return Err(Failure::input(format!("{e} (--grid)"))),
+        Err(e) => return Err(Failure::runtime(e)),
     };
     let mut out = open_output(config.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
-    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
+    let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     writeln!(out, "{}", header()).map_err(io)?;
     for r in &rows {
         write_row(&mut out, r).map_err(io)?;
@@ -282,16 +282,16 @@ pub fn run(config: &RetimeConfig) -> Result<u8, CliError> {
     }
     if let Some(path) = &config.plot {
         let figure = RetimeFigure { title: &config.title, rws: &rws, rows: &rows, limits: config.limits };
-        write_figure(path, &figure).map_err(CliError::runtime)?;
+        write_figure(path, &figure).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }
     Ok(OK)
 }
 
-fn run_check(config: &RetimeConfig, rws: &mut RetimeWorkspace) -> Result<u8, CliError> {
-    let check = check_timing(&config.model, rws, &config.timing, &config.limits).map_err(CliError::runtime)?;
+fn run_check(config: &RetimeConfig, rws: &mut RetimeWorkspace) -> Result<u8, Failure> {
+    let check = check_timing(&config.model, rws, &config.timing, &config.limits).map_err(Failure::runtime)?;
     let mut out = open_output(config.out.as_deref())?;
-    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
+    let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     eprintln!("{}", config.title);
     match check.k_max {
         Some(k) => writeln!(out, "time_scale_max: {k:.6} (t -> t / k: k > 1 is faster than the input)"),

@@ -20,9 +20,9 @@ use sgp_core::simulate::{
 use sgp_core::trajectory::{load_trajectory, CASE_DURATION, POSE_NAMES, TRAJECTORY_HEADER};
 use sgp_core::{Case, Platform, LIMBS};
 
-use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::exit::{Failure, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
+use sgp_plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
 
 /// Arguments of `sgp simulate`.
 #[derive(Debug, Clone, Args)]
@@ -95,22 +95,22 @@ pub struct SimulateConfig {
 impl SimulateConfig {
     /// Validates the arguments: loads the platform, the reference and the
     /// force table, checks every number, builds the simulator.
-    pub fn from_args(a: &SimulateArgs) -> Result<Self, CliError> {
-        let platform: Platform = load_platform(&a.platform).map_err(CliError::input)?;
+    pub fn from_args(a: &SimulateArgs) -> Result<Self, Failure> {
+        let platform: Platform = load_platform(&a.platform).map_err(Failure::input)?;
         let (reference, what) = match (a.case, &a.trajectory) {
             (Some(n), None) => {
-                let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
+                let case = Case::new(n).ok_or_else(|| Failure::input(format!("no case {n} (1..7)")))?;
                 (Reference::Case(case), format!("case {n}, {}", case.title()))
             }
             (None, Some(path)) => {
-                let samples = load_trajectory(path).map_err(CliError::input)?;
+                let samples = load_trajectory(path).map_err(Failure::input)?;
                 let origin = path.display().to_string();
-                (Reference::Sampled(SampledTrajectory::new(samples, &origin).map_err(CliError::input)?), origin)
+                (Reference::Sampled(SampledTrajectory::new(samples, &origin).map_err(Failure::input)?), origin)
             }
-            _ => return Err(CliError::input("give exactly one of --case and --trajectory")),
+            _ => return Err(Failure::input("give exactly one of --case and --trajectory")),
         };
         if (a.kp.is_some() || a.kd.is_some()) && !a.feedforward {
-            return Err(CliError::input(
+            return Err(Failure::input(
                 "--kp and --kd set a PD loop on top of the feed-forward: they need --feedforward (not --tau)",
             ));
         }
@@ -120,7 +120,7 @@ impl SimulateConfig {
                 Ok(v)
             } else {
                 let want = if positive { "> 0" } else { ">= 0" };
-                Err(CliError::input(format!("{name} must be a finite number {want}, found {v}")))
+                Err(Failure::input(format!("{name} must be a finite number {want}, found {v}")))
             }
         };
         let dt = number("--dt (s)", a.dt.unwrap_or(DEFAULT_DT), true)?;
@@ -132,24 +132,24 @@ impl SimulateConfig {
         let duration = number("--duration (s)", a.duration.unwrap_or(span), true)?;
         if let Some(end) = reference.end() {
             if duration > span * (1.0 + 1e-12) {
-                return Err(CliError::input(format!(
+                return Err(Failure::input(format!(
                     "--duration {duration} s runs past the end of the reference {what}: its samples span [{t0}, {end}] s"
                 )));
             }
         }
         let steps = (duration / dt + 1e-9).floor();
         if steps < 1.0 {
-            return Err(CliError::input(format!("--duration {duration} s is shorter than one step of --dt {dt} s")));
+            return Err(Failure::input(format!("--duration {duration} s is shorter than one step of --dt {dt} s")));
         }
         if steps > 1e8 {
-            return Err(CliError::input(format!("{steps} steps (--duration / --dt) is more than 1e8")));
+            return Err(Failure::input(format!("{steps} steps (--duration / --dt) is more than 1e8")));
         }
         let mut label = String::new();
         let force = match &a.tau {
             Some(path) => {
-                let table = TauTable::load(path).map_err(CliError::input)?;
+                let table = TauTable::load(path).map_err(Failure::input)?;
                 if table.start() > t0 {
-                    return Err(CliError::input(format!(
+                    return Err(Failure::input(format!(
                         "{}: the forces start at t = {} s, after the simulation's start {t0} s (the reference's first sample)",
                         path.display(),
                         table.start()
@@ -178,7 +178,7 @@ impl SimulateConfig {
         let options = Options { dt, payload: Some(payload), tau_limit: a.tau_limit };
         let title = format!("{}: {what}; {label}", platform.name());
         let simulator = Simulator::new(platform, force, options).map_err(|e| {
-            CliError::input(match e {
+            Failure::input(match e {
                 SetupError::Dt(_) => format!("--dt: {e}"),
                 SetupError::TauLimit(_) => format!("--tau-limit: {e}"),
                 SetupError::Gain { name, .. } => format!("--{name}: {e}"),
@@ -258,10 +258,10 @@ struct Series {
 }
 
 /// `sgp simulate`. Returns 0, or 1 when the run stopped at an infeasible state.
-pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
+pub fn run(config: &SimulateConfig) -> Result<u8, Failure> {
     let mut out = open_output(config.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
-    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
+    let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     writeln!(out, "{}", header()).map_err(io)?;
     let mut sim = config.simulator.clone();
     let reference = &config.reference;
@@ -335,7 +335,7 @@ pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
         Err(e) => eprintln!("final status: {} ({e})", e.status()),
     }
     if let (Some(path), Some(s)) = (&config.plot, &series) {
-        write_plot(path, &config.title, s).map_err(CliError::runtime)?;
+        write_plot(path, &config.title, s).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }
     Ok(if result.is_ok() { OK } else { INFEASIBLE })

@@ -10,10 +10,10 @@ use sgp_core::platform_file::load_platform;
 use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, Solver};
 
-use crate::exit::{CliError, INFEASIBLE, OK};
+use crate::exit::{Failure, INFEASIBLE, OK};
 use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{write_plot, PlotData};
 use crate::remote::RemoteSolver;
+use crate::solve_plot::{write_plot, PlotData};
 use crate::summary::Summary;
 use sgp_client::solver::{LocalSolver, SampleSolver};
 
@@ -91,21 +91,21 @@ pub struct SolveConfig {
 
 impl SolveConfig {
     /// Validates the arguments: loads the platform and the trajectory.
-    pub fn from_args(a: &SolveArgs) -> Result<Self, CliError> {
-        let platform = load_platform(&a.platform).map_err(CliError::input)?;
+    pub fn from_args(a: &SolveArgs) -> Result<Self, Failure> {
+        let platform = load_platform(&a.platform).map_err(Failure::input)?;
         let source = match (a.case, &a.trajectory) {
             (Some(n), None) => {
-                let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
+                let case = Case::new(n).ok_or_else(|| Failure::input(format!("no case {n} (1..7)")))?;
                 Source::Case(case, a.samples.map_or(CASE_SAMPLES, |n| n as usize))
             }
             (None, Some(path)) => {
-                let mut samples = load_trajectory(path).map_err(CliError::input)?;
+                let mut samples = load_trajectory(path).map_err(Failure::input)?;
                 if let Some(n) = a.samples {
                     samples.truncate(n as usize);
                 }
                 Source::File(path.clone(), samples)
             }
-            _ => return Err(CliError::input("give exactly one of --case and --trajectory")),
+            _ => return Err(Failure::input("give exactly one of --case and --trajectory")),
         };
         if let Some(p) = &a.plot {
             check_plot_path(p)?;
@@ -114,7 +114,7 @@ impl SolveConfig {
                 Source::File(_, samples) => samples.len(),
             };
             if n > MAX_PLOT_SAMPLES {
-                return Err(CliError::input(format!(
+                return Err(Failure::input(format!(
                     "--plot draws at most {MAX_PLOT_SAMPLES} samples, and this run has {n}: \
                      give fewer --samples, or no --plot (the CSV alone needs no more memory for more samples)"
                 )));
@@ -156,17 +156,17 @@ impl SolveConfig {
 
 /// Runs every sample through `solver`, writes the CSV, the summary and the plot.
 /// Returns the exit code: 0, or 1 when some samples are infeasible.
-pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u8, CliError> {
+pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u8, Failure> {
     let mut out = open_output(config.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
-    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
+    let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     let limited = config.platform.limits().is_some();
     write_solution_header_limits(&mut out, limited).map_err(io)?;
     let mut summary = Summary { limited, ..Summary::default() };
     let mut plot = config.plot.as_ref().map(|_| PlotData { title: config.title(), points: Vec::new() });
     for s in config.samples() {
         let s = &s;
-        let result = solver.try_solve(s).map_err(CliError::runtime)?;
+        let result = solver.try_solve(s).map_err(Failure::runtime)?;
         let status = result.as_ref().map_err(|f| f.status());
         if limited {
             let check = solver.last_limits();
@@ -185,18 +185,18 @@ pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u
     eprintln!("{}", config.title());
     eprint!("{summary}");
     if let (Some(path), Some(data)) = (&config.plot, &plot) {
-        write_plot(path, data).map_err(CliError::runtime)?;
+        write_plot(path, data).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }
     Ok(if summary.failed() > 0 { INFEASIBLE } else { OK })
 }
 
 /// `sgp solve`: with the local solver, or through the daemon.
-pub fn run(config: &SolveConfig) -> Result<u8, CliError> {
+pub fn run(config: &SolveConfig) -> Result<u8, Failure> {
     match &config.remote {
         None => run_with(config, &mut LocalSolver::new(config.platform.clone(), config.solver)),
         Some(remote) => {
-            let connection = remote.connect().map_err(CliError::runtime)?;
+            let connection = remote.connect().map_err(Failure::runtime)?;
             run_with(config, &mut RemoteSolver::new(connection, remote.timeout))
         }
     }

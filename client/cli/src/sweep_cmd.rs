@@ -13,7 +13,7 @@ use std::process::Command;
 
 use clap::Args;
 
-use crate::exit::{CliError, BAD_INPUT, OK, RUNTIME};
+use crate::exit::{Failure, BAD_INPUT, OK, RUNTIME};
 
 /// The interpreter when neither `--python` nor `SGP_PYTHON` names one.
 pub const DEFAULT_PYTHON: &str = "python3";
@@ -63,16 +63,16 @@ impl SweepConfig {
     /// Checks what can be checked here (the file is readable, the
     /// scheduler's address has its form); the file's contents are checked
     /// by `sgp.sweep`, which names line and key.
-    pub fn from_args(a: &SweepArgs) -> Result<Self, CliError> {
+    pub fn from_args(a: &SweepArgs) -> Result<Self, Failure> {
         std::fs::metadata(&a.config)
-            .map_err(|e| CliError::input(format!("{}: cannot read: {e}", a.config.display())))?;
+            .map_err(|e| Failure::input(format!("{}: cannot read: {e}", a.config.display())))?;
         if let Some(s) = &a.scheduler {
             let ok = s
                 .strip_prefix("tcp://")
                 .and_then(|hp| hp.rsplit_once(':'))
                 .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok_and(|p| p > 0));
             if !ok {
-                return Err(CliError::input(format!("--scheduler `{s}`: expected tcp://HOST:PORT")));
+                return Err(Failure::input(format!("--scheduler `{s}`: expected tcp://HOST:PORT")));
             }
         }
         let python = a
@@ -99,11 +99,11 @@ impl SweepConfig {
 }
 
 /// The modules the sweep imports, and what to install when one is missing.
-fn preflight(c: &SweepConfig) -> Result<(), CliError> {
+fn preflight(c: &SweepConfig) -> Result<(), Failure> {
     let modules = if c.dask { "sgp.sweep, sgp._sgp, distributed, pyarrow" } else { "sgp.sweep, sgp._sgp, pyarrow" };
     let py = c.python.display();
     let out = Command::new(&c.python).args(["-c", &format!("import {modules}")]).output().map_err(|e| {
-        CliError::runtime(format!(
+        Failure::runtime(format!(
             "cannot run the Python interpreter `{py}`: {e} (give one with --python or SGP_PYTHON)"
         ))
     })?;
@@ -128,29 +128,29 @@ fn preflight(c: &SweepConfig) -> Result<(), CliError> {
         || format!("cannot import {modules}: {}", stderr.lines().last().unwrap_or("")),
         |m| format!("has no module `{m}`"),
     );
-    Err(CliError::runtime(format!(
+    Err(Failure::runtime(format!(
         "`{py}` {what}: install it with `{install}`, or name another interpreter with --python"
     )))
 }
 
 /// Runs `python -m sgp.sweep`; its exit code, one of the table's.
-pub fn run(c: &SweepConfig) -> Result<u8, CliError> {
+pub fn run(c: &SweepConfig) -> Result<u8, Failure> {
     preflight(c)?;
     let status = Command::new(&c.python)
         .args(&c.args)
         .status()
-        .map_err(|e| CliError::runtime(format!("cannot run `{}`: {e}", c.python.display())))?;
+        .map_err(|e| Failure::runtime(format!("cannot run `{}`: {e}", c.python.display())))?;
     match status.code() {
         Some(code) if (0..=255).contains(&code) && [OK, BAD_INPUT, RUNTIME].contains(&(code as u8)) => {
             // The sweep printed its own message.
             if code == 0 {
                 Ok(OK)
             } else {
-                Err(CliError::quiet(code as u8))
+                Err(Failure::quiet(code as u8))
             }
         }
-        Some(code) => Err(CliError::runtime(format!("`{} -m sgp.sweep` exited with {code}", c.python.display()))),
-        None => Err(CliError::runtime(format!("`{} -m sgp.sweep` was killed by a signal", c.python.display()))),
+        Some(code) => Err(Failure::runtime(format!("`{} -m sgp.sweep` exited with {code}", c.python.display()))),
+        None => Err(Failure::runtime(format!("`{} -m sgp.sweep` was killed by a signal", c.python.display()))),
     }
 }
 

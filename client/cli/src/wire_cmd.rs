@@ -12,7 +12,7 @@ use sgp_core::Status;
 use sgp_ipc::wire::{self, cue_slot, Field, Kind, Scalar, CUE_FLAG_BITS, STRUCTS};
 use sgp_ipc::{attributes, service};
 
-use crate::exit::{CliError, OK};
+use crate::exit::{Failure, OK};
 
 /// Output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -275,7 +275,7 @@ pub fn python() -> String {
 }
 
 /// `sgp wire`.
-pub fn run(a: &WireArgs) -> Result<u8, CliError> {
+pub fn run(a: &WireArgs) -> Result<u8, Failure> {
     match a.format {
         WireFormat::Json => print!("{}", json()),
         WireFormat::Python => print!("{}", python()),

@@ -22,10 +22,10 @@ use sgp_core::reach::{axis, classify_all, Cell, Reach, DEFAULT_MAX_CONDITION};
 use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, LIMBS};
 
-use crate::exit::{CliError, OK};
+use crate::exit::{Failure, OK};
 use crate::heatmap::HeatMap;
 use crate::output::{create_out_dir, open_output, OutputError};
-use crate::plot::{short, write_figure};
+use sgp_plot::{short, write_figure};
 
 /// Arguments of `sgp workspace`.
 #[derive(Debug, Clone, Args)]
@@ -85,8 +85,8 @@ pub struct WorkspaceArgs {
 }
 
 /// `n` finite numbers separated by commas, for option `--name`.
-pub fn numbers<const N: usize>(name: &str, text: &str) -> Result<[f64; N], CliError> {
-    let bad = |why: &str| CliError::input(format!("--{name} `{text}`: {why}"));
+pub fn numbers<const N: usize>(name: &str, text: &str) -> Result<[f64; N], Failure> {
+    let bad = |why: &str| Failure::input(format!("--{name} `{text}`: {why}"));
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != N {
         return Err(bad(&format!("expected {N} numbers separated by commas")));
@@ -101,10 +101,10 @@ pub fn numbers<const N: usize>(name: &str, text: &str) -> Result<[f64; N], CliEr
     Ok(out)
 }
 
-fn range(name: &str, text: &str) -> Result<(f64, f64), CliError> {
+fn range(name: &str, text: &str) -> Result<(f64, f64), Failure> {
     let [lo, hi] = numbers::<2>(name, text)?;
     if lo >= hi {
-        return Err(CliError::input(format!("--{name} `{text}`: MIN must be below MAX")));
+        return Err(Failure::input(format!("--{name} `{text}`: MIN must be below MAX")));
     }
     Ok((lo, hi))
 }
@@ -164,11 +164,11 @@ fn tally(cells: &[Cell]) -> String {
 }
 
 /// Runs `sgp workspace`.
-pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
-    let model = load_platform(&a.platform).map_err(CliError::input)?;
+pub fn run(a: &WorkspaceArgs) -> Result<u8, Failure> {
+    let model = load_platform(&a.platform).map_err(Failure::input)?;
     let [nx, ny] = numbers::<2>("grid", &a.grid)?;
     if !(nx.fract() == 0.0 && ny.fract() == 0.0 && (1.0..=2000.0).contains(&nx) && (1.0..=2000.0).contains(&ny)) {
-        return Err(CliError::input(format!("--grid `{}`: two whole numbers in 1..=2000", a.grid)));
+        return Err(Failure::input(format!("--grid `{}`: two whole numbers in 1..=2000", a.grid)));
     }
     let (nx, ny) = (nx as usize, ny as usize);
     let (dx, dy) = default_ranges(&model);
@@ -181,12 +181,12 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
     };
     let reference: Option<(String, Vec<Sample>)> = match (a.case, &a.trajectory) {
         (Some(n), _) => {
-            let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
+            let case = Case::new(n).ok_or_else(|| Failure::input(format!("no case {n} (1..7)")))?;
             Some((format!("case {n}"), case.samples(CASE_SAMPLES)))
         }
         (None, Some(p)) => {
             let name = p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned());
-            Some((name, load_trajectory(p).map_err(CliError::input)?))
+            Some((name, load_trajectory(p).map_err(Failure::input)?))
         }
         (None, None) => None,
     };
@@ -203,10 +203,10 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
         vec![Case::new(1).map_or(1.0, |c| c.samples(1)[0].x[2])]
     };
     if let Some(z) = zs.iter().find(|z| !z.is_finite()) {
-        return Err(CliError::input(format!("--z {z} is not finite")));
+        return Err(Failure::input(format!("--z {z} is not finite")));
     }
     if !(a.max_condition.is_finite() && a.max_condition >= 1.0) {
-        return Err(CliError::input(format!("--max-condition {} must be a finite number >= 1", a.max_condition)));
+        return Err(Failure::input(format!("--max-condition {} must be a finite number >= 1", a.max_condition)));
     }
     let at = a.at.as_deref().map(|t| numbers::<3>("at", t)).transpose()?;
     let (rr, pr) = (range("roll", &a.roll)?, range("pitch", &a.pitch)?);
@@ -259,7 +259,7 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
                 path_name: reference.as_ref().map(|(n, _)| n.clone()).unwrap_or_default(),
             };
             let file = a.out.join(format!("xy_o{}_z{}.svg", j + 1, k + 1));
-            write_figure(&file, &map).map_err(|e| CliError::from(OutputError::Plot(e)))?;
+            write_figure(&file, &map).map_err(|e| Failure::from(OutputError::Plot(e)))?;
         }
     }
     if let Some([px, py, pz]) = at {
@@ -285,7 +285,7 @@ pub fn run(a: &WorkspaceArgs) -> Result<u8, CliError> {
             path: Vec::new(),
             path_name: String::new(),
         };
-        write_figure(&a.out.join("rp.svg"), &map).map_err(|e| CliError::from(OutputError::Plot(e)))?;
+        write_figure(&a.out.join("rp.svg"), &map).map_err(|e| Failure::from(OutputError::Plot(e)))?;
     }
     eprintln!("written to {}", a.out.display());
     Ok(OK)

@@ -3,17 +3,14 @@
 //! Every run uses its own service name, in its own process group, under a
 //! watchdog that kills the whole group after 60 s.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
+use std::process::Output;
 use std::time::Duration;
 
+mod common;
+use common::{require_sgpd, sgp_within, stderr, stdout};
+
 use sgp_ipc::latency::read_hgrm;
-
-const WATCHDOG: Duration = Duration::from_secs(60);
-
-fn require_sgpd() {
-    sgp_tests::require_sgpd(Path::new(env!("CARGO_BIN_EXE_sgp")));
-}
 
 fn service(name: &str) -> String {
     format!("sgp-test/bench-cli/{}/{name}", std::process::id())
@@ -23,16 +20,14 @@ fn dir(name: &str) -> PathBuf {
     sgp_tests::scratch_dir("bench-cli", name)
 }
 
-/// Runs `sgp ARGS` in a process group of its own; kills the group after the watchdog's time.
+/// Runs `sgp ARGS` under the watchdog, `sgpd` beside it.
 fn sgp(args: &[&str]) -> Output {
     require_sgpd();
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sgp"));
-    cmd.args(args);
-    sgp_tests::output_within(cmd, &format!("sgp {args:?}"), WATCHDOG)
+    sgp_within(args)
 }
 
 fn text(o: &Output) -> (String, String) {
-    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (stdout(o), stderr(o))
 }
 
 #[test]

@@ -5,45 +5,15 @@
 //! exit 2 with file, line and column.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn data(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
-}
-
-fn sgp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sgp-cli-cue-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn write_tmp(name: &str, text: &str) -> PathBuf {
-    let path = tmp(name);
-    std::fs::write(&path, text).unwrap();
-    path
-}
+mod common;
+use common::{data, parse_file, sgp, stderr, tmp, write_tmp};
 
 /// desk6 with its test limits, a `[home]` at the cueing tests' neutral pose and `cueing` lines.
 fn desk6(cueing: &str) -> PathBuf {
     let text = std::fs::read_to_string(data("desk6_limits.toml")).unwrap();
     let text = format!("{text}\n[home]\npose = [0.0, 0.0, 0.21, 0.0, 0.0, 0.0]\n\n[cueing]\n{cueing}\n");
     write_tmp(&format!("desk6-{:x}.toml", text.len()), &text)
-}
-
-/// A CSV as its header and rows of fields.
-fn parse(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
-    (header, lines.map(|l| l.split(',').map(str::to_string).collect()).collect())
 }
 
 fn col<'a>(t: &'a (Vec<String>, Vec<Vec<String>>), name: &str) -> impl Iterator<Item = &'a str> + 'a {
@@ -73,7 +43,7 @@ fn the_output_is_a_trajectory_that_solve_finds_within_every_limit() {
         assert_eq!(run.status.code(), Some(0), "{err}");
         assert!(err.contains("violations: none"), "{err}");
         assert!(err.contains("fidelity: specific-force RMSE"), "{err}");
-        let table = parse(&out);
+        let table = parse_file(&out);
         assert_eq!(table.1.len(), 501);
         assert!(col(&table, "status").all(|s| s == "ok"));
         assert!(col(&table, "limit").all(str::is_empty));
@@ -84,7 +54,7 @@ fn the_output_is_a_trajectory_that_solve_finds_within_every_limit() {
             sgp(&["solve", "--platform", p, "--trajectory", out.to_str().unwrap(), "--out", solved.to_str().unwrap()]);
         assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
         assert!(stderr(&run).contains("limits: none broken"), "{}", stderr(&run));
-        let s = parse(&solved);
+        let s = parse_file(&solved);
         assert!(col(&s, "status").all(|v| v == "ok"));
         assert!(col(&s, "limit").all(str::is_empty));
         for i in 1..=6 {
@@ -128,7 +98,7 @@ fn samples_out_of_stroke_carry_their_status() {
     ]);
     assert_eq!(run.status.code(), Some(1), "{}", stderr(&run));
     assert!(stderr(&run).contains("out_of_stroke: "), "{}", stderr(&run));
-    let table = parse(&out);
+    let table = parse_file(&out);
     let bad: Vec<usize> = col(&table, "status").enumerate().filter(|(_, s)| *s != "ok").map(|(k, _)| k).collect();
     assert!(!bad.is_empty());
     assert!(bad.iter().all(|&k| table.1[k][table.0.iter().position(|h| h == "tau1").unwrap()].is_empty()));
@@ -137,7 +107,7 @@ fn samples_out_of_stroke_carry_their_status() {
     let run =
         sgp(&["solve", "--platform", p, "--trajectory", out.to_str().unwrap(), "--out", solved.to_str().unwrap()]);
     assert_eq!(run.status.code(), Some(1));
-    let s = parse(&solved);
+    let s = parse_file(&solved);
     assert!(col(&s, "status").eq(col(&table, "status")));
 }
 

@@ -3,53 +3,22 @@
 //! statuses of bad rows, the plot.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
 use sgp_core::csv_columns::load_columns;
 use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
 use sgp_core::platform_file::load_platform;
 
-fn data(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
-}
+mod common;
+use common::{data, parse_bytes, sgp, stderr, tmp, write_tmp};
 
 fn arg(p: &std::path::Path) -> &str {
     p.to_str().unwrap()
-}
-
-fn sgp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sgp-cli-forward-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-/// A CSV as its header and its rows of fields.
-fn parse(csv: &[u8]) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = String::from_utf8(csv.to_vec()).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
-    (header, lines.map(|l| l.split(',').map(str::to_string).collect()).collect())
 }
 
 /// Column `name` of a parsed table, as numbers.
 fn column(table: &(Vec<String>, Vec<Vec<String>>), name: &str) -> Vec<f64> {
     let j = table.0.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {:?}", table.0));
     table.1.iter().map(|r| r[j].parse::<f64>().unwrap_or_else(|_| panic!("{name}: {:?}", r[j]))).collect()
-}
-
-/// Writes `text` to a temporary file named `name`.
-fn write_tmp(name: &str, text: &str) -> PathBuf {
-    let path = tmp(name);
-    std::fs::write(&path, text).unwrap();
-    path
 }
 
 /// Every number field reads back and prints as the same text (the
@@ -94,14 +63,14 @@ fn fk_args<'a>(platform: &'a str, lengths: &'a str, extra: &[&'a str]) -> Vec<&'
 fn fk_gives_back_the_trajectory_warm_and_cold() {
     let desk6 = data("desk6.toml");
     for (case, platform, rows) in [("case1", "tsai2000", 201), ("p1", arg(&desk6), 401)] {
-        let reference = parse(&std::fs::read(data(&format!("{case}.csv"))).unwrap());
+        let reference = parse_bytes(&std::fs::read(data(&format!("{case}.csv"))).unwrap());
         let kin = data(&format!("{case}_kin.csv"));
         for extra in [&[][..], &["--cold"][..]] {
             let out = sgp(&fk_args(platform, arg(&kin), extra));
             let err = stderr(&out);
             assert_eq!(out.status.code(), Some(0), "{err}");
             assert!(err.contains(&format!("rows: {rows} ({rows} ok, 0 failed)")), "{err}");
-            let table = parse(&out.stdout);
+            let table = parse_bytes(&out.stdout);
             let mut want = vec!["t"];
             want.extend(POSE);
             want.extend(RATE);
@@ -135,7 +104,7 @@ fn fk_output_is_the_library_answer_bit_for_bit() {
     let (desk6, kin) = (data("desk6.toml"), data("p1_kin.csv"));
     let out = sgp(&fk_args(arg(&desk6), arg(&kin), &[]));
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let (header, rows) = parse(&out.stdout);
+    let (header, rows) = parse_bytes(&out.stdout);
     assert_full_precision(&rows, 0..header.len() - 2);
     // The same numbers, from the library in this process.
     let model = load_platform(arg(&desk6)).unwrap();
@@ -162,7 +131,7 @@ fn fk_output_is_the_library_answer_bit_for_bit() {
 #[test]
 fn fk_of_lengths_only_writes_the_pose_and_starts_from_guess() {
     // Only t and d1..d6 of case1, the columns shuffled.
-    let kin = parse(&std::fs::read(data("case1_kin.csv")).unwrap());
+    let kin = parse_bytes(&std::fs::read(data("case1_kin.csv")).unwrap());
     let mut text = String::from("d3,d1,t,d2,d6,d5,d4\n");
     for r in &kin.1[..20] {
         text += &format!("{},{},{},{},{},{},{}\n", r[3], r[1], r[0], r[2], r[6], r[5], r[4]);
@@ -172,9 +141,9 @@ fn fk_of_lengths_only_writes_the_pose_and_starts_from_guess() {
     let out = sgp(&["fk", "--lengths", arg(&path), "--out", arg(&out_path), "--guess", "-1.4,0.1,1.1,0,0,0"]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(out.stdout.is_empty());
-    let table = parse(&std::fs::read(&out_path).unwrap());
+    let table = parse_bytes(&std::fs::read(&out_path).unwrap());
     assert_eq!(table.0, ["t", "x", "y", "z", "phi_x", "phi_y", "phi_z", "iterations", "status"]);
-    let reference = parse(&std::fs::read(data("case1.csv")).unwrap());
+    let reference = parse_bytes(&std::fs::read(data("case1.csv")).unwrap());
     for c in POSE {
         for (g, w) in column(&table, c).iter().zip(&column(&reference, c)[..20]) {
             assert!((g - w).abs() <= 1e-10, "{c}: {g} vs {w}");
@@ -186,7 +155,7 @@ fn fk_of_lengths_only_writes_the_pose_and_starts_from_guess() {
     // after it follow from there.
     let out = sgp(&["fk", "--lengths", arg(&path), "--guess", "-1.5,0,-0.3,0,0,0"]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let table = parse(&out.stdout);
+    let table = parse_bytes(&out.stdout);
     let z = column(&table, "z");
     assert!((z[0] - (0.8 - column(&reference, "z")[0])).abs() <= 1e-10, "{}", z[0]);
     assert!(z.iter().all(|&z| z < 0.0), "{z:?}");
@@ -282,7 +251,7 @@ fn fk_bad_rows_get_their_status_and_exit_1() {
         let out = sgp(&args);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(1), "{err}");
-        let (header, rows) = parse(&out.stdout);
+        let (header, rows) = parse_bytes(&out.stdout);
         assert_eq!(rows.len(), 201);
         let status = |line: usize| rows[line - 2].last().unwrap().as_str();
         assert_eq!(status(5), "non_finite_input");
@@ -337,8 +306,8 @@ fn fk_plot_and_output_problems() {
 /// same columns plus `status`, every row ok, per column max |error| over
 /// max |reference| <= 1e-9. Returns the worst such ratio.
 fn check_forward_against_reference(out: &[u8], reference: &str) -> f64 {
-    let (header, rows) = parse(out);
-    let (ref_header, ref_rows) = parse(&std::fs::read(data(reference)).unwrap());
+    let (header, rows) = parse_bytes(out);
+    let (ref_header, ref_rows) = parse_bytes(&std::fs::read(data(reference)).unwrap());
     assert_eq!(header[..header.len() - 1], ref_header[..]);
     assert_eq!(header.last().unwrap(), "status");
     assert_eq!(rows.len(), ref_rows.len());
@@ -369,7 +338,7 @@ fn forward_matches_the_reference() {
         assert!(err.contains("worst condition: platform system"), "{err}");
         let worst = check_forward_against_reference(&out.stdout, &format!("fd/{case}_fd_out.csv"));
         println!("{case}: worst column error {worst:.1e} of the column's largest |value|");
-        let (header, rows) = parse(&out.stdout);
+        let (header, rows) = parse_bytes(&out.stdout);
         assert_full_precision(&rows, 0..header.len() - 1);
     }
 }
@@ -434,7 +403,7 @@ fn forward_bad_rows_get_their_status_and_exit_1() {
     let out = sgp(&["forward", "--input", arg(&path)]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(1), "{err}");
-    let (header, rows) = parse(&out.stdout);
+    let (header, rows) = parse_bytes(&out.stdout);
     assert_eq!(rows.len(), 201);
     let status = |line: usize| rows[line - 2].last().unwrap().as_str();
     assert_eq!(

@@ -11,15 +11,14 @@ use std::process::Output;
 
 use sgp_tests::{count, data, exclusive, parse_kv, watchdog, Scope};
 
+mod common;
+use common::stderr;
+
 const KINDS: [&str; 3] = ["inverse", "forward", "fk"];
 const WINDOWS: [u64; 3] = [1, 7, 64];
 
 fn kv(out: &Output) -> HashMap<String, String> {
     parse_kv(&String::from_utf8_lossy(&out.stdout))
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 /// Requests of `window` samples: about 1500 samples (more than the seven

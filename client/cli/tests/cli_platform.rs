@@ -2,27 +2,11 @@
 //! content hash as text and as JSON, the summary, the exit code of a bad
 //! platform.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
 use sgp_core::identity::HASH_SCHEME;
 use sgp_core::platform_file::load_platform;
 
-fn data(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
-}
-
-fn sgp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
-}
-
-fn stdout(out: &Output) -> String {
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{data, sgp, stderr, stdout};
 
 /// The pinned hashes (also in shared/core/tests/identity.rs).
 const TSAI2000_HASH: &str = "2a4bcacadc4927a48836732d9568dc3ec1d0d6ded4f49487d0023b5e10d0a27d";

@@ -4,22 +4,8 @@
 //! bends of a hand-computed pose, the verdicts' text, a self-contained page,
 //! and bad arguments.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn data(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
-}
-
-fn sgp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sgp-cli-report-{}", std::process::id())).join(name);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+mod common;
+use common::{data, sgp, tmp_dir};
 
 /// Runs `sgp report ARGS --out DIR`; returns figures.csv as (header, rows).
 fn report(dir: &std::path::Path, args: &[&str]) -> (Vec<String>, Vec<Vec<String>>) {
@@ -49,7 +35,7 @@ fn col(header: &[String], name: &str) -> usize {
 
 #[test]
 fn the_peak_forces_of_case_1_are_those_of_sgp_solve() {
-    let (header, rows) = report(&tmp("case1"), &["--case", "1"]);
+    let (header, rows) = report(&tmp_dir("case1"), &["--case", "1"]);
     assert_eq!(rows.len(), 6);
     let solve = sgp(&["solve", "--case", "1"]);
     assert!(solve.status.success());
@@ -86,7 +72,7 @@ fn the_joint_bends_of_a_hand_computed_pose() {
     let n = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
     let universal = (e[2] / n).acos();
     let spherical = ((e[0] * s + e[2] * c) / n).acos();
-    let dir = tmp("pose");
+    let dir = tmp_dir("pose");
     let file = dir.join("pose.csv");
     let header = "t,x,y,z,phi_x,phi_y,phi_z,vx,vy,vz,dphi_x,dphi_y,dphi_z,ax,ay,az,ddphi_x,ddphi_y,ddphi_z";
     std::fs::write(&file, format!("{header}\n0.0,-1.5,0.0,1.0,0.0,{q:?},0.0{}\n", ",0.0".repeat(12))).unwrap();
@@ -98,7 +84,7 @@ fn the_joint_bends_of_a_hand_computed_pose() {
 
 #[test]
 fn the_verdicts_name_value_limit_and_share() {
-    let dir = tmp("verdicts");
+    let dir = tmp_dir("verdicts");
     let plat = data("tsai2000_limits.toml");
     let (header, rows) = report(&dir, &["--platform", plat.to_str().unwrap(), "--case", "1"]);
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
@@ -113,7 +99,7 @@ fn the_verdicts_name_value_limit_and_share() {
     let row = |l: &str| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect::<Vec<f64>>();
     let peak = reference.lines().skip(1).map(row).max_by(|a, b| a[tau4].abs().total_cmp(&b[tau4].abs())).unwrap();
     assert_eq!(peak[0], t_force, "the reference's peak abs(tau4) is elsewhere");
-    let at = |t: f64| format!("case 1, linear motion, t = {} s", sgp_cli::plot::short(t));
+    let at = |t: f64| format!("case 1, linear motion, t = {} s", sgp_plot::short(t));
     let force = format!("| force | 15.3 N, limb 4 | {} | 20 N | 76 % | ok |", at(t_force));
     assert!(md.contains(&force), "{force}\n{md}");
     let speed = format!("| speed | 1.032 m/s, limb 4 | {} | 1.5 m/s | 69 % | ok |", at(t_speed));
@@ -129,14 +115,14 @@ fn the_verdicts_name_value_limit_and_share() {
     assert!(html.contains("<a href=\"#run1\">case 1, linear motion</a>") && html.contains("<h2 id=\"run1\">"));
     assert!(html.contains("<h2 id=\"verdicts\">") && md.contains("[case 1, linear motion](#run1)"));
     // Samples out of stroke fail the stroke verdict (case 7 leaves it).
-    let dir7 = tmp("case7");
+    let dir7 = tmp_dir("case7");
     report(&dir7, &["--platform", plat.to_str().unwrap(), "--case", "7"]);
     let md = std::fs::read_to_string(dir7.join("report.md")).unwrap();
     let line = md.lines().find(|l| l.starts_with("| stroke |")).unwrap();
     assert!(line.contains("; 146 samples out of stroke |") && line.ends_with("| EXCEEDED |"), "{line}");
     assert!(md.contains("201 samples, 55 solved (failed: 146 out_of_stroke)"), "{md}");
     // A payload needs more force.
-    let heavy = tmp("heavy");
+    let heavy = tmp_dir("heavy");
     report(&heavy, &["--platform", plat.to_str().unwrap(), "--case", "1", "--payload-mass", "1.0"]);
     let md = std::fs::read_to_string(heavy.join("report.md")).unwrap();
     assert!(md.contains("| force | ") && !md.contains("| force | 15.3 N"), "{md}");
@@ -144,7 +130,7 @@ fn the_verdicts_name_value_limit_and_share() {
 
 #[test]
 fn bad_arguments_are_refused_with_exit_2() {
-    let out = tmp("bad");
+    let out = tmp_dir("bad");
     let o = sgp(&["report", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     let o = sgp(&["report", "--case", "1", "--payload-mass", "-1", "--out", out.to_str().unwrap()]);

@@ -4,25 +4,9 @@
 //! malformed waypoints.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn data(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
-}
-
-fn sgp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sgp-retime-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn text(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{data, sgp, stderr, tmp};
 
 /// A platform file: `base` with `[limits]` appended and its platform mass
 /// `mass` replaced by `heavier` (the payload carried in the mass, for
@@ -43,7 +27,7 @@ fn platform_file(name: &str, base: &str, limits: &str, mass: &str, heavier: &str
 /// with limits): every sample ok, no limit broken, every |tau_i| <= force x (1 + 1e-6).
 fn assert_solved_within(retimed: &std::path::Path, check: &std::path::Path, force: f64) -> usize {
     let out = sgp(&["solve", "--platform", check.to_str().unwrap(), "--trajectory", retimed.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", text(&out));
+    assert!(out.status.success(), "{}", stderr(&out));
     let csv = String::from_utf8(out.stdout).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -127,8 +111,8 @@ fn retimed_paths_solve_within_the_limits_on_both_platforms_with_and_without_payl
                 "--out",
                 out_file.to_str().unwrap(),
             ]);
-            assert!(out.status.success(), "{name} {source}: {}", text(&out));
-            let summary = text(&out);
+            assert!(out.status.success(), "{name} {source}: {}", stderr(&out));
+            let summary = stderr(&out);
             assert!(summary.contains("duration: "), "{summary}");
             let rows = assert_solved_within(&out_file, &check, force);
             assert!(rows > 100, "{name} {source}: {rows} rows");
@@ -163,7 +147,7 @@ fn waypoints_are_retimed_and_malformed_ones_name_their_line() {
         "--plot",
         plot.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", text(&out));
+    assert!(out.status.success(), "{}", stderr(&out));
     let check = platform_file(
         "w_check.toml",
         "tsai2000.toml",
@@ -195,8 +179,8 @@ fn waypoints_are_retimed_and_malformed_ones_name_their_line() {
         let f = tmp(name);
         std::fs::write(&f, body).unwrap();
         let out = sgp(&["retime", "--waypoints", f.to_str().unwrap(), "--force-max", "40"]);
-        assert_eq!(out.status.code(), Some(2), "{name}: {}", text(&out));
-        assert!(text(&out).contains(want), "{name}: {}", text(&out));
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", stderr(&out));
+        assert!(stderr(&out).contains(want), "{name}: {}", stderr(&out));
         assert!(out.stdout.is_empty());
     }
 }
@@ -206,32 +190,36 @@ fn an_infeasible_path_exits_1_and_writes_no_rows() {
     let out_file = tmp("infeasible.csv");
     // Case 6 needs 25.5 N at rest on tsai2000.
     let out = sgp(&["retime", "--case", "6", "--force-max", "20", "--out", out_file.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
-    assert!(text(&out).contains("infeasible: grid point"), "{}", text(&out));
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("infeasible: grid point"), "{}", stderr(&out));
     assert!(!out_file.exists(), "nothing that looks feasible is written");
     // Through a singular pose (tsai2000 at z = 0.4 m, the spline's midpoint:
     // grid point 500 of 1001; near it the forces grow past any limit).
     let line = tmp("singular.csv");
     std::fs::write(&line, "t,x,y,z,phi_x,phi_y,phi_z\n0,0,0,0.3,0,0,0\n1,0,0,0.5,0,0,0\n").unwrap();
     let out = sgp(&["retime", "--waypoints", line.to_str().unwrap(), "--force-max", "1e9", "--grid", "1001"]);
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
-    assert!(text(&out).contains("grid point 500 (s = 0.5)") && text(&out).contains("singular_pose"), "{}", text(&out));
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("grid point 500 (s = 0.5)") && stderr(&out).contains("singular_pose"),
+        "{}",
+        stderr(&out)
+    );
     assert!(out.stdout.is_empty());
     // No limit at all.
     let out = sgp(&["retime", "--case", "1"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out).contains("no limit to retime against"), "{}", text(&out));
+    assert!(stderr(&out).contains("no limit to retime against"), "{}", stderr(&out));
 }
 
 #[test]
 fn check_reports_the_time_scale_and_the_first_breach() {
     let out = sgp(&["retime", "--case", "4", "--force-max", "22", "--check"]);
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let report = String::from_utf8(out.stdout).unwrap();
     assert!(report.contains("time_scale_max: 0.83"), "{report}");
     assert!(report.contains("first_breach: sample ") && report.contains("force_limb"), "{report}");
     let out = sgp(&["retime", "--case", "4", "--force-max", "30", "--check"]);
-    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let report = String::from_utf8(out.stdout).unwrap();
     assert!(report.contains("executable: 100.00 %") && report.contains("first_breach: none"), "{report}");
 }

@@ -2,37 +2,13 @@
 //! case 1 reproduces the reference trajectory, a PD + payload run with its
 //! plot, a force table, an infeasible run (exit 1), bad inputs (exit 2).
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
+use common::{data, parse_csv, sgp, stderr, tmp};
 
 const CASE_DURATION: f64 = 2.0 * std::f64::consts::PI / 3.0;
 
-fn data(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
-}
-
-fn sgp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sgp-simulate-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn parse(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
-    (header, lines.map(|l| l.split(',').map(str::to_string).collect()).collect())
-}
-
 fn num(s: &str) -> f64 {
     s.parse().unwrap_or_else(|_| panic!("not a number: {s:?}"))
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 /// Runs the feed-forward of case 1 at 1/sub of the reference's spacing
@@ -42,9 +18,9 @@ fn replay_case_1(extra: &[&str], sub: usize) -> (f64, usize) {
     let dt = format!("{:?}", CASE_DURATION / (200 * sub) as f64);
     let out = sgp(&[&["simulate", "--case", "1", "--feedforward", "--dt", &dt], extra].concat());
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let (header, rows) = parse(&String::from_utf8(out.stdout.clone()).unwrap());
-    let (ref_header, ref_rows) = parse(&std::fs::read_to_string(data("case1.csv")).unwrap());
-    let (tau_header, tau_rows) = parse(&std::fs::read_to_string(data("case1_out.csv")).unwrap());
+    let (header, rows) = parse_csv(&String::from_utf8(out.stdout.clone()).unwrap());
+    let (ref_header, ref_rows) = parse_csv(&std::fs::read_to_string(data("case1.csv")).unwrap());
+    let (tau_header, tau_rows) = parse_csv(&std::fs::read_to_string(data("case1_out.csv")).unwrap());
     assert_eq!(header[..19], ref_header[..]);
     assert_eq!(header[19..25], tau_header[1..7]);
     assert_eq!(header[25], "status");
@@ -111,7 +87,7 @@ fn pd_with_a_payload_exits_0_and_plots_the_deviation() {
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(out.stdout.is_empty());
     assert!(err.contains("payload 0.3 kg") && err.contains("final status: ok"), "{err}");
-    let (_, rows) = parse(&std::fs::read_to_string(&csv).unwrap());
+    let (_, rows) = parse_csv(&std::fs::read_to_string(&csv).unwrap());
     assert_eq!(rows.len(), 2095, "2094 steps of 1 ms and the last state");
     let plot = std::fs::read_to_string(&svg).unwrap();
     assert!(plot.starts_with("<svg width=\"1100\" height=\"1200\""));
@@ -133,7 +109,7 @@ fn a_force_table_is_read_by_column_name_and_held() {
     let out = sgp(&["simulate", "--case", "1", "--tau", data("case1_out.csv").to_str().unwrap(), "--duration", "0.5"]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(0), "{err}");
-    let (_, rows) = parse(&String::from_utf8(out.stdout).unwrap());
+    let (_, rows) = parse_csv(&String::from_utf8(out.stdout).unwrap());
     assert_eq!(rows.len(), 501);
     // Zero-order hold: the forces of row 2 of the table (t = 0.01047 s) from then on.
     let table = std::fs::read_to_string(data("case1_out.csv")).unwrap();
@@ -150,7 +126,7 @@ fn an_infeasible_state_stops_the_run_with_exit_1() {
     let out = sgp(&["simulate", "--case", "1", "--tau", table.to_str().unwrap(), "--duration", "30"]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(1), "{err}");
-    let (_, rows) = parse(&String::from_utf8(out.stdout).unwrap());
+    let (_, rows) = parse_csv(&String::from_utf8(out.stdout).unwrap());
     let last = rows.last().unwrap();
     assert_ne!(last[25], "ok");
     assert!(rows[..rows.len() - 1].iter().all(|r| r[25] == "ok"));
@@ -257,7 +233,7 @@ fn the_platform_force_limit_saturates_the_simulated_forces() {
     std::fs::write(&plat, format!("{text}\n[limits]\nforce = [-15.0, 20.0]\n")).unwrap();
     let run = |p: &str| {
         let out = sgp(&["simulate", "--platform", p, "--case", "4", "--feedforward", "--kp", "1e4", "--kd", "100"]);
-        let (header, rows) = parse(&String::from_utf8(out.stdout.clone()).unwrap());
+        let (header, rows) = parse_csv(&String::from_utf8(out.stdout.clone()).unwrap());
         let first = header.iter().position(|h| h == "tau1").unwrap();
         let solved = rows.iter().filter(|r| !r[first].is_empty());
         let taus: Vec<f64> = solved.flat_map(|r| r[first..first + 6].iter().map(|v| num(v))).collect();

@@ -2,34 +2,16 @@
 //! reference, exit codes, error messages, plots.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn data(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
-}
-
-fn sgp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
-}
-
-fn parse(csv: &[u8]) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = String::from_utf8(csv.to_vec()).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(str::to_string).collect();
-    (header, lines.map(|l| l.split(',').map(str::to_string).collect()).collect())
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sgp-cli-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
+mod common;
+use common::{data, parse_bytes, sgp, tmp};
 
 /// Compares an `sgp solve` output with a reference `*_out.csv`: same
 /// columns plus `status`, every row ok, <= 1e-9 relative per column.
 fn check_against_reference(out: &[u8], reference: &str) {
-    let (header, rows) = parse(out);
-    let (ref_header, ref_rows) = parse(&std::fs::read(data(reference)).unwrap());
+    let (header, rows) = parse_bytes(out);
+    let (ref_header, ref_rows) = parse_bytes(&std::fs::read(data(reference)).unwrap());
     assert_eq!(header[..header.len() - 1], ref_header[..]);
     assert_eq!(header.last().unwrap(), "status");
     assert_eq!(rows.len(), ref_rows.len());
@@ -76,7 +58,7 @@ fn samples_and_out_file() {
     let out = sgp(&["solve", "--case", "3", "--samples", "11", "--out", path.to_str().unwrap()]);
     assert!(out.status.success());
     assert!(out.stdout.is_empty());
-    let (_, rows) = parse(&std::fs::read(&path).unwrap());
+    let (_, rows) = parse_bytes(&std::fs::read(&path).unwrap());
     assert_eq!(rows.len(), 11);
     let last_t: f64 = rows[10][0].parse().unwrap();
     assert!((last_t - 2.0 * std::f64::consts::PI / 3.0).abs() < 1e-15);
@@ -92,7 +74,7 @@ fn infeasible_samples_are_written_with_their_status_and_exit_1() {
     std::fs::write(&path, text).unwrap();
     let out = sgp(&["solve", "--trajectory", path.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
-    let (_, rows) = parse(&out.stdout);
+    let (_, rows) = parse_bytes(&out.stdout);
     assert_eq!(rows.len(), 7);
     assert_eq!(rows[5].last().unwrap(), "non_finite_input");
     assert_eq!(rows[6].last().unwrap(), "singular_pose");

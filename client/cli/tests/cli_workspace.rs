@@ -5,25 +5,13 @@
 //! `ok` within every limit, any other does not, for the reason its class
 //! names.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 use std::sync::OnceLock;
 
 use proptest::prelude::*;
 
-fn data(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(file)
-}
-
-fn sgp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sgp")).args(args).output().expect("run sgp")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sgp-cli-workspace-{}", std::process::id())).join(name);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+mod common;
+use common::{data, sgp, tmp_dir};
 
 /// The two platforms and their maps' z slices (m).
 const PLATFORMS: [(&str, &str); 2] = [("tsai2000_limits.toml", "1.0,1.25"), ("desk6_limits.toml", "0.18,0.22")];
@@ -69,13 +57,13 @@ fn map(k: usize, dir: &Path, threads: &str) -> Vec<String> {
 /// Both platforms' maps, made once.
 fn maps() -> &'static [Vec<String>; 2] {
     static MAPS: OnceLock<[Vec<String>; 2]> = OnceLock::new();
-    MAPS.get_or_init(|| [map(0, &tmp("map0"), "2"), map(1, &tmp("map1"), "2")])
+    MAPS.get_or_init(|| [map(0, &tmp_dir("map0"), "2"), map(1, &tmp_dir("map1"), "2")])
 }
 
 #[test]
 fn the_maps_are_written_and_do_not_depend_on_the_threads() {
     for k in 0..2 {
-        let dir = tmp(&format!("one{k}"));
+        let dir = tmp_dir(&format!("one{k}"));
         let one = map(k, &dir, "1");
         assert_eq!(one, maps()[k], "platform {k}: 1 thread and 2 threads differ");
         assert_eq!(one.len(), 23 * 19 * 2 * 2 + 23 * 19);
@@ -90,7 +78,7 @@ fn the_maps_are_written_and_do_not_depend_on_the_threads() {
 
 #[test]
 fn bad_arguments_are_refused_with_exit_2() {
-    let out = tmp("bad");
+    let out = tmp_dir("bad");
     for (args, msg) in [
         (vec!["--grid", "0,5"], "--grid"),
         (vec!["--x", "1,0", "--z", "1"], "--x `1,0`: MIN must be below MAX"),
@@ -113,13 +101,13 @@ fn zs_of(dir: &Path) -> Vec<f64> {
 #[test]
 fn without_z_the_map_is_at_the_cases_height_or_mid_stroke() {
     // The built-in platform (no home pose, no stroke): the paper's case 1 height.
-    let dir = tmp("default_z_builtin");
+    let dir = tmp_dir("default_z_builtin");
     let o = sgp(&["workspace", "--grid", "3,2", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(zs_of(&dir), vec![1.0; 6]);
     // A stroke [0.7, 1.7] m and no home: the level pose above the base
     // joints' centre whose limbs' mean square length is 1.2^2 m^2.
-    let dir = tmp("default_z_stroke");
+    let dir = tmp_dir("default_z_stroke");
     let plat = data("tsai2000_limits.toml");
     let o = sgp(&["workspace", "--platform", plat.to_str().unwrap(), "--grid", "1,1", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -134,7 +122,7 @@ fn without_z_the_map_is_at_the_cases_height_or_mid_stroke() {
     });
     assert!((ms - 1.2f64.powi(2)).abs() < 1e-12, "z = {z}: mean square length {ms}");
     // A --trajectory path's start wins over the cases' height.
-    let dir = tmp("default_z_path");
+    let dir = tmp_dir("default_z_path");
     let path = data("p1.csv");
     let o =
         sgp(&["workspace", "--trajectory", path.to_str().unwrap(), "--grid", "1,1", "--out", dir.to_str().unwrap()]);
@@ -147,7 +135,7 @@ fn without_z_the_map_is_at_the_cases_height_or_mid_stroke() {
 
 /// `sgp solve` of pose `x` at rest on platform `k`: (status, limit).
 fn solve_one(k: usize, x: &[&str], name: &str) -> (String, String) {
-    let dir = tmp("solve");
+    let dir = tmp_dir("solve");
     let file = dir.join(format!("{name}.csv"));
     let header = "t,x,y,z,phi_x,phi_y,phi_z,vx,vy,vz,dphi_x,dphi_y,dphi_z,ax,ay,az,ddphi_x,ddphi_y,ddphi_z";
     std::fs::write(&file, format!("{header}\n0.0,{},{}\n", x.join(","), ["0.0"; 12].join(","))).unwrap();

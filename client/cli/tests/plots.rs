@@ -4,28 +4,20 @@
 //! lambda in the constraint-force panel, and a bench title that says what
 //! was measured without the (generated) service names.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::time::Duration;
+use std::path::PathBuf;
+use std::process::Output;
 
-const WATCHDOG: Duration = Duration::from_secs(60);
+mod common;
+use common::{require_sgpd, sgp_within, stderr, stdout};
 
 fn dir(name: &str) -> PathBuf {
     sgp_tests::scratch_dir("plots", name)
 }
 
-/// Runs `sgp ARGS` in a process group of its own; kills the group after the watchdog's time.
+/// Runs `sgp ARGS` under the watchdog; it must succeed.
 fn sgp(args: &[&str]) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sgp"));
-    cmd.args(args);
-    let out = sgp_tests::output_within(cmd, &format!("sgp {args:?}"), WATCHDOG);
-    assert!(
-        out.status.success(),
-        "sgp {args:?}: {:?}\n{}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = sgp_within(args);
+    assert!(out.status.success(), "sgp {args:?}: {:?}\n{}\n{}", out.status, stdout(&out), stderr(&out));
     out
 }
 
@@ -175,10 +167,6 @@ fn solve_plot_is_smooth_readable_and_says_lambda() {
     assert!(!texts.iter().any(|t| t.contains("F_i|") && !t.contains("lambda")), "{texts:?}");
     // Displayed at its nominal size.
     assert_eq!(scale(&text) * 11000.0, 1100.0);
-}
-
-fn require_sgpd() {
-    sgp_tests::require_sgpd(Path::new(env!("CARGO_BIN_EXE_sgp")));
 }
 
 #[test]

@@ -44,6 +44,31 @@ pub const TABLE: &str = "Exit codes (sgp and sgpd):
   4  could not run: output not writable, daemon unreachable or gone, service or port not created
   5  an answer lost, duplicated, mis-routed or wrong (the run is not valid)";
 
+/// A failed run of `sgp` (any command, the profiler too): what went wrong
+/// and its code of the table above.
+#[derive(Debug)]
+pub struct Failure {
+    /// The exit code (one of [`CODES`]).
+    pub code: u8,
+    /// What went wrong, for stderr (empty: print nothing).
+    pub message: String,
+}
+
+impl Failure {
+    /// Bad usage or input ([`BAD_INPUT`]).
+    pub fn input(e: impl std::fmt::Display) -> Self {
+        Self { code: BAD_INPUT, message: e.to_string() }
+    }
+    /// Stop with `code` and print nothing.
+    pub fn quiet(code: u8) -> Self {
+        Self { code, message: String::new() }
+    }
+    /// The run could not be carried out ([`RUNTIME`]).
+    pub fn runtime(e: impl std::fmt::Display) -> Self {
+        Self { code: RUNTIME, message: e.to_string() }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

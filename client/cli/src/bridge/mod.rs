@@ -25,7 +25,7 @@ use sgp_ipc::wait::WaitPolicy;
 use sgp_ipc::wire::{Kind, DEFAULT_SERVICE};
 use zenoh::Wait;
 
-use crate::exit::{CliError, OK};
+use crate::exit::{Failure, OK};
 use relay::{Incoming, Shared, Target};
 
 /// `sgp bridge`: the daemon's services over a network transport.
@@ -114,24 +114,24 @@ pub struct BridgeConfig {
 
 impl BridgeConfig {
     /// Checks the options.
-    pub fn from_args(a: &ZenohBridgeArgs) -> Result<Self, CliError> {
-        protocol::check_service(&a.service).map_err(CliError::input)?;
+    pub fn from_args(a: &ZenohBridgeArgs) -> Result<Self, Failure> {
+        protocol::check_service(&a.service).map_err(Failure::input)?;
         if a.daemon_timeout_ms == 0 {
-            return Err(CliError::input("--daemon-timeout-ms must be at least 1"));
+            return Err(Failure::input("--daemon-timeout-ms must be at least 1"));
         }
         let max = sgp_ipc::service::DEFAULT_MAX_CLIENTS;
         if a.max_remote_clients == 0 || a.max_remote_clients > max {
-            return Err(CliError::input(format!(
+            return Err(Failure::input(format!(
                 "--max-remote-clients must be 1 to {max} (the daemon's default --max-clients)"
             )));
         }
         if a.idle_s == 0 {
-            return Err(CliError::input("--idle-s must be at least 1"));
+            return Err(Failure::input("--idle-s must be at least 1"));
         }
         let endpoints =
             Endpoints { listen: a.listen.clone(), connect: a.connect.clone(), file: a.zenoh_config.clone() };
         // The configuration is made (and so checked) here, before anything starts.
-        config::bridge(&endpoints).map_err(CliError::input)?;
+        config::bridge(&endpoints).map_err(Failure::input)?;
         Ok(Self {
             service: a.service.clone(),
             endpoints,
@@ -147,26 +147,26 @@ impl BridgeConfig {
 
 /// `tcp/HOST:0` as `tcp/HOST:PORT` with a port the kernel has free now
 /// (the ready line then names it); any other endpoint as it is.
-fn free_port(endpoint: &str) -> Result<String, CliError> {
+fn free_port(endpoint: &str) -> Result<String, Failure> {
     let Some(host) = endpoint.strip_prefix("tcp/").and_then(|r| r.strip_suffix(":0")) else {
         return Ok(endpoint.to_string());
     };
     let port = std::net::TcpListener::bind((host.trim_start_matches('[').trim_end_matches(']'), 0))
         .and_then(|l| l.local_addr())
-        .map_err(|e| CliError::runtime(format!("cannot find a free port for {endpoint}: {e}")))?
+        .map_err(|e| Failure::runtime(format!("cannot find a free port for {endpoint}: {e}")))?
         .port();
     Ok(format!("tcp/{host}:{port}"))
 }
 
 /// Runs the bridge until SIGINT or SIGTERM.
-pub fn run(config: &BridgeConfig) -> Result<u8, CliError> {
-    sgp_ipc::signals::install().map_err(CliError::runtime)?;
+pub fn run(config: &BridgeConfig) -> Result<u8, Failure> {
+    sgp_ipc::signals::install().map_err(Failure::runtime)?;
     let mut endpoints = config.endpoints.clone();
     endpoints.listen = endpoints.listen.iter().map(|e| free_port(e)).collect::<Result<_, _>>()?;
-    let zconfig = config::bridge(&endpoints).map_err(CliError::input)?;
+    let zconfig = config::bridge(&endpoints).map_err(Failure::input)?;
     let listen = zconfig.get_json("listen/endpoints").unwrap_or_default();
     let listen = serde_json::from_str::<Vec<String>>(&listen).map(|v| v.join(", ")).unwrap_or(listen);
-    let session = zenoh::open(zconfig).wait().map_err(|e| CliError::runtime(format!("zenoh: {e}")))?;
+    let session = zenoh::open(zconfig).wait().map_err(|e| Failure::runtime(format!("zenoh: {e}")))?;
     let (shared, woken) = Shared::new(config);
     let shared = std::sync::Arc::new(shared);
     let mut queryables = Vec::new();
@@ -189,7 +189,7 @@ pub fn run(config: &BridgeConfig) -> Result<u8, CliError> {
                 shared.serve(Incoming { target, query });
             })
             .wait()
-            .map_err(|e| CliError::runtime(format!("zenoh: cannot declare the queryable `{key}`: {e}")))?;
+            .map_err(|e| Failure::runtime(format!("zenoh: cannot declare the queryable `{key}`: {e}")))?;
         queryables.push(q);
     }
     eprintln!(

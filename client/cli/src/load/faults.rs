@@ -10,7 +10,7 @@ use sgp_core::Status;
 use sgp_ipc::latency::Percentiles;
 use sgp_ipc::wire::{flags, Kind, RequestHeader, SampleIn, SampleOut, WINDOW};
 
-use crate::exit::{CliError, OK};
+use crate::exit::{Failure, OK};
 use sgp_client::client::{CallError, Client, SubmitError, WaitError};
 use sgp_client::counts::RunCounts;
 
@@ -27,7 +27,7 @@ impl Rng {
 }
 
 /// `--never-read`: fills the in-flight slots and never takes an answer.
-pub(super) fn never_read(client: &mut Client, oracle: &Oracle, window: usize, until: Instant) -> Result<u8, CliError> {
+pub(super) fn never_read(client: &mut Client, oracle: &Oracle, window: usize, until: Instant) -> Result<u8, Failure> {
     let samples: Vec<SampleIn> = (0..window as u64).map(|k| oracle.input(k)).collect();
     let request_flags = if oracle.kind == Kind::Fk { flags::FK_COLD } else { 0 };
     let (mut requests, mut sent) = (0u64, 0u64);
@@ -38,7 +38,7 @@ pub(super) fn never_read(client: &mut Client, oracle: &Oracle, window: usize, un
                 sent += window as u64;
             }
             Err(SubmitError::TooManyInFlight) => std::thread::sleep(Duration::from_millis(1)),
-            Err(e) => return Err(CliError::runtime(e)),
+            Err(e) => return Err(Failure::runtime(e)),
         }
     }
     println!("sent={sent} answered=0 requests={requests} never_read=1");
@@ -120,7 +120,7 @@ pub(super) fn garbage(
     timeout: Duration,
     max_window: usize,
     json: bool,
-) -> Result<u8, CliError> {
+) -> Result<u8, Failure> {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15 ^ std::process::id() as u64);
     let mut report = RunCounts::default();
     let mut requests = 0u64;
@@ -192,7 +192,7 @@ pub(super) fn garbage(
                 report.duplicated += len;
             }
             Err(CallError::Wait(WaitError::Count { .. })) => report.wrong += len,
-            Err(e) => return Err(CliError::runtime(e)),
+            Err(e) => return Err(Failure::runtime(e)),
         }
     }
     let report = LoadReport {

@@ -64,7 +64,7 @@ use sgp_ipc::latency::{new_histogram, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
 use sgp_ipc::wire::{Kind, ResponseHeader, SampleIn, SampleOut, DEFAULT_SERVICE, MAX_IN_FLIGHT, WINDOW};
 
-use crate::exit::{CliError, OK};
+use crate::exit::{Failure, OK};
 use sgp_client::client::{Client, ClientOptions};
 use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
@@ -175,9 +175,9 @@ impl LoadReport {
     }
 
     /// Prints it on stdout, as the line or as JSON.
-    pub fn print(&self, json: bool) -> Result<(), CliError> {
+    pub fn print(&self, json: bool) -> Result<(), Failure> {
         let text = if json {
-            serde_json::to_string(self).map_err(|e| CliError::runtime(format!("the JSON report: {e}")))?
+            serde_json::to_string(self).map_err(|e| Failure::runtime(format!("the JSON report: {e}")))?
         } else {
             self.line()
         };
@@ -198,24 +198,24 @@ impl LoadReport {
 }
 
 /// `sgp load`.
-pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
+pub fn run(a: &LoadArgs) -> Result<u8, Failure> {
     let wait = a.wait;
-    let platform = load_platform(&a.platform).map_err(CliError::input)?;
+    let platform = load_platform(&a.platform).map_err(Failure::input)?;
     let samples: Vec<Sample> = match (&a.trajectory, a.case) {
-        (Some(path), _) => load_trajectory(path).map_err(CliError::input)?,
+        (Some(path), _) => load_trajectory(path).map_err(Failure::input)?,
         (None, Some(n)) => Case::new(n).map(|c| c.samples(201)).unwrap_or_default(),
         (None, None) => Case::all().flat_map(|c| c.samples(201)).collect(),
     };
     if samples.is_empty() {
-        return Err(CliError::input("the trajectory has no samples"));
+        return Err(Failure::input("the trajectory has no samples"));
     }
     if !(a.rate >= 0.0 && a.rate.is_finite()) {
-        return Err(CliError::input(format!("--rate must be >= 0, found {}", a.rate)));
+        return Err(Failure::input(format!("--rate must be >= 0, found {}", a.rate)));
     }
     let options = ClientOptions { wait, tag: a.tag, ..ClientOptions::default() };
     let until = a.duration.map(|d| Instant::now() + Duration::from_secs_f64(d.max(0.0)));
     if a.garbage {
-        let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
+        let mut client = Client::connect(&a.service, options).map_err(Failure::runtime)?;
         client.set_strict(true);
         let max_window = a.window.map_or(WINDOW, |w| w as usize);
         // Every kind's real inputs: the trajectory's for the physics
@@ -231,7 +231,7 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
     let kind = a.kind;
     let oracle = Oracle::new(kind, platform, &samples, a.bad_every);
 
-    let mut client = Client::connect(&a.service, options).map_err(CliError::runtime)?;
+    let mut client = Client::connect(&a.service, options).map_err(Failure::runtime)?;
     client.set_strict(true);
     if a.never_read {
         return never_read(
@@ -334,7 +334,7 @@ pub fn run(a: &LoadArgs) -> Result<u8, CliError> {
         eprintln!("first wrong answer: {w}");
     }
     if run.report.daemon_gone > run.report.reconnects {
-        return Err(CliError::runtime(format!("the daemon serving `{}` went away", a.service)));
+        return Err(Failure::runtime(format!("the daemon serving `{}` went away", a.service)));
     }
     Ok(report.exit_code())
 }

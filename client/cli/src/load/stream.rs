@@ -8,7 +8,7 @@ use hdrhistogram::Histogram;
 use sgp_ipc::latency::record;
 use sgp_ipc::wire::{flags, ResponseHeader, SampleIn, SampleOut, MAX_IN_FLIGHT, WINDOW};
 
-use crate::exit::CliError;
+use crate::exit::Failure;
 use sgp_client::client::{Client, SubmitError, WaitError};
 use sgp_client::counts::RunCounts;
 
@@ -49,7 +49,7 @@ pub(super) struct Run {
 
 impl Run {
     /// Sends one request; false when the daemon went away and could not be reached again.
-    pub(super) fn send(&mut self, intended: Instant) -> Result<bool, CliError> {
+    pub(super) fn send(&mut self, intended: Instant) -> Result<bool, Failure> {
         let n = self.window;
         let first = self.next;
         let cold = self.oracle.take_start();
@@ -72,7 +72,7 @@ impl Run {
                 self.report.lost_in_outage += n as u64;
                 self.outage()
             }
-            Err(e) => Err(CliError::runtime(e)),
+            Err(e) => Err(Failure::runtime(e)),
         }
     }
 
@@ -83,7 +83,7 @@ impl Run {
 
     /// Waits for the oldest request in flight and checks its answers (the
     /// expected ones solved now: in the order the daemon solved them).
-    pub(super) fn receive(&mut self) -> Result<bool, CliError> {
+    pub(super) fn receive(&mut self) -> Result<bool, Failure> {
         let Some(f) = self.ring[self.head].take() else { return Ok(true) };
         self.head = (self.head + 1) % MAX_IN_FLIGHT;
         self.n_in_flight -= 1;
@@ -111,7 +111,7 @@ impl Run {
                 self.report.lost_in_outage += n + self.samples_in_flight();
                 return self.outage();
             }
-            Err(e) => return Err(CliError::runtime(e)),
+            Err(e) => return Err(Failure::runtime(e)),
         }
         self.oracle.lost(&f);
         Ok(true)
@@ -140,7 +140,7 @@ impl Run {
     }
 
     /// The daemon went away: reconnect if allowed. Returns whether to go on.
-    pub(super) fn outage(&mut self) -> Result<bool, CliError> {
+    pub(super) fn outage(&mut self) -> Result<bool, Failure> {
         self.report.daemon_gone += 1;
         self.ring = [None; MAX_IN_FLIGHT];
         self.n_in_flight = 0;
@@ -156,7 +156,7 @@ impl Run {
                     return Ok(true);
                 }
                 Err(e) if started.elapsed() >= self.reconnect_within => {
-                    return Err(CliError::runtime(format!("the daemon did not come back: {e}")))
+                    return Err(Failure::runtime(format!("the daemon did not come back: {e}")))
                 }
                 Err(_) => std::thread::sleep(Duration::from_millis(20)),
             }

@@ -27,7 +27,7 @@ use ratatui::Terminal;
 use serde_json::{json, Map, Value};
 use sgp_ipc::stats_wire::{self, kind_slot_name, limit_slot_name, status_slot_name, Latency, NEVER};
 
-use crate::exit::{CliError, OK};
+use crate::exit::{Failure, OK};
 use app::App;
 use source::{DaemonView, Source, Update, Watch};
 
@@ -90,9 +90,9 @@ pub struct TopConfig {
 
 impl TopConfig {
     /// Validates the arguments.
-    pub fn from_args(a: &TopArgs) -> Result<Self, CliError> {
+    pub fn from_args(a: &TopArgs) -> Result<Self, Failure> {
         let watch = match &a.service {
-            Some(s) if s.is_empty() => return Err(CliError::input("--service must not be empty")),
+            Some(s) if s.is_empty() => return Err(Failure::input("--service must not be empty")),
             Some(s) => Watch::One(s.clone()),
             None => Watch::All,
         };
@@ -106,11 +106,11 @@ impl TopConfig {
 }
 
 /// Runs `sgp top`.
-pub fn run(c: &TopConfig) -> Result<u8, CliError> {
+pub fn run(c: &TopConfig) -> Result<u8, Failure> {
     match c.mode {
         Mode::Interactive => interactive(c),
         Mode::Once | Mode::Json => {
-            let mut source = Source::new(c.watch.clone()).map_err(CliError::runtime)?;
+            let mut source = Source::new(c.watch.clone()).map_err(Failure::runtime)?;
             let views = source.first_samples(c.timeout);
             // A daemon whose service is there but sends nothing is shown
             // stopped; no service at all is an error.
@@ -125,13 +125,13 @@ pub fn run(c: &TopConfig) -> Result<u8, CliError> {
                     }
                 };
                 let why = source.last_error.map(|e| format!(": {e}")).unwrap_or_default();
-                return Err(CliError::runtime(format!("{what}{why}")));
+                return Err(Failure::runtime(format!("{what}{why}")));
             }
             let out = match c.mode {
                 Mode::Json => json_of(&views).to_string() + "\n",
                 _ => frame_text(&App::new(views), c.size),
             };
-            std::io::stdout().write_all(out.as_bytes()).map_err(CliError::runtime)?;
+            std::io::stdout().write_all(out.as_bytes()).map_err(Failure::runtime)?;
             Ok(OK)
         }
     }
@@ -274,23 +274,23 @@ impl Drop for TerminalGuard {
     }
 }
 
-fn interactive(c: &TopConfig) -> Result<u8, CliError> {
+fn interactive(c: &TopConfig) -> Result<u8, Failure> {
     if !std::io::IsTerminal::is_terminal(&std::io::stdout()) {
-        return Err(CliError::input("the interactive view needs a terminal; use --once or --json in scripts"));
+        return Err(Failure::input("the interactive view needs a terminal; use --once or --json in scripts"));
     }
     let (tx, rx) = std::sync::mpsc::channel::<Update>();
-    source::spawn(c.watch.clone(), tx).map_err(CliError::runtime)?;
-    let _guard = TerminalGuard::enter().map_err(CliError::runtime)?;
-    let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout())).map_err(CliError::runtime)?;
-    terminal.clear().map_err(CliError::runtime)?;
+    source::spawn(c.watch.clone(), tx).map_err(Failure::runtime)?;
+    let _guard = TerminalGuard::enter().map_err(Failure::runtime)?;
+    let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout())).map_err(Failure::runtime)?;
+    terminal.clear().map_err(Failure::runtime)?;
     let mut app = App::default();
     while !app.should_quit {
         while let Ok(u) = rx.try_recv() {
             app.on_update(u);
         }
-        terminal.draw(|f| ui::draw(f, &app)).map_err(CliError::runtime)?;
-        if event::poll(source::POLL).map_err(CliError::runtime)? {
-            match event::read().map_err(CliError::runtime)? {
+        terminal.draw(|f| ui::draw(f, &app)).map_err(Failure::runtime)?;
+        if event::poll(source::POLL).map_err(Failure::runtime)? {
+            match event::read().map_err(Failure::runtime)? {
                 Event::Key(k) if k.kind == KeyEventKind::Press => app.on_key(k),
                 _ => {}
             }

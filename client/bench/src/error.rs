@@ -1,5 +1,5 @@
 //! The errors of `sgp bench`, one enum per operation, and the one place
-//! that maps them to exit codes ([`From`] into [`CliError`]): what the user
+//! that maps them to exit codes ([`From`] into [`Failure`]): what the user
 //! gave is wrong, exit 2; the run could not be carried out, exit 4.
 
 use std::path::PathBuf;
@@ -8,7 +8,7 @@ use sgp_client::client::ConnectError;
 use sgp_client::spawn::SpawnError;
 
 use super::harness::{Fatal, Target};
-use crate::exit::{CliError, BAD_INPUT, RUNTIME};
+use sgp_ipc::exit::{Failure, BAD_INPUT, RUNTIME};
 
 /// Why a duration (`20us`, `1.5ms`, `2s`) does not read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -182,20 +182,20 @@ pub enum RunError {
 }
 
 /// The one mapping of bench errors to exit codes: arguments 2.
-impl From<ArgsError> for CliError {
+impl From<ArgsError> for Failure {
     fn from(e: ArgsError) -> Self {
-        CliError { code: BAD_INPUT, message: e.to_string() }
+        Failure { code: BAD_INPUT, message: e.to_string() }
     }
 }
 
 /// The one mapping of bench errors to exit codes: a run that could not be carried out 4.
-impl From<RunError> for CliError {
+impl From<RunError> for Failure {
     fn from(e: RunError) -> Self {
-        CliError { code: RUNTIME, message: e.to_string() }
+        Failure { code: RUNTIME, message: e.to_string() }
     }
 }
 
-impl From<SessionError> for CliError {
+impl From<SessionError> for Failure {
     fn from(e: SessionError) -> Self {
         RunError::from(e).into()
     }
@@ -207,20 +207,20 @@ mod tests {
 
     #[test]
     fn argument_errors_exit_2_and_run_errors_4() {
-        let args: CliError =
+        let args: Failure =
             ArgsError::Duration { option: "--deadline", source: DurationError::NoUnit("5".into()) }.into();
         assert_eq!(
             (args.code, args.message.as_str()),
             (2, "--deadline: `5` has no unit (write for instance 20us, 1.5ms or 2s)")
         );
-        let cpu: CliError = ArgsError::from(CpuPlanError { text: "x".into(), part: "x".into() }).into();
+        let cpu: Failure = ArgsError::from(CpuPlanError { text: "x".into(), part: "x".into() }).into();
         assert_eq!(cpu.code, 2);
-        let run: CliError =
+        let run: Failure =
             RunError::Hgrm { path: "/x/y.hgrm".into(), source: std::io::Error::from(std::io::ErrorKind::NotFound) }
                 .into();
         assert_eq!(run.code, 4);
         assert!(run.message.starts_with("/x/y.hgrm: "), "{}", run.message);
-        let session: CliError = SessionError::NotMeasured { client: 2, target: Target::Raw }.into();
+        let session: Failure = SessionError::NotMeasured { client: 2, target: Target::Raw }.into();
         assert_eq!((session.code, session.message.as_str()), (4, "client 2 does not measure the raw target"));
     }
 }

@@ -1,17 +1,16 @@
-//! `--plot`: the six actuator forces against time (the paper's Table 1
-//! figures) and, below, the magnitudes |lambda_i| of the constraint forces
-//! lambda_i = [X_Bi, Y_Bi, Z_Bi], the force of limb i on the platform at B_i
-//! (the README's lambda). SVG needs nothing installed; PNG text uses the
-//! DejaVu Sans font embedded in the binary (`assets/`, Bitstream Vera
-//! licence).
+//! `sgp-plot`: the figures of the command line and of the profiler drawn
+//! the same way. SVG needs nothing installed; PNG text uses the DejaVu Sans
+//! font embedded in the binary (`assets/`, Bitstream Vera licence).
 //!
-//! Both plots (this one and `sgp bench --plot`) share the helpers here: the
-//! SVG is drawn at [`SVG_SCALE`] times its displayed size and shown at that
-//! size through its `viewBox` (plotters' SVG backend writes whole numbers:
-//! at 1x smooth curves turn into stair steps of one pixel, at 10x the steps
-//! are a tenth of a pixel); the series colours are the Okabe-Ito palette
-//! without its yellow ([`PALETTE`]); legends are drawn beside the plot
-//! area ([`draw_legend`]), where they hide no data.
+//! Every plot (`sgp solve`, `fk`, `simulate`, `retime`, `cue`, `report`,
+//! `workspace`, `bench`) shares the helpers here: the SVG is drawn at
+//! [`SVG_SCALE`] times its displayed size and shown at that size through
+//! its `viewBox` (plotters' SVG backend writes whole numbers: at 1x smooth
+//! curves turn into stair steps of one pixel, at 10x the steps are a tenth
+//! of a pixel); the series colours are the Okabe-Ito palette without its
+//! yellow ([`PALETTE`]); legends are drawn beside the plot area
+//! ([`draw_legend`]), where they hide no data; a [`Figure`] is written by
+//! [`write_figure`], SVG or PNG by the file's extension.
 
 use std::path::Path;
 use std::sync::Once;
@@ -20,9 +19,8 @@ use plotters::chart::MeshStyle;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use sgp_core::{Solution, LIMBS};
 
-static FONT: &[u8] = include_bytes!("assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
 /// Makes the embedded font the `sans-serif` family of plotters.
@@ -51,50 +49,6 @@ pub enum PlotError {
         /// The backend's reason.
         message: String,
     },
-}
-
-/// One solved sample's curves: tau_i (N) and |lambda_i| (N).
-pub type Curves = ([f64; LIMBS], [f64; LIMBS]);
-
-/// The series of a run: per sample its time and, when solved, tau and |lambda_i|.
-#[derive(Debug, Clone, Default)]
-pub struct PlotData {
-    /// Title above the plot.
-    pub title: String,
-    /// Per sample: t (s), and tau (N) and |lambda_i| (N) when it was solved.
-    pub points: Vec<(f64, Option<Curves>)>,
-}
-
-impl PlotData {
-    /// Adds one sample.
-    pub fn add(&mut self, t: f64, sol: Option<&Solution>) {
-        self.points.push((t, sol.map(|s| (s.tau, std::array::from_fn(|i| s.force(i).norm())))));
-    }
-}
-
-/// Contiguous runs of solved samples: failed samples break the lines.
-fn segments(data: &PlotData, pick: impl Fn(&Curves) -> f64) -> Vec<Vec<(f64, f64)>> {
-    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
-    for (t, v) in &data.points {
-        match v {
-            Some(v) => out.last_mut().unwrap_or(&mut Vec::new()).push((*t, pick(v))),
-            None if out.last().is_some_and(|s| !s.is_empty()) => out.push(Vec::new()),
-            None => {}
-        }
-    }
-    out.retain(|s| !s.is_empty());
-    out
-}
-
-fn range(data: &PlotData, pick: impl Fn(&Curves) -> [f64; LIMBS]) -> (f64, f64) {
-    let (lo, hi) = data
-        .points
-        .iter()
-        .filter_map(|(_, v)| v.as_ref())
-        .flat_map(pick)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
-    let pad = ((hi - lo) * 0.05).max(1e-9);
-    (lo - pad, hi + pad)
 }
 
 /// The SVG is drawn at this multiple of its displayed size (a `viewBox` of
@@ -270,54 +224,12 @@ pub fn figure_svg(figure: &impl Figure) -> Result<String, PlotError> {
         .map_err(|message| PlotError::Draw { path: "(inline SVG)".into(), message })
 }
 
-const LEGEND_WIDTH: u32 = 120;
-
 /// The time axis of a plot: the finite times' range (s), one second wide
 /// when it is a single instant.
 pub fn time_span(times: impl Iterator<Item = f64>) -> (f64, f64) {
     let (t0, t1) =
         times.filter(|t| t.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
     (t0, if t1 > t0 { t1 } else { t0 + 1.0 })
-}
-
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, data: &PlotData, s: u32) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let (t0, t1) = time_span(data.points.iter().map(|(t, _)| *t));
-    let root = titled(&root, &data.title, 22, s).map_err(e)?;
-    let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
-    let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =
-        [(&upper, "input force tau_i (N)", 0), (&lower, "|lambda_i| = |F_i on the platform| (N)", 1)];
-    for (area, ylabel, which) in panels {
-        let (area, legend) = area.split_horizontally(area.dim_in_pixel().0 - LEGEND_WIDTH * s);
-        let pick = move |v: &Curves| if which == 0 { v.0 } else { v.1 };
-        let (y0, y1) = range(data, pick);
-        let mut chart = ChartBuilder::on(&area)
-            .margin(12 * s)
-            .x_label_area_size(42 * s)
-            .y_label_area_size(64 * s)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
-        let mut entries = Vec::new();
-        for i in 0..LIMBS {
-            let color = PALETTE[i];
-            // Limbs often pair up (symmetric motions): each line is
-            // narrower than the one before, so coincident curves show as
-            // nested bands instead of the last one hiding the others.
-            let w = 4.0 - 0.5 * i as f64;
-            let name = if which == 0 { format!("tau{}", i + 1) } else { format!("|lambda{}|", i + 1) };
-            for seg in segments(data, move |v| pick(v)[i]) {
-                chart.draw_series(LineSeries::new(seg, color.stroke_width(width(w, s)))).map_err(e)?;
-            }
-            entries.push(LegendEntry { name, color, width: w });
-        }
-        draw_legend(&legend, 12, &entries, s).map_err(e)?;
-    }
-    root.present().map_err(e)
 }
 
 /// A picture of sgp's: drawn on any plotters backend at scale `s` (1 for
@@ -350,25 +262,156 @@ pub fn write_figure(path: &Path, figure: &impl Figure) -> Result<(), PlotError> 
     };
     result.map_err(|message| PlotError::Draw { path: name, message })
 }
+/// The layout of a [`line_panel`], in displayed pixels and font sizes.
+#[derive(Debug, Clone, Copy)]
+pub struct PanelStyle {
+    /// Margin around the chart.
+    pub margin: u32,
+    /// Height of the x labels' area.
+    pub x_labels: u32,
+    /// Width of the y labels' area.
+    pub y_labels: u32,
+    /// Font size of the tick labels.
+    pub label_font: u32,
+    /// Font size of the axis descriptions.
+    pub desc_font: u32,
+    /// Width of the legend column beside the chart.
+    pub legend_width: u32,
+    /// Top of the legend's first row.
+    pub legend_top: u32,
+}
 
-impl Figure for PlotData {
-    fn size(&self) -> (u32, u32) {
-        (1100, 900)
+/// The panel of most plots: two or three panels on a page of 1100 pixels.
+pub const PANEL: PanelStyle = PanelStyle {
+    margin: 12,
+    x_labels: 42,
+    y_labels: 64,
+    label_font: 14,
+    desc_font: 16,
+    legend_width: 120,
+    legend_top: 12,
+};
+
+/// A tighter panel, for pages of three or four panels.
+pub const DENSE_PANEL: PanelStyle = PanelStyle {
+    margin: 10,
+    x_labels: 36,
+    y_labels: 64,
+    label_font: 13,
+    desc_font: 14,
+    legend_width: 120,
+    legend_top: 10,
+};
+
+/// One line of a [`line_panel`]: its pieces (broken where it has no
+/// value), its colour and width, its legend row.
+#[derive(Debug, Clone)]
+pub struct Line {
+    /// The legend text; `None`: no legend row (a line like the one before).
+    pub name: Option<String>,
+    /// The colour.
+    pub color: RGBColor,
+    /// The width in displayed pixels.
+    pub width: f64,
+    /// Dashed (a limit) or solid.
+    pub dashed: bool,
+    /// The pieces, each a polyline of (x, y).
+    pub segments: Vec<Vec<(f64, f64)>>,
+}
+
+impl Line {
+    /// A solid line of one piece.
+    pub fn solid(name: impl Into<String>, color: RGBColor, width: f64, points: Vec<(f64, f64)>) -> Self {
+        Self { name: Some(name.into()), color, width, dashed: false, segments: vec![points] }
     }
-    fn has_data(&self) -> bool {
-        self.points.iter().any(|(_, v)| v.is_some())
-    }
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>, s: u32) -> Result<(), String>
-    where
-        DB::ErrorType: 'static,
-    {
-        draw(root, self, s)
+    /// Horizontal lines at each of `ys` from `x.0` to `x.1`, one legend row.
+    pub fn levels(name: impl Into<String>, color: RGBColor, dashed: bool, x: (f64, f64), ys: &[f64]) -> Self {
+        let segments = ys.iter().map(|&y| vec![(x.0, y), (x.1, y)]).collect();
+        Self { name: Some(name.into()), color, width: 1.5, dashed, segments }
     }
 }
 
-/// Writes the plot of `sgp solve` to `path` (`.svg` or `.png`, 1100 x 900 pixels).
-pub fn write_plot(path: &Path, data: &PlotData) -> Result<(), PlotError> {
-    write_figure(path, data)
+/// The contiguous runs of points that have a value (x, y): a point
+/// without one breaks the line.
+pub fn segments(points: impl Iterator<Item = (f64, Option<f64>)>) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for (x, y) in points {
+        match y {
+            Some(y) => out.last_mut().unwrap_or(&mut Vec::new()).push((x, y)),
+            None if out.last().is_some_and(|s| !s.is_empty()) => out.push(Vec::new()),
+            None => {}
+        }
+    }
+    out.retain(|s| !s.is_empty());
+    out
+}
+
+/// The range of the finite `values`, padded by 5 % of its width and at
+/// least `min_pad` on each side; `None` when there is no finite value.
+pub fn padded_range(values: impl Iterator<Item = f64>, min_pad: f64) -> Option<(f64, f64)> {
+    let (lo, hi) =
+        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let pad = ((hi - lo) * 0.05).max(min_pad);
+    (lo <= hi).then_some((lo - pad, hi + pad))
+}
+
+/// Fills the page white and draws its title (`font` pixels) at scale `s`;
+/// returns the area below the title.
+pub fn page<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    font: u32,
+    s: u32,
+) -> Result<DrawingArea<DB, Shift>, String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    titled(root, title, font, s).map_err(|e| e.to_string())
+}
+
+/// A chart of `lines` over linear axes `x` and `y` in `area`, with its
+/// axis descriptions `desc` (x, y) and, in a column at its right, the
+/// legend: the one way every time-series panel of sgp is drawn.
+pub fn line_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    (x, y): ((f64, f64), (f64, f64)),
+    desc: [&str; 2],
+    lines: &[Line],
+    style: &PanelStyle,
+    s: u32,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let (area, legend) = area.split_horizontally(area.dim_in_pixel().0 - style.legend_width * s);
+    let mut chart = ChartBuilder::on(&area)
+        .margin(style.margin * s)
+        .x_label_area_size(style.x_labels * s)
+        .y_label_area_size(style.y_labels * s)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+        .map_err(e)?;
+    mesh_style_f64(&mut chart.configure_mesh(), s, style.label_font, style.desc_font)
+        .x_desc(desc[0])
+        .y_desc(desc[1])
+        .draw()
+        .map_err(e)?;
+    let mut entries = Vec::new();
+    for line in lines {
+        let stroke = line.color.stroke_width(width(line.width, s));
+        for seg in &line.segments {
+            if line.dashed {
+                chart.draw_series(DashedLineSeries::new(seg.clone(), 8 * s, 5 * s, stroke)).map_err(e)?;
+            } else {
+                chart.draw_series(LineSeries::new(seg.clone(), stroke)).map_err(e)?;
+            }
+        }
+        if let Some(name) = &line.name {
+            entries.push(LegendEntry { name: name.clone(), color: line.color, width: line.width });
+        }
+    }
+    draw_legend(&legend, style.legend_top, &entries, s).map_err(e)
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ use super::budget::format_duration;
 use super::harness::{Amount, Target};
 use super::report::Outcome;
 use super::series::Series;
-use crate::plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
+use sgp_plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
 
 /// One curve of the percentile panel: (1/(1-p), latency in us).
 fn distribution(h: &Histogram<u64>) -> Vec<(f64, f64)> {

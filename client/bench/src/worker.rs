@@ -24,9 +24,9 @@ use sgp_ipc::wire::Kind;
 use super::harness::{Amount, LoopConfig, Target};
 use super::result::{ClientResult, BEGIN, END};
 use super::session::{Session, SessionSpec};
-use crate::exit::{CliError, OK, RUNTIME};
 use sgp_client::pacing::Pacing;
 use sgp_client::spawn::stop_with_parent;
+use sgp_ipc::exit::{Failure, OK, RUNTIME};
 
 /// Arguments of `sgp bench-worker` (started by `sgp bench --clients N`).
 #[derive(Debug, Clone, Args)]
@@ -148,10 +148,10 @@ fn say(line: &str) {
 }
 
 /// `sgp bench-worker`: connects, then obeys the parent's lines on stdin.
-pub fn run(args: &WorkerArgs) -> Result<u8, CliError> {
+pub fn run(args: &WorkerArgs) -> Result<u8, Failure> {
     let fail = |message: String| {
         say(&format!("error {}", message.replace('\n', " ")));
-        Err(CliError { code: RUNTIME, message })
+        Err(Failure { code: RUNTIME, message })
     };
     let spec = match args.spec() {
         Ok(s) => s,
@@ -214,7 +214,7 @@ pub fn run(args: &WorkerArgs) -> Result<u8, CliError> {
     match outcome {
         Ok(()) => {
             let mut out = std::io::stdout().lock();
-            session.result().write(&mut out).and_then(|()| out.flush()).map_err(CliError::runtime)?;
+            session.result().write(&mut out).and_then(|()| out.flush()).map_err(Failure::runtime)?;
             Ok(OK)
         }
         Err(e) => fail(e),
@@ -288,9 +288,8 @@ fn read_worker(i: usize, out: impl std::io::Read, progress: Arc<AtomicU64>, tx: 
 impl Workers {
     /// Starts one worker per spec and waits until every one is connected.
     /// `progress[i]` follows worker i's completed requests.
-    pub fn start(specs: &[SessionSpec], progress: &[Arc<AtomicU64>], report_progress: bool) -> Result<Self, CliError> {
-        let exe =
-            std::env::current_exe().map_err(|e| CliError::runtime(format!("cannot find this executable: {e}")))?;
+    pub fn start(specs: &[SessionSpec], progress: &[Arc<AtomicU64>], report_progress: bool) -> Result<Self, Failure> {
+        let exe = std::env::current_exe().map_err(|e| Failure::runtime(format!("cannot find this executable: {e}")))?;
         let (tx, rx) = channel();
         let mut children = Vec::with_capacity(specs.len());
         for (i, spec) in specs.iter().enumerate() {
@@ -298,11 +297,10 @@ impl Workers {
             cmd.args(WorkerArgs::command_line(spec, report_progress)).stdin(Stdio::piped()).stdout(Stdio::piped());
             // A killed parent leaves no client behind (it would see its stdin close only after its block).
             stop_with_parent(&mut cmd);
-            let mut child = cmd
-                .spawn()
-                .map_err(|e| CliError::runtime(format!("cannot start bench client {}: {e}", spec.client)))?;
+            let mut child =
+                cmd.spawn().map_err(|e| Failure::runtime(format!("cannot start bench client {}: {e}", spec.client)))?;
             let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
-                return Err(CliError::runtime("bench client without pipes"));
+                return Err(Failure::runtime("bench client without pipes"));
             };
             let (p, tx) = (progress[i].clone(), tx.clone());
             std::thread::spawn(move || read_worker(i, stdout, p, tx));
@@ -314,10 +312,10 @@ impl Workers {
     }
 
     /// Waits for one message of the awaited kind from every worker.
-    fn expect(&mut self, what: &str, want: impl Fn(&Msg) -> bool) -> Result<Vec<Msg>, CliError> {
+    fn expect(&mut self, what: &str, want: impl Fn(&Msg) -> bool) -> Result<Vec<Msg>, Failure> {
         let mut got: Vec<Option<Msg>> = (0..self.children.len()).map(|_| None).collect();
         while got.iter().any(Option::is_none) {
-            let (i, msg) = self.rx.recv().map_err(|_| CliError::runtime("every bench client is gone"))?;
+            let (i, msg) = self.rx.recv().map_err(|_| Failure::runtime("every bench client is gone"))?;
             if matches!(msg, Msg::Exited) && got[i].is_some() {
                 continue; // it exited after its answer (after `finish`)
             }
@@ -330,22 +328,22 @@ impl Workers {
                 Msg::Exited => "it exited".to_string(),
                 other => format!("it said `{other:?}`"),
             };
-            return Err(CliError::runtime(format!("bench client {} failed to {what}: {why}", i + 1)));
+            return Err(Failure::runtime(format!("bench client {} failed to {what}: {why}", i + 1)));
         }
         Ok(got.into_iter().flatten().collect())
     }
 
-    fn tell(&mut self, line: &str) -> Result<(), CliError> {
+    fn tell(&mut self, line: &str) -> Result<(), Failure> {
         for (i, (_, stdin)) in self.children.iter_mut().enumerate() {
             writeln!(stdin, "{line}")
                 .and_then(|()| stdin.flush())
-                .map_err(|e| CliError::runtime(format!("bench client {}: {e}", i + 1)))?;
+                .map_err(|e| Failure::runtime(format!("bench client {}: {e}", i + 1)))?;
         }
         Ok(())
     }
 
     /// Runs one block on every worker at once; returns when all are done.
-    pub fn run(&mut self, target: Target, amount: Amount) -> Result<(), CliError> {
+    pub fn run(&mut self, target: Target, amount: Amount) -> Result<(), Failure> {
         let line = match amount {
             Amount::Requests(n) => format!("run {} requests {n}", target.name()),
             Amount::Time(d) => format!("run {} time_ns {}", target.name(), d.as_nanos()),
@@ -355,7 +353,7 @@ impl Workers {
     }
 
     /// Collects every worker's result; the workers exit.
-    pub fn finish(mut self) -> Result<Vec<ClientResult>, CliError> {
+    pub fn finish(mut self) -> Result<Vec<ClientResult>, Failure> {
         self.tell("finish")?;
         let msgs = self.expect("report", |m| matches!(m, Msg::Result(_)))?;
         Ok(msgs

@@ -49,7 +49,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use sgp_client::counts::{InvalidRun, RunCounts};
-use sgp_ipc::exit::{BUDGET_EXCEEDED, OK};
+use sgp_ipc::exit::{Failure, BUDGET_EXCEEDED, OK};
 use sgp_ipc::service::DEFAULT_MAX_CLIENTS;
 use sgp_ipc::wait::{WaitMode, WaitPolicy};
 use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
@@ -64,7 +64,6 @@ use scrape::Scraper;
 use session::{Session, SessionSpec};
 use sgp_client::pacing::Pacing;
 
-use crate::exit::CliError;
 use sgp_client::spawn::{server_present, DaemonChild};
 
 /// Sends `sig` to our child `pid`.
@@ -244,14 +243,14 @@ fn stats_path(cfg: &BenchConfig, t: Target) -> (PathBuf, bool) {
 
 /// A free port on loopback for a spawned daemon's `--metrics` (the kernel's
 /// pick; sgpd binds it a moment later, and says so clearly if it cannot).
-fn free_loopback_port() -> Result<std::net::SocketAddr, CliError> {
+fn free_loopback_port() -> Result<std::net::SocketAddr, Failure> {
     let l = std::net::TcpListener::bind("127.0.0.1:0")
-        .map_err(|e| CliError::runtime(format!("--scrape: no free port on 127.0.0.1: {e}")))?;
-    l.local_addr().map_err(|e| CliError::runtime(format!("--scrape: {e}")))
+        .map_err(|e| Failure::runtime(format!("--scrape: no free port on 127.0.0.1: {e}")))?;
+    l.local_addr().map_err(|e| Failure::runtime(format!("--scrape: {e}")))
 }
 
 /// The metrics address the scraper reads: given, or (spawned daemon) a free loopback port.
-fn metrics_addr(cfg: &BenchConfig) -> Result<Option<std::net::SocketAddr>, CliError> {
+fn metrics_addr(cfg: &BenchConfig) -> Result<Option<std::net::SocketAddr>, Failure> {
     match cfg.scrape {
         None => Ok(None),
         Some(s) => s.addr.map_or_else(free_loopback_port, Ok).map(Some),
@@ -262,14 +261,13 @@ fn start_servers(
     cfg: &BenchConfig,
     raw_service: Option<&str>,
     metrics: Option<std::net::SocketAddr>,
-) -> Result<Servers, CliError> {
+) -> Result<Servers, Failure> {
     let wants_daemon = cfg.targets.contains(&Target::Daemon);
     let server_cpu = cfg.cpus.as_ref().map(|c| c.server);
     let max_clients = cfg.clients.max(DEFAULT_MAX_CLIENTS);
     let mut servers = Servers { echo: None, daemon: None, daemon_log: None, stats: Vec::new() };
     if let Some(dir) = &cfg.hgrm_out {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| CliError::runtime(format!("{}: cannot create: {e}", dir.display())))?;
+        std::fs::create_dir_all(dir).map_err(|e| Failure::runtime(format!("{}: cannot create: {e}", dir.display())))?;
     }
     if wants_daemon && cfg.spawn_daemon {
         let (stats, keep_stats) = stats_path(cfg, Target::Daemon);
@@ -293,7 +291,7 @@ fn start_servers(
             Some(dir) => (dir.join("sgpd.log"), true),
             None => (std::env::temp_dir().join(format!("sgp-bench-{}-sgpd.log", std::process::id())), false),
         };
-        let log = std::fs::File::create(&path).map_err(|e| CliError::runtime(format!("{}: {e}", path.display())))?;
+        let log = std::fs::File::create(&path).map_err(|e| Failure::runtime(format!("{}: {e}", path.display())))?;
         match DaemonChild::spawn_with_stderr(
             &cfg.service,
             &args,
@@ -308,12 +306,12 @@ fn start_servers(
                 if !keep {
                     let _ = std::fs::remove_file(&path);
                 }
-                return Err(CliError::runtime(format!("cannot start sgpd: {e}\n{}", text.trim_end())));
+                return Err(Failure::runtime(format!("cannot start sgpd: {e}\n{}", text.trim_end())));
             }
         }
         servers.daemon_log = Some((path, keep));
     } else if wants_daemon && !server_present(&cfg.service) {
-        return Err(CliError::runtime(format!(
+        return Err(Failure::runtime(format!(
             "no sgpd serves `{}`: start one (`sgpd --service {}`) or pass --spawn-daemon; {}",
             cfg.service,
             cfg.service,
@@ -369,8 +367,8 @@ fn run_blocks(
     cfg: &BenchConfig,
     servers: &Servers,
     scraper: Option<&Scraper>,
-    mut run: impl FnMut(Target, Amount) -> Result<(), CliError>,
-) -> Result<(), CliError> {
+    mut run: impl FnMut(Target, Amount) -> Result<(), Failure>,
+) -> Result<(), Failure> {
     for b in 0..cfg.blocks {
         for &t in &cfg.targets {
             servers.activate(t);
@@ -438,7 +436,7 @@ fn title(cfg: &BenchConfig, raw_service: Option<&str>, metrics: Option<std::net:
 
 /// Writes the report to stdout (to stderr with `--json`, whose JSON is
 /// stdout's); a reader that went away (`| head`) ends the run quietly.
-fn emit(cfg: &BenchConfig, text: &str) -> Result<(), CliError> {
+fn emit(cfg: &BenchConfig, text: &str) -> Result<(), Failure> {
     use std::io::Write;
     if cfg.json {
         eprint!("{text}");
@@ -446,16 +444,16 @@ fn emit(cfg: &BenchConfig, text: &str) -> Result<(), CliError> {
     }
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes()).and_then(|()| out.flush()).map_err(|e| match e.kind() {
-        std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
-        _ => CliError::runtime(format!("writing the report: {e}")),
+        std::io::ErrorKind::BrokenPipe => Failure::quiet(OK),
+        _ => Failure::runtime(format!("writing the report: {e}")),
     })
 }
 
 /// The offline line: the daemon's handler on the same windows in this
 /// process, its samples/s and the daemon's (all clients) against it.
-fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, CliError> {
+fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, Failure> {
     let model = sgp_core::platform_file::load_platform(&cfg.platform)
-        .map_err(|e| CliError::runtime(format!("--platform: {e}")))?;
+        .map_err(|e| Failure::runtime(format!("--platform: {e}")))?;
     let inputs = sgp_client::requests::request_inputs(cfg.kind, &model, &session::samples(cfg.case, cfg.pacing));
     let dt = cfg.pacing.period().unwrap_or(Duration::from_millis(1)).as_secs_f64();
     let offline = offline::samples_per_second(&model, cfg.kind, cfg.window, &inputs, dt);
@@ -484,7 +482,7 @@ fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, CliError
 }
 
 /// `sgp bench`.
-pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
+pub fn run(cfg: &BenchConfig) -> Result<u8, Failure> {
     let origin_ns = series::monotonic_ns();
     let raw_service = cfg.targets.contains(&Target::Raw).then(|| args::unique_service("bench-raw"));
     let metrics = metrics_addr(cfg)?;
@@ -495,7 +493,7 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
     let scraper =
         match (cfg.scrape, metrics) {
             (Some(s), Some(addr)) => Some(Scraper::start(addr, s.period).map_err(|e| {
-                CliError::runtime(format!("--scrape: the daemon's metrics endpoint does not answer: {e}"))
+                Failure::runtime(format!("--scrape: the daemon's metrics endpoint does not answer: {e}"))
             })?),
             _ => None,
         };
@@ -542,7 +540,7 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         emit(cfg, &format!("hgrm files: {} in {}\n", files.len(), dir.display()))?;
     }
     if let Some(path) = &cfg.plot {
-        plot::write_plot(path, &plot::title(cfg), &outcome).map_err(CliError::runtime)?;
+        plot::write_plot(path, &plot::title(cfg), &outcome).map_err(Failure::runtime)?;
         emit(cfg, &format!("plot: {}\n", path.display()))?;
     }
     let mut all = RunCounts::default();
@@ -550,7 +548,7 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         all.add(&m.counts.run);
     }
     if cfg.json {
-        let json = serde_json::to_string(&all).map_err(|e| CliError::runtime(format!("the JSON counts: {e}")))?;
+        let json = serde_json::to_string(&all).map_err(|e| Failure::runtime(format!("the JSON counts: {e}")))?;
         println!("{json}");
     } else {
         emit(cfg, &format!("counts: {all}\n"))?;
@@ -567,7 +565,7 @@ pub fn run(cfg: &BenchConfig) -> Result<u8, CliError> {
         }
     }
     if let Err(e) = all.verdict() {
-        return Err(CliError { code: InvalidRun::EXIT_CODE, message: e.to_string() });
+        return Err(Failure { code: InvalidRun::EXIT_CODE, message: e.to_string() });
     }
     Ok(code)
 }

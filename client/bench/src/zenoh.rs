@@ -39,7 +39,7 @@ use sgp_ipc::wire_bytes::RequestFrame;
 use zenoh::Wait;
 
 use super::args::{unique_service, BenchArgs};
-use crate::exit::{CliError, OK};
+use sgp_ipc::exit::{Failure, OK};
 
 /// The window sizes always measured (`--window W` adds W).
 pub const DEFAULT_WINDOWS: [usize; 2] = [1, 32];
@@ -89,35 +89,33 @@ pub struct ZenohBench {
 
 impl ZenohBench {
     /// The configuration of `sgp bench --zenoh` from its arguments.
-    pub fn from_args(a: &BenchArgs, endpoint: &str) -> Result<Self, CliError> {
+    pub fn from_args(a: &BenchArgs, endpoint: &str) -> Result<Self, Failure> {
         config::client(
             &Endpoints { connect: vec![endpoint.to_string()], ..Default::default() },
             Duration::from_secs(1),
         )
-        .map_err(CliError::input)?;
+        .map_err(Failure::input)?;
         if a.clients != 1 || a.rate.is_some() || a.raw || a.raw_only || a.budget.is_some() || a.cpu.is_some() {
-            return Err(CliError::input(
+            return Err(Failure::input(
                 "--zenoh measures one closed-loop client against its own baselines: drop --clients, --rate, --raw, --raw-only, --budget and --cpu",
             ));
         }
         if a.duration.is_some() {
-            return Err(CliError::input("--zenoh takes --requests (per target and window), not --duration"));
+            return Err(Failure::input("--zenoh takes --requests (per target and window), not --duration"));
         }
         if a.daemon_wait.is_some() && !a.spawn_daemon {
-            return Err(CliError::input("--daemon-wait is the wait of a daemon started here: add --spawn-daemon"));
+            return Err(Failure::input("--daemon-wait is the wait of a daemon started here: add --spawn-daemon"));
         }
         let service = match (&a.service, a.spawn_daemon) {
             (Some(s), _) => s.clone(),
             (None, true) => unique_service("bench-zenoh"),
             (None, false) => sgp_ipc::wire::DEFAULT_SERVICE.to_string(),
         };
-        protocol::check_service(&service).map_err(CliError::input)?;
+        protocol::check_service(&service).map_err(Failure::input)?;
         let rounds = a.blocks.unwrap_or(DEFAULT_ROUNDS);
         let requests = a.requests.unwrap_or(DEFAULT_REQUESTS);
         if requests < rounds as u64 {
-            return Err(CliError::input(format!(
-                "--requests {requests} is fewer than one per round ({rounds} rounds)"
-            )));
+            return Err(Failure::input(format!("--requests {requests} is fewer than one per round ({rounds} rounds)")));
         }
         let mut windows = DEFAULT_WINDOWS.to_vec();
         if !windows.contains(&(a.window as usize)) {
@@ -152,13 +150,13 @@ struct BridgeChild {
 
 impl BridgeChild {
     /// Starts `sgp bridge zenoh ARGS...` and waits for its ready line.
-    fn start(args: &[String]) -> Result<Self, CliError> {
-        let exe = std::env::current_exe().map_err(CliError::runtime)?;
+    fn start(args: &[String]) -> Result<Self, Failure> {
+        let exe = std::env::current_exe().map_err(Failure::runtime)?;
         let mut cmd = Command::new(exe);
         cmd.arg("bridge").arg("zenoh").args(args).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
         stop_with_parent(&mut cmd);
-        let mut child = cmd.spawn().map_err(|e| CliError::runtime(format!("cannot start sgp bridge: {e}")))?;
-        let stderr = child.stderr.take().ok_or_else(|| CliError::runtime("no stderr pipe"))?;
+        let mut child = cmd.spawn().map_err(|e| Failure::runtime(format!("cannot start sgp bridge: {e}")))?;
+        let stderr = child.stderr.take().ok_or_else(|| Failure::runtime("no stderr pipe"))?;
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             for line in BufReader::new(stderr).lines().map_while(Result::ok) {
@@ -171,14 +169,14 @@ impl BridgeChild {
         });
         let line = match rx.recv_timeout(Duration::from_secs(20)) {
             Ok(Ok(line)) => line,
-            Ok(Err(e)) => return Err(CliError::runtime(format!("sgp bridge: {e}"))),
-            Err(_) => return Err(CliError::runtime("sgp bridge did not become ready within 20 s")),
+            Ok(Err(e)) => return Err(Failure::runtime(format!("sgp bridge: {e}"))),
+            Err(_) => return Err(Failure::runtime("sgp bridge did not become ready within 20 s")),
         };
         let endpoint = line
             .split("listening on ")
             .nth(1)
             .and_then(|r| r.split([',', ' ']).next())
-            .ok_or_else(|| CliError::runtime(format!("no endpoint in the bridge's ready line `{line}`")))?
+            .ok_or_else(|| Failure::runtime(format!("no endpoint in the bridge's ready line `{line}`")))?
             .to_string();
         Ok(Self { child, endpoint })
     }
@@ -310,14 +308,14 @@ impl Targets {
 }
 
 /// Runs `sgp bench --zenoh`.
-pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
-    let model = load_platform(&cfg.platform).map_err(CliError::input)?;
+pub fn run(cfg: &ZenohBench) -> Result<u8, Failure> {
+    let model = load_platform(&cfg.platform).map_err(Failure::input)?;
     let _daemon = if cfg.spawn_daemon {
         let mut args: Vec<String> = WaitPolicy::new(cfg.daemon_wait, cfg.wait.spin).to_args().into();
         args.extend(["--platform".into(), cfg.platform.clone()]);
         Some(
             DaemonChild::spawn(&cfg.service, &args, true, Duration::from_secs(10))
-                .map_err(|e| CliError::runtime(format!("cannot start sgpd: {e}")))?,
+                .map_err(|e| Failure::runtime(format!("cannot start sgpd: {e}")))?,
         )
     } else {
         None
@@ -354,7 +352,7 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
             ..ClientOptions::default()
         },
     )
-    .map_err(CliError::runtime)?;
+    .map_err(Failure::runtime)?;
     let mut options = RemoteOptions::new(&cfg.endpoint);
     options.connect_timeout = Duration::from_secs(5);
     options.require_platform = Some(required);
@@ -362,25 +360,25 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
         Some(child) => {
             let mut o = options.clone();
             o.endpoints.connect = vec![child.endpoint.clone()];
-            Some(RemoteClient::connect(&cfg.service, o).map_err(CliError::runtime)?)
+            Some(RemoteClient::connect(&cfg.service, o).map_err(Failure::runtime)?)
         }
         None => None,
     };
-    let bridge = RemoteClient::connect(&cfg.service, options).map_err(CliError::runtime)?;
+    let bridge = RemoteClient::connect(&cfg.service, options).map_err(Failure::runtime)?;
     let echo_endpoints = Endpoints { connect: vec![echo_child.endpoint.clone()], ..Default::default() };
-    let echo_config = config::client(&echo_endpoints, Duration::from_secs(5)).map_err(CliError::input)?;
-    let echo_session = zenoh::open(echo_config).wait().map_err(|e| CliError::runtime(format!("zenoh: {e}")))?;
+    let echo_config = config::client(&echo_endpoints, Duration::from_secs(5)).map_err(Failure::input)?;
+    let echo_session = zenoh::open(echo_config).wait().map_err(|e| Failure::runtime(format!("zenoh: {e}")))?;
     let echo = echo_session
         .declare_querier(protocol::kind_key(&echo_service, cfg.kind))
         .timeout(cfg.timeout)
         .wait()
-        .map_err(|e| CliError::runtime(format!("zenoh: {e}")))?;
+        .map_err(|e| Failure::runtime(format!("zenoh: {e}")))?;
     let traj = sgp_core::Case::new(cfg.case)
         .map(|c| c.samples(sgp_core::trajectory::CASE_SAMPLES))
-        .ok_or_else(|| CliError::input(format!("no case {} (1..7)", cfg.case)))?;
+        .ok_or_else(|| Failure::input(format!("no case {} (1..7)", cfg.case)))?;
     let samples = sgp_client::requests::request_inputs(cfg.kind, &model, &traj);
     if samples.len() <= WINDOW {
-        return Err(CliError::input("the case has too few samples"));
+        return Err(Failure::input("the case has too few samples"));
     }
     let mut t = Targets {
         local,
@@ -405,7 +403,7 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
     for &w in &cfg.windows {
         for &target in &targets {
             for _ in 0..cfg.warmup {
-                t.one(target, w).map_err(CliError::runtime)?;
+                t.one(target, w).map_err(Failure::runtime)?;
             }
         }
     }
@@ -419,7 +417,7 @@ pub fn run(cfg: &ZenohBench) -> Result<u8, CliError> {
                         t.idle_gap();
                     }
                     let t0 = Instant::now();
-                    t.one(target, w).map_err(CliError::runtime)?;
+                    t.one(target, w).map_err(Failure::runtime)?;
                     t.last = Instant::now();
                     record(&mut hists[wi][ti], (t.last - t0).as_nanos() as u64);
                 }

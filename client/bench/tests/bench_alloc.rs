@@ -11,8 +11,8 @@ use std::sync::atomic::AtomicU64;
 use std::sync::Arc;
 use std::time::Duration;
 
-use sgp_cli::bench::harness::{Amount, Harness, LoopConfig, Recorder, Target};
-use sgp_cli::bench::session::samples;
+use sgp_bench::harness::{Amount, Harness, LoopConfig, Recorder, Target};
+use sgp_bench::session::samples;
 use sgp_client::client::{Client, ClientOptions};
 use sgp_client::pacing::Pacing;
 use sgp_client::requests::request_inputs;

@@ -12,8 +12,8 @@ use sgp_ipc::wire::{Kind, DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE, WINDOW};
 use super::budget::{parse_duration, Budget};
 use super::error::{ArgsError, CpuPlanError, DurationError};
 use super::harness::{Amount, Target};
-use crate::exit::CliError;
 use sgp_client::pacing::Pacing;
+use sgp_ipc::exit::Failure;
 
 /// Arguments of `sgp bench`.
 #[derive(Debug, Clone, Args)]
@@ -256,10 +256,10 @@ pub fn unique_service(kind: &str) -> String {
 
 impl BenchConfig {
     /// Validates the arguments.
-    pub fn from_args(a: &BenchArgs) -> Result<Self, CliError> {
-        let input = |m: String| CliError::input(m);
+    pub fn from_args(a: &BenchArgs) -> Result<Self, Failure> {
+        let input = |m: String| Failure::input(m);
         let pacing = match a.rate {
-            Some(hz) => Pacing::rate(hz).map_err(CliError::input)?,
+            Some(hz) => Pacing::rate(hz).map_err(Failure::input)?,
             None => Pacing::ClosedLoop,
         };
         let amount = match (&a.duration, a.requests) {
@@ -383,8 +383,8 @@ mod tests {
         bench: BenchArgs,
     }
 
-    fn config(args: &[&str]) -> Result<BenchConfig, CliError> {
-        let cli = Cli::try_parse_from(std::iter::once("bench").chain(args.iter().copied())).map_err(CliError::input)?;
+    fn config(args: &[&str]) -> Result<BenchConfig, Failure> {
+        let cli = Cli::try_parse_from(std::iter::once("bench").chain(args.iter().copied())).map_err(Failure::input)?;
         BenchConfig::from_args(&cli.bench)
     }
 
@@ -471,7 +471,7 @@ mod tests {
             &["--scrape", "100ms", "--metrics-addr", "localhost"],
         ] {
             let e = config(bad).err().unwrap_or_else(|| panic!("{bad:?} accepted"));
-            assert_eq!(e.code, crate::exit::BAD_INPUT, "{bad:?}");
+            assert_eq!(e.code, sgp_ipc::exit::BAD_INPUT, "{bad:?}");
         }
     }
 }
