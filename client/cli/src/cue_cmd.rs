@@ -19,8 +19,8 @@ use sgp_core::trajectory::TRAJECTORY_HEADER;
 use sgp_core::{substructure, Platform, Workspace, LIMBS};
 
 use crate::exit::{Failure, INFEASIBLE, OK};
-use crate::output::{check_plot_path, open_output, OutputError};
-use sgp_plot::{draw_legend, mesh_style_f64, time_span, titled, width, write_figure, Figure, LegendEntry, PALETTE};
+use crate::output::{open_output, OutputError, Outputs};
+use sgp_plot::{line_panel, padded_range, page, time_span, write_figure, Figure, Line, PanelStyle, PALETTE, PANEL};
 
 /// The cueing algorithm (`--algorithm`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -105,10 +105,8 @@ pub struct CueConfig {
     pub motion: VehicleMotion,
     /// Fit the gain first.
     pub fit_gain: bool,
-    /// Output file, None for stdout.
-    pub out: Option<PathBuf>,
-    /// Plot file.
-    pub plot: Option<PathBuf>,
+    /// The output CSV and the plot.
+    pub outputs: Outputs,
     /// Metrics file.
     pub metrics: Option<PathBuf>,
 }
@@ -146,19 +144,8 @@ impl CueConfig {
             }
             _ => return Err(Failure::input("give exactly one of --input and --maneuver")),
         };
-        if let Some(p) = &a.plot {
-            check_plot_path(p)?;
-        }
-        Ok(Self {
-            platform,
-            cueing: cue,
-            source,
-            motion,
-            fit_gain: a.fit_gain,
-            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            plot: a.plot.clone(),
-            metrics: a.metrics.clone(),
-        })
+        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        Ok(Self { platform, cueing: cue, source, motion, fit_gain: a.fit_gain, outputs, metrics: a.metrics.clone() })
     }
 
     /// The motion's name for the summary and the plot.
@@ -226,7 +213,7 @@ pub fn run(config: &CueConfig) -> Result<u8, Failure> {
         })?;
     }
     let out_samples = cueing::run(model, &cue, &config.motion).map_err(Failure::input)?;
-    let mut out = open_output(config.out.as_deref())?;
+    let mut out = open_output(config.outputs.out.as_deref())?;
     let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     let mut header: Vec<String> = TRAJECTORY_HEADER.map(String::from).to_vec();
     header.extend(extra_header());
@@ -276,7 +263,7 @@ pub fn run(config: &CueConfig) -> Result<u8, Failure> {
     if let Some(path) = &config.metrics {
         write_metrics(path, config, &cue, &report, &fid)?;
     }
-    if let Some(path) = &config.plot {
+    if let Some(path) = &config.outputs.plot {
         write_figure(path, &plot).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }
@@ -367,13 +354,7 @@ struct CuePlot {
 }
 
 fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) =
-        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    if lo > hi {
-        return (0.0, 1.0);
-    }
-    let pad = ((hi - lo) * 0.05).max(1e-6);
-    (lo - pad, hi + pad)
+    padded_range(values, 1e-6).unwrap_or((0.0, 1.0))
 }
 
 impl Figure for CuePlot {
@@ -387,67 +368,36 @@ impl Figure for CuePlot {
     where
         DB::ErrorType: 'static,
     {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        root.fill(&WHITE).map_err(e)?;
         let (t0, t1) = time_span(self.t.iter().copied());
-        let root = titled(&root, &self.title, 20, s).map_err(e)?;
+        let root = page(&root, &self.title, 20, s)?;
         let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
-        let legend_w = 150 * s;
+        let style = PanelStyle { legend_width: 150, ..PANEL };
         // Specific force.
-        let (area, legend) = upper.split_horizontally(upper.dim_in_pixel().0 - legend_w);
-        let (y0, y1) = span(self.f.iter().chain(&self.f_d).flatten().copied());
-        let mut chart = ChartBuilder::on(&area)
-            .margin(12 * s)
-            .x_label_area_size(42 * s)
-            .y_label_area_size(64 * s)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
-            .x_desc("time t (s)")
-            .y_desc("specific force (m/s^2)")
-            .draw()
-            .map_err(e)?;
-        let mut entries = Vec::new();
+        let y = span(self.f.iter().chain(&self.f_d).flatten().copied());
         let curves = [("vehicle fx", &self.f, 0, 0, 3.0), ("delivered fx_d", &self.f_d, 0, 1, 2.0)];
         let curves_y = [("vehicle fy", &self.f, 1, 2, 3.0), ("delivered fy_d", &self.f_d, 1, 3, 2.0)];
-        for (name, series, axis, color, w) in curves.into_iter().chain(curves_y) {
-            let color = PALETTE[color];
-            let pts = self.t.iter().zip(series.iter()).map(|(t, v)| (*t, v[axis]));
-            chart.draw_series(LineSeries::new(pts, color.stroke_width(width(w, s)))).map_err(e)?;
-            entries.push(LegendEntry { name: name.into(), color, width: w });
-        }
-        draw_legend(&legend, 12, &entries, s).map_err(e)?;
+        let lines: Vec<Line> = curves
+            .into_iter()
+            .chain(curves_y)
+            .map(|(name, series, axis, color, w)| {
+                let points = self.t.iter().zip(series.iter()).map(|(t, v)| (*t, v[axis])).collect();
+                Line::solid(name, PALETTE[color], w, points)
+            })
+            .collect();
+        line_panel(&upper, ((t0, t1), y), ["time t (s)", "specific force (m/s^2)"], &lines, &style, s)?;
         // Limb lengths.
-        let (area, legend) = lower.split_horizontally(lower.dim_in_pixel().0 - legend_w);
         let stroke = self.stroke.iter().flatten().copied();
-        let (y0, y1) = span(self.d.iter().flatten().flatten().copied().chain(stroke));
-        let mut chart = ChartBuilder::on(&area)
-            .margin(12 * s)
-            .x_label_area_size(42 * s)
-            .y_label_area_size(64 * s)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
-            .x_desc("time t (s)")
-            .y_desc("limb length d_i (m)")
-            .draw()
-            .map_err(e)?;
-        let mut entries = Vec::new();
-        for i in 0..LIMBS {
-            let color = PALETTE[i];
-            let w = 3.0 - 0.4 * i as f64;
-            let pts = self.t.iter().zip(&self.d).filter_map(|(t, d)| d.map(|d| (*t, d[i])));
-            chart.draw_series(LineSeries::new(pts, color.stroke_width(width(w, s)))).map_err(e)?;
-            entries.push(LegendEntry { name: format!("d{}", i + 1), color, width: w });
+        let y = span(self.d.iter().flatten().flatten().copied().chain(stroke));
+        let mut lines: Vec<Line> = (0..LIMBS)
+            .map(|i| {
+                let points = self.t.iter().zip(&self.d).filter_map(|(t, d)| d.map(|d| (*t, d[i]))).collect();
+                Line::solid(format!("d{}", i + 1), PALETTE[i], 3.0 - 0.4 * i as f64, points)
+            })
+            .collect();
+        if let Some(stroke) = self.stroke {
+            lines.push(Line::levels("stroke", BLACK, false, (t0, t1), &stroke));
         }
-        if let Some([lo, hi]) = self.stroke {
-            for y in [lo, hi] {
-                let line = vec![(t0, y), (t1, y)];
-                chart.draw_series(LineSeries::new(line, BLACK.stroke_width(width(1.5, s)))).map_err(e)?;
-            }
-            entries.push(LegendEntry { name: "stroke".into(), color: BLACK, width: 1.5 });
-        }
-        draw_legend(&legend, 12, &entries, s).map_err(e)?;
-        root.present().map_err(e)
+        line_panel(&lower, ((t0, t1), y), ["time t (s)", "limb length d_i (m)"], &lines, &style, s)?;
+        root.present().map_err(|e| e.to_string())
     }
 }

@@ -20,10 +20,11 @@ use sgp_core::platform_file::{load_platform, PlatformError};
 use sgp_core::{Platform, Status};
 
 use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
-use crate::output::{check_plot_path, open_output, OutputError};
+use crate::output::{open_output, OutputError, Outputs};
 use crate::summary::RowCounts;
 use sgp_plot::{
-    draw_legend, mesh_style_f64, time_span, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE,
+    line_panel, padded_range, page, segments, time_span, write_figure, Figure, Line, PanelStyle, PlotError, PALETTE,
+    PANEL,
 };
 
 /// Arguments of `sgp fk`.
@@ -180,10 +181,8 @@ pub struct FkConfig {
     pub rows: Vec<(u64, f64, LimbInput)>,
     /// How rows start.
     pub start: Start,
-    /// Output file, None for stdout.
-    pub out: Option<PathBuf>,
-    /// Plot file.
-    pub plot: Option<PathBuf>,
+    /// The output CSV and the plot.
+    pub outputs: Outputs,
     /// Through the daemon instead of in this process.
     pub remote: Option<crate::remote::Remote>,
 }
@@ -217,20 +216,9 @@ impl FkConfig {
                 (*line, v[0], input)
             })
             .collect();
-        if let Some(p) = &a.plot {
-            check_plot_path(p)?;
-        }
+        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
         let remote = a.remote.remote(&platform);
-        Ok(Self {
-            platform,
-            path: a.lengths.clone(),
-            rates,
-            rows,
-            start,
-            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            plot: a.plot.clone(),
-            remote,
-        })
+        Ok(Self { platform, path: a.lengths.clone(), rates, rows, start, outputs, remote })
     }
 
     /// A title for the plot and the summary.
@@ -299,7 +287,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
         Some(r) => Some((r.connect().map_err(FkCmdError::Remote)?, r.timeout)),
         None => None,
     };
-    let mut out = open_output(config.out.as_deref())?;
+    let mut out = open_output(config.outputs.out.as_deref())?;
     let w = OutputError::Write;
     writeln!(out, "{}", fk_header(config.rates).join(",")).map_err(w)?;
     let mut fws = FkWorkspace::new(model);
@@ -365,7 +353,7 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
     drop(out);
     eprintln!("{}", config.title());
     eprint!("{summary}");
-    if let Some(path) = &config.plot {
+    if let Some(path) = &config.outputs.plot {
         match write_figure(path, &plot) {
             Ok(()) => eprintln!("plot written to {}", path.display()),
             // Every row failed: the rows say why, and the exit code is 1.
@@ -385,72 +373,33 @@ pub struct PosePlot {
     pub points: Vec<(f64, Option<[f64; 6]>)>,
 }
 
-/// Contiguous runs of solved rows of component `k`: failed rows break the lines.
-fn pose_segments(data: &PosePlot, k: usize) -> Vec<Vec<(f64, f64)>> {
-    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
-    let mut run = Vec::new();
-    for (t, x) in &data.points {
-        match x {
-            Some(x) if t.is_finite() => run.push((*t, x[k])),
-            _ if !run.is_empty() => out.push(std::mem::take(&mut run)),
-            _ => {}
-        }
-    }
-    if !run.is_empty() {
-        out.push(run);
-    }
-    out
-}
-
-/// The range of components `ks` over the solved rows, padded by 5 %.
-fn pose_range(data: &PosePlot, ks: std::ops::Range<usize>) -> (f64, f64) {
-    let (lo, hi) = data
-        .points
-        .iter()
-        .filter_map(|(_, x)| x.as_ref())
-        .flat_map(|x| x[ks.clone()].to_vec())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    let pad = ((hi - lo) * 0.05).max(1e-9);
-    (lo - pad, hi + pad)
-}
-
-const LEGEND_WIDTH: u32 = 110;
-
 fn draw_pose<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, data: &PosePlot, s: u32) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
     let (t0, t1) = time_span(data.points.iter().map(|(t, _)| *t));
-    let root = titled(&root, &data.title, 22, s).map_err(e)?;
+    let root = page(&root, &data.title, 22, s)?;
     let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
     let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =
         [(&upper, "position of P (m)", 0), (&lower, "roll-pitch-yaw angles (rad)", 3)];
+    // The rows solved at a finite time; the others break the lines.
+    let solved = |k: usize| data.points.iter().map(move |(t, x)| (*t, x.filter(|_| t.is_finite()).map(|x| x[k])));
     for (area, ylabel, first) in panels {
-        let (area, legend) = area.split_horizontally(area.dim_in_pixel().0 - LEGEND_WIDTH * s);
-        let (y0, y1) = pose_range(data, first..first + 3);
-        let mut chart = ChartBuilder::on(&area)
-            .margin(12 * s)
-            .x_label_area_size(42 * s)
-            .y_label_area_size(64 * s)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
-        let mut entries = Vec::new();
-        for j in 0..3 {
-            let k = first + j;
-            let color = PALETTE[j];
-            // Narrower line by line, so that coincident curves stay visible.
-            let w = 3.0 - 0.75 * j as f64;
-            for seg in pose_segments(data, k) {
-                chart.draw_series(LineSeries::new(seg, color.stroke_width(width(w, s)))).map_err(e)?;
-            }
-            entries.push(LegendEntry { name: POSE_NAMES[k].to_string(), color, width: w });
-        }
-        draw_legend(&legend, 12, &entries, s).map_err(e)?;
+        let values = data.points.iter().filter_map(|(_, x)| x.as_ref()).flat_map(|x| x[first..first + 3].to_vec());
+        let y = padded_range(values, 1e-9).unwrap_or((0.0, 1.0));
+        let lines: Vec<Line> = (0..3)
+            .map(|j| Line {
+                name: Some(POSE_NAMES[first + j].to_string()),
+                color: PALETTE[j],
+                // Narrower line by line, so that coincident curves stay visible.
+                width: 3.0 - 0.75 * j as f64,
+                dashed: false,
+                segments: segments(solved(first + j)),
+            })
+            .collect();
+        line_panel(area, ((t0, t1), y), ["time t (s)", ylabel], &lines, &PanelStyle { legend_width: 110, ..PANEL }, s)?;
     }
-    root.present().map_err(e)
+    root.present().map_err(|e| e.to_string())
 }
 
 impl Figure for PosePlot {

@@ -14,7 +14,7 @@ use sgp_core::platform_file::{load_platform, PlatformError};
 use sgp_core::{Platform, Sample, Status, LIMBS};
 
 use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
-use crate::output::{open_output, OutputError};
+use crate::output::{open_output, OutputError, Outputs};
 use crate::summary::RowCounts;
 
 /// Arguments of `sgp forward`.
@@ -126,7 +126,7 @@ impl ForwardConfig {
             })
             .collect();
         let remote = a.remote.remote(&platform);
-        Ok(Self { platform, path: a.input.clone(), rows, out: (a.out != "-").then(|| PathBuf::from(&a.out)), remote })
+        Ok(Self { platform, path: a.input.clone(), rows, out: Outputs::from_args(&a.out, None)?.out, remote })
     }
 
     /// A title for the summary.

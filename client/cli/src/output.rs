@@ -4,7 +4,7 @@
 //! a reader that went away ends the run quietly).
 
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::exit::{Failure, BAD_INPUT, OK, RUNTIME};
 use sgp_plot::PlotError;
@@ -50,6 +50,26 @@ pub enum OutputError {
         /// The operating system's reason.
         source: std::io::Error,
     },
+}
+
+/// Where a command writes: its CSV (`None`: stdout) and its plot, if any.
+#[derive(Debug, Clone, Default)]
+pub struct Outputs {
+    /// The output CSV file, `None` for stdout.
+    pub out: Option<PathBuf>,
+    /// The plot file.
+    pub plot: Option<PathBuf>,
+}
+
+impl Outputs {
+    /// From `--out FILE|-` and `--plot FILE`: the plot's path is checked
+    /// now, before anything is solved ([`check_plot_path`]).
+    pub fn from_args(out: &str, plot: Option<&Path>) -> Result<Self, OutputError> {
+        if let Some(p) = plot {
+            check_plot_path(p)?;
+        }
+        Ok(Self { out: (out != "-").then(|| PathBuf::from(out)), plot: plot.map(Path::to_path_buf) })
+    }
 }
 
 impl OutputError {

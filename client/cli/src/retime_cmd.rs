@@ -23,8 +23,8 @@ use sgp_core::trajectory::{load_trajectory, TRAJECTORY_HEADER};
 use sgp_core::{Case, Platform, Sample, LIMBS};
 
 use crate::exit::{Failure, INFEASIBLE, OK};
-use crate::output::{check_plot_path, open_output, OutputError};
-use sgp_plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PALETTE};
+use crate::output::{open_output, OutputError, Outputs};
+use sgp_plot::{line_panel, page, write_figure, Figure, Line, PanelStyle, PALETTE, PANEL};
 
 /// The columns of a waypoints file (others are ignored).
 pub const WAYPOINT_COLUMNS: ColumnSpec =
@@ -104,10 +104,8 @@ pub struct RetimeConfig {
     pub check: bool,
     /// A title for the summary and the plot.
     pub title: String,
-    /// Output file, None for stdout.
-    pub out: Option<PathBuf>,
-    /// Plot file.
-    pub plot: Option<PathBuf>,
+    /// The output CSV and the plot.
+    pub outputs: Outputs,
 }
 
 impl RetimeConfig {
@@ -172,9 +170,7 @@ impl RetimeConfig {
         if !(a.dt.is_finite() && a.dt > 0.0) {
             return Err(Failure::input(format!("--dt must be a finite number > 0 s, found {}", a.dt)));
         }
-        if let Some(p) = &a.plot {
-            check_plot_path(p)?;
-        }
+        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
         let mut title = format!("{}: {what}", model.name());
         if let Some([lo, hi]) = limits.force {
             title += &format!(", tau in [{lo}, {hi}] N");
@@ -182,18 +178,7 @@ impl RetimeConfig {
         if let Some(v) = limits.speed {
             title += &format!(", |d'| <= {v} m/s");
         }
-        Ok(Self {
-            model,
-            path,
-            timing,
-            limits,
-            grid,
-            dt: a.dt,
-            check: a.check,
-            title,
-            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            plot: a.plot.clone(),
-        })
+        Ok(Self { model, path, timing, limits, grid, dt: a.dt, check: a.check, title, outputs })
     }
 }
 
@@ -247,7 +232,7 @@ pub fn run(config: &RetimeConfig) -> Result<u8, Failure> {
         Err(e @ RetimeError::NotVerified { .. }) => return Err(Failure::input(format!("{e} (--grid)"))),
         Err(e) => return Err(Failure::runtime(e)),
     };
-    let mut out = open_output(config.out.as_deref())?;
+    let mut out = open_output(config.outputs.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
     let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     writeln!(out, "{}", header()).map_err(io)?;
@@ -280,7 +265,7 @@ pub fn run(config: &RetimeConfig) -> Result<u8, Failure> {
         let speed = config.limits.speed.map_or("-".into(), |_| format!("{:5.1} %", 100.0 * report.speed_share[i]));
         eprintln!("  limb {}: force {force}, speed {speed}", i + 1);
     }
-    if let Some(path) = &config.plot {
+    if let Some(path) = &config.outputs.plot {
         let figure = RetimeFigure { title: &config.title, rws: &rws, rows: &rows, limits: config.limits };
         write_figure(path, &figure).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
@@ -290,7 +275,7 @@ pub fn run(config: &RetimeConfig) -> Result<u8, Failure> {
 
 fn run_check(config: &RetimeConfig, rws: &mut RetimeWorkspace) -> Result<u8, Failure> {
     let check = check_timing(&config.model, rws, &config.timing, &config.limits).map_err(Failure::runtime)?;
-    let mut out = open_output(config.out.as_deref())?;
+    let mut out = open_output(config.outputs.out.as_deref())?;
     let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     eprintln!("{}", config.title);
     match check.k_max {
@@ -345,10 +330,9 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, f: &RetimeFigure<'_>, 
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let root = titled(&root, f.title, 20, s).map_err(e)?;
+    let root = page(&root, f.title, 20, s)?;
     let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
+    let style = PanelStyle { legend_width: LEGEND_WIDTH, ..PANEL };
     // Upper: s' (sqrt of s'^2) against s.
     let rws = f.rws;
     let grid = rws.s();
@@ -358,30 +342,13 @@ where
     let curve = |v: &[f64]| -> Vec<(f64, f64)> {
         grid.iter().zip(v).filter(|(_, x)| **x >= 0.0).map(|(s, x)| (*s, x.sqrt().min(top))).collect()
     };
-    let (area, legend) = upper.split_horizontally(upper.dim_in_pixel().0 - LEGEND_WIDTH * s);
-    let mut chart = ChartBuilder::on(&area)
-        .margin(12 * s)
-        .x_label_area_size(42 * s)
-        .y_label_area_size(64 * s)
-        .build_cartesian_2d(s0..s1, 0.0..top)
-        .map_err(e)?;
-    mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
-        .x_desc("path parameter s")
-        .y_desc("path speed s' (1/s per unit of s)")
-        .draw()
-        .map_err(e)?;
-    type Curve = (&'static str, Vec<(f64, f64)>, RGBColor, f64);
-    let series: [Curve; 3] = [
-        ("maximum-velocity curve", curve(rws.mvc()), PALETTE[1], 2.0),
-        ("controllable bound", curve(rws.controllable()), PALETTE[2], 1.5),
-        ("time-optimal s'", grid.iter().copied().zip(timing.iter().copied()).collect(), PALETTE[0], 3.0),
+    let lines = [
+        Line::solid("maximum-velocity curve", PALETTE[1], 2.0, curve(rws.mvc())),
+        Line::solid("controllable bound", PALETTE[2], 1.5, curve(rws.controllable())),
+        Line::solid("time-optimal s'", PALETTE[0], 3.0, grid.iter().copied().zip(timing.iter().copied()).collect()),
     ];
-    let mut entries = Vec::new();
-    for (name, points, color, w) in series {
-        chart.draw_series(LineSeries::new(points, color.stroke_width(width(w, s)))).map_err(e)?;
-        entries.push(LegendEntry { name: name.into(), color, width: w });
-    }
-    draw_legend(&legend, 12, &entries, s).map_err(e)?;
+    let desc = ["path parameter s", "path speed s' (1/s per unit of s)"];
+    line_panel(&upper, ((s0, s1), (0.0, top)), desc, &lines, &style, s)?;
     // Lower: tau_i against t, the force limits dashed.
     let t1 = f.rows.last().map_or(1.0, |r| r.sample.t).max(1e-9);
     let (mut lo, mut hi) = f.rows.iter().flat_map(|r| r.tau).fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
@@ -390,34 +357,15 @@ where
         hi = hi.max(h);
     }
     let pad = 0.05 * (hi - lo).max(1e-9);
-    let (area, legend) = lower.split_horizontally(lower.dim_in_pixel().0 - LEGEND_WIDTH * s);
-    let mut chart = ChartBuilder::on(&area)
-        .margin(12 * s)
-        .x_label_area_size(42 * s)
-        .y_label_area_size(64 * s)
-        .build_cartesian_2d(0.0..t1, (lo - pad)..(hi + pad))
-        .map_err(e)?;
-    mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
-        .x_desc("time t (s)")
-        .y_desc("tau_i (N)")
-        .draw()
-        .map_err(e)?;
-    let mut entries = Vec::new();
-    for i in 0..LIMBS {
-        let color = PALETTE[i];
-        let w = 3.0 - 0.35 * i as f64;
-        let points = f.rows.iter().map(|r| (r.sample.t, r.tau[i]));
-        chart.draw_series(LineSeries::new(points, color.stroke_width(width(w, s)))).map_err(e)?;
-        entries.push(LegendEntry { name: format!("tau{}", i + 1), color, width: w });
+    let mut lines: Vec<Line> = (0..LIMBS)
+        .map(|i| {
+            let points = f.rows.iter().map(|r| (r.sample.t, r.tau[i])).collect();
+            Line::solid(format!("tau{}", i + 1), PALETTE[i], 3.0 - 0.35 * i as f64, points)
+        })
+        .collect();
+    if let Some(force) = f.limits.force {
+        lines.push(Line::levels("force limits", BLACK, true, (0.0, t1), &force));
     }
-    if let Some([l, h]) = f.limits.force {
-        for bound in [l, h] {
-            let style = BLACK.stroke_width(width(1.5, s));
-            let dashed = DashedLineSeries::new(vec![(0.0, bound), (t1, bound)], 8 * s, 5 * s, style);
-            chart.draw_series(dashed).map_err(e)?;
-        }
-        entries.push(LegendEntry { name: "force limits".into(), color: BLACK, width: 1.5 });
-    }
-    draw_legend(&legend, 12, &entries, s).map_err(e)?;
-    root.present().map_err(e)
+    line_panel(&lower, ((0.0, t1), (lo - pad, hi + pad)), ["time t (s)", "tau_i (N)"], &lines, &style, s)?;
+    root.present().map_err(|e| e.to_string())
 }

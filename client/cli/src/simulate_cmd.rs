@@ -21,8 +21,8 @@ use sgp_core::trajectory::{load_trajectory, CASE_DURATION, POSE_NAMES, TRAJECTOR
 use sgp_core::{Case, Platform, LIMBS};
 
 use crate::exit::{Failure, INFEASIBLE, OK};
-use crate::output::{check_plot_path, open_output, OutputError};
-use sgp_plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
+use crate::output::{open_output, OutputError, Outputs};
+use sgp_plot::{line_panel, page, write_figure, Figure, Line, PanelStyle, PlotError, DENSE_PANEL, PALETTE};
 
 /// Arguments of `sgp simulate`.
 #[derive(Debug, Clone, Args)]
@@ -86,10 +86,8 @@ pub struct SimulateConfig {
     pub steps: usize,
     /// A title for the plot and the summary.
     pub title: String,
-    /// Output file, None for stdout.
-    pub out: Option<PathBuf>,
-    /// Plot file.
-    pub plot: Option<PathBuf>,
+    /// The output CSV and the plot.
+    pub outputs: Outputs,
 }
 
 impl SimulateConfig {
@@ -185,17 +183,8 @@ impl SimulateConfig {
                 SetupError::Payload(_) => format!("--payload-mass: {e}"),
             })
         })?;
-        if let Some(p) = &a.plot {
-            check_plot_path(p)?;
-        }
-        Ok(Self {
-            simulator,
-            reference,
-            steps: steps as usize,
-            title,
-            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            plot: a.plot.clone(),
-        })
+        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        Ok(Self { simulator, reference, steps: steps as usize, title, outputs })
     }
 }
 
@@ -259,7 +248,7 @@ struct Series {
 
 /// `sgp simulate`. Returns 0, or 1 when the run stopped at an infeasible state.
 pub fn run(config: &SimulateConfig) -> Result<u8, Failure> {
-    let mut out = open_output(config.out.as_deref())?;
+    let mut out = open_output(config.outputs.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
     let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     writeln!(out, "{}", header()).map_err(io)?;
@@ -272,7 +261,7 @@ pub fn run(config: &SimulateConfig) -> Result<u8, Failure> {
     let (mut position, mut angle) = (Peak::default(), Peak::default());
     let mut peaks = [Peak::default(); LIMBS];
     let (mut records, mut clamped) = (0usize, 0usize);
-    let mut series = config.plot.as_ref().map(|_| Series::default());
+    let mut series = config.outputs.plot.as_ref().map(|_| Series::default());
     let mut write_error = None;
     let result = sim.run(initial, config.steps, |r| {
         if let Err(e) = write_row(&mut out, r) {
@@ -334,7 +323,7 @@ pub fn run(config: &SimulateConfig) -> Result<u8, Failure> {
         Ok(_) => eprintln!("final status: ok"),
         Err(e) => eprintln!("final status: {} ({e})", e.status()),
     }
-    if let (Some(path), Some(s)) = (&config.plot, &series) {
+    if let (Some(path), Some(s)) = (&config.outputs.plot, &series) {
         write_plot(path, &config.title, s).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }
@@ -357,11 +346,9 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, data: &Se
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
     let t0 = data.t.first().copied().unwrap_or(0.0);
     let t1 = data.t.last().copied().filter(|t| *t > t0).unwrap_or(t0 + 1.0);
-    let root = titled(&root, title, 20, s).map_err(e)?;
+    let root = page(&root, title, 20, s)?;
     let panels = root.split_evenly((4, 1));
     let specs: [(&str, bool, std::ops::Range<usize>); 4] = [
         ("position (m)", false, 0..3),
@@ -369,29 +356,21 @@ where
         ("position deviation from the reference (m)", true, 0..3),
         ("orientation deviation from the reference (rad)", true, 3..6),
     ];
+    let style = PanelStyle { y_labels: 80, legend_width: LEGEND_WIDTH, ..DENSE_PANEL };
     for (area, (ylabel, deviation, coords)) in panels.iter().zip(specs) {
-        let (area, legend) = area.split_horizontally(area.dim_in_pixel().0 - LEGEND_WIDTH * s);
         let rows = if deviation { &data.deviation } else { &data.x };
-        let (y0, y1) = y_range(rows.iter().flat_map(|r| coords.clone().map(move |c| r[c])));
-        let mut chart = ChartBuilder::on(&area)
-            .margin(10 * s)
-            .x_label_area_size(36 * s)
-            .y_label_area_size(80 * s)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        mesh_style_f64(&mut chart.configure_mesh(), s, 13, 14).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
-        let mut entries = Vec::new();
-        for (k, c) in coords.enumerate() {
-            let color = PALETTE[k];
-            let w = 3.0 - 0.75 * k as f64;
-            let points = data.t.iter().zip(rows).map(|(t, r)| (*t, r[c])).filter(|(_, v)| v.is_finite());
-            chart.draw_series(LineSeries::new(points, color.stroke_width(width(w, s)))).map_err(e)?;
-            let name = if deviation { format!("{} - ref", POSE_NAMES[c]) } else { POSE_NAMES[c].to_string() };
-            entries.push(LegendEntry { name, color, width: w });
-        }
-        draw_legend(&legend, 10, &entries, s).map_err(e)?;
+        let y = y_range(rows.iter().flat_map(|r| coords.clone().map(move |c| r[c])));
+        let lines: Vec<Line> = coords
+            .enumerate()
+            .map(|(k, c)| {
+                let points = data.t.iter().zip(rows).map(|(t, r)| (*t, r[c])).filter(|(_, v)| v.is_finite()).collect();
+                let name = if deviation { format!("{} - ref", POSE_NAMES[c]) } else { POSE_NAMES[c].to_string() };
+                Line::solid(name, PALETTE[k], 3.0 - 0.75 * k as f64, points)
+            })
+            .collect();
+        line_panel(area, ((t0, t1), y), ["time t (s)", ylabel], &lines, &style, s)?;
     }
-    root.present().map_err(e)
+    root.present().map_err(|e| e.to_string())
 }
 
 /// The figure of a run: its title and series.

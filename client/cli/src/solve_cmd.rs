@@ -11,7 +11,7 @@ use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, Solver};
 
 use crate::exit::{Failure, INFEASIBLE, OK};
-use crate::output::{check_plot_path, open_output, OutputError};
+use crate::output::{open_output, OutputError, Outputs};
 use crate::remote::RemoteSolver;
 use crate::solve_plot::{write_plot, PlotData};
 use crate::summary::Summary;
@@ -80,10 +80,8 @@ pub struct SolveConfig {
     pub source: Source,
     /// The route (ignored when remote).
     pub solver: Solver,
-    /// Output file, None for stdout.
-    pub out: Option<PathBuf>,
-    /// Plot file.
-    pub plot: Option<PathBuf>,
+    /// The output CSV and the plot.
+    pub outputs: Outputs,
     /// Solve through the daemon on this service, with this timeout (to
     /// connect, and for each answer).
     pub remote: Option<crate::remote::Remote>,
@@ -107,8 +105,8 @@ impl SolveConfig {
             }
             _ => return Err(Failure::input("give exactly one of --case and --trajectory")),
         };
-        if let Some(p) = &a.plot {
-            check_plot_path(p)?;
+        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        if a.plot.is_some() {
             let n = match &source {
                 Source::Case(_, n) => *n,
                 Source::File(_, samples) => samples.len(),
@@ -128,8 +126,7 @@ impl SolveConfig {
                 SolverArg::Substructure => Solver::Substructure,
                 SolverArg::Dense => Solver::Dense,
             },
-            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            plot: a.plot.clone(),
+            outputs,
             remote,
         })
     }
@@ -157,13 +154,13 @@ impl SolveConfig {
 /// Runs every sample through `solver`, writes the CSV, the summary and the plot.
 /// Returns the exit code: 0, or 1 when some samples are infeasible.
 pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u8, Failure> {
-    let mut out = open_output(config.out.as_deref())?;
+    let mut out = open_output(config.outputs.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
     let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     let limited = config.platform.limits().is_some();
     write_solution_header_limits(&mut out, limited).map_err(io)?;
     let mut summary = Summary { limited, ..Summary::default() };
-    let mut plot = config.plot.as_ref().map(|_| PlotData { title: config.title(), points: Vec::new() });
+    let mut plot = config.outputs.plot.as_ref().map(|_| PlotData { title: config.title(), points: Vec::new() });
     for s in config.samples() {
         let s = &s;
         let result = solver.try_solve(s).map_err(Failure::runtime)?;
@@ -184,7 +181,7 @@ pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u
     drop(out);
     eprintln!("{}", config.title());
     eprint!("{summary}");
-    if let (Some(path), Some(data)) = (&config.plot, &plot) {
+    if let (Some(path), Some(data)) = (&config.outputs.plot, &plot) {
         write_plot(path, data).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }

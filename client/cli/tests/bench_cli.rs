@@ -26,6 +26,21 @@ fn sgp(args: &[&str]) -> Output {
     sgp_within(args)
 }
 
+/// Runs `sgp bench --spawn-daemon --service S ARGS`, S a service of its own named `name`.
+fn bench_spawned(name: &str, args: &[&str]) -> Output {
+    let service = service(name);
+    let mut all = vec!["bench", "--spawn-daemon", "--service", &service];
+    all.extend_from_slice(args);
+    sgp(&all)
+}
+
+/// Panics unless `stdout` holds every one of `wants`.
+fn assert_contains(stdout: &str, wants: &[&str]) {
+    for want in wants {
+        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
+    }
+}
+
 fn text(o: &Output) -> (String, String) {
     (stdout(o), stderr(o))
 }
@@ -35,31 +50,28 @@ fn spawned_daemon_run_counts_and_files() {
     let d = dir("files");
     let plot = d.join("plot.svg");
     let hgrm = d.join("hgrm");
-    let out = sgp(&[
-        "bench",
-        "--spawn-daemon",
-        "--service",
-        &service("files"),
-        "--requests",
-        "2000",
-        "--warmup",
-        "100",
-        "--hgrm-out",
-        hgrm.to_str().unwrap(),
-        "--plot",
-        plot.to_str().unwrap(),
-    ]);
+    let out = bench_spawned(
+        "files",
+        &[
+            "--requests",
+            "2000",
+            "--warmup",
+            "100",
+            "--hgrm-out",
+            hgrm.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+        ],
+    );
     let (stdout, stderr) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
-    for want in [
+    assert_contains(&stdout, &[
         "1 client, closed loop",
         "responses (daemon): 2000 samples sent in 2000 requests, 2000 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
         "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)",
         "daemon (sgpd: its own count over its whole run, warm-ups included, 2100 requests: sgp 0 (0.00 per request)",
         "hgrm files: 3 in",
-    ] {
-        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
-    }
+    ]);
     let row = stdout.lines().find(|l| l.starts_with("daemon round trip")).expect("a round-trip row");
     assert!(row.trim_end().ends_with(" 2000"), "{row}");
     for name in ["daemon-rtt.hgrm", "daemon-service.hgrm", "daemon-ipc.hgrm"] {
@@ -99,24 +111,23 @@ fn samples_per_second(stdout: &str, target: &str) -> f64 {
 fn every_kind_in_windows() {
     for (kind, window, clients) in [("inverse", 8, 1), ("forward", 64, 1), ("fk", 7, 2)] {
         let d = dir(&format!("kind-{kind}"));
-        let out = sgp(&[
-            "bench",
-            "--spawn-daemon",
-            "--service",
-            &service(&format!("kind-{kind}")),
-            "--kind",
-            kind,
-            "--window",
-            &window.to_string(),
-            "--clients",
-            &clients.to_string(),
-            "--requests",
-            "300",
-            "--warmup",
-            "10",
-            "--hgrm-out",
-            d.to_str().unwrap(),
-        ]);
+        let out = bench_spawned(
+            &format!("kind-{kind}"),
+            &[
+                "--kind",
+                kind,
+                "--window",
+                &window.to_string(),
+                "--clients",
+                &clients.to_string(),
+                "--requests",
+                "300",
+                "--warmup",
+                "10",
+                "--hgrm-out",
+                d.to_str().unwrap(),
+            ],
+        );
         let (stdout, stderr) = text(&out);
         assert_eq!(out.status.code(), Some(0), "{kind}: {stdout}\n{stderr}");
         let (requests, samples) = (300 * clients, 300 * clients * window);
@@ -143,29 +154,28 @@ fn every_kind_in_windows() {
 #[test]
 fn several_paced_clients_against_daemon_and_raw() {
     let d = dir("raw");
-    let out = sgp(&[
-        "bench",
-        "--spawn-daemon",
-        "--service",
-        &service("raw"),
-        "--raw",
-        "--clients",
-        "2",
-        "--rate",
-        "2000",
-        "--requests",
-        "400",
-        "--blocks",
-        "4",
-        "--warmup",
-        "50",
-        "--uncorrected",
-        "--hgrm-out",
-        d.to_str().unwrap(),
-    ]);
+    let out = bench_spawned(
+        "raw",
+        &[
+            "--raw",
+            "--clients",
+            "2",
+            "--rate",
+            "2000",
+            "--requests",
+            "400",
+            "--blocks",
+            "4",
+            "--warmup",
+            "50",
+            "--uncorrected",
+            "--hgrm-out",
+            d.to_str().unwrap(),
+        ],
+    );
     let (stdout, stderr) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
-    for want in [
+    assert_contains(&stdout, &[
         "2 clients, 2000 Hz",
         "in 4 blocks",
         "latency from the intended send time",
@@ -179,9 +189,7 @@ fn several_paced_clients_against_daemon_and_raw() {
         "throughput: ",
         " samples/s (daemon: ",
         "offline: ",
-    ] {
-        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
-    }
+    ]);
     let ratio = stdout.lines().find(|l| l.starts_with("ratio daemon/raw:")).unwrap();
     let numbers: Vec<f64> = ratio.split_whitespace().filter_map(|w| w.parse().ok()).collect();
     assert_eq!(numbers.len(), 7, "{ratio}");
@@ -220,23 +228,13 @@ fn scrape_figures(stdout: &str) -> (f64, f64, u64, u64, u64) {
 #[test]
 fn the_daemon_scraped_and_unscraped_in_one_run() {
     let d = dir("scrape");
-    let out = sgp(&[
-        "bench",
-        "--spawn-daemon",
-        "--service",
-        &service("scrape"),
-        "--scrape",
-        "50ms",
-        "--requests",
-        "2000",
-        "--blocks",
-        "2",
-        "--hgrm-out",
-        d.to_str().unwrap(),
-    ]);
+    let out = bench_spawned(
+        "scrape",
+        &["--scrape", "50ms", "--requests", "2000", "--blocks", "2", "--hgrm-out", d.to_str().unwrap()],
+    );
     let (stdout, stderr) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
-    for want in [
+    assert_contains(&stdout, &[
         "scraped (the same daemon, GET http://127.0.0.1:",
         "/metrics every 50 ms)",
         "in 2 blocks",
@@ -245,9 +243,7 @@ fn the_daemon_scraped_and_unscraped_in_one_run() {
         "client heap allocations per request (scraped, measured loop): sgp 0 (0.000)",
         // 2 targets x (2000 + 2 blocks x 1000 warm-ups).
         "daemon (sgpd: its own count over its whole run, warm-ups included, 8000 requests: sgp 0 (0.00 per request)",
-    ] {
-        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
-    }
+    ]);
     for target in ["daemon", "scraped"] {
         let row = stdout.lines().find(|l| l.starts_with(&format!("{target} round trip"))).expect("a row");
         assert!(row.trim_end().ends_with(" 2000"), "{row}");
@@ -266,22 +262,10 @@ fn the_daemon_scraped_and_unscraped_in_one_run() {
 /// Several clients: each worker process measures the scraped target too.
 #[test]
 fn scraping_with_several_clients() {
-    let out = sgp(&[
-        "bench",
-        "--spawn-daemon",
-        "--service",
-        &service("scrape-clients"),
-        "--scrape",
-        "20ms",
-        "--clients",
-        "2",
-        "--requests",
-        "300",
-        "--blocks",
-        "3",
-        "--warmup",
-        "50",
-    ]);
+    let out = bench_spawned(
+        "scrape-clients",
+        &["--scrape", "20ms", "--clients", "2", "--requests", "300", "--blocks", "3", "--warmup", "50"],
+    );
     let (stdout, stderr) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
     assert!(stdout.contains("responses (scraped): 600 samples sent in 600 requests, 600 ok"), "{stdout}");
@@ -304,18 +288,7 @@ fn scraping_needs_an_address_that_answers() {
     // A port already taken: sgpd cannot bind it, and the run says so.
     let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap().to_string();
-    let out = sgp(&[
-        "bench",
-        "--spawn-daemon",
-        "--service",
-        &service("scrape-taken"),
-        "--scrape",
-        "100ms",
-        "--metrics-addr",
-        &addr,
-        "--requests",
-        "10",
-    ]);
+    let out = bench_spawned("scrape-taken", &["--scrape", "100ms", "--metrics-addr", &addr, "--requests", "10"]);
     let (_, stderr) = text(&out);
     assert_eq!(out.status.code(), Some(4), "{stderr}");
     assert!(
@@ -351,34 +324,23 @@ fn budgets_exit_3_when_exceeded_and_0_when_held() {
 #[test]
 fn the_cue_kind_runs_through_the_daemon_and_reports_both_algorithms() {
     let platform = format!("{}/../../tests/data/tsai2000_cue.toml", env!("CARGO_MANIFEST_DIR"));
-    let out = sgp(&[
-        "bench",
-        "--spawn-daemon",
-        "--service",
-        &service("kind-cue"),
-        "--kind",
-        "cue",
-        "--platform",
-        &platform,
-        "--window",
-        "64",
-        "--requests",
-        "40",
-        "--warmup",
-        "2",
-    ]);
+    let out = bench_spawned(
+        "kind-cue",
+        &["--kind", "cue", "--platform", &platform, "--window", "64", "--requests", "40", "--warmup", "2"],
+    );
     let (stdout, stderr) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
-    for want in [
-        "cue requests of 64 samples",
-        "responses (daemon): 2560 samples sent in 40 requests, 2560 ok, 0 failed status, 0 lost",
-        "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)",
-        "sgp 0 (0.00 per request)",
-        "cue step, sgp (offline, one sample per call, ",
-        "cue step, classical (offline, one sample per call, ",
-    ] {
-        assert!(stdout.contains(want), "stdout lacks `{want}`:\n{stdout}");
-    }
+    assert_contains(
+        &stdout,
+        &[
+            "cue requests of 64 samples",
+            "responses (daemon): 2560 samples sent in 40 requests, 2560 ok, 0 failed status, 0 lost",
+            "client heap allocations per request (daemon, measured loop): sgp 0 (0.000)",
+            "sgp 0 (0.00 per request)",
+            "cue step, sgp (offline, one sample per call, ",
+            "cue step, classical (offline, one sample per call, ",
+        ],
+    );
 }
 
 #[test]

@@ -441,6 +441,22 @@ mod tests {
     }
 
     #[test]
+    fn points_without_a_value_break_the_line() {
+        let points = [(0.0, None), (1.0, Some(10.0)), (2.0, Some(20.0)), (3.0, None), (4.0, None), (5.0, Some(50.0))];
+        assert_eq!(segments(points.into_iter()), vec![vec![(1.0, 10.0), (2.0, 20.0)], vec![(5.0, 50.0)]]);
+        assert!(segments([(0.0, None)].into_iter()).is_empty());
+    }
+
+    #[test]
+    fn ranges_are_padded_and_skip_what_is_not_finite() {
+        assert_eq!(padded_range([1.0, f64::NAN, 3.0, f64::INFINITY].into_iter(), 1e-9), Some((0.9, 3.1)));
+        // A single value: the minimum pad on each side.
+        assert_eq!(padded_range([2.0].into_iter(), 0.5), Some((1.5, 2.5)));
+        assert_eq!(padded_range([f64::NAN].into_iter(), 1e-9), None);
+        assert_eq!(padded_range(std::iter::empty(), 1e-9), None);
+    }
+
+    #[test]
     fn tick_labels_never_read_minus_zero() {
         assert_eq!(tick_label(&-1e-17), "0.0");
         assert_eq!(tick_label(&-0.0), "0.0");
