@@ -20,7 +20,9 @@ use sgp_core::{substructure, Platform, Workspace, LIMBS};
 
 use crate::exit::{Failure, INFEASIBLE, OK};
 use crate::output::{open_output, OutputError, Outputs};
-use sgp_plot::{line_panel, padded_range, page, time_span, write_figure, Figure, Line, PanelStyle, PALETTE, PANEL};
+use sgp_plot::{
+    line_panel, padded_range, page_halves, time_span, write_figure, Figure, Line, PanelStyle, PALETTE, PANEL,
+};
 
 /// The cueing algorithm (`--algorithm`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -369,8 +371,7 @@ impl Figure for CuePlot {
         DB::ErrorType: 'static,
     {
         let (t0, t1) = time_span(self.t.iter().copied());
-        let root = page(&root, &self.title, 20, s)?;
-        let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
+        let [upper, lower] = page_halves(&root, &self.title, 20, s)?;
         let style = PanelStyle { legend_width: 150, ..PANEL };
         // Specific force.
         let y = span(self.f.iter().chain(&self.f_d).flatten().copied());

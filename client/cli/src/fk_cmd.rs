@@ -23,8 +23,8 @@ use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
 use crate::output::{open_output, OutputError, Outputs};
 use crate::summary::RowCounts;
 use sgp_plot::{
-    line_panel, padded_range, page, segments, time_span, write_figure, Figure, Line, PanelStyle, PlotError, PALETTE,
-    PANEL,
+    line_panel, padded_range, page_halves, segments, time_span, write_figure, Figure, Line, PanelStyle, PlotError,
+    PALETTE, PANEL,
 };
 
 /// Arguments of `sgp fk`.
@@ -378,13 +378,11 @@ where
     DB::ErrorType: 'static,
 {
     let (t0, t1) = time_span(data.points.iter().map(|(t, _)| *t));
-    let root = page(&root, &data.title, 22, s)?;
-    let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
-    let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =
-        [(&upper, "position of P (m)", 0), (&lower, "roll-pitch-yaw angles (rad)", 3)];
+    let areas = page_halves(&root, &data.title, 22, s)?;
+    let panels = [("position of P (m)", 0), ("roll-pitch-yaw angles (rad)", 3)];
     // The rows solved at a finite time; the others break the lines.
     let solved = |k: usize| data.points.iter().map(move |(t, x)| (*t, x.filter(|_| t.is_finite()).map(|x| x[k])));
-    for (area, ylabel, first) in panels {
+    for (area, (ylabel, first)) in areas.iter().zip(panels) {
         let values = data.points.iter().filter_map(|(_, x)| x.as_ref()).flat_map(|x| x[first..first + 3].to_vec());
         let y = padded_range(values, 1e-9).unwrap_or((0.0, 1.0));
         let lines: Vec<Line> = (0..3)

@@ -24,7 +24,7 @@ use sgp_core::{Case, Platform, Sample, LIMBS};
 
 use crate::exit::{Failure, INFEASIBLE, OK};
 use crate::output::{open_output, OutputError, Outputs};
-use sgp_plot::{line_panel, page, write_figure, Figure, Line, PanelStyle, PALETTE, PANEL};
+use sgp_plot::{line_panel, page_halves, write_figure, Figure, Line, PanelStyle, PALETTE, PANEL};
 
 /// The columns of a waypoints file (others are ignored).
 pub const WAYPOINT_COLUMNS: ColumnSpec =
@@ -330,8 +330,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, f: &RetimeFigure<'_>, 
 where
     DB::ErrorType: 'static,
 {
-    let root = page(&root, f.title, 20, s)?;
-    let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
+    let [upper, lower] = page_halves(&root, f.title, 20, s)?;
     let style = PanelStyle { legend_width: LEGEND_WIDTH, ..PANEL };
     // Upper: s' (sqrt of s'^2) against s.
     let rws = f.rws;

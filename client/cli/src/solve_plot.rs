@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use sgp_core::{Solution, LIMBS};
 use sgp_plot::{
-    line_panel, padded_range, page, segments, time_span, write_figure, Figure, Line, PlotError, PALETTE, PANEL,
+    line_panel, padded_range, page_halves, segments, time_span, write_figure, Figure, Line, PlotError, PALETTE, PANEL,
 };
 
 /// One solved sample's curves: tau_i (N) and |lambda_i| (N).
@@ -37,11 +37,9 @@ where
     DB::ErrorType: 'static,
 {
     let (t0, t1) = time_span(data.points.iter().map(|(t, _)| *t));
-    let root = page(&root, &data.title, 22, s)?;
-    let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
-    let panels: [(&DrawingArea<DB, Shift>, &str, usize); 2] =
-        [(&upper, "input force tau_i (N)", 0), (&lower, "|lambda_i| = |F_i on the platform| (N)", 1)];
-    for (area, ylabel, which) in panels {
+    let areas = page_halves(&root, &data.title, 22, s)?;
+    let panels = [("input force tau_i (N)", 0), ("|lambda_i| = |F_i on the platform| (N)", 1)];
+    for (area, (ylabel, which)) in areas.iter().zip(panels) {
         let pick = move |v: &Curves, i: usize| if which == 0 { v.0[i] } else { v.1[i] };
         let values =
             data.points.iter().filter_map(|(_, v)| v.as_ref()).flat_map(|v| (0..LIMBS).map(move |i| pick(v, i)));

@@ -370,6 +370,22 @@ where
     titled(root, title, font, s).map_err(|e| e.to_string())
 }
 
+/// [`page`], and the area below the title split into an upper and a
+/// lower half.
+pub fn page_halves<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    font: u32,
+    s: u32,
+) -> Result<[DrawingArea<DB, Shift>; 2], String>
+where
+    DB::ErrorType: 'static,
+{
+    let below = page(root, title, font, s)?;
+    let (upper, lower) = below.split_vertically(below.dim_in_pixel().1 / 2);
+    Ok([upper, lower])
+}
+
 /// A chart of `lines` over linear axes `x` and `y` in `area`, with its
 /// axis descriptions `desc` (x, y) and, in a column at its right, the
 /// legend: the one way every time-series panel of sgp is drawn.
