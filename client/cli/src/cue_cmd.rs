@@ -18,9 +18,11 @@ use sgp_core::platform_file::load_platform;
 use sgp_core::trajectory::TRAJECTORY_HEADER;
 use sgp_core::{substructure, Platform, Workspace, LIMBS};
 
-use crate::exit::{CliError, INFEASIBLE, OK};
-use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style_f64, time_span, titled, width, write_figure, Figure, LegendEntry, PALETTE};
+use crate::exit::{Failure, INFEASIBLE, OK};
+use crate::output::{open_output, OutputError, Outputs};
+use sgp_plot::{
+    line_panel, padded_range, page_halves, time_span, write_figure, Figure, Line, PanelStyle, PALETTE, PANEL,
+};
 
 /// The cueing algorithm (`--algorithm`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -106,18 +108,16 @@ pub struct CueConfig {
     pub motion: VehicleMotion,
     /// Fit the gain first.
     pub fit_gain: bool,
-    /// Output file, None for stdout.
-    pub out: Option<PathBuf>,
-    /// Plot file.
-    pub plot: Option<PathBuf>,
+    /// The output CSV and the plot.
+    pub outputs: Outputs,
     /// Metrics file.
     pub metrics: Option<PathBuf>,
 }
 
 impl CueConfig {
     /// Validates the arguments: loads the platform and the motion.
-    pub fn from_args(a: &CueArgs) -> Result<Self, CliError> {
-        let platform = load_platform(&a.platform).map_err(CliError::input)?;
+    pub fn from_args(a: &CueArgs) -> Result<Self, Failure> {
+        let platform = load_platform(&a.platform).map_err(Failure::input)?;
         let mut cue = *platform.cueing();
         if let Some(alg) = a.algorithm {
             cue.algorithm = match alg {
@@ -127,39 +127,28 @@ impl CueConfig {
         }
         if let Some(g) = a.gain {
             if !(g.is_finite() && g >= 0.0) {
-                return Err(CliError::input(format!("--gain {g} must be a finite number >= 0")));
+                return Err(Failure::input(format!("--gain {g} must be a finite number >= 0")));
             }
             cue.gain = g;
         }
         if cue.neutral.is_none() {
-            return Err(CliError::input(format!("{}: {}", a.platform, cueing::CueError::NoNeutral)));
+            return Err(Failure::input(format!("{}: {}", a.platform, cueing::CueError::NoNeutral)));
         }
         let (source, motion) = match (&a.input, &a.maneuver) {
-            (Some(path), None) => (CueSource::File(path.clone()), load_vehicle(path).map_err(CliError::input)?),
+            (Some(path), None) => (CueSource::File(path.clone()), load_vehicle(path).map_err(Failure::input)?),
             (None, Some(name)) => {
                 let m = Maneuver::from_name(name).ok_or_else(|| {
-                    CliError::input(format!("no maneuver `{name}` (the maneuvers: {})", Maneuver::names()))
+                    Failure::input(format!("no maneuver `{name}` (the maneuvers: {})", Maneuver::names()))
                 })?;
                 if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 100_000.0) {
-                    return Err(CliError::input(format!("--rate {} must be in (0, 100000] Hz", a.rate)));
+                    return Err(Failure::input(format!("--rate {} must be in (0, 100000] Hz", a.rate)));
                 }
                 (CueSource::Maneuver(m), m.samples(platform.gravity(), 1.0 / a.rate))
             }
-            _ => return Err(CliError::input("give exactly one of --input and --maneuver")),
+            _ => return Err(Failure::input("give exactly one of --input and --maneuver")),
         };
-        if let Some(p) = &a.plot {
-            check_plot_path(p)?;
-        }
-        Ok(Self {
-            platform,
-            cueing: cue,
-            source,
-            motion,
-            fit_gain: a.fit_gain,
-            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            plot: a.plot.clone(),
-            metrics: a.metrics.clone(),
-        })
+        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        Ok(Self { platform, cueing: cue, source, motion, fit_gain: a.fit_gain, outputs, metrics: a.metrics.clone() })
     }
 
     /// The motion's name for the summary and the plot.
@@ -217,18 +206,18 @@ fn json_number(v: f64) -> serde_json::Value {
 }
 
 /// `sgp cue`.
-pub fn run(config: &CueConfig) -> Result<u8, CliError> {
+pub fn run(config: &CueConfig) -> Result<u8, Failure> {
     let model = &config.platform;
     let mut cue = config.cueing;
     if config.fit_gain {
         cue.gain = cueing::fit_gain(model, &cue, &config.motion).map_err(|e| match e {
-            cueing::CueError::NoFeasibleGain { .. } => CliError { code: INFEASIBLE, message: e.to_string() },
-            e => CliError::input(e),
+            cueing::CueError::NoFeasibleGain { .. } => Failure { code: INFEASIBLE, message: e.to_string() },
+            e => Failure::input(e),
         })?;
     }
-    let out_samples = cueing::run(model, &cue, &config.motion).map_err(CliError::input)?;
-    let mut out = open_output(config.out.as_deref())?;
-    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
+    let out_samples = cueing::run(model, &cue, &config.motion).map_err(Failure::input)?;
+    let mut out = open_output(config.outputs.out.as_deref())?;
+    let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     let mut header: Vec<String> = TRAJECTORY_HEADER.map(String::from).to_vec();
     header.extend(extra_header());
     writeln!(out, "{}", header.join(",")).map_err(io)?;
@@ -277,8 +266,8 @@ pub fn run(config: &CueConfig) -> Result<u8, CliError> {
     if let Some(path) = &config.metrics {
         write_metrics(path, config, &cue, &report, &fid)?;
     }
-    if let Some(path) = &config.plot {
-        write_figure(path, &plot).map_err(CliError::runtime)?;
+    if let Some(path) = &config.outputs.plot {
+        write_figure(path, &plot).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }
     Ok(if report.failed.is_empty() { OK } else { INFEASIBLE })
@@ -329,7 +318,7 @@ fn print_summary(config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) {
     );
 }
 
-fn write_metrics(path: &Path, config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) -> Result<(), CliError> {
+fn write_metrics(path: &Path, config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) -> Result<(), Failure> {
     let source = match &config.source {
         CueSource::File(p) => p.display().to_string(),
         CueSource::Maneuver(m) => m.name().to_string(),
@@ -355,7 +344,7 @@ fn write_metrics(path: &Path, config: &CueConfig, cue: &Cueing, r: &Report, f: &
         "lag_deg_1_hz": json_number(f.lag_deg[1]),
     });
     std::fs::write(path, format!("{json:#}\n"))
-        .map_err(|e| CliError::runtime(format!("{}: cannot write: {e}", path.display())))
+        .map_err(|e| Failure::runtime(format!("{}: cannot write: {e}", path.display())))
 }
 
 /// The plot of `sgp cue`: fx, fy of the vehicle against the platform's
@@ -371,13 +360,7 @@ struct CuePlot {
 }
 
 fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) =
-        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    if lo > hi {
-        return (0.0, 1.0);
-    }
-    let pad = ((hi - lo) * 0.05).max(1e-6);
-    (lo - pad, hi + pad)
+    padded_range(values, 1e-6).unwrap_or((0.0, 1.0))
 }
 
 impl Figure for CuePlot {
@@ -391,67 +374,35 @@ impl Figure for CuePlot {
     where
         DB::ErrorType: 'static,
     {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        root.fill(&WHITE).map_err(e)?;
         let (t0, t1) = time_span(self.t.iter().copied());
-        let root = titled(&root, &self.title, 20, s).map_err(e)?;
-        let (upper, lower) = root.split_vertically(root.dim_in_pixel().1 / 2);
-        let legend_w = 150 * s;
+        let [upper, lower] = page_halves(&root, &self.title, 20, s)?;
+        let style = PanelStyle { legend_width: 150, ..PANEL };
         // Specific force.
-        let (area, legend) = upper.split_horizontally(upper.dim_in_pixel().0 - legend_w);
-        let (y0, y1) = span(self.f.iter().chain(&self.f_d).flatten().copied());
-        let mut chart = ChartBuilder::on(&area)
-            .margin(12 * s)
-            .x_label_area_size(42 * s)
-            .y_label_area_size(64 * s)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
-            .x_desc("time t (s)")
-            .y_desc("specific force (m/s^2)")
-            .draw()
-            .map_err(e)?;
-        let mut entries = Vec::new();
+        let y = span(self.f.iter().chain(&self.f_d).flatten().copied());
         let curves = [("vehicle fx", &self.f, 0, 0, 3.0), ("delivered fx_d", &self.f_d, 0, 1, 2.0)];
         let curves_y = [("vehicle fy", &self.f, 1, 2, 3.0), ("delivered fy_d", &self.f_d, 1, 3, 2.0)];
-        for (name, series, axis, color, w) in curves.into_iter().chain(curves_y) {
-            let color = PALETTE[color];
-            let pts = self.t.iter().zip(series.iter()).map(|(t, v)| (*t, v[axis]));
-            chart.draw_series(LineSeries::new(pts, color.stroke_width(width(w, s)))).map_err(e)?;
-            entries.push(LegendEntry { name: name.into(), color, width: w });
-        }
-        draw_legend(&legend, 12, &entries, s).map_err(e)?;
+        let lines: Vec<Line> = curves
+            .into_iter()
+            .chain(curves_y)
+            .map(|(name, series, axis, color, w)| {
+                let points = self.t.iter().zip(series.iter()).map(|(t, v)| (*t, v[axis])).collect();
+                Line::solid(name, PALETTE[color], w, points)
+            })
+            .collect();
+        line_panel(&upper, ((t0, t1), y), ["time t (s)", "specific force (m/s^2)"], &lines, &style, s)?;
         // Limb lengths.
-        let (area, legend) = lower.split_horizontally(lower.dim_in_pixel().0 - legend_w);
         let stroke = self.stroke.iter().flatten().copied();
-        let (y0, y1) = span(self.d.iter().flatten().flatten().copied().chain(stroke));
-        let mut chart = ChartBuilder::on(&area)
-            .margin(12 * s)
-            .x_label_area_size(42 * s)
-            .y_label_area_size(64 * s)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        mesh_style_f64(&mut chart.configure_mesh(), s, 14, 16)
-            .x_desc("time t (s)")
-            .y_desc("limb length d_i (m)")
-            .draw()
-            .map_err(e)?;
-        let mut entries = Vec::new();
-        for i in 0..LIMBS {
-            let color = PALETTE[i];
-            let w = 3.0 - 0.4 * i as f64;
-            let pts = self.t.iter().zip(&self.d).filter_map(|(t, d)| d.map(|d| (*t, d[i])));
-            chart.draw_series(LineSeries::new(pts, color.stroke_width(width(w, s)))).map_err(e)?;
-            entries.push(LegendEntry { name: format!("d{}", i + 1), color, width: w });
+        let y = span(self.d.iter().flatten().flatten().copied().chain(stroke));
+        let mut lines: Vec<Line> = (0..LIMBS)
+            .map(|i| {
+                let points = self.t.iter().zip(&self.d).filter_map(|(t, d)| d.map(|d| (*t, d[i]))).collect();
+                Line::solid(format!("d{}", i + 1), PALETTE[i], 3.0 - 0.4 * i as f64, points)
+            })
+            .collect();
+        if let Some(stroke) = self.stroke {
+            lines.push(Line::levels("stroke", BLACK, false, (t0, t1), &stroke));
         }
-        if let Some([lo, hi]) = self.stroke {
-            for y in [lo, hi] {
-                let line = vec![(t0, y), (t1, y)];
-                chart.draw_series(LineSeries::new(line, BLACK.stroke_width(width(1.5, s)))).map_err(e)?;
-            }
-            entries.push(LegendEntry { name: "stroke".into(), color: BLACK, width: 1.5 });
-        }
-        draw_legend(&legend, 12, &entries, s).map_err(e)?;
-        root.present().map_err(e)
+        line_panel(&lower, ((t0, t1), y), ["time t (s)", "limb length d_i (m)"], &lines, &style, s)?;
+        root.present().map_err(|e| e.to_string())
     }
 }

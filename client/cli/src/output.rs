@@ -4,10 +4,10 @@
 //! a reader that went away ends the run quietly).
 
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use crate::exit::{CliError, BAD_INPUT, OK, RUNTIME};
-use crate::plot::PlotError;
+use crate::exit::{Failure, BAD_INPUT, OK, RUNTIME};
+use sgp_plot::PlotError;
 
 /// Why a command's output CSV or plot could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -52,6 +52,26 @@ pub enum OutputError {
     },
 }
 
+/// Where a command writes: its CSV (`None`: stdout) and its plot, if any.
+#[derive(Debug, Clone, Default)]
+pub struct Outputs {
+    /// The output CSV file, `None` for stdout.
+    pub out: Option<PathBuf>,
+    /// The plot file.
+    pub plot: Option<PathBuf>,
+}
+
+impl Outputs {
+    /// From `--out FILE|-` and `--plot FILE`: the plot's path is checked
+    /// now, before anything is solved ([`check_plot_path`]).
+    pub fn from_args(out: &str, plot: Option<&Path>) -> Result<Self, OutputError> {
+        if let Some(p) = plot {
+            check_plot_path(p)?;
+        }
+        Ok(Self { out: (out != "-").then(|| PathBuf::from(out)), plot: plot.map(Path::to_path_buf) })
+    }
+}
+
 impl OutputError {
     /// The exit code.
     pub fn code(&self) -> u8 {
@@ -67,11 +87,11 @@ impl OutputError {
     }
 }
 
-impl From<OutputError> for CliError {
+impl From<OutputError> for Failure {
     fn from(e: OutputError) -> Self {
         match &e {
-            OutputError::Write(io) if io.kind() == std::io::ErrorKind::BrokenPipe => CliError::quiet(OK),
-            _ => CliError { code: e.code(), message: e.to_string() },
+            OutputError::Write(io) if io.kind() == std::io::ErrorKind::BrokenPipe => Failure::quiet(OK),
+            _ => Failure { code: e.code(), message: e.to_string() },
         }
     }
 }

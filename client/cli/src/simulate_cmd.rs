@@ -20,9 +20,9 @@ use sgp_core::simulate::{
 use sgp_core::trajectory::{load_trajectory, CASE_DURATION, POSE_NAMES, TRAJECTORY_HEADER};
 use sgp_core::{Case, Platform, LIMBS};
 
-use crate::exit::{CliError, INFEASIBLE, OK};
-use crate::output::{check_plot_path, open_output, OutputError};
-use crate::plot::{draw_legend, mesh_style_f64, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
+use crate::exit::{Failure, INFEASIBLE, OK};
+use crate::output::{open_output, OutputError, Outputs};
+use sgp_plot::{line_panel, page, write_figure, Figure, Line, PanelStyle, PlotError, DENSE_PANEL, PALETTE};
 
 /// Arguments of `sgp simulate`.
 #[derive(Debug, Clone, Args)]
@@ -86,31 +86,29 @@ pub struct SimulateConfig {
     pub steps: usize,
     /// A title for the plot and the summary.
     pub title: String,
-    /// Output file, None for stdout.
-    pub out: Option<PathBuf>,
-    /// Plot file.
-    pub plot: Option<PathBuf>,
+    /// The output CSV and the plot.
+    pub outputs: Outputs,
 }
 
 impl SimulateConfig {
     /// Validates the arguments: loads the platform, the reference and the
     /// force table, checks every number, builds the simulator.
-    pub fn from_args(a: &SimulateArgs) -> Result<Self, CliError> {
-        let platform: Platform = load_platform(&a.platform).map_err(CliError::input)?;
+    pub fn from_args(a: &SimulateArgs) -> Result<Self, Failure> {
+        let platform: Platform = load_platform(&a.platform).map_err(Failure::input)?;
         let (reference, what) = match (a.case, &a.trajectory) {
             (Some(n), None) => {
-                let case = Case::new(n).ok_or_else(|| CliError::input(format!("no case {n} (1..7)")))?;
+                let case = Case::new(n).ok_or_else(|| Failure::input(format!("no case {n} (1..7)")))?;
                 (Reference::Case(case), format!("case {n}, {}", case.title()))
             }
             (None, Some(path)) => {
-                let samples = load_trajectory(path).map_err(CliError::input)?;
+                let samples = load_trajectory(path).map_err(Failure::input)?;
                 let origin = path.display().to_string();
-                (Reference::Sampled(SampledTrajectory::new(samples, &origin).map_err(CliError::input)?), origin)
+                (Reference::Sampled(SampledTrajectory::new(samples, &origin).map_err(Failure::input)?), origin)
             }
-            _ => return Err(CliError::input("give exactly one of --case and --trajectory")),
+            _ => return Err(Failure::input("give exactly one of --case and --trajectory")),
         };
         if (a.kp.is_some() || a.kd.is_some()) && !a.feedforward {
-            return Err(CliError::input(
+            return Err(Failure::input(
                 "--kp and --kd set a PD loop on top of the feed-forward: they need --feedforward (not --tau)",
             ));
         }
@@ -120,7 +118,7 @@ impl SimulateConfig {
                 Ok(v)
             } else {
                 let want = if positive { "> 0" } else { ">= 0" };
-                Err(CliError::input(format!("{name} must be a finite number {want}, found {v}")))
+                Err(Failure::input(format!("{name} must be a finite number {want}, found {v}")))
             }
         };
         let dt = number("--dt (s)", a.dt.unwrap_or(DEFAULT_DT), true)?;
@@ -132,24 +130,24 @@ impl SimulateConfig {
         let duration = number("--duration (s)", a.duration.unwrap_or(span), true)?;
         if let Some(end) = reference.end() {
             if duration > span * (1.0 + 1e-12) {
-                return Err(CliError::input(format!(
+                return Err(Failure::input(format!(
                     "--duration {duration} s runs past the end of the reference {what}: its samples span [{t0}, {end}] s"
                 )));
             }
         }
         let steps = (duration / dt + 1e-9).floor();
         if steps < 1.0 {
-            return Err(CliError::input(format!("--duration {duration} s is shorter than one step of --dt {dt} s")));
+            return Err(Failure::input(format!("--duration {duration} s is shorter than one step of --dt {dt} s")));
         }
         if steps > 1e8 {
-            return Err(CliError::input(format!("{steps} steps (--duration / --dt) is more than 1e8")));
+            return Err(Failure::input(format!("{steps} steps (--duration / --dt) is more than 1e8")));
         }
         let mut label = String::new();
         let force = match &a.tau {
             Some(path) => {
-                let table = TauTable::load(path).map_err(CliError::input)?;
+                let table = TauTable::load(path).map_err(Failure::input)?;
                 if table.start() > t0 {
-                    return Err(CliError::input(format!(
+                    return Err(Failure::input(format!(
                         "{}: the forces start at t = {} s, after the simulation's start {t0} s (the reference's first sample)",
                         path.display(),
                         table.start()
@@ -178,24 +176,15 @@ impl SimulateConfig {
         let options = Options { dt, payload: Some(payload), tau_limit: a.tau_limit };
         let title = format!("{}: {what}; {label}", platform.name());
         let simulator = Simulator::new(platform, force, options).map_err(|e| {
-            CliError::input(match e {
+            Failure::input(match e {
                 SetupError::Dt(_) => format!("--dt: {e}"),
                 SetupError::TauLimit(_) => format!("--tau-limit: {e}"),
                 SetupError::Gain { name, .. } => format!("--{name}: {e}"),
                 SetupError::Payload(_) => format!("--payload-mass: {e}"),
             })
         })?;
-        if let Some(p) = &a.plot {
-            check_plot_path(p)?;
-        }
-        Ok(Self {
-            simulator,
-            reference,
-            steps: steps as usize,
-            title,
-            out: (a.out != "-").then(|| PathBuf::from(&a.out)),
-            plot: a.plot.clone(),
-        })
+        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        Ok(Self { simulator, reference, steps: steps as usize, title, outputs })
     }
 }
 
@@ -258,10 +247,10 @@ struct Series {
 }
 
 /// `sgp simulate`. Returns 0, or 1 when the run stopped at an infeasible state.
-pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
-    let mut out = open_output(config.out.as_deref())?;
+pub fn run(config: &SimulateConfig) -> Result<u8, Failure> {
+    let mut out = open_output(config.outputs.out.as_deref())?;
     // A reader that went away (`| head`) ends the run quietly (exit 0).
-    let io = |e: std::io::Error| CliError::from(OutputError::Write(e));
+    let io = |e: std::io::Error| Failure::from(OutputError::Write(e));
     writeln!(out, "{}", header()).map_err(io)?;
     let mut sim = config.simulator.clone();
     let reference = &config.reference;
@@ -272,7 +261,7 @@ pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
     let (mut position, mut angle) = (Peak::default(), Peak::default());
     let mut peaks = [Peak::default(); LIMBS];
     let (mut records, mut clamped) = (0usize, 0usize);
-    let mut series = config.plot.as_ref().map(|_| Series::default());
+    let mut series = config.outputs.plot.as_ref().map(|_| Series::default());
     let mut write_error = None;
     let result = sim.run(initial, config.steps, |r| {
         if let Err(e) = write_row(&mut out, r) {
@@ -334,8 +323,8 @@ pub fn run(config: &SimulateConfig) -> Result<u8, CliError> {
         Ok(_) => eprintln!("final status: ok"),
         Err(e) => eprintln!("final status: {} ({e})", e.status()),
     }
-    if let (Some(path), Some(s)) = (&config.plot, &series) {
-        write_plot(path, &config.title, s).map_err(CliError::runtime)?;
+    if let (Some(path), Some(s)) = (&config.outputs.plot, &series) {
+        write_plot(path, &config.title, s).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
     }
     Ok(if result.is_ok() { OK } else { INFEASIBLE })
@@ -357,11 +346,9 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, title: &str, data: &Se
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
     let t0 = data.t.first().copied().unwrap_or(0.0);
     let t1 = data.t.last().copied().filter(|t| *t > t0).unwrap_or(t0 + 1.0);
-    let root = titled(&root, title, 20, s).map_err(e)?;
+    let root = page(&root, title, 20, s)?;
     let panels = root.split_evenly((4, 1));
     let specs: [(&str, bool, std::ops::Range<usize>); 4] = [
         ("position (m)", false, 0..3),
@@ -369,29 +356,21 @@ where
         ("position deviation from the reference (m)", true, 0..3),
         ("orientation deviation from the reference (rad)", true, 3..6),
     ];
+    let style = PanelStyle { y_labels: 80, legend_width: LEGEND_WIDTH, ..DENSE_PANEL };
     for (area, (ylabel, deviation, coords)) in panels.iter().zip(specs) {
-        let (area, legend) = area.split_horizontally(area.dim_in_pixel().0 - LEGEND_WIDTH * s);
         let rows = if deviation { &data.deviation } else { &data.x };
-        let (y0, y1) = y_range(rows.iter().flat_map(|r| coords.clone().map(move |c| r[c])));
-        let mut chart = ChartBuilder::on(&area)
-            .margin(10 * s)
-            .x_label_area_size(36 * s)
-            .y_label_area_size(80 * s)
-            .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(e)?;
-        mesh_style_f64(&mut chart.configure_mesh(), s, 13, 14).x_desc("time t (s)").y_desc(ylabel).draw().map_err(e)?;
-        let mut entries = Vec::new();
-        for (k, c) in coords.enumerate() {
-            let color = PALETTE[k];
-            let w = 3.0 - 0.75 * k as f64;
-            let points = data.t.iter().zip(rows).map(|(t, r)| (*t, r[c])).filter(|(_, v)| v.is_finite());
-            chart.draw_series(LineSeries::new(points, color.stroke_width(width(w, s)))).map_err(e)?;
-            let name = if deviation { format!("{} - ref", POSE_NAMES[c]) } else { POSE_NAMES[c].to_string() };
-            entries.push(LegendEntry { name, color, width: w });
-        }
-        draw_legend(&legend, 10, &entries, s).map_err(e)?;
+        let y = y_range(rows.iter().flat_map(|r| coords.clone().map(move |c| r[c])));
+        let lines: Vec<Line> = coords
+            .enumerate()
+            .map(|(k, c)| {
+                let points = data.t.iter().zip(rows).map(|(t, r)| (*t, r[c])).filter(|(_, v)| v.is_finite()).collect();
+                let name = if deviation { format!("{} - ref", POSE_NAMES[c]) } else { POSE_NAMES[c].to_string() };
+                Line::solid(name, PALETTE[k], 3.0 - 0.75 * k as f64, points)
+            })
+            .collect();
+        line_panel(area, ((t0, t1), y), ["time t (s)", ylabel], &lines, &style, s)?;
     }
-    root.present().map_err(e)
+    root.present().map_err(|e| e.to_string())
 }
 
 /// The figure of a run: its title and series.
