@@ -1,6 +1,6 @@
 //! The Python client's wire module (`client/python/sgp/_wire.py`) is the
 //! output of `sgp wire --format python`, committed: this test fails when
-//! the committed file is stale (after a change of `shared/ipc/src/wire.rs` or of
+//! the committed file is stale (after a change of `shared/ipc/src/wire/` or of
 //! the generator). Regenerate with
 //! `target/release/sgp wire --format python > client/python/sgp/_wire.py`.
 
