@@ -41,7 +41,7 @@ use crate::inverse6::{Inverse6, Mat6};
 use crate::kinematics::{check_length, check_limbs, limb_kinematics, motion_from_trig};
 use crate::lanes::{Simd, Vec3Lanes};
 use crate::platform::{Platform, LIMBS};
-use crate::rotation::RpyTrig;
+use crate::rotation::{RpyTrig, SMALL_ANGLE_STEP};
 use crate::status::{SolveError, Status, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
 use crate::trajectory::Sample;
 use crate::workspace::Workspace;
@@ -252,6 +252,12 @@ pub struct FkWorkspace {
     previous_d: [f64; LIMBS],
     before_previous_d: [f64; LIMBS],
     third_d: [f64; LIMBS],
+    /// The angles whose trig `evaluate` last computed in full
+    /// (`RpyTrig::new_lanes`), and that trig: an iterate within
+    /// [`SMALL_ANGLE_STEP`] of them takes its trig by [`RpyTrig::step`] from
+    /// there. Reset at every call (an answer does not depend on the calls
+    /// before it but through its start).
+    trig_base: Option<([f64; 3], RpyTrig)>,
     /// The assembly mode of `previous` ([`assembly_mode`]).
     previous_mode: (bool, bool),
     /// The answer of the last successful call.
@@ -278,6 +284,7 @@ impl FkWorkspace {
             previous_d: [0.0; LIMBS],
             before_previous_d: [0.0; LIMBS],
             third_d: [0.0; LIMBS],
+            trig_base: None,
             previous_mode: (true, true),
             solution: FkSolution::default(),
         }
@@ -383,7 +390,18 @@ fn mode_of(model: &Platform, z: f64, t: &RpyTrig) -> (bool, bool) {
 #[inline(always)]
 fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result<(f64, f64, RpyTrig), FkError> {
     let x = &fws.x;
-    let trig = RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5]));
+    let phi = [x[3], x[4], x[5]];
+    // From the last full evaluation when the angles moved little (one test
+    // of all three; a NaN takes the full path).
+    let small = |base: &[f64; 3]| (0..3).fold(true, |ok, k| ok & ((phi[k] - base[k]).abs() <= SMALL_ANGLE_STEP));
+    let trig = match fws.trig_base {
+        Some((base, t)) if small(&base) => t.step(std::array::from_fn(|k| phi[k] - base[k])),
+        _ => {
+            let t = RpyTrig::new_lanes(&Vector3::new(phi[0], phi[1], phi[2]));
+            fws.trig_base = Some((phi, t));
+            t
+        }
+    };
     if trig.cy.abs() < SIN_MIN_PITCH_MARGIN || trig.cy.is_nan() {
         return Err(FkError::Pose(SolveError::PitchSingular { pitch: x[4] }));
     }
@@ -409,13 +427,14 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
         (u.x[i], u.y[i], u.z[i]) = (ex * inv, ey * inv, ez * inv);
         fws.residual[i] = d[i] - len;
     }
-    let (mut max, mut sq) = (0.0f64, 0.0);
+    let (mut max, mut sq, mut nan) = (0.0f64, 0.0, false);
     for &res in &fws.residual {
-        // NaN-propagating maximum: a NaN residual must not pass as small.
-        max = if res.abs() > max || res.is_nan() { res.abs() } else { max };
+        max = if res.abs() > max { res.abs() } else { max };
+        // A NaN residual must not pass as small: the maximum is then NaN.
+        nan |= res.is_nan();
         sq += res * res;
     }
-    Ok((max, sq, trig))
+    Ok((if nan { f64::NAN } else { max }, sq, trig))
 }
 
 /// Builds J~ at the current iterate from the stored axes and arms and
@@ -498,6 +517,7 @@ fn forward_kinematics_lanes(
     let warm = guess == Guess::Previous && fws.previous.is_some();
     let reuse = warm && fws.inverse_at_previous;
     fws.inverse_at_previous = false;
+    fws.trig_base = None;
     // The predictor's points, taken before anything can fail: a failed call
     // ends the chain.
     let chain = if warm { fws.before_previous.take() } else { None };

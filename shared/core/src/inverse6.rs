@@ -125,11 +125,15 @@ impl Inverse6 {
         step!(3);
         step!(4);
         step!(5);
-        let mut ok = true;
+        // Every pivot finite (m * 0 is 0 for a finite m and NaN else, and a
+        // NaN sum is not 0) and the smallest > 0: two folds that vectorize,
+        // not twelve compares.
+        let (mut zero, mut min) = (0.0, f64::INFINITY);
         for m in pivots {
-            ok &= (m > 0.0) & (m < f64::INFINITY);
+            zero += m * 0.0;
+            min = min.min(m);
         }
-        ok
+        (zero == 0.0) & (min > 0.0)
     }
 
     /// ||A^-1||_1 (the columns of X are those of A^-1 in another order).
@@ -141,7 +145,11 @@ impl Inverse6 {
     /// A^-1 b = X (P b).
     #[inline(always)]
     pub fn solve(&self, b: &[f64; N]) -> [f64; N] {
-        let pb: [f64; N] = std::array::from_fn(|i| b[self.perm[i]]);
+        // P b, gathered from b padded to eight (an index masked to 0..8
+        // needs no bounds check; `perm` holds 0..6 only).
+        let mut b8 = [0.0; 8];
+        b8[..N].copy_from_slice(b);
+        let pb: [f64; N] = std::array::from_fn(|i| b8[self.perm[i] & 7]);
         let mut y = [0.0; N];
         for (yi, row) in y.iter_mut().zip(&self.x) {
             *yi = row.iter().zip(&pb).map(|(a, x)| a * x).sum();

@@ -9,8 +9,11 @@
 //!   e_theta.B'' = 2 d' theta' + d (theta'' - s(theta) c(theta) phi'^2)
 //!   e_phi.B''   = 2 d' s(theta) phi' + d (2 c(theta) theta' phi' + s(theta) phi'')
 
+use std::ops::{Div, Mul};
+
 use nalgebra::Vector3;
 
+use crate::lanes::Real;
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
 use crate::status::{InputField, SolveError, MIN_LIMB_LENGTH, SIN_MIN_LIMB_TILT, SIN_MIN_PITCH_MARGIN};
@@ -83,6 +86,115 @@ pub fn motion_from_trig(trig: &RpyTrig, s: &Sample, m: &mut PlatformMotion) {
     m.alpha = rate * ddphi + rate_dot * dphi;
 }
 
+/// The platform's motion as the limbs see it (world frame): x_P, x_P',
+/// x_P'' (m, m/s, m/s^2), omega, alpha (rad/s, rad/s^2) and A_P (row-major).
+#[derive(Clone, Copy)]
+pub(crate) struct PlatformFrame<T> {
+    pub(crate) p: [T; 3],
+    pub(crate) v: [T; 3],
+    pub(crate) a: [T; 3],
+    pub(crate) omega: [T; 3],
+    pub(crate) alpha: [T; 3],
+    pub(crate) rot: [T; 9],
+}
+
+/// One limb's kinematics ([`limb_motion`]); the fields of [`Limbs`] of the
+/// same names, and e_phi = [-sp, cp, 0].
+pub(crate) struct LimbMotion<T> {
+    pub(crate) r: [T; 3],
+    pub(crate) b_dot: [T; 3],
+    pub(crate) b_ddot: [T; 3],
+    pub(crate) u: [T; 3],
+    pub(crate) e_theta: [T; 3],
+    /// cos(phi), sin(phi) of the limb's azimuth.
+    pub(crate) cp: T,
+    pub(crate) sp: T,
+    pub(crate) st: T,
+    pub(crate) ct: T,
+    pub(crate) d: T,
+    pub(crate) inv_d: T,
+    pub(crate) inv_dst: T,
+    /// (theta', phi', d') and (theta'', phi'', d'').
+    pub(crate) q_dot: (T, T, T),
+    pub(crate) q_ddot: (T, T, T),
+}
+
+/// The kinematics of limb `i` of `model` under the platform's motion `f`, for any number type
+/// [`Real`]: `f64` in [`limb_kinematics`], the window solver's by-lane
+/// number in `crate::window`, which so does the same operations in the same
+/// order. No branch: a limb of zero length or standing vertical gives
+/// non-finite numbers, which the limb checks refuse.
+#[inline(always)]
+pub(crate) fn limb_motion<T>(f: PlatformFrame<T>, model: &Platform, i: usize) -> LimbMotion<T>
+where
+    T: Real,
+    f64: Mul<T, Output = T> + Div<T, Output = T>,
+{
+    let [px, py, pz] = f.p;
+    let [vx, vy, vz] = f.v;
+    let [ax, ay, az] = f.a;
+    let [wx, wy, wz] = f.omega;
+    let [lx, ly, lz] = f.alpha;
+    let [m00, m01, m02, m10, m11, m12, m20, m21, m22] = f.rot;
+    let (jp, base) = (&model.joint_lanes, &model.base_lanes);
+    let (bx, by, bz) = (jp.x[i], jp.y[i], jp.z[i]);
+    // r = A_P b_i; B = p + r; B' = v + w x r; B'' = a + alpha x r + w x (w x r).
+    let rx = m00 * bx + m01 * by + m02 * bz;
+    let ry = m10 * bx + m11 * by + m12 * bz;
+    let rz = m20 * bx + m21 * by + m22 * bz;
+    let (wrx, wry, wrz) = (wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx);
+    let bdx = vx + wrx;
+    let bdy = vy + wry;
+    let bdz = vz + wrz;
+    let bddx = ax + (ly * rz - lz * ry) + (wy * wrz - wz * wry);
+    let bddy = ay + (lz * rx - lx * rz) + (wz * wrx - wx * wrz);
+    let bddz = az + (lx * ry - ly * rx) + (wx * wry - wy * wrx);
+    // The limb vector A_i -> B_i, its length and direction.
+    let ex = px + rx - base.x[i];
+    let ey = py + ry - base.y[i];
+    let ez = pz + rz - base.z[i];
+    // d = |e| and h = |e_xy| = d sin(theta) side by side (one square
+    // root and one division deep, not two of each in a row).
+    let h2 = ex * ex + ey * ey;
+    let d = (h2 + ez * ez).sqrt();
+    let h = h2.sqrt();
+    let inv_d = 1.0 / d;
+    let inv_dst = 1.0 / h;
+    let (ux, uy, uz) = (ex * inv_d, ey * inv_d, ez * inv_d);
+    let st = h * inv_d;
+    let ct = uz;
+    let (cp, sp) = (ex * inv_dst, ey * inv_dst);
+    let (etx, ety, etz) = (cp * ct, sp * ct, -st);
+
+    // e_phi = [-sp, cp, 0].
+    let d_dot = ux * bdx + uy * bdy + uz * bdz;
+    let theta_dot = (etx * bdx + ety * bdy + etz * bdz) * inv_d;
+    let phi_dot = (cp * bdy - sp * bdx) * inv_dst;
+
+    let u_bdd = ux * bddx + uy * bddy + uz * bddz;
+    let et_bdd = etx * bddx + ety * bddy + etz * bddz;
+    let ep_bdd = cp * bddy - sp * bddx;
+    let d_ddot = u_bdd + d * (theta_dot * theta_dot + st * st * phi_dot * phi_dot);
+    let theta_ddot = (et_bdd - 2.0 * d_dot * theta_dot) * inv_d + st * ct * phi_dot * phi_dot;
+    let phi_ddot = (ep_bdd - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) * inv_dst;
+    LimbMotion {
+        r: [rx, ry, rz],
+        b_dot: [bdx, bdy, bdz],
+        b_ddot: [bddx, bddy, bddz],
+        u: [ux, uy, uz],
+        e_theta: [etx, ety, etz],
+        cp,
+        sp,
+        st,
+        ct,
+        d,
+        inv_d,
+        inv_dst,
+        q_dot: (theta_dot, phi_dot, d_dot),
+        q_ddot: (theta_ddot, phi_ddot, d_ddot),
+    }
+}
+
 /// Every limb's kinematics from the platform's motion, all six lanes at once
 /// and without a branch (so that it vectorizes): a limb of zero length or
 /// standing vertical gives non-finite numbers here, which [`check_limbs`]
@@ -92,7 +204,6 @@ pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, ou
     let rot = &motion.rotation;
     let omega = rot * motion.omega; // world frame
     let alpha = rot * motion.alpha;
-    let (jp, base) = (&model.joint_lanes, &model.base_lanes);
     let (px, py, pz) = (s.x[0], s.x[1], s.x[2]);
     let (vx, vy, vz) = (s.xd[0], s.xd[1], s.xd[2]);
     let (ax, ay, az) = (s.xdd[0], s.xdd[1], s.xdd[2]);
@@ -101,48 +212,20 @@ pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, ou
     let m = |r: usize, c: usize| rot[(r, c)];
     let (m00, m01, m02, m10, m11, m12, m20, m21, m22) =
         (m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2));
+    let frame = PlatformFrame {
+        p: [px, py, pz],
+        v: [vx, vy, vz],
+        a: [ax, ay, az],
+        omega: [wx, wy, wz],
+        alpha: [lx, ly, lz],
+        rot: [m00, m01, m02, m10, m11, m12, m20, m21, m22],
+    };
     for i in 0..LIMBS {
-        // r = A_P b_i; B = p + r; B' = v + w x r; B'' = a + alpha x r + w x (w x r).
-        let (bx, by, bz) = (jp.x[i], jp.y[i], jp.z[i]);
-        let rx = m00 * bx + m01 * by + m02 * bz;
-        let ry = m10 * bx + m11 * by + m12 * bz;
-        let rz = m20 * bx + m21 * by + m22 * bz;
-        let (wrx, wry, wrz) = (wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx);
-        let bdx = vx + wrx;
-        let bdy = vy + wry;
-        let bdz = vz + wrz;
-        let bddx = ax + (ly * rz - lz * ry) + (wy * wrz - wz * wry);
-        let bddy = ay + (lz * rx - lx * rz) + (wz * wrx - wx * wrz);
-        let bddz = az + (lx * ry - ly * rx) + (wx * wry - wy * wrx);
-        // The limb vector A_i -> B_i, its length and direction.
-        let ex = px + rx - base.x[i];
-        let ey = py + ry - base.y[i];
-        let ez = pz + rz - base.z[i];
-        // d = |e| and h = |e_xy| = d sin(theta) side by side (one square
-        // root and one division deep, not two of each in a row).
-        let h2 = ex * ex + ey * ey;
-        let d = (h2 + ez * ez).sqrt();
-        let h = h2.sqrt();
-        let inv_d = 1.0 / d;
-        let inv_dst = 1.0 / h;
-        let (ux, uy, uz) = (ex * inv_d, ey * inv_d, ez * inv_d);
-        let st = h * inv_d;
-        let ct = uz;
-        let (cp, sp) = (ex * inv_dst, ey * inv_dst);
-        let (etx, ety, etz) = (cp * ct, sp * ct, -st);
-
-        // e_phi = [-sp, cp, 0].
-        let d_dot = ux * bdx + uy * bdy + uz * bdz;
-        let theta_dot = (etx * bdx + ety * bdy + etz * bdz) * inv_d;
-        let phi_dot = (cp * bdy - sp * bdx) * inv_dst;
-
-        let u_bdd = ux * bddx + uy * bddy + uz * bddz;
-        let et_bdd = etx * bddx + ety * bddy + etz * bddz;
-        let ep_bdd = cp * bddy - sp * bddx;
-        let d_ddot = u_bdd + d * (theta_dot * theta_dot + st * st * phi_dot * phi_dot);
-        let theta_ddot = (et_bdd - 2.0 * d_dot * theta_dot) * inv_d + st * ct * phi_dot * phi_dot;
-        let phi_ddot = (ep_bdd - 2.0 * d_dot * st * phi_dot - 2.0 * d * ct * theta_dot * phi_dot) * inv_dst;
-
+        let k = limb_motion(frame, model, i);
+        let ([rx, ry, rz], [bdx, bdy, bdz], [bddx, bddy, bddz]) = (k.r, k.b_dot, k.b_ddot);
+        let ([ux, uy, uz], [etx, ety, etz], (cp, sp)) = (k.u, k.e_theta, (k.cp, k.sp));
+        let (st, ct, d, inv_d, inv_dst) = (k.st, k.ct, k.d, k.inv_d, k.inv_dst);
+        let ((theta_dot, phi_dot, d_dot), (theta_ddot, phi_ddot, d_ddot)) = (k.q_dot, k.q_ddot);
         (out.r.x[i], out.r.y[i], out.r.z[i]) = (rx, ry, rz);
         (out.b_dot.x[i], out.b_dot.y[i], out.b_dot.z[i]) = (bdx, bdy, bdz);
         (out.b_ddot.x[i], out.b_ddot.y[i], out.b_ddot.z[i]) = (bddx, bddy, bddz);

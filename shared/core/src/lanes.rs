@@ -3,6 +3,8 @@
 //! lanes with no branches, so that the compiler runs them on SIMD registers
 //! (two or four limbs per instruction) instead of one limb at a time.
 
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
 use nalgebra::Vector3;
 
 use crate::platform::LIMBS;
@@ -100,6 +102,35 @@ macro_rules! single_builds {
     };
 }
 pub(crate) use single_builds;
+
+/// A number type the per-limb arithmetic is written for once: `f64` (the
+/// single solves, by limb) and the window solver's by-lane number (eight
+/// samples, `crate::window`), with the four operations between two of them
+/// and with an `f64` constant, each one exactly the `f64` operation (lane by
+/// lane), so that both do the same operations in the same order. Functions
+/// generic over it also ask `f64: Add<T> + Mul<T> + Div<T>` for a constant
+/// on the left.
+pub(crate) trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+{
+    /// The square root (IEEE, correctly rounded).
+    fn sqrt(self) -> Self;
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+}
 
 /// One number per limb.
 pub type Lanes = [f64; LIMBS];

@@ -2,7 +2,37 @@
 //! its angular-velocity map (ERRATA.md's corrected (2.29)) and the time derivative
 //! of that map (the corrected (2.30)). Angles in rad, rates in rad/s.
 
+use std::ops::{Add, Mul, Neg};
+
 use nalgebra::{Matrix3, Vector3};
+
+/// The largest angle step (rad) [`RpyTrig::step`] takes: delta^4/24 and
+/// delta^4/120, the first terms it leaves out (relative), are 4e-18 here,
+/// below half a unit in the last place.
+pub const SMALL_ANGLE_STEP: f64 = 1e-4;
+
+/// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x), row-major, from `[sin(phi_x),
+/// cos(phi_x), sin(phi_y), cos(phi_y), sin(phi_z), cos(phi_z)]`, for any
+/// number type with the four operations: `f64` ([`RpyTrig::matrix`]) and the
+/// window solver's by-lane number (`crate::window`), which so do the same
+/// operations in the same order.
+#[inline(always)]
+pub(crate) fn rpy_entries<T>([sx, cx, sy, cy, sz, cz]: [T; 6]) -> [T; 9]
+where
+    T: Copy + Add<Output = T> + Mul<Output = T> + Neg<Output = T>,
+{
+    [
+        cz * cy,
+        -sz * cx + cz * sy * sx,
+        sz * sx + cz * sy * cx,
+        sz * cy,
+        cz * cx + sz * sy * sx,
+        -cz * sx + sz * sy * cx,
+        -sy,
+        cy * sx,
+        cy * cx,
+    ]
+}
 
 /// The sines and cosines of the three RPY angles, computed once per sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,21 +70,39 @@ impl RpyTrig {
         Self { sx, cx, sy, cy, sz, cz }
     }
 
+    /// The sines and cosines of `phi` + `delta` from those of `phi`
+    /// (`self`), for small angle steps |delta_k| <= [`SMALL_ANGLE_STEP`]: by
+    /// the addition theorems with sin(delta) = delta - delta^3/6 and
+    /// cos(delta) - 1 = -delta^2/2 (the next terms are below 1e-18 of
+    /// the result), each sum formed as sin(a) + (sin(a) (cos(delta) - 1) +
+    /// cos(a) sin(delta)) so that the small correction is added once. Within
+    /// a few units in the last place of [`RpyTrig::new_lanes`] at phi +
+    /// delta when `self` is within one of phi's; forward kinematics' chord
+    /// iterates, which move the angles by 1e-6 rad or less, take their trig
+    /// so (about 30 instructions against 125 for `sin_cos3`).
+    #[inline(always)]
+    pub fn step(&self, delta: [f64; 3]) -> Self {
+        let s = [self.sx, self.sy, self.sz];
+        let c = [self.cx, self.cy, self.cz];
+        let mut ns = [0.0; 3];
+        let mut nc = [0.0; 3];
+        for k in 0..3 {
+            let d = delta[k];
+            let d2 = d * d;
+            let sd = d - d * d2 * (1.0 / 6.0);
+            let cm1 = -0.5 * d2;
+            ns[k] = s[k] + (s[k] * cm1 + c[k] * sd);
+            nc[k] = c[k] + (c[k] * cm1 - s[k] * sd);
+        }
+        Self { sx: ns[0], cx: nc[0], sy: ns[1], cy: nc[1], sz: ns[2], cz: nc[2] }
+    }
+
     /// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x).
     #[inline(always)]
     pub fn matrix(&self) -> Matrix3<f64> {
         let RpyTrig { sx, cx, sy, cy, sz, cz } = *self;
-        Matrix3::new(
-            cz * cy,
-            -sz * cx + cz * sy * sx,
-            sz * sx + cz * sy * cx,
-            sz * cy,
-            cz * cx + sz * sy * sx,
-            -cz * sx + sz * sy * cx,
-            -sy,
-            cy * sx,
-            cy * cx,
-        )
+        let [m00, m01, m02, m10, m11, m12, m20, m21, m22] = rpy_entries([sx, cx, sy, cy, sz, cz]);
+        Matrix3::new(m00, m01, m02, m10, m11, m12, m20, m21, m22)
     }
 
     /// Q(phi): omega^(P) = Q phi'.

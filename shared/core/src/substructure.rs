@@ -10,13 +10,70 @@
 //!    A_P (I_P alpha^(P) + omega^(P) x I_P omega^(P)) = sum r_i x F_i.
 //! 3. Each limb's d equation gives tau_i = (M q'' + C q' + g)_d + f_i.
 
-use crate::lanes::{self, Simd};
+use std::ops::{Add, Mul};
+
+use crate::lanes::{self, Real, Simd};
 
 use crate::kinematics::inverse_kinematics;
-use crate::platform::{Platform, LIMBS};
+use crate::platform::{LimbTerms, Platform, LIMBS};
 use crate::status::{SolveError, MAX_CONDITION};
 use crate::trajectory::Sample;
 use crate::workspace::{Limbs, Workspace};
+
+/// One limb's terms of Lagrange's equations (2.26) at q, q', q''.
+pub(crate) struct LimbEquations<T> {
+    /// M^(i)'s diagonal (2.16): theta, phi, d.
+    pub(crate) mass: (T, T, f64),
+    /// C^(i) q' (2.19).
+    pub(crate) coriolis: (T, T, T),
+    /// g^(i) (2.21).
+    pub(crate) gravity: (T, f64, T),
+    /// M q'' + C q' + g.
+    pub(crate) gen: (T, T, T),
+}
+
+/// [`LimbEquations`] of a limb of length `d` (m), tilt sin(theta) `st`,
+/// cos(theta) `ct`, rates q' = (theta', phi', d') and q'', for any number
+/// type [`Real`]: `f64` here,
+/// the window solver's by-lane number in `crate::window`, which so does the
+/// same operations in the same order.
+#[inline(always)]
+pub(crate) fn limb_equations<T>(
+    c: &LimbTerms,
+    g: f64,
+    st: T,
+    ct: T,
+    d: T,
+    (td, pd, dd): (T, T, T),
+    q_ddot: (T, T, T),
+) -> LimbEquations<T>
+where
+    T: Real,
+    f64: Add<T, Output = T> + Mul<T, Output = T>,
+{
+    let de = d - c.e2;
+    let m2de = c.m2 * de;
+    let m2de2 = m2de * de;
+    let kx = c.kx0 + m2de2;
+    let ky = c.ky0 + m2de2;
+    let kxz = kx - c.iz;
+    let s2 = st * st;
+    let stct = st * ct;
+    let mass = (ky, kx * s2 + c.iz * ct * ct, c.m2);
+    let coriolis = (
+        2.0 * m2de * dd * td - kxz * stct * pd * pd,
+        (2.0 * m2de * dd * s2 + 2.0 * kxz * stct * td) * pd,
+        -m2de * (td * td + s2 * pd * pd),
+    );
+    // -(m1 e1 + m2 (d - e2)) g s(theta), 0, m2 g c(theta) (2.21).
+    let gravity = (-(c.m1e1g + m2de * g) * st, 0.0, c.m2g * ct);
+    let gen = (
+        mass.0 * q_ddot.0 + coriolis.0 + gravity.0,
+        mass.1 * q_ddot.1 + coriolis.1 + gravity.1,
+        mass.2 * q_ddot.2 + coriolis.2 + gravity.2,
+    );
+    LimbEquations { mass, coriolis, gravity, gen }
+}
 
 /// Every limb's M^(i) diagonal, C^(i) q', g^(i) and their sum with M q''
 /// ((2.16), (2.19), (2.21)), and from the theta and phi rows the transverse
@@ -28,28 +85,9 @@ pub fn limb_dynamics(model: &Platform, limbs: &mut Limbs) {
     let l = limbs;
     for i in 0..LIMBS {
         let (st, ct) = (l.sin_theta[i], l.cos_theta[i]);
-        let (td, pd, dd) = (l.q_dot.x[i], l.q_dot.y[i], l.q_dot.z[i]);
-        let de = l.d[i] - c.e2;
-        let m2de = c.m2 * de;
-        let m2de2 = m2de * de;
-        let kx = c.kx0 + m2de2;
-        let ky = c.ky0 + m2de2;
-        let kxz = kx - c.iz;
-        let s2 = st * st;
-        let stct = st * ct;
-        let mass = (ky, kx * s2 + c.iz * ct * ct, c.m2);
-        let coriolis = (
-            2.0 * m2de * dd * td - kxz * stct * pd * pd,
-            (2.0 * m2de * dd * s2 + 2.0 * kxz * stct * td) * pd,
-            -m2de * (td * td + s2 * pd * pd),
-        );
-        // -(m1 e1 + m2 (d - e2)) g s(theta), 0, m2 g c(theta) (2.21).
-        let gravity = (-(c.m1e1g + m2de * g) * st, 0.0, c.m2g * ct);
-        let gen = (
-            mass.0 * l.q_ddot.x[i] + coriolis.0 + gravity.0,
-            mass.1 * l.q_ddot.y[i] + coriolis.1 + gravity.1,
-            mass.2 * l.q_ddot.z[i] + coriolis.2 + gravity.2,
-        );
+        let q_dot = (l.q_dot.x[i], l.q_dot.y[i], l.q_dot.z[i]);
+        let q_ddot = (l.q_ddot.x[i], l.q_ddot.y[i], l.q_ddot.z[i]);
+        let LimbEquations { mass, coriolis, gravity, gen } = limb_equations(c, g, st, ct, l.d[i], q_dot, q_ddot);
         let f_theta = -gen.0 * l.inv_d[i];
         let f_phi = -gen.1 * l.inv_d_sin_theta[i];
         (l.mass.x[i], l.mass.y[i], l.mass.z[i]) = mass;
