@@ -252,6 +252,11 @@ pub struct FkWorkspace {
     previous_d: [f64; LIMBS],
     before_previous_d: [f64; LIMBS],
     third_d: [f64; LIMBS],
+    /// J~^-1 at `before_previous`, when `inverse_before_valid`: a warm start
+    /// that predicts its start along the path starts with the inverse
+    /// extrapolated from it and the previous answer's.
+    inverse_before: Inverse6,
+    inverse_before_valid: bool,
     /// The angles whose trig `evaluate` last computed in full
     /// (`RpyTrig::new_lanes`), and that trig: an iterate within
     /// [`SMALL_ANGLE_STEP`] of them takes its trig by [`RpyTrig::step`] from
@@ -284,6 +289,8 @@ impl FkWorkspace {
             previous_d: [0.0; LIMBS],
             before_previous_d: [0.0; LIMBS],
             third_d: [0.0; LIMBS],
+            inverse_before: Inverse6::default(),
+            inverse_before_valid: false,
             trig_base: None,
             previous_mode: (true, true),
             solution: FkSolution::default(),
@@ -518,6 +525,7 @@ fn forward_kinematics_lanes(
     let reuse = warm && fws.inverse_at_previous;
     fws.inverse_at_previous = false;
     fws.trig_base = None;
+    let before_valid = std::mem::take(&mut fws.inverse_before_valid);
     // The predictor's points, taken before anything can fail: a failed call
     // ends the chain.
     let chain = if warm { fws.before_previous.take() } else { None };
@@ -598,6 +606,17 @@ fn forward_kinematics_lanes(
     // iterate (the previous answer's, or one built on the way): a step with
     // it is a chord step, kept only while it contracts by FK_CHORD_RATIO.
     let mut have_inverse = reuse;
+    // A start on the line or parabola through the last answers also takes
+    // the line through their last two Jacobian inverses: its error is of the
+    // second order in the spacing, the previous inverse's of the first, and
+    // each chord step contracts the length error by about that much more.
+    // Either way `inverse_before` becomes the previous answer's inverse, for
+    // the next call.
+    if reuse && before_valid && predicted.is_some() {
+        fws.inverse.extrapolate(&mut fws.inverse_before);
+    } else if reuse {
+        fws.inverse_before = fws.inverse;
+    }
     while max > FK_TOLERANCE || max.is_nan() {
         if iterations == FK_MAX_ITERATIONS || !max.is_finite() {
             return Err(FkError::NotConverged { iterations, residual: max });
@@ -708,5 +727,7 @@ fn forward_kinematics_lanes(
     fws.previous_d = *d;
     fws.previous_mode = mode;
     fws.inverse_at_previous = true;
+    // `inverse_before` holds the inverse at `before_previous` (the chain).
+    fws.inverse_before_valid = reuse && fws.before_previous.is_some();
     Ok(())
 }

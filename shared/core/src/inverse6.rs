@@ -136,6 +136,29 @@ impl Inverse6 {
         (zero == 0.0) & (min > 0.0)
     }
 
+    /// `self` (the inverse of A_1) becomes the line through `before` (of
+    /// A_0) and `self`, 2 A_1^-1 - A_0^-1 (entry by entry, X_1 + (X_1 -
+    /// X_0)), when both pivoted alike (the same permutation), and `before`
+    /// becomes A_1^-1 (in the same pass: no copy of the whole); else
+    /// `before` becomes A_1^-1 and `self` is unchanged (false). Forward
+    /// kinematics' guess of the next Jacobian inverse along a path.
+    #[inline(always)]
+    pub fn extrapolate(&mut self, before: &mut Inverse6) -> bool {
+        let same = self.perm == before.perm;
+        if same {
+            for (row, old) in self.x.iter_mut().zip(before.x.iter_mut()) {
+                for (v, o) in row.iter_mut().zip(old.iter_mut()) {
+                    let now = *v;
+                    *v = now + (now - *o);
+                    *o = now;
+                }
+            }
+        } else {
+            *before = *self;
+        }
+        same
+    }
+
     /// ||A^-1||_1 (the columns of X are those of A^-1 in another order).
     #[inline(always)]
     pub fn norm1(&self) -> f64 {
