@@ -101,9 +101,6 @@ pub struct FdWorkspace {
     pub inverse: Inverse6,
     /// b = tau at x'' = 0 (N).
     pub bias: [f64; LIMBS],
-    /// T_i G_i per limb, `tg[i][j][k]`: component j (world frame) of
-    /// column k (kg: N per m/s^2, and per rad/s^2 times m).
-    tg: [[[f64; 6]; 3]; LIMBS],
     /// m2 u_i^T G_i per limb, `dg[i][k]` (kg, kg m).
     dg: [[f64; 6]; LIMBS],
     /// The answer of the last successful call.
@@ -118,7 +115,6 @@ impl FdWorkspace {
             mass: [[0.0; 6]; 6],
             inverse: Inverse6::default(),
             bias: [0.0; LIMBS],
-            tg: [[[0.0; 6]; 3]; LIMBS],
             dg: [[0.0; 6]; LIMBS],
             solution: FdSolution::default(),
         }
@@ -244,7 +240,6 @@ fn forward_dynamics_lanes(
                 rows[3 + j][k] += moment[j][k];
             }
         }
-        fws.tg[i] = tg;
     }
     // A = D + H^-1 R, scaled: A~ = A S. H^-1 R = X (P R), lane by lane the
     // sums of `Inverse6::solve` (from -0.0, in column order).
@@ -271,25 +266,40 @@ fn forward_dynamics_lanes(
     for v in &mut xdd[3..] {
         *v *= inv_radius;
     }
-    // lambda at x''.
+    // lambda at x'', all six limbs at once (by lane): limb i's joint
+    // acceleration from x'' is dB_i'' = G_i x'' = p'' + (A_P Q phi'') x r_i,
+    // its transverse force moves by -T_i dB_i'' and its d row by
+    // m2 u_i . dB_i'' (the same linear pieces as R and D, applied to x''
+    // once instead of column by column).
     let l = &fws.ws.limbs;
-    let mut lambda = [0.0; 3 * LIMBS];
-    let mut finite = xdd.iter().all(|v| v.is_finite());
+    let w = aq * nalgebra::Vector3::new(xdd[3], xdd[4], xdd[5]);
+    let (mut fx, mut fy, mut fz) = ([0.0; LIMBS], [0.0; LIMBS], [0.0; LIMBS]);
     for i in 0..LIMBS {
-        let tg = &fws.tg[i];
-        let (mut fx, mut fy, mut fz) = (l.f_transverse.x[i], l.f_transverse.y[i], l.f_transverse.z[i]);
-        let mut gen_d = l.generalized.z[i];
-        for k in 0..6 {
-            fx -= tg[0][k] * xdd[k];
-            fy -= tg[1][k] * xdd[k];
-            fz -= tg[2][k] * xdd[k];
-            gen_d += fws.dg[i][k] * xdd[k];
-        }
+        let (rx, ry, rz) = (l.r.x[i], l.r.y[i], l.r.z[i]);
+        let (ux, uy, uz) = (l.u.x[i], l.u.y[i], l.u.z[i]);
+        let (etx, ety, etz) = (l.e_theta.x[i], l.e_theta.y[i], l.e_theta.z[i]);
+        let (epx, epy, epz) = (l.e_phi.x[i], l.e_phi.y[i], l.e_phi.z[i]);
+        let ct = l.mass.x[i] * l.inv_d[i] * l.inv_d[i];
+        let cp = l.mass.y[i] * l.inv_d_sin_theta[i] * l.inv_d_sin_theta[i];
+        let gx = xdd[0] + (w.y * rz - w.z * ry);
+        let gy = xdd[1] + (w.z * rx - w.x * rz);
+        let gz = xdd[2] + (w.x * ry - w.y * rx);
+        let a = ct * (etx * gx + ety * gy + etz * gz);
+        let b = cp * (epx * gx + epy * gy + epz * gz);
+        let gen_d = l.generalized.z[i] + m2 * (ux * gx + uy * gy + uz * gz);
         let f = tau[i] - gen_d;
-        let (fx, fy, fz) = (fx + l.u.x[i] * f, fy + l.u.y[i] * f, fz + l.u.z[i] * f);
-        finite &= fx.is_finite() & fy.is_finite() & fz.is_finite();
-        (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (fx, fy, fz);
+        fx[i] = l.f_transverse.x[i] - (etx * a + epx * b) + ux * f;
+        fy[i] = l.f_transverse.y[i] - (ety * a + epy * b) + uy * f;
+        fz[i] = l.f_transverse.z[i] - (etz * a + epz * b) + uz * f;
     }
+    let mut lambda = [0.0; 3 * LIMBS];
+    let mut zero = xdd.iter().fold(0.0, |z, v| z + v * 0.0);
+    for i in 0..LIMBS {
+        // v * 0 is 0 for a finite v and NaN else.
+        zero += fx[i] * 0.0 + fy[i] * 0.0 + fz[i] * 0.0;
+        (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (fx[i], fy[i], fz[i]);
+    }
+    let finite = zero == 0.0;
     if !finite {
         return Err(FdError::NonFiniteResult);
     }
