@@ -224,7 +224,8 @@ pub struct FkWorkspace {
     pub ik: Workspace,
     /// The scaled Jacobian J~ = J S of the last iterate, row-major.
     pub jacobian: Mat6,
-    /// Its inverse.
+    /// Its inverse (or, at a warm start's first steps, the inverse
+    /// extrapolated along the path from the last two answers').
     pub inverse: Inverse6,
     /// The current iterate.
     pub x: [f64; 6],
@@ -362,6 +363,20 @@ pub fn default_guess(model: &Platform, d: &[f64; LIMBS]) -> [f64; 6] {
 #[inline(always)]
 pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
     // The first bad number in column order: every d, then d', then d''.
+    // Every number and length at once, branch-free (v * 0 is 0 for a finite
+    // v and NaN else; the comparisons of `check_length`); only an input that
+    // fails looks for its first failure.
+    let (lo, hi) = model.stroke().map_or((f64::NEG_INFINITY, f64::INFINITY), |s| (s.min, s.max));
+    let mut zero = 0.0;
+    let mut bad = false;
+    for k in 0..LIMBS {
+        let d = input.d[k];
+        zero += d * 0.0 + input.d_dot[k] * 0.0 + input.d_ddot[k] * 0.0;
+        bad |= (d <= crate::status::MIN_LIMB_LENGTH) | (d < lo) | (d > hi);
+    }
+    if zero == 0.0 && !bad {
+        return Ok(());
+    }
     type Group<'a> = (&'a [f64; LIMBS], fn(u8) -> FkField);
     let groups: [Group; 3] = [(&input.d, FkField::D), (&input.d_dot, FkField::DDot), (&input.d_ddot, FkField::DDdot)];
     for (values, field) in groups {
@@ -448,15 +463,22 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
 /// inverts it; its condition, or the singular status.
 #[inline(always)]
 fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations: u32) -> Result<f64, FkError> {
-    let rot = trig.matrix();
-    let q: Matrix3<f64> = trig.rate_matrix();
-    let inv_radius = 1.0 / model.radius();
+    // (r x u)^T A_P Q / r = ((A_P Q)^T (r x u))^T / r, with (A_P Q) / r
+    // formed once, all six limbs at once (by lane).
+    let aq: Matrix3<f64> = trig.matrix() * trig.rate_matrix() * (1.0 / model.radius());
+    let (u, r) = (&fws.u, &fws.r);
+    let mut w = [[0.0; LIMBS]; 3];
+    for i in 0..LIMBS {
+        let cx = r.y[i] * u.z[i] - r.z[i] * u.y[i];
+        let cy = r.z[i] * u.x[i] - r.x[i] * u.z[i];
+        let cz = r.x[i] * u.y[i] - r.y[i] * u.x[i];
+        for (k, wk) in w.iter_mut().enumerate() {
+            wk[i] = aq[(0, k)] * cx + aq[(1, k)] * cy + aq[(2, k)] * cz;
+        }
+    }
     let mut column_sum = [0.0; 6];
     for i in 0..LIMBS {
-        let u = fws.u.at(i);
-        // (r x u)^T A_P Q = (Q^T A_P^T (r x u))^T.
-        let w = q.transpose() * (rot.transpose() * fws.r.at(i).cross(&u)) * inv_radius;
-        let row = [u.x, u.y, u.z, w.x, w.y, w.z];
+        let row = [u.x[i], u.y[i], u.z[i], w[0][i], w[1][i], w[2][i]];
         for c in 0..6 {
             column_sum[c] += row[c].abs();
         }
@@ -667,7 +689,7 @@ fn forward_kinematics_lanes(
     // where the rates need it.
     let mut polished = 0;
     while have_inverse && polished < FK_POLISH_CHORDS && max > 0.0 {
-        let (from, saved) = (fws.x, (fws.u, fws.r, fws.residual));
+        let from = fws.x;
         let step = solve_scaled(model, fws, &fws.residual);
         for k in 0..6 {
             fws.x[k] += step[k];
@@ -675,7 +697,10 @@ fn forward_kinematics_lanes(
         match evaluate(model, fws, d) {
             Ok((m, _, t)) if m < max => (max, trig) = (m, t),
             _ => {
-                (fws.x, (fws.u, fws.r, fws.residual)) = (from, saved);
+                // Undone: the state at `from` again (the same evaluation, the
+                // same bits; rarer than a copy of the state would be dear).
+                fws.x = from;
+                evaluate(model, fws, d)?;
                 break;
             }
         }
