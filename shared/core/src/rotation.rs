@@ -174,6 +174,46 @@ mod tests {
         Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]) * 0.5
     }
 
+    /// |a - b| in units in the last place of b.
+    fn ulps(a: f64, b: f64) -> f64 {
+        (a - b).abs() / (f64::EPSILON * b.abs().max(f64::MIN_POSITIVE))
+    }
+
+    #[test]
+    fn small_steps_match_the_full_sines_and_cosines() {
+        // Angles over several turns and steps up to SMALL_ANGLE_STEP, both
+        // signs, down to 1e-12 rad: within 3 units in the last place of
+        // sin_cos3 at phi + delta (or of the result's size 1, for a value
+        // near zero), as forward kinematics' iterates need.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut worst = 0.0f64;
+        for _ in 0..20_000 {
+            let phi: [f64; 3] = std::array::from_fn(|_| (next() - 0.5) * 20.0);
+            let delta: [f64; 3] =
+                std::array::from_fn(|_| (next() - 0.5) * 2.0 * SMALL_ANGLE_STEP * 10f64.powf(-8.0 * next()));
+            let base = RpyTrig::new_lanes(&Vector3::new(phi[0], phi[1], phi[2]));
+            let moved: [f64; 3] = std::array::from_fn(|k| phi[k] + delta[k]);
+            // The step actually taken: the difference of the two angles.
+            let step: [f64; 3] = std::array::from_fn(|k| moved[k] - phi[k]);
+            let got = base.step(step);
+            let want = RpyTrig::new_lanes(&Vector3::new(moved[0], moved[1], moved[2]));
+            for (g, w) in [(got.sx, want.sx), (got.cx, want.cx), (got.sy, want.sy)].into_iter().chain([
+                (got.cy, want.cy),
+                (got.sz, want.sz),
+                (got.cz, want.cz),
+            ]) {
+                worst = worst.max(ulps(g, w).min((g - w).abs() / f64::EPSILON));
+            }
+        }
+        assert!(worst <= 3.0, "worst {worst} ulp");
+    }
+
     #[test]
     fn rpy_matrix_is_the_product_of_the_factors() {
         let phi = Vector3::new(0.3, -0.7, 1.9);

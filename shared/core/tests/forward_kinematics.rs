@@ -511,13 +511,17 @@ fn garbage_lengths_get_a_status_or_a_finite_answer() {
 /// after call, the parabola through the last three answers (see
 /// `forward_kinematics`) takes fewer Newton and chord steps than the line
 /// through the last two did: STEPS_WITH_LINE were taken before the parabola
-/// came in, STEPS_WITH_PARABOLA with it (counted on these cases); the test
-/// holds the count to below their midpoint, so a predictor that is off
-/// (or not used) fails it.
+/// came in, STEPS_WITH_PARABOLA with it, STEPS_WITH_INVERSE_LINE once the
+/// first chord steps also took the line through the last two Jacobian
+/// inverses (counted on these cases); the test holds the count to below the
+/// midpoint of the last two, so a predictor that is off (or not used) fails
+/// it.
 #[test]
 fn the_parabola_predictor_saves_steps_along_a_path() {
     const STEPS_WITH_LINE: u32 = 8378;
     const STEPS_WITH_PARABOLA: u32 = 7172;
+    // And with the Jacobian inverse extrapolated along the path too.
+    const STEPS_WITH_INVERSE_LINE: u32 = 4871;
     let mut steps = 0;
     for (case, plat) in common::CASES {
         let model = platform(plat);
@@ -527,6 +531,9 @@ fn the_parabola_predictor_saves_steps_along_a_path() {
             steps += fws.solution().iterations;
         }
     }
-    println!("{steps} steps (line: {STEPS_WITH_LINE}, parabola: {STEPS_WITH_PARABOLA})");
-    assert!(steps <= (STEPS_WITH_LINE + STEPS_WITH_PARABOLA) / 2, "{steps} steps");
+    println!(
+        "{steps} steps (line: {STEPS_WITH_LINE}, parabola: {STEPS_WITH_PARABOLA}, \
+         and the inverse's line: {STEPS_WITH_INVERSE_LINE})"
+    );
+    assert!(steps <= (STEPS_WITH_PARABOLA + STEPS_WITH_INVERSE_LINE) / 2, "{steps} steps");
 }
