@@ -41,7 +41,7 @@ use crate::inverse6::{Inverse6, Mat6};
 use crate::kinematics::{check_length, check_limbs, limb_kinematics, motion_from_trig};
 use crate::lanes::{Simd, Vec3Lanes};
 use crate::platform::{Platform, LIMBS};
-use crate::rotation::{RpyTrig, SMALL_ANGLE_STEP};
+use crate::rotation::{RpyTrig, SHORT_ANGLE_STEP, SMALL_ANGLE_STEP};
 use crate::status::{SolveError, Status, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
 use crate::trajectory::Sample;
 use crate::workspace::Workspace;
@@ -261,8 +261,9 @@ pub struct FkWorkspace {
     /// The angles whose trig `evaluate` last computed in full
     /// (`RpyTrig::new_lanes`), and that trig: an iterate within
     /// [`SMALL_ANGLE_STEP`] of them takes its trig by [`RpyTrig::step`] from
-    /// there. Reset at every call (an answer does not depend on the calls
-    /// before it but through its start).
+    /// there (always one step from a full evaluation: no error adds up).
+    /// Kept from call to call along a warm chain, reset by every other call
+    /// (a cold answer does not depend on the calls before it).
     trig_base: Option<([f64; 3], RpyTrig)>,
     /// The assembly mode of `previous` ([`assembly_mode`]).
     previous_mode: (bool, bool),
@@ -308,6 +309,7 @@ impl FkWorkspace {
     /// Forgets the warm start: the next [`Guess::Previous`] starts cold.
     pub fn reset(&mut self) {
         self.previous = None;
+        self.trig_base = None;
         self.before_previous = None;
         self.third = None;
     }
@@ -415,9 +417,20 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
     let phi = [x[3], x[4], x[5]];
     // From the last full evaluation when the angles moved little (one test
     // of all three; a NaN takes the full path).
-    let small = |base: &[f64; 3]| (0..3).fold(true, |ok, k| ok & ((phi[k] - base[k]).abs() <= SMALL_ANGLE_STEP));
+    // The largest step; NaN when an angle is NaN (f64::max would pass it).
+    let far = |base: &[f64; 3]| {
+        (0..3).fold(0.0f64, |m, k| {
+            let v = (phi[k] - base[k]).abs();
+            if v > m || v.is_nan() {
+                v
+            } else {
+                m
+            }
+        })
+    };
     let trig = match fws.trig_base {
-        Some((base, t)) if small(&base) => t.step(std::array::from_fn(|k| phi[k] - base[k])),
+        Some((base, t)) if far(&base) <= SHORT_ANGLE_STEP => t.step_short(std::array::from_fn(|k| phi[k] - base[k])),
+        Some((base, t)) if far(&base) <= SMALL_ANGLE_STEP => t.step(std::array::from_fn(|k| phi[k] - base[k])),
         _ => {
             let t = RpyTrig::new_lanes(&Vector3::new(phi[0], phi[1], phi[2]));
             fws.trig_base = Some((phi, t));
@@ -546,7 +559,9 @@ fn forward_kinematics_lanes(
     let warm = guess == Guess::Previous && fws.previous.is_some();
     let reuse = warm && fws.inverse_at_previous;
     fws.inverse_at_previous = false;
-    fws.trig_base = None;
+    if !warm {
+        fws.trig_base = None;
+    }
     let before_valid = std::mem::take(&mut fws.inverse_before_valid);
     // The predictor's points, taken before anything can fail: a failed call
     // ends the chain.

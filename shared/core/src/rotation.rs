@@ -6,10 +6,15 @@ use std::ops::{Add, Mul, Neg};
 
 use nalgebra::{Matrix3, Vector3};
 
-/// The largest angle step (rad) [`RpyTrig::step`] takes: delta^4/24 and
-/// delta^4/120, the first terms it leaves out (relative), are 4e-18 here,
-/// below half a unit in the last place.
-pub const SMALL_ANGLE_STEP: f64 = 1e-4;
+/// The largest angle step (rad) [`RpyTrig::step_short`] takes: delta^4/24
+/// and delta^4/120, the first terms it leaves out (relative), are 4e-18
+/// here, below half a unit in the last place.
+pub const SHORT_ANGLE_STEP: f64 = 1e-4;
+
+/// The largest angle step (rad) [`RpyTrig::step`] takes: the first terms of
+/// the series it leaves out, delta^8/9! and delta^10/10! relative, are
+/// below 1e-21 here, far below half a unit in the last place.
+pub const SMALL_ANGLE_STEP: f64 = 1e-2;
 
 /// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x), row-major, from `[sin(phi_x),
 /// cos(phi_x), sin(phi_y), cos(phi_y), sin(phi_z), cos(phi_z)]`, for any
@@ -70,18 +75,12 @@ impl RpyTrig {
         Self { sx, cx, sy, cy, sz, cz }
     }
 
-    /// The sines and cosines of `phi` + `delta` from those of `phi`
-    /// (`self`), for small angle steps |delta_k| <= [`SMALL_ANGLE_STEP`]: by
-    /// the addition theorems with sin(delta) = delta - delta^3/6 and
-    /// cos(delta) - 1 = -delta^2/2 (the next terms are below 1e-18 of
-    /// the result), each sum formed as sin(a) + (sin(a) (cos(delta) - 1) +
-    /// cos(a) sin(delta)) so that the small correction is added once. Within
-    /// a few units in the last place of [`RpyTrig::new_lanes`] at phi +
-    /// delta when `self` is within one of phi's; forward kinematics' chord
-    /// iterates, which move the angles by 1e-6 rad or less, take their trig
-    /// so (about 30 instructions against 125 for `sin_cos3`).
+    /// [`RpyTrig::step`] for |delta_k| <= [`SHORT_ANGLE_STEP`], with
+    /// sin(delta) = delta - delta^3/6 and cos(delta) - 1 = -delta^2/2:
+    /// forward kinematics' chord iterates, which move the angles by 1e-6 rad
+    /// or less.
     #[inline(always)]
-    pub fn step(&self, delta: [f64; 3]) -> Self {
+    pub fn step_short(&self, delta: [f64; 3]) -> Self {
         let s = [self.sx, self.sy, self.sz];
         let c = [self.cx, self.cy, self.cz];
         let mut ns = [0.0; 3];
@@ -91,6 +90,32 @@ impl RpyTrig {
             let d2 = d * d;
             let sd = d - d * d2 * (1.0 / 6.0);
             let cm1 = -0.5 * d2;
+            ns[k] = s[k] + (s[k] * cm1 + c[k] * sd);
+            nc[k] = c[k] + (c[k] * cm1 - s[k] * sd);
+        }
+        Self { sx: ns[0], cx: nc[0], sy: ns[1], cy: nc[1], sz: ns[2], cz: nc[2] }
+    }
+
+    /// The sines and cosines of `phi` + `delta` from those of `phi`
+    /// (`self`), for angle steps |delta_k| <= [`SMALL_ANGLE_STEP`]: by the
+    /// addition theorems with the series of sin(delta) to delta^7 and of
+    /// cos(delta) - 1 to delta^8 (Horner), each sum formed as sin(a) +
+    /// (sin(a) (cos(delta) - 1) + cos(a) sin(delta)) so that the small
+    /// correction is added once. Within a few units in the last place of
+    /// [`RpyTrig::new_lanes`] at phi + delta when `self` is within one of
+    /// phi's; forward kinematics takes its iterates' trig so from one full
+    /// evaluation (about 35 instructions against 125 for `sin_cos3`).
+    #[inline(always)]
+    pub fn step(&self, delta: [f64; 3]) -> Self {
+        let s = [self.sx, self.sy, self.sz];
+        let c = [self.cx, self.cy, self.cz];
+        let mut ns = [0.0; 3];
+        let mut nc = [0.0; 3];
+        for k in 0..3 {
+            let d = delta[k];
+            let d2 = d * d;
+            let sd = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0)));
+            let cm1 = d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40320.0))));
             ns[k] = s[k] + (s[k] * cm1 + c[k] * sd);
             nc[k] = c[k] + (c[k] * cm1 - s[k] * sd);
         }
@@ -181,9 +206,9 @@ mod tests {
 
     #[test]
     fn small_steps_match_the_full_sines_and_cosines() {
-        // Angles over several turns and steps up to SMALL_ANGLE_STEP, both
-        // signs, down to 1e-12 rad: within 3 units in the last place of
-        // sin_cos3 at phi + delta (or of the result's size 1, for a value
+        // Angles over several turns and steps up to each variant's limit,
+        // both signs, down to 1e-8 of it: within 3 units in the last place
+        // of sin_cos3 at phi + delta (or of the result's size 1, for a value
         // near zero), as forward kinematics' iterates need.
         let mut state = 0x2545_f491_4f6c_dd1du64;
         let mut next = || {
@@ -192,26 +217,29 @@ mod tests {
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        let mut worst = 0.0f64;
-        for _ in 0..20_000 {
-            let phi: [f64; 3] = std::array::from_fn(|_| (next() - 0.5) * 20.0);
-            let delta: [f64; 3] =
-                std::array::from_fn(|_| (next() - 0.5) * 2.0 * SMALL_ANGLE_STEP * 10f64.powf(-8.0 * next()));
-            let base = RpyTrig::new_lanes(&Vector3::new(phi[0], phi[1], phi[2]));
-            let moved: [f64; 3] = std::array::from_fn(|k| phi[k] + delta[k]);
-            // The step actually taken: the difference of the two angles.
-            let step: [f64; 3] = std::array::from_fn(|k| moved[k] - phi[k]);
-            let got = base.step(step);
-            let want = RpyTrig::new_lanes(&Vector3::new(moved[0], moved[1], moved[2]));
-            for (g, w) in [(got.sx, want.sx), (got.cx, want.cx), (got.sy, want.sy)].into_iter().chain([
-                (got.cy, want.cy),
-                (got.sz, want.sz),
-                (got.cz, want.cz),
-            ]) {
-                worst = worst.max(ulps(g, w).min((g - w).abs() / f64::EPSILON));
+        type Step = fn(&RpyTrig, [f64; 3]) -> RpyTrig;
+        let variants: [(Step, f64); 2] = [(RpyTrig::step_short, SHORT_ANGLE_STEP), (RpyTrig::step, SMALL_ANGLE_STEP)];
+        for (step_fn, limit) in variants {
+            let mut worst = 0.0f64;
+            for _ in 0..20_000 {
+                let phi: [f64; 3] = std::array::from_fn(|_| (next() - 0.5) * 20.0);
+                let delta: [f64; 3] = std::array::from_fn(|_| (next() - 0.5) * 2.0 * limit * 10f64.powf(-8.0 * next()));
+                let base = RpyTrig::new_lanes(&Vector3::new(phi[0], phi[1], phi[2]));
+                let moved: [f64; 3] = std::array::from_fn(|k| phi[k] + delta[k]);
+                // The step actually taken: the difference of the two angles.
+                let step: [f64; 3] = std::array::from_fn(|k| moved[k] - phi[k]);
+                let got = step_fn(&base, step);
+                let want = RpyTrig::new_lanes(&Vector3::new(moved[0], moved[1], moved[2]));
+                for (g, w) in [(got.sx, want.sx), (got.cx, want.cx), (got.sy, want.sy)].into_iter().chain([
+                    (got.cy, want.cy),
+                    (got.sz, want.sz),
+                    (got.cz, want.cz),
+                ]) {
+                    worst = worst.max(ulps(g, w).min((g - w).abs() / f64::EPSILON));
+                }
             }
+            assert!(worst <= 3.0, "limit {limit}: worst {worst} ulp");
         }
-        assert!(worst <= 3.0, "worst {worst} ulp");
     }
 
     #[test]
