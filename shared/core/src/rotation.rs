@@ -81,41 +81,39 @@ impl RpyTrig {
     /// or less.
     #[inline(always)]
     pub fn step_short(&self, delta: [f64; 3]) -> Self {
-        let s = [self.sx, self.sy, self.sz];
-        let c = [self.cx, self.cy, self.cz];
-        let mut ns = [0.0; 3];
-        let mut nc = [0.0; 3];
-        for k in 0..3 {
-            let d = delta[k];
+        self.add_angles(delta, |d| {
             let d2 = d * d;
-            let sd = d - d * d2 * (1.0 / 6.0);
-            let cm1 = -0.5 * d2;
-            ns[k] = s[k] + (s[k] * cm1 + c[k] * sd);
-            nc[k] = c[k] + (c[k] * cm1 - s[k] * sd);
-        }
-        Self { sx: ns[0], cx: nc[0], sy: ns[1], cy: nc[1], sz: ns[2], cz: nc[2] }
+            (d - d * d2 * (1.0 / 6.0), -0.5 * d2)
+        })
     }
 
     /// The sines and cosines of `phi` + `delta` from those of `phi`
     /// (`self`), for angle steps |delta_k| <= [`SMALL_ANGLE_STEP`]: by the
     /// addition theorems with the series of sin(delta) to delta^7 and of
-    /// cos(delta) - 1 to delta^8 (Horner), each sum formed as sin(a) +
-    /// (sin(a) (cos(delta) - 1) + cos(a) sin(delta)) so that the small
-    /// correction is added once. Within a few units in the last place of
-    /// [`RpyTrig::new_lanes`] at phi + delta when `self` is within one of
-    /// phi's; forward kinematics takes its iterates' trig so from one full
-    /// evaluation (about 35 instructions against 125 for `sin_cos3`).
+    /// cos(delta) - 1 to delta^8 (Horner). Within a few units in the last
+    /// place of [`RpyTrig::new_lanes`] at phi + delta when `self` is within
+    /// one of phi's; forward kinematics takes its iterates' trig so from one
+    /// full evaluation (about 35 instructions against 125 for `sin_cos3`).
     #[inline(always)]
     pub fn step(&self, delta: [f64; 3]) -> Self {
+        self.add_angles(delta, |d| {
+            let d2 = d * d;
+            let sd = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0)));
+            (sd, d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40320.0)))))
+        })
+    }
+
+    /// The addition theorems, with `series(delta)` giving sin(delta) and
+    /// cos(delta) minus one: each sum formed as sin(a) + (sin(a) (cos(delta) -
+    /// 1) + cos(a) sin(delta)), so that the small correction is added once.
+    #[inline(always)]
+    fn add_angles(&self, delta: [f64; 3], series: impl Fn(f64) -> (f64, f64)) -> Self {
         let s = [self.sx, self.sy, self.sz];
         let c = [self.cx, self.cy, self.cz];
         let mut ns = [0.0; 3];
         let mut nc = [0.0; 3];
         for k in 0..3 {
-            let d = delta[k];
-            let d2 = d * d;
-            let sd = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0)));
-            let cm1 = d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40320.0))));
+            let (sd, cm1) = series(delta[k]);
             ns[k] = s[k] + (s[k] * cm1 + c[k] * sd);
             nc[k] = c[k] + (c[k] * cm1 - s[k] * sd);
         }
