@@ -70,6 +70,16 @@
 //! to that, sample by sample (a NaN detail, e.g. the condition number of an
 //! overflowed system, is equal to any NaN: its payload is not a promise).
 //!
+//! # Files
+//!
+//! This file drives the chunks (the workspace, [`solve_window`], the
+//! builds); `window/motion.rs` holds the platform motion and the limbs by
+//! lane, `window/system.rs` the platform system (right-hand side,
+//! elimination, outcomes), `window/pack.rs` the by-lane number. The per-limb
+//! arithmetic is the single solve's own, generic over `crate::lanes::Real`
+//! (`kinematics::limb_motion`, `substructure::limb_equations`,
+//! `rotation::rpy_entries`), so there is one copy of it.
+//!
 //! Like the rest of the crate: a constant [`Platform`], a [`WindowWorkspace`]
 //! built once from it, and [`solve_window`] writing into it without
 //! allocating.
