@@ -41,7 +41,7 @@ use crate::inverse6::{Inverse6, Mat6};
 use crate::kinematics::{check_length, check_limbs, limb_kinematics, motion_from_trig};
 use crate::lanes::{Simd, Vec3Lanes};
 use crate::platform::{Platform, LIMBS};
-use crate::rotation::RpyTrig;
+use crate::rotation::{RpyTrig, SHORT_ANGLE_STEP, SMALL_ANGLE_STEP};
 use crate::status::{SolveError, Status, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
 use crate::trajectory::Sample;
 use crate::workspace::Workspace;
@@ -224,7 +224,8 @@ pub struct FkWorkspace {
     pub ik: Workspace,
     /// The scaled Jacobian J~ = J S of the last iterate, row-major.
     pub jacobian: Mat6,
-    /// Its inverse.
+    /// Its inverse (or, at a warm start's first steps, the inverse
+    /// extrapolated along the path from the last two answers').
     pub inverse: Inverse6,
     /// The current iterate.
     pub x: [f64; 6],
@@ -252,6 +253,18 @@ pub struct FkWorkspace {
     previous_d: [f64; LIMBS],
     before_previous_d: [f64; LIMBS],
     third_d: [f64; LIMBS],
+    /// J~^-1 at `before_previous`, when `inverse_before_valid`: a warm start
+    /// that predicts its start along the path starts with the inverse
+    /// extrapolated from it and the previous answer's.
+    inverse_before: Inverse6,
+    inverse_before_valid: bool,
+    /// The angles whose trig `evaluate` last computed in full
+    /// (`RpyTrig::new_lanes`), and that trig: an iterate within
+    /// [`SMALL_ANGLE_STEP`] of them takes its trig by [`RpyTrig::step`] from
+    /// there (always one step from a full evaluation: no error adds up).
+    /// Kept from call to call along a warm chain, reset by every other call
+    /// (a cold answer does not depend on the calls before it).
+    trig_base: Option<([f64; 3], RpyTrig)>,
     /// The assembly mode of `previous` ([`assembly_mode`]).
     previous_mode: (bool, bool),
     /// The answer of the last successful call.
@@ -278,6 +291,9 @@ impl FkWorkspace {
             previous_d: [0.0; LIMBS],
             before_previous_d: [0.0; LIMBS],
             third_d: [0.0; LIMBS],
+            inverse_before: Inverse6::default(),
+            inverse_before_valid: false,
+            trig_base: None,
             previous_mode: (true, true),
             solution: FkSolution::default(),
         }
@@ -293,6 +309,7 @@ impl FkWorkspace {
     /// Forgets the warm start: the next [`Guess::Previous`] starts cold.
     pub fn reset(&mut self) {
         self.previous = None;
+        self.trig_base = None;
         self.before_previous = None;
         self.third = None;
     }
@@ -348,6 +365,20 @@ pub fn default_guess(model: &Platform, d: &[f64; LIMBS]) -> [f64; 6] {
 #[inline(always)]
 pub fn check_input(model: &Platform, input: &LimbInput) -> Result<(), FkError> {
     // The first bad number in column order: every d, then d', then d''.
+    // Every number and length at once, branch-free (v * 0 is 0 for a finite
+    // v and NaN else; the comparisons of `check_length`); only an input that
+    // fails looks for its first failure.
+    let (lo, hi) = model.stroke().map_or((f64::NEG_INFINITY, f64::INFINITY), |s| (s.min, s.max));
+    let mut zero = 0.0;
+    let mut bad = false;
+    for k in 0..LIMBS {
+        let d = input.d[k];
+        zero += d * 0.0 + input.d_dot[k] * 0.0 + input.d_ddot[k] * 0.0;
+        bad |= (d <= crate::status::MIN_LIMB_LENGTH) | (d < lo) | (d > hi);
+    }
+    if zero == 0.0 && !bad {
+        return Ok(());
+    }
     type Group<'a> = (&'a [f64; LIMBS], fn(u8) -> FkField);
     let groups: [Group; 3] = [(&input.d, FkField::D), (&input.d_dot, FkField::DDot), (&input.d_ddot, FkField::DDdot)];
     for (values, field) in groups {
@@ -383,7 +414,29 @@ fn mode_of(model: &Platform, z: f64, t: &RpyTrig) -> (bool, bool) {
 #[inline(always)]
 fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result<(f64, f64, RpyTrig), FkError> {
     let x = &fws.x;
-    let trig = RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5]));
+    let phi = [x[3], x[4], x[5]];
+    // From the last full evaluation when the angles moved little (one test
+    // of all three; a NaN takes the full path).
+    // The largest step; NaN when an angle is NaN (f64::max would pass it).
+    let far = |base: &[f64; 3]| {
+        (0..3).fold(0.0f64, |m, k| {
+            let v = (phi[k] - base[k]).abs();
+            if v > m || v.is_nan() {
+                v
+            } else {
+                m
+            }
+        })
+    };
+    let trig = match fws.trig_base {
+        Some((base, t)) if far(&base) <= SHORT_ANGLE_STEP => t.step_short(std::array::from_fn(|k| phi[k] - base[k])),
+        Some((base, t)) if far(&base) <= SMALL_ANGLE_STEP => t.step(std::array::from_fn(|k| phi[k] - base[k])),
+        _ => {
+            let t = RpyTrig::new_lanes(&Vector3::new(phi[0], phi[1], phi[2]));
+            fws.trig_base = Some((phi, t));
+            t
+        }
+    };
     if trig.cy.abs() < SIN_MIN_PITCH_MARGIN || trig.cy.is_nan() {
         return Err(FkError::Pose(SolveError::PitchSingular { pitch: x[4] }));
     }
@@ -409,28 +462,36 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
         (u.x[i], u.y[i], u.z[i]) = (ex * inv, ey * inv, ez * inv);
         fws.residual[i] = d[i] - len;
     }
-    let (mut max, mut sq) = (0.0f64, 0.0);
+    let (mut max, mut sq, mut nan) = (0.0f64, 0.0, false);
     for &res in &fws.residual {
-        // NaN-propagating maximum: a NaN residual must not pass as small.
-        max = if res.abs() > max || res.is_nan() { res.abs() } else { max };
+        max = if res.abs() > max { res.abs() } else { max };
+        // A NaN residual must not pass as small: the maximum is then NaN.
+        nan |= res.is_nan();
         sq += res * res;
     }
-    Ok((max, sq, trig))
+    Ok((if nan { f64::NAN } else { max }, sq, trig))
 }
 
 /// Builds J~ at the current iterate from the stored axes and arms and
 /// inverts it; its condition, or the singular status.
 #[inline(always)]
 fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations: u32) -> Result<f64, FkError> {
-    let rot = trig.matrix();
-    let q: Matrix3<f64> = trig.rate_matrix();
-    let inv_radius = 1.0 / model.radius();
+    // (r x u)^T A_P Q / r = ((A_P Q)^T (r x u))^T / r, with (A_P Q) / r
+    // formed once, all six limbs at once (by lane).
+    let aq: Matrix3<f64> = trig.matrix() * trig.rate_matrix() * (1.0 / model.radius());
+    let (u, r) = (&fws.u, &fws.r);
+    let mut w = [[0.0; LIMBS]; 3];
+    for i in 0..LIMBS {
+        let cx = r.y[i] * u.z[i] - r.z[i] * u.y[i];
+        let cy = r.z[i] * u.x[i] - r.x[i] * u.z[i];
+        let cz = r.x[i] * u.y[i] - r.y[i] * u.x[i];
+        for (k, wk) in w.iter_mut().enumerate() {
+            wk[i] = aq[(0, k)] * cx + aq[(1, k)] * cy + aq[(2, k)] * cz;
+        }
+    }
     let mut column_sum = [0.0; 6];
     for i in 0..LIMBS {
-        let u = fws.u.at(i);
-        // (r x u)^T A_P Q = (Q^T A_P^T (r x u))^T.
-        let w = q.transpose() * (rot.transpose() * fws.r.at(i).cross(&u)) * inv_radius;
-        let row = [u.x, u.y, u.z, w.x, w.y, w.z];
+        let row = [u.x[i], u.y[i], u.z[i], w[0][i], w[1][i], w[2][i]];
         for c in 0..6 {
             column_sum[c] += row[c].abs();
         }
@@ -498,6 +559,10 @@ fn forward_kinematics_lanes(
     let warm = guess == Guess::Previous && fws.previous.is_some();
     let reuse = warm && fws.inverse_at_previous;
     fws.inverse_at_previous = false;
+    if !warm {
+        fws.trig_base = None;
+    }
+    let before_valid = std::mem::take(&mut fws.inverse_before_valid);
     // The predictor's points, taken before anything can fail: a failed call
     // ends the chain.
     let chain = if warm { fws.before_previous.take() } else { None };
@@ -578,6 +643,17 @@ fn forward_kinematics_lanes(
     // iterate (the previous answer's, or one built on the way): a step with
     // it is a chord step, kept only while it contracts by FK_CHORD_RATIO.
     let mut have_inverse = reuse;
+    // A start on the line or parabola through the last answers also takes
+    // the line through their last two Jacobian inverses: its error is of the
+    // second order in the spacing, the previous inverse's of the first, and
+    // each chord step contracts the length error by about that much more.
+    // Either way `inverse_before` becomes the previous answer's inverse, for
+    // the next call.
+    if reuse && before_valid && predicted.is_some() {
+        fws.inverse.extrapolate(&mut fws.inverse_before);
+    } else if reuse {
+        fws.inverse_before = fws.inverse;
+    }
     while max > FK_TOLERANCE || max.is_nan() {
         if iterations == FK_MAX_ITERATIONS || !max.is_finite() {
             return Err(FkError::NotConverged { iterations, residual: max });
@@ -628,7 +704,7 @@ fn forward_kinematics_lanes(
     // where the rates need it.
     let mut polished = 0;
     while have_inverse && polished < FK_POLISH_CHORDS && max > 0.0 {
-        let (from, saved) = (fws.x, (fws.u, fws.r, fws.residual));
+        let from = fws.x;
         let step = solve_scaled(model, fws, &fws.residual);
         for k in 0..6 {
             fws.x[k] += step[k];
@@ -636,7 +712,10 @@ fn forward_kinematics_lanes(
         match evaluate(model, fws, d) {
             Ok((m, _, t)) if m < max => (max, trig) = (m, t),
             _ => {
-                (fws.x, (fws.u, fws.r, fws.residual)) = (from, saved);
+                // Undone: the state at `from` again (the same evaluation, the
+                // same bits; rarer than a copy of the state would be dear).
+                fws.x = from;
+                evaluate(model, fws, d)?;
                 break;
             }
         }
@@ -688,5 +767,7 @@ fn forward_kinematics_lanes(
     fws.previous_d = *d;
     fws.previous_mode = mode;
     fws.inverse_at_previous = true;
+    // `inverse_before` holds the inverse at `before_previous` (the chain).
+    fws.inverse_before_valid = reuse && fws.before_previous.is_some();
     Ok(())
 }

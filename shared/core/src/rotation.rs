@@ -2,7 +2,42 @@
 //! its angular-velocity map (ERRATA.md's corrected (2.29)) and the time derivative
 //! of that map (the corrected (2.30)). Angles in rad, rates in rad/s.
 
+use std::ops::{Add, Mul, Neg};
+
 use nalgebra::{Matrix3, Vector3};
+
+/// The largest angle step (rad) [`RpyTrig::step_short`] takes: delta^4/24
+/// and delta^4/120, the first terms it leaves out (relative), are 4e-18
+/// here, below half a unit in the last place.
+pub const SHORT_ANGLE_STEP: f64 = 1e-4;
+
+/// The largest angle step (rad) [`RpyTrig::step`] takes: the first terms of
+/// the series it leaves out, delta^8/9! and delta^10/10! relative, are
+/// below 1e-21 here, far below half a unit in the last place.
+pub const SMALL_ANGLE_STEP: f64 = 1e-2;
+
+/// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x), row-major, from `[sin(phi_x),
+/// cos(phi_x), sin(phi_y), cos(phi_y), sin(phi_z), cos(phi_z)]`, for any
+/// number type with the four operations: `f64` ([`RpyTrig::matrix`]) and the
+/// window solver's by-lane number (`crate::window`), which so do the same
+/// operations in the same order.
+#[inline(always)]
+pub(crate) fn rpy_entries<T>([sx, cx, sy, cy, sz, cz]: [T; 6]) -> [T; 9]
+where
+    T: Copy + Add<Output = T> + Mul<Output = T> + Neg<Output = T>,
+{
+    [
+        cz * cy,
+        -sz * cx + cz * sy * sx,
+        sz * sx + cz * sy * cx,
+        sz * cy,
+        cz * cx + sz * sy * sx,
+        -cz * sx + sz * sy * cx,
+        -sy,
+        cy * sx,
+        cy * cx,
+    ]
+}
 
 /// The sines and cosines of the three RPY angles, computed once per sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,21 +75,57 @@ impl RpyTrig {
         Self { sx, cx, sy, cy, sz, cz }
     }
 
+    /// [`RpyTrig::step`] for |delta_k| <= [`SHORT_ANGLE_STEP`], with
+    /// sin(delta) = delta - delta^3/6 and cos(delta) - 1 = -delta^2/2:
+    /// forward kinematics' chord iterates, which move the angles by 1e-6 rad
+    /// or less.
+    #[inline(always)]
+    pub fn step_short(&self, delta: [f64; 3]) -> Self {
+        self.add_angles(delta, |d| {
+            let d2 = d * d;
+            (d - d * d2 * (1.0 / 6.0), -0.5 * d2)
+        })
+    }
+
+    /// The sines and cosines of `phi` + `delta` from those of `phi`
+    /// (`self`), for angle steps |delta_k| <= [`SMALL_ANGLE_STEP`]: by the
+    /// addition theorems with the series of sin(delta) to delta^7 and of
+    /// cos(delta) - 1 to delta^8 (Horner). Within a few units in the last
+    /// place of [`RpyTrig::new_lanes`] at phi + delta when `self` is within
+    /// one of phi's; forward kinematics takes its iterates' trig so from one
+    /// full evaluation (about 35 instructions against 125 for `sin_cos3`).
+    #[inline(always)]
+    pub fn step(&self, delta: [f64; 3]) -> Self {
+        self.add_angles(delta, |d| {
+            let d2 = d * d;
+            let sd = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0)));
+            (sd, d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40320.0)))))
+        })
+    }
+
+    /// The addition theorems, with `series(delta)` giving sin(delta) and
+    /// cos(delta) minus one: each sum formed as sin(a) + (sin(a) (cos(delta) -
+    /// 1) + cos(a) sin(delta)), so that the small correction is added once.
+    #[inline(always)]
+    fn add_angles(&self, delta: [f64; 3], series: impl Fn(f64) -> (f64, f64)) -> Self {
+        let s = [self.sx, self.sy, self.sz];
+        let c = [self.cx, self.cy, self.cz];
+        let mut ns = [0.0; 3];
+        let mut nc = [0.0; 3];
+        for k in 0..3 {
+            let (sd, cm1) = series(delta[k]);
+            ns[k] = s[k] + (s[k] * cm1 + c[k] * sd);
+            nc[k] = c[k] + (c[k] * cm1 - s[k] * sd);
+        }
+        Self { sx: ns[0], cx: nc[0], sy: ns[1], cy: nc[1], sz: ns[2], cz: nc[2] }
+    }
+
     /// A_P = Rz(phi_z) Ry(phi_y) Rx(phi_x).
     #[inline(always)]
     pub fn matrix(&self) -> Matrix3<f64> {
         let RpyTrig { sx, cx, sy, cy, sz, cz } = *self;
-        Matrix3::new(
-            cz * cy,
-            -sz * cx + cz * sy * sx,
-            sz * sx + cz * sy * cx,
-            sz * cy,
-            cz * cx + sz * sy * sx,
-            -cz * sx + sz * sy * cx,
-            -sy,
-            cy * sx,
-            cy * cx,
-        )
+        let [m00, m01, m02, m10, m11, m12, m20, m21, m22] = rpy_entries([sx, cx, sy, cy, sz, cz]);
+        Matrix3::new(m00, m01, m02, m10, m11, m12, m20, m21, m22)
     }
 
     /// Q(phi): omega^(P) = Q phi'.
@@ -124,6 +195,49 @@ mod tests {
 
     fn skew_part(m: &Matrix3<f64>) -> Vector3<f64> {
         Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]) * 0.5
+    }
+
+    /// |a - b| in units in the last place of b.
+    fn ulps(a: f64, b: f64) -> f64 {
+        (a - b).abs() / (f64::EPSILON * b.abs().max(f64::MIN_POSITIVE))
+    }
+
+    #[test]
+    fn small_steps_match_the_full_sines_and_cosines() {
+        // Angles over several turns and steps up to each variant's limit,
+        // both signs, down to 1e-8 of it: within 3 units in the last place
+        // of sin_cos3 at phi + delta (or of the result's size 1, for a value
+        // near zero), as forward kinematics' iterates need.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        type Step = fn(&RpyTrig, [f64; 3]) -> RpyTrig;
+        let variants: [(Step, f64); 2] = [(RpyTrig::step_short, SHORT_ANGLE_STEP), (RpyTrig::step, SMALL_ANGLE_STEP)];
+        for (step_fn, limit) in variants {
+            let mut worst = 0.0f64;
+            for _ in 0..20_000 {
+                let phi: [f64; 3] = std::array::from_fn(|_| (next() - 0.5) * 20.0);
+                let delta: [f64; 3] = std::array::from_fn(|_| (next() - 0.5) * 2.0 * limit * 10f64.powf(-8.0 * next()));
+                let base = RpyTrig::new_lanes(&Vector3::new(phi[0], phi[1], phi[2]));
+                let moved: [f64; 3] = std::array::from_fn(|k| phi[k] + delta[k]);
+                // The step actually taken: the difference of the two angles.
+                let step: [f64; 3] = std::array::from_fn(|k| moved[k] - phi[k]);
+                let got = step_fn(&base, step);
+                let want = RpyTrig::new_lanes(&Vector3::new(moved[0], moved[1], moved[2]));
+                for (g, w) in [(got.sx, want.sx), (got.cx, want.cx), (got.sy, want.sy)].into_iter().chain([
+                    (got.cy, want.cy),
+                    (got.sz, want.sz),
+                    (got.cz, want.cz),
+                ]) {
+                    worst = worst.max(ulps(g, w).min((g - w).abs() / f64::EPSILON));
+                }
+            }
+            assert!(worst <= 3.0, "limit {limit}: worst {worst} ulp");
+        }
     }
 
     #[test]
