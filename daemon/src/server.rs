@@ -379,15 +379,14 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
     // The last blocking wait ended by its slice, no wake-up received.
     let mut expired = false;
     while !signals::stop_requested() {
-        if lp.serve(&ports) > 0 {
-            if expired {
-                lp.recorder.counters().slice_expired_on_work.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            }
-            expired = false;
+        let served = lp.serve(&ports);
+        if std::mem::take(&mut expired) && served > 0 {
+            lp.recorder.counters().slice_expired_on_work.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        if served > 0 {
             last_request = Instant::now();
             continue;
         }
-        expired = false;
         match idler.step(&ports.state, config.wait.blocks_after(last_request.elapsed())) {
             Idle::Spin => std::hint::spin_loop(),
             // The page says it blocks now: poll once more first (a client
