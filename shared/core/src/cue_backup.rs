@@ -26,6 +26,7 @@
 
 use crate::cue_envelope::HeadFrame;
 use crate::cue_mpc::{advance_state, brake_input, in_invariant_set, AxisBounds};
+use crate::cue_tail::TailWorkspace;
 use crate::limits;
 use crate::platform::Platform;
 use crate::substructure;
@@ -97,29 +98,41 @@ impl Backup {
     }
 
     /// Whether the sample of state `s` with input `u` and the brake tail
-    /// from the state after it are clear on `model` (see the module doc).
-    pub fn verified(&self, model: &Platform, ws: &mut Workspace, frame: &HeadFrame, s: &States, u: &Inputs) -> bool {
-        if !clear(model, ws, &axes_sample(frame, 0.0, s, u)) {
-            return false;
-        }
+    /// from the state after it are clear on `model` (see the module doc):
+    /// the samples collected in `tw`, then solved together (`cue_tail`).
+    pub fn verified(
+        &self,
+        model: &Platform,
+        tw: &mut TailWorkspace,
+        frame: &HeadFrame,
+        s: &States,
+        u: &Inputs,
+    ) -> bool {
+        tw.clear();
+        tw.push(axes_sample(frame, 0.0, s, u));
         let mut st = self.advance(s, u);
         let (mut solves, mut k) = (0, 0usize);
         loop {
             if self.in_safe(&st) {
-                return true;
+                break;
             }
             if st.iter().all(|a| a[1].abs() <= 1e-12 && a[3].abs() <= 1e-12) {
-                return clear(model, ws, &axes_sample(frame, 0.0, &st, &[[0.0; 2]; 4]));
+                tw.push(axes_sample(frame, 0.0, &st, &[[0.0; 2]; 4]));
+                break;
             }
-            let ub = self.brake(&st);
+            // Outside the safe set: the brake law at the reach's accelerations.
+            let ub: Inputs = std::array::from_fn(|i| brake_input(&st[i], &self.reach[i], self.dt));
             if k % self.stride == 0 {
-                if solves == MAX_TAIL_SOLVES || !clear(model, ws, &axes_sample(frame, 0.0, &st, &ub)) {
+                // A longer tail is refused, whatever its samples.
+                if solves == MAX_TAIL_SOLVES {
                     return false;
                 }
+                tw.push(axes_sample(frame, 0.0, &st, &ub));
                 solves += 1;
             }
             st = self.advance(&st, &ub);
             k += 1;
         }
+        tw.all_clear(model)
     }
 }

@@ -55,12 +55,20 @@ pub struct DualQp {
     m: usize,
     /// H^-1 (n x n, row-major).
     hinv: Vec<f64>,
-    /// G (m x n, row-major).
-    g: Vec<f64>,
     /// H^-1 G^T (n x m, row-major).
     hinv_gt: Vec<f64>,
     /// M = G H^-1 G^T (m x m, row-major).
     mm: Vec<f64>,
+    /// M^T (m x m, row-major: row c is column c of M), so that the dual
+    /// gradient's sums run down contiguous memory (M is symmetric only to
+    /// rounding: the copy keeps M's own bits).
+    mt: Vec<f64>,
+    /// G^T (n x m, row-major), for the sums over the rows.
+    gt: Vec<f64>,
+    /// (H^-1 G^T)^T (m x n, row-major), for the primal answer.
+    hinv_gt_t: Vec<f64>,
+    /// Per row: the running sums of the dual gradient, then of G u.
+    acc: Vec<f64>,
     /// The free (active) set of the dual, in the order added.
     free: Vec<usize>,
     /// The active set of the last answer (the next call's warm start).
@@ -70,7 +78,12 @@ pub struct DualQp {
     u0: Vec<f64>,
     u: Vec<f64>,
     z: Vec<f64>,
+    /// The Cholesky factor of M_FF (lower, stride m): its first `factored`
+    /// rows are those of the free set's first `factored` rows (a row of the
+    /// factor depends only on the rows before it, so a grown set keeps
+    /// them and a shrunk one keeps those before the first row removed).
     chol: Vec<f64>,
+    factored: usize,
     /// Rows found dependent on the free set in this solve (not tried again).
     skip: Vec<bool>,
     /// Whether a row is in the free set.
@@ -90,9 +103,12 @@ impl Clone for DualQp {
             n: self.n,
             m: self.m,
             hinv: self.hinv.clone(),
-            g: self.g.clone(),
             hinv_gt: self.hinv_gt.clone(),
             mm: self.mm.clone(),
+            mt: self.mt.clone(),
+            gt: self.gt.clone(),
+            hinv_gt_t: self.hinv_gt_t.clone(),
+            acc: self.acc.clone(),
             free: with_room(&self.free),
             warm: with_room(&self.warm),
             lam: self.lam.clone(),
@@ -101,6 +117,7 @@ impl Clone for DualQp {
             u: self.u.clone(),
             z: self.z.clone(),
             chol: self.chol.clone(),
+            factored: self.factored,
             skip: self.skip.clone(),
             in_free: self.in_free.clone(),
             scale: self.scale,
@@ -108,44 +125,66 @@ impl Clone for DualQp {
     }
 }
 
-/// Cholesky factor of the k x k symmetric matrix in `a` (row-major, stride
-/// `stride`) into `l` (lower, stride k); false when not positive definite
-/// to `tol`.
-fn cholesky(a: impl Fn(usize, usize) -> f64, k: usize, l: &mut [f64], tol: f64) -> bool {
-    for i in 0..k {
+/// Rows `from..k` of the Cholesky factor of the k x k symmetric matrix
+/// `a(i, j)` into `l` (lower, row-major, stride `stride`), rows `..from`
+/// already there; `Err(i)` when row i shows it is not positive definite to
+/// `tol` (rows `..i` are then the factor's).
+fn cholesky(
+    a: impl Fn(usize, usize) -> f64,
+    from: usize,
+    k: usize,
+    l: &mut [f64],
+    stride: usize,
+    tol: f64,
+) -> Result<(), usize> {
+    for i in from..k {
         for j in 0..=i {
             let mut s = a(i, j);
             for p in 0..j {
-                s -= l[i * k + p] * l[j * k + p];
+                s -= l[i * stride + p] * l[j * stride + p];
             }
             if i == j {
                 if s <= tol {
-                    return false;
+                    return Err(i);
                 }
-                l[i * k + i] = s.sqrt();
+                l[i * stride + i] = s.sqrt();
             } else {
-                l[i * k + j] = s / l[j * k + j];
+                l[i * stride + j] = s / l[j * stride + j];
             }
         }
     }
-    true
+    Ok(())
 }
 
-/// Solves L L^T x = b in place (L from [`cholesky`], stride k).
-fn chol_solve(l: &[f64], k: usize, x: &mut [f64]) {
+/// Solves L L^T x = b in place (L from [`cholesky`], k x k of stride `stride`).
+fn chol_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
     for i in 0..k {
         let mut s = x[i];
         for p in 0..i {
-            s -= l[i * k + p] * x[p];
+            s -= l[i * stride + p] * x[p];
         }
-        x[i] = s / l[i * k + i];
+        x[i] = s / l[i * stride + i];
     }
     for i in (0..k).rev() {
         let mut s = x[i];
         for p in i + 1..k {
-            s -= l[p * k + i] * x[p];
+            s -= l[p * stride + i] * x[p];
         }
-        x[i] = s / l[i * k + i];
+        x[i] = s / l[i * stride + i];
+    }
+}
+
+/// `acc[r] += a[c * m + r] * x[c]` for every r, over c in `cols` in order
+/// (a: row-major, stride m = acc.len()): the sums of a matrix-vector
+/// product term by term in the order `Iterator::sum` adds them, with the
+/// rows side by side (they vectorize; each row's sum keeps its bits).
+fn add_columns(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
+    let m = acc.len();
+    for c in cols {
+        let (col, xc) = (&a[c * m..(c + 1) * m], x[c]);
+        for (s, &v) in acc.iter_mut().zip(col) {
+            *s += v * xc;
+        }
     }
 }
 
@@ -156,7 +195,8 @@ impl DualQp {
         assert!(h.len() == n * n && g.len() == m * n, "shapes");
         let mut l = vec![0.0; n * n];
         let hscale = (0..n).map(|i| h[i * n + i].abs()).fold(0.0, f64::max);
-        if !cholesky(|i, j| 0.5 * (h[i * n + j] + h[j * n + i]), n, &mut l, 1e-14 * hscale.max(f64::MIN_POSITIVE)) {
+        let sym = |i: usize, j: usize| 0.5 * (h[i * n + j] + h[j * n + i]);
+        if cholesky(sym, 0, n, &mut l, n, 1e-14 * hscale.max(f64::MIN_POSITIVE)).is_err() {
             return Err(QpError::NotPositiveDefinite);
         }
         let mut hinv = vec![0.0; n * n];
@@ -164,7 +204,7 @@ impl DualQp {
         for j in 0..n {
             col.fill(0.0);
             col[j] = 1.0;
-            chol_solve(&l, n, &mut col);
+            chol_solve(&l, n, n, &mut col);
             for i in 0..n {
                 hinv[i * n + j] = col[i];
             }
@@ -189,11 +229,23 @@ impl DualQp {
         for i in 0..m {
             mm[i * m + i] += REGULARIZATION * scale;
         }
+        let transpose = |a: &[f64], rows: usize, cols: usize| -> Vec<f64> {
+            let mut t = vec![0.0; rows * cols];
+            for r in 0..rows {
+                for c in 0..cols {
+                    t[c * rows + r] = a[r * cols + c];
+                }
+            }
+            t
+        };
         Ok(Self {
             n,
             m,
             hinv,
-            g: g.to_vec(),
+            mt: transpose(&mm, m, m),
+            gt: transpose(g, m, n),
+            hinv_gt_t: transpose(&hinv_gt, n, m),
+            acc: vec![0.0; m.max(n)],
             hinv_gt,
             mm,
             free: Vec::with_capacity(m),
@@ -204,6 +256,7 @@ impl DualQp {
             u: vec![0.0; n],
             z: vec![0.0; m],
             chol: vec![0.0; m * m],
+            factored: 0,
             skip: vec![false; m],
             in_free: vec![false; m],
             scale,
@@ -239,15 +292,33 @@ impl DualQp {
     /// false when M_FF is not positive definite (dependent rows).
     fn free_solve(&mut self) -> bool {
         let k = self.free.len();
-        let (m, free, mm) = (self.m, &self.free, &self.mm);
-        if !cholesky(|i, j| mm[free[i] * m + free[j]], k, &mut self.chol, 0.5 * REGULARIZATION * self.scale) {
+        if !self.factor() {
             return false;
         }
         for (i, &r) in self.free.iter().enumerate() {
             self.z[i] = -self.d[r];
         }
-        chol_solve(&self.chol, k, &mut self.z[..k]);
+        chol_solve(&self.chol, self.m, k, &mut self.z[..k]);
         true
+    }
+
+    /// Factors M_FF (regularized) into `self.chol`, the rows not already
+    /// there; false when not positive definite (dependent rows).
+    fn factor(&mut self) -> bool {
+        let (m, free, mm) = (self.m, &self.free, &self.mm);
+        let k = free.len();
+        let from = self.factored.min(k);
+        match cholesky(|i, j| mm[free[i] * m + free[j]], from, k, &mut self.chol, m, 0.5 * REGULARIZATION * self.scale)
+        {
+            Ok(()) => {
+                self.factored = k;
+                true
+            }
+            Err(i) => {
+                self.factored = i;
+                false
+            }
+        }
     }
 
     /// Iterative refinement of the free multipliers toward the solution of
@@ -260,11 +331,8 @@ impl DualQp {
             return;
         }
         let (m, eps) = (self.m, REGULARIZATION * self.scale);
-        {
-            let (free, mm) = (&self.free, &self.mm);
-            if !cholesky(|i, j| mm[free[i] * m + free[j]], k, &mut self.chol, 0.5 * eps) {
-                return;
-            }
+        if !self.factor() {
+            return;
         }
         for _ in 0..REFINE_STEPS {
             for i in 0..k {
@@ -275,7 +343,7 @@ impl DualQp {
                 }
                 self.z[i] = v;
             }
-            chol_solve(&self.chol, k, &mut self.z[..k]);
+            chol_solve(&self.chol, m, k, &mut self.z[..k]);
             if (0..k).any(|i| self.lam[self.free[i]] + self.z[i] <= 0.0) {
                 return;
             }
@@ -291,14 +359,17 @@ impl DualQp {
         for i in 0..n {
             self.u0[i] = -(0..n).map(|p| self.hinv[i * n + p] * f[p]).sum::<f64>();
         }
+        self.acc[..m].fill(-0.0);
+        add_columns(&mut self.acc[..m], &self.gt, &self.u0, 0..n);
         for r in 0..m {
-            self.d[r] = h[r] - (0..n).map(|p| self.g[r * n + p] * self.u0[p]).sum::<f64>();
+            self.d[r] = h[r] - self.acc[r];
         }
         let dscale = self.d.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
         let tol = 1e-10 * dscale;
         self.skip.fill(false);
         self.lam.fill(0.0);
         self.free.clear();
+        self.factored = 0;
         self.in_free.fill(false);
         // Warm start: the last active set, if its multipliers are all positive now.
         if !self.warm.is_empty() {
@@ -310,6 +381,7 @@ impl DualQp {
                 }
             } else {
                 self.free.clear();
+                self.factored = 0;
             }
         }
         let mut ok = false;
@@ -318,11 +390,13 @@ impl DualQp {
         for _ in 0..MAX_ROUNDS_PER_VARIABLE * self.n + 10 {
             // The dual gradient w = M lambda + d; the most negative outside F enters.
             let mut best = (usize::MAX, -tol);
+            self.acc[..m].fill(-0.0);
+            add_columns(&mut self.acc[..m], &self.mt, &self.lam, self.free.iter().copied());
             for r in 0..m {
                 if self.skip[r] || self.in_free[r] {
                     continue;
                 }
-                let w = self.d[r] + self.free.iter().map(|&c| self.mm[r * m + c] * self.lam[c]).sum::<f64>();
+                let w = self.d[r] + self.acc[r];
                 if w < best.1 {
                     best = (r, w);
                 }
@@ -341,6 +415,7 @@ impl DualQp {
                     // vertex): drop it; the primal check below decides.
                     if let Some(pos) = self.free.iter().position(|&r| r == best.0) {
                         self.free.remove(pos);
+                        self.factored = self.factored.min(pos);
                         self.in_free[best.0] = false;
                         self.skip[best.0] = true;
                         inner_ok = self.free_solve();
@@ -371,15 +446,19 @@ impl DualQp {
                     self.lam[r] += alpha * (self.z[i] - self.lam[r]);
                 }
                 let (lam, in_free) = (&mut self.lam, &mut self.in_free);
+                let (mut pos, mut first_out) = (0, usize::MAX);
                 self.free.retain(|&r| {
+                    pos += 1;
                     if lam[r] <= 1e-15 * dscale {
                         lam[r] = 0.0;
                         in_free[r] = false;
+                        first_out = first_out.min(pos - 1);
                         false
                     } else {
                         true
                     }
                 });
+                self.factored = self.factored.min(first_out);
             }
             if !inner_ok {
                 break;
@@ -391,16 +470,19 @@ impl DualQp {
         }
         self.warm.extend_from_slice(&self.free);
         self.refine();
+        self.acc[..n].fill(-0.0);
+        add_columns(&mut self.acc[..n], &self.hinv_gt_t, &self.lam, 0..m);
         for i in 0..n {
-            self.u[i] = self.u0[i] - (0..m).map(|r| self.hinv_gt[i * m + r] * self.lam[r]).sum::<f64>();
+            self.u[i] = self.u0[i] - self.acc[i];
         }
         // The primal answer must satisfy the rows (the dual's optimality says
         // so, rounding and the regularization aside: to FEASIBILITY_TOL of
         // the largest |h|).
         let htol = FEASIBILITY_TOL * h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        self.acc[..m].fill(-0.0);
+        add_columns(&mut self.acc[..m], &self.gt, &self.u, 0..n);
         for r in 0..m {
-            let gu: f64 = (0..n).map(|p| self.g[r * n + p] * self.u[p]).sum();
-            if gu > h[r] + htol {
+            if self.acc[r] > h[r] + htol {
                 return Err(QpError::Infeasible);
             }
         }

@@ -36,6 +36,7 @@ use nalgebra::SVector;
 use crate::cue_backup::{axes_sample, clear, Backup, Inputs, States};
 use crate::cue_envelope::{self, Envelope, HeadFrame};
 use crate::cue_mpc::{AxisBounds, AxisMpc, AxisWeights, Plan, Track};
+use crate::cue_tail::TailWorkspace;
 use crate::limits;
 use crate::maneuver::{VehicleMotion, VehicleSample, VEHICLE_COLUMNS};
 use crate::platform::Platform;
@@ -189,7 +190,7 @@ struct Mpc {
     /// test of the numbers may miss by rounding where a bound is small.
     safe_state: bool,
     tight: Platform,
-    tws: Workspace,
+    tws: TailWorkspace,
     model: Platform,
     ws: Workspace,
 }
@@ -290,7 +291,7 @@ impl Mpc {
             slow: [0.0; 4],
             safe_state: true,
             slow_gain: 1.0 - (-dt / MPC_SLOW_TIME).exp(),
-            tws: Workspace::new(&tight),
+            tws: TailWorkspace::new(&tight),
             tight,
             ws: Workspace::new(model),
             model: model.clone(),

@@ -39,6 +39,7 @@ pub mod cue_filters;
 pub mod cue_mpc;
 pub mod cue_params;
 pub mod cue_qp;
+pub mod cue_tail;
 pub mod cueing;
 pub mod dense;
 pub mod energy;

@@ -2,19 +2,10 @@
 //! enumeration of active sets on small random problems: the same minimizer
 //! to rounding, the KKT conditions, and infeasible problems refused.
 
+mod common;
+
+use common::Rng;
 use sgp_core::cue_qp::{DualQp, QpError};
-
-struct Rng(u64);
-
-impl Rng {
-    /// Uniform in [-1, 1).
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
 
 /// Solves the dense system a x = b (Gaussian elimination with partial
 /// pivoting); None when singular.

@@ -237,3 +237,16 @@ pub fn run_counted<S: Strategy>(
         .unwrap();
     assert_coverage(what, total.into_inner(), reached.into_inner(), solved.into_inner(), floors);
 }
+
+/// A xorshift64 generator of test inputs (seeded; no dependency).
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// Uniform in [-1, 1).
+    pub fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}

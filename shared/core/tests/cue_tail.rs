@@ -1,0 +1,92 @@
+//! The sgp cueing's check of a plan (`Backup::verified`, its samples solved
+//! together by `sgp_core::cue_tail`) against the check one sample at a
+//! time as `cue_backup`'s module doc states it, on random states and inputs
+//! in and beyond the reach of both reference platforms with limits at
+//! 1 kHz: the same answer every time, with plans taken, plans refused by a
+//! sample, and tails too long among them.
+
+mod common;
+
+use common::{data_dir, Rng};
+use sgp_core::cue_backup::{axes_sample, clear, Backup, Inputs, States, MAX_TAIL_SOLVES};
+use sgp_core::cue_envelope::HeadFrame;
+use sgp_core::cue_mpc::AxisBounds;
+use sgp_core::cue_tail::TailWorkspace;
+use sgp_core::cueing::CueWorkspace;
+use sgp_core::platform_file::parse_platform;
+use sgp_core::workspace::Workspace;
+use sgp_core::Platform;
+
+/// What the one-by-one check found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Found {
+    Clear,
+    Broken,
+    TooLong,
+}
+
+/// The check one sample at a time: the plan's sample, then from the next
+/// state every `stride`-th sample of the brake law until the safe set (or
+/// rest, whose held pose is solved), at most MAX_TAIL_SOLVES of them.
+fn one_by_one(b: &Backup, model: &Platform, ws: &mut Workspace, frame: &HeadFrame, s: &States, u: &Inputs) -> Found {
+    let broken = |ws: &mut Workspace, st: &States, u: &Inputs| !clear(model, ws, &axes_sample(frame, 0.0, st, u));
+    if broken(ws, s, u) {
+        return Found::Broken;
+    }
+    let mut st = b.advance(s, u);
+    let (mut solves, mut k) = (0, 0usize);
+    loop {
+        if b.in_safe(&st) {
+            return Found::Clear;
+        }
+        if st.iter().all(|a| a[1].abs() <= 1e-12 && a[3].abs() <= 1e-12) {
+            return if broken(ws, &st, &[[0.0; 2]; 4]) { Found::Broken } else { Found::Clear };
+        }
+        let ub = b.brake(&st);
+        if k % b.stride == 0 {
+            if solves == MAX_TAIL_SOLVES {
+                return Found::TooLong;
+            }
+            if broken(ws, &st, &ub) {
+                return Found::Broken;
+            }
+            solves += 1;
+        }
+        st = b.advance(&st, &ub);
+        k += 1;
+    }
+}
+
+#[test]
+fn the_check_solved_together_answers_as_the_one_by_one_check() {
+    let platforms = [("tsai2000", [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]), ("desk6", [0.0, 0.0, 0.21, 0.0, 0.0, 0.0])];
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut seen = [0usize; 3];
+    for (name, pose) in platforms {
+        let text = std::fs::read_to_string(data_dir().join(format!("{name}_limits.toml"))).unwrap();
+        let model = parse_platform(&format!("{text}\n[home]\npose = {pose:?}\n"), name).unwrap();
+        let cue = *model.cueing();
+        let cws = CueWorkspace::new(&model, &cue, 0.001).unwrap();
+        let frame = HeadFrame::new(cws.neutral(), cue.head);
+        let real = cws.backup().unwrap().clone();
+        // The same with a twentieth of the reach's accelerations: long tails.
+        let slow = |b: &AxisBounds| AxisBounds { a: b.a / 20.0, tilt_acc: b.tilt_acc / 20.0, ..*b };
+        let slow = Backup::new(real.safe, std::array::from_fn(|i| slow(&real.reach[i])), real.dt);
+        let (mut tw, mut ws) = (TailWorkspace::new(&model), Workspace::new(&model));
+        for backup in [&real, &slow] {
+            for case in 0..400 {
+                // States up to 1.3 times the reach, inputs within its accelerations.
+                let r = &backup.reach;
+                let k = 1.3 * (0.5 + 0.5 * rng.next());
+                let s: States =
+                    std::array::from_fn(|i| [r[i].p, r[i].v, r[i].tilt, r[i].tilt_rate].map(|m| k * m * rng.next()));
+                let u: Inputs = std::array::from_fn(|i| [r[i].a * rng.next(), r[i].tilt_acc * rng.next()]);
+                let want = one_by_one(backup, &model, &mut ws, &frame, &s, &u);
+                let got = backup.verified(&model, &mut tw, &frame, &s, &u);
+                assert_eq!(got, want == Found::Clear, "{name} case {case}: {want:?}, states {s:?}, inputs {u:?}");
+                seen[want as usize] += 1;
+            }
+        }
+    }
+    assert!(seen.iter().all(|&n| n > 20), "clear, broken, too long: {seen:?}");
+}
