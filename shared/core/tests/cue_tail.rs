@@ -3,7 +3,9 @@
 //! time as `cue_backup`'s module doc states it, on random states and inputs
 //! in and beyond the reach of both reference platforms with limits at
 //! 1 kHz: the same answer every time, with plans taken, plans refused by a
-//! sample, and tails too long among them.
+//! sample, and tails too long among them. And its limits check against
+//! `limits::check`, also with the geometric limits put at a pose's own
+//! bends and distances (the cases it hands to `limits::check`).
 
 mod common;
 
@@ -11,9 +13,12 @@ use common::{data_dir, Rng};
 use sgp_core::cue_backup::{axes_sample, clear, Backup, Inputs, States, MAX_TAIL_SOLVES};
 use sgp_core::cue_envelope::HeadFrame;
 use sgp_core::cue_mpc::AxisBounds;
-use sgp_core::cue_tail::TailWorkspace;
+use sgp_core::cue_tail::{clear_limits, TailWorkspace};
 use sgp_core::cueing::CueWorkspace;
+use sgp_core::limits;
 use sgp_core::platform_file::parse_platform;
+use sgp_core::substructure;
+use sgp_core::trajectory::Sample;
 use sgp_core::workspace::Workspace;
 use sgp_core::Platform;
 
@@ -89,4 +94,56 @@ fn the_check_solved_together_answers_as_the_one_by_one_check() {
         }
     }
     assert!(seen.iter().all(|&n| n > 20), "clear, broken, too long: {seen:?}");
+}
+
+#[test]
+fn the_tails_limits_check_is_the_limits_check() {
+    let mut rng = Rng(0x5851_f42d_4c95_7f2d);
+    let (mut clear_seen, mut broken_seen) = (0, 0);
+    for (name, pose) in [("tsai2000", [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]), ("desk6", [0.0, 0.0, 0.21, 0.0, 0.0, 0.0])] {
+        let text = std::fs::read_to_string(data_dir().join(format!("{name}_limits.toml"))).unwrap();
+        let model = parse_platform(&text, name).unwrap();
+        let mut ws = Workspace::new(&model);
+        let lim = *model.limits().unwrap();
+        for case in 0..150 {
+            // Poses about the neutral one (up to 0.3 m or rad), moving.
+            let mut r = |k: f64| k * rng.next();
+            let x: [f64; 6] = std::array::from_fn(|i| pose[i] + r(0.3));
+            let s = Sample { t: 0.0, x, xd: [0.0; 6].map(|_| r(1.0)), xdd: [0.0; 6].map(|_| r(20.0)) };
+            if substructure::solve(&model, &mut ws, &s).is_err() {
+                continue;
+            }
+            let sol = *ws.solution();
+            let m = limits::measure(&model, Some(&lim), &x);
+            // The file's limits, then each geometric limit at this pose's
+            // own worst value, a hair either side and exactly.
+            let mut models = vec![model.clone()];
+            for k in [1.0 - 1e-12, 1.0, 1.0 + 1e-12] {
+                let worst = |v: &[f64; 6], most: bool| {
+                    v.iter()
+                        .copied()
+                        .fold(if most { 0.0 } else { f64::INFINITY }, if most { f64::max } else { f64::min })
+                };
+                let mut spec = model.spec();
+                let l = spec.limits.as_mut().unwrap();
+                (l.force_max, l.force, l.speed_max) = (None, None, None);
+                match case % 3 {
+                    0 => l.universal_joint_max = Some(worst(&m.universal_bend, true) * k),
+                    1 => l.spherical_joint_max = Some(worst(&m.spherical_bend, true) * k),
+                    _ => l.limb_distance_min = Some(worst(&m.neighbour_distance, false) * k),
+                }
+                models.push(sgp_core::Platform::new(&spec).unwrap());
+            }
+            for (which, mk) in models.iter().enumerate() {
+                let want = limits::check(mk, &x, &sol).is_clear();
+                assert_eq!(clear_limits(mk, &x, &sol), want, "{name} case {case}, limits {which}: {x:?}");
+                if want {
+                    clear_seen += 1;
+                } else {
+                    broken_seen += 1;
+                }
+            }
+        }
+    }
+    assert!(clear_seen > 50 && broken_seen > 50, "clear {clear_seen}, broken {broken_seen}");
 }
