@@ -21,6 +21,8 @@
 //! u = u0 - H^-1 G^T lambda. This is the model-predictive cueing's solver
 //! (`cue_mpc`); it allocates only in `new`.
 
+use crate::lanes::Simd;
+
 /// Why a QP has no answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum QpError {
@@ -90,6 +92,8 @@ pub struct DualQp {
     in_free: Vec<bool>,
     /// Largest |M_ii|, the scale of the tolerances.
     scale: f64,
+    /// Whether the CPU runs [`add_columns`]'s AVX2 build.
+    avx2: bool,
 }
 
 impl Clone for DualQp {
@@ -121,6 +125,7 @@ impl Clone for DualQp {
             skip: self.skip.clone(),
             in_free: self.in_free.clone(),
             scale: self.scale,
+            avx2: self.avx2,
         }
     }
 }
@@ -177,8 +182,30 @@ fn chol_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
 /// `acc[r] += a[c * m + r] * x[c]` for every r, over c in `cols` in order
 /// (a: row-major, stride m = acc.len()): the sums of a matrix-vector
 /// product term by term in the order `Iterator::sum` adds them, with the
-/// rows side by side (they vectorize; each row's sum keeps its bits).
-fn add_columns(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
+/// rows side by side (they vectorize; each row's sum keeps its bits). With
+/// `avx2`, the AVX2 build (four rows per instruction; no FMA, so the same
+/// operations and bits).
+fn add_columns(avx2: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` is true only where the CPU has AVX2
+        // (`Simd::detect()`, in `DualQp::new`: AVX2 or portable).
+        return unsafe { add_columns_avx2(acc, a, x, cols) };
+    }
+    let _ = avx2;
+    add_columns_lanes(acc, a, x, cols);
+}
+
+/// [`add_columns_lanes`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn add_columns_avx2(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
+    add_columns_lanes(acc, a, x, cols);
+}
+
+/// The loops of [`add_columns`].
+#[inline(always)]
+fn add_columns_lanes(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
     let m = acc.len();
     for c in cols {
         let (col, xc) = (&a[c * m..(c + 1) * m], x[c]);
@@ -260,6 +287,7 @@ impl DualQp {
             skip: vec![false; m],
             in_free: vec![false; m],
             scale,
+            avx2: Simd::detect() != Simd::Portable,
         })
     }
 
@@ -360,7 +388,7 @@ impl DualQp {
             self.u0[i] = -(0..n).map(|p| self.hinv[i * n + p] * f[p]).sum::<f64>();
         }
         self.acc[..m].fill(-0.0);
-        add_columns(&mut self.acc[..m], &self.gt, &self.u0, 0..n);
+        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u0, 0..n);
         for r in 0..m {
             self.d[r] = h[r] - self.acc[r];
         }
@@ -391,7 +419,7 @@ impl DualQp {
             // The dual gradient w = M lambda + d; the most negative outside F enters.
             let mut best = (usize::MAX, -tol);
             self.acc[..m].fill(-0.0);
-            add_columns(&mut self.acc[..m], &self.mt, &self.lam, self.free.iter().copied());
+            add_columns(self.avx2, &mut self.acc[..m], &self.mt, &self.lam, self.free.iter().copied());
             for r in 0..m {
                 if self.skip[r] || self.in_free[r] {
                     continue;
@@ -471,7 +499,7 @@ impl DualQp {
         self.warm.extend_from_slice(&self.free);
         self.refine();
         self.acc[..n].fill(-0.0);
-        add_columns(&mut self.acc[..n], &self.hinv_gt_t, &self.lam, 0..m);
+        add_columns(self.avx2, &mut self.acc[..n], &self.hinv_gt_t, &self.lam, 0..m);
         for i in 0..n {
             self.u[i] = self.u0[i] - self.acc[i];
         }
@@ -480,7 +508,7 @@ impl DualQp {
         // the largest |h|).
         let htol = FEASIBILITY_TOL * h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         self.acc[..m].fill(-0.0);
-        add_columns(&mut self.acc[..m], &self.gt, &self.u, 0..n);
+        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u, 0..n);
         for r in 0..m {
             if self.acc[r] > h[r] + htol {
                 return Err(QpError::Infeasible);
