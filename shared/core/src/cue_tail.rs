@@ -40,11 +40,26 @@ fn bend_past(u: &Vector3<f64>, n: &Vector3<f64>, (c, s): (f64, f64)) -> Option<b
     (e.abs() > tol).then_some(e > 0.0)
 }
 
+/// The cosine and sine of a model's largest bends (universal, spherical
+/// joints), for [`clear_limits`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bends([Option<(f64, f64)>; 2]);
+
+impl Bends {
+    /// Those of `model`'s limits.
+    pub fn new(model: &Platform) -> Self {
+        let cs = |m: Option<f64>| m.map(|m| (m.cos(), m.sin()));
+        let l = model.limits();
+        Self([cs(l.and_then(|l| l.universal_joint)), cs(l.and_then(|l| l.spherical_joint))])
+    }
+}
+
 /// Whether the solved sample at pose `x` with solution `sol` breaks no
-/// limit of `model`: `limits::check(model, x, sol).is_clear()`, the
-/// geometric limits decided without their arc tangents where they are not
-/// within [`UNSURE`] (see the module doc). Allocation-free.
-pub fn clear_limits(model: &Platform, x: &[f64; 6], sol: &Solution) -> bool {
+/// limit of `model` (whose [`Bends`] are `bends`):
+/// `limits::check(model, x, sol).is_clear()`, the geometric limits decided
+/// without their arc tangents where they are not within [`UNSURE`] (see
+/// the module doc). Allocation-free.
+pub fn clear_limits(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solution) -> bool {
     let Some(l) = model.limits() else { return true };
     if let Some([lo, hi]) = l.force {
         if sol.tau.iter().any(|t| !(lo..=hi).contains(t)) {
@@ -64,8 +79,7 @@ pub fn clear_limits(model: &Platform, x: &[f64; 6], sol: &Solution) -> bool {
     let (nu, ns) = (Vector3::from(l.universal_axis), rot * Vector3::from(l.spherical_axis));
     let a: [Vector3<f64>; LIMBS] = std::array::from_fn(|i| *model.base_joint(i));
     let b: [Vector3<f64>; LIMBS] = std::array::from_fn(|i| p + rot * model.platform_joint(i));
-    let cs = |m: Option<f64>| m.map(|m| (m.cos(), m.sin()));
-    let (cu, csph) = (cs(l.universal_joint), cs(l.spherical_joint));
+    let [cu, csph] = bends.0;
     let mut unsure = false;
     for i in 0..LIMBS {
         let u = b[i] - a[i];
@@ -99,16 +113,15 @@ pub struct TailWorkspace {
     samples: Box<[Sample]>,
     len: usize,
     window: WindowWorkspace,
+    /// The bends of the model it was built for.
+    bends: Bends,
 }
 
 impl TailWorkspace {
-    /// A workspace for checks on `model`.
+    /// A workspace for checks on `model` (the one [`Self::all_clear`] takes).
     pub fn new(model: &Platform) -> Self {
-        Self {
-            samples: vec![Sample::default(); TAIL_MAX].into_boxed_slice(),
-            len: 0,
-            window: WindowWorkspace::new(model),
-        }
+        let samples = vec![Sample::default(); TAIL_MAX].into_boxed_slice();
+        Self { samples, len: 0, window: WindowWorkspace::new(model), bends: Bends::new(model) }
     }
 
     /// Starts a check: no samples.
@@ -135,7 +148,8 @@ impl TailWorkspace {
         self.len == 0
     }
 
-    /// Whether every sample added solves on `model` with no limit broken
+    /// Whether every sample added solves on `model` (the one it was built
+    /// for) with no limit broken
     /// (what `cue_backup::clear` says of each, in order); allocation-free.
     pub fn all_clear(&mut self, model: &Platform) -> bool {
         for chunk in self.samples[..self.len].chunks(LANES) {
@@ -145,7 +159,7 @@ impl TailWorkspace {
             }
             for (j, s) in chunk.iter().enumerate() {
                 match self.window.outcome(j) {
-                    Ok(sol) if clear_limits(model, &s.x, sol) => {}
+                    Ok(sol) if clear_limits(model, &self.bends, &s.x, sol) => {}
                     _ => return false,
                 }
             }

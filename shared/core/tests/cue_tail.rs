@@ -13,7 +13,7 @@ use common::{data_dir, Rng};
 use sgp_core::cue_backup::{axes_sample, clear, Backup, Inputs, States, MAX_TAIL_SOLVES};
 use sgp_core::cue_envelope::HeadFrame;
 use sgp_core::cue_mpc::AxisBounds;
-use sgp_core::cue_tail::{clear_limits, TailWorkspace};
+use sgp_core::cue_tail::{clear_limits, Bends, TailWorkspace};
 use sgp_core::cueing::CueWorkspace;
 use sgp_core::limits;
 use sgp_core::platform_file::parse_platform;
@@ -136,7 +136,11 @@ fn the_tails_limits_check_is_the_limits_check() {
             }
             for (which, mk) in models.iter().enumerate() {
                 let want = limits::check(mk, &x, &sol).is_clear();
-                assert_eq!(clear_limits(mk, &x, &sol), want, "{name} case {case}, limits {which}: {x:?}");
+                assert_eq!(
+                    clear_limits(mk, &Bends::new(mk), &x, &sol),
+                    want,
+                    "{name} case {case}, limits {which}: {x:?}"
+                );
                 if want {
                     clear_seen += 1;
                 } else {
