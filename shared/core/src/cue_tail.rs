@@ -3,8 +3,8 @@
 //! solver ([`crate::window`]) [`LANES`] at a time, each sample's answer bit
 //! for bit the single solve's, and checked against the limits in order.
 //! The first sample that fails ends the check, as the one-by-one check
-//! ended, so the answer is the same; the window solver takes about 1,450
-//! instructions a sample with AVX2 against about 3,500 for the single solve.
+//! ended, so the answer is the same; the window solver takes about half
+//! the single solve's instructions a sample with AVX2 (`crate::window`).
 //!
 //! The limits are checked by [`clear_limits`]: the forces and speeds as
 //! [`limits::check`] does, the joint bends without their arc tangent
