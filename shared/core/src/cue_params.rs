@@ -68,6 +68,22 @@ pub const MAX_BLOCKS: usize = 16;
 pub const DEFAULT_MARGIN: f64 = 0.05;
 /// Default `governor_rounds` (accepted and ignored: the governor of earlier versions).
 pub const DEFAULT_GOVERNOR_ROUNDS: u32 = 6;
+/// Default `reach`: the factor of the safe envelope the sgp algorithm's
+/// first plan of every step may use, subject to its check.
+pub const DEFAULT_REACH: f64 = 2.0;
+/// Default `slow_time` (s): T_s, the time constant of the references' slow
+/// part, predicted held over the horizon.
+pub const DEFAULT_SLOW_TIME: f64 = 8.0;
+/// Default `reference_time` (s): T_r, the decay of the rest of the reference over the horizon.
+pub const DEFAULT_REFERENCE_TIME: f64 = 1.0;
+/// Default `washout_position` (1/s^4): w_p, the MPC's weight on the translation (the washout).
+pub const DEFAULT_WASHOUT_POSITION: f64 = 0.5;
+/// Default `washout_velocity` (1/s^2): w_v, the MPC's weight on the velocity.
+pub const DEFAULT_WASHOUT_VELOCITY: f64 = 0.5;
+/// Default `accel_weight`: rho_a, the MPC's weight on the acceleration.
+pub const DEFAULT_ACCEL_WEIGHT: f64 = 1e-3;
+/// Default `tilt_accel_weight` ((m/s^2)^2 per (rad/s^2)^2): rho_alpha, on the tilt's acceleration.
+pub const DEFAULT_TILT_ACCEL_WEIGHT: f64 = 1e-2;
 
 /// The `[cueing]` table as written: plain values, not yet checked
 /// ([`Cueing::new`] validates them). Every entry is optional; the defaults
@@ -108,6 +124,20 @@ pub struct CueingSpec {
     pub margin: Option<f64>,
     /// `governor_rounds` (0..=30): accepted and ignored.
     pub governor_rounds: Option<i64>,
+    /// `reach` (>= 1): the sgp algorithm's reach, a factor of its safe envelope.
+    pub reach: Option<f64>,
+    /// `slow_time` (s, > 0): T_s.
+    pub slow_time: Option<f64>,
+    /// `reference_time` (s, > 0): T_r.
+    pub reference_time: Option<f64>,
+    /// `washout_position` (1/s^4, >= 0): w_p.
+    pub washout_position: Option<f64>,
+    /// `washout_velocity` (1/s^2, >= 0): w_v.
+    pub washout_velocity: Option<f64>,
+    /// `accel_weight` (> 0): rho_a.
+    pub accel_weight: Option<f64>,
+    /// `tilt_accel_weight` (> 0): rho_alpha.
+    pub tilt_accel_weight: Option<f64>,
 }
 
 /// Validated cueing parameters (see [`CueingSpec`] for units).
@@ -139,6 +169,16 @@ pub struct Cueing {
     pub margin: f64,
     /// Accepted and ignored (the governor of earlier versions).
     pub governor_rounds: u32,
+    /// The reach, a factor (>= 1) of the safe envelope.
+    pub reach: f64,
+    /// T_s (s).
+    pub slow_time: f64,
+    /// T_r (s).
+    pub reference_time: f64,
+    /// w_p (1/s^4), w_v (1/s^2).
+    pub washout: [f64; 2],
+    /// rho_a, rho_alpha.
+    pub effort: [f64; 2],
 }
 
 impl Default for Cueing {
@@ -157,6 +197,11 @@ impl Default for Cueing {
             horizon_points: DEFAULT_HORIZON_POINTS,
             margin: DEFAULT_MARGIN,
             governor_rounds: DEFAULT_GOVERNOR_ROUNDS,
+            reach: DEFAULT_REACH,
+            slow_time: DEFAULT_SLOW_TIME,
+            reference_time: DEFAULT_REFERENCE_TIME,
+            washout: [DEFAULT_WASHOUT_POSITION, DEFAULT_WASHOUT_VELOCITY],
+            effort: [DEFAULT_ACCEL_WEIGHT, DEFAULT_TILT_ACCEL_WEIGHT],
         }
     }
 }
@@ -170,6 +215,15 @@ fn finite(key: &str, v: f64) -> Result<f64, InvalidPlatform> {
         Ok(v)
     } else {
         Err(InvalidPlatform::NonFinite { key: format!("cueing.{key}") })
+    }
+}
+
+fn non_negative(key: &str, v: Option<f64>, default: f64) -> Result<f64, InvalidPlatform> {
+    let v = finite(key, v.unwrap_or(default))?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(key, v, ">= 0"))
     }
 }
 
@@ -223,6 +277,10 @@ impl Cueing {
         if !(0..=30).contains(&rounds) {
             return Err(bad("governor_rounds", rounds, "an integer in 0..=30"));
         }
+        let reach = finite("reach", s.reach.unwrap_or(DEFAULT_REACH))?;
+        if reach < 1.0 {
+            return Err(bad("reach", reach, ">= 1"));
+        }
         Ok(Self {
             algorithm,
             neutral: s.neutral.or(home),
@@ -247,6 +305,17 @@ impl Cueing {
             horizon_points: horizon_points as usize,
             margin,
             governor_rounds: rounds as u32,
+            reach,
+            slow_time: positive("slow_time", s.slow_time, DEFAULT_SLOW_TIME)?,
+            reference_time: positive("reference_time", s.reference_time, DEFAULT_REFERENCE_TIME)?,
+            washout: [
+                non_negative("washout_position", s.washout_position, DEFAULT_WASHOUT_POSITION)?,
+                non_negative("washout_velocity", s.washout_velocity, DEFAULT_WASHOUT_VELOCITY)?,
+            ],
+            effort: [
+                positive("accel_weight", s.accel_weight, DEFAULT_ACCEL_WEIGHT)?,
+                positive("tilt_accel_weight", s.tilt_accel_weight, DEFAULT_TILT_ACCEL_WEIGHT)?,
+            ],
         })
     }
 
@@ -271,6 +340,13 @@ impl Cueing {
             horizon_points: Some(self.horizon_points as i64),
             margin: Some(self.margin),
             governor_rounds: Some(self.governor_rounds as i64),
+            reach: Some(self.reach),
+            slow_time: Some(self.slow_time),
+            reference_time: Some(self.reference_time),
+            washout_position: Some(self.washout[0]),
+            washout_velocity: Some(self.washout[1]),
+            accel_weight: Some(self.effort[0]),
+            tilt_accel_weight: Some(self.effort[1]),
         }
     }
 

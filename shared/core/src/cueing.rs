@@ -194,10 +194,11 @@ struct Mpc {
     ws: Workspace,
 }
 
-/// The reach: the factor of the safe envelope (pose, rate, acceleration)
-/// the first plan of every step may use, subject to the check of
-/// `cue_backup` (the tilt stays within `tilt_max` and `tilt_rate_max`).
-pub const REACH: f64 = 2.0;
+/// The default reach (`[cueing] reach`): the factor of the safe envelope
+/// (pose, rate, acceleration) the first plan of every step may use, subject
+/// to the check of `cue_backup` (the tilt stays within `tilt_max` and
+/// `tilt_rate_max`).
+pub const REACH: f64 = DEFAULT_REACH;
 
 /// `model` with its stroke and limits tightened by the fraction `margin`:
 /// stroke and force ranges shrunk by margin * half their width at each end,
@@ -228,13 +229,32 @@ fn tightened(model: &Platform, margin: f64) -> Platform {
     Platform::new(&spec).unwrap_or_else(|_| model.clone())
 }
 
-/// T_s (s): the time constant of the references' slow part, predicted held
-/// over the horizon (the rest decays with T_r).
-pub const MPC_SLOW_TIME: f64 = 8.0;
+/// The default T_s (s, `[cueing] slow_time`): the time constant of the
+/// references' slow part, predicted held over the horizon (the rest decays
+/// with T_r).
+pub const MPC_SLOW_TIME: f64 = DEFAULT_SLOW_TIME;
 
-/// The cost weights of every axis's MPC (`docs/cueing.md` section 5).
-pub const MPC_WEIGHTS: AxisWeights =
-    AxisWeights { position: 0.5, velocity: 0.5, accel: 1e-3, tilt_acc: 1e-2, reference_time: 1.0 };
+/// The default cost weights of every axis's MPC (`docs/cueing.md` section
+/// 5; `[cueing] washout_position`, `washout_velocity`, `accel_weight`,
+/// `tilt_accel_weight`, `reference_time`).
+pub const MPC_WEIGHTS: AxisWeights = AxisWeights {
+    position: DEFAULT_WASHOUT_POSITION,
+    velocity: DEFAULT_WASHOUT_VELOCITY,
+    accel: DEFAULT_ACCEL_WEIGHT,
+    tilt_acc: DEFAULT_TILT_ACCEL_WEIGHT,
+    reference_time: DEFAULT_REFERENCE_TIME,
+};
+
+/// The MPC's cost weights of `cue`.
+fn weights(cue: &Cueing) -> AxisWeights {
+    AxisWeights {
+        position: cue.washout[0],
+        velocity: cue.washout[1],
+        accel: cue.effort[0],
+        tilt_acc: cue.effort[1],
+        reference_time: cue.reference_time,
+    }
+}
 
 impl Mpc {
     /// The envelope on the model tightened by the margin and the four axes' MPCs.
@@ -244,9 +264,9 @@ impl Mpc {
         admissible(&tight, &mut Workspace::new(&tight), &Sample::at_rest(0.0, frame.neutral)).map_err(inadmissible)?;
         let e = cue_envelope::fit(&tight, frame, cue.tilt_max, cue.tilt_rate_max)
             .ok_or_else(|| inadmissible("no motion envelope about it stays within the limits".into()))?;
+        let w = weights(cue);
         let axis = |track, b| {
-            AxisMpc::new(track, b, &MPC_WEIGHTS, cue.horizon_points, cue.horizon, dt, g)
-                .map_err(|q| inadmissible(q.to_string()))
+            AxisMpc::new(track, b, &w, cue.horizon_points, cue.horizon, dt, g).map_err(|q| inadmissible(q.to_string()))
         };
         // The four axes' bounds of envelope `e` scaled by `k` (the tilt
         // within tilt_max, its rate within tilt_rate_max).
@@ -270,7 +290,7 @@ impl Mpc {
         let tracks =
             [Track::Force { tilt: true }, Track::Force { tilt: true }, Track::Force { tilt: false }, Track::Rate];
         let safe = bounds(&e, 1.0);
-        let reach_bounds = bounds(&e, REACH);
+        let reach_bounds = bounds(&e, cue.reach);
         let [ax, ay, az, ayaw] = std::array::from_fn(|i| axis(tracks[i], safe[i]));
         let axes = [ax?, ay?, az?, ayaw?];
         let [wx, wy, wz, wyaw] = std::array::from_fn(|i| axis(tracks[i], reach_bounds[i]));
@@ -289,7 +309,7 @@ impl Mpc {
             backup: Backup::new(safe, reach_bounds, dt),
             slow: [0.0; 4],
             safe_state: true,
-            slow_gain: 1.0 - (-dt / MPC_SLOW_TIME).exp(),
+            slow_gain: 1.0 - (-dt / cue.slow_time).exp(),
             tws: Workspace::new(&tight),
             tight,
             ws: Workspace::new(model),

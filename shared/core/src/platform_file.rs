@@ -150,6 +150,13 @@ raw_cueing! {
     horizon_points: i64,
     margin: f64,
     governor_rounds: i64,
+    reach: f64,
+    slow_time: f64,
+    reference_time: f64,
+    washout_position: f64,
+    washout_velocity: f64,
+    accel_weight: f64,
+    tilt_accel_weight: f64,
 }
 
 #[derive(Deserialize)]

@@ -373,6 +373,13 @@ fn bad_cueing_values_name_key_and_line() {
         ("margin = 1.0", "cueing.margin", "[0, 1)"),
         ("translation_omega = 0.0", "cueing.translation_omega", "> 0"),
         ("tilt_rate_max = nan", "cueing.tilt_rate_max", "not a finite number"),
+        ("reach = 0.5", "cueing.reach", ">= 1"),
+        ("slow_time = 0.0", "cueing.slow_time", "> 0"),
+        ("reference_time = -1.0", "cueing.reference_time", "> 0"),
+        ("washout_position = -0.1", "cueing.washout_position", ">= 0"),
+        ("washout_velocity = -0.1", "cueing.washout_velocity", ">= 0"),
+        ("accel_weight = 0.0", "cueing.accel_weight", "> 0"),
+        ("tilt_accel_weight = 0.0", "cueing.tilt_accel_weight", "> 0"),
     ];
     for (line, key, rule) in cases {
         let text = platform_text("desk6", &format!("head = [0.0, 0.0, 0.1]\n{line}"));

@@ -39,6 +39,11 @@ fn documented_row(classical: bool, neutral: Option<[f64; 6]>, gain: f64) -> Vec<
     {
         put(&mut row, v);
     }
+    // The MPC's constants: reach, slow_time, reference_time, washout_position,
+    // washout_velocity, accel_weight, tilt_accel_weight.
+    for v in [2.0, 8.0, 1.0, 0.5, 0.5, 1e-3, 1e-2] {
+        put(&mut row, v);
+    }
     row
 }
 
@@ -51,11 +56,11 @@ fn the_table_is_appended_only_when_the_file_has_one() {
     assert_eq!(&b[..a.len()], &a[..], "row 11 is appended, nothing before it changes");
     // An empty table: every default, the neutral pose from [home].
     assert_eq!(&b[a.len()..], &documented_row(false, Some([-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]), 1.0)[..]);
-    assert_eq!(b.len() - a.len(), 179);
-    // Without a home and a neutral: 131 bytes.
+    assert_eq!(b.len() - a.len(), 235);
+    // Without a home and a neutral: 187 bytes.
     let bare = canonical_bytes(&tsai_with("[cueing]\nalgorithm = \"classical\"\ngain = 0.5\n"));
     assert_eq!(&bare[481..], &documented_row(true, None, 0.5)[..]);
-    assert_eq!(bare.len() - 481, 131);
+    assert_eq!(bare.len() - 481, 187);
     // The file without [cueing] keeps its pinned hash.
     assert_eq!(
         content_hash(&tsai_with("")).to_string(),
@@ -69,7 +74,9 @@ fn every_cueing_parameter_changes_the_hash_and_the_spelling_of_a_default_does_no
     let defaults = "[cueing]\nalgorithm = \"sgp\"\nhead = [0.0, 0.0, 0.0]\ngain = 1\ntranslation_omega = 2.5\n\
                     translation_zeta = 1.0\ntranslation_break = 0.25\ntilt_omega = 2.5\ntilt_zeta = 1\n\
                     tilt_max = 0.3490658503988659\nrotation_omega = 1.0\nrotation_zeta = 1.0\nhorizon = 4\n\
-                    horizon_points = 6\nmargin = 0.05\nneutral = [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]\ngovernor_rounds = 12\n";
+                    horizon_points = 6\nmargin = 0.05\nneutral = [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]\ngovernor_rounds = 12\n\
+                    reach = 2\nslow_time = 8.0\nreference_time = 1\nwashout_position = 0.5\n\
+                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\n";
     assert_eq!(content_hash(&tsai_with(&format!("{HOME}{defaults}"))), base, "every default written out");
     let variants = [
         "algorithm = \"classical\"",
@@ -89,6 +96,13 @@ fn every_cueing_parameter_changes_the_hash_and_the_spelling_of_a_default_does_no
         "horizon = 3.0",
         "horizon_points = 8",
         "margin = 0.1",
+        "reach = 1.5",
+        "slow_time = 4.0",
+        "reference_time = 0.5",
+        "washout_position = 0.4",
+        "washout_velocity = 0.6",
+        "accel_weight = 0.002",
+        "tilt_accel_weight = 0.02",
     ];
     let mut seen = HashSet::from([base, content_hash(&tsai_with(HOME))]);
     assert_eq!(seen.len(), 2, "an empty [cueing] table is hashed");
@@ -108,4 +122,5 @@ fn the_cueing_platform_of_the_tests_has_its_pinned_hash() {
     assert_eq!(content_hash(&model).to_string(), PINNED_CUE);
 }
 
-const PINNED_CUE: &str = "ec6e0cacd3d79bfc8289589ff950d8710b27ebbb89a2bf519f4c2e04bfc9bb0f";
+// Row 11 gained the MPC keys on 2026-12-24 (was ec6e0cac...c9bb0f).
+const PINNED_CUE: &str = "14b8f3f263ef54fc63f74c7cccd20f930568fcd850f7281f125635d7f683309d";
