@@ -363,6 +363,41 @@ fn braking_from_the_safe_set_stays_in_it_and_clear() {
     }
 }
 
+/// The MPC's `[cueing]` keys reach the sgp algorithm: `reach` scales the
+/// reach (the translation and yaw bounds, which no tilt limit caps, 1.5
+/// times the safe box's), and each weight and time changes the cued motion
+/// (desk6's braking at 50 Hz; the defaults written out change nothing).
+#[test]
+fn the_mpc_keys_reach_the_algorithm() {
+    let model = cue_platform("desk6", "reach = 1.5");
+    let cws = CueWorkspace::new(&model, model.cueing(), 0.02).unwrap();
+    let (e, r) = (cws.envelope().unwrap(), cws.reach().unwrap());
+    for j in [0, 1, 2, 5] {
+        assert!((r.pose[j] - 1.5 * e.pose[j]).abs() <= 1e-12 * e.pose[j], "pose {j}: {} {}", r.pose[j], e.pose[j]);
+        assert!((r.accel[j] - 1.5 * e.accel[j]).abs() <= 1e-12 * e.accel[j], "accel {j}");
+    }
+    let run = |cueing: &str| -> Vec<[f64; 6]> {
+        let model = cue_platform("desk6", cueing);
+        let motion = Maneuver::Braking.samples(model.gravity(), 0.02);
+        cueing::run(&model, model.cueing(), &motion).unwrap().iter().map(|c| c.sample.x).collect()
+    };
+    let base = run("");
+    let defaults = "reach = 2.0\nslow_time = 8.0\nreference_time = 1.0\nwashout_position = 0.5\n\
+                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01";
+    assert_eq!(run(defaults), base, "the defaults written out");
+    for key in [
+        "reach = 1.5",
+        "slow_time = 4.0",
+        "reference_time = 0.5",
+        "washout_position = 5.0",
+        "washout_velocity = 5.0",
+        "accel_weight = 0.01",
+        "tilt_accel_weight = 0.1",
+    ] {
+        assert_ne!(run(key), base, "{key} changed nothing");
+    }
+}
+
 #[test]
 fn bad_cueing_values_name_key_and_line() {
     let cases = [
