@@ -28,7 +28,7 @@ use nalgebra::Matrix3;
 
 use crate::inverse6::{Inverse6, Mat6};
 use crate::kinematics::check_finite;
-use crate::lanes::Simd;
+use crate::lanes::{self, Simd};
 use crate::platform::{Platform, LIMBS};
 use crate::status::{SolveError, Status, MAX_CONDITION};
 use crate::substructure;
@@ -165,9 +165,9 @@ crate::lanes::single_builds! {
 }
 
 /// The body of [`forward_dynamics`], inlined into each build. The six
-/// columns of G_i (the x'' components k) are its lanes: every per-limb
-/// quantity below is a `[f64; 6]` over k, so that each limb's part and the
-/// sums over the limbs (in limb order) run on SIMD registers.
+/// limbs are its lanes: each limb's 3x3 pieces of R (T_i, T_i [r_i]x,
+/// [r_i]x T_i [r_i]x) are computed for all six at once and summed in limb
+/// order, and A_P Q multiplies the sums once.
 #[inline(always)]
 fn forward_dynamics_lanes(
     model: &Platform,
@@ -191,54 +191,72 @@ fn forward_dynamics_lanes(
     let iq: Matrix3<f64> = ws.motion.rotation * model.inertia() * ws.motion.rate_matrix;
     let m2 = model.limb().piston_mass;
     let mp = model.mass();
-    // R by rows (rows [force; moment / r], lanes the columns k), started
-    // from m_P I and A_P I_P Q / r; every limb adds its T_i G_i and
-    // r_i x T_i G_i / r in limb order.
-    let mut rows = [[0.0; 6]; 6];
-    for k in 0..3 {
-        rows[k][k] = mp;
-        for j in 0..3 {
-            rows[3 + j][3 + k] = iq[(j, k)] * inv_radius;
-        }
-    }
-    // Column k of G_i: e_k, or (A_P Q e_k) x r_i; its constant part.
-    let mut g = [[0.0; 6]; 3];
-    for k in 0..3 {
-        g[k][k] = 1.0;
-    }
+    // G_i = [I, -[r_i]x A_P Q] ([r]x v = r x v), and T_i is symmetric, so
+    // that with M_i = T_i [r_i]x and N_i = [r_i]x T_i [r_i]x
+    // ([r_i]x T_i = -M_i^T):
+    //   T_i G_i = [T_i, -M_i A_P Q],
+    //   r_i x T_i G_i = [-M_i^T, -N_i A_P Q].
+    // The sums over the limbs (by lane, each in limb order) come first, the
+    // products with A_P Q once, after them: R = [m_P I + sum T_i,
+    // -(sum M_i) A_P Q; -(sum M_i)^T / r, (A_P I_P Q - (sum N_i) A_P Q) / r].
     let l = &ws.limbs;
+    let (mut t, mut mr, mut nr) = ([[[0.0; LIMBS]; 3]; 3], [[[0.0; LIMBS]; 3]; 3], [[[0.0; LIMBS]; 3]; 3]);
     for i in 0..LIMBS {
-        let (r, u) = (l.r.at(i), l.u.at(i));
-        let (et, ep) = (l.e_theta.at(i), l.e_phi.at(i));
+        let r = [l.r.x[i], l.r.y[i], l.r.z[i]];
+        let et = [l.e_theta.x[i], l.e_theta.y[i], l.e_theta.z[i]];
+        let ep = [l.e_phi.x[i], l.e_phi.y[i], l.e_phi.z[i]];
         let ct = l.mass.x[i] * l.inv_d[i] * l.inv_d[i];
         let cp = l.mass.y[i] * l.inv_d_sin_theta[i] * l.inv_d_sin_theta[i];
-        for k in 3..6 {
-            // nalgebra's cross product, component by component.
-            let a = aq.column(k - 3);
-            g[0][k] = a[1] * r.z - a[2] * r.y;
-            g[1][k] = a[2] * r.x - a[0] * r.z;
-            g[2][k] = a[0] * r.y - a[1] * r.x;
-        }
-        let mut tg = [[0.0; 6]; 3];
-        let mut moment = [[0.0; 6]; 3];
-        let dg = &mut fws.dg[i];
-        for k in 0..6 {
-            // nalgebra's dot products (left to right) and sums, lane by lane.
-            let (gx, gy, gz) = (g[0][k], g[1][k], g[2][k]);
-            let a = ct * (et.x * gx + et.y * gy + et.z * gz);
-            let b = cp * (ep.x * gx + ep.y * gy + ep.z * gz);
-            let (tx, ty, tz) = (et.x * a + ep.x * b, et.y * a + ep.y * b, et.z * a + ep.z * b);
-            (tg[0][k], tg[1][k], tg[2][k]) = (tx, ty, tz);
-            moment[0][k] = (r.y * tz - r.z * ty) * inv_radius;
-            moment[1][k] = (r.z * tx - r.x * tz) * inv_radius;
-            moment[2][k] = (r.x * ty - r.y * tx) * inv_radius;
-            dg[k] = m2 * (u.x * gx + u.y * gy + u.z * gz);
-        }
+        let (a, b) = (et.map(|v| ct * v), ep.map(|v| cp * v));
+        // T_i = c_theta e_theta e_theta^T + c_phi e_phi e_phi^T, the upper
+        // triangle mirrored (exactly symmetric).
+        let mut ti = [[0.0; 3]; 3];
         for j in 0..3 {
-            for k in 0..6 {
-                rows[j][k] += tg[j][k];
-                rows[3 + j][k] += moment[j][k];
+            for k in j..3 {
+                ti[j][k] = et[j] * a[k] + ep[j] * b[k];
+                ti[k][j] = ti[j][k];
             }
+        }
+        // Column k of M_i = T_i (r_i x e_k).
+        let m: [[f64; 3]; 3] = std::array::from_fn(|j| {
+            let tj = ti[j];
+            [tj[1] * r[2] - tj[2] * r[1], tj[2] * r[0] - tj[0] * r[2], tj[0] * r[1] - tj[1] * r[0]]
+        });
+        for k in 0..3 {
+            // Column k of N_i = r_i x (column k of M_i).
+            let n = [r[1] * m[2][k] - r[2] * m[1][k], r[2] * m[0][k] - r[0] * m[2][k], r[0] * m[1][k] - r[1] * m[0][k]];
+            for j in 0..3 {
+                t[j][k][i] = ti[j][k];
+                mr[j][k][i] = m[j][k];
+                nr[j][k][i] = n[j];
+            }
+        }
+    }
+    let sum3 = |x: &[[[f64; LIMBS]; 3]; 3]| -> [[f64; 3]; 3] {
+        std::array::from_fn(|j| std::array::from_fn(|k| lanes::sum(&x[j][k])))
+    };
+    let (st, sm, sn) = (sum3(&t), sum3(&mr), sum3(&nr));
+    // (S A_P Q)[j][k], nalgebra's order (column by column, terms in order).
+    let times_aq =
+        |sx: &[[f64; 3]; 3], j: usize, k: usize| sx[j][0] * aq[(0, k)] + sx[j][1] * aq[(1, k)] + sx[j][2] * aq[(2, k)];
+    let mut rows = [[0.0; 6]; 6];
+    for j in 0..3 {
+        for k in 0..3 {
+            rows[j][k] = if j == k { mp + st[j][k] } else { st[j][k] };
+            rows[j][3 + k] = -times_aq(&sm, j, k);
+            rows[3 + j][k] = -sm[k][j] * inv_radius;
+            rows[3 + j][3 + k] = (iq[(j, k)] - times_aq(&sn, j, k)) * inv_radius;
+        }
+    }
+    // D's row i = m2 u_i^T G_i = m2 [u_i, (A_P Q)^T (r_i x u_i)]
+    // (u . ((A_P Q e_k) x r) = (A_P Q e_k) . (r x u)).
+    for i in 0..LIMBS {
+        let (r, u) = ([l.r.x[i], l.r.y[i], l.r.z[i]], [l.u.x[i], l.u.y[i], l.u.z[i]]);
+        let c = [r[1] * u[2] - r[2] * u[1], r[2] * u[0] - r[0] * u[2], r[0] * u[1] - r[1] * u[0]];
+        let dg = &mut fws.dg[i];
+        for k in 0..3 {
+            dg[k] = m2 * u[k];
+            dg[3 + k] = m2 * (aq[(0, k)] * c[0] + aq[(1, k)] * c[1] + aq[(2, k)] * c[2]);
         }
     }
     // A = D + H^-1 R, scaled: A~ = A S. H^-1 R = X (P R), lane by lane the
