@@ -8,9 +8,16 @@
 # the difference of two runs (N and 2N calls) divided by N, so that start-up
 # (reading the presets, making the trajectory) cancels out.
 #
+# The last column is one request through the daemon's handler (sgp-ipc's
+# `profile_handler` example: a one-sample inverse request of case 1, the
+# header check, the solve, the limit checks and the response), the service
+# time's work without the IPC.
+#
 # "before" is a build of BASE (default: the merge base of HEAD and main), made
-# in a git worktree at target/instructions-base/src with its own target
-# directory next to it (kept between runs); "after" is the working tree.
+# in a git worktree at target/instructions-base/src (removed again when the
+# script ends, so that no stale copy of the sources stays in the tree) with
+# its own target directory next to it (kept between runs); "after" is the
+# working tree.
 #
 # Usage: scripts/instructions-report.sh [--no-before] [--goals]
 #   BASE=<commit>  N=<calls>  (defaults: merge-base HEAD main, 2000)
@@ -55,14 +62,20 @@ per_call() {
   if [ "$a" = x ] || [ "$b" = x ]; then echo n/a; else echo $(((b - a) / N)); fi
 }
 
-# The example built at the tree $1 with target directory $2; prints its path.
+# The examples built at the tree $1 with target directory $2; prints the
+# path of profile_solve and of profile_handler ("-" when the tree has none).
 build() {
   (cd "$1" && CARGO_TARGET_DIR=$2 cargo build --release -q -p sgp-core --example profile_solve >&2)
-  echo "$2/release/examples/profile_solve"
+  local handler=-
+  if [ -f "$1/shared/ipc/examples/profile_handler.rs" ]; then
+    (cd "$1" && CARGO_TARGET_DIR=$2 cargo build --release -q -p sgp-ipc --example profile_handler >&2)
+    handler="$2/release/examples/profile_handler"
+  fi
+  echo "$2/release/examples/profile_solve $handler"
 }
 
 row() {
-  local bin=$1
+  local bin=$1 handler=$2
   # The window figure: N rounded to windows of 32.
   local w=$(( (N / 32) * 32 ))
   local inv fk fd win
@@ -72,40 +85,47 @@ row() {
   a=$(instructions "$bin" "$w" window 32)
   b=$(instructions "$bin" $((2 * w)) window 32)
   if [ "$a" = x ] || [ "$b" = x ]; then win=n/a; else win=$(((b - a) / w)); fi
-  echo "$inv $fk $fd $win"
+  local req=n/a
+  if [ "$handler" != - ]; then
+    a=$(instructions "$handler" "$N")
+    b=$(instructions "$handler" $((2 * N)))
+    if [ "$a" != x ] && [ "$b" != x ]; then req=$(((b - a) / N)); fi
+  fi
+  echo "$inv $fk $fd $win $req"
 }
 
-after_bin=$(build "$root" "${CARGO_TARGET_DIR:-$root/target}")
-after=$(row "$after_bin")
+read -r after_bin after_handler <<<"$(build "$root" "${CARGO_TARGET_DIR:-$root/target}")"
+after=$(row "$after_bin" "$after_handler")
 
 if [ "$before" = 1 ]; then
   BASE=${BASE:-$(git merge-base HEAD main)}
   base_dir="$root/target/instructions-base"
   mkdir -p "$base_dir"
-  if [ -d "$base_dir/src" ]; then
-    git -C "$base_dir/src" checkout -q --detach "$BASE"
-  else
-    git worktree add -q --detach "$base_dir/src" "$BASE"
-  fi
+  # A worktree left by an earlier run that stopped halfway goes first.
+  git worktree remove --force "$base_dir/src" 2>/dev/null || rm -rf "$base_dir/src"
+  git worktree prune
+  git worktree add -q --detach "$base_dir/src" "$BASE"
+  trap 'git worktree remove --force "$base_dir/src" 2>/dev/null || true; git worktree prune' EXIT
   # Seed its target directory once with this tree's release build: the
   # dependencies are the same crates and need no rebuild.
   if [ ! -d "$base_dir/target/release" ] && [ -d "${CARGO_TARGET_DIR:-$root/target}/release" ]; then
     mkdir -p "$base_dir/target"
     cp -a "${CARGO_TARGET_DIR:-$root/target}/release" "$base_dir/target/release"
   fi
-  before_bin=$(build "$base_dir/src" "$base_dir/target")
-  before_row=$(row "$before_bin")
+  read -r before_bin before_handler <<<"$(build "$base_dir/src" "$base_dir/target")"
+  before_row=$(row "$before_bin" "$before_handler")
 fi
 
 echo "instructions per call (callgrind, profile_solve, case 1, tsai2000, release build; N = $N and $((2 * N)))"
 echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'); $(date -u '+%Y-%m-%d %H:%M UTC')"
-printf '%-28s %10s %10s' "" "inverse" "fk warm" ; printf ' %10s %14s\n' "fd" "window/sample"
+fmt='%-28s %10s %10s %10s %14s %16s\n'
+printf "$fmt" "" "inverse" "fk warm" "fd" "window/sample" "handler/request"
 if [ "$before" = 1 ]; then
-  read -r i k d w <<<"$before_row"
-  printf '%-28s %10s %10s %10s %14s\n' "before ($(git rev-parse --short "$BASE"))" "$i" "$k" "$d" "$w"
+  read -r i k d w q <<<"$before_row"
+  printf "$fmt" "before ($(git rev-parse --short "$BASE"))" "$i" "$k" "$d" "$w" "$q"
 fi
-read -r i k d w <<<"$after"
-printf '%-28s %10s %10s %10s %14s\n' "after ($(git rev-parse --short HEAD)$(git diff --quiet HEAD -- shared || echo +))" "$i" "$k" "$d" "$w"
+read -r i k d w q <<<"$after"
+printf "$fmt" "after ($(git rev-parse --short HEAD)$(git diff --quiet HEAD -- shared || echo +))" "$i" "$k" "$d" "$w" "$q"
 if [ "$goals" = 1 ]; then
-  printf '%-28s %10s %10s %10s %14s\n' "goal (issue 26)" "<= 2500" "<= 5000" "<= 6000" "-"
+  printf "$fmt" "goal (issue 26)" "<= 2500" "<= 5000" "<= 6000" "-" "-"
 fi
