@@ -97,11 +97,13 @@ impl Inverse6 {
                     }
                 }
                 pivots[k] = max;
-                x.swap(p, k);
+                // The pivot row taken out and row k moved to its place (a
+                // swap whose half that row k overwrites next is not stored).
+                let mut pk = x[p];
+                x[p] = x[k];
                 self.perm.swap(p, k);
-                let s = 1.0 / x[k][k];
+                let s = 1.0 / pk[k];
                 // Row k / pivot, with s where the pivot was.
-                let mut pk = x[k];
                 pk[k] = 1.0;
                 for v in pk.iter_mut() {
                     *v *= s;
