@@ -16,7 +16,7 @@ use plotters::prelude::*;
 use sgp_client::client::FkStart;
 use sgp_core::csv_columns::{load_columns, ColumnError, ColumnSpec};
 use sgp_core::forward_kinematics::{forward_kinematics, FkError, FkWorkspace, Guess, LimbInput};
-use sgp_core::platform_file::{load_platform, PlatformError};
+use sgp_core::platform_file::PlatformError;
 use sgp_core::{Platform, Status};
 
 use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
@@ -30,9 +30,8 @@ use sgp_plot::{
 /// Arguments of `sgp fk`.
 #[derive(Debug, Clone, Args)]
 pub struct FkArgs {
-    /// Built-in platform name (tsai2000) or a platform TOML file.
-    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
-    pub platform: String,
+    #[command(flatten)]
+    pub platform: crate::platform_arg::PlatformArg,
     /// The limb lengths: a CSV with the columns t,d1..d6 and, optionally,
     /// dot_d1..dot_d6 and ddot_d1..ddot_d6 (other columns are ignored: a
     /// reference `*_kin.csv` is valid input).
@@ -191,7 +190,7 @@ impl FkConfig {
     /// Validates the arguments: loads the platform and the lengths, checks
     /// the guess and the plot's path.
     pub fn from_args(a: &FkArgs) -> Result<Self, FkCmdError> {
-        let platform = load_platform(&a.platform)?;
+        let platform = a.platform.load()?;
         let start = match (&a.guess, a.cold) {
             (Some(g), _) => Start::Guess(parse_guess(g)?),
             (None, true) => Start::Cold,

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use clap::Args;
 use sgp_core::csv_columns::{load_columns, ColumnError, ColumnSpec};
 use sgp_core::forward_dynamics::{forward_dynamics, FdError, FdWorkspace};
-use sgp_core::platform_file::{load_platform, PlatformError};
+use sgp_core::platform_file::PlatformError;
 use sgp_core::{Platform, Sample, Status, LIMBS};
 
 use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
@@ -20,9 +20,8 @@ use crate::summary::RowCounts;
 /// Arguments of `sgp forward`.
 #[derive(Debug, Clone, Args)]
 pub struct ForwardArgs {
-    /// Built-in platform name (tsai2000) or a platform TOML file.
-    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
-    pub platform: String,
+    #[command(flatten)]
+    pub platform: crate::platform_arg::PlatformArg,
     /// The states and forces: a CSV with the columns
     /// t,x,y,z,phi_x,phi_y,phi_z,vx,vy,vz,dphi_x,dphi_y,dphi_z,tau1..tau6
     /// (other columns are ignored).
@@ -110,7 +109,7 @@ pub struct ForwardConfig {
 impl ForwardConfig {
     /// Validates the arguments: loads the platform and the input.
     pub fn from_args(a: &ForwardArgs) -> Result<Self, ForwardCmdError> {
-        let platform = load_platform(&a.platform)?;
+        let platform = a.platform.load()?;
         let table = load_columns(&a.input, &FORWARD_COLUMNS)?;
         let rows = table
             .rows

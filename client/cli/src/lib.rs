@@ -8,6 +8,7 @@
 //! - [`solve_cmd`]: `sgp solve`.
 //! - [`fk_cmd`], [`forward_cmd`]: `sgp fk` and `sgp forward`, forward kinematics and forward dynamics of a table.
 //! - [`load`]: `sgp load`, a checking load generator (one client process).
+//! - [`platform_arg`]: `--platform` as most commands take it (a built-in name or a TOML file).
 //! - [`platform_cmd`]: `sgp platform`, a platform's name, content hash and summary.
 //! - [`wire_cmd`]: `sgp wire`, the protocol as JSON or as the Python module.
 //! - [`remote`]: `--remote`, asking a running sgpd instead (here, or through a bridge with `--zenoh`).
@@ -29,6 +30,7 @@ pub mod forward_cmd;
 pub mod heatmap;
 pub mod load;
 pub mod output;
+pub mod platform_arg;
 pub mod platform_cmd;
 pub mod remote;
 pub mod report;

@@ -7,7 +7,6 @@ use std::io::Write;
 use clap::Args;
 use serde::Serialize;
 use sgp_core::identity::HASH_SCHEME;
-use sgp_core::platform_file::load_platform;
 use sgp_core::Platform;
 
 use crate::exit::{Failure, OK};
@@ -16,9 +15,8 @@ use crate::output::OutputError;
 /// Arguments of `sgp platform`.
 #[derive(Debug, Clone, Args)]
 pub struct PlatformArgs {
-    /// Built-in platform name (tsai2000) or a platform TOML file.
-    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
-    pub platform: String,
+    #[command(flatten)]
+    pub platform: crate::platform_arg::PlatformArg,
     /// Print one JSON object (name, scheme, hash, the summary's numbers)
     /// instead of the text.
     #[arg(long)]
@@ -98,7 +96,7 @@ impl PlatformReport {
 /// `sgp platform`: loads the platform (exit 2 if it is no preset and no
 /// valid file) and prints its report on stdout.
 pub fn run(a: &PlatformArgs) -> Result<u8, Failure> {
-    let model = load_platform(&a.platform).map_err(Failure::input)?;
+    let model = a.platform.load().map_err(Failure::input)?;
     let report = PlatformReport::new(&model);
     let text = if a.json {
         let mut j = serde_json::to_string(&report).map_err(|e| Failure::runtime(format!("the JSON report: {e}")))?;

@@ -12,7 +12,6 @@ use std::path::{Path, PathBuf};
 use clap::{ArgGroup, Args};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use sgp_core::platform_file::load_platform;
 use sgp_core::simulate::{
     Force, Options, Pd, Reference, SampledTrajectory, SetupError, SimError, Simulator, State, StepRecord, TauTable,
     DEFAULT_DT,
@@ -29,9 +28,8 @@ use sgp_plot::{line_panel, page, write_figure, Figure, Line, PanelStyle, PlotErr
 #[command(group = ArgGroup::new("reference").required(true).args(["case", "trajectory"]))]
 #[command(group = ArgGroup::new("forces").required(true).args(["tau", "feedforward"]))]
 pub struct SimulateArgs {
-    /// Built-in platform name (tsai2000) or a platform TOML file.
-    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
-    pub platform: String,
+    #[command(flatten)]
+    pub platform: crate::platform_arg::PlatformArg,
     /// The reference: one of the paper's seven trajectories (exact at any time).
     #[arg(long, value_parser = clap::value_parser!(u8).range(1..=7))]
     pub case: Option<u8>,
@@ -94,7 +92,7 @@ impl SimulateConfig {
     /// Validates the arguments: loads the platform, the reference and the
     /// force table, checks every number, builds the simulator.
     pub fn from_args(a: &SimulateArgs) -> Result<Self, Failure> {
-        let platform: Platform = load_platform(&a.platform).map_err(Failure::input)?;
+        let platform: Platform = a.platform.load().map_err(Failure::input)?;
         let (reference, what) = match (a.case, &a.trajectory) {
             (Some(n), None) => {
                 let case = Case::new(n).ok_or_else(|| Failure::input(format!("no case {n} (1..7)")))?;

@@ -6,7 +6,6 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use sgp_core::output::{write_solution_header_limits, write_solution_row_limits};
-use sgp_core::platform_file::load_platform;
 use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, Solver};
 
@@ -33,9 +32,8 @@ pub enum SolverArg {
 #[derive(Debug, Clone, Args)]
 #[command(group = clap::ArgGroup::new("source").required(true).args(["case", "trajectory"]))]
 pub struct SolveArgs {
-    /// Built-in platform name (tsai2000) or a platform TOML file.
-    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
-    pub platform: String,
+    #[command(flatten)]
+    pub platform: crate::platform_arg::PlatformArg,
     /// One of the paper's seven trajectories (Table 1).
     #[arg(long, value_parser = clap::value_parser!(u8).range(1..=7))]
     pub case: Option<u8>,
@@ -90,7 +88,7 @@ pub struct SolveConfig {
 impl SolveConfig {
     /// Validates the arguments: loads the platform and the trajectory.
     pub fn from_args(a: &SolveArgs) -> Result<Self, Failure> {
-        let platform = load_platform(&a.platform).map_err(Failure::input)?;
+        let platform = a.platform.load().map_err(Failure::input)?;
         let source = match (a.case, &a.trajectory) {
             (Some(n), None) => {
                 let case = Case::new(n).ok_or_else(|| Failure::input(format!("no case {n} (1..7)")))?;

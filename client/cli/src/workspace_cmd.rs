@@ -17,7 +17,6 @@ use std::time::Instant;
 
 use clap::Args;
 use sgp_core::forward_kinematics::default_guess;
-use sgp_core::platform_file::load_platform;
 use sgp_core::reach::{axis, classify_all, Cell, Reach, DEFAULT_MAX_CONDITION};
 use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, LIMBS};
@@ -31,9 +30,8 @@ use sgp_plot::{short, write_figure};
 #[derive(Debug, Clone, Args)]
 #[command(group = clap::ArgGroup::new("path").args(["case", "trajectory"]))]
 pub struct WorkspaceArgs {
-    /// Built-in platform name (tsai2000) or a platform TOML file.
-    #[arg(long, default_value = "tsai2000", value_name = "tsai2000|FILE.toml")]
-    pub platform: String,
+    #[command(flatten)]
+    pub platform: crate::platform_arg::PlatformArg,
     /// The x range of the position maps (m). Default: the base joints' centre
     /// +- 1.25 times their largest distance from it.
     #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
@@ -165,7 +163,7 @@ fn tally(cells: &[Cell]) -> String {
 
 /// Runs `sgp workspace`.
 pub fn run(a: &WorkspaceArgs) -> Result<u8, Failure> {
-    let model = load_platform(&a.platform).map_err(Failure::input)?;
+    let model = a.platform.load().map_err(Failure::input)?;
     let [nx, ny] = numbers::<2>("grid", &a.grid)?;
     if !(nx.fract() == 0.0 && ny.fract() == 0.0 && (1.0..=2000.0).contains(&nx) && (1.0..=2000.0).contains(&ny)) {
         return Err(Failure::input(format!("--grid `{}`: two whole numbers in 1..=2000", a.grid)));
