@@ -14,7 +14,7 @@ use zenoh::handlers::FifoChannelHandler;
 use zenoh::query::{Querier, Reply};
 use zenoh::Wait;
 
-use super::config::{self, ConfigError, Endpoints};
+use super::config::{self, zenoh_reason, ConfigError, Endpoints};
 use super::protocol::{self, BridgeError, BridgeErrorCode, DescriptionError};
 use crate::calls::SolveError;
 use crate::in_flight::{self, client_calls, Answer, Fill, Flight, NoRoom, Read, Slots};
@@ -314,7 +314,7 @@ impl RemoteClient {
             reason,
         };
         let cfg = config::client(&options.endpoints, options.connect_timeout)?;
-        let session = zenoh::open(cfg).wait().map_err(|e| no_bridge(e.to_string()))?;
+        let session = zenoh::open(cfg).wait().map_err(|e| no_bridge(zenoh_reason(e)))?;
         // The platform: ask until a bridge with a daemon answers.
         let platform_key = protocol::platform_key(service);
         let served = loop {
@@ -323,7 +323,7 @@ impl RemoteClient {
                 .get(&platform_key)
                 .timeout(left.max(CONNECT_POLL))
                 .wait()
-                .map_err(|e| RemoteConnectError::Zenoh(e.to_string()))?;
+                .map_err(|e| RemoteConnectError::Zenoh(zenoh_reason(e)))?;
             // The first reply (one bridge answers; Zenoh closes the query after it).
             let last = replies.recv().ok().map(|reply| match reply.result() {
                 Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
@@ -375,7 +375,7 @@ impl RemoteClient {
                 .declare_querier(protocol::kind_key(service, kind))
                 .timeout(ZENOH_QUERY_TIMEOUT)
                 .wait()
-                .map_err(|e| RemoteConnectError::Zenoh(e.to_string()))?;
+                .map_err(|e| RemoteConnectError::Zenoh(zenoh_reason(e)))?;
             queriers.push(q);
         }
         let id = client_id(&session);
@@ -429,7 +429,7 @@ impl RemoteClient {
             .payload(frame.encode())
             .attachment(self.id.to_vec())
             .wait()
-            .map_err(|e| RemoteSubmitError::Zenoh(e.to_string()))?;
+            .map_err(|e| RemoteSubmitError::Zenoh(zenoh_reason(e)))?;
         self.next_seq += 1;
         self.in_flight.0[slot] = Some(InFlight { seq, count: n, kind, sent: Instant::now(), replies });
         Ok(seq)

@@ -60,17 +60,32 @@ pub enum ConfigError {
     },
 }
 
+/// Zenoh's reason without the Rust source location its errors end with
+/// (` at /root/.cargo/.../endpoint.rs:615.`): a user has no use for it.
+pub(crate) fn zenoh_reason(e: impl std::fmt::Display) -> String {
+    let text = e.to_string();
+    let trimmed = text.trim_end().trim_end_matches('.');
+    if let Some(at) = trimmed.rfind(" at ") {
+        let location = &trimmed[at + 4..];
+        let line = location.rsplit_once(".rs:").map(|(_, n)| n);
+        if !location.contains(' ') && line.is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())) {
+            return trimmed[..at].trim_end().trim_end_matches(':').to_string();
+        }
+    }
+    text
+}
+
 fn set(config: &mut Config, key: &str, value: String) -> Result<(), ConfigError> {
     config.insert_json5(key, &value).map_err(|e| ConfigError::Key {
         key: key.to_string(),
         value,
-        reason: e.to_string(),
+        reason: zenoh_reason(e),
     })
 }
 
 fn endpoint_list(endpoints: &[String]) -> Result<String, ConfigError> {
     for e in endpoints {
-        EndPoint::from_str(e).map_err(|r| ConfigError::Endpoint { endpoint: e.clone(), reason: r.to_string() })?;
+        EndPoint::from_str(e).map_err(|r| ConfigError::Endpoint { endpoint: e.clone(), reason: zenoh_reason(r) })?;
     }
     Ok(serde_json::to_string(endpoints).unwrap_or_default())
 }
@@ -79,7 +94,7 @@ fn base(file: Option<&Path>) -> Result<Config, ConfigError> {
     match file {
         None => Ok(Config::default()),
         Some(path) => {
-            Config::from_file(path).map_err(|e| ConfigError::File { path: path.to_path_buf(), reason: e.to_string() })
+            Config::from_file(path).map_err(|e| ConfigError::File { path: path.to_path_buf(), reason: zenoh_reason(e) })
         }
     }
 }
@@ -169,6 +184,23 @@ pub fn describe(endpoints: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn zenoh_reasons_lose_their_source_location_and_nothing_else() {
+        // A bad endpoint's reason as Zenoh words it.
+        let bad = EndPoint::from_str("tcp/").unwrap_err();
+        let reason = zenoh_reason(&bad);
+        assert!(bad.to_string().contains(".rs:"), "{bad}");
+        assert!(!reason.contains(".rs:") && !reason.contains(" at /"), "{reason}");
+        assert!(reason.starts_with("Endpoints must be of the form"), "{reason}");
+        assert_eq!(zenoh_reason("refused at /a/b/c.rs:12."), "refused");
+        assert_eq!(zenoh_reason("Timeout at /x/orchestrator.rs:388"), "Timeout");
+        // What is not a source location stays.
+        assert_eq!(zenoh_reason("no route at all"), "no route at all");
+        assert_eq!(zenoh_reason("bad value at key.rs:x"), "bad value at key.rs:x");
+        let err = ConfigError::Endpoint { endpoint: "tcp/".into(), reason };
+        assert!(!err.to_string().contains(".rs:"), "{err}");
+    }
 
     #[test]
     fn every_configuration_has_scouting_off_and_named_endpoints() {
