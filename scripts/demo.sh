@@ -6,5 +6,6 @@
 # (see `sgp demo --help`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --workspace --bins
+# Only the two binaries it runs (the tests' helper binaries are scripts/test.sh's).
+cargo build --release -p sgpd -p sgp-cli --bins
 exec ./target/release/sgp demo "$@"
