@@ -124,7 +124,7 @@ pub struct BenchArgs {
     /// (and --window); rounds by --blocks, requests per target and window
     /// by --requests.
     #[cfg(feature = "zenoh")]
-    #[arg(long, value_name = "ENDPOINT")]
+    #[arg(long, value_name = "ENDPOINT", value_parser = sgp_client::remote::config::endpoint)]
     pub zenoh: Option<String>,
     /// With --zenoh: start the bridge at that endpoint for the run.
     #[cfg(feature = "zenoh")]

@@ -37,7 +37,7 @@ pub struct RemoteArgs {
     /// With --remote: ask the daemon on another host, through its `sgp bridge
     /// zenoh` at this Zenoh endpoint (for instance tcp/127.0.0.1:7447).
     #[cfg(feature = "zenoh")]
-    #[arg(long, value_name = "ENDPOINT", requires = "remote")]
+    #[arg(long, value_name = "ENDPOINT", requires = "remote", value_parser = sgp_client::remote::config::endpoint)]
     pub zenoh: Option<String>,
     /// With --zenoh: a Zenoh configuration file (JSON5) for what the endpoint
     /// does not say (TLS, ...); scouting stays off.

@@ -294,3 +294,22 @@ fn the_most_samples_stream_in_constant_memory() {
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--plot draws at most 1000000 samples"));
 }
+
+#[test]
+fn a_bad_zenoh_endpoint_is_a_usage_error_naming_its_option() {
+    // Refused by the value parser before anything connects: exit 2 (the
+    // exit table's usage), for the remote commands, the bridge and the bench.
+    for args in [
+        &["solve", "--case", "1", "--remote", "--zenoh", "tcp/"][..],
+        &["fk", "--lengths", "x.csv", "--remote", "--zenoh", "127.0.0.1:7447"],
+        &["bridge", "zenoh", "--listen", "nowhere"],
+        &["bridge", "zenoh", "--connect", "tcp/"],
+        &["bench", "--zenoh", "udp"],
+    ] {
+        let out = sgp(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("is not a Zenoh endpoint (for instance tcp/127.0.0.1:7447)"), "{args:?}: {err}");
+        assert!(err.contains("<ENDPOINT>'"), "{args:?} names no option: {err}");
+    }
+}

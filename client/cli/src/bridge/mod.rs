@@ -54,10 +54,10 @@ pub struct ZenohBridgeArgs {
     /// Zenoh endpoint to listen on (repeatable) [default: tcp/127.0.0.1:7447,
     /// loopback only; see docs/remote.md to open it to a network]. Port 0
     /// (`tcp/127.0.0.1:0`) takes a free port, which the ready line names.
-    #[arg(long = "listen", value_name = "ENDPOINT")]
+    #[arg(long = "listen", value_name = "ENDPOINT", value_parser = sgp_client::remote::config::endpoint)]
     pub listen: Vec<String>,
     /// Zenoh endpoint to connect to, for instance a Zenoh router (repeatable).
-    #[arg(long = "connect", value_name = "ENDPOINT")]
+    #[arg(long = "connect", value_name = "ENDPOINT", value_parser = sgp_client::remote::config::endpoint)]
     pub connect: Vec<String>,
     /// A Zenoh configuration file (JSON5) for what these options do not set
     /// (TLS, access control, ...); scouting stays off whatever it says.

@@ -83,9 +83,18 @@ fn set(config: &mut Config, key: &str, value: String) -> Result<(), ConfigError>
     })
 }
 
+/// `e` itself if it is a Zenoh endpoint ([`ConfigError::Endpoint`] if
+/// not): the value parser of every `ENDPOINT` option, so that a bad one is
+/// a usage error, named with its option, before anything starts.
+pub fn endpoint(e: &str) -> Result<String, ConfigError> {
+    EndPoint::from_str(e)
+        .map(|_| e.to_string())
+        .map_err(|r| ConfigError::Endpoint { endpoint: e.to_string(), reason: zenoh_reason(r) })
+}
+
 fn endpoint_list(endpoints: &[String]) -> Result<String, ConfigError> {
     for e in endpoints {
-        EndPoint::from_str(e).map_err(|r| ConfigError::Endpoint { endpoint: e.clone(), reason: zenoh_reason(r) })?;
+        endpoint(e)?;
     }
     Ok(serde_json::to_string(endpoints).unwrap_or_default())
 }
