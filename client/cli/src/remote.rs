@@ -11,7 +11,7 @@ use clap::Args;
 use sgp_client::calls::Calls;
 use sgp_client::client::{Client, ClientOptions, ConnectError, FkStart, PlatformId, SolveError};
 use sgp_client::services::no_daemon_hint;
-use sgp_client::solver::{Failure, Fatal, SampleSolver};
+use sgp_client::solver::{Fatal, SampleFailure, SampleSolver};
 use sgp_core::forward_dynamics::FdSolution;
 use sgp_core::forward_kinematics::{FkSolution, LimbInput};
 use sgp_core::limits::LimitCheck;
@@ -179,12 +179,12 @@ impl SampleSolver for RemoteSolver {
         self.limits
     }
 
-    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, SampleFailure>, Fatal> {
         let r = self.connection.call(s, self.timeout).map_err(Fatal)?;
         self.limits = r.limit_check();
         match r.status() {
             Some(Status::Ok) => Ok(Ok(r.solution())),
-            Some(status) => Ok(Err(Failure::Remote(status))),
+            Some(status) => Ok(Err(SampleFailure::Remote(status))),
             None => Err(Fatal(format!("the daemon answered unknown status code {}", r.status))),
         }
     }

@@ -7,7 +7,7 @@ use std::fmt;
 use sgp_core::limits::{LimitCheck, LimitKind};
 use sgp_core::{Solution, Status, LIMBS};
 
-use sgp_client::solver::Failure;
+use sgp_client::solver::SampleFailure;
 
 /// Accumulates a run's outcome, sample by sample.
 #[derive(Debug, Clone, Default)]
@@ -29,7 +29,7 @@ pub struct Summary {
 
 impl Summary {
     /// Records one sample's outcome.
-    pub fn add(&mut self, t: f64, result: &Result<Solution, Failure>) {
+    pub fn add(&mut self, t: f64, result: &Result<Solution, SampleFailure>) {
         self.samples += 1;
         match result {
             Ok(sol) => {

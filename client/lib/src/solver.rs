@@ -8,7 +8,7 @@ use sgp_core::{substructure, Platform, Sample, Solution, SolveError, Solver, Sta
 
 /// Why one sample has no solution.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum Failure {
+pub enum SampleFailure {
     /// The local solver refused it, with the detail.
     #[error("{0}")]
     Local(SolveError),
@@ -17,22 +17,22 @@ pub enum Failure {
     Remote(Status),
 }
 
-impl Failure {
+impl SampleFailure {
     /// The status code of this failure.
     pub fn status(&self) -> Status {
         match self {
-            Failure::Local(e) => e.status(),
-            Failure::Remote(s) => *s,
+            SampleFailure::Local(e) => e.status(),
+            SampleFailure::Remote(s) => *s,
         }
     }
 }
 
 /// Anything that turns a sample into a solution.
 pub trait SampleSolver {
-    /// Solves one sample. `Err(Failure)` is a per-sample status; a fatal
+    /// Solves one sample. `Err(SampleFailure)` is a per-sample status; a fatal
     /// problem (the daemon vanished) is reported through `Err(Fatal)` of
     /// [`SampleSolver::try_solve`].
-    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal>;
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, SampleFailure>, Fatal>;
 
     /// The design limits (`[limits]`) that the last sample solved by
     /// [`SampleSolver::try_solve`] breaks: clear when it broke none, failed,
@@ -75,8 +75,8 @@ impl LocalSolver {
 }
 
 impl SampleSolver for LocalSolver {
-    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, Failure>, Fatal> {
-        let result = self.solve(s).map_err(Failure::Local);
+    fn try_solve(&mut self, s: &Sample) -> Result<Result<Solution, SampleFailure>, Fatal> {
+        let result = self.solve(s).map_err(SampleFailure::Local);
         self.limits = match &result {
             Ok(sol) => limits::check(&self.model, &s.x, sol),
             Err(_) => LimitCheck::default(),
