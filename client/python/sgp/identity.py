@@ -118,6 +118,8 @@ CUEING_DEFAULTS: tuple[tuple[str, float], ...] = (
     ("tilt_omega", 2.5), ("tilt_zeta", 1.0), ("tilt_rate_max", 3.0 * math.pi / 180.0),
     ("tilt_max", 20.0 * math.pi / 180.0), ("rotation_omega", 1.0), ("rotation_zeta", 1.0),
     ("horizon", 4.0), ("horizon_points", 6.0), ("margin", 0.05),
+    ("reach", 2.0), ("slow_time", 8.0), ("reference_time", 1.0),
+    ("washout_position", 0.5), ("washout_velocity", 0.5), ("accel_weight", 1e-3), ("tilt_accel_weight", 1e-2),
 )
 
 
