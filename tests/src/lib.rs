@@ -703,12 +703,36 @@ pub fn output_within(mut cmd: Command, what: &str, limit: Duration) -> Output {
 }
 
 /// A fresh, empty scratch directory for test `name` of test binary `group`
-/// (under the system's temporary directory, per process).
+/// (under the system's temporary directory, per process:
+/// `sgp-{group}-{pid}-{name}`). The directory stays after the test, for a
+/// look after a failure; the same test's directories of earlier runs, whose
+/// processes have exited, are removed here (one C-library install was
+/// 300 MB, left once per run before).
 pub fn scratch_dir(group: &str, name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sgp-{group}-{}-{name}", std::process::id()));
+    let tmp = std::env::temp_dir();
+    remove_stale_scratch(&tmp, group, name);
+    let d = tmp.join(format!("sgp-{group}-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("cannot create {}: {e}", d.display()));
     d
+}
+
+/// Removes `tmp`'s `sgp-{group}-{pid}-{name}` directories whose process
+/// `pid` is gone (no `/proc/{pid}`). Best effort: what cannot be read or
+/// removed stays.
+fn remove_stale_scratch(tmp: &Path, group: &str, name: &str) {
+    let (prefix, suffix) = (format!("sgp-{group}-"), format!("-{name}"));
+    let Ok(entries) = std::fs::read_dir(tmp) else { return };
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(pid) = file.to_str().and_then(|f| f.strip_prefix(&prefix)?.strip_suffix(&suffix)) else {
+            continue;
+        };
+        let ours = pid.parse::<u32>().is_ok_and(|p| p == std::process::id());
+        if !ours && pid.bytes().all(|b| b.is_ascii_digit()) && !Path::new("/proc").join(pid).exists() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
 }
 
 /// Panics with a clear message when `sgpd` is not beside the `sgp` binary
@@ -720,4 +744,29 @@ pub fn require_sgpd(sgp: &Path) {
         "{} is missing: build the workspace's binaries first (`cargo build --workspace --bins`, as scripts/test.sh does)",
         sgpd.display()
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scratch_dir_removes_its_earlier_runs_of_exited_processes_only() {
+        let tmp = std::env::temp_dir();
+        // Above any pid_max (2^22): no such process. Pid 1 is alive.
+        let dead = tmp.join("sgp-scratch-self-4999999999-stale");
+        let alive = tmp.join("sgp-scratch-self-1-stale");
+        let other = tmp.join("sgp-scratch-self-4999999999-other");
+        for d in [&dead, &alive, &other] {
+            std::fs::create_dir_all(d.join("inner")).unwrap();
+        }
+        let mine = scratch_dir("scratch-self", "stale");
+        assert!(mine.is_dir() && mine != dead);
+        assert!(!dead.exists(), "{} of an exited process was kept", dead.display());
+        assert!(alive.is_dir(), "{} of a running process was removed", alive.display());
+        assert!(other.is_dir(), "another test's {} was removed", other.display());
+        for d in [&mine, &alive, &other] {
+            std::fs::remove_dir_all(d).unwrap();
+        }
+    }
 }
