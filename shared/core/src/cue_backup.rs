@@ -23,11 +23,17 @@
 //! the sgp step's median at 1 kHz was 28 us on tsai2000, at 20 ms 22 us),
 //! at most [`MAX_TAIL_SOLVES`] solves: a longer tail refuses the plan. The
 //! plan's own sample, the one emitted, is always solved.
+//!
+//! The walk of the brake law between the solved samples (up to a thousand
+//! states at 1 kHz) runs the eight double integrators of the four axes on
+//! two AVX2 registers where the CPU has it ([`Backup::tail`]): the same
+//! operations lane by lane, so the same samples to the bit as the state by
+//! state walk of [`Backup::brake`] and [`Backup::advance`] (tested).
 
 use crate::cue_envelope::HeadFrame;
 use crate::cue_mpc::{advance_state, brake_input, in_invariant_set, AxisBounds};
-use crate::cue_tail::TailWorkspace;
-use crate::limits;
+use crate::cue_tail::{clear_limits, Bends, TailWorkspace};
+use crate::lanes::Simd;
 use crate::platform::Platform;
 use crate::substructure;
 use crate::trajectory::Sample;
@@ -54,9 +60,10 @@ pub fn axes_sample(frame: &HeadFrame, t: f64, s: &States, u: &Inputs) -> Sample 
     frame.sample(t, p, ang)
 }
 
-/// Whether `s` solves on `model` with no limit broken (allocation-free).
+/// Whether `s` solves on `model` with no limit broken (allocation-free):
+/// `limits::check`'s answer, by [`clear_limits`] (no arc tangents).
 pub fn clear(model: &Platform, ws: &mut Workspace, s: &Sample) -> bool {
-    substructure::solve(model, ws, s).is_ok() && limits::check(model, &s.x, ws.solution()).is_clear()
+    substructure::solve(model, ws, s).is_ok() && clear_limits(model, &Bends::new(model), &s.x, ws.solution())
 }
 
 /// The safe and the reach bounds of the four axes and the brake law.
@@ -70,13 +77,26 @@ pub struct Backup {
     pub dt: f64,
     /// Samples between the tail's solves.
     pub stride: usize,
+    /// The walk's constants by lane.
+    walk: WalkBounds,
+    /// Whether the walk runs its AVX2 build.
+    avx2: bool,
 }
 
 impl Backup {
     /// The check of `reach` plans with fallback `safe` at step `dt` (s).
     pub fn new(safe: [AxisBounds; 4], reach: [AxisBounds; 4], dt: f64) -> Self {
         let stride = ((TAIL_SPACING / dt).round() as usize).max(1);
-        Self { safe, reach, dt, stride }
+        let walk = WalkBounds::new(&safe, &reach, dt);
+        Self { safe, reach, dt, stride, walk, avx2: Simd::detect() != Simd::Portable }
+    }
+
+    /// The same with the walk of the tail on `simd`'s build: AVX2 for
+    /// [`Simd::Avx2`] and [`Simd::Avx512`] where this CPU has it, else the
+    /// portable one (the same samples, bit for bit; for the tests).
+    pub fn with_simd(mut self, simd: Simd) -> Self {
+        self.avx2 = simd != Simd::Portable && Simd::Avx2.available();
+        self
     }
 
     /// Whether every axis's state is in the safe box's invariant set.
@@ -99,7 +119,8 @@ impl Backup {
 
     /// Whether the sample of state `s` with input `u` and the brake tail
     /// from the state after it are clear on `model` (see the module doc):
-    /// the samples collected in `tw`, then solved together (`cue_tail`).
+    /// the samples collected in `tw` ([`Self::tail`]), then solved
+    /// together (`cue_tail`).
     pub fn verified(
         &self,
         model: &Platform,
@@ -108,31 +129,207 @@ impl Backup {
         s: &States,
         u: &Inputs,
     ) -> bool {
+        self.tail(frame, tw, s, u) && tw.all_clear(model)
+    }
+
+    /// The samples [`Self::verified`] checks, into `tw`: the sample of
+    /// state `s` with input `u`, then from the state after it the brake
+    /// law at the reach's accelerations, every [`Self::stride`]-th sample,
+    /// until the state is in the safe set or at rest (the pose held, its
+    /// sample added). False when that takes more than [`MAX_TAIL_SOLVES`]
+    /// samples (the plan is refused: `tw` then holds the first ones).
+    pub fn tail(&self, frame: &HeadFrame, tw: &mut TailWorkspace, s: &States, u: &Inputs) -> bool {
         tw.clear();
         tw.push(axes_sample(frame, 0.0, s, u));
-        let mut st = self.advance(s, u);
-        let (mut solves, mut k) = (0, 0usize);
-        loop {
-            if self.in_safe(&st) {
-                break;
-            }
-            if st.iter().all(|a| a[1].abs() <= 1e-12 && a[3].abs() <= 1e-12) {
-                tw.push(axes_sample(frame, 0.0, &st, &[[0.0; 2]; 4]));
-                break;
-            }
-            // Outside the safe set: the brake law at the reach's accelerations.
-            let ub: Inputs = std::array::from_fn(|i| brake_input(&st[i], &self.reach[i], self.dt));
-            if k % self.stride == 0 {
-                // A longer tail is refused, whatever its samples.
-                if solves == MAX_TAIL_SOLVES {
-                    return false;
-                }
-                tw.push(axes_sample(frame, 0.0, &st, &ub));
-                solves += 1;
-            }
-            st = self.advance(&st, &ub);
-            k += 1;
+        let st = self.advance(s, u);
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is true only where this CPU has AVX2 (`Simd::detect`, in `new`).
+            return unsafe { walk_avx2(self, frame, tw, &st) };
         }
-        tw.all_clear(model)
+        walk(self, frame, tw, &st)
+    }
+}
+
+/// The brake law's walk by lane: lane 2 i is axis i's translation (p, v),
+/// lane 2 i + 1 its tilt (theta, omega).
+const LANES8: usize = 8;
+type Lanes = [f64; LANES8];
+
+/// The constants of the walk by lane (see [`Backup::verified`]): the safe
+/// set's test as [`in_invariant_set`] makes it and the reach's
+/// accelerations of the brake law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct WalkBounds {
+    /// |p|, |v| bounds of the safe set times `in_invariant_set`'s 1 + 1e-9.
+    p_tol: Lanes,
+    v_tol: Lanes,
+    /// Its v_max and a_max (a_max 1 where a_max <= 0: the braking room is not tested there).
+    v_max: Lanes,
+    a_max: Lanes,
+    /// Whether the braking room is not tested (a_max <= 0).
+    no_room: [bool; LANES8],
+    /// The reach's |a|, |alpha| (the brake law outside the safe set).
+    reach: Lanes,
+    /// A rate from which on the brake law is the reach's bound:
+    /// reach dt (1 + 4 eps) rounded, at least reach dt exactly, so
+    /// |v| >= it gives |-v / dt| >= reach, the division rounded (the bound
+    /// is a double: rounding is monotone), and the clamp the bound. And -v
+    /// (-v / dt exactly) where v is zero.
+    saturate: Lanes,
+}
+
+impl WalkBounds {
+    fn new(safe: &[AxisBounds; 4], reach: &[AxisBounds; 4], dt: f64) -> Self {
+        // As `in_invariant_set`: bounds compared with a relative 1e-9.
+        let tol = 1.0 + 1e-9;
+        let lane = |f: &dyn Fn(&AxisBounds, bool) -> f64, b: &[AxisBounds; 4]| -> Lanes {
+            std::array::from_fn(|l| f(&b[l / 2], l % 2 == 1))
+        };
+        let p = |b: &AxisBounds, tilt: bool| if tilt { b.tilt } else { b.p };
+        let v = |b: &AxisBounds, tilt: bool| if tilt { b.tilt_rate } else { b.v };
+        let a = |b: &AxisBounds, tilt: bool| if tilt { b.tilt_acc } else { b.a };
+        let a_safe = lane(&a, safe);
+        Self {
+            p_tol: lane(&|b, t| p(b, t) * tol, safe),
+            v_tol: lane(&|b, t| v(b, t) * tol, safe),
+            v_max: lane(&v, safe),
+            a_max: a_safe.map(|a| if a <= 0.0 { 1.0 } else { a }),
+            no_room: a_safe.map(|a| a <= 0.0),
+            reach: lane(&a, reach),
+            saturate: lane(&a, reach).map(|a| a * dt * (1.0 + 4.0 * f64::EPSILON)),
+        }
+    }
+}
+
+/// The tail's samples of [`Backup::tail`] into `tw` after the plan's,
+/// from state `st`, one state at a time: [`Backup::in_safe`],
+/// [`Backup::brake`] (the reach's accelerations: outside the safe set),
+/// [`Backup::advance`]. False when too long.
+fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> bool {
+    let mut st = *st;
+    let (mut solves, mut until) = (0, 0usize);
+    loop {
+        if b.in_safe(&st) {
+            return true;
+        }
+        if st.iter().all(|a| a[1].abs() <= 1e-12 && a[3].abs() <= 1e-12) {
+            tw.push(axes_sample(frame, 0.0, &st, &[[0.0; 2]; 4]));
+            return true;
+        }
+        // Outside the safe set: the brake law at the reach's accelerations.
+        let ub: Inputs = std::array::from_fn(|i| brake_input(&st[i], &b.reach[i], b.dt));
+        if until == 0 {
+            // A longer tail is refused, whatever its samples.
+            if solves == MAX_TAIL_SOLVES {
+                return false;
+            }
+            tw.push(axes_sample(frame, 0.0, &st, &ub));
+            solves += 1;
+            until = b.stride;
+        }
+        until -= 1;
+        st = b.advance(&st, &ub);
+    }
+}
+
+/// [`walk`] on AVX2 registers: the eight double integrators of the four
+/// axes by lane (lane 2 i + j of `p`, `v`: axis i's translation for j = 0,
+/// its tilt for j = 1), two registers each, every operation of
+/// [`in_invariant_set`], [`brake_input`] and [`advance_state`] lane by lane
+/// in the same order (no FMA: the same bits), the brake law's division
+/// skipped where its answer is known ([`WalkBounds::saturate`]), the
+/// braking room's where a bound of p or v already fails.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> bool {
+    use std::arch::x86_64::*;
+    let w = &b.walk;
+    let lanes = |f: &dyn Fn(usize) -> f64| -> [__m256d; 2] {
+        [0, 1].map(|h| _mm256_setr_pd(f(4 * h), f(4 * h + 1), f(4 * h + 2), f(4 * h + 3)))
+    };
+    let mut p = lanes(&|l| st[l / 2][2 * (l % 2)]);
+    let mut v = lanes(&|l| st[l / 2][2 * (l % 2) + 1]);
+    let [p_tol, v_tol, v_max, a_max, reach, sat] =
+        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.saturate].map(|x| lanes(&|l| x[l]));
+    let no_room = lanes(&|l| if w.no_room[l] { f64::from_bits(u64::MAX) } else { 0.0 });
+    let sign = _mm256_set1_pd(-0.0);
+    let (dt, half, rest) = (_mm256_set1_pd(b.dt), _mm256_set1_pd(0.5), _mm256_set1_pd(1e-12));
+    let unpack = |x: &[__m256d; 2]| -> [f64; 8] {
+        let mut out = [0.0; 8];
+        // SAFETY: `out` holds eight doubles, two registers' worth.
+        unsafe {
+            _mm256_storeu_pd(out.as_mut_ptr(), x[0]);
+            _mm256_storeu_pd(out.as_mut_ptr().add(4), x[1]);
+        }
+        out
+    };
+    let states = |p: &[__m256d; 2], v: &[__m256d; 2]| -> States {
+        let (p, v) = (unpack(p), unpack(v));
+        std::array::from_fn(|i| [p[2 * i], v[2 * i], p[2 * i + 1], v[2 * i + 1]])
+    };
+    let all = |m: [__m256d; 2]| _mm256_movemask_pd(_mm256_and_pd(m[0], m[1])) == 0xf;
+    let (mut solves, mut until) = (0, 0usize);
+    loop {
+        // in_invariant_set: |p| <= p_tol, |v| <= v_tol and, where tested,
+        // |p + v v_max / a_max| <= p_tol, on every lane.
+        let bounded = [0, 1].map(|h| {
+            let pa = _mm256_andnot_pd(sign, p[h]);
+            let va = _mm256_andnot_pd(sign, v[h]);
+            _mm256_and_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(pa, p_tol[h]), _mm256_cmp_pd::<_CMP_LE_OQ>(va, v_tol[h]))
+        });
+        if all(bounded) {
+            let room = [0, 1].map(|h| {
+                let q = _mm256_add_pd(p[h], _mm256_div_pd(_mm256_mul_pd(v[h], v_max[h]), a_max[h]));
+                let ok = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, q), p_tol[h]);
+                _mm256_or_pd(ok, no_room[h])
+            });
+            if all(room) {
+                return true;
+            }
+        }
+        if all([0, 1].map(|h| _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), rest))) {
+            tw.push(axes_sample(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]));
+            return true;
+        }
+        // brake_input: clamp(-v / dt, -reach, reach); -v where v = 0,
+        // -reach where v >= saturate, reach where v <= -saturate.
+        let mut a = [_mm256_setzero_pd(); 2];
+        let mut known = [_mm256_setzero_pd(); 2];
+        for h in 0..2 {
+            let zero = _mm256_cmp_pd::<_CMP_EQ_OQ>(v[h], _mm256_setzero_pd());
+            let up = _mm256_cmp_pd::<_CMP_GE_OQ>(v[h], sat[h]);
+            let down = _mm256_cmp_pd::<_CMP_LE_OQ>(v[h], _mm256_xor_pd(sat[h], sign));
+            known[h] = _mm256_or_pd(zero, _mm256_or_pd(up, down));
+            let bound = _mm256_blendv_pd(reach[h], _mm256_xor_pd(reach[h], sign), up);
+            a[h] = _mm256_blendv_pd(bound, _mm256_xor_pd(v[h], sign), zero);
+        }
+        if !all(known) {
+            for h in 0..2 {
+                let lo = _mm256_xor_pd(reach[h], sign);
+                let mut x = _mm256_div_pd(_mm256_xor_pd(v[h], sign), dt);
+                x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
+                x = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
+                a[h] = _mm256_blendv_pd(x, a[h], known[h]);
+            }
+        }
+        if until == 0 {
+            // A longer tail is refused, whatever its samples.
+            if solves == MAX_TAIL_SOLVES {
+                return false;
+            }
+            let a = unpack(&a);
+            let u: Inputs = std::array::from_fn(|i| [a[2 * i], a[2 * i + 1]]);
+            tw.push(axes_sample(frame, 0.0, &states(&p, &v), &u));
+            solves += 1;
+            until = b.stride;
+        }
+        until -= 1;
+        // advance_state: p + v dt + 0.5 a dt dt, v + a dt.
+        for h in 0..2 {
+            let drift = _mm256_add_pd(p[h], _mm256_mul_pd(v[h], dt));
+            p[h] = _mm256_add_pd(drift, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt));
+            v[h] = _mm256_add_pd(v[h], _mm256_mul_pd(a[h], dt));
+        }
     }
 }

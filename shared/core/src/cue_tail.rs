@@ -9,14 +9,17 @@
 //! The limits are checked by [`clear_limits`]: the forces and speeds as
 //! [`limits::check`] does, the joint bends without their arc tangent
 //! (profiled: a fifth of the step's time was `atan2` in the bends) by the
-//! sign of a sine, the limb distances as there; a pose within a relative
-//! 1e-9 of a geometric limit goes to [`limits::check`] itself, so the
-//! answer is its answer.
+//! sign of a sine, the limb distances by the same closest points as
+//! there; the bends and distances of the six limbs side by side (SIMD
+//! registers, AVX2 where the CPU has it); a pose within a relative 1e-9 of
+//! a geometric limit goes to [`limits::check`] itself, so the answer is
+//! its answer.
 
 use nalgebra::Vector3;
 
 use crate::cue_backup::MAX_TAIL_SOLVES;
-use crate::limits::{self, segment_distance};
+use crate::lanes::Simd;
+use crate::limits::{self, Limits};
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
 use crate::trajectory::Sample;
@@ -27,18 +30,6 @@ use crate::workspace::Solution;
 /// far above the rounding of the two computations (about 1e-15) and of
 /// the arc tangent (an ulp).
 const UNSURE: f64 = 1e-9;
-
-/// Whether the bend angle(u, n) = atan2(|u x n|, u . n) of the joint whose
-/// largest bend is `max` (cos, sin) is past it: Some(true) past,
-/// Some(false) within, None within [`UNSURE`]. The angle and `max` are in
-/// [0, pi], so angle > max exactly when sin(angle - max) > 0, and
-/// |u| |n| sin(angle - max) = |u x n| cos(max) - (u . n) sin(max).
-fn bend_past(u: &Vector3<f64>, n: &Vector3<f64>, (c, s): (f64, f64)) -> Option<bool> {
-    let (y, x) = (u.cross(n).norm(), u.dot(n));
-    let e = y * c - x * s;
-    let tol = UNSURE * (y + x.abs());
-    (e.abs() > tol).then_some(e > 0.0)
-}
 
 /// The cosine and sine of a model's largest bends (universal, spherical
 /// joints), for [`clear_limits`].
@@ -74,32 +65,104 @@ pub fn clear_limits(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solutio
     if l.universal_joint.is_none() && l.spherical_joint.is_none() && l.limb_distance.is_none() {
         return true;
     }
-    let rot = RpyTrig::new(&Vector3::new(x[3], x[4], x[5])).matrix();
-    let p = Vector3::new(x[0], x[1], x[2]);
-    let (nu, ns) = (Vector3::from(l.universal_axis), rot * Vector3::from(l.spherical_axis));
-    let a: [Vector3<f64>; LIMBS] = std::array::from_fn(|i| *model.base_joint(i));
-    let b: [Vector3<f64>; LIMBS] = std::array::from_fn(|i| p + rot * model.platform_joint(i));
-    let [cu, csph] = bends.0;
-    let mut unsure = false;
+    #[cfg(target_arch = "x86_64")]
+    let geometry = if Simd::Avx2.available() {
+        // SAFETY: this CPU has AVX2.
+        unsafe { geometry_avx2(model, l, bends, x) }
+    } else {
+        geometry_lanes(model, l, bends, x)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let geometry = geometry_lanes(model, l, bends, x);
+    match geometry {
+        Some(clear) => clear,
+        None => limits::check(model, x, sol).is_clear(),
+    }
+}
+
+/// [`geometry_lanes`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6]) -> Option<bool> {
+    geometry_lanes(model, l, bends, x)
+}
+
+/// The geometric limits of [`clear_limits`] at pose `x`: Some(false) when
+/// a joint bend or a limb distance is past its limit, Some(true) when
+/// every one is within it, None when one is within [`UNSURE`] of it (or a
+/// limb is degenerate: the caller asks `limits::check`). A bend
+/// angle(u, n) = atan2(|u x n|, u . n) of a joint whose largest bend is
+/// max is past it when e = |u x n| cos(max) - (u . n) sin(max) > 0 (the
+/// angle and max are in [0, pi], so angle > max exactly when
+/// sin(angle - max) > 0, and |u| |n| sin(angle - max) = e), within
+/// [`UNSURE`] when |e| <= UNSURE (|u x n| + |u . n|); the distances of neighbours i, i + 1 as
+/// [`limits::segment_distance`] (Ericson's closest points, the clamps as selects),
+/// by limb: loops over the six limbs with no branches (SIMD registers).
+#[inline(always)]
+fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6]) -> Option<bool> {
+    let rot = RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix();
+    // Base joints a and limbs u = b - a (b = p + R q) by component, limb i
+    // at index i; `uj`, `aj` those of limb i + 1.
+    let (mut a, mut u) = ([[0.0; LIMBS]; 3], [[0.0; LIMBS]; 3]);
     for i in 0..LIMBS {
-        let u = b[i] - a[i];
-        for (n, max) in [(&nu, cu), (&ns, csph)] {
-            match max.map(|m| bend_past(&u, n, m)) {
-                Some(Some(true)) => return false,
-                Some(None) => unsure = true,
-                _ => {}
-            }
-        }
-        if let Some(min) = l.limb_distance {
-            let j = (i + 1) % LIMBS;
-            let d = segment_distance(&a[i], &b[i], &a[j], &b[j]);
-            if d < min * (1.0 - UNSURE) {
-                return false;
-            }
-            unsure |= d < min * (1.0 + UNSURE);
+        let b = Vector3::new(x[0], x[1], x[2]) + rot * model.platform_joint(i);
+        let ai = model.base_joint(i);
+        for c in 0..3 {
+            a[c][i] = ai[c];
+            u[c][i] = b[c] - ai[c];
         }
     }
-    !unsure || limits::check(model, x, sol).is_clear()
+    let next = |v: &[f64; LIMBS]| -> [f64; LIMBS] { std::array::from_fn(|i| v[(i + 1) % LIMBS]) };
+    let (mut past, mut unsure) = (false, false);
+    let ns = rot * Vector3::from(l.spherical_axis);
+    for (n, max) in [(Vector3::from(l.universal_axis), bends.0[0]), (ns, bends.0[1])] {
+        let Some((c, s)) = max else { continue };
+        for i in 0..LIMBS {
+            let (ux, uy, uz) = (u[0][i], u[1][i], u[2][i]);
+            let (kx, ky, kz) = (uy * n.z - uz * n.y, uz * n.x - ux * n.z, ux * n.y - uy * n.x);
+            let y = (kx * kx + ky * ky + kz * kz).sqrt();
+            let d = ux * n.x + uy * n.y + uz * n.z;
+            let e = y * c - d * s;
+            let tol = UNSURE * (y + d.abs());
+            past |= e > tol;
+            unsure |= e.abs() <= tol;
+        }
+    }
+    if let Some(min) = l.limb_distance {
+        let (uj, aj) = (u.map(|v| next(&v)), a.map(|v| next(&v)));
+        let dot = |p: &[[f64; LIMBS]; 3], q: &[[f64; LIMBS]; 3], i: usize| {
+            p[0][i] * q[0][i] + p[1][i] * q[1][i] + p[2][i] * q[2][i]
+        };
+        let r: [[f64; LIMBS]; 3] = std::array::from_fn(|c| std::array::from_fn(|i| a[c][i] - aj[c][i]));
+        let clamp01 = |t: f64| t.clamp(0.0, 1.0);
+        for i in 0..LIMBS {
+            let (aa, e, f) = (dot(&u, &u, i), dot(&uj, &uj, i), dot(&uj, &r, i));
+            let (c, b) = (dot(&u, &r, i), dot(&u, &uj, i));
+            let denom = aa * e - b * b;
+            let s0 = if denom > 0.0 { clamp01((b * f - c * e) / denom) } else { 0.0 };
+            let t0 = (b * s0 + f) / e;
+            let s = if t0 < 0.0 {
+                clamp01(-c / aa)
+            } else if t0 > 1.0 {
+                clamp01((b - c) / aa)
+            } else {
+                s0
+            };
+            let t = clamp01(t0);
+            let w: [f64; 3] = std::array::from_fn(|k| (a[k][i] + u[k][i] * s) - (aj[k][i] + uj[k][i] * t));
+            let dist = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+            let degenerate = aa <= f64::EPSILON || e <= f64::EPSILON;
+            past |= !degenerate & (dist < min * (1.0 - UNSURE));
+            unsure |= degenerate | (dist < min * (1.0 + UNSURE));
+        }
+    }
+    if past {
+        Some(false)
+    } else if unsure {
+        None
+    } else {
+        Some(true)
+    }
 }
 
 /// The most samples of one check: the plan's, [`MAX_TAIL_SOLVES`] of the
@@ -141,6 +204,11 @@ impl TailWorkspace {
     /// Samples added since [`Self::clear`].
     pub fn len(&self) -> usize {
         self.len
+    }
+
+    /// The samples added since [`Self::clear`], in order.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples[..self.len]
     }
 
     /// Whether no sample was added since [`Self::clear`].

@@ -10,11 +10,12 @@
 mod common;
 
 use common::{data_dir, Rng};
-use sgp_core::cue_backup::{axes_sample, clear, Backup, Inputs, States, MAX_TAIL_SOLVES};
+use sgp_core::cue_backup::{axes_sample, Backup, Inputs, States, MAX_TAIL_SOLVES};
 use sgp_core::cue_envelope::HeadFrame;
 use sgp_core::cue_mpc::AxisBounds;
 use sgp_core::cue_tail::{clear_limits, Bends, TailWorkspace};
 use sgp_core::cueing::CueWorkspace;
+use sgp_core::lanes::Simd;
 use sgp_core::limits;
 use sgp_core::platform_file::parse_platform;
 use sgp_core::substructure;
@@ -34,7 +35,11 @@ enum Found {
 /// state every `stride`-th sample of the brake law until the safe set (or
 /// rest, whose held pose is solved), at most MAX_TAIL_SOLVES of them.
 fn one_by_one(b: &Backup, model: &Platform, ws: &mut Workspace, frame: &HeadFrame, s: &States, u: &Inputs) -> Found {
-    let broken = |ws: &mut Workspace, st: &States, u: &Inputs| !clear(model, ws, &axes_sample(frame, 0.0, st, u));
+    // `limits::check` itself (`clear` decides by `clear_limits`).
+    let broken = |ws: &mut Workspace, st: &States, u: &Inputs| {
+        let s = axes_sample(frame, 0.0, st, u);
+        !(substructure::solve(model, ws, &s).is_ok() && limits::check(model, &s.x, ws.solution()).is_clear())
+    };
     if broken(ws, s, u) {
         return Found::Broken;
     }
@@ -94,6 +99,73 @@ fn the_check_solved_together_answers_as_the_one_by_one_check() {
         }
     }
     assert!(seen.iter().all(|&n| n > 20), "clear, broken, too long: {seen:?}");
+}
+
+/// Every bit of a sample (t, x, x', x''), so that -0 and 0 differ.
+fn bits(s: &Sample) -> Vec<u64> {
+    std::iter::once(s.t).chain(s.x).chain(s.xd).chain(s.xdd).map(f64::to_bits).collect()
+}
+
+#[test]
+fn the_walk_builds_give_the_same_samples() {
+    // The AVX2 walk (its division skipped where the brake law saturates)
+    // against the portable one, state by state as `Backup::brake` and
+    // `Backup::advance` make them: the same samples to the bit, on states
+    // in and beyond the reach with some rates exactly zero (either sign),
+    // at the saturation's edge and tiny, at 1 kHz and 50 Hz.
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let mut seen = [0usize; 3];
+    for (name, pose) in [("tsai2000", [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]), ("desk6", [0.0, 0.0, 0.21, 0.0, 0.0, 0.0])] {
+        let text = std::fs::read_to_string(data_dir().join(format!("{name}_limits.toml"))).unwrap();
+        let model = parse_platform(&format!("{text}\n[home]\npose = {pose:?}\n"), name).unwrap();
+        let cue = *model.cueing();
+        for dt in [0.001, 0.02] {
+            let cws = CueWorkspace::new(&model, &cue, dt).unwrap();
+            let frame = HeadFrame::new(cws.neutral(), cue.head);
+            let real = cws.backup().unwrap().clone();
+            // And with a twentieth of the reach's accelerations: long tails.
+            let slow = |b: &AxisBounds| AxisBounds { a: b.a / 20.0, tilt_acc: b.tilt_acc / 20.0, ..*b };
+            let slow = Backup::new(real.safe, std::array::from_fn(|i| slow(&real.reach[i])), real.dt);
+            let (mut tw, mut tw2) = (TailWorkspace::new(&model), TailWorkspace::new(&model));
+            for case in 0..300 {
+                let backup = if case % 2 == 0 { &real } else { &slow };
+                let (portable, avx2) = (backup.clone().with_simd(Simd::Portable), backup.clone().with_simd(Simd::Avx2));
+                let r = &portable.reach;
+                let k = 1.3 * (0.5 + 0.5 * rng.next());
+                let mut s: States =
+                    std::array::from_fn(|i| [r[i].p, r[i].v, r[i].tilt, r[i].tilt_rate].map(|m| k * m * rng.next()));
+                for (i, a) in s.iter_mut().enumerate() {
+                    for j in [1, 3] {
+                        let acc = if j == 1 { r[i].a } else { r[i].tilt_acc };
+                        match (case + i + j) % 7 {
+                            0 => a[j] = 0.0,
+                            1 => a[j] = -0.0,
+                            2 => a[j] = acc * dt * (1.0 + 4.0 * f64::EPSILON) * rng.next().signum(),
+                            3 => a[j] = acc * dt * rng.next(),
+                            4 => a[j] *= 1e-14,
+                            _ => {}
+                        }
+                    }
+                }
+                let u: Inputs = std::array::from_fn(|i| [r[i].a * rng.next(), r[i].tilt_acc * rng.next()]);
+                let want = portable.tail(&frame, &mut tw, &s, &u);
+                let got = avx2.tail(&frame, &mut tw2, &s, &u);
+                assert_eq!(got, want, "{name} {dt} case {case}");
+                let (a, b): (Vec<_>, Vec<_>) =
+                    (tw.samples().iter().map(bits).collect(), tw2.samples().iter().map(bits).collect());
+                assert_eq!(a, b, "{name} {dt} case {case}: states {s:?}, inputs {u:?}");
+                seen[if !want {
+                    0
+                } else if tw.len() <= 2 {
+                    1
+                } else {
+                    2
+                }] += 1;
+            }
+        }
+    }
+    // Too long, ended within a few samples, ended after more.
+    assert!(seen.iter().all(|&n| n > 20), "{seen:?}");
 }
 
 #[test]
