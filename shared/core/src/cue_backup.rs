@@ -66,7 +66,8 @@ pub fn clear(model: &Platform, ws: &mut Workspace, s: &Sample) -> bool {
     substructure::solve(model, ws, s).is_ok() && clear_limits(model, &Bends::new(model), &s.x, ws.solution())
 }
 
-/// The safe and the reach bounds of the four axes and the brake law.
+/// The safe and the reach bounds of the four axes and the brake law
+/// (built by [`Backup::new`], whose walk's constants come from them).
 #[derive(Debug, Clone)]
 pub struct Backup {
     /// The safe envelope's bounds (every point of the box admissible).
