@@ -71,7 +71,7 @@ VARIANTS = {
     "desk6_cueing_keys": lambda: desk6() + HOME + "\n[cueing]\nalgorithm = \"classical\"\ngain = 0.5\n"
     "head = [0, 0, 0.3]\nhorizon_points = 8\ntilt_rate_max = 0.1\nneutral = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]\n",
     "desk6_cueing_mpc_keys": lambda: desk6() + "\n[cueing]\nreach = 1.5\nslow_time = 4\nreference_time = 0.5\n"
-    "washout_position = 0.25\nwashout_velocity = 0\naccel_weight = 0.002\ntilt_accel_weight = 0.02\n",
+    "washout_position = 0.25\nwashout_velocity = 0\naccel_weight = 0.002\ntilt_accel_weight = 0.02\npreview = 4\n",
     "tsai2000_integers": lambda: (DATA / "tsai2000.toml").read_text().replace("gravity = 9.8", "gravity = 10", 1)
     .replace("cylinder_com = 0.5", "cylinder_com = 1", 1),
 }
@@ -131,9 +131,9 @@ def test_the_byte_string_has_the_documented_length(files: dict[str, Path]) -> No
     # [limits] is appended only when present: 1 + (1 + 16) + 3 * (1 + 8) + 48 + (1 + 8).
     assert length("desk6_limits") == 481 + 16 + 102
     assert length("desk6_force_max") == 481 + 1 + 17 + 3 + 48 + 1
-    # [cueing] likewise: 1 + 1 + (1 or 49) + 16 * 8.
-    assert length("desk6_cueing_empty") == 481 + 187
-    assert length("desk6_cueing_keys") == 481 + 48 + 235
+    # [cueing] likewise: 1 + 1 + (1 or 49) + (16 + 7 + 1) * 8.
+    assert length("desk6_cueing_empty") == 481 + 195
+    assert length("desk6_cueing_keys") == 481 + 48 + 243
 
 
 @pytest.mark.parametrize("edit,message", [

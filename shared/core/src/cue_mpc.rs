@@ -16,8 +16,12 @@
 //! ```
 //!
 //! with y_k the tracked output at the block's middle (force axes:
-//! a_k + g theta; the yaw axis: its rate v) and r the vehicle's value held
-//! over the horizon (no preview); the p, v terms are the washout that brings
+//! a_k + g theta; the yaw axis: its rate v) and r the reference: causal
+//! ([`AxisMpc::plan`]), the vehicle's value now predicted as its slow part
+//! held plus the rest decaying with T_r; with a preview
+//! ([`AxisMpc::plan_ahead`], `crate::cue_preview`), one value per block
+//! given by the caller (the vehicle's known future, the mean over the
+//! block); the p, v terms are the washout that brings
 //! the platform back to neutral. Constraints: |p|, |v|, |theta|, |omega| at
 //! every block's end and |a|, |alpha| within the axis's [`AxisBounds`] (the
 //! verified envelope of `cue_envelope`). The first block's end is the next
@@ -111,6 +115,10 @@ pub struct AxisMpc {
     next: Rows,
     /// f = fz [s (4), r, a_prev, r_slow] (n x 7, row-major).
     fz: Vec<f64>,
+    /// The reference's part of f with one reference per block (the
+    /// preview): f = fz [s, 0, a_prev, 0] + fr refs (n x blocks, row-major).
+    fr: Vec<f64>,
+    blocks: usize,
     f: Vec<f64>,
     /// [p, v, theta, omega] now.
     pub state: [f64; 4],
@@ -200,6 +208,9 @@ impl AxisMpc {
         let mut res: Vec<Affine> = Vec::new();
         let mut rows: Vec<(Affine, f64)> = Vec::new();
         let mut rows_next: Vec<(Affine, f64)> = Vec::new();
+        // Per block, the tracking residual's coefficients of the inputs (its
+        // reference's coefficient is -sqrt(tau)).
+        let mut tracking: Vec<(Affine, f64)> = Vec::new();
         let mut t0 = 0.0;
         for (k, &tau) in block_lengths(blocks, horizon, dt).iter().enumerate() {
             let decay = (-(t0 + 0.5 * tau) / weights.reference_time).exp();
@@ -224,6 +235,7 @@ impl AxisMpc {
             // y - (r_slow + (r - r_slow) e^(-t / T_r)).
             let reference = comb(&unit(ir), decay, &unit(islow), 1.0 - decay);
             res.push(comb(&y, sq, &reference, -sq));
+            tracking.push((y.iter().map(|c| c * sq).collect(), -sq));
             res.push(end[0].iter().map(|c| c * (tau * weights.position).sqrt()).collect());
             res.push(end[1].iter().map(|c| c * (tau * weights.velocity).sqrt()).collect());
             res.push(a.iter().map(|c| c * (tau * weights.accel).sqrt()).collect());
@@ -283,10 +295,16 @@ impl AxisMpc {
                 }
             }
         }
+        let mut fr = vec![0.0; n * blocks];
+        for (k, (y, c)) in tracking.iter().enumerate() {
+            for i in 0..n {
+                fr[i * blocks + k] = y[4 + i] * c;
+            }
+        }
         let full = Rows::new(&rows, &h, n)?;
         let next = Rows::new(&rows_next, &h, n)?;
         let f = vec![0.0; n];
-        Ok(Self { nu, dt, bounds, full, next, fz, f, state: [0.0; 4], input: [0.0; 2] })
+        Ok(Self { nu, dt, bounds, full, next, fz, fr, blocks, f, state: [0.0; 4], input: [0.0; 2] })
     }
 
     /// Back to rest at zero.
@@ -316,6 +334,25 @@ impl AxisMpc {
         for (i, f) in self.f.iter_mut().enumerate() {
             *f = (0..7).map(|c| self.fz[i * 7 + c] * z[c]).sum();
         }
+        self.choose()
+    }
+
+    /// The input to apply now for the reference `refs[k]` over block k
+    /// (one value per block, e.g. the vehicle's known future averaged over
+    /// the block: `crate::cue_preview`), as [`AxisMpc::plan`] does.
+    pub fn plan_ahead(&mut self, refs: &[f64]) -> Plan {
+        let z = [self.state[0], self.state[1], self.state[2], self.state[3], 0.0, self.input[0], 0.0];
+        let b = self.blocks;
+        for (i, f) in self.f.iter_mut().enumerate() {
+            let own: f64 = [0, 1, 2, 3, 5].iter().map(|&c| self.fz[i * 7 + c] * z[c]).sum();
+            *f = own + self.fr[i * b..(i + 1) * b].iter().zip(refs).map(|(c, r)| c * r).sum::<f64>();
+        }
+        self.choose()
+    }
+
+    /// The step's input for the linear term in `self.f`: the full QP, else
+    /// the relaxed one, else braking.
+    fn choose(&mut self) -> Plan {
         let two = self.nu == 2;
         if let Ok(u) = self.full.solve(&self.f, &self.state) {
             self.input = [u[0], if two { u[1] } else { 0.0 }];

@@ -84,6 +84,8 @@ pub const DEFAULT_WASHOUT_VELOCITY: f64 = 0.5;
 pub const DEFAULT_ACCEL_WEIGHT: f64 = 1e-3;
 /// Default `tilt_accel_weight` ((m/s^2)^2 per (rad/s^2)^2): rho_alpha, on the tilt's acceleration.
 pub const DEFAULT_TILT_ACCEL_WEIGHT: f64 = 1e-2;
+/// Default `preview` (s): 0, causal (the vehicle's future is not used).
+pub const DEFAULT_PREVIEW: f64 = 0.0;
 
 /// The `[cueing]` table as written: plain values, not yet checked
 /// ([`Cueing::new`] validates them). Every entry is optional; the defaults
@@ -138,6 +140,9 @@ pub struct CueingSpec {
     pub accel_weight: Option<f64>,
     /// `tilt_accel_weight` (> 0): rho_alpha.
     pub tilt_accel_weight: Option<f64>,
+    /// `preview` (s, >= 0): how much of the vehicle's known future the sgp
+    /// algorithm's MPC tracks offline (0: causal).
+    pub preview: Option<f64>,
 }
 
 /// Validated cueing parameters (see [`CueingSpec`] for units).
@@ -179,6 +184,11 @@ pub struct Cueing {
     pub washout: [f64; 2],
     /// rho_a, rho_alpha.
     pub effort: [f64; 2],
+    /// The preview (s): offline (`cueing::run`), the MPC's reference over
+    /// the first `preview` seconds of its horizon is the vehicle's known
+    /// future; 0 is causal. The live step ([`crate::cueing::CueWorkspace::step`],
+    /// the daemon's `cue` kind) has no future and ignores it.
+    pub preview: f64,
 }
 
 impl Default for Cueing {
@@ -202,6 +212,7 @@ impl Default for Cueing {
             reference_time: DEFAULT_REFERENCE_TIME,
             washout: [DEFAULT_WASHOUT_POSITION, DEFAULT_WASHOUT_VELOCITY],
             effort: [DEFAULT_ACCEL_WEIGHT, DEFAULT_TILT_ACCEL_WEIGHT],
+            preview: DEFAULT_PREVIEW,
         }
     }
 }
@@ -316,6 +327,7 @@ impl Cueing {
                 positive("accel_weight", s.accel_weight, DEFAULT_ACCEL_WEIGHT)?,
                 positive("tilt_accel_weight", s.tilt_accel_weight, DEFAULT_TILT_ACCEL_WEIGHT)?,
             ],
+            preview: non_negative("preview", s.preview, DEFAULT_PREVIEW)?,
         })
     }
 
@@ -347,6 +359,7 @@ impl Cueing {
             washout_velocity: Some(self.washout[1]),
             accel_weight: Some(self.effort[0]),
             tilt_accel_weight: Some(self.effort[1]),
+            preview: Some(self.preview),
         }
     }
 
@@ -359,6 +372,12 @@ impl Cueing {
     /// The same parameters with another gain.
     pub fn with_gain(mut self, gain: f64) -> Self {
         self.gain = gain;
+        self
+    }
+
+    /// The same parameters with another preview (s).
+    pub fn with_preview(mut self, preview: f64) -> Self {
+        self.preview = preview;
         self
     }
 }

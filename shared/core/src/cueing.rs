@@ -26,6 +26,9 @@
 //! within a reach twice that box ([`REACH`]), a plan taken only when the
 //! inverse dynamics clear its sample and its brake tail
 //! ([`crate::cue_backup`]); else the box's own MPCs plan, or the brake law.
+//! Offline ([`run`], the whole drive known) with `[cueing] preview` > 0 the
+//! MPCs track the vehicle's actual future over the preview
+//! ([`crate::cue_preview`]); the live [`CueWorkspace::step`] is causal.
 //!
 //! Model/Data: a validated [`Cueing`] (the platform file's `[cueing]`), a
 //! [`CueWorkspace`] built once (filters; the envelope and the axes' QPs)
@@ -36,6 +39,7 @@ use nalgebra::SVector;
 use crate::cue_backup::{axes_sample, clear, Backup, Inputs, States};
 use crate::cue_envelope::{self, Envelope, HeadFrame};
 use crate::cue_mpc::{AxisBounds, AxisMpc, AxisWeights, Plan, Track};
+use crate::cue_preview::{Preview, PreviewBlocks};
 use crate::cue_tail::TailWorkspace;
 use crate::limits;
 use crate::maneuver::{VehicleMotion, VehicleSample, VEHICLE_COLUMNS};
@@ -185,6 +189,8 @@ struct Mpc {
     slow: [f64; 4],
     /// Its factor per step, 1 - e^(-dt / T_s).
     slow_gain: f64,
+    /// The preview's blocks (`[cueing] preview` > 0; used by [`run`] only).
+    ahead: Option<PreviewBlocks>,
     /// The state is the safe box's MPC's next state (or rest): in its
     /// invariant set up to the QP's tolerance, which [`Backup::in_safe`]'s
     /// test of the numbers may miss by rounding where a bound is small.
@@ -311,6 +317,8 @@ impl Mpc {
             slow: [0.0; 4],
             safe_state: true,
             slow_gain: 1.0 - (-dt / cue.slow_time).exp(),
+            ahead: (cue.preview > 0.0)
+                .then(|| PreviewBlocks::new(cue.horizon_points, cue.horizon, dt, cue.preview, cue.reference_time)),
             tws: TailWorkspace::new(&tight),
             tight,
             ws: Workspace::new(model),
@@ -472,8 +480,10 @@ impl CueWorkspace {
     /// its brake tail are clear (`cue_backup`), else the safe box's MPCs
     /// plan (flag `governed`) when the state is in the safe invariant set,
     /// else the brake law acts (flag `held`). The sample is the state now
-    /// with the input chosen; the axes advance one step.
-    fn predictive(&mut self, u: &[f64; 6], t: f64) -> (Sample, u32) {
+    /// with the input chosen; the axes advance one step. With `ahead`
+    /// (the drive's preview and this sample's index in it) the MPCs track
+    /// the previewed reference per block, else the causal prediction.
+    fn predictive(&mut self, u: &[f64; 6], t: f64, ahead: Option<(&Preview, usize)>) -> (Sample, u32) {
         let Some(m) = self.mpc.as_mut() else { return (Sample::at_rest(t, self.neutral), 0) };
         // References: fx, fy, fz - g (gain applied), the yaw rate.
         let refs = [u[0], u[1], u[2], u[5]];
@@ -481,6 +491,21 @@ impl CueWorkspace {
             *s += m.slow_gain * (r - *s);
         }
         let slow = m.slow;
+        // The previewed references per axis and block.
+        let mut blocks = [[0.0; MAX_BLOCKS]; 4];
+        let ahead = match (ahead, m.ahead.as_ref()) {
+            (Some((preview, now)), Some(pb)) => {
+                for (i, out) in blocks.iter_mut().enumerate() {
+                    pb.references(preview, now, i, slow[i], out);
+                }
+                Some(pb.blocks())
+            }
+            _ => None,
+        };
+        let plan = |mpc: &mut AxisMpc, i: usize| match ahead {
+            Some(n) => mpc.plan_ahead(&blocks[i][..n]),
+            None => mpc.plan(refs[i], slow[i]),
+        };
         let states: States = std::array::from_fn(|i| m.axes[i].state);
         for (w, a) in m.wide.iter_mut().zip(&m.axes) {
             w.state = a.state;
@@ -489,7 +514,7 @@ impl CueWorkspace {
         let mut flags = 0;
         let mut inputs: Inputs = [[0.0; 2]; 4];
         for (i, (w, u)) in m.wide.iter_mut().zip(inputs.iter_mut()).enumerate() {
-            flags |= match w.plan(refs[i], slow[i]) {
+            flags |= match plan(w, i) {
                 Plan::Full => 0,
                 Plan::Next => CueFlags::GOVERNED,
                 Plan::Brake => CueFlags::HELD,
@@ -505,7 +530,7 @@ impl CueWorkspace {
             if safe_state {
                 flags = CueFlags::GOVERNED;
                 for (i, (ax, u)) in m.axes.iter_mut().zip(inputs.iter_mut()).enumerate() {
-                    if ax.plan(refs[i], slow[i]) == Plan::Brake {
+                    if plan(ax, i) == Plan::Brake {
                         flags |= CueFlags::HELD;
                     }
                     *u = ax.input;
@@ -528,8 +553,43 @@ impl CueWorkspace {
     }
 
     /// Cues one vehicle sample: the next platform sample. A NaN or infinite
-    /// value is refused with the state kept. Allocation-free.
+    /// value is refused with the state kept. Allocation-free. Causal: the
+    /// live path (the daemon's `cue` kind), whatever `[cueing] preview` says.
     pub fn step(&mut self, vehicle: &VehicleSample) -> Result<CueSample, CueError> {
+        self.step_with(vehicle, None)
+    }
+
+    /// The references of the sgp algorithm's axes over a whole drive, for
+    /// [`CueWorkspace::step_ahead`] (built once per drive: it allocates);
+    /// [`CueError::NonFinite`] naming the column of the first NaN or
+    /// infinite value.
+    pub fn preview(&self, motion: &VehicleMotion) -> Result<Preview, CueError> {
+        let mut values = Vec::with_capacity(motion.samples.len());
+        for v in &motion.samples {
+            if let Some(k) = v.first_non_finite() {
+                return Err(CueError::NonFinite { column: VEHICLE_COLUMNS[k] });
+            }
+            let (u, _) = self.input(v);
+            values.push([u[0], u[1], u[2], u[5]]);
+        }
+        Ok(Preview::new(values, motion.dt))
+    }
+
+    /// Cues sample `now` of the drive whose references are `preview`
+    /// ([`CueWorkspace::preview`] of it, at this workspace's gain and step):
+    /// as [`CueWorkspace::step`], the sgp algorithm's MPCs tracking the
+    /// drive's future over `[cueing] preview` seconds (causal when it is 0).
+    /// Allocation-free.
+    pub fn step_ahead(
+        &mut self,
+        vehicle: &VehicleSample,
+        preview: &Preview,
+        now: usize,
+    ) -> Result<CueSample, CueError> {
+        self.step_with(vehicle, Some((preview, now)))
+    }
+
+    fn step_with(&mut self, vehicle: &VehicleSample, ahead: Option<(&Preview, usize)>) -> Result<CueSample, CueError> {
         if let Some(k) = vehicle.first_non_finite() {
             return Err(CueError::NonFinite { column: VEHICLE_COLUMNS[k] });
         }
@@ -542,7 +602,7 @@ impl CueWorkspace {
                 (b, s, clipped, 0, 1.0)
             }
             Algorithm::Sgp => {
-                let (s, flags) = self.predictive(&u, t);
+                let (s, flags) = self.predictive(&u, t, ahead);
                 (self.state, s, false, flags, 1.0)
             }
         };
@@ -553,9 +613,15 @@ impl CueWorkspace {
     }
 }
 
-/// Cues every sample of `motion` from the neutral pose at rest.
+/// Cues every sample of `motion` from the neutral pose at rest; the sgp
+/// algorithm with `cue.preview` > 0 tracks the drive's future over the
+/// preview ([`CueWorkspace::step_ahead`]), else causally as the live step.
 pub fn run(model: &Platform, cue: &Cueing, motion: &VehicleMotion) -> Result<Vec<CueSample>, CueError> {
     let mut cws = CueWorkspace::new(model, cue, motion.dt)?;
+    if cue.preview > 0.0 && cue.algorithm == Algorithm::Sgp {
+        let preview = cws.preview(motion)?;
+        return motion.samples.iter().enumerate().map(|(k, v)| cws.step_ahead(v, &preview, k)).collect();
+    }
     motion.samples.iter().map(|v| cws.step(v)).collect()
 }
 

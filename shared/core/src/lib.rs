@@ -38,6 +38,7 @@ pub mod cue_fidelity;
 pub mod cue_filters;
 pub mod cue_mpc;
 pub mod cue_params;
+pub mod cue_preview;
 pub mod cue_qp;
 pub mod cue_tail;
 pub mod cueing;

@@ -157,6 +157,7 @@ raw_cueing! {
     washout_velocity: f64,
     accel_weight: f64,
     tilt_accel_weight: f64,
+    preview: f64,
 }
 
 #[derive(Deserialize)]

@@ -177,59 +177,89 @@ fn translation_is_trapezoid_consistent_and_delivered_force_matches_finite_differ
 
 /// (violations, fidelity) of `algorithm` at `gain` on `maneuver`.
 fn cue(model: &Platform, algorithm: Algorithm, gain: f64, m: Maneuver, dt: f64) -> (usize, cueing::Fidelity) {
+    cue_ahead(model, algorithm, gain, m, dt, model.cueing().preview)
+}
+
+/// [`cue`] with the preview `preview` (s).
+fn cue_ahead(
+    model: &Platform,
+    algorithm: Algorithm,
+    gain: f64,
+    m: Maneuver,
+    dt: f64,
+    preview: f64,
+) -> (usize, cueing::Fidelity) {
     let motion = m.samples(model.gravity(), dt);
-    let cue = model.cueing().with_algorithm(algorithm).with_gain(gain);
+    let cue = model.cueing().with_algorithm(algorithm).with_gain(gain).with_preview(preview);
     let out = cueing::run(model, &cue, &motion).unwrap();
     let d: Vec<_> = out.iter().map(|c| c.delivered).collect();
     (cueing::violations(model, &out), fidelity(&motion.samples, &d))
 }
 
 /// Zero violations: every sample of both algorithms (classical at its
-/// fitted gain, sgp at gain 1) solves within the stroke and every limit
-/// (what `sgp solve` of the output checks), on every maneuver and both
-/// reference platforms with limits; the fitted gain is the boundary (a
-/// gain 2 % above it breaks a limit, unless it is 1).
+/// fitted gain, sgp at gain 1, causal and with the preview) solves within
+/// the stroke and every limit (what `sgp solve` of the output checks), on
+/// every maneuver and both reference platforms with limits; the fitted gain
+/// is the boundary (a gain 2 % above it breaks a limit, unless it is 1).
 ///
 /// And the fidelity goal as far as it is reached (`docs/cueing.md` section
-/// 10): the sgp algorithm's specific-force RMSE is below the fitted
+/// 10): the causal sgp algorithm's specific-force RMSE is below the fitted
 /// classical's in the mean over the maneuvers with an x, y signal, by
 /// MEAN_GAIN on each platform (measured: -13.9 % on tsai2000, -11.8 % on
 /// desk6 at 50 Hz), below it on every maneuver on tsai2000 (measured: -3.2 %
 /// at worst), and by 40 % on desk6's sustained acceleration (measured -53 %).
+/// With the preview (PREVIEW s of the drive's future, the horizon): the
+/// mean below by PREVIEW_MEAN_GAIN (measured: -53.1 % on tsai2000, -32.3 %
+/// on desk6 at 50 Hz), below the classical on every maneuver, and the
+/// correlation not lower on any: the issue's goal (25 % below in the mean).
 #[test]
 fn zero_violations_on_every_maneuver_for_both_algorithms() {
     const MEAN_GAIN: f64 = 0.10;
+    const PREVIEW: f64 = 4.0;
+    const PREVIEW_MEAN_GAIN: [(&str, f64); 2] = [("tsai2000", 0.50), ("desk6", 0.30)];
     let dt = 0.02;
     for name in ["tsai2000", "desk6"] {
         let model = cue_platform(name, "");
-        let mut changes = Vec::new();
+        let (mut changes, mut ahead) = (Vec::new(), Vec::new());
         for m in Maneuver::ALL {
             let motion = m.samples(model.gravity(), dt);
             let classical = model.cueing().with_algorithm(Algorithm::Classical);
             let k = cueing::fit_gain(&model, &classical, &motion).unwrap();
-            let (vc, _) = cue(&model, Algorithm::Classical, k, m, dt);
+            let (vc, fc) = cue(&model, Algorithm::Classical, k, m, dt);
             let (vs, fs) = cue(&model, Algorithm::Sgp, 1.0, m, dt);
-            assert_eq!((vc, vs), (0, 0), "{name} {}: violations (classical at {k}, sgp)", m.name());
+            let (vp, fp) = cue_ahead(&model, Algorithm::Sgp, 1.0, m, dt, PREVIEW);
+            assert_eq!((vc, vs, vp), (0, 0, 0), "{name} {}: violations (classical at {k}, sgp, preview)", m.name());
             if k < 1.0 {
                 let (over, _) = cue(&model, Algorithm::Classical, k * 1.02, m, dt);
                 assert!(over > 0, "{name} {}: gain {k} is not the largest", m.name());
             }
-            assert!(fs.rmse_xy.is_finite());
-            let (_, fc) = cue(&model, Algorithm::Classical, k, m, dt);
+            assert!(fs.rmse_xy.is_finite() && fp.rmse_xy.is_finite());
             if fc.rmse_xy > 1e-9 {
                 let change = fs.rmse_xy / fc.rmse_xy - 1.0;
+                let change_p = fp.rmse_xy / fc.rmse_xy - 1.0;
                 changes.push(change);
+                ahead.push(change_p);
                 if name == "tsai2000" {
                     assert!(change < 0.0, "{name} {}: sgp {fs:?} above classical {fc:?}", m.name());
                 }
                 eprintln!(
-                    "{name} {}: RMSE classical {:.3} (gain {k:.3}) sgp {:.3} ({:+.1} %), corr {:.3} / {:.3}",
+                    "{name} {}: RMSE classical {:.3} (gain {k:.3}) sgp {:.3} ({:+.1} %) preview {:.3} ({:+.1} %), \
+                     corr {:.3} / {:.3} / {:.3}",
                     m.name(),
                     fc.rmse_xy,
                     fs.rmse_xy,
-                    100.0 * (fs.rmse_xy / fc.rmse_xy - 1.0),
+                    100.0 * change,
+                    fp.rmse_xy,
+                    100.0 * change_p,
                     fc.correlation_xy,
-                    fs.correlation_xy
+                    fs.correlation_xy,
+                    fp.correlation_xy
+                );
+                assert!(change_p < 0.0, "{name} {}: preview {fp:?} above classical {fc:?}", m.name());
+                assert!(
+                    fp.correlation_xy >= fc.correlation_xy,
+                    "{name} {}: preview's correlation {fp:?} below the classical's {fc:?}",
+                    m.name()
                 );
             }
             if name == "desk6" && m == Maneuver::Acceleration {
@@ -237,8 +267,11 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
             }
         }
         let mean = changes.iter().sum::<f64>() / changes.len() as f64;
-        eprintln!("{name}: mean RMSE change {:+.1} %", 100.0 * mean);
+        let mean_p = ahead.iter().sum::<f64>() / ahead.len() as f64;
+        eprintln!("{name}: mean RMSE change {:+.1} %, with the preview {:+.1} %", 100.0 * mean, 100.0 * mean_p);
         assert!(mean < -MEAN_GAIN, "{name}: mean RMSE change sgp vs classical {:.1} %", 100.0 * mean);
+        let goal = PREVIEW_MEAN_GAIN.iter().find(|(n, _)| *n == name).unwrap().1;
+        assert!(mean_p < -goal, "{name}: mean RMSE change with the preview {:.1} %", 100.0 * mean_p);
     }
 }
 
@@ -247,7 +280,7 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
 /// safe box's MPC reaches lie outside its invariant set by the QP's
 /// tolerance (its translation bound is 1.7 mm): they are planned by the
 /// safe box again, not braked at the reach's accelerations unchecked (which
-/// broke the force limit twice).
+/// broke the force limit twice). The same with the preview.
 #[test]
 fn sgp_at_1_khz_breaks_nothing_on_desk6_multisine() {
     let model = cue_platform("desk6", "");
@@ -256,6 +289,10 @@ fn sgp_at_1_khz_breaks_nothing_on_desk6_multisine() {
     assert_eq!(cueing::violations(&model, &out), 0);
     assert!(out.iter().all(|c| !c.flags.has(CueFlags::BREACH)));
     assert!(out.iter().filter(|c| c.flags.has(CueFlags::GOVERNED)).count() > 100, "the safe box plans");
+    // With the preview too (its plans are checked the same way).
+    let out = cueing::run(&model, &model.cueing().with_preview(4.0), &motion).unwrap();
+    assert_eq!(cueing::violations(&model, &out), 0, "with the preview");
+    assert!(out.iter().all(|c| !c.flags.has(CueFlags::BREACH)));
 }
 
 /// Uniform numbers in [-1, 1) (xorshift64 from `seed`).
@@ -383,7 +420,7 @@ fn the_mpc_keys_reach_the_algorithm() {
     };
     let base = run("");
     let defaults = "reach = 2.0\nslow_time = 8.0\nreference_time = 1.0\nwashout_position = 0.5\n\
-                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01";
+                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 0.0";
     assert_eq!(run(defaults), base, "the defaults written out");
     for key in [
         "reach = 1.5",
@@ -393,6 +430,7 @@ fn the_mpc_keys_reach_the_algorithm() {
         "washout_velocity = 5.0",
         "accel_weight = 0.01",
         "tilt_accel_weight = 0.1",
+        "preview = 2.0",
     ] {
         assert_ne!(run(key), base, "{key} changed nothing");
     }
@@ -415,6 +453,7 @@ fn bad_cueing_values_name_key_and_line() {
         ("washout_velocity = -0.1", "cueing.washout_velocity", ">= 0"),
         ("accel_weight = 0.0", "cueing.accel_weight", "> 0"),
         ("tilt_accel_weight = 0.0", "cueing.tilt_accel_weight", "> 0"),
+        ("preview = -1.0", "cueing.preview", ">= 0"),
     ];
     for (line, key, rule) in cases {
         let text = platform_text("desk6", &format!("head = [0.0, 0.0, 0.1]\n{line}"));
@@ -496,11 +535,18 @@ fn a_step_allocates_nothing() {
         let m = Maneuver::Braking.samples(model.gravity(), 0.01);
         // The workspace as built, and a clone of it (the daemon clones one
         // per client): neither allocates once made.
-        for (which, mut cws) in [("clone", built.clone()), ("built", built)] {
+        // The preview of the drive: built once before the steps.
+        let ahead = CueWorkspace::new(&model, &cue.with_preview(4.0), 0.01).unwrap();
+        let preview = ahead.preview(&m).unwrap();
+        for (which, mut cws) in [("clone", built.clone()), ("built", built), ("preview", ahead)] {
             let before = counts().ours;
             let mut active = 0;
-            for v in &m.samples {
-                cws.step(v).unwrap();
+            for (k, v) in m.samples.iter().enumerate() {
+                if which == "preview" {
+                    cws.step_ahead(v, &preview, k).unwrap();
+                } else {
+                    cws.step(v).unwrap();
+                }
                 active += cws.active_constraints();
             }
             cws.reset();
@@ -512,5 +558,36 @@ fn a_step_allocates_nothing() {
                 algorithm.name()
             );
         }
+    }
+}
+
+/// The preview is offline only: the live step (the daemon's `cue` kind,
+/// [`CueWorkspace::step`]) of a workspace whose `[cueing] preview` is 4 s is
+/// bit for bit `cueing::run` with preview 0 (which is the causal algorithm:
+/// `scripts/cueing-report.sh` and the bench's `SGP_CUE_DUMP` unchanged by
+/// the preview's introduction), and `run` with the preview differs from it;
+/// the preview's own steps through [`CueWorkspace::step_ahead`] are `run`'s.
+/// A NaN in the drive is refused before any step.
+#[test]
+fn the_live_step_ignores_the_preview_and_zero_is_causal() {
+    for name in ["tsai2000", "desk6"] {
+        let causal = cue_platform(name, "preview = 0.0");
+        let model = cue_platform(name, "preview = 4.0");
+        let motion = Maneuver::LaneChange.samples(model.gravity(), 0.02);
+        let want = cueing::run(&causal, causal.cueing(), &motion).unwrap();
+        assert_eq!(cueing::run(&causal, &causal.cueing().with_preview(0.0), &motion).unwrap(), want);
+        let mut live = CueWorkspace::new(&model, model.cueing(), motion.dt).unwrap();
+        let got: Vec<_> = motion.samples.iter().map(|v| live.step(v).unwrap()).collect();
+        assert_eq!(got, want, "{name}: the live step with preview = 4");
+        let ahead = cueing::run(&model, model.cueing(), &motion).unwrap();
+        assert_ne!(ahead, want, "{name}: the preview changed nothing");
+        let mut cws = CueWorkspace::new(&model, model.cueing(), motion.dt).unwrap();
+        let preview = cws.preview(&motion).unwrap();
+        let stepped: Vec<_> =
+            motion.samples.iter().enumerate().map(|(k, v)| cws.step_ahead(v, &preview, k).unwrap()).collect();
+        assert_eq!(stepped, ahead, "{name}: step_ahead is run's");
+        let mut bad = motion.clone();
+        bad.samples[300].f[1] = f64::NAN;
+        assert_eq!(cueing::run(&model, model.cueing(), &bad).unwrap_err(), CueError::NonFinite { column: "fy" });
     }
 }

@@ -44,6 +44,8 @@ fn documented_row(classical: bool, neutral: Option<[f64; 6]>, gain: f64) -> Vec<
     for v in [2.0, 8.0, 1.0, 0.5, 0.5, 1e-3, 1e-2] {
         put(&mut row, v);
     }
+    // The preview (s).
+    put(&mut row, 0.0);
     row
 }
 
@@ -56,11 +58,11 @@ fn the_table_is_appended_only_when_the_file_has_one() {
     assert_eq!(&b[..a.len()], &a[..], "row 11 is appended, nothing before it changes");
     // An empty table: every default, the neutral pose from [home].
     assert_eq!(&b[a.len()..], &documented_row(false, Some([-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]), 1.0)[..]);
-    assert_eq!(b.len() - a.len(), 235);
-    // Without a home and a neutral: 187 bytes.
+    assert_eq!(b.len() - a.len(), 243);
+    // Without a home and a neutral: 195 bytes.
     let bare = canonical_bytes(&tsai_with("[cueing]\nalgorithm = \"classical\"\ngain = 0.5\n"));
     assert_eq!(&bare[481..], &documented_row(true, None, 0.5)[..]);
-    assert_eq!(bare.len() - 481, 187);
+    assert_eq!(bare.len() - 481, 195);
     // The file without [cueing] keeps its pinned hash.
     assert_eq!(
         content_hash(&tsai_with("")).to_string(),
@@ -76,7 +78,7 @@ fn every_cueing_parameter_changes_the_hash_and_the_spelling_of_a_default_does_no
                     tilt_max = 0.3490658503988659\nrotation_omega = 1.0\nrotation_zeta = 1.0\nhorizon = 4\n\
                     horizon_points = 6\nmargin = 0.05\nneutral = [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]\ngovernor_rounds = 12\n\
                     reach = 2\nslow_time = 8.0\nreference_time = 1\nwashout_position = 0.5\n\
-                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\n";
+                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 0\n";
     assert_eq!(content_hash(&tsai_with(&format!("{HOME}{defaults}"))), base, "every default written out");
     let variants = [
         "algorithm = \"classical\"",
@@ -103,6 +105,7 @@ fn every_cueing_parameter_changes_the_hash_and_the_spelling_of_a_default_does_no
         "washout_velocity = 0.6",
         "accel_weight = 0.002",
         "tilt_accel_weight = 0.02",
+        "preview = 4.0",
     ];
     let mut seen = HashSet::from([base, content_hash(&tsai_with(HOME))]);
     assert_eq!(seen.len(), 2, "an empty [cueing] table is hashed");
@@ -122,5 +125,6 @@ fn the_cueing_platform_of_the_tests_has_its_pinned_hash() {
     assert_eq!(content_hash(&model).to_string(), PINNED_CUE);
 }
 
-// Row 11 gained the MPC keys on 2026-12-24 (was ec6e0cac...c9bb0f).
-const PINNED_CUE: &str = "14b8f3f263ef54fc63f74c7cccd20f930568fcd850f7281f125635d7f683309d";
+// Row 11 gained the MPC keys on 2026-12-24 (was ec6e0cac...c9bb0f), then
+// the preview (was 14b8f3f2...83309d).
+const PINNED_CUE: &str = "8165295605b3c5a281ebba01f4aecba04a7d6b0ebd5a889a7ffd9d5a7b7ac536";
