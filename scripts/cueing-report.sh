@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
 # The motion-cueing report: every built-in maneuver, both algorithms
-# (classical at its fitted gain, sgp at gain 1), on both reference platforms
+# (classical at its fitted gain, sgp at gain 1 causal and with a preview of
+# PREVIEW_S seconds of the drive's future), on both reference platforms
 # with limits (tests/data/{tsai2000,desk6}_limits.toml, the stroke and
 # [limits] made up for the limits tests, with a [home] added here at the
 # neutral pose the cueing tests use). Each output is checked by `sgp solve`
 # of it (the zero-violations column counts samples that fail or break a
-# limit there). Prints one Markdown table per platform and the mean RMSE.
-# Usage: scripts/cueing-report.sh [RATE_HZ]   (default 100)
+# limit there). Prints one Markdown table per platform and the mean RMSE
+# change of each sgp column against the classical.
+# Usage: scripts/cueing-report.sh [RATE_HZ [PREVIEW_S]]   (defaults 100 and 4)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rate="${1:-100}"
+preview="${2:-4}"
 # The dev profile (opt-level 1) is fast enough, and the one tests build.
 cargo build --bin sgp >&2
 sgp="${CARGO_TARGET_DIR:-target}/debug/sgp"
@@ -25,11 +28,14 @@ for p in "${platforms[@]}"; do
   pose="${p#*:}"
   { cat "tests/data/${name}_limits.toml"; printf '\n[home]\npose = %s\n' "$pose"; } >"$dir/$name.toml"
   for m in "${maneuvers[@]}"; do
-    for alg in classical sgp; do
-      extra=()
-      [ "$alg" = classical ] && extra=(--fit-gain)
-      base="$dir/$name-$m-$alg"
-      "$sgp" cue --platform "$dir/$name.toml" --maneuver "$m" --rate "$rate" --algorithm "$alg" "${extra[@]}" \
+    for run in classical sgp preview; do
+      case "$run" in
+        classical) extra=(--algorithm classical --fit-gain) ;;
+        sgp) extra=(--algorithm sgp --preview 0) ;;
+        preview) extra=(--algorithm sgp --preview "$preview") ;;
+      esac
+      base="$dir/$name-$m-$run"
+      "$sgp" cue --platform "$dir/$name.toml" --maneuver "$m" --rate "$rate" "${extra[@]}" \
         --out "$base.csv" --metrics "$base.json" 2>"$base.log"
       # Zero violations, checked by `sgp solve` of the output as it is.
       "$sgp" solve --platform "$dir/$name.toml" --trajectory "$base.csv" --out "$base.solve.csv" 2>>"$base.log" || true
@@ -37,9 +43,9 @@ for p in "${platforms[@]}"; do
   done
 done
 
-python3 - "$dir" "$rate" "${maneuvers[@]}" <<'PY'
+python3 - "$dir" "$rate" "$preview" "${maneuvers[@]}" <<'PY'
 import csv, json, math, pathlib, sys
-d = pathlib.Path(sys.argv[1]); rate = sys.argv[2]; maneuvers = sys.argv[3:]
+d = pathlib.Path(sys.argv[1]); rate = sys.argv[2]; preview = sys.argv[3]; maneuvers = sys.argv[4:]
 def violations(path):
     n = 0
     with open(path) as f:
@@ -48,27 +54,36 @@ def violations(path):
     return n
 def fmt(v, p=3):
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{p}f}"
-print(f"Motion cueing, {rate} Hz; classical at its fitted gain (`--fit-gain`), sgp at gain 1.")
-print("RMSE: specific force at the head over x and y (m/s^2); corr: its correlation; yaw: yaw-rate RMSE (rad/s);")
-print("lag: phase lag of f_d behind f (deg) at 0.5 / 1 Hz; viol: samples `sgp solve` of the output flags.\n")
+print(f"Motion cueing, {rate} Hz; classical at its fitted gain (`--fit-gain`), sgp at gain 1: causal (`--preview 0`)")
+print(f"and with the preview (`--preview {preview}`: the MPC tracks the drive's future over {preview} s).")
+print("RMSE: specific force at the head over x and y (m/s^2), change: against the classical; corr: its correlation;")
+print("yaw: yaw-rate RMSE (rad/s); lag: phase lag of f_d behind f (deg) at 0.5 / 1 Hz;")
+print("viol: samples `sgp solve` of the output flags (classical / sgp / preview).\n")
+runs = ("classical", "sgp", "preview")
 for name in ("tsai2000", "desk6"):
     print(f"### {name}\n")
-    print("| maneuver | classical gain | RMSE classical | RMSE sgp | change | corr classical | corr sgp | yaw classical | yaw sgp | lag classical | lag sgp | viol classical | viol sgp |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    changes = []
+    print("| maneuver | classical gain | RMSE classical | RMSE sgp | change | RMSE preview | change | corr classical | corr sgp | corr preview "
+          "| yaw classical | yaw sgp | yaw preview | lag classical | lag sgp | lag preview | viol |")
+    print("|" + "---|" * 17)
+    changes = {"sgp": [], "preview": []}
     for m in maneuvers:
-        c = json.loads((d / f"{name}-{m}-classical.json").read_text())
-        s = json.loads((d / f"{name}-{m}-sgp.json").read_text())
-        vc = violations(d / f"{name}-{m}-classical.solve.csv")
-        vs = violations(d / f"{name}-{m}-sgp.solve.csv")
-        rc, rs = c["rmse_xy"], s["rmse_xy"]
-        ch = None
-        if rc and rc > 1e-9:
-            ch = 100.0 * (rs / rc - 1.0)
-            changes.append(ch)
-        lag = lambda j: f"{fmt(j['lag_deg_0_5_hz'], 0)} / {fmt(j['lag_deg_1_hz'], 0)}"
-        print(f"| {m} | {fmt(c['gain'])} | {fmt(rc)} | {fmt(rs)} | {fmt(ch, 0)} % | {fmt(c['correlation_xy'])} | {fmt(s['correlation_xy'])} "
-              f"| {fmt(c['yaw_rate_rmse'])} | {fmt(s['yaw_rate_rmse'])} | {lag(c)} | {lag(s)} | {vc} | {vs} |")
-    mean = sum(changes) / len(changes) if changes else float("nan")
-    print(f"\nmean RMSE change sgp vs classical over the maneuvers with a lateral/longitudinal signal: {mean:+.1f} %\n")
+        j = {r: json.loads((d / f"{name}-{m}-{r}.json").read_text()) for r in runs}
+        v = [violations(d / f"{name}-{m}-{r}.solve.csv") for r in runs]
+        rc = j["classical"]["rmse_xy"]
+        ch = {}
+        for r in ("sgp", "preview"):
+            ch[r] = None
+            if rc and rc > 1e-9:
+                ch[r] = 100.0 * (j[r]["rmse_xy"] / rc - 1.0)
+                changes[r].append(ch[r])
+        lag = lambda x: f"{fmt(x['lag_deg_0_5_hz'], 0)} / {fmt(x['lag_deg_1_hz'], 0)}"
+        pct = lambda v: "-" if v is None else f"{v:+.0f} %"
+        cells = [m, fmt(j["classical"]["gain"]), fmt(rc), fmt(j["sgp"]["rmse_xy"]), pct(ch["sgp"]),
+                 fmt(j["preview"]["rmse_xy"]), pct(ch["preview"])]
+        cells += [fmt(j[r]["correlation_xy"]) for r in runs] + [fmt(j[r]["yaw_rate_rmse"]) for r in runs]
+        cells += [lag(j[r]) for r in runs] + [" / ".join(map(str, v))]
+        print("| " + " | ".join(cells) + " |")
+    mean = {r: (sum(c) / len(c) if c else float("nan")) for r, c in changes.items()}
+    print(f"\nmean RMSE change against the classical over the maneuvers with an x, y signal: "
+          f"sgp causal {mean['sgp']:+.1f} %, sgp preview {mean['preview']:+.1f} %\n")
 PY

@@ -67,6 +67,14 @@ pub struct CueArgs {
     /// stays within the stroke and every limit, and cue at it.
     #[arg(long)]
     pub fit_gain: bool,
+    /// The sgp algorithm's preview (s, >= 0): its MPC tracks the vehicle's
+    /// actual future over the first SECONDS of its horizon (the whole drive
+    /// is known offline; the last sample held beyond its end); 0 is causal,
+    /// as the daemon's `cue` kind, which has no future. Default:
+    /// `[cueing] preview`, else 0 (causal); a recorded drive is cued best
+    /// with the horizon, 4 (docs/cueing.md section 10).
+    #[arg(long, value_name = "SECONDS")]
+    pub preview: Option<f64>,
     /// Output CSV file, or - for stdout: the trajectory columns
     /// (t,x..phi_z,vx..dphi_z,ax..ddphi_z, which `sgp solve` reads as they
     /// are), then fx,fy,fz,wz (the vehicle's), fx_d,fy_d,fz_d,wz_d (what the
@@ -130,6 +138,12 @@ impl CueConfig {
                 return Err(Failure::input(format!("--gain {g} must be a finite number >= 0")));
             }
             cue.gain = g;
+        }
+        if let Some(p) = a.preview {
+            if !(p.is_finite() && p >= 0.0) {
+                return Err(Failure::input(format!("--preview {p} must be a finite number of seconds >= 0")));
+            }
+            cue.preview = p;
         }
         if cue.neutral.is_none() {
             return Err(Failure::input(format!("{}: {}", a.platform, cueing::CueError::NoNeutral)));
@@ -283,6 +297,11 @@ fn print_summary(config: &CueConfig, cue: &Cueing, r: &Report, f: &Fidelity) {
         if config.fit_gain { " (fitted)" } else { "" }
     );
     if cue.algorithm == Algorithm::Sgp {
+        if cue.preview > 0.0 {
+            eprintln!("preview: {} s of the drive's future (offline)", cue.preview);
+        } else {
+            eprintln!("preview: none (causal)");
+        }
         eprintln!(
             "mpc: {} samples planned within the safe box or for the next sample only (governed), {} braked (held)",
             r.governed, r.held
@@ -329,6 +348,7 @@ fn write_metrics(path: &Path, config: &CueConfig, cue: &Cueing, r: &Report, f: &
         "algorithm": cue.algorithm.name(),
         "gain": json_number(cue.gain),
         "fitted": config.fit_gain,
+        "preview_s": json_number(cue.preview),
         "samples": r.samples,
         "rate_hz": json_number(1.0 / config.motion.dt),
         "violations": r.violations,
