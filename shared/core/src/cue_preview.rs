@@ -31,19 +31,18 @@ use crate::cue_params::MAX_BLOCKS;
 /// drive, with their running integrals.
 #[derive(Debug, Clone)]
 pub struct Preview {
-    /// Per sample, the four references.
-    values: Vec<[f64; 4]>,
-    /// Per sample, the integral of the linearly interpolated references
-    /// from the first sample to it (the trapezoidal sums; m/s or rad).
-    integral: Vec<[f64; 4]>,
+    /// Per sample, the four references (0..4) and the integrals (4..8,
+    /// m/s or rad) of the linearly interpolated references from the first
+    /// sample to it (the trapezoidal sums): one cache line per sample.
+    rows: Vec<[f64; 8]>,
     dt: f64,
 }
 
 impl Preview {
     /// The preview of the references `values` (one per sample, uniform at
     /// step `dt`, s; at least one). Allocates (once per drive).
-    pub fn new(values: Vec<[f64; 4]>, dt: f64) -> Self {
-        let mut integral = Vec::with_capacity(values.len());
+    pub fn new(values: &[[f64; 4]], dt: f64) -> Self {
+        let mut rows = Vec::with_capacity(values.len());
         let mut acc = [0.0; 4];
         for (j, v) in values.iter().enumerate() {
             if j > 0 {
@@ -52,41 +51,43 @@ impl Preview {
                     acc[a] += 0.5 * dt * (prev[a] + v[a]);
                 }
             }
-            integral.push(acc);
+            rows.push([v[0], v[1], v[2], v[3], acc[0], acc[1], acc[2], acc[3]]);
         }
-        Self { values, integral, dt }
+        Self { rows, dt }
     }
 
     /// The samples.
     pub fn len(&self) -> usize {
-        self.values.len()
+        self.rows.len()
     }
 
     /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
-        self.values.is_empty()
+        self.rows.is_empty()
     }
 
-    /// Reference `axis` at `frac` (in [0, 1]) of the way from sample `m` to
-    /// `m + 1` (the last sample held beyond the end).
-    fn value(&self, axis: usize, m: usize, frac: f64) -> f64 {
-        let last = self.values.len() - 1;
+    /// The four references and their integrals from the first sample, at
+    /// `frac` (in [0, 1)) of the way from sample `m` to `m + 1` (the last
+    /// sample held beyond the end).
+    fn at(&self, m: usize, frac: f64) -> ([f64; 4], [f64; 4]) {
+        let last = self.rows.len() - 1;
+        let (mut value, mut integral) = ([0.0; 4], [0.0; 4]);
         if m >= last {
-            return self.values[last][axis];
+            let r = &self.rows[last];
+            let ahead = ((m - last) as f64 + frac) * self.dt;
+            for a in 0..4 {
+                value[a] = r[a];
+                integral[a] = r[4 + a] + ahead * r[a];
+            }
+        } else {
+            let (r0, r1) = (&self.rows[m], &self.rows[m + 1]);
+            for a in 0..4 {
+                let slope = r1[a] - r0[a];
+                value[a] = r0[a] + frac * slope;
+                integral[a] = r0[4 + a] + self.dt * frac * (r0[a] + 0.5 * frac * slope);
+            }
         }
-        let (v0, v1) = (self.values[m][axis], self.values[m + 1][axis]);
-        v0 + frac * (v1 - v0)
-    }
-
-    /// The integral of reference `axis` from the first sample to `frac` of
-    /// the way from sample `m` to `m + 1` (the last sample held beyond the end).
-    fn integral(&self, axis: usize, m: usize, frac: f64) -> f64 {
-        let last = self.values.len() - 1;
-        if m >= last {
-            return self.integral[last][axis] + ((m - last) as f64 + frac) * self.dt * self.values[last][axis];
-        }
-        let (v0, v1) = (self.values[m][axis], self.values[m + 1][axis]);
-        self.integral[m][axis] + self.dt * frac * (v0 + 0.5 * frac * (v1 - v0))
+        (value, integral)
     }
 }
 
@@ -105,22 +106,21 @@ impl Ahead {
     }
 }
 
-/// Where the MPC's move blocks lie ahead of now, for the preview: each
-/// block's ends clamped at the preview, and the weights of the causal
+/// Where the MPC's move blocks lie ahead of now, for the preview: the
+/// blocks' ends clamped at the preview, and the weights of the causal
 /// prediction beyond it (constants of the horizon, the preview and T_r).
 #[derive(Debug, Clone)]
 pub struct PreviewBlocks {
     blocks: usize,
-    /// min(a_k, P) and min(b_k, P): the ends of block k's previewed part.
-    start: [Ahead; MAX_BLOCKS],
-    end: [Ahead; MAX_BLOCKS],
+    /// min(b_k, P) for the ends b_0 = 0, b_1, ..., b_blocks: block k's
+    /// previewed part is [ends[k], ends[k + 1]]; the last is P itself when
+    /// P is within the horizon.
+    ends: [Ahead; MAX_BLOCKS + 1],
     /// 1 / tau_k (1/s).
     inv_len: [f64; MAX_BLOCKS],
     /// Beyond P: the weight of the slow part r_s and of rho(P) in the block's mean.
     slow_weight: [f64; MAX_BLOCKS],
     edge_weight: [f64; MAX_BLOCKS],
-    /// P.
-    edge: Ahead,
 }
 
 impl PreviewBlocks {
@@ -129,18 +129,15 @@ impl PreviewBlocks {
     pub fn new(blocks: usize, horizon: f64, dt: f64, preview: f64, reference_time: f64) -> Self {
         let mut pb = Self {
             blocks,
-            start: [Ahead::default(); MAX_BLOCKS],
-            end: [Ahead::default(); MAX_BLOCKS],
+            ends: [Ahead::default(); MAX_BLOCKS + 1],
             inv_len: [0.0; MAX_BLOCKS],
             slow_weight: [0.0; MAX_BLOCKS],
             edge_weight: [0.0; MAX_BLOCKS],
-            edge: Ahead::new(preview, dt),
         };
         let mut a = 0.0;
         for (k, tau) in block_lengths(blocks, horizon, dt).into_iter().enumerate() {
             let b = a + tau;
-            pb.start[k] = Ahead::new(a.min(preview), dt);
-            pb.end[k] = Ahead::new(b.min(preview), dt);
+            pb.ends[k + 1] = Ahead::new(b.min(preview), dt);
             pb.inv_len[k] = 1.0 / tau;
             if b > preview {
                 let from = a.max(preview);
@@ -159,15 +156,24 @@ impl PreviewBlocks {
         self.blocks
     }
 
-    /// Into `out[..blocks]`: reference `axis` of `preview` per block, at
-    /// sample `now`, with slow part `slow` (see the module doc).
-    pub fn references(&self, preview: &Preview, now: usize, axis: usize, slow: f64, out: &mut [f64; MAX_BLOCKS]) {
-        let at = |p: &Ahead| preview.integral(axis, now + p.samples, p.frac);
-        let edge = preview.value(axis, now + self.edge.samples, self.edge.frac);
-        for (k, r) in out.iter_mut().enumerate().take(self.blocks) {
-            *r = (at(&self.end[k]) - at(&self.start[k])) * self.inv_len[k]
-                + self.slow_weight[k] * slow
-                + self.edge_weight[k] * edge;
+    /// Into `out[axis][..blocks]`: the four references of `preview` per
+    /// block, at sample `now`, with slow parts `slow` (see the module doc).
+    pub fn references(&self, preview: &Preview, now: usize, slow: &[f64; 4], out: &mut [[f64; MAX_BLOCKS]; 4]) {
+        let at = |p: &Ahead| preview.at(now + p.samples, p.frac);
+        // The last end's value is rho(P) (or the horizon's end's when P is
+        // beyond it, where no block weighs it).
+        let (mut edge, mut before) = at(&self.ends[0]);
+        for k in 0..self.blocks {
+            let (value, after) = at(&self.ends[k + 1]);
+            for a in 0..4 {
+                out[a][k] = (after[a] - before[a]) * self.inv_len[k];
+            }
+            (edge, before) = (value, after);
+        }
+        for (a, row) in out.iter_mut().enumerate() {
+            for k in 0..self.blocks {
+                row[k] += self.slow_weight[k] * slow[a] + self.edge_weight[k] * edge[a];
+            }
         }
     }
 }
@@ -184,9 +190,9 @@ mod tests {
         let signal = |t: f64| (1.3 * t).sin() + 0.1 * t;
         let n = 300;
         let values: Vec<[f64; 4]> = (0..n).map(|j| [signal(j as f64 * dt), 1.0, 0.0, -2.0]).collect();
-        let p = Preview::new(values, dt);
-        let (horizon, blocks, preview, tr, slow) = (4.0, 6, 1.5, 1.0, 0.3);
-        let pb = PreviewBlocks::new(blocks, horizon, dt, preview, tr);
+        let p = Preview::new(&values, dt);
+        let (horizon, blocks, tr) = (4.0, 6, 1.0);
+        let slow = [0.3, 1.0, 0.0, 0.5];
         let lens = block_lengths(blocks, horizon, dt);
         let interp = |t: f64| {
             let s = t / dt;
@@ -198,30 +204,37 @@ mod tests {
                 signal(m as f64 * dt) * (1.0 - f) + signal((m + 1) as f64 * dt) * f
             }
         };
-        for now in [0, 17, 250, 299] {
-            let mut out = [0.0; MAX_BLOCKS];
-            pb.references(&p, now, 0, slow, &mut out);
-            let t_now = now as f64 * dt;
-            let edge = interp(t_now + preview);
-            let rho = |t: f64| {
-                if t <= preview {
-                    interp(t_now + t)
-                } else {
-                    slow + (edge - slow) * (-(t - preview) / tr).exp()
+        for preview in [1.5, 4.0, 6.0] {
+            let pb = PreviewBlocks::new(blocks, horizon, dt, preview, tr);
+            for now in [0, 17, 250, 299] {
+                let mut out = [[0.0; MAX_BLOCKS]; 4];
+                pb.references(&p, now, &slow, &mut out);
+                let t_now = now as f64 * dt;
+                let edge = interp(t_now + preview);
+                let rho = |t: f64| {
+                    if t <= preview {
+                        interp(t_now + t)
+                    } else {
+                        slow[0] + (edge - slow[0]) * (-(t - preview) / tr).exp()
+                    }
+                };
+                let mut a = 0.0;
+                for (k, &tau) in lens.iter().enumerate() {
+                    let steps = 200_000;
+                    let h = tau / steps as f64;
+                    let want = (0..steps).map(|i| rho(a + (i as f64 + 0.5) * h)).sum::<f64>() * h / tau;
+                    assert!(
+                        (out[0][k] - want).abs() < 1e-6,
+                        "P {preview} now {now} block {k}: {} vs {want}",
+                        out[0][k]
+                    );
+                    a += tau;
                 }
-            };
-            let mut a = 0.0;
-            for (k, &tau) in lens.iter().enumerate() {
-                let steps = 200_000;
-                let h = tau / steps as f64;
-                let want = (0..steps).map(|i| rho(a + (i as f64 + 0.5) * h)).sum::<f64>() * h / tau;
-                assert!((out[k] - want).abs() < 1e-6, "now {now} block {k}: {} vs {want}", out[k]);
-                a += tau;
+                // A constant reference (and slow part) is its own mean; the
+                // tail of -2 decays toward the slow part 0.5.
+                assert!(out[1][..blocks].iter().all(|v| (v - 1.0).abs() < 1e-12), "{:?}", out[1]);
+                assert!(out[3][..blocks].iter().all(|v| (-2.0 - 1e-12..=0.5).contains(v)), "{:?}", out[3]);
             }
-            // A constant reference is its own mean over the previewed part.
-            let mut c = [0.0; MAX_BLOCKS];
-            pb.references(&p, now, 1, 1.0, &mut c);
-            assert!(c[..blocks].iter().all(|v| (v - 1.0).abs() < 1e-12), "{c:?}");
         }
     }
 }

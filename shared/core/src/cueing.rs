@@ -495,9 +495,7 @@ impl CueWorkspace {
         let mut blocks = [[0.0; MAX_BLOCKS]; 4];
         let ahead = match (ahead, m.ahead.as_ref()) {
             (Some((preview, now)), Some(pb)) => {
-                for (i, out) in blocks.iter_mut().enumerate() {
-                    pb.references(preview, now, i, slow[i], out);
-                }
+                pb.references(preview, now, &slow, &mut blocks);
                 Some(pb.blocks())
             }
             _ => None,
@@ -572,7 +570,7 @@ impl CueWorkspace {
             let (u, _) = self.input(v);
             values.push([u[0], u[1], u[2], u[5]]);
         }
-        Ok(Preview::new(values, motion.dt))
+        Ok(Preview::new(&values, motion.dt))
     }
 
     /// Cues sample `now` of the drive whose references are `preview`
