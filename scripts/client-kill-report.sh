@@ -20,10 +20,8 @@ TARGET=${CARGO_TARGET_DIR:-target}
 OUT=$TARGET/client-kill-report
 TEST=clients_killed_with_requests_in_flight_again_and_again_leave_no_trace
 
-if [ "${SKIP_BUILD:-0}" != 1 ]; then
-    echo "== building (release)" >&2
-    nice cargo build --release --workspace --bins >&2
-fi
+. scripts/release-build.sh
+release_build --workspace --bins
 mkdir -p "$OUT"
 log=$OUT/test-output.txt
 echo "== $KILLS client kills ($(date -u +%Y-%m-%dT%H:%MZ), $(git rev-parse --short HEAD))" >&2

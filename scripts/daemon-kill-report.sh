@@ -24,11 +24,9 @@ WAITS=${WAITS:-spin,hybrid,event}
 TARGET=${CARGO_TARGET_DIR:-target}
 OUT=$TARGET/daemon-kill-report
 
-if [ "${SKIP_BUILD:-0}" != 1 ]; then
-    echo "== building (release)" >&2
-    nice cargo build --release --workspace --bins >&2
-    nice cargo build --release -p sgp-tests --example daemon_kills >&2
-fi
+. scripts/release-build.sh
+release_build --workspace --bins
+release_build -p sgp-tests --example daemon_kills
 exe=$TARGET/release/examples/daemon_kills
 [ -x "$exe" ] && [ -x "$TARGET/release/sgpd" ] || { echo "error: $exe or $TARGET/release/sgpd missing" >&2; exit 1; }
 mkdir -p "$OUT"

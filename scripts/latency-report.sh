@@ -20,11 +20,9 @@ WAITS=${WAITS:-spin hybrid}
 OUT=target/latency-report
 SGP=target/release/sgp
 
-if [ "${SKIP_BUILD:-0}" != 1 ]; then
-    echo "== building (release)" >&2
-    nice cargo build --release --bins >&2
-fi
-[ -x "$SGP" ] && [ -x target/release/sgpd ] || { echo "error: $SGP or target/release/sgpd missing" >&2; exit 1; }
+. scripts/release-build.sh
+release_build --bins
+need_binaries target/release
 
 running=""
 cleanup() {

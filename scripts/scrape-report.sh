@@ -26,11 +26,9 @@ CPUS=${CPUS:-}
 OUT=target/scrape-report
 BIN=${BIN:-target/release}
 
-if [ "$BIN" = target/release ] && [ "${SKIP_BUILD:-0}" != 1 ]; then
-    echo "== building (release)" >&2
-    nice cargo build --release -p sgp-cli -p sgpd --bins >&2
-fi
-[ -x "$BIN/sgp" ] && [ -x "$BIN/sgpd" ] || { echo "error: $BIN/sgp or $BIN/sgpd missing" >&2; exit 1; }
+. scripts/release-build.sh
+[ "$BIN" != target/release ] || release_build -p sgp-cli -p sgpd --bins
+need_binaries "$BIN"
 cpu_args=()
 [ -n "$CPUS" ] && cpu_args=(--cpu "$CPUS")
 mkdir -p "$OUT"

@@ -21,11 +21,9 @@ CPUS=${CPUS:-0,1}
 OUT=target/throughput-report
 SGP=target/release/sgp
 
-if [ "${SKIP_BUILD:-0}" != 1 ]; then
-    echo "== building (release)" >&2
-    nice cargo build --release --bins >&2
-fi
-[ -x "$SGP" ] && [ -x target/release/sgpd ] || { echo "error: $SGP or target/release/sgpd missing" >&2; exit 1; }
+. scripts/release-build.sh
+release_build --bins
+need_binaries target/release
 mkdir -p "$OUT"
 report="$OUT/report.md"
 {

@@ -28,13 +28,9 @@ CPUS=${CPUS:-0,1}
 BLOCKS=${BLOCKS:-100}
 OUT=target/wakeup-report
 
-if [ "$AFTER" = target/release ] && [ "${SKIP_BUILD:-0}" != 1 ]; then
-    echo "== building (release)" >&2
-    nice cargo build --release --bins >&2
-fi
-for d in "$BEFORE" "$AFTER"; do
-    [ -x "$d/sgp" ] && [ -x "$d/sgpd" ] || { echo "error: $d/sgp or $d/sgpd missing" >&2; exit 1; }
-done
+. scripts/release-build.sh
+[ "$AFTER" != target/release ] || release_build --bins
+need_binaries "$BEFORE" "$AFTER"
 mkdir -p "$OUT"
 report="$OUT/report.md"
 {

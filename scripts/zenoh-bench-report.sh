@@ -9,13 +9,14 @@
 #        the bridges, SKIP_BUILD=1 to use target/release as it is)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/release-build.sh
+release_build --bins
 runs=${RUNS:-3}
 requests=${REQUESTS:-5000}
 blocks=${BLOCKS:-5}
 wait=${WAIT:-hybrid}
 spin=${SPIN_US:-50}
 daemon_wait=${DAEMON_WAIT:-$wait}
-[ -n "${SKIP_BUILD:-}" ] || cargo build --release --bins >&2
 root=$(mktemp -d /tmp/sgp-zenoh-bench.XXXXXX)
 trap 'rm -rf "$root"' EXIT
 export SGP_IOX2_ROOT="$root/iox2"
