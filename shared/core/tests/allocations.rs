@@ -3,18 +3,14 @@
 
 mod common;
 
-use common::{home, platform, trajectory};
-use sgp_core::alloc_count::{counts, CountingAllocator};
+use common::{allocations, assert_allocations_are_counted, home, platform, trajectory};
+use sgp_core::alloc_count::CountingAllocator;
 use sgp_core::dense::{self, DenseWorkspace};
 use sgp_core::{substructure, Sample, Workspace};
 
-/// sgp's counting allocator: `allocations()` counts this thread's.
+/// sgp's counting allocator: `common::allocations()` counts this thread's.
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-fn allocations() -> u64 {
-    counts().ours
-}
 
 #[test]
 fn solving_allocates_nothing() {
@@ -41,11 +37,7 @@ fn solving_allocates_nothing() {
         assert!(solved as usize >= 10 * 2 * (samples.len() - 2));
         assert_eq!(after - before, 0, "{case}: {} allocations in {} solves", after - before, 20 * samples.len());
     }
-    // The counter does count: building a workspace allocates (the dense one boxes).
-    let before = allocations();
-    let model = platform("tsai2000");
-    let _dws = DenseWorkspace::new(&model);
-    assert!(allocations() > before);
+    assert_allocations_are_counted();
 }
 
 #[test]

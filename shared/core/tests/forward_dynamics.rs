@@ -5,20 +5,16 @@
 
 mod common;
 
-use common::{home, platform, reach, table, worst_column};
+use common::{allocations, assert_allocations_are_counted, home, platform, reach, table, worst_column};
 use proptest::prelude::*;
-use sgp_core::alloc_count::{counts, CountingAllocator};
+use sgp_core::alloc_count::CountingAllocator;
 use sgp_core::forward_dynamics::{forward_dynamics, FdError, FdWorkspace};
 use sgp_core::status::{SolveError, MAX_CONDITION};
 use sgp_core::{substructure, Platform, Sample, Workspace};
 
-/// sgp's counting allocator: `allocations()` counts this thread's.
+/// sgp's counting allocator: `common::allocations()` counts this thread's.
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-fn allocations() -> u64 {
-    counts().ours
-}
 
 /// The reference input rows as (state, tau).
 fn fd_inputs(case: &str) -> Vec<(Sample, [f64; 6])> {
@@ -319,9 +315,7 @@ fn forward_dynamics_allocates_nothing() {
         assert_eq!(solved, 5 * (inputs.len() - 3));
         assert_eq!(after - before, 0, "{case}: {} allocations", after - before);
     }
-    let before = allocations();
-    let model = platform("desk6");
-    assert!(allocations() > before && model.name() == "desk6");
+    assert_allocations_are_counted();
 }
 
 /// Garbage states and forces (mostly finite, in ranges that reach the

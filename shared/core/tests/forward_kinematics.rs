@@ -8,10 +8,10 @@ mod common;
 
 use std::cell::Cell;
 
-use common::{data_dir, home, platform, reach, table};
+use common::{allocations, assert_allocations_are_counted, data_dir, home, platform, reach, table};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-use sgp_core::alloc_count::{counts, CountingAllocator};
+use sgp_core::alloc_count::CountingAllocator;
 use sgp_core::forward_kinematics::{
     default_guess, forward_kinematics, FkError, FkField, FkWorkspace, Guess, LimbInput, FK_TOLERANCE,
 };
@@ -20,13 +20,9 @@ use sgp_core::status::SolveError;
 use sgp_core::trajectory::load_trajectory;
 use sgp_core::{Platform, Sample, Workspace};
 
-/// sgp's counting allocator: `allocations()` counts this thread's.
+/// sgp's counting allocator: `common::allocations()` counts this thread's.
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-fn allocations() -> u64 {
-    counts().ours
-}
 
 /// The limb inputs of a `*_kin.csv` (columns d1..d6, dot_d1.., ddot_d1..).
 fn limb_inputs(case: &str) -> Vec<LimbInput> {
@@ -470,9 +466,7 @@ fn forward_kinematics_allocates_nothing() {
         assert_eq!(after - before, 0, "{case}: {} allocations", after - before);
     }
     // The counter does count: building a workspace's model allocates (its name).
-    let before = allocations();
-    let model = platform("desk6");
-    assert!(allocations() > before && model.name() == "desk6");
+    assert_allocations_are_counted();
 }
 
 /// Garbage lengths and rates (mostly plausible lengths around the home

@@ -51,6 +51,32 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12
 }
 
+/// Each limb's measured bend `got` is `want` (rad) to rounding, at pose `x`.
+fn assert_bends(x: &[f64; 6], got: &[f64; LIMBS], want: &[f64; LIMBS]) {
+    for i in 0..LIMBS {
+        assert!(close(got[i], want[i]), "{x:?} limb {}: {} vs {}", i + 1, got[i], want[i]);
+    }
+}
+
+/// The limits check of pose `x` (solved at rest) names the first limb whose
+/// bend `want` is over `max` (rad) as its first breach, with `kind`'s bit
+/// alone, or none; returns that limb (0-based).
+fn assert_check(
+    model: &Platform,
+    ws: &mut Workspace,
+    x: &[f64; 6],
+    want: &[f64; LIMBS],
+    max: f64,
+    kind: LimitKind,
+) -> Option<usize> {
+    substructure::solve(model, ws, &Sample::at_rest(0.0, *x)).unwrap();
+    let c = limits::check(model, x, ws.solution());
+    let over = (0..LIMBS).find(|&i| want[i] > max);
+    assert_eq!(c.first.map(|b| b.limb as usize - 1), over, "{x:?}");
+    assert_eq!(c.flags, if over.is_some() { kind.bit() } else { 0 }, "{x:?}");
+    over
+}
+
 #[test]
 fn the_universal_bend_is_measured_against_the_configured_axis() {
     // Tilted towards +x by 45 deg, given with length 2 sqrt(2).
@@ -62,20 +88,8 @@ fn the_universal_bend_is_measured_against_the_configured_axis() {
         let (u, _) = limbs(&model, &x);
         let m = limits::measure(&model, model.limits(), &x);
         let want: [f64; LIMBS] = std::array::from_fn(|i| angle(&u[i], &raw));
-        for i in 0..LIMBS {
-            assert!(
-                close(m.universal_bend[i], want[i]),
-                "{x:?} limb {}: {} vs {}",
-                i + 1,
-                m.universal_bend[i],
-                want[i]
-            );
-        }
-        substructure::solve(&model, &mut ws, &Sample::at_rest(0.0, x)).unwrap();
-        let c = limits::check(&model, &x, ws.solution());
-        let over = (0..LIMBS).find(|&i| want[i] > 0.7);
-        assert_eq!(c.first.map(|b| b.limb as usize - 1), over, "{x:?}");
-        assert_eq!(c.flags, if over.is_some() { LimitKind::UniversalJoint.bit() } else { 0 }, "{x:?}");
+        assert_bends(&x, &m.universal_bend, &want);
+        let over = assert_check(&model, &mut ws, &x, &want, 0.7, LimitKind::UniversalJoint);
         flagged += over.is_some() as usize;
         let default_over = (0..LIMBS).find(|&i| angle(&u[i], &Vector3::z()) > 0.7);
         differ += (default_over != over) as usize;
@@ -95,21 +109,9 @@ fn the_spherical_bend_is_measured_against_the_configured_axis_turned_with_the_pl
         let n = rot * raw;
         let m = limits::measure(&model, model.limits(), &x);
         let want: [f64; LIMBS] = std::array::from_fn(|i| angle(&u[i], &n));
-        for i in 0..LIMBS {
-            assert!(
-                close(m.spherical_bend[i], want[i]),
-                "{x:?} limb {}: {} vs {}",
-                i + 1,
-                m.spherical_bend[i],
-                want[i]
-            );
-            unturned += !close(angle(&u[i], &raw), want[i]) as usize;
-        }
-        substructure::solve(&model, &mut ws, &Sample::at_rest(0.0, x)).unwrap();
-        let c = limits::check(&model, &x, ws.solution());
-        let over = (0..LIMBS).find(|&i| want[i] > 0.9);
-        assert_eq!(c.first.map(|b| b.limb as usize - 1), over, "{x:?}");
-        assert_eq!(c.flags, if over.is_some() { LimitKind::SphericalJoint.bit() } else { 0 }, "{x:?}");
+        assert_bends(&x, &m.spherical_bend, &want);
+        unturned += (0..LIMBS).filter(|&i| !close(angle(&u[i], &raw), want[i])).count();
+        let over = assert_check(&model, &mut ws, &x, &want, 0.9, LimitKind::SphericalJoint);
         flagged += over.is_some() as usize;
         differ += ((0..LIMBS).find(|&i| angle(&u[i], &(rot * Vector3::z())) > 0.9) != over) as usize;
     }

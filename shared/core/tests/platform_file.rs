@@ -63,68 +63,34 @@ fn spec_round_trips() {
     assert_eq!(Platform::new(&desk.spec()).unwrap(), desk);
 }
 
+/// Whether an error is the one a case expects.
+type IsError = fn(&InvalidPlatform) -> bool;
+
+/// Each case: what the file has, what it gets instead, the key the error
+/// names, and the error.
 #[test]
 fn validation_failures_name_key_and_line() {
-    assert!(matches!(invalid("mass = 3.0", "mass = 0.0", "platform.mass"), InvalidPlatform::NonPositiveMass { .. }));
-    assert!(matches!(
-        invalid("cylinder_mass = 0.3", "cylinder_mass = -0.3", "limb.cylinder_mass"),
-        InvalidPlatform::NonPositiveMass { .. }
-    ));
-    assert!(matches!(invalid("gravity = 9.81", "gravity = nan", "gravity"), InvalidPlatform::NonFinite { .. }));
-    assert!(matches!(invalid("gravity = 9.81", "gravity = -9.81", "gravity"), InvalidPlatform::NegativeGravity { .. }));
-    assert!(matches!(
-        invalid("[0.001, 0.014, -0.0007]", "[0.002, 0.014, -0.0007]", "platform.inertia"),
-        InvalidPlatform::InertiaNotSymmetric { row: 0, col: 1, .. }
-    ));
-    assert!(matches!(
-        invalid("[[0.012, 0.001, 0.0005]", "[[-0.012, 0.001, 0.0005]", "platform.inertia"),
-        InvalidPlatform::InertiaNotPositiveDefinite { .. }
-    ));
-    assert!(matches!(
-        invalid(
-            "cylinder_inertia = [0.0004, 0.0003, 2e-05]",
-            "cylinder_inertia = [0.0004, -0.0003, 2e-05]",
-            "limb.cylinder_inertia[1]"
-        ),
-        InvalidPlatform::NegativeMoment { .. }
-    ));
-    assert!(matches!(
-        invalid(
-            "piston_inertia = [0.0002, 0.00025, 1e-05]",
-            "piston_inertia = [0.0002, 0.00025, inf]",
-            "limb.piston_inertia[2]"
-        ),
-        InvalidPlatform::NonFinite { .. }
-    ));
-    assert!(matches!(
-        invalid("cylinder_com = 0.06", "cylinder_com = -0.06", "limb.cylinder_com"),
-        InvalidPlatform::NegativeOffset { .. }
-    ));
-    assert!(matches!(
-        invalid("piston_com = 0.05", "piston_com = -0.05", "limb.piston_com"),
-        InvalidPlatform::NegativeOffset { .. }
-    ));
-    assert!(matches!(
-        invalid("piston_com = 0.05", "piston_com = 0.05\nstroke = [0.3, 0.2]", "limb.stroke"),
-        InvalidPlatform::BadStroke { .. }
-    ));
-    // Joint 2 of the platform list moved onto joint 1.
-    assert!(matches!(
-        invalid(
-            "[0.07219983600624985, 0.06713537016191705, -0.03]",
-            "[0.07219983600624985, -0.07913537016191706, -0.03]",
-            "joints.platform[1]"
-        ),
-        InvalidPlatform::CoincidentJoints { first: 1, second: 2, .. }
-    ));
-    assert!(matches!(
-        invalid(
-            "[0.14815325108927066, 0.023465169756034628, 0.0]",
-            "[0.14815325108927066, nan, 0.0]",
-            "joints.base[1][1]"
-        ),
-        InvalidPlatform::NonFinite { .. }
-    ));
+    #[rustfmt::skip]
+    let cases: [(&str, &str, &str, IsError); 13] = [
+        ("mass = 3.0", "mass = 0.0", "platform.mass", |e| matches!(e, InvalidPlatform::NonPositiveMass { .. })),
+        ("cylinder_mass = 0.3", "cylinder_mass = -0.3", "limb.cylinder_mass", |e| matches!(e, InvalidPlatform::NonPositiveMass { .. })),
+        ("gravity = 9.81", "gravity = nan", "gravity", |e| matches!(e, InvalidPlatform::NonFinite { .. })),
+        ("gravity = 9.81", "gravity = -9.81", "gravity", |e| matches!(e, InvalidPlatform::NegativeGravity { .. })),
+        ("[0.001, 0.014, -0.0007]", "[0.002, 0.014, -0.0007]", "platform.inertia", |e| matches!(e, InvalidPlatform::InertiaNotSymmetric { row: 0, col: 1, .. })),
+        ("[[0.012, 0.001, 0.0005]", "[[-0.012, 0.001, 0.0005]", "platform.inertia", |e| matches!(e, InvalidPlatform::InertiaNotPositiveDefinite { .. })),
+        ("cylinder_inertia = [0.0004, 0.0003, 2e-05]", "cylinder_inertia = [0.0004, -0.0003, 2e-05]", "limb.cylinder_inertia[1]", |e| matches!(e, InvalidPlatform::NegativeMoment { .. })),
+        ("piston_inertia = [0.0002, 0.00025, 1e-05]", "piston_inertia = [0.0002, 0.00025, inf]", "limb.piston_inertia[2]", |e| matches!(e, InvalidPlatform::NonFinite { .. })),
+        ("cylinder_com = 0.06", "cylinder_com = -0.06", "limb.cylinder_com", |e| matches!(e, InvalidPlatform::NegativeOffset { .. })),
+        ("piston_com = 0.05", "piston_com = -0.05", "limb.piston_com", |e| matches!(e, InvalidPlatform::NegativeOffset { .. })),
+        ("piston_com = 0.05", "piston_com = 0.05\nstroke = [0.3, 0.2]", "limb.stroke", |e| matches!(e, InvalidPlatform::BadStroke { .. })),
+        // Joint 2 of the platform list moved onto joint 1.
+        ("[0.07219983600624985, 0.06713537016191705, -0.03]", "[0.07219983600624985, -0.07913537016191706, -0.03]", "joints.platform[1]", |e| matches!(e, InvalidPlatform::CoincidentJoints { first: 1, second: 2, .. })),
+        ("[0.14815325108927066, 0.023465169756034628, 0.0]", "[0.14815325108927066, nan, 0.0]", "joints.base[1][1]", |e| matches!(e, InvalidPlatform::NonFinite { .. })),
+    ];
+    for (from, to, key, expected) in cases {
+        let e = invalid(from, to, key);
+        assert!(expected(&e), "{key}: {e:?}");
+    }
 }
 
 #[test]

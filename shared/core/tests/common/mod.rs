@@ -12,6 +12,20 @@ use sgp_core::platform_file::load_platform_file;
 use sgp_core::trajectory::load_trajectory;
 use sgp_core::{Platform, Sample};
 
+/// This thread's allocations so far, as sgp's counting allocator counts
+/// them (a test file that counts installs it as its `#[global_allocator]`).
+pub fn allocations() -> u64 {
+    sgp_core::alloc_count::counts().ours
+}
+
+/// The counter counts in this test binary, so that an "allocates nothing"
+/// test of it can fail: loading a model allocates (its name).
+pub fn assert_allocations_are_counted() {
+    let before = allocations();
+    let model = platform("desk6");
+    assert!(allocations() > before && model.name() == "desk6", "the counting allocator is not installed");
+}
+
 /// The reference cases: (name, platform file).
 pub const CASES: [(&str, &str); 10] = [
     ("case1", "tsai2000"),
