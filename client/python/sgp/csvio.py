@@ -177,7 +177,7 @@ def read_trajectory(f: IO[str], origin: str) -> Iterator[Sample]:
             if not fields or fields == [""]:
                 continue  # blank line
             if len(fields) != width:
-                raise TrajectoryError(f"{origin}:{line}: expected {width} fields, found {len(fields)}")
+                raise TrajectoryError(f"{origin}:{line}: expected {width} fields (as the header), found {len(fields)}")
             row: list[float] = []
             for name, text in zip(TRAJECTORY_HEADER, fields):
                 v = parse_f64(text)

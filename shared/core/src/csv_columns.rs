@@ -96,6 +96,29 @@ pub enum ColumnError {
         /// 1-based position of its second appearance.
         second: usize,
     },
+    /// A row's field count or a field (the one [`RowError`] of sgp's CSV readers).
+    #[error(transparent)]
+    Row(#[from] RowError),
+    /// The text is not valid UTF-8.
+    #[error("{path}:{line}: malformed CSV: invalid UTF-8")]
+    Malformed {
+        /// File path.
+        path: String,
+        /// 1-based line.
+        line: u64,
+    },
+    /// The file has a header but no rows.
+    #[error("{path}: no rows after the header")]
+    NoRows {
+        /// File path.
+        path: String,
+    },
+}
+
+/// A row that a CSV reader of sgp's inputs (this module's [`read_columns`],
+/// `trajectory::read_trajectory`) cannot read: the same words for both.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RowError {
     /// A row has another number of fields than the header.
     #[error("{path}:{line}: expected {expected} fields (as the header), found {found}")]
     FieldCount {
@@ -120,20 +143,22 @@ pub enum ColumnError {
         /// The text found (at most 40 characters).
         text: String,
     },
-    /// The text is not valid UTF-8.
-    #[error("{path}:{line}: malformed CSV: invalid UTF-8")]
-    Malformed {
-        /// File path.
-        path: String,
-        /// 1-based line.
-        line: u64,
-    },
-    /// The file has a header but no rows.
-    #[error("{path}: no rows after the header")]
-    NoRows {
-        /// File path.
-        path: String,
-    },
+}
+
+/// `text` (a trimmed field of column `field` on 1-based line `line` of
+/// the file `path` names) as a number; `nan` and `inf` are numbers.
+pub(crate) fn number(
+    text: &str,
+    path: impl FnOnce() -> String,
+    line: u64,
+    field: &'static str,
+) -> Result<f64, RowError> {
+    text.parse::<f64>().map_err(|_| RowError::NotANumber {
+        path: path(),
+        line,
+        field,
+        text: text.chars().take(40).collect(),
+    })
 }
 
 /// The lines of a CSV text with their physical numbers, CRLF endings taken
@@ -229,17 +254,11 @@ pub fn read_columns<R: std::io::Read>(reader: R, origin: &str, spec: &ColumnSpec
         }
         let fields: Vec<&str> = text.split(',').map(str::trim).collect();
         if fields.len() != names.len() {
-            return Err(ColumnError::FieldCount { path: path(), line, expected: names.len(), found: fields.len() });
+            return Err(RowError::FieldCount { path: path(), line, expected: names.len(), found: fields.len() }.into());
         }
         let mut values = Vec::with_capacity(wanted.len());
         for &(j, field) in &wanted {
-            let v = fields[j].parse::<f64>().map_err(|_| ColumnError::NotANumber {
-                path: path(),
-                line,
-                field,
-                text: fields[j].chars().take(40).collect(),
-            })?;
-            values.push(v);
+            values.push(number(fields[j], path, line, field)?);
         }
         rows.push((line, values));
     }

@@ -5,6 +5,8 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
+use crate::csv_columns::RowError;
+
 /// Coordinates of a sample, in CSV column order after `t`.
 pub const POSE_NAMES: [&str; 6] = ["x", "y", "z", "phi_x", "phi_y", "phi_z"];
 
@@ -208,30 +210,10 @@ pub enum TrajectoryError {
         /// What it should have.
         expected: &'static str,
     },
-    /// A row has the wrong number of fields.
-    #[error("{path}:{line}: expected {expected} fields, found {found}")]
-    FieldCount {
-        /// File path.
-        path: String,
-        /// 1-based line.
-        line: u64,
-        /// Fields in the header (19, or more with extra columns after them).
-        expected: usize,
-        /// How many it has.
-        found: usize,
-    },
-    /// A field is not a number.
-    #[error("{path}:{line}: field `{field}` = `{text}` is not a number")]
-    NotANumber {
-        /// File path.
-        path: String,
-        /// 1-based line.
-        line: u64,
-        /// Column name.
-        field: &'static str,
-        /// The text found.
-        text: String,
-    },
+    /// A row's field count (the header's: 19, or more with extra columns
+    /// after them) or a field.
+    #[error(transparent)]
+    Row(#[from] RowError),
     /// The text is not a CSV of numbers (invalid UTF-8).
     #[error("{path}:{line}: malformed CSV: {message}")]
     Malformed {
@@ -258,7 +240,7 @@ pub enum TrajectoryError {
 /// rather than the reader refusing the file. Fields are plain numbers (the
 /// reference format has no quoting).
 pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<Sample>, TrajectoryError> {
-    use crate::csv_columns::{CsvLines, LineError};
+    use crate::csv_columns::{number, CsvLines, LineError};
     let path = || origin.to_string();
     let mut lines = CsvLines::new(reader);
     let mut next_line = || match lines.next_line() {
@@ -293,16 +275,10 @@ pub fn read_trajectory<R: std::io::Read>(reader: R, origin: &str) -> Result<Vec<
             if k >= 19 {
                 continue;
             }
-            let field = field.trim();
-            row[k] = field.parse::<f64>().map_err(|_| TrajectoryError::NotANumber {
-                path: path(),
-                line,
-                field: TRAJECTORY_HEADER[k],
-                text: field.chars().take(40).collect(),
-            })?;
+            row[k] = number(field.trim(), path, line, TRAJECTORY_HEADER[k])?;
         }
         if count != width {
-            return Err(TrajectoryError::FieldCount { path: path(), line, expected: width, found: count });
+            return Err(RowError::FieldCount { path: path(), line, expected: width, found: count }.into());
         }
         samples.push(Sample::from_row(&row));
     }
@@ -367,7 +343,10 @@ mod tests {
             let text =
                 [TRAJECTORY_HEADER.join(","), good.clone(), String::new(), good.clone(), bad.join(",")].join(eol) + eol;
             let e = read_trajectory(text.as_bytes(), "f.csv").unwrap_err();
-            assert!(matches!(e, TrajectoryError::NotANumber { line: 5, field: "y", .. }), "{eol:?}: {e}");
+            assert!(
+                matches!(e, TrajectoryError::Row(RowError::NotANumber { line: 5, field: "y", .. })),
+                "{eol:?}: {e}"
+            );
         }
     }
 
@@ -382,7 +361,10 @@ mod tests {
         assert_eq!(read_trajectory(wider.as_bytes(), "mem").unwrap(), samples);
         let short = wider.replacen(",ok\n", "\n", 1);
         let e = read_trajectory(short.as_bytes(), "f.csv").unwrap_err();
-        assert!(matches!(e, TrajectoryError::FieldCount { line: 2, expected: 20, found: 19, .. }), "{e}");
+        assert!(
+            matches!(e, TrajectoryError::Row(RowError::FieldCount { line: 2, expected: 20, found: 19, .. })),
+            "{e}"
+        );
     }
 
     #[test]
@@ -395,7 +377,7 @@ mod tests {
         text += &bad.join(",");
         text += "\n";
         let e = read_trajectory(text.as_bytes(), "f.csv").unwrap_err();
-        assert!(matches!(e, TrajectoryError::NotANumber { line: 3, field: "phi_y", .. }), "{e}");
+        assert!(matches!(e, TrajectoryError::Row(RowError::NotANumber { line: 3, field: "phi_y", .. })), "{e}");
         assert_eq!(e.to_string(), "f.csv:3: field `phi_y` = `abc` is not a number");
     }
 }
