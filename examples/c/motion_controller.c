@@ -92,6 +92,30 @@ static void dump_answer(FILE *f, long cycle, size_t j, const sgp_sample_out *o) 
   fputc('\n', f);
 }
 
+/* A named value of a flag. */
+typedef struct {
+  const char *name;
+  uint32_t code;
+} choice_t;
+
+static const choice_t KINDS[] = {{"inverse", SGP_KIND_INVERSE}, {"forward", SGP_KIND_FORWARD}, {"fk", SGP_KIND_FK}};
+static const choice_t WAITS[] = {{"spin", SGP_WAIT_SPIN}, {"hybrid", SGP_WAIT_HYBRID}, {"event", SGP_WAIT_EVENT}};
+
+/* `*out` = the code of the one of the `n` `choices` named `v` (returns 0),
+ * or an error naming `flag` and the choices (returns -1). */
+static int choose(const char *flag, const char *v, const choice_t *choices, size_t n, uint32_t *out) {
+  for (size_t k = 0; k < n; ++k) {
+    if (strcmp(v, choices[k].name) == 0) {
+      *out = choices[k].code;
+      return 0;
+    }
+  }
+  fprintf(stderr, "error: %s %s: not", flag, v);
+  for (size_t k = 0; k < n; ++k) fprintf(stderr, "%s %s", k == 0 ? "" : k + 1 < n ? "," : " or", choices[k].name);
+  fputc('\n', stderr);
+  return -1;
+}
+
 static int parse_args(int argc, char **argv, args_t *a) {
   *a = (args_t){"sgp/inverse-dynamics", "tsai2000", NULL, 1, SGP_KIND_INVERSE, 1, 1000.0, 2000, SGP_WAIT_HYBRID,
                 1000, 0};
@@ -119,16 +143,7 @@ static int parse_args(int argc, char **argv, args_t *a) {
     } else if (strcmp(flag, "--case") == 0) {
       a->case_number = (unsigned)strtoul(v, NULL, 10);
     } else if (strcmp(flag, "--kind") == 0) {
-      if (strcmp(v, "inverse") == 0) {
-        a->kind = SGP_KIND_INVERSE;
-      } else if (strcmp(v, "forward") == 0) {
-        a->kind = SGP_KIND_FORWARD;
-      } else if (strcmp(v, "fk") == 0) {
-        a->kind = SGP_KIND_FK;
-      } else {
-        fprintf(stderr, "error: --kind %s: not inverse, forward or fk\n", v);
-        return -1;
-      }
+      if (choose(flag, v, KINDS, 3, &a->kind) != 0) return -1;
     } else if (strcmp(flag, "--window") == 0) {
       a->window = (size_t)strtoul(v, NULL, 10);
     } else if (strcmp(flag, "--rate") == 0) {
@@ -138,16 +153,7 @@ static int parse_args(int argc, char **argv, args_t *a) {
     } else if (strcmp(flag, "--timeout-ms") == 0) {
       a->timeout_ms = strtol(v, NULL, 10);
     } else if (strcmp(flag, "--wait") == 0) {
-      if (strcmp(v, "spin") == 0) {
-        a->wait = SGP_WAIT_SPIN;
-      } else if (strcmp(v, "hybrid") == 0) {
-        a->wait = SGP_WAIT_HYBRID;
-      } else if (strcmp(v, "event") == 0) {
-        a->wait = SGP_WAIT_EVENT;
-      } else {
-        fprintf(stderr, "error: --wait %s: not spin, hybrid or event\n", v);
-        return -1;
-      }
+      if (choose(flag, v, WAITS, 3, &a->wait) != 0) return -1;
     } else {
       fprintf(stderr, "error: unknown argument %s\n%s", flag, USAGE);
       return -1;

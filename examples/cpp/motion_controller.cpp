@@ -21,6 +21,7 @@
 #include <cstring>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "sgp.hpp"
@@ -88,6 +89,27 @@ void dump_answer(std::FILE* f, long cycle, std::size_t j, const sgp::SampleOut& 
   std::fputc('\n', f);
 }
 
+const std::pair<const char*, sgp_kind> kKinds[] = {
+    {"inverse", SGP_KIND_INVERSE}, {"forward", SGP_KIND_FORWARD}, {"fk", SGP_KIND_FK}};
+const std::pair<const char*, std::uint32_t> kWaits[] = {
+    {"spin", SGP_WAIT_SPIN}, {"hybrid", SGP_WAIT_HYBRID}, {"event", SGP_WAIT_EVENT}};
+
+// `out` = the value of the one of `choices` named `v` (true), or an error
+// naming `flag` and the choices (false).
+template <typename T, std::size_t N>
+bool choose(const std::string& flag, const std::string& v, const std::pair<const char*, T> (&choices)[N], T& out) {
+  for (const auto& [name, value] : choices) {
+    if (v == name) {
+      out = value;
+      return true;
+    }
+  }
+  std::string names;
+  for (std::size_t k = 0; k < N; ++k) names += std::string(k == 0 ? "" : k + 1 < N ? ", " : " or ") + choices[k].first;
+  std::fprintf(stderr, "error: %s %s: not %s\n", flag.c_str(), v.c_str(), names.c_str());
+  return false;
+}
+
 bool parse_args(int argc, char** argv, Args& a) {
   for (int i = 1; i < argc; ++i) {
     std::string flag = argv[i];
@@ -109,16 +131,7 @@ bool parse_args(int argc, char** argv, Args& a) {
     } else if (flag == "--case") {
       a.case_number = static_cast<unsigned>(std::stoul(v));
     } else if (flag == "--kind") {
-      if (v == "inverse") {
-        a.kind = SGP_KIND_INVERSE;
-      } else if (v == "forward") {
-        a.kind = SGP_KIND_FORWARD;
-      } else if (v == "fk") {
-        a.kind = SGP_KIND_FK;
-      } else {
-        std::fprintf(stderr, "error: --kind %s: not inverse, forward or fk\n", v.c_str());
-        return false;
-      }
+      if (!choose(flag, v, kKinds, a.kind)) return false;
     } else if (flag == "--rate") {
       a.rate = std::stod(v);
     } else if (flag == "--cycles") {
@@ -126,16 +139,7 @@ bool parse_args(int argc, char** argv, Args& a) {
     } else if (flag == "--timeout-ms") {
       a.timeout_ms = std::stol(v);
     } else if (flag == "--wait") {
-      if (v == "spin") {
-        a.wait = SGP_WAIT_SPIN;
-      } else if (v == "hybrid") {
-        a.wait = SGP_WAIT_HYBRID;
-      } else if (v == "event") {
-        a.wait = SGP_WAIT_EVENT;
-      } else {
-        std::fprintf(stderr, "error: --wait %s: not spin, hybrid or event\n", v.c_str());
-        return false;
-      }
+      if (!choose(flag, v, kWaits, a.wait)) return false;
     } else {
       std::fprintf(stderr, "error: unknown argument %s\n", flag.c_str());
       return false;

@@ -310,10 +310,19 @@ pub(crate) fn guard(body: impl FnOnce() -> Outcome) -> sgp_result {
     }
 }
 
-/// Runs a `void` entry point's body (the `_free` functions), catching any panic.
-pub(crate) fn guard_void(body: impl FnOnce()) {
+/// The body of the `_free` functions: drops what this library made by
+/// `Box::into_raw` (NULL: nothing), catching any panic of its `Drop`.
+///
+/// # Safety
+/// `p` must be NULL or made by `Box::into_raw` in this library, not freed
+/// before, and not in use by another thread.
+pub(crate) unsafe fn free_boxed<T>(p: *mut T) {
+    if p.is_null() {
+        return;
+    }
     let _ = guard(|| {
-        body();
+        // SAFETY: made by Box::into_raw in this library, freed once (the caller's contract).
+        drop(unsafe { Box::from_raw(p) });
         Ok(())
     });
 }

@@ -7,7 +7,7 @@ use std::ffi::c_char;
 use sgp_core::platform_file::{load_platform, load_platform_file, parse_platform, preset, PlatformError, PRESETS};
 use sgp_core::Platform;
 
-use crate::error::{borrow, c_str, copy_out, fail, guard, guard_void, put, sgp_result, slice_mut, Failure};
+use crate::error::{borrow, c_str, copy_out, fail, free_boxed, guard, put, sgp_result, slice_mut, Failure};
 use crate::types::SGP_HASH_LEN;
 
 /// A validated platform model. Opaque; made by `sgp_model_from_file`,
@@ -144,11 +144,8 @@ pub unsafe extern "C" fn sgp_model_load(arg: *const c_char, out: *mut *mut sgp_m
 /// not in use by another thread.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_model_free(model: *mut sgp_model) {
-    if model.is_null() {
-        return;
-    }
-    // SAFETY: made by Box::into_raw in this library, freed once (the caller's contract).
-    guard_void(|| drop(unsafe { Box::from_raw(model) }));
+    // SAFETY: forwarded from the caller's contract.
+    unsafe { free_boxed(model) }
 }
 
 /// The model's name, copied into `buf` (NUL-terminated, cut to `len - 1`

@@ -7,7 +7,7 @@
 use sgp_core::path::{Path, PathError};
 use sgp_core::{Case, Sample};
 
-use crate::error::{fail, guard, guard_void, put, sgp_result, slice, Failure};
+use crate::error::{fail, free_boxed, guard, put, sgp_result, slice, Failure};
 use crate::model::reset_out;
 
 /// One instant of a motion: t, the pose, its rates and accelerations
@@ -200,9 +200,6 @@ pub unsafe extern "C" fn sgp_path_range(path: *const sgp_path, start: *mut f64, 
 /// not in use by another thread.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_path_free(path: *mut sgp_path) {
-    if path.is_null() {
-        return;
-    }
-    // SAFETY: made by Box::into_raw in this library, freed once (the caller's contract).
-    guard_void(|| drop(unsafe { Box::from_raw(path) }));
+    // SAFETY: forwarded from the caller's contract.
+    unsafe { free_boxed(path) }
 }

@@ -15,7 +15,7 @@ use sgp_core::retime::{
 };
 use sgp_core::{Platform, Sample, SolveError};
 
-use crate::error::{borrow, borrow_mut, fail, guard, guard_void, put, sgp_result, slice, slice_mut, Failure, Outcome};
+use crate::error::{borrow, borrow_mut, fail, free_boxed, guard, put, sgp_result, slice, slice_mut, Failure, Outcome};
 use crate::model::{reset_out, sgp_model};
 use crate::path::{path_failure, sgp_motion_sample, sgp_path};
 
@@ -370,11 +370,8 @@ pub unsafe extern "C" fn sgp_retime_new(model: *const sgp_model, grid: usize, ou
 /// before, and not in use by another thread.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_retime_free(rt: *mut sgp_retime) {
-    if rt.is_null() {
-        return;
-    }
-    // SAFETY: made by Box::into_raw in this library, freed once (the caller's contract).
-    guard_void(|| drop(unsafe { Box::from_raw(rt) }));
+    // SAFETY: forwarded from the caller's contract.
+    unsafe { free_boxed(rt) }
 }
 
 /// The model's own limits (its `[limits]` table's force range and speed

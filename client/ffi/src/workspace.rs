@@ -9,7 +9,7 @@
 use sgp_ipc::handler::{handle_into, Physics};
 use sgp_ipc::wire::{header_problem, Kind, RequestHeader};
 
-use crate::error::{borrow, borrow_mut, fail, guard, guard_void, put, sgp_result, slice, slice_mut, Failure, Outcome};
+use crate::error::{borrow, borrow_mut, fail, free_boxed, guard, put, sgp_result, slice, slice_mut, Failure, Outcome};
 use crate::model::{reset_out, sgp_model};
 use crate::types::{sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, AsWire, SGP_WINDOW};
 
@@ -123,11 +123,8 @@ pub unsafe extern "C" fn sgp_workspace_new(model: *const sgp_model, out: *mut *m
 /// and not in use by another thread.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_workspace_free(ws: *mut sgp_workspace) {
-    if ws.is_null() {
-        return;
-    }
-    // SAFETY: made by Box::into_raw in this library, freed once (the caller's contract).
-    guard_void(|| drop(unsafe { Box::from_raw(ws) }));
+    // SAFETY: forwarded from the caller's contract.
+    unsafe { free_boxed(ws) }
 }
 
 /// Answers one request in this thread: `n` (1 to `SGP_WINDOW`) samples of
