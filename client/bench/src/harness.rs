@@ -21,6 +21,7 @@ use sgp_ipc::wire::{Kind, RequestHeader, SampleIn};
 use sgp_client::client::{CallError, Client, WaitError};
 use sgp_client::counts::RunCounts;
 
+use super::budget::format_duration;
 use super::series::{monotonic_ns, Series};
 use sgp_client::pacing::Pacer;
 use sgp_client::pacing::Pacing;
@@ -68,6 +69,25 @@ pub enum Amount {
     Requests(u64),
     /// For this long.
     Time(Duration),
+}
+
+impl Amount {
+    /// In words, for the report and the plot's title: "N requests" or the duration.
+    pub fn words(self) -> String {
+        match self {
+            Amount::Requests(k) => format!("{k} requests"),
+            Amount::Time(d) => format_duration(d),
+        }
+    }
+}
+
+/// A run's pacing in words: "closed loop", or its rate with `per` after it
+/// (" per client").
+pub fn pacing_words(pacing: &Pacing, per: &str) -> String {
+    match pacing {
+        Pacing::ClosedLoop => "closed loop".to_string(),
+        Pacing::Rate { hz, .. } => format!("{hz} Hz{per}"),
+    }
 }
 
 /// What one client counted for one target: the [`RunCounts`] every run

@@ -57,7 +57,7 @@ use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
 pub use args::{BenchArgs, BenchConfig};
 use budget::{broken_message, format_duration};
 use error::RunError;
-use harness::{Amount, LoopConfig, Target};
+use harness::{pacing_words, Amount, LoopConfig, Target};
 use report::{Context, Outcome};
 use result::ClientResult;
 use scrape::Scraper;
@@ -398,14 +398,7 @@ fn title(cfg: &BenchConfig, raw_service: Option<&str>, metrics: Option<std::net:
     if let Some(r) = raw_service {
         s += &format!("{} raw (sgpd --echo) `{r}`", if cfg.targets.len() > 1 { "," } else { "" });
     }
-    let pacing = match cfg.pacing {
-        Pacing::ClosedLoop => "closed loop".to_string(),
-        Pacing::Rate { hz, .. } => format!("{hz} Hz"),
-    };
-    let amount = match cfg.amount {
-        Amount::Requests(k) => format!("{k} requests"),
-        Amount::Time(d) => format_duration(d),
-    };
+    let (pacing, amount) = (pacing_words(&cfg.pacing, ""), cfg.amount.words());
     s += &format!(
         "\n{} requests of {} sample{} (platform {}); {} client{}, {pacing}, wait {}, {amount} per client and target in {} block{} (+{} warm-up requests each), case {}",
         cfg.kind.name(),

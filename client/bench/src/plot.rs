@@ -10,11 +10,8 @@ use hdrhistogram::Histogram;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use sgp_client::pacing::Pacing;
-
 use super::args::BenchConfig;
-use super::budget::format_duration;
-use super::harness::{Amount, Target};
+use super::harness::{pacing_words, Target};
 use super::report::Outcome;
 use super::series::Series;
 use sgp_plot::{draw_legend, mesh_style, titled, width, write_figure, Figure, LegendEntry, PlotError, PALETTE};
@@ -125,14 +122,7 @@ pub fn title(cfg: &BenchConfig) -> String {
             Target::Raw => "raw iceoryx2 (sgpd --echo)",
         })
         .collect();
-    let pacing = match cfg.pacing {
-        Pacing::ClosedLoop => "closed loop".to_string(),
-        Pacing::Rate { hz, .. } => format!("{hz} Hz per client"),
-    };
-    let amount = match cfg.amount {
-        Amount::Requests(k) => format!("{k} requests"),
-        Amount::Time(d) => format_duration(d),
-    };
+    let (pacing, amount) = (pacing_words(&cfg.pacing, " per client"), cfg.amount.words());
     format!(
         "sgp bench: {}, {} client{}, {pacing}, wait {}, {amount} per client and target, case {}",
         targets.join(" vs "),
@@ -172,15 +162,9 @@ where
             }
         }
     }
-    let pts = || curves.iter().flat_map(|c| c.segments.iter().flatten());
-    let x_max = pts().map(|p| p.0).fold(100.0, f64::max) * 1.5;
-    let (y_lo, y_hi) = pts().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
-    let (y_lo, y_hi) = if y_lo.is_finite() { (y_lo / 1.5, y_hi * 1.5) } else { (0.1, 10.0) };
-    let mut chart = ChartBuilder::on(&upper)
-        .margin(12 * s)
-        .x_label_area_size(40 * s)
-        .y_label_area_size(60 * s)
-        .caption("percentile distribution", ("sans-serif", 16 * s))
+    let x_max = curves.iter().flat_map(|c| c.segments.iter().flatten()).map(|p| p.0).fold(100.0, f64::max) * 1.5;
+    let (y_lo, y_hi) = latency_span(&curves);
+    let mut chart = panel(&upper, "percentile distribution", s)
         .build_cartesian_2d((1.0..x_max).log_scale(), (y_lo..y_hi.max(y_lo * 2.0)).log_scale())
         .map_err(e)?;
     mesh_style(&mut chart.configure_mesh(), s, 13, 15)
@@ -205,15 +189,10 @@ where
         let mean = over_time(s, |b| b.sum_ns as f64 / b.count as f64);
         lines.push(curve(format!("{} mean", t.name()), color(*t, 1), 1.0, mean));
     }
-    let pts = || lines.iter().flat_map(|l| l.segments.iter().flatten());
-    let t_max = pts().map(|p| p.0).fold(0.0, f64::max).max(1e-3) * 1.02;
-    let (y_lo, y_hi) = pts().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
-    let (y_lo, y_hi) = if y_lo.is_finite() { (y_lo / 1.5, y_hi * 1.5) } else { (0.1, 10.0) };
-    let mut chart = ChartBuilder::on(&lower)
-        .margin(12 * s)
-        .x_label_area_size(40 * s)
-        .y_label_area_size(60 * s)
-        .caption("latency over time", ("sans-serif", 16 * s))
+    let t_max =
+        lines.iter().flat_map(|l| l.segments.iter().flatten()).map(|p| p.0).fold(0.0, f64::max).max(1e-3) * 1.02;
+    let (y_lo, y_hi) = latency_span(&lines);
+    let mut chart = panel(&lower, "latency over time", s)
         .build_cartesian_2d(0.0..t_max, (y_lo..y_hi.max(y_lo * 2.0)).log_scale())
         .map_err(e)?;
     mesh_style(&mut chart.configure_mesh(), s, 13, 15)
@@ -225,6 +204,25 @@ where
     let entries = draw_curves(&mut chart, lines, s).map_err(e)?;
     draw_legend(&lower_legend, 40, &entries, s).map_err(e)?;
     root.present().map_err(e)
+}
+
+/// A chart of the figure on `area` with its margins and `caption`, at scale `s`.
+fn panel<'a, DB: DrawingBackend>(area: &'a DrawingArea<DB, Shift>, caption: &str, s: u32) -> ChartBuilder<'a, 'a, DB> {
+    let mut builder = ChartBuilder::on(area);
+    builder.margin(12 * s).x_label_area_size(40 * s).y_label_area_size(60 * s).caption(caption, ("sans-serif", 16 * s));
+    builder
+}
+
+/// The latency axis (us, log scale) of `curves`: their smallest and largest
+/// latency with a margin of 1.5x, or 0.1..10 when they have no point.
+fn latency_span(curves: &[Curve]) -> (f64, f64) {
+    let points = curves.iter().flat_map(|c| c.segments.iter().flatten());
+    let (lo, hi) = points.fold((f64::INFINITY, 0.0f64), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
+    if lo.is_finite() {
+        (lo / 1.5, hi * 1.5)
+    } else {
+        (0.1, 10.0)
+    }
 }
 
 /// The figure of a bench run: its title and its outcome.

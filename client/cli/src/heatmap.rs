@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use sgp_core::reach::{Cell, Reach};
 
-use sgp_plot::{mesh_style_f64, titled, width, Figure};
+use sgp_plot::{mesh_style_f64, titled, width, Figure, PALETTE};
 
 /// The colour bands of the reachable cells' condition numbers.
 pub const BANDS: usize = 8;
@@ -37,9 +37,10 @@ fn class_color(r: Reach) -> RGBColor {
         Reach::Reachable => VIRIDIS[0],
         Reach::OutOfStroke => RGBColor(0xC8, 0xC8, 0xC8),
         Reach::NearSingular => RGBColor(0x8B, 0x00, 0x00),
-        Reach::JointLimit => RGBColor(0xE6, 0x9F, 0x00),
-        Reach::Collision => RGBColor(0xCC, 0x79, 0xA7),
-        Reach::ForceLimit => RGBColor(0xD5, 0x5E, 0x00),
+        // The series palette's orange, reddish purple and vermillion.
+        Reach::JointLimit => PALETTE[5],
+        Reach::Collision => PALETTE[3],
+        Reach::ForceLimit => PALETTE[1],
         Reach::Infeasible => RGBColor(0xF2, 0xF2, 0xF2),
     }
 }

@@ -148,6 +148,30 @@ fn ctype(f: &Field) -> String {
     }
 }
 
+/// A Python dict `name` of `code: "label"` items after the comment line
+/// `comment`, and a blank line.
+fn py_names<L: std::fmt::Display>(s: &mut String, comment: &str, name: &str, items: impl Iterator<Item = (u32, L)>) {
+    let _ = writeln!(s, "# {comment}");
+    let _ = writeln!(s, "{name} = {{");
+    for (code, label) in items {
+        let _ = writeln!(s, "    {code}: \"{label}\",");
+    }
+    let _ = writeln!(s, "}}");
+    let _ = writeln!(s);
+}
+
+/// A Python `enum.IntEnum` class `class` (two blank lines before it) with
+/// the docstring `doc` and a member NAME = code per item.
+fn py_int_enum<'a>(s: &mut String, class: &str, doc: &str, items: impl Iterator<Item = (&'a str, u32)>) {
+    let _ = writeln!(s);
+    let _ = writeln!(s, "class {class}(enum.IntEnum):");
+    let _ = writeln!(s, "    \"\"\"{doc}\"\"\"");
+    let _ = writeln!(s);
+    for (name, code) in items {
+        let _ = writeln!(s, "    {} = {code}", name.to_ascii_uppercase());
+    }
+}
+
 /// The Python module.
 pub fn python() -> String {
     let mut s = String::new();
@@ -176,13 +200,12 @@ pub fn python() -> String {
     let _ = writeln!(s, "CUE_D = {}", cue_slot::D);
     let _ = writeln!(s, "CUE_F_D = {}", cue_slot::F_D);
     let _ = writeln!(s, "CUE_OMEGA_D = {}", cue_slot::OMEGA_D);
-    let _ = writeln!(s, "# Kind cue: SampleOut.iterations bits (what the cueing did): value (1 << bit) -> name.");
-    let _ = writeln!(s, "CUE_FLAG_NAMES = {{");
-    for b in CUE_FLAG_BITS {
-        let _ = writeln!(s, "    {b}: \"{}\",", CueFlags(b).name());
-    }
-    let _ = writeln!(s, "}}");
-    let _ = writeln!(s);
+    py_names(
+        &mut s,
+        "Kind cue: SampleOut.iterations bits (what the cueing did): value (1 << bit) -> name.",
+        "CUE_FLAG_NAMES",
+        CUE_FLAG_BITS.iter().map(|&b| (b, CueFlags(b).name())),
+    );
     let _ = writeln!(s, "# Builder settings a client passes when it opens the service (never the limits).");
     let _ = writeln!(s, "ENABLE_FIRE_AND_FORGET_REQUESTS = False");
     let _ = writeln!(s, "ENABLE_SAFE_OVERFLOW_FOR_REQUESTS = True");
@@ -197,30 +220,24 @@ pub fn python() -> String {
     let _ = writeln!(s, "SERVES_PHYSICS = \"{}\"", attributes::SERVES_PHYSICS);
     let _ = writeln!(s, "SERVES_ECHO = \"{}\"", attributes::SERVES_ECHO);
     let _ = writeln!(s);
-    let _ = writeln!(
-        s,
-        "# SampleOut.warnings bits (design limits broken by an ok inverse answer): value (1 << bit) -> name."
+    py_names(
+        &mut s,
+        "SampleOut.warnings bits (design limits broken by an ok inverse answer): value (1 << bit) -> name.",
+        "WARNING_NAMES",
+        LimitKind::ALL.iter().map(|k| (k.bit(), k.name())),
     );
-    let _ = writeln!(s, "WARNING_NAMES = {{");
-    for k in LimitKind::ALL {
-        let _ = writeln!(s, "    {}: \"{}\",", k.bit(), k.name());
-    }
-    let _ = writeln!(s, "}}");
-    let _ = writeln!(s);
-    let _ = writeln!(s, "# Status codes: code -> name.");
-    let _ = writeln!(s, "STATUS_NAMES = {{");
-    for st in Status::ALL {
-        let _ = writeln!(s, "    {}: \"{}\",", st.code(), st.name());
-    }
-    let _ = writeln!(s, "}}");
-    let _ = writeln!(s);
-    let _ = writeln!(s);
-    let _ = writeln!(s, "class Status(enum.IntEnum):");
-    let _ = writeln!(s, "    \"\"\"Status codes (docs/wire.md); `label` and `str()` give the name (`ok`, ...).\"\"\"");
-    let _ = writeln!(s);
-    for st in Status::ALL {
-        let _ = writeln!(s, "    {} = {}", st.name().to_ascii_uppercase(), st.code());
-    }
+    py_names(
+        &mut s,
+        "Status codes: code -> name.",
+        "STATUS_NAMES",
+        Status::ALL.iter().map(|st| (st.code(), st.name())),
+    );
+    py_int_enum(
+        &mut s,
+        "Status",
+        "Status codes (docs/wire.md); `label` and `str()` give the name (`ok`, ...).",
+        Status::ALL.iter().map(|st| (st.name(), st.code())),
+    );
     let _ = writeln!(s);
     let _ = writeln!(s, "    @property");
     let _ = writeln!(s, "    def label(self) -> str:");
@@ -240,13 +257,12 @@ pub fn python() -> String {
     let _ = writeln!(s, "            return format(int(self), spec)");
     let _ = writeln!(s, "        return format(str(self), spec)");
     let _ = writeln!(s);
-    let _ = writeln!(s);
-    let _ = writeln!(s, "class Kind(enum.IntEnum):");
-    let _ = writeln!(s, "    \"\"\"Request kinds (docs/wire.md): the header's `kind`.\"\"\"");
-    let _ = writeln!(s);
-    for k in Kind::ALL {
-        let _ = writeln!(s, "    {} = {}", k.name().to_ascii_uppercase(), k.code());
-    }
+    py_int_enum(
+        &mut s,
+        "Kind",
+        "Request kinds (docs/wire.md): the header's `kind`.",
+        Kind::ALL.iter().map(|k| (k.name(), k.code())),
+    );
     for (name, type_name, fields, size) in STRUCTS {
         let _ = writeln!(s);
         let _ = writeln!(s);

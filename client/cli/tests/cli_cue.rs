@@ -81,20 +81,15 @@ fn samples_out_of_stroke_carry_their_status() {
     let platform = desk6("");
     let p = platform.to_str().unwrap();
     let out = tmp("braking-gain1.csv");
+    #[rustfmt::skip]
     let run = sgp(&[
         "cue",
-        "--platform",
-        p,
-        "--maneuver",
-        "braking",
-        "--rate",
-        "50",
-        "--algorithm",
-        "classical",
-        "--gain",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
+        "--platform", p,
+        "--maneuver", "braking",
+        "--rate", "50",
+        "--algorithm", "classical",
+        "--gain", "1",
+        "--out", out.to_str().unwrap(),
     ]);
     assert_eq!(run.status.code(), Some(1), "{}", stderr(&run));
     assert!(stderr(&run).contains("out_of_stroke: "), "{}", stderr(&run));
@@ -157,14 +152,12 @@ fn bad_input_names_file_line_and_column_and_exits_2() {
         .unwrap()
         .replace("limb_distance_min = 0.044", "limb_distance_min = 0.0455");
     let tight = write_tmp("desk6-tight.toml", &format!("{tight}\n[home]\npose = [0.0, 0.0, 0.21, 0.0, 0.0, 0.0]\n"));
+    #[rustfmt::skip]
     let out = sgp(&[
         "cue",
-        "--platform",
-        tight.to_str().unwrap(),
-        "--maneuver",
-        "braking",
-        "--algorithm",
-        "classical",
+        "--platform", tight.to_str().unwrap(),
+        "--maneuver", "braking",
+        "--algorithm", "classical",
         "--fit-gain",
     ]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));

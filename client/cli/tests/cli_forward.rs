@@ -2,7 +2,7 @@
 //! against the reference data, full precision, exit codes, error messages,
 //! statuses of bad rows, the plot.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use sgp_core::csv_columns::load_columns;
 use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
@@ -11,7 +11,7 @@ use sgp_core::platform_file::load_platform;
 mod common;
 use common::{data, parse_bytes, sgp, stderr, tmp, write_tmp};
 
-fn arg(p: &std::path::Path) -> &str {
+fn arg(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
@@ -227,13 +227,19 @@ fn fk_malformed_input_names_file_line_and_field_and_exits_2() {
         (PathBuf::from("nope-no-such-lengths.csv"), "nope-no-such-lengths.csv: cannot read".to_string()),
     ];
     for (path, want) in cases {
-        let out = sgp(&["fk", "--lengths", arg(&path)]);
-        let err = stderr(&out);
-        assert_eq!(out.status.code(), Some(2), "{}: {err}", path.display());
-        assert!(err.contains(&want), "want {want:?}, got {err}");
-        assert!(!err.contains("panicked"), "{err}");
-        assert!(out.stdout.is_empty(), "output written for {}", path.display());
+        assert_refused(&["fk", "--lengths"], &path, &want);
     }
+}
+
+/// `sgp COMMAND... PATH` refuses the input file: exit 2, `want` in its
+/// message, no panic, no output written.
+fn assert_refused(command: &[&str], path: &Path, want: &str) {
+    let out = sgp(&[command, &[arg(path)]].concat());
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{}: {err}", path.display());
+    assert!(err.contains(want), "want {want:?}, got {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.stdout.is_empty(), "output written for {}", path.display());
 }
 
 #[test]
@@ -380,12 +386,7 @@ fn forward_malformed_input_names_file_line_and_field_and_exits_2() {
         (PathBuf::from("nope-no-such-fd.csv"), "nope-no-such-fd.csv: cannot read".to_string()),
     ];
     for (path, want) in cases {
-        let out = sgp(&["forward", "--input", arg(&path)]);
-        let err = stderr(&out);
-        assert_eq!(out.status.code(), Some(2), "{}: {err}", path.display());
-        assert!(err.contains(&want), "want {want:?}, got {err}");
-        assert!(!err.contains("panicked"), "{err}");
-        assert!(out.stdout.is_empty());
+        assert_refused(&["forward", "--input"], &path, &want);
     }
 }
 

@@ -101,15 +101,13 @@ fn retimed_paths_solve_within_the_limits_on_both_platforms_with_and_without_payl
                 None => source.to_string(),
             };
             let out_file = tmp(&format!("{name}_{}.csv", source.len()));
+            #[rustfmt::skip]
             let out = sgp(&[
                 "retime",
-                "--platform",
-                plain.to_str().unwrap(),
+                "--platform", plain.to_str().unwrap(),
                 &source,
-                "--payload-mass",
-                payload,
-                "--out",
-                out_file.to_str().unwrap(),
+                "--payload-mass", payload,
+                "--out", out_file.to_str().unwrap(),
             ]);
             assert!(out.status.success(), "{name} {source}: {}", stderr(&out));
             let summary = stderr(&out);
@@ -134,18 +132,14 @@ fn waypoints_are_retimed_and_malformed_ones_name_their_line() {
     .unwrap();
     let out_file = tmp("moves_out.csv");
     let plot = tmp("moves.svg");
+    #[rustfmt::skip]
     let out = sgp(&[
         "retime",
-        "--waypoints",
-        good.to_str().unwrap(),
-        "--force-max",
-        "40",
-        "--speed-max",
-        "0.5",
-        "--out",
-        out_file.to_str().unwrap(),
-        "--plot",
-        plot.to_str().unwrap(),
+        "--waypoints", good.to_str().unwrap(),
+        "--force-max", "40",
+        "--speed-max", "0.5",
+        "--out", out_file.to_str().unwrap(),
+        "--plot", plot.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
     let check = platform_file(

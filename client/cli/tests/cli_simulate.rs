@@ -67,21 +67,16 @@ fn feed_forward_of_case_1_reproduces_the_reference_trajectory() {
 #[test]
 fn pd_with_a_payload_exits_0_and_plots_the_deviation() {
     let (csv, svg) = (tmp("pd.csv"), tmp("pd.svg"));
+    #[rustfmt::skip]
     let out = sgp(&[
         "simulate",
-        "--case",
-        "6",
+        "--case", "6",
         "--feedforward",
-        "--kp",
-        "20000",
-        "--kd",
-        "300",
-        "--payload-mass",
-        "0.3",
-        "--out",
-        csv.to_str().unwrap(),
-        "--plot",
-        svg.to_str().unwrap(),
+        "--kp", "20000",
+        "--kd", "300",
+        "--payload-mass", "0.3",
+        "--out", csv.to_str().unwrap(),
+        "--plot", svg.to_str().unwrap(),
     ]);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(0), "{err}");

@@ -22,26 +22,18 @@ fn map(k: usize, dir: &Path, threads: &str) -> Vec<String> {
     let (plat, zs) = PLATFORMS[k];
     let at = if k == 0 { "-1.5,0,1.1" } else { "0,0,0.2" };
     let plat = data(plat);
+    #[rustfmt::skip]
     let out = sgp(&[
         "workspace",
-        "--platform",
-        plat.to_str().unwrap(),
-        "--grid",
-        "23,19",
-        "--z",
-        zs,
-        "--orientation",
-        "0,0,0",
-        "--orientation",
-        "0.15,-0.1,0.3",
-        "--at",
-        at,
-        "--max-condition",
-        "1e6",
-        "--threads",
-        threads,
-        "--out",
-        dir.to_str().unwrap(),
+        "--platform", plat.to_str().unwrap(),
+        "--grid", "23,19",
+        "--z", zs,
+        "--orientation", "0,0,0",
+        "--orientation", "0.15,-0.1,0.3",
+        "--at", at,
+        "--max-condition", "1e6",
+        "--threads", threads,
+        "--out", dir.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let mut rows = Vec::new();

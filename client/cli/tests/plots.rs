@@ -169,12 +169,16 @@ fn solve_plot_is_smooth_readable_and_says_lambda() {
     assert_eq!(scale(&text) * 11000.0, 1100.0);
 }
 
+/// For a test of `sgp bench --spawn-daemon`'s plot: where it goes and the
+/// service its daemon gets, both named for the test.
+fn bench_run(name: &str) -> (PathBuf, String) {
+    require_sgpd();
+    (dir(name).join("bench.svg"), format!("sgp-test/plots/{}/{name}", std::process::id()))
+}
+
 #[test]
 fn bench_plot_title_names_the_measurement_not_the_services() {
-    require_sgpd();
-    let d = dir("bench");
-    let svg = d.join("bench.svg");
-    let service = format!("sgp-test/plots/{}/bench", std::process::id());
+    let (svg, service) = bench_run("bench");
     #[rustfmt::skip]
     let out = sgp(&[
         "bench", "--spawn-daemon", "--service", &service, "--raw", "--blocks", "2",
@@ -196,10 +200,7 @@ fn bench_plot_title_names_the_measurement_not_the_services() {
 
 #[test]
 fn bench_legends_lie_outside_the_plot_areas() {
-    require_sgpd();
-    let d = dir("legend");
-    let svg = d.join("bench.svg");
-    let service = format!("sgp-test/plots/{}/legend", std::process::id());
+    let (svg, service) = bench_run("legend");
     #[rustfmt::skip]
     sgp(&[
         "bench", "--spawn-daemon", "--service", &service, "--requests", "300", "--warmup", "50",
