@@ -32,52 +32,23 @@ def test_no_daemon_is_reported_after_the_connect_timeout() -> None:
     assert 0.3 <= time.monotonic() - started < 3.0
 
 
-class WrongName(ctypes.Structure):
-    _fields_ = SampleIn._fields_
-
-    @staticmethod
-    def type_name() -> str:
-        return "sgp.SampleIn.v1"
-
-
-class WrongSize(ctypes.Structure):
-    _fields_ = SampleIn._fields_ + [("extra", ctypes.c_uint64)]
-
-    @staticmethod
-    def type_name() -> str:
-        return "sgp.SampleIn.v2"
+def struct(name: str, fields: list, type_name: str | None) -> type:
+    """A ctypes struct class ``name`` with ``fields`` and, unless None, the
+    iceoryx2 type name ``type_name``."""
+    body: dict = {"_fields_": fields}
+    if type_name is not None:
+        body["type_name"] = staticmethod(lambda: type_name)
+    return type(name, (ctypes.Structure,), body)
 
 
-class NoTypeName(ctypes.Structure):
-    _fields_ = SampleIn._fields_
-
-
-class WrongHeader(ctypes.Structure):
-    _fields_ = RequestHeader._fields_ + [("extra", ctypes.c_uint64)]
-
-    @staticmethod
-    def type_name() -> str:
-        return "sgp.RequestHeader.v2"
-
-
-class ReorderedResponse(ctypes.Structure):
-    """Same size, another field order, another version in the name."""
-
-    _fields_ = list(reversed(SampleOut._fields_))
-
-    @staticmethod
-    def type_name() -> str:
-        return "sgp.SampleOut.v3"
-
-
-class OldResponseHeader(ctypes.Structure):
-    """Version 1 had no response header; this one has another name."""
-
-    _fields_ = ResponseHeader._fields_
-
-    @staticmethod
-    def type_name() -> str:
-        return "sgp.ResponseHeader.v1"
+WrongName = struct("WrongName", SampleIn._fields_, "sgp.SampleIn.v1")
+WrongSize = struct("WrongSize", SampleIn._fields_ + [("extra", ctypes.c_uint64)], "sgp.SampleIn.v2")
+NoTypeName = struct("NoTypeName", SampleIn._fields_, None)
+WrongHeader = struct("WrongHeader", RequestHeader._fields_ + [("extra", ctypes.c_uint64)], "sgp.RequestHeader.v2")
+# Same size, another field order, another version in the name.
+ReorderedResponse = struct("ReorderedResponse", list(reversed(SampleOut._fields_)), "sgp.SampleOut.v3")
+# Version 1 had no response header; this one has another name.
+OldResponseHeader = struct("OldResponseHeader", ResponseHeader._fields_, "sgp.ResponseHeader.v1")
 
 
 @pytest.mark.parametrize(

@@ -72,6 +72,18 @@ def against_offline(start_daemon, command: str, flag: str, name: str, platform: 
     return want, inputs, args, start_daemon(f"{command}-{name}", platform=plat)
 
 
+def check_row(got: Any, want: dict[str, str], where: str, fields: list[tuple[str, list[str]]]) -> bool:
+    """``got``'s status and t are those of the offline row ``want``, and,
+    when solved, each of its ``fields`` is bit for bit the row's ``columns``;
+    returns whether it was solved."""
+    assert str(got.status) == want["status"], where
+    assert repr(got.t) == repr(float(want["t"])), where
+    if got.ok:
+        for field, columns in fields:
+            assert reprs(getattr(got, field)) == reprs(floats(want, columns)), f"{where}: {field}"
+    return got.ok
+
+
 def check_windows(c: sgp.Client, kind: str, inputs: Sequence[Any], want: list[dict[str, str]], check: Any,
                   cls: type, where: str) -> None:
     """``inputs`` in windows of WINDOW (a last, shorter one), each answer of
@@ -97,11 +109,7 @@ def fd_inputs(path: str) -> list[tuple[float, list[float], list[float], list[flo
 
 
 def check_fd(got: sgp.ForwardSolution, want: dict[str, str], where: str) -> None:
-    assert str(got.status) == want["status"], where
-    assert repr(got.t) == repr(float(want["t"])), where
-    if got.ok:
-        assert reprs(got.xdd) == reprs(floats(want, ACC)), where
-        assert reprs(got.lambda_) == reprs(floats(want, LAMBDA)), where
+    if check_row(got, want, where, [("xdd", ACC), ("lambda_", LAMBDA)]):
         assert math.isfinite(got.condition) and math.isfinite(got.mass_condition), where
 
 
@@ -141,12 +149,7 @@ def fk_inputs(path: str) -> list[tuple[float, list[float], list[float], list[flo
 
 
 def check_fk(got: sgp.FkSolution, want: dict[str, str], where: str) -> None:
-    assert str(got.status) == want["status"], where
-    assert repr(got.t) == repr(float(want["t"])), where
-    if got.ok:
-        assert reprs(got.x) == reprs(floats(want, POSE)), where
-        assert reprs(got.xd) == reprs(floats(want, RATE)), where
-        assert reprs(got.xdd) == reprs(floats(want, ACC)), where
+    if check_row(got, want, where, [("x", POSE), ("xd", RATE), ("xdd", ACC)]):
         assert got.iterations == int(want["iterations"]), where
         assert got.residual < 1e-9, where
 
