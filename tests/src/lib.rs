@@ -55,7 +55,8 @@ pub fn bin(name: &str) -> PathBuf {
 /// when the process ends (their parent-death signal). Dropping the guard (at
 /// the end of the test) disarms it.
 #[must_use = "the watchdog is disarmed when this guard is dropped"]
-pub fn watchdog(test: &'static str, secs: u64) -> Watchdog {
+pub fn watchdog(test: &str, secs: u64) -> Watchdog {
+    let test = test.to_string();
     let done = Arc::new(AtomicBool::new(false));
     let flag = done.clone();
     std::thread::spawn(move || {
@@ -97,7 +98,7 @@ pub fn exclusive() -> std::sync::MutexGuard<'static, ()> {
 /// [`watchdog`] of `secs`. Dropped at the end of the test: the watchdog is
 /// disarmed first, then the lock let go.
 #[must_use = "the lock and the watchdog end when this guard is dropped"]
-pub fn serial(test: &'static str, secs: u64) -> Serial {
+pub fn serial(test: &str, secs: u64) -> Serial {
     let lock = exclusive();
     Serial { _watchdog: watchdog(test, secs), _lock: lock }
 }
@@ -200,6 +201,11 @@ impl Slot {
 /// A test's world: a service name no other test (or run) uses, in an
 /// iceoryx2 root ([`ROOT_ENV`]) that the children it starts are given.
 ///
+/// A test that starts processes holds its scope for its whole run, with
+/// [`Scope::serial`] (the heavy tests' lock and a watchdog) or
+/// [`Scope::watched`] (a watchdog) as it needs, both let go after the
+/// scope's clean-up.
+///
 /// [`Scope::new`] gives the test a root of its own (for tests whose
 /// processes are all children); it is cleaned and removed when the scope is
 /// dropped (declare the scope first, so that its processes end before it).
@@ -216,6 +222,12 @@ pub struct Scope {
     root: PathBuf,
     /// The slot this scope holds alone (None: the process's shared one).
     own: Option<Slot>,
+    /// The test's name, for its watchdog.
+    test: String,
+    /// [`Scope::serial`]'s guard (dropped after the clean-up, as every field).
+    _serial: Option<Serial>,
+    /// [`Scope::watched`]'s watchdog.
+    _watchdog: Option<Watchdog>,
 }
 
 static SCOPES: AtomicU32 = AtomicU32::new(0);
@@ -229,7 +241,7 @@ impl Scope {
     pub fn new(test: &str) -> Self {
         let n = SCOPES.fetch_add(1, Ordering::Relaxed);
         let slot = Slot::take();
-        Self { service: service_name(test, n), root: slot.root.clone(), own: Some(slot) }
+        Self::named(test, n, slot.root.clone(), Some(slot))
     }
 
     /// A scope in the test process's own root, which this sets (once) in the
@@ -245,7 +257,28 @@ impl Scope {
             slot
         });
         let n = SCOPES.fetch_add(1, Ordering::Relaxed);
-        Self { service: service_name(test, n), root: slot.root.clone(), own: None }
+        Self::named(test, n, slot.root.clone(), None)
+    }
+
+    fn named(test: &str, n: u32, root: PathBuf, own: Option<Slot>) -> Self {
+        let service = service_name(test, n);
+        Self { service, root, own, test: test.to_string(), _serial: None, _watchdog: None }
+    }
+
+    /// This scope held by [`serial`] for `secs`: the lock of the heavy
+    /// tests (waited for here), then a watchdog counted from when it is had.
+    #[must_use = "the lock and the watchdog end with the scope"]
+    pub fn serial(mut self, secs: u64) -> Self {
+        self._serial = Some(serial(&self.test, secs));
+        self
+    }
+
+    /// This scope held by a [`watchdog`] of `secs` (a test that may run
+    /// beside the others).
+    #[must_use = "the watchdog ends with the scope"]
+    pub fn watched(mut self, secs: u64) -> Self {
+        self._watchdog = Some(watchdog(&self.test, secs));
+        self
     }
 
     /// The iceoryx2 root (the value of [`ROOT_ENV`] in the children).

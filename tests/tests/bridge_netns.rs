@@ -51,8 +51,7 @@ fn a_lab_goes_with_its_processes_when_its_test_panics() {
     if !netns::available("bridge_netns") {
         return;
     }
-    let _w = watchdog("bridge-netns-lab", 60);
-    let scope = Scope::new("netns-lab");
+    let scope = Scope::new("netns-lab").watched(60);
     let (pid, names) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let lab = Lab::new(&["a", "b"]);
         lab.link(

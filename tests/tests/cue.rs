@@ -14,7 +14,7 @@ use sgp_core::maneuver::{Maneuver, VehicleSample};
 use sgp_core::platform_file::load_platform;
 use sgp_core::{substructure, Platform, Status, Workspace};
 use sgp_ipc::wire::{CueAnswer, Kind, SampleIn, SampleOut};
-use sgp_tests::{data, serial, Scope};
+use sgp_tests::{data, Scope};
 
 const T: Duration = Duration::from_secs(5);
 const ALLOC_FREE: &str = "heap allocations in the request loop: sgp 0 (0.00 per request)";
@@ -74,8 +74,7 @@ fn drive(m: Maneuver, model: &Platform, rate: f64) -> Vec<VehicleSample> {
 /// loop allocated nothing.
 #[test]
 fn a_drive_through_the_daemon_is_sgp_cue_bit_for_bit() {
-    let _serial = serial("cue-e2e", 180);
-    let scope = Scope::in_process("cue-e2e");
+    let scope = Scope::in_process("cue-e2e").serial(180);
     let (path, model) = platform();
     let rate = 200.0;
     let daemon = scope.daemon(&["--platform", &path, "--cue-rate", "200"]);
@@ -148,8 +147,7 @@ fn a_drive_through_the_daemon_is_sgp_cue_bit_for_bit() {
 /// alone.
 #[test]
 fn reset_nan_time_steps_and_two_clients_keep_their_own_state() {
-    let _serial = serial("cue-state", 180);
-    let scope = Scope::in_process("cue-state");
+    let scope = Scope::in_process("cue-state").serial(180);
     let (path, model) = platform();
     let rate = 1000.0;
     let daemon = scope.daemon(&["--platform", &path]);
@@ -217,8 +215,7 @@ fn reset_nan_time_steps_and_two_clients_keep_their_own_state() {
 /// start-up with exit 2.
 #[test]
 fn a_platform_without_a_neutral_pose_answers_a_status() {
-    let _serial = serial("cue-none", 60);
-    let scope = Scope::in_process("cue-none");
+    let scope = Scope::in_process("cue-none").serial(60);
     let daemon = scope.daemon(&[]);
     let mut c = Client::connect(&scope.service, ClientOptions::default()).unwrap();
     let v = VehicleSample::at_rest(0.0, 9.8);

@@ -11,14 +11,12 @@ use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{flags, SampleIn};
 use sgp_tests::{
-    bin, count, daemon_maps_all_of, data, node_states, parse_kv, poll_until, serial, shm_files, stdout, watchdog, Proc,
-    Scope,
+    bin, count, daemon_maps_all_of, data, node_states, parse_kv, poll_until, shm_files, stdout, watchdog, Proc, Scope,
 };
 
 #[test]
 fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit() {
-    let _serial = serial("e2e", 120);
-    let scope = Scope::new("e2e");
+    let scope = Scope::new("e2e").serial(120);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "spin"]);
     let mut inputs: Vec<Vec<String>> = (1..=7).map(|c| vec!["--case".into(), c.to_string()]).collect();
@@ -58,8 +56,7 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
 
 #[test]
 fn fan_in_eight_client_processes_each_get_their_own_answers() {
-    let _serial = serial("fan-in", 240);
-    let scope = Scope::new("fan-in");
+    let scope = Scope::new("fan-in").serial(240);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
@@ -105,8 +102,7 @@ fn fan_in_eight_client_processes_each_get_their_own_answers() {
 
 #[test]
 fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
-    let _serial = serial("bad-requests", 60);
-    let scope = Scope::in_process("bad");
+    let scope = Scope::in_process("bad").serial(60);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "spin"]);
     let mut c = Client::connect(&service, ClientOptions { wait: WaitMode::Spin.into(), ..Default::default() }).unwrap();
@@ -173,8 +169,7 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
 
 #[test]
 fn a_killed_client_does_not_disturb_the_others() {
-    let _serial = serial("kill-client", 120);
-    let scope = Scope::new("kill-client");
+    let scope = Scope::new("kill-client").serial(120);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
@@ -214,8 +209,7 @@ fn a_killed_client_does_not_disturb_the_others() {
 
 #[test]
 fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
-    let _serial = serial("kill-daemon", 120);
-    let scope = Scope::in_process("kill-daemon");
+    let scope = Scope::in_process("kill-daemon").serial(120);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let options =
@@ -293,8 +287,7 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
 
 #[test]
 fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
-    let _watchdog = watchdog("no-daemon", 30);
-    let scope = Scope::in_process("no-daemon");
+    let scope = Scope::in_process("no-daemon").watched(30);
     let service = scope.service.clone();
     let started = Instant::now();
     let options = ClientOptions { connect_timeout: Duration::from_millis(300), ..Default::default() };
@@ -307,8 +300,7 @@ fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
 
 #[test]
 fn a_second_daemon_on_the_same_service_is_refused() {
-    let _serial = serial("second-daemon", 30);
-    let scope = Scope::new("second");
+    let scope = Scope::new("second").serial(30);
     let service = scope.service.clone();
     let first = scope.daemon(&[]);
     let out = scope.command(&bin("sgpd")).args(["--service", &service]).output().unwrap();
@@ -322,8 +314,7 @@ fn a_second_daemon_on_the_same_service_is_refused() {
 
 #[test]
 fn more_clients_than_max_clients_are_refused_clearly() {
-    let _serial = serial("max-clients", 30);
-    let scope = Scope::in_process("max-clients");
+    let scope = Scope::in_process("max-clients").serial(30);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--max-clients", "2"]);
     let o = ClientOptions::default;
@@ -340,9 +331,8 @@ fn more_clients_than_max_clients_are_refused_clearly() {
 
 #[test]
 fn daemon_options_histogram_stats_and_bad_arguments() {
-    let _serial = serial("daemon-options", 60);
     // Bad arguments: a clear message, exit 2, no service left behind.
-    let scope = Scope::new("options");
+    let scope = Scope::new("options").serial(60);
     let out = scope.command(&bin("sgpd")).args(["--platform", "nope.toml"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml: cannot read"));
@@ -396,8 +386,7 @@ fn daemons_on_one_service_name_in_two_roots_do_not_see_each_other() {
 fn fk_after_a_timeout_starts_cold() {
     use sgp_client::client::FkStart;
     use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
-    let _serial = serial("fk-timeout", 60);
-    let scope = Scope::in_process("fk-timeout");
+    let scope = Scope::in_process("fk-timeout").serial(60);
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let mut c = Client::connect(&scope.service, ClientOptions::default()).unwrap();
     let model = sgp_core::Platform::preset("tsai2000").unwrap();
@@ -435,8 +424,7 @@ fn fk_after_a_timeout_starts_cold() {
 /// request loop still allocates nothing.
 #[test]
 fn limit_warnings_through_the_daemon_equal_the_offline_ones() {
-    let _serial = serial("e2e-limits", 120);
-    let scope = Scope::new("e2e-limits");
+    let scope = Scope::new("e2e-limits").serial(120);
     let service = scope.service.clone();
     let plat = data("tsai2000_limits.toml").display().to_string();
     let daemon = scope.daemon(&["--platform", &plat]);

@@ -9,8 +9,8 @@ use iceoryx2::prelude::*;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
 use sgp_tests::{
-    bin, count, daemon_kills, daemon_maps_all_of, exclusive, node_states, parse_kv, poll_until, serial, shm_files,
-    shm_footprint, watchdog, Proc, Scope,
+    bin, count, daemon_kills, daemon_maps_all_of, node_states, parse_kv, poll_until, shm_files, shm_footprint,
+    watchdog, Proc, Scope,
 };
 
 fn kv(out: &std::process::Output) -> std::collections::HashMap<String, String> {
@@ -44,9 +44,7 @@ fn footprint_text((segments, bytes): (usize, u64)) -> String {
 fn clients_killed_with_requests_in_flight_again_and_again_leave_no_trace() {
     use std::os::unix::process::ExitStatusExt;
     let kills = client_kills();
-    let _serial = exclusive();
-    let _watchdog = watchdog("client-kills", 120 + 3 * kills as u64);
-    let scope = Scope::new("client-kills");
+    let scope = Scope::new("client-kills").serial(120 + 3 * kills as u64);
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let pid = daemon.pid();
     let alone = shm_files(pid);
@@ -172,9 +170,8 @@ fn clients_killed_with_requests_in_flight_again_and_again_leave_no_trace() {
 
 #[test]
 fn a_daemon_killed_three_times_under_load_is_reported_after_its_timeout_and_answers_right_again() {
-    let _serial = serial("daemon-kills", 180);
     // The clients are threads of this process: the process's root.
-    let scope = Scope::in_process("daemon-kills");
+    let scope = Scope::in_process("daemon-kills").serial(180);
     // T = 250 ms (the measurement's is 100 ms): an answer that takes longer
     // on a loaded machine would be lost, and none may be.
     let config =
@@ -216,8 +213,7 @@ fn a_daemon_killed_three_times_under_load_is_reported_after_its_timeout_and_answ
 
 #[test]
 fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is_right() {
-    let _serial = serial("kill-daemon-load", 120);
-    let scope = Scope::new("kill-daemon-load");
+    let scope = Scope::new("kill-daemon-load").serial(120);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let before = shm_files(daemon.pid());
@@ -275,8 +271,7 @@ fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is
 
 #[test]
 fn clients_that_never_read_do_not_block_the_others() {
-    let _serial = serial("never-read", 60);
-    let scope = Scope::new("never-read");
+    let scope = Scope::new("never-read").serial(60);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let before = shm_files(daemon.pid());
@@ -307,8 +302,7 @@ fn clients_that_never_read_do_not_block_the_others() {
 
 #[test]
 fn garbage_from_one_client_never_touches_anothers_answers() {
-    let _serial = serial("garbage", 60);
-    let scope = Scope::new("garbage");
+    let scope = Scope::new("garbage").serial(60);
     let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let sgp_bin = bin("sgp");
@@ -373,9 +367,8 @@ struct ResizedSample {
 
 #[test]
 fn a_client_built_for_another_layout_is_refused_at_connect() {
-    let _watchdog = watchdog("layout", 30);
     // The test process opens the service itself: the process's root.
-    let scope = Scope::in_process("layout");
+    let scope = Scope::in_process("layout").watched(30);
     let service = scope.service.clone();
     let daemon = scope.daemon(&[]);
     let node = sgp_ipc::service::node("sgp-test-layout").unwrap();
@@ -475,8 +468,7 @@ fn another_user_can_neither_read_nor_write_the_service() {
 #[test]
 fn a_window_larger_than_the_protocol_s_gets_bad_request_and_no_samples() {
     use sgp_ipc::wire::{Kind, WINDOW};
-    let _serial = serial("oversize", 30);
-    let scope = Scope::in_process("oversize");
+    let scope = Scope::in_process("oversize").serial(30);
     let daemon = scope.daemon(&[]);
     let node = sgp_ipc::service::node("sgp-test-oversize").unwrap();
     let rr = sgp_ipc::service::open_request_response(&node, &scope.service).unwrap();

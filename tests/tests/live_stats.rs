@@ -137,8 +137,7 @@ struct Expected {
 
 #[test]
 fn the_published_statistics_count_every_request_and_client_exactly() {
-    let _serial = serial("live-stats", 180);
-    let scope = Scope::in_process("live-stats");
+    let scope = Scope::in_process("live-stats").serial(180);
     let stats = Stats::open_after(&scope);
     let (daemon, clients, e) = loaded(&scope, &[]);
     let s = stats.until("all requests counted", |s| s.daemon.requests == e.requests);
@@ -245,8 +244,7 @@ impl std::ops::Deref for StatsLater {
 
 #[test]
 fn a_killed_client_is_shown_gone_within_two_periods_then_dropped() {
-    let _serial = serial("live-stats-gone", 120);
-    let scope = Scope::in_process("live-stats-gone");
+    let scope = Scope::in_process("live-stats-gone").serial(120);
     let daemon = scope.daemon(&["--stats-period", "0.1", "--max-clients", "4"]);
     let stats = Stats::open(&scope.service);
     let load = scope.spawn(
@@ -279,8 +277,7 @@ fn top(scope: &Scope, args: &[&str]) -> std::process::Output {
 
 #[test]
 fn top_once_and_json_report_the_counts_the_clients_sent() {
-    let _serial = serial("top-once", 180);
-    let scope = Scope::in_process("top-once");
+    let scope = Scope::in_process("top-once").serial(180);
     let stats = Stats::open_after(&scope);
     let (daemon, clients, e) = loaded(&scope, &[]);
     stats.until("all requests counted", |s| s.daemon.requests == e.requests);
@@ -425,8 +422,7 @@ fn value(text: &str, series: &str) -> Option<f64> {
 
 #[test]
 fn metrics_serve_the_exact_counts_and_survive_bad_clients() {
-    let _serial = serial("metrics", 180);
-    let scope = Scope::in_process("metrics");
+    let scope = Scope::in_process("metrics").serial(180);
     let port = free_port();
     let addr = format!("127.0.0.1:{port}");
     let stats = Stats::open_after(&scope);
@@ -533,8 +529,7 @@ fn prom_query(port: u16, query: &str) -> Option<f64> {
 
 #[test]
 fn a_real_prometheus_scrapes_the_counts_the_clients_sent() {
-    let _serial = serial("prometheus", 240);
-    let scope = Scope::in_process("prometheus");
+    let scope = Scope::in_process("prometheus").serial(240);
     let (metrics_port, web_port) = (free_port(), free_port());
     let addr = format!("127.0.0.1:{metrics_port}");
     let stats = Stats::open_after(&scope);

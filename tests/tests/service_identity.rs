@@ -80,32 +80,26 @@ fn a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it() {
     assert!(err.to_string().contains(&format!("serves {TSAI}, not platform fd5b9b67bd4c")), "{err}");
 
     // The command line: `--platform desk6` against the tsai2000 daemon is
-    // refused at connect, exit 4, naming both, writing nothing.
-    let traj = data("p1.csv").display().to_string();
-    let solve = a.sgp(&["solve", "--platform", &desk_toml, "--trajectory", &traj, "--remote", "--service", &a.service]);
-    assert_eq!(solve.status.code(), Some(i32::from(sgp_ipc::exit::RUNTIME)), "{}", stderr(&solve));
-    assert!(stderr(&solve).contains(&format!("serves {TSAI}, not {DESK}")), "{}", stderr(&solve));
-    assert!(solve.stdout.is_empty());
+    // refused at connect, exit 4, naming both, writing nothing; the desk6
+    // daemon serves it. fk and forward --remote take --platform the same way.
+    for (command, flag, file) in
+        [("solve", "--trajectory", "p1.csv"), ("fk", "--lengths", "p1_kin.csv"), ("forward", "--input", "fd/p1_fd.csv")]
+    {
+        let input = data(file).display().to_string();
+        let on =
+            |s: &Scope| s.sgp(&[command, "--platform", &desk_toml, flag, &input, "--remote", "--service", &s.service]);
+        let refused = on(&a);
+        let err = stderr(&refused);
+        assert_eq!(refused.status.code(), Some(i32::from(sgp_ipc::exit::RUNTIME)), "{command}: {err}");
+        assert!(err.contains(&format!("serves {TSAI}, not {DESK}")), "{command}: {err}");
+        assert!(refused.stdout.is_empty(), "{command}");
+        let served = on(&b);
+        assert!(served.status.success(), "{command}: {}", stderr(&served));
+    }
     // The other way round, with the default --platform (tsai2000).
     let solve = b.sgp(&["solve", "--case", "1", "--remote", "--service", &b.service]);
     assert_eq!(solve.status.code(), Some(4), "{}", stderr(&solve));
     assert!(stderr(&solve).contains(&format!("serves {DESK}, not {TSAI}")), "{}", stderr(&solve));
-    // And served: the right platform.
-    let solve = b.sgp(&["solve", "--platform", &desk_toml, "--trajectory", &traj, "--remote", "--service", &b.service]);
-    assert!(solve.status.success(), "{}", stderr(&solve));
-    // fk and forward --remote take --platform the same way.
-    let lengths = data("p1_kin.csv").display().to_string();
-    let fk = a.sgp(&["fk", "--platform", &desk_toml, "--lengths", &lengths, "--remote", "--service", &a.service]);
-    assert_eq!(fk.status.code(), Some(4), "{}", stderr(&fk));
-    assert!(stderr(&fk).contains(&format!("serves {TSAI}, not {DESK}")), "{}", stderr(&fk));
-    assert!(fk.stdout.is_empty());
-    let fk = b.sgp(&["fk", "--platform", &desk_toml, "--lengths", &lengths, "--remote", "--service", &b.service]);
-    assert!(fk.status.success(), "{}", stderr(&fk));
-    let input = data("fd/p1_fd.csv").display().to_string();
-    let fd = a.sgp(&["forward", "--platform", &desk_toml, "--input", &input, "--remote", "--service", &a.service]);
-    assert_eq!(fd.status.code(), Some(4), "{}", stderr(&fd));
-    assert!(stderr(&fd).contains(&format!("serves {TSAI}, not {DESK}")), "{}", stderr(&fd));
-    assert!(fd.stdout.is_empty());
 
     tsai_daemon.stop();
     desk_daemon.stop();
@@ -113,8 +107,7 @@ fn a_client_requiring_a_platform_connects_only_to_a_daemon_serving_it() {
 
 #[test]
 fn the_echo_server_claims_no_platform_and_is_refused_when_one_is_required() {
-    let _serial = serial("require-echo", 60);
-    let scope = Scope::in_process("ident-echo");
+    let scope = Scope::in_process("ident-echo").serial(60);
     let echo = scope.daemon(&["--echo", "--wait", "spin"]);
     let c = Client::connect(&scope.service, options(None)).unwrap();
     assert_eq!(c.platform(), None);
@@ -135,8 +128,7 @@ fn the_echo_server_claims_no_platform_and_is_refused_when_one_is_required() {
 #[test]
 fn a_daemon_without_the_attributes_is_refused_when_a_platform_is_required() {
     use sgp_ipc::service;
-    let _serial = serial("require-old-build", 60);
-    let scope = Scope::in_process("ident-old");
+    let scope = Scope::in_process("ident-old").serial(60);
     let node = service::node("old-build-sgpd").unwrap();
     // The wire's types and flags, without the attributes of this build.
     let rr = service::builder(&node, &scope.service).unwrap().create().unwrap();
@@ -168,8 +160,7 @@ fn a_daemon_without_the_attributes_is_refused_when_a_platform_is_required() {
 /// platform must not take it over (its clients checked the first one).
 #[test]
 fn a_daemon_cannot_take_over_a_service_held_for_another_platform() {
-    let _serial = serial("take-over", 90);
-    let scope = Scope::in_process("ident-takeover");
+    let scope = Scope::in_process("ident-takeover").serial(90);
     let desk_toml = data("desk6.toml").display().to_string();
     let sgpd = |args: &[&str]| {
         let mut all = vec!["--service", &scope.service];

@@ -5,13 +5,12 @@
 
 use std::process::Command;
 
-use sgp_tests::{bin, serial, Scope, ROOT_ENV};
+use sgp_tests::{bin, Scope, ROOT_ENV};
 
 #[test]
 fn a_five_second_soak_loses_nothing() {
-    let _serial = serial("soak", 120);
     // The script's daemon and clients inherit the root.
-    let scope = Scope::new("soak");
+    let scope = Scope::new("soak").serial(120);
     let bin_dir = bin("sgpd").parent().unwrap().to_path_buf();
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/soak.sh");
     let out = Command::new("bash")

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use sgp_client::client::{Client, ClientOptions};
 use sgp_core::Case;
 use sgp_ipc::wait::{WaitMode, WaitPolicy};
-use sgp_tests::{serial, Scope};
+use sgp_tests::Scope;
 
 /// The daemon's summary after it stopped.
 fn stats(path: &std::path::Path) -> serde_json::Value {
@@ -47,8 +47,7 @@ fn run(c: &mut Client, n: usize, gap: Duration) -> (u64, Duration, u64) {
 
 #[test]
 fn a_polling_daemon_and_a_polling_client_wake_nobody() {
-    let _serial = serial("wake-polling", 60);
-    let scope = Scope::in_process("wake-polling");
+    let scope = Scope::in_process("wake-polling").serial(60);
     let json = sgp_tests::scratch_dir("wakeups", "polling").join("stats.json");
     // Both hybrid with a spin window far longer than the run: they poll
     // throughout, yet each has a listener it could block on.
@@ -68,8 +67,7 @@ fn a_polling_daemon_and_a_polling_client_wake_nobody() {
 
 #[test]
 fn a_blocking_daemon_and_client_are_woken_every_time() {
-    let _serial = serial("wake-event", 60);
-    let scope = Scope::in_process("wake-event");
+    let scope = Scope::in_process("wake-event").serial(60);
     let json = sgp_tests::scratch_dir("wakeups", "event").join("stats.json");
     let daemon = scope.daemon(&["--wait", "event", "--stats-json", json.to_str().unwrap()]);
     let mut c =
@@ -108,8 +106,7 @@ fn a_blocking_daemon_and_client_are_woken_every_time() {
 /// handshake is tested at full speed in `sgp_ipc::state`'s unit tests.)
 #[test]
 fn requests_at_the_daemons_hand_over_are_not_lost() {
-    let _serial = serial("wake-handover", 120);
-    let scope = Scope::in_process("wake-handover");
+    let scope = Scope::in_process("wake-handover").serial(120);
     let json = sgp_tests::scratch_dir("wakeups", "handover").join("stats.json");
     let daemon = scope.daemon(&["--wait", "hybrid", "--spin-us", "100", "--stats-json", json.to_str().unwrap()]);
     let mut c =

@@ -14,7 +14,7 @@ use sgp_ipc::attributes::PlatformId;
 use sgp_ipc::handler::{handle_into, Physics};
 use sgp_ipc::wire::{flags, Kind, RequestHeader, SampleIn, SampleOut, MAX_IN_FLIGHT, WINDOW};
 use sgp_ipc::wire_bytes::{bytes_of, RequestFrame};
-use sgp_tests::{bin, data, poll_until, sgp, watchdog, Daemon, Proc, Scope};
+use sgp_tests::{bin, data, poll_until, sgp, Daemon, Proc, Scope};
 use zenoh::Wait;
 
 /// A bridge on `scope`'s service, listening on a port of the kernel's choice.
@@ -67,8 +67,7 @@ fn text(out: &std::process::Output) -> String {
 
 #[test]
 fn remote_commands_give_the_offline_output_byte_for_byte_for_every_kind() {
-    let _w = watchdog("zenoh-commands", 120);
-    let scope = Scope::new("zenoh-commands");
+    let scope = Scope::new("zenoh-commands").watched(120);
     let _daemon = scope.daemon(&[]);
     let b = bridge(&scope, &[]);
     let case1_kin = data("case1_kin.csv");
@@ -130,8 +129,7 @@ fn four_remote_clients_pipelining_windows_get_every_answer_bit_for_bit() {
 /// 4 remote clients x 12 rounds x 8 pipelined windows through a bridge
 /// with `extra` options; returns the bridge's summary line.
 fn four_remote_clients(extra: &[&str]) -> String {
-    let _w = watchdog("zenoh-four", 180);
-    let scope = Scope::new("zenoh-four");
+    let scope = Scope::new("zenoh-four").watched(180);
     let _daemon = scope.daemon(&[]);
     let b = bridge(&scope, extra);
     let model = Platform::preset("tsai2000").unwrap();
@@ -188,8 +186,7 @@ fn client_tag_of(h: &sgp_ipc::wire::ResponseHeader) -> u64 {
 
 #[test]
 fn forward_kinematics_keeps_each_remote_clients_warm_start() {
-    let _w = watchdog("zenoh-fk", 120);
-    let scope = Scope::new("zenoh-fk");
+    let scope = Scope::new("zenoh-fk").watched(120);
     let _daemon = scope.daemon(&[]);
     let b = bridge(&scope, &[]);
     let model = Platform::preset("tsai2000").unwrap();
@@ -226,8 +223,7 @@ fn forward_kinematics_keeps_each_remote_clients_warm_start() {
 
 #[test]
 fn malformed_queries_get_an_error_reply_and_the_bridge_serves_on() {
-    let _w = watchdog("zenoh-malformed", 120);
-    let scope = Scope::new("zenoh-malformed");
+    let scope = Scope::new("zenoh-malformed").watched(120);
     let _daemon = scope.daemon(&[]);
     let b = bridge(&scope, &[]);
     let cfg = sgp_client::remote::config::client(
@@ -309,8 +305,7 @@ fn socket_inodes(pid: u32) -> Vec<String> {
 
 #[test]
 fn the_bridge_and_its_clients_open_no_udp_socket() {
-    let _w = watchdog("zenoh-udp", 120);
-    let scope = Scope::new("zenoh-udp");
+    let scope = Scope::new("zenoh-udp").watched(120);
     let _daemon = scope.daemon(&[]);
     let b = bridge(&scope, &[]);
     // A client process in the middle of its run, and the bridge serving it.
@@ -332,8 +327,7 @@ fn the_bridge_and_its_clients_open_no_udp_socket() {
 
 #[test]
 fn connect_errors_name_what_is_missing() {
-    let _w = watchdog("zenoh-connect", 120);
-    let scope = Scope::new("zenoh-connect");
+    let scope = Scope::new("zenoh-connect").watched(120);
     // No bridge: nothing listens on the port.
     let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let mut o = RemoteOptions::new(&format!("tcp/127.0.0.1:{free}"));
@@ -362,17 +356,14 @@ fn connect_errors_name_what_is_missing() {
     let msg = e.to_string();
     assert!(matches!(e, RemoteConnectError::PlatformMismatch { .. }), "{msg}");
     assert!(msg.contains("desk6") && msg.contains("tsai2000"), "{msg}");
+    #[rustfmt::skip]
     let out = scope.sgp(&[
         "solve",
-        "--case",
-        "1",
-        "--out",
-        "-",
+        "--case", "1",
+        "--out", "-",
         "--remote",
-        "--service",
-        &scope.service,
-        "--zenoh",
-        &b.endpoint,
+        "--service", &scope.service,
+        "--zenoh", &b.endpoint,
     ]);
     assert_eq!(out.status.code(), Some(4), "{}", text(&out));
     assert!(String::from_utf8_lossy(&out.stderr).contains("desk6"), "{}", text(&out));
@@ -386,8 +377,7 @@ fn is_daemon_gone(e: &RemoteCallError) -> bool {
 
 #[test]
 fn a_daemon_killed_behind_a_live_bridge_is_reported_then_served_again() {
-    let _w = watchdog("zenoh-daemon-kill", 120);
-    let scope = Scope::new("zenoh-daemon-kill");
+    let scope = Scope::new("zenoh-daemon-kill").watched(120);
     let daemon = scope.daemon(&[]);
     let b = bridge(&scope, &["--daemon-timeout-ms", "100"]);
     let mut c = remote(&scope, &b.endpoint, None).unwrap();
@@ -412,8 +402,7 @@ fn a_daemon_killed_behind_a_live_bridge_is_reported_then_served_again() {
 
 #[test]
 fn a_killed_bridge_is_reported_within_the_clients_timeout() {
-    let _w = watchdog("zenoh-bridge-kill", 120);
-    let scope = Scope::new("zenoh-bridge-kill");
+    let scope = Scope::new("zenoh-bridge-kill").watched(120);
     let _daemon = scope.daemon(&[]);
     let b = bridge(&scope, &[]);
     let mut c = remote(&scope, &b.endpoint, None).unwrap();
@@ -443,8 +432,7 @@ fn a_killed_bridge_is_reported_within_the_clients_timeout() {
 
 #[test]
 fn a_remote_client_vanishing_mid_query_harms_nobody() {
-    let _w = watchdog("zenoh-vanish", 120);
-    let scope = Scope::new("zenoh-vanish");
+    let scope = Scope::new("zenoh-vanish").watched(120);
     let _daemon = scope.daemon(&[]);
     let b = bridge(&scope, &[]);
     let model = Platform::preset("tsai2000").unwrap();
@@ -524,8 +512,7 @@ fn summary_of(b: Bridge) -> String {
 
 #[test]
 fn a_full_bridge_answers_busy_and_an_idle_connection_makes_room() {
-    let _w = watchdog("zenoh-full", 120);
-    let scope = Scope::new("zenoh-full");
+    let scope = Scope::new("zenoh-full").watched(120);
     let daemon = scope.daemon(&[]);
     // One daemon connection at most; the stopped daemon below is not taken for a dead one.
     let b = bridge(&scope, &["--max-remote-clients", "1", "--daemon-timeout-ms", "60000"]);
@@ -548,8 +535,7 @@ fn a_full_bridge_answers_busy_and_an_idle_connection_makes_room() {
 
 #[test]
 fn a_remote_client_beyond_the_daemons_max_clients_is_told_busy_and_harms_nobody() {
-    let _w = watchdog("zenoh-daemon-full", 120);
-    let scope = Scope::new("zenoh-daemon-full");
+    let scope = Scope::new("zenoh-daemon-full").watched(120);
     // Two places: the bridge's first connection and `a`'s.
     let daemon = scope.daemon(&["--max-clients", "2"]);
     let b = bridge(&scope, &["--daemon-timeout-ms", "60000"]);
@@ -568,8 +554,7 @@ fn a_remote_client_beyond_the_daemons_max_clients_is_told_busy_and_harms_nobody(
 
 #[test]
 fn remote_clients_joining_at_once_share_the_bridges_places_and_all_are_served() {
-    let _w = watchdog("zenoh-joins", 180);
-    let scope = Scope::new("zenoh-joins");
+    let scope = Scope::new("zenoh-joins").watched(180);
     // As many as the bridge's places (its first connection, made before
     // any remote client's, is idle and makes room for one): a bridge that
     // opened a connection before closing the one it makes room with, or
@@ -629,8 +614,7 @@ fn remote_clients_joining_at_once_share_the_bridges_places_and_all_are_served() 
 
 #[test]
 fn a_bridge_whose_connections_all_closed_idle_looks_through_a_new_one() {
-    let _w = watchdog("zenoh-all-idle", 120);
-    let scope = Scope::new("zenoh-all-idle");
+    let scope = Scope::new("zenoh-all-idle").watched(120);
     let _daemon = scope.daemon(&[]);
     // `a`'s connection takes the bridge's first one's place, then closes idle.
     let mut b = bridge(&scope, &["--max-remote-clients", "1", "--idle-s", "1"]);

@@ -45,6 +45,14 @@ fn text(o: &Output) -> (String, String) {
     (stdout(o), stderr(o))
 }
 
+/// stdout and stderr of a run that exited with `code` (else a panic showing both).
+#[track_caller]
+fn exited(o: &Output, code: i32) -> (String, String) {
+    let (stdout, stderr) = text(o);
+    assert_eq!(o.status.code(), Some(code), "{stdout}\n{stderr}");
+    (stdout, stderr)
+}
+
 #[test]
 fn spawned_daemon_run_counts_and_files() {
     let d = dir("files");
@@ -63,8 +71,7 @@ fn spawned_daemon_run_counts_and_files() {
             plot.to_str().unwrap(),
         ],
     );
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 0);
     assert_contains(&stdout, &[
         "1 client, closed loop",
         "responses (daemon): 2000 samples sent in 2000 requests, 2000 ok, 0 failed status, 0 lost (no answer within the timeout), 0 mis-routed",
@@ -173,8 +180,7 @@ fn several_paced_clients_against_daemon_and_raw() {
             d.to_str().unwrap(),
         ],
     );
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 0);
     assert_contains(&stdout, &[
         "2 clients, 2000 Hz",
         "in 4 blocks",
@@ -232,8 +238,7 @@ fn the_daemon_scraped_and_unscraped_in_one_run() {
         "scrape",
         &["--scrape", "50ms", "--requests", "2000", "--blocks", "2", "--hgrm-out", d.to_str().unwrap()],
     );
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 0);
     assert_contains(&stdout, &[
         "scraped (the same daemon, GET http://127.0.0.1:",
         "/metrics every 50 ms)",
@@ -266,8 +271,7 @@ fn scraping_with_several_clients() {
         "scrape-clients",
         &["--scrape", "20ms", "--clients", "2", "--requests", "300", "--blocks", "3", "--warmup", "50"],
     );
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 0);
     assert!(stdout.contains("responses (scraped): 600 samples sent in 600 requests, 600 ok"), "{stdout}");
     assert!(stdout.contains("scraped round trip, merged"), "{stdout}");
     let (_, _, scrapes, failed, _) = scrape_figures(&stdout);
@@ -280,8 +284,7 @@ fn scraping_with_several_clients() {
 #[test]
 fn scraping_needs_an_address_that_answers() {
     let out = sgp(&["bench", "--scrape", "100ms", "--requests", "10"]);
-    let (_, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let (_, stderr) = exited(&out, 2);
     assert!(stderr.contains("--scrape needs") && stderr.contains("--metrics-addr ADDR"), "{stderr}");
     let out = sgp(&["bench", "--metrics-addr", "127.0.0.1:9", "--requests", "10"]);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out).1);
@@ -289,8 +292,7 @@ fn scraping_needs_an_address_that_answers() {
     let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap().to_string();
     let out = bench_spawned("scrape-taken", &["--scrape", "100ms", "--metrics-addr", &addr, "--requests", "10"]);
-    let (_, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    let (_, stderr) = exited(&out, 4);
     assert!(
         stderr.contains("cannot start sgpd") && stderr.contains(&format!("--metrics {addr}: cannot listen")),
         "{stderr}"
@@ -302,8 +304,7 @@ fn budgets_exit_3_when_exceeded_and_0_when_held() {
     let common = ["bench", "--spawn-daemon", "--requests", "300", "--warmup", "20"];
     let s = service("budget-broken");
     let out = sgp(&[&common[..], &["--service", &s, "--budget", "p50=1ns,max=100s"]].concat());
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(3), "{stdout}\n{stderr}");
+    let (stdout, stderr) = exited(&out, 3);
     assert!(stderr.contains("latency budget exceeded: p50 = "), "{stderr}");
     assert!(stderr.contains("> 1 ns"), "{stderr}");
     assert!(!stderr.contains("max ="), "only the broken entry is named: {stderr}");
@@ -311,8 +312,7 @@ fn budgets_exit_3_when_exceeded_and_0_when_held() {
 
     let s = service("budget-held");
     let out = sgp(&[&common[..], &["--service", &s, "--budget", "p99=100s,max=100s"]].concat());
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 0);
     assert!(stdout.contains("p99 = ") && stdout.contains("<= 100 s"), "{stdout}");
 }
 
@@ -328,8 +328,7 @@ fn the_cue_kind_runs_through_the_daemon_and_reports_both_algorithms() {
         "kind-cue",
         &["--kind", "cue", "--platform", &platform, "--window", "64", "--requests", "40", "--warmup", "2"],
     );
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 0);
     assert_contains(
         &stdout,
         &[
@@ -358,16 +357,14 @@ fn bad_input_exits_2_and_a_missing_daemon_4() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out).1);
     }
     let out = sgp(&["bench", "--service", &service("nobody"), "--requests", "10"]);
-    let (_, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    let (_, stderr) = exited(&out, 4);
     assert!(stderr.contains("no sgpd serves"), "{stderr}");
 }
 
 #[test]
 fn raw_only_needs_no_daemon() {
     let out = sgp(&["bench", "--raw-only", "--requests", "500", "--warmup", "10", "--wait", "spin"]);
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 0);
     assert!(stdout.contains("responses (raw): 500 samples sent in 500 requests, 500 ok"), "{stdout}");
     assert!(!stdout.contains("responses (daemon)"), "{stdout}");
     assert!(
@@ -390,14 +387,12 @@ fn load_and_demo_against_zeros_are_not_valid_runs_exit_5_with_their_counts() {
     // The echo server answers zeros: every answer differs from the offline solve.
     let (s, _echo) = echo_server("wrong-answers");
     let out = sgp(&["load", "--service", &s, "--requests", "40"]);
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    let (stdout, stderr) = exited(&out, 5);
     assert!(stdout.contains("sent=40 answered=40 lost=0 duplicated=0 misrouted=0 wrong=40 "), "{stdout}");
     assert!(stderr.contains("40 wrong answers: the run is not valid"), "{stderr}");
 
     let out = sgp(&["load", "--service", &s, "--requests", "40", "--json"]);
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 5);
     let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
     assert_eq!(
         (j["sent"].as_u64(), j["wrong"].as_u64(), j["by_status"]["ok"].as_u64()),
@@ -411,8 +406,7 @@ fn load_and_demo_against_zeros_are_not_valid_runs_exit_5_with_their_counts() {
     assert!(counts.verdict().is_err());
 
     let out = sgp(&["demo", "--service", &s, "--cases", "1", "--rate", "100", "--json"]);
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(5), "{stdout}\n{stderr}");
+    let (stdout, stderr) = exited(&out, 5);
     let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
     assert!(j["sent"].as_u64().unwrap() > 100 && j["wrong"] == j["sent"], "{j}");
     assert!(stderr.contains("DIFFERS") && stderr.contains("counts: sent="), "{stderr}");
@@ -421,8 +415,7 @@ fn load_and_demo_against_zeros_are_not_valid_runs_exit_5_with_their_counts() {
 #[test]
 fn bench_json_prints_the_counts_on_stdout_and_the_report_on_stderr() {
     let out = sgp(&["bench", "--raw-only", "--requests", "300", "--warmup", "10", "--wait", "spin", "--json"]);
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, stderr) = exited(&out, 0);
     let j: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON object");
     assert_eq!((j["sent"].as_u64(), j["answered"].as_u64(), j["lost"].as_u64()), (Some(300), Some(300), Some(0)));
     assert!(stderr.contains("responses (raw): 300 samples sent in 300 requests, 300 ok"), "{stderr}");
@@ -463,29 +456,22 @@ fn client_errors_are_typed_per_operation() {
 #[test]
 fn a_running_daemon_of_another_platform_is_refused() {
     require_sgpd();
-    let _watchdog = sgp_tests::watchdog("bench-platform", 60);
-    let scope = sgp_tests::Scope::new("bench-platform");
+    let scope = sgp_tests::Scope::new("bench-platform").watched(60);
     let desk6 = sgp_tests::data("desk6.toml").display().to_string();
     let daemon = scope.daemon(&["--platform", &desk6]);
     let out = scope.sgp(&["bench", "--service", &scope.service, "--kind", "fk", "--requests", "50", "--warmup", "5"]);
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(4), "{stdout}\n{stderr}");
+    let (_, stderr) = exited(&out, 4);
     assert!(stderr.contains("serves desk6 (") && stderr.contains("not tsai2000 ("), "{stderr}");
+    #[rustfmt::skip]
     let out = scope.sgp(&[
         "bench",
-        "--service",
-        &scope.service,
-        "--platform",
-        &desk6,
-        "--kind",
-        "fk",
-        "--requests",
-        "50",
-        "--warmup",
-        "5",
+        "--service", &scope.service,
+        "--platform", &desk6,
+        "--kind", "fk",
+        "--requests", "50",
+        "--warmup", "5",
     ]);
-    let (stdout, stderr) = text(&out);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (stdout, _) = exited(&out, 0);
     assert!(stdout.contains("responses (daemon): 50 samples sent in 50 requests, 50 ok"), "{stdout}");
     daemon.stop();
 }

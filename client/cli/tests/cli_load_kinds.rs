@@ -50,9 +50,7 @@ fn assert_valid(out: &Output, what: &str, requests: u64, window: u64) -> HashMap
 
 #[test]
 fn every_kind_in_windows_of_1_7_64_is_the_offline_answer_bit_for_bit() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("load-kinds", 600);
-    let scope = Scope::new("load-kinds");
+    let scope = Scope::new("load-kinds").serial(600);
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     for (i, kind) in KINDS.iter().enumerate() {
         for (j, window) in WINDOWS.iter().enumerate() {
@@ -80,9 +78,7 @@ fn every_kind_in_windows_of_1_7_64_is_the_offline_answer_bit_for_bit() {
 
 #[test]
 fn a_bad_sample_is_non_finite_input_and_its_window_neighbours_are_answered() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("load-bad", 600);
-    let scope = Scope::new("load-bad");
+    let scope = Scope::new("load-bad").serial(600);
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     for kind in KINDS {
         for window in WINDOWS {
@@ -110,9 +106,7 @@ fn a_bad_sample_is_non_finite_input_and_its_window_neighbours_are_answered() {
 
 #[test]
 fn garbage_of_every_kind_and_length_is_answered_with_the_invariants() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("load-garbage", 300);
-    let scope = Scope::new("load-garbage");
+    let scope = Scope::new("load-garbage").serial(300);
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let out = scope.load(&["--garbage", "--requests", "400", "--timeout-ms", "5000"]);
     let kv = kv(&out);
@@ -154,9 +148,7 @@ fn garbage_of_every_kind_and_length_is_answered_with_the_invariants() {
 /// other answers for every kind, and the run is not valid (exit 5).
 #[test]
 fn a_daemon_serving_another_platform_is_caught_for_every_kind() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("load-other-platform", 300);
-    let scope = Scope::new("load-other");
+    let scope = Scope::new("load-other").serial(300);
     let desk = data("desk6.toml").display().to_string();
     let daemon = scope.daemon(&["--platform", &desk, "--wait", "hybrid"]);
     for kind in KINDS {
@@ -174,9 +166,7 @@ fn a_daemon_serving_another_platform_is_caught_for_every_kind() {
 
 #[test]
 fn the_window_and_the_kind_are_checked_and_reported() {
-    let _serial = exclusive();
-    let _watchdog = watchdog("load-args", 120);
-    let scope = Scope::new("load-args");
+    let scope = Scope::new("load-args").serial(120);
     for bad in [["--window", "0"], ["--window", "65"], ["--kind", "dense"]] {
         let out = scope.load(&bad);
         assert_eq!(out.status.code(), Some(2), "{bad:?}: {}", stderr(&out));

@@ -19,13 +19,12 @@ use sgp_client::client::{CallError, Client, ClientOptions, WaitError};
 use sgp_core::Case;
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::{Kind, SampleIn, MAX_IN_FLIGHT};
-use sgp_tests::{watchdog, Scope};
+use sgp_tests::Scope;
 
 #[test]
 fn a_pipelining_client_does_not_starve_a_closed_loop_one() {
-    let _watchdog = watchdog("daemon-rounds", 120);
     // Both clients live in this process: the process's root.
-    let scope = Scope::in_process("daemon-rounds");
+    let scope = Scope::in_process("daemon-rounds").watched(120);
     let daemon = scope.daemon(&["--wait", "spin"]);
     let options = ClientOptions { wait: WaitMode::Spin.into(), ..ClientOptions::default() };
     let samples = Case::new(5).unwrap().samples(64);

@@ -15,7 +15,7 @@ use common::{c, c_samples, case_inputs, last_error, request, Model, Ws};
 use sgp::*;
 use sgp_core::alloc_count::{counts, CountingAllocator};
 use sgp_ipc::wire::Kind;
-use sgp_tests::{serial, Scope};
+use sgp_tests::Scope;
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -91,8 +91,7 @@ fn a_retime_run_allocates_nothing_once_its_samples_fit() {
 
 #[test]
 fn a_daemon_call_allocates_nothing_of_sgp() {
-    let _serial = serial("ffi-alloc", 120);
-    let scope = Scope::in_process("ffi-alloc");
+    let scope = Scope::in_process("ffi-alloc").serial(120);
     let _daemon = scope.daemon(&["--wait", "spin"]);
     let mut cl = ptr::null_mut();
     // SAFETY: zeroed is a valid sgp_client_options; then filled by the library.

@@ -171,8 +171,7 @@ fn check_run(out: &Output, dump: &Path, case: u8, kind: Kind, what: &str) {
 #[test]
 fn the_c_and_cpp_controllers_answer_as_the_rust_offline_solve() {
     let p = programs();
-    let _serial = serial("ffi-c-daemon", 240);
-    let scope = Scope::new("ffi-c-daemon");
+    let scope = Scope::new("ffi-c-daemon").serial(240);
     let _daemon = scope.daemon(&[]);
     let dir = scratch_dir("ffi-c", "dumps");
     for (program, name, case, kind, window) in [
@@ -306,8 +305,7 @@ fn check_cue_dump(path: &Path, n: usize, what: &str) {
 #[test]
 fn the_cpp_cue_program_cues_as_sgp_core_bit_for_bit() {
     let p = programs();
-    let _serial = serial("ffi-cue", 240);
-    let scope = Scope::new("ffi-cue");
+    let scope = Scope::new("ffi-cue").serial(240);
     let platform = cue_platform();
     let _daemon = scope.daemon(&["--platform", &platform]);
     let dir = scratch_dir("ffi-c", "cue");
@@ -409,8 +407,7 @@ fn malformed_input_from_c_gets_result_codes_and_messages() {
 #[test]
 fn the_c_controller_reports_a_killed_daemon_within_its_timeout() {
     let p = programs();
-    let _serial = serial("ffi-c-kill", 120);
-    let scope = Scope::new("ffi-c-kill");
+    let scope = Scope::new("ffi-c-kill").serial(120);
     let daemon = scope.daemon(&[]);
     let args = ["--service", &scope.service, "--cycles", "600000", "--timeout-ms", "250"];
     let mut child = scope.spawn(&p.c, &args, true);

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use common::{assert_same, c, c_samples, case_inputs, last_error, offline, request, Model};
 use sgp::*;
 use sgp_ipc::wire::Kind;
-use sgp_tests::{serial, Scope};
+use sgp_tests::Scope;
 
 /// A connected client, freed on drop.
 #[derive(Debug)]
@@ -107,8 +107,7 @@ const TIMEOUT: Duration = Duration::from_secs(2);
 
 #[test]
 fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
-    let _serial = serial("ffi-daemon-answers", 120);
-    let scope = Scope::in_process("ffi-answers");
+    let scope = Scope::in_process("ffi-answers").serial(120);
     let _daemon = scope.daemon(&[]);
     let model = Model::tsai();
     let o = options(Some(&model));
@@ -184,8 +183,7 @@ fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
 
 #[test]
 fn the_platform_is_checked_at_connect() {
-    let _serial = serial("ffi-platform", 60);
-    let scope = Scope::in_process("ffi-platform");
+    let scope = Scope::in_process("ffi-platform").serial(60);
     let _daemon = scope.daemon(&[]);
     let mut other = options(None);
     other.require_platform = true;
@@ -206,8 +204,7 @@ fn the_platform_is_checked_at_connect() {
 
 #[test]
 fn no_daemon_a_stopped_one_and_a_killed_one_are_told_apart_within_the_timeout() {
-    let _serial = serial("ffi-dead", 90);
-    let scope = Scope::in_process("ffi-dead");
+    let scope = Scope::in_process("ffi-dead").serial(90);
     let mut o = options(None);
     o.connect_timeout_ns = 200_000_000;
     let started = Instant::now();
@@ -254,8 +251,7 @@ unsafe impl Send for Sent {}
 
 #[test]
 fn a_client_is_refused_on_another_thread() {
-    let _serial = serial("ffi-thread", 60);
-    let scope = Scope::in_process("ffi-thread");
+    let scope = Scope::in_process("ffi-thread").serial(60);
     let _daemon = scope.daemon(&[]);
     let client = Client::connect(&scope.service, &options(None)).expect("connect");
     let sent = Sent(client.0);
