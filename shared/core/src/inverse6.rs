@@ -230,7 +230,7 @@ pub fn norm1(a: &Mat6) -> f64 {
             sums[c] += row[c].abs();
         }
     }
-    sums.iter().fold(0.0, |worst: f64, &s| worst.max(s))
+    crate::lanes::max_magnitude(&sums)
 }
 
 #[cfg(test)]

@@ -25,12 +25,14 @@ use crate::workspace::{Limbs, PlatformMotion, Workspace};
 #[inline(always)]
 pub fn check_finite(s: &Sample) -> Result<(), SolveError> {
     // v - v is 0 for a finite v and NaN for a NaN or an infinity: one sum
-    // of them (branch-free, it vectorizes) clears the usual sample, and only
-    // a bad one looks for its first bad number.
+    // of them (branch-free, it vectorizes; in any order, a NaN anywhere
+    // makes it NaN: here by pairs of lanes) clears the usual sample, and
+    // only a bad one looks for its first bad number.
     #[allow(clippy::eq_op)]
     let zero: [f64; 6] = std::array::from_fn(|k| (s.x[k] - s.x[k]) + (s.xd[k] - s.xd[k]) + (s.xdd[k] - s.xdd[k]));
+    let pairs = [zero[0] + zero[2] + zero[4], zero[1] + zero[3] + zero[5]];
     #[allow(clippy::eq_op)]
-    if crate::lanes::sum(&zero) + (s.t - s.t) == 0.0 {
+    if pairs[0] + pairs[1] + (s.t - s.t) == 0.0 {
         return Ok(());
     }
     first_non_finite(s)

@@ -80,18 +80,25 @@ impl Simd {
 /// build `simd` gives the single solves ([`Simd::single_avx2`]), and the
 /// AVX2 build `$avx2` of `$body` (the same source with wider registers; not
 /// FMA: the operations stay the same). `$body` is `#[inline(always)]`, so
-/// that each build gets its own copy.
+/// that each build gets its own copy. `$with` only chooses: both builds are
+/// functions of their own (the portable one not inlined into it), so that
+/// the choice costs a test and a jump, not the spills of a body that the
+/// other build runs.
 macro_rules! single_builds {
     ($(#[$doc:meta])* $vis:vis fn $with:ident, $avx2:ident => $body:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty) => {
         $(#[$doc])*
         $vis fn $with(simd: $crate::lanes::Simd, $($arg: $ty),*) -> $ret {
+            #[inline(never)]
+            fn portable($($arg: $ty),*) -> $ret {
+                $body($($arg),*)
+            }
             #[cfg(target_arch = "x86_64")]
             if simd.single_avx2() {
                 // SAFETY: `single_avx2` is true only where this CPU has AVX2.
                 return unsafe { $avx2($($arg),*) };
             }
             let _ = simd;
-            $body($($arg),*)
+            portable($($arg),*)
         }
 
         #[cfg(target_arch = "x86_64")]
@@ -176,6 +183,16 @@ pub fn sum(x: &Lanes) -> f64 {
     x.iter().sum()
 }
 
+/// The largest of six numbers that are each >= +0 or NaN (sums of absolute
+/// values: a 1-norm's column sums), passing over NaN: bit for bit
+/// `x.iter().fold(0.0, |m, &v| m.max(v))` on such numbers, with one
+/// compare-and-select per number (one `maxsd`) where `f64::max` also orders
+/// the NaN cases of both arguments (three instructions).
+#[inline(always)]
+pub fn max_magnitude(x: &Lanes) -> f64 {
+    x.iter().fold(0.0, |m, &v| if v > m { v } else { m })
+}
+
 /// One lane's value of a by-lane array: `f64` of [`Lanes`], `Vector3` of
 /// [`Vec3Lanes`]. Lets one field list declare both the by-lane workspace
 /// and its one-limb view (see `crate::workspace`).
@@ -211,5 +228,30 @@ mod tests {
         let v = Vec3Lanes::from_fn(|i| Vector3::new(i as f64, 10.0 * i as f64, -(i as f64)));
         assert_eq!(v.at(4), Vector3::new(4.0, 40.0, -4.0));
         assert_eq!(v.sum(), Vector3::new(15.0, 150.0, -15.0));
+    }
+
+    #[test]
+    fn max_magnitude_is_the_max_fold_bit_for_bit() {
+        // xorshift64*: magnitudes over many binades, with +0, NaN, infinity and subnormals.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            state.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        };
+        let special = [0.0, f64::NAN, f64::INFINITY, 5e-324, f64::MAX, 1.0];
+        for _ in 0..20_000 {
+            let x: Lanes = std::array::from_fn(|_| {
+                let r = next();
+                if r % 4 == 0 {
+                    special[(r >> 8) as usize % special.len()]
+                } else {
+                    f64::from_bits(r >> 2).abs()
+                }
+            });
+            let want = x.iter().fold(0.0, |m: f64, &v| m.max(v));
+            assert_eq!(max_magnitude(&x).to_bits(), want.to_bits(), "{x:?}");
+        }
     }
 }

@@ -135,21 +135,21 @@ pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> R
     // side: what the transverse forces leave of m_P (a + g e_z) and of the
     // platform's moment equation.
     let (r, u, ft) = (&l.r, &l.u, &l.f_transverse);
-    let mut arm = [[0.0; LIMBS]; 3];
     let mut torque = [[0.0; LIMBS]; 3];
     // The column sums of |system|, for its 1-norm.
     let mut column_sum = [0.0; LIMBS];
+    // The moment rows written where they are kept (no local copy first).
+    let [.., arm0, arm1, arm2] = &mut ws.system;
     for i in 0..LIMBS {
-        arm[0][i] = (r.y[i] * u.z[i] - r.z[i] * u.y[i]) * inv_radius;
-        arm[1][i] = (r.z[i] * u.x[i] - r.x[i] * u.z[i]) * inv_radius;
-        arm[2][i] = (r.x[i] * u.y[i] - r.y[i] * u.x[i]) * inv_radius;
+        arm0[i] = (r.y[i] * u.z[i] - r.z[i] * u.y[i]) * inv_radius;
+        arm1[i] = (r.z[i] * u.x[i] - r.x[i] * u.z[i]) * inv_radius;
+        arm2[i] = (r.x[i] * u.y[i] - r.y[i] * u.x[i]) * inv_radius;
         torque[0][i] = r.y[i] * ft.z[i] - r.z[i] * ft.y[i];
         torque[1][i] = r.z[i] * ft.x[i] - r.x[i] * ft.z[i];
         torque[2][i] = r.x[i] * ft.y[i] - r.y[i] * ft.x[i];
-        column_sum[i] =
-            u.x[i].abs() + u.y[i].abs() + u.z[i].abs() + arm[0][i].abs() + arm[1][i].abs() + arm[2][i].abs();
+        column_sum[i] = u.x[i].abs() + u.y[i].abs() + u.z[i].abs() + arm0[i].abs() + arm1[i].abs() + arm2[i].abs();
     }
-    ws.system = [u.x, u.y, u.z, arm[0], arm[1], arm[2]];
+    (ws.system[0], ws.system[1], ws.system[2]) = (u.x, u.y, u.z);
     let g = model.gravity();
     ws.rhs = [
         m * s.xdd[0] - lanes::sum(&ft.x),
@@ -163,7 +163,7 @@ pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> R
     if !ws.inverse.compute_lanes(&ws.system) {
         return Err(SolveError::SingularPose { condition: f64::INFINITY });
     }
-    let system_norm = column_sum.iter().fold(0.0, |worst: f64, &s| worst.max(s));
+    let system_norm = lanes::max_magnitude(&column_sum);
     let condition = system_norm * ws.inverse.norm1();
     // NaN (from an overflow) must fail too.
     if condition.is_nan() || condition > MAX_CONDITION {
