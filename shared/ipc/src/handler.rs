@@ -207,19 +207,22 @@ fn bad_time(t: f64) -> Option<SolveError> {
     (!t.is_finite()).then_some(SolveError::NonFiniteInput { field: InputField::T })
 }
 
-/// The answer to inverse-dynamics sample `s`, with the design limits it
-/// breaks when solved (`warnings`; nothing on a platform without
-/// `[limits]`). Allocation-free.
-fn inverse_answer(
+/// Writes the answer to inverse-dynamics sample `s` into `out`, with the
+/// design limits it breaks when solved (`warnings`; nothing on a platform
+/// without `[limits]`), in place: the answer is written once, where the
+/// client reads it. Allocation-free.
+fn write_inverse_answer(
     model: &Platform,
     s: &SampleIn,
     outcome: Result<&Solution, &SolveError>,
     skip_lambda: bool,
-) -> SampleOut {
-    let answer = SampleOut::inverse(s.t, outcome, skip_lambda);
-    match outcome {
-        Ok(sol) if model.limits().is_some() => answer.with_limits(&limits::check(model, &s.a, sol)),
-        _ => answer,
+    out: &mut MaybeUninit<SampleOut>,
+) {
+    let answer = SampleOut::write_inverse(out, s.t, outcome, skip_lambda);
+    if let Ok(sol) = outcome {
+        if model.limits().is_some() {
+            answer.mark_limits(&limits::check(model, &s.a, sol));
+        }
     }
 }
 
@@ -251,13 +254,13 @@ impl Handler for Physics {
                 }
                 let _ = solve_window(model, &mut self.window, &batch[..samples.len()]);
                 for (j, (s, o)) in samples.iter().zip(out.iter_mut()).enumerate() {
-                    o.write(inverse_answer(model, s, self.window.outcome(j), skip_lambda));
+                    write_inverse_answer(model, s, self.window.outcome(j), skip_lambda, o);
                 }
             }
             Some(Kind::Inverse) | None => {
                 for (s, o) in samples.iter().zip(out.iter_mut()) {
                     let outcome = substructure::solve(model, &mut self.ws, &s.sample());
-                    o.write(inverse_answer(model, s, outcome.as_ref().map(|_| self.ws.solution()), skip_lambda));
+                    write_inverse_answer(model, s, outcome.as_ref().map(|_| self.ws.solution()), skip_lambda, o);
                 }
             }
             Some(Kind::Forward) => {

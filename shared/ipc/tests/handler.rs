@@ -456,3 +456,53 @@ fn limits_are_warnings_beside_ok_answers() {
     let all = sgp_core::limits::LimitKind::ALL.iter().fold(0, |a, k| a | k.bit());
     assert_eq!(kinds, all, "every kind of limit is broken somewhere: {kinds:#b}");
 }
+
+/// A response slot that held another answer before (as a reused
+/// shared-memory slot does: the handler writes into it in place) gets the
+/// same answer bit for bit as a fresh one: every field of every answer is
+/// written. Ok answers with and without SKIP_LAMBDA and with limit warnings,
+/// every failure, in single requests and in windows.
+#[test]
+fn answers_overwrite_every_field_of_a_used_slot() {
+    let used = SampleOut {
+        status: 0xdead_beef,
+        detail_index: 0xdead_beef,
+        t: -7.5,
+        a: [1.5e300; 6],
+        b: [-2.5e-300; 6],
+        c: [f64::from_bits(0x7ff4_dead_beef_0001); 6],
+        lambda: [-0.0; 18],
+        condition: 3.25,
+        detail_value: -4.75,
+        extra: 5.5,
+        iterations: 0xdead_beef,
+        warnings: 0xdead_beef,
+    };
+    let h = RequestHeader { kind: Kind::Inverse.code(), ..Default::default() };
+    let mut sets: Vec<(String, Platform, Vec<SampleIn>)> =
+        failures().into_iter().map(|(what, model, s, _, _)| (what, model, vec![SampleIn::inverse(&s)])).collect();
+    for (case, model) in limited_platforms() {
+        sets.push((case.to_string(), model, trajectory(case).iter().map(SampleIn::inverse).collect()));
+    }
+    sets.push(("case1".into(), platform("tsai2000"), trajectory("case1").iter().map(SampleIn::inverse).collect()));
+    let mut checked = 0;
+    for (what, model, samples) in sets {
+        let (mut fresh_ws, mut used_ws) = (Physics::new(model.clone(), 1), Physics::new(model, 1));
+        for flag in [0, flags::SKIP_LAMBDA] {
+            let h = RequestHeader { flags: flag, ..h };
+            for window in [1, sgp_ipc::wire::WINDOW] {
+                for chunk in samples.chunks(window) {
+                    let (mut fresh, mut reused) = (vec![SampleOut::default(); chunk.len()], vec![used; chunk.len()]);
+                    let fresh_head = handle_into(&mut fresh_ws, 1, &h, chunk, &mut fresh);
+                    let used_head = handle_into(&mut used_ws, 1, &h, chunk, &mut reused);
+                    for (k, (f, u)) in fresh.iter().zip(&reused).enumerate() {
+                        let at = format!("{what} flags {flag} window {window} sample {k}");
+                        assert_same(&(used_head, *u), &(fresh_head, *f), &at);
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "{checked} answers");
+}

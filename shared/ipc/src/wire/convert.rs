@@ -3,6 +3,8 @@
 //! constructors and readers) and the answers ([`SampleOut`] of a solution,
 //! a failure, a cue; and read back).
 
+use std::mem::MaybeUninit;
+
 use super::*;
 
 impl SampleIn {
@@ -78,17 +80,75 @@ impl SampleOut {
 
     /// The answer to an inverse-dynamics sample at time `t` (s).
     pub fn inverse(t: f64, outcome: Result<&Solution, &SolveError>, skip_lambda: bool) -> Self {
-        match outcome {
-            Ok(sol) => Self {
-                t,
-                a: sol.tau,
-                b: sol.d,
-                c: sol.d_dot,
-                lambda: if skip_lambda { [0.0; 18] } else { sol.lambda },
-                condition: sol.condition,
-                ..Self::default()
-            },
-            Err(e) => Self::failed(t, e.status(), solve_detail(e), e.condition()),
+        let mut out = MaybeUninit::uninit();
+        Self::write_inverse(&mut out, t, outcome, skip_lambda);
+        // SAFETY: `write_inverse` initializes `out`.
+        unsafe { out.assume_init() }
+    }
+
+    /// [`SampleOut::inverse`] written into `out` in place, every field once
+    /// (the daemon's response slot in shared memory: nothing is built on
+    /// the stack and copied), and returned initialized.
+    #[inline]
+    pub fn write_inverse<'a>(
+        out: &'a mut MaybeUninit<Self>,
+        t: f64,
+        outcome: Result<&Solution, &SolveError>,
+        skip_lambda: bool,
+    ) -> &'a mut Self {
+        let sol = match outcome {
+            Ok(sol) => sol,
+            Err(e) => return out.write(Self::failed(t, e.status(), solve_detail(e), e.condition())),
+        };
+        // Every field of `SampleOut` is named here: a field added to it
+        // stops the build until it is written below too.
+        let _every_field = |o: Self| {
+            let Self {
+                status: _,
+                detail_index: _,
+                t: _,
+                a: _,
+                b: _,
+                c: _,
+                lambda: _,
+                condition: _,
+                detail_value: _,
+                extra: _,
+                iterations: _,
+                warnings: _,
+            } = o;
+        };
+        let p = out.as_mut_ptr();
+        // SAFETY: `p` is `out`'s, valid and aligned for writes; each field is
+        // written once through a raw pointer (no reference to the
+        // uninitialized whole), and with every field written (the list
+        // above; `SampleOut` is `repr(C)` without padding, 336 bytes, pinned
+        // by the layout test) `out` is initialized. `lambda`, a `[f64; 18]`,
+        // is two `[f64; 9]` one after the other (an array's layout).
+        unsafe {
+            (&raw mut (*p).status).write(0);
+            (&raw mut (*p).detail_index).write(0);
+            (&raw mut (*p).t).write(t);
+            (&raw mut (*p).a).write(sol.tau);
+            (&raw mut (*p).b).write(sol.d);
+            (&raw mut (*p).c).write(sol.d_dot);
+            // In halves: the compiler copies 72 bytes in registers where it
+            // calls `memcpy` for 144 (and for a choice of two arrays, twice).
+            let lambda = (&raw mut (*p).lambda).cast::<[f64; 9]>();
+            if skip_lambda {
+                lambda.write([0.0; 9]);
+                lambda.add(1).write([0.0; 9]);
+            } else {
+                let half = sol.lambda.as_ptr().cast::<[f64; 9]>();
+                lambda.write(half.read());
+                lambda.add(1).write(half.add(1).read());
+            }
+            (&raw mut (*p).condition).write(sol.condition);
+            (&raw mut (*p).detail_value).write(f64::NAN);
+            (&raw mut (*p).extra).write(f64::NAN);
+            (&raw mut (*p).iterations).write(0);
+            (&raw mut (*p).warnings).write(0);
+            out.assume_init_mut()
         }
     }
 
@@ -166,12 +226,17 @@ impl SampleOut {
     /// `detail_index` and its value in `detail_value`. A clear check
     /// changes nothing. Allocation-free.
     pub fn with_limits(mut self, check: &LimitCheck) -> Self {
+        self.mark_limits(check);
+        self
+    }
+
+    /// [`SampleOut::with_limits`] in place (the daemon's response slot).
+    pub fn mark_limits(&mut self, check: &LimitCheck) {
         if let Some(first) = check.first {
             self.warnings = check.flags;
             self.detail_index = first.limb as u32;
             self.detail_value = first.value;
         }
-        self
     }
 
     /// The design limits this answer reports broken (see
