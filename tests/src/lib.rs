@@ -761,8 +761,8 @@ fn remove_stale_scratch(tmp: &Path, group: &str, name: &str) {
         let Some(pid) = file.to_str().and_then(|f| f.strip_prefix(&prefix)?.strip_suffix(&suffix)) else {
             continue;
         };
-        let ours = pid.parse::<u32>().is_ok_and(|p| p == std::process::id());
-        if !ours && pid.bytes().all(|b| b.is_ascii_digit()) && !Path::new("/proc").join(pid).exists() {
+        // This process's own pid is alive too: its directory is left here.
+        if pid.bytes().all(|b| b.is_ascii_digit()) && !Path::new("/proc").join(pid).exists() {
             let _ = std::fs::remove_dir_all(entry.path());
         }
     }
