@@ -324,9 +324,18 @@ impl Scope {
 
     /// Runs `sgp load --service SERVICE args...` to completion.
     pub fn load(&self, args: &[&str]) -> Output {
+        self.sgp(&self.load_args(args))
+    }
+
+    /// Starts `sgp load --service SERVICE args...` (as [`Scope::start`]).
+    pub fn start_load(&self, args: &[&str]) -> Proc {
+        self.start(&bin("sgp"), &self.load_args(args))
+    }
+
+    fn load_args<'a>(&'a self, args: &[&'a str]) -> Vec<&'a str> {
         let mut all = vec!["load", "--service", &self.service];
         all.extend_from_slice(args);
-        self.sgp(&all)
+        all
     }
 }
 

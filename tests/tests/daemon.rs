@@ -17,7 +17,6 @@ use sgp_tests::{
 #[test]
 fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit() {
     let scope = Scope::new("e2e").serial(120);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "spin"]);
     let mut inputs: Vec<Vec<String>> = (1..=7).map(|c| vec!["--case".into(), c.to_string()]).collect();
     inputs.push(vec!["--trajectory".into(), data("static.csv").display().to_string()]);
@@ -25,7 +24,7 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
         let mut offline = vec!["solve"];
         offline.extend(args.iter().map(String::as_str));
         let mut remote = offline.clone();
-        remote.extend(["--remote", "--service", &service]);
+        remote.extend(["--remote", "--service", &scope.service]);
         let (a, b) = (scope.sgp(&offline), scope.sgp(&remote));
         assert!(a.status.success() && b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
         assert!(a.stdout.len() > 1000);
@@ -36,17 +35,16 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
 
     // desk6 (asymmetric) with its own daemon.
     let scope = Scope::new("e2e-desk6");
-    let service = scope.service.clone();
     let desk = data("desk6.toml").display().to_string();
     let daemon = scope.daemon(&["--platform", &desk]);
     let traj = data("p1.csv").display().to_string();
     let a = scope.sgp(&["solve", "--platform", &desk, "--trajectory", &traj]);
-    let b = scope.sgp(&["solve", "--platform", &desk, "--trajectory", &traj, "--remote", "--service", &service]);
+    let b = scope.sgp(&["solve", "--platform", &desk, "--trajectory", &traj, "--remote", "--service", &scope.service]);
     assert!(b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
     assert_eq!(stdout(&a), stdout(&b));
     // The same trajectory claimed for the wrong platform is refused at
     // connect (the daemon's platform hash), not believed.
-    let c = scope.sgp(&["solve", "--trajectory", &traj, "--remote", "--service", &service]);
+    let c = scope.sgp(&["solve", "--trajectory", &traj, "--remote", "--service", &scope.service]);
     assert_eq!(c.status.code(), Some(4));
     let stderr = String::from_utf8_lossy(&c.stderr);
     assert!(stderr.contains("serves desk6 (fd5b9b67bd4c), not tsai2000 (2a4bcacadc49)"), "{stderr}");
@@ -57,30 +55,15 @@ fn every_reference_case_through_the_daemon_equals_the_offline_solve_bit_for_bit(
 #[test]
 fn fan_in_eight_client_processes_each_get_their_own_answers() {
     let scope = Scope::new("fan-in").serial(240);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
-    let sgp_bin = bin("sgp");
     let clients: Vec<(u64, Proc)> = (0..8u64)
         .map(|k| {
             let tag = 0x5000 + k;
             let (tag_s, depth) = (tag.to_string(), (1 + k % 4).to_string());
             let wait = ["spin", "hybrid", "event", "hybrid"][k as usize % 4];
-            let args = [
-                "load",
-                "--service",
-                &service,
-                "--requests",
-                "10000",
-                "--tag",
-                &tag_s,
-                "--in-flight",
-                &depth,
-                "--wait",
-                wait,
-                "--timeout-ms",
-                "5000",
-            ];
-            (tag, scope.start(&sgp_bin, &args))
+            let args =
+                ["--requests", "10000", "--tag", &tag_s, "--in-flight", &depth, "--wait", wait, "--timeout-ms", "5000"];
+            (tag, scope.start_load(&args))
         })
         .collect();
     let mut total = 0;
@@ -103,9 +86,9 @@ fn fan_in_eight_client_processes_each_get_their_own_answers() {
 #[test]
 fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
     let scope = Scope::in_process("bad").serial(60);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "spin"]);
-    let mut c = Client::connect(&service, ClientOptions { wait: WaitMode::Spin.into(), ..Default::default() }).unwrap();
+    let mut c =
+        Client::connect(&scope.service, ClientOptions { wait: WaitMode::Spin.into(), ..Default::default() }).unwrap();
     let t = Duration::from_secs(2);
     let good = Case::new(4).unwrap().samples(9)[3];
     let want = c.solve(&good, t).unwrap();
@@ -170,19 +153,14 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
 #[test]
 fn a_killed_client_does_not_disturb_the_others() {
     let scope = Scope::new("kill-client").serial(120);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
-    let sgp_bin = bin("sgp");
     // The observer: 1 kHz for 4 s, every answer checked, 2 s timeout.
-    let observer = scope.start(
-        &sgp_bin,
-        &["load", "--service", &service, "--duration", "4", "--rate", "1000", "--timeout-ms", "2000", "--tag", "77"],
-    );
+    let observer = scope.start_load(&["--duration", "4", "--rate", "1000", "--timeout-ms", "2000", "--tag", "77"]);
     // Victims with their pipelines full (the first keeps it moving, the
     // second holds it unread, ...), killed once they say so.
     let inflight = bin("sgp-inflight");
     for k in 0..5 {
-        let args: &[&str] = if k % 2 == 0 { &[&service] } else { &[&service, "hold"] };
+        let args: &[&str] = if k % 2 == 0 { &[&scope.service] } else { &[&scope.service, "hold"] };
         let mut victim = scope.start(&inflight, args);
         let line = victim.wait_stdout("in-flight ", Duration::from_secs(30));
         assert!(line.starts_with(&format!("in-flight {MAX_IN_FLIGHT} ")), "victim {k}: {line}");
@@ -210,11 +188,10 @@ fn a_killed_client_does_not_disturb_the_others() {
 #[test]
 fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     let scope = Scope::in_process("kill-daemon").serial(120);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let options =
         ClientOptions { wait: WaitMode::Hybrid.into(), connect_timeout: Duration::from_secs(10), ..Default::default() };
-    let mut c = Client::connect(&service, options).unwrap();
+    let mut c = Client::connect(&scope.service, options).unwrap();
     let samples = Case::new(6).unwrap().samples(201);
     let timeout = Duration::from_millis(300);
     let want: Vec<_> = {
@@ -251,22 +228,8 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     let scope = Scope::new("kill-daemon-load");
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let before = shm_files(daemon.pid());
-    let load = scope.start(
-        &bin("sgp"),
-        &[
-            "load",
-            "--service",
-            &scope.service,
-            "--duration",
-            "4",
-            "--rate",
-            "500",
-            "--timeout-ms",
-            "300",
-            "--reconnect-within",
-            "10",
-        ],
-    );
+    let load =
+        scope.start_load(&["--duration", "4", "--rate", "500", "--timeout-ms", "300", "--reconnect-within", "10"]);
     // Served (the daemon maps all of it), then the daemon dies.
     let (_, served) =
         poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), load.pid(), &before), |ok| *ok);
@@ -288,25 +251,23 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
 #[test]
 fn connecting_without_a_daemon_fails_clearly_within_the_timeout() {
     let scope = Scope::in_process("no-daemon").watched(30);
-    let service = scope.service.clone();
     let started = Instant::now();
     let options = ClientOptions { connect_timeout: Duration::from_millis(300), ..Default::default() };
-    let err = Client::connect(&service, options).unwrap_err();
+    let err = Client::connect(&scope.service, options).unwrap_err();
     assert!(started.elapsed() < Duration::from_secs(2));
-    assert!(err.to_string().starts_with(&format!("no sgpd serves `{service}`")), "{err}");
-    let out = scope.sgp(&["solve", "--case", "1", "--remote", "--service", &service]);
+    assert!(err.to_string().starts_with(&format!("no sgpd serves `{}`", scope.service)), "{err}");
+    let out = scope.sgp(&["solve", "--case", "1", "--remote", "--service", &scope.service]);
     assert_eq!(out.status.code(), Some(4));
 }
 
 #[test]
 fn a_second_daemon_on_the_same_service_is_refused() {
     let scope = Scope::new("second").serial(30);
-    let service = scope.service.clone();
     let first = scope.daemon(&[]);
-    let out = scope.command(&bin("sgpd")).args(["--service", &service]).output().unwrap();
+    let out = scope.command(&bin("sgpd")).args(["--service", &scope.service]).output().unwrap();
     assert_eq!(out.status.code(), Some(i32::from(sgp_ipc::exit::RUNTIME)));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains(&format!("another sgpd already serves `{service}`")), "{stderr}");
+    assert!(stderr.contains(&format!("another sgpd already serves `{}`", scope.service)), "{stderr}");
     // The first one is unharmed.
     assert!(scope.load(&["--requests", "100"]).status.success());
     first.stop();
@@ -315,12 +276,11 @@ fn a_second_daemon_on_the_same_service_is_refused() {
 #[test]
 fn more_clients_than_max_clients_are_refused_clearly() {
     let scope = Scope::in_process("max-clients").serial(30);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--max-clients", "2"]);
     let o = ClientOptions::default;
-    let mut a = Client::connect(&service, o()).unwrap();
-    let _b = Client::connect(&service, o()).unwrap();
-    let err = Client::connect(&service, o()).unwrap_err();
+    let mut a = Client::connect(&scope.service, o()).unwrap();
+    let _b = Client::connect(&scope.service, o()).unwrap();
+    let err = Client::connect(&scope.service, o()).unwrap_err();
     assert!(err.to_string().contains("maximum number of clients"), "{err}");
     // The others are unaffected.
     let s = Case::new(1).unwrap().samples(3)[1];
@@ -425,12 +385,11 @@ fn fk_after_a_timeout_starts_cold() {
 #[test]
 fn limit_warnings_through_the_daemon_equal_the_offline_ones() {
     let scope = Scope::new("e2e-limits").serial(120);
-    let service = scope.service.clone();
     let plat = data("tsai2000_limits.toml").display().to_string();
     let daemon = scope.daemon(&["--platform", &plat]);
     for case in ["1", "6"] {
         let a = scope.sgp(&["solve", "--platform", &plat, "--case", case]);
-        let b = scope.sgp(&["solve", "--platform", &plat, "--case", case, "--remote", "--service", &service]);
+        let b = scope.sgp(&["solve", "--platform", &plat, "--case", case, "--remote", "--service", &scope.service]);
         assert!(a.status.success() && b.status.success(), "{}", String::from_utf8_lossy(&b.stderr));
         assert!(stdout(&a).lines().next().unwrap().ends_with(",status,limit,limit_limb,limit_value"));
         assert_eq!(stdout(&a), stdout(&b), "case {case}: the daemon's limits differ from the offline ones");

@@ -57,24 +57,18 @@ fn clients_killed_with_requests_in_flight_again_and_again_leave_no_trace() {
     // time an answer takes longer than its spin window: on a loaded
     // machine that can be after the baseline was taken).
     let observer_s = (20 + kills.saturating_sub(50) / 5).to_string();
-    let observer = scope.start(
-        &bin("sgp"),
-        &[
-            "load",
-            "--service",
-            &scope.service,
-            "--duration",
-            &observer_s,
-            "--rate",
-            "500",
-            "--timeout-ms",
-            "2000",
-            "--wait",
-            "event",
-            "--tag",
-            "1",
-        ],
-    );
+    let observer = scope.start_load(&[
+        "--duration",
+        &observer_s,
+        "--rate",
+        "500",
+        "--timeout-ms",
+        "2000",
+        "--wait",
+        "event",
+        "--tag",
+        "1",
+    ]);
     // The baseline: the daemon with the observer, once it maps all of the
     // observer, its wake-up listener (`*.event_mgmt`, which the daemon maps
     // when it first wakes the observer) included.
@@ -214,33 +208,25 @@ fn a_daemon_killed_three_times_under_load_is_reported_after_its_timeout_and_answ
 #[test]
 fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is_right() {
     let scope = Scope::new("kill-daemon-load").serial(120);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let before = shm_files(daemon.pid());
-    let sgp_bin = bin("sgp");
     let clients: Vec<Proc> = (0..3)
         .map(|k| {
             let wait = ["spin", "hybrid", "event"][k];
-            scope.start(
-                &sgp_bin,
-                &[
-                    "load",
-                    "--service",
-                    &service,
-                    "--duration",
-                    "6",
-                    "--rate",
-                    "500",
-                    "--timeout-ms",
-                    "300",
-                    "--wait",
-                    wait,
-                    "--reconnect-within",
-                    "20",
-                    "--tag",
-                    &(40 + k).to_string(),
-                ],
-            )
+            scope.start_load(&[
+                "--duration",
+                "6",
+                "--rate",
+                "500",
+                "--timeout-ms",
+                "300",
+                "--wait",
+                wait,
+                "--reconnect-within",
+                "20",
+                "--tag",
+                &(40 + k).to_string(),
+            ])
         })
         .collect();
     // Under load: the daemon serves all three (it maps all of each).
@@ -272,17 +258,10 @@ fn a_daemon_killed_under_load_is_reported_and_every_request_after_the_restart_is
 #[test]
 fn clients_that_never_read_do_not_block_the_others() {
     let scope = Scope::new("never-read").serial(60);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let before = shm_files(daemon.pid());
-    let sgp_bin = bin("sgp");
     let hogs: Vec<Proc> = (0..3)
-        .map(|k| {
-            scope.start(
-                &sgp_bin,
-                &["load", "--service", &service, "--never-read", "--duration", "5", "--tag", &(70 + k).to_string()],
-            )
-        })
+        .map(|k| scope.start_load(&["--never-read", "--duration", "5", "--tag", &(70 + k).to_string()]))
         .collect();
     // The hogs are in: the daemon maps all of each.
     for h in &hogs {
@@ -303,17 +282,9 @@ fn clients_that_never_read_do_not_block_the_others() {
 #[test]
 fn garbage_from_one_client_never_touches_anothers_answers() {
     let scope = Scope::new("garbage").serial(60);
-    let service = scope.service.clone();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
-    let sgp_bin = bin("sgp");
-    let vandals: Vec<Proc> = (0..2)
-        .map(|k| {
-            scope.start(
-                &sgp_bin,
-                &["load", "--service", &service, "--garbage", "--duration", "4", "--tag", &(90 + k).to_string()],
-            )
-        })
-        .collect();
+    let vandals: Vec<Proc> =
+        (0..2).map(|k| scope.start_load(&["--garbage", "--duration", "4", "--tag", &(90 + k).to_string()])).collect();
     let observer = scope.load(&["--duration", "3", "--rate", "1000", "--timeout-ms", "1000"]);
     assert_clean(&observer, "observer");
     for v in vandals {
