@@ -50,33 +50,27 @@ const TOINT: f64 = 1.5 / f64::EPSILON;
 /// `f64::sin_cos` (an RPY angle of a pose is within a few turns of zero).
 pub const REDUCTION_LIMIT: f64 = 64.0;
 
-/// fdlibm's `__kernel_sin` coefficients.
+/// fdlibm's `__kernel_sin` coefficients S1..S6.
 #[allow(clippy::excessive_precision)]
-const S1: f64 = -1.666_666_666_666_663_243_48e-1;
-#[allow(clippy::excessive_precision)]
-const S2: f64 = 8.333_333_333_322_489_461_24e-3;
-#[allow(clippy::excessive_precision)]
-const S3: f64 = -1.984_126_982_985_794_931_34e-4;
-#[allow(clippy::excessive_precision)]
-const S4: f64 = 2.755_731_370_707_006_767_89e-6;
-#[allow(clippy::excessive_precision)]
-const S5: f64 = -2.505_076_025_340_686_341_95e-8;
-#[allow(clippy::excessive_precision)]
-const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+const SIN_COEFFS: [f64; 6] = [
+    -1.666_666_666_666_663_243_48e-1,
+    8.333_333_333_322_489_461_24e-3,
+    -1.984_126_982_985_794_931_34e-4,
+    2.755_731_370_707_006_767_89e-6,
+    -2.505_076_025_340_686_341_95e-8,
+    1.589_690_995_211_550_102_21e-10,
+];
 
-/// fdlibm's `__kernel_cos` coefficients.
+/// fdlibm's `__kernel_cos` coefficients C1..C6.
 #[allow(clippy::excessive_precision)]
-const C1: f64 = 4.166_666_666_666_660_190_37e-2;
-#[allow(clippy::excessive_precision)]
-const C2: f64 = -1.388_888_888_887_410_957_49e-3;
-#[allow(clippy::excessive_precision)]
-const C3: f64 = 2.480_158_728_947_672_941_78e-5;
-#[allow(clippy::excessive_precision)]
-const C4: f64 = -2.755_731_435_139_066_330_35e-7;
-#[allow(clippy::excessive_precision)]
-const C5: f64 = 2.087_572_321_298_174_827_90e-9;
-#[allow(clippy::excessive_precision)]
-const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+const COS_COEFFS: [f64; 6] = [
+    4.166_666_666_666_660_190_37e-2,
+    -1.388_888_888_887_410_957_49e-3,
+    2.480_158_728_947_672_941_78e-5,
+    -2.755_731_435_139_066_330_35e-7,
+    2.087_572_321_298_174_827_90e-9,
+    -1.135_964_755_778_819_482_65e-11,
+];
 
 /// (sin, cos) of each of the three angles `x` (rad), by the AVX2 build
 /// where the CPU has it (std caches the answer: a load and a bit test),
@@ -122,6 +116,8 @@ fn sin_cos3_lanes(x: [f64; 3]) -> ([f64; 3], [f64; 3]) {
     // hidden from the optimizer (one store and load): seen through, the
     // copy is merged with the first lane and the rest is done lane by lane.
     let a = std::hint::black_box([x[0], x[1], x[2], x[0]]);
+    let [s1, s2, s3, s4, s5, s6] = SIN_COEFFS;
+    let [c1, c2, c3, c4, c5, c6] = COS_COEFFS;
     let mut sin = [0.0; 4];
     let mut cos = [0.0; 4];
     for j in 0..4 {
@@ -139,13 +135,13 @@ fn sin_cos3_lanes(x: [f64; 3]) -> ([f64; 3], [f64; 3]) {
         // The kernels (musl's __sin and __cos with no tail).
         let z = y * y;
         let w = z * z;
-        let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+        let r = s2 + z * (s3 + z * s4) + z * w * (s5 + z * s6);
         let v = z * y;
-        let s = y + v * (S1 + z * r);
+        let s = y + v * (s1 + z * r);
         // sin(y) has the sign of y on [-pi/4, pi/4] (and sin(+-0) is +-0):
         // a bit operation where a test would make a branch.
         let s = s.copysign(y);
-        let rc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+        let rc = z * (c1 + z * (c2 + z * c3)) + w * w * (c4 + z * (c5 + z * c6));
         let hz = 0.5 * z;
         let one_hz = 1.0 - hz;
         let c = one_hz + (((1.0 - one_hz) - hz) + z * rc);

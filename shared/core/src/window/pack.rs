@@ -174,22 +174,21 @@ impl Neg for F {
     }
 }
 
-macro_rules! logic {
-    ($($tr:ident $f:ident $op:tt),*) => {$(
-        impl $tr for Mask {
-            type Output = Mask;
-            #[inline(always)]
-            fn $f(self, o: Mask) -> Mask {
-                let mut r = self.0;
-                for j in 0..LANES {
-                    r[j] $op o.0[j];
-                }
-                Mask(r)
-            }
-        }
-    )*};
+impl BitAnd for Mask {
+    type Output = Mask;
+    #[inline(always)]
+    fn bitand(self, o: Mask) -> Mask {
+        Mask(std::array::from_fn(|j| self.0[j] & o.0[j]))
+    }
 }
-logic!(BitAnd bitand &=, BitOr bitor |=);
+
+impl BitOr for Mask {
+    type Output = Mask;
+    #[inline(always)]
+    fn bitor(self, o: Mask) -> Mask {
+        Mask(std::array::from_fn(|j| self.0[j] | o.0[j]))
+    }
+}
 
 impl Not for Mask {
     type Output = Mask;
