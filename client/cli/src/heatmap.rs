@@ -14,22 +14,14 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use sgp_core::reach::{Cell, Reach};
 
-use sgp_plot::{mesh_style_f64, titled, width, Figure, PALETTE};
+use sgp_plot::{hex_colors, mesh_style_f64, titled, width, Figure, PALETTE};
 
 /// The colour bands of the reachable cells' condition numbers.
 pub const BANDS: usize = 8;
 
 /// Viridis at 8 evenly spaced points, dark (well conditioned) to light.
-const VIRIDIS: [RGBColor; BANDS] = [
-    RGBColor(0x44, 0x01, 0x54),
-    RGBColor(0x46, 0x32, 0x7E),
-    RGBColor(0x36, 0x5C, 0x8D),
-    RGBColor(0x27, 0x7F, 0x8E),
-    RGBColor(0x1F, 0xA1, 0x87),
-    RGBColor(0x4A, 0xC1, 0x6D),
-    RGBColor(0x9F, 0xDA, 0x3A),
-    RGBColor(0xFD, 0xE7, 0x25),
-];
+const VIRIDIS: [RGBColor; BANDS] =
+    hex_colors([0x440154, 0x46327E, 0x365C8D, 0x277F8E, 0x1FA187, 0x4AC16D, 0x9FDA3A, 0xFDE725]);
 
 /// The colour of a class that is not reachable.
 fn class_color(r: Reach) -> RGBColor {

@@ -59,15 +59,20 @@ pub const SVG_SCALE: u32 = 10;
 /// Series colours: Okabe & Ito's colour-blind-safe palette without its
 /// yellow (too faint on white), darkest first. Blue, vermillion, bluish
 /// green, reddish purple, black, orange, sky blue.
-pub const PALETTE: [RGBColor; 7] = [
-    RGBColor(0x00, 0x72, 0xB2),
-    RGBColor(0xD5, 0x5E, 0x00),
-    RGBColor(0x00, 0x9E, 0x73),
-    RGBColor(0xCC, 0x79, 0xA7),
-    RGBColor(0x00, 0x00, 0x00),
-    RGBColor(0xE6, 0x9F, 0x00),
-    RGBColor(0x56, 0xB4, 0xE9),
-];
+pub const PALETTE: [RGBColor; 7] = hex_colors([0x0072B2, 0xD55E00, 0x009E73, 0xCC79A7, 0x000000, 0xE69F00, 0x56B4E9]);
+
+/// Colours from their hex codes 0xRRGGBB (as palettes are published: web
+/// colours without the `#`).
+pub const fn hex_colors<const N: usize>(codes: [u32; N]) -> [RGBColor; N] {
+    let mut colors = [RGBColor(0, 0, 0); N];
+    let mut i = 0;
+    while i < N {
+        let c = codes[i];
+        colors[i] = RGBColor((c >> 16) as u8, (c >> 8) as u8, c as u8);
+        i += 1;
+    }
+    colors
+}
 
 /// One legend row: a line of the series' colour and width, and its name.
 #[derive(Debug, Clone)]
@@ -433,6 +438,12 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hex_codes_are_red_green_blue() {
+        assert_eq!(hex_colors([0x0072B2, 0xFDE725]), [RGBColor(0x00, 0x72, 0xB2), RGBColor(0xFD, 0xE7, 0x25)]);
+        assert_eq!(PALETTE[1], RGBColor(0xD5, 0x5E, 0x00));
+    }
 
     #[test]
     fn short_numbers_for_titles() {
