@@ -148,6 +148,23 @@ fn ctype(f: &Field) -> String {
     }
 }
 
+/// Python assignments `NAME = value`, one a line.
+fn py_assign(s: &mut String, items: &[(&str, &dyn std::fmt::Display)]) {
+    for (name, value) in items {
+        let _ = writeln!(s, "{name} = {value}");
+    }
+}
+
+/// A Python string literal of text that needs no escapes (service names,
+/// attribute keys).
+struct Quoted<'a>(&'a str);
+
+impl std::fmt::Display for Quoted<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "\"{}\"", self.0)
+    }
+}
+
 /// A Python dict `name` of `code: "label"` items after the comment line
 /// `comment`, and a blank line.
 fn py_names<L: std::fmt::Display>(s: &mut String, comment: &str, name: &str, items: impl Iterator<Item = (u32, L)>) {
@@ -183,42 +200,60 @@ pub fn python() -> String {
     let _ = writeln!(s, "import ctypes");
     let _ = writeln!(s, "import enum");
     let _ = writeln!(s);
-    let _ = writeln!(s, "WIRE_VERSION = {}", wire::WIRE_VERSION);
-    let _ = writeln!(s, "ICEORYX2_VERSION = \"0.10.0\"");
-    let _ = writeln!(s, "DEFAULT_SERVICE = \"{}\"", service::DEFAULT_SERVICE);
-    let _ = writeln!(s, "REQUEST_READY_SUFFIX = \"{}\"", service::REQUEST_READY_SUFFIX);
-    let _ = writeln!(s, "RESPONSE_READY_SUFFIX = \"{}\"", service::RESPONSE_READY_SUFFIX);
-    let _ = writeln!(s, "MAX_IN_FLIGHT = {}", service::MAX_IN_FLIGHT);
-    let _ = writeln!(s, "WINDOW = {}", wire::WINDOW);
-    let _ = writeln!(s, "FLAG_SKIP_LAMBDA = {}", wire::flags::SKIP_LAMBDA);
-    let _ = writeln!(s, "FLAG_FK_GUESS = {}", wire::flags::FK_GUESS);
-    let _ = writeln!(s, "FLAG_FK_COLD = {}", wire::flags::FK_COLD);
-    let _ = writeln!(s, "FLAG_CUE_RESET = {}", wire::flags::CUE_RESET);
+    py_assign(
+        &mut s,
+        &[
+            ("WIRE_VERSION", &wire::WIRE_VERSION),
+            ("ICEORYX2_VERSION", &Quoted("0.10.0")),
+            ("DEFAULT_SERVICE", &Quoted(service::DEFAULT_SERVICE)),
+            ("REQUEST_READY_SUFFIX", &Quoted(service::REQUEST_READY_SUFFIX)),
+            ("RESPONSE_READY_SUFFIX", &Quoted(service::RESPONSE_READY_SUFFIX)),
+            ("MAX_IN_FLIGHT", &service::MAX_IN_FLIGHT),
+            ("WINDOW", &wire::WINDOW),
+            ("FLAG_SKIP_LAMBDA", &wire::flags::SKIP_LAMBDA),
+            ("FLAG_FK_GUESS", &wire::flags::FK_GUESS),
+            ("FLAG_FK_COLD", &wire::flags::FK_COLD),
+            ("FLAG_CUE_RESET", &wire::flags::CUE_RESET),
+        ],
+    );
     let _ = writeln!(s);
     let _ = writeln!(s, "# Kind cue: where SampleOut.lambda keeps tau (6), d (6), f_d (3), omega_d (3).");
-    let _ = writeln!(s, "CUE_TAU = {}", cue_slot::TAU);
-    let _ = writeln!(s, "CUE_D = {}", cue_slot::D);
-    let _ = writeln!(s, "CUE_F_D = {}", cue_slot::F_D);
-    let _ = writeln!(s, "CUE_OMEGA_D = {}", cue_slot::OMEGA_D);
+    py_assign(
+        &mut s,
+        &[
+            ("CUE_TAU", &cue_slot::TAU),
+            ("CUE_D", &cue_slot::D),
+            ("CUE_F_D", &cue_slot::F_D),
+            ("CUE_OMEGA_D", &cue_slot::OMEGA_D),
+        ],
+    );
     py_names(
         &mut s,
         "Kind cue: SampleOut.iterations bits (what the cueing did): value (1 << bit) -> name.",
         "CUE_FLAG_NAMES",
         CUE_FLAG_BITS.iter().map(|&b| (b, CueFlags(b).name())),
     );
-    let _ = writeln!(s, "# Builder settings a client passes when it opens the service (never the limits).");
-    let _ = writeln!(s, "ENABLE_FIRE_AND_FORGET_REQUESTS = False");
-    let _ = writeln!(s, "ENABLE_SAFE_OVERFLOW_FOR_REQUESTS = True");
-    let _ = writeln!(s, "ENABLE_SAFE_OVERFLOW_FOR_RESPONSES = True");
-    let _ = writeln!(s);
+    s.push_str(
+        "# Builder settings a client passes when it opens the service (never the limits).
+ENABLE_FIRE_AND_FORGET_REQUESTS = False
+ENABLE_SAFE_OVERFLOW_FOR_REQUESTS = True
+ENABLE_SAFE_OVERFLOW_FOR_RESPONSES = True
+
+",
+    );
     let _ = writeln!(s, "# The request-response service's attributes: what the daemon serves (docs/wire.md).");
-    let _ = writeln!(s, "ATTR_WIRE_VERSION = \"{}\"", attributes::KEY_WIRE_VERSION);
-    let _ = writeln!(s, "ATTR_SERVES = \"{}\"", attributes::KEY_SERVES);
-    let _ = writeln!(s, "ATTR_PLATFORM_SCHEME = \"{}\"", attributes::KEY_PLATFORM_SCHEME);
-    let _ = writeln!(s, "ATTR_PLATFORM_HASH = \"{}\"", attributes::KEY_PLATFORM_HASH);
-    let _ = writeln!(s, "ATTR_PLATFORM_NAME = \"{}\"", attributes::KEY_PLATFORM_NAME);
-    let _ = writeln!(s, "SERVES_PHYSICS = \"{}\"", attributes::SERVES_PHYSICS);
-    let _ = writeln!(s, "SERVES_ECHO = \"{}\"", attributes::SERVES_ECHO);
+    py_assign(
+        &mut s,
+        &[
+            ("ATTR_WIRE_VERSION", &Quoted(attributes::KEY_WIRE_VERSION)),
+            ("ATTR_SERVES", &Quoted(attributes::KEY_SERVES)),
+            ("ATTR_PLATFORM_SCHEME", &Quoted(attributes::KEY_PLATFORM_SCHEME)),
+            ("ATTR_PLATFORM_HASH", &Quoted(attributes::KEY_PLATFORM_HASH)),
+            ("ATTR_PLATFORM_NAME", &Quoted(attributes::KEY_PLATFORM_NAME)),
+            ("SERVES_PHYSICS", &Quoted(attributes::SERVES_PHYSICS)),
+            ("SERVES_ECHO", &Quoted(attributes::SERVES_ECHO)),
+        ],
+    );
     let _ = writeln!(s);
     py_names(
         &mut s,
