@@ -20,7 +20,8 @@ use sgp_core::platform_file::PlatformError;
 use sgp_core::{Platform, Status};
 
 use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
-use crate::output::{open_output, OutputError, Outputs};
+use crate::output::{finish_output, open_output, write_failed_row, OutputError, Outputs};
+use crate::remote::connect_first;
 use crate::summary::RowCounts;
 use sgp_plot::{
     line_panel, padded_range, page_halves, segments, time_span, write_figure, Figure, Line, PanelStyle, PlotError,
@@ -274,18 +275,9 @@ impl fmt::Display for FkSummary {
 
 /// `sgp fk`: solves every row, writes the CSV, the summary and the plot.
 /// Returns the exit code: 0, or 1 when some rows have no answer.
-pub fn run(config: &FkConfig) -> Result<u8, Failure> {
-    run_inner(config).map_err(Failure::from)
-}
-
-fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
+pub fn run(config: &FkConfig) -> Result<u8, FkCmdError> {
     let model = &config.platform;
-    // Connect first: a daemon that is absent or serves another platform
-    // leaves no output behind.
-    let mut client = match &config.remote {
-        Some(r) => Some((r.connect().map_err(FkCmdError::Remote)?, r.timeout)),
-        None => None,
-    };
+    let mut client = connect_first(&config.remote).map_err(FkCmdError::Remote)?;
     let mut out = open_output(config.outputs.out.as_deref())?;
     let w = OutputError::Write;
     writeln!(out, "{}", fk_header(config.rates).join(",")).map_err(w)?;
@@ -339,19 +331,13 @@ fn run_inner(config: &FkConfig) -> Result<u8, FkCmdError> {
                 plot.points.push((*t, Some(sol.x)));
             }
             Err((status, what)) => {
-                for _ in 0..numbers {
-                    out.write_all(b",").map_err(w)?;
-                }
-                writeln!(out, ",{status}").map_err(w)?;
+                write_failed_row(&mut out, numbers, status)?;
                 summary.rows.fail(*line, *t, status, || what);
                 plot.points.push((*t, None));
             }
         }
     }
-    out.flush().map_err(w)?;
-    drop(out);
-    eprintln!("{}", config.title());
-    eprint!("{summary}");
+    finish_output(out, &config.title(), &summary)?;
     if let Some(path) = &config.outputs.plot {
         match write_figure(path, &plot) {
             Ok(()) => eprintln!("plot written to {}", path.display()),

@@ -14,7 +14,8 @@ use sgp_core::platform_file::PlatformError;
 use sgp_core::{Platform, Sample, Status, LIMBS};
 
 use crate::exit::{Failure, BAD_INPUT, INFEASIBLE, OK};
-use crate::output::{open_output, OutputError, Outputs};
+use crate::output::{finish_output, open_output, write_failed_row, OutputError, Outputs};
+use crate::remote::connect_first;
 use crate::summary::RowCounts;
 
 /// Arguments of `sgp forward`.
@@ -173,18 +174,9 @@ impl fmt::Display for ForwardSummary {
 
 /// `sgp forward`: solves every row, writes the CSV and the summary.
 /// Returns the exit code: 0, or 1 when some rows have no answer.
-pub fn run(config: &ForwardConfig) -> Result<u8, Failure> {
-    run_inner(config).map_err(Failure::from)
-}
-
-fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
+pub fn run(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
     let model = &config.platform;
-    // Connect first: a daemon that is absent or serves another platform
-    // leaves no output behind.
-    let mut client = match &config.remote {
-        Some(r) => Some((r.connect().map_err(ForwardCmdError::Remote)?, r.timeout)),
-        None => None,
-    };
+    let mut client = connect_first(&config.remote).map_err(ForwardCmdError::Remote)?;
     let mut out = open_output(config.out.as_deref())?;
     let w = OutputError::Write;
     writeln!(out, "{}", forward_header().join(",")).map_err(w)?;
@@ -211,17 +203,11 @@ fn run_inner(config: &ForwardConfig) -> Result<u8, ForwardCmdError> {
                 summary.worst_mass_condition = summary.worst_mass_condition.max(sol.mass_condition);
             }
             Err((status, what)) => {
-                for _ in 0..6 + 3 * LIMBS {
-                    out.write_all(b",").map_err(w)?;
-                }
-                writeln!(out, ",{status}").map_err(w)?;
+                write_failed_row(&mut out, 6 + 3 * LIMBS, status)?;
                 summary.rows.fail(*line, s.t, status, || what);
             }
         }
     }
-    out.flush().map_err(w)?;
-    drop(out);
-    eprintln!("{}", config.title());
-    eprint!("{summary}");
+    finish_output(out, &config.title(), &summary)?;
     Ok(if summary.rows.failed() > 0 { INFEASIBLE } else { OK })
 }

@@ -133,9 +133,11 @@ fn main() -> ExitCode {
     finish(match cli.command {
         Command::Solve(args) => SolveConfig::from_args(&args).and_then(|c| solve_cmd::run(&c)),
         Command::Cue(args) => CueConfig::from_args(&args).and_then(|c| cue_cmd::run(&c)),
-        Command::Fk(args) => FkConfig::from_args(&args).map_err(Into::into).and_then(|c| fk_cmd::run(&c)),
+        Command::Fk(args) => {
+            FkConfig::from_args(&args).map_err(Into::into).and_then(|c| fk_cmd::run(&c).map_err(Into::into))
+        }
         Command::Forward(args) => {
-            ForwardConfig::from_args(&args).map_err(Into::into).and_then(|c| forward_cmd::run(&c))
+            ForwardConfig::from_args(&args).map_err(Into::into).and_then(|c| forward_cmd::run(&c).map_err(Into::into))
         }
         Command::Simulate(args) => SimulateConfig::from_args(&args).and_then(|c| simulate_cmd::run(&c)),
         Command::Retime(args) => RetimeConfig::from_args(&args).and_then(|c| retime_cmd::run(&c)),

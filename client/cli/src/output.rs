@@ -161,3 +161,22 @@ pub fn open_output(path: Option<&Path>) -> Result<BufWriter<Box<dyn Write>>, Out
     };
     Ok(BufWriter::new(out))
 }
+
+/// The rest of a CSV row that has no answer (after its t): `blanks` empty
+/// fields, then its status.
+pub fn write_failed_row(out: &mut impl Write, blanks: usize, status: &str) -> Result<(), OutputError> {
+    for _ in 0..blanks {
+        out.write_all(b",").map_err(OutputError::Write)?;
+    }
+    writeln!(out, ",{status}").map_err(OutputError::Write)
+}
+
+/// Ends a command's CSV (flushed and closed, so that the summary follows
+/// its last row), then prints the run's title and summary on stderr.
+pub fn finish_output(mut out: impl Write, title: &str, summary: &impl std::fmt::Display) -> Result<(), OutputError> {
+    out.flush().map_err(OutputError::Write)?;
+    drop(out);
+    eprintln!("{title}");
+    eprint!("{summary}");
+    Ok(())
+}

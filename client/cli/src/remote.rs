@@ -190,6 +190,13 @@ impl SampleSolver for RemoteSolver {
     }
 }
 
+/// Connects first, when `--remote` was given (a daemon that is absent or
+/// serves another platform leaves no output behind): the connection and
+/// each answer's timeout.
+pub fn connect_first(remote: &Option<Remote>) -> Result<Option<(Connection, Duration)>, String> {
+    remote.as_ref().map(|r| Ok((r.connect()?, r.timeout))).transpose()
+}
+
 impl Remote {
     /// Connects to a daemon serving [`Remote::platform`] (spinning for
     /// answers when local: a command-line batch wants them at once): another

@@ -1,7 +1,6 @@
 //! `sgp solve`: the inverse dynamics of a trajectory, offline (or through
 //! the daemon with `--remote`), to CSV, with a summary and an optional plot.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
@@ -10,7 +9,7 @@ use sgp_core::trajectory::{load_trajectory, CASE_SAMPLES};
 use sgp_core::{Case, Platform, Sample, Solver};
 
 use crate::exit::{Failure, INFEASIBLE, OK};
-use crate::output::{open_output, OutputError, Outputs};
+use crate::output::{finish_output, open_output, OutputError, Outputs};
 use crate::remote::RemoteSolver;
 use crate::solve_plot::{write_plot, PlotData};
 use crate::summary::Summary;
@@ -175,10 +174,7 @@ pub fn run_with(config: &SolveConfig, solver: &mut dyn SampleSolver) -> Result<u
             p.add(s.t, result.as_ref().ok());
         }
     }
-    out.flush().map_err(io)?;
-    drop(out);
-    eprintln!("{}", config.title());
-    eprint!("{summary}");
+    finish_output(out, &config.title(), &summary)?;
     if let (Some(path), Some(data)) = (&config.outputs.plot, &plot) {
         write_plot(path, data).map_err(Failure::runtime)?;
         eprintln!("plot written to {}", path.display());
