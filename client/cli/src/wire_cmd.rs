@@ -292,12 +292,8 @@ ENABLE_SAFE_OVERFLOW_FOR_RESPONSES = True
     let _ = writeln!(s, "            return format(int(self), spec)");
     let _ = writeln!(s, "        return format(str(self), spec)");
     let _ = writeln!(s);
-    py_int_enum(
-        &mut s,
-        "Kind",
-        "Request kinds (docs/wire.md): the header's `kind`.",
-        Kind::ALL.iter().map(|k| (k.name(), k.code())),
-    );
+    let kinds = Kind::ALL.iter().map(|k| (k.name(), k.code()));
+    py_int_enum(&mut s, "Kind", "Request kinds (docs/wire.md): the header's `kind`.", kinds);
     for (name, type_name, fields, size) in STRUCTS {
         let _ = writeln!(s);
         let _ = writeln!(s);
