@@ -11,8 +11,9 @@ use sgp_ipc::attributes::PlatformId;
 use sgp_ipc::wait::{WaitMode, WaitPolicy, MAX_SPIN_US};
 use sgp_ipc::wire::{ResponseHeader, SampleOut, DEFAULT_SERVICE};
 
-use crate::error::{borrow, borrow_mut, c_str, fail, guard, put, sgp_result, slice_mut, Failure, Outcome};
-use crate::model::reset_out;
+use crate::error::{
+    borrow, borrow_mut, c_str_or, construct, fail, guard, put, sgp_result, slice_mut, Failure, Outcome,
+};
 use crate::types::{
     sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, sgp_wait_mode, AsWire, SGP_HASH_LEN,
     SGP_MAX_IN_FLIGHT,
@@ -278,29 +279,18 @@ pub unsafe extern "C" fn sgp_client_connect(
     options: *const sgp_client_options,
     out: *mut *mut sgp_client,
 ) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        let service = match service.is_null() {
-            true => DEFAULT_SERVICE,
-            // SAFETY: the caller's contract.
-            false => unsafe { c_str(service, "service")? },
-        };
-        let options = match options.is_null() {
-            true => ClientOptions::default(),
-            // SAFETY: the caller's contract.
-            false => unsafe { borrow(options, "options")? }.to_rust()?,
-        };
-        let client = Client::connect(service, options).map_err(|e| connect_failure(&e))?;
-        let c = sgp_client {
-            client,
-            // SAFETY: no preconditions.
-            thread: unsafe { libc::pthread_self() },
-            in_flight: [(0, 0); SGP_MAX_IN_FLIGHT],
-        };
-        // SAFETY: `out` is non-NULL and writable (checked above).
-        unsafe { put(out, Box::into_raw(Box::new(c)), "out") }
-    })
+    // SAFETY: the caller's contract (`service` NULL or NUL-terminated,
+    // `options` NULL or valid, `out` NULL or writable); pthread_self has no
+    // preconditions.
+    unsafe {
+        construct(out, || {
+            let service = c_str_or(service, "service", DEFAULT_SERVICE)?;
+            let options =
+                if options.is_null() { ClientOptions::default() } else { borrow(options, "options")?.to_rust()? };
+            let client = Client::connect(service, options).map_err(|e| connect_failure(&e))?;
+            Ok(sgp_client { client, thread: libc::pthread_self(), in_flight: [(0, 0); SGP_MAX_IN_FLIGHT] })
+        })
+    }
 }
 
 /// Frees a client (NULL: nothing), dropping whatever is in flight. On

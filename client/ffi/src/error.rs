@@ -327,6 +327,23 @@ pub(crate) unsafe fn free_boxed<T>(p: *mut T) {
     });
 }
 
+/// The body of the constructors: clears `*out` (NULL is refused), so that
+/// a failure leaves NULL, then makes the value with `make` and hands it
+/// to the caller boxed (its `_free` drops it: [`free_boxed`]); all inside
+/// [`guard`].
+///
+/// # Safety
+/// `out` must be NULL or valid for writes of a pointer.
+pub(crate) unsafe fn construct<T>(out: *mut *mut T, make: impl FnOnce() -> Result<T, Failure>) -> sgp_result {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        unsafe { put(out, std::ptr::null_mut(), "out")? };
+        let made = make()?;
+        // SAFETY: non-NULL (checked above) and writable (the caller's contract).
+        unsafe { put(out, Box::into_raw(Box::new(made)), "out") }
+    })
+}
+
 /// A NULL-pointer failure naming the argument.
 pub(crate) fn null(what: &str) -> Failure {
     fail(sgp_result::SGP_NULL_ARGUMENT, format_args!("`{what}` is NULL"))
@@ -385,6 +402,18 @@ pub(crate) unsafe fn c_str<'a>(p: *const c_char, what: &str) -> Result<&'a str, 
     // SAFETY: non-NULL and NUL-terminated (the caller's contract).
     let s = unsafe { std::ffi::CStr::from_ptr(p) };
     s.to_str().map_err(|e| fail(sgp_result::SGP_BAD_ARGUMENT, format_args!("`{what}` is not UTF-8: {e}")))
+}
+
+/// A NUL-terminated UTF-8 string argument that may be NULL: then `default`.
+///
+/// # Safety
+/// As [`c_str`].
+pub(crate) unsafe fn c_str_or<'a>(p: *const c_char, what: &str, default: &'a str) -> Result<&'a str, Failure> {
+    match p.is_null() {
+        true => Ok(default),
+        // SAFETY: the caller's contract.
+        false => unsafe { c_str(p, what) },
+    }
 }
 
 /// Writes `value` to the out-pointer `out`.

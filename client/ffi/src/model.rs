@@ -7,7 +7,9 @@ use std::ffi::c_char;
 use sgp_core::platform_file::{load_platform, load_platform_file, parse_platform, preset, PlatformError, PRESETS};
 use sgp_core::Platform;
 
-use crate::error::{borrow, c_str, copy_out, fail, free_boxed, guard, put, sgp_result, slice_mut, Failure};
+use crate::error::{
+    borrow, c_str, c_str_or, construct, copy_out, fail, free_boxed, guard, put, sgp_result, slice_mut, Failure,
+};
 use crate::types::SGP_HASH_LEN;
 
 /// A validated platform model. Opaque; made by `sgp_model_from_file`,
@@ -32,24 +34,9 @@ pub(crate) fn platform_failure(e: &PlatformError) -> Failure {
     fail(code, format_args!("{e}"))
 }
 
-/// Hands a loaded platform to the caller as a new model.
-///
-/// # Safety
-/// `out` must be valid for writes of a pointer (checked for NULL first).
-unsafe fn give(loaded: Result<Platform, PlatformError>, out: *mut *mut sgp_model) -> Result<(), Failure> {
-    let platform = loaded.map_err(|e| platform_failure(&e))?;
-    let model = Box::into_raw(Box::new(sgp_model { platform }));
-    // SAFETY: `out` was checked non-NULL by the caller of `give` and is writable.
-    unsafe { put(out, model, "out") }
-}
-
-/// Clears `*out` (when `out` is not NULL) so that a failed constructor leaves NULL.
-///
-/// # Safety
-/// `out` must be NULL or valid for writes of a pointer.
-pub(crate) unsafe fn reset_out<T>(out: *mut *mut T) -> Result<(), Failure> {
-    // SAFETY: forwarded from the caller's contract.
-    unsafe { put(out, std::ptr::null_mut(), "out") }
+/// A loaded platform as a new model, or the failure of its load.
+fn model_of(loaded: Result<Platform, PlatformError>) -> Result<sgp_model, Failure> {
+    Ok(sgp_model { platform: loaded.map_err(|e| platform_failure(&e))? })
 }
 
 /// Reads and validates the platform TOML file at `path`; `*out` is the
@@ -61,14 +48,8 @@ pub(crate) unsafe fn reset_out<T>(out: *mut *mut T) -> Result<(), Failure> {
 /// `path`: NULL or a NUL-terminated string; `out`: NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_model_from_file(path: *const c_char, out: *mut *mut sgp_model) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        // SAFETY: the caller's contract.
-        let path = unsafe { c_str(path, "path")? };
-        // SAFETY: `out` is non-NULL and writable (checked above).
-        unsafe { give(load_platform_file(std::path::Path::new(path)), out) }
-    })
+    // SAFETY: the caller's contract (`path` NULL or NUL-terminated, `out` NULL or writable).
+    unsafe { construct(out, || model_of(load_platform_file(std::path::Path::new(c_str(path, "path")?)))) }
 }
 
 /// Parses and validates a platform from TOML text `toml`; `origin` (may be
@@ -83,19 +64,10 @@ pub unsafe extern "C" fn sgp_model_from_toml(
     origin: *const c_char,
     out: *mut *mut sgp_model,
 ) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        // SAFETY: the caller's contract.
-        let text = unsafe { c_str(toml, "toml")? };
-        let origin = match origin.is_null() {
-            true => "<string>",
-            // SAFETY: the caller's contract.
-            false => unsafe { c_str(origin, "origin")? },
-        };
-        // SAFETY: `out` is non-NULL and writable (checked above).
-        unsafe { give(parse_platform(text, origin), out) }
-    })
+    // SAFETY: the caller's contract (`toml`, `origin` NULL or NUL-terminated, `out` NULL or writable).
+    unsafe {
+        construct(out, || model_of(parse_platform(c_str(toml, "toml")?, c_str_or(origin, "origin", "<string>")?)))
+    }
 }
 
 /// The built-in platform `name` (`tsai2000`, the paper's); `*out` is the
@@ -105,18 +77,16 @@ pub unsafe extern "C" fn sgp_model_from_toml(
 /// `name`: NULL or a NUL-terminated string; `out`: NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_model_preset(name: *const c_char, out: *mut *mut sgp_model) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        // SAFETY: the caller's contract.
-        let name = unsafe { c_str(name, "name")? };
-        let loaded = preset(name).ok_or_else(|| PlatformError::UnknownPreset {
-            name: name.to_string(),
-            known: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
-        });
-        // SAFETY: `out` is non-NULL and writable (checked above).
-        unsafe { give(loaded, out) }
-    })
+    // SAFETY: the caller's contract (`name` NULL or NUL-terminated, `out` NULL or writable).
+    unsafe {
+        construct(out, || {
+            let name = c_str(name, "name")?;
+            model_of(preset(name).ok_or_else(|| PlatformError::UnknownPreset {
+                name: name.to_string(),
+                known: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+            }))
+        })
+    }
 }
 
 /// A platform as the command line's `--platform` takes it: a built-in name,
@@ -126,14 +96,8 @@ pub unsafe extern "C" fn sgp_model_preset(name: *const c_char, out: *mut *mut sg
 /// `arg`: NULL or a NUL-terminated string; `out`: NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_model_load(arg: *const c_char, out: *mut *mut sgp_model) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        // SAFETY: the caller's contract.
-        let arg = unsafe { c_str(arg, "arg")? };
-        // SAFETY: `out` is non-NULL and writable (checked above).
-        unsafe { give(load_platform(arg), out) }
-    })
+    // SAFETY: the caller's contract (`arg` NULL or NUL-terminated, `out` NULL or writable).
+    unsafe { construct(out, || model_of(load_platform(c_str(arg, "arg")?))) }
 }
 
 /// Frees a model (NULL: nothing). Workspaces made from it stay valid (each

@@ -7,8 +7,7 @@
 use sgp_core::path::{Path, PathError};
 use sgp_core::{Case, Sample};
 
-use crate::error::{fail, free_boxed, guard, put, sgp_result, slice, Failure};
-use crate::model::reset_out;
+use crate::error::{construct, fail, free_boxed, guard, put, sgp_result, slice, Failure};
 
 /// One instant of a motion: t, the pose, its rates and accelerations
 /// (`sgp_core::Sample`, and the columns of a trajectory CSV file).
@@ -69,12 +68,12 @@ pub(crate) fn path_failure(e: &PathError) -> (Failure, usize) {
     (fail(sgp_result::SGP_PATH_INVALID, format_args!("{e}")), row)
 }
 
-/// Hands a built path to the caller; on a path error writes its row to
-/// `row` (when not NULL).
+/// A built path as a new `sgp_path`; on a path error writes its row to
+/// `row` (when not NULL; 0 first either way).
 ///
 /// # Safety
-/// `out`: checked non-NULL and writable; `row`: NULL or writable.
-unsafe fn give(built: Result<Path, PathError>, out: *mut *mut sgp_path, row: *mut usize) -> Result<(), Failure> {
+/// `row`: NULL or writable.
+unsafe fn path_of(built: Result<Path, PathError>, row: *mut usize) -> Result<sgp_path, Failure> {
     if !row.is_null() {
         // SAFETY: non-NULL and writable (the caller's contract).
         unsafe { put(row, 0, "row")? };
@@ -87,8 +86,7 @@ unsafe fn give(built: Result<Path, PathError>, out: *mut *mut sgp_path, row: *mu
         }
         failure
     })?;
-    // SAFETY: `out` was checked non-NULL by the caller and is writable.
-    unsafe { put(out, Box::into_raw(Box::new(sgp_path { path })), "out") }
+    Ok(sgp_path { path })
 }
 
 /// The body of the constructors from rows: `n` rows at `rows` (named
@@ -104,14 +102,8 @@ unsafe fn build<T>(
     row: *mut usize,
     f: impl FnOnce(&[T]) -> Result<Path, PathError>,
 ) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        // SAFETY: the caller's contract.
-        let rows = unsafe { slice(rows, n, what)? };
-        // SAFETY: `out` is non-NULL and writable (checked above); `row` the caller's.
-        unsafe { give(f(rows), out, row) }
-    })
+    // SAFETY: the caller's contract.
+    unsafe { construct(out, || path_of(f(slice(rows, n, what)?), row)) }
 }
 
 /// The path of reference case `case_number` (1 to 7, the paper's Table 1)
@@ -123,15 +115,15 @@ unsafe fn build<T>(
 /// `out`: NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_path_from_case(case_number: u32, out: *mut *mut sgp_path) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        let case = u8::try_from(case_number).ok().and_then(Case::new).ok_or_else(|| {
-            fail(sgp_result::SGP_BAD_ARGUMENT, format_args!("no reference case {case_number} (1 to 7)"))
-        })?;
-        // SAFETY: `out` is non-NULL and writable (checked above).
-        unsafe { give(Ok(Path::from_case(case)), out, std::ptr::null_mut()) }
-    })
+    // SAFETY: the caller's contract.
+    unsafe {
+        construct(out, || {
+            let case = u8::try_from(case_number).ok().and_then(Case::new).ok_or_else(|| {
+                fail(sgp_result::SGP_BAD_ARGUMENT, format_args!("no reference case {case_number} (1 to 7)"))
+            })?;
+            Ok(sgp_path { path: Path::from_case(case) })
+        })
+    }
 }
 
 /// The path of a trajectory's `n` samples: s = their t (strictly

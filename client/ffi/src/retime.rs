@@ -15,8 +15,10 @@ use sgp_core::retime::{
 };
 use sgp_core::{Platform, Sample, SolveError};
 
-use crate::error::{borrow, borrow_mut, fail, free_boxed, guard, put, sgp_result, slice, slice_mut, Failure, Outcome};
-use crate::model::{reset_out, sgp_model};
+use crate::error::{
+    borrow, borrow_mut, construct, fail, free_boxed, guard, put, sgp_result, slice, slice_mut, Failure, Outcome,
+};
+use crate::model::sgp_model;
 use crate::path::{path_failure, sgp_motion_sample, sgp_path};
 
 /// `sgp retime`'s grid size without `--grid` (points).
@@ -350,17 +352,14 @@ unsafe fn copy_samples(
 /// `model`: NULL or a live model; `out`: NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_retime_new(model: *const sgp_model, grid: usize, out: *mut *mut sgp_retime) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        // SAFETY: the caller's contract.
-        let model = unsafe { borrow(model, "model")? };
-        let platform = model.platform.clone();
-        let rws = RetimeWorkspace::new(&platform, grid).map_err(|e| retime_failure(&e).0)?;
-        let rt = sgp_retime { model: platform, rws, samples: Vec::new(), scratch: Vec::new() };
-        // SAFETY: `out` is non-NULL and writable (checked above).
-        unsafe { put(out, Box::into_raw(Box::new(rt)), "out") }
-    })
+    // SAFETY: the caller's contract.
+    unsafe {
+        construct(out, || {
+            let platform = borrow(model, "model")?.platform.clone();
+            let rws = RetimeWorkspace::new(&platform, grid).map_err(|e| retime_failure(&e).0)?;
+            Ok(sgp_retime { model: platform, rws, samples: Vec::new(), scratch: Vec::new() })
+        })
+    }
 }
 
 /// Frees a retime workspace (NULL: nothing).

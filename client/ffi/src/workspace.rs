@@ -9,8 +9,10 @@
 use sgp_ipc::handler::{handle_into, Physics};
 use sgp_ipc::wire::{header_problem, Kind, RequestHeader};
 
-use crate::error::{borrow, borrow_mut, fail, free_boxed, guard, put, sgp_result, slice, slice_mut, Failure, Outcome};
-use crate::model::{reset_out, sgp_model};
+use crate::error::{
+    borrow, borrow_mut, construct, fail, free_boxed, guard, put, sgp_result, slice, slice_mut, Failure, Outcome,
+};
+use crate::model::sgp_model;
 use crate::types::{sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, AsWire, SGP_WINDOW};
 
 /// The client id the handler sees for a workspace (its one
@@ -105,15 +107,10 @@ pub(crate) unsafe fn answers<'a>(
 /// `model`: NULL or a live model; `out`: NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_workspace_new(model: *const sgp_model, out: *mut *mut sgp_workspace) -> sgp_result {
-    guard(|| {
-        // SAFETY: the caller's contract.
-        unsafe { reset_out(out)? };
-        // SAFETY: the caller's contract.
-        let model = unsafe { borrow(model, "model")? };
-        let ws = sgp_workspace { physics: Physics::new(model.platform.clone(), 1) };
-        // SAFETY: `out` is non-NULL and writable (checked above).
-        unsafe { put(out, Box::into_raw(Box::new(ws)), "out") }
-    })
+    // SAFETY: the caller's contract.
+    unsafe {
+        construct(out, || Ok(sgp_workspace { physics: Physics::new(borrow(model, "model")?.platform.clone(), 1) }))
+    }
 }
 
 /// Frees a workspace (NULL: nothing).
