@@ -28,73 +28,76 @@ pub const SIN_MIN_PITCH_MARGIN: f64 = 9.999998333333417e-4;
 /// relative, and the pose is at, or next to, a singularity of the mechanism.
 pub const MAX_CONDITION: f64 = 1e6;
 
-/// Status codes, one per kind of failure. `Ok` is 0. The values are stable
-/// (wire protocol).
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Status {
+/// Declares [`Status`] from one table: each status's doc, wire code and
+/// name (CSV output, reports) side by side; [`Status::ALL`] and
+/// [`Status::name`] are made from it.
+macro_rules! statuses {
+    ($($(#[$doc:meta])+ $status:ident = $code:literal, $name:literal;)+) => {
+        /// Status codes, one per kind of failure. `Ok` is 0. The values are stable
+        /// (wire protocol).
+        #[repr(u32)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Status {
+            $($(#[$doc])+ $status = $code,)+
+        }
+
+        impl Status {
+            /// Every status, in code order.
+            pub const ALL: [Status; [$($code),+].len()] = [$(Status::$status),+];
+
+            /// The name used in CSV output and reports (`ok`, `non_finite_input`, ...).
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Status::$status => $name,)+
+                }
+            }
+        }
+    };
+}
+
+statuses! {
     /// Solved: tau and lambda are valid.
-    Ok = 0,
+    Ok = 0, "ok";
     /// An input number (t, x, x' or x'') is NaN or infinite.
-    NonFiniteInput = 1,
+    NonFiniteInput = 1, "non_finite_input";
     /// A limb length is (close to) zero: d_i <= [`MIN_LIMB_LENGTH`].
-    LimbTooShort = 2,
+    LimbTooShort = 2, "limb_too_short";
     /// A limb length lies outside the platform's stroke [d_min, d_max].
-    OutOfStroke = 3,
+    OutOfStroke = 3, "out_of_stroke";
     /// A limb is within [`MIN_LIMB_TILT`] of the vertical.
-    LimbVertical = 4,
+    LimbVertical = 4, "limb_vertical";
     /// The platform's 6x6 system is singular or its condition number exceeds [`MAX_CONDITION`].
-    SingularPose = 5,
+    SingularPose = 5, "singular_pose";
     /// Pitch within [`MIN_PITCH_MARGIN`] of +-90 deg.
-    PitchSingular = 6,
+    PitchSingular = 6, "pitch_singular";
     /// The inputs were finite but so large that a result overflowed.
-    NonFiniteResult = 7,
+    NonFiniteResult = 7, "non_finite_result";
     /// Wire protocol only: the request sets flag bits or reserved fields
     /// this protocol version does not define. Nothing was solved.
-    BadRequest = 8,
+    BadRequest = 8, "bad_request";
     /// Forward kinematics: Newton did not reach the lengths (they may
     /// belong to no pose).
-    NotConverged = 9,
+    NotConverged = 9, "not_converged";
     /// Forward kinematics: the Jacobian was singular or too badly
     /// conditioned on the way or at the answer.
-    SingularJacobian = 10,
+    SingularJacobian = 10, "singular_jacobian";
     /// Forward kinematics: converged to another assembly mode than its start.
-    AssemblyMode = 11,
+    AssemblyMode = 11, "assembly_mode";
     /// Forward dynamics: the actuator-space mass matrix is singular or too
     /// badly conditioned.
-    SingularMass = 12,
+    SingularMass = 12, "singular_mass";
     /// Motion cueing: the platform has no neutral pose (neither `[cueing]
     /// neutral` nor `[home] pose`); nothing is cued.
-    NoNeutral = 13,
+    NoNeutral = 13, "no_neutral";
     /// Motion cueing (sgp algorithm): the neutral pose at rest breaks the
     /// stroke or a limit with the governor's margin; nothing is cued.
-    NeutralInadmissible = 14,
+    NeutralInadmissible = 14, "neutral_inadmissible";
     /// Motion cueing: the sample's t is not the previous sample's plus the
     /// cueing time step (within its 1e-6 relative tolerance); not cued.
-    BadTimeStep = 15,
+    BadTimeStep = 15, "bad_time_step";
 }
 
 impl Status {
-    /// Every status, in code order.
-    pub const ALL: [Status; 16] = [
-        Status::Ok,
-        Status::NonFiniteInput,
-        Status::LimbTooShort,
-        Status::OutOfStroke,
-        Status::LimbVertical,
-        Status::SingularPose,
-        Status::PitchSingular,
-        Status::NonFiniteResult,
-        Status::BadRequest,
-        Status::NotConverged,
-        Status::SingularJacobian,
-        Status::AssemblyMode,
-        Status::SingularMass,
-        Status::NoNeutral,
-        Status::NeutralInadmissible,
-        Status::BadTimeStep,
-    ];
-
     /// The wire code.
     pub fn code(self) -> u32 {
         self as u32
@@ -103,28 +106,6 @@ impl Status {
     /// The status for a wire code, if it is one this build knows.
     pub fn from_code(code: u32) -> Option<Status> {
         Self::ALL.get(code as usize).copied()
-    }
-
-    /// The name used in CSV output and reports (`ok`, `non_finite_input`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            Status::Ok => "ok",
-            Status::NonFiniteInput => "non_finite_input",
-            Status::LimbTooShort => "limb_too_short",
-            Status::OutOfStroke => "out_of_stroke",
-            Status::LimbVertical => "limb_vertical",
-            Status::SingularPose => "singular_pose",
-            Status::PitchSingular => "pitch_singular",
-            Status::NonFiniteResult => "non_finite_result",
-            Status::BadRequest => "bad_request",
-            Status::NotConverged => "not_converged",
-            Status::SingularJacobian => "singular_jacobian",
-            Status::AssemblyMode => "assembly_mode",
-            Status::SingularMass => "singular_mass",
-            Status::NoNeutral => "no_neutral",
-            Status::NeutralInadmissible => "neutral_inadmissible",
-            Status::BadTimeStep => "bad_time_step",
-        }
     }
 
     /// The status whose [`Status::name`] is `name`.
