@@ -31,6 +31,21 @@ fn limits_40_1() -> sgp_retime_limits {
     sgp_retime_limits { force_min: -40.0, force_max: 40.0, speed_max: 1.0, use_force: true, use_speed: true }
 }
 
+/// The C handles of case 1 on tsai2000 under [`limits_40_1`]: the model,
+/// a retime workspace of `grid` points and the path.
+fn case_1_handles(grid: usize) -> (Model, Rt, PathH, sgp_retime_limits) {
+    let model = Model::tsai();
+    let rt = Rt::new(&model, grid);
+    (model, rt, PathH::case(1), limits_40_1())
+}
+
+/// The core's timing of case 1 on tsai2000 under `limits`, on `grid`
+/// points, sampled every `dt` s.
+fn core_case_1(limits: &sgp_retime_limits, grid: usize, dt: f64) -> (RetimeReport, Vec<RetimedSample>) {
+    let platform = Platform::preset("tsai2000").unwrap();
+    core_run(&platform, &Path::from_case(Case::new(1).unwrap()), &limits.into(), grid, dt).unwrap()
+}
+
 /// A retime workspace handle, freed on drop.
 struct Rt(*mut sgp_retime);
 
@@ -174,14 +189,8 @@ fn assert_same_report(got: &sgp_retime_report, want: &RetimeReport, what: &str) 
 
 #[test]
 fn case_1_under_40_n_and_1_m_per_s_is_the_cores_timing_bit_for_bit() {
-    let model = Model::tsai();
-    let rt = Rt::new(&model, SGP_RETIME_GRID);
-    let path = PathH::case(1);
-    let platform = Platform::preset("tsai2000").unwrap();
-    let limits = limits_40_1();
-    let (report, want) =
-        core_run(&platform, &Path::from_case(Case::new(1).unwrap()), &(&limits).into(), SGP_RETIME_GRID, SGP_RETIME_DT)
-            .unwrap();
+    let (_model, rt, path, limits) = case_1_handles(SGP_RETIME_GRID);
+    let (report, want) = core_case_1(&limits, SGP_RETIME_GRID, SGP_RETIME_DT);
     let (code, count, got_report, got) = rt.run(&path, &limits, SGP_RETIME_DT, want.len() + 10);
     assert_eq!(code, sgp_result::SGP_OK, "{}", last_error());
     assert_eq!(last_error(), "");
@@ -202,18 +211,8 @@ fn case_1_under_40_n_and_1_m_per_s_is_the_cores_timing_bit_for_bit() {
 
 #[test]
 fn a_buffer_too_small_gets_the_count_needed_and_the_kept_timing() {
-    let model = Model::tsai();
-    let rt = Rt::new(&model, 300);
-    let path = PathH::case(1);
-    let limits = limits_40_1();
-    let (_, want) = core_run(
-        &Platform::preset("tsai2000").unwrap(),
-        &Path::from_case(Case::new(1).unwrap()),
-        &(&limits).into(),
-        300,
-        2e-3,
-    )
-    .unwrap();
+    let (_model, rt, path, limits) = case_1_handles(300);
+    let (_, want) = core_case_1(&limits, 300, 2e-3);
     let n = want.len();
     // One short: the count needed, the report filled, nothing written.
     let (code, count, report, _) = rt.run(&path, &limits, 2e-3, n - 1);
@@ -448,10 +447,7 @@ fn model_from_toml(text: &str) -> Model {
 
 #[test]
 fn null_pointers_are_result_codes() {
-    let model = Model::tsai();
-    let rt = Rt::new(&model, 100);
-    let path = PathH::case(1);
-    let ok = limits_40_1();
+    let (model, rt, path, ok) = case_1_handles(100);
     let null = sgp_result::SGP_NULL_ARGUMENT;
     let mut count = 0;
     let mut out = [sgp_retimed_sample::default(); 4];
