@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <utility>
 
 #include "dump.hpp"
 #include "sgp.hpp"
@@ -111,17 +112,13 @@ int main(int argc, char** argv) {
     violations += a->status != SGP_STATUS_OK || a->warnings != 0;
     if (out) {
       const double vin[7] = {v.t, v.f[0], v.f[1], v.f[2], v.w[0], v.w[1], v.w[2]};
-      put_hex(out, vin, 7);
-      put_hex(out, &a->t, 1);
-      put_hex(out, a->x, 6);
-      put_hex(out, a->xd, 6);
-      put_hex(out, a->xdd, 6);
-      put_hex(out, a->tau, 6);
-      put_hex(out, a->d, 6);
-      put_hex(out, a->f_d, 3);
-      put_hex(out, a->omega_d, 3);
-      put_hex(out, &a->kappa, 1);
-      put_hex(out, &a->condition, 1);
+      // The columns `sgp cue` writes, in its order.
+      const std::pair<const double*, std::size_t> columns[] = {
+          {vin, 7},     {&a->t, 1},   {a->x, 6},       {a->xd, 6},     {a->xdd, 6},
+          {a->tau, 6},  {a->d, 6},    {a->f_d, 3},     {a->omega_d, 3}, {&a->kappa, 1},
+          {&a->condition, 1},
+      };
+      for (const auto &[p, len] : columns) put_hex(out, p, len);
       std::fprintf(out, " %u %u %u\n", a->status, a->cue_flags, a->warnings);
     }
   }
