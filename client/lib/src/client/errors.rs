@@ -165,15 +165,24 @@ pub enum WaitError {
 }
 
 /// Why [`Client::call`] or [`Client::solve_in_place`] (a submit, then a
-/// wait) got no answer.
+/// wait) got no answer: the local client's [`SubmitError`] or [`WaitError`].
+/// The remote client's is the same enum over its own errors
+/// ([`crate::remote::RemoteCallError`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum CallError {
+pub enum CallError<S = SubmitError, W = WaitError> {
     /// The request was not sent.
     #[error(transparent)]
-    Submit(#[from] SubmitError),
+    Submit(#[from] S),
     /// The request was sent but got no (usable) answer.
     #[error(transparent)]
-    Wait(#[from] WaitError),
+    Wait(W),
+}
+
+// (`#[from]` can be on one generic variant only: the two would overlap.)
+impl From<WaitError> for CallError {
+    fn from(e: WaitError) -> Self {
+        CallError::Wait(e)
+    }
 }
 
 impl CallError {

@@ -17,6 +17,7 @@ use zenoh::Wait;
 use super::config::{self, zenoh_reason, ConfigError, Endpoints};
 use super::protocol::{self, BridgeError, BridgeErrorCode, DescriptionError};
 use crate::calls::SolveError;
+use crate::client::CallError;
 use crate::in_flight::{self, client_calls, Answer, Fill, Flight, NoRoom, Read, Slots};
 
 /// How long Zenoh itself keeps a query open (the client's own deadline,
@@ -213,15 +214,14 @@ pub enum RemoteWaitError {
     NothingInFlight,
 }
 
-/// Why a call (a submit, then a wait) got no answer.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RemoteCallError {
-    /// The request was not sent.
-    #[error(transparent)]
-    Submit(#[from] RemoteSubmitError),
-    /// The request was sent but got no (usable) answer.
-    #[error(transparent)]
-    Wait(#[from] RemoteWaitError),
+/// Why a call (a submit, then a wait) got no answer: the local client's
+/// [`CallError`] over the remote errors (`Submit`, `Wait`).
+pub type RemoteCallError = CallError<RemoteSubmitError, RemoteWaitError>;
+
+impl From<RemoteWaitError> for RemoteCallError {
+    fn from(e: RemoteWaitError) -> Self {
+        CallError::Wait(e)
+    }
 }
 
 /// Why [`Calls::inverse`], `forward` or `fk` of a [`RemoteClient`] returned no solution.
