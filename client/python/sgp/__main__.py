@@ -21,6 +21,7 @@ import itertools
 import sys
 from typing import IO, Iterator, Sequence
 
+from ._exit import BAD_INPUT, INFEASIBLE, OK, RUNTIME, fail
 from ._wire import DEFAULT_SERVICE, MAX_IN_FLIGHT
 from .batch import DEFAULT_DEPTH, solve_samples
 from .client import Client, WaitMode, quiet_iceoryx2
@@ -29,8 +30,6 @@ from ._sgp import Platform
 from .errors import PlatformError, SgpError, TrajectoryError
 from .identity import PlatformId
 from .trajectory import CASE_SAMPLES, Case, Sample
-
-OK, INFEASIBLE, BAD_INPUT, RUNTIME = 0, 1, 2, 4
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -81,13 +80,11 @@ def _required(arg: str | None) -> PlatformId | None:
 
 def _solve(a: argparse.Namespace) -> int:
     if a.samples is not None and a.samples < 1:
-        print("error: --samples must be >= 1", file=sys.stderr)
-        return BAD_INPUT
+        return fail("error: --samples must be >= 1", BAD_INPUT)
     try:
         required = _required(a.platform)
     except PlatformError as e:
-        print(f"error: --platform {a.platform}: {e}", file=sys.stderr)
-        return BAD_INPUT
+        return fail(f"error: --platform {a.platform}: {e}", BAD_INPUT)
     with contextlib.ExitStack() as stack:
         samples: Iterator[Sample]
         if a.case is not None:
@@ -99,8 +96,7 @@ def _solve(a: argparse.Namespace) -> int:
             try:
                 f = stack.enter_context(open(a.trajectory, newline="", encoding="utf-8"))
             except OSError as e:
-                print(f"error: {a.trajectory}: cannot read: {e.strerror}", file=sys.stderr)
-                return BAD_INPUT
+                return fail(f"error: {a.trajectory}: cannot read: {e.strerror}", BAD_INPUT)
             samples = read_trajectory(f, a.trajectory)
             if a.samples is not None:
                 samples = itertools.islice(samples, a.samples)
@@ -108,8 +104,7 @@ def _solve(a: argparse.Namespace) -> int:
         try:
             out = stack.enter_context(_output(a.out))
         except OSError as e:
-            print(f"error: {a.out}: {e.strerror}", file=sys.stderr)
-            return RUNTIME
+            return fail(f"error: {a.out}: {e.strerror}", RUNTIME)
         summary = solve_samples(client, samples, out, timeout=a.timeout_ms / 1e3, depth=a.depth)
     print(title, file=sys.stderr)
     print(summary, file=sys.stderr)
@@ -124,11 +119,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if a.command == "solve":
             return _solve(a)
     except TrajectoryError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return BAD_INPUT
+        return fail(f"error: {e}", BAD_INPUT)
     except SgpError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return RUNTIME
+        return fail(f"error: {e}", RUNTIME)
     except BrokenPipeError:
         # The reader went away (`... | head`): stop quietly, as sgp does.
         return OK

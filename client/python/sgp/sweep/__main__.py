@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-OK, BAD_INPUT, RUNTIME = 0, 2, 4
+from .._exit import BAD_INPUT, OK, RUNTIME, fail
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -43,26 +43,22 @@ def main(argv: list[str] | None = None) -> int:
         from .engine import SweepRunError
         from .table import IncompleteTable
     except ImportError as e:
-        print(f"python -m sgp.sweep: {e}: install the package with `pip install ./client/python[sweep]`",
-              file=sys.stderr)
-        return RUNTIME
+        return fail(f"python -m sgp.sweep: {e}: install the package with `pip install ./client/python[sweep]`",
+                    RUNTIME)
     if args.workers is not None and args.workers < 1:
-        print("python -m sgp.sweep: --workers must be >= 1", file=sys.stderr)
-        return BAD_INPUT
+        return fail("python -m sgp.sweep: --workers must be >= 1", BAD_INPUT)
     if not args.serial:
         try:
             import distributed  # noqa: F401
             import pyarrow  # noqa: F401
         except ImportError as e:
-            print(f"python -m sgp.sweep: {e}: install Dask and pyarrow with "
-                  "`pip install 'dask[distributed]==2026.11.0' pyarrow==26.0.1` "
-                  "(or `pip install ./client/python[sweep]`)", file=sys.stderr)
-            return RUNTIME
+            return fail(f"python -m sgp.sweep: {e}: install Dask and pyarrow with "
+                        "`pip install 'dask[distributed]==2026.11.0' pyarrow==26.0.1` "
+                        "(or `pip install ./client/python[sweep]`)", RUNTIME)
     try:
         cfg = load(args.config)
     except SweepConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return BAD_INPUT
+        return fail(f"error: {e}", BAD_INPUT)
     print(f"sweep: {cfg.designs} designs x {len(cfg.motions)} motions "
           f"({sum(len(m.t) for m in cfg.motions)} samples) + {cfg.workspace.points} workspace poses each, "
           f"chunks of {cfg.chunk}", file=sys.stderr)
@@ -70,13 +66,11 @@ def main(argv: list[str] | None = None) -> int:
         result = run(cfg, scheduler=args.scheduler, serial=args.serial, workers=args.workers,
                      progress=None if args.quiet else sys.stderr)
     except (SweepRunError, IncompleteTable) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return RUNTIME
+        return fail(f"error: {e}", RUNTIME)
     try:
         paths = result.write(args.out)
     except OSError as e:
-        print(f"error: cannot write {args.out}: {e}", file=sys.stderr)
-        return RUNTIME
+        return fail(f"error: cannot write {args.out}: {e}", RUNTIME)
     c = result.table.columns
     i = result.info
     print(f"sweep: {cfg.designs} designs in {i.seconds:.2f} s ({1e3 * i.seconds / max(cfg.designs, 1):.2f} ms per design, "
