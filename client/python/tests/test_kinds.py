@@ -84,6 +84,14 @@ def check_row(got: Any, want: dict[str, str], where: str, fields: list[tuple[str
     return got.ok
 
 
+def check_singles(c: sgp.Client, inputs: Sequence[Any], want: list[dict[str, str]], call: Any, check: Any,
+                  where: str) -> None:
+    """``inputs`` one sample at a time, ``call(c, *row)``, each answer as
+    ``check`` says against its row of ``want``."""
+    for k, row in enumerate(inputs):
+        check(call(c, *row), want[k], f"{where} row {k + 1}")
+
+
 def check_windows(c: sgp.Client, kind: str, inputs: Sequence[Any], want: list[dict[str, str]], check: Any,
                   cls: type, where: str) -> None:
     """``inputs`` in windows of WINDOW (a last, shorter one), each answer of
@@ -118,9 +126,7 @@ def test_forward_dynamics_matches_the_offline_forward(start_daemon, name: str, p
                                                       path: str) -> None:
     want, inputs, _, d = against_offline(start_daemon, "forward", "--input", name, platform, path, fd_inputs)
     with sgp.Client(d.service, "spin") as c:
-        for k, (t, x, xd, tau) in enumerate(inputs):
-            got = c.forward((t, x, xd), tau)
-            check_fd(got, want[k], f"{name} row {k + 1}")
+        check_singles(c, inputs, want, lambda c, t, x, xd, tau: c.forward((t, x, xd), tau), check_fd, name)
         check_windows(c, "forward", inputs, want, check_fd, sgp.ForwardSolution, name)
         # skip_lambda: the same x'', lambda zero
         t, x, xd, tau = inputs[0]
@@ -160,16 +166,14 @@ def test_forward_kinematics_matches_the_offline_fk(start_daemon, name: str, plat
     warm, inputs, args, d = against_offline(start_daemon, "fk", "--lengths", name, platform, path, fk_inputs)
     # warm: each row from the previous answer (the daemon keeps it per client)
     with sgp.Client(d.service, "spin") as c:
-        for k, (t, dd, d_dot, d_ddot) in enumerate(inputs):
-            check_fk(c.fk(t, dd, d_dot, d_ddot), warm[k], f"{name} row {k + 1}")
+        check_singles(c, inputs, warm, sgp.Client.fk, check_fk, name)
     # warm, in windows: a new client starts cold, then each window from the last answer
     with sgp.Client(d.service, "hybrid") as c:
         check_windows(c, "fk", inputs, warm, check_fk, sgp.FkSolution, name)
     # cold: every row from the default start
     cold = offline("fk", "--lengths", str(DATA / path), "--cold", *args)
     with sgp.Client(d.service, "spin") as c:
-        for k, (t, dd, d_dot, d_ddot) in enumerate(inputs):
-            check_fk(c.fk(t, dd, d_dot, d_ddot, start="cold"), cold[k], f"{name} row {k + 1}, cold")
+        check_singles(c, inputs, cold, lambda c, *row: c.fk(*row, start="cold"), check_fk, f"{name}, cold,")
     # a guess for the first row, then warm; windows of 7 this time
     guess = floats(warm[0], POSE)
     guessed = offline("fk", "--lengths", str(DATA / path), "--guess", ",".join(repr(v) for v in guess), *args)
