@@ -28,31 +28,8 @@ from sgp.sweep.designs import Layout, build, design_spec, design_values, toml_te
 
 from .conftest import REPO, SGP, die_with_parent, run_sgp
 
-SMALL = """\
-[base]
-platform = "tsai2000"
-
-[design]
-base_radius = [1.35, 1.5, 1.65]
-platform_spacing_deg = [20.0, 40.0]
-payload = [0.0, 1.0]
-
-[motions]
-cases = [1, 3, 6]
-samples = 41
-
-[limits]
-force_max = 35.0
-speed_max = 1.035
-
-[workspace]
-x = { from = -2.3, to = -0.7, count = 9 }
-y = { from = -0.8, to = 0.8, count = 9 }
-z = [0.9, 1.1]
-
-[run]
-chunk = 2
-"""
+# The small sweep (12 designs x 3 motions, a 9 x 9 x 2 workspace grid) as text.
+SMALL = (Path(__file__).parent / "data" / "sweep_small.toml").read_text()
 
 
 @pytest.fixture(scope="module")
