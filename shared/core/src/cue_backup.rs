@@ -32,7 +32,7 @@
 
 use crate::cue_envelope::HeadFrame;
 use crate::cue_mpc::{advance_state, brake_input, in_invariant_set, AxisBounds};
-use crate::cue_tail::{clear_limits, Bends, TailWorkspace};
+use crate::cue_tail::{clear_limits, Bends, Rotation, TailWorkspace};
 use crate::lanes::Simd;
 use crate::platform::Platform;
 use crate::substructure;
@@ -54,16 +54,53 @@ pub const TAIL_SPACING: f64 = 0.02;
 /// axis's tilt is the pitch (negative: nose up reads as forward), the y
 /// axis's the roll, the yaw axis's p the yaw angle.
 pub fn axes_sample(frame: &HeadFrame, t: f64, s: &States, u: &Inputs) -> Sample {
+    let (p, ang) = axes_motion(s, u);
+    frame.sample(t, p, ang)
+}
+
+/// [`axes_sample`] by [`HeadFrame::sample_lanes`] (the sines and cosines
+/// on SIMD lanes, within an ulp of the library's), with its rotation: the
+/// brake tail's samples after the plan's, checked and never emitted.
+pub fn axes_sample_lanes(frame: &HeadFrame, t: f64, s: &States, u: &Inputs) -> (Sample, Rotation) {
+    let (p, ang) = axes_motion(s, u);
+    frame.sample_lanes(t, p, ang)
+}
+
+/// The head's translation and the angles (pose, rate, acceleration) of the
+/// axes' states and inputs, as [`HeadFrame::sample`] takes them.
+#[inline(always)]
+fn axes_motion(s: &States, u: &Inputs) -> ([[f64; 3]; 3], [[f64; 3]; 3]) {
     let [x, y, z, yaw] = s;
     let p = [[x[0], y[0], z[0]], [x[1], y[1], z[1]], [u[0][0], u[1][0], u[2][0]]];
     let ang = [[y[2], -x[2], yaw[0]], [y[3], -x[3], yaw[1]], [u[1][1], -u[0][1], u[3][0]]];
-    frame.sample(t, p, ang)
+    (p, ang)
 }
 
 /// Whether `s` solves on `model` with no limit broken (allocation-free):
 /// `limits::check`'s answer, by [`clear_limits`] (no arc tangents).
 pub fn clear(model: &Platform, ws: &mut Workspace, s: &Sample) -> bool {
     substructure::solve(model, ws, s).is_ok() && clear_limits(model, &Bends::new(model), &s.x, ws.solution())
+}
+
+/// [`clear`] of an emitted sample `s` on `model` (the model itself, flag
+/// `breach`), reusing `tw`'s solve of the same sample where there is one:
+/// when the last check of `tw` found its first sample (the plan's own)
+/// clear and `s` is that sample (x, x', x'' the same to the bit), its
+/// solution is `model`'s too (`tw` is built for `model` with its stroke
+/// and limits tightened, the geometry and inertia the same: the same
+/// solution to the bit, tested), so only what differs is checked: the limb
+/// lengths against `model`'s stroke (the solve's one check that depends on
+/// it) and `model`'s limits ([`clear_limits`]). The same answer as
+/// [`clear`], without a second solve of the sample.
+pub fn emitted_clear(model: &Platform, ws: &mut Workspace, tw: &TailWorkspace, s: &Sample) -> bool {
+    let bits = |s: &Sample| (s.x.map(f64::to_bits), s.xd.map(f64::to_bits), s.xdd.map(f64::to_bits));
+    match tw.first_clear() {
+        Some((first, sol)) if bits(first) == bits(s) => {
+            let in_stroke = model.stroke().is_none_or(|st| sol.d.iter().all(|d| (st.min..=st.max).contains(d)));
+            in_stroke && clear_limits(model, &Bends::new(model), &s.x, sol)
+        }
+        _ => clear(model, ws, s),
+    }
 }
 
 /// The safe and the reach bounds of the four axes and the brake law
@@ -215,7 +252,8 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
             return true;
         }
         if st.iter().all(|a| a[1].abs() <= 1e-12 && a[3].abs() <= 1e-12) {
-            tw.push(axes_sample(frame, 0.0, &st, &[[0.0; 2]; 4]));
+            let (s, rot) = axes_sample_lanes(frame, 0.0, &st, &[[0.0; 2]; 4]);
+            tw.push_rotated(s, rot);
             return true;
         }
         // Outside the safe set: the brake law at the reach's accelerations.
@@ -225,7 +263,8 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
             if solves == MAX_TAIL_SOLVES {
                 return false;
             }
-            tw.push(axes_sample(frame, 0.0, &st, &ub));
+            let (s, rot) = axes_sample_lanes(frame, 0.0, &st, &ub);
+            tw.push_rotated(s, rot);
             solves += 1;
             until = b.stride;
         }
@@ -290,7 +329,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             }
         }
         if all([0, 1].map(|h| _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), rest))) {
-            tw.push(axes_sample(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]));
+            let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]);
+            tw.push_rotated(s, rot);
             return true;
         }
         // brake_input: clamp(-v / dt, -reach, reach); -v where v = 0,
@@ -321,7 +361,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             }
             let a = unpack(&a);
             let u: Inputs = std::array::from_fn(|i| [a[2 * i], a[2 * i + 1]]);
-            tw.push(axes_sample(frame, 0.0, &states(&p, &v), &u));
+            let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &u);
+            tw.push_rotated(s, rot);
             solves += 1;
             until = b.stride;
         }

@@ -21,7 +21,7 @@
 //! What lies between grid poses is covered by the tightened model's margin;
 //! every cued sample is also solved and checked (`CueFlags::BREACH`).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::cue_backup::clear;
 use crate::platform::Platform;
@@ -54,12 +54,39 @@ impl HeadFrame {
     /// (world, from the neutral head point, m) and angles, rates,
     /// accelerations (added to the neutral angles, rad): x_P = p_head - A_P r,
     /// x_P' = p_head' - omega x r_w, x_P'' = p_head'' - alpha x r_w - omega x (omega x r_w).
+    /// The angles' sines and cosines by the library (`f64::sin_cos`): every
+    /// emitted sample is built here.
     pub fn sample(&self, t: f64, p: [[f64; 3]; 3], ang: [[f64; 3]; 3]) -> Sample {
+        self.sample_by(t, p, ang, RpyTrig::new).0
+    }
+
+    /// [`Self::sample`] with the angles' sines and cosines by
+    /// [`crate::sincos::sin_cos3`] (fdlibm's method on SIMD lanes, within
+    /// one unit in the last place of the library's, the same bits in every
+    /// build): the brake tails' samples, which are checked, never emitted
+    /// (`cue_backup`), at about a sixth of the library's cost (three calls,
+    /// each saving and restoring the rounding mode). With the sample's
+    /// rotation A_P, `RpyTrig::new_lanes` of its angles' `matrix()` bit for
+    /// bit (the tail's limits check takes it: `cue_tail`).
+    pub fn sample_lanes(&self, t: f64, p: [[f64; 3]; 3], ang: [[f64; 3]; 3]) -> (Sample, Matrix3<f64>) {
+        self.sample_by(t, p, ang, RpyTrig::new_lanes)
+    }
+
+    /// The body of [`Self::sample`] and [`Self::sample_lanes`], the angles'
+    /// sines and cosines by `trig`.
+    #[inline(always)]
+    fn sample_by(
+        &self,
+        t: f64,
+        p: [[f64; 3]; 3],
+        ang: [[f64; 3]; 3],
+        trig: impl Fn(&Vector3<f64>) -> RpyTrig,
+    ) -> (Sample, Matrix3<f64>) {
         let n = &self.neutral;
         let phi = Vector3::new(n[3] + ang[0][0], n[4] + ang[0][1], n[5] + ang[0][2]);
         let dphi = Vector3::from(ang[1]);
         let ddphi = Vector3::from(ang[2]);
-        let trig = RpyTrig::new(&phi);
+        let trig = trig(&phi);
         let rot = trig.matrix();
         let q = trig.rate_matrix();
         let omega = rot * (q * dphi);
@@ -68,12 +95,13 @@ impl HeadFrame {
         let x = self.head_neutral + Vector3::from(p[0]) - r;
         let xd = Vector3::from(p[1]) - omega.cross(&r);
         let xdd = Vector3::from(p[2]) - alpha.cross(&r) - omega.cross(&omega.cross(&r));
-        Sample {
+        let sample = Sample {
             t,
             x: [x.x, x.y, x.z, phi.x, phi.y, phi.z],
             xd: [xd.x, xd.y, xd.z, dphi.x, dphi.y, dphi.z],
             xdd: [xdd.x, xdd.y, xdd.z, ddphi.x, ddphi.y, ddphi.z],
-        }
+        };
+        (sample, rot)
     }
 
     /// The sample of 6-vectors [translation (m), angles (rad)] of pose, rate, acceleration.

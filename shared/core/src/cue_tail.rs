@@ -15,7 +15,7 @@
 //! a geometric limit goes to [`limits::check`] itself, so the answer is
 //! its answer.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::cue_backup::MAX_TAIL_SOLVES;
 use crate::lanes::Simd;
@@ -25,6 +25,10 @@ use crate::rotation::RpyTrig;
 use crate::trajectory::Sample;
 use crate::window::{solve_window, WindowWorkspace, LANES};
 use crate::workspace::Solution;
+
+/// A sample's rotation A_P (world from platform), as
+/// `RpyTrig::new_lanes(angles).matrix()` gives it.
+pub type Rotation = Matrix3<f64>;
 
 /// How near (relative) a geometric limit a pose goes to [`limits::check`]:
 /// far above the rounding of the two computations (about 1e-15) and of
@@ -51,6 +55,13 @@ impl Bends {
 /// without their arc tangents where they are not within [`UNSURE`] (see
 /// the module doc). Allocation-free.
 pub fn clear_limits(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solution) -> bool {
+    clear_limits_at(model, bends, x, None, sol)
+}
+
+/// [`clear_limits`] with the pose's rotation `rot` when the caller has it
+/// (`RpyTrig::new_lanes` of `x`'s angles, bit for bit: a tail's sample
+/// built by `HeadFrame::sample_lanes`), else computed here.
+fn clear_limits_at(model: &Platform, bends: &Bends, x: &[f64; 6], rot: Option<&Rotation>, sol: &Solution) -> bool {
     let Some(l) = model.limits() else { return true };
     if let Some([lo, hi]) = l.force {
         if sol.tau.iter().any(|t| !(lo..=hi).contains(t)) {
@@ -68,12 +79,12 @@ pub fn clear_limits(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solutio
     #[cfg(target_arch = "x86_64")]
     let geometry = if Simd::Avx2.available() {
         // SAFETY: this CPU has AVX2.
-        unsafe { geometry_avx2(model, l, bends, x) }
+        unsafe { geometry_avx2(model, l, bends, x, rot) }
     } else {
-        geometry_lanes(model, l, bends, x)
+        geometry_lanes(model, l, bends, x, rot)
     };
     #[cfg(not(target_arch = "x86_64"))]
-    let geometry = geometry_lanes(model, l, bends, x);
+    let geometry = geometry_lanes(model, l, bends, x, rot);
     match geometry {
         Some(clear) => clear,
         None => limits::check(model, x, sol).is_clear(),
@@ -83,11 +94,12 @@ pub fn clear_limits(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solutio
 /// [`geometry_lanes`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6]) -> Option<bool> {
-    geometry_lanes(model, l, bends, x)
+fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6], rot: Option<&Rotation>) -> Option<bool> {
+    geometry_lanes(model, l, bends, x, rot)
 }
 
-/// The geometric limits of [`clear_limits`] at pose `x`: Some(false) when
+/// The geometric limits of [`clear_limits`] at pose `x` (rotation `rot`,
+/// else `RpyTrig::new_lanes` of its angles): Some(false) when
 /// a joint bend or a limb distance is past its limit, Some(true) when
 /// every one is within it, None when one is within [`UNSURE`] of it (or a
 /// limb is degenerate: the caller asks `limits::check`). A bend
@@ -99,8 +111,11 @@ fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6]) -> O
 /// [`limits::segment_distance`] (Ericson's closest points, the clamps as selects),
 /// by limb: loops over the six limbs with no branches (SIMD registers).
 #[inline(always)]
-fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6]) -> Option<bool> {
-    let rot = RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix();
+fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6], rot: Option<&Rotation>) -> Option<bool> {
+    let rot = match rot {
+        Some(r) => *r,
+        None => RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix(),
+    };
     // Base joints a and limbs u = b - a (b = p + R q) by component, limb i
     // at index i; `uj`, `aj` those of limb i + 1.
     let (mut a, mut u) = ([[0.0; LIMBS]; 3], [[0.0; LIMBS]; 3]);
@@ -174,31 +189,61 @@ pub const TAIL_MAX: usize = MAX_TAIL_SOLVES + 2;
 #[derive(Debug, Clone)]
 pub struct TailWorkspace {
     samples: Box<[Sample]>,
+    /// Each sample's rotation where its builder gave it ([`Self::push_rotated`]).
+    rotations: Box<[Option<Rotation>]>,
     len: usize,
     window: WindowWorkspace,
     /// The bends of the model it was built for.
     bends: Bends,
+    /// The first sample's solution when the last [`Self::all_clear`] found
+    /// it clear (the plan's own sample: [`Self::first_clear`]).
+    first: Option<Solution>,
 }
 
 impl TailWorkspace {
     /// A workspace for checks on `model` (the one [`Self::all_clear`] takes).
     pub fn new(model: &Platform) -> Self {
         let samples = vec![Sample::default(); TAIL_MAX].into_boxed_slice();
-        Self { samples, len: 0, window: WindowWorkspace::new(model), bends: Bends::new(model) }
+        let rotations = vec![None; TAIL_MAX].into_boxed_slice();
+        let (window, bends) = (WindowWorkspace::new(model), Bends::new(model));
+        Self { samples, rotations, len: 0, window, bends, first: None }
     }
 
     /// Starts a check: no samples.
     pub fn clear(&mut self) {
         self.len = 0;
+        self.first = None;
     }
 
     /// Adds a sample to check; false (and nothing added) when the check
     /// holds [`TAIL_MAX`] already.
     pub fn push(&mut self, s: Sample) -> bool {
-        let Some(slot) = self.samples.get_mut(self.len) else { return false };
-        *slot = s;
+        self.push_with(s, None)
+    }
+
+    /// [`Self::push`] of a sample with its rotation `rot`, which must be
+    /// `RpyTrig::new_lanes` of its angles' `matrix()` bit for bit (what
+    /// `HeadFrame::sample_lanes` builds it with): the limits check then
+    /// uses it instead of computing it again.
+    pub fn push_rotated(&mut self, s: Sample, rot: Rotation) -> bool {
+        self.push_with(s, Some(rot))
+    }
+
+    fn push_with(&mut self, s: Sample, rot: Option<Rotation>) -> bool {
+        let (Some(slot), Some(r)) = (self.samples.get_mut(self.len), self.rotations.get_mut(self.len)) else {
+            return false;
+        };
+        (*slot, *r) = (s, rot);
         self.len += 1;
         true
+    }
+
+    /// The solution of the first sample added since [`Self::clear`], on the
+    /// model this workspace was built for, when the last [`Self::all_clear`]
+    /// found that sample clear; with the sample (its t aside: the solve
+    /// does not read it).
+    pub fn first_clear(&self) -> Option<(&Sample, &Solution)> {
+        self.first.as_ref().map(|sol| (&self.samples[0], sol))
     }
 
     /// Samples added since [`Self::clear`].
@@ -220,14 +265,20 @@ impl TailWorkspace {
     /// for) with no limit broken
     /// (what `cue_backup::clear` says of each, in order); allocation-free.
     pub fn all_clear(&mut self, model: &Platform) -> bool {
-        for chunk in self.samples[..self.len].chunks(LANES) {
+        self.first = None;
+        let (samples, rotations) = (&self.samples[..self.len], &self.rotations[..self.len]);
+        for (k, (chunk, rots)) in samples.chunks(LANES).zip(rotations.chunks(LANES)).enumerate() {
             // A chunk is never longer than the window (LANES <= WINDOW_MAX).
             if solve_window(model, &mut self.window, chunk).is_err() {
                 return false;
             }
-            for (j, s) in chunk.iter().enumerate() {
+            for (j, (s, rot)) in chunk.iter().zip(rots).enumerate() {
                 match self.window.outcome(j) {
-                    Ok(sol) if clear_limits(model, &self.bends, &s.x, sol) => {}
+                    Ok(sol) if clear_limits_at(model, &self.bends, &s.x, rot.as_ref(), sol) => {
+                        if k == 0 && j == 0 {
+                            self.first = Some(*sol);
+                        }
+                    }
                     _ => return false,
                 }
             }

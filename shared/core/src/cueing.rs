@@ -36,7 +36,7 @@
 
 use nalgebra::SVector;
 
-use crate::cue_backup::{axes_sample, clear, Backup, Inputs, States};
+use crate::cue_backup::{axes_sample, emitted_clear, Backup, Inputs, States};
 use crate::cue_envelope::{self, Envelope, HeadFrame};
 use crate::cue_mpc::{AxisBounds, AxisMpc, AxisWeights, Plan, Track};
 use crate::cue_preview::{Preview, PreviewBlocks};
@@ -542,8 +542,8 @@ impl CueWorkspace {
             ax.input = *u;
         }
         let sample = axes_sample(&self.frame, t, &states, &inputs);
-        // Solved and checked on the model itself.
-        if !clear(&m.model, &mut m.ws, &sample) {
+        // Solved and checked on the model itself (the plan's own solve reused).
+        if !emitted_clear(&m.model, &mut m.ws, &m.tws, &sample) {
             flags |= CueFlags::BREACH;
         }
         m.axes.iter_mut().for_each(AxisMpc::advance);

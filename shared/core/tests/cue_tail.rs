@@ -5,12 +5,17 @@
 //! 1 kHz: the same answer every time, with plans taken, plans refused by a
 //! sample, and tails too long among them. And its limits check against
 //! `limits::check`, also with the geometric limits put at a pose's own
-//! bends and distances (the cases it hands to `limits::check`).
+//! bends and distances (the cases it hands to `limits::check`). The tail's
+//! samples (built with the sines and cosines on SIMD lanes) against the
+//! library-built ones, and the check of the emitted sample that reuses the
+//! plan's own solve against solving it again.
 
 mod common;
 
 use common::{data_dir, Rng};
-use sgp_core::cue_backup::{axes_sample, Backup, Inputs, States, MAX_TAIL_SOLVES};
+use sgp_core::cue_backup::{
+    axes_sample, axes_sample_lanes, clear, emitted_clear, Backup, Inputs, States, MAX_TAIL_SOLVES,
+};
 use sgp_core::cue_envelope::HeadFrame;
 use sgp_core::cue_mpc::AxisBounds;
 use sgp_core::cue_tail::{clear_limits, Bends, TailWorkspace};
@@ -18,6 +23,7 @@ use sgp_core::cueing::CueWorkspace;
 use sgp_core::lanes::Simd;
 use sgp_core::limits;
 use sgp_core::platform_file::parse_platform;
+use sgp_core::rotation::RpyTrig;
 use sgp_core::substructure;
 use sgp_core::trajectory::Sample;
 use sgp_core::workspace::Workspace;
@@ -31,16 +37,19 @@ enum Found {
     TooLong,
 }
 
-/// The check one sample at a time: the plan's sample, then from the next
-/// state every `stride`-th sample of the brake law until the safe set (or
-/// rest, whose held pose is solved), at most MAX_TAIL_SOLVES of them.
+/// The check one sample at a time: the plan's sample (built as the step
+/// emits it, `axes_sample`), then from the next state every `stride`-th
+/// sample of the brake law (built as the tail builds them,
+/// `axes_sample_lanes`) until the safe set (or rest, whose held pose is
+/// solved), at most MAX_TAIL_SOLVES of them.
 fn one_by_one(b: &Backup, model: &Platform, ws: &mut Workspace, frame: &HeadFrame, s: &States, u: &Inputs) -> Found {
     // `limits::check` itself (`clear` decides by `clear_limits`).
-    let broken = |ws: &mut Workspace, st: &States, u: &Inputs| {
-        let s = axes_sample(frame, 0.0, st, u);
+    let solved_broken = |ws: &mut Workspace, s: Sample| {
         !(substructure::solve(model, ws, &s).is_ok() && limits::check(model, &s.x, ws.solution()).is_clear())
     };
-    if broken(ws, s, u) {
+    let broken =
+        |ws: &mut Workspace, st: &States, u: &Inputs| solved_broken(ws, axes_sample_lanes(frame, 0.0, st, u).0);
+    if solved_broken(ws, axes_sample(frame, 0.0, s, u)) {
         return Found::Broken;
     }
     let mut st = b.advance(s, u);
@@ -222,4 +231,159 @@ fn the_tails_limits_check_is_the_limits_check() {
         }
     }
     assert!(clear_seen > 50 && broken_seen > 50, "clear {clear_seen}, broken {broken_seen}");
+}
+
+/// The two reference platforms with their test limits about the cueing
+/// tests' neutral poses.
+fn limited_platforms() -> Vec<(&'static str, Platform)> {
+    let platforms = [("tsai2000", [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]), ("desk6", [0.0, 0.0, 0.21, 0.0, 0.0, 0.0])];
+    platforms
+        .into_iter()
+        .map(|(name, pose)| {
+            let text = std::fs::read_to_string(data_dir().join(format!("{name}_limits.toml"))).unwrap();
+            (name, parse_platform(&format!("{text}\n[home]\npose = {pose:?}\n"), name).unwrap())
+        })
+        .collect()
+}
+
+/// Random axes' states up to 1.3 times the reach of `b` and inputs within
+/// its accelerations.
+fn random_plan(rng: &mut Rng, b: &Backup) -> (States, Inputs) {
+    let r = &b.reach;
+    let k = 1.3 * (0.5 + 0.5 * rng.next());
+    let s: States = std::array::from_fn(|i| [r[i].p, r[i].v, r[i].tilt, r[i].tilt_rate].map(|m| k * m * rng.next()));
+    let u: Inputs = std::array::from_fn(|i| [r[i].a * rng.next(), r[i].tilt_acc * rng.next()]);
+    (s, u)
+}
+
+#[test]
+fn the_tails_samples_are_the_library_ones_to_rounding() {
+    // `axes_sample_lanes` (the brake tail's samples: sines and cosines by
+    // `sincos::sin_cos3`, whose builds give the same bits: its own tests)
+    // against `axes_sample` (the library's, as every emitted sample): the
+    // angles, their rates and accelerations the same bits (no trigonometry
+    // in them), the translations within the rounding of one unit in the
+    // last place of a sine or cosine carried through the lever arm of the
+    // head point; and the rotation given with it `RpyTrig::new_lanes` of its
+    // angles to the bit (what the limits check would compute).
+    let mut rng = Rng(0x4f1b_bcdc_bfa5_3e0b);
+    let (mut worst, mut differing) = (0.0f64, 0);
+    for (name, model) in limited_platforms() {
+        let cue = *model.cueing();
+        let cws = CueWorkspace::new(&model, &cue, 0.001).unwrap();
+        let frame = HeadFrame::new(cws.neutral(), cue.head);
+        let b = cws.backup().unwrap();
+        for case in 0..2000 {
+            let (st, u) = random_plan(&mut rng, b);
+            let want = axes_sample(&frame, 0.25, &st, &u);
+            let (got, rot) = axes_sample_lanes(&frame, 0.25, &st, &u);
+            let angles =
+                |s: &Sample| [&s.x[3..], &s.xd[3..], &s.xdd[3..]].concat().iter().map(|v| v.to_bits()).collect();
+            let (ga, wa): (Vec<u64>, Vec<u64>) = (angles(&got), angles(&want));
+            assert_eq!((got.t, ga), (want.t, wa), "{name} case {case}");
+            let trig = RpyTrig::new_lanes(&nalgebra::Vector3::new(got.x[3], got.x[4], got.x[5])).matrix();
+            assert_eq!(rot.map(f64::to_bits), trig.map(f64::to_bits), "{name} case {case}");
+            // Each translation's rounding is an ulp of a sine or cosine
+            // (1.1e-16) times the terms it enters: the head's arm (m),
+            // times the rates and their squares, the accelerations.
+            let arm = cue.head.iter().map(|v| v.abs()).sum::<f64>();
+            let w = want.xd[3..].iter().map(|v| v.abs()).sum::<f64>();
+            let al = want.xdd[3..].iter().map(|v| v.abs()).sum::<f64>();
+            for (g, wv, scale) in [
+                (&got.x, &want.x, 1.0 + arm),
+                (&got.xd, &want.xd, 1.0 + arm * w),
+                (&got.xdd, &want.xdd, 1.0 + arm * (al + w * w)),
+            ] {
+                for k in 0..3 {
+                    let d = (g[k] - wv[k]).abs() / (scale * f64::EPSILON);
+                    assert!(d <= 8.0, "{name} case {case}: {k} {} vs {} ({d} eps)", g[k], wv[k]);
+                    worst = worst.max(d);
+                    differing += usize::from(g[k] != wv[k]);
+                }
+            }
+        }
+    }
+    println!("worst {worst:.2} eps (scaled), {differing} components differing");
+}
+
+#[test]
+fn the_emitted_check_reusing_the_plans_solve_answers_as_solving_it() {
+    // `emitted_clear` (the breach check of the step's sample, reusing the
+    // tail check's solve of the plan's own sample on the tightened model)
+    // against `clear` (solving it again on the model checked): the same
+    // answer on random plans of both platforms, for the model itself and
+    // for a model stricter than the tightened one (stroke, forces, speed,
+    // bends, distance: the reused solution then fails by its stroke or its
+    // limits), and for a sample other than the plan's (solved). And the
+    // tightened model's solution is the model's to the bit.
+    let mut rng = Rng(0x3c6e_f372_fe94_f82b);
+    let mut seen = [0usize; 4];
+    for (name, model) in limited_platforms() {
+        let cue = *model.cueing();
+        let cws = CueWorkspace::new(&model, &cue, 0.001).unwrap();
+        let frame = HeadFrame::new(cws.neutral(), cue.head);
+        let b = cws.backup().unwrap();
+        // Stroke and limits shrunk by `k` of their half widths (as the cueing tightens).
+        let shrunk = |k: f64| {
+            let mut spec = model.spec();
+            spec.home = None;
+            spec.cueing = None;
+            let narrow = |[lo, hi]: [f64; 2]| [lo + k * (hi - lo) / 2.0, hi - k * (hi - lo) / 2.0];
+            spec.stroke = spec.stroke.map(narrow);
+            let l = spec.limits.as_mut().unwrap();
+            l.force = l.force.map(narrow);
+            l.speed_max = l.speed_max.map(|v| v * (1.0 - k));
+            l.universal_joint_max = l.universal_joint_max.map(|v| v * (1.0 - k / 10.0));
+            l.spherical_joint_max = l.spherical_joint_max.map(|v| v * (1.0 - k / 10.0));
+            l.limb_distance_min = l.limb_distance_min.map(|v| v * (1.0 + k / 10.0));
+            Platform::new(&spec).unwrap()
+        };
+        let (tight, strict) = (shrunk(cue.margin), shrunk(cue.margin + 0.1));
+        let mut tw = TailWorkspace::new(&tight);
+        let (mut ws, mut wt) = (Workspace::new(&model), Workspace::new(&tight));
+        for case in 0..1500 {
+            let (st, u) = random_plan(&mut rng, b);
+            let s = axes_sample(&frame, 0.0, &st, &u);
+            if substructure::solve(&tight, &mut wt, &s).is_ok() {
+                substructure::solve(&model, &mut ws, &s).unwrap();
+                let (a, c) = (ws.solution(), wt.solution());
+                let bits = |x: &sgp_core::Solution| {
+                    [&x.tau[..], &x.lambda, &x.d, &x.d_dot, &[x.condition]]
+                        .concat()
+                        .iter()
+                        .map(|v| v.to_bits())
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(bits(a), bits(c), "{name} case {case}");
+            }
+            // The plan's sample first, then up to three of another plan's
+            // (the first is recorded when clear, whatever those after it).
+            tw.clear();
+            tw.push(s);
+            let (st2, u2) = random_plan(&mut rng, b);
+            for _ in 0..case % 4 {
+                let (s2, rot) = axes_sample_lanes(&frame, 0.0, &st2, &u2);
+                tw.push_rotated(s2, rot);
+            }
+            let all = tw.all_clear(&tight);
+            let reused = clear(&tight, &mut wt, &s);
+            assert_eq!(tw.first_clear().is_some(), reused, "{name} case {case}");
+            assert!(reused || !all, "{name} case {case}");
+            // The step's sample is the plan's at time t (the tail's at 0).
+            let emitted = Sample { t: 0.5, ..s };
+            let other = axes_sample(&frame, 0.0, &st, &[[0.0; 2]; 4]);
+            for (which, m) in [&model, &strict].into_iter().enumerate() {
+                for e in [emitted, other] {
+                    let want = clear(m, &mut ws, &e);
+                    assert_eq!(emitted_clear(m, &mut ws, &tw, &e), want, "{name} case {case}, model {which}");
+                    if reused && e == emitted {
+                        seen[2 * which + usize::from(want)] += 1;
+                    }
+                }
+            }
+        }
+    }
+    println!("{seen:?}");
+    // Reused: the model broken (never: it is wider), clear; the strict one broken, clear.
+    assert!(seen[0] == 0 && seen[1] > 100 && seen[2] > 50 && seen[3] > 50, "{seen:?}");
 }
