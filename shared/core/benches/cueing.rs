@@ -11,6 +11,8 @@
 //! time over the rounds: on a loaded machine a step that another process
 //! preempted in one round is timed unpreempted in another, so `least` shows
 //! the step's own cost (and `all` what a stream would see there).
+//! `SGP_CUE_ROUNDS=N` runs N rounds instead (more: a steadier `least` on a
+//! loaded machine).
 //!
 //! `cargo bench -p sgp-core --bench cueing [-- WORD...]`: only the
 //! platforms and algorithms named by a WORD (e.g. `tsai2000 sgp`, for a
@@ -63,7 +65,8 @@ fn dump(out: &mut impl Write, name: &str, model: &Platform, algorithms: &[Algori
     }
 }
 
-/// Rounds of every maneuver (each from a new workspace: the same steps).
+/// Rounds of every maneuver (each from a new workspace: the same steps),
+/// unless `SGP_CUE_ROUNDS` says otherwise.
 const ROUNDS: usize = 3;
 
 fn main() {
@@ -77,6 +80,9 @@ fn main() {
     let algorithm_names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
     let algorithms: Vec<Algorithm> =
         Algorithm::ALL.into_iter().filter(|a| picked(a.name(), &algorithm_names)).collect();
+    let rounds_env = std::env::var("SGP_CUE_ROUNDS").ok();
+    let n_rounds =
+        rounds_env.map_or(ROUNDS, |r| r.parse().ok().filter(|&n| n > 0).expect("SGP_CUE_ROUNDS: a count > 0"));
     let mut dump_file = std::env::var_os("SGP_CUE_DUMP").map(|p| std::fs::File::create(p).expect("dump file"));
     if dump_file.is_none() {
         println!(
@@ -94,7 +100,7 @@ fn main() {
         for &algorithm in &algorithms {
             let cue = model.cueing().with_algorithm(algorithm);
             // rounds[r][i]: step i's time (ns) in round r (the same steps each round).
-            let rounds: Vec<Vec<f64>> = (0..ROUNDS)
+            let rounds: Vec<Vec<f64>> = (0..n_rounds)
                 .map(|_| {
                     let mut ns = Vec::new();
                     for m in Maneuver::ALL {

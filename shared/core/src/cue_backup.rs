@@ -278,7 +278,8 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
 /// its tilt for j = 1), two registers each, every operation of
 /// [`in_invariant_set`], [`brake_input`] and [`advance_state`] lane by lane
 /// in the same order (no FMA: the same bits), the brake law's division
-/// skipped where its answer is known ([`WalkBounds::saturate`]), the
+/// skipped where its answer is known ([`WalkBounds::saturate`]), and there
+/// the advance's products too (taken from the ones at the bound), the
 /// braking room's where a bound of p or v already fails.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -295,6 +296,12 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     let no_room = lanes(&|l| if w.no_room[l] { f64::from_bits(u64::MAX) } else { 0.0 });
     let sign = _mm256_set1_pd(-0.0);
     let (dt, half, rest) = (_mm256_set1_pd(b.dt), _mm256_set1_pd(0.5), _mm256_set1_pd(1e-12));
+    // The advance's a dt and 0.5 a dt dt at a = reach, computed once: at
+    // a = -reach they are these negated (rounding is symmetric), at a = -v
+    // with v = +-0 they are -v (dt > 0), so the saturated and resting lanes
+    // take them by selects, the same bits.
+    let reach_dt = reach.map(|r| _mm256_mul_pd(r, dt));
+    let reach_dd = reach.map(|r| _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, r), dt), dt));
     let unpack = |x: &[__m256d; 2]| -> [f64; 8] {
         let mut out = [0.0; 8];
         // SAFETY: `out` holds eight doubles, two registers' worth.
@@ -335,15 +342,20 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
         }
         // brake_input: clamp(-v / dt, -reach, reach); -v where v = 0,
         // -reach where v >= saturate, reach where v <= -saturate.
+        // With a dt (`adt`) and 0.5 a dt dt (`add`) for the advance.
         let mut a = [_mm256_setzero_pd(); 2];
         let mut known = [_mm256_setzero_pd(); 2];
+        let (mut adt, mut add) = ([_mm256_setzero_pd(); 2], [_mm256_setzero_pd(); 2]);
         for h in 0..2 {
             let zero = _mm256_cmp_pd::<_CMP_EQ_OQ>(v[h], _mm256_setzero_pd());
             let up = _mm256_cmp_pd::<_CMP_GE_OQ>(v[h], sat[h]);
             let down = _mm256_cmp_pd::<_CMP_LE_OQ>(v[h], _mm256_xor_pd(sat[h], sign));
             known[h] = _mm256_or_pd(zero, _mm256_or_pd(up, down));
-            let bound = _mm256_blendv_pd(reach[h], _mm256_xor_pd(reach[h], sign), up);
-            a[h] = _mm256_blendv_pd(bound, _mm256_xor_pd(v[h], sign), zero);
+            let minus_v = _mm256_xor_pd(v[h], sign);
+            let pick = |x: __m256d| _mm256_blendv_pd(_mm256_blendv_pd(x, _mm256_xor_pd(x, sign), up), minus_v, zero);
+            a[h] = pick(reach[h]);
+            adt[h] = pick(reach_dt[h]);
+            add[h] = pick(reach_dd[h]);
         }
         if !all(known) {
             for h in 0..2 {
@@ -352,6 +364,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
                 x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
                 x = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
                 a[h] = _mm256_blendv_pd(x, a[h], known[h]);
+                adt[h] = _mm256_mul_pd(a[h], dt);
+                add[h] = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt);
             }
         }
         if until == 0 {
@@ -370,8 +384,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
         // advance_state: p + v dt + 0.5 a dt dt, v + a dt.
         for h in 0..2 {
             let drift = _mm256_add_pd(p[h], _mm256_mul_pd(v[h], dt));
-            p[h] = _mm256_add_pd(drift, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt));
-            v[h] = _mm256_add_pd(v[h], _mm256_mul_pd(a[h], dt));
+            p[h] = _mm256_add_pd(drift, add[h]);
+            v[h] = _mm256_add_pd(v[h], adt[h]);
         }
     }
 }

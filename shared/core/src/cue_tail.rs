@@ -22,6 +22,7 @@ use crate::lanes::Simd;
 use crate::limits::{self, Limits};
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
+use crate::sincos::sin_cos3;
 use crate::trajectory::Sample;
 use crate::window::{solve_window, WindowWorkspace, LANES};
 use crate::workspace::Solution;
@@ -41,11 +42,15 @@ const UNSURE: f64 = 1e-9;
 pub struct Bends([Option<(f64, f64)>; 2]);
 
 impl Bends {
-    /// Those of `model`'s limits.
+    /// Those of `model`'s limits, by [`sin_cos3`] (one call for both, a
+    /// tenth of the library's two; built per check of an emitted sample):
+    /// within an ulp of the library's, far inside [`UNSURE`], so the answer
+    /// of [`clear_limits`] is the same.
     pub fn new(model: &Platform) -> Self {
-        let cs = |m: Option<f64>| m.map(|m| (m.cos(), m.sin()));
         let l = model.limits();
-        Self([cs(l.and_then(|l| l.universal_joint)), cs(l.and_then(|l| l.spherical_joint))])
+        let max = [l.and_then(|l| l.universal_joint), l.and_then(|l| l.spherical_joint)];
+        let (s, c) = sin_cos3([max[0].unwrap_or(0.0), max[1].unwrap_or(0.0), 0.0]);
+        Self([0, 1].map(|k| max[k].map(|_| (c[k], s[k]))))
     }
 }
 
