@@ -29,6 +29,16 @@
 //! two AVX2 registers where the CPU has it ([`Backup::tail`]): the same
 //! operations lane by lane, so the same samples to the bit as the state by
 //! state walk of [`Backup::brake`] and [`Backup::advance`] (tested).
+//!
+//! The tail's samples after the plan's are built by
+//! [`axes_sample_lanes`] (`HeadFrame::sample_lanes`: the sines and cosines
+//! by `sincos::sin_cos3` on SIMD lanes, within an ulp of the library's,
+//! none different on the tests' random plans): they are checked, never
+//! emitted, and an ulp is far inside the tightened model's margin, which
+//! covers the samples between the solved ones. The plan's own sample, the
+//! one emitted, is built by the library ([`axes_sample`]) as the step
+//! emits it, so the check of the emitted sample on the model itself
+//! ([`emitted_clear`], flag `breach`) reuses its solve.
 
 use crate::cue_envelope::HeadFrame;
 use crate::cue_mpc::{advance_state, brake_input, in_invariant_set, AxisBounds};

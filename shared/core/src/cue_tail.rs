@@ -13,7 +13,11 @@
 //! there; the bends and distances of the six limbs side by side (SIMD
 //! registers, AVX2 where the CPU has it); a pose within a relative 1e-9 of
 //! a geometric limit goes to [`limits::check`] itself, so the answer is
-//! its answer.
+//! its answer. A sample pushed with its rotation ([`TailWorkspace::push_rotated`],
+//! the one its builder computed) is checked without computing it again,
+//! and the first sample's solution is kept when clear
+//! ([`TailWorkspace::first_clear`]: the plan's own sample, which the step
+//! emits and checks on the model itself).
 
 use nalgebra::{Matrix3, Vector3};
 
