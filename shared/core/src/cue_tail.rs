@@ -40,10 +40,10 @@ pub type Rotation = Matrix3<f64>;
 /// the arc tangent (an ulp).
 const UNSURE: f64 = 1e-9;
 
-/// The cosine and sine of a model's largest bends (universal, spherical
-/// joints), for [`clear_limits`].
+/// The cosines of a model's largest bends (universal, spherical joints),
+/// for [`clear_limits`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bends([Option<(f64, f64)>; 2]);
+pub struct Bends([Option<f64>; 2]);
 
 impl Bends {
     /// Those of `model`'s limits, by [`sin_cos3`] (one call for both, a
@@ -53,8 +53,8 @@ impl Bends {
     pub fn new(model: &Platform) -> Self {
         let l = model.limits();
         let max = [l.and_then(|l| l.universal_joint), l.and_then(|l| l.spherical_joint)];
-        let (s, c) = sin_cos3([max[0].unwrap_or(0.0), max[1].unwrap_or(0.0), 0.0]);
-        Self([0, 1].map(|k| max[k].map(|_| (c[k], s[k]))))
+        let (_, c) = sin_cos3([max[0].unwrap_or(0.0), max[1].unwrap_or(0.0), 0.0]);
+        Self([0, 1].map(|k| max[k].map(|_| c[k])))
     }
 }
 
@@ -88,12 +88,12 @@ fn clear_limits_at(model: &Platform, bends: &Bends, x: &[f64; 6], rot: Option<&R
     #[cfg(target_arch = "x86_64")]
     let geometry = if Simd::Avx2.available() {
         // SAFETY: this CPU has AVX2.
-        unsafe { geometry_avx2(model, l, bends, x, rot) }
+        unsafe { geometry_avx2(model, l, bends, x, rot, &sol.d) }
     } else {
-        geometry_lanes(model, l, bends, x, rot)
+        geometry_lanes(model, l, bends, x, rot, &sol.d)
     };
     #[cfg(not(target_arch = "x86_64"))]
-    let geometry = geometry_lanes(model, l, bends, x, rot);
+    let geometry = geometry_lanes(model, l, bends, x, rot, &sol.d);
     match geometry {
         Some(clear) => clear,
         None => limits::check(model, x, sol).is_clear(),
@@ -103,8 +103,15 @@ fn clear_limits_at(model: &Platform, bends: &Bends, x: &[f64; 6], rot: Option<&R
 /// [`geometry_lanes`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6], rot: Option<&Rotation>) -> Option<bool> {
-    geometry_lanes(model, l, bends, x, rot)
+fn geometry_avx2(
+    model: &Platform,
+    l: &Limits,
+    bends: &Bends,
+    x: &[f64; 6],
+    rot: Option<&Rotation>,
+    len: &[f64; LIMBS],
+) -> Option<bool> {
+    geometry_lanes(model, l, bends, x, rot, len)
 }
 
 /// The geometric limits of [`clear_limits`] at pose `x` (rotation `rot`,
@@ -113,14 +120,24 @@ fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6], rot:
 /// every one is within it, None when one is within [`UNSURE`] of it (or a
 /// limb is degenerate: the caller asks `limits::check`). A bend
 /// angle(u, n) = atan2(|u x n|, u . n) of a joint whose largest bend is
-/// max is past it when e = |u x n| cos(max) - (u . n) sin(max) > 0 (the
-/// angle and max are in [0, pi], so angle > max exactly when
-/// sin(angle - max) > 0, and |u| |n| sin(angle - max) = e), within
-/// [`UNSURE`] when |e| <= UNSURE (|u x n| + |u . n|); the distances of neighbours i, i + 1 as
+/// max is past it when e = |u| cos(max) - u . n > 0 (the angle and max are
+/// in [0, pi], where the cosine decreases strictly, so angle > max exactly
+/// when cos(angle) = u . n / |u| < cos(max); |u| is the solved limb length
+/// `len`, |n| = 1: no cross product, no square root), within [`UNSURE`]
+/// when |e| <= UNSURE (|u| + |u . n|) (a change of the angle of at least
+/// UNSURE: far above the rounding of u, of `len` and of the arc tangent);
+/// the distances of neighbours i, i + 1 as
 /// [`limits::segment_distance`] (Ericson's closest points, the clamps as selects),
 /// by limb: loops over the six limbs with no branches (SIMD registers).
 #[inline(always)]
-fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6], rot: Option<&Rotation>) -> Option<bool> {
+fn geometry_lanes(
+    model: &Platform,
+    l: &Limits,
+    bends: &Bends,
+    x: &[f64; 6],
+    rot: Option<&Rotation>,
+    len: &[f64; LIMBS],
+) -> Option<bool> {
     let rot = match rot {
         Some(r) => *r,
         None => RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix(),
@@ -140,14 +157,11 @@ fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6], rot
     let (mut past, mut unsure) = (false, false);
     let ns = rot * Vector3::from(l.spherical_axis);
     for (n, max) in [(Vector3::from(l.universal_axis), bends.0[0]), (ns, bends.0[1])] {
-        let Some((c, s)) = max else { continue };
+        let Some(c) = max else { continue };
         for i in 0..LIMBS {
-            let (ux, uy, uz) = (u[0][i], u[1][i], u[2][i]);
-            let (kx, ky, kz) = (uy * n.z - uz * n.y, uz * n.x - ux * n.z, ux * n.y - uy * n.x);
-            let y = (kx * kx + ky * ky + kz * kz).sqrt();
-            let d = ux * n.x + uy * n.y + uz * n.z;
-            let e = y * c - d * s;
-            let tol = UNSURE * (y + d.abs());
+            let d = u[0][i] * n.x + u[1][i] * n.y + u[2][i] * n.z;
+            let e = len[i] * c - d;
+            let tol = UNSURE * (len[i] + d.abs());
             past |= e > tol;
             unsure |= e.abs() <= tol;
         }

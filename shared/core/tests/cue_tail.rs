@@ -197,9 +197,9 @@ fn the_tails_limits_check_is_the_limits_check() {
             let sol = *ws.solution();
             let m = limits::measure(&model, Some(&lim), &x);
             // The file's limits, then each geometric limit at this pose's
-            // own worst value, a hair either side and exactly.
+            // own worst value, a hair either side and exactly, and 10 % either side.
             let mut models = vec![model.clone()];
-            for k in [1.0 - 1e-12, 1.0, 1.0 + 1e-12] {
+            for k in [0.9, 1.0 - 1e-12, 1.0, 1.0 + 1e-12, 1.1] {
                 let worst = |v: &[f64; 6], most: bool| {
                     v.iter()
                         .copied()
