@@ -85,37 +85,41 @@ fn clear_limits_at(model: &Platform, bends: &Bends, x: &[f64; 6], rot: Option<&R
     if l.universal_joint.is_none() && l.spherical_joint.is_none() && l.limb_distance.is_none() {
         return true;
     }
+    let rot = rot.copied().unwrap_or_else(|| RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix());
+    let pose = Pose { x, rot, len: &sol.d };
     #[cfg(target_arch = "x86_64")]
     let geometry = if Simd::Avx2.available() {
         // SAFETY: this CPU has AVX2.
-        unsafe { geometry_avx2(model, l, bends, x, rot, &sol.d) }
+        unsafe { geometry_avx2(model, l, bends, &pose) }
     } else {
-        geometry_lanes(model, l, bends, x, rot, &sol.d)
+        geometry_lanes(model, l, bends, &pose)
     };
     #[cfg(not(target_arch = "x86_64"))]
-    let geometry = geometry_lanes(model, l, bends, x, rot, &sol.d);
+    let geometry = geometry_lanes(model, l, bends, &pose);
     match geometry {
         Some(clear) => clear,
         None => limits::check(model, x, sol).is_clear(),
     }
 }
 
+/// A solved pose as [`geometry_lanes`] takes it.
+struct Pose<'a> {
+    /// The pose (m, rad).
+    x: &'a [f64; 6],
+    /// Its rotation, `RpyTrig::new_lanes` of its angles.
+    rot: Rotation,
+    /// The solved limb lengths (m).
+    len: &'a [f64; LIMBS],
+}
+
 /// [`geometry_lanes`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn geometry_avx2(
-    model: &Platform,
-    l: &Limits,
-    bends: &Bends,
-    x: &[f64; 6],
-    rot: Option<&Rotation>,
-    len: &[f64; LIMBS],
-) -> Option<bool> {
-    geometry_lanes(model, l, bends, x, rot, len)
+fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, pose: &Pose) -> Option<bool> {
+    geometry_lanes(model, l, bends, pose)
 }
 
-/// The geometric limits of [`clear_limits`] at pose `x` (rotation `rot`,
-/// else `RpyTrig::new_lanes` of its angles): Some(false) when
+/// The geometric limits of [`clear_limits`] at `pose`: Some(false) when
 /// a joint bend or a limb distance is past its limit, Some(true) when
 /// every one is within it, None when one is within [`UNSURE`] of it (or a
 /// limb is degenerate: the caller asks `limits::check`). A bend
@@ -130,18 +134,8 @@ fn geometry_avx2(
 /// [`limits::segment_distance`] (Ericson's closest points, the clamps as selects),
 /// by limb: loops over the six limbs with no branches (SIMD registers).
 #[inline(always)]
-fn geometry_lanes(
-    model: &Platform,
-    l: &Limits,
-    bends: &Bends,
-    x: &[f64; 6],
-    rot: Option<&Rotation>,
-    len: &[f64; LIMBS],
-) -> Option<bool> {
-    let rot = match rot {
-        Some(r) => *r,
-        None => RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix(),
-    };
+fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, pose: &Pose) -> Option<bool> {
+    let (x, rot, len) = (pose.x, pose.rot, pose.len);
     // Base joints a and limbs u = b - a (b = p + R q) by component, limb i
     // at index i; `uj`, `aj` those of limb i + 1.
     let (mut a, mut u) = ([[0.0; LIMBS]; 3], [[0.0; LIMBS]; 3]);
