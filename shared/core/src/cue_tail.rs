@@ -64,13 +64,27 @@ impl Bends {
 /// without their arc tangents where they are not within [`UNSURE`] (see
 /// the module doc). Allocation-free.
 pub fn clear_limits(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solution) -> bool {
-    clear_limits_at(model, bends, x, None, sol)
+    clear_limits_at(Simd::Avx2, model, bends, x, None, sol)
+}
+
+/// [`clear_limits`] by the build `simd` asks for: the AVX2 one for
+/// [`Simd::Avx2`] and [`Simd::Avx512`] where this CPU has it, else the
+/// portable one (the same answer; for the tests).
+pub fn clear_limits_with(simd: Simd, model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solution) -> bool {
+    clear_limits_at(simd, model, bends, x, None, sol)
 }
 
 /// [`clear_limits`] with the pose's rotation `rot` when the caller has it
 /// (`RpyTrig::new_lanes` of `x`'s angles, bit for bit: a tail's sample
 /// built by `HeadFrame::sample_lanes`), else computed here.
-fn clear_limits_at(model: &Platform, bends: &Bends, x: &[f64; 6], rot: Option<&Rotation>, sol: &Solution) -> bool {
+fn clear_limits_at(
+    simd: Simd,
+    model: &Platform,
+    bends: &Bends,
+    x: &[f64; 6],
+    rot: Option<&Rotation>,
+    sol: &Solution,
+) -> bool {
     let Some(l) = model.limits() else { return true };
     if let Some([lo, hi]) = l.force {
         if sol.tau.iter().any(|t| !(lo..=hi).contains(t)) {
@@ -88,7 +102,7 @@ fn clear_limits_at(model: &Platform, bends: &Bends, x: &[f64; 6], rot: Option<&R
     let rot = rot.copied().unwrap_or_else(|| RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix());
     let pose = Pose { x, rot, len: &sol.d };
     #[cfg(target_arch = "x86_64")]
-    let geometry = if Simd::Avx2.available() {
+    let geometry = if simd != Simd::Portable && Simd::Avx2.available() {
         // SAFETY: this CPU has AVX2.
         unsafe { geometry_avx2(model, l, bends, &pose) }
     } else {
@@ -291,7 +305,7 @@ impl TailWorkspace {
             }
             for (j, (s, rot)) in chunk.iter().zip(rots).enumerate() {
                 match self.window.outcome(j) {
-                    Ok(sol) if clear_limits_at(model, &self.bends, &s.x, rot.as_ref(), sol) => {
+                    Ok(sol) if clear_limits_at(Simd::Avx2, model, &self.bends, &s.x, rot.as_ref(), sol) => {
                         if k == 0 && j == 0 {
                             self.first = Some(*sol);
                         }

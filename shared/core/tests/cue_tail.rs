@@ -18,7 +18,7 @@ use sgp_core::cue_backup::{
 };
 use sgp_core::cue_envelope::HeadFrame;
 use sgp_core::cue_mpc::AxisBounds;
-use sgp_core::cue_tail::{clear_limits, Bends, TailWorkspace};
+use sgp_core::cue_tail::{clear_limits, clear_limits_with, Bends, TailWorkspace};
 use sgp_core::cueing::CueWorkspace;
 use sgp_core::lanes::Simd;
 use sgp_core::limits;
@@ -222,6 +222,9 @@ fn the_tails_limits_check_is_the_limits_check() {
                     want,
                     "{name} case {case}, limits {which}: {x:?}"
                 );
+                // The portable build (no AVX2) too.
+                let portable = clear_limits_with(Simd::Portable, mk, &Bends::new(mk), &x, &sol);
+                assert_eq!(portable, want, "{name} case {case}, limits {which}, portable: {x:?}");
                 if want {
                     clear_seen += 1;
                 } else {
