@@ -29,10 +29,20 @@
 //! two AVX2 registers where the CPU has it ([`Backup::tail`]): the same
 //! operations lane by lane, so the same samples to the bit as the state by
 //! state walk of [`Backup::brake`] and [`Backup::advance`] (tested).
+//!
+//! The tail's samples after the plan's are built by
+//! [`axes_sample_lanes`] (`HeadFrame::sample_lanes`: the sines and cosines
+//! by `sincos::sin_cos3` on SIMD lanes, within an ulp of the library's,
+//! none different on the tests' random plans): they are checked, never
+//! emitted, and an ulp is far inside the tightened model's margin, which
+//! covers the samples between the solved ones. The plan's own sample, the
+//! one emitted, is built by the library ([`axes_sample`]) as the step
+//! emits it, so the check of the emitted sample on the model itself
+//! ([`emitted_clear`], flag `breach`) reuses its solve.
 
 use crate::cue_envelope::HeadFrame;
 use crate::cue_mpc::{advance_state, brake_input, in_invariant_set, AxisBounds};
-use crate::cue_tail::{clear_limits, Bends, TailWorkspace};
+use crate::cue_tail::{clear_limits, Bends, Rotation, TailWorkspace};
 use crate::lanes::Simd;
 use crate::platform::Platform;
 use crate::substructure;
@@ -54,16 +64,53 @@ pub const TAIL_SPACING: f64 = 0.02;
 /// axis's tilt is the pitch (negative: nose up reads as forward), the y
 /// axis's the roll, the yaw axis's p the yaw angle.
 pub fn axes_sample(frame: &HeadFrame, t: f64, s: &States, u: &Inputs) -> Sample {
+    let (p, ang) = axes_motion(s, u);
+    frame.sample(t, p, ang)
+}
+
+/// [`axes_sample`] by [`HeadFrame::sample_lanes`] (the sines and cosines
+/// on SIMD lanes, within an ulp of the library's), with its rotation: the
+/// brake tail's samples after the plan's, checked and never emitted.
+pub fn axes_sample_lanes(frame: &HeadFrame, t: f64, s: &States, u: &Inputs) -> (Sample, Rotation) {
+    let (p, ang) = axes_motion(s, u);
+    frame.sample_lanes(t, p, ang)
+}
+
+/// The head's translation and the angles (pose, rate, acceleration) of the
+/// axes' states and inputs, as [`HeadFrame::sample`] takes them.
+#[inline(always)]
+fn axes_motion(s: &States, u: &Inputs) -> ([[f64; 3]; 3], [[f64; 3]; 3]) {
     let [x, y, z, yaw] = s;
     let p = [[x[0], y[0], z[0]], [x[1], y[1], z[1]], [u[0][0], u[1][0], u[2][0]]];
     let ang = [[y[2], -x[2], yaw[0]], [y[3], -x[3], yaw[1]], [u[1][1], -u[0][1], u[3][0]]];
-    frame.sample(t, p, ang)
+    (p, ang)
 }
 
 /// Whether `s` solves on `model` with no limit broken (allocation-free):
 /// `limits::check`'s answer, by [`clear_limits`] (no arc tangents).
 pub fn clear(model: &Platform, ws: &mut Workspace, s: &Sample) -> bool {
     substructure::solve(model, ws, s).is_ok() && clear_limits(model, &Bends::new(model), &s.x, ws.solution())
+}
+
+/// [`clear`] of an emitted sample `s` on `model` (the model itself, flag
+/// `breach`), reusing `tw`'s solve of the same sample where there is one:
+/// when the last check of `tw` found its first sample (the plan's own)
+/// clear and `s` is that sample (x, x', x'' the same to the bit), its
+/// solution is `model`'s too (`tw` is built for `model` with its stroke
+/// and limits tightened, the geometry and inertia the same: the same
+/// solution to the bit, tested), so only what differs is checked: the limb
+/// lengths against `model`'s stroke (the solve's one check that depends on
+/// it) and `model`'s limits ([`clear_limits`]). The same answer as
+/// [`clear`], without a second solve of the sample.
+pub fn emitted_clear(model: &Platform, ws: &mut Workspace, tw: &TailWorkspace, s: &Sample) -> bool {
+    let bits = |s: &Sample| (s.x.map(f64::to_bits), s.xd.map(f64::to_bits), s.xdd.map(f64::to_bits));
+    match tw.first_clear() {
+        Some((first, sol)) if bits(first) == bits(s) => {
+            let in_stroke = model.stroke().is_none_or(|st| sol.d.iter().all(|d| (st.min..=st.max).contains(d)));
+            in_stroke && clear_limits(model, &Bends::new(model), &s.x, sol)
+        }
+        _ => clear(model, ws, s),
+    }
 }
 
 /// The safe and the reach bounds of the four axes and the brake law
@@ -215,7 +262,8 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
             return true;
         }
         if st.iter().all(|a| a[1].abs() <= 1e-12 && a[3].abs() <= 1e-12) {
-            tw.push(axes_sample(frame, 0.0, &st, &[[0.0; 2]; 4]));
+            let (s, rot) = axes_sample_lanes(frame, 0.0, &st, &[[0.0; 2]; 4]);
+            tw.push_rotated(s, rot);
             return true;
         }
         // Outside the safe set: the brake law at the reach's accelerations.
@@ -225,7 +273,8 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
             if solves == MAX_TAIL_SOLVES {
                 return false;
             }
-            tw.push(axes_sample(frame, 0.0, &st, &ub));
+            let (s, rot) = axes_sample_lanes(frame, 0.0, &st, &ub);
+            tw.push_rotated(s, rot);
             solves += 1;
             until = b.stride;
         }
@@ -239,7 +288,8 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
 /// its tilt for j = 1), two registers each, every operation of
 /// [`in_invariant_set`], [`brake_input`] and [`advance_state`] lane by lane
 /// in the same order (no FMA: the same bits), the brake law's division
-/// skipped where its answer is known ([`WalkBounds::saturate`]), the
+/// skipped where its answer is known ([`WalkBounds::saturate`]), and there
+/// the advance's products too (taken from the ones at the bound), the
 /// braking room's where a bound of p or v already fails.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -256,6 +306,12 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     let no_room = lanes(&|l| if w.no_room[l] { f64::from_bits(u64::MAX) } else { 0.0 });
     let sign = _mm256_set1_pd(-0.0);
     let (dt, half, rest) = (_mm256_set1_pd(b.dt), _mm256_set1_pd(0.5), _mm256_set1_pd(1e-12));
+    // The advance's a dt and 0.5 a dt dt at a = reach, computed once: at
+    // a = -reach they are these negated (rounding is symmetric), at a = -v
+    // with v = +-0 they are -v (dt > 0), so the saturated and resting lanes
+    // take them by selects, the same bits.
+    let reach_dt = reach.map(|r| _mm256_mul_pd(r, dt));
+    let reach_dd = reach.map(|r| _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, r), dt), dt));
     let unpack = |x: &[__m256d; 2]| -> [f64; 8] {
         let mut out = [0.0; 8];
         // SAFETY: `out` holds eight doubles, two registers' worth.
@@ -290,20 +346,26 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             }
         }
         if all([0, 1].map(|h| _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), rest))) {
-            tw.push(axes_sample(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]));
+            let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]);
+            tw.push_rotated(s, rot);
             return true;
         }
         // brake_input: clamp(-v / dt, -reach, reach); -v where v = 0,
         // -reach where v >= saturate, reach where v <= -saturate.
+        // With a dt (`adt`) and 0.5 a dt dt (`add`) for the advance.
         let mut a = [_mm256_setzero_pd(); 2];
         let mut known = [_mm256_setzero_pd(); 2];
+        let (mut adt, mut add) = ([_mm256_setzero_pd(); 2], [_mm256_setzero_pd(); 2]);
         for h in 0..2 {
             let zero = _mm256_cmp_pd::<_CMP_EQ_OQ>(v[h], _mm256_setzero_pd());
             let up = _mm256_cmp_pd::<_CMP_GE_OQ>(v[h], sat[h]);
             let down = _mm256_cmp_pd::<_CMP_LE_OQ>(v[h], _mm256_xor_pd(sat[h], sign));
             known[h] = _mm256_or_pd(zero, _mm256_or_pd(up, down));
-            let bound = _mm256_blendv_pd(reach[h], _mm256_xor_pd(reach[h], sign), up);
-            a[h] = _mm256_blendv_pd(bound, _mm256_xor_pd(v[h], sign), zero);
+            let minus_v = _mm256_xor_pd(v[h], sign);
+            let pick = |x: __m256d| _mm256_blendv_pd(_mm256_blendv_pd(x, _mm256_xor_pd(x, sign), up), minus_v, zero);
+            a[h] = pick(reach[h]);
+            adt[h] = pick(reach_dt[h]);
+            add[h] = pick(reach_dd[h]);
         }
         if !all(known) {
             for h in 0..2 {
@@ -312,6 +374,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
                 x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
                 x = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
                 a[h] = _mm256_blendv_pd(x, a[h], known[h]);
+                adt[h] = _mm256_mul_pd(a[h], dt);
+                add[h] = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt);
             }
         }
         if until == 0 {
@@ -321,7 +385,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             }
             let a = unpack(&a);
             let u: Inputs = std::array::from_fn(|i| [a[2 * i], a[2 * i + 1]]);
-            tw.push(axes_sample(frame, 0.0, &states(&p, &v), &u));
+            let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &u);
+            tw.push_rotated(s, rot);
             solves += 1;
             until = b.stride;
         }
@@ -329,8 +394,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
         // advance_state: p + v dt + 0.5 a dt dt, v + a dt.
         for h in 0..2 {
             let drift = _mm256_add_pd(p[h], _mm256_mul_pd(v[h], dt));
-            p[h] = _mm256_add_pd(drift, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt));
-            v[h] = _mm256_add_pd(v[h], _mm256_mul_pd(a[h], dt));
+            p[h] = _mm256_add_pd(drift, add[h]);
+            v[h] = _mm256_add_pd(v[h], adt[h]);
         }
     }
 }

@@ -13,35 +13,48 @@
 //! there; the bends and distances of the six limbs side by side (SIMD
 //! registers, AVX2 where the CPU has it); a pose within a relative 1e-9 of
 //! a geometric limit goes to [`limits::check`] itself, so the answer is
-//! its answer.
+//! its answer. A sample pushed with its rotation ([`TailWorkspace::push_rotated`],
+//! the one its builder computed) is checked without computing it again,
+//! and the first sample's solution is kept when clear
+//! ([`TailWorkspace::first_clear`]: the plan's own sample, which the step
+//! emits and checks on the model itself).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::cue_backup::MAX_TAIL_SOLVES;
 use crate::lanes::Simd;
 use crate::limits::{self, Limits};
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
+use crate::sincos::sin_cos3;
 use crate::trajectory::Sample;
 use crate::window::{solve_window, WindowWorkspace, LANES};
 use crate::workspace::Solution;
+
+/// A sample's rotation A_P (world from platform), as
+/// `RpyTrig::new_lanes(angles).matrix()` gives it.
+pub type Rotation = Matrix3<f64>;
 
 /// How near (relative) a geometric limit a pose goes to [`limits::check`]:
 /// far above the rounding of the two computations (about 1e-15) and of
 /// the arc tangent (an ulp).
 const UNSURE: f64 = 1e-9;
 
-/// The cosine and sine of a model's largest bends (universal, spherical
-/// joints), for [`clear_limits`].
+/// The cosines of a model's largest bends (universal, spherical joints),
+/// for [`clear_limits`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bends([Option<(f64, f64)>; 2]);
+pub struct Bends([Option<f64>; 2]);
 
 impl Bends {
-    /// Those of `model`'s limits.
+    /// Those of `model`'s limits, by [`sin_cos3`] (one call for both, a
+    /// tenth of the library's two; built per check of an emitted sample):
+    /// within an ulp of the library's, far inside [`UNSURE`], so the answer
+    /// of [`clear_limits`] is the same.
     pub fn new(model: &Platform) -> Self {
-        let cs = |m: Option<f64>| m.map(|m| (m.cos(), m.sin()));
         let l = model.limits();
-        Self([cs(l.and_then(|l| l.universal_joint)), cs(l.and_then(|l| l.spherical_joint))])
+        let max = [l.and_then(|l| l.universal_joint), l.and_then(|l| l.spherical_joint)];
+        let (_, c) = sin_cos3([max[0].unwrap_or(0.0), max[1].unwrap_or(0.0), 0.0]);
+        Self([0, 1].map(|k| max[k].map(|_| c[k])))
     }
 }
 
@@ -51,6 +64,27 @@ impl Bends {
 /// without their arc tangents where they are not within [`UNSURE`] (see
 /// the module doc). Allocation-free.
 pub fn clear_limits(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solution) -> bool {
+    clear_limits_at(Simd::Avx2, model, bends, x, None, sol)
+}
+
+/// [`clear_limits`] by the build `simd` asks for: the AVX2 one for
+/// [`Simd::Avx2`] and [`Simd::Avx512`] where this CPU has it, else the
+/// portable one (the same answer; for the tests).
+pub fn clear_limits_with(simd: Simd, model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solution) -> bool {
+    clear_limits_at(simd, model, bends, x, None, sol)
+}
+
+/// [`clear_limits`] with the pose's rotation `rot` when the caller has it
+/// (`RpyTrig::new_lanes` of `x`'s angles, bit for bit: a tail's sample
+/// built by `HeadFrame::sample_lanes`), else computed here.
+fn clear_limits_at(
+    simd: Simd,
+    model: &Platform,
+    bends: &Bends,
+    x: &[f64; 6],
+    rot: Option<&Rotation>,
+    sol: &Solution,
+) -> bool {
     let Some(l) = model.limits() else { return true };
     if let Some([lo, hi]) = l.force {
         if sol.tau.iter().any(|t| !(lo..=hi).contains(t)) {
@@ -65,42 +99,57 @@ pub fn clear_limits(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solutio
     if l.universal_joint.is_none() && l.spherical_joint.is_none() && l.limb_distance.is_none() {
         return true;
     }
+    let rot = rot.copied().unwrap_or_else(|| RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix());
+    let pose = Pose { x, rot, len: &sol.d };
     #[cfg(target_arch = "x86_64")]
-    let geometry = if Simd::Avx2.available() {
+    let geometry = if simd != Simd::Portable && Simd::Avx2.available() {
         // SAFETY: this CPU has AVX2.
-        unsafe { geometry_avx2(model, l, bends, x) }
+        unsafe { geometry_avx2(model, l, bends, &pose) }
     } else {
-        geometry_lanes(model, l, bends, x)
+        geometry_lanes(model, l, bends, &pose)
     };
     #[cfg(not(target_arch = "x86_64"))]
-    let geometry = geometry_lanes(model, l, bends, x);
+    let geometry = geometry_lanes(model, l, bends, &pose);
     match geometry {
         Some(clear) => clear,
         None => limits::check(model, x, sol).is_clear(),
     }
 }
 
+/// A solved pose as [`geometry_lanes`] takes it.
+struct Pose<'a> {
+    /// The pose (m, rad).
+    x: &'a [f64; 6],
+    /// Its rotation, `RpyTrig::new_lanes` of its angles.
+    rot: Rotation,
+    /// The solved limb lengths (m).
+    len: &'a [f64; LIMBS],
+}
+
 /// [`geometry_lanes`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6]) -> Option<bool> {
-    geometry_lanes(model, l, bends, x)
+fn geometry_avx2(model: &Platform, l: &Limits, bends: &Bends, pose: &Pose) -> Option<bool> {
+    geometry_lanes(model, l, bends, pose)
 }
 
-/// The geometric limits of [`clear_limits`] at pose `x`: Some(false) when
+/// The geometric limits of [`clear_limits`] at `pose`: Some(false) when
 /// a joint bend or a limb distance is past its limit, Some(true) when
 /// every one is within it, None when one is within [`UNSURE`] of it (or a
 /// limb is degenerate: the caller asks `limits::check`). A bend
 /// angle(u, n) = atan2(|u x n|, u . n) of a joint whose largest bend is
-/// max is past it when e = |u x n| cos(max) - (u . n) sin(max) > 0 (the
-/// angle and max are in [0, pi], so angle > max exactly when
-/// sin(angle - max) > 0, and |u| |n| sin(angle - max) = e), within
-/// [`UNSURE`] when |e| <= UNSURE (|u x n| + |u . n|); the distances of neighbours i, i + 1 as
+/// max is past it when e = |u| cos(max) - u . n > 0 (the angle and max are
+/// in [0, pi], where the cosine decreases strictly, so angle > max exactly
+/// when cos(angle) = u . n / |u| < cos(max); |u| is the solved limb length
+/// `len`, |n| = 1: no cross product, no square root), within [`UNSURE`]
+/// when |e| <= UNSURE (|u| + |u . n|) (a change of the angle of at least
+/// UNSURE: far above the rounding of u, of `len` and of the arc tangent);
+/// the distances of neighbours i, i + 1 as
 /// [`limits::segment_distance`] (Ericson's closest points, the clamps as selects),
 /// by limb: loops over the six limbs with no branches (SIMD registers).
 #[inline(always)]
-fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6]) -> Option<bool> {
-    let rot = RpyTrig::new_lanes(&Vector3::new(x[3], x[4], x[5])).matrix();
+fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, pose: &Pose) -> Option<bool> {
+    let (x, rot, len) = (pose.x, pose.rot, pose.len);
     // Base joints a and limbs u = b - a (b = p + R q) by component, limb i
     // at index i; `uj`, `aj` those of limb i + 1.
     let (mut a, mut u) = ([[0.0; LIMBS]; 3], [[0.0; LIMBS]; 3]);
@@ -116,14 +165,11 @@ fn geometry_lanes(model: &Platform, l: &Limits, bends: &Bends, x: &[f64; 6]) -> 
     let (mut past, mut unsure) = (false, false);
     let ns = rot * Vector3::from(l.spherical_axis);
     for (n, max) in [(Vector3::from(l.universal_axis), bends.0[0]), (ns, bends.0[1])] {
-        let Some((c, s)) = max else { continue };
+        let Some(c) = max else { continue };
         for i in 0..LIMBS {
-            let (ux, uy, uz) = (u[0][i], u[1][i], u[2][i]);
-            let (kx, ky, kz) = (uy * n.z - uz * n.y, uz * n.x - ux * n.z, ux * n.y - uy * n.x);
-            let y = (kx * kx + ky * ky + kz * kz).sqrt();
-            let d = ux * n.x + uy * n.y + uz * n.z;
-            let e = y * c - d * s;
-            let tol = UNSURE * (y + d.abs());
+            let d = u[0][i] * n.x + u[1][i] * n.y + u[2][i] * n.z;
+            let e = len[i] * c - d;
+            let tol = UNSURE * (len[i] + d.abs());
             past |= e > tol;
             unsure |= e.abs() <= tol;
         }
@@ -174,31 +220,61 @@ pub const TAIL_MAX: usize = MAX_TAIL_SOLVES + 2;
 #[derive(Debug, Clone)]
 pub struct TailWorkspace {
     samples: Box<[Sample]>,
+    /// Each sample's rotation where its builder gave it ([`Self::push_rotated`]).
+    rotations: Box<[Option<Rotation>]>,
     len: usize,
     window: WindowWorkspace,
     /// The bends of the model it was built for.
     bends: Bends,
+    /// The first sample's solution when the last [`Self::all_clear`] found
+    /// it clear (the plan's own sample: [`Self::first_clear`]).
+    first: Option<Solution>,
 }
 
 impl TailWorkspace {
     /// A workspace for checks on `model` (the one [`Self::all_clear`] takes).
     pub fn new(model: &Platform) -> Self {
         let samples = vec![Sample::default(); TAIL_MAX].into_boxed_slice();
-        Self { samples, len: 0, window: WindowWorkspace::new(model), bends: Bends::new(model) }
+        let rotations = vec![None; TAIL_MAX].into_boxed_slice();
+        let (window, bends) = (WindowWorkspace::new(model), Bends::new(model));
+        Self { samples, rotations, len: 0, window, bends, first: None }
     }
 
     /// Starts a check: no samples.
     pub fn clear(&mut self) {
         self.len = 0;
+        self.first = None;
     }
 
     /// Adds a sample to check; false (and nothing added) when the check
     /// holds [`TAIL_MAX`] already.
     pub fn push(&mut self, s: Sample) -> bool {
-        let Some(slot) = self.samples.get_mut(self.len) else { return false };
-        *slot = s;
+        self.push_with(s, None)
+    }
+
+    /// [`Self::push`] of a sample with its rotation `rot`, which must be
+    /// `RpyTrig::new_lanes` of its angles' `matrix()` bit for bit (what
+    /// `HeadFrame::sample_lanes` builds it with): the limits check then
+    /// uses it instead of computing it again.
+    pub fn push_rotated(&mut self, s: Sample, rot: Rotation) -> bool {
+        self.push_with(s, Some(rot))
+    }
+
+    fn push_with(&mut self, s: Sample, rot: Option<Rotation>) -> bool {
+        let (Some(slot), Some(r)) = (self.samples.get_mut(self.len), self.rotations.get_mut(self.len)) else {
+            return false;
+        };
+        (*slot, *r) = (s, rot);
         self.len += 1;
         true
+    }
+
+    /// The solution of the first sample added since [`Self::clear`], on the
+    /// model this workspace was built for, when the last [`Self::all_clear`]
+    /// found that sample clear; with the sample (its t aside: the solve
+    /// does not read it).
+    pub fn first_clear(&self) -> Option<(&Sample, &Solution)> {
+        self.first.as_ref().map(|sol| (&self.samples[0], sol))
     }
 
     /// Samples added since [`Self::clear`].
@@ -220,14 +296,20 @@ impl TailWorkspace {
     /// for) with no limit broken
     /// (what `cue_backup::clear` says of each, in order); allocation-free.
     pub fn all_clear(&mut self, model: &Platform) -> bool {
-        for chunk in self.samples[..self.len].chunks(LANES) {
+        self.first = None;
+        let (samples, rotations) = (&self.samples[..self.len], &self.rotations[..self.len]);
+        for (k, (chunk, rots)) in samples.chunks(LANES).zip(rotations.chunks(LANES)).enumerate() {
             // A chunk is never longer than the window (LANES <= WINDOW_MAX).
             if solve_window(model, &mut self.window, chunk).is_err() {
                 return false;
             }
-            for (j, s) in chunk.iter().enumerate() {
+            for (j, (s, rot)) in chunk.iter().zip(rots).enumerate() {
                 match self.window.outcome(j) {
-                    Ok(sol) if clear_limits(model, &self.bends, &s.x, sol) => {}
+                    Ok(sol) if clear_limits_at(Simd::Avx2, model, &self.bends, &s.x, rot.as_ref(), sol) => {
+                        if k == 0 && j == 0 {
+                            self.first = Some(*sol);
+                        }
+                    }
                     _ => return false,
                 }
             }
