@@ -103,7 +103,19 @@ fn a_drive_through_the_daemon_is_sgp_cue_bit_for_bit() {
     assert!(span(&|a| a.sample.x[0]) > 1e-3 && span(&|a| a.sample.x[4]) > 1e-3, "the drive hardly moves the platform");
 
     // `sgp cue` itself: its CSV, number by number.
-    let out = scope.sgp(&["cue", "--platform", &path, "--maneuver", "braking", "--rate", "200", "--out", "-"]);
+    let out = scope.sgp(&[
+        "cue",
+        "--platform",
+        &path,
+        "--maneuver",
+        "braking",
+        "--rate",
+        "200",
+        "--preview",
+        "0",
+        "--out",
+        "-",
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     let mut lines = text.lines();

@@ -69,10 +69,10 @@ pub struct CueArgs {
     pub fit_gain: bool,
     /// The sgp algorithm's preview (s, >= 0): its MPC tracks the vehicle's
     /// actual future over the first SECONDS of its horizon (the whole drive
-    /// is known offline; the last sample held beyond its end); 0 is causal,
-    /// as the daemon's `cue` kind, which has no future. Default:
-    /// `[cueing] preview`, else 0 (causal); a recorded drive is cued best
-    /// with the horizon, 4 (docs/cueing.md section 10).
+    /// is known offline; the last sample held beyond its end). Default:
+    /// `[cueing] preview`, else 4 (the horizon: all of it looks ahead). 0 is
+    /// the causal algorithm, what the daemon's `cue` kind does (it has no
+    /// future): `--preview 0` gives its rows (docs/cueing.md sections 5, 10).
     #[arg(long, value_name = "SECONDS")]
     pub preview: Option<f64>,
     /// Output CSV file, or - for stdout: the trajectory columns

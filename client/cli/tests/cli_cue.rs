@@ -193,7 +193,8 @@ fn a_lag_where_the_vehicle_has_no_signal_is_said_so_not_printed_as_nan() {
     assert!(err.contains(" deg at 0.5 Hz"), "{err}");
 }
 
-/// `--preview SECONDS`: the summary says which, the metrics carry it, a
+/// `--preview SECONDS`: the default is the horizon (4 s), `--preview 0` is
+/// causal; the summary says which, the metrics carry it, a
 /// preview breaks nothing (`sgp solve` of the output) and a bad value is
 /// exit 2 naming the option.
 #[test]
@@ -202,31 +203,17 @@ fn the_preview_is_said_checked_and_validated() {
     let p = platform.to_str().unwrap();
     let (out, metrics) = (tmp("lane-preview.csv"), tmp("lane-preview.json"));
     let (o, m) = (out.to_str().unwrap(), metrics.to_str().unwrap());
-    let run = sgp(&[
-        "cue",
-        "--platform",
-        p,
-        "--maneuver",
-        "lane_change",
-        "--rate",
-        "50",
-        "--preview",
-        "4",
-        "--out",
-        o,
-        "--metrics",
-        m,
-    ]);
+    let run = sgp(&["cue", "--platform", p, "--maneuver", "lane_change", "--rate", "50", "--out", o, "--metrics", m]);
     let err = stderr(&run);
     assert_eq!(run.status.code(), Some(0), "{err}");
     assert!(err.contains("preview: 4 s of the drive's future (offline)"), "{err}");
     assert!(err.contains("violations: none"), "{err}");
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
-    assert_eq!(json["preview_s"], 4.0);
+    assert_eq!(json["preview_s"], 4.0, "the default preview is the horizon");
     let solved = tmp("lane-preview-solve.csv");
     let run = sgp(&["solve", "--platform", p, "--trajectory", o, "--out", solved.to_str().unwrap()]);
     assert!(stderr(&run).contains("limits: none broken"), "{}", stderr(&run));
-    let run = sgp(&["cue", "--platform", p, "--maneuver", "lane_change", "--rate", "50", "--out", o]);
+    let run = sgp(&["cue", "--platform", p, "--maneuver", "lane_change", "--rate", "50", "--preview", "0", "--out", o]);
     assert!(stderr(&run).contains("preview: none (causal)"), "{}", stderr(&run));
     let run = sgp(&["cue", "--platform", p, "--maneuver", "braking", "--preview=-1"]);
     assert_eq!(run.status.code(), Some(2), "{}", stderr(&run));

@@ -23,7 +23,7 @@ ACC = ["ax", "ay", "az", "ddphi_x", "ddphi_y", "ddphi_z"]
 
 
 def offline(maneuver: str) -> list[dict[str, str]]:
-    out = run_sgp("cue", "--platform", PLATFORM, "--maneuver", maneuver, "--rate", RATE, "--out", "-")
+    out = run_sgp("cue", "--platform", PLATFORM, "--maneuver", maneuver, "--rate", RATE, "--preview", "0", "--out", "-")
     assert out.returncode == 0, out.stderr.decode()
     return list(csv.DictReader(io.StringIO(out.stdout.decode())))
 

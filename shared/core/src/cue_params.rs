@@ -84,8 +84,11 @@ pub const DEFAULT_WASHOUT_VELOCITY: f64 = 0.5;
 pub const DEFAULT_ACCEL_WEIGHT: f64 = 1e-3;
 /// Default `tilt_accel_weight` ((m/s^2)^2 per (rad/s^2)^2): rho_alpha, on the tilt's acceleration.
 pub const DEFAULT_TILT_ACCEL_WEIGHT: f64 = 1e-2;
-/// Default `preview` (s): 0, causal (the vehicle's future is not used).
-pub const DEFAULT_PREVIEW: f64 = 0.0;
+/// Default `preview` (s): the default horizon, 4 s: offline (`cueing::run`,
+/// `sgp cue` of a whole drive) the MPC tracks the drive's known future over
+/// all of its horizon. 0 is the causal algorithm, what the live step (the
+/// daemon's `cue` kind) does whatever this says.
+pub const DEFAULT_PREVIEW: f64 = DEFAULT_HORIZON;
 
 /// The `[cueing]` table as written: plain values, not yet checked
 /// ([`Cueing::new`] validates them). Every entry is optional; the defaults
@@ -186,7 +189,7 @@ pub struct Cueing {
     pub effort: [f64; 2],
     /// The preview (s): offline (`cueing::run`), the MPC's reference over
     /// the first `preview` seconds of its horizon is the vehicle's known
-    /// future; 0 is causal. The live step ([`crate::cueing::CueWorkspace::step`],
+    /// future; 0 is causal. Default [`DEFAULT_PREVIEW`], 4 s. The live step ([`crate::cueing::CueWorkspace::step`],
     /// the daemon's `cue` kind) has no future and ignores it.
     pub preview: f64,
 }

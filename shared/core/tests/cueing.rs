@@ -175,9 +175,10 @@ fn translation_is_trapezoid_consistent_and_delivered_force_matches_finite_differ
     assert!(worst < 2e-3, "f_d against finite differences: {worst} m/s^2");
 }
 
-/// (violations, fidelity) of `algorithm` at `gain` on `maneuver`.
+/// (violations, fidelity) of `algorithm` at `gain` on `maneuver`, causal
+/// (preview 0: the live path's algorithm).
 fn cue(model: &Platform, algorithm: Algorithm, gain: f64, m: Maneuver, dt: f64) -> (usize, cueing::Fidelity) {
-    cue_ahead(model, algorithm, gain, m, dt, model.cueing().preview)
+    cue_ahead(model, algorithm, gain, m, dt, 0.0)
 }
 
 /// [`cue`] with the preview `preview` (s).
@@ -285,7 +286,7 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
 fn sgp_at_1_khz_breaks_nothing_on_desk6_multisine() {
     let model = cue_platform("desk6", "");
     let motion = Maneuver::Multisine.samples(model.gravity(), 0.001);
-    let out = cueing::run(&model, model.cueing(), &motion).unwrap();
+    let out = cueing::run(&model, &model.cueing().with_preview(0.0), &motion).unwrap();
     assert_eq!(cueing::violations(&model, &out), 0);
     assert!(out.iter().all(|c| !c.flags.has(CueFlags::BREACH)));
     assert!(out.iter().filter(|c| c.flags.has(CueFlags::GOVERNED)).count() > 100, "the safe box plans");
@@ -418,10 +419,11 @@ fn the_mpc_keys_reach_the_algorithm() {
         let motion = Maneuver::Braking.samples(model.gravity(), 0.02);
         cueing::run(&model, model.cueing(), &motion).unwrap().iter().map(|c| c.sample.x).collect()
     };
-    let base = run("");
+    // The causal algorithm (preview 0), where every key acts.
+    let base = run("preview = 0.0");
     let defaults = "reach = 2.0\nslow_time = 8.0\nreference_time = 1.0\nwashout_position = 0.5\n\
                     washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 0.0";
-    assert_eq!(run(defaults), base, "the defaults written out");
+    assert!(run(defaults) == base, "the defaults written out");
     for key in [
         "reach = 1.5",
         "slow_time = 4.0",
@@ -430,10 +432,14 @@ fn the_mpc_keys_reach_the_algorithm() {
         "washout_velocity = 5.0",
         "accel_weight = 0.01",
         "tilt_accel_weight = 0.1",
-        "preview = 2.0",
     ] {
-        assert_ne!(run(key), base, "{key} changed nothing");
+        assert!(run(&format!("preview = 0.0\n{key}")) != base, "{key} changed nothing");
     }
+    // The default preview is the horizon (4 s), and another changes the motion.
+    let ahead = run("");
+    assert!(ahead == run("preview = 4.0"), "the default preview is not 4 s");
+    assert!(ahead != base, "the default preview is causal");
+    assert!(run("preview = 2.0") != ahead, "preview = 2.0 changed nothing");
 }
 
 #[test]
@@ -568,11 +574,17 @@ fn a_step_allocates_nothing() {
 /// the preview's introduction), and `run` with the preview differs from it;
 /// the preview's own steps through [`CueWorkspace::step_ahead`] are `run`'s.
 /// A NaN in the drive is refused before any step.
+///
+/// The default preview is the horizon: a `[cueing]` table without the key
+/// is `preview = 4.0`, so `cueing::run` (and `sgp cue`) looks ahead unless
+/// told 0.
 #[test]
 fn the_live_step_ignores_the_preview_and_zero_is_causal() {
     for name in ["tsai2000", "desk6"] {
         let causal = cue_platform(name, "preview = 0.0");
-        let model = cue_platform(name, "preview = 4.0");
+        let model = cue_platform(name, "");
+        assert_eq!(model.cueing().preview, cueing::DEFAULT_HORIZON, "{name}: the default preview");
+        assert_eq!(cueing::DEFAULT_HORIZON, 4.0);
         let motion = Maneuver::LaneChange.samples(model.gravity(), 0.02);
         let want = cueing::run(&causal, causal.cueing(), &motion).unwrap();
         assert_eq!(cueing::run(&causal, &causal.cueing().with_preview(0.0), &motion).unwrap(), want);

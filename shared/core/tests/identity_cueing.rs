@@ -44,8 +44,8 @@ fn documented_row(classical: bool, neutral: Option<[f64; 6]>, gain: f64) -> Vec<
     for v in [2.0, 8.0, 1.0, 0.5, 0.5, 1e-3, 1e-2] {
         put(&mut row, v);
     }
-    // The preview (s).
-    put(&mut row, 0.0);
+    // The preview (s): the horizon, 4 s, since the session "cuefid" (0 before).
+    put(&mut row, 4.0);
     row
 }
 
@@ -78,7 +78,7 @@ fn every_cueing_parameter_changes_the_hash_and_the_spelling_of_a_default_does_no
                     tilt_max = 0.3490658503988659\nrotation_omega = 1.0\nrotation_zeta = 1.0\nhorizon = 4\n\
                     horizon_points = 6\nmargin = 0.05\nneutral = [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]\ngovernor_rounds = 12\n\
                     reach = 2\nslow_time = 8.0\nreference_time = 1\nwashout_position = 0.5\n\
-                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 0\n";
+                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 4\n";
     assert_eq!(content_hash(&tsai_with(&format!("{HOME}{defaults}"))), base, "every default written out");
     let variants = [
         "algorithm = \"classical\"",
@@ -105,7 +105,8 @@ fn every_cueing_parameter_changes_the_hash_and_the_spelling_of_a_default_does_no
         "washout_velocity = 0.6",
         "accel_weight = 0.002",
         "tilt_accel_weight = 0.02",
-        "preview = 4.0",
+        "preview = 0.0",
+        "preview = 2.0",
     ];
     let mut seen = HashSet::from([base, content_hash(&tsai_with(HOME))]);
     assert_eq!(seen.len(), 2, "an empty [cueing] table is hashed");
@@ -126,5 +127,6 @@ fn the_cueing_platform_of_the_tests_has_its_pinned_hash() {
 }
 
 // Row 11 gained the MPC keys on 2026-12-24 (was ec6e0cac...c9bb0f), then
-// the preview (was 14b8f3f2...83309d).
-const PINNED_CUE: &str = "8165295605b3c5a281ebba01f4aecba04a7d6b0ebd5a889a7ffd9d5a7b7ac536";
+// the preview (was 14b8f3f2...83309d), then the preview's default of 4 s
+// (the session "cuefid"; was 81652956...7ac536).
+const PINNED_CUE: &str = "eb481c588a1e35e9ed15308aec2ea130986b19c94bb3586b94450ce679efc990";
