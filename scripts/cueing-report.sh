@@ -9,13 +9,18 @@
 # limit there). Prints one Markdown table per platform and the mean RMSE
 # change of each sgp column against the classical.
 # Usage: scripts/cueing-report.sh [RATE_HZ [PREVIEW_S]]   (defaults 100 and 4)
+#   SGP=path/to/sgp   that binary instead of building this tree's (to compare builds)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rate="${1:-100}"
 preview="${2:-4}"
-# The dev profile (opt-level 1) is fast enough, and the one tests build.
-cargo build --bin sgp >&2
-sgp="${CARGO_TARGET_DIR:-target}/debug/sgp"
+if [ -n "${SGP:-}" ]; then
+  sgp="$SGP"
+else
+  # The dev profile (opt-level 1) is fast enough, and the one tests build.
+  cargo build --bin sgp >&2
+  sgp="${CARGO_TARGET_DIR:-target}/debug/sgp"
+fi
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
 

@@ -31,7 +31,7 @@
 //! state walk of [`Backup::brake`] and [`Backup::advance`] (tested).
 
 use crate::cue_envelope::HeadFrame;
-use crate::cue_mpc::{advance_state, brake_input, in_invariant_set, AxisBounds};
+use crate::cue_mpc::{advance_state, brake_input, brake_time, in_invariant_set, AxisBounds};
 use crate::cue_tail::{clear_limits, Bends, TailWorkspace};
 use crate::lanes::Simd;
 use crate::platform::Platform;
@@ -172,11 +172,15 @@ struct WalkBounds {
     no_room: [bool; LANES8],
     /// The reach's |a|, |alpha| (the brake law outside the safe set).
     reach: Lanes,
+    /// The brake law's time constants there (`cue_mpc::brake_time`).
+    tau: Lanes,
+    /// The rate at or below which it stops in one step (`cue_mpc::brake_rate`).
+    stop: Lanes,
     /// A rate from which on the brake law is the reach's bound:
-    /// reach dt (1 + 4 eps) rounded, at least reach dt exactly, so
-    /// |v| >= it gives |-v / dt| >= reach, the division rounded (the bound
+    /// reach tau (1 + 4 eps) rounded, at least reach tau exactly, so
+    /// |v| >= it gives |-v / tau| >= reach, the division rounded (the bound
     /// is a double: rounding is monotone), and the clamp the bound. And -v
-    /// (-v / dt exactly) where v is zero.
+    /// (-v / tau exactly) where v is zero.
     saturate: Lanes,
 }
 
@@ -191,14 +195,18 @@ impl WalkBounds {
         let v = |b: &AxisBounds, tilt: bool| if tilt { b.tilt_rate } else { b.v };
         let a = |b: &AxisBounds, tilt: bool| if tilt { b.tilt_acc } else { b.a };
         let a_safe = lane(&a, safe);
+        let a_reach = lane(&a, reach);
+        let tau = lane(&|b, t| brake_time(v(b, t), a(b, t), dt), reach);
         Self {
             p_tol: lane(&|b, t| p(b, t) * tol, safe),
             v_tol: lane(&|b, t| v(b, t) * tol, safe),
             v_max: lane(&v, safe),
             a_max: a_safe.map(|a| if a <= 0.0 { 1.0 } else { a }),
             no_room: a_safe.map(|a| a <= 0.0),
-            reach: lane(&a, reach),
-            saturate: lane(&a, reach).map(|a| a * dt * (1.0 + 4.0 * f64::EPSILON)),
+            reach: a_reach,
+            tau,
+            stop: std::array::from_fn(|l| a_reach[l] * dt * dt / tau[l]),
+            saturate: std::array::from_fn(|l| a_reach[l] * tau[l] * (1.0 + 4.0 * f64::EPSILON)),
         }
     }
 }
@@ -251,8 +259,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     };
     let mut p = lanes(&|l| st[l / 2][2 * (l % 2)]);
     let mut v = lanes(&|l| st[l / 2][2 * (l % 2) + 1]);
-    let [p_tol, v_tol, v_max, a_max, reach, sat] =
-        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.saturate].map(|x| lanes(&|l| x[l]));
+    let [p_tol, v_tol, v_max, a_max, reach, sat, tau, stop] =
+        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.saturate, w.tau, w.stop].map(|x| lanes(&|l| x[l]));
     let no_room = lanes(&|l| if w.no_room[l] { f64::from_bits(u64::MAX) } else { 0.0 });
     let sign = _mm256_set1_pd(-0.0);
     let (dt, half, rest) = (_mm256_set1_pd(b.dt), _mm256_set1_pd(0.5), _mm256_set1_pd(1e-12));
@@ -293,7 +301,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             tw.push(axes_sample(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]));
             return true;
         }
-        // brake_input: clamp(-v / dt, -reach, reach); -v where v = 0,
+        // brake_rate: clamp(-v / tau, -reach, reach), tau dt where
+        // |v| <= stop; -v where v = 0,
         // -reach where v >= saturate, reach where v <= -saturate.
         let mut a = [_mm256_setzero_pd(); 2];
         let mut known = [_mm256_setzero_pd(); 2];
@@ -308,7 +317,9 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
         if !all(known) {
             for h in 0..2 {
                 let lo = _mm256_xor_pd(reach[h], sign);
-                let mut x = _mm256_div_pd(_mm256_xor_pd(v[h], sign), dt);
+                let now = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), stop[h]);
+                let by = _mm256_blendv_pd(tau[h], dt, now);
+                let mut x = _mm256_div_pd(_mm256_xor_pd(v[h], sign), by);
                 x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
                 x = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
                 a[h] = _mm256_blendv_pd(x, a[h], known[h]);

@@ -372,11 +372,47 @@ impl AxisMpc {
     }
 }
 
+/// The longest time constant (s) of the brake law ([`brake_time`]): at a
+/// step of this or longer the law stops a rate in one step where it can,
+/// as it always did at 100 and 50 Hz (no plan refused on either reference
+/// platform there); at a shorter step it brakes as at this one, not harder
+/// (at 1 kHz, a = -v / dt put every acceleration at the reach's bound at
+/// once, which desk6's force limit refuses: `docs/cueing.md` section 5).
+pub const BRAKE_TIME: f64 = 0.01;
+
+/// The brake law's time constant (s) of a rate bounded by `v_max` with the
+/// acceleration bound `a_max` at step `dt` (s): tau = max(dt, min(BRAKE_TIME,
+/// v_max / a_max)), dt where a_max <= 0. Exactly dt when dt >= BRAKE_TIME.
+/// tau <= v_max / a_max + dt / 2 keeps the invariant set of
+/// [`in_invariant_set`] invariant under a = clamp(-v / tau, -a_max, a_max):
+/// p' + v' v_max / a_max - (p + v v_max / a_max) = v dt (1 - dt / (2 tau) -
+/// v_max / (a_max tau)) <= 0 for v > 0 unsaturated, h (v - v_max) - a_max
+/// dt^2 / 2 <= 0 saturated (and alike for v < 0).
+pub fn brake_time(v_max: f64, a_max: f64, dt: f64) -> f64 {
+    if a_max > 0.0 {
+        dt.max(BRAKE_TIME.min(v_max / a_max))
+    } else {
+        dt
+    }
+}
+
+/// The brake law's rate of change of a rate `v` bounded by `v_max` with
+/// the acceleration bound `a_max` at step `dt` (s): clamp(-v / tau, -a_max,
+/// a_max) with tau = [`brake_time`], and -v / dt (zero in this step) where
+/// that is at most a_max dt / tau (|v| <= a_max dt^2 / tau): a rate is at
+/// rest in a finite number of steps, none braked harder than a_max dt / tau
+/// by the stop. At 100 Hz and slower tau = dt: clamp(-v / dt, -a_max, a_max).
+pub fn brake_rate(v: f64, v_max: f64, a_max: f64, dt: f64) -> f64 {
+    let tau = brake_time(v_max, a_max, dt);
+    let by = if v.abs() <= a_max * dt * dt / tau { dt } else { tau };
+    (-v / by).clamp(-a_max, a_max)
+}
+
 /// The braking input of an axis at `state` [p, v, theta, omega] within
-/// `bounds`: every rate toward zero, at most |a|, |alpha| of the bounds,
-/// reaching zero exactly in the step where it can (a = -v / dt).
+/// `bounds`: every rate toward zero by [`brake_rate`], at most |a|, |alpha|
+/// of the bounds.
 pub fn brake_input(state: &[f64; 4], bounds: &AxisBounds, dt: f64) -> [f64; 2] {
-    [(-state[1] / dt).clamp(-bounds.a, bounds.a), (-state[3] / dt).clamp(-bounds.tilt_acc, bounds.tilt_acc)]
+    [brake_rate(state[1], bounds.v, bounds.a, dt), brake_rate(state[3], bounds.tilt_rate, bounds.tilt_acc, dt)]
 }
 
 /// The state [p, v, theta, omega] one step `dt` (s) later under `input`

@@ -277,23 +277,36 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
 }
 
 /// At 1 kHz (the daemon's rate: the brake tail solved every 20th sample)
-/// the sgp algorithm breaks nothing on desk6's multisine, where states the
-/// safe box's MPC reaches lie outside its invariant set by the QP's
-/// tolerance (its translation bound is 1.7 mm): they are planned by the
-/// safe box again, not braked at the reach's accelerations unchecked (which
-/// broke the force limit twice). The same with the preview.
+/// the sgp algorithm breaks nothing on desk6's multisine, causal and with
+/// the preview, and its plans are not refused: the brake law of their tails
+/// brakes with the time constant it has at 100 Hz (`cue_mpc::BRAKE_TIME`),
+/// not a = -v / dt, which at 1 kHz put every acceleration at the reach's
+/// bound at once and broke desk6's force limit in the first sample of the
+/// tail (with the preview 451 samples `governed`, 172 `held` before). So the
+/// cueing does not degrade with the rate: desk6's slalom and multisine
+/// with the preview at 1 kHz within 10 % of their RMSE at 100 Hz (measured
+/// -0.2 % and +6.7 %; +47 % and +73 % before).
 #[test]
-fn sgp_at_1_khz_breaks_nothing_on_desk6_multisine() {
+fn sgp_at_1_khz_breaks_nothing_and_cues_as_at_100_hz_on_desk6() {
     let model = cue_platform("desk6", "");
     let motion = Maneuver::Multisine.samples(model.gravity(), 0.001);
     let out = cueing::run(&model, &model.cueing().with_preview(0.0), &motion).unwrap();
-    assert_eq!(cueing::violations(&model, &out), 0);
+    assert_eq!(cueing::violations(&model, &out), 0, "causal");
     assert!(out.iter().all(|c| !c.flags.has(CueFlags::BREACH)));
-    assert!(out.iter().filter(|c| c.flags.has(CueFlags::GOVERNED)).count() > 100, "the safe box plans");
-    // With the preview too (its plans are checked the same way).
-    let out = cueing::run(&model, &model.cueing().with_preview(4.0), &motion).unwrap();
-    assert_eq!(cueing::violations(&model, &out), 0, "with the preview");
-    assert!(out.iter().all(|c| !c.flags.has(CueFlags::BREACH)));
+    for m in [Maneuver::Multisine, Maneuver::Slalom] {
+        let rmse = |dt: f64| {
+            let motion = m.samples(model.gravity(), dt);
+            let out = cueing::run(&model, model.cueing(), &motion).unwrap();
+            assert_eq!(cueing::violations(&model, &out), 0, "{} at {dt} s, with the preview", m.name());
+            assert!(out.iter().all(|c| !c.flags.has(CueFlags::BREACH)));
+            let fallbacks = out.iter().filter(|c| c.flags.has(CueFlags::HELD)).count();
+            assert_eq!(fallbacks, 0, "{} at {dt} s: samples braked", m.name());
+            let d: Vec<_> = out.iter().map(|c| c.delivered).collect();
+            fidelity(&motion.samples, &d).rmse_xy
+        };
+        let (fast, slow) = (rmse(0.001), rmse(0.01));
+        assert!(fast < 1.1 * slow, "{}: RMSE {fast} at 1 kHz against {slow} at 100 Hz", m.name());
+    }
 }
 
 /// Uniform numbers in [-1, 1) (xorshift64 from `seed`).
@@ -357,47 +370,100 @@ fn the_envelope_is_clear_and_the_motion_stays_inside() {
 /// random states in the safe envelope's invariant set (and its corners),
 /// braking every rate to rest stays in the set, and every sample on the way
 /// solves on the model itself with no limit broken (what makes a refused
-/// plan's fallback, and every tail that reaches the set, safe).
+/// plan's fallback, and every tail that reaches the set, safe); at 100 Hz
+/// and at 1 kHz, where the law's time constant is `cue_mpc::BRAKE_TIME` or
+/// less (`cue_mpc::brake_time`), not the step.
 #[test]
 fn braking_from_the_safe_set_stays_in_it_and_clear() {
     let mut uniform = xorshift_uniform(0x2545_f491_4f6c_dd1du64);
     for name in ["tsai2000", "desk6"] {
         let model = cue_platform(name, "");
-        let dt = 0.01;
-        let cws = CueWorkspace::new(&model, model.cueing(), dt).unwrap();
-        let backup = cws.backup().unwrap();
-        let frame = sgp_core::cue_envelope::HeadFrame::new(neutral(name), model.cueing().head);
-        let mut ws = sgp_core::Workspace::new(&model);
-        let (mut tried, mut steps) = (0, 0);
-        while tried < 300 {
-            // A state: p, v uniform in the box, kept when in the set (v at
-            // its bound toward the edge in a third of them).
-            let s: [[f64; 4]; 4] = std::array::from_fn(|i| {
-                let b = &backup.safe[i];
-                let edge = tried % 3 == 0;
-                let v = if edge { b.v } else { b.v * uniform() };
-                let om = if edge { b.tilt_rate } else { b.tilt_rate * uniform() };
-                [b.p * uniform(), v, b.tilt * uniform(), om]
-            });
-            if !backup.in_safe(&s) {
+        for dt in [0.01, 0.001] {
+            let cws = CueWorkspace::new(&model, model.cueing(), dt).unwrap();
+            let backup = cws.backup().unwrap();
+            let frame = sgp_core::cue_envelope::HeadFrame::new(neutral(name), model.cueing().head);
+            let mut ws = sgp_core::Workspace::new(&model);
+            let (mut tried, mut steps) = (0, 0);
+            while tried < 300 {
+                // A state: p, v uniform in the box, kept when in the set (v at
+                // its bound toward the edge in a third of them).
+                let s: [[f64; 4]; 4] = std::array::from_fn(|i| {
+                    let b = &backup.safe[i];
+                    let edge = tried % 3 == 0;
+                    let v = if edge { b.v } else { b.v * uniform() };
+                    let om = if edge { b.tilt_rate } else { b.tilt_rate * uniform() };
+                    [b.p * uniform(), v, b.tilt * uniform(), om]
+                });
+                if !backup.in_safe(&s) {
+                    continue;
+                }
+                tried += 1;
+                let mut st = s;
+                for _ in 0..2000 {
+                    assert!(backup.in_safe(&st), "{name}: left the safe set at {st:?} from {s:?}");
+                    let u = backup.brake(&st);
+                    let sample = sgp_core::cue_backup::axes_sample(&frame, 0.0, &st, &u);
+                    assert!(sgp_core::cue_backup::clear(&model, &mut ws, &sample), "{name}: {sample:?} from {s:?}");
+                    st = backup.advance(&st, &u);
+                    steps += 1;
+                    // At rest (at 1 kHz the law decays a small rate with
+                    // BRAKE_TIME instead of stopping it in one step).
+                    if st.iter().all(|a| a[1].abs() < 1e-12 && a[3].abs() < 1e-12) {
+                        break;
+                    }
+                }
+                assert!(st.iter().all(|a| a[1].abs() < 1e-12 && a[3].abs() < 1e-12), "{name}: not at rest: {st:?}");
+            }
+            assert!(steps > 300, "{name}: {steps} braking steps");
+        }
+    }
+}
+
+/// The brake law's time constant (`cue_mpc::brake_time`) keeps the
+/// invariant set invariant whatever the step and the bounds: random states
+/// in the set (a third at the edge of the braking room) braked to rest stay
+/// in it, where v_max / a_max is below `BRAKE_TIME` (1 ms: the time
+/// constant capped there) and above it, at steps from 0.1 ms to 20 ms (up
+/// to 2 v_max / a_max, where the one-step stop keeps it); and
+/// at 100 Hz and slower the law is a = -v / dt clamped, as it always was.
+#[test]
+fn the_brake_law_keeps_the_invariant_set_at_every_step() {
+    use sgp_core::cue_mpc::{advance_state, brake_input, brake_time, in_invariant_set, AxisBounds, BRAKE_TIME};
+    let mut uniform = xorshift_uniform(0x1234_5678_9abc_def1u64);
+    for (p, v, a) in [(1e-3, 0.05, 50.0), (2e-3, 0.05, 0.5), (0.2, 0.05, 5.0)] {
+        let b = AxisBounds { p, v, a, tilt: p, tilt_rate: v, tilt_acc: a };
+        for dt in [1e-4, 1e-3, 0.01, 0.02] {
+            // The one-step stop (a = -v / dt) keeps the set for dt <= 2
+            // v_max / a_max only (it always did: p' = p + v dt / 2).
+            if dt > 2.0 * v / a {
                 continue;
             }
-            tried += 1;
-            let mut st = s;
-            for _ in 0..2000 {
-                assert!(backup.in_safe(&st), "{name}: left the safe set at {st:?} from {s:?}");
-                let u = backup.brake(&st);
-                let sample = sgp_core::cue_backup::axes_sample(&frame, 0.0, &st, &u);
-                assert!(sgp_core::cue_backup::clear(&model, &mut ws, &sample), "{name}: {sample:?} from {s:?}");
-                st = backup.advance(&st, &u);
-                steps += 1;
-                if st.iter().all(|a| a[1] == 0.0 && a[3] == 0.0) {
-                    break;
-                }
+            let tau = brake_time(v, a, dt);
+            assert!(tau >= dt && tau <= BRAKE_TIME.max(dt) && tau <= v / a + dt / 2.0, "{tau} at {dt}");
+            if dt >= BRAKE_TIME {
+                assert_eq!(tau, dt);
             }
-            assert!(st.iter().all(|a| a[1].abs() < 1e-12 && a[3].abs() < 1e-12), "{name}: not at rest: {st:?}");
+            let mut n = 0;
+            while n < 200 {
+                let vel = v * uniform();
+                let pos = if n % 3 == 0 { p * vel.signum() - vel * v / a } else { p * uniform() };
+                let mut st = [pos, vel, -pos, -vel];
+                if !in_invariant_set(&st, &b) {
+                    continue;
+                }
+                n += 1;
+                for _ in 0..200_000 {
+                    let u = brake_input(&st, &b, dt);
+                    assert!(u[0].abs() <= a && u[1].abs() <= a);
+                    st = advance_state(&st, &u, dt);
+                    assert!(in_invariant_set(&st, &b), "{st:?} left the set (bounds {b:?}, dt {dt})");
+                    if st[1].abs() < 1e-12 && st[3].abs() < 1e-12 {
+                        break;
+                    }
+                }
+                assert!(st[1].abs() < 1e-12, "not at rest: {st:?}");
+            }
         }
-        assert!(steps > 300, "{name}: {steps} braking steps");
     }
 }
 
