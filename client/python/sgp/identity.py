@@ -120,7 +120,7 @@ CUEING_DEFAULTS: tuple[tuple[str, float], ...] = (
     ("horizon", 4.0), ("horizon_points", 6.0), ("margin", 0.05),
     ("reach", 2.0), ("slow_time", 8.0), ("reference_time", 1.0),
     ("washout_position", 0.5), ("washout_velocity", 0.5), ("accel_weight", 1e-3), ("tilt_accel_weight", 1e-2),
-    ("preview", 4.0),
+    ("preview", 4.0), ("slope_time", 0.5), ("slope_filter", 0.05),
 )
 
 

@@ -71,7 +71,8 @@ VARIANTS = {
     "desk6_cueing_keys": lambda: desk6() + HOME + "\n[cueing]\nalgorithm = \"classical\"\ngain = 0.5\n"
     "head = [0, 0, 0.3]\nhorizon_points = 8\ntilt_rate_max = 0.1\nneutral = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]\n",
     "desk6_cueing_mpc_keys": lambda: desk6() + "\n[cueing]\nreach = 1.5\nslow_time = 4\nreference_time = 0.5\n"
-    "washout_position = 0.25\nwashout_velocity = 0\naccel_weight = 0.002\ntilt_accel_weight = 0.02\npreview = 2\n",
+    "washout_position = 0.25\nwashout_velocity = 0\naccel_weight = 0.002\ntilt_accel_weight = 0.02\npreview = 2\n"
+    "slope_time = 0.75\nslope_filter = 0.1\n",
     "tsai2000_integers": lambda: (DATA / "tsai2000.toml").read_text().replace("gravity = 9.8", "gravity = 10", 1)
     .replace("cylinder_com = 0.5", "cylinder_com = 1", 1),
 }

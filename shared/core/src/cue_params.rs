@@ -90,6 +90,13 @@ pub const DEFAULT_TILT_ACCEL_WEIGHT: f64 = 1e-2;
 /// daemon's `cue` kind) does whatever this says.
 pub const DEFAULT_PREVIEW: f64 = DEFAULT_HORIZON;
 
+/// Default `slope_time` (s): T_d, the decay over the horizon of the causal
+/// prediction's slope term (0: none; measured best with T_f 0.05 s among
+/// 0.5, 0.75, 1: `docs/cueing.md` section 10).
+pub const DEFAULT_SLOPE_TIME: f64 = 0.5;
+/// Default `slope_filter` (s): T_f, the low-pass of the reference's slope.
+pub const DEFAULT_SLOPE_FILTER: f64 = 0.05;
+
 /// The `[cueing]` table as written: plain values, not yet checked
 /// ([`Cueing::new`] validates them). Every entry is optional; the defaults
 /// are the `DEFAULT_*` constants.
@@ -146,6 +153,10 @@ pub struct CueingSpec {
     /// `preview` (s, >= 0): how much of the vehicle's known future the sgp
     /// algorithm's MPC tracks offline (0: causal).
     pub preview: Option<f64>,
+    /// `slope_time` (s, >= 0): T_d, the decay of the causal prediction's slope term (0: none).
+    pub slope_time: Option<f64>,
+    /// `slope_filter` (s, > 0): T_f, the low-pass of the reference's measured slope.
+    pub slope_filter: Option<f64>,
 }
 
 /// Validated cueing parameters (see [`CueingSpec`] for units).
@@ -192,6 +203,8 @@ pub struct Cueing {
     /// future; 0 is causal. Default [`DEFAULT_PREVIEW`], 4 s. The live step ([`crate::cueing::CueWorkspace::step`],
     /// the daemon's `cue` kind) has no future and ignores it.
     pub preview: f64,
+    /// The causal prediction's slope term: T_d (s, 0: none), T_f (s).
+    pub slope: [f64; 2],
 }
 
 impl Default for Cueing {
@@ -216,6 +229,7 @@ impl Default for Cueing {
             washout: [DEFAULT_WASHOUT_POSITION, DEFAULT_WASHOUT_VELOCITY],
             effort: [DEFAULT_ACCEL_WEIGHT, DEFAULT_TILT_ACCEL_WEIGHT],
             preview: DEFAULT_PREVIEW,
+            slope: [DEFAULT_SLOPE_TIME, DEFAULT_SLOPE_FILTER],
         }
     }
 }
@@ -331,6 +345,10 @@ impl Cueing {
                 positive("tilt_accel_weight", s.tilt_accel_weight, DEFAULT_TILT_ACCEL_WEIGHT)?,
             ],
             preview: non_negative("preview", s.preview, DEFAULT_PREVIEW)?,
+            slope: [
+                non_negative("slope_time", s.slope_time, DEFAULT_SLOPE_TIME)?,
+                positive("slope_filter", s.slope_filter, DEFAULT_SLOPE_FILTER)?,
+            ],
         })
     }
 
@@ -363,6 +381,8 @@ impl Cueing {
             accel_weight: Some(self.effort[0]),
             tilt_accel_weight: Some(self.effort[1]),
             preview: Some(self.preview),
+            slope_time: Some(self.slope[0]),
+            slope_filter: Some(self.slope[1]),
         }
     }
 

@@ -191,6 +191,9 @@ struct Mpc {
     slow_gain: f64,
     /// The preview's blocks (`[cueing] preview` > 0; used by [`run`] only).
     ahead: Option<PreviewBlocks>,
+    /// The causal prediction's slope term (`[cueing] slope_time` > 0):
+    /// per block k, e^(-t_k / T_r) and t_k e^(-t_k / T_d) at its middle t_k.
+    slope: Option<Slope>,
     /// The state is the safe box's MPC's next state (or rest): in its
     /// invariant set up to the QP's tolerance, which [`Backup::in_safe`]'s
     /// test of the numbers may miss by rounding where a bound is small.
@@ -199,6 +202,68 @@ struct Mpc {
     tws: TailWorkspace,
     model: Platform,
     ws: Workspace,
+}
+
+/// The causal prediction with a slope term (`docs/cueing.md` section 5):
+/// r_k = r_s + (r - r_s) e^(-t_k / T_r) + r' t_k e^(-t_k / T_d), r' the
+/// reference's difference over one sample through a first-order low-pass
+/// of time constant T_f.
+#[derive(Debug, Clone)]
+struct Slope {
+    /// Blocks.
+    n: usize,
+    /// e^(-t_k / T_r) per block.
+    decay: [f64; MAX_BLOCKS],
+    /// t_k e^(-t_k / T_d) per block (s).
+    ramp: [f64; MAX_BLOCKS],
+    /// The low-pass's factor per step, 1 - e^(-dt / T_f).
+    gain: f64,
+    /// The step (s).
+    dt: f64,
+    /// The last references and their filtered slopes (per s); whether
+    /// there is a last one (not after a reset).
+    last: [f64; 4],
+    rate: [f64; 4],
+    primed: bool,
+}
+
+impl Slope {
+    fn new(cue: &Cueing, dt: f64) -> Option<Self> {
+        (cue.slope[0] > 0.0).then(|| {
+            let (mut decay, mut ramp) = ([0.0; MAX_BLOCKS], [0.0; MAX_BLOCKS]);
+            let mut t0 = 0.0;
+            let lengths = crate::cue_mpc::block_lengths(cue.horizon_points, cue.horizon, dt);
+            for (k, tau) in lengths.iter().enumerate() {
+                let t = t0 + 0.5 * tau;
+                decay[k] = (-t / cue.reference_time).exp();
+                ramp[k] = t * (-t / cue.slope[0]).exp();
+                t0 += tau;
+            }
+            let gain = 1.0 - (-dt / cue.slope[1]).exp();
+            Self { n: lengths.len(), decay, ramp, gain, dt, last: [0.0; 4], rate: [0.0; 4], primed: false }
+        })
+    }
+
+    /// Takes this sample's references `refs`; the blocks' predicted
+    /// references per axis into `blocks` (slow parts `slow`).
+    fn predict(&mut self, refs: &[f64; 4], slow: &[f64; 4], blocks: &mut [[f64; MAX_BLOCKS]; 4]) -> usize {
+        for i in 0..4 {
+            if self.primed {
+                let d = (refs[i] - self.last[i]) / self.dt;
+                self.rate[i] += self.gain * (d - self.rate[i]);
+            }
+            self.last[i] = refs[i];
+            for k in 0..self.n {
+                blocks[i][k] = slow[i] + (refs[i] - slow[i]) * self.decay[k] + self.rate[i] * self.ramp[k];
+            }
+        }
+        self.primed = true;
+        self.n
+    }
+
+    fn reset(&mut self) {
+        (self.last, self.rate, self.primed) = ([0.0; 4], [0.0; 4], false);
+    }
 }
 
 /// The default reach (`[cueing] reach`): the factor of the safe envelope
@@ -319,6 +384,7 @@ impl Mpc {
             slow_gain: 1.0 - (-dt / cue.slow_time).exp(),
             ahead: (cue.preview > 0.0)
                 .then(|| PreviewBlocks::new(cue.horizon_points, cue.horizon, dt, cue.preview, cue.reference_time)),
+            slope: Slope::new(cue, dt),
             tws: TailWorkspace::new(&tight),
             tight,
             ws: Workspace::new(model),
@@ -389,6 +455,9 @@ impl CueWorkspace {
             m.axes.iter_mut().chain(m.wide.iter_mut()).for_each(AxisMpc::reset);
             m.slow = [0.0; 4];
             m.safe_state = true;
+            if let Some(s) = m.slope.as_mut() {
+                s.reset();
+            }
         }
         self.steps = 0;
     }
@@ -493,11 +562,12 @@ impl CueWorkspace {
         let slow = m.slow;
         // The previewed references per axis and block.
         let mut blocks = [[0.0; MAX_BLOCKS]; 4];
-        let ahead = match (ahead, m.ahead.as_ref()) {
-            (Some((preview, now)), Some(pb)) => {
+        let ahead = match (ahead, m.ahead.as_ref(), m.slope.as_mut()) {
+            (Some((preview, now)), Some(pb), _) => {
                 pb.references(preview, now, &slow, &mut blocks);
                 Some(pb.blocks())
             }
+            (_, _, Some(s)) => Some(s.predict(&refs, &slow, &mut blocks)),
             _ => None,
         };
         let plan = |mpc: &mut AxisMpc, i: usize| match ahead {

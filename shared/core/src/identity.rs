@@ -28,7 +28,7 @@
 //! | 8 | 144 | `joints.platform`: the same (18 `f64`) |
 //! | 9 | 1 or 49 | `home.pose`: `0x00`; or `0x01`, then x, y, z, phi_x, phi_y, phi_z (6 `f64`) |
 //! | 10 | 0, or 54 to 102 | `[limits]`, **only when the file has one** (nothing at all without): `0x01`, then as validated: force `0x00`, or `0x01` and min, max (`force_max = F` is `[-F, F]`); speed_max, universal_joint_max, spherical_joint_max each `0x00`, or `0x01` and the value; universal_axis, spherical_axis (3 `f64` each, always: the default [0, 0, 1] when absent, else v / sqrt(v0^2 + v1^2 + v2^2), computed in that order); limb_distance_min `0x00`, or `0x01` and the value |
-//! | 11 | 0, or 195 or 243 | `[cueing]`, **only when the file has one** (even an empty one; nothing at all without): `0x01`, then as validated, every absent key at its default: algorithm `0x00` (`sgp`) or `0x01` (`classical`); neutral `0x00`, or `0x01` and 6 `f64` (`cueing.neutral`, else `home.pose`); then 16 `f64`: head (3), gain, translation_omega, translation_zeta, translation_break, tilt_omega, tilt_zeta, tilt_rate_max, tilt_max, rotation_omega, rotation_zeta, horizon, horizon_points (the integer as an `f64`), margin; then 7 `f64`: reach, slow_time, reference_time, washout_position, washout_velocity, accel_weight, tilt_accel_weight; then 1 `f64`: preview. `governor_rounds` is accepted and ignored, and not hashed |
+//! | 11 | 0, or 211 or 259 | `[cueing]`, **only when the file has one** (even an empty one; nothing at all without): `0x01`, then as validated, every absent key at its default: algorithm `0x00` (`sgp`) or `0x01` (`classical`); neutral `0x00`, or `0x01` and 6 `f64` (`cueing.neutral`, else `home.pose`); then 16 `f64`: head (3), gain, translation_omega, translation_zeta, translation_break, tilt_omega, tilt_zeta, tilt_rate_max, tilt_max, rotation_omega, rotation_zeta, horizon, horizon_points (the integer as an `f64`), margin; then 7 `f64`: reach, slow_time, reference_time, washout_position, washout_velocity, accel_weight, tilt_accel_weight; then 1 `f64`: preview; then 2 `f64`: slope_time, slope_filter. `governor_rounds` is accepted and ignored, and not hashed |
 //!
 //! 481 bytes without a stroke and a home, 545 with both (and no limits).
 //! Rows 10 and 11 are absent without `[limits]` and `[cueing]`, so that
@@ -186,6 +186,7 @@ fn feed(model: &Platform, sink: &mut impl FnMut(&[u8])) {
         nums(&c.washout, sink);
         nums(&c.effort, sink);
         nums(&[c.preview], sink);
+        nums(&c.slope, sink);
     }
 }
 

@@ -158,6 +158,8 @@ raw_cueing! {
     accel_weight: f64,
     tilt_accel_weight: f64,
     preview: f64,
+    slope_time: f64,
+    slope_filter: f64,
 }
 
 #[derive(Deserialize)]

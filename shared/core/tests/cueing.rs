@@ -206,16 +206,18 @@ fn cue_ahead(
 /// And the fidelity goal as far as it is reached (`docs/cueing.md` section
 /// 10): the causal sgp algorithm's specific-force RMSE is below the fitted
 /// classical's in the mean over the maneuvers with an x, y signal, by
-/// MEAN_GAIN on each platform (measured: -13.9 % on tsai2000, -11.8 % on
-/// desk6 at 50 Hz), below it on every maneuver on tsai2000 (measured: -3.2 %
-/// at worst), and by 40 % on desk6's sustained acceleration (measured -53 %).
+/// MEAN_GAIN on each platform (measured with the slope term of the causal
+/// prediction, `slope_time` 0.5 s: -21.0 % on tsai2000, -15.3 % on desk6 at
+/// 50 Hz; -13.9 % and -11.8 % without), below it on every maneuver of both
+/// (without the slope term desk6's multisine was +4 %), and by 40 % on
+/// desk6's sustained acceleration (measured -53 %).
 /// With the preview (PREVIEW s of the drive's future, the horizon): the
 /// mean below by PREVIEW_MEAN_GAIN (measured: -53.1 % on tsai2000, -32.3 %
 /// on desk6 at 50 Hz), below the classical on every maneuver, and the
 /// correlation not lower on any: the issue's goal (25 % below in the mean).
 #[test]
 fn zero_violations_on_every_maneuver_for_both_algorithms() {
-    const MEAN_GAIN: f64 = 0.10;
+    const MEAN_GAIN: f64 = 0.14;
     const PREVIEW: f64 = 4.0;
     const PREVIEW_MEAN_GAIN: [(&str, f64); 2] = [("tsai2000", 0.50), ("desk6", 0.30)];
     let dt = 0.02;
@@ -240,9 +242,7 @@ fn zero_violations_on_every_maneuver_for_both_algorithms() {
                 let change_p = fp.rmse_xy / fc.rmse_xy - 1.0;
                 changes.push(change);
                 ahead.push(change_p);
-                if name == "tsai2000" {
-                    assert!(change < 0.0, "{name} {}: sgp {fs:?} above classical {fc:?}", m.name());
-                }
+                assert!(change < 0.0, "{name} {}: sgp {fs:?} above classical {fc:?}", m.name());
                 eprintln!(
                     "{name} {}: RMSE classical {:.3} (gain {k:.3}) sgp {:.3} ({:+.1} %) preview {:.3} ({:+.1} %), \
                      corr {:.3} / {:.3} / {:.3}",
@@ -488,7 +488,8 @@ fn the_mpc_keys_reach_the_algorithm() {
     // The causal algorithm (preview 0), where every key acts.
     let base = run("preview = 0.0");
     let defaults = "reach = 2.0\nslow_time = 8.0\nreference_time = 1.0\nwashout_position = 0.5\n\
-                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 0.0";
+                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 0.0\n\
+                    slope_time = 0.5\nslope_filter = 0.05";
     assert!(run(defaults) == base, "the defaults written out");
     for key in [
         "reach = 1.5",
@@ -498,6 +499,9 @@ fn the_mpc_keys_reach_the_algorithm() {
         "washout_velocity = 5.0",
         "accel_weight = 0.01",
         "tilt_accel_weight = 0.1",
+        "slope_time = 0.0",
+        "slope_time = 1.0",
+        "slope_filter = 0.2",
     ] {
         assert!(run(&format!("preview = 0.0\n{key}")) != base, "{key} changed nothing");
     }
@@ -526,6 +530,8 @@ fn bad_cueing_values_name_key_and_line() {
         ("accel_weight = 0.0", "cueing.accel_weight", "> 0"),
         ("tilt_accel_weight = 0.0", "cueing.tilt_accel_weight", "> 0"),
         ("preview = -1.0", "cueing.preview", ">= 0"),
+        ("slope_time = -0.5", "cueing.slope_time", ">= 0"),
+        ("slope_filter = 0.0", "cueing.slope_filter", "> 0"),
     ];
     for (line, key, rule) in cases {
         let text = platform_text("desk6", &format!("head = [0.0, 0.0, 0.1]\n{line}"));
@@ -657,6 +663,10 @@ fn the_live_step_ignores_the_preview_and_zero_is_causal() {
         let mut live = CueWorkspace::new(&model, model.cueing(), motion.dt).unwrap();
         let got: Vec<_> = motion.samples.iter().map(|v| live.step(v).unwrap()).collect();
         assert_eq!(got, want, "{name}: the live step with preview = 4");
+        // A reset forgets the slope term's last reference and slope too.
+        live.reset();
+        let again: Vec<_> = motion.samples.iter().map(|v| live.step(v).unwrap()).collect();
+        assert_eq!(again, want, "{name}: the live step after a reset");
         let ahead = cueing::run(&model, model.cueing(), &motion).unwrap();
         assert_ne!(ahead, want, "{name}: the preview changed nothing");
         let mut cws = CueWorkspace::new(&model, model.cueing(), motion.dt).unwrap();

@@ -46,6 +46,9 @@ fn documented_row(classical: bool, neutral: Option<[f64; 6]>, gain: f64) -> Vec<
     }
     // The preview (s): the horizon, 4 s, since the session "cuefid" (0 before).
     put(&mut row, 4.0);
+    // The causal prediction's slope term: slope_time, slope_filter (s; the session "cuefid").
+    put(&mut row, 0.5);
+    put(&mut row, 0.05);
     row
 }
 
@@ -58,11 +61,11 @@ fn the_table_is_appended_only_when_the_file_has_one() {
     assert_eq!(&b[..a.len()], &a[..], "row 11 is appended, nothing before it changes");
     // An empty table: every default, the neutral pose from [home].
     assert_eq!(&b[a.len()..], &documented_row(false, Some([-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]), 1.0)[..]);
-    assert_eq!(b.len() - a.len(), 243);
-    // Without a home and a neutral: 195 bytes.
+    assert_eq!(b.len() - a.len(), 259);
+    // Without a home and a neutral: 211 bytes.
     let bare = canonical_bytes(&tsai_with("[cueing]\nalgorithm = \"classical\"\ngain = 0.5\n"));
     assert_eq!(&bare[481..], &documented_row(true, None, 0.5)[..]);
-    assert_eq!(bare.len() - 481, 195);
+    assert_eq!(bare.len() - 481, 211);
     // The file without [cueing] keeps its pinned hash.
     assert_eq!(
         content_hash(&tsai_with("")).to_string(),
@@ -78,7 +81,7 @@ fn every_cueing_parameter_changes_the_hash_and_the_spelling_of_a_default_does_no
                     tilt_max = 0.3490658503988659\nrotation_omega = 1.0\nrotation_zeta = 1.0\nhorizon = 4\n\
                     horizon_points = 6\nmargin = 0.05\nneutral = [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0]\ngovernor_rounds = 12\n\
                     reach = 2\nslow_time = 8.0\nreference_time = 1\nwashout_position = 0.5\n\
-                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 4\n";
+                    washout_velocity = 0.5\naccel_weight = 0.001\ntilt_accel_weight = 0.01\npreview = 4\nslope_time = 0.5\nslope_filter = 0.05\n";
     assert_eq!(content_hash(&tsai_with(&format!("{HOME}{defaults}"))), base, "every default written out");
     let variants = [
         "algorithm = \"classical\"",
@@ -107,6 +110,9 @@ fn every_cueing_parameter_changes_the_hash_and_the_spelling_of_a_default_does_no
         "tilt_accel_weight = 0.02",
         "preview = 0.0",
         "preview = 2.0",
+        "slope_time = 0.0",
+        "slope_time = 0.75",
+        "slope_filter = 0.1",
     ];
     let mut seen = HashSet::from([base, content_hash(&tsai_with(HOME))]);
     assert_eq!(seen.len(), 2, "an empty [cueing] table is hashed");
@@ -128,5 +134,6 @@ fn the_cueing_platform_of_the_tests_has_its_pinned_hash() {
 
 // Row 11 gained the MPC keys on 2026-12-24 (was ec6e0cac...c9bb0f), then
 // the preview (was 14b8f3f2...83309d), then the preview's default of 4 s
-// (the session "cuefid"; was 81652956...7ac536).
-const PINNED_CUE: &str = "eb481c588a1e35e9ed15308aec2ea130986b19c94bb3586b94450ce679efc990";
+// (the session "cuefid"; was 81652956...7ac536), then the slope keys
+// (the same session; was eb481c58...79efc990).
+const PINNED_CUE: &str = "20e6261bcdb1fcf4435f984e8d7ef00786b70e7b1529d893dabc7f14947cb64b";
