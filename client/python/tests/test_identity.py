@@ -132,9 +132,9 @@ def test_the_byte_string_has_the_documented_length(files: dict[str, Path]) -> No
     # [limits] is appended only when present: 1 + (1 + 16) + 3 * (1 + 8) + 48 + (1 + 8).
     assert length("desk6_limits") == 481 + 16 + 102
     assert length("desk6_force_max") == 481 + 1 + 17 + 3 + 48 + 1
-    # [cueing] likewise: 1 + 1 + (1 or 49) + (16 + 7 + 1) * 8.
-    assert length("desk6_cueing_empty") == 481 + 195
-    assert length("desk6_cueing_keys") == 481 + 48 + 243
+    # [cueing] likewise: 1 + 1 + (1 or 49) + (16 + 7 + 1 + 2) * 8.
+    assert length("desk6_cueing_empty") == 481 + 211
+    assert length("desk6_cueing_keys") == 481 + 48 + 259
 
 
 @pytest.mark.parametrize("edit,message", [
