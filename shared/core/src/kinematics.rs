@@ -13,7 +13,7 @@ use std::ops::{Div, Mul};
 
 use nalgebra::Vector3;
 
-use crate::lanes::Real;
+use crate::lanes::{self, Real};
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::RpyTrig;
 use crate::status::{InputField, SolveError, MIN_LIMB_LENGTH, SIN_MIN_LIMB_TILT, SIN_MIN_PITCH_MARGIN};
@@ -222,7 +222,7 @@ pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, ou
         alpha: [lx, ly, lz],
         rot: [m00, m01, m02, m10, m11, m12, m20, m21, m22],
     };
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let k = limb_motion(frame, model, i);
         let ([rx, ry, rz], [bdx, bdy, bdz], [bddx, bddy, bddz]) = (k.r, k.b_dot, k.b_ddot);
         let ([ux, uy, uz], [etx, ety, etz], (cp, sp)) = (k.u, k.e_theta, (k.cp, k.sp));
@@ -241,7 +241,7 @@ pub fn limb_kinematics(model: &Platform, motion: &PlatformMotion, s: &Sample, ou
         out.inv_d_sin_theta[i] = inv_dst;
         (out.q_dot.x[i], out.q_dot.y[i], out.q_dot.z[i]) = (theta_dot, phi_dot, d_dot);
         (out.q_ddot.x[i], out.q_ddot.y[i], out.q_ddot.z[i]) = (theta_ddot, phi_ddot, d_ddot);
-    }
+    });
 }
 
 /// Checks every limb in order (length, stroke, tilt) and reports the first

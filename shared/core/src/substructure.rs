@@ -83,7 +83,7 @@ pub fn limb_dynamics(model: &Platform, limbs: &mut Limbs) {
     let c = &model.limb_terms;
     let g = model.gravity();
     let l = limbs;
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let (st, ct) = (l.sin_theta[i], l.cos_theta[i]);
         let q_dot = (l.q_dot.x[i], l.q_dot.y[i], l.q_dot.z[i]);
         let q_ddot = (l.q_ddot.x[i], l.q_ddot.y[i], l.q_ddot.z[i]);
@@ -98,7 +98,7 @@ pub fn limb_dynamics(model: &Platform, limbs: &mut Limbs) {
         l.f_transverse.x[i] = l.e_theta.x[i] * f_theta + l.e_phi.x[i] * f_phi;
         l.f_transverse.y[i] = l.e_theta.y[i] * f_theta + l.e_phi.y[i] * f_phi;
         l.f_transverse.z[i] = l.e_theta.z[i] * f_theta;
-    }
+    });
 }
 
 /// Solves the inverse dynamics of sample `s` by substructures, writing every
@@ -140,7 +140,7 @@ pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> R
     let mut column_sum = [0.0; LIMBS];
     // The moment rows written where they are kept (no local copy first).
     let [.., arm0, arm1, arm2] = &mut ws.system;
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         arm0[i] = (r.y[i] * u.z[i] - r.z[i] * u.y[i]) * inv_radius;
         arm1[i] = (r.z[i] * u.x[i] - r.x[i] * u.z[i]) * inv_radius;
         arm2[i] = (r.x[i] * u.y[i] - r.y[i] * u.x[i]) * inv_radius;
@@ -148,7 +148,7 @@ pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> R
         torque[1][i] = r.z[i] * ft.x[i] - r.x[i] * ft.z[i];
         torque[2][i] = r.x[i] * ft.y[i] - r.y[i] * ft.x[i];
         column_sum[i] = u.x[i].abs() + u.y[i].abs() + u.z[i].abs() + arm0[i].abs() + arm1[i].abs() + arm2[i].abs();
-    }
+    });
     (ws.system[0], ws.system[1], ws.system[2]) = (u.x, u.y, u.z);
     let g = model.gravity();
     ws.rhs = [
@@ -176,7 +176,7 @@ pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> R
     let mut tau = [0.0; LIMBS];
     let mut lambda = [0.0; 3 * LIMBS];
     let mut finite = true;
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let f = axial[i];
         let fx = l.f_transverse.x[i] + l.u.x[i] * f;
         let fy = l.f_transverse.y[i] + l.u.y[i] * f;
@@ -184,7 +184,7 @@ pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> R
         tau[i] = l.generalized.z[i] + f;
         finite &= fx.is_finite() & fy.is_finite() & fz.is_finite() & tau[i].is_finite();
         (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (fx, fy, fz);
-    }
+    });
     if finite {
         // Field by field: a whole `Solution` is a `memcpy` call.
         let sol = &mut ws.solution;
