@@ -19,6 +19,9 @@
 # its own target directory next to it (kept between runs); "after" is the
 # working tree.
 #
+# Then, by objdump, the masked vector loads and stores in the AVX2 builds
+# (see `masked` below).
+#
 # Usage: scripts/instructions-report.sh [--no-before] [--goals]
 #   BASE=<commit>  N=<calls>  (defaults: merge-base HEAD main, 2000)
 #   --no-before: only the working tree; --goals: compare with issue 26's goals.
@@ -94,6 +97,24 @@ row() {
   echo "$inv $fk $fd $win $req"
 }
 
+# Masked loads and stores (vmaskmovpd) in the AVX2 builds of the single
+# solves and of the window, by objdump: the loop vectorizer folds the tail of
+# a six-lane loop into them, and each is 18 micro-ops on Zen 3 (about 6
+# cycles, against 1 for a plain store); callgrind counts one instruction.
+# "-" where objdump is missing or the build has no such function.
+masked() {
+  local bin=$1 out=""
+  for f in substructure10solve_avx2 forward_kinematics_avx2 forward_dynamics_avx2 solve_chunks_avx2; do
+    local sym n=-
+    sym=$(nm "$bin" 2>/dev/null | awk -v f="$f" '$3 ~ f {print $3; exit}')
+    if [ -n "$sym" ] && command -v objdump >/dev/null; then
+      n=$(objdump -d --no-show-raw-insn --disassemble="$sym" "$bin" | grep -c vmaskmov || true)
+    fi
+    out="$out $n"
+  done
+  echo "$out"
+}
+
 read -r after_bin after_handler <<<"$(build "$root" "${CARGO_TARGET_DIR:-$root/target}")"
 after=$(row "$after_bin" "$after_handler")
 
@@ -114,7 +135,9 @@ if [ "$before" = 1 ]; then
   fi
   read -r before_bin before_handler <<<"$(build "$base_dir/src" "$base_dir/target")"
   before_row=$(row "$before_bin" "$before_handler")
+  before_masked=$(masked "$before_bin")
 fi
+after_masked=$(masked "$after_bin")
 
 echo "instructions per call (callgrind, profile_solve, case 1, tsai2000, release build; N = $N and $((2 * N)))"
 echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'); $(date -u '+%Y-%m-%d %H:%M UTC')"
@@ -129,3 +152,13 @@ printf "$fmt" "after ($(git rev-parse --short HEAD)$(git diff --quiet HEAD -- sh
 if [ "$goals" = 1 ]; then
   printf "$fmt" "goal (issue 26)" "<= 2500" "<= 5000" "<= 6000" "-" "-"
 fi
+echo
+echo "masked loads and stores (vmaskmovpd) in the AVX2 builds (objdump of profile_solve):"
+fmt2='%-28s %10s %10s %10s %14s\n'
+printf "$fmt2" "" "inverse" "fk" "fd" "window"
+if [ "$before" = 1 ]; then
+  read -r i k d w <<<"$before_masked"
+  printf "$fmt2" "before ($(git rev-parse --short "$BASE"))" "$i" "$k" "$d" "$w"
+fi
+read -r i k d w <<<"$after_masked"
+printf "$fmt2" "after" "$i" "$k" "$d" "$w"
