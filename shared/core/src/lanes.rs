@@ -142,20 +142,24 @@ impl Real for f64 {
 /// `each_lane!(|i| { .. })` runs the block for every limb i, in limb
 /// order: the lane loops of the single solves (`crate::kinematics`,
 /// `crate::substructure`) go through it. Written as two loops, lanes 0..4
-/// and 4..6, so that neither leaves a remainder: one loop over six lanes
-/// in an AVX2 build is vectorized four lanes wide with its second pass
-/// masked (`vmaskmovpd`: the loop vectorizer folds the tail of a short
-/// loop into masks), and a masked store is 18 micro-ops and 6 cycles of
-/// throughput on Zen 3 against one of each for a plain store (`llvm-mca
-/// -mcpu=znver3`; the inverse solve had 51 of them: its AVX2 build ran
-/// slower than the portable one). Each half runs whole registers: one of four lanes, one
-/// of two. A macro, not a function taking a closure: the closure of a large
-/// body was not inlined, and a closure does not get the AVX2 build's target
-/// feature. The same operations on every lane, in every build: the bits do
-/// not change.
+/// and 4..6, so that neither leaves a remainder: one loop over six lanes in
+/// an AVX2 build is vectorized four lanes wide with its second pass masked
+/// (`vmaskmovpd`: the loop vectorizer folds the tail of a short loop into
+/// masks), and a masked store is 18 micro-ops and 6 cycles of throughput on
+/// Zen 3 against one of each for a plain store (`llvm-mca -mcpu=znver3`;
+/// the inverse solve had 51 of them: its AVX2 build ran slower than the
+/// portable one). Each half runs whole registers: one of four lanes, one
+/// of two. A compiler fence between the halves keeps the compiler from
+/// interleaving them: interleaved, they held twice the numbers at once and
+/// spilled (the inverse solve 2,616 instructions per call against 2,500
+/// with the fence, callgrind). A macro, not a function taking a closure:
+/// the closure of a large body was not inlined, and a closure does not get
+/// the AVX2 build's target feature. The same operations on every lane, in
+/// every build: the bits do not change.
 macro_rules! each_lane {
     (|$i:ident| $body:block) => {
         for $i in 0..4 $body
+        ::std::sync::atomic::compiler_fence(::std::sync::atomic::Ordering::SeqCst);
         for $i in 4..$crate::platform::LIMBS $body
     };
 }
