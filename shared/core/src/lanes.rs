@@ -159,11 +159,21 @@ impl Real for f64 {
 macro_rules! each_lane {
     (|$i:ident| $body:block) => {
         for $i in 0..4 $body
-        ::std::sync::atomic::compiler_fence(::std::sync::atomic::Ordering::SeqCst);
+        $crate::lanes::fence();
         for $i in 4..$crate::platform::LIMBS $body
     };
 }
 pub(crate) use each_lane;
+
+/// A compiler fence: no instruction, but the compiler moves no memory
+/// access across it, so the work on either side is not interleaved by its
+/// scheduler (between the halves of [`each_lane!`] and between the phases
+/// of the inverse solve: interleaved, they kept more numbers live at once
+/// and took more instructions). Not a lock: nothing waits.
+#[inline(always)]
+pub(crate) fn fence() {
+    std::sync::atomic::compiler_fence(std::sync::atomic::Ordering::SeqCst);
+}
 
 /// One number per limb.
 pub type Lanes = [f64; LIMBS];
