@@ -219,8 +219,13 @@ pub enum FkError {
 /// after [`FkWorkspace::new`].
 #[derive(Debug, Clone)]
 pub struct FkWorkspace {
-    /// The inverse kinematics at the last evaluated pose (at the answer,
-    /// with x' and x'' = 0 after a successful call).
+    /// The inverse kinematics at the answer, with its rates, after a call
+    /// whose answer came near a limb limit (a limb length within 1e-9
+    /// relative of [`crate::status::MIN_LIMB_LENGTH`] or the stroke, or a
+    /// limb within that of [`crate::status::MIN_LIMB_TILT`]): the limb
+    /// checks of the inverse kinematics then decide, with their details.
+    /// Elsewhere the rates come from the last evaluation's axes and arms
+    /// (see [`forward_kinematics`]) and this is not written.
     pub ik: Workspace,
     /// The scaled Jacobian J~ = J S of the last iterate, row-major.
     pub jacobian: Mat6,
@@ -235,6 +240,8 @@ pub struct FkWorkspace {
     u: Vec3Lanes,
     /// r_i = A_P b_i at the current iterate (m).
     r: Vec3Lanes,
+    /// 1 / d_i(x) at the current iterate (1/m).
+    inv_len: [f64; LIMBS],
     /// The last successful solution (the warm start), if any.
     previous: Option<[f64; 6]>,
     /// A home pose that replaces [`default_guess`], if set.
@@ -283,6 +290,7 @@ impl FkWorkspace {
             residual: [0.0; 6],
             u: Vec3Lanes::default(),
             r: Vec3Lanes::default(),
+            inv_len: [0.0; LIMBS],
             previous: None,
             home: model.home(),
             inverse_at_previous: false,
@@ -446,7 +454,7 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
         (m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2));
     let (px, py, pz) = (x[0], x[1], x[2]);
     let (jp, base) = (&model.joint_lanes, &model.base_lanes);
-    let (u, r) = (&mut fws.u, &mut fws.r);
+    let (u, r, inv_len) = (&mut fws.u, &mut fws.r, &mut fws.inv_len);
     for i in 0..LIMBS {
         // r = A_P b_i; e = p + r - a_i; u = e / |e|.
         let (bx, by, bz) = (jp.x[i], jp.y[i], jp.z[i]);
@@ -460,6 +468,7 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
         let inv = 1.0 / len;
         (r.x[i], r.y[i], r.z[i]) = (rx, ry, rz);
         (u.x[i], u.y[i], u.z[i]) = (ex * inv, ey * inv, ez * inv);
+        inv_len[i] = inv;
         fws.residual[i] = d[i] - len;
     }
     let (mut max, mut sq, mut nan) = (0.0f64, 0.0, false);
@@ -509,6 +518,61 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
     Ok(condition)
 }
 
+/// Whether every limb of the last evaluation clears the limb checks of the
+/// inverse kinematics (`check_limbs`: length above
+/// [`crate::status::MIN_LIMB_LENGTH`], within the stroke, more than
+/// [`crate::status::MIN_LIMB_TILT`] from the vertical) by at least 1e-9
+/// relative: then `check_limbs` at the answer (at most [`FK_POLISH_SKIP`]
+/// away, its lengths and tilts within ~1e-14 of these) passes too, and is not
+/// run. One branch-free test of all six limbs; a NaN clears it, as it passes
+/// `check_limbs` (the final finiteness test refuses it).
+#[inline(always)]
+fn limbs_clear(model: &Platform, fws: &FkWorkspace, d: &[f64; LIMBS]) -> bool {
+    const MARGIN: f64 = 1e-9;
+    let (lo, hi) = model.stroke().map_or((f64::NEG_INFINITY, f64::INFINITY), |s| (s.min, s.max));
+    let tilt = crate::status::SIN_MIN_LIMB_TILT * (1.0 + MARGIN);
+    let u = &fws.u;
+    let mut near = false;
+    for i in 0..LIMBS {
+        // The length d(x) = d - residual, and sin(tilt)^2 = u_x^2 + u_y^2.
+        let len = d[i] - fws.residual[i];
+        let (low, high) = (len * (1.0 - MARGIN), len * (1.0 + MARGIN));
+        let sin2 = u.x[i] * u.x[i] + u.y[i] * u.y[i];
+        near |= (low <= crate::status::MIN_LIMB_LENGTH) | (low < lo) | (high > hi) | (sin2 < tilt * tilt);
+    }
+    !near
+}
+
+/// d_i'' at (x, x', x'' = 0) for every limb (m/s^2), the J' x' of the rates,
+/// from the axes u_i, arms r_i and 1/d_i of the last evaluation and the
+/// angles' trig there: with omega = A_P Q phi' and alpha = A_P Q' phi'
+/// (world; phi'' = 0), B_i' = p' + omega x r_i, B_i'' = alpha x r_i +
+/// omega x (omega x r_i), and
+///   d_i'' = u_i . B_i'' + |u_i x B_i'|^2 / d_i
+/// (the inverse kinematics' u . B'' + d (theta'^2 + sin^2(theta) phi'^2):
+/// the transverse velocity squared over the length).
+#[inline(always)]
+fn length_accelerations(fws: &FkWorkspace, trig: &RpyTrig, xd: &[f64; 6]) -> [f64; LIMBS] {
+    let dphi = Vector3::new(xd[3], xd[4], xd[5]);
+    let rot = trig.matrix();
+    let w = rot * (trig.rate_matrix() * dphi);
+    let al = rot * (trig.rate_matrix_dot(&dphi) * dphi);
+    let (u, r) = (&fws.u, &fws.r);
+    let mut out = [0.0; LIMBS];
+    for i in 0..LIMBS {
+        let (rx, ry, rz) = (r.x[i], r.y[i], r.z[i]);
+        let (ux, uy, uz) = (u.x[i], u.y[i], u.z[i]);
+        let (wrx, wry, wrz) = (w.y * rz - w.z * ry, w.z * rx - w.x * rz, w.x * ry - w.y * rx);
+        let (bdx, bdy, bdz) = (xd[0] + wrx, xd[1] + wry, xd[2] + wrz);
+        let bddx = (al.y * rz - al.z * ry) + (w.y * wrz - w.z * wry);
+        let bddy = (al.z * rx - al.x * rz) + (w.z * wrx - w.x * wrz);
+        let bddz = (al.x * ry - al.y * rx) + (w.x * wry - w.y * wrx);
+        let (cx, cy, cz) = (uy * bdz - uz * bdy, uz * bdx - ux * bdz, ux * bdy - uy * bdx);
+        out[i] = (ux * bddx + uy * bddy + uz * bddz) + (cx * cx + cy * cy + cz * cz) * fws.inv_len[i];
+    }
+    out
+}
+
 /// dx = S J~^-1 v.
 #[inline(always)]
 fn solve_scaled(model: &Platform, fws: &FkWorkspace, v: &[f64; 6]) -> [f64; 6] {
@@ -522,8 +586,11 @@ fn solve_scaled(model: &Platform, fws: &FkWorkspace, v: &[f64; 6]) -> [f64; 6] {
 
 /// Forward kinematics: the pose, rate and acceleration of the platform whose
 /// limbs have the lengths and rates of `input`, by Newton from `guess`.
-/// Writes [`FkWorkspace::solution`] (and the inverse kinematics at the
-/// answer, `fws.ik`); on success the answer becomes the next warm start.
+/// Writes [`FkWorkspace::solution`]; on success the answer becomes the next
+/// warm start. The rates: x' = S J~^-1 d' and x'' = S J~^-1 (d'' - J' x'),
+/// with J' x' (`length_accelerations`) and the limb checks at the answer from
+/// the last evaluation's axes and arms; near a limb limit the inverse
+/// kinematics at the answer (`fws.ik`) checks the limbs instead.
 /// Allocation-free. Runs the AVX2 build where the CPU has it, else the
 /// portable one; both give the same bits ([`Simd`]).
 #[inline]
@@ -745,15 +812,17 @@ fn forward_kinematics_lanes(
     // x' = S J~^-1 d'; x'' = S J~^-1 (d'' - J' x'), J' x' = d''(x, x', 0).
     let xd = solve_scaled(model, fws, &input.d_dot);
     let mut s = Sample { t: 0.0, x, xd, xdd: [0.0; 6] };
-    // The angles' trig of the last evaluation (before the polish step, at
-    // most FK_POLISH_SKIP away: below what the rates can see).
-    motion_from_trig(&trig, &s, &mut fws.ik.motion);
-    limb_kinematics(model, &fws.ik.motion, &s, &mut fws.ik.limbs);
-    check_limbs(model, &fws.ik.limbs).map_err(FkError::Pose)?;
-    let mut rhs = [0.0; 6];
-    for i in 0..LIMBS {
-        rhs[i] = input.d_ddot[i] - fws.ik.limbs.q_ddot.z[i];
+    // The limb checks at the answer: only near a limit does the inverse
+    // kinematics decide (with its details); elsewhere they pass.
+    if !limbs_clear(model, fws, d) {
+        motion_from_trig(&trig, &s, &mut fws.ik.motion);
+        limb_kinematics(model, &fws.ik.motion, &s, &mut fws.ik.limbs);
+        check_limbs(model, &fws.ik.limbs).map_err(FkError::Pose)?;
     }
+    // J' x' from the last evaluation (before the polish step, at most
+    // FK_POLISH_SKIP away: below what the rates can see).
+    let dd = length_accelerations(fws, &trig, &s.xd);
+    let rhs: [f64; 6] = std::array::from_fn(|i| input.d_ddot[i] - dd[i]);
     s.xdd = solve_scaled(model, fws, &rhs);
     if s.xd.iter().chain(&s.xdd).any(|v| !v.is_finite()) {
         return Err(FkError::NonFiniteResult);
@@ -770,4 +839,52 @@ fn forward_kinematics_lanes(
     // `inverse_before` holds the inverse at `before_previous` (the chain).
     fws.inverse_before_valid = reuse && fws.before_previous.is_some();
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::inverse_kinematics;
+
+    /// `limbs_clear` passes a limb only where `check_limbs` at the answer
+    /// passes too: with the stroke's ends put at the answer's own lengths (by
+    /// the inverse kinematics there) and a few ulps and 1e-12 either side,
+    /// every stroke that `check_limbs` refuses is one that `limbs_clear`
+    /// leaves to it (and one 1e-6 wider is clear).
+    #[test]
+    fn the_fast_limb_test_leaves_every_refusal_to_the_limb_checks() {
+        let model = Platform::preset("tsai2000").unwrap();
+        let poses =
+            [[-1.4, 0.1, 0.95, 0.2, -0.15, 0.3], [-1.5, 0.0, 1.0, 0.0, 0.0, 0.0], [-1.3, 0.2, 1.1, -0.1, 0.1, -0.2]];
+        let (mut refused, mut cleared) = (0, 0);
+        for x in poses {
+            let mut ws = Workspace::new(&model);
+            inverse_kinematics(&model, &mut ws, &Sample { t: 0.0, x, xd: [0.0; 6], xdd: [0.0; 6] }).unwrap();
+            let mut fws = FkWorkspace::new(&model);
+            let input = LimbInput::lengths(ws.limbs.d);
+            forward_kinematics(&model, &mut fws, &input, Guess::Pose(x)).unwrap();
+            let answer = Sample { t: 0.0, x: fws.solution.x, xd: [0.0; 6], xdd: [0.0; 6] };
+            inverse_kinematics(&model, &mut ws, &answer).unwrap();
+            let (lo, hi) = ws.limbs.d.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &d| (l.min(d), h.max(d)));
+            let nudges = [-1e-12, -4.0 * f64::EPSILON, -f64::EPSILON, 0.0, f64::EPSILON, 4.0 * f64::EPSILON, 1e-12];
+            for a in nudges {
+                for b in nudges {
+                    let mut spec = model.spec();
+                    spec.stroke = Some([lo * (1.0 + a), hi * (1.0 + b)]);
+                    let stroked = Platform::new(&spec).unwrap();
+                    if check_limbs(&stroked, &ws.limbs).is_err() {
+                        refused += 1;
+                        assert!(!limbs_clear(&stroked, &fws, &input.d), "{x:?}, stroke {:?}", spec.stroke);
+                    }
+                }
+            }
+            let mut spec = model.spec();
+            spec.stroke = Some([lo * (1.0 - 1e-6), hi * (1.0 + 1e-6)]);
+            if limbs_clear(&Platform::new(&spec).unwrap(), &fws, &input.d) {
+                cleared += 1;
+            }
+        }
+        assert!(refused >= 3 * 24, "{refused} strokes refused");
+        assert_eq!(cleared, poses.len());
+    }
 }
