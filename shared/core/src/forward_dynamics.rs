@@ -28,7 +28,7 @@ use nalgebra::Matrix3;
 
 use crate::inverse6::{Inverse6, Mat6};
 use crate::kinematics::check_finite;
-use crate::lanes::Simd;
+use crate::lanes::{self, Simd};
 use crate::platform::{Platform, LIMBS};
 use crate::status::{SolveError, Status, MAX_CONDITION};
 use crate::substructure;
@@ -196,13 +196,15 @@ fn forward_dynamics_lanes(
     // ([r_i]x T_i = -M_i^T):
     //   T_i G_i = [T_i, -M_i A_P Q],
     //   r_i x T_i G_i = [-M_i^T, -N_i A_P Q].
-    // The sums over the limbs (each in limb order from -0.0, the bits of
-    // `lanes::sum`, added as each limb's pieces are made: no per-limb array
-    // stored and read back) come first, the products with A_P Q once, after
-    // them: R = [m_P I + sum T_i, -(sum M_i) A_P Q; -(sum M_i)^T / r,
-    // (A_P I_P Q - (sum N_i) A_P Q) / r].
+    // The sums over the limbs (by lane, each in limb order) come first, the
+    // products with A_P Q once, after them: R = [m_P I + sum T_i,
+    // -(sum M_i) A_P Q; -(sum M_i)^T / r, (A_P I_P Q - (sum N_i) A_P Q) / r].
     let l = &ws.limbs;
-    let (mut st, mut sm, mut sn) = ([[-0.0; 3]; 3], [[-0.0; 3]; 3], [[-0.0; 3]; 3]);
+    // Three arrays of their own: made as one tuple, they were zeroed once
+    // and copied by three `memcpy` calls of 432 bytes.
+    let mut t = [[[0.0; LIMBS]; 3]; 3];
+    let mut mr = [[[0.0; LIMBS]; 3]; 3];
+    let mut nr = [[[0.0; LIMBS]; 3]; 3];
     for i in 0..LIMBS {
         let r = [l.r.x[i], l.r.y[i], l.r.z[i]];
         let et = [l.e_theta.x[i], l.e_theta.y[i], l.e_theta.z[i]];
@@ -228,12 +230,16 @@ fn forward_dynamics_lanes(
             // Column k of N_i = r_i x (column k of M_i).
             let n = [r[1] * m[2][k] - r[2] * m[1][k], r[2] * m[0][k] - r[0] * m[2][k], r[0] * m[1][k] - r[1] * m[0][k]];
             for j in 0..3 {
-                st[j][k] += ti[j][k];
-                sm[j][k] += m[j][k];
-                sn[j][k] += n[j];
+                t[j][k][i] = ti[j][k];
+                mr[j][k][i] = m[j][k];
+                nr[j][k][i] = n[j];
             }
         }
     }
+    let sum3 = |x: &[[[f64; LIMBS]; 3]; 3]| -> [[f64; 3]; 3] {
+        std::array::from_fn(|j| std::array::from_fn(|k| lanes::sum(&x[j][k])))
+    };
+    let (st, sm, sn) = (sum3(&t), sum3(&mr), sum3(&nr));
     // (S A_P Q)[j][k], nalgebra's order (column by column, terms in order).
     let times_aq =
         |sx: &[[f64; 3]; 3], j: usize, k: usize| sx[j][0] * aq[(0, k)] + sx[j][1] * aq[(1, k)] + sx[j][2] * aq[(2, k)];
