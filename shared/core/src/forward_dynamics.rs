@@ -200,7 +200,11 @@ fn forward_dynamics_lanes(
     // products with A_P Q once, after them: R = [m_P I + sum T_i,
     // -(sum M_i) A_P Q; -(sum M_i)^T / r, (A_P I_P Q - (sum N_i) A_P Q) / r].
     let l = &ws.limbs;
-    let (mut t, mut mr, mut nr) = ([[[0.0; LIMBS]; 3]; 3], [[[0.0; LIMBS]; 3]; 3], [[[0.0; LIMBS]; 3]; 3]);
+    // Three arrays of their own: made as one tuple, they were zeroed once
+    // and copied by three `memcpy` calls of 432 bytes.
+    let mut t = [[[0.0; LIMBS]; 3]; 3];
+    let mut mr = [[[0.0; LIMBS]; 3]; 3];
+    let mut nr = [[[0.0; LIMBS]; 3]; 3];
     for i in 0..LIMBS {
         let r = [l.r.x[i], l.r.y[i], l.r.z[i]];
         let et = [l.e_theta.x[i], l.e_theta.y[i], l.e_theta.z[i]];
