@@ -158,8 +158,10 @@ impl Rows {
 
     /// The minimizer for linear term `f` at state `s`.
     fn solve(&mut self, f: &[f64], s: &[f64; 4]) -> Result<&[f64], QpError> {
-        for (r, h) in self.h.iter_mut().enumerate() {
-            *h = self.h0[r] + (0..4).map(|c| self.hs[r * 4 + c] * s[c]).sum::<f64>();
+        // h0 + the sum over c of hs s_c as `Iterator::sum` adds it (from
+        // -0.0, which leaves its first term as it is), without its indexing.
+        for ((h, h0), hs) in self.h.iter_mut().zip(&self.h0).zip(self.hs.chunks_exact(4)) {
+            *h = h0 + (((hs[0] * s[0] + hs[1] * s[1]) + hs[2] * s[2]) + hs[3] * s[3]);
         }
         self.qp.solve(f, &self.h)
     }

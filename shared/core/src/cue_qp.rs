@@ -67,6 +67,12 @@ pub struct DualQp {
     mt: Vec<f64>,
     /// G^T (n x m, row-major), for the sums over the rows.
     gt: Vec<f64>,
+    /// Per column c of G (row c of `gt`): its first row with a nonzero
+    /// entry (m when none). The rows before it are exact zeros, whose
+    /// products the sums over the rows skip (see [`Self::solve`]).
+    gt_start: Vec<usize>,
+    /// Zeros (max(m, n)): every column from its first row, the plain sums.
+    no_start: Vec<usize>,
     /// (H^-1 G^T)^T (m x n, row-major), for the primal answer.
     hinv_gt_t: Vec<f64>,
     /// Per row: the running sums of the dual gradient, then of G u.
@@ -94,6 +100,12 @@ pub struct DualQp {
     scale: f64,
     /// Whether the CPU runs [`add_columns`]'s AVX2 build.
     avx2: bool,
+    /// Whether [`Self::solve`] takes its shortcuts (the same answer to the
+    /// bit: [`Self::with_shortcuts`]).
+    shortcuts: bool,
+    /// Whether G and H^-1 G^T are finite (a skipped term is then a zero
+    /// wherever the vector it multiplies is finite).
+    finite: bool,
 }
 
 impl Clone for DualQp {
@@ -111,6 +123,8 @@ impl Clone for DualQp {
             mm: self.mm.clone(),
             mt: self.mt.clone(),
             gt: self.gt.clone(),
+            gt_start: self.gt_start.clone(),
+            no_start: self.no_start.clone(),
             hinv_gt_t: self.hinv_gt_t.clone(),
             acc: self.acc.clone(),
             free: with_room(&self.free),
@@ -126,6 +140,8 @@ impl Clone for DualQp {
             in_free: self.in_free.clone(),
             scale: self.scale,
             avx2: self.avx2,
+            shortcuts: self.shortcuts,
+            finite: self.finite,
         }
     }
 }
@@ -179,37 +195,39 @@ fn chol_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
     }
 }
 
-/// `acc[r] += a[c * m + r] * x[c]` for every r, over c in `cols` in order
-/// (a: row-major, stride m = acc.len()): the sums of a matrix-vector
-/// product term by term in the order `Iterator::sum` adds them, with the
-/// rows side by side (they vectorize; each row's sum keeps its bits). With
-/// `avx2`, the AVX2 build (four rows per instruction; no FMA, so the same
-/// operations and bits).
-fn add_columns(avx2: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
+/// `acc[r] += a[c * m + r] * x[c]` for every r from `start[c]` on, over c
+/// in `cols` in order (a: row-major, stride m = acc.len()): the sums of a
+/// matrix-vector product term by term in the order `Iterator::sum` adds
+/// them, with the rows side by side (they vectorize; each row's sum keeps
+/// its bits). `start[c]` 0 gives every term; a larger one skips terms
+/// whose entry a[c * m + r] is an exact zero (see [`DualQp::solve`] for
+/// when that keeps the sum's bits). With `avx2`, the AVX2 build (four rows
+/// per instruction; no FMA, so the same operations and bits).
+fn add_columns(avx2: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>, start: &[usize]) {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: `avx2` is true only where the CPU has AVX2
         // (`Simd::detect()`, in `DualQp::new`: AVX2 or portable).
-        return unsafe { add_columns_avx2(acc, a, x, cols) };
+        return unsafe { add_columns_avx2(acc, a, x, cols, start) };
     }
     let _ = avx2;
-    add_columns_lanes(acc, a, x, cols);
+    add_columns_lanes(acc, a, x, cols, start);
 }
 
 /// [`add_columns_lanes`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn add_columns_avx2(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
-    add_columns_lanes(acc, a, x, cols);
+fn add_columns_avx2(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>, start: &[usize]) {
+    add_columns_lanes(acc, a, x, cols, start);
 }
 
 /// The loops of [`add_columns`].
 #[inline(always)]
-fn add_columns_lanes(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
+fn add_columns_lanes(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>, start: &[usize]) {
     let m = acc.len();
     for c in cols {
-        let (col, xc) = (&a[c * m..(c + 1) * m], x[c]);
-        for (s, &v) in acc.iter_mut().zip(col) {
+        let (col, xc, from) = (&a[c * m..(c + 1) * m], x[c], start[c].min(m));
+        for (s, &v) in acc[from..].iter_mut().zip(&col[from..]) {
             *s += v * xc;
         }
     }
@@ -265,12 +283,16 @@ impl DualQp {
             }
             t
         };
+        let gt_start = (0..n).map(|c| (0..m).find(|&r| g[r * n + c] != 0.0).unwrap_or(m)).collect();
+        let finite = g.iter().chain(&hinv_gt).all(|v| v.is_finite());
         Ok(Self {
             n,
             m,
             hinv,
             mt: transpose(&mm, m, m),
             gt: transpose(g, m, n),
+            gt_start,
+            no_start: vec![0; m.max(n)],
             hinv_gt_t: transpose(&hinv_gt, n, m),
             acc: vec![0.0; m.max(n)],
             hinv_gt,
@@ -288,7 +310,19 @@ impl DualQp {
             in_free: vec![false; m],
             scale,
             avx2: Simd::detect() != Simd::Portable,
+            shortcuts: true,
+            finite,
         })
+    }
+
+    /// The same QP with [`Self::solve`]'s shortcuts on (the default) or
+    /// off: the factor of the warm start kept from the last call, the
+    /// sums over the rows without G's leading zeros and H^-1 G^T lambda
+    /// over the rows whose multiplier is not zero. Each gives the same
+    /// answer to the bit (the tests compare both).
+    pub fn with_shortcuts(mut self, on: bool) -> Self {
+        self.shortcuts = on;
+        self
     }
 
     /// Variables.
@@ -304,6 +338,7 @@ impl DualQp {
     /// Forgets the warm start.
     pub fn reset(&mut self) {
         self.warm.clear();
+        self.factored = 0;
     }
 
     /// Rows active (multiplier > 0) in the last answer.
@@ -382,13 +417,34 @@ impl DualQp {
     }
 
     /// The minimizer for linear term `f` (n) and bounds `h` (m); allocation-free.
+    ///
+    /// Its shortcuts ([`Self::with_shortcuts`]) give the same answer to the
+    /// bit. The warm start's factor is the last call's (M is fixed, and a
+    /// factor's rows depend only on M's entries of the rows before them:
+    /// the same rows in the same order, the same bits). The sums over the
+    /// rows skip terms whose factor is an exact zero: G's leading zeros of
+    /// each column (the horizon's rows of a block before a variable's own
+    /// do not depend on it) and the rows whose multiplier is zero in
+    /// H^-1 G^T lambda. For finite operands a skipped term is a zero,
+    /// and adding a zero to a sum that is not zero leaves it as it is, so
+    /// the partial sums with and without it are equal or both zero (of
+    /// either sign): a sum that ends nonzero has the plain sum's bits; one
+    /// that ends zero is summed again in full where its sign matters
+    /// (d and u; G u is only compared, where -0 = +0).
     pub fn solve(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
         let (n, m) = (self.n, self.m);
         for i in 0..n {
             self.u0[i] = -(0..n).map(|p| self.hinv[i * n + p] * f[p]).sum::<f64>();
         }
+        let skip = self.shortcuts && self.finite;
+        let skip_d = skip && self.u0.iter().all(|v| v.is_finite());
+        let start = if skip_d { &self.gt_start } else { &self.no_start };
         self.acc[..m].fill(-0.0);
-        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u0, 0..n);
+        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u0, 0..n, start);
+        if skip_d && self.acc[..m].contains(&0.0) {
+            self.acc[..m].fill(-0.0);
+            add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u0, 0..n, &self.no_start);
+        }
         for r in 0..m {
             self.d[r] = h[r] - self.acc[r];
         }
@@ -397,7 +453,12 @@ impl DualQp {
         self.skip.fill(false);
         self.lam.fill(0.0);
         self.free.clear();
-        self.factored = 0;
+        // With the shortcuts the first `factored` rows of the factor are
+        // those of the warm start (the last call's free set, factored by
+        // its `refine`; `reset` and a refused call leave no warm start).
+        if !self.shortcuts || self.warm.is_empty() {
+            self.factored = 0;
+        }
         self.in_free.fill(false);
         // Warm start: the last active set, if its multipliers are all positive now.
         if !self.warm.is_empty() {
@@ -419,7 +480,7 @@ impl DualQp {
             // The dual gradient w = M lambda + d; the most negative outside F enters.
             let mut best = (usize::MAX, -tol);
             self.acc[..m].fill(-0.0);
-            add_columns(self.avx2, &mut self.acc[..m], &self.mt, &self.lam, self.free.iter().copied());
+            add_columns(self.avx2, &mut self.acc[..m], &self.mt, &self.lam, self.free.iter().copied(), &self.no_start);
             for r in 0..m {
                 if self.skip[r] || self.in_free[r] {
                     continue;
@@ -499,7 +560,15 @@ impl DualQp {
         self.warm.extend_from_slice(&self.free);
         self.refine();
         self.acc[..n].fill(-0.0);
-        add_columns(self.avx2, &mut self.acc[..n], &self.hinv_gt_t, &self.lam, 0..m);
+        let lam = &self.lam;
+        if skip {
+            let nonzero = (0..m).filter(|&c| lam[c] != 0.0);
+            add_columns(self.avx2, &mut self.acc[..n], &self.hinv_gt_t, lam, nonzero, &self.no_start);
+        }
+        if !skip || self.acc[..n].contains(&0.0) {
+            self.acc[..n].fill(-0.0);
+            add_columns(self.avx2, &mut self.acc[..n], &self.hinv_gt_t, lam, 0..m, &self.no_start);
+        }
         for i in 0..n {
             self.u[i] = self.u0[i] - self.acc[i];
         }
@@ -508,7 +577,9 @@ impl DualQp {
         // the largest |h|).
         let htol = FEASIBILITY_TOL * h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         self.acc[..m].fill(-0.0);
-        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u, 0..n);
+        let skip_u = skip && self.u.iter().all(|v| v.is_finite());
+        let start = if skip_u { &self.gt_start } else { &self.no_start };
+        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
         for r in 0..m {
             if self.acc[r] > h[r] + htol {
                 return Err(QpError::Infeasible);

@@ -133,3 +133,68 @@ fn a_hessian_that_is_not_positive_definite_is_refused() {
     let h = [1.0, 0.0, 0.0, -1.0];
     assert_eq!(DualQp::new(&h, 2, &[1.0, 0.0], 1).unwrap_err(), QpError::NotPositiveDefinite);
 }
+
+/// The solver's shortcuts (`DualQp::with_shortcuts`: the warm start's
+/// factor kept from the last call, G's leading zeros and the zero
+/// multipliers skipped in the sums over the rows) give the same answer to
+/// the bit as the plain solve: on sequences of drifting problems shaped
+/// like the MPC's (a row of block k does not depend on the variables of
+/// later blocks, so G's columns start with zeros), warm-started call after
+/// call, with resets, a clone in the middle, and problems whose sums are
+/// exact zeros (f = 0, bounds of either zero), infeasible ones among them.
+#[test]
+fn the_shortcuts_give_the_plain_answer_to_the_bit() {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let (mut answers, mut refused, mut warm) = (0, 0, 0);
+    for trial in 0..60 {
+        let n = 2 + trial % 7;
+        let per_block = 2 + trial % 3;
+        let m = n * per_block;
+        let (h, mut g, f0, b0) = random_problem(&mut rng, n, m);
+        for r in 0..m {
+            for c in r / per_block + 1..n {
+                g[r * n + c] = 0.0;
+            }
+        }
+        let plain = DualQp::new(&h, n, &g, m).unwrap().with_shortcuts(false);
+        let mut fast = DualQp::new(&h, n, &g, m).unwrap();
+        let mut plain = plain;
+        let (df, db): (Vec<f64>, Vec<f64>) =
+            ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
+        for step in 0..40 {
+            let t = 0.15 * step as f64;
+            let mut f: Vec<f64> = (0..n).map(|i| f0[i] + t * df[i]).collect();
+            let mut b: Vec<f64> = (0..m).map(|r| b0[r].abs() + 0.1 + 0.3 * (t * db[r]).sin()).collect();
+            match step % 13 {
+                // Exact zeros: u0 = 0, d = h, bounds of either zero.
+                5 => {
+                    f.fill(0.0);
+                    b.iter_mut().enumerate().for_each(|(r, v)| *v = if r % 2 == 0 { -0.0 } else { v.abs() });
+                }
+                9 => {
+                    fast.reset();
+                    plain.reset();
+                }
+                11 => fast = fast.clone(),
+                _ => {}
+            }
+            match (fast.solve(&f, &b).map(bits), plain.solve(&f, &b).map(bits)) {
+                (Ok(a), Ok(p)) => {
+                    assert_eq!(a, p, "trial {trial} step {step}: the answer");
+                    assert_eq!(bits(fast.multipliers()), bits(plain.multipliers()), "trial {trial} step {step}");
+                    answers += 1;
+                    warm += (fast.active() > 0) as usize;
+                }
+                (Err(a), Err(p)) => {
+                    assert_eq!(a, p);
+                    refused += 1;
+                }
+                (a, p) => panic!("trial {trial} step {step}: {a:?} vs {p:?}"),
+            }
+            assert_eq!(fast.active(), plain.active(), "trial {trial} step {step}: the warm start");
+        }
+    }
+    // Both kinds, and warm starts with active rows.
+    assert!(answers > 1000 && refused > 50 && warm > 500, "{answers} {refused} {warm}");
+}
