@@ -89,7 +89,12 @@ fn axes_motion(s: &States, u: &Inputs) -> ([[f64; 3]; 3], [[f64; 3]; 3]) {
 /// Whether `s` solves on `model` with no limit broken (allocation-free):
 /// `limits::check`'s answer, by [`clear_limits`] (no arc tangents).
 pub fn clear(model: &Platform, ws: &mut Workspace, s: &Sample) -> bool {
-    substructure::solve(model, ws, s).is_ok() && clear_limits(model, &Bends::new(model), &s.x, ws.solution())
+    clear_by(model, &Bends::new(model), ws, s)
+}
+
+/// [`clear`] with `model`'s [`Bends`] given (built once by the caller).
+fn clear_by(model: &Platform, bends: &Bends, ws: &mut Workspace, s: &Sample) -> bool {
+    substructure::solve(model, ws, s).is_ok() && clear_limits(model, bends, &s.x, ws.solution())
 }
 
 /// [`clear`] of an emitted sample `s` on `model` (the model itself, flag
@@ -101,15 +106,16 @@ pub fn clear(model: &Platform, ws: &mut Workspace, s: &Sample) -> bool {
 /// solution to the bit, tested), so only what differs is checked: the limb
 /// lengths against `model`'s stroke (the solve's one check that depends on
 /// it) and `model`'s limits ([`clear_limits`]). The same answer as
-/// [`clear`], without a second solve of the sample.
-pub fn emitted_clear(model: &Platform, ws: &mut Workspace, tw: &TailWorkspace, s: &Sample) -> bool {
+/// [`clear`], without a second solve of the sample. `bends` are
+/// `Bends::new(model)`, built once by the caller (not per step).
+pub fn emitted_clear(model: &Platform, bends: &Bends, ws: &mut Workspace, tw: &TailWorkspace, s: &Sample) -> bool {
     let bits = |s: &Sample| (s.x.map(f64::to_bits), s.xd.map(f64::to_bits), s.xdd.map(f64::to_bits));
     match tw.first_clear() {
         Some((first, sol)) if bits(first) == bits(s) => {
             let in_stroke = model.stroke().is_none_or(|st| sol.d.iter().all(|d| (st.min..=st.max).contains(d)));
-            in_stroke && clear_limits(model, &Bends::new(model), &s.x, sol)
+            in_stroke && clear_limits(model, bends, &s.x, sol)
         }
-        _ => clear(model, ws, s),
+        _ => clear_by(model, bends, ws, s),
     }
 }
 

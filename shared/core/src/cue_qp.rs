@@ -57,6 +57,8 @@ pub struct DualQp {
     m: usize,
     /// H^-1 (n x n, row-major).
     hinv: Vec<f64>,
+    /// (H^-1)^T (n x n, row-major), for H^-1 f by [`add_columns`].
+    hinv_t: Vec<f64>,
     /// H^-1 G^T (n x m, row-major).
     hinv_gt: Vec<f64>,
     /// M = G H^-1 G^T (m x m, row-major).
@@ -92,10 +94,18 @@ pub struct DualQp {
     /// them and a shrunk one keeps those before the first row removed).
     chol: Vec<f64>,
     factored: usize,
+    /// The forward substitution L y = -d_F of [`Self::free_solve`]: its
+    /// first `forward` rows are the current free set's in this solve.
+    fwd: Vec<f64>,
+    forward: usize,
     /// Rows found dependent on the free set in this solve (not tried again).
     skip: Vec<bool>,
     /// Whether a row is in the free set.
     in_free: Vec<bool>,
+    /// The dual gradient of the rows that may enter ([`entering`]).
+    w: Vec<f64>,
+    /// The rows whose multiplier is not zero (room for m).
+    nonzero: Vec<usize>,
     /// Largest |M_ii|, the scale of the tolerances.
     scale: f64,
     /// Whether the CPU runs [`add_columns`]'s AVX2 build.
@@ -119,6 +129,7 @@ impl Clone for DualQp {
             n: self.n,
             m: self.m,
             hinv: self.hinv.clone(),
+            hinv_t: self.hinv_t.clone(),
             hinv_gt: self.hinv_gt.clone(),
             mm: self.mm.clone(),
             mt: self.mt.clone(),
@@ -136,8 +147,12 @@ impl Clone for DualQp {
             z: self.z.clone(),
             chol: self.chol.clone(),
             factored: self.factored,
+            fwd: self.fwd.clone(),
+            forward: self.forward,
             skip: self.skip.clone(),
             in_free: self.in_free.clone(),
+            w: self.w.clone(),
+            nonzero: with_room(&self.nonzero),
             scale: self.scale,
             avx2: self.avx2,
             shortcuts: self.shortcuts,
@@ -179,13 +194,23 @@ fn cholesky(
 
 /// Solves L L^T x = b in place (L from [`cholesky`], k x k of stride `stride`).
 fn chol_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
-    for i in 0..k {
+    forward_solve(l, stride, 0, k, x);
+    back_solve(l, stride, k, x);
+}
+
+/// Rows `from..k` of L y = b in place (rows `..from` of `x` already y's).
+fn forward_solve(l: &[f64], stride: usize, from: usize, k: usize, x: &mut [f64]) {
+    for i in from..k {
         let mut s = x[i];
         for p in 0..i {
             s -= l[i * stride + p] * x[p];
         }
         x[i] = s / l[i * stride + i];
     }
+}
+
+/// L^T x = y in place.
+fn back_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
     for i in (0..k).rev() {
         let mut s = x[i];
         for p in i + 1..k {
@@ -202,34 +227,156 @@ fn chol_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
 /// its bits). `start[c]` 0 gives every term; a larger one skips terms
 /// whose entry a[c * m + r] is an exact zero (see [`DualQp::solve`] for
 /// when that keeps the sum's bits). With `avx2`, the AVX2 build (four rows
-/// per instruction; no FMA, so the same operations and bits).
-fn add_columns(avx2: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>, start: &[usize]) {
+/// per instruction; no FMA, so the same operations and bits); with
+/// `tiled`, [`add_tiles`] (the same bits), else one column at a time.
+fn add_columns(
+    avx2: bool,
+    tiled: bool,
+    acc: &mut [f64],
+    a: &[f64],
+    x: &[f64],
+    cols: impl Iterator<Item = usize> + Clone,
+    start: &[usize],
+) {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: `avx2` is true only where the CPU has AVX2
         // (`Simd::detect()`, in `DualQp::new`: AVX2 or portable).
-        return unsafe { add_columns_avx2(acc, a, x, cols, start) };
+        return unsafe { add_columns_avx2(tiled, acc, a, x, cols, start) };
     }
     let _ = avx2;
-    add_columns_lanes(acc, a, x, cols, start);
+    add_columns_lanes(tiled, acc, a, x, cols, start);
 }
 
 /// [`add_columns_lanes`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn add_columns_avx2(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>, start: &[usize]) {
-    add_columns_lanes(acc, a, x, cols, start);
+fn add_columns_avx2(
+    tiled: bool,
+    acc: &mut [f64],
+    a: &[f64],
+    x: &[f64],
+    cols: impl Iterator<Item = usize> + Clone,
+    start: &[usize],
+) {
+    add_columns_lanes(tiled, acc, a, x, cols, start);
 }
 
 /// The loops of [`add_columns`].
 #[inline(always)]
-fn add_columns_lanes(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>, start: &[usize]) {
+fn add_columns_lanes(
+    tiled: bool,
+    acc: &mut [f64],
+    a: &[f64],
+    x: &[f64],
+    cols: impl Iterator<Item = usize> + Clone,
+    start: &[usize],
+) {
+    if tiled {
+        return add_tiles(acc, a, x, cols, start);
+    }
     let m = acc.len();
     for c in cols {
         let (col, xc, from) = (&a[c * m..(c + 1) * m], x[c], start[c].min(m));
         for (s, &v) in acc[from..].iter_mut().zip(&col[from..]) {
             *s += v * xc;
         }
+    }
+}
+
+/// Rows of [`add_columns`] summed together in registers (four AVX2 ones),
+/// then in fours (one) for the rows left.
+const TILE: usize = 16;
+const SMALL_TILE: usize = 4;
+
+/// [`add_columns`] with the rows in tiles of [`TILE`], then [`SMALL_TILE`],
+/// whose sums stay in registers over the columns (each row's terms in
+/// column order, as one column at a time adds them: the same bits), a
+/// column skipped in a tile wholly before its `start` and taken in full in
+/// a tile it starts in (the terms before `start` are the plain sum's); the
+/// last rows (fewer than a small tile) one column at a time.
+#[inline(always)]
+fn add_tiles(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize> + Clone, start: &[usize]) {
+    let m = acc.len();
+    let big = m - m % TILE;
+    let small = m - m % SMALL_TILE;
+    add_tiles_of::<TILE>(&mut acc[..big], 0, m, a, x, cols.clone(), start);
+    add_tiles_of::<SMALL_TILE>(&mut acc[big..small], big, m, a, x, cols.clone(), start);
+    let rest = &mut acc[small..];
+    for c in cols {
+        let (col, xc, from) = (&a[c * m..(c + 1) * m], x[c], start[c].clamp(small, m));
+        for (s, &v) in rest[from - small..].iter_mut().zip(&col[from..]) {
+            *s += v * xc;
+        }
+    }
+}
+
+/// The tiles of `T` rows of [`add_tiles`]: `acc` holds rows `r0..` (a
+/// whole number of tiles) of the sums over columns of stride `m`.
+#[inline(always)]
+fn add_tiles_of<const T: usize>(
+    acc: &mut [f64],
+    r0: usize,
+    m: usize,
+    a: &[f64],
+    x: &[f64],
+    cols: impl Iterator<Item = usize> + Clone,
+    start: &[usize],
+) {
+    for (t, tile) in acc.chunks_exact_mut(T).enumerate() {
+        let r = r0 + t * T;
+        let mut sum: [f64; T] = (&*tile).try_into().expect("a tile");
+        for c in cols.clone() {
+            if start[c] >= r + T {
+                continue;
+            }
+            let (col, xc): (&[f64; T], f64) = (a[c * m + r..][..T].try_into().expect("a tile"), x[c]);
+            for (s, &v) in sum.iter_mut().zip(col) {
+                *s += v * xc;
+            }
+        }
+        tile.copy_from_slice(&sum);
+    }
+}
+
+/// The row that enters the free set: the first r with `out(r)` false whose
+/// dual gradient d_r + acc_r is the least, when that is below -`tol`. One
+/// row at a time, or (`fast`) the gradients into `w` (+inf where `out`),
+/// their least in four lanes (a minimum is exact in any order; a NaN never
+/// replaces a value, as it never compares below one), then the first row
+/// that has it: the same row.
+fn entering(fast: bool, d: &[f64], acc: &[f64], out: impl Fn(usize) -> bool, tol: f64, w: &mut [f64]) -> Option<usize> {
+    let m = acc.len();
+    if !fast {
+        let mut best = (None, -tol);
+        for r in 0..m {
+            if out(r) {
+                continue;
+            }
+            let w = d[r] + acc[r];
+            if w < best.1 {
+                best = (Some(r), w);
+            }
+        }
+        return best.0;
+    }
+    let w = &mut w[..m];
+    for (r, w) in w.iter_mut().enumerate() {
+        *w = if out(r) { f64::INFINITY } else { d[r] + acc[r] };
+    }
+    let less = |a: f64, b: f64| if b < a { b } else { a };
+    let mut lanes = [f64::INFINITY; 4];
+    let mut chunks = w.chunks_exact(4);
+    for c in &mut chunks {
+        for (l, &v) in lanes.iter_mut().zip(c) {
+            *l = less(*l, v);
+        }
+    }
+    let least = chunks.remainder().iter().chain(&lanes).fold(f64::INFINITY, |a, &v| less(a, v));
+    if least < -tol {
+        w.iter().position(|&v| v == least)
+    } else {
+        None
     }
 }
 
@@ -288,6 +435,7 @@ impl DualQp {
         Ok(Self {
             n,
             m,
+            hinv_t: transpose(&hinv, n, n),
             hinv,
             mt: transpose(&mm, m, m),
             gt: transpose(g, m, n),
@@ -306,8 +454,12 @@ impl DualQp {
             z: vec![0.0; m],
             chol: vec![0.0; m * m],
             factored: 0,
+            fwd: vec![0.0; m],
+            forward: 0,
             skip: vec![false; m],
             in_free: vec![false; m],
+            w: vec![0.0; m],
+            nonzero: Vec::with_capacity(m),
             scale,
             avx2: Simd::detect() != Simd::Portable,
             shortcuts: true,
@@ -318,10 +470,19 @@ impl DualQp {
     /// The same QP with [`Self::solve`]'s shortcuts on (the default) or
     /// off: the factor of the warm start kept from the last call, the
     /// sums over the rows without G's leading zeros and H^-1 G^T lambda
-    /// over the rows whose multiplier is not zero. Each gives the same
+    /// over the rows whose multiplier is not zero, the sums over the rows
+    /// in tiles held in registers ([`add_tiles`]). Each gives the same
     /// answer to the bit (the tests compare both).
     pub fn with_shortcuts(mut self, on: bool) -> Self {
         self.shortcuts = on;
+        self
+    }
+
+    /// The same QP with its sums over the rows on `simd`'s build: AVX2 for
+    /// [`Simd::Avx2`] and [`Simd::Avx512`] where this CPU has it, else the
+    /// portable one (the same bits; for the tests).
+    pub fn with_simd(mut self, simd: Simd) -> Self {
+        self.avx2 = simd != Simd::Portable && Simd::Avx2.available();
         self
     }
 
@@ -353,15 +514,29 @@ impl DualQp {
 
     /// Solves M_FF z_F = -d_F for the current free set into `self.z[..k]`;
     /// false when M_FF is not positive definite (dependent rows).
+    ///
+    /// With the shortcuts the forward substitution's first rows are kept
+    /// from the last call ([`Self::forward`]): y_i depends only on the
+    /// factor's rows up to i and d of the free set's rows up to i, which
+    /// a call keeps where it keeps the factor's rows (and d within a
+    /// solve), so only the rows after them are substituted: the same
+    /// operations on the same values as substituting all, the same bits.
     fn free_solve(&mut self) -> bool {
         let k = self.free.len();
+        if !self.shortcuts {
+            self.forward = 0;
+        }
         if !self.factor() {
             return false;
         }
-        for (i, &r) in self.free.iter().enumerate() {
-            self.z[i] = -self.d[r];
+        let from = self.forward.min(k);
+        for i in from..k {
+            self.fwd[i] = -self.d[self.free[i]];
         }
-        chol_solve(&self.chol, self.m, k, &mut self.z[..k]);
+        forward_solve(&self.chol, self.m, from, k, &mut self.fwd);
+        self.forward = k;
+        self.z[..k].copy_from_slice(&self.fwd[..k]);
+        back_solve(&self.chol, self.m, k, &mut self.z[..k]);
         true
     }
 
@@ -371,6 +546,8 @@ impl DualQp {
         let (m, free, mm) = (self.m, &self.free, &self.mm);
         let k = free.len();
         let from = self.factored.min(k);
+        // The forward substitution's rows past the factor's kept ones are stale.
+        self.forward = self.forward.min(from);
         match cholesky(|i, j| mm[free[i] * m + free[j]], from, k, &mut self.chol, m, 0.5 * REGULARIZATION * self.scale)
         {
             Ok(()) => {
@@ -433,17 +610,26 @@ impl DualQp {
     /// (d and u; G u is only compared, where -0 = +0).
     pub fn solve(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
         let (n, m) = (self.n, self.m);
-        for i in 0..n {
-            self.u0[i] = -(0..n).map(|p| self.hinv[i * n + p] * f[p]).sum::<f64>();
+        if self.shortcuts {
+            // Each row's sum over p in order from -0.0, as `sum` adds it.
+            self.acc[..n].fill(-0.0);
+            add_columns(self.avx2, true, &mut self.acc[..n], &self.hinv_t, f, 0..n, &self.no_start);
+            for i in 0..n {
+                self.u0[i] = -self.acc[i];
+            }
+        } else {
+            for i in 0..n {
+                self.u0[i] = -(0..n).map(|p| self.hinv[i * n + p] * f[p]).sum::<f64>();
+            }
         }
         let skip = self.shortcuts && self.finite;
         let skip_d = skip && self.u0.iter().all(|v| v.is_finite());
         let start = if skip_d { &self.gt_start } else { &self.no_start };
         self.acc[..m].fill(-0.0);
-        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u0, 0..n, start);
+        add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, start);
         if skip_d && self.acc[..m].contains(&0.0) {
             self.acc[..m].fill(-0.0);
-            add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u0, 0..n, &self.no_start);
+            add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, &self.no_start);
         }
         for r in 0..m {
             self.d[r] = h[r] - self.acc[r];
@@ -453,6 +639,8 @@ impl DualQp {
         self.skip.fill(false);
         self.lam.fill(0.0);
         self.free.clear();
+        // d is new: no forward substitution kept.
+        self.forward = 0;
         // With the shortcuts the first `factored` rows of the factor are
         // those of the warm start (the last call's free set, factored by
         // its `refine`; `reset` and a refused call leave no warm start).
@@ -478,35 +666,34 @@ impl DualQp {
         // end active (at most n independent ones); more means no answer.
         for _ in 0..MAX_ROUNDS_PER_VARIABLE * self.n + 10 {
             // The dual gradient w = M lambda + d; the most negative outside F enters.
-            let mut best = (usize::MAX, -tol);
             self.acc[..m].fill(-0.0);
-            add_columns(self.avx2, &mut self.acc[..m], &self.mt, &self.lam, self.free.iter().copied(), &self.no_start);
-            for r in 0..m {
-                if self.skip[r] || self.in_free[r] {
-                    continue;
-                }
-                let w = self.d[r] + self.acc[r];
-                if w < best.1 {
-                    best = (r, w);
-                }
-            }
-            if best.0 == usize::MAX {
+            add_columns(
+                self.avx2,
+                self.shortcuts,
+                &mut self.acc[..m],
+                &self.mt,
+                &self.lam,
+                self.free.iter().copied(),
+                &self.no_start,
+            );
+            let out = |r: usize| self.skip[r] | self.in_free[r];
+            let Some(enter) = entering(self.shortcuts, &self.d, &self.acc[..m], out, tol, &mut self.w) else {
                 ok = true;
                 break;
-            }
-            self.free.push(best.0);
-            self.in_free[best.0] = true;
+            };
+            self.free.push(enter);
+            self.in_free[enter] = true;
             // Inner loop: keep the multipliers non-negative.
             let mut inner_ok = false;
             for _ in 0..m + 1 {
                 if !self.free_solve() {
                     // Dependent on the free set (rounding at a degenerate
                     // vertex): drop it; the primal check below decides.
-                    if let Some(pos) = self.free.iter().position(|&r| r == best.0) {
+                    if let Some(pos) = self.free.iter().position(|&r| r == enter) {
                         self.free.remove(pos);
                         self.factored = self.factored.min(pos);
-                        self.in_free[best.0] = false;
-                        self.skip[best.0] = true;
+                        self.in_free[enter] = false;
+                        self.skip[enter] = true;
                         inner_ok = self.free_solve();
                         if inner_ok {
                             for (i, &r) in self.free.iter().enumerate() {
@@ -562,12 +749,16 @@ impl DualQp {
         self.acc[..n].fill(-0.0);
         let lam = &self.lam;
         if skip {
-            let nonzero = (0..m).filter(|&c| lam[c] != 0.0);
-            add_columns(self.avx2, &mut self.acc[..n], &self.hinv_gt_t, lam, nonzero, &self.no_start);
+            // The rows of nonzero multipliers, in order, listed once (the
+            // tiles run over them several times).
+            self.nonzero.clear();
+            self.nonzero.extend((0..m).filter(|&c| lam[c] != 0.0));
+            let nonzero = self.nonzero.iter().copied();
+            add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, nonzero, &self.no_start);
         }
         if !skip || self.acc[..n].contains(&0.0) {
             self.acc[..n].fill(-0.0);
-            add_columns(self.avx2, &mut self.acc[..n], &self.hinv_gt_t, lam, 0..m, &self.no_start);
+            add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, 0..m, &self.no_start);
         }
         for i in 0..n {
             self.u[i] = self.u0[i] - self.acc[i];
@@ -579,7 +770,7 @@ impl DualQp {
         self.acc[..m].fill(-0.0);
         let skip_u = skip && self.u.iter().all(|v| v.is_finite());
         let start = if skip_u { &self.gt_start } else { &self.no_start };
-        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
+        add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
         for r in 0..m {
             if self.acc[r] > h[r] + htol {
                 return Err(QpError::Infeasible);

@@ -47,7 +47,7 @@ pub struct Bends([Option<f64>; 2]);
 
 impl Bends {
     /// Those of `model`'s limits, by [`sin_cos3`] (one call for both, a
-    /// tenth of the library's two; built per check of an emitted sample):
+    /// tenth of the library's two; built once per workspace):
     /// within an ulp of the library's, far inside [`UNSURE`], so the answer
     /// of [`clear_limits`] is the same.
     pub fn new(model: &Platform) -> Self {

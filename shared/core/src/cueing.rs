@@ -40,7 +40,7 @@ use crate::cue_backup::{axes_sample, emitted_clear, Backup, Inputs, States};
 use crate::cue_envelope::{self, Envelope, HeadFrame};
 use crate::cue_mpc::{AxisBounds, AxisMpc, AxisWeights, Plan, Track};
 use crate::cue_preview::{Preview, PreviewBlocks};
-use crate::cue_tail::TailWorkspace;
+use crate::cue_tail::{Bends, TailWorkspace};
 use crate::limits;
 use crate::maneuver::{VehicleMotion, VehicleSample, VEHICLE_COLUMNS};
 use crate::platform::Platform;
@@ -201,6 +201,8 @@ struct Mpc {
     tight: Platform,
     tws: TailWorkspace,
     model: Platform,
+    /// The model's largest bends, for the check of each cued sample.
+    bends: Bends,
     ws: Workspace,
 }
 
@@ -388,6 +390,7 @@ impl Mpc {
             tws: TailWorkspace::new(&tight),
             tight,
             ws: Workspace::new(model),
+            bends: Bends::new(model),
             model: model.clone(),
         })
     }
@@ -613,7 +616,7 @@ impl CueWorkspace {
         }
         let sample = axes_sample(&self.frame, t, &states, &inputs);
         // Solved and checked on the model itself (the plan's own solve reused).
-        if !emitted_clear(&m.model, &mut m.ws, &m.tws, &sample) {
+        if !emitted_clear(&m.model, &m.bends, &mut m.ws, &m.tws, &sample) {
             flags |= CueFlags::BREACH;
         }
         m.axes.iter_mut().for_each(AxisMpc::advance);

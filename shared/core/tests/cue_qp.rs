@@ -6,6 +6,7 @@ mod common;
 
 use common::Rng;
 use sgp_core::cue_qp::{DualQp, QpError};
+use sgp_core::lanes::Simd;
 
 /// Solves the dense system a x = b (Gaussian elimination with partial
 /// pivoting); None when singular.
@@ -141,7 +142,8 @@ fn a_hessian_that_is_not_positive_definite_is_refused() {
 /// like the MPC's (a row of block k does not depend on the variables of
 /// later blocks, so G's columns start with zeros), warm-started call after
 /// call, with resets, a clone in the middle, and problems whose sums are
-/// exact zeros (f = 0, bounds of either zero), infeasible ones among them.
+/// exact zeros (f = 0, bounds of either zero), infeasible ones among them;
+/// the plain solve on the portable build, the shortcuts on both.
 #[test]
 fn the_shortcuts_give_the_plain_answer_to_the_bit() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
@@ -157,9 +159,11 @@ fn the_shortcuts_give_the_plain_answer_to_the_bit() {
                 g[r * n + c] = 0.0;
             }
         }
-        let plain = DualQp::new(&h, n, &g, m).unwrap().with_shortcuts(false);
-        let mut fast = DualQp::new(&h, n, &g, m).unwrap();
-        let mut plain = plain;
+        // The plain solve on the portable build against the shortcuts on
+        // the AVX2 build (where the CPU has it) and on the portable one.
+        let simd = if trial % 2 == 0 { Simd::Avx2 } else { Simd::Portable };
+        let mut plain = DualQp::new(&h, n, &g, m).unwrap().with_shortcuts(false).with_simd(Simd::Portable);
+        let mut fast = DualQp::new(&h, n, &g, m).unwrap().with_simd(simd);
         let (df, db): (Vec<f64>, Vec<f64>) =
             ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
         for step in 0..40 {

@@ -378,7 +378,11 @@ fn the_emitted_check_reusing_the_plans_solve_answers_as_solving_it() {
             for (which, m) in [&model, &strict].into_iter().enumerate() {
                 for e in [emitted, other] {
                     let want = clear(m, &mut ws, &e);
-                    assert_eq!(emitted_clear(m, &mut ws, &tw, &e), want, "{name} case {case}, model {which}");
+                    assert_eq!(
+                        emitted_clear(m, &Bends::new(m), &mut ws, &tw, &e),
+                        want,
+                        "{name} case {case}, model {which}"
+                    );
                     if reused && e == emitted {
                         seen[2 * which + usize::from(want)] += 1;
                     }
