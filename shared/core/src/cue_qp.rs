@@ -220,6 +220,10 @@ fn back_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
     }
 }
 
+/// The columns a sum over the rows takes, in order (run over once per tile).
+trait Cols: Iterator<Item = usize> + Clone {}
+impl<I: Iterator<Item = usize> + Clone> Cols for I {}
+
 /// `acc[r] += a[c * m + r] * x[c]` for every r from `start[c]` on, over c
 /// in `cols` in order (a: row-major, stride m = acc.len()): the sums of a
 /// matrix-vector product term by term in the order `Iterator::sum` adds
@@ -229,15 +233,7 @@ fn back_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
 /// when that keeps the sum's bits). With `avx2`, the AVX2 build (four rows
 /// per instruction; no FMA, so the same operations and bits); with
 /// `tiled`, [`add_tiles`] (the same bits), else one column at a time.
-fn add_columns(
-    avx2: bool,
-    tiled: bool,
-    acc: &mut [f64],
-    a: &[f64],
-    x: &[f64],
-    cols: impl Iterator<Item = usize> + Clone,
-    start: &[usize],
-) {
+fn add_columns(avx2: bool, tiled: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: `avx2` is true only where the CPU has AVX2
@@ -251,27 +247,13 @@ fn add_columns(
 /// [`add_columns_lanes`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn add_columns_avx2(
-    tiled: bool,
-    acc: &mut [f64],
-    a: &[f64],
-    x: &[f64],
-    cols: impl Iterator<Item = usize> + Clone,
-    start: &[usize],
-) {
+fn add_columns_avx2(tiled: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
     add_columns_lanes(tiled, acc, a, x, cols, start);
 }
 
 /// The loops of [`add_columns`].
 #[inline(always)]
-fn add_columns_lanes(
-    tiled: bool,
-    acc: &mut [f64],
-    a: &[f64],
-    x: &[f64],
-    cols: impl Iterator<Item = usize> + Clone,
-    start: &[usize],
-) {
+fn add_columns_lanes(tiled: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
     if tiled {
         return add_tiles(acc, a, x, cols, start);
     }
@@ -296,7 +278,7 @@ const SMALL_TILE: usize = 4;
 /// a tile it starts in (the terms before `start` are the plain sum's); the
 /// last rows (fewer than a small tile) one column at a time.
 #[inline(always)]
-fn add_tiles(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize> + Clone, start: &[usize]) {
+fn add_tiles(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
     let m = acc.len();
     let big = m - m % TILE;
     let small = m - m % SMALL_TILE;
@@ -320,7 +302,7 @@ fn add_tiles_of<const T: usize>(
     m: usize,
     a: &[f64],
     x: &[f64],
-    cols: impl Iterator<Item = usize> + Clone,
+    cols: impl Cols,
     start: &[usize],
 ) {
     for (t, tile) in acc.chunks_exact_mut(T).enumerate() {
