@@ -106,6 +106,8 @@ pub struct DualQp {
     w: Vec<f64>,
     /// The rows whose multiplier is not zero (room for m).
     nonzero: Vec<usize>,
+    /// Rows of the last active set the warm start dropped in the last call.
+    dropped: usize,
     /// Largest |M_ii|, the scale of the tolerances.
     scale: f64,
     /// Whether the CPU runs [`add_columns`]'s AVX2 build.
@@ -153,6 +155,7 @@ impl Clone for DualQp {
             in_free: self.in_free.clone(),
             w: self.w.clone(),
             nonzero: with_room(&self.nonzero),
+            dropped: self.dropped,
             scale: self.scale,
             avx2: self.avx2,
             shortcuts: self.shortcuts,
@@ -442,6 +445,7 @@ impl DualQp {
             in_free: vec![false; m],
             w: vec![0.0; m],
             nonzero: Vec::with_capacity(m),
+            dropped: 0,
             scale,
             avx2: Simd::detect() != Simd::Portable,
             shortcuts: true,
@@ -487,6 +491,18 @@ impl DualQp {
     /// Rows active (multiplier > 0) in the last answer.
     pub fn active(&self) -> usize {
         self.warm.len()
+    }
+
+    /// The rows active in the last answer, in the order they entered (the
+    /// next call's warm start; empty after a refusal or [`Self::reset`]).
+    pub fn active_rows(&self) -> &[usize] {
+        &self.warm
+    }
+
+    /// Rows of the last active set that the last call's warm start dropped
+    /// (their multipliers no longer positive, or dependent).
+    pub fn warm_dropped(&self) -> usize {
+        self.dropped
     }
 
     /// The multipliers of the last answer (one per row, >= 0).
@@ -630,17 +646,42 @@ impl DualQp {
             self.factored = 0;
         }
         self.in_free.fill(false);
-        // Warm start: the last active set, if its multipliers are all positive now.
+        // Warm start: the last active set without its rows whose multipliers
+        // are no longer positive (dropped, the rest solved again, until all
+        // are positive or none is left; a row dependent on those before it
+        // dropped too): a set of independent rows with positive multipliers,
+        // from which Lawson and Hanson's loop (Goldfarb and Idnani's dual
+        // method alike) reaches the unique optimum as from an empty one.
+        self.dropped = 0;
         if !self.warm.is_empty() {
             self.free.extend_from_slice(&self.warm);
-            if self.free_solve() && self.z[..self.free.len()].iter().all(|&v| v > 0.0) {
-                for (i, &r) in self.free.iter().enumerate() {
-                    self.lam[r] = self.z[i];
-                    self.in_free[r] = true;
+            while !self.free.is_empty() {
+                if !self.free_solve() {
+                    // Row `factored` is dependent on the rows before it.
+                    self.free.remove(self.factored);
+                    self.dropped += 1;
+                    continue;
                 }
-            } else {
-                self.free.clear();
-                self.factored = 0;
+                let k = self.free.len();
+                if self.z[..k].iter().all(|&v| v > 0.0) {
+                    for (i, &r) in self.free.iter().enumerate() {
+                        self.lam[r] = self.z[i];
+                        self.in_free[r] = true;
+                    }
+                    break;
+                }
+                let z = &self.z;
+                let (mut pos, mut first_out) = (0, usize::MAX);
+                self.free.retain(|_| {
+                    pos += 1;
+                    let keep = z[pos - 1] > 0.0;
+                    if !keep {
+                        first_out = first_out.min(pos - 1);
+                    }
+                    keep
+                });
+                self.dropped += k - self.free.len();
+                self.factored = self.factored.min(first_out);
             }
         }
         let mut ok = false;

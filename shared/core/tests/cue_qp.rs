@@ -5,7 +5,7 @@
 mod common;
 
 use common::Rng;
-use sgp_core::cue_qp::{DualQp, QpError};
+use sgp_core::cue_qp::{DualQp, QpError, FEASIBILITY_TOL};
 use sgp_core::lanes::Simd;
 
 /// Solves the dense system a x = b (Gaussian elimination with partial
@@ -83,6 +83,20 @@ fn random_problem(rng: &mut Rng, n: usize, m: usize) -> (Vec<f64>, Vec<f64>, Vec
     (h, g, f, b)
 }
 
+/// A random problem shaped like the MPC's: `per_block` rows per variable,
+/// a row of block k not depending on the variables of later blocks (G's
+/// columns start with zeros).
+fn mpc_shaped(rng: &mut Rng, n: usize, per_block: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let m = n * per_block;
+    let (h, mut g, f, b) = random_problem(rng, n, m);
+    for r in 0..m {
+        for c in r / per_block + 1..n {
+            g[r * n + c] = 0.0;
+        }
+    }
+    (h, g, f, b)
+}
+
 #[test]
 fn matches_the_enumeration_of_active_sets() {
     let mut rng = Rng(0x2545_f491_4f6c_dd1d);
@@ -153,12 +167,7 @@ fn the_shortcuts_give_the_plain_answer_to_the_bit() {
         let n = 2 + trial % 7;
         let per_block = 2 + trial % 3;
         let m = n * per_block;
-        let (h, mut g, f0, b0) = random_problem(&mut rng, n, m);
-        for r in 0..m {
-            for c in r / per_block + 1..n {
-                g[r * n + c] = 0.0;
-            }
-        }
+        let (h, g, f0, b0) = mpc_shaped(&mut rng, n, per_block);
         // The plain solve on the portable build against the shortcuts on
         // the AVX2 build (where the CPU has it) and on the portable one.
         let simd = if trial % 2 == 0 { Simd::Avx2 } else { Simd::Portable };
@@ -201,4 +210,76 @@ fn the_shortcuts_give_the_plain_answer_to_the_bit() {
     }
     // Both kinds, and warm starts with active rows.
     assert!(answers > 1000 && refused > 50 && warm > 500, "{answers} {refused} {warm}");
+}
+
+/// The warm start (the last active set without its rows whose multipliers
+/// are no longer positive) reaches the cold solve's optimum: on sequences of
+/// drifting MPC-shaped problems, call after call, the warm-started answer
+/// has the active set of a cold solve (a workspace reset before every
+/// call), and both refuse the same infeasible problems. The answers agree
+/// to 1e-12 of their size in nearly every call and to `FEASIBILITY_TOL` in
+/// all: the rest is the regularization's and the free set's order's
+/// rounding in ill-conditioned sets, the same with a warm start that kept
+/// every row (the first kind below) as with one that dropped rows (where the
+/// solver used to start cold: the second). The draw covers both kinds,
+/// drops that kept rows, and refusals.
+#[test]
+fn the_warm_start_reaches_the_cold_optimum() {
+    let mut rng = Rng(0x0bad_5eed_1234_5678);
+    // Per kind (kept all, dropped some, no warm start): answers, within 1e-12.
+    let (mut answers, mut close) = ([0usize; 3], [0usize; 3]);
+    let (mut refused, mut partial) = (0, 0);
+    let sorted = |v: &[usize]| {
+        let mut v = v.to_vec();
+        v.sort_unstable();
+        v
+    };
+    for trial in 0..80 {
+        let n = 2 + trial % 11;
+        let per_block = 2 + trial % 7;
+        let m = n * per_block;
+        let (h, g, f0, b0) = mpc_shaped(&mut rng, n, per_block);
+        let mut warm = DualQp::new(&h, n, &g, m).unwrap();
+        let mut cold = DualQp::new(&h, n, &g, m).unwrap();
+        let (df, db): (Vec<f64>, Vec<f64>) =
+            ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
+        for step in 0..60 {
+            let t = 0.2 * step as f64;
+            let f: Vec<f64> = (0..n).map(|i| f0[i] + t * df[i]).collect();
+            let b: Vec<f64> = (0..m).map(|r| b0[r].abs() + 0.1 + 0.4 * (t * db[r]).sin()).collect();
+            let had = warm.active();
+            cold.reset();
+            match (warm.solve(&f, &b).map(|u| u.to_vec()), cold.solve(&f, &b).map(|u| u.to_vec())) {
+                (Ok(a), Ok(c)) => {
+                    let at = format!("trial {trial} step {step}");
+                    assert_eq!(sorted(warm.active_rows()), sorted(cold.active_rows()), "{at}: the active set");
+                    let size = |v: &[f64]| v.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+                    let apart =
+                        |a: &[f64], c: &[f64]| a.iter().zip(c).fold(0.0f64, |s, (x, y)| s.max((x - y).abs())) / size(c);
+                    let (du, dl) = (apart(&a, &c), apart(warm.multipliers(), cold.multipliers()));
+                    assert!(du <= FEASIBILITY_TOL && dl <= FEASIBILITY_TOL, "{at}: {a:?} vs {c:?}");
+                    let kind = if warm.warm_dropped() > 0 {
+                        1
+                    } else if had > 0 {
+                        0
+                    } else {
+                        2
+                    };
+                    answers[kind] += 1;
+                    close[kind] += (du <= 1e-12 && dl <= 1e-12) as usize;
+                    partial += (warm.warm_dropped() > 0 && warm.active() > 0 && warm.warm_dropped() < had) as usize;
+                }
+                (Err(a), Err(c)) => {
+                    assert_eq!(a, c);
+                    refused += 1;
+                }
+                (a, c) => panic!("trial {trial} step {step}: {a:?} vs {c:?}"),
+            }
+        }
+    }
+    eprintln!("answers {answers:?}, within 1e-12 {close:?}, refused {refused}, partial drops {partial}");
+    for kind in 0..2 {
+        assert!(answers[kind] > 200 && close[kind] * 10 >= answers[kind] * 9, "{answers:?} {close:?}");
+    }
+    assert!(refused > 100 && partial > 100, "{refused} {partial}");
 }
