@@ -20,7 +20,10 @@
 //! gets one line per platform, rate (50, 100, 1000 Hz), algorithm and
 //! maneuver with a hash of the bits of every cued sample and its flags, so
 //! that a change meant to keep the outputs can be checked by `diff` of two
-//! builds' files.
+//! builds' files; with `SGP_CUE_SAMPLES=FILE` as well, FILE gets every cued
+//! sample (platform, rate, algorithm, maneuver, step, flags, then x, the
+//! pose, m and rad, to 17 digits), to count which samples two builds' files
+//! differ in and by how much.
 
 use std::hint::black_box;
 use std::io::Write;
@@ -44,7 +47,13 @@ fn hash(h: &mut u64, c: &CueSample) {
 }
 
 /// The dump of `SGP_CUE_DUMP` (see the module doc) for one platform.
-fn dump(out: &mut impl Write, name: &str, model: &Platform, algorithms: &[Algorithm]) {
+fn dump(
+    out: &mut impl Write,
+    mut samples: Option<&mut std::fs::File>,
+    name: &str,
+    model: &Platform,
+    algorithms: &[Algorithm],
+) {
     for rate in [50.0, 100.0, 1000.0] {
         for &algorithm in algorithms {
             let cue = model.cueing().with_algorithm(algorithm);
@@ -52,13 +61,20 @@ fn dump(out: &mut impl Write, name: &str, model: &Platform, algorithms: &[Algori
                 let motion = m.samples(model.gravity(), 1.0 / rate);
                 let mut cws = CueWorkspace::new(model, &cue, motion.dt).expect("workspace");
                 let (mut h, mut errors) = (0xcbf2_9ce4_8422_2325u64, 0);
-                for v in &motion.samples {
+                let (alg, steps) = (algorithm.name(), motion.samples.len());
+                for (i, v) in motion.samples.iter().enumerate() {
                     match cws.step(v) {
-                        Ok(c) => hash(&mut h, &c),
+                        Ok(c) => {
+                            hash(&mut h, &c);
+                            if let Some(f) = samples.as_mut() {
+                                let x = c.sample.x.map(|v| format!("{v:.17e}")).join(" ");
+                                writeln!(f, "{name} {rate} {alg} {} {i} {} {x}", m.name(), c.flags.0)
+                                    .expect("samples file");
+                            }
+                        }
                         Err(_) => errors += 1,
                     }
                 }
-                let (alg, steps) = (algorithm.name(), motion.samples.len());
                 writeln!(out, "{name} {rate} {alg} {} {steps} {errors} {h:016x}", m.name()).expect("dump file");
             }
         }
@@ -84,6 +100,7 @@ fn main() {
     let n_rounds =
         rounds_env.map_or(ROUNDS, |r| r.parse().ok().filter(|&n| n > 0).expect("SGP_CUE_ROUNDS: a count > 0"));
     let mut dump_file = std::env::var_os("SGP_CUE_DUMP").map(|p| std::fs::File::create(p).expect("dump file"));
+    let mut samples_file = std::env::var_os("SGP_CUE_SAMPLES").map(|p| std::fs::File::create(p).expect("samples file"));
     if dump_file.is_none() {
         println!(
             "{:10} {:10} {:9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9}",
@@ -94,7 +111,7 @@ fn main() {
         let text = std::fs::read_to_string(data.join(format!("{name}_limits.toml"))).expect("limits file");
         let model = parse_platform(&format!("{text}\n[home]\npose = {pose}\n"), name).expect("platform");
         if let Some(f) = dump_file.as_mut() {
-            dump(f, name, &model, &algorithms);
+            dump(f, samples_file.as_mut(), name, &model, &algorithms);
             continue;
         }
         for &algorithm in &algorithms {
