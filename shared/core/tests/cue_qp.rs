@@ -1,6 +1,8 @@
 //! The cueing MPC's QP solver (`sgp_core::cue_qp`) against an exact
 //! enumeration of active sets on small random problems: the same minimizer
-//! to rounding, the KKT conditions, and infeasible problems refused.
+//! to rounding, the KKT conditions, and infeasible problems refused; its
+//! shortcuts against the plain solve (to the bit), and its warm start
+//! against the cold solve (the same optimum).
 
 mod common;
 
