@@ -17,7 +17,8 @@
 //! solved by Lawson and Hanson's active-set algorithm (Solving Least Squares
 //! Problems, 1974, ch. 23; the same method as Goldfarb and Idnani's dual
 //! QP in its simplest form): finite, exact to rounding, and warm-started
-//! from the previous call's active set. The primal answer is
+//! from the previous call's active set (its rows whose multipliers are
+//! still positive). The primal answer is
 //! u = u0 - H^-1 G^T lambda. This is the model-predictive cueing's solver
 //! (`cue_mpc`); it allocates only in `new`.
 
