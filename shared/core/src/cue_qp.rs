@@ -17,7 +17,8 @@
 //! solved by Lawson and Hanson's active-set algorithm (Solving Least Squares
 //! Problems, 1974, ch. 23; the same method as Goldfarb and Idnani's dual
 //! QP in its simplest form): finite, exact to rounding, and warm-started
-//! from the previous call's active set. The primal answer is
+//! from the previous call's active set (its rows whose multipliers are
+//! still positive). The primal answer is
 //! u = u0 - H^-1 G^T lambda. This is the model-predictive cueing's solver
 //! (`cue_mpc`); it allocates only in `new`.
 
@@ -57,6 +58,8 @@ pub struct DualQp {
     m: usize,
     /// H^-1 (n x n, row-major).
     hinv: Vec<f64>,
+    /// (H^-1)^T (n x n, row-major), for H^-1 f by [`add_columns`].
+    hinv_t: Vec<f64>,
     /// H^-1 G^T (n x m, row-major).
     hinv_gt: Vec<f64>,
     /// M = G H^-1 G^T (m x m, row-major).
@@ -67,6 +70,12 @@ pub struct DualQp {
     mt: Vec<f64>,
     /// G^T (n x m, row-major), for the sums over the rows.
     gt: Vec<f64>,
+    /// Per column c of G (row c of `gt`): its first row with a nonzero
+    /// entry (m when none). The rows before it are exact zeros, whose
+    /// products the sums over the rows skip (see [`Self::solve`]).
+    gt_start: Vec<usize>,
+    /// Zeros (max(m, n)): every column from its first row, the plain sums.
+    no_start: Vec<usize>,
     /// (H^-1 G^T)^T (m x n, row-major), for the primal answer.
     hinv_gt_t: Vec<f64>,
     /// Per row: the running sums of the dual gradient, then of G u.
@@ -86,14 +95,30 @@ pub struct DualQp {
     /// them and a shrunk one keeps those before the first row removed).
     chol: Vec<f64>,
     factored: usize,
+    /// The forward substitution L y = -d_F of [`Self::free_solve`]: its
+    /// first `forward` rows are the current free set's in this solve.
+    fwd: Vec<f64>,
+    forward: usize,
     /// Rows found dependent on the free set in this solve (not tried again).
     skip: Vec<bool>,
     /// Whether a row is in the free set.
     in_free: Vec<bool>,
+    /// The dual gradient of the rows that may enter ([`entering`]).
+    w: Vec<f64>,
+    /// The rows whose multiplier is not zero (room for m).
+    nonzero: Vec<usize>,
+    /// Rows of the last active set the warm start dropped in the last call.
+    dropped: usize,
     /// Largest |M_ii|, the scale of the tolerances.
     scale: f64,
     /// Whether the CPU runs [`add_columns`]'s AVX2 build.
     avx2: bool,
+    /// Whether [`Self::solve`] takes its shortcuts (the same answer to the
+    /// bit: [`Self::with_shortcuts`]).
+    shortcuts: bool,
+    /// Whether G and H^-1 G^T are finite (a skipped term is then a zero
+    /// wherever the vector it multiplies is finite).
+    finite: bool,
 }
 
 impl Clone for DualQp {
@@ -107,10 +132,13 @@ impl Clone for DualQp {
             n: self.n,
             m: self.m,
             hinv: self.hinv.clone(),
+            hinv_t: self.hinv_t.clone(),
             hinv_gt: self.hinv_gt.clone(),
             mm: self.mm.clone(),
             mt: self.mt.clone(),
             gt: self.gt.clone(),
+            gt_start: self.gt_start.clone(),
+            no_start: self.no_start.clone(),
             hinv_gt_t: self.hinv_gt_t.clone(),
             acc: self.acc.clone(),
             free: with_room(&self.free),
@@ -122,10 +150,17 @@ impl Clone for DualQp {
             z: self.z.clone(),
             chol: self.chol.clone(),
             factored: self.factored,
+            fwd: self.fwd.clone(),
+            forward: self.forward,
             skip: self.skip.clone(),
             in_free: self.in_free.clone(),
+            w: self.w.clone(),
+            nonzero: with_room(&self.nonzero),
+            dropped: self.dropped,
             scale: self.scale,
             avx2: self.avx2,
+            shortcuts: self.shortcuts,
+            finite: self.finite,
         }
     }
 }
@@ -163,13 +198,23 @@ fn cholesky(
 
 /// Solves L L^T x = b in place (L from [`cholesky`], k x k of stride `stride`).
 fn chol_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
-    for i in 0..k {
+    forward_solve(l, stride, 0, k, x);
+    back_solve(l, stride, k, x);
+}
+
+/// Rows `from..k` of L y = b in place (rows `..from` of `x` already y's).
+fn forward_solve(l: &[f64], stride: usize, from: usize, k: usize, x: &mut [f64]) {
+    for i in from..k {
         let mut s = x[i];
         for p in 0..i {
             s -= l[i * stride + p] * x[p];
         }
         x[i] = s / l[i * stride + i];
     }
+}
+
+/// L^T x = y in place.
+fn back_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
     for i in (0..k).rev() {
         let mut s = x[i];
         for p in i + 1..k {
@@ -179,39 +224,145 @@ fn chol_solve(l: &[f64], stride: usize, k: usize, x: &mut [f64]) {
     }
 }
 
-/// `acc[r] += a[c * m + r] * x[c]` for every r, over c in `cols` in order
-/// (a: row-major, stride m = acc.len()): the sums of a matrix-vector
-/// product term by term in the order `Iterator::sum` adds them, with the
-/// rows side by side (they vectorize; each row's sum keeps its bits). With
-/// `avx2`, the AVX2 build (four rows per instruction; no FMA, so the same
-/// operations and bits).
-fn add_columns(avx2: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
+/// The columns a sum over the rows takes, in order (run over once per tile).
+trait Cols: Iterator<Item = usize> + Clone {}
+impl<I: Iterator<Item = usize> + Clone> Cols for I {}
+
+/// `acc[r] += a[c * m + r] * x[c]` for every r from `start[c]` on, over c
+/// in `cols` in order (a: row-major, stride m = acc.len()): the sums of a
+/// matrix-vector product term by term in the order `Iterator::sum` adds
+/// them, with the rows side by side (they vectorize; each row's sum keeps
+/// its bits). `start[c]` 0 gives every term; a larger one skips terms
+/// whose entry a[c * m + r] is an exact zero (see [`DualQp::solve`] for
+/// when that keeps the sum's bits). With `avx2`, the AVX2 build (four rows
+/// per instruction; no FMA, so the same operations and bits); with
+/// `tiled`, [`add_tiles`] (the same bits), else one column at a time.
+fn add_columns(avx2: bool, tiled: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: `avx2` is true only where the CPU has AVX2
         // (`Simd::detect()`, in `DualQp::new`: AVX2 or portable).
-        return unsafe { add_columns_avx2(acc, a, x, cols) };
+        return unsafe { add_columns_avx2(tiled, acc, a, x, cols, start) };
     }
     let _ = avx2;
-    add_columns_lanes(acc, a, x, cols);
+    add_columns_lanes(tiled, acc, a, x, cols, start);
 }
 
 /// [`add_columns_lanes`] compiled with AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn add_columns_avx2(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
-    add_columns_lanes(acc, a, x, cols);
+fn add_columns_avx2(tiled: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
+    add_columns_lanes(tiled, acc, a, x, cols, start);
 }
 
 /// The loops of [`add_columns`].
 #[inline(always)]
-fn add_columns_lanes(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Iterator<Item = usize>) {
+fn add_columns_lanes(tiled: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
+    if tiled {
+        return add_tiles(acc, a, x, cols, start);
+    }
     let m = acc.len();
     for c in cols {
-        let (col, xc) = (&a[c * m..(c + 1) * m], x[c]);
-        for (s, &v) in acc.iter_mut().zip(col) {
+        let (col, xc, from) = (&a[c * m..(c + 1) * m], x[c], start[c].min(m));
+        for (s, &v) in acc[from..].iter_mut().zip(&col[from..]) {
             *s += v * xc;
         }
+    }
+}
+
+/// Rows of [`add_columns`] summed together in registers (four AVX2 ones),
+/// then in fours (one) for the rows left.
+const TILE: usize = 16;
+const SMALL_TILE: usize = 4;
+
+/// [`add_columns`] with the rows in tiles of [`TILE`], then [`SMALL_TILE`],
+/// whose sums stay in registers over the columns (each row's terms in
+/// column order, as one column at a time adds them: the same bits), a
+/// column skipped in a tile wholly before its `start` and taken in full in
+/// a tile it starts in (the terms before `start` are the plain sum's); the
+/// last rows (fewer than a small tile) one column at a time.
+#[inline(always)]
+fn add_tiles(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
+    let m = acc.len();
+    let big = m - m % TILE;
+    let small = m - m % SMALL_TILE;
+    add_tiles_of::<TILE>(&mut acc[..big], 0, m, a, x, cols.clone(), start);
+    add_tiles_of::<SMALL_TILE>(&mut acc[big..small], big, m, a, x, cols.clone(), start);
+    let rest = &mut acc[small..];
+    for c in cols {
+        let (col, xc, from) = (&a[c * m..(c + 1) * m], x[c], start[c].clamp(small, m));
+        for (s, &v) in rest[from - small..].iter_mut().zip(&col[from..]) {
+            *s += v * xc;
+        }
+    }
+}
+
+/// The tiles of `T` rows of [`add_tiles`]: `acc` holds rows `r0..` (a
+/// whole number of tiles) of the sums over columns of stride `m`.
+#[inline(always)]
+fn add_tiles_of<const T: usize>(
+    acc: &mut [f64],
+    r0: usize,
+    m: usize,
+    a: &[f64],
+    x: &[f64],
+    cols: impl Cols,
+    start: &[usize],
+) {
+    for (t, tile) in acc.chunks_exact_mut(T).enumerate() {
+        let r = r0 + t * T;
+        let mut sum: [f64; T] = (&*tile).try_into().expect("a tile");
+        for c in cols.clone() {
+            if start[c] >= r + T {
+                continue;
+            }
+            let (col, xc): (&[f64; T], f64) = (a[c * m + r..][..T].try_into().expect("a tile"), x[c]);
+            for (s, &v) in sum.iter_mut().zip(col) {
+                *s += v * xc;
+            }
+        }
+        tile.copy_from_slice(&sum);
+    }
+}
+
+/// The row that enters the free set: the first r with `out(r)` false whose
+/// dual gradient d_r + acc_r is the least, when that is below -`tol`. One
+/// row at a time, or (`fast`) the gradients into `w` (+inf where `out`),
+/// their least in four lanes (a minimum is exact in any order; a NaN never
+/// replaces a value, as it never compares below one), then the first row
+/// that has it: the same row.
+fn entering(fast: bool, d: &[f64], acc: &[f64], out: impl Fn(usize) -> bool, tol: f64, w: &mut [f64]) -> Option<usize> {
+    let m = acc.len();
+    if !fast {
+        let mut best = (None, -tol);
+        for r in 0..m {
+            if out(r) {
+                continue;
+            }
+            let w = d[r] + acc[r];
+            if w < best.1 {
+                best = (Some(r), w);
+            }
+        }
+        return best.0;
+    }
+    let w = &mut w[..m];
+    for (r, w) in w.iter_mut().enumerate() {
+        *w = if out(r) { f64::INFINITY } else { d[r] + acc[r] };
+    }
+    let less = |a: f64, b: f64| if b < a { b } else { a };
+    let mut lanes = [f64::INFINITY; 4];
+    let mut chunks = w.chunks_exact(4);
+    for c in &mut chunks {
+        for (l, &v) in lanes.iter_mut().zip(c) {
+            *l = less(*l, v);
+        }
+    }
+    let least = chunks.remainder().iter().chain(&lanes).fold(f64::INFINITY, |a, &v| less(a, v));
+    if least < -tol {
+        w.iter().position(|&v| v == least)
+    } else {
+        None
     }
 }
 
@@ -265,12 +416,17 @@ impl DualQp {
             }
             t
         };
+        let gt_start = (0..n).map(|c| (0..m).find(|&r| g[r * n + c] != 0.0).unwrap_or(m)).collect();
+        let finite = g.iter().chain(&hinv_gt).all(|v| v.is_finite());
         Ok(Self {
             n,
             m,
+            hinv_t: transpose(&hinv, n, n),
             hinv,
             mt: transpose(&mm, m, m),
             gt: transpose(g, m, n),
+            gt_start,
+            no_start: vec![0; m.max(n)],
             hinv_gt_t: transpose(&hinv_gt, n, m),
             acc: vec![0.0; m.max(n)],
             hinv_gt,
@@ -284,11 +440,37 @@ impl DualQp {
             z: vec![0.0; m],
             chol: vec![0.0; m * m],
             factored: 0,
+            fwd: vec![0.0; m],
+            forward: 0,
             skip: vec![false; m],
             in_free: vec![false; m],
+            w: vec![0.0; m],
+            nonzero: Vec::with_capacity(m),
+            dropped: 0,
             scale,
             avx2: Simd::detect() != Simd::Portable,
+            shortcuts: true,
+            finite,
         })
+    }
+
+    /// The same QP with [`Self::solve`]'s shortcuts on (the default) or
+    /// off: the factor of the warm start kept from the last call, the
+    /// sums over the rows without G's leading zeros and H^-1 G^T lambda
+    /// over the rows whose multiplier is not zero, the sums over the rows
+    /// in tiles held in registers ([`add_tiles`]). Each gives the same
+    /// answer to the bit (the tests compare both).
+    pub fn with_shortcuts(mut self, on: bool) -> Self {
+        self.shortcuts = on;
+        self
+    }
+
+    /// The same QP with its sums over the rows on `simd`'s build: AVX2 for
+    /// [`Simd::Avx2`] and [`Simd::Avx512`] where this CPU has it, else the
+    /// portable one (the same bits; for the tests).
+    pub fn with_simd(mut self, simd: Simd) -> Self {
+        self.avx2 = simd != Simd::Portable && Simd::Avx2.available();
+        self
     }
 
     /// Variables.
@@ -304,11 +486,24 @@ impl DualQp {
     /// Forgets the warm start.
     pub fn reset(&mut self) {
         self.warm.clear();
+        self.factored = 0;
     }
 
     /// Rows active (multiplier > 0) in the last answer.
     pub fn active(&self) -> usize {
         self.warm.len()
+    }
+
+    /// The rows active in the last answer, in the order they entered (the
+    /// next call's warm start; empty after a refusal or [`Self::reset`]).
+    pub fn active_rows(&self) -> &[usize] {
+        &self.warm
+    }
+
+    /// Rows of the last active set that the last call's warm start dropped
+    /// (their multipliers no longer positive, or dependent).
+    pub fn warm_dropped(&self) -> usize {
+        self.dropped
     }
 
     /// The multipliers of the last answer (one per row, >= 0).
@@ -318,15 +513,29 @@ impl DualQp {
 
     /// Solves M_FF z_F = -d_F for the current free set into `self.z[..k]`;
     /// false when M_FF is not positive definite (dependent rows).
+    ///
+    /// With the shortcuts the forward substitution's first rows are kept
+    /// from the last call ([`Self::forward`]): y_i depends only on the
+    /// factor's rows up to i and d of the free set's rows up to i, which
+    /// a call keeps where it keeps the factor's rows (and d within a
+    /// solve), so only the rows after them are substituted: the same
+    /// operations on the same values as substituting all, the same bits.
     fn free_solve(&mut self) -> bool {
         let k = self.free.len();
+        if !self.shortcuts {
+            self.forward = 0;
+        }
         if !self.factor() {
             return false;
         }
-        for (i, &r) in self.free.iter().enumerate() {
-            self.z[i] = -self.d[r];
+        let from = self.forward.min(k);
+        for i in from..k {
+            self.fwd[i] = -self.d[self.free[i]];
         }
-        chol_solve(&self.chol, self.m, k, &mut self.z[..k]);
+        forward_solve(&self.chol, self.m, from, k, &mut self.fwd);
+        self.forward = k;
+        self.z[..k].copy_from_slice(&self.fwd[..k]);
+        back_solve(&self.chol, self.m, k, &mut self.z[..k]);
         true
     }
 
@@ -336,6 +545,8 @@ impl DualQp {
         let (m, free, mm) = (self.m, &self.free, &self.mm);
         let k = free.len();
         let from = self.factored.min(k);
+        // The forward substitution's rows past the factor's kept ones are stale.
+        self.forward = self.forward.min(from);
         match cholesky(|i, j| mm[free[i] * m + free[j]], from, k, &mut self.chol, m, 0.5 * REGULARIZATION * self.scale)
         {
             Ok(()) => {
@@ -382,13 +593,43 @@ impl DualQp {
     }
 
     /// The minimizer for linear term `f` (n) and bounds `h` (m); allocation-free.
+    ///
+    /// Its shortcuts ([`Self::with_shortcuts`]) give the same answer to the
+    /// bit. The warm start's factor is the last call's (M is fixed, and a
+    /// factor's rows depend only on M's entries of the rows before them:
+    /// the same rows in the same order, the same bits). The sums over the
+    /// rows skip terms whose factor is an exact zero: G's leading zeros of
+    /// each column (the horizon's rows of a block before a variable's own
+    /// do not depend on it) and the rows whose multiplier is zero in
+    /// H^-1 G^T lambda. For finite operands a skipped term is a zero,
+    /// and adding a zero to a sum that is not zero leaves it as it is, so
+    /// the partial sums with and without it are equal or both zero (of
+    /// either sign): a sum that ends nonzero has the plain sum's bits; one
+    /// that ends zero is summed again in full where its sign matters
+    /// (d and u; G u is only compared, where -0 = +0).
     pub fn solve(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
         let (n, m) = (self.n, self.m);
-        for i in 0..n {
-            self.u0[i] = -(0..n).map(|p| self.hinv[i * n + p] * f[p]).sum::<f64>();
+        if self.shortcuts {
+            // Each row's sum over p in order from -0.0, as `sum` adds it.
+            self.acc[..n].fill(-0.0);
+            add_columns(self.avx2, true, &mut self.acc[..n], &self.hinv_t, f, 0..n, &self.no_start);
+            for i in 0..n {
+                self.u0[i] = -self.acc[i];
+            }
+        } else {
+            for i in 0..n {
+                self.u0[i] = -(0..n).map(|p| self.hinv[i * n + p] * f[p]).sum::<f64>();
+            }
         }
+        let skip = self.shortcuts && self.finite;
+        let skip_d = skip && self.u0.iter().all(|v| v.is_finite());
+        let start = if skip_d { &self.gt_start } else { &self.no_start };
         self.acc[..m].fill(-0.0);
-        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u0, 0..n);
+        add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, start);
+        if skip_d && self.acc[..m].contains(&0.0) {
+            self.acc[..m].fill(-0.0);
+            add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, &self.no_start);
+        }
         for r in 0..m {
             self.d[r] = h[r] - self.acc[r];
         }
@@ -397,19 +638,51 @@ impl DualQp {
         self.skip.fill(false);
         self.lam.fill(0.0);
         self.free.clear();
-        self.factored = 0;
+        // d is new: no forward substitution kept.
+        self.forward = 0;
+        // With the shortcuts the first `factored` rows of the factor are
+        // those of the warm start (the last call's free set, factored by
+        // its `refine`; `reset` and a refused call leave no warm start).
+        if !self.shortcuts || self.warm.is_empty() {
+            self.factored = 0;
+        }
         self.in_free.fill(false);
-        // Warm start: the last active set, if its multipliers are all positive now.
+        // Warm start: the last active set without its rows whose multipliers
+        // are no longer positive (dropped, the rest solved again, until all
+        // are positive or none is left; a row dependent on those before it
+        // dropped too): a set of independent rows with positive multipliers,
+        // from which Lawson and Hanson's loop (Goldfarb and Idnani's dual
+        // method alike) reaches the unique optimum as from an empty one.
+        self.dropped = 0;
         if !self.warm.is_empty() {
             self.free.extend_from_slice(&self.warm);
-            if self.free_solve() && self.z[..self.free.len()].iter().all(|&v| v > 0.0) {
-                for (i, &r) in self.free.iter().enumerate() {
-                    self.lam[r] = self.z[i];
-                    self.in_free[r] = true;
+            while !self.free.is_empty() {
+                if !self.free_solve() {
+                    // Row `factored` is dependent on the rows before it.
+                    self.free.remove(self.factored);
+                    self.dropped += 1;
+                    continue;
                 }
-            } else {
-                self.free.clear();
-                self.factored = 0;
+                let k = self.free.len();
+                if self.z[..k].iter().all(|&v| v > 0.0) {
+                    for (i, &r) in self.free.iter().enumerate() {
+                        self.lam[r] = self.z[i];
+                        self.in_free[r] = true;
+                    }
+                    break;
+                }
+                let z = &self.z;
+                let (mut pos, mut first_out) = (0, usize::MAX);
+                self.free.retain(|_| {
+                    pos += 1;
+                    let keep = z[pos - 1] > 0.0;
+                    if !keep {
+                        first_out = first_out.min(pos - 1);
+                    }
+                    keep
+                });
+                self.dropped += k - self.free.len();
+                self.factored = self.factored.min(first_out);
             }
         }
         let mut ok = false;
@@ -417,35 +690,34 @@ impl DualQp {
         // end active (at most n independent ones); more means no answer.
         for _ in 0..MAX_ROUNDS_PER_VARIABLE * self.n + 10 {
             // The dual gradient w = M lambda + d; the most negative outside F enters.
-            let mut best = (usize::MAX, -tol);
             self.acc[..m].fill(-0.0);
-            add_columns(self.avx2, &mut self.acc[..m], &self.mt, &self.lam, self.free.iter().copied());
-            for r in 0..m {
-                if self.skip[r] || self.in_free[r] {
-                    continue;
-                }
-                let w = self.d[r] + self.acc[r];
-                if w < best.1 {
-                    best = (r, w);
-                }
-            }
-            if best.0 == usize::MAX {
+            add_columns(
+                self.avx2,
+                self.shortcuts,
+                &mut self.acc[..m],
+                &self.mt,
+                &self.lam,
+                self.free.iter().copied(),
+                &self.no_start,
+            );
+            let out = |r: usize| self.skip[r] | self.in_free[r];
+            let Some(enter) = entering(self.shortcuts, &self.d, &self.acc[..m], out, tol, &mut self.w) else {
                 ok = true;
                 break;
-            }
-            self.free.push(best.0);
-            self.in_free[best.0] = true;
+            };
+            self.free.push(enter);
+            self.in_free[enter] = true;
             // Inner loop: keep the multipliers non-negative.
             let mut inner_ok = false;
             for _ in 0..m + 1 {
                 if !self.free_solve() {
                     // Dependent on the free set (rounding at a degenerate
                     // vertex): drop it; the primal check below decides.
-                    if let Some(pos) = self.free.iter().position(|&r| r == best.0) {
+                    if let Some(pos) = self.free.iter().position(|&r| r == enter) {
                         self.free.remove(pos);
                         self.factored = self.factored.min(pos);
-                        self.in_free[best.0] = false;
-                        self.skip[best.0] = true;
+                        self.in_free[enter] = false;
+                        self.skip[enter] = true;
                         inner_ok = self.free_solve();
                         if inner_ok {
                             for (i, &r) in self.free.iter().enumerate() {
@@ -499,7 +771,19 @@ impl DualQp {
         self.warm.extend_from_slice(&self.free);
         self.refine();
         self.acc[..n].fill(-0.0);
-        add_columns(self.avx2, &mut self.acc[..n], &self.hinv_gt_t, &self.lam, 0..m);
+        let lam = &self.lam;
+        if skip {
+            // The rows of nonzero multipliers, in order, listed once (the
+            // tiles run over them several times).
+            self.nonzero.clear();
+            self.nonzero.extend((0..m).filter(|&c| lam[c] != 0.0));
+            let nonzero = self.nonzero.iter().copied();
+            add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, nonzero, &self.no_start);
+        }
+        if !skip || self.acc[..n].contains(&0.0) {
+            self.acc[..n].fill(-0.0);
+            add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, 0..m, &self.no_start);
+        }
         for i in 0..n {
             self.u[i] = self.u0[i] - self.acc[i];
         }
@@ -508,7 +792,9 @@ impl DualQp {
         // the largest |h|).
         let htol = FEASIBILITY_TOL * h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         self.acc[..m].fill(-0.0);
-        add_columns(self.avx2, &mut self.acc[..m], &self.gt, &self.u, 0..n);
+        let skip_u = skip && self.u.iter().all(|v| v.is_finite());
+        let start = if skip_u { &self.gt_start } else { &self.no_start };
+        add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
         for r in 0..m {
             if self.acc[r] > h[r] + htol {
                 return Err(QpError::Infeasible);

@@ -1,11 +1,14 @@
 //! The cueing MPC's QP solver (`sgp_core::cue_qp`) against an exact
 //! enumeration of active sets on small random problems: the same minimizer
-//! to rounding, the KKT conditions, and infeasible problems refused.
+//! to rounding, the KKT conditions, and infeasible problems refused; its
+//! shortcuts against the plain solve (to the bit), and its warm start
+//! against the cold solve (the same optimum).
 
 mod common;
 
 use common::Rng;
-use sgp_core::cue_qp::{DualQp, QpError};
+use sgp_core::cue_qp::{DualQp, QpError, FEASIBILITY_TOL};
+use sgp_core::lanes::Simd;
 
 /// Solves the dense system a x = b (Gaussian elimination with partial
 /// pivoting); None when singular.
@@ -82,6 +85,20 @@ fn random_problem(rng: &mut Rng, n: usize, m: usize) -> (Vec<f64>, Vec<f64>, Vec
     (h, g, f, b)
 }
 
+/// A random problem shaped like the MPC's: `per_block` rows per variable,
+/// a row of block k not depending on the variables of later blocks (G's
+/// columns start with zeros).
+fn mpc_shaped(rng: &mut Rng, n: usize, per_block: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    let m = n * per_block;
+    let (h, mut g, f, b) = random_problem(rng, n, m);
+    for r in 0..m {
+        for c in r / per_block + 1..n {
+            g[r * n + c] = 0.0;
+        }
+    }
+    (h, g, f, b)
+}
+
 #[test]
 fn matches_the_enumeration_of_active_sets() {
     let mut rng = Rng(0x2545_f491_4f6c_dd1d);
@@ -132,4 +149,139 @@ fn matches_the_enumeration_of_active_sets() {
 fn a_hessian_that_is_not_positive_definite_is_refused() {
     let h = [1.0, 0.0, 0.0, -1.0];
     assert_eq!(DualQp::new(&h, 2, &[1.0, 0.0], 1).unwrap_err(), QpError::NotPositiveDefinite);
+}
+
+/// The solver's shortcuts (`DualQp::with_shortcuts`: the warm start's
+/// factor kept from the last call, G's leading zeros and the zero
+/// multipliers skipped in the sums over the rows) give the same answer to
+/// the bit as the plain solve: on sequences of drifting problems shaped
+/// like the MPC's (a row of block k does not depend on the variables of
+/// later blocks, so G's columns start with zeros), warm-started call after
+/// call, with resets, a clone in the middle, and problems whose sums are
+/// exact zeros (f = 0, bounds of either zero), infeasible ones among them;
+/// the plain solve on the portable build, the shortcuts on both.
+#[test]
+fn the_shortcuts_give_the_plain_answer_to_the_bit() {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let (mut answers, mut refused, mut warm) = (0, 0, 0);
+    for trial in 0..60 {
+        let n = 2 + trial % 7;
+        let per_block = 2 + trial % 3;
+        let m = n * per_block;
+        let (h, g, f0, b0) = mpc_shaped(&mut rng, n, per_block);
+        // The plain solve on the portable build against the shortcuts on
+        // the AVX2 build (where the CPU has it) and on the portable one.
+        let simd = if trial % 2 == 0 { Simd::Avx2 } else { Simd::Portable };
+        let mut plain = DualQp::new(&h, n, &g, m).unwrap().with_shortcuts(false).with_simd(Simd::Portable);
+        let mut fast = DualQp::new(&h, n, &g, m).unwrap().with_simd(simd);
+        let (df, db): (Vec<f64>, Vec<f64>) =
+            ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
+        for step in 0..40 {
+            let t = 0.15 * step as f64;
+            let mut f: Vec<f64> = (0..n).map(|i| f0[i] + t * df[i]).collect();
+            let mut b: Vec<f64> = (0..m).map(|r| b0[r].abs() + 0.1 + 0.3 * (t * db[r]).sin()).collect();
+            match step % 13 {
+                // Exact zeros: u0 = 0, d = h, bounds of either zero.
+                5 => {
+                    f.fill(0.0);
+                    b.iter_mut().enumerate().for_each(|(r, v)| *v = if r % 2 == 0 { -0.0 } else { v.abs() });
+                }
+                9 => {
+                    fast.reset();
+                    plain.reset();
+                }
+                11 => fast = fast.clone(),
+                _ => {}
+            }
+            match (fast.solve(&f, &b).map(bits), plain.solve(&f, &b).map(bits)) {
+                (Ok(a), Ok(p)) => {
+                    assert_eq!(a, p, "trial {trial} step {step}: the answer");
+                    assert_eq!(bits(fast.multipliers()), bits(plain.multipliers()), "trial {trial} step {step}");
+                    answers += 1;
+                    warm += (fast.active() > 0) as usize;
+                }
+                (Err(a), Err(p)) => {
+                    assert_eq!(a, p);
+                    refused += 1;
+                }
+                (a, p) => panic!("trial {trial} step {step}: {a:?} vs {p:?}"),
+            }
+            assert_eq!(fast.active(), plain.active(), "trial {trial} step {step}: the warm start");
+        }
+    }
+    // Both kinds, and warm starts with active rows.
+    assert!(answers > 1000 && refused > 50 && warm > 500, "{answers} {refused} {warm}");
+}
+
+/// The warm start (the last active set without its rows whose multipliers
+/// are no longer positive) reaches the cold solve's optimum: on sequences of
+/// drifting MPC-shaped problems, call after call, the warm-started answer
+/// has the active set of a cold solve (a workspace reset before every
+/// call), and both refuse the same infeasible problems. The answers agree
+/// to 1e-12 of their size in nearly every call and to `FEASIBILITY_TOL` in
+/// all: the rest is the regularization's and the free set's order's
+/// rounding in ill-conditioned sets, the same with a warm start that kept
+/// every row (the first kind below) as with one that dropped rows (where the
+/// solver used to start cold: the second). The draw covers both kinds,
+/// drops that kept rows, and refusals.
+#[test]
+fn the_warm_start_reaches_the_cold_optimum() {
+    let mut rng = Rng(0x0bad_5eed_1234_5678);
+    // Per kind (kept all, dropped some, no warm start): answers, within 1e-12.
+    let (mut answers, mut close) = ([0usize; 3], [0usize; 3]);
+    let (mut refused, mut partial) = (0, 0);
+    let sorted = |v: &[usize]| {
+        let mut v = v.to_vec();
+        v.sort_unstable();
+        v
+    };
+    for trial in 0..80 {
+        let n = 2 + trial % 11;
+        let per_block = 2 + trial % 7;
+        let m = n * per_block;
+        let (h, g, f0, b0) = mpc_shaped(&mut rng, n, per_block);
+        let mut warm = DualQp::new(&h, n, &g, m).unwrap();
+        let mut cold = DualQp::new(&h, n, &g, m).unwrap();
+        let (df, db): (Vec<f64>, Vec<f64>) =
+            ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
+        for step in 0..60 {
+            let t = 0.2 * step as f64;
+            let f: Vec<f64> = (0..n).map(|i| f0[i] + t * df[i]).collect();
+            let b: Vec<f64> = (0..m).map(|r| b0[r].abs() + 0.1 + 0.4 * (t * db[r]).sin()).collect();
+            let had = warm.active();
+            cold.reset();
+            match (warm.solve(&f, &b).map(|u| u.to_vec()), cold.solve(&f, &b).map(|u| u.to_vec())) {
+                (Ok(a), Ok(c)) => {
+                    let at = format!("trial {trial} step {step}");
+                    assert_eq!(sorted(warm.active_rows()), sorted(cold.active_rows()), "{at}: the active set");
+                    let size = |v: &[f64]| v.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+                    let apart =
+                        |a: &[f64], c: &[f64]| a.iter().zip(c).fold(0.0f64, |s, (x, y)| s.max((x - y).abs())) / size(c);
+                    let (du, dl) = (apart(&a, &c), apart(warm.multipliers(), cold.multipliers()));
+                    assert!(du <= FEASIBILITY_TOL && dl <= FEASIBILITY_TOL, "{at}: {a:?} vs {c:?}");
+                    let kind = if warm.warm_dropped() > 0 {
+                        1
+                    } else if had > 0 {
+                        0
+                    } else {
+                        2
+                    };
+                    answers[kind] += 1;
+                    close[kind] += (du <= 1e-12 && dl <= 1e-12) as usize;
+                    partial += (warm.warm_dropped() > 0 && warm.active() > 0 && warm.warm_dropped() < had) as usize;
+                }
+                (Err(a), Err(c)) => {
+                    assert_eq!(a, c);
+                    refused += 1;
+                }
+                (a, c) => panic!("trial {trial} step {step}: {a:?} vs {c:?}"),
+            }
+        }
+    }
+    eprintln!("answers {answers:?}, within 1e-12 {close:?}, refused {refused}, partial drops {partial}");
+    for kind in 0..2 {
+        assert!(answers[kind] > 200 && close[kind] * 10 >= answers[kind] * 9, "{answers:?} {close:?}");
+    }
+    assert!(refused > 100 && partial > 100, "{refused} {partial}");
 }
