@@ -205,7 +205,7 @@ fn forward_dynamics_lanes(
     let mut t = [[[0.0; LIMBS]; 3]; 3];
     let mut mr = [[[0.0; LIMBS]; 3]; 3];
     let mut nr = [[[0.0; LIMBS]; 3]; 3];
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let r = [l.r.x[i], l.r.y[i], l.r.z[i]];
         let et = [l.e_theta.x[i], l.e_theta.y[i], l.e_theta.z[i]];
         let ep = [l.e_phi.x[i], l.e_phi.y[i], l.e_phi.z[i]];
@@ -235,7 +235,7 @@ fn forward_dynamics_lanes(
                 nr[j][k][i] = n[j];
             }
         }
-    }
+    });
     let sum3 = |x: &[[[f64; LIMBS]; 3]; 3]| -> [[f64; 3]; 3] {
         std::array::from_fn(|j| std::array::from_fn(|k| lanes::sum(&x[j][k])))
     };
@@ -254,7 +254,7 @@ fn forward_dynamics_lanes(
     }
     // D's row i = m2 u_i^T G_i = m2 [u_i, (A_P Q)^T (r_i x u_i)]
     // (u . ((A_P Q e_k) x r) = (A_P Q e_k) . (r x u)).
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let (r, u) = ([l.r.x[i], l.r.y[i], l.r.z[i]], [l.u.x[i], l.u.y[i], l.u.z[i]]);
         let c = [r[1] * u[2] - r[2] * u[1], r[2] * u[0] - r[0] * u[2], r[0] * u[1] - r[1] * u[0]];
         let dg = &mut fws.dg[i];
@@ -262,20 +262,20 @@ fn forward_dynamics_lanes(
             dg[k] = m2 * u[k];
             dg[3 + k] = m2 * (aq[(0, k)] * c[0] + aq[(1, k)] * c[1] + aq[(2, k)] * c[2]);
         }
-    }
+    });
     // A = D + H^-1 R, scaled: A~ = A S. H^-1 R = X (P R), lane by lane the
     // sums of `Inverse6::solve` (from -0.0, in column order).
     let hr = ws.inverse.solve_rows(&rows);
     let scale = [1.0, 1.0, 1.0, inv_radius, inv_radius, inv_radius];
     let mut column_sum = [0.0; 6];
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let mut row = [0.0; 6];
         for k in 0..6 {
             row[k] = (fws.dg[i][k] + hr[i][k]) * scale[k];
             column_sum[k] += row[k].abs();
         }
         fws.mass[i] = row;
-    }
+    });
     if !fws.inverse.compute(&fws.mass) {
         return Err(FdError::SingularMass { condition: f64::INFINITY });
     }
@@ -296,7 +296,7 @@ fn forward_dynamics_lanes(
     let l = &fws.ws.limbs;
     let w = aq * nalgebra::Vector3::new(xdd[3], xdd[4], xdd[5]);
     let (mut fx, mut fy, mut fz) = ([0.0; LIMBS], [0.0; LIMBS], [0.0; LIMBS]);
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let (rx, ry, rz) = (l.r.x[i], l.r.y[i], l.r.z[i]);
         let (ux, uy, uz) = (l.u.x[i], l.u.y[i], l.u.z[i]);
         let (etx, ety, etz) = (l.e_theta.x[i], l.e_theta.y[i], l.e_theta.z[i]);
@@ -313,14 +313,14 @@ fn forward_dynamics_lanes(
         fx[i] = l.f_transverse.x[i] - (etx * a + epx * b) + ux * f;
         fy[i] = l.f_transverse.y[i] - (ety * a + epy * b) + uy * f;
         fz[i] = l.f_transverse.z[i] - (etz * a + epz * b) + uz * f;
-    }
+    });
     let mut lambda = [0.0; 3 * LIMBS];
     let mut zero = xdd.iter().fold(0.0, |z, v| z + v * 0.0);
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         // v * 0 is 0 for a finite v and NaN else.
         zero += fx[i] * 0.0 + fy[i] * 0.0 + fz[i] * 0.0;
         (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]) = (fx[i], fy[i], fz[i]);
-    }
+    });
     let finite = zero == 0.0;
     if !finite {
         return Err(FdError::NonFiniteResult);

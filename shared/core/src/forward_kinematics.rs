@@ -39,7 +39,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::inverse6::{Inverse6, Mat6};
 use crate::kinematics::{check_length, check_limbs, limb_kinematics, motion_from_trig};
-use crate::lanes::{Simd, Vec3Lanes};
+use crate::lanes::{self, Simd, Vec3Lanes};
 use crate::platform::{Platform, LIMBS};
 use crate::rotation::{RpyTrig, SHORT_ANGLE_STEP, SMALL_ANGLE_STEP};
 use crate::status::{SolveError, Status, MAX_CONDITION, SIN_MIN_PITCH_MARGIN};
@@ -455,7 +455,7 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
     let (px, py, pz) = (x[0], x[1], x[2]);
     let (jp, base) = (&model.joint_lanes, &model.base_lanes);
     let (u, r, inv_len) = (&mut fws.u, &mut fws.r, &mut fws.inv_len);
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         // r = A_P b_i; e = p + r - a_i; u = e / |e|.
         let (bx, by, bz) = (jp.x[i], jp.y[i], jp.z[i]);
         let rx = m00 * bx + m01 * by + m02 * bz;
@@ -470,7 +470,7 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
         (u.x[i], u.y[i], u.z[i]) = (ex * inv, ey * inv, ez * inv);
         inv_len[i] = inv;
         fws.residual[i] = d[i] - len;
-    }
+    });
     let (mut max, mut sq, mut nan) = (0.0f64, 0.0, false);
     for &res in &fws.residual {
         max = if res.abs() > max { res.abs() } else { max };
@@ -490,22 +490,22 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
     let aq: Matrix3<f64> = trig.matrix() * trig.rate_matrix() * (1.0 / model.radius());
     let (u, r) = (&fws.u, &fws.r);
     let mut w = [[0.0; LIMBS]; 3];
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let cx = r.y[i] * u.z[i] - r.z[i] * u.y[i];
         let cy = r.z[i] * u.x[i] - r.x[i] * u.z[i];
         let cz = r.x[i] * u.y[i] - r.y[i] * u.x[i];
         for (k, wk) in w.iter_mut().enumerate() {
             wk[i] = aq[(0, k)] * cx + aq[(1, k)] * cy + aq[(2, k)] * cz;
         }
-    }
+    });
     let mut column_sum = [0.0; 6];
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let row = [u.x[i], u.y[i], u.z[i], w[0][i], w[1][i], w[2][i]];
         for c in 0..6 {
             column_sum[c] += row[c].abs();
         }
         fws.jacobian[i] = row;
-    }
+    });
     let singular = |condition| FkError::SingularJacobian { condition, iterations };
     if !fws.inverse.compute(&fws.jacobian) {
         return Err(singular(f64::INFINITY));
@@ -533,13 +533,13 @@ fn limbs_clear(model: &Platform, fws: &FkWorkspace, d: &[f64; LIMBS]) -> bool {
     let tilt = crate::status::SIN_MIN_LIMB_TILT * (1.0 + MARGIN);
     let u = &fws.u;
     let mut near = false;
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         // The length d(x) = d - residual, and sin(tilt)^2 = u_x^2 + u_y^2.
         let len = d[i] - fws.residual[i];
         let (low, high) = (len * (1.0 - MARGIN), len * (1.0 + MARGIN));
         let sin2 = u.x[i] * u.x[i] + u.y[i] * u.y[i];
         near |= (low <= crate::status::MIN_LIMB_LENGTH) | (low < lo) | (high > hi) | (sin2 < tilt * tilt);
-    }
+    });
     !near
 }
 
@@ -559,7 +559,7 @@ fn length_accelerations(fws: &FkWorkspace, trig: &RpyTrig, xd: &[f64; 6]) -> [f6
     let al = rot * (trig.rate_matrix_dot(&dphi) * dphi);
     let (u, r) = (&fws.u, &fws.r);
     let mut out = [0.0; LIMBS];
-    for i in 0..LIMBS {
+    lanes::each_lane!(|i| {
         let (rx, ry, rz) = (r.x[i], r.y[i], r.z[i]);
         let (ux, uy, uz) = (u.x[i], u.y[i], u.z[i]);
         let (wrx, wry, wrz) = (w.y * rz - w.z * ry, w.z * rx - w.x * rz, w.x * ry - w.y * rx);
@@ -569,7 +569,7 @@ fn length_accelerations(fws: &FkWorkspace, trig: &RpyTrig, xd: &[f64; 6]) -> [f6
         let bddz = (al.x * ry - al.y * rx) + (w.x * wry - w.y * wrx);
         let (cx, cy, cz) = (uy * bdz - uz * bdy, uz * bdx - ux * bdz, ux * bdy - uy * bdx);
         out[i] = (ux * bddx + uy * bddy + uz * bddz) + (cx * cx + cy * cy + cz * cz) * fws.inv_len[i];
-    }
+    });
     out
 }
 
