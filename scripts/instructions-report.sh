@@ -24,6 +24,8 @@
 #
 # Usage: scripts/instructions-report.sh [--no-before] [--goals]
 #   BASE=<commit>  N=<calls>  (defaults: merge-base HEAD main, 2000)
+#   VALGRIND=<path>  (default: valgrind on PATH; Debian 12's 3.19 cannot
+#   decode every AVX encoding: see docs/latency.md for running 3.24 beside it)
 #   --no-before: only the working tree; --goals: compare with issue 26's goals.
 # Needs valgrind (apt-get install -y valgrind).
 set -euo pipefail
@@ -39,7 +41,8 @@ for a in "$@"; do
     *) echo "usage: $0 [--no-before] [--goals]" >&2; exit 2 ;;
   esac
 done
-command -v valgrind >/dev/null || { echo "valgrind not found (apt-get install -y valgrind)" >&2; exit 4; }
+VALGRIND=${VALGRIND:-valgrind}
+command -v "$VALGRIND" >/dev/null || { echo "valgrind not found (apt-get install -y valgrind, or VALGRIND=path)" >&2; exit 4; }
 
 # Instructions of `BIN N MODE ARGS...` (callgrind's total), or "x" when the
 # run did not finish (valgrind stops a program at an instruction it cannot
@@ -47,7 +50,7 @@ command -v valgrind >/dev/null || { echo "valgrind not found (apt-get install -y
 instructions() {
   local bin=$1 n=$2; shift 2
   local out
-  out=$(valgrind --tool=callgrind --callgrind-out-file=/dev/null "$bin" "$n" "$@" 2>&1) || true
+  out=$("$VALGRIND" --tool=callgrind --callgrind-out-file=/dev/null "$bin" "$n" "$@" 2>&1) || true
   if grep -q "Unrecognised instruction\|Process terminating" <<<"$out"; then
     echo "valgrind could not run '$*': $(grep -m1 'unhandled instruction bytes' <<<"$out")" >&2
     echo x
