@@ -352,7 +352,7 @@ typedef struct sgp_retime sgp_retime;
 typedef struct sgp_workspace sgp_workspace;
 
 // One sample of a request: t and three 6-vectors whose meaning depends on
-// the kind (the wire's `SampleIn`, 152 bytes):
+// the kind. 152 bytes, alignment 8.
 //
 // | kind | `a` | `b` | `c` |
 // |---|---|---|---|
@@ -360,7 +360,8 @@ typedef struct sgp_workspace sgp_workspace;
 // | forward | x | x' | tau (N) |
 // | fk | d (m) | d' (m/s) | d'' (m/s^2) |
 //
-// x = [x, y, z (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)].
+// x = [x, y, z (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)]. The C API's
+// `sgp_sample_in` is this struct.
 typedef struct sgp_sample_in {
   // Sample time (s), echoed.
   double t;
@@ -405,17 +406,20 @@ typedef struct sgp_request {
   double guess[6];
 } sgp_request;
 
-// The answer to one sample (the wire's `SampleOut`, 336 bytes):
+// The answer to one sample. 336 bytes, alignment 8.
 //
 // | kind | `a` | `b` | `c` | `lambda` | `condition` | `extra` | `iterations` |
 // |---|---|---|---|---|---|---|---|
 // | inverse | tau (N) | d (m) | d' (m/s) | yes | platform system | NaN | 0 |
 // | forward | x'' | zeros | zeros | yes | platform system | A~'s condition | 0 |
 // | fk | x | x' | x'' | zeros | Jacobian J~ | length residual (m) | Newton steps |
+//
+// The C API's `sgp_sample_out` is this struct.
 typedef struct sgp_sample_out {
-  // `sgp_status` code: 0 ok; otherwise `a`, `b`, `c`, `lambda` are 0.
+  // [`Status`] code (C: `sgp_status`): 0 ok; otherwise `a`, `b`, `c`,
+  // `lambda` are 0.
   uint32_t status;
-  // Which item the status is about (docs/wire.md).
+  // Which item the status is about (see `docs/wire.md`).
   uint32_t detail_index;
   // The sample's time (s).
   double t;
@@ -426,41 +430,49 @@ typedef struct sgp_sample_out {
   // d' (inverse), zeros (forward) or x'' (fk).
   double c[6];
   // lambda = [X_B1, Y_B1, Z_B1, ..., Z_B6]: force of limb i on the
-  // platform (N, world frame); zeros for fk and with `SGP_FLAG_SKIP_LAMBDA`.
+  // platform (N, world frame); zeros for fk and with [`flags::SKIP_LAMBDA`]
+  // (C: `SGP_FLAG_SKIP_LAMBDA`).
   double lambda[18];
-  // 1-norm condition number (of the platform system, or of J~ for fk); NaN when not computed.
+  // 1-norm condition number: of the platform's 6x6 system (inverse,
+  // forward), of the scaled Jacobian (fk); NaN when not computed.
   double condition;
-  // The value the status is about (docs/wire.md); else NaN.
+  // The value the status is about (see `docs/wire.md`); else NaN.
   double detail_value;
-  // forward: the condition of the scaled mass matrix; fk: the largest
+  // forward: the condition of the scaled mass matrix A~; fk: the largest
   // length residual (m); else NaN.
   double extra;
   // fk: Newton steps taken; else 0.
   uint32_t iterations;
-  // Inverse dynamics, solved: the design limits broken, as
-  // `SGP_WARNING_*` bits (docs/wire.md "Warnings"; always 0 on a platform
-  // without `[limits]`); then `detail_index` is the first breach's limb and
-  // `detail_value` its value. Else 0.
+  // Inverse dynamics, solved: the design limits the sample breaks, as
+  // [`LimitKind`] bits (C: `SGP_WARNING_*`; docs/wire.md "Warnings"; 0
+  // when within them, and always 0 on a platform without `[limits]`);
+  // then `detail_index` is the first breach's limb and `detail_value`
+  // its value. Else 0.
   uint32_t warnings;
 } sgp_sample_out;
 
-// The header of an answer (the wire's `ResponseHeader`, 48 bytes).
+// The response's user header. 48 bytes, alignment 8. The C API's
+// `sgp_response_header` is this struct (from an in-process workspace:
+// `seq`, `tag` and `service_ns` 0).
 typedef struct sgp_response_header {
-  // The request's sequence number (0 in-process).
+  // The request's sequence number.
   uint64_t seq;
-  // The request's tag (the client's; 0 in-process).
+  // The request's tag.
   uint64_t tag;
-  // The request's kind.
+  // The request's kind code (as sent, even when unknown).
   uint32_t kind;
-  // 0, or `SGP_STATUS_BAD_REQUEST`.
+  // `ok` (0), or `bad_request` when the header could not be read
+  // (unknown kind, unknown flag bits, no samples): then every sample's
+  // status is `bad_request` too.
   uint32_t status;
-  // For a bad request: the unknown flag bits, else 0.
+  // For `bad_request`: the unknown flag bits, else 0.
   uint32_t detail_index;
-  // Samples answered.
+  // Samples answered (= samples sent).
   uint32_t count;
-  // The daemon's service time for the whole window (ns; 0 in-process).
+  // The daemon's own service time for the whole window (ns): from taking
+  // the request to having written the response, before sending it.
   uint64_t service_ns;
-  // 0.
+  // Must be 0.
   uint64_t reserved;
 } sgp_response_header;
 

@@ -7,7 +7,7 @@ use sgp_ipc::wire::Kind;
 
 use crate::error::{borrow, fail, guard, sgp_result, slice_mut};
 use crate::model::sgp_model;
-use crate::types::{sgp_sample_in, AsWire};
+use sgp_ipc::wire::SampleIn;
 
 /// Fills `out[k]` (k < n) with the request sample of `kind` for reference
 /// case `case_number` (1 to 7, the paper's Table 1) at time t = k * `dt`
@@ -23,7 +23,7 @@ pub unsafe extern "C" fn sgp_case_requests(
     case_number: u32,
     kind: u32,
     dt: f64,
-    out: *mut sgp_sample_in,
+    out: *mut SampleIn,
     n: usize,
 ) -> sgp_result {
     guard(|| {
@@ -46,7 +46,7 @@ pub unsafe extern "C" fn sgp_case_requests(
         let traj = case.trajectory();
         let samples: Vec<Sample> = (0..n).map(|k| traj.sample(k as f64 * dt)).collect();
         let inputs = ::sgp_client::requests::request_inputs(kind, &model.platform, &samples);
-        AsWire::wire_mut(out).copy_from_slice(&inputs);
+        out.copy_from_slice(&inputs);
         Ok(())
     })
 }

@@ -9,15 +9,12 @@ use ::sgp_client::client::{Client, ClientOptions, ConnectError, SubmitError, Wai
 use sgp_core::identity::PlatformHash;
 use sgp_ipc::attributes::PlatformId;
 use sgp_ipc::wait::{WaitMode, WaitPolicy, MAX_SPIN_US};
-use sgp_ipc::wire::{ResponseHeader, SampleOut, DEFAULT_SERVICE};
+use sgp_ipc::wire::{ResponseHeader, SampleIn, SampleOut, DEFAULT_SERVICE};
 
 use crate::error::{
     borrow, borrow_mut, c_str_or, construct, fail, guard, put, sgp_result, slice_mut, Failure, Outcome,
 };
-use crate::types::{
-    sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, sgp_wait_mode, AsWire, SGP_HASH_LEN,
-    SGP_MAX_IN_FLIGHT,
-};
+use crate::types::{sgp_request, sgp_wait_mode, SGP_HASH_LEN, SGP_MAX_IN_FLIGHT};
 use crate::workspace::{answers, Request};
 
 /// How `sgp_client_connect` connects and how the client waits. Fill it
@@ -143,17 +140,17 @@ fn wait_failure(e: &WaitError) -> Failure {
 
 /// Copies answers out of shared memory into the caller's buffer (checked
 /// to be long enough before the wait); returns the header.
-fn copy_answers(h: &ResponseHeader, answers: &[SampleOut], out: &mut [sgp_sample_out]) -> sgp_response_header {
+fn copy_answers(h: &ResponseHeader, answers: &[SampleOut], out: &mut [SampleOut]) -> ResponseHeader {
     let n = answers.len().min(out.len());
-    AsWire::wire_mut(&mut out[..n]).copy_from_slice(&answers[..n]);
-    h.into()
+    out[..n].copy_from_slice(&answers[..n]);
+    *h
 }
 
 /// Writes the header of an answer when the caller asked for it.
 ///
 /// # Safety
 /// `header`: NULL or writable.
-unsafe fn give_header(header: *mut sgp_response_header, h: sgp_response_header) -> Outcome {
+unsafe fn give_header(header: *mut ResponseHeader, h: ResponseHeader) -> Outcome {
     match header.is_null() {
         true => Ok(()),
         // SAFETY: non-NULL and writable (the caller's contract).
@@ -189,7 +186,7 @@ impl sgp_client {
             .client
             .submit_in_place(samples.len(), |h, dst| {
                 req.request.apply(h);
-                dst.copy_from_slice(AsWire::wire(samples));
+                dst.copy_from_slice(samples);
             })
             .map_err(|e| submit_failure(&e))?;
         if let Some(slot) = self.in_flight.iter_mut().min_by_key(|(s, _)| *s) {
@@ -206,8 +203,8 @@ impl sgp_client {
         client: *mut sgp_client,
         req: &Request<'_>,
         timeout: Duration,
-        out: &mut sgp_sample_out,
-    ) -> Result<sgp_response_header, Failure> {
+        out: &mut SampleOut,
+    ) -> Result<ResponseHeader, Failure> {
         // SAFETY: the caller's contract.
         let c = unsafe { sgp_client::on_this_thread(client)? };
         let seq = c.submit(req)?;
@@ -231,9 +228,9 @@ impl sgp_client {
         &mut self,
         seq: u64,
         timeout: Duration,
-        out: *mut sgp_sample_out,
+        out: *mut SampleOut,
         out_len: usize,
-    ) -> Result<sgp_response_header, Failure> {
+    ) -> Result<ResponseHeader, Failure> {
         let expected = self.in_flight.iter().find(|(s, _)| *s == seq).map_or(0, |(_, n)| *n);
         // SAFETY: the caller's contract.
         let out = unsafe { answers(out, out_len, expected, &format_args!("request {seq}"))? };
@@ -254,8 +251,8 @@ impl sgp_client {
         &mut self,
         seq: u64,
         timeout_ns: u64,
-        (out, out_len): (*mut sgp_sample_out, usize),
-        header: *mut sgp_response_header,
+        (out, out_len): (*mut SampleOut, usize),
+        header: *mut ResponseHeader,
     ) -> Outcome {
         // SAFETY: the caller's contract.
         let h = unsafe { self.wait(seq, Duration::from_nanos(timeout_ns), out, out_len)? };
@@ -330,12 +327,12 @@ pub unsafe extern "C" fn sgp_client_free(client: *mut sgp_client) -> sgp_result 
 pub unsafe extern "C" fn sgp_client_call(
     client: *mut sgp_client,
     request: *const sgp_request,
-    samples: *const sgp_sample_in,
+    samples: *const SampleIn,
     n: usize,
     timeout_ns: u64,
-    out: *mut sgp_sample_out,
+    out: *mut SampleOut,
     out_len: usize,
-    header: *mut sgp_response_header,
+    header: *mut ResponseHeader,
 ) -> sgp_result {
     guard(|| {
         // SAFETY: the caller's contract.
@@ -362,7 +359,7 @@ pub unsafe extern "C" fn sgp_client_call(
 pub unsafe extern "C" fn sgp_client_submit(
     client: *mut sgp_client,
     request: *const sgp_request,
-    samples: *const sgp_sample_in,
+    samples: *const SampleIn,
     n: usize,
     seq: *mut u64,
 ) -> sgp_result {
@@ -393,9 +390,9 @@ pub unsafe extern "C" fn sgp_client_wait(
     client: *mut sgp_client,
     seq: u64,
     timeout_ns: u64,
-    out: *mut sgp_sample_out,
+    out: *mut SampleOut,
     out_len: usize,
-    header: *mut sgp_response_header,
+    header: *mut ResponseHeader,
 ) -> sgp_result {
     guard(|| {
         // SAFETY: the caller's contract.
@@ -416,9 +413,9 @@ pub unsafe extern "C" fn sgp_client_wait(
 #[no_mangle]
 pub unsafe extern "C" fn sgp_client_poll(
     client: *mut sgp_client,
-    out: *mut sgp_sample_out,
+    out: *mut SampleOut,
     out_len: usize,
-    header: *mut sgp_response_header,
+    header: *mut ResponseHeader,
 ) -> sgp_result {
     guard(|| {
         // SAFETY: the caller's contract.

@@ -10,8 +10,9 @@ use std::time::Duration;
 
 use crate::client::sgp_client;
 use crate::error::{borrow, guard, put, sgp_result};
-use crate::types::{sgp_cue_answer, sgp_kind, sgp_request, sgp_sample_in, sgp_sample_out, sgp_vehicle_sample};
-use crate::types::{AsWire, SGP_FLAG_CUE_RESET};
+use sgp_ipc::wire::{SampleIn, SampleOut};
+
+use crate::types::{sgp_cue_answer, sgp_kind, sgp_request, sgp_vehicle_sample, SGP_FLAG_CUE_RESET};
 use crate::workspace::Request;
 
 /// The cueing rate (Hz) of an in-process workspace and of `sgpd` without
@@ -25,12 +26,12 @@ const _: () = assert!(SGP_CUE_RATE as f64 == sgp_ipc::handler::DEFAULT_CUE_RATE)
 /// # Safety
 /// `vehicle`: NULL or valid; `out`: NULL or writable.
 #[no_mangle]
-pub unsafe extern "C" fn sgp_cue_sample(vehicle: *const sgp_vehicle_sample, out: *mut sgp_sample_in) -> sgp_result {
+pub unsafe extern "C" fn sgp_cue_sample(vehicle: *const sgp_vehicle_sample, out: *mut SampleIn) -> sgp_result {
     guard(|| {
         // SAFETY: the caller's contract.
         let v = unsafe { borrow(vehicle, "vehicle")? };
         // SAFETY: the caller's contract.
-        unsafe { put(out, (&v.wire()).into(), "out") }
+        unsafe { put(out, v.wire(), "out") }
     })
 }
 
@@ -41,13 +42,12 @@ pub unsafe extern "C" fn sgp_cue_sample(vehicle: *const sgp_vehicle_sample, out:
 /// # Safety
 /// `answer`: NULL or valid; `out`: NULL or writable.
 #[no_mangle]
-pub unsafe extern "C" fn sgp_cue_answer_of(answer: *const sgp_sample_out, out: *mut sgp_cue_answer) -> sgp_result {
+pub unsafe extern "C" fn sgp_cue_answer_of(answer: *const SampleOut, out: *mut sgp_cue_answer) -> sgp_result {
     guard(|| {
         // SAFETY: the caller's contract.
         let a = unsafe { borrow(answer, "answer")? };
-        let wire = &AsWire::wire(std::slice::from_ref(a))[0];
         // SAFETY: the caller's contract.
-        unsafe { put(out, sgp_cue_answer::of(wire), "out") }
+        unsafe { put(out, sgp_cue_answer::of(a), "out") }
     })
 }
 
@@ -83,13 +83,12 @@ pub unsafe extern "C" fn sgp_client_cue(
             flags: if reset { SGP_FLAG_CUE_RESET } else { 0 },
             guess: [0.0; 6],
         };
-        let sample: sgp_sample_in = (&v.wire()).into();
+        let sample = v.wire();
         let req = Request { request: &request, samples: std::slice::from_ref(&sample) };
-        let mut answer = sgp_sample_out::default();
+        let mut answer = SampleOut::default();
         // SAFETY: the caller's contract (client); `answer` is one writable element.
         unsafe { sgp_client::call_one(client, &req, Duration::from_nanos(timeout_ns), &mut answer)? };
-        let wire = &AsWire::wire(std::slice::from_ref(&answer))[0];
         // SAFETY: non-NULL (checked) and writable (the caller's contract).
-        unsafe { put(out, sgp_cue_answer::of(wire), "out") }
+        unsafe { put(out, sgp_cue_answer::of(&answer), "out") }
     })
 }

@@ -20,7 +20,7 @@
 //! library; every fallible function returns an [`error::sgp_result`] code
 //! (`sgp_result_str` names it, `sgp_last_error` says more); outputs go
 //! through caller-provided structs; the sample and answer structs
-//! ([`types`]) are the wire structs field for field. Every entry point runs
+//! ([`types`]) are the wire structs themselves. Every entry point runs
 //! its body under `catch_unwind`: no panic crosses the boundary.
 //!
 //! The header `include/sgp.h` is generated from this crate by cbindgen

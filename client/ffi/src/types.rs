@@ -1,9 +1,9 @@
 //! The plain C types of the API: the samples and answers (the wire structs
-//! of `sgp_ipc::wire`, field for field: the same names, units, offsets and
-//! sizes, held at compile time below), the request's own fields, the
-//! constants, and the conversions to and from the wire types.
+//! of `sgp_ipc::wire` themselves), the request's own fields, the cue's
+//! vehicle sample and answer, the constants, and the conversions to and
+//! from the wire types.
 
-use sgp_ipc::wire::{RequestHeader, ResponseHeader, SampleIn, SampleOut};
+use sgp_ipc::wire::{RequestHeader, SampleIn, SampleOut};
 
 /// The ABI version of this header and library: bumped whenever a type's
 /// layout or a function's signature changes. A program can compare
@@ -134,71 +134,16 @@ pub enum sgp_wait_mode {
     SGP_WAIT_EVENT = 2,
 }
 
-/// One sample of a request: t and three 6-vectors whose meaning depends on
-/// the kind (the wire's `SampleIn`, 152 bytes):
-///
-/// | kind | `a` | `b` | `c` |
-/// |---|---|---|---|
-/// | inverse | x (m, rad) | x' | x'' |
-/// | forward | x | x' | tau (N) |
-/// | fk | d (m) | d' (m/s) | d'' (m/s^2) |
-///
-/// x = [x, y, z (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)].
-#[allow(non_camel_case_types)]
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct sgp_sample_in {
-    /// Sample time (s), echoed.
-    pub t: f64,
-    /// x (inverse, forward) or d (fk).
-    pub a: [f64; 6],
-    /// x' (inverse, forward) or d' (fk).
-    pub b: [f64; 6],
-    /// x'' (inverse), tau (forward) or d'' (fk).
-    pub c: [f64; 6],
-}
-
-/// The answer to one sample (the wire's `SampleOut`, 336 bytes):
-///
-/// | kind | `a` | `b` | `c` | `lambda` | `condition` | `extra` | `iterations` |
-/// |---|---|---|---|---|---|---|---|
-/// | inverse | tau (N) | d (m) | d' (m/s) | yes | platform system | NaN | 0 |
-/// | forward | x'' | zeros | zeros | yes | platform system | A~'s condition | 0 |
-/// | fk | x | x' | x'' | zeros | Jacobian J~ | length residual (m) | Newton steps |
-#[allow(non_camel_case_types)]
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct sgp_sample_out {
-    /// `sgp_status` code: 0 ok; otherwise `a`, `b`, `c`, `lambda` are 0.
-    pub status: u32,
-    /// Which item the status is about (docs/wire.md).
-    pub detail_index: u32,
-    /// The sample's time (s).
-    pub t: f64,
-    /// tau (inverse), x'' (forward) or x (fk).
-    pub a: [f64; 6],
-    /// d (inverse), zeros (forward) or x' (fk).
-    pub b: [f64; 6],
-    /// d' (inverse), zeros (forward) or x'' (fk).
-    pub c: [f64; 6],
-    /// lambda = [X_B1, Y_B1, Z_B1, ..., Z_B6]: force of limb i on the
-    /// platform (N, world frame); zeros for fk and with `SGP_FLAG_SKIP_LAMBDA`.
-    pub lambda: [f64; 18],
-    /// 1-norm condition number (of the platform system, or of J~ for fk); NaN when not computed.
-    pub condition: f64,
-    /// The value the status is about (docs/wire.md); else NaN.
-    pub detail_value: f64,
-    /// forward: the condition of the scaled mass matrix; fk: the largest
-    /// length residual (m); else NaN.
-    pub extra: f64,
-    /// fk: Newton steps taken; else 0.
-    pub iterations: u32,
-    /// Inverse dynamics, solved: the design limits broken, as
-    /// `SGP_WARNING_*` bits (docs/wire.md "Warnings"; always 0 on a platform
-    /// without `[limits]`); then `detail_index` is the first breach's limb and
-    /// `detail_value` its value. Else 0.
-    pub warnings: u32,
-}
+/// The sample and answer structs of the C API are the wire's own (the same
+/// types, so the same names, units, offsets and sizes; the header names
+/// them `sgp_sample_in`, `sgp_sample_out` and `sgp_response_header`:
+/// cbindgen.toml's `[export.rename]`): a window is answered where it lies,
+/// with no copy and no conversion. The signatures of the entry points use
+/// the wire names, which cbindgen reads from `sgp-ipc`; these are the C
+/// names for Rust callers of the library.
+pub use sgp_ipc::wire::{
+    ResponseHeader as sgp_response_header, SampleIn as sgp_sample_in, SampleOut as sgp_sample_out,
+};
 
 /// One vehicle sample for motion cueing (docs/cueing.md): vehicle frame
 /// (x forward, y left, z up).
@@ -304,101 +249,9 @@ pub struct sgp_request {
     pub guess: [f64; 6],
 }
 
-/// The header of an answer (the wire's `ResponseHeader`, 48 bytes).
-#[allow(non_camel_case_types)]
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct sgp_response_header {
-    /// The request's sequence number (0 in-process).
-    pub seq: u64,
-    /// The request's tag (the client's; 0 in-process).
-    pub tag: u64,
-    /// The request's kind.
-    pub kind: u32,
-    /// 0, or `SGP_STATUS_BAD_REQUEST`.
-    pub status: u32,
-    /// For a bad request: the unknown flag bits, else 0.
-    pub detail_index: u32,
-    /// Samples answered.
-    pub count: u32,
-    /// The daemon's service time for the whole window (ns; 0 in-process).
-    pub service_ns: u64,
-    /// 0.
-    pub reserved: u64,
-}
-
-/// Slices of a C struct seen as slices of its wire struct: no copy.
-pub(crate) trait AsWire: Sized {
-    /// The wire struct of the same layout.
-    type Wire;
-    /// `s` as wire structs.
-    fn wire(s: &[Self]) -> &[Self::Wire];
-    /// `s` as wire structs, writable.
-    fn wire_mut(s: &mut [Self]) -> &mut [Self::Wire];
-}
-
-/// Holds a C struct to its wire struct's layout, field by field, at
-/// compile time (size, alignment, every offset), records the field names
-/// (held to the wire's tables by a test), and converts between the two
-/// without copying field by field: both are `repr(C)` with the same fields
-/// of the same types (`u32`, `u64`, `f64` and arrays of them, for which
-/// every bit pattern is valid), so one's bytes are the other's.
-macro_rules! same_layout {
-    ($names:ident: $ours:ty = $wire:ty { $($field:ident),* $(,)? }) => {
-        const _: () = {
-            assert!(std::mem::size_of::<$ours>() == std::mem::size_of::<$wire>());
-            assert!(std::mem::align_of::<$ours>() == std::mem::align_of::<$wire>());
-            $(assert!(std::mem::offset_of!($ours, $field) == std::mem::offset_of!($wire, $field));)*
-        };
-        /// The fields of the struct, in order (held to the wire's table).
-        pub const $names: &[&str] = &[$(stringify!($field)),*];
-
-        impl AsWire for $ours {
-            type Wire = $wire;
-            fn wire(s: &[Self]) -> &[$wire] {
-                // SAFETY: the same layout (asserted above) and the same
-                // validity; the length and lifetime are those of `s`.
-                unsafe { std::slice::from_raw_parts(s.as_ptr().cast::<$wire>(), s.len()) }
-            }
-            fn wire_mut(s: &mut [Self]) -> &mut [$wire] {
-                // SAFETY: as in `wire`; the borrow of `s` is exclusive.
-                unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr().cast::<$wire>(), s.len()) }
-            }
-        }
-
-        impl From<&$wire> for $ours {
-            fn from(w: &$wire) -> Self {
-                // SAFETY: the same size and layout (asserted above), every bit pattern valid.
-                unsafe { std::mem::transmute_copy::<$wire, $ours>(w) }
-            }
-        }
-
-        impl From<&$ours> for $wire {
-            fn from(o: &$ours) -> Self {
-                // SAFETY: the same size and layout (asserted above), every bit pattern valid.
-                unsafe { std::mem::transmute_copy::<$ours, $wire>(o) }
-            }
-        }
-    };
-}
-
-same_layout!(SAMPLE_IN_FIELDS: sgp_sample_in = SampleIn { t, a, b, c });
-same_layout!(SAMPLE_OUT_FIELDS: sgp_sample_out = SampleOut {
-    status, detail_index, t, a, b, c, lambda, condition, detail_value, extra, iterations, warnings
-});
-same_layout!(RESPONSE_HEADER_FIELDS: sgp_response_header = ResponseHeader {
-    seq, tag, kind, status, detail_index, count, service_ns, reserved
-});
-
 /// The fields of [`sgp_request`]: those of the wire's `RequestHeader` that
 /// the caller sets (the same names and types).
 pub const REQUEST_FIELDS: &[&str] = &["kind", "flags", "guess"];
-
-impl Default for sgp_sample_out {
-    fn default() -> Self {
-        (&SampleOut::default()).into()
-    }
-}
 
 impl sgp_request {
     /// Writes its fields into a wire header.

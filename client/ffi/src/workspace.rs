@@ -7,13 +7,13 @@
 //! by `sgp_workspace_new`; a solve allocates nothing.
 
 use sgp_ipc::handler::{handle_into, Physics};
-use sgp_ipc::wire::{header_problem, Kind, RequestHeader};
+use sgp_ipc::wire::{header_problem, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut};
 
 use crate::error::{
     borrow, borrow_mut, construct, fail, free_boxed, guard, put, sgp_result, slice, slice_mut, Failure, Outcome,
 };
 use crate::model::sgp_model;
-use crate::types::{sgp_request, sgp_response_header, sgp_sample_in, sgp_sample_out, AsWire, SGP_WINDOW};
+use crate::types::{sgp_request, SGP_WINDOW};
 
 /// The client id the handler sees for a workspace (its one
 /// forward-kinematics slot).
@@ -59,7 +59,7 @@ pub(crate) fn check_request(req: &sgp_request, n: usize) -> Outcome {
 /// A request and its samples, checked (NULL pointers, length, kind, flags).
 pub(crate) struct Request<'a> {
     pub(crate) request: &'a sgp_request,
-    pub(crate) samples: &'a [sgp_sample_in],
+    pub(crate) samples: &'a [SampleIn],
 }
 
 impl Request<'_> {
@@ -67,7 +67,7 @@ impl Request<'_> {
     /// `request` NULL or valid; `samples` NULL or `n` readable elements.
     pub(crate) unsafe fn new<'a>(
         request: *const sgp_request,
-        samples: *const sgp_sample_in,
+        samples: *const SampleIn,
         n: usize,
     ) -> Result<Request<'a>, Failure> {
         // SAFETY: the caller's contract.
@@ -84,11 +84,11 @@ impl Request<'_> {
 /// # Safety
 /// `out` NULL or `out_len` writable elements.
 pub(crate) unsafe fn answers<'a>(
-    out: *mut sgp_sample_out,
+    out: *mut SampleOut,
     out_len: usize,
     n: usize,
     what: &dyn std::fmt::Display,
-) -> Result<&'a mut [sgp_sample_out], Failure> {
+) -> Result<&'a mut [SampleOut], Failure> {
     // SAFETY: the caller's contract.
     let out = unsafe { slice_mut(out, out_len, "out")? };
     if out_len < n {
@@ -143,11 +143,11 @@ pub unsafe extern "C" fn sgp_workspace_free(ws: *mut sgp_workspace) {
 pub unsafe extern "C" fn sgp_workspace_solve(
     ws: *mut sgp_workspace,
     request: *const sgp_request,
-    samples: *const sgp_sample_in,
+    samples: *const SampleIn,
     n: usize,
-    out: *mut sgp_sample_out,
+    out: *mut SampleOut,
     out_len: usize,
-    header: *mut sgp_response_header,
+    header: *mut ResponseHeader,
 ) -> sgp_result {
     guard(|| {
         // SAFETY: the caller's contract.
@@ -159,11 +159,10 @@ pub unsafe extern "C" fn sgp_workspace_solve(
         let mut wire = RequestHeader::default();
         req.request.apply(&mut wire);
         // The caller's structs are the wire's: answered where they lie.
-        let samples = AsWire::wire(req.samples);
-        let resp = handle_into(&mut ws.physics, LOCAL_CLIENT, &wire, samples, AsWire::wire_mut(out));
+        let resp = handle_into(&mut ws.physics, LOCAL_CLIENT, &wire, req.samples, out);
         if !header.is_null() {
             // SAFETY: non-NULL and writable (the caller's contract).
-            unsafe { put(header, (&resp).into(), "header")? };
+            unsafe { put(header, resp, "header")? };
         }
         Ok(())
     })

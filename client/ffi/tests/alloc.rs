@@ -11,7 +11,7 @@ mod common;
 
 use std::ptr;
 
-use common::{c, c_samples, case_inputs, last_error, request, Model, Ws};
+use common::{c, case_inputs, last_error, request, Model, Ws};
 use sgp::*;
 use sgp_core::alloc_count::{counts, CountingAllocator};
 use sgp_ipc::wire::Kind;
@@ -26,7 +26,7 @@ fn an_in_process_solve_allocates_nothing() {
     let ws = Ws::new(&model);
     for kind in Kind::ALL {
         for window in [1, 8, 64] {
-            let samples = c_samples(&case_inputs(3, kind, 0.002, 256));
+            let samples = case_inputs(3, kind, 0.002, 256);
             let mut out = vec![sgp_sample_out::default(); window];
             let req = request(kind, 0);
             // Warm-up (nothing is lazily made, but the first call is not counted).
@@ -106,7 +106,7 @@ fn a_daemon_call_allocates_nothing_of_sgp() {
     let timeout = 2_000_000_000;
     for kind in Kind::ALL {
         for window in [1, 8] {
-            let samples = c_samples(&case_inputs(3, kind, 0.002, 400));
+            let samples = case_inputs(3, kind, 0.002, 400);
             let mut out = vec![sgp_sample_out::default(); window];
             let mut h = sgp_response_header::default();
             let req = request(kind, 0);

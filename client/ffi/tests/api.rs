@@ -1,5 +1,5 @@
-//! The C API in-process, through its entry points: the layout of its
-//! structs against the wire's tables, the result and status codes, NULL
+//! The C API in-process, through its entry points: its structs against
+//! the wire's types and tables, the result and status codes, NULL
 //! pointers and bad lengths as result codes, panics caught at every entry
 //! point, malformed platforms naming the key, NaN samples with their
 //! status, and the in-process answers bit for bit the daemon handler's.
@@ -9,7 +9,7 @@ mod common;
 use std::ffi::CStr;
 use std::ptr;
 
-use common::{assert_same, c, c_samples, case_inputs, last_error, offline, request, Model, Ws};
+use common::{assert_same, c, case_inputs, last_error, offline, request, Model, Ws};
 use sgp::*;
 use sgp_core::platform_file::PRESETS;
 use sgp_core::Status;
@@ -21,27 +21,22 @@ fn text(p: *const std::ffi::c_char) -> String {
 }
 
 #[test]
-fn the_c_structs_are_the_wire_structs_field_for_field() {
-    // Offsets and sizes are held at compile time (src/types.rs); here the
-    // field lists are held to the wire's tables, so a field added to the
-    // wire and not here fails.
-    let ours = [
-        ("RequestHeader", REQUEST_FIELDS),
-        ("SampleIn", SAMPLE_IN_FIELDS),
-        ("ResponseHeader", RESPONSE_HEADER_FIELDS),
-        ("SampleOut", SAMPLE_OUT_FIELDS),
-    ];
-    for ((name, _, fields, size), (our_name, our_fields)) in STRUCTS.iter().zip(ours) {
-        assert_eq!(*name, our_name);
-        let wire: Vec<&str> = fields.iter().map(|f| f.name).collect();
-        if *name == "RequestHeader" {
-            // The caller's part of the header: the rest is the client's.
-            assert_eq!(our_fields, ["kind", "flags", "guess"]);
-            assert!(our_fields.iter().all(|f| wire.contains(f)), "{wire:?}");
-            assert_eq!(std::mem::size_of::<sgp_request>(), 56);
-        } else {
-            assert_eq!(our_fields, wire.as_slice(), "{name}");
-        }
+fn the_c_structs_are_the_wire_structs() {
+    // The sample, answer and response-header structs are the wire's own
+    // types (src/types.rs), so their fields and offsets are the wire's by
+    // construction; the request's is the caller's part of the wire header,
+    // held here to the wire's table.
+    fn same<T>(_: T, _: T) {}
+    same(sgp_sample_in::default(), sgp_ipc::wire::SampleIn::default());
+    same(sgp_sample_out::default(), sgp_ipc::wire::SampleOut::default());
+    same(sgp_response_header::default(), sgp_ipc::wire::ResponseHeader::default());
+    let (name, _, fields, _) = STRUCTS[0];
+    assert_eq!(name, "RequestHeader");
+    let wire: Vec<&str> = fields.iter().map(|f| f.name).collect();
+    assert_eq!(REQUEST_FIELDS, ["kind", "flags", "guess"]);
+    assert!(REQUEST_FIELDS.iter().all(|f| wire.contains(f)), "{wire:?}");
+    assert_eq!(std::mem::size_of::<sgp_request>(), 56);
+    for (name, _, _, size) in &STRUCTS {
         let c_size = match *name {
             "SampleIn" => std::mem::size_of::<sgp_sample_in>(),
             "SampleOut" => std::mem::size_of::<sgp_sample_out>(),
@@ -360,7 +355,7 @@ fn in_process_answers_are_the_daemon_handlers_bit_for_bit() {
                     sgp_case_requests(model.0, case as u32, kind.code(), 0.004, from_c.as_mut_ptr(), from_c.len())
                 };
                 assert_eq!(r, sgp_result::SGP_OK, "{}", last_error());
-                assert_eq!(from_c, c_samples(&inputs));
+                assert_eq!(from_c, inputs);
                 let want = offline(kind, 0, &inputs, window);
                 let mut got = Vec::new();
                 for chunk in from_c.chunks(window) {
@@ -378,7 +373,7 @@ fn forward_kinematics_starts_from_the_previous_answer_a_guess_or_cold() {
     let model = Model::tsai();
     let ws = Ws::new(&model);
     // Away from the home pose (a cold start takes Newton steps).
-    let inputs = c_samples(&case_inputs(3, Kind::Fk, 0.3, 3));
+    let inputs = case_inputs(3, Kind::Fk, 0.3, 3);
     let one = &inputs[2..3];
     let warm = ws.solve(&request(Kind::Fk, 0), one);
     // The previous answer: the same lengths again converge at once.
@@ -404,7 +399,7 @@ fn nan_samples_get_their_status_in_every_kind() {
     let ws = Ws::new(&model);
     // The cue kind (which reads no `b`): `cue_in_process_...` below.
     for kind in [Kind::Inverse, Kind::Forward, Kind::Fk] {
-        let mut inputs = c_samples(&case_inputs(1, kind, 0.01, 4));
+        let mut inputs = case_inputs(1, kind, 0.01, 4);
         inputs[1].b[3] = f64::NAN;
         inputs[2].t = f64::INFINITY;
         let out = ws.solve(&request(kind, 0), &inputs);
@@ -438,7 +433,7 @@ fn cue_in_process_is_the_handlers_and_a_nan_keeps_the_state() {
         // SAFETY: valid pointers.
         assert_eq!(unsafe { sgp_cue_sample(&cv, &mut from_c[k]) }, sgp_result::SGP_OK);
     }
-    assert_eq!(from_c, c_samples(&inputs));
+    assert_eq!(from_c, inputs);
     // sgp_core's cueing of the same stream, each platform sample solved.
     let core = sgp_core::platform_file::load_platform(&path).unwrap();
     let mut cws = sgp_core::cueing::CueWorkspace::new(&core, core.cueing(), 1.0 / SGP_CUE_RATE as f64).unwrap();

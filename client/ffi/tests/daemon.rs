@@ -10,7 +10,7 @@ mod common;
 use std::ptr;
 use std::time::{Duration, Instant};
 
-use common::{assert_same, c, c_samples, case_inputs, last_error, offline, request, Model};
+use common::{assert_same, c, case_inputs, last_error, offline, request, Model};
 use sgp::*;
 use sgp_ipc::wire::Kind;
 use sgp_tests::Scope;
@@ -116,10 +116,9 @@ fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
             // A client of its own: the daemon's forward-kinematics warm start starts cold.
             let client = Client::connect(&scope.service, &o).expect("connect");
             let inputs = case_inputs(2, kind, 0.003, 128);
-            let samples = c_samples(&inputs);
             let want = offline(kind, 0, &inputs, window);
             let mut got = Vec::new();
-            for chunk in samples.chunks(window) {
+            for chunk in inputs.chunks(window) {
                 got.extend(
                     client
                         .call(&request(kind, 0), chunk, TIMEOUT)
@@ -129,8 +128,8 @@ fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
             assert_same(&got, &want, &format!("{kind:?} x {window}, call"));
             // Pipelined: submit up to 8, then wait in order, or poll.
             let client = Client::connect(&scope.service, &o).expect("connect");
-            let mut got = vec![sgp_sample_out::default(); samples.len()];
-            for (group, outs) in samples.chunks(window * 4).zip(got.chunks_mut(window * 4)) {
+            let mut got = vec![sgp_sample_out::default(); inputs.len()];
+            for (group, outs) in inputs.chunks(window * 4).zip(got.chunks_mut(window * 4)) {
                 let seqs: Vec<u64> =
                     group.chunks(window).map(|w| client.submit(&request(kind, 0), w).unwrap()).collect();
                 for (seq, out) in seqs.iter().zip(outs.chunks_mut(window)) {
@@ -142,7 +141,7 @@ fn every_kind_through_the_daemon_is_the_offline_answer_bit_for_bit() {
     }
     // Poll: the answers of any request answered, by seq.
     let client = Client::connect(&scope.service, &o).expect("connect");
-    let samples = c_samples(&case_inputs(5, Kind::Inverse, 0.01, 8));
+    let samples = case_inputs(5, Kind::Inverse, 0.01, 8);
     let want = offline(Kind::Inverse, 0, &case_inputs(5, Kind::Inverse, 0.01, 8), 1);
     let seqs: Vec<u64> =
         samples.iter().map(|s| client.submit(&request(Kind::Inverse, 0), std::slice::from_ref(s)).unwrap()).collect();
@@ -216,7 +215,7 @@ fn no_daemon_a_stopped_one_and_a_killed_one_are_told_apart_within_the_timeout() 
 
     let daemon = scope.daemon(&[]);
     let client = Client::connect(&scope.service, &o).expect("connect");
-    let samples = c_samples(&case_inputs(1, Kind::Inverse, 0.01, 1));
+    let samples = case_inputs(1, Kind::Inverse, 0.01, 1);
     let req = request(Kind::Inverse, 0);
     client.call(&req, &samples, TIMEOUT).expect("answer");
     let timeout = Duration::from_millis(300);
@@ -282,6 +281,6 @@ fn a_client_is_refused_on_another_thread() {
     assert_eq!((call, free), (sgp_result::SGP_WRONG_THREAD, sgp_result::SGP_WRONG_THREAD));
     assert!(e.contains("another thread"), "{e}");
     // Still usable on its own thread.
-    let samples = c_samples(&case_inputs(1, Kind::Inverse, 0.01, 1));
+    let samples = case_inputs(1, Kind::Inverse, 0.01, 1);
     client.call(&request(Kind::Inverse, 0), &samples, TIMEOUT).expect("answer");
 }

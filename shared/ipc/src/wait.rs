@@ -29,6 +29,9 @@ pub enum WaitMode {
     Event,
 }
 
+// `ALL` is Rust's: cbindgen, which reads this crate for the C header's
+// wire structs (client/ffi/cbindgen.toml), skips this block.
+/// cbindgen:ignore
 impl WaitMode {
     /// All modes, in order.
     pub const ALL: [WaitMode; 3] = [WaitMode::Spin, WaitMode::Hybrid, WaitMode::Event];

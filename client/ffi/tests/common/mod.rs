@@ -141,11 +141,6 @@ pub fn bits(o: &sgp_sample_out) -> Vec<u64> {
 pub fn assert_same(got: &[sgp_sample_out], want: &[SampleOut], what: &str) {
     assert_eq!(got.len(), want.len(), "{what}: answer count");
     for (k, (g, w)) in got.iter().zip(want).enumerate() {
-        assert_eq!(bits(g), bits(&w.into()), "{what}: answer {k} differs");
+        assert_eq!(bits(g), bits(w), "{what}: answer {k} differs");
     }
-}
-
-/// The C samples of wire samples.
-pub fn c_samples(inputs: &[SampleIn]) -> Vec<sgp_sample_in> {
-    inputs.iter().map(Into::into).collect()
 }

@@ -70,6 +70,9 @@ pub enum Kind {
     Cue = 4,
 }
 
+// `ALL` is Rust's: cbindgen, which reads this crate for the C header's
+// wire structs (client/ffi/cbindgen.toml), skips this block.
+/// cbindgen:ignore
 impl Kind {
     /// Every kind, in code order.
     pub const ALL: [Kind; 4] = [Kind::Inverse, Kind::Forward, Kind::Fk, Kind::Cue];
@@ -158,6 +161,9 @@ impl RequestHeader {
 /// | inverse | x (m, rad) | x' | x'' |
 /// | forward | x | x' | tau (N) |
 /// | fk | d (m) | d' (m/s) | d'' (m/s^2) |
+///
+/// x = [x, y, z (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)]. The C API's
+/// `sgp_sample_in` is this struct.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("sgp.SampleIn.v2")]
@@ -172,7 +178,9 @@ pub struct SampleIn {
     pub c: [f64; 6],
 }
 
-/// The response's user header. 48 bytes, alignment 8.
+/// The response's user header. 48 bytes, alignment 8. The C API's
+/// `sgp_response_header` is this struct (from an in-process workspace:
+/// `seq`, `tag` and `service_ns` 0).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[type_name("sgp.ResponseHeader.v2")]
@@ -205,11 +213,14 @@ pub struct ResponseHeader {
 /// | inverse | tau (N) | d (m) | d' (m/s) | yes | platform system | NaN | 0 |
 /// | forward | x'' | zeros | zeros | yes | platform system | A~'s condition | 0 |
 /// | fk | x | x' | x'' | zeros | Jacobian J~ | length residual (m) | Newton steps |
+///
+/// The C API's `sgp_sample_out` is this struct.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("sgp.SampleOut.v2")]
 pub struct SampleOut {
-    /// [`Status`] code: 0 ok; otherwise `a`, `b`, `c`, `lambda` are 0.
+    /// [`Status`] code (C: `sgp_status`): 0 ok; otherwise `a`, `b`, `c`,
+    /// `lambda` are 0.
     pub status: u32,
     /// Which item the status is about (see `docs/wire.md`).
     pub detail_index: u32,
@@ -222,7 +233,8 @@ pub struct SampleOut {
     /// d' (inverse), zeros (forward) or x'' (fk).
     pub c: [f64; 6],
     /// lambda = [X_B1, Y_B1, Z_B1, ..., Z_B6]: force of limb i on the
-    /// platform (N, world frame); zeros for fk and with `SKIP_LAMBDA`.
+    /// platform (N, world frame); zeros for fk and with [`flags::SKIP_LAMBDA`]
+    /// (C: `SGP_FLAG_SKIP_LAMBDA`).
     pub lambda: [f64; 18],
     /// 1-norm condition number: of the platform's 6x6 system (inverse,
     /// forward), of the scaled Jacobian (fk); NaN when not computed.
@@ -235,9 +247,10 @@ pub struct SampleOut {
     /// fk: Newton steps taken; else 0.
     pub iterations: u32,
     /// Inverse dynamics, solved: the design limits the sample breaks, as
-    /// [`LimitKind`] bits (0 when within them, and always 0 on a platform
-    /// without `[limits]`); then `detail_index` is the first breach's limb
-    /// and `detail_value` its value. Else 0.
+    /// [`LimitKind`] bits (C: `SGP_WARNING_*`; docs/wire.md "Warnings"; 0
+    /// when within them, and always 0 on a platform without `[limits]`);
+    /// then `detail_index` is the first breach's limb and `detail_value`
+    /// its value. Else 0.
     pub warnings: u32,
 }
 
