@@ -203,7 +203,10 @@ typedef uint32_t sgp_result;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
-// What a request asks (`sgp_request.kind`), the wire's kind codes.
+// What a request asks (the header's `kind`); with the `clap` feature also
+// a command-line value (`--kind inverse|forward|fk`). The C API's
+// `sgp_kind` is this enum, its variants `SGP_KIND_INVERSE`, ... (cbindgen
+// names them: `client/ffi/cbindgen.toml` and this rename rule).
 enum sgp_kind
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
   : uint32_t
@@ -215,8 +218,8 @@ enum sgp_kind
   SGP_KIND_FORWARD = 2,
   // Forward kinematics: (d, d', d'') -> x, x', x''.
   SGP_KIND_FK = 3,
-  // Motion cueing: a vehicle sample (t, f, w in `a`) -> the next
-  // platform sample (`sgp_cue_answer_of` reads the answer).
+  // Motion cueing: one vehicle sample (t, f, w) -> the next platform
+  // sample (x, x', x''), its tau, d and what it delivers, per client state.
   SGP_KIND_CUE = 4,
 };
 #ifndef __cplusplus

@@ -12,7 +12,7 @@ use crate::client::sgp_client;
 use crate::error::{borrow, guard, put, sgp_result};
 use sgp_ipc::wire::{SampleIn, SampleOut};
 
-use crate::types::{sgp_cue_answer, sgp_kind, sgp_request, sgp_vehicle_sample, SGP_FLAG_CUE_RESET};
+use crate::types::{sgp_cue_answer, sgp_request, sgp_vehicle_sample, SGP_FLAG_CUE_RESET};
 use crate::workspace::Request;
 
 /// The cueing rate (Hz) of an in-process workspace and of `sgpd` without
@@ -79,7 +79,7 @@ pub unsafe extern "C" fn sgp_client_cue(
             return Err(crate::error::null("out"));
         }
         let request = sgp_request {
-            kind: sgp_kind::SGP_KIND_CUE as u32,
+            kind: sgp_ipc::wire::Kind::Cue.code(),
             flags: if reset { SGP_FLAG_CUE_RESET } else { 0 },
             guess: [0.0; 6],
         };

@@ -65,21 +65,11 @@ const _: () = {
     assert!(SGP_CUE_HELD == sgp_core::cueing::CueFlags::HELD);
 };
 
-/// What a request asks (`sgp_request.kind`), the wire's kind codes.
-#[allow(non_camel_case_types)]
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum sgp_kind {
-    /// Inverse dynamics: (x, x', x'') -> tau, lambda.
-    SGP_KIND_INVERSE = 1,
-    /// Forward dynamics: (x, x', tau) -> x'', lambda.
-    SGP_KIND_FORWARD = 2,
-    /// Forward kinematics: (d, d', d'') -> x, x', x''.
-    SGP_KIND_FK = 3,
-    /// Motion cueing: a vehicle sample (t, f, w in `a`) -> the next
-    /// platform sample (`sgp_cue_answer_of` reads the answer).
-    SGP_KIND_CUE = 4,
-}
+/// What a request asks (`sgp_request.kind`): the wire's own [`Kind`],
+/// which the header names `sgp_kind`, its variants `SGP_KIND_INVERSE`,
+/// `SGP_KIND_FORWARD`, `SGP_KIND_FK`, `SGP_KIND_CUE` (cbindgen.toml, and
+/// the rename rule on `Kind`).
+pub use sgp_ipc::wire::Kind as sgp_kind;
 
 /// Why one sample has no answer (`sgp_sample_out.status`), the wire's
 /// status codes; `sgp_status_str` names them.

@@ -95,11 +95,6 @@ fn codes_statuses_and_kinds_are_the_wire_ones() {
         assert_eq!(*c as u32, s.code(), "{s}");
         assert!(format!("{c:?}").ends_with(&s.name().to_uppercase()), "{c:?} is not {s}");
     }
-    let kinds = [sgp_kind::SGP_KIND_INVERSE, sgp_kind::SGP_KIND_FORWARD, sgp_kind::SGP_KIND_FK, sgp_kind::SGP_KIND_CUE];
-    assert_eq!(kinds.len(), Kind::ALL.len());
-    for (c, k) in kinds.iter().zip(Kind::ALL) {
-        assert_eq!(*c as u32, k.code());
-    }
     // Every result code has its own text; unknown codes have one too.
     let mut seen = std::collections::HashSet::new();
     for (k, r) in sgp_result::all().iter().enumerate() {

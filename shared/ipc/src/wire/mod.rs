@@ -54,7 +54,10 @@ pub const RESPONSE_HEADER_TYPE_NAME: &str = "sgp.ResponseHeader.v2";
 pub use crate::service::{DEFAULT_MAX_CLIENTS, DEFAULT_SERVICE, MAX_IN_FLIGHT};
 
 /// What a request asks (the header's `kind`); with the `clap` feature also
-/// a command-line value (`--kind inverse|forward|fk`).
+/// a command-line value (`--kind inverse|forward|fk`). The C API's
+/// `sgp_kind` is this enum, its variants `SGP_KIND_INVERSE`, ... (cbindgen
+/// names them: `client/ffi/cbindgen.toml` and this rename rule).
+/// cbindgen:rename-all=QualifiedScreamingSnakeCase
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
