@@ -65,7 +65,7 @@ const _: () = {
     assert!(SGP_CUE_HELD == sgp_core::cueing::CueFlags::HELD);
 };
 
-/// What a request asks (`sgp_request.kind`): the wire's own [`Kind`],
+/// What a request asks (`sgp_request.kind`): the wire's own [`sgp_ipc::wire::Kind`],
 /// which the header names `sgp_kind`, its variants `SGP_KIND_INVERSE`,
 /// `SGP_KIND_FORWARD`, `SGP_KIND_FK`, `SGP_KIND_CUE` (cbindgen.toml, and
 /// the rename rule on `Kind`).
