@@ -80,6 +80,9 @@ pub struct DualQp {
     hinv_gt_t: Vec<f64>,
     /// Per row: the running sums of the dual gradient, then of G u.
     acc: Vec<f64>,
+    /// G u0 of this solve (m), for the rows' check when u = u0 (see
+    /// [`Self::solve`]).
+    gu0: Vec<f64>,
     /// The free (active) set of the dual, in the order added.
     free: Vec<usize>,
     /// The active set of the last answer (the next call's warm start).
@@ -141,6 +144,7 @@ impl Clone for DualQp {
             no_start: self.no_start.clone(),
             hinv_gt_t: self.hinv_gt_t.clone(),
             acc: self.acc.clone(),
+            gu0: self.gu0.clone(),
             free: with_room(&self.free),
             warm: with_room(&self.warm),
             lam: self.lam.clone(),
@@ -366,6 +370,15 @@ fn entering(fast: bool, d: &[f64], acc: &[f64], out: impl Fn(usize) -> bool, tol
     }
 }
 
+/// Whether a sum of `sums` that ends zero (of either sign, as a sum with
+/// terms skipped may end: see [`DualQp::solve`]) is subtracted from an
+/// operand of `from` where the zero's sign shows: x - (+0) and x - (-0)
+/// are both x for a finite x that is not zero, so only a zero or
+/// non-finite x needs the plain sum's sign.
+fn zero_sign_matters(sums: &[f64], from: &[f64]) -> bool {
+    sums.iter().zip(from).any(|(&s, &x)| s == 0.0 && (x == 0.0 || !x.is_finite()))
+}
+
 impl DualQp {
     /// The QP of Hessian `h` (n x n, row-major) and constraint matrix `g`
     /// (m x n, row-major).
@@ -429,6 +442,7 @@ impl DualQp {
             no_start: vec![0; m.max(n)],
             hinv_gt_t: transpose(&hinv_gt, n, m),
             acc: vec![0.0; m.max(n)],
+            gu0: vec![0.0; m],
             hinv_gt,
             mm,
             free: Vec::with_capacity(m),
@@ -605,8 +619,11 @@ impl DualQp {
     /// and adding a zero to a sum that is not zero leaves it as it is, so
     /// the partial sums with and without it are equal or both zero (of
     /// either sign): a sum that ends nonzero has the plain sum's bits; one
-    /// that ends zero is summed again in full where its sign matters
-    /// (d and u; G u is only compared, where -0 = +0).
+    /// that ends zero is summed again in full where its sign matters: in
+    /// d = h - G u0 and u = u0 - H^-1 G^T lambda, only where the operand
+    /// it is subtracted from is zero or not finite ([`zero_sign_matters`];
+    /// G u is only compared, where -0 = +0, and is G u0's sums again where
+    /// u is u0 to the bit: an empty active set).
     pub fn solve(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
         let (n, m) = (self.n, self.m);
         if self.shortcuts {
@@ -626,13 +643,14 @@ impl DualQp {
         let start = if skip_d { &self.gt_start } else { &self.no_start };
         self.acc[..m].fill(-0.0);
         add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, start);
-        if skip_d && self.acc[..m].contains(&0.0) {
+        if skip_d && zero_sign_matters(&self.acc[..m], h) {
             self.acc[..m].fill(-0.0);
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, &self.no_start);
         }
         for r in 0..m {
             self.d[r] = h[r] - self.acc[r];
         }
+        self.gu0.copy_from_slice(&self.acc[..m]);
         let dscale = self.d.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
         let tol = 1e-10 * dscale;
         self.skip.fill(false);
@@ -780,7 +798,7 @@ impl DualQp {
             let nonzero = self.nonzero.iter().copied();
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, nonzero, &self.no_start);
         }
-        if !skip || self.acc[..n].contains(&0.0) {
+        if !skip || zero_sign_matters(&self.acc[..n], &self.u0) {
             self.acc[..n].fill(-0.0);
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, 0..m, &self.no_start);
         }
@@ -789,14 +807,23 @@ impl DualQp {
         }
         // The primal answer must satisfy the rows (the dual's optimality says
         // so, rounding and the regularization aside: to FEASIBILITY_TOL of
-        // the largest |h|).
+        // the largest |h|). Where u is u0 to the bit (no row active, or
+        // H^-1 G^T lambda below u0's last bit), G u is G u0's sums again:
+        // with the shortcuts the ones kept from above (the same terms in the
+        // same order, zeros skipped or not: equal as numbers, which is all
+        // the comparison sees).
         let htol = FEASIBILITY_TOL * h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        self.acc[..m].fill(-0.0);
-        let skip_u = skip && self.u.iter().all(|v| v.is_finite());
-        let start = if skip_u { &self.gt_start } else { &self.no_start };
-        add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
+        let gu = if self.shortcuts && self.u.iter().zip(&self.u0).all(|(a, b)| a.to_bits() == b.to_bits()) {
+            &self.gu0[..]
+        } else {
+            self.acc[..m].fill(-0.0);
+            let skip_u = skip && self.u.iter().all(|v| v.is_finite());
+            let start = if skip_u { &self.gt_start } else { &self.no_start };
+            add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
+            &self.acc[..m]
+        };
         for r in 0..m {
-            if self.acc[r] > h[r] + htol {
+            if gu[r] > h[r] + htol {
                 return Err(QpError::Infeasible);
             }
         }
