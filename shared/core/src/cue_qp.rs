@@ -42,8 +42,8 @@ pub const REGULARIZATION: f64 = 1e-12;
 /// Outer rounds per variable before a problem counts as infeasible.
 const MAX_ROUNDS_PER_VARIABLE: usize = 3;
 
-/// Refinement steps of the active multipliers (see `refine`).
-const REFINE_STEPS: usize = 4;
+/// Refinement steps of the active multipliers at most (see `refine`).
+pub const REFINE_STEPS: usize = 4;
 
 /// How far the answer may exceed a row, relative to the largest |h|.
 pub const FEASIBILITY_TOL: f64 = 1e-7;
@@ -112,6 +112,8 @@ pub struct DualQp {
     nonzero: Vec<usize>,
     /// Rows of the last active set the warm start dropped in the last call.
     dropped: usize,
+    /// Refinement steps taken in the last call (see [`Self::refine`]).
+    refined: usize,
     /// Largest |M_ii|, the scale of the tolerances.
     scale: f64,
     /// Whether the CPU runs [`add_columns`]'s AVX2 build.
@@ -161,6 +163,7 @@ impl Clone for DualQp {
             w: self.w.clone(),
             nonzero: with_room(&self.nonzero),
             dropped: self.dropped,
+            refined: self.refined,
             scale: self.scale,
             avx2: self.avx2,
             shortcuts: self.shortcuts,
@@ -461,6 +464,7 @@ impl DualQp {
             w: vec![0.0; m],
             nonzero: Vec::with_capacity(m),
             dropped: 0,
+            refined: 0,
             scale,
             avx2: Simd::detect() != Simd::Portable,
             shortcuts: true,
@@ -520,6 +524,13 @@ impl DualQp {
         self.dropped
     }
 
+    /// Refinement steps (solves with the factor) the last call took, at most
+    /// [`REFINE_STEPS`]: none where no row is active or the residual is
+    /// already at rounding (see [`Self::solve`]).
+    pub fn refine_steps(&self) -> usize {
+        self.refined
+    }
+
     /// The multipliers of the last answer (one per row, >= 0).
     pub fn multipliers(&self) -> &[f64] {
         &self.lam
@@ -577,8 +588,18 @@ impl DualQp {
     /// Iterative refinement of the free multipliers toward the solution of
     /// the unregularized M_FF lambda_F = -d_F (proximal-point steps on the
     /// regularized factor), kept only while they stay positive: removes
-    /// the regularization's bias from the active rows.
+    /// the regularization's bias from the active rows. It stops, before
+    /// its solve, when the residual r = -d_F - M_FF lambda_F is at the
+    /// rounding of its own sum (|r_i| <= (k + 2) eps times the sum of its
+    /// terms' magnitudes, the bound on a (k + 2)-term sum's rounding error:
+    /// Higham 2002, sec. 3.1): lambda_F then solves the unregularized
+    /// system as exactly as a double can show, and a step would move it
+    /// only by rounding (times M_FF's conditioning). The regularization's
+    /// bias is 1e-12 of the scale (`REGULARIZATION`) and each step leaves
+    /// the residual 1e-12 times that step's change, so one step usually
+    /// suffices; at most [`REFINE_STEPS`].
     fn refine(&mut self) {
+        self.refined = 0;
         let k = self.free.len();
         if k == 0 {
             return;
@@ -587,15 +608,26 @@ impl DualQp {
         if !self.factor() {
             return;
         }
+        let bound = (k + 2) as f64 * f64::EPSILON;
         for _ in 0..REFINE_STEPS {
+            let mut rounding = true;
             for i in 0..k {
                 let ri = self.free[i];
-                let mut v = -self.d[ri] + eps * self.lam[ri];
+                let e = eps * self.lam[ri];
+                let mut v = -self.d[ri] + e;
+                let mut size = self.d[ri].abs() + e.abs();
                 for &rj in &self.free {
-                    v -= self.mm[ri * m + rj] * self.lam[rj];
+                    let t = self.mm[ri * m + rj] * self.lam[rj];
+                    v -= t;
+                    size += t.abs();
                 }
                 self.z[i] = v;
+                rounding &= v.abs() <= bound * size;
             }
+            if rounding {
+                return;
+            }
+            self.refined += 1;
             chol_solve(&self.chol, m, k, &mut self.z[..k]);
             if (0..k).any(|i| self.lam[self.free[i]] + self.z[i] <= 0.0) {
                 return;
@@ -626,6 +658,7 @@ impl DualQp {
     /// u is u0 to the bit: an empty active set).
     pub fn solve(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
         let (n, m) = (self.n, self.m);
+        self.refined = 0;
         if self.shortcuts {
             // Each row's sum over p in order from -0.0, as `sum` adds it.
             self.acc[..n].fill(-0.0);

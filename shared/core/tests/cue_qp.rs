@@ -2,12 +2,13 @@
 //! enumeration of active sets on small random problems: the same minimizer
 //! to rounding, the KKT conditions, and infeasible problems refused; its
 //! shortcuts against the plain solve (to the bit), and its warm start
-//! against the cold solve (the same optimum).
+//! against the cold solve (the same optimum); the refinement stops only
+//! where the active rows' residual is at rounding.
 
 mod common;
 
 use common::Rng;
-use sgp_core::cue_qp::{DualQp, QpError, FEASIBILITY_TOL};
+use sgp_core::cue_qp::{DualQp, QpError, FEASIBILITY_TOL, REFINE_STEPS};
 use sgp_core::lanes::Simd;
 
 /// Solves the dense system a x = b (Gaussian elimination with partial
@@ -284,4 +285,68 @@ fn the_warm_start_reaches_the_cold_optimum() {
         assert!(answers[kind] > 200 && close[kind] * 10 >= answers[kind] * 9, "{answers:?} {close:?}");
     }
     assert!(refused > 100 && partial > 100, "{refused} {partial}");
+}
+
+/// The refinement's stop (`DualQp::refine_steps`): a call that stops before
+/// `REFINE_STEPS` leaves multipliers that solve the unregularized active
+/// system M_FF lambda_F = -d_F to rounding, the residual within a few
+/// times eps of the size of its terms (M = G H^-1 G^T, d = h - G u0 and
+/// u0 = -H^-1 f formed here apart, densely: their own rounding is within
+/// that size), while the regularized solve alone leaves 1e-12 of it (the
+/// regularization's bias, `cue_qp::REGULARIZATION`); and most calls with
+/// active rows stop after a step or two. On drifting MPC-shaped problems,
+/// warm-started.
+#[test]
+fn the_refinement_stops_only_at_rounding() {
+    let mut rng = Rng(0x5151_2024_dead_beef);
+    let (mut active_calls, mut early, mut steps, mut worst) = (0usize, 0usize, 0usize, 0.0f64);
+    for trial in 0..40 {
+        let n = 3 + trial % 10;
+        let per_block = 2 + trial % 6;
+        let m = n * per_block;
+        let (h, g, f0, b0) = mpc_shaped(&mut rng, n, per_block);
+        let hinv: Vec<Vec<f64>> = (0..n)
+            .map(|j| {
+                let a = (0..n).map(|r| h[r * n..(r + 1) * n].to_vec()).collect();
+                solve_dense(a, (0..n).map(|i| if i == j { 1.0 } else { 0.0 }).collect()).unwrap()
+            })
+            .collect();
+        // hinv[j] is column j of H^-1 (H symmetric: also its row j).
+        let hg: Vec<Vec<f64>> =
+            (0..m).map(|r| (0..n).map(|i| (0..n).map(|p| hinv[p][i] * g[r * n + p]).sum()).collect()).collect();
+        let mm = |r: usize, c: usize| -> f64 { (0..n).map(|p| g[r * n + p] * hg[c][p]).sum() };
+        let mut qp = DualQp::new(&h, n, &g, m).unwrap();
+        let (df, db): (Vec<f64>, Vec<f64>) =
+            ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
+        for step in 0..40 {
+            let t = 0.2 * step as f64;
+            let f: Vec<f64> = (0..n).map(|i| f0[i] + t * df[i]).collect();
+            let b: Vec<f64> = (0..m).map(|r| b0[r].abs() + 0.1 + 0.4 * (t * db[r]).sin()).collect();
+            if qp.solve(&f, &b).is_err() || qp.active() == 0 {
+                continue;
+            }
+            active_calls += 1;
+            steps += qp.refine_steps();
+            if qp.refine_steps() == REFINE_STEPS {
+                continue;
+            }
+            early += 1;
+            let u0: Vec<f64> = (0..n).map(|i| -(0..n).map(|p| hinv[p][i] * f[p]).sum::<f64>()).collect();
+            let lam = qp.multipliers();
+            let rows = qp.active_rows();
+            for &r in rows {
+                let gu0: Vec<f64> = (0..n).map(|p| g[r * n + p] * u0[p]).collect();
+                let terms: Vec<f64> = rows.iter().map(|&c| mm(r, c) * lam[c]).collect();
+                let d = b[r] - gu0.iter().sum::<f64>();
+                let residual = d + terms.iter().sum::<f64>();
+                let size = b[r].abs() + gu0.iter().chain(&terms).map(|v| v.abs()).sum::<f64>();
+                let rel = residual.abs() / size;
+                worst = worst.max(rel);
+                assert!(rel <= 64.0 * f64::EPSILON, "trial {trial} step {step}: residual {rel:e} of its size");
+            }
+        }
+    }
+    eprintln!("{active_calls} calls with active rows, {early} stopped early, {steps} steps, worst {worst:e}");
+    assert!(active_calls > 500 && early * 10 >= active_calls * 9, "{active_calls} {early}");
+    assert!(steps <= 2 * active_calls, "{steps} steps in {active_calls} calls");
 }
