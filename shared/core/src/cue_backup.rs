@@ -225,15 +225,18 @@ struct WalkBounds {
     no_room: [bool; LANES8],
     /// The reach's |a|, |alpha| (the brake law outside the safe set).
     reach: Lanes,
-    /// The brake law's time constants there (`cue_mpc::brake_time`).
-    tau: Lanes,
+    /// The reciprocals of the brake law's time constants there
+    /// (`cue_mpc::brake_time`), and of dt, as `cue_mpc::brake_rate` rounds them.
+    inv_tau: Lanes,
+    inv_dt: f64,
     /// The rate at or below which it stops in one step (`cue_mpc::brake_rate`).
     stop: Lanes,
     /// A rate from which on the brake law is the reach's bound:
-    /// reach tau (1 + 4 eps) rounded, at least reach tau exactly, so
-    /// |v| >= it gives |-v / tau| >= reach, the division rounded (the bound
+    /// reach tau (1 + 4 eps) rounded, at least reach tau (1 + 3 eps)
+    /// exactly, so |v| >= it gives |v| fl(1 / tau) >= reach (fl(1 / tau)
+    /// is within eps / 2 of 1 / tau), and so the product rounded (the bound
     /// is a double: rounding is monotone), and the clamp the bound. And -v
-    /// (-v / tau exactly) where v is zero.
+    /// (-v fl(1 / tau) exactly) where v is zero.
     saturate: Lanes,
 }
 
@@ -257,7 +260,8 @@ impl WalkBounds {
             a_max: a_safe.map(|a| if a <= 0.0 { 1.0 } else { a }),
             no_room: a_safe.map(|a| a <= 0.0),
             reach: a_reach,
-            tau,
+            inv_tau: tau.map(|t| 1.0 / t),
+            inv_dt: 1.0 / dt,
             stop: std::array::from_fn(|l| a_reach[l] * dt * dt / tau[l]),
             saturate: std::array::from_fn(|l| a_reach[l] * tau[l] * (1.0 + 4.0 * f64::EPSILON)),
         }
@@ -315,8 +319,9 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     };
     let mut p = lanes(&|l| st[l / 2][2 * (l % 2)]);
     let mut v = lanes(&|l| st[l / 2][2 * (l % 2) + 1]);
-    let [p_tol, v_tol, v_max, a_max, reach, sat, tau, stop] =
-        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.saturate, w.tau, w.stop].map(|x| lanes(&|l| x[l]));
+    let [p_tol, v_tol, v_max, a_max, reach, sat, inv_tau, stop] =
+        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.saturate, w.inv_tau, w.stop].map(|x| lanes(&|l| x[l]));
+    let inv_dt = _mm256_set1_pd(w.inv_dt);
     let no_room = lanes(&|l| if w.no_room[l] { f64::from_bits(u64::MAX) } else { 0.0 });
     let sign = _mm256_set1_pd(-0.0);
     let (dt, half, rest) = (_mm256_set1_pd(b.dt), _mm256_set1_pd(0.5), _mm256_set1_pd(1e-12));
@@ -364,7 +369,7 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             tw.push_rotated(s, rot);
             return true;
         }
-        // brake_rate: clamp(-v / tau, -reach, reach), tau dt where
+        // brake_rate: clamp(-v (1 / tau), -reach, reach), tau dt where
         // |v| <= stop; -v where v = 0,
         // -reach where v >= saturate, reach where v <= -saturate.
         // With a dt (`adt`) and 0.5 a dt dt (`add`) for the advance.
@@ -386,8 +391,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             for h in 0..2 {
                 let lo = _mm256_xor_pd(reach[h], sign);
                 let now = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), stop[h]);
-                let by = _mm256_blendv_pd(tau[h], dt, now);
-                let mut x = _mm256_div_pd(_mm256_xor_pd(v[h], sign), by);
+                let by = _mm256_blendv_pd(inv_tau[h], inv_dt, now);
+                let mut x = _mm256_mul_pd(_mm256_xor_pd(v[h], sign), by);
                 x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
                 x = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
                 a[h] = _mm256_blendv_pd(x, a[h], known[h]);

@@ -404,10 +404,14 @@ pub fn brake_time(v_max: f64, a_max: f64, dt: f64) -> f64 {
 /// that is at most a_max dt / tau (|v| <= a_max dt^2 / tau): a rate is at
 /// rest in a finite number of steps, none braked harder than a_max dt / tau
 /// by the stop. At 100 Hz and slower tau = dt: clamp(-v / dt, -a_max, a_max).
+/// The quotient is -v times the rounded 1 / tau (1 / dt): the reciprocal
+/// does not depend on v, so the brake tail's walk (`cue_backup`) takes it
+/// once and multiplies, off the chain from one state to the next (a
+/// division's latency there was most of a step of the walk).
 pub fn brake_rate(v: f64, v_max: f64, a_max: f64, dt: f64) -> f64 {
     let tau = brake_time(v_max, a_max, dt);
     let by = if v.abs() <= a_max * dt * dt / tau { dt } else { tau };
-    (-v / by).clamp(-a_max, a_max)
+    (-v * (1.0 / by)).clamp(-a_max, a_max)
 }
 
 /// The braking input of an axis at `state` [p, v, theta, omega] within
