@@ -373,6 +373,23 @@ fn entering(fast: bool, d: &[f64], acc: &[f64], out: impl Fn(usize) -> bool, tol
     }
 }
 
+/// The largest |v_i| (0 for none; NaNs ignored, as `f64::max` ignores
+/// them), in four lanes: a maximum is exact in any order, and of values
+/// that are all +0 or more (|v| never gives -0) it has one answer, so the
+/// lanes give the fold's bits in a quarter of its chain of dependent
+/// comparisons (each QP takes two, of its m rows).
+fn largest_abs(v: &[f64]) -> f64 {
+    let more = |a: f64, b: f64| if b > a { b } else { a };
+    let mut lanes = [0.0f64; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for (l, &x) in lanes.iter_mut().zip(c) {
+            *l = more(*l, x.abs());
+        }
+    }
+    chunks.remainder().iter().map(|x| x.abs()).chain(lanes).fold(0.0, more)
+}
+
 /// Whether a sum of `sums` that ends zero (of either sign, as a sum with
 /// terms skipped may end: see [`DualQp::solve`]) is subtracted from an
 /// operand of `from` where the zero's sign shows: x - (+0) and x - (-0)
@@ -684,7 +701,7 @@ impl DualQp {
             self.d[r] = h[r] - self.acc[r];
         }
         self.gu0.copy_from_slice(&self.acc[..m]);
-        let dscale = self.d.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
+        let dscale = largest_abs(&self.d).max(1e-300);
         let tol = 1e-10 * dscale;
         self.skip.fill(false);
         self.lam.fill(0.0);
@@ -845,7 +862,7 @@ impl DualQp {
         // with the shortcuts the ones kept from above (the same terms in the
         // same order, zeros skipped or not: equal as numbers, which is all
         // the comparison sees).
-        let htol = FEASIBILITY_TOL * h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let htol = FEASIBILITY_TOL * largest_abs(h);
         let gu = if self.shortcuts && self.u.iter().zip(&self.u0).all(|(a, b)| a.to_bits() == b.to_bits()) {
             &self.gu0[..]
         } else {
@@ -861,5 +878,29 @@ impl DualQp {
             }
         }
         Ok(&self.u)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `largest_abs` in lanes is the fold's answer to the bit: every length
+    /// up to 19 (whole lanes and remainders), the largest anywhere, with
+    /// NaNs (ignored), -0, infinities and subnormals among the values.
+    #[test]
+    fn the_largest_in_lanes_is_the_folds() {
+        let fold = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let pool = [0.5, -3.0, f64::NAN, -0.0, 2.5e-310, -7.25, f64::INFINITY, 1e300, -1e-3, 0.0];
+        for len in 0..20 {
+            for shift in 0..pool.len() {
+                let v: Vec<f64> = (0..len).map(|i| pool[(i * 7 + shift) % pool.len()] * (1.0 + i as f64)).collect();
+                assert_eq!(largest_abs(&v).to_bits(), fold(&v).to_bits(), "{v:?}");
+                // Without the infinities and the huge values, the largest moves.
+                let w: Vec<f64> =
+                    v.iter().map(|&x| if x.abs() > 1e10 { -x.signum() * (len as f64) } else { x }).collect();
+                assert_eq!(largest_abs(&w).to_bits(), fold(&w).to_bits(), "{w:?}");
+            }
+        }
     }
 }
