@@ -42,8 +42,8 @@ pub const REGULARIZATION: f64 = 1e-12;
 /// Outer rounds per variable before a problem counts as infeasible.
 const MAX_ROUNDS_PER_VARIABLE: usize = 3;
 
-/// Refinement steps of the active multipliers (see `refine`).
-const REFINE_STEPS: usize = 4;
+/// Refinement steps of the active multipliers at most (see `refine`).
+pub const REFINE_STEPS: usize = 4;
 
 /// How far the answer may exceed a row, relative to the largest |h|.
 pub const FEASIBILITY_TOL: f64 = 1e-7;
@@ -80,6 +80,9 @@ pub struct DualQp {
     hinv_gt_t: Vec<f64>,
     /// Per row: the running sums of the dual gradient, then of G u.
     acc: Vec<f64>,
+    /// G u0 of this solve (m), for the rows' check when u = u0 (see
+    /// [`Self::solve`]).
+    gu0: Vec<f64>,
     /// The free (active) set of the dual, in the order added.
     free: Vec<usize>,
     /// The active set of the last answer (the next call's warm start).
@@ -109,6 +112,8 @@ pub struct DualQp {
     nonzero: Vec<usize>,
     /// Rows of the last active set the warm start dropped in the last call.
     dropped: usize,
+    /// Refinement steps taken in the last call (see [`Self::refine`]).
+    refined: usize,
     /// Largest |M_ii|, the scale of the tolerances.
     scale: f64,
     /// Whether the CPU runs [`add_columns`]'s AVX2 build.
@@ -141,6 +146,7 @@ impl Clone for DualQp {
             no_start: self.no_start.clone(),
             hinv_gt_t: self.hinv_gt_t.clone(),
             acc: self.acc.clone(),
+            gu0: self.gu0.clone(),
             free: with_room(&self.free),
             warm: with_room(&self.warm),
             lam: self.lam.clone(),
@@ -157,6 +163,7 @@ impl Clone for DualQp {
             w: self.w.clone(),
             nonzero: with_room(&self.nonzero),
             dropped: self.dropped,
+            refined: self.refined,
             scale: self.scale,
             avx2: self.avx2,
             shortcuts: self.shortcuts,
@@ -366,6 +373,32 @@ fn entering(fast: bool, d: &[f64], acc: &[f64], out: impl Fn(usize) -> bool, tol
     }
 }
 
+/// The largest |v_i| (0 for none; NaNs ignored, as `f64::max` ignores
+/// them), in four lanes: a maximum is exact in any order, and of values
+/// that are all +0 or more (|v| never gives -0) it has one answer, so the
+/// lanes give the fold's bits in a quarter of its chain of dependent
+/// comparisons (each QP takes two, of its m rows).
+fn largest_abs(v: &[f64]) -> f64 {
+    let more = |a: f64, b: f64| if b > a { b } else { a };
+    let mut lanes = [0.0f64; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for (l, &x) in lanes.iter_mut().zip(c) {
+            *l = more(*l, x.abs());
+        }
+    }
+    chunks.remainder().iter().map(|x| x.abs()).chain(lanes).fold(0.0, more)
+}
+
+/// Whether a sum of `sums` that ends zero (of either sign, as a sum with
+/// terms skipped may end: see [`DualQp::solve`]) is subtracted from an
+/// operand of `from` where the zero's sign shows: x - (+0) and x - (-0)
+/// are both x for a finite x that is not zero, so only a zero or
+/// non-finite x needs the plain sum's sign.
+fn zero_sign_matters(sums: &[f64], from: &[f64]) -> bool {
+    sums.iter().zip(from).any(|(&s, &x)| s == 0.0 && (x == 0.0 || !x.is_finite()))
+}
+
 impl DualQp {
     /// The QP of Hessian `h` (n x n, row-major) and constraint matrix `g`
     /// (m x n, row-major).
@@ -429,6 +462,7 @@ impl DualQp {
             no_start: vec![0; m.max(n)],
             hinv_gt_t: transpose(&hinv_gt, n, m),
             acc: vec![0.0; m.max(n)],
+            gu0: vec![0.0; m],
             hinv_gt,
             mm,
             free: Vec::with_capacity(m),
@@ -447,6 +481,7 @@ impl DualQp {
             w: vec![0.0; m],
             nonzero: Vec::with_capacity(m),
             dropped: 0,
+            refined: 0,
             scale,
             avx2: Simd::detect() != Simd::Portable,
             shortcuts: true,
@@ -506,6 +541,13 @@ impl DualQp {
         self.dropped
     }
 
+    /// Refinement steps (solves with the factor) the last call took, at most
+    /// [`REFINE_STEPS`]: none where no row is active or the residual is
+    /// already at rounding (see [`Self::solve`]).
+    pub fn refine_steps(&self) -> usize {
+        self.refined
+    }
+
     /// The multipliers of the last answer (one per row, >= 0).
     pub fn multipliers(&self) -> &[f64] {
         &self.lam
@@ -563,8 +605,18 @@ impl DualQp {
     /// Iterative refinement of the free multipliers toward the solution of
     /// the unregularized M_FF lambda_F = -d_F (proximal-point steps on the
     /// regularized factor), kept only while they stay positive: removes
-    /// the regularization's bias from the active rows.
+    /// the regularization's bias from the active rows. It stops, before
+    /// its solve, when the residual r = -d_F - M_FF lambda_F is at the
+    /// rounding of its own sum (|r_i| <= (k + 2) eps times the sum of its
+    /// terms' magnitudes, the bound on a (k + 2)-term sum's rounding error:
+    /// Higham 2002, sec. 3.1): lambda_F then solves the unregularized
+    /// system as exactly as a double can show, and a step would move it
+    /// only by rounding (times M_FF's conditioning). The regularization's
+    /// bias is 1e-12 of the scale (`REGULARIZATION`) and each step leaves
+    /// the residual 1e-12 times that step's change, so one step usually
+    /// suffices; at most [`REFINE_STEPS`].
     fn refine(&mut self) {
+        self.refined = 0;
         let k = self.free.len();
         if k == 0 {
             return;
@@ -573,15 +625,26 @@ impl DualQp {
         if !self.factor() {
             return;
         }
+        let bound = (k + 2) as f64 * f64::EPSILON;
         for _ in 0..REFINE_STEPS {
+            let mut rounding = true;
             for i in 0..k {
                 let ri = self.free[i];
-                let mut v = -self.d[ri] + eps * self.lam[ri];
+                let e = eps * self.lam[ri];
+                let mut v = -self.d[ri] + e;
+                let mut size = self.d[ri].abs() + e.abs();
                 for &rj in &self.free {
-                    v -= self.mm[ri * m + rj] * self.lam[rj];
+                    let t = self.mm[ri * m + rj] * self.lam[rj];
+                    v -= t;
+                    size += t.abs();
                 }
                 self.z[i] = v;
+                rounding &= v.abs() <= bound * size;
             }
+            if rounding {
+                return;
+            }
+            self.refined += 1;
             chol_solve(&self.chol, m, k, &mut self.z[..k]);
             if (0..k).any(|i| self.lam[self.free[i]] + self.z[i] <= 0.0) {
                 return;
@@ -605,10 +668,14 @@ impl DualQp {
     /// and adding a zero to a sum that is not zero leaves it as it is, so
     /// the partial sums with and without it are equal or both zero (of
     /// either sign): a sum that ends nonzero has the plain sum's bits; one
-    /// that ends zero is summed again in full where its sign matters
-    /// (d and u; G u is only compared, where -0 = +0).
+    /// that ends zero is summed again in full where its sign matters: in
+    /// d = h - G u0 and u = u0 - H^-1 G^T lambda, only where the operand
+    /// it is subtracted from is zero or not finite ([`zero_sign_matters`];
+    /// G u is only compared, where -0 = +0, and is G u0's sums again where
+    /// u is u0 to the bit: an empty active set).
     pub fn solve(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
         let (n, m) = (self.n, self.m);
+        self.refined = 0;
         if self.shortcuts {
             // Each row's sum over p in order from -0.0, as `sum` adds it.
             self.acc[..n].fill(-0.0);
@@ -626,14 +693,15 @@ impl DualQp {
         let start = if skip_d { &self.gt_start } else { &self.no_start };
         self.acc[..m].fill(-0.0);
         add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, start);
-        if skip_d && self.acc[..m].contains(&0.0) {
+        if skip_d && zero_sign_matters(&self.acc[..m], h) {
             self.acc[..m].fill(-0.0);
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, &self.no_start);
         }
         for r in 0..m {
             self.d[r] = h[r] - self.acc[r];
         }
-        let dscale = self.d.iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-300);
+        self.gu0.copy_from_slice(&self.acc[..m]);
+        let dscale = largest_abs(&self.d).max(1e-300);
         let tol = 1e-10 * dscale;
         self.skip.fill(false);
         self.lam.fill(0.0);
@@ -780,7 +848,7 @@ impl DualQp {
             let nonzero = self.nonzero.iter().copied();
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, nonzero, &self.no_start);
         }
-        if !skip || self.acc[..n].contains(&0.0) {
+        if !skip || zero_sign_matters(&self.acc[..n], &self.u0) {
             self.acc[..n].fill(-0.0);
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, 0..m, &self.no_start);
         }
@@ -789,17 +857,50 @@ impl DualQp {
         }
         // The primal answer must satisfy the rows (the dual's optimality says
         // so, rounding and the regularization aside: to FEASIBILITY_TOL of
-        // the largest |h|).
-        let htol = FEASIBILITY_TOL * h.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        self.acc[..m].fill(-0.0);
-        let skip_u = skip && self.u.iter().all(|v| v.is_finite());
-        let start = if skip_u { &self.gt_start } else { &self.no_start };
-        add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
+        // the largest |h|). Where u is u0 to the bit (no row active, or
+        // H^-1 G^T lambda below u0's last bit), G u is G u0's sums again:
+        // with the shortcuts the ones kept from above (the same terms in the
+        // same order, zeros skipped or not: equal as numbers, which is all
+        // the comparison sees).
+        let htol = FEASIBILITY_TOL * largest_abs(h);
+        let gu = if self.shortcuts && self.u.iter().zip(&self.u0).all(|(a, b)| a.to_bits() == b.to_bits()) {
+            &self.gu0[..]
+        } else {
+            self.acc[..m].fill(-0.0);
+            let skip_u = skip && self.u.iter().all(|v| v.is_finite());
+            let start = if skip_u { &self.gt_start } else { &self.no_start };
+            add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
+            &self.acc[..m]
+        };
         for r in 0..m {
-            if self.acc[r] > h[r] + htol {
+            if gu[r] > h[r] + htol {
                 return Err(QpError::Infeasible);
             }
         }
         Ok(&self.u)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `largest_abs` in lanes is the fold's answer to the bit: every length
+    /// up to 19 (whole lanes and remainders), the largest anywhere, with
+    /// NaNs (ignored), -0, infinities and subnormals among the values.
+    #[test]
+    fn the_largest_in_lanes_is_the_folds() {
+        let fold = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let pool = [0.5, -3.0, f64::NAN, -0.0, 2.5e-310, -7.25, f64::INFINITY, 1e300, -1e-3, 0.0];
+        for len in 0..20 {
+            for shift in 0..pool.len() {
+                let v: Vec<f64> = (0..len).map(|i| pool[(i * 7 + shift) % pool.len()] * (1.0 + i as f64)).collect();
+                assert_eq!(largest_abs(&v).to_bits(), fold(&v).to_bits(), "{v:?}");
+                // Without the infinities and the huge values, the largest moves.
+                let w: Vec<f64> =
+                    v.iter().map(|&x| if x.abs() > 1e10 { -x.signum() * (len as f64) } else { x }).collect();
+                assert_eq!(largest_abs(&w).to_bits(), fold(&w).to_bits(), "{w:?}");
+            }
+        }
     }
 }
