@@ -276,7 +276,7 @@ fn forward_dynamics_lanes(
         }
         fws.mass[i] = row;
     });
-    if !fws.inverse.compute(&fws.mass) {
+    if !fws.inverse.compute_lanes(&fws.mass) {
         return Err(FdError::SingularMass { condition: f64::INFINITY });
     }
     let mass_condition = column_sum.iter().fold(0.0, |m: f64, &s| m.max(s)) * fws.inverse.norm1();

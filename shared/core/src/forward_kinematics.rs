@@ -507,7 +507,7 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
         fws.jacobian[i] = row;
     });
     let singular = |condition| FkError::SingularJacobian { condition, iterations };
-    if !fws.inverse.compute(&fws.jacobian) {
+    if !fws.inverse.compute_lanes(&fws.jacobian) {
         return Err(singular(f64::INFINITY));
     }
     let norm = column_sum.iter().fold(0.0, |m: f64, &s| m.max(s));

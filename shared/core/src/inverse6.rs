@@ -25,22 +25,23 @@ impl Inverse6 {
     /// finite (the matrix is singular to working precision, or holds NaN or
     /// an infinity); `self` then holds nothing useful.
     ///
-    /// One function, not inlined into its callers (forward kinematics and
-    /// forward dynamics), in the portable build also where they run their
-    /// AVX2 build (`crate::lanes::Simd`): inlined into those, the compiler
-    /// took the 36 entries apart into scalars and rebuilt the rows by
-    /// shuffles, with an encoding (`vmovq` between registers xmm8-15) that
-    /// valgrind 3.19, Debian 12's, which `scripts/instructions-report.sh`
-    /// runs, does not decode. The inverse solve inlines its body
-    /// ([`Inverse6::compute_lanes`]) into each of its builds.
+    /// One function, not inlined (the window solver's checks and the
+    /// tests call it). The single solves inline its body
+    /// ([`Inverse6::compute_lanes`]) into each of their builds: forward
+    /// kinematics and dynamics called this one, the portable build, also
+    /// from their AVX2 builds until 2026-12-24, when perf gave it a fifth
+    /// of forward dynamics' time; inlined, forward dynamics takes 5,339
+    /// instructions per call instead of 5,523 and forward kinematics warm
+    /// 4,294 instead of 4,443 (callgrind, case 1), and valgrind 3.19 decodes
+    /// both builds.
     #[inline(never)]
     pub fn compute(&mut self, a: &Mat6) -> bool {
         self.compute_lanes(a)
     }
 
     /// The body of [`Inverse6::compute`], inlined where it is called (the
-    /// inverse solve's builds, `crate::substructure`, inline it: it is on
-    /// every request).
+    /// builds of the inverse solve, `crate::substructure`, of forward
+    /// kinematics and of forward dynamics).
     #[inline(always)]
     pub(crate) fn compute_lanes(&mut self, a: &Mat6) -> bool {
         let x = &mut self.x;
