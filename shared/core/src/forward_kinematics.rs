@@ -487,7 +487,7 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
 fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations: u32) -> Result<f64, FkError> {
     // (r x u)^T A_P Q / r = ((A_P Q)^T (r x u))^T / r, with (A_P Q) / r
     // formed once, all six limbs at once (by lane).
-    let aq: Matrix3<f64> = trig.matrix() * trig.rate_matrix() * (1.0 / model.radius());
+    let aq = rotation_times_rate_matrix(trig, 1.0 / model.radius());
     let (u, r) = (&fws.u, &fws.r);
     let mut w = [[0.0; LIMBS]; 3];
     lanes::each_lane!(|i| {
@@ -516,6 +516,26 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
         return Err(singular(condition));
     }
     Ok(condition)
+}
+
+/// A_P Q scale, written out over Q's non-zero entries (Q = [1, 0, -s_y;
+/// 0, c_x, s_x c_y; 0, -s_x, c_x c_y]): nalgebra's 3x3 product was a call
+/// of its own, not inlined into the builds (about 120 instructions per
+/// call, callgrind), and multiplied the zeros too (a + b 0 is a: the
+/// same sums less their zero terms).
+#[inline(always)]
+fn rotation_times_rate_matrix(trig: &RpyTrig, scale: f64) -> Matrix3<f64> {
+    let a = trig.matrix();
+    let (q02, q12, q21, q22) = (-trig.sy, trig.sx * trig.cy, -trig.sx, trig.cx * trig.cy);
+    // Row by row, in a loop (a closure, without the build's target
+    // feature, was not inlined either).
+    let mut m = [[0.0; 3]; 3];
+    for (r, row) in m.iter_mut().enumerate() {
+        let (a0, a1, a2) = (a[(r, 0)], a[(r, 1)], a[(r, 2)]);
+        *row = [a0 * scale, (a1 * trig.cx + a2 * q21) * scale, (a0 * q02 + a1 * q12 + a2 * q22) * scale];
+    }
+    let [[m00, m01, m02], [m10, m11, m12], [m20, m21, m22]] = m;
+    Matrix3::new(m00, m01, m02, m10, m11, m12, m20, m21, m22)
 }
 
 /// Whether every limb of the last evaluation clears the limb checks of the
@@ -824,7 +844,13 @@ fn forward_kinematics_lanes(
     let dd = length_accelerations(fws, &trig, &s.xd);
     let rhs: [f64; 6] = std::array::from_fn(|i| input.d_ddot[i] - dd[i]);
     s.xdd = solve_scaled(model, fws, &rhs);
-    if s.xd.iter().chain(&s.xdd).any(|v| !v.is_finite()) {
+    // v * 0 is 0 for a finite v and NaN else: one branch-free sum (the
+    // iterator chain's `any` was a call of its own, about 100 instructions).
+    let mut zero = 0.0;
+    for k in 0..6 {
+        zero += s.xd[k] * 0.0 + s.xdd[k] * 0.0;
+    }
+    if zero != 0.0 {
         return Err(FkError::NonFiniteResult);
     }
     fws.solution = FkSolution { x, xd: s.xd, xdd: s.xdd, iterations, residual: max, condition };

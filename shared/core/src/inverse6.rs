@@ -175,7 +175,12 @@ impl Inverse6 {
         // needs no bounds check; `perm` holds 0..6 only).
         let mut b8 = [0.0; 8];
         b8[..N].copy_from_slice(b);
-        let pb: [f64; N] = std::array::from_fn(|i| b8[self.perm[i] & 7]);
+        // A loop, not `std::array::from_fn`: that was a call of its own
+        // from forward kinematics' builds (about 14 instructions a solve).
+        let mut pb = [0.0; N];
+        for (v, &k) in pb.iter_mut().zip(&self.perm) {
+            *v = b8[k & 7];
+        }
         let mut y = [0.0; N];
         for (yi, row) in y.iter_mut().zip(&self.x) {
             *yi = row.iter().zip(&pb).map(|(a, x)| a * x).sum();
