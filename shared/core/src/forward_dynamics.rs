@@ -230,7 +230,10 @@ fn forward_dynamics_lanes(
             // Column k of N_i = r_i x (column k of M_i).
             let n = [r[1] * m[2][k] - r[2] * m[1][k], r[2] * m[0][k] - r[0] * m[2][k], r[0] * m[1][k] - r[1] * m[0][k]];
             for j in 0..3 {
-                t[j][k][i] = ti[j][k];
+                // T's upper triangle only: its sums are mirrored below.
+                if j <= k {
+                    t[j][k][i] = ti[j][k];
+                }
                 mr[j][k][i] = m[j][k];
                 nr[j][k][i] = n[j];
             }
@@ -239,7 +242,16 @@ fn forward_dynamics_lanes(
     let sum3 = |x: &[[[f64; LIMBS]; 3]; 3]| -> [[f64; 3]; 3] {
         std::array::from_fn(|j| std::array::from_fn(|k| lanes::sum(&x[j][k])))
     };
-    let (st, sm, sn) = (sum3(&t), sum3(&mr), sum3(&nr));
+    let (sm, sn) = (sum3(&mr), sum3(&nr));
+    // sum T_i from its upper triangle: each T_i is exactly symmetric, so
+    // the lower sums would be the same sums of the same numbers.
+    let mut st = [[0.0; 3]; 3];
+    for j in 0..3 {
+        for k in j..3 {
+            st[j][k] = lanes::sum(&t[j][k]);
+            st[k][j] = st[j][k];
+        }
+    }
     // (S A_P Q)[j][k], nalgebra's order (column by column, terms in order).
     let times_aq =
         |sx: &[[f64; 3]; 3], j: usize, k: usize| sx[j][0] * aq[(0, k)] + sx[j][1] * aq[(1, k)] + sx[j][2] * aq[(2, k)];

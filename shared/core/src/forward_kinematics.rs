@@ -490,13 +490,18 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
     let aq = rotation_times_rate_matrix(trig, 1.0 / model.radius());
     let (u, r) = (&fws.u, &fws.r);
     let mut w = [[0.0; LIMBS]; 3];
+    // A_P Q's entries as numbers of their own, each product written out (a
+    // loop over k indexing the matrix in the lane loop kept it scalar).
+    let [a00, a01, a02, a10, a11, a12, a20, a21, a22] =
+        [aq[(0, 0)], aq[(0, 1)], aq[(0, 2)], aq[(1, 0)], aq[(1, 1)], aq[(1, 2)], aq[(2, 0)], aq[(2, 1)], aq[(2, 2)]];
+    let [w0, w1, w2] = &mut w;
     lanes::each_lane!(|i| {
         let cx = r.y[i] * u.z[i] - r.z[i] * u.y[i];
         let cy = r.z[i] * u.x[i] - r.x[i] * u.z[i];
         let cz = r.x[i] * u.y[i] - r.y[i] * u.x[i];
-        for (k, wk) in w.iter_mut().enumerate() {
-            wk[i] = aq[(0, k)] * cx + aq[(1, k)] * cy + aq[(2, k)] * cz;
-        }
+        w0[i] = a00 * cx + a10 * cy + a20 * cz;
+        w1[i] = a01 * cx + a11 * cy + a21 * cz;
+        w2[i] = a02 * cx + a12 * cy + a22 * cz;
     });
     let mut column_sum = [0.0; 6];
     lanes::each_lane!(|i| {
