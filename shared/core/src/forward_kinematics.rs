@@ -487,16 +487,21 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
 fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations: u32) -> Result<f64, FkError> {
     // (r x u)^T A_P Q / r = ((A_P Q)^T (r x u))^T / r, with (A_P Q) / r
     // formed once, all six limbs at once (by lane).
-    let aq: Matrix3<f64> = trig.matrix() * trig.rate_matrix() * (1.0 / model.radius());
+    let aq = rotation_times_rate_matrix(trig, 1.0 / model.radius());
     let (u, r) = (&fws.u, &fws.r);
     let mut w = [[0.0; LIMBS]; 3];
+    // A_P Q's entries as numbers of their own, each product written out (a
+    // loop over k indexing the matrix in the lane loop kept it scalar).
+    let [a00, a01, a02, a10, a11, a12, a20, a21, a22] =
+        [aq[(0, 0)], aq[(0, 1)], aq[(0, 2)], aq[(1, 0)], aq[(1, 1)], aq[(1, 2)], aq[(2, 0)], aq[(2, 1)], aq[(2, 2)]];
+    let [w0, w1, w2] = &mut w;
     lanes::each_lane!(|i| {
         let cx = r.y[i] * u.z[i] - r.z[i] * u.y[i];
         let cy = r.z[i] * u.x[i] - r.x[i] * u.z[i];
         let cz = r.x[i] * u.y[i] - r.y[i] * u.x[i];
-        for (k, wk) in w.iter_mut().enumerate() {
-            wk[i] = aq[(0, k)] * cx + aq[(1, k)] * cy + aq[(2, k)] * cz;
-        }
+        w0[i] = a00 * cx + a10 * cy + a20 * cz;
+        w1[i] = a01 * cx + a11 * cy + a21 * cz;
+        w2[i] = a02 * cx + a12 * cy + a22 * cz;
     });
     let mut column_sum = [0.0; 6];
     lanes::each_lane!(|i| {
@@ -507,7 +512,7 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
         fws.jacobian[i] = row;
     });
     let singular = |condition| FkError::SingularJacobian { condition, iterations };
-    if !fws.inverse.compute(&fws.jacobian) {
+    if !fws.inverse.compute_lanes(&fws.jacobian) {
         return Err(singular(f64::INFINITY));
     }
     let norm = column_sum.iter().fold(0.0, |m: f64, &s| m.max(s));
@@ -516,6 +521,26 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
         return Err(singular(condition));
     }
     Ok(condition)
+}
+
+/// A_P Q scale, written out over Q's non-zero entries (Q = [1, 0, -s_y;
+/// 0, c_x, s_x c_y; 0, -s_x, c_x c_y]): nalgebra's 3x3 product was a call
+/// of its own, not inlined into the builds (about 120 instructions per
+/// call, callgrind), and multiplied the zeros too (a + b 0 is a: the
+/// same sums less their zero terms).
+#[inline(always)]
+fn rotation_times_rate_matrix(trig: &RpyTrig, scale: f64) -> Matrix3<f64> {
+    let a = trig.matrix();
+    let (q02, q12, q21, q22) = (-trig.sy, trig.sx * trig.cy, -trig.sx, trig.cx * trig.cy);
+    // Row by row, in a loop (a closure, without the build's target
+    // feature, was not inlined either).
+    let mut m = [[0.0; 3]; 3];
+    for (r, row) in m.iter_mut().enumerate() {
+        let (a0, a1, a2) = (a[(r, 0)], a[(r, 1)], a[(r, 2)]);
+        *row = [a0 * scale, (a1 * trig.cx + a2 * q21) * scale, (a0 * q02 + a1 * q12 + a2 * q22) * scale];
+    }
+    let [[m00, m01, m02], [m10, m11, m12], [m20, m21, m22]] = m;
+    Matrix3::new(m00, m01, m02, m10, m11, m12, m20, m21, m22)
 }
 
 /// Whether every limb of the last evaluation clears the limb checks of the
@@ -824,7 +849,13 @@ fn forward_kinematics_lanes(
     let dd = length_accelerations(fws, &trig, &s.xd);
     let rhs: [f64; 6] = std::array::from_fn(|i| input.d_ddot[i] - dd[i]);
     s.xdd = solve_scaled(model, fws, &rhs);
-    if s.xd.iter().chain(&s.xdd).any(|v| !v.is_finite()) {
+    // v * 0 is 0 for a finite v and NaN else: one branch-free sum (the
+    // iterator chain's `any` was a call of its own, about 100 instructions).
+    let mut zero = 0.0;
+    for k in 0..6 {
+        zero += s.xd[k] * 0.0 + s.xdd[k] * 0.0;
+    }
+    if zero != 0.0 {
         return Err(FkError::NonFiniteResult);
     }
     fws.solution = FkSolution { x, xd: s.xd, xdd: s.xdd, iterations, residual: max, condition };
