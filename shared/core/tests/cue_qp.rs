@@ -100,6 +100,32 @@ fn mpc_shaped(rng: &mut Rng, n: usize, per_block: usize) -> (Vec<f64>, Vec<f64>,
     (h, g, f, b)
 }
 
+/// An MPC-shaped problem's linear term and bounds drifting in time, as the
+/// cueing's do from step to step: f = f0 + t df and
+/// b = |b0| + 0.1 + swing sin(t db), with df and db drawn once.
+struct Drift {
+    f0: Vec<f64>,
+    b0: Vec<f64>,
+    df: Vec<f64>,
+    db: Vec<f64>,
+}
+
+impl Drift {
+    /// The drift from `f0` and `b0`, its rates drawn from `rng` (n, then m).
+    fn new(rng: &mut Rng, f0: Vec<f64>, b0: Vec<f64>) -> Self {
+        let df = (0..f0.len()).map(|_| rng.next()).collect();
+        let db = (0..b0.len()).map(|_| rng.next()).collect();
+        Self { f0, b0, df, db }
+    }
+
+    /// (f, b) at time `t`.
+    fn at(&self, t: f64, swing: f64) -> (Vec<f64>, Vec<f64>) {
+        let f = self.f0.iter().zip(&self.df).map(|(f0, df)| f0 + t * df).collect();
+        let b = self.b0.iter().zip(&self.db).map(|(b0, db)| b0.abs() + 0.1 + swing * (t * db).sin()).collect();
+        (f, b)
+    }
+}
+
 #[test]
 fn matches_the_enumeration_of_active_sets() {
     let mut rng = Rng(0x2545_f491_4f6c_dd1d);
@@ -176,12 +202,9 @@ fn the_shortcuts_give_the_plain_answer_to_the_bit() {
         let simd = if trial % 2 == 0 { Simd::Avx2 } else { Simd::Portable };
         let mut plain = DualQp::new(&h, n, &g, m).unwrap().with_shortcuts(false).with_simd(Simd::Portable);
         let mut fast = DualQp::new(&h, n, &g, m).unwrap().with_simd(simd);
-        let (df, db): (Vec<f64>, Vec<f64>) =
-            ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
+        let drift = Drift::new(&mut rng, f0, b0);
         for step in 0..40 {
-            let t = 0.15 * step as f64;
-            let mut f: Vec<f64> = (0..n).map(|i| f0[i] + t * df[i]).collect();
-            let mut b: Vec<f64> = (0..m).map(|r| b0[r].abs() + 0.1 + 0.3 * (t * db[r]).sin()).collect();
+            let (mut f, mut b) = drift.at(0.15 * step as f64, 0.3);
             match step % 13 {
                 // Exact zeros: u0 = 0, d = h, bounds of either zero.
                 5 => {
@@ -244,12 +267,9 @@ fn the_warm_start_reaches_the_cold_optimum() {
         let (h, g, f0, b0) = mpc_shaped(&mut rng, n, per_block);
         let mut warm = DualQp::new(&h, n, &g, m).unwrap();
         let mut cold = DualQp::new(&h, n, &g, m).unwrap();
-        let (df, db): (Vec<f64>, Vec<f64>) =
-            ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
+        let drift = Drift::new(&mut rng, f0, b0);
         for step in 0..60 {
-            let t = 0.2 * step as f64;
-            let f: Vec<f64> = (0..n).map(|i| f0[i] + t * df[i]).collect();
-            let b: Vec<f64> = (0..m).map(|r| b0[r].abs() + 0.1 + 0.4 * (t * db[r]).sin()).collect();
+            let (f, b) = drift.at(0.2 * step as f64, 0.4);
             let had = warm.active();
             cold.reset();
             match (warm.solve(&f, &b).map(|u| u.to_vec()), cold.solve(&f, &b).map(|u| u.to_vec())) {
@@ -316,12 +336,9 @@ fn the_refinement_stops_only_at_rounding() {
             (0..m).map(|r| (0..n).map(|i| (0..n).map(|p| hinv[p][i] * g[r * n + p]).sum()).collect()).collect();
         let mm = |r: usize, c: usize| -> f64 { (0..n).map(|p| g[r * n + p] * hg[c][p]).sum() };
         let mut qp = DualQp::new(&h, n, &g, m).unwrap();
-        let (df, db): (Vec<f64>, Vec<f64>) =
-            ((0..n).map(|_| rng.next()).collect(), (0..m).map(|_| rng.next()).collect());
+        let drift = Drift::new(&mut rng, f0, b0);
         for step in 0..40 {
-            let t = 0.2 * step as f64;
-            let f: Vec<f64> = (0..n).map(|i| f0[i] + t * df[i]).collect();
-            let b: Vec<f64> = (0..m).map(|r| b0[r].abs() + 0.1 + 0.4 * (t * db[r]).sin()).collect();
+            let (f, b) = drift.at(0.2 * step as f64, 0.4);
             if qp.solve(&f, &b).is_err() || qp.active() == 0 {
                 continue;
             }
