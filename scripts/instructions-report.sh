@@ -22,7 +22,14 @@
 # Then, by objdump, the masked vector loads and stores in the AVX2 builds
 # (see `masked` below).
 #
-# Usage: scripts/instructions-report.sh [--no-before] [--goals]
+# --phases: instead of all that, where the inverse solve's instructions go:
+# one callgrind run with --dump-instr=yes on the working tree's build (N
+# calls), each instruction of its AVX2 build attributed by its inline chain
+# (addr2line -f -i) to the phase of `substructure::solve_lanes` it belongs
+# to, and counted by kind (arithmetic, moves, shuffles, other); the calls
+# into libm (the RPY trig) apart. Needs python3, objdump and addr2line.
+#
+# Usage: scripts/instructions-report.sh [--no-before] [--goals] | --phases
 #   BASE=<commit>  N=<calls>  (defaults: merge-base HEAD main, 2000)
 #   VALGRIND=<path>  (default: valgrind on PATH; Debian 12's 3.19 cannot
 #   decode every AVX encoding: see docs/latency.md for running 3.24 beside it)
@@ -34,11 +41,13 @@ root=$(pwd)
 N=${N:-2000}
 before=1
 goals=0
+phases=0
 for a in "$@"; do
   case "$a" in
     --no-before) before=0 ;;
     --goals) goals=1 ;;
-    *) echo "usage: $0 [--no-before] [--goals]" >&2; exit 2 ;;
+    --phases) phases=1 ;;
+    *) echo "usage: $0 [--no-before] [--goals] | --phases" >&2; exit 2 ;;
   esac
 done
 VALGRIND=${VALGRIND:-valgrind}
@@ -117,6 +126,139 @@ masked() {
   done
   echo "$out"
 }
+
+# The phase table of --phases (see the top): the function's own
+# instructions by phase and kind, per call, then the calls out of it.
+phases() {
+  local bin=$1 tmp sym
+  tmp=$(mktemp -d)
+  # (awk reads all of nm's output: an early exit would fail the pipe.)
+  sym=$(nm "$bin" | awk '$3 ~ /substructure10solve_avx2/ && !found {print $3; found = 1}')
+  "$VALGRIND" --tool=callgrind --dump-instr=yes --callgrind-out-file="$tmp/cg" "$bin" "$N" inverse >/dev/null 2>&1
+  objdump -d --no-show-raw-insn --disassemble="$sym" "$bin" >"$tmp/dis"
+  grep -oE '^ +[0-9a-f]+:' "$tmp/dis" | tr -d ' :' | sed 's/^/0x/' | addr2line -f -i -a -e "$bin" >"$tmp/a2l"
+  # profile_solve solves its 201 samples once before the N calls.
+  python3 - "$tmp/cg" "$tmp/a2l" "$tmp/dis" $((N + 201)) <<'PY'
+import collections, re, sys
+cg, a2l, dis, calls = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+# Self cost by instruction address in solve_avx2, and the inclusive cost
+# of each function it calls.
+cost, called, names = collections.Counter(), collections.Counter(), {}
+addr, infn, callee, after_calls = 0, False, '', False
+for line in open(cg):
+    m = re.match(r'^(c?)fn=\((\d+)\)(?: (.*))?', line)
+    if m:
+        if m.group(3):
+            names.setdefault(m.group(2), m.group(3))
+        if m.group(1):
+            callee = names.get(m.group(2), '')
+        else:
+            infn = names.get(m.group(2), '').endswith('substructure::solve_avx2')
+        continue
+    if line.startswith('calls='):
+        after_calls = True
+        continue
+    f = line.split()
+    if not f or f[0][0] not in '0123456789+-*':
+        continue
+    if f[0].startswith('0x'):
+        addr = int(f[0], 16)
+    elif f[0][0] in '+-':
+        addr += int(f[0])
+    if infn and len(f) >= 3:
+        if after_calls:
+            called[callee] += int(f[2])
+        else:
+            cost[addr] += int(f[2])
+    after_calls = False
+# The inline chain of every address, innermost first: (function, file:line).
+chains, cur = {}, None
+lines = [l.rstrip('\n') for l in open(a2l)]
+i = 0
+while i < len(lines):
+    if lines[i].startswith('0x'):
+        cur = int(lines[i], 16)
+        chains[cur] = []
+        i += 1
+    else:
+        chains[cur].append((lines[i], lines[i + 1].split(' (discrim')[0].rsplit('/', 1)[-1]))
+        i += 2
+def outer(chain):
+    # The function inlined into solve_lanes, the one inlined into that, and
+    # the line of solve_lanes.
+    for j, (fn, loc) in enumerate(chain):
+        if fn == 'solve_lanes':
+            line = loc.split(':')[-1]
+            return (chain[j - 1][0] if j > 0 else '', chain[j - 2][0] if j > 1 else '', int(line) if line.isdigit() else 0)
+    return None
+def first_line(name):
+    return min((o[2] for o in map(outer, chains.values()) if o and o[0] == name), default=0)
+dyn_line, inv_line, solve_line = first_line('limb_dynamics'), first_line('compute_lanes'), first_line('solve')
+PHASES = [
+    ('check_finite', 'ik: input check (check_finite)'),
+    ('platform_motion', 'ik: platform motion (RPY trig calls, A_P, Q, dQ/dt, omega, alpha)'),
+    ('limb_kinematics', 'ik: limb kinematics (lane loop)'),
+    ('check_limbs', 'ik: limb checks (check_limbs)'),
+    ('limb_dynamics', 'limb dynamics (lane loop)'),
+    ('system', 'system build: moment, arms, torques, column sums, rhs'),
+    ('compute_lanes', 'inverse: Gauss-Jordan (Inverse6::compute_lanes)'),
+    ('condition', 'condition number and its threshold'),
+    ('solve', 'axial forces X (P b) (Inverse6::solve)'),
+    ('out', 'tau, lambda, finiteness, copy to the solution'),
+    ('glue', 'entry, exit, dispatch, error paths'),
+]
+def phase(chain):
+    o = outer(chain)
+    if not o:
+        return 'glue'
+    fn, inner, line = o
+    if fn == 'inverse_kinematics':
+        return inner if inner in ('check_finite', 'platform_motion', 'limb_kinematics', 'check_limbs') else 'glue'
+    if fn in ('limb_dynamics', 'compute_lanes', 'solve'):
+        return fn
+    if inv_line < line < solve_line:
+        return 'condition'
+    if dyn_line < line < inv_line:
+        return 'system'
+    return 'out' if line > solve_line else 'glue'
+ops = {}
+for l in open(dis):
+    m = re.match(r'\s+([0-9a-f]+):\s+(\S+)', l)
+    if m:
+        ops[int(m.group(1), 16)] = m.group(2)
+def kind(op):
+    if re.match(r'v(mul|sub|add|div|sqrt|max|min)[sp]d', op):
+        return 0
+    if re.match(r'v?(mov|broadcast)', op):
+        return 1
+    if re.match(r'v(insert|extract|unpck|shuf|blend|perm)', op):
+        return 2
+    return 3
+by = collections.defaultdict(lambda: [0, 0, 0, 0])
+for a, c in cost.items():
+    by[phase(chains.get(a, []))][kind(ops.get(a, ''))] += c
+total = sum(sum(v) for v in by.values())
+print('%7s %6s %6s %6s %6s %6s  %s' % ('instr.', 'share', 'arith', 'moves', 'shuf.', 'other', 'phase'))
+for key, label in PHASES:
+    v = by.get(key, [0, 0, 0, 0])
+    print('%7.0f %5.1f%% %6.0f %6.0f %6.0f %6.0f  %s' % (sum(v) / calls, 100 * sum(v) / max(total, 1), *(x / calls for x in v), label))
+print('%7.0f %34s  in solve_avx2 itself' % (total / calls, ''))
+for fn, c in called.most_common():
+    print('%7.0f %34s  in calls to %s' % (c / calls, '', fn))
+print('%7.0f %34s  in all' % ((total + sum(called.values())) / calls, ''))
+PY
+  rm -rf "$tmp"
+}
+
+if [ "$phases" = 1 ]; then
+  (cd "$root" && cargo build --release -q -p sgp-core --example profile_solve >&2)
+  bin="${CARGO_TARGET_DIR:-$root/target}/release/examples/profile_solve"
+  echo "the inverse solve's instructions per call by phase (callgrind --dump-instr=yes, profile_solve $N inverse, case 1, tsai2000, AVX2 build)"
+  echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'); $(date -u '+%Y-%m-%d %H:%M UTC'); $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- shared || echo +)"
+  echo "arith: vector and scalar add, sub, mul, div, sqrt, max, min; moves: loads, stores, spills, broadcasts; shuf.: inserts, extracts, unpacks, shuffles, blends, permutes"
+  phases "$bin"
+  exit 0
+fi
 
 read -r after_bin after_handler <<<"$(build "$root" "${CARGO_TARGET_DIR:-$root/target}")"
 after=$(row "$after_bin" "$after_handler")
