@@ -173,16 +173,19 @@ impl SimulateConfig {
         }
         let options = Options { dt, payload: Some(payload), tau_limit: a.tau_limit };
         let title = format!("{}: {what}; {label}", platform.name());
-        let simulator = Simulator::new(platform, force, options).map_err(|e| {
-            Failure::input(match e {
-                SetupError::Dt(_) => format!("--dt: {e}"),
-                SetupError::TauLimit(_) => format!("--tau-limit: {e}"),
-                SetupError::Gain { name, .. } => format!("--{name}: {e}"),
-                SetupError::Payload(_) => format!("--payload-mass: {e}"),
-            })
-        })?;
+        let simulator =
+            Simulator::new(platform, force, options).map_err(|e| Failure::input(format!("{}: {e}", flag(&e))))?;
         let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
         Ok(Self { simulator, reference, steps: steps as usize, title, outputs })
+    }
+}
+
+/// The flag of the option a setup error is about: the field's name in
+/// kebab case (`--dt`, `--tau-limit`, `--kp`), the payload's `--payload-mass`.
+fn flag(e: &SetupError) -> String {
+    match e.option() {
+        "payload" => "--payload-mass".into(),
+        option => format!("--{}", option.replace('_', "-")),
     }
 }
 

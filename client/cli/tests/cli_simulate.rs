@@ -138,7 +138,7 @@ fn bad_inputs_exit_2_with_a_clear_message() {
     std::fs::write(&late, "t,tau1,tau2,tau3,tau4,tau5,tau6\n0.5,0,0,0,0,0,0\n").unwrap();
     let five_s = five.to_str().unwrap();
     let case1 = data("case1.csv");
-    let cases: [(Vec<&str>, String); 8] = [
+    let cases: [(Vec<&str>, String); 9] = [
         (
             vec!["--case", "1", "--tau", five_s],
             format!("{five_s}:1: no column `tau6` (the header needs t,tau1,tau2,tau3,tau4,tau5,tau6)"),
@@ -149,6 +149,10 @@ fn bad_inputs_exit_2_with_a_clear_message() {
         ),
         (vec!["--case", "1", "--feedforward", "--dt", "0"], "--dt (s) must be a finite number > 0, found 0".into()),
         (vec!["--case", "1", "--tau", five_s, "--kp", "100"], "they need --feedforward".into()),
+        (
+            vec!["--case", "1", "--feedforward", "--kd", "-1"],
+            "--kd: the PD gain kd must be a finite number >= 0, found -1".into(),
+        ),
         (
             vec!["--case", "1", "--feedforward", "--payload-mass", "-1"],
             "--payload-mass: the payload mass must be >= 0 kg".into(),

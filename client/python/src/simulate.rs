@@ -6,7 +6,7 @@ use std::ops::ControlFlow;
 
 use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
-use sgp_core::simulate::{Force, Options, Pd, Reference, SampledTrajectory, SetupError, Simulator, State, TauTable};
+use sgp_core::simulate::{Force, Options, Pd, Reference, SampledTrajectory, Simulator, State, TauTable};
 use sgp_core::trajectory::CASE_DURATION;
 use sgp_core::{Case, Sample};
 
@@ -116,14 +116,9 @@ pub fn simulate<'py>(
         }
     };
     let options = Options { dt, payload, tau_limit };
-    let mut sim = Simulator::new(model.get().model.clone(), force, options).map_err(|e| {
-        Error::value(match e {
-            SetupError::Dt(_) => format!("`dt`: {e}"),
-            SetupError::TauLimit(_) => format!("`tau_limit`: {e}"),
-            SetupError::Gain { name, .. } => format!("`{name}`: {e}"),
-            SetupError::Payload(_) => format!("`payload`: {e}"),
-        })
-    })?;
+    // The keyword arguments are the fields' names.
+    let mut sim = Simulator::new(model.get().model.clone(), force, options)
+        .map_err(|e| Error::value(format!("`{}`: {e}", e.option())))?;
     let steps = match steps {
         Some(s) => s as f64,
         None => (span / dt + 1e-9).floor(),

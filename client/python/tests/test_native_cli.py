@@ -155,6 +155,20 @@ def test_simulate_equals_sgp_simulate_bit_for_bit(how: str, tmp_path: Path) -> N
     same(np.hstack([gt[:, None], gx, gxd, gxdd, gtau]), [r[:25] for r in rows], how)
 
 
+@pytest.mark.parametrize("kwargs, want", [
+    ({"dt": 0.0}, "`dt`: the time step dt must be a finite number > 0 s, found 0"),
+    ({"tau_limit": -1.0}, "`tau_limit`: the tau limit must be a finite number > 0 N, found -1"),
+    ({"kp": float("nan")}, "`kp`: the PD gain kp must be a finite number >= 0, found NaN"),
+    ({"kd": -1.0}, "`kd`: the PD gain kd must be a finite number >= 0, found -1"),
+    ({"payload": -1.0}, "`payload`: the payload mass must be >= 0 kg"),
+])
+def test_a_simulation_that_cannot_be_set_up_names_its_argument(kwargs: dict, want: str) -> None:
+    # sgp simulate says the same with its flags (client/cli/tests/cli_simulate.rs).
+    with pytest.raises(ValueError) as e:
+        sgp.simulate(sgp.Platform.preset("tsai2000"), case=1, **kwargs, steps=10)
+    assert str(e.value).startswith(want), str(e.value)
+
+
 def test_a_simulation_that_goes_infeasible_stops_with_its_status() -> None:
     model = sgp.Platform.preset("tsai2000")
     t = np.array([0.0, 1.0])

@@ -456,6 +456,20 @@ pub enum SetupError {
     Payload(#[from] PayloadError),
 }
 
+impl SetupError {
+    /// The option it is about: the name of its field of [`Options`] (`dt`,
+    /// `tau_limit`, `payload`) or of [`Pd`] (`kp`, `kd`). Each front end
+    /// names that option in its own words (`--dt`, `` `dt` ``).
+    pub fn option(&self) -> &'static str {
+        match self {
+            SetupError::Dt(_) => "dt",
+            SetupError::TauLimit(_) => "tau_limit",
+            SetupError::Gain { name, .. } => name,
+            SetupError::Payload(_) => "payload",
+        }
+    }
+}
+
 /// Why a simulation stopped before its end.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum SimError {
