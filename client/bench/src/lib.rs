@@ -459,16 +459,22 @@ fn offline_line(cfg: &BenchConfig, outcome: &Outcome) -> Result<String, Failure>
         daemon / offline
     );
     if cfg.kind == sgp_ipc::wire::Kind::Cue {
-        for (name, cost) in offline::cue_step_costs(&model, &inputs, dt) {
-            let us = |ns: u64| ns as f64 / 1000.0;
-            line.push_str(&format!(
-                "\ncue step, {name} (offline, one sample per call, {} steps): p50 {:.2} us  p99 {:.2} us  p99.9 {:.2} us  max {:.2} us",
-                cost.count,
-                us(cost.p50),
-                us(cost.p99),
-                us(cost.p999),
-                us(cost.max)
-            ));
+        let us = |ns: u64| ns as f64 / 1000.0;
+        for c in offline::cue_step_costs(&model, &inputs, dt) {
+            for (what, p) in [
+                (format!("each step's least of {} rounds", c.rounds), &c.least),
+                ("every step of every round".to_string(), &c.all),
+            ] {
+                line.push_str(&format!(
+                    "\ncue step, {} (offline, one sample per call, {} steps, {what}): p50 {:.2} us  p99 {:.2} us  p99.9 {:.2} us  max {:.2} us",
+                    c.name,
+                    c.steps,
+                    us(p.p50),
+                    us(p.p99),
+                    us(p.p999),
+                    us(p.max)
+                ));
+            }
         }
     }
     Ok(line)

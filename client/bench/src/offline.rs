@@ -56,16 +56,41 @@ pub fn samples_per_second(model: &Platform, kind: Kind, window: usize, inputs: &
     rates[BLOCKS / 2]
 }
 
-/// The longest a cue step measurement runs per algorithm.
+/// About the longest a cue step measurement runs per algorithm: the
+/// untimed round runs the steps that fit in a `1 / (CUE_ROUNDS + 1)` share
+/// of it, and no timed round starts after it (the first always runs).
 pub const CUE_TIME: Duration = Duration::from_secs(2);
 
-/// The cost of one cueing step (ns) with each algorithm, the served one
-/// first (the platform's `[cueing] algorithm`, then the other): the
-/// daemon's handler in this process at time step `dt` (s), one sample of
-/// `inputs` per call in order (one stream from a reset), each call timed
-/// alone, for the whole stream or [`CUE_TIME`]. The algorithm's own cost
-/// plus the inverse solve of its answer.
-pub fn cue_step_costs(model: &Platform, inputs: &[SampleIn], dt: f64) -> Vec<(&'static str, Percentiles)> {
+/// Timed rounds of the cue stream per algorithm, after one untimed round
+/// that warms the caches and the branch predictors: each round from a
+/// reset, so the same steps with the same work each round.
+pub const CUE_ROUNDS: usize = 5;
+
+/// The cost of one cueing step (ns) with one algorithm.
+#[derive(Debug, Clone)]
+pub struct CueStepCost {
+    /// The algorithm's name (`sgp`, `classical`).
+    pub name: &'static str,
+    /// Steps per round.
+    pub steps: usize,
+    /// Rounds timed.
+    pub rounds: usize,
+    /// Each step's least time over the rounds: the step's own cost (a step
+    /// another process preempted in one round runs unpreempted in another).
+    pub least: Percentiles,
+    /// Every step of every round: what a stream sees on this machine.
+    pub all: Percentiles,
+}
+
+/// The cost of one cueing step with each algorithm, the served one first
+/// (the platform's `[cueing] algorithm`, then the other): the daemon's
+/// handler in this process at time step `dt` (s), one sample of `inputs`
+/// per call in order (one stream from a reset), each call timed alone, in
+/// one untimed round and up to [`CUE_ROUNDS`] timed ones of the same steps
+/// within about [`CUE_TIME`]. The algorithm's own cost plus the inverse
+/// solve of its answer and its limit checks, as the daemon serves a `cue`
+/// request.
+pub fn cue_step_costs(model: &Platform, inputs: &[SampleIn], dt: f64) -> Vec<CueStepCost> {
     let served = model.cueing().algorithm;
     let other = Algorithm::ALL.into_iter().find(|a| *a != served).unwrap_or(served);
     [served, other]
@@ -77,21 +102,52 @@ pub fn cue_step_costs(model: &Platform, inputs: &[SampleIn], dt: f64) -> Vec<(&'
             spec.cueing = Some(cue);
             let model = Platform::new(&spec).ok()?;
             let mut physics = Physics::with_cue_rate(model, 1, 1.0 / dt);
-            let mut hist = new_histogram();
             let mut out = [SampleOut::default()];
+            let header = |k: usize| RequestHeader {
+                kind: Kind::Cue.code(),
+                flags: if k == 0 { flags::CUE_RESET } else { 0 },
+                ..RequestHeader::default()
+            };
+            // The untimed round: the whole stream, or the steps that fit in
+            // a share of CUE_TIME; every timed round runs the same steps.
             let start = Instant::now();
+            let share = CUE_TIME / (CUE_ROUNDS as u32 + 1);
+            let mut steps = inputs.len();
             for (k, s) in inputs.iter().enumerate() {
-                let flags = if k == 0 { flags::CUE_RESET } else { 0 };
-                let header = RequestHeader { kind: Kind::Cue.code(), flags, ..RequestHeader::default() };
-                let t0 = Instant::now();
-                handle_into(&mut physics, 1, &header, std::slice::from_ref(s), &mut out);
-                record(&mut hist, t0.elapsed().as_nanos() as u64);
+                handle_into(&mut physics, 1, &header(k), std::slice::from_ref(s), &mut out);
                 std::hint::black_box(&out);
-                if start.elapsed() > CUE_TIME {
+                if start.elapsed() > share {
+                    steps = k + 1;
                     break;
                 }
             }
-            Some((alg.name(), Percentiles::of(&hist)))
+            // rounds[r][k]: step k's time (ns) in timed round r.
+            let mut rounds: Vec<Vec<u64>> = Vec::with_capacity(CUE_ROUNDS);
+            while rounds.len() < CUE_ROUNDS && (rounds.is_empty() || start.elapsed() < CUE_TIME) {
+                let mut ns = Vec::with_capacity(steps);
+                for (k, s) in inputs[..steps].iter().enumerate() {
+                    let header = header(k);
+                    let t0 = Instant::now();
+                    handle_into(&mut physics, 1, &header, std::slice::from_ref(s), &mut out);
+                    ns.push(t0.elapsed().as_nanos() as u64);
+                    std::hint::black_box(&out);
+                }
+                rounds.push(ns);
+            }
+            let (mut least, mut all) = (new_histogram(), new_histogram());
+            for k in 0..steps {
+                record(&mut least, rounds.iter().map(|ns| ns[k]).min().unwrap_or(0));
+            }
+            for ns in rounds.iter().flatten() {
+                record(&mut all, *ns);
+            }
+            Some(CueStepCost {
+                name: alg.name(),
+                steps,
+                rounds: rounds.len(),
+                least: Percentiles::of(&least),
+                all: Percentiles::of(&all),
+            })
         })
         .collect()
 }

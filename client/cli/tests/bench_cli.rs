@@ -338,8 +338,25 @@ fn the_cue_kind_runs_through_the_daemon_and_reports_both_algorithms() {
             "sgp 0 (0.00 per request)",
             "cue step, sgp (offline, one sample per call, ",
             "cue step, classical (offline, one sample per call, ",
+            "steps, each step's least of ",
+            "steps, every step of every round): p50 ",
         ],
     );
+    // Each step's least over the rounds is at most its time in any round,
+    // so no percentile of the least line exceeds the every-step line's.
+    for alg in ["sgp", "classical"] {
+        let figures = |what: &str| -> Vec<f64> {
+            let line = stdout
+                .lines()
+                .find(|l| l.starts_with(&format!("cue step, {alg} ")) && l.contains(what))
+                .unwrap_or_else(|| panic!("no `{what}` line for {alg}:\n{stdout}"));
+            let tail = &line[line.find("): ").expect("figures") + 3..];
+            tail.split_whitespace().filter_map(|w| w.parse().ok()).collect()
+        };
+        let (least, all) = (figures("least of"), figures("every step of every round"));
+        assert_eq!(least.len(), 4, "{least:?}");
+        assert!(least.iter().zip(&all).all(|(l, a)| l <= a), "{alg}: least {least:?} against all {all:?}");
+    }
 }
 
 #[test]
