@@ -231,13 +231,6 @@ struct WalkBounds {
     inv_dt: f64,
     /// The rate at or below which it stops in one step (`cue_mpc::brake_rate`).
     stop: Lanes,
-    /// A rate from which on the brake law is the reach's bound:
-    /// reach tau (1 + 4 eps) rounded, at least reach tau (1 + 3 eps)
-    /// exactly, so |v| >= it gives |v| fl(1 / tau) >= reach (fl(1 / tau)
-    /// is within eps / 2 of 1 / tau), and so the product rounded (the bound
-    /// is a double: rounding is monotone), and the clamp the bound. And -v
-    /// (-v fl(1 / tau) exactly) where v is zero.
-    saturate: Lanes,
 }
 
 impl WalkBounds {
@@ -263,7 +256,6 @@ impl WalkBounds {
             inv_tau: tau.map(|t| 1.0 / t),
             inv_dt: 1.0 / dt,
             stop: std::array::from_fn(|l| a_reach[l] * dt * dt / tau[l]),
-            saturate: std::array::from_fn(|l| a_reach[l] * tau[l] * (1.0 + 4.0 * f64::EPSILON)),
         }
     }
 }
@@ -305,10 +297,14 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
 /// axes by lane (lane 2 i + j of `p`, `v`: axis i's translation for j = 0,
 /// its tilt for j = 1), two registers each, every operation of
 /// [`in_invariant_set`], [`brake_input`] and [`advance_state`] lane by lane
-/// in the same order (no FMA: the same bits), the brake law's division
-/// skipped where its answer is known ([`WalkBounds::saturate`]), and there
-/// the advance's products too (taken from the ones at the bound), the
-/// braking room's where a bound of p or v already fails.
+/// in the same order (no FMA: the same bits), the brake law's quotient a
+/// product by the reciprocal (`cue_mpc::brake_rate`'s), the braking room's only
+/// where the bounds of p and v hold. The brake law is computed on every
+/// lane every state, saturated or not: the selects that took a saturated
+/// lane's answer and products from the bound (on the chain's latency)
+/// cost more operations than they saved (the walk is bound by its
+/// operations, not by its chain: 12 % fewer cycles without them,
+/// `docs/cueing.md` section 10, "The step's cost").
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> bool {
@@ -319,18 +315,12 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     };
     let mut p = lanes(&|l| st[l / 2][2 * (l % 2)]);
     let mut v = lanes(&|l| st[l / 2][2 * (l % 2) + 1]);
-    let [p_tol, v_tol, v_max, a_max, reach, sat, inv_tau, stop] =
-        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.saturate, w.inv_tau, w.stop].map(|x| lanes(&|l| x[l]));
+    let [p_tol, v_tol, v_max, a_max, reach, inv_tau, stop] =
+        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.inv_tau, w.stop].map(|x| lanes(&|l| x[l]));
     let inv_dt = _mm256_set1_pd(w.inv_dt);
     let no_room = lanes(&|l| if w.no_room[l] { f64::from_bits(u64::MAX) } else { 0.0 });
     let sign = _mm256_set1_pd(-0.0);
     let (dt, half, rest) = (_mm256_set1_pd(b.dt), _mm256_set1_pd(0.5), _mm256_set1_pd(1e-12));
-    // The advance's a dt and 0.5 a dt dt at a = reach, computed once: at
-    // a = -reach they are these negated (rounding is symmetric), at a = -v
-    // with v = +-0 they are -v (dt > 0), so the saturated and resting lanes
-    // take them by selects, the same bits.
-    let reach_dt = reach.map(|r| _mm256_mul_pd(r, dt));
-    let reach_dd = reach.map(|r| _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, r), dt), dt));
     let unpack = |x: &[__m256d; 2]| -> [f64; 8] {
         let mut out = [0.0; 8];
         // SAFETY: `out` holds eight doubles, two registers' worth.
@@ -370,35 +360,19 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             return true;
         }
         // brake_rate: clamp(-v (1 / tau), -reach, reach), tau dt where
-        // |v| <= stop; -v where v = 0,
-        // -reach where v >= saturate, reach where v <= -saturate.
+        // |v| <= stop (-v where v = +-0: -v times a positive reciprocal).
         // With a dt (`adt`) and 0.5 a dt dt (`add`) for the advance.
         let mut a = [_mm256_setzero_pd(); 2];
-        let mut known = [_mm256_setzero_pd(); 2];
         let (mut adt, mut add) = ([_mm256_setzero_pd(); 2], [_mm256_setzero_pd(); 2]);
         for h in 0..2 {
-            let zero = _mm256_cmp_pd::<_CMP_EQ_OQ>(v[h], _mm256_setzero_pd());
-            let up = _mm256_cmp_pd::<_CMP_GE_OQ>(v[h], sat[h]);
-            let down = _mm256_cmp_pd::<_CMP_LE_OQ>(v[h], _mm256_xor_pd(sat[h], sign));
-            known[h] = _mm256_or_pd(zero, _mm256_or_pd(up, down));
-            let minus_v = _mm256_xor_pd(v[h], sign);
-            let pick = |x: __m256d| _mm256_blendv_pd(_mm256_blendv_pd(x, _mm256_xor_pd(x, sign), up), minus_v, zero);
-            a[h] = pick(reach[h]);
-            adt[h] = pick(reach_dt[h]);
-            add[h] = pick(reach_dd[h]);
-        }
-        if !all(known) {
-            for h in 0..2 {
-                let lo = _mm256_xor_pd(reach[h], sign);
-                let now = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), stop[h]);
-                let by = _mm256_blendv_pd(inv_tau[h], inv_dt, now);
-                let mut x = _mm256_mul_pd(_mm256_xor_pd(v[h], sign), by);
-                x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
-                x = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
-                a[h] = _mm256_blendv_pd(x, a[h], known[h]);
-                adt[h] = _mm256_mul_pd(a[h], dt);
-                add[h] = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt);
-            }
+            let lo = _mm256_xor_pd(reach[h], sign);
+            let now = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), stop[h]);
+            let by = _mm256_blendv_pd(inv_tau[h], inv_dt, now);
+            let mut x = _mm256_mul_pd(_mm256_xor_pd(v[h], sign), by);
+            x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
+            a[h] = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
+            adt[h] = _mm256_mul_pd(a[h], dt);
+            add[h] = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt);
         }
         if until == 0 {
             // A longer tail is refused, whatever its samples.

@@ -117,7 +117,7 @@ fn bits(s: &Sample) -> Vec<u64> {
 
 #[test]
 fn the_walk_builds_give_the_same_samples() {
-    // The AVX2 walk (its division skipped where the brake law saturates)
+    // The AVX2 walk (the brake law on every lane by selects)
     // against the portable one, state by state as `Backup::brake` and
     // `Backup::advance` make them: the same samples to the bit, on states
     // in and beyond the reach with some rates exactly zero (either sign),
