@@ -299,12 +299,13 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
 /// [`in_invariant_set`], [`brake_input`] and [`advance_state`] lane by lane
 /// in the same order (no FMA: the same bits), the brake law's quotient a
 /// product by the reciprocal (`cue_mpc::brake_rate`'s), the braking room's only
-/// where the bounds of p and v hold. The brake law is computed on every
-/// lane every state, saturated or not: the selects that took a saturated
-/// lane's answer and products from the bound (on the chain's latency)
-/// cost more operations than they saved (the walk is bound by its
-/// operations, not by its chain: 12 % fewer cycles without them,
-/// `docs/cueing.md` section 10, "The step's cost").
+/// where the bounds of p and v hold, and no test of the safe set or the
+/// rest while some lane's |v| is above both bounds (then neither holds).
+/// The brake law is computed on every lane every state, saturated or
+/// not, its clamp by max and min: the selects that took a saturated lane's
+/// answer and products from the bound cost more than they saved (12 %
+/// fewer cycles in the walk without them, `docs/cueing.md` section 10,
+/// "The step's cost").
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> bool {
@@ -321,6 +322,9 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     let no_room = lanes(&|l| if w.no_room[l] { f64::from_bits(u64::MAX) } else { 0.0 });
     let sign = _mm256_set1_pd(-0.0);
     let (dt, half, rest) = (_mm256_set1_pd(b.dt), _mm256_set1_pd(0.5), _mm256_set1_pd(1e-12));
+    let moving_above = v_tol.map(|t| _mm256_max_pd(t, rest));
+    let (lo, minus_inv_tau) = (reach.map(|r| _mm256_xor_pd(r, sign)), inv_tau.map(|r| _mm256_xor_pd(r, sign)));
+    let minus_inv_dt = _mm256_xor_pd(inv_dt, sign);
     let unpack = |x: &[__m256d; 2]| -> [f64; 8] {
         let mut out = [0.0; 8];
         // SAFETY: `out` holds eight doubles, two registers' worth.
@@ -337,40 +341,46 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     let all = |m: [__m256d; 2]| _mm256_movemask_pd(_mm256_and_pd(m[0], m[1])) == 0xf;
     let (mut solves, mut until) = (0, 0usize);
     loop {
-        // in_invariant_set: |p| <= p_tol, |v| <= v_tol and, where tested,
-        // |p + v v_max / a_max| <= p_tol, on every lane.
-        let bounded = [0, 1].map(|h| {
-            let pa = _mm256_andnot_pd(sign, p[h]);
-            let va = _mm256_andnot_pd(sign, v[h]);
-            _mm256_and_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(pa, p_tol[h]), _mm256_cmp_pd::<_CMP_LE_OQ>(va, v_tol[h]))
-        });
-        if all(bounded) {
-            let room = [0, 1].map(|h| {
-                let q = _mm256_add_pd(p[h], _mm256_div_pd(_mm256_mul_pd(v[h], v_max[h]), a_max[h]));
-                let ok = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, q), p_tol[h]);
-                _mm256_or_pd(ok, no_room[h])
+        let va = v.map(|v| _mm256_andnot_pd(sign, v));
+        // A lane with |v| > max(v_tol, rest) (or NaN) is neither in the
+        // safe set nor at rest: then every lane's tests are skipped.
+        let moving = [0, 1].map(|h| _mm256_cmp_pd::<_CMP_NLE_UQ>(va[h], moving_above[h]));
+        if _mm256_movemask_pd(_mm256_or_pd(moving[0], moving[1])) == 0 {
+            // in_invariant_set: |p| <= p_tol, |v| <= v_tol and, where tested,
+            // |p + v v_max / a_max| <= p_tol, on every lane.
+            let bounded = [0, 1].map(|h| {
+                let pa = _mm256_andnot_pd(sign, p[h]);
+                _mm256_and_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(pa, p_tol[h]), _mm256_cmp_pd::<_CMP_LE_OQ>(va[h], v_tol[h]))
             });
-            if all(room) {
+            if all(bounded) {
+                let room = [0, 1].map(|h| {
+                    let q = _mm256_add_pd(p[h], _mm256_div_pd(_mm256_mul_pd(v[h], v_max[h]), a_max[h]));
+                    let ok = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, q), p_tol[h]);
+                    _mm256_or_pd(ok, no_room[h])
+                });
+                if all(room) {
+                    return true;
+                }
+            }
+            if all([0, 1].map(|h| _mm256_cmp_pd::<_CMP_LE_OQ>(va[h], rest))) {
+                let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]);
+                tw.push_rotated(s, rot);
                 return true;
             }
         }
-        if all([0, 1].map(|h| _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), rest))) {
-            let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]);
-            tw.push_rotated(s, rot);
-            return true;
-        }
         // brake_rate: clamp(-v (1 / tau), -reach, reach), tau dt where
         // |v| <= stop (-v where v = +-0: -v times a positive reciprocal).
+        // -v by is v (-by), rounding being symmetric: both products are
+        // taken beside the test of |v| (off the chain from v to the next v),
+        // the clamp by max(lo, x) and min(hi, x), which give x where x is
+        // NaN, as `f64::clamp` (the chain's latency: no compares there).
         // With a dt (`adt`) and 0.5 a dt dt (`add`) for the advance.
         let mut a = [_mm256_setzero_pd(); 2];
         let (mut adt, mut add) = ([_mm256_setzero_pd(); 2], [_mm256_setzero_pd(); 2]);
         for h in 0..2 {
-            let lo = _mm256_xor_pd(reach[h], sign);
-            let now = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), stop[h]);
-            let by = _mm256_blendv_pd(inv_tau[h], inv_dt, now);
-            let mut x = _mm256_mul_pd(_mm256_xor_pd(v[h], sign), by);
-            x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
-            a[h] = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
+            let now = _mm256_cmp_pd::<_CMP_LE_OQ>(va[h], stop[h]);
+            let x = _mm256_blendv_pd(_mm256_mul_pd(v[h], minus_inv_tau[h]), _mm256_mul_pd(v[h], minus_inv_dt), now);
+            a[h] = _mm256_min_pd(reach[h], _mm256_max_pd(lo[h], x));
             adt[h] = _mm256_mul_pd(a[h], dt);
             add[h] = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt);
         }
