@@ -370,10 +370,10 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
         }
         // brake_rate: clamp(-v (1 / tau), -reach, reach), tau dt where
         // |v| <= stop (-v where v = +-0: -v times a positive reciprocal).
-        // -v by is v (-by), rounding being symmetric: both products are
-        // taken beside the test of |v| (off the chain from v to the next v),
-        // the clamp by max(lo, x) and min(hi, x), which give x where x is
-        // NaN, as `f64::clamp` (the chain's latency: no compares there).
+        // -v by is v (-by), rounding being symmetric (LLVM selects the
+        // reciprocal and takes one product), the clamp by max(lo, x) and
+        // min(hi, x), which give x where x is NaN, as `f64::clamp` (no
+        // compares and selects for it).
         // With a dt (`adt`) and 0.5 a dt dt (`add`) for the advance.
         let mut a = [_mm256_setzero_pd(); 2];
         let (mut adt, mut add) = ([_mm256_setzero_pd(); 2], [_mm256_setzero_pd(); 2]);
