@@ -231,13 +231,6 @@ struct WalkBounds {
     inv_dt: f64,
     /// The rate at or below which it stops in one step (`cue_mpc::brake_rate`).
     stop: Lanes,
-    /// A rate from which on the brake law is the reach's bound:
-    /// reach tau (1 + 4 eps) rounded, at least reach tau (1 + 3 eps)
-    /// exactly, so |v| >= it gives |v| fl(1 / tau) >= reach (fl(1 / tau)
-    /// is within eps / 2 of 1 / tau), and so the product rounded (the bound
-    /// is a double: rounding is monotone), and the clamp the bound. And -v
-    /// (-v fl(1 / tau) exactly) where v is zero.
-    saturate: Lanes,
 }
 
 impl WalkBounds {
@@ -263,7 +256,6 @@ impl WalkBounds {
             inv_tau: tau.map(|t| 1.0 / t),
             inv_dt: 1.0 / dt,
             stop: std::array::from_fn(|l| a_reach[l] * dt * dt / tau[l]),
-            saturate: std::array::from_fn(|l| a_reach[l] * tau[l] * (1.0 + 4.0 * f64::EPSILON)),
         }
     }
 }
@@ -305,10 +297,15 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
 /// axes by lane (lane 2 i + j of `p`, `v`: axis i's translation for j = 0,
 /// its tilt for j = 1), two registers each, every operation of
 /// [`in_invariant_set`], [`brake_input`] and [`advance_state`] lane by lane
-/// in the same order (no FMA: the same bits), the brake law's division
-/// skipped where its answer is known ([`WalkBounds::saturate`]), and there
-/// the advance's products too (taken from the ones at the bound), the
-/// braking room's where a bound of p or v already fails.
+/// in the same order (no FMA: the same bits), the brake law's quotient a
+/// product by the reciprocal (`cue_mpc::brake_rate`'s), the braking room's only
+/// where the bounds of p and v hold, and no test of the safe set or the
+/// rest while some lane's |v| is above both bounds (then neither holds).
+/// The brake law is computed on every lane every state, saturated or
+/// not, its clamp by max and min: the selects that took a saturated lane's
+/// answer and products from the bound cost more than they saved (12 %
+/// fewer cycles in the walk without them, `docs/cueing.md` section 10,
+/// "The step's cost").
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> bool {
@@ -319,18 +316,15 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     };
     let mut p = lanes(&|l| st[l / 2][2 * (l % 2)]);
     let mut v = lanes(&|l| st[l / 2][2 * (l % 2) + 1]);
-    let [p_tol, v_tol, v_max, a_max, reach, sat, inv_tau, stop] =
-        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.saturate, w.inv_tau, w.stop].map(|x| lanes(&|l| x[l]));
+    let [p_tol, v_tol, v_max, a_max, reach, inv_tau, stop] =
+        [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.inv_tau, w.stop].map(|x| lanes(&|l| x[l]));
     let inv_dt = _mm256_set1_pd(w.inv_dt);
     let no_room = lanes(&|l| if w.no_room[l] { f64::from_bits(u64::MAX) } else { 0.0 });
     let sign = _mm256_set1_pd(-0.0);
     let (dt, half, rest) = (_mm256_set1_pd(b.dt), _mm256_set1_pd(0.5), _mm256_set1_pd(1e-12));
-    // The advance's a dt and 0.5 a dt dt at a = reach, computed once: at
-    // a = -reach they are these negated (rounding is symmetric), at a = -v
-    // with v = +-0 they are -v (dt > 0), so the saturated and resting lanes
-    // take them by selects, the same bits.
-    let reach_dt = reach.map(|r| _mm256_mul_pd(r, dt));
-    let reach_dd = reach.map(|r| _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, r), dt), dt));
+    let moving_above = v_tol.map(|t| _mm256_max_pd(t, rest));
+    let (lo, minus_inv_tau) = (reach.map(|r| _mm256_xor_pd(r, sign)), inv_tau.map(|r| _mm256_xor_pd(r, sign)));
+    let minus_inv_dt = _mm256_xor_pd(inv_dt, sign);
     let unpack = |x: &[__m256d; 2]| -> [f64; 8] {
         let mut out = [0.0; 8];
         // SAFETY: `out` holds eight doubles, two registers' worth.
@@ -347,58 +341,48 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
     let all = |m: [__m256d; 2]| _mm256_movemask_pd(_mm256_and_pd(m[0], m[1])) == 0xf;
     let (mut solves, mut until) = (0, 0usize);
     loop {
-        // in_invariant_set: |p| <= p_tol, |v| <= v_tol and, where tested,
-        // |p + v v_max / a_max| <= p_tol, on every lane.
-        let bounded = [0, 1].map(|h| {
-            let pa = _mm256_andnot_pd(sign, p[h]);
-            let va = _mm256_andnot_pd(sign, v[h]);
-            _mm256_and_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(pa, p_tol[h]), _mm256_cmp_pd::<_CMP_LE_OQ>(va, v_tol[h]))
-        });
-        if all(bounded) {
-            let room = [0, 1].map(|h| {
-                let q = _mm256_add_pd(p[h], _mm256_div_pd(_mm256_mul_pd(v[h], v_max[h]), a_max[h]));
-                let ok = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, q), p_tol[h]);
-                _mm256_or_pd(ok, no_room[h])
+        let va = v.map(|v| _mm256_andnot_pd(sign, v));
+        // A lane with |v| > max(v_tol, rest) (or NaN) is neither in the
+        // safe set nor at rest: then every lane's tests are skipped.
+        let moving = [0, 1].map(|h| _mm256_cmp_pd::<_CMP_NLE_UQ>(va[h], moving_above[h]));
+        if _mm256_movemask_pd(_mm256_or_pd(moving[0], moving[1])) == 0 {
+            // in_invariant_set: |p| <= p_tol, |v| <= v_tol and, where tested,
+            // |p + v v_max / a_max| <= p_tol, on every lane.
+            let bounded = [0, 1].map(|h| {
+                let pa = _mm256_andnot_pd(sign, p[h]);
+                _mm256_and_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(pa, p_tol[h]), _mm256_cmp_pd::<_CMP_LE_OQ>(va[h], v_tol[h]))
             });
-            if all(room) {
+            if all(bounded) {
+                let room = [0, 1].map(|h| {
+                    let q = _mm256_add_pd(p[h], _mm256_div_pd(_mm256_mul_pd(v[h], v_max[h]), a_max[h]));
+                    let ok = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, q), p_tol[h]);
+                    _mm256_or_pd(ok, no_room[h])
+                });
+                if all(room) {
+                    return true;
+                }
+            }
+            if all([0, 1].map(|h| _mm256_cmp_pd::<_CMP_LE_OQ>(va[h], rest))) {
+                let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]);
+                tw.push_rotated(s, rot);
                 return true;
             }
         }
-        if all([0, 1].map(|h| _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), rest))) {
-            let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]);
-            tw.push_rotated(s, rot);
-            return true;
-        }
         // brake_rate: clamp(-v (1 / tau), -reach, reach), tau dt where
-        // |v| <= stop; -v where v = 0,
-        // -reach where v >= saturate, reach where v <= -saturate.
+        // |v| <= stop (-v where v = +-0: -v times a positive reciprocal).
+        // -v by is v (-by), rounding being symmetric (LLVM selects the
+        // reciprocal and takes one product), the clamp by max(lo, x) and
+        // min(hi, x), which give x where x is NaN, as `f64::clamp` (no
+        // compares and selects for it).
         // With a dt (`adt`) and 0.5 a dt dt (`add`) for the advance.
         let mut a = [_mm256_setzero_pd(); 2];
-        let mut known = [_mm256_setzero_pd(); 2];
         let (mut adt, mut add) = ([_mm256_setzero_pd(); 2], [_mm256_setzero_pd(); 2]);
         for h in 0..2 {
-            let zero = _mm256_cmp_pd::<_CMP_EQ_OQ>(v[h], _mm256_setzero_pd());
-            let up = _mm256_cmp_pd::<_CMP_GE_OQ>(v[h], sat[h]);
-            let down = _mm256_cmp_pd::<_CMP_LE_OQ>(v[h], _mm256_xor_pd(sat[h], sign));
-            known[h] = _mm256_or_pd(zero, _mm256_or_pd(up, down));
-            let minus_v = _mm256_xor_pd(v[h], sign);
-            let pick = |x: __m256d| _mm256_blendv_pd(_mm256_blendv_pd(x, _mm256_xor_pd(x, sign), up), minus_v, zero);
-            a[h] = pick(reach[h]);
-            adt[h] = pick(reach_dt[h]);
-            add[h] = pick(reach_dd[h]);
-        }
-        if !all(known) {
-            for h in 0..2 {
-                let lo = _mm256_xor_pd(reach[h], sign);
-                let now = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, v[h]), stop[h]);
-                let by = _mm256_blendv_pd(inv_tau[h], inv_dt, now);
-                let mut x = _mm256_mul_pd(_mm256_xor_pd(v[h], sign), by);
-                x = _mm256_blendv_pd(x, lo, _mm256_cmp_pd::<_CMP_LT_OQ>(x, lo));
-                x = _mm256_blendv_pd(x, reach[h], _mm256_cmp_pd::<_CMP_GT_OQ>(x, reach[h]));
-                a[h] = _mm256_blendv_pd(x, a[h], known[h]);
-                adt[h] = _mm256_mul_pd(a[h], dt);
-                add[h] = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt);
-            }
+            let now = _mm256_cmp_pd::<_CMP_LE_OQ>(va[h], stop[h]);
+            let x = _mm256_blendv_pd(_mm256_mul_pd(v[h], minus_inv_tau[h]), _mm256_mul_pd(v[h], minus_inv_dt), now);
+            a[h] = _mm256_min_pd(reach[h], _mm256_max_pd(lo[h], x));
+            adt[h] = _mm256_mul_pd(a[h], dt);
+            add[h] = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt);
         }
         if until == 0 {
             // A longer tail is refused, whatever its samples.
