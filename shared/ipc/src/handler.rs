@@ -24,13 +24,15 @@
 
 use std::mem::MaybeUninit;
 
+use sgp_core::cue_tail::{clear_limits, Bends};
 use sgp_core::cueing::{CueError, CueWorkspace};
 use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
 use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
+use sgp_core::limits::{self, LimitCheck};
 use sgp_core::maneuver::{VehicleSample, UNIFORM_T_TOLERANCE, VEHICLE_COLUMNS};
 use sgp_core::status::{InputField, SolveError};
 use sgp_core::window::{solve_window, WindowWorkspace, SCALAR_TAIL};
-use sgp_core::{limits, substructure, Platform, Sample, Solution, Workspace};
+use sgp_core::{substructure, Platform, Sample, Solution, Workspace};
 
 use crate::wire::{flags, header_problem, Kind, RequestHeader, ResponseHeader, SampleIn, SampleOut, WINDOW};
 
@@ -121,6 +123,8 @@ impl CueSlot {
 #[derive(Debug)]
 pub struct Physics {
     model: Platform,
+    /// The cosines of the model's largest joint bends, for [`limit_check`].
+    bends: Bends,
     ws: Workspace,
     window: WindowWorkspace,
     fd: FdWorkspace,
@@ -147,6 +151,7 @@ impl Physics {
             ClientSlots::new(max_clients, || first.clone())
         });
         Self {
+            bends: Bends::new(&model),
             ws: Workspace::new(&model),
             window: WindowWorkspace::new(&model),
             fd: FdWorkspace::new(&model),
@@ -174,7 +179,7 @@ impl Physics {
 /// input checks (a non-finite number, then the time step), then one
 /// cueing step and the inverse solve of the platform sample it gives.
 /// Allocation-free.
-fn cue_answer(model: &Platform, ws: &mut Workspace, slot: &mut CueSlot, s: &SampleIn) -> SampleOut {
+fn cue_answer(model: &Platform, bends: &Bends, ws: &mut Workspace, slot: &mut CueSlot, s: &SampleIn) -> SampleOut {
     let v: VehicleSample = s.vehicle();
     if let Some(k) = v.first_non_finite() {
         return SampleOut::not_cued(s.t, &CueError::NonFinite { column: VEHICLE_COLUMNS[k] });
@@ -194,11 +199,24 @@ fn cue_answer(model: &Platform, ws: &mut Workspace, slot: &mut CueSlot, s: &Samp
             let solved = substructure::solve(model, ws, &cued.sample);
             let sol = solved.as_ref().map(|_| ws.solution());
             let check = match sol {
-                Ok(sol) if model.limits().is_some() => Some(limits::check(model, &cued.sample.x, sol)),
+                Ok(sol) if model.limits().is_some() => Some(limit_check(model, bends, &cued.sample.x, sol)),
                 _ => None,
             };
             SampleOut::cue(&cued, sol, check.as_ref())
         }
+    }
+}
+
+/// The design limits that solved sample `sol` at pose `x` breaks:
+/// [`limits::check`]'s answer, asked only when [`clear_limits`] (the same
+/// verdict, `limits::check(..).is_clear()`, with the joint bends decided
+/// without their arc tangents; `bends` the model's) finds a breach, so a
+/// clear sample, the common case, costs no arc tangent. Allocation-free.
+fn limit_check(model: &Platform, bends: &Bends, x: &[f64; 6], sol: &Solution) -> LimitCheck {
+    if clear_limits(model, bends, x, sol) {
+        LimitCheck::default()
+    } else {
+        limits::check(model, x, sol)
     }
 }
 
@@ -213,6 +231,7 @@ fn bad_time(t: f64) -> Option<SolveError> {
 /// client reads it. Allocation-free.
 fn write_inverse_answer(
     model: &Platform,
+    bends: &Bends,
     s: &SampleIn,
     outcome: Result<&Solution, &SolveError>,
     skip_lambda: bool,
@@ -221,7 +240,7 @@ fn write_inverse_answer(
     let answer = SampleOut::write_inverse(out, s.t, outcome, skip_lambda);
     if let Ok(sol) = outcome {
         if model.limits().is_some() {
-            answer.mark_limits(&limits::check(model, &s.a, sol));
+            answer.mark_limits(&limit_check(model, bends, &s.a, sol));
         }
     }
 }
@@ -254,13 +273,20 @@ impl Handler for Physics {
                 }
                 let _ = solve_window(model, &mut self.window, &batch[..samples.len()]);
                 for (j, (s, o)) in samples.iter().zip(out.iter_mut()).enumerate() {
-                    write_inverse_answer(model, s, self.window.outcome(j), skip_lambda, o);
+                    write_inverse_answer(model, &self.bends, s, self.window.outcome(j), skip_lambda, o);
                 }
             }
             Some(Kind::Inverse) | None => {
                 for (s, o) in samples.iter().zip(out.iter_mut()) {
                     let outcome = substructure::solve(model, &mut self.ws, &s.sample());
-                    write_inverse_answer(model, s, outcome.as_ref().map(|_| self.ws.solution()), skip_lambda, o);
+                    write_inverse_answer(
+                        model,
+                        &self.bends,
+                        s,
+                        outcome.as_ref().map(|_| self.ws.solution()),
+                        skip_lambda,
+                        o,
+                    );
                 }
             }
             Some(Kind::Forward) => {
@@ -312,7 +338,7 @@ impl Handler for Physics {
                         slot.reset();
                     }
                     for (s, o) in samples.iter().zip(out.iter_mut()) {
-                        o.write(cue_answer(model, &mut self.ws, slot, s));
+                        o.write(cue_answer(model, &self.bends, &mut self.ws, slot, s));
                     }
                 }
             },
