@@ -117,7 +117,7 @@ fn bits(s: &Sample) -> Vec<u64> {
 
 #[test]
 fn the_walk_builds_give_the_same_samples() {
-    // The AVX2 walk (the brake law on every lane by selects)
+    // The AVX2 walk (the brake law on every lane, clamped by max and min)
     // against the portable one, state by state as `Backup::brake` and
     // `Backup::advance` make them: the same samples to the bit, on states
     // in and beyond the reach with some rates exactly zero (either sign),
