@@ -46,9 +46,9 @@ pub struct FkArgs {
     /// above the base) instead of the previous row's answer.
     #[arg(long)]
     pub cold: bool,
-    /// Output CSV file, or - for stdout.
-    #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
-    pub out: String,
+    /// The output CSV (--out).
+    #[command(flatten)]
+    pub out: crate::output::OutArg,
     /// Write a plot of the pose against time (.svg or .png).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
@@ -216,7 +216,7 @@ impl FkConfig {
                 (*line, v[0], input)
             })
             .collect();
-        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        let outputs = Outputs::from_args(&a.out.name, a.plot.as_deref())?;
         let remote = a.remote.remote(&platform);
         Ok(Self { platform, path: a.lengths.clone(), rates, rows, start, outputs, remote })
     }

@@ -28,9 +28,9 @@ pub struct ForwardArgs {
     /// (other columns are ignored).
     #[arg(long, value_name = "FILE.csv")]
     pub input: PathBuf,
-    /// Output CSV file, or - for stdout.
-    #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
-    pub out: String,
+    /// The output CSV (--out).
+    #[command(flatten)]
+    pub out: crate::output::OutArg,
     /// The daemon to ask instead (--remote).
     #[command(flatten)]
     pub remote: crate::remote::RemoteArgs,
@@ -126,7 +126,7 @@ impl ForwardConfig {
             })
             .collect();
         let remote = a.remote.remote(&platform);
-        Ok(Self { platform, path: a.input.clone(), rows, out: Outputs::from_args(&a.out, None)?.out, remote })
+        Ok(Self { platform, path: a.input.clone(), rows, out: Outputs::from_args(&a.out.name, None)?.out, remote })
     }
 
     /// A title for the summary.

@@ -1,10 +1,12 @@
-//! Where a command's outputs go: the output CSV (a file or stdout) and the
-//! plot, checked before anything is solved, and the one error type of
-//! writing them, with its exit codes (input problems 2, output problems 4,
-//! a reader that went away ends the run quietly).
+//! Where a command's outputs go: the output CSV (a file or stdout, `--out`
+//! as [`OutArg`]) and the plot, checked before anything is solved, and the
+//! one error type of writing them, with its exit codes (input problems 2,
+//! output problems 4, a reader that went away ends the run quietly).
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+
+use clap::Args;
 
 use crate::exit::{Failure, BAD_INPUT, OK, RUNTIME};
 use sgp_plot::PlotError;
@@ -50,6 +52,17 @@ pub enum OutputError {
         /// The operating system's reason.
         source: std::io::Error,
     },
+}
+
+/// `--out FILE.csv|-` as the commands that write one CSV take it (`sgp
+/// solve`, `fk`, `forward`, `simulate`, `retime`), flattened into their
+/// arguments; a command whose `--out` says more (`sgp cue`: its columns)
+/// or is a directory (`report`, `workspace`, `sweep`) declares its own.
+#[derive(Debug, Clone, Args)]
+pub struct OutArg {
+    /// Output CSV file, or - for stdout.
+    #[arg(id = "out", long = "out", default_value = "-", value_name = "FILE.csv|-")]
+    pub name: String,
 }
 
 /// Where a command writes: its CSV (`None`: stdout) and its plot, if any.

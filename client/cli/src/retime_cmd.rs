@@ -76,9 +76,9 @@ pub struct RetimeArgs {
     /// 1 when one does).
     #[arg(long)]
     pub check: bool,
-    /// Output CSV file, or - for stdout.
-    #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
-    pub out: String,
+    /// The output CSV (--out).
+    #[command(flatten)]
+    pub out: crate::output::OutArg,
     /// Write a plot: s' against s with the maximum-velocity curve, and
     /// tau_i against time with the force limits (.svg or .png).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
@@ -170,7 +170,7 @@ impl RetimeConfig {
         if !(a.dt.is_finite() && a.dt > 0.0) {
             return Err(Failure::input(format!("--dt must be a finite number > 0 s, found {}", a.dt)));
         }
-        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        let outputs = Outputs::from_args(&a.out.name, a.plot.as_deref())?;
         let mut title = format!("{}: {what}", model.name());
         if let Some([lo, hi]) = limits.force {
             title += &format!(", tau in [{lo}, {hi}] N");

@@ -65,9 +65,9 @@ pub struct SimulateArgs {
     /// How long to simulate (s); default: the reference's span (a case: one period).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub duration: Option<f64>,
-    /// Output CSV file, or - for stdout.
-    #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
-    pub out: String,
+    /// The output CSV (--out).
+    #[command(flatten)]
+    pub out: crate::output::OutArg,
     /// Write a plot of the pose and of its deviation from the reference (.svg or .png).
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
@@ -175,7 +175,7 @@ impl SimulateConfig {
         let title = format!("{}: {what}; {label}", platform.name());
         let simulator =
             Simulator::new(platform, force, options).map_err(|e| Failure::input(format!("{}: {e}", flag(&e))))?;
-        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        let outputs = Outputs::from_args(&a.out.name, a.plot.as_deref())?;
         Ok(Self { simulator, reference, steps: steps as usize, title, outputs })
     }
 }

@@ -46,9 +46,9 @@ pub struct SolveArgs {
     /// The solver.
     #[arg(long, value_enum, default_value_t = SolverArg::Substructure)]
     pub solver: SolverArg,
-    /// Output CSV file, or - for stdout.
-    #[arg(long, default_value = "-", value_name = "FILE.csv|-")]
-    pub out: String,
+    /// The output CSV (--out).
+    #[command(flatten)]
+    pub out: crate::output::OutArg,
     /// Write a plot of tau_i and |F_i| against time (.svg or .png); of at
     /// most 1,000,000 samples (the plot keeps every sample in memory; the
     /// CSV is written row by row, in constant memory, whatever --samples).
@@ -102,7 +102,7 @@ impl SolveConfig {
             }
             _ => return Err(Failure::input("give exactly one of --case and --trajectory")),
         };
-        let outputs = Outputs::from_args(&a.out, a.plot.as_deref())?;
+        let outputs = Outputs::from_args(&a.out.name, a.plot.as_deref())?;
         if a.plot.is_some() {
             let n = match &source {
                 Source::Case(_, n) => *n,
