@@ -479,14 +479,15 @@ typedef struct sgp_response_header {
   uint64_t reserved;
 } sgp_response_header;
 
-// One vehicle sample for motion cueing (docs/cueing.md): vehicle frame
-// (x forward, y left, z up).
+// The vehicle's motion at one instant, vehicle frame (x forward, y left, z up).
+// In C: `sgp_vehicle_sample` (`#[repr(C)]`; client/ffi/cbindgen.toml;
+// docs/cueing.md).
 typedef struct sgp_vehicle_sample {
   // Time (s): each sample the cueing time step after the previous one.
   double t;
-  // Specific force at the driver's head (m/s^2): [0, 0, +g] at rest.
+  // Specific force at the driver's head, f = a - g_vec (m/s^2): [0, 0, +g] at rest.
   double f[3];
-  // Angular velocity (rad/s).
+  // Angular velocity (rad/s), vehicle frame.
   double w[3];
 } sgp_vehicle_sample;
 
@@ -532,16 +533,18 @@ typedef struct sgp_cue_answer {
   double condition;
 } sgp_cue_answer;
 
-// One instant of a motion: t, the pose, its rates and accelerations
-// (`sgp_core::Sample`, and the columns of a trajectory CSV file).
+// The desired motion of the platform at one instant.
+// x = [x_P, y_P, z_P (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)];
+// xd, xdd: their first and second time derivatives (m/s, rad/s; m/s^2, rad/s^2).
+// In C: `sgp_motion_sample` (`#[repr(C)]`; client/ffi/cbindgen.toml).
 typedef struct sgp_motion_sample {
   // Time (s).
   double t;
-  // Pose [x, y, z (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)].
+  // Pose.
   double x[6];
-  // Its time derivative (m/s, rad/s; the angles' rates, not the angular velocity).
+  // Velocity: d/dt of the pose (the angle entries are RPY rates, not angular velocity).
   double xd[6];
-  // Its second time derivative (m/s^2, rad/s^2).
+  // Acceleration: d^2/dt^2 of the pose.
   double xdd[6];
 } sgp_motion_sample;
 
@@ -1046,8 +1049,8 @@ sgp_result sgp_retime_samples(const struct sgp_retime *rt,
 // `limits` on the workspace's model: the largest uniform time scale at
 // which every sample stays within them, and the share executable as it is
 // (`sgp_core::retime::check_timing`). Result into `*check`. Errors:
-// `SGP_RETIME_NO_LIMITS`, `SGP_RETIME_BAD_LIMIT`. Allocation: the
-// workspace's copy of the samples grows to the largest `n` checked.
+// `SGP_RETIME_NO_LIMITS`, `SGP_RETIME_BAD_LIMIT`. The samples are read
+// where they lie (`sgp_motion_sample` is `sgp_core::Sample`): no copy.
 //
 // # Safety
 // `rt`: NULL or a live workspace used by no other thread; `samples`: NULL

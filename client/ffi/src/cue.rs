@@ -12,8 +12,9 @@ use crate::client::sgp_client;
 use crate::error::{borrow, guard, put, sgp_result};
 use sgp_ipc::wire::{SampleIn, SampleOut};
 
-use crate::types::{sgp_cue_answer, sgp_request, sgp_vehicle_sample, SGP_FLAG_CUE_RESET};
+use crate::types::{sgp_cue_answer, sgp_request, SGP_FLAG_CUE_RESET};
 use crate::workspace::Request;
+use sgp_core::maneuver::VehicleSample;
 
 /// The cueing rate (Hz) of an in-process workspace and of `sgpd` without
 /// `--cue-rate`: the vehicle samples' time step is 1 / this.
@@ -26,12 +27,12 @@ const _: () = assert!(SGP_CUE_RATE as f64 == sgp_ipc::handler::DEFAULT_CUE_RATE)
 /// # Safety
 /// `vehicle`: NULL or valid; `out`: NULL or writable.
 #[no_mangle]
-pub unsafe extern "C" fn sgp_cue_sample(vehicle: *const sgp_vehicle_sample, out: *mut SampleIn) -> sgp_result {
+pub unsafe extern "C" fn sgp_cue_sample(vehicle: *const VehicleSample, out: *mut SampleIn) -> sgp_result {
     guard(|| {
         // SAFETY: the caller's contract.
         let v = unsafe { borrow(vehicle, "vehicle")? };
         // SAFETY: the caller's contract.
-        unsafe { put(out, v.wire(), "out") }
+        unsafe { put(out, SampleIn::cue(v), "out") }
     })
 }
 
@@ -67,7 +68,7 @@ pub unsafe extern "C" fn sgp_cue_answer_of(answer: *const SampleOut, out: *mut s
 #[no_mangle]
 pub unsafe extern "C" fn sgp_client_cue(
     client: *mut sgp_client,
-    vehicle: *const sgp_vehicle_sample,
+    vehicle: *const VehicleSample,
     reset: bool,
     timeout_ns: u64,
     out: *mut sgp_cue_answer,
@@ -83,7 +84,7 @@ pub unsafe extern "C" fn sgp_client_cue(
             flags: if reset { SGP_FLAG_CUE_RESET } else { 0 },
             guess: [0.0; 6],
         };
-        let sample = v.wire();
+        let sample = SampleIn::cue(v);
         let req = Request { request: &request, samples: std::slice::from_ref(&sample) };
         let mut answer = SampleOut::default();
         // SAFETY: the caller's contract (client); `answer` is one writable element.

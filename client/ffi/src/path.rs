@@ -9,33 +9,11 @@ use sgp_core::{Case, Sample};
 
 use crate::error::{construct, fail, free_boxed, guard, put, sgp_result, slice, Failure};
 
-/// One instant of a motion: t, the pose, its rates and accelerations
-/// (`sgp_core::Sample`, and the columns of a trajectory CSV file).
-#[allow(non_camel_case_types)]
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct sgp_motion_sample {
-    /// Time (s).
-    pub t: f64,
-    /// Pose [x, y, z (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)].
-    pub x: [f64; 6],
-    /// Its time derivative (m/s, rad/s; the angles' rates, not the angular velocity).
-    pub xd: [f64; 6],
-    /// Its second time derivative (m/s^2, rad/s^2).
-    pub xdd: [f64; 6],
-}
-
-impl From<&sgp_motion_sample> for Sample {
-    fn from(s: &sgp_motion_sample) -> Self {
-        Sample { t: s.t, x: s.x, xd: s.xd, xdd: s.xdd }
-    }
-}
-
-impl From<&Sample> for sgp_motion_sample {
-    fn from(s: &Sample) -> Self {
-        sgp_motion_sample { t: s.t, x: s.x, xd: s.xd, xdd: s.xdd }
-    }
-}
+/// One instant of a motion is `sgp_core::Sample` itself (`#[repr(C)]`;
+/// t, the pose, its rates and accelerations: the columns of a trajectory
+/// CSV file), which the header names `sgp_motion_sample` (cbindgen.toml's
+/// `[export.rename]`); this is the C name for Rust callers of the library.
+pub use sgp_core::Sample as sgp_motion_sample;
 
 /// A pose to pass at a time, without rates (`sgp_path_from_waypoints`).
 #[allow(non_camel_case_types)]
@@ -139,15 +117,13 @@ pub unsafe extern "C" fn sgp_path_from_case(case_number: u32, out: *mut *mut sgp
 /// `row`: NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn sgp_path_from_samples(
-    samples: *const sgp_motion_sample,
+    samples: *const Sample,
     n: usize,
     out: *mut *mut sgp_path,
     row: *mut usize,
 ) -> sgp_result {
     // SAFETY: forwarded from this function's contract.
-    unsafe {
-        build(samples, n, "samples", out, row, |s| Path::from_samples(&s.iter().map(Sample::from).collect::<Vec<_>>()))
-    }
+    unsafe { build(samples, n, "samples", out, row, Path::from_samples) }
 }
 
 /// The clamped cubic spline through `n` waypoints (zero rates at both

@@ -19,7 +19,7 @@ use crate::error::{
     borrow, borrow_mut, construct, fail, free_boxed, guard, put, sgp_result, slice, slice_mut, Failure, Outcome,
 };
 use crate::model::sgp_model;
-use crate::path::{path_failure, sgp_motion_sample, sgp_path};
+use crate::path::{path_failure, sgp_path};
 
 /// `sgp retime`'s grid size without `--grid` (points).
 pub const SGP_RETIME_GRID: usize = 1000;
@@ -307,8 +307,6 @@ pub struct sgp_retime {
     rws: RetimeWorkspace,
     /// The last successful run's samples (empty after a failure).
     samples: Vec<RetimedSample>,
-    /// `sgp_retime_check`'s copy of the caller's samples.
-    scratch: Vec<Sample>,
 }
 
 /// Copies `samples` into the caller's buffer of `capacity` (NULL allowed
@@ -357,7 +355,7 @@ pub unsafe extern "C" fn sgp_retime_new(model: *const sgp_model, grid: usize, ou
         construct(out, || {
             let platform = borrow(model, "model")?.platform.clone();
             let rws = RetimeWorkspace::new(&platform, grid).map_err(|e| retime_failure(&e).0)?;
-            Ok(sgp_retime { model: platform, rws, samples: Vec::new(), scratch: Vec::new() })
+            Ok(sgp_retime { model: platform, rws, samples: Vec::new() })
         })
     }
 }
@@ -513,8 +511,8 @@ pub struct sgp_timing_check {
 /// `limits` on the workspace's model: the largest uniform time scale at
 /// which every sample stays within them, and the share executable as it is
 /// (`sgp_core::retime::check_timing`). Result into `*check`. Errors:
-/// `SGP_RETIME_NO_LIMITS`, `SGP_RETIME_BAD_LIMIT`. Allocation: the
-/// workspace's copy of the samples grows to the largest `n` checked.
+/// `SGP_RETIME_NO_LIMITS`, `SGP_RETIME_BAD_LIMIT`. The samples are read
+/// where they lie (`sgp_motion_sample` is `sgp_core::Sample`): no copy.
 ///
 /// # Safety
 /// `rt`: NULL or a live workspace used by no other thread; `samples`: NULL
@@ -522,7 +520,7 @@ pub struct sgp_timing_check {
 #[no_mangle]
 pub unsafe extern "C" fn sgp_retime_check(
     rt: *mut sgp_retime,
-    samples: *const sgp_motion_sample,
+    samples: *const Sample,
     n: usize,
     limits: *const sgp_retime_limits,
     check: *mut sgp_timing_check,
@@ -537,9 +535,7 @@ pub unsafe extern "C" fn sgp_retime_check(
         if check.is_null() {
             return Err(crate::error::null("check"));
         }
-        rt.scratch.clear();
-        rt.scratch.extend(samples.iter().map(Sample::from));
-        let c = check_timing(&rt.model, &mut rt.rws, &rt.scratch, &limits).map_err(|e| retime_failure(&e).0)?;
+        let c = check_timing(&rt.model, &mut rt.rws, samples, &limits).map_err(|e| retime_failure(&e).0)?;
         let mut found = sgp_timing_check {
             k_max: c.k_max.unwrap_or(f64::NAN),
             executable: c.executable,

@@ -1,9 +1,9 @@
 //! The plain C types of the API: the samples and answers (the wire structs
 //! of `sgp_ipc::wire` themselves), the request's own fields, the cue's
-//! vehicle sample and answer, the constants, and the conversions to and
+//! vehicle sample (`sgp_core`'s itself) and answer, the constants, and the conversions to and
 //! from the wire types.
 
-use sgp_ipc::wire::{RequestHeader, SampleIn, SampleOut};
+use sgp_ipc::wire::{RequestHeader, SampleOut};
 
 /// The ABI version of this header and library: bumped whenever a type's
 /// layout or a function's signature changes. A program can compare
@@ -135,19 +135,10 @@ pub use sgp_ipc::wire::{
     ResponseHeader as sgp_response_header, SampleIn as sgp_sample_in, SampleOut as sgp_sample_out,
 };
 
-/// One vehicle sample for motion cueing (docs/cueing.md): vehicle frame
-/// (x forward, y left, z up).
-#[allow(non_camel_case_types)]
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct sgp_vehicle_sample {
-    /// Time (s): each sample the cueing time step after the previous one.
-    pub t: f64,
-    /// Specific force at the driver's head (m/s^2): [0, 0, +g] at rest.
-    pub f: [f64; 3],
-    /// Angular velocity (rad/s).
-    pub w: [f64; 3],
-}
+/// One vehicle sample for motion cueing is `sgp_core::maneuver::VehicleSample`
+/// itself (`#[repr(C)]`), which the header names `sgp_vehicle_sample`
+/// (cbindgen.toml's `[export.rename]`); this is the C name for Rust callers.
+pub use sgp_core::maneuver::VehicleSample as sgp_vehicle_sample;
 
 /// The answer to one cue sample, read out of its `sgp_sample_out`
 /// (`sgp_cue_answer_of`; docs/wire.md "Motion cueing"): the columns `sgp
@@ -214,13 +205,6 @@ impl sgp_cue_answer {
             (a.tau, a.d, a.f_d, a.omega_d) = (c.tau, c.d, c.delivered.f, c.delivered.omega);
         }
         a
-    }
-}
-
-impl sgp_vehicle_sample {
-    /// The wire sample of kind cue.
-    pub(crate) fn wire(&self) -> SampleIn {
-        SampleIn::cue(&sgp_core::maneuver::VehicleSample { t: self.t, f: self.f, w: self.w })
     }
 }
 

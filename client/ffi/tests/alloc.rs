@@ -55,8 +55,7 @@ fn a_retime_run_allocates_nothing_once_its_samples_fit() {
         sgp_retime_limits { force_min: -40.0, force_max: 40.0, speed_max: 1.0, use_force: true, use_speed: true };
     let weak = sgp_retime_limits { force_min: -5.0, force_max: 5.0, ..limits };
     let mut out = vec![sgp_retimed_sample::default(); 2000];
-    let checked: Vec<sgp_motion_sample> =
-        sgp_core::Case::new(4).unwrap().samples(201).iter().map(sgp_motion_sample::from).collect();
+    let checked: Vec<sgp_motion_sample> = sgp_core::Case::new(4).unwrap().samples(201);
     let mut check = std::mem::MaybeUninit::<sgp_timing_check>::uninit();
     let (mut count, mut report) = (0, std::mem::MaybeUninit::<sgp_retime_report>::uninit());
     // SAFETY (every call below): live handles, valid pointers, buffers of the capacities given.
@@ -66,7 +65,7 @@ fn a_retime_run_allocates_nothing_once_its_samples_fit() {
         let run = |limits: &sgp_retime_limits, out: &mut [sgp_retimed_sample], count: &mut usize, report| {
             sgp_retime_run(rt, path, limits, 1e-3, out.as_mut_ptr(), out.len(), count, report)
         };
-        // The first run grows the workspace's vector, and the check's copy.
+        // The first run grows the workspace's vector.
         assert_eq!(run(&limits, &mut out, &mut count, report.as_mut_ptr()), sgp_result::SGP_OK, "{}", last_error());
         assert_eq!(
             sgp_retime_check(rt, checked.as_ptr(), checked.len(), &limits, check.as_mut_ptr()),

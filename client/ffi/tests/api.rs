@@ -424,7 +424,7 @@ fn cue_in_process_is_the_handlers_and_a_nan_keeps_the_state() {
     let inputs: Vec<sgp_ipc::wire::SampleIn> = drive[900..1200].iter().map(sgp_ipc::wire::SampleIn::cue).collect();
     let mut from_c = vec![sgp_sample_in::default(); inputs.len()];
     for (k, v) in drive[900..1200].iter().enumerate() {
-        let cv = sgp_vehicle_sample { t: v.t, f: v.f, w: v.w };
+        let cv: sgp_vehicle_sample = *v;
         // SAFETY: valid pointers.
         assert_eq!(unsafe { sgp_cue_sample(&cv, &mut from_c[k]) }, sgp_result::SGP_OK);
     }

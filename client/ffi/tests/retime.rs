@@ -98,7 +98,7 @@ impl PathH {
     }
 
     fn samples(samples: &[Sample]) -> Result<Self, (sgp_result, usize)> {
-        let c: Vec<sgp_motion_sample> = samples.iter().map(sgp_motion_sample::from).collect();
+        let c: &[sgp_motion_sample] = samples;
         // SAFETY: `c.len()` readable samples, valid out-pointers.
         Self::built(|p, row| unsafe { sgp_path_from_samples(c.as_ptr(), c.len(), p, row) })
     }
@@ -495,7 +495,7 @@ fn check_is_the_cores_check_timing() {
     let platform = Platform::preset("tsai2000").unwrap();
     let rt = Rt::new(&model, 2);
     let samples = Case::new(4).unwrap().samples(201);
-    let c: Vec<sgp_motion_sample> = samples.iter().map(sgp_motion_sample::from).collect();
+    let c: &[sgp_motion_sample] = &samples;
     let mut rws = RetimeWorkspace::new(&platform, 2).unwrap();
     let run = |limits: &sgp_retime_limits| {
         let mut check = std::mem::MaybeUninit::<sgp_timing_check>::uninit();

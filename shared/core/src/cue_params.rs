@@ -18,6 +18,7 @@ pub enum Algorithm {
     Classical,
 }
 
+/// cbindgen:ignore
 impl Algorithm {
     /// Both, the default first.
     pub const ALL: [Algorithm; 2] = [Algorithm::Sgp, Algorithm::Classical];

@@ -56,6 +56,7 @@ pub use crate::cue_params::*;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct CueFlags(pub u32);
 
+/// cbindgen:ignore
 impl CueFlags {
     /// The tilt coordination asked for more than `tilt_max` and was capped.
     pub const TILT_CLIPPED: u32 = 1 << 0;

@@ -25,6 +25,7 @@ pub enum Simd {
     Avx512,
 }
 
+/// cbindgen:ignore
 impl Simd {
     /// Every build, the portable one first.
     pub const ALL: [Simd; 3] = [Simd::Portable, Simd::Avx2, Simd::Avx512];

@@ -200,6 +200,7 @@ pub enum LimitKind {
     Collision = 1 << 4,
 }
 
+/// cbindgen:ignore
 impl LimitKind {
     /// Every kind, in check order (the order in which [`LimitCheck::first`] is chosen).
     pub const ALL: [LimitKind; 5] = [

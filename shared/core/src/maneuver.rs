@@ -30,9 +30,12 @@ const VEHICLE_SPEC: ColumnSpec = ColumnSpec { required: &VEHICLE_COLUMNS, option
 pub const UNIFORM_T_TOLERANCE: f64 = 1e-6;
 
 /// The vehicle's motion at one instant, vehicle frame (x forward, y left, z up).
+/// In C: `sgp_vehicle_sample` (`#[repr(C)]`; client/ffi/cbindgen.toml;
+/// docs/cueing.md).
+#[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct VehicleSample {
-    /// Time (s).
+    /// Time (s): each sample the cueing time step after the previous one.
     pub t: f64,
     /// Specific force at the driver's head, f = a - g_vec (m/s^2): [0, 0, +g] at rest.
     pub f: [f64; 3],
@@ -195,6 +198,7 @@ fn ramp(t: f64, t0: f64, len: f64) -> f64 {
     }
 }
 
+/// cbindgen:ignore
 impl Maneuver {
     /// Every maneuver, in report order.
     pub const ALL: [Maneuver; 7] = [

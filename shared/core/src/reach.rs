@@ -53,6 +53,7 @@ pub enum Reach {
     Infeasible,
 }
 
+/// cbindgen:ignore
 impl Reach {
     /// Every class, in the order of the maps' legends.
     pub const ALL: [Reach; 7] = [

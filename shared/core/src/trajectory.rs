@@ -19,6 +19,8 @@ pub const TRAJECTORY_HEADER: [&str; 19] = [
 /// The desired motion of the platform at one instant.
 /// x = [x_P, y_P, z_P (m), phi_x, phi_y, phi_z (rad, A_P = Rz Ry Rx)];
 /// xd, xdd: their first and second time derivatives (m/s, rad/s; m/s^2, rad/s^2).
+/// In C: `sgp_motion_sample` (`#[repr(C)]`; client/ffi/cbindgen.toml).
+#[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sample {
     /// Time (s).
