@@ -46,7 +46,7 @@ use crate::maneuver::{VehicleMotion, VehicleSample, VEHICLE_COLUMNS};
 use crate::platform::Platform;
 use crate::substructure;
 use crate::trajectory::Sample;
-use crate::workspace::Workspace;
+use crate::workspace::{Solution, Workspace};
 
 pub use crate::cue_fidelity::{delivered, fidelity, Delivered, Fidelity, LAG_FREQUENCIES};
 pub use crate::cue_filters::{second_order, translation_denominator, Tustin};
@@ -449,6 +449,24 @@ impl CueWorkspace {
     /// every cued sample is within (none for the classical).
     pub fn reach(&self) -> Option<&Envelope> {
         self.mpc.as_ref().map(|m| &m.reach)
+    }
+
+    /// The solution on the model of `cued`, the sample the last
+    /// [`CueWorkspace::step`] of the sgp algorithm returned, when its check
+    /// on the model found it clear (no [`CueFlags::BREACH`]): the step
+    /// solved it already (the tail's first sample, or its own solve of the
+    /// emitted sample), and this is that solution, the same to the bit as
+    /// `substructure::solve` of `cued.sample` on the model gives, within its
+    /// stroke and every limit. None for the classical algorithm, a breach,
+    /// or before the first step since the last reset (solve it then).
+    pub fn clear_solution(&self, cued: &CueSample) -> Option<&Solution> {
+        let m = self.mpc.as_ref().filter(|_| self.steps > 0 && !cued.flags.has(CueFlags::BREACH))?;
+        // As `emitted_clear` chose: the tail's first sample when it is this
+        // one to the bit, else the workspace that solved this one.
+        Some(match m.tws.first_clear() {
+            Some((first, sol)) if first.same_motion_bits(&cued.sample) => sol,
+            _ => m.ws.solution(),
+        })
     }
 
     /// Back to the neutral pose at rest, the vehicle taken as at rest before

@@ -57,6 +57,14 @@ impl Sample {
         s.xdd.copy_from_slice(&row[13..19]);
         s
     }
+
+    /// Whether `other` has this sample's x, x', x'' to the bit (t aside:
+    /// the solve does not read it): the same solution, signed zeros and
+    /// NaNs included, where `==` would take -0 for 0.
+    pub fn same_motion_bits(&self, other: &Sample) -> bool {
+        let bits = |s: &Sample| (s.x.map(f64::to_bits), s.xd.map(f64::to_bits), s.xdd.map(f64::to_bits));
+        bits(self) == bits(other)
+    }
 }
 
 /// One coordinate moving as offset + a_sin sin(w t) + a_cos cos(w t) + ramp w t.

@@ -679,3 +679,59 @@ fn the_live_step_ignores_the_preview_and_zero_is_causal() {
         assert_eq!(cueing::run(&model, model.cueing(), &bad).unwrap_err(), CueError::NonFinite { column: "fy" });
     }
 }
+
+/// The bits of a solution, field by field.
+fn solution_bits(s: &sgp_core::Solution) -> Vec<u64> {
+    let fields = [&s.tau[..], &s.lambda[..], &s.d[..], &s.d_dot[..], std::slice::from_ref(&s.condition)];
+    fields.iter().flat_map(|f| f.iter().map(|v| v.to_bits())).collect()
+}
+
+/// `CueWorkspace::clear_solution` (what the daemon answers a `cue` sample
+/// with, without solving it again) is `substructure::solve` of the cued
+/// sample on the model to the bit, within every limit, on every step
+/// without a breach: on both platforms, at 1 kHz and 100 Hz, at gain 1 and
+/// at a gain that makes plans refused, both where the plan was taken (the
+/// solution the tail's check kept) and where the step fell back (flags
+/// governed or held: the step's own solve of its sample). None for a
+/// breach, before the first step after a reset, and for the classical
+/// algorithm.
+#[test]
+fn the_clear_solution_is_the_solve_of_the_cued_sample() {
+    for name in ["tsai2000", "desk6"] {
+        let model = cue_platform(name, "");
+        let mut ws = sgp_core::Workspace::new(&model);
+        let (mut taken, mut fell_back) = (0, 0);
+        for (m, dt, gain) in
+            [(Maneuver::Slalom, 0.001, 1.0), (Maneuver::Braking, 0.01, 1.0), (Maneuver::Multisine, 0.01, 3.0)]
+        {
+            let motion = m.samples(model.gravity(), dt);
+            let cue = model.cueing().with_gain(gain);
+            let mut cws = CueWorkspace::new(&model, &cue, dt).unwrap();
+            let mut last = None;
+            for v in &motion.samples {
+                let cued = cws.step(v).unwrap();
+                let Some(sol) = cws.clear_solution(&cued) else {
+                    assert!(cued.flags.has(CueFlags::BREACH), "{name} {}: no solution of a clear sample", m.name());
+                    continue;
+                };
+                sgp_core::substructure::solve(&model, &mut ws, &cued.sample).unwrap();
+                let solved = *ws.solution();
+                assert_eq!(solution_bits(sol), solution_bits(&solved), "{name} {} at t = {}", m.name(), cued.sample.t);
+                assert!(sgp_core::limits::check(&model, &cued.sample.x, sol).is_clear());
+                if cued.flags.has(CueFlags::GOVERNED) || cued.flags.has(CueFlags::HELD) {
+                    fell_back += 1;
+                } else {
+                    taken += 1;
+                }
+                last = Some(cued);
+            }
+            cws.reset();
+            assert_eq!(cws.clear_solution(&last.unwrap()), None, "{name}: after a reset");
+        }
+        assert!(taken > 0 && fell_back > 0, "{name}: {taken} plans taken, {fell_back} fallbacks");
+        let classical = model.cueing().with_algorithm(Algorithm::Classical);
+        let mut cws = CueWorkspace::new(&model, &classical, 0.01).unwrap();
+        let cued = cws.step(&Maneuver::Braking.samples(model.gravity(), 0.01).samples[0]).unwrap();
+        assert_eq!(cws.clear_solution(&cued), None, "{name}: classical");
+    }
+}

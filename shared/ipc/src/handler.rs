@@ -177,7 +177,8 @@ impl Physics {
 
 /// The answer to cue sample `s` of a client whose state is `slot`: the
 /// input checks (a non-finite number, then the time step), then one
-/// cueing step and the inverse solve of the platform sample it gives.
+/// cueing step and the inverse solve of the platform sample it gives (the
+/// step's own where it has one: [`CueWorkspace::clear_solution`]).
 /// Allocation-free.
 fn cue_answer(model: &Platform, bends: &Bends, ws: &mut Workspace, slot: &mut CueSlot, s: &SampleIn) -> SampleOut {
     let v: VehicleSample = s.vehicle();
@@ -196,6 +197,12 @@ fn cue_answer(model: &Platform, bends: &Bends, ws: &mut Workspace, slot: &mut Cu
         Err(e) => SampleOut::not_cued(s.t, &e),
         Ok(cued) => {
             slot.last_t = Some(v.t);
+            // The sgp step solved and checked its clear sample on this model
+            // already: its solution, within every limit (the empty check).
+            if let Some(sol) = slot.cws.clear_solution(&cued) {
+                let clear = model.limits().is_some().then(LimitCheck::default);
+                return SampleOut::cue(&cued, Ok(sol), clear.as_ref());
+            }
             let solved = substructure::solve(model, ws, &cued.sample);
             let sol = solved.as_ref().map(|_| ws.solution());
             let check = match sol {
