@@ -277,31 +277,34 @@ fn add_columns_lanes(tiled: bool, acc: &mut [f64], a: &[f64], x: &[f64], cols: i
     }
 }
 
-/// Rows of [`add_columns`] summed together in registers (four AVX2 ones),
-/// then in fours (one) for the rows left.
+/// Rows of [`add_columns`] summed together in registers (four AVX2 ones).
 const TILE: usize = 16;
-const SMALL_TILE: usize = 4;
 
-/// [`add_columns`] with the rows in tiles of [`TILE`], then [`SMALL_TILE`],
-/// whose sums stay in registers over the columns (each row's terms in
-/// column order, as one column at a time adds them: the same bits), a
-/// column skipped in a tile wholly before its `start` and taken in full in
-/// a tile it starts in (the terms before `start` are the plain sum's); the
-/// last rows (fewer than a small tile) one column at a time.
+/// [`add_columns`] with the rows in tiles of [`TILE`], then the rows left
+/// (fewer than a tile) in one tile of their own, whose sums stay in
+/// registers over the columns (each row's terms in column order, as one
+/// column at a time adds them: the same bits), a column skipped in a tile
+/// wholly before its `start` and taken in full in a tile it starts in (the
+/// terms before `start` are the plain sum's). The rows left in one tile,
+/// not in fours one after another: a sum of n rows (n < 16: u0 = -H^-1 f
+/// and H^-1 G^T lambda) is then one pass over the columns whose chains of
+/// additions interleave, not n / 4 chains in turn.
 #[inline(always)]
 fn add_tiles(acc: &mut [f64], a: &[f64], x: &[f64], cols: impl Cols, start: &[usize]) {
     let m = acc.len();
     let big = m - m % TILE;
-    let small = m - m % SMALL_TILE;
     add_tiles_of::<TILE>(&mut acc[..big], 0, m, a, x, cols.clone(), start);
-    add_tiles_of::<SMALL_TILE>(&mut acc[big..small], big, m, a, x, cols.clone(), start);
-    let rest = &mut acc[small..];
-    for c in cols {
-        let (col, xc, from) = (&a[c * m..(c + 1) * m], x[c], start[c].clamp(small, m));
-        for (s, &v) in rest[from - small..].iter_mut().zip(&col[from..]) {
-            *s += v * xc;
-        }
+    let rest = &mut acc[big..];
+    // One monomorphization per count of rows left (1 to 15).
+    macro_rules! rest_tile {
+        ($($t:literal)*) => {
+            match rest.len() {
+                $($t => add_tiles_of::<$t>(rest, big, m, a, x, cols, start),)*
+                _ => {}
+            }
+        };
     }
+    rest_tile!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15);
 }
 
 /// The tiles of `T` rows of [`add_tiles`]: `acc` holds rows `r0..` (a
@@ -332,18 +335,20 @@ fn add_tiles_of<const T: usize>(
     }
 }
 
-/// The row that enters the free set: the first r with `out(r)` false whose
+/// The row that enters the free set: the first r out of neither list of
+/// `out` (the rows skipped, the free set) whose
 /// dual gradient d_r + acc_r is the least, when that is below -`tol`. One
-/// row at a time, or (`fast`) the gradients into `w` (+inf where `out`),
+/// row at a time, or (`fast`) the gradients into `w` (+inf where out),
 /// their least in four lanes (a minimum is exact in any order; a NaN never
 /// replaces a value, as it never compares below one), then the first row
 /// that has it: the same row.
-fn entering(fast: bool, d: &[f64], acc: &[f64], out: impl Fn(usize) -> bool, tol: f64, w: &mut [f64]) -> Option<usize> {
+fn entering(fast: bool, d: &[f64], acc: &[f64], out: [&[bool]; 2], tol: f64, w: &mut [f64]) -> Option<usize> {
     let m = acc.len();
+    let [skip, in_free] = out;
     if !fast {
         let mut best = (None, -tol);
         for r in 0..m {
-            if out(r) {
+            if skip[r] | in_free[r] {
                 continue;
             }
             let w = d[r] + acc[r];
@@ -354,8 +359,9 @@ fn entering(fast: bool, d: &[f64], acc: &[f64], out: impl Fn(usize) -> bool, tol
         return best.0;
     }
     let w = &mut w[..m];
-    for (r, w) in w.iter_mut().enumerate() {
-        *w = if out(r) { f64::INFINITY } else { d[r] + acc[r] };
+    let rows = w.iter_mut().zip(&d[..m]).zip(acc).zip(&skip[..m]).zip(&in_free[..m]);
+    for ((((w, &d), &s), &skip), &in_free) in rows {
+        *w = if skip | in_free { f64::INFINITY } else { d + s };
     }
     let less = |a: f64, b: f64| if b < a { b } else { a };
     let mut lanes = [f64::INFINITY; 4];
@@ -371,6 +377,25 @@ fn entering(fast: bool, d: &[f64], acc: &[f64], out: impl Fn(usize) -> bool, tol
     } else {
         None
     }
+}
+
+/// The rows `c` of `lam[c] != 0` in order into `rows` (cleared first; room
+/// for every row, so it never allocates): per eight rows one mask of the
+/// eight tests (no branch per row: it vectorizes), then its set bits in
+/// order; the same list as `filter`.
+fn nonzero_rows(lam: &[f64], rows: &mut Vec<usize>) {
+    rows.clear();
+    let mut chunks = lam.chunks_exact(8);
+    let mut base = 0;
+    for c in &mut chunks {
+        let mut mask = c.iter().enumerate().fold(0u32, |mask, (i, &v)| mask | (u32::from(v != 0.0) << i));
+        while mask != 0 {
+            rows.push(base + mask.trailing_zeros() as usize);
+            mask &= mask - 1;
+        }
+        base += 8;
+    }
+    rows.extend(chunks.remainder().iter().enumerate().filter(|(_, &v)| v != 0.0).map(|(i, _)| base + i));
 }
 
 /// The largest |v_i| (0 for none; NaNs ignored, as `f64::max` ignores
@@ -395,8 +420,11 @@ fn largest_abs(v: &[f64]) -> f64 {
 /// operand of `from` where the zero's sign shows: x - (+0) and x - (-0)
 /// are both x for a finite x that is not zero, so only a zero or
 /// non-finite x needs the plain sum's sign.
+///
+/// Every pair is tested (no early exit, no branch per pair: the loop
+/// vectorizes), the same verdict as a search that stops at the first.
 fn zero_sign_matters(sums: &[f64], from: &[f64]) -> bool {
-    sums.iter().zip(from).any(|(&s, &x)| s == 0.0 && (x == 0.0 || !x.is_finite()))
+    sums.iter().zip(from).fold(false, |any, (&s, &x)| any | ((s == 0.0) & ((x == 0.0) | !x.is_finite())))
 }
 
 impl DualQp {
@@ -697,8 +725,8 @@ impl DualQp {
             self.acc[..m].fill(-0.0);
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u0, 0..n, &self.no_start);
         }
-        for r in 0..m {
-            self.d[r] = h[r] - self.acc[r];
+        for ((d, &h), &s) in self.d.iter_mut().zip(&h[..m]).zip(&self.acc[..m]) {
+            *d = h - s;
         }
         self.gu0.copy_from_slice(&self.acc[..m]);
         let dscale = largest_abs(&self.d).max(1e-300);
@@ -768,7 +796,7 @@ impl DualQp {
                 self.free.iter().copied(),
                 &self.no_start,
             );
-            let out = |r: usize| self.skip[r] | self.in_free[r];
+            let out = [&self.skip[..], &self.in_free[..]];
             let Some(enter) = entering(self.shortcuts, &self.d, &self.acc[..m], out, tol, &mut self.w) else {
                 ok = true;
                 break;
@@ -843,8 +871,7 @@ impl DualQp {
         if skip {
             // The rows of nonzero multipliers, in order, listed once (the
             // tiles run over them several times).
-            self.nonzero.clear();
-            self.nonzero.extend((0..m).filter(|&c| lam[c] != 0.0));
+            nonzero_rows(lam, &mut self.nonzero);
             let nonzero = self.nonzero.iter().copied();
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..n], &self.hinv_gt_t, lam, nonzero, &self.no_start);
         }
@@ -872,10 +899,10 @@ impl DualQp {
             add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u, 0..n, start);
             &self.acc[..m]
         };
-        for r in 0..m {
-            if gu[r] > h[r] + htol {
-                return Err(QpError::Infeasible);
-            }
+        // Every row tested, no branch per row (the loop vectorizes): the
+        // verdict of a search that stops at the first row exceeded.
+        if gu.iter().zip(&h[..m]).fold(false, |any, (&g, &h)| any | (g > h + htol)) {
+            return Err(QpError::Infeasible);
         }
         Ok(&self.u)
     }
