@@ -701,7 +701,30 @@ impl DualQp {
     /// it is subtracted from is zero or not finite ([`zero_sign_matters`];
     /// G u is only compared, where -0 = +0, and is G u0's sums again where
     /// u is u0 to the bit: an empty active set).
+    ///
+    /// Where the CPU has AVX2 (and [`Self::with_simd`] does not say
+    /// otherwise) the whole solve is compiled with it, its per-row passes
+    /// four rows per instruction: the same operations (no FMA), the same bits.
     pub fn solve(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is true only where the CPU has AVX2
+            // (`Simd::detect()` in `new`, `Simd::available()` in `with_simd`).
+            return unsafe { self.solve_avx2(f, h) };
+        }
+        self.solve_lanes(f, h)
+    }
+
+    /// [`Self::solve_lanes`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn solve_avx2(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
+        self.solve_lanes(f, h)
+    }
+
+    /// The body of [`Self::solve`].
+    #[inline(always)]
+    fn solve_lanes(&mut self, f: &[f64], h: &[f64]) -> Result<&[f64], QpError> {
         let (n, m) = (self.n, self.m);
         self.refined = 0;
         if self.shortcuts {
