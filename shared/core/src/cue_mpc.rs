@@ -134,7 +134,8 @@ type Affine = Vec<f64>;
 struct Rows {
     qp: DualQp,
     h0: Vec<f64>,
-    /// m x 4, row-major.
+    /// m x 4, column-major (column c: the m rows' coefficients of s_c), so
+    /// that h's sums run four rows per instruction.
     hs: Vec<f64>,
     h: Vec<f64>,
 }
@@ -150,7 +151,7 @@ impl Rows {
             gm[r * n..(r + 1) * n].copy_from_slice(&q[4..4 + n]);
             h0[r] = *b;
             for c in 0..4 {
-                hs[r * 4 + c] = -q[c];
+                hs[c * m + r] = -q[c];
             }
         }
         Ok(Self { qp: DualQp::new(hess, n, &gm, m)?, h0, hs, h: vec![0.0; m] })
@@ -160,8 +161,13 @@ impl Rows {
     fn solve(&mut self, f: &[f64], s: &[f64; 4]) -> Result<&[f64], QpError> {
         // h0 + the sum over c of hs s_c as `Iterator::sum` adds it (from
         // -0.0, which leaves its first term as it is), without its indexing.
-        for ((h, h0), hs) in self.h.iter_mut().zip(&self.h0).zip(self.hs.chunks_exact(4)) {
-            *h = h0 + (((hs[0] * s[0] + hs[1] * s[1]) + hs[2] * s[2]) + hs[3] * s[3]);
+        let m = self.h.len();
+        let (c0, rest) = self.hs.split_at(m);
+        let (c1, rest) = rest.split_at(m);
+        let (c2, c3) = rest.split_at(m);
+        let rows = self.h.iter_mut().zip(&self.h0).zip(c0).zip(c1).zip(c2).zip(c3);
+        for (((((h, h0), a0), a1), a2), a3) in rows {
+            *h = h0 + (((a0 * s[0] + a1 * s[1]) + a2 * s[2]) + a3 * s[3]);
         }
         self.qp.solve(f, &self.h)
     }

@@ -342,6 +342,7 @@ fn add_tiles_of<const T: usize>(
 /// their least in four lanes (a minimum is exact in any order; a NaN never
 /// replaces a value, as it never compares below one), then the first row
 /// that has it: the same row.
+#[inline(always)]
 fn entering(fast: bool, d: &[f64], acc: &[f64], out: [&[bool]; 2], tol: f64, w: &mut [f64]) -> Option<usize> {
     let m = acc.len();
     let [skip, in_free] = out;
@@ -383,6 +384,7 @@ fn entering(fast: bool, d: &[f64], acc: &[f64], out: [&[bool]; 2], tol: f64, w: 
 /// for every row, so it never allocates): per eight rows one mask of the
 /// eight tests (no branch per row: it vectorizes), then its set bits in
 /// order; the same list as `filter`.
+#[inline(always)]
 fn nonzero_rows(lam: &[f64], rows: &mut Vec<usize>) {
     rows.clear();
     let mut chunks = lam.chunks_exact(8);
@@ -403,6 +405,7 @@ fn nonzero_rows(lam: &[f64], rows: &mut Vec<usize>) {
 /// that are all +0 or more (|v| never gives -0) it has one answer, so the
 /// lanes give the fold's bits in a quarter of its chain of dependent
 /// comparisons (each QP takes two, of its m rows).
+#[inline(always)]
 fn largest_abs(v: &[f64]) -> f64 {
     let more = |a: f64, b: f64| if b > a { b } else { a };
     let mut lanes = [0.0f64; 4];
@@ -423,6 +426,7 @@ fn largest_abs(v: &[f64]) -> f64 {
 ///
 /// Every pair is tested (no early exit, no branch per pair: the loop
 /// vectorizes), the same verdict as a search that stops at the first.
+#[inline(always)]
 fn zero_sign_matters(sums: &[f64], from: &[f64]) -> bool {
     sums.iter().zip(from).fold(false, |any, (&s, &x)| any | ((s == 0.0) & ((x == 0.0) | !x.is_finite())))
 }
