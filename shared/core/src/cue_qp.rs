@@ -939,6 +939,26 @@ impl DualQp {
 mod tests {
     use super::*;
 
+    /// `nonzero_rows` by masks lists `filter`'s rows in its order: every
+    /// length up to 27 (whole masks of eight and remainders), every row
+    /// nonzero, none, and patterns between, with -0 (a zero), NaN and
+    /// subnormals (not zeros).
+    #[test]
+    fn the_nonzero_rows_by_masks_are_the_filters() {
+        let pool = [0.0, 1.5, -0.0, f64::NAN, 0.0, 5e-324, -2.0, 0.0, 0.0, f64::INFINITY, 0.0];
+        let mut rows = Vec::with_capacity(32);
+        for len in 0..28 {
+            for shift in 0..pool.len() {
+                let v: Vec<f64> = (0..len).map(|i| pool[(i * 5 + shift) % pool.len()]).collect();
+                for w in [v.clone(), vec![0.0; len], vec![-3.0; len]] {
+                    nonzero_rows(&w, &mut rows);
+                    let filtered: Vec<usize> = (0..len).filter(|&c| w[c] != 0.0).collect();
+                    assert_eq!(rows, filtered, "{w:?}");
+                }
+            }
+        }
+    }
+
     /// `largest_abs` in lanes is the fold's answer to the bit: every length
     /// up to 19 (whole lanes and remainders), the largest anywhere, with
     /// NaNs (ignored), -0, infinities and subnormals among the values.
