@@ -47,6 +47,7 @@ use crate::lanes::Simd;
 use crate::platform::Platform;
 use crate::substructure;
 use crate::trajectory::Sample;
+use crate::window::LANES;
 use crate::workspace::Workspace;
 
 /// The four axes' states [p, v, theta, omega] (x, y, z, yaw; m or rad).
@@ -173,8 +174,14 @@ impl Backup {
 
     /// Whether the sample of state `s` with input `u` and the brake tail
     /// from the state after it are clear on `model` (see the module doc):
-    /// the samples collected in `tw` ([`Self::tail`]), then solved
-    /// together (`cue_tail`).
+    /// the samples of [`Self::tail`] collected in `tw`, each chunk of
+    /// [`LANES`] solved and checked (`cue_tail`) as soon as the walk has
+    /// collected it, so that a plan refused by a sample stops walking at
+    /// the first chunk that fails (the same answer as collecting them all
+    /// first: false when the tail is too long or any sample fails). `tw`'s
+    /// first solution ([`TailWorkspace::first_clear`]) is kept when the
+    /// plan's own sample is clear, whatever the samples after it (as
+    /// [`TailWorkspace::all_clear`] keeps it), unless the walk was found too long.
     pub fn verified(
         &self,
         model: &Platform,
@@ -183,7 +190,7 @@ impl Backup {
         s: &States,
         u: &Inputs,
     ) -> bool {
-        self.tail(frame, tw, s, u) && tw.all_clear(model)
+        self.collect(Some(model), frame, tw, s, u)
     }
 
     /// The samples [`Self::verified`] checks, into `tw`: the sample of
@@ -193,15 +200,104 @@ impl Backup {
     /// sample added). False when that takes more than [`MAX_TAIL_SOLVES`]
     /// samples (the plan is refused: `tw` then holds the first ones).
     pub fn tail(&self, frame: &HeadFrame, tw: &mut TailWorkspace, s: &States, u: &Inputs) -> bool {
+        self.collect(None, frame, tw, s, u)
+    }
+
+    /// [`Self::tail`], and with `model` [`Self::verified`]: the walk runs
+    /// until it has collected the points that fill `tw`'s chunk of
+    /// [`LANES`] (the plan's sample is the first chunk's first), their
+    /// samples are built, and with `model` the chunk is checked; then on.
+    fn collect(
+        &self,
+        model: Option<&Platform>,
+        frame: &HeadFrame,
+        tw: &mut TailWorkspace,
+        s: &States,
+        u: &Inputs,
+    ) -> bool {
         tw.clear();
         tw.push(axes_sample(frame, 0.0, s, u));
-        let st = self.advance(s, u);
+        let mut walker = Walker::new(&self.advance(s, u));
+        let mut points = [Point::default(); LANES];
+        loop {
+            let room = LANES - tw.len() % LANES;
+            let (stop, n) = self.walk(&mut walker, &mut points[..room]);
+            for pt in &points[..n] {
+                let (s, rot) = axes_sample_lanes(frame, 0.0, &pt.states(), &pt.inputs());
+                tw.push_rotated(s, rot);
+            }
+            match (stop, model) {
+                (Stop::TooLong, _) => return false,
+                (Stop::Full, Some(m)) if !tw.clear_so_far(m, false) => return false,
+                (Stop::Full, _) => {}
+                (Stop::Ended, Some(m)) => return tw.clear_so_far(m, true),
+                (Stop::Ended, None) => return true,
+            }
+        }
+    }
+
+    /// The walk from `w` until `out` is full or the walk ends, on the
+    /// build [`Self::with_simd`] picked: its stop and the points written.
+    fn walk(&self, w: &mut Walker, out: &mut [Point]) -> (Stop, usize) {
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is true only where this CPU has AVX2 (`Simd::detect`, in `new`).
-            return unsafe { walk_avx2(self, frame, tw, &st) };
+            return unsafe { walk_avx2(self, w, out) };
         }
-        walk(self, frame, tw, &st)
+        walk(self, w, out)
+    }
+}
+
+/// A point of the walk whose sample the tail checks, by lane as the walk
+/// holds it (lane 2 i axis i's translation, 2 i + 1 its tilt): p, v (m or
+/// rad, m/s or rad/s) and the brake law's accelerations a there (m/s^2 or
+/// rad/s^2; zero at rest, the pose held).
+#[derive(Debug, Clone, Copy, Default)]
+struct Point {
+    p: Lanes,
+    v: Lanes,
+    a: Lanes,
+}
+
+impl Point {
+    fn new(st: &States, u: &Inputs) -> Self {
+        let lane = |f: &dyn Fn(usize, usize) -> f64| -> Lanes { std::array::from_fn(|l| f(l / 2, l % 2)) };
+        Self { p: lane(&|i, j| st[i][2 * j]), v: lane(&|i, j| st[i][2 * j + 1]), a: lane(&|i, j| u[i][j]) }
+    }
+
+    fn states(&self) -> States {
+        std::array::from_fn(|i| [self.p[2 * i], self.v[2 * i], self.p[2 * i + 1], self.v[2 * i + 1]])
+    }
+
+    fn inputs(&self) -> Inputs {
+        std::array::from_fn(|i| [self.a[2 * i], self.a[2 * i + 1]])
+    }
+}
+
+/// Where a walk stopped: the points asked for written (more to walk), the
+/// tail ended (in the safe set, or at rest with the pose held written),
+/// or too long (more than [`MAX_TAIL_SOLVES`] points).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    Full,
+    Ended,
+    TooLong,
+}
+
+/// The walk's state between its stops: the axes' states by lane (as
+/// [`Point`]), the points written and the states to the next one.
+#[derive(Debug, Clone, Copy)]
+struct Walker {
+    p: Lanes,
+    v: Lanes,
+    solves: usize,
+    until: usize,
+}
+
+impl Walker {
+    fn new(st: &States) -> Self {
+        let pt = Point::new(st, &[[0.0; 2]; 4]);
+        Self { p: pt.p, v: pt.v, solves: 0, until: 0 }
     }
 }
 
@@ -260,36 +356,41 @@ impl WalkBounds {
     }
 }
 
-/// The tail's samples of [`Backup::tail`] into `tw` after the plan's,
-/// from state `st`, one state at a time: [`Backup::in_safe`],
-/// [`Backup::brake`] (the reach's accelerations: outside the safe set),
-/// [`Backup::advance`]. False when too long.
-fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> bool {
-    let mut st = *st;
-    let (mut solves, mut until) = (0, 0usize);
+/// The tail's points after the plan's into `out` from `w`, one state at a
+/// time: [`Backup::in_safe`], [`Backup::brake`] (the reach's
+/// accelerations: outside the safe set), [`Backup::advance`]; stopped when
+/// `out` is full (`w` then holds the state after the last point), the
+/// tail ends, or it is too long.
+fn walk(b: &Backup, w: &mut Walker, out: &mut [Point]) -> (Stop, usize) {
+    let mut st = Point { p: w.p, v: w.v, a: [0.0; LANES8] }.states();
+    let mut n = 0;
     loop {
         if b.in_safe(&st) {
-            return true;
+            return (Stop::Ended, n);
         }
         if st.iter().all(|a| a[1].abs() <= 1e-12 && a[3].abs() <= 1e-12) {
-            let (s, rot) = axes_sample_lanes(frame, 0.0, &st, &[[0.0; 2]; 4]);
-            tw.push_rotated(s, rot);
-            return true;
+            out[n] = Point::new(&st, &[[0.0; 2]; 4]);
+            return (Stop::Ended, n + 1);
         }
         // Outside the safe set: the brake law at the reach's accelerations.
         let ub: Inputs = std::array::from_fn(|i| brake_input(&st[i], &b.reach[i], b.dt));
-        if until == 0 {
+        if w.until == 0 {
             // A longer tail is refused, whatever its samples.
-            if solves == MAX_TAIL_SOLVES {
-                return false;
+            if w.solves == MAX_TAIL_SOLVES {
+                return (Stop::TooLong, n);
             }
-            let (s, rot) = axes_sample_lanes(frame, 0.0, &st, &ub);
-            tw.push_rotated(s, rot);
-            solves += 1;
-            until = b.stride;
+            out[n] = Point::new(&st, &ub);
+            n += 1;
+            w.solves += 1;
+            w.until = b.stride;
         }
-        until -= 1;
+        w.until -= 1;
         st = b.advance(&st, &ub);
+        if n == out.len() {
+            let pt = Point::new(&st, &ub);
+            (w.p, w.v) = (pt.p, pt.v);
+            return (Stop::Full, n);
+        }
     }
 }
 
@@ -308,14 +409,14 @@ fn walk(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> b
 /// "The step's cost").
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States) -> bool {
+fn walk_avx2(b: &Backup, wk: &mut Walker, out: &mut [Point]) -> (Stop, usize) {
     use std::arch::x86_64::*;
     let w = &b.walk;
     let lanes = |f: &dyn Fn(usize) -> f64| -> [__m256d; 2] {
         [0, 1].map(|h| _mm256_setr_pd(f(4 * h), f(4 * h + 1), f(4 * h + 2), f(4 * h + 3)))
     };
-    let mut p = lanes(&|l| st[l / 2][2 * (l % 2)]);
-    let mut v = lanes(&|l| st[l / 2][2 * (l % 2) + 1]);
+    let mut p = lanes(&|l| wk.p[l]);
+    let mut v = lanes(&|l| wk.v[l]);
     let [p_tol, v_tol, v_max, a_max, reach, inv_tau, stop] =
         [w.p_tol, w.v_tol, w.v_max, w.a_max, w.reach, w.inv_tau, w.stop].map(|x| lanes(&|l| x[l]));
     let inv_dt = _mm256_set1_pd(w.inv_dt);
@@ -334,12 +435,8 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
         }
         out
     };
-    let states = |p: &[__m256d; 2], v: &[__m256d; 2]| -> States {
-        let (p, v) = (unpack(p), unpack(v));
-        std::array::from_fn(|i| [p[2 * i], v[2 * i], p[2 * i + 1], v[2 * i + 1]])
-    };
     let all = |m: [__m256d; 2]| _mm256_movemask_pd(_mm256_and_pd(m[0], m[1])) == 0xf;
-    let (mut solves, mut until) = (0, 0usize);
+    let mut n = 0;
     loop {
         let va = v.map(|v| _mm256_andnot_pd(sign, v));
         // A lane with |v| > max(v_tol, rest) (or NaN) is neither in the
@@ -359,13 +456,12 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
                     _mm256_or_pd(ok, no_room[h])
                 });
                 if all(room) {
-                    return true;
+                    return (Stop::Ended, n);
                 }
             }
             if all([0, 1].map(|h| _mm256_cmp_pd::<_CMP_LE_OQ>(va[h], rest))) {
-                let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &[[0.0; 2]; 4]);
-                tw.push_rotated(s, rot);
-                return true;
+                out[n] = Point { p: unpack(&p), v: unpack(&v), a: [0.0; LANES8] };
+                return (Stop::Ended, n + 1);
             }
         }
         // brake_rate: clamp(-v (1 / tau), -reach, reach), tau dt where
@@ -384,24 +480,26 @@ fn walk_avx2(b: &Backup, frame: &HeadFrame, tw: &mut TailWorkspace, st: &States)
             adt[h] = _mm256_mul_pd(a[h], dt);
             add[h] = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(half, a[h]), dt), dt);
         }
-        if until == 0 {
+        if wk.until == 0 {
             // A longer tail is refused, whatever its samples.
-            if solves == MAX_TAIL_SOLVES {
-                return false;
+            if wk.solves == MAX_TAIL_SOLVES {
+                return (Stop::TooLong, n);
             }
-            let a = unpack(&a);
-            let u: Inputs = std::array::from_fn(|i| [a[2 * i], a[2 * i + 1]]);
-            let (s, rot) = axes_sample_lanes(frame, 0.0, &states(&p, &v), &u);
-            tw.push_rotated(s, rot);
-            solves += 1;
-            until = b.stride;
+            out[n] = Point { p: unpack(&p), v: unpack(&v), a: unpack(&a) };
+            n += 1;
+            wk.solves += 1;
+            wk.until = b.stride;
         }
-        until -= 1;
+        wk.until -= 1;
         // advance_state: p + v dt + 0.5 a dt dt, v + a dt.
         for h in 0..2 {
             let drift = _mm256_add_pd(p[h], _mm256_mul_pd(v[h], dt));
             p[h] = _mm256_add_pd(drift, add[h]);
             v[h] = _mm256_add_pd(v[h], adt[h]);
+        }
+        if n == out.len() {
+            (wk.p, wk.v) = (unpack(&p), unpack(&v));
+            return (Stop::Full, n);
         }
     }
 }

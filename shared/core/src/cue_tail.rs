@@ -223,6 +223,8 @@ pub struct TailWorkspace {
     /// Each sample's rotation where its builder gave it ([`Self::push_rotated`]).
     rotations: Box<[Option<Rotation>]>,
     len: usize,
+    /// Samples checked since [`Self::clear`] (a multiple of [`LANES`] but at the end).
+    checked: usize,
     window: WindowWorkspace,
     /// The bends of the model it was built for.
     bends: Bends,
@@ -237,12 +239,13 @@ impl TailWorkspace {
         let samples = vec![Sample::default(); TAIL_MAX].into_boxed_slice();
         let rotations = vec![None; TAIL_MAX].into_boxed_slice();
         let (window, bends) = (WindowWorkspace::new(model), Bends::new(model));
-        Self { samples, rotations, len: 0, window, bends, first: None }
+        Self { samples, rotations, len: 0, checked: 0, window, bends, first: None }
     }
 
     /// Starts a check: no samples.
     pub fn clear(&mut self) {
         self.len = 0;
+        self.checked = 0;
         self.first = None;
     }
 
@@ -271,7 +274,7 @@ impl TailWorkspace {
 
     /// The solution of the first sample added since [`Self::clear`], on the
     /// model this workspace was built for, when the last [`Self::all_clear`]
-    /// found that sample clear; with the sample (its t aside: the solve
+    /// (or [`Self::clear_so_far`] since [`Self::clear`]) found that sample clear; with the sample (its t aside: the solve
     /// does not read it).
     pub fn first_clear(&self) -> Option<(&Sample, &Solution)> {
         self.first.as_ref().map(|sol| (&self.samples[0], sol))
@@ -296,8 +299,21 @@ impl TailWorkspace {
     /// for) with no limit broken
     /// (what `cue_backup::clear` says of each, in order); allocation-free.
     pub fn all_clear(&mut self, model: &Platform) -> bool {
-        self.first = None;
-        let (samples, rotations) = (&self.samples[..self.len], &self.rotations[..self.len]);
+        (self.checked, self.first) = (0, None);
+        self.clear_so_far(model, true)
+    }
+
+    /// [`Self::all_clear`] of the samples added since the last check (or
+    /// [`Self::clear`]), [`LANES`] at a time: with `last`, all of them;
+    /// without, only whole chunks (the rest waits for more samples), so
+    /// that checking as samples come gives the chunks of checking them
+    /// all at once. False at the first sample that fails (those after it
+    /// then unchecked).
+    pub fn clear_so_far(&mut self, model: &Platform, last: bool) -> bool {
+        let end = if last { self.len } else { self.len - (self.len - self.checked) % LANES };
+        let from = self.checked;
+        self.checked = end;
+        let (samples, rotations) = (&self.samples[from..end], &self.rotations[from..end]);
         for (k, (chunk, rots)) in samples.chunks(LANES).zip(rotations.chunks(LANES)).enumerate() {
             // A chunk is never longer than the window (LANES <= WINDOW_MAX).
             if solve_window(model, &mut self.window, chunk).is_err() {
@@ -306,7 +322,7 @@ impl TailWorkspace {
             for (j, (s, rot)) in chunk.iter().zip(rots).enumerate() {
                 match self.window.outcome(j) {
                     Ok(sol) if clear_limits_at(Simd::Avx2, model, &self.bends, &s.x, rot.as_ref(), sol) => {
-                        if k == 0 && j == 0 {
+                        if from == 0 && k == 0 && j == 0 {
                             self.first = Some(*sol);
                         }
                     }

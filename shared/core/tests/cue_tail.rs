@@ -26,6 +26,7 @@ use sgp_core::platform_file::parse_platform;
 use sgp_core::rotation::RpyTrig;
 use sgp_core::substructure;
 use sgp_core::trajectory::Sample;
+use sgp_core::window::LANES;
 use sgp_core::workspace::Workspace;
 use sgp_core::Platform;
 
@@ -393,4 +394,49 @@ fn the_emitted_check_reusing_the_plans_solve_answers_as_solving_it() {
     println!("{seen:?}");
     // Reused: the model broken (never: it is wider), clear; the strict one broken, clear.
     assert!(seen[0] == 0 && seen[1] > 100 && seen[2] > 50 && seen[3] > 50, "{seen:?}");
+}
+
+#[test]
+fn the_check_as_walked_stops_at_the_first_failing_chunk() {
+    // `Backup::verified` checks each chunk of the tail's samples as soon as
+    // the walk has collected it: the same answer as collecting the whole
+    // tail (`Backup::tail`) and checking it all (`TailWorkspace::all_clear`),
+    // the samples it collected the first ones of the tail to the bit, and
+    // a plan refused by a sample walked no further than the chunk of the
+    // first failing sample (the chunks: the plan's sample and seven of the
+    // tail, then eight at a time), a clear one to its end.
+    let mut rng = Rng(0x1405_7b7e_f767_814f);
+    let mut seen = [0usize; 3];
+    for (name, model) in limited_platforms() {
+        let cue = *model.cueing();
+        let cws = CueWorkspace::new(&model, &cue, 0.001).unwrap();
+        let frame = HeadFrame::new(cws.neutral(), cue.head);
+        let real = cws.backup().unwrap().clone();
+        let slow = |b: &AxisBounds| AxisBounds { a: b.a / 20.0, tilt_acc: b.tilt_acc / 20.0, ..*b };
+        let slow = Backup::new(real.safe, std::array::from_fn(|i| slow(&real.reach[i])), real.dt);
+        let (mut tw, mut all) = (TailWorkspace::new(&model), TailWorkspace::new(&model));
+        let mut ws = Workspace::new(&model);
+        for (case, backup) in (0..600).map(|c| (c, if c % 3 == 0 { &slow } else { &real })) {
+            let (s, u) = random_plan(&mut rng, backup);
+            let got = backup.verified(&model, &mut tw, &frame, &s, &u);
+            let walked = backup.tail(&frame, &mut all, &s, &u);
+            let want = walked && all.clone().all_clear(&model);
+            assert_eq!(got, want, "{name} case {case}");
+            let (a, b): (Vec<_>, Vec<_>) =
+                (tw.samples().iter().map(bits).collect(), all.samples().iter().map(bits).collect());
+            assert_eq!(a, b[..a.len()], "{name} case {case}");
+            let first_failing = all.samples().iter().position(|x| !clear(&model, &mut ws, x));
+            match (walked, first_failing) {
+                (true, Some(k)) => {
+                    let end = ((k / LANES + 1) * LANES).min(all.len());
+                    assert_eq!(tw.len(), end, "{name} case {case}: the first failing sample {k} of {}", all.len());
+                    seen[usize::from(end < all.len())] += 1;
+                }
+                (true, None) => assert_eq!(tw.len(), all.len(), "{name} case {case}"),
+                (false, _) => seen[2] += 1,
+            }
+        }
+    }
+    // Refused by the last chunk, by an earlier one (stopped early), too long.
+    assert!(seen.iter().all(|&n| n > 20), "{seen:?}");
 }
