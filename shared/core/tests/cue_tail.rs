@@ -405,15 +405,10 @@ fn the_check_as_walked_stops_at_the_first_failing_chunk() {
     // a plan refused by a sample walked no further than the chunk of the
     // first failing sample (the chunks: the plan's sample and seven of the
     // tail, then eight at a time), a clear one to its end.
-    let mut rng = Rng(0x1405_7b7e_f767_814f);
     let mut seen = [0usize; 3];
+    let mut rng = Rng(0x1405_7b7e_f767_814f);
     for (name, model) in limited_platforms() {
-        let cue = *model.cueing();
-        let cws = CueWorkspace::new(&model, &cue, 0.001).unwrap();
-        let frame = HeadFrame::new(cws.neutral(), cue.head);
-        let real = cws.backup().unwrap().clone();
-        let slow = |b: &AxisBounds| AxisBounds { a: b.a / 20.0, tilt_acc: b.tilt_acc / 20.0, ..*b };
-        let slow = Backup::new(real.safe, std::array::from_fn(|i| slow(&real.reach[i])), real.dt);
+        let (frame, real, slow) = head_and_backups(&model);
         let (mut tw, mut all) = (TailWorkspace::new(&model), TailWorkspace::new(&model));
         let mut ws = Workspace::new(&model);
         for (case, backup) in (0..600).map(|c| (c, if c % 3 == 0 { &slow } else { &real })) {
@@ -439,4 +434,15 @@ fn the_check_as_walked_stops_at_the_first_failing_chunk() {
     }
     // Refused by the last chunk, by an earlier one (stopped early), too long.
     assert!(seen.iter().all(|&n| n > 20), "{seen:?}");
+}
+
+/// The head frame of `model`'s cueing at 1 kHz, its backup, and the same
+/// with a twentieth of the reach's accelerations (long tails).
+fn head_and_backups(model: &Platform) -> (HeadFrame, Backup, Backup) {
+    let cue = *model.cueing();
+    let cws = CueWorkspace::new(model, &cue, 0.001).unwrap();
+    let real = cws.backup().unwrap().clone();
+    let slow = |b: &AxisBounds| AxisBounds { a: b.a / 20.0, tilt_acc: b.tilt_acc / 20.0, ..*b };
+    let slow = Backup::new(real.safe, std::array::from_fn(|i| slow(&real.reach[i])), real.dt);
+    (HeadFrame::new(cws.neutral(), cue.head), real, slow)
 }
