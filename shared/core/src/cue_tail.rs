@@ -1,9 +1,11 @@
 //! The samples of one check of `cue_backup` (a plan's sample and its brake
-//! tail), solved together: collected first, then solved by the window
-//! solver ([`crate::window`]) [`LANES`] at a time, each sample's answer bit
-//! for bit the single solve's, and checked against the limits in order.
-//! The first sample that fails ends the check, as the one-by-one check
-//! ended, so the answer is the same; the window solver takes about half
+//! tail), solved together by the window solver ([`crate::window`])
+//! [`LANES`] at a time, each chunk as soon as the walk has collected it
+//! ([`TailWorkspace::clear_so_far`]) or all at once
+//! ([`TailWorkspace::all_clear`]), each sample's answer bit for bit the
+//! single solve's, and checked against the limits in order. The first
+//! sample that fails ends the check (and the walk), as the one-by-one
+//! check ended, so the answer is the same; the window solver takes about half
 //! the single solve's instructions a sample with AVX2 (`crate::window`).
 //!
 //! The limits are checked by [`clear_limits`]: the forces and speeds as
