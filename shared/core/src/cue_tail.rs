@@ -276,8 +276,8 @@ impl TailWorkspace {
 
     /// The solution of the first sample added since [`Self::clear`], on the
     /// model this workspace was built for, when the last [`Self::all_clear`]
-    /// (or [`Self::clear_so_far`] since [`Self::clear`]) found that sample clear; with the sample (its t aside: the solve
-    /// does not read it).
+    /// (or [`Self::clear_so_far`] since [`Self::clear`]) found that sample
+    /// clear; with the sample (its t aside: the solve does not read it).
     pub fn first_clear(&self) -> Option<(&Sample, &Solution)> {
         self.first.as_ref().map(|sol| (&self.samples[0], sol))
     }
