@@ -181,7 +181,11 @@ while i < len(lines):
         chains[cur] = []
         i += 1
     else:
-        chains[cur].append((lines[i], lines[i + 1].split(' (discrim')[0].rsplit('/', 1)[-1]))
+        # The name without its generic arguments (solve_lanes<true>).
+        name = re.sub(r'<.*>$', '', lines[i])
+        # Inverse6::compute_in chooses the elimination of its build.
+        name = 'compute_lanes' if name == 'compute_in' else name
+        chains[cur].append((name, lines[i + 1].split(' (discrim')[0].rsplit('/', 1)[-1]))
         i += 2
 def outer(chain):
     # The function inlined into solve_lanes, the one inlined into that, and
@@ -201,7 +205,7 @@ PHASES = [
     ('check_limbs', 'ik: limb checks (check_limbs)'),
     ('limb_dynamics', 'limb dynamics (lane loop)'),
     ('system', 'system build: moment, arms, torques, column sums, rhs'),
-    ('compute_lanes', 'inverse: Gauss-Jordan (Inverse6::compute_lanes)'),
+    ('compute_lanes', 'inverse: Gauss-Jordan (Inverse6::compute_in)'),
     ('condition', 'condition number and its threshold'),
     ('solve', 'axial forces X (P b) (Inverse6::solve)'),
     ('out', 'tau, lambda, finiteness, copy to the solution'),

@@ -169,7 +169,7 @@ crate::lanes::single_builds! {
 /// [r_i]x T_i [r_i]x) are computed for all six at once and summed in limb
 /// order, and A_P Q multiplies the sums once.
 #[inline(always)]
-fn forward_dynamics_lanes(
+fn forward_dynamics_lanes<const AVX2: bool>(
     model: &Platform,
     fws: &mut FdWorkspace,
     state: &Sample,
@@ -181,7 +181,7 @@ fn forward_dynamics_lanes(
     if let Some(k) = tau.iter().position(|v| !v.is_finite()) {
         return Err(FdError::NonFiniteTau { limb: k as u8 });
     }
-    substructure::solve_lanes(model, &mut fws.ws, &s0).map_err(FdError::State)?;
+    substructure::solve_lanes::<AVX2>(model, &mut fws.ws, &s0).map_err(FdError::State)?;
     let ws = &fws.ws;
     fws.bias = ws.solution.tau;
     let condition = ws.solution.condition;
@@ -288,7 +288,7 @@ fn forward_dynamics_lanes(
         }
         fws.mass[i] = row;
     });
-    if !fws.inverse.compute_lanes(&fws.mass) {
+    if !fws.inverse.compute_in::<AVX2>(&fws.mass) {
         return Err(FdError::SingularMass { condition: f64::INFINITY });
     }
     let mass_condition = column_sum.iter().fold(0.0, |m: f64, &s| m.max(s)) * fws.inverse.norm1();

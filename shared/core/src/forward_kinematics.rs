@@ -484,7 +484,12 @@ fn evaluate(model: &Platform, fws: &mut FkWorkspace, d: &[f64; LIMBS]) -> Result
 /// Builds J~ at the current iterate from the stored axes and arms and
 /// inverts it; its condition, or the singular status.
 #[inline(always)]
-fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations: u32) -> Result<f64, FkError> {
+fn jacobian<const AVX2: bool>(
+    model: &Platform,
+    fws: &mut FkWorkspace,
+    trig: &RpyTrig,
+    iterations: u32,
+) -> Result<f64, FkError> {
     // (r x u)^T A_P Q / r = ((A_P Q)^T (r x u))^T / r, with (A_P Q) / r
     // formed once, all six limbs at once (by lane).
     let aq = rotation_times_rate_matrix(trig, 1.0 / model.radius());
@@ -512,7 +517,7 @@ fn jacobian(model: &Platform, fws: &mut FkWorkspace, trig: &RpyTrig, iterations:
         fws.jacobian[i] = row;
     });
     let singular = |condition| FkError::SingularJacobian { condition, iterations };
-    if !fws.inverse.compute_lanes(&fws.jacobian) {
+    if !fws.inverse.compute_in::<AVX2>(&fws.jacobian) {
         return Err(singular(f64::INFINITY));
     }
     let norm = column_sum.iter().fold(0.0, |m: f64, &s| m.max(s));
@@ -641,7 +646,7 @@ crate::lanes::single_builds! {
 
 /// The body of [`forward_kinematics`], inlined into each build.
 #[inline(always)]
-fn forward_kinematics_lanes(
+fn forward_kinematics_lanes<const AVX2: bool>(
     model: &Platform,
     fws: &mut FkWorkspace,
     input: &LimbInput,
@@ -752,7 +757,7 @@ fn forward_kinematics_lanes(
         }
         let chord = have_inverse;
         if !chord {
-            jacobian(model, fws, &trig, iterations)?;
+            jacobian::<AVX2>(model, fws, &trig, iterations)?;
             have_inverse = true;
         }
         let step = solve_scaled(model, fws, &fws.residual);
@@ -813,7 +818,7 @@ fn forward_kinematics_lanes(
         }
         polished += 1;
     }
-    let mut condition = jacobian(model, fws, &trig, iterations)?;
+    let mut condition = jacobian::<AVX2>(model, fws, &trig, iterations)?;
     // One more Newton correction with the Jacobian just built: the pose to
     // rounding rather than to cond(J) times the chord's last residual. If
     // the step was not negligible, the Jacobian is rebuilt there, so that
@@ -826,7 +831,7 @@ fn forward_kinematics_lanes(
     }
     if size > FK_POLISH_SKIP {
         (max, _, trig) = evaluate(model, fws, d)?;
-        condition = jacobian(model, fws, &trig, iterations)?;
+        condition = jacobian::<AVX2>(model, fws, &trig, iterations)?;
     }
     let x = fws.x;
     // The assembly mode of the start.

@@ -139,6 +139,162 @@ impl Inverse6 {
         (zero == 0.0) & (min > 0.0)
     }
 
+    /// [`Inverse6::compute_lanes`] in the single solves' build `AVX2`
+    /// (`crate::lanes::single_builds`): the portable build runs it as
+    /// written, the AVX2 build by [`Inverse6::compute_avx2`].
+    #[inline(always)]
+    pub(crate) fn compute_in<const AVX2: bool>(&mut self, a: &Mat6) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: only the AVX2 builds of `single_builds` pass `true`,
+            // and they run only where the CPU has AVX2.
+            return unsafe { self.compute_avx2(a) };
+        }
+        self.compute_lanes(a)
+    }
+
+    /// [`Inverse6::compute_lanes`] with the matrix in registers (AVX2): each
+    /// row a 4-wide and a 2-wide half, the pivot row found and swapped by
+    /// masks (no row loaded or stored at a computed address), every entry
+    /// the same operations in the same order, so the same bits, the same
+    /// permutation and the same answer (`tests::the_register_build_is_the_portable_one`).
+    /// The single solves' AVX2 builds call it.
+    ///
+    /// # Safety
+    /// The CPU has AVX2. No `target_feature` of its own: it is inlined
+    /// whole into the callers' AVX2 builds (a function of its own, called
+    /// there, stalled the inverse solve on its loads of the matrix just
+    /// stored), where its intrinsics are inlined too.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(crate) unsafe fn compute_avx2(&mut self, a: &Mat6) -> bool {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller's CPU has AVX2; the loads and stores below
+        // address a row's six f64 (columns 0..4 and 4..6).
+        unsafe {
+            let mut lo = [_mm256_setzero_pd(); N];
+            let mut hi = [_mm_setzero_pd(); N];
+            for i in 0..N {
+                lo[i] = _mm256_loadu_pd(a[i].as_ptr());
+                hi[i] = _mm_loadu_pd(a[i].as_ptr().add(4));
+            }
+            // Column k of a row (its two halves) in every lane.
+            macro_rules! column {
+                ($lo:expr, $hi:expr, 0) => {
+                    _mm256_broadcastsd_pd(_mm256_castpd256_pd128($lo))
+                };
+                ($lo:expr, $hi:expr, 1) => {
+                    _mm256_permute4x64_pd::<0x55>($lo)
+                };
+                ($lo:expr, $hi:expr, 2) => {
+                    _mm256_permute4x64_pd::<0xAA>($lo)
+                };
+                ($lo:expr, $hi:expr, 3) => {
+                    _mm256_permute4x64_pd::<0xFF>($lo)
+                };
+                ($lo:expr, $hi:expr, 4) => {
+                    _mm256_broadcastsd_pd($hi)
+                };
+                ($lo:expr, $hi:expr, 5) => {
+                    _mm256_broadcastsd_pd(_mm_unpackhi_pd($hi, $hi))
+                };
+            }
+            // Column k of a row set to v (v's lanes).
+            macro_rules! set_column {
+                ($lo:expr, $hi:expr, $v:expr, 0) => {
+                    $lo = _mm256_blend_pd::<1>($lo, $v)
+                };
+                ($lo:expr, $hi:expr, $v:expr, 1) => {
+                    $lo = _mm256_blend_pd::<2>($lo, $v)
+                };
+                ($lo:expr, $hi:expr, $v:expr, 2) => {
+                    $lo = _mm256_blend_pd::<4>($lo, $v)
+                };
+                ($lo:expr, $hi:expr, $v:expr, 3) => {
+                    $lo = _mm256_blend_pd::<8>($lo, $v)
+                };
+                ($lo:expr, $hi:expr, $v:expr, 4) => {
+                    $hi = _mm_blend_pd::<1>($hi, _mm256_castpd256_pd128($v))
+                };
+                ($lo:expr, $hi:expr, $v:expr, 5) => {
+                    $hi = _mm_blend_pd::<2>($hi, _mm256_castpd256_pd128($v))
+                };
+            }
+            let magnitude = _mm256_set1_pd(f64::from_bits(!(1u64 << 63)));
+            let one = _mm256_set1_pd(1.0);
+            let zero = _mm256_setzero_pd();
+            let mut perm = [0usize, 1, 2, 3, 4, 5];
+            let mut pivots = [0.0; N];
+            macro_rules! step {
+                ($k:tt) => {
+                    let k: usize = $k;
+                    // The pivot row: the first strictly larger |value| below row
+                    // k (max(v, m) is v > m ? v : m, as the portable test).
+                    let mut max = _mm256_and_pd(column!(lo[k], hi[k], $k), magnitude);
+                    let (mut plo, mut phi) = (lo[k], hi[k]);
+                    let mut p = k;
+                    let mut larger = [zero; N];
+                    for i in k + 1..N {
+                        let v = _mm256_and_pd(column!(lo[i], hi[i], $k), magnitude);
+                        let gt = _mm256_cmp_pd::<_CMP_GT_OQ>(v, max);
+                        max = _mm256_max_pd(v, max);
+                        plo = _mm256_blendv_pd(plo, lo[i], gt);
+                        phi = _mm_blendv_pd(phi, hi[i], _mm256_castpd256_pd128(gt));
+                        if _mm256_movemask_pd(gt) & 1 != 0 {
+                            p = i;
+                        }
+                        larger[i] = gt;
+                    }
+                    pivots[k] = _mm256_cvtsd_f64(max);
+                    // Row k moves to the pivot row's place: the last row whose
+                    // |value| was larger than all before it.
+                    let mut later = zero;
+                    for i in (k + 1..N).rev() {
+                        let here = _mm256_andnot_pd(later, larger[i]);
+                        later = _mm256_or_pd(later, larger[i]);
+                        lo[i] = _mm256_blendv_pd(lo[i], lo[k], here);
+                        hi[i] = _mm_blendv_pd(hi[i], hi[k], _mm256_castpd256_pd128(here));
+                    }
+                    perm.swap(p, k);
+                    let s = _mm256_div_pd(one, column!(plo, phi, $k));
+                    // Row k / pivot, with s where the pivot was.
+                    set_column!(plo, phi, one, $k);
+                    plo = _mm256_mul_pd(plo, s);
+                    phi = _mm_mul_pd(phi, _mm256_castpd256_pd128(s));
+                    lo[k] = plo;
+                    hi[k] = phi;
+                    // Every other row loses its column-k multiple of row k; its
+                    // column k becomes 0 - m s.
+                    for i in 0..N {
+                        if i != k {
+                            let m = column!(lo[i], hi[i], $k);
+                            set_column!(lo[i], hi[i], zero, $k);
+                            lo[i] = _mm256_sub_pd(lo[i], _mm256_mul_pd(m, plo));
+                            hi[i] = _mm_sub_pd(hi[i], _mm_mul_pd(_mm256_castpd256_pd128(m), phi));
+                        }
+                    }
+                };
+            }
+            step!(0);
+            step!(1);
+            step!(2);
+            step!(3);
+            step!(4);
+            step!(5);
+            for i in 0..N {
+                _mm256_storeu_pd(self.x[i].as_mut_ptr(), lo[i]);
+                _mm_storeu_pd(self.x[i].as_mut_ptr().add(4), hi[i]);
+            }
+            self.perm = perm;
+            let (mut zero, mut min) = (0.0, f64::INFINITY);
+            for m in pivots {
+                zero += m * 0.0;
+                min = min.min(m);
+            }
+            (zero == 0.0) & (min > 0.0)
+        }
+    }
+
     /// `self` (the inverse of A_1) becomes the line through `before` (of
     /// A_0) and `self`, 2 A_1^-1 - A_0^-1 (entry by entry, X_1 + (X_1 -
     /// X_0)), when both pivoted alike (the same permutation), and `before`
@@ -278,6 +434,72 @@ mod tests {
         for i in 0..N {
             assert!((x[i] - want_x[i]).abs() <= 1e-12 * want_x.amax(), "{x:?} vs {want_x:?}");
         }
+    }
+
+    /// Matrices that reach every branch of the pivot search: random
+    /// entries, small integers (ties of |value| between rows, in every
+    /// step), zero columns and rows, dependent rows, NaN and infinities.
+    fn hard_matrices() -> Vec<Mat6> {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut out = vec![sample(), [[0.0; N]; N]];
+        for n in 0..20_000 {
+            let mut a = [[0.0; N]; N];
+            for row in a.iter_mut() {
+                for v in row.iter_mut() {
+                    let r = next();
+                    *v = match n % 4 {
+                        // Small integers of either sign: ties everywhere.
+                        0 | 1 => (r % 5) as f64 - 2.0,
+                        2 => (r >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0,
+                        _ => ((r % 3) as f64 - 1.0) * [0.5, 1.0, 2.0, 1e-300][(r >> 8) as usize % 4],
+                    };
+                }
+            }
+            match next() % 8 {
+                0 => a[(next() % 6) as usize] = a[(next() % 6) as usize],
+                1 => {
+                    a[(next() % 6) as usize][(next() % 6) as usize] =
+                        [f64::NAN, f64::INFINITY, -f64::INFINITY][(next() % 3) as usize]
+                }
+                2 => {
+                    let c = (next() % 6) as usize;
+                    a.iter_mut().for_each(|row| row[c] = 0.0);
+                }
+                _ => {}
+            }
+            out.push(a);
+        }
+        out
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_register_build_is_the_portable_one() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let (mut refused, mut swapped) = (0, 0);
+        for a in hard_matrices() {
+            let (mut want, mut got) = (Inverse6::default(), Inverse6::default());
+            let ok = want.compute_lanes(&a);
+            // SAFETY: this CPU has AVX2 (tested above).
+            let got_ok = unsafe { got.compute_avx2(&a) };
+            assert_eq!(ok, got_ok, "{a:?}");
+            refused += usize::from(!ok);
+            swapped += usize::from(want.perm != [0, 1, 2, 3, 4, 5]);
+            assert_eq!(want.perm, got.perm, "{a:?}");
+            for (w, g) in want.x.iter().flatten().zip(got.x.iter().flatten()) {
+                assert!(w.to_bits() == g.to_bits() || (w.is_nan() && g.is_nan()), "{a:?}: {w} against {g}");
+            }
+        }
+        // Both outcomes and the pivoting are reached.
+        assert!(refused > 1000 && swapped > 10_000, "{refused} refused, {swapped} pivoted");
     }
 
     #[test]

@@ -84,14 +84,16 @@ impl Simd {
 /// that each build gets its own copy. `$with` only chooses: both builds are
 /// functions of their own (the portable one not inlined into it), so that
 /// the choice costs a test and a jump, not the spills of a body that the
-/// other build runs.
+/// other build runs. `$body` takes the build as `const AVX2: bool`
+/// (`$body::<false>` portable, `$body::<true>` in `$avx2`), for the pieces
+/// written by hand for one build ([`crate::inverse6::Inverse6::compute_in`]).
 macro_rules! single_builds {
     ($(#[$doc:meta])* $vis:vis fn $with:ident, $avx2:ident => $body:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty) => {
         $(#[$doc])*
         $vis fn $with(simd: $crate::lanes::Simd, $($arg: $ty),*) -> $ret {
             #[inline(never)]
             fn portable($($arg: $ty),*) -> $ret {
-                $body($($arg),*)
+                $body::<false>($($arg),*)
             }
             #[cfg(target_arch = "x86_64")]
             if simd.single_avx2() {
@@ -105,7 +107,7 @@ macro_rules! single_builds {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
         fn $avx2($($arg: $ty),*) -> $ret {
-            $body($($arg),*)
+            $body::<true>($($arg),*)
         }
     };
 }

@@ -121,7 +121,11 @@ lanes::single_builds! {
 /// The body of [`solve`], inlined into each build (and into the builds of
 /// `crate::forward_dynamics`).
 #[inline(always)]
-pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
+pub(crate) fn solve_lanes<const AVX2: bool>(
+    model: &Platform,
+    ws: &mut Workspace,
+    s: &Sample,
+) -> Result<(), SolveError> {
     inverse_kinematics(model, ws, s)?;
     // Compiler fences between the phases ([`lanes::fence`]): 2,500
     // instructions per call without them, 2,475 with (callgrind, case 1),
@@ -166,7 +170,7 @@ pub(crate) fn solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> R
     ];
 
     lanes::fence();
-    if !ws.inverse.compute_lanes(&ws.system) {
+    if !ws.inverse.compute_in::<AVX2>(&ws.system) {
         return Err(SolveError::SingularPose { condition: f64::INFINITY });
     }
     let system_norm = lanes::max_magnitude(&column_sum);
