@@ -22,6 +22,13 @@
 # Then, by objdump, the masked vector loads and stores in the AVX2 builds
 # (see `masked` below).
 #
+# --time: instead of the callgrind counts, the time of the same two builds:
+# `profile_solve 100000 KIND` (ns per call) pinned to CPU $CPU (default 1),
+# the builds alternating RUNS times (default 25) for the inverse solve, fk
+# warm and fd; per build the least run, the first quartile and the median,
+# and after/before of the quartiles. No valgrind needed. On a shared host a
+# single run says little: the alternation gives both builds the same host.
+#
 # --phases: instead of all that, where the inverse solve's instructions go:
 # one callgrind run with --dump-instr=yes on the working tree's build (N
 # calls), each instruction of its AVX2 build attributed by its inline chain
@@ -29,8 +36,9 @@
 # to, and counted by kind (arithmetic, moves, shuffles, other); the calls
 # into libm (the RPY trig) apart. Needs python3, objdump and addr2line.
 #
-# Usage: scripts/instructions-report.sh [--no-before] [--goals] | --phases
+# Usage: scripts/instructions-report.sh [--no-before] [--goals] | --time | --phases
 #   BASE=<commit>  N=<calls>  (defaults: merge-base HEAD main, 2000)
+#   RUNS=<runs> CPU=<cpu>  (--time; defaults 25, 1)
 #   VALGRIND=<path>  (default: valgrind on PATH; Debian 12's 3.19 cannot
 #   decode every AVX encoding: see docs/latency.md for running 3.24 beside it)
 #   --no-before: only the working tree; --goals: compare with issue 26's goals.
@@ -42,16 +50,18 @@ N=${N:-2000}
 before=1
 goals=0
 phases=0
+time=0
 for a in "$@"; do
   case "$a" in
     --no-before) before=0 ;;
     --goals) goals=1 ;;
     --phases) phases=1 ;;
-    *) echo "usage: $0 [--no-before] [--goals] | --phases" >&2; exit 2 ;;
+    --time) time=1 ;;
+    *) echo "usage: $0 [--no-before] [--goals] | --time | --phases" >&2; exit 2 ;;
   esac
 done
 VALGRIND=${VALGRIND:-valgrind}
-command -v "$VALGRIND" >/dev/null || { echo "valgrind not found (apt-get install -y valgrind, or VALGRIND=path)" >&2; exit 4; }
+[ "$time" = 1 ] || command -v "$VALGRIND" >/dev/null || { echo "valgrind not found (apt-get install -y valgrind, or VALGRIND=path)" >&2; exit 4; }
 
 # Instructions of `BIN N MODE ARGS...` (callgrind's total), or "x" when the
 # run did not finish (valgrind stops a program at an instruction it cannot
@@ -265,9 +275,9 @@ if [ "$phases" = 1 ]; then
 fi
 
 read -r after_bin after_handler <<<"$(build "$root" "${CARGO_TARGET_DIR:-$root/target}")"
-after=$(row "$after_bin" "$after_handler")
+[ "$time" = 1 ] || after=$(row "$after_bin" "$after_handler")
 
-if [ "$before" = 1 ]; then
+if [ "$before" = 1 ] || [ "$time" = 1 ]; then
   BASE=${BASE:-$(git merge-base HEAD main)}
   base_dir="$root/target/instructions-base"
   mkdir -p "$base_dir"
@@ -283,6 +293,26 @@ if [ "$before" = 1 ]; then
     cp -a "${CARGO_TARGET_DIR:-$root/target}/release" "$base_dir/target/release"
   fi
   read -r before_bin before_handler <<<"$(build "$base_dir/src" "$base_dir/target")"
+  if [ "$time" = 1 ]; then
+    RUNS=${RUNS:-25}
+    CPU=${CPU:-1}
+    echo "ns per call (profile_solve 100000 KIND on CPU $CPU, case 1, tsai2000; the builds alternating $RUNS times: least / first quartile / median)"
+    echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'); $(date -u '+%Y-%m-%d %H:%M UTC'); load $(cut -d' ' -f1-3 /proc/loadavg)"
+    fmt='%-10s %-24s %-24s %s\n'
+    printf "$fmt" "" "before ($(git rev-parse --short "$BASE"))" "after ($(git rev-parse --short HEAD)$(git diff --quiet HEAD -- shared || echo +))" "after/before (quartiles)"
+    for kind in inverse fk fd; do
+      b="" a=""
+      for _ in $(seq "$RUNS"); do
+        b="$b $(taskset -c "$CPU" "$before_bin" 100000 "$kind" | sed -n 's/.*, \([0-9]*\) ns per call.*/\1/p')"
+        a="$a $(taskset -c "$CPU" "$after_bin" 100000 "$kind" | sed -n 's/.*, \([0-9]*\) ns per call.*/\1/p')"
+      done
+      stats() { tr ' ' '\n' <<<"$1" | grep . | sort -n | awk '{v[NR]=$1} END {printf "%d / %d / %d %d", v[1], v[int((NR+3)/4)], v[int((NR+1)/2)], v[int((NR+3)/4)]}'; }
+      read -r b1 _ b2 _ b3 bq <<<"$(stats "$b")"
+      read -r a1 _ a2 _ a3 aq <<<"$(stats "$a")"
+      printf "$fmt" "$kind" "$b1 / $b2 / $b3" "$a1 / $a2 / $a3" "$(awk -v a="$aq" -v b="$bq" 'BEGIN {printf "%.2fx", a / b}')"
+    done
+    exit 0
+  fi
   before_row=$(row "$before_bin" "$before_handler")
   before_masked=$(masked "$before_bin")
 fi

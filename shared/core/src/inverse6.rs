@@ -158,7 +158,8 @@ impl Inverse6 {
     /// masks (no row loaded or stored at a computed address), every entry
     /// the same operations in the same order, so the same bits, the same
     /// permutation and the same answer (`tests::the_register_build_is_the_portable_one`).
-    /// The single solves' AVX2 builds call it.
+    /// Forward kinematics' and dynamics' AVX2 builds call it (about a tenth
+    /// faster there); the inverse solve keeps the compiler's elimination.
     ///
     /// # Safety
     /// The CPU has AVX2. No `target_feature` of its own: it is inlined

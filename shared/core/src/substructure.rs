@@ -119,7 +119,8 @@ lanes::single_builds! {
 }
 
 /// The body of [`solve`], inlined into each build (and into the builds of
-/// `crate::forward_dynamics`).
+/// `crate::forward_dynamics`); `AVX2` is the build (`lanes::single_builds`),
+/// which the body itself does not need.
 #[inline(always)]
 pub(crate) fn solve_lanes<const AVX2: bool>(
     model: &Platform,
@@ -170,7 +171,11 @@ pub(crate) fn solve_lanes<const AVX2: bool>(
     ];
 
     lanes::fence();
-    if !ws.inverse.compute_in::<AVX2>(&ws.system) {
+    // The compiler's elimination in both builds, not the register one of
+    // fk's and fd's AVX2 builds (`Inverse6::compute_in`): here, on the rows
+    // the lane loop above has just stored, that measured 1 - 2 % slower
+    // (`scripts/instructions-report.sh --time`, 2026-12-24).
+    if !ws.inverse.compute_lanes(&ws.system) {
         return Err(SolveError::SingularPose { condition: f64::INFINITY });
     }
     let system_norm = lanes::max_magnitude(&column_sum);
