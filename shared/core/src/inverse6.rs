@@ -146,8 +146,11 @@ impl Inverse6 {
     pub(crate) fn compute_in<const AVX2: bool>(&mut self, a: &Mat6) -> bool {
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
-            // SAFETY: only the AVX2 builds of `single_builds` pass `true`,
-            // and they run only where the CPU has AVX2.
+            // Checked in the test builds only: a run-time test here (std's
+            // cached bit) cost fk 35 and fd 27 instructions per call.
+            debug_assert!(std::arch::is_x86_feature_detected!("avx2"));
+            // SAFETY: only the AVX2 builds of `single_builds` pass `true`
+            // (crate-internal), and they run only where the CPU has AVX2.
             return unsafe { self.compute_avx2(a) };
         }
         self.compute_lanes(a)
@@ -163,9 +166,9 @@ impl Inverse6 {
     ///
     /// # Safety
     /// The CPU has AVX2. No `target_feature` of its own: it is inlined
-    /// whole into the callers' AVX2 builds (a function of its own, called
-    /// there, stalled the inverse solve on its loads of the matrix just
-    /// stored), where its intrinsics are inlined too.
+    /// whole into the callers' AVX2 builds, where its intrinsics are
+    /// inlined too (a `target_feature` function cannot be
+    /// `#[inline(always)]`, and called out of line it was slower).
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     pub(crate) unsafe fn compute_avx2(&mut self, a: &Mat6) -> bool {
@@ -200,25 +203,43 @@ impl Inverse6 {
                     _mm256_broadcastsd_pd(_mm_unpackhi_pd($hi, $hi))
                 };
             }
-            // Column k of a row set to v (v's lanes).
+            // Column k of a row set to that column of vl (columns 0 - 3)
+            // or of vh (4, 5).
             macro_rules! set_column {
-                ($lo:expr, $hi:expr, $v:expr, 0) => {
-                    $lo = _mm256_blend_pd::<1>($lo, $v)
+                ($lo:expr, $hi:expr, $vl:expr, $vh:expr, 0) => {
+                    $lo = _mm256_blend_pd::<1>($lo, $vl)
                 };
-                ($lo:expr, $hi:expr, $v:expr, 1) => {
-                    $lo = _mm256_blend_pd::<2>($lo, $v)
+                ($lo:expr, $hi:expr, $vl:expr, $vh:expr, 1) => {
+                    $lo = _mm256_blend_pd::<2>($lo, $vl)
                 };
-                ($lo:expr, $hi:expr, $v:expr, 2) => {
-                    $lo = _mm256_blend_pd::<4>($lo, $v)
+                ($lo:expr, $hi:expr, $vl:expr, $vh:expr, 2) => {
+                    $lo = _mm256_blend_pd::<4>($lo, $vl)
                 };
-                ($lo:expr, $hi:expr, $v:expr, 3) => {
-                    $lo = _mm256_blend_pd::<8>($lo, $v)
+                ($lo:expr, $hi:expr, $vl:expr, $vh:expr, 3) => {
+                    $lo = _mm256_blend_pd::<8>($lo, $vl)
                 };
-                ($lo:expr, $hi:expr, $v:expr, 4) => {
-                    $hi = _mm_blend_pd::<1>($hi, _mm256_castpd256_pd128($v))
+                ($lo:expr, $hi:expr, $vl:expr, $vh:expr, 4) => {
+                    $hi = _mm_blend_pd::<1>($hi, $vh)
                 };
-                ($lo:expr, $hi:expr, $v:expr, 5) => {
-                    $hi = _mm_blend_pd::<2>($hi, _mm256_castpd256_pd128($v))
+                ($lo:expr, $hi:expr, $vl:expr, $vh:expr, 5) => {
+                    $hi = _mm_blend_pd::<2>($hi, $vh)
+                };
+            }
+            // A row minus m times the pivot row (pl, ph), its column k
+            // 0 - m s.
+            macro_rules! eliminate {
+                // Column 5 subtracted from a zero: a zero blended in first
+                // becomes a `vmovq` there, which Debian 12's valgrind 3.19
+                // cannot decode.
+                ($lo:expr, $hi:expr, $m:expr, $pl:expr, $ph:expr, 5) => {
+                    let mh = _mm_mul_pd(_mm256_castpd256_pd128($m), $ph);
+                    $lo = _mm256_sub_pd($lo, _mm256_mul_pd($m, $pl));
+                    $hi = _mm_blend_pd::<2>(_mm_sub_pd($hi, mh), _mm_sub_pd(_mm_setzero_pd(), mh));
+                };
+                ($lo:expr, $hi:expr, $m:expr, $pl:expr, $ph:expr, $k:tt) => {
+                    set_column!($lo, $hi, _mm256_setzero_pd(), _mm_setzero_pd(), $k);
+                    $lo = _mm256_sub_pd($lo, _mm256_mul_pd($m, $pl));
+                    $hi = _mm_sub_pd($hi, _mm_mul_pd(_mm256_castpd256_pd128($m), $ph));
                 };
             }
             let magnitude = _mm256_set1_pd(f64::from_bits(!(1u64 << 63)));
@@ -259,7 +280,7 @@ impl Inverse6 {
                     perm.swap(p, k);
                     let s = _mm256_div_pd(one, column!(plo, phi, $k));
                     // Row k / pivot, with s where the pivot was.
-                    set_column!(plo, phi, one, $k);
+                    set_column!(plo, phi, one, _mm256_castpd256_pd128(one), $k);
                     plo = _mm256_mul_pd(plo, s);
                     phi = _mm_mul_pd(phi, _mm256_castpd256_pd128(s));
                     lo[k] = plo;
@@ -269,9 +290,7 @@ impl Inverse6 {
                     for i in 0..N {
                         if i != k {
                             let m = column!(lo[i], hi[i], $k);
-                            set_column!(lo[i], hi[i], zero, $k);
-                            lo[i] = _mm256_sub_pd(lo[i], _mm256_mul_pd(m, plo));
-                            hi[i] = _mm_sub_pd(hi[i], _mm_mul_pd(_mm256_castpd256_pd128(m), phi));
+                            eliminate!(lo[i], hi[i], m, plo, phi, $k);
                         }
                     }
                 };
