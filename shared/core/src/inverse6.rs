@@ -161,7 +161,7 @@ impl Inverse6 {
     /// masks (no row loaded or stored at a computed address), every entry
     /// the same operations in the same order, so the same bits, the same
     /// permutation and the same answer (`tests::the_register_build_is_the_portable_one`).
-    /// Forward kinematics' and dynamics' AVX2 builds call it (about a tenth
+    /// Forward kinematics' and dynamics' AVX2 builds call it (5 - 10 %
     /// faster there); the inverse solve keeps the compiler's elimination.
     ///
     /// # Safety
