@@ -378,6 +378,49 @@ fn fk_after_a_timeout_starts_cold() {
     daemon.stop();
 }
 
+/// A daemon killed and restarted between two requests, none of them in
+/// flight: the client's next send reaches the new daemon on the same port
+/// (no error, no reconnect), and the client says the answer came from
+/// another daemon (`server_changes`). The new daemon has no warm start for
+/// this client: its answer to a request that says to go on from the
+/// previous one is the offline cold answer bit for bit, and the chain goes
+/// on warm from it.
+#[test]
+fn a_daemon_restarted_between_two_requests_is_told_by_its_answer() {
+    use sgp_client::client::FkStart;
+    use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
+    let scope = Scope::in_process("fk-restart-between").serial(60);
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
+    let options = ClientOptions { connect_timeout: Duration::from_secs(10), ..Default::default() };
+    let mut c = Client::connect(&scope.service, options).unwrap();
+    let model = sgp_core::Platform::preset("tsai2000").unwrap();
+    let samples = Case::new(3).unwrap().samples(12);
+    let inputs = sgp_client::requests::request_inputs(sgp_ipc::wire::Kind::Fk, &model, &samples);
+    let input = |k: usize| inputs[k].limb_input();
+    let t = Duration::from_secs(2);
+    let mut warm = FkWorkspace::new(&model);
+    for k in 0..5 {
+        let guess = if k == 0 { Guess::Default } else { Guess::Previous };
+        forward_kinematics(&model, &mut warm, &input(k), guess).unwrap();
+        let start = if k == 0 { FkStart::Cold } else { FkStart::Previous };
+        assert_eq!(c.fk(samples[k].t, &input(k), start, t).unwrap(), *warm.solution(), "sample {k}");
+    }
+    assert_eq!(c.server_changes(), 0);
+    daemon.kill();
+    let daemon = scope.daemon(&["--wait", "hybrid"]);
+    let mut fresh = FkWorkspace::new(&model);
+    for k in 5..9 {
+        forward_kinematics(&model, &mut warm, &input(k), Guess::Previous).unwrap();
+        forward_kinematics(&model, &mut fresh, &input(k), Guess::Previous).unwrap();
+        let got = c.fk(samples[k].t, &input(k), FkStart::Previous, t).unwrap();
+        assert_eq!(got, *fresh.solution(), "sample {k}");
+        assert_ne!(got, *warm.solution(), "sample {k}: the fresh answer differs from the warm chain's");
+        assert_eq!(c.server_changes(), 1, "sample {k}");
+    }
+    drop(c);
+    daemon.stop();
+}
+
 /// A platform with `[limits]` through the daemon: `sgp solve --remote`
 /// writes the offline output byte for byte, limit columns included (the
 /// daemon's `warnings`, `detail_index` and `detail_value`), and the daemon's

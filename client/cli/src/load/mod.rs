@@ -36,10 +36,12 @@
 //!   apart the chain is each of these possibilities (none of the lost
 //!   requests solved, the first k of them, a fresh daemon); an answer that
 //!   none gives is wrong. After a wrong answer, and after a reconnect, the
-//!   next request says `FK_COLD` too. A daemon that loses this client's warm
-//!   start without any loss (restarted between two requests; more than
-//!   `--max-clients` clients asking forward kinematics) answers cold where
-//!   warm is expected: reported as wrong answers.
+//!   next request says `FK_COLD` too. A daemon restarted between two
+//!   requests, none of them lost, answers from another server port
+//!   ([`sgp_client::client::Client::server_changes`]): the same doubt from
+//!   that answer on. A daemon that loses this client's warm start unseen
+//!   (more than `--max-clients` clients asking forward kinematics) answers
+//!   cold where warm is expected: reported as wrong answers.
 
 //!
 //! Files: [`oracle`] (the offline answers, the forward-kinematics chain
@@ -257,6 +259,7 @@ pub fn run(a: &LoadArgs) -> Result<u8, Failure> {
         got_header: ResponseHeader::default(),
         got: vec![SampleOut::default(); WINDOW],
         first_wrong: None,
+        server_changes: 0,
     };
     let started = Instant::now();
     let stop_at = a.duration.map(|d| started + Duration::from_secs_f64(d.max(0.0)));

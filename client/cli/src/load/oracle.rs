@@ -183,6 +183,19 @@ impl Oracle {
         self.cold = true;
     }
 
+    /// An answer came from another daemon than the answer before it, with
+    /// no request lost: a daemon restarted behind the same service between
+    /// two requests ([`sgp_client::client::Client::server_changes`]).
+    /// Forward kinematics: from this answer on the chain is in doubt as
+    /// after a loss (the new daemon answers from a fresh workspace).
+    pub(super) fn new_daemon(&mut self) {
+        if self.kind != Kind::Fk {
+            return;
+        }
+        let chain = &self.chain;
+        self.doubt.get_or_insert_with(|| Doubt { base: chain.clone(), since: Vec::new() });
+    }
+
     /// Request `f` got no (usable) answer. Forward kinematics: the daemon
     /// may have solved it or not, or may be another daemon; the next request
     /// starts cold.
@@ -445,9 +458,29 @@ mod tests {
         sim.run_to(30);
     }
 
+    /// A daemon restarted between two requests, none of them lost: the
+    /// client sees the answer come from another server port, and a fresh
+    /// daemon's answer to the warm request is the right one.
+    #[test]
+    fn a_daemon_restarted_between_two_requests_is_told_apart_by_its_new_server() {
+        let mut sim = Sim::new();
+        sim.run_to(10);
+        sim.daemon = Physics::new(load_platform("tsai2000").unwrap(), 4);
+        let f = sim.send();
+        assert!(!f.cold);
+        let (h, got) = sim.solve(&f);
+        sim.oracle.new_daemon();
+        assert!(sim.oracle.expected(&f, &h, &got).1, "request {}", f.seq);
+        assert_eq!(sim.oracle.resolved, [0, 0, 1]);
+        assert!(sim.oracle.doubt.is_none());
+        let g = sim.send();
+        assert!(!g.cold, "told apart: the chain goes on warm");
+        sim.run_to(30);
+    }
+
     /// Without an incident there is no doubt: a daemon that lost this
-    /// client's warm start (restarted, none of its requests lost) gives
-    /// wrong answers, and the next request starts cold.
+    /// client's warm start (restarted, none of its requests lost, and the
+    /// client not told) gives wrong answers, and the next request starts cold.
     #[test]
     fn a_warm_start_lost_without_an_incident_is_wrong() {
         let mut sim = Sim::new();

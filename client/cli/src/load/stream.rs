@@ -45,6 +45,8 @@ pub(super) struct Run {
     pub(super) got_header: ResponseHeader,
     pub(super) got: Vec<SampleOut>,
     pub(super) first_wrong: Option<String>,
+    /// [`Client::server_changes`] at the last answer.
+    pub(super) server_changes: u64,
 }
 
 impl Run {
@@ -69,7 +71,8 @@ impl Run {
                 Ok(true)
             }
             Err(SubmitError::DaemonGone { .. }) => {
-                self.report.lost_in_outage += n as u64;
+                // This request and those in flight, which `outage` drops.
+                self.report.lost_in_outage += n as u64 + self.samples_in_flight();
                 self.outage()
             }
             Err(e) => Err(Failure::runtime(e)),
@@ -96,6 +99,11 @@ impl Run {
         match outcome {
             Ok(()) => {
                 record(&mut self.hist, f.intended.elapsed().as_nanos() as u64);
+                let changes = self.client.server_changes();
+                if changes != self.server_changes {
+                    self.server_changes = changes;
+                    self.oracle.new_daemon();
+                }
                 self.check(&f);
                 return Ok(true);
             }

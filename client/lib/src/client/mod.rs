@@ -31,6 +31,7 @@ mod errors;
 use std::time::{Duration, Instant};
 
 use crate::in_flight::{self, client_calls, Fill, Flight, Read, Slots};
+use iceoryx2::identifiers::UniqueServerId;
 use iceoryx2::node::NodeState;
 use iceoryx2::pending_response::PendingResponse;
 use iceoryx2::port::client::RequestSendError;
@@ -107,6 +108,11 @@ pub struct Client<S: Service = ipc::Service> {
     /// A timeout found the daemon dead: the next send first cleans up after
     /// it ([`Client::timed_out`]).
     cleanup_due: bool,
+    /// The server port of the last answer since connecting (None before the
+    /// first).
+    server: Option<UniqueServerId>,
+    /// Answers from another server port than the answer before them.
+    server_changes: u64,
 }
 
 impl<S: Service> std::fmt::Debug for Client<S> {
@@ -154,6 +160,8 @@ impl<S: Service> Client<S> {
             slice_expired_on_response: 0,
             fk_in_doubt: false,
             cleanup_due: false,
+            server: None,
+            server_changes: 0,
         })
     }
 
@@ -171,6 +179,8 @@ impl<S: Service> Client<S> {
         self.fk_in_doubt = true;
         // The new node cleans up after dead ones as it is created.
         self.cleanup_due = false;
+        // A new port: its first answer is from a new server, as expected.
+        self.server = None;
         let conn = open(&self.service, &self.options)?;
         self.header = RequestHeader::for_listener(conn.listener.as_ref().map_or(0, |l| l.id().value()));
         self.conn = conn;
@@ -212,6 +222,17 @@ impl<S: Service> Client<S> {
     /// slice ended). 0 while the daemon's wake-ups all arrive.
     pub fn slice_expired_on_response(&self) -> u64 {
         self.slice_expired_on_response
+    }
+
+    /// Answers that came from another daemon than the answer before them, on
+    /// this connection: a daemon restarted behind the same service between
+    /// two requests, with none of them lost (iceoryx2 takes the client's
+    /// next send to the new server). The new daemon had no forward-kinematics
+    /// warm start for this client, so such an fk answer started from the
+    /// default guess even if the request said to go on from the previous
+    /// one. Not counted across [`Client::reconnect`].
+    pub fn server_changes(&self) -> u64 {
+        self.server_changes
     }
 
     /// Whether this client found the daemon's state page (and, when it
@@ -282,6 +303,9 @@ impl<S: Service> Client<S> {
         if let Some(state) = &self.conn.state {
             state.record_round_trip(f.sent.elapsed().as_nanos() as u64);
         }
+        let server = resp.header().server_id();
+        self.server_changes += self.server.is_some_and(|s| s != server) as u64;
+        self.server = Some(server);
         let h: &ResponseHeader = resp.user_header();
         let answers: &[SampleOut] = resp.payload();
         let (seq, tag, kind) = (f.seq, self.tag, h.kind);
