@@ -338,6 +338,28 @@ fn daemons_on_one_service_name_in_two_roots_do_not_see_each_other() {
     assert!(sb.contains(&format!("{}: 200 requests", b.service)), "{sb}");
 }
 
+/// Case 3's first twelve samples as forward-kinematics requests, and a
+/// warm chain through `c` of the first five, each answer checked against the
+/// offline one bit for bit: the chain's workspace and the requests.
+fn fk_warm_start(
+    c: &mut Client,
+    model: &sgp_core::Platform,
+) -> (sgp_core::forward_kinematics::FkWorkspace, Vec<Sample>, Vec<SampleIn>) {
+    use sgp_client::client::FkStart;
+    use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
+    let samples = Case::new(3).unwrap().samples(12);
+    let inputs = sgp_client::requests::request_inputs(sgp_ipc::wire::Kind::Fk, model, &samples);
+    let mut fws = FkWorkspace::new(model);
+    for k in 0..5 {
+        let guess = if k == 0 { Guess::Default } else { Guess::Previous };
+        forward_kinematics(model, &mut fws, &inputs[k].limb_input(), guess).unwrap();
+        let start = if k == 0 { FkStart::Cold } else { FkStart::Previous };
+        let got = c.fk(samples[k].t, &inputs[k].limb_input(), start, Duration::from_secs(2)).unwrap();
+        assert_eq!(got, *fws.solution(), "sample {k}");
+    }
+    (fws, samples, inputs)
+}
+
 /// `Client::fk` with `FkStart::Previous` after a timeout starts cold: the
 /// daemon's warm start is unknown then (the timed-out request may or may
 /// not have been solved). The answer after the timeout is the offline cold
@@ -350,18 +372,10 @@ fn fk_after_a_timeout_starts_cold() {
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let mut c = Client::connect(&scope.service, ClientOptions::default()).unwrap();
     let model = sgp_core::Platform::preset("tsai2000").unwrap();
-    let samples = Case::new(3).unwrap().samples(12);
-    let inputs = sgp_client::requests::request_inputs(sgp_ipc::wire::Kind::Fk, &model, &samples);
+    // The warm chain, offline and through the daemon.
+    let (_, samples, inputs) = fk_warm_start(&mut c, &model);
     let input = |k: usize| inputs[k].limb_input();
     let t = Duration::from_secs(2);
-    // The warm chain, offline and through the daemon.
-    let mut fws = FkWorkspace::new(&model);
-    for k in 0..5 {
-        let guess = if k == 0 { Guess::Default } else { Guess::Previous };
-        forward_kinematics(&model, &mut fws, &input(k), guess).unwrap();
-        let start = if k == 0 { FkStart::Cold } else { FkStart::Previous };
-        assert_eq!(c.fk(samples[k].t, &input(k), start, t).unwrap(), *fws.solution(), "sample {k}");
-    }
     // A request that times out: the daemon is stopped.
     daemon.proc.signal(libc::SIGSTOP);
     let e = c.fk(samples[5].t, &input(5), FkStart::Previous, Duration::from_millis(100)).unwrap_err();
@@ -394,17 +408,9 @@ fn a_daemon_restarted_between_two_requests_is_told_by_its_answer() {
     let options = ClientOptions { connect_timeout: Duration::from_secs(10), ..Default::default() };
     let mut c = Client::connect(&scope.service, options).unwrap();
     let model = sgp_core::Platform::preset("tsai2000").unwrap();
-    let samples = Case::new(3).unwrap().samples(12);
-    let inputs = sgp_client::requests::request_inputs(sgp_ipc::wire::Kind::Fk, &model, &samples);
+    let (mut warm, samples, inputs) = fk_warm_start(&mut c, &model);
     let input = |k: usize| inputs[k].limb_input();
     let t = Duration::from_secs(2);
-    let mut warm = FkWorkspace::new(&model);
-    for k in 0..5 {
-        let guess = if k == 0 { Guess::Default } else { Guess::Previous };
-        forward_kinematics(&model, &mut warm, &input(k), guess).unwrap();
-        let start = if k == 0 { FkStart::Cold } else { FkStart::Previous };
-        assert_eq!(c.fk(samples[k].t, &input(k), start, t).unwrap(), *warm.solution(), "sample {k}");
-    }
     assert_eq!(c.server_changes(), 0);
     daemon.kill();
     let daemon = scope.daemon(&["--wait", "hybrid"]);

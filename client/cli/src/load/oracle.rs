@@ -458,40 +458,30 @@ mod tests {
         sim.run_to(30);
     }
 
-    /// A daemon restarted between two requests, none of them lost: the
-    /// client sees the answer come from another server port, and a fresh
-    /// daemon's answer to the warm request is the right one.
+    /// A daemon restarted between two requests, none of them lost. Told
+    /// (the client saw the answer come from another server port), the fresh
+    /// daemon's answer to the warm request is the right one and the chain
+    /// goes on warm from it. Not told (no incident, so no doubt), it is
+    /// wrong, and the next request starts cold.
     #[test]
-    fn a_daemon_restarted_between_two_requests_is_told_apart_by_its_new_server() {
-        let mut sim = Sim::new();
-        sim.run_to(10);
-        sim.daemon = Physics::new(load_platform("tsai2000").unwrap(), 4);
-        let f = sim.send();
-        assert!(!f.cold);
-        let (h, got) = sim.solve(&f);
-        sim.oracle.new_daemon();
-        assert!(sim.oracle.expected(&f, &h, &got).1, "request {}", f.seq);
-        assert_eq!(sim.oracle.resolved, [0, 0, 1]);
-        assert!(sim.oracle.doubt.is_none());
-        let g = sim.send();
-        assert!(!g.cold, "told apart: the chain goes on warm");
-        sim.run_to(30);
-    }
-
-    /// Without an incident there is no doubt: a daemon that lost this
-    /// client's warm start (restarted, none of its requests lost, and the
-    /// client not told) gives wrong answers, and the next request starts cold.
-    #[test]
-    fn a_warm_start_lost_without_an_incident_is_wrong() {
-        let mut sim = Sim::new();
-        sim.run_to(10);
-        sim.daemon = Physics::new(load_platform("tsai2000").unwrap(), 4);
-        let f = sim.send();
-        assert!(!f.cold);
-        assert!(!sim.answered(&f));
-        let g = sim.send();
-        assert!(g.cold);
-        assert!(sim.answered(&g));
-        sim.run_to(20);
+    fn a_daemon_restarted_between_two_requests_is_right_only_when_told() {
+        for told in [true, false] {
+            let mut sim = Sim::new();
+            sim.run_to(10);
+            sim.daemon = Physics::new(load_platform("tsai2000").unwrap(), 4);
+            let f = sim.send();
+            assert!(!f.cold);
+            let (h, got) = sim.solve(&f);
+            if told {
+                sim.oracle.new_daemon();
+            }
+            assert_eq!(sim.oracle.expected(&f, &h, &got).1, told, "told {told}: request {}", f.seq);
+            assert_eq!(sim.oracle.resolved, [0, 0, told as u64]);
+            assert!(sim.oracle.doubt.is_none());
+            let g = sim.send();
+            assert_eq!(g.cold, !told, "told {told}");
+            assert!(sim.answered(&g));
+            sim.run_to(30);
+        }
     }
 }
