@@ -128,15 +128,7 @@ impl Inverse6 {
         step!(3);
         step!(4);
         step!(5);
-        // Every pivot finite (m * 0 is 0 for a finite m and NaN else, and a
-        // NaN sum is not 0) and the smallest > 0: two folds that vectorize,
-        // not twelve compares.
-        let (mut zero, mut min) = (0.0, f64::INFINITY);
-        for m in pivots {
-            zero += m * 0.0;
-            min = min.min(m);
-        }
-        (zero == 0.0) & (min > 0.0)
+        usable(&pivots)
     }
 
     /// [`Inverse6::compute_lanes`] in the single solves' build `AVX2`
@@ -306,12 +298,7 @@ impl Inverse6 {
                 _mm_storeu_pd(self.x[i].as_mut_ptr().add(4), hi[i]);
             }
             self.perm = perm;
-            let (mut zero, mut min) = (0.0, f64::INFINITY);
-            for m in pivots {
-                zero += m * 0.0;
-                min = min.min(m);
-            }
-            (zero == 0.0) & (min > 0.0)
+            usable(&pivots)
         }
     }
 
@@ -413,6 +400,20 @@ pub fn norm1(a: &Mat6) -> f64 {
         }
     }
     crate::lanes::max_magnitude(&sums)
+}
+
+/// Whether an elimination's pivots (their magnitudes) make it usable:
+/// every one finite (m * 0 is 0 for a finite m and NaN else, and a NaN sum
+/// is not 0) and the smallest > 0. Two folds that vectorize, not twelve
+/// compares; both eliminations end with it.
+#[inline(always)]
+fn usable(pivots: &[f64; N]) -> bool {
+    let (mut zero, mut min) = (0.0, f64::INFINITY);
+    for &m in pivots {
+        zero += m * 0.0;
+        min = min.min(m);
+    }
+    (zero == 0.0) & (min > 0.0)
 }
 
 #[cfg(test)]
