@@ -246,6 +246,10 @@ fn fk_load_stays_right_through_a_restarted_and_a_paused_daemon() {
         assert!(matches!(out.status.code(), Some(0 | 5)), "{incident}: {kv:?}\n{}", stderr(&out));
         assert!(count(&kv, "lost") + count(&kv, "daemon_gone") > 0, "{incident}: no incident seen, {kv:?}");
         assert_eq!(count(&kv, "reconnects"), count(&kv, "daemon_gone"), "{incident}: {kv:?}");
+        // Every sample sent is accounted for, those in flight when the
+        // daemon was found gone included.
+        let accounted = count(&kv, "answered") + count(&kv, "lost") + count(&kv, "lost_in_outage");
+        assert_eq!(count(&kv, "sent"), accounted, "{incident}: {kv:?}");
         for key in ["wrong", "misrouted", "duplicated"] {
             assert_eq!(count(&kv, key), 0, "{incident}: {key} in {kv:?}\n{}", stderr(&out));
         }
