@@ -230,21 +230,33 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
     let before = shm_files(daemon.pid());
     let load =
         scope.start_load(&["--duration", "4", "--rate", "500", "--timeout-ms", "300", "--reconnect-within", "10"]);
-    // Served (the daemon maps all of it), then the daemon dies.
-    let (_, served) =
-        poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), load.pid(), &before), |ok| *ok);
-    assert!(served, "the load client was never served");
+    // And one in closed loop with eight requests in flight, which the
+    // daemon's death leaves unanswered.
+    let deep =
+        scope.start_load(&["--duration", "4", "--in-flight", "8", "--timeout-ms", "300", "--reconnect-within", "10"]);
+    // Served (the daemon maps all of them), then the daemon dies.
+    for pid in [load.pid(), deep.pid()] {
+        let (_, served) =
+            poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), pid, &before), |ok| *ok);
+        assert!(served, "the load client {pid} was never served");
+    }
     daemon.kill();
     // It found the daemon gone: looking for one again, it cleaned up after
     // the dead one's nodes, before the new daemon starts.
     let (states, gone) = poll_until(Duration::from_secs(20), || node_states(scope.root()), |&(_, dead)| dead == 0);
     assert!(gone, "the load client never looked for a new daemon: {states:?} (alive, dead)");
     let daemon = scope.daemon(&["--wait", "hybrid"]);
-    let out = load.finish(Duration::from_secs(60));
-    let kv = parse_kv(&stdout(&out));
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(count(&kv, "daemon_gone") >= 1 && count(&kv, "reconnects") == count(&kv, "daemon_gone"), "{kv:?}");
-    assert_eq!(count(&kv, "wrong") + count(&kv, "misrouted") + count(&kv, "duplicated"), 0, "{kv:?}");
+    for load in [load, deep] {
+        let out = load.finish(Duration::from_secs(60));
+        let kv = parse_kv(&stdout(&out));
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(count(&kv, "daemon_gone") >= 1 && count(&kv, "reconnects") == count(&kv, "daemon_gone"), "{kv:?}");
+        assert_eq!(count(&kv, "wrong") + count(&kv, "misrouted") + count(&kv, "duplicated"), 0, "{kv:?}");
+        // Every sample sent is accounted for, those in flight when the
+        // daemon was found gone included.
+        let accounted = count(&kv, "answered") + count(&kv, "lost") + count(&kv, "lost_in_outage");
+        assert_eq!(count(&kv, "sent"), accounted, "{kv:?}");
+    }
     daemon.stop();
 }
 
