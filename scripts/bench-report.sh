@@ -3,7 +3,9 @@
 # cases: sgp-core's solvers -- inverse kinematics, the substructure solve, the
 # dense 24x24 route, forward kinematics warm, forward dynamics, the window
 # solver per sample -- and sgp-ipc's request handler) and prints the medians
-# and the dense/substructure ratio, all measured in the same run.
+# and the dense/substructure ratio, all measured in the same run; then the
+# host's speed by the dense route (unchanged code) and the medians scaled to
+# the quietest run on record.
 # Usage: scripts/bench-report.sh [--no-run]   (--no-run: report the last run)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,4 +31,12 @@ for case in range(1, 8):
     print(f"{case:>4} " + "".join(f"{m[f]:14.1f}" for f in fns) + f"   {ratios[-1]:8.1f}x")
 allm = {f: statistics.median(median(f, c) for c in range(1, 8)) for f in fns}
 print("all  " + "".join(f"{allm[f]:14.1f}" for f in fns) + f"   {statistics.median(ratios):8.1f}x (median of the cases)")
+# The host's speed, by code that has not changed: the dense route (nalgebra
+# 0.35's LU of the 24x24 system, dense.rs as on 2026-12-15). A shared host's
+# speed moves by 1.5 - 2x from day to day; the figures scaled to the
+# quietest run on record say what this build would take on that host.
+QUIET_DENSE = 10479.0  # ns, median of the cases, 2026-12-15 (docs/performance.md)
+f = QUIET_DENSE / allm["dense"]
+print(f"host speed: the dense route took {allm['dense']:.0f} ns, {QUIET_DENSE:.0f} on 2026-12-15 (x{1 / f:.2f});"
+      " scaled to that host: " + ", ".join(f"{k} {allm[k] * f:.0f}" for k in ["substructure", "fk_warm", "fd", "handler"]) + " ns")
 PY
