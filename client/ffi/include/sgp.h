@@ -809,6 +809,17 @@ sgp_result sgp_client_poll(struct sgp_client *client,
 // `client`: NULL or a live client.
 sgp_result sgp_client_reconnect(struct sgp_client *client);
 
+// The answers that came from another daemon than the answer before them:
+// a daemon restarted behind the service between two requests, with none
+// of them lost (the next send reaches the new daemon, no error). Such an
+// `fk` answer started from the default guess: the new daemon had no warm
+// start for this client. `*changes` gets the count since the client was
+// made (the first answer after `sgp_client_reconnect` is not counted).
+//
+// # Safety
+// `client`: NULL or a live client; `changes`: NULL or writable.
+sgp_result sgp_client_server_changes(struct sgp_client *client, uint64_t *changes);
+
 // The content hash of the platform the daemon serves (as its service
 // says): `SGP_HASH_LEN` bytes into `hash`, or `SGP_PLATFORM_UNKNOWN` for
 // a daemon that names none (`sgpd --echo`).

@@ -358,6 +358,14 @@ class Client {
   }
   /// Connects again (to a restarted daemon).
   Expected<void> reconnect() { return detail::check(sgp_client_reconnect(p_.get())); }
+  /// Answers from another daemon than the answer before them (one restarted
+  /// between two requests; its fk answers started cold).
+  Expected<std::uint64_t> server_changes() {
+    std::uint64_t n = 0;
+    sgp_result r = sgp_client_server_changes(p_.get(), &n);
+    if (r != SGP_OK) return Error::last(r);
+    return n;
+  }
   sgp_client* get() { return p_.get(); }
 
  private:

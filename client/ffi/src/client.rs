@@ -454,6 +454,28 @@ pub unsafe extern "C" fn sgp_client_reconnect(client: *mut sgp_client) -> sgp_re
     })
 }
 
+/// The answers that came from another daemon than the answer before them:
+/// a daemon restarted behind the service between two requests, with none
+/// of them lost (the next send reaches the new daemon, no error). Such an
+/// `fk` answer started from the default guess: the new daemon had no warm
+/// start for this client. `*changes` gets the count since the client was
+/// made (the first answer after `sgp_client_reconnect` is not counted).
+///
+/// # Safety
+/// `client`: NULL or a live client; `changes`: NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn sgp_client_server_changes(client: *mut sgp_client, changes: *mut u64) -> sgp_result {
+    guard(|| {
+        // SAFETY: the caller's contract.
+        let c = unsafe { sgp_client::on_this_thread(client)? };
+        if changes.is_null() {
+            return Err(crate::error::null("changes"));
+        }
+        // SAFETY: non-NULL (checked above) and writable.
+        unsafe { put(changes, c.client.server_changes(), "changes") }
+    })
+}
+
 /// The content hash of the platform the daemon serves (as its service
 /// says): `SGP_HASH_LEN` bytes into `hash`, or `SGP_PLATFORM_UNKNOWN` for
 /// a daemon that names none (`sgpd --echo`).

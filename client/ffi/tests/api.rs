@@ -238,6 +238,7 @@ fn a_panic_at_any_entry_point_is_a_result_code() {
             sgp_client_poll(ptr::null_mut(), out.as_mut_ptr(), 1, &mut h),
             sgp_client_reconnect(ptr::null_mut()),
             sgp_client_platform_hash(ptr::null_mut(), [0u8; 32].as_mut_ptr()),
+            sgp_client_server_changes(ptr::null_mut(), &mut seq),
             sgp_client_free(ptr::dangling_mut::<sgp_client>()),
             sgp_path_from_case(1, &mut path),
             sgp_path_from_samples([sgp_motion_sample::default(); 2].as_ptr(), 2, &mut path, ptr::null_mut()),

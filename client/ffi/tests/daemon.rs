@@ -243,6 +243,36 @@ fn no_daemon_a_stopped_one_and_a_killed_one_are_told_apart_within_the_timeout() 
     assert_same(&client.call(&req, &samples, TIMEOUT).expect("answer"), &want, "after reconnect");
 }
 
+/// A daemon killed and restarted between two calls, none in flight: the
+/// next call reaches the new daemon (no error, no reconnect), and
+/// `sgp_client_server_changes` counts that its answer came from another
+/// daemon; a NULL out-pointer is refused.
+#[test]
+fn a_daemon_restarted_between_two_calls_is_counted() {
+    let scope = Scope::in_process("ffi-restart-between").serial(60);
+    let daemon = scope.daemon(&[]);
+    let client = Client::connect(&scope.service, &options(None)).expect("connect");
+    let samples = case_inputs(1, Kind::Inverse, 0.01, 1);
+    let req = request(Kind::Inverse, 0);
+    let want = offline(Kind::Inverse, 0, &samples, 1);
+    let changes = || {
+        let mut n = u64::MAX;
+        // SAFETY: a live client on this thread, a writable u64.
+        assert_eq!(unsafe { sgp_client_server_changes(client.0, &mut n) }, sgp_result::SGP_OK, "{}", last_error());
+        n
+    };
+    assert_same(&client.call(&req, &samples, TIMEOUT).expect("answer"), &want, "before");
+    assert_eq!(changes(), 0);
+    daemon.kill();
+    let _again = scope.daemon(&[]);
+    assert_same(&client.call(&req, &samples, TIMEOUT).expect("answer"), &want, "after the restart");
+    assert_eq!(changes(), 1);
+    assert_same(&client.call(&req, &samples, TIMEOUT).expect("answer"), &want, "again");
+    assert_eq!(changes(), 1);
+    // SAFETY: a live client; NULL is refused, not written.
+    assert_eq!(unsafe { sgp_client_server_changes(client.0, ptr::null_mut()) }, sgp_result::SGP_NULL_ARGUMENT);
+}
+
 /// A raw client pointer sent to another thread (the test of the thread check).
 struct Sent(*mut sgp_client);
 // SAFETY: only to show that the library refuses to use it there.

@@ -203,13 +203,16 @@ class Client:
         self._in_flight: list[_InFlight] = []
         self._views: dict[int, memoryview] = {}
         self._port: Any = None
+        self._server_changes = 0
         self._open()
 
     # -- connection -----------------------------------------------------
 
     def _open(self) -> None:
-        # A new connection: the daemon's fk warm start for us is unknown.
+        # A new connection: the daemon's fk warm start for us is unknown,
+        # and its first answer comes from a new server, as expected.
         self._fk_in_doubt = True
+        self._server: int | None = None
         self._close_ports()
         self._views.clear()
         node = make_node(f"sgp-py-client.{os.getpid()}.{next(_nodes)}")
@@ -300,6 +303,16 @@ class Client:
         """Drops everything in flight and connects again (to a restarted
         daemon), waiting up to the connect timeout. Sequence numbers go on."""
         self._open()
+
+    @property
+    def server_changes(self) -> int:
+        """Answers that came from another daemon than the answer before them:
+        a daemon restarted behind the service between two requests, none of
+        them lost (the next send reaches the new daemon, no error). Such an fk
+        answer started from the default guess: the new daemon had no warm
+        start for this client. The first answer after :meth:`reconnect` is
+        not counted."""
+        return self._server_changes
 
     def close(self) -> None:
         """Releases the ports (also done when the client is garbage collected)."""
@@ -468,6 +481,10 @@ class Client:
                     raise IpcError("receive", str(e)) from e
                 if resp is not None:
                     try:
+                        server = resp.header.server_id.value
+                        if self._server is not None and server != self._server:
+                            self._server_changes += 1
+                        self._server = server
                         addr = resp.user_header_ptr
                         h = _RHDR.unpack_from(views.get(addr) or self._view(addr, ResponseHeader.SIZE))
                         # The bindings' slice length is in bytes (their payload is untyped).

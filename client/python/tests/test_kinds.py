@@ -186,29 +186,60 @@ def test_forward_kinematics_matches_the_offline_fk(start_daemon, name: str, plat
                 k += 1
 
 
+def fk_warm_start(c: sgp.Client) -> list:
+    """Case 1's first twelve rows as fk inputs, the first five asked through
+    ``c`` from the previous answer, each checked against the offline chain."""
+    inputs = fk_inputs("case1_kin.csv")[:12]
+    warm = offline("fk", "--lengths", str(DATA / "case1_kin.csv"))
+    for k in range(5):
+        check_fk(c.fk(*inputs[k]), warm[k], f"row {k + 1}")
+    return inputs
+
+
+def fk_cold_chain(first: int, n: int) -> list[dict[str, str]]:
+    """The offline chain of case 1's rows ``first`` (1-based) to
+    ``first + n - 1``, started cold at ``first``."""
+    path = Path(tempfile.mkdtemp()) / "rows.csv"
+    header = (DATA / "case1_kin.csv").read_text().splitlines()
+    path.write_text("\n".join([header[0], *header[first:first + n]]) + "\n")
+    return offline("fk", "--lengths", str(path))
+
+
 def test_forward_kinematics_after_a_timeout_starts_cold(start_daemon) -> None:
     """After a request timed out (the daemon stopped), ``'previous'`` starts
     cold: the next answers are the cold chain's, not the warm one's."""
-    inputs = fk_inputs("case1_kin.csv")[:12]
-    warm = offline("fk", "--lengths", str(DATA / "case1_kin.csv"))
     d = start_daemon("fk-timeout")
     with sgp.Client(d.service, "spin") as c:
-        for k in range(5):
-            check_fk(c.fk(*inputs[k]), warm[k], f"row {k + 1}")
+        inputs = fk_warm_start(c)
         os.kill(d.proc.pid, signal.SIGSTOP)
         try:
             with pytest.raises(sgp.RequestTimeout):
                 c.fk(*inputs[5], timeout=0.1)
         finally:
             os.kill(d.proc.pid, signal.SIGCONT)
-        # The chain from row 7 on, started cold at row 7 (offline: rows 7.. of the file, the first cold).
-        rows = inputs[6:9]
-        path = Path(tempfile.mkdtemp()) / "rows.csv"
-        header = (DATA / "case1_kin.csv").read_text().splitlines()
-        path.write_text("\n".join([header[0], *header[7:10]]) + "\n")
-        cold_chain = offline("fk", "--lengths", str(path))
-        for k, row in enumerate(rows):
-            check_fk(c.fk(*row), cold_chain[k], f"row {k + 7} after the timeout")
+        # The chain from row 7 on, started cold at row 7.
+        for k, (row, want) in enumerate(zip(inputs[6:9], fk_cold_chain(7, 3))):
+            check_fk(c.fk(*row), want, f"row {k + 7} after the timeout")
+
+
+def test_a_daemon_restarted_between_two_requests_is_counted(start_daemon) -> None:
+    """A daemon killed and restarted between two requests, none in flight:
+    the next request reaches the new daemon with no error, ``server_changes``
+    counts it, and its answers are the chain started cold there (it had no
+    warm start for this client); a reconnect is not counted."""
+    d = start_daemon("fk-restart-between")
+    with sgp.Client(d.service, "spin") as c:
+        inputs = fk_warm_start(c)
+        assert c.server_changes == 0
+        d.kill()
+        d.start()
+        # The chain from row 6 on, started cold at row 6.
+        for k, (row, want) in enumerate(zip(inputs[5:8], fk_cold_chain(6, 3))):
+            check_fk(c.fk(*row), want, f"row {k + 6} after the restart")
+            assert c.server_changes == 1, f"row {k + 6}"
+        c.reconnect()
+        c.fk(*inputs[8])
+        assert c.server_changes == 1
 
 
 def test_forward_kinematics_lengths_only_and_bad_starts(start_daemon) -> None:
