@@ -367,3 +367,96 @@ fn the_refinement_stops_only_at_rounding() {
     assert!(active_calls > 500 && early * 10 >= active_calls * 9, "{active_calls} {early}");
     assert!(steps <= 2 * active_calls, "{steps} steps in {active_calls} calls");
 }
+
+/// A random H = Q diag(1, .., kappa^-1) Q^T of condition number `kappa`
+/// (Q orthonormal: Gram-Schmidt of a random matrix, the eigenvalues
+/// spread evenly in log), symmetric to the bit.
+fn ill_conditioned(rng: &mut Rng, n: usize, kappa: f64) -> Vec<f64> {
+    let mut q: Vec<Vec<f64>> = (0..n).map(|_| (0..n).map(|_| rng.next()).collect()).collect();
+    for i in 0..n {
+        for j in 0..i {
+            let d: f64 = (0..n).map(|p| q[i][p] * q[j][p]).sum();
+            for p in 0..n {
+                q[i][p] -= d * q[j][p];
+            }
+        }
+        let norm = q[i].iter().map(|v| v * v).sum::<f64>().sqrt();
+        q[i].iter_mut().for_each(|v| *v /= norm);
+    }
+    let ev: Vec<f64> = (0..n).map(|i| kappa.powf(-(i as f64) / (n - 1) as f64)).collect();
+    let mut h = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let v = (0..n).map(|p| q[p][i] * ev[p] * q[p][j]).sum();
+            (h[i * n + j], h[j * n + i]) = (v, v);
+        }
+    }
+    h
+}
+
+/// Feasible problems (a strictly feasible point by construction) on an
+/// ill-conditioned H, kappa 1e6 - 1e8 (the cueing MPC's own Hessians have
+/// 4e3 - 9.3e6 with the default weights). u = u0 - H^-1 G^T lambda cancels
+/// large terms there, and before the primal correction
+/// (`DualQp::primal_corrections`) its rounding refused 2 of 1,539 such
+/// problems at 1e6, 8 at 1e7 and 175 at 1e8 (this test's draw of 2,000
+/// each: 0, 12 and 242; with the correction but a single pass: 0, 8, 80).
+/// Now none is refused at 1e6, at most 1 in 1,000 at 1e7 and 1 in 100 at
+/// 1e8 (the draw: 0, 1, 11); every answer meets the KKT conditions, and
+/// the corrected ones with up to 10 rows are the enumeration's minimizer.
+#[test]
+fn an_ill_conditioned_hessian_is_solved_not_refused() {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let (mut corrected, mut enumerated, mut worst_u, mut worst_kkt) = (0, 0, 0.0f64, 0.0f64);
+    let (mut refused, mut tried) = ([0; 3], [0; 3]);
+    for trial in 0..6000 {
+        let n = 2 + trial % 4;
+        let m = 2 * n + 2;
+        let e = trial / 4 % 3;
+        let h = ill_conditioned(&mut rng, n, 10f64.powi(6 + e as i32));
+        let g: Vec<f64> = (0..m * n).map(|_| rng.next()).collect();
+        let f: Vec<f64> = (0..n).map(|_| 3.0 * rng.next()).collect();
+        let inside: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let b: Vec<f64> =
+            (0..m).map(|r| (0..n).map(|p| g[r * n + p] * inside[p]).sum::<f64>() + 0.5 * rng.next().abs()).collect();
+        let mut qp = DualQp::new(&h, n, &g, m).unwrap();
+        tried[e] += 1;
+        let Ok(u) = qp.solve(&f, &b).map(|u| u.to_vec()) else {
+            refused[e] += 1;
+            continue;
+        };
+        let lam = qp.multipliers();
+        let bmax = b.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let lmax = lam.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for r in 0..m {
+            let slack = b[r] - (0..n).map(|j| g[r * n + j] * u[j]).sum::<f64>();
+            assert!(slack >= -FEASIBILITY_TOL * bmax, "trial {trial}: row {r} exceeded by {:e}", -slack);
+            assert!(lam[r] >= 0.0, "trial {trial}: lambda {r} = {}", lam[r]);
+            worst_kkt = worst_kkt.max((lam[r] * slack).abs() / (1.0 + lmax) / bmax);
+        }
+        for i in 0..n {
+            let terms =
+                [(0..n).map(|j| h[i * n + j] * u[j]).sum::<f64>(), f[i], (0..m).map(|r| g[r * n + i] * lam[r]).sum()];
+            let size: f64 = terms.iter().map(|v| v.abs()).sum();
+            worst_kkt = worst_kkt.max(terms.iter().sum::<f64>().abs() / size);
+        }
+        if qp.primal_corrections() == 0 {
+            continue;
+        }
+        corrected += 1;
+        if m <= 10 {
+            enumerated += 1;
+            let want = brute_force(&h, n, &g, m, &f, &b).expect("a feasible problem");
+            let scale = 1.0 + want.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            worst_u = worst_u.max(u.iter().zip(&want).map(|(a, w)| (a - w).abs()).fold(0.0, f64::max) / scale);
+        }
+    }
+    eprintln!(
+        "refused {refused:?} of {tried:?}; corrected {corrected} ({enumerated} enumerated), worst apart {worst_u:e}, worst KKT {worst_kkt:e}"
+    );
+    let within = refused[0] == 0 && refused[1] * 1000 <= tried[1] && refused[2] * 100 <= tried[2];
+    assert!(within, "refused {refused:?} of {tried:?}");
+    assert!(worst_kkt < 1e-6 && worst_u < 1e-6, "{worst_kkt:e} {worst_u:e}");
+    // The draw reaches the correction.
+    assert!(corrected > 50 && enumerated > 20, "{corrected} {enumerated}");
+}

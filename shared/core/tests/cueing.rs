@@ -309,6 +309,25 @@ fn sgp_at_1_khz_breaks_nothing_and_cues_as_at_100_hz_on_desk6() {
     }
 }
 
+/// At 1 kHz, causal, desk6's braking and slalom plan every sample with the
+/// full QP: none `governed`. Their QPs at 11 of 12 rows active are
+/// ill-conditioned, and 2 and 4 samples were `governed` (the relaxed QP
+/// planned) before the QP corrected its answers (`cue_qp`,
+/// `DualQp::correct_primal`): the dual's answer exceeded a row by rounding;
+/// corrected, every row held and one multiplier crossed zero, whose row
+/// then left the active set.
+#[test]
+fn desk6_at_1_khz_plans_every_sample_with_the_full_qp() {
+    let model = cue_platform("desk6", "");
+    for m in [Maneuver::Braking, Maneuver::Slalom] {
+        let motion = m.samples(model.gravity(), 0.001);
+        let out = cueing::run(&model, &model.cueing().with_preview(0.0), &motion).unwrap();
+        assert_eq!(cueing::violations(&model, &out), 0, "{}", m.name());
+        let governed = out.iter().filter(|c| c.flags.has(CueFlags::GOVERNED)).count();
+        assert_eq!(governed, 0, "{}: samples governed", m.name());
+    }
+}
+
 /// Uniform numbers in [-1, 1) (xorshift64 from `seed`).
 fn xorshift_uniform(seed: u64) -> impl FnMut() -> f64 {
     let mut rng = seed;
@@ -690,7 +709,10 @@ fn solution_bits(s: &sgp_core::Solution) -> Vec<u64> {
 /// with, without solving it again) is `substructure::solve` of the cued
 /// sample on the model to the bit, within every limit, on every step
 /// without a breach: on both platforms, at 1 kHz and 100 Hz, at gain 1 and
-/// at a gain that makes plans refused, both where the plan was taken (the
+/// at a gain that makes plans refused (desk6's multisine at 1 kHz and gain
+/// 3: 3 samples fell back; its slalom at 1 kHz and gain 1, which this test
+/// took them from before, none since the QP corrects its answers:
+/// `desk6_at_1_khz_plans_every_sample_with_the_full_qp`), both where the plan was taken (the
 /// solution the tail's check kept) and where the step fell back (flags
 /// governed or held: the step's own solve of its sample). None for a
 /// breach, before the first step after a reset, and for the classical
@@ -702,7 +724,7 @@ fn the_clear_solution_is_the_solve_of_the_cued_sample() {
         let mut ws = sgp_core::Workspace::new(&model);
         let (mut taken, mut fell_back) = (0, 0);
         for (m, dt, gain) in
-            [(Maneuver::Slalom, 0.001, 1.0), (Maneuver::Braking, 0.01, 1.0), (Maneuver::Multisine, 0.01, 3.0)]
+            [(Maneuver::Slalom, 0.001, 1.0), (Maneuver::Braking, 0.01, 1.0), (Maneuver::Multisine, 0.001, 3.0)]
         {
             let motion = m.samples(model.gravity(), dt);
             let cue = model.cueing().with_gain(gain);
