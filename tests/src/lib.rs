@@ -23,6 +23,7 @@ pub use sgp_ipc::service::ROOT_ENV;
 pub mod cpu_wait;
 pub mod daemon_kills;
 pub mod delay_proxy;
+pub mod fk_chain;
 pub mod link_cuts;
 pub mod netns;
 mod proc_maps;

@@ -10,6 +10,7 @@ use sgp_core::{Case, Sample, Status};
 use sgp_ipc::wait::WaitMode;
 use sgp_ipc::wire::MAX_IN_FLIGHT;
 use sgp_ipc::wire::{flags, SampleIn};
+use sgp_tests::fk_chain::{assert_restarted_chain, fk_warm_start};
 use sgp_tests::{
     bin, count, daemon_maps_all_of, data, node_states, parse_kv, poll_until, shm_files, stdout, watchdog, Proc, Scope,
 };
@@ -350,28 +351,6 @@ fn daemons_on_one_service_name_in_two_roots_do_not_see_each_other() {
     assert!(sb.contains(&format!("{}: 200 requests", b.service)), "{sb}");
 }
 
-/// Case 3's first twelve samples as forward-kinematics requests, and a
-/// warm chain through `c` of the first five, each answer checked against the
-/// offline one bit for bit: the chain's workspace and the requests.
-fn fk_warm_start(
-    c: &mut Client,
-    model: &sgp_core::Platform,
-) -> (sgp_core::forward_kinematics::FkWorkspace, Vec<Sample>, Vec<SampleIn>) {
-    use sgp_client::client::FkStart;
-    use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
-    let samples = Case::new(3).unwrap().samples(12);
-    let inputs = sgp_client::requests::request_inputs(sgp_ipc::wire::Kind::Fk, model, &samples);
-    let mut fws = FkWorkspace::new(model);
-    for k in 0..5 {
-        let guess = if k == 0 { Guess::Default } else { Guess::Previous };
-        forward_kinematics(model, &mut fws, &inputs[k].limb_input(), guess).unwrap();
-        let start = if k == 0 { FkStart::Cold } else { FkStart::Previous };
-        let got = c.fk(samples[k].t, &inputs[k].limb_input(), start, Duration::from_secs(2)).unwrap();
-        assert_eq!(got, *fws.solution(), "sample {k}");
-    }
-    (fws, samples, inputs)
-}
-
 /// `Client::fk` with `FkStart::Previous` after a timeout starts cold: the
 /// daemon's warm start is unknown then (the timed-out request may or may
 /// not have been solved). The answer after the timeout is the offline cold
@@ -413,28 +392,16 @@ fn fk_after_a_timeout_starts_cold() {
 /// on warm from it.
 #[test]
 fn a_daemon_restarted_between_two_requests_is_told_by_its_answer() {
-    use sgp_client::client::FkStart;
-    use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess};
     let scope = Scope::in_process("fk-restart-between").serial(60);
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     let options = ClientOptions { connect_timeout: Duration::from_secs(10), ..Default::default() };
     let mut c = Client::connect(&scope.service, options).unwrap();
     let model = sgp_core::Platform::preset("tsai2000").unwrap();
-    let (mut warm, samples, inputs) = fk_warm_start(&mut c, &model);
-    let input = |k: usize| inputs[k].limb_input();
-    let t = Duration::from_secs(2);
+    let chain = fk_warm_start(&mut c, &model);
     assert_eq!(c.server_changes(), 0);
     daemon.kill();
     let daemon = scope.daemon(&["--wait", "hybrid"]);
-    let mut fresh = FkWorkspace::new(&model);
-    for k in 5..9 {
-        forward_kinematics(&model, &mut warm, &input(k), Guess::Previous).unwrap();
-        forward_kinematics(&model, &mut fresh, &input(k), Guess::Previous).unwrap();
-        let got = c.fk(samples[k].t, &input(k), FkStart::Previous, t).unwrap();
-        assert_eq!(got, *fresh.solution(), "sample {k}");
-        assert_ne!(got, *warm.solution(), "sample {k}: the fresh answer differs from the warm chain's");
-        assert_eq!(c.server_changes(), 1, "sample {k}");
-    }
+    assert_restarted_chain(&mut c, Client::server_changes, &model, chain);
     drop(c);
     daemon.stop();
 }

@@ -14,6 +14,7 @@ use sgp_ipc::attributes::PlatformId;
 use sgp_ipc::handler::{handle_into, Physics};
 use sgp_ipc::wire::{flags, Kind, RequestHeader, SampleIn, SampleOut, MAX_IN_FLIGHT, WINDOW};
 use sgp_ipc::wire_bytes::{bytes_of, RequestFrame};
+use sgp_tests::fk_chain::{assert_restarted_chain, fk_warm_start};
 use sgp_tests::{bin, data, poll_until, sgp, Daemon, Proc, Scope};
 use zenoh::Wait;
 
@@ -221,6 +222,29 @@ fn forward_kinematics_keeps_each_remote_clients_warm_start() {
     assert!(sol.iterations > 0);
 }
 
+/// A daemon killed and restarted behind a live bridge between two fk
+/// calls, none in flight: the remote client's next call is answered with
+/// no error (the bridge's next send reaches the new daemon on the same
+/// port, as a local client's does), and the answer's attachment tells it
+/// came through another daemon session (`server_changes`). The new daemon
+/// has no warm start for this connection: its answer to a request that
+/// says to go on from the previous one is the offline chain started cold
+/// there, bit for bit, and the chain goes on warm from it. Before the
+/// restart, the same session answered every call (no change counted).
+#[test]
+fn a_daemon_restarted_behind_the_bridge_between_two_requests_is_told_by_its_answer() {
+    let scope = Scope::new("zenoh-fk-restart").watched(120);
+    let daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &[]);
+    let model = Platform::preset("tsai2000").unwrap();
+    let mut c = remote(&scope, &b.endpoint, None).unwrap();
+    let chain = fk_warm_start(&mut c, &model);
+    assert_eq!(c.server_changes(), 0, "one daemon session answered");
+    daemon.kill();
+    let _daemon = scope.daemon(&[]);
+    assert_restarted_chain(&mut c, RemoteClient::server_changes, &model, chain);
+}
+
 #[test]
 fn malformed_queries_get_an_error_reply_and_the_bridge_serves_on() {
     let scope = Scope::new("zenoh-malformed").watched(120);
@@ -396,6 +420,7 @@ fn a_daemon_killed_behind_a_live_bridge_is_reported_then_served_again() {
     let (r, ok) = poll_until(Duration::from_secs(10), || c.call(&s, Duration::from_secs(5)), Result::is_ok);
     assert!(ok, "not served again: {:?}", r.err());
     assert!(bytes_of(&[r.unwrap().0]) == bytes_of(&[before]));
+    assert_eq!(c.server_changes(), 1, "served again by another daemon");
     let err = summary_of(b);
     assert!(err.contains("reconnects 1"), "{err}");
 }
@@ -524,11 +549,15 @@ fn a_full_bridge_answers_busy_and_an_idle_connection_makes_room() {
     // `a`'s connection is idle: `c`'s first query closes it to make room, and back.
     assert!(bytes_of(&[c.call(&s, t).unwrap().0]) == bytes_of(&[want]));
     assert!(bytes_of(&[a.call(&s, t).unwrap().0]) == bytes_of(&[want]));
+    // `a` was answered through a new connection of the bridge (a daemon
+    // warm start of its own): its answer says so.
+    assert_eq!((a.server_changes(), c.server_changes()), (1, 0));
     // `a` has a request in flight: no room for another.
     let error = refused_while_in_flight(&daemon, &mut a, &s, want);
     assert_eq!(error.code, BridgeErrorCode::Busy, "{error}");
     assert!(error.message.contains("1 remote clients are busy (--max-remote-clients)"), "{error}");
     assert!(bytes_of(&[c.call(&s, t).unwrap().0]) == bytes_of(&[want]));
+    assert_eq!((a.server_changes(), c.server_changes()), (1, 1), "`c` through a new connection too");
     let err = summary_of(b);
     assert!(err.contains("answered 5 requests") && err.contains("busy 1;"), "{err}");
 }

@@ -58,6 +58,9 @@ KEY_ROOT = "sgp"
 CONNECT_POLL_S = 0.02
 #: How long Zenoh itself keeps a query open (the call's own timeout is shorter).
 ZENOH_QUERY_TIMEOUT_S = 30.0
+#: Bytes of an answer's attachment: the iceoryx2 ids of the daemon's server
+#: port that answered and of the bridge's connection, u128 little-endian each.
+SESSION_LEN = 32
 
 _KINDS = (Kind.INVERSE, Kind.FORWARD, Kind.FK)
 _KIND_NAME = {Kind.INVERSE: "inverse", Kind.FORWARD: "forward", Kind.FK: "fk"}
@@ -152,6 +155,9 @@ class RemoteClient:
         self._in_flight: list[_InFlight] = []
         # As the local client's: "previous" starts cold until an fk answer.
         self._fk_in_doubt = True
+        # The last answer's attachment (the daemon session that answered).
+        self._session_of_last: bytes | None = None
+        self._server_changes = 0
         started = time.monotonic()
         try:
             self._session = zenoh.open(config(endpoint, connect_timeout, config_file))
@@ -221,6 +227,17 @@ class RemoteClient:
     def platform(self) -> PlatformId | None:
         """The platform the daemon behind the bridge serves (None for ``sgpd --echo``)."""
         return self._platform
+
+    @property
+    def server_changes(self) -> int:
+        """Answers that came through another daemon session than the answer
+        before them, as :attr:`sgp.Client.server_changes` counts: a daemon
+        restarted behind the bridge between two requests (no error), or a
+        new connection of the bridge to the daemon for this client. Such an
+        fk answer started from the default guess. Read from each answer's
+        attachment (``SESSION_LEN`` bytes: the answering server port's id,
+        then the bridge connection's, ``docs/remote.md``)."""
+        return self._server_changes
 
     @property
     def in_flight(self) -> list[int]:
@@ -306,6 +323,12 @@ class RemoteClient:
         if h[_H_COUNT] != f.count:
             raise BridgeRefused(f.seq, "reply", f"the header counts {h[_H_COUNT]} answers for {f.count} samples")
         answers = [_OUT.unpack_from(data, ResponseHeader.SIZE + k * SampleOut.SIZE) for k in range(n)]
+        attachment = reply.ok.attachment
+        session = None if attachment is None else attachment.to_bytes()
+        if session is not None and len(session) == SESSION_LEN:
+            if self._session_of_last is not None and session != self._session_of_last:
+                self._server_changes += 1
+            self._session_of_last = session
         return h, answers
 
     def submit_window(

@@ -205,6 +205,17 @@ def fk_cold_chain(first: int, n: int) -> list[dict[str, str]]:
     return offline("fk", "--lengths", str(path))
 
 
+def check_restarted_chain(c: Any, inputs: list) -> None:
+    """After :func:`fk_warm_start` through ``c`` (a local or a remote client)
+    and a daemon restarted with nothing in flight: rows 6 to 8, each from
+    the previous answer, are the offline chain started cold at row 6 (the
+    new daemon had no warm start for this client), and ``server_changes``
+    is 1 after each."""
+    for k, (row, want) in enumerate(zip(inputs[5:8], fk_cold_chain(6, 3))):
+        check_fk(c.fk(*row), want, f"row {k + 6} after the restart")
+        assert c.server_changes == 1, f"row {k + 6}"
+
+
 def test_forward_kinematics_after_a_timeout_starts_cold(start_daemon) -> None:
     """After a request timed out (the daemon stopped), ``'previous'`` starts
     cold: the next answers are the cold chain's, not the warm one's."""
@@ -233,10 +244,7 @@ def test_a_daemon_restarted_between_two_requests_is_counted(start_daemon) -> Non
         assert c.server_changes == 0
         d.kill()
         d.start()
-        # The chain from row 6 on, started cold at row 6.
-        for k, (row, want) in enumerate(zip(inputs[5:8], fk_cold_chain(6, 3))):
-            check_fk(c.fk(*row), want, f"row {k + 6} after the restart")
-            assert c.server_changes == 1, f"row {k + 6}"
+        check_restarted_chain(c, inputs)
         c.reconnect()
         c.fk(*inputs[8])
         assert c.server_changes == 1

@@ -20,6 +20,7 @@ from sgp.remote import RemoteClient
 from sgp.trajectory import Case
 
 from .conftest import DATA, SGP, die_with_parent
+from .test_kinds import check_restarted_chain, fk_warm_start
 
 WINDOW = sgp.WINDOW
 
@@ -132,6 +133,21 @@ def test_platform_is_checked_at_connect_and_errors_name_what_is_missing(start_da
     d.kill()
     with pytest.raises(NoDaemon):
         RemoteClient(d.service, b.endpoint, connect_timeout=0.3)
+
+
+def test_a_daemon_restarted_behind_the_bridge_between_two_requests_is_counted(start_daemon, start_bridge) -> None:
+    """A daemon killed and restarted behind a live bridge between two fk
+    calls, none in flight: the next call is answered with no error,
+    ``server_changes`` counts it (the answer's attachment names another
+    daemon session), and its answers are the chain started cold there."""
+    d = start_daemon("zenoh-fk-restart")
+    b = start_bridge(d.service)
+    with RemoteClient(d.service, b.endpoint) as c:
+        inputs = fk_warm_start(c)
+        assert c.server_changes == 0
+        d.kill()
+        d.start()
+        check_restarted_chain(c, inputs)
 
 
 def test_a_killed_daemon_then_a_killed_bridge_are_reported(start_daemon, start_bridge) -> None:

@@ -206,6 +206,13 @@ fn encode_for(pending: &[Pending], out: &mut Vec<u8>, h: &ResponseHeader, answer
     Some(at)
 }
 
+/// The attachment of an answer that came through connection `client`
+/// (`protocol::SESSION_LEN`): the daemon's server port that answered (its
+/// last answer's) and the connection's own port.
+fn session_of(client: &Client) -> Vec<u8> {
+    protocol::session_bytes(client.last_server_id().unwrap_or(0), client.port_id()).to_vec()
+}
+
 fn attachment_id(query: &Query) -> ClientId {
     let bytes = query.attachment()?.to_bytes();
     <[u8; protocol::CLIENT_ID_LEN]>::try_from(bytes.as_ref()).ok()
@@ -572,7 +579,9 @@ impl Relay {
                 match conn.client.poll_with(|h, answers| encode_for(&conn.pending, out, h, answers)) {
                     Ok(Some(Some(at))) => {
                         let p = conn.pending.swap_remove(at);
-                        let _ = p.query.reply(p.query.key_expr().clone(), self.out.as_slice()).wait();
+                        let session = session_of(&conn.client);
+                        let _ =
+                            p.query.reply(p.query.key_expr().clone(), self.out.as_slice()).attachment(session).wait();
                         self.counts.answered += 1;
                         self.counts.inline += u64::from(mine == Some(p.ticket));
                         progress = true;
@@ -603,7 +612,9 @@ impl Relay {
                 match conn.client.wait_for(seq, self.timeout, |h, answers| encode_for(&conn.pending, out, h, answers)) {
                     Ok(Some(at)) => {
                         let p = conn.pending.swap_remove(at);
-                        let _ = p.query.reply(p.query.key_expr().clone(), self.out.as_slice()).wait();
+                        let session = session_of(&conn.client);
+                        let _ =
+                            p.query.reply(p.query.key_expr().clone(), self.out.as_slice()).attachment(session).wait();
                         self.counts.answered += 1;
                         progress = true;
                     }

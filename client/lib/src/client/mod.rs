@@ -235,6 +235,20 @@ impl<S: Service> Client<S> {
         self.server_changes
     }
 
+    /// The iceoryx2 id of the server port that sent the last answer on this
+    /// connection (None before the first, and after [`Client::reconnect`]):
+    /// which daemon answered. The Zenoh bridge passes it on to its remote
+    /// clients (`docs/remote.md`).
+    pub fn last_server_id(&self) -> Option<u128> {
+        self.server.map(|s| s.value())
+    }
+
+    /// The iceoryx2 id of this client's port: unique on the host, and a new
+    /// one after [`Client::reconnect`] (the daemon keeps a warm start per port).
+    pub fn port_id(&self) -> u128 {
+        self.conn.port.id().value()
+    }
+
     /// Whether this client found the daemon's state page (and, when it
     /// blocks on a listener, a slot in it): without it, every request is
     /// notified and every response wakes it.

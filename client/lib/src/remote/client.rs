@@ -266,6 +266,11 @@ pub struct RemoteClient {
     /// unknown after a timeout or a failed answer, so forward-kinematics
     /// requests without a start of their own go cold until an fk answer.
     fk_in_doubt: bool,
+    /// The attachment of the last answer (`protocol::SESSION_LEN`; None
+    /// before the first, or from a bridge that sends none).
+    session_of_last: Option<[u8; protocol::SESSION_LEN]>,
+    /// Answers through another daemon session than the answer before them.
+    server_changes: u64,
 }
 
 impl std::fmt::Debug for RemoteClient {
@@ -390,6 +395,8 @@ impl RemoteClient {
             tag: options.tag.unwrap_or_else(in_flight::default_tag),
             next_seq: 1,
             fk_in_doubt: false,
+            session_of_last: None,
+            server_changes: 0,
         })
     }
 
@@ -411,6 +418,20 @@ impl RemoteClient {
     /// The tag every request of this client carries.
     pub fn tag(&self) -> u64 {
         self.tag
+    }
+
+    /// Answers that came through another daemon session than the answer
+    /// before them, as [`crate::client::Client::server_changes`] counts for
+    /// a local client: a daemon restarted behind the bridge between two
+    /// requests (no error: the bridge's next send reaches the new daemon),
+    /// or a new connection of the bridge to the daemon for this client
+    /// (after an outage, or its idle one closed to make room). Either way
+    /// the daemon had no forward-kinematics warm start for this client, so
+    /// such an fk answer started from the default guess. Read from each
+    /// answer's attachment (`protocol::SESSION_LEN`); a bridge that sends
+    /// none is never counted.
+    pub fn server_changes(&self) -> u64 {
+        self.server_changes
     }
 
     /// Sends one request of `n` samples (1 to [`WINDOW`]), filled by `fill`
@@ -436,7 +457,7 @@ impl RemoteClient {
     }
 
     /// What reply `reply` to in-flight request `f` says.
-    fn answer_of<R>(&self, f: &InFlight, reply: Reply, read: impl Read<R>) -> Result<R, RemoteWaitError> {
+    fn answer_of<R>(&mut self, f: &InFlight, reply: Reply, read: impl Read<R>) -> Result<R, RemoteWaitError> {
         let seq = f.seq;
         match reply.result() {
             Ok(sample) => {
@@ -454,6 +475,12 @@ impl RemoteClient {
                         got_tag: h.tag,
                         got: answers.len(),
                     });
+                }
+                let session =
+                    sample.attachment().and_then(|a| <[u8; protocol::SESSION_LEN]>::try_from(&*a.to_bytes()).ok());
+                if let Some(now) = session {
+                    self.server_changes += self.session_of_last.is_some_and(|last| last != now) as u64;
+                    self.session_of_last = Some(now);
                 }
                 Ok(read(h, answers))
             }

@@ -9,8 +9,10 @@
 //! | `sgp/<service>/fk` | the same, kind fk | its response message |
 //! | `sgp/<service>/platform` | none | the description ([`describe`]): JSON |
 //!
-//! A failure is an error reply (`reply_err`) whose payload is the JSON
-//! object `{"error": CODE, "message": TEXT}` ([`BridgeError`]).
+//! An answer's attachment names the daemon session that answered
+//! ([`SESSION_LEN`]). A failure is an error reply (`reply_err`) whose
+//! payload is the JSON object `{"error": CODE, "message": TEXT}`
+//! ([`BridgeError`]).
 
 use std::collections::BTreeMap;
 
@@ -30,6 +32,24 @@ pub const KEY_MAX_IN_FLIGHT: &str = "sgp.bridge.max_in_flight";
 /// little-endian): the bridge keeps one connection to the daemon per id,
 /// so that each remote client has its own forward-kinematics warm start.
 pub const CLIENT_ID_LEN: usize = 16;
+/// Bytes of an answer's attachment (a reply with a response message): the
+/// iceoryx2 id of the daemon's server port that answered, then that of the
+/// bridge's connection (its client port) that asked, each a u128,
+/// little-endian ([`session_bytes`]). The daemon keeps a forward-kinematics
+/// warm start per connection, so two answers with different attachments
+/// came through different warm starts: a daemon restarted behind the
+/// bridge, or a new connection of the bridge (after an outage, or an idle
+/// one closed to make room).
+pub const SESSION_LEN: usize = 32;
+
+/// The attachment of an answer of daemon server port `server` to bridge
+/// connection `connection` ([`SESSION_LEN`]).
+pub fn session_bytes(server: u128, connection: u128) -> [u8; SESSION_LEN] {
+    let mut b = [0u8; SESSION_LEN];
+    b[..16].copy_from_slice(&server.to_le_bytes());
+    b[16..].copy_from_slice(&connection.to_le_bytes());
+    b
+}
 
 /// Why a name cannot be a service name on the network.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
