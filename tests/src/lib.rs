@@ -139,6 +139,17 @@ pub fn clean_root(root: &Path) -> usize {
     alive
 }
 
+/// Cleans a root slot just taken: [`clean_root`], then, where no process of
+/// the root is alive, whatever of dead nodes that cleanup cannot remove: a
+/// node directory without its details file (a service tag and the monitor
+/// files left; seen in CI), which every later listing counts as a dead node
+/// and no cleanup removes. iceoryx2 makes the `nodes` directory again.
+fn clean_slot(root: &Path) {
+    if clean_root(root) == 0 {
+        let _ = std::fs::remove_dir_all(root.join("nodes"));
+    }
+}
+
 /// The nodes (processes) in iceoryx2 root `root`: (alive, dead). A dead
 /// node stays until some process of the root cleans up after it.
 pub fn node_states(root: &Path) -> (usize, usize) {
@@ -194,7 +205,7 @@ impl Slot {
             }
             let root = dir.join(format!("slot-{k}"));
             std::fs::create_dir_all(&root).unwrap_or_else(|e| panic!("cannot create {}: {e}", root.display()));
-            clean_root(&root);
+            clean_slot(&root);
             return Self { root, _lock: lock };
         }
         panic!("all {MAX_ROOTS} iceoryx2 test roots under {} are in use", dir.display());
@@ -741,6 +752,47 @@ pub fn require_sgpd(sgp: &Path) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A node directory without its details file (what CI once left in a
+    /// slot): a dead node to every listing, which `clean_root` cannot
+    /// remove. A slot taken with no live node in it loses it; one with a
+    /// live node keeps everything.
+    #[test]
+    fn a_slot_loses_the_leftovers_of_dead_nodes_only_when_nothing_in_it_lives() {
+        use iceoryx2::prelude::{ipc, NodeBuilder};
+        let root = scratch_dir("slot-clean", "root");
+        let config = sgp_ipc::service::config_in(&root.display().to_string());
+        let prefix = config.global.prefix.to_string();
+        // The files CI left: the node's monitor files and a service tag,
+        // no details file.
+        let id = "418562382724785759342890917593759";
+        let nodes = root.join("nodes");
+        let leftover = nodes.join(id);
+        let plant = || {
+            std::fs::create_dir_all(&leftover).unwrap();
+            std::fs::write(leftover.join(format!("{prefix}de9a8eb9c094139cc3675357355062edc1a7d25a.service_tag")), b"")
+                .unwrap();
+            for end in ["node_monitor", "node_monitor_owner_lock"] {
+                std::fs::write(nodes.join(format!("{prefix}{id}.{end}")), b"").unwrap();
+            }
+            let context = [0x9f, 0x82, 0, 0, 0xb7, 0xaf, 0x4a, 0x17, 0x4a, 0x22, 0, 0, 0, 0, 0, 0];
+            std::fs::write(nodes.join(format!("{prefix}{id}.node_monitor_context")), context).unwrap();
+        };
+        plant();
+        assert_eq!(node_states(&root), (0, 1), "the planted leftover is a dead node");
+        clean_root(&root);
+        assert_eq!(node_states(&root), (0, 1), "clean_root cannot remove it");
+        clean_slot(&root);
+        assert_eq!(node_states(&root), (0, 0));
+        // A live node in the root: nothing is removed.
+        let node = NodeBuilder::new().config(&config).create::<ipc::Service>().unwrap();
+        plant();
+        clean_slot(&root);
+        assert!(leftover.is_dir(), "removed beside a live node");
+        assert_eq!(node_states(&root), (1, 1));
+        drop(node);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 
     #[test]
     fn scratch_dir_removes_its_earlier_runs_of_exited_processes_only() {

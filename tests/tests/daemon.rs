@@ -241,11 +241,16 @@ fn a_killed_daemon_is_reported_gone_and_a_restarted_one_serves_again() {
             poll_until(Duration::from_secs(20), || daemon_maps_all_of(daemon.pid(), pid, &before), |ok| *ok);
         assert!(served, "the load client {pid} was never served");
     }
+    // Dead nodes already in the root (a reused root slot may hold one that
+    // no cleanup removes: a node without its details file, seen once in CI
+    // and then in every local run on that slot), left out of the count.
+    let (_, dead_before) = node_states(scope.root());
     daemon.kill();
     // It found the daemon gone: looking for one again, it cleaned up after
     // the dead one's nodes, before the new daemon starts.
-    let (states, gone) = poll_until(Duration::from_secs(20), || node_states(scope.root()), |&(_, dead)| dead == 0);
-    assert!(gone, "the load client never looked for a new daemon: {states:?} (alive, dead)");
+    let cleaned = |&(_, dead): &(usize, usize)| dead <= dead_before;
+    let (states, gone) = poll_until(Duration::from_secs(20), || node_states(scope.root()), cleaned);
+    assert!(gone, "the load client never looked for a new daemon: {states:?} (alive, dead; {dead_before} dead before)");
     let daemon = scope.daemon(&["--wait", "hybrid"]);
     for load in [load, deep] {
         let out = load.finish(Duration::from_secs(60));
