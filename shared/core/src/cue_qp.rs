@@ -942,20 +942,7 @@ impl DualQp {
                 for (i, &r) in self.free.iter().enumerate() {
                     self.lam[r] += alpha * (self.z[i] - self.lam[r]);
                 }
-                let (lam, in_free) = (&mut self.lam, &mut self.in_free);
-                let (mut pos, mut first_out) = (0, usize::MAX);
-                self.free.retain(|&r| {
-                    pos += 1;
-                    if lam[r] <= 1e-15 * dscale {
-                        lam[r] = 0.0;
-                        in_free[r] = false;
-                        first_out = first_out.min(pos - 1);
-                        false
-                    } else {
-                        true
-                    }
-                });
-                self.factored = self.factored.min(first_out);
+                self.drop_free_rows(1e-15 * dscale);
             }
             if !inner_ok {
                 break;
@@ -1033,10 +1020,15 @@ impl DualQp {
     #[cold]
     fn correct_primal(&mut self, h: &[f64], htol: f64) -> bool {
         let (n, m) = (self.n, self.m);
-        self.nonzero.clear();
+        // G u into `self.acc`, the rows it exceeds into `self.nonzero`.
+        let mut exceeded = self.rows_exceeded(h, htol);
         let mut steps = 0;
         // Each step is a full one or drops a row: at most PRIMAL_STEPS + m.
         for _ in 0..PRIMAL_STEPS + m {
+            if exceeded == 0 {
+                // NaN is not positive either.
+                return self.free.iter().all(|&r| self.lam[r] > 0.0);
+            }
             if steps == PRIMAL_STEPS || self.free.is_empty() || !self.factor() {
                 break;
             }
@@ -1044,7 +1036,7 @@ impl DualQp {
             self.corrected += 1;
             for i in 0..k {
                 let r = self.free[i];
-                self.z[i] = (0..n).map(|p| self.gt[p * m + r] * self.u[p]).sum::<f64>() - h[r];
+                self.z[i] = self.acc[r] - h[r];
             }
             chol_solve(&self.chol, m, k, &mut self.z[..k]);
             // The longest step in [0, 1] that keeps every multiplier >= 0,
@@ -1066,41 +1058,47 @@ impl DualQp {
                 // The blocking row leaves, and any other whose multiplier
                 // the step's rounding left at zero or below.
                 self.lam[self.free[block]] = 0.0;
-                let (lam, in_free) = (&mut self.lam, &mut self.in_free);
-                let (mut pos, mut first_out) = (0, usize::MAX);
-                self.free.retain(|&r| {
-                    pos += 1;
-                    let keep = lam[r] > 0.0;
-                    if !keep {
-                        (lam[r], in_free[r]) = (0.0, false);
-                        first_out = first_out.min(pos - 1);
-                    }
-                    keep
-                });
-                self.factored = self.factored.min(first_out);
+                self.drop_free_rows(0.0);
             } else {
                 steps += 1;
             }
-            if self.rows_exceeded(h, htol) == 0 {
-                // NaN is not positive either.
-                return self.free.iter().all(|&r| self.lam[r] > 0.0);
-            }
+            exceeded = self.rows_exceeded(h, htol);
         }
-        self.rows_exceeded(h, htol);
         false
     }
 
-    /// The rows outside the active set that `self.u` exceeds by more than
-    /// `htol` into `self.nonzero` (room for m: it never allocates); how
-    /// many rows it exceeds, active ones too.
+    /// Removes from the free set the rows whose multiplier is at most
+    /// `floor` (a NaN stays), in order, their multipliers set to zero; the
+    /// factor keeps its rows before the first one removed.
+    #[inline(always)]
+    fn drop_free_rows(&mut self, floor: f64) {
+        let (lam, in_free) = (&mut self.lam, &mut self.in_free);
+        let (mut pos, mut first_out) = (0, usize::MAX);
+        self.free.retain(|&r| {
+            pos += 1;
+            let drop = lam[r] <= floor;
+            if drop {
+                (lam[r], in_free[r]) = (0.0, false);
+                first_out = first_out.min(pos - 1);
+            }
+            !drop
+        });
+        self.factored = self.factored.min(first_out);
+    }
+
+    /// G u into `self.acc` (the sums of [`Self::solve`]'s check, in full),
+    /// and the rows outside the active set that `self.u` exceeds by more
+    /// than `htol` into `self.nonzero` (room for m: it never allocates);
+    /// how many rows it exceeds, active ones too.
     fn rows_exceeded(&mut self, h: &[f64], htol: f64) -> usize {
         let (n, m) = (self.n, self.m);
+        self.acc[..m].fill(-0.0);
+        add_columns(self.avx2, self.shortcuts, &mut self.acc[..m], &self.gt, &self.u, 0..n, &self.no_start);
         self.nonzero.clear();
         let mut count = 0;
         for r in 0..m {
-            let gu = (0..n).map(|p| self.gt[p * m + r] * self.u[p]).sum::<f64>();
             // NaN counts as exceeded (it compares as neither).
-            let within = matches!(gu.partial_cmp(&(h[r] + htol)), Some(Ordering::Less | Ordering::Equal));
+            let within = matches!(self.acc[r].partial_cmp(&(h[r] + htol)), Some(Ordering::Less | Ordering::Equal));
             if !within {
                 count += 1;
                 if !self.in_free[r] {
