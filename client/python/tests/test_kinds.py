@@ -186,9 +186,10 @@ def test_forward_kinematics_matches_the_offline_fk(start_daemon, name: str, plat
                 k += 1
 
 
-def fk_warm_start(c: sgp.Client) -> list:
+def fk_warm_start(c: Any) -> list:
     """Case 1's first twelve rows as fk inputs, the first five asked through
-    ``c`` from the previous answer, each checked against the offline chain."""
+    ``c`` (a local or a remote client) from the previous answer, each checked
+    against the offline chain."""
     inputs = fk_inputs("case1_kin.csv")[:12]
     warm = offline("fk", "--lengths", str(DATA / "case1_kin.csv"))
     for k in range(5):
