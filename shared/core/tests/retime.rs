@@ -246,6 +246,56 @@ fn check_finds_the_largest_uniform_time_scale_and_the_executable_share() {
     assert!(check.k_max.unwrap() > 1.0);
 }
 
+/// A speed limit bounds |d_i'|: a limb retracting too fast breaks it as one
+/// extending too fast does. The case is checked as it is and played
+/// backwards (t -> T - t, x' -> -x', x'' unchanged: the same forces, every
+/// d_i' of the other sign), against the counts taken from the solver's own
+/// limb rates.
+#[test]
+fn the_speed_check_takes_a_limb_retracting_too_fast_as_one_extending_too_fast() {
+    let model = Platform::preset("tsai2000").unwrap();
+    let forward = Case::new(4).unwrap().samples(201);
+    let end = forward.last().unwrap().t;
+    let backward: Vec<Sample> =
+        forward.iter().rev().map(|s| Sample { t: end - s.t, x: s.x, xd: s.xd.map(|v| -v), xdd: s.xdd }).collect();
+    let mut ws = Workspace::new(&model);
+    let rates = |samples: &[Sample], ws: &mut Workspace| -> Vec<[f64; 6]> {
+        samples
+            .iter()
+            .map(|s| {
+                substructure::solve(&model, ws, s).unwrap();
+                ws.solution().d_dot
+            })
+            .collect()
+    };
+    let fast = rates(&forward, &mut ws).iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    let limits = RetimeLimits { force: None, speed: Some(0.6 * fast) };
+    let v = 0.6 * fast;
+    let mut rws = RetimeWorkspace::new(&model, 2).unwrap();
+    let mut retracting = 0;
+    for (what, samples) in [("forward", &forward), ("backward", &backward)] {
+        let d_dot = rates(samples, &mut ws);
+        let check = check_timing(&model, &mut rws, samples, &limits).unwrap();
+        let breaking = |d: &[f64; 6]| d.iter().position(|x| x.abs() > v);
+        let within = d_dot.iter().filter(|d| breaking(d).is_none()).count();
+        assert_eq!(check.within, within, "{what}: samples within the speed limit");
+        assert!(within < samples.len() && within > 0, "{what}: {within} of {}", samples.len());
+        let first = d_dot.iter().position(|d| breaking(d).is_some()).unwrap();
+        let limb = breaking(&d_dot[first]).unwrap();
+        let (index, t, breach) = check.first_breach.unwrap();
+        assert_eq!((index, t), (first, samples[first].t), "{what}: the first breach");
+        assert_eq!(breach, TimingBreach::Limit(Binding::Speed(limb as u8), d_dot[first][limb]), "{what}");
+        retracting += d_dot.iter().flatten().filter(|x| **x < -v).count();
+        // The largest uniform scale brings the fastest limb to the limit.
+        close_to(check.k_max.unwrap(), 0.6, what);
+    }
+    assert!(retracting > 0, "no limb retracts faster than the limit: the test misses its case");
+}
+
+fn close_to(a: f64, b: f64, what: &str) {
+    assert!((a - b).abs() <= 1e-12, "{what}: {a} against {b}");
+}
+
 #[test]
 fn a_path_through_a_pose_no_timing_can_serve_is_named() {
     let model = Platform::preset("tsai2000").unwrap();
