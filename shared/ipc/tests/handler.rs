@@ -506,3 +506,83 @@ fn answers_overwrite_every_field_of_a_used_slot() {
     }
     assert!(checked > 1000, "{checked} answers");
 }
+
+/// More clients than forward-kinematics slots (one): a client that takes
+/// over the other's slot starts as after `FK_COLD`, not from the other
+/// client's last answer, and so does the first client when it takes the
+/// slot back.
+#[test]
+fn a_client_taking_over_a_forward_kinematics_slot_starts_cold() {
+    use sgp_core::forward_kinematics::{forward_kinematics, FkWorkspace, Guess, LimbInput};
+    let model = platform("tsai2000");
+    let mut ws = Workspace::new(&model);
+    let inputs: Vec<SampleIn> = trajectory("case1")
+        .iter()
+        .map(|s| {
+            substructure::solve(&model, &mut ws, s).unwrap();
+            let l = &ws.limbs;
+            SampleIn::fk(s.t, &LimbInput { d: l.d, d_dot: l.q_dot.z, d_ddot: l.q_ddot.z })
+        })
+        .collect();
+    let mut fk = FkWorkspace::new(&model);
+    // Offline: sample `k` from `start` (None: cold), as the wire answers it.
+    let mut offline = |start: Option<usize>, k: usize| -> String {
+        fk.reset();
+        if let Some(j) = start {
+            forward_kinematics(&model, &mut fk, &inputs[j].limb_input(), Guess::Default).unwrap();
+        }
+        let r = forward_kinematics(&model, &mut fk, &inputs[k].limb_input(), Guess::Previous);
+        format!("{:?}", SampleOut::fk(inputs[k].t, r.as_ref().map(|_| fk.solution())))
+    };
+    let mut physics = Physics::new(model.clone(), 1);
+    let mut ask = |client: u128, k: usize| -> String {
+        let h = RequestHeader { kind: Kind::Fk.code(), ..Default::default() };
+        let mut out = [SampleOut::default()];
+        handle_into(&mut physics, client, &h, &inputs[k..=k], &mut out);
+        format!("{:?}", out[0])
+    };
+    assert_eq!(ask(1, 40), offline(None, 40), "client 1's first sample");
+    assert_eq!(ask(1, 41), offline(Some(40), 41), "client 1, warm");
+    // The case this test is for: a warm start from the other client's pose
+    // gives other bits than a cold start.
+    assert_ne!(offline(Some(41), 150), offline(None, 150));
+    assert_eq!(ask(2, 150), offline(None, 150), "client 2 in client 1's slot");
+    assert_ne!(offline(Some(150), 42), offline(None, 42));
+    assert_eq!(ask(1, 42), offline(None, 42), "client 1 back in its slot, taken over");
+    assert_eq!(ask(1, 43), offline(Some(42), 43), "client 1, warm again");
+}
+
+/// `SKIP_LAMBDA` on forward dynamics: lambda zeros, every other field the
+/// answer without it, in windows and one by one.
+#[test]
+fn skip_lambda_zeros_the_forward_answers_lambda_and_nothing_else() {
+    use sgp_core::forward_dynamics::{forward_dynamics, FdWorkspace};
+    for (case, plat) in [("case1", "tsai2000"), ("p1", "desk6")] {
+        let model = platform(plat);
+        let mut ws = Workspace::new(&model);
+        let inputs: Vec<SampleIn> = trajectory(case)
+            .iter()
+            .map(|s| {
+                substructure::solve(&model, &mut ws, s).unwrap();
+                SampleIn::forward(s, &ws.solution().tau.map(|v| 0.95 * v))
+            })
+            .collect();
+        let mut fd = FdWorkspace::new(&model);
+        let mut physics = Physics::new(model.clone(), 1);
+        for window in [1, 5] {
+            for chunk in inputs.chunks(window) {
+                let h = RequestHeader { kind: Kind::Forward.code(), flags: flags::SKIP_LAMBDA, ..Default::default() };
+                let mut out = vec![SampleOut::default(); chunk.len()];
+                handle_into(&mut physics, 1, &h, chunk, &mut out);
+                for (s, got) in chunk.iter().zip(&out) {
+                    let (state, tau) = s.state_and_tau();
+                    let r = forward_dynamics(&model, &mut fd, &state, &tau);
+                    let with = SampleOut::forward(s.t, r.as_ref().map(|_| fd.solution()), false);
+                    assert!(with.lambda.iter().any(|v| *v != 0.0), "{case} t = {}: lambda is not all zero", s.t);
+                    let want = SampleOut { lambda: [0.0; 18], ..with };
+                    assert_eq!(format!("{got:?}"), format!("{want:?}"), "{case} window {window} t = {}", s.t);
+                }
+            }
+        }
+    }
+}
