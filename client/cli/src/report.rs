@@ -292,3 +292,134 @@ pub fn verdicts(model: &Platform, runs: &[RunFigures]) -> Vec<Verdict> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sgp_core::platform_file::parse_platform;
+    use sgp_core::{substructure, Case, Workspace};
+
+    /// tsai2000 as `tests/data/tsai2000_limits.toml` has it, with its
+    /// stroke (0.7 - 1.7 m) or without, and the `[limits]` table `limits`.
+    fn platform(stroke: bool, limits: &str) -> Platform {
+        let text = include_str!("../../../tests/data/tsai2000_limits.toml");
+        let mut base = text[..=text.find("\n[limits]").unwrap()].to_string();
+        if !stroke {
+            base = base.replace("stroke = [0.7, 1.7]", "");
+        }
+        parse_platform(&format!("{base}[limits]\n{limits}\n"), "test").unwrap()
+    }
+
+    /// Case `case` (201 samples) through [`RunFigures::add`], and every
+    /// sample's solution (None where it fails).
+    fn run(model: &Platform, case: u8) -> (RunFigures, Vec<(Sample, Option<Solution>)>) {
+        let mut ws = Workspace::new(model);
+        let mut figures = RunFigures::new(format!("case {case}"));
+        let mut solved = Vec::new();
+        for s in Case::new(case).unwrap().samples(201) {
+            let outcome = substructure::solve(model, &mut ws, &s).map(|_| ws.solution()).map_err(|e| e.status());
+            figures.add(model, &s, outcome);
+            solved.push((s, outcome.ok().copied()));
+        }
+        (figures, solved)
+    }
+
+    /// Every figure, taken again from the solutions by hand: the peaks of
+    /// |tau|, |d'| and |tau d'| with their times, the signed extremes, the
+    /// RMS over the solved samples only, the stroke used, the nearest
+    /// neighbour. Case 7 within the stroke fails 146 of 201 samples; in
+    /// the other runs some limbs reach their peak speed retracting.
+    #[test]
+    fn every_figure_is_that_of_the_solved_samples() {
+        let (mut failed, mut retracting) = (0, 0);
+        for (stroke, case) in [(true, 7), (false, 1), (false, 4), (false, 7)] {
+            let model = platform(stroke, "force_max = 40.0");
+            let (figures, solved) = run(&model, case);
+            let ok: Vec<(&Sample, &Solution)> = solved.iter().filter_map(|(s, o)| o.as_ref().map(|o| (s, o))).collect();
+            assert_eq!((figures.samples, figures.solved), (201, ok.len()));
+            assert!(!ok.is_empty());
+            failed += 201 - ok.len();
+            let peak = |f: &dyn Fn(&Solution) -> f64, largest: bool| {
+                let mut best = if largest { Peak::LOW } else { Peak::HIGH };
+                for (s, sol) in &ok {
+                    let v = f(sol);
+                    if (largest && v > best.value) || (!largest && v < best.value) {
+                        best = Peak { value: v, t: s.t };
+                    }
+                }
+                best
+            };
+            let rms = |f: &dyn Fn(&Solution) -> f64| {
+                (ok.iter().map(|(_, s)| f(s) * f(s)).sum::<f64>() / ok.len() as f64).sqrt()
+            };
+            for i in 0..LIMBS {
+                let what = |name: &str| format!("case {case}, limb {} {name}", i + 1);
+                let f = &figures.limbs[i];
+                assert_eq!(f.peak_force, peak(&|s| s.tau[i].abs(), true), "{}", what("peak |tau|"));
+                assert_eq!(f.force_min, peak(&|s| s.tau[i], false), "{}", what("min tau"));
+                assert_eq!(f.force_max, peak(&|s| s.tau[i], true), "{}", what("max tau"));
+                assert_eq!(f.peak_speed, peak(&|s| s.d_dot[i].abs(), true), "{}", what("peak |d'|"));
+                assert_eq!(f.peak_power, peak(&|s| (s.tau[i] * s.d_dot[i]).abs(), true), "{}", what("peak power"));
+                assert_eq!(f.d_min, peak(&|s| s.d[i], false), "{}", what("d min"));
+                assert_eq!(f.d_max, peak(&|s| s.d[i], true), "{}", what("d max"));
+                let close =
+                    |a: f64, b: f64, name: &str| assert!((a - b).abs() <= 1e-12 * b, "{}: {a} against {b}", what(name));
+                close(figures.rms_force(i), rms(&|s| s.tau[i]), "RMS tau");
+                close(figures.rms_power(i), rms(&|s| s.tau[i] * s.d_dot[i]), "RMS power");
+                let near = ok.iter().map(|(s, _)| measure(&model, model.limits(), &s.x).neighbour_distance[i]);
+                assert_eq!(f.neighbour_distance.value, near.fold(f64::INFINITY, f64::min), "{}", what("nearest"));
+                let at_peak = ok.iter().find(|(s, _)| s.t == f.peak_speed.t).unwrap().1;
+                retracting += usize::from(at_peak.d_dot[i] < 0.0);
+            }
+            assert_eq!(figures.worst_condition, peak(&|s| s.condition, true), "case {case}");
+        }
+        assert!(failed > 0 && retracting > 0, "failed {failed}, retracting {retracting}: the test misses a case");
+    }
+
+    /// A force range whose lower bound is the nearer: the verdict names the
+    /// most negative tau, its limb and that bound; the upper bound when it
+    /// is the nearer.
+    #[test]
+    fn the_force_verdict_takes_the_bound_used_most() {
+        // Case 7 is the one whose forces change sign.
+        let (figures, _) = run(&platform(false, "force_max = 40.0"), 7);
+        let extreme = |pick: fn(&LimbFigures) -> Peak, largest: bool| {
+            let it = figures.limbs.iter().enumerate().map(|(i, f)| (i, pick(f).value));
+            if largest {
+                it.max_by(|a, b| a.1.total_cmp(&b.1)).unwrap()
+            } else {
+                it.min_by(|a, b| a.1.total_cmp(&b.1)).unwrap()
+            }
+        };
+        let ((lo_limb, lo), (hi_limb, hi)) = (extreme(|f| f.force_min, false), extreme(|f| f.force_max, true));
+        assert!(lo < 0.0 && hi > 0.0);
+        for (range, value, limb, bound) in
+            [([1.25 * lo, 4.0 * hi], lo, lo_limb, 1.25 * lo), ([4.0 * lo, 1.25 * hi], hi, hi_limb, 1.25 * hi)]
+        {
+            let model = platform(false, &format!("force = [{:?}, {:?}]", range[0], range[1]));
+            let v = verdicts(&model, std::slice::from_ref(&figures));
+            let force = v.iter().find(|v| v.what == "force").unwrap();
+            assert_eq!(force.value, format!("{value:.1} N, limb {}", limb + 1), "{range:?}");
+            assert_eq!(force.limit, format!("{bound} N"), "{range:?}");
+            assert!((force.used - 80.0).abs() < 1e-9 && force.ok, "{range:?}: {}", force.used);
+        }
+    }
+
+    /// The limb-distance verdict names the pair: limb 6's neighbour is limb 1.
+    #[test]
+    fn the_limb_distance_verdict_names_the_pair_around_the_ring() {
+        let model = platform(true, "limb_distance_min = 0.01");
+        for limb in [2, 5] {
+            let mut figures = RunFigures::new("made up".into());
+            figures.solved = 1;
+            for (i, f) in figures.limbs.iter_mut().enumerate() {
+                f.neighbour_distance = Peak { value: if i == limb { 0.05 } else { 0.2 }, t: 0.5 };
+            }
+            let v = verdicts(&model, &[figures]);
+            let d = v.iter().find(|v| v.what == "limb distance").unwrap();
+            let pair = if limb == 5 { "limbs 6 and 1" } else { "limbs 3 and 4" };
+            assert_eq!(d.value, format!("0.0500 m, {pair}"));
+            assert!((d.used - 20.0).abs() < 1e-9 && d.ok);
+        }
+    }
+}
