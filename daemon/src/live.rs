@@ -528,12 +528,17 @@ mod tests {
     fn records_become_rows_and_the_table_stays_bounded() {
         let mut live = Live::new(None, "unused", settings(2), None);
         let now = Instant::now();
-        live.record(&rec(7, &[(0, 3), (2, 1)], 1_000), now);
+        // The longer service time first: the row keeps the largest, not the last.
         live.record(&rec(7, &[(0, 1)], 2_000), now);
+        live.record(&rec(7, &[(0, 3), (2, 1)], 1_000), now);
         live.record(&rec(9, &[(0, 64)], 500), now);
         // A third client finds the table full of live ones: untracked.
         live.record(&rec(11, &[(0, 1)], 500), now);
-        let (counters, total) = (Counters::default(), new_histogram());
+        // The housekeeping thread's histogram of every service time.
+        let (counters, mut total) = (Counters::default(), new_histogram());
+        for ns in [2_000, 1_000, 500, 500] {
+            sgp_ipc::latency::record(&mut total, ns);
+        }
         live.tick(&counters, &total, now);
         let snap = live.settings.shared.as_ref().unwrap().lock().unwrap().clone().unwrap();
         assert_eq!(snap.clients.len(), 2);
@@ -552,6 +557,7 @@ mod tests {
         let snap = live.settings.shared.as_ref().unwrap().lock().unwrap().clone().unwrap();
         assert_eq!(snap.daemon.service_period.count, 0);
         assert_eq!(snap.daemon.buckets_total[bucket_of(500)], 2);
+        assert_eq!((snap.daemon.service_total.count, snap.daemon.service_total.sum), (4, 4_000));
         assert_eq!(snap.clients.iter().map(|r| r.service_max_period_ns).max(), Some(0));
         assert_eq!(snap.daemon.seq, 2);
     }

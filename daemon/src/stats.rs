@@ -486,6 +486,32 @@ mod tests {
         assert_eq!(j["uptime_s"].as_f64(), Some(1.5));
     }
 
+    /// One answered window through the recorder: the counters by status,
+    /// kind and broken limit (a sample breaking two counts under each), and
+    /// the record the housekeeping thread gets (samples with a warning).
+    #[test]
+    fn an_answered_window_is_counted_by_status_kind_and_broken_limit() {
+        let (ring, mut consumer) = rtrb::RingBuffer::<Record>::new(4);
+        let mut r = Recorder { counters: Arc::new(Counters::default()), ring, alloc_base: counts() };
+        let (force, speed, collision) = (LimitKind::Force.bit(), LimitKind::Speed.bit(), LimitKind::Collision.bit());
+        let outs = [(0, 0), (0, force | collision), (Status::NonFiniteInput.code(), 0), (0, speed), (0, collision)];
+        r.answered(7, Kind::Cue.code(), true, outs.into_iter(), 1_234);
+        let c = r.counters();
+        let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        let slot = |l: LimitKind| l.bit().trailing_zeros() as usize;
+        let by_limit: Vec<u64> = c.by_limit.iter().map(load).collect();
+        let mut want = vec![0; LIMIT_SLOTS];
+        (want[slot(LimitKind::Force)], want[slot(LimitKind::Speed)], want[slot(LimitKind::Collision)]) = (1, 1, 2);
+        assert_eq!(by_limit, want);
+        assert_eq!((load(&c.by_status[0]), load(&c.by_status[1]), load(&c.requests)), (4, 1, 1));
+        assert_eq!(load(&c.by_kind[Kind::Cue.code() as usize - 1]), 1);
+        assert_eq!(load(&c.samples_by_kind[kind_slot(Kind::Cue.code())]), 5);
+        let rec = consumer.pop().unwrap();
+        assert_eq!((rec.client, rec.service_ns, rec.kind, rec.blocks), (7, 1_234, Kind::Cue.code(), true));
+        assert_eq!((rec.samples, rec.warnings, rec.statuses[0], rec.statuses[1]), (5, 3, 4, 1));
+        assert!(consumer.pop().is_err());
+    }
+
     #[test]
     fn no_request_at_all_says_so() {
         let text = summary(0).to_string();
