@@ -234,4 +234,37 @@ mod tests {
         assert!(fk_in_doubt_after(true, false, false));
         assert!(!fk_in_doubt_after(false, false, false));
     }
+
+    impl Flight for u64 {
+        fn seq(&self) -> u64 {
+            *self
+        }
+    }
+
+    /// Free slots are reused, a request is found by its seq, and the
+    /// oldest (`wait`'s) is the smallest seq in flight wherever its slot is.
+    #[test]
+    fn slots_find_requests_and_the_oldest_is_the_first_sent() {
+        let mut slots = Slots::<u64>::new();
+        assert_eq!(slots.oldest(), None);
+        assert_eq!(slots.room(0), Err(NoRoom::WindowSize(0)));
+        assert_eq!(slots.room(WINDOW + 1), Err(NoRoom::WindowSize(WINDOW + 1)));
+        for seq in [5, 6, 7] {
+            let k = slots.room(1).unwrap();
+            slots.0[k] = Some(seq);
+        }
+        // 5 answered: its slot, the first, takes 8.
+        slots.0[slots.find(5).unwrap()] = None;
+        let k = slots.room(WINDOW).unwrap();
+        assert_eq!(k, 0);
+        slots.0[k] = Some(8);
+        assert_eq!((slots.find(8), slots.find(7), slots.find(5)), (Some(0), Some(2), None));
+        assert_eq!(slots.oldest(), Some(6));
+        assert_eq!(slots.seqs(), vec![8, 6, 7]);
+        while let Ok(k) = slots.room(1) {
+            slots.0[k] = Some(100 + k as u64);
+        }
+        assert_eq!(slots.room(1), Err(NoRoom::Full));
+        assert_eq!(slots.iter().count(), MAX_IN_FLIGHT);
+    }
 }

@@ -125,6 +125,19 @@ mod tests {
         assert_eq!(p.next_due(), start + Duration::from_millis(2));
     }
 
+    /// A cycle begun after its deadline but within the threshold is on
+    /// time: the deadline 1 us ago, the threshold 1 s (a tenth of 10 s).
+    #[test]
+    fn a_cycle_begun_within_the_threshold_is_not_late() {
+        let period = Duration::from_secs(10);
+        let start = Instant::now() - Duration::from_micros(1);
+        let mut p = Pacer::starting_at(start, period);
+        let (due, late) = p.wait_next();
+        assert!(Instant::now() - due < late_threshold(period), "this test was descheduled for a second");
+        assert_eq!((due, late), (start, false));
+        assert_eq!(p.next_due(), start + period);
+    }
+
     #[test]
     fn late_threshold_is_a_tenth_of_the_period_at_least_10_us() {
         assert_eq!(late_threshold(Duration::from_millis(1)), Duration::from_micros(100));
