@@ -121,3 +121,43 @@ fn the_axis_ends_exactly_at_its_bounds() {
     assert_eq!(axis(0.5, 1.0, 1), vec![0.5]);
     assert!(axis(0.0, 1.0, 0).is_empty());
 }
+
+/// A pose that breaks several limits is classed by the first of joint,
+/// collision, force: on tsai2000 with a collision limit above its base
+/// limbs' 0.3 m and a force limit below its static loads, nearly every pose
+/// of the grid breaks both of the last two (673 of 675), and most of those
+/// a universal joint too (647): the reference platforms' own limits almost
+/// never break two at once, so the property test above does not reach
+/// this order.
+#[test]
+fn a_pose_breaking_several_limits_is_classed_by_the_first_in_order() {
+    let text = std::fs::read_to_string(common::data_dir().join("tsai2000.toml")).unwrap();
+    let limits = "[limits]\nlimb_distance_min = 0.31\nforce_max = 1.0\nuniversal_joint_max = 1.2\n";
+    let model = sgp_core::platform_file::parse_platform(&format!("{text}\n{limits}"), "test").unwrap();
+    let (c, h) = pose_box("tsai2000_limits");
+    let (mut both, mut all_three) = (0, 0);
+    let mut ws = Workspace::new(&model);
+    for &x in &axis(c[0] - h[0], c[0] + h[0], 15) {
+        for &y in &axis(c[1] - h[1], c[1] + h[1], 15) {
+            for &roll in &axis(-0.6, 0.6, 3) {
+                let pose = [x, y, c[2], roll, 0.0, 0.0];
+                let cell = classify(&model, &mut ws, &pose, DEFAULT_MAX_CONDITION);
+                assert_eq!(cell.reach, by_solve(&model, &pose, DEFAULT_MAX_CONDITION).0, "{pose:?}");
+                let mut w = Workspace::new(&model);
+                if substructure::solve(&model, &mut w, &Sample::at_rest(0.0, pose)).is_ok() {
+                    let flags = limits::check(&model, &pose, w.solution()).flags;
+                    let has = |k: LimitKind| flags & k.bit() != 0;
+                    let conditioned = w.solution().condition <= DEFAULT_MAX_CONDITION;
+                    if conditioned && has(LimitKind::Collision) && has(LimitKind::Force) {
+                        both += 1;
+                        let joint = has(LimitKind::UniversalJoint) || has(LimitKind::SphericalJoint);
+                        all_three += usize::from(joint);
+                        let want = if joint { Reach::JointLimit } else { Reach::Collision };
+                        assert_eq!(cell.reach, want, "{pose:?}");
+                    }
+                }
+            }
+        }
+    }
+    assert!(both > all_three && all_three > 0, "{both} poses break collision and force, {all_three} a joint too");
+}
