@@ -496,6 +496,68 @@ fn metrics_serve_the_exact_counts_and_survive_bad_clients() {
     daemon.stop();
 }
 
+/// A platform with `[limits]` (tsai2000_limits.toml: case 6 breaks its
+/// force and speed limits): the broken limits are counted per limit in the
+/// published statistics and on the metrics endpoint, and per client, as
+/// the offline limit checks count them, through single samples and windows.
+#[test]
+fn broken_limits_are_counted_per_limit_and_per_client() {
+    let scope = Scope::in_process("live-limits").serial(180);
+    let plat = sgp_tests::data("tsai2000_limits.toml");
+    let model = sgp_core::platform_file::load_platform_file(&plat).unwrap();
+    let samples = Case::new(6).unwrap().samples(201);
+    let mut ws = sgp_core::Workspace::new(&model);
+    let (mut by_limit, mut warned) = (BTreeMap::<&str, u64>::new(), 0u64);
+    for s in &samples {
+        if sgp_core::substructure::solve(&model, &mut ws, s).is_ok() {
+            let flags = sgp_core::limits::check(&model, &s.x, ws.solution()).flags;
+            warned += u64::from(flags != 0);
+            for l in sgp_core::limits::LimitKind::in_flags(flags) {
+                *by_limit.entry(l.name()).or_default() += 1;
+            }
+        }
+    }
+    assert!(by_limit.len() >= 2 && warned > 0, "case 6 breaks {by_limit:?}: the test misses its case");
+    let port = free_port();
+    let addr = format!("127.0.0.1:{port}");
+    let stats = Stats::open_after(&scope);
+    let daemon = scope.daemon(&["--platform", plat.to_str().unwrap(), "--stats-period", "0.05", "--metrics", &addr]);
+    let mut c = Client::connect(&scope.service, ClientOptions::default()).unwrap();
+    let inputs: Vec<SampleIn> = samples.iter().map(SampleIn::inverse).collect();
+    let mut requests = 0;
+    for (k, chunk) in inputs.chunks(7).enumerate() {
+        // Every other chunk one sample at a time, the rest as windows.
+        let windows: Vec<&[SampleIn]> = if k % 2 == 0 { chunk.chunks(1).collect() } else { vec![chunk] };
+        for w in windows {
+            let mut out = vec![SampleOut::default(); w.len()];
+            c.call_window(Kind::Inverse, 0, w, TIMEOUT, &mut out).unwrap();
+            requests += 1;
+        }
+    }
+    let s = stats.until("all requests counted", |s| s.daemon.requests == requests);
+    for slot in 0..stats_wire::LIMIT_SLOTS {
+        if let Some(name) = stats_wire::limit_slot_name(slot) {
+            let want = by_limit.get(name).copied().unwrap_or(0);
+            assert_eq!(s.daemon.warnings_by_limit[slot], want, "{name}: {:?}", s.daemon.warnings_by_limit);
+        }
+    }
+    let me = u64::from(std::process::id());
+    let row = s.clients.iter().find(|r| r.pid == me && r.gone == 0).expect("this client's row");
+    assert_eq!((row.requests, row.warnings), (requests, warned));
+    let text = http_get(port, "/metrics").unwrap();
+    for (name, n) in &by_limit {
+        assert_eq!(value(&text, &format!("sgpd_limit_warnings_total{{limit=\"{name}\"}}")), Some(*n as f64), "{text}");
+    }
+    assert!(
+        text.lines().any(|l| l.starts_with("sgpd_client_limit_warnings_total{")
+            && l.contains(&format!("pid=\"{me}\""))
+            && l.ends_with(&format!(" {warned}"))),
+        "{text}"
+    );
+    drop(c);
+    daemon.stop();
+}
+
 /// An HTTP GET of `path` on `port` (body of a 200).
 fn http_get(port: u16, path: &str) -> Result<String, String> {
     let mut s = TcpStream::connect(("127.0.0.1", port)).map_err(|e| e.to_string())?;
