@@ -26,8 +26,10 @@
 # `profile_solve 100000 KIND` (ns per call) pinned to CPU $CPU (default 1),
 # the builds alternating RUNS times (default 25) for the inverse solve, fk
 # warm and fd; per build the least run, the first quartile and the median,
-# and after/before of the quartiles. No valgrind needed. On a shared host a
-# single run says little: the alternation gives both builds the same host.
+# and after/before of the quartiles; then the dense 24x24 route's time
+# (unchanged code: the host's speed) and the inverse solve's first quartile
+# over it. No valgrind needed. On a shared host a single run says little:
+# the alternation gives both builds the same host.
 #
 # --phases: instead of all that, where the inverse solve's instructions go:
 # one callgrind run with --dump-instr=yes on the working tree's build (N
@@ -310,7 +312,19 @@ if [ "$before" = 1 ] || [ "$time" = 1 ]; then
       read -r b1 _ b2 _ b3 bq <<<"$(stats "$b")"
       read -r a1 _ a2 _ a3 aq <<<"$(stats "$a")"
       printf "$fmt" "$kind" "$b1 / $b2 / $b3" "$a1 / $a2 / $a3" "$(awk -v a="$aq" -v b="$bq" 'BEGIN {printf "%.2fx", a / b}')"
+      [ "$kind" = inverse ] && inverse_q="$bq $aq"
     done
+    # The host's speed: the dense 24x24 route of the working tree (code
+    # unchanged since 2026-12-15), case 1, 10,000 calls per run, RUNS runs;
+    # the inverse solve's first quartiles over its own (a ratio a slower
+    # or faster host leaves nearly alone).
+    y=""
+    for _ in $(seq "$RUNS"); do
+      y="$y $(taskset -c "$CPU" "$after_bin" 10000 dense | sed -n 's/.*, \([0-9]*\) ns per call.*/\1/p')"
+    done
+    read -r y1 _ y2 _ y3 yq <<<"$(stats "$y")"
+    read -r ib ia <<<"$inverse_q"
+    printf "$fmt" "dense" "(the yardstick)" "$y1 / $y2 / $y3" "inverse/dense: $(awk -v b="$ib" -v a="$ia" -v y="$yq" 'BEGIN {printf "%.4f before, %.4f after", b / y, a / y}')"
     exit 0
   fi
   before_row=$(row "$before_bin" "$before_handler")

@@ -1,13 +1,16 @@
 //! Runs one solver over case 1 many times: a fixed workload for
 //! `valgrind --tool=callgrind` or `perf` (instruction counts per function).
-//! `cargo run --release -p sgp-core --example profile_solve [N] [inverse|fk|fd [portable|avx2]]`
+//! `cargo run --release -p sgp-core --example profile_solve [N] [inverse|fk|fd [portable|avx2]|dense]`
 //! `... profile_solve [N] window [W [portable|avx2|avx512]]`
 //! (default inverse): the inverse solve; forward kinematics warm-started from
 //! the previous sample, with the rates; forward dynamics of the reference's
 //! own forces (each in the build the CPU runs, as the daemon does, unless a
 //! build is named: `sgp_core::lanes::Simd`); the inverse solve by windows of
 //! W samples (default 32, `sgp_core::window`, AVX2 where the CPU has it
-//! unless named: N samples in all, the time per sample).
+//! unless named: N samples in all, the time per sample); the dense 24x24
+//! route (`sgp_core::dense`, code that has not changed since 2026-12-15:
+//! the yardstick of the host's speed in `scripts/instructions-report.sh
+//! --time`).
 
 use sgp_core::forward_dynamics::{forward_dynamics_with, FdWorkspace};
 use sgp_core::forward_kinematics::{forward_kinematics_with, FkWorkspace, Guess, LimbInput};
@@ -59,6 +62,18 @@ fn main() {
         }
         None => Simd::Avx2,
     };
+    if which == "dense" {
+        let mut dws = sgp_core::dense::DenseWorkspace::new(&model);
+        let mut sum = 0.0;
+        let t = std::time::Instant::now();
+        for k in 0..n {
+            let s = &samples[k % samples.len()];
+            sum += sgp_core::dense::solve(&model, &mut dws, s).map_or(0.0, |_| dws.solution().tau[0]);
+        }
+        let per = t.elapsed().as_nanos() as f64 / n as f64;
+        println!("{n} dense calls, {per:.0} ns per call (checksum {sum})");
+        return;
+    }
     let mut fk = FkWorkspace::new(&model);
     let mut fd = FdWorkspace::new(&model);
     let mut sum = 0.0;
