@@ -316,8 +316,8 @@ if [ "$before" = 1 ] || [ "$time" = 1 ]; then
     done
     # The host's speed: the dense 24x24 route of the working tree (code
     # unchanged since 2026-12-15), case 1, 10,000 calls per run, RUNS runs;
-    # the inverse solve's first quartiles over its own (a ratio a slower
-    # or faster host leaves nearly alone).
+    # then each build's first quartile of the inverse solve over the dense
+    # route's (a ratio that a slower or faster host leaves nearly alone).
     y=""
     for _ in $(seq "$RUNS"); do
       y="$y $(taskset -c "$CPU" "$after_bin" 10000 dense | sed -n 's/.*, \([0-9]*\) ns per call.*/\1/p')"
