@@ -562,6 +562,92 @@ fn a_full_bridge_answers_busy_and_an_idle_connection_makes_room() {
     assert!(err.contains("answered 5 requests") && err.contains("busy 1;"), "{err}");
 }
 
+/// Every place taken by an idle connection: a newcomer's takes the least
+/// recently used one's. The client whose connection that was is answered
+/// through a new one at its next call (its answer says so), and the one
+/// it then makes room with is again the least recently used.
+#[test]
+fn a_newcomer_takes_the_place_of_the_least_recently_used_idle_connection() {
+    let scope = Scope::new("zenoh-lru").watched(120);
+    let _daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &["--max-remote-clients", "2"]);
+    let s = at_rest();
+    let t = Duration::from_secs(10);
+    let (mut a, mut c, mut n) = (
+        remote(&scope, &b.endpoint, None).unwrap(),
+        remote(&scope, &b.endpoint, None).unwrap(),
+        remote(&scope, &b.endpoint, None).unwrap(),
+    );
+    let want = a.call(&s, t).unwrap().0;
+    let answer = |x: &mut RemoteClient| bytes_of(&[x.call(&s, t).unwrap().0]) == bytes_of(&[want]);
+    // Both places: `a`'s and `c`'s; then `a` again, so that `c`'s is the older.
+    assert!(answer(&mut c) && answer(&mut a));
+    let changes = |a: &RemoteClient, c: &RemoteClient, n: &RemoteClient| {
+        (a.server_changes(), c.server_changes(), n.server_changes())
+    };
+    assert_eq!(changes(&a, &c, &n), (0, 0, 0));
+    // `n` takes `c`'s place; `c` then takes `a`'s (used before `n`'s).
+    assert!(answer(&mut n) && answer(&mut c));
+    assert_eq!(changes(&a, &c, &n), (0, 1, 0), "`c` through a new connection, nobody else");
+    // And `a` takes `n`'s.
+    assert!(answer(&mut a) && answer(&mut n));
+    assert_eq!(changes(&a, &c, &n), (1, 1, 1));
+    let err = summary_of(b);
+    assert!(err.contains("answered 7 requests"), "{err}");
+}
+
+/// One remote client's queries beyond what the bridge holds for it (8 in
+/// flight and 64 queued, docs/remote.md) are told `busy`, the ones within
+/// are all answered once the daemon goes on: a raw Zenoh client (its own
+/// id, no in-flight limit of its own) sends 73 while the daemon is stopped.
+#[test]
+fn a_client_past_its_queue_is_told_busy_and_every_query_within_is_answered() {
+    const QUEUE_DEPTH: usize = 64;
+    let scope = Scope::new("zenoh-queue").watched(120);
+    let daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &["--daemon-timeout-ms", "60000"]);
+    let a = remote(&scope, &b.endpoint, None).unwrap();
+    let key = protocol::kind_key(&scope.service, Kind::Inverse);
+    let frame = RequestFrame::new(
+        RequestHeader { kind: Kind::Inverse.code(), ..Default::default() },
+        &[SampleIn::inverse(&at_rest())],
+    )
+    .encode();
+    let query = || {
+        a.session()
+            .get(&key)
+            .payload(frame.clone())
+            .attachment(vec![9; protocol::CLIENT_ID_LEN])
+            .timeout(Duration::from_secs(20))
+            .wait()
+            .unwrap()
+    };
+    // The client's connection opened while the daemon runs.
+    assert!(query().recv().unwrap().result().is_ok());
+    daemon.proc.signal(libc::SIGSTOP);
+    let held: Vec<_> = (0..MAX_IN_FLIGHT + QUEUE_DEPTH).map(|_| query()).collect();
+    let refused = match query().recv().expect("no reply to the query past the queue").result() {
+        Ok(_) => panic!("answered past the queue"),
+        Err(e) => BridgeError::parse(&e.payload().to_bytes()).expect("not the bridge's error"),
+    };
+    assert_eq!(refused.code, BridgeErrorCode::Busy, "{refused}");
+    assert!(
+        refused.message.contains(&format!("{MAX_IN_FLIGHT} requests in flight and {QUEUE_DEPTH} queued")),
+        "{refused}"
+    );
+    daemon.proc.signal(libc::SIGCONT);
+    for (k, replies) in held.into_iter().enumerate() {
+        let reply = replies.recv().unwrap_or_else(|_| panic!("query {k}: no reply"));
+        assert!(
+            reply.result().is_ok(),
+            "query {k}: {:?}",
+            reply.result().err().map(|e| e.payload().to_bytes().into_owned())
+        );
+    }
+    let err = summary_of(b);
+    assert!(err.contains("busy 1;"), "{err}");
+}
+
 #[test]
 fn a_remote_client_beyond_the_daemons_max_clients_is_told_busy_and_harms_nobody() {
     let scope = Scope::new("zenoh-daemon-full").watched(120);
