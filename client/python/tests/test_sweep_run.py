@@ -134,6 +134,51 @@ def test_a_design_whose_motion_fails_in_places(small: sgp.sweep.SweepConfig) -> 
     assert evaluate(small, prep, model) == whole
 
 
+def test_the_figures_name_their_limb_see_retracting_limbs_and_singular_poses(small: sgp.sweep.SweepConfig) -> None:
+    """The peak force's limb is the limb of the largest |tau| (from a direct
+    ``sgp.inverse``); the peak speed is of |d'|, the same when the rates are
+    negated (the same forces, every d' of the other sign); a singular pose
+    among the samples makes the worst condition infinite."""
+    import dataclasses
+
+    from sgp.sweep.evaluate import _prepare, evaluate
+
+    prep = _prepare(small)
+    model = build(small, Layout.of(small), 0)[1]
+    assert model is not None
+    row = evaluate(small, prep, model)
+    tau, _, status = sgp.inverse(model, prep.x, prep.xd, prep.xdd, t=prep.t)
+    assert (status == 0).all()
+    assert row["peak_tau_limb"] == int(np.argmax(np.abs(tau))) % 6 + 1
+    # Rates off the motion's own by a drift (each sample is solved on its
+    # own): its fastest limb then extends faster than any retracts, or the
+    # other way round, which the motion's own symmetric rates never show.
+    drifted = dataclasses.replace(prep, xd=prep.xd + np.array([0.3, 0.0, 0.2, 0.0, 0.0, 0.0]))
+    n = len(prep.t)
+    d_dot = np.empty((n, 6))
+    sgp.inverse(model, drifted.x, drifted.xd, drifted.xdd, t=prep.t, limbs=(np.empty((n, 6)), d_dot, np.empty(n)))
+    assert float(d_dot.max()) != float(-d_dot.min()), "the drift leaves the rates symmetric: the test misses its case"
+    forwards = evaluate(small, drifted, model)
+    backwards = evaluate(small, dataclasses.replace(drifted, xd=-drifted.xd), model)
+    assert forwards["peak_speed"] == backwards["peak_speed"] == float(np.abs(d_dot).max())
+    assert forwards["peak_tau"] == backwards["peak_tau"]
+    assert forwards["peak_tau_limb"] == backwards["peak_tau_limb"]
+    # A singular pose: the platform level at the height where the system
+    # loses rank, found along a vertical line through the first pose.
+    line = np.repeat(prep.x[:1], 4001, axis=0)
+    line[:, 2] = np.linspace(0.0, 2.0, 4001)
+    line[:, 3:] = 0.0
+    rest = np.zeros_like(line)
+    _, _, st = sgp.inverse(model, line, rest, rest)
+    singular = np.flatnonzero(st == sgp._sgp.STATUS_NAMES.index("singular_pose"))
+    assert len(singular) > 0, "no singular pose on the line: the test misses its case"
+    x = prep.x.copy()
+    x[3] = line[singular[0]]
+    row = evaluate(small, dataclasses.replace(prep, x=x), model)
+    assert row["failed"] == 1 and row["first_failure"].endswith(": singular_pose"), row["first_failure"]
+    assert row["worst_condition"] == math.inf
+
+
 def test_each_design_against_the_command_line(small, serial: Path, tmp_path: Path) -> None:
     """The sweep's figures of two designs from `sgp solve` (the substructure
     route, bit for bit; the dense 24x24 route to rounding) and `sgp
