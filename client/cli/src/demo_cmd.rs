@@ -17,6 +17,7 @@ use sgp_ipc::latency::{new_histogram, record, Percentiles};
 use sgp_ipc::wait::WaitPolicy;
 
 use crate::exit::{Failure, INFEASIBLE, OK};
+use crate::peak::LargestMagnitude;
 use sgp_client::client::{CallError, Client, ClientOptions, WaitError};
 use sgp_client::counts::{InvalidRun, RunCounts};
 use sgp_client::pacing::Pacer;
@@ -54,7 +55,8 @@ struct CaseResult {
     mismatched: usize,
     late: u64,
     missed: u64,
-    peaks: [(f64, f64); LIMBS],
+    /// Per limb: the peak tau_i (N, signed) and when.
+    peaks: [LargestMagnitude; LIMBS],
     round_trip: Percentiles,
 }
 
@@ -109,7 +111,7 @@ pub fn run(a: &DemoArgs) -> Result<u8, Failure> {
             mismatched: 0,
             late: 0,
             missed: 0,
-            peaks: [(0.0, 0.0); LIMBS],
+            peaks: [LargestMagnitude::default(); LIMBS],
             round_trip: Percentiles::default(),
         };
         let mut pacer = Pacer::new(period);
@@ -149,10 +151,8 @@ pub fn run(a: &DemoArgs) -> Result<u8, Failure> {
                         .all(|(x, y)| x.to_bits() == y.to_bits());
                     res.mismatched += !same as usize;
                     counts.wrong += !same as u64;
-                    for (i, &tau) in r.a.iter().enumerate() {
-                        if tau.abs() > res.peaks[i].0.abs() {
-                            res.peaks[i] = (tau, s.t);
-                        }
+                    for (p, &tau) in res.peaks.iter_mut().zip(&r.a) {
+                        p.add(tau, s.t);
                     }
                 }
                 (Some(st), Err(e)) if st == e.status() => res.failed += 1,
@@ -183,7 +183,8 @@ pub fn run(a: &DemoArgs) -> Result<u8, Failure> {
     );
     let mut infeasible = false;
     for r in &results {
-        let peaks: Vec<String> = r.peaks.iter().map(|(tau, _)| format!("{tau:7.3}")).collect();
+        let peaks: Vec<String> =
+            r.peaks.iter().map(|p| format!("{:7.3}", p.get().map_or(0.0, |(tau, _)| tau))).collect();
         w!(
             "{:>4}  {:<36} {:>8} {:>7} {:>8} {:>5} {:>12}   {}",
             r.case.number(),

@@ -30,6 +30,7 @@ pub mod forward_cmd;
 pub mod heatmap;
 pub mod load;
 pub mod output;
+pub mod peak;
 pub mod platform_arg;
 pub mod platform_cmd;
 pub mod remote;

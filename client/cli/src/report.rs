@@ -17,34 +17,9 @@
 //! [`verdicts`] compares the figures with the platform's stroke and
 //! `[limits]`: the value, the limit, and how much of it is used.
 
+pub use crate::peak::Peak;
 use sgp_core::limits::{measure, Limits};
 use sgp_core::{Platform, Sample, Solution, Status, LIMBS};
-
-/// A peak: the value and the time (s) it occurs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Peak {
-    /// The value.
-    pub value: f64,
-    /// When (s).
-    pub t: f64,
-}
-
-impl Peak {
-    const LOW: Peak = Peak { value: f64::NEG_INFINITY, t: f64::NAN };
-    const HIGH: Peak = Peak { value: f64::INFINITY, t: f64::NAN };
-
-    fn max(&mut self, value: f64, t: f64) {
-        if value > self.value {
-            *self = Peak { value, t };
-        }
-    }
-
-    fn min(&mut self, value: f64, t: f64) {
-        if value < self.value {
-            *self = Peak { value, t };
-        }
-    }
-}
 
 /// One limb's figures over a run.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -21,6 +21,7 @@ use sgp_core::{Case, Platform, LIMBS};
 
 use crate::exit::{Failure, INFEASIBLE, OK};
 use crate::output::{open_output, OutputError, Outputs};
+use crate::peak::{LargestMagnitude, Peak};
 use sgp_plot::{line_panel, page, write_figure, Figure, Line, PanelStyle, PlotError, DENSE_PANEL, PALETTE};
 
 /// Arguments of `sgp simulate`.
@@ -227,18 +228,6 @@ fn write_failure<W: Write>(w: &mut W, e: &SimError) -> std::io::Result<()> {
     writeln!(w, ",{}", e.status())
 }
 
-/// The largest deviation of one kind: (value, time).
-#[derive(Debug, Clone, Copy, Default)]
-struct Peak(f64, f64);
-
-impl Peak {
-    fn add(&mut self, v: f64, t: f64) {
-        if v > self.0 {
-            *self = Peak(v, t);
-        }
-    }
-}
-
 /// What the plot draws: per record t, the pose and its deviation.
 #[derive(Debug, Clone, Default)]
 struct Series {
@@ -259,8 +248,10 @@ pub fn run(config: &SimulateConfig) -> Result<u8, Failure> {
     let limit = sim.options().tau_limit;
     let saturation = sim.plant().limits().and_then(|l| l.force);
     let mut saturated = 0usize;
-    let (mut position, mut angle) = (Peak::default(), Peak::default());
-    let mut peaks = [Peak::default(); LIMBS];
+    // The deviations from 0 at t = 0 (they are >= 0); the forces by magnitude.
+    let zero = Peak { value: 0.0, t: 0.0 };
+    let (mut position, mut angle) = (zero, zero);
+    let mut peaks = [LargestMagnitude::default(); LIMBS];
     let (mut records, mut clamped) = (0usize, 0usize);
     let mut series = config.outputs.plot.as_ref().map(|_| Series::default());
     let mut write_error = None;
@@ -275,10 +266,10 @@ pub fn run(config: &SimulateConfig) -> Result<u8, Failure> {
             Some(want) => std::array::from_fn(|c| r.sample.x[c] - want.x[c]),
             None => [f64::NAN; 6],
         };
-        position.add(dev[..3].iter().fold(0.0, |m, v| m.max(v.abs())), t);
-        angle.add(dev[3..].iter().fold(0.0, |m, v| m.max(v.abs())), t);
+        position.max(dev[..3].iter().fold(0.0, |m, v| m.max(v.abs())), t);
+        angle.max(dev[3..].iter().fold(0.0, |m, v| m.max(v.abs())), t);
         for (i, v) in r.tau.iter().enumerate() {
-            peaks[i].add(v.abs(), t);
+            peaks[i].add(*v, t);
             clamped += limit.is_some_and(|l| v.abs() == l) as usize;
             saturated += saturation.is_some_and(|[lo, hi]| *v == lo || *v == hi) as usize;
         }
@@ -308,11 +299,12 @@ pub fn run(config: &SimulateConfig) -> Result<u8, Failure> {
     );
     eprintln!(
         "max deviation from the reference: position {:.3e} m (t = {:.6} s), orientation {:.3e} rad (t = {:.6} s)",
-        position.0, position.1, angle.0, angle.1
+        position.value, position.t, angle.value, angle.t
     );
     eprintln!("peak |tau_i| (N):");
     for (i, p) in peaks.iter().enumerate() {
-        eprintln!("  limb {}: {:10.4} N at t = {:.6} s", i + 1, p.0, p.1);
+        let (tau, t) = p.get().unwrap_or((0.0, 0.0));
+        eprintln!("  limb {}: {:10.4} N at t = {:.6} s", i + 1, tau.abs(), t);
     }
     if let Some(l) = limit {
         eprintln!("forces at the limit {l} N: {clamped} of {}", records * LIMBS);

@@ -9,6 +9,8 @@ use sgp_core::{Solution, Status, LIMBS};
 
 use sgp_client::solver::SampleFailure;
 
+use crate::peak::LargestMagnitude;
+
 /// Accumulates a run's outcome, sample by sample.
 #[derive(Debug, Clone, Default)]
 pub struct Summary {
@@ -18,8 +20,8 @@ pub struct Summary {
     pub failures: BTreeMap<Status, usize>,
     /// The first failure's description and its time (s).
     pub first_failure: Option<(f64, String)>,
-    /// Per limb: (peak |tau_i| (N), signed tau_i there (N), time (s)).
-    pub peaks: [Option<(f64, f64, f64)>; LIMBS],
+    /// Per limb: the tau_i (N) of the largest magnitude, signed, and its time (s).
+    pub peaks: [LargestMagnitude; LIMBS],
     /// The platform has `[limits]`: the summary lists the limits broken.
     pub limited: bool,
     /// Samples that break each limit, and the first breach of each
@@ -33,10 +35,8 @@ impl Summary {
         self.samples += 1;
         match result {
             Ok(sol) => {
-                for (i, &tau) in sol.tau.iter().enumerate() {
-                    if self.peaks[i].is_none_or(|(p, _, _)| tau.abs() > p) {
-                        self.peaks[i] = Some((tau.abs(), tau, t));
-                    }
+                for (p, &tau) in self.peaks.iter_mut().zip(&sol.tau) {
+                    p.add(tau, t);
                 }
             }
             Err(f) => {
@@ -81,8 +81,8 @@ impl fmt::Display for Summary {
         }
         writeln!(f, "peak |tau_i| (N):")?;
         for (i, p) in self.peaks.iter().enumerate() {
-            match p {
-                Some((_, tau, t)) => writeln!(f, "  limb {}: {tau:10.4} N at t = {t:.6} s", i + 1)?,
+            match p.get() {
+                Some((tau, t)) => writeln!(f, "  limb {}: {tau:10.4} N at t = {t:.6} s", i + 1)?,
                 None => writeln!(f, "  limb {}: (no solved sample)", i + 1)?,
             }
         }

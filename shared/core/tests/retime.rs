@@ -296,6 +296,24 @@ fn close_to(a: f64, b: f64, what: &str) {
     assert!((a - b).abs() <= 1e-12, "{what}: {a} against {b}");
 }
 
+/// The report's peaks are of magnitudes: on a path that only lowers the
+/// platform every limb shortens, and the peak speed is the largest |d_i'|
+/// of the output samples (the peak force likewise of |tau_i|).
+#[test]
+fn the_reports_peaks_are_magnitudes_on_a_path_where_every_limb_shortens() {
+    let model = Platform::preset("tsai2000").unwrap();
+    let w = |t: f64, z: f64| (t, [-1.5, 0.0, z, 0.0, 0.0, 0.0]);
+    let path = Path::from_waypoints(&[w(0.0, 1.3), w(1.0, 0.9)]).unwrap();
+    let mut rws = RetimeWorkspace::new(&model, 201).unwrap();
+    let mut out = Vec::new();
+    let report = retime(&model, &mut rws, &path, &tsai_limits(), 1e-3, &mut out).unwrap();
+    let rates = out.iter().flat_map(|r| r.d_dot);
+    assert!(rates.clone().all(|v| v <= 0.0), "a limb extends on the way down");
+    assert_eq!(report.peak_speed, rates.fold(0.0f64, |m, v| m.max(v.abs())));
+    assert!(report.peak_speed > 0.0);
+    assert_eq!(report.peak_force, out.iter().flat_map(|r| r.tau).fold(0.0f64, |m, v| m.max(v.abs())));
+}
+
 #[test]
 fn a_path_through_a_pose_no_timing_can_serve_is_named() {
     let model = Platform::preset("tsai2000").unwrap();
