@@ -17,7 +17,7 @@
 //! [`verdicts`] compares the figures with the platform's stroke and
 //! `[limits]`: the value, the limit, and how much of it is used.
 
-pub use crate::peak::Peak;
+use crate::peak::Peak;
 use sgp_core::limits::{measure, Limits};
 use sgp_core::{Platform, Sample, Solution, Status, LIMBS};
 
