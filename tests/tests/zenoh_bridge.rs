@@ -746,3 +746,27 @@ fn a_bridge_whose_connections_all_closed_idle_looks_through_a_new_one() {
     assert!(!err.contains("is gone") && err.contains("reconnects 0"), "{err}");
     assert!(err.contains("answered 2 requests") && err.contains("replied daemon_unavailable 0,"), "{err}");
 }
+
+/// A connection with a request in flight is not closed as idle, however far
+/// past `--idle-s`: with the daemon stopped, the request waits out the
+/// daemon timeout (3 s, while the housekeeping looks every few ms, well past
+/// `--idle-s 1`) and is then told `daemon_unavailable` by the bridge. Closed
+/// as idle, its connection would have dropped the query unanswered.
+#[test]
+fn a_connection_with_a_request_in_flight_is_not_closed_idle() {
+    let scope = Scope::new("zenoh-busy-idle").watched(120);
+    let daemon = scope.daemon(&[]);
+    let b = bridge(&scope, &["--idle-s", "1", "--daemon-timeout-ms", "3000"]);
+    let s = at_rest();
+    let mut a = remote(&scope, &b.endpoint, None).unwrap();
+    a.call(&s, Duration::from_secs(10)).unwrap();
+    daemon.proc.signal(libc::SIGSTOP);
+    let started = Instant::now();
+    let e = a.call(&s, Duration::from_secs(30)).unwrap_err();
+    let waited = started.elapsed();
+    daemon.proc.signal(libc::SIGCONT);
+    assert!(is_daemon_gone(&e) && e.to_string().contains("the daemon did not answer"), "{e}");
+    assert!(waited >= Duration::from_secs(3), "told after {waited:?}, before the daemon timeout");
+    let err = summary_of(b);
+    assert!(err.contains("replied daemon_unavailable 1,"), "{err}");
+}
