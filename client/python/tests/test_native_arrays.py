@@ -102,6 +102,8 @@ def test_bad_outputs_and_arguments_are_refused(model: sgp.Platform) -> None:
     good = (np.empty((4, 6)), np.empty((4, 18)), np.empty(4, np.uint32))
     with pytest.raises(ValueError, match=r"`xd` must have shape \(4, 6\), not \(5, 6\)"):
         sgp.inverse(model, x, np.zeros((5, 6)), xdd)
+    with pytest.raises(ValueError, match=r"`xdd` must have shape \(4, 6\), not \(5, 6\)"):
+        sgp.inverse(model, x, xd, np.zeros((5, 6)))
     with pytest.raises(ValueError, match=r"`t` must have shape \(4,\)"):
         sgp.inverse(model, x, xd, xdd, t=np.zeros(3))
     with pytest.raises(ValueError, match=r"`out` must be a tuple of 3 arrays \(tau, lam, status\), not 2"):
@@ -156,6 +158,23 @@ def test_nan_and_unreachable_samples_get_a_status_and_nan(model: sgp.Platform) -
     assert sgp.STATUS_NAMES[sgp.inverse(desk6, far, far * 0, far * 0)[2][0]] == "out_of_stroke"
     for i, name in enumerate(names):
         assert np.isnan(tau[i]).all() == (name != "ok") and np.isnan(lam[i]).all() == (name != "ok")
+    # A time that is not finite fails its sample too (t is only checked).
+    t = np.zeros(6)
+    t[2] = np.nan
+    assert [sgp.STATUS_NAMES[s] for s in sgp.inverse(model, x, xd, xdd, t=t)[2]][2] == "non_finite_input"
+    # The warnings of a sample without an answer are 0, whatever the array held.
+    limited = platform("tsai2000_limits")
+    warnings = np.full(6, 0xFFFF, np.uint32)
+    _, _, status = sgp.inverse(limited, x, xd, xdd, warnings=warnings)
+    assert ((warnings == 0) | (status == 0)).all() and (warnings[status != 0] == 0).all()
+    assert (warnings[status == 0] != 0xFFFF).all()
+    # Forward dynamics likewise: NaN rows where a state has no answer.
+    tau_in = np.zeros((6, 6))
+    xdd_out, lam_out, fstatus = sgp.forward(model, x, xd, tau_in)
+    for i in range(6):
+        failed = fstatus[i] != 0
+        assert failed == (i in (1, 3)), (i, sgp.STATUS_NAMES[fstatus[i]])
+        assert np.isnan(xdd_out[i]).all() == failed and np.isnan(lam_out[i]).all() == failed
 
 
 def expected_messages() -> list[tuple[str, str]]:

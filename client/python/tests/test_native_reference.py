@@ -78,6 +78,31 @@ def test_fk_gives_back_the_reference_trajectory(case: str, plat: str, cold: bool
     assert worst_relative(gxdd, xdd) <= 1e-9
 
 
+def test_a_warm_batch_does_not_depend_on_the_batches_before() -> None:
+    """The model's pooled forward-kinematics workspace starts every warm
+    batch afresh: case 2's limbs after case 1's give the bits and the
+    iterations they give on a new model, also where the batch's first row
+    fails (its second then starts cold, not from case 1's last pose)."""
+    model = platform("tsai2000")
+    d, d_dot, d_ddot = limb_inputs("case2")
+    d[0, 0] = np.nan
+    sgp.fk(model, *limb_inputs("case1"))
+    after = sgp.fk(model, d, d_dot, d_ddot)
+    fresh = sgp.fk(platform("tsai2000"), d, d_dot, d_ddot)
+    for a, f in zip(after, fresh):
+        assert np.array_equal(a, f, equal_nan=True)
+    assert sgp.STATUS_NAMES[after[4][0]] == "non_finite_input" and (after[4][1:] == 0).all()
+
+
+def test_a_sample_that_does_not_converge_reports_its_steps() -> None:
+    """Lengths no pose has: `not_converged` after the iteration limit, and
+    the steps taken in `iterations` (the only place a caller learns them)."""
+    d = np.array([[1.2, 1.2, 1.2, 1.2, 1.2, 3.0], [5.0] * 6])
+    x, _, _, iterations, status = sgp.fk(platform("tsai2000"), d)
+    assert [sgp.STATUS_NAMES[s] for s in status] == ["not_converged", "ok"]
+    assert iterations[0] == 50 and 0 < iterations[1] < 50 and np.isnan(x[0]).all()
+
+
 def layouts(a: np.ndarray) -> dict[str, np.ndarray]:
     """The same numbers in C order, Fortran order, every other row of a
     bigger array, reversed rows (negative strides), and interleaved columns."""
