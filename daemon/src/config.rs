@@ -182,3 +182,49 @@ impl Config {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `sgpd ARGS` as a configuration, or the reason it is not one (a
+    /// clap error's text, or the `ConfigError`'s).
+    fn config(args: &[&str]) -> Result<Config, String> {
+        let a = Args::try_parse_from(std::iter::once("sgpd").chain(args.iter().copied())).map_err(|e| e.to_string())?;
+        Config::from_args(&a).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn each_bound_is_taken_and_the_next_value_refused() {
+        let cases: [(&[&str], &[&str], &str); 6] = [
+            (
+                &["--stats-period", "0.01"],
+                &["--stats-period", "0.0099"],
+                "--stats-period must be at least 0.01 seconds",
+            ),
+            (&["--cue-rate", "100000"], &["--cue-rate", "100000.5"], "--cue-rate must be in [1, 100000] Hz"),
+            (&["--cue-rate", "1"], &["--cue-rate", "0.99"], "--cue-rate must be in [1, 100000] Hz"),
+            (&["--max-clients", "256"], &["--max-clients", "257"], "is not a number of clients in 1..=256"),
+            (&["--max-clients", "1"], &["--max-clients", "0"], "is not a number of clients in 1..=256"),
+            (&["--stats-every", "0"], &["--stats-every=-0.5"], "--stats-every must be >= 0 seconds"),
+        ];
+        for (ok, bad, why) in cases {
+            assert!(config(ok).is_ok(), "{ok:?}: {:?}", config(ok).err());
+            let e = config(bad).err().unwrap_or_else(|| panic!("{bad:?} taken"));
+            assert!(e.contains(why), "{bad:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn the_options_are_carried_into_the_configuration() {
+        let c = config(&["--cpu", "1", "--rt-priority", "5", "--mlock", "--max-clients", "7", "--cue-rate", "250"])
+            .unwrap();
+        assert_eq!((c.cpu, c.rt_priority, c.mlock, c.max_clients, c.cue_rate), (Some(1), Some(5), true, 7, 250.0));
+        // --stats-every 0 (the default) is never; a period is that period.
+        assert_eq!(config(&[]).unwrap().stats_every, None);
+        assert_eq!(config(&["--stats-every", "2.5"]).unwrap().stats_every, Some(Duration::from_millis(2500)));
+        assert_eq!(config(&["--stats-period", "0.25"]).unwrap().stats_period, Duration::from_millis(250));
+        assert!(matches!(config(&["--echo"]).unwrap().serve, Serve::Echo));
+        assert!(matches!(config(&[]).unwrap().serve, Serve::Physics(m) if m.name() == "tsai2000"));
+    }
+}

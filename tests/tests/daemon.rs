@@ -93,6 +93,11 @@ fn bad_requests_get_their_status_and_the_next_good_one_is_answered() {
     let t = Duration::from_secs(2);
     let good = Case::new(4).unwrap().samples(9)[3];
     let want = c.solve(&good, t).unwrap();
+    // The answer's header carries the daemon's service time: more than
+    // nothing, less than the round trip it is part of.
+    let started = Instant::now();
+    let (_, service_ns) = c.call(&good, t).unwrap();
+    assert!(service_ns > 0 && u128::from(service_ns) < started.elapsed().as_nanos(), "{service_ns} ns");
     let mut cases: Vec<(Sample, Status)> = Vec::new();
     let mut s = good;
     s.xd[2] = f64::NAN;
