@@ -217,3 +217,102 @@ fn check_reports_the_time_scale_and_the_first_breach() {
     let report = String::from_utf8(out.stdout).unwrap();
     assert!(report.contains("executable: 100.00 %") && report.contains("first_breach: none"), "{report}");
 }
+
+/// The summary's figures: the limits in the title as applied (a symmetric
+/// `--force-max`), the duration's ratio to the input's, and each limb's
+/// share of the time at the speed limit when only that limit is given.
+#[test]
+fn the_summary_says_the_limits_the_ratio_and_the_shares() {
+    let out = sgp(&["retime", "--case", "1", "--force-max", "40", "--speed-max", "0.5", "--out", "/dev/null"]);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("tsai2000: case 1, linear motion, tau in [-40, 40] N, |d'| <= 0.5 m/s"), "{err}");
+    let line = err.lines().find(|l| l.starts_with("duration: ")).expect("a duration line");
+    let num = |after: &str| -> f64 {
+        let rest = &line[line.find(after).unwrap() + after.len()..];
+        rest.split([' ', 'x']).next().unwrap().parse().unwrap()
+    };
+    let (d, input, ratio) = (num("duration: "), num("the input's "), num(" s: "));
+    assert!((ratio - d / input).abs() < 1e-3, "{line}");
+    // Only the speed limit: its shares, not the force's (which are none).
+    let out = sgp(&["retime", "--case", "1", "--speed-max", "0.5", "--out", "/dev/null"]);
+    let err = stderr(&out);
+    let shares: Vec<f64> = err
+        .lines()
+        .filter(|l| l.starts_with("  limb "))
+        .map(|l| {
+            assert!(l.contains("force -, speed "), "{l}");
+            l.rsplit("speed ").next().unwrap().trim_end_matches(" %").trim().parse().unwrap()
+        })
+        .collect();
+    assert_eq!(shares.len(), 6);
+    assert!(shares.iter().any(|s| *s > 50.0), "no limb at the speed limit: {err}");
+}
+
+/// `--check`'s report: the first breach's sample numbered from 1 with its
+/// unit (m/s for a speed), how many samples are within; and on waypoints
+/// the check's samples are the grid's points from the path's start to its
+/// end (sample k at s = (k - 1) / (grid - 1)).
+#[test]
+fn check_numbers_the_samples_from_one_and_names_the_unit() {
+    let out = sgp(&["retime", "--case", "1", "--speed-max", "0.01", "--check"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let report = String::from_utf8(out.stdout).unwrap();
+    assert!(report.contains("first_breach: sample 1 (t = 0 s): speed_limb"), "{report}");
+    assert!(report.trim_end().ends_with(" m/s)"), "{report}");
+    let within: usize = report
+        .lines()
+        .find_map(|l| l.strip_prefix("samples_within: "))
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(within > 0 && within < 1000, "{report}");
+    // A straight line down into tsai2000's singular height (z = 0.4 m) at its end.
+    let line = tmp("into_singular.csv");
+    std::fs::write(&line, "t,x,y,z,phi_x,phi_y,phi_z\n0,0,0,0.6,0,0,0\n1,0,0,0.4,0,0,0\n").unwrap();
+    let out = sgp(&["retime", "--waypoints", line.to_str().unwrap(), "--force-max", "1e9", "--check"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let report = String::from_utf8(out.stdout).unwrap();
+    let breach = report.lines().find_map(|l| l.strip_prefix("first_breach: sample ")).expect(&report);
+    let k: usize = breach.split(' ').next().unwrap().parse().unwrap();
+    let t: f64 = breach.split("(t = ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(breach.contains("singular_pose"), "{report}");
+    assert_eq!(t, (k - 1) as f64 / 999.0, "{report}");
+}
+
+/// A `[payload]` table in the platform file is `--payload-mass`: the same
+/// timing byte for byte, and another one without it.
+#[test]
+fn a_payload_table_in_the_platform_file_is_the_payload_mass_option() {
+    let text = std::fs::read_to_string(data("desk6_limits.toml")).unwrap();
+    let with_table = tmp("desk6_limits_payload.toml");
+    std::fs::write(&with_table, format!("{text}\n[payload]\nmass = 0.6\n")).unwrap();
+    let p1 = data("p1.csv");
+    let run = |platform: &std::path::Path, extra: &[&str]| {
+        let mut args = vec!["retime", "--platform", platform.to_str().unwrap(), "--trajectory", p1.to_str().unwrap()];
+        args.extend(extra);
+        let out = sgp(&args);
+        assert!(out.status.success(), "{}", stderr(&out));
+        out.stdout
+    };
+    let table = run(&with_table, &[]);
+    assert_eq!(table, run(&data("desk6_limits.toml"), &["--payload-mass", "0.6"]));
+    assert_ne!(table, run(&data("desk6_limits.toml"), &[]), "the payload changes the timing");
+}
+
+#[test]
+fn limits_of_zero_are_refused() {
+    for (args, want) in [
+        (["--force-max", "0"], "--force-max must be a finite number > 0 N, found 0"),
+        (["--speed-max", "0"], "--speed-max must be a finite number > 0 m/s, found 0"),
+    ] {
+        let mut all = vec!["retime", "--case", "1"];
+        all.extend(args);
+        let out = sgp(&all);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(stderr(&out).contains(want), "{}", stderr(&out));
+    }
+}

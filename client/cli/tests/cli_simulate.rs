@@ -128,6 +128,68 @@ fn an_infeasible_state_stops_the_run_with_exit_1() {
     assert!(last[13..25].iter().all(String::is_empty), "{last:?}");
     assert!(err.contains(&format!("final status: {}", last[25])), "{err}");
     assert!(err.contains("RK stage"), "{err}");
+    // The failed row's state is the one reached: its rates one step on from
+    // the row before (falling fast, 9.8 m/s^2 x 1 ms apart), not its pose.
+    let before = &rows[rows.len() - 2];
+    assert!(num(&last[9]) < -10.0, "vz {}", last[9]);
+    for c in 7..13 {
+        assert!((num(&last[c]) - num(&before[c])).abs() < 0.1, "column {c}: {} after {}", last[c], before[c]);
+    }
+}
+
+/// Falling under zero forces for 2 s: the summary's largest position
+/// deviation is that of the rows against case 1's reference, by magnitude
+/// (the platform falls below it: a negative deviation), at its time; and
+/// the steps are counted as the rows after the first.
+#[test]
+fn the_summary_counts_the_steps_and_the_deviation_by_magnitude() {
+    let table = tmp("zero2.csv");
+    std::fs::write(&table, "t,tau1,tau2,tau3,tau4,tau5,tau6\n0,0,0,0,0,0,0\n").unwrap();
+    let out = sgp(&["simulate", "--case", "1", "--tau", table.to_str().unwrap(), "--duration", "2"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let (_, rows) = parse_csv(&String::from_utf8(out.stdout).unwrap());
+    let reference = sgp_core::Case::new(1).unwrap().trajectory();
+    let (mut worst, mut at) = (0.0f64, 0.0);
+    for r in &rows {
+        let t = num(&r[0]);
+        let want = reference.sample(t);
+        for c in 0..3 {
+            let e = (num(&r[1 + c]) - want.x[c]).abs();
+            if e > worst {
+                (worst, at) = (e, t);
+            }
+        }
+    }
+    let line = err.lines().find(|l| l.starts_with("max deviation from the reference: position ")).expect(&err);
+    let reported = num(line.split("position ").nth(1).unwrap().split(' ').next().unwrap());
+    assert!((reported - worst).abs() <= 1e-3 * worst, "{line}: the rows say {worst:.6e} at t = {at}");
+    assert!(line.contains(&format!("(t = {at:.6} s)")), "{line}: at t = {at}");
+    assert!(err.contains(&format!("steps: {} of {}", rows.len() - 1, rows.len() - 1)), "{err}");
+    // A duration that is a whole number of steps only up to rounding
+    // (0.3 / 0.1 = 2.9999999999999996) is that number of steps.
+    let out =
+        sgp(&["simulate", "--case", "1", "--feedforward", "--duration", "0.3", "--dt", "0.1", "--out", "/dev/null"]);
+    assert!(stderr(&out).contains("steps: 3 of 3"), "{}", stderr(&out));
+}
+
+/// `--tau-limit` clamps both signs, and the summary counts both: desk6's
+/// p2 under 2 N, whose feed-forward asks for forces of either sign.
+#[test]
+fn the_tau_limit_counts_the_forces_clamped_at_either_sign() {
+    #[rustfmt::skip]
+    let out = sgp(&[
+        "simulate", "--platform", data("desk6.toml").to_str().unwrap(), "--trajectory", data("p2.csv").to_str().unwrap(),
+        "--feedforward", "--tau-limit", "2", "--duration", "0.5",
+    ]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let (_, rows) = parse_csv(&String::from_utf8(out.stdout).unwrap());
+    let taus: Vec<f64> = rows.iter().flat_map(|r| r[19..25].iter().map(|v| num(v))).collect();
+    let (high, low) = (taus.iter().filter(|v| **v == 2.0).count(), taus.iter().filter(|v| **v == -2.0).count());
+    assert!(high > 0 && low > 0, "{high} at +2 N, {low} at -2 N");
+    assert!(taus.iter().all(|v| v.abs() <= 2.0));
+    assert!(err.contains(&format!("forces at the limit 2 N: {} of {}", high + low, taus.len())), "{err}");
 }
 
 #[test]
