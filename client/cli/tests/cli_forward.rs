@@ -102,29 +102,50 @@ fn fk_gives_back_the_trajectory_warm_and_cold() {
 #[test]
 fn fk_output_is_the_library_answer_bit_for_bit() {
     let (desk6, kin) = (data("desk6.toml"), data("p1_kin.csv"));
-    let out = sgp(&fk_args(arg(&desk6), arg(&kin), &[]));
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let (header, rows) = parse_bytes(&out.stdout);
-    assert_full_precision(&rows, 0..header.len() - 2);
-    // The same numbers, from the library in this process.
-    let model = load_platform(arg(&desk6)).unwrap();
-    let table = load_columns(&kin, &sgp_cli::fk_cmd::FK_COLUMNS).unwrap();
-    let mut fws = FkWorkspace::new(&model);
-    for ((_, v), row) in table.rows.iter().zip(&rows) {
-        let input = LimbInput {
-            d: std::array::from_fn(|i| v[1 + i]),
-            d_dot: std::array::from_fn(|i| v[7 + i]),
-            d_ddot: std::array::from_fn(|i| v[13 + i]),
-        };
-        forward_kinematics(&model, &mut fws, &input, Guess::Previous).unwrap();
-        let sol = fws.solution();
-        let want: Vec<f64> = [v[0]].iter().chain(&sol.x).chain(&sol.xd).chain(&sol.xdd).copied().collect();
-        let got: Vec<f64> = row[..19].iter().map(|f| f.parse().unwrap()).collect();
-        assert_eq!(
-            got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-            want.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-        );
-        assert_eq!(row[19], sol.iterations.to_string());
+    // Warm from the default, and warm from --guess (a pose off the first
+    // row's: the guess starts the first row only, the rows after start
+    // from the answer before).
+    let guess = [0.01, -0.01, 0.2, 0.02, 0.0, -0.03];
+    let guess_text = guess.map(|v| v.to_string()).join(",");
+    for (extra, first) in [(vec![], Guess::Default), (vec!["--guess", guess_text.as_str()], Guess::Pose(guess))] {
+        let out = sgp(&fk_args(arg(&desk6), arg(&kin), &extra));
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        let (header, rows) = parse_bytes(&out.stdout);
+        assert_full_precision(&rows, 0..header.len() - 2);
+        // The same numbers, from the library in this process; and the
+        // summary's figures are those of the rows.
+        let model = load_platform(arg(&desk6)).unwrap();
+        let table = load_columns(&kin, &sgp_cli::fk_cmd::FK_COLUMNS).unwrap();
+        let mut fws = FkWorkspace::new(&model);
+        let (mut residual, mut steps, mut total, mut condition) = (0.0f64, 0u32, 0u64, 0.0f64);
+        for (k, ((_, v), row)) in table.rows.iter().zip(&rows).enumerate() {
+            let input = LimbInput {
+                d: std::array::from_fn(|i| v[1 + i]),
+                d_dot: std::array::from_fn(|i| v[7 + i]),
+                d_ddot: std::array::from_fn(|i| v[13 + i]),
+            };
+            forward_kinematics(&model, &mut fws, &input, if k == 0 { first } else { Guess::Previous }).unwrap();
+            let sol = fws.solution();
+            let want: Vec<f64> = [v[0]].iter().chain(&sol.x).chain(&sol.xd).chain(&sol.xdd).copied().collect();
+            let got: Vec<f64> = row[..19].iter().map(|f| f.parse().unwrap()).collect();
+            assert_eq!(
+                got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                want.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                "{extra:?} row {k}"
+            );
+            assert_eq!(row[19], sol.iterations.to_string(), "{extra:?} row {k}");
+            (residual, steps) = (residual.max(sol.residual), steps.max(sol.iterations));
+            (total, condition) = (total + u64::from(sol.iterations), condition.max(sol.condition));
+        }
+        let err = stderr(&out);
+        let mean = total as f64 / rows.len() as f64;
+        for line in [
+            format!("worst length residual: {residual:.3e} m"),
+            format!("Newton steps: at most {steps} (mean {mean:.2})"),
+            format!("worst Jacobian condition: {condition:.3e}"),
+        ] {
+            assert!(err.contains(&line), "{extra:?}: want {line:?} in {err}");
+        }
     }
 }
 
@@ -272,6 +293,11 @@ fn fk_bad_rows_get_their_status_and_exit_1() {
             assert!(r[1..r.len() - 1].iter().all(String::is_empty), "line {line}: {r:?}");
         }
         assert_eq!(rows[3][0], "0.03141592653589793", "t is written as read");
+        // The mean of the Newton steps is over the rows solved.
+        let solved: Vec<f64> =
+            rows.iter().filter(|r| r.last().unwrap() == "ok").map(|r| r[r.len() - 2].parse().unwrap()).collect();
+        let mean = solved.iter().sum::<f64>() / solved.len() as f64;
+        assert!(err.contains(&format!("(mean {mean:.2})")), "mean {mean:.2}: {err}");
         assert_eq!(rows[9][0], "NaN");
         // The rows after a failure are solved again (warm: from the last good answer).
         let ok = rows.iter().filter(|r| r.last().unwrap() == "ok").count();
@@ -341,7 +367,24 @@ fn forward_matches_the_reference() {
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(0), "{err}");
         assert!(err.contains(&format!("rows: {rows} ({rows} ok, 0 failed)")), "{err}");
-        assert!(err.contains("worst condition: platform system"), "{err}");
+        // The summary's conditions are the worst of the library's, row by row.
+        let model = load_platform(platform).unwrap();
+        let table = load_columns(&input, &sgp_cli::forward_cmd::FORWARD_COLUMNS).unwrap();
+        let mut fws = sgp_core::forward_dynamics::FdWorkspace::new(&model);
+        let (mut system, mut mass) = (0.0f64, 0.0f64);
+        for (_, v) in &table.rows {
+            let s = sgp_core::Sample {
+                t: v[0],
+                x: std::array::from_fn(|k| v[1 + k]),
+                xd: std::array::from_fn(|k| v[7 + k]),
+                xdd: [0.0; 6],
+            };
+            sgp_core::forward_dynamics::forward_dynamics(&model, &mut fws, &s, &std::array::from_fn(|i| v[13 + i]))
+                .unwrap();
+            (system, mass) = (system.max(fws.solution().condition), mass.max(fws.solution().mass_condition));
+        }
+        let line = format!("worst condition: platform system {system:.3e}, mass matrix {mass:.3e}");
+        assert!(err.contains(&line), "want {line:?} in {err}");
         let worst = check_forward_against_reference(&out.stdout, &format!("fd/{case}_fd_out.csv"));
         println!("{case}: worst column error {worst:.1e} of the column's largest |value|");
         let (header, rows) = parse_bytes(&out.stdout);
@@ -400,6 +443,7 @@ fn forward_bad_rows_get_their_status_and_exit_1() {
         set_field(l, 6, "y", "NaN");
         set_field(l, 9, "phi_y", &std::f64::consts::FRAC_PI_2.to_string());
         set_field(l, 12, "z", "0.4");
+        set_field(l, 15, "t", "NaN");
     });
     let out = sgp(&["forward", "--input", arg(&path)]);
     let err = stderr(&out);
@@ -408,18 +452,18 @@ fn forward_bad_rows_get_their_status_and_exit_1() {
     assert_eq!(rows.len(), 201);
     let status = |line: usize| rows[line - 2].last().unwrap().as_str();
     assert_eq!(
-        [status(3), status(6), status(9), status(12)],
-        ["non_finite_input", "non_finite_input", "pitch_singular", "singular_pose"],
+        [status(3), status(6), status(9), status(12), status(15)],
+        ["non_finite_input", "non_finite_input", "pitch_singular", "singular_pose", "non_finite_input"],
         "{err}"
     );
-    for line in [3, 6, 9, 12] {
+    for line in [3, 6, 9, 12, 15] {
         let r = &rows[line - 2];
         assert_eq!(r.len(), header.len());
         assert!(r[1..r.len() - 1].iter().all(String::is_empty), "line {line}: {r:?}");
     }
-    assert!(err.contains("rows: 201 (197 ok, 4 failed)"), "{err}");
+    assert!(err.contains("rows: 201 (196 ok, 5 failed)"), "{err}");
     assert!(err.contains("first failure at line 3") && err.contains("tau[1] is not finite"), "{err}");
-    assert!(err.contains("non_finite_input: 2") && err.contains("pitch_singular: 1"), "{err}");
+    assert!(err.contains("non_finite_input: 3") && err.contains("pitch_singular: 1"), "{err}");
     assert_full_precision(&rows, 0..header.len() - 1);
 }
 
