@@ -313,3 +313,70 @@ fn a_bad_zenoh_endpoint_is_a_usage_error_naming_its_option() {
         assert!(err.contains("<ENDPOINT>'"), "{args:?} names no option: {err}");
     }
 }
+
+/// The summary's limits against the library: case 6 on tsai2000 with
+/// limits breaks three kinds; each line counts the samples of its kind
+/// (the output's `limit` column), starts at the first of them, and names a
+/// limb and value only where that sample's first breach is of its kind
+/// (`sgp_core::limits::check`). One breaching sample alone is "broken" too.
+#[test]
+fn the_summary_lists_each_limit_broken_as_the_library_finds_it() {
+    let plat = data("tsai2000_limits.toml");
+    let model = sgp_core::platform_file::load_platform(plat.to_str().unwrap()).unwrap();
+    let samples = sgp_core::Case::new(6).unwrap().samples(201);
+    let out = sgp(&["solve", "--platform", plat.to_str().unwrap(), "--case", "6"]);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    let (header, rows) = parse_bytes(&out.stdout);
+    let limit = header.iter().position(|h| h == "limit").unwrap();
+    assert!(err.contains("limits: broken (samples, first)"), "{err}");
+    let mut ws = sgp_core::Workspace::new(&model);
+    let mut kinds = 0;
+    for kind in sgp_core::limits::LimitKind::ALL {
+        let breaking: Vec<usize> =
+            (0..rows.len()).filter(|&k| rows[k][limit].split('+').any(|n| n == kind.name())).collect();
+        let Some(&first) = breaking.first() else { continue };
+        kinds += 1;
+        let s = &samples[first];
+        sgp_core::substructure::solve(&model, &mut ws, s).unwrap();
+        let check = sgp_core::limits::check(&model, &s.x, ws.solution());
+        let at = match check.first.filter(|b| b.kind == kind) {
+            Some(b) => format!(", limb {}: {} {}", b.limb, b.value, kind.unit()),
+            None => String::new(),
+        };
+        let line = format!("  {}: {} (first at t = {} s{at})\n", kind.name(), breaking.len(), s.t);
+        assert!(err.contains(&line), "want {line:?} in {err}");
+    }
+    assert!(kinds >= 2, "case 6 breaks {kinds} kinds: the check above says little");
+    assert!(err.lines().filter(|l| l.contains("(first at t = ") && !l.contains(", limb ")).count() > 0, "{err}");
+    // The first force breach alone, between two samples within every limit.
+    let force = rows.iter().position(|r| r[limit] == "force_limit").expect("a sample breaking the force limit only");
+    let file = tmp("one-breach.csv");
+    let mut text = Vec::new();
+    sgp_core::trajectory::write_trajectory(&mut text, &[samples[0], samples[force], samples[1]]).unwrap();
+    std::fs::write(&file, text).unwrap();
+    let out = sgp(&["solve", "--platform", plat.to_str().unwrap(), "--trajectory", file.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("limits: broken (samples, first)") && err.contains("  force_limit: 1 (first at t = "),
+        "{err}"
+    );
+}
+
+/// Failed samples: counted, by status, and the first one named with its t.
+#[test]
+fn the_summary_counts_the_failures_and_names_the_first() {
+    let mut samples = sgp_core::Case::new(1).unwrap().samples(21);
+    samples[5].x[2] = f64::NAN;
+    samples[9].x[4] = std::f64::consts::FRAC_PI_2;
+    samples[14].xd[0] = f64::INFINITY;
+    let file = tmp("three-failures.csv");
+    let mut text = Vec::new();
+    sgp_core::trajectory::write_trajectory(&mut text, &samples).unwrap();
+    std::fs::write(&file, text).unwrap();
+    let out = sgp(&["solve", "--trajectory", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("samples: 21 (18 ok, 3 failed)"), "{err}");
+    assert!(err.contains("  non_finite_input: 2\n") && err.contains("  pitch_singular: 1\n"), "{err}");
+    assert!(err.contains(&format!("  first failure at t = {} s: ", samples[5].t)), "{err}");
+}
