@@ -139,3 +139,66 @@ fn bad_arguments_are_refused_with_exit_2() {
     let o = sgp(&["report", "--trajectory", "/nonexistent.csv", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// The limb table of report.md says what figures.csv holds, in its units:
+/// the peak force's time, d min .. max (4 decimals), the joint bends in
+/// degrees (2 decimals); `--all-cases` with one of them given again runs it
+/// once; an exceeded verdict's row is marked on the page.
+#[test]
+fn the_limb_table_is_the_figures_in_its_units() {
+    let dir = tmp_dir("limb-table");
+    let (header, rows) = report(&dir, &["--case", "1"]);
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    let table: Vec<Vec<&str>> = md
+        .lines()
+        .skip_while(|l| !l.starts_with("| limb | peak abs(tau) (N) | at t (s) |"))
+        .skip(2)
+        .take(6)
+        .map(|l| l.trim_matches('|').split(" | ").map(str::trim).collect())
+        .collect();
+    assert_eq!(table.len(), 6, "{md}");
+    for (r, t) in rows.iter().zip(&table) {
+        let f = |name: &str| r[col(&header, name)].parse::<f64>().unwrap();
+        assert_eq!(t[2], format!("{:.4}", f("t_peak_abs_tau")), "limb {}: at t", t[0]);
+        assert_eq!(t[7], format!("{:.4} .. {:.4}", f("d_min"), f("d_max")), "limb {}: d", t[0]);
+        assert_ne!(f("d_min"), f("d_max"), "limb {}: case 1 moves every limb", t[0]);
+        assert_eq!(t[8], format!("{:.2}", f("peak_universal_bend").to_degrees()), "limb {}: U-joint", t[0]);
+        assert_eq!(t[9], format!("{:.2}", f("peak_spherical_bend").to_degrees()), "limb {}: S-joint", t[0]);
+    }
+    let all = tmp_dir("all-cases");
+    let (_, rows) = report(&all, &["--all-cases", "--case", "3"]);
+    assert_eq!(rows.len(), 7 * 6, "case 3 twice?");
+    // Case 7 leaves the stroke: the page marks that verdict's row.
+    let dir7 = tmp_dir("case7-page");
+    report(&dir7, &["--platform", data("tsai2000_limits.toml").to_str().unwrap(), "--case", "7"]);
+    let html = std::fs::read_to_string(dir7.join("report.html")).unwrap();
+    assert!(html.contains("<tr class=\"bad\"><td>stroke</td>"), "no row marked");
+    assert!(!html.contains("<tr class=\"bad\"><td>force</td>"), "a verdict within its limit marked");
+}
+
+/// A trajectory whose file name holds `&`, `<` and `"`: escaped once on
+/// the page, quoted (the quote doubled) in figures.csv.
+#[test]
+fn a_run_named_with_markup_and_quotes_is_escaped() {
+    let src = std::fs::read_to_string(data("p1.csv")).unwrap();
+    let dir = tmp_dir("odd-name");
+    let path = dir.join("a&b<c\"d.csv");
+    std::fs::write(&path, src).unwrap();
+    let out_dir = dir.join("out");
+    let out = sgp(&[
+        "report",
+        "--platform",
+        data("desk6.toml").to_str().unwrap(),
+        "--trajectory",
+        path.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    assert!(html.contains("a&amp;b&lt;c&quot;d.csv"), "not escaped");
+    assert!(!html.contains("&amp;lt;") && !html.contains("a&b<c"), "escaped twice, or not at all");
+    let csv = std::fs::read_to_string(out_dir.join("figures.csv")).unwrap();
+    let name = format!("\"{}\"", path.display().to_string().replace('"', "\"\""));
+    assert_eq!(csv.lines().skip(1).filter(|l| l.starts_with(&format!("{name},"))).count(), 6, "{csv}");
+}
