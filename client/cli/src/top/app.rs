@@ -300,6 +300,61 @@ pub(crate) mod tests {
         assert!(app.should_quit);
     }
 
+    /// Rates over the last period: requests and samples apart (samples
+    /// are twice the requests here), the daemon's CPU in percent of a core,
+    /// and none across a restart (another pid: its counters began again).
+    #[test]
+    fn rates_are_per_second_over_the_period_and_none_across_a_restart() {
+        let mut v = view("a", &[(1, 100, 30)], 5);
+        for snap in [v.latest.as_mut().unwrap(), v.previous.as_mut().unwrap()] {
+            let c = &mut snap.clients[0];
+            c.samples = 2 * c.requests;
+        }
+        v.latest.as_mut().unwrap().daemon.samples = 300;
+        v.previous.as_mut().unwrap().daemon.samples = 100;
+        v.latest.as_mut().unwrap().daemon.cpu_time_ns = 750_000_000;
+        v.previous.as_mut().unwrap().daemon.cpu_time_ns = 500_000_000;
+        let row = &App::new(vec![v.clone()]).rows[0];
+        assert_eq!((row.requests_per_s, row.samples_per_s), (50.0, 100.0));
+        assert_eq!(daemon_rates(&v), (50.0, 200.0));
+        assert_eq!(daemon_cpu(&v), 25.0, "a quarter of a core");
+        v.previous.as_mut().unwrap().daemon.pid = 2;
+        assert_eq!((daemon_rates(&v), daemon_cpu(&v)), ((0.0, 0.0), 0.0));
+        let row = &App::new(vec![v]).rows[0];
+        assert_eq!((row.requests_per_s, row.samples_per_s), (0.0, 0.0));
+    }
+
+    /// The age sort puts a client that never sent last; the picked client
+    /// stays picked when an update reorders the rows; up moves one row;
+    /// the histogram is the picked client's daemon's.
+    #[test]
+    fn the_pick_the_age_order_and_the_histogram_follow_the_client() {
+        let mut app = App::new(vec![view("a", &[(1, 100, 30), (2, 400, 10)], 5), view("b", &[(3, 200, 20)], 5)]);
+        app.rows.iter_mut().for_each(|r| r.stats.last_request_age_ns = r.stats.pid);
+        let never = app.rows.iter().position(|r| r.stats.pid == 10).unwrap();
+        app.rows[never].stats.last_request_age_ns = NEVER;
+        app.on_key(key('a'));
+        assert_eq!(app.rows.iter().map(|r| r.stats.pid).collect::<Vec<_>>(), [20, 30, 10]);
+        // Pick client 3 (daemon b): the histogram is b's.
+        app.on_key(key('l'));
+        app.selected = app.rows.iter().position(|r| stats_wire::whole(r.stats.id) == 3).unwrap();
+        assert_eq!(app.histogram_daemon().unwrap().service, "b");
+        // An update where client 3 sends the most moves it first: still picked.
+        let update = vec![view("a", &[(1, 100, 30), (2, 400, 10)], 6), view("b", &[(3, 900, 20)], 6)];
+        app.on_update(Update::Daemons(update));
+        assert_eq!(stats_wire::whole(app.rows[app.selected].stats.id), 3);
+        assert_eq!(app.selected, 0);
+        app.on_key(KeyEvent::new(KeyCode::Down, KeyModifiers::NONE));
+        app.on_key(KeyEvent::new(KeyCode::Down, KeyModifiers::NONE));
+        app.on_key(KeyEvent::new(KeyCode::Up, KeyModifiers::NONE));
+        assert_eq!(app.selected, 1, "down twice, up once");
+        // One daemon stopped, one live: not all stopped.
+        let mut stopped = view("c", &[], 5);
+        stopped.since_latest = Some(Duration::from_secs(10));
+        assert!(!App::new(vec![stopped.clone(), view("a", &[], 5)]).all_stopped());
+        assert!(App::new(vec![stopped]).all_stopped());
+    }
+
     #[test]
     fn a_daemon_without_new_samples_for_three_periods_is_stopped() {
         let mut v = view("a", &[], 5);
