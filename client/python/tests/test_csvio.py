@@ -203,3 +203,25 @@ def test_case_samples_are_rust_case_samples(tmp_path: Path) -> None:
         assert from_file.returncode == built_in.returncode == 0, from_file.stderr.decode()
         assert from_file.stdout == built_in.stdout, f"case {n}"
 
+
+
+def test_a_solution_row_needs_six_forces_and_eighteen_lambdas() -> None:
+    ok = _wire.Status.OK
+    for tau, lam in (([0.0] * 6, [0.0] * 17), ([0.0] * 5, [0.0] * 18)):
+        with pytest.raises(ValueError, match="need 6 tau and 18 lambda values"):
+            format_solution_row(0.0, ok, tau, lam)
+
+
+def test_a_batch_summary_lists_the_failures_only() -> None:
+    from sgp.batch import BatchSummary, solve_samples
+
+    s = BatchSummary(samples=4, wall_s=2.0)
+    s.statuses[_wire.Status.OK] = 3
+    s.statuses[_wire.Status.NON_FINITE_INPUT] = 1
+    lines = str(s).splitlines()
+    assert lines[0] == "samples: 4 (3 ok, 1 failed)"
+    assert lines[1:] == ["  non_finite_input: 1", "wall time: 2.000 s (2 samples/s)"]
+    # More requests in flight than the wire allows, or none: refused before anything is sent.
+    for depth in (0, _wire.MAX_IN_FLIGHT + 1):
+        with pytest.raises(ValueError, match=f"depth must be in 1..{_wire.MAX_IN_FLIGHT}"):
+            solve_samples(None, [], io.StringIO(), depth=depth)  # type: ignore[arg-type]
