@@ -169,11 +169,13 @@ def test_a_killed_daemon_then_a_killed_bridge_are_reported(start_daemon, start_b
                 assert time.monotonic() < deadline, "not served again"
                 time.sleep(0.05)
         assert bits([again]) == bits([first])
+        # The session sees the closed link within a millisecond on a quiet
+        # host; 2 s leaves room for a loaded one (CI once took over 0.5 s).
         b.kill()
         started = time.monotonic()
         with pytest.raises(BridgeGone):
-            c.solve_sample(s, timeout=0.5)
-        assert time.monotonic() - started < 0.5 + 0.25
+            c.solve_sample(s, timeout=2.0)
+        assert time.monotonic() - started < 2.0 + 0.25
 
 
 def test_the_configuration_sends_a_keep_alive_every_250_ms_unless_a_file_says_otherwise(tmp_path: Path) -> None:
