@@ -181,7 +181,7 @@ fn forward_dynamics_lanes<const AVX2: bool>(
     if let Some(k) = tau.iter().position(|v| !v.is_finite()) {
         return Err(FdError::NonFiniteTau { limb: k as u8 });
     }
-    substructure::solve_lanes::<AVX2>(model, &mut fws.ws, &s0).map_err(FdError::State)?;
+    substructure::solve_lanes_by::<AVX2, AVX2>(model, &mut fws.ws, &s0).map_err(FdError::State)?;
     let ws = &fws.ws;
     fws.bias = ws.solution.tau;
     let condition = ws.solution.condition;

@@ -118,11 +118,20 @@ lanes::single_builds! {
     pub fn solve_with, solve_avx2 => solve_lanes(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError>
 }
 
-/// The body of [`solve`], inlined into each build (and into the builds of
-/// `crate::forward_dynamics`); `AVX2` is the build (`lanes::single_builds`),
-/// which the body itself does not need.
+/// The body of [`solve`], inlined into each build; `AVX2` is the build
+/// (`lanes::single_builds`). The platform system is inverted by the
+/// compiler's elimination ([`solve_lanes_by`]).
 #[inline(always)]
-pub(crate) fn solve_lanes<const AVX2: bool>(
+fn solve_lanes<const AVX2: bool>(model: &Platform, ws: &mut Workspace, s: &Sample) -> Result<(), SolveError> {
+    solve_lanes_by::<AVX2, false>(model, ws, s)
+}
+
+/// [`solve_lanes`], with the platform system inverted by
+/// [`crate::inverse6::Inverse6::compute_in`] where `REGISTERS` (the
+/// register elimination in the AVX2 build; the same bits): the builds of
+/// `crate::forward_dynamics` pass `AVX2`.
+#[inline(always)]
+pub(crate) fn solve_lanes_by<const AVX2: bool, const REGISTERS: bool>(
     model: &Platform,
     ws: &mut Workspace,
     s: &Sample,
@@ -175,7 +184,9 @@ pub(crate) fn solve_lanes<const AVX2: bool>(
     // fk's and fd's AVX2 builds (`Inverse6::compute_in`): here, on the rows
     // the lane loop above has just stored, that measured 1 - 2 % slower
     // (`scripts/instructions-report.sh --time`, 2026-12-24).
-    if !ws.inverse.compute_lanes(&ws.system) {
+    let invertible =
+        if REGISTERS { ws.inverse.compute_in::<AVX2>(&ws.system) } else { ws.inverse.compute_lanes(&ws.system) };
+    if !invertible {
         return Err(SolveError::SingularPose { condition: f64::INFINITY });
     }
     let system_norm = lanes::max_magnitude(&column_sum);
