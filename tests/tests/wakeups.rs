@@ -132,3 +132,49 @@ fn requests_at_the_daemons_hand_over_are_not_lost() {
     assert!(blocked > 100, "the daemon must block often ({blocked})");
     assert_eq!(lost, 0, "{lost} times requests waited for a wait slice: {s}");
 }
+
+/// A foreign client that sends without the request-ready notify a blocked
+/// daemon needs (no state page, no listener): each request waits for the
+/// end of the daemon's wait slice and is answered then, nothing lost, and
+/// the daemon counts each one it found right after a slice that ran out
+/// unwoken (`slice_expired_on_work`): the counter the tests above hold at
+/// 0 for clients that follow the protocol does count.
+#[test]
+fn requests_sent_without_a_notify_wait_for_the_slice_and_are_counted() {
+    use sgp_ipc::wire::{Kind, RequestHeader, SampleIn};
+    let scope = Scope::in_process("wake-unnotified").serial(60);
+    let json = sgp_tests::scratch_dir("wakeups", "unnotified").join("stats.json");
+    let daemon = scope.daemon(&["--wait", "event", "--stats-json", json.to_str().unwrap()]);
+    let node = sgp_ipc::service::node("sgp-test-unnotified").unwrap();
+    let rr = sgp_ipc::service::open_request_response(&node, &scope.service).unwrap();
+    let port = rr.client_builder().create().unwrap();
+    let sample = SampleIn::inverse(&Case::new(1).unwrap().samples(3)[1]);
+    let n = 10;
+    let mut slowest = Duration::ZERO;
+    for seq in 1..=n {
+        let mut loan = port.loan_slice_uninit(1).unwrap();
+        loan.payload_mut()[0].write(sample);
+        *loan.user_header_mut() = RequestHeader { seq, tag: 5, kind: Kind::Inverse.code(), ..Default::default() };
+        let started = Instant::now();
+        // SAFETY: the one element was written above. No notify follows.
+        let pending = unsafe { loan.assume_init() }.send().unwrap();
+        let answer = loop {
+            if let Some(r) = pending.receive().unwrap() {
+                break *r.user_header();
+            }
+            assert!(started.elapsed() < Duration::from_secs(5), "request {seq} was not answered");
+            std::hint::spin_loop();
+        };
+        slowest = slowest.max(started.elapsed());
+        assert_eq!((answer.seq, answer.tag, answer.status), (seq, 5, 0));
+    }
+    drop(port);
+    daemon.stop();
+    let s = stats(&json);
+    let counted = s["slice_expired_on_work"].as_u64().unwrap();
+    eprintln!("{n} requests without a notify: slowest answer {slowest:?}, {counted} found after a whole wait slice");
+    // Each request after the first comes just after the daemon began a new
+    // wait (it had just answered); one may still meet a poll.
+    assert!((n / 2..=n).contains(&counted), "{counted} of {n} requests counted as found after a wait slice: {s}");
+    assert_eq!(s["requests"].as_u64(), Some(n), "{s}");
+}
