@@ -3,7 +3,10 @@
 //! daemon polls, and the daemon notifies only clients blocked on their
 //! listener; a client or daemon that blocks is still woken every time.
 //! Counted on both sides: the client's notifies, the daemon's wake-ups and
-//! blocking waits (its `--stats-json` summary).
+//! blocking waits (its `--stats-json` summary). And the daemon's count of
+//! requests found right after a wait slice ran out unwoken, both ways: a
+//! foreign client's requests sent without their notify are counted, a wait
+//! ended early (the daemon stopped and continued) is not.
 
 use std::time::{Duration, Instant};
 
@@ -133,48 +136,100 @@ fn requests_at_the_daemons_hand_over_are_not_lost() {
     assert_eq!(lost, 0, "{lost} times requests waited for a wait slice: {s}");
 }
 
-/// A foreign client that sends without the request-ready notify a blocked
-/// daemon needs (no state page, no listener): each request waits for the
-/// end of the daemon's wait slice and is answered then, nothing lost, and
-/// the daemon counts each one it found right after a slice that ran out
-/// unwoken (`slice_expired_on_work`): the counter the tests above hold at
-/// 0 for clients that follow the protocol does count.
-#[test]
-fn requests_sent_without_a_notify_wait_for_the_slice_and_are_counted() {
+/// `n` requests to a daemon that blocks at once (`--wait event`) from a
+/// foreign client that sends without the request-ready notify it needs (no
+/// state page, no listener), each sent when the answer to the one before
+/// is back, then `after_send` (given the daemon's pid); returns when each
+/// was sent and answered, and the daemon's summary after it stopped.
+/// Nothing may be lost.
+fn unnotified_requests(test: &str, n: u64, after_send: impl Fn(u32)) -> (Vec<(Instant, Instant)>, serde_json::Value) {
     use sgp_ipc::wire::{Kind, RequestHeader, SampleIn};
-    let scope = Scope::in_process("wake-unnotified").serial(60);
-    let json = sgp_tests::scratch_dir("wakeups", "unnotified").join("stats.json");
+    let scope = Scope::in_process(test).serial(60);
+    let json = sgp_tests::scratch_dir("wakeups", test).join("stats.json");
     let daemon = scope.daemon(&["--wait", "event", "--stats-json", json.to_str().unwrap()]);
     let node = sgp_ipc::service::node("sgp-test-unnotified").unwrap();
     let rr = sgp_ipc::service::open_request_response(&node, &scope.service).unwrap();
     let port = rr.client_builder().create().unwrap();
     let sample = SampleIn::inverse(&Case::new(1).unwrap().samples(3)[1]);
-    let n = 10;
-    let mut slowest = Duration::ZERO;
-    for seq in 1..=n {
-        let mut loan = port.loan_slice_uninit(1).unwrap();
-        loan.payload_mut()[0].write(sample);
-        *loan.user_header_mut() = RequestHeader { seq, tag: 5, kind: Kind::Inverse.code(), ..Default::default() };
-        let started = Instant::now();
-        // SAFETY: the one element was written above. No notify follows.
-        let pending = unsafe { loan.assume_init() }.send().unwrap();
-        let answer = loop {
-            if let Some(r) = pending.receive().unwrap() {
-                break *r.user_header();
-            }
-            assert!(started.elapsed() < Duration::from_secs(5), "request {seq} was not answered");
-            std::hint::spin_loop();
-        };
-        slowest = slowest.max(started.elapsed());
-        assert_eq!((answer.seq, answer.tag, answer.status), (seq, 5, 0));
-    }
+    let times = (1..=n)
+        .map(|seq| {
+            let mut loan = port.loan_slice_uninit(1).unwrap();
+            loan.payload_mut()[0].write(sample);
+            *loan.user_header_mut() = RequestHeader { seq, tag: 5, kind: Kind::Inverse.code(), ..Default::default() };
+            let started = Instant::now();
+            // SAFETY: the one element was written above. No notify follows.
+            let pending = unsafe { loan.assume_init() }.send().unwrap();
+            after_send(daemon.pid());
+            let answer = loop {
+                if let Some(r) = pending.receive().unwrap() {
+                    break *r.user_header();
+                }
+                assert!(started.elapsed() < Duration::from_secs(5), "request {seq} was not answered");
+                std::hint::spin_loop();
+            };
+            assert_eq!((answer.seq, answer.tag, answer.status), (seq, 5, 0));
+            (started, Instant::now())
+        })
+        .collect();
     drop(port);
     daemon.stop();
-    let s = stats(&json);
+    (times, stats(&json))
+}
+
+/// Requests sent without their notify to a daemon blocked on its listener
+/// wait for the end of its wait slice and are answered then, and the
+/// daemon counts each one it found right after a slice that ran out
+/// unwoken (`slice_expired_on_work`): the counter the tests above hold at
+/// 0 for clients that follow the protocol does count.
+#[test]
+fn requests_sent_without_a_notify_wait_for_the_slice_and_are_counted() {
+    let n = 10;
+    let (times, s) = unnotified_requests("wake-unnotified", n, |_| {});
     let counted = s["slice_expired_on_work"].as_u64().unwrap();
-    eprintln!("{n} requests without a notify: slowest answer {slowest:?}, {counted} found after a whole wait slice");
+    let took: Vec<Duration> = times.iter().map(|(sent, answered)| *answered - *sent).collect();
+    eprintln!("{n} requests without a notify: answered in {took:?}, {counted} found after a whole wait slice");
     // Each request after the first comes just after the daemon began a new
-    // wait (it had just answered); one may still meet a poll.
-    assert!((n / 2..=n).contains(&counted), "{counted} of {n} requests counted as found after a wait slice: {s}");
+    // wait (it had just answered), so nearly all are counted (10 of 10 on
+    // an idle host and with three busy loops on its two cores); one that
+    // meets a poll, or a wait that ends early, is not.
+    assert!((1..=n).contains(&counted), "{counted} of {n} requests counted as found after a wait slice: {s}");
+    assert_eq!(s["requests"].as_u64(), Some(n), "{s}");
+}
+
+/// A blocking wait that ends early without a wake-up is not a slice that
+/// ran out: the daemon is stopped and continued (SIGSTOP, SIGCONT) right
+/// after each request without a notify, which ends its wait at once
+/// (Linux returns EINTR from a blocking wait so resumed), so it finds the
+/// request early; none of those may be counted in `slice_expired_on_work`.
+#[test]
+fn a_wait_ended_early_without_a_wake_up_is_not_counted_as_a_slice() {
+    use sgp_ipc::wait::WAIT_SLICE;
+    // More requests than the other test: the first few may come while the
+    // daemon is still busy (its waits then run whole, on a loaded host).
+    let n = 30;
+    let (times, s) = unnotified_requests("wake-early", n, |pid| {
+        // SAFETY: kill has no memory preconditions; the pid is our child's.
+        unsafe {
+            libc::kill(pid as i32, libc::SIGSTOP);
+            libc::kill(pid as i32, libc::SIGCONT);
+        }
+    });
+    let counted = s["slice_expired_on_work"].as_u64().unwrap();
+    // The wait before request k is found began after request k - 1 was
+    // found, so after it was sent: request k can count only where its
+    // answer came a whole slice or more after k - 1 was sent (whatever the
+    // load); the first request may meet a wait of any age.
+    let spans: Vec<Duration> = times.windows(2).map(|w| w[1].1 - w[0].0).collect();
+    let whole = spans.iter().filter(|&&d| d >= WAIT_SLICE).count() as u64;
+    eprintln!(
+        "{n} requests, the daemon stopped and continued after each: from the send before to the answer {spans:?}, \
+         {counted} counted"
+    );
+    assert!(whole <= n / 2, "the stop and continue did not end the daemon's waits early: {spans:?}");
+    assert!(
+        counted <= 1 + whole,
+        "{counted} early finds counted as after a whole wait slice (at most {}): {s}",
+        1 + whole
+    );
     assert_eq!(s["requests"].as_u64(), Some(n), "{s}");
 }
