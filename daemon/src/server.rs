@@ -187,6 +187,18 @@ fn open_ports(config: &Config) -> Result<Ports, DaemonError> {
     Ok(Ports { state, server, listener, notifier, _rr: rr, _events: [req_ready, resp_ready], _node: node })
 }
 
+/// After a wait that its slice ended unwoken found requests: whether a
+/// request-ready notify has come since (the daemon ran late after its
+/// slice, on a busy host: no wake-up was lost). Taken, so that the next
+/// wait does not return at once for it; its request is found by the polls
+/// before that wait (a client notifies after sending). Not the hot path:
+/// it follows a wait of a whole slice.
+fn notify_pending(listener: &Listener<ipc::Service>) -> bool {
+    let mut pending = false;
+    let _ = foreign(|| listener.try_wait(|_| pending = true));
+    pending
+}
+
 /// The request loop's state: the handler, the batch, the wake-ups, the counters.
 struct Loop<H> {
     handler: H,
@@ -380,7 +392,7 @@ fn serve<H: Handler>(config: &Config, handler: H) -> Result<Summary, DaemonError
     let mut expired = false;
     while !signals::stop_requested() {
         let served = lp.serve(&ports);
-        if std::mem::take(&mut expired) && served > 0 {
+        if std::mem::take(&mut expired) && served > 0 && !notify_pending(&ports.listener) {
             lp.recorder.counters().slice_expired_on_work.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         }
         if served > 0 {

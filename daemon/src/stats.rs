@@ -76,8 +76,9 @@ pub struct Counters {
     /// `WAIT_SLICE`).
     pub blocking_waits: AtomicU64,
     /// Polls that found requests right after a blocking wait that ended by
-    /// its time slice, no wake-up received: requests that waited for the
-    /// slice (a lost wake-up; or one sent in the instant the slice ended).
+    /// its time slice, no wake-up received nor pending by then: requests
+    /// that waited for the slice (a lost or missing wake-up; or one sent in
+    /// the instant the slice ended, its notify not yet come).
     pub slice_expired_on_work: AtomicU64,
 }
 

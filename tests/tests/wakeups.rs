@@ -4,9 +4,10 @@
 //! listener; a client or daemon that blocks is still woken every time.
 //! Counted on both sides: the client's notifies, the daemon's wake-ups and
 //! blocking waits (its `--stats-json` summary). And the daemon's count of
-//! requests found right after a wait slice ran out unwoken, both ways: a
-//! foreign client's requests sent without their notify are counted, a wait
-//! ended early (the daemon stopped and continued) is not.
+//! requests found right after a wait slice ran out unwoken, each way: a
+//! foreign client's requests sent without their notify are counted; a wait
+//! ended early (the daemon stopped and continued) is not, nor a notify
+//! that came late (while the daemon was stopped past its slice).
 
 use std::time::{Duration, Instant};
 
@@ -232,4 +233,54 @@ fn a_wait_ended_early_without_a_wake_up_is_not_counted_as_a_slice() {
         1 + whole
     );
     assert_eq!(s["requests"].as_u64(), Some(n), "{s}");
+}
+
+/// A notify that comes while the daemon cannot run, stopped (SIGSTOP) in
+/// its wait past the wait slice, is a wake-up that came late, not one
+/// lost: the daemon finds it pending when it runs again (SIGCONT), and the
+/// request it announced is not counted in `slice_expired_on_work`.
+#[test]
+fn a_notify_that_comes_while_the_daemon_is_stopped_past_its_slice_is_not_counted() {
+    use sgp_ipc::wait::WAIT_SLICE;
+    use sgp_ipc::wire::{Kind, RequestHeader, SampleIn};
+    let scope = Scope::in_process("wake-late").serial(60);
+    let json = sgp_tests::scratch_dir("wakeups", "wake-late").join("stats.json");
+    let daemon = scope.daemon(&["--wait", "event", "--stats-json", json.to_str().unwrap()]);
+    let pid = daemon.pid() as i32;
+    let node = sgp_ipc::service::node("sgp-test-late").unwrap();
+    let rr = sgp_ipc::service::open_request_response(&node, &scope.service).unwrap();
+    let port = rr.client_builder().create().unwrap();
+    let events = sgp_ipc::service::open_events(&node, &sgp_ipc::service::request_ready_name(&scope.service)).unwrap();
+    let notifier = events.notifier_builder().create().unwrap();
+    let sample = SampleIn::inverse(&Case::new(1).unwrap().samples(3)[1]);
+    let n = 5;
+    for seq in 1..=n {
+        // SAFETY: kill has no memory preconditions; the pid is our child's.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        // The scenario itself, not a readiness wait: the daemon's slice
+        // runs out while it cannot run.
+        std::thread::sleep(2 * WAIT_SLICE);
+        let mut loan = port.loan_slice_uninit(1).unwrap();
+        loan.payload_mut()[0].write(sample);
+        *loan.user_header_mut() = RequestHeader { seq, tag: 6, kind: Kind::Inverse.code(), ..Default::default() };
+        // SAFETY: the one element was written above.
+        let pending = unsafe { loan.assume_init() }.send().unwrap();
+        notifier.notify().unwrap();
+        // SAFETY: as above.
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+        let started = Instant::now();
+        let answer = loop {
+            if let Some(r) = pending.receive().unwrap() {
+                break *r.user_header();
+            }
+            assert!(started.elapsed() < Duration::from_secs(5), "request {seq} was not answered");
+            std::hint::spin_loop();
+        };
+        assert_eq!((answer.seq, answer.status), (seq, 0));
+    }
+    drop((port, notifier));
+    daemon.stop();
+    let s = stats(&json);
+    assert_eq!(s["requests"].as_u64(), Some(n), "{s}");
+    assert_eq!(s["slice_expired_on_work"].as_u64(), Some(0), "late notifies counted as lost: {s}");
 }
