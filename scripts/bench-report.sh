@@ -18,10 +18,22 @@ import json, pathlib, statistics
 root = pathlib.Path("target/criterion/per_sample")
 # Samples per iteration (window32: one window of 32).
 per = {"window32": 32}
+fns = ["ik", "substructure", "dense", "fk_warm", "fd", "window32", "handler"]
+# Each benchmark's crate, for the command that gives a missing one.
+bench = {f: "-p sgp-core --bench solvers" for f in fns}
+bench["handler"] = "-p sgp-ipc --bench handler"
+missing = sorted({f for f in fns for c in range(1, 8)
+                  if not (root / f / str(c) / "new" / "estimates.json").is_file()}, key=fns.index)
+if missing:
+    # --no-run after a run with a filter: say what is missing and how to get
+    # it, rather than a traceback.
+    raise SystemExit("bench-report: no criterion results for " + ", ".join(missing)
+                     + " in " + str(root) + " (run: " + "; ".join(
+                         f"cargo bench {b} -- '^per_sample/({'|'.join(f for f in missing if bench[f] == b)})/'"
+                         for b in dict.fromkeys(bench[f] for f in missing)) + ")")
 def median(fn, case):
     p = root / fn / str(case) / "new" / "estimates.json"
     return json.loads(p.read_text())["median"]["point_estimate"] / per.get(fn, 1)
-fns = ["ik", "substructure", "dense", "fk_warm", "fd", "window32", "handler"]
 print("median time per sample (ns), criterion, this machine:")
 print("case " + "".join(f"{f:>14}" for f in fns) + "   dense/substructure")
 ratios = []
