@@ -137,6 +137,19 @@ fn requests_at_the_daemons_hand_over_are_not_lost() {
     assert_eq!(lost, 0, "{lost} times requests waited for a wait slice: {s}");
 }
 
+/// What `receive` gives for request `seq`, polled without a pause; fails
+/// the test when nothing came within 5 s.
+fn spin_for_answer<T>(seq: u64, mut receive: impl FnMut() -> Option<T>) -> T {
+    let started = Instant::now();
+    loop {
+        if let Some(answer) = receive() {
+            return answer;
+        }
+        assert!(started.elapsed() < Duration::from_secs(5), "request {seq} was not answered");
+        std::hint::spin_loop();
+    }
+}
+
 /// `n` requests to a daemon that blocks at once (`--wait event`) from a
 /// foreign client that sends without the request-ready notify it needs (no
 /// state page, no listener), each sent when the answer to the one before
@@ -161,13 +174,7 @@ fn unnotified_requests(test: &str, n: u64, after_send: impl Fn(u32)) -> (Vec<(In
             // SAFETY: the one element was written above. No notify follows.
             let pending = unsafe { loan.assume_init() }.send().unwrap();
             after_send(daemon.pid());
-            let answer = loop {
-                if let Some(r) = pending.receive().unwrap() {
-                    break *r.user_header();
-                }
-                assert!(started.elapsed() < Duration::from_secs(5), "request {seq} was not answered");
-                std::hint::spin_loop();
-            };
+            let answer = spin_for_answer(seq, || pending.receive().unwrap().map(|r| *r.user_header()));
             assert_eq!((answer.seq, answer.tag, answer.status), (seq, 5, 0));
             (started, Instant::now())
         })
@@ -268,14 +275,7 @@ fn a_notify_that_comes_while_the_daemon_is_stopped_past_its_slice_is_not_counted
         notifier.notify().unwrap();
         // SAFETY: as above.
         unsafe { libc::kill(pid, libc::SIGCONT) };
-        let started = Instant::now();
-        let answer = loop {
-            if let Some(r) = pending.receive().unwrap() {
-                break *r.user_header();
-            }
-            assert!(started.elapsed() < Duration::from_secs(5), "request {seq} was not answered");
-            std::hint::spin_loop();
-        };
+        let answer = spin_for_answer(seq, || pending.receive().unwrap().map(|r| *r.user_header()));
         assert_eq!((answer.seq, answer.status), (seq, 0));
     }
     drop((port, notifier));
